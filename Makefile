@@ -1,0 +1,39 @@
+# twolink_reach_ros: `make demo`, `make test`, `make bench` (each sets up .venv/ first).
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+RUN := tools/loopback-only
+# DDS stays on loopback and in a domain of its own for everything started here.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID ?= 57
+
+.PHONY: venv demo test lint bench figures clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade 'pip>=23'
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(RUN) $(VENV)/bin/demo
+
+test: $(STAMP)
+	$(RUN) $(PY) -m pytest -q test
+
+lint: $(STAMP)
+	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py
+
+bench: $(STAMP)
+	$(RUN) $(PY) bench/bench_core.py
+
+figures: $(STAMP)
+	$(VENV)/bin/twolink_reach domain --params config/paper_case_a.yaml --out runs/paper_case_a.png
+	$(VENV)/bin/twolink_reach domain --params config/paper_case_b.yaml --out runs/paper_case_b.png
+
+clean:
+	rm -rf runs build install log .pytest_cache

@@ -1,0 +1,12 @@
+# Default parameters of every node: the paper's arm (4.31), velocity limits (4.33) (A).
+/**:
+  ros__parameters:
+    link_length: 1.0        # m
+    link2_mass: 10.0        # kg
+    inertia1: 3.3333333333333335   # kg m^2
+    inertia2: 3.3333333333333335   # kg m^2
+    max_torque1: 2.0        # N m
+    max_torque2: 1.0        # N m
+    max_velocity1: 0.31622776601683794   # rad/s
+    max_velocity2: 1.707629936490925     # rad/s
+    joint_names: [joint1, joint2]

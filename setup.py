@@ -1,0 +1,33 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'twolink_reach_ros'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='twolink_reach_ros maintainers',
+    maintainer_email='maintainers@twolink-reach.invalid',
+    description='Time-optimal relay control and reachable domains of a two-link arm.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'twolink_reach = twolink_reach_ros.cli:main',
+            'reach_server = twolink_reach_ros.reach_server:main',
+            'simulator = twolink_reach_ros.simulator:main',
+            'recorder = twolink_reach_ros.recorder:main',
+            'replay = twolink_reach_ros.replay:main',
+            'demo = twolink_reach_ros.demo:main',
+        ],
+    },
+)

@@ -1,0 +1,171 @@
+"""Start the package's nodes as real processes and listen to them over DDS.
+
+Nothing here mocks ROS: the nodes are the console scripts of the installed
+package, started as separate processes, and the test process is an ordinary
+rclpy node that subscribes and publishes on the real topics.
+"""
+
+import json
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from twolink_reach_ros import ros_common
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAMS = ROOT / 'config' / 'params.yaml'
+BIN = Path(sys.executable).parent
+
+
+def node_command(executable, *ros_args, params_file=PARAMS, extra=()):
+    """The command line of a console script with ``--ros-args``."""
+    command = [str(BIN / executable), *extra, '--ros-args']
+    if params_file is not None:
+        command += ['--params-file', str(params_file)]
+    for arg in ros_args:
+        command += ['-p', arg]
+    return command
+
+
+class NodeProcess:
+    """A node running as a child process; stopped with SIGINT like Ctrl-C."""
+
+    def __init__(self, command, env=None, cwd=None):
+        self.command = command
+        self.log = open(os.devnull if os.environ.get('TWOLINK_QUIET') else
+                        Path(os.environ.get('TMPDIR', '/tmp')) /
+                        f'twolink-{Path(command[0]).name}-{os.getpid()}.log', 'w')
+        self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
+                                        env=env, cwd=cwd)
+
+    def stop(self, timeout=10.0):
+        """Send SIGINT, wait, kill if needed; return the exit code."""
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self.log.close()
+        return self.process.returncode
+
+    def output(self):
+        """What the process printed so far."""
+        if not self.log.closed:
+            self.log.flush()
+        return Path(self.log.name).read_text() if self.log.name != os.devnull else ''
+
+
+class Listener(Node):
+    """A test-side node: publishes goals and records what the nodes publish."""
+
+    def __init__(self, name='twolink_test_listener'):
+        super().__init__(name)
+        self.lock = threading.Lock()
+        self.verdicts = []
+        self.trajectories = []
+        self.statuses = []
+        self.joint_states = []
+        self.goal_pub = self.create_publisher(JointState, ros_common.GOAL_TOPIC,
+                                              ros_common.EVENT_QOS)
+        self.create_subscription(String, ros_common.VERDICT_TOPIC,
+                                 self._on(self.verdicts, json_payload=True),
+                                 ros_common.EVENT_QOS)
+        self.create_subscription(String, ros_common.STATUS_TOPIC,
+                                 self._on(self.statuses, json_payload=True),
+                                 ros_common.EVENT_QOS)
+        self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
+                                 self._on(self.trajectories), ros_common.EVENT_QOS)
+        self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
+                                 self._on(self.joint_states), ros_common.STREAM_QOS)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.running = True
+        self.thread.start()
+
+    def _spin(self):
+        while self.running:
+            self.executor_.spin_once(timeout_sec=0.05)
+
+    def _on(self, store, json_payload=False):
+        def callback(msg):
+            with self.lock:
+                store.append(json.loads(msg.data) if json_payload else msg)
+        return callback
+
+    def send_goal(self, positions, names=('joint1', 'joint2'), goal_id=''):
+        """Publish a goal JointState."""
+        msg = JointState()
+        msg.header.frame_id = goal_id
+        msg.name = list(names)
+        msg.position = [float(p) for p in positions]
+        self.goal_pub.publish(msg)
+
+    def wait_for(self, predicate, timeout=20.0, what='condition'):
+        """Wait until ``predicate()`` is true (checked under the lock)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if predicate():
+                    return
+            time.sleep(0.01)
+        raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+
+    def wait_for_subscribers(self, publisher, count=1, timeout=20.0):
+        """Wait until ``publisher`` is matched by ``count`` subscriptions."""
+        deadline = time.monotonic() + timeout
+        while publisher.get_subscription_count() < count:
+            if time.monotonic() > deadline:
+                raise AssertionError('no subscriber matched the publisher')
+            time.sleep(0.02)
+
+    def wait_for_graph(self, topic, subscribers=0, publishers=0, timeout=20.0):
+        """Wait until ``topic`` has at least that many subscribers and publishers."""
+        deadline = time.monotonic() + timeout
+        while (self.count_subscribers(topic) < subscribers
+               or self.count_publishers(topic) < publishers):
+            if time.monotonic() > deadline:
+                raise AssertionError(f'{topic}: the nodes did not show up in {timeout} s')
+            time.sleep(0.02)
+
+    def wait_for_system(self, timeout=20.0):
+        """Wait until a reach_server and a simulator are up and connected."""
+        self.wait_for_graph(ros_common.GOAL_TOPIC, subscribers=1, publishers=1,
+                            timeout=timeout)
+        self.wait_for_graph(ros_common.JOINT_STATES_TOPIC, subscribers=2, publishers=1,
+                            timeout=timeout)
+        self.wait_for_graph(ros_common.TRAJECTORY_TOPIC, subscribers=2, publishers=1,
+                            timeout=timeout)
+        self.wait_for_graph(ros_common.VERDICT_TOPIC, subscribers=1, publishers=1,
+                            timeout=timeout)
+        self.wait_for_graph(ros_common.STATUS_TOPIC, subscribers=2, publishers=1,
+                            timeout=timeout)
+        count = len(self.joint_states)
+        self.wait_for(lambda: len(self.joint_states) > count + 2, timeout,
+                      'joint states')
+
+    def close(self):
+        """Stop spinning and destroy the node."""
+        self.running = False
+        self.thread.join()
+        self.executor_.shutdown()
+        self.destroy_node()
+
+
+def ensure_rclpy():
+    """Initialise rclpy once in the test process."""
+    if not rclpy.ok():
+        rclpy.init()

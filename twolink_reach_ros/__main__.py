@@ -1,0 +1,7 @@
+"""``python -m twolink_reach_ros``: the ``twolink_reach`` command line."""
+
+import sys
+
+from twolink_reach_ros.cli import main
+
+sys.exit(main())

@@ -1,0 +1,84 @@
+"""The simulator's own integrator of (2.1) in physical units (no ROS).
+
+Independent of the planner: it knows nothing of regions or switching times,
+only torques held constant between trajectory points (zero-order hold) and
+clipped to the torque limits. Under a constant torque (2.1) gives constant
+accelerations, so each hold interval is integrated exactly.
+"""
+
+import numpy as np
+
+
+class ArmState:
+    """Positions (rad) and velocities (rad/s) of both joints, and the torques (N m)."""
+
+    __slots__ = ('position', 'velocity', 'effort')
+
+    def __init__(self, position=(0.0, 0.0), velocity=(0.0, 0.0)):
+        self.position = [float(position[0]), float(position[1])]
+        self.velocity = [float(velocity[0]), float(velocity[1])]
+        self.effort = [0.0, 0.0]
+
+
+def accelerations(parameters, m1, m2):
+    """(phi1'', phi2'') of (2.1) for torques m1, m2 (N m)."""
+    return (m1 - m2) / parameters.inertia_psi, m2 / parameters.inertia2
+
+
+def clip_torques(parameters, m1, m2):
+    """Clip the torques to the limits (2.4)."""
+    return (min(max(m1, -parameters.max_torque1), parameters.max_torque1),
+            min(max(m2, -parameters.max_torque2), parameters.max_torque2))
+
+
+def advance(parameters, state, m1, m2, h):
+    """Integrate (2.1) over ``h`` seconds under constant torques, in place."""
+    m1, m2 = clip_torques(parameters, m1, m2)
+    c1, c2 = accelerations(parameters, m1, m2)
+    x, v = state.position, state.velocity
+    x[0] += v[0] * h + 0.5 * c1 * h * h
+    x[1] += v[1] * h + 0.5 * c2 * h * h
+    v[0] += c1 * h
+    v[1] += c2 * h
+    state.effort = [m1, m2]
+
+
+class Motion:
+    """A received trajectory being executed: ZOH torques on [t_i, t_{i+1}).
+
+    ``times`` (s from the start), ``efforts`` (n x 2, N m) and the final point
+    ``target`` (rad). ``elapsed`` is the simulated time since the start.
+    """
+
+    def __init__(self, goal_id, times, efforts, target):
+        self.goal_id = goal_id
+        self.times = np.asarray(times, dtype=float)
+        self.efforts = np.asarray(efforts, dtype=float)
+        self.target = (float(target[0]), float(target[1]))
+        self.elapsed = 0.0
+        self.index = 0
+
+    @property
+    def duration(self):
+        return float(self.times[-1])
+
+    def step(self, parameters, state, h):
+        """Advance ``state`` by ``h`` seconds (or to the end); return the time used."""
+        end = min(self.elapsed + h, self.duration)
+        used = end - self.elapsed
+        while self.elapsed < end:
+            i = self.index
+            while i + 1 < len(self.times) and self.times[i + 1] <= self.elapsed:
+                i += 1
+            self.index = i
+            stop = min(end, self.times[i + 1]) if i + 1 < len(self.times) else end
+            m1, m2 = self.efforts[i]
+            advance(parameters, state, m1, m2, stop - self.elapsed)
+            self.elapsed = stop
+        if self.done:
+            state.effort = [0.0, 0.0]
+        return used
+
+    @property
+    def done(self):
+        return self.elapsed >= self.duration

@@ -1,0 +1,61 @@
+"""Pure helpers of the reach_server: goal checking and verdict records (no ROS).
+
+Kept beside the node so that they can be tested without spinning anything.
+"""
+
+import math
+
+from twolink_reach_ros.domain import verdict
+from twolink_reach_ros.relay import TargetError
+
+
+class GoalError(ValueError):
+    """A goal message that cannot be planned; the text goes into the verdict."""
+
+
+def goal_target(names, positions, joint_names):
+    """Return the target (rad, in ``joint_names`` order) of a goal JointState.
+
+    Both joints are required, by name, in either order; nothing else.
+    """
+    names = list(names)
+    positions = list(positions)
+    if len(names) != len(positions):
+        raise GoalError(f'goal has {len(names)} names but {len(positions)} positions')
+    if len(set(names)) != len(names):
+        raise GoalError(f'goal names are duplicated: {names}')
+    unknown = [n for n in names if n not in joint_names]
+    if unknown:
+        raise GoalError(f'goal names unknown joint(s) {unknown}; the joints are {joint_names}')
+    missing = [n for n in joint_names if n not in names]
+    if missing:
+        raise GoalError(f'goal lacks joint(s) {missing}; both of {joint_names} are required')
+    target = tuple(float(positions[names.index(n)]) for n in joint_names)
+    for name, value in zip(joint_names, target):
+        if not math.isfinite(value):
+            raise GoalError(f'goal position of {name} is not finite: {value}')
+    return target
+
+
+def error_record(goal_id, error, start=None, target=None):
+    """The verdict record of a goal that could not be planned."""
+    return {
+        'goal_id': goal_id, 'accepted': False, 'error': error,
+        'reachable': None, 'region': None, 'T': None, 'switching_times': None,
+        'peak_velocity': None, 'violated': [], 'trajectory': False,
+        'start': list(start) if start is not None else None,
+        'target': list(target) if target is not None else None,
+    }
+
+
+def plan_record(parameters, goal_id, start, target):
+    """Plan a goal; return (record, plan or None) — the plan when it is to be executed."""
+    try:
+        result = verdict(parameters, start, target)
+    except TargetError as error:
+        return error_record(goal_id, str(error), start, target), None
+    record = result.to_dict()
+    record.update({'goal_id': goal_id, 'accepted': True, 'error': None,
+                   'start': list(start), 'target': list(target),
+                   'trajectory': result.reachable})
+    return record, (result.plan if result.reachable else None)

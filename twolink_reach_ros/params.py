@@ -1,0 +1,194 @@
+"""Physical parameters of the arm and the dimensionless scaling (2.6).
+
+The names of the fields are the ROS parameter names of the nodes and the keys
+of the parameter files. All values are SI: metres, kilograms, kg m^2, N m and
+rad/s. Everything below the ROS boundary works in the dimensionless variables
+of (2.6); this module is the only place that converts.
+"""
+
+import math
+
+import yaml
+
+#: Parameter name -> (unit, description); the order is the paper's.
+PARAMETERS = {
+    'link_length': ('m', 'Length L of each link (|O1O2| = |O2O3|).'),
+    'link2_mass': ('kg', 'Mass m2 of the second link.'),
+    'inertia1': ('kg m^2', 'Moment of inertia I1 of link 1 about joint O1.'),
+    'inertia2': ('kg m^2', 'Moment of inertia I2 of link 2 about joint O2.'),
+    'max_torque1': ('N m', 'Torque limit M1^0 of drive 1: |M1| <= M1^0 (2.4).'),
+    'max_torque2': ('N m', 'Torque limit M2^0 of drive 2: |M2| <= M2^0 (2.4).'),
+    'max_velocity1': ('rad/s', 'Angular-velocity limit a1 of link 1 (2.5).'),
+    'max_velocity2': ('rad/s', 'Angular-velocity limit a2 of link 2 (2.5).'),
+}
+
+
+class ParameterError(ValueError):
+    """A parameter value or a parameter file that cannot be used."""
+
+
+def check_positive(name, value):
+    """Return ``value`` as a float, or raise ParameterError naming ``name``."""
+    if isinstance(value, bool):
+        raise ParameterError(f'{name} must be a number, got {value!r}')
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(number) or number <= 0.0:
+        raise ParameterError(f'{name} must be finite and positive, got {value!r}')
+    return number
+
+
+class ArmParameters:
+    """The eight physical parameters, validated, with their dimensionless form.
+
+    Dimensionless quantities (2.6), with the primes of the paper dropped:
+    ``I1 = I1 / (m2 L^2)``, ``I2 = I2 / (m2 L^2)``, ``M = M1^0 / M2^0``,
+    ``a_i = a_i * time_scale`` and times divided by ``time_scale``
+    ``= sqrt(m2 L^2 / M2^0)`` seconds. ``J = I1 + 1`` is the dimensionless
+    inertia of link 1 with the mass of link 2 at its tip.
+    """
+
+    __slots__ = tuple(PARAMETERS) + (
+        'time_scale', 'I1', 'I2', 'J', 'M', 'a1', 'a2', 'inertia_psi')
+
+    def __init__(self, link_length, link2_mass, inertia1, inertia2,
+                 max_torque1, max_torque2, max_velocity1, max_velocity2):
+        values = dict(link_length=link_length, link2_mass=link2_mass,
+                      inertia1=inertia1, inertia2=inertia2,
+                      max_torque1=max_torque1, max_torque2=max_torque2,
+                      max_velocity1=max_velocity1, max_velocity2=max_velocity2)
+        for name, value in values.items():
+            object.__setattr__(self, name, check_positive(name, value))
+        m2l2 = self.link2_mass * self.link_length ** 2
+        derived = {
+            'time_scale': math.sqrt(m2l2 / self.max_torque2),        # (2.6)
+            'I1': self.inertia1 / m2l2,
+            'I2': self.inertia2 / m2l2,
+            'M': self.max_torque1 / self.max_torque2,
+            # (I1 + m2 L^2), the physical inertia of link 1 in (2.1)
+            'inertia_psi': self.inertia1 + m2l2,
+        }
+        derived['J'] = derived['I1'] + 1.0
+        derived['a1'] = self.max_velocity1 * derived['time_scale']
+        derived['a2'] = self.max_velocity2 * derived['time_scale']
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
+        if not all(math.isfinite(v) and v > 0.0 for v in derived.values()):
+            raise ParameterError(
+                'the parameters overflow or underflow the dimensionless form (2.6): '
+                f'{self.as_dict()}')
+
+    def __setattr__(self, name, value):
+        raise AttributeError('ArmParameters is immutable; use replace()')
+
+    def __eq__(self, other):
+        return isinstance(other, ArmParameters) and self.as_dict() == other.as_dict()
+
+    def __hash__(self):
+        return hash(tuple(self.as_dict().values()))
+
+    def __repr__(self):
+        inner = ', '.join(f'{k}={v!r}' for k, v in self.as_dict().items())
+        return f'ArmParameters({inner})'
+
+    def as_dict(self):
+        """Return the eight physical parameters by name (SI units)."""
+        return {name: getattr(self, name) for name in PARAMETERS}
+
+    def replace(self, **changes):
+        """Return a copy with some parameters changed (validated again)."""
+        unknown = set(changes) - set(PARAMETERS)
+        if unknown:
+            raise ParameterError(f'unknown parameter(s): {sorted(unknown)}')
+        values = self.as_dict()
+        values.update(changes)
+        return ArmParameters(**values)
+
+    @classmethod
+    def from_mapping(cls, mapping):
+        """Build from a mapping holding every parameter name (extra keys are ignored)."""
+        missing = [name for name in PARAMETERS if name not in mapping]
+        if missing:
+            raise ParameterError(f'missing parameter(s): {", ".join(missing)}')
+        return cls(**{name: mapping[name] for name in PARAMETERS})
+
+    @classmethod
+    def from_dimensionless(cls, I1, I2, M, a1, a2, link_length=1.0, link2_mass=1.0,
+                           max_torque2=1.0):
+        """Build physical parameters that have the given dimensionless form (2.6)."""
+        m2l2 = link2_mass * link_length ** 2
+        time_scale = math.sqrt(m2l2 / max_torque2)
+        return cls(link_length=link_length, link2_mass=link2_mass,
+                   inertia1=I1 * m2l2, inertia2=I2 * m2l2,
+                   max_torque1=M * max_torque2, max_torque2=max_torque2,
+                   max_velocity1=a1 / time_scale, max_velocity2=a2 / time_scale)
+
+    # Conversions between physical and dimensionless quantities (2.6).
+    def time_to_dimensionless(self, seconds):
+        return seconds / self.time_scale
+
+    def time_to_seconds(self, t):
+        return t * self.time_scale
+
+    def velocity_to_dimensionless(self, rad_per_s):
+        return rad_per_s * self.time_scale
+
+    def velocity_to_physical(self, w):
+        return w / self.time_scale
+
+    def acceleration_to_physical(self, w_dot):
+        return w_dot / self.time_scale ** 2
+
+    def torque1_to_physical(self, m1):
+        return m1 * self.max_torque2
+
+    def torque2_to_physical(self, m2):
+        return m2 * self.max_torque2
+
+
+def read_parameter_file(path, node_name=None):
+    """Read the ``ros__parameters`` of a ROS 2 parameter file as a plain dict.
+
+    The file is the one the nodes take with ``--ros-args --params-file``.
+    Parameters under ``/**`` apply to every node; those under ``node_name``
+    (when given and present) override them. Without ``node_name`` a file with
+    a single node section is accepted too.
+    """
+    try:
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except OSError as error:
+        raise ParameterError(f'cannot read parameter file {path}: {error.strerror}') from None
+    except yaml.YAMLError as error:
+        raise ParameterError(f'parameter file {path} is not valid YAML: {error}') from None
+    if not isinstance(document, dict):
+        raise ParameterError(f'parameter file {path} must map node names to ros__parameters')
+    sections = {}
+    for key, body in document.items():
+        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
+            raise ParameterError(
+                f'parameter file {path}: section {key!r} has no ros__parameters mapping')
+        sections[str(key).lstrip('/')] = body['ros__parameters']
+    merged = dict(sections.get('**', {}))
+    named = [k for k in sections if k != '**']
+    if node_name is not None:
+        for key in named:
+            if key == node_name or key.endswith('/' + node_name):
+                merged.update(sections[key])
+    elif '**' not in sections and len(named) == 1:
+        merged.update(sections[named[0]])
+    elif '**' not in sections:
+        raise ParameterError(
+            f'parameter file {path} has sections {named} but no /** section')
+    return merged
+
+
+def load_parameters(path, node_name=None):
+    """Read and validate the arm parameters of a ROS 2 parameter file."""
+    values = read_parameter_file(path, node_name)
+    try:
+        return ArmParameters.from_mapping(values)
+    except ParameterError as error:
+        raise ParameterError(f'{path}: {error}') from None

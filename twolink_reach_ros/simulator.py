@@ -1,0 +1,219 @@
+"""simulator: integrates the arm (2.1) under the torques of received trajectories.
+
+Subscribes ``/twolink/trajectory``; publishes ``/joint_states`` at
+``publish_rate``, ``/clock`` (simulated time, for ``use_sim_time`` nodes) and
+``/twolink/status`` (JSON: goal_id, state "moving"/"done", final errors).
+The effort of each trajectory point is held until the next point and clipped
+to the torque limits. ``real_time_factor`` scales simulated against wall
+time while moving; 0 runs each motion as fast as possible. At rest the
+simulated time follows wall time and the state is published at
+``publish_rate`` from a timer (no busy loop).
+"""
+
+from collections import deque
+import json
+import time
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from twolink_reach_ros import ros_common
+from twolink_reach_ros.dynamics import ArmState, Motion
+from twolink_reach_ros.goals import goal_target, GoalError
+from twolink_reach_ros.params import check_positive, ParameterError
+
+#: In fast mode (real_time_factor 0), simulated steps per timer tick.
+FAST_STEPS_PER_TICK = 10
+
+
+class Simulator(Node):
+    NODE_NAME = 'simulator'
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.parameters, self.joint_names = ros_common.declare_arm_parameters(
+            self, on_change=self._on_parameters)
+        self.publish_rate = ros_common.declare_positive(
+            self, 'publish_rate', 100.0, 'Rate of /joint_states and /clock [Hz], in '
+            'simulated time while moving.')
+        self.declare_parameter('real_time_factor', 1.0, ros_common.describe(
+            'Simulated seconds per wall second while moving; 0 runs as fast as possible.'))
+        self.real_time_factor = self._check_rtf(self.get_parameter('real_time_factor').value)
+        self.declare_parameter('initial_positions', [0.0, 0.0], ros_common.describe(
+            'Start configuration of the arm [rad], joint_names order.'))
+        initial = self.get_parameter('initial_positions').value
+        try:
+            initial = goal_target(self.joint_names, initial, self.joint_names)
+        except (GoalError, TypeError) as error:
+            raise ParameterError(f'initial_positions: {error}') from None
+        self.add_on_set_parameters_callback(self._on_set_simulator_parameters)
+
+        self.state = ArmState(initial)
+        self.sim_time = 0.0
+        self.motion = None
+        self.pending = deque()
+        self.last_wall = time.monotonic()
+
+        self.joint_pub = self.create_publisher(JointState, ros_common.JOINT_STATES_TOPIC,
+                                               ros_common.STREAM_QOS)
+        self.clock_pub = self.create_publisher(Clock, ros_common.CLOCK_TOPIC,
+                                               ros_common.STREAM_QOS)
+        self.status_pub = self.create_publisher(String, ros_common.STATUS_TOPIC,
+                                                ros_common.EVENT_QOS)
+        self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
+                                 self._on_trajectory, ros_common.EVENT_QOS)
+        self.timer = None
+        self._arm_timer()
+        self.get_logger().info(
+            f'simulating joints {self.joint_names} from {list(initial)} at '
+            f'{self.publish_rate:g} Hz, real_time_factor {self.real_time_factor:g}')
+
+    # -- parameters -----------------------------------------------------------
+    @staticmethod
+    def _check_rtf(value):
+        if isinstance(value, bool):
+            raise ParameterError(f'real_time_factor must be a number, got {value!r}')
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f'real_time_factor must be a number, got {value!r}') from None
+        if not value >= 0.0 or value == float('inf'):
+            raise ParameterError(f'real_time_factor must be >= 0 and finite, got {value!r}')
+        return value
+
+    def _on_parameters(self, parameters, joint_names):
+        self.parameters, self.joint_names = parameters, joint_names
+
+    def _on_set_simulator_parameters(self, changes):
+        from rcl_interfaces.msg import SetParametersResult
+        updates = {}
+        try:
+            for change in changes:
+                if change.name == 'real_time_factor':
+                    updates['real_time_factor'] = self._check_rtf(change.value)
+                elif change.name == 'publish_rate':
+                    updates['publish_rate'] = check_positive('publish_rate', change.value)
+                elif change.name == 'initial_positions':
+                    raise ParameterError('initial_positions is read at start-up only')
+        except ParameterError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        for name, value in updates.items():
+            setattr(self, name, value)
+        if updates:
+            self._arm_timer()
+        return SetParametersResult(successful=True)
+
+    def _arm_timer(self):
+        if self.timer is not None:
+            self.destroy_timer(self.timer)
+        moving_fast = self.motion is not None and self.real_time_factor == 0.0
+        period = 0.001 if moving_fast else 1.0 / self.publish_rate
+        self.timer = self.create_timer(period, self._tick)
+
+    # -- trajectories -----------------------------------------------------------
+    def _on_trajectory(self, msg):
+        try:
+            motion = self._motion_from(msg)
+        except (GoalError, ValueError) as error:
+            self.get_logger().error(f'trajectory {msg.header.frame_id!r} refused: {error}')
+            return
+        self.pending.append(motion)
+        if self.motion is None:
+            self._start_next()
+
+    def _motion_from(self, msg):
+        if not msg.points:
+            raise ValueError('no points')
+        order = [list(msg.joint_names).index(n) if n in msg.joint_names else None
+                 for n in self.joint_names]
+        if None in order or len(msg.joint_names) != 2:
+            raise GoalError(f'joint_names {list(msg.joint_names)} are not {self.joint_names}')
+        times, efforts = [], []
+        for point in msg.points:
+            times.append(point.time_from_start.sec + point.time_from_start.nanosec * 1e-9)
+            effort = list(point.effort) if len(point.effort) == 2 else [0.0, 0.0]
+            efforts.append([effort[order[0]], effort[order[1]]])
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError('time_from_start is not strictly increasing')
+        last = msg.points[-1].positions
+        if len(last) != 2:
+            raise ValueError('the last point has no positions of both joints')
+        return Motion(msg.header.frame_id, times, efforts, (last[order[0]], last[order[1]]))
+
+    def _start_next(self):
+        if not self.pending:
+            return
+        self.motion = self.pending.popleft()
+        self._publish_status({'goal_id': self.motion.goal_id, 'state': 'moving'})
+        self.last_wall = time.monotonic()
+        self._arm_timer()
+
+    def _finish(self):
+        motion = self.motion
+        self.motion = None
+        position_error = [abs(x - t) for x, t in zip(self.state.position, motion.target)]
+        velocity_error = [abs(v) for v in self.state.velocity]
+        self._publish_status({'goal_id': motion.goal_id, 'state': 'done',
+                              'final_position_error': position_error,
+                              'final_velocity_error': velocity_error,
+                              'position': list(self.state.position),
+                              'velocity': list(self.state.velocity),
+                              'stamp': self.sim_time})
+        self.get_logger().info(
+            f'goal {motion.goal_id} done: position error {max(position_error):.2e} rad, '
+            f'velocity error {max(velocity_error):.2e} rad/s')
+        self._arm_timer()
+        self._start_next()
+
+    # -- the clock ---------------------------------------------------------------
+    def _tick(self):
+        now = time.monotonic()
+        wall = now - self.last_wall
+        self.last_wall = now
+        if self.motion is None:
+            self.sim_time += wall
+            self._publish_state()
+            return
+        if self.real_time_factor == 0.0:
+            h = 1.0 / self.publish_rate
+            for _ in range(FAST_STEPS_PER_TICK):
+                self.sim_time += self.motion.step(self.parameters, self.state, h)
+                self._publish_state()
+                if self.motion.done:
+                    self._finish()
+                    return
+        else:
+            self.sim_time += self.motion.step(self.parameters, self.state,
+                                              wall * self.real_time_factor)
+            self._publish_state()
+            if self.motion.done:
+                self._finish()
+
+    def _publish_state(self):
+        seconds = int(self.sim_time)
+        stamp_ns = int(round((self.sim_time - seconds) * 1e9))
+        if stamp_ns >= 1_000_000_000:
+            seconds, stamp_ns = seconds + 1, stamp_ns - 1_000_000_000
+        msg = JointState()
+        msg.header.stamp.sec = seconds
+        msg.header.stamp.nanosec = stamp_ns
+        msg.name = list(self.joint_names)
+        msg.position = list(self.state.position)
+        msg.velocity = list(self.state.velocity)
+        msg.effort = list(self.state.effort)
+        self.joint_pub.publish(msg)
+        clock = Clock()
+        clock.clock = msg.header.stamp
+        self.clock_pub.publish(clock)
+
+    def _publish_status(self, status):
+        self.status_pub.publish(String(data=json.dumps(status)))
+
+
+main = ros_common.main_for(Simulator)
+
+if __name__ == '__main__':
+    main()
