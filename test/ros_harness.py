@@ -1,4 +1,5 @@
-"""Start the package's nodes as real processes and listen to them over DDS.
+"""
+Start the package's nodes as real processes and listen to them over DDS.
 
 Nothing here mocks ROS: the nodes are the console scripts of the installed
 package, started as separate processes, and the test process is an ordinary
@@ -29,7 +30,7 @@ BIN = Path(sys.executable).parent
 
 
 def node_command(executable, *ros_args, params_file=PARAMS, extra=()):
-    """The command line of a console script with ``--ros-args``."""
+    """Return the command line of a console script with ``--ros-args``."""
     command = [str(BIN / executable), *extra, '--ros-args']
     if params_file is not None:
         command += ['--params-file', str(params_file)]
@@ -62,7 +63,7 @@ class NodeProcess:
         return self.process.returncode
 
     def output(self):
-        """What the process printed so far."""
+        """Return what the process printed so far."""
         if not self.log.closed:
             self.log.flush()
         return Path(self.log.name).read_text() if self.log.name != os.devnull else ''

@@ -13,7 +13,7 @@ BATCH_COLUMNS = ('start1', 'start2', 'target1', 'target2')
 
 
 def verdict_record(parameters, start, target, gamma=0):
-    """The JSON-ready verdict of one target (start and target in rad)."""
+    """Return the JSON-ready verdict of one target (start and target in rad)."""
     result = verdict(parameters, start, target, gamma)
     record = result.to_dict()
     record['start'] = list(result.plan.start)

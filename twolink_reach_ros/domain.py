@@ -1,4 +1,5 @@
-"""The reachable domain R(M*) under the velocity limits (section 4 of the paper).
+"""
+The reachable domain R(M*) under the velocity limits (section 4 of the paper).
 
 A target is in R(M*) when the relay controls of section 3 keep both angular
 velocities within their limits (2.5). Three ways to decide it live here:
@@ -31,7 +32,8 @@ LIMIT_NAMES = ('max_velocity1', 'max_velocity2')
 
 
 class Verdict:
-    """Is the target in R(M*)? With the peak velocities and the plan.
+    """
+    Is the target in R(M*)? With the peak velocities and the plan.
 
     ``reachable``: bool; ``region``, ``alpha``, ``k``, ``T`` (s) and
     ``switching_times`` (s) as in :class:`relay.RelayPlan`;
@@ -87,7 +89,8 @@ def verdict(parameters, start, target, gamma=0):
 
 
 class BatchVerdict:
-    """Verdicts for arrays of targets: every field is a numpy array.
+    """
+    Verdicts for arrays of targets: every field is a numpy array.
 
     ``reachable`` (bool), ``region`` (int: index into REGION_NAMES), ``T``
     (s), ``peak_velocity1``, ``peak_velocity2`` (rad/s), ``violated1``,
@@ -99,7 +102,8 @@ class BatchVerdict:
 
 
 def relay_peaks(J, I2, M, d1, d2):
-    """Dimensionless peak velocities and t0 of the relay plan, vectorised.
+    """
+    Dimensionless peak velocities and t0 of the relay plan, vectorised.
 
     The velocities are piecewise linear with breaks at t1 <= t0 <= t2 (and
     zero at 0 and T), so the peaks are the largest of the three. With the
@@ -139,7 +143,8 @@ def relay_peaks(J, I2, M, d1, d2):
 
 
 def batch_verdict(parameters, target1, target2, start1=0.0, start2=0.0, chunk=1 << 15):
-    """Vectorised verdicts (route a) for arrays of targets (rad), any parameters.
+    """
+    Vectorised verdicts (route a) for arrays of targets (rad), any parameters.
 
     The arrays broadcast against each other; the result holds flat arrays.
     Non-finite inputs give False in ``reachable`` and NaN elsewhere.
@@ -160,7 +165,8 @@ def batch_verdict(parameters, target1, target2, start1=0.0, start2=0.0, chunk=1 
     a2 = p.a2 * slack
     for lo in range(0, n, chunk):
         hi = min(lo + chunk, n)
-        w1, w2, t0, psi_critical = relay_peaks(p.J, p.I2, p.M, d1[lo:hi], d2[lo:hi])
+        with np.errstate(invalid='ignore'):        # non-finite targets give NaN
+            w1, w2, t0, psi_critical = relay_peaks(p.J, p.I2, p.M, d1[lo:hi], d2[lo:hi])
         out.peak_velocity1[lo:hi] = w1
         out.peak_velocity2[lo:hi] = w2
         out.T[lo:hi] = t0
@@ -183,12 +189,13 @@ def batch_verdict(parameters, target1, target2, start1=0.0, start2=0.0, chunk=1 
 # Route (b): the paper's closed forms, for M = M1^0 / M2^0 > 1.
 
 def _leq(a, b):
-    """a <= b up to the relative VELOCITY_TOLERANCE (boundary points count in)."""
+    """Test a <= b up to the relative VELOCITY_TOLERANCE (boundary points count in)."""
     return a <= b + VELOCITY_TOLERANCE * (np.abs(a) + np.abs(b))
 
 
 def phi0_endpoints(parameters):
-    """Endpoints of R0 on the half-lines Phi0^(0,0) and Phi0^(0,1) (rad).
+    """
+    Endpoints of R0 on the half-lines Phi0^(0,0) and Phi0^(0,1) (rad).
 
     Returns ``{(0, 0): (name, (phi1, phi2)), (0, 1): (name, (phi1, phi2))}``
     with name 'A' or 'C' on Phi0^(0,0), (4.5)-(4.8), and 'B' or 'D' on
@@ -206,7 +213,7 @@ def phi0_endpoints(parameters):
 
 
 def paper_points(parameters):
-    """The points A, B (4.6) and C, D (4.8, ERRATA.md note 3), in rad."""
+    """Return the points A, B (4.6) and C, D (4.8, ERRATA.md note 3), in rad."""
     J, I2, M, a1, a2 = (parameters.J, parameters.I2, parameters.M,
                         parameters.a1, parameters.a2)
     return {
@@ -218,7 +225,8 @@ def paper_points(parameters):
 
 
 def closed_form_verdict(parameters, target1, target2, start1=0.0, start2=0.0):
-    """Route (b): the verdict from the paper's closed forms, vectorised.
+    """
+    Route (b): the verdict from the paper's closed forms, vectorised.
 
     Only for max_torque1 > max_torque2 (ERRATA.md note 6). Returns
     (reachable, region, peak_velocity1, peak_velocity2) as arrays, the
@@ -303,7 +311,8 @@ def closed_form_verdict(parameters, target1, target2, start1=0.0, start2=0.0):
 # The boundary of R(M*) in polar form.
 
 def boundary(parameters, count=2048):
-    """The boundary of R(M*) around the origin, exactly, for any parameters.
+    """
+    Compute the boundary of R(M*) around the origin, exactly, for any parameters.
 
     Along a ray phi^T = r u every switching time scales with sqrt(r), so the
     peak velocities do too: peak(r u) = sqrt(r) peak(u). R(M*) is therefore
@@ -336,4 +345,3 @@ def boundary(parameters, count=2048):
                       np.where(psi_critical, 1, 2))
     points = np.column_stack([radius * u1, radius * u2])
     return angles, points, active, region
-

@@ -1,4 +1,5 @@
-"""The simulator's own integrator of (2.1) in physical units (no ROS).
+"""
+The simulator's own integrator of (2.1) in physical units (no ROS).
 
 Independent of the planner: it knows nothing of regions or switching times,
 only torques held constant between trajectory points (zero-order hold) and
@@ -44,7 +45,8 @@ def advance(parameters, state, m1, m2, h):
 
 
 class Motion:
-    """A received trajectory being executed: ZOH torques on [t_i, t_{i+1}).
+    """
+    A received trajectory being executed: ZOH torques on [t_i, t_{i+1}).
 
     ``times`` (s from the start), ``efforts`` (n x 2, N m) and the final point
     ``target`` (rad). ``elapsed`` is the simulated time since the start.

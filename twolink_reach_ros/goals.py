@@ -1,4 +1,5 @@
-"""Pure helpers of the reach_server: goal checking and verdict records (no ROS).
+"""
+Pure helpers of the reach_server: goal checking and verdict records (no ROS).
 
 Kept beside the node so that they can be tested without spinning anything.
 """
@@ -14,7 +15,8 @@ class GoalError(ValueError):
 
 
 def goal_target(names, positions, joint_names):
-    """Return the target (rad, in ``joint_names`` order) of a goal JointState.
+    """
+    Return the target (rad, in ``joint_names`` order) of a goal JointState.
 
     Both joints are required, by name, in either order; nothing else.
     """
@@ -38,7 +40,7 @@ def goal_target(names, positions, joint_names):
 
 
 def error_record(goal_id, error, start=None, target=None):
-    """The verdict record of a goal that could not be planned."""
+    """Return the verdict record of a goal that could not be planned."""
     return {
         'goal_id': goal_id, 'accepted': False, 'error': error,
         'reachable': None, 'region': None, 'T': None, 'switching_times': None,

@@ -1,4 +1,5 @@
-"""Physical parameters of the arm and the dimensionless scaling (2.6).
+"""
+Physical parameters of the arm and the dimensionless scaling (2.6).
 
 The names of the fields are the ROS parameter names of the nodes and the keys
 of the parameter files. All values are SI: metres, kilograms, kg m^2, N m and
@@ -41,7 +42,8 @@ def check_positive(name, value):
 
 
 class ArmParameters:
-    """The eight physical parameters, validated, with their dimensionless form.
+    """
+    The eight physical parameters, validated, with their dimensionless form.
 
     Dimensionless quantities (2.6), with the primes of the paper dropped:
     ``I1 = I1 / (m2 L^2)``, ``I2 = I2 / (m2 L^2)``, ``M = M1^0 / M2^0``,
@@ -55,10 +57,10 @@ class ArmParameters:
 
     def __init__(self, link_length, link2_mass, inertia1, inertia2,
                  max_torque1, max_torque2, max_velocity1, max_velocity2):
-        values = dict(link_length=link_length, link2_mass=link2_mass,
-                      inertia1=inertia1, inertia2=inertia2,
-                      max_torque1=max_torque1, max_torque2=max_torque2,
-                      max_velocity1=max_velocity1, max_velocity2=max_velocity2)
+        values = {'link_length': link_length, 'link2_mass': link2_mass,
+                  'inertia1': inertia1, 'inertia2': inertia2,
+                  'max_torque1': max_torque1, 'max_torque2': max_torque2,
+                  'max_velocity1': max_velocity1, 'max_velocity2': max_velocity2}
         for name, value in values.items():
             object.__setattr__(self, name, check_positive(name, value))
         m2l2 = self.link2_mass * self.link_length ** 2
@@ -149,7 +151,8 @@ class ArmParameters:
 
 
 def read_parameter_file(path, node_name=None):
-    """Read the ``ros__parameters`` of a ROS 2 parameter file as a plain dict.
+    """
+    Read the ``ros__parameters`` of a ROS 2 parameter file as a plain dict.
 
     The file is the one the nodes take with ``--ros-args --params-file``.
     Parameters under ``/**`` apply to every node; those under ``node_name``

@@ -1,17 +1,17 @@
-"""Pictures of the reachable domain R(M*) like the paper's Fig. 4 and Fig. 5.
+"""
+Pictures of the reachable domain R(M*) like the paper's Fig. 4 and Fig. 5.
 
-Pure matplotlib (Agg backend) on top of :mod:`domain`; no ROS.
+Pure matplotlib (a Figure without pyplot, so no display is needed) on top of
+:mod:`domain`; no ROS.
 """
 
 import math
 
-import matplotlib
+from matplotlib import colormaps
+from matplotlib.figure import Figure
 import numpy as np
 
 from twolink_reach_ros.domain import boundary, paper_points, phi0_endpoints, REGION_NAMES
-
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
 
 #: Which equations of the paper bound R(M*) where a given limit is active.
 BOUNDARY_EQUATIONS = {
@@ -21,7 +21,8 @@ BOUNDARY_EQUATIONS = {
 
 
 def boundary_pieces(parameters, count=4096):
-    """Split the boundary of R(M*) into the labelled curves of Fig. 4 / Fig. 5.
+    """
+    Split the boundary of R(M*) into the labelled curves of Fig. 4 / Fig. 5.
 
     A piece is a maximal run of boundary points in the upper half-plane side
     of the central symmetry (alpha = 0) with one region and one active limit;
@@ -63,16 +64,18 @@ def boundary_pieces(parameters, count=4096):
 
 
 def draw_domain(parameters, out, goals=(), title=None, dpi=130):
-    """Draw R(M*) on the (phi1^T, phi2^T) plane and save it to ``out`` (PNG).
+    """
+    Draw R(M*) on the (phi1^T, phi2^T) plane and save it to ``out`` (PNG).
 
     ``goals`` is a list of (label, (phi1, phi2), reachable) to mark.
     """
     p = parameters
     _, points, _, _ = boundary(p, 4096)
-    fig, ax = plt.subplots(figsize=(8.0, 6.4))
+    fig = Figure(figsize=(8.0, 6.4))
+    ax = fig.subplots()
     ax.fill(points[:, 0], points[:, 1], color='#9ecae1', alpha=0.6, lw=0,
             label='$R(M^*)$')
-    colours = plt.cm.tab10.colors
+    colours = colormaps['tab10'].colors
     for n, piece in enumerate(boundary_pieces(p)):
         key = (piece['region'], piece['limit'], piece['side'])
         equation = BOUNDARY_EQUATIONS.get(key, '') if p.M > 1.0 else ''
@@ -130,7 +133,6 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130):
     ax.grid(True, alpha=0.25)
     fig.tight_layout()
     fig.savefig(out, dpi=dpi)
-    plt.close(fig)
     return out
 
 

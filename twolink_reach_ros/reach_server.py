@@ -1,4 +1,5 @@
-"""reach_server: answers goal configurations with a verdict and a trajectory.
+"""
+reach_server: answers goal configurations with a verdict and a trajectory.
 
 Subscribes ``/twolink/goal`` (sensor_msgs/JointState), ``/joint_states`` and
 ``/twolink/status``; publishes ``/twolink/verdict`` (std_msgs/String, JSON)
@@ -10,7 +11,6 @@ arrives while the arm moves is queued and planned from the previous target
 
 from collections import deque
 import json
-import math
 import time
 
 from builtin_interfaces.msg import Duration

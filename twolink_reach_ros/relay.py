@@ -1,4 +1,5 @@
-"""Time-optimal relay controls without velocity limits (section 3 of the paper).
+"""
+Time-optimal relay controls without velocity limits (section 3 of the paper).
 
 In the dimensionless variables (2.6) the equations (2.7) decouple into two
 double integrators (ERRATA.md, notation):
@@ -49,7 +50,8 @@ def check_configuration(name, values):
 
 
 class RelayPlan:
-    """The time-optimal relay motion from ``start`` to ``target`` (both at rest).
+    """
+    The time-optimal relay motion from ``start`` to ``target`` (both at rest).
 
     All fields are SI (s, rad, rad/s, rad/s^2, N m):
 
@@ -70,7 +72,8 @@ class RelayPlan:
                  'accelerations', 'positions', 'velocities')
 
     def state(self, t):
-        """Return (positions, velocities, accelerations) at time ``t`` seconds.
+        """
+        Return (positions, velocities, accelerations) at time ``t`` seconds.
 
         Before 0 the arm rests at the start, after T at the target.
         """
@@ -93,7 +96,8 @@ class RelayPlan:
         return min(max(bisect_right(self.times, t) - 1, 0), len(self.torques) - 1)
 
     def peak_velocity(self):
-        """Max |velocity| of each joint over the motion (rad/s).
+        """
+        Max |velocity| of each joint over the motion (rad/s).
 
         Velocities are piecewise linear, so the maxima are at segment
         boundaries: this evaluates them all (ERRATA.md note 9).
@@ -188,7 +192,8 @@ def plan_relay(parameters, start, target, gamma=0):
 
 
 def _integrate(plan, bounds, controls):
-    """Fill the segments of ``plan`` by exact integration of (2.7).
+    """
+    Fill the segments of ``plan`` by exact integration of (2.7).
 
     ``bounds`` are dimensionless segment boundaries and ``controls`` the
     dimensionless (M1, M2) on each; zero-length segments are dropped. The

@@ -1,12 +1,13 @@
-"""What every node of the package shares: topic names, QoS, parameters, main loop.
+"""
+What every node of the package shares: topic names, QoS, parameters, main loop.
 
 This is the only module besides the nodes that imports rclpy.
 """
 
 import sys
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -30,13 +31,14 @@ STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def describe(description, read_only=False):
-    """ParameterDescriptor that accepts ints for doubles (YAML ``1`` means 1.0)."""
+    """Return a descriptor that accepts ints for doubles (YAML ``1`` means 1.0)."""
     return ParameterDescriptor(description=description, read_only=read_only,
                                dynamic_typing=True)
 
 
 def declare_arm_parameters(node, on_change=None):
-    """Declare the arm parameters and ``joint_names``; return (ArmParameters, names).
+    """
+    Declare the arm parameters and ``joint_names``; return (ArmParameters, names).
 
     Raises ParameterError for an invalid value. After start-up a change
     through the parameter service is validated together with the other
@@ -101,7 +103,8 @@ def declare_positive(node, name, default, description):
 
 
 def run(node_class, args=None):
-    """Create ``node_class`` and spin it until Ctrl-C or shutdown; return the exit code.
+    """
+    Create ``node_class`` and spin it until Ctrl-C or shutdown; return the exit code.
 
     A ParameterError at start-up is logged and ends the process with code 2.
     """

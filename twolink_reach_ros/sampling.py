@@ -1,4 +1,5 @@
-"""Trajectory points of a plan, for trajectory_msgs/JointTrajectory (no ROS).
+"""
+Trajectory points of a plan, for trajectory_msgs/JointTrajectory (no ROS).
 
 A plan (RelayPlan or any object with the same segment fields ``times``,
 ``torques``, ``accelerations``, ``positions``, ``velocities``) is piecewise
@@ -17,9 +18,12 @@ MIN_POINT_SPACING = 1e-6
 
 
 class TrajectoryPoints:
-    """Arrays of the points: ``times`` (s, n), ``time_ns`` (the same, integer ns,
-    strictly increasing), ``positions``, ``velocities``,
-    ``accelerations`` and ``efforts`` (n x 2, SI). The accelerations and efforts
+    """
+    The points of a trajectory, as arrays.
+
+    ``times`` (s, n), ``time_ns`` (the same, integer ns, strictly
+    increasing), ``positions``, ``velocities``, ``accelerations`` and
+    ``efforts`` (n x 2, SI). The accelerations and efforts
     are those of the segment that starts at the point (zero at the last point).
     """
 
@@ -30,7 +34,8 @@ class TrajectoryPoints:
 
 
 def sample_states(plan, times):
-    """Exact positions, velocities and accelerations of ``plan`` at ``times`` (s).
+    """
+    Exact positions, velocities and accelerations of ``plan`` at ``times`` (s).
 
     Returns three (n x 2) arrays; at or after T the arm rests at the target.
     """
@@ -59,7 +64,7 @@ def sample_states(plan, times):
 
 
 def trajectory_points(plan, sample_period=0.01):
-    """The points of ``plan`` (see the module docstring) as TrajectoryPoints."""
+    """Return the points of ``plan`` (see the module docstring) as TrajectoryPoints."""
     if not sample_period > 0.0:
         raise ValueError(f'sample_period must be positive, got {sample_period!r}')
     bounds = np.asarray(plan.times, dtype=float)

@@ -1,4 +1,5 @@
-"""simulator: integrates the arm (2.1) under the torques of received trajectories.
+"""
+simulator: integrates the arm (2.1) under the torques of received trajectories.
 
 Subscribes ``/twolink/trajectory``; publishes ``/joint_states`` at
 ``publish_rate``, ``/clock`` (simulated time, for ``use_sim_time`` nodes) and

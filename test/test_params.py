@@ -1,0 +1,103 @@
+"""Parameters, the scaling (2.6) and ROS 2 parameter files."""
+
+import math
+
+from parameter_sets import CASE_A, CASE_B, SQRT_01
+import pytest
+
+from twolink_reach_ros.params import (ArmParameters, load_parameters, ParameterError,
+                                      PARAMETERS, read_parameter_file)
+
+GOOD = CASE_A.as_dict()
+
+
+def test_paper_parameters_give_the_dimensionless_values_4_32():
+    # (4.31) -> (4.32): I1 = I2 = 1/3, M1^0 = 2; (4.33) (A): a1 = 1, a2 = 5.4
+    assert CASE_A.I1 == pytest.approx(1 / 3) and CASE_A.I2 == pytest.approx(1 / 3)
+    assert CASE_A.M == 2.0 and CASE_A.J == pytest.approx(4 / 3)
+    assert CASE_A.a1 == pytest.approx(1.0) and CASE_A.a2 == pytest.approx(5.4)
+    assert CASE_B.a2 == pytest.approx(0.75)
+    assert CASE_A.time_scale == pytest.approx(1 / SQRT_01)
+
+
+def test_scaling_round_trip():
+    p = ArmParameters.from_dimensionless(0.25, 0.6, 1.7, 2.0, 3.0, link_length=0.8,
+                                         link2_mass=4.0, max_torque2=7.0)
+    assert (p.I1, p.I2, p.M, p.a1, p.a2) == pytest.approx((0.25, 0.6, 1.7, 2.0, 3.0))
+    for value in (0.0, 1.5, -2.0):
+        assert p.time_to_seconds(p.time_to_dimensionless(value)) == pytest.approx(value)
+        assert p.velocity_to_physical(p.velocity_to_dimensionless(value)) == \
+            pytest.approx(value)
+    # (2.6): t' = sqrt(M2^0 / (m2 L^2)) t
+    assert p.time_to_dimensionless(1.0) == pytest.approx(math.sqrt(7.0 / (4.0 * 0.64)))
+    assert p.torque1_to_physical(p.M) == pytest.approx(p.max_torque1)
+
+
+@pytest.mark.parametrize('name', sorted(PARAMETERS))
+@pytest.mark.parametrize('value', [0.0, -1.0, math.nan, math.inf, 'abc', None, True])
+def test_every_parameter_must_be_finite_and_positive(name, value):
+    values = dict(GOOD, **{name: value})
+    with pytest.raises(ParameterError, match=name):
+        ArmParameters(**values)
+
+
+def test_missing_and_unknown_parameters_are_named():
+    values = dict(GOOD)
+    del values['inertia2']
+    with pytest.raises(ParameterError, match='inertia2'):
+        ArmParameters.from_mapping(values)
+    with pytest.raises(ParameterError, match='colour'):
+        CASE_A.replace(colour=1.0)
+
+
+def test_parameters_are_immutable_values():
+    with pytest.raises(AttributeError):
+        CASE_A.link_length = 2.0
+    assert CASE_A == ArmParameters(**GOOD) and hash(CASE_A) == hash(ArmParameters(**GOOD))
+
+
+def test_ros_parameter_files(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n' +
+                    ''.join(f'    {k}: {v!r}\n' for k, v in GOOD.items()) +
+                    'reach_server:\n  ros__parameters:\n    max_velocity1: 0.5\n')
+    assert load_parameters(path) == CASE_A
+    assert load_parameters(path, 'reach_server').max_velocity1 == 0.5
+    assert read_parameter_file(path)['link_length'] == 1.0
+
+
+@pytest.mark.parametrize('text, message', [
+    ('', 'must map'),
+    ('a: [1, 2', 'not valid YAML'),
+    ('/**:\n  params: {}\n', 'no ros__parameters'),
+    ('/**:\n  ros__parameters:\n    link_length: 1.0\n', 'missing parameter'),
+])
+def test_bad_parameter_files_give_clear_errors(tmp_path, text, message):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=message):
+        load_parameters(path)
+
+
+def test_invalid_value_in_a_parameter_file_is_named(tmp_path):
+    path = tmp_path / 'p.yaml'
+    values = dict(GOOD, max_torque2=-1.0)
+    path.write_text('/**:\n  ros__parameters:\n' +
+                    ''.join(f'    {k}: {v!r}\n' for k, v in values.items()))
+    with pytest.raises(ParameterError, match='max_torque2 must be finite and positive'):
+        load_parameters(path)
+
+
+def test_unreadable_parameter_file(tmp_path):
+    with pytest.raises(ParameterError, match='cannot read'):
+        load_parameters(tmp_path / 'missing.yaml')
+
+
+def test_shipped_presets_are_the_paper_cases():
+    from pathlib import Path
+    config = Path(__file__).resolve().parents[1] / 'config'
+    a = load_parameters(config / 'paper_case_a.yaml')
+    b = load_parameters(config / 'paper_case_b.yaml')
+    assert (a.I1, a.I2, a.M, a.a1, a.a2) == pytest.approx((1 / 3, 1 / 3, 2.0, 1.0, 5.4))
+    assert (b.I1, b.I2, b.M, b.a1, b.a2) == pytest.approx((1 / 3, 1 / 3, 2.0, 1.0, 0.75))
+    assert load_parameters(config / 'params.yaml') == a
