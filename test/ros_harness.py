@@ -157,6 +157,22 @@ class Listener(Node):
         count = len(self.joint_states)
         self.wait_for(lambda: len(self.joint_states) > count + 2, timeout,
                       'joint states')
+        # the server has joint states once a goal to where the arm is (T = 0)
+        # is accepted
+        deadline = time.monotonic() + timeout
+        while True:
+            with self.lock:
+                n_verdicts = len(self.verdicts)
+                here = list(self.joint_states[-1].position)
+            self.send_goal(here, goal_id='probe')
+            self.wait_for(lambda: len(self.verdicts) > n_verdicts, timeout, 'probe verdict')
+            if self.verdicts[n_verdicts]['accepted']:
+                break
+            if time.monotonic() > deadline:
+                raise AssertionError('the server never got a joint state')
+            time.sleep(0.2)
+        self.wait_for(lambda: any(s['goal_id'] == 'probe' and s['state'] == 'done'
+                                  for s in self.statuses), timeout, 'probe done')
 
     def close(self):
         """Stop spinning and destroy the node."""
