@@ -91,6 +91,8 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130):
             ax.annotate(piece['label'] + prime, mid, textcoords='offset points',
                         xytext=(6, 6), color=colour, fontsize=11, weight='bold')
     extent = 1.25 * np.abs(points).max(axis=0)
+    for _, goal, _ in goals:
+        extent = np.maximum(extent, 1.1 * np.abs(np.asarray(goal, dtype=float)))
     # The half-lines Phi0 (3.8), dashed across the picture.
     slopes = [('$\\Phi_0^{(\\alpha,1)}$', -p.J / (p.I2 * (p.M + 1.0)))]
     if p.M > 1.0:
