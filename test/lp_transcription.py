@@ -1,4 +1,5 @@
-"""Direct transcription of the velocity-limited problem as a linear program.
+"""
+Direct transcription of the velocity-limited problem as a linear program.
 
 A test helper, independent of the package's planner: it works in the
 original link coordinates of (2.7) (not in psi), with the torques as the
@@ -22,13 +23,14 @@ from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
 
-def reach_ratio(J, I2, M, a1, a2, d1, d2, T, n, full=False):
-    """Largest r with r * (d1, d2) reachable at rest in time T on an n-grid.
+def reach_ratio(j1, i2, m, a1, a2, d1, d2, horizon, n, full=False):
+    """
+    Largest r with r * (d1, d2) reachable at rest in time T on an n-grid.
 
     With ``full``, return (r, M1, M2, v1, v2): the torques per interval and
     the velocities at all n + 1 nodes.
     """
-    h = T / n
+    h = horizon / n
     # variables: M1[0:n], M2[0:n], v1[1:n], v2[1:n] (interior nodes), r
     i_m1, i_m2 = 0, n
     i_v1, i_v2 = 2 * n, 3 * n - 1
@@ -39,8 +41,8 @@ def reach_ratio(J, I2, M, a1, a2, d1, d2, T, n, full=False):
     row = 0
     for k in range(n):
         # v1_{k+1} - v1_k - h (M1_k - M2_k) / J = 0   (2.7)
-        for (iv, terms) in ((i_v1, ((i_m1, -h / J), (i_m2, h / J))),
-                            (i_v2, ((i_m2, -h / I2),))):
+        for (iv, terms) in ((i_v1, ((i_m1, -h / j1), (i_m2, h / j1))),
+                            (i_v2, ((i_m2, -h / i2),))):
             if k + 1 < n:
                 rows.append(row)
                 cols.append(iv + k)
@@ -66,12 +68,12 @@ def reach_ratio(J, I2, M, a1, a2, d1, d2, T, n, full=False):
         vals.append(-d)
         beq.append(0.0)
         row += 1
-    A = coo_matrix((vals, (rows, cols)), shape=(row, nvar)).tocsr()
-    bounds = ([(-M, M)] * n + [(-1.0, 1.0)] * n + [(-a1, a1)] * (n - 1)
+    a_eq = coo_matrix((vals, (rows, cols)), shape=(row, nvar)).tocsr()
+    bounds = ([(-m, m)] * n + [(-1.0, 1.0)] * n + [(-a1, a1)] * (n - 1)
               + [(-a2, a2)] * (n - 1) + [(0.0, None)])
     c = np.zeros(nvar)
     c[i_r] = -1.0
-    res = linprog(c, A_eq=A, b_eq=np.array(beq), bounds=bounds, method='highs')
+    res = linprog(c, A_eq=a_eq, b_eq=np.array(beq), bounds=bounds, method='highs')
     if res.status != 0:
         raise RuntimeError(f'linprog failed: {res.message}')
     x = res.x
@@ -83,27 +85,31 @@ def reach_ratio(J, I2, M, a1, a2, d1, d2, T, n, full=False):
             np.concatenate((zero, x[i_v2:i_v2 + n - 1], zero)))
 
 
-def lp_minimum_time(J, I2, M, a1, a2, d1, d2, n=400, rtol=1e-7, T_low=None):
+def lp_minimum_time(j1, i2, m, a1, a2, d1, d2, n=400, rtol=1e-7, t_low=None):
     """Least dimensionless T with r(T) >= 1 on an n-grid (bisection on T)."""
     if d1 == 0.0 and d2 == 0.0:
         return 0.0
-    lo = T_low if T_low is not None else 1e-3
+    # the unconstrained minimum time (section 3) is a lower bound
+    psi = j1 * d1 + i2 * d2
+    lo = 2.0 * np.sqrt(max(abs(psi) / m, i2 * abs(d2)))
+    if t_low is not None:
+        lo = max(lo, t_low)
     lo *= 0.999
-    r_lo = reach_ratio(J, I2, M, a1, a2, d1, d2, lo, n)
+    r_lo = reach_ratio(j1, i2, m, a1, a2, d1, d2, lo, n)
     if r_lo >= 1.0:
         raise RuntimeError('lower bracket already reachable')
     hi = max(2.0 * lo, 1e-3)
-    r_hi = reach_ratio(J, I2, M, a1, a2, d1, d2, hi, n)
+    r_hi = reach_ratio(j1, i2, m, a1, a2, d1, d2, hi, n)
     while r_hi < 1.0:
         lo, r_lo = hi, r_hi
         hi *= 2.0
-        r_hi = reach_ratio(J, I2, M, a1, a2, d1, d2, hi, n)
+        r_hi = reach_ratio(j1, i2, m, a1, a2, d1, d2, hi, n)
     while hi - lo > rtol * hi:
         # secant guess, kept inside the middle of the bracket
         guess = lo + (1.0 - r_lo) * (hi - lo) / (r_hi - r_lo)
         width = hi - lo
         guess = min(max(guess, lo + 0.01 * width), hi - 0.01 * width)
-        r = reach_ratio(J, I2, M, a1, a2, d1, d2, guess, n)
+        r = reach_ratio(j1, i2, m, a1, a2, d1, d2, guess, n)
         if r >= 1.0:
             hi, r_hi = guess, r
         else:

@@ -13,7 +13,8 @@ from twolink_reach_ros.domain import verdict
 ROOT = Path(__file__).resolve().parents[1]
 CASE_A_FILE = ROOT / 'config' / 'paper_case_a.yaml'
 EXE = Path(sys.executable).with_name('twolink_reach')
-FIELDS = {'reachable', 'region', 'T', 'switching_times', 'peak_velocity', 'violated'}
+FIELDS = {'reachable', 'region', 'T', 'switching_times', 'peak_velocity', 'violated',
+          'time_optimal_T', 'min_time_attainable', 'plan', 'switching_count'}
 
 
 def run(*args, stdin=None):
@@ -96,6 +97,15 @@ def test_invalid_parameter_file_is_a_clear_error(tmp_path):
 def test_non_finite_target_is_an_error():
     done = run('plan', '--params', CASE_A_FILE, 'nan', '1')
     assert done.returncode == 2 and 'finite' in done.stderr
+
+
+def test_plot_of_one_motion(tmp_path):
+    out = tmp_path / 'motion.png'
+    done = run('plan', '--params', CASE_A_FILE, '2', '-2', '--plot', out)
+    assert done.returncode == 0, done.stderr
+    record = json.loads(done.stdout)
+    assert record['plan'] == 'velocity_limited' and record['time_optimal_T'] > record['T']
+    assert out.read_bytes()[:4] == b'\x89PNG'
 
 
 def test_domain_picture(tmp_path):

@@ -29,7 +29,7 @@ def workspace(tmp_path_factory):
 
 
 def ros_environment(ws):
-    """The environment a sourced workspace gives: ament index and Python path."""
+    """Return the environment a sourced workspace gives: ament index, Python path."""
     prefix = ws / 'install' / PACKAGE
     env = dict(os.environ)
     env['AMENT_PREFIX_PATH'] = os.pathsep.join([str(prefix), sys.prefix])

@@ -6,11 +6,10 @@ import sys
 
 import pytest
 from ros_harness import ROOT
-import yaml
-
 from twolink_reach_ros import mcap_io
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters
+import yaml
 
 pytestmark = pytest.mark.ros
 
@@ -34,10 +33,11 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert ('in R(M*)' in line) == expected.reachable
         summary = mcap_io.summarize(next(f for f in files if goal['id'] in f.name))
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.region
-        if expected.reachable:
-            assert summary['done'] and max(summary['final_position_error']) < 1e-6
-            assert summary['within_limits']
-            start = tuple(goal['position'])
+        # in R(M*) the relay, outside it the velocity-limited plan is executed
+        assert ('relay' in line) == expected.reachable
+        assert summary['done'] and max(summary['final_position_error']) < 1e-6
+        assert summary['within_limits']
+        start = tuple(goal['position'])
     # the demo covers Phi1 and Phi2 in R(M*) and a target outside it
     assert {('Phi1', True), ('Phi2', True)} <= regions
     assert any(not reachable for _, reachable in regions)

@@ -3,43 +3,10 @@
 import time
 
 import pytest
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
-import rclpy
-from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess
+from ros_harness import (ensure_rclpy, get_parameter, Listener, node_command, NodeProcess,
+                         set_parameter)
 
 pytestmark = pytest.mark.ros
-
-
-def set_parameter(node, target_node, name, value):
-    """Call ``/<target_node>/set_parameters`` like ``ros2 param set``; return the result."""
-    client = node.create_client(SetParameters, f'/{target_node}/set_parameters')
-    assert client.wait_for_service(timeout_sec=10.0)
-    request = SetParameters.Request()
-    if isinstance(value, str):
-        parameter_value = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    else:
-        parameter_value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                         double_value=float(value))
-    request.parameters = [Parameter(name=name, value=parameter_value)]
-    future = client.call_async(request)
-    deadline = time.monotonic() + 10.0
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    node.destroy_client(client)
-    return future.result().results[0]
-
-
-def get_parameter(node, target_node, name):
-    from rcl_interfaces.srv import GetParameters
-    client = node.create_client(GetParameters, f'/{target_node}/get_parameters')
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(GetParameters.Request(names=[name]))
-    deadline = time.monotonic() + 10.0
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    node.destroy_client(client)
-    return rclpy.parameter.parameter_value_to_python(future.result().values[0])
 
 
 def test_goal_before_any_joint_state_gets_an_error_verdict():

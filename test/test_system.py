@@ -11,10 +11,11 @@ import time
 import numpy as np
 from parameter_sets import CASE_A
 import pytest
-from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess
+from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, set_parameter
 
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.sampling import sample_states
+from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
 pytestmark = pytest.mark.ros
 
@@ -154,17 +155,65 @@ def test_reachable_goal_is_planned_executed_and_reached(system, displacement, re
     assert peak[0] <= P.max_velocity1 * (1 + 1e-9) and peak[1] <= P.max_velocity2 * (1 + 1e-9)
 
 
-def test_target_outside_the_domain_gets_a_verdict_only(system):
+def check_trajectory_rules(trajectory, plan):
+    """Check the point rules of the issue against the exact state of ``plan``."""
+    times = point_times(trajectory)
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+    assert times[-1] == pytest.approx(plan.T, abs=1e-9)
+    for s in [*plan.switching_times['M1'], *plan.switching_times['M2']]:
+        assert np.abs(times - s).min() < 1e-9
+    assert np.diff(times).max() <= SAMPLE_PERIOD + 1e-9
+    positions = np.array([p.positions for p in trajectory.points])
+    velocities = np.array([p.velocities for p in trajectory.points])
+    exact_p, exact_v, _ = sample_states(plan, times)
+    np.testing.assert_allclose(positions, exact_p, atol=1e-8)
+    np.testing.assert_allclose(velocities, exact_v, atol=1e-8)
+    assert list(trajectory.points[-1].velocities) == [0.0, 0.0]
+
+
+def test_target_outside_the_domain_gets_the_velocity_limited_trajectory(system):
     start = current_position(system)
     target = (start[0] + 2.0, start[1] - 2.0)
-    n_trajectories = len(system.trajectories)
-    record = run_goal(system, target, 'outside')
-    expected = verdict(P, start, target)
-    assert not expected.reachable
+    record = run_goal(system, target, 'outside-vl')
+    paper = verdict(P, record['start'], target)
+    assert not paper.reachable
     assert record['accepted'] and record['reachable'] is False
-    assert record['violated'] == expected.violated and not record['trajectory']
-    time.sleep(0.3)
-    assert len(system.trajectories) == n_trajectories
+    assert record['violated'] == paper.violated
+    assert record['plan'] == 'velocity_limited' and record['trajectory'] is True
+    assert record['min_time_attainable'] is False
+    assert record['time_optimal_T'] > record['T']
+    vl = plan_velocity_limited(P, record['start'], target)
+    assert record['time_optimal_T'] == pytest.approx(vl.T, rel=1e-12)
+    trajectory = trajectory_of(system, 'outside-vl')
+    check_trajectory_rules(trajectory, vl)
+    efforts = np.array([p.effort for p in trajectory.points])
+    assert np.abs(efforts[:, 0]).max() <= P.max_torque1 * (1 + 1e-9)
+    assert np.abs(efforts[:, 1]).max() <= P.max_torque2 * (1 + 1e-9)
+    status = next(s for s in system.statuses
+                  if s['goal_id'] == 'outside-vl' and s['state'] == 'done')
+    assert max(status['final_position_error']) < 1e-6
+    assert max(status['final_velocity_error']) < 1e-6
+    # the simulated joint states of this motion stay within the velocity limits
+    with system.lock:
+        states = list(system.joint_states)
+    peak = np.abs(np.array([s.velocity for s in states])).max(axis=0)
+    assert peak[0] <= P.max_velocity1 * (1 + 1e-9) and peak[1] <= P.max_velocity2 * (1 + 1e-9)
+
+
+def test_outside_domain_reject_gives_a_verdict_only(system):
+    assert set_parameter(system, 'reach_server', 'outside_domain', 'reject').successful
+    try:
+        start = current_position(system)
+        target = (start[0] - 2.0, start[1] + 2.0)
+        n_trajectories = len(system.trajectories)
+        record = run_goal(system, target, 'outside-reject')
+        assert record['accepted'] and record['reachable'] is False
+        assert record['plan'] == 'velocity_limited' and record['trajectory'] is False
+        time.sleep(0.3)
+        assert len(system.trajectories) == n_trajectories
+    finally:
+        assert set_parameter(system, 'reach_server', 'outside_domain',
+                             'velocity_limited').successful
 
 
 @pytest.mark.parametrize('names, positions, message', [

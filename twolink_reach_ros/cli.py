@@ -5,8 +5,8 @@ import csv
 import json
 import sys
 
-from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters, ParameterError
+from twolink_reach_ros.planner import plan_goal
 from twolink_reach_ros.relay import TargetError
 
 BATCH_COLUMNS = ('start1', 'start2', 'target1', 'target2')
@@ -14,11 +14,7 @@ BATCH_COLUMNS = ('start1', 'start2', 'target1', 'target2')
 
 def verdict_record(parameters, start, target, gamma=0):
     """Return the JSON-ready verdict of one target (start and target in rad)."""
-    result = verdict(parameters, start, target, gamma)
-    record = result.to_dict()
-    record['start'] = list(result.plan.start)
-    record['target'] = list(result.plan.target)
-    return record
+    return plan_goal(parameters, start, target, gamma).record()
 
 
 def batch_records(parameters, stream, gamma=0):
@@ -66,6 +62,9 @@ def build_parser():
                            '"-" reads standard input')
     plan.add_argument('--gamma', type=int, choices=(0, 1), default=0,
                       help='regime of the two-switching relay (3.4)/(3.7)')
+    plan.add_argument('--plot', metavar='FILE.png',
+                      help='draw the motion: torques, velocities with their limits and '
+                           'positions against time, relay and velocity-limited plans')
     domain = sub.add_parser('domain', help='draw R(M*) like Fig. 4 / Fig. 5')
     domain.add_argument('--params', required=True, help='ROS 2 parameter file')
     domain.add_argument('--out', required=True, metavar='FILE.png', help='output picture')
@@ -105,10 +104,14 @@ def main(argv=None):
     if len(args.target) != 2:
         parser.error('plan needs a target PHI1 PHI2 (rad) or --batch FILE.csv')
     try:
-        print(json.dumps(verdict_record(parameters, args.start, args.target, args.gamma)))
+        answer = plan_goal(parameters, args.start, args.target, args.gamma)
     except TargetError as error:
         print(f'twolink_reach: {error}', file=sys.stderr)
         return 2
+    print(json.dumps(answer.record()))
+    if args.plot:
+        from twolink_reach_ros.pictures import draw_motion
+        draw_motion(answer.verdict.plan, answer.velocity_limited, args.plot)
     return 0
 
 

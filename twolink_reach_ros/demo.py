@@ -3,7 +3,8 @@ demo: the whole system on an embedded default, in under a minute.
 
 Starts reach_server, simulator (as fast as possible) and recorder as separate
 processes, sends the goals of ``config/demo_goals.yaml`` one after the other,
-prints a table (goal, region, verdict, T, final error, file), and writes the
+prints a table (goal, region, verdict, executed plan, the paper's minimum time
+T*, the velocity-limited minimum time T_v, final error, file), and writes the
 MCAP files and ``domain.png`` (the goals marked on R(M*)) into the output
 directory. DDS stays on this machine: ROS_AUTOMATIC_DISCOVERY_RANGE is set to
 LOCALHOST for this process and the nodes it starts.
@@ -19,9 +20,8 @@ import sys
 import threading
 import time
 
-import yaml
-
 from twolink_reach_ros.params import load_parameters, ParameterError
+import yaml
 
 EXECUTABLES = ('reach_server', 'simulator', 'recorder')
 
@@ -39,7 +39,7 @@ def config_dir():
 
 
 def executable(name):
-    """Return the path of a sibling executable (bin/ of a venv or lib/<pkg>/)."""
+    """Find a sibling program (in bin/ of a venv or lib/<pkg>/ of a workspace)."""
     here = Path(sys.argv[0]).resolve().parent / name
     if here.exists():
         return str(here)
@@ -201,9 +201,14 @@ def stop_nodes(processes):
     return codes
 
 
+def _seconds(value):
+    return f'{value:.3f}' if value is not None else '-'
+
+
 def table(rows):
     """Format the result rows as a text table."""
-    header = ('goal', 'region', 'verdict', 'T [s]', 'final error [rad]', 'file')
+    header = ('goal', 'region', 'verdict', 'executed', 'T* [s]', 'T_v [s]',
+              'final error [rad]', 'file')
     lines = [header] + rows
     widths = [max(len(str(row[i])) for row in lines) for i in range(len(header))]
     text = ['  '.join(str(cell).ljust(w) for cell, w in zip(row, widths)) for row in lines]
@@ -256,8 +261,9 @@ def main(argv=None):
             answer = 'outside: ' + ', '.join(record.get('violated') or [])
         error = max(status['final_position_error']) if status else None
         name = next((f.name for f in files if goal_id in f.name), '-')
-        rows.append((goal_id, region, answer, f'{record["T"]:.3f}' if record.get('T')
-                     else '-', f'{error:.1e}' if error is not None else '-', name))
+        rows.append((goal_id, region, answer, record.get('plan') or '-',
+                     _seconds(record.get('T')), _seconds(record.get('time_optimal_T')),
+                     f'{error:.1e}' if error is not None else '-', name))
         if record.get('start') and record.get('target'):
             displacement = (record['target'][0] - record['start'][0],
                             record['target'][1] - record['start'][1])

@@ -6,7 +6,7 @@ Kept beside the node so that they can be tested without spinning anything.
 
 import math
 
-from twolink_reach_ros.domain import verdict
+from twolink_reach_ros.planner import plan_goal
 from twolink_reach_ros.relay import TargetError
 
 
@@ -45,19 +45,20 @@ def error_record(goal_id, error, start=None, target=None):
         'goal_id': goal_id, 'accepted': False, 'error': error,
         'reachable': None, 'region': None, 'T': None, 'switching_times': None,
         'peak_velocity': None, 'violated': [], 'trajectory': False,
+        'time_optimal_T': None, 'min_time_attainable': None, 'plan': None,
+        'switching_count': None,
         'start': list(start) if start is not None else None,
         'target': list(target) if target is not None else None,
     }
 
 
-def plan_record(parameters, goal_id, start, target):
+def plan_record(parameters, goal_id, start, target, outside_domain='velocity_limited'):
     """Plan a goal; return (record, plan or None) — the plan when it is to be executed."""
     try:
-        result = verdict(parameters, start, target)
+        answer = plan_goal(parameters, start, target, outside_domain=outside_domain)
     except TargetError as error:
         return error_record(goal_id, str(error), start, target), None
-    record = result.to_dict()
+    record = answer.record()
     record.update({'goal_id': goal_id, 'accepted': True, 'error': None,
-                   'start': list(start), 'target': list(target),
-                   'trajectory': result.reachable})
-    return record, (result.plan if result.reachable else None)
+                   'trajectory': answer.executed is not None})
+    return record, answer.executed

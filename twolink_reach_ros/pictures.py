@@ -5,13 +5,12 @@ Pure matplotlib (a Figure without pyplot, so no display is needed) on top of
 :mod:`domain`; no ROS.
 """
 
-import math
-
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 import numpy as np
 
 from twolink_reach_ros.domain import boundary, paper_points, phi0_endpoints, REGION_NAMES
+from twolink_reach_ros.planner import attainable_boundary, time_ratio_grid
 
 #: Which equations of the paper bound R(M*) where a given limit is active.
 BOUNDARY_EQUATIONS = {
@@ -63,18 +62,38 @@ def boundary_pieces(parameters, count=4096):
     return pieces
 
 
-def draw_domain(parameters, out, goals=(), title=None, dpi=130):
+def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited=True,
+                grid=90):
     """
     Draw R(M*) on the (phi1^T, phi2^T) plane and save it to ``out`` (PNG).
 
-    ``goals`` is a list of (label, (phi1, phi2), reachable) to mark.
+    ``goals`` is a list of (label, (phi1, phi2), reachable) to mark. With
+    ``velocity_limited`` the picture also shows the set where the
+    unconstrained minimum time T* is attainable within the velocity limits
+    and, outside it, a colour map of T_v / T* on a ``grid`` x ``grid`` mesh.
     """
     p = parameters
     _, points, _, _ = boundary(p, 4096)
-    fig = Figure(figsize=(8.0, 6.4))
+    fig = Figure(figsize=(8.8, 6.4) if velocity_limited else (8.0, 6.4))
     ax = fig.subplots()
-    ax.fill(points[:, 0], points[:, 1], color='#9ecae1', alpha=0.6, lw=0,
-            label='$R(M^*)$')
+    extent = 1.25 * np.abs(points).max(axis=0)
+    if velocity_limited:
+        _, attainable = attainable_boundary(p)
+        extent = np.maximum(extent, 1.15 * np.abs(attainable).max(axis=0))
+    for _, goal, _ in goals:
+        extent = np.maximum(extent, 1.1 * np.abs(np.asarray(goal, dtype=float)))
+    if velocity_limited:
+        xs = np.linspace(-extent[0], extent[0], grid)
+        ys = np.linspace(-extent[1], extent[1], grid)
+        ratio = time_ratio_grid(p, xs, ys)
+        shown = np.ma.masked_where(ratio <= 1.0 + 1e-9, ratio)
+        mesh = ax.pcolormesh(xs, ys, shown, cmap='magma_r', shading='nearest',
+                             vmin=1.0, alpha=0.85)
+        fig.colorbar(mesh, ax=ax, label='$T_v / T^*$ (velocity-limited / unconstrained)')
+        ax.fill(attainable[:, 0], attainable[:, 1], color='#c7e9c0', lw=1.0,
+                edgecolor='#41ab5d', label='$T^*$ attainable within the limits')
+    ax.fill(points[:, 0], points[:, 1], color='#9ecae1', alpha=0.9 if velocity_limited
+            else 0.6, lw=0, label='$R(M^*)$')
     colours = colormaps['tab10'].colors
     for n, piece in enumerate(boundary_pieces(p)):
         key = (piece['region'], piece['limit'], piece['side'])
@@ -90,9 +109,6 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130):
             mid = xy[len(xy) // 2]
             ax.annotate(piece['label'] + prime, mid, textcoords='offset points',
                         xytext=(6, 6), color=colour, fontsize=11, weight='bold')
-    extent = 1.25 * np.abs(points).max(axis=0)
-    for _, goal, _ in goals:
-        extent = np.maximum(extent, 1.1 * np.abs(np.asarray(goal, dtype=float)))
     # The half-lines Phi0 (3.8), dashed across the picture.
     slopes = [('$\\Phi_0^{(\\alpha,1)}$', -p.J / (p.I2 * (p.M + 1.0)))]
     if p.M > 1.0:
@@ -138,6 +154,43 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130):
     return out
 
 
-def degrees(radians):
-    """Radians to degrees, for captions."""
-    return radians * 180.0 / math.pi
+def draw_motion(relay_plan, velocity_limited_plan, out, dpi=120):
+    """
+    Draw one motion against time and save it to ``out`` (PNG).
+
+    Three rows (torques, velocities with their limits, positions) for the
+    paper's relay plan and the velocity-limited plan side by side.
+    """
+    p = relay_plan.parameters
+    fig = Figure(figsize=(11.0, 8.0))
+    axes = fig.subplots(3, 2, sharex='col', squeeze=False)
+    limits = (p.max_velocity1, p.max_velocity2)
+    for column, (plan, name) in enumerate(((relay_plan, 'relay (paper)'),
+                                           (velocity_limited_plan, 'velocity-limited'))):
+        t = np.union1d(np.linspace(0.0, plan.T, 600), np.asarray(plan.times))
+        states = [plan.state(s) for s in t]
+        positions = np.array([s[0] for s in states])
+        velocities = np.array([s[1] for s in states])
+        torque, velocity, position = axes[:, column]
+        bounds = np.asarray(plan.times)
+        for joint, colour in ((0, '#1f77b4'), (1, '#d62728')):
+            values = [m[joint] for m in plan.torques] or [0.0]
+            torque.step(bounds, list(values) + [values[-1]], where='post', color=colour,
+                        label=f'$M_{joint + 1}$')
+            velocity.plot(t, velocities[:, joint], color=colour,
+                          label=f'$\\dot\\varphi_{joint + 1}$')
+            for sign in (1, -1):
+                velocity.axhline(sign * limits[joint], color=colour, ls=':', lw=1.0)
+            position.plot(t, positions[:, joint], color=colour,
+                          label=f'$\\varphi_{joint + 1}$')
+        torque.set_title(f'{name}: T = {plan.T:.4g} s')
+        torque.set_ylabel('torque [N m]')
+        velocity.set_ylabel('velocity [rad/s]')
+        position.set_ylabel('position [rad]')
+        position.set_xlabel('time [s]')
+        for ax in (torque, velocity, position):
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc='best', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=dpi)
+    return out

@@ -14,6 +14,7 @@ import json
 import time
 
 from builtin_interfaces.msg import Duration
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -21,7 +22,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from twolink_reach_ros import ros_common
 from twolink_reach_ros.goals import error_record, goal_target, GoalError, plan_record
-from twolink_reach_ros.params import ParameterError
+from twolink_reach_ros.params import check_positive, ParameterError
+from twolink_reach_ros.planner import OUTSIDE_DOMAIN_MODES
 from twolink_reach_ros.sampling import trajectory_points
 
 
@@ -39,6 +41,11 @@ class ReachServer(Node):
             'What to do with a goal while the arm moves: "queue" (plan it from the '
             'previous target and execute it next) or "reject" (error verdict).'))
         self.on_busy = self._check_on_busy(self.get_parameter('on_busy').value)
+        self.declare_parameter('outside_domain', 'velocity_limited', ros_common.describe(
+            'A target outside R(M*): "velocity_limited" (publish the time-optimal '
+            'trajectory within the velocity limits) or "reject" (the paper: verdict only).'))
+        self.outside_domain = self._check_outside_domain(
+            self.get_parameter('outside_domain').value)
         self.rest_velocity = ros_common.declare_positive(
             self, 'rest_velocity', 1e-3, 'Largest |joint velocity| that counts as rest '
             '[rad/s].')
@@ -49,6 +56,7 @@ class ReachServer(Node):
             self, 'motion_timeout', 30.0, 'Extra time after T before an unfinished '
             'motion is given up [s].')
         self.add_on_set_parameters_callback(self._on_set_server_parameters)
+        self.add_post_set_parameters_callback(self._after_set_server_parameters)
 
         self.joint_position = None      # latest measured state, joint_names order
         self.joint_velocity = None
@@ -79,27 +87,48 @@ class ReachServer(Node):
             raise ParameterError(f'on_busy must be "queue" or "reject", got {value!r}')
         return value
 
+    @staticmethod
+    def _check_outside_domain(value):
+        if value not in OUTSIDE_DOMAIN_MODES:
+            raise ParameterError(f'outside_domain must be one of {list(OUTSIDE_DOMAIN_MODES)}, '
+                                 f'got {value!r}')
+        return value
+
     def _on_parameters(self, parameters, joint_names):
         self.parameters, self.joint_names = parameters, joint_names
         self.get_logger().info(f'parameters changed: {parameters}')
 
+    #: server parameter -> (attribute, validator)
+    def _validators(self):
+        return {
+            'on_busy': ('on_busy', self._check_on_busy),
+            'outside_domain': ('outside_domain', self._check_outside_domain),
+            'sample_period': ('sample_period', lambda v: check_positive('sample_period', v)),
+            'rest_velocity': ('rest_velocity', lambda v: check_positive('rest_velocity', v)),
+            'joint_state_timeout': ('state_timeout',
+                                    lambda v: check_positive('joint_state_timeout', v)),
+            'motion_timeout': ('motion_timeout',
+                               lambda v: check_positive('motion_timeout', v)),
+        }
+
     def _on_set_server_parameters(self, changes):
-        from rcl_interfaces.msg import SetParametersResult
+        """Refuse an invalid change with its reason (the old value stays)."""
+        validators = self._validators()
         for change in changes:
-            try:
-                if change.name == 'on_busy':
-                    self.on_busy = self._check_on_busy(change.value)
-                elif change.name in ('sample_period', 'rest_velocity',
-                                     'joint_state_timeout', 'motion_timeout'):
-                    value = ros_common.check_positive(change.name, change.value)
-                    attribute = {'sample_period': 'sample_period',
-                                 'rest_velocity': 'rest_velocity',
-                                 'joint_state_timeout': 'state_timeout',
-                                 'motion_timeout': 'motion_timeout'}[change.name]
-                    setattr(self, attribute, value)
-            except ParameterError as error:
-                return SetParametersResult(successful=False, reason=str(error))
+            if change.name in validators:
+                try:
+                    validators[change.name][1](change.value)
+                except ParameterError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
+
+    def _after_set_server_parameters(self, changes):
+        """Apply accepted changes."""
+        validators = self._validators()
+        for change in changes:
+            if change.name in validators:
+                attribute, check = validators[change.name]
+                setattr(self, attribute, check(change.value))
 
     # -- inputs ---------------------------------------------------------------
     def _on_joint_state(self, msg):
@@ -157,7 +186,8 @@ class ReachServer(Node):
                     goal_id, 'the arm is moving (on_busy: reject)', target=target))
                 return
             start = self.queue[-1][1] if self.queue else self.motion[1]
-            record, plan = plan_record(self.parameters, goal_id, start, target)
+            record, plan = plan_record(self.parameters, goal_id, start, target,
+                                       self.outside_domain)
             self._publish_verdict(record)
             if plan is not None:
                 self.queue.append((goal_id, target))
@@ -166,7 +196,8 @@ class ReachServer(Node):
         if problem:
             self._publish_verdict(error_record(goal_id, problem, target=target))
             return
-        record, plan = plan_record(self.parameters, goal_id, self.joint_position, target)
+        record, plan = plan_record(self.parameters, goal_id, self.joint_position, target,
+                                   self.outside_domain)
         self._publish_verdict(record)
         if plan is not None:
             self._execute(goal_id, plan)
@@ -196,7 +227,8 @@ class ReachServer(Node):
                 continue
             # re-plan from the measured rest state, within simulator accuracy of the
             # previous target the verdict was computed from
-            record, plan = plan_record(self.parameters, goal_id, self.joint_position, target)
+            record, plan = plan_record(self.parameters, goal_id, self.joint_position, target,
+                                       self.outside_domain)
             if plan is None:
                 self.get_logger().error(f'queued goal {goal_id} cannot be executed from '
                                         f'{self.joint_position}: {record["error"]}')

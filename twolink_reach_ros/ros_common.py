@@ -42,7 +42,7 @@ def declare_arm_parameters(node, on_change=None):
 
     Raises ParameterError for an invalid value. After start-up a change
     through the parameter service is validated together with the other
-    values and refused with the reason when invalid; when accepted,
+    values and refused with the reason when invalid; once it is set,
     ``on_change(parameters, joint_names)`` is called.
     """
     for name, (unit, text) in PARAMETERS.items():
@@ -77,12 +77,17 @@ def declare_arm_parameters(node, on_change=None):
         result, accepted = validate(changes)
         if accepted is None:
             node.get_logger().warning(f'parameter change refused: {result.reason}')
-        elif on_change is not None and any(
-                c.name in PARAMETERS or c.name == 'joint_names' for c in changes):
-            on_change(*accepted)
         return result
 
+    def after_set(changes):
+        if on_change is not None and any(
+                c.name in PARAMETERS or c.name == 'joint_names' for c in changes):
+            _, accepted = validate(())
+            if accepted is not None:
+                on_change(*accepted)
+
     node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(after_set)
     return parameters, names
 
 

@@ -1,0 +1,226 @@
+"""
+Tests of the velocity-limited minimum-time planner (issue 4, core).
+
+The checks do not trust the planner's own bookkeeping: every plan is
+integrated again here, segment by segment in closed form, in the physical
+equations (2.1), and compared with the limits (2.4), (2.5) and the target.
+The minimum time is compared with lower bounds derived independently and
+with a linear-program transcription of the same problem (lp_transcription).
+"""
+
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from twolink_reach_ros.domain import batch_verdict
+from twolink_reach_ros.params import ArmParameters
+from twolink_reach_ros.velocity_limited import plan_velocity_limited
+
+sys.path.insert(0, os.path.dirname(__file__))
+from lp_transcription import lp_minimum_time  # noqa: E402, I100
+
+ROOT = math.sqrt(0.1)
+PAPER = {'link_length': 1.0, 'link2_mass': 10.0, 'inertia1': 10.0 / 3.0,
+         'inertia2': 10.0 / 3.0, 'max_torque1': 2.0, 'max_torque2': 1.0,
+         'max_velocity1': 1.0 * ROOT}
+CASES = {
+    'A': ArmParameters(max_velocity2=5.4 * ROOT, **PAPER),
+    'B': ArmParameters(max_velocity2=0.75 * ROOT, **PAPER),
+    'M<1': ArmParameters(max_velocity2=5.4 * ROOT,
+                         **dict(PAPER, max_torque1=0.8)),
+    'M<1,B': ArmParameters(max_velocity2=0.75 * ROOT,
+                           **dict(PAPER, max_torque1=0.5)),
+    'M=1': ArmParameters(max_velocity2=0.75 * ROOT, **dict(PAPER, max_torque1=1.0)),
+    'odd': ArmParameters.from_dimensionless(0.1, 2.0, 5.0, 0.3, 0.2),
+}
+REL = 1e-9
+
+
+def random_targets(seed, count, low=-2.5, high=1.0):
+    """Targets with log-uniform size 10^low .. 10^high (rad) and random direction."""
+    rng = np.random.default_rng(seed)
+    size = 10.0 ** rng.uniform(low, high, count)
+    angle = rng.uniform(0.0, 2.0 * math.pi, count)
+    return np.column_stack((size * np.cos(angle), size * np.sin(angle)))
+
+
+def integrate(p, plan):
+    """
+    Exact piecewise integration of (2.1); return end state and the limit ratios.
+
+    Velocities are piecewise linear, so their extrema over a segment are at
+    its ends: checking every boundary checks every instant.
+    """
+    assert plan.times[0] == 0.0
+    assert abs(plan.times[-1] - plan.T) <= 1e-12 * max(plan.T, 1.0)
+    x = np.array(plan.start, dtype=float)
+    v = np.zeros(2)
+    peak_v = np.zeros(2)
+    peak_m = np.zeros(2)
+    for i, (m1, m2) in enumerate(plan.torques):
+        h = plan.times[i + 1] - plan.times[i]
+        assert h > 0.0
+        acc = np.array([(m1 - m2) / (p.inertia1 + p.link2_mass * p.link_length ** 2),
+                        m2 / p.inertia2])
+        x = x + v * h + 0.5 * acc * h * h
+        v = v + acc * h
+        peak_v = np.maximum(peak_v, np.abs(v))
+        peak_m = np.maximum(peak_m, np.abs([m1, m2]))
+    limits_v = np.array([p.max_velocity1, p.max_velocity2])
+    limits_m = np.array([p.max_torque1, p.max_torque2])
+    return x, v, peak_v / limits_v, peak_m / limits_m
+
+
+def bang_coast_time(distance, acceleration, velocity):
+    """Minimum time of a double integrator moving ``distance`` from rest to rest."""
+    distance = abs(distance)
+    if distance * acceleration <= velocity * velocity:
+        return 2.0 * math.sqrt(distance / acceleration)
+    return distance / velocity + velocity / acceleration
+
+
+def lower_bounds(p, d1, d2):
+    """Dimensionless lower bounds: phi1, phi2, psi alone, and a sharper psi bound."""
+    j1, i2, m = p.J, p.I2, p.M
+    psi = j1 * d1 + i2 * d2
+    bounds = {
+        'phi1': bang_coast_time(d1, (m + 1.0) / j1, p.a1),
+        'phi2': bang_coast_time(d2, 1.0 / i2, p.a2),
+        'psi': bang_coast_time(psi, m, j1 * p.a1 + i2 * p.a2),
+    }
+    # Sharper: phi2' starts and ends at rest with |phi2''| <= 1/I2, so at time t
+    # |I2 phi2'| <= min(t, T - t, I2 a2) and psi' <= J a1 + that, besides
+    # psi' <= M min(t, T - t). The best psi travel in time T is the integral
+    # of this envelope; bisect for the least T that covers |psi|.
+
+    def travel(t_v, n=4001):
+        t = np.linspace(0.0, t_v, n)
+        edge = np.minimum(t, t_v - t)
+        env = np.minimum(m * edge, j1 * p.a1 + np.minimum(edge, i2 * p.a2))
+        return np.sum(0.5 * (env[1:] + env[:-1]) * np.diff(t))
+    lo, hi = 0.0, 1.0
+    while travel(hi) < abs(psi):
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if travel(mid) < abs(psi) else (lo, mid)
+    # the trapezoid rule underestimates a concave envelope: keep a margin
+    bounds['psi_sharp'] = lo * (1.0 - 1e-6)
+    return bounds
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_feasible_and_exact(case):
+    p = CASES[case]
+    starts = random_targets(100, 400, -1.0, 0.5)
+    for k, target in enumerate(random_targets(sorted(CASES).index(case), 400)):
+        start = tuple(starts[k]) if k % 4 == 0 else (0.0, 0.0)
+        goal = (start[0] + target[0], start[1] + target[1])
+        plan = plan_velocity_limited(p, start, goal)
+        x, v, ratio_v, ratio_m = integrate(p, plan)
+        assert np.all(ratio_m <= 1.0 + REL), (case, goal, ratio_m)
+        assert np.all(ratio_v <= 1.0 + REL), (case, goal, ratio_v)
+        assert np.max(np.abs(x - goal)) <= 1e-9, (case, goal, x)
+        assert np.max(np.abs(v)) <= 1e-9, (case, goal, v)
+        assert plan.T >= plan.T_star * (1.0 - REL)
+        assert plan.min_time_attainable == (plan.T <= plan.T_star * (1.0 + REL))
+        # bookkeeping agrees with the segments
+        assert plan.switching_count == (len(plan.switching_times['M1'])
+                                        + len(plan.switching_times['M2']))
+        for j, key in enumerate(('M1', 'M2')):
+            values = [m[j] for m in plan.torques]
+            changes = [plan.times[i] for i in range(1, len(values))
+                       if abs(values[i] - values[i - 1]) > 1e-9]
+            assert np.allclose(changes, plan.switching_times[key], rtol=0, atol=1e-9)
+            assert len(plan.torque_values[key]) == len(changes) + 1
+        w1, w2 = plan.peak_velocity()
+        assert w1 <= p.max_velocity1 * (1 + REL) and w2 <= p.max_velocity2 * (1 + REL)
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_lower_bounds(case):
+    p = CASES[case]
+    tau = p.time_scale
+    for d1, d2 in random_targets(7, 150, -2.0, 1.0):
+        t_v = plan_velocity_limited(p, (0.0, 0.0), (d1, d2)).T / tau
+        for name, bound in lower_bounds(p, d1, d2).items():
+            assert t_v >= bound * (1.0 - REL), (case, d1, d2, name, t_v, bound)
+
+
+def test_state_continuous_and_clamped():
+    p = CASES['B']
+    plan = plan_velocity_limited(p, (0.3, -0.2), (1.7, -1.4))
+    assert plan.state(-1.0)[0] == plan.start and plan.state(plan.T + 1.0)[0] == plan.target
+    for i in range(1, len(plan.times) - 1):
+        t = plan.times[i]
+        before = plan.state(t - 1e-9)
+        after = plan.state(t)
+        assert np.allclose(before[0], after[0], atol=1e-8)
+        assert np.allclose(before[1], after[1], atol=1e-7)
+        assert plan.segment_index(t) == i
+    assert np.allclose(plan.state(plan.T - 1e-12)[0], plan.target, atol=1e-9)
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_translation_and_symmetry(case):
+    p = CASES[case]
+    for d1, d2 in random_targets(11, 40):
+        t_v = plan_velocity_limited(p, (0.0, 0.0), (d1, d2)).T
+        assert plan_velocity_limited(p, (0.0, 0.0), (-d1, -d2)).T == pytest.approx(t_v, rel=1e-12)
+        shifted = plan_velocity_limited(p, (1.5, -4.0), (1.5 + d1, -4.0 + d2)).T
+        assert shifted == pytest.approx(t_v, rel=1e-9)
+
+
+@pytest.mark.parametrize('case', sorted(CASES))
+def test_minimum_time_inside_reachable_domain(case):
+    p = CASES[case]
+    targets = random_targets(3, 3000, -2.0, 1.0)
+    verdict = batch_verdict(p, targets[:, 0], targets[:, 1])
+    inside = targets[verdict.reachable][:100]
+    assert len(inside) >= 10
+    for (d1, d2), t_relay in zip(inside, verdict.T[verdict.reachable][:100]):
+        plan = plan_velocity_limited(p, (0.0, 0.0), (d1, d2))
+        assert plan.min_time_attainable
+        assert plan.T == pytest.approx(t_relay, rel=1e-9)
+        # the relay of section 3 has at most three switchings
+        assert plan.switching_count <= 3
+
+
+def test_zero_motion():
+    plan = plan_velocity_limited(CASES['A'], (0.5, 0.5), (0.5, 0.5))
+    assert plan.T == 0.0 and plan.switching_count == 0 and plan.min_time_attainable
+
+
+def test_velocity_limits_bind_outside():
+    # far targets must coast at a velocity limit: the time exceeds T*
+    p = CASES['A']
+    plan = plan_velocity_limited(p, (0.0, 0.0), (20.0, 0.0))
+    assert plan.T > plan.T_star * 1.01 and not plan.min_time_attainable
+    w1, _ = plan.peak_velocity()
+    assert w1 == pytest.approx(p.max_velocity1, rel=1e-9)
+
+
+LP_TARGETS = {'A': 24, 'B': 24, 'M<1': 10, 'M<1,B': 10}
+
+
+@pytest.mark.parametrize('case', sorted(LP_TARGETS))
+def test_agrees_with_linear_program(case):
+    """
+    T_v is optimal against an independent direct transcription.
+
+    The grid program optimises over torques constant on n equal intervals,
+    all admissible, so its time is an upper bound of the true minimum: T_v
+    must not exceed it, and must be close to it (the grid error is O(1/n),
+    about 1e-4 at n = 200 for these targets).
+    """
+    p = CASES[case]
+    tau = p.time_scale
+    rng = np.random.default_rng(42)
+    for d1, d2 in rng.uniform(-3.0, 3.0, (LP_TARGETS[case], 2)):
+        t_v = plan_velocity_limited(p, (0.0, 0.0), (d1, d2)).T / tau
+        t_lp = lp_minimum_time(p.J, p.I2, p.M, p.a1, p.a2, d1, d2, n=200, rtol=1e-9)
+        assert t_v <= t_lp * (1.0 + 1e-8), (case, d1, d2, t_v, t_lp)
+        assert t_lp - t_v <= 2.5e-4 * t_v, (case, d1, d2, t_v, t_lp)
