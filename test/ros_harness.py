@@ -44,11 +44,14 @@ def node_command(executable, *ros_args, params_file=PARAMS, extra=()):
 class NodeProcess:
     """A node running as a child process; stopped with SIGINT like Ctrl-C."""
 
+    count = 0
+
     def __init__(self, command, env=None, cwd=None):
         self.command = command
-        self.log = open(os.devnull if os.environ.get('TWOLINK_QUIET') else
-                        Path(os.environ.get('TMPDIR', '/tmp')) /
-                        f'twolink-{Path(command[0]).name}-{os.getpid()}.log', 'w')
+        NodeProcess.count += 1
+        self.log = open(Path(os.environ.get('TMPDIR', '/tmp')) /
+                        f'twolink-{os.getpid()}-{NodeProcess.count}-{Path(command[0]).name}.log',
+                        'w')
         self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
                                         env=env, cwd=cwd)
 
@@ -68,7 +71,7 @@ class NodeProcess:
         """Return what the process printed so far."""
         if not self.log.closed:
             self.log.flush()
-        return Path(self.log.name).read_text() if self.log.name != os.devnull else ''
+        return Path(self.log.name).read_text()
 
 
 class Listener(Node):

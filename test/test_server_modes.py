@@ -57,3 +57,45 @@ def test_reject_mode_refuses_goals_while_moving():
     finally:
         listener.close()
         assert (server.stop(), simulator.stop()) == (0, 0)
+
+
+def test_simulator_restart_mid_motion():
+    ensure_rclpy()
+    server = NodeProcess(node_command('reach_server'))
+    simulator = NodeProcess(node_command('simulator', 'real_time_factor:=1.0'))
+    listener = Listener('restart_test')
+    replacement = None
+    try:
+        listener.wait_for_system()
+        listener.send_goal((0.8, 1.0), goal_id='interrupted')          # T = 5.3 s
+        listener.wait_for(lambda: any(s['goal_id'] == 'interrupted'
+                                      for s in listener.statuses))
+        time.sleep(0.5)
+        assert simulator.stop() == 0
+        time.sleep(1.5)                                                   # > joint_state_timeout
+        n = len(listener.verdicts)
+        listener.send_goal((0.1, 0.1), goal_id='while-down')
+        listener.wait_for(lambda: len(listener.verdicts) > n)
+        record = listener.verdicts[n]
+        assert record['accepted'] is False and 'stale' in record['error']
+        # a fresh simulator at rest: the server serves again, from the fresh state
+        replacement = NodeProcess(node_command('simulator', 'real_time_factor:=0.0'))
+        listener.wait_for(lambda: listener.joint_states
+                          and listener.joint_states[-1].position[0] == 0.0, timeout=20)
+        deadline = time.monotonic() + 20
+        while True:
+            n = len(listener.verdicts)
+            listener.send_goal((0.3, 0.2), goal_id='after-restart')
+            listener.wait_for(lambda: len(listener.verdicts) > n)
+            record = listener.verdicts[n]
+            if record['accepted'] or time.monotonic() > deadline:
+                break
+            time.sleep(0.3)
+        assert record['accepted'] and record['start'] == [0.0, 0.0]
+        listener.wait_for(lambda: any(s['goal_id'] == 'after-restart' and s['state'] == 'done'
+                                      for s in listener.statuses), timeout=20)
+    finally:
+        listener.close()
+        assert server.stop() == 0
+        if replacement is not None:
+            assert replacement.stop() == 0

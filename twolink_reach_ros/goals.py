@@ -62,3 +62,22 @@ def plan_record(parameters, goal_id, start, target, outside_domain='velocity_lim
     record.update({'goal_id': goal_id, 'accepted': True, 'error': None,
                    'trajectory': answer.executed is not None})
     return record, answer.executed
+
+
+def limit_points(record, plan, sample_period, max_points):
+    """
+    Refuse to execute a plan whose trajectory would have too many points.
+
+    Returns (record, plan) unchanged, or the record marked not accepted, with
+    the reason, and no plan (the verdict fields stay for the user).
+    """
+    if plan is None:
+        return record, plan
+    points = plan.T / sample_period + len(plan.times)
+    if points <= max_points:
+        return record, plan
+    record = dict(record, accepted=False, trajectory=False,
+                  error=f'the motion takes {plan.T:.6g} s: {points:.3g} trajectory points at '
+                        f'sample_period {sample_period:g} s exceed max_trajectory_points '
+                        f'{max_points:g}')
+    return record, None

@@ -21,7 +21,8 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from twolink_reach_ros import ros_common
-from twolink_reach_ros.goals import error_record, goal_target, GoalError, plan_record
+from twolink_reach_ros.goals import (error_record, goal_target, GoalError, limit_points,
+                                     plan_record)
 from twolink_reach_ros.params import check_positive, ParameterError
 from twolink_reach_ros.planner import OUTSIDE_DOMAIN_MODES
 from twolink_reach_ros.sampling import trajectory_points
@@ -52,6 +53,9 @@ class ReachServer(Node):
         self.state_timeout = ros_common.declare_positive(
             self, 'joint_state_timeout', 1.0, 'Joint states older than this are stale '
             'and goals are refused [s].')
+        self.max_points = ros_common.declare_positive(
+            self, 'max_trajectory_points', 200000.0, 'Largest number of points of a '
+            'trajectory; a longer motion gets an error verdict.')
         self.motion_timeout = ros_common.declare_positive(
             self, 'motion_timeout', 30.0, 'Extra time after T before an unfinished '
             'motion is given up [s].')
@@ -62,6 +66,8 @@ class ReachServer(Node):
         self.joint_velocity = None
         self.joint_state_time = None    # time.monotonic() of its arrival
         self.done_stamp = None          # simulated time of the last "done" status
+        self.done_time = 0.0            # time.monotonic() of its arrival
+        self.last_stamp = -1.0          # stamp of the latest joint state
         self.motion = None              # (goal_id, target, deadline) being executed
         self.queue = deque()            # (goal_id, target) waiting for the arm
         self.goal_count = 0
@@ -109,6 +115,8 @@ class ReachServer(Node):
                                     lambda v: check_positive('joint_state_timeout', v)),
             'motion_timeout': ('motion_timeout',
                                lambda v: check_positive('motion_timeout', v)),
+            'max_trajectory_points': ('max_points',
+                                      lambda v: check_positive('max_trajectory_points', v)),
         }
 
     def _on_set_server_parameters(self, changes):
@@ -133,10 +141,17 @@ class ReachServer(Node):
     # -- inputs ---------------------------------------------------------------
     def _on_joint_state(self, msg):
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if self.done_stamp is not None and self.done_stamp - 1.0 < stamp < self.done_stamp:
+        now = time.monotonic()
+        if (self.done_stamp is not None and stamp < self.done_stamp
+                and now - self.done_time < 1.0 and stamp > self.last_stamp):
             # published before the motion ended but delivered after its "done"
             # (a fast simulator publishes in bursts): older than the done state
+            self.last_stamp = stamp
             return
+        if stamp < self.last_stamp:
+            # simulated time went backwards: a new simulator (or a restart)
+            self._abandon('the joint states restarted (simulator restarted?)')
+        self.last_stamp = stamp
         try:
             position = goal_target(msg.name, msg.position, self.joint_names)
             velocity = (goal_target(msg.name, msg.velocity, self.joint_names)
@@ -146,7 +161,7 @@ class ReachServer(Node):
                                       throttle_duration_sec=5.0)
             return
         self.joint_position, self.joint_velocity = position, velocity
-        self.joint_state_time = time.monotonic()
+        self.joint_state_time = now
 
     def _on_status(self, msg):
         try:
@@ -166,7 +181,7 @@ class ReachServer(Node):
             else:
                 if len(position) == 2 and len(velocity) == 2:
                     self.joint_position, self.joint_velocity = position, velocity
-                    self.joint_state_time = time.monotonic()
+                    self.joint_state_time = self.done_time = time.monotonic()
                     self.done_stamp = stamp
             self.motion = None
             self._start_next()
@@ -175,9 +190,20 @@ class ReachServer(Node):
         self.goal_count += 1
         goal_id = msg.header.frame_id or f'goal-{self.goal_count}'
         try:
+            self._serve(goal_id, msg)
+        except Exception as error:  # noqa: B902 - one verdict per goal, whatever happens
+            self.get_logger().error(f'goal {goal_id}: internal error: {error!r}')
+            self._publish_verdict(error_record(goal_id, f'internal error: {error!r}'))
+
+    def _serve(self, goal_id, msg):
+        try:
             target = goal_target(msg.name, msg.position, self.joint_names)
         except GoalError as error:
             self._publish_verdict(error_record(goal_id, str(error)))
+            return
+        problem = self._state_problem()
+        if problem:
+            self._publish_verdict(error_record(goal_id, problem, target=target))
             return
         busy = self.motion is not None or self.queue
         if busy:
@@ -188,6 +214,7 @@ class ReachServer(Node):
             start = self.queue[-1][1] if self.queue else self.motion[1]
             record, plan = plan_record(self.parameters, goal_id, start, target,
                                        self.outside_domain)
+            record, plan = limit_points(record, plan, self.sample_period, self.max_points)
             self._publish_verdict(record)
             if plan is not None:
                 self.queue.append((goal_id, target))
@@ -198,18 +225,26 @@ class ReachServer(Node):
             return
         record, plan = plan_record(self.parameters, goal_id, self.joint_position, target,
                                    self.outside_domain)
+        record, plan = limit_points(record, plan, self.sample_period, self.max_points)
         self._publish_verdict(record)
         if plan is not None:
             self._execute(goal_id, plan)
 
     # -- motions ----------------------------------------------------------------
-    def _rest_problem(self):
-        """Why the arm's state cannot be planned from now, or '' when it can."""
+    def _state_problem(self):
+        """Why the arm's state is unknown now, or '' when it is fresh."""
         if self.joint_state_time is None:
             return f'no joint state received yet on {ros_common.JOINT_STATES_TOPIC}'
         age = time.monotonic() - self.joint_state_time
         if age > self.state_timeout:
             return f'the latest joint state is stale ({age:.2f} s old)'
+        return ''
+
+    def _rest_problem(self):
+        """Why the arm's state cannot be planned from now, or '' when it can."""
+        problem = self._state_problem()
+        if problem:
+            return problem
         if max(abs(v) for v in self.joint_velocity) > self.rest_velocity:
             return 'the arm is not at rest'
         return ''
@@ -235,8 +270,23 @@ class ReachServer(Node):
                 continue
             self._execute(goal_id, plan)
 
+    def _abandon(self, reason):
+        """Give up the motion in progress and the queue (their verdicts are out)."""
+        if self.motion is not None:
+            self.get_logger().error(f'goal {self.motion[0]} abandoned: {reason}')
+        for goal_id, _ in self.queue:
+            self.get_logger().error(f'queued goal {goal_id} dropped: {reason}')
+        self.motion = None
+        self.queue.clear()
+        self.done_stamp = None
+
     def _watchdog(self):
-        if self.motion is not None and time.monotonic() > self.motion[2]:
+        if self.motion is None:
+            return
+        problem = self._state_problem()
+        if problem:
+            self._abandon(problem)
+        elif time.monotonic() > self.motion[2]:
             self.get_logger().error(f'goal {self.motion[0]} not done in time; giving up')
             self.motion = None
             self._start_next()

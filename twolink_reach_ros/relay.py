@@ -24,6 +24,9 @@ import math
 #: Relative difference of the two squared times under which a target is on Phi0.
 PHI0_TOLERANCE = 1e-12
 
+#: Largest |angle| accepted (rad): far beyond any arm, far below float overflow.
+MAX_ANGLE = 1e15
+
 
 class TargetError(ValueError):
     """A start or target configuration that cannot be planned."""
@@ -45,6 +48,9 @@ def check_configuration(name, values):
             raise TargetError(f'{name}[{index}] is not a number: {value!r}') from None
         if not math.isfinite(number):
             raise TargetError(f'{name}[{index}] must be finite, got {number!r}')
+        if abs(number) > MAX_ANGLE:
+            raise TargetError(f'{name}[{index}] = {number!r} rad is beyond the '
+                              f'{MAX_ANGLE:g} rad this planner accepts')
         result.append(number)
     return result[0], result[1]
 

@@ -1,0 +1,75 @@
+"""Faults and bad input against the running server and simulator (real processes)."""
+
+import math
+import time
+
+from hypothesis import given, HealthCheck, settings, strategies as st
+import pytest
+from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope='module')
+def system():
+    ensure_rclpy()
+    server = NodeProcess(node_command('reach_server'))
+    simulator = NodeProcess(node_command('simulator', 'real_time_factor:=0.0'))
+    listener = Listener('hardening_test')
+    try:
+        listener.wait_for_system()
+        yield listener
+    finally:
+        listener.close()
+        assert (server.stop(), simulator.stop()) == (0, 0), server.output()
+
+
+NAMES = st.sampled_from(['joint1', 'joint2', 'joint3', '', 'JOINT1'])
+POSITIONS = st.one_of(
+    st.floats(min_value=-8.0, max_value=8.0),
+    st.sampled_from([math.nan, math.inf, -math.inf, 1e12, -1e12, 1e300, 0.0]))
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(names=st.lists(NAMES, max_size=4), positions=st.lists(POSITIONS, max_size=4))
+def test_every_goal_gets_exactly_one_verdict(system, names, positions):
+    n_verdicts = len(system.verdicts)
+    goal_id = f'fuzz-{time.monotonic_ns()}'
+    system.send_goal(positions, names=names, goal_id=goal_id)
+    system.wait_for(lambda: len(system.verdicts) > n_verdicts, what='verdict')
+    time.sleep(0.02)
+    mine = [v for v in system.verdicts if v['goal_id'] == goal_id]
+    assert len(mine) == 1
+    record = mine[0]
+    well_formed = (sorted(names) == ['joint1', 'joint2'] and len(positions) == 2
+                   and all(math.isfinite(p) and abs(p) <= 1e15 for p in positions))
+    if not well_formed:
+        assert record['accepted'] is False and record['error']
+    if record['trajectory']:
+        system.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
+                                    for s in system.statuses), timeout=60, what='done')
+
+
+def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
+    with system.lock:
+        here = list(system.joint_states[-1].position)
+    n = len(system.verdicts)
+    system.send_goal(here, goal_id='stay')
+    system.wait_for(lambda: any(s['goal_id'] == 'stay' and s['state'] == 'done'
+                                for s in system.statuses))
+    record = system.verdicts[n]
+    assert record['accepted'] and record['T'] == 0.0 and record['reachable']
+    trajectory = next(t for t in system.trajectories if t.header.frame_id == 'stay')
+    assert len(trajectory.points) == 1 and list(trajectory.points[0].velocities) == [0, 0]
+
+
+def test_huge_targets_are_refused_clearly(system):
+    with system.lock:
+        here = list(system.joint_states[-1].position)
+    n = len(system.verdicts)
+    system.send_goal([here[0] + 1e12, here[1]], goal_id='huge')
+    system.wait_for(lambda: len(system.verdicts) > n)
+    record = system.verdicts[n]
+    assert record['accepted'] is False and 'max_trajectory_points' in record['error']
+    assert record['reachable'] is False and record['time_optimal_T'] > 1e6
