@@ -77,7 +77,7 @@ class NodeProcess:
 class Listener(Node):
     """A test-side node: publishes goals and records what the nodes publish."""
 
-    def __init__(self, name='twolink_test_listener'):
+    def __init__(self, name='twolink_test_listener', joint_states=True):
         super().__init__(name)
         self.lock = threading.Lock()
         self.verdicts = []
@@ -94,8 +94,9 @@ class Listener(Node):
                                  ros_common.EVENT_QOS)
         self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
                                  self._on(self.trajectories), ros_common.EVENT_QOS)
-        self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
-                                 self._on(self.joint_states), ros_common.STREAM_QOS)
+        if joint_states:
+            self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
+                                     self._on(self.joint_states), ros_common.STREAM_QOS)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
         self.thread = threading.Thread(target=self._spin, daemon=True)

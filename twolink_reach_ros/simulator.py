@@ -26,8 +26,11 @@ from twolink_reach_ros.dynamics import ArmState, Motion
 from twolink_reach_ros.goals import goal_target, GoalError
 from twolink_reach_ros.params import check_positive, ParameterError
 
-#: In fast mode (real_time_factor 0), simulated steps per timer tick.
-FAST_STEPS_PER_TICK = 10
+#: In real time, the most steps one late timer tick may catch up with.
+MAX_CATCH_UP_STEPS = 100
+#: In fast mode (real_time_factor 0), wall seconds of stepping per 1 ms timer tick:
+#: the rest of the time is left to the executor and to the other processes.
+FAST_TICK_BUDGET = 0.002
 
 
 class Simulator(Node):
@@ -55,6 +58,8 @@ class Simulator(Node):
         self.state = ArmState(initial)
         self.sim_time = 0.0
         self.motion = None
+        self.published_in_motion = 0    # joint states published since the motion began
+        self.owed = 0.0                 # simulated time not yet stepped (real-time mode)
         self.pending = deque()
         self.last_wall = time.monotonic()
 
@@ -148,7 +153,10 @@ class Simulator(Node):
         if not self.pending:
             return
         self.motion = self.pending.popleft()
-        self._publish_status({'goal_id': self.motion.goal_id, 'state': 'moving'})
+        self.published_in_motion = 0
+        self.owed = 0.0
+        self._publish_status({'goal_id': self.motion.goal_id, 'state': 'moving',
+                              'stamp': self.sim_time})
         self.last_wall = time.monotonic()
         self._arm_timer()
 
@@ -162,7 +170,8 @@ class Simulator(Node):
                               'final_velocity_error': velocity_error,
                               'position': list(self.state.position),
                               'velocity': list(self.state.velocity),
-                              'stamp': self.sim_time})
+                              'stamp': self.sim_time,
+                              'joint_states_published': self.published_in_motion})
         self.get_logger().info(
             f'goal {motion.goal_id} done: position error {max(position_error):.2e} rad, '
             f'velocity error {max(velocity_error):.2e} rad/s')
@@ -180,18 +189,28 @@ class Simulator(Node):
             return
         if self.real_time_factor == 0.0:
             h = 1.0 / self.publish_rate
-            for _ in range(FAST_STEPS_PER_TICK):
+            deadline = now + FAST_TICK_BUDGET
+            while time.monotonic() < deadline:
                 self.sim_time += self.motion.step(self.parameters, self.state, h)
                 self._publish_state()
                 if self.motion.done:
                     self._finish()
                     return
         else:
-            self.sim_time += self.motion.step(self.parameters, self.state,
-                                              wall * self.real_time_factor)
-            self._publish_state()
-            if self.motion.done:
-                self._finish()
+            # catch up with wall time in steps of 1 / publish_rate simulated
+            # seconds, so that states come at publish_rate even if ticks are late
+            self.owed += wall * self.real_time_factor
+            h = 1.0 / self.publish_rate
+            for _ in range(MAX_CATCH_UP_STEPS):
+                if self.owed < h:
+                    break
+                used = self.motion.step(self.parameters, self.state, h)
+                self.owed -= used
+                self.sim_time += used
+                self._publish_state()
+                if self.motion.done:
+                    self._finish()
+                    return
 
     def _publish_state(self):
         seconds = int(self.sim_time)
@@ -206,6 +225,7 @@ class Simulator(Node):
         msg.velocity = list(self.state.velocity)
         msg.effort = list(self.state.effort)
         self.joint_pub.publish(msg)
+        self.published_in_motion += 1
         clock = Clock()
         clock.clock = msg.header.stamp
         self.clock_pub.publish(clock)
