@@ -29,7 +29,9 @@ lint: $(STAMP)
 	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py
 
 bench: $(STAMP)
-	$(RUN) $(PY) bench/bench_core.py
+	$(PY) bench/bench_core.py
+	$(PY) bench/bench_velocity_limited.py
+	$(RUN) $(PY) bench/bench_system.py
 
 figures: $(STAMP)
 	$(VENV)/bin/twolink_reach domain --params config/paper_case_a.yaml --out runs/paper_case_a.png

@@ -1,4 +1,5 @@
-"""Rosbag2-compatible MCAP files of the recorded runs: writing, reading, summaries.
+"""
+Rosbag2-compatible MCAP files of the recorded runs: writing, reading, summaries.
 
 No rclpy here: the recorder hands in the raw CDR bytes it received and the
 QoS profiles as plain dicts; reading uses the independent ``rosbags`` reader
@@ -22,8 +23,9 @@ from pathlib import Path
 import re
 import sys
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 #: Names of the MCAP metadata records written by the recorder.
@@ -104,7 +106,7 @@ def interface_file(type_name, extension):
 
 
 def _dependencies(text, package):
-    """The non-primitive field types of a .msg text, sorted like rosbag2's std::set."""
+    """Return the non-primitive field types of a .msg text, sorted like rosbag2's std::set."""
     found = set()
     for match in _MSG_FIELD_TYPE.finditer(text):
         field_type = match.group(1)
@@ -115,7 +117,8 @@ def _dependencies(text, package):
 
 
 def message_definition(type_name):
-    """Return the complete ``ros2msg`` definition of ``type_name`` as rosbag2 writes it.
+    """
+    Return the complete ``ros2msg`` definition of ``type_name`` as rosbag2 writes it.
 
     The top-level .msg text comes first; every type it depends on, recursively
     and each once, follows as a line of 80 ``=``, a line ``MSG: pkg/Type`` and
@@ -155,7 +158,7 @@ def type_hash(type_name):
 def qos_profile(reliability='reliable', durability='volatile', history='keep_last', depth=10,
                 deadline=None, lifespan=None, liveliness='automatic',
                 liveliness_lease_duration=None, avoid_ros_namespace_conventions=False):
-    """A QoS profile as the dict :func:`qos_yaml` writes (durations: sec/nsec dicts)."""
+    """Return a QoS profile as the dict :func:`qos_yaml` writes (durations: sec/nsec dicts)."""
     return {
         'history': history,
         'depth': int(depth),
@@ -206,7 +209,8 @@ def parse_qos_yaml(text):
 
 
 def sanitize_goal_id(goal_id):
-    """Make a goal id safe as part of a file name: only [A-Za-z0-9._-], bounded, no dots first.
+    """
+    Make a goal id safe as part of a file name: only [A-Za-z0-9._-], bounded, no dots first.
 
     Every other character becomes ``_``; leading dots are dropped (no hidden
     files, no ``..``); the result has at most MAX_GOAL_ID_LENGTH characters and
@@ -218,7 +222,8 @@ def sanitize_goal_id(goal_id):
 
 
 def run_file_name(goal_id, stamp_ns):
-    """File name of a run: local date and time of its goal, then the sanitised goal id.
+    """
+    File name of a run: local date and time of its goal, then the sanitised goal id.
 
     For example ``20261213-101502.123_goal-3.mcap``.
     """
@@ -238,7 +243,8 @@ RUN_FILE_PATTERN = re.compile(
 
 
 class BagWriter:
-    """One rosbag2-compatible MCAP file; channels are registered on first use.
+    """
+    One rosbag2-compatible MCAP file; channels are registered on first use.
 
     ``write(topic, type_name, log_time_ns, data, qos_profiles)`` stores the
     raw CDR bytes of one message with log_time = publish_time = the receive
@@ -288,6 +294,10 @@ class BagWriter:
                                  sequence=self._sequences[topic])
         self._sequences[topic] += 1
         self.message_count += 1
+        # the writer keeps the open chunk in memory and writes it out when it is
+        # full: flushing then hands it to the OS, so a killed recorder leaves a
+        # file readable up to its last complete chunk (nothing to do otherwise)
+        self._stream.flush()
 
     def add_metadata(self, name, values):
         """Write an MCAP metadata record; keys and values become strings."""
@@ -311,7 +321,7 @@ class BagWriter:
 
 
 def parameters_record(parameters, joint_names=None):
-    """The ``twolink_parameters`` record: parameter name -> repr of the SI value."""
+    """Return the ``twolink_parameters`` record: parameter name -> repr of the value."""
     values = parameters.as_dict() if hasattr(parameters, 'as_dict') else dict(parameters)
     record = {name: repr(float(value)) for name, value in values.items()}
     if joint_names is not None:
@@ -408,7 +418,8 @@ def read_topics(path):
 
 
 def read_messages(path, topics=None, decode=True):
-    """Return the messages of a file in log-time order, read with ``rosbags``.
+    """
+    Return the messages of a file in log-time order, read with ``rosbags``.
 
     Each is a RecordedMessage(topic, type_name, log_time [ns], data [raw CDR
     bytes], message [the rosbags object, or None when ``decode`` is false]).
@@ -473,7 +484,8 @@ def _peak_velocities(states, names):
 
 
 def summarize(path, tolerance=1e-3):
-    """Summarise one run file; return a dict (no ROS needed).
+    """
+    Summarise one run file; return a dict (no ROS needed).
 
     Keys: ``file``, ``goal_id``, ``target`` (rad, joint order), ``verdict``
     (the verdict JSON of the goal, or None), ``reachable``, ``region``,
@@ -571,7 +583,7 @@ def _fmt(values, unit=''):
 
 
 def format_summary(summary):
-    """The text ``replay --summary`` prints for a summary dict."""
+    """Return the text ``replay --summary`` prints for a summary dict."""
     lines = [f'file:            {summary["file"]}',
              f'goal id:         {summary["goal_id"]}',
              f'target:          {_fmt(summary["target"], "rad")}']
@@ -598,3 +610,58 @@ def format_summary(summary):
     lines.append(f'duration:        {summary["duration"]:.3f} s'
                  + (f', ended by {summary["run"]["end"]}' if summary['run'].get('end') else ''))
     return '\n'.join(lines)
+
+
+def recover(path, out_path):
+    """
+    Rewrite what is readable of a damaged run file into a valid MCAP file.
+
+    A recorder killed in the middle of a run (SIGKILL, power loss) leaves a
+    file without summary and footer; every chunk written before is intact.
+    This reads the records in order up to the first damaged one and writes
+    the schemas, channels (with their metadata), messages and metadata
+    records again, with a summary. Returns the number of messages recovered.
+    Raises McapFileError when not even the header can be read.
+    """
+    path, out_path = Path(path), Path(out_path)
+    if not path.is_file():
+        raise McapFileError(f'{path}: no such file')
+    schemas, channels, messages, metadata = {}, {}, [], []
+    with open(path, 'rb') as stream:
+        try:
+            for record in StreamReader(stream, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                elif isinstance(record, Message):
+                    messages.append(record)
+                elif isinstance(record, Metadata):
+                    metadata.append(record)
+        except Exception as error:  # noqa: B902 - the damage ends the readable part
+            if not schemas and not messages:
+                raise McapFileError(f'{path}: nothing readable ({error})') from None
+    with open(out_path, 'xb') as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile='ros2', library=LIBRARY)
+        schema_ids = {old: writer.register_schema(name=s.name, encoding=s.encoding, data=s.data)
+                      for old, s in schemas.items()}
+        channel_ids = {}
+        for old, channel in channels.items():
+            if channel.schema_id in schema_ids:
+                channel_ids[old] = writer.register_channel(
+                    topic=channel.topic, message_encoding=channel.message_encoding,
+                    schema_id=schema_ids[channel.schema_id], metadata=channel.metadata)
+        count = 0
+        for message in messages:
+            if message.channel_id in channel_ids:
+                writer.add_message(channel_id=channel_ids[message.channel_id],
+                                   log_time=message.log_time, data=message.data,
+                                   publish_time=message.publish_time,
+                                   sequence=message.sequence)
+                count += 1
+        for record in metadata:
+            writer.add_metadata(record.name, record.metadata)
+        writer.add_metadata('twolink_recovered', {'from': str(path), 'messages': str(count)})
+        writer.finish()
+    return count
