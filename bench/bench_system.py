@@ -75,11 +75,12 @@ def done(listener, goal_id):
 
 
 def latency(listener, count):
-    """Goal-to-verdict and goal-to-trajectory latency of ``count`` goals, one at a time."""
+    """Goal-to-verdict and -trajectory latency of ``count`` goals, one at a time, when idle."""
     to_verdict, to_trajectory = [], []
     targets = [(0.01, 0.01), (0.0, 0.0)]
     for i in range(count):
         goal_id = f'lat-{i}'
+        time.sleep(0.05)                    # the system idle: the last run settled
         start = time.perf_counter()
         listener.send_goal(targets[i % 2], goal_id=goal_id)
         listener.wait_for(lambda: done(listener, goal_id), timeout=30, what=goal_id)

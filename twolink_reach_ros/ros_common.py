@@ -25,8 +25,8 @@ DEFAULT_JOINT_NAMES = ['joint1', 'joint2']
 #: Goals, verdicts, trajectories and status: reliable, deep enough for bursts.
 EVENT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
-#: Joint states and clock: reliable, like joint_state_publisher.
-STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+#: Joint states and clock: reliable, with room for 1 s at 1 kHz of a slow reader.
+STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
 
