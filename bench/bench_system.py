@@ -161,6 +161,7 @@ def recorder_at_1khz(seconds, output_dir):
     recorder = NodeProcess(node_command('recorder', f'output_dir:={output_dir}'))
     listener = TimedListener('bench_recorder')
     try:
+        listener.wait_for_graph('/twolink/goal', subscribers=2)     # server and recorder
         listener.wait_for_system()
         # link 1 cruises at max_velocity1 = 0.316 rad/s: 0.316 * seconds rad
         goal_id = 'kHz'
@@ -200,6 +201,7 @@ def main(argv=None):
     listener = TimedListener('bench_system')
     rows = []
     try:
+        listener.wait_for_graph('/twolink/goal', subscribers=2)     # server and recorder
         listener.wait_for_system()
         to_verdict, to_trajectory = latency(listener, args.goals)
         rows += [

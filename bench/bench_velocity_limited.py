@@ -13,7 +13,6 @@ bisection tolerance and shrinks like 1/n.
 
 import argparse
 from collections import Counter
-import math
 from multiprocessing import Pool
 import os
 import sys
@@ -26,17 +25,10 @@ sys.path.insert(0, os.path.join(HERE, '..'))
 sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 
 from lp_transcription import lp_minimum_time  # noqa: E402, I100
-from twolink_reach_ros.params import ArmParameters  # noqa: E402, I100
+from parameter_sets import CASE_A, CASE_B  # noqa: E402, I100
 from twolink_reach_ros.velocity_limited import plan_velocity_limited  # noqa: E402
 
-ROOT = math.sqrt(0.1)
-PAPER = {'link_length': 1.0, 'link2_mass': 10.0, 'inertia1': 10.0 / 3.0,
-         'inertia2': 10.0 / 3.0, 'max_torque1': 2.0, 'max_torque2': 1.0,
-         'max_velocity1': 1.0 * ROOT}
-CASES = {
-    'A': ArmParameters(max_velocity2=5.4 * ROOT, **PAPER),
-    'B': ArmParameters(max_velocity2=0.75 * ROOT, **PAPER),
-}
+CASES = {'A': CASE_A, 'B': CASE_B}
 
 
 def _lp_job(args):

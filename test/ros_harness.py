@@ -6,6 +6,7 @@ package, started as separate processes, and the test process is an ordinary
 rclpy node that subscribes and publishes on the real topics.
 """
 
+from contextlib import contextmanager
 import json
 import os
 from pathlib import Path
@@ -186,6 +187,22 @@ class Listener(Node):
         self.thread.join()
         self.executor_.shutdown()
         self.destroy_node()
+
+
+@contextmanager
+def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',)):
+    """Run reach_server and simulator as processes; yield a connected Listener."""
+    ensure_rclpy()
+    server = NodeProcess(node_command('reach_server', *server_args))
+    simulator = NodeProcess(node_command('simulator', *simulator_args))
+    listener = Listener(name)
+    try:
+        listener.wait_for_system()
+        yield listener
+    finally:
+        listener.close()
+        codes = (server.stop(), simulator.stop())
+        assert codes == (0, 0), server.output() + simulator.output()
 
 
 def ensure_rclpy():

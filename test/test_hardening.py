@@ -5,23 +5,15 @@ import time
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
-from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess
+from ros_harness import running_system
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope='module')
 def system():
-    ensure_rclpy()
-    server = NodeProcess(node_command('reach_server'))
-    simulator = NodeProcess(node_command('simulator', 'real_time_factor:=0.0'))
-    listener = Listener('hardening_test')
-    try:
-        listener.wait_for_system()
+    with running_system('hardening_test') as listener:
         yield listener
-    finally:
-        listener.close()
-        assert (server.stop(), simulator.stop()) == (0, 0), server.output()
 
 
 NAMES = st.sampled_from(['joint1', 'joint2', 'joint3', '', 'JOINT1'])

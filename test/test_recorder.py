@@ -23,15 +23,9 @@ from std_msgs.msg import String
 from test_mcap_io import doctor_problems, PARAMETERS, write_run
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from twolink_reach_ros import mcap_io, ros_common
+from twolink_reach_ros.recorder import SUBSCRIPTIONS
 
-TOPICS = {
-    ros_common.GOAL_TOPIC: (JointState, ros_common.EVENT_QOS),
-    ros_common.VERDICT_TOPIC: (String, ros_common.EVENT_QOS),
-    ros_common.TRAJECTORY_TOPIC: (JointTrajectory, ros_common.EVENT_QOS),
-    ros_common.JOINT_STATES_TOPIC: (JointState, ros_common.STREAM_QOS),
-    ros_common.STATUS_TOPIC: (String, ros_common.EVENT_QOS),
-    ros_common.CLOCK_TOPIC: (Clock, ros_common.STREAM_QOS),
-}
+TOPICS = SUBSCRIPTIONS       # the fake system publishes what the recorder subscribes to
 NAMES = ['joint1', 'joint2']
 ENV = dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0')
 

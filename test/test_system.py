@@ -11,7 +11,7 @@ import time
 import numpy as np
 from parameter_sets import CASE_A
 import pytest
-from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, set_parameter
+from ros_harness import node_command, NodeProcess, running_system, set_parameter
 
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.sampling import sample_states
@@ -25,17 +25,8 @@ SAMPLE_PERIOD = 0.01
 
 @pytest.fixture(scope='module')
 def system():
-    ensure_rclpy()
-    server = NodeProcess(node_command('reach_server'))
-    simulator = NodeProcess(node_command('simulator', 'real_time_factor:=0.0'))
-    listener = Listener('system_test')
-    try:
-        listener.wait_for_system()
+    with running_system('system_test') as listener:
         yield listener
-    finally:
-        listener.close()
-        codes = (server.stop(), simulator.stop())
-        assert codes == (0, 0), server.output() + simulator.output()
 
 
 def current_position(listener):

@@ -9,31 +9,22 @@ with a linear-program transcription of the same problem (lp_transcription).
 """
 
 import math
-import os
-import sys
 
+from lp_transcription import lp_minimum_time
 import numpy as np
+from parameter_sets import CASE_A, CASE_B
 import pytest
 
 from twolink_reach_ros.domain import batch_verdict
 from twolink_reach_ros.params import ArmParameters
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
-sys.path.insert(0, os.path.dirname(__file__))
-from lp_transcription import lp_minimum_time  # noqa: E402, I100
-
-ROOT = math.sqrt(0.1)
-PAPER = {'link_length': 1.0, 'link2_mass': 10.0, 'inertia1': 10.0 / 3.0,
-         'inertia2': 10.0 / 3.0, 'max_torque1': 2.0, 'max_torque2': 1.0,
-         'max_velocity1': 1.0 * ROOT}
 CASES = {
-    'A': ArmParameters(max_velocity2=5.4 * ROOT, **PAPER),
-    'B': ArmParameters(max_velocity2=0.75 * ROOT, **PAPER),
-    'M<1': ArmParameters(max_velocity2=5.4 * ROOT,
-                         **dict(PAPER, max_torque1=0.8)),
-    'M<1,B': ArmParameters(max_velocity2=0.75 * ROOT,
-                           **dict(PAPER, max_torque1=0.5)),
-    'M=1': ArmParameters(max_velocity2=0.75 * ROOT, **dict(PAPER, max_torque1=1.0)),
+    'A': CASE_A,
+    'B': CASE_B,
+    'M<1': CASE_A.replace(max_torque1=0.8),
+    'M<1,B': CASE_B.replace(max_torque1=0.5),
+    'M=1': CASE_B.replace(max_torque1=1.0),
     'odd': ArmParameters.from_dimensionless(0.1, 2.0, 5.0, 0.3, 0.2),
 }
 REL = 1e-9

@@ -28,25 +28,16 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
+from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC,  # noqa: F401
+                                      STATUS_TOPIC, TOPIC_TYPES, TRAJECTORY_TOPIC,
+                                      VERDICT_TOPIC)
+
 #: Names of the MCAP metadata records written by the recorder.
 PARAMETERS_RECORD = 'twolink_parameters'
 RUN_RECORD = 'twolink_run'
 
 #: The topics of a run and their message types (the recorder subscribes to all).
-GOAL_TOPIC = '/twolink/goal'
-VERDICT_TOPIC = '/twolink/verdict'
-TRAJECTORY_TOPIC = '/twolink/trajectory'
-JOINT_STATES_TOPIC = '/joint_states'
-STATUS_TOPIC = '/twolink/status'
-CLOCK_TOPIC = '/clock'
-RECORDED_TOPICS = {
-    GOAL_TOPIC: 'sensor_msgs/msg/JointState',
-    VERDICT_TOPIC: 'std_msgs/msg/String',
-    TRAJECTORY_TOPIC: 'trajectory_msgs/msg/JointTrajectory',
-    JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
-    STATUS_TOPIC: 'std_msgs/msg/String',
-    CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
-}
+RECORDED_TOPICS = TOPIC_TYPES
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 LIBRARY = 'twolink_reach_ros recorder (mcap python)'

@@ -193,17 +193,19 @@ def plan_relay(parameters, start, target, gamma=0):
         bounds = (0.0, t1, t0, t2, T)
         controls = ((gm, sign_2), (-gm, sign_2), (-gm, -sign_2), (gm, -sign_2))
     plan.T = T * tau
-    _integrate(plan, bounds, controls)
+    integrate_segments(plan, bounds, controls)
     return plan
 
 
-def _integrate(plan, bounds, controls):
+def integrate_segments(plan, bounds, controls):
     """
     Fill the segments of ``plan`` by exact integration of (2.7).
 
     ``bounds`` are dimensionless segment boundaries and ``controls`` the
     dimensionless (M1, M2) on each; zero-length segments are dropped. The
-    result is converted to SI.
+    result is converted to SI and the end set exactly to the target at
+    rest. Returns how far the integration itself ended from it (the largest
+    of the position errors, rad, and the velocities, rad/s).
     """
     p = plan.parameters
     tau = p.time_scale
@@ -233,6 +235,8 @@ def _integrate(plan, bounds, controls):
         velocities.append((v1 / tau, v2 / tau))
     # The end state is the target at rest; the integration above reaches it
     # up to rounding (the tests check that independently).
+    end_error = max(abs(x1 - plan.target[0]), abs(x2 - plan.target[1]),
+                    abs(v1 / tau), abs(v2 / tau))
     times[-1] = plan.T
     positions[-1] = plan.target
     velocities[-1] = (0.0, 0.0)
@@ -241,3 +245,4 @@ def _integrate(plan, bounds, controls):
     plan.accelerations = tuple(accelerations)
     plan.positions = tuple(positions)
     plan.velocities = tuple(velocities)
+    return end_error

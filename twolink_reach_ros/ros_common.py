@@ -12,13 +12,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from twolink_reach_ros.params import ArmParameters, check_positive, ParameterError, PARAMETERS
-
-GOAL_TOPIC = '/twolink/goal'
-VERDICT_TOPIC = '/twolink/verdict'
-TRAJECTORY_TOPIC = '/twolink/trajectory'
-JOINT_STATES_TOPIC = '/joint_states'
-STATUS_TOPIC = '/twolink/status'
-CLOCK_TOPIC = '/clock'
+from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC,  # noqa: F401
+                                      STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
 
 DEFAULT_JOINT_NAMES = ['joint1', 'joint2']
 

@@ -57,7 +57,8 @@ switchings than an asymmetric optimal control would.
 from bisect import bisect_right
 import math
 
-from twolink_reach_ros.relay import check_configuration, PHI0_TOLERANCE, plan_relay, RelayPlan
+from twolink_reach_ros.relay import (check_configuration, integrate_segments, PHI0_TOLERANCE,
+                                     plan_relay, RelayPlan)
 
 #: Relative tolerance of T_v == T* for ``min_time_attainable``.
 ATTAINABLE_TOLERANCE = 1e-9
@@ -609,7 +610,7 @@ def _assemble(plan, s_half, u, z):
     controls = [(au, az) for _, au, az in merged]    # (M1, M2) = (psi'', I2 phi2'')
     tau = p.time_scale
     plan.T = 2.0 * s_half * tau
-    _fill_segments(plan, bounds, controls)
+    plan.end_error = integrate_segments(plan, bounds, controls)
     unit = p.max_torque2
     switching = {'M1': [], 'M2': []}
     values = {'M1': [controls[0][0] * unit], 'M2': [controls[0][1] * unit]}
@@ -621,46 +622,3 @@ def _assemble(plan, s_half, u, z):
     plan.switching_times = {k: tuple(v) for k, v in switching.items()}
     plan.torque_values = {k: tuple(v) for k, v in values.items()}
     plan.switching_count = len(switching['M1']) + len(switching['M2'])
-
-
-def _fill_segments(plan, bounds, controls):
-    """
-    Exact integration of (2.7) over the segments; SI results into ``plan``.
-
-    ``bounds`` are dimensionless boundaries and ``controls`` dimensionless
-    (M1, M2). Records the end-state error before setting the end exactly.
-    """
-    p = plan.parameters
-    tau = p.time_scale
-    inv_tau2 = 1.0 / (tau * tau)
-    inv_j, inv_i2, unit = 1.0 / p.J, 1.0 / p.I2, p.max_torque2
-    x1, x2 = plan.start
-    v1 = v2 = 0.0
-    times = [0.0]
-    positions = [plan.start]
-    velocities = [(0.0, 0.0)]
-    torques = []
-    accelerations = []
-    for i, (m1, m2) in enumerate(controls):
-        h = bounds[i + 1] - bounds[i]
-        c1 = (m1 - m2) * inv_j                     # (2.7)
-        c2 = m2 * inv_i2
-        x1 += v1 * h + 0.5 * c1 * h * h
-        x2 += v2 * h + 0.5 * c2 * h * h
-        v1 += c1 * h
-        v2 += c2 * h
-        torques.append((m1 * unit, m2 * unit))
-        accelerations.append((c1 * inv_tau2, c2 * inv_tau2))
-        times.append(bounds[i + 1] * tau)
-        positions.append((x1, x2))
-        velocities.append((v1 / tau, v2 / tau))
-    plan.end_error = max(abs(x1 - plan.target[0]), abs(x2 - plan.target[1]),
-                         abs(v1 / tau), abs(v2 / tau))
-    times[-1] = plan.T
-    positions[-1] = plan.target
-    velocities[-1] = (0.0, 0.0)
-    plan.times = tuple(times)
-    plan.torques = tuple(torques)
-    plan.accelerations = tuple(accelerations)
-    plan.positions = tuple(positions)
-    plan.velocities = tuple(velocities)
