@@ -1,13 +1,16 @@
 """The twolink_reach command line, run as a real process."""
 
+import io
 import json
 from pathlib import Path
 import subprocess
 import sys
 
+from hypothesis import given, settings, strategies as st
 from parameter_sets import CASE_A
 import pytest
 
+from twolink_reach_ros.cli import batch_records
 from twolink_reach_ros.domain import verdict
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,3 +116,18 @@ def test_domain_picture(tmp_path):
     done = run('domain', '--params', CASE_A_FILE, '--out', out)
     assert done.returncode == 0, done.stderr
     assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+CELLS = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                  st.text(alphabet='0123456789.-eE,"x ', max_size=8), st.just(''))
+
+
+@settings(max_examples=200, deadline=None)
+@given(rows=st.lists(st.lists(CELLS, min_size=0, max_size=6), max_size=8))
+def test_batch_rows_never_crash_the_batch(rows):
+    text = 'start1,start2,target1,target2\n' + '\n'.join(','.join(r) for r in rows) + '\n'
+    records = list(batch_records(CASE_A, io.StringIO(text)))
+    # one record per data row the CSV reader sees, each a verdict or an error
+    for number, record in enumerate(records, start=1):
+        assert record['row'] == number
+        assert ('error' in record) != ('reachable' in record)

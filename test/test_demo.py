@@ -6,6 +6,7 @@ import sys
 
 import pytest
 from ros_harness import ROOT
+from test_mcap_io import doctor_problems
 from twolink_reach_ros import mcap_io
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters
@@ -31,8 +32,15 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         regions.add((expected.region, expected.reachable))
         assert expected.region in line
         assert ('in R(M*)' in line) == expected.reachable
-        summary = mcap_io.summarize(next(f for f in files if goal['id'] in f.name))
+        path = next(f for f in files if goal['id'] in f.name)
+        summary = mcap_io.summarize(path)          # read by the independent rosbags
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.region
+        # every topic, one goal, one verdict, one trajectory, moving and done
+        counts = summary['topics']
+        assert set(counts) == set(mcap_io.RECORDED_TOPICS)
+        assert counts['/twolink/trajectory'] >= 1 and counts['/twolink/status'] >= 2
+        assert counts['/joint_states'] > 100 and counts['/clock'] > 100
+        assert doctor_problems(path) == []
         # in R(M*) the relay, outside it the velocity-limited plan is executed
         assert ('relay' in line) == expected.reachable
         assert summary['done'] and max(summary['final_position_error']) < 1e-6

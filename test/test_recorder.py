@@ -214,7 +214,9 @@ def test_server_made_ids_and_no_trajectory(system, start_recorder, tmp_path):
     assert list(second[ros_common.GOAL_TOPIC][0].position) == [0.2, 0.2]
     # the run without a trajectory ended at its verdict: no motion in its file
     assert ros_common.JOINT_STATES_TOPIC not in second
-    assert len(second[ros_common.VERDICT_TOPIC]) == 2     # srv-1's came first
+    # only its own verdict: srv-1's belongs to srv-1's run
+    assert [json.loads(v.data)['goal_id'] for v in second[ros_common.VERDICT_TOPIC]] == \
+        ['srv-2']
     assert mcap_io.summarize(by_goal['srv-2'])['run']['end'] == 'verdict'
     assert len(first[ros_common.JOINT_STATES_TOPIC]) == 20
 
@@ -240,10 +242,14 @@ def test_overlapping_runs(system, start_recorder, tmp_path):
     by_goal = {mcap_io.RUN_FILE_PATTERN.match(f.name)['goal']: f for f in files}
     assert set(by_goal) == {'A', 'B'}
     a, b = read(by_goal['A']), read(by_goal['B'])
+    # A's run holds A's messages and the states of A's motion, not B's goal
     assert len(a[ros_common.JOINT_STATES_TOPIC]) == 20
-    assert len(a[ros_common.GOAL_TOPIC]) == 2           # A's run saw B's goal too
-    assert len(b[ros_common.JOINT_STATES_TOPIC]) == 25  # from B's goal on
-    assert [s['goal_id'] for s in statuses(b)] == ['A', 'B', 'B']
+    assert len(a[ros_common.GOAL_TOPIC]) == 1
+    assert [s['goal_id'] for s in statuses(a)] == ['A', 'A']
+    # B's run: its goal and verdict while A moved, then its own motion only
+    assert len(b[ros_common.JOINT_STATES_TOPIC]) == 15
+    assert [s['goal_id'] for s in statuses(b)] == ['B', 'B']
+    assert json.loads(b[ros_common.VERDICT_TOPIC][0].data)['goal_id'] == 'B'
     assert mcap_io.summarize(by_goal['A'])['peak_velocity'] == pytest.approx([0.3, 0.2])
     assert mcap_io.summarize(by_goal['B'])['peak_velocity'] == pytest.approx([0.1, 0.05])
 
@@ -280,7 +286,9 @@ def test_goal_without_verdict_is_flushed(system, start_recorder, tmp_path):
     system.status('late', 'done')
     files = wait_for_files(tmp_path / 'runs', 2, timeout=5.0)
     late = next(f for f in files if 'late' in f.name)
-    assert len(read(late)[ros_common.JOINT_STATES_TOPIC]) == 10
+    # the states at rest went to the oldest waiting run (unnamed-1), the
+    # states of its own motion to 'late'
+    assert len(read(late)[ros_common.JOINT_STATES_TOPIC]) == 5
     assert recorder.process.poll() is None
 
 

@@ -14,8 +14,10 @@ goal awaiting one whose frame_id is the verdict's goal id, else to the oldest
 goal awaiting one. When no verdict comes within ``verdict_timeout`` seconds
 the buffer is written under the goal's own frame_id and the run goes on
 (waiting for a late verdict or its "done"); a goal without a frame_id then
-gets a made-up id and its run ends there. Runs may overlap: every open run
-records every message the recorder receives. An ended run waits
+gets a made-up id and its run ends there. Runs may overlap (a goal queued
+while another moves): a goal, verdict, trajectory or status goes to the run
+of its goal id, joint states and clock to the run that moves the arm (while
+the arm rests, to the oldest run waiting for its motion). An ended run waits
 ``close_delay`` seconds for the joint states and clock messages stamped up
 to its "done" state that may still be on their way, then its file is
 closed. A run still open after ``max_run_duration`` seconds is closed. On
@@ -100,6 +102,7 @@ class Run:
         self.close_at_ns = None
         self.end = None
         self.end_stamp = None       # simulated time of the "done" state, s
+        self.moving = False         # its "moving" status came, its "done" not yet
 
     @property
     def label(self):
@@ -177,18 +180,64 @@ class Recorder(Node):
         return callback
 
     def on_message(self, topic, data, now_ns):
-        """Record one raw message in every run and act on goals, verdicts and statuses."""
+        """
+        Route one raw message to the runs it belongs to; act on goals, verdicts, statuses.
+
+        A goal, verdict, trajectory or status belongs to the run of its goal
+        id. Joint states and clock belong to the run that moves the arm, or,
+        while the arm rests, to the oldest run still waiting for its motion
+        (and, after a run's "done", to it while they are stamped up to it).
+        """
+        message = (topic, now_ns, data)
         if topic == ros_common.GOAL_TOPIC:
-            self._on_goal(data, now_ns)
-        for run in self.pending:
-            run.buffer.append((topic, now_ns, data))
-        for run in list(self.open_runs):
-            if run.close_at_ns is None or self._before_end(run, topic, data):
-                self._write(run, topic, now_ns, data)
-        if topic == ros_common.VERDICT_TOPIC:
-            self._on_verdict(data, now_ns)
+            run = self._on_goal(data, now_ns)
+            if run is not None:
+                run.buffer.append(message)
+        elif topic in STAMPED_TOPICS:
+            for run in self._stream_runs(topic, data):
+                self._add(run, message)
+        elif topic == ros_common.VERDICT_TOPIC:
+            self._on_verdict(data, now_ns, message)
+        elif topic == ros_common.TRAJECTORY_TOPIC:
+            try:
+                goal_id = deserialize_message(data, JointTrajectory).header.frame_id
+            except Exception as error:  # noqa: B902 - whatever the deserialiser raises
+                self.get_logger().warning(f'undecodable trajectory ignored: {error}')
+                return
+            run = self._run_of(goal_id)
+            if run is not None:
+                self._add(run, message)
         elif topic == ros_common.STATUS_TOPIC:
-            self._on_status(data)
+            self._on_status(data, message)
+
+    def _add(self, run, message):
+        """Write a message into the run's file, or its buffer while it has none."""
+        if run.writer is None:
+            run.buffer.append(message)
+        else:
+            self._write(run, *message)
+
+    def _run_of(self, goal_id):
+        """Return the run of ``goal_id``: open and not ended first, else awaiting its verdict."""
+        goal_id = str(goal_id)
+        for run in reversed(self.open_runs):
+            if run.goal_id == goal_id and run.close_at_ns is None:
+                return run
+        for run in self.pending:
+            if run.frame_id == goal_id:
+                return run
+        return None
+
+    def _stream_runs(self, topic, data):
+        """Return the runs a joint state or clock message belongs to."""
+        live = [r for r in self.open_runs if r.close_at_ns is None]
+        moving = [r for r in live if r.moving]
+        if not moving:
+            waiting = sorted(self.pending + live, key=lambda r: r.number)
+            moving = waiting[:1]
+        ended = [r for r in self.open_runs
+                 if r.close_at_ns is not None and self._before_end(r, topic, data)]
+        return moving + ended
 
     @staticmethod
     def _before_end(run, topic, data):
@@ -214,7 +263,9 @@ class Recorder(Node):
             self.get_logger().warning(f'undecodable goal ignored: {error}')
             return
         self.goal_count += 1
-        self.pending.append(Run(frame_id, now_ns, self.goal_count))
+        run = Run(frame_id, now_ns, self.goal_count)
+        self.pending.append(run)
+        return run
 
     def _decode_json(self, data, what):
         try:
@@ -227,7 +278,7 @@ class Recorder(Node):
             return None
         return value
 
-    def _on_verdict(self, data, now_ns):
+    def _on_verdict(self, data, now_ns, message):
         verdict = self._decode_json(data, 'verdict') or {}
         goal_id = verdict.get('goal_id')
         goal_id = None if goal_id is None else str(goal_id)
@@ -237,6 +288,7 @@ class Recorder(Node):
                      and not r.has_verdict and r.close_at_ns is None), None)
         if late is not None:
             late.has_verdict = True
+            self._add(late, message)
             if not trajectory:
                 self._close(late, 'verdict')
             return
@@ -251,15 +303,22 @@ class Recorder(Node):
         self.pending.remove(run)
         run.goal_id = goal_id if goal_id else (run.frame_id or f'unnamed-{run.number}')
         run.has_verdict = True
+        run.buffer.append(message)
         if self._open(run, now_ns) and not trajectory:
             self._close(run, 'verdict')
 
-    def _on_status(self, data):
+    def _on_status(self, data, message):
         status = self._decode_json(data, 'status')
-        if not status or status.get('state') != 'done':
+        if not status:
             return
-        goal_id = status.get('goal_id')
-        for run in [r for r in self.open_runs if r.goal_id == str(goal_id)]:
+        run = self._run_of(status.get('goal_id'))
+        if run is None:
+            return
+        self._add(run, message)
+        if status.get('state') == 'moving':
+            run.moving = True
+        elif status.get('state') == 'done':
+            run.moving = False
             try:
                 run.end_stamp = float(status['stamp'])
             except (KeyError, TypeError, ValueError):
