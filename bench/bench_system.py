@@ -145,8 +145,7 @@ def simulator_speed(displacement):
                   and s['state'] == 'moving')
     finished = next(s for s in listener.statuses if s['goal_id'] == 'speed'
                     and s['state'] == 'done')
-    wall = listener.arrivals[('status-done', 'speed')] - \
-        listener.arrivals[('status-moving', 'speed')]
+    wall = finished['wall_duration']        # measured by the simulator itself
     simulated = finished['stamp'] - moving['stamp']
     return ('simulator alone, real_time_factor 0, 100 Hz states',
             f'{simulated:.2f} simulated s in {wall:.3f} wall s: {simulated / wall:.0f}x')

@@ -155,6 +155,7 @@ class Simulator(Node):
         self.motion = self.pending.popleft()
         self.published_in_motion = 0
         self.owed = 0.0
+        self.motion_wall_start = time.monotonic()
         self._publish_status({'goal_id': self.motion.goal_id, 'state': 'moving',
                               'stamp': self.sim_time})
         self.last_wall = time.monotonic()
@@ -171,7 +172,8 @@ class Simulator(Node):
                               'position': list(self.state.position),
                               'velocity': list(self.state.velocity),
                               'stamp': self.sim_time,
-                              'joint_states_published': self.published_in_motion})
+                              'joint_states_published': self.published_in_motion,
+                              'wall_duration': time.monotonic() - self.motion_wall_start})
         self.get_logger().info(
             f'goal {motion.goal_id} done: position error {max(position_error):.2e} rad, '
             f'velocity error {max(velocity_error):.2e} rad/s')
