@@ -96,6 +96,5 @@ def test_simulator_restart_mid_motion():
                                       for s in listener.statuses), timeout=20)
     finally:
         listener.close()
-        assert server.stop() == 0
-        if replacement is not None:
-            assert replacement.stop() == 0
+        codes = [server.stop()] + ([replacement.stop()] if replacement is not None else [])
+        assert codes == [0] * len(codes), server.output()

@@ -120,6 +120,11 @@ def run(node_class, args=None):
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # Ctrl-C shuts the context down under the executor, and rclpy can then
+        # fail to take a message that was ready: that is a clean shutdown too
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
