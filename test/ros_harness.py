@@ -164,22 +164,37 @@ class Listener(Node):
         count = len(self.joint_states)
         self.wait_for(lambda: len(self.joint_states) > count + 2, timeout,
                       'joint states')
-        # the server has joint states once a goal to where the arm is (T = 0)
-        # is accepted
+        # the server has joint states once a goal to where the arm is (T = 0) is
+        # accepted; a goal sent before the server's side of discovery is done is
+        # lost, so probe again until one is answered
         deadline = time.monotonic() + timeout
-        while True:
+        for attempt in range(1000):
             with self.lock:
-                n_verdicts = len(self.verdicts)
                 here = list(self.joint_states[-1].position)
-            self.send_goal(here, goal_id='probe')
-            self.wait_for(lambda: len(self.verdicts) > n_verdicts, timeout, 'probe verdict')
-            if self.verdicts[n_verdicts]['accepted']:
+            goal_id = f'probe-{attempt}'
+            self.send_goal(here, goal_id=goal_id)
+            try:
+                record = self.verdict_of(goal_id, timeout=1.0)
+            except AssertionError:
+                record = None
+            if record is not None and record['accepted']:
                 break
             if time.monotonic() > deadline:
-                raise AssertionError('the server never got a joint state')
+                raise AssertionError('the server never answered a probe goal')
             time.sleep(0.2)
-        self.wait_for(lambda: any(s['goal_id'] == 'probe' and s['state'] == 'done'
+        self.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
                                   for s in self.statuses), timeout, 'probe done')
+        time.sleep(0.5)                     # answers to lost-then-late probes
+
+    def verdict_of(self, goal_id, timeout=20.0):
+        """Wait for the verdict of ``goal_id`` and return it."""
+        found = []
+
+        def arrived():
+            found[:] = [v for v in self.verdicts if v.get('goal_id') == goal_id]
+            return bool(found)
+        self.wait_for(arrived, timeout, f'the verdict of {goal_id}')
+        return found[0]
 
     def close(self):
         """Stop spinning and destroy the node."""

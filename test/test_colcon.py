@@ -65,10 +65,8 @@ def test_ros2_run_style_start_serves_a_goal(workspace):
     listener = Listener('colcon_test')
     try:
         listener.wait_for_system()
-        n = len(listener.verdicts)
         listener.send_goal((0.2, 0.1), goal_id='from-workspace')
-        listener.wait_for(lambda: len(listener.verdicts) > n)
-        record = listener.verdicts[n]
+        record = listener.verdict_of('from-workspace')
         assert record['goal_id'] == 'from-workspace' and record['accepted']
         assert record['reachable'] is True and record['trajectory'] is True
     finally:

@@ -26,10 +26,9 @@ POSITIONS = st.one_of(
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(names=st.lists(NAMES, max_size=4), positions=st.lists(POSITIONS, max_size=4))
 def test_every_goal_gets_exactly_one_verdict(system, names, positions):
-    n_verdicts = len(system.verdicts)
     goal_id = f'fuzz-{time.monotonic_ns()}'
     system.send_goal(positions, names=names, goal_id=goal_id)
-    system.wait_for(lambda: len(system.verdicts) > n_verdicts, what='verdict')
+    system.verdict_of(goal_id)
     time.sleep(0.02)
     mine = [v for v in system.verdicts if v['goal_id'] == goal_id]
     assert len(mine) == 1
@@ -46,11 +45,10 @@ def test_every_goal_gets_exactly_one_verdict(system, names, positions):
 def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
     with system.lock:
         here = list(system.joint_states[-1].position)
-    n = len(system.verdicts)
     system.send_goal(here, goal_id='stay')
     system.wait_for(lambda: any(s['goal_id'] == 'stay' and s['state'] == 'done'
                                 for s in system.statuses))
-    record = system.verdicts[n]
+    record = system.verdict_of('stay')
     assert record['accepted'] and record['T'] == 0.0 and record['reachable']
     trajectory = next(t for t in system.trajectories if t.header.frame_id == 'stay')
     assert len(trajectory.points) == 1 and list(trajectory.points[0].velocities) == [0, 0]
@@ -59,9 +57,7 @@ def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
 def test_huge_targets_are_refused_clearly(system):
     with system.lock:
         here = list(system.joint_states[-1].position)
-    n = len(system.verdicts)
     system.send_goal([here[0] + 1e12, here[1]], goal_id='huge')
-    system.wait_for(lambda: len(system.verdicts) > n)
-    record = system.verdicts[n]
+    record = system.verdict_of('huge')
     assert record['accepted'] is False and 'max_trajectory_points' in record['error']
     assert record['reachable'] is False and record['time_optimal_T'] > 1e6

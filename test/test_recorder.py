@@ -50,7 +50,7 @@ class FakeSystem(Node):
         while any(p.get_subscription_count() < count for p in self.publishers_.values()):
             assert time.monotonic() < deadline, 'the recorder did not subscribe'
             time.sleep(0.02)
-        time.sleep(1.0)
+        time.sleep(2.0)
 
     def goal(self, frame_id, target=(0.5, 0.2)):
         msg = JointState()

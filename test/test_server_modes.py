@@ -44,12 +44,10 @@ def test_reject_mode_refuses_goals_while_moving():
     listener = Listener('reject_test')
     try:
         listener.wait_for_system()
-        n = len(listener.verdicts)
         listener.send_goal((0.5, 0.3), goal_id='slow')       # T = 3.9 s in real time
         listener.wait_for(lambda: any(s['goal_id'] == 'slow' for s in listener.statuses))
         listener.send_goal((0.0, 0.0), goal_id='meanwhile')
-        listener.wait_for(lambda: len(listener.verdicts) >= n + 2)
-        first, second = listener.verdicts[n:n + 2]
+        first, second = listener.verdict_of('slow'), listener.verdict_of('meanwhile')
         assert first['accepted'] and first['trajectory']
         assert second['goal_id'] == 'meanwhile' and second['accepted'] is False
         assert 'moving' in second['error']
@@ -73,26 +71,23 @@ def test_simulator_restart_mid_motion():
         time.sleep(0.5)
         assert simulator.stop() == 0
         time.sleep(1.5)                                                   # > joint_state_timeout
-        n = len(listener.verdicts)
         listener.send_goal((0.1, 0.1), goal_id='while-down')
-        listener.wait_for(lambda: len(listener.verdicts) > n)
-        record = listener.verdicts[n]
+        record = listener.verdict_of('while-down')
         assert record['accepted'] is False and 'stale' in record['error']
         # a fresh simulator at rest: the server serves again, from the fresh state
         replacement = NodeProcess(node_command('simulator', 'real_time_factor:=0.0'))
         listener.wait_for(lambda: listener.joint_states
                           and listener.joint_states[-1].position[0] == 0.0, timeout=20)
         deadline = time.monotonic() + 20
-        while True:
-            n = len(listener.verdicts)
-            listener.send_goal((0.3, 0.2), goal_id='after-restart')
-            listener.wait_for(lambda: len(listener.verdicts) > n)
-            record = listener.verdicts[n]
+        for attempt in range(100):
+            goal_id = f'after-restart-{attempt}'
+            listener.send_goal((0.3, 0.2), goal_id=goal_id)
+            record = listener.verdict_of(goal_id)
             if record['accepted'] or time.monotonic() > deadline:
                 break
             time.sleep(0.3)
         assert record['accepted'] and record['start'] == [0.0, 0.0]
-        listener.wait_for(lambda: any(s['goal_id'] == 'after-restart' and s['state'] == 'done'
+        listener.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
                                       for s in listener.statuses), timeout=20)
     finally:
         listener.close()

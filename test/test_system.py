@@ -41,10 +41,8 @@ def current_position(listener):
 
 def run_goal(listener, target, goal_id, names=('joint1', 'joint2'), done=True):
     """Send a goal; wait for its verdict (and its 'done' when a trajectory comes)."""
-    n_verdicts = len(listener.verdicts)
     listener.send_goal(target, names=names, goal_id=goal_id)
-    listener.wait_for(lambda: len(listener.verdicts) > n_verdicts, what=f'verdict {goal_id}')
-    record = listener.verdicts[n_verdicts]
+    record = listener.verdict_of(goal_id)
     if done and record['trajectory']:
         listener.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
                                       for s in listener.statuses), timeout=30,
@@ -217,12 +215,11 @@ def test_outside_domain_reject_gives_a_verdict_only(system):
 ])
 def test_bad_goals_get_an_error_verdict_and_the_server_keeps_serving(
         system, names, positions, message):
-    n_verdicts = len(system.verdicts)
-    system.send_goal(positions, names=names, goal_id='bad')
-    system.wait_for(lambda: len(system.verdicts) > n_verdicts, what='error verdict')
-    record = system.verdicts[n_verdicts]
+    goal_id = f'bad-{message}'
+    system.send_goal(positions, names=names, goal_id=goal_id)
+    record = system.verdict_of(goal_id)
     assert record['accepted'] is False and message in record['error']
-    assert record['goal_id'] == 'bad' and record['trajectory'] is False
+    assert record['trajectory'] is False
     # still serving: a good goal right after is answered
     start = current_position(system)
     good = run_goal(system, (start[0] + 0.05, start[1]), 'after-bad', done=True)
@@ -248,9 +245,9 @@ def test_goals_while_moving_are_queued_and_executed_in_order(system):
     n_verdicts = len(system.verdicts)
     system.send_goal(first, goal_id='queue-1')
     system.send_goal(second, goal_id='queue-2')
-    system.wait_for(lambda: len(system.verdicts) >= n_verdicts + 2)
-    v1, v2 = system.verdicts[n_verdicts:n_verdicts + 2]
-    assert (v1['goal_id'], v2['goal_id']) == ('queue-1', 'queue-2')
+    v1, v2 = system.verdict_of('queue-1'), system.verdict_of('queue-2')
+    assert [v['goal_id'] for v in system.verdicts[n_verdicts:]][:2] == ['queue-1', 'queue-2']
+    assert v1['trajectory'] and v2['trajectory']
     # the second is planned from the first's target
     assert v2['start'] == list(first)
     assert v2['T'] == pytest.approx(verdict(P, first, second).T, rel=1e-12)
