@@ -57,14 +57,24 @@ class NodeProcess:
                                         env=env, cwd=cwd)
 
     def stop(self, timeout=10.0):
-        """Send SIGINT, wait, kill if needed; return the exit code."""
-        if self.process.poll() is None:
+        """
+        Send SIGINT (again after 2 s), wait, kill if needed; return the exit code.
+
+        A SIGINT that arrives while Python and rclpy are still starting can be
+        lost (the process then spins on), so a second one follows, as a user
+        presses Ctrl-C twice.
+        """
+        for wait in (2.0, timeout):
+            if self.process.poll() is not None:
+                break
             self.process.send_signal(signal.SIGINT)
             try:
-                self.process.wait(timeout)
+                self.process.wait(wait)
             except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
+                pass
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
         self.log.close()
         return self.process.returncode
 

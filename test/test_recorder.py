@@ -474,13 +474,12 @@ def test_full_disk_is_logged_and_the_recorder_keeps_running(
     system.status('filler', 'moving')
     system.states(50)
     big = small_filesystem / 'ballast'
-    with open(big, 'wb') as stream:          # fill the disk to the brim
-        try:
+    try:
+        with open(big, 'wb', buffering=0) as stream:     # fill the disk to the brim
             while True:
-                stream.write(b'\0' * 65536)
-                stream.flush()
-        except OSError:
-            pass
+                stream.write(b'\0' * 4096)
+    except OSError:
+        pass
     system.states(300)
     system.status('filler', 'done')
     time.sleep(1.5)

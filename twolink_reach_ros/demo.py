@@ -186,17 +186,29 @@ def start_nodes(params, output_dir):
 
 
 def stop_nodes(processes):
-    """Stop the nodes like Ctrl-C; return their exit codes by name."""
-    for _, process, _ in processes:
-        if process.poll() is None:
+    """
+    Stop the nodes like Ctrl-C; return their exit codes by name.
+
+    A SIGINT that reaches a node while it is still starting can be lost, so
+    it is sent again every 2 s; after 15 s a node is killed.
+    """
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline:
+        running = [p for _, p, _ in processes if p.poll() is None]
+        if not running:
+            break
+        for process in running:
             process.send_signal(signal.SIGINT)
+        for process in running:
+            try:
+                process.wait(max(0.0, min(2.0, deadline - time.monotonic())))
+            except subprocess.TimeoutExpired:
+                pass
     codes = {}
     for name, process, log in processes:
-        try:
-            codes[name] = process.wait(15)
-        except subprocess.TimeoutExpired:
+        if process.poll() is None:
             process.kill()
-            codes[name] = process.wait()
+        codes[name] = process.wait()
         log.close()
     return codes
 
