@@ -28,14 +28,26 @@ class ParameterError(ValueError):
     """A parameter value or a parameter file that cannot be used."""
 
 
-def check_positive(name, value):
-    """Return ``value`` as a float, or raise ParameterError naming ``name``."""
+def _number(name, value):
     if isinstance(value, bool):
         raise ParameterError(f'{name} must be a number, got {value!r}')
     try:
-        number = float(value)
+        return float(value)
     except (TypeError, ValueError):
         raise ParameterError(f'{name} must be a number, got {value!r}') from None
+
+
+def check_non_negative(name, value):
+    """Return ``value`` as a finite float >= 0, or raise ParameterError naming ``name``."""
+    number = _number(name, value)
+    if not math.isfinite(number) or number < 0.0:
+        raise ParameterError(f'{name} must be finite and >= 0, got {value!r}')
+    return number
+
+
+def check_positive(name, value):
+    """Return ``value`` as a float, or raise ParameterError naming ``name``."""
+    number = _number(name, value)
     if not math.isfinite(number) or number <= 0.0:
         raise ParameterError(f'{name} must be finite and positive, got {value!r}')
     return number

@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory
 from twolink_reach_ros import ros_common
 from twolink_reach_ros.dynamics import ArmState, Motion
 from twolink_reach_ros.goals import goal_target, GoalError
-from twolink_reach_ros.params import check_positive, ParameterError
+from twolink_reach_ros.params import check_non_negative, check_positive, ParameterError
 
 #: In real time, the most steps one late timer tick may catch up with.
 MAX_CATCH_UP_STEPS = 100
@@ -80,15 +80,7 @@ class Simulator(Node):
     # -- parameters -----------------------------------------------------------
     @staticmethod
     def _check_rtf(value):
-        if isinstance(value, bool):
-            raise ParameterError(f'real_time_factor must be a number, got {value!r}')
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            raise ParameterError(f'real_time_factor must be a number, got {value!r}') from None
-        if not value >= 0.0 or value == float('inf'):
-            raise ParameterError(f'real_time_factor must be >= 0 and finite, got {value!r}')
-        return value
+        return check_non_negative('real_time_factor', value)
 
     def _on_parameters(self, parameters, joint_names):
         self.parameters, self.joint_names = parameters, joint_names
