@@ -34,6 +34,7 @@ bench: $(STAMP)
 	$(RUN) $(PY) bench/bench_system.py
 
 figures: $(STAMP)
+	mkdir -p runs
 	$(VENV)/bin/twolink_reach domain --params config/paper_case_a.yaml --out runs/paper_case_a.png
 	$(VENV)/bin/twolink_reach domain --params config/paper_case_b.yaml --out runs/paper_case_b.png
 
