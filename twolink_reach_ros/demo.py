@@ -228,8 +228,28 @@ def table(rows):
     return '\n'.join(text)
 
 
+def split_ros_args(argv):
+    """
+    Split ``--ros-args`` off the command line, as the nodes take it.
+
+    Returns (own arguments, the --params-file given after --ros-args or None).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if '--ros-args' not in argv:
+        return argv, None
+    index = argv.index('--ros-args')
+    own, ros = argv[:index], argv[index + 1:]
+    params = None
+    if '--params-file' in ros and ros.index('--params-file') + 1 < len(ros):
+        params = ros[ros.index('--params-file') + 1]
+    return own, params
+
+
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    own, ros_params = split_ros_args(argv)
+    args = build_parser().parse_args(own)
+    if ros_params is not None:
+        args.params = ros_params
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     try:
         parameters = load_parameters(args.params)
