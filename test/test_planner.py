@@ -23,6 +23,9 @@ def test_verdict_fields_are_consistent(name):
             assert record['plan'] == 'relay' and record['min_time_attainable']
             assert record['time_optimal_T'] == pytest.approx(record['T'], rel=1e-9)
             assert answer.executed is answer.verdict.plan
+            # the velocity-limited planner, asked independently, agrees
+            assert answer.velocity_limited.T == pytest.approx(record['T'], rel=1e-9)
+            assert answer.velocity_limited.min_time_attainable
         else:
             assert record['plan'] == 'velocity_limited'
             assert answer.executed is answer.velocity_limited

@@ -24,25 +24,40 @@ class GoalPlan:
     The answer for one target.
 
     ``verdict``: the :class:`domain.Verdict` of the paper's relay;
-    ``velocity_limited``: the :class:`velocity_limited.VelocityLimitedPlan`;
+    ``velocity_limited``: the :class:`velocity_limited.VelocityLimitedPlan`
+    (planned when first asked for: inside R(M*) the relay is already
+    time-optimal within the limits, T_v = T*, and the record needs no more);
     ``plan``: 'relay' in R(M*), else 'velocity_limited' (the controls that
     reach the target in ``time_optimal_T`` within every limit);
     ``executed``: the plan to execute, or None (outside R(M*) with
     ``outside_domain='reject'``).
     """
 
-    __slots__ = ('verdict', 'velocity_limited', 'plan', 'executed')
+    __slots__ = ('verdict', '_velocity_limited', 'plan', 'executed')
+
+    @property
+    def velocity_limited(self):
+        if self._velocity_limited is None:
+            relay = self.verdict.plan
+            self._velocity_limited = plan_velocity_limited(relay.parameters, relay.start,
+                                                           relay.target)
+        return self._velocity_limited
 
     def record(self):
         """Return the JSON-ready fields: the paper's verdict and the issue-4 fields."""
         result = self.verdict
-        chosen = result.plan if self.plan == 'relay' else self.velocity_limited
+        if self.plan == 'relay':
+            # the relay keeps the limits and nothing is faster than T*
+            chosen, time_optimal, attainable = result.plan, result.T, True
+        else:
+            chosen = self.velocity_limited
+            time_optimal, attainable = chosen.T, chosen.min_time_attainable
         record = result.to_dict()
         record.update({
             'start': list(result.plan.start),
             'target': list(result.plan.target),
-            'time_optimal_T': self.velocity_limited.T,
-            'min_time_attainable': self.velocity_limited.min_time_attainable,
+            'time_optimal_T': time_optimal,
+            'min_time_attainable': attainable,
             'plan': self.plan,
             'switching_count': len(chosen.switching_times['M1']) +
             len(chosen.switching_times['M2']),
@@ -57,7 +72,7 @@ def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limit
                          f'got {outside_domain!r}')
     answer = GoalPlan()
     answer.verdict = verdict(parameters, start, target, gamma)
-    answer.velocity_limited = plan_velocity_limited(parameters, start, target)
+    answer._velocity_limited = None
     if answer.verdict.reachable:
         answer.plan = 'relay'
         answer.executed = answer.verdict.plan
