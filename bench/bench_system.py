@@ -26,7 +26,8 @@ sys.path.insert(0, str(ROOT))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(120 + os.getpid() % 50))
 
-from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess  # noqa: E402
+from ros_harness import (ensure_rclpy, Listener, node_command, NodeProcess,  # noqa: E402
+                         running_system)
 
 from twolink_reach_ros import mcap_io  # noqa: E402
 
@@ -194,22 +195,29 @@ def main(argv=None):
     args = parser.parse_args(argv)
     ensure_rclpy()
     output_dir = tempfile.mkdtemp(prefix='twolink-bench-')
+    rows = []
+    # latency: server and fast simulator only
+    with running_system('bench_latency', listener_class=TimedListener) as listener:
+        to_verdict, to_trajectory = latency(listener, args.goals)
+    rows += [
+        (f'goal to verdict, {args.goals} goals one at a time (server + simulator)',
+         f'median {statistics.median(to_verdict) * 1e3:.2f} ms, '
+         f'p99 {percentile(to_verdict, 99) * 1e3:.2f} ms'),
+        ('goal to trajectory, same goals',
+         f'median {statistics.median(to_trajectory) * 1e3:.2f} ms, '
+         f'p99 {percentile(to_trajectory, 99) * 1e3:.2f} ms')]
+    # the whole system with the recorder, and a listener taking every message
     server = NodeProcess(node_command('reach_server'))
     simulator = NodeProcess(node_command('simulator', 'real_time_factor:=0.0'))
     recorder = NodeProcess(node_command('recorder', f'output_dir:={output_dir}'))
     listener = TimedListener('bench_system')
-    rows = []
     try:
         listener.wait_for_graph('/twolink/goal', subscribers=2)     # server and recorder
         listener.wait_for_system()
-        to_verdict, to_trajectory = latency(listener, args.goals)
-        rows += [
-            (f'goal to verdict, {args.goals} goals one at a time',
-             f'median {statistics.median(to_verdict) * 1e3:.2f} ms, '
-             f'p99 {percentile(to_verdict, 99) * 1e3:.2f} ms'),
-            ('goal to trajectory, same goals',
-             f'median {statistics.median(to_trajectory) * 1e3:.2f} ms, '
-             f'p99 {percentile(to_trajectory, 99) * 1e3:.2f} ms')]
+        to_verdict, _ = latency(listener, min(args.goals, 300))
+        rows.append(('goal to verdict with recorder and a joint-state listener',
+                     f'median {statistics.median(to_verdict) * 1e3:.2f} ms, '
+                     f'p99 {percentile(to_verdict, 99) * 1e3:.2f} ms'))
         result = burst(listener, server, args.goals, output_dir)
         rows += [
             (f'burst of {args.goals} goals: verdicts (unique)',

@@ -215,12 +215,13 @@ class Listener(Node):
 
 
 @contextmanager
-def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',)):
+def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',),
+                   listener_class=None):
     """Run reach_server and simulator as processes; yield a connected Listener."""
     ensure_rclpy()
     server = NodeProcess(node_command('reach_server', *server_args))
     simulator = NodeProcess(node_command('simulator', *simulator_args))
-    listener = Listener(name)
+    listener = (listener_class or Listener)(name)
     try:
         listener.wait_for_system()
         yield listener
