@@ -120,6 +120,31 @@ def burst(listener, server, count, output_dir):
     }
 
 
+def echo_floor(count):
+    """Round trip goal -> answer through a trivial node (bench/echo_node.py)."""
+    ensure_rclpy()
+    echo = NodeProcess([sys.executable, str(Path(__file__).with_name('echo_node.py'))])
+    listener = TimedListener('bench_echo', joint_states=False)
+    times = []
+    try:
+        listener.wait_for_graph('/twolink/goal', subscribers=1)
+        listener.wait_for_graph('/twolink/verdict', publishers=1)
+        time.sleep(1.5)
+        for i in range(count):
+            time.sleep(0.02)
+            goal_id = f'echo-{i}'
+            start = time.perf_counter()
+            listener.send_goal((0.0, 0.0), goal_id=goal_id)
+            listener.wait_for(lambda: ('verdict', goal_id) in listener.arrivals, timeout=10)
+            times.append(listener.arrivals[('verdict', goal_id)] - start)
+    finally:
+        listener.close()
+        echo.stop()
+    return ('the floor: a trivial rclpy echo node, same round trip',
+            f'median {statistics.median(times) * 1e3:.2f} ms, '
+            f'p99 {percentile(times, 99) * 1e3:.2f} ms')
+
+
 def simulator_speed(displacement):
     """
     Measure simulated seconds per wall second of one long motion, real_time_factor 0.
@@ -195,7 +220,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     ensure_rclpy()
     output_dir = tempfile.mkdtemp(prefix='twolink-bench-')
-    rows = []
+    rows = [echo_floor(300)]
     # latency: server and fast simulator only
     with running_system('bench_latency', listener_class=TimedListener) as listener:
         to_verdict, to_trajectory = latency(listener, args.goals)
