@@ -6,7 +6,12 @@ Subscribes ``/twolink/goal`` (sensor_msgs/JointState), ``/joint_states`` and
 and ``/twolink/trajectory`` (trajectory_msgs/JointTrajectory). Every goal
 gets exactly one verdict. Plans start from the arm at rest; a goal that
 arrives while the arm moves is queued and planned from the previous target
-(``on_busy: queue``) or refused (``on_busy: reject``).
+(``on_busy: queue``) or refused (``on_busy: reject``). A target in R(M*) gets
+the paper's relay trajectory; one outside it the velocity-limited
+time-optimal trajectory (``outside_domain: velocity_limited``) or only its
+verdict (``outside_domain: reject``). All the planning is in the pure core
+(:mod:`goals`, :mod:`planner`, :mod:`sampling`); this node keeps the state of
+the arm and of the motions and translates messages.
 """
 
 from collections import deque
@@ -104,8 +109,8 @@ class ReachServer(Node):
         self.parameters, self.joint_names = parameters, joint_names
         self.get_logger().info(f'parameters changed: {parameters}')
 
-    #: server parameter -> (attribute, validator)
     def _validators(self):
+        """Return server parameter -> (attribute, validator)."""
         return {
             'on_busy': ('on_busy', self._check_on_busy),
             'outside_domain': ('outside_domain', self._check_outside_domain),

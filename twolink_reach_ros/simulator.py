@@ -15,6 +15,7 @@ from collections import deque
 import json
 import time
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -86,7 +87,6 @@ class Simulator(Node):
         self.parameters, self.joint_names = parameters, joint_names
 
     def _on_set_simulator_parameters(self, changes):
-        from rcl_interfaces.msg import SetParametersResult
         updates = {}
         try:
             for change in changes:
