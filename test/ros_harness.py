@@ -95,6 +95,7 @@ class Listener(Node):
         self.trajectories = []
         self.statuses = []
         self.joint_states = []
+        self.sent_ids = set()
         self.goal_pub = self.create_publisher(JointState, ros_common.GOAL_TOPIC,
                                               ros_common.EVENT_QOS)
         self.create_subscription(String, ros_common.VERDICT_TOPIC,
@@ -125,7 +126,10 @@ class Listener(Node):
         return callback
 
     def send_goal(self, positions, names=('joint1', 'joint2'), goal_id=''):
-        """Publish a goal JointState."""
+        """Publish a goal JointState (a given id only once: verdicts are found by id)."""
+        if goal_id:
+            assert goal_id not in self.sent_ids, f'goal id {goal_id!r} sent twice'
+            self.sent_ids.add(goal_id)
         msg = JointState()
         msg.header.frame_id = goal_id
         msg.name = list(names)
@@ -195,6 +199,30 @@ class Listener(Node):
         self.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
                                   for s in self.statuses), timeout, 'probe done')
         time.sleep(0.5)                     # answers to lost-then-late probes
+
+    def rest_position(self, timeout=20.0):
+        """
+        Return where the arm rests after every motion reported so far.
+
+        The status and the joint states are separate topics: a fast simulator's
+        "done" can overtake the joint states of the motion it ends, so wait for
+        a joint state at rest that is not older than the latest "done".
+        """
+        found = []
+
+        def settled():
+            if not self.joint_states or (self.statuses
+                                         and self.statuses[-1].get('state') == 'moving'):
+                return False
+            last = self.joint_states[-1]
+            stamp = last.header.stamp.sec + 1e-9 * last.header.stamp.nanosec
+            done = [s['stamp'] for s in self.statuses if s.get('state') == 'done']
+            if done and stamp < done[-1] - 1e-6:
+                return False
+            found[:] = [tuple(last.position)]
+            return max(map(abs, last.velocity)) < 1e-6
+        self.wait_for(settled, timeout, 'the arm at rest after its last motion')
+        return found[0]
 
     def verdict_of(self, goal_id, timeout=20.0):
         """Wait for the verdict of ``goal_id`` and return it."""

@@ -43,8 +43,7 @@ def test_every_goal_gets_exactly_one_verdict(system, names, positions):
 
 
 def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
-    with system.lock:
-        here = list(system.joint_states[-1].position)
+    here = list(system.rest_position())
     system.send_goal(here, goal_id='stay')
     system.wait_for(lambda: any(s['goal_id'] == 'stay' and s['state'] == 'done'
                                 for s in system.statuses))
@@ -55,8 +54,7 @@ def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
 
 
 def test_huge_targets_are_refused_clearly(system):
-    with system.lock:
-        here = list(system.joint_states[-1].position)
+    here = list(system.rest_position())
     system.send_goal([here[0] + 1e12, here[1]], goal_id='huge')
     record = system.verdict_of('huge')
     assert record['accepted'] is False and 'max_trajectory_points' in record['error']

@@ -29,16 +29,6 @@ def system():
         yield listener
 
 
-def current_position(listener):
-    """Where the arm rests now, from the latest joint state once it is at rest."""
-    listener.wait_for(lambda: max(map(abs, listener.joint_states[-1].velocity)) < 1e-6,
-                      what='the arm at rest')
-    time.sleep(0.05)
-    with listener.lock:
-        state = listener.joint_states[-1]
-    return tuple(state.position)
-
-
 def run_goal(listener, target, goal_id, names=('joint1', 'joint2'), done=True):
     """Send a goal; wait for its verdict (and its 'done' when a trajectory comes)."""
     listener.send_goal(target, names=names, goal_id=goal_id)
@@ -76,7 +66,7 @@ def hermite(p0, v0, p1, v1, h, s):
     ((0.5, 0.3), 'Phi1'), ((-0.3, 6.0), 'Phi2'), ((0.4, -3.0), 'Phi2'),
     ((-0.8, -1.0), 'Phi1')])
 def test_reachable_goal_is_planned_executed_and_reached(system, displacement, region):
-    start = current_position(system)
+    start = system.rest_position()
     target = (start[0] + displacement[0], start[1] + displacement[1])
     goal_id = f'reach-{region}-{displacement[0]}'
     record = run_goal(system, target, goal_id)
@@ -161,7 +151,7 @@ def check_trajectory_rules(trajectory, plan):
 
 
 def test_target_outside_the_domain_gets_the_velocity_limited_trajectory(system):
-    start = current_position(system)
+    start = system.rest_position()
     target = (start[0] + 2.0, start[1] - 2.0)
     record = run_goal(system, target, 'outside-vl')
     paper = verdict(P, record['start'], target)
@@ -192,7 +182,7 @@ def test_target_outside_the_domain_gets_the_velocity_limited_trajectory(system):
 def test_outside_domain_reject_gives_a_verdict_only(system):
     assert set_parameter(system, 'reach_server', 'outside_domain', 'reject').successful
     try:
-        start = current_position(system)
+        start = system.rest_position()
         target = (start[0] - 2.0, start[1] + 2.0)
         n_trajectories = len(system.trajectories)
         record = run_goal(system, target, 'outside-reject')
@@ -215,19 +205,19 @@ def test_outside_domain_reject_gives_a_verdict_only(system):
 ])
 def test_bad_goals_get_an_error_verdict_and_the_server_keeps_serving(
         system, names, positions, message):
-    goal_id = f'bad-{message}'
+    goal_id = f'bad-{"+".join(names)}-{message}'
     system.send_goal(positions, names=names, goal_id=goal_id)
     record = system.verdict_of(goal_id)
     assert record['accepted'] is False and message in record['error']
     assert record['trajectory'] is False
     # still serving: a good goal right after is answered
-    start = current_position(system)
-    good = run_goal(system, (start[0] + 0.05, start[1]), 'after-bad', done=True)
+    start = system.rest_position()
+    good = run_goal(system, (start[0] + 0.05, start[1]), f'after-{goal_id}', done=True)
     assert good['accepted'] and good['error'] is None
 
 
 def test_goals_in_either_joint_order_and_generated_ids(system):
-    start = current_position(system)
+    start = system.rest_position()
     n_verdicts = len(system.verdicts)
     system.send_goal((start[1] + 0.1, start[0] - 0.1), names=('joint2', 'joint1'))
     system.wait_for(lambda: len(system.verdicts) > n_verdicts)
@@ -239,7 +229,7 @@ def test_goals_in_either_joint_order_and_generated_ids(system):
 
 
 def test_goals_while_moving_are_queued_and_executed_in_order(system):
-    start = current_position(system)
+    start = system.rest_position()
     first = (start[0] + 0.4, start[1] + 0.5)
     second = (first[0] - 0.2, first[1] + 1.0)
     n_verdicts = len(system.verdicts)
@@ -255,7 +245,7 @@ def test_goals_while_moving_are_queued_and_executed_in_order(system):
                                 for s in system.statuses), timeout=30)
     order = [s['goal_id'] for s in system.statuses if s['goal_id'].startswith('queue-')]
     assert order == ['queue-1', 'queue-1', 'queue-2', 'queue-2']
-    assert current_position(system) == pytest.approx(second, abs=1e-6)
+    assert system.rest_position() == pytest.approx(second, abs=1e-6)
 
 
 @pytest.mark.parametrize('executable, override, message', [
