@@ -32,10 +32,10 @@ def test_plan_prints_one_json_verdict():
     assert FIELDS <= set(record)
     expected = verdict(CASE_A, (0.1, 0.2), (0.5, -0.25))
     assert record['reachable'] == expected.reachable
-    assert record['region'] == expected.region
-    assert record['T'] == pytest.approx(expected.T, rel=1e-15)
+    assert record['region'] == expected.plan.region
+    assert record['T'] == pytest.approx(expected.plan.T, rel=1e-15)
     assert record['switching_times']['M2'] == pytest.approx(
-        list(expected.switching_times['M2']))
+        list(expected.plan.switching_times['M2']))
     assert record['start'] == [0.1, 0.2] and record['target'] == [0.5, -0.25]
 
 
@@ -58,7 +58,7 @@ def test_batch_keeps_order_and_reports_bad_rows(tmp_path):
     assert done.returncode == 0, done.stderr
     records = [json.loads(line) for line in done.stdout.splitlines()]
     assert [r['row'] for r in records] == [1, 2, 3, 4, 5, 6]
-    assert 'error' not in records[0] and records[0]['reachable'] is True
+    assert records[0]['error'] is None and records[0]['reachable'] is True
     assert 'target1' in records[1]['error']
     assert records[2]['target'] == [1.2, 0.9]
     assert 'finite' in records[3]['error']
@@ -130,4 +130,4 @@ def test_batch_rows_never_crash_the_batch(rows):
     # one record per data row the CSV reader sees, each a verdict or an error
     for number, record in enumerate(records, start=1):
         assert record['row'] == number
-        assert ('error' in record) != ('reachable' in record)
+        assert (record['error'] is None) == (record['reachable'] is not None)

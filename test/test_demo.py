@@ -29,12 +29,12 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
     for goal in goals:
         line = next(row for row in done.stdout.splitlines() if row.startswith(goal['id']))
         expected = verdict(parameters, start, goal['position'])
-        regions.add((expected.region, expected.reachable))
-        assert expected.region in line
+        regions.add((expected.plan.region, expected.reachable))
+        assert expected.plan.region in line
         assert ('in R(M*)' in line) == expected.reachable
         path = next(f for f in files if goal['id'] in f.name)
         summary = mcap_io.summarize(path)          # read by the independent rosbags
-        assert summary['goal_id'] == goal['id'] and summary['region'] == expected.region
+        assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
         counts = summary['topics']
         assert set(counts) == set(mcap_io.RECORDED_TOPICS)

@@ -35,15 +35,15 @@ def test_batch_verdict_equals_single_verdict_and_integration(name):
         target = (x[i] + start[0], y[i] + start[1])
         single = verdict(p, start, target)
         assert single.reachable == batch.reachable[i]
-        assert REGION_NAMES[batch.region[i]] == single.region
-        assert single.T == pytest.approx(batch.T[i], rel=1e-12)
+        assert REGION_NAMES[batch.region[i]] == single.plan.region
+        assert single.plan.T == pytest.approx(batch.T[i], rel=1e-12)
         assert single.peak_velocity == pytest.approx(
             (batch.peak_velocity1[i], batch.peak_velocity2[i]), rel=1e-9, abs=1e-12)
         if i < 300:
             # the independent integrator sees the same peaks
             w = peak_velocities(p, start, single.plan)
             assert single.peak_velocity == pytest.approx(w, rel=1e-9, abs=1e-12)
-            assert single.violated == [name for name, peak, limit in (
+            assert list(single.violated) == [name for name, peak, limit in (
                 ('max_velocity1', w[0], p.max_velocity1),
                 ('max_velocity2', w[1], p.max_velocity2)) if peak > limit * (1 + 1e-9)]
 
@@ -55,8 +55,8 @@ def test_velocity_maxima_are_at_switching_instants(name):
     x, y = random_targets(p, 40, seed=21)
     for target in zip(x, y):
         result = verdict(p, (0.0, 0.0), target)
-        t = np.linspace(0.0, result.T, 4001)
-        dense = np.array([result.plan.state(s)[1] for s in t])
+        t = np.linspace(0.0, result.plan.T, 4001)
+        dense = np.array([result.plan.motion.state(s)[1] for s in t])
         assert (np.abs(dense).max(axis=0) <= np.array(result.peak_velocity) * (1 + 1e-12)).all()
 
 

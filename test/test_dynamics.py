@@ -6,7 +6,7 @@ import pytest
 
 from twolink_reach_ros.dynamics import ArmState, clip_torques, Motion
 from twolink_reach_ros.planner import plan_goal
-from twolink_reach_ros.sampling import sample_states, trajectory_points
+from twolink_reach_ros.sampling import trajectory_points
 
 
 @pytest.mark.parametrize('name', sorted(ALL))
@@ -16,17 +16,17 @@ def test_zero_order_hold_of_the_trajectory_efforts_reproduces_the_plan(name):
     for target in zip(x, y):
         plan = plan_goal(p, (0.1, -0.2), (target[0] + 0.1, target[1] - 0.2)).executed
         points = trajectory_points(plan, 0.01)
-        motion = Motion('g', points.times, points.efforts, plan.target)
+        motion = Motion('g', points.times, points.efforts, plan.end)
         state = ArmState(plan.start)
         steps = 0
         while not motion.done:
             motion.step(p, state, 0.0137)            # steps unrelated to the points
             steps += 1
             if steps % 50 == 0:
-                exact, velocity, _ = sample_states(plan, [motion.elapsed])
+                exact, velocity, _ = plan.sample([motion.elapsed])
                 assert np.allclose(state.position, exact[0], atol=1e-9)
                 assert np.allclose(state.velocity, velocity[0], atol=1e-9)
-        assert np.allclose(state.position, plan.target, atol=1e-9)
+        assert np.allclose(state.position, plan.end, atol=1e-9)
         assert np.allclose(state.velocity, 0.0, atol=1e-9)
         assert state.effort == [0.0, 0.0]
 

@@ -51,7 +51,7 @@ def test_erratum_2_bound_of_4_29():
     # on the phi2 axis (Phi2^(0)), peak |phi2'| = t0 / I2 = a2 exactly at the corrected bound
     for factor, reachable in ((0.999, True), (1.001, False)):
         result = verdict(p, (0, 0), (0.0, factor * corrected))
-        assert result.region == 'Phi2'
+        assert result.plan.region == 'Phi2'
         assert (p.max_velocity2 * 1.0000001 >= result.peak_velocity[1]) == reachable
     between = verdict(p, (0, 0), (0.0, 0.5 * (corrected + printed)))
     assert 'max_velocity2' in between.violated       # the printed bound would admit it
@@ -89,7 +89,7 @@ def test_erratum_5_each_half_line_has_its_own_first_limit():
     # B is where link 1 hits a1 on Phi0^(0,1): in R, and just beyond is not
     at_b = verdict(p, (0, 0), points['B'])
     assert at_b.reachable and at_b.peak_velocity[0] == pytest.approx(p.max_velocity1)
-    assert verdict(p, (0, 0), np.multiply(points['B'], 1.001)).violated == ['max_velocity1']
+    assert verdict(p, (0, 0), np.multiply(points['B'], 1.001)).violated == ('max_velocity1',)
     # the rule (4.5)/(4.7) of Phi0^(0,0) applied here would give D, beyond B
     assert abs(points['D'][0]) > abs(points['B'][0])
     assert not verdict(p, (0, 0), points['D']).reachable

@@ -16,22 +16,23 @@ def test_verdict_fields_are_consistent(name):
     x, y = random_targets(p, 150, seed=30)
     for target in zip(x, y):
         answer = plan_goal(p, (0.0, 0.0), target)
-        record = answer.record()
+        record = answer.record().to_dict()
         assert record['time_optimal_T'] >= record['T'] * (1 - 1e-12)
         if record['reachable']:
             # inside R(M*) the paper's relay is time-optimal within the limits
             assert record['plan'] == 'relay' and record['min_time_attainable']
             assert record['time_optimal_T'] == pytest.approx(record['T'], rel=1e-9)
-            assert answer.executed is answer.verdict.plan
+            assert answer.chosen is answer.verdict.plan
+            assert answer.executed is answer.verdict.plan.motion
             # the velocity-limited planner, asked independently, agrees
             assert answer.velocity_limited.T == pytest.approx(record['T'], rel=1e-9)
             assert answer.velocity_limited.min_time_attainable
         else:
             assert record['plan'] == 'velocity_limited'
-            assert answer.executed is answer.velocity_limited
+            assert answer.chosen is answer.velocity_limited
         if not record['min_time_attainable']:
             assert record['time_optimal_T'] > record['T'] * (1 + 1e-9)
-        executed = answer.executed
+        executed = answer.chosen
         assert record['switching_count'] == len(executed.switching_times['M1']) + \
             len(executed.switching_times['M2'])
         # the executed plan ends at the target at rest, independently integrated
@@ -53,13 +54,13 @@ def test_attainable_set_contains_the_domain_and_is_exact_at_its_edge(p):
     inside = points * (1 - 1e-6)
     outside = points * (1 + 1e-4)
     for a, b in zip(inside, outside):
-        assert plan_goal(p, (0, 0), a).record()['min_time_attainable']
-        assert not plan_goal(p, (0, 0), b).record()['min_time_attainable']
+        assert plan_goal(p, (0, 0), a).record().min_time_attainable
+        assert not plan_goal(p, (0, 0), b).record().min_time_attainable
     # R(M*) lies inside: every target of R is attainable
     x, y = random_targets(p, 300, seed=31)
     reachable = batch_verdict(p, x, y).reachable
     for target in np.column_stack([x, y])[reachable]:
-        assert plan_goal(p, (0, 0), target).record()['min_time_attainable']
+        assert plan_goal(p, (0, 0), target).record().min_time_attainable
 
 
 def test_time_ratio_grid():

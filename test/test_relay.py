@@ -96,21 +96,21 @@ def test_state_is_exact_and_continuous():
     _, _, log = integrate(p, plan.start, plan.switching_times, plan.torque_values, plan.T,
                           record=True)
     for t, x, v in log:
-        position, velocity, _ = plan.state(t)
+        position, velocity, _ = plan.motion.state(t)
         assert close(position, x, 1e-12) and close(velocity, v, 1e-12)
     # continuity across every segment boundary
-    for t in plan.times[1:-1]:
-        before = plan.state(t - 1e-9)
-        after = plan.state(t)
+    for t in plan.motion.times[1:-1]:
+        before = plan.motion.state(t - 1e-9)
+        after = plan.motion.state(t)
         assert close(before[0], after[0], 1e-8) and close(before[1], after[1], 1e-8)
-    assert plan.state(-1.0)[0] == plan.start
-    assert plan.state(plan.T + 1.0) == (plan.target, (0.0, 0.0), (0.0, 0.0))
+    assert plan.motion.state(-1.0)[0] == plan.start
+    assert plan.motion.state(plan.T + 1.0) == (plan.target, (0.0, 0.0), (0.0, 0.0))
 
 
 def test_no_motion_for_the_start_itself():
     plan = plan_relay(CASE_A, (0.4, 0.4), (0.4, 0.4))
     assert plan.T == 0.0 and plan.switching_times == {'M1': (), 'M2': ()}
-    assert plan.state(0.0)[0] == (0.4, 0.4)
+    assert plan.motion.state(0.0)[0] == (0.4, 0.4)
 
 
 @pytest.mark.parametrize('bad', [(math.nan, 0.0), (0.0, math.inf), (1.0,), (1, 2, 3),

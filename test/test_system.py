@@ -14,7 +14,6 @@ import pytest
 from ros_harness import node_command, NodeProcess, running_system, set_parameter
 
 from twolink_reach_ros.domain import verdict
-from twolink_reach_ros.sampling import sample_states
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
 pytestmark = pytest.mark.ros
@@ -71,14 +70,14 @@ def test_reachable_goal_is_planned_executed_and_reached(system, displacement, re
     goal_id = f'reach-{region}-{displacement[0]}'
     record = run_goal(system, target, goal_id)
     expected = verdict(P, start, target)
-    assert expected.region == region and expected.reachable
+    assert expected.plan.region == region and expected.reachable
     # the verdict is the core's
     assert record['accepted'] and record['error'] is None and record['trajectory'], record
     assert record['goal_id'] == goal_id
     assert record['region'] == region and record['reachable'] is True
-    assert record['T'] == pytest.approx(expected.T, rel=1e-9)
+    assert record['T'] == pytest.approx(expected.plan.T, rel=1e-9)
     assert record['switching_times']['M1'] == pytest.approx(
-        list(expected.switching_times['M1']), rel=1e-9)
+        list(expected.plan.switching_times['M1']), rel=1e-9)
     assert record['peak_velocity'] == pytest.approx(list(expected.peak_velocity), rel=1e-9)
     assert record['start'] == pytest.approx(list(start), abs=1e-6)
     assert record['target'] == list(target)
@@ -87,23 +86,23 @@ def test_reachable_goal_is_planned_executed_and_reached(system, displacement, re
     assert list(trajectory.joint_names) == ['joint1', 'joint2']
     times = point_times(trajectory)
     assert times[0] == 0.0 and np.all(np.diff(times) > 0)
-    assert times[-1] == pytest.approx(expected.T, abs=1e-9)
-    switches = [*expected.switching_times['M1'], *expected.switching_times['M2']]
+    assert times[-1] == pytest.approx(expected.plan.T, abs=1e-9)
+    switches = [*expected.plan.switching_times['M1'], *expected.plan.switching_times['M2']]
     for s in switches:
         assert np.abs(times - s).min() < 1e-9           # a point at every switching
     assert np.diff(times).max() <= SAMPLE_PERIOD + 1e-9   # and every sample period
-    plan = verdict(P, record['start'], target).plan
+    plan = verdict(P, record['start'], target).plan.motion
     positions = np.array([p.positions for p in trajectory.points])
     velocities = np.array([p.velocities for p in trajectory.points])
     efforts = np.array([p.effort for p in trajectory.points])
-    exact_p, exact_v, _ = sample_states(plan, times)
+    exact_p, exact_v, _ = plan.sample(times)
     np.testing.assert_allclose(positions, exact_p, atol=1e-8)
     np.testing.assert_allclose(velocities, exact_v, atol=1e-8)
     np.testing.assert_allclose(velocities[-1], 0.0, atol=0.0)
     np.testing.assert_allclose(positions[-1], target, atol=1e-12)
     accelerations = np.array([p.accelerations for p in trajectory.points])
     # stamps are whole nanoseconds: look 2 ns later for the segment that starts there
-    segment_a = sample_states(plan, times + 2e-9)[2]
+    segment_a = plan.sample(times + 2e-9)[2]
     np.testing.assert_allclose(accelerations[:-1], segment_a[:-1], rtol=1e-12)
     # effort: the relay torques of the segment that starts at the point, (2.1)
     np.testing.assert_allclose(accelerations[:-1, 0],
@@ -118,7 +117,7 @@ def test_reachable_goal_is_planned_executed_and_reached(system, displacement, re
     mid = times[:-1] + 0.37 * h[:, 0]
     spline = hermite(positions[:-1], velocities[:-1], positions[1:], velocities[1:], h,
                      0.37 * h)
-    np.testing.assert_allclose(spline, sample_states(plan, mid)[0], atol=1e-8)
+    np.testing.assert_allclose(spline, plan.sample(mid)[0], atol=1e-8)
 
     # the simulated motion ends at the target at rest
     status = [s for s in system.statuses if s['goal_id'] == goal_id and s['state'] == 'done']
@@ -139,12 +138,13 @@ def check_trajectory_rules(trajectory, plan):
     times = point_times(trajectory)
     assert times[0] == 0.0 and np.all(np.diff(times) > 0)
     assert times[-1] == pytest.approx(plan.T, abs=1e-9)
-    for s in [*plan.switching_times['M1'], *plan.switching_times['M2']]:
+    switching, _ = plan.switching()
+    for s in [*switching['M1'], *switching['M2']]:
         assert np.abs(times - s).min() < 1e-9
     assert np.diff(times).max() <= SAMPLE_PERIOD + 1e-9
     positions = np.array([p.positions for p in trajectory.points])
     velocities = np.array([p.velocities for p in trajectory.points])
-    exact_p, exact_v, _ = sample_states(plan, times)
+    exact_p, exact_v, _ = plan.sample(times)
     np.testing.assert_allclose(positions, exact_p, atol=1e-8)
     np.testing.assert_allclose(velocities, exact_v, atol=1e-8)
     assert list(trajectory.points[-1].velocities) == [0.0, 0.0]
@@ -157,14 +157,14 @@ def test_target_outside_the_domain_gets_the_velocity_limited_trajectory(system):
     paper = verdict(P, record['start'], target)
     assert not paper.reachable
     assert record['accepted'] and record['reachable'] is False
-    assert record['violated'] == paper.violated
+    assert record['violated'] == list(paper.violated)
     assert record['plan'] == 'velocity_limited' and record['trajectory'] is True
     assert record['min_time_attainable'] is False
     assert record['time_optimal_T'] > record['T']
     vl = plan_velocity_limited(P, record['start'], target)
     assert record['time_optimal_T'] == pytest.approx(vl.T, rel=1e-12)
     trajectory = trajectory_of(system, 'outside-vl')
-    check_trajectory_rules(trajectory, vl)
+    check_trajectory_rules(trajectory, vl.motion)
     efforts = np.array([p.effort for p in trajectory.points])
     assert np.abs(efforts[:, 0]).max() <= P.max_torque1 * (1 + 1e-9)
     assert np.abs(efforts[:, 1]).max() <= P.max_torque2 * (1 + 1e-9)
@@ -240,7 +240,7 @@ def test_goals_while_moving_are_queued_and_executed_in_order(system):
     assert v1['trajectory'] and v2['trajectory']
     # the second is planned from the first's target
     assert v2['start'] == list(first)
-    assert v2['T'] == pytest.approx(verdict(P, first, second).T, rel=1e-12)
+    assert v2['T'] == pytest.approx(verdict(P, first, second).plan.T, rel=1e-12)
     system.wait_for(lambda: any(s['goal_id'] == 'queue-2' and s['state'] == 'done'
                                 for s in system.statuses), timeout=30)
     order = [s['goal_id'] for s in system.statuses if s['goal_id'].startswith('queue-')]

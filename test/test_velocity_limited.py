@@ -45,14 +45,14 @@ def integrate(p, plan):
     Velocities are piecewise linear, so their extrema over a segment are at
     its ends: checking every boundary checks every instant.
     """
-    assert plan.times[0] == 0.0
-    assert abs(plan.times[-1] - plan.T) <= 1e-12 * max(plan.T, 1.0)
+    assert plan.motion.times[0] == 0.0
+    assert abs(plan.motion.times[-1] - plan.T) <= 1e-12 * max(plan.T, 1.0)
     x = np.array(plan.start, dtype=float)
     v = np.zeros(2)
     peak_v = np.zeros(2)
     peak_m = np.zeros(2)
-    for i, (m1, m2) in enumerate(plan.torques):
-        h = plan.times[i + 1] - plan.times[i]
+    for i, (m1, m2) in enumerate(plan.motion.torques):
+        h = plan.motion.times[i + 1] - plan.motion.times[i]
         assert h > 0.0
         acc = np.array([(m1 - m2) / (p.inertia1 + p.link2_mass * p.link_length ** 2),
                         m2 / p.inertia2])
@@ -122,12 +122,12 @@ def test_feasible_and_exact(case):
         assert plan.switching_count == (len(plan.switching_times['M1'])
                                         + len(plan.switching_times['M2']))
         for j, key in enumerate(('M1', 'M2')):
-            values = [m[j] for m in plan.torques]
-            changes = [plan.times[i] for i in range(1, len(values))
+            values = [m[j] for m in plan.motion.torques]
+            changes = [plan.motion.times[i] for i in range(1, len(values))
                        if abs(values[i] - values[i - 1]) > 1e-9]
             assert np.allclose(changes, plan.switching_times[key], rtol=0, atol=1e-9)
             assert len(plan.torque_values[key]) == len(changes) + 1
-        w1, w2 = plan.peak_velocity()
+        w1, w2 = plan.motion.peak_velocity()
         assert w1 <= p.max_velocity1 * (1 + REL) and w2 <= p.max_velocity2 * (1 + REL)
 
 
@@ -144,15 +144,16 @@ def test_lower_bounds(case):
 def test_state_continuous_and_clamped():
     p = CASES['B']
     plan = plan_velocity_limited(p, (0.3, -0.2), (1.7, -1.4))
-    assert plan.state(-1.0)[0] == plan.start and plan.state(plan.T + 1.0)[0] == plan.target
-    for i in range(1, len(plan.times) - 1):
-        t = plan.times[i]
-        before = plan.state(t - 1e-9)
-        after = plan.state(t)
+    assert plan.motion.state(-1.0)[0] == plan.start
+    assert plan.motion.state(plan.T + 1.0)[0] == plan.target
+    for i in range(1, len(plan.motion.times) - 1):
+        t = plan.motion.times[i]
+        before = plan.motion.state(t - 1e-9)
+        after = plan.motion.state(t)
         assert np.allclose(before[0], after[0], atol=1e-8)
         assert np.allclose(before[1], after[1], atol=1e-7)
-        assert plan.segment_index(t) == i
-    assert np.allclose(plan.state(plan.T - 1e-12)[0], plan.target, atol=1e-9)
+        assert plan.motion.segment_indices([t])[0] == i
+    assert np.allclose(plan.motion.state(plan.T - 1e-12)[0], plan.target, atol=1e-9)
 
 
 @pytest.mark.parametrize('case', sorted(CASES))
@@ -190,7 +191,7 @@ def test_velocity_limits_bind_outside():
     p = CASES['A']
     plan = plan_velocity_limited(p, (0.0, 0.0), (20.0, 0.0))
     assert plan.T > plan.T_star * 1.01 and not plan.min_time_attainable
-    w1, _ = plan.peak_velocity()
+    w1, _ = plan.motion.peak_velocity()
     assert w1 == pytest.approx(p.max_velocity1, rel=1e-9)
 
 

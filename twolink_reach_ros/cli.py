@@ -7,6 +7,7 @@ import sys
 
 from twolink_reach_ros.params import load_parameters, ParameterError
 from twolink_reach_ros.planner import plan_goal
+from twolink_reach_ros.records import VerdictRecord
 from twolink_reach_ros.relay import TargetError
 
 BATCH_COLUMNS = ('start1', 'start2', 'target1', 'target2')
@@ -14,7 +15,7 @@ BATCH_COLUMNS = ('start1', 'start2', 'target1', 'target2')
 
 def verdict_record(parameters, start, target, gamma=0):
     """Return the JSON-ready verdict of one target (start and target in rad)."""
-    return plan_goal(parameters, start, target, gamma).record()
+    return plan_goal(parameters, start, target, gamma).record().to_dict()
 
 
 def batch_records(parameters, stream, gamma=0):
@@ -39,7 +40,7 @@ def batch_records(parameters, stream, gamma=0):
                     raise TargetError(f'{name} is not a number: {value!r}') from None
             record = verdict_record(parameters, numbers[:2], numbers[2:], gamma)
         except TargetError as error:
-            record = {'error': str(error)}
+            record = VerdictRecord(error=str(error)).to_dict()
         record['row'] = row_number
         yield record
 
@@ -108,7 +109,7 @@ def main(argv=None):
     except TargetError as error:
         print(f'twolink_reach: {error}', file=sys.stderr)
         return 2
-    print(json.dumps(answer.record()))
+    print(answer.record().to_json())
     if args.plot:
         from twolink_reach_ros.pictures import draw_motion
         draw_motion(answer.verdict.plan, answer.velocity_limited, args.plot)

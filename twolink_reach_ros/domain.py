@@ -16,76 +16,55 @@ velocities within their limits (2.5). Three ways to decide it live here:
 Angles are in rad and velocities in rad/s at this module's boundary.
 """
 
+from dataclasses import dataclass
 import math
 
 import numpy as np
 
-from twolink_reach_ros.relay import plan_relay
+from twolink_reach_ros import tolerances
+from twolink_reach_ros.relay import decoupled_squares, plan_relay, region_codes, RelayPlan
+from twolink_reach_ros.relay import REGION_NAMES  # noqa: F401 - re-exported
 
-#: Relative slack on the velocity limits, for targets exactly on the boundary.
-VELOCITY_TOLERANCE = 1e-12
-
-#: Region codes of the batch results.
-REGION_NAMES = ('Phi0', 'Phi1', 'Phi2')
+#: Relative slack on the velocity limits, see tolerances.VELOCITY.
+VELOCITY_TOLERANCE = tolerances.VELOCITY
 
 LIMIT_NAMES = ('max_velocity1', 'max_velocity2')
 
 
+@dataclass(frozen=True)
 class Verdict:
     """
     Is the target in R(M*)? With the peak velocities and the plan.
 
-    ``reachable``: bool; ``region``, ``alpha``, ``k``, ``T`` (s) and
-    ``switching_times`` (s) as in :class:`relay.RelayPlan`;
-    ``peak_velocity``: (w1, w2) in rad/s, absolute values; ``violated``: the
-    parameter names of the violated limits; ``plan``: the RelayPlan.
+    ``reachable``: bool; ``peak_velocity``: (w1, w2) in rad/s, absolute
+    values; ``violated``: the parameter names of the violated limits;
+    ``plan``: the :class:`relay.RelayPlan` (region, alpha, k, T,
+    switching times and torques as there).
     """
 
-    __slots__ = ('reachable', 'region', 'alpha', 'k', 'T', 'switching_times',
-                 'peak_velocity', 'violated', 'plan')
-
-    def to_dict(self):
-        """Return the verdict as a JSON-ready dict (SI units)."""
-        return {
-            'reachable': self.reachable,
-            'region': self.region,
-            'alpha': self.alpha,
-            'k': self.k,
-            'T': self.T,
-            'switching_times': {'M1': list(self.switching_times['M1']),
-                                'M2': list(self.switching_times['M2'])},
-            'torques': {'M1': list(self.plan.torque_values['M1']),
-                        'M2': list(self.plan.torque_values['M2'])},
-            'peak_velocity': list(self.peak_velocity),
-            'violated': list(self.violated),
-        }
+    reachable: bool
+    peak_velocity: tuple
+    violated: tuple
+    plan: RelayPlan
 
 
 def violated_limits(parameters, w1, w2):
     """Names of the velocity limits that peaks w1, w2 (rad/s) break."""
-    slack = 1.0 + VELOCITY_TOLERANCE
+    slack = 1.0 + tolerances.VELOCITY
     violated = []
     if w1 > parameters.max_velocity1 * slack:
         violated.append(LIMIT_NAMES[0])
     if w2 > parameters.max_velocity2 * slack:
         violated.append(LIMIT_NAMES[1])
-    return violated
+    return tuple(violated)
 
 
 def verdict(parameters, start, target, gamma=0):
     """Decide whether ``target`` is in R(M*) from ``start`` (route a, exact)."""
     plan = plan_relay(parameters, start, target, gamma)
-    result = Verdict()
-    result.plan = plan
-    result.region = plan.region
-    result.alpha = plan.alpha
-    result.k = plan.k
-    result.T = plan.T
-    result.switching_times = plan.switching_times
-    w = result.peak_velocity = plan.peak_velocity()
-    result.violated = violated_limits(parameters, w[0], w[1])
-    result.reachable = not result.violated
-    return result
+    w = plan.motion.peak_velocity()
+    violated = violated_limits(parameters, w[0], w[1])
+    return Verdict(not violated, w, violated, plan)
 
 
 class BatchVerdict:
@@ -170,15 +149,12 @@ def batch_verdict(parameters, target1, target2, start1=0.0, start2=0.0, chunk=1 
         out.peak_velocity1[lo:hi] = w1
         out.peak_velocity2[lo:hi] = w2
         out.T[lo:hi] = t0
-        out.region[lo:hi] = np.where(psi_critical, 1, 2)
     out.violated1 = ~(out.peak_velocity1 <= a1)
     out.violated2 = ~(out.peak_velocity2 <= a2)
     out.reachable = ~(out.violated1 | out.violated2)
-    # Phi0 where the two minimum times agree (relay.PHI0_TOLERANCE)
-    psi = p.J * d1 + p.I2 * d2
-    s_psi = np.abs(psi) / p.M
-    s_2 = p.I2 * np.abs(d2)
-    out.region[np.abs(s_psi - s_2) <= 1e-12 * np.maximum(s_psi, s_2)] = 0
+    with np.errstate(invalid='ignore'):
+        _, s_psi, s_2 = decoupled_squares(p, d1, d2)
+        out.region[:] = region_codes(s_psi, s_2)
     out.T *= 2.0 * p.time_scale
     out.peak_velocity1 /= p.time_scale
     out.peak_velocity2 /= p.time_scale
@@ -245,8 +221,8 @@ def closed_form_verdict(parameters, target1, target2, start1=0.0, start2=0.0):
     # Central symmetry: reflect so that phi1 >= 0, then test the wedges.
     s1 = np.where(d1 < 0.0, -1.0, 1.0)
     x, y = s1 * d1, s1 * d2
-    on_k0 = np.abs(y - upper * x) <= 1e-12 * (np.abs(y) + np.abs(upper * x))
-    on_k1 = np.abs(y - lower * x) <= 1e-12 * (np.abs(y) + np.abs(lower * x))
+    on_k0 = np.abs(y - upper * x) <= tolerances.PHI0 * (np.abs(y) + np.abs(upper * x))
+    on_k1 = np.abs(y - lower * x) <= tolerances.PHI0 * (np.abs(y) + np.abs(lower * x))
     in_phi0 = (on_k0 | on_k1) & (x > 0.0)
     in_phi1 = (lower * x < y) & (y < upper * x) & (x > 0.0) & ~in_phi0   # (3.2)
     region = np.where(in_phi0, 0, np.where(in_phi1, 1, 2)).astype(np.int8)
@@ -338,10 +314,7 @@ def boundary(parameters, count=2048):
         r2 = (p.a2 / w2) ** 2
     radius = np.minimum(r1, r2)
     active = np.where(r1 <= r2, 0, 1)
-    psi = p.J * u1 + p.I2 * u2
-    s_psi = np.abs(psi) / p.M
-    s_2 = p.I2 * np.abs(u2)
-    region = np.where(np.abs(s_psi - s_2) <= 1e-9 * np.maximum(s_psi, s_2), 0,
-                      np.where(psi_critical, 1, 2))
+    _, s_psi, s_2 = decoupled_squares(p, u1, u2)
+    region = region_codes(s_psi, s_2, tolerances.PICTURE_PHI0)
     points = np.column_stack([radius * u1, radius * u2])
     return angles, points, active, region

@@ -7,6 +7,7 @@ Kept beside the node so that they can be tested without spinning anything.
 import math
 
 from twolink_reach_ros.planner import plan_goal
+from twolink_reach_ros.records import VerdictRecord
 from twolink_reach_ros.relay import TargetError
 
 
@@ -39,45 +40,39 @@ def goal_target(names, positions, joint_names):
     return target
 
 
-def error_record(goal_id, error, start=None, target=None):
+def error_record(goal_id, error, start=None, target=None, convention='absolute'):
     """Return the verdict record of a goal that could not be planned."""
-    return {
-        'goal_id': goal_id, 'accepted': False, 'error': error,
-        'reachable': None, 'region': None, 'T': None, 'switching_times': None,
-        'peak_velocity': None, 'violated': [], 'trajectory': False,
-        'time_optimal_T': None, 'min_time_attainable': None, 'plan': None,
-        'switching_count': None,
-        'start': list(start) if start is not None else None,
-        'target': list(target) if target is not None else None,
-    }
+    return VerdictRecord(goal_id=goal_id, accepted=False, error=error,
+                         joint2_angle=convention,
+                         start=list(start) if start is not None else None,
+                         target=list(target) if target is not None else None)
 
 
 def plan_record(parameters, goal_id, start, target, outside_domain='velocity_limited'):
-    """Plan a goal; return (record, plan or None) — the plan when it is to be executed."""
+    """Plan a goal; return (record, Motion or None): the motion when it is to be executed."""
     try:
         answer = plan_goal(parameters, start, target, outside_domain=outside_domain)
     except TargetError as error:
         return error_record(goal_id, str(error), start, target), None
-    record = answer.record()
-    record.update({'goal_id': goal_id, 'accepted': True, 'error': None,
-                   'trajectory': answer.executed is not None})
-    return record, answer.executed
+    motion = answer.executed
+    record = answer.record(goal_id=goal_id, trajectory=motion is not None)
+    return record, motion
 
 
-def limit_points(record, plan, sample_period, max_points):
+def limit_points(record, motion, sample_period, max_points):
     """
-    Refuse to execute a plan whose trajectory would have too many points.
+    Refuse to execute a motion whose trajectory would have too many points.
 
-    Returns (record, plan) unchanged, or the record marked not accepted, with
-    the reason, and no plan (the verdict fields stay for the user).
+    Returns (record, motion) unchanged, or the record marked not accepted,
+    with the reason, and no motion (the verdict fields stay for the user).
     """
-    if plan is None:
-        return record, plan
-    points = plan.T / sample_period + len(plan.times)
+    if motion is None:
+        return record, motion
+    points = (motion.T / sample_period if sample_period > 0.0 else 0.0) + len(motion.times)
     if points <= max_points:
-        return record, plan
-    record = dict(record, accepted=False, trajectory=False,
-                  error=f'the motion takes {plan.T:.6g} s: {points:.3g} trajectory points at '
-                        f'sample_period {sample_period:g} s exceed max_trajectory_points '
-                        f'{max_points:g}')
+        return record, motion
+    record = record.replace(
+        accepted=False, trajectory=False,
+        error=f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
+              f'sample_period {sample_period:g} s exceed max_trajectory_points {max_points:g}')
     return record, None

@@ -167,14 +167,13 @@ def draw_motion(relay_plan, velocity_limited_plan, out, dpi=120):
     limits = (p.max_velocity1, p.max_velocity2)
     for column, (plan, name) in enumerate(((relay_plan, 'relay (paper)'),
                                            (velocity_limited_plan, 'velocity-limited'))):
-        t = np.union1d(np.linspace(0.0, plan.T, 600), np.asarray(plan.times))
-        states = [plan.state(s) for s in t]
-        positions = np.array([s[0] for s in states])
-        velocities = np.array([s[1] for s in states])
+        motion = plan.motion
+        t = np.union1d(np.linspace(0.0, motion.T, 600), np.asarray(motion.times))
+        positions, velocities, _ = motion.sample(t)
         torque, velocity, position = axes[:, column]
-        bounds = np.asarray(plan.times)
+        bounds = np.asarray(motion.times)
         for joint, colour in ((0, '#1f77b4'), (1, '#d62728')):
-            values = [m[joint] for m in plan.torques] or [0.0]
+            values = [m[joint] for m in motion.torques] or [0.0]
             torque.step(bounds, list(values) + [values[-1]], where='post', color=colour,
                         label=f'$M_{joint + 1}$')
             velocity.plot(t, velocities[:, joint], color=colour,

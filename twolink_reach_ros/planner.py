@@ -8,20 +8,25 @@ and the plan to execute: the paper's relay inside R(M*), the
 velocity-limited plan outside it.
 """
 
+from dataclasses import dataclass
+from functools import cached_property
 import math
 
 import numpy as np
 
-from twolink_reach_ros.domain import boundary, verdict
+from twolink_reach_ros.conventions import from_paper
+from twolink_reach_ros.domain import boundary, Verdict, verdict
+from twolink_reach_ros.records import VerdictRecord
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
 #: What the server does with a target outside R(M*).
 OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
 
 
+@dataclass(frozen=True)
 class GoalPlan:
     """
-    The answer for one target.
+    The answer for one target (the result of planning, in Ruckig's terms).
 
     ``verdict``: the :class:`domain.Verdict` of the paper's relay;
     ``velocity_limited``: the :class:`velocity_limited.VelocityLimitedPlan`
@@ -29,58 +34,78 @@ class GoalPlan:
     time-optimal within the limits, T_v = T*, and the record needs no more);
     ``plan``: 'relay' in R(M*), else 'velocity_limited' (the controls that
     reach the target in ``time_optimal_T`` within every limit);
-    ``executed``: the plan to execute, or None (outside R(M*) with
-    ``outside_domain='reject'``).
+    ``execute``: whether the plan is to be executed (false outside R(M*)
+    with ``outside_domain='reject'``).
     """
 
-    __slots__ = ('verdict', '_velocity_limited', 'plan', 'executed')
+    verdict: Verdict
+    plan: str
+    execute: bool
+
+    @cached_property
+    def velocity_limited(self):
+        relay = self.verdict.plan
+        return plan_velocity_limited(relay.parameters, relay.start, relay.target)
 
     @property
-    def velocity_limited(self):
-        if self._velocity_limited is None:
-            relay = self.verdict.plan
-            self._velocity_limited = plan_velocity_limited(relay.parameters, relay.start,
-                                                           relay.target)
-        return self._velocity_limited
+    def chosen(self):
+        """Return the plan named by ``plan``: the RelayPlan or the VelocityLimitedPlan."""
+        return self.verdict.plan if self.plan == 'relay' else self.velocity_limited
 
-    def record(self):
-        """Return the JSON-ready fields: the paper's verdict and the issue-4 fields."""
+    @property
+    def motion(self):
+        """Return the :class:`motion.Motion` of ``plan``."""
+        return self.chosen.motion
+
+    @property
+    def executed(self):
+        """Return the Motion to execute, or None."""
+        return self.motion if self.execute else None
+
+    def record(self, convention='absolute', **fields):
+        """
+        Return the :class:`records.VerdictRecord` of this answer.
+
+        Start and target are given in ``convention`` (conventions.py); the
+        paper's fields stay in its phi. ``fields`` are the server's own
+        (goal_id, trajectory, ...).
+        """
         result = self.verdict
+        relay = result.plan
         if self.plan == 'relay':
             # the relay keeps the limits and nothing is faster than T*
-            chosen, time_optimal, attainable = result.plan, result.T, True
+            motion, time_optimal, attainable = relay.motion, relay.T, True
+            switching = relay.switching_times
         else:
             chosen = self.velocity_limited
-            time_optimal, attainable = chosen.T, chosen.min_time_attainable
-        record = result.to_dict()
-        record.update({
-            'start': list(result.plan.start),
-            'target': list(result.plan.target),
-            'time_optimal_T': time_optimal,
-            'min_time_attainable': attainable,
-            'plan': self.plan,
-            'switching_count': len(chosen.switching_times['M1']) +
-            len(chosen.switching_times['M2']),
-        })
-        return record
+            motion, time_optimal = chosen.motion, chosen.T
+            attainable, switching = chosen.min_time_attainable, chosen.switching_times
+        values = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(relay.start, convention)), 'start_velocity': [0.0, 0.0],
+            'target': list(from_paper(relay.target, convention)),
+            'reachable': result.reachable, 'region': relay.region, 'alpha': relay.alpha,
+            'k': relay.k, 'T': relay.T,
+            'switching_times': {k: list(v) for k, v in relay.switching_times.items()},
+            'torques': {k: list(v) for k, v in relay.torque_values.items()},
+            'peak_velocity': list(result.peak_velocity), 'violated': list(result.violated),
+            'T_unconstrained': relay.T, 'time_optimal_T': time_optimal,
+            'min_time_attainable': attainable, 'plan': self.plan, 'planned_T': motion.T,
+            'switching_count': len(switching['M1']) + len(switching['M2']),
+            'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
 
 
 def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited'):
-    """Plan one goal (rad, at rest to at rest); return a GoalPlan."""
+    """Plan one goal (rad, paper's phi, at rest to at rest); return a GoalPlan."""
     if outside_domain not in OUTSIDE_DOMAIN_MODES:
         raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
                          f'got {outside_domain!r}')
-    answer = GoalPlan()
-    answer.verdict = verdict(parameters, start, target, gamma)
-    answer._velocity_limited = None
-    if answer.verdict.reachable:
-        answer.plan = 'relay'
-        answer.executed = answer.verdict.plan
-    else:
-        answer.plan = 'velocity_limited'
-        answer.executed = (answer.velocity_limited if outside_domain == 'velocity_limited'
-                           else None)
-    return answer
+    answer = verdict(parameters, start, target, gamma)
+    if answer.reachable:
+        return GoalPlan(answer, 'relay', True)
+    return GoalPlan(answer, 'velocity_limited', outside_domain == 'velocity_limited')
 
 
 def attainable_boundary(parameters, count=144, iterations=40):

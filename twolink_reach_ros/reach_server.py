@@ -256,7 +256,7 @@ class ReachServer(Node):
 
     def _execute(self, goal_id, plan):
         self.trajectory_pub.publish(self._trajectory_message(goal_id, plan))
-        self.motion = (goal_id, plan.target, time.monotonic() + plan.T + self.motion_timeout)
+        self.motion = (goal_id, plan.end, time.monotonic() + plan.T + self.motion_timeout)
 
     def _start_next(self):
         while self.queue and self.motion is None:
@@ -271,7 +271,7 @@ class ReachServer(Node):
                                        self.outside_domain)
             if plan is None:
                 self.get_logger().error(f'queued goal {goal_id} cannot be executed from '
-                                        f'{self.joint_position}: {record["error"]}')
+                                        f'{self.joint_position}: {record.error}')
                 continue
             self._execute(goal_id, plan)
 
@@ -298,9 +298,9 @@ class ReachServer(Node):
 
     # -- outputs ----------------------------------------------------------------
     def _publish_verdict(self, record):
-        if record['error']:
-            self.get_logger().warning(f'goal {record["goal_id"]}: {record["error"]}')
-        self.verdict_pub.publish(String(data=json.dumps(record)))
+        if record.error:
+            self.get_logger().warning(f'goal {record.goal_id}: {record.error}')
+        self.verdict_pub.publish(String(data=record.to_json()))
 
     def _trajectory_message(self, goal_id, plan):
         points = trajectory_points(plan, self.sample_period)

@@ -12,9 +12,10 @@ does with positions and velocities) reproduces it exactly.
 
 import numpy as np
 
-#: Samples closer than this to a switching instant are dropped (s): 1 us,
-#: far above the 1 ns resolution of builtin_interfaces/Duration.
-MIN_POINT_SPACING = 1e-6
+from twolink_reach_ros import tolerances
+
+#: Samples closer than this to a switching instant are dropped (s).
+MIN_POINT_SPACING = tolerances.MIN_POINT_SPACING
 
 
 class TrajectoryPoints:
@@ -33,43 +34,21 @@ class TrajectoryPoints:
         return len(self.times)
 
 
-def sample_states(plan, times):
+def trajectory_points(motion, sample_period=0.01):
     """
-    Exact positions, velocities and accelerations of ``plan`` at ``times`` (s).
+    Return the points of ``motion`` (see the module docstring) as TrajectoryPoints.
 
-    Returns three (n x 2) arrays; at or after T the arm rests at the target.
+    ``sample_period`` 0 gives only the segment boundaries (the switching
+    instants, t = 0 and T).
     """
-    times = np.asarray(times, dtype=float)
-    bounds = np.asarray(plan.times)
-    n_segments = len(plan.torques)
-    positions = np.empty((times.size, 2))
-    velocities = np.zeros((times.size, 2))
-    accelerations = np.zeros((times.size, 2))
-    if n_segments == 0:
-        positions[:] = plan.positions[0]
-        return positions, velocities, accelerations
-    index = np.clip(np.searchsorted(bounds, times, side='right') - 1, 0, n_segments - 1)
-    moving = times < plan.T
-    dt = (times - bounds[index])[:, None]
-    p0 = np.asarray(plan.positions)[index]
-    v0 = np.asarray(plan.velocities)[index]
-    a0 = np.asarray(plan.accelerations)[index]
-    positions[:] = p0 + v0 * dt + 0.5 * a0 * dt * dt
-    velocities[:] = v0 + a0 * dt
-    accelerations[:] = a0
-    positions[~moving] = plan.positions[-1]
-    velocities[~moving] = 0.0
-    accelerations[~moving] = 0.0
-    return positions, velocities, accelerations
-
-
-def trajectory_points(plan, sample_period=0.01):
-    """Return the points of ``plan`` (see the module docstring) as TrajectoryPoints."""
-    if not sample_period > 0.0:
-        raise ValueError(f'sample_period must be positive, got {sample_period!r}')
-    bounds = np.asarray(plan.times, dtype=float)
-    T = plan.T
-    samples = np.arange(0.0, T, sample_period) if T > 0.0 else np.zeros(0)
+    if not sample_period >= 0.0:
+        raise ValueError(f'sample_period must be >= 0, got {sample_period!r}')
+    bounds = np.asarray(motion.times, dtype=float)
+    T = motion.T
+    if T > 0.0 and sample_period > 0.0:
+        samples = np.arange(0.0, T, sample_period)
+    else:
+        samples = np.zeros(0)
     # keep the samples that are not too close to a boundary (0, switchings, T)
     near = np.searchsorted(bounds, samples)
     left = np.abs(samples - bounds[np.clip(near - 1, 0, len(bounds) - 1)])
@@ -85,14 +64,8 @@ def trajectory_points(plan, sample_period=0.01):
     points = TrajectoryPoints()
     points.times = times
     points.time_ns = ns
-    points.positions, points.velocities, points.accelerations = sample_states(plan, times)
-    efforts = np.zeros((times.size, 2))
-    if plan.torques:
-        index = np.clip(np.searchsorted(bounds, times, side='right') - 1, 0,
-                        len(plan.torques) - 1)
-        efforts[:] = np.asarray(plan.torques)[index]
-        efforts[times >= T] = 0.0
-    points.efforts = efforts
-    # the last point is the target at rest
-    points.positions[-1] = plan.positions[-1]
+    points.positions, points.velocities, points.accelerations = motion.sample(times)
+    points.efforts = motion.efforts(times)
+    # the last point is the end at rest
+    points.positions[-1] = motion.end
     return points

@@ -55,16 +55,13 @@ switchings than an asymmetric optimal control would.
 """
 
 from bisect import bisect_right
+from dataclasses import dataclass
 import math
 
-from twolink_reach_ros.relay import (check_configuration, integrate_segments, PHI0_TOLERANCE,
-                                     plan_relay, RelayPlan)
-
-#: Relative tolerance of T_v == T* for ``min_time_attainable``.
-ATTAINABLE_TOLERANCE = 1e-9
-
-#: Relative length under which a segment is merged into its neighbour.
-_SEGMENT_EPS = 1e-12
+from twolink_reach_ros import tolerances
+from twolink_reach_ros.motion import at_rest, integrate, Motion
+from twolink_reach_ros.relay import (check_configuration, decoupled_squares, plan_relay,
+                                     region_of)
 
 
 class _PL:
@@ -254,7 +251,7 @@ def _invert_integral(f, target):
             rest = target - total
             k = (y1 - y0) / (x1 - x0)
             # y0 h + k h^2 / 2 = rest
-            if abs(k) * rest <= 1e-14 * y0 * y0:
+            if abs(k) * rest <= tolerances.NEWTON * y0 * y0:
                 h = rest / y0
             else:
                 disc = y0 * y0 + 2.0 * k * rest
@@ -264,17 +261,15 @@ def _invert_integral(f, target):
     return xs[-1] + (target - total) / ys[-1]
 
 
-class VelocityLimitedPlan(RelayPlan):
+@dataclass(frozen=True)
+class VelocityLimitedPlan:
     """
     A minimum-time motion under torque and velocity limits (SI units).
 
-    The segment representation is that of :class:`relay.RelayPlan`
-    (``times``, ``torques``, ``accelerations``, ``positions``,
-    ``velocities``, ``state``, ``segment_index``, ``peak_velocity``), and:
-
-    - ``T``: the minimum time T_v with the velocity limits (s).
+    - ``motion``: the exact :class:`motion.Motion`; ``T`` its duration, the
+      minimum time T_v with the velocity limits (s).
     - ``T_star``: the minimum time without them, section 3 (s).
-    - ``min_time_attainable``: T_v == T* within ATTAINABLE_TOLERANCE.
+    - ``min_time_attainable``: T_v == T* within tolerances.ATTAINABLE.
     - ``switching_times``, ``torque_values``: per drive, the instants (s)
       where the torque changes value and the values in between (N m).
     - ``switching_count``: len(switching_times['M1']) +
@@ -282,23 +277,29 @@ class VelocityLimitedPlan(RelayPlan):
       counting twice (the paper's total number of switchings).
     - ``critical``: what limits the time: 'psi', 'phi2' or 'phi1' (a face
       of the reachable set: that coordinate at its largest velocity profile)
-      or 'arc' (psi or phi2 traded against phi1), 'rest' for no motion.
-    - ``region``: 'Phi0', 'Phi1' or 'Phi2' of the target for section 3;
-      ``alpha``, ``k``, ``gamma`` are None.
+      or 'arc' (psi or phi2 traded against phi1), 'rest' for no motion;
+      '/relay' is appended when the paper's relay is the motion.
+    - ``region``: 'Phi0', 'Phi1' or 'Phi2' of the target for section 3.
     - ``end_error``: the largest deviation (rad, rad/s) of the integrated
       end state from the target at rest, before it is set exactly.
     """
 
-    __slots__ = ('T_star', 'min_time_attainable', 'switching_count', 'critical',
-                 'end_error')
+    parameters: object
+    start: tuple
+    target: tuple
+    region: str
+    T_star: float
+    min_time_attainable: bool
+    critical: str
+    switching_times: dict
+    torque_values: dict
+    switching_count: int
+    end_error: float
+    motion: Motion
 
-
-def _region(s_psi, s_2):
-    """Return the region Phi0, Phi1 or Phi2 of section 3 from the two squared t0."""
-    scale = max(s_psi, s_2)
-    if scale == 0.0 or abs(s_psi - s_2) <= PHI0_TOLERANCE * scale:
-        return 'Phi0'
-    return 'Phi1' if s_psi > s_2 else 'Phi2'
+    @property
+    def T(self):
+        return self.motion.T
 
 
 def plan_velocity_limited(parameters, start, target):
@@ -315,60 +316,45 @@ def plan_velocity_limited(parameters, start, target):
     j1, i2, m = p.J, p.I2, p.M
     d1 = target[0] - start[0]                      # phi_i^T of (2.6)
     d2 = target[1] - start[1]
-    psi = j1 * d1 + i2 * d2
-    s_psi = abs(psi) / m
-    s_2 = i2 * abs(d2)
+    psi, s_psi, s_2 = decoupled_squares(p, d1, d2)
     t_star = 2.0 * math.sqrt(max(s_psi, s_2))      # (3.3), (3.6)
-    plan = VelocityLimitedPlan()
-    plan.parameters = p
-    plan.start = start
-    plan.target = target
-    plan.alpha = plan.k = plan.gamma = None
-    plan.region = _region(s_psi, s_2)
-    plan.T_star = t_star * p.time_scale
+    region = region_of(s_psi, s_2)
     if t_star == 0.0:
-        plan.T = 0.0
-        plan.min_time_attainable = True
-        plan.critical = 'rest'
-        plan.switching_times = {'M1': (), 'M2': ()}
-        plan.torque_values = {'M1': (0.0,), 'M2': (0.0,)}
-        plan.switching_count = 0
-        plan.times = (0.0,)
-        plan.torques = plan.accelerations = ()
-        plan.positions = (start,)
-        plan.velocities = ((0.0, 0.0),)
-        plan.end_error = 0.0
-        return plan
+        return VelocityLimitedPlan(p, start, target, region, 0.0, True, 'rest',
+                                   {'M1': (), 'M2': ()}, {'M1': (0.0,), 'M2': (0.0,)}, 0,
+                                   0.0, at_rest(start))
     b = i2 * p.a2
     c = j1 * p.a1
     # half displacements in (u, z): int u = psi / 2, int z = I2 phi2 / 2
     half = (0.5 * psi, 0.5 * i2 * d2)
     s_half, u, z, critical = _solve(m, b, c, half)
-    _assemble(plan, s_half, u, z)
-    plan.critical = critical
-    if abs(2.0 * s_half - t_star) <= 1e-12 * t_star and plan.switching_count > 2:
+    motion, end_error = _assemble(p, start, target, s_half, u, z)
+    switching, values = motion.switching((p.max_torque1, p.max_torque2))
+    count = len(switching['M1']) + len(switching['M2'])
+    if abs(2.0 * s_half - t_star) <= tolerances.SEGMENT * t_star and count > 2:
         # T_v = T*: the relay of section 3 may do with fewer switchings (4.1)
-        _use_relay_if_admissible(plan)
-    plan.min_time_attainable = abs(plan.T - plan.T_star) <= (
-        ATTAINABLE_TOLERANCE * plan.T_star)
-    return plan
+        relay = _relay_if_admissible(p, start, target, count)
+        if relay is not None:
+            motion, switching, values = relay.motion, relay.switching_times, relay.torque_values
+            count = len(switching['M1']) + len(switching['M2'])
+            critical += '/relay'
+    T_star = t_star * p.time_scale
+    attainable = abs(motion.T - T_star) <= tolerances.ATTAINABLE * T_star
+    return VelocityLimitedPlan(p, start, target, region, T_star, attainable, critical,
+                               switching, values, count, end_error, motion)
 
 
-def _use_relay_if_admissible(plan):
-    """Take the segments of the relay (3.1)-(3.9) if it keeps the limits (2.11)."""
-    p = plan.parameters
+def _relay_if_admissible(p, start, target, count):
+    """Return the relay (3.1)-(3.9) if it keeps (2.11) with fewer than ``count`` switchings."""
     for gamma in (0, 1):
-        relay = plan_relay(p, plan.start, plan.target, gamma)
-        w1, w2 = relay.peak_velocity()
-        count = len(relay.switching_times['M1']) + len(relay.switching_times['M2'])
-        if (w1 <= p.max_velocity1 * (1.0 + 1e-12) and w2 <= p.max_velocity2 * (1.0 + 1e-12)
-                and count < plan.switching_count):
-            for name in ('T', 'switching_times', 'torque_values', 'times', 'torques',
-                         'accelerations', 'positions', 'velocities'):
-                setattr(plan, name, getattr(relay, name))
-            plan.switching_count = count
-            plan.critical += '/relay'
-            return
+        relay = plan_relay(p, start, target, gamma)
+        w1, w2 = relay.motion.peak_velocity()
+        switchings = len(relay.switching_times['M1']) + len(relay.switching_times['M2'])
+        slack = 1.0 + tolerances.VELOCITY
+        if (w1 <= p.max_velocity1 * slack and w2 <= p.max_velocity2 * slack
+                and switchings < count):
+            return relay
+    return None
 
 
 def _horizon(m, b, c, s_half):
@@ -398,7 +384,7 @@ def _solve(m, b, c, half):
         if m > 1.0 and sign * du < 0.0 or m <= 1.0 and sign * dw < 0.0:
             continue
         found = _arc(g, (sign * du, sign * dz), s0)
-        if found is not None and found[0] >= s0 * (1.0 - 1e-12) and (
+        if found is not None and found[0] >= s0 * (1.0 - tolerances.TIME) and (
                 best is None or found[0] < best[0]):
             best = found + (sign,)
     if best is None:
@@ -408,7 +394,8 @@ def _solve(m, b, c, half):
     u, z = g.family(rho)
     if sign < 0.0:
         u, z = u.negated(), z.negated()
-    return s_half, u, z, ('arc' if s_half > s0 * (1.0 + 1e-12) else _face_name(s0, s_u, s_z))
+    arc = s_half > s0 * (1.0 + tolerances.TIME)
+    return s_half, u, z, ('arc' if arc else _face_name(s0, s_u, s_z))
 
 
 def _face_name(s0, s_u, s_z):
@@ -434,11 +421,11 @@ def _arc(g, half, s0):
         if best is None or err < best[0]:
             best = (err, rho)
     rho, s_half = best[1], s0
-    h_rho = 1e-7 * s_c
+    h_rho = tolerances.FINITE_DIFFERENCE * s_c
     for _ in range(40):
         u, z = g.family(rho)
         ru, rz = u.integral(s_half) - du, z.integral(s_half) - dz
-        if abs(ru) <= 1e-14 * scale and abs(rz) <= 1e-14 * scale:
+        if abs(ru) <= tolerances.NEWTON * scale and abs(rz) <= tolerances.NEWTON * scale:
             return s_half, rho
         # Jacobian: d/dS = velocity at S; d/drho by central differences
         a_s, b_s = u(s_half), z(s_half)
@@ -461,7 +448,8 @@ def _arc(g, half, s0):
         rho, s_half = new_rho, new_s
     u, z = g.family(rho)
     ru, rz = u.integral(s_half) - du, z.integral(s_half) - dz
-    if abs(ru) <= 1e-11 * scale and abs(rz) <= 1e-11 * scale:
+    if (abs(ru) <= tolerances.NEWTON_ACCEPT * scale
+            and abs(rz) <= tolerances.NEWTON_ACCEPT * scale):
         return s_half, rho
     return None
 
@@ -475,7 +463,7 @@ def _bang_coast(s_half, area, rate, bound):
     return level if level <= bound else None
 
 
-def _admissible(g, s_half, u, z, tol=1e-12):
+def _admissible(g, s_half, u, z, tol=tolerances.ADMISSIBLE):
     """Check that the half paths keep |u - z| <= c, |z| <= b, |u'| <= M, |z'| <= 1."""
     xs = sorted(x for x in set(u.xs).union(z.xs) if x < s_half) + [s_half]
     m, b, c = g.M, g.b, g.c
@@ -486,8 +474,8 @@ def _admissible(g, s_half, u, z, tol=1e-12):
             return False
         if prev is not None:
             h = x - prev[0]
-            if h > 0.0 and (abs(uu - prev[1]) > m * h * (1.0 + tol) + 1e-15 * c
-                            or abs(zz - prev[2]) > h * (1.0 + tol) + 1e-15 * b):
+            if h > 0.0 and (abs(uu - prev[1]) > m * h * (1.0 + tol) + tolerances.ROUNDING * c
+                            or abs(zz - prev[2]) > h * (1.0 + tol) + tolerances.ROUNDING * b):
                 return False
         prev = (x, uu, zz)
     return True
@@ -533,7 +521,7 @@ def _face(g, half, s0, s_u, s_z):
     below = above = None
     for u, z in _face_candidates(g):
         iu, iz = u.integral(s0), z.integral(s0)
-        if sign * (normal[0] * iu + normal[1] * iz) < target_n - 1e-11 * (
+        if sign * (normal[0] * iu + normal[1] * iz) < target_n - tolerances.FACE * (
                 abs(target_n) + abs(iu) + abs(iz)):
             continue
         t = tangent[0] * iu + tangent[1] * iz
@@ -572,12 +560,11 @@ def _blend(f, g, alpha):
     return _PL(xs, [(1.0 - alpha) * f(x) + alpha * g(x) for x in xs])
 
 
-def _assemble(plan, s_half, u, z):
-    """Mirror the half path and fill the segments of ``plan`` (SI units)."""
-    p = plan.parameters
+def _assemble(p, start, target, s_half, u, z):
+    """Mirror the half path; return its exact Motion (SI units) and end error."""
     m = p.M
     xs = sorted(x for x in set(u.xs).union(z.xs) if 0.0 < x < s_half)
-    eps = _SEGMENT_EPS * s_half
+    eps = tolerances.SEGMENT * s_half
     kept = [0.0]
     for x in xs:
         if x - kept[-1] >= eps and s_half - x >= eps:
@@ -590,7 +577,8 @@ def _assemble(plan, s_half, u, z):
         h = kept[i + 1] - kept[i]
         au = min(max((uv[i + 1] - uv[i]) / h, -m), m)
         az = min(max((zv[i + 1] - zv[i]) / h, -1.0), 1.0)
-        if half and abs(au - half[-1][1]) <= 1e-12 * m and abs(az - half[-1][2]) <= 1e-12:
+        if half and (abs(au - half[-1][1]) <= tolerances.SWITCH * m
+                     and abs(az - half[-1][2]) <= tolerances.SWITCH):
             prev = half[-1]
             half[-1] = (prev[0] + h, prev[1], prev[2])
         else:
@@ -608,17 +596,4 @@ def _assemble(plan, s_half, u, z):
         bounds.append(bounds[-1] + h)
     bounds[-1] = 2.0 * s_half
     controls = [(au, az) for _, au, az in merged]    # (M1, M2) = (psi'', I2 phi2'')
-    tau = p.time_scale
-    plan.T = 2.0 * s_half * tau
-    plan.end_error = integrate_segments(plan, bounds, controls)
-    unit = p.max_torque2
-    switching = {'M1': [], 'M2': []}
-    values = {'M1': [controls[0][0] * unit], 'M2': [controls[0][1] * unit]}
-    for i in range(1, len(controls)):
-        for key, j, scale in (('M1', 0, m), ('M2', 1, 1.0)):
-            if abs(controls[i][j] - controls[i - 1][j]) > 1e-12 * scale:
-                switching[key].append(bounds[i] * tau)
-                values[key].append(controls[i][j] * unit)
-    plan.switching_times = {k: tuple(v) for k, v in switching.items()}
-    plan.torque_values = {k: tuple(v) for k, v in values.items()}
-    plan.switching_count = len(switching['M1']) + len(switching['M2'])
+    return integrate(p, start, bounds, controls, target=target)

@@ -1,0 +1,59 @@
+"""
+Joint angles as a real arm measures them, and as the paper writes them (no ROS).
+
+The paper's phi2 is the absolute angle of link 2 from the x axis (section
+2); a URDF joint, an encoder and every ros2_control arm measure the relative
+angle q2 = phi2 - phi1 (q1 = phi1). The torques M1, M2 are the joint torques
+in both. The core, the verdict's paper fields and the pictures work in the
+paper's phi; the nodes and the command line convert at the ROS boundary only,
+with the parameter ``joint2_angle``. The map is linear, so velocities and
+accelerations convert the same way as positions.
+"""
+
+import numpy as np
+
+#: The values of the parameter ``joint2_angle``; the first is the default.
+CONVENTIONS = ('relative', 'absolute')
+
+
+def check_convention(name):
+    """Return ``name`` if it is a known convention, else raise ValueError."""
+    if name not in CONVENTIONS:
+        raise ValueError(f'joint2_angle must be one of {list(CONVENTIONS)}, got {name!r}')
+    return name
+
+
+def to_paper(values, convention):
+    """Return the paper's (phi1, phi2) of joint values (q1, q2) in ``convention``."""
+    if convention == 'absolute':
+        return (float(values[0]), float(values[1]))
+    check_convention(convention)
+    return (float(values[0]), float(values[0]) + float(values[1]))
+
+
+def from_paper(values, convention):
+    """Return the joint values (q1, q2) in ``convention`` of the paper's (phi1, phi2)."""
+    if convention == 'absolute':
+        return (float(values[0]), float(values[1]))
+    check_convention(convention)
+    return (float(values[0]), float(values[1]) - float(values[0]))
+
+
+def array_from_paper(values, convention):
+    """Return :func:`from_paper` of an (n x 2) array, vectorised (a new array)."""
+    values = np.array(values, dtype=float)
+    if convention == 'relative':
+        values[..., 1] -= values[..., 0]
+    else:
+        check_convention(convention)
+    return values
+
+
+def array_to_paper(values, convention):
+    """Return :func:`to_paper` of an (n x 2) array, vectorised (a new array)."""
+    values = np.array(values, dtype=float)
+    if convention == 'relative':
+        values[..., 1] += values[..., 0]
+    else:
+        check_convention(convention)
+    return values

@@ -1,0 +1,159 @@
+"""
+One typed, frozen record per message schema of the system (pure: no ROS).
+
+The verdict (server), the status (simulator) and the result (server) are
+JSON objects in std_msgs/String messages. Each has exactly one home here:
+a frozen dataclass listing every field with its default, written with
+:func:`dataclasses.asdict`, so every message carries every field (null
+where it does not apply) and no code merges dicts by hand. Reading is
+tolerant (:meth:`Record.from_json`): unknown keys are ignored and missing
+ones take their defaults, so a reader never breaks on an older or newer
+writer. The README's schema tables are generated from the field metadata
+(:func:`schema_markdown`) and a test keeps them equal.
+
+Units are SI at this boundary: rad, rad/s, s, N m; stamps are integer
+nanoseconds of the arm's clock (builtin_interfaces/Time as one integer).
+"""
+
+from dataclasses import asdict, dataclass, field, fields
+import json
+import math
+
+
+def _doc(text, default=None):
+    return field(default=default, metadata={'doc': text})
+
+
+def _finite_or_none(value):
+    """JSON has no NaN or infinity: such numbers become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    return value
+
+
+class Record:
+    """What the records share: JSON out, tolerant JSON in."""
+
+    def to_dict(self):
+        """Return every field by name (lists and dicts as JSON wants them)."""
+        return _finite_or_none(asdict(self))
+
+    def to_json(self):
+        """Return the record as one JSON object (every field, null where unset)."""
+        return json.dumps(self.to_dict())
+
+    @classmethod
+    def from_dict(cls, values):
+        """Build from a mapping: unknown keys are ignored, missing ones default."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in values.items() if k in names})
+
+    @classmethod
+    def from_json(cls, text):
+        """Parse a JSON object; None when the text is not one."""
+        try:
+            values = json.loads(text)
+        except (TypeError, ValueError):
+            return None
+        return cls.from_dict(values) if isinstance(values, dict) else None
+
+    def replace(self, **changes):
+        """Return a copy with some fields changed."""
+        values = asdict(self)
+        values.update(changes)
+        return type(self)(**values)
+
+
+@dataclass(frozen=True)
+class VerdictRecord(Record):
+    """The answer to one goal (``twolink/verdict``) or one CLI target."""
+
+    goal_id: object = _doc("the goal id: the goal's header.frame_id, or goal-N made by the "
+                           'server; null on the command line')
+    accepted: bool = _doc('false when the goal could not be planned or executed (see error)',
+                          False)
+    error: object = _doc('why not, one line; null when accepted')
+    joint2_angle: str = _doc('the convention of start, target, their velocities and the '
+                             'trajectory: "relative" (q2 = phi2 - phi1, as URDF joints) or '
+                             '"absolute" (phi2 of the paper)', 'absolute')
+    start: object = _doc('start configuration [rad]')
+    start_velocity: object = _doc('start joint velocities [rad/s]')
+    target: object = _doc('target configuration [rad]')
+    reachable: object = _doc("in R(M*): the paper's relay keeps both velocity limits "
+                             '(rest starts only)')
+    region: object = _doc('Phi0, Phi1 or Phi2 of (3.2), (3.5), (3.8) (rest starts only)')
+    alpha: object = _doc('alpha of (3.2), (3.5), (3.8) (rest starts only)')
+    k: object = _doc('k of (3.8), on Phi0 only')
+    T: object = _doc("the minimum time under the torque limits alone [s]: the paper's T* "
+                     '(3.3)/(3.6) for a rest start')
+    switching_times: object = _doc('{"M1": [...], "M2": [...]}: switching instants of the '
+                                   "paper's relay [s from the start] (rest starts only)")
+    torques: object = _doc('{"M1": [...], "M2": [...]}: the torques of the relay between its '
+                           'switchings [N m] (rest starts only)')
+    peak_velocity: object = _doc("[w1, w2]: peak |link velocity| of the paper's relay "
+                                 '[rad/s] (rest starts only)')
+    violated: object = _doc('names of the velocity limits the relay breaks (rest starts only)')
+    T_unconstrained: object = _doc('the minimum time under the torque limits alone [s] '
+                                   '(equals T)')
+    time_optimal_T: object = _doc('T_v: the minimum time under the torque and velocity '
+                                  'limits [s]')
+    min_time_attainable: object = _doc('true when T_v = T_unconstrained')
+    plan: object = _doc('the plan of `segments`: "relay" (in R(M*)), "velocity_limited" '
+                        '(from rest, outside R(M*)), "moving_start" or "stop"')
+    planned_T: object = _doc('duration of that plan [s] (T_v, or more with a torque margin)')
+    switching_count: object = _doc('torque changes of that plan, both drives counted')
+    segments: object = _doc("[[t_start, M1, M2], ...]: the plan's piecewise-constant "
+                            'torques [s from the start of the motion, N m]')
+    trajectory: bool = _doc('true when a trajectory is published for this goal', False)
+    preempts: object = _doc('the goal id whose motion this goal preempts, or null')
+    start_stamp_ns: object = _doc("when the motion starts, in the arm's clock [ns]; null "
+                                  'when it starts on receipt')
+
+
+@dataclass(frozen=True)
+class StatusRecord(Record):
+    """What the simulator says of a motion (``twolink/status``): an optional hint."""
+
+    goal_id: object = _doc('the goal id of the trajectory (its header.frame_id)')
+    state: str = _doc('"moving", "done", "preempted" or "aborted"', 'moving')
+    stamp_ns: object = _doc('simulated time of the event [ns]')
+    reason: object = _doc('why a trajectory was aborted or refused, one line')
+    joint2_angle: str = _doc('convention of position and velocity', 'absolute')
+    position: object = _doc('the state at the event [rad]')
+    velocity: object = _doc('the state at the event [rad/s]')
+    final_position_error: object = _doc('done: |position - last point| per joint [rad]')
+    final_velocity_error: object = _doc('done: |velocity| per joint [rad/s]')
+    joint_states_published: object = _doc('joint states published during the motion')
+    wall_duration: object = _doc('wall time the motion took [s]')
+
+
+@dataclass(frozen=True)
+class ResultRecord(Record):
+    """The server's own result of one accepted goal (``twolink/result``)."""
+
+    goal_id: object = _doc('the goal id')
+    outcome: str = _doc('"succeeded", "aborted", "preempted" or "rejected"', 'aborted')
+    reason: object = _doc('why, when not succeeded')
+    joint2_angle: str = _doc('convention of position and velocity', 'absolute')
+    final_position_error: object = _doc('|position - target| per joint at the end [rad]')
+    final_velocity_error: object = _doc('|velocity| per joint at the end [rad/s]')
+    duration: object = _doc('measured: from the start of the motion to its end [s]')
+    planned_T: object = _doc('the duration of the plan [s]')
+    corrections: int = _doc('correction trajectories sent after the first', 0)
+    start_stamp_ns: object = _doc("start of the motion in the arm's clock [ns]")
+    end_stamp_ns: object = _doc("end of the motion in the arm's clock [ns]")
+    position: object = _doc('the measured state at the end [rad]')
+    velocity: object = _doc('the measured state at the end [rad/s]')
+
+
+def schema_markdown(record_class):
+    """Return the Markdown table (field | default | meaning) of a record class."""
+    lines = ['| field | default | meaning |', '| --- | --- | --- |']
+    for item in fields(record_class):
+        default = json.dumps(item.default)
+        lines.append(f'| `{item.name}` | `{default}` | {item.metadata["doc"]} |')
+    return '\n'.join(lines)

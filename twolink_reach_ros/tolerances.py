@@ -1,0 +1,69 @@
+"""
+Every named tolerance of the package, in one place (pure: no ROS).
+
+Relative tolerances are dimensionless; absolute ones carry their unit in
+the name's comment. The planner's tolerances are rounding-level: the
+mathematics is exact, they only absorb floating-point error. The node
+defaults (goal and trajectory checks) are physical and can be changed with
+parameters; the values here are the defaults of those parameters.
+"""
+
+#: Relative difference of the two squared minimum times (3.3), (3.6) under
+#: which a target lies on a half-line Phi0 (3.8).
+PHI0 = 1e-12
+
+#: Relative slack on the velocity limits (2.5): a peak within it counts as
+#: within the limit (targets exactly on the boundary of R(M*)).
+VELOCITY = 1e-12
+
+#: Relative tolerance of T_v == T* (``min_time_attainable``).
+ATTAINABLE = 1e-9
+
+#: Relative difference of two times that counts as none.
+TIME = 1e-12
+
+#: Absolute rounding slack of dimensionless rates (of the velocity bounds).
+ROUNDING = 1e-15
+
+#: Relative length (of the half time) under which a velocity-path segment is
+#: merged into its neighbour.
+SEGMENT = 1e-12
+
+#: Relative residual at which Newton's method on the piecewise-quadratic
+#: equations of the velocity-limited planner has converged, and the looser
+#: one at which its last iterate is still accepted.
+NEWTON = 1e-14
+NEWTON_ACCEPT = 1e-11
+
+#: Relative step of the finite differences of Newton's Jacobian.
+FINITE_DIFFERENCE = 1e-7
+
+#: Relative slack of the admissibility checks of velocity paths (rates and
+#: the velocity parallelogram).
+ADMISSIBLE = 1e-12
+
+#: Relative slack of the face test of the velocity-limited planner.
+FACE = 1e-11
+
+#: Relative change of a torque that counts as a switching.
+SWITCH = 1e-12
+
+#: A start velocity beyond a limit (2.5) by at most this (relative) is taken
+#: as at the limit; beyond it the start is an error (issue "From any state").
+START_VELOCITY = 1e-9
+
+#: Largest |angle| accepted (rad): far beyond any arm, far below float overflow.
+MAX_ANGLE = 1e15
+
+#: Trajectory samples closer than this to a switching instant are dropped
+#: (s): 1 us, far above the 1 ns resolution of builtin_interfaces/Duration.
+MIN_POINT_SPACING = 1e-6
+
+#: Relative slack of Phi0 in the boundary picture (rays near a half-line).
+PICTURE_PHI0 = 1e-9
+
+#: Defaults of the nodes' physical tolerances (parameters of the same name).
+GOAL_TOLERANCE = 1e-3               # rad, per joint (JTC constraints.<joint>.goal)
+STOPPED_VELOCITY_TOLERANCE = 0.01   # rad/s (JTC constraints.stopped_velocity_tolerance)
+GOAL_TIME_TOLERANCE = 1.0           # s (JTC constraints.goal_time)
+TRAJECTORY_START_TOLERANCE = 1e-3   # rad: a trajectory's first point vs. the simulated state
