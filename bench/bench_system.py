@@ -172,7 +172,7 @@ def simulator_speed(displacement):
     finished = next(s for s in listener.statuses if s['goal_id'] == 'speed'
                     and s['state'] == 'done')
     wall = finished['wall_duration']        # measured by the simulator itself
-    simulated = finished['stamp'] - moving['stamp']
+    simulated = (finished['stamp_ns'] - moving['stamp_ns']) * 1e-9
     return ('simulator alone, real_time_factor 0, 100 Hz states',
             f'{simulated:.2f} simulated s in {wall:.3f} wall s: {simulated / wall:.0f}x')
 
@@ -208,9 +208,10 @@ def recorder_at_1khz(seconds, output_dir):
         stamp = message.message.header.stamp
         t = stamp.sec + 1e-9 * stamp.nanosec
         # stamps are whole nanoseconds; states come 1 ms apart
-        if moving['stamp'] + 1e-6 < t <= status['stamp'] + 1e-6:
+        if moving['stamp_ns'] * 1e-9 + 1e-6 < t <= status['stamp_ns'] * 1e-9 + 1e-6:
             recorded += 1
-    return status['stamp'] - moving['stamp'], status['joint_states_published'], recorded
+    return ((status['stamp_ns'] - moving['stamp_ns']) * 1e-9, status['joint_states_published'],
+            recorded)
 
 
 def main(argv=None):

@@ -216,7 +216,7 @@ class Listener(Node):
                 return False
             last = self.joint_states[-1]
             stamp = last.header.stamp.sec + 1e-9 * last.header.stamp.nanosec
-            done = [s['stamp'] for s in self.statuses if s.get('state') == 'done']
+            done = [s['stamp_ns'] * 1e-9 for s in self.statuses if s.get('state') == 'done']
             if done and stamp < done[-1] - 1e-6:
                 return False
             found[:] = [tuple(last.position)]

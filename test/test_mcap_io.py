@@ -18,6 +18,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from twolink_reach_ros import mcap_io
 from twolink_reach_ros.params import load_parameters
+from twolink_reach_ros.topics import RESULT_TOPIC, role_of
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,9 +178,9 @@ def test_written_file_is_read_back_by_rosbags_and_passes_doctor(tmp_path):
     assert doctor_problems(path) == []
     with AnyReader([path]) as reader:
         topics = {c.topic: c for c in reader.connections}
-        assert set(topics) == set(mcap_io.RECORDED_TOPICS)
-        for topic, type_name in mcap_io.RECORDED_TOPICS.items():
-            assert topics[topic].msgtype == type_name
+        assert {role_of(t) for t in topics} == set(mcap_io.RECORDED_TOPICS) - {RESULT_TOPIC}
+        for topic, connection in topics.items():
+            assert connection.msgtype == mcap_io.RECORDED_TOPICS[role_of(topic)]
         assert topics['/joint_states'].msgcount == 50
         assert topics['/twolink/status'].msgcount == 2
         assert topics['/twolink/goal'].ext.offered_qos_profiles[0].depth == 1000

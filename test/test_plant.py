@@ -182,7 +182,7 @@ def test_exact_plant_advances_by_the_exact_piecewise_quadratic_path(monkeypatch)
         original(p, reference, m1, m2, h)
     assert len(calls) == len(plan.torques)                 # one exact call per hold interval
     assert state.position == reference.position and state.velocity == reference.velocity
-    assert np.allclose(state.position, plan.target, atol=1e-9)
+    assert np.allclose(state.position, plan.end, atol=1e-9)
     assert np.allclose(state.velocity, 0.0, atol=1e-9)
     assert not Plant(PlantModel(p), torque_noise=1e-3).exact
     assert not Plant(PlantModel(p, com_offset=1e-3)).exact

@@ -24,6 +24,7 @@ from test_mcap_io import doctor_problems, PARAMETERS, write_run
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from twolink_reach_ros import mcap_io, ros_common
 from twolink_reach_ros.recorder import SUBSCRIPTIONS
+from twolink_reach_ros.topics import role_of
 
 TOPICS = SUBSCRIPTIONS       # the fake system publishes what the recorder subscribes to
 NAMES = ['joint1', 'joint2']
@@ -147,11 +148,11 @@ def wait_for_files(directory, count, timeout=10.0):
 
 
 def read(path):
-    """Return topic -> list of decoded messages, read by rosbags."""
+    """Return topic role -> list of decoded messages, read by rosbags."""
     result = {}
     with AnyReader([Path(path)]) as reader:
         for connection, _, raw in reader.messages():
-            result.setdefault(connection.topic, []).append(
+            result.setdefault(role_of(connection.topic), []).append(
                 reader.deserialize(raw, connection.msgtype))
     return result
 

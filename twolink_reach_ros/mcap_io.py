@@ -29,7 +29,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC,  # noqa: F401
-                                      STATUS_TOPIC, TOPIC_TYPES, TRAJECTORY_TOPIC,
+                                      role_of, STATUS_TOPIC, TOPIC_TYPES, TRAJECTORY_TOPIC,
                                       VERDICT_TOPIC)
 
 #: Names of the MCAP metadata records written by the recorder.
@@ -495,11 +495,11 @@ def summarize(path, tolerance=1e-3):
     messages = read_messages(path)
     names = parameters.get('joint_names') or ['joint1', 'joint2']
 
-    goals = [m for m in messages if m.topic == GOAL_TOPIC]
+    goals = [m for m in messages if role_of(m.topic) == GOAL_TOPIC]
     verdicts = [(m.log_time, _json_or_none(m.message.data))
-                for m in messages if m.topic == VERDICT_TOPIC]
+                for m in messages if role_of(m.topic) == VERDICT_TOPIC]
     statuses = [(m.log_time, _json_or_none(m.message.data))
-                for m in messages if m.topic == STATUS_TOPIC]
+                for m in messages if role_of(m.topic) == STATUS_TOPIC]
     goal_id = run.get('goal_id')
     if goal_id is None and verdicts and verdicts[0][1]:
         goal_id = verdicts[0][1].get('goal_id')
@@ -523,7 +523,7 @@ def summarize(path, tolerance=1e-3):
 
     start = moving if moving is not None else verdict_time
     end = done[0] if done else math.inf
-    states = [(m.log_time, m.message) for m in messages if m.topic == JOINT_STATES_TOPIC
+    states = [(m.log_time, m.message) for m in messages if role_of(m.topic) == JOINT_STATES_TOPIC
               and (start is None or start <= m.log_time <= end)]
     peaks = _peak_velocities(states, names)
     limits = None

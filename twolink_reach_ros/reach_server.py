@@ -15,64 +15,35 @@ the arm and of the motions and translates messages.
 """
 
 from collections import deque
-import json
 import time
 
 from builtin_interfaces.msg import Duration
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from twolink_reach_ros import ros_common
+from twolink_reach_ros import node_parameters, ros_common
 from twolink_reach_ros.goals import (error_record, goal_target, GoalError, limit_points,
                                      plan_record)
-from twolink_reach_ros.params import check_positive, ParameterError
-from twolink_reach_ros.planner import OUTSIDE_DOMAIN_MODES
+from twolink_reach_ros.records import StatusRecord
 from twolink_reach_ros.sampling import trajectory_points
 
 
 class ReachServer(Node):
     NODE_NAME = 'reach_server'
+    TABLE = node_parameters.SERVER
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.parameters, self.joint_names = ros_common.declare_arm_parameters(
-            self, on_change=self._on_parameters)
-        self.sample_period = ros_common.declare_positive(
-            self, 'sample_period', 0.01, 'Spacing of trajectory samples between the '
-            'switching instants [s].')
-        self.declare_parameter('on_busy', 'queue', ros_common.describe(
-            'What to do with a goal while the arm moves: "queue" (plan it from the '
-            'previous target and execute it next) or "reject" (error verdict).'))
-        self.on_busy = self._check_on_busy(self.get_parameter('on_busy').value)
-        self.declare_parameter('outside_domain', 'velocity_limited', ros_common.describe(
-            'A target outside R(M*): "velocity_limited" (publish the time-optimal '
-            'trajectory within the velocity limits) or "reject" (the paper: verdict only).'))
-        self.outside_domain = self._check_outside_domain(
-            self.get_parameter('outside_domain').value)
-        self.rest_velocity = ros_common.declare_positive(
-            self, 'rest_velocity', 1e-3, 'Largest |joint velocity| that counts as rest '
-            '[rad/s].')
-        self.state_timeout = ros_common.declare_positive(
-            self, 'joint_state_timeout', 1.0, 'Joint states older than this are stale '
-            'and goals are refused [s].')
-        self.max_points = ros_common.declare_positive(
-            self, 'max_trajectory_points', 200000.0, 'Largest number of points of a '
-            'trajectory; a longer motion gets an error verdict.')
-        self.motion_timeout = ros_common.declare_positive(
-            self, 'motion_timeout', 30.0, 'Extra time after T before an unfinished '
-            'motion is given up [s].')
-        self.add_on_set_parameters_callback(self._on_set_server_parameters)
-        self.add_post_set_parameters_callback(self._after_set_server_parameters)
+        self._apply(ros_common.bind_parameters(self, self.TABLE, self._apply), ())
 
         self.joint_position = None      # latest measured state, joint_names order
         self.joint_velocity = None
         self.joint_state_time = None    # time.monotonic() of its arrival
-        self.done_stamp = None          # simulated time of the last "done" status
+        self.done_stamp = None          # simulated time of the last "done" status [ns]
         self.done_time = 0.0            # time.monotonic() of its arrival
-        self.last_stamp = -1.0          # stamp of the latest joint state
+        self.last_stamp = -1            # stamp of the latest joint state [ns]
         self.motion = None              # (goal_id, target, deadline) being executed
         self.queue = deque()            # (goal_id, target) waiting for the arm
         self.goal_count = 0
@@ -89,63 +60,29 @@ class ReachServer(Node):
                                  ros_common.EVENT_QOS)
         self.create_timer(0.1, self._watchdog)
         self.get_logger().info(
-            f'serving goals on {ros_common.GOAL_TOPIC} for joints {self.joint_names} '
-            f'(on_busy={self.on_busy})')
+            f'serving goals on {ros_common.resolved(self, ros_common.GOAL_TOPIC)} for joints '
+            f'{self.joint_names} (on_busy={self.on_busy}); verdicts on '
+            f'{ros_common.resolved(self, ros_common.VERDICT_TOPIC)}, trajectories on '
+            f'{ros_common.resolved(self, ros_common.TRAJECTORY_TOPIC)}, joint states from '
+            f'{ros_common.resolved(self, ros_common.JOINT_STATES_TOPIC)}')
 
     # -- parameters -----------------------------------------------------------
-    def _check_on_busy(self, value):
-        if value not in ('queue', 'reject'):
-            raise ParameterError(f'on_busy must be "queue" or "reject", got {value!r}')
-        return value
-
-    @staticmethod
-    def _check_outside_domain(value):
-        if value not in OUTSIDE_DOMAIN_MODES:
-            raise ParameterError(f'outside_domain must be one of {list(OUTSIDE_DOMAIN_MODES)}, '
-                                 f'got {value!r}')
-        return value
-
-    def _on_parameters(self, parameters, joint_names):
-        self.parameters, self.joint_names = parameters, joint_names
-        self.get_logger().info(f'parameters changed: {parameters}')
-
-    def _validators(self):
-        """Return server parameter -> (attribute, validator)."""
-        return {
-            'on_busy': ('on_busy', self._check_on_busy),
-            'outside_domain': ('outside_domain', self._check_outside_domain),
-            'sample_period': ('sample_period', lambda v: check_positive('sample_period', v)),
-            'rest_velocity': ('rest_velocity', lambda v: check_positive('rest_velocity', v)),
-            'joint_state_timeout': ('state_timeout',
-                                    lambda v: check_positive('joint_state_timeout', v)),
-            'motion_timeout': ('motion_timeout',
-                               lambda v: check_positive('motion_timeout', v)),
-            'max_trajectory_points': ('max_points',
-                                      lambda v: check_positive('max_trajectory_points', v)),
-        }
-
-    def _on_set_server_parameters(self, changes):
-        """Refuse an invalid change with its reason (the old value stays)."""
-        validators = self._validators()
-        for change in changes:
-            if change.name in validators:
-                try:
-                    validators[change.name][1](change.value)
-                except ParameterError as error:
-                    return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
-
-    def _after_set_server_parameters(self, changes):
-        """Apply accepted changes."""
-        validators = self._validators()
-        for change in changes:
-            if change.name in validators:
-                attribute, check = validators[change.name]
-                setattr(self, attribute, check(change.value))
+    def _apply(self, settings, names):
+        """Take validated settings (at start-up and after an accepted change)."""
+        self.settings = settings
+        self.parameters = settings.arm
+        self.joint_names = list(settings.joint_names)
+        self.sample_period = settings.sample_period
+        self.on_busy = settings.on_busy
+        self.outside_domain = settings.outside_domain
+        self.rest_velocity = settings.rest_velocity
+        self.state_timeout = settings.joint_state_timeout
+        self.max_points = settings.max_trajectory_points
+        self.motion_timeout = settings.motion_timeout
 
     # -- inputs ---------------------------------------------------------------
     def _on_joint_state(self, msg):
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         now = time.monotonic()
         if (self.done_stamp is not None and stamp < self.done_stamp
                 and now - self.done_time < 1.0 and stamp > self.last_stamp):
@@ -169,19 +106,18 @@ class ReachServer(Node):
         self.joint_state_time = now
 
     def _on_status(self, msg):
-        try:
-            status = json.loads(msg.data)
-        except ValueError:
+        status = StatusRecord.from_json(msg.data)
+        if status is None:
             return
-        if (self.motion is not None and status.get('state') == 'done'
-                and status.get('goal_id') == self.motion[0]):
-            self.get_logger().info(f'goal {self.motion[0]} done')
+        if (self.motion is not None and status.state == 'done'
+                and status.goal_id == self.motion[0]):
+            self.get_logger().info(f'goal {ros_common.short_id(self.motion[0])} done')
             try:
                 # the state at the end of the motion, fresher than queued joint states
-                position = tuple(float(x) for x in status['position'])
-                velocity = tuple(float(v) for v in status['velocity'])
-                stamp = float(status['stamp'])
-            except (KeyError, TypeError, ValueError):
+                position = tuple(float(x) for x in status.position)
+                velocity = tuple(float(v) for v in status.velocity)
+                stamp = int(status.stamp_ns)
+            except (TypeError, ValueError):
                 pass
             else:
                 if len(position) == 2 and len(velocity) == 2:
@@ -239,7 +175,8 @@ class ReachServer(Node):
     def _state_problem(self):
         """Why the arm's state is unknown now, or '' when it is fresh."""
         if self.joint_state_time is None:
-            return f'no joint state received yet on {ros_common.JOINT_STATES_TOPIC}'
+            return ('no joint state received yet on '
+                    f'{ros_common.resolved(self, ros_common.JOINT_STATES_TOPIC)}')
         age = time.monotonic() - self.joint_state_time
         if age > self.state_timeout:
             return f'the latest joint state is stale ({age:.2f} s old)'

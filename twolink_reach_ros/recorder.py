@@ -38,7 +38,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from twolink_reach_ros import mcap_io, ros_common
+from twolink_reach_ros import mcap_io, node_parameters, ros_common
 
 #: topic -> (message class, QoS profile of the subscription)
 SUBSCRIPTIONS = {
@@ -47,6 +47,7 @@ SUBSCRIPTIONS = {
     ros_common.TRAJECTORY_TOPIC: (JointTrajectory, ros_common.EVENT_QOS),
     ros_common.JOINT_STATES_TOPIC: (JointState, ros_common.STREAM_QOS),
     ros_common.STATUS_TOPIC: (String, ros_common.EVENT_QOS),
+    ros_common.RESULT_TOPIC: (String, ros_common.EVENT_QOS),
     ros_common.CLOCK_TOPIC: (Clock, ros_common.STREAM_QOS),
 }
 
@@ -113,28 +114,11 @@ class Recorder(Node):
     """Record every goal run to its own MCAP file."""
 
     NODE_NAME = 'recorder'
+    TABLE = node_parameters.RECORDER
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.parameters, self.joint_names = ros_common.declare_arm_parameters(
-            self, on_change=self._on_parameters)
-        self.declare_parameter('output_dir', 'runs/', ros_common.describe(
-            'Directory of the run files (created when missing). A run file is named '
-            '<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap.'))
-        self.verdict_timeout = ros_common.declare_positive(
-            self, 'verdict_timeout', 3.0,
-            'Seconds to wait for the verdict of a goal before writing its run under the '
-            "goal's own frame_id (or a made-up id) [s].")
-        self.max_run_duration = ros_common.declare_positive(
-            self, 'max_run_duration', 600.0,
-            'A run still open after this many seconds is closed [s].')
-        self.close_delay = ros_common.declare_positive(
-            self, 'close_delay', 0.5,
-            'Seconds a run goes on recording after its end (its "done" status or its '
-            'verdict), for the messages of other topics still on their way [s].')
-        self.chunk_size = int(ros_common.declare_positive(
-            self, 'chunk_size', 256 * 1024, 'MCAP chunk size [bytes]: a killed recorder '
-            'loses at most the chunk being filled (see replay --recover).'))
+        self._apply(ros_common.bind_parameters(self, self.TABLE, self._apply), ())
         self.pending = []       # runs awaiting their verdict, in goal order
         self.open_runs = []     # runs with a file
         self.goal_count = 0
@@ -150,12 +134,19 @@ class Recorder(Node):
 
     # -- parameters and output directory
 
-    def _on_parameters(self, parameters, joint_names):
-        self.parameters, self.joint_names = parameters, joint_names
+    def _apply(self, settings, names):
+        """Take validated settings (at start-up and after an accepted change)."""
+        self.settings = settings
+        self.parameters = settings.arm
+        self.joint_names = list(settings.joint_names)
+        self.verdict_timeout = settings.verdict_timeout
+        self.max_run_duration = settings.max_run_duration
+        self.close_delay = settings.close_delay
+        self.chunk_size = settings.chunk_size
 
     def output_dir(self):
         """Return the output directory, from the parameter (read at each new file)."""
-        text = str(self.get_parameter('output_dir').value or '.')
+        text = str(self.settings.output_dir or '.')
         return Path(os.path.expanduser(text))
 
     def _check_output_dir(self, directory):
@@ -320,7 +311,7 @@ class Recorder(Node):
         elif status.get('state') == 'done':
             run.moving = False
             try:
-                run.end_stamp = float(status['stamp'])
+                run.end_stamp = int(status['stamp_ns']) * 1e-9
             except (KeyError, TypeError, ValueError):
                 run.end_stamp = None
             self._close(run, 'done')
@@ -351,7 +342,7 @@ class Recorder(Node):
 
     def _offered_qos(self, topic):
         try:
-            infos = self.get_publishers_info_by_topic(topic)
+            infos = self.get_publishers_info_by_topic(self.resolve_topic_name(topic))
         except Exception:  # noqa: B902 - a graph query failing must not stop recording
             infos = []
         profiles = [qos_to_dict(info.qos_profile) for info in infos]
@@ -399,8 +390,8 @@ class Recorder(Node):
 
     def _write(self, run, topic, stamp, data):
         try:
-            run.writer.write(topic, type_name_of(SUBSCRIPTIONS[topic][0]), stamp, data,
-                             self._qos_cache.get(topic, ()))
+            run.writer.write(self.resolve_topic_name(topic), type_name_of(SUBSCRIPTIONS[topic][0]),
+                             stamp, data, self._qos_cache.get(topic, ()))
         except Exception as error:  # noqa: B902 - disk full and the like
             self._fail(run, error)
             return False

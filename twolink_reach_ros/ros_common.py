@@ -1,7 +1,9 @@
 """
-What every node of the package shares: topic names, QoS, parameters, main loop.
+What every node of the package shares: QoS, the parameter binding, the main loop.
 
-This is the only module besides the nodes that imports rclpy.
+This is the only module besides the nodes that imports rclpy. Topic names
+are in :mod:`topics` (pure, relative); the parameter tables in
+:mod:`node_parameters` (pure).
 """
 
 import sys
@@ -9,15 +11,16 @@ import sys
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from twolink_reach_ros.params import ArmParameters, check_positive, ParameterError, PARAMETERS
+from twolink_reach_ros.parameter_table import node_name_of, REQUIRED
+from twolink_reach_ros.params import ParameterError
 from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC,  # noqa: F401
-                                      STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
+                                      RESULT_TOPIC, STATUS_TOPIC, STOP_SERVICE,
+                                      TRAJECTORY_TOPIC, VERDICT_TOPIC)
 
-DEFAULT_JOINT_NAMES = ['joint1', 'joint2']
-
-#: Goals, verdicts, trajectories and status: reliable, deep enough for bursts.
+#: Goals, verdicts, trajectories, results and status: reliable, deep enough for bursts.
 EVENT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
 #: Joint states and clock: reliable, with room for 1 s at 1 kHz of a slow reader.
@@ -25,97 +28,122 @@ STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
 
-def describe(description, read_only=False):
-    """Return a descriptor that accepts ints for doubles (YAML ``1`` means 1.0)."""
-    return ParameterDescriptor(description=description, read_only=read_only,
-                               dynamic_typing=True)
+def _current_values(node, table):
+    return {e.name: node.get_parameter(e.name).value for e in table.entries}
 
 
-def declare_arm_parameters(node, on_change=None):
+def bind_parameters(node, table, apply=None):
     """
-    Declare the arm parameters and ``joint_names``; return (ArmParameters, names).
+    Declare the parameters of ``table`` on ``node``; return the validated settings.
 
-    Raises ParameterError for an invalid value. After start-up a change
-    through the parameter service is validated together with the other
-    values and refused with the reason when invalid; once it is set,
-    ``on_change(parameters, joint_names)`` is called.
+    Raises ParameterError (one line, naming the parameter) for an invalid
+    start-up value. Afterwards a change through the parameter service goes
+    through one generic pair of callbacks: the on-set callback validates the
+    candidate settings as a whole (all parameters, the arm included) and
+    refuses an invalid change with its reason, logged; only the post-set
+    callback applies it, calling ``apply(settings, names)`` with the new
+    settings and the names that changed. A pre-set callback turns integers
+    into doubles for double parameters and logs refused changes of read-only
+    parameters (rclpy refuses those itself).
     """
-    for name, (unit, text) in PARAMETERS.items():
-        node.declare_parameter(name, None, describe(f'{text} [{unit}]'))
-    node.declare_parameter('joint_names', DEFAULT_JOINT_NAMES,
-                           describe('Names of the two joints, link 1 first.'))
-    values = {name: node.get_parameter(name).value for name in PARAMETERS}
-    missing = [name for name, value in values.items() if value is None]
-    if missing:
-        raise ParameterError(
-            f'missing parameter(s) {", ".join(missing)}: pass them with '
-            '--ros-args --params-file config/params.yaml')
-    parameters = ArmParameters.from_mapping(values)
-    names = check_joint_names(node.get_parameter('joint_names').value)
+    for item in table.entries:
+        default = None if item.default is REQUIRED else item.default
+        node.declare_parameter(item.name, default, ParameterDescriptor(
+            description=item.text(), read_only=item.read_only, dynamic_typing=True,
+            additional_constraints=(f'type {item.type}' + (
+                f', one of {list(item.choices)}' if item.choices else ''))))
+    settings = table.validate(_current_values(node, table))
+    logger = node.get_logger()
+    kinds = {e.name: e.type for e in table.entries}
+    read_only = {e.name for e in table.entries if e.read_only}
 
-    def validate(changes):
-        current = {name: node.get_parameter(name).value for name in PARAMETERS}
-        current_names = node.get_parameter('joint_names').value
-        for change in changes:
-            if change.name in PARAMETERS:
-                current[change.name] = change.value
-            elif change.name == 'joint_names':
-                current_names = change.value
-        try:
-            new_parameters = ArmParameters.from_mapping(current)
-            new_names = check_joint_names(current_names)
-        except ParameterError as error:
-            return SetParametersResult(successful=False, reason=str(error)), None
-        return SetParametersResult(successful=True), (new_parameters, new_names)
-
-    def on_set(changes):
-        result, accepted = validate(changes)
-        if accepted is None:
-            node.get_logger().warning(f'parameter change refused: {result.reason}')
+    def pre_set(parameters):
+        result = []
+        for parameter in parameters:
+            if parameter.name in read_only:
+                logger.warning(f'parameter change refused: {parameter.name} is read-only '
+                               '(set it at start-up)')
+            if (kinds.get(parameter.name) == 'double' and
+                    parameter.type_ == Parameter.Type.INTEGER):
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE,
+                                      float(parameter.value))
+            result.append(parameter)
         return result
 
-    def after_set(changes):
-        if on_change is not None and any(
-                c.name in PARAMETERS or c.name == 'joint_names' for c in changes):
-            _, accepted = validate(())
-            if accepted is not None:
-                on_change(*accepted)
+    def on_set(parameters):
+        candidate = _current_values(node, table)
+        for parameter in parameters:
+            if parameter.name in candidate:
+                candidate[parameter.name] = parameter.value
+        try:
+            table.validate(candidate)
+        except ParameterError as error:
+            names = ', '.join(p.name for p in parameters)
+            logger.warning(f'parameter change refused ({names}): {error}')
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
 
+    def post_set(parameters):
+        names = [p.name for p in parameters if p.name in kinds]
+        if not names:
+            return
+        new = table.validate(_current_values(node, table))
+        logger.info('parameters set: ' + ', '.join(
+            f'{p.name}={p.value!r}' for p in parameters if p.name in kinds))
+        if apply is not None:
+            apply(new, names)
+
+    node.add_pre_set_parameters_callback(pre_set)
     node.add_on_set_parameters_callback(on_set)
-    node.add_post_set_parameters_callback(after_set)
-    return parameters, names
+    node.add_post_set_parameters_callback(post_set)
+    return settings
 
 
-def check_joint_names(names):
-    """Return the two joint names as a list, or raise ParameterError."""
-    if names is None or isinstance(names, str) or len(names) != 2:
-        raise ParameterError(f'joint_names must list 2 names, got {names!r}')
-    names = [str(n) for n in names]
-    if not all(names) or names[0] == names[1]:
-        raise ParameterError(f'joint_names must be 2 distinct non-empty names, got {names}')
-    return names
+def resolved(node, name, service=False):
+    """Return the fully qualified name of a relative topic (or service) of ``node``."""
+    return node.resolve_service_name(name) if service else node.resolve_topic_name(name)
 
 
-def declare_positive(node, name, default, description):
-    """Declare a positive float parameter and return its validated value."""
-    node.declare_parameter(name, default, describe(description))
-    return check_positive(name, node.get_parameter(name).value)
+def short_id(goal_id, length=40):
+    """Return a goal id shortened for a log line (ids can be any length)."""
+    text = str(goal_id)
+    return text if len(text) <= length else f'{text[:length - 12]}...({len(text)} chars)'
+
+
+def _fail(name, message):
+    print(f'[FATAL] [{name}]: {message}', file=sys.stderr)
+    return 2
 
 
 def run(node_class, args=None):
     """
     Create ``node_class`` and spin it until Ctrl-C or shutdown; return the exit code.
 
-    A ParameterError at start-up is logged and ends the process with code 2.
+    Before rclpy starts, the command line's parameter values are checked
+    against the node's table (``node_class.TABLE``): a value of the wrong
+    type, a missing or malformed parameter file is one line and exit code 2,
+    as is an invalid value at start-up.
     """
-    rclpy.init(args=args)
+    argv = list(sys.argv if args is None else args)
+    table = getattr(node_class, 'TABLE', None)
+    name = getattr(node_class, 'NODE_NAME', 'node')
+    if table is not None:
+        name = node_name_of(argv, table.node)
+        try:
+            table.check_arguments(argv, name)
+        except ParameterError as error:
+            return _fail(name, f'invalid parameters: {error}')
+    try:
+        rclpy.init(args=argv)
+    except Exception as error:  # noqa: B902 - rcl's RCLError and the like: one line
+        text = str(error).splitlines()[0] if str(error) else type(error).__name__
+        return _fail(name, f'cannot start: {text}')
     node = None
     code = 0
     try:
         node = node_class()
         rclpy.spin(node)
     except ParameterError as error:
-        name = node_class.NODE_NAME if hasattr(node_class, 'NODE_NAME') else 'node'
         rclpy.logging.get_logger(name).fatal(f'invalid parameters: {error}')
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):

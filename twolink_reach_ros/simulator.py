@@ -12,20 +12,18 @@ simulated time follows wall time and the state is published at
 """
 
 from collections import deque
-import json
 import time
 
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from twolink_reach_ros import ros_common
+from twolink_reach_ros import node_parameters, ros_common
 from twolink_reach_ros.dynamics import ArmState, Motion
-from twolink_reach_ros.goals import goal_target, GoalError
-from twolink_reach_ros.params import check_non_negative, check_positive, ParameterError
+from twolink_reach_ros.goals import GoalError
+from twolink_reach_ros.records import StatusRecord
 
 #: In real time, the most steps one late timer tick may catch up with.
 MAX_CATCH_UP_STEPS = 100
@@ -36,29 +34,18 @@ FAST_TICK_BUDGET = 0.002
 
 class Simulator(Node):
     NODE_NAME = 'simulator'
+    TABLE = node_parameters.SIMULATOR
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self.parameters, self.joint_names = ros_common.declare_arm_parameters(
-            self, on_change=self._on_parameters)
-        self.publish_rate = ros_common.declare_positive(
-            self, 'publish_rate', 100.0, 'Rate of /joint_states and /clock [Hz], in '
-            'simulated time while moving.')
-        self.declare_parameter('real_time_factor', 1.0, ros_common.describe(
-            'Simulated seconds per wall second while moving; 0 runs as fast as possible.'))
-        self.real_time_factor = self._check_rtf(self.get_parameter('real_time_factor').value)
-        self.declare_parameter('initial_positions', [0.0, 0.0], ros_common.describe(
-            'Start configuration of the arm [rad], joint_names order.'))
-        initial = self.get_parameter('initial_positions').value
-        try:
-            initial = goal_target(self.joint_names, initial, self.joint_names)
-        except (GoalError, TypeError) as error:
-            raise ParameterError(f'initial_positions: {error}') from None
-        self.add_on_set_parameters_callback(self._on_set_simulator_parameters)
+        self.timer = None
+        self.motion = None
+        settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
+        self._apply(settings, ())
+        initial = tuple(settings.initial_positions)
 
         self.state = ArmState(initial)
         self.sim_time = 0.0
-        self.motion = None
         self.published_in_motion = 0    # joint states published since the motion began
         self.owed = 0.0                 # simulated time not yet stepped (real-time mode)
         self.pending = deque()
@@ -72,37 +59,21 @@ class Simulator(Node):
                                                 ros_common.EVENT_QOS)
         self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
                                  self._on_trajectory, ros_common.EVENT_QOS)
-        self.timer = None
         self._arm_timer()
         self.get_logger().info(
             f'simulating joints {self.joint_names} from {list(initial)} at '
             f'{self.publish_rate:g} Hz, real_time_factor {self.real_time_factor:g}')
 
     # -- parameters -----------------------------------------------------------
-    @staticmethod
-    def _check_rtf(value):
-        return check_non_negative('real_time_factor', value)
-
-    def _on_parameters(self, parameters, joint_names):
-        self.parameters, self.joint_names = parameters, joint_names
-
-    def _on_set_simulator_parameters(self, changes):
-        updates = {}
-        try:
-            for change in changes:
-                if change.name == 'real_time_factor':
-                    updates['real_time_factor'] = self._check_rtf(change.value)
-                elif change.name == 'publish_rate':
-                    updates['publish_rate'] = check_positive('publish_rate', change.value)
-                elif change.name == 'initial_positions':
-                    raise ParameterError('initial_positions is read at start-up only')
-        except ParameterError as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        for name, value in updates.items():
-            setattr(self, name, value)
-        if updates:
+    def _apply(self, settings, names):
+        """Take validated settings (at start-up and after an accepted change)."""
+        self.settings = settings
+        self.parameters = settings.arm
+        self.joint_names = list(settings.joint_names)
+        self.publish_rate = settings.publish_rate
+        self.real_time_factor = settings.real_time_factor
+        if self.timer is not None and {'publish_rate', 'real_time_factor'} & set(names):
             self._arm_timer()
-        return SetParametersResult(successful=True)
 
     def _arm_timer(self):
         if self.timer is not None:
@@ -116,7 +87,8 @@ class Simulator(Node):
         try:
             motion = self._motion_from(msg)
         except (GoalError, ValueError) as error:
-            self.get_logger().error(f'trajectory {msg.header.frame_id!r} refused: {error}')
+            self.get_logger().error(
+                f'trajectory {ros_common.short_id(msg.header.frame_id)!r} refused: {error}')
             return
         self.pending.append(motion)
         if self.motion is None:
@@ -136,20 +108,38 @@ class Simulator(Node):
             efforts.append([effort[order[0]], effort[order[1]]])
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError('time_from_start is not strictly increasing')
-        last = msg.points[-1].positions
-        if len(last) != 2:
-            raise ValueError('the last point has no positions of both joints')
-        return Motion(msg.header.frame_id, times, efforts, (last[order[0]], last[order[1]]))
+        first, last = msg.points[0].positions, msg.points[-1].positions
+        if len(last) != 2 or len(first) != 2:
+            raise ValueError('the first and last points need positions of both joints')
+        motion = Motion(msg.header.frame_id, times, efforts, (last[order[0]], last[order[1]]))
+        motion.first = (first[order[0]], first[order[1]])
+        return motion
 
     def _start_next(self):
-        if not self.pending:
+        while self.pending:
+            motion = self.pending.popleft()
+            distance = max(abs(a - b) for a, b in zip(motion.first, self.state.position))
+            if distance <= self.settings.trajectory_start_tolerance:
+                break
+            # a trajectory planned for another state (a replayed recording, say)
+            # would be executed open loop from here and end elsewhere
+            tolerance = self.settings.trajectory_start_tolerance
+            reason = (f'its first point is {distance:.3g} rad from the simulated state '
+                      f'(trajectory_start_tolerance {tolerance:g} rad)')
+            self.get_logger().warning(
+                f'trajectory {ros_common.short_id(motion.goal_id)} refused: {reason}')
+            self._publish_status(StatusRecord(goal_id=motion.goal_id, state='aborted',
+                                              stamp_ns=self._stamp_ns(), reason=reason,
+                                              position=list(self.state.position),
+                                              velocity=list(self.state.velocity)))
+        else:
             return
-        self.motion = self.pending.popleft()
+        self.motion = motion
         self.published_in_motion = 0
         self.owed = 0.0
         self.motion_wall_start = time.monotonic()
-        self._publish_status({'goal_id': self.motion.goal_id, 'state': 'moving',
-                              'stamp': self.sim_time})
+        self._publish_status(StatusRecord(goal_id=self.motion.goal_id, state='moving',
+                                          stamp_ns=self._stamp_ns()))
         self.last_wall = time.monotonic()
         self._arm_timer()
 
@@ -158,17 +148,15 @@ class Simulator(Node):
         self.motion = None
         position_error = [abs(x - t) for x, t in zip(self.state.position, motion.target)]
         velocity_error = [abs(v) for v in self.state.velocity]
-        self._publish_status({'goal_id': motion.goal_id, 'state': 'done',
-                              'final_position_error': position_error,
-                              'final_velocity_error': velocity_error,
-                              'position': list(self.state.position),
-                              'velocity': list(self.state.velocity),
-                              'stamp': self.sim_time,
-                              'joint_states_published': self.published_in_motion,
-                              'wall_duration': time.monotonic() - self.motion_wall_start})
+        self._publish_status(StatusRecord(
+            goal_id=motion.goal_id, state='done', stamp_ns=self._stamp_ns(),
+            final_position_error=position_error, final_velocity_error=velocity_error,
+            position=list(self.state.position), velocity=list(self.state.velocity),
+            joint_states_published=self.published_in_motion,
+            wall_duration=time.monotonic() - self.motion_wall_start))
         self.get_logger().info(
-            f'goal {motion.goal_id} done: position error {max(position_error):.2e} rad, '
-            f'velocity error {max(velocity_error):.2e} rad/s')
+            f'goal {ros_common.short_id(motion.goal_id)} done: position error '
+            f'{max(position_error):.2e} rad, velocity error {max(velocity_error):.2e} rad/s')
         self._arm_timer()
         self._start_next()
 
@@ -207,10 +195,7 @@ class Simulator(Node):
                     return
 
     def _publish_state(self):
-        seconds = int(self.sim_time)
-        stamp_ns = int(round((self.sim_time - seconds) * 1e9))
-        if stamp_ns >= 1_000_000_000:
-            seconds, stamp_ns = seconds + 1, stamp_ns - 1_000_000_000
+        seconds, stamp_ns = divmod(self._stamp_ns(), 1_000_000_000)
         msg = JointState()
         msg.header.stamp.sec = seconds
         msg.header.stamp.nanosec = stamp_ns
@@ -224,8 +209,11 @@ class Simulator(Node):
         clock.clock = msg.header.stamp
         self.clock_pub.publish(clock)
 
+    def _stamp_ns(self):
+        return int(round(self.sim_time * 1e9))
+
     def _publish_status(self, status):
-        self.status_pub.publish(String(data=json.dumps(status)))
+        self.status_pub.publish(String(data=status.to_json()))
 
 
 main = ros_common.main_for(Simulator)
