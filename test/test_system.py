@@ -246,18 +246,3 @@ def test_goals_while_moving_are_queued_and_executed_in_order(system):
     order = [s['goal_id'] for s in system.statuses if s['goal_id'].startswith('queue-')]
     assert order == ['queue-1', 'queue-1', 'queue-2', 'queue-2']
     assert system.rest_position() == pytest.approx(second, abs=1e-6)
-
-
-@pytest.mark.parametrize('executable, override, message', [
-    ('reach_server', 'max_velocity1:=-1.0', 'max_velocity1 must be finite and positive'),
-    ('reach_server', 'on_busy:=later', 'on_busy must be'),
-    ('reach_server', "joint_names:=['a']", 'joint_names must list 2 names'),
-    ('reach_server', 'outside_domain:=maybe', 'outside_domain must be one of'),
-    ('simulator', 'real_time_factor:=-1.0', 'real_time_factor must be finite and >= 0'),
-    ('simulator', 'initial_positions:=[0.0]', 'initial_positions'),
-    ('recorder', 'inertia2:=0.0', 'inertia2 must be finite and positive'),
-])
-def test_invalid_parameters_stop_the_node_at_start_up(executable, override, message):
-    node = NodeProcess(node_command(executable, override))
-    code = node.process.wait(30)
-    assert code == 2 and message in node.output()

@@ -7,6 +7,7 @@ rad/s. Everything below the ROS boundary works in the dimensionless variables
 of (2.6); this module is the only place that converts.
 """
 
+from dataclasses import dataclass, field, replace
 import math
 
 import yaml
@@ -53,6 +54,7 @@ def check_positive(name, value):
     return number
 
 
+@dataclass(frozen=True)
 class ArmParameters:
     """
     The eight physical parameters, validated, with their dimensionless form.
@@ -61,51 +63,49 @@ class ArmParameters:
     ``I1 = I1 / (m2 L^2)``, ``I2 = I2 / (m2 L^2)``, ``M = M1^0 / M2^0``,
     ``a_i = a_i * time_scale`` and times divided by ``time_scale``
     ``= sqrt(m2 L^2 / M2^0)`` seconds. ``J = I1 + 1`` is the dimensionless
-    inertia of link 1 with the mass of link 2 at its tip.
+    inertia of link 1 with the mass of link 2 at its tip. Equality and
+    hashing use the eight physical values only.
     """
 
-    __slots__ = tuple(PARAMETERS) + (
-        'time_scale', 'I1', 'I2', 'J', 'M', 'a1', 'a2', 'inertia_psi')
+    link_length: float
+    link2_mass: float
+    inertia1: float
+    inertia2: float
+    max_torque1: float
+    max_torque2: float
+    max_velocity1: float
+    max_velocity2: float
+    time_scale: float = field(init=False, repr=False, compare=False)
+    I1: float = field(init=False, repr=False, compare=False)
+    I2: float = field(init=False, repr=False, compare=False)
+    J: float = field(init=False, repr=False, compare=False)
+    M: float = field(init=False, repr=False, compare=False)
+    a1: float = field(init=False, repr=False, compare=False)
+    a2: float = field(init=False, repr=False, compare=False)
+    #: (I1 + m2 L^2), the physical inertia of link 1 in (2.1)
+    inertia_psi: float = field(init=False, repr=False, compare=False)
 
-    def __init__(self, link_length, link2_mass, inertia1, inertia2,
-                 max_torque1, max_torque2, max_velocity1, max_velocity2):
-        values = {'link_length': link_length, 'link2_mass': link2_mass,
-                  'inertia1': inertia1, 'inertia2': inertia2,
-                  'max_torque1': max_torque1, 'max_torque2': max_torque2,
-                  'max_velocity1': max_velocity1, 'max_velocity2': max_velocity2}
-        for name, value in values.items():
-            object.__setattr__(self, name, check_positive(name, value))
+    def __post_init__(self):
+        for name in PARAMETERS:
+            object.__setattr__(self, name, check_positive(name, getattr(self, name)))
         m2l2 = self.link2_mass * self.link_length ** 2
+        time_scale = math.sqrt(m2l2 / self.max_torque2)          # (2.6)
         derived = {
-            'time_scale': math.sqrt(m2l2 / self.max_torque2),        # (2.6)
+            'time_scale': time_scale,
             'I1': self.inertia1 / m2l2,
             'I2': self.inertia2 / m2l2,
+            'J': self.inertia1 / m2l2 + 1.0,
             'M': self.max_torque1 / self.max_torque2,
-            # (I1 + m2 L^2), the physical inertia of link 1 in (2.1)
+            'a1': self.max_velocity1 * time_scale,
+            'a2': self.max_velocity2 * time_scale,
             'inertia_psi': self.inertia1 + m2l2,
         }
-        derived['J'] = derived['I1'] + 1.0
-        derived['a1'] = self.max_velocity1 * derived['time_scale']
-        derived['a2'] = self.max_velocity2 * derived['time_scale']
         for name, value in derived.items():
             object.__setattr__(self, name, value)
         if not all(math.isfinite(v) and v > 0.0 for v in derived.values()):
             raise ParameterError(
                 'the parameters overflow or underflow the dimensionless form (2.6): '
                 f'{self.as_dict()}')
-
-    def __setattr__(self, name, value):
-        raise AttributeError('ArmParameters is immutable; use replace()')
-
-    def __eq__(self, other):
-        return isinstance(other, ArmParameters) and self.as_dict() == other.as_dict()
-
-    def __hash__(self):
-        return hash(tuple(self.as_dict().values()))
-
-    def __repr__(self):
-        inner = ', '.join(f'{k}={v!r}' for k, v in self.as_dict().items())
-        return f'ArmParameters({inner})'
 
     def as_dict(self):
         """Return the eight physical parameters by name (SI units)."""
@@ -116,9 +116,7 @@ class ArmParameters:
         unknown = set(changes) - set(PARAMETERS)
         if unknown:
             raise ParameterError(f'unknown parameter(s): {sorted(unknown)}')
-        values = self.as_dict()
-        values.update(changes)
-        return ArmParameters(**values)
+        return replace(self, **changes)
 
     @classmethod
     def from_mapping(cls, mapping):
