@@ -11,7 +11,7 @@ import time
 import numpy as np
 from parameter_sets import CASE_A
 import pytest
-from ros_harness import node_command, NodeProcess, running_system, set_parameter
+from ros_harness import running_system, set_parameter
 
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
