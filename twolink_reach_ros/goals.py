@@ -1,14 +1,14 @@
-"""
-Pure helpers of the reach_server: goal checking and verdict records (no ROS).
-
-Kept beside the node so that they can be tested without spinning anything.
-"""
+"""Pure helpers of the nodes: joint names of JointState messages, error verdicts (no ROS)."""
 
 import math
 
-from twolink_reach_ros.planner import plan_goal
 from twolink_reach_ros.records import VerdictRecord
-from twolink_reach_ros.relay import TargetError
+
+
+def short_id(goal_id, length=40):
+    """Return a goal id shortened for a log line (ids can be any length)."""
+    text = str(goal_id)
+    return text if len(text) <= length else f'{text[:length - 12]}...({len(text)} chars)'
 
 
 class GoalError(ValueError):
@@ -46,33 +46,3 @@ def error_record(goal_id, error, start=None, target=None, convention='absolute')
                          joint2_angle=convention,
                          start=list(start) if start is not None else None,
                          target=list(target) if target is not None else None)
-
-
-def plan_record(parameters, goal_id, start, target, outside_domain='velocity_limited'):
-    """Plan a goal; return (record, Motion or None): the motion when it is to be executed."""
-    try:
-        answer = plan_goal(parameters, start, target, outside_domain=outside_domain)
-    except TargetError as error:
-        return error_record(goal_id, str(error), start, target), None
-    motion = answer.executed
-    record = answer.record(goal_id=goal_id, trajectory=motion is not None)
-    return record, motion
-
-
-def limit_points(record, motion, sample_period, max_points):
-    """
-    Refuse to execute a motion whose trajectory would have too many points.
-
-    Returns (record, motion) unchanged, or the record marked not accepted,
-    with the reason, and no motion (the verdict fields stay for the user).
-    """
-    if motion is None:
-        return record, motion
-    points = (motion.T / sample_period if sample_period > 0.0 else 0.0) + len(motion.times)
-    if points <= max_points:
-        return record, motion
-    record = record.replace(
-        accepted=False, trajectory=False,
-        error=f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
-              f'sample_period {sample_period:g} s exceed max_trajectory_points {max_points:g}')
-    return record, None

@@ -10,21 +10,26 @@ the README equal to that output.
 import sys
 
 from twolink_reach_ros import tolerances
-from twolink_reach_ros.parameter_table import (ARM_ENTRIES, Entry, finite, non_negative, pair,
+from twolink_reach_ros.parameter_table import (ARM_ENTRIES, Entry, finite, fraction,
+                                               non_negative, non_negative_integer, pair,
                                                positive, positive_integer, Table)
 from twolink_reach_ros.planner import OUTSIDE_DOMAIN_MODES
 
 #: What the server does with a goal that arrives while the arm moves.
-ON_BUSY_MODES = ('queue', 'reject')
+ON_BUSY_MODES = ('preempt', 'queue', 'reject')
 
 SERVER = Table('reach_server', ARM_ENTRIES + (
     Entry('sample_period', 'double', 0.01,
           'Spacing of the trajectory samples between the switching instants; 0 sends only '
           'the switching instants, t = 0 and T.', 's', non_negative),
     Entry('on_busy', 'string', 'queue',
-          'A goal while the arm moves: queue (planned from the previous target at once, '
-          'verdict at once, executed next) or reject (error verdict).', '', None,
-          choices=ON_BUSY_MODES),
+          'A goal while the arm moves: preempt (planned from the exact state of the running '
+          'plan at now + preempt_lead, which ends there), queue (planned from the previous '
+          'target at once, verdict at once, executed next) or reject (error verdict).', '',
+          None, choices=ON_BUSY_MODES),
+    Entry('preempt_lead', 'double', 0.05,
+          "A preempting goal or a stop switches this long after now (in the arm's clock), "
+          'so that its trajectory arrives before it starts.', 's', positive),
     Entry('outside_domain', 'string', 'velocity_limited',
           'A target outside R(M*): velocity_limited (publish the time-optimal trajectory '
           'within the velocity limits) or reject (the paper: verdict only).', '', None,
@@ -37,8 +42,24 @@ SERVER = Table('reach_server', ARM_ENTRIES + (
     Entry('joint_state_timeout', 'double', 1.0,
           'Joint states older than this are stale: goals get an error verdict.', 's',
           positive),
-    Entry('motion_timeout', 'double', 30.0,
-          'A motion not done after T plus this is given up.', 's', positive),
+    Entry('goal_tolerance', 'double_array', [tolerances.GOAL_TOLERANCE] * 2,
+          'A motion succeeds when every joint ends within this of its target (per joint, '
+          'as JTC constraints.<joint>.goal).', 'rad', pair(positive)),
+    Entry('stopped_velocity_tolerance', 'double', tolerances.STOPPED_VELOCITY_TOLERANCE,
+          'A joint slower than this counts as stopped (JTC '
+          'constraints.stopped_velocity_tolerance).', 'rad/s', positive),
+    Entry('goal_time_tolerance', 'double', tolerances.GOAL_TIME_TOLERANCE,
+          'A motion not at rest within goal_tolerance this long after its planned end is '
+          'aborted (JTC constraints.goal_time).', 's', non_negative),
+    Entry('trajectory_effort', 'bool', False,
+          "Send the torques of the plan in the points' effort field (only for a controller "
+          'with an effort command interface; JTC refuses effort otherwise).'),
+    Entry('torque_margin', 'double', 0.0,
+          'Plan with (1 - torque_margin) times the torque limits, so that feedback keeps '
+          'some authority; the verdict reports the planned T.', '', fraction),
+    Entry('max_corrections', 'integer', 2,
+          'A motion that ends at rest outside goal_tolerance is planned again from the '
+          'measured state, at most this often (0 disables).', '', non_negative_integer),
 ))
 
 SIMULATOR = Table('simulator', ARM_ENTRIES + (

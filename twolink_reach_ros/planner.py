@@ -17,6 +17,7 @@ import numpy as np
 from twolink_reach_ros.conventions import from_paper
 from twolink_reach_ros.domain import boundary, Verdict, verdict
 from twolink_reach_ros.records import VerdictRecord
+from twolink_reach_ros.relay import TargetError
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
 #: What the server does with a target outside R(M*).
@@ -97,8 +98,11 @@ class GoalPlan:
         return VerdictRecord(**values)
 
 
-def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited'):
+def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited',
+              start_velocity=(0.0, 0.0)):
     """Plan one goal (rad, paper's phi, at rest to at rest); return a GoalPlan."""
+    if any(start_velocity):
+        raise TargetError('planning from a moving start is not available yet')
     if outside_domain not in OUTSIDE_DOMAIN_MODES:
         raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
                          f'got {outside_domain!r}')

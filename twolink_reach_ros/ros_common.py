@@ -14,6 +14,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from twolink_reach_ros.goals import short_id  # noqa: F401 - the nodes' log helper
 from twolink_reach_ros.parameter_table import node_name_of, REQUIRED
 from twolink_reach_ros.params import ParameterError
 from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC,  # noqa: F401
@@ -102,12 +103,6 @@ def bind_parameters(node, table, apply=None):
 def resolved(node, name, service=False):
     """Return the fully qualified name of a relative topic (or service) of ``node``."""
     return node.resolve_service_name(name) if service else node.resolve_topic_name(name)
-
-
-def short_id(goal_id, length=40):
-    """Return a goal id shortened for a log line (ids can be any length)."""
-    text = str(goal_id)
-    return text if len(text) <= length else f'{text[:length - 12]}...({len(text)} chars)'
 
 
 def _fail(name, message):

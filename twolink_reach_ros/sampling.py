@@ -13,6 +13,7 @@ does with positions and velocities) reproduces it exactly.
 import numpy as np
 
 from twolink_reach_ros import tolerances
+from twolink_reach_ros.conventions import array_from_paper
 
 #: Samples closer than this to a switching instant are dropped (s).
 MIN_POINT_SPACING = tolerances.MIN_POINT_SPACING
@@ -34,12 +35,14 @@ class TrajectoryPoints:
         return len(self.times)
 
 
-def trajectory_points(motion, sample_period=0.01):
+def trajectory_points(motion, sample_period=0.01, convention='absolute'):
     """
     Return the points of ``motion`` (see the module docstring) as TrajectoryPoints.
 
     ``sample_period`` 0 gives only the segment boundaries (the switching
-    instants, t = 0 and T).
+    instants, t = 0 and T). Positions, velocities and accelerations are in
+    ``convention`` (conventions.py; the map is linear, so the motion between
+    two points stays one quadratic); efforts are the joint torques M1, M2.
     """
     if not sample_period >= 0.0:
         raise ValueError(f'sample_period must be >= 0, got {sample_period!r}')
@@ -64,8 +67,10 @@ def trajectory_points(motion, sample_period=0.01):
     points = TrajectoryPoints()
     points.times = times
     points.time_ns = ns
-    points.positions, points.velocities, points.accelerations = motion.sample(times)
+    positions, velocities, accelerations = motion.sample(times)
+    positions[-1] = motion.end                      # the last point is the end at rest
+    points.positions = array_from_paper(positions, convention)
+    points.velocities = array_from_paper(velocities, convention)
+    points.accelerations = array_from_paper(accelerations, convention)
     points.efforts = motion.efforts(times)
-    # the last point is the end at rest
-    points.positions[-1] = motion.end
     return points

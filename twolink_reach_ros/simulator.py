@@ -21,8 +21,10 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros import node_parameters, ros_common
+from twolink_reach_ros.conventions import from_paper, to_paper
 from twolink_reach_ros.dynamics import ArmState, Motion
 from twolink_reach_ros.goals import GoalError
+from twolink_reach_ros.plant import nominal_inverse_dynamics
 from twolink_reach_ros.records import StatusRecord
 
 #: In real time, the most steps one late timer tick may catch up with.
@@ -42,7 +44,7 @@ class Simulator(Node):
         self.motion = None
         settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
         self._apply(settings, ())
-        initial = tuple(settings.initial_positions)
+        initial = to_paper(settings.initial_positions, settings.joint2_angle)
 
         self.state = ArmState(initial)
         self.sim_time = 0.0
@@ -101,18 +103,28 @@ class Simulator(Node):
                  for n in self.joint_names]
         if None in order or len(msg.joint_names) != 2:
             raise GoalError(f'joint_names {list(msg.joint_names)} are not {self.joint_names}')
+        convention = self.settings.joint2_angle
         times, efforts = [], []
         for point in msg.points:
             times.append(point.time_from_start.sec + point.time_from_start.nanosec * 1e-9)
-            effort = list(point.effort) if len(point.effort) == 2 else [0.0, 0.0]
-            efforts.append([effort[order[0]], effort[order[1]]])
+            if len(point.effort) == 2:
+                efforts.append([point.effort[order[0]], point.effort[order[1]]])
+            elif len(point.accelerations) == 2:
+                # no efforts: the feed-forward torques of the model's inverse dynamics,
+                # exact for the piecewise-constant relay
+                acc = to_paper((point.accelerations[order[0]], point.accelerations[order[1]]),
+                               convention)
+                efforts.append(list(nominal_inverse_dynamics(self.parameters, acc)))
+            else:
+                efforts.append([0.0, 0.0])
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError('time_from_start is not strictly increasing')
         first, last = msg.points[0].positions, msg.points[-1].positions
         if len(last) != 2 or len(first) != 2:
             raise ValueError('the first and last points need positions of both joints')
-        motion = Motion(msg.header.frame_id, times, efforts, (last[order[0]], last[order[1]]))
-        motion.first = (first[order[0]], first[order[1]])
+        motion = Motion(msg.header.frame_id, times, efforts,
+                        to_paper((last[order[0]], last[order[1]]), convention))
+        motion.first = to_paper((first[order[0]], first[order[1]]), convention)
         return motion
 
     def _start_next(self):
@@ -129,9 +141,7 @@ class Simulator(Node):
             self.get_logger().warning(
                 f'trajectory {ros_common.short_id(motion.goal_id)} refused: {reason}')
             self._publish_status(StatusRecord(goal_id=motion.goal_id, state='aborted',
-                                              stamp_ns=self._stamp_ns(), reason=reason,
-                                              position=list(self.state.position),
-                                              velocity=list(self.state.velocity)))
+                                              stamp_ns=self._stamp_ns(), reason=reason))
         else:
             return
         self.motion = motion
@@ -146,12 +156,16 @@ class Simulator(Node):
     def _finish(self):
         motion = self.motion
         self.motion = None
-        position_error = [abs(x - t) for x, t in zip(self.state.position, motion.target)]
-        velocity_error = [abs(v) for v in self.state.velocity]
+        convention = self.settings.joint2_angle
+        position_error = [abs(x - t) for x, t in zip(from_paper(self.state.position, convention),
+                                                     from_paper(motion.target, convention))]
+        velocity_error = [abs(v) for v in from_paper(self.state.velocity, convention)]
         self._publish_status(StatusRecord(
             goal_id=motion.goal_id, state='done', stamp_ns=self._stamp_ns(),
             final_position_error=position_error, final_velocity_error=velocity_error,
-            position=list(self.state.position), velocity=list(self.state.velocity),
+            joint2_angle=self.settings.joint2_angle,
+            position=list(from_paper(self.state.position, self.settings.joint2_angle)),
+            velocity=list(from_paper(self.state.velocity, self.settings.joint2_angle)),
             joint_states_published=self.published_in_motion,
             wall_duration=time.monotonic() - self.motion_wall_start))
         self.get_logger().info(
@@ -200,8 +214,9 @@ class Simulator(Node):
         msg.header.stamp.sec = seconds
         msg.header.stamp.nanosec = stamp_ns
         msg.name = list(self.joint_names)
-        msg.position = list(self.state.position)
-        msg.velocity = list(self.state.velocity)
+        convention = self.settings.joint2_angle
+        msg.position = list(from_paper(self.state.position, convention))
+        msg.velocity = list(from_paper(self.state.velocity, convention))
         msg.effort = list(self.state.effort)
         self.joint_pub.publish(msg)
         self.published_in_motion += 1

@@ -1,0 +1,275 @@
+"""
+The reach_server's decisions without ROS: events in, actions out, in milliseconds.
+
+An ideal arm follows each published trajectory (its Motion, from its start
+instant) and reports joint states; the tests check what the server decides
+from them: one verdict and one result per goal, success only after the
+plan's end within the tolerances, corrections, aborts, queue and reject.
+"""
+
+import math
+
+from hypothesis import given, settings, strategies as st
+from parameter_sets import CASE_A
+import pytest
+
+from twolink_reach_ros.node_parameters import SERVER
+from twolink_reach_ros.records import StatusRecord
+from twolink_reach_ros.server_core import (Log, NS, PublishResult, PublishTrajectory,
+                                           PublishVerdict, ServerCore)
+
+NAMES = ('joint1', 'joint2')
+
+
+def make_settings(**overrides):
+    values = dict(CASE_A.as_dict(), **overrides)
+    return SERVER.validate(values)
+
+
+class Arm:
+    """An ideal arm: follows the last trajectory exactly from its start instant."""
+
+    def __init__(self, core, position=(0.0, 0.0)):
+        self.core = core
+        self.position = tuple(position)
+        self.velocity = (0.0, 0.0)
+        self.now_ns = 10 * NS
+        self.wall = 100.0
+        self.motion = None
+        self.start_ns = None
+        self.verdicts, self.results, self.trajectories, self.logs = [], [], [], []
+        self.offset = (0.0, 0.0)        # where the arm ends off the plan (a model error)
+
+    def take(self, actions):
+        for action in actions:
+            if isinstance(action, PublishVerdict):
+                self.verdicts.append(action.record)
+            elif isinstance(action, PublishResult):
+                self.results.append(action.record)
+            elif isinstance(action, PublishTrajectory):
+                self.trajectories.append(action)
+                self.motion = action.motion
+                self.start_ns = action.stamp_ns or self.now_ns
+            elif isinstance(action, Log):
+                self.logs.append(action)
+        return actions
+
+    def goal(self, target, goal_id='', names=NAMES):
+        return self.take(self.core.on_goal(goal_id, list(names), list(target), self.wall))
+
+    def advance(self, seconds, rate=100.0):
+        """Let time pass, publishing joint states at ``rate`` Hz of the arm's clock."""
+        steps = max(1, int(round(seconds * rate)))
+        for _ in range(steps):
+            self.now_ns += int(NS / rate)
+            self.wall += 1.0 / rate
+            if self.motion is not None and self.now_ns >= self.start_ns:
+                t = (self.now_ns - self.start_ns) / NS
+                position, velocity, _ = self.motion.state(t)
+                if t >= self.motion.T:
+                    position = (position[0] + self.offset[0], position[1] + self.offset[1])
+                self.position, self.velocity = position, velocity
+            self.take(self.core.on_joint_state(list(NAMES), list(self.position),
+                                               list(self.velocity), self.now_ns, self.wall))
+            self.take(self.core.on_timer(self.wall))
+
+    def result_of(self, goal_id):
+        found = [r for r in self.results if r.goal_id == goal_id]
+        assert len(found) <= 1, found
+        return found[0] if found else None
+
+    def verdict_of(self, goal_id):
+        found = [v for v in self.verdicts if v.goal_id == goal_id]
+        assert len(found) == 1, found
+        return found[0]
+
+
+@pytest.fixture
+def arm():
+    arm = Arm(ServerCore(make_settings()))
+    arm.advance(0.05)
+    return arm
+
+
+def test_a_goal_before_any_joint_state_is_rejected_with_a_result():
+    arm = Arm(ServerCore(make_settings()))
+    arm.goal((0.1, 0.1), 'early')
+    assert not arm.verdict_of('early').accepted
+    assert 'no joint state' in arm.verdict_of('early').error
+    assert arm.result_of('early').outcome == 'rejected' and not arm.trajectories
+
+
+def test_a_goal_succeeds_after_its_end_within_the_tolerances(arm):
+    arm.goal((0.5, 0.3), 'g')
+    verdict = arm.verdict_of('g')
+    assert verdict.accepted and verdict.trajectory and verdict.reachable
+    assert arm.trajectories[-1].stamp_ns == 0           # starts on receipt
+    T = arm.trajectories[-1].motion.T
+    arm.advance(T - 0.05)
+    assert arm.result_of('g') is None                   # not before the end
+    arm.advance(0.1)
+    result = arm.result_of('g')
+    assert result.outcome == 'succeeded' and result.corrections == 0
+    assert result.duration == pytest.approx(T, abs=0.011)
+    assert result.planned_T == pytest.approx(T)
+    assert max(result.final_position_error) < 1e-9
+    assert result.end_stamp_ns - result.start_stamp_ns == pytest.approx(T * NS, abs=1.1e7)
+
+
+def test_a_motion_that_ends_off_target_is_corrected_then_succeeds(arm):
+    arm.offset = (5e-3, 0.0)            # the arm ends 5 mrad off, once
+    arm.goal((0.5, 0.3), 'off')
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert len(arm.trajectories) == 2 and arm.result_of('off') is None
+    correction = arm.trajectories[-1]
+    assert correction.goal_id == 'off' and correction.stamp_ns == 0
+    assert correction.motion.start == pytest.approx((0.505, 0.3))
+    arm.offset = (0.0, 0.0)
+    arm.advance(correction.motion.T + 0.05)
+    result = arm.result_of('off')
+    assert result.outcome == 'succeeded' and result.corrections == 1
+
+
+def test_corrections_are_bounded_then_the_goal_is_aborted():
+    arm = Arm(ServerCore(make_settings(max_corrections=1)))
+    arm.advance(0.05)
+    arm.offset = (5e-3, 0.0)
+    arm.goal((0.5, 0.3), 'stubborn')
+    for _ in range(3):
+        arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    result = arm.result_of('stubborn')
+    assert result.outcome == 'aborted' and result.corrections == 1
+    assert 'goal_tolerance' in result.reason and len(arm.trajectories) == 2
+
+
+def test_an_arm_that_never_stops_is_aborted_after_the_goal_time(arm):
+    arm.goal((0.5, 0.3), 'runaway')
+    T = arm.trajectories[-1].motion.T
+    arm.motion = None                   # the arm does not follow: it drifts
+    arm.velocity = (0.2, 0.0)
+    arm.advance(T + 0.9)
+    assert arm.result_of('runaway') is None
+    arm.advance(0.2)
+    assert arm.result_of('runaway').outcome == 'aborted'
+    assert 'goal_time_tolerance' in arm.result_of('runaway').reason
+
+
+def test_queue_mode_executes_in_order_and_reject_mode_refuses(arm):
+    arm.goal((0.5, 0.3), 'q1')
+    arm.goal((0.2, 0.9), 'q2')
+    assert arm.verdict_of('q2').accepted and arm.verdict_of('q2').start == [0.5, 0.3]
+    assert [t.goal_id for t in arm.trajectories] == ['q1']
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('q1').outcome == 'succeeded'
+    assert [t.goal_id for t in arm.trajectories] == ['q1', 'q2']
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('q2').outcome == 'succeeded'
+    arm.core.configure(make_settings(on_busy='reject'))
+    arm.goal((0.0, 0.0), 'r1')
+    arm.goal((0.3, 0.3), 'r2')
+    assert arm.result_of('r2').outcome == 'rejected' and 'moving' in arm.verdict_of('r2').error
+
+
+def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue(arm):
+    arm.goal((0.5, 0.3), 'a')
+    arm.goal((0.1, 0.1), 'b')
+    arm.wall += 1.5                     # no joint state for 1.5 s
+    arm.take(arm.core.on_timer(arm.wall))
+    assert arm.result_of('a').outcome == 'aborted' and 'stale' in arm.result_of('a').reason
+    assert arm.result_of('b').outcome == 'aborted'
+    arm.motion, arm.velocity = None, (0.0, 0.0)
+    arm.advance(0.05)
+    arm.goal((0.4, 0.4), 'c')
+    arm.now_ns -= 5 * NS                # a restarted simulator
+    arm.advance(0.01)
+    assert 'restarted' in arm.result_of('c').reason
+
+
+def test_status_hints_refine_the_start_and_report_refusals(arm):
+    arm.goal((0.5, 0.3), 'hinted')
+    exact_start = arm.now_ns + 3_000_000
+    arm.start_ns = exact_start
+    arm.take(arm.core.on_status(StatusRecord(goal_id='hinted', state='moving',
+                                             stamp_ns=exact_start), arm.wall))
+    assert arm.core.active.start_ns == exact_start
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('hinted').outcome == 'succeeded'
+    arm.goal((0.0, 0.0), 'refused')
+    arm.take(arm.core.on_status(StatusRecord(goal_id='refused', state='aborted',
+                                             stamp_ns=arm.now_ns, reason='too far'),
+                                arm.wall))
+    assert arm.result_of('refused').outcome == 'aborted'
+    assert 'too far' in arm.result_of('refused').reason
+
+
+def test_outside_domain_reject_and_too_long_trajectories_are_rejected():
+    arm = Arm(ServerCore(make_settings(outside_domain='reject', max_trajectory_points=50)))
+    arm.advance(0.05)
+    arm.goal((2.0, -2.0), 'outside')
+    assert arm.verdict_of('outside').accepted and not arm.verdict_of('outside').trajectory
+    assert arm.result_of('outside').outcome == 'rejected'
+    arm.goal((0.5, 0.3), 'long')        # T = 4.9 s: 490 points at 0.01 s
+    assert not arm.verdict_of('long').accepted
+    assert 'max_trajectory_points' in arm.verdict_of('long').error
+    assert arm.result_of('long').outcome == 'rejected' and not arm.trajectories
+
+
+def test_joint2_angle_relative_converts_at_the_boundary_only():
+    absolute = Arm(ServerCore(make_settings(joint2_angle='absolute')))
+    relative = Arm(ServerCore(make_settings(joint2_angle='relative')))
+    for arm in (absolute, relative):
+        arm.advance(0.05)
+    # the same physical target: phi = (0.5, 0.8), q = (0.5, 0.3)
+    absolute.goal((0.5, 0.8), 'same')
+    relative.goal((0.5, 0.3), 'same')
+    a, r = absolute.verdict_of('same'), relative.verdict_of('same')
+    assert a.region == r.region and a.T == r.T and a.switching_times == r.switching_times
+    assert a.target == [0.5, 0.8] and r.target == [0.5, 0.3]
+    assert r.joint2_angle == 'relative'
+    assert absolute.trajectories[0].motion == relative.trajectories[0].motion
+
+
+GOAL = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+EVENTS = st.lists(st.one_of(
+    st.tuples(st.just('goal'), GOAL),
+    st.tuples(st.just('bad'), st.just(None)),
+    st.tuples(st.just('wait'), st.floats(0.0, 6.0)),
+    st.tuples(st.just('stale'), st.just(None))), max_size=12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(events=EVENTS, mode=st.sampled_from(['queue', 'reject']))
+def test_every_goal_gets_one_verdict_and_one_result(events, mode):
+    arm = Arm(ServerCore(make_settings(on_busy=mode)))
+    arm.advance(0.05)
+    sent = []
+    for number, (kind, value) in enumerate(events):
+        goal_id = f'g{number}'
+        if kind == 'goal':
+            sent.append(goal_id)
+            arm.goal(value, goal_id)
+        elif kind == 'bad':
+            sent.append(goal_id)
+            arm.goal((math.nan, 0.0), goal_id)
+        elif kind == 'wait':
+            arm.advance(value, rate=50.0)
+        else:
+            arm.wall += 2.0
+            arm.take(arm.core.on_timer(arm.wall))
+            arm.advance(0.05)
+    for _ in range(60):
+        if arm.core.active is None and not arm.core.queue:
+            break
+        arm.advance(1.0, rate=10.0)
+    for goal_id in sent:
+        verdict = arm.verdict_of(goal_id)
+        result = arm.result_of(goal_id)
+        assert result is not None, goal_id
+        sent_trajectory = any(t.goal_id == goal_id for t in arm.trajectories)
+        # rejected exactly when no trajectory was planned; done only if one was sent
+        assert (result.outcome == 'rejected') == (not verdict.trajectory)
+        if result.outcome in ('succeeded', 'preempted'):
+            assert sent_trajectory
+        if not verdict.accepted:
+            assert result.outcome == 'rejected'
+    assert arm.core.active is None and not arm.core.queue
