@@ -101,8 +101,9 @@ def test_reachable_goal_is_planned_executed_and_reached(system, displacement, re
     np.testing.assert_allclose(velocities[-1], 0.0, atol=0.0)
     np.testing.assert_allclose(positions[-1], target, atol=1e-12)
     accelerations = np.array([p.accelerations for p in trajectory.points])
-    # stamps are whole nanoseconds: look 2 ns later for the segment that starts there
-    segment_a = plan.sample(times + 2e-9)[2]
+    # stamps are whole nanoseconds and every switching has a point 1 ns before it:
+    # half a nanosecond later is inside the segment that starts at the point
+    segment_a = plan.sample(times + 0.5e-9)[2]
     np.testing.assert_allclose(accelerations[:-1], segment_a[:-1], rtol=1e-12)
     # effort: the relay torques of the segment that starts at the point, (2.1)
     np.testing.assert_allclose(accelerations[:-1, 0],

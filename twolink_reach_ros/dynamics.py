@@ -1,13 +1,11 @@
 """
-The simulator's own integrator of (2.1) in physical units (no ROS).
+The exact integrator of (2.1) in physical units, for the simulator (no ROS).
 
 Independent of the planner: it knows nothing of regions or switching times,
-only torques held constant between trajectory points (zero-order hold) and
-clipped to the torque limits. Under a constant torque (2.1) gives constant
-accelerations, so each hold interval is integrated exactly.
+only torques held constant over an interval and clipped to the torque
+limits. Under a constant torque (2.1) gives constant accelerations, so each
+interval is integrated exactly. plant.py builds the imperfect arm on it.
 """
-
-import numpy as np
 
 
 class ArmState:
@@ -42,45 +40,3 @@ def advance(parameters, state, m1, m2, h):
     v[0] += c1 * h
     v[1] += c2 * h
     state.effort = [m1, m2]
-
-
-class Motion:
-    """
-    A received trajectory being executed: ZOH torques on [t_i, t_{i+1}).
-
-    ``times`` (s from the start), ``efforts`` (n x 2, N m) and the final point
-    ``target`` (rad). ``elapsed`` is the simulated time since the start.
-    """
-
-    def __init__(self, goal_id, times, efforts, target):
-        self.goal_id = goal_id
-        self.times = np.asarray(times, dtype=float)
-        self.efforts = np.asarray(efforts, dtype=float)
-        self.target = (float(target[0]), float(target[1]))
-        self.elapsed = 0.0
-        self.index = 0
-
-    @property
-    def duration(self):
-        return float(self.times[-1])
-
-    def step(self, parameters, state, h):
-        """Advance ``state`` by ``h`` seconds (or to the end); return the time used."""
-        end = min(self.elapsed + h, self.duration)
-        used = end - self.elapsed
-        while self.elapsed < end:
-            i = self.index
-            while i + 1 < len(self.times) and self.times[i + 1] <= self.elapsed:
-                i += 1
-            self.index = i
-            stop = min(end, self.times[i + 1]) if i + 1 < len(self.times) else end
-            m1, m2 = self.efforts[i]
-            advance(parameters, state, m1, m2, stop - self.elapsed)
-            self.elapsed = stop
-        if self.done:
-            state.effort = [0.0, 0.0]
-        return used
-
-    @property
-    def done(self):
-        return self.elapsed >= self.duration

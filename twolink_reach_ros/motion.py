@@ -131,6 +131,24 @@ class Motion:
         w2 = max(abs(v[1]) for v in self.velocities)
         return w1, w2
 
+    def after(self, t):
+        """
+        Return the rest of the motion from ``t`` on, as a motion starting at 0 (exact).
+
+        Before 0 it is the whole motion; at or after T a zero-length motion at the end.
+        """
+        if t <= 0.0 or not self.torques:
+            return self
+        if t >= self.T:
+            return at_rest(self.end)
+        i = int(self.segment_indices([t])[0])
+        position, velocity, _ = self.state(t)
+        times = (0.0,) + tuple(x - t for x in self.times[i + 1:])
+        return Motion(times=times, torques=self.torques[i:],
+                      accelerations=self.accelerations[i:],
+                      positions=(tuple(position),) + self.positions[i + 1:],
+                      velocities=(tuple(velocity),) + self.velocities[i + 1:])
+
     def segments(self):
         """Return the controls as ``[[t_start, M1, M2], ...]`` (s from the start, N m)."""
         return [[t, m1, m2] for t, (m1, m2) in zip(self.times, self.torques)]

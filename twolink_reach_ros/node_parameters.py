@@ -72,8 +72,44 @@ SIMULATOR = Table('simulator', ARM_ENTRIES + (
           'Start configuration of the arm, joint_names order, in the joint2_angle '
           'convention.', 'rad', pair(finite), read_only=True),
     Entry('trajectory_start_tolerance', 'double', tolerances.TRAJECTORY_START_TOLERANCE,
-          'A trajectory whose first point is farther than this from the simulated state '
-          '(any joint) is refused: status aborted, naming the distance.', 'rad', positive),
+          'A trajectory whose desired position at its start instant is farther than this '
+          'from the simulated state (any joint) is refused: status aborted, naming the '
+          'distance.', 'rad', positive),
+    Entry('controller', 'string', 'feedforward',
+          'How the torques follow a trajectory: feedforward (its efforts, or the inverse '
+          'dynamics of its accelerations) or pd (plus kp (q_d - q) + kd (dq_d - dq) on the '
+          'joint angles, clipped to the torque limits, as a JTC with an effort interface and '
+          'PID gains; it holds the last point after the end).', '', None,
+          choices=('feedforward', 'pd')),
+    Entry('kp', 'double_array', [20.0, 10.0],
+          'Proportional gains of the pd controller, per joint (the defaults suit the arm of '
+          'the paper: about 1.2 and 1.7 rad/s).', 'N m/rad', pair(non_negative)),
+    Entry('kd', 'double_array', [30.0, 10.0],
+          'Derivative gains of the pd controller, per joint (near critical damping for the '
+          'arm of the paper).', 'N m s/rad', pair(non_negative)),
+    Entry('plant_com_offset', 'double', 0.0,
+          'Model error: centre of mass of link 2 off the joint-2 axis along the link (0: '
+          'statically balanced, the exact model (2.1)).', 'm', finite, read_only=True),
+    Entry('plant_mass_scale', 'double', 1.0,
+          'Model error: factor on the mass m2 of link 2.', '', positive, read_only=True),
+    Entry('plant_inertia_scale', 'double', 1.0,
+          'Model error: factor on the inertias I1 and I2.', '', positive, read_only=True),
+    Entry('plant_viscous_friction', 'double_array', [0.0, 0.0],
+          'Viscous friction [b1, b2] on the joint velocities.', 'N m s/rad',
+          pair(non_negative), read_only=True),
+    Entry('torque_noise', 'double', 0.0,
+          'Standard deviation of a disturbance added to each applied torque, drawn anew '
+          'every integration step.', 'N m', non_negative, read_only=True),
+    Entry('position_noise', 'double', 0.0,
+          'Standard deviation of the noise of the published positions.', 'rad',
+          non_negative, read_only=True),
+    Entry('noise_seed', 'integer', 0,
+          'Seed of both noises (the same seed repeats a run).', '', non_negative_integer,
+          read_only=True),
+    Entry('integration_step', 'double', 1e-3,
+          'Fixed step of the fourth-order integration of an imperfect plant and of the pd '
+          'controller (the exact plant in feedforward is integrated exactly).', 's', positive,
+          read_only=True),
 ))
 
 RECORDER = Table('recorder', ARM_ENTRIES + (

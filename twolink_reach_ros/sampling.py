@@ -1,13 +1,20 @@
 """
-Trajectory points of a plan, for trajectory_msgs/JointTrajectory (no ROS).
+Trajectory points of a motion, for trajectory_msgs/JointTrajectory (no ROS).
 
-A plan (RelayPlan or any object with the same segment fields ``times``,
-``torques``, ``accelerations``, ``positions``, ``velocities``) is piecewise
-quadratic. The points are taken at t = 0, at every segment boundary (the
-switching instants), every ``sample_period`` and at T. Between two
+A :class:`motion.Motion` is piecewise quadratic. The points are taken at
+t = 0, at every segment boundary (the switching instants), every
+``sample_period`` and at T, each with the exact position and velocity and
+the acceleration (and effort) of the segment that starts at it. Between two
 consecutive points the motion is one quadratic, so the cubic Hermite spline
-through the points' positions and velocities (what joint_trajectory_controller
-does with positions and velocities) reproduces it exactly.
+through the positions and velocities (what joint_trajectory_controller does
+with positions and velocities) reproduces it exactly. JTC's quintic spline
+(with accelerations) needs the acceleration at both ends of a segment, and
+the acceleration jumps at a switching: so every switching instant, and T,
+is preceded by a point 1 ns earlier that carries the acceleration of the
+segment ending there. Then the quintic reproduces the motion exactly too
+(within the 1 ns segments it deviates by about |jump| * 1e-20 rad), and a
+zero-order hold of the points' accelerations or efforts (the simulator)
+applies every segment's torques over exactly that segment.
 """
 
 import numpy as np
@@ -40,9 +47,10 @@ def trajectory_points(motion, sample_period=0.01, convention='absolute'):
     Return the points of ``motion`` (see the module docstring) as TrajectoryPoints.
 
     ``sample_period`` 0 gives only the segment boundaries (the switching
-    instants, t = 0 and T). Positions, velocities and accelerations are in
-    ``convention`` (conventions.py; the map is linear, so the motion between
-    two points stays one quadratic); efforts are the joint torques M1, M2.
+    instants, t = 0 and T) and the points 1 ns before them. Positions,
+    velocities and accelerations are in ``convention`` (conventions.py; the
+    map is linear, so the motion between two points stays one quadratic);
+    efforts are the joint torques M1, M2.
     """
     if not sample_period >= 0.0:
         raise ValueError(f'sample_period must be >= 0, got {sample_period!r}')
@@ -57,15 +65,23 @@ def trajectory_points(motion, sample_period=0.01, convention='absolute'):
     left = np.abs(samples - bounds[np.clip(near - 1, 0, len(bounds) - 1)])
     right = np.abs(bounds[np.clip(near, 0, len(bounds) - 1)] - samples)
     samples = samples[np.minimum(left, right) > MIN_POINT_SPACING]
-    times = np.union1d(bounds, samples)
-    # builtin_interfaces/Duration counts nanoseconds: keep the stamps strictly
-    # increasing by dropping interior points that fall on the same nanosecond
-    ns = np.round(times * 1e9).astype(np.int64)
+    # builtin_interfaces/Duration counts nanoseconds: (sample time, stamp) pairs
+    bound_ns = np.round(bounds * 1e9).astype(np.int64)
+    times = [bounds, samples, bounds[1:] - 1e-9]
+    stamps = [bound_ns, np.round(samples * 1e9).astype(np.int64), bound_ns[1:] - 1]
+    times = np.concatenate(times)
+    ns = np.concatenate(stamps)
+    order = np.lexsort((-np.concatenate([np.ones(len(bounds)), np.zeros(len(ns) - len(bounds))]),
+                        ns))
+    times, ns = times[order], ns[order]
+    # strictly increasing stamps: a boundary wins over a sample or a point before it
     keep = np.ones(times.size, dtype=bool)
-    keep[1:-1] = (ns[1:-1] > ns[:-2]) & (ns[1:-1] < ns[-1])
+    keep[1:] = ns[1:] > ns[:-1]
+    times, ns = times[keep], ns[keep]
+    keep = (ns <= bound_ns[-1])
     times, ns = times[keep], ns[keep]
     points = TrajectoryPoints()
-    points.times = times
+    points.times = ns / 1e9
     points.time_ns = ns
     positions, velocities, accelerations = motion.sample(times)
     positions[-1] = motion.end                      # the last point is the end at rest

@@ -1,0 +1,274 @@
+"""
+The simulator's core without ROS: JTC's rules and splines, replacement, exact execution.
+
+The checks do not trust the planner's sampling: the executed state is
+compared with the plan's exact Motion, and the splines with JTC's formulas
+written out here independently (notes: ros2_controllers jazzy trajectory.cpp).
+"""
+
+import numpy as np
+from parameter_sets import ALL, random_targets
+import pytest
+
+from twolink_reach_ros.dynamics import clip_torques
+from twolink_reach_ros.node_parameters import SIMULATOR
+from twolink_reach_ros.planner import plan_goal
+from twolink_reach_ros.sampling import trajectory_points
+from twolink_reach_ros.sim_core import (NS, ReceivedTrajectory, SimulatorCore,
+                                        TrajectoryError)
+
+NAMES = ('joint1', 'joint2')
+
+
+def settings_of(p, **overrides):
+    return SIMULATOR.validate(dict(p.as_dict(), **overrides))
+
+
+def received(motion, goal_id='g', stamp_ns=0, sample_period=0.01, effort=True,
+             accelerations=True, convention='absolute'):
+    points = trajectory_points(motion, sample_period, convention)
+    rows = []
+    for i in range(len(points)):
+        rows.append((points.positions[i].tolist(), points.velocities[i].tolist(),
+                     points.accelerations[i].tolist() if accelerations else [],
+                     points.efforts[i].tolist() if effort else [], int(points.time_ns[i])))
+    return ReceivedTrajectory.from_message(goal_id, stamp_ns, NAMES, rows, NAMES, convention)
+
+
+def run_to_end(core, trajectory, step_ns=13_700_000):
+    statuses = core.receive(trajectory)
+    while core.moving:
+        statuses += core.advance(core.time_ns + step_ns)
+    return statuses
+
+
+#: A rounding-level tolerance (rad, rad/s) where stamps do not enter.
+EXACT = 1e-8
+
+
+def stamp_tolerance(motion):
+    """
+    How far an exact execution may be from the plan because stamps are whole ns.
+
+    Every switching instant moves by up to 0.5 ns: the velocity is off by
+    at most the sum of the acceleration jumps times 0.5 ns, the position by
+    that times T. Returns (positions, velocities) with a factor 2 of margin.
+    """
+    accelerations = [(0.0, 0.0), *motion.accelerations, (0.0, 0.0)]
+    jumps = sum(max(abs(a[0] - b[0]), abs(a[1] - b[1]))
+                for a, b in zip(accelerations, accelerations[1:]))
+    velocity = 2.0 * jumps * 0.5e-9 + 1e-12
+    return velocity * (1.0 + motion.T) + 1e-12, velocity
+
+
+def new_core(p, **overrides):
+    """Return a simulator core whose clock is at 10 s (a stamp of 0 would mean 'now')."""
+    core = SimulatorCore(settings_of(p, **overrides))
+    core.time_ns = 10 * NS
+    return core
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+@pytest.mark.parametrize('effort', [True, False])
+def test_the_held_torques_reproduce_the_plan_exactly(name, effort):
+    """With efforts, or from the accelerations by inverse dynamics, steps unrelated to points."""
+    p = ALL[name]
+    x, y = random_targets(p, 8, seed=40)
+    core = new_core(p, initial_positions=[0.1, -0.2])
+    for target in zip(x, y):
+        start = tuple(core.state.position)
+        motion = plan_goal(p, start, (start[0] + target[0], start[1] + target[1])).motion
+        tol_p, tol_v = stamp_tolerance(motion)
+        # the previous motion's velocity error (a few 1e-8) goes on, planned from rest
+        inherited = max(abs(v) for v in core.state.velocity)
+        tol_v += inherited
+        tol_p += inherited * motion.T
+        trajectory = received(motion, effort=effort)
+        statuses = core.receive(trajectory)
+        begin = core.time_ns
+        while core.moving:
+            statuses += core.advance(core.time_ns + 13_700_000)
+            if core.running is not None:
+                exact, velocity, _ = motion.state((core.time_ns - begin) / NS)
+                assert np.allclose(core.state.position, exact, rtol=0, atol=tol_p)
+                assert np.allclose(core.state.velocity, velocity, rtol=0, atol=tol_v)
+        assert [s.state for s in statuses] == ['moving', 'done']
+        assert statuses[-1].stamp_ns - begin == pytest.approx(motion.T * NS, abs=2)
+        assert np.allclose(core.state.position, motion.end, rtol=0, atol=tol_p)
+        assert np.allclose(core.state.velocity, 0.0, rtol=0, atol=tol_v)
+        assert max(statuses[-1].final_position_error) <= tol_p
+
+
+def jtc_quintic(p0, v0, a0, p1, v1, a1, h, t):
+    """Return JTC's quintic segment at t (trajectory.cpp, interpolate_between_points)."""
+    c = [p0, v0, 0.5 * a0,
+         (-20 * p0 + 20 * p1 - 3 * a0 * h ** 2 + a1 * h ** 2 - 12 * v0 * h - 8 * v1 * h)
+         / (2 * h ** 3),
+         (30 * p0 - 30 * p1 + 3 * a0 * h ** 2 - 2 * a1 * h ** 2 + 16 * v0 * h + 14 * v1 * h)
+         / (2 * h ** 4),
+         (-12 * p0 + 12 * p1 - a0 * h ** 2 + a1 * h ** 2 - 6 * v0 * h - 6 * v1 * h)
+         / (2 * h ** 5)]
+    return sum(ck * t ** k for k, ck in enumerate(c))
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+@pytest.mark.parametrize('sample_period', [0.0, 0.01])
+def test_jtc_quintic_through_the_points_is_the_planned_motion(name, sample_period):
+    p = ALL[name]
+    x, y = random_targets(p, 10, seed=5)
+    for target in zip(x, y):
+        motion = plan_goal(p, (0.0, 0.0), target).motion
+        points = trajectory_points(motion, sample_period)
+        t = points.times
+        segments = range(len(t) - 1)
+        if len(t) > 60:         # every segment near a switching, a sample of the others
+            rng = np.random.default_rng(len(t))
+            near = {i for i in segments if points.time_ns[i + 1] - points.time_ns[i] <= 2}
+            near |= {i - 1 for i in near} | {i + 1 for i in near}
+            segments = sorted((near & set(segments)) | set(rng.choice(len(t) - 1, 30)))
+        for i in segments:
+            h = t[i + 1] - t[i]
+            for s in (0.25 * h, 0.5 * h, 0.9 * h):
+                value = jtc_quintic(points.positions[i], points.velocities[i],
+                                    points.accelerations[i], points.positions[i + 1],
+                                    points.velocities[i + 1], points.accelerations[i + 1],
+                                    h, s)
+                exact = motion.state(t[i] + s)[0]
+                assert np.allclose(value, exact, rtol=0, atol=EXACT), (i, h, value, exact)
+        if sample_period == 0.0:
+            # only the switching instants, t = 0, T and the points 1 ns before them
+            assert len(points) == 2 * len(motion.times) - 1
+
+
+def rows_of(motion, **changes):
+    points = trajectory_points(motion, 0.01)
+    rows = [(points.positions[i].tolist(), points.velocities[i].tolist(),
+             points.accelerations[i].tolist(), [], int(points.time_ns[i]))
+            for i in range(len(points))]
+    for index, row in changes.items():
+        rows[int(index[1:])] = row
+    return rows
+
+
+def test_jtc_validation_rules_refuse_with_the_reason():
+    p = ALL['case_a']
+    motion = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    rows = rows_of(motion)
+
+    def refused(names, rows, match):
+        with pytest.raises(TrajectoryError, match=match):
+            ReceivedTrajectory.from_message('g', 0, names, rows, NAMES, 'absolute')
+    refused(('joint1', 'other'), rows, 'joint_names')
+    refused(('joint1',), rows, 'joint_names')
+    refused(NAMES, [], 'no points')
+    swapped = list(rows)
+    swapped[1], swapped[2] = swapped[2], swapped[1]
+    refused(NAMES, swapped, 'strictly increasing')
+    last = list(rows[-1])
+    last[1] = [0.0, 1e-12]
+    refused(NAMES, rows[:-1] + [tuple(last)], 'at rest')
+    short = list(rows[3])
+    short[0] = [0.1]
+    refused(NAMES, rows[:3] + [tuple(short)] + rows[4:], 'positions')
+    no_velocity = [(r[0], [], r[2], r[3], r[4]) for r in rows]
+    refused(NAMES, no_velocity, 'accelerations without velocities')
+    # either joint order is accepted and means the same
+    flipped = [([r[0][1], r[0][0]], [r[1][1], r[1][0]], [r[2][1], r[2][0]], [], r[4])
+               for r in rows]
+    a = ReceivedTrajectory.from_message('g', 0, NAMES, rows, NAMES, 'absolute')
+    b = ReceivedTrajectory.from_message('g', 0, NAMES[::-1], flipped, NAMES, 'absolute')
+    assert np.array_equal(a.positions, b.positions)
+
+
+def test_stamped_trajectories_replace_the_running_one_as_jtc_does():
+    p = ALL['case_a']
+    core = new_core(p)
+    first = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    assert [s.state for s in core.receive(received(first, 'a'))] == ['moving']
+    core.advance(core.time_ns + NS)                         # 1 s into a
+    switch = core.time_ns + NS // 2
+    position, velocity, _ = first.state(1.5)
+    second = first.after(1.5)                               # starts at the state at t_s
+    assert core.receive(received(second, 'b', stamp_ns=switch)) == []   # waits for t_s
+    statuses = core.advance(switch + 1000)
+    assert [(s.goal_id, s.state, s.stamp_ns) for s in statuses] == [
+        ('a', 'preempted', switch), ('b', 'moving', switch)]
+    assert np.allclose(statuses[0].position, position, rtol=0, atol=EXACT)
+    statuses = []
+    while core.moving:
+        statuses += core.advance(core.time_ns + 7_000_000)
+    assert [s.state for s in statuses] == ['done']
+    assert statuses[-1].stamp_ns == pytest.approx(switch + second.T * NS, abs=2)
+    assert np.allclose(core.state.position, first.end, rtol=0, atol=EXACT)
+
+
+def test_a_trajectory_far_from_the_state_is_refused_and_the_running_one_goes_on():
+    p = ALL['case_a']
+    core = new_core(p)
+    first = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    core.receive(received(first, 'a'))
+    core.advance(core.time_ns + NS)
+    elsewhere = plan_goal(p, (1.0, 1.0), (0.5, 0.3)).motion       # a replayed recording
+    statuses = core.receive(received(elsewhere, 'replayed'))
+    assert [(s.goal_id, s.state) for s in statuses] == [('replayed', 'aborted')]
+    assert 'rad from the simulated state' in statuses[0].reason
+    assert core.running.trajectory.goal_id == 'a'
+    statuses = run_to_end(core, received(first, 'a-again', stamp_ns=core.running.start_ns))
+    assert statuses[-1].state == 'done' and max(statuses[-1].final_position_error) < EXACT
+
+
+def test_a_trajectory_stamped_in_the_past_starts_at_the_point_matching_now():
+    p = ALL['case_a']
+    core = new_core(p)
+    motion = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    core.receive(received(motion, 'a'))
+    start = core.time_ns
+    core.advance(start + 2 * NS)
+    # the same trajectory, stamped at its true start (2 s ago): no jump, same end
+    statuses = core.receive(received(motion, 'a2', stamp_ns=start))
+    assert [s.state for s in statuses] == ['preempted', 'moving']
+    statuses = run_to_end(core, received(motion, 'a3', stamp_ns=start))
+    assert statuses[-1].state == 'done' and max(statuses[-1].final_position_error) < EXACT
+    ended = received(motion, 'late', stamp_ns=start)        # ends in the past now
+    core.advance(core.time_ns + 5 * NS)
+    statuses = core.receive(ended)
+    assert statuses[0].state == 'aborted' and 'past' in statuses[0].reason
+
+
+def test_pd_tracks_an_imperfect_plant_better_than_feedforward_and_holds_the_end():
+    p = ALL['case_a']
+    motion = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    errors = {}
+    for controller in ('feedforward', 'pd'):
+        core = new_core(p, controller=controller, plant_com_offset=0.05, plant_mass_scale=1.1)
+        run_to_end(core, received(motion, controller, effort=False))
+        core.advance(core.time_ns + 4 * NS)                 # holding the end (pd)
+        errors[controller] = max(abs(a - b) for a, b in zip(core.state.position, motion.end))
+    assert errors['pd'] < 0.05 * errors['feedforward'], errors
+    assert errors['pd'] < 2e-3
+
+
+def test_torques_are_clipped_to_their_limits():
+    p = ALL['case_a']
+    assert clip_torques(p, 10.0, -10.0) == (p.max_torque1, -p.max_torque2)
+    core = new_core(p)
+    rows = [([0.0, 0.0], [], [], [10.0, 10.0], 0), ([0.0, 0.0], [], [], [0.0, 0.0], NS)]
+    core.receive(ReceivedTrajectory.from_message('g', 0, NAMES, rows, NAMES, 'absolute'))
+    core.advance(core.time_ns + NS)
+    # (2.1) with M1 = M1^0, M2 = M2^0 for 1 s
+    assert core.state.velocity[1] == pytest.approx(p.max_torque2 / p.inertia2)
+    assert core.state.velocity[0] == pytest.approx((p.max_torque1 - p.max_torque2)
+                                                   / p.inertia_psi)
+
+
+def test_the_relative_convention_is_the_same_motion():
+    p = ALL['heavy']
+    motion = plan_goal(p, (0.2, 0.5), (0.7, -0.1)).motion
+    ends = []
+    for convention in ('absolute', 'relative'):
+        core = new_core(p, joint2_angle=convention,
+                        initial_positions=[0.2, 0.5 - (0.2 if convention == 'relative' else 0)])
+        statuses = run_to_end(core, received(motion, convention=convention))
+        assert statuses[-1].joint2_angle == convention
+        ends.append(tuple(core.state.position))
+    assert np.allclose(ends[0], ends[1], atol=1e-12) and np.allclose(ends[0], motion.end)
