@@ -92,6 +92,7 @@ class Listener(Node):
         super().__init__(name)
         self.lock = threading.Lock()
         self.verdicts = []
+        self.results = []
         self.trajectories = []
         self.statuses = []
         self.joint_states = []
@@ -103,6 +104,9 @@ class Listener(Node):
                                  ros_common.EVENT_QOS)
         self.create_subscription(String, ros_common.STATUS_TOPIC,
                                  self._on(self.statuses, json_payload=True),
+                                 ros_common.EVENT_QOS)
+        self.create_subscription(String, ros_common.RESULT_TOPIC,
+                                 self._on(self.results, json_payload=True),
                                  ros_common.EVENT_QOS)
         self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
                                  self._on(self.trajectories), ros_common.EVENT_QOS)
@@ -232,6 +236,17 @@ class Listener(Node):
             found[:] = [v for v in self.verdicts if v.get('goal_id') == goal_id]
             return bool(found)
         self.wait_for(arrived, timeout, f'the verdict of {goal_id}')
+        return found[0]
+
+    def result_of(self, goal_id, timeout=20.0):
+        """Wait for the result of ``goal_id`` and return it (exactly one must come)."""
+        found = []
+
+        def arrived():
+            found[:] = [r for r in self.results if r.get('goal_id') == goal_id]
+            return bool(found)
+        self.wait_for(arrived, timeout, f'the result of {goal_id}')
+        assert len(found) == 1, found
         return found[0]
 
     def close(self):
