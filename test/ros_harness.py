@@ -88,8 +88,8 @@ class NodeProcess:
 class Listener(Node):
     """A test-side node: publishes goals and records what the nodes publish."""
 
-    def __init__(self, name='twolink_test_listener', joint_states=True):
-        super().__init__(name)
+    def __init__(self, name='twolink_test_listener', joint_states=True, namespace=''):
+        super().__init__(name, namespace=namespace)
         self.lock = threading.Lock()
         self.verdicts = []
         self.results = []
