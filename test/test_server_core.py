@@ -135,14 +135,18 @@ def test_corrections_are_bounded_then_the_goal_is_aborted():
     arm.advance(0.05)
     arm.offset = (5e-3, 0.0)
     arm.goal((0.5, 0.3), 'stubborn')
-    for _ in range(3):
+    for _ in range(2):
         arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('stubborn') is None            # within goal_time_tolerance
+    arm.advance(1.0)
     result = arm.result_of('stubborn')
     assert result.outcome == 'aborted' and result.corrections == 1
     assert 'goal_tolerance' in result.reason and len(arm.trajectories) == 2
 
 
-def test_an_arm_that_never_stops_is_aborted_after_the_goal_time(arm):
+def test_an_arm_that_never_stops_is_aborted_after_the_goal_time():
+    arm = Arm(ServerCore(make_settings(max_corrections=0)))
+    arm.advance(0.05)
     arm.goal((0.5, 0.3), 'runaway')
     T = arm.trajectories[-1].motion.T
     arm.motion = None                   # the arm does not follow: it drifts

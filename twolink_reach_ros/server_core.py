@@ -378,14 +378,18 @@ class ServerCore:
         within = all(e <= t for e, t in zip(position_error, s.goal_tolerance))
         if at_rest and within:
             return self._finish('succeeded', None, wall)
-        if at_rest:
-            if active.kind == 'goal' and active.corrections < s.max_corrections:
-                return self._correct(wall)
-            return self._finish('aborted', f'at rest {max(position_error):.3g} rad from the '
-                                'target, beyond goal_tolerance', wall)
+        if active.kind == 'goal' and active.corrections < s.max_corrections:
+            # the plan is over and the arm is not there (at rest or still moving: an
+            # imperfect arm keeps some velocity): plan again from the measured state
+            return self._correct(wall)
         if m.stamp_ns > deadline:
-            return self._finish('aborted', 'not at rest by the end of the motion plus '
-                                f'goal_time_tolerance ({s.goal_time_tolerance:g} s)', wall)
+            if at_rest:
+                reason = (f'at rest {max(position_error):.3g} rad from the target, beyond '
+                          'goal_tolerance')
+            else:
+                reason = ('not at rest by the end of the motion plus goal_time_tolerance '
+                          f'({s.goal_time_tolerance:g} s)')
+            return self._finish('aborted', reason, wall)
         return []
 
     def _correct(self, wall):
