@@ -8,7 +8,7 @@ RUN := tools/loopback-only
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: venv demo test lint bench figures clean
+.PHONY: venv demo test lint bench study figures clean
 
 venv: $(STAMP)
 
@@ -32,6 +32,10 @@ bench: $(STAMP)
 	$(PY) bench/bench_core.py
 	$(PY) bench/bench_velocity_limited.py
 	$(RUN) $(PY) bench/bench_system.py
+
+study: $(STAMP)
+	mkdir -p runs
+	$(RUN) $(PY) bench/study.py --output-dir runs
 
 figures: $(STAMP)
 	mkdir -p runs

@@ -1,0 +1,158 @@
+"""
+Study: how the time-optimal relay holds up on an imperfect arm (``make study``).
+
+The whole system runs for every case: reach_server and simulator as
+processes over DDS, the simulator's plant off the planner's model by a
+centre-of-mass offset of link 2 (0 to 10 % of L, mass exact) or by a mass
+error of link 2 (0.8 to 1.2, centre of mass exact), and the combined case of
+the issue (5 % and 1.1). Four strategies:
+
+- open loop: feed-forward torques only, no correction;
+- correction only: feed-forward, and the server plans again from the measured
+  state when a motion ends outside goal_tolerance (max_corrections 2);
+- pd + margin: the simulator's PD on the joint angles, the plan with 10 % of
+  the torques kept for it (torque_margin 0.1), no correction;
+- pd + margin + correction: both.
+
+For every case one goal from rest, (0, 0) -> (0.8, 1.0) rad, the paper's arm;
+its result gives the final position error (the largest joint error where the
+server ended the goal: at success, or at its abort after goal_time_tolerance)
+and the total time (from the start of the first motion to that end). Writes
+runs/study.csv and runs/study.png and prints a Markdown table.
+
+    .venv/bin/python bench/study.py [--output-dir runs] [--jobs 2]
+"""
+
+import argparse
+import csv
+from multiprocessing import get_context
+import os
+from pathlib import Path
+import sys
+import time
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
+sys.path.insert(0, str(ROOT))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+
+STRATEGIES = {
+    'open loop': ({'controller': 'feedforward'}, {'torque_margin': 0.0, 'max_corrections': 0}),
+    'correction only': ({'controller': 'feedforward'},
+                        {'torque_margin': 0.0, 'max_corrections': 2}),
+    'pd + margin': ({'controller': 'pd'}, {'torque_margin': 0.1, 'max_corrections': 0}),
+    'pd + margin + correction': ({'controller': 'pd'},
+                                 {'torque_margin': 0.1, 'max_corrections': 2}),
+}
+L = 1.0                                   # the paper's arm (config/params.yaml)
+OFFSETS = [0.0, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1]
+MASSES = [0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2]
+TARGET = (0.8, 1.0)
+FIELDS = ('sweep', 'strategy', 'com_offset', 'mass_scale', 'outcome', 'final_error',
+          'total_time', 'planned_T', 'corrections', 'time_ratio')
+
+
+def cases():
+    """Return (sweep, com offset, mass scale) of every plant of the study."""
+    result = [('com_offset', d * L, 1.0) for d in OFFSETS]
+    result += [('mass_scale', 0.0, m) for m in MASSES]
+    return result + [('goal', 0.05 * L, 1.1)]
+
+
+def run_case(job):
+    """Run one goal on one plant with one strategy, in its own DDS domain; return a row."""
+    number, sweep, offset, mass, strategy = job
+    os.environ['ROS_DOMAIN_ID'] = str(150 + number % 50)
+    from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess
+    ensure_rclpy()
+    simulator_overrides, server_overrides = STRATEGIES[strategy]
+    simulator = NodeProcess(node_command(
+        'simulator', 'real_time_factor:=0.0', f'plant_com_offset:={offset!r}',
+        f'plant_mass_scale:={mass!r}',
+        *(f'{k}:={v}' for k, v in simulator_overrides.items())))
+    server = NodeProcess(node_command(
+        'reach_server', *(f'{k}:={v!r}' for k, v in server_overrides.items())))
+    listener = Listener(f'study_{number}', joint_states=True)
+    try:
+        listener.wait_for_system(timeout=60)
+        goal_id = f'study-{number}'
+        start = listener.rest_position()
+        listener.send_goal((start[0] + TARGET[0], start[1] + TARGET[1]), goal_id=goal_id)
+        verdict = listener.verdict_of(goal_id, timeout=30)
+        result = listener.result_of(goal_id, timeout=120)
+    finally:
+        listener.close()
+        simulator.stop()
+        server.stop()
+    error = max(result['final_position_error']) if result['final_position_error'] else None
+    return {'sweep': sweep, 'strategy': strategy, 'com_offset': offset, 'mass_scale': mass,
+            'outcome': result['outcome'], 'final_error': error,
+            'total_time': result['duration'], 'planned_T': verdict['planned_T'],
+            'corrections': result['corrections']}
+
+
+def plot(rows, path):
+    """Final error and total time against the model error, one curve per strategy."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(11.0, 7.5))
+    axes = fig.subplots(2, 2, sharex='col')
+    for column, (sweep, label) in enumerate((
+            ('com_offset', 'centre-of-mass offset of link 2 [% of L]'),
+            ('mass_scale', 'mass error of link 2 [%]'))):
+        for strategy in STRATEGIES:
+            mine = [r for r in rows if r['sweep'] == sweep and r['strategy'] == strategy]
+            x = [100 * (r['com_offset'] / L if sweep == 'com_offset' else r['mass_scale'] - 1)
+                 for r in mine]
+            axes[0, column].semilogy(x, [max(r['final_error'], 1e-12) for r in mine], 'o-',
+                                     label=strategy)
+            axes[1, column].plot(x, [r['time_ratio'] for r in mine], 'o-', label=strategy)
+        axes[0, column].axhline(1e-3, color='0.5', ls=':', lw=1.0)
+        axes[1, column].axhline(1.15, color='0.5', ls=':', lw=1.0)
+        axes[0, column].set_ylabel('final position error [rad]')
+        axes[1, column].set_ylabel('total time / exact-model T')
+        axes[1, column].set_xlabel(label)
+        for ax in axes[:, column]:
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle('The relay on an imperfect arm: goal (0, 0) -> (0.8, 1.0) rad, paper\'s arm; '
+                 'dotted: goal_tolerance 1e-3 rad and 1.15 T')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--output-dir', default=str(ROOT / 'runs'))
+    parser.add_argument('--jobs', type=int, default=2)
+    args = parser.parse_args(argv)
+    out = Path(args.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(n, *case, strategy) for n, (case, strategy) in enumerate(
+        (case, strategy) for case in cases() for strategy in STRATEGIES)]
+    started = time.monotonic()
+    with get_context('spawn').Pool(args.jobs) as pool:
+        rows = pool.map(run_case, jobs, chunksize=1)
+    exact = next(r for r in rows if r['sweep'] == 'com_offset' and r['com_offset'] == 0.0
+                 and r['strategy'] == 'open loop')
+    for row in rows:
+        row['time_ratio'] = row['total_time'] / exact['planned_T']
+    with open(out / 'study.csv', 'w', newline='') as stream:
+        writer = csv.DictWriter(stream, FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    plot(rows, out / 'study.png')
+    print('| sweep | model error | strategy | outcome | final error [rad] | total time / T |')
+    print('| --- | --- | --- | --- | --- | --- |')
+    for r in rows:
+        error = f'{100 * r["com_offset"] / L:g} % L' if r['sweep'] == 'com_offset' else (
+            f'mass {r["mass_scale"]:g}' if r['sweep'] == 'mass_scale'
+            else f'{100 * r["com_offset"] / L:g} % L, mass {r["mass_scale"]:g}')
+        print(f'| {r["sweep"]} | {error} | {r["strategy"]} | {r["outcome"]} '
+              f'| {r["final_error"]:.2e} | {r["time_ratio"]:.3f} |')
+    print(f'\n{len(rows)} runs in {time.monotonic() - started:.0f} s; '
+          f'{out / "study.csv"}, {out / "study.png"}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
