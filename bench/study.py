@@ -92,7 +92,7 @@ def run_case(job):
 
 
 def plot(rows, path):
-    """Final error and total time against the model error, one curve per strategy."""
+    """Draw the final error and total time against the model error, one curve per strategy."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=(11.0, 7.5))
     axes = fig.subplots(2, 2, sharex='col')
@@ -114,7 +114,7 @@ def plot(rows, path):
         for ax in axes[:, column]:
             ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle('The relay on an imperfect arm: goal (0, 0) -> (0.8, 1.0) rad, paper\'s arm; '
+    fig.suptitle('The relay on an imperfect arm: goal (0, 0) -> (0.8, 1.0) rad, the paper arm; '
                  'dotted: goal_tolerance 1e-3 rad and 1.15 T')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
