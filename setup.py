@@ -29,6 +29,7 @@ setup(
             'recorder = twolink_reach_ros.recorder:main',
             'replay = twolink_reach_ros.replay:main',
             'demo = twolink_reach_ros.demo:main',
+            'visualizer = twolink_reach_ros.visualizer:main',
         ],
     },
 )

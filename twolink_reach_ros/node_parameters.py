@@ -93,8 +93,24 @@ RECORDER = Table('recorder', ARM_ENTRIES + (
           'bytes', positive_integer),
 ))
 
+VISUALIZER = Table('visualizer', ARM_ENTRIES + (
+    Entry('link2_length', 'double', 0.0,
+          'Length of link 2 as drawn (only for drawing: the model has equal links); 0 '
+          'draws it link_length long.', 'm', non_negative),
+    Entry('max_rate', 'double', 30.0,
+          "Most marker arrays per second of the arm's clock: a joint state stamped closer "
+          'than 1 / max_rate to the last drawn one is skipped.', 'Hz', positive),
+    Entry('refused_ghost_time', 'double', 2.0,
+          "How long a refused goal's red ghost stays (its result comes at once), in the "
+          "arm's clock; 0 deletes it with the result like every other ghost.", 's',
+          non_negative),
+    Entry('ghost_timeout', 'double', 10.0,
+          "A goal whose result has not come this long after its planned end (in the arm's "
+          'clock: a lost message) is no longer drawn.', 's', positive),
+))
+
 #: Every node's table, by node name.
-TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER)}
+TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER, VISUALIZER)}
 
 
 def readme_tables():

@@ -15,6 +15,7 @@ RESULT_TOPIC = 'twolink/result'
 JOINT_STATES_TOPIC = 'joint_states'
 STATUS_TOPIC = 'twolink/status'
 CLOCK_TOPIC = 'clock'
+MARKERS_TOPIC = 'twolink/markers'
 STOP_SERVICE = 'twolink/stop'
 
 #: Every topic of a run and its message type (what the recorder records).
@@ -26,6 +27,7 @@ TOPIC_TYPES = {
     JOINT_STATES_TOPIC: 'sensor_msgs/msg/JointState',
     STATUS_TOPIC: 'std_msgs/msg/String',
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
+    MARKERS_TOPIC: 'visualization_msgs/msg/MarkerArray',
 }
 
 
