@@ -30,6 +30,7 @@ setup(
             'replay = twolink_reach_ros.replay:main',
             'demo = twolink_reach_ros.demo:main',
             'visualizer = twolink_reach_ros.visualizer:main',
+            'bridge = twolink_reach_ros.bridge:main',
         ],
     },
 )

@@ -13,7 +13,11 @@ from twolink_reach_ros import tolerances
 from twolink_reach_ros.parameter_table import (ARM_ENTRIES, Entry, finite, fraction,
                                                non_negative, non_negative_integer, pair,
                                                positive, positive_integer, Table)
+from twolink_reach_ros.params import ParameterError
 from twolink_reach_ros.planner import OUTSIDE_DOMAIN_MODES
+from twolink_reach_ros.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC, RESULT_TOPIC,
+                                      role_of, STATUS_TOPIC, TRAJECTORY_TOPIC,
+                                      VERDICT_TOPIC)
 
 #: What the server does with a goal that arrives while the arm moves.
 ON_BUSY_MODES = ('preempt', 'queue', 'reject')
@@ -109,8 +113,50 @@ VISUALIZER = Table('visualizer', ARM_ENTRIES + (
           'clock: a lost message) is no longer drawn.', 's', positive),
 ))
 
+#: The topics the bridge serves by default.
+BRIDGE_TOPICS = [JOINT_STATES_TOPIC, MARKERS_TOPIC, VERDICT_TOPIC, STATUS_TOPIC,
+                 RESULT_TOPIC, TRAJECTORY_TOPIC]
+
+
+def port_number(name, value):
+    if not 0 <= value <= 65535:
+        raise ParameterError(f'{name} must be a TCP port in 0..65535, got {value!r}')
+    return value
+
+
+def known_topics(name, value):
+    if not value:
+        raise ParameterError(f'{name} must list at least one topic')
+    unknown = [topic for topic in value if role_of(topic) is None]
+    if unknown:
+        raise ParameterError(f'{name}: {unknown} are not topics of the system '
+                             '(their message types are unknown)')
+    if len(set(value)) != len(value):
+        raise ParameterError(f'{name} lists a topic twice: {value!r}')
+    return list(value)
+
+
+def host_address(name, value):
+    if not value or any(c.isspace() for c in value):
+        raise ParameterError(f'{name} must be a host address, got {value!r}')
+    return value
+
+
+BRIDGE = Table('bridge', ARM_ENTRIES + (
+    Entry('port', 'integer', 8765,
+          'TCP port of the Foxglove WebSocket server; 0 picks a free one (logged).', '',
+          port_number, read_only=True),
+    Entry('address', 'string', '127.0.0.1',
+          'Address the server binds: loopback by default, so only this machine can '
+          'connect; 0.0.0.0 serves every interface.', '', host_address, read_only=True),
+    Entry('topics', 'string_array', BRIDGE_TOPICS,
+          'Topics served, relative (resolved in the namespace) or absolute; each must end '
+          'with a topic of the system, whose type it takes.', '', known_topics,
+          read_only=True),
+))
+
 #: Every node's table, by node name.
-TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER, VISUALIZER)}
+TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER, VISUALIZER, BRIDGE)}
 
 
 def readme_tables():
