@@ -33,9 +33,11 @@ L = ARM.link_length
 MAX_RATE = 30.0
 REFUSED_HOLD = 0.3
 #: Displacements in the paper's angles: in R(M*), outside it (velocity-limited),
-#: and so far that the trajectory would exceed max_trajectory_points (refused).
+#: and so far that the trajectory would exceed max_trajectory_points (refused:
+#: more than 16 s at a1 = 0.316 rad/s, over MAX_POINTS samples of 0.01 s).
 GOALS = (('reach', (0.3, 0.3), 'reachable'), ('outside', (1.3, 0.0), 'velocity_limited'),
-         ('far', (1000.0, 0.0), 'refused'))
+         ('far', (5.0, 0.0), 'refused'))
+MAX_POINTS = 1000
 
 
 class MarkerListener(Listener):
@@ -96,7 +98,7 @@ def wait_for_visualizer(listener, convention, attempts=10):
                                           for a in listener.markers)
                               and text_of(listener.markers[-1]) == 'no goal',
                               timeout=3.0, what='the visualizer')
-            return
+            return attempt
         except AssertionError:
             continue
     raise AssertionError('the visualizer never showed a probe goal')
@@ -117,7 +119,7 @@ def system(request, tmp_path_factory):
     angle = f'joint2_angle:={convention}'
     started = time.monotonic()
     processes = [
-        NodeProcess(node_command('reach_server', angle)),
+        NodeProcess(node_command('reach_server', angle, f'max_trajectory_points:={MAX_POINTS}')),
         NodeProcess(node_command('simulator', angle, 'real_time_factor:=0.0')),
         NodeProcess(node_command('visualizer', angle, f'max_rate:={MAX_RATE}',
                                  f'refused_ghost_time:={REFUSED_HOLD}')),
@@ -129,8 +131,10 @@ def system(request, tmp_path_factory):
     try:
         listener.wait_for_graph(ros_common.VERDICT_TOPIC, subscribers=2 + full, publishers=1)
         listener.wait_for_graph(MARKERS_TOPIC, subscribers=1, publishers=1)
+        graph = time.monotonic()
         listener.wait_for_system()
-        wait_for_visualizer(listener, convention)
+        probed = time.monotonic()
+        attempts = wait_for_visualizer(listener, convention)
         ready = time.monotonic()
         goals = {}
         for name, displacement, kind in GOALS if full else GOALS[:1]:
@@ -143,20 +147,26 @@ def system(request, tmp_path_factory):
             listener.wait_for(lambda: any(r['goal_id'] == goal_id for r in listener.results),
                               timeout=30, what=f'the result of {goal_id}')
             goals[name] = {'id': goal_id, 'kind': kind, 'target': target,
-                           'verdict': verdict}
+                           'verdict': verdict, 'wall': time.monotonic() - ready}
             # the visualizer shows the goal, then (its result in, the drawn arm
             # at its end; a refused one held a while) nothing
             listener.wait_for(lambda: any(text_of(a).startswith(f'goal {goal_id}')
                                           for a in listener.markers)
                               and text_of(listener.markers[-1]) == 'no goal',
                               what=f'the ghost of {goal_id} and its deletion')
+        # the listener takes one message per topic in turn: the joint states of a
+        # fast motion are still queued when the last array has come
+        listener.wait_for(lambda: stamp_ns(listener.joint_states[-1].header.stamp) >=
+                          stamp_ns(listener.markers[-1].markers[0].header.stamp),
+                          what='the joint states of the last array')
         files = wait_for_runs(runs, [g['id'] for g in goals.values()]) if full else None
         with listener.lock:
             data = {'convention': convention, 'goals': goals,
                     'markers': list(listener.markers),
                     'joint_states': list(listener.joint_states),
                     'results': list(listener.results), 'files': files,
-                    'timing': (ready - started, time.monotonic() - ready)}
+                    'timing': (ready - started, time.monotonic() - ready),
+                    'stages': (graph - started, probed - graph, ready - probed, attempts)}
         yield data
     finally:
         listener.close()
@@ -190,7 +200,9 @@ def test_every_array_draws_the_joint_state_of_its_stamp(system):
     assert count > (150 if system['files'] else 50), count
     assert worst <= 1e-9
     print(f'{system["convention"]}: {count} arrays, links within {worst:.1e} m; set-up '
-          f'{system["timing"][0]:.1f} s, goals {system["timing"][1]:.1f} s')
+          f'{system["timing"][0]:.1f} s, goals {system["timing"][1]:.1f} s; graph, system, '
+          'visualizer %.1f, %.1f, %.1f s, visualizer probes %d' % system['stages']
+          + ''.join(f'; {n} result after {g["wall"]:.1f} s' for n, g in system['goals'].items()))
 
 
 def test_arrays_come_at_most_at_max_rate_and_skip_only_closer_states(system):
