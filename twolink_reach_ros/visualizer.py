@@ -22,6 +22,8 @@ result arrives (a refused one after ``refused_ghost_time``; one whose result
 is lost ``ghost_timeout`` after its planned end).
 """
 
+import math
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from rclpy.node import Node
@@ -136,6 +138,8 @@ class Visualizer(Node):
             index = [names.index(n) for n in self.joint_names]
             values = [msg.position[i] for i in index]
         except (ValueError, IndexError):
+            return
+        if not all(math.isfinite(v) for v in values):
             return
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self.clock_ns = stamp_ns
