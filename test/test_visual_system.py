@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, PARAMS
 from rosbags.highlevel import AnyReader
-from std_msgs.msg import String
 from twolink_reach_ros import foxglove_layout, mcap_io, ros_common
 from twolink_reach_ros.markers import GHOST_IDS, GHOST_NS, TEXT_NS, VERDICT_COLOURS
 from twolink_reach_ros.params import load_parameters
@@ -41,17 +40,13 @@ MAX_POINTS = 1000
 
 
 class MarkerListener(Listener):
-    """The harness listener plus markers and results, in arrival order."""
+    """The harness listener plus the marker arrays."""
 
     def __init__(self, name):
         super().__init__(name)
         self.markers = []
-        self.results = []
         self.create_subscription(MarkerArray, MARKERS_TOPIC, self._on(self.markers),
                                  ros_common.STREAM_QOS)
-        self.create_subscription(String, ros_common.RESULT_TOPIC,
-                                 self._on(self.results, json_payload=True),
-                                 ros_common.EVENT_QOS)
 
 
 def wait_for_runs(directory, goal_ids, timeout=10.0):
@@ -144,8 +139,7 @@ def system(request, tmp_path_factory):
             goal_id = f'{name}-{convention}'
             listener.send_goal(target, goal_id=goal_id)
             verdict = listener.verdict_of(goal_id)
-            listener.wait_for(lambda: any(r['goal_id'] == goal_id for r in listener.results),
-                              timeout=30, what=f'the result of {goal_id}')
+            listener.result_of(goal_id, timeout=30)
             goals[name] = {'id': goal_id, 'kind': kind, 'target': target,
                            'verdict': verdict, 'wall': time.monotonic() - ready}
             # the visualizer shows the goal, then (its result in, the drawn arm
