@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 import pytest
+from rclpy.serialization import serialize_message
 from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, PARAMS
 from rosbags.highlevel import AnyReader
 from twolink_reach_ros import foxglove_layout, mcap_io, ros_common
@@ -331,6 +332,27 @@ def read_recording(path):
             by_role.setdefault(role_of(connection.topic), []).append(
                 reader.deserialize(raw, connection.msgtype))
     return by_role
+
+
+def test_the_link_check_runs_on_a_run_read_back_with_rosbags(system, tmp_path):
+    """The live messages written to a run file and read back: rosbags' objects pass too."""
+    path = tmp_path / 'live.mcap'
+    with mcap_io.BagWriter(path) as writer:
+        for topic, messages in (('/joint_states', system['joint_states']),
+                                ('/twolink/markers', system['markers'])):
+            for message in messages:
+                stamp = stamp_ns(message.markers[0].header.stamp if topic.endswith('markers')
+                                 else message.header.stamp)
+                writer.write(topic, TOPIC_TYPES[role_of(topic)], stamp,
+                             serialize_message(message))
+    read = mcap_io.read_messages(path)
+    states = [m.message for m in read if m.topic == '/joint_states']
+    arrays = [m.message for m in read if m.topic == '/twolink/markers']
+    assert type(arrays[0]).__module__.startswith('rosbags')
+    first, last = stamp_ns(states[0].header.stamp), stamp_ns(states[-1].header.stamp)
+    arrays = [a for a in arrays if first <= stamp_ns(a.markers[0].header.stamp) <= last]
+    count, worst = check_links(states, arrays, L, system['convention'])
+    assert count > 50 and worst <= 1e-9
 
 
 @recorded
