@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from twolink_reach_ros import markers
 from twolink_reach_ros.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.topics import MARKERS_TOPIC, TOPIC_TYPES
 from visual_checks import cylinder_ends, distance, link_points, rotate_z_axis
 
 RNG = np.random.default_rng(20261213)
@@ -204,3 +205,7 @@ def test_a_lost_result_is_ended_by_a_later_one_or_by_the_timeout():
     scene.on_verdict(verdict(goal_id='silent', planned_T=0.5), 1000 * ms)
     assert scene.current(2400 * ms).goal_id == 'silent'
     assert scene.current(2600 * ms) is None               # 0.5 s + 1 s after it began
+
+
+def test_markers_are_a_topic_of_the_system():
+    assert TOPIC_TYPES[MARKERS_TOPIC] == 'visualization_msgs/msg/MarkerArray'

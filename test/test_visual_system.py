@@ -1,12 +1,14 @@
 """
 The visualizer over DDS with the real system, and what the layout and run plots make of it.
 
-One running system per joint2_angle convention (module-scoped): reach_server,
-simulator (real_time_factor 0), visualizer and recorder as processes; the
-test process listens to joint states, markers, verdicts and results over
-three goals (in R(M*), outside it, refused) and checks every marker array
-against the joint state of its stamp with its own kinematics. The recorder's
-file of a goal then feeds the layout's topic check and the run plot.
+One running system per joint2_angle convention (module-scoped), each
+reach_server, simulator (real_time_factor 0) and visualizer as processes.
+In relative (the URDF's convention) the recorder runs too and three goals
+are sent: in R(M*), outside it (velocity-limited) and refused; in absolute
+the goal in R(M*). The test process listens to joint states, markers,
+verdicts and results and checks every marker array against the joint state
+of its stamp with its own kinematics. The recorder's files then feed the
+layout's topic check and the run plot.
 """
 
 import json
@@ -249,10 +251,6 @@ def test_the_ghost_has_the_verdicts_colour_and_goes_with_the_result(system):
         assert np.sum(steps > 0.0) <= 1
         assert remaining[0] >= verdict['planned_T'] - 0.5 and remaining[-1] <= 0.05
         assert steps[np.argmax(steps > 0.0) + 1:].max() <= 0.0
-
-
-def test_markers_are_a_topic_of_the_system():
-    assert TOPIC_TYPES[MARKERS_TOPIC] == 'visualization_msgs/msg/MarkerArray'
 
 
 def file_of(system, name):
