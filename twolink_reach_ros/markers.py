@@ -63,8 +63,6 @@ VERDICT_COLOURS = {
     'velocity_limited': (1.0, 0.75, 0.0, GHOST_ALPHA),
     'refused': (0.9, 0.1, 0.1, GHOST_ALPHA),
 }
-#: The plans that leave R(M*) and keep the velocity limits (amber).
-VELOCITY_LIMITED_PLANS = ('velocity_limited', 'moving_start')
 
 
 @dataclass(frozen=True)
