@@ -13,7 +13,11 @@ from twolink_reach_ros import tolerances
 from twolink_reach_ros.parameter_table import (ARM_ENTRIES, Entry, finite, fraction,
                                                non_negative, non_negative_integer, pair,
                                                positive, positive_integer, Table)
+from twolink_reach_ros.params import ParameterError
 from twolink_reach_ros.planner import OUTSIDE_DOMAIN_MODES
+from twolink_reach_ros.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC, RESULT_TOPIC,
+                                      role_of, STATUS_TOPIC, TRAJECTORY_TOPIC,
+                                      VERDICT_TOPIC)
 
 #: What the server does with a goal that arrives while the arm moves.
 ON_BUSY_MODES = ('preempt', 'queue', 'reject')
@@ -129,8 +133,66 @@ RECORDER = Table('recorder', ARM_ENTRIES + (
           'bytes', positive_integer),
 ))
 
+VISUALIZER = Table('visualizer', ARM_ENTRIES + (
+    Entry('link2_length', 'double', 0.0,
+          'Length of link 2 as drawn (only for drawing: the model has equal links); 0 '
+          'draws it link_length long.', 'm', non_negative),
+    Entry('max_rate', 'double', 30.0,
+          "Most marker arrays per second of the arm's clock: a joint state stamped closer "
+          'than 1 / max_rate to the last drawn one is skipped.', 'Hz', positive),
+    Entry('refused_ghost_time', 'double', 2.0,
+          "How long a refused goal's red ghost stays (its result comes at once), in the "
+          "arm's clock; 0 deletes it with the result like every other ghost.", 's',
+          non_negative),
+    Entry('ghost_timeout', 'double', 10.0,
+          "A goal whose result has not come this long after its planned end (in the arm's "
+          'clock: a lost message) is no longer drawn.', 's', positive),
+))
+
+#: The topics the bridge serves by default.
+BRIDGE_TOPICS = [JOINT_STATES_TOPIC, MARKERS_TOPIC, VERDICT_TOPIC, STATUS_TOPIC,
+                 RESULT_TOPIC, TRAJECTORY_TOPIC]
+
+
+def port_number(name, value):
+    if not 0 <= value <= 65535:
+        raise ParameterError(f'{name} must be a TCP port in 0..65535, got {value!r}')
+    return value
+
+
+def known_topics(name, value):
+    if not value:
+        raise ParameterError(f'{name} must list at least one topic')
+    unknown = [topic for topic in value if role_of(topic) is None]
+    if unknown:
+        raise ParameterError(f'{name}: {unknown} are not topics of the system '
+                             '(their message types are unknown)')
+    if len(set(value)) != len(value):
+        raise ParameterError(f'{name} lists a topic twice: {value!r}')
+    return list(value)
+
+
+def host_address(name, value):
+    if not value or any(c.isspace() for c in value):
+        raise ParameterError(f'{name} must be a host address, got {value!r}')
+    return value
+
+
+BRIDGE = Table('bridge', ARM_ENTRIES + (
+    Entry('port', 'integer', 8765,
+          'TCP port of the Foxglove WebSocket server; 0 picks a free one (logged).', '',
+          port_number, read_only=True),
+    Entry('address', 'string', '127.0.0.1',
+          'Address the server binds: loopback by default, so only this machine can '
+          'connect; 0.0.0.0 serves every interface.', '', host_address, read_only=True),
+    Entry('topics', 'string_array', BRIDGE_TOPICS,
+          'Topics served, relative (resolved in the namespace) or absolute; each must end '
+          'with a topic of the system, whose type it takes.', '', known_topics,
+          read_only=True),
+))
+
 #: Every node's table, by node name.
-TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER)}
+TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER, VISUALIZER, BRIDGE)}
 
 
 def readme_tables():
