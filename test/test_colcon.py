@@ -11,7 +11,8 @@ from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, PARAM
 
 pytestmark = pytest.mark.ros
 
-EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'replay', 'demo', 'twolink_reach')
+EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'replay', 'demo', 'twolink_reach',
+               'visualizer', 'bridge')
 PACKAGE = 'twolink_reach_ros'
 
 

@@ -10,7 +10,7 @@ from test_mcap_io import doctor_problems
 from twolink_reach_ros import mcap_io
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.topics import RESULT_TOPIC, role_of
+from twolink_reach_ros.topics import MARKERS_TOPIC, RESULT_TOPIC, role_of
 import yaml
 
 pytestmark = pytest.mark.ros
@@ -38,7 +38,8 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
         counts = summary['topics']
-        assert {role_of(t) for t in counts} == set(mcap_io.RECORDED_TOPICS) - {RESULT_TOPIC}
+        assert set(mcap_io.RECORDED_TOPICS) - {RESULT_TOPIC, MARKERS_TOPIC} <= {
+            role_of(t) for t in counts}
         assert counts['/twolink/trajectory'] >= 1 and counts['/twolink/status'] >= 2
         assert counts['/joint_states'] > 100 and counts['/clock'] > 100
         assert doctor_problems(path) == []

@@ -18,7 +18,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from twolink_reach_ros import mcap_io
 from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.topics import RESULT_TOPIC, role_of
+from twolink_reach_ros.topics import MARKERS_TOPIC, RESULT_TOPIC, role_of
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -178,7 +178,8 @@ def test_written_file_is_read_back_by_rosbags_and_passes_doctor(tmp_path):
     assert doctor_problems(path) == []
     with AnyReader([path]) as reader:
         topics = {c.topic: c for c in reader.connections}
-        assert {role_of(t) for t in topics} == set(mcap_io.RECORDED_TOPICS) - {RESULT_TOPIC}
+        assert {role_of(t) for t in topics} == set(mcap_io.RECORDED_TOPICS) - {
+            RESULT_TOPIC, MARKERS_TOPIC}
         for topic, connection in topics.items():
             assert connection.msgtype == mcap_io.RECORDED_TOPICS[role_of(topic)]
         assert topics['/joint_states'].msgcount == 50

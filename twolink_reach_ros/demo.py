@@ -23,7 +23,7 @@ import time
 from twolink_reach_ros.params import load_parameters, ParameterError
 import yaml
 
-EXECUTABLES = ('reach_server', 'simulator', 'recorder')
+EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
 
 
 def config_dir():
@@ -135,7 +135,7 @@ class DemoClient:
         deadline = time.monotonic() + timeout
         while (self.node.count_subscribers(topics.GOAL_TOPIC) < 2
                or self.node.count_publishers(topics.VERDICT_TOPIC) < 1
-               or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 3):
+               or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 4):
             if time.monotonic() > deadline:
                 raise TimeoutError('the nodes did not come up')
             time.sleep(0.05)
