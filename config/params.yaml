@@ -10,3 +10,4 @@
     max_velocity1: 0.31622776601683794   # rad/s
     max_velocity2: 1.707629936490925     # rad/s
     joint_names: [joint1, joint2]
+    joint2_angle: relative  # q2 = phi2 - phi1, as URDF joints and ros2_control measure

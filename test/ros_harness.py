@@ -28,7 +28,10 @@ from trajectory_msgs.msg import JointTrajectory
 from twolink_reach_ros import ros_common
 
 ROOT = Path(__file__).resolve().parents[1]
-PARAMS = ROOT / 'config' / 'params.yaml'
+#: The paper's arm in the paper's angles (joint2_angle absolute): the system tests reason
+#: in phi; the joint convention is tested on its own (server core, simulator core,
+#: the foreign arm).
+PARAMS = ROOT / 'config' / 'paper_case_a.yaml'
 BIN = Path(sys.executable).parent
 
 

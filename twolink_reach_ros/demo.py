@@ -1,13 +1,16 @@
 """
-demo: the whole system on an embedded default, in under a minute.
+demo: the whole system on an embedded default, in about half a minute.
 
-Starts reach_server, simulator (as fast as possible) and recorder as separate
-processes, sends the goals of ``config/demo_goals.yaml`` one after the other,
-prints a table (goal, region, verdict, executed plan, the paper's minimum time
-T*, the velocity-limited minimum time T_v, final error, file), and writes the
-MCAP files and ``domain.png`` (the goals marked on R(M*)) into the output
-directory. DDS stays on this machine: ROS_AUTOMATIC_DISCOVERY_RANGE is set to
-LOCALHOST for this process and the nodes it starts.
+Starts reach_server, simulator (as fast as possible), recorder and visualizer
+as separate processes, sends the goals of ``config/demo_goals.yaml`` one
+after the other, then, in real time, one goal preempted by another at 30 %
+of its motion and one goal stopped by the stop service at 40 %. Prints a
+table (goal, region, verdict, executed plan, the paper's minimum time T*,
+the velocity-limited minimum time T_v, outcome, final error, file), and
+writes the MCAP files, one picture of each recorded run beside it and
+``domain.png`` (the goals marked on R(M*)) into the output directory. DDS
+stays on this machine: ROS_AUTOMATIC_DISCOVERY_RANGE is set to LOCALHOST for
+this process and the nodes it starts.
 """
 
 import argparse
@@ -20,7 +23,8 @@ import sys
 import threading
 import time
 
-from twolink_reach_ros.params import load_parameters, ParameterError
+from twolink_reach_ros.conventions import from_paper, to_paper
+from twolink_reach_ros.params import load_parameters, ParameterError, read_parameter_file
 import yaml
 
 EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
@@ -50,15 +54,16 @@ def executable(name):
 
 
 def read_goals(path):
-    """Return [(goal id, (phi1, phi2))] from a demo goals file."""
+    """Return [(goal id, (phi1, phi2))], the paper's angles, from a demo goals file."""
     with open(path, encoding='utf-8') as stream:
         document = yaml.safe_load(stream)
+    convention = document.get('joint2_angle', 'relative')
     goals = []
     for entry in document['goals']:
         position = [float(x) for x in entry['position']]
         if len(position) != 2:
             raise ValueError(f'goal {entry.get("id")}: position needs 2 angles')
-        goals.append((str(entry['id']), tuple(position)))
+        goals.append((str(entry['id']), to_paper(position, convention)))
     return goals
 
 
@@ -77,9 +82,9 @@ def build_parser():
 
 
 class DemoClient:
-    """The demo's own node: sends goals, waits for verdicts and "done" statuses."""
+    """The demo's own node: sends goals, waits for verdicts and results, calls services."""
 
-    def __init__(self):
+    def __init__(self, convention):
         import json
 
         import rclpy
@@ -93,20 +98,19 @@ class DemoClient:
         self.rclpy = rclpy
         self.JointState = JointState
         self.ros_common = ros_common
+        self.convention = convention
         rclpy.init()
         self.node = rclpy.create_node('twolink_demo')
         self.lock = threading.Condition()
-        self.verdicts = []
-        self.statuses = []
+        self.verdicts = {}
+        self.results = {}
         self.joint_states = 0
         self.goal_pub = self.node.create_publisher(JointState, ros_common.GOAL_TOPIC,
                                                    ros_common.EVENT_QOS)
-        self.node.create_subscription(String, ros_common.VERDICT_TOPIC,
-                                      lambda m: self._add(self.verdicts, m),
-                                      ros_common.EVENT_QOS)
-        self.node.create_subscription(String, ros_common.STATUS_TOPIC,
-                                      lambda m: self._add(self.statuses, m),
-                                      ros_common.EVENT_QOS)
+        for topic, store in ((ros_common.VERDICT_TOPIC, self.verdicts),
+                             (ros_common.RESULT_TOPIC, self.results)):
+            self.node.create_subscription(String, topic, self._add(store),
+                                          ros_common.EVENT_QOS)
         self.node.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
                                       self._on_state, ros_common.STREAM_QOS)
         self.executor = SingleThreadedExecutor()
@@ -114,10 +118,13 @@ class DemoClient:
         self.thread = threading.Thread(target=self.executor.spin, daemon=True)
         self.thread.start()
 
-    def _add(self, store, msg):
-        with self.lock:
-            store.append(self.json.loads(msg.data))
-            self.lock.notify_all()
+    def _add(self, store):
+        def callback(msg):
+            record = self.json.loads(msg.data)
+            with self.lock:
+                store.setdefault(record.get('goal_id'), record)
+                self.lock.notify_all()
+        return callback
 
     def _on_state(self, msg):
         with self.lock:
@@ -130,11 +137,12 @@ class DemoClient:
                 raise TimeoutError(f'no {what} within {timeout:g} s')
 
     def wait_for_nodes(self, timeout):
-        """Wait until server, simulator and recorder are up and the server is serving."""
+        """Wait until the four nodes are up and the server is serving."""
         topics = self.ros_common
         deadline = time.monotonic() + timeout
         while (self.node.count_subscribers(topics.GOAL_TOPIC) < 2
                or self.node.count_publishers(topics.VERDICT_TOPIC) < 1
+               or self.node.count_publishers(topics.RESULT_TOPIC) < 1
                or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 4):
             if time.monotonic() > deadline:
                 raise TimeoutError('the nodes did not come up')
@@ -143,25 +151,51 @@ class DemoClient:
         time.sleep(0.5)
 
     def send(self, goal_id, position, timeout):
-        """Send one goal; return its verdict and, when it moved, its "done" status."""
-        with self.lock:
-            n = len(self.verdicts)
+        """Send one goal (paper's angles) and return its verdict."""
         msg = self.JointState()
         msg.header.frame_id = goal_id
         msg.name = ['joint1', 'joint2']
-        msg.position = list(position)
+        msg.position = list(from_paper(position, self.convention))
         self.goal_pub.publish(msg)
-        self.wait(lambda: len(self.verdicts) > n, timeout, f'verdict for {goal_id}')
-        record = self.verdicts[n]
-        status = None
-        if record.get('trajectory'):
-            def finished():
-                return any(s.get('goal_id') == goal_id and s.get('state') == 'done'
-                           for s in self.statuses)
-            self.wait(finished, timeout, f'"done" of {goal_id}')
-            status = next(s for s in self.statuses
-                          if s.get('goal_id') == goal_id and s.get('state') == 'done')
-        return record, status
+        self.wait(lambda: goal_id in self.verdicts, timeout, f'verdict for {goal_id}')
+        return self.verdicts[goal_id]
+
+    def result(self, goal_id, timeout):
+        """Wait for the result of ``goal_id`` and return it."""
+        self.wait(lambda: goal_id in self.results, timeout, f'result of {goal_id}')
+        return self.results[goal_id]
+
+    def call(self, service_type, name, request, timeout=10.0):
+        """Call a service of another node and return its response."""
+        client = self.node.create_client(service_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise TimeoutError(f'no service {name}')
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'no answer from {name}')
+                time.sleep(0.005)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_parameter(self, node, name, value):
+        """Set a double parameter of another node (as ``ros2 param set``)."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+        request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+        result = self.call(SetParameters, f'/{node}/set_parameters', request).results[0]
+        if not result.successful:
+            raise RuntimeError(f'{node} refused {name}: {result.reason}')
+
+    def stop(self):
+        """Call the server's stop service; return its response message."""
+        from std_srvs.srv import Trigger
+        response = self.call(Trigger, self.ros_common.STOP_SERVICE, Trigger.Request())
+        return response.message
 
     def close(self):
         self.executor.shutdown()
@@ -170,7 +204,7 @@ class DemoClient:
 
 
 def start_nodes(params, output_dir):
-    """Start the three nodes as processes; return them with their log files."""
+    """Start the four nodes as processes; return them with their log files."""
     logs = Path(output_dir) / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     overrides = {'simulator': ['-p', 'real_time_factor:=0.0'],
@@ -219,7 +253,7 @@ def _seconds(value):
 
 def table(rows):
     """Format the result rows as a text table."""
-    header = ('goal', 'region', 'verdict', 'executed', 'T* [s]', 'T_v [s]',
+    header = ('goal', 'region', 'verdict', 'executed', 'T* [s]', 'T_v [s]', 'outcome',
               'final error [rad]', 'file')
     lines = [header] + rows
     widths = [max(len(str(row[i])) for row in lines) for i in range(len(header))]
@@ -228,31 +262,60 @@ def table(rows):
     return '\n'.join(text)
 
 
-def split_ros_args(argv):
-    """
-    Split ``--ros-args`` off the command line, as the nodes take it.
-
-    Returns (own arguments, the --params-file given after --ros-args or None).
-    """
-    argv = list(sys.argv[1:] if argv is None else argv)
+def params_file_of(argv):
+    """Return the ``--params-file`` given after ``--ros-args``, or None."""
+    argv = list(argv)
     if '--ros-args' not in argv:
-        return argv, None
-    index = argv.index('--ros-args')
-    own, ros = argv[:index], argv[index + 1:]
-    params = None
+        return None
+    ros = argv[argv.index('--ros-args') + 1:]
     if '--params-file' in ros and ros.index('--params-file') + 1 < len(ros):
-        params = ros[ros.index('--params-file') + 1]
-    return own, params
+        return ros[ros.index('--params-file') + 1]
+    return None
+
+
+def run_goals(client, goals, timeout):
+    """Run the goals one after the other; return (goal id, verdict, result) of each."""
+    done = []
+    for goal_id, position in goals:
+        verdict = client.send(goal_id, position, timeout)
+        done.append((goal_id, verdict, client.result(goal_id, timeout)))
+    return done
+
+
+def preempt_and_stop(client, timeout):
+    """
+    In real time: a goal preempted at 30 % of its motion, a goal stopped at 40 %.
+
+    Returns the (goal id, verdict, result) rows and the stop service's message.
+    """
+    client.set_parameter('simulator', 'real_time_factor', 1.0)
+    here = client.verdicts[next(reversed(client.verdicts))]['target']
+    here = to_paper(here, client.convention)
+    rows = []
+    first = client.send('to-be-preempted', (here[0] - 1.2, here[1] - 2.0), timeout)
+    time.sleep(0.3 * first['planned_T'])
+    second = client.send('preempting', (here[0] - 0.4, here[1] + 1.0), timeout)
+    rows.append(('to-be-preempted', first, client.result('to-be-preempted', timeout)))
+    rows.append(('preempting', second, client.result('preempting', timeout + 20)))
+    start = to_paper(second['target'], client.convention)
+    third = client.send('to-be-stopped', (start[0] + 1.0, start[1] - 1.5), timeout)
+    time.sleep(0.4 * third['planned_T'])
+    message = client.stop()
+    rows.append(('to-be-stopped', third, client.result('to-be-stopped', timeout)))
+    stop = client.result('stop-1', timeout)
+    rows.append(('stop-1', client.verdicts.get('stop-1', {'plan': 'stop'}), stop))
+    return rows, message
 
 
 def main(argv=None):
-    own, ros_params = split_ros_args(argv)
-    args = build_parser().parse_args(own)
-    if ros_params is not None:
-        args.params = ros_params
+    from rclpy.utilities import remove_ros_args
+    argv = list(sys.argv if argv is None else ['demo', *argv])
+    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    args.params = params_file_of(argv) or args.params
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     try:
         parameters = load_parameters(args.params)
+        convention = read_parameter_file(args.params).get('joint2_angle', 'relative')
         goals = read_goals(args.goals)
     except (ParameterError, OSError, ValueError, KeyError, TypeError) as error:
         print(f'demo: {error}', file=sys.stderr)
@@ -263,15 +326,14 @@ def main(argv=None):
     started = time.monotonic()
     processes = start_nodes(args.params, output_dir)
     client = None
-    results = []
     try:
-        client = DemoClient()
+        client = DemoClient(convention)
         client.wait_for_nodes(args.timeout)
-        for goal_id, position in goals:
-            results.append((goal_id, position, *client.send(goal_id, position,
-                                                            args.timeout)))
+        results = run_goals(client, goals, args.timeout)
+        more, stop_message = preempt_and_stop(client, args.timeout)
+        results += more
         time.sleep(1.0)     # let the recorder close the last run
-    except (TimeoutError, FileNotFoundError) as error:
+    except (TimeoutError, FileNotFoundError, RuntimeError) as error:
         print(f'demo: {error} (logs in {output_dir / "logs"})', file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -281,30 +343,46 @@ def main(argv=None):
             client.close()
         codes = stop_nodes(processes)
     files = sorted(set(output_dir.glob('*.mcap')) - before)
-    rows = []
-    marks = []
-    for goal_id, position, record, status in results:
+    rows, marks, pictures = [], [], []
+    from twolink_reach_ros.run_plot import plot_run
+    for goal_id, record, result in results:
         region = record.get('region') or '-'
-        if not record.get('accepted'):
+        if record.get('plan') == 'stop':
+            answer = 'stop service'
+        elif not record.get('accepted'):
             answer = f'error: {record.get("error")}'
+        elif record.get('reachable') is None:
+            answer = 'from a moving state'
         elif record.get('reachable'):
             answer = 'in R(M*)'
         else:
             answer = 'outside: ' + ', '.join(record.get('violated') or [])
-        error = max(status['final_position_error']) if status else None
-        name = next((f.name for f in files if goal_id in f.name), '-')
+        errors = result.get('final_position_error')
+        error = max(errors) if errors else None
+        path = next((f for f in files if f.name.endswith(f'_goal-{goal_id}.mcap')), None)
+        if path is not None:
+            try:
+                plot_run(path, path.with_suffix('.png'))
+                pictures.append(str(path.with_suffix('.png')))
+            except Exception as problem:  # noqa: B902 - a picture must not stop the demo
+                print(f'demo: no picture of {path.name}: {problem}', file=sys.stderr)
         rows.append((goal_id, region, answer, record.get('plan') or '-',
                      _seconds(record.get('T')), _seconds(record.get('time_optimal_T')),
-                     f'{error:.1e}' if error is not None else '-', name))
-        if record.get('start') and record.get('target'):
-            displacement = (record['target'][0] - record['start'][0],
-                            record['target'][1] - record['start'][1])
-            marks.append((goal_id, displacement, bool(record.get('reachable'))))
+                     result.get('outcome', '-'), f'{error:.1e}' if error is not None else '-',
+                     path.name if path else '-'))
+        if record.get('reachable') is not None and record.get('start') and record.get('target'):
+            start = to_paper(record['start'], record['joint2_angle'])
+            target = to_paper(record['target'], record['joint2_angle'])
+            marks.append((goal_id, (target[0] - start[0], target[1] - start[1]),
+                          bool(record.get('reachable'))))
     print(table(rows))
+    print(f'\nstop service: {stop_message}')
     from twolink_reach_ros.pictures import draw_domain
     picture = draw_domain(parameters, output_dir / 'domain.png', goals=marks,
                           title='R(M*) with the demo goals (displacement from each start)')
     print(f'\n{len(files)} MCAP file(s) in {output_dir}/, picture {picture}')
+    for path in pictures:
+        print(f'  run picture {path}')
     print(f'node exit codes: {codes}; {time.monotonic() - started:.1f} s')
     return 0 if all(code == 0 for code in codes.values()) else 1
 

@@ -185,7 +185,7 @@ ARM_ENTRIES = tuple(
     for name, (unit, text) in PARAMETERS.items()) + (
     Entry('joint_names', 'string_array', ['joint1', 'joint2'],
           'Names of the two joints, link 1 first.', '', joint_names, read_only=True),
-    Entry('joint2_angle', 'string', 'absolute',
+    Entry('joint2_angle', 'string', CONVENTIONS[0],
           'How joint 2 is measured in every message: relative (q2 = phi2 - phi1, as a URDF '
           'joint, an encoder and ros2_control do) or absolute (phi2 of the paper, from the '
           'x axis). The velocity limits always bound the absolute angular velocities of '
