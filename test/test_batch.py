@@ -1,0 +1,146 @@
+"""
+The vectorised batch planner against the single-target planners (two routes, one answer).
+
+relay_batch repeats plan_relay's arithmetic, so its numbers must equal the
+single-target verdict's exactly; domain.batch_verdict (the closed-form peaks)
+is a third route. velocity_limited_times computes T_v in closed form and by a
+vectorised Newton's method; plan_velocity_limited builds the motions one by
+one with its own piecewise-linear machinery: they must agree within 1e-9.
+"""
+
+import numpy as np
+from parameter_sets import ALL, domain_box
+import pytest
+
+from twolink_reach_ros.batch import (ARC, CRITICAL_NAMES, PLANNER, relay_batch,
+                                     velocity_limited_times)
+from twolink_reach_ros.domain import batch_verdict, verdict
+from twolink_reach_ros.params import ArmParameters
+from twolink_reach_ros.relay import REGION_NAMES
+from twolink_reach_ros.velocity_limited import plan_velocity_limited
+
+#: Beyond test/parameter_sets.py: M < 1 with arcs in the reachable set (between the
+#: phi2 and phi1 faces), and M = 1 exactly, where the family switches form.
+EXTRA = {'weak_drive1_arcs': ArmParameters.from_dimensionless(I1=1.0, I2=1.0, M=0.4, a1=0.3,
+                                                              a2=3.0),
+         'equal_drives': ArmParameters.from_dimensionless(I1=0.7, I2=1.3, M=1.0, a1=0.8,
+                                                          a2=1.1)}
+SETS = {**ALL, **EXTRA}
+
+
+def random_goals(parameters, count, seed, spread=(-3.0, 3.0)):
+    """Return random starts and targets (rad), around R(M*) scaled by e^U(spread)."""
+    rng = np.random.default_rng(seed)
+    box = domain_box(parameters)
+    scale = np.exp(rng.uniform(*spread, count))
+    start = rng.uniform(-1.0, 1.0, (count, 2))
+    target = start + rng.uniform(-box, box, (count, 2)) * scale[:, None]
+    return start, target
+
+
+def phi0_targets(parameters, count, seed):
+    """Targets on the half-lines Phi0 (3.8) from the origin, and the origin itself."""
+    p = parameters
+    rng = np.random.default_rng(seed)
+    radius = rng.uniform(0.05, 3.0, count)
+    slopes = [-p.J / (p.I2 * (p.M + 1.0))] + ([p.J / (p.I2 * (p.M - 1.0))] if p.M > 1 else [])
+    x = np.concatenate([s * radius for s in (1.0, -1.0)] * len(slopes))
+    y = np.concatenate([slope * s * radius for slope in slopes for s in (1.0, -1.0)])
+    return np.column_stack([np.append(x, 0.0), np.append(y, 0.0)])
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+@pytest.mark.parametrize('gamma', (0, 1))
+def test_relay_batch_is_the_single_target_relay_to_the_bit(name, gamma):
+    p = ALL[name]
+    start, target = random_goals(p, 300, 1, spread=(-2.0, 1.0))
+    on_lines = phi0_targets(p, 10, 2)
+    start = np.vstack([start, np.zeros_like(on_lines)])
+    target = np.vstack([target, on_lines])
+    batch = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1], gamma)
+    assert batch.reachable.any() and not batch.reachable.all()
+    assert (batch.region == 0).sum() >= len(on_lines)
+    for i in range(len(target)):
+        single = verdict(p, start[i], target[i], gamma)
+        plan = single.plan
+        assert batch.reachable[i] == single.reachable
+        assert REGION_NAMES[batch.region[i]] == plan.region
+        assert batch.alpha[i] == plan.alpha
+        assert (None if batch.k[i] < 0 else batch.k[i]) == plan.k
+        assert batch.T[i] == plan.T
+        assert (batch.peak_velocity1[i], batch.peak_velocity2[i]) == single.peak_velocity
+        assert (batch.violated1[i], batch.violated2[i]) == (
+            'max_velocity1' in single.violated, 'max_velocity2' in single.violated)
+        switching, torques, segments = batch.plan_fields(i)
+        assert switching == {k: list(v) for k, v in plan.switching_times.items()}
+        assert torques == {k: list(v) for k, v in plan.torque_values.items()}
+        assert segments == plan.motion.segments()
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+def test_relay_batch_agrees_with_the_closed_form_batch_verdict(name):
+    p = ALL[name]
+    start, target = random_goals(p, 20000, 3, spread=(-2.0, 1.0))
+    ours = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
+    theirs = batch_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
+    np.testing.assert_array_equal(ours.region, theirs.region)
+    np.testing.assert_allclose(ours.T, theirs.T, rtol=1e-14)
+    np.testing.assert_allclose(ours.peak_velocity1, theirs.peak_velocity1, rtol=1e-12,
+                               atol=1e-15 * p.max_velocity1)
+    np.testing.assert_allclose(ours.peak_velocity2, theirs.peak_velocity2, rtol=1e-12,
+                               atol=1e-15 * p.max_velocity2)
+    # the verdicts may differ only within rounding of the boundary of R(M*)
+    differ = ours.reachable != theirs.reachable
+    near = np.minimum(np.abs(theirs.peak_velocity1 / p.max_velocity1 - 1.0),
+                      np.abs(theirs.peak_velocity2 / p.max_velocity2 - 1.0)) < 1e-12
+    assert not (differ & ~near).any()
+
+
+@pytest.mark.parametrize('name', sorted(SETS))
+def test_velocity_limited_times_equal_the_planner(name):
+    p = SETS[name]
+    start, target = random_goals(p, 400, 4)
+    times = velocity_limited_times(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
+    critical = set()
+    for i in range(len(target)):
+        plan = plan_velocity_limited(p, start[i], target[i])
+        assert times.T[i] == pytest.approx(plan.T, rel=1e-9, abs=1e-300), (start[i], target[i])
+        assert times.T_star[i] == pytest.approx(plan.T_star, rel=1e-14)
+        assert times.min_time_attainable[i] == plan.min_time_attainable, (start[i], target[i])
+        # the same face (or the arc) limits the time in both constructions
+        name_here = CRITICAL_NAMES[times.critical[i]]
+        assert name_here == plan.critical.split('/')[0], (start[i], target[i])
+        critical.add(name_here)
+    # the cross-check reaches every kind of target, and Newton settles every arc
+    assert {'psi', 'phi2'} <= critical
+    assert PLANNER not in times.critical
+    if name in ('case_a', 'heavy', 'weak_drive1_arcs'):
+        assert ARC in times.critical and 'phi1' in critical
+    assert times.min_time_attainable.any() and not times.min_time_attainable.all()
+
+
+def test_velocity_limited_times_at_rest_far_and_tiny():
+    p = ALL['case_a']
+    target = np.array([[0.0, 0.0], [1e9, -3e8], [-2e12, 7e11], [1e-12, 3e-13],
+                       [3.0, 3.0], [1e15, 1e15]])
+    times = velocity_limited_times(p, np.zeros(len(target)), np.zeros(len(target)),
+                                   target[:, 0], target[:, 1])
+    assert times.T[0] == 0.0 and times.min_time_attainable[0]
+    for i in range(1, len(target)):
+        plan = plan_velocity_limited(p, (0.0, 0.0), target[i])
+        assert times.T[i] == pytest.approx(plan.T, rel=1e-9)
+        assert times.min_time_attainable[i] == plan.min_time_attainable
+
+
+@pytest.mark.parametrize('name', sorted(SETS))
+def test_inside_the_domain_the_minimum_time_is_the_relays(name):
+    # R(M*) lies inside the set where T* is attainable: there T_v = T
+    p = SETS[name]
+    start, target = random_goals(p, 20000, 5, spread=(-2.0, 0.5))
+    relay = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
+    inside = np.flatnonzero(relay.reachable)
+    assert inside.size > 100
+    times = velocity_limited_times(p, start[inside, 0], start[inside, 1], target[inside, 0],
+                                   target[inside, 1])
+    assert times.min_time_attainable.all()
+    np.testing.assert_allclose(times.T, relay.T[inside], rtol=1e-12)
