@@ -176,6 +176,8 @@ def read_parameter_file(path, node_name=None):
             document = yaml.safe_load(stream)
     except OSError as error:
         raise ParameterError(f'cannot read parameter file {path}: {error.strerror}') from None
+    except UnicodeDecodeError:
+        raise ParameterError(f'parameter file {path} is not UTF-8 text') from None
     except yaml.YAMLError as error:
         raise ParameterError(f'parameter file {path} is not valid YAML: {error}') from None
     if not isinstance(document, dict):
