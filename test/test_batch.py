@@ -12,8 +12,9 @@ import numpy as np
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros.batch import (ARC, CRITICAL_NAMES, PLANNER, relay_batch,
-                                     velocity_limited_times)
+from twolink_reach_ros import planner
+from twolink_reach_ros.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PLANNER,
+                                     relay_batch, time_ratio_grid, velocity_limited_times)
 from twolink_reach_ros.domain import batch_verdict, verdict
 from twolink_reach_ros.params import ArmParameters
 from twolink_reach_ros.relay import REGION_NAMES
@@ -144,3 +145,16 @@ def test_inside_the_domain_the_minimum_time_is_the_relays(name):
                                    target[inside, 1])
     assert times.min_time_attainable.all()
     np.testing.assert_allclose(times.T, relay.T[inside], rtol=1e-12)
+
+
+@pytest.mark.parametrize('name', ['case_a', 'weak_drive1_arcs'])
+def test_the_maps_of_the_pictures_equal_the_planners(name):
+    p = SETS[name]
+    angles, points = attainable_boundary(p, count=8)
+    their_angles, theirs = planner.attainable_boundary(p, count=8)
+    np.testing.assert_array_equal(angles, their_angles)
+    np.testing.assert_allclose(np.hypot(*points.T), np.hypot(*theirs.T), rtol=1e-9)
+    xs, ys = np.linspace(-3.0, 3.0, 9), np.linspace(-8.0, 8.0, 7)
+    ratio = time_ratio_grid(p, xs, ys)
+    np.testing.assert_allclose(ratio, planner.time_ratio_grid(p, xs, ys), rtol=1e-9)
+    assert ratio[3, 4] == 1.0 and ratio.max() > 1.01

@@ -547,6 +547,8 @@ def velocity_limited_times(parameters, start1, start2, target1, target2):
             a_du, a_dz = sign * du[arc], sign * dz[arc]
             allowed = a_du >= 0.0 if g.m > 1.0 else a_du - a_dz >= 0.0
             rows = np.flatnonzero(allowed)
+            if rows.size == 0:
+                continue
             found = _arc(g, a_du[rows], a_dz[rows], s0[arc][rows])
             valid = np.isfinite(found) & (found >= s0[arc][rows] * (1.0 - tolerances.TIME))
             best[rows[valid]] = np.minimum(best[rows[valid]], found[valid])
@@ -566,3 +568,48 @@ def velocity_limited_times(parameters, start1, start2, target1, target2):
     attainable = np.abs(T - T_star) <= tolerances.ATTAINABLE * T_star
     return VelocityLimitedTimes(T=T, T_star=T_star, min_time_attainable=attainable,
                                 critical=critical)
+
+
+# ---------------------------------------------------------------------------
+# The maps of the domain pictures, vectorised (planner.py has them target by target).
+
+def attainable_boundary(parameters, count=144, iterations=40):
+    """
+    Boundary of the set where T* is attainable within the velocity limits (rad).
+
+    As planner.attainable_boundary (the set is star-shaped and contains
+    R(M*); bisection on ``min_time_attainable`` along ``count`` rays), with
+    every ray bisected at once. Returns the angles and the points (count x 2).
+    """
+    from twolink_reach_ros.domain import boundary
+    angles, inner, _, _ = boundary(parameters, count)
+    direction = np.column_stack([np.cos(angles), np.sin(angles)])
+    zeros = np.zeros(len(angles))
+
+    def attainable(radius):
+        target = radius[:, None] * direction
+        return velocity_limited_times(parameters, zeros, zeros, target[:, 0],
+                                      target[:, 1]).min_time_attainable
+    low = np.hypot(inner[:, 0], inner[:, 1])       # R(M*) lies inside
+    high = 2.0 * low
+    grow = attainable(high)
+    while grow.any():
+        low = np.where(grow, high, low)
+        high = np.where(grow, 2.0 * high, high)
+        grow &= attainable(high)
+    for _ in range(iterations):
+        middle = 0.5 * (low + high)
+        inside = attainable(middle)
+        low = np.where(inside, middle, low)
+        high = np.where(inside, high, middle)
+    return angles, low[:, None] * direction
+
+
+def time_ratio_grid(parameters, xs, ys):
+    """T_v / T* on the grid ``xs`` x ``ys`` of displacements (rad); 1 at the origin."""
+    x, y = np.meshgrid(np.asarray(xs, dtype=float), np.asarray(ys, dtype=float))
+    zeros = np.zeros(x.size)
+    times = velocity_limited_times(parameters, zeros, zeros, x.ravel(), y.ravel())
+    with np.errstate(invalid='ignore', divide='ignore'):
+        ratio = times.T / times.T_star
+    return np.where(times.T_star > 0.0, ratio, 1.0).reshape(x.shape)

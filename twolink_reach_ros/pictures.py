@@ -9,8 +9,8 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 import numpy as np
 
+from twolink_reach_ros.batch import attainable_boundary, time_ratio_grid
 from twolink_reach_ros.domain import boundary, paper_points, phi0_endpoints, REGION_NAMES
-from twolink_reach_ros.planner import attainable_boundary, time_ratio_grid
 
 #: Which equations of the paper bound R(M*) where a given limit is active.
 BOUNDARY_EQUATIONS = {
