@@ -1,29 +1,73 @@
-"""The twolink_reach command line, run as a real process."""
+"""
+The twolink_reach command line: a few runs as a real process, the rest through main().
 
+Batch answers are compared with the single-target path, plan_goal(...).record(),
+an independent route (no expected value comes from the batch code itself).
+"""
+
+import csv
 import io
 import json
 from pathlib import Path
+import random
 import subprocess
 import sys
 
 from hypothesis import given, settings, strategies as st
-from parameter_sets import CASE_A
+import numpy as np
+from parameter_sets import CASE_A, domain_box
 import pytest
 
-from twolink_reach_ros.cli import batch_records
+from twolink_reach_ros.cli import (batch_records, BatchTable, CSV_COLUMNS, main, Progress,
+                                   run_batch)
 from twolink_reach_ros.domain import verdict
+from twolink_reach_ros.planner import plan_goal
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE_A_FILE = ROOT / 'config' / 'paper_case_a.yaml'
 EXE = Path(sys.executable).with_name('twolink_reach')
 FIELDS = {'reachable', 'region', 'T', 'switching_times', 'peak_velocity', 'violated',
           'time_optimal_T', 'min_time_attainable', 'plan', 'switching_count'}
+HEADER = 'start1,start2,target1,target2'
 
 
 def run(*args, stdin=None):
     return subprocess.run([str(EXE), *map(str, args)], capture_output=True, text=True,
                           input=stdin, timeout=60)
 
+
+def call(capsys, *args):
+    """Run main() in this process; return (exit code, stdout, stderr)."""
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def expected_record(start, target, row, gamma=0):
+    """Return the single-target path's record of a row, as the batch must write it."""
+    record = plan_goal(CASE_A, start, target, gamma).record().to_dict()
+    record['row'] = row
+    return record
+
+
+def random_rows(count, seed, spread=(-2.0, 1.0)):
+    """Return starts and targets (rad) around R(M*) of case (A), inside and outside it."""
+    rng = np.random.default_rng(seed)
+    box = domain_box(CASE_A)
+    start = rng.uniform(-1.0, 1.0, (count, 2))
+    target = start + rng.uniform(-box, box, (count, 2)) * np.exp(rng.uniform(*spread, count))[
+        :, None]
+    return start, target
+
+
+def write_rows(path, start, target, header=HEADER, extra=''):
+    lines = [header] + [f'{s[0]!r},{s[1]!r},{t[0]!r},{t[1]!r}{extra}'
+                        for s, t in zip(start.tolist(), target.tolist())]
+    path.write_text('\n'.join(lines) + '\n')
+    return path
+
+
+# -- as a process ------------------------------------------------------------
 
 def test_plan_prints_one_json_verdict():
     done = run('plan', '--params', CASE_A_FILE, '0.5', '-0.25', '--start', '0.1', '0.2')
@@ -49,57 +93,29 @@ def test_module_entry_point_is_the_same_tool():
     assert record['violated']
 
 
-def test_batch_keeps_order_and_reports_bad_rows(tmp_path):
-    rows = ['start1,start2,target1,target2', '0,0,0.5,0.3', '0,0,abc,1', '1,1,1.2,0.9',
-            '0,0,nan,0', '0,0,1', '0,0,5,5']
-    path = tmp_path / 'targets.csv'
-    path.write_text('\n'.join(rows) + '\n')
-    done = run('plan', '--params', CASE_A_FILE, '--batch', path)
-    assert done.returncode == 0, done.stderr
-    records = [json.loads(line) for line in done.stdout.splitlines()]
-    assert [r['row'] for r in records] == [1, 2, 3, 4, 5, 6]
-    assert records[0]['error'] is None and records[0]['reachable'] is True
-    assert 'target1' in records[1]['error']
-    assert records[2]['target'] == [1.2, 0.9]
-    assert 'finite' in records[3]['error']
-    assert 'columns' in records[4]['error']
-    assert records[5]['reachable'] is False
-
-
-def test_batch_from_stdin():
+def test_batch_from_stdin_as_a_process():
     done = run('plan', '--params', CASE_A_FILE, '--batch', '-',
-               stdin='start1,start2,target1,target2\n0,0,0.1,0.1\n')
+               stdin=f'{HEADER}\n0,0,0.1,0.1\n')
+    assert done.returncode == 0 and done.stderr == ''
     assert json.loads(done.stdout)['reachable'] is True
 
 
-@pytest.mark.parametrize('text, message', [
-    ('a,b\n1,2\n', 'missing start1'),
-    ('', 'missing start1'),
-])
-def test_unusable_batch_is_an_error(tmp_path, text, message):
-    path = tmp_path / 'bad.csv'
-    path.write_text(text)
-    done = run('plan', '--params', CASE_A_FILE, '--batch', path)
-    assert done.returncode != 0 and message in done.stderr
-
-
-def test_missing_batch_file():
-    done = run('plan', '--params', CASE_A_FILE, '--batch', '/nonexistent/x.csv')
-    assert done.returncode != 0 and 'cannot read' in done.stderr
-
-
-def test_invalid_parameter_file_is_a_clear_error(tmp_path):
-    path = tmp_path / 'p.yaml'
-    path.write_text(CASE_A_FILE.read_text().replace('max_torque2: 1.0', 'max_torque2: 0.0'))
-    done = run('plan', '--params', path, '1', '1')
-    assert done.returncode == 2
-    assert 'max_torque2 must be finite and positive' in done.stderr
-    assert 'Traceback' not in done.stderr
-
-
-def test_non_finite_target_is_an_error():
-    done = run('plan', '--params', CASE_A_FILE, 'nan', '1')
-    assert done.returncode == 2 and 'finite' in done.stderr
+def test_a_closed_pipe_ends_the_batch_quietly(tmp_path):
+    # `twolink_reach plan --batch big.csv | head -c 200`: no message, the SIGPIPE status
+    start, target = random_rows(6000, 1, spread=(-3.0, -2.0))      # in R(M*): quick rows
+    path = write_rows(tmp_path / 'many.csv', start, target)
+    for output_format, codes in (('json', {141}), ('csv', {0, 141})):
+        process = subprocess.Popen([str(EXE), 'plan', '--params', str(CASE_A_FILE),
+                                    '--batch', str(path), '--format', output_format,
+                                    '--jobs', '1'], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE)
+        head = process.stdout.read(200)
+        process.stdout.close()
+        error = process.stderr.read()
+        # JSON comes in chunks of rows: the next one finds the pipe closed; the CSV of
+        # these rows is one write, which may all have gone before the reader left
+        assert process.wait(timeout=60) in codes
+        assert len(head) == 200 and error == b''
 
 
 def test_plot_of_one_motion(tmp_path):
@@ -118,16 +134,287 @@ def test_domain_picture(tmp_path):
     assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
+# -- errors: one line on stderr, exit code 2, nothing on stdout ----------------
+
+def garbage_file(tmp_path):
+    data = random.Random(7).randbytes(300)
+    with pytest.raises(UnicodeDecodeError):
+        data.decode('utf-8')
+    path = tmp_path / 'garbage'
+    path.write_bytes(data)
+    return path
+
+
+@pytest.mark.parametrize('case, message', [
+    ('params_garbage', 'not UTF-8'),
+    ('params_bad_date', 'month must be in 1..12'),
+    ('params_invalid', 'max_torque2 must be finite and positive'),
+    ('params_bad_yaml', 'not valid YAML'),
+    ('plot_no_directory', 'cannot write /nonexistent/x.png'),
+    ('plot_unknown_format', "unknown picture format 'xyz'"),
+    ('domain_no_directory', 'cannot write /nonexistent/x.png'),
+    ('domain_unknown_format', "unknown picture format 'xyz'"),
+    ('domain_no_extension', 'no file extension'),
+    ('batch_garbage', 'is not UTF-8 text (byte'),
+    ('batch_missing', 'cannot read'),
+    ('batch_no_columns', 'missing start1'),
+    ('batch_empty', 'missing start1'),
+    ('batch_some_columns', 'missing start2,target2'),
+    ('batch_twice', 'column target1 appears twice'),
+    ('target_not_finite', 'finite'),
+])
+def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
+    def csv_file(text):
+        path = tmp_path / f'batch{len(text)}.csv'
+        path.write_text(text)
+        return path
+    params = tmp_path / 'p.yaml'
+    good = CASE_A_FILE.read_text()
+    params.write_text({
+        'params_bad_date': good.replace('link_length: 1.0', 'link_length: 2001-13-45'),
+        'params_invalid': good.replace('max_torque2: 1.0', 'max_torque2: 0.0'),
+        'params_bad_yaml': good + '\n  - [unclosed\n',
+    }.get(case, good))
+    if case == 'params_garbage':
+        params = garbage_file(tmp_path)
+    args = {
+        'plot_no_directory': ('plan', '--params', params, '2', '-2', '--plot',
+                              '/nonexistent/x.png'),
+        'plot_unknown_format': ('plan', '--params', params, '2', '-2', '--plot',
+                                tmp_path / 'x.xyz'),
+        'domain_no_directory': ('domain', '--params', params, '--out', '/nonexistent/x.png'),
+        'domain_unknown_format': ('domain', '--params', params, '--out', tmp_path / 'x.xyz'),
+        'domain_no_extension': ('domain', '--params', params, '--out', tmp_path / 'x'),
+        'batch_garbage': ('plan', '--params', params, '--batch', garbage_file(tmp_path)),
+        'batch_missing': ('plan', '--params', params, '--batch', '/nonexistent/x.csv'),
+        'batch_no_columns': ('plan', '--params', params, '--batch', csv_file('a,b\n1,2\n')),
+        'batch_empty': ('plan', '--params', params, '--batch', csv_file('')),
+        'batch_some_columns': ('plan', '--params', params, '--batch',
+                               csv_file('start1,target1\n1,2\n')),
+        'batch_twice': ('plan', '--params', params, '--batch',
+                        csv_file(HEADER + ',target1\n0,0,1,1,1\n')),
+        'target_not_finite': ('plan', '--params', params, 'nan', '1'),
+    }.get(case, ('plan', '--params', params, '0.5', '0.5'))
+    code, out, err = call(capsys, *args)
+    assert code == 2
+    assert out == ''
+    assert err.count('\n') == 1 and err.startswith('twolink_reach: '), err
+    assert message in err
+    assert not list(tmp_path.glob('x.*'))
+
+
+# -- batches -----------------------------------------------------------------
+
+def test_batch_keeps_order_and_reports_bad_rows(tmp_path, capsys):
+    rows = [HEADER, '0,0,0.5,0.3', '0,0,abc,1', '1,1,1.2,0.9', '', '0,0,nan,0', '0,0,1',
+            '0,0,5,5', '0,0,1e16,0', '0,inf,1,1']
+    path = tmp_path / 'targets.csv'
+    path.write_text('\n'.join(rows) + '\n')
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path)
+    assert code == 0 and err == ''
+    records = [json.loads(line) for line in out.splitlines()]
+    # the blank line is no row, as Python's csv module reads it
+    assert [r['row'] for r in records] == [1, 2, 3, 4, 5, 6, 7, 8]
+    assert records[0] == expected_record((0, 0), (0.5, 0.3), 1)
+    assert records[1]['error'] == "target1 is not a number: 'abc'"
+    assert records[2] == expected_record((1, 1), (1.2, 0.9), 3)
+    assert records[5] == expected_record((0, 0), (5, 5), 6)
+    # the single-target path's own messages for what it refuses
+    for record, start, target in ((records[3], (0, 0), ('nan', 0)),
+                                  (records[6], (0, 0), (1e16, 0)),
+                                  (records[7], (0, 'inf'), (1, 1))):
+        with pytest.raises(ValueError) as refused:
+            plan_goal(CASE_A, [float(x) for x in start], [float(x) for x in target])
+        assert record['error'] == str(refused.value)
+        assert record['accepted'] is False and record['reachable'] is None
+    assert 'columns' in records[4]['error']
+
+
+@pytest.mark.parametrize('gamma', (0, 1))
+def test_batch_json_lines_are_the_single_target_records(tmp_path, capsys, gamma):
+    start, target = random_rows(150, 2 + gamma)
+    start[:5] = 0.0
+    target[:5] = [[0.0, 0.0], [0.3, -0.3 * CASE_A.J / (CASE_A.I2 * (CASE_A.M + 1))],
+                  [0.4, 0.4 * CASE_A.J / (CASE_A.I2 * (CASE_A.M - 1))], [3.0, 3.0],
+                  [-2.0, 14.0]]
+    path = write_rows(tmp_path / 'rows.csv', start, target)
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path,
+                          '--gamma', gamma)
+    assert code == 0 and err == ''
+    lines = out.splitlines()
+    assert len(lines) == len(target)
+    plans = set()
+    for i, line in enumerate(lines):
+        record = json.loads(line)
+        assert record == expected_record(start[i], target[i], i + 1, gamma)
+        assert list(record) == list(expected_record(start[i], target[i], i + 1, gamma))
+        plans.add((record['plan'], record['min_time_attainable'], record['region']))
+    # rows in R(M*), outside it with T* attainable and not, on every region
+    assert {p[:2] for p in plans} == {('relay', True), ('velocity_limited', True),
+                                      ('velocity_limited', False)}
+    assert {p[2] for p in plans} == {'Phi0', 'Phi1', 'Phi2'}
+
+
+def test_batch_csv_has_the_single_target_values(tmp_path, capsys):
+    start, target = random_rows(300, 4)
+    path = write_rows(tmp_path / 'rows.csv', start, target)
+    with path.open('a') as stream:
+        stream.write('0,0,x,1\n')
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path,
+                          '--format', 'csv')
+    assert code == 0 and err == ''
+    table = list(csv.DictReader(io.StringIO(out)))
+    assert list(table[0]) == list(CSV_COLUMNS)
+    assert len(table) == len(target) + 1
+    for i, row in enumerate(table[:-1]):
+        record = expected_record(start[i], target[i], i + 1)
+        assert row['row'] == str(i + 1) and row['error'] == ''
+        for name in ('reachable', 'min_time_attainable'):
+            assert row[name] == json.dumps(record[name])
+        for name in ('region', 'plan'):
+            assert row[name] == record[name]
+        assert row['alpha'] == str(record['alpha'])
+        assert row['k'] == ('' if record['k'] is None else str(record['k']))
+        assert row['violated'] == ';'.join(record['violated'])
+        assert float(row['T']) == record['T']
+        assert [float(row['peak_velocity1']), float(row['peak_velocity2'])] == \
+            record['peak_velocity']
+        assert float(row['time_optimal_T']) == pytest.approx(record['time_optimal_T'],
+                                                             rel=1e-9)
+        if record['min_time_attainable']:
+            assert row['time_optimal_T'] == row['T']
+    assert table[-1]['row'] == str(len(target) + 1)
+    assert table[-1]['error'] == "target1 is not a number: 'x'"
+    assert all(table[-1][name] == '' for name in CSV_COLUMNS[2:])
+
+
+def test_bom_quotes_and_extra_columns(tmp_path, capsys):
+    start, target = random_rows(40, 5)
+    plain = write_rows(tmp_path / 'plain.csv', start, target)
+    code, reference, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', plain)
+    assert code == 0 and err == ''
+    # a UTF-8 BOM (Excel), Windows line ends, extra columns before and after, quotes
+    lines = ['note,' + HEADER + ',"weight, kg"'] + [
+        f'"a, ""b""",{s[0]!r},"{s[1]!r}",{t[0]!r},{t[1]!r},1'
+        for s, t in zip(start.tolist(), target.tolist())]
+    messy = tmp_path / 'messy.csv'
+    messy.write_bytes(b'\xef\xbb\xbf' + '\r\n'.join(lines).encode() + b'\r\n')
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', messy)
+    assert code == 0 and out == reference
+    assert err == f'twolink_reach: {messy}: ignoring column(s) note, weight, kg\n'
+    # without quotes numpy reads the rows; extra columns are said once, not per chunk
+    unquoted = tmp_path / 'unquoted.csv'
+    unquoted.write_bytes(b'\xef\xbb\xbf' + '\r\n'.join(
+        [HEADER + ',note'] + [f'{s[0]!r},{s[1]!r},{t[0]!r},{t[1]!r},x' for s, t in
+                              zip(start.tolist(), target.tolist())]).encode() + b'\r\n')
+    text = io.StringIO()
+    run_batch(CASE_A, str(unquoted), out=text, chunk_rows=7)
+    assert text.getvalue() == reference
+    assert capsys.readouterr().err == f'twolink_reach: {unquoted}: ignoring column(s) note\n'
+
+
+def test_start_velocity_columns(tmp_path, capsys):
+    header = HEADER + ',start_velocity1,start_velocity2'
+    rows = [header, '0,0,0.5,0.3,0,0', '0,0,3,3,0.0,-0', '0,0,0.5,0.3,0.1,0',
+            f'0,0,0.5,0.3,0,{CASE_A.max_velocity2 * 1.01!r}', '0,0,0.5,0.3,nan,0',
+            '0,0,0.5,0.3,0', '0,0,0.5,0.3,fast,0']
+    path = tmp_path / 'moving.csv'
+    path.write_text('\n'.join(rows) + '\n')
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path)
+    assert code == 0 and err == ''
+    records = [json.loads(line) for line in out.splitlines()]
+    assert records[0] == expected_record((0, 0), (0.5, 0.3), 1)
+    assert records[1] == expected_record((0, 0), (3, 3), 2)
+    assert records[2]['error'] == 'moving starts are not supported yet'
+    assert records[3]['error'].startswith('start_velocity[1] = ')
+    assert 'max_velocity2' in records[3]['error']
+    assert records[4]['error'] == 'start_velocity[0] must be finite, got nan'
+    assert records[5]['error'] == 'row has fewer columns than the header'
+    assert records[6]['error'] == "start_velocity1 is not a number: 'fast'"
+    assert [r['row'] for r in records] == list(range(1, 8))
+
+
+def test_worker_processes_write_what_one_process_writes(tmp_path, capsys):
+    start, target = random_rows(500, 6)
+    path = write_rows(tmp_path / 'rows.csv', start, target)
+    with path.open('a') as stream:
+        stream.write('0,0,1\n\n0,0,0.2,0.1\n')
+    for output_format in ('json', 'csv'):
+        outputs = []
+        for jobs, chunk_rows in ((1, None), (1, 37), (2, 37)):
+            text = io.StringIO()
+            run_batch(CASE_A, str(path), output_format, jobs=jobs, out=text,
+                      chunk_rows=chunk_rows)
+            outputs.append(text.getvalue())
+        assert outputs[0] == outputs[1] == outputs[2]
+        assert outputs[0].count('\n') == 502 + (output_format == 'csv')
+    assert capsys.readouterr().err == ''
+
+
+class Terminal(io.StringIO):
+    """A stderr that says it is a terminal."""
+
+    def isatty(self):
+        return True
+
+
+def test_progress_only_on_a_terminal_and_after_a_delay(tmp_path):
+    start, target = random_rows(300, 7, spread=(-3.0, -2.0))
+    path = write_rows(tmp_path / 'rows.csv', start, target)
+    shown = Terminal()
+    run_batch(CASE_A, str(path), 'csv', out=io.StringIO(), chunk_rows=50,
+              progress=Progress(0, shown, delay=0.0))
+    assert shown.getvalue().startswith('\rtwolink_reach: 50 of 300 rows (17%)')
+    assert shown.getvalue().endswith('\r\x1b[K')
+    for stream, delay in ((Terminal(), 60.0), (io.StringIO(), 0.0)):
+        run_batch(CASE_A, str(path), 'csv', out=io.StringIO(), chunk_rows=50,
+                  progress=Progress(0, stream, delay=delay))
+        assert stream.getvalue() == ''
+
+
 CELLS = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
-                  st.text(alphabet='0123456789.-eE,"x ', max_size=8), st.just(''))
+                  st.text(alphabet='0123456789.-eE,"x \t_', max_size=8), st.just(''),
+                  st.sampled_from(['inf', '-nan', ' 1', '1_0', '١', '1e400', '+.5']))
 
 
 @settings(max_examples=200, deadline=None)
 @given(rows=st.lists(st.lists(CELLS, min_size=0, max_size=6), max_size=8))
 def test_batch_rows_never_crash_the_batch(rows):
-    text = 'start1,start2,target1,target2\n' + '\n'.join(','.join(r) for r in rows) + '\n'
+    text = HEADER + '\n' + '\n'.join(','.join(r) for r in rows) + '\n'
     records = list(batch_records(CASE_A, io.StringIO(text)))
     # one record per data row the CSV reader sees, each a verdict or an error
+    assert len(records) == sum(1 for r in csv.reader(io.StringIO(text, newline='')) if r) - 1
     for number, record in enumerate(records, start=1):
         assert record['row'] == number
         assert (record['error'] is None) == (record['reachable'] is not None)
+
+
+@settings(max_examples=150, deadline=None)
+@given(rows=st.lists(st.lists(CELLS.filter(lambda c: ',' not in c and '"' not in c),
+                              min_size=3, max_size=6).map(','.join).filter(bool),
+                     min_size=1, max_size=6))
+def test_numpy_reads_a_chunk_as_python_reads_it(rows):
+    # loadtxt either refuses the chunk or reads exactly what float() reads
+    table = BatchTable(HEADER + ',x\n' + '\n'.join(rows), 'rows')
+    fast = table._loadtxt(1, rows)
+    slow = table._rows(1, [row.split(',') for row in rows])
+    if fast is not None:
+        assert slow.errors == {}
+        np.testing.assert_array_equal(fast.values, slow.values)
+    assert list(table.tasks(100)) == [(0, len(rows), 1)]
+
+
+def test_no_traceback_for_a_row_of_every_kind():
+    # extreme and odd rows are error records or verdicts, never an exception
+    text = '\n'.join([HEADER, '0,0,1e15,-1e15', '0,0,5e-324,0', '-1e15,1e15,1e15,-1e15',
+                      '0,0,1e-300,1e-300', '"0","0","1","1"', '0,0,"1,5",1']) + '\n'
+    records = list(batch_records(CASE_A, io.StringIO(text)))
+    assert [r['row'] for r in records] == [1, 2, 3, 4, 5, 6]
+    assert records[4] == expected_record((0, 0), (1, 1), 5)
+    assert records[5]['error'] == "target1 is not a number: '1,5'"
+    for record, (s, t) in zip(records[:4], [((0, 0), (1e15, -1e15)), ((0, 0), (5e-324, 0)),
+                                            ((-1e15, 1e15), (1e15, -1e15)),
+                                            ((0, 0), (1e-300, 1e-300))]):
+        assert record['error'] is None
+        assert record['time_optimal_T'] == pytest.approx(
+            plan_goal(CASE_A, s, t).record().time_optimal_T, rel=1e-9)
