@@ -17,6 +17,7 @@ from dataclasses import fields
 import io
 import json
 import math
+import multiprocessing
 import os
 import signal
 import sys
@@ -348,13 +349,19 @@ def json_lines(parameters, rows, gamma=0):
     return lines
 
 
+def _float_texts(values):
+    """Return repr() of every float of an array (as one repr of a list: faster)."""
+    if not len(values):
+        return []
+    return repr(values.tolist())[1:-1].split(', ')
+
+
 def csv_lines(parameters, rows, gamma=0):
     """Return the CSV lines of a chunk (CSV_COLUMNS, no header)."""
     good = _row_errors(parameters, rows)
     v = rows.values[good]
     relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
-    T = relay.T
-    T_text = list(map(float.__repr__, T.tolist()))
+    T_text = _float_texts(relay.T)
     optimal_text = list(T_text)
     attainable = relay.reachable.copy()
     outside = np.flatnonzero(~relay.reachable)
@@ -371,8 +378,7 @@ def csv_lines(parameters, rows, gamma=0):
                   np.array(REGION_NAMES, dtype=object)[relay.region].tolist(),
                   relay.alpha.tolist(),
                   np.array(['', '0', '1'], dtype=object)[relay.k + 1].tolist(), T_text,
-                  map(float.__repr__, relay.peak_velocity1.tolist()),
-                  map(float.__repr__, relay.peak_velocity2.tolist()),
+                  _float_texts(relay.peak_velocity1), _float_texts(relay.peak_velocity2),
                   _violated_names(relay).tolist(), optimal_text,
                   flags[attainable.astype(int)].tolist(),
                   np.array(['velocity_limited', 'relay'],
@@ -487,8 +493,8 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     progress = progress or Progress(table.line_count)
     progress.total = max(table.line_count, 1)
     try:
-        if jobs > 1 and table.simple and len(table.lines) > size:
-            import multiprocessing
+        if (jobs > 1 and table.simple and len(table.lines) > size
+                and 'fork' in multiprocessing.get_all_start_methods()):
             context = multiprocessing.get_context('fork')
             with context.Pool(jobs, _start_worker, (job,)) as pool:
                 pending = deque()
