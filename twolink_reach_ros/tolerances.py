@@ -45,6 +45,16 @@ ADMISSIBLE = 1e-12
 #: Relative slack of the face test of the velocity-limited planner.
 FACE = 1e-11
 
+#: Relative slack (of the horizon) of the case conditions of the arc family
+#: from a moving start: turns, crossings and caps in their order.
+ARC_CASE = 1e-12
+
+#: Relative end error (of the motion's reach: 1 rad + the displacement +
+#: the velocity limits times T) beyond which a plan from a moving start is
+#: refused rather than executed: the mathematics reaches the target up to
+#: rounding (1e-12 measured), so this only catches a failure.
+END_STATE = 1e-9
+
 #: Relative change of a torque that counts as a switching.
 SWITCH = 1e-12
 
