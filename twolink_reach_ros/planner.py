@@ -5,7 +5,9 @@ Pure (no ROS). :func:`plan_goal` is what the CLI and the reach_server call:
 the verdict of section 4 (is the target in R(M*)?) together with the true
 minimum time under the torque and velocity limits (:mod:`velocity_limited`),
 and the plan to execute: the paper's relay inside R(M*), the
-velocity-limited plan outside it.
+velocity-limited plan outside it. From a moving start the paper's relay
+does not apply (it starts at rest): the plan is :mod:`moving_start`'s.
+:func:`plan_stop_answer` is the minimum-time stop, to rest anywhere.
 """
 
 from dataclasses import dataclass
@@ -16,7 +18,10 @@ import numpy as np
 
 from twolink_reach_ros.conventions import from_paper
 from twolink_reach_ros.domain import boundary, Verdict, verdict
+from twolink_reach_ros.moving_start import (check_start_velocity, MovingStartPlan,
+                                            plan_from_state, plan_stop, StopPlan)
 from twolink_reach_ros.records import VerdictRecord
+from twolink_reach_ros.relay import TargetError
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
 #: What the server does with a target outside R(M*).
@@ -28,28 +33,37 @@ class GoalPlan:
     """
     The answer for one target (the result of planning, in Ruckig's terms).
 
-    ``verdict``: the :class:`domain.Verdict` of the paper's relay;
-    ``velocity_limited``: the :class:`velocity_limited.VelocityLimitedPlan`
-    (planned when first asked for: inside R(M*) the relay is already
-    time-optimal within the limits, T_v = T*, and the record needs no more);
-    ``plan``: 'relay' in R(M*), else 'velocity_limited' (the controls that
-    reach the target in ``time_optimal_T`` within every limit);
-    ``execute``: whether the plan is to be executed (false outside R(M*)
-    with ``outside_domain='reject'``).
+    ``verdict``: the :class:`domain.Verdict` of the paper's relay (None from
+    a moving start); ``velocity_limited``: the
+    :class:`velocity_limited.VelocityLimitedPlan` (planned when first asked
+    for: inside R(M*) the relay is already time-optimal within the limits,
+    T_v = T*, and the record needs no more; None from a moving start);
+    ``moving_start``: the :class:`moving_start.MovingStartPlan` from a moving
+    start (else None); ``plan``: 'relay' in R(M*), else 'velocity_limited'
+    (the controls that reach the target in ``time_optimal_T`` within every
+    limit), 'moving_start' from a moving start; ``execute``: whether the plan
+    is to be executed (false outside R(M*) with ``outside_domain='reject'``,
+    and so from every moving start: 'reject' executes the paper's relay
+    only).
     """
 
     verdict: Verdict
     plan: str
     execute: bool
+    moving_start: MovingStartPlan = None
 
     @cached_property
     def velocity_limited(self):
+        if self.verdict is None:
+            return None
         relay = self.verdict.plan
         return plan_velocity_limited(relay.parameters, relay.start, relay.target)
 
     @property
     def chosen(self):
-        """Return the plan named by ``plan``: the RelayPlan or the VelocityLimitedPlan."""
+        """Return the plan of ``plan``: RelayPlan, VelocityLimitedPlan or MovingStartPlan."""
+        if self.plan == 'moving_start':
+            return self.moving_start
         return self.verdict.plan if self.plan == 'relay' else self.velocity_limited
 
     @property
@@ -66,10 +80,15 @@ class GoalPlan:
         """
         Return the :class:`records.VerdictRecord` of this answer.
 
-        Start and target are given in ``convention`` (conventions.py); the
-        paper's fields stay in its phi. ``fields`` are the server's own
-        (goal_id, trajectory, ...).
+        Start, its velocity and target are given in ``convention``
+        (conventions.py); the paper's fields stay in its phi. ``fields`` are
+        the server's own (goal_id, trajectory, ...). From a moving start the
+        fields of the paper's relay (reachable, region, alpha, k,
+        switching_times, torques, peak_velocity, violated) are null and ``T``
+        is the minimum time under the torque limits alone from that state.
         """
+        if self.plan == 'moving_start':
+            return self._moving_record(convention, fields)
         result = self.verdict
         relay = result.plan
         if self.plan == 'relay':
@@ -96,12 +115,97 @@ class GoalPlan:
         values.update(fields)
         return VerdictRecord(**values)
 
+    def _moving_record(self, convention, fields):
+        plan = self.moving_start
+        motion = plan.motion
+        values = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(plan.start, convention)),
+            'start_velocity': list(from_paper(plan.start_velocity, convention)),
+            'target': list(from_paper(plan.target, convention)),
+            'reachable': None, 'region': None, 'alpha': None, 'k': None,
+            'T': plan.T_unconstrained, 'switching_times': None, 'torques': None,
+            'peak_velocity': None, 'violated': None,
+            'T_unconstrained': plan.T_unconstrained, 'time_optimal_T': plan.T,
+            'min_time_attainable': plan.min_time_attainable, 'plan': self.plan,
+            'planned_T': motion.T, 'switching_count': plan.switching_count,
+            'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
 
-def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited'):
-    """Plan one goal (rad, paper's phi, at rest to at rest); return a GoalPlan."""
+
+@dataclass(frozen=True)
+class StopAnswer:
+    """
+    The minimum-time stop from a moving state (:func:`moving_start.plan_stop`).
+
+    ``stop``: the :class:`moving_start.StopPlan`; ``motion`` its Motion, to
+    execute; ``final_position`` where the arm comes to rest (rad, phi).
+    """
+
+    stop: StopPlan
+
+    @property
+    def motion(self):
+        return self.stop.motion
+
+    @property
+    def executed(self):
+        return self.stop.motion
+
+    @property
+    def final_position(self):
+        return self.stop.final_position
+
+    def record(self, convention='absolute', **fields):
+        """
+        Return the :class:`records.VerdictRecord` of the stop (plan 'stop').
+
+        ``target`` is the final position; ``T``, ``T_unconstrained``,
+        ``time_optimal_T`` and ``planned_T`` are the stop time (the velocity
+        limits do not lengthen a stop); the paper's relay fields are null.
+        """
+        stop = self.stop
+        motion = stop.motion
+        switching, _ = motion.switching((stop.parameters.max_torque1,
+                                         stop.parameters.max_torque2))
+        values = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(stop.start, convention)),
+            'start_velocity': list(from_paper(stop.start_velocity, convention)),
+            'target': list(from_paper(stop.final_position, convention)),
+            'T': stop.T, 'T_unconstrained': stop.T, 'time_optimal_T': stop.T,
+            'min_time_attainable': True, 'plan': 'stop', 'planned_T': motion.T,
+            'switching_count': len(switching['M1']) + len(switching['M2']),
+            'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
+
+
+def plan_stop_answer(parameters, start, start_velocity):
+    """Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s)."""
+    return StopAnswer(plan_stop(parameters, start, start_velocity))
+
+
+def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited',
+              start_velocity=(0.0, 0.0)):
+    """
+    Plan one goal (rad, paper's phi) to the target at rest; return a GoalPlan.
+
+    ``start_velocity`` (rad/s, paper's phi) is checked against the limits
+    (2.5) (:func:`moving_start.check_start_velocity`). At rest (exactly zero)
+    the answer is the paper's verdict with its relay or the velocity-limited
+    plan, as always; from a moving start it is :mod:`moving_start`'s plan.
+    """
     if outside_domain not in OUTSIDE_DOMAIN_MODES:
         raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
                          f'got {outside_domain!r}')
+    velocity = check_start_velocity(parameters, start_velocity)
+    if velocity[0] != 0.0 or velocity[1] != 0.0:
+        if gamma not in (0, 1):
+            raise TargetError(f'gamma must be 0 or 1, got {gamma!r}')
+        moving = plan_from_state(parameters, start, velocity, target)
+        return GoalPlan(None, 'moving_start', outside_domain == 'velocity_limited', moving)
     answer = verdict(parameters, start, target, gamma)
     if answer.reachable:
         return GoalPlan(answer, 'relay', True)
