@@ -31,6 +31,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_core.py
 	$(PY) bench/bench_velocity_limited.py
+	$(PY) bench/bench_moving_start.py
 	$(RUN) $(PY) bench/bench_system.py
 
 figures: $(STAMP)
