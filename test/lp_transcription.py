@@ -35,7 +35,7 @@ from scipy.sparse import coo_matrix
 
 
 def _program(j1, i2, m, a1, a2, horizon, n, start_velocity):
-    """Rows, bounds and layout shared by the programs (a dict)."""
+    """Return the rows, bounds and layout shared by the programs (a dict)."""
     h = horizon / n
     w1, w2 = (float(start_velocity[0]), float(start_velocity[1]))
     # variables: M1[0:n], M2[0:n], v1[1:n], v2[1:n] (interior nodes), r
@@ -96,7 +96,7 @@ def _solve(lp, c, beq):
 def reach_ratio(j1, i2, m, a1, a2, d1, d2, horizon, n, full=False,
                 start_velocity=(0.0, 0.0)):
     """
-    Largest r with p + r (d - p) reachable at rest in time T on an n-grid.
+    Return the largest r with p + r (d - p) reachable at rest in time T on an n-grid.
 
     ``start_velocity`` (dimensionless link velocities) is w; p = w T / 2.
     Returns -inf when no grid control stops in time T. With ``full``, return
@@ -134,7 +134,7 @@ def reach_ratio(j1, i2, m, a1, a2, d1, d2, horizon, n, full=False,
 
 
 def support(j1, i2, m, a1, a2, direction, horizon, n, start_velocity=(0.0, 0.0)):
-    """Max of direction . phi(T) over grid controls ending at rest (-inf if none)."""
+    """Return the max of direction . phi(T) over grid controls ending at rest (or -inf)."""
     lp = _program(j1, i2, m, a1, a2, horizon, n, start_velocity)
     w1, w2 = lp['w']
     h = lp['h']
@@ -152,7 +152,7 @@ def support(j1, i2, m, a1, a2, direction, horizon, n, start_velocity=(0.0, 0.0))
 
 
 def stop_feasible(j1, i2, m, a1, a2, horizon, n, start_velocity):
-    """Whether some grid control brings the start velocity to rest in T (free end)."""
+    """Return whether some grid control brings the start velocity to rest in T."""
     lp = _program(j1, i2, m, a1, a2, horizon, n, start_velocity)
     lp['bounds'][lp['i_r']] = (0.0, 0.0)
     res = _solve(lp, np.zeros(lp['nvar']), lp['beq'])

@@ -16,15 +16,19 @@ stop). So instead of bisecting for the grid's minimum time, two solves per
 case suffice: r(T (1 - e)) < 1 and r(T (1 + e)) >= 1, T the planner's
 time, e = ``LP_MARGIN`` = 8e-5. The first says the grid's minimum time
 exceeds T (1 - e); the grid time exceeds the true minimum by the
-discretisation error only, measured for these cases (bisection to 1e-10
-on 40 random moving starts, ten per parameter set): T_lp / T - 1 has
-median 1.7e-5 and largest 4.9e-5 at n = 200, 3.7e-6 and 1.3e-5 at n = 400,
-1.1e-6 and 3.2e-6 at n = 800, always positive and falling like 1/n^2. So
-at the n = ``LP_GRID`` = 400 used here T is within e + 1.3e-5 < 1e-4 of
-the true minimum. The second says the grid, hence the problem, reaches the
-target by T (1 + e); that T itself is reached is shown exactly by the
-integration. Cases whose T (1 - e) is shorter than the stopping time are
-infeasible on every grid (r = -inf).
+discretisation error only. Measured by bisection to 1e-10 on 40 random
+moving starts (ten per parameter set), T_lp / T - 1 has median 1.7e-5
+and largest 4.9e-5 at n = 200, 3.7e-6 and 1.3e-5 at n = 400, 1.1e-6 and
+3.2e-6 at n = 800: always positive, falling like 1/n^2. Over the 900 cases
+of the slow run (interpolating r between the two solves) it has median
+3.5e-6 at n = ``LP_GRID`` = 400 and largest 4.7e-5, for a 39 s move along
+the motion whose shortest phases span four grid steps (1.7e-5 at n = 800,
+2.6e-6 at n = 1600). So T is within e + 4.7e-5 of the true minimum in the
+worst case measured and within e + 2e-5 < 1e-4 but for long moves. The
+second says the grid, hence the problem, reaches the target by T (1 + e);
+that T itself is reached is shown exactly by the integration. Cases whose
+T (1 - e) is shorter than the stopping time are infeasible on every grid
+(r = -inf).
 """
 
 import math
@@ -44,9 +48,9 @@ from twolink_reach_ros.velocity_limited import plan_velocity_limited
 
 #: Exact integration: end state and limits (rad, rad/s, relative).
 EXACT = 1e-9
-#: The LP brackets T within this (relative) on both sides: with the grid's
-#: discretisation error (at most 1.3e-5 measured, module docstring) T is
-#: within 1e-4 of the true minimum.
+#: The LP brackets T within this (relative) on both sides; with the grid's
+#: discretisation error (module docstring) T is within 1e-4 of the true
+#: minimum but for long moves (within 1.3e-4 there).
 LP_MARGIN = 8e-5
 #: Intervals of the LP grid (discretisation error in the module docstring).
 LP_GRID = 400
@@ -237,7 +241,7 @@ def test_arcs_agree_with_linear_program_many(name):
 
 @pytest.mark.parametrize('case', sorted(CASES) + sorted(ALL))
 def test_rest_start_agrees_with_velocity_limited(case):
-    """Two routes to one answer: from rest the moving-start planner is the rest planner."""
+    """Check two routes to one answer: from rest both planners give one T."""
     p = CASES.get(case) or ALL[case]
     rng = np.random.default_rng(7)
     size = 10.0 ** rng.uniform(-2.5, 1.0, 150)
@@ -252,7 +256,7 @@ def test_rest_start_agrees_with_velocity_limited(case):
 
 @pytest.mark.parametrize('name', sorted(ALL))
 def test_stop_is_the_minimum_time_stop(name):
-    """The stop against the LP with a free end; it rests where the integration ends."""
+    """Check the stop against the LP with a free end; it rests where integration ends."""
     p = ALL[name]
     tau = p.time_scale
     for k, (start, velocity, _) in enumerate(states(p, 36, seed=500)):
@@ -295,7 +299,7 @@ def test_start_velocity_beyond_a_limit():
 
 
 def test_unconstrained_minimum_time_against_linear_program():
-    """T under the torque limits alone: the LP without velocity limits brackets it."""
+    """Check T under the torque limits alone: the LP without velocity limits brackets it."""
     for name, p in sorted(ALL.items()):
         tau = p.time_scale
         for case in states(p, 9, seed=600)[4:7]:
@@ -313,7 +317,7 @@ def test_unconstrained_minimum_time_against_linear_program():
 @pytest.mark.parametrize('name', sorted(ALL))
 def test_arc_family_support_against_linear_program(name):
     """
-    The derived part alone: the family's support value h_T(lambda) = Y - lambda X.
+    Check the derived part alone: the support value h_T(lambda) = Y - lambda X.
 
     It is the maximum of n . int v over admissible motions for the normal n
     of lambda in the cut-off cone; the grid LP's maximum is at most it and
@@ -375,7 +379,7 @@ def test_state_is_continuous():
 
 
 def test_other_parameters():
-    """M just above and below 1, and extreme ratios: exact, within limits, >= T*."""
+    """Check M just above and below 1, and extreme ratios: exact, within limits."""
     rng = np.random.default_rng(800)
     for dims in ((1.0, 1.0, 1.0 + 1e-6, 0.5, 0.5), (1.0, 1.0, 1.0 - 1e-6, 0.5, 0.5),
                  (0.05, 5.0, 20.0, 2.0, 0.05), (5.0, 0.05, 0.05, 0.05, 3.0)):

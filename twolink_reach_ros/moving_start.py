@@ -135,7 +135,7 @@ def _dimensionless(parameters, start, start_velocity, target):
 
 def _double_integrator_time(v0, a, d):
     """
-    Least time from (0, v0) to (d, 0) under |x''| <= a (bang-bang, one switching).
+    Return the least time from (0, v0) to (d, 0) under |x''| <= a (bang-bang, one switching).
 
     Accelerate towards d (or brake, when braking at once overshoots d),
     then brake to rest at d: the peak velocity is sqrt(a |d| + v0^2 / 2).
@@ -171,7 +171,7 @@ def minimum_time_unconstrained(parameters, start, start_velocity, target):
 
 def _face_lines(face, m, b, c, u0, z0):
     """
-    Lines (a, s, tau) = a + tau T + s t whose minimum is max n.v over Q_T(t).
+    Return the lines (a, s, tau) = a + tau T + s t whose minimum is max n.v on Q_T(t).
 
     ``face`` 0: u (psi), 1: z (phi2), 2: z - u (-phi1), for the start
     (u0, z0); the opposite normals are these with (-u0, -z0). With
@@ -235,7 +235,7 @@ def _face_value(lines, horizon):
 
 def _face_bound(lines, target, t_low, scale):
     """
-    Least T >= t_low with F(T) >= target (F non-decreasing), to rounding.
+    Return the least T >= t_low with F(T) >= target (F non-decreasing), to rounding.
 
     Newton's method on the piecewise-quadratic F, kept in a bracket.
     """
@@ -263,7 +263,7 @@ def _face_bound(lines, target, t_low, scale):
 
 
 def _support_profile(lines, horizon):
-    """Knots (ts, vs) of the lower envelope of ``lines`` on [0, T]."""
+    """Return the knots (ts, vs) of the lower envelope of ``lines`` on [0, T]."""
     segments = _envelope(lines, horizon)
     ts = [seg[0] for seg in segments] + [horizon]
     vs = [seg[2] + seg[3] * seg[0] for seg in segments]
@@ -277,7 +277,7 @@ def _support_profile(lines, horizon):
 
 
 def _resample(ts, vs, grid):
-    """Values of the PL function (ts, vs) at the sorted ``grid`` (clamped outside)."""
+    """Return the values of the PL function (ts, vs) at the sorted ``grid`` (clamped)."""
     out = []
     i = 0
     first, last = ts[0], ts[-1]
@@ -297,7 +297,7 @@ def _resample(ts, vs, grid):
 
 
 def _partial_integral(ts, vs, low, high):
-    """Exact integral of the PL function (ts, vs) over [low, high] inside its knots."""
+    """Return the exact integral of the PL function (ts, vs) over [low, high]."""
     total = 0.0
     for i in range(len(ts) - 1):
         t0, t1 = ts[i], ts[i + 1]
@@ -310,7 +310,7 @@ def _partial_integral(ts, vs, low, high):
 
 
 def _merge(*knot_lists):
-    """Sorted union of knot lists (times closer than rounding are one)."""
+    """Return the sorted union of knot lists (times closer than rounding are one)."""
     merged = sorted(set().union(*knot_lists))
     if not merged:
         return merged
@@ -325,7 +325,7 @@ def _merge(*knot_lists):
 
 
 def _integral(ts, vs):
-    """Exact integral of a PL function (trapezoids)."""
+    """Return the exact integral of a PL function (trapezoids)."""
     return sum(0.5 * (vs[i] + vs[i + 1]) * (ts[i + 1] - ts[i]) for i in range(len(ts) - 1))
 
 
@@ -351,7 +351,7 @@ def _path(u_knots, z_knots):
 
 
 def _blend(first, second, alpha):
-    """(1 - alpha) first + alpha second, an admissible path by convexity."""
+    """Return (1 - alpha) first + alpha second, an admissible path by convexity."""
     ts = _merge(first.ts, second.ts)
     u1, z1 = _resample(first.ts, first.us, ts), _resample(first.ts, first.zs, ts)
     u2, z2 = _resample(second.ts, second.us, ts), _resample(second.ts, second.zs, ts)
@@ -408,7 +408,7 @@ class _Arc:
         self._hint = None
 
     def leader(self, horizon):
-        """Knots (ts, vs) of G on [0, T] and the ends of g's rising and falling sides."""
+        """Return the knots (ts, vs) of G on [0, T] and the ends of g's rising, falling sides."""
         m, b, y0 = self.m, self.b, self.y0
         if m > 1.0:
             tp = min(max((m * horizon - y0) / (2.0 * m), 0.0), horizon)
@@ -420,7 +420,7 @@ class _Arc:
         return [0.0, q1, q2, horizon], [y0, y0 + q1, horizon - q2, 0.0], q1, q2
 
     def lowest(self, horizon):
-        """Knots of the lowest tracker path x_L = max(x0 - r t, -depth, -r (T - t))."""
+        """Return the knots of the lowest tracker path x_L = max(x0 - r t, -depth, -r (T - t))."""
         r, depth, x0 = self.r, self.depth, self.x0
         ts, vs = [0.0], [x0]
         th = (x0 + depth) / r
@@ -631,7 +631,7 @@ class _Arc:
         return self._fallback(lam, horizon, ts_g, vs_g)
 
     def _fallback(self, lam, horizon, ts_g, vs_g):
-        """No deficit is possible (g <= x_L everywhere): the tracker stays lowest."""
+        """Return the lowest path when no deficit is possible (g <= x_L everywhere)."""
         ts, vs = self.lowest(horizon)
         g = [v - self.c for v in _resample(ts_g, vs_g, ts)]
         x_low = _resample(ts, vs, ts_g)
@@ -647,7 +647,7 @@ class _Arc:
         return member
 
     def _finish(self, member, ts_g, vs_g):
-        """Displacements X = int x and Y = int min(G, x + c) = int G - deficit."""
+        """Set the displacements X = int x and Y = int min(G, x + c) = int G - deficit."""
         ts, xs = self.tracker(member)
         member.X = _integral(ts, xs)
         t1, t2 = member.t1, member.t2
@@ -659,7 +659,7 @@ class _Arc:
         member.Y = _integral(ts_g, vs_g) - deficit
 
     def tracker(self, member):
-        """Knots (ts, xs) of the tracker path of a member (see _solve_case)."""
+        """Return the knots (ts, xs) of the tracker path of a member (see _solve_case)."""
         r, depth, cap, x0, horizon = self.r, self.depth, self.cap, self.x0, member.T
         left, right, top = member.case
         ra, fb = member.ra, member.fb
@@ -718,7 +718,7 @@ _ARC_CASES = (tuple((left, right, top) for top in ('P', 'C')
 
 def _secant_root(function, low, high, f_low, f_high, tol, start=None):
     """
-    Root of an increasing function in [low, high] with f_low < 0 <= f_high.
+    Return a root of an increasing function in [low, high], f_low < 0 <= f_high.
 
     Illinois-type regula falsi: superlinear on smooth pieces, always kept in
     the bracket; returns (x, f(x)) with |f| <= tol or a bracket at rounding.
@@ -793,7 +793,7 @@ def _arc_dual(arc, horizon, dx, dy, scale):
 
 def _arc_newton(arc, t_face, lam, dx, dy, scale):
     """
-    Newton's method on (lambda, T) for the family member reaching (D_x, D_y).
+    Solve for the family member reaching (D_x, D_y) by Newton's method on (lambda, T).
 
     The Jacobian is by finite differences; steps are kept in lambda in
     [0, 1], T >= t_face. Returns the member, or None (then the caller falls
@@ -881,7 +881,7 @@ _PROFILES = {'U': (0, 1.0, 1.0), 'Z': (1, 1.0, 1.0), 'w_low': (2, 1.0, -1.0),
 
 
 def _profile(name, m, b, c, u0, z0, horizon):
-    """Knots of one support profile of Q_T(t) (module docstring, 2)."""
+    """Return the knots of one support profile of Q_T(t) (module docstring, 2)."""
     face, start_sign, sign = _PROFILES[name]
     ts, vs = _support_profile(
         _face_lines(face, m, b, c, start_sign * u0, start_sign * z0), horizon)
@@ -915,7 +915,7 @@ def _vertex(cone, m, b, c, u0, z0, horizon):
 
 
 def _cone_is_arc(m, cone):
-    """Whether the cone between normals (cone, cone + 1) is cut off by an arc."""
+    """Return whether the cone between normals (cone, cone + 1) is cut off by an arc."""
     if m > 1.0:
         return cone in (5, 2)        # between phi1 and psi, and its opposite
     if m < 1.0:
@@ -1010,7 +1010,7 @@ def _solve(m, b, c, u0, z0, du, dz):
 
 
 def _controls(path, m):
-    """Segment bounds and (M1, M2) = (u', z') of a path, merged and clipped (2.7)."""
+    """Return the segment bounds and (M1, M2) = (u', z') of a path, merged, clipped (2.7)."""
     ts, us, zs = path.ts, path.us, path.zs
     horizon = ts[-1]
     eps = tolerances.SEGMENT * horizon
