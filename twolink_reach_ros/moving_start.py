@@ -791,40 +791,64 @@ def _arc_dual(arc, horizon, dx, dy, scale):
     return value, member, other
 
 
-def _arc_newton(arc, t_face, lam, dx, dy, scale):
+def _arc_newton(arc, t_face, member, dx, dy, scale, broyden=False):
     """
     Solve for the family member reaching (D_x, D_y) by Newton's method on (lambda, T).
 
-    The Jacobian is by finite differences; steps are kept in lambda in
-    [0, 1], T >= t_face. Returns the member, or None (then the caller falls
-    back on the nested roots of :func:`_arc_nested`).
+    From ``member``; the Jacobian is by finite differences, and with
+    ``broyden`` it is only updated (rank one) after the first step while
+    the residual keeps falling by half. Steps are kept in lambda in [0, 1],
+    T >= t_face, and halved until the residual falls. Returns the member, or
+    None (then the caller falls back).
     """
     tol = tolerances.NEWTON * scale
-    horizon = t_face
     h_lam = tolerances.FINITE_DIFFERENCE
+    lam, horizon = member.lam, member.T
+    jacobian = None
     previous = math.inf
-    for _ in range(30):
-        member = arc.member(lam, horizon)
+    for _ in range(40):
         rx, ry = member.X - dx, member.Y - dy
         size = max(abs(rx), abs(ry))
         if size <= tol:
             return member
         if size > 4.0 * previous:
             return None
+        if jacobian is None or not broyden or size > 0.5 * previous:
+            d_lam = h_lam if lam + h_lam <= 1.0 else -h_lam
+            by_lam = arc.member(lam + d_lam, horizon)
+            h_t = tolerances.FINITE_DIFFERENCE * horizon
+            by_t = arc.member(lam, horizon + h_t)
+            jacobian = [(by_lam.X - member.X) / d_lam, (by_t.X - member.X) / h_t,
+                        (by_lam.Y - member.Y) / d_lam, (by_t.Y - member.Y) / h_t]
         previous = size
-        d_lam = h_lam if lam + h_lam <= 1.0 else -h_lam
-        by_lam = arc.member(lam + d_lam, horizon)
-        h_t = tolerances.FINITE_DIFFERENCE * horizon
-        by_t = arc.member(lam, horizon + h_t)
-        a11, a21 = (by_lam.X - member.X) / d_lam, (by_lam.Y - member.Y) / d_lam
-        a12, a22 = (by_t.X - member.X) / h_t, (by_t.Y - member.Y) / h_t
+        a11, a12, a21, a22 = jacobian
         det = a11 * a22 - a12 * a21
         if det == 0.0:
             return None
         step_lam = -(rx * a22 - a12 * ry) / det
         step_t = -(a11 * ry - rx * a21) / det
-        lam = min(max(lam + step_lam, 0.0), 1.0)
-        horizon = max(horizon + step_t, t_face)
+        # the map is piecewise smooth: halve a step that crosses a kink and
+        # does not lower the residual
+        for _ in range(8):
+            new_lam = min(max(lam + step_lam, 0.0), 1.0)
+            new_t = max(horizon + step_t, t_face)
+            new = arc.member(new_lam, new_t)
+            if max(abs(new.X - dx), abs(new.Y - dy)) < size:
+                break
+            step_lam *= 0.5
+            step_t *= 0.5
+        else:
+            return None
+        if broyden:
+            # rank-one update: J += (dr - J ds) ds^T / |ds|^2
+            s1, s2 = new_lam - lam, new_t - horizon
+            norm = s1 * s1 + s2 * s2
+            if norm > 0.0:
+                e1 = (new.X - member.X) - (a11 * s1 + a12 * s2)
+                e2 = (new.Y - member.Y) - (a21 * s1 + a22 * s2)
+                jacobian = [a11 + e1 * s1 / norm, a12 + e1 * s2 / norm,
+                            a21 + e2 * s1 / norm, a22 + e2 * s2 / norm]
+        lam, horizon, member = new_lam, new_t, new
     return None
 
 
@@ -848,17 +872,36 @@ def _arc_nested(arc, t_face, dx, dy, scale):
     return _secant_root(gap, low, high, f_low, f_high, tol)[0]
 
 
-def _arc_solution(arc, t_face, dx, dy, scale):
+def _arc_solution(arc, t_face, end, dx, dy, scale):
     """
     Return the least T >= t_face where the arc family reaches (D_x, D_y), and the path.
 
-    Newton's method on (lambda, T) from the member of the inner root at
-    t_face; if it fails, nested monotone roots (the dual condition of the
-    module docstring, 3) find T, and the inner root the member.
+    Broyden's method on (lambda, T) from a secant guess of lambda between
+    ``end`` (the member that ends the binding face at t_face) and the other
+    end of the arc; should it fail, Newton's method from the member of the
+    inner root at t_face, and should that fail, nested monotone roots (the
+    dual condition of the module docstring, 3) find T, and the inner root
+    the member.
     """
+    # the other end of the arc at t_face and a secant guess of lambda between
+    other = arc.member(1.0 - end.lam, t_face)
+    low, high = (end, other) if end.lam == 0.0 else (other, end)
+    if low.X != high.X:
+        guess = min(max((low.X - dx) / (low.X - high.X), 0.05), 0.95)
+        start = arc.member(guess, t_face)
+        for _ in range(4):
+            if start.case is not None and start.case[2] != 'N':
+                break
+            # x_L is the member of a range of lambda (a corner of the arc):
+            # start nearer the face end, where the member moves with lambda
+            guess = 0.5 * (guess + end.lam)
+            start = arc.member(guess, t_face)
+        found = _arc_newton(arc, t_face, start, dx, dy, scale, broyden=True)
+        if found is not None:
+            return found.T, arc.path(found)
     value, member, other = _arc_dual(arc, t_face, dx, dy, scale)
     if value < -tolerances.NEWTON * scale:
-        found = _arc_newton(arc, t_face, member.lam, dx, dy, scale)
+        found = _arc_newton(arc, t_face, member, dx, dy, scale)
         if found is not None:
             return found.T, arc.path(found)
         horizon = _arc_nested(arc, t_face, dx, dy, scale)
@@ -975,7 +1018,7 @@ def _solve(m, b, c, u0, z0, du, dz):
             # lambda = 0 and the phi1 face at lambda = 1
             member = arc.member(0.0 if binding % 3 in (0, 1) else 1.0, t_face)
             end = arc.path(member)
-            ends.append((end.negated() if sign < 0.0 else end, (arc, sign)))
+            ends.append((end.negated() if sign < 0.0 else end, (arc, sign, member)))
         else:
             ends.append((_vertex(cone, m, b, c, u0, z0, t_face), None))
     (first, first_arc), (second, second_arc) = ends
@@ -1000,12 +1043,12 @@ def _solve(m, b, c, u0, z0, du, dz):
         alpha = (target_t - t_first) / width if width > 0.0 else 0.0
         path = _blend(first, second, min(max(alpha, 0.0), 1.0))
         return t_face, FACES[binding][0], path
-    arc, sign = arc_info
+    arc, sign, end = arc_info
     if arc.tracker_is_z:
         dx, dy = sign * dz, sign * du
     else:
         dx, dy = sign * du, sign * dz
-    horizon, path = _arc_solution(arc, t_face, dx, dy, scale)
+    horizon, path = _arc_solution(arc, t_face, end, dx, dy, scale)
     return horizon, 'arc', path.negated() if sign < 0.0 else path
 
 
