@@ -137,7 +137,7 @@ def arc_states(p, count, seed):
     its minimum time exceeds that T and is found on the arc (this only picks
     cases; what is checked of them is independent).
     """
-    from twolink_reach_ros.moving_start import _vertex
+    from twolink_reach_ros.moving_start import _profiles, _vertex
     rng = np.random.default_rng(seed)
     b, c, tau = p.I2 * p.a2, p.J * p.a1, p.time_scale
     found = []
@@ -147,7 +147,8 @@ def arc_states(p, count, seed):
         u0 = p.J * velocity[0] * tau + z0
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.05, 4.0)
         cone = ((5, 2) if p.M > 1.0 else (1, 4))[int(rng.integers(2))]
-        d_psi, d_z = _vertex(cone, p.M, b, c, u0, z0, horizon).displacement()
+        profile = _profiles(p.M, b, c, u0, z0, horizon, {})
+        d_psi, d_z = _vertex(cone, profile).displacement()
         target = ((d_psi - d_z) / p.J, d_z / p.I2)
         if plan_from_state(p, (0.0, 0.0), velocity, target).critical == 'arc':
             found.append(((0.0, 0.0), velocity, target))

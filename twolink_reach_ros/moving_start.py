@@ -225,12 +225,13 @@ def _envelope(lines, horizon):
 
 
 def _face_value(lines, horizon):
-    """Return F(T) = int_0^T min of lines, and dF/dT (the line at t = T is 0)."""
+    """Return F(T) = int_0^T min of lines, dF/dT (the line at t = T is 0) and the segments."""
     total = derivative = 0.0
-    for t0, t1, value, slope, tau in _envelope(lines, horizon):
+    segments = _envelope(lines, horizon)
+    for t0, t1, value, slope, tau in segments:
         total += value * (t1 - t0) + 0.5 * slope * (t1 * t1 - t0 * t0)
         derivative += tau * (t1 - t0)
-    return total, derivative
+    return total, derivative, segments
 
 
 def _face_bound(lines, target, t_low, scale):
@@ -238,11 +239,12 @@ def _face_bound(lines, target, t_low, scale):
     Return the least T >= t_low with F(T) >= target (F non-decreasing), to rounding.
 
     Newton's method on the piecewise-quadratic F, kept in a bracket.
+    Returns T and the envelope's segments at T.
     """
-    value, slope = _face_value(lines, t_low)
+    value, slope, segments = _face_value(lines, t_low)
     tol = tolerances.NEWTON * scale
     if value >= target - tol:
-        return t_low
+        return t_low, segments
     low, high, t = t_low, math.inf, t_low
     for _ in range(100):
         step = (target - value) / slope if slope > 0.0 else math.inf
@@ -250,21 +252,22 @@ def _face_bound(lines, target, t_low, scale):
         if not low < guess < high:
             guess = 0.5 * (low + high) if high < math.inf else 2.0 * t + 1.0
         t = guess
-        value, slope = _face_value(lines, t)
+        value, slope, segments = _face_value(lines, t)
         if abs(value - target) <= tol:
-            return t
+            return t, segments
         if value < target:
             low = t
         else:
             high = t
         if high < math.inf and high - low <= tolerances.TIME * high:
-            return high
+            return high, _envelope(lines, high)
     raise RuntimeError(f'moving_start: no face bound (lines={lines}, target={target})')
 
 
-def _support_profile(lines, horizon):
+def _support_profile(lines, horizon, segments=None):
     """Return the knots (ts, vs) of the lower envelope of ``lines`` on [0, T]."""
-    segments = _envelope(lines, horizon)
+    if segments is None:
+        segments = _envelope(lines, horizon)
     ts = [seg[0] for seg in segments] + [horizon]
     vs = [seg[2] + seg[3] * seg[0] for seg in segments]
     last = segments[-1]
@@ -917,44 +920,58 @@ def _arc_solution(arc, t_face, end, dx, dy, scale):
 # The solver in dimensionless variables
 
 
-#: Support profiles of Q_T(t): name -> (face of _face_lines, start sign, value sign):
-#: U = max u, Z = max z, W = max (u - z) and the minima u_low, z_low, w_low.
-_PROFILES = {'U': (0, 1.0, 1.0), 'Z': (1, 1.0, 1.0), 'w_low': (2, 1.0, -1.0),
-             'u_low': (0, -1.0, -1.0), 'z_low': (1, -1.0, -1.0), 'W': (2, -1.0, 1.0)}
+#: Support profiles of Q_T(t): name -> (index in FACES, sign): U = max u,
+#: Z = max z, W = max (u - z), and the minima u_low, z_low, w_low.
+_PROFILES = {'U': (0, 1.0), 'Z': (1, 1.0), 'w_low': (2, -1.0), 'u_low': (3, -1.0),
+             'z_low': (4, -1.0), 'W': (5, 1.0)}
 
 
-def _profile(name, m, b, c, u0, z0, horizon):
-    """Return the knots of one support profile of Q_T(t) (module docstring, 2)."""
-    face, start_sign, sign = _PROFILES[name]
-    ts, vs = _support_profile(
-        _face_lines(face, m, b, c, start_sign * u0, start_sign * z0), horizon)
-    return ts, vs if sign > 0.0 else [-v for v in vs]
+def _face_of(f, m, b, c, u0, z0):
+    """Return the lines of face f of FACES: those of f - 3 for the start -v0 when f >= 3."""
+    sign = 1.0 if f < 3 else -1.0
+    return _face_lines(f % 3, m, b, c, sign * u0, sign * z0)
 
 
-def _vertex(cone, m, b, c, u0, z0, horizon):
+def _vertex(cone, profile):
     """
     Return the vertex path of Q_T(t) in a cone between two consecutive normals.
 
     It is the intersection of the two support lines (module docstring, 2);
-    the cones are numbered as the normals of FACES that begin them.
+    the cones are numbered as the normals of FACES that begin them, and
+    ``profile(name)`` gives the knots of a support profile (_PROFILES).
     """
-    def get(name):
-        return _profile(name, m, b, c, u0, z0, horizon)
     if cone == 0:                                 # psi and phi2: (U, Z)
-        return _path(get('U'), get('Z'))
+        return _path(profile('U'), profile('Z'))
     if cone == 1:                                 # phi2 and -phi1: z - u = -w_low
-        z = get('Z')
-        return _path(_combine(z, get('w_low'), 1.0), z)
+        z = profile('Z')
+        return _path(_combine(z, profile('w_low'), 1.0), z)
     if cone == 2:                                 # -phi1 and -psi
-        u = get('u_low')
-        return _path(u, _combine(u, get('w_low'), -1.0))
+        u = profile('u_low')
+        return _path(u, _combine(u, profile('w_low'), -1.0))
     if cone == 3:                                 # -psi and -phi2
-        return _path(get('u_low'), get('z_low'))
+        return _path(profile('u_low'), profile('z_low'))
     if cone == 4:                                 # -phi2 and phi1: u - z = W
-        z = get('z_low')
-        return _path(_combine(z, get('W'), 1.0), z)
-    u = get('U')                                  # phi1 and psi
-    return _path(u, _combine(u, get('W'), -1.0))
+        z = profile('z_low')
+        return _path(_combine(z, profile('W'), 1.0), z)
+    u = profile('U')                              # phi1 and psi
+    return _path(u, _combine(u, profile('W'), -1.0))
+
+
+def _profiles(m, b, c, u0, z0, horizon, known):
+    """
+    Return profile(name) -> knots of that support profile at T, computed once each.
+
+    ``known`` maps FACES indices to their envelope segments at this T.
+    """
+    cache = {}
+
+    def profile(name):
+        f, sign = _PROFILES[name]
+        if f not in cache:
+            cache[f] = _support_profile(_face_of(f, m, b, c, u0, z0), horizon, known.get(f))
+        ts, vs = cache[f]
+        return (ts, vs) if sign > 0.0 else (ts, [-v for v in vs])
+    return profile
 
 
 def _cone_is_arc(m, cone):
@@ -990,26 +1007,28 @@ def _solve(m, b, c, u0, z0, du, dz):
     # every T >= t_stop: no face n with n.D <= n.p_stop can bind
     stop_u, stop_z = 0.5 * u0 * t_stop, 0.5 * z0 * t_stop
     binding, least = 0, math.inf
+    known = {}                                    # envelope segments at t_face
     for f in range(6):
         normal = FACES[f][1]
         target = normal[0] * du + normal[1] * dz
         if target - (normal[0] * stop_u + normal[1] * stop_z) < -tolerances.FACE * size:
             continue
-        # the opposite normals (3, 4, 5) are those of (0, 1, 2) for the start -v0
-        sign = 1.0 if f < 3 else -1.0
-        lines = _face_lines(f % 3, m, b, c, sign * u0, sign * z0)
-        value, _ = _face_value(lines, t_face)
+        lines = _face_of(f, m, b, c, u0, z0)
+        value, _, segments = _face_value(lines, t_face)
         slack = (value - target) / size
         if slack < -tolerances.NEWTON:
             # F_f is non-decreasing in T: a larger T only adds slack to the
             # faces already seen, so one pass gives the largest face bound
-            t_face = _face_bound(lines, target, t_face, size)
+            t_face, segments = _face_bound(lines, target, t_face, size)
+            known = {}
             binding, least = f, -math.inf
         elif slack < least:
             binding, least = f, slack
+        known[f] = segments
     # of two opposite normals one has n.(D - p_stop) >= 0: binding is set
     scale = abs(du) + abs(dz) + (b + c) * t_face + 1e-300
     # the binding face runs from the vertex of cone (binding - 1) to that of cone binding
+    profile = _profiles(m, b, c, u0, z0, t_face, known)
     ends = []
     for cone in ((binding - 1) % 6, binding):
         if _cone_is_arc(m, cone):
@@ -1020,7 +1039,7 @@ def _solve(m, b, c, u0, z0, du, dz):
             end = arc.path(member)
             ends.append((end.negated() if sign < 0.0 else end, (arc, sign, member)))
         else:
-            ends.append((_vertex(cone, m, b, c, u0, z0, t_face), None))
+            ends.append((_vertex(cone, profile), None))
     (first, first_arc), (second, second_arc) = ends
     # along the face from its first end to its second the tangent (-n2, n1)
     # grows (even when the two ends coincide)
