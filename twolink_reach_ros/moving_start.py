@@ -896,8 +896,9 @@ def _arc_solution(arc, t_face, end, dx, dy, scale):
             if start.case is not None and start.case[2] != 'N':
                 break
             # x_L is the member of a range of lambda (a corner of the arc):
-            # start nearer the face end, where the member moves with lambda
-            guess = 0.5 * (guess + end.lam)
+            # start away from the end it shares, where the member moves
+            toward = other if start.X == end.X else end
+            guess = 0.5 * (guess + toward.lam)
             start = arc.member(guess, t_face)
         found = _arc_newton(arc, t_face, start, dx, dy, scale, broyden=True)
         if found is not None:
