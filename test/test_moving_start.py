@@ -389,3 +389,26 @@ def test_other_parameters():
             plan = plan_from_state(p, *case)
             check_exact(p, case, plan)
             assert plan.T >= plan.T_unconstrained * (1.0 - 1e-12)
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+def test_arc_fallbacks_agree(name, monkeypatch):
+    """The fallbacks of the arc solve (Newton, nested roots) give the same plans."""
+    import twolink_reach_ros.moving_start as ms
+    p = ALL[name]
+    cases = arc_states(p, 3, seed=900 + sorted(ALL).index(name))
+    fast = [plan_from_state(p, *case).T for case in cases]
+    newton = ms._arc_newton
+    # Broyden off: Newton from the inner root
+    monkeypatch.setattr(ms, '_arc_newton', lambda *a, broyden=False: None if broyden else
+                        newton(*a))
+    for case, T in zip(cases, fast):
+        plan = plan_from_state(p, *case)
+        assert plan.T == pytest.approx(T, rel=1e-9) and plan.critical == 'arc'
+        check_exact(p, case, plan)
+    # both off: nested monotone roots
+    monkeypatch.setattr(ms, '_arc_newton', lambda *a, **k: None)
+    for case, T in zip(cases, fast):
+        plan = plan_from_state(p, *case)
+        assert plan.T == pytest.approx(T, rel=1e-9) and plan.critical == 'arc'
+        check_exact(p, case, plan)
