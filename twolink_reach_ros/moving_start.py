@@ -369,10 +369,6 @@ def _combine(f, g, sign):
     return ts, [a + sign * b for a, b in zip(_resample(*f, ts), _resample(*g, ts))]
 
 
-def _negate(f):
-    return f[0], [-v for v in f[1]]
-
-
 # ---------------------------------------------------------------------------
 # Arcs: the family of extremal paths in the cut-off cones (module docstring, 3)
 
