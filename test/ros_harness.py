@@ -262,11 +262,12 @@ class Listener(Node):
 
 @contextmanager
 def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',),
-                   listener_class=None):
+                   listener_class=None, params_file=PARAMS):
     """Run reach_server and simulator as processes; yield a connected Listener."""
     ensure_rclpy()
-    server = NodeProcess(node_command('reach_server', *server_args))
-    simulator = NodeProcess(node_command('simulator', *simulator_args))
+    server = NodeProcess(node_command('reach_server', *server_args, params_file=params_file))
+    simulator = NodeProcess(node_command('simulator', *simulator_args,
+                                         params_file=params_file))
     listener = (listener_class or Listener)(name)
     try:
         listener.wait_for_system()

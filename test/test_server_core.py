@@ -13,6 +13,7 @@ from hypothesis import given, settings, strategies as st
 from parameter_sets import CASE_A
 import pytest
 
+from twolink_reach_ros.conventions import from_paper
 from twolink_reach_ros.node_parameters import SERVER
 from twolink_reach_ros.records import StatusRecord
 from twolink_reach_ros.server_core import (Log, NS, PublishResult, PublishTrajectory,
@@ -69,8 +70,10 @@ class Arm:
                 if t >= self.motion.T:
                     position = (position[0] + self.offset[0], position[1] + self.offset[1])
                 self.position, self.velocity = position, velocity
-            self.take(self.core.on_joint_state(list(NAMES), list(self.position),
-                                               list(self.velocity), self.now_ns, self.wall))
+            convention = self.core.convention           # the arm reports joint angles
+            self.take(self.core.on_joint_state(
+                list(NAMES), list(from_paper(self.position, convention)),
+                list(from_paper(self.velocity, convention)), self.now_ns, self.wall))
             self.take(self.core.on_timer(self.wall))
 
     def result_of(self, goal_id):
@@ -123,7 +126,7 @@ def test_a_motion_that_ends_off_target_is_corrected_then_succeeds(arm):
     assert len(arm.trajectories) == 2 and arm.result_of('off') is None
     correction = arm.trajectories[-1]
     assert correction.goal_id == 'off' and correction.stamp_ns == 0
-    assert correction.motion.start == pytest.approx((0.505, 0.3))
+    assert correction.motion.start == pytest.approx((0.505, 0.8))      # measured, phi
     arm.offset = (0.0, 0.0)
     arm.advance(correction.motion.T + 0.05)
     result = arm.result_of('off')
@@ -158,7 +161,9 @@ def test_an_arm_that_never_stops_is_aborted_after_the_goal_time():
     assert 'goal_time_tolerance' in arm.result_of('runaway').reason
 
 
-def test_queue_mode_executes_in_order_and_reject_mode_refuses(arm):
+def test_queue_mode_executes_in_order_and_reject_mode_refuses():
+    arm = Arm(ServerCore(make_settings(on_busy='queue')))
+    arm.advance(0.05)
     arm.goal((0.5, 0.3), 'q1')
     arm.goal((0.2, 0.9), 'q2')
     assert arm.verdict_of('q2').accepted and arm.verdict_of('q2').start == [0.5, 0.3]
@@ -174,7 +179,9 @@ def test_queue_mode_executes_in_order_and_reject_mode_refuses(arm):
     assert arm.result_of('r2').outcome == 'rejected' and 'moving' in arm.verdict_of('r2').error
 
 
-def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue(arm):
+def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue():
+    arm = Arm(ServerCore(make_settings(on_busy='queue')))
+    arm.advance(0.05)
     arm.goal((0.5, 0.3), 'a')
     arm.goal((0.1, 0.1), 'b')
     arm.wall += 1.5                     # no joint state for 1.5 s
@@ -233,6 +240,73 @@ def test_joint2_angle_relative_converts_at_the_boundary_only():
     assert absolute.trajectories[0].motion == relative.trajectories[0].motion
 
 
+def test_a_goal_while_moving_preempts_from_the_exact_state_at_the_switch(arm):
+    arm.goal((0.5, 0.3), 'A')
+    first = arm.trajectories[-1].motion
+    arm.advance(0.3 * first.T)
+    switch_expected = arm.now_ns + int(0.05 * NS)
+    arm.goal((-0.2, 0.4), 'B')
+    verdict = arm.verdict_of('B')
+    assert verdict.accepted and verdict.preempts == 'A' and verdict.plan == 'moving_start'
+    assert verdict.reachable is None and verdict.region is None and any(verdict.start_velocity)
+    second = arm.trajectories[-1]
+    assert second.goal_id == 'B' and second.stamp_ns == verdict.start_stamp_ns
+    assert second.stamp_ns == switch_expected
+    # the new plan starts at the running plan's exact state at t_s
+    position, velocity, _ = first.state(
+        (second.stamp_ns - arm.result_of('A').start_stamp_ns) / NS)
+    assert second.motion.start == pytest.approx(position, abs=1e-12)
+    assert second.motion.start_velocity == pytest.approx(velocity, abs=1e-12)
+    a = arm.result_of('A')
+    assert a.outcome == 'preempted' and a.end_stamp_ns == second.stamp_ns
+    arm.advance(second.motion.T + 0.2)
+    b = arm.result_of('B')
+    assert b.outcome == 'succeeded' and max(b.final_position_error) < 1e-9
+    assert b.duration == pytest.approx(second.motion.T, abs=0.011)
+
+
+def test_ten_goals_in_a_row_each_preempt_the_last(arm):
+    targets = [(0.1 * k, 0.3 - 0.05 * k) for k in range(1, 11)]
+    for k, target in enumerate(targets):
+        arm.goal(target, f'row-{k}')
+        arm.advance(0.2)
+    arm.advance(arm.trajectories[-1].motion.T + 0.1)
+    outcomes = [arm.result_of(f'row-{k}').outcome for k in range(10)]
+    assert outcomes == ['preempted'] * 9 + ['succeeded']
+    assert [arm.verdict_of(f'row-{k}').preempts for k in range(1, 10)] == [
+        f'row-{k}' for k in range(9)]
+
+
+def test_a_stop_brakes_in_minimum_time_and_drops_the_queue():
+    arm = Arm(ServerCore(make_settings(on_busy='queue')))
+    arm.advance(0.05)
+    arm.goal((0.5, 0.3), 'moving')
+    arm.goal((0.0, 0.0), 'queued')
+    motion = arm.trajectories[-1].motion
+    arm.advance(0.4 * motion.T)
+    success, message, actions = arm.core.on_stop(arm.wall)
+    arm.take(actions)
+    assert success and 'stopping at' in message
+    stop = arm.trajectories[-1]
+    assert stop.goal_id == 'stop-1' and stop.stamp_ns > arm.now_ns
+    assert arm.result_of('moving').outcome == 'preempted'
+    assert arm.result_of('queued').outcome == 'aborted'
+    assert 'stop' in arm.result_of('queued').reason
+    assert any('queued goal queued dropped' in log.text for log in arm.logs)
+    # the stop starts at the exact state at t_s and ends at rest where it said
+    start = arm.result_of('moving').start_stamp_ns
+    position, velocity, _ = motion.state((stop.stamp_ns - start) / NS)
+    assert stop.motion.start == pytest.approx(position, abs=1e-12)
+    assert stop.motion.start_velocity == pytest.approx(velocity, abs=1e-12)
+    end = from_paper(stop.motion.end, 'relative')
+    assert f'[{end[0]:.6g}, {end[1]:.6g}]' in message
+    arm.advance(stop.motion.T + 0.1)
+    assert arm.result_of('stop-1').outcome == 'succeeded'
+    assert arm.velocity == (0.0, 0.0) and arm.position == pytest.approx(stop.motion.end)
+    success, message, _ = arm.core.on_stop(arm.wall)
+    assert success and 'at rest' in message
+
+
 GOAL = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
 EVENTS = st.lists(st.one_of(
     st.tuples(st.just('goal'), GOAL),
@@ -242,7 +316,7 @@ EVENTS = st.lists(st.one_of(
 
 
 @settings(max_examples=30, deadline=None)
-@given(events=EVENTS, mode=st.sampled_from(['queue', 'reject']))
+@given(events=EVENTS, mode=st.sampled_from(['preempt', 'queue', 'reject']))
 def test_every_goal_gets_one_verdict_and_one_result(events, mode):
     arm = Arm(ServerCore(make_settings(on_busy=mode)))
     arm.advance(0.05)

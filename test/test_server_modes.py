@@ -29,7 +29,7 @@ def test_goal_before_any_joint_state_gets_an_error_verdict():
             pytest.approx(0.31622776601683794)
         result = set_parameter(listener, 'reach_server', 'on_busy', 'sometimes')
         assert not result.successful and 'on_busy' in result.reason
-        assert get_parameter(listener, 'reach_server', 'on_busy') == 'queue'
+        assert get_parameter(listener, 'reach_server', 'on_busy') == 'preempt'
         assert set_parameter(listener, 'reach_server', 'max_velocity1', 0.5).successful
         assert get_parameter(listener, 'reach_server', 'max_velocity1') == 0.5
     finally:

@@ -21,7 +21,9 @@ NAMES = ('joint1', 'joint2')
 
 
 def settings_of(p, **overrides):
-    return SIMULATOR.validate(dict(p.as_dict(), **overrides))
+    """Return simulator settings in the paper's angles unless told otherwise."""
+    return SIMULATOR.validate(dict(p.as_dict(), **dict({'joint2_angle': 'absolute'},
+                                                       **overrides)))
 
 
 def received(motion, goal_id='g', stamp_ns=0, sample_period=0.01, effort=True,

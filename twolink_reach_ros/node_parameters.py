@@ -26,7 +26,7 @@ SERVER = Table('reach_server', ARM_ENTRIES + (
     Entry('sample_period', 'double', 0.01,
           'Spacing of the trajectory samples between the switching instants; 0 sends only '
           'the switching instants, t = 0 and T.', 's', non_negative),
-    Entry('on_busy', 'string', 'queue',
+    Entry('on_busy', 'string', 'preempt',
           'A goal while the arm moves: preempt (planned from the exact state of the running '
           'plan at now + preempt_lead, which ends there), queue (planned from the previous '
           'target at once, verdict at once, executed next) or reject (error verdict).', '',

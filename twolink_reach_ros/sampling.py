@@ -84,7 +84,11 @@ def trajectory_points(motion, sample_period=0.01, convention='absolute'):
     points.times = ns / 1e9
     points.time_ns = ns
     positions, velocities, accelerations = motion.sample(times)
-    positions[-1] = motion.end                      # the last point is the end at rest
+    # the last point is the end at rest: every plan ends at rest, and JTC wants its
+    # velocities exactly zero (a stop's integrated end holds rounding)
+    positions[-1] = motion.end
+    velocities[-1] = 0.0
+    accelerations[-1] = 0.0
     points.positions = array_from_paper(positions, convention)
     points.velocities = array_from_paper(velocities, convention)
     points.accelerations = array_from_paper(accelerations, convention)

@@ -91,6 +91,7 @@ class _Active:
     planned_T: float
     corrections: int = 0
     kind: str = 'goal'      # or 'stop'
+    joint_target: object = None     # the target as given, in the message convention
 
 
 def _why_not(record):
@@ -216,23 +217,29 @@ class ServerCore:
             return self._reject(goal_id, problem, target=target)
         busy = self.active is not None or self.queue
         if not busy:
-            record, motion = self._plan_from_measured(goal_id, target, **joint_target)
+            record, motion, stamp = self._plan_from_measured(goal_id, target, wall,
+                                                             **joint_target)
             actions = [PublishVerdict(record)]
             if motion is None:
                 return actions + [self._result(goal_id, 'rejected', _why_not(record))]
-            now = self.arm_now(wall)
-            self.active = _Active(goal_id, target, motion, now, False, now, motion.T)
-            return actions + [PublishTrajectory(goal_id, motion, 0)]
+            start = stamp or self.arm_now(wall)
+            self.active = _Active(goal_id, target, motion, start, bool(stamp), start,
+                                  motion.T, joint_target=list(target_q))
+            return actions + [PublishTrajectory(goal_id, motion, stamp)]
         mode = self.settings.on_busy
         if mode == 'reject':
             return self._reject(goal_id, 'the arm is moving (on_busy: reject)', target=target)
         if mode == 'queue':
-            start = self.queue[-1][1] if self.queue else self.active.target
-            record, motion = self._plan(goal_id, start, (0.0, 0.0), target, **joint_target)
+            previous = self.queue[-1] if self.queue else (
+                self.active.goal_id, self.active.target, self.active.joint_target)
+            record, motion = self._plan(goal_id, previous[1], (0.0, 0.0), target,
+                                        **joint_target)
+            if record.accepted and previous[2] is not None:
+                record = record.replace(start=list(previous[2]))
             actions = [PublishVerdict(record)]
             if motion is None:
                 return actions + [self._result(goal_id, 'rejected', _why_not(record))]
-            self.queue.append((goal_id, target))
+            self.queue.append((goal_id, target, list(target_q)))
             return actions
         return self._preempt(goal_id, target, wall, joint_target)
 
@@ -299,16 +306,26 @@ class ServerCore:
             motion = None
         return record, motion
 
-    def _plan_from_measured(self, goal_id, goal, **fields):
-        """Plan from the measured state (from rest when slower than rest_velocity)."""
+    def _plan_from_measured(self, goal_id, goal, wall, **fields):
+        """
+        Plan from the measured state; return (record, Motion or None, start stamp).
+
+        At rest (every joint slower than rest_velocity) the plan starts on
+        receipt (stamp 0) from the measured position. A moving arm with no
+        plan of ours (a drifting or abandoned motion) is extrapolated at
+        constant velocity to t_s = now + preempt_lead, and the plan is
+        stamped t_s, so that it starts where the arm will be.
+        """
         m = self.measured
-        velocity, joint_velocity = m.velocity, list(m.joint_velocity)
-        if max(abs(v) for v in velocity) <= self.settings.rest_velocity:
-            velocity, joint_velocity = (0.0, 0.0), [0.0, 0.0]
-        record, motion = self._plan(goal_id, m.position, velocity, goal, **fields)
-        if record.accepted:
-            record = record.replace(start=list(m.joint_position), start_velocity=joint_velocity)
-        return record, motion
+        if max(abs(v) for v in m.velocity) <= self.settings.rest_velocity:
+            record, motion = self._plan(goal_id, m.position, (0.0, 0.0), goal, **fields)
+            if record.accepted:
+                record = record.replace(start=list(m.joint_position), start_velocity=[0.0, 0.0])
+            return record, motion, 0
+        switch, position, velocity = self._switch_state(wall)
+        record, motion = self._plan(goal_id, position, velocity, goal, start_stamp_ns=switch,
+                                    **fields)
+        return record, motion, switch
 
     def _switch_state(self, wall):
         """Return the switch instant t_s (ns) and the arm's state then (paper's phi)."""
@@ -316,7 +333,12 @@ class ServerCore:
         lead = int(round(self.settings.preempt_lead * NS))
         active = self.active
         if active is None:
-            return now + lead, self.measured.position, self.measured.velocity
+            # no plan of ours: the measured state, at constant velocity to t_s
+            m = self.measured
+            switch = now + lead
+            dt = (switch - m.stamp_ns) / NS
+            position = tuple(p + v * dt for p, v in zip(m.position, m.velocity))
+            return switch, position, m.velocity
         switch = max(now + lead, active.start_ns)
         position, velocity, _ = active.motion.state((switch - active.start_ns) / NS)
         return switch, position, velocity
@@ -334,7 +356,8 @@ class ServerCore:
         if motion is None:
             return actions + [self._result(goal_id, 'rejected', _why_not(record))]
         actions += self._end_preempted(switch, position, velocity, goal_id)
-        self.active = _Active(goal_id, target, motion, switch, True, switch, motion.T)
+        self.active = _Active(goal_id, target, motion, switch, True, switch, motion.T,
+                              joint_target=fields.get('target'))
         return actions + [PublishTrajectory(goal_id, motion, switch)]
 
     def _end_preempted(self, switch, position, velocity, by):
@@ -394,18 +417,20 @@ class ServerCore:
 
     def _correct(self, wall):
         active, m = self.active, self.measured
-        record, motion = self._plan_from_measured(active.goal_id, active.target)
+        self.active = None              # planned like an idle arm: from the measured state
+        record, motion, stamp = self._plan_from_measured(active.goal_id, active.target, wall)
+        self.active = active
         if motion is None:
             return self._finish('aborted', f'the correction cannot be planned: {record.error}',
                                 wall)
         active.corrections += 1
         active.motion = motion
-        active.start_ns = self.arm_now(wall)
-        active.start_known = False
+        active.start_ns = stamp or self.arm_now(wall)
+        active.start_known = bool(stamp)
         error = self._errors(m.position, m.velocity, active.target)[0]
         return [Log('info', f'goal {short_id(active.goal_id)}: correction {active.corrections} '
                             f'from {max(error):.3g} rad off the target'),
-                PublishTrajectory(active.goal_id, motion, 0)]
+                PublishTrajectory(active.goal_id, motion, stamp)]
 
     def _finish(self, outcome, reason, wall):
         """End the active motion with ``outcome``; start the next queued goal."""
@@ -433,7 +458,7 @@ class ServerCore:
     def _start_next(self, wall):
         actions = []
         while self.queue and self.active is None:
-            goal_id, target = self.queue.popleft()
+            goal_id, target, joint_target = self.queue.popleft()
             problem = self.state_problem(wall)
             if problem:
                 actions += [Log('error', f'queued goal {short_id(goal_id)} dropped: {problem}'),
@@ -441,21 +466,22 @@ class ServerCore:
                 continue
             # planned again from the measured state, within the arm's accuracy of
             # the previous target that the verdict was computed from
-            record, motion = self._plan_from_measured(goal_id, target)
+            record, motion, stamp = self._plan_from_measured(goal_id, target, wall)
             if motion is None:
                 actions += [Log('error', f'queued goal {short_id(goal_id)} cannot be executed: '
                                          f'{record.error}'),
                             self._result(goal_id, 'aborted', record.error)]
                 continue
-            now = self.arm_now(wall)
-            self.active = _Active(goal_id, target, motion, now, False, now, motion.T)
-            actions.append(PublishTrajectory(goal_id, motion, 0))
+            start = stamp or self.arm_now(wall)
+            self.active = _Active(goal_id, target, motion, start, bool(stamp), start, motion.T,
+                                  joint_target=joint_target)
+            actions.append(PublishTrajectory(goal_id, motion, stamp))
         return actions
 
     def _drop_queue(self, reason):
         actions = []
         while self.queue:
-            goal_id, _ = self.queue.popleft()
+            goal_id = self.queue.popleft()[0]
             actions += [Log('warning', f'queued goal {short_id(goal_id)} dropped: {reason}'),
                         self._result(goal_id, 'aborted', f'dropped: {reason}')]
         return actions
