@@ -1,4 +1,4 @@
-"""The demo executable, end to end: nodes as processes, MCAP files, the picture."""
+"""The demo executable, end to end: nodes as processes, MCAP files, pictures, preempt, stop."""
 
 from pathlib import Path
 import subprocess
@@ -8,6 +8,7 @@ import pytest
 from ros_harness import ROOT
 from test_mcap_io import doctor_problems
 from twolink_reach_ros import mcap_io
+from twolink_reach_ros.conventions import to_paper
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters
 from twolink_reach_ros.topics import MARKERS_TOPIC, RESULT_TOPIC, role_of
@@ -15,25 +16,36 @@ import yaml
 
 pytestmark = pytest.mark.ros
 
+#: The real-time part of the demo and the outcome each goal must have.
+LIVE = {'to-be-preempted': 'preempted', 'preempting': 'succeeded',
+        'to-be-stopped': 'preempted', 'stop-1': 'succeeded'}
+
 
 def test_demo_runs_every_goal_and_records_them(tmp_path):
     done = subprocess.run([str(Path(sys.executable).with_name('demo')), '--output-dir',
-                           str(tmp_path)], capture_output=True, text=True, timeout=120)
+                           str(tmp_path)], capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stdout + done.stderr
-    goals = yaml.safe_load((ROOT / 'config' / 'demo_goals.yaml').read_text())['goals']
+    document = yaml.safe_load((ROOT / 'config' / 'demo_goals.yaml').read_text())
+    goals = document['goals']
     parameters = load_parameters(ROOT / 'config' / 'params.yaml')
     files = sorted(tmp_path.glob('*.mcap'))
-    assert len(files) == len(goals)
+    # one file per goal (the stop is not a goal), one picture beside each
+    assert len(files) == len(goals) + 3
+    for path in files:
+        assert path.with_suffix('.png').read_bytes()[:4] == b'\x89PNG'
+        assert str(path.with_suffix('.png')) in done.stdout
     assert (tmp_path / 'domain.png').read_bytes()[:4] == b'\x89PNG'
     regions = set()
     start = (0.0, 0.0)
+    lines = done.stdout.splitlines()
     for goal in goals:
-        line = next(row for row in done.stdout.splitlines() if row.startswith(goal['id']))
-        expected = verdict(parameters, start, goal['position'])
+        line = next(row for row in lines if row.startswith(goal['id'] + ' '))
+        target = to_paper(goal['position'], document['joint2_angle'])
+        expected = verdict(parameters, start, target)
         regions.add((expected.plan.region, expected.reachable))
-        assert expected.plan.region in line
+        assert expected.plan.region in line and 'succeeded' in line
         assert ('in R(M*)' in line) == expected.reachable
-        path = next(f for f in files if goal['id'] in f.name)
+        path = next(f for f in files if f.name.endswith(f'_goal-{goal["id"]}.mcap'))
         summary = mcap_io.summarize(path)          # read by the independent rosbags
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
@@ -47,7 +59,12 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert ('relay' in line) == expected.reachable
         assert summary['done'] and max(summary['final_position_error']) < 1e-6
         assert summary['within_limits']
-        start = tuple(goal['position'])
+        start = target
     # the demo covers Phi1 and Phi2 in R(M*) and a target outside it
     assert {('Phi1', True), ('Phi2', True)} <= regions
     assert any(not reachable for _, reachable in regions)
+    # the real-time part: a preempted goal, the goal that preempts it, a stop
+    for goal_id, outcome in LIVE.items():
+        line = next(row for row in lines if row.startswith(goal_id + ' '))
+        assert outcome in line, line
+    assert 'stop service: stopping at [' in done.stdout
