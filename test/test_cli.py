@@ -325,9 +325,10 @@ def test_start_velocity_columns(tmp_path, capsys):
     records = [json.loads(line) for line in out.splitlines()]
     assert records[0] == expected_record((0, 0), (0.5, 0.3), 1)
     assert records[1] == expected_record((0, 0), (3, 3), 2)
-    assert records[2]['error'] == 'moving starts are not supported yet'
-    assert records[3]['error'].startswith('start_velocity[1] = ')
-    assert 'max_velocity2' in records[3]['error']
+    moving = plan_goal(CASE_A, (0, 0), (0.5, 0.3), start_velocity=(0.1, 0.0))
+    assert records[2] == dict(moving.record('absolute').to_dict(), row=3)
+    assert records[2]['plan'] == 'moving_start' and records[2]['reachable'] is None
+    assert 'beyond the limit a2' in records[3]['error']
     assert records[4]['error'] == 'start_velocity[0] must be finite, got nan'
     assert records[5]['error'] == 'row has fewer columns than the header'
     assert records[6]['error'] == "start_velocity1 is not a number: 'fast'"
@@ -418,3 +419,43 @@ def test_no_traceback_for_a_row_of_every_kind():
         assert record['error'] is None
         assert record['time_optimal_T'] == pytest.approx(
             plan_goal(CASE_A, s, t).record().time_optimal_T, rel=1e-9)
+
+
+def test_a_moving_start_and_the_stop_from_the_command_line(capsys):
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '0.5', '0.3',
+                          '--start-velocity', '0.1', '-0.2')
+    assert code == 0, err
+    record = json.loads(out)
+    assert record['plan'] == 'moving_start' and record['start_velocity'] == [0.1, -0.2]
+    assert all(record[name] is None for name in ('reachable', 'region', 'alpha', 'k',
+                                                  'switching_times', 'peak_velocity'))
+    assert record['T'] == record['T_unconstrained'] <= record['time_optimal_T']
+    assert record['segments'][0][0] == 0.0
+    code, out, err = call(capsys, 'stop', '--params', CASE_A_FILE, '--start', '0.2', '0.1',
+                          '--start-velocity', '0.1', '-0.2')
+    assert code == 0, err
+    stop = json.loads(out)
+    # braking along a straight line in the velocity plane: the arm ends at v0 T / 2
+    T = stop['time_optimal_T']
+    assert stop['plan'] == 'stop' and stop['target'] == pytest.approx(
+        [0.2 + 0.1 * T / 2, 0.1 - 0.2 * T / 2], abs=1e-12)
+    code, out, err = call(capsys, 'stop', '--params', CASE_A_FILE, '--start', '0', '0',
+                          '--start-velocity', '5', '0')
+    assert code == 2 and 'beyond the limit' in err and len(err.splitlines()) == 1
+
+
+def test_the_joint2_angle_of_the_parameter_file_is_the_convention_of_the_numbers(
+        tmp_path, capsys):
+    relative = tmp_path / 'relative.yaml'
+    relative.write_text(CASE_A_FILE.read_text().replace('joint2_angle: absolute',
+                                                        'joint2_angle: relative'))
+    # the same physical target: phi = (0.5, 0.8) is q = (0.5, 0.3)
+    _, out, _ = call(capsys, 'plan', '--params', CASE_A_FILE, '0.5', '0.8')
+    _, out_relative, _ = call(capsys, 'plan', '--params', relative, '0.5', '0.3')
+    a, r = json.loads(out), json.loads(out_relative)
+    assert (a['region'], a['T'], a['segments']) == (r['region'], r['T'], r['segments'])
+    assert r['target'] == [0.5, 0.3] and r['joint2_angle'] == 'relative'
+    path = tmp_path / 'rows.csv'
+    path.write_text(HEADER + '\n0,0,0.5,0.3\n')
+    _, out_batch, _ = call(capsys, 'plan', '--params', relative, '--batch', path)
+    assert json.loads(out_batch) == dict(r, row=1)

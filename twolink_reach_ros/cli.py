@@ -25,11 +25,12 @@ import time
 
 import numpy as np
 
-from twolink_reach_ros import tolerances
 from twolink_reach_ros.batch import relay_batch, velocity_limited_times
+from twolink_reach_ros.conventions import check_convention, CONVENTIONS, to_paper
 from twolink_reach_ros.domain import LIMIT_NAMES
-from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.planner import plan_goal
+from twolink_reach_ros.moving_start import check_start_velocity
+from twolink_reach_ros.params import load_parameters, read_parameter_file
+from twolink_reach_ros.planner import plan_goal, plan_stop_answer
 from twolink_reach_ros.records import VerdictRecord
 from twolink_reach_ros.relay import check_configuration, MAX_ANGLE, REGION_NAMES, TargetError
 from twolink_reach_ros.velocity_limited import plan_velocity_limited
@@ -222,9 +223,25 @@ def read_batch_text(source):
 # ---------------------------------------------------------------------------
 # Planning the rows
 
-def _row_errors(parameters, rows):
-    """Add the messages of rows that cannot be planned; return the plannable indices."""
+def to_paper_columns(values, convention):
+    """Return the batch columns (n x 6) in the paper's angles (a new array)."""
+    paper = np.array(values, dtype=float)
+    if convention == 'relative':
+        paper[:, 1] += paper[:, 0]
+        paper[:, 3] += paper[:, 2]
+        paper[:, 5] += paper[:, 4]
+    return paper
+
+
+def _row_errors(parameters, rows, convention='absolute'):
+    """
+    Add the messages of rows that cannot be planned; return the plannable indices.
+
+    Returns (at rest, moving): the rows planned together and those planned
+    one by one from their moving start.
+    """
     values = rows.values
+    paper = to_paper_columns(values, convention)
     positions = values[:, :4]
     bad = np.flatnonzero(~(np.abs(positions) <= MAX_ANGLE).all(axis=1))
     for i in bad.tolist():
@@ -237,8 +254,6 @@ def _row_errors(parameters, rows):
         except TargetError as error:
             rows.errors[i] = str(error)
     velocities = values[:, 4:]
-    limits = np.array([parameters.max_velocity1, parameters.max_velocity2])
-    slack = 1.0 + tolerances.START_VELOCITY
     moving = np.flatnonzero(~(velocities == 0.0).all(axis=1))
     for i in moving.tolist():
         if i in rows.errors:
@@ -249,17 +264,14 @@ def _row_errors(parameters, rows):
         except TargetError as error:
             rows.errors[i] = str(error)
             continue
-        beyond = [j for j in (0, 1) if abs(v[j]) > limits[j] * slack]
-        if beyond:
-            j = beyond[0]
-            rows.errors[i] = (f'start_velocity[{j}] = {v[j]!r} rad/s is beyond '
-                              f'{LIMIT_NAMES[j]} = {float(limits[j])!r} rad/s')
-        else:
-            # TODO(moving starts): plan_goal(..., start_velocity=v) once it exists
-            rows.errors[i] = 'moving starts are not supported yet'
+        try:
+            check_start_velocity(parameters, paper[i, 4:].tolist())
+        except TargetError as error:
+            rows.errors[i] = str(error)
     good = np.ones(len(values), dtype=bool)
     good[list(rows.errors)] = False
-    return np.flatnonzero(good)
+    at_rest = good & (velocities == 0.0).all(axis=1)
+    return np.flatnonzero(at_rest), np.flatnonzero(good & ~at_rest)
 
 
 def _violated_names(relay):
@@ -267,8 +279,8 @@ def _violated_names(relay):
                     dtype=object)[relay.violated1.astype(int) + 2 * relay.violated2.astype(int)]
 
 
-def _error_record(message, row):
-    record = VerdictRecord(error=message).to_dict()
+def _error_record(message, row, convention='absolute'):
+    record = VerdictRecord(error=message, joint2_angle=convention).to_dict()
     record['row'] = row
     return record
 
@@ -286,7 +298,16 @@ def _dumps(values):
         return json.dumps(record)
 
 
-def json_records(parameters, rows, gamma=0):
+def _moving_record(parameters, row, convention, gamma):
+    """Return the record (a dict) of one batch row from a moving start."""
+    paper = to_paper_columns(row[None, :], convention)[0].tolist()
+    answer = plan_goal(parameters, paper[:2], paper[2:4], gamma, start_velocity=paper[4:])
+    given = row.tolist()
+    return answer.record(convention, start=given[:2], target=given[2:4],
+                         start_velocity=given[4:]).to_dict()
+
+
+def json_records(parameters, rows, gamma=0, convention='absolute'):
     """
     Yield (row, values) for every row of a chunk, in order.
 
@@ -295,20 +316,27 @@ def json_records(parameters, rows, gamma=0):
     and outside R(M*) the velocity-limited plan of the per-target planner
     (the record carries its segments).
     """
-    good = _row_errors(parameters, rows)
-    v = rows.values[good]
+    good, moving = _row_errors(parameters, rows, convention)
+    given = rows.values[good]
+    v = to_paper_columns(given, convention)
     relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
     planned = {}
-    columns = zip(good.tolist(), v[:, :4].tolist(), relay.reachable.tolist(),
+    for i in moving.tolist():
+        try:
+            planned[i] = _moving_record(parameters, rows.values[i], convention, gamma)
+        except TargetError as error:
+            rows.errors[i] = str(error)
+    columns = zip(good.tolist(), given[:, :4].tolist(), v[:, :4].tolist(),
+                  relay.reachable.tolist(),
                   relay.region.tolist(), relay.alpha.tolist(), relay.k.tolist(),
                   relay.T.tolist(), relay.peak_velocity1.tolist(),
                   relay.peak_velocity2.tolist(), relay.violated1.tolist(),
                   relay.violated2.tolist())
-    for j, (i, (s1, s2, g1, g2), reachable, region, alpha, k, T, w1, w2, bad1, bad2) in \
-            enumerate(columns):
+    for j, (i, (s1, s2, g1, g2), (p1, p2, t1, t2), reachable, region, alpha, k, T, w1, w2,
+            bad1, bad2) in enumerate(columns):
         switching, torques, segments = relay.plan_fields(j)
         values = {
-            'accepted': True, 'joint2_angle': 'absolute', 'start': [s1, s2],
+            'accepted': True, 'joint2_angle': convention, 'start': [s1, s2],
             'start_velocity': [0.0, 0.0], 'target': [g1, g2], 'reachable': reachable,
             'region': REGION_NAMES[region], 'alpha': alpha, 'k': None if k < 0 else k,
             'T': T, 'switching_times': switching, 'torques': torques,
@@ -320,7 +348,7 @@ def json_records(parameters, rows, gamma=0):
                           switching_count=len(switching['M1']) + len(switching['M2']),
                           segments=segments)
         else:
-            chosen = plan_velocity_limited(parameters, (s1, s2), (g1, g2))
+            chosen = plan_velocity_limited(parameters, (p1, p2), (t1, t2))
             motion = chosen.motion
             values.update(time_optimal_T=chosen.T,
                           min_time_attainable=chosen.min_time_attainable,
@@ -338,12 +366,12 @@ def json_records(parameters, rows, gamma=0):
             yield row, None
 
 
-def json_lines(parameters, rows, gamma=0):
+def json_lines(parameters, rows, gamma=0, convention='absolute'):
     """Return the JSON lines of a chunk (one record per row, with ``row``)."""
     lines = []
-    for i, (row, values) in enumerate(json_records(parameters, rows, gamma)):
+    for i, (row, values) in enumerate(json_records(parameters, rows, gamma, convention)):
         if values is None:
-            lines.append(json.dumps(_error_record(rows.errors[i], row)))
+            lines.append(json.dumps(_error_record(rows.errors[i], row, convention)))
         else:
             lines.append(_dumps(values))
     return lines
@@ -356,10 +384,26 @@ def _float_texts(values):
     return repr(values.tolist())[1:-1].split(', ')
 
 
-def csv_lines(parameters, rows, gamma=0):
+def _csv_moving(parameters, rows, moving, convention, gamma):
+    """Return {index: CSV line} of the rows from a moving start (planned one by one)."""
+    lines = {}
+    for i in moving.tolist():
+        try:
+            r = _moving_record(parameters, rows.values[i], convention, gamma)
+        except TargetError as error:
+            rows.errors[i] = str(error)
+            continue
+        flag = 'true' if r['min_time_attainable'] else 'false'
+        lines[i] = (f'{rows.number[i]},,,,,,{r["T"]!r},,,,{r["time_optimal_T"]!r},{flag},'
+                    'moving_start')
+    return lines
+
+
+def csv_lines(parameters, rows, gamma=0, convention='absolute'):
     """Return the CSV lines of a chunk (CSV_COLUMNS, no header)."""
-    good = _row_errors(parameters, rows)
-    v = rows.values[good]
+    good, moving = _row_errors(parameters, rows, convention)
+    v = to_paper_columns(rows.values[good], convention)
+    by_row = _csv_moving(parameters, rows, moving, convention, gamma)
     relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
     T_text = _float_texts(relay.T)
     optimal_text = list(T_text)
@@ -385,9 +429,11 @@ def csv_lines(parameters, rows, gamma=0):
                            dtype=object)[relay.reachable.astype(int)].tolist())
     lines = [f'{r},,{a},{b},{c},{d},{e},{f},{g},{h},{i},{j},{k}'
              for r, a, b, c, d, e, f, g, h, i, j, k in columns]
-    if rows.errors:
+    if rows.errors or by_row:
         out = [None] * len(rows.number)
         for i, line in zip(good.tolist(), lines):
+            out[i] = line
+        for i, line in by_row.items():
             out[i] = line
         blank = ',' * (len(CSV_COLUMNS) - 2)
         for i, message in rows.errors.items():
@@ -397,14 +443,14 @@ def csv_lines(parameters, rows, gamma=0):
     return lines
 
 
-def batch_records(parameters, stream, gamma=0):
+def batch_records(parameters, stream, gamma=0, convention='absolute'):
     """Yield one record (a dict with ``row``) per CSV row of a text stream, in order."""
     table = BatchTable(stream.read(), '<stream>')
     for task in table.tasks(CHUNK_ROWS['json']):
         rows = table.rows(task)
-        for i, (row, values) in enumerate(json_records(parameters, rows, gamma)):
+        for i, (row, values) in enumerate(json_records(parameters, rows, gamma, convention)):
             if values is None:
-                yield _error_record(rows.errors[i], row)
+                yield _error_record(rows.errors[i], row, convention)
             else:
                 record = dict(_RECORD_DEFAULTS)
                 record.update(values)
@@ -457,10 +503,10 @@ def _start_worker(job):
 
 def _plan_task(task, job=None):
     """Plan one piece of the batch; return (its output text, its row count)."""
-    table, parameters, output_format, gamma = job or _JOB
+    table, parameters, output_format, gamma, convention = job or _JOB
     rows = table.rows(task)
     write = csv_lines if output_format == 'csv' else json_lines
-    return '\n'.join(write(parameters, rows, gamma)) + '\n', len(rows.number)
+    return '\n'.join(write(parameters, rows, gamma, convention)) + '\n', len(rows.number)
 
 
 def usable_cpus():
@@ -472,7 +518,7 @@ def usable_cpus():
 
 
 def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=None,
-              chunk_rows=None, progress=None):
+              chunk_rows=None, progress=None, convention='absolute'):
     """
     Plan every row of the batch file ``source``; write the answers to ``out``.
 
@@ -489,7 +535,7 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     if output_format == 'csv':
         out.write(','.join(CSV_COLUMNS) + '\n')
     size = chunk_rows or CHUNK_ROWS[output_format]
-    job = (table, parameters, output_format, gamma)
+    job = (table, parameters, output_format, gamma, convention)
     progress = progress or Progress(table.line_count)
     progress.total = max(table.line_count, 1)
     try:
@@ -562,6 +608,9 @@ def build_parser():
                       help='target configuration PHI1 PHI2 (rad)')
     plan.add_argument('--start', nargs=2, type=float, default=(0.0, 0.0),
                       metavar=('PHI1_0', 'PHI2_0'), help='start configuration (rad)')
+    plan.add_argument('--start-velocity', nargs=2, type=float, default=(0.0, 0.0),
+                      metavar=('W1', 'W2'), help='start joint velocities (rad/s): plan '
+                      'from a moving start')
     plan.add_argument('--batch', metavar='FILE.csv',
                       help='CSV with header start1,start2,target1,target2 (rad) and '
                            'optionally start_velocity1,start_velocity2 (rad/s); '
@@ -576,6 +625,12 @@ def build_parser():
     plan.add_argument('--plot', metavar='FILE.png',
                       help='draw the motion: torques, velocities with their limits and '
                            'positions against time, relay and velocity-limited plans')
+    stop = sub.add_parser('stop', help='the minimum-time stop from a moving state, as JSON')
+    stop.add_argument('--params', required=True, help='ROS 2 parameter file')
+    stop.add_argument('--start', nargs=2, type=float, required=True,
+                      metavar=('PHI1_0', 'PHI2_0'), help='configuration (rad)')
+    stop.add_argument('--start-velocity', nargs=2, type=float, required=True,
+                      metavar=('W1', 'W2'), help='joint velocities (rad/s)')
     domain = sub.add_parser('domain', help='draw R(M*) like Fig. 4 / Fig. 5')
     domain.add_argument('--params', required=True, help='ROS 2 parameter file')
     domain.add_argument('--out', required=True, metavar='FILE.png', help='output picture')
@@ -583,10 +638,22 @@ def build_parser():
 
 
 def _load(path):
+    """Return (ArmParameters, joint2_angle) of a parameter file."""
     try:
-        return load_parameters(path)
+        parameters = load_parameters(path)
+        convention = read_parameter_file(path).get('joint2_angle', CONVENTIONS[0])
+        return parameters, check_convention(convention)
     except ValueError as error:                    # ParameterError, and YAML's own
-        raise CommandError(str(error)) from None
+        raise CommandError(f'{path}: {error}' if 'joint2_angle' in str(error)
+                           else str(error)) from None
+
+
+def _given(record, start, velocity, target):
+    """Return the record with start, velocity and target as given (not converted twice)."""
+    fields = {'start': list(start), 'start_velocity': list(velocity)}
+    if target is not None:
+        fields['target'] = list(target)
+    return record.replace(**fields)
 
 
 def _plan(parser, args):
@@ -597,31 +664,51 @@ def _plan(parser, args):
             parser.error('--plot draws one target; it does not go with --batch')
         if args.jobs is not None and args.jobs < 1:
             parser.error('--jobs must be at least 1')
-        parameters = _load(args.params)
-        run_batch(parameters, args.batch, args.format, args.gamma, args.jobs or usable_cpus())
+        parameters, convention = _load(args.params)
+        run_batch(parameters, args.batch, args.format, args.gamma, args.jobs or usable_cpus(),
+                  convention=convention)
         return 0
     if len(args.target) != 2:
         parser.error('plan needs a target PHI1 PHI2 (rad) or --batch FILE.csv')
     if args.format != 'json':
         parser.error('--format csv is for --batch')
-    parameters = _load(args.params)
+    parameters, convention = _load(args.params)
     if args.plot:
         check_picture_path(args.plot)
     try:
-        answer = plan_goal(parameters, args.start, args.target, args.gamma)
+        answer = plan_goal(parameters, to_paper(args.start, convention),
+                           to_paper(args.target, convention), args.gamma,
+                           start_velocity=to_paper(args.start_velocity, convention))
     except TargetError as error:
         raise CommandError(str(error)) from None
-    print(answer.record().to_json())
+    print(_given(answer.record(convention), args.start, args.start_velocity,
+                 args.target).to_json())
     sys.stdout.flush()
     if args.plot:
-        from twolink_reach_ros.pictures import draw_motion
-        save_picture(lambda: draw_motion(answer.verdict.plan, answer.velocity_limited,
-                                         args.plot), args.plot)
+        from twolink_reach_ros.pictures import draw_motion, draw_plans
+        if answer.verdict is None:
+            draw = (lambda: draw_plans([(answer.chosen, 'from a moving start')], args.plot))
+        else:
+            draw = (lambda: draw_motion(answer.verdict.plan, answer.velocity_limited,
+                                        args.plot))
+        save_picture(draw, args.plot)
+    return 0
+
+
+def _stop(parser, args):
+    parameters, convention = _load(args.params)
+    try:
+        answer = plan_stop_answer(parameters, to_paper(args.start, convention),
+                                  to_paper(args.start_velocity, convention))
+    except TargetError as error:
+        raise CommandError(str(error)) from None
+    print(_given(answer.record(convention), args.start, args.start_velocity,
+                 None).to_json())
     return 0
 
 
 def _domain(parser, args):
-    parameters = _load(args.params)
+    parameters, _ = _load(args.params)
     check_picture_path(args.out)
     from twolink_reach_ros.pictures import draw_domain
     save_picture(lambda: draw_domain(parameters, args.out), args.out)
@@ -634,7 +721,7 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return {'plan': _plan, 'domain': _domain}[args.command](parser, args)
+        return {'plan': _plan, 'stop': _stop, 'domain': _domain}[args.command](parser, args)
     except CommandError as error:
         message = ' '.join(str(error).split())            # always one line
         print(f'twolink_reach: {message}', file=sys.stderr)

@@ -161,12 +161,23 @@ def draw_motion(relay_plan, velocity_limited_plan, out, dpi=120):
     Three rows (torques, velocities with their limits, positions) for the
     paper's relay plan and the velocity-limited plan side by side.
     """
-    p = relay_plan.parameters
-    fig = Figure(figsize=(11.0, 8.0))
-    axes = fig.subplots(3, 2, sharex='col', squeeze=False)
+    return draw_plans([(relay_plan, 'relay (paper)'),
+                       (velocity_limited_plan, 'velocity-limited')], out, dpi)
+
+
+def draw_plans(plans, out, dpi=120):
+    """
+    Draw motions against time side by side and save them to ``out`` (PNG).
+
+    ``plans`` is a list of (plan, title); each plan has ``parameters``,
+    ``motion`` and ``T``. Three rows: torques, velocities with their
+    limits, positions.
+    """
+    p = plans[0][0].parameters
+    fig = Figure(figsize=(5.5 * len(plans), 8.0))
+    axes = fig.subplots(3, len(plans), sharex='col', squeeze=False)
     limits = (p.max_velocity1, p.max_velocity2)
-    for column, (plan, name) in enumerate(((relay_plan, 'relay (paper)'),
-                                           (velocity_limited_plan, 'velocity-limited'))):
+    for column, (plan, name) in enumerate(plans):
         motion = plan.motion
         t = np.union1d(np.linspace(0.0, motion.T, 600), np.asarray(motion.times))
         positions, velocities, _ = motion.sample(t)
