@@ -427,8 +427,8 @@ def test_a_moving_start_and_the_stop_from_the_command_line(capsys):
     assert code == 0, err
     record = json.loads(out)
     assert record['plan'] == 'moving_start' and record['start_velocity'] == [0.1, -0.2]
-    assert all(record[name] is None for name in ('reachable', 'region', 'alpha', 'k',
-                                                  'switching_times', 'peak_velocity'))
+    paper_fields = ('reachable', 'region', 'alpha', 'k', 'switching_times', 'peak_velocity')
+    assert all(record[name] is None for name in paper_fields)
     assert record['T'] == record['T_unconstrained'] <= record['time_optimal_T']
     assert record['segments'][0][0] == 0.0
     code, out, err = call(capsys, 'stop', '--params', CASE_A_FILE, '--start', '0.2', '0.1',

@@ -26,7 +26,7 @@ import json
 import sys
 
 from twolink_reach_ros.parameter_table import ARM_ENTRIES
-from twolink_reach_ros.params import load_parameters, read_parameter_file
+from twolink_reach_ros.params import load_parameters, read_parameter_file, write_output
 from twolink_reach_ros.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC, RESULT_TOPIC,
                                       STATUS_TOPIC, VERDICT_TOPIC)
 
@@ -168,11 +168,7 @@ def main(argv=None):
     parser.add_argument('--namespace', default='/', help='namespace of the nodes')
     args = parser.parse_args(argv)
     text = layout_of_file(args.params, args.namespace)
-    if args.out:
-        with open(args.out, 'w', encoding='utf-8') as stream:
-            stream.write(text)
-    else:
-        sys.stdout.write(text)
+    write_output(text, args.out)
     return 0
 
 

@@ -176,6 +176,57 @@ class Motion:
                 {k: tuple(v) for k, v in values.items()})
 
 
+@dataclass(frozen=True)
+class TimeOptimalPlan:
+    """
+    The result of a minimum-time planner under torque and velocity limits (SI units).
+
+    Both the rest-to-rest planner (:mod:`velocity_limited`) and the planner
+    from a moving start (:mod:`moving_start`) return it:
+
+    - ``motion``: the exact :class:`Motion`; ``T`` its duration, the minimum
+      time under the torque and velocity limits (s);
+    - ``start``, ``start_velocity``, ``target``: the problem (rad, rad/s);
+    - ``T_unconstrained``: the minimum time under the torque limits alone
+      (s; the paper's T* (3.3)/(3.6) for a rest start, also ``T_star``);
+    - ``min_time_attainable``: T == T_unconstrained within tolerances.ATTAINABLE;
+    - ``critical``: what binds: 'psi', 'phi2' or 'phi1' (a face of the
+      reachable set: that coordinate at its largest velocity profile), 'arc'
+      (a coordinate traded against phi1), 'rest' for no motion; '/relay' is
+      appended when the paper's relay is the motion;
+    - ``switching_times``, ``torque_values``: per drive, the instants (s)
+      where the torque changes value and the values in between (N m);
+      ``switching_count``: their total, an instant where both torques change
+      counting twice (the paper's total number of switchings);
+    - ``end_error``: the largest deviation (rad, rad/s) of the integrated end
+      state from the target at rest, before it is set exactly;
+    - ``region``: 'Phi0', 'Phi1' or 'Phi2' of section 3 (rest starts; else None).
+    """
+
+    parameters: object
+    start: tuple
+    start_velocity: tuple
+    target: tuple
+    T_unconstrained: float
+    min_time_attainable: bool
+    critical: str
+    switching_times: dict
+    torque_values: dict
+    switching_count: int
+    end_error: float
+    motion: Motion
+    region: object = None
+
+    @property
+    def T(self):
+        return self.motion.T
+
+    @property
+    def T_star(self):
+        """Return the paper's name of T_unconstrained for a rest start."""
+        return self.T_unconstrained
+
+
 def at_rest(position):
     """Return a motion of zero length: the arm stays at ``position``."""
     position = (float(position[0]), float(position[1]))

@@ -83,7 +83,7 @@ from dataclasses import dataclass
 import math
 
 from twolink_reach_ros import tolerances
-from twolink_reach_ros.motion import at_rest, integrate, Motion
+from twolink_reach_ros.motion import at_rest, integrate, Motion, TimeOptimalPlan
 from twolink_reach_ros.relay import check_configuration, TargetError
 
 #: The six face normals in the (u, z) plane, in the order of their angles,
@@ -1097,41 +1097,8 @@ def _controls(path, m):
 # Public plans
 
 
-@dataclass(frozen=True)
-class MovingStartPlan:
-    """
-    A minimum-time motion from a moving start to a target at rest (SI units).
-
-    - ``motion``: the exact :class:`motion.Motion`; ``T`` its duration, the
-      minimum time under the torque and velocity limits (s).
-    - ``T_unconstrained``: the minimum time under the torque limits alone (s).
-    - ``min_time_attainable``: T == T_unconstrained within tolerances.ATTAINABLE.
-    - ``critical``: what binds: 'psi', 'phi2' or 'phi1' (a face of the
-      reachable set: that coordinate at its largest velocity profile),
-      'arc' (a coordinate traded against phi1), 'rest' for no motion.
-    - ``switching_times``, ``torque_values``: per drive, the instants (s)
-      where the torque changes value and the values in between (N m);
-      ``switching_count`` their total.
-    - ``end_error``: the largest deviation (rad, rad/s) of the integrated
-      end state from the target at rest, before it is set exactly.
-    """
-
-    parameters: object
-    start: tuple
-    start_velocity: tuple
-    target: tuple
-    T_unconstrained: float
-    min_time_attainable: bool
-    critical: str
-    switching_times: dict
-    torque_values: dict
-    switching_count: int
-    end_error: float
-    motion: Motion
-
-    @property
-    def T(self):
-        return self.motion.T
+#: The plans of this module (one class for every minimum-time plan, motion.py).
+MovingStartPlan = TimeOptimalPlan
 
 
 def plan_from_state(parameters, start, start_velocity, target):
@@ -1152,7 +1119,7 @@ def plan_from_state(parameters, start, start_velocity, target):
                 _double_integrator_time(z0, 1.0, dz)) * p.time_scale
     T, critical, path = _solve(p.M, p.I2 * p.a2, p.J * p.a1, u0, z0, du, dz)
     if path is None:
-        return MovingStartPlan(p, start, velocity, target, 0.0, True, 'rest',
+        return TimeOptimalPlan(p, start, velocity, target, 0.0, True, 'rest',
                                {'M1': (), 'M2': ()}, {'M1': (0.0,), 'M2': (0.0,)}, 0, 0.0,
                                at_rest(start))
     bounds, controls = _controls(path, p.M)
@@ -1166,7 +1133,7 @@ def plan_from_state(parameters, start, start_velocity, target):
     switching, values = motion.switching((p.max_torque1, p.max_torque2))
     count = len(switching['M1']) + len(switching['M2'])
     attainable = abs(motion.T - t_unc) <= tolerances.ATTAINABLE * max(t_unc, motion.T)
-    return MovingStartPlan(p, start, velocity, target, t_unc, attainable, critical,
+    return TimeOptimalPlan(p, start, velocity, target, t_unc, attainable, critical,
                            switching, values, count, end_error, motion)
 
 

@@ -9,6 +9,7 @@ of (2.6); this module is the only place that converts.
 
 from dataclasses import dataclass, field, replace
 import math
+import sys
 
 import yaml
 
@@ -198,6 +199,15 @@ def read_parameter_file(path, node_name=None):
         raise ParameterError(
             f'parameter file {path} has sections {named} but no /** section')
     return merged
+
+
+def write_output(text, path=None):
+    """Write a generated file to ``path``, or to standard output without one."""
+    if path:
+        with open(path, 'w', encoding='utf-8') as stream:
+            stream.write(text)
+    else:
+        sys.stdout.write(text)
 
 
 def load_parameters(path, node_name=None):

@@ -62,6 +62,17 @@ def boundary_pieces(parameters, count=4096):
     return pieces
 
 
+def configuration_axes(ax, extent, title, fontsize=None):
+    """Frame a picture of the displacement plane: limits, axes, labels, title."""
+    ax.set_xlim(-extent[0], extent[0])
+    ax.set_ylim(-extent[1], extent[1])
+    ax.axhline(0, color='0.6', lw=0.6)
+    ax.axvline(0, color='0.6', lw=0.6)
+    ax.set_xlabel('$\\varphi_1^T - \\varphi_1^0$ [rad]')
+    ax.set_ylabel('$\\varphi_2^T - \\varphi_2^0$ [rad]')
+    ax.set_title(title, fontsize=fontsize)
+
+
 def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited=True,
                 grid=90):
     """
@@ -132,13 +143,7 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited
         ax.plot(x, y, marker='*', ms=13, ls='none',
                 color='#2ca02c' if reachable else '#d62728', mec='k')
         ax.annotate(label, (x, y), textcoords='offset points', xytext=(7, -12), fontsize=9)
-    ax.set_xlim(-extent[0], extent[0])
-    ax.set_ylim(-extent[1], extent[1])
-    ax.axhline(0, color='0.6', lw=0.6)
-    ax.axvline(0, color='0.6', lw=0.6)
-    ax.set_xlabel('$\\varphi_1^T - \\varphi_1^0$ [rad]')
-    ax.set_ylabel('$\\varphi_2^T - \\varphi_2^0$ [rad]')
-    ax.set_title(title or 'Reachable domain $R(M^*)$ of the relay controls')
+    configuration_axes(ax, extent, title or 'Reachable domain $R(M^*)$ of the relay controls')
     text = '\n'.join([
         f'L = {p.link_length:g} m, m2 = {p.link2_mass:g} kg',
         f'I1 = {p.inertia1:.4g}, I2 = {p.inertia2:.4g} kg m²',

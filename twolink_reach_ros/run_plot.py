@@ -39,7 +39,7 @@ from twolink_reach_ros.conventions import array_to_paper, CONVENTIONS, to_paper
 from twolink_reach_ros.domain import boundary
 from twolink_reach_ros.mcap_io import McapFileError
 from twolink_reach_ros.params import ArmParameters, ParameterError, PARAMETERS
-from twolink_reach_ros.pictures import boundary_pieces
+from twolink_reach_ros.pictures import boundary_pieces, configuration_axes
 from twolink_reach_ros.plant import nominal_inverse_dynamics
 from twolink_reach_ros.topics import (JOINT_STATES_TOPIC, RESULT_TOPIC, role_of,
                                       STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
@@ -393,13 +393,7 @@ def _draw_map(ax, data):
         ax.plot(displacement[0], displacement[1], marker='*', ms=14, ls='none', mec='k',
                 color='#2ca02c' if reachable else '#d62728',
                 label='target' + (' (in R(M*))' if reachable else ' (outside R(M*))'))
-    ax.set_xlim(-extent[0], extent[0])
-    ax.set_ylim(-extent[1], extent[1])
-    ax.axhline(0, color='0.6', lw=0.6)
-    ax.axvline(0, color='0.6', lw=0.6)
-    ax.set_xlabel('$\\varphi_1^T - \\varphi_1^0$ [rad]')
-    ax.set_ylabel('$\\varphi_2^T - \\varphi_2^0$ [rad]')
-    ax.set_title('the target on $R(M^*)$', fontsize=10)
+    configuration_axes(ax, extent, 'the target on $R(M^*)$', fontsize=10)
     ax.legend(loc='upper left', fontsize=7)
     ax.grid(True, alpha=0.25)
 

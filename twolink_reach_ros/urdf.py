@@ -16,7 +16,7 @@ import argparse
 import math
 import sys
 
-from twolink_reach_ros.params import ArmParameters, load_parameters
+from twolink_reach_ros.params import ArmParameters, load_parameters, write_output
 from twolink_reach_ros.plant import PlantModel
 
 #: Position limits of both joints [rad]: about 1600 turns, i.e. none in practice.
@@ -194,11 +194,7 @@ def main(argv=None):
     parser.add_argument('-o', '--out', help='output file (default: stdout)')
     args = parser.parse_args(argv)
     text = urdf_text(load_parameters(args.params))
-    if args.out:
-        with open(args.out, 'w', encoding='utf-8') as stream:
-            stream.write(text)
-    else:
-        sys.stdout.write(text)
+    write_output(text, args.out)
     return 0
 
 

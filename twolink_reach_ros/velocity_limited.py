@@ -55,11 +55,10 @@ switchings than an asymmetric optimal control would.
 """
 
 from bisect import bisect_right
-from dataclasses import dataclass
 import math
 
 from twolink_reach_ros import tolerances
-from twolink_reach_ros.motion import at_rest, integrate, Motion
+from twolink_reach_ros.motion import at_rest, integrate, TimeOptimalPlan
 from twolink_reach_ros.relay import (check_configuration, decoupled_squares, plan_relay,
                                      region_of)
 
@@ -261,45 +260,8 @@ def _invert_integral(f, target):
     return xs[-1] + (target - total) / ys[-1]
 
 
-@dataclass(frozen=True)
-class VelocityLimitedPlan:
-    """
-    A minimum-time motion under torque and velocity limits (SI units).
-
-    - ``motion``: the exact :class:`motion.Motion`; ``T`` its duration, the
-      minimum time T_v with the velocity limits (s).
-    - ``T_star``: the minimum time without them, section 3 (s).
-    - ``min_time_attainable``: T_v == T* within tolerances.ATTAINABLE.
-    - ``switching_times``, ``torque_values``: per drive, the instants (s)
-      where the torque changes value and the values in between (N m).
-    - ``switching_count``: len(switching_times['M1']) +
-      len(switching_times['M2']), an instant where both torques change
-      counting twice (the paper's total number of switchings).
-    - ``critical``: what limits the time: 'psi', 'phi2' or 'phi1' (a face
-      of the reachable set: that coordinate at its largest velocity profile)
-      or 'arc' (psi or phi2 traded against phi1), 'rest' for no motion;
-      '/relay' is appended when the paper's relay is the motion.
-    - ``region``: 'Phi0', 'Phi1' or 'Phi2' of the target for section 3.
-    - ``end_error``: the largest deviation (rad, rad/s) of the integrated
-      end state from the target at rest, before it is set exactly.
-    """
-
-    parameters: object
-    start: tuple
-    target: tuple
-    region: str
-    T_star: float
-    min_time_attainable: bool
-    critical: str
-    switching_times: dict
-    torque_values: dict
-    switching_count: int
-    end_error: float
-    motion: Motion
-
-    @property
-    def T(self):
-        return self.motion.T
+#: The plans of this module (one class for every minimum-time plan, motion.py).
+VelocityLimitedPlan = TimeOptimalPlan
 
 
 def plan_velocity_limited(parameters, start, target):
@@ -320,9 +282,9 @@ def plan_velocity_limited(parameters, start, target):
     t_star = 2.0 * math.sqrt(max(s_psi, s_2))      # (3.3), (3.6)
     region = region_of(s_psi, s_2)
     if t_star == 0.0:
-        return VelocityLimitedPlan(p, start, target, region, 0.0, True, 'rest',
-                                   {'M1': (), 'M2': ()}, {'M1': (0.0,), 'M2': (0.0,)}, 0,
-                                   0.0, at_rest(start))
+        return TimeOptimalPlan(p, start, (0.0, 0.0), target, 0.0, True, 'rest',
+                               {'M1': (), 'M2': ()}, {'M1': (0.0,), 'M2': (0.0,)}, 0, 0.0,
+                               at_rest(start), region)
     b = i2 * p.a2
     c = j1 * p.a1
     # half displacements in (u, z): int u = psi / 2, int z = I2 phi2 / 2
@@ -340,8 +302,8 @@ def plan_velocity_limited(parameters, start, target):
             critical += '/relay'
     T_star = t_star * p.time_scale
     attainable = abs(motion.T - T_star) <= tolerances.ATTAINABLE * T_star
-    return VelocityLimitedPlan(p, start, target, region, T_star, attainable, critical,
-                               switching, values, count, end_error, motion)
+    return TimeOptimalPlan(p, start, (0.0, 0.0), target, T_star, attainable, critical,
+                           switching, values, count, end_error, motion, region)
 
 
 def _relay_if_admissible(p, start, target, count):
