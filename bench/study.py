@@ -25,11 +25,14 @@ runs/study.csv and runs/study.png and prints a Markdown table.
 
 import argparse
 import csv
-from multiprocessing import get_context
+import json
 import os
 from pathlib import Path
+import subprocess
 import sys
 import time
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'test'))
@@ -60,9 +63,8 @@ def cases():
 
 
 def run_case(job):
-    """Run one goal on one plant with one strategy, in its own DDS domain; return a row."""
+    """Run one goal on one plant with one strategy; return a row."""
     number, sweep, offset, mass, strategy = job
-    os.environ['ROS_DOMAIN_ID'] = str(150 + number % 50)
     from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess
     ensure_rclpy()
     simulator_overrides, server_overrides = STRATEGIES[strategy]
@@ -103,9 +105,11 @@ def plot(rows, path):
             mine = [r for r in rows if r['sweep'] == sweep and r['strategy'] == strategy]
             x = [100 * (r['com_offset'] / L if sweep == 'com_offset' else r['mass_scale'] - 1)
                  for r in mine]
-            axes[0, column].semilogy(x, [max(r['final_error'], 1e-12) for r in mine], 'o-',
-                                     label=strategy)
-            axes[1, column].plot(x, [r['time_ratio'] for r in mine], 'o-', label=strategy)
+            axes[0, column].semilogy(
+                x, [max(r['final_error'], 1e-12) if r['final_error'] is not None else np.nan
+                    for r in mine], 'o-', label=strategy)
+            axes[1, column].plot(x, [r['time_ratio'] if r['time_ratio'] is not None
+                                     else np.nan for r in mine], 'o-', label=strategy)
         axes[0, column].axhline(1e-3, color='0.5', ls=':', lw=1.0)
         axes[1, column].axhline(1.15, color='0.5', ls=':', lw=1.0)
         axes[0, column].set_ylabel('final position error [rad]')
@@ -120,22 +124,62 @@ def plot(rows, path):
     fig.savefig(path, dpi=110)
 
 
+def run_all(jobs, parallel):
+    """
+    Run every case in a process of its own, ``parallel`` at a time; return the rows.
+
+    Each case has a DDS domain of its own; a case that fails is retried once,
+    then reported with outcome 'failed' (a crashed case cannot stop the study).
+    """
+    rows = [None] * len(jobs)
+    queue = [(job, 0) for job in jobs]
+    running = []
+    while queue or running:
+        while queue and len(running) < parallel:
+            job, attempt = queue.pop(0)
+            env = dict(os.environ, ROS_DOMAIN_ID=str(150 + (job[0] * 2 + attempt) % 80))
+            process = subprocess.Popen([sys.executable, __file__, '--case', json.dumps(job)],
+                                       stdout=subprocess.PIPE, text=True, env=env)
+            running.append((process, job, attempt))
+        time.sleep(0.2)
+        for entry in list(running):
+            process, job, attempt = entry
+            if process.poll() is None:
+                continue
+            running.remove(entry)
+            output = process.stdout.read().strip().splitlines()
+            if process.returncode == 0 and output:
+                rows[job[0]] = json.loads(output[-1])
+            elif attempt == 0:
+                queue.append((job, 1))
+            else:
+                number, sweep, offset, mass, strategy = job
+                rows[job[0]] = {'sweep': sweep, 'strategy': strategy, 'com_offset': offset,
+                                'mass_scale': mass, 'outcome': 'failed', 'final_error': None,
+                                'total_time': None, 'planned_T': None, 'corrections': None}
+    return rows
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--output-dir', default=str(ROOT / 'runs'))
     parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--case', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.case:
+        print(json.dumps(run_case(tuple(json.loads(args.case)))))
+        return 0
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(n, *case, strategy) for n, (case, strategy) in enumerate(
         (case, strategy) for case in cases() for strategy in STRATEGIES)]
     started = time.monotonic()
-    with get_context('spawn').Pool(args.jobs) as pool:
-        rows = pool.map(run_case, jobs, chunksize=1)
+    rows = run_all(jobs, args.jobs)
     exact = next(r for r in rows if r['sweep'] == 'com_offset' and r['com_offset'] == 0.0
                  and r['strategy'] == 'open loop')
     for row in rows:
-        row['time_ratio'] = row['total_time'] / exact['planned_T']
+        row['time_ratio'] = (row['total_time'] / exact['planned_T']
+                             if row['total_time'] is not None else None)
     with open(out / 'study.csv', 'w', newline='') as stream:
         writer = csv.DictWriter(stream, FIELDS)
         writer.writeheader()
@@ -147,8 +191,10 @@ def main(argv=None):
         error = f'{100 * r["com_offset"] / L:g} % L' if r['sweep'] == 'com_offset' else (
             f'mass {r["mass_scale"]:g}' if r['sweep'] == 'mass_scale'
             else f'{100 * r["com_offset"] / L:g} % L, mass {r["mass_scale"]:g}')
-        print(f'| {r["sweep"]} | {error} | {r["strategy"]} | {r["outcome"]} '
-              f'| {r["final_error"]:.2e} | {r["time_ratio"]:.3f} |')
+        final = f'{r["final_error"]:.2e}' if r['final_error'] is not None else '-'
+        ratio = f'{r["time_ratio"]:.3f}' if r['time_ratio'] is not None else '-'
+        print(f'| {r["sweep"]} | {error} | {r["strategy"]} | {r["outcome"]} | {final} '
+              f'| {ratio} |')
     print(f'\n{len(rows)} runs in {time.monotonic() - started:.0f} s; '
           f'{out / "study.csv"}, {out / "study.png"}')
     return 0

@@ -351,3 +351,16 @@ def test_every_goal_gets_one_verdict_and_one_result(events, mode):
         if not verdict.accepted:
             assert result.outcome == 'rejected'
     assert arm.core.active is None and not arm.core.queue
+
+
+def test_a_torque_margin_plans_with_less_torque_and_the_verdict_says_so():
+    plain = Arm(ServerCore(make_settings()))
+    margin = Arm(ServerCore(make_settings(torque_margin=0.1)))
+    for arm in (plain, margin):
+        arm.advance(0.05)
+        arm.goal((0.5, 0.3), 'm')
+    full, reduced = plain.verdict_of('m'), margin.verdict_of('m')
+    # the relay's time scales with 1 / sqrt(torque): T / sqrt(0.9)
+    assert reduced.planned_T == pytest.approx(full.planned_T / 0.9 ** 0.5, rel=1e-12)
+    assert max(abs(m1) for _, m1, _ in reduced.segments) == pytest.approx(
+        0.9 * CASE_A.max_torque1)

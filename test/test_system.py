@@ -247,3 +247,20 @@ def test_goals_while_moving_are_queued_and_executed_in_order(system):
     order = [s['goal_id'] for s in system.statuses if s['goal_id'].startswith('queue-')]
     assert order == ['queue-1', 'queue-1', 'queue-2', 'queue-2']
     assert system.rest_position() == pytest.approx(second, abs=1e-6)
+
+
+def test_the_simulator_publishes_the_urdf_on_robot_description(system):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+    from twolink_reach_ros.urdf import urdf_text
+    received = []
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    subscription = system.create_subscription(String, 'robot_description',
+                                              lambda m: received.append(m.data), qos)
+    try:
+        system.wait_for(lambda: received, timeout=10, what='robot_description (latched)')
+    finally:
+        system.destroy_subscription(subscription)
+    assert received[0] == urdf_text(P, joint_names=('joint1', 'joint2'))
+    assert '<joint name="joint2" type="revolute">' in received[0]
