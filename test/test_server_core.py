@@ -196,6 +196,35 @@ def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue():
     assert 'restarted' in arm.result_of('c').reason
 
 
+def test_our_own_long_plan_is_not_taken_for_a_silent_arm():
+    arm = Arm(ServerCore(make_settings()))
+    arm.advance(0.05)
+    arm.goal((0.5, 0.3), 'a')
+    arm.wall += 1.5                     # we planned for 1.5 s; states wait in our queue
+    arm.core.busy_until(arm.wall)
+    arm.take(arm.core.on_timer(arm.wall + 0.1))
+    assert arm.result_of('a') is None
+    arm.take(arm.core.on_timer(arm.wall + 1.2))   # still nothing: now the arm is silent
+    assert 'stale' in arm.result_of('a').reason
+
+
+def test_a_stop_that_ends_at_rest_elsewhere_succeeded():
+    arm = Arm(ServerCore(make_settings()))
+    arm.advance(0.05)
+    arm.goal((0.5, 0.3), 'moving')
+    arm.advance(0.4 * arm.trajectories[-1].motion.T)
+    arm.take(arm.core.on_stop(arm.wall)[2])
+    stop = arm.trajectories[-1]
+    arm.advance(stop.motion.T - 0.02)
+    # the arm came to rest 5 mrad beyond the planned stop (it started late, say)
+    arm.motion, arm.velocity = None, (0.0, 0.0)
+    arm.position = (stop.motion.end[0] + 0.005, stop.motion.end[1])
+    arm.advance(0.1)
+    result = arm.result_of('stop-1')
+    assert result.outcome == 'succeeded'
+    assert max(result.final_position_error) == pytest.approx(0.005, abs=1e-6)
+
+
 def test_status_hints_refine_the_start_and_report_refusals(arm):
     arm.goal((0.5, 0.3), 'hinted')
     exact_start = arm.now_ns + 3_000_000

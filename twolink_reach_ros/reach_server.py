@@ -74,6 +74,7 @@ class ReachServer(Node):
                 f'goal {ros_common.short_id(goal_id)}: internal error: {error!r}')
             actions = self.core._reject(goal_id, f'internal error: {error!r}')
         self._carry_out(actions)
+        self.core.busy_until(time.monotonic())
 
     def _on_joint_state(self, msg):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -88,6 +89,7 @@ class ReachServer(Node):
     def _on_stop(self, request, response):
         response.success, response.message, actions = self.core.on_stop(time.monotonic())
         self._carry_out(actions)
+        self.core.busy_until(time.monotonic())
         return response
 
     # -- outputs ----------------------------------------------------------------

@@ -110,6 +110,7 @@ class ServerCore:
         self.queue = deque()        # (goal_id, target phi) in queue mode
         self.goal_count = 0
         self.stop_count = 0
+        self.deaf_until = None      # wall end of our last long callback (a plan)
 
     # -- settings -----------------------------------------------------------
 
@@ -138,11 +139,21 @@ class ServerCore:
         m = self.measured
         return m.stamp_ns + int(round((wall - m.wall) * NS))
 
+    def busy_until(self, wall):
+        """
+        Note that a long callback (a goal's plan, a stop) ended at ``wall``.
+
+        Joint states that came while we were planning wait in our queue: their
+        age is counted from here, so that our own work is not taken for a
+        silent arm.
+        """
+        self.deaf_until = wall
+
     def state_problem(self, wall):
         """Return why the arm's state is unknown now, or '' when it is fresh."""
         if self.measured is None:
             return 'no joint state received yet'
-        age = wall - self.measured.wall
+        age = wall - max(self.measured.wall, self.deaf_until or self.measured.wall)
         if age > self.settings.joint_state_timeout:
             return f'the latest joint state is stale ({age:.2f} s old)'
         return ''
@@ -398,7 +409,9 @@ class ServerCore:
             return []
         position_error, velocity_error = self._errors(m.position, m.velocity, active.target)
         at_rest = max(velocity_error) <= s.stopped_velocity_tolerance
-        within = all(e <= t for e, t in zip(position_error, s.goal_tolerance))
+        # a stop's final position is free: at rest anywhere is success
+        within = active.kind == 'stop' or all(
+            e <= t for e, t in zip(position_error, s.goal_tolerance))
         if at_rest and within:
             return self._finish('succeeded', None, wall)
         if active.kind == 'goal' and active.corrections < s.max_corrections:
