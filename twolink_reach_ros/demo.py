@@ -343,7 +343,7 @@ def main(argv=None):
             client.close()
         codes = stop_nodes(processes)
     files = sorted(set(output_dir.glob('*.mcap')) - before)
-    rows, marks, pictures = [], [], []
+    rows, marks, pictures, reasons = [], [], [], []
     from twolink_reach_ros.run_plot import plot_run
     for goal_id, record, result in results:
         region = record.get('region') or '-'
@@ -370,12 +370,16 @@ def main(argv=None):
                      _seconds(record.get('T')), _seconds(record.get('time_optimal_T')),
                      result.get('outcome', '-'), f'{error:.1e}' if error is not None else '-',
                      path.name if path else '-'))
+        if result.get('reason') and result.get('outcome') != 'preempted':
+            reasons.append(f'{goal_id}: {result["outcome"]}: {result["reason"]}')
         if record.get('reachable') is not None and record.get('start') and record.get('target'):
             start = to_paper(record['start'], record['joint2_angle'])
             target = to_paper(record['target'], record['joint2_angle'])
             marks.append((goal_id, (target[0] - start[0], target[1] - start[1]),
                           bool(record.get('reachable'))))
     print(table(rows))
+    for line in reasons:
+        print(line)
     print(f'\nstop service: {stop_message}')
     from twolink_reach_ros.pictures import draw_domain
     picture = draw_domain(parameters, output_dir / 'domain.png', goals=marks,
