@@ -29,6 +29,16 @@ TOPIC_TYPES = {
 }
 
 
+#: The stream topics: messages stamped in the arm's clock, continuous. A recording
+#: takes those stamped within a run's motion (the rest are event topics, found by
+#: goal id). One line per topic: twolink/markers (visualization_msgs/MarkerArray,
+#: stamped like the joint state it draws) joins here and in TOPIC_TYPES.
+STREAM_TOPICS = (
+    JOINT_STATES_TOPIC,
+    CLOCK_TOPIC,
+)
+
+
 def role_of(name):
     """
     Return the relative topic name (the role) that a resolved name ends with.

@@ -1,0 +1,615 @@
+"""
+The router without ROS: which message goes to which run, in milliseconds.
+
+Scenarios by hand (one run, duplicate goal ids, lost verdicts, preemption,
+queued goals, a foreign arm that publishes only joint states and results,
+messages delivered before or after the status that frames them), a
+simulated arm whose topics are delivered with random delays (each run must
+hold exactly the messages of its goal and the joint states stamped in its
+motion), and random event streams (every message written once or counted
+outside, every run closed).
+"""
+
+from collections import Counter, defaultdict
+from dataclasses import replace
+import random
+
+from hypothesis import given, settings, strategies as st
+import pytest
+from twolink_reach_ros import router as rt
+
+MS = 1_000_000
+S = 1_000_000_000
+JS = 'joint_states'
+CLOCK = 'clock'
+
+
+class Harness:
+    """A router and every action it gave, with the receive time of the event behind it."""
+
+    def __init__(self, **seconds):
+        base = {'close_delay': 0.5, 'hold': 0.2, 'verdict_timeout': 3.0, 'max_run': 600.0}
+        base.update(seconds)
+        self.router = rt.Router(rt.with_times(rt.Settings(), **base))
+        self.actions = []               # (now_ns, action)
+        self.now = 0
+
+    def send(self, event):
+        self.now = max(self.now, event.now_ns)
+        for action in self.router.handle(event):
+            self.actions.append((event.now_ns, action))
+
+    def tick_until(self, end_ns, step_ns=10 * MS):
+        t = self.now
+        while t <= end_ns:
+            self.send(rt.Tick(t))
+            t += step_ns
+
+    def finish(self, now_ns=None):
+        now_ns = self.now if now_ns is None else now_ns
+        for action in self.router.finish(now_ns):
+            self.actions.append((now_ns, action))
+
+    # what came out
+
+    def runs(self):
+        return [a.run for _, a in self.actions if isinstance(a, rt.Open)]
+
+    def items(self, run):
+        return [a.item for _, a in self.actions if isinstance(a, rt.Write) and a.run is run]
+
+    def outside(self):
+        return [a.item for _, a in self.actions if isinstance(a, rt.Outside)]
+
+    def closed_at(self, run):
+        return next(t for t, a in self.actions if isinstance(a, rt.Close) and a.run is run)
+
+    def close_reason(self, run):
+        return next(a.reason for _, a in self.actions if isinstance(a, rt.Close) and a.run is run)
+
+
+def states(h, first_ns, last_ns, receive_ns, step_ns=10 * MS, topic=JS, tag=''):
+    """Send stream messages stamped from ``first_ns`` to ``last_ns``; return their items."""
+    sent = []
+    for i, stamp in enumerate(range(first_ns, last_ns + 1, step_ns)):
+        item = f'{topic}{tag}@{stamp // MS}'
+        h.send(rt.Stream(receive_ns + i * 1000, topic, stamp, item))
+        sent.append(item)
+    return sent
+
+
+def motion(h, goal_id, t_ns, start_ns, end_ns, frame_id=None, tag=''):
+    """One whole run received from ``t_ns`` on: goal, verdict, trajectory, moving, states, done."""
+    label = f'{goal_id}{tag}'
+    h.send(rt.Goal(t_ns, goal_id if frame_id is None else frame_id, f'goal:{label}'))
+    h.send(rt.Verdict(t_ns + 1 * MS, goal_id, True, f'verdict:{label}'))
+    h.send(rt.Trajectory(t_ns + 1 * MS, goal_id, 0, f'trajectory:{label}'))
+    h.send(rt.Status(t_ns + 2 * MS, goal_id, 'moving', start_ns, f'moving:{label}'))
+    sent = states(h, start_ns, end_ns, t_ns + 3 * MS, tag=tag)
+    h.send(rt.Status(t_ns + 4 * MS, goal_id, 'done', end_ns, f'done:{label}'))
+    return [f'goal:{label}', f'verdict:{label}', f'trajectory:{label}',
+            f'moving:{label}', *sent, f'done:{label}']
+
+
+def test_one_run_takes_the_states_of_its_motion_by_stamp():
+    h = Harness()
+    rest = states(h, 900 * MS, 990 * MS, 0, tag='rest')
+    expected = motion(h, 'g1', 1 * S, 1000 * MS, 1500 * MS)
+    after = states(h, 1510 * MS, 1600 * MS, 1 * S + 5 * MS, tag='after')
+    h.tick_until(1 * S + 600 * MS)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(expected)
+    assert sorted(h.outside()) == sorted(rest + after)
+    # closed close_delay after its "done" arrived, not before
+    assert 1 * S + 504 * MS <= h.closed_at(run) <= 1 * S + 514 * MS
+    assert h.close_reason(run) == 'done' and run.outcome == 'succeeded'
+    assert (run.start_ns, run.end_ns) == (1000 * MS, 1500 * MS)
+
+
+def test_states_received_before_moving_or_after_done_belong_by_stamp():
+    # a busy recorder: the status that frames the motion comes late, or early
+    h = Harness()
+    h.send(rt.Goal(0, 'g', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'g', True, 'verdict'))
+    early = states(h, 1000 * MS, 1200 * MS, 2 * MS)          # before "moving"
+    h.send(rt.Status(50 * MS, 'g', 'moving', 1000 * MS, 'moving'))
+    h.send(rt.Status(60 * MS, 'g', 'done', 1400 * MS, 'done'))
+    late = states(h, 1210 * MS, 1400 * MS, 300 * MS)         # after "done", within close_delay
+    beyond = states(h, 1410 * MS, 1450 * MS, 310 * MS)
+    h.tick_until(700 * MS)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(['goal', 'verdict', 'moving', 'done'] + early + late)
+    assert sorted(h.outside()) == sorted(beyond)
+
+
+def test_duplicate_goal_ids_each_get_their_own_run():
+    h = Harness()
+    first = motion(h, 'dup', 0, 1000 * MS, 1300 * MS, tag='#1')
+    # sent again 0.2 s after its "done": the first run is still open (close_delay)
+    second = motion(h, 'dup', 204 * MS, 1500 * MS, 1800 * MS, tag='#2')
+    h.tick_until(1 * S)
+    one, two = h.runs()
+    assert sorted(h.items(one)) == sorted(first)
+    assert sorted(h.items(two)) == sorted(second)
+    assert h.outside() == []
+    # neither waits past its end plus close_delay
+    assert h.closed_at(one) <= 4 * MS + 510 * MS
+    assert h.closed_at(two) <= 208 * MS + 510 * MS
+
+
+def test_a_goal_the_server_never_answered_and_its_resend():
+    h = Harness(verdict_timeout=1.0)
+    h.send(rt.Goal(0, 'x', 'goal:lost'))
+    h.tick_until(1010 * MS)
+    lost, = h.runs()
+    assert h.close_reason(lost) == 'no-verdict' and h.items(lost) == ['goal:lost']
+    assert 1000 * MS <= h.closed_at(lost) <= 1010 * MS
+    resent = motion(h, 'x', 2 * S, 5000 * MS, 5100 * MS, tag='#2')
+    h.tick_until(3 * S)
+    _, run = h.runs()
+    assert sorted(h.items(run)) == sorted(resent) and h.close_reason(run) == 'done'
+
+
+def test_a_resend_before_the_verdict_timeout_is_answered_in_goal_order():
+    # two goals 'x', one verdict: it belongs to the oldest run of 'x' that lacks one
+    h = Harness(verdict_timeout=1.0)
+    h.send(rt.Goal(0, 'x', 'goal:1'))
+    h.send(rt.Goal(100 * MS, 'x', 'goal:2'))
+    h.send(rt.Verdict(101 * MS, 'x', False, 'verdict'))
+    h.tick_until(1200 * MS)
+    one, two = h.runs()
+    assert h.items(one) == ['goal:1', 'verdict'] and h.close_reason(one) == 'verdict'
+    assert h.items(two) == ['goal:2'] and h.close_reason(two) == 'no-verdict'
+
+
+def test_goals_without_id_take_the_ids_of_their_verdicts_in_order():
+    h = Harness()
+    h.send(rt.Goal(0, '', 'goal:a'))
+    h.send(rt.Goal(1 * MS, '', 'goal:b'))
+    assert h.runs() == []                       # no file name yet
+    h.send(rt.Verdict(2 * MS, 'goal-1', True, 'verdict:1'))
+    h.send(rt.Verdict(3 * MS, 'goal-2', False, 'verdict:2'))
+    h.send(rt.Trajectory(4 * MS, 'goal-1', 0, 'trajectory:1'))
+    h.send(rt.Status(5 * MS, 'goal-1', 'moving', 10 * MS, 'moving:1'))
+    h.send(rt.Status(6 * MS, 'goal-1', 'done', 10 * MS, 'done:1'))
+    h.tick_until(600 * MS)
+    one, two = h.runs()
+    assert (one.label, two.label) == ('goal-1', 'goal-2')
+    assert h.items(one) == ['goal:a', 'verdict:1', 'trajectory:1', 'moving:1', 'done:1']
+    assert h.items(two) == ['goal:b', 'verdict:2']
+
+
+def test_preemption_splits_the_stream_at_the_switch_instant():
+    h = Harness()
+    h.send(rt.Goal(0, 'A', 'goal:A'))
+    h.send(rt.Verdict(1 * MS, 'A', True, 'verdict:A'))
+    h.send(rt.Status(2 * MS, 'A', 'moving', 1000 * MS, 'moving:A'))
+    a_states = states(h, 1000 * MS, 1200 * MS, 3 * MS)
+    h.send(rt.Goal(10 * MS, 'B', 'goal:B'))
+    h.send(rt.Verdict(11 * MS, 'B', True, 'verdict:B'))
+    h.send(rt.Trajectory(11 * MS, 'B', 1300 * MS, 'trajectory:B'))   # switch at t_s = 1.3 s
+    mixed = states(h, 1210 * MS, 1500 * MS, 12 * MS)                 # before A's "preempted"
+    h.send(rt.Status(20 * MS, 'A', 'preempted', 1300 * MS, 'preempted:A'))
+    h.send(rt.Status(20 * MS, 'B', 'moving', 1300 * MS, 'moving:B'))
+    h.send(rt.Status(30 * MS, 'B', 'done', 1500 * MS, 'done:B'))
+    h.tick_until(700 * MS)
+    a, b = h.runs()
+    to_a = [m for m in mixed if int(m.split('@')[1]) <= 1300]
+    assert sorted(h.items(a)) == sorted(['goal:A', 'verdict:A', 'moving:A', 'preempted:A']
+                                        + a_states + to_a)
+    assert sorted(h.items(b)) == sorted(['goal:B', 'verdict:B', 'trajectory:B', 'moving:B',
+                                         'done:B'] + [m for m in mixed if m not in to_a])
+    assert a.outcome == 'preempted' and (a.start_ns, a.end_ns) == (1000 * MS, 1300 * MS)
+    assert h.close_reason(a) == 'preempted'
+
+
+def test_a_lost_preempted_status_still_ends_the_run_at_the_next_motion():
+    h = Harness()
+    h.send(rt.Goal(0, 'A', 'goal:A'))
+    h.send(rt.Verdict(1 * MS, 'A', True, 'verdict:A'))
+    h.send(rt.Status(2 * MS, 'A', 'moving', 1000 * MS, 'moving:A'))
+    h.send(rt.Goal(10 * MS, 'B', 'goal:B'))
+    h.send(rt.Verdict(11 * MS, 'B', True, 'verdict:B'))
+    h.send(rt.Status(12 * MS, 'B', 'moving', 1100 * MS, 'moving:B'))
+    mixed = states(h, 1000 * MS, 1200 * MS, 13 * MS)
+    h.tick_until(13 * MS + 200 * MS + 510 * MS)
+    a, b = h.runs()
+    # A never got its end status: it ends where B's motion starts, then closes
+    assert h.close_reason(a) == 'superseded' and a.end_ns == 1100 * MS
+    assert [m for m in h.items(a) if m.startswith(JS)] == [
+        m for m in mixed if int(m.split('@')[1]) <= 1100]
+    assert h.closed_at(a) <= 13 * MS + 510 * MS + 20 * MS
+
+
+def test_a_queued_goal_waits_for_its_turn():
+    h = Harness()
+    h.send(rt.Goal(0, 'A', 'goal:A'))
+    h.send(rt.Verdict(1 * MS, 'A', True, 'verdict:A'))
+    h.send(rt.Trajectory(1 * MS, 'A', 0, 'trajectory:A'))
+    h.send(rt.Status(2 * MS, 'A', 'moving', 1000 * MS, 'moving:A'))
+    h.send(rt.Goal(3 * MS, 'B', 'goal:B'))                    # queued by the server
+    h.send(rt.Verdict(4 * MS, 'B', True, 'verdict:B'))
+    a_states = states(h, 1000 * MS, 2000 * MS, 5 * MS)
+    h.send(rt.Status(20 * MS, 'A', 'done', 2000 * MS, 'done:A'))
+    h.send(rt.Trajectory(21 * MS, 'B', 0, 'trajectory:B'))
+    rest = states(h, 2010 * MS, 2050 * MS, 22 * MS, tag='rest')
+    h.send(rt.Status(30 * MS, 'B', 'moving', 2060 * MS, 'moving:B'))
+    b_states = states(h, 2060 * MS, 2500 * MS, 31 * MS)
+    h.send(rt.Status(40 * MS, 'B', 'done', 2500 * MS, 'done:B'))
+    h.tick_until(1 * S)
+    a, b = h.runs()
+    assert [m for m in h.items(a) if m.startswith(JS)] == a_states
+    assert [m for m in h.items(b) if m.startswith(JS)] == b_states
+    assert h.items(b)[:2] == ['goal:B', 'verdict:B']
+    assert sorted(h.outside()) == sorted(rest)
+
+
+def test_a_foreign_arm_with_results_and_no_status():
+    # only joint states from the arm; the server's result frames the motion afterwards
+    h = Harness()
+    h.send(rt.Goal(0, 'f', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'f', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 'f', 0, 'trajectory'))
+    before = states(h, 400 * MS, 490 * MS, 2 * MS, tag='rest')
+    during = states(h, 500 * MS, 3000 * MS, 3 * MS)        # 2.5 s of motion, all buffered
+    h.send(rt.Result(3500 * MS, 'f', 'succeeded', 500 * MS, 3000 * MS, 'result'))
+    h.tick_until(4100 * MS, step_ns=50 * MS)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(['goal', 'verdict', 'trajectory', 'result'] + during)
+    assert sorted(h.outside()) == sorted(before)
+    assert run.outcome == 'succeeded' and h.close_reason(run) == 'succeeded'
+
+
+def test_a_stamped_trajectory_starts_the_window_without_a_status():
+    h = Harness()
+    h.send(rt.Goal(0, 't', 'goal'))
+    h.send(rt.Verdict(1 * MS, 't', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 't', 700 * MS, 'trajectory'))
+    sent = states(h, 600 * MS, 900 * MS, 2 * MS)
+    h.send(rt.Result(10 * MS, 't', 'aborted', None, 800 * MS, 'result'))
+    h.tick_until(600 * MS)
+    run, = h.runs()
+    assert [m for m in h.items(run) if m.startswith(JS)] == [
+        m for m in sent if 700 <= int(m.split('@')[1]) <= 800]
+    assert run.outcome == 'aborted'
+
+
+def test_a_verdict_without_trajectory_ends_the_run_at_once():
+    h = Harness()
+    h.send(rt.Goal(0, 'r', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'r', False, 'verdict'))
+    noise = states(h, 0, 100 * MS, 2 * MS)
+    h.send(rt.Result(100 * MS, 'r', 'rejected', None, None, 'result'))   # within close_delay
+    h.tick_until(600 * MS)
+    run, = h.runs()
+    assert h.items(run) == ['goal', 'verdict', 'result']
+    assert h.close_reason(run) == 'verdict' and 501 * MS <= h.closed_at(run) <= 511 * MS
+    assert sorted(h.outside()) == sorted(noise)
+
+
+def test_an_aborted_trajectory_ends_its_run_without_motion():
+    h = Harness()
+    h.send(rt.Goal(0, 'a', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'a', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 'a', 0, 'trajectory'))
+    h.send(rt.Status(2 * MS, 'a', 'aborted', 50 * MS, 'aborted'))
+    noise = states(h, 0, 100 * MS, 3 * MS)
+    h.tick_until(600 * MS)
+    run, = h.runs()
+    assert h.items(run) == ['goal', 'verdict', 'trajectory', 'aborted']
+    assert run.outcome == 'aborted' and sorted(h.outside()) == sorted(noise)
+
+
+def test_event_messages_that_come_before_their_goal_wait_for_it():
+    h = Harness()
+    h.send(rt.Verdict(0, 'early', True, 'verdict'))
+    h.send(rt.Trajectory(0, 'early', 0, 'trajectory'))
+    h.send(rt.Goal(50 * MS, 'early', 'goal'))
+    h.send(rt.Status(60 * MS, 'nobody', 'done', 0, 'stray'))
+    h.tick_until(400 * MS)
+    run, = h.runs()
+    assert h.items(run) == ['goal', 'verdict', 'trajectory']
+    assert h.outside() == ['stray']             # after hold, no run of its id appeared
+
+
+def test_unreadable_messages_are_outside_and_a_long_run_is_closed():
+    h = Harness(max_run=2.0)
+    h.send(rt.Verdict(0, None, True, 'no id'))
+    h.send(rt.Stream(0, JS, None, 'no stamp'))
+    h.send(rt.Goal(0, 'slow', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'slow', True, 'verdict'))      # the trajectory never comes
+    h.tick_until(2100 * MS, step_ns=100 * MS)
+    run, = h.runs()
+    assert h.close_reason(run) == 'max-duration'
+    assert sorted(h.outside()) == ['no id', 'no stamp']
+
+
+def test_the_buffer_is_bounded():
+    h = Harness()
+    h.router.configure(replace(h.router.settings, max_buffered=100, hold_ns=100 * S))
+    h.send(rt.Goal(0, 'waiting', 'goal'))                # its motion never starts
+    h.send(rt.Verdict(0, 'waiting', True, 'verdict'))
+    sent = states(h, 10 * MS, 3000 * MS, 1 * MS)        # 300 states it could take
+    h.send(rt.Tick(2 * MS))
+    assert len(h.outside()) == len(sent) - 100
+    assert h.outside() == sent[:len(sent) - 100]        # the oldest go first
+
+
+def test_a_new_close_delay_applies_to_runs_already_ended():
+    h = Harness(close_delay=10.0)
+    motion(h, 'c', 0, 100 * MS, 200 * MS)
+    h.tick_until(300 * MS)
+    assert all(not isinstance(a, rt.Close) for _, a in h.actions)
+    h.router.configure(rt.with_times(h.router.settings, close_delay=0.1))
+    h.send(rt.Tick(310 * MS))
+    run, = h.runs()
+    assert h.closed_at(run) == 310 * MS
+
+
+def test_finish_writes_open_windows_and_closes_every_run():
+    h = Harness()
+    h.send(rt.Goal(0, 'cut', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'cut', True, 'verdict'))
+    h.send(rt.Status(2 * MS, 'cut', 'moving', 0, 'moving'))
+    sent = states(h, 0, 50 * MS, 3 * MS)                 # still held: the window is open
+    h.send(rt.Goal(5 * MS, '', 'goal:anonymous'))
+    h.finish(6 * MS)
+    cut, anonymous = h.runs()
+    assert h.items(cut) == ['goal', 'verdict', 'moving'] + sent
+    assert h.close_reason(cut) == 'shutdown'
+    assert anonymous.label == 'unnamed-2' and h.items(anonymous) == ['goal:anonymous']
+
+
+def test_the_patient_router_reads_a_whole_file():
+    router = rt.Router(rt.PATIENT)
+    actions = []
+    for event in (rt.Goal(0, 'g', 'goal'), rt.Verdict(10 * S, 'g', True, 'verdict'),
+                  rt.Stream(20 * S, JS, 5, 'js'), rt.Status(30 * S, 'g', 'moving', 5, 'moving')):
+        actions += router.handle(event)
+    actions += router.finish(40 * S)
+    writes = [a.item for a in actions if isinstance(a, rt.Write)]
+    assert writes == ['goal', 'verdict', 'moving', 'js']
+
+
+# -- a simulated arm, delivered with random delays --------------------------------
+
+
+def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True):
+    """
+    Return (events in receive order, expected items per goal, stream items outside).
+
+    The arm publishes joint states and clock every 10 ms of its clock (= wall
+    time here) at rest and in motion. Goals come at random times with ids
+    drawn from a few (duplicates), some anonymous, some never answered (their
+    id is not reused for the verdict timeout), some rejected, some queued,
+    some preempting the motion in progress. Each topic keeps its order; the
+    topics are delivered with independent random delays.
+    """
+    published = []                  # (publish time, topic, event factory)
+    truth = defaultdict(list)       # goal index -> expected items
+    windows = []                    # (start, end, goal index) of every motion
+    t = 0
+    arm_free_at = 0
+    queue_end = 0
+    server_count = 0
+    last_lost = {}
+    last_trajectory = 0
+    for index in range(goals):
+        t += rng.randrange(50 * MS, 400 * MS)
+        kind = rng.random()
+        frame_id = rng.choice(['a', 'b', 'c', '']) if kind > 0.1 else f'lost{index % 3}'
+        if frame_id.startswith('lost'):
+            if t - last_lost.get(frame_id, -10 * S) < 4 * S:
+                frame_id = 'a'
+            else:
+                last_lost[frame_id] = t
+        label = f'#{index}'
+        published.append((t, 'goal', lambda now, f=frame_id, i=label: rt.Goal(now, f, 'goal' + i)))
+        truth[index].append('goal' + label)
+        if frame_id.startswith('lost'):
+            continue
+        server_count += 1
+        goal_id = frame_id or f'goal-{server_count}'
+        answer = t + 1 * MS
+        accepted = rng.random() > 0.15
+        published.append((answer, 'verdict', lambda now, g=goal_id, a=accepted, i=label:
+                          rt.Verdict(now, g, a, 'verdict' + i)))
+        truth[index].append('verdict' + label)
+        if not accepted:
+            continue
+        # preempt only the motion in progress when nothing is queued behind it
+        preempt = (rng.random() < 0.2 and windows and windows[-1][0] <= answer
+                   and windows[-1][1] > answer + 50 * MS)
+        duration = rng.randrange(0, 60) * 10 * MS
+        if preempt:
+            start = (answer // (10 * MS) + 3) * 10 * MS
+            # the motion in progress (the last one) ends at the switch
+            windows[-1] = (windows[-1][0], start) + windows[-1][2:]
+            queue_end = start
+            stamp = start
+        else:
+            start = max(queue_end, (answer // (10 * MS) + 1) * 10 * MS)
+            stamp = 0
+        end = start + duration
+        queue_end = end
+        windows.append((start, end, index, preempt))
+        trajectory_time = answer if (preempt or start <= answer + 10 * MS) else start - 5 * MS
+        # the server sends the trajectories in goal order
+        trajectory_time = last_trajectory = max(trajectory_time, last_trajectory + 1000)
+        published.append((trajectory_time, 'trajectory',
+                          lambda now, g=goal_id, s=stamp, i=label:
+                          rt.Trajectory(now, g, s, 'trajectory' + i)))
+        truth[index].append('trajectory' + label)
+        arm_free_at = max(arm_free_at, end)
+        # statuses and results are published once the windows are final (below)
+        windows[-1] = windows[-1] + (goal_id, label)
+    # final windows: statuses at their instants, results just after
+    for number, (start, end, index, preempt, goal_id, label) in enumerate(windows):
+        if statuses:
+            published.append((start, 'status', lambda now, g=goal_id, s=start, i=label:
+                              rt.Status(now, g, 'moving', s, 'moving' + i)))
+            truth[index].append('moving' + label)
+            ended_early = number + 1 < len(windows) and windows[number + 1][3]
+            state = 'preempted' if ended_early else 'done'
+            published.append((end, 'status', lambda now, g=goal_id, e=end, st=state, i=label:
+                              rt.Status(now, g, st, e, st + i)))
+            truth[index].append(state + label)
+        if results:
+            published.append((end + 1 * MS, 'result', lambda now, g=goal_id, s=start, e=end,
+                              i=label: rt.Result(now, g, 'succeeded', s, e, 'result' + i)))
+            truth[index].append('result' + label)
+    horizon = max(t, arm_free_at) + 1 * S
+    outside = []
+    for stamp in range(0, horizon, 10 * MS):
+        owner = next((w[2] for w in windows if w[0] <= stamp <= w[1]), None)
+        for topic in (JS, CLOCK):
+            item = f'{topic}@{stamp}'
+            published.append((stamp, topic, lambda now, tp=topic, s=stamp, it=item:
+                              rt.Stream(now, tp, s, it)))
+            (truth[owner] if owner is not None else outside).append(item)
+    # delivery: per-topic order kept, random delays between topics
+    published.sort(key=lambda p: p[0])
+    last = {}
+    delivered = []
+    for order, (when, topic, factory) in enumerate(published):
+        now = max(last.get(topic, 0), when + rng.randrange(0, max_delay_ns))
+        last[topic] = now
+        delivered.append((now, order, factory))
+    delivered.sort(key=lambda d: (d[0], d[1]))
+    events = []
+    next_tick = 0
+    for now, _, factory in delivered:
+        while next_tick < now:
+            events.append(rt.Tick(next_tick))
+            next_tick += 50 * MS
+        events.append(factory(now))
+    end = delivered[-1][0] + 5 * S
+    while next_tick <= end:
+        events.append(rt.Tick(next_tick))
+        next_tick += 50 * MS
+    return events, truth, outside
+
+
+@pytest.mark.parametrize('statuses, results', [(True, True), (True, False), (False, True)])
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=6, deadline=None)
+def test_a_simulated_arm_with_random_delays(statuses, results, seed):
+    rng = random.Random(seed)
+    events, truth, outside = simulate(rng, statuses=statuses, results=results)
+    h = Harness(close_delay=0.3, hold=0.1, verdict_timeout=3.0)
+    for event in events:
+        h.send(event)
+    h.finish()
+    runs = h.runs()
+    assert len(runs) == len(truth)
+    by_goal = {int(h.items(run)[0].split('#')[1]): run for run in runs}
+    for index, expected in truth.items():
+        assert sorted(h.items(by_goal[index])) == sorted(expected), index
+    assert sorted(h.outside()) == sorted(outside)
+
+
+# -- random event streams ------------------------------------------------------------
+
+IDS = ['a', 'b', '', 'goal-1', 'goal-2', None]
+STATES = ['moving', 'done', 'preempted', 'aborted', 'odd']
+
+
+def random_event(rng, now, n):
+    kind = rng.choice(['goal', 'verdict', 'trajectory', 'status', 'result', 'stream',
+                       'stream', 'stream', 'stream', 'tick'])
+    stamp = rng.choice([None, 0, rng.randrange(0, 10 * S)]) if rng.random() < 0.3 else \
+        rng.randrange(0, 10 * S)
+    goal_id = rng.choice(IDS)
+    item = f'{kind}{n}'
+    if kind == 'goal':
+        return rt.Goal(now, goal_id or '', item)
+    if kind == 'verdict':
+        return rt.Verdict(now, goal_id, rng.random() < 0.7, item)
+    if kind == 'trajectory':
+        return rt.Trajectory(now, goal_id, rng.choice([0, stamp or 0]), item)
+    if kind == 'status':
+        return rt.Status(now, goal_id, rng.choice(STATES), stamp, item)
+    if kind == 'result':
+        return rt.Result(now, goal_id, rng.choice(['succeeded', 'aborted', 'preempted']),
+                         rng.choice([None, stamp]), rng.choice([None, stamp]), item)
+    if kind == 'stream':
+        return rt.Stream(now, rng.choice([JS, CLOCK]), stamp, item)
+    return rt.Tick(now)
+
+
+def check_invariants(actions, items, count):
+    """Every item out exactly once; each run opened once, then written, then closed once."""
+    out = Counter()
+    state = {}
+    for action in actions:
+        if isinstance(action, rt.Open):
+            assert action.run not in state
+            state[action.run] = 'open'
+        elif isinstance(action, rt.Write):
+            assert state.get(action.run) == 'open'
+            out[action.item] += 1
+        elif isinstance(action, rt.Close):
+            assert state.get(action.run) == 'open'
+            state[action.run] = 'closed'
+        else:
+            out[action.item] += 1
+    assert out == Counter(items)
+    assert len(state) == count and set(state.values()) <= {'closed'}
+
+
+def run_random(seed, length, close_delay, hold):
+    rng = random.Random(seed)
+    router = rt.Router(rt.with_times(rt.Settings(), close_delay=close_delay, hold=hold,
+                                     verdict_timeout=1.0, max_run=20.0))
+    actions, items = [], []
+    now = 0
+    for n in range(length):
+        now += rng.randrange(0, 30 * MS)
+        event = random_event(rng, now, n)
+        if event.kind != 'tick':
+            items.append(event.item)
+        actions += router.handle(event)
+    actions += router.finish(now)
+    return actions, items, router
+
+
+@given(seed=st.integers(0, 2**32 - 1), close_delay=st.sampled_from([0.0, 0.05, 0.5]),
+       hold=st.sampled_from([0.0, 0.02, 0.2]))
+@settings(max_examples=4, deadline=None)
+def test_ten_thousand_random_events(seed, close_delay, hold):
+    actions, items, router = run_random(seed, 10_000, close_delay, hold)
+    check_invariants(actions, items, router.count)
+    # event messages go only to runs of their goal id
+    for action in actions:
+        if isinstance(action, rt.Write) and action.kind not in ('goal', 'stream'):
+            assert action.run.label is not None
+
+
+@given(st.lists(st.tuples(st.sampled_from(['goal', 'verdict', 'trajectory', 'status',
+                                           'result', 'stream', 'tick']),
+                          st.sampled_from(IDS), st.sampled_from(STATES),
+                          st.integers(0, 3 * S), st.integers(0, 200 * MS)), max_size=60))
+@settings(max_examples=200, deadline=None)
+def test_short_random_event_lists(events):
+    router = rt.Router(rt.with_times(rt.Settings(), close_delay=0.1, hold=0.05,
+                                     verdict_timeout=0.5, max_run=2.0))
+    actions, items = [], []
+    now = 0
+    for n, (kind, goal_id, state, stamp, step) in enumerate(events):
+        now += step
+        item = f'{kind}{n}'
+        event = {
+            'goal': lambda: rt.Goal(now, goal_id or '', item),
+            'verdict': lambda: rt.Verdict(now, goal_id, state != 'odd', item),
+            'trajectory': lambda: rt.Trajectory(now, goal_id, stamp if state == 'odd' else 0,
+                                                item),
+            'status': lambda: rt.Status(now, goal_id, state, stamp, item),
+            'result': lambda: rt.Result(now, goal_id, 'succeeded', stamp, stamp + 10, item),
+            'stream': lambda: rt.Stream(now, JS, stamp, item),
+            'tick': lambda: rt.Tick(now),
+        }[kind]()
+        if kind != 'tick':
+            items.append(item)
+        actions += router.handle(event)
+    actions += router.finish(now)
+    check_invariants(actions, items, router.count)
