@@ -1,24 +1,29 @@
 """
-mcap_io without ROS: definitions, hashes, QoS YAML, names, files, summaries, replay --summary.
+Run files without ROS: rosbag2's format (definitions, hashes, QoS YAML), names, writing.
 
 The CDR bytes of the messages are made by the independent ``rosbags``
-serialiser, and every file is read back by ``rosbags`` and checked by
-``pymcap-cli doctor``.
+serialiser, and the files are read back by ``rosbags`` and checked by
+``pymcap-cli doctor``. ``write_run`` makes the synthetic run files that
+test_replay and test_recorder use too.
 """
 
 import json
 from pathlib import Path
 import subprocess
 import sys
+from types import SimpleNamespace
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-from twolink_reach_ros import mcap_io
+from twolink_reach_ros import mcap_io, replay
+from twolink_reach_ros import rosbag2_format as fmt
 from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.topics import RESULT_TOPIC, role_of
+from twolink_reach_ros.records import StatusRecord, VerdictRecord
+from twolink_reach_ros.topics import role_of
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,49 +71,98 @@ def string(payload):
 
 
 def verdict(goal_id, trajectory=True, target=(0.5, 0.2)):
-    return {'goal_id': goal_id, 'accepted': True, 'error': None, 'reachable': True,
-            'region': 'A', 'T': 0.5, 'switching_times': [0.25], 'peak_velocity': [0.3, 0.2],
-            'violated': [], 'start': [0.0, 0.0], 'target': list(target),
-            'trajectory': trajectory}
+    return VerdictRecord(goal_id=goal_id, accepted=True, reachable=True, region='A', T=0.5,
+                         switching_times={'M1': [0.25], 'M2': [0.25]},
+                         peak_velocity=[0.3, 0.2], violated=[], start=[0.0, 0.0],
+                         target=list(target), trajectory=trajectory).to_dict()
+
+
+def clock(stamp_ns):
+    return cdr('rosgraph_msgs/msg/Clock', clock=STORE.types['builtin_interfaces/msg/Time'](
+        sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9))
+
+
+LOG0 = 1_700_000_000_000_000_000        # log time of the goal [ns]
+START = 1_000_000_000                   # the motion's start in the arm's clock [ns]
+STEP = 10_000_000
 
 
 def write_run(path, goal_id='g1', velocity=(0.3, 0.2), finite_differences=False,
-              earlier_motion=False):
-    """Write a synthetic recorded run: goal, verdict, trajectory, statuses, 50 states, clock."""
-    t = 1_700_000_000_000_000_000
-    step = 10_000_000
-    qos = [mcap_io.qos_profile(depth=1000)]
+              earlier_motion=False, logged_late=0, end_state='done', end_index=49,
+              statuses=True, result=False, namespace='', after=0, ramp=False,
+              log_step_ns=1_000_000):
+    """
+    Write a synthetic recorded run; return the path.
+
+    Goal, verdict, trajectory, "moving" (stamped START), 50 joint states and
+    clock messages stamped START + i STEP, then the end status (``end_state``
+    stamped at state ``end_index``). ``logged_late``: that many of the last
+    states are logged after the end status (a fast simulator). ``after``:
+    that many states at 1.5 rad/s stamped after the end (the next motion).
+    ``earlier_motion``: 5 states at 1.5 rad/s stamped before START, logged
+    after the goal. ``statuses`` False: no status at all, the window comes
+    from a result; ``result``: a result with the window's stamps. ``ramp``:
+    the velocity grows from 0 to ``velocity`` over the 50 states. Messages are
+    logged ``log_step_ns`` apart.
+    """
+    qos = [fmt.qos_profile(depth=1000)]
     js = 'sensor_msgs/msg/JointState'
     string_type = 'std_msgs/msg/String'
+    end_ns = START + end_index * STEP
+    log = LOG0
     with mcap_io.BagWriter(path) as writer:
+        def put(topic, type_name, data):
+            nonlocal log
+            log += log_step_ns
+            writer.write(namespace + topic, type_name, log, data, qos)
         writer.add_metadata(mcap_io.PARAMETERS_RECORD,
                             mcap_io.parameters_record(PARAMETERS, ['joint1', 'joint2']))
-        writer.write('/twolink/goal', js, t, joint_state([0.5, 0.2], frame_id=goal_id), qos)
-        if earlier_motion:   # another goal still moving fast while this one waits
+        put('/twolink/goal', js, joint_state([0.5, 0.2], frame_id=goal_id))
+        if earlier_motion:      # another goal still moving fast while this one waits
             for i in range(5):
-                writer.write('/joint_states', js, t + i, joint_state([0, 0], [1.5, 1.5]))
-        writer.write('/twolink/verdict', string_type, t + step, string(verdict(goal_id)), qos)
+                put('/joint_states', js, joint_state([0, 0], [1.5, 1.5],
+                                                     stamp_ns=START - (5 - i) * STEP))
+        put('/twolink/verdict', string_type, string(verdict(goal_id)))
         points = [STORE.types['trajectory_msgs/msg/JointTrajectoryPoint'](
             positions=np.array([0.0, 0.0]), velocities=np.array([], dtype=float),
             accelerations=np.array([], dtype=float), effort=np.array([], dtype=float),
             time_from_start=STORE.types['builtin_interfaces/msg/Duration'](sec=0, nanosec=0))]
-        writer.write('/twolink/trajectory', 'trajectory_msgs/msg/JointTrajectory', t + step,
-                     cdr('trajectory_msgs/msg/JointTrajectory', header=header(frame_id=goal_id),
-                         joint_names=['joint1', 'joint2'], points=points), qos)
-        writer.write('/twolink/status', string_type, t + 2 * step,
-                     string({'goal_id': goal_id, 'state': 'moving'}), qos)
+        put('/twolink/trajectory', 'trajectory_msgs/msg/JointTrajectory',
+            cdr('trajectory_msgs/msg/JointTrajectory', header=header(frame_id=goal_id),
+                joint_names=['joint1', 'joint2'], points=points))
+        if statuses:
+            put('/twolink/status', string_type, string(StatusRecord(
+                goal_id=goal_id, state='moving', stamp_ns=START).to_dict()))
+        stream = []
         for i in range(50):
-            stamp = t + (3 + i) * step
-            position = [velocity[0] * i * 0.01, velocity[1] * i * 0.01]
-            writer.write('/joint_states', js, stamp, joint_state(
-                position, [] if finite_differences else velocity, stamp_ns=i * step))
-            writer.write('/clock', 'rosgraph_msgs/msg/Clock', stamp, cdr(
-                'rosgraph_msgs/msg/Clock',
-                clock=STORE.types['builtin_interfaces/msg/Time'](sec=0, nanosec=i * step)))
-        writer.write('/twolink/status', string_type, t + 60 * step, string(
-            {'goal_id': goal_id, 'state': 'done', 'final_position_error': [1e-4, -2e-4],
-             'final_velocity_error': [0.0, 1e-3]}), qos)
-        writer.add_metadata(mcap_io.RUN_RECORD, {'goal_id': goal_id, 'end': 'done'})
+            stamp = START + i * STEP
+            if ramp:
+                speed = [v * i / 49 for v in velocity]
+                position = [v * (i * 0.01) ** 2 / (2 * 0.49) for v in velocity]
+            else:
+                speed = list(velocity)
+                position = [velocity[0] * i * 0.01, velocity[1] * i * 0.01]
+            stream.append(('/joint_states', js, joint_state(
+                position, [] if finite_differences else speed, stamp_ns=stamp)))
+            stream.append(('/clock', 'rosgraph_msgs/msg/Clock', clock(stamp)))
+        for i in range(after):
+            stream.append(('/joint_states', js, joint_state(
+                [0, 0], [1.5, 1.5], stamp_ns=end_ns + (i + 1) * STEP)))
+        late = stream[len(stream) - 2 * logged_late - after:] if logged_late else []
+        for message in stream[:len(stream) - len(late)]:
+            put(*message)
+        if statuses:
+            put('/twolink/status', string_type, string(StatusRecord(
+                goal_id=goal_id, state=end_state, stamp_ns=end_ns,
+                final_position_error=[1e-4, 2e-4], final_velocity_error=[0.0, 1e-3],
+                reason='preempted by g2' if end_state == 'preempted' else None).to_dict()))
+        for message in late:
+            put(*message)
+        if result:
+            put('/twolink/result', string_type, string({
+                'goal_id': goal_id, 'outcome': 'succeeded' if end_state == 'done' else end_state,
+                'start_stamp_ns': START, 'end_stamp_ns': end_ns}))
+        writer.add_metadata(mcap_io.RUN_RECORD, {'goal_id': goal_id, 'end': end_state})
     return path
 
 
@@ -116,8 +170,8 @@ def write_run(path, goal_id='g1', velocity=(0.3, 0.2), finite_differences=False,
     'sensor_msgs/msg/JointState', 'std_msgs/msg/String',
     'trajectory_msgs/msg/JointTrajectory', 'rosgraph_msgs/msg/Clock'])
 def test_definition_is_rosbag2_format_and_matches_the_hash(type_name):
-    text = mcap_io.message_definition(type_name)
-    own = mcap_io.interface_file(type_name, '.msg').read_text()
+    text = fmt.message_definition(type_name)
+    own = fmt.interface_file(type_name, '.msg').read_text()
     assert text.startswith(own)
     blocks = text.split('\n' + '=' * 80 + '\n')
     names = [block.split('\n', 1)[0] for block in blocks[1:]]
@@ -127,12 +181,12 @@ def test_definition_is_rosbag2_format_and_matches_the_hash(type_name):
     # definition equals the installed type hash only if every nested type is right.
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(text, type_name))
-    assert store.hash_rihs01(type_name) == mcap_io.type_hash(type_name)
-    assert mcap_io.type_hash(type_name).startswith('RIHS01_')
+    assert store.hash_rihs01(type_name) == fmt.type_hash(type_name)
+    assert fmt.type_hash(type_name).startswith('RIHS01_')
 
 
 def test_trajectory_definition_nests_each_type_once_in_rosbag2_order():
-    text = mcap_io.message_definition('trajectory_msgs/msg/JointTrajectory')
+    text = fmt.message_definition('trajectory_msgs/msg/JointTrajectory')
     names = [line for line in text.splitlines() if line.startswith('MSG: ')]
     assert names == ['MSG: std_msgs/Header', 'MSG: builtin_interfaces/Time',
                      'MSG: trajectory_msgs/JointTrajectoryPoint',
@@ -141,21 +195,92 @@ def test_trajectory_definition_nests_each_type_once_in_rosbag2_order():
 
 
 def test_unknown_type_raises():
-    with pytest.raises(mcap_io.DefinitionError):
-        mcap_io.message_definition('no_such_msgs/msg/Nothing')
+    with pytest.raises(fmt.DefinitionError):
+        fmt.message_definition('no_such_msgs/msg/Nothing')
+    with pytest.raises(ImportError):
+        fmt.message_class('std_msgs/msg/NoSuchType')
+    assert fmt.type_name_of(fmt.message_class('std_msgs/msg/String')) == 'std_msgs/msg/String'
 
 
 def test_qos_yaml_is_what_rosbag2_jazzy_writes():
-    text = mcap_io.qos_yaml([mcap_io.qos_profile(depth=1000, deadline=mcap_io.DURATION_INFINITE)])
+    text = fmt.qos_yaml([fmt.qos_profile(depth=1000, deadline=fmt.DURATION_INFINITE)])
     assert text.splitlines()[:4] == ['- history: keep_last', '  depth: 1000',
                                      '  reliability: reliable', '  durability: volatile']
     assert yaml.safe_load(text)[0]['deadline'] == {'sec': 9223372036, 'nsec': 854775807}
-    parsed = parse_qos(text)[0]
+    parsed = parse_qos(text)[0]                 # rosbags reads it as rosbag2 would
     assert parsed.depth == 1000 and parsed.reliability.name == 'RELIABLE'
     assert parsed.avoid_ros_namespace_conventions is False
-    assert mcap_io.qos_yaml([]) == '[]'
-    assert mcap_io.parse_qos_yaml(text)[0]['reliability'] == 'reliable'
-    assert mcap_io.parse_qos_yaml(': : bad') == []
+    assert fmt.qos_yaml([]) == '[]'
+    assert fmt.parse_qos_yaml(text)[0]['reliability'] == 'reliable'
+    assert fmt.parse_qos_yaml(': : bad') == []
+
+
+def hand_written_qos_yaml(profiles):
+    """Emit the YAML as the recorder did before yaml.safe_dump (kept as the reference)."""
+    if not profiles:
+        return '[]'
+    lines = []
+    for profile in profiles:
+        profile = fmt.qos_profile(**profile)
+        first = True
+        for key, value in profile.items():
+            lead = '- ' if first else '  '
+            first = False
+            if isinstance(value, dict):
+                lines.append(f'{lead}{key}:')
+                lines.append(f'    sec: {int(value["sec"])}')
+                lines.append(f'    nsec: {int(value["nsec"])}')
+            elif isinstance(value, bool):
+                lines.append(f'{lead}{key}: {"true" if value else "false"}')
+            else:
+                lines.append(f'{lead}{key}: {value}')
+    return '\n'.join(lines)
+
+
+DURATIONS = st.fixed_dictionaries({'sec': st.integers(0, 9223372036),
+                                   'nsec': st.integers(0, 999_999_999)})
+PROFILES = st.builds(
+    fmt.qos_profile,
+    reliability=st.sampled_from(['reliable', 'best_effort', 'system_default', 'unknown',
+                                 'best_available']),
+    durability=st.sampled_from(['volatile', 'transient_local', 'system_default', 'unknown',
+                                'best_available']),
+    history=st.sampled_from(['keep_last', 'keep_all', 'system_default', 'unknown']),
+    depth=st.integers(0, 2**31), deadline=DURATIONS, lifespan=DURATIONS,
+    liveliness=st.sampled_from(['automatic', 'manual_by_topic', 'system_default', 'unknown',
+                                'best_available']),
+    liveliness_lease_duration=DURATIONS, avoid_ros_namespace_conventions=st.booleans())
+
+
+@given(st.lists(PROFILES, max_size=4))
+@settings(max_examples=100, deadline=None)
+def test_qos_yaml_from_safe_dump_is_byte_identical_to_the_hand_written_one(profiles):
+    assert fmt.qos_yaml(profiles) == hand_written_qos_yaml(profiles)
+
+
+def test_qos_of_an_rclpy_profile():
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.duration import Duration
+    profile = QoSProfile(depth=7, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         deadline=Duration(seconds=1, nanoseconds=5))
+    values = fmt.qos_to_dict(profile)
+    assert values['depth'] == 7 and values['reliability'] == 'best_effort'
+    assert values['durability'] == 'transient_local'
+    assert values['deadline'] == {'sec': 1, 'nsec': 5}
+    assert parse_qos(fmt.qos_yaml([values]))[0].durability.name == 'TRANSIENT_LOCAL'
+
+
+def test_stream_stamps_of_every_stream_type():
+    js = STORE.deserialize_cdr(joint_state([0, 0], stamp_ns=3 * 10**9 + 7),
+                               'sensor_msgs/msg/JointState')
+    assert fmt.STREAM_STAMPS['sensor_msgs/msg/JointState'](js).nanosec == 7
+    assert fmt.STREAM_STAMPS['rosgraph_msgs/msg/Clock'](
+        STORE.deserialize_cdr(clock(5 * 10**9), 'rosgraph_msgs/msg/Clock')).sec == 5
+    stamp_of = fmt.STREAM_STAMPS['visualization_msgs/msg/MarkerArray']
+    assert stamp_of(SimpleNamespace(markers=[])) is None
+    drawn = SimpleNamespace(markers=[SimpleNamespace(header=header(4, 9))] * 2)
+    assert (stamp_of(drawn).sec, stamp_of(drawn).nanosec) == (4, 9)
 
 
 @pytest.mark.parametrize('goal_id, expected', [
@@ -174,11 +299,11 @@ def test_run_file_name_pattern():
 
 
 def test_written_file_is_read_back_by_rosbags_and_passes_doctor(tmp_path):
-    path = write_run(tmp_path / 'run.mcap')
+    path = write_run(tmp_path / 'run.mcap', result=True)
     assert doctor_problems(path) == []
     with AnyReader([path]) as reader:
         topics = {c.topic: c for c in reader.connections}
-        assert {role_of(t) for t in topics} == set(mcap_io.RECORDED_TOPICS) - {RESULT_TOPIC}
+        assert {role_of(t) for t in topics} == set(mcap_io.RECORDED_TOPICS)
         for topic, connection in topics.items():
             assert connection.msgtype == mcap_io.RECORDED_TOPICS[role_of(topic)]
         assert topics['/joint_states'].msgcount == 50
@@ -186,10 +311,12 @@ def test_written_file_is_read_back_by_rosbags_and_passes_doctor(tmp_path):
         assert topics['/twolink/goal'].ext.offered_qos_profiles[0].depth == 1000
         decoded = [reader.deserialize(raw, c.msgtype)
                    for c, _, raw in reader.messages(connections=[topics['/joint_states']])]
+        counts = {topic: c.msgcount for topic, c in topics.items()}
     assert [float(m.position[0]) for m in decoded] == pytest.approx(
         [0.3 * i * 0.01 for i in range(50)])
-    assert mcap_io.read_topics(path)['/clock'].type_hash == mcap_io.type_hash(
-        'rosgraph_msgs/msg/Clock')
+    info = mcap_io.read_topics(path)            # from the file's statistics
+    assert {topic: t.count for topic, t in info.items()} == counts
+    assert info['/clock'].type_hash == fmt.type_hash('rosgraph_msgs/msg/Clock')
     assert mcap_io.read_parameters(path)['max_velocity2'] == PARAMETERS.max_velocity2
     messages = mcap_io.read_messages(path, topics=['/twolink/verdict'])
     assert len(messages) == 1 and json.loads(messages[0].message.data)['goal_id'] == 'g1'
@@ -202,68 +329,48 @@ def test_writer_never_overwrites(tmp_path):
     assert mcap_io.read_topics(path)['/joint_states'].count == 50
 
 
-def test_summary_of_a_run(tmp_path):
-    result = mcap_io.summarize(write_run(tmp_path / 'run.mcap', goal_id='g7'))
-    assert result['goal_id'] == 'g7'
-    assert result['target'] == [0.5, 0.2]
-    assert (result['reachable'], result['region'], result['T']) == (True, 'A', 0.5)
-    assert result['done'] is True
-    assert result['final_position_error'] == [1e-4, -2e-4]
-    assert result['peak_velocity'] == pytest.approx([0.3, 0.2])
-    assert result['limits'] == [PARAMETERS.max_velocity1, PARAMETERS.max_velocity2]
-    assert result['within_limits'] is True
-    assert result['topics']['/joint_states'] == 50
-    text = mcap_io.format_summary(result)
-    assert 'g7' in text and 'region=A' in text and 'within limits:   yes' in text
+def recovered_count(broken, out):
+    """Messages that replay --recover gets out of a copy of a file still being written."""
+    return replay.recover(broken, out)
 
 
-def test_summary_measures_only_its_own_motion_and_flags_excess(tmp_path):
-    fast = write_run(tmp_path / 'fast.mcap', velocity=(0.5, 0.2), finite_differences=True,
-                     earlier_motion=True)
-    result = mcap_io.summarize(fast)
-    # the 1.5 rad/s states of the earlier goal come before this goal's "moving"
-    assert result['peak_velocity'] == pytest.approx([0.5, 0.2])
-    assert result['within_limits'] is False     # 0.5 > max_velocity1 = 0.316
-    assert result['velocity_ratio'][0] == pytest.approx(0.5 / PARAMETERS.max_velocity1)
+def test_flush_puts_the_open_chunk_on_disk(tmp_path):
+    # a chunk far larger than the messages: without flush nothing but the header is on disk
+    path = tmp_path / 'open.mcap'
+    writer = mcap_io.BagWriter(path, chunk_size=10**8)
+    for i in range(10):
+        writer.write('/joint_states', 'sensor_msgs/msg/JointState', 1000 + i,
+                     joint_state([i, 0], stamp_ns=i))
+    assert writer.pending_since_ns == 1000
+    (tmp_path / 'a.mcap').write_bytes(path.read_bytes())       # what a SIGKILL leaves
+    with pytest.raises(mcap_io.McapFileError, match='only the MCAP header'):
+        replay.recover(tmp_path / 'a.mcap', tmp_path / 'a-out.mcap')
+    writer.flush()
+    assert writer.pending_since_ns is None
+    for i in range(10, 15):
+        writer.write('/joint_states', 'sensor_msgs/msg/JointState', 1000 + i,
+                     joint_state([i, 0], stamp_ns=i))
+    (tmp_path / 'b.mcap').write_bytes(path.read_bytes())
+    assert recovered_count(tmp_path / 'b.mcap', tmp_path / 'b-out.mcap') == 10
+    writer.flush()
+    (tmp_path / 'c.mcap').write_bytes(path.read_bytes())
+    assert recovered_count(tmp_path / 'c.mcap', tmp_path / 'c-out.mcap') == 15
+    positions = [m.message.position[0] for m in mcap_io.read_messages(tmp_path / 'c-out.mcap')]
+    assert positions == list(range(15))
+    writer.close()
+    mcap_io.check_file(path)
 
 
-def run_summary(path):
-    return subprocess.run([str(BIN / 'replay'), '--summary', str(path)],
-                          capture_output=True, text=True, timeout=60)
-
-
-def test_replay_summary_command(tmp_path):
-    path = write_run(tmp_path / 'run.mcap', goal_id='cli-1')
-    result = run_summary(path)
-    assert result.returncode == 0, result.stderr
-    assert 'goal id:         cli-1' in result.stdout
-    assert 'peak velocity:   [0.3, 0.2] rad/s' in result.stdout
-    as_json = subprocess.run([str(BIN / 'replay'), '--summary', '--json', str(path)],
-                             capture_output=True, text=True, timeout=60)
-    assert json.loads(as_json.stdout)['region'] == 'A'
-
-
-@pytest.mark.parametrize('kind, message', [
-    ('missing', 'no such file'), ('empty', 'empty file'), ('garbage', 'not an MCAP file'),
-    ('truncated', 'truncated MCAP file'), ('corrupt', 'unreadable MCAP file'),
-    ('directory', 'not a regular file')])
-def test_bad_files_give_one_line_and_exit_code_1(tmp_path, kind, message):
-    good = write_run(tmp_path / 'good.mcap').read_bytes()
-    path = tmp_path / f'{kind}.mcap'
-    if kind == 'empty':
-        path.write_bytes(b'')
-    elif kind == 'garbage':
-        path.write_bytes(b'this is not an mcap file at all\n' * 10)
-    elif kind == 'truncated':
-        path.write_bytes(good[:len(good) // 2])
-    elif kind == 'corrupt':
-        path.write_bytes(good[:len(good) // 2] + b'\0' * 64 + good[-8:])
-    elif kind == 'directory':
-        path.mkdir()
-    with pytest.raises(mcap_io.McapFileError, match=message):
-        mcap_io.summarize(path)
-    result = run_summary(path)
-    assert result.returncode == 1
-    assert result.stdout == ''
-    assert len(result.stderr.strip().splitlines()) == 1
-    assert message in result.stderr and 'Traceback' not in result.stderr
+def test_a_full_chunk_goes_to_disk_without_flush(tmp_path):
+    path = tmp_path / 'small-chunks.mcap'
+    writer = mcap_io.BagWriter(path, chunk_size=2048)
+    for i in range(100):
+        writer.write('/joint_states', 'sensor_msgs/msg/JointState', 1000 + i,
+                     joint_state([i, 0], stamp_ns=i))
+        if writer.pending_since_ns is None:     # that message closed a chunk
+            (tmp_path / 'copy.mcap').unlink(missing_ok=True)
+            (tmp_path / 'copy.mcap').write_bytes(path.read_bytes())
+            last = i
+    out = tmp_path / 'out.mcap'
+    assert recovered_count(tmp_path / 'copy.mcap', out) == last + 1
+    writer.close()
