@@ -1,0 +1,168 @@
+"""
+replay without ROS: --summary (joint states by stamp, as the recorder routes them) and --recover.
+
+The files are written by test_mcap_io's ``write_run`` (CDR bytes from the
+independent ``rosbags`` serialiser); the expected numbers come from how the
+file was made, never from a summary.
+"""
+
+import json
+import struct
+import subprocess
+
+import pytest
+from test_mcap_io import BIN, PARAMETERS, START, STEP, write_run
+from twolink_reach_ros import mcap_io, replay
+
+
+def run_replay(*args):
+    return subprocess.run([str(BIN / 'replay'), *map(str, args)], capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_summary_of_a_run(tmp_path):
+    result = replay.summarize(write_run(tmp_path / 'run.mcap', goal_id='g7'))
+    assert result['goal_id'] == 'g7'
+    assert result['target'] == [0.5, 0.2]
+    assert (result['reachable'], result['region'], result['T']) == (True, 'A', 0.5)
+    assert result['done'] is True and result['outcome'] == 'succeeded'
+    assert result['preempted'] is False
+    assert result['final_position_error'] == [1e-4, 2e-4]
+    assert result['peak_velocity'] == pytest.approx([0.3, 0.2])
+    assert result['limits'] == [PARAMETERS.max_velocity1, PARAMETERS.max_velocity2]
+    assert result['within_limits'] is True
+    assert result['motion'] == {'start_stamp_ns': START, 'end_stamp_ns': START + 49 * STEP}
+    assert result['joint_states'] == 50
+    assert result['topics'] == {'/twolink/goal': 1, '/twolink/verdict': 1,
+                                '/twolink/trajectory': 1, '/twolink/status': 2,
+                                '/joint_states': 50, '/clock': 50}
+    text = replay.format_summary(result)
+    assert 'g7' in text and 'region=A' in text and 'within limits:   yes' in text
+    assert 'outcome:         succeeded' in text
+
+
+def test_joint_states_logged_after_done_still_count(tmp_path):
+    # real_time_factor 0: most joint states of the motion are logged after "done";
+    # the fastest part is at the end here, so leaving them out under-reports the peak
+    path = write_run(tmp_path / 'late.mcap', velocity=(0.2, 0.1), logged_late=40, ramp=True)
+    result = replay.summarize(path)
+    assert result['joint_states'] == 50
+    assert result['peak_velocity'] == pytest.approx([0.2, 0.1])
+    assert mcap_io.read_topics(path)['/joint_states'].count == 50
+
+
+def test_only_the_states_of_its_own_motion_count(tmp_path):
+    # 5 states of an earlier, faster motion logged after this goal, and 10 of the next
+    # motion logged before the end status: their stamps are outside the window
+    fast = write_run(tmp_path / 'fast.mcap', velocity=(0.5, 0.2), finite_differences=True,
+                     earlier_motion=True, after=10, logged_late=5)
+    result = replay.summarize(fast)
+    assert result['joint_states'] == 50
+    assert result['peak_velocity'] == pytest.approx([0.5, 0.2])
+    assert result['within_limits'] is False     # 0.5 > max_velocity1 = 0.316
+    assert result['velocity_ratio'][0] == pytest.approx(0.5 / PARAMETERS.max_velocity1)
+    assert result['topics']['/joint_states'] == 65
+
+
+def test_a_preempted_run(tmp_path):
+    # preempted at state 30: the later states are the preempting goal's, at 1.5 rad/s
+    path = write_run(tmp_path / 'preempted.mcap', end_state='preempted', end_index=30,
+                     after=5)
+    result = replay.summarize(path)
+    assert result['outcome'] == 'preempted' and result['preempted'] is True
+    assert result['done'] is False
+    assert result['motion']['end_stamp_ns'] == START + 30 * STEP
+    assert result['joint_states'] == 31
+    assert result['peak_velocity'] == pytest.approx([0.3, 0.2])
+    done = run_replay('--summary', path)
+    assert done.returncode == 0, done.stderr
+    assert 'outcome:         preempted (preempted by g2)' in done.stdout
+
+
+def test_a_run_framed_by_its_result_only(tmp_path):
+    # a foreign arm publishes no status: the server's result gives the window
+    path = write_run(tmp_path / 'foreign.mcap', statuses=False, result=True, end_index=20)
+    result = replay.summarize(path)
+    assert result['outcome'] == 'succeeded' and result['status'] is None
+    assert result['motion'] == {'start_stamp_ns': START, 'end_stamp_ns': START + 20 * STEP}
+    assert result['joint_states'] == 21
+
+
+def test_a_namespaced_recording(tmp_path):
+    path = write_run(tmp_path / 'left.mcap', goal_id='l1', namespace='/left')
+    result = replay.summarize(path)
+    assert result['goal_id'] == 'l1' and result['joint_states'] == 50
+    assert set(result['topics']) == {'/left/twolink/goal', '/left/twolink/verdict',
+                                     '/left/twolink/trajectory', '/left/twolink/status',
+                                     '/left/joint_states', '/left/clock'}
+
+
+def test_replay_summary_command(tmp_path):
+    path = write_run(tmp_path / 'run.mcap', goal_id='cli-1')
+    result = run_replay('--summary', path, '--ros-args', '-r', '__ns:=/elsewhere')
+    assert result.returncode == 0, result.stderr
+    assert 'goal id:         cli-1' in result.stdout
+    assert 'peak velocity:   [0.3, 0.2] rad/s' in result.stdout
+    assert "motion:          1.000 s to 1.490 s of the arm's clock, 50 joint states" in \
+        result.stdout
+    as_json = run_replay('--summary', '--json', path)
+    assert json.loads(as_json.stdout)['region'] == 'A'
+    bad = run_replay('--summary', path, '--ros-args', '-p')
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize('kind, message', [
+    ('missing', 'no such file'), ('empty', 'empty file'), ('garbage', 'not an MCAP file'),
+    ('truncated', 'truncated MCAP file'), ('corrupt', 'unreadable MCAP file'),
+    ('directory', 'not a regular file')])
+def test_bad_files_give_one_line_and_exit_code_1(tmp_path, kind, message):
+    good = write_run(tmp_path / 'good.mcap').read_bytes()
+    path = tmp_path / f'{kind}.mcap'
+    if kind == 'empty':
+        path.write_bytes(b'')
+    elif kind == 'garbage':
+        path.write_bytes(b'this is not an mcap file at all\n' * 10)
+    elif kind == 'truncated':
+        path.write_bytes(good[:len(good) // 2])
+    elif kind == 'corrupt':
+        path.write_bytes(good[:len(good) // 2] + b'\0' * 64 + good[-8:])
+    elif kind == 'directory':
+        path.mkdir()
+    with pytest.raises(mcap_io.McapFileError, match=message):
+        replay.summarize(path)
+    result = run_replay('--summary', path)
+    assert result.returncode == 1
+    assert result.stdout == ''
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert message in result.stderr and 'Traceback' not in result.stderr
+
+
+def test_recover_a_cut_file_and_say_why_when_nothing_is_left(tmp_path):
+    whole = write_run(tmp_path / 'whole.mcap').read_bytes()
+    header_end = whole.index(b'twolink_parameters') - 9   # the metadata record's opcode
+    cases = {'header': whole[:header_end], 'empty': b'', 'garbage': b'x' * 100}
+    for name, data in cases.items():
+        (tmp_path / f'{name}.mcap').write_bytes(data)
+    done = run_replay(tmp_path / 'header.mcap', '--recover', tmp_path / 'out.mcap')
+    assert done.returncode == 1 and done.stdout == ''
+    assert done.stderr.strip() == (
+        f'replay: error: {tmp_path / "header.mcap"}: nothing to recover: only the MCAP '
+        f'header ({header_end} bytes) reached the disk: the writer was stopped before its '
+        'first chunk of messages')
+    assert not (tmp_path / 'out.mcap').exists()
+    with pytest.raises(mcap_io.McapFileError, match='the file is empty'):
+        replay.recover(tmp_path / 'empty.mcap', tmp_path / 'out.mcap')
+    with pytest.raises(mcap_io.McapFileError, match='not an MCAP file'):
+        replay.recover(tmp_path / 'garbage.mcap', tmp_path / 'out.mcap')
+    # without data end, summary and footer (what a killed writer leaves): all 105 are back
+    footer = len(whole) - 8 - 29            # opcode, length, 2 offsets, crc; then the magic
+    summary_start = struct.unpack_from('<Q', whole, footer + 9)[0]
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(whole[:summary_start - 13])     # the DataEnd record is 13 bytes
+    done = run_replay(cut, '--recover', tmp_path / 'back.mcap')
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == f'recovered 105 messages into {tmp_path / "back.mcap"}'
+    assert [(m.topic, m.data) for m in mcap_io.read_messages(tmp_path / 'back.mcap')] == [
+        (m.topic, m.data) for m in mcap_io.read_messages(tmp_path / 'whole.mcap')]
+    again = run_replay(cut, '--recover', tmp_path / 'back.mcap')
+    assert again.returncode == 1 and 'not overwritten' in again.stderr
