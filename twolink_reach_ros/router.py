@@ -234,7 +234,7 @@ class Run:
 
     @property
     def label(self):
-        """The run's goal id, or its frame_id, or ``unnamed-N``."""
+        """Return the run's goal id, or its frame_id, or ``unnamed-N``."""
         return self.goal_id or self.frame_id or f'unnamed-{self.number}'
 
     @property
@@ -254,12 +254,12 @@ class Run:
 
     @property
     def outcome(self):
-        """The result's outcome, else the one of the terminal status, else None."""
+        """Return the result's outcome, else the one of the terminal status, else None."""
         return self.result or OUTCOME_OF_STATE.get(self.terminal)
 
     @property
     def untouched(self):
-        """True while nothing but the goal arrived (the verdict timeout applies)."""
+        """Tell whether nothing but the goal arrived yet (the verdict timeout applies)."""
         return not (self.verdict or self.trajectories or self.moving or self.terminal
                     or self.result is not None)
 
