@@ -1,133 +1,194 @@
 """
-The recorder and replay as real processes, fed by a fake system over DDS.
+The recorder and replay as real processes over DDS, fed by a test-side publisher.
 
-The test process publishes realistic goals, verdicts, trajectories, joint
-states, statuses and clock on the real topics (small fake runs of about half
-a second); the recorder runs as its console script. The files are read with
-the independent ``rosbags`` reader and checked with ``pymcap-cli doctor``.
+One recorder runs for the whole module in the namespace /left (its output
+directory is switched per test through the parameter service); the test
+process publishes what reach_server and simulator would, in the same
+namespace, with the arm's clock in the stamps. The files are read with the
+independent ``rosbags`` reader and checked with ``pymcap-cli doctor``. The
+kill test starts recorders of its own and SIGKILLs them during 20 runs.
 """
 
 import json
 import os
 from pathlib import Path
+import random
 import subprocess
+import threading
 import time
 
 import pytest
+from rcl_interfaces.srv import GetParameters
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from ros_harness import BIN, ensure_rclpy, Listener, node_command, NodeProcess
+from ros_harness import BIN, ensure_rclpy, get_parameter, Listener, node_command, NodeProcess
+from ros_harness import set_parameter
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from test_mcap_io import doctor_problems, PARAMETERS, write_run
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from twolink_reach_ros import mcap_io, ros_common
+from twolink_reach_ros import mcap_io, replay, ros_common
 from twolink_reach_ros.recorder import SUBSCRIPTIONS
-from twolink_reach_ros.topics import role_of
+from twolink_reach_ros.records import StatusRecord, VerdictRecord
+from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC, role_of,
+                                      STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
 
-TOPICS = SUBSCRIPTIONS       # the fake system publishes what the recorder subscribes to
+pytestmark = pytest.mark.ros
+
+NAMESPACE = '/left'
 NAMES = ['joint1', 'joint2']
 ENV = dict(os.environ, RCUTILS_LOGGING_BUFFERED_STREAM='0')
+CLOSE_DELAY = 0.3
+STEP_NS = 10_000_000
 
 
-class FakeSystem(Node):
-    """Publishes what reach_server and simulator would, on the real topics."""
+class FakeArm(Node):
+    """Publishes what reach_server and simulator would, in NAMESPACE; spins in a thread."""
 
     def __init__(self):
-        super().__init__('twolink_fake_system')
-        self.publishers_ = {topic: self.create_publisher(cls, topic, qos)
-                            for topic, (cls, qos) in TOPICS.items()}
-        self.sim_ns = 0
+        super().__init__('twolink_fake_arm', namespace=NAMESPACE)
+        self.pubs = {role: self.create_publisher(cls, role, qos)
+                     for role, (cls, qos) in SUBSCRIPTIONS.items()}
+        self.sim_ns = 5 * 10**9
+        self.log = []                           # (wall time, goal id or None, role, key)
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
 
-    def wait_for_recorder(self, count=1, timeout=20.0):
-        """
-        Wait until the recorder's subscriptions match, and then for its side of discovery.
+    def _spin(self):
+        while self.running:
+            self.executor_.spin_once(timeout_sec=0.05)
 
-        A publisher sees a subscription before the subscription knows the
-        publisher; what is published in between never arrives.
-        """
-        deadline = time.monotonic() + timeout
-        while any(p.get_subscription_count() < count for p in self.publishers_.values()):
-            assert time.monotonic() < deadline, 'the recorder did not subscribe'
-            time.sleep(0.02)
-        time.sleep(2.0)
+    def close(self):
+        self.running = False
+        self.thread.join()
+        self.executor_.shutdown()
+        self.destroy_node()
+
+    def publish(self, role, message, goal_id=None, key=None):
+        self.log.append((time.time(), goal_id, role, key))
+        self.pubs[role].publish(message)
 
     def goal(self, frame_id, target=(0.5, 0.2)):
         msg = JointState()
         msg.header.frame_id = frame_id
         msg.name = NAMES
         msg.position = [float(x) for x in target]
-        self.publishers_[ros_common.GOAL_TOPIC].publish(msg)
+        self.publish(GOAL_TOPIC, msg, frame_id, 'goal')
 
-    def verdict(self, goal_id, trajectory=True, accepted=True, target=(0.5, 0.2)):
-        payload = {'goal_id': goal_id, 'accepted': accepted,
-                   'error': None if accepted else 'outside the reachable domain',
-                   'reachable': accepted, 'region': 'A' if accepted else None, 'T': 0.5,
-                   'switching_times': [0.25], 'peak_velocity': [0.3, 0.2], 'violated': [],
-                   'start': [0.0, 0.0], 'target': list(target), 'trajectory': trajectory}
-        self.publishers_[ros_common.VERDICT_TOPIC].publish(String(data=json.dumps(payload)))
+    def verdict(self, goal_id, trajectory=True, stamp_ns=0):
+        record = VerdictRecord(goal_id=goal_id, accepted=True, reachable=True, region='Phi1',
+                               T=0.5, start=[0.0, 0.0], target=[0.5, 0.2],
+                               trajectory=trajectory)
+        self.publish(VERDICT_TOPIC, String(data=record.to_json()), goal_id, 'verdict')
         if trajectory:
             msg = JointTrajectory()
             msg.header.frame_id = goal_id
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
             msg.joint_names = NAMES
             msg.points = [JointTrajectoryPoint(positions=[0.0, 0.0]),
-                          JointTrajectoryPoint(positions=[float(x) for x in target])]
-            self.publishers_[ros_common.TRAJECTORY_TOPIC].publish(msg)
+                          JointTrajectoryPoint(positions=[0.5, 0.2])]
+            self.publish(TRAJECTORY_TOPIC, msg, goal_id, 'trajectory')
 
-    def status(self, goal_id, state):
-        payload = {'goal_id': goal_id, 'state': state}
-        if state == 'done':
-            payload.update(final_position_error=[1e-4, -2e-4], final_velocity_error=[0.0, 1e-3])
-        self.publishers_[ros_common.STATUS_TOPIC].publish(String(data=json.dumps(payload)))
+    def status(self, goal_id, state, stamp_ns=None):
+        record = StatusRecord(goal_id=goal_id, state=state,
+                              stamp_ns=self.sim_ns if stamp_ns is None else stamp_ns)
+        self.publish(STATUS_TOPIC, String(data=record.to_json()), goal_id, state)
 
-    def states(self, count, velocity=(0.3, 0.2)):
-        """``count`` joint states and clock messages at 100 Hz (sim time advances 10 ms)."""
+    def state(self, velocity, goal_id=None, stamp_ns=None):
+        """One joint state and clock message stamped ``stamp_ns`` (default: the clock now)."""
+        stamp_ns = self.sim_ns if stamp_ns is None else stamp_ns
+        clock = Clock()
+        clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 10**9)
+        msg = JointState()
+        msg.header.stamp = clock.clock
+        msg.name = NAMES
+        msg.position = [v * stamp_ns * 1e-9 for v in velocity]
+        msg.velocity = [float(v) for v in velocity]
+        self.publish(CLOCK_TOPIC, clock, goal_id, stamp_ns)
+        self.publish(JOINT_STATES_TOPIC, msg, goal_id, stamp_ns)
+
+    def states(self, count, velocity=(0.3, 0.2), goal_id=None, period=0.005):
+        """``count`` states, the arm's clock advancing 10 ms each; return their stamps."""
+        stamps = []
         for _ in range(count):
-            self.sim_ns += 10_000_000
-            clock = Clock()
-            clock.clock.sec, clock.clock.nanosec = divmod(self.sim_ns, 1_000_000_000)
-            self.publishers_[ros_common.CLOCK_TOPIC].publish(clock)
-            msg = JointState()
-            msg.header.stamp = clock.clock
-            msg.name = NAMES
-            msg.position = [v * self.sim_ns * 1e-9 for v in velocity]
-            msg.velocity = [float(v) for v in velocity]
-            self.publishers_[ros_common.JOINT_STATES_TOPIC].publish(msg)
-            time.sleep(0.01)
+            self.sim_ns += STEP_NS
+            self.state(velocity, goal_id)
+            stamps.append(self.sim_ns)
+            time.sleep(period)
+        return stamps
 
-    def run(self, goal_id, frame_id=None, states=50, velocity=(0.3, 0.2)):
-        """Publish a complete run: goal, verdict + trajectory, moving, states, done."""
-        self.goal(goal_id if frame_id is None else frame_id)
-        time.sleep(0.02)
+    def run(self, goal_id, states=30, velocity=(0.3, 0.2), period=0.005):
+        """Publish a whole run: goal, verdict, trajectory, moving, states, done; return stamps."""
+        self.goal(goal_id)
+        time.sleep(0.01)
         self.verdict(goal_id)
         self.status(goal_id, 'moving')
-        self.states(states, velocity)
+        stamps = [self.sim_ns]
+        self.state(velocity, goal_id)
+        stamps += self.states(states, velocity, goal_id, period)
         self.status(goal_id, 'done')
+        return stamps
+
+
+def answered(node, target, timeout=20.0):
+    """
+    Wait until ``target`` (a node) answers a parameter request from ``node``.
+
+    A publisher sees a subscription before the subscription knows the
+    publisher, and a SIGKILLed recorder's subscriptions stay matched for the
+    20 s of its DDS lease: counting matched subscriptions proves nothing. An
+    answered request does: the recorder then knows the test participant's
+    writers, which were announced before the request's.
+    """
+    deadline = time.monotonic() + timeout
+    client = node.create_client(GetParameters, f'{target}/get_parameters')
+    try:
+        while time.monotonic() < deadline:
+            if not client.wait_for_service(timeout_sec=0.2):
+                continue
+            future = client.call_async(GetParameters.Request(names=['close_delay']))
+            end = time.monotonic() + 0.5
+            while not future.done() and time.monotonic() < end:
+                time.sleep(0.01)
+            if future.done():
+                return
+        raise AssertionError(f'{target} never answered')
+    finally:
+        node.destroy_client(client)
 
 
 @pytest.fixture(scope='module')
-def system():
+def arm():
     ensure_rclpy()
-    node = FakeSystem()
+    node = FakeArm()
     yield node
-    node.destroy_node()
+    node.close()
+
+
+@pytest.fixture(scope='module')
+def recorder(arm, tmp_path_factory):
+    """Run the module's recorder in NAMESPACE; yield (process, its node name)."""
+    start = tmp_path_factory.mktemp('start')
+    process = NodeProcess(node_command(
+        'recorder', f'output_dir:={start}', 'verdict_timeout:=1.0',
+        f'close_delay:={CLOSE_DELAY}', 'flush_period:=0.5',
+        extra=()) + ['-r', f'__ns:={NAMESPACE}'], env=ENV)
+    answered(arm, f'{NAMESPACE}/recorder')
+    yield process, f'{NAMESPACE.strip("/")}/recorder'
+    assert process.stop() == 0, process.output()[-3000:]
 
 
 @pytest.fixture
-def start_recorder(tmp_path):
-    processes = []
-
-    def start(output_dir=None, *params):
-        output_dir = tmp_path / 'runs' if output_dir is None else output_dir
-        process = NodeProcess(node_command(
-            'recorder', f'output_dir:={output_dir}', 'verdict_timeout:=1.0', 'close_delay:=0.3',
-            *params), env=ENV)
-        processes.append(process)
-        return process
-    yield start
-    for process in processes:
-        process.stop()
+def output(arm, recorder, tmp_path):
+    """Point the module's recorder at a fresh directory; return it."""
+    directory = tmp_path / 'runs'
+    assert set_parameter(arm, recorder[1], 'output_dir', str(directory)).successful
+    return directory
 
 
 def wait_for_files(directory, count, timeout=10.0):
@@ -144,7 +205,7 @@ def wait_for_files(directory, count, timeout=10.0):
                 pass
         if len(complete) >= count or time.monotonic() > deadline:
             return complete
-        time.sleep(0.05)
+        time.sleep(0.02)
 
 
 def read(path):
@@ -157,295 +218,131 @@ def read(path):
     return result
 
 
-def statuses(messages):
-    return [json.loads(m.data) for m in messages.get(ros_common.STATUS_TOPIC, [])]
+def stamps_of(messages):
+    return sorted(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                  for m in messages.get(JOINT_STATES_TOPIC, []))
 
 
-def test_one_run_one_file(system, start_recorder, tmp_path):
-    start_recorder()
-    system.wait_for_recorder()
-    system.run('goal-1')
-    files = wait_for_files(tmp_path / 'runs', 1)
-    assert len(files) == 1
-    match = mcap_io.RUN_FILE_PATTERN.match(files[0].name)
-    assert match and match['goal'] == 'goal-1' and match['date'] == time.strftime('%Y%m%d')
-    messages = read(files[0])
-    assert {topic: len(m) for topic, m in messages.items()} == {
-        ros_common.GOAL_TOPIC: 1, ros_common.VERDICT_TOPIC: 1, ros_common.TRAJECTORY_TOPIC: 1,
-        ros_common.JOINT_STATES_TOPIC: 50, ros_common.STATUS_TOPIC: 2,
-        ros_common.CLOCK_TOPIC: 50}
-    assert list(messages[ros_common.GOAL_TOPIC][0].position) == [0.5, 0.2]
-    assert json.loads(messages[ros_common.VERDICT_TOPIC][0].data)['goal_id'] == 'goal-1'
-    assert messages[ros_common.TRAJECTORY_TOPIC][0].header.frame_id == 'goal-1'
-    stamps = [m.clock.nanosec for m in messages[ros_common.CLOCK_TOPIC]]
-    assert stamps == sorted(stamps) and len(set(stamps)) == 50
-    assert [s['state'] for s in statuses(messages)] == ['moving', 'done']
-    assert doctor_problems(files[0]) == []
-    topics = mcap_io.read_topics(files[0])
-    with AnyReader([files[0]]) as reader:
-        for connection in reader.connections:
-            assert topics[connection.topic].type_hash == reader.typestore.hash_rihs01(
-                connection.msgtype)
-            assert connection.ext.offered_qos_profiles[0].reliability.name == 'RELIABLE'
-    summary = mcap_io.summarize(files[0])
-    assert summary['goal_id'] == 'goal-1' and summary['done'] is True
-    assert summary['peak_velocity'] == pytest.approx([0.3, 0.2])
-    assert summary['limits'] == [PARAMETERS.max_velocity1, PARAMETERS.max_velocity2]
+def goal_of(path):
+    return mcap_io.RUN_FILE_PATTERN.match(Path(path).name)['goal']
+
+
+def test_duplicate_ids_and_joint_states_by_stamp(arm, recorder, output):
+    # 1. goal dup, its "moving" delayed behind half of its joint states (a busy recorder),
+    #    "done" published before the last joint states (a fast simulator)
+    arm.goal('dup')
+    time.sleep(0.01)
+    arm.verdict('dup')
+    start = arm.sim_ns
+    arm.state((0.3, 0.2))
+    first = [start] + arm.states(15)
+    arm.status('dup', 'moving', stamp_ns=start)
+    end = arm.sim_ns + 15 * STEP_NS
+    arm.status('dup', 'done', stamp_ns=end)
+    done_sent = time.monotonic()
+    first += arm.states(15)
+    arm.states(10, velocity=(0.0, 0.0))                 # at rest after it: no run's
+    # 2. the same id again, 0.5 s after its "done"
+    time.sleep(0.5)
+    second = arm.run('dup', states=20, velocity=(0.1, 0.05))
+    # 3. a goal the server never answers, resent after the verdict timeout and answered
+    arm.goal('again')
+    time.sleep(1.3)
+    third = arm.run('again', states=10)
+    files = wait_for_files(output, 4, timeout=5.0)
+    assert len(files) == 4, [f.name for f in files]
+    by_start = {}
+    for path in files:
+        messages = read(path)
+        by_start[(goal_of(path), bool(stamps_of(messages)) and stamps_of(messages)[0])] = \
+            (path, messages)
+    one_path, one = by_start[('dup', start)]
+    two_path, two = by_start[('dup', second[0])]
+    lost_path, lost = by_start[('again', False)]
+    resent_path, resent = by_start[('again', third[0])]
+    # each run holds its own goal, verdict, trajectory, statuses and the states of its motion
+    assert stamps_of(one) == first and stamps_of(two) == second
+    assert [json.loads(s.data)['state'] for s in one[STATUS_TOPIC]] == ['moving', 'done']
+    assert [json.loads(s.data)['state'] for s in two[STATUS_TOPIC]] == ['moving', 'done']
+    assert len(one[GOAL_TOPIC]) == len(two[GOAL_TOPIC]) == len(one[VERDICT_TOPIC]) == 1
+    assert len(one[TRAJECTORY_TOPIC]) == len(two[TRAJECTORY_TOPIC]) == 1
+    assert len(one[CLOCK_TOPIC]) == 31
+    assert set(lost) == {GOAL_TOPIC} and stamps_of(resent) == third
+    summary = replay.summarize(one_path)
+    assert summary['peak_velocity'] == pytest.approx([0.3, 0.2]) and summary['joint_states'] == 31
+    assert replay.summarize(two_path)['peak_velocity'] == pytest.approx([0.1, 0.05])
     assert summary['run']['end'] == 'done'
+    assert replay.summarize(lost_path)['run']['end'] == 'no-verdict'
+    # the resolved names are the channels; the first run was closed soon after its end
+    assert set(mcap_io.read_topics(one_path)) == {f'{NAMESPACE}/{role}' for role in (
+        GOAL_TOPIC, VERDICT_TOPIC, TRAJECTORY_TOPIC, STATUS_TOPIC, JOINT_STATES_TOPIC,
+        CLOCK_TOPIC)}
+    closed = mcap_io.read_metadata(one_path)[mcap_io.RUN_RECORD]
+    assert int(closed['end_stamp_ns']) == end
+    assert one_path.stat().st_mtime - (time.time() - (time.monotonic() - done_sent)) < \
+        CLOSE_DELAY + 0.5
+    assert doctor_problems(one_path) == []
+    with AnyReader([one_path]) as reader:
+        for connection in reader.connections:
+            assert mcap_io.read_topics(one_path)[connection.topic].type_hash == \
+                reader.typestore.hash_rihs01(connection.msgtype)
+            assert connection.ext.offered_qos_profiles[0].reliability.name == 'RELIABLE'
 
 
-def test_server_made_ids_and_no_trajectory(system, start_recorder, tmp_path):
-    start_recorder()
-    system.wait_for_recorder()
-    # two goals without ids queued; the server names them in goal order
-    system.goal('', target=(0.1, 0.1))
-    system.goal('', target=(0.2, 0.2))
-    time.sleep(0.05)
-    system.verdict('srv-1', target=(0.1, 0.1))
-    system.verdict('srv-2', trajectory=False, accepted=False, target=(0.2, 0.2))
-    time.sleep(0.6)                     # past srv-2's close_delay
-    system.status('srv-1', 'moving')
-    system.states(20)
-    system.status('srv-1', 'done')
-    files = wait_for_files(tmp_path / 'runs', 2)
-    by_goal = {mcap_io.RUN_FILE_PATTERN.match(f.name)['goal']: f for f in files}
-    assert set(by_goal) == {'srv-1', 'srv-2'}
-    first, second = read(by_goal['srv-1']), read(by_goal['srv-2'])
-    assert list(first[ros_common.GOAL_TOPIC][0].position) == [0.1, 0.1]
-    assert list(second[ros_common.GOAL_TOPIC][0].position) == [0.2, 0.2]
-    # the run without a trajectory ended at its verdict: no motion in its file
-    assert ros_common.JOINT_STATES_TOPIC not in second
-    # only its own verdict: srv-1's belongs to srv-1's run
-    assert [json.loads(v.data)['goal_id'] for v in second[ros_common.VERDICT_TOPIC]] == \
-        ['srv-2']
-    assert mcap_io.summarize(by_goal['srv-2'])['run']['end'] == 'verdict'
-    assert len(first[ros_common.JOINT_STATES_TOPIC]) == 20
+def test_parameters_over_the_service(arm, recorder, output):
+    process, name = recorder
+    log_start = len(process.output())
+    for value in (-3.0, 'abc'):
+        result = set_parameter(arm, name, 'close_delay', value)
+        assert not result.successful and 'close_delay' in result.reason
+    assert not set_parameter(arm, name, 'flush_period', 0.0).successful
+    assert get_parameter(arm, name, 'close_delay') == CLOSE_DELAY
+    try:
+        # a long close_delay: a joint state stamped in the window 1 s after "done" is kept
+        assert set_parameter(arm, name, 'close_delay', 2.0).successful
+        stamps = arm.run('slow-close', states=5)
+        time.sleep(1.0)
+        arm.state((0.3, 0.2), stamp_ns=stamps[-1] - STEP_NS // 2)
+        assert wait_for_files(output, 1, timeout=0.5) == []         # still open
+        # a short one: the same 0.7 s late state arrives after the file was closed
+        assert set_parameter(arm, name, 'close_delay', 0.2).successful
+        long_id = 'fast-close-' + 'x' * 10_000
+        quick = arm.run(long_id, states=5)
+        time.sleep(0.7)
+        arm.state((0.3, 0.2), stamp_ns=quick[-1] - STEP_NS // 2)
+        files = wait_for_files(output, 2, timeout=3.0)
+    finally:
+        assert set_parameter(arm, name, 'close_delay', CLOSE_DELAY).successful
+    by_goal = {goal_of(f)[:10]: read(f) for f in files}
+    assert len(stamps_of(by_goal['slow-close'])) == 7
+    assert stamps_of(by_goal['fast-close'])[-1] == quick[-1] and len(
+        stamps_of(by_goal['fast-close'])) == 6
+    log = process.output()[log_start:]
+    assert 'parameter change refused (close_delay)' in log
+    assert max(len(line) for line in log.splitlines()) < 400       # the 10 kB id shortened
+    assert '(10011 chars)' in log
+    start_up = process.output()[:log_start]
+    assert f'from {NAMESPACE}/twolink/goal, {NAMESPACE}/twolink/verdict' in start_up
+    assert f'{NAMESPACE}/joint_states' in start_up
 
 
-def test_overlapping_runs(system, start_recorder, tmp_path):
-    start_recorder()
-    system.wait_for_recorder()
-    system.goal('A')
-    time.sleep(0.02)
-    system.verdict('A')
-    system.status('A', 'moving')
-    system.states(10, velocity=(0.3, 0.2))
-    system.goal('B')                    # queued while A moves
-    time.sleep(0.02)
-    system.verdict('B')
-    system.states(10, velocity=(0.3, 0.2))
-    system.status('A', 'done')
-    time.sleep(0.6)                     # past A's close_delay
-    system.status('B', 'moving')
-    system.states(15, velocity=(0.1, 0.05))
-    system.status('B', 'done')
-    files = wait_for_files(tmp_path / 'runs', 2)
-    by_goal = {mcap_io.RUN_FILE_PATTERN.match(f.name)['goal']: f for f in files}
-    assert set(by_goal) == {'A', 'B'}
-    a, b = read(by_goal['A']), read(by_goal['B'])
-    # A's run holds A's messages and the states of A's motion, not B's goal
-    assert len(a[ros_common.JOINT_STATES_TOPIC]) == 20
-    assert len(a[ros_common.GOAL_TOPIC]) == 1
-    assert [s['goal_id'] for s in statuses(a)] == ['A', 'A']
-    # B's run: its goal and verdict while A moved, then its own motion only
-    assert len(b[ros_common.JOINT_STATES_TOPIC]) == 15
-    assert [s['goal_id'] for s in statuses(b)] == ['B', 'B']
-    assert json.loads(b[ros_common.VERDICT_TOPIC][0].data)['goal_id'] == 'B'
-    assert mcap_io.summarize(by_goal['A'])['peak_velocity'] == pytest.approx([0.3, 0.2])
-    assert mcap_io.summarize(by_goal['B'])['peak_velocity'] == pytest.approx([0.1, 0.05])
-
-
-def test_goal_ids_are_sanitised(system, start_recorder, tmp_path):
-    output = tmp_path / 'a' / 'b' / 'runs'
-    start_recorder(output)
-    system.wait_for_recorder()
-    system.run('../../etc/x', states=5)
-    system.run('/tmp/' + 'y' * 300, states=5)
-    files = wait_for_files(output, 2)
-    assert len(files) == 2
-    assert all(f.parent == output for f in files)
-    assert sorted(mcap_io.RUN_FILE_PATTERN.match(f.name)['goal'] for f in files) == [
-        '_.._etc_x', '_tmp_' + 'y' * (mcap_io.MAX_GOAL_ID_LENGTH - 5)]
-    assert [p for p in tmp_path.rglob('*') if p.name in ('etc', 'x')] == []
-    assert {mcap_io.summarize(f)['goal_id'] for f in files} == {
-        '../../etc/x', '/tmp/' + 'y' * 300}
-
-
-def test_goal_without_verdict_is_flushed(system, start_recorder, tmp_path):
-    recorder = start_recorder()
-    system.wait_for_recorder()
-    system.goal('')                     # no id, and no server answers
-    system.goal('late')                 # an id of its own: its run goes on
-    time.sleep(0.05)
-    system.states(5)
-    files = wait_for_files(tmp_path / 'runs', 1, timeout=5.0)
-    assert [mcap_io.RUN_FILE_PATTERN.match(f.name)['goal'] for f in files] == ['unnamed-1']
-    assert mcap_io.summarize(files[0])['run']['end'] == 'no-verdict'
-    system.verdict('late')
-    system.status('late', 'moving')
-    system.states(5)
-    system.status('late', 'done')
-    files = wait_for_files(tmp_path / 'runs', 2, timeout=5.0)
-    late = next(f for f in files if 'late' in f.name)
-    # the states at rest went to the oldest waiting run (unnamed-1), the
-    # states of its own motion to 'late'
-    assert len(read(late)[ros_common.JOINT_STATES_TOPIC]) == 5
-    assert recorder.process.poll() is None
-
-
-def test_sigint_mid_run_leaves_readable_files(system, start_recorder, tmp_path):
-    recorder = start_recorder()
-    system.wait_for_recorder()
-    system.goal('cut')
-    time.sleep(0.02)
-    system.verdict('cut')
-    system.status('cut', 'moving')
-    system.states(20)
-    system.goal('queued')               # no verdict yet: only buffered
-    time.sleep(0.3)
-    assert wait_for_files(tmp_path / 'runs', 1, timeout=0.5) == []   # still open
-    assert recorder.stop() == 0
-    files = wait_for_files(tmp_path / 'runs', 2, timeout=1.0)
-    by_goal = {mcap_io.RUN_FILE_PATTERN.match(f.name)['goal']: f for f in files}
-    assert set(by_goal) == {'cut', 'queued'}
-    cut = read(by_goal['cut'])
-    assert len(cut[ros_common.JOINT_STATES_TOPIC]) == 20
-    assert doctor_problems(by_goal['cut']) == []
-    summary = mcap_io.summarize(by_goal['cut'])
-    assert summary['run']['end'] == 'shutdown' and summary['done'] is False
-    assert read(by_goal['queued'])[ros_common.GOAL_TOPIC][0].header.frame_id == 'queued'
-
-
-def test_unwritable_output_dir_logs_and_keeps_running(system, start_recorder, tmp_path,
-                                                      monkeypatch):
-    monkeypatch.setenv('TMPDIR', str(tmp_path))            # the recorder's log goes there
+def test_unwritable_output_dir_is_logged_and_the_recorder_goes_on(arm, recorder, tmp_path):
+    process, name = recorder
     blocker = tmp_path / 'blocker'
     blocker.write_text('a file where a directory should be\n')
     output = blocker / 'runs'
-    recorder = start_recorder(output)
-    system.wait_for_recorder()
-    system.run('lost', states=5)
-    deadline = time.monotonic() + 10
-    while 'run of goal lost not recorded' not in recorder.output():
-        assert time.monotonic() < deadline, recorder.output()
-        time.sleep(0.05)
-    assert 'is not usable' in recorder.output()
-    assert recorder.process.poll() is None
+    assert set_parameter(arm, name, 'output_dir', str(output)).successful
+    log_start = len(process.output())
+    arm.run('lost', states=3)
+    deadline = time.monotonic() + 5
+    while 'run of goal lost not recorded' not in process.output()[log_start:]:
+        assert time.monotonic() < deadline, process.output()[log_start:]
+        time.sleep(0.02)
+    assert 'is not usable' in process.output()[log_start:]
     blocker.unlink()                    # the directory can be made now
-    system.run('kept', states=5)
-    files = wait_for_files(output, 1)
-    assert [mcap_io.RUN_FILE_PATTERN.match(f.name)['goal'] for f in files] == ['kept']
-
-
-def test_replay_republishes_with_timing(tmp_path):
-    ensure_rclpy()
-    path = write_run(tmp_path / 'run.mcap', goal_id='again')
-    listener = Listener('twolink_replay_listener')
-    clocks = []
-    listener.create_subscription(Clock, ros_common.CLOCK_TOPIC,
-                                 lambda m: clocks.append(time.monotonic()),
-                                 ros_common.STREAM_QOS)
-    goals = []
-    listener.create_subscription(JointState, ros_common.GOAL_TOPIC, goals.append,
-                                 ros_common.EVENT_QOS)
-    arrivals = []
-    listener.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
-                                 lambda m: arrivals.append(time.monotonic()),
-                                 ros_common.STREAM_QOS)
-    try:
-        result = subprocess.run([str(BIN / 'replay'), str(path), '--rate', '2', '--delay', '1'],
-                                capture_output=True, text=True, timeout=30, env=ENV)
-        assert result.returncode == 0, result.stderr
-        assert 'replayed 105 messages' in result.stdout
-        listener.wait_for(lambda: len(listener.joint_states) == 50 and
-                          len(listener.statuses) == 2, timeout=5, what='replayed messages')
-        assert [v['goal_id'] for v in listener.verdicts] == ['again']
-        assert [g.header.frame_id for g in goals] == ['again']
-        assert [s['state'] for s in listener.statuses] == ['moving', 'done']
-        assert listener.trajectories[0].header.frame_id == 'again'
-        assert [m.position[0] for m in listener.joint_states] == pytest.approx(
-            [0.3 * i * 0.01 for i in range(50)])
-        assert len(clocks) == 50
-        # 49 steps of 10 ms recorded, replayed twice as fast: about 0.245 s
-        assert 0.15 < arrivals[-1] - arrivals[0] < 0.6
-    finally:
-        listener.close()
-
-
-def test_replay_of_a_bad_file_needs_no_ros(tmp_path):
-    path = tmp_path / 'bad.mcap'
-    path.write_bytes(b'')
-    result = subprocess.run([str(BIN / 'replay'), str(path)], capture_output=True, text=True,
-                            timeout=30, env=dict(ENV, ROS_DOMAIN_ID='not a number'))
-    assert result.returncode == 1
-    assert result.stderr.strip() == f'replay: error: {path}: empty file, not an MCAP recording'
-
-
-def test_replayed_run_is_recorded_byte_for_byte(start_recorder, tmp_path):
-    original = write_run(tmp_path / 'original.mcap', goal_id='twice')
-    first = start_recorder()            # replay waits for its subscriptions
-    result = subprocess.run([str(BIN / 'replay'), str(original), '--rate', '4', '--delay', '0.5'],
-                            capture_output=True, text=True, timeout=30, env=ENV)
-    assert result.returncode == 0, result.stderr
-    files = wait_for_files(tmp_path / 'runs', 1)
-    assert len(files) == 1 and '_goal-twice' in files[0].name
-    # DDS pads each payload with zeros to a multiple of 4 bytes (rosbags does not)
-    before = [(m.topic, m.data + bytes(-len(m.data) % 4))
-              for m in mcap_io.read_messages(original, decode=False)]
-    after = [(m.topic, m.data) for m in mcap_io.read_messages(files[0], decode=False)]
-    assert sorted(after) == sorted(before)
-    assert first.stop() == 0
-    again = tmp_path / 'again'          # a recorded file replays byte for byte
-    start_recorder(again)
-    result = subprocess.run([str(BIN / 'replay'), str(files[0]), '--rate', '4', '--delay', '0.5'],
-                            capture_output=True, text=True, timeout=30, env=ENV)
-    assert result.returncode == 0, result.stderr
-    second = wait_for_files(again, 1)
-    assert len(second) == 1
-    assert sorted((m.topic, m.data) for m in mcap_io.read_messages(
-        second[0], decode=False)) == sorted(after)
-
-
-def test_killed_recorder_keeps_earlier_runs_and_the_rest_is_recoverable(
-        system, start_recorder, tmp_path):
-    recorder = start_recorder(None, 'chunk_size:=4096')
-    system.wait_for_recorder()
-    system.run('before-kill', states=20)
-    assert len(wait_for_files(tmp_path / 'runs', 1)) == 1
-    system.goal('killed')
-    time.sleep(0.02)
-    system.verdict('killed')
-    system.status('killed', 'moving')
-    system.states(150)                      # several 4 KiB chunks
-    time.sleep(0.5)
-    recorder.process.kill()                 # SIGKILL: no chance to close the file
-    recorder.process.wait(10)
-    files = sorted((tmp_path / 'runs').glob('*.mcap'))
-    assert len(files) == 2
-    earlier = next(f for f in files if 'before-kill' in f.name)
-    broken = next(f for f in files if '_goal-killed' in f.name)
-    # the earlier run is intact
-    mcap_io.check_file(earlier)
-    assert len(read(earlier)[ros_common.JOINT_STATES_TOPIC]) >= 20
-    assert doctor_problems(earlier) == []
-    # the interrupted one has no footer; replay --recover makes a valid file of it
-    with pytest.raises(mcap_io.McapFileError):
-        mcap_io.check_file(broken)
-    recovered = tmp_path / 'recovered.mcap'
-    done = subprocess.run([str(BIN / 'replay'), str(broken), '--recover', str(recovered)],
-                          capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    count = int(done.stdout.split()[1])
-    messages = read(recovered)
-    assert count == sum(len(v) for v in messages.values())
-    assert len(messages[ros_common.GOAL_TOPIC]) == 1
-    assert json.loads(messages[ros_common.VERDICT_TOPIC][0].data)['goal_id'] == 'killed'
-    assert len(messages[ros_common.JOINT_STATES_TOPIC]) >= 50
-    assert doctor_problems(recovered) == []
-    # recovering again does not overwrite
-    again = subprocess.run([str(BIN / 'replay'), str(broken), '--recover', str(recovered)],
-                           capture_output=True, text=True, timeout=60)
-    assert again.returncode == 1 and 'not overwritten' in again.stderr
+    arm.run('kept', states=3)
+    assert [goal_of(f) for f in wait_for_files(output, 1)] == ['kept']
+    assert process.process.poll() is None
 
 
 @pytest.fixture
@@ -465,15 +362,21 @@ def small_filesystem(tmp_path):
         subprocess.run(['umount', '-l', str(mount)], check=False)
 
 
-def test_full_disk_is_logged_and_the_recorder_keeps_running(
-        system, start_recorder, small_filesystem):
-    recorder = start_recorder(small_filesystem, 'chunk_size:=8192')
-    system.wait_for_recorder()
-    system.goal('filler')
-    time.sleep(0.02)
-    system.verdict('filler')
-    system.status('filler', 'moving')
-    system.states(50)
+def test_full_disk_is_logged_and_the_recorder_keeps_running(arm, recorder, small_filesystem):
+    # (flaky before: started right after a SIGKILLed recorder, whose subscriptions stay
+    # matched for 20 s, the test published before the new recorder had discovered it)
+    process, name = recorder
+    assert set_parameter(arm, name, 'output_dir', str(small_filesystem)).successful
+    log_start = len(process.output())
+    arm.goal('filler')
+    time.sleep(0.01)
+    arm.verdict('filler')
+    arm.status('filler', 'moving')
+    arm.states(20)
+    deadline = time.monotonic() + 5
+    while 'recording goal filler' not in process.output()[log_start:]:
+        assert time.monotonic() < deadline, process.output()[log_start:]
+        time.sleep(0.02)
     big = small_filesystem / 'ballast'
     try:
         with open(big, 'wb', buffering=0) as stream:     # fill the disk to the brim
@@ -481,16 +384,191 @@ def test_full_disk_is_logged_and_the_recorder_keeps_running(
                 stream.write(b'\0' * 4096)
     except OSError:
         pass
-    system.states(300)
-    system.status('filler', 'done')
-    time.sleep(1.5)
-    assert recorder.process.poll() is None, 'the recorder died on a full disk'
-    log = recorder.output()
-    assert 'failed' in log and ('No space left' in log or 'Errno 28' in log), log[-2000:]
+    arm.states(200, period=0.002)           # more than the last page of the file holds
+    arm.status('filler', 'done')
+    deadline = time.monotonic() + 5
+    while 'failed' not in process.output()[log_start:]:
+        assert time.monotonic() < deadline, process.output()[log_start:]
+        time.sleep(0.02)
+    log = process.output()[log_start:]
+    assert 'No space left' in log or 'Errno 28' in log, log[-2000:]
+    assert process.process.poll() is None, 'the recorder died on a full disk'
     # with space again, the next run is recorded
+    time.sleep(CLOSE_DELAY + 0.2)
     big.unlink()
     for path in small_filesystem.glob('*.mcap'):
         path.unlink()
-    system.run('after-full', states=20)
+    arm.run('after-full', states=10)
     files = wait_for_files(small_filesystem, 1)
-    assert [f for f in files if 'after-full' in f.name]
+    assert [goal_of(f) for f in files] == ['after-full']
+
+
+# -- a killed recorder loses at most flush_period ------------------------------------
+
+KILL_RUNS = 20
+KILLED = 3                  # recorders SIGKILLed at random instants during the runs
+KILL_FLUSH = 0.3            # their flush_period [s]
+KILL_CLOSE = 1.0            # their close_delay [s]
+# UDP only, as across machines: a SIGKILLed reader's shared-memory queue can stall
+# the writer's deliveries to the other recorders for a while
+KILL_ENV = dict(ENV, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+RUN_STATES = 30
+
+
+def recovered_keys(path):
+    """Return what a run file holds: {(role, stamp, state or role)}."""
+    keys = set()
+    for role, messages in read(path).items():
+        for m in messages:
+            if role == JOINT_STATES_TOPIC:
+                keys.add((role, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec))
+            elif role == CLOCK_TOPIC:
+                keys.add((role, m.clock.sec * 10**9 + m.clock.nanosec))
+            elif role == STATUS_TOPIC:
+                keys.add((role, json.loads(m.data)['state']))
+            else:
+                keys.add((role, role.split('/')[-1]))
+    return keys
+
+
+def test_sigkill_at_random_instants_loses_at_most_flush_period(arm, tmp_path):
+    rng = random.Random()
+    recorders = []
+    for index in range(KILLED + 1):             # the last one gets Ctrl-C instead
+        directory = tmp_path / f'rec{index}'
+        recorders.append((NodeProcess(node_command(
+            'recorder', f'output_dir:={directory}', f'flush_period:={KILL_FLUSH}',
+            f'close_delay:={KILL_CLOSE}', 'chunk_size:=1000000') + [
+            '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=recorder_{index}'], env=KILL_ENV),
+            directory))
+    # (run, after how many of its states) for each recorder
+    plan = [(rng.randrange(KILL_RUNS), rng.randrange(RUN_STATES)) for _ in recorders]
+    stopped = {}
+    try:
+        for index in range(len(recorders)):
+            answered(arm, f'{NAMESPACE}/recorder_{index}')
+        for run in range(KILL_RUNS):
+            goal_id = f'kill-{run}'
+            arm.goal(goal_id)
+            time.sleep(0.005)
+            arm.verdict(goal_id)
+            arm.sim_ns += STEP_NS               # a rest state's step: no shared boundary
+            arm.status(goal_id, 'moving')
+            arm.state((0.3, 0.2), goal_id)
+            for step in range(RUN_STATES):
+                for index, when in enumerate(plan):
+                    if when == (run, step):
+                        process = recorders[index][0].process
+                        if index < KILLED:
+                            process.kill()      # SIGKILL: no chance to close its file
+                        else:
+                            process.send_signal(2)
+                        stopped[index] = (time.time(), run)
+                arm.states(1, goal_id=goal_id)
+            arm.status(goal_id, 'done')
+            time.sleep(0.02)
+        assert recorders[KILLED][0].process.wait(10) == 0    # Ctrl-C: a clean exit
+    finally:
+        for process, _ in recorders:
+            process.stop()
+    for index, (process, directory) in enumerate(recorders):
+        stop_time, stop_run = stopped[index]
+        for path in sorted(directory.glob('*.mcap')):
+            run = int(goal_of(path)[len('kill-'):])
+            mine = [(wall, role, key) for wall, goal_id, role, key in arm.log
+                    if goal_id == f'kill-{run}']
+            try:
+                mcap_io.check_file(path)
+            except mcap_io.McapFileError:
+                # cut by SIGKILL: its run was on, or within its close_delay
+                done = [wall for wall, role, key in mine if key == 'done']
+                assert index < KILLED and (not done or stop_time - done[0] < KILL_CLOSE + 0.5)
+                out = tmp_path / f'recovered-{index}-{run}.mcap'
+                try:
+                    assert replay.recover(path, out) > 0
+                    held = recovered_keys(out)
+                except mcap_io.McapFileError as error:     # killed as the file was made
+                    assert 'nothing to recover' in str(error)
+                    held = set()
+                # everything of the run logged more than flush_period before the kill
+                lost = [(role, key) for wall, role, key in mine
+                        if wall < stop_time - KILL_FLUSH and (role, key) not in held]
+                assert lost == [], (index, run, stop_time, lost[:3], len(lost), {
+                    i: (round(t - stop_time, 3), r) for i, (t, r) in stopped.items()})
+                continue
+            if run < stop_run:              # a complete run: counted in the file's statistics
+                counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
+                assert counts == {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, TRAJECTORY_TOPIC: 1,
+                                  STATUS_TOPIC: 2, JOINT_STATES_TOPIC: RUN_STATES + 1,
+                                  CLOCK_TOPIC: RUN_STATES + 1}, (index, run, counts)
+                continue
+            # cut by Ctrl-C: complete, with what came before (what it had taken, that is)
+            assert index == KILLED and replay.summarize(path)['run']['end'] == 'shutdown'
+            held = recovered_keys(path)
+            lost = [(role, key) for wall, role, key in mine
+                    if wall < stop_time - KILL_FLUSH and (role, key) not in held]
+            assert lost == [], (run, stop_time)
+
+
+# -- replay ------------------------------------------------------------------------
+
+
+def test_replay_republishes_with_timing(tmp_path):
+    ensure_rclpy()
+    path = write_run(tmp_path / 'run.mcap', goal_id='again', log_step_ns=10_000_000)
+    listener = Listener('twolink_replay_listener')
+    clocks = []
+    listener.create_subscription(Clock, ros_common.CLOCK_TOPIC,
+                                 lambda m: clocks.append(time.monotonic()),
+                                 ros_common.STREAM_QOS)
+    goals = []
+    listener.create_subscription(JointState, ros_common.GOAL_TOPIC, goals.append,
+                                 ros_common.EVENT_QOS)
+    arrivals = []
+    listener.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
+                                 lambda m: arrivals.append(time.monotonic()),
+                                 ros_common.STREAM_QOS)
+    try:
+        result = subprocess.run([str(BIN / 'replay'), str(path), '--rate', '4', '--delay', '1'],
+                                capture_output=True, text=True, timeout=30, env=ENV)
+        assert result.returncode == 0, result.stderr
+        assert 'replayed 105 messages' in result.stdout
+        listener.wait_for(lambda: len(listener.joint_states) == 50 and
+                          len(listener.statuses) == 2, timeout=5, what='replayed messages')
+        assert [v['goal_id'] for v in listener.verdicts] == ['again']
+        assert [g.header.frame_id for g in goals] == ['again']
+        assert [s['state'] for s in listener.statuses] == ['moving', 'done']
+        assert listener.trajectories[0].header.frame_id == 'again'
+        assert [m.position[0] for m in listener.joint_states] == pytest.approx(
+            [0.3 * i * 0.01 for i in range(50)])
+        assert len(clocks) == 50
+        # 49 steps of 20 ms of log time between joint states, replayed 4 times as fast
+        assert 0.15 < arrivals[-1] - arrivals[0] < 0.6
+    finally:
+        listener.close()
+
+
+def test_replay_of_a_bad_file_needs_no_ros(tmp_path):
+    path = tmp_path / 'bad.mcap'
+    path.write_bytes(b'')
+    result = subprocess.run([str(BIN / 'replay'), str(path)], capture_output=True, text=True,
+                            timeout=30, env=dict(ENV, ROS_DOMAIN_ID='not a number'))
+    assert result.returncode == 1
+    assert result.stderr.strip() == f'replay: error: {path}: empty file, not an MCAP recording'
+
+
+def test_replayed_run_is_recorded_byte_for_byte(arm, recorder, output, tmp_path):
+    original = write_run(tmp_path / 'original.mcap', goal_id='twice', namespace=NAMESPACE)
+    result = subprocess.run([str(BIN / 'replay'), str(original), '--rate', '4', '--delay',
+                             '0.5'], capture_output=True, text=True, timeout=30, env=ENV)
+    assert result.returncode == 0, result.stderr
+    files = wait_for_files(output, 1)
+    assert len(files) == 1 and '_goal-twice' in files[0].name
+    # DDS pads each payload with zeros to a multiple of 4 bytes (rosbags does not)
+    before = [(m.topic, m.data + bytes(-len(m.data) % 4))
+              for m in mcap_io.read_messages(original, decode=False)]
+    after = [(m.topic, m.data) for m in mcap_io.read_messages(files[0], decode=False)]
+    assert sorted(after) == sorted(before)
+    assert replay.summarize(files[0])['peak_velocity'] == pytest.approx([0.3, 0.2])
+    assert replay.summarize(files[0])['limits'] == [PARAMETERS.max_velocity1,
+                                                    PARAMETERS.max_velocity2]

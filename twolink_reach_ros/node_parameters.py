@@ -60,16 +60,21 @@ RECORDER = Table('recorder', ARM_ENTRIES + (
           'Directory of the run files (created when missing); a run file is named '
           '<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap.'),
     Entry('verdict_timeout', 'double', 3.0,
-          'A goal without a verdict after this is written under its own frame_id (or '
-          'unnamed-N).', 's', positive),
+          'A run whose goal got nothing else (no verdict, trajectory, status or result) '
+          'after this is closed, under its frame_id or unnamed-N.', 's', positive),
     Entry('close_delay', 'double', 0.5,
-          'An ended run waits this long for joint states and clock stamped up to its end '
-          'that are still on their way.', 's', non_negative),
+          'An ended run stays open this long for the messages of its motion still on their '
+          'way (joint states and clock stamped up to its end, its result).', 's',
+          non_negative),
     Entry('max_run_duration', 'double', 600.0,
           'A run still open after this is closed.', 's', positive),
     Entry('chunk_size', 'integer', 262144,
-          'MCAP chunk size: a killed recorder loses at most the chunk being filled.',
+          'Largest MCAP chunk (uncompressed); a chunk is closed earlier at flush_period.',
           'bytes', positive_integer),
+    Entry('flush_period', 'double', 1.0,
+          "A run's open MCAP chunk is written out at least this often, and at each goal, "
+          'verdict, status and result of the run: a killed recorder loses at most the last '
+          'flush_period of one run.', 's', positive),
 ))
 
 #: Every node's table, by node name.

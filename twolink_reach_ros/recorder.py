@@ -1,113 +1,65 @@
 """
 Node ``recorder``: one rosbag2-compatible MCAP file per goal run.
 
-A run starts with a goal on /twolink/goal and ends with the simulator's
-"done" status of that goal on /twolink/status, or at its verdict when the
-verdict says no trajectory follows. Its file in ``output_dir`` is named by the
-local date and time of the goal and the sanitised goal id, for example
-``20261213-101502.123_goal-3.mcap``.
+Every goal message on twolink/goal starts a run. Which run each message
+belongs to is decided by the pure :mod:`router` (its docstring has the
+rules): a verdict, trajectory, status or result goes to the oldest open run
+of its goal id that lacks it; joint states and clock (the stream topics of
+:mod:`topics`) go to the run whose motion window in the arm's clock holds
+their header stamp, however late or early they arrive. A run ends at its
+end status or result (or at its verdict when no trajectory follows) and is
+closed ``close_delay`` seconds later, so it never waits past its motion's
+end plus ``close_delay``.
 
-The goal id may be known only from the verdict (the server makes one when
-the goal's header.frame_id is empty), so a run is buffered in memory from its
-goal until its verdict: verdicts come in goal order, and each is bound to the
-goal awaiting one whose frame_id is the verdict's goal id, else to the oldest
-goal awaiting one. When no verdict comes within ``verdict_timeout`` seconds
-the buffer is written under the goal's own frame_id and the run goes on
-(waiting for a late verdict or its "done"); a goal without a frame_id then
-gets a made-up id and its run ends there. Runs may overlap (a goal queued
-while another moves): a goal, verdict, trajectory or status goes to the run
-of its goal id, joint states and clock to the run that moves the arm (while
-the arm rests, to the oldest run waiting for its motion). An ended run waits
-``close_delay`` seconds for the joint states and clock messages stamped up
-to its "done" state that may still be on their way, then its file is
-closed. A run still open after ``max_run_duration`` seconds is closed. On
-shutdown (Ctrl-C) every run is written and closed with its summary and
-footer.
+The node subscribes to the relative topic names (``-r __ns:=/left`` moves
+it with its arm) and records the resolved names as the MCAP channel
+topics; it logs them at start-up. A run's file in ``output_dir`` is named by
+the local date and time of its goal and the sanitised goal id, for example
+``20261213-101502.123_goal-3.mcap``; a goal without id is named by its
+verdict (the server's ``goal-N``), or ``unnamed-N`` without one.
+
+A killed recorder loses little: the open MCAP chunk of a run is closed at
+each goal, verdict, status and result of the run, and when its oldest
+message is half a ``flush_period`` old, so a SIGKILL loses at most the
+last ``flush_period`` of one run; ``replay FILE --recover OUT`` restores
+the rest. An unwritable ``output_dir`` or a full disk is logged, the run is
+dropped and the recorder goes on. On shutdown (Ctrl-C) every run is
+written and closed with its summary and footer.
 """
 
-import json
+from collections import Counter, namedtuple
 import os
 from pathlib import Path
-import struct
-import time
 
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from trajectory_msgs.msg import JointTrajectory
+from rclpy.time import Time
 
-from twolink_reach_ros import mcap_io, node_parameters, ros_common
+from twolink_reach_ros import mcap_io, node_parameters, ros_common, router
+from twolink_reach_ros.rosbag2_format import message_class, qos_to_dict, STREAM_STAMPS
+from twolink_reach_ros.topics import STREAM_TOPICS, TOPIC_TYPES
 
-#: topic -> (message class, QoS profile of the subscription)
+#: topic role -> (message class, QoS profile of the subscription)
 SUBSCRIPTIONS = {
-    ros_common.GOAL_TOPIC: (JointState, ros_common.EVENT_QOS),
-    ros_common.VERDICT_TOPIC: (String, ros_common.EVENT_QOS),
-    ros_common.TRAJECTORY_TOPIC: (JointTrajectory, ros_common.EVENT_QOS),
-    ros_common.JOINT_STATES_TOPIC: (JointState, ros_common.STREAM_QOS),
-    ros_common.STATUS_TOPIC: (String, ros_common.EVENT_QOS),
-    ros_common.RESULT_TOPIC: (String, ros_common.EVENT_QOS),
-    ros_common.CLOCK_TOPIC: (Clock, ros_common.STREAM_QOS),
-}
+    role: (message_class(type_name),
+           ros_common.STREAM_QOS if role in STREAM_TOPICS else ros_common.EVENT_QOS)
+    for role, type_name in TOPIC_TYPES.items()}
+
+#: One received message: its topic role, raw CDR bytes and receive time [ns, system clock].
+Received = namedtuple('Received', 'role data now_ns')
+
+#: Wall seconds between the recorder's checks of timeouts and chunks (at most).
+TICK_PERIOD = 0.1
 
 
-#: Topics whose messages start with a builtin_interfaces/Time stamp.
-STAMPED_TOPICS = (ros_common.JOINT_STATES_TOPIC, ros_common.CLOCK_TOPIC)
-
-
-def cdr_stamp(data):
-    """Return the leading Time (s) of a CDR message (JointState, Clock), or None."""
-    if len(data) < 12:
+def _nanoseconds(stamp):
+    """Return a builtin_interfaces/Time as integer ns of the arm's clock; None if invalid."""
+    try:
+        return Time.from_msg(stamp, clock_type=ClockType.ROS_TIME).nanoseconds
+    except (TypeError, ValueError):
         return None
-    order = '<' if data[1] & 1 else '>'        # encapsulation: CDR_LE or CDR_BE
-    sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
-    return sec + nanosec * 1e-9
-
-
-def type_name_of(message_class):
-    """Return ``pkg/msg/Type`` of a generated message class."""
-    module = message_class.__module__.split('.')
-    return f'{module[0]}/{module[1]}/{message_class.__name__}'
-
-
-def _duration_dict(duration):
-    nanoseconds = int(duration.nanoseconds)
-    return {'sec': nanoseconds // 1_000_000_000, 'nsec': nanoseconds % 1_000_000_000}
-
-
-def qos_to_dict(profile):
-    """Convert an rclpy QoSProfile to the dict mcap_io.qos_yaml writes."""
-    return mcap_io.qos_profile(
-        history=profile.history.name.lower(), depth=profile.depth,
-        reliability=profile.reliability.name.lower(),
-        durability=profile.durability.name.lower(),
-        deadline=_duration_dict(profile.deadline), lifespan=_duration_dict(profile.lifespan),
-        liveliness=profile.liveliness.name.lower(),
-        liveliness_lease_duration=_duration_dict(profile.liveliness_lease_duration),
-        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
-
-
-class Run:
-    """One goal's recording: buffered until its verdict, then written to a file."""
-
-    def __init__(self, frame_id, goal_ns, number):
-        self.frame_id = frame_id
-        self.goal_ns = goal_ns
-        self.number = number
-        self.goal_id = None
-        self.buffer = []
-        self.writer = None
-        self.has_verdict = False
-        self.opened_ns = None
-        self.close_at_ns = None
-        self.end = None
-        self.end_stamp = None       # simulated time of the "done" state, s
-        self.moving = False         # its "moving" status came, its "done" not yet
-
-    @property
-    def label(self):
-        return self.goal_id if self.goal_id is not None else (self.frame_id or f'#{self.number}')
 
 
 class Recorder(Node):
@@ -118,19 +70,22 @@ class Recorder(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self._apply(ros_common.bind_parameters(self, self.TABLE, self._apply), ())
-        self.pending = []       # runs awaiting their verdict, in goal order
-        self.open_runs = []     # runs with a file
-        self.goal_count = 0
-        self.timed_out_ids = []     # goals whose verdict timed out (not bound again)
+        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self.router = router.Router()
+        self.files = {}             # run number -> BagWriter, or None when not written
+        self.undecodable = Counter()
         self._qos_cache = {}
+        self.timer = None
+        self._apply(ros_common.bind_parameters(self, self.TABLE, self._apply), ())
+        self.names = {role: ros_common.resolved(self, role) for role in SUBSCRIPTIONS}
         self._check_output_dir(self.output_dir())
-        for topic, (message_class, qos) in SUBSCRIPTIONS.items():
-            self.create_subscription(message_class, topic, self._callback(topic), qos,
-                                     raw=True)
-        self.create_timer(0.1, self._check_timeouts)
+        for role, (message_type, qos) in SUBSCRIPTIONS.items():
+            self.create_subscription(message_type, role, self._callback(role), qos, raw=True)
         self.get_logger().info(
-            f'recording runs to {self.output_dir()} (verdict timeout {self.verdict_timeout} s)')
+            f'recording runs to {self.output_dir()} from '
+            + ', '.join(self.names[role] for role in SUBSCRIPTIONS)
+            + f' (verdict_timeout {self.settings.verdict_timeout:g} s, close_delay '
+            f'{self.settings.close_delay:g} s, flush_period {self.settings.flush_period:g} s)')
 
     # -- parameters and output directory
 
@@ -139,10 +94,20 @@ class Recorder(Node):
         self.settings = settings
         self.parameters = settings.arm
         self.joint_names = list(settings.joint_names)
-        self.verdict_timeout = settings.verdict_timeout
-        self.max_run_duration = settings.max_run_duration
-        self.close_delay = settings.close_delay
-        self.chunk_size = settings.chunk_size
+        self.flush_age_ns = Duration(seconds=settings.flush_period / 2).nanoseconds
+        close_delay = Duration(seconds=settings.close_delay).nanoseconds
+        self.router.configure(router.Settings(
+            verdict_timeout_ns=Duration(seconds=settings.verdict_timeout).nanoseconds,
+            close_delay_ns=close_delay,
+            max_run_ns=Duration(seconds=settings.max_run_duration).nanoseconds,
+            # a stream message waits for the end of its open window at most this long,
+            # so that it is still in the file within flush_period
+            hold_ns=min(close_delay, self.flush_age_ns)))
+        if self.timer is None or 'flush_period' in names:
+            if self.timer is not None:
+                self.destroy_timer(self.timer)
+            self.timer = self.create_timer(min(TICK_PERIOD, settings.flush_period / 4),
+                                           self._tick)
 
     def output_dir(self):
         """Return the output directory, from the parameter (read at each new file)."""
@@ -165,279 +130,160 @@ class Recorder(Node):
 
     # -- receiving
 
-    def _callback(self, topic):
+    def _now_ns(self):
+        return self._wall.now().nanoseconds
+
+    def _callback(self, role):
         def callback(data):
-            self.on_message(topic, data, time.time_ns())
+            self.on_message(role, data, self._now_ns())
         return callback
 
-    def on_message(self, topic, data, now_ns):
-        """
-        Route one raw message to the runs it belongs to; act on goals, verdicts, statuses.
+    def on_message(self, role, data, now_ns):
+        """Route one raw message (received at ``now_ns``) and act on what the router says."""
+        event = self._event(role, data, now_ns)
+        if event is not None:
+            self._perform(self.router.handle(event))
 
-        A goal, verdict, trajectory or status belongs to the run of its goal
-        id. Joint states and clock belong to the run that moves the arm, or,
-        while the arm rests, to the oldest run still waiting for its motion
-        (and, after a run's "done", to it while they are stamped up to it).
-        """
-        message = (topic, now_ns, data)
-        if topic == ros_common.GOAL_TOPIC:
-            run = self._on_goal(data, now_ns)
-            if run is not None:
-                run.buffer.append(message)
-        elif topic in STAMPED_TOPICS:
-            for run in self._stream_runs(topic, data):
-                self._add(run, message)
-        elif topic == ros_common.VERDICT_TOPIC:
-            self._on_verdict(data, now_ns, message)
-        elif topic == ros_common.TRAJECTORY_TOPIC:
-            try:
-                goal_id = deserialize_message(data, JointTrajectory).header.frame_id
-            except Exception as error:  # noqa: B902 - whatever the deserialiser raises
-                self.get_logger().warning(f'undecodable trajectory ignored: {error}')
-                return
-            run = self._run_of(goal_id)
-            if run is not None:
-                self._add(run, message)
-        elif topic == ros_common.STATUS_TOPIC:
-            self._on_status(data, message)
-
-    def _add(self, run, message):
-        """Write a message into the run's file, or its buffer while it has none."""
-        if run.writer is None:
-            run.buffer.append(message)
-        else:
-            self._write(run, *message)
-
-    def _run_of(self, goal_id):
-        """Return the run of ``goal_id``: open and not ended first, else awaiting its verdict."""
-        goal_id = str(goal_id)
-        for run in reversed(self.open_runs):
-            if run.goal_id == goal_id and run.close_at_ns is None:
-                return run
-        for run in self.pending:
-            if run.frame_id == goal_id:
-                return run
-        return None
-
-    def _stream_runs(self, topic, data):
-        """Return the runs a joint state or clock message belongs to."""
-        live = [r for r in self.open_runs if r.close_at_ns is None]
-        moving = [r for r in live if r.moving]
-        if not moving:
-            waiting = sorted(self.pending + live, key=lambda r: r.number)
-            moving = waiting[:1]
-        ended = [r for r in self.open_runs
-                 if r.close_at_ns is not None and self._before_end(r, topic, data)]
-        return moving + ended
-
-    @staticmethod
-    def _before_end(run, topic, data):
-        """
-        Tell whether a message that arrives after its run ended belongs to it.
-
-        Only joint states and clock messages stamped up to the "done" state
-        (all of them when the status has no stamp) are late arrivals of the
-        run; anything else (the next goal, its verdict and trajectory, later
-        states) belongs to other runs.
-        """
-        if topic not in STAMPED_TOPICS or run.end == 'verdict':
-            return False
-        if run.end_stamp is None:           # a "done" without its stamp: keep them all
-            return True
-        stamp = cdr_stamp(data)
-        return stamp is not None and stamp <= run.end_stamp + 1e-9
-
-    def _on_goal(self, data, now_ns):
+    def _event(self, role, data, now_ns):
+        message_type = SUBSCRIPTIONS[role][0]
         try:
-            frame_id = deserialize_message(data, JointState).header.frame_id
+            message = deserialize_message(data, message_type)
         except Exception as error:  # noqa: B902 - whatever the deserialiser raises
-            self.get_logger().warning(f'undecodable goal ignored: {error}')
-            return
-        self.goal_count += 1
-        run = Run(frame_id, now_ns, self.goal_count)
-        self.pending.append(run)
-        return run
-
-    def _decode_json(self, data, what):
-        try:
-            value = json.loads(deserialize_message(data, String).data)
-        except Exception as error:  # noqa: B902 - JSON or deserialiser errors
-            self.get_logger().warning(f'undecodable {what}: {error}')
+            self.undecodable[role] += 1
+            self.get_logger().warning(f'undecodable message on {self.names[role]} not '
+                                      f'recorded: {error}', throttle_duration_sec=5.0)
             return None
-        if not isinstance(value, dict):
-            self.get_logger().warning(f'{what} is not a JSON object: {value!r}')
-            return None
-        return value
+        return router.event_of(role, message, now_ns, Received(role, data, now_ns),
+                               nanoseconds=_nanoseconds, stream_topics=STREAM_TOPICS,
+                               stamp_of=STREAM_STAMPS.get(TOPIC_TYPES[role]))
 
-    def _on_verdict(self, data, now_ns, message):
-        verdict = self._decode_json(data, 'verdict') or {}
-        goal_id = verdict.get('goal_id')
-        goal_id = None if goal_id is None else str(goal_id)
-        trajectory = bool(verdict.get('trajectory'))
-        late = next((r for r in self.open_runs
-                     if goal_id is not None and r.goal_id == goal_id
-                     and not r.has_verdict and r.close_at_ns is None), None)
-        if late is not None:
-            late.has_verdict = True
-            self._add(late, message)
-            if not trajectory:
-                self._close(late, 'verdict')
-            return
-        if goal_id is not None and goal_id in self.timed_out_ids:
-            return
-        run = next((r for r in self.pending if goal_id is not None and r.frame_id == goal_id),
-                   self.pending[0] if self.pending else None)
-        if run is None:
-            self.get_logger().warning(
-                f'verdict for goal {goal_id} without a goal seen by the recorder: not recorded')
-            return
-        self.pending.remove(run)
-        run.goal_id = goal_id if goal_id else (run.frame_id or f'unnamed-{run.number}')
-        run.has_verdict = True
-        run.buffer.append(message)
-        if self._open(run, now_ns) and not trajectory:
-            self._close(run, 'verdict')
+    def _tick(self):
+        now_ns = self._now_ns()
+        self._perform(self.router.tick(now_ns))
+        for number, writer in list(self.files.items()):
+            if (writer is not None and writer.pending_since_ns is not None
+                    and now_ns - writer.pending_since_ns >= self.flush_age_ns):
+                self._flush(number, writer)
 
-    def _on_status(self, data, message):
-        status = self._decode_json(data, 'status')
-        if not status:
-            return
-        run = self._run_of(status.get('goal_id'))
-        if run is None:
-            return
-        self._add(run, message)
-        if status.get('state') == 'moving':
-            run.moving = True
-        elif status.get('state') == 'done':
-            run.moving = False
-            try:
-                run.end_stamp = int(status['stamp_ns']) * 1e-9
-            except (KeyError, TypeError, ValueError):
-                run.end_stamp = None
-            self._close(run, 'done')
+    # -- acting
 
-    def _check_timeouts(self):
-        now_ns = time.time_ns()
-        for run in [r for r in self.pending
-                    if now_ns - r.goal_ns > self.verdict_timeout * 1e9]:
-            self.pending.remove(run)
-            self.get_logger().warning(
-                f'no verdict for goal {run.frame_id or "#" + str(run.number)} within '
-                f'{self.verdict_timeout} s')
-            run.goal_id = run.frame_id or f'unnamed-{run.number}'
-            if self._open(run, now_ns) and not run.frame_id:
-                self._close(run, 'no-verdict')
-            if run.frame_id:
-                self.timed_out_ids = (self.timed_out_ids + [run.frame_id])[-100:]
-        for run in [r for r in self.open_runs
-                    if r.close_at_ns is not None and now_ns >= r.close_at_ns]:
-            self._close_now(run, run.end)
-        for run in [r for r in self.open_runs
-                    if now_ns - r.goal_ns > self.max_run_duration * 1e9]:
-            self.get_logger().warning(
-                f'run of goal {run.goal_id} still open after {self.max_run_duration} s: closed')
-            self._close_now(run, 'max-duration')
+    def _perform(self, actions):
+        for action in actions:
+            if isinstance(action, router.Write):
+                self._write(action)
+            elif isinstance(action, router.Open):
+                self._open(action.run)
+            elif isinstance(action, router.Close):
+                self._close(action.run, action.reason)
+            elif action.kind != 'stream':
+                self.get_logger().warning(
+                    f'{action.kind} of goal {ros_common.short_id(action.goal_id)} not '
+                    f'recorded: {action.reason}')
 
-    # -- files
-
-    def _offered_qos(self, topic):
+    def _offered_qos(self, role):
         try:
-            infos = self.get_publishers_info_by_topic(self.resolve_topic_name(topic))
+            infos = self.get_publishers_info_by_topic(self.names[role])
         except Exception:  # noqa: B902 - a graph query failing must not stop recording
             infos = []
         profiles = [qos_to_dict(info.qos_profile) for info in infos]
-        return profiles or [qos_to_dict(SUBSCRIPTIONS[topic][1])]
+        return profiles or [qos_to_dict(SUBSCRIPTIONS[role][1])]
 
-    def _open(self, run, now_ns):
-        """Open the run's file and write its buffer; False when it cannot be written."""
+    def _open(self, run):
+        """Create the run's file; the run is dropped (logged) when it cannot be written."""
+        self.files[run.number] = None
+        label = ros_common.short_id(run.label)
         directory = self.output_dir()
-        buffer, run.buffer = run.buffer, []
         if not self._check_output_dir(directory):
-            self.get_logger().error(f'run of goal {run.goal_id} not recorded')
-            return False
-        name = mcap_io.run_file_name(run.goal_id, run.goal_ns)
+            self.get_logger().error(f'run of goal {label} not recorded')
+            return
+        name = mcap_io.run_file_name(run.label, run.opened_ns)
         for attempt in range(1, 100):
             path = directory / name
             if attempt > 1:
                 path = directory / name.replace('.mcap', f'~{attempt}.mcap')
             try:
-                run.writer = mcap_io.BagWriter(path, chunk_size=self.chunk_size)
+                writer = mcap_io.BagWriter(path, chunk_size=self.settings.chunk_size)
                 break
             except FileExistsError:
                 continue
             except OSError as error:
                 self.get_logger().error(
                     f'cannot create {path}: {error.strerror or error}; run of goal '
-                    f'{run.goal_id} not recorded')
-                return False
+                    f'{label} not recorded')
+                return
         else:
-            self.get_logger().error(f'too many files named like {name}: run not recorded')
-            return False
-        run.opened_ns = now_ns
-        self._qos_cache = {topic: self._offered_qos(topic) for topic in SUBSCRIPTIONS}
+            self.get_logger().error(f'too many files named like {name}: run of goal {label} '
+                                    'not recorded')
+            return
+        self._qos_cache = {role: self._offered_qos(role) for role in SUBSCRIPTIONS}
+        self.files[run.number] = writer
         try:
-            run.writer.add_metadata(mcap_io.PARAMETERS_RECORD, mcap_io.parameters_record(
+            writer.add_metadata(mcap_io.PARAMETERS_RECORD, mcap_io.parameters_record(
                 self.parameters, self.joint_names))
         except Exception as error:  # noqa: B902 - disk errors and the like
-            self._fail(run, error)
-            return False
-        self.open_runs.append(run)
-        self.get_logger().info(f'recording goal {run.goal_id} to {run.writer.path}')
-        for topic, stamp, data in buffer:
-            if not self._write(run, topic, stamp, data):
-                return False
-        return True
+            self._fail(run.number, writer, error)
+            return
+        self.get_logger().info(f'recording goal {label} to {writer.path}')
 
-    def _write(self, run, topic, stamp, data):
+    def _write(self, action):
+        writer = self.files.get(action.run.number)
+        if writer is None:
+            return
+        role, data, now_ns = action.item
         try:
-            run.writer.write(self.resolve_topic_name(topic), type_name_of(SUBSCRIPTIONS[topic][0]),
-                             stamp, data, self._qos_cache.get(topic, ()))
+            writer.write(self.names[role], TOPIC_TYPES[role], now_ns, data,
+                         self._qos_cache.get(role, ()))
         except Exception as error:  # noqa: B902 - disk full and the like
-            self._fail(run, error)
-            return False
-        return True
+            self._fail(action.run.number, writer, error)
+            return
+        pending = writer.pending_since_ns
+        if action.flush or (pending is not None
+                            and self._now_ns() - pending >= self.flush_age_ns):
+            self._flush(action.run.number, writer)
 
-    def _fail(self, run, error):
-        self.get_logger().error(f'writing {run.writer.path} failed: {error}; run dropped')
-        if run in self.open_runs:
-            self.open_runs.remove(run)
+    def _flush(self, number, writer):
         try:
-            run.writer.close()
+            writer.flush()
+        except Exception as error:  # noqa: B902 - disk full and the like
+            self._fail(number, writer, error)
+
+    def _fail(self, number, writer, error):
+        self.get_logger().error(f'writing {writer.path} failed: {error}; run dropped')
+        self.files[number] = None
+        try:
+            writer.close()
         except Exception:  # noqa: B902 - the file is broken anyway
             pass
 
     def _close(self, run, reason):
-        """End a run: it goes on recording for ``close_delay`` s, then its file is closed."""
-        if run in self.open_runs and run.close_at_ns is None:
-            run.end = reason
-            run.close_at_ns = time.time_ns() + int(self.close_delay * 1e9)
-
-    def _close_now(self, run, reason):
-        if run not in self.open_runs:
+        writer = self.files.pop(run.number, None)
+        if writer is None:
             return
-        self.open_runs.remove(run)
         try:
-            run.writer.add_metadata(mcap_io.RUN_RECORD, {
-                'goal_id': run.goal_id, 'frame_id': run.frame_id,
-                'goal_time_ns': run.goal_ns, 'end': reason,
-                'verdict': 'true' if run.has_verdict else 'false',
+            writer.add_metadata(mcap_io.RUN_RECORD, {
+                'goal_id': run.label, 'frame_id': run.frame_id,
+                'goal_time_ns': run.opened_ns, 'end': reason,
+                'verdict': 'true' if run.verdict else 'false',
+                'outcome': run.outcome or '',
+                'start_stamp_ns': '' if run.start_ns is None else run.start_ns,
+                'end_stamp_ns': '' if run.end_ns is None else run.end_ns,
             })
-            run.writer.close()
+            writer.close()
         except Exception as error:  # noqa: B902 - disk errors and the like
-            self.get_logger().error(f'closing {run.writer.path} failed: {error}')
+            self.get_logger().error(f'closing {writer.path} failed: {error}')
             return
         self.get_logger().info(
-            f'closed {run.writer.path} ({run.writer.message_count} messages, end: {reason})')
+            f'closed {writer.path} ({writer.message_count} messages, end: {reason})')
 
     def close(self):
-        """Write every pending run and close every file (called on shutdown)."""
-        now_ns = time.time_ns()
-        for run in list(self.pending):
-            self.pending.remove(run)
-            run.goal_id = run.frame_id or f'unnamed-{run.number}'
-            self._open(run, now_ns)
-        for run in list(self.open_runs):
-            self._close_now(run, run.end or 'shutdown')
+        """Write every run and close every file (called on shutdown)."""
+        self._perform(self.router.finish(self._now_ns()))
+        outside = Counter()
+        for (kind, _), count in self.router.outside.items():
+            outside[kind] += count
+        if outside:
+            self.get_logger().info('messages outside any run: ' + ', '.join(
+                f'{kind} {count}' for kind, count in sorted(outside.items())))
 
 
 main = ros_common.main_for(Recorder)
