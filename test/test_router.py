@@ -274,6 +274,23 @@ def test_a_stamped_trajectory_starts_the_window_without_a_status():
     assert run.outcome == 'aborted'
 
 
+def test_a_trajectory_stamped_in_another_clock_is_overruled_by_moving():
+    # a server that stamps trajectories with its wall clock: the "moving" stamp wins, and
+    # the states that came before it wait for it
+    h = Harness()
+    h.send(rt.Goal(0, 'w', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'w', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 'w', 1_797_000_000 * S, 'trajectory'))
+    early = states(h, 1000 * MS, 1100 * MS, 2 * MS)
+    h.tick_until(300 * MS)                          # longer than hold
+    h.send(rt.Status(310 * MS, 'w', 'moving', 1000 * MS, 'moving'))
+    h.send(rt.Status(311 * MS, 'w', 'done', 1100 * MS, 'done'))
+    h.tick_until(800 * MS)
+    run, = h.runs()
+    assert [m for m in h.items(run) if m.startswith(JS)] == early
+    assert (run.start_ns, run.end_ns) == (1000 * MS, 1100 * MS)
+
+
 def test_a_verdict_without_trajectory_ends_the_run_at_once():
     h = Harness()
     h.send(rt.Goal(0, 'r', 'goal'))

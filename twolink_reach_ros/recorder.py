@@ -41,11 +41,23 @@ from twolink_reach_ros import mcap_io, node_parameters, ros_common, router
 from twolink_reach_ros.rosbag2_format import message_class, qos_to_dict, STREAM_STAMPS
 from twolink_reach_ros.topics import STREAM_TOPICS, TOPIC_TYPES
 
+
+
+def _subscriptions():
+    """Return role -> (message class, QoS) of every topic whose type is installed."""
+    found = {}
+    for role, type_name in TOPIC_TYPES.items():
+        try:
+            message_type = message_class(type_name)
+        except ImportError:
+            continue            # logged at start-up
+        found[role] = (message_type, ros_common.STREAM_QOS if role in STREAM_TOPICS
+                       else ros_common.EVENT_QOS)
+    return found
+
+
 #: topic role -> (message class, QoS profile of the subscription)
-SUBSCRIPTIONS = {
-    role: (message_class(type_name),
-           ros_common.STREAM_QOS if role in STREAM_TOPICS else ros_common.EVENT_QOS)
-    for role, type_name in TOPIC_TYPES.items()}
+SUBSCRIPTIONS = _subscriptions()
 
 #: One received message: its topic role, raw CDR bytes and receive time [ns, system clock].
 Received = namedtuple('Received', 'role data now_ns')
@@ -81,6 +93,9 @@ class Recorder(Node):
         self._check_output_dir(self.output_dir())
         for role, (message_type, qos) in SUBSCRIPTIONS.items():
             self.create_subscription(message_type, role, self._callback(role), qos, raw=True)
+        for role in sorted(set(TOPIC_TYPES) - set(SUBSCRIPTIONS)):
+            self.get_logger().warning(f'{ros_common.resolved(self, role)} not recorded: its '
+                                      f'type {TOPIC_TYPES[role]} is not installed')
         self.get_logger().info(
             f'recording runs to {self.output_dir()} from '
             + ', '.join(self.names[role] for role in SUBSCRIPTIONS)
@@ -278,7 +293,7 @@ class Recorder(Node):
     def close(self):
         """Write every run and close every file (called on shutdown)."""
         self._perform(self.router.finish(self._now_ns()))
-        outside = Counter()
+        outside = Counter({f'undecodable {role}': n for role, n in self.undecodable.items()})
         for (kind, _), count in self.router.outside.items():
             outside[kind] += count
         if outside:

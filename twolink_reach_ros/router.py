@@ -48,9 +48,11 @@ The rules:
    is written at once when that window's end is known; into a window still
    open at its end it is written after ``hold_ns`` (the status that would
    end the window earlier can be on its way). A message no window holds is
-   buffered (at most ``max_buffered``) while a run that may still start a
-   motion could take it; otherwise, after ``hold_ns``, it is outside any run.
-   Arrival order and log time never decide where a stream message goes.
+   buffered (at most ``max_buffered``) while a run whose start is not known
+   yet (or known only from its trajectory's stamp, which "moving" overrules)
+   could take it: one whose goal came before the stamp's time (``hold_ns``
+   of lateness allowed); otherwise, after ``hold_ns``, it is outside any
+   run. Arrival order and log time never decide where a stream message goes.
 5. A run ends at its terminal status or result, at its verdict when no
    trajectory follows, when a younger run's motion starts before it has
    started one ("superseded"), or when the arm's clock reaches the start of
@@ -481,7 +483,8 @@ class Router:
     def _claimable(self, stamp):
         """Whether a run whose motion window is not known yet could still take ``stamp``."""
         for run in self.runs:
-            if (run.start_ns is None and _may_move(run)
+            # a start from the trajectory's stamp alone is provisional: "moving" may move it
+            if (run.moving_ns is None and run.result_start_ns is None and _may_move(run)
                     and (run.floor_ns is None or stamp >= run.floor_ns)
                     and (run.superseded_ns is None or stamp <= run.superseded_ns)):
                 return True
