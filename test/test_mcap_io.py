@@ -283,6 +283,49 @@ def test_stream_stamps_of_every_stream_type():
     assert (stamp_of(drawn).sec, stamp_of(drawn).nanosec) == (4, 9)
 
 
+def marker_array(stamps):
+    """Build a MarkerArray of one marker per stamp with the rosbags typestore."""
+    types = STORE.types
+    zero = types['builtin_interfaces/msg/Duration'](sec=0, nanosec=0)
+    markers = [types['visualization_msgs/msg/Marker'](
+        header=header(sec, nanosec, 'map'), ns='arm', id=i, type=0, action=0,
+        pose=types['geometry_msgs/msg/Pose'](
+            position=types['geometry_msgs/msg/Point'](x=0.0, y=0.0, z=0.0),
+            orientation=types['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0)),
+        scale=types['geometry_msgs/msg/Vector3'](x=1.0, y=1.0, z=1.0),
+        color=types['std_msgs/msg/ColorRGBA'](r=1.0, g=0.0, b=0.0, a=1.0), lifetime=zero,
+        frame_locked=False, points=[], colors=[], texture_resource='',
+        texture=types['sensor_msgs/msg/CompressedImage'](
+            header=header(), format='', data=np.array([], dtype=np.uint8)),
+        uv_coordinates=[], text='', mesh_resource='',
+        mesh_file=types['visualization_msgs/msg/MeshFile'](
+            filename='', data=np.array([], dtype=np.uint8)),
+        mesh_use_embedded_materials=False)
+        for i, (sec, nanosec) in enumerate(stamps)]
+    return types['visualization_msgs/msg/MarkerArray'](markers=markers)
+
+
+@pytest.mark.parametrize('little_endian', [True, False])
+def test_stamps_read_from_cdr_bytes(little_endian):
+    def raw(message, type_name):
+        return bytes(STORE.serialize_cdr(message, type_name, little_endian=little_endian))
+    js = STORE.deserialize_cdr(joint_state([1, 2], [3, 4], stamp_ns=7 * 10**9 + 123),
+                               'sensor_msgs/msg/JointState')
+    assert fmt.cdr_stamp('sensor_msgs/msg/JointState',
+                         raw(js, 'sensor_msgs/msg/JointState')) == (7, 123)
+    time = STORE.types['builtin_interfaces/msg/Time'](sec=-2, nanosec=999_999_999)
+    clock_message = STORE.types['rosgraph_msgs/msg/Clock'](clock=time)
+    assert fmt.cdr_stamp('rosgraph_msgs/msg/Clock',
+                         raw(clock_message, 'rosgraph_msgs/msg/Clock')) == (-2, 999_999_999)
+    drawn = raw(marker_array([(5, 6), (8, 9)]), 'visualization_msgs/msg/MarkerArray')
+    assert fmt.cdr_stamp('visualization_msgs/msg/MarkerArray', drawn) == (5, 6)
+    empty = raw(marker_array([]), 'visualization_msgs/msg/MarkerArray')
+    assert fmt.cdr_stamp('visualization_msgs/msg/MarkerArray', empty) is None
+    assert fmt.cdr_stamp('sensor_msgs/msg/JointState', b'\0\1\0\0') is None
+    assert fmt.cdr_stamp('std_msgs/msg/String', raw(
+        STORE.types['std_msgs/msg/String'](data='x' * 20), 'std_msgs/msg/String')) is None
+
+
 @pytest.mark.parametrize('goal_id, expected', [
     ('goal-3', 'goal-3'), ('../../etc/x', '_.._etc_x'), ('/abs/path', '_abs_path'),
     ('', 'unnamed'), (None, 'unnamed'), ('...', 'unnamed'), ('a b\n\0c', 'a_b__c'),

@@ -122,6 +122,35 @@ def test_states_received_before_moving_or_after_done_belong_by_stamp():
     assert sorted(h.outside()) == sorted(beyond)
 
 
+def test_a_run_waits_for_a_lagging_stream_but_not_for_a_silent_one():
+    # real_time_factor 0: the statuses come seconds before the joint states they frame
+    h = Harness()
+    h.send(rt.Goal(0, 'fast', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'fast', True, 'verdict'))
+    states(h, 0, 90 * MS, 2 * MS, tag='before')             # the previous motion, late
+    h.send(rt.Status(3 * MS, 'fast', 'moving', 1000 * MS, 'moving'))
+    h.send(rt.Status(4 * MS, 'fast', 'done', 2000 * MS, 'done'))
+    lagging = []
+    for i in range(20):                                     # 2 s late, 0.1 s apart
+        lagging += states(h, 1000 * MS + i * 50 * MS, 1040 * MS + i * 50 * MS,
+                          100 * MS * (i + 1))
+    lagging += states(h, 2000 * MS, 2000 * MS, 2100 * MS)
+    after = states(h, 2010 * MS, 2010 * MS, 2200 * MS, tag='after')
+    h.tick_until(2800 * MS)
+    run, = h.runs()
+    assert [m for m in h.items(run) if m.startswith(JS)] == lagging
+    assert 2200 * MS <= h.closed_at(run) <= 2210 * MS       # when the stream passed its end
+    assert after[0] in h.outside()
+    # a stream that stops (a foreign arm at rest) does not keep the run open
+    h.send(rt.Goal(3 * S, 'quiet', 'goal:quiet'))
+    h.send(rt.Verdict(3 * S, 'quiet', True, 'verdict:quiet'))
+    h.send(rt.Status(3 * S, 'quiet', 'moving', 2020 * MS, 'moving:quiet'))
+    h.send(rt.Status(3 * S + 1 * MS, 'quiet', 'done', 5000 * MS, 'done:quiet'))
+    h.tick_until(4 * S)
+    quiet = h.runs()[1]
+    assert 3 * S + 501 * MS <= h.closed_at(quiet) <= 3 * S + 511 * MS
+
+
 def test_duplicate_goal_ids_each_get_their_own_run():
     h = Harness()
     first = motion(h, 'dup', 0, 1000 * MS, 1300 * MS, tag='#1')

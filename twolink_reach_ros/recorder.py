@@ -30,17 +30,28 @@ written and closed with its summary and footer.
 from collections import Counter, namedtuple
 import os
 from pathlib import Path
+import time
 
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.time import Time
 
 from twolink_reach_ros import mcap_io, node_parameters, ros_common, router
-from twolink_reach_ros.rosbag2_format import message_class, qos_to_dict, STREAM_STAMPS
+from twolink_reach_ros.rosbag2_format import cdr_stamp, message_class, qos_to_dict
 from twolink_reach_ros.topics import STREAM_TOPICS, TOPIC_TYPES
 
+
+#: The recorder's own history of a stream topic: deep, so that a burst (a simulator at
+#: real_time_factor 0 sends about 10 000 messages a second, a Python recorder takes
+#: about 3000) waits in DDS instead of being dropped beyond the publishers' depth of
+#: 1000. 5000 is what rmw_fastrtps keeps at most (its default resource limits): a
+#: burst of 5000 joint states and 5000 clock messages is recorded whole, one of 8000
+#: is not.
+RECORDER_STREAM_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
+                                 history=HistoryPolicy.KEEP_LAST)
 
 
 def _subscriptions():
@@ -51,7 +62,7 @@ def _subscriptions():
             message_type = message_class(type_name)
         except ImportError:
             continue            # logged at start-up
-        found[role] = (message_type, ros_common.STREAM_QOS if role in STREAM_TOPICS
+        found[role] = (message_type, RECORDER_STREAM_QOS if role in STREAM_TOPICS
                        else ros_common.EVENT_QOS)
     return found
 
@@ -74,6 +85,17 @@ def _nanoseconds(stamp):
         return None
 
 
+def _stamp_ns(stamp):
+    """Return (sec, nanosec) as integer ns of the arm's clock; None if missing or invalid."""
+    if stamp is None:
+        return None
+    try:
+        return Time(seconds=stamp[0], nanoseconds=stamp[1],
+                    clock_type=ClockType.ROS_TIME).nanoseconds
+    except (TypeError, ValueError, OverflowError):
+        return None
+
+
 class Recorder(Node):
     """Record every goal run to its own MCAP file."""
 
@@ -82,7 +104,7 @@ class Recorder(Node):
 
     def __init__(self):
         super().__init__(self.NODE_NAME)
-        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self.now_ns = time.time_ns()
         self.router = router.Router()
         self.files = {}             # run number -> BagWriter, or None when not written
         self.undecodable = Counter()
@@ -146,7 +168,9 @@ class Recorder(Node):
     # -- receiving
 
     def _now_ns(self):
-        return self._wall.now().nanoseconds
+        """Return the receive time: the system clock, whatever clock the node uses."""
+        self.now_ns = time.time_ns()
+        return self.now_ns
 
     def _callback(self, role):
         def callback(data):
@@ -155,11 +179,18 @@ class Recorder(Node):
 
     def on_message(self, role, data, now_ns):
         """Route one raw message (received at ``now_ns``) and act on what the router says."""
+        self.now_ns = now_ns
         event = self._event(role, data, now_ns)
         if event is not None:
             self._perform(self.router.handle(event))
 
     def _event(self, role, data, now_ns):
+        item = Received(role, data, now_ns)
+        if role in STREAM_TOPICS:
+            # only the stamp is needed: read it from the CDR bytes (a fast simulator
+            # sends thousands a second, and a slow recorder loses them in DDS)
+            return router.Stream(now_ns, role, _stamp_ns(cdr_stamp(TOPIC_TYPES[role], data)),
+                                 item)
         message_type = SUBSCRIPTIONS[role][0]
         try:
             message = deserialize_message(data, message_type)
@@ -168,9 +199,7 @@ class Recorder(Node):
             self.get_logger().warning(f'undecodable message on {self.names[role]} not '
                                       f'recorded: {error}', throttle_duration_sec=5.0)
             return None
-        return router.event_of(role, message, now_ns, Received(role, data, now_ns),
-                               nanoseconds=_nanoseconds, stream_topics=STREAM_TOPICS,
-                               stamp_of=STREAM_STAMPS.get(TOPIC_TYPES[role]))
+        return router.event_of(role, message, now_ns, item, nanoseconds=_nanoseconds)
 
     def _tick(self):
         now_ns = self._now_ns()
@@ -252,8 +281,7 @@ class Recorder(Node):
             self._fail(action.run.number, writer, error)
             return
         pending = writer.pending_since_ns
-        if action.flush or (pending is not None
-                            and self._now_ns() - pending >= self.flush_age_ns):
+        if action.flush or (pending is not None and self.now_ns - pending >= self.flush_age_ns):
             self._flush(action.run.number, writer)
 
     def _flush(self, number, writer):

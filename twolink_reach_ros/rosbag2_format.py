@@ -18,6 +18,7 @@ import json
 import os
 from pathlib import Path
 import re
+import struct
 import sys
 
 import yaml
@@ -40,6 +41,26 @@ STREAM_STAMPS = {
     'visualization_msgs/msg/MarkerArray':
         lambda message: message.markers[0].header.stamp if len(message.markers) else None,
 }
+
+#: The same in the CDR bytes (for a recorder that does not decode): the offset of the
+#: Time (int32 sec, uint32 nanosec) after the 4-byte encapsulation header, and the
+#: offset of a sequence length that must not be 0 (the first element holds the stamp).
+CDR_STAMPS = {
+    'sensor_msgs/msg/JointState': (4, None),
+    'rosgraph_msgs/msg/Clock': (4, None),
+    'visualization_msgs/msg/MarkerArray': (8, 4),
+}
+
+
+def cdr_stamp(type_name, data):
+    """Return (sec, nanosec) of a stream message's stamp read from its CDR bytes, or None."""
+    offset, length_at = CDR_STAMPS.get(type_name, (None, None))
+    if offset is None or len(data) < offset + 8:
+        return None
+    order = '<' if data[1] & 1 else '>'         # encapsulation: CDR_LE or CDR_BE
+    if length_at is not None and not struct.unpack_from(order + 'I', data, length_at)[0]:
+        return None
+    return struct.unpack_from(order + 'iI', data, offset)
 
 
 class DefinitionError(LookupError):

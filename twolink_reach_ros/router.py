@@ -56,9 +56,12 @@ The rules:
 5. A run ends at its terminal status or result, at its verdict when no
    trajectory follows, when a younger run's motion starts before it has
    started one ("superseded"), or when the arm's clock reaches the start of
-   a younger run's motion. It is closed ``close_delay_ns`` after it ended
-   (for messages stamped in its window that are still on their way), so it
-   never waits past its motion's end plus ``close_delay_ns``. A run with no
+   a younger run's motion. It is closed ``close_delay_ns`` after it ended,
+   and not before every stream topic has delivered a stamp past its end
+   (a topic silent for ``close_delay_ns`` is not waited for): a stream that
+   lags behind the statuses (a fast simulator: seconds at
+   real_time_factor 0) is waited for, so a run never waits past its
+   motion's end, as the stream shows it, plus ``close_delay_ns``. A run with no
    verdict and nothing else after ``verdict_timeout_ns`` is closed
    ("no-verdict"), a run open for ``max_run_ns`` too ("max-duration").
 """
@@ -288,6 +291,7 @@ class Router:
         self.count = 0
         self.latest_stamp_ns = None         # the arm's clock as far as received
         self._clock = deque()               # (receive time, latest stamp) of the last hold_ns
+        self._topics = {}                   # stream topic -> [latest stamp, its receive time]
         self.outside = Counter()            # (kind, reason) -> messages outside any run
         self._stream = deque()              # stream events not yet decided, younger than hold
         self._parked = deque()              # older ones that only a change can decide
@@ -447,6 +451,8 @@ class Router:
         if stamp is None:
             self._outside(event, 'no stamp', out)
             return
+        topic = self._topics.setdefault(event.topic, [stamp, event.now_ns])
+        topic[0], topic[1] = max(topic[0], stamp), event.now_ns
         if self.latest_stamp_ns is None or stamp > self.latest_stamp_ns:
             self.latest_stamp_ns = stamp
             self._clock.append((event.now_ns, stamp))
@@ -585,11 +591,26 @@ class Router:
                     run.ended_ns, run.end = now_ns, 'max-duration'
                 self._close(run, 'max-duration', out)
             elif (run.ended_ns is not None
-                  and now_ns - run.ended_ns >= settings.close_delay_ns):
+                  and now_ns - run.ended_ns >= settings.close_delay_ns
+                  and self._stream_passed(run.end_ns, now_ns)):
                 self._close(run, run.end, out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)
             self._drain(now_ns, out)
+
+    def _stream_passed(self, end_ns, now_ns):
+        """
+        Tell whether every stream topic has delivered a stamp past ``end_ns``.
+
+        Each topic comes in order, so then nothing stamped up to the end is
+        still on its way. A topic silent for ``close_delay_ns`` is not waited
+        for (a foreign arm may stop publishing at rest, a simulator may die).
+        """
+        if end_ns is None:
+            return True
+        silent = now_ns - self.settings.close_delay_ns
+        return all(latest > end_ns or received <= silent
+                   for latest, received in self._topics.values())
 
     # -- output ------------------------------------------------------------------
 
