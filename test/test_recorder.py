@@ -510,6 +510,46 @@ def test_sigkill_at_random_instants_loses_at_most_flush_period(arm, tmp_path):
             assert lost == [], (run, stop_time)
 
 
+def test_a_real_arm_at_real_time_factor_0(arm, recorder, output):
+    # reach_server and simulator as they are, in the recorder's namespace; at
+    # real_time_factor 0 the joint states of a motion come in a burst, mostly after "done"
+    nodes = [NodeProcess(node_command(name, *args) + ['-r', f'__ns:={NAMESPACE}'])
+             for name, args in (('reach_server', ()),
+                                ('simulator', ('real_time_factor:=0.0',)))]
+    try:
+        def moved(goal_id, timeout):
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline:
+                for path in wait_for_files(output, 1, timeout=0.1):
+                    if goal_of(path) == goal_id:
+                        return replay.summarize(path)['outcome'] == 'succeeded'
+            return False
+        for attempt in range(30):               # until the server answers (discovery)
+            arm.goal(f'probe-{attempt}', target=(0.0, 0.0))
+            if moved(f'probe-{attempt}', 1.0):
+                break
+        else:
+            raise AssertionError('no probe moved: ' + nodes[0].output()[-2000:])
+        arm.goal('rtf0', target=(0.4, 0.5))
+        assert moved('rtf0', 20.0), nodes[0].output()[-2000:]
+    finally:
+        codes = [node.stop() for node in nodes]
+    assert codes == [0, 0]
+    path = next(f for f in output.glob('*_goal-rtf0.mcap'))
+    messages = read(path)
+    statuses = [json.loads(m.data) for m in messages[STATUS_TOPIC]]
+    assert [s['state'] for s in statuses] == ['moving', 'done']
+    start, end = statuses[0]['stamp_ns'], statuses[1]['stamp_ns']
+    stamps = stamps_of(messages)
+    assert stamps[0] == start and stamps[-1] == end
+    # every state of the motion, one each 1/publish_rate = 10 ms of the arm's clock
+    assert len(stamps) == len(set(stamps)) == statuses[1]['joint_states_published'] + 1
+    assert all(0 < b - a <= STEP_NS + 1 for a, b in zip(stamps, stamps[1:]))
+    summary = replay.summarize(path)
+    assert summary['outcome'] == 'succeeded' and summary['joint_states'] == len(stamps)
+    assert summary['within_limits'] is True
+
+
 # -- replay ------------------------------------------------------------------------
 
 
