@@ -30,9 +30,12 @@ ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 STORE = get_typestore(Stores.ROS2_JAZZY)
 PARAMETERS = load_parameters(ROOT / 'config' / 'params.yaml')
-#: The one finding pymcap-cli doctor reports for any file of the mcap Python writer
-#: (an empty AttachmentIndex group is still given a SummaryOffset); not a defect.
-DOCTOR_FALSE_POSITIVES = {'SUMMARY_OFFSET_WITHOUT_GROUP'}
+#: Findings of pymcap-cli doctor that are no defects: SUMMARY_OFFSET_WITHOUT_GROUP on
+#: any file of the mcap Python writer (an empty AttachmentIndex group is still given a
+#: SummaryOffset); CHUNK_COMPRESSION_INEFFICIENT on the tiny chunks the recorder closes
+#: at each goal, verdict and status (the Python writer compresses every chunk, where
+#: libmcap keeps a chunk uncompressed when compression does not make it smaller).
+DOCTOR_FALSE_POSITIVES = {'SUMMARY_OFFSET_WITHOUT_GROUP', 'CHUNK_COMPRESSION_INEFFICIENT'}
 
 
 def doctor_problems(path):

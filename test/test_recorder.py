@@ -17,6 +17,7 @@ import subprocess
 import threading
 import time
 
+from mcap.reader import make_reader
 import pytest
 from rcl_interfaces.srv import GetParameters
 from rclpy.executors import SingleThreadedExecutor
@@ -53,6 +54,10 @@ class FakeArm(Node):
                      for role, (cls, qos) in SUBSCRIPTIONS.items()}
         self.sim_ns = 5 * 10**9
         self.log = []                           # (wall time, goal id or None, role, key)
+        self.statuses = []                      # what a real simulator says
+        self.create_subscription(String, STATUS_TOPIC,
+                                 lambda m: self.statuses.append(json.loads(m.data)),
+                                 ros_common.EVENT_QOS)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
         self.running = True
@@ -176,7 +181,7 @@ def recorder(arm, tmp_path_factory):
     start = tmp_path_factory.mktemp('start')
     process = NodeProcess(node_command(
         'recorder', f'output_dir:={start}', 'verdict_timeout:=1.0',
-        f'close_delay:={CLOSE_DELAY}', 'flush_period:=0.5',
+        f'close_delay:={CLOSE_DELAY}', f'flush_period:={MODULE_FLUSH}',
         extra=()) + ['-r', f'__ns:={NAMESPACE}'], env=ENV)
     answered(arm, f'{NAMESPACE}/recorder')
     yield process, f'{NAMESPACE.strip("/")}/recorder'
@@ -407,12 +412,12 @@ def test_full_disk_is_logged_and_the_recorder_keeps_running(arm, recorder, small
 
 KILL_RUNS = 20
 KILLED = 3                  # recorders SIGKILLed at random instants during the runs
-KILL_FLUSH = 0.3            # their flush_period [s]
 KILL_CLOSE = 1.0            # their close_delay [s]
 # UDP only, as across machines: a SIGKILLed reader's shared-memory queue can stall
 # the writer's deliveries to the other recorders for a while
 KILL_ENV = dict(ENV, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
 RUN_STATES = 30
+MODULE_FLUSH = 0.5          # flush_period of the module's recorder [s]
 
 
 def recovered_keys(path):
@@ -431,18 +436,52 @@ def recovered_keys(path):
     return keys
 
 
-def test_sigkill_at_random_instants_loses_at_most_flush_period(arm, tmp_path):
+def raw_messages(path):
+    """Return [(topic, log time, bytes)] of a file, read with the mcap reader (fast)."""
+    with open(path, 'rb') as stream:
+        return [(channel.topic, message.log_time, message.data)
+                for _, channel, message in make_reader(stream).iter_messages()]
+
+
+def check_prefix(held, published, context):
+    """Per stream topic, a cut file holds the first messages of its run, without a hole."""
+    for role in (JOINT_STATES_TOPIC, CLOCK_TOPIC):
+        sent = [key for _, r, key in published if r == role]
+        kept = sorted(key for r, key in held if r == role)
+        assert kept == sent[:len(kept)], (context, role)
+    if any(r in (JOINT_STATES_TOPIC, CLOCK_TOPIC) for r, _ in held):
+        assert {(GOAL_TOPIC, 'goal'), (VERDICT_TOPIC, 'verdict')} <= held, context
+
+
+def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_path):
+    """
+    What a SIGKILL at a random instant leaves, in two ways.
+
+    The bytes on disk at an instant are what a SIGKILL then leaves (the OS
+    keeps what was written, the process's buffers are lost): copies of the
+    module recorder's open file at random instants, checked against the log
+    times of the complete file it writes later, show exactly that all it
+    logged more than flush_period before is on disk. And real SIGKILLs of
+    three recorders at random instants: the cut files are recovered, hold
+    their runs from the start without a hole, the runs closed before are
+    complete; a fourth gets Ctrl-C and records the motion under way whole.
+    """
     rng = random.Random()
+    name = recorder[1]
+    assert set_parameter(arm, name, 'flush_period', MODULE_FLUSH).successful
     recorders = []
     for index in range(KILLED + 1):             # the last one gets Ctrl-C instead
         directory = tmp_path / f'rec{index}'
         recorders.append((NodeProcess(node_command(
-            'recorder', f'output_dir:={directory}', f'flush_period:={KILL_FLUSH}',
+            'recorder', f'output_dir:={directory}', 'flush_period:=0.3',
             f'close_delay:={KILL_CLOSE}', 'chunk_size:=1000000') + [
             '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=recorder_{index}'], env=KILL_ENV),
             directory))
-    # (run, after how many of its states) for each recorder
+    # (run, after how many of its states) for each recorder, and for two copies a run
     plan = [(rng.randrange(KILL_RUNS), rng.randrange(RUN_STATES)) for _ in recorders]
+    copies = {(run, step) for run in range(KILL_RUNS) for step in rng.sample(
+        range(RUN_STATES), 2)}
+    copied = []                                 # (wall time, run, bytes)
     stopped = {}
     try:
         for index in range(len(recorders)):
@@ -464,6 +503,9 @@ def test_sigkill_at_random_instants_loses_at_most_flush_period(arm, tmp_path):
                         else:
                             process.send_signal(2)
                         stopped[index] = (time.time(), run)
+                if (run, step) in copies:
+                    for path in output.glob(f'*_goal-{goal_id}.mcap'):
+                        copied.append((time.time(), run, path.read_bytes()))
                 arm.states(1, goal_id=goal_id)
             arm.status(goal_id, 'done')
             time.sleep(0.02)
@@ -471,6 +513,29 @@ def test_sigkill_at_random_instants_loses_at_most_flush_period(arm, tmp_path):
     finally:
         for process, _ in recorders:
             process.stop()
+        assert set_parameter(arm, name, 'flush_period', 0.5).successful
+    # the copies: all logged more than flush_period before is on disk
+    finals = {int(goal_of(f)[len('kill-'):]): f for f in wait_for_files(output, KILL_RUNS)}
+    assert len(copied) > KILL_RUNS
+    wholes = {run: raw_messages(path) for run, path in finals.items()}
+    for number, (wall, run, data) in enumerate(copied):
+        whole = wholes[run]
+        cut = tmp_path / f'copy-{number}.mcap'
+        cut.write_bytes(data)
+        try:
+            replay.recover(cut, tmp_path / f'copy-{number}-out.mcap')
+            held = set(raw_messages(tmp_path / f'copy-{number}-out.mcap'))
+        except mcap_io.McapFileError as error:     # copied as the file was made
+            assert 'nothing to recover' in str(error)
+            held = set()
+        due = [m for m in whole if m[1] * 1e-9 < wall - MODULE_FLUSH]
+        assert [m for m in due if m not in held] == [], (run, wall, len(due))
+        assert held <= set(whole)
+    # the real SIGKILLs and the Ctrl-C
+    log = recorders[KILLED][0].output()         # what it knew at Ctrl-C, from its log
+    before = log[:log.index('stopping once the motions under way are recorded')]
+    known = {int(line.split('kill-')[1].split()[0]) for line in before.splitlines()
+             if 'recording goal kill-' in line}
     for index, (process, directory) in enumerate(recorders):
         stop_time, stop_run = stopped[index]
         for path in sorted(directory.glob('*.mcap')):
@@ -485,37 +550,34 @@ def test_sigkill_at_random_instants_loses_at_most_flush_period(arm, tmp_path):
                 assert index < KILLED and (not done or stop_time - done[0] < KILL_CLOSE + 0.5)
                 out = tmp_path / f'recovered-{index}-{run}.mcap'
                 try:
-                    assert replay.recover(path, out) > 0
-                    held = recovered_keys(out)
+                    replay.recover(path, out)
                 except mcap_io.McapFileError as error:     # killed as the file was made
                     assert 'nothing to recover' in str(error)
-                    held = set()
-                # everything of the run logged more than flush_period before the kill
-                lost = [(role, key) for wall, role, key in mine
-                        if wall < stop_time - KILL_FLUSH and (role, key) not in held]
-                assert lost == [], (index, run, stop_time, lost[:3], len(lost), {
-                    i: (round(t - stop_time, 3), r) for i, (t, r) in stopped.items()})
+                    continue
+                check_prefix(recovered_keys(out), mine, (index, run, stopped))
                 continue
-            if run < stop_run:              # a complete run: counted in the file's statistics
-                counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
-                assert counts == {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, TRAJECTORY_TOPIC: 1,
-                                  STATUS_TOPIC: 2, JOINT_STATES_TOPIC: RUN_STATES + 1,
-                                  CLOCK_TOPIC: RUN_STATES + 1}, (index, run, counts)
+            # complete: a run before the kill, or one the Ctrl-C'd recorder knew (it
+            # goes on until their motions are recorded): counted in the statistics
+            assert run < stop_run or index == KILLED, (index, run)
+            if index == KILLED and run not in known:
+                assert replay.summarize(path)['run']['end'] in ('shutdown', 'done')
                 continue
-            # cut by Ctrl-C: complete, with what came before (what it had taken, that is)
-            assert index == KILLED and replay.summarize(path)['run']['end'] == 'shutdown'
-            held = recovered_keys(path)
-            lost = [(role, key) for wall, role, key in mine
-                    if wall < stop_time - KILL_FLUSH and (role, key) not in held]
-            assert lost == [], (run, stop_time)
+            counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
+            assert counts == {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, TRAJECTORY_TOPIC: 1,
+                              STATUS_TOPIC: 2, JOINT_STATES_TOPIC: RUN_STATES + 1,
+                              CLOCK_TOPIC: RUN_STATES + 1}, (index, run, counts)
 
 
-def test_a_real_arm_at_real_time_factor_0(arm, recorder, output):
+def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
     # reach_server and simulator as they are, in the recorder's namespace; at
     # real_time_factor 0 the joint states of a motion come in a burst, mostly after "done"
     nodes = [NodeProcess(node_command(name, *args) + ['-r', f'__ns:={NAMESPACE}'])
              for name, args in (('reach_server', ()),
                                 ('simulator', ('real_time_factor:=0.0',)))]
+    # and a second recorder, stopped with Ctrl-C as soon as the motion is "done"
+    stopped = tmp_path / 'stopped'
+    second = NodeProcess(node_command('recorder', f'output_dir:={stopped}') + [
+        '-r', f'__ns:={NAMESPACE}', '-r', '__node:=recorder_ctrl_c'], env=ENV)
     try:
         def moved(goal_id, timeout):
             deadline = time.monotonic() + timeout
@@ -524,6 +586,7 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output):
                     if goal_of(path) == goal_id:
                         return replay.summarize(path)['outcome'] == 'succeeded'
             return False
+        answered(arm, f'{NAMESPACE}/recorder_ctrl_c')
         for attempt in range(30):               # until the server answers (discovery)
             arm.goal(f'probe-{attempt}', target=(0.0, 0.0))
             if moved(f'probe-{attempt}', 1.0):
@@ -531,23 +594,32 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output):
         else:
             raise AssertionError('no probe moved: ' + nodes[0].output()[-2000:])
         arm.goal('rtf0', target=(0.4, 0.5))
+        deadline = time.monotonic() + 20
+        while not any(s['goal_id'] == 'rtf0' and s['state'] == 'done' for s in arm.statuses):
+            assert time.monotonic() < deadline, nodes[1].output()[-2000:]
+            time.sleep(0.001)
+        second.process.send_signal(2)           # its joint states are still on their way
+        assert second.process.wait(10) == 0
         assert moved('rtf0', 20.0), nodes[0].output()[-2000:]
     finally:
         codes = [node.stop() for node in nodes]
+        second.stop()
     assert codes == [0, 0]
-    path = next(f for f in output.glob('*_goal-rtf0.mcap'))
-    messages = read(path)
-    statuses = [json.loads(m.data) for m in messages[STATUS_TOPIC]]
-    assert [s['state'] for s in statuses] == ['moving', 'done']
-    start, end = statuses[0]['stamp_ns'], statuses[1]['stamp_ns']
-    stamps = stamps_of(messages)
-    assert stamps[0] == start and stamps[-1] == end
-    # every state of the motion, one each 1/publish_rate = 10 ms of the arm's clock
-    assert len(stamps) == len(set(stamps)) == statuses[1]['joint_states_published'] + 1
-    assert all(0 < b - a <= STEP_NS + 1 for a, b in zip(stamps, stamps[1:]))
-    summary = replay.summarize(path)
-    assert summary['outcome'] == 'succeeded' and summary['joint_states'] == len(stamps)
-    assert summary['within_limits'] is True
+    files = [next(output.glob('*_goal-rtf0.mcap')), next(stopped.glob('*_goal-rtf0.mcap'))]
+    for path in files:
+        messages = read(path)
+        statuses = [json.loads(m.data) for m in messages[STATUS_TOPIC]]
+        assert [s['state'] for s in statuses] == ['moving', 'done']
+        start, end = statuses[0]['stamp_ns'], statuses[1]['stamp_ns']
+        stamps = stamps_of(messages)
+        assert stamps[0] == start and stamps[-1] == end, path
+        # every state of the motion, one each 1/publish_rate = 10 ms of the arm's clock
+        assert len(stamps) == len(set(stamps)) == statuses[1]['joint_states_published'] + 1
+        assert all(0 < b - a <= STEP_NS + 1 for a, b in zip(stamps, stamps[1:]))
+        summary = replay.summarize(path)
+        assert summary['outcome'] == 'succeeded' and summary['joint_states'] == len(stamps)
+        assert summary['within_limits'] is True
+    assert 'stopping once the motions under way are recorded' in second.output()
 
 
 # -- replay ------------------------------------------------------------------------

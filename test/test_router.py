@@ -151,6 +151,24 @@ def test_a_run_waits_for_a_lagging_stream_but_not_for_a_silent_one():
     assert 3 * S + 501 * MS <= h.closed_at(quiet) <= 3 * S + 511 * MS
 
 
+def test_a_restarted_arm_clock_does_not_close_runs_early():
+    # the clock went to 50 s, then a new simulator starts again near 0
+    h = Harness()
+    old = states(h, 50 * S, 50 * S, 0, tag='old')
+    h.tick_until(500 * MS)
+    assert h.outside() == old
+    h.send(rt.Goal(1 * S, 'new', 'goal'))
+    h.send(rt.Verdict(1 * S, 'new', True, 'verdict'))
+    h.send(rt.Status(1 * S, 'new', 'moving', 1000 * MS, 'moving'))
+    h.send(rt.Status(1 * S + 1 * MS, 'new', 'done', 1100 * MS, 'done'))
+    early = states(h, 1000 * MS, 1050 * MS, 1 * S + 2 * MS)
+    late = states(h, 1060 * MS, 1100 * MS, 1 * S + 700 * MS)     # behind close_delay
+    states(h, 1110 * MS, 1110 * MS, 1 * S + 800 * MS, tag='after')
+    h.tick_until(1 * S + 900 * MS)
+    run, = h.runs()
+    assert [m for m in h.items(run) if m.startswith(JS)] == early + late
+
+
 def test_duplicate_goal_ids_each_get_their_own_run():
     h = Harness()
     first = motion(h, 'dup', 0, 1000 * MS, 1300 * MS, tag='#1')

@@ -20,16 +20,21 @@ verdict (the server's ``goal-N``), or ``unnamed-N`` without one.
 
 A killed recorder loses little: the open MCAP chunk of a run is closed at
 each goal, verdict, status and result of the run, and when its oldest
-message is half a ``flush_period`` old, so a SIGKILL loses at most the
+message is a third of ``flush_period`` old, so a SIGKILL loses at most the
 last ``flush_period`` of one run; ``replay FILE --recover OUT`` restores
 the rest. An unwritable ``output_dir`` or a full disk is logged, the run is
-dropped and the recorder goes on. On shutdown (Ctrl-C) every run is
-written and closed with its summary and footer.
+dropped and the recorder goes on. On Ctrl-C it goes on until the
+motions under way are recorded (their joint states can be seconds behind
+their "done" at real_time_factor 0), ``STOP_LIMIT`` seconds at most (a
+second Ctrl-C stops at once); then every run is written and closed with
+its summary and footer.
 """
 
 from collections import Counter, namedtuple
 import os
 from pathlib import Path
+import signal
+import threading
 import time
 
 from rclpy.clock import ClockType
@@ -75,6 +80,8 @@ Received = namedtuple('Received', 'role data now_ns')
 
 #: Wall seconds between the recorder's checks of timeouts and chunks (at most).
 TICK_PERIOD = 0.1
+#: After Ctrl-C, wall seconds at most to take the stream messages of runs that ended.
+STOP_LIMIT = 3.0
 
 
 def _nanoseconds(stamp):
@@ -118,6 +125,10 @@ class Recorder(Node):
         for role in sorted(set(TOPIC_TYPES) - set(SUBSCRIPTIONS)):
             self.get_logger().warning(f'{ros_common.resolved(self, role)} not recorded: its '
                                       f'type {TOPIC_TYPES[role]} is not installed')
+        self.stopping_since = None
+        if threading.current_thread() is threading.main_thread():
+            # rclpy would shut down at once and drop what DDS still holds for us
+            signal.signal(signal.SIGINT, self._on_sigint)
         self.get_logger().info(
             f'recording runs to {self.output_dir()} from '
             + ', '.join(self.names[role] for role in SUBSCRIPTIONS)
@@ -131,7 +142,10 @@ class Recorder(Node):
         self.settings = settings
         self.parameters = settings.arm
         self.joint_names = list(settings.joint_names)
-        self.flush_age_ns = Duration(seconds=settings.flush_period / 2).nanoseconds
+        # a message waits hold (for the end of its window) plus flush_age plus a tick at
+        # most before its chunk is on disk: half of flush_period, the rest is slack for
+        # a busy machine
+        self.flush_age_ns = Duration(seconds=settings.flush_period / 3).nanoseconds
         close_delay = Duration(seconds=settings.close_delay).nanoseconds
         self.router.configure(router.Settings(
             verdict_timeout_ns=Duration(seconds=settings.verdict_timeout).nanoseconds,
@@ -143,7 +157,7 @@ class Recorder(Node):
         if self.timer is None or 'flush_period' in names:
             if self.timer is not None:
                 self.destroy_timer(self.timer)
-            self.timer = self.create_timer(min(TICK_PERIOD, settings.flush_period / 4),
+            self.timer = self.create_timer(min(TICK_PERIOD, settings.flush_period / 6),
                                            self._tick)
 
     def output_dir(self):
@@ -201,6 +215,23 @@ class Recorder(Node):
             return None
         return router.event_of(role, message, now_ns, item, nanoseconds=_nanoseconds)
 
+    def _on_sigint(self, signum, frame):
+        """
+        Stop once the motions under way are recorded, STOP_LIMIT s at most (twice: at once).
+
+        Only the runs whose goal came before Ctrl-C are waited for.
+
+        At real_time_factor 0 the joint states of a motion come seconds after
+        its "done": they are still in DDS when the user presses Ctrl-C.
+        """
+        if self.stopping_since is not None:
+            raise KeyboardInterrupt
+        self.stopping_since = time.monotonic()
+        self.last_run_to_finish = self.router.count     # goals after Ctrl-C are not waited for
+        self.get_logger().info(
+            f'stopping once the motions under way are recorded (at most {STOP_LIMIT:g} s; '
+            'Ctrl-C again to stop at once)')
+
     def _tick(self):
         now_ns = self._now_ns()
         self._perform(self.router.tick(now_ns))
@@ -208,6 +239,17 @@ class Recorder(Node):
             if (writer is not None and writer.pending_since_ns is not None
                     and now_ns - writer.pending_since_ns >= self.flush_age_ns):
                 self._flush(number, writer)
+        if self.stopping_since is not None and (
+                time.monotonic() - self.stopping_since >= STOP_LIMIT
+                or not any(self._in_motion(run, now_ns) for run in self.router.runs
+                           if run.number <= self.last_run_to_finish)):
+            raise KeyboardInterrupt         # ros_common.run closes every file
+
+    def _in_motion(self, run, now_ns):
+        """Tell whether a run has a motion whose messages may still be on their way."""
+        if run.motion is False or not (run.verdict or run.trajectories or run.moving):
+            return False
+        return run.ended_ns is None or not self.router.stream_passed(run.end_ns, now_ns)
 
     # -- acting
 

@@ -291,7 +291,7 @@ class Router:
         self.count = 0
         self.latest_stamp_ns = None         # the arm's clock as far as received
         self._clock = deque()               # (receive time, latest stamp) of the last hold_ns
-        self._topics = {}                   # stream topic -> [latest stamp, its receive time]
+        self._topics = {}                   # stream topic -> (last stamp, its receive time)
         self.outside = Counter()            # (kind, reason) -> messages outside any run
         self._stream = deque()              # stream events not yet decided, younger than hold
         self._parked = deque()              # older ones that only a change can decide
@@ -451,13 +451,14 @@ class Router:
         if stamp is None:
             self._outside(event, 'no stamp', out)
             return
-        topic = self._topics.setdefault(event.topic, [stamp, event.now_ns])
-        topic[0], topic[1] = max(topic[0], stamp), event.now_ns
-        if self.latest_stamp_ns is None or stamp > self.latest_stamp_ns:
-            self.latest_stamp_ns = stamp
-            self._clock.append((event.now_ns, stamp))
+        # the arm's clock: the last stamp of each topic (a restarted simulator starts again)
+        self._topics[event.topic] = (stamp, event.now_ns)
+        latest = max(last for last, _ in self._topics.values())
+        if latest != self.latest_stamp_ns:
+            self.latest_stamp_ns = latest
+            self._clock.append((event.now_ns, latest))
             if any(r.superseded_ns is not None and r.ended_ns is None
-                   and r.superseded_ns <= stamp for r in self.runs):
+                   and r.superseded_ns <= latest for r in self.runs):
                 self._dirty = True          # the arm's clock reached a younger motion
         if not self._dirty:
             # written at once when a window with a known end holds it
@@ -592,13 +593,13 @@ class Router:
                 self._close(run, 'max-duration', out)
             elif (run.ended_ns is not None
                   and now_ns - run.ended_ns >= settings.close_delay_ns
-                  and self._stream_passed(run.end_ns, now_ns)):
+                  and self.stream_passed(run.end_ns, now_ns)):
                 self._close(run, run.end, out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)
             self._drain(now_ns, out)
 
-    def _stream_passed(self, end_ns, now_ns):
+    def stream_passed(self, end_ns, now_ns):
         """
         Tell whether every stream topic has delivered a stamp past ``end_ns``.
 
