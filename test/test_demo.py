@@ -11,7 +11,7 @@ from twolink_reach_ros import mcap_io
 from twolink_reach_ros.conventions import to_paper
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.topics import MARKERS_TOPIC, RESULT_TOPIC, role_of
+from twolink_reach_ros.topics import role_of
 import yaml
 
 pytestmark = pytest.mark.ros
@@ -50,8 +50,7 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
         counts = summary['topics']
-        assert set(mcap_io.RECORDED_TOPICS) - {RESULT_TOPIC, MARKERS_TOPIC} <= {
-            role_of(t) for t in counts}
+        assert set(mcap_io.RECORDED_TOPICS) == {role_of(t) for t in counts}
         assert counts['/twolink/trajectory'] >= 1 and counts['/twolink/status'] >= 2
         assert counts['/joint_states'] > 100 and counts['/clock'] > 100
         assert doctor_problems(path) == []

@@ -275,12 +275,6 @@ def layout_topics(layout):
     return topics
 
 
-#: Topics of the system that the recorder on main does not record yet: the
-#: markers (not subscribed) and the result (a run closes at the "done" status,
-#: before the server's result).
-NOT_RECORDED_YET = {'/' + MARKERS_TOPIC, '/' + ros_common.RESULT_TOPIC}
-
-
 def resolve(message, path):
     """Return the value of a message path's fields (``a.b[0].c``) in a message."""
     value = message
@@ -308,8 +302,7 @@ def test_every_topic_of_the_layout_is_in_a_recording_of_the_system(system):
     assert {'/twolink/markers', '/joint_states', '/twolink/verdict', '/twolink/status',
             '/twolink/result'} <= named
     for topic in named:
-        assert topic in recording or (topic in NOT_RECORDED_YET and role_of(topic) in
-                                      TOPIC_TYPES), topic
+        assert topic in recording, topic
     # every message path of the layout names fields that the messages have
     for panel_id, config in layout['configById'].items():
         paths = [s['value'] for s in config.get('paths', [])] + (
@@ -355,10 +348,8 @@ def test_the_link_check_runs_on_a_run_read_back_with_rosbags(system, tmp_path):
 
 @recorded
 def test_the_recorded_markers_draw_the_recorded_joint_states(system):
-    """The same check on a recorded run, once the recorder records the markers."""
+    """The same check on a recorded run: the recorder records the markers."""
     recording = read_recording(file_of(system, 'outside'))
-    if MARKERS_TOPIC not in recording:
-        pytest.skip('the recorder does not record twolink/markers yet')
     count, worst = check_links(recording[ros_common.JOINT_STATES_TOPIC],
                                recording[MARKERS_TOPIC], L, system['convention'])
     assert count > 50 and worst <= 1e-9

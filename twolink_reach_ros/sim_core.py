@@ -252,6 +252,12 @@ class SimulatorCore:
         """Tell whether a trajectory runs or waits for its start."""
         return self.running is not None or self.pending is not None
 
+    @property
+    def end_ns(self):
+        """Return the instant (ns) the running trajectory ends, or None."""
+        run = self.running
+        return None if run is None else run.start_ns + run.trajectory.duration_ns
+
     def _status(self, goal_id, state, **fields):
         convention = self.settings.joint2_angle
         return StatusRecord(goal_id=goal_id, state=state, stamp_ns=self.time_ns,

@@ -146,12 +146,21 @@ class Simulator(Node):
                     f'{status.reason}')
             else:
                 self.get_logger().info(f'goal {ros_common.short_id(status.goal_id)} '
-                                       f'{status.state}: {status.reason}')
+                                       f'{status.state}'
+                                       + (f': {status.reason}' if status.reason else ''))
             self.status_pub.publish(String(data=status.to_json()))
 
     # -- the clock ---------------------------------------------------------------
     def _step(self):
-        statuses = self.core.advance(self.core.time_ns + self.period_ns)
+        target = self.core.time_ns + self.period_ns
+        end = self.core.end_ns
+        if end is not None and self.core.time_ns < end < target:
+            # the state at the instant of "done" too: the motion's last state is exact
+            self._advance(end)
+        self._advance(target)
+
+    def _advance(self, to_ns):
+        statuses = self.core.advance(to_ns)
         self._count(statuses)
         self._publish_state()
         self._publish_statuses(statuses)

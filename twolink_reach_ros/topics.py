@@ -31,6 +31,16 @@ TOPIC_TYPES = {
 }
 
 
+#: The stream topics: messages stamped in the arm's clock, continuous. A recording
+#: takes those stamped within a run's motion (the rest are event topics, found by
+#: goal id). The markers are stamped like the joint state they draw.
+STREAM_TOPICS = (
+    JOINT_STATES_TOPIC,
+    CLOCK_TOPIC,
+    MARKERS_TOPIC,
+)
+
+
 def role_of(name):
     """
     Return the relative topic name (the role) that a resolved name ends with.
