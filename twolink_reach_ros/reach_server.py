@@ -41,8 +41,12 @@ class ReachServer(Node):
         self.trajectory_pub = self.create_publisher(JointTrajectory,
                                                     ros_common.TRAJECTORY_TOPIC, qos)
         self.create_subscription(JointState, ros_common.GOAL_TOPIC, self._on_goal, qos)
+        # QoS: the server needs the freshest joint state, not every one (its completion
+        # checks and joint_state_timeout look at the latest): best effort, keep last 1,
+        # so that a sample lost on the network never holds the later ones back behind
+        # a retransmission, as a reliable reader would (ros_common.LATEST_QOS)
         self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
-                                 self._on_joint_state, ros_common.STREAM_QOS)
+                                 self._on_joint_state, ros_common.LATEST_QOS)
         self.create_subscription(String, ros_common.STATUS_TOPIC, self._on_status, qos)
         self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
         self.create_timer(0.1, lambda: self._carry_out(self.core.on_timer(time.monotonic())))

@@ -21,11 +21,23 @@ from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPI
                                       RESULT_TOPIC, STATUS_TOPIC, STOP_SERVICE,
                                       TRAJECTORY_TOPIC, VERDICT_TOPIC)
 
-#: Goals, verdicts, trajectories, results and status: reliable, deep enough for bursts.
+#: Goals, verdicts, trajectories, results and status: events, each of which counts once
+#: (one verdict per goal, one trajectory per motion): reliable, deep enough for bursts.
 EVENT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        history=HistoryPolicy.KEEP_LAST)
-#: Joint states and clock: reliable, with room for 1 s at 1 kHz of a slow reader.
+#: Joint states and clock, the writers and the readers that need every sample (the
+#: recorder): reliable, with room for 1 s at 1 kHz of a slow reader. A reliable reader
+#: gets the samples in order, so one lost on the network holds back every later one
+#: until the writer's heartbeat (3 s in Fast DDS) brings it again: fine for a file,
+#: fatal for a controller.
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
+#: A reader of a stream that acts on the freshest sample only (the server's joint
+#: states): best effort, keep last 1. It matches the reliable writer of STREAM_QOS, which
+#: then sends it each sample once and never waits for it: a sample lost on the network
+#: is just replaced by the next one (10 ms later at 100 Hz), nothing is held back behind
+#: a retransmission, and a reader busy planning takes only the latest state.
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                         history=HistoryPolicy.KEEP_LAST)
 
 
