@@ -6,6 +6,8 @@ are in :mod:`topics` (pure, relative); the parameter tables in
 :mod:`node_parameters` (pure).
 """
 
+import os
+from pathlib import Path
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -28,7 +30,8 @@ EVENT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 #: Joint states and clock, the writers and the readers that need every sample (the
 #: recorder): reliable, with room for 1 s at 1 kHz of a slow reader. A reliable reader
 #: gets the samples in order, so one lost on the network holds back every later one
-#: until the writer's heartbeat (3 s in Fast DDS) brings it again: fine for a file,
+#: until the writer's heartbeat brings it again (3 s by Fast DDS's default, 0.05 s with
+#: the package's profile, FASTDDS_PROFILE below): fine for a file,
 #: fatal for a controller.
 STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
@@ -39,6 +42,51 @@ STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 #: a retransmission, and a reader busy planning takes only the latest state.
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                         history=HistoryPolicy.KEEP_LAST)
+
+
+#: The Fast DDS profile of the package (config/fastdds.xml): a reliable writer's periodic
+#: heartbeat every 0.05 s instead of 3 s, so that an event lost on the network comes
+#: again within tens of milliseconds, not seconds (the file says why).
+FASTDDS_PROFILE = 'fastdds.xml'
+#: The variables by which Fast DDS finds a profile file (either one: the user's wins).
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def fastdds_profile_path():
+    """Return the package's Fast DDS profile: in the source tree, else the installed share."""
+    source = Path(__file__).resolve().parents[1] / 'config' / FASTDDS_PROFILE
+    if source.is_file():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        installed = Path(get_package_share_directory('twolink_reach_ros')) / 'config'
+    except Exception:  # noqa: B902 - not installed with its share: no profile
+        return None
+    installed = installed / FASTDDS_PROFILE
+    return installed if installed.is_file() else None
+
+
+def use_fastdds_profile(environ=None):
+    """
+    Let Fast DDS load the package's profile; return its path, or None when it does not.
+
+    Call before the first node of the process is created. Nothing changes when
+    another RMW than Fast DDS is chosen, or when a profile of the user's is set
+    (FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE, even
+    empty) or lies in the working directory (DEFAULT_FASTRTPS_PROFILES.xml,
+    which Fast DDS loads by itself).
+    """
+    environ = os.environ if environ is None else environ
+    if not environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp').startswith('rmw_fastrtps'):
+        return None
+    if any(name in environ for name in PROFILE_VARIABLES):
+        return None
+    if Path('DEFAULT_FASTRTPS_PROFILES.xml').is_file():
+        return None
+    path = fastdds_profile_path()
+    if path is not None:
+        environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
+    return path
 
 
 def _current_values(node, table):
@@ -140,6 +188,7 @@ def run(node_class, args=None):
             table.check_arguments(argv, name)
         except ParameterError as error:
             return _fail(name, f'invalid parameters: {error}')
+    profile = use_fastdds_profile()
     try:
         rclpy.init(args=argv)
     except Exception as error:  # noqa: B902 - rcl's RCLError and the like: one line
@@ -149,6 +198,8 @@ def run(node_class, args=None):
     code = 0
     try:
         node = node_class()
+        if profile is not None:
+            node.get_logger().debug(f'Fast DDS profile {profile} (writer heartbeat 0.05 s)')
         rclpy.spin(node)
     except ParameterError as error:
         rclpy.logging.get_logger(name).fatal(f'invalid parameters: {error}')
