@@ -8,7 +8,7 @@ RUN := tools/loopback-only
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: venv demo test lint bench study figures clean
+.PHONY: venv demo test lint bench bench-network study figures clean
 
 venv: $(STAMP)
 
@@ -34,6 +34,15 @@ bench: $(STAMP)
 	$(PY) bench/bench_moving_start.py
 	$(PY) bench/bench_cli.py
 	$(RUN) $(PY) bench/bench_system.py
+
+# Across hosts and through loss: network namespaces, veth, nftables (root only).
+bench-network: $(STAMP)
+	@if [ "$$(id -u)" != 0 ]; then \
+		echo "bench-network: skipped: needs root (network namespaces, veth pairs, nftables)"; \
+		exit 0; fi; \
+	mkdir -p runs && \
+	$(RUN) $(PY) -m pytest -q -m network test/test_network.py && \
+	$(RUN) $(PY) bench/bench_network.py --json runs/bench-network.json
 
 study: $(STAMP)
 	mkdir -p runs
