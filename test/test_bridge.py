@@ -24,7 +24,7 @@ from ros_harness import ensure_rclpy, node_command, NodeProcess
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from twolink_reach_ros import mcap_io, ros_common
+from twolink_reach_ros import ros_common, rosbag2_format
 from twolink_reach_ros.topics import TOPIC_TYPES
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidStatus
@@ -169,7 +169,7 @@ def test_a_client_gets_the_channels_and_a_message_equal_to_the_published_one(
         # the hash of what it parsed equals the installed type's
         store = get_typestore(Stores.EMPTY)
         store.register(get_types_from_msg(channel['schema'], type_name))
-        assert store.hash_rihs01(type_name) == mcap_io.type_hash(type_name)
+        assert store.hash_rihs01(type_name) == rosbag2_format.type_hash(type_name)
     # the payload is the published message, field by field (CDR's padding bytes
     # are unspecified, so the bytes may differ there, but not in length)
     payload = received['payload']

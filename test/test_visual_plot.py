@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from test_mcap_io import cdr, header, PARAMETERS, STORE
 
-from twolink_reach_ros import mcap_io
+from twolink_reach_ros import mcap_io, rosbag2_format
 from twolink_reach_ros.planner import plan_goal
 from twolink_reach_ros.run_plot import plot_run, read_run, RunPlotError
 from twolink_reach_ros.sampling import trajectory_points
 
 NS = 1_000_000_000
 WALL = 1_700_000_000 * NS
-QOS = [mcap_io.qos_profile(depth=1000)]
+QOS = [rosbag2_format.qos_profile(depth=1000)]
 TYPES = {'js': 'sensor_msgs/msg/JointState', 'str': 'std_msgs/msg/String',
          'traj': 'trajectory_msgs/msg/JointTrajectory'}
 

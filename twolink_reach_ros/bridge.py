@@ -9,7 +9,7 @@ as it arrived on a channel of a Foxglove SDK WebSocket server at
 ``address``:``port`` (loopback by default). Every channel is advertised at
 start-up under the resolved topic name, message encoding ``cdr``, schema
 encoding ``ros2msg`` with the rosbag2-style complete message definition
-(mcap_io.message_definition: the .msg text of the type, then each nested
+(rosbag2_format.message_definition: the .msg text of the type, then each nested
 type once), as ros2 bag and the recorder write them, so that the app
 decodes the messages as it decodes a recording. The log time of a message
 is its receive time (system clock, ns), the same for every channel:
@@ -26,7 +26,7 @@ import time
 import foxglove
 from rclpy.node import Node
 
-from twolink_reach_ros import mcap_io, node_parameters, ros_common
+from twolink_reach_ros import node_parameters, ros_common, rosbag2_format
 from twolink_reach_ros.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC, role_of,
                                       TOPIC_TYPES)
 
@@ -64,7 +64,7 @@ class Bridge(Node):
         for topic in settings.topics:
             type_name = TOPIC_TYPES[role_of(topic)]
             if type_name not in definitions:
-                definitions[type_name] = mcap_io.message_definition(type_name).encode()
+                definitions[type_name] = rosbag2_format.message_definition(type_name).encode()
             name = ros_common.resolved(self, topic)
             channel = foxglove.Channel(
                 name, message_encoding='cdr', context=self.foxglove_context,
