@@ -523,7 +523,8 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     Plan every row of the batch file ``source``; write the answers to ``out``.
 
     With ``jobs`` > 1 and more than one chunk of rows, worker processes
-    (forked, each with the table) plan the chunks and this process writes
+    (from a fork server, each with the table: safe in a process with
+    threads, such as one that runs rclpy) plan the chunks and this process writes
     them in order, at most two chunks per worker ahead. ``progress`` is a
     :class:`Progress` (by default on stderr).
     """
@@ -539,9 +540,11 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     progress = progress or Progress(table.line_count)
     progress.total = max(table.line_count, 1)
     try:
-        if (jobs > 1 and table.simple and len(table.lines) > size
-                and 'fork' in multiprocessing.get_all_start_methods()):
-            context = multiprocessing.get_context('fork')
+        if jobs > 1 and table.simple and len(table.lines) > size:
+            # a plain fork of a process with threads (DDS, say) can deadlock the child
+            methods = multiprocessing.get_all_start_methods()
+            context = multiprocessing.get_context(
+                'forkserver' if 'forkserver' in methods else 'spawn')
             with context.Pool(jobs, _start_worker, (job,)) as pool:
                 pending = deque()
                 for task in table.tasks(size):
