@@ -8,7 +8,7 @@ RUN := tools/loopback-only
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 
-.PHONY: venv demo test lint bench bench-network study figures clean
+.PHONY: venv demo test test-core lint bench bench-network study figures clean
 
 venv: $(STAMP)
 
@@ -24,6 +24,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(RUN) $(PY) -m pytest -q test
+
+# everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
+test-core: $(STAMP)
+	$(PY) -m pytest -q -m "not ros and not slow and not network" test
 
 lint: $(STAMP)
 	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py

@@ -160,6 +160,32 @@ def run_all(jobs, parallel):
     return rows
 
 
+def torque_needed(com_offset, mass_scale, margin=0.1, samples=4000):
+    """
+    Return the peak |M_i| / M_i^0 that the true arm needs to follow the plan made with margin.
+
+    The plan (the model's, with (1 - margin) M^0) is followed exactly by the
+    plant's inverse dynamics at ``samples`` instants: above 1, no feedback
+    within the torque limits can track it.
+    """
+    from ros_harness import PARAMS
+    from twolink_reach_ros.params import load_parameters
+    from twolink_reach_ros.planner import plan_goal
+    from twolink_reach_ros.plant import PlantModel
+    arm = load_parameters(PARAMS)
+    planning = arm.replace(max_torque1=arm.max_torque1 * (1 - margin),
+                           max_torque2=arm.max_torque2 * (1 - margin))
+    motion = plan_goal(planning, (0.0, 0.0), TARGET).motion
+    plant = PlantModel(arm, com_offset=com_offset, mass_scale=mass_scale)
+    peak = [0.0, 0.0]
+    for t in np.linspace(0.0, motion.T, samples, endpoint=False):
+        q, qd, qdd = motion.state(t)
+        torques = plant.inverse_dynamics(q, qd, qdd, 'absolute')
+        peak = [max(p, abs(m) / limit) for p, m, limit in
+                zip(peak, torques, (arm.max_torque1, arm.max_torque2))]
+    return peak
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--output-dir', default=str(ROOT / 'runs'))
@@ -195,6 +221,9 @@ def main(argv=None):
         ratio = f'{r["time_ratio"]:.3f}' if r['time_ratio'] is not None else '-'
         print(f'| {r["sweep"]} | {error} | {r["strategy"]} | {r["outcome"]} | {final} '
               f'| {ratio} |')
+    need = torque_needed(0.05 * L, 1.1)
+    print(f'\nthe plan with torque_margin 0.1 needs {need[0]:.3f} M1^0 and {need[1]:.3f} M2^0 '
+          'on the arm with a 5 % offset and mass x 1.1 (inverse dynamics along the plan)')
     print(f'\n{len(rows)} runs in {time.monotonic() - started:.0f} s; '
           f'{out / "study.csv"}, {out / "study.png"}')
     return 0

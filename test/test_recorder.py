@@ -579,17 +579,20 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
     second = NodeProcess(node_command('recorder', f'output_dir:={stopped}') + [
         '-r', f'__ns:={NAMESPACE}', '-r', '__node:=recorder_ctrl_c'], env=ENV)
     try:
-        def moved(goal_id, timeout):
+        def moved(goal_id, timeout, directories=(output,)):
             deadline = time.monotonic() + timeout
-            while time.monotonic() < deadline:
-                for path in wait_for_files(output, 1, timeout=0.1):
-                    if goal_of(path) == goal_id:
-                        return replay.summarize(path)['outcome'] == 'succeeded'
-            return False
+            found = set()
+            while time.monotonic() < deadline and len(found) < len(directories):
+                for directory in directories:
+                    for path in wait_for_files(directory, 1, timeout=0.1):
+                        if goal_of(path) == goal_id and (
+                                replay.summarize(path)['outcome'] == 'succeeded'):
+                            found.add(directory)
+            return len(found) == len(directories)
         answered(arm, f'{NAMESPACE}/recorder_ctrl_c')
-        for attempt in range(30):               # until the server answers (discovery)
+        for attempt in range(30):       # until the server answers and both recorders hear all
             arm.goal(f'probe-{attempt}', target=(0.0, 0.0))
-            if moved(f'probe-{attempt}', 1.0):
+            if moved(f'probe-{attempt}', 1.0, (output, stopped)):
                 break
         else:
             raise AssertionError('no probe moved: ' + nodes[0].output()[-2000:])

@@ -233,7 +233,9 @@ def test_status_hints_refine_the_start_and_report_refusals(arm):
                                              stamp_ns=exact_start), arm.wall))
     assert arm.core.active.start_ns == exact_start
     arm.advance(arm.trajectories[-1].motion.T + 0.05)
-    assert arm.result_of('hinted').outcome == 'succeeded'
+    result = arm.result_of('hinted')
+    assert result.outcome == 'succeeded' and result.start_stamp_ns == exact_start
+    assert result.duration == pytest.approx((result.end_stamp_ns - exact_start) / NS)
     arm.goal((0.0, 0.0), 'refused')
     arm.take(arm.core.on_status(StatusRecord(goal_id='refused', state='aborted',
                                              stamp_ns=arm.now_ns, reason='too far'),

@@ -160,6 +160,13 @@ class DemoClient:
         self.wait(lambda: goal_id in self.verdicts, timeout, f'verdict for {goal_id}')
         return self.verdicts[goal_id]
 
+    def send_moving(self, goal_id, position, timeout):
+        """Send a goal that must move the arm; return its verdict (RuntimeError if refused)."""
+        verdict = self.send(goal_id, position, timeout)
+        if not verdict.get('trajectory') or verdict.get('planned_T') is None:
+            raise RuntimeError(f'goal {goal_id} was not planned: {verdict.get("error")}')
+        return verdict
+
     def result(self, goal_id, timeout):
         """Wait for the result of ``goal_id`` and return it."""
         self.wait(lambda: goal_id in self.results, timeout, f'result of {goal_id}')
@@ -289,16 +296,17 @@ def preempt_and_stop(client, timeout):
     Returns the (goal id, verdict, result) rows and the stop service's message.
     """
     client.set_parameter('simulator', 'real_time_factor', 1.0)
+    time.sleep(0.5)             # joint states at the new pace before the first goal
     here = client.verdicts[next(reversed(client.verdicts))]['target']
     here = to_paper(here, client.convention)
     rows = []
-    first = client.send('to-be-preempted', (here[0] - 1.2, here[1] - 2.0), timeout)
+    first = client.send_moving('to-be-preempted', (here[0] - 1.2, here[1] - 2.0), timeout)
     time.sleep(0.3 * first['planned_T'])
-    second = client.send('preempting', (here[0] - 0.4, here[1] + 1.0), timeout)
+    second = client.send_moving('preempting', (here[0] - 0.4, here[1] + 1.0), timeout)
     rows.append(('to-be-preempted', first, client.result('to-be-preempted', timeout)))
     rows.append(('preempting', second, client.result('preempting', timeout + 20)))
     start = to_paper(second['target'], client.convention)
-    third = client.send('to-be-stopped', (start[0] + 1.0, start[1] - 1.5), timeout)
+    third = client.send_moving('to-be-stopped', (start[0] + 1.0, start[1] - 1.5), timeout)
     time.sleep(0.4 * third['planned_T'])
     message = client.stop()
     rows.append(('to-be-stopped', third, client.result('to-be-stopped', timeout)))

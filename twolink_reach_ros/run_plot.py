@@ -391,8 +391,9 @@ def _draw_map(ax, data):
         extent = np.maximum(extent, 1.2 * np.abs(displacement))
         reachable = data['reachable']
         ax.plot(displacement[0], displacement[1], marker='*', ms=14, ls='none', mec='k',
-                color='#2ca02c' if reachable else '#d62728',
-                label='target' + (' (in R(M*))' if reachable else ' (outside R(M*))'))
+                color={True: '#2ca02c', False: '#d62728'}.get(reachable, '#ff7f0e'),
+                label='target' + ({True: ' (in R(M*))', False: ' (outside R(M*))'}.get(
+                    reachable, ' (from a moving start: R(M*) is for rest starts)')))
     configuration_axes(ax, extent, 'the target on $R(M^*)$', fontsize=10)
     ax.legend(loc='upper left', fontsize=7)
     ax.grid(True, alpha=0.25)
@@ -406,7 +407,10 @@ def _summary(data):
     lines = [f'goal       {data["goal_id"]}',
              f'plan       {verdict.get("plan")}',
              f'reachable  {verdict.get("reachable")}',
-             f'T*         {number(verdict.get("T"), "s")}',
+             # T* is the paper's rest-to-rest time; a moving start has T_unconstrained
+             (f'T*         {number(verdict.get("T"), "s")}'
+              if verdict.get('reachable') is not None else
+              f'T_unconstr {number(verdict.get("T_unconstrained"), "s")}'),
              f'planned T  {number(verdict.get("planned_T"), "s")}',
              f'joint 2    {data["convention"]} in the messages,',
              '           absolute phi2 here',

@@ -187,6 +187,8 @@ class ServerCore:
         if active is None or status.goal_id != active.goal_id or status.stamp_ns is None:
             return []
         if status.state == 'moving' and not active.start_known:
+            if active.first_start_ns == active.start_ns:    # the goal's first motion
+                active.first_start_ns = int(status.stamp_ns)
             active.start_ns = int(status.stamp_ns)
             active.start_known = True
             return []
