@@ -22,8 +22,9 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 demo: $(STAMP)
 	$(RUN) $(VENV)/bin/demo
 
+# two workers, a test file each at a time (each in a DDS domain of its own: conftest.py)
 test: $(STAMP)
-	$(RUN) $(PY) -m pytest -q test
+	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile test
 
 # everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
 test-core: $(STAMP)

@@ -7,3 +7,8 @@ import os
 # of its own, so that parallel runs never see each other.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+# pytest-xdist: each worker (gw0, gw1, ...) in a domain of its own next to the run's
+_WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
+if _WORKER.startswith('gw'):
+    os.environ['ROS_DOMAIN_ID'] = str(
+        (int(os.environ['ROS_DOMAIN_ID']) + 1 + int(_WORKER[2:])) % 101)

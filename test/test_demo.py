@@ -65,5 +65,5 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
     # the real-time part: a preempted goal, the goal that preempts it, a stop
     for goal_id, outcome in LIVE.items():
         line = next(row for row in lines if row.startswith(goal_id + ' '))
-        assert outcome in line, line
+        assert outcome in line, done.stdout        # the reasons follow the table
     assert 'stop service: stopping at [' in done.stdout

@@ -72,7 +72,9 @@ def test_queued_goals_succeed_on_a_foreign_arm(arm):
         result = arm.result_of(f'queued-{number}')
         assert result['outcome'] == 'succeeded', result
         assert max(result['final_position_error']) <= 1e-3
-        assert result['duration'] == pytest.approx(verdict['planned_T'], abs=0.1)
+        # measured from the send (a foreign arm gives no start hint) to the state at rest:
+        # delivery and detection under a busy machine take tenths of a second
+        assert result['duration'] == pytest.approx(verdict['planned_T'], abs=0.3)
     # the trajectories met JTC's rules: no effort, last velocities zero, names the arm's
     with arm.lock:
         sent = [t for t in arm.trajectories if t.header.frame_id.startswith('queued-')]

@@ -219,6 +219,26 @@ def test_a_trajectory_far_from_the_state_is_refused_and_the_running_one_goes_on(
     assert statuses[-1].state == 'done' and max(statuses[-1].final_position_error) < EXACT
 
 
+def test_a_preempting_trajectory_that_arrives_late_is_taken_a_replayed_one_is_not():
+    p = ALL['case_a']
+    core = new_core(p)
+    first = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    core.receive(received(first, 'a'))
+    start = core.time_ns
+    switch = start + int(0.4 * first.T * NS)
+    position, velocity, _ = first.state((switch - start) / NS)
+    preempting = plan_goal(p, position, (-0.2, 0.4), start_velocity=velocity).motion
+    core.advance(switch + NS // 10)          # it arrives 0.1 s after its switch instant
+    statuses = core.receive(received(preempting, 'b', stamp_ns=switch))
+    assert [(s.goal_id, s.state) for s in statuses] == [('a', 'preempted'), ('b', 'moving')]
+    # the same trajectory at a switch it was not planned for is refused
+    core = new_core(p)
+    core.receive(received(first, 'a'))
+    core.advance(switch + NS // 10)
+    statuses = core.receive(received(preempting, 'b', stamp_ns=switch - NS // 2))
+    assert [(s.goal_id, s.state) for s in statuses] == [('b', 'aborted')]
+
+
 def test_a_trajectory_stamped_in_the_past_starts_at_the_point_matching_now():
     p = ALL['case_a']
     core = new_core(p)

@@ -23,8 +23,9 @@ each goal, verdict, status and result of the run, and when its oldest
 message is a third of ``flush_period`` old, so a SIGKILL loses at most the
 last ``flush_period`` of one run; ``replay FILE --recover OUT`` restores
 the rest. An unwritable ``output_dir`` or a full disk is logged, the run is
-dropped and the recorder goes on. On Ctrl-C it goes on until the
-motions under way are recorded (their joint states can be seconds behind
+dropped and the recorder goes on. On Ctrl-C it goes on for
+``STOP_GRACE`` seconds (messages sent before it may still be in DDS) and
+until the motions under way are recorded (their joint states can be seconds behind
 their "done" at real_time_factor 0), ``STOP_LIMIT`` seconds at most (a
 second Ctrl-C stops at once); then every run is written and closed with
 its summary and footer.
@@ -82,6 +83,8 @@ Received = namedtuple('Received', 'role data now_ns')
 TICK_PERIOD = 0.1
 #: After Ctrl-C, wall seconds at most to take the stream messages of runs that ended.
 STOP_LIMIT = 3.0
+#: After Ctrl-C, wall seconds in which goals still count as sent before it (in DDS).
+STOP_GRACE = 0.5
 
 
 def _nanoseconds(stamp):
@@ -227,7 +230,7 @@ class Recorder(Node):
         if self.stopping_since is not None:
             raise KeyboardInterrupt
         self.stopping_since = time.monotonic()
-        self.last_run_to_finish = self.router.count     # goals after Ctrl-C are not waited for
+        self.last_run_to_finish = self.router.count     # goals after the grace: not waited for
         self.get_logger().info(
             f'stopping once the motions under way are recorded (at most {STOP_LIMIT:g} s; '
             'Ctrl-C again to stop at once)')
@@ -239,7 +242,10 @@ class Recorder(Node):
             if (writer is not None and writer.pending_since_ns is not None
                     and now_ns - writer.pending_since_ns >= self.flush_age_ns):
                 self._flush(number, writer)
-        if self.stopping_since is not None and (
+        if self.stopping_since is not None and time.monotonic() - self.stopping_since < STOP_GRACE:
+            # messages sent before Ctrl-C can still be on their way to us
+            self.last_run_to_finish = self.router.count
+        elif self.stopping_since is not None and (
                 time.monotonic() - self.stopping_since >= STOP_LIMIT
                 or not any(self._in_motion(run, now_ns) for run in self.router.runs
                            if run.number <= self.last_run_to_finish)):

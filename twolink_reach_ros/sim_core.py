@@ -280,10 +280,16 @@ class SimulatorCore:
 
     def _activate(self, trajectory, start):
         before = (tuple(self.state.position), tuple(self.state.velocity))
-        desired = trajectory.desired(self.time_ns - start, before)[0]
+        first = trajectory.desired(0, before)[0]
+        # where the arm was at the trajectory's start: a preempting trajectory that
+        # arrives late starts where the running one was then, not where the arm is now
+        was = self.state.position
+        run = self.running
+        if run is not None and run.start_ns <= start < self.time_ns:
+            was = run.trajectory.desired(start - run.start_ns, run.before)[0]
         convention = self.settings.joint2_angle
-        distance = max(abs(a - b) for a, b in zip(from_paper(desired, convention),
-                                                  from_paper(self.state.position, convention)))
+        distance = max(abs(a - b) for a, b in zip(from_paper(first, convention),
+                                                  from_paper(was, convention)))
         tolerance = self.settings.trajectory_start_tolerance
         if distance > tolerance:
             # a trajectory planned for another state (a replayed recording, say)
