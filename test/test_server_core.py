@@ -206,6 +206,11 @@ def test_our_own_long_plan_is_not_taken_for_a_silent_arm():
     assert arm.result_of('a') is None
     arm.take(arm.core.on_timer(arm.wall + 1.2))   # still nothing: now the arm is silent
     assert 'stale' in arm.result_of('a').reason
+    # and a goal after our own work is not planned from that stale state
+    arm.wall += 1.3
+    arm.core.busy_until(arm.wall)
+    arm.goal((0.1, 0.1), 'b')
+    assert 'stale' in arm.verdict_of('b').error
 
 
 def test_a_stop_that_ends_at_rest_elsewhere_succeeded():

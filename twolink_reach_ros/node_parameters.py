@@ -76,9 +76,9 @@ SIMULATOR = Table('simulator', ARM_ENTRIES + (
           'Start configuration of the arm, joint_names order, in the joint2_angle '
           'convention.', 'rad', pair(finite), read_only=True),
     Entry('trajectory_start_tolerance', 'double', tolerances.TRAJECTORY_START_TOLERANCE,
-          'A trajectory whose desired position at its start instant is farther than this '
-          'from the simulated state (any joint) is refused: status aborted, naming the '
-          'distance.', 'rad', positive),
+          'A trajectory whose first point is farther than this (any joint) from where the '
+          'arm was at its start instant (the running trajectory then, for a start in the '
+          'past) is refused: status aborted, naming the distance.', 'rad', positive),
     Entry('controller', 'string', 'feedforward',
           'How the torques follow a trajectory: feedforward (its efforts, or the inverse '
           'dynamics of its accelerations) or pd (plus kp (q_d - q) + kd (dq_d - dq) on the '

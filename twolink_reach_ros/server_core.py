@@ -43,6 +43,9 @@ from twolink_reach_ros.records import ResultRecord, VerdictRecord
 from twolink_reach_ros.relay import TargetError
 
 NS = 1_000_000_000
+#: Wall seconds after our own long callback in which the timer lets the joint states
+#: queued meanwhile be taken before it calls the arm silent.
+LISTEN_GRACE = 0.25
 
 
 @dataclass(frozen=True)
@@ -143,9 +146,9 @@ class ServerCore:
         """
         Note that a long callback (a goal's plan, a stop) ended at ``wall``.
 
-        Joint states that came while we were planning wait in our queue: their
-        age is counted from here, so that our own work is not taken for a
-        silent arm.
+        Joint states that came while we were planning wait in our queue: for
+        ``LISTEN_GRACE`` after it the timer does not take their absence for a
+        silent arm (a new goal still needs a fresh state).
         """
         self.deaf_until = wall
 
@@ -153,7 +156,7 @@ class ServerCore:
         """Return why the arm's state is unknown now, or '' when it is fresh."""
         if self.measured is None:
             return 'no joint state received yet'
-        age = wall - max(self.measured.wall, self.deaf_until or self.measured.wall)
+        age = wall - self.measured.wall
         if age > self.settings.joint_state_timeout:
             return f'the latest joint state is stale ({age:.2f} s old)'
         return ''
@@ -210,7 +213,8 @@ class ServerCore:
         """Check stale joint states and motions past their time; return the actions."""
         if self.active is None and not self.queue:
             return []
-        problem = self.state_problem(wall)
+        listening = self.deaf_until is None or wall - self.deaf_until >= LISTEN_GRACE
+        problem = self.state_problem(wall) if listening else ''
         if problem:
             return self._abandon(problem)
         return self._check_active(wall)
