@@ -230,6 +230,25 @@ def test_a_stop_that_ends_at_rest_elsewhere_succeeded():
     assert max(result.final_position_error) == pytest.approx(0.005, abs=1e-6)
 
 
+def test_a_stop_still_moving_at_its_end_brakes_again():
+    arm = Arm(ServerCore(make_settings()))
+    arm.advance(0.05)
+    arm.goal((0.5, 0.3), 'moving')
+    arm.advance(0.4 * arm.trajectories[-1].motion.T)
+    arm.take(arm.core.on_stop(arm.wall)[2])
+    stop = arm.trajectories[-1]
+    arm.advance(stop.motion.T - 0.02)
+    # the arm coasts on at 0.05 rad/s (the stop started late, on an arm without feedback)
+    arm.motion, arm.velocity = None, (0.05, 0.0)
+    arm.advance(0.1)
+    again = arm.trajectories[-1]
+    assert again.goal_id == 'stop-1' and again is not stop
+    assert again.motion.start_velocity == pytest.approx((0.05, 0.0))
+    arm.advance(again.motion.T + 0.1)
+    result = arm.result_of('stop-1')
+    assert result.outcome == 'succeeded' and result.corrections == 1
+
+
 def test_status_hints_refine_the_start_and_report_refusals(arm):
     arm.goal((0.5, 0.3), 'hinted')
     exact_start = arm.now_ns + 3_000_000

@@ -62,8 +62,9 @@ SERVER = Table('reach_server', ARM_ENTRIES + (
           'Plan with (1 - torque_margin) times the torque limits, so that feedback keeps '
           'some authority; the verdict reports the planned T.', '', fraction),
     Entry('max_corrections', 'integer', 2,
-          'A motion that ends at rest outside goal_tolerance is planned again from the '
-          'measured state, at most this often (0 disables).', '', non_negative_integer),
+          'When a plan is over with the arm outside goal_tolerance or not at rest, the goal '
+          'is planned again from the measured state (a stop still moving brakes again), at '
+          'most this often (0 disables).', '', non_negative_integer),
 ))
 
 SIMULATOR = Table('simulator', ARM_ENTRIES + (

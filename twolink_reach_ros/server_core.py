@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 from twolink_reach_ros.conventions import from_paper, to_paper
 from twolink_reach_ros.goals import error_record, goal_target, GoalError, short_id
+from twolink_reach_ros.moving_start import plan_stop
 from twolink_reach_ros.planner import plan_goal
 from twolink_reach_ros.records import ResultRecord, VerdictRecord
 from twolink_reach_ros.relay import TargetError
@@ -277,9 +278,8 @@ class ServerCore:
             q = from_paper(position, self.convention)
             return True, f'the arm is at rest at [{q[0]:.6g}, {q[1]:.6g}] rad', actions
         try:
-            from twolink_reach_ros.moving_start import plan_stop
             stop = plan_stop(self.planning_arm, position, velocity)
-        except (ImportError, TargetError) as error:
+        except TargetError as error:
             return False, f'cannot stop: {error}', actions
         self.stop_count += 1
         stop_id = f'stop-{self.stop_count}'
@@ -420,10 +420,11 @@ class ServerCore:
             e <= t for e, t in zip(position_error, s.goal_tolerance))
         if at_rest and within:
             return self._finish('succeeded', None, wall)
-        if active.kind == 'goal' and active.corrections < s.max_corrections:
+        if active.corrections < s.max_corrections:
             # the plan is over and the arm is not there (at rest or still moving: an
-            # imperfect arm keeps some velocity): plan again from the measured state
-            return self._correct(wall)
+            # imperfect arm keeps some velocity): plan again from the measured state;
+            # a stop that is still moving (it started late, say) brakes again
+            return self._correct(wall) if active.kind == 'goal' else self._stop_again(wall)
         if m.stamp_ns > deadline:
             if at_rest:
                 reason = (f'at rest {max(position_error):.3g} rad from the target, beyond '
@@ -450,6 +451,23 @@ class ServerCore:
         return [Log('info', f'goal {short_id(active.goal_id)}: correction {active.corrections} '
                             f'from {max(error):.3g} rad off the target'),
                 PublishTrajectory(active.goal_id, motion, stamp)]
+
+    def _stop_again(self, wall):
+        """Brake once more in minimum time from the measured state (a stop's correction)."""
+        active = self.active
+        self.active = None              # the measured state, extrapolated to t_s
+        switch, position, velocity = self._switch_state(wall)
+        self.active = active
+        try:
+            motion = plan_stop(self.planning_arm, position, velocity).motion
+        except TargetError as error:
+            return self._finish('aborted', f'the stop cannot be planned again: {error}', wall)
+        active.corrections += 1
+        active.motion, active.target = motion, motion.end
+        active.start_ns, active.start_known = switch, True
+        return [Log('info', f'{active.goal_id}: braking again ({active.corrections}) from '
+                            f'{max(abs(v) for v in velocity):.3g} rad/s'),
+                PublishTrajectory(active.goal_id, motion, switch)]
 
     def _finish(self, outcome, reason, wall):
         """End the active motion with ``outcome``; start the next queued goal."""
