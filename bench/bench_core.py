@@ -100,7 +100,7 @@ def main(argv=None):
                  ('Ruckig, loop throughput', f'{1e6 / ruckig_us / 1e6:.2f} M targets/s'),
                  ('Ruckig / our single verdict', f'{ruckig_us / single_us:.2f}x'),
                  ('Ruckig loop / our batch', f'{(1e6 / ruckig_us) / batch_rate:.4f}x')]
-        t_relay = np.array([verdict(p, (0.0, 0.0), t).T for t in items[:2000]])
+        t_relay = np.array([verdict(p, (0.0, 0.0), t).plan.T for t in items[:2000]])
         t_ruckig = np.array([ruckig_plan(t) for t in items[:2000]])
         reach = batch_verdict(p, targets[:2000, 0], targets[:2000, 1]).reachable
         ratio = t_ruckig / t_relay
