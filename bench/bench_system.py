@@ -180,7 +180,7 @@ def simulator_speed(displacement):
 def recorder_at_1khz(seconds, output_dir):
     """Record one motion of about ``seconds`` s with /joint_states at 1 kHz."""
     ensure_rclpy()
-    server = NodeProcess(node_command('reach_server', 'max_trajectory_points:=1e7'))
+    server = NodeProcess(node_command('reach_server', 'max_trajectory_points:=10000000'))
     simulator = NodeProcess(node_command('simulator', 'publish_rate:=1000.0',
                                          'real_time_factor:=1.0'))
     recorder = NodeProcess(node_command('recorder', f'output_dir:={output_dir}'))
