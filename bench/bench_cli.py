@@ -72,14 +72,16 @@ def time_cli(params, path, output_format, jobs):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--params', default=str(ROOT / 'config' / 'params.yaml'))
-    parser.add_argument('--rows', type=int, nargs='+', default=[100_000, 1_000_000])
+    # make bench stays within a few minutes on 2 cores: 1,000,000 rows as JSON lines
+    # took minutes; pass --rows 100000 1000000 --json-rows 1000000 for the full table
+    parser.add_argument('--rows', type=int, nargs='+', default=[10_000, 100_000])
     parser.add_argument('--formats', nargs='+', default=['csv', 'json'],
                         choices=('csv', 'json'))
     parser.add_argument('--jobs', type=int, nargs='+', default=None,
                         help='worker processes to time CSV with (default: 1 and the usable '
                              'CPUs); JSON lines with the most of them')
-    parser.add_argument('--json-rows', type=int, default=None,
-                        help='the most rows to time as JSON lines (default: all sizes)')
+    parser.add_argument('--json-rows', type=int, default=10_000,
+                        help='the most rows to time as JSON lines (0: all sizes)')
     args = parser.parse_args(argv)
     p = load_parameters(args.params)
     jobs = args.jobs or sorted({1, usable_cpus()})

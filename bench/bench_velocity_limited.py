@@ -43,7 +43,8 @@ def _lp_job(args):
 def main():
     """Run the benchmark and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--targets', type=int, default=200)
+    # 60 targets keep make bench within a few minutes (each LP takes about 0.4 s); 200 before
+    parser.add_argument('--targets', type=int, default=60)
     parser.add_argument('--n', type=int, default=400, help='LP grid intervals')
     parser.add_argument('--jobs', type=int, default=2, help='processes for the LPs')
     parser.add_argument('--seed', type=int, default=2025)
