@@ -15,7 +15,7 @@ Every wait is for the very message then read, with a timeout naming it; a
 message that never comes is counted as lost in the table (and named under
 it), never a traceback. The defaults keep ``make bench`` within a few
 minutes on 2 cores; the options give the longer runs (e.g. --goals 1000
---record-seconds 60).
+--burst-goals 1000 --record-seconds 60).
 
 Every node is a real process; this process is only a client. Prints Markdown.
 """
@@ -159,6 +159,10 @@ def arrivals_of(listener, kinds, goal_ids, timeout, what, missing):
     return found
 
 
+#: The statuses that end a motion.
+END_STATES = ('status-done', 'status-aborted', 'status-preempted')
+
+
 def rss_kib(pid):
     """Return (VmRSS, VmHWM) of a process in KiB."""
     fields = {}
@@ -174,14 +178,15 @@ def latency(listener, count, missing, targets=((0.01, 0.01), (0.0, 0.0)), prefix
     Goal-to-verdict and -trajectory latency of ``count`` goals, one at a time, when idle.
 
     Each goal waits for its own verdict, its trajectory (if accepted) and its
-    "done" before the next is sent; what does not come is counted as lost.
+    end status before the next is sent; what does not come is counted as lost.
     Returns {'verdict': [s or None], 'trajectory': [s or None],
     'after_verdict': [s or None] (from the verdict to the trajectory),
-    'done_lost', 'rejected', 'count'}. Three goals in a row without any answer end the run
+    'done_lost' (no end status), 'not_done' (ended aborted or preempted),
+    'rejected', 'count'}. Three goals in a row without any answer end the run
     (the rest count as lost).
     """
     result = {'verdict': [], 'trajectory': [], 'after_verdict': [], 'done_lost': 0,
-              'rejected': 0, 'count': count}
+              'not_done': 0, 'rejected': 0, 'count': count}
     silent = 0
     for i in range(count):
         goal_id = f'{prefix}-{i}'
@@ -198,9 +203,14 @@ def latency(listener, count, missing, targets=((0.01, 0.01), (0.0, 0.0)), prefix
         result['trajectory'].append(None if at_trajectory is None else at_trajectory - start)
         result['after_verdict'].append(None if None in (at, at_trajectory)
                                        else at_trajectory - at)
-        at_done = arrival(listener, 'status-done', goal_id, timeout + 30.0, missing)
+        # its end: done, or aborted by the simulator (then not 'done', but not lost)
+        ends = arrivals_of(listener, END_STATES, [goal_id], timeout + 5.0,
+                           f'the end status (done, aborted or preempted) of {goal_id}', missing)
+        at_done = ends.get(goal_id)
         if at_done is None:
             result['done_lost'] += 1
+        elif ('status-done', goal_id) not in listener.arrivals:
+            result['not_done'] += 1
         silent = silent + 1 if (at, at_trajectory, at_done) == (None, None, None) else 0
         if silent >= 3:
             missing.append(f'stopped after {goal_id}: three goals in a row got no answer')
@@ -218,8 +228,9 @@ def latency_rows(result, verdict_name, trajectory_name=None):
                                               count - result['rejected'])))
     expected = count - result['rejected']
     done = len(result['trajectory']) - result['done_lost']
-    rows.append((f'{verdict_name.split(",")[0]}: "done" statuses',
-                 f'{done} arrived, {expected - done} lost of {expected}'))
+    not_done = f' ({result["not_done"]} aborted or preempted)' if result['not_done'] else ''
+    rows.append((f'{verdict_name.split(",")[0]}: end statuses',
+                 f'{done} arrived{not_done}, {expected - done} lost of {expected}'))
     return rows
 
 
@@ -292,7 +303,7 @@ def burst(listener, server, count, output_dir, missing):
         rejected = {g for g in verdicts if not listener.first[('verdict', g)].get('accepted')}
         received = [v['goal_id'] for v in listener.verdicts if v['goal_id'] in wanted]
     moving = [g for g in ids if g not in rejected]
-    ends = arrivals_of(listener, ('status-done', 'status-preempted', 'status-aborted'), moving,
+    ends = arrivals_of(listener, END_STATES, moving,
                        30.0 + 0.2 * count, 'the end statuses of the burst', missing)
     time.sleep(2.0)
     after = rss_kib(server.process.pid)
@@ -563,13 +574,14 @@ def breakdown(dds, repetitions):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--goals', type=int, default=200,
-                        help='goals of the idle latency run and of the burst')
-    parser.add_argument('--recorder-goals', type=int, default=100,
+    parser.add_argument('--goals', type=int, default=150,
+                        help='goals of the idle latency run')
+    parser.add_argument('--burst-goals', type=int, default=100)
+    parser.add_argument('--recorder-goals', type=int, default=60,
                         help='goals of the latency run with the recorder')
     parser.add_argument('--echo-goals', type=int, default=100)
-    parser.add_argument('--preempt-goals', type=int, default=60)
-    parser.add_argument('--breakdown-goals', type=int, default=40,
+    parser.add_argument('--preempt-goals', type=int, default=50)
+    parser.add_argument('--breakdown-goals', type=int, default=30,
                         help='goals over DDS per sample_period in the breakdown; 0: none')
     parser.add_argument('--record-seconds', type=float, default=10.0)
     args = parser.parse_args(argv)
@@ -622,9 +634,9 @@ def main(argv=None):
         listener.wait_for_system()
         result = latency(listener, args.recorder_goals, missing, prefix='rec')
         rows += latency_rows(result, 'goal to verdict with recorder and a joint-state listener')
-        result = burst(listener, server, args.goals, output_dir, missing)
+        result = burst(listener, server, args.burst_goals, output_dir, missing)
         rows += [
-            (f'burst of {args.goals} goals (on_busy: queue): verdicts (received)',
+            (f'burst of {args.burst_goals} goals (on_busy: queue): verdicts (received)',
              f'{result["verdicts"]} ({result["received"]}) in {result["verdict_time"]:.2f} s, '
              f'{result["count"] - result["verdicts"]} lost of {result["count"]}'
              + (f', {result["rejected"]} rejected' if result['rejected'] else '')),
