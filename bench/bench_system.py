@@ -21,6 +21,7 @@ Every node is a real process; this process is only a client. Prints Markdown.
 """
 
 import argparse
+from contextlib import contextmanager
 import json
 import os
 from pathlib import Path
@@ -38,7 +39,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(120 + os.getpid() % 50))
 
 from ros_harness import (ensure_rclpy, Listener, node_command, NodeProcess,  # noqa: E402
-                         PARAMS, running_system, set_parameter)
+                         PARAMS, set_parameter)
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from twolink_reach_ros import mcap_io  # noqa: E402
@@ -86,6 +87,33 @@ class TimedListener(Listener):
                     self.arrivals[key] = now
                     self.first[key] = payload
         return callback
+
+
+@contextmanager
+def system(name, *server_args, simulator_args=('real_time_factor:=0.0',), problems=None):
+    """
+    Run reach_server and simulator as processes; yield a connected TimedListener.
+
+    ros_harness.running_system, but a node that does not exit 0 when stopped
+    (under load a stop can take longer than NodeProcess.stop's 2 s before its
+    second SIGINT) is noted in ``problems`` instead of raising after the
+    measurement: the table is still printed.
+    """
+    ensure_rclpy()
+    server = NodeProcess(node_command('reach_server', *server_args))
+    simulator = NodeProcess(node_command('simulator', *simulator_args))
+    listener = TimedListener(name)
+    try:
+        listener.wait_for_system()
+        yield listener
+    finally:
+        listener.close()
+        for process in (server, simulator):
+            code = process.stop()
+            if code != 0 and problems is not None:
+                tail = process.output().strip().splitlines()[-1:]
+                problems.append(f'{Path(process.command[0]).name} ({name}) exited {code} when '
+                                f'stopped; its last line: {tail[0] if tail else "(none)"}')
 
 
 def percentile(values, q):
@@ -596,7 +624,7 @@ def main(argv=None):
     rows = [echo_floor(args.echo_goals, missing)]
     progress('the echo floor')
     # latency: server and fast simulator only
-    with running_system('bench_latency', listener_class=TimedListener) as listener:
+    with system('bench_latency', problems=missing) as listener:
         result = latency(listener, args.goals, missing)
         dds = over_dds(listener, args.breakdown_goals, missing) if args.breakdown_goals else {}
     progress('latency and the breakdown over DDS')
@@ -604,8 +632,8 @@ def main(argv=None):
         result, f'goal to verdict, {args.goals} goals one at a time (server + simulator)',
         'goal to trajectory, same goals')
     # preemption: the arm moving in real time, the server's default on_busy (preempt)
-    with running_system('bench_preempt', simulator_args=('real_time_factor:=1.0',),
-                        listener_class=TimedListener) as listener:
+    with system('bench_preempt', simulator_args=('real_time_factor:=1.0',),
+                problems=missing) as listener:
         result = preemption(listener, args.preempt_goals, missing)
     progress('preemption')
     aborted = ''
@@ -666,7 +694,7 @@ def main(argv=None):
         print()
         breakdown(dds, 200)
     if missing:
-        print(f'\n{len(missing)} waits timed out:')
+        print(f'\n{len(missing)} waits timed out or nodes failed to stop cleanly:')
         for line in missing[:20]:
             print(f'- {line}')
     print(json.dumps({'output_dir': output_dir, 'timed_out': len(missing)}))
