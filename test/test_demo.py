@@ -43,7 +43,7 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         target = to_paper(goal['position'], document['joint2_angle'])
         expected = verdict(parameters, start, target)
         regions.add((expected.plan.region, expected.reachable))
-        assert expected.plan.region in line and 'succeeded' in line
+        assert expected.plan.region in line and 'succeeded' in line, done.stdout
         assert ('in R(M*)' in line) == expected.reachable
         path = next(f for f in files if f.name.endswith(f'_goal-{goal["id"]}.mcap'))
         summary = mcap_io.summarize(path)          # read by the independent rosbags
