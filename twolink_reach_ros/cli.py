@@ -19,6 +19,7 @@ import json
 import math
 import multiprocessing
 import os
+from pathlib import Path
 import signal
 import sys
 import time
@@ -495,6 +496,26 @@ class Progress:
 _JOB = None
 
 
+def _start_method():
+    """
+    Return how to start the batch workers: fork, unless this process runs threads.
+
+    A fork copies the table for free; but a forked child of a process with
+    threads (DDS threads of an rclpy user, say) can deadlock on a lock one
+    of them held, so such a process starts its workers from a fork server.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    try:
+        status = Path('/proc/self/status').read_text()
+        threads = int(next(line.split()[1] for line in status.splitlines()
+                           if line.startswith('Threads:')))
+    except (OSError, StopIteration, ValueError):
+        threads = 2                 # unknown: take the safe way
+    if threads == 1 and 'fork' in methods:
+        return 'fork'
+    return 'forkserver' if 'forkserver' in methods else 'spawn'
+
+
 def _start_worker(job):
     global _JOB
     _JOB = job
@@ -523,8 +544,8 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     Plan every row of the batch file ``source``; write the answers to ``out``.
 
     With ``jobs`` > 1 and more than one chunk of rows, worker processes
-    (from a fork server, each with the table: safe in a process with
-    threads, such as one that runs rclpy) plan the chunks and this process writes
+    (forked, or from a fork server in a process with threads: see
+    :func:`_start_method`; each with the table) plan the chunks and this process writes
     them in order, at most two chunks per worker ahead. ``progress`` is a
     :class:`Progress` (by default on stderr).
     """
@@ -541,10 +562,7 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     progress.total = max(table.line_count, 1)
     try:
         if jobs > 1 and table.simple and len(table.lines) > size:
-            # a plain fork of a process with threads (DDS, say) can deadlock the child
-            methods = multiprocessing.get_all_start_methods()
-            context = multiprocessing.get_context(
-                'forkserver' if 'forkserver' in methods else 'spawn')
+            context = multiprocessing.get_context(_start_method())
             with context.Pool(jobs, _start_worker, (job,)) as pool:
                 pending = deque()
                 for task in table.tasks(size):
