@@ -219,13 +219,9 @@ def latency(listener, count, missing, targets=((0.01, 0.01), (0.0, 0.0)), prefix
     for i in range(count):
         goal_id = f'{prefix}-{i}'
         time.sleep(0.05)                    # the system idle: the last run settled
-        start = time.perf_counter()
-        listener.send_goal(targets[i % len(targets)], goal_id=goal_id)
-        at = arrival(listener, 'verdict', goal_id, timeout, missing)
-        result['verdict'].append(None if at is None else at - start)
-        verdict = listener.first.get(('verdict', goal_id))
+        start, at, verdict = send_for_verdict(listener, targets[i % len(targets)], goal_id,
+                                              timeout, missing, result)
         if verdict is not None and not verdict.get('accepted'):
-            result['rejected'] += 1
             continue
         at_trajectory = arrival(listener, 'trajectory', goal_id, timeout, missing)
         result['trajectory'].append(None if at_trajectory is None else at_trajectory - start)
@@ -244,6 +240,23 @@ def latency(listener, count, missing, targets=((0.01, 0.01), (0.0, 0.0)), prefix
             missing.append(f'stopped after {goal_id}: three goals in a row got no answer')
             break
     return result
+
+
+def send_for_verdict(listener, target, goal_id, timeout, missing, result):
+    """
+    Send one goal and wait for its verdict; return (sent at, verdict at or None, verdict).
+
+    Adds the latency (or None: lost) to ``result['verdict']`` and counts a
+    refused goal in ``result['rejected']``.
+    """
+    start = time.perf_counter()
+    listener.send_goal(target, goal_id=goal_id)
+    at = arrival(listener, 'verdict', goal_id, timeout, missing)
+    result['verdict'].append(None if at is None else at - start)
+    verdict = listener.first.get(('verdict', goal_id))
+    if verdict is not None and not verdict.get('accepted'):
+        result['rejected'] += 1
+    return start, at, verdict
 
 
 def latency_rows(result, verdict_name, trajectory_name=None):
@@ -284,13 +297,9 @@ def preemption(listener, count, missing, timeout=5.0):
     for i in range(1, count + 1):
         time.sleep(0.1)                     # the arm moves
         goal_id = f'pre-{i}'
-        start = time.perf_counter()
-        listener.send_goal(targets[i % 2], goal_id=goal_id)
-        at = arrival(listener, 'verdict', goal_id, timeout, missing)
-        result['verdict'].append(None if at is None else at - start)
-        verdict = listener.first.get(('verdict', goal_id))
+        start, at, verdict = send_for_verdict(listener, targets[i % 2], goal_id, timeout,
+                                              missing, result)
         if verdict is not None and not verdict.get('accepted'):
-            result['rejected'] += 1
             continue
         if verdict is not None and verdict.get('preempts') != previous:
             result['not_preempting'] += 1

@@ -213,7 +213,8 @@ def test_our_own_long_plan_is_not_taken_for_a_silent_arm():
     assert 'stale' in arm.verdict_of('b').error
 
 
-def test_a_stop_that_ends_at_rest_elsewhere_succeeded():
+def near_the_end_of_a_stop():
+    """Return an arm stopped at 40 % of a motion, 20 ms before the stop's end, and the stop."""
     arm = Arm(ServerCore(make_settings()))
     arm.advance(0.05)
     arm.goal((0.5, 0.3), 'moving')
@@ -221,6 +222,11 @@ def test_a_stop_that_ends_at_rest_elsewhere_succeeded():
     arm.take(arm.core.on_stop(arm.wall)[2])
     stop = arm.trajectories[-1]
     arm.advance(stop.motion.T - 0.02)
+    return arm, stop
+
+
+def test_a_stop_that_ends_at_rest_elsewhere_succeeded():
+    arm, stop = near_the_end_of_a_stop()
     # the arm came to rest 5 mrad beyond the planned stop (it started late, say)
     arm.motion, arm.velocity = None, (0.0, 0.0)
     arm.position = (stop.motion.end[0] + 0.005, stop.motion.end[1])
@@ -231,13 +237,7 @@ def test_a_stop_that_ends_at_rest_elsewhere_succeeded():
 
 
 def test_a_stop_still_moving_at_its_end_brakes_again():
-    arm = Arm(ServerCore(make_settings()))
-    arm.advance(0.05)
-    arm.goal((0.5, 0.3), 'moving')
-    arm.advance(0.4 * arm.trajectories[-1].motion.T)
-    arm.take(arm.core.on_stop(arm.wall)[2])
-    stop = arm.trajectories[-1]
-    arm.advance(stop.motion.T - 0.02)
+    arm, stop = near_the_end_of_a_stop()
     # the arm coasts on at 0.05 rad/s (the stop started late, on an arm without feedback)
     arm.motion, arm.velocity = None, (0.05, 0.0)
     arm.advance(0.1)
