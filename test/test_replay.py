@@ -178,10 +178,11 @@ def test_recover_a_cut_file_and_say_why_when_nothing_is_left(tmp_path):
 
 def test_plot_command_draws_the_run_and_refuses_an_unwritable_output(tmp_path):
     path = write_run(tmp_path / 'run.mcap', goal_id='g7')
-    done = run_replay(path, '--plot', tmp_path / 'run.png')
+    done = run_replay('--plot', path, tmp_path / 'run.png')
     assert done.returncode == 0, done.stderr
     assert (tmp_path / 'run.png').read_bytes()[:4] == b'\x89PNG'
-    done = run_replay(path, '--plot', '/nonexistent/run.png')
+    assert run_replay('--plot', path).returncode == 2          # OUT.png is missing
+    done = run_replay('--plot', path, '/nonexistent/run.png')
     assert done.returncode == 2
     assert done.stderr.startswith('replay: error:') and len(done.stderr.splitlines()) == 1
     assert 'Traceback' not in done.stderr

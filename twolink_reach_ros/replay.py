@@ -22,7 +22,7 @@ else the trajectory's, else the result's start, to the end status or the
 result's end), whenever it was logged. :func:`summarize` returns the same
 as a dict.
 
-``replay FILE.mcap --plot OUT.png`` draws the run (:mod:`run_plot`: the
+``replay --plot FILE.mcap OUT.png`` draws the run (:mod:`run_plot`: the
 measured joint states against the plan, the torques, the limits); it needs
 no ROS.
 
@@ -89,9 +89,12 @@ def build_parser():
     parser.add_argument('--recover', metavar='OUT.mcap',
                         help='rewrite the readable part of a damaged FILE (a recorder that '
                         'was killed) into the valid file OUT.mcap (no ROS)')
-    parser.add_argument('--plot', metavar='OUT.png',
+    parser.add_argument('out', metavar='OUT.png', nargs='?',
+                        help='with --plot: the picture to write')
+    parser.add_argument('--plot', action='store_true',
                         help='draw the run (joint states against the plan, torques, the '
-                        'limits) into the PNG OUT.png (no ROS)')
+                        'limits) into the PNG OUT.png: replay --plot FILE.mcap OUT.png '
+                        '(no ROS)')
     parser.add_argument('--json', action='store_true',
                         help='with --summary: print the summary as JSON')
     parser.add_argument('--rate', type=_positive_rate, default=1.0,
@@ -516,15 +519,18 @@ def main(argv=None):
         print(f'replay: error: invalid ROS arguments: {str(error).splitlines()[0]}',
               file=sys.stderr)
         return 2
-    options = build_parser().parse_args(own)
+    parser = build_parser()
+    options = parser.parse_args(own)
+    if options.plot != (options.out is not None):
+        parser.error('OUT.png goes with --plot, and --plot needs OUT.png')
     try:
         if options.recover:
             count = recover(options.file, options.recover)
             print(f'recovered {count} messages into {options.recover}')
         elif options.plot:
             from twolink_reach_ros.run_plot import plot_run
-            plot_run(options.file, options.plot)
-            print(f'drew {options.file} into {options.plot}')
+            plot_run(options.file, options.out)
+            print(f'drew {options.file} into {options.out}')
         elif options.summary:
             result = summarize(options.file)
             print(json.dumps(result, indent=2, default=str) if options.json
