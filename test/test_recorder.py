@@ -592,7 +592,9 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
         answered(arm, f'{NAMESPACE}/recorder_ctrl_c')
         for attempt in range(30):       # until the server answers and both recorders hear all
             arm.goal(f'probe-{attempt}', target=(0.0, 0.0))
-            if moved(f'probe-{attempt}', 1.0, (output, stopped)):
+            if moved(f'probe-{attempt}', 1.0, (output, stopped)) and any(
+                    s['goal_id'] == f'probe-{attempt}' and s['state'] == 'done'
+                    for s in list(arm.statuses)):      # and this listener hears the arm
                 break
         else:
             raise AssertionError('no probe moved: ' + nodes[0].output()[-2000:])
