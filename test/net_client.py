@@ -76,8 +76,8 @@ class Operator(Listener):
         under loss discovery takes longer (a lost participant announcement
         comes again 3 s later): probe again (a new id each time) until one is
         answered and its result has come, and, with ``recorder_dir``, until
-        the recorder has also written that probe's run with its verdict (it
-        has discovered the server too). Return the number of probes.
+        the recorder has also written that probe's run with its verdict and
+        status (it has discovered the server and the simulator too). Return the number of probes.
         """
         deadline = time.monotonic() + timeout
         for topic, subs, pubs in ((ros_common.GOAL_TOPIC, subscribers, 0),
@@ -109,12 +109,18 @@ class Operator(Listener):
 
 
 def recorded(directory, goal_id, timeout=4.0):
-    """Wait until the recorder has closed the run file of ``goal_id`` with its verdict."""
+    """
+    Wait until the recorder has closed the run file of ``goal_id`` with its verdict and status.
+
+    The probe's statuses show that the recorder has discovered the simulator
+    too (at 20 % loss its discovery can end after the server's).
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         for path in Path(directory).glob(f'*_goal-{goal_id}.mcap'):
             try:
-                if read_run(path).get('twolink/verdict'):
+                run = read_run(path)
+                if run.get('twolink/verdict') and run.get('twolink/status'):
                     return True
             except Exception:  # noqa: B902 - still being written, or without a verdict
                 pass
