@@ -28,7 +28,7 @@ test: $(STAMP)
 
 # everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
 test-core: $(STAMP)
-	$(PY) -m pytest -q -m "not ros and not slow and not network" test
+	$(PY) -m pytest -q -n 2 -m "not ros and not slow and not network" test
 
 lint: $(STAMP)
 	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py
