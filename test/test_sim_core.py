@@ -264,10 +264,12 @@ def test_pd_tracks_an_imperfect_plant_better_than_feedforward_and_holds_the_end(
     for controller in ('feedforward', 'pd'):
         core = new_core(p, controller=controller, plant_com_offset=0.05, plant_mass_scale=1.1)
         run_to_end(core, received(motion, controller, effort=False))
-        core.advance(core.time_ns + 4 * NS)                 # holding the end (pd)
+        at_end = max(abs(a - b) for a, b in zip(core.state.position, motion.end))
+        # holding the end (pd): the default joint 1 settles with kd1 / kp1 = 9 s
+        core.advance(core.time_ns + 16 * NS)
         errors[controller] = max(abs(a - b) for a, b in zip(core.state.position, motion.end))
     assert errors['pd'] < 0.05 * errors['feedforward'], errors
-    assert errors['pd'] < 2e-3
+    assert errors['pd'] < 2e-3 and errors['pd'] < 0.2 * at_end, (errors, at_end)
 
 
 def test_torques_are_clipped_to_their_limits():

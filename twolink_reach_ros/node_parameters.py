@@ -86,12 +86,15 @@ SIMULATOR = Table('simulator', ARM_ENTRIES + (
           'joint angles, clipped to the torque limits, as a JTC with an effort interface and '
           'PID gains; it holds the last point after the end).', '', None,
           choices=('feedforward', 'pd')),
-    Entry('kp', 'double_array', [20.0, 10.0],
-          'Proportional gains of the pd controller, per joint (the defaults suit the arm of '
-          'the paper: about 1.2 and 1.7 rad/s).', 'N m/rad', pair(non_negative)),
-    Entry('kd', 'double_array', [30.0, 10.0],
-          'Derivative gains of the pd controller, per joint (near critical damping for the '
-          'arm of the paper).', 'N m s/rad', pair(non_negative)),
+    Entry('kp', 'double_array', [10.0, 100.0],
+          'Proportional gains of the pd controller, per joint (the defaults, from '
+          'bench/tune_gains.py, suit the arm of the paper: a soft joint 1, about 0.9 rad/s, and '
+          'a stiff joint 2, about 5.5 rad/s).', 'N m/rad', pair(non_negative)),
+    Entry('kd', 'double_array', [90.0, 40.0],
+          'Derivative gains of the pd controller, per joint (the defaults: a strong velocity '
+          'loop on joint 1, so that an arm heavier than the model lags where the plan brakes at '
+          'the torque limit instead of overshooting; joint 2 near critical damping).',
+          'N m s/rad', pair(non_negative)),
     Entry('plant_com_offset', 'double', 0.0,
           'Model error: centre of mass of link 2 off the joint-2 axis along the link (0: '
           'statically balanced, the exact model (2.1)).', 'm', finite, read_only=True),
