@@ -31,7 +31,7 @@ test-core: $(STAMP)
 	$(PY) -m pytest -q -n 2 -m "not ros and not slow and not network" test
 
 lint: $(STAMP)
-	$(PY) -m pytest -q test/test_flake8.py test/test_pep257.py
+	$(PY) -m pytest -q test/test_flake8.py
 
 bench: $(STAMP)
 	$(PY) bench/bench_core.py

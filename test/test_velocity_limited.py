@@ -10,7 +10,7 @@ with a linear-program transcription of the same problem (lp_transcription).
 
 import math
 
-from lp_transcription import lp_minimum_time
+from lp_transcription import reach_ratio
 import numpy as np
 from parameter_sets import CASE_A, CASE_B
 import pytest
@@ -204,15 +204,19 @@ def test_agrees_with_linear_program(case):
     T_v is optimal against an independent direct transcription.
 
     The grid program optimises over torques constant on n equal intervals,
-    all admissible, so its time is an upper bound of the true minimum: T_v
-    must not exceed it, and must be close to it (the grid error is O(1/n),
-    about 1e-4 at n = 200 for these targets).
+    all admissible, so its least time T_lp is an upper bound of the true
+    minimum: T_v must not exceed it, and must be close to it (the grid error
+    is O(1/n), about 1e-4 at n = 200 for these targets). The reach ratio r(T)
+    of the program grows with T and T_lp is where it reaches 1, so both hold
+    exactly when r < 1 just below T_v and r >= 1 at T_v (1 + 2.5e-4): two
+    programs per target instead of a bisection for T_lp.
     """
     p = CASES[case]
     tau = p.time_scale
     rng = np.random.default_rng(42)
     for d1, d2 in rng.uniform(-3.0, 3.0, (LP_TARGETS[case], 2)):
         t_v = plan_velocity_limited(p, (0.0, 0.0), (d1, d2)).T / tau
-        t_lp = lp_minimum_time(p.J, p.I2, p.M, p.a1, p.a2, d1, d2, n=200, rtol=1e-9)
-        assert t_v <= t_lp * (1.0 + 1e-8), (case, d1, d2, t_v, t_lp)
-        assert t_lp - t_v <= 2.5e-4 * t_v, (case, d1, d2, t_v, t_lp)
+        below, above = (reach_ratio(p.J, p.I2, p.M, p.a1, p.a2, d1, d2, t, 200)
+                        for t in (t_v / (1.0 + 1e-8), t_v * (1.0 + 2.5e-4)))
+        assert below < 1.0, (case, d1, d2, t_v, below)          # T_v <= T_lp (1 + 1e-8)
+        assert above >= 1.0, (case, d1, d2, t_v, above)         # T_lp <= T_v (1 + 2.5e-4)

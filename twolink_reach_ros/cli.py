@@ -589,13 +589,6 @@ def _emit(out, progress, result):
 
 def check_picture_path(path):
     """Refuse, before any work, a picture that cannot be written; return the path."""
-    from matplotlib.backend_bases import FigureCanvasBase
-    supported = FigureCanvasBase.get_supported_filetypes()
-    extension = os.path.splitext(path)[1].lstrip('.').lower()
-    if extension not in supported:
-        kinds = ', '.join(sorted(supported))
-        what = f'format {extension!r}' if extension else 'no format (no file extension)'
-        raise CommandError(f'{path}: unknown picture {what}; use one of {kinds}')
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
         raise CommandError(f'cannot write {path}: no directory {folder}')
@@ -603,6 +596,13 @@ def check_picture_path(path):
         raise CommandError(f'cannot write {path}: it is a directory')
     if not os.access(folder, os.W_OK):
         raise CommandError(f'cannot write {path}: permission denied')
+    from matplotlib.backend_bases import FigureCanvasBase     # after the cheap checks
+    supported = FigureCanvasBase.get_supported_filetypes()
+    extension = os.path.splitext(path)[1].lstrip('.').lower()
+    if extension not in supported:
+        kinds = ', '.join(sorted(supported))
+        what = f'format {extension!r}' if extension else 'no format (no file extension)'
+        raise CommandError(f'{path}: unknown picture {what}; use one of {kinds}')
     return path
 
 

@@ -528,6 +528,12 @@ def main(argv=None):
             count = recover(options.file, options.recover)
             print(f'recovered {count} messages into {options.recover}')
         elif options.plot:
+            from twolink_reach_ros.cli import check_picture_path, CommandError
+            try:
+                check_picture_path(options.out)      # before reading and drawing
+            except CommandError as error:
+                print(f'replay: error: {error}', file=sys.stderr)
+                return 2
             from twolink_reach_ros.run_plot import plot_run
             plot_run(options.file, options.out)
             print(f'drew {options.file} into {options.out}')
