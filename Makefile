@@ -22,9 +22,10 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 demo: $(STAMP)
 	$(RUN) $(VENV)/bin/demo
 
-# two workers, a test file each at a time (each in a DDS domain of its own: conftest.py)
+# two workers, a test file each at a time (each in a DDS domain of its own), the
+# files that start processes first (conftest.py)
 test: $(STAMP)
-	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile test
+	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder test
 
 # everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
 test-core: $(STAMP)

@@ -12,3 +12,17 @@ _WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
 if _WORKER.startswith('gw'):
     os.environ['ROS_DOMAIN_ID'] = str(
         (int(os.environ['ROS_DOMAIN_ID']) + 1 + int(_WORKER[2:])) % 101)
+
+
+def pytest_collection_modifyitems(config, items):
+    """
+    Run the files that start processes first, the quick pure files last.
+
+    With ``make test``'s ``--dist loadfile --no-loadscope-reorder`` a worker
+    takes whole files in this order: the long process tests (the demo alone
+    takes most of a minute) start at once and the many short pure tests fill
+    the end, so that both workers finish together. (xdist's own order, most
+    tests first, would leave the one-test demo file for last.)
+    """
+    starts_processes = {item.path for item in items if item.get_closest_marker('ros')}
+    items.sort(key=lambda item: item.path not in starts_processes)      # a stable sort
