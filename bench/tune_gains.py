@@ -26,19 +26,25 @@ import sys
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))
 sys.path.insert(0, str(ROOT))
 
+from ros_harness import PARAMS  # noqa: E402, I100 - what the study's nodes run with
+from study import STRATEGIES, TARGET  # noqa: E402, I100 - the study's goal and strategy
 from twolink_reach_ros import tolerances  # noqa: E402
+from twolink_reach_ros.conventions import from_paper  # noqa: E402
 from twolink_reach_ros.node_parameters import SIMULATOR  # noqa: E402
-from twolink_reach_ros.params import load_parameters  # noqa: E402
+from twolink_reach_ros.params import load_parameters, read_parameter_file  # noqa: E402
 from twolink_reach_ros.planner import plan_goal  # noqa: E402
 from twolink_reach_ros.sampling import trajectory_points  # noqa: E402
 from twolink_reach_ros.sim_core import NS, ReceivedTrajectory, SimulatorCore  # noqa: E402
 
-ARM = load_parameters(ROOT / 'config' / 'params.yaml')
-TARGET = (0.8, 1.0)
-MARGIN = 0.1
-#: (centre-of-mass offset [m], mass scale): the study's combined case first
+ARM = load_parameters(PARAMS)
+STRATEGY = STRATEGIES['pd + margin + correction'][1]
+MARGIN, MAX_CORRECTIONS = STRATEGY['torque_margin'], STRATEGY['max_corrections']
+#: the server's convention, in which it measures the errors (the study's: absolute)
+CONVENTION = read_parameter_file(PARAMS).get('joint2_angle', 'relative')
+#: (centre-of-mass offset [m], mass scale): some of the study's plants, its combined case first
 PLANTS = [(0.05, 1.1), (0.0, 1.0), (0.1, 1.0), (0.05, 1.0), (0.0, 0.8), (0.0, 1.2), (0.0, 1.1)]
 NAMES = ('joint1', 'joint2')
 #: joint 1 (kp, kd) and joint 2 (kp, kd) of the sweep
@@ -64,16 +70,18 @@ def total_time(job):
                            max_torque2=ARM.max_torque2 * (1 - MARGIN))
     core = SimulatorCore(settings)
     motion = plan_goal(planning, (0.0, 0.0), TARGET).motion
-    for corrections in range(3):
+    target = from_paper(TARGET, CONVENTION)
+    for corrections in range(MAX_CORRECTIONS + 1):
         core.receive(_trajectory(motion, f'g{corrections}'))
         while core.moving:
             core.advance(core.time_ns + 10_000_000)
-        error = max(abs(a - b) for a, b in zip(core.state.position, TARGET))
-        speed = max(abs(v) for v in core.state.velocity)
+        position = from_paper(core.state.position, CONVENTION)
+        error = max(abs(a - b) for a, b in zip(position, target))
+        speed = max(abs(v) for v in from_paper(core.state.velocity, CONVENTION))
         if (error <= tolerances.GOAL_TOLERANCE
                 and speed <= tolerances.STOPPED_VELOCITY_TOLERANCE):
             return core.time_ns / NS / plan_goal(ARM, (0.0, 0.0), TARGET).motion.T
-        if corrections == 2:
+        if corrections == MAX_CORRECTIONS:
             break
         core.advance(core.time_ns + int(latency * NS))
         motion = plan_goal(planning, tuple(core.state.position), TARGET,
