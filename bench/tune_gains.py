@@ -16,6 +16,7 @@ worst and the mean, best first. The defaults, kp [10, 100] and kd [90, 40],
 are among the best (the README's study says why and what they cost).
 
     .venv/bin/python bench/tune_gains.py [--latency 0.08] [--jobs 2]
+                                         [--joint2-angle absolute|relative]
 """
 
 import argparse
@@ -32,7 +33,7 @@ sys.path.insert(0, str(ROOT))
 from ros_harness import PARAMS  # noqa: E402, I100 - what the study's nodes run with
 from study import STRATEGIES, TARGET  # noqa: E402, I100 - the study's goal and strategy
 from twolink_reach_ros import tolerances  # noqa: E402
-from twolink_reach_ros.conventions import from_paper  # noqa: E402
+from twolink_reach_ros.conventions import CONVENTIONS, from_paper  # noqa: E402
 from twolink_reach_ros.node_parameters import SIMULATOR  # noqa: E402
 from twolink_reach_ros.params import load_parameters, read_parameter_file  # noqa: E402
 from twolink_reach_ros.planner import plan_goal  # noqa: E402
@@ -62,7 +63,7 @@ def _trajectory(motion, goal_id):
 
 def total_time(job):
     """Return the total time / exact-model T of one goal (inf when it never succeeds)."""
-    (kp, kd), (offset, mass), latency = job
+    (kp, kd), (offset, mass), latency, convention = job
     settings = SIMULATOR.validate(dict(
         ARM.as_dict(), joint2_angle='absolute', controller='pd', kp=list(kp), kd=list(kd),
         plant_com_offset=offset, plant_mass_scale=mass))
@@ -70,14 +71,14 @@ def total_time(job):
                            max_torque2=ARM.max_torque2 * (1 - MARGIN))
     core = SimulatorCore(settings)
     motion = plan_goal(planning, (0.0, 0.0), TARGET).motion
-    target = from_paper(TARGET, CONVENTION)
+    target = from_paper(TARGET, convention)
     for corrections in range(MAX_CORRECTIONS + 1):
         core.receive(_trajectory(motion, f'g{corrections}'))
         while core.moving:
             core.advance(core.time_ns + 10_000_000)
-        position = from_paper(core.state.position, CONVENTION)
+        position = from_paper(core.state.position, convention)
         error = max(abs(a - b) for a, b in zip(position, target))
-        speed = max(abs(v) for v in from_paper(core.state.velocity, CONVENTION))
+        speed = max(abs(v) for v in from_paper(core.state.velocity, convention))
         if (error <= tolerances.GOAL_TOLERANCE
                 and speed <= tolerances.STOPPED_VELOCITY_TOLERANCE):
             return core.time_ns / NS / plan_goal(ARM, (0.0, 0.0), TARGET).motion.T
@@ -93,9 +94,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--latency', type=float, default=0.08)
     parser.add_argument('--jobs', type=int, default=2)
+    parser.add_argument('--joint2-angle', choices=CONVENTIONS, default=CONVENTION,
+                        help='the convention the server judges the errors in (default: the '
+                             "study's, %(default)s)")
     args = parser.parse_args(argv)
     gains = [((k1, k2), (d1, d2)) for k1, d1 in JOINT1 for k2, d2 in JOINT2]
-    jobs = [(pair, plant, args.latency) for pair in gains for plant in PLANTS]
+    jobs = [(pair, plant, args.latency, args.joint2_angle) for pair in gains for plant in PLANTS]
     with Pool(args.jobs) as pool:
         ratios = np.array(pool.map(total_time, jobs)).reshape(len(gains), len(PLANTS))
     order = np.lexsort((ratios.mean(axis=1), ratios.max(axis=1)))
