@@ -186,3 +186,14 @@ def test_plot_command_draws_the_run_and_refuses_an_unwritable_output(tmp_path):
     assert done.returncode == 2
     assert done.stderr.startswith('replay: error:') and len(done.stderr.splitlines()) == 1
     assert 'Traceback' not in done.stderr
+
+
+def test_a_closed_pipe_ends_the_summary_quietly_with_the_sigpipe_status(tmp_path):
+    # `replay --summary FILE | head -0`: no message, and 141 as twolink_reach (and a shell) says
+    path = write_run(tmp_path / 'run.mcap', goal_id='pipe')
+    for extra in ((), ('--json',)):
+        process = subprocess.Popen([str(BIN / 'replay'), '--summary', *extra, str(path)],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        process.stdout.close()                  # the reader has gone before any output
+        error = process.stderr.read()
+        assert process.wait(timeout=60) == 141 and error == b'', error

@@ -748,21 +748,25 @@ def main(argv=None):
         print(f'twolink_reach: {message}', file=sys.stderr)
         return 2
     except BrokenPipeError:
-        # the reader has gone (``| head``): stop quietly, as other Unix tools do
-        _discard_stdout()
-        return 128 + signal.SIGPIPE
+        return closed_pipe_status()
     except KeyboardInterrupt:
         return 128 + signal.SIGINT
 
 
-def _discard_stdout():
-    """Point stdout at /dev/null, so that the flush at exit does not fail again."""
+def closed_pipe_status():
+    """
+    End quietly after the reader has gone (``| head``), as other Unix tools do.
+
+    Points stdout at /dev/null, so that the flush at exit does not fail
+    again, and returns the status a shell reports for SIGPIPE (141).
+    """
     try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         os.close(devnull)
     except (OSError, ValueError, io.UnsupportedOperation):
         pass
+    return 128 + signal.SIGPIPE
 
 
 if __name__ == '__main__':

@@ -551,7 +551,8 @@ def main(argv=None):
         print(f'replay: error: {error.filename} exists; not overwritten', file=sys.stderr)
         return 1
     except BrokenPipeError:          # e.g. ``replay --summary FILE | head``
-        sys.stdout = None
+        from twolink_reach_ros.cli import closed_pipe_status
+        return closed_pipe_status()
     except OSError as error:            # an output that cannot be written
         print(f'replay: error: {error}', file=sys.stderr)
         return 2
