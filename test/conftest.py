@@ -7,6 +7,11 @@ import os
 # of its own, so that parallel runs never see each other.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+# UDP only, no shared memory: the tests SIGKILL nodes, and with Fast DDS 2.14 a
+# participant killed while it holds a shared-memory port's lock leaves every later
+# writer to that port blocked for good (seen here: a test's publish() hung in
+# SharedMemManager::Port::regenerate_port -> interprocess_mutex::lock for 15 min).
+os.environ.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
 # pytest-xdist: each worker (gw0, gw1, ...) in a domain of its own next to the run's
 _WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
 if _WORKER.startswith('gw'):

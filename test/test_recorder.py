@@ -413,9 +413,6 @@ def test_full_disk_is_logged_and_the_recorder_keeps_running(arm, recorder, small
 KILL_RUNS = 20
 KILLED = 3                  # recorders SIGKILLed at random instants during the runs
 KILL_CLOSE = 1.0            # their close_delay [s]
-# UDP only, as across machines: a SIGKILLed reader's shared-memory queue can stall
-# the writer's deliveries to the other recorders for a while
-KILL_ENV = dict(ENV, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
 RUN_STATES = 30
 MODULE_FLUSH = 0.5          # flush_period of the module's recorder [s]
 
@@ -475,7 +472,7 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
         recorders.append((NodeProcess(node_command(
             'recorder', f'output_dir:={directory}', 'flush_period:=0.3',
             f'close_delay:={KILL_CLOSE}', 'chunk_size:=1000000') + [
-            '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=recorder_{index}'], env=KILL_ENV),
+            '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=recorder_{index}'], env=ENV),
             directory))
     # (run, after how many of its states) for each recorder, and for two copies a run
     plan = [(rng.randrange(KILL_RUNS), rng.randrange(RUN_STATES)) for _ in recorders]
