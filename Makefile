@@ -7,6 +7,11 @@ RUN := tools/loopback-only
 # DDS stays on loopback and in a domain of its own for everything started here.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
+# Python's own cache of compiled modules, even where the environment turns it off
+# (PYTHONDONTWRITEBYTECODE, set on some CI images): without it every test worker and
+# every tool the tests start compiles the package and the tests again, about a fifth
+# of make test-core. The __pycache__/ directories are ignored by git.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: venv demo test test-core lint bench bench-network study figures clean
 
