@@ -98,6 +98,13 @@ def test_state_is_exact_and_continuous():
     for t, x, v in log:
         position, velocity, _ = plan.motion.state(t)
         assert close(position, x, 1e-12) and close(velocity, v, 1e-12)
+    # the vectorised route gives the same states, before, during and after the motion
+    times = np.array([-1.0] + [t for t, _, _ in log] + [plan.T + 1.0])
+    positions, velocities, accelerations = plan.motion.sample(times)
+    for t, x, v, a in zip(times, positions, velocities, accelerations):
+        position, velocity, acceleration = plan.motion.state(t)
+        assert close(position, x, 1e-15) and close(velocity, v, 1e-15)
+        assert close(acceleration, a, 0.0)
     # continuity across every segment boundary
     for t in plan.motion.times[1:-1]:
         before = plan.motion.state(t - 1e-9)

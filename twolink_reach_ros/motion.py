@@ -81,8 +81,9 @@ class Motion:
         """
         Exact positions, velocities and accelerations at ``times`` (s), vectorised.
 
-        Returns three (n x 2) arrays; at or after T the arm rests at the end,
-        the accelerations are those of the segment that holds the instant.
+        Returns three (n x 2) arrays, as :meth:`state` at each instant: before
+        0 the start position and velocity, at or after T the end at rest, the
+        accelerations those of the segment that holds the instant (zero outside).
         """
         times = np.asarray(times, dtype=float)
         positions = np.empty((times.size, 2))
@@ -100,6 +101,10 @@ class Motion:
         positions[:] = p0 + v0 * dt + 0.5 * a0 * dt * dt
         velocities[:] = v0 + a0 * dt
         accelerations[:] = a0
+        before = times < 0.0
+        positions[before] = self.positions[0]
+        velocities[before] = self.velocities[0]
+        accelerations[before] = 0.0
         after = times >= self.T
         positions[after] = self.positions[-1]
         velocities[after] = self.velocities[-1]
