@@ -56,7 +56,7 @@ def test_velocity_maxima_are_at_switching_instants(name):
     for target in zip(x, y):
         result = verdict(p, (0.0, 0.0), target)
         t = np.linspace(0.0, result.plan.T, 4001)
-        dense = np.array([result.plan.motion.state(s)[1] for s in t])
+        dense = result.plan.motion.sample(t)[1]
         assert (np.abs(dense).max(axis=0) <= np.array(result.peak_velocity) * (1 + 1e-12)).all()
 
 
