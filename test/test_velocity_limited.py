@@ -14,6 +14,7 @@ from lp_transcription import reach_ratio
 import numpy as np
 from parameter_sets import CASE_A, CASE_B
 import pytest
+from scipy.optimize import brentq
 
 from twolink_reach_ros.domain import batch_verdict
 from twolink_reach_ros.params import ArmParameters
@@ -85,21 +86,24 @@ def lower_bounds(p, d1, d2):
     # Sharper: phi2' starts and ends at rest with |phi2''| <= 1/I2, so at time t
     # |I2 phi2'| <= min(t, T - t, I2 a2) and psi' <= J a1 + that, besides
     # psi' <= M min(t, T - t). The best psi travel in time T is the integral
-    # of this envelope; bisect for the least T that covers |psi|.
+    # of this envelope, 2 int_0^(T/2) f(e) de with f(e) = min(M e, J a1 +
+    # min(e, I2 a2)): exact by trapezoids between f's kinks. The least T that
+    # covers |psi| is its root.
+    c, d = j1 * p.a1, i2 * p.a2
+    kinks = [d, (c + d) / m] + ([c / (m - 1.0)] if m > 1.0 else [])
 
-    def travel(t_v, n=4001):
-        t = np.linspace(0.0, t_v, n)
-        edge = np.minimum(t, t_v - t)
-        env = np.minimum(m * edge, j1 * p.a1 + np.minimum(edge, i2 * p.a2))
-        return np.sum(0.5 * (env[1:] + env[:-1]) * np.diff(t))
-    lo, hi = 0.0, 1.0
+    def envelope(e):
+        return min(m * e, c + min(e, d))
+
+    def travel(t_v):
+        half = 0.5 * t_v
+        xs = sorted({0.0, half, *(k for k in kinks if 0.0 < k < half)})
+        return sum((envelope(a) + envelope(b)) * (b - a) for a, b in zip(xs, xs[1:]))
+    hi = 1.0
     while travel(hi) < abs(psi):
         hi *= 2.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if travel(mid) < abs(psi) else (lo, mid)
-    # the trapezoid rule underestimates a concave envelope: keep a margin
-    bounds['psi_sharp'] = lo * (1.0 - 1e-6)
+    root = brentq(lambda t_v: travel(t_v) - abs(psi), 0.0, hi, xtol=1e-300, rtol=1e-15)
+    bounds['psi_sharp'] = root * (1.0 - 1e-13)         # brentq's rtol
     return bounds
 
 
