@@ -104,11 +104,30 @@ class _PL:
         return _PL(self.xs, [-y for y in self.ys])
 
 
+def _values(f, xs):
+    """Return ``f(x)`` for the sorted ``xs`` in one pass (the same numbers as f(x))."""
+    fx, fy = f.xs, f.ys
+    first, last = fx[0], len(fx) - 1
+    out = []
+    i = 0
+    for x in xs:
+        if x <= first:
+            out.append(fy[0])
+        elif x >= fx[last]:
+            out.append(fy[last])
+        else:
+            while fx[i + 1] <= x:
+                i += 1
+            x0, y0 = fx[i], fy[i]
+            out.append(y0 + (fy[i + 1] - y0) * (x - x0) / (fx[i + 1] - x0))
+    return out
+
+
 def _combine(f, g, take_min):
     """Pointwise min (``take_min``) or max of two PL functions on one horizon."""
     xs = sorted(set(f.xs).union(g.xs))
-    fv = [f(x) for x in xs]
-    gv = [g(x) for x in xs]
+    fv = _values(f, xs)
+    gv = _values(g, xs)
     out_x = [xs[0]]
     out_y = [min(fv[0], gv[0]) if take_min else max(fv[0], gv[0])]
     for i in range(1, len(xs)):
