@@ -118,19 +118,22 @@ def test_a_closed_pipe_ends_the_batch_quietly(tmp_path):
         assert len(head) == 200 and error == b''
 
 
-def test_plot_of_one_motion(tmp_path):
+# -- through main() ------------------------------------------------------------
+
+def test_plot_of_one_motion(tmp_path, capsys):
     out = tmp_path / 'motion.png'
-    done = run('plan', '--params', CASE_A_FILE, '2', '-2', '--plot', out)
-    assert done.returncode == 0, done.stderr
-    record = json.loads(done.stdout)
+    code, stdout, stderr = call(capsys, 'plan', '--params', CASE_A_FILE, '2', '-2', '--plot',
+                                out)
+    assert code == 0, stderr
+    record = json.loads(stdout)
     assert record['plan'] == 'velocity_limited' and record['time_optimal_T'] > record['T']
     assert out.read_bytes()[:4] == b'\x89PNG'
 
 
-def test_domain_picture(tmp_path):
+def test_domain_picture(tmp_path, capsys):
     out = tmp_path / 'domain.png'
-    done = run('domain', '--params', CASE_A_FILE, '--out', out)
-    assert done.returncode == 0, done.stderr
+    code, _, stderr = call(capsys, 'domain', '--params', CASE_A_FILE, '--out', out)
+    assert code == 0, stderr
     assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 

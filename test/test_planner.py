@@ -5,11 +5,11 @@ import numpy as np
 from parameter_sets import ALL, CASE_A, CASE_B, random_targets
 import pytest
 
+from twolink_reach_ros.batch import attainable_boundary
 from twolink_reach_ros.domain import batch_verdict
 from twolink_reach_ros.moving_start import minimum_time_unconstrained, StartVelocityError
 from twolink_reach_ros.pictures import draw_motion
-from twolink_reach_ros.planner import (attainable_boundary, plan_goal, plan_stop_answer,
-                                       time_ratio_grid)
+from twolink_reach_ros.planner import plan_goal, plan_stop_answer, time_ratio_grid
 from twolink_reach_ros.records import VerdictRecord
 from twolink_reach_ros.relay import TargetError
 
@@ -54,6 +54,8 @@ def test_reject_mode_executes_nothing_outside():
 
 @pytest.mark.parametrize('p', [CASE_A, CASE_B])
 def test_attainable_set_contains_the_domain_and_is_exact_at_its_edge(p):
+    # the pictures' vectorised boundary (test_batch: it is planner.attainable_boundary's),
+    # against the single-target planner on both sides of it
     _, points = attainable_boundary(p, count=24)
     inside = points * (1 - 1e-6)
     outside = points * (1 + 1e-4)

@@ -1,6 +1,9 @@
 """
 replay without ROS: --summary (joint states by stamp, as the recorder routes them) and --recover.
 
+Most runs call replay.main() in this process; the entry point, its ROS
+arguments and a closed pipe are tried as a real process.
+
 The files are written by test_mcap_io's ``write_run`` (CDR bytes from the
 independent ``rosbags`` serialiser); the expected numbers come from how the
 file was made, never from a summary.
@@ -16,8 +19,19 @@ from twolink_reach_ros import mcap_io, replay
 
 
 def run_replay(*args):
+    """Run the replay tool as a process (its entry point, ROS arguments, exit status)."""
     return subprocess.run([str(BIN / 'replay'), *map(str, args)], capture_output=True,
                           text=True, timeout=60)
+
+
+def call(capsys, *args):
+    """Run replay's main() in this process; return (exit code, stdout, stderr)."""
+    try:
+        code = replay.main([str(a) for a in args])
+    except SystemExit as stop:              # argparse's usage errors
+        code = stop.code
+    out, err = capsys.readouterr()
+    return code, out, err
 
 
 def test_summary_of_a_run(tmp_path):
@@ -72,7 +86,7 @@ def test_only_the_states_of_its_own_motion_count(tmp_path):
     assert result['topics']['/joint_states'] == 65
 
 
-def test_a_preempted_run(tmp_path):
+def test_a_preempted_run(tmp_path, capsys):
     # preempted at state 30: the later states are the preempting goal's, at 1.5 rad/s
     path = write_run(tmp_path / 'preempted.mcap', end_state='preempted', end_index=30,
                      after=5)
@@ -82,9 +96,9 @@ def test_a_preempted_run(tmp_path):
     assert result['motion']['end_stamp_ns'] == START + 30 * STEP
     assert result['joint_states'] == 31
     assert result['peak_velocity'] == pytest.approx([0.3, 0.2])
-    done = run_replay('--summary', path)
-    assert done.returncode == 0, done.stderr
-    assert 'outcome:         preempted (preempted by g2)' in done.stdout
+    code, out, err = call(capsys, '--summary', path)
+    assert code == 0, err
+    assert 'outcome:         preempted (preempted by g2)' in out
 
 
 def test_a_run_framed_by_its_result_only(tmp_path):
@@ -105,7 +119,7 @@ def test_a_namespaced_recording(tmp_path):
                                      '/left/joint_states', '/left/clock'}
 
 
-def test_replay_summary_command(tmp_path):
+def test_replay_summary_command(tmp_path, capsys):
     path = write_run(tmp_path / 'run.mcap', goal_id='cli-1')
     result = run_replay('--summary', path, '--ros-args', '-r', '__ns:=/elsewhere')
     assert result.returncode == 0, result.stderr
@@ -113,17 +127,17 @@ def test_replay_summary_command(tmp_path):
     assert 'peak velocity:   [0.3, 0.2] rad/s' in result.stdout
     assert "motion:          1.000 s to 1.490 s of the arm's clock, 50 joint states" in \
         result.stdout
-    as_json = run_replay('--summary', '--json', path)
-    assert json.loads(as_json.stdout)['region'] == 'A'
-    bad = run_replay('--summary', path, '--ros-args', '-p')
-    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    code, out, _ = call(capsys, '--summary', '--json', path)
+    assert code == 0 and json.loads(out)['region'] == 'A'
+    code, _, err = call(capsys, '--summary', path, '--ros-args', '-p')
+    assert code == 2 and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize('kind, message', [
     ('missing', 'no such file'), ('empty', 'empty file'), ('garbage', 'not an MCAP file'),
     ('truncated', 'truncated MCAP file'), ('corrupt', 'unreadable MCAP file'),
     ('directory', 'not a regular file')])
-def test_bad_files_give_one_line_and_exit_code_1(tmp_path, kind, message):
+def test_bad_files_give_one_line_and_exit_code_1(tmp_path, capsys, kind, message):
     good = write_run(tmp_path / 'good.mcap').read_bytes()
     path = tmp_path / f'{kind}.mcap'
     if kind == 'empty':
@@ -138,22 +152,22 @@ def test_bad_files_give_one_line_and_exit_code_1(tmp_path, kind, message):
         path.mkdir()
     with pytest.raises(mcap_io.McapFileError, match=message):
         replay.summarize(path)
-    result = run_replay('--summary', path)
-    assert result.returncode == 1
-    assert result.stdout == ''
-    assert len(result.stderr.strip().splitlines()) == 1
-    assert message in result.stderr and 'Traceback' not in result.stderr
+    code, out, err = call(capsys, '--summary', path)
+    assert code == 1
+    assert out == ''
+    assert len(err.strip().splitlines()) == 1
+    assert message in err and 'Traceback' not in err
 
 
-def test_recover_a_cut_file_and_say_why_when_nothing_is_left(tmp_path):
+def test_recover_a_cut_file_and_say_why_when_nothing_is_left(tmp_path, capsys):
     whole = write_run(tmp_path / 'whole.mcap').read_bytes()
     header_end = whole.index(b'twolink_parameters') - 9   # the metadata record's opcode
     cases = {'header': whole[:header_end], 'empty': b'', 'garbage': b'x' * 100}
     for name, data in cases.items():
         (tmp_path / f'{name}.mcap').write_bytes(data)
-    done = run_replay(tmp_path / 'header.mcap', '--recover', tmp_path / 'out.mcap')
-    assert done.returncode == 1 and done.stdout == ''
-    assert done.stderr.strip() == (
+    code, out, err = call(capsys, tmp_path / 'header.mcap', '--recover', tmp_path / 'out.mcap')
+    assert code == 1 and out == ''
+    assert err.strip() == (
         f'replay: error: {tmp_path / "header.mcap"}: nothing to recover: only the MCAP '
         f'header ({header_end} bytes) reached the disk: the writer was stopped before its '
         'first chunk of messages')
@@ -167,25 +181,25 @@ def test_recover_a_cut_file_and_say_why_when_nothing_is_left(tmp_path):
     summary_start = struct.unpack_from('<Q', whole, footer + 9)[0]
     cut = tmp_path / 'cut.mcap'
     cut.write_bytes(whole[:summary_start - 13])     # the DataEnd record is 13 bytes
-    done = run_replay(cut, '--recover', tmp_path / 'back.mcap')
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == f'recovered 105 messages into {tmp_path / "back.mcap"}'
+    code, out, err = call(capsys, cut, '--recover', tmp_path / 'back.mcap')
+    assert code == 0, err
+    assert out.strip() == f'recovered 105 messages into {tmp_path / "back.mcap"}'
     assert [(m.topic, m.data) for m in mcap_io.read_messages(tmp_path / 'back.mcap')] == [
         (m.topic, m.data) for m in mcap_io.read_messages(tmp_path / 'whole.mcap')]
-    again = run_replay(cut, '--recover', tmp_path / 'back.mcap')
-    assert again.returncode == 1 and 'not overwritten' in again.stderr
+    code, _, err = call(capsys, cut, '--recover', tmp_path / 'back.mcap')
+    assert code == 1 and 'not overwritten' in err
 
 
-def test_plot_command_draws_the_run_and_refuses_an_unwritable_output(tmp_path):
+def test_plot_command_draws_the_run_and_refuses_an_unwritable_output(tmp_path, capsys):
     path = write_run(tmp_path / 'run.mcap', goal_id='g7')
-    done = run_replay('--plot', path, tmp_path / 'run.png')
-    assert done.returncode == 0, done.stderr
+    code, _, err = call(capsys, '--plot', path, tmp_path / 'run.png')
+    assert code == 0, err
     assert (tmp_path / 'run.png').read_bytes()[:4] == b'\x89PNG'
-    assert run_replay('--plot', path).returncode == 2          # OUT.png is missing
-    done = run_replay('--plot', path, '/nonexistent/run.png')
-    assert done.returncode == 2
-    assert done.stderr.startswith('replay: error:') and len(done.stderr.splitlines()) == 1
-    assert 'Traceback' not in done.stderr
+    assert call(capsys, '--plot', path)[0] == 2          # OUT.png is missing
+    code, _, err = call(capsys, '--plot', path, '/nonexistent/run.png')
+    assert code == 2
+    assert err.startswith('replay: error:') and len(err.splitlines()) == 1
+    assert 'Traceback' not in err
 
 
 def test_a_closed_pipe_ends_the_summary_quietly_with_the_sigpipe_status(tmp_path):
