@@ -56,7 +56,15 @@ class Harness:
         return [a.run for _, a in self.actions if isinstance(a, rt.Open)]
 
     def items(self, run):
-        return [a.item for _, a in self.actions if isinstance(a, rt.Write) and a.run is run]
+        return self.written()[id(run)]
+
+    def written(self):
+        """Return the items written to each run, by id(run), in the order written."""
+        written = defaultdict(list)
+        for _, action in self.actions:
+            if isinstance(action, rt.Write):
+                written[id(action.run)].append(action.item)
+        return written
 
     def outside(self):
         return [a.item for _, a in self.actions if isinstance(a, rt.Outside)]
@@ -566,9 +574,10 @@ def test_a_simulated_arm_with_random_delays(statuses, results, seed):
     h.finish()
     runs = h.runs()
     assert len(runs) == len(truth)
-    by_goal = {int(h.items(run)[0].split('#')[1]): run for run in runs}
+    items = h.written()
+    by_goal = {int(items[id(run)][0].split('#')[1]): run for run in runs}
     for index, expected in truth.items():
-        assert sorted(h.items(by_goal[index])) == sorted(expected), index
+        assert sorted(items[id(by_goal[index])]) == sorted(expected), index
     assert sorted(h.outside()) == sorted(outside)
 
 

@@ -6,6 +6,7 @@ compared with the plan's exact Motion, and the splines with JTC's formulas
 written out here independently (notes: ros2_controllers jazzy trajectory.cpp).
 """
 
+from exact import close
 import numpy as np
 from parameter_sets import ALL, random_targets
 import pytest
@@ -92,8 +93,8 @@ def test_the_held_torques_reproduce_the_plan_exactly(name, effort):
             statuses += core.advance(core.time_ns + 13_700_000)
             if core.running is not None:
                 exact, velocity, _ = motion.state((core.time_ns - begin) / NS)
-                assert np.allclose(core.state.position, exact, rtol=0, atol=tol_p)
-                assert np.allclose(core.state.velocity, velocity, rtol=0, atol=tol_v)
+                assert close(core.state.position, exact, tol_p)
+                assert close(core.state.velocity, velocity, tol_v)
         assert [s.state for s in statuses] == ['moving', 'done']
         assert statuses[-1].stamp_ns - begin == pytest.approx(motion.T * NS, abs=2)
         assert np.allclose(core.state.position, motion.end, rtol=0, atol=tol_p)
@@ -136,7 +137,7 @@ def test_jtc_quintic_through_the_points_is_the_planned_motion(name, sample_perio
                                     points.velocities[i + 1], points.accelerations[i + 1],
                                     h, s)
                 exact = motion.state(t[i] + s)[0]
-                assert np.allclose(value, exact, rtol=0, atol=EXACT), (i, h, value, exact)
+                assert close(value, exact, EXACT), (i, h, value, exact)
         if sample_period == 0.0:
             # only the switching instants, t = 0, T and the points 1 ns before them
             assert len(points) == 2 * len(motion.times) - 1

@@ -89,7 +89,7 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited
     ax = fig.subplots()
     extent = 1.25 * np.abs(points).max(axis=0)
     if velocity_limited:
-        _, attainable = attainable_boundary(p)
+        _, attainable = attainable_boundary(p, iterations=24)    # 6e-8 of the radius
         extent = np.maximum(extent, 1.15 * np.abs(attainable).max(axis=0))
     for _, goal, _ in goals:
         extent = np.maximum(extent, 1.1 * np.abs(np.asarray(goal, dtype=float)))
