@@ -18,6 +18,7 @@ import hashlib
 import importlib.metadata
 import os
 from pathlib import Path
+import subprocess
 import sys
 
 from ament_flake8.main import main_with_errors
@@ -34,11 +35,14 @@ def checked_files(root, config):
     """Return the files ament_flake8 checks under ``root`` (relative paths, sorted)."""
     # as ament_flake8.main: the configuration's exclude, and every directory
     # whose name starts with '.' or '_' (AMENT_IGNORE: none in this package)
+    # (below an excluded directory nothing is checked, so the walk skips it)
     section = configparser.ConfigParser()
     section.read(config)
     exclude = [e.strip() for e in section['flake8'].get('exclude', '').split(',') if e.strip()]
     for _, dirnames, _ in os.walk(root):
-        exclude += [d for d in dirnames if d[0] in '._']
+        skipped = [d for d in dirnames if d[0] in '._' or d in exclude]
+        exclude += [d for d in skipped if d not in exclude]
+        dirnames[:] = [d for d in dirnames if d not in skipped]
     old = os.getcwd()
     try:
         os.chdir(root)
@@ -137,10 +141,14 @@ def test_only_changed_files_are_linted_again(tmp_path):
 
 
 def test_every_python_file_of_the_package_is_checked():
-    tracked = {str(path.relative_to(ROOT)) for path in ROOT.glob('**/*.py')
-               if not any(part[0] in '._' or part in ('build', 'install', 'log')
-                          for part in path.relative_to(ROOT).parts[:-1])}
-    assert tracked and tracked == set(checked_files(ROOT, CONFIG))
+    # git's tracked and new (not ignored) Python files are exactly the linted ones
+    if not (ROOT / '.git').exists():
+        pytest.skip('not a git work tree')
+    listed = subprocess.run(['git', 'ls-files', '--cached', '--others', '--exclude-standard',
+                             '--deduplicate', '*.py'], cwd=ROOT, capture_output=True,
+                            text=True, check=True).stdout.split()
+    files = {path for path in listed if (ROOT / path).exists()}     # not deleted ones
+    assert len(files) > 50 and files == set(checked_files(ROOT, CONFIG))
 
 
 @pytest.mark.flake8
