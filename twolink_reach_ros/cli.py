@@ -563,6 +563,9 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     try:
         if jobs > 1 and table.simple and len(table.lines) > size:
             context = multiprocessing.get_context(_start_method())
+            if context.get_start_method() == 'forkserver':
+                # the server imports the planners once; each worker is a fork of it
+                context.set_forkserver_preload([__name__])
             with context.Pool(jobs, _start_worker, (job,)) as pool:
                 pending = deque()
                 for task in table.tasks(size):
