@@ -89,7 +89,10 @@ def _displacement_rows(lp, n):
 def _solve(lp, c, beq):
     a_eq = coo_matrix((lp['vals'], (lp['rows'], lp['cols'])),
                       shape=(lp['row'], lp['nvar'])).tocsr()
-    res = linprog(c, A_eq=a_eq, b_eq=np.array(beq), bounds=lp['bounds'], method='highs')
+    # HiGHS's presolve finds nothing to remove in these banded programs; without it the
+    # same optimum comes in two thirds of the time
+    res = linprog(c, A_eq=a_eq, b_eq=np.array(beq), bounds=lp['bounds'], method='highs',
+                  options={'presolve': False})
     return res
 
 
