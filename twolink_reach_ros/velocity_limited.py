@@ -184,7 +184,7 @@ def _knots(horizon, points):
 class _Geometry:
     """Dimensionless data of the problem in the (u, z) velocity plane."""
 
-    __slots__ = ('M', 'b', 'c', 'H', 'ramp_M', 'ramp_1', 'const_b', 's_c', 'rate')
+    __slots__ = ('M', 'b', 'c', 'H', 'ramp_M', 'ramp_1', 'const_b', 's_c', 'rate', '_z_top')
 
     def __init__(self, m, b, c, horizon):
         self.M, self.b, self.c, self.H = m, b, c, horizon
@@ -197,10 +197,13 @@ class _Geometry:
             s_c = (c - b) / m
         self.s_c = s_c
         self.rate = min(m, 1.0)
+        self._z_top = None
 
     def z_top(self):
-        """Max z over Q(s): min(s, b, M s + c)."""
-        return _pmin(self.ramp_1, self.const_b, self.ramp_M.shifted(self.c))
+        """Max z over Q(s): min(s, b, M s + c) (made once: the corners need it too)."""
+        if self._z_top is None:
+            self._z_top = _pmin(self.ramp_1, self.const_b, self.ramp_M.shifted(self.c))
+        return self._z_top
 
     def u_top(self):
         """Max u over Q(s): min(M s, z_top + c)."""
