@@ -1,5 +1,6 @@
 """Test set-up shared by every test: DDS stays on loopback, one domain per run."""
 
+import gc
 import os
 
 # Every rclpy process of the tests (this one and the nodes it starts, which
@@ -17,6 +18,10 @@ _WORKER = os.environ.get('PYTEST_XDIST_WORKER', '')
 if _WORKER.startswith('gw'):
     os.environ['ROS_DOMAIN_ID'] = str(
         (int(os.environ['ROS_DOMAIN_ID']) + 1 + int(_WORKER[2:])) % 101)
+
+# Collect cyclic garbage less often: the tests make millions of short-lived objects
+# (plans, router events, hypothesis examples) and few cycles; 3 % of make test-core.
+gc.set_threshold(50_000, 20, 20)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -124,20 +124,29 @@ def test_only_changed_files_are_linted_again(tmp_path):
     config.write_text('[flake8]\nmax-line-length = 99\n')
     cache, linted = Cache(), []
 
-    def lint_files(root, config, paths):
+    def lint_files(root, config, paths):        # ament_flake8 itself, once
         linted.append(sorted(paths))
         return _ament_flake8(root, config, paths)
     findings = lint(tmp_path, config, cache, lint_files)
     assert linted == [['pkg/bad.py', 'pkg/good.py']]
     assert len(findings) == 1 and findings[0].startswith('pkg/bad.py:2:1: F401')
-    assert lint(tmp_path, config, cache, lint_files) == findings    # from the cache
+
+    def count_lines(root, config, paths):       # a stand-in: one finding per line
+        linted.append(sorted(paths))
+        return [f'{path}:{n}:1: X000 line' for path in paths
+                for n in range(1, len((Path(root) / path).read_text().splitlines()) + 1)]
+    assert lint(tmp_path, config, cache, count_lines) == findings    # from the cache
     assert len(linted) == 1
     bad.write_text('"""Unused."""\nimport os\nimport sys\n')       # an edit: that file again
-    assert len(lint(tmp_path, config, cache, lint_files)) == 2
+    assert lint(tmp_path, config, cache, count_lines) == [
+        f'pkg/bad.py:{n}:1: X000 line' for n in (1, 2, 3)]
     assert linted[1:] == [['pkg/bad.py']]
-    config.write_text('[flake8]\nmax-line-length = 99\nextend-ignore = F401\n')
-    assert lint(tmp_path, config, cache, lint_files) == []         # new configuration: all
+    config.write_text('[flake8]\nmax-line-length = 79\n')          # new configuration: all
+    assert len(lint(tmp_path, config, cache, count_lines)) == 4
     assert linted[2:] == [['pkg/bad.py', 'pkg/good.py']]
+    good.unlink()                                                    # a file gone: forgotten
+    assert len(lint(tmp_path, config, cache, count_lines)) == 3
+    assert set(cache[CACHE_KEY]['files']) == {'pkg/bad.py'} and len(linted) == 3
 
 
 def test_every_python_file_of_the_package_is_checked():
