@@ -134,7 +134,8 @@ def test_domain_picture(tmp_path, capsys):
     out = tmp_path / 'domain.png'
     code, _, stderr = call(capsys, 'domain', '--params', CASE_A_FILE, '--out', out)
     assert code == 0, stderr
-    assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    data = out.read_bytes()
+    assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000    # as test_pictures
 
 
 # -- errors: one line on stderr, exit code 2, nothing on stdout ----------------

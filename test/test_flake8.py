@@ -14,6 +14,7 @@ a run after an edit the edited ones. ``pytest --cache-clear`` starts over.
 """
 
 import configparser
+import functools
 import hashlib
 import importlib.metadata
 import os
@@ -53,11 +54,16 @@ def checked_files(root, config):
         os.chdir(old)
 
 
+@functools.cache
+def installed():
+    """Return every installed distribution as name==version (sorted; read once)."""
+    return tuple(sorted(f'{d.metadata["Name"]}=={d.version}'
+                        for d in importlib.metadata.distributions()))
+
+
 def linters_key(config):
     """Return what the findings depend on besides the files: configuration, linters, Python."""
-    tools = sorted(f'{d.metadata["Name"]}=={d.version}'
-                   for d in importlib.metadata.distributions())
-    text = '\n'.join([Path(config).read_text(), sys.version, *tools])
+    text = '\n'.join([Path(config).read_text(), sys.version, *installed()])
     return hashlib.sha256(text.encode()).hexdigest()
 
 

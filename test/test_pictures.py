@@ -43,7 +43,8 @@ def test_boundary_curves_are_the_papers(p, expected):
         assert np.abs(residual(p, inner)).max() < 1e-9 * scale
 
 
-@pytest.mark.parametrize('p', [CASE_A, CASE_B, WEAK_DRIVE1])
+# case (A) is drawn through the command line (test_cli's test_domain_picture)
+@pytest.mark.parametrize('p', [CASE_B, WEAK_DRIVE1])
 def test_picture_is_written(tmp_path, p):
     out = tmp_path / 'd.png'
     draw_domain(p, out, goals=[('g1', (0.1, 0.1), True), ('g2', (1.0, -1.0), False)])
