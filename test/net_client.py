@@ -18,9 +18,8 @@ import threading
 import time
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from net_harness import read_run  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from ros_harness import ensure_rclpy, Listener  # noqa: E402
+from ros_harness import ensure_rclpy, Listener, recorded  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from twolink_reach_ros import ros_common  # noqa: E402
@@ -106,26 +105,6 @@ class Operator(Listener):
             if time.monotonic() > deadline:
                 raise AssertionError(f'the server never answered a probe in {timeout} s')
             time.sleep(0.2)
-
-
-def recorded(directory, goal_id, timeout=4.0):
-    """
-    Wait until the recorder has closed the run file of ``goal_id`` with its verdict and status.
-
-    The probe's statuses show that the recorder has discovered the simulator
-    too (at 20 % loss its discovery can end after the server's).
-    """
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        for path in Path(directory).glob(f'*_goal-{goal_id}.mcap'):
-            try:
-                run = read_run(path)
-                if run.get('twolink/verdict') and run.get('twolink/status'):
-                    return True
-            except Exception:  # noqa: B902 - still being written, or without a verdict
-                pass
-        time.sleep(0.2)
-    return False
 
 
 def intrude(operator, plan, report, report_path):

@@ -19,14 +19,13 @@ import json
 import os
 from pathlib import Path
 import statistics
-import struct
 import subprocess
 import sys
 import time
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from parameter_sets import HEAVY  # noqa: E402
-from ros_harness import node_command, NodeProcess, ROOT  # noqa: E402
+from ros_harness import node_command, NodeProcess, read_run, ROOT  # noqa: E402
 import yaml  # noqa: E402
 
 TOOL = ROOT / 'tools' / 'netns-hosts'
@@ -235,35 +234,6 @@ def burst_plan(count, long_every=0, prefix='g', long_distance=30.0):
 
 
 # -- the figures ---------------------------------------------------------------
-
-def _stamp_ns(data):
-    """Return the leading builtin_interfaces/Time of a CDR message, in ns."""
-    order = '<' if data[1] & 1 else '>'
-    sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
-    return sec * NS + nanosec
-
-
-def read_run(path):
-    """Return {role: [messages]} of a run file: JSON dicts, stamps (ns) of joint states."""
-    from rosbags.highlevel import AnyReader
-
-    from twolink_reach_ros.topics import role_of
-    found = {}
-    with AnyReader([Path(path)]) as reader:
-        for connection, _, raw in reader.messages():
-            role = role_of(connection.topic)
-            if role == 'joint_states':
-                found.setdefault(role, []).append(_stamp_ns(raw))
-            elif connection.msgtype == 'std_msgs/msg/String':
-                found.setdefault(role, []).append(
-                    json.loads(reader.deserialize(raw, connection.msgtype).data))
-            elif role in ('twolink/goal', 'twolink/trajectory'):
-                message = reader.deserialize(raw, connection.msgtype)
-                found.setdefault(role, []).append(
-                    {'goal_id': message.header.frame_id,
-                     'points': len(getattr(message, 'points', ()))})
-    return found
-
 
 def percentile(values, q):
     ordered = sorted(values)

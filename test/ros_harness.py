@@ -11,6 +11,7 @@ import json
 import os
 from pathlib import Path
 import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -86,6 +87,55 @@ class NodeProcess:
         if not self.log.closed:
             self.log.flush()
         return Path(self.log.name).read_text()
+
+
+def _stamp_ns(data):
+    """Return the leading builtin_interfaces/Time of a CDR message, in ns."""
+    order = '<' if data[1] & 1 else '>'
+    sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def read_run(path):
+    """Return {role: [messages]} of a run file: JSON dicts, stamps (ns) of joint states."""
+    from rosbags.highlevel import AnyReader
+
+    from twolink_reach_ros.topics import role_of
+    found = {}
+    with AnyReader([Path(path)]) as reader:
+        for connection, _, raw in reader.messages():
+            role = role_of(connection.topic)
+            if role == 'joint_states':
+                found.setdefault(role, []).append(_stamp_ns(raw))
+            elif connection.msgtype == 'std_msgs/msg/String':
+                found.setdefault(role, []).append(
+                    json.loads(reader.deserialize(raw, connection.msgtype).data))
+            elif role in ('twolink/goal', 'twolink/trajectory'):
+                message = reader.deserialize(raw, connection.msgtype)
+                found.setdefault(role, []).append(
+                    {'goal_id': message.header.frame_id,
+                     'points': len(getattr(message, 'points', ()))})
+    return found
+
+
+def recorded(directory, goal_id, timeout=4.0):
+    """
+    Wait until the recorder has closed the run file of ``goal_id`` with its verdict and status.
+
+    The probe's statuses show that the recorder has discovered the simulator
+    too (at 20 % loss its discovery can end after the server's).
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for path in Path(directory).glob(f'*_goal-{goal_id}.mcap'):
+            try:
+                run = read_run(path)
+                if run.get('twolink/verdict') and run.get('twolink/status'):
+                    return True
+            except Exception:  # noqa: B902 - still being written, or without a verdict
+                pass
+        time.sleep(0.2)
+    return False
 
 
 class Listener(Node):
@@ -170,8 +220,14 @@ class Listener(Node):
                 raise AssertionError(f'{topic}: the nodes did not show up in {timeout} s')
             time.sleep(0.02)
 
-    def wait_for_system(self, timeout=20.0):
-        """Wait until a reach_server and a simulator are up and connected."""
+    def wait_for_system(self, timeout=20.0, recorder_dir=None):
+        """
+        Wait until a reach_server and a simulator are up and connected.
+
+        With ``recorder_dir``, also until the recorder writing there has
+        recorded a probe goal with its verdict and status: it has discovered
+        this listener's goal publisher, the server and the simulator.
+        """
         self.wait_for_graph(ros_common.GOAL_TOPIC, subscribers=1, publishers=1,
                             timeout=timeout)
         self.wait_for_graph(ros_common.JOINT_STATES_TOPIC, subscribers=2, publishers=1,
@@ -198,10 +254,12 @@ class Listener(Node):
                 record = self.verdict_of(goal_id, timeout=1.0)
             except AssertionError:
                 record = None
-            if record is not None and record['accepted']:
+            if record is not None and record['accepted'] and (
+                    recorder_dir is None or recorded(recorder_dir, goal_id)):
                 break
             if time.monotonic() > deadline:
-                raise AssertionError('the server never answered a probe goal')
+                raise AssertionError('the server never answered a probe goal'
+                                     + (' that the recorder recorded' if recorder_dir else ''))
             time.sleep(0.2)
         self.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
                                   for s in self.statuses), timeout, 'probe done')

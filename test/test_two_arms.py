@@ -32,7 +32,9 @@ def test_two_arms_in_namespaces_do_not_talk_to_each_other(tmp_path):
             listeners[namespace] = Listener(f'listener_{namespace.strip("/")}',
                                             namespace=namespace)
         for namespace, listener in listeners.items():
-            listener.wait_for_system()
+            # the recorder subscribes to the goals too: a goal it has not yet
+            # discovered the publisher of would be lost to it (see Known limits)
+            listener.wait_for_system(recorder_dir=tmp_path / namespace.strip('/'))
         for namespace, listener in listeners.items():
             listener.send_goal(ARMS[namespace], goal_id=f'goal{namespace.replace("/", "-")}')
         for namespace, listener in listeners.items():

@@ -130,7 +130,7 @@ def system(request, tmp_path_factory):
         listener.wait_for_graph(ros_common.VERDICT_TOPIC, subscribers=2 + full, publishers=1)
         listener.wait_for_graph(MARKERS_TOPIC, subscribers=1, publishers=1)
         graph = time.monotonic()
-        listener.wait_for_system()
+        listener.wait_for_system(recorder_dir=runs if full else None)
         probed = time.monotonic()
         attempts = wait_for_visualizer(listener, convention)
         ready = time.monotonic()
