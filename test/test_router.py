@@ -56,7 +56,7 @@ class Harness:
         return [a.run for _, a in self.actions if isinstance(a, rt.Open)]
 
     def items(self, run):
-        return self.written()[id(run)]
+        return [a.item for _, a in self.actions if isinstance(a, rt.Write) and a.run is run]
 
     def written(self):
         """Return the items written to each run, by id(run), in the order written."""

@@ -452,8 +452,7 @@ def _admissible(g, s_half, u, z, tol=tolerances.ADMISSIBLE):
     xs = sorted(x for x in set(u.xs).union(z.xs) if x < s_half) + [s_half]
     m, b, c = g.M, g.b, g.c
     prev = None
-    for x in xs:
-        uu, zz = u(x), z(x)
+    for x, uu, zz in zip(xs, _values(u, xs), _values(z, xs)):
         if abs(uu - zz) > c * (1.0 + tol) or abs(zz) > b * (1.0 + tol):
             return False
         if prev is not None:
@@ -541,7 +540,7 @@ def _face_candidates(g):
 def _blend(f, g, alpha):
     """(1 - alpha) f + alpha g on the union of the knots."""
     xs = sorted(set(f.xs).union(g.xs))
-    return _PL(xs, [(1.0 - alpha) * f(x) + alpha * g(x) for x in xs])
+    return _PL(xs, [(1.0 - alpha) * a + alpha * b for a, b in zip(_values(f, xs), _values(g, xs))])
 
 
 def _assemble(p, start, target, s_half, u, z):
