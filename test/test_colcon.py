@@ -72,4 +72,4 @@ def test_ros2_run_style_start_serves_a_goal(workspace):
         assert record['reachable'] is True and record['trajectory'] is True
     finally:
         listener.close()
-        assert (server.stop(), simulator.stop()) == (0, 0)
+        assert (server.stop(), simulator.stop()) == (0, 0), server.output() + simulator.output()
