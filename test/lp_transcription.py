@@ -3,165 +3,178 @@ Direct transcription of the velocity-limited problem as a linear program.
 
 A test helper, independent of the package's planner: it works in the
 original link coordinates of (2.7) (not in psi), with the torques as the
-unknowns. The horizon [0, T] is cut into ``n`` equal intervals with
-constant dimensionless torques (M1_k, M2_k) on each, so the velocities are
-piecewise linear with nodes v_k and the limits (2.10), (2.11) hold at every
-instant exactly when they hold at the nodes. For a fixed T the program
+unknowns. The horizon [0, T] is cut into ``n`` equal intervals of length
+h = T / n with constant dimensionless torques (M1_k, M2_k) on each, so the
+velocities are piecewise linear with nodes v_k and the limits (2.10),
+(2.11) hold at every instant exactly when they hold at the nodes. For a
+fixed T the program
 
     maximise r  subject to  (2.7), v_0 = w (the start velocity),
     |M1| <= M, |M2| <= 1, |phi1'_k| <= a1, |phi2'_k| <= a2, v_n = 0,
     phi(T) = p + r * (phi^T - p)
 
-is solved with scipy.optimize.linprog (HiGHS). ``p`` is the displacement of
-braking along the straight line from w to rest in the whole time T
-(constant torques, on every grid; ``p = w T / 2``), feasible for every T at
-least the stopping time; from rest p = 0 and the program is the classic
-``phi(T) = r phi^T``. The reachable set is convex and contains p, so
-r(T) >= 1 exactly when the target is reachable in time T on this grid; the
-least such T is found by bisection (with a secant guess inside the
-bracket). Grid controls are admissible, so the result is an upper bound of
-the true minimum time that converges as n grows.
+is solved with HiGHS (highspy). ``p`` is the displacement of braking along
+the straight line from w to rest in the whole time T (constant torques, on
+every grid; ``p = w T / 2``), feasible for every T at least the stopping
+time; from rest p = 0 and the program is the classic ``phi(T) = r phi^T``.
+The reachable set is convex and contains p, so r(T) >= 1 exactly when the
+target is reachable in time T on this grid; the least such T is found by
+bisection (with a secant guess inside the bracket). Grid controls are
+admissible, so the result is an upper bound of the true minimum time that
+converges as n grows.
+
+The unknowns are the impulses u_k = h M_k rather than the torques, and the
+displacement rows are divided by h: then the matrix depends on J, I2 and n
+alone, and T, M, the limits, the start and the target only move bounds, the
+right-hand side, the cost and the coefficient of r. So one HiGHS model per
+(J, I2, n) is kept and solved again from the previous optimal basis (dual
+simplex, warm): the same optima as a fresh program, four times faster.
 
 Variants: ``a1 = a2 = None`` drops the velocity limits (the problem of
 section 3); :func:`stop_feasible` drops the final position (the stop);
 :func:`support` maximises a direction of the displacement instead.
 """
 
+import functools
 import math
 
+import highspy
 import numpy as np
-from scipy.optimize import linprog
 from scipy.sparse import coo_matrix
 
+INF = highspy.kHighsInf
 
-def _program(j1, i2, m, a1, a2, horizon, n, start_velocity):
-    """Return the rows, bounds and layout shared by the programs (a dict)."""
-    h = horizon / n
-    w1, w2 = (float(start_velocity[0]), float(start_velocity[1]))
-    # variables: M1[0:n], M2[0:n], v1[1:n], v2[1:n] (interior nodes), r
-    i_m1, i_m2 = 0, n
-    i_v1, i_v2 = 2 * n, 3 * n - 1
-    i_r = 4 * n - 2
-    rows, cols, vals, beq = [], [], [], []
-    row = 0
-    for k in range(n):
-        # v1_{k+1} - v1_k - h (M1_k - M2_k) / J = 0   (2.7), v_0 = w, v_n = 0
-        for (iv, w, terms) in ((i_v1, w1, ((i_m1, -h / j1), (i_m2, h / j1))),
-                               (i_v2, w2, ((i_m2, -h / i2),))):
-            if k + 1 < n:
-                rows.append(row)
-                cols.append(iv + k)
-                vals.append(1.0)
-            if k >= 1:
-                rows.append(row)
-                cols.append(iv + k - 1)
-                vals.append(-1.0)
-            for col, val in terms:
-                rows.append(row)
-                cols.append(col + k)
-                vals.append(val)
-            beq.append(w if k == 0 else 0.0)
+
+class GridProgram:
+    """The n-interval program for one (J, I2); every other number is set per solve."""
+
+    def __init__(self, j1, i2, n):
+        self.n = n
+        # variables: u1[0:n], u2[0:n] (impulses h M), v1[1:n], v2[1:n] (interior nodes), r
+        self.i_v = (2 * n, 3 * n - 1)
+        self.i_r = 4 * n - 2
+        nvar = self.i_r + 1
+        rows, cols, vals = [], [], []
+
+        def put(row, col, val):
+            rows.append(row)
+            cols.append(col)
+            vals.append(val)
+        # v1_{k+1} - v1_k - (u1_k - u2_k) / J = 0,  v2_{k+1} - v2_k - u2_k / I2 = 0   (2.7)
+        # with v_0 = w on the right-hand side of row 0 and v_n = 0
+        self.start_rows = (0, n)
+        row = 0
+        for iv, terms in ((self.i_v[0], ((0, -1.0 / j1), (n, 1.0 / j1))),
+                          (self.i_v[1], ((n, -1.0 / i2),))):
+            for k in range(n):
+                if k + 1 < n:
+                    put(row, iv + k, 1.0)
+                if k >= 1:
+                    put(row, iv + k - 1, -1.0)
+                for col, val in terms:
+                    put(row, col + k, val)
+                row += 1
+        # phi(T) / h = w / 2 + sum of the interior v (trapezoids), less r (d - p) / h
+        self.displacement_rows = (row, row + 1)
+        for iv in self.i_v:
+            for k in range(n - 1):
+                put(row, iv + k, 1.0)
+            put(row, self.i_r, 1.0)                 # the coefficient is set per solve
             row += 1
-    inf = None
-    bound1 = (-a1, a1) if a1 is not None else (inf, inf)
-    bound2 = (-a2, a2) if a2 is not None else (inf, inf)
-    bounds = ([(-m, m)] * n + [(-1.0, 1.0)] * n + [bound1] * (n - 1)
-              + [bound2] * (n - 1) + [(inf, inf)])
-    return {'h': h, 'w': (w1, w2), 'i_v': (i_v1, i_v2), 'i_r': i_r, 'nvar': i_r + 1,
-            'rows': rows, 'cols': cols, 'vals': vals, 'beq': beq, 'row': row,
-            'bounds': bounds, 'i_m': (i_m1, i_m2)}
+        a = coo_matrix((vals, (rows, cols)), shape=(row, nvar)).tocsc()
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = nvar, row
+        lp.col_cost_ = np.zeros(nvar)
+        lp.col_lower_ = np.full(nvar, -INF)
+        lp.col_upper_ = np.full(nvar, INF)
+        lp.row_lower_ = np.zeros(row)
+        lp.row_upper_ = np.zeros(row)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = a.indptr
+        lp.a_matrix_.index_ = a.indices
+        lp.a_matrix_.value_ = a.data
+        self.highs = highspy.Highs()
+        self.highs.setOptionValue('output_flag', False)
+        # presolve finds nothing to remove in these banded programs and would lose the basis
+        self.highs.setOptionValue('presolve', 'off')
+        self.highs.passModel(lp)
+        self.columns = np.arange(nvar, dtype=np.int32)
+
+    def solve(self, m, a1, a2, horizon, w, cost, displacement=None, r_bounds=(0.0, 0.0)):
+        """
+        Solve for one horizon T; return (x, optimum) or None when infeasible.
+
+        ``displacement`` is ((coefficient of r, right-hand side) per joint) or
+        None to leave the final position free; ``r_bounds`` bound r.
+        """
+        n, h, highs = self.n, horizon / self.n, self.highs
+        impulse = np.concatenate((np.full(n, h * m), np.full(n, h)))
+        velocity = np.concatenate((np.full(n - 1, INF if a1 is None else a1),
+                                   np.full(n - 1, INF if a2 is None else a2)))
+        highs.changeColsBounds(2 * n, self.columns[:2 * n], -impulse, impulse)
+        highs.changeColsBounds(2 * n - 2, self.columns[2 * n:self.i_r], -velocity, velocity)
+        highs.changeColBounds(self.i_r, *r_bounds)
+        highs.changeColsCost(len(cost), self.columns, cost)
+        for row, value in zip(self.start_rows, w):
+            highs.changeRowBounds(row, value, value)
+        for j, row in enumerate(self.displacement_rows):
+            coefficient, rhs = (0.0, None) if displacement is None else displacement[j]
+            highs.changeRowBounds(row, -INF if rhs is None else rhs, INF if rhs is None else rhs)
+            highs.changeCoeff(row, self.i_r, coefficient)
+        highs.run()
+        status = highs.getModelStatus()
+        if status == highspy.HighsModelStatus.kInfeasible:
+            return None
+        if status != highspy.HighsModelStatus.kOptimal:
+            raise RuntimeError(f'HiGHS failed: {highs.modelStatusToString(status)}')
+        return (np.asarray(highs.getSolution().col_value),
+                highs.getInfo().objective_function_value)
 
 
-def _displacement_rows(lp, n):
-    """Append the two rows sum_k h (v_k + v_{k+1}) / 2 (less the known v_0 part)."""
-    rows, cols, vals = lp['rows'], lp['cols'], lp['vals']
-    out = []
-    for iv in lp['i_v']:
-        for k in range(n - 1):
-            rows.append(lp['row'])
-            cols.append(iv + k)
-            vals.append(lp['h'])
-        out.append(lp['row'])
-        lp['row'] += 1
-    return out
+@functools.cache
+def _program(j1, i2, n):
+    return GridProgram(j1, i2, n)
 
 
-def _solve(lp, c, beq):
-    a_eq = coo_matrix((lp['vals'], (lp['rows'], lp['cols'])),
-                      shape=(lp['row'], lp['nvar'])).tocsr()
-    # HiGHS's presolve finds nothing to remove in these banded programs; without it the
-    # same optimum comes in two thirds of the time
-    res = linprog(c, A_eq=a_eq, b_eq=np.array(beq), bounds=lp['bounds'], method='highs',
-                  options={'presolve': False})
-    return res
-
-
-def reach_ratio(j1, i2, m, a1, a2, d1, d2, horizon, n, full=False,
-                start_velocity=(0.0, 0.0)):
+def reach_ratio(j1, i2, m, a1, a2, d1, d2, horizon, n, start_velocity=(0.0, 0.0)):
     """
     Return the largest r with p + r (d - p) reachable at rest in time T on an n-grid.
 
     ``start_velocity`` (dimensionless link velocities) is w; p = w T / 2.
-    Returns -inf when no grid control stops in time T. With ``full``, return
-    (r, M1, M2, v1, v2): the torques per interval and the velocities at all
-    n + 1 nodes.
+    Returns -inf when no grid control stops in time T.
     """
-    lp = _program(j1, i2, m, a1, a2, horizon, n, start_velocity)
-    w1, w2 = lp['w']
+    program = _program(j1, i2, n)
+    w1, w2 = float(start_velocity[0]), float(start_velocity[1])
+    h = horizon / n
     p1, p2 = 0.5 * w1 * horizon, 0.5 * w2 * horizon
-    r1, r2 = _displacement_rows(lp, n)
-    rows, cols, vals = lp['rows'], lp['cols'], lp['vals']
-    # h sum interior v - r (d - p) = p - h w / 2
-    for row, d, p in ((r1, d1, p1), (r2, d2, p2)):
-        rows.append(row)
-        cols.append(lp['i_r'])
-        vals.append(-(d - p))
-    beq = lp['beq'] + [p1 - 0.5 * lp['h'] * w1, p2 - 0.5 * lp['h'] * w2]
-    c = np.zeros(lp['nvar'])
-    c[lp['i_r']] = -1.0
-    res = _solve(lp, c, beq)
-    if res.status == 2:
-        return -math.inf if not full else (-math.inf, None, None, None, None)
-    if res.status != 0:
-        raise RuntimeError(f'linprog failed: {res.message}')
-    x = res.x
-    i_r = lp['i_r']
-    if not full:
-        return x[i_r]
-    i_v1, i_v2 = lp['i_v']
-    i_m1, i_m2 = lp['i_m']
-    zero = np.zeros(1)
-    return (x[i_r], x[i_m1:i_m1 + n], x[i_m2:i_m2 + n],
-            np.concatenate(([w1], x[i_v1:i_v1 + n - 1], zero)),
-            np.concatenate(([w2], x[i_v2:i_v2 + n - 1], zero)))
+    cost = np.zeros(program.i_r + 1)
+    cost[program.i_r] = -1.0
+    # sum of the interior v - r (d - p) / h = p / h - w / 2 = w (n - 1) / 2
+    displacement = ((-(d1 - p1) / h, 0.5 * w1 * (n - 1)), (-(d2 - p2) / h, 0.5 * w2 * (n - 1)))
+    solution = program.solve(m, a1, a2, horizon, (w1, w2), cost, displacement, (-INF, INF))
+    return -math.inf if solution is None else solution[0][program.i_r]
 
 
 def support(j1, i2, m, a1, a2, direction, horizon, n, start_velocity=(0.0, 0.0)):
     """Return the max of direction . phi(T) over grid controls ending at rest (or -inf)."""
-    lp = _program(j1, i2, m, a1, a2, horizon, n, start_velocity)
-    w1, w2 = lp['w']
-    h = lp['h']
-    c = np.zeros(lp['nvar'])
-    i_v1, i_v2 = lp['i_v']
-    c[i_v1:i_v1 + n - 1] = -h * direction[0]
-    c[i_v2:i_v2 + n - 1] = -h * direction[1]
-    lp['bounds'][lp['i_r']] = (0.0, 0.0)
-    res = _solve(lp, c, lp['beq'])
-    if res.status == 2:
+    program = _program(j1, i2, n)
+    w1, w2 = float(start_velocity[0]), float(start_velocity[1])
+    h = horizon / n
+    i_v1, i_v2 = program.i_v
+    cost = np.zeros(program.i_r + 1)
+    cost[i_v1:i_v1 + n - 1] = -h * direction[0]
+    cost[i_v2:i_v2 + n - 1] = -h * direction[1]
+    solution = program.solve(m, a1, a2, horizon, (w1, w2), cost)
+    if solution is None:
         return -math.inf
-    if res.status != 0:
-        raise RuntimeError(f'linprog failed: {res.message}')
-    return -res.fun + 0.5 * h * (direction[0] * w1 + direction[1] * w2)
+    return -solution[1] + 0.5 * h * (direction[0] * w1 + direction[1] * w2)
 
 
 def stop_feasible(j1, i2, m, a1, a2, horizon, n, start_velocity):
     """Return whether some grid control brings the start velocity to rest in T."""
-    lp = _program(j1, i2, m, a1, a2, horizon, n, start_velocity)
-    lp['bounds'][lp['i_r']] = (0.0, 0.0)
-    res = _solve(lp, np.zeros(lp['nvar']), lp['beq'])
-    if res.status not in (0, 2):
-        raise RuntimeError(f'linprog failed: {res.message}')
-    return res.status == 0
+    program = _program(j1, i2, n)
+    w = (float(start_velocity[0]), float(start_velocity[1]))
+    return program.solve(m, a1, a2, horizon, w, np.zeros(program.i_r + 1)) is not None
 
 
 def lp_minimum_time(j1, i2, m, a1, a2, d1, d2, n=400, rtol=1e-7, t_low=None,
