@@ -59,3 +59,16 @@ def peak_velocities(parameters, start, plan):
 def close(a, b, tol):
     """Componentwise |a - b| <= tol."""
     return all(math.isclose(x, y, rel_tol=0.0, abs_tol=tol) for x, y in zip(a, b))
+
+
+def near(actual, expected, rel=1e-6, atol=0.0):
+    """
+    ``actual == pytest.approx(expected, rel=rel, abs=atol)`` for numbers and sequences.
+
+    |a - e| <= max(rel |e|, atol) for each pair, as pytest.approx, without its
+    cost (20-50 us a call) in loops over thousands of targets.
+    """
+    if not hasattr(expected, '__len__'):
+        actual, expected = (actual,), (expected,)
+    return len(actual) == len(expected) and all(
+        abs(a - e) <= max(rel * abs(e), atol) for a, e in zip(actual, expected))

@@ -8,6 +8,7 @@ vectorised Newton's method; plan_velocity_limited builds the motions one by
 one with its own piecewise-linear machinery: they must agree within 1e-9.
 """
 
+from exact import near
 import numpy as np
 from parameter_sets import ALL, domain_box
 import pytest
@@ -105,8 +106,8 @@ def test_velocity_limited_times_equal_the_planner(name):
     critical = set()
     for i in range(len(target)):
         plan = plan_velocity_limited(p, start[i], target[i])
-        assert times.T[i] == pytest.approx(plan.T, rel=1e-9, abs=1e-300), (start[i], target[i])
-        assert times.T_star[i] == pytest.approx(plan.T_star, rel=1e-14)
+        assert near(times.T[i], plan.T, rel=1e-9, atol=1e-300), (start[i], target[i], plan.T)
+        assert near(times.T_star[i], plan.T_star, rel=1e-14), (start[i], target[i])
         assert times.min_time_attainable[i] == plan.min_time_attainable, (start[i], target[i])
         # the same face (or the arc) limits the time in both constructions
         name_here = CRITICAL_NAMES[times.critical[i]]

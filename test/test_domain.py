@@ -2,7 +2,7 @@
 
 import math
 
-from exact import integrate, peak_velocities
+from exact import integrate, near, peak_velocities
 import numpy as np
 from parameter_sets import ALL, CASE_A, CASE_B, CLOSED_FORM, random_targets, WEAK_DRIVE1
 import pytest
@@ -36,13 +36,14 @@ def test_batch_verdict_equals_single_verdict_and_integration(name):
         single = verdict(p, start, target)
         assert single.reachable == batch.reachable[i]
         assert REGION_NAMES[batch.region[i]] == single.plan.region
-        assert single.plan.T == pytest.approx(batch.T[i], rel=1e-12)
-        assert single.peak_velocity == pytest.approx(
-            (batch.peak_velocity1[i], batch.peak_velocity2[i]), rel=1e-9, abs=1e-12)
+        assert near(single.plan.T, batch.T[i], rel=1e-12), (target, single.plan.T, batch.T[i])
+        batch_peaks = (batch.peak_velocity1[i], batch.peak_velocity2[i])
+        assert near(single.peak_velocity, batch_peaks, rel=1e-9, atol=1e-12), (
+            target, single.peak_velocity, batch_peaks)
         if i < 300:
             # the independent integrator sees the same peaks
             w = peak_velocities(p, start, single.plan)
-            assert single.peak_velocity == pytest.approx(w, rel=1e-9, abs=1e-12)
+            assert near(single.peak_velocity, w, rel=1e-9, atol=1e-12), (target, w)
             assert list(single.violated) == [name for name, peak, limit in (
                 ('max_velocity1', w[0], p.max_velocity1),
                 ('max_velocity2', w[1], p.max_velocity2)) if peak > limit * (1 + 1e-9)]
@@ -163,7 +164,8 @@ def test_gamma_does_not_change_the_verdict():
             v0 = verdict(p, (0, 0), target, gamma=0)
             v1 = verdict(p, (0, 0), target, gamma=1)
             assert v0.reachable == v1.reachable
-            assert v0.peak_velocity == pytest.approx(v1.peak_velocity, rel=1e-9, abs=1e-12)
+            assert near(v0.peak_velocity, v1.peak_velocity, rel=1e-9, atol=1e-12), (
+                target, v0.peak_velocity, v1.peak_velocity)
 
 
 def test_non_finite_batch_targets_are_not_reachable():

@@ -33,6 +33,7 @@ T (1 - e) is shorter than the stopping time are infeasible on every grid
 
 import math
 
+from exact import near
 from lp_transcription import reach_ratio, stop_feasible, support
 import numpy as np
 from parameter_sets import ALL
@@ -251,8 +252,8 @@ def test_rest_start_agrees_with_velocity_limited(case):
         target = (0.3 + s * math.cos(a), -0.2 + s * math.sin(a))
         rest = plan_velocity_limited(p, (0.3, -0.2), target)
         moving = plan_from_state(p, (0.3, -0.2), (0.0, 0.0), target)
-        assert moving.T == pytest.approx(rest.T, rel=1e-9, abs=1e-12), (case, target)
-        assert moving.T_unconstrained == pytest.approx(rest.T_star, rel=1e-12)
+        assert near(moving.T, rest.T, rel=1e-9, atol=1e-12), (case, target, moving.T, rest.T)
+        assert near(moving.T_unconstrained, rest.T_star, rel=1e-12), (case, target)
 
 
 @pytest.mark.parametrize('name', sorted(ALL))
