@@ -40,7 +40,6 @@ import math
 
 import highspy
 import numpy as np
-from scipy.sparse import coo_matrix
 
 INF = highspy.kHighsInf
 
@@ -81,7 +80,8 @@ class GridProgram:
                 put(row, iv + k, 1.0)
             put(row, self.i_r, 1.0)                 # the coefficient is set per solve
             row += 1
-        a = coo_matrix((vals, (rows, cols)), shape=(row, nvar)).tocsc()
+        # column-wise (CSC) for HiGHS: entries sorted by column, then row
+        order = np.lexsort((rows, cols))
         lp = highspy.HighsLp()
         lp.num_col_, lp.num_row_ = nvar, row
         lp.col_cost_ = np.zeros(nvar)
@@ -90,9 +90,9 @@ class GridProgram:
         lp.row_lower_ = np.zeros(row)
         lp.row_upper_ = np.zeros(row)
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-        lp.a_matrix_.start_ = a.indptr
-        lp.a_matrix_.index_ = a.indices
-        lp.a_matrix_.value_ = a.data
+        lp.a_matrix_.start_ = np.concatenate(([0], np.cumsum(np.bincount(cols, minlength=nvar))))
+        lp.a_matrix_.index_ = np.asarray(rows)[order]
+        lp.a_matrix_.value_ = np.asarray(vals)[order]
         self.highs = highspy.Highs()
         self.highs.setOptionValue('output_flag', False)
         # presolve finds nothing to remove in these banded programs and would lose the basis

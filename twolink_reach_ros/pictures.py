@@ -6,6 +6,7 @@ Pure matplotlib (a Figure without pyplot, so no display is needed) on top of
 """
 
 from matplotlib import colormaps
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 import numpy as np
 
@@ -62,6 +63,17 @@ def boundary_pieces(parameters, count=4096):
     return pieces
 
 
+def fill_region(ax, points, **style):
+    """
+    Fill the closed curve ``points`` (n x 2) on ``ax``; ``style`` as for ``ax.fill``.
+
+    A PolyCollection rather than ``ax.fill``: the axes' limits are set by
+    :func:`configuration_axes`, and ``ax.fill`` would go through the outline's
+    thousands of vertices one by one in Python to widen them (0.1 s a picture).
+    """
+    ax.add_collection(PolyCollection([points], **style), autolim=False)
+
+
 def configuration_axes(ax, extent, title, fontsize=None):
     """Frame a picture of the displacement plane: limits, axes, labels, title."""
     ax.set_xlim(-extent[0], extent[0])
@@ -101,10 +113,10 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited
         mesh = ax.pcolormesh(xs, ys, shown, cmap='magma_r', shading='nearest',
                              vmin=1.0, alpha=0.85)
         fig.colorbar(mesh, ax=ax, label='$T_v / T^*$ (velocity-limited / unconstrained)')
-        ax.fill(attainable[:, 0], attainable[:, 1], color='#c7e9c0', lw=1.0,
-                edgecolor='#41ab5d', label='$T^*$ attainable within the limits')
-    ax.fill(points[:, 0], points[:, 1], color='#9ecae1', alpha=0.9 if velocity_limited
-            else 0.6, lw=0, label='$R(M^*)$')
+        fill_region(ax, attainable, facecolor='#c7e9c0', lw=1.0, edgecolor='#41ab5d',
+                    label='$T^*$ attainable within the limits')
+    fill_region(ax, points, facecolor='#9ecae1', alpha=0.9 if velocity_limited else 0.6,
+                lw=0, label='$R(M^*)$')
     colours = colormaps['tab10'].colors
     for n, piece in enumerate(boundary_pieces(p)):
         key = (piece['region'], piece['limit'], piece['side'])

@@ -39,7 +39,7 @@ from twolink_reach_ros.conventions import array_to_paper, CONVENTIONS, to_paper
 from twolink_reach_ros.domain import boundary
 from twolink_reach_ros.mcap_io import McapFileError
 from twolink_reach_ros.params import ArmParameters, ParameterError, PARAMETERS
-from twolink_reach_ros.pictures import boundary_pieces, configuration_axes
+from twolink_reach_ros.pictures import boundary_pieces, configuration_axes, fill_region
 from twolink_reach_ros.plant import nominal_inverse_dynamics
 from twolink_reach_ros.topics import (JOINT_STATES_TOPIC, RESULT_TOPIC, role_of,
                                       STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
@@ -381,7 +381,7 @@ def _draw_map(ax, data):
         ax.text(0.5, 0.5, 'no arm parameters recorded:\nno R(M*) map', ha='center')
         return
     _, outline, _, _ = boundary(parameters, 1024)
-    ax.fill(outline[:, 0], outline[:, 1], color='#9ecae1', lw=0, label='$R(M^*)$')
+    fill_region(ax, outline, facecolor='#9ecae1', lw=0, label='$R(M^*)$')
     for piece in boundary_pieces(parameters):
         for sign in (1.0, -1.0):
             xy = sign * piece['points']
