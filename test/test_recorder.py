@@ -603,6 +603,10 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
         second.process.send_signal(2)           # its joint states are still on their way
         assert second.process.wait(10) == 0
         assert moved('rtf0', 20.0), nodes[0].output()[-2000:]
+        for node in nodes:      # Ctrl-C twice: the second comes while the node shuts down
+            node.process.send_signal(2)
+            time.sleep(0.01)
+            node.process.send_signal(2)
     finally:
         codes = [node.stop() for node in nodes]
         second.stop()

@@ -8,6 +8,7 @@ are in :mod:`topics` (pure, relative); the parameter tables in
 
 import os
 from pathlib import Path
+import signal
 import sys
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -212,13 +213,22 @@ def run(node_class, args=None):
         # Ctrl-C shuts the context down under the executor, and rclpy can then
         # fail to take a message that was ready: that is a clean shutdown too
     finally:
+        # The first Ctrl-C is being honoured; a second one while the node closes its
+        # files and leaves the graph would cut that short (a recording without its
+        # summary, exit -2), so it is ignored from here on: SIGKILL ends a node that hangs.
+        _ignore_interrupts()
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        _ignore_interrupts()                # rclpy gives back the handler it replaced
     return code
+
+
+def _ignore_interrupts():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def main_for(node_class):
