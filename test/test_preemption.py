@@ -50,6 +50,10 @@ def test_a_goal_at_30_percent_preempts_from_the_exact_state(system):
     assert b['reachable'] is None and any(b['start_velocity'])
     result_a, result_b = system.result_of('A'), system.result_of('B', timeout=30)
     assert result_a['outcome'] == 'preempted' and result_b['outcome'] == 'succeeded'
+    # the results come from the server, the statuses from the simulator: either may be first
+    for goal_id, state in (('A', 'preempted'), ('B', 'done')):
+        system.wait_for(lambda: any(s['state'] == state for s in statuses_of(system, goal_id)),
+                        what=f'the {state} status of {goal_id}')
     moving_a = statuses_of(system, 'A')[0]
     preempted = [s for s in statuses_of(system, 'A') if s['state'] == 'preempted']
     assert len(preempted) == 1 and preempted[0]['stamp_ns'] == b['start_stamp_ns']
