@@ -55,6 +55,7 @@ switchings than an asymmetric optimal control would.
 """
 
 from bisect import bisect_right
+from functools import lru_cache
 import math
 
 from twolink_reach_ros import tolerances
@@ -352,10 +353,10 @@ def _solve(m, b, c, half):
     du, dz = half
     dw = du - dz
     # face bounds: each coordinate alone at its pointwise maximal profile
-    g = _Geometry(m, b, c, _horizon(m, b, c, 0.0))
-    s_u = _invert_integral(g.u_top(), abs(du))
-    s_z = _invert_integral(g.z_top(), abs(dz))
-    s_w = _invert_integral(g.w_top(), abs(dw))
+    u_top, z_top, w_top = _top_profiles(m, b, c)
+    s_u = _invert_integral(u_top, abs(du))
+    s_z = _invert_integral(z_top, abs(dz))
+    s_w = _invert_integral(w_top, abs(dw))
     s0 = max(s_u, s_z, s_w)
     g = _Geometry(m, b, c, _horizon(m, b, c, s0))
     # a face: S0 is attained when a known motion on the binding face reaches D
@@ -380,6 +381,18 @@ def _solve(m, b, c, half):
         u, z = u.negated(), z.negated()
     arc = s_half > s0 * (1.0 + tolerances.TIME)
     return s_half, u, z, ('arc' if arc else _face_name(s0, s_u, s_z))
+
+
+@lru_cache(maxsize=16)
+def _top_profiles(m, b, c):
+    """
+    Return the maximal profiles (u_top, z_top, w_top) on the horizon of S = 0.
+
+    They depend on the arm alone, so each arm builds them once (the _PL
+    functions are never changed in place).
+    """
+    g = _Geometry(m, b, c, _horizon(m, b, c, 0.0))
+    return g.u_top(), g.z_top(), g.w_top()
 
 
 def _face_name(s0, s_u, s_z):
