@@ -28,7 +28,7 @@ displacement rows are divided by h: then the matrix depends on J, I2 and n
 alone, and T, M, the limits, the start and the target only move bounds, the
 right-hand side, the cost and the coefficient of r. So one HiGHS model per
 (J, I2, n) is kept and solved again from the previous optimal basis (dual
-simplex, warm): the same optima as a fresh program, four times faster.
+simplex, warm): the same optima as a fresh program, three to four times faster.
 
 Variants: ``a1 = a2 = None`` drops the velocity limits (the problem of
 section 3); :func:`stop_feasible` drops the final position (the stop);

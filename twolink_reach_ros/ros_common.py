@@ -178,7 +178,8 @@ def run(node_class, args=None):
     Before rclpy starts, the command line's parameter values are checked
     against the node's table (``node_class.TABLE``): a value of the wrong
     type, a missing or malformed parameter file is one line and exit code 2,
-    as is an invalid value at start-up.
+    as is an invalid value at start-up. From the shutdown on, SIGINT is
+    ignored (also after the return: the process is about to exit).
     """
     argv = list(sys.argv if args is None else args)
     table = getattr(node_class, 'TABLE', None)
