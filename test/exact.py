@@ -7,8 +7,6 @@ equations (I1 + m2 L^2) phi1'' = M1 - M2, I2 phi2'' = M2 exactly over each
 interval where both torques are constant.
 """
 
-import math
-
 
 def torque_at(switching_times, values, t):
     """Return the relay value on the interval that holds ``t``."""
@@ -56,19 +54,19 @@ def peak_velocities(parameters, start, plan):
     return w
 
 
-def close(a, b, tol):
-    """Componentwise |a - b| <= tol."""
-    return all(math.isclose(x, y, rel_tol=0.0, abs_tol=tol) for x, y in zip(a, b))
-
-
 def near(actual, expected, rel=1e-6, atol=0.0):
     """
     ``actual == pytest.approx(expected, rel=rel, abs=atol)`` for numbers and sequences.
 
-    |a - e| <= max(rel |e|, atol) for each pair, as pytest.approx, without its
-    cost (20-50 us a call) in loops over thousands of targets.
+    a == e or |a - e| <= max(rel |e|, atol) for each pair, as pytest.approx,
+    without its cost (20-50 us a call) in loops over thousands of targets.
     """
     if not hasattr(expected, '__len__'):
         actual, expected = (actual,), (expected,)
     return len(actual) == len(expected) and all(
-        abs(a - e) <= max(rel * abs(e), atol) for a, e in zip(actual, expected))
+        a == e or abs(a - e) <= max(rel * abs(e), atol) for a, e in zip(actual, expected))
+
+
+def close(a, b, tol):
+    """Componentwise |a - b| <= tol."""
+    return near(a, b, rel=0.0, atol=tol)
