@@ -7,6 +7,7 @@ rclpy node that subscribes and publishes on the real topics.
 """
 
 from contextlib import contextmanager
+import itertools
 import json
 import os
 from pathlib import Path
@@ -241,29 +242,40 @@ class Listener(Node):
         count = len(self.joint_states)
         self.wait_for(lambda: len(self.joint_states) > count + 2, timeout,
                       'joint states')
-        # the server has joint states once a goal to where the arm is (T = 0) is
-        # accepted; a goal sent before the server's side of discovery is done is
-        # lost, so probe again until one is answered
+        goal_id = self.probe_server(timeout=timeout, recorder_dir=recorder_dir)
+        self.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
+                                  for s in self.statuses), timeout, 'probe done')
+        time.sleep(0.5)                     # answers to lost-then-late probes
+
+    def probe_server(self, names=('joint1', 'joint2'), timeout=20.0, recorder_dir=None):
+        """
+        Send goals to where the arm is until the server accepts one; return its id.
+
+        The server has joint states once a goal to where the arm is (T = 0) is
+        accepted; a goal sent before the server's side of discovery is done is
+        lost or refused ("no joint state received yet"), so probe again (a new
+        id each time) until one is accepted, and, with ``recorder_dir``, also
+        recorded there.
+        """
         deadline = time.monotonic() + timeout
-        for attempt in range(1000):
+        for attempt in itertools.count():
+            goal_id = f'probe-{attempt}'
+            if goal_id in self.sent_ids:            # probed before by this listener
+                continue
             with self.lock:
                 here = list(self.joint_states[-1].position)
-            goal_id = f'probe-{attempt}'
-            self.send_goal(here, goal_id=goal_id)
+            self.send_goal(here, names=names, goal_id=goal_id)
             try:
                 record = self.verdict_of(goal_id, timeout=1.0)
             except AssertionError:
                 record = None
             if record is not None and record['accepted'] and (
                     recorder_dir is None or recorded(recorder_dir, goal_id)):
-                break
+                return goal_id
             if time.monotonic() > deadline:
-                raise AssertionError('the server never answered a probe goal'
+                raise AssertionError(f'the server accepted no probe goal in {timeout} s'
                                      + (' that the recorder recorded' if recorder_dir else ''))
             time.sleep(0.2)
-        self.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
-                                  for s in self.statuses), timeout, 'probe done')
-        time.sleep(0.5)                     # answers to lost-then-late probes
 
     def rest_position(self, timeout=20.0):
         """

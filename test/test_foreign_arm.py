@@ -54,15 +54,7 @@ def settle(listener, goal_id, position):
 
 
 def test_queued_goals_succeed_on_a_foreign_arm(arm):
-    # a probe: the server has joint states once a goal to here is answered
-    here = list(arm.joint_states[-1].position)
-    for attempt in range(20):
-        arm.send_goal(here, names=JOINTS, goal_id=f'fprobe-{attempt}')
-        try:
-            if arm.verdict_of(f'fprobe-{attempt}', timeout=1.0)['accepted']:
-                break
-        except AssertionError:
-            pass
+    arm.probe_server(names=JOINTS)
     targets = [(0.4, -0.3), (0.9, 0.2), (0.1, 0.6)]
     for number, target in enumerate(targets):
         arm.send_goal(target, names=JOINTS, goal_id=f'queued-{number}')
