@@ -7,7 +7,7 @@ import sys
 import pytest
 from ros_harness import ROOT
 from test_mcap_io import doctor_problems
-from twolink_reach_ros import mcap_io
+from twolink_reach_ros import mcap_io, replay
 from twolink_reach_ros.conventions import to_paper
 from twolink_reach_ros.domain import verdict
 from twolink_reach_ros.params import load_parameters
@@ -46,7 +46,7 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert expected.plan.region in line and 'succeeded' in line, done.stdout
         assert ('in R(M*)' in line) == expected.reachable
         path = next(f for f in files if f.name.endswith(f'_goal-{goal["id"]}.mcap'))
-        summary = mcap_io.summarize(path)          # read by the independent rosbags
+        summary = replay.summarize(path)           # read by the independent rosbags
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
         counts = summary['topics']

@@ -300,9 +300,3 @@ def read_messages(path, topics=None, decode=True):
                                               timestamp, bytes(raw), message))
         return result
     return _wrap_errors(path, action)
-
-
-def summarize(path, tolerance=1e-3):
-    """Summarise a run file: moved to :func:`replay.summarize` (kept for old callers)."""
-    from twolink_reach_ros import replay
-    return replay.summarize(path, tolerance)
