@@ -39,6 +39,8 @@ def arm(tmp_path_factory):
         listener.wait_for_graph('/twolink/goal', subscribers=1)
         listener.wait_for_graph(TOPIC, subscribers=1, publishers=1)
         listener.wait_for(lambda: len(listener.joint_states) > 5, what='joint states')
+        # the server has the arm's joint states, and the probe's motion (none) is over
+        listener.result_of(listener.probe_server(names=JOINTS))
         yield listener
     finally:
         listener.close()
@@ -54,7 +56,6 @@ def settle(listener, goal_id, position):
 
 
 def test_queued_goals_succeed_on_a_foreign_arm(arm):
-    arm.probe_server(names=JOINTS)
     targets = [(0.4, -0.3), (0.9, 0.2), (0.1, 0.6)]
     for number, target in enumerate(targets):
         arm.send_goal(target, names=JOINTS, goal_id=f'queued-{number}')
