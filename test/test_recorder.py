@@ -642,9 +642,11 @@ def test_replay_republishes_with_timing(tmp_path):
     goals = []
     listener.create_subscription(JointState, ros_common.GOAL_TOPIC, goals.append,
                                  ros_common.EVENT_QOS)
-    arrivals = []
+    # when replay wrote each joint state (DDS source time, ns): a busy machine can
+    # delay this listener's callbacks and deliver a burst, but not move these
+    written = []
     listener.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
-                                 lambda m: arrivals.append(time.monotonic()),
+                                 lambda m, info: written.append(info['source_timestamp']),
                                  ros_common.STREAM_QOS)
     try:
         result = subprocess.run([str(BIN / 'replay'), str(path), '--rate', '4', '--delay', '1'],
@@ -661,7 +663,7 @@ def test_replay_republishes_with_timing(tmp_path):
             [0.3 * i * 0.01 for i in range(50)])
         assert len(clocks) == 50
         # 49 steps of 20 ms of log time between joint states, replayed 4 times as fast
-        assert 0.15 < arrivals[-1] - arrivals[0] < 0.6
+        assert 0.15e9 < written[-1] - written[0] < 0.6e9
     finally:
         listener.close()
 
