@@ -77,9 +77,7 @@ class NodeProcess:
                 self.process.wait(wait)
             except subprocess.TimeoutExpired:
                 pass
-        if self.process.poll() is None:
-            self.process.kill()
-            self.process.wait()
+        ros_common.kill_hung(self.process)      # its log then says where it hung
         self.log.close()
         return self.process.returncode
 

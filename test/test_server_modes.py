@@ -1,10 +1,15 @@
-"""The reach_server alone, in reject mode, and its parameters at run time."""
+"""The reach_server alone, in reject mode, its parameters at run time; a node that hangs."""
 
+import signal
+import subprocess
+import sys
 import time
 
 import pytest
 from ros_harness import (ensure_rclpy, get_parameter, Listener, node_command, NodeProcess,
                          set_parameter)
+
+from twolink_reach_ros import ros_common
 
 pytestmark = pytest.mark.ros
 
@@ -32,6 +37,14 @@ def test_goal_before_any_joint_state_gets_an_error_verdict():
         assert get_parameter(listener, 'reach_server', 'on_busy') == 'preempt'
         assert set_parameter(listener, 'reach_server', 'max_velocity1', 0.5).successful
         assert get_parameter(listener, 'reach_server', 'max_velocity1') == 0.5
+        # SIGUSR1 (what the demo and NodeProcess send before they kill a node that
+        # hangs): the stacks of every thread in the log, and the node serves on
+        server.process.send_signal(ros_common.STACKS_SIGNAL)
+        listener.wait_for(lambda: 'most recent call first' in server.output(), timeout=10,
+                          what='the stacks')
+        assert 'in spin' in server.output() and 'Traceback' not in server.output()
+        listener.send_goal((0.1, 0.1), goal_id='after-stacks')
+        assert 'no joint state' in listener.verdict_of('after-stacks')['error']
     finally:
         listener.close()
         assert server.stop() == 0
@@ -93,3 +106,25 @@ def test_simulator_restart_mid_motion():
         listener.close()
         codes = [server.stop()] + ([replacement.stop()] if replacement is not None else [])
         assert codes == [0] * len(codes), server.output()
+
+
+def test_a_node_that_hangs_is_killed_after_printing_its_stacks(tmp_path):
+    # a stand-in that hangs as a node would: Ctrl-C ignored, the stacks on SIGUSR1
+    script = ('import faulthandler, signal, sys, time\n'
+              f'faulthandler.register({int(ros_common.STACKS_SIGNAL)}, all_threads=True)\n'
+              'signal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+              'def stuck_in_shutdown():\n'
+              '    time.sleep(60)\n'
+              'print("ready", flush=True)\n'
+              'stuck_in_shutdown()\n')
+    log = tmp_path / 'node.log'
+    with open(log, 'w') as out:
+        process = subprocess.Popen([sys.executable, '-c', script], stdout=out,
+                                   stderr=subprocess.STDOUT)
+        deadline = time.monotonic() + 20
+        while 'ready' not in log.read_text():
+            assert time.monotonic() < deadline and process.poll() is None
+            time.sleep(0.02)
+        process.send_signal(signal.SIGINT)
+        assert ros_common.kill_hung(process) == -signal.SIGKILL
+    assert 'in stuck_in_shutdown' in log.read_text()

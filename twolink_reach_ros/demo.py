@@ -231,7 +231,8 @@ def stop_nodes(processes):
     Stop the nodes like Ctrl-C; return their exit codes by name.
 
     A SIGINT that reaches a node while it is still starting can be lost, so
-    it is sent again every 2 s; after 15 s a node is killed.
+    it is sent again every 2 s; after 15 s a node is killed, after printing
+    its threads' stacks to its log.
     """
     deadline = time.monotonic() + 15.0
     while time.monotonic() < deadline:
@@ -245,10 +246,13 @@ def stop_nodes(processes):
                 process.wait(max(0.0, min(2.0, deadline - time.monotonic())))
             except subprocess.TimeoutExpired:
                 pass
+    from twolink_reach_ros.ros_common import kill_hung
     codes = {}
     for name, process, log in processes:
         if process.poll() is None:
-            process.kill()
+            print(f'demo: {name} did not stop in 15 s: killed (the stacks of its threads '
+                  f'are at the end of {log.name})', file=sys.stderr)
+            kill_hung(process)
         codes[name] = process.wait()
         log.close()
     return codes

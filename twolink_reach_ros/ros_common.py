@@ -6,10 +6,12 @@ are in :mod:`topics` (pure, relative); the parameter tables in
 :mod:`node_parameters` (pure).
 """
 
+import faulthandler
 import os
 from pathlib import Path
 import signal
 import sys
+import time
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
@@ -171,6 +173,25 @@ def _fail(name, message):
     return 2
 
 
+#: The signal on which a node prints the stacks of its threads (kill -USR1 PID).
+STACKS_SIGNAL = signal.SIGUSR1
+
+
+def kill_hung(process, grace=1.0):
+    """
+    Kill a node process that has not stopped; return its exit code.
+
+    First it is asked for the stacks of its threads (:data:`STACKS_SIGNAL`),
+    which it prints to its stderr, the node's log, so that the log says
+    where it hung.
+    """
+    if process.poll() is None:
+        process.send_signal(STACKS_SIGNAL)
+        time.sleep(grace)
+        process.kill()
+    return process.wait()
+
+
 def run(node_class, args=None):
     """
     Create ``node_class`` and spin it until Ctrl-C or shutdown; return the exit code.
@@ -179,9 +200,13 @@ def run(node_class, args=None):
     against the node's table (``node_class.TABLE``): a value of the wrong
     type, a missing or malformed parameter file is one line and exit code 2,
     as is an invalid value at start-up. From the shutdown on, SIGINT is
-    ignored (also after the return: the process is about to exit).
+    ignored (also after the return: the process is about to exit). SIGUSR1
+    prints the stacks of all threads to stderr.
     """
     argv = list(sys.argv if args is None else args)
+    # SIGUSR1 prints every thread's stack to stderr (also with the GIL held in C):
+    # what the demo and the tests ask for before they kill a node that hangs
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)
     table = getattr(node_class, 'TABLE', None)
     name = getattr(node_class, 'NODE_NAME', 'node')
     if table is not None:
