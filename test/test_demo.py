@@ -24,7 +24,9 @@ LIVE = {'to-be-preempted': 'preempted', 'preempting': 'succeeded',
 def test_demo_runs_every_goal_and_records_them(tmp_path):
     done = subprocess.run([str(Path(sys.executable).with_name('demo')), '--output-dir',
                            str(tmp_path)], capture_output=True, text=True, timeout=180)
-    assert done.returncode == 0, done.stdout + done.stderr
+    assert done.returncode == 0, done.stdout + done.stderr + ''.join(
+        f'\n--- {log.name}:\n{log.read_text()[-6000:]}'       # a killed node's stacks
+        for log in sorted((tmp_path / 'logs').glob('*.log')))
     document = yaml.safe_load((ROOT / 'config' / 'demo_goals.yaml').read_text())
     goals = document['goals']
     parameters = load_parameters(ROOT / 'config' / 'params.yaml')
