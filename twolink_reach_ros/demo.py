@@ -107,10 +107,10 @@ class DemoClient:
         self.joint_states = 0
         self.goal_pub = self.node.create_publisher(JointState, ros_common.GOAL_TOPIC,
                                                    ros_common.EVENT_QOS)
-        for topic, store in ((ros_common.VERDICT_TOPIC, self.verdicts),
-                             (ros_common.RESULT_TOPIC, self.results)):
-            self.node.create_subscription(String, topic, self._add(store),
-                                          ros_common.EVENT_QOS)
+        self.report_subs = [
+            self.node.create_subscription(String, topic, self._add(store), ros_common.EVENT_QOS)
+            for topic, store in ((ros_common.VERDICT_TOPIC, self.verdicts),
+                                 (ros_common.RESULT_TOPIC, self.results))]
         self.node.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
                                       self._on_state, ros_common.STREAM_QOS)
         self.executor = SingleThreadedExecutor()
@@ -137,18 +137,28 @@ class DemoClient:
                 raise TimeoutError(f'no {what} within {timeout:g} s')
 
     def wait_for_nodes(self, timeout):
-        """Wait until the four nodes are up and the server is serving."""
+        """
+        Wait until the four nodes are up and the server is serving.
+
+        The graph shows the nodes' endpoints before DDS has matched them, and
+        a message sent in between is lost to the reader that has not matched
+        its writer yet (the recorder would miss the first verdict). So also wait
+        until this node's own readers and writer are matched with the server's,
+        which were discovered at the same time as the recorder's, then a second.
+        """
         topics = self.ros_common
         deadline = time.monotonic() + timeout
         while (self.node.count_subscribers(topics.GOAL_TOPIC) < 2
                or self.node.count_publishers(topics.VERDICT_TOPIC) < 1
                or self.node.count_publishers(topics.RESULT_TOPIC) < 1
-               or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 4):
+               or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 4
+               or self.goal_pub.get_subscription_count() < 2
+               or any(sub.get_publisher_count() < 1 for sub in self.report_subs)):
             if time.monotonic() > deadline:
                 raise TimeoutError('the nodes did not come up')
             time.sleep(0.05)
         self.wait(lambda: self.joint_states > 5, timeout, 'joint states')
-        time.sleep(0.5)
+        time.sleep(1.0)
 
     def send(self, goal_id, position, timeout):
         """Send one goal (paper's angles) and return its verdict."""
