@@ -160,6 +160,16 @@ class DemoClient:
         self.wait(lambda: self.joint_states > 5, timeout, 'joint states')
         time.sleep(1.0)
 
+    @staticmethod
+    def wait_for_recorder(log_path, timeout):
+        """Wait until the recorder says that DDS matched a publisher to each of its topics."""
+        from twolink_reach_ros.recorder import ALL_MATCHED
+        deadline = time.monotonic() + timeout
+        while ALL_MATCHED not in Path(log_path).read_text():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'the recorder did not match every publisher ({log_path})')
+            time.sleep(0.05)
+
     def send(self, goal_id, position, timeout):
         """Send one goal (paper's angles) and return its verdict."""
         msg = self.JointState()
@@ -351,6 +361,7 @@ def main(argv=None):
     try:
         client = DemoClient(convention)
         client.wait_for_nodes(args.timeout)
+        client.wait_for_recorder(output_dir / 'logs' / 'recorder.log', args.timeout)
         results = run_goals(client, goals, args.timeout)
         more, stop_message = preempt_and_stop(client, args.timeout)
         results += more

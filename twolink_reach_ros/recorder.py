@@ -81,6 +81,8 @@ Received = namedtuple('Received', 'role data now_ns')
 
 #: Wall seconds between the recorder's checks of timeouts and chunks (at most).
 TICK_PERIOD = 0.1
+#: Logged once, when every recorded topic has a publisher matched (the demo waits for it).
+ALL_MATCHED = 'every recorded topic has a matched publisher'
 #: After Ctrl-C, wall seconds at most to take the stream messages of runs that ended.
 STOP_LIMIT = 3.0
 #: After Ctrl-C, wall seconds in which goals still count as sent before it (in DDS).
@@ -123,8 +125,11 @@ class Recorder(Node):
         self._apply(ros_common.bind_parameters(self, self.TABLE, self._apply), ())
         self.names = {role: ros_common.resolved(self, role) for role in SUBSCRIPTIONS}
         self._check_output_dir(self.output_dir())
-        for role, (message_type, qos) in SUBSCRIPTIONS.items():
-            self.create_subscription(message_type, role, self._callback(role), qos, raw=True)
+        self.subscriptions_of = {
+            role: self.create_subscription(message_type, role, self._callback(role), qos,
+                                           raw=True)
+            for role, (message_type, qos) in SUBSCRIPTIONS.items()}
+        self.all_matched = False
         for role in sorted(set(TOPIC_TYPES) - set(SUBSCRIPTIONS)):
             self.get_logger().warning(f'{ros_common.resolved(self, role)} not recorded: its '
                                       f'type {TOPIC_TYPES[role]} is not installed')
@@ -237,6 +242,12 @@ class Recorder(Node):
 
     def _tick(self):
         now_ns = self._now_ns()
+        if not self.all_matched and all(
+                sub.get_publisher_count() for sub in self.subscriptions_of.values()):
+            # DDS has matched a publisher to every subscription (the graph shows them
+            # earlier): from now on no first message of a publisher is lost to us
+            self.all_matched = True
+            self.get_logger().info(ALL_MATCHED)
         self._perform(self.router.tick(now_ns))
         for number, writer in list(self.files.items()):
             if (writer is not None and writer.pending_since_ns is not None
