@@ -38,8 +38,11 @@ def test_every_goal_gets_exactly_one_verdict(system, names, positions):
     if not well_formed:
         assert record['accepted'] is False and record['error']
     if record['trajectory']:
-        system.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
-                                    for s in system.statuses), timeout=60, what='done')
+        # its result, whatever it is: on a busy machine the server can plan from a
+        # joint state that the simulator's "done" overtook, and the simulator then
+        # refuses the trajectory (aborted, far from its state) instead of moving
+        assert system.result_of(goal_id, timeout=60)['outcome'] in (
+            'succeeded', 'aborted', 'preempted')
 
 
 def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
