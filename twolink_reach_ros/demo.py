@@ -141,10 +141,11 @@ class DemoClient:
         Wait until the four nodes are up and the server is serving.
 
         The graph shows the nodes' endpoints before DDS has matched them, and
-        a message sent in between is lost to the reader that has not matched
-        its writer yet (the recorder would miss the first verdict). So also wait
-        until this node's own readers and writer are matched with the server's,
-        which were discovered at the same time as the recorder's, then a second.
+        a message sent in between is lost to a reader that has not matched its
+        writer yet. So also wait until this node's own readers and writer are
+        matched with the server's, then a second for the writers' side of the
+        other nodes' matches, which no node reports (the recorder reports its
+        readers' side: :meth:`wait_for_recorder`).
         """
         topics = self.ros_common
         deadline = time.monotonic() + timeout
