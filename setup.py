@@ -24,14 +24,14 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'twolink_reach = twolink_reach_ros.cli:main',
-            'reach_server = twolink_reach_ros.reach_server:main',
-            'simulator = twolink_reach_ros.simulator:main',
-            'recorder = twolink_reach_ros.recorder:main',
-            'replay = twolink_reach_ros.replay:main',
-            'demo = twolink_reach_ros.demo:main',
-            'visualizer = twolink_reach_ros.visualizer:main',
-            'bridge = twolink_reach_ros.bridge:main',
+            'twolink_reach = twolink_reach_ros.apps.cli:main',
+            'reach_server = twolink_reach_ros.ros.reach_server:main',
+            'simulator = twolink_reach_ros.ros.simulator:main',
+            'recorder = twolink_reach_ros.ros.recorder:main',
+            'replay = twolink_reach_ros.apps.replay:main',
+            'demo = twolink_reach_ros.apps.demo:main',
+            'visualizer = twolink_reach_ros.ros.visualizer:main',
+            'bridge = twolink_reach_ros.ros.bridge:main',
         ],
     },
 )

@@ -24,8 +24,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from twolink_reach_ros.domain import batch_verdict, verdict  # noqa: E402
-from twolink_reach_ros.params import load_parameters  # noqa: E402
+from twolink_reach_ros.core.domain import batch_verdict, verdict  # noqa: E402
+from twolink_reach_ros.core.params import load_parameters  # noqa: E402
 
 
 def one_core():

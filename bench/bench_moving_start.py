@@ -33,8 +33,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from twolink_reach_ros.moving_start import plan_from_state  # noqa: E402
-from twolink_reach_ros.params import load_parameters  # noqa: E402
+from twolink_reach_ros.core.moving_start import plan_from_state  # noqa: E402
+from twolink_reach_ros.core.params import load_parameters  # noqa: E402
 
 
 def one_core():

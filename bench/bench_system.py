@@ -42,11 +42,11 @@ from ros_harness import (ensure_rclpy, Listener, node_command, NodeProcess,  # n
                          PARAMS, set_parameter)
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
-from twolink_reach_ros import mcap_io  # noqa: E402
-from twolink_reach_ros.node_parameters import SERVER  # noqa: E402
-from twolink_reach_ros.reach_server import trajectory_message  # noqa: E402
-from twolink_reach_ros.sampling import trajectory_points  # noqa: E402
-from twolink_reach_ros.server_core import PublishTrajectory, ServerCore  # noqa: E402
+from twolink_reach_ros.control.node_parameters import SERVER  # noqa: E402
+from twolink_reach_ros.control.server_core import PublishTrajectory, ServerCore  # noqa: E402
+from twolink_reach_ros.core.sampling import trajectory_points  # noqa: E402
+from twolink_reach_ros.recording import mcap_io  # noqa: E402
+from twolink_reach_ros.ros.reach_server import trajectory_message  # noqa: E402
 import yaml  # noqa: E402
 
 

@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 
 from lp_transcription import lp_minimum_time  # noqa: E402, I100
 from parameter_sets import CASE_A, CASE_B  # noqa: E402, I100
-from twolink_reach_ros.velocity_limited import plan_velocity_limited  # noqa: E402
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited  # noqa: E402
 
 CASES = {'A': CASE_A, 'B': CASE_B}
 

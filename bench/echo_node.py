@@ -13,7 +13,7 @@ from rclpy.executors import ExternalShutdownException
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from twolink_reach_ros import ros_common
+from twolink_reach_ros.ros import ros_common
 
 
 def main():

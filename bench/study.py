@@ -169,9 +169,9 @@ def torque_needed(com_offset, mass_scale, margin=0.1, samples=4000):
     within the torque limits can track it.
     """
     from ros_harness import PARAMS
-    from twolink_reach_ros.params import load_parameters
-    from twolink_reach_ros.planner import plan_goal
-    from twolink_reach_ros.plant import PlantModel
+    from twolink_reach_ros.core.params import load_parameters
+    from twolink_reach_ros.core.planner import plan_goal
+    from twolink_reach_ros.core.plant import PlantModel
     arm = load_parameters(PARAMS)
     planning = arm.replace(max_torque1=arm.max_torque1 * (1 - margin),
                            max_torque2=arm.max_torque2 * (1 - margin))

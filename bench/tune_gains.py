@@ -32,13 +32,13 @@ sys.path.insert(0, str(ROOT))
 
 from ros_harness import PARAMS  # noqa: E402, I100 - what the study's nodes run with
 from study import STRATEGIES, TARGET  # noqa: E402, I100 - the study's goal and strategy
-from twolink_reach_ros import tolerances  # noqa: E402
-from twolink_reach_ros.conventions import CONVENTIONS, from_paper  # noqa: E402
-from twolink_reach_ros.node_parameters import SIMULATOR  # noqa: E402
-from twolink_reach_ros.params import load_parameters, read_parameter_file  # noqa: E402
-from twolink_reach_ros.planner import plan_goal  # noqa: E402
-from twolink_reach_ros.sampling import trajectory_points  # noqa: E402
-from twolink_reach_ros.sim_core import NS, ReceivedTrajectory, SimulatorCore  # noqa: E402
+from twolink_reach_ros.control.node_parameters import SIMULATOR  # noqa: E402
+from twolink_reach_ros.control.sim_core import NS, ReceivedTrajectory, SimulatorCore  # noqa: E402
+from twolink_reach_ros.core import tolerances  # noqa: E402
+from twolink_reach_ros.core.conventions import CONVENTIONS, from_paper  # noqa: E402
+from twolink_reach_ros.core.params import load_parameters, read_parameter_file  # noqa: E402
+from twolink_reach_ros.core.planner import plan_goal  # noqa: E402
+from twolink_reach_ros.core.sampling import trajectory_points  # noqa: E402
 
 ARM = load_parameters(PARAMS)
 STRATEGY = STRATEGIES['pd + margin + correction'][1]

@@ -22,7 +22,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from ros_harness import ensure_rclpy, Listener, recorded  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from twolink_reach_ros import ros_common  # noqa: E402
+from twolink_reach_ros.ros import ros_common  # noqa: E402
 
 #: Only the latest joint state matters here (the probe's target): best effort, keep last 1.
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,

@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 
-from twolink_reach_ros.domain import boundary
-from twolink_reach_ros.params import ArmParameters
+from twolink_reach_ros.core.domain import boundary
+from twolink_reach_ros.core.params import ArmParameters
 
 SQRT_01 = math.sqrt(0.1)
 

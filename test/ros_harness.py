@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from twolink_reach_ros import ros_common
+from twolink_reach_ros.ros import ros_common
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The paper's arm in the paper's angles (joint2_angle absolute): the system tests reason
@@ -99,7 +99,7 @@ def read_run(path):
     """Return {role: [messages]} of a run file: JSON dicts, stamps (ns) of joint states."""
     from rosbags.highlevel import AnyReader
 
-    from twolink_reach_ros.topics import role_of
+    from twolink_reach_ros.control.topics import role_of
     found = {}
     with AnyReader([Path(path)]) as reader:
         for connection, _, raw in reader.messages():

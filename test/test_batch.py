@@ -13,13 +13,13 @@ import numpy as np
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros import planner
-from twolink_reach_ros.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PLANNER,
-                                     relay_batch, time_ratio_grid, velocity_limited_times)
-from twolink_reach_ros.domain import batch_verdict, verdict
-from twolink_reach_ros.params import ArmParameters
-from twolink_reach_ros.relay import REGION_NAMES
-from twolink_reach_ros.velocity_limited import plan_velocity_limited
+from twolink_reach_ros.core import planner
+from twolink_reach_ros.core.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PLANNER,
+                                          relay_batch, time_ratio_grid, velocity_limited_times)
+from twolink_reach_ros.core.domain import batch_verdict, verdict
+from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.relay import REGION_NAMES
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: Beyond test/parameter_sets.py: M < 1 with arcs in the reachable set (between the
 #: phi2 and phi1 faces), and M = 1 exactly, where the family switches form.

@@ -24,8 +24,9 @@ from ros_harness import ensure_rclpy, node_command, NodeProcess
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from twolink_reach_ros import ros_common, rosbag2_format
-from twolink_reach_ros.topics import TOPIC_TYPES
+from twolink_reach_ros.control.topics import TOPIC_TYPES
+from twolink_reach_ros.recording import rosbag2_format
+from twolink_reach_ros.ros import ros_common
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidStatus
 

@@ -18,10 +18,10 @@ import numpy as np
 from parameter_sets import CASE_A, domain_box
 import pytest
 
-from twolink_reach_ros.cli import (batch_records, BatchTable, CSV_COLUMNS, main, Progress,
-                                   run_batch)
-from twolink_reach_ros.domain import verdict
-from twolink_reach_ros.planner import plan_goal
+from twolink_reach_ros.apps.cli import (batch_records, BatchTable, CSV_COLUMNS, main, Progress,
+                                        run_batch)
+from twolink_reach_ros.core.domain import verdict
+from twolink_reach_ros.core.planner import plan_goal
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE_A_FILE = ROOT / 'config' / 'paper_case_a.yaml'

@@ -7,11 +7,12 @@ import sys
 import pytest
 from ros_harness import ROOT
 from test_mcap_io import doctor_problems
-from twolink_reach_ros import mcap_io, replay
-from twolink_reach_ros.conventions import to_paper
-from twolink_reach_ros.domain import verdict
-from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.topics import role_of
+from twolink_reach_ros.apps import replay
+from twolink_reach_ros.control.topics import role_of
+from twolink_reach_ros.core.conventions import to_paper
+from twolink_reach_ros.core.domain import verdict
+from twolink_reach_ros.core.params import load_parameters
+from twolink_reach_ros.recording import mcap_io
 import yaml
 
 pytestmark = pytest.mark.ros

@@ -7,9 +7,9 @@ import numpy as np
 from parameter_sets import ALL, CASE_A, CASE_B, CLOSED_FORM, random_targets, WEAK_DRIVE1
 import pytest
 
-from twolink_reach_ros.domain import (batch_verdict, boundary, closed_form_verdict,
-                                      paper_points, phi0_endpoints, REGION_NAMES, verdict)
-from twolink_reach_ros.params import ArmParameters
+from twolink_reach_ros.core.domain import (batch_verdict, boundary, closed_form_verdict,
+                                           paper_points, phi0_endpoints, REGION_NAMES, verdict)
+from twolink_reach_ros.core.params import ArmParameters
 
 
 @pytest.mark.parametrize('name', sorted(CLOSED_FORM))

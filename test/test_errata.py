@@ -12,9 +12,9 @@ import numpy as np
 from parameter_sets import CASE_A, CASE_B, random_targets, WEAK_DRIVE1
 import pytest
 
-from twolink_reach_ros.domain import batch_verdict, paper_points, phi0_endpoints, verdict
-from twolink_reach_ros.params import ArmParameters
-from twolink_reach_ros.relay import plan_relay
+from twolink_reach_ros.core.domain import batch_verdict, paper_points, phi0_endpoints, verdict
+from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.relay import plan_relay
 
 
 def velocities_at_switches(p, target, gamma=0):

@@ -78,7 +78,7 @@ def test_queued_goals_succeed_on_a_foreign_arm(arm):
 
 
 def test_a_preempted_goal_on_a_foreign_arm(arm):
-    pytest.importorskip('twolink_reach_ros.moving_start')
+    pytest.importorskip('twolink_reach_ros.core.moving_start')
     assert set_parameter(arm, 'reach_server', 'on_busy', 'preempt').successful
     arm.send_goal((1.5, -0.8), names=JOINTS, goal_id='long')
     arm.verdict_of('long')

@@ -19,11 +19,12 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
-from twolink_reach_ros import mcap_io, replay
-from twolink_reach_ros import rosbag2_format as fmt
-from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.records import StatusRecord, VerdictRecord
-from twolink_reach_ros.topics import MARKERS_TOPIC, role_of
+from twolink_reach_ros.apps import replay
+from twolink_reach_ros.control.topics import MARKERS_TOPIC, role_of
+from twolink_reach_ros.core.params import load_parameters
+from twolink_reach_ros.core.records import StatusRecord, VerdictRecord
+from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording import rosbag2_format as fmt
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -40,12 +40,12 @@ from parameter_sets import ALL
 import pytest
 from test_velocity_limited import CASES
 
-from twolink_reach_ros import tolerances
-from twolink_reach_ros.moving_start import (check_start_velocity, minimum_time_unconstrained,
-                                            plan_from_state, plan_stop, StartVelocityError)
-from twolink_reach_ros.params import ArmParameters
-from twolink_reach_ros.relay import TargetError
-from twolink_reach_ros.velocity_limited import plan_velocity_limited
+from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core.moving_start import (check_start_velocity, minimum_time_unconstrained,
+                                                 plan_from_state, plan_stop, StartVelocityError)
+from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: Exact integration: end state and limits (rad, rad/s, relative).
 EXACT = 1e-9
@@ -138,7 +138,7 @@ def arc_states(p, count, seed):
     its minimum time exceeds that T and is found on the arc (this only picks
     cases; what is checked of them is independent).
     """
-    from twolink_reach_ros.moving_start import _profiles, _vertex
+    from twolink_reach_ros.core.moving_start import _profiles, _vertex
     rng = np.random.default_rng(seed)
     b, c, tau = p.I2 * p.a2, p.J * p.a1, p.time_scale
     found = []
@@ -325,7 +325,7 @@ def test_arc_family_support_against_linear_program(name):
     of lambda in the cut-off cone; the grid LP's maximum is at most it and
     within its discretisation error of it.
     """
-    from twolink_reach_ros.moving_start import _Arc
+    from twolink_reach_ros.core.moving_start import _Arc
     p = ALL[name]
     b, c = p.I2 * p.a2, p.J * p.a1
     rng = np.random.default_rng(700)
@@ -395,7 +395,7 @@ def test_other_parameters():
 @pytest.mark.parametrize('name', sorted(ALL))
 def test_arc_fallbacks_agree(name, monkeypatch):
     """The fallbacks of the arc solve (Newton, nested roots) give the same plans."""
-    import twolink_reach_ros.moving_start as ms
+    import twolink_reach_ros.core.moving_start as ms
     p = ALL[name]
     cases = arc_states(p, 3, seed=900 + sorted(ALL).index(name))
     fast = [plan_from_state(p, *case).T for case in cases]

@@ -15,10 +15,10 @@ import pytest
 from ros_harness import (BIN, ensure_rclpy, get_parameter, Listener, node_command, NodeProcess,
                          PARAMS, ROOT, set_parameter, set_parameters_atomically)
 
-from twolink_reach_ros import node_parameters
-from twolink_reach_ros.parameter_table import (ARM_ENTRIES, coerce, Entry, positive,
-                                               REQUIRED, Table)
-from twolink_reach_ros.params import ParameterError
+from twolink_reach_ros.control import node_parameters
+from twolink_reach_ros.control.parameter_table import (ARM_ENTRIES, coerce, Entry, positive,
+                                                       REQUIRED, Table)
+from twolink_reach_ros.core.params import ParameterError
 
 TABLES = node_parameters.TABLES
 

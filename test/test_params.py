@@ -5,8 +5,8 @@ import math
 from parameter_sets import CASE_A, CASE_B, SQRT_01
 import pytest
 
-from twolink_reach_ros.params import (ArmParameters, load_parameters, ParameterError,
-                                      PARAMETERS, read_parameter_file)
+from twolink_reach_ros.core.params import (ArmParameters, load_parameters, ParameterError,
+                                           PARAMETERS, read_parameter_file)
 
 GOOD = CASE_A.as_dict()
 

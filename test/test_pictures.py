@@ -4,7 +4,7 @@ import numpy as np
 from parameter_sets import CASE_A, CASE_B, WEAK_DRIVE1
 import pytest
 
-from twolink_reach_ros.pictures import boundary_pieces, draw_domain
+from twolink_reach_ros.viz.pictures import boundary_pieces, draw_domain
 
 
 def residual(p, piece):

@@ -5,13 +5,13 @@ import numpy as np
 from parameter_sets import ALL, CASE_A, CASE_B, random_targets
 import pytest
 
-from twolink_reach_ros.batch import attainable_boundary
-from twolink_reach_ros.domain import batch_verdict
-from twolink_reach_ros.moving_start import minimum_time_unconstrained, StartVelocityError
-from twolink_reach_ros.pictures import draw_motion
-from twolink_reach_ros.planner import plan_goal, plan_stop_answer, time_ratio_grid
-from twolink_reach_ros.records import VerdictRecord
-from twolink_reach_ros.relay import TargetError
+from twolink_reach_ros.core.batch import attainable_boundary
+from twolink_reach_ros.core.domain import batch_verdict
+from twolink_reach_ros.core.moving_start import minimum_time_unconstrained, StartVelocityError
+from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer, time_ratio_grid
+from twolink_reach_ros.core.records import VerdictRecord
+from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.viz.pictures import draw_motion
 
 
 @pytest.mark.parametrize('name', sorted(ALL))

@@ -18,13 +18,13 @@ import pinocchio
 import pytest
 from scipy.linalg import expm
 
-from twolink_reach_ros import dynamics, plant as plant_module
-from twolink_reach_ros.dynamics import ArmState
-from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.planner import plan_goal
-from twolink_reach_ros.plant import (integrate, nominal_inverse_dynamics, Plant, PlantModel,
-                                     step_lengths)
-from twolink_reach_ros.urdf import urdf_text
+from twolink_reach_ros.core import dynamics, plant as plant_module
+from twolink_reach_ros.core.dynamics import ArmState
+from twolink_reach_ros.core.params import load_parameters
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.plant import (integrate, nominal_inverse_dynamics, Plant, PlantModel,
+                                          step_lengths)
+from twolink_reach_ros.viz.urdf import urdf_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -409,12 +409,12 @@ def test_position_noise_has_the_asked_standard_deviation():
 def test_the_shipped_urdf_is_the_generators_output():
     shipped = (ROOT / 'urdf' / 'twolink.urdf').read_text(encoding='utf-8')
     assert shipped == urdf_text(load_parameters(ROOT / 'config' / 'params.yaml')), (
-        'regenerate: python -m twolink_reach_ros.urdf config/params.yaml -o urdf/twolink.urdf')
+        'regenerate: python -m twolink_reach_ros.viz.urdf config/params.yaml -o urdf/twolink.urdf')
     assert "glob('urdf/*.urdf')" in (ROOT / 'setup.py').read_text(encoding='utf-8')
 
 
 def test_urdf_generator_cli_writes_the_file(tmp_path, capsys):
-    from twolink_reach_ros.urdf import main
+    from twolink_reach_ros.viz.urdf import main
     out = tmp_path / 'arm.urdf'
     assert main([str(ROOT / 'config' / 'params.yaml'), '-o', str(out)]) == 0
     assert out.read_text(encoding='utf-8') == (ROOT / 'urdf' / 'twolink.urdf').read_text(

@@ -14,7 +14,7 @@ from parameter_sets import HEAVY
 import pytest
 from ros_harness import running_system
 from std_srvs.srv import Trigger
-from twolink_reach_ros.moving_start import plan_from_state
+from twolink_reach_ros.core.moving_start import plan_from_state
 import yaml
 
 pytestmark = pytest.mark.ros

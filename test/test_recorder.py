@@ -30,11 +30,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from test_mcap_io import doctor_problems, PARAMETERS, write_run
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from twolink_reach_ros import mcap_io, replay, ros_common
-from twolink_reach_ros.recorder import SUBSCRIPTIONS
-from twolink_reach_ros.records import StatusRecord, VerdictRecord
-from twolink_reach_ros.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC, role_of,
-                                      STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
+from twolink_reach_ros.apps import replay
+from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC, role_of,
+                                              STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
+from twolink_reach_ros.core.records import StatusRecord, VerdictRecord
+from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.ros import ros_common
+from twolink_reach_ros.ros.recorder import SUBSCRIPTIONS
 
 pytestmark = pytest.mark.ros
 

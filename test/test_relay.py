@@ -7,7 +7,7 @@ import numpy as np
 from parameter_sets import ALL, CASE_A, random_targets
 import pytest
 
-from twolink_reach_ros.relay import plan_relay, TargetError
+from twolink_reach_ros.core.relay import plan_relay, TargetError
 
 
 def paper_dimensionless(p, d1, d2, gamma=0):

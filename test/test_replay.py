@@ -15,7 +15,8 @@ import subprocess
 
 import pytest
 from test_mcap_io import BIN, PARAMETERS, START, STEP, write_run
-from twolink_reach_ros import mcap_io, replay
+from twolink_reach_ros.apps import replay
+from twolink_reach_ros.recording import mcap_io
 
 
 def run_replay(*args):

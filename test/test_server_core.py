@@ -13,11 +13,11 @@ from hypothesis import given, settings, strategies as st
 from parameter_sets import CASE_A
 import pytest
 
-from twolink_reach_ros.conventions import from_paper
-from twolink_reach_ros.node_parameters import SERVER
-from twolink_reach_ros.records import StatusRecord
-from twolink_reach_ros.server_core import (Log, NS, PublishResult, PublishTrajectory,
-                                           PublishVerdict, ServerCore)
+from twolink_reach_ros.control.node_parameters import SERVER
+from twolink_reach_ros.control.server_core import (Log, NS, PublishResult, PublishTrajectory,
+                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.core.conventions import from_paper
+from twolink_reach_ros.core.records import StatusRecord
 
 NAMES = ('joint1', 'joint2')
 

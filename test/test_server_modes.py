@@ -9,7 +9,7 @@ import pytest
 from ros_harness import (ensure_rclpy, get_parameter, Listener, node_command, NodeProcess,
                          set_parameter)
 
-from twolink_reach_ros import ros_common
+from twolink_reach_ros.ros import ros_common
 
 pytestmark = pytest.mark.ros
 

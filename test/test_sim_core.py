@@ -11,12 +11,12 @@ import numpy as np
 from parameter_sets import ALL, random_targets
 import pytest
 
-from twolink_reach_ros.dynamics import clip_torques
-from twolink_reach_ros.node_parameters import SIMULATOR
-from twolink_reach_ros.planner import plan_goal
-from twolink_reach_ros.sampling import trajectory_points
-from twolink_reach_ros.sim_core import (NS, ReceivedTrajectory, SimulatorCore,
-                                        TrajectoryError)
+from twolink_reach_ros.control.node_parameters import SIMULATOR
+from twolink_reach_ros.control.sim_core import (NS, ReceivedTrajectory, SimulatorCore,
+                                                TrajectoryError)
+from twolink_reach_ros.core.dynamics import clip_torques
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.sampling import trajectory_points
 
 NAMES = ('joint1', 'joint2')
 

@@ -13,8 +13,8 @@ from parameter_sets import CASE_A
 import pytest
 from ros_harness import running_system, set_parameter
 
-from twolink_reach_ros.domain import verdict
-from twolink_reach_ros.velocity_limited import plan_velocity_limited
+from twolink_reach_ros.core.domain import verdict
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 pytestmark = pytest.mark.ros
 
@@ -252,7 +252,7 @@ def test_goals_while_moving_are_queued_and_executed_in_order(system):
 def test_the_simulator_publishes_the_urdf_on_robot_description(system):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
-    from twolink_reach_ros.urdf import urdf_text
+    from twolink_reach_ros.viz.urdf import urdf_text
     received = []
     qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

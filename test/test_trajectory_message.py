@@ -12,9 +12,9 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from twolink_reach_ros.planner import plan_goal
-from twolink_reach_ros.reach_server import trajectory_message
-from twolink_reach_ros.sampling import trajectory_points
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.sampling import trajectory_points
+from twolink_reach_ros.ros.reach_server import trajectory_message
 
 NAMES = ('joint1', 'joint2')
 

@@ -16,9 +16,9 @@ from parameter_sets import CASE_A, CASE_B
 import pytest
 from scipy.optimize import brentq
 
-from twolink_reach_ros.domain import batch_verdict
-from twolink_reach_ros.params import ArmParameters
-from twolink_reach_ros.velocity_limited import plan_velocity_limited
+from twolink_reach_ros.core.domain import batch_verdict
+from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 CASES = {
     'A': CASE_A,

@@ -9,9 +9,9 @@ the running system in test_visual_system.py.
 import json
 from pathlib import Path
 
-from twolink_reach_ros import foxglove_layout
-from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.topics import role_of, TOPIC_TYPES
+from twolink_reach_ros.control.topics import role_of, TOPIC_TYPES
+from twolink_reach_ros.core.params import load_parameters
+from twolink_reach_ros.viz import foxglove_layout
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,7 +31,7 @@ def leaves(node):
 def test_the_shipped_layout_is_the_generators_output_for_params_yaml():
     text = SHIPPED.read_text()
     assert text == foxglove_layout.layout_of_file(PARAMS), \
-        'regenerate: python -m twolink_reach_ros.foxglove_layout config/params.yaml ' \
+        'regenerate: python -m twolink_reach_ros.viz.foxglove_layout config/params.yaml ' \
         '-o config/foxglove_layout.json'
     layout = json.loads(text)
     assert set(layout) == {'configById', 'layout', 'globalVariables', 'userNodes',

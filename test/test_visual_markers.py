@@ -11,9 +11,9 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from twolink_reach_ros import markers
-from twolink_reach_ros.records import ResultRecord, StatusRecord, VerdictRecord
-from twolink_reach_ros.topics import MARKERS_TOPIC, TOPIC_TYPES
+from twolink_reach_ros.control.topics import MARKERS_TOPIC, TOPIC_TYPES
+from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.viz import markers
 from visual_checks import cylinder_ends, distance, link_points, rotate_z_axis
 
 RNG = np.random.default_rng(20261213)

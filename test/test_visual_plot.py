@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from test_mcap_io import cdr, header, PARAMETERS, STORE
 
-from twolink_reach_ros import mcap_io, rosbag2_format
-from twolink_reach_ros.planner import plan_goal
-from twolink_reach_ros.run_plot import plot_run, read_run, RunPlotError
-from twolink_reach_ros.sampling import trajectory_points
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.sampling import trajectory_points
+from twolink_reach_ros.recording import mcap_io, rosbag2_format
+from twolink_reach_ros.viz.run_plot import plot_run, read_run, RunPlotError
 
 NS = 1_000_000_000
 WALL = 1_700_000_000 * NS

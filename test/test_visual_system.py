@@ -20,11 +20,13 @@ import pytest
 from rclpy.serialization import serialize_message
 from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, PARAMS
 from rosbags.highlevel import AnyReader
-from twolink_reach_ros import foxglove_layout, mcap_io, ros_common
-from twolink_reach_ros.markers import GHOST_IDS, GHOST_NS, TEXT_NS, VERDICT_COLOURS
-from twolink_reach_ros.params import load_parameters
-from twolink_reach_ros.run_plot import plot_run
-from twolink_reach_ros.topics import MARKERS_TOPIC, role_of, TOPIC_TYPES
+from twolink_reach_ros.control.topics import MARKERS_TOPIC, role_of, TOPIC_TYPES
+from twolink_reach_ros.core.params import load_parameters
+from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.ros import ros_common
+from twolink_reach_ros.viz import foxglove_layout
+from twolink_reach_ros.viz.markers import GHOST_IDS, GHOST_NS, TEXT_NS, VERDICT_COLOURS
+from twolink_reach_ros.viz.run_plot import plot_run
 from visual_checks import check_links, ends_error, link_points, stamp_ns
 from visualization_msgs.msg import MarkerArray
 

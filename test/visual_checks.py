@@ -10,7 +10,7 @@ the marker namespaces and ids, which are the interface).
 
 import math
 
-from twolink_reach_ros.markers import ARM_IDS, ARM_NS
+from twolink_reach_ros.viz.markers import ARM_IDS, ARM_NS
 
 CYLINDER = 3     # visualization_msgs/Marker.CYLINDER
 ADD = 0          # visualization_msgs/Marker.ADD

@@ -1,0 +1,1 @@
+"""The command-line tools: ``twolink_reach``, ``replay`` and ``demo``."""

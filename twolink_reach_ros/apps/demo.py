@@ -1,0 +1,429 @@
+"""
+demo: the whole system on an embedded default, in about half a minute.
+
+Starts reach_server, simulator (as fast as possible), recorder and visualizer
+as separate processes, sends the goals of ``config/demo_goals.yaml`` one
+after the other, then, in real time, one goal preempted by another at 30 %
+of its motion and one goal stopped by the stop service at 40 %. Prints a
+table (goal, region, verdict, executed plan, the paper's minimum time T*,
+the velocity-limited minimum time T_v, outcome, final error, file), and
+writes the MCAP files, one picture of each recorded run beside it and
+``domain.png`` (the goals marked on R(M*)) into the output directory. DDS
+stays on this machine: ROS_AUTOMATIC_DISCOVERY_RANGE is set to LOCALHOST for
+this process and the nodes it starts.
+"""
+
+import argparse
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+from twolink_reach_ros.core.conventions import from_paper, to_paper
+from twolink_reach_ros.core.params import load_parameters, ParameterError, read_parameter_file
+import yaml
+
+EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
+
+
+def config_dir():
+    """Return the config directory: the source tree's, else the installed share/."""
+    source = Path(__file__).resolve().parents[2] / 'config'
+    if (source / 'demo_goals.yaml').exists():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('twolink_reach_ros')) / 'config'
+    except (ImportError, LookupError, OSError):
+        return source
+
+
+def executable(name):
+    """Find a sibling program (in bin/ of a venv or lib/<pkg>/ of a workspace)."""
+    here = Path(sys.argv[0]).resolve().parent / name
+    if here.exists():
+        return str(here)
+    found = shutil.which(name)
+    if found is None:
+        raise FileNotFoundError(f'cannot find the executable {name}')
+    return found
+
+
+def read_goals(path):
+    """Return [(goal id, (phi1, phi2))], the paper's angles, from a demo goals file."""
+    with open(path, encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    convention = document.get('joint2_angle', 'relative')
+    goals = []
+    for entry in document['goals']:
+        position = [float(x) for x in entry['position']]
+        if len(position) != 2:
+            raise ValueError(f'goal {entry.get("id")}: position needs 2 angles')
+        goals.append((str(entry['id']), to_paper(position, convention)))
+    return goals
+
+
+def build_parser():
+    config = config_dir()
+    parser = argparse.ArgumentParser(prog='demo', description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--params', default=str(config / 'params.yaml'),
+                        help='ROS 2 parameter file of the nodes')
+    parser.add_argument('--goals', default=str(config / 'demo_goals.yaml'),
+                        help='goals file (YAML: goals: [{id, position}])')
+    parser.add_argument('--output-dir', default='runs', help='where MCAP files and '
+                        'domain.png go')
+    parser.add_argument('--timeout', type=float, default=20.0,
+                        help='seconds to wait for each answer')
+    return parser
+
+
+class DemoClient:
+    """The demo's own node: sends goals, waits for verdicts and results, calls services."""
+
+    def __init__(self, convention):
+        import json
+
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import String
+
+        from twolink_reach_ros.ros import ros_common
+
+        self.json = json
+        self.rclpy = rclpy
+        self.JointState = JointState
+        self.ros_common = ros_common
+        self.convention = convention
+        rclpy.init()
+        self.node = rclpy.create_node('twolink_demo')
+        self.lock = threading.Condition()
+        self.verdicts = {}
+        self.results = {}
+        self.joint_states = 0
+        self.goal_pub = self.node.create_publisher(JointState, ros_common.GOAL_TOPIC,
+                                                   ros_common.EVENT_QOS)
+        self.report_subs = [
+            self.node.create_subscription(String, topic, self._add(store), ros_common.EVENT_QOS)
+            for topic, store in ((ros_common.VERDICT_TOPIC, self.verdicts),
+                                 (ros_common.RESULT_TOPIC, self.results))]
+        self.node.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
+                                      self._on_state, ros_common.STREAM_QOS)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _add(self, store):
+        def callback(msg):
+            record = self.json.loads(msg.data)
+            with self.lock:
+                store.setdefault(record.get('goal_id'), record)
+                self.lock.notify_all()
+        return callback
+
+    def _on_state(self, msg):
+        with self.lock:
+            self.joint_states += 1
+            self.lock.notify_all()
+
+    def wait(self, predicate, timeout, what):
+        with self.lock:
+            if not self.lock.wait_for(predicate, timeout):
+                raise TimeoutError(f'no {what} within {timeout:g} s')
+
+    def wait_for_nodes(self, timeout):
+        """
+        Wait until the four nodes are up and the server is serving.
+
+        The graph shows the nodes' endpoints before DDS has matched them, and
+        a message sent in between is lost to a reader that has not matched its
+        writer yet. So also wait until this node's own readers and writer are
+        matched with the server's, then a second for the writers' side of the
+        other nodes' matches, which no node reports (the recorder reports its
+        readers' side: :meth:`wait_for_recorder`).
+        """
+        topics = self.ros_common
+        deadline = time.monotonic() + timeout
+        while (self.node.count_subscribers(topics.GOAL_TOPIC) < 2
+               or self.node.count_publishers(topics.VERDICT_TOPIC) < 1
+               or self.node.count_publishers(topics.RESULT_TOPIC) < 1
+               or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 4
+               or self.goal_pub.get_subscription_count() < 2
+               or any(sub.get_publisher_count() < 1 for sub in self.report_subs)):
+            if time.monotonic() > deadline:
+                raise TimeoutError('the nodes did not come up')
+            time.sleep(0.05)
+        self.wait(lambda: self.joint_states > 5, timeout, 'joint states')
+        time.sleep(1.0)
+
+    @staticmethod
+    def wait_for_recorder(log_path, timeout):
+        """Wait until the recorder says that DDS matched a publisher to each of its topics."""
+        from twolink_reach_ros.ros.recorder import ALL_MATCHED
+        deadline = time.monotonic() + timeout
+        while ALL_MATCHED not in Path(log_path).read_text():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'the recorder did not match every publisher ({log_path})')
+            time.sleep(0.05)
+
+    def send(self, goal_id, position, timeout):
+        """Send one goal (paper's angles) and return its verdict."""
+        msg = self.JointState()
+        msg.header.frame_id = goal_id
+        msg.name = ['joint1', 'joint2']
+        msg.position = list(from_paper(position, self.convention))
+        self.goal_pub.publish(msg)
+        self.wait(lambda: goal_id in self.verdicts, timeout, f'verdict for {goal_id}')
+        return self.verdicts[goal_id]
+
+    def send_moving(self, goal_id, position, timeout):
+        """Send a goal that must move the arm; return its verdict (RuntimeError if refused)."""
+        verdict = self.send(goal_id, position, timeout)
+        if not verdict.get('trajectory') or verdict.get('planned_T') is None:
+            raise RuntimeError(f'goal {goal_id} was not planned: {verdict.get("error")}')
+        return verdict
+
+    def result(self, goal_id, timeout):
+        """Wait for the result of ``goal_id`` and return it."""
+        self.wait(lambda: goal_id in self.results, timeout, f'result of {goal_id}')
+        return self.results[goal_id]
+
+    def call(self, service_type, name, request, timeout=10.0):
+        """Call a service of another node and return its response."""
+        client = self.node.create_client(service_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise TimeoutError(f'no service {name}')
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout
+            while not future.done():
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'no answer from {name}')
+                time.sleep(0.005)
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def set_parameter(self, node, name, value):
+        """Set a double parameter of another node (as ``ros2 param set``)."""
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+        request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
+        result = self.call(SetParameters, f'/{node}/set_parameters', request).results[0]
+        if not result.successful:
+            raise RuntimeError(f'{node} refused {name}: {result.reason}')
+
+    def stop(self):
+        """Call the server's stop service; return its response message."""
+        from std_srvs.srv import Trigger
+        response = self.call(Trigger, self.ros_common.STOP_SERVICE, Trigger.Request())
+        return response.message
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def start_nodes(params, output_dir):
+    """Start the four nodes as processes; return them with their log files."""
+    logs = Path(output_dir) / 'logs'
+    logs.mkdir(parents=True, exist_ok=True)
+    overrides = {'simulator': ['-p', 'real_time_factor:=0.0'],
+                 'recorder': ['-p', f'output_dir:={Path(output_dir).resolve()}']}
+    processes = []
+    for name in EXECUTABLES:
+        log = open(logs / f'{name}.log', 'w')
+        command = [executable(name), '--ros-args', '--params-file', params,
+                   *overrides.get(name, [])]
+        processes.append((name, subprocess.Popen(command, stdout=log,
+                                                 stderr=subprocess.STDOUT), log))
+    return processes
+
+
+def stop_nodes(processes):
+    """
+    Stop the nodes like Ctrl-C; return their exit codes by name.
+
+    A SIGINT that reaches a node while it is still starting can be lost, so
+    it is sent again every 2 s; after 15 s a node is killed, after printing
+    its threads' stacks to its log.
+    """
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline:
+        running = [p for _, p, _ in processes if p.poll() is None]
+        if not running:
+            break
+        for process in running:
+            process.send_signal(signal.SIGINT)
+        for process in running:
+            try:
+                process.wait(max(0.0, min(2.0, deadline - time.monotonic())))
+            except subprocess.TimeoutExpired:
+                pass
+    from twolink_reach_ros.ros.ros_common import kill_hung
+    codes = {}
+    for name, process, log in processes:
+        if process.poll() is None:
+            print(f'demo: {name} did not stop in 15 s: killed (the stacks of its threads '
+                  f'are at the end of {log.name})', file=sys.stderr)
+            kill_hung(process)
+        codes[name] = process.wait()
+        log.close()
+    return codes
+
+
+def _seconds(value):
+    return f'{value:.3f}' if value is not None else '-'
+
+
+def table(rows):
+    """Format the result rows as a text table."""
+    header = ('goal', 'region', 'verdict', 'executed', 'T* [s]', 'T_v [s]', 'outcome',
+              'final error [rad]', 'file')
+    lines = [header] + rows
+    widths = [max(len(str(row[i])) for row in lines) for i in range(len(header))]
+    text = ['  '.join(str(cell).ljust(w) for cell, w in zip(row, widths)) for row in lines]
+    text.insert(1, '  '.join('-' * w for w in widths))
+    return '\n'.join(text)
+
+
+def params_file_of(argv):
+    """Return the ``--params-file`` given after ``--ros-args``, or None."""
+    argv = list(argv)
+    if '--ros-args' not in argv:
+        return None
+    ros = argv[argv.index('--ros-args') + 1:]
+    if '--params-file' in ros and ros.index('--params-file') + 1 < len(ros):
+        return ros[ros.index('--params-file') + 1]
+    return None
+
+
+def run_goals(client, goals, timeout):
+    """Run the goals one after the other; return (goal id, verdict, result) of each."""
+    done = []
+    for goal_id, position in goals:
+        verdict = client.send(goal_id, position, timeout)
+        done.append((goal_id, verdict, client.result(goal_id, timeout)))
+    return done
+
+
+def preempt_and_stop(client, timeout):
+    """
+    In real time: a goal preempted at 30 % of its motion, a goal stopped at 40 %.
+
+    Returns the (goal id, verdict, result) rows and the stop service's message.
+    """
+    client.set_parameter('simulator', 'real_time_factor', 1.0)
+    time.sleep(0.5)             # joint states at the new pace before the first goal
+    here = client.verdicts[next(reversed(client.verdicts))]['target']
+    here = to_paper(here, client.convention)
+    rows = []
+    first = client.send_moving('to-be-preempted', (here[0] - 1.2, here[1] - 2.0), timeout)
+    time.sleep(0.3 * first['planned_T'])
+    second = client.send_moving('preempting', (here[0] - 0.4, here[1] + 1.0), timeout)
+    rows.append(('to-be-preempted', first, client.result('to-be-preempted', timeout)))
+    rows.append(('preempting', second, client.result('preempting', timeout + 20)))
+    start = to_paper(second['target'], client.convention)
+    third = client.send_moving('to-be-stopped', (start[0] + 1.0, start[1] - 1.5), timeout)
+    time.sleep(0.4 * third['planned_T'])
+    message = client.stop()
+    rows.append(('to-be-stopped', third, client.result('to-be-stopped', timeout)))
+    stop = client.result('stop-1', timeout)
+    rows.append(('stop-1', client.verdicts.get('stop-1', {'plan': 'stop'}), stop))
+    return rows, message
+
+
+def main(argv=None):
+    from rclpy.utilities import remove_ros_args
+    argv = list(sys.argv if argv is None else ['demo', *argv])
+    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    args.params = params_file_of(argv) or args.params
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    try:
+        parameters = load_parameters(args.params)
+        convention = read_parameter_file(args.params).get('joint2_angle', 'relative')
+        goals = read_goals(args.goals)
+    except (ParameterError, OSError, ValueError, KeyError, TypeError) as error:
+        print(f'demo: {error}', file=sys.stderr)
+        return 2
+    output_dir = Path(args.output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    before = set(output_dir.glob('*.mcap'))
+    started = time.monotonic()
+    processes = start_nodes(args.params, output_dir)
+    client = None
+    try:
+        client = DemoClient(convention)
+        client.wait_for_nodes(args.timeout)
+        client.wait_for_recorder(output_dir / 'logs' / 'recorder.log', args.timeout)
+        results = run_goals(client, goals, args.timeout)
+        more, stop_message = preempt_and_stop(client, args.timeout)
+        results += more
+        time.sleep(1.0)     # let the recorder close the last run
+    except (TimeoutError, FileNotFoundError, RuntimeError) as error:
+        print(f'demo: {error} (logs in {output_dir / "logs"})', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        if client is not None:
+            client.close()
+        codes = stop_nodes(processes)
+    files = sorted(set(output_dir.glob('*.mcap')) - before)
+    rows, marks, pictures, reasons = [], [], [], []
+    from twolink_reach_ros.viz.run_plot import plot_run
+    for goal_id, record, result in results:
+        region = record.get('region') or '-'
+        if record.get('plan') == 'stop':
+            answer = 'stop service'
+        elif not record.get('accepted'):
+            answer = f'error: {record.get("error")}'
+        elif record.get('reachable') is None:
+            answer = 'from a moving state'
+        elif record.get('reachable'):
+            answer = 'in R(M*)'
+        else:
+            answer = 'outside: ' + ', '.join(record.get('violated') or [])
+        errors = result.get('final_position_error')
+        error = max(errors) if errors else None
+        path = next((f for f in files if f.name.endswith(f'_goal-{goal_id}.mcap')), None)
+        if path is not None:
+            try:
+                plot_run(path, path.with_suffix('.png'))
+                pictures.append(str(path.with_suffix('.png')))
+            except Exception as problem:  # noqa: B902 - a picture must not stop the demo
+                print(f'demo: no picture of {path.name}: {problem}', file=sys.stderr)
+        rows.append((goal_id, region, answer, record.get('plan') or '-',
+                     _seconds(record.get('T')), _seconds(record.get('time_optimal_T')),
+                     result.get('outcome', '-'), f'{error:.1e}' if error is not None else '-',
+                     path.name if path else '-'))
+        if result.get('reason') and result.get('outcome') != 'preempted':
+            reasons.append(f'{goal_id}: {result["outcome"]}: {result["reason"]}')
+        if record.get('reachable') is not None and record.get('start') and record.get('target'):
+            start = to_paper(record['start'], record['joint2_angle'])
+            target = to_paper(record['target'], record['joint2_angle'])
+            marks.append((goal_id, (target[0] - start[0], target[1] - start[1]),
+                          bool(record.get('reachable'))))
+    print(table(rows))
+    for line in reasons:
+        print(line)
+    print(f'\nstop service: {stop_message}')
+    from twolink_reach_ros.viz.pictures import draw_domain
+    picture = draw_domain(parameters, output_dir / 'domain.png', goals=marks,
+                          title='R(M*) with the demo goals (displacement from each start)')
+    print(f'\n{len(files)} MCAP file(s) in {output_dir}/, picture {picture}')
+    for path in pictures:
+        print(f'  run picture {path}')
+    print(f'node exit codes: {codes}; {time.monotonic() - started:.1f} s')
+    return 0 if all(code == 0 for code in codes.values()) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

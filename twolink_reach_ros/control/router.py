@@ -1,0 +1,717 @@
+"""
+The runs of a recording: which message belongs to which goal's run (pure: no ROS, no files).
+
+The recorder and ``replay --summary`` both feed messages through a
+:class:`Router`, so a file is cut and read by the same rules. Events go in,
+each with ``now_ns`` (when it was received, integer ns: the recorder's wall
+clock, or a file's log time) and an opaque ``item`` (what to write); actions
+come out::
+
+    router = Router(Settings(close_delay_ns=500_000_000))
+    for action in router.handle(Goal(now_ns, 'g1', item)):
+        ...     # Open(run), Write(run, item, now_ns, flush), Close(run, reason),
+                # Outside(item, kind, reason)
+
+Events: :class:`Goal`, :class:`Verdict`, :class:`Trajectory`,
+:class:`Status`, :class:`Result` (the event messages, found by goal id),
+:class:`Stream` (joint states, clock, markers: found by their stamp) and
+:class:`Tick` (time passes); :meth:`Router.finish` ends everything. Every
+item handed in comes out exactly once, in a Write or an Outside; every run
+opened is closed. Stamps are integer nanoseconds of the arm's clock.
+
+The rules:
+
+1. Every goal message starts its own run (numbered in goal order). A run
+   whose goal has an id (header.frame_id) is opened at once; one without
+   waits for the id its verdict gives (the server makes ``goal-N``).
+2. A verdict, trajectory, status or result belongs to the OLDEST open run of
+   its goal id that lacks it: a verdict to one without a verdict (else to
+   the oldest run without an id and without a verdict), a trajectory to one
+   without a trajectory, a "moving" to one without "moving" and without an
+   end status, a "done", "preempted" or "aborted" to one without such a
+   status, a result to one without a result (never to a run whose verdict
+   said that no trajectory follows, see below). An event
+   message no run lacks waits ``hold_ns`` for its run to appear (its goal
+   may arrive later: the topics are not ordered against each other); then a
+   trajectory or "moving" is a correction of the youngest run of its id
+   still moving, a result goes to a run without motion, anything else is
+   outside any run.
+3. A run's motion window in the arm's clock: it starts at the "moving"
+   status stamp, else at the trajectory's non-zero header.stamp, else at the
+   result's start_stamp_ns; it ends at the "done"/"preempted"/"aborted"
+   status stamp, else at the result's end_stamp_ns, and never later than the
+   start of the next younger motion when no run between them may still move
+   (the arm moves one motion at a time: a preempting trajectory stamped t_s
+   ends the preempted window at t_s).
+4. A stream message belongs to the oldest run whose window holds its stamp
+   (ends included, so a boundary state goes to the run that ends there). It
+   is written at once when that window's end is known; into a window still
+   open at its end it is written after ``hold_ns`` (the status that would
+   end the window earlier can be on its way). A message no window holds is
+   buffered (at most ``max_buffered``) while a run whose start is not known
+   yet (or known only from its trajectory's stamp, which "moving" overrules)
+   could take it: one whose goal came before the stamp's time (``hold_ns``
+   of lateness allowed); otherwise, after ``hold_ns``, it is outside any
+   run. Arrival order and log time never decide where a stream message goes.
+5. A run ends at its terminal status or result, at its verdict when no
+   trajectory follows, when a younger run's motion starts before it has
+   started one ("superseded"), or when the arm's clock reaches the start of
+   a younger run's motion. It is closed ``close_delay_ns`` after it ended,
+   and not before every stream topic has delivered a stamp past its end
+   (a topic silent for ``close_delay_ns`` is not waited for): a stream that
+   lags behind the statuses (a fast simulator: seconds at
+   real_time_factor 0) is waited for, so a run never waits past its
+   motion's end, as the stream shows it, plus ``close_delay_ns``. A run with no
+   verdict and nothing else after ``verdict_timeout_ns`` is closed
+   ("no-verdict"), a run open for ``max_run_ns`` too ("max-duration").
+"""
+
+from collections import Counter, deque
+from dataclasses import dataclass, replace
+
+#: A timeout that never expires (``replay --summary`` reads a whole file so).
+NEVER = float('inf')
+#: The statuses that end a motion.
+TERMINAL_STATES = ('done', 'preempted', 'aborted')
+#: The result outcomes of the server, and the status that matches each.
+OUTCOME_OF_STATE = {'done': 'succeeded', 'preempted': 'preempted', 'aborted': 'aborted'}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The router's timing, in nanoseconds of receive time, and its buffer bound."""
+
+    verdict_timeout_ns: float = 3_000_000_000
+    close_delay_ns: float = 500_000_000
+    max_run_ns: float = 600_000_000_000
+    hold_ns: float = 500_000_000
+    max_buffered: int = 50_000
+
+
+#: For reading a whole file: nothing times out, the buffer is unbounded.
+PATIENT = Settings(verdict_timeout_ns=NEVER, close_delay_ns=NEVER, max_run_ns=NEVER,
+                   hold_ns=NEVER, max_buffered=10**12)
+
+
+# -- events ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Goal:
+    """A goal message; ``frame_id`` is its id, or '' when the server names it."""
+
+    now_ns: int
+    frame_id: str
+    item: object = None
+    kind = 'goal'
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A verdict: its goal id (None when unreadable); ``trajectory``: one follows."""
+
+    now_ns: int
+    goal_id: object
+    trajectory: bool = True
+    item: object = None
+    kind = 'verdict'
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A trajectory: its goal id (header.frame_id) and header.stamp (0: starts on receipt)."""
+
+    now_ns: int
+    goal_id: object
+    stamp_ns: int = 0
+    item: object = None
+    kind = 'trajectory'
+
+
+@dataclass(frozen=True)
+class Status:
+    """A simulator status: goal id, state, stamp_ns (None when missing)."""
+
+    now_ns: int
+    goal_id: object
+    state: str
+    stamp_ns: object = None
+    item: object = None
+    kind = 'status'
+
+
+@dataclass(frozen=True)
+class Result:
+    """A server result: goal id, outcome, start_stamp_ns and end_stamp_ns (None when unknown)."""
+
+    now_ns: int
+    goal_id: object
+    outcome: str
+    start_stamp_ns: object = None
+    end_stamp_ns: object = None
+    item: object = None
+    kind = 'result'
+
+
+@dataclass(frozen=True)
+class Stream:
+    """A stamped stream message (joint state, clock, markers); stamp None when unreadable."""
+
+    now_ns: int
+    topic: str
+    stamp_ns: object
+    item: object = None
+    kind = 'stream'
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Time passes (timeouts, held messages)."""
+
+    now_ns: int
+    kind = 'tick'
+
+
+# -- actions --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Open:
+    """Create the run's file (``run.label`` names it)."""
+
+    run: object
+
+
+@dataclass(frozen=True)
+class Write:
+    """Write ``item`` (received at ``now_ns``) into the run's file; ``flush``: close the chunk."""
+
+    run: object
+    item: object
+    now_ns: int
+    flush: bool
+    kind: str
+
+
+@dataclass(frozen=True)
+class Close:
+    """Close the run's file; ``reason`` is what ended the run."""
+
+    run: object
+    reason: str
+
+
+@dataclass(frozen=True)
+class Outside:
+    """``item`` belongs to no run (``reason`` says why; ``goal_id`` of an event message)."""
+
+    item: object
+    kind: str
+    reason: str
+    goal_id: object = None
+
+
+class Run:
+    """What the router knows of one goal's run (read its attributes, never set them)."""
+
+    def __init__(self, number, frame_id, opened_ns, floor_ns):
+        self.number = number
+        self.frame_id = frame_id
+        self.goal_id = frame_id or None
+        self.opened_ns = opened_ns          # receive time of the goal
+        self.floor_ns = floor_ns            # its motion starts later (Router._floor)
+        self.is_open = False                # Open emitted
+        self.closed = False
+        self.verdict = False
+        self.motion = None                  # from the verdict: a trajectory follows (or not)
+        self.trajectories = 0
+        self.moving = False
+        self.moving_ns = None
+        self.trajectory_ns = None
+        self.result = None                  # the result's outcome
+        self.result_start_ns = None
+        self.result_end_ns = None
+        self.terminal = None                # 'done', 'preempted' or 'aborted'
+        self.terminal_ns = None
+        self.superseded_ns = None           # start of a younger run's motion
+        self.ended_ns = None                # receive time when the run ended
+        self.end = None                     # what ended it
+        self.written = Counter()            # kind -> messages written
+        self.early = []                     # writes before Open
+
+    @property
+    def label(self):
+        """Return the run's goal id, or its frame_id, or ``unnamed-N``."""
+        return self.goal_id or self.frame_id or f'unnamed-{self.number}'
+
+    @property
+    def start_ns(self):
+        """Start of the motion window (arm's clock, ns), or None while unknown."""
+        for value in (self.moving_ns, self.trajectory_ns, self.result_start_ns):
+            if value is not None:
+                return value
+        return None
+
+    @property
+    def end_ns(self):
+        """End of the motion window (arm's clock, ns), or None while unknown."""
+        own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
+        ends = [v for v in (own, self.superseded_ns) if v is not None]
+        return min(ends) if ends else None
+
+    @property
+    def outcome(self):
+        """Return the result's outcome, else the one of the terminal status, else None."""
+        return self.result or OUTCOME_OF_STATE.get(self.terminal)
+
+    @property
+    def untouched(self):
+        """Tell whether nothing but the goal arrived yet (the verdict timeout applies)."""
+        return not (self.verdict or self.trajectories or self.moving or self.terminal
+                    or self.result is not None)
+
+    def __repr__(self):
+        return (f'Run(#{self.number} {self.label!r} window=[{self.start_ns}, {self.end_ns}] '
+                f'end={self.end!r})')
+
+
+def _stamp(value):
+    """Return an integer stamp, or None for anything else (JSON can carry any type)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    if value != value or value in (float('inf'), float('-inf')):
+        return None
+    return int(value)
+
+
+class Router:
+    """Route events to runs by the rules of the module; see its docstring."""
+
+    def __init__(self, settings=Settings()):
+        self.settings = settings
+        self.runs = []                      # not yet closed, in goal order
+        self.count = 0
+        self.latest_stamp_ns = None         # the arm's clock as far as received
+        self._clock = deque()               # (receive time, latest stamp) of the last hold_ns
+        self._topics = {}                   # stream topic -> (last stamp, its receive time)
+        self.outside = Counter()            # (kind, reason) -> messages outside any run
+        self._stream = deque()              # stream events not yet decided, younger than hold
+        self._parked = deque()              # older ones that only a change can decide
+        self._waiting = deque()             # event messages waiting for their run
+        self._windows = []                  # [(run, start, end or None)], oldest run first
+        self._dirty = True                  # runs changed: refresh the windows and decide
+
+    # -- the interface ----------------------------------------------------------
+
+    def handle(self, event):
+        """Take one event; return the actions it causes, in order."""
+        out = []
+        kind = event.kind
+        if kind == 'stream':
+            self._on_stream(event, out)
+        elif kind == 'goal':
+            self._on_goal(event, out)
+        elif kind != 'tick':
+            if event.goal_id is None or event.goal_id == '':
+                self._outside(event, 'no goal id', out)
+            elif not self._place(event, out):
+                self._waiting.append(event)
+        self._advance(event.now_ns, out)
+        return out
+
+    def tick(self, now_ns):
+        """Let time pass: the same as ``handle(Tick(now_ns))``."""
+        return self.handle(Tick(now_ns))
+
+    def finish(self, now_ns):
+        """End and close every run, writing what their windows hold; return the actions."""
+        out = []
+        self._refresh(now_ns)
+        for run in self.runs:
+            if run.ended_ns is None:
+                run.ended_ns, run.end = now_ns, 'shutdown'
+        self._drain(now_ns, out, final=True)
+        while self._waiting:
+            self._give_up(self._waiting.popleft(), out)
+        for run in list(self.runs):
+            self._close(run, run.end, out)
+        return out
+
+    def configure(self, settings):
+        """Take new settings (they apply at once, also to runs already ended)."""
+        self.settings = settings
+        self._dirty = True
+
+    # -- goals and event messages -------------------------------------------------
+
+    def _on_goal(self, event, out):
+        self.count += 1
+        run = Run(self.count, str(event.frame_id or ''), event.now_ns, self._floor(event.now_ns))
+        self.runs.append(run)
+        if run.goal_id is not None:
+            self._open(run, out)
+        self._write(run, event, out, flush=True)
+        self._dirty = True
+        self._retry_waiting(out)
+
+    def _place(self, event, out, correction=False):
+        """
+        Give an event message to its run (rule 2); False when it has none yet.
+
+        A trajectory or "moving" that no run lacks is a correction, and a result
+        goes to a run whose verdict said no trajectory follows, only when
+        ``correction`` (it waited for a younger goal of its id, which did not come).
+        """
+        goal_id = str(event.goal_id)
+        kind = event.kind
+        runs = [r for r in self.runs if r.goal_id == goal_id]
+        run = None
+        if kind == 'verdict':
+            run = next((r for r in runs if not r.verdict), None)
+            if run is None:
+                run = next((r for r in self.runs if r.goal_id is None and not r.verdict), None)
+                if run is not None:
+                    run.goal_id = goal_id
+                    self._open(run, out)
+            if run is not None:
+                run.verdict = True
+                run.motion = bool(event.trajectory)
+        elif kind == 'trajectory':
+            run = next((r for r in runs if r.motion is not False and not r.trajectories), None)
+            if run is None and correction:
+                run = next((r for r in reversed(runs)
+                            if r.trajectories and r.ended_ns is None), None)
+            if run is not None:
+                stamp = _stamp(event.stamp_ns)
+                if not run.trajectories and stamp:
+                    run.trajectory_ns = stamp
+                run.trajectories += 1
+        elif kind == 'status':
+            run = self._status_run(event, runs, correction)
+        elif kind == 'result':
+            # the server's result of an accepted goal: a run without motion only at last
+            run = next((r for r in runs if r.result is None and r.motion is not False), None)
+            if run is None and correction:
+                run = next((r for r in runs if r.result is None), None)
+            if run is not None:
+                run.result = str(event.outcome)
+                if run.motion is not False:
+                    run.result_start_ns = _stamp(event.start_stamp_ns)
+                    run.result_end_ns = _stamp(event.end_stamp_ns)
+                if run.end == 'superseded':
+                    run.end = run.result
+        if run is None:
+            return False
+        self._write(run, event, out, flush=kind != 'trajectory')
+        self._dirty = True
+        if kind == 'verdict':
+            self._retry_waiting(out)
+        return True
+
+    @staticmethod
+    def _status_run(event, runs, correction):
+        state = event.state
+        stamp = _stamp(event.stamp_ns)
+        if state == 'moving':
+            run = next((r for r in runs if r.motion is not False and not r.moving
+                        and r.terminal is None), None)
+            if run is not None:
+                run.moving_ns = stamp
+            elif correction:                    # moving again
+                run = next((r for r in reversed(runs) if r.moving and r.ended_ns is None),
+                           None)
+            if run is not None:
+                run.moving = True
+            return run
+        if state in TERMINAL_STATES:
+            run = next((r for r in runs if r.terminal is None and r.motion is not False), None)
+            if run is not None:
+                run.terminal = state
+                run.terminal_ns = stamp
+                if run.end == 'superseded':     # its own word on how it ended
+                    run.end = state
+            return run
+        return next((r for r in runs if r.ended_ns is None), None)
+
+    def _give_up(self, event, out):
+        """Place an event message that waited in vain: a correction, or outside any run."""
+        if not self._place(event, out, correction=True):
+            self._outside(event, 'no open run', out)
+
+    def _retry_waiting(self, out):
+        if not self._waiting:
+            return
+        waiting, self._waiting = self._waiting, deque()
+        for event in waiting:
+            if not self._place(event, out):
+                self._waiting.append(event)
+
+    # -- stream messages ---------------------------------------------------------
+
+    def _on_stream(self, event, out):
+        stamp = _stamp(event.stamp_ns)
+        if stamp is None:
+            self._outside(event, 'no stamp', out)
+            return
+        # the arm's clock: the last stamp of each topic (a restarted simulator starts again)
+        self._topics[event.topic] = (stamp, event.now_ns)
+        latest = max(last for last, _ in self._topics.values())
+        if latest != self.latest_stamp_ns:
+            self.latest_stamp_ns = latest
+            self._clock.append((event.now_ns, latest))
+            if any(r.superseded_ns is not None and r.ended_ns is None
+                   and r.superseded_ns <= latest for r in self.runs):
+                self._dirty = True          # the arm's clock reached a younger motion
+        if not self._dirty:
+            # written at once when a window with a known end holds it
+            run, open_ended = self._window_of(stamp)
+            if run is not None and not open_ended:
+                self._write(run, event, out, flush=False)
+                return
+        self._stream.append(event)
+
+    def _floor(self, now_ns):
+        """
+        Return the arm's clock as received ``hold_ns`` before ``now_ns``.
+
+        A goal received now (``hold_ns`` late at most) starts its motion later.
+        """
+        before = now_ns - self.settings.hold_ns
+        clock = self._clock
+        while len(clock) > 1 and clock[1][0] <= before:
+            clock.popleft()
+        return clock[0][1] if clock and clock[0][0] <= before else None
+
+    def _window_of(self, stamp):
+        """Return the run whose window holds ``stamp`` (oldest first) and if it is open-ended."""
+        for run, start, end in self._windows:
+            if start <= stamp and (end is None or stamp <= end):
+                return run, end is None
+        return None, False
+
+    def _claimable(self, stamp):
+        """Whether a run whose motion window is not known yet could still take ``stamp``."""
+        for run in self.runs:
+            # a start from the trajectory's stamp alone is provisional: "moving" may move it
+            if (run.moving_ns is None and run.result_start_ns is None and _may_move(run)
+                    and (run.floor_ns is None or stamp >= run.floor_ns)
+                    and (run.superseded_ns is None or stamp <= run.superseded_ns)):
+                return True
+        return False
+
+    def _decide(self, event, now_ns, out, final):
+        """Write an aged stream message or put it outside; False when it must wait."""
+        run, open_ended = self._window_of(event.stamp_ns)
+        aged = final or now_ns - event.now_ns >= self.settings.hold_ns
+        if run is not None and (not open_ended or aged):
+            self._write(run, event, out, flush=False)
+        elif run is None and aged and (final or not self._claimable(event.stamp_ns)):
+            self._outside(event, 'no run', out)
+        else:
+            return False
+        return True
+
+    def _drain(self, now_ns, out, changed=True, final=False):
+        """
+        Decide the buffered stream messages that can be decided now.
+
+        After a change every one is looked at again; otherwise only those that
+        have just waited ``hold_ns`` (the others wait for a change).
+        """
+        hold = self.settings.hold_ns
+        if changed or final:
+            parked, self._parked = self._parked, deque()
+            for event in parked:
+                if not self._decide(event, now_ns, out, final):
+                    self._parked.append(event)
+            young, self._stream = self._stream, deque()
+            for event in young:
+                if not self._decide(event, now_ns, out, final):
+                    aged = now_ns - event.now_ns >= hold
+                    (self._parked if aged else self._stream).append(event)
+        else:
+            stream = self._stream
+            while stream and now_ns - stream[0].now_ns >= hold:
+                event = stream.popleft()
+                if not self._decide(event, now_ns, out, final):
+                    self._parked.append(event)
+        excess = len(self._parked) + len(self._stream) - self.settings.max_buffered
+        while excess > 0:
+            self._outside((self._parked or self._stream).popleft(), 'buffer full', out)
+            excess -= 1
+
+    # -- time ------------------------------------------------------------------
+
+    def _refresh(self, now_ns):
+        """Bring the windows up to date and mark the runs that ended (rules 3 and 5)."""
+        runs = self.runs
+        latest = self.latest_stamp_ns
+        for i in range(len(runs) - 1, -1, -1):         # youngest first
+            run = runs[i]
+            start = run.start_ns
+            # the next younger motion ends this one, unless a run between may still move
+            for younger in runs[i + 1:]:
+                other = younger.start_ns
+                if other is not None and (start is None or other > start):
+                    if run.superseded_ns is None or other < run.superseded_ns:
+                        run.superseded_ns = other   # kept: the younger run may close first
+                    break
+                if other is None and _may_move(younger):
+                    break
+            if run.ended_ns is not None:
+                continue
+            reason = None
+            if run.terminal is not None:
+                reason = run.terminal
+            elif run.result is not None:
+                reason = run.result
+            elif run.motion is False:
+                reason = 'verdict'
+            elif run.superseded_ns is not None and (
+                    (start is None and not run.trajectories)
+                    or (latest is not None and latest >= run.superseded_ns)):
+                reason = 'superseded'
+            if reason is not None:
+                run.ended_ns, run.end = now_ns, reason
+        self._windows = [(r, r.start_ns, r.end_ns) for r in runs if r.start_ns is not None]
+        self._dirty = False
+
+    def _advance(self, now_ns, out):
+        settings = self.settings
+        changed = self._dirty
+        if changed:
+            self._refresh(now_ns)
+        self._drain(now_ns, out, changed=changed)
+        while self._waiting and now_ns - self._waiting[0].now_ns >= settings.hold_ns:
+            self._give_up(self._waiting.popleft(), out)
+        for run in list(self.runs):
+            age = now_ns - run.opened_ns
+            if run.ended_ns is None and run.untouched and age >= settings.verdict_timeout_ns:
+                run.ended_ns, run.end = now_ns, 'no-verdict'
+                self._close(run, 'no-verdict', out)
+            elif age >= settings.max_run_ns:
+                if run.ended_ns is None:
+                    run.ended_ns, run.end = now_ns, 'max-duration'
+                self._close(run, 'max-duration', out)
+            elif (run.ended_ns is not None
+                  and now_ns - run.ended_ns >= settings.close_delay_ns
+                  and self.stream_passed(run.end_ns, now_ns)):
+                self._close(run, run.end, out)
+        if self._dirty:                     # runs were closed
+            self._refresh(now_ns)
+            self._drain(now_ns, out)
+
+    def stream_passed(self, end_ns, now_ns):
+        """
+        Tell whether every stream topic has delivered a stamp past ``end_ns``.
+
+        Each topic comes in order, so then nothing stamped up to the end is
+        still on its way. A topic silent for ``close_delay_ns`` is not waited
+        for (a foreign arm may stop publishing at rest, a simulator may die).
+        """
+        if end_ns is None:
+            return True
+        silent = now_ns - self.settings.close_delay_ns
+        return all(latest > end_ns or received <= silent
+                   for latest, received in self._topics.values())
+
+    # -- output ------------------------------------------------------------------
+
+    def _open(self, run, out):
+        if not run.is_open:
+            run.is_open = True
+            out.append(Open(run))
+            out.extend(run.early)
+            run.early = []
+
+    def _write(self, run, event, out, flush):
+        run.written[event.kind] += 1
+        write = Write(run, event.item, event.now_ns, flush, event.kind)
+        if run.is_open:
+            out.append(write)
+        else:
+            run.early.append(write)
+
+    def _close(self, run, reason, out):
+        """Write what the run's window holds, then close it."""
+        if run.closed:
+            return
+        if any(w[0] is run for w in self._windows):
+            for name in ('_parked', '_stream'):
+                keep = deque()
+                for event in getattr(self, name):
+                    if self._window_of(event.stamp_ns)[0] is run:
+                        self._write(run, event, out, flush=False)
+                    else:
+                        keep.append(event)
+                setattr(self, name, keep)
+        self._open(run, out)
+        run.closed = True
+        self.runs.remove(run)
+        self._windows = [w for w in self._windows if w[0] is not run]
+        self._dirty = True
+        out.append(Close(run, reason))
+
+    def _outside(self, event, reason, out):
+        self.outside[(event.kind, reason)] += 1
+        out.append(Outside(event.item, event.kind, reason, getattr(event, 'goal_id', None)))
+
+
+def _may_move(run):
+    """Whether a run without a known start may still have a motion."""
+    return (run.motion is not False and run.terminal != 'aborted'
+            and (run.ended_ns is None or run.trajectories > 0))
+
+
+def with_times(settings, **seconds):
+    """Return ``settings`` with some durations given in seconds (``close_delay=0.5``)."""
+    return replace(settings, **{f'{name}_ns': value * 1e9 for name, value in seconds.items()})
+
+
+def event_of(role, message, now_ns, item=None, nanoseconds=None, stream_topics=(),
+             stamp_of=None):
+    """
+    Return the router event of a decoded message of topic role ``role``.
+
+    ``message`` is an rclpy or a rosbags message (same attributes);
+    ``nanoseconds(time)`` turns a builtin_interfaces/Time into integer ns
+    (default sec * 1e9 + nanosec); ``stamp_of(message)`` returns the stamp of
+    a stream message (``stream_topics``). The event messages' JSON records
+    are read tolerantly (:mod:`records`); an unreadable one gives an event
+    without goal id (outside any run).
+    """
+    from twolink_reach_ros.control import topics
+    from twolink_reach_ros.core import records
+    if nanoseconds is None:
+        nanoseconds = _nanoseconds
+    if role in stream_topics:
+        stamp = stamp_of(message) if stamp_of is not None else None
+        return Stream(now_ns, role, nanoseconds(stamp) if stamp is not None else None, item)
+    if role == topics.GOAL_TOPIC:
+        return Goal(now_ns, str(message.header.frame_id), item)
+    if role == topics.TRAJECTORY_TOPIC:
+        return Trajectory(now_ns, str(message.header.frame_id),
+                          nanoseconds(message.header.stamp), item)
+    if role == topics.VERDICT_TOPIC:
+        record = records.VerdictRecord.from_json(message.data)
+        if record is None:
+            return Verdict(now_ns, None, False, item)
+        return Verdict(now_ns, _id(record.goal_id), bool(record.trajectory), item)
+    if role == topics.STATUS_TOPIC:
+        record = records.StatusRecord.from_json(message.data)
+        if record is None:
+            return Status(now_ns, None, '', None, item)
+        return Status(now_ns, _id(record.goal_id), str(record.state), record.stamp_ns, item)
+    if role == topics.RESULT_TOPIC:
+        record = records.ResultRecord.from_json(message.data)
+        if record is None:
+            return Result(now_ns, None, '', None, None, item)
+        return Result(now_ns, _id(record.goal_id), str(record.outcome), record.start_stamp_ns,
+                      record.end_stamp_ns, item)
+    return None
+
+
+def _id(value):
+    return None if value is None else str(value)
+
+
+def _nanoseconds(time):
+    return int(time.sec) * 1_000_000_000 + int(time.nanosec)

@@ -1,0 +1,389 @@
+"""
+The simulator's decisions, without ROS: trajectories in, integrated states and statuses out.
+
+A :class:`ReceivedTrajectory` is a JointTrajectory as joint_trajectory_controller
+(JTC) reads it: validated by the rules of JTC's ``validate_trajectory_msg``
+(joint names, at least one point, strictly increasing ``time_from_start``,
+sizes, the last point at rest, not ending in the past), and interpolated as JTC
+does (per segment: quintic with positions, velocities and accelerations,
+cubic with positions and velocities, linear with positions only).
+
+:class:`SimulatorCore` executes them on a :class:`plant.Plant` the way JTC
+replaces trajectories: a trajectory whose ``header.stamp`` is zero starts
+now; one stamped in the future replaces the running one from that instant
+(the old goal ends ``preempted`` there); one stamped in the past starts at
+the point matching now. At its start instant the trajectory's desired
+position must match the simulated state within ``trajectory_start_tolerance``
+(any joint), else it is refused with an ``aborted`` status and the running
+motion goes on. The torques are the trajectory's efforts (held from each
+point to the next) or, without efforts, the feed-forward torques of the
+model's inverse dynamics from the accelerations (exact for the
+piecewise-constant relay); with ``controller: pd`` a PD term on the joint
+angles is added every integration step, as a JTC with an effort interface
+and PID gains does, and after the end the last point is held. Times are
+integer nanoseconds of the simulated clock.
+"""
+
+from bisect import bisect_right
+from dataclasses import dataclass
+
+import numpy as np
+
+from twolink_reach_ros.core.conventions import array_to_paper, from_paper, to_paper
+from twolink_reach_ros.core.dynamics import ArmState, clip_torques
+from twolink_reach_ros.core.plant import nominal_inverse_dynamics, Plant, PlantModel
+from twolink_reach_ros.core.records import StatusRecord
+
+NS = 1_000_000_000
+
+
+class TrajectoryError(ValueError):
+    """A trajectory that JTC's rules refuse; the text says why, on one line."""
+
+
+def _pairs(rows, name, index, required=False):
+    """Return the (n x 2) array of one field of the points, or None when all are empty."""
+    sizes = {len(row) for row in rows}
+    if sizes == {0} and not required:
+        return None
+    if sizes != {2}:
+        raise TrajectoryError(f'every point needs {name} of both joints (or none at all), '
+                              f'got sizes {sorted(sizes)}')
+    return np.array([[row[index[0]], row[index[1]]] for row in rows], dtype=float)
+
+
+@dataclass(frozen=True)
+class ReceivedTrajectory:
+    """
+    A validated trajectory in the paper's angles, relative to its own start (SI, ns).
+
+    ``times_ns``: time_from_start of each point; ``positions`` (n x 2),
+    ``velocities``, ``accelerations`` (n x 2 or None), ``efforts`` (n x 2
+    joint torques or None).
+    """
+
+    goal_id: str
+    stamp_ns: int
+    times_ns: tuple
+    positions: np.ndarray
+    velocities: object
+    accelerations: object
+    efforts: object
+
+    @classmethod
+    def from_message(cls, goal_id, stamp_ns, msg_joint_names, points, joint_names,
+                     convention):
+        """
+        Return the trajectory of a JointTrajectory's fields, validated by JTC's rules.
+
+        ``points`` are (positions, velocities, accelerations, effort,
+        time_from_start_ns) per point, in the message's joint order and
+        ``convention``. Raises TrajectoryError.
+        """
+        names = list(msg_joint_names)
+        if len(names) != len(set(names)) or sorted(names) != sorted(joint_names):
+            raise TrajectoryError(f'joint_names {names} are not {list(joint_names)}')
+        if not points:
+            raise TrajectoryError('no points')
+        index = [names.index(n) for n in joint_names]
+        times = [int(p[4]) for p in points]
+        if any(b <= a for a, b in zip(times, times[1:])) or times[0] < 0:
+            raise TrajectoryError('time_from_start is not strictly increasing')
+        positions = _pairs([p[0] for p in points], 'positions', index, required=True)
+        velocities = _pairs([p[1] for p in points], 'velocities', index)
+        accelerations = _pairs([p[2] for p in points], 'accelerations', index)
+        efforts = _pairs([p[3] for p in points], 'effort', index)
+        if accelerations is not None and velocities is None:
+            raise TrajectoryError('accelerations without velocities: JTC interpolates nothing')
+        if velocities is not None and np.any(velocities[-1] != 0.0):
+            raise TrajectoryError('the last point must be at rest (velocities exactly zero)')
+        if not (np.all(np.isfinite(positions)) and all(
+                a is None or np.all(np.isfinite(a))
+                for a in (velocities, accelerations, efforts))):
+            raise TrajectoryError('a point holds a value that is not finite')
+        return cls(goal_id, int(stamp_ns), tuple(times), array_to_paper(positions, convention),
+                   None if velocities is None else array_to_paper(velocities, convention),
+                   None if accelerations is None else array_to_paper(accelerations,
+                                                                     convention),
+                   efforts)
+
+    @property
+    def duration_ns(self):
+        return self.times_ns[-1]
+
+    def segment(self, t_ns):
+        """Return the index of the point that starts the segment holding ``t_ns``."""
+        return max(0, bisect_right(self.times_ns, t_ns) - 1)
+
+    def desired(self, t_ns, before=None):
+        """
+        Return the desired positions, velocities and accelerations at ``t_ns``, as JTC.
+
+        Before the first point JTC blends from the state at the switch
+        (``before``: positions, velocities) to the first point; after the
+        last it holds the last point.
+        """
+        times = self.times_ns
+        if t_ns >= times[-1]:
+            return self.positions[-1], np.zeros(2), np.zeros(2)
+        if t_ns < times[0]:
+            if before is None or times[0] == 0:
+                return self.positions[0], np.zeros(2), np.zeros(2)
+            a = (np.asarray(before[0]), np.asarray(before[1]), np.zeros(2))
+            b = self._point(0)
+            return _spline(a, b, times[0] / NS, t_ns / NS,
+                           self.velocities is not None, self.accelerations is not None)
+        i = self.segment(t_ns)
+        h = (times[i + 1] - times[i]) / NS
+        return _spline(self._point(i), self._point(i + 1), h, (t_ns - times[i]) / NS,
+                       self.velocities is not None, self.accelerations is not None)
+
+    def _point(self, i):
+        zero = np.zeros(2)
+        return (self.positions[i],
+                self.velocities[i] if self.velocities is not None else zero,
+                self.accelerations[i] if self.accelerations is not None else zero)
+
+    def feedforward(self, arm, t_ns):
+        """
+        Return the feed-forward torques (M1, M2) held at ``t_ns`` (zero after the end).
+
+        The efforts of the point that starts the segment; without efforts,
+        the model's inverse dynamics (2.1) of its accelerations; with neither,
+        of the spline's acceleration at ``t_ns``.
+        """
+        if t_ns >= self.times_ns[-1] or t_ns < self.times_ns[0]:
+            return 0.0, 0.0
+        i = self.segment(t_ns)
+        if self.efforts is not None:
+            return float(self.efforts[i][0]), float(self.efforts[i][1])
+        if self.accelerations is not None:
+            acceleration = self.accelerations[i]
+        else:
+            acceleration = self.desired(t_ns)[2]
+        m1, m2 = nominal_inverse_dynamics(arm, acceleration)
+        return float(m1), float(m2)
+
+
+def _spline(a, b, h, t, has_velocity, has_acceleration):
+    """Return JTC's segment between states a and b (positions, velocities, accelerations)."""
+    (p0, v0, a0), (p1, v1, a1) = a, b
+    if h <= 0.0:
+        return p1, v1, a1
+    if not has_velocity:                                    # linear
+        slope = (p1 - p0) / h
+        return p0 + slope * t, slope, np.zeros(2)
+    if not has_acceleration:                                # cubic
+        c2 = (-3.0 * p0 + 3.0 * p1 - 2.0 * v0 * h - v1 * h) / h ** 2
+        c3 = (2.0 * p0 - 2.0 * p1 + v0 * h + v1 * h) / h ** 3
+        return (p0 + v0 * t + c2 * t ** 2 + c3 * t ** 3, v0 + 2.0 * c2 * t + 3.0 * c3 * t ** 2,
+                2.0 * c2 + 6.0 * c3 * t)
+    # quintic, JTC's coefficients
+    c2 = 0.5 * a0
+    c3 = (-20.0 * p0 + 20.0 * p1 - 3.0 * a0 * h ** 2 + a1 * h ** 2 - 12.0 * v0 * h
+          - 8.0 * v1 * h) / (2.0 * h ** 3)
+    c4 = (30.0 * p0 - 30.0 * p1 + 3.0 * a0 * h ** 2 - 2.0 * a1 * h ** 2 + 16.0 * v0 * h
+          + 14.0 * v1 * h) / (2.0 * h ** 4)
+    c5 = (-12.0 * p0 + 12.0 * p1 - a0 * h ** 2 + a1 * h ** 2 - 6.0 * v0 * h
+          - 6.0 * v1 * h) / (2.0 * h ** 5)
+    position = p0 + v0 * t + c2 * t ** 2 + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
+    velocity = v0 + 2.0 * c2 * t + 3.0 * c3 * t ** 2 + 4.0 * c4 * t ** 3 + 5.0 * c5 * t ** 4
+    acceleration = 2.0 * c2 + 6.0 * c3 * t + 12.0 * c4 * t ** 2 + 20.0 * c5 * t ** 3
+    return position, velocity, acceleration
+
+
+def quintic_positions(times, positions, velocities, accelerations, at):
+    """Positions of JTC's quintic spline through points (times s, n x 2 arrays) at ``at`` (s)."""
+    times = np.asarray(times, dtype=float)
+    result = []
+    for t in np.atleast_1d(at):
+        i = min(max(int(np.searchsorted(times, t, side='right')) - 1, 0), len(times) - 2)
+        h = times[i + 1] - times[i]
+        a = (positions[i], velocities[i], accelerations[i])
+        b = (positions[i + 1], velocities[i + 1], accelerations[i + 1])
+        result.append(_spline(a, b, h, t - times[i], True, True)[0])
+    return np.array(result)
+
+
+@dataclass
+class _Running:
+    trajectory: ReceivedTrajectory
+    start_ns: int
+    before: tuple           # the state at the switch (JTC's point before the trajectory)
+
+
+class SimulatorCore:
+    """
+    The simulated arm and what it does with trajectories (see the module docstring).
+
+    All states are in the paper's angles; ``convention`` converts statuses.
+    """
+
+    def __init__(self, settings):
+        self.settings = settings
+        self.time_ns = 0
+        initial = to_paper(settings.initial_positions, settings.joint2_angle)
+        self.state = ArmState(initial)
+        self.running = None
+        self.pending = None
+        self.hold = None            # the last point held by the pd controller after the end
+        self.plant = self._make_plant(settings)
+
+    @staticmethod
+    def _make_plant(settings):
+        model = PlantModel(settings.arm, com_offset=settings.plant_com_offset,
+                           mass_scale=settings.plant_mass_scale,
+                           inertia_scale=settings.plant_inertia_scale,
+                           viscous_friction=tuple(settings.plant_viscous_friction))
+        return Plant(model, step=settings.integration_step,
+                     torque_noise=settings.torque_noise,
+                     position_noise=settings.position_noise, noise_seed=settings.noise_seed)
+
+    def configure(self, settings):
+        """Take new validated settings (the plant's parameters are read-only)."""
+        self.settings = settings
+
+    @property
+    def arm(self):
+        return self.settings.arm
+
+    @property
+    def moving(self):
+        """Tell whether a trajectory runs or waits for its start."""
+        return self.running is not None or self.pending is not None
+
+    @property
+    def end_ns(self):
+        """Return the instant (ns) the running trajectory ends, or None."""
+        run = self.running
+        return None if run is None else run.start_ns + run.trajectory.duration_ns
+
+    def _status(self, goal_id, state, **fields):
+        convention = self.settings.joint2_angle
+        return StatusRecord(goal_id=goal_id, state=state, stamp_ns=self.time_ns,
+                            joint2_angle=convention,
+                            position=list(from_paper(self.state.position, convention)),
+                            velocity=list(from_paper(self.state.velocity, convention)),
+                            **fields)
+
+    def receive(self, trajectory):
+        """Take a validated trajectory now; return the statuses it causes."""
+        end = trajectory.stamp_ns + trajectory.duration_ns
+        if trajectory.stamp_ns and end < self.time_ns:
+            return [self._status(trajectory.goal_id, 'aborted',
+                                 reason='its stamp is non-zero and it ends in the past')]
+        start = trajectory.stamp_ns or self.time_ns
+        if start > self.time_ns:
+            self.pending = (trajectory, start)          # a newer message replaces it
+            return []
+        return self._activate(trajectory, start)
+
+    def _activate(self, trajectory, start):
+        before = (tuple(self.state.position), tuple(self.state.velocity))
+        first = trajectory.desired(0, before)[0]
+        # where the arm was at the trajectory's start: a preempting trajectory that
+        # arrives late starts where the running one was then, not where the arm is now
+        was = self.state.position
+        run = self.running
+        if run is not None and run.start_ns <= start < self.time_ns:
+            was = run.trajectory.desired(start - run.start_ns, run.before)[0]
+        convention = self.settings.joint2_angle
+        distance = max(abs(a - b) for a, b in zip(from_paper(first, convention),
+                                                  from_paper(was, convention)))
+        tolerance = self.settings.trajectory_start_tolerance
+        if distance > tolerance:
+            # a trajectory planned for another state (a replayed recording, say)
+            # would be executed open loop from here and end elsewhere
+            return [self._status(trajectory.goal_id, 'aborted', reason=(
+                f'its start is {distance:.3g} rad from the simulated state '
+                f'(trajectory_start_tolerance {tolerance:g} rad)'))]
+        statuses = []
+        if self.running is not None:
+            statuses.append(self._status(self.running.trajectory.goal_id, 'preempted',
+                                         reason=f'replaced by {trajectory.goal_id}'))
+        self.running = _Running(trajectory, start, before)
+        self.hold = None
+        statuses.append(self._status(trajectory.goal_id, 'moving'))
+        return statuses
+
+    def _torques(self):
+        """Return the torques to apply now, and whether they change continuously."""
+        s = self.settings
+        if self.running is not None:
+            run = self.running
+            t = self.time_ns - run.start_ns
+            m1, m2 = run.trajectory.feedforward(self.arm, t)
+            if s.controller != 'pd':
+                return (m1, m2), False
+            position, velocity, _ = run.trajectory.desired(t, run.before)
+        elif self.hold is not None and s.controller == 'pd':
+            m1 = m2 = 0.0
+            position, velocity = self.hold, np.zeros(2)
+        else:
+            return (0.0, 0.0), False
+        # PD on the joint angles (relative, as encoders measure), as JTC's PID
+        q = from_paper(self.state.position, 'relative')
+        qd = from_paper(self.state.velocity, 'relative')
+        q_d = from_paper(position, 'relative')
+        qd_d = from_paper(velocity, 'relative')
+        m1 += s.kp[0] * (q_d[0] - q[0]) + s.kd[0] * (qd_d[0] - qd[0])
+        m2 += s.kp[1] * (q_d[1] - q[1]) + s.kd[1] * (qd_d[1] - qd[1])
+        return clip_torques(self.arm, m1, m2), True
+
+    def _next_event(self, to_ns):
+        """Return the next instant where the torques or the trajectory change (<= ``to_ns``)."""
+        events = [to_ns]
+        if self.pending is not None:
+            events.append(self.pending[1])
+        if self.running is not None:
+            run = self.running
+            times = run.trajectory.times_ns
+            later = bisect_right(times, self.time_ns - run.start_ns)
+            if later < len(times):
+                events.append(run.start_ns + times[later])
+        return max(self.time_ns, min(events))
+
+    def advance(self, to_ns):
+        """Integrate up to ``to_ns``; return the statuses of what happened on the way."""
+        statuses = []
+        step_ns = max(1, int(round(self.settings.integration_step * NS)))
+        while self.time_ns < to_ns:
+            if self.pending is not None and self.pending[1] <= self.time_ns:
+                trajectory, start = self.pending
+                self.pending = None
+                statuses += self._activate(trajectory, start)
+            run = self.running
+            if run is not None and self.time_ns - run.start_ns >= run.trajectory.duration_ns:
+                statuses.append(self._finish())
+                continue
+            torques, continuous = self._torques()
+            end = self._next_event(to_ns)
+            if continuous or not self.plant.exact:
+                end = min(end, self.time_ns + step_ns)
+            if end <= self.time_ns:
+                end = self.time_ns + 1
+            self.plant.advance(self.state, torques[0], torques[1], (end - self.time_ns) / NS)
+            self.time_ns = end
+        run = self.running
+        if run is not None and self.time_ns - run.start_ns >= run.trajectory.duration_ns:
+            statuses.append(self._finish())
+        return statuses
+
+    def _finish(self):
+        run = self.running
+        self.running = None
+        trajectory = run.trajectory
+        last = trajectory.positions[-1]
+        self.hold = tuple(last)
+        convention = self.settings.joint2_angle
+        if self.settings.controller != 'pd':
+            self.state.effort = [0.0, 0.0]
+        position_error = [abs(a - b) for a, b in zip(from_paper(self.state.position, convention),
+                                                     from_paper(last, convention))]
+        velocity_error = [abs(v) for v in from_paper(self.state.velocity, convention)]
+        return self._status(trajectory.goal_id, 'done', final_position_error=position_error,
+                            final_velocity_error=velocity_error)
+
+    def measured_position(self):
+        """Return the positions a sensor reports (with the position noise), paper's angles."""
+        return self.plant.measure(self.state)

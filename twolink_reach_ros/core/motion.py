@@ -1,0 +1,292 @@
+"""
+One motion type for every plan: piecewise-constant torques, exact state (no ROS).
+
+A :class:`Motion` is what every planner of the package produces (the
+paper's relay, the velocity-limited plan, plans from a moving start, the
+minimum-time stop), in the manner of Ruckig's split into input, trajectory
+and result: the planners take their input (start, start velocity, target),
+return a Motion (the trajectory), and the verdict record (the result) is
+built from both.
+
+Under torques that are constant on each segment, (2.1) gives constant
+accelerations, so positions are quadratic and velocities linear on each
+segment: the state at any instant is exact. All fields are SI and in the
+paper's absolute angles phi1, phi2 (section 2).
+"""
+
+from bisect import bisect_right
+from dataclasses import dataclass
+
+import numpy as np
+
+from twolink_reach_ros.core import tolerances
+
+
+@dataclass(frozen=True)
+class Motion:
+    """
+    A motion under piecewise-constant torques, from its start (t = 0) to T.
+
+    ``times``: the segment boundaries 0 = t_0 < ... < t_n = T (s);
+    ``torques``: (M1, M2) on each of the n segments (N m);
+    ``accelerations``: (phi1'', phi2'') on each segment (rad/s^2);
+    ``positions``, ``velocities``: at each of the n + 1 boundaries
+    (rad, rad/s). Before 0 the arm holds its start state's position, after
+    T it rests at the end position (the end velocity of every motion the
+    planners make is zero).
+    """
+
+    times: tuple
+    torques: tuple
+    accelerations: tuple
+    positions: tuple
+    velocities: tuple
+
+    @property
+    def T(self):
+        """Duration of the motion (s)."""
+        return self.times[-1]
+
+    @property
+    def start(self):
+        return self.positions[0]
+
+    @property
+    def start_velocity(self):
+        return self.velocities[0]
+
+    @property
+    def end(self):
+        return self.positions[-1]
+
+    def state(self, t):
+        """
+        Return (positions, velocities, accelerations) at ``t`` seconds, exactly.
+
+        Before 0: the start position with the start velocity and no
+        acceleration (the plan has not begun); at or after T: the end at rest.
+        """
+        if t < 0.0 or not self.torques:
+            return self.positions[0], self.velocities[0], (0.0, 0.0)
+        if t >= self.T:
+            return self.positions[-1], self.velocities[-1], (0.0, 0.0)
+        i = bisect_right(self.times, t) - 1
+        dt = t - self.times[i]
+        (p1, p2), (v1, v2), (a1, a2) = (self.positions[i], self.velocities[i],
+                                        self.accelerations[i])
+        return ((p1 + v1 * dt + 0.5 * a1 * dt * dt, p2 + v2 * dt + 0.5 * a2 * dt * dt),
+                (v1 + a1 * dt, v2 + a2 * dt), (a1, a2))
+
+    def sample(self, times):
+        """
+        Exact positions, velocities and accelerations at ``times`` (s), vectorised.
+
+        Returns three (n x 2) arrays, as :meth:`state` at each instant: before
+        0 the start position and velocity, at or after T the end at rest, the
+        accelerations those of the segment that holds the instant (zero outside).
+        """
+        times = np.asarray(times, dtype=float)
+        positions = np.empty((times.size, 2))
+        velocities = np.empty((times.size, 2))
+        accelerations = np.zeros((times.size, 2))
+        if not self.torques:
+            positions[:] = self.positions[0]
+            velocities[:] = self.velocities[0]
+            return positions, velocities, accelerations
+        index = self.segment_indices(times)
+        dt = (times - np.asarray(self.times)[index])[:, None]
+        p0 = np.asarray(self.positions)[index]
+        v0 = np.asarray(self.velocities)[index]
+        a0 = np.asarray(self.accelerations)[index]
+        positions[:] = p0 + v0 * dt + 0.5 * a0 * dt * dt
+        velocities[:] = v0 + a0 * dt
+        accelerations[:] = a0
+        before = times < 0.0
+        positions[before] = self.positions[0]
+        velocities[before] = self.velocities[0]
+        accelerations[before] = 0.0
+        after = times >= self.T
+        positions[after] = self.positions[-1]
+        velocities[after] = self.velocities[-1]
+        accelerations[after] = 0.0
+        return positions, velocities, accelerations
+
+    def segment_indices(self, times):
+        """Return the index of the segment that holds each instant (clamped)."""
+        return np.clip(np.searchsorted(np.asarray(self.times), times, side='right') - 1,
+                       0, max(len(self.torques) - 1, 0))
+
+    def efforts(self, times):
+        """Return the torques (N m) applied at ``times`` (zero at and after T), vectorised."""
+        times = np.asarray(times, dtype=float)
+        result = np.zeros((times.size, 2))
+        if self.torques:
+            result[:] = np.asarray(self.torques)[self.segment_indices(times)]
+            result[times >= self.T] = 0.0
+        return result
+
+    def peak_velocity(self):
+        """
+        Max |velocity| of each joint over the motion (rad/s).
+
+        Velocities are piecewise linear, so the maxima are at segment
+        boundaries: this evaluates them all (ERRATA.md note 9).
+        """
+        w1 = max(abs(v[0]) for v in self.velocities)
+        w2 = max(abs(v[1]) for v in self.velocities)
+        return w1, w2
+
+    def after(self, t):
+        """
+        Return the rest of the motion from ``t`` on, as a motion starting at 0 (exact).
+
+        Before 0 it is the whole motion; at or after T a zero-length motion at the end.
+        """
+        if t <= 0.0 or not self.torques:
+            return self
+        if t >= self.T:
+            return at_rest(self.end)
+        i = int(self.segment_indices([t])[0])
+        position, velocity, _ = self.state(t)
+        times = (0.0,) + tuple(x - t for x in self.times[i + 1:])
+        return Motion(times=times, torques=self.torques[i:],
+                      accelerations=self.accelerations[i:],
+                      positions=(tuple(position),) + self.positions[i + 1:],
+                      velocities=(tuple(velocity),) + self.velocities[i + 1:])
+
+    def segments(self):
+        """Return the controls as ``[[t_start, M1, M2], ...]`` (s from the start, N m)."""
+        return [[t, m1, m2] for t, (m1, m2) in zip(self.times, self.torques)]
+
+    def switching(self, scale=(1.0, 1.0)):
+        """
+        Return (switching_times, torque_values) per drive, derived from the segments.
+
+        ``switching_times``: ``{'M1': (...), 'M2': (...)}``, the instants (s)
+        where that drive's torque changes value; ``torque_values``: the
+        values in between (one more than instants). ``scale`` is the torque
+        unit of each drive, for the relative SWITCH tolerance.
+        """
+        times = {'M1': [], 'M2': []}
+        values = {'M1': [0.0], 'M2': [0.0]}
+        if self.torques:
+            values = {'M1': [self.torques[0][0]], 'M2': [self.torques[0][1]]}
+        for i in range(1, len(self.torques)):
+            for key, j in (('M1', 0), ('M2', 1)):
+                if abs(self.torques[i][j] - self.torques[i - 1][j]) > (
+                        tolerances.SWITCH * scale[j]):
+                    times[key].append(self.times[i])
+                    values[key].append(self.torques[i][j])
+        return ({k: tuple(v) for k, v in times.items()},
+                {k: tuple(v) for k, v in values.items()})
+
+
+@dataclass(frozen=True)
+class TimeOptimalPlan:
+    """
+    The result of a minimum-time planner under torque and velocity limits (SI units).
+
+    Both the rest-to-rest planner (:mod:`velocity_limited`) and the planner
+    from a moving start (:mod:`moving_start`) return it:
+
+    - ``motion``: the exact :class:`Motion`; ``T`` its duration, the minimum
+      time under the torque and velocity limits (s);
+    - ``start``, ``start_velocity``, ``target``: the problem (rad, rad/s);
+    - ``T_unconstrained``: the minimum time under the torque limits alone
+      (s; the paper's T* (3.3)/(3.6) for a rest start, also ``T_star``);
+    - ``min_time_attainable``: T == T_unconstrained within tolerances.ATTAINABLE;
+    - ``critical``: what binds: 'psi', 'phi2' or 'phi1' (a face of the
+      reachable set: that coordinate at its largest velocity profile), 'arc'
+      (a coordinate traded against phi1), 'rest' for no motion; '/relay' is
+      appended when the paper's relay is the motion;
+    - ``switching_times``, ``torque_values``: per drive, the instants (s)
+      where the torque changes value and the values in between (N m);
+      ``switching_count``: their total, an instant where both torques change
+      counting twice (the paper's total number of switchings);
+    - ``end_error``: the largest deviation (rad, rad/s) of the integrated end
+      state from the target at rest, before it is set exactly;
+    - ``region``: 'Phi0', 'Phi1' or 'Phi2' of section 3 (rest starts; else None).
+    """
+
+    parameters: object
+    start: tuple
+    start_velocity: tuple
+    target: tuple
+    T_unconstrained: float
+    min_time_attainable: bool
+    critical: str
+    switching_times: dict
+    torque_values: dict
+    switching_count: int
+    end_error: float
+    motion: Motion
+    region: object = None
+
+    @property
+    def T(self):
+        return self.motion.T
+
+    @property
+    def T_star(self):
+        """Return the paper's name of T_unconstrained for a rest start."""
+        return self.T_unconstrained
+
+
+def at_rest(position):
+    """Return a motion of zero length: the arm stays at ``position``."""
+    position = (float(position[0]), float(position[1]))
+    return Motion(times=(0.0,), torques=(), accelerations=(), positions=(position,),
+                  velocities=((0.0, 0.0),))
+
+
+def integrate(parameters, start, bounds, controls, start_velocity=(0.0, 0.0), target=None):
+    """
+    Build the Motion of dimensionless controls by exact integration of (2.7).
+
+    ``bounds`` are the dimensionless segment boundaries (times / time_scale)
+    and ``controls`` the dimensionless (M1, M2) on each segment (2.6);
+    zero-length segments are dropped. ``start`` (rad) and
+    ``start_velocity`` (rad/s) are SI. When ``target`` is given the end is
+    set exactly to the target at rest, after integration reached it up to
+    rounding. Returns (motion, end_error): how far the integration itself
+    ended from the target at rest (the largest of the position errors, rad,
+    and the velocities, rad/s; 0 without a target).
+    """
+    p = parameters
+    tau = p.time_scale
+    inv_tau2 = 1.0 / (tau * tau)
+    inv_J, inv_I2, torque_unit = 1.0 / p.J, 1.0 / p.I2, p.max_torque2
+    x1, x2 = float(start[0]), float(start[1])
+    v1, v2 = start_velocity[0] * tau, start_velocity[1] * tau     # (2.6)
+    times = [0.0]
+    positions = [(x1, x2)]
+    velocities = [(float(start_velocity[0]), float(start_velocity[1]))]
+    torques = []
+    accelerations = []
+    for i, (m1, m2) in enumerate(controls):
+        h = bounds[i + 1] - bounds[i]
+        if h <= 0.0:
+            continue
+        c1 = (m1 - m2) * inv_J                     # (2.7)
+        c2 = m2 * inv_I2
+        x1 += v1 * h + 0.5 * c1 * h * h
+        x2 += v2 * h + 0.5 * c2 * h * h
+        v1 += c1 * h
+        v2 += c2 * h
+        torques.append((m1 * torque_unit, m2 * torque_unit))
+        accelerations.append((c1 * inv_tau2, c2 * inv_tau2))
+        times.append(bounds[i + 1] * tau)
+        positions.append((x1, x2))
+        velocities.append((v1 / tau, v2 / tau))
+    end_error = 0.0
+    if target is not None:
+        target = (float(target[0]), float(target[1]))
+        end_error = max(abs(x1 - target[0]), abs(x2 - target[1]), abs(v1 / tau),
+                        abs(v2 / tau))
+        positions[-1] = target
+        velocities[-1] = (0.0, 0.0)
+        if torques:
+            times[-1] = bounds[-1] * tau
+    return Motion(times=tuple(times), torques=tuple(torques),
+                  accelerations=tuple(accelerations), positions=tuple(positions),
+                  velocities=tuple(velocities)), end_error

@@ -1,0 +1,255 @@
+"""
+One goal, the whole answer: the paper's verdict and the velocity-limited plan.
+
+Pure (no ROS). :func:`plan_goal` is what the CLI and the reach_server call:
+the verdict of section 4 (is the target in R(M*)?) together with the true
+minimum time under the torque and velocity limits (:mod:`velocity_limited`),
+and the plan to execute: the paper's relay inside R(M*), the
+velocity-limited plan outside it. From a moving start the paper's relay
+does not apply (it starts at rest): the plan is :mod:`moving_start`'s.
+:func:`plan_stop_answer` is the minimum-time stop, to rest anywhere.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+import math
+
+import numpy as np
+
+from twolink_reach_ros.core.conventions import from_paper
+from twolink_reach_ros.core.domain import boundary, Verdict, verdict
+from twolink_reach_ros.core.moving_start import (check_start_velocity, MovingStartPlan,
+                                                 plan_from_state, plan_stop, StopPlan)
+from twolink_reach_ros.core.records import VerdictRecord
+from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
+
+#: What the server does with a target outside R(M*).
+OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
+
+
+@dataclass(frozen=True)
+class GoalPlan:
+    """
+    The answer for one target (the result of planning, in Ruckig's terms).
+
+    ``verdict``: the :class:`domain.Verdict` of the paper's relay (None from
+    a moving start); ``velocity_limited``: the
+    :class:`velocity_limited.VelocityLimitedPlan` (planned when first asked
+    for: inside R(M*) the relay is already time-optimal within the limits,
+    T_v = T*, and the record needs no more; None from a moving start);
+    ``moving_start``: the :class:`moving_start.MovingStartPlan` from a moving
+    start (else None); ``plan``: 'relay' in R(M*), else 'velocity_limited'
+    (the controls that reach the target in ``time_optimal_T`` within every
+    limit), 'moving_start' from a moving start; ``execute``: whether the plan
+    is to be executed (false outside R(M*) with ``outside_domain='reject'``,
+    and so from every moving start: 'reject' executes the paper's relay
+    only).
+    """
+
+    verdict: Verdict
+    plan: str
+    execute: bool
+    moving_start: MovingStartPlan = None
+
+    @cached_property
+    def velocity_limited(self):
+        if self.verdict is None:
+            return None
+        relay = self.verdict.plan
+        return plan_velocity_limited(relay.parameters, relay.start, relay.target)
+
+    @property
+    def chosen(self):
+        """Return the plan of ``plan``: RelayPlan, VelocityLimitedPlan or MovingStartPlan."""
+        if self.plan == 'moving_start':
+            return self.moving_start
+        return self.verdict.plan if self.plan == 'relay' else self.velocity_limited
+
+    @property
+    def motion(self):
+        """Return the :class:`motion.Motion` of ``plan``."""
+        return self.chosen.motion
+
+    @property
+    def executed(self):
+        """Return the Motion to execute, or None."""
+        return self.motion if self.execute else None
+
+    def record(self, convention='absolute', **fields):
+        """
+        Return the :class:`records.VerdictRecord` of this answer.
+
+        Start, its velocity and target are given in ``convention``
+        (conventions.py); the paper's fields stay in its phi. ``fields`` are
+        the server's own (goal_id, trajectory, ...). From a moving start the
+        fields of the paper's relay (reachable, region, alpha, k,
+        switching_times, torques, peak_velocity, violated) are null and ``T``
+        is the minimum time under the torque limits alone from that state.
+        """
+        if self.plan == 'moving_start':
+            return self._moving_record(convention, fields)
+        result = self.verdict
+        relay = result.plan
+        if self.plan == 'relay':
+            # the relay keeps the limits and nothing is faster than T*
+            motion, time_optimal, attainable = relay.motion, relay.T, True
+            switching = relay.switching_times
+        else:
+            chosen = self.velocity_limited
+            motion, time_optimal = chosen.motion, chosen.T
+            attainable, switching = chosen.min_time_attainable, chosen.switching_times
+        values = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(relay.start, convention)), 'start_velocity': [0.0, 0.0],
+            'target': list(from_paper(relay.target, convention)),
+            'reachable': result.reachable, 'region': relay.region, 'alpha': relay.alpha,
+            'k': relay.k, 'T': relay.T,
+            'switching_times': {k: list(v) for k, v in relay.switching_times.items()},
+            'torques': {k: list(v) for k, v in relay.torque_values.items()},
+            'peak_velocity': list(result.peak_velocity), 'violated': list(result.violated),
+            'T_unconstrained': relay.T, 'time_optimal_T': time_optimal,
+            'min_time_attainable': attainable, 'plan': self.plan, 'planned_T': motion.T,
+            'switching_count': len(switching['M1']) + len(switching['M2']),
+            'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
+
+    def _moving_record(self, convention, fields):
+        plan = self.moving_start
+        motion = plan.motion
+        values = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(plan.start, convention)),
+            'start_velocity': list(from_paper(plan.start_velocity, convention)),
+            'target': list(from_paper(plan.target, convention)),
+            'reachable': None, 'region': None, 'alpha': None, 'k': None,
+            'T': plan.T_unconstrained, 'switching_times': None, 'torques': None,
+            'peak_velocity': None, 'violated': None,
+            'T_unconstrained': plan.T_unconstrained, 'time_optimal_T': plan.T,
+            'min_time_attainable': plan.min_time_attainable, 'plan': self.plan,
+            'planned_T': motion.T, 'switching_count': plan.switching_count,
+            'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
+
+
+@dataclass(frozen=True)
+class StopAnswer:
+    """
+    The minimum-time stop from a moving state (:func:`moving_start.plan_stop`).
+
+    ``stop``: the :class:`moving_start.StopPlan`; ``motion`` its Motion, to
+    execute; ``final_position`` where the arm comes to rest (rad, phi).
+    """
+
+    stop: StopPlan
+
+    @property
+    def motion(self):
+        return self.stop.motion
+
+    @property
+    def executed(self):
+        return self.stop.motion
+
+    @property
+    def final_position(self):
+        return self.stop.final_position
+
+    def record(self, convention='absolute', **fields):
+        """
+        Return the :class:`records.VerdictRecord` of the stop (plan 'stop').
+
+        ``target`` is the final position; ``T``, ``T_unconstrained``,
+        ``time_optimal_T`` and ``planned_T`` are the stop time (the velocity
+        limits do not lengthen a stop); the paper's relay fields are null.
+        """
+        stop = self.stop
+        motion = stop.motion
+        switching, _ = motion.switching((stop.parameters.max_torque1,
+                                         stop.parameters.max_torque2))
+        values = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(stop.start, convention)),
+            'start_velocity': list(from_paper(stop.start_velocity, convention)),
+            'target': list(from_paper(stop.final_position, convention)),
+            'T': stop.T, 'T_unconstrained': stop.T, 'time_optimal_T': stop.T,
+            'min_time_attainable': True, 'plan': 'stop', 'planned_T': motion.T,
+            'switching_count': len(switching['M1']) + len(switching['M2']),
+            'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
+
+
+def plan_stop_answer(parameters, start, start_velocity):
+    """Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s)."""
+    return StopAnswer(plan_stop(parameters, start, start_velocity))
+
+
+def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited',
+              start_velocity=(0.0, 0.0)):
+    """
+    Plan one goal (rad, paper's phi) to the target at rest; return a GoalPlan.
+
+    ``start_velocity`` (rad/s, paper's phi) is checked against the limits
+    (2.5) (:func:`moving_start.check_start_velocity`). At rest (exactly zero)
+    the answer is the paper's verdict with its relay or the velocity-limited
+    plan, as always; from a moving start it is :mod:`moving_start`'s plan.
+    """
+    if outside_domain not in OUTSIDE_DOMAIN_MODES:
+        raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
+                         f'got {outside_domain!r}')
+    velocity = check_start_velocity(parameters, start_velocity)
+    if velocity[0] != 0.0 or velocity[1] != 0.0:
+        if gamma not in (0, 1):
+            raise TargetError(f'gamma must be 0 or 1, got {gamma!r}')
+        moving = plan_from_state(parameters, start, velocity, target)
+        return GoalPlan(None, 'moving_start', outside_domain == 'velocity_limited', moving)
+    answer = verdict(parameters, start, target, gamma)
+    if answer.reachable:
+        return GoalPlan(answer, 'relay', True)
+    return GoalPlan(answer, 'velocity_limited', outside_domain == 'velocity_limited')
+
+
+def attainable_boundary(parameters, count=144, iterations=40):
+    """
+    Boundary of the set where T* is attainable within the velocity limits (rad).
+
+    The problem is homogeneous: scaling a motion's time by sqrt(s) moves it
+    to s times the target with velocities times sqrt(s), torques unchanged.
+    So the set is star-shaped around the start and contains R(M*); its radius
+    in each of ``count`` directions is found by bisection on
+    ``min_time_attainable``. Returns the angles and the points (count x 2).
+    """
+    angles, inner, _, _ = boundary(parameters, count)
+    points = np.empty((len(angles), 2))
+    for i, angle in enumerate(angles):
+        direction = np.array([math.cos(angle), math.sin(angle)])
+        low = float(np.hypot(*inner[i]))        # R(M*) lies inside
+        high = 2.0 * low
+
+        def attainable(radius):
+            target = radius * direction
+            return plan_velocity_limited(parameters, (0.0, 0.0), target).min_time_attainable
+        while attainable(high):
+            low, high = high, 2.0 * high
+        for _ in range(iterations):
+            middle = 0.5 * (low + high)
+            if attainable(middle):
+                low = middle
+            else:
+                high = middle
+        points[i] = low * direction
+    return angles, points
+
+
+def time_ratio_grid(parameters, xs, ys):
+    """T_v / T* on the grid ``xs`` x ``ys`` of displacements (rad); 1 at the origin."""
+    ratio = np.ones((len(ys), len(xs)))
+    for row, y in enumerate(ys):
+        for column, x in enumerate(xs):
+            if x or y:
+                plan = plan_velocity_limited(parameters, (0.0, 0.0), (x, y))
+                ratio[row, column] = plan.T / plan.T_star
+    return ratio

@@ -1,0 +1,190 @@
+"""
+reach_server: answers goal configurations with a verdict, a trajectory and a result.
+
+Subscribes ``twolink/goal`` (sensor_msgs/JointState), ``joint_states`` and,
+as an optional hint, ``twolink/status``; publishes ``twolink/verdict`` and
+``twolink/result`` (std_msgs/String, JSON of records.py) and
+``twolink/trajectory`` (trajectory_msgs/JointTrajectory, as
+joint_trajectory_controller accepts it); serves ``twolink/stop``
+(std_srvs/Trigger). All names are relative. Every decision is in the pure
+:class:`server_core.ServerCore`; this node translates messages, parameters
+and the clock, and carries out the core's actions.
+"""
+
+import time
+
+from builtin_interfaces.msg import Duration
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from twolink_reach_ros.control import node_parameters
+from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTrajectory,
+                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.core.records import StatusRecord
+from twolink_reach_ros.core.sampling import trajectory_points
+from twolink_reach_ros.ros import ros_common
+
+
+class ReachServer(Node):
+    NODE_NAME = 'reach_server'
+    TABLE = node_parameters.SERVER
+
+    def __init__(self):
+        super().__init__(self.NODE_NAME)
+        self.core = None
+        self.core = ServerCore(ros_common.bind_parameters(self, self.TABLE, self._apply))
+        qos = ros_common.EVENT_QOS
+        self.verdict_pub = self.create_publisher(String, ros_common.VERDICT_TOPIC, qos)
+        self.result_pub = self.create_publisher(String, ros_common.RESULT_TOPIC, qos)
+        self.trajectory_pub = self.create_publisher(JointTrajectory,
+                                                    ros_common.TRAJECTORY_TOPIC, qos)
+        self.create_subscription(JointState, ros_common.GOAL_TOPIC, self._on_goal, qos)
+        # QoS: the server needs the freshest joint state, not every one (its completion
+        # checks and joint_state_timeout look at the latest): best effort, keep last 1,
+        # so that a sample lost on the network never holds the later ones back behind
+        # a retransmission, as a reliable reader would (ros_common.LATEST_QOS)
+        self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
+                                 self._on_joint_state, ros_common.LATEST_QOS)
+        self.create_subscription(String, ros_common.STATUS_TOPIC, self._on_status, qos)
+        self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
+        self.create_timer(0.1, lambda: self._carry_out(self.core.on_timer(time.monotonic())))
+        names = {name: ros_common.resolved(self, name) for name in (
+            ros_common.GOAL_TOPIC, ros_common.VERDICT_TOPIC, ros_common.RESULT_TOPIC,
+            ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC)}
+        settings = self.core.settings
+        self.get_logger().info(
+            f'serving goals on {names[ros_common.GOAL_TOPIC]} for joints '
+            f'{list(settings.joint_names)} (joint2_angle {settings.joint2_angle}, on_busy '
+            f'{settings.on_busy}); verdicts on {names[ros_common.VERDICT_TOPIC]}, results on '
+            f'{names[ros_common.RESULT_TOPIC]}, trajectories on '
+            f'{names[ros_common.TRAJECTORY_TOPIC]}, joint states from '
+            f'{names[ros_common.JOINT_STATES_TOPIC]}, stop service '
+            f'{ros_common.resolved(self, ros_common.STOP_SERVICE, service=True)}')
+
+    def _apply(self, settings, names):
+        if self.core is not None:
+            self.core.configure(settings)
+
+    # -- inputs ---------------------------------------------------------------
+    def _on_goal(self, msg):
+        try:
+            actions = self.core.on_goal(msg.header.frame_id, msg.name, msg.position,
+                                        time.monotonic())
+        except Exception as error:  # noqa: B902 - one verdict per goal, whatever happens
+            goal_id = msg.header.frame_id or f'goal-{self.core.goal_count}'
+            self.get_logger().error(
+                f'goal {ros_common.short_id(goal_id)}: internal error: {error!r}')
+            actions = self.core._reject(goal_id, f'internal error: {error!r}')
+        self._carry_out(actions)
+        self.core.busy_until(time.monotonic())
+
+    def _on_joint_state(self, msg):
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._carry_out(self.core.on_joint_state(msg.name, msg.position, msg.velocity,
+                                                 stamp, time.monotonic()))
+
+    def _on_status(self, msg):
+        status = StatusRecord.from_json(msg.data)
+        if status is not None:
+            self._carry_out(self.core.on_status(status, time.monotonic()))
+
+    def _on_stop(self, request, response):
+        response.success, response.message, actions = self.core.on_stop(time.monotonic())
+        self._carry_out(actions)
+        self.core.busy_until(time.monotonic())
+        return response
+
+    # -- outputs ----------------------------------------------------------------
+    def _carry_out(self, actions):
+        logger = self.get_logger()
+        for action in actions:
+            if isinstance(action, PublishVerdict):
+                if action.record.error:
+                    logger.warning(f'goal {ros_common.short_id(action.record.goal_id)}: '
+                                   f'{action.record.error}')
+                self.verdict_pub.publish(String(data=action.record.to_json()))
+            elif isinstance(action, PublishTrajectory):
+                self.trajectory_pub.publish(self._trajectory_message(action))
+            elif isinstance(action, PublishResult):
+                self.result_pub.publish(String(data=action.record.to_json()))
+            elif isinstance(action, Log):
+                # one call site per severity: rclpy refuses to change it at a call site
+                if action.level == 'info':
+                    logger.info(action.text)
+                elif action.level == 'warning':
+                    logger.warning(action.text)
+                else:
+                    logger.error(action.text)
+
+    def _trajectory_message(self, action):
+        """
+        Return the JointTrajectory of a planned motion, by JTC's rules.
+
+        The joint names are the controller's, there is at least one point,
+        time_from_start increases strictly, the last point's velocities are
+        exactly zero, header.stamp is zero (start on receipt) or the future
+        switch instant, and ``effort`` is set only with trajectory_effort.
+        """
+        settings = self.core.settings
+        points = trajectory_points(action.motion, settings.sample_period,
+                                   settings.joint2_angle)
+        return trajectory_message(points, action.goal_id, action.stamp_ns,
+                                  settings.joint_names, settings.trajectory_effort)
+
+
+def trajectory_message(points, goal_id, stamp_ns, joint_names, effort=False):
+    """
+    Return the JointTrajectory of ``points`` (sampling.TrajectoryPoints).
+
+    ``header.frame_id`` is ``goal_id``, ``header.stamp`` is ``stamp_ns``
+    (0: start on receipt); ``effort`` is set only when asked for.
+
+    JointTrajectoryPoint() costs about 25 us (its constructor imports and
+    builds a Duration it then replaces, wraps four arrays and checks its
+    arguments): 500 points took longer than planning, sampling and
+    serialising together. So each point is made without its constructor, its
+    fields set through the generated setters with their checks off (the
+    values are numpy's floats and ints), and then it checks later changes as
+    a constructed one would (ROS_PYTHON_CHECK_FIELDS): the same message
+    (test_trajectory_message.py) in 40 % of the time.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.header.frame_id = goal_id
+    msg.joint_names = list(joint_names)
+    positions = points.positions.tolist()
+    velocities = points.velocities.tolist()
+    accelerations = points.accelerations.tolist()
+    efforts = points.efforts.tolist() if effort else None
+    check = _CHECK_FIELDS
+    new_point, new_duration = JointTrajectoryPoint.__new__, Duration.__new__
+    result = []
+    for i, ns in enumerate(points.time_ns.tolist()):
+        point = new_point(JointTrajectoryPoint)
+        point._check_fields = False
+        point.positions = positions[i]
+        point.velocities = velocities[i]
+        point.accelerations = accelerations[i]
+        point.effort = efforts[i] if efforts is not None else ()
+        duration = new_duration(Duration)
+        duration._check_fields = False
+        duration.sec, duration.nanosec = divmod(ns, 1_000_000_000)
+        duration._check_fields = check
+        point.time_from_start = duration
+        point._check_fields = check
+        result.append(point)
+    msg.points = result
+    return msg
+
+
+#: What a message's constructor sets (ROS_PYTHON_CHECK_FIELDS=1: check every field).
+_CHECK_FIELDS = JointTrajectoryPoint()._check_fields
+
+
+main = ros_common.main_for(ReachServer)
+
+if __name__ == '__main__':
+    main()

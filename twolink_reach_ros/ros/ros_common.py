@@ -1,0 +1,264 @@
+"""
+What every node of the package shares: QoS, the parameter binding, the main loop.
+
+This is the only module besides the nodes that imports rclpy. Topic names
+are in :mod:`topics` (pure, relative); the parameter tables in
+:mod:`node_parameters` (pure).
+"""
+
+import faulthandler
+import os
+from pathlib import Path
+import signal
+import sys
+import time
+
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
+from twolink_reach_ros.control.parameter_table import node_name_of, REQUIRED
+from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: F401
+                                              JOINT_STATES_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
+                                              STOP_SERVICE, TRAJECTORY_TOPIC, VERDICT_TOPIC)
+from twolink_reach_ros.core.params import ParameterError
+
+#: Goals, verdicts, trajectories, results and status: events, each of which counts once
+#: (one verdict per goal, one trajectory per motion): reliable, deep enough for bursts.
+EVENT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_LAST)
+#: Joint states and clock, the writers and the readers that need every sample (the
+#: recorder): reliable, with room for 1 s at 1 kHz of a slow reader. A reliable reader
+#: gets the samples in order, so one lost on the network holds back every later one
+#: until the writer's heartbeat brings it again (3 s by Fast DDS's default, 0.05 s with
+#: the package's profile, FASTDDS_PROFILE below): fine for a file,
+#: fatal for a controller.
+STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
+#: A reader of a stream that acts on the freshest sample only (the server's joint
+#: states): best effort, keep last 1. It matches the reliable writer of STREAM_QOS, which
+#: then sends it each sample once and never waits for it: a sample lost on the network
+#: is just replaced by the next one (10 ms later at 100 Hz), nothing is held back behind
+#: a retransmission, and a reader busy planning takes only the latest state.
+LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                        history=HistoryPolicy.KEEP_LAST)
+
+
+#: The Fast DDS profile of the package (config/fastdds.xml): a reliable writer's periodic
+#: heartbeat every 0.05 s instead of 3 s, so that an event lost on the network comes
+#: again within tens of milliseconds, not seconds (the file says why).
+FASTDDS_PROFILE = 'fastdds.xml'
+#: The variables by which Fast DDS finds a profile file (either one: the user's wins).
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def fastdds_profile_path():
+    """Return the package's Fast DDS profile: in the source tree, else the installed share."""
+    source = Path(__file__).resolve().parents[2] / 'config' / FASTDDS_PROFILE
+    if source.is_file():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        installed = Path(get_package_share_directory('twolink_reach_ros')) / 'config'
+    except Exception:  # noqa: B902 - not installed with its share: no profile
+        return None
+    installed = installed / FASTDDS_PROFILE
+    return installed if installed.is_file() else None
+
+
+def use_fastdds_profile(environ=None):
+    """
+    Let Fast DDS load the package's profile; return its path, or None when it does not.
+
+    Call before the first node of the process is created. Nothing changes when
+    another RMW than Fast DDS is chosen, or when a profile of the user's is set
+    (FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE, even
+    empty) or lies in the working directory (DEFAULT_FASTRTPS_PROFILES.xml,
+    which Fast DDS loads by itself).
+    """
+    environ = os.environ if environ is None else environ
+    if not environ.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp').startswith('rmw_fastrtps'):
+        return None
+    if any(name in environ for name in PROFILE_VARIABLES):
+        return None
+    if Path('DEFAULT_FASTRTPS_PROFILES.xml').is_file():
+        return None
+    path = fastdds_profile_path()
+    if path is not None:
+        environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
+    return path
+
+
+def _current_values(node, table):
+    return {e.name: node.get_parameter(e.name).value for e in table.entries}
+
+
+def bind_parameters(node, table, apply=None):
+    """
+    Declare the parameters of ``table`` on ``node``; return the validated settings.
+
+    Raises ParameterError (one line, naming the parameter) for an invalid
+    start-up value. Afterwards a change through the parameter service goes
+    through one generic pair of callbacks: the on-set callback validates the
+    candidate settings as a whole (all parameters, the arm included) and
+    refuses an invalid change with its reason, logged; only the post-set
+    callback applies it, calling ``apply(settings, names)`` with the new
+    settings and the names that changed. A pre-set callback turns integers
+    into doubles for double parameters and logs refused changes of read-only
+    parameters (rclpy refuses those itself).
+    """
+    for item in table.entries:
+        default = None if item.default is REQUIRED else item.default
+        node.declare_parameter(item.name, default, ParameterDescriptor(
+            description=item.text(), read_only=item.read_only, dynamic_typing=True,
+            additional_constraints=(f'type {item.type}' + (
+                f', one of {list(item.choices)}' if item.choices else ''))))
+    settings = table.validate(_current_values(node, table))
+    logger = node.get_logger()
+    kinds = {e.name: e.type for e in table.entries}
+    read_only = {e.name for e in table.entries if e.read_only}
+
+    def pre_set(parameters):
+        result = []
+        for parameter in parameters:
+            if parameter.name in read_only:
+                logger.warning(f'parameter change refused: {parameter.name} is read-only '
+                               '(set it at start-up)')
+            if (kinds.get(parameter.name) == 'double' and
+                    parameter.type_ == Parameter.Type.INTEGER):
+                parameter = Parameter(parameter.name, Parameter.Type.DOUBLE,
+                                      float(parameter.value))
+            result.append(parameter)
+        return result
+
+    def on_set(parameters):
+        candidate = _current_values(node, table)
+        for parameter in parameters:
+            if parameter.name in candidate:
+                candidate[parameter.name] = parameter.value
+        try:
+            table.validate(candidate)
+        except ParameterError as error:
+            names = ', '.join(p.name for p in parameters)
+            logger.warning(f'parameter change refused ({names}): {error}')
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def post_set(parameters):
+        names = [p.name for p in parameters if p.name in kinds]
+        if not names:
+            return
+        new = table.validate(_current_values(node, table))
+        logger.info('parameters set: ' + ', '.join(
+            f'{p.name}={p.value!r}' for p in parameters if p.name in kinds))
+        if apply is not None:
+            apply(new, names)
+
+    node.add_pre_set_parameters_callback(pre_set)
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(post_set)
+    return settings
+
+
+def resolved(node, name, service=False):
+    """Return the fully qualified name of a relative topic (or service) of ``node``."""
+    return node.resolve_service_name(name) if service else node.resolve_topic_name(name)
+
+
+def _fail(name, message):
+    print(f'[FATAL] [{name}]: {message}', file=sys.stderr)
+    return 2
+
+
+#: The signal on which a node prints the stacks of its threads (kill -USR1 PID).
+STACKS_SIGNAL = signal.SIGUSR1
+
+
+def kill_hung(process, grace=1.0):
+    """
+    Kill a node process that has not stopped; return its exit code.
+
+    First it is asked for the stacks of its threads (:data:`STACKS_SIGNAL`),
+    which it prints to its stderr, the node's log, so that the log says
+    where it hung.
+    """
+    if process.poll() is None:
+        process.send_signal(STACKS_SIGNAL)
+        time.sleep(grace)
+        process.kill()
+    return process.wait()
+
+
+def run(node_class, args=None):
+    """
+    Create ``node_class`` and spin it until Ctrl-C or shutdown; return the exit code.
+
+    Before rclpy starts, the command line's parameter values are checked
+    against the node's table (``node_class.TABLE``): a value of the wrong
+    type, a missing or malformed parameter file is one line and exit code 2,
+    as is an invalid value at start-up. From the shutdown on, SIGINT is
+    ignored (also after the return: the process is about to exit). SIGUSR1
+    prints the stacks of all threads to stderr.
+    """
+    argv = list(sys.argv if args is None else args)
+    # SIGUSR1 prints every thread's stack to stderr (also with the GIL held in C):
+    # what the demo and the tests ask for before they kill a node that hangs
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)
+    table = getattr(node_class, 'TABLE', None)
+    name = getattr(node_class, 'NODE_NAME', 'node')
+    if table is not None:
+        name = node_name_of(argv, table.node)
+        try:
+            table.check_arguments(argv, name)
+        except ParameterError as error:
+            return _fail(name, f'invalid parameters: {error}')
+    profile = use_fastdds_profile()
+    try:
+        rclpy.init(args=argv)
+    except Exception as error:  # noqa: B902 - rcl's RCLError and the like: one line
+        text = str(error).splitlines()[0] if str(error) else type(error).__name__
+        return _fail(name, f'cannot start: {text}')
+    node = None
+    code = 0
+    try:
+        node = node_class()
+        if profile is not None:
+            node.get_logger().debug(f'Fast DDS profile {profile} (writer heartbeat 0.05 s)')
+        rclpy.spin(node)
+    except ParameterError as error:
+        rclpy.logging.get_logger(name).fatal(f'invalid parameters: {error}')
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # Ctrl-C shuts the context down under the executor, and rclpy can then
+        # fail to take a message that was ready: that is a clean shutdown too
+    finally:
+        # The first Ctrl-C is being honoured; a second one while the node closes its
+        # files and leaves the graph would cut that short (a recording without its
+        # summary, exit -2), so it is ignored from here on: SIGKILL ends a node that hangs.
+        _ignore_interrupts()
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        _ignore_interrupts()                # rclpy gives back the handler it replaced
+    return code
+
+
+def _ignore_interrupts():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def main_for(node_class):
+    """Return a console-script ``main()`` for ``node_class``."""
+    def main(args=None):
+        sys.exit(run(node_class, args))
+    return main
