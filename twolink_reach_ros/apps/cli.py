@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from twolink_reach_ros.apps import send
 from twolink_reach_ros.core.batch import relay_batch, velocity_limited_times
 from twolink_reach_ros.core.conventions import check_convention, CONVENTIONS, to_paper
 from twolink_reach_ros.core.domain import LIMIT_NAMES
@@ -658,6 +659,7 @@ def build_parser():
     domain = sub.add_parser('domain', help='draw R(M*) like Fig. 4 / Fig. 5')
     domain.add_argument('--params', required=True, help='ROS 2 parameter file')
     domain.add_argument('--out', required=True, metavar='FILE.png', help='output picture')
+    send.add_parser(sub)
     return parser
 
 
@@ -742,9 +744,18 @@ def _domain(parser, args):
 
 def main(argv=None):
     """Run the command line; return its exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args = []
+    if '--ros-args' in argv:                # for send: remaps, the namespace, ...
+        ros_args = argv[argv.index('--ros-args'):]
+        argv = argv[:argv.index('--ros-args')]
     parser = build_parser()
     args = parser.parse_args(argv)
+    if ros_args and args.command != 'send':
+        parser.error('--ros-args is for send')
     try:
+        if args.command == 'send':
+            return send.run(parser, args, ros_args)
         return {'plan': _plan, 'stop': _stop, 'domain': _domain}[args.command](parser, args)
     except CommandError as error:
         message = ' '.join(str(error).split())            # always one line

@@ -105,11 +105,14 @@ class ReachServer(Node):
                 if action.record.error:
                     logger.warning(f'goal {ros_common.short_id(action.record.goal_id)}: '
                                    f'{action.record.error}')
-                self.verdict_pub.publish(String(data=action.record.to_json()))
+                ros_common.publish_held(self.verdict_pub, String(data=action.record.to_json()),
+                                        logger)
             elif isinstance(action, PublishTrajectory):
-                self.trajectory_pub.publish(self._trajectory_message(action))
+                ros_common.publish_held(self.trajectory_pub, self._trajectory_message(action),
+                                        logger)
             elif isinstance(action, PublishResult):
-                self.result_pub.publish(String(data=action.record.to_json()))
+                ros_common.publish_held(self.result_pub, String(data=action.record.to_json()),
+                                        logger)
             elif isinstance(action, Log):
                 # one call site per severity: rclpy refuses to change it at a call site
                 if action.level == 'info':

@@ -11,10 +11,12 @@ import os
 from pathlib import Path
 import signal
 import sys
+import threading
 import time
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -27,9 +29,16 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: 
 from twolink_reach_ros.core.params import ParameterError
 
 #: Goals, verdicts, trajectories, results and status: events, each of which counts once
-#: (one verdict per goal, one trajectory per motion): reliable, deep enough for bursts.
-EVENT_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                       history=HistoryPolicy.KEEP_LAST)
+#: (one verdict per goal, one trajectory per motion): reliable and keep-all, on the writer
+#: and on the reader. A keep-last writer drops its oldest sample when a burst outruns the
+#: acknowledgements, whatever the reader does (a burst of 20 000 at depth 1000 kept 5711,
+#: measured here); keep-all holds it until every reader has it. A reader's history full
+#: (Fast DDS's resource limits: some thousands of samples) is not acknowledged either, so
+#: the writer retransmits it later and, once its own history is full too, holds back
+#: the next publish() (up to Fast DDS's max_blocking_time, 0.1 s, then an error that
+#: :func:`publish_held` retries): a burst is slowed down, never dropped.
+EVENT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_ALL)
 #: Joint states and clock, the writers and the readers that need every sample (the
 #: recorder): reliable, with room for 1 s at 1 kHz of a slow reader. A reliable reader
 #: gets the samples in order, so one lost on the network holds back every later one
@@ -90,6 +99,36 @@ def use_fastdds_profile(environ=None):
     if path is not None:
         environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(path)
     return path
+
+
+#: How long a node keeps trying to publish an event that a lagging reader holds back
+#: (each attempt blocks for Fast DDS's max_blocking_time, 0.1 s) [s].
+EVENT_PUBLISH_LIMIT = 5.0
+
+
+def publish_held(publisher, message, logger=None, limit=EVENT_PUBLISH_LIMIT):
+    """
+    Publish on a keep-all writer, waiting while a reader's full history holds it back.
+
+    Fast DDS blocks a keep-all publish() while the writer's history is full of
+    samples not yet acknowledged, for max_blocking_time, and then fails without
+    having stored the sample, so trying again never sends it twice. Returns True
+    once published; False (logged) when it is still held back after ``limit`` s:
+    a reader that far behind is stuck, and the node must go on serving.
+    """
+    deadline = time.monotonic() + limit
+    while True:
+        try:
+            publisher.publish(message)
+            return True
+        except RCLError as error:
+            if not rclpy.ok():
+                raise               # shutting down: nothing to wait for
+            if time.monotonic() >= deadline:
+                if logger is not None:
+                    logger.error(f'{publisher.topic_name}: a message was not sent: a reader '
+                                 f'is {limit:g} s behind ({str(error).splitlines()[0]})')
+                return False
 
 
 def _current_values(node, table):
@@ -247,10 +286,48 @@ def run(node_class, args=None):
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
-            node.destroy_node()
+            if not destroy_within(node):
+                print(f'[WARN] [{name}]: leaving the DDS graph hung for {LEAVE_LIMIT:g} s '
+                      "(Fast DDS's participant destruction): exiting without it",
+                      file=sys.stderr, flush=True)
+                sys.stdout.flush()
+                os._exit(code)
         rclpy.try_shutdown()
         _ignore_interrupts()                # rclpy gives back the handler it replaced
     return code
+
+
+#: Longest a process waits for rclpy to destroy its node and leave the DDS graph [s]
+#: (it takes well under a second when it does not hang).
+LEAVE_LIMIT = 3.0
+
+
+def destroy_within(node, limit=LEAVE_LIMIT):
+    """
+    Destroy ``node`` in a thread; return False when that is not done within ``limit`` s.
+
+    Fast DDS 2.14 can deadlock while it destroys a participant: the thread
+    that destroys it spins in ``DomainParticipant::set_listener``, waiting for
+    the participant's listener to be free, while a receive thread sits in
+    that listener (``onReaderDiscovery``, a remote reader that went away)
+    waiting for a mutex the first one holds. Seen here with gdb in a
+    simulator stopped together with the other nodes (the hang that took
+    15 s of Ctrl-C and then SIGKILL): ``rcl_node_fini`` ->
+    ``rmw_fastrtps_shared_cpp::destroy_participant`` ->
+    ``DomainParticipant::set_listener``, against
+    ``PDP::removeReaderProxyData`` -> ``onReaderDiscovery``. A caller whose
+    node did not go ends the process (``os._exit``) once its own work is
+    done: the others see the participant go when its lease ends.
+    """
+    done = threading.Event()
+
+    def destroy():
+        try:
+            node.destroy_node()
+        finally:
+            done.set()
+    threading.Thread(target=destroy, daemon=True, name='destroy-node').start()
+    return done.wait(limit)
 
 
 def _ignore_interrupts():

@@ -149,7 +149,8 @@ class Simulator(Node):
                 self.get_logger().info(f'goal {ros_common.short_id(status.goal_id)} '
                                        f'{status.state}'
                                        + (f': {status.reason}' if status.reason else ''))
-            self.status_pub.publish(String(data=status.to_json()))
+            ros_common.publish_held(self.status_pub, String(data=status.to_json()),
+                                    self.get_logger())
 
     # -- the clock ---------------------------------------------------------------
     def _step(self):

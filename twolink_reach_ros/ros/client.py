@@ -1,0 +1,340 @@
+"""
+The package's goal client: send goals that are heard, follow their verdicts and results.
+
+:class:`ReachClient` works on any rclpy node (yours, spun by your executor) or
+on a node of its own (:meth:`ReachClient.create`, spun in a thread). It
+publishes goals on ``twolink/goal`` and reads ``twolink/verdict`` and
+``twolink/result`` (relative names: the node's namespace and remaps apply)::
+
+    with ReachClient.create() as client:
+        verdict = client.send((0.8, 0.2))            # VerdictRecord
+        result = client.result(verdict.goal_id)      # ResultRecord
+
+Why a goal sent once, from a process just started, is heard (a goal topic
+is fire-and-forget, and DDS discovery is not symmetric: a writer can count
+a reader before that reader knows the writer, and a sample sent in between
+is lost to it unless it is sent again):
+
+1. Before the first publish the client waits until every goal subscription
+   that the graph shows (the server's, every recorder's) has matched its
+   writer, and its own verdict and result readers have matched a writer each.
+2. The goal writer is reliable and keep-all (:data:`ros_common.EVENT_QOS`):
+   a burst is held back while a reader's history is full, never dropped.
+3. After publishing, :meth:`send` keeps the goal until every matched reader
+   has acknowledged it (``Publisher.wait_for_all_acked``): a reader that
+   matched the writer late asks for it and gets it then.
+4. Each goal is published once: a goal id is never sent twice by a client,
+   and a verdict that does not come within the timeout is an error
+   (:class:`NoVerdict`), not a reason to send again.
+"""
+
+import itertools
+import os
+import threading
+import time
+import uuid
+
+from rclpy.duration import Duration
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from twolink_reach_ros.core.records import ResultRecord, VerdictRecord
+from twolink_reach_ros.ros import ros_common
+
+#: How often the client looks at the graph while it waits for the server [s].
+POLL_PERIOD = 0.02
+#: The graph must not have changed for this long before the first goal goes out [s]:
+#: longer than the nodes' participant announcement period (0.25 s, config/fastdds.xml).
+GRAPH_QUIET = 0.35
+
+
+class ClientError(RuntimeError):
+    """Something the client could not do; the text is one line for the user."""
+
+
+class NoServer(ClientError):
+    """No goal subscription (no reach_server) matched the client within the timeout."""
+
+
+class NoVerdict(ClientError):
+    """A goal was sent but its verdict did not come within the timeout."""
+
+
+class NoResult(ClientError):
+    """The result of a goal did not come within the timeout."""
+
+
+class ReachClient:
+    """Goals out, verdicts and results in, and the stop service (see the module docstring)."""
+
+    def __init__(self, node, joint_names=('joint1', 'joint2')):
+        self.node = node
+        self.joint_names = [str(name) for name in joint_names]
+        self.lock = threading.Condition()
+        self.verdicts = {}          # goal id -> the first VerdictRecord of that id
+        self.results = {}           # goal id -> the first ResultRecord of that id
+        self.hooks = []             # f(kind, record) for every verdict and result received
+        self.sent = set()
+        self._ids = itertools.count(1)
+        self._prefix = f'goal-{uuid.uuid4().hex[:6]}'
+        self._ready = False
+        self._gap = 0
+        self.goal_pub = node.create_publisher(JointState, ros_common.GOAL_TOPIC,
+                                              ros_common.EVENT_QOS)
+        self.readers = [
+            node.create_subscription(String, ros_common.VERDICT_TOPIC,
+                                     self._on('verdict', VerdictRecord, self.verdicts),
+                                     ros_common.EVENT_QOS),
+            node.create_subscription(String, ros_common.RESULT_TOPIC,
+                                     self._on('result', ResultRecord, self.results),
+                                     ros_common.EVENT_QOS)]
+        self.stop_client = node.create_client(Trigger, ros_common.STOP_SERVICE)
+        self._owned = None          # (executor, thread) when the client spins its own node
+
+    @classmethod
+    def create(cls, name=None, namespace=None, args=None, joint_names=('joint1', 'joint2')):
+        """
+        Return a client on a node of its own, spun in a background thread.
+
+        rclpy is initialised here when it is not yet (``args``: the command
+        line, for ``--ros-args``). :meth:`close` (or the ``with`` block) ends
+        the node and, if it was initialised here, rclpy.
+        """
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        initialised = not rclpy.ok()
+        if initialised:
+            ros_common.use_fastdds_profile()
+            rclpy.init(args=args)
+        node = rclpy.create_node(name or f'twolink_client_{os.getpid()}',
+                                 namespace=namespace or '', start_parameter_services=False)
+        client = cls(node, joint_names)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        thread = threading.Thread(target=executor.spin, daemon=True,
+                                  name='reach-client-spin')
+        thread.start()
+        client._owned = (executor, thread, initialised)
+        return client
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
+
+    def close(self):
+        """
+        Destroy what the client made (its node too when it made it).
+
+        Returns False when destroying the node hung in Fast DDS
+        (:func:`ros_common.destroy_within`); rclpy is then left as it is, and
+        a command-line program should end with ``os._exit``.
+        """
+        if self._owned is None:
+            for entity in (self.goal_pub, *self.readers, self.stop_client):
+                entity.destroy()
+            return True
+        import rclpy
+        executor, thread, initialised = self._owned
+        self._owned = None
+        executor.shutdown()
+        thread.join(timeout=5.0)
+        if not ros_common.destroy_within(self.node):
+            return False
+        if initialised:
+            rclpy.try_shutdown()
+        return True
+
+    # -- receiving ---------------------------------------------------------------
+
+    def _on(self, kind, record_class, store):
+        def callback(msg):
+            record = record_class.from_json(msg.data)
+            if record is None:
+                return
+            with self.lock:
+                store.setdefault(str(record.goal_id), record)
+                for hook in self.hooks:
+                    hook(kind, record)
+                self.lock.notify_all()
+        return callback
+
+    def _wait(self, store, goal_id, timeout):
+        deadline = time.monotonic() + timeout
+        with self.lock:
+            while goal_id not in store:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self.lock.wait(min(left, 0.1))
+            return store[goal_id]
+
+    # -- the graph ---------------------------------------------------------------
+
+    def matched(self):
+        """
+        Return (goal subscriptions in the graph, those matched with our writer).
+
+        The graph is what this process's DDS participant has discovered; the
+        match is its writer's own view. They differ while discovery is under
+        way, and they can differ for good when a reader's QoS is incompatible.
+        """
+        return (self.node.count_subscribers(self.goal_pub.topic_name),
+                self.goal_pub.get_subscription_count())
+
+    def servers(self):
+        """Return the nodes (namespace, name) that subscribe to our goals and publish verdicts."""
+        def nodes(infos):
+            return {(info.node_namespace, info.node_name) for info in infos}
+        goals = nodes(self.node.get_subscriptions_info_by_topic(self.goal_pub.topic_name))
+        verdicts = nodes(self.node.get_publishers_info_by_topic(self.readers[0].topic_name))
+        return goals & verdicts
+
+    def _graph(self):
+        """Return what readiness depends on: (shown, matched, readers matched, nodes, server)."""
+        shown, matched = self.matched()
+        readers = all(reader.get_publisher_count() >= 1 for reader in self.readers)
+        return shown, matched, readers, len(self.node.get_node_names()), bool(self.servers())
+
+    def wait_for_server(self, timeout=10.0):
+        """
+        Wait until the server (and every other goal subscription) can hear us.
+
+        Ready when a node that subscribes to the goals and publishes verdicts
+        (the server) is in the graph, every goal subscription the graph shows
+        has matched our writer, our verdict and result readers have matched a
+        writer each, and the graph has not changed for :data:`GRAPH_QUIET`
+        seconds: a process just started discovers the others one by one
+        (each announces itself periodically, every 0.25 s with the package's
+        Fast DDS profile), and a recorder found after the goal was sent would
+        miss it. Raises :class:`NoServer` when no server matched in time. A
+        subscription that the graph shows but that never matches (an
+        incompatible QoS) does not stop the client: after ``timeout`` it goes
+        on with the ones that did, with a warning.
+        """
+        deadline = time.monotonic() + timeout
+        state, since = None, time.monotonic()
+        while True:
+            now = time.monotonic()
+            current = self._graph()
+            if current != state:
+                state, since = current, now
+            shown, matched, readers, _, server = state
+            if server and readers and matched >= shown and now - since >= GRAPH_QUIET:
+                break
+            if now >= deadline:
+                if server and readers and matched >= 1:
+                    self.node.get_logger().warning(
+                        f'{shown - matched} of the {shown} subscriptions of '
+                        f'{self.goal_pub.topic_name} did not match this client '
+                        '(incompatible QoS?): sending to the others')
+                    break
+                raise NoServer(
+                    f'no reach_server on {self.goal_pub.topic_name} within {timeout:g} s '
+                    f'({matched} of {shown} goal subscription(s) matched; verdicts and results '
+                    f'{"found" if readers else "not found"})')
+            time.sleep(POLL_PERIOD)
+        shown, matched = self.matched()
+        self._gap = max(0, shown - matched)     # subscriptions that never match
+        self._ready = True
+
+    def _still_heard(self, timeout):
+        """After the first wait: wait for goal subscriptions that came since (a new recorder)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            shown, matched = self.matched()
+            if matched + self._gap >= shown or time.monotonic() >= deadline:
+                return
+            time.sleep(POLL_PERIOD)
+
+    # -- goals -------------------------------------------------------------------
+
+    def new_goal_id(self):
+        """Return a goal id that this client has not used (``goal-<hex>-<n>``)."""
+        while True:
+            goal_id = f'{self._prefix}-{next(self._ids)}'
+            if goal_id not in self.sent:
+                return goal_id
+
+    def publish(self, target, goal_id=None, timeout=10.0):
+        """
+        Publish one goal (``target`` in the server's joint2_angle convention); return its id.
+
+        Waits for the server first (:meth:`wait_for_server`) and, while a
+        reader's full history holds the writer back, until the goal is out;
+        does not wait for acknowledgements or the verdict (:meth:`send` does).
+        """
+        goal_id = self.new_goal_id() if goal_id is None else str(goal_id)
+        if not goal_id:
+            raise ValueError('a goal id must not be empty: the verdict is found by it')
+        if goal_id in self.sent:
+            raise ValueError(f'goal id {goal_id!r} was sent before: a goal is sent once')
+        position = [float(value) for value in target]
+        if len(position) != len(self.joint_names):
+            raise ValueError(f'a target has {len(self.joint_names)} positions '
+                             f'({", ".join(self.joint_names)}), not {len(position)}')
+        if not self._ready:
+            self.wait_for_server(timeout)
+        else:
+            self._still_heard(timeout)
+        msg = JointState()
+        msg.header.frame_id = goal_id
+        msg.name = list(self.joint_names)
+        msg.position = position
+        self.sent.add(goal_id)
+        if not ros_common.publish_held(self.goal_pub, msg, self.node.get_logger(),
+                                       limit=timeout):
+            raise ClientError(f'goal {goal_id} not sent: a reader of '
+                              f'{self.goal_pub.topic_name} held it back for {timeout:g} s')
+        return goal_id
+
+    def wait_acked(self, timeout=10.0):
+        """Wait until every matched reader acknowledged every goal; False on timeout."""
+        return self.goal_pub.wait_for_all_acked(Duration(seconds=timeout))
+
+    def verdict(self, goal_id, timeout=10.0):
+        """Return the verdict of ``goal_id`` (a VerdictRecord); NoVerdict after ``timeout``."""
+        record = self._wait(self.verdicts, str(goal_id), timeout)
+        if record is None:
+            raise NoVerdict(f'no verdict for goal {goal_id} within {timeout:g} s')
+        return record
+
+    def result(self, goal_id, timeout=60.0):
+        """Return the result of ``goal_id`` (a ResultRecord); NoResult after ``timeout``."""
+        record = self._wait(self.results, str(goal_id), timeout)
+        if record is None:
+            raise NoResult(f'no result for goal {goal_id} within {timeout:g} s')
+        return record
+
+    def send(self, target, goal_id=None, timeout=10.0):
+        """
+        Send one goal and return its verdict (a VerdictRecord).
+
+        The goal is kept until every reader acknowledged it, then the verdict
+        is awaited: :class:`NoServer` or :class:`NoVerdict` after ``timeout``
+        (each wait has the whole timeout).
+        """
+        goal_id = self.publish(target, goal_id, timeout)
+        self.wait_acked(timeout)
+        return self.verdict(goal_id, timeout)
+
+    def stop(self, timeout=10.0):
+        """
+        Call the server's stop service; return (success, message).
+
+        The message names the stop's id (``stop-N``: its result comes on
+        ``twolink/result`` like any goal's) when the arm is braking.
+        """
+        if not self.stop_client.wait_for_service(timeout_sec=timeout):
+            raise NoServer(f'no stop service {self.stop_client.srv_name} within {timeout:g} s')
+        future = self.stop_client.call_async(Trigger.Request())
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() >= deadline:
+                raise ClientError(f'no answer from {self.stop_client.srv_name} within '
+                                  f'{timeout:g} s')
+            time.sleep(0.005)
+        response = future.result()
+        return bool(response.success), str(response.message)
