@@ -372,16 +372,80 @@ def test_an_aborted_trajectory_ends_its_run_without_motion():
     assert run.outcome == 'aborted' and sorted(h.outside()) == sorted(noise)
 
 
-def test_event_messages_that_come_before_their_goal_wait_for_it():
+def test_a_verdict_before_its_goal_opens_the_run_and_the_goal_joins_it():
     h = Harness()
     h.send(rt.Verdict(0, 'early', True, 'verdict'))
     h.send(rt.Trajectory(0, 'early', 0, 'trajectory'))
     h.send(rt.Goal(50 * MS, 'early', 'goal'))
     h.send(rt.Status(60 * MS, 'nobody', 'done', 0, 'stray'))
     h.tick_until(400 * MS)
+    run, stray = h.runs()
+    assert h.items(run) == ['verdict', 'trajectory', 'goal'] and run.goal_received
+    # a message of an id no run has opens a run of its own: nothing is outside
+    assert h.items(stray) == ['stray'] and not stray.goal_received
+    assert h.outside() == []
+
+
+def test_a_run_whose_goal_message_never_came_is_recorded_whole():
+    # the recorder missed the goal (it knew the sender too late): the verdict opens the run
+    h = Harness()
+    h.send(rt.Verdict(0, 'g', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 'g', 0, 'trajectory'))
+    h.send(rt.Status(2 * MS, 'g', 'moving', 100 * MS, 'moving'))
+    sent = states(h, 100 * MS, 300 * MS, 3 * MS)
+    h.send(rt.Status(4 * MS, 'g', 'done', 300 * MS, 'done'))
+    h.send(rt.Result(5 * MS, 'g', 'succeeded', 100 * MS, 300 * MS, 'result'))
+    h.tick_until(1 * S)
     run, = h.runs()
-    assert h.items(run) == ['goal', 'verdict', 'trajectory']
-    assert h.outside() == ['stray']             # after hold, no run of its id appeared
+    assert sorted(h.items(run)) == sorted(['verdict', 'trajectory', 'moving', 'done', 'result',
+                                          *sent])
+    assert not run.goal_received and h.close_reason(run) == 'done'
+    # a goal of that id long after is a new goal, not the missing one
+    h.send(rt.Goal(2 * S, 'g', 'goal again'))
+    h.tick_until(6 * S)
+    _, again = h.runs()
+    assert h.items(again) == ['goal again'] and again.goal_received
+
+
+def test_a_stop_is_a_run_of_its_own_with_its_braking_motion():
+    h = Harness()
+    h.send(rt.Goal(0, 'A', 'goal:A'))
+    h.send(rt.Verdict(1 * MS, 'A', True, 'verdict:A'))
+    h.send(rt.Trajectory(1 * MS, 'A', 0, 'trajectory:A'))
+    h.send(rt.Status(2 * MS, 'A', 'moving', 100 * MS, 'moving:A'))
+    first = ['goal:A', 'verdict:A', 'trajectory:A', 'moving:A']
+    early = states(h, 100 * MS, 500 * MS, 5 * MS)
+    # the stop service: no goal message, a trajectory stop-1 stamped at the switch
+    h.send(rt.Trajectory(10 * MS, 'stop-1', 500 * MS, 'trajectory:stop'))
+    h.send(rt.Status(11 * MS, 'A', 'preempted', 500 * MS, 'preempted:A'))
+    h.send(rt.Result(12 * MS, 'A', 'preempted', 100 * MS, 500 * MS, 'result:A'))
+    h.send(rt.Status(13 * MS, 'stop-1', 'moving', 500 * MS, 'moving:stop'))
+    braking = states(h, 510 * MS, 800 * MS, 20 * MS)
+    h.send(rt.Status(30 * MS, 'stop-1', 'done', 800 * MS, 'done:stop'))
+    h.send(rt.Result(31 * MS, 'stop-1', 'succeeded', 500 * MS, 800 * MS, 'result:stop'))
+    h.tick_until(1 * S)
+    a, stop = h.runs()
+    assert stop.label == 'stop-1' and not stop.goal_received
+    assert sorted(h.items(a)) == sorted(first + early + ['preempted:A', 'result:A'])
+    assert sorted(h.items(stop)) == sorted(['trajectory:stop', 'moving:stop', *braking,
+                                           'done:stop', 'result:stop'])
+    assert h.outside() == []
+
+
+def test_a_correction_after_done_goes_on_in_the_same_run():
+    h = Harness(close_delay=0.5)
+    first = motion(h, 'c', 0, 100 * MS, 300 * MS)
+    # at rest outside the tolerance: the server corrects from the measured state
+    h.send(rt.Trajectory(100 * MS, 'c', 0, 'trajectory:2'))
+    h.send(rt.Status(101 * MS, 'c', 'moving', 350 * MS, 'moving:2'))
+    second = states(h, 350 * MS, 450 * MS, 102 * MS, tag='b')
+    h.send(rt.Status(103 * MS, 'c', 'done', 450 * MS, 'done:2'))
+    h.send(rt.Result(104 * MS, 'c', 'succeeded', 100 * MS, 450 * MS, 'result'))
+    h.tick_until(2 * S)
+    run, = h.runs()
+    expected = first + second + ['trajectory:2', 'moving:2', 'done:2', 'result']
+    assert sorted(h.items(run)) == sorted(expected)
+    assert (run.start_ns, run.end_ns) == (100 * MS, 450 * MS)
 
 
 def test_unreadable_messages_are_outside_and_a_long_run_is_closed():
@@ -446,7 +510,7 @@ def test_the_patient_router_reads_a_whole_file():
 # -- a simulated arm, delivered with random delays --------------------------------
 
 
-def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True):
+def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True, missed=0.0):
     """
     Return (events in receive order, expected items per goal, stream items outside).
 
@@ -455,7 +519,9 @@ def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True):
     drawn from a few (duplicates), some anonymous, some never answered (their
     id is not reused for the verdict timeout), some rejected, some queued,
     some preempting the motion in progress. Each topic keeps its order; the
-    topics are delivered with independent random delays.
+    topics are delivered with independent random delays. A share ``missed``
+    of the goal messages that the server answers never reaches the recorder
+    (it discovered their sender too late): the rest of their run must.
     """
     published = []                  # (publish time, topic, event factory)
     truth = defaultdict(list)       # goal index -> expected items
@@ -476,16 +542,19 @@ def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True):
             else:
                 last_lost[frame_id] = t
         label = f'#{index}'
-        published.append((t, 'goal', lambda now, f=frame_id, i=label: rt.Goal(now, f, 'goal' + i)))
-        truth[index].append('goal' + label)
+        target = (rng.uniform(-3, 3), rng.uniform(-3, 3))
+        if frame_id.startswith('lost') or rng.random() >= missed:
+            published.append((t, 'goal', lambda now, f=frame_id, i=label, q=target:
+                              rt.Goal(now, f, 'goal' + i, q)))
+            truth[index].append('goal' + label)
         if frame_id.startswith('lost'):
             continue
         server_count += 1
         goal_id = frame_id or f'goal-{server_count}'
         answer = t + 1 * MS
         accepted = rng.random() > 0.15
-        published.append((answer, 'verdict', lambda now, g=goal_id, a=accepted, i=label:
-                          rt.Verdict(now, g, a, 'verdict' + i)))
+        published.append((answer, 'verdict', lambda now, g=goal_id, a=accepted, i=label,
+                          q=target: rt.Verdict(now, g, a, 'verdict' + i, list(q))))
         truth[index].append('verdict' + label)
         if not accepted:
             continue
@@ -562,12 +631,13 @@ def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True):
     return events, truth, outside
 
 
-@pytest.mark.parametrize('statuses, results', [(True, True), (True, False), (False, True)])
+@pytest.mark.parametrize('statuses, results, missed', [(True, True, 0.0), (True, False, 0.0),
+                                                       (False, True, 0.0), (True, True, 0.3)])
 @given(seed=st.integers(0, 2**32 - 1))
 @settings(max_examples=6, deadline=None)
-def test_a_simulated_arm_with_random_delays(statuses, results, seed):
+def test_a_simulated_arm_with_random_delays(statuses, results, missed, seed):
     rng = random.Random(seed)
-    events, truth, outside = simulate(rng, statuses=statuses, results=results)
+    events, truth, outside = simulate(rng, statuses=statuses, results=results, missed=missed)
     h = Harness(close_delay=0.3, hold=0.1, verdict_timeout=3.0)
     for event in events:
         h.send(event)
@@ -627,7 +697,8 @@ def check_invariants(actions, items, count):
         else:
             out[action.item] += 1
     assert out == Counter(items)
-    assert len(state) == count and set(state.values()) <= {'closed'}
+    # runs are numbered up to count (a goal without id merged into its run has no file)
+    assert len(state) <= count and set(state.values()) <= {'closed'}
 
 
 def run_random(seed, length, close_delay, hold):

@@ -21,21 +21,37 @@ opened is closed. Stamps are integer nanoseconds of the arm's clock.
 
 The rules:
 
-1. Every goal message starts its own run (numbered in goal order). A run
-   whose goal has an id (header.frame_id) is opened at once; one without
-   waits for the id its verdict gives (the server makes ``goal-N``).
+1. Whichever message first names a goal id that no open run has opens a
+   run of that id (numbered in opening order): a goal, a verdict (it carries
+   the target and the start), a trajectory, a status or a result. So the
+   recorder keeps a run whose goal message it missed (DDS discovery is not
+   symmetric: a goal sent before the recorder knew its sender is lost to the
+   recorder alone), and a stop (``stop-N``, no goal message) is a run of its
+   own. A goal message joins the oldest open run of its id that lacks one,
+   was opened at most ``hold_ns`` before it (the topics are not ordered
+   against each other) and whose verdict, if any came, gives the goal's
+   positions as its target; otherwise it starts a run of its own. A run whose
+   goal never came says so (``goal_received`` false). A goal without id
+   (header.frame_id empty) waits for the id its verdict gives (the server
+   makes ``goal-N``), or joins a run of such an id that lacks its goal and
+   whose verdict gives the goal's positions as its target.
 2. A verdict, trajectory, status or result belongs to the OLDEST open run of
    its goal id that lacks it: a verdict to one without a verdict (else to
    the oldest run without an id and without a verdict), a trajectory to one
    without a trajectory, a "moving" to one without "moving" and without an
    end status, a "done", "preempted" or "aborted" to one without such a
    status, a result to one without a result (never to a run whose verdict
-   said that no trajectory follows, see below). An event
-   message no run lacks waits ``hold_ns`` for its run to appear (its goal
-   may arrive later: the topics are not ordered against each other); then a
-   trajectory or "moving" is a correction of the youngest run of its id
-   still moving, a result goes to a run without motion, anything else is
-   outside any run.
+   said that no trajectory follows, see below). A verdict that no run lacks
+   opens a run at once (a verdict is never a correction: its goal joins the
+   run). Another event message of an id that open runs have, none of which
+   lacks it, waits ``hold_ns`` for its run to appear (a younger goal of that
+   id may be on its way), and a later result or end status of that id waits
+   behind it (the end of a corrected motion comes after its correction);
+   then a trajectory or "moving" is a correction of the youngest run of its
+   id still without a result (a run that ended at "done" is open again: its
+   window goes on to the next end status), a result goes to a run without
+   motion, and anything else opens a run of its own (rule 1). Only a
+   message without a readable goal id is outside any run.
 3. A run's motion window in the arm's clock: it starts at the "moving"
    status stamp, else at the trajectory's non-zero header.stamp, else at the
    result's start_stamp_ns; it ends at the "done"/"preempted"/"aborted"
@@ -68,7 +84,11 @@ The rules:
 
 from collections import Counter, deque
 from dataclasses import dataclass, replace
+import re
 
+#: The id the server gives a goal without one (``goal-N``): a goal without id joins a
+#: run of such an id that its verdict opened (rule 1).
+SERVER_NAMED = re.compile(r'goal-[0-9]+')
 #: A timeout that never expires (``replay --summary`` reads a whole file so).
 NEVER = float('inf')
 #: The statuses that end a motion.
@@ -97,22 +117,32 @@ PATIENT = Settings(verdict_timeout_ns=NEVER, close_delay_ns=NEVER, max_run_ns=NE
 
 @dataclass(frozen=True)
 class Goal:
-    """A goal message; ``frame_id`` is its id, or '' when the server names it."""
+    """
+    A goal message; ``frame_id`` is its id, or '' when the server names it.
+
+    ``target``: its positions (message order), or None when unread.
+    """
 
     now_ns: int
     frame_id: str
     item: object = None
+    target: object = None
     kind = 'goal'
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """A verdict: its goal id (None when unreadable); ``trajectory``: one follows."""
+    """
+    A verdict: its goal id (None when unreadable); ``trajectory``: one follows.
+
+    ``target``: the goal's target as the verdict gives it (joint order), or None.
+    """
 
     now_ns: int
     goal_id: object
     trajectory: bool = True
     item: object = None
+    target: object = None
     kind = 'verdict'
 
 
@@ -212,11 +242,14 @@ class Outside:
 class Run:
     """What the router knows of one goal's run (read its attributes, never set them)."""
 
-    def __init__(self, number, frame_id, opened_ns, floor_ns):
+    def __init__(self, number, frame_id, opened_ns, floor_ns, goal_received=True):
         self.number = number
         self.frame_id = frame_id
         self.goal_id = frame_id or None
-        self.opened_ns = opened_ns          # receive time of the goal
+        self.goal_received = goal_received  # its goal message came (rule 1)
+        self.target = None                  # the target its verdict gives
+        self.goal_target = None             # the positions of its goal message
+        self.opened_ns = opened_ns          # receive time of its first message
         self.floor_ns = floor_ns            # its motion starts later (Router._floor)
         self.is_open = False                # Open emitted
         self.closed = False
@@ -312,8 +345,14 @@ class Router:
         elif kind != 'tick':
             if event.goal_id is None or event.goal_id == '':
                 self._outside(event, 'no goal id', out)
+            elif _ends(event) and any(str(w.goal_id) == str(event.goal_id)
+                                      for w in self._waiting):
+                self._waiting.append(event)         # after the correction that waits
             elif not self._place(event, out):
-                self._waiting.append(event)
+                if kind != 'verdict' and self._named(str(event.goal_id)):
+                    self._waiting.append(event)     # a younger goal of its id may come
+                else:
+                    self._open_for(event, out)
         self._advance(event.now_ns, out)
         return out
 
@@ -324,13 +363,14 @@ class Router:
     def finish(self, now_ns):
         """End and close every run, writing what their windows hold; return the actions."""
         out = []
+        while self._waiting:                # corrections first: they reopen their runs
+            self._give_up(self._waiting.popleft(), out)
+            self._retry_waiting(out)
         self._refresh(now_ns)
         for run in self.runs:
             if run.ended_ns is None:
                 run.ended_ns, run.end = now_ns, 'shutdown'
         self._drain(now_ns, out, final=True)
-        while self._waiting:
-            self._give_up(self._waiting.popleft(), out)
         for run in list(self.runs):
             self._close(run, run.end, out)
         return out
@@ -343,14 +383,52 @@ class Router:
     # -- goals and event messages -------------------------------------------------
 
     def _on_goal(self, event, out):
-        self.count += 1
-        run = Run(self.count, str(event.frame_id or ''), event.now_ns, self._floor(event.now_ns))
-        self.runs.append(run)
-        if run.goal_id is not None:
-            self._open(run, out)
+        frame_id = str(event.frame_id or '')
+        run = next((r for r in self.runs if not r.goal_received
+                    and event.now_ns - r.opened_ns <= self.settings.hold_ns
+                    and (r.goal_id == frame_id if frame_id
+                         else (SERVER_NAMED.fullmatch(r.goal_id or '')
+                               and _same_target(r.target, event.target)))
+                    and (r.target is None or event.target is None
+                         or _same_target(r.target, event.target))), None)
+        if run is not None:                 # its verdict (or another message) came first
+            run.goal_received = True
+        else:
+            self.count += 1
+            run = Run(self.count, frame_id, event.now_ns, self._floor(event.now_ns))
+            run.goal_target = event.target
+            self.runs.append(run)
+            if run.goal_id is not None:
+                self._open(run, out)
         self._write(run, event, out, flush=True)
         self._dirty = True
         self._retry_waiting(out)
+
+    def _merge(self, anonymous, run, out):
+        """Move the goal of a run without id (never opened) into ``run``, which lacked it."""
+        run.goal_received = True
+        for write in anonymous.early:
+            self._write(run, _Item(write.item, write.now_ns, write.kind), out, write.flush)
+        anonymous.early = []
+        anonymous.closed = True
+        self.runs.remove(anonymous)
+        self._dirty = True
+
+    def _named(self, goal_id):
+        """Whether an open run has this goal id, or awaits one (a goal without id)."""
+        return any(r.goal_id == goal_id or r.goal_id is None for r in self.runs)
+
+    def _open_for(self, event, out):
+        """Open a run for an event message of an id that no run takes (rule 1)."""
+        self.count += 1
+        goal_id = str(event.goal_id)
+        run = Run(self.count, goal_id, event.now_ns, self._floor(event.now_ns),
+                  goal_received=False)
+        self.runs.append(run)
+        self._open(run, out)
+        if not self._place(event, out, correction=True):     # cannot fail on a new run
+            self._outside(event, 'unplaceable', out)
+        self._dirty = True
 
     def _place(self, event, out, correction=False):
         """
@@ -366,19 +444,27 @@ class Router:
         run = None
         if kind == 'verdict':
             run = next((r for r in runs if not r.verdict), None)
+            # goals without id, the one whose positions the verdict gives first
+            anonymous = [r for r in self.runs if r.goal_id is None and not r.verdict]
+            match = next((r for r in anonymous if _same_target(event.target, r.goal_target)),
+                         None)
             if run is None:
-                run = next((r for r in self.runs if r.goal_id is None and not r.verdict), None)
+                run = match or (anonymous[0] if anonymous else None)
                 if run is not None:
                     run.goal_id = goal_id
                     self._open(run, out)
+            elif (match is not None and not run.goal_received and SERVER_NAMED.fullmatch(goal_id)
+                  and abs(match.opened_ns - run.opened_ns) <= self.settings.hold_ns):
+                self._merge(match, run, out)    # its goal came after its motion's statuses
             if run is not None:
                 run.verdict = True
                 run.motion = bool(event.trajectory)
+                run.target = event.target
         elif kind == 'trajectory':
             run = next((r for r in runs if r.motion is not False and not r.trajectories), None)
             if run is None and correction:
-                run = next((r for r in reversed(runs)
-                            if r.trajectories and r.ended_ns is None), None)
+                run = _resumed(next((r for r in reversed(runs)
+                                     if r.trajectories and _may_go_on(r)), None))
             if run is not None:
                 stamp = _stamp(event.stamp_ns)
                 if not run.trajectories and stamp:
@@ -416,8 +502,8 @@ class Router:
             if run is not None:
                 run.moving_ns = stamp
             elif correction:                    # moving again
-                run = next((r for r in reversed(runs) if r.moving and r.ended_ns is None),
-                           None)
+                run = _resumed(next((r for r in reversed(runs) if r.moving and _may_go_on(r)),
+                                    None))
             if run is not None:
                 run.moving = True
             return run
@@ -432,16 +518,20 @@ class Router:
         return next((r for r in runs if r.ended_ns is None), None)
 
     def _give_up(self, event, out):
-        """Place an event message that waited in vain: a correction, or outside any run."""
+        """Place an event message that waited in vain: a correction, or a run of its own."""
         if not self._place(event, out, correction=True):
-            self._outside(event, 'no open run', out)
+            self._open_for(event, out)
 
     def _retry_waiting(self, out):
+        """Place what waits and now can, in the order received for each goal id."""
         if not self._waiting:
             return
         waiting, self._waiting = self._waiting, deque()
+        blocked = set()
         for event in waiting:
-            if not self._place(event, out):
+            goal_id = str(event.goal_id)
+            if (_ends(event) and goal_id in blocked) or not self._place(event, out):
+                blocked.add(goal_id)
                 self._waiting.append(event)
 
     # -- stream messages ---------------------------------------------------------
@@ -576,12 +666,15 @@ class Router:
 
     def _advance(self, now_ns, out):
         settings = self.settings
+        # event messages first: a correction given up now reopens the window that the
+        # stream messages of the same age are decided by
+        while self._waiting and now_ns - self._waiting[0].now_ns >= settings.hold_ns:
+            self._give_up(self._waiting.popleft(), out)
+            self._retry_waiting(out)        # the ones of its id that waited behind it
         changed = self._dirty
         if changed:
             self._refresh(now_ns)
         self._drain(now_ns, out, changed=changed)
-        while self._waiting and now_ns - self._waiting[0].now_ns >= settings.hold_ns:
-            self._give_up(self._waiting.popleft(), out)
         for run in list(self.runs):
             age = now_ns - run.opened_ns
             if run.ended_ns is None and run.untouched and age >= settings.verdict_timeout_ns:
@@ -655,6 +748,44 @@ class Router:
         out.append(Outside(event.item, event.kind, reason, getattr(event, 'goal_id', None)))
 
 
+@dataclass(frozen=True)
+class _Item:
+    """What :meth:`Router._write` needs of an event (to write an item again elsewhere)."""
+
+    item: object
+    now_ns: int
+    kind: str
+
+
+def _same_target(verdict_target, goal_target):
+    """Whether a verdict's target (joint order) is a goal's positions (message order)."""
+    try:
+        return (verdict_target is not None and goal_target is not None
+                and sorted(float(x) for x in verdict_target)
+                == sorted(float(x) for x in goal_target))
+    except (TypeError, ValueError):
+        return False
+
+
+def _ends(event):
+    """Whether an event message can end a run (a result, an end status)."""
+    return event.kind == 'result' or (event.kind == 'status'
+                                      and event.state in TERMINAL_STATES)
+
+
+def _may_go_on(run):
+    """Whether a run that has moved can take a correction: no result, no other end yet."""
+    return (run.result is None and not run.closed
+            and (run.ended_ns is None or run.end == 'done'))
+
+
+def _resumed(run):
+    """Open a run that ended at "done" again for its correction (its window goes on)."""
+    if run is not None and run.ended_ns is not None:
+        run.terminal = run.terminal_ns = run.ended_ns = run.end = None
+    return run
+
+
 def _may_move(run):
     """Whether a run without a known start may still have a motion."""
     return (run.motion is not False and run.terminal != 'aborted'
@@ -664,54 +795,3 @@ def _may_move(run):
 def with_times(settings, **seconds):
     """Return ``settings`` with some durations given in seconds (``close_delay=0.5``)."""
     return replace(settings, **{f'{name}_ns': value * 1e9 for name, value in seconds.items()})
-
-
-def event_of(role, message, now_ns, item=None, nanoseconds=None, stream_topics=(),
-             stamp_of=None):
-    """
-    Return the router event of a decoded message of topic role ``role``.
-
-    ``message`` is an rclpy or a rosbags message (same attributes);
-    ``nanoseconds(time)`` turns a builtin_interfaces/Time into integer ns
-    (default sec * 1e9 + nanosec); ``stamp_of(message)`` returns the stamp of
-    a stream message (``stream_topics``). The event messages' JSON records
-    are read tolerantly (:mod:`records`); an unreadable one gives an event
-    without goal id (outside any run).
-    """
-    from twolink_reach_ros.control import topics
-    from twolink_reach_ros.core import records
-    if nanoseconds is None:
-        nanoseconds = _nanoseconds
-    if role in stream_topics:
-        stamp = stamp_of(message) if stamp_of is not None else None
-        return Stream(now_ns, role, nanoseconds(stamp) if stamp is not None else None, item)
-    if role == topics.GOAL_TOPIC:
-        return Goal(now_ns, str(message.header.frame_id), item)
-    if role == topics.TRAJECTORY_TOPIC:
-        return Trajectory(now_ns, str(message.header.frame_id),
-                          nanoseconds(message.header.stamp), item)
-    if role == topics.VERDICT_TOPIC:
-        record = records.VerdictRecord.from_json(message.data)
-        if record is None:
-            return Verdict(now_ns, None, False, item)
-        return Verdict(now_ns, _id(record.goal_id), bool(record.trajectory), item)
-    if role == topics.STATUS_TOPIC:
-        record = records.StatusRecord.from_json(message.data)
-        if record is None:
-            return Status(now_ns, None, '', None, item)
-        return Status(now_ns, _id(record.goal_id), str(record.state), record.stamp_ns, item)
-    if role == topics.RESULT_TOPIC:
-        record = records.ResultRecord.from_json(message.data)
-        if record is None:
-            return Result(now_ns, None, '', None, None, item)
-        return Result(now_ns, _id(record.goal_id), str(record.outcome), record.start_stamp_ns,
-                      record.end_stamp_ns, item)
-    return None
-
-
-def _id(value):
-    return None if value is None else str(value)
-
-
-def _nanoseconds(time):
-    return int(time.sec) * 1_000_000_000 + int(time.nanosec)
