@@ -341,9 +341,15 @@ def test_a_stop_brakes_in_minimum_time_and_drops_the_queue():
     arm.advance(0.4 * motion.T)
     success, message, actions = arm.core.on_stop(arm.wall)
     arm.take(actions)
-    assert success and 'stopping at' in message
+    assert success and message.startswith('stop-1: stopping at')
     stop = arm.trajectories[-1]
     assert stop.goal_id == 'stop-1' and stop.stamp_ns > arm.now_ns
+    # the stop's own verdict: its plan, what it preempts and when it starts (the recorder
+    # keeps the stop as a run of its own)
+    verdict = arm.verdict_of('stop-1')
+    assert verdict.accepted and verdict.plan == 'stop' and verdict.trajectory
+    assert verdict.preempts == 'moving' and verdict.start_stamp_ns == stop.stamp_ns
+    assert verdict.planned_T == pytest.approx(stop.motion.T, abs=1e-12)
     assert arm.result_of('moving').outcome == 'preempted'
     assert arm.result_of('queued').outcome == 'aborted'
     assert 'stop' in arm.result_of('queued').reason

@@ -38,8 +38,7 @@ from dataclasses import dataclass
 
 from twolink_reach_ros.control.goals import error_record, goal_target, GoalError, short_id
 from twolink_reach_ros.core.conventions import from_paper, to_paper
-from twolink_reach_ros.core.moving_start import plan_stop
-from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 
@@ -278,11 +277,17 @@ class ServerCore:
             q = from_paper(position, self.convention)
             return True, f'the arm is at rest at [{q[0]:.6g}, {q[1]:.6g}] rad', actions
         try:
-            stop = plan_stop(self.planning_arm, position, velocity)
+            stop = plan_stop_answer(self.planning_arm, position, velocity)
         except TargetError as error:
             return False, f'cannot stop: {error}', actions
         self.stop_count += 1
         stop_id = f'stop-{self.stop_count}'
+        preempted = self.active.goal_id if self.active is not None else None
+        # a stop is a motion of its own: its verdict says what it plans (the recorder
+        # keeps it as a run of its own, like a goal's)
+        actions.append(PublishVerdict(stop.record(
+            self.convention, goal_id=stop_id, trajectory=True, preempts=preempted,
+            start_stamp_ns=switch)))
         if self.active is not None:
             actions += self._end_preempted(switch, position, velocity, stop_id)
         motion = stop.motion
@@ -291,7 +296,7 @@ class ServerCore:
         actions.append(PublishTrajectory(stop_id, motion, switch))
         q = from_paper(motion.end, self.convention)
         end = (switch + int(round(motion.T * NS))) / NS
-        message = (f'stopping at [{q[0]:.6g}, {q[1]:.6g}] rad at t = {end:.6f} s '
+        message = (f'{stop_id}: stopping at [{q[0]:.6g}, {q[1]:.6g}] rad at t = {end:.6f} s '
                    f"(the arm's clock), {motion.T:.6g} s after the switch at "
                    f'{switch / NS:.6f} s')
         actions.append(Log('info', f'stop: {message}'))
@@ -459,7 +464,7 @@ class ServerCore:
         switch, position, velocity = self._switch_state(wall)
         self.active = active
         try:
-            motion = plan_stop(self.planning_arm, position, velocity).motion
+            motion = plan_stop_answer(self.planning_arm, position, velocity).motion
         except TargetError as error:
             return self._finish('aborted', f'the stop cannot be planned again: {error}', wall)
         active.corrections += 1
