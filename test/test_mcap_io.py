@@ -11,7 +11,6 @@ import json
 from pathlib import Path
 import subprocess
 import sys
-from types import SimpleNamespace
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
@@ -23,7 +22,7 @@ from twolink_reach_ros.apps import replay
 from twolink_reach_ros.control.topics import MARKERS_TOPIC, role_of
 from twolink_reach_ros.core.params import load_parameters
 from twolink_reach_ros.core.records import StatusRecord, VerdictRecord
-from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording import cdr as cdr_fields, mcap_io
 from twolink_reach_ros.recording import rosbag2_format as fmt
 import yaml
 
@@ -277,18 +276,6 @@ def test_qos_of_an_rclpy_profile():
     assert parse_qos(fmt.qos_yaml([values]))[0].durability.name == 'TRANSIENT_LOCAL'
 
 
-def test_stream_stamps_of_every_stream_type():
-    js = STORE.deserialize_cdr(joint_state([0, 0], stamp_ns=3 * 10**9 + 7),
-                               'sensor_msgs/msg/JointState')
-    assert fmt.STREAM_STAMPS['sensor_msgs/msg/JointState'](js).nanosec == 7
-    assert fmt.STREAM_STAMPS['rosgraph_msgs/msg/Clock'](
-        STORE.deserialize_cdr(clock(5 * 10**9), 'rosgraph_msgs/msg/Clock')).sec == 5
-    stamp_of = fmt.STREAM_STAMPS['visualization_msgs/msg/MarkerArray']
-    assert stamp_of(SimpleNamespace(markers=[])) is None
-    drawn = SimpleNamespace(markers=[SimpleNamespace(header=header(4, 9))] * 2)
-    assert (stamp_of(drawn).sec, stamp_of(drawn).nanosec) == (4, 9)
-
-
 def marker_array(stamps):
     """Build a MarkerArray of one marker per stamp with the rosbags typestore."""
     types = STORE.types
@@ -317,18 +304,18 @@ def test_stamps_read_from_cdr_bytes(little_endian):
         return bytes(STORE.serialize_cdr(message, type_name, little_endian=little_endian))
     js = STORE.deserialize_cdr(joint_state([1, 2], [3, 4], stamp_ns=7 * 10**9 + 123),
                                'sensor_msgs/msg/JointState')
-    assert fmt.cdr_stamp('sensor_msgs/msg/JointState',
-                         raw(js, 'sensor_msgs/msg/JointState')) == (7, 123)
+    assert cdr_fields.stream_stamp('sensor_msgs/msg/JointState', raw(
+        js, 'sensor_msgs/msg/JointState')) == 7 * 10**9 + 123
     time = STORE.types['builtin_interfaces/msg/Time'](sec=-2, nanosec=999_999_999)
     clock_message = STORE.types['rosgraph_msgs/msg/Clock'](clock=time)
-    assert fmt.cdr_stamp('rosgraph_msgs/msg/Clock',
-                         raw(clock_message, 'rosgraph_msgs/msg/Clock')) == (-2, 999_999_999)
+    assert cdr_fields.stream_stamp('rosgraph_msgs/msg/Clock', raw(
+        clock_message, 'rosgraph_msgs/msg/Clock')) == -2 * 10**9 + 999_999_999
     drawn = raw(marker_array([(5, 6), (8, 9)]), 'visualization_msgs/msg/MarkerArray')
-    assert fmt.cdr_stamp('visualization_msgs/msg/MarkerArray', drawn) == (5, 6)
+    assert cdr_fields.stream_stamp('visualization_msgs/msg/MarkerArray', drawn) == 5 * 10**9 + 6
     empty = raw(marker_array([]), 'visualization_msgs/msg/MarkerArray')
-    assert fmt.cdr_stamp('visualization_msgs/msg/MarkerArray', empty) is None
-    assert fmt.cdr_stamp('sensor_msgs/msg/JointState', b'\0\1\0\0') is None
-    assert fmt.cdr_stamp('std_msgs/msg/String', raw(
+    assert cdr_fields.stream_stamp('visualization_msgs/msg/MarkerArray', empty) is None
+    assert cdr_fields.stream_stamp('sensor_msgs/msg/JointState', b'\0\1\0\0') is None
+    assert cdr_fields.stream_stamp('std_msgs/msg/String', raw(
         STORE.types['std_msgs/msg/String'](data='x' * 20), 'std_msgs/msg/String')) is None
 
 

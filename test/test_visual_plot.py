@@ -18,7 +18,7 @@ from test_mcap_io import cdr, header, PARAMETERS, STORE
 from twolink_reach_ros.core.planner import plan_goal
 from twolink_reach_ros.core.sampling import trajectory_points
 from twolink_reach_ros.recording import mcap_io, rosbag2_format
-from twolink_reach_ros.viz.run_plot import plot_run, read_run, RunPlotError
+from twolink_reach_ros.viz.run_plot import plot_run, run_data, RunPlotError
 
 NS = 1_000_000_000
 WALL = 1_700_000_000 * NS
@@ -153,13 +153,17 @@ def test_the_curves_are_the_recorded_states_and_points(tmp_path, convention):
         data = plot_run(run.close(), tmp_path / 'run.png')
         assert (tmp_path / 'run.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     else:
-        data = read_run(run.close())
+        data = run_data(run.close())
     assert data['convention'] == convention and data['goal_id'] == 'g1'
-    # measured: the joint states as written, in the paper's angles, by name
-    stamps = np.array([s[0] for s in run.states])
+    # measured: the joint states written in the motion window (the router's, from "moving"
+    # to "done"), in the paper's angles, by name
+    end = start + int(motion.T * 1e9)
+    window = [s for s in run.states if start <= s[0] <= end]
+    assert 0 < len(window) < len(run.states)
+    stamps = np.array([s[0] for s in window])
     assert np.allclose(data['measured_t'], (stamps - start) / 1e9, rtol=0, atol=1e-12)
     for k, name in ((1, 'position'), (2, 'velocity'), (3, 'effort')):
-        written = np.array([s[k] for s in run.states])
+        written = np.array([s[k] for s in window])
         if name != 'effort':      # written in the convention, read back converted
             written = to_phi(to_joint(written, convention), convention)
         assert np.allclose(data[f'measured_{name}'], written, rtol=0, atol=1e-15)
@@ -204,7 +208,7 @@ def test_recorded_efforts_are_drawn_as_recorded(tmp_path):
     points = run.trajectory(plan.motion, effort=True, sample_period=0.0)
     run.status('moving', 0)
     run.motion(plan.motion, 0)
-    data = read_run(run.close())
+    data = run_data(run.close())
     assert data['effort_source'] == 'recorded' and data['reachable'] is True
     assert np.array_equal(data['point_effort'], points.efforts)
     # only the switching instants: the fine grid carries the quadratics between them
@@ -225,7 +229,7 @@ def test_a_corrected_run_is_marked_at_each_trajectory_start(tmp_path):
     run.trajectory(correction.motion)                       # stamp 0: starts on receipt
     run.status('moving', second_start)
     run.motion(correction.motion, second_start)
-    data = read_run(run.close())
+    data = run_data(run.close())
     expected = [0.0, (second_start - 10 * NS) / 1e9]
     assert np.allclose(data['trajectory_starts'], expected, rtol=0, atol=1e-12)
     assert np.allclose(data['segment_lines'], expected, rtol=0, atol=1e-12)
@@ -242,7 +246,7 @@ def test_a_preempted_run_is_cut_where_it_was_preempted(tmp_path):
     run.trajectory(plan.motion, stamp_ns=5 * NS)            # a preempting trajectory: stamped
     run.motion(plan.motion, 5 * NS, until=0.5 * plan.motion.T)
     run.status('preempted', cut)
-    data = read_run(run.close())
+    data = run_data(run.close())
     assert data['trajectory_starts'].tolist() == [0.0]      # its header stamp, no status
     assert np.allclose(data['segment_lines'], [0.0, (cut - 5 * NS) / 1e9], atol=1e-12)
     assert data['planned_t'].max() <= (cut - 5 * NS) / 1e9 + 1e-12

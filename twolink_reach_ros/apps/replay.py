@@ -12,15 +12,18 @@ discovery is not symmetric: a publisher sees a subscription before the
 subscription knows the publisher). At the end it waits (5 s at most) until
 the subscribers acknowledged every message.
 
-``replay --summary FILE.mcap [--json]`` prints the goal id, target, verdict,
-T, the outcome, the final error from the status and the peak velocities
-measured from the joint states of the motion against the limits; it needs
-no ROS. The joint states of the motion are found as the recorder found
-them: the file's messages go through the same :mod:`router`, so a joint
-state counts when its stamp lies in the motion window (the "moving" stamp,
-else the trajectory's, else the result's start, to the end status or the
-result's end), whenever it was logged. :func:`summarize` returns the same
-as a dict.
+``replay --summary FILE.mcap [--json]`` prints the goal id (and whether
+its goal message reached the recorder), target, verdict, the times of the
+glossary (T* or T_unconstrained, T_v, planned, measured), the outcome and
+what ended the run, the final error from the status and the peak
+velocities measured from the joint states of the motion against the
+limits; it needs no ROS. The file is read by the one reader
+(:mod:`twolink_reach_ros.recording.run_file`), which routes it as the
+recorder did: a joint state counts when its stamp lies in the motion window
+(the "moving" stamp, else the trajectory's, else the result's start, to the
+end status or the result's end), whenever it was logged. An outside file
+(what belonged to no run) is summarised by what it holds. :func:`summarize`
+returns the same as a dict.
 
 ``replay --plot FILE.mcap OUT.png`` draws the run (:mod:`run_plot`: the
 measured joint states against the plan, the torques, the limits); it needs
@@ -36,7 +39,6 @@ the exit code is 1.
 """
 
 import argparse
-from collections import defaultdict
 import contextlib
 import io
 import json
@@ -50,12 +52,10 @@ from mcap.records import Header, Message
 from mcap.stream_reader import StreamReader
 
 from twolink_reach_ros.control import router
-from twolink_reach_ros.control.topics import (GOAL_TOPIC, JOINT_STATES_TOPIC, RESULT_TOPIC,
-                                              role_of, STATUS_TOPIC, STREAM_TOPICS, VERDICT_TOPIC)
 from twolink_reach_ros.core.conventions import to_paper
-from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import mcap_io
-from twolink_reach_ros.recording.rosbag2_format import message_class, parse_qos_yaml, STREAM_STAMPS
+from twolink_reach_ros.recording.rosbag2_format import message_class, parse_qos_yaml
+from twolink_reach_ros.recording.run_file import read_run
 
 __all__ = ['main', 'message_class', 'recover', 'replay', 'summarize', 'format_summary']
 
@@ -187,58 +187,6 @@ def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wai
 # The summary of a run
 
 
-def run_events(messages):
-    """Yield the router event of each recorded message (rosbags-decoded), in log order."""
-    for message in messages:
-        role = role_of(message.topic)
-        if role is None or message.message is None:
-            continue
-        event = router.event_of(role, message.message, message.log_time, item=message,
-                                stream_topics=STREAM_TOPICS,
-                                stamp_of=STREAM_STAMPS.get(message.type_name))
-        if event is not None:
-            yield event
-
-
-def route_file(messages, goal_id=None, frame_id=''):
-    """
-    Route a file's messages through the router; return (run, its RecordedMessages).
-
-    The router reads with patience (nothing times out before the end of the
-    file). A file without a goal message (a recovered or partial one) gets a
-    goal of ``frame_id`` before its first message. The run is the one of
-    ``goal_id`` (the file's run record), else the first; (None, []) when none.
-    """
-    events = list(run_events(messages))
-    if not any(e.kind == 'goal' for e in events):
-        first = events[0].now_ns if events else 0
-        events.insert(0, router.Goal(first, frame_id or goal_id or '', None))
-    routing = router.Router(router.PATIENT)
-    runs, written = [], defaultdict(list)
-
-    def take(actions):
-        for action in actions:
-            if isinstance(action, router.Open):
-                runs.append(action.run)
-            elif isinstance(action, router.Write) and action.item is not None:
-                written[action.run.number].append(action.item)
-    for event in events:
-        take(routing.handle(event))
-    take(routing.finish(events[-1].now_ns if events else 0))
-    if not runs:
-        return None, []
-    run = next((r for r in runs if goal_id is not None and r.label == goal_id), runs[0])
-    return run, sorted(written[run.number], key=lambda m: m.log_time)
-
-
-def _record(records, record_class, messages):
-    for message in messages:
-        record = record_class.from_json(message.message.data)
-        if record is not None:
-            records.append(record)
-    return records
-
-
 def _peak_velocities(states, names, convention):
     """
     Peak |absolute angular velocity| per link of joint states (finite differences if none).
@@ -249,18 +197,16 @@ def _peak_velocities(states, names, convention):
     peaks = [0.0, 0.0]
     previous = None
     measured = False
-    for message in states:
-        order = list(message.name)
-        try:
-            index = [order.index(n) for n in names]
-        except ValueError:
-            index = [0, 1]
-        if len(message.velocity) >= 2:
-            values = [abs(v) for v in to_paper([float(message.velocity[i]) for i in index],
-                                               convention)]
-        elif len(message.position) >= 2:
-            stamp = message.header.stamp.sec + message.header.stamp.nanosec * 1e-9
-            position = to_paper([float(message.position[i]) for i in index], convention)
+    for state in states:
+        velocity = state.ordered('velocity', names)
+        if velocity is not None:
+            values = [abs(v) for v in to_paper(velocity, convention)]
+        else:
+            position = state.ordered('position', names)
+            if position is None:
+                continue
+            position = to_paper(position, convention)
+            stamp = state.stamp_ns * 1e-9
             values = None
             if previous is not None and stamp > previous[0]:
                 values = [abs(p - q) / (stamp - previous[0])
@@ -268,115 +214,111 @@ def _peak_velocities(states, names, convention):
             previous = (stamp, position)
             if values is None:
                 continue
-        else:
-            continue
         measured = True
         peaks = [max(p, v) for p, v in zip(peaks, values)]
     return peaks if measured else None
 
 
-def _stamp_of(message):
-    return message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
-
-
 def summarize(path, tolerance=1e-3):
     """
-    Summarise one run file; return a dict (no ROS needed).
+    Summarise one run file (or outside file); return a dict (no ROS needed).
 
-    Keys: ``file``, ``goal_id``, ``target`` (rad, joint order), ``verdict``
-    (the verdict JSON of the goal, or None), ``accepted``, ``reachable``,
-    ``region``, ``T`` (s), ``status`` (the last status of the goal, or
-    None), ``done``, ``outcome`` (the result's, else succeeded / preempted /
-    aborted from the status, else None), ``preempted``, ``result`` (the
-    result JSON, or None), ``motion`` ({start_stamp_ns, end_stamp_ns}: the
-    window in the arm's clock, either None when unknown), ``joint_states``
-    (how many lie in the window), ``final_position_error``,
-    ``final_velocity_error``, ``peak_velocity`` (the links' absolute
-    velocities measured from those joint states, rad/s), ``limits``
-    (max_velocity1/2 from the metadata, or None),
-    ``velocity_ratio``, ``within_limits`` (peak <= limit * (1 + tolerance);
-    None when unknown), ``topics`` (topic -> count, from the file's
-    statistics), ``duration`` (s of log time), ``parameters`` and ``run``
-    (the ``twolink_run`` record). Raises McapFileError for an unusable file.
+    Keys: ``file``, ``kind`` ('run' or 'outside'), ``goal_id``,
+    ``goal_received`` (False: the goal message never reached the recorder,
+    the run was opened by its verdict or another message; None for older
+    files), ``target`` (rad, joint order), ``verdict`` (the verdict JSON of
+    the goal, or None), ``accepted``, ``reachable``, ``region``, and the
+    times of the glossary (docs/glossary.md): ``T`` (the minimum time under
+    the torque limits alone: the paper's T* from rest, T_unconstrained from a
+    moving start), ``T_v`` (under the torque and velocity limits), ``planned_T``
+    (the executed plan's duration), ``measured_duration`` (the result's, from
+    the motion's start to its end); ``status`` (the last status of the goal,
+    or None), ``done``, ``outcome`` (the result's, else succeeded /
+    preempted / aborted from the status, else None), ``ended_by`` (what
+    ended the run: 'result' (the server's word), 'status' (the simulator's
+    end status, when no result came), 'verdict', or the reason the recorder
+    gave up), ``preempted``, ``result`` (the result JSON, or None),
+    ``motion`` ({start_stamp_ns, end_stamp_ns}: the window in the arm's
+    clock, either None when unknown), ``joint_states`` (how many lie in the
+    window), ``final_position_error``, ``final_velocity_error``,
+    ``peak_velocity`` (the links' absolute velocities measured from those
+    joint states, rad/s), ``limits`` (max_velocity1/2 from the metadata, or
+    None), ``velocity_ratio``, ``within_limits`` (peak <= limit * (1 +
+    tolerance); None when unknown), ``topics`` (topic -> count, from the
+    file's statistics), ``duration`` (s of log time in the file),
+    ``parameters``, ``run`` (the ``twolink_run`` or ``twolink_outside``
+    record) and, for an outside file, ``outside_reasons``. Raises
+    McapFileError for an unusable file.
     """
-    metadata = mcap_io.read_metadata(path)
-    run_record = metadata.get(mcap_io.RUN_RECORD, {})
-    parameters = mcap_io.read_parameters(path)
-    topics = mcap_io.read_topics(path)
-    messages = mcap_io.read_messages(path)
-    names = parameters.get('joint_names') or ['joint1', 'joint2']
-
-    run, mine = route_file(messages, run_record.get('goal_id'), run_record.get('frame_id', ''))
-    by_role = defaultdict(list)
-    for message in mine:
-        by_role[role_of(message.topic)].append(message)
-    verdicts = _record([], VerdictRecord, by_role[VERDICT_TOPIC])
-    statuses = _record([], StatusRecord, by_role[STATUS_TOPIC])
-    results = _record([], ResultRecord, by_role[RESULT_TOPIC])
-    goals = by_role[GOAL_TOPIC]
-    goal_id = run_record.get('goal_id') or (run.label if run is not None else None)
-
-    verdict = verdicts[0].to_dict() if verdicts else None
-    done = next((s for s in statuses if s.state == 'done'), None)
-    final = next((s for s in statuses if s.state in router.TERMINAL_STATES), None)
-    status = final or (statuses[-1] if statuses else None)
-    result = results[0] if results else None
-
+    run = read_run(path)
+    names = list(run.joint_names)
+    verdict = run.verdict.to_dict() if run.verdict is not None else None
+    done = next((s for s in run.statuses if s.state == 'done'), None)
+    final = next((s for s in run.statuses if s.state in router.TERMINAL_STATES), None)
+    status = final or (run.statuses[-1] if run.statuses else None)
     target = None
     if verdict and isinstance(verdict.get('target'), list):
         target = [float(x) for x in verdict['target']]
-    elif goals:
-        goal = goals[0].message
-        by_name = dict(zip(list(goal.name), [float(x) for x in goal.position]))
+    elif run.goal is not None:
+        by_name = dict(zip(run.goal.names, run.goal.positions))
         target = ([by_name[n] for n in names] if all(n in by_name for n in names)
-                  else [float(x) for x in goal.position])
-
-    states = sorted((m.message for m in by_role[JOINT_STATES_TOPIC]), key=_stamp_of)
-    # the recorder's joint2_angle, else the verdict's; a file with neither predates
-    # the parameter: joint 2 was the paper's absolute phi2
-    convention = parameters.get('joint2_angle') or (verdict or {}).get('joint2_angle')
-    peaks = _peak_velocities(states, names, convention or 'absolute')
+                  else list(run.goal.positions))
+    peaks = _peak_velocities(run.joint_states, names, run.joint2_angle)
     limits = None
-    if 'max_velocity1' in parameters and 'max_velocity2' in parameters:
-        limits = [parameters['max_velocity1'], parameters['max_velocity2']]
+    if 'max_velocity1' in run.parameters and 'max_velocity2' in run.parameters:
+        limits = [run.parameters['max_velocity1'], run.parameters['max_velocity2']]
     ratio = within = None
     if peaks is not None and limits is not None:
         ratio = [p / a for p, a in zip(peaks, limits)]
         within = all(p <= a * (1.0 + tolerance) for p, a in zip(peaks, limits))
-    outcome = run.outcome if run is not None else None
+    result = run.result
     return {
         'file': str(path),
-        'goal_id': goal_id,
+        'kind': run.kind,
+        'goal_id': run.goal_id,
+        'goal_received': run.goal_received,
         'target': target,
         'verdict': verdict,
         'accepted': verdict.get('accepted') if verdict else None,
         'reachable': verdict.get('reachable') if verdict else None,
         'region': verdict.get('region') if verdict else None,
         'T': verdict.get('T') if verdict else None,
+        'T_v': verdict.get('time_optimal_T') if verdict else None,
+        'planned_T': verdict.get('planned_T') if verdict else None,
+        'measured_duration': result.duration if result is not None else None,
         'status': status.to_dict() if status else None,
         'done': done is not None,
-        'outcome': outcome,
-        'preempted': outcome == 'preempted',
-        'result': result.to_dict() if result else None,
-        'motion': {'start_stamp_ns': run.start_ns if run else None,
-                   'end_stamp_ns': run.end_ns if run else None},
-        'joint_states': len(states),
+        'outcome': run.outcome,
+        'ended_by': _ended_by(run),
+        'preempted': run.outcome == 'preempted',
+        'result': result.to_dict() if result is not None else None,
+        'motion': {'start_stamp_ns': run.start_ns, 'end_stamp_ns': run.end_ns},
+        'joint_states': len(run.joint_states),
         'final_position_error': done.final_position_error if done else None,
         'final_velocity_error': done.final_velocity_error if done else None,
         'peak_velocity': peaks,
         'limits': limits,
         'velocity_ratio': ratio,
         'within_limits': within,
-        'topics': {topic: info.count for topic, info in topics.items()},
-        'duration': ((messages[-1].log_time - messages[0].log_time) * 1e-9
-                     if messages else 0.0),
-        'parameters': parameters,
-        'run': run_record,
+        'topics': {topic: info.count for topic, info in run.topics.items()},
+        'duration': run.log_span,
+        'parameters': run.parameters,
+        'run': run.record,
+        'outside_reasons': run.outside_reasons,
     }
 
 
 #: The summary as a dict (the name the README used).
 summary = summarize
+
+
+def _ended_by(run):
+    """Say what ended a run: the server's result, else the simulator's status, the verdict..."""
+    if run.result is not None:
+        return 'result'
+    if run.end in router.TERMINAL_STATES:
+        return 'status'
+    return run.end
 
 
 def _fmt(values, unit=''):
@@ -393,23 +335,69 @@ def _seconds(stamp_ns):
     return 'n/a' if stamp_ns is None else f'{stamp_ns * 1e-9:.3f} s'
 
 
+#: What ended a run, as replay --summary says it.
+ENDED_BY = {
+    'result': "the server's result (the outcome is the server's word)",
+    'status': "the simulator's end status (no result recorded: the outcome is the status's)",
+    'verdict': 'its verdict: no trajectory follows',
+    'no-verdict': 'the verdict timeout: nothing came after the goal',
+    'superseded': 'a younger motion that started before this one did',
+    'max-duration': 'max_run_duration',
+    'shutdown': 'the recorder stopping',
+}
+
+
+def _times(summary):
+    """Return the times of the glossary that the verdict and the result give."""
+    verdict = summary['verdict'] or {}
+    rest = verdict.get('reachable') is not None
+    parts = [f'{"T*" if rest else "T_unconstrained"} {_fmt(summary["T"], "s")} (torque limits '
+             'alone' + ('' if rest else ', from the moving start') + ')',
+             f'T_v {_fmt(summary["T_v"], "s")} (with the velocity limits)',
+             f'planned {_fmt(summary["planned_T"], "s")}',
+             f'measured {_fmt(summary["measured_duration"], "s")}']
+    return ', '.join(parts)
+
+
 def format_summary(summary):
     """Return the text ``replay --summary`` prints for a summary dict."""
+    if summary['kind'] == 'outside':
+        lines = [f'file:            {summary["file"]}',
+                 'kind:            messages that belonged to no run (the outside file)']
+        for reason, count in sorted(summary['outside_reasons'].items()):
+            lines.append(f'  {reason}: {count}')
+        lines.append('topics:          ' + ', '.join(
+            f'{t} {n}' for t, n in sorted(summary['topics'].items())))
+        lines.append(f'duration:        {summary["duration"]:.3f} s of log time'
+                     + (f', ended by {summary["run"]["end"]}' if summary['run'].get('end')
+                        else ''))
+        return '\n'.join(lines)
+    received = summary['goal_received']
+    note = ''
+    if (summary['verdict'] or {}).get('plan') == 'stop':
+        note = ' (a stop of the stop service: no goal message)'
+    elif received is False:
+        note = (' (its goal message never reached the recorder: the run was opened by its '
+                'verdict or another message)')
     lines = [f'file:            {summary["file"]}',
-             f'goal id:         {summary["goal_id"]}',
+             f'goal id:         {summary["goal_id"]}{note}',
              f'target:          {_fmt(summary["target"], "rad")}']
     verdict = summary['verdict']
     if verdict is None:
         lines.append('verdict:         none recorded')
     else:
         lines.append(f'verdict:         accepted={verdict.get("accepted")} '
-                     f'reachable={verdict.get("reachable")} region={verdict.get("region")}'
+                     f'reachable={verdict.get("reachable")} region={verdict.get("region")} '
+                     f'plan={verdict.get("plan")}'
                      + (f' error={verdict.get("error")}' if verdict.get('error') else ''))
-        lines.append(f'T:               {_fmt(summary["T"], "s")}')
+        lines.append(f'times:           {_times(summary)}')
     status = summary['status'] or {}
     reason = (summary['result'] or {}).get('reason') or status.get('reason')
     lines.append(f'outcome:         {summary["outcome"] or "n/a (no end recorded)"}'
                  + (f' ({reason})' if reason and summary['outcome'] != 'succeeded' else ''))
+    ended = summary['ended_by']
+    if ended:
+        lines.append(f'ended by:        {ENDED_BY.get(ended, ended)}')
     motion = summary['motion']
     lines.append(f'motion:          {_seconds(motion["start_stamp_ns"])} to '
                  f'{_seconds(motion["end_stamp_ns"])} of the arm\'s clock, '
@@ -426,8 +414,7 @@ def format_summary(summary):
                      f'(ratio {_fmt(summary["velocity_ratio"])})')
     lines.append('topics:          ' + ', '.join(
         f'{t} {n}' for t, n in sorted(summary['topics'].items())))
-    lines.append(f'duration:        {summary["duration"]:.3f} s'
-                 + (f', ended by {summary["run"]["end"]}' if summary['run'].get('end') else ''))
+    lines.append(f'duration:        {summary["duration"]:.3f} s of log time in the file')
     return '\n'.join(lines)
 
 

@@ -137,9 +137,16 @@ RECORDER = Table('recorder', ARM_ENTRIES + (
           'Largest MCAP chunk (uncompressed); a chunk is closed earlier at flush_period.',
           'bytes', positive_integer),
     Entry('flush_period', 'double', 1.0,
-          "A run's open MCAP chunk is written out at least this often, and at each goal, "
-          'verdict, status and result of the run: a killed recorder loses at most the last '
-          'flush_period of one run.', 's', positive),
+          'A killed recorder loses at most the messages received in the last flush_period: '
+          "a file's open MCAP chunk is written out before its oldest message is that old "
+          '(one chunk per 0.85 flush_period of a continuous stream), and at each goal, '
+          'verdict, status and result of a run.', 's', positive),
+    Entry('outside_file_size', 'integer', 64 * 1024 * 1024,
+          'What belongs to no run (joint states at rest between motions, unreadable '
+          'messages) goes to the outside file <YYYYmmdd-HHMMSS.mmm>_outside.mcap; a new one '
+          'is started once it holds this many bytes.', 'bytes', positive_integer),
+    Entry('outside_file_duration', 'double', 3600.0,
+          'A new outside file is started once the current one is this old.', 's', positive),
 ))
 
 VISUALIZER = Table('visualizer', ARM_ENTRIES + (

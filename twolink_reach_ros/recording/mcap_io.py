@@ -30,6 +30,8 @@ from twolink_reach_ros.recording.rosbag2_format import message_definition, qos_y
 #: Names of the MCAP metadata records written by the recorder.
 PARAMETERS_RECORD = 'twolink_parameters'
 RUN_RECORD = 'twolink_run'
+#: The metadata record of an outside file (what belonged to no run), in place of RUN_RECORD.
+OUTSIDE_RECORD = 'twolink_outside'
 
 #: The topics of a run and their message types (the recorder subscribes to all).
 RECORDED_TOPICS = TOPIC_TYPES
@@ -70,6 +72,16 @@ def run_file_name(goal_id, stamp_ns):
     moment = datetime.datetime.fromtimestamp(stamp_ns / 1e9)
     return (f'{moment:%Y%m%d-%H%M%S}.{moment.microsecond // 1000:03d}'
             f'_goal-{sanitize_goal_id(goal_id)}.mcap')
+
+
+def outside_file_name(stamp_ns):
+    """
+    File name of an outside file: the local date and time of its first message.
+
+    For example ``20261213-101502.123_outside.mcap``.
+    """
+    moment = datetime.datetime.fromtimestamp(stamp_ns / 1e9)
+    return f'{moment:%Y%m%d-%H%M%S}.{moment.microsecond // 1000:03d}_outside.mcap'
 
 
 #: What a run file name looks like (the goal id is sanitised).
@@ -149,6 +161,11 @@ class BagWriter:
         elif self.pending_since_ns is None or log_time_ns < self.pending_since_ns:
             self.pending_since_ns = log_time_ns
 
+    @property
+    def size(self):
+        """Return the bytes written so far (the open chunk not counted)."""
+        return self._stream.tell()
+
     def flush(self):
         """Close the open chunk and hand the file to the OS (a killed writer keeps it)."""
         if self.pending_since_ns is not None:
@@ -221,7 +238,7 @@ def check_file(path):
             'closing it')
 
 
-def _wrap_errors(path, action):
+def wrap_errors(path, action):
     """Run ``action()``; turn any reader failure into a one-line McapFileError."""
     check_file(path)
     try:
@@ -241,7 +258,16 @@ def read_metadata(path):
             for record in make_reader(stream).iter_metadata():
                 records[record.name] = dict(record.metadata)
         return records
-    return _wrap_errors(path, action)
+    return wrap_errors(path, action)
+
+
+def json_field(record, key):
+    """Return the JSON object stored as text under ``key`` of a metadata record, or {}."""
+    try:
+        value = json.loads(record.get(key, '{}'))
+    except ValueError:
+        return {}
+    return value if isinstance(value, dict) else {}
 
 
 def read_parameters(path):
@@ -276,7 +302,7 @@ def read_topics(path):
                 channel.metadata.get('offered_qos_profiles', ''),
                 channel.metadata.get('topic_type_hash', ''))
         return topics
-    return _wrap_errors(path, action)
+    return wrap_errors(path, action)
 
 
 def read_messages(path, topics=None, decode=True):
@@ -299,4 +325,4 @@ def read_messages(path, topics=None, decode=True):
                 result.append(RecordedMessage(connection.topic, connection.msgtype,
                                               timestamp, bytes(raw), message))
         return result
-    return _wrap_errors(path, action)
+    return wrap_errors(path, action)

@@ -9,8 +9,15 @@ rosbag2's format:
   installed ``.msg`` files the way rosbag2's LocalMessageDefinitionSource
   does (the top-level text, then every nested type once, depth first);
 - type hashes: the RIHS01 hash from the installed ``.json`` type description;
-- QoS metadata: ``offered_qos_profiles`` in rosbag2's YAML (bag version 9);
-- where the arm's-clock stamp of each stream message type is.
+- QoS metadata: ``offered_qos_profiles`` in rosbag2's YAML (bag version 9).
+
+Why not ``rosbags``' own (``Typestore.generate_msgdef``, ``hash_rihs01``),
+which the package uses to read files: its typestore is a copy of Jazzy's
+types, not the ones installed beside the nodes, and its definitions are
+rebuilt without the .msg files' comments, where rosbag2 writes the files'
+text. The tests check that rosbags parses our text to the installed hash.
+(Reading the stamps and ids the recorder routes by from the bytes is
+:mod:`cdr`'s job.)
 """
 
 import importlib
@@ -18,7 +25,6 @@ import json
 import os
 from pathlib import Path
 import re
-import struct
 import sys
 
 import yaml
@@ -32,35 +38,6 @@ _PRIMITIVE_TYPES = frozenset((
     'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'))
 # The field types of a .msg text, as rosbag2 finds them ("pkg/Type" in "pkg/Type[] x").
 _MSG_FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
-
-#: Where the stamp (a builtin_interfaces/Time, the arm's clock) of a stream message is.
-STREAM_STAMPS = {
-    'sensor_msgs/msg/JointState': lambda message: message.header.stamp,
-    'rosgraph_msgs/msg/Clock': lambda message: message.clock,
-    # each array is stamped with the joint state it draws; an empty one has no stamp
-    'visualization_msgs/msg/MarkerArray':
-        lambda message: message.markers[0].header.stamp if len(message.markers) else None,
-}
-
-#: The same in the CDR bytes (for a recorder that does not decode): the offset of the
-#: Time (int32 sec, uint32 nanosec) after the 4-byte encapsulation header, and the
-#: offset of a sequence length that must not be 0 (the first element holds the stamp).
-CDR_STAMPS = {
-    'sensor_msgs/msg/JointState': (4, None),
-    'rosgraph_msgs/msg/Clock': (4, None),
-    'visualization_msgs/msg/MarkerArray': (8, 4),
-}
-
-
-def cdr_stamp(type_name, data):
-    """Return (sec, nanosec) of a stream message's stamp read from its CDR bytes, or None."""
-    offset, length_at = CDR_STAMPS.get(type_name, (None, None))
-    if offset is None or len(data) < offset + 8:
-        return None
-    order = '<' if data[1] & 1 else '>'         # encapsulation: CDR_LE or CDR_BE
-    if length_at is not None and not struct.unpack_from(order + 'I', data, length_at)[0]:
-        return None
-    return struct.unpack_from(order + 'iI', data, offset)
 
 
 class DefinitionError(LookupError):

@@ -1,17 +1,17 @@
 """
 Plots of a recorded run: the planned motion against the measured one (no ROS).
 
-:func:`plot_run` reads a run file with :func:`mcap_io.read_messages` (the
-independent ``rosbags`` decoder) and draws one PNG: positions, velocities
+:func:`plot_run` reads a run file with the one reader
+(:func:`twolink_reach_ros.recording.run_file.read_run`) and draws one PNG: positions, velocities
 with their limits and efforts with their limits against time, and beside
 them the target on the map of R(M*) (drawn with pictures.boundary_pieces and
 domain.boundary). It returns the data behind the picture, arrays by name.
 
 - Time is the arm's clock (the joint states' stamps), in s from the start of
-  the first trajectory. A trajectory starts at its header stamp when that is
-  set (a preempting one), else at the simulator's "moving" status of its goal
-  that follows it (a hint), else when it was received (the stamp of the
-  joint state received before it plus the time since).
+  the first trajectory; each trajectory starts where the reader says (its
+  header stamp, else the "moving" status of its goal that follows it, else
+  the run's window start, else its receipt in the arm's clock). The measured
+  motion is the joint states of the run's window.
 - Angles are the paper's: phi1 and the ABSOLUTE phi2 (the run's
   ``joint2_angle`` says how the messages measure joint 2; conventions.to_paper
   converts), because the velocity limits bound the absolute velocities.
@@ -28,20 +28,17 @@ domain.boundary). It returns the data behind the picture, arrays by name.
   trajectory is drawn up to the start of the next one or its preemption.
 """
 
-import json
 import math
 
 from matplotlib.figure import Figure
 import numpy as np
 
-from twolink_reach_ros.control.topics import (JOINT_STATES_TOPIC, RESULT_TOPIC, role_of,
-                                              STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.conventions import array_to_paper, CONVENTIONS, to_paper
 from twolink_reach_ros.core.domain import boundary
 from twolink_reach_ros.core.params import ArmParameters, ParameterError, PARAMETERS
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics
-from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.mcap_io import McapFileError
+from twolink_reach_ros.recording.run_file import read_run
 from twolink_reach_ros.viz.pictures import boundary_pieces, configuration_axes, fill_region
 
 NS = 1_000_000_000
@@ -52,18 +49,6 @@ JOINT_COLOURS = ('#1f77b4', '#d62728')
 
 class RunPlotError(McapFileError):
     """A run file with nothing to plot (no joint states and no trajectory)."""
-
-
-def _json(message):
-    try:
-        value = json.loads(message.data)
-    except (TypeError, ValueError, AttributeError):
-        return None
-    return value if isinstance(value, dict) else None
-
-
-def _stamp_ns(stamp):
-    return int(stamp.sec) * NS + int(stamp.nanosec)
 
 
 def _ordered(values, order):
@@ -79,17 +64,17 @@ def _ordered(values, order):
 class _Trajectory:
     """One recorded trajectory, in the paper's angles, with its start in the arm's clock."""
 
-    def __init__(self, message, log_time, names, convention):
-        self.goal_id = message.header.frame_id
-        self.stamp_ns = _stamp_ns(message.header.stamp)
-        self.log_time = log_time
+    def __init__(self, message, names, convention):
+        self.goal_id = message.goal_id
+        self.stamp_ns = message.stamp_ns
+        self.start_ns = message.start_ns
         joint_names = list(message.joint_names)
         order = [joint_names.index(n) for n in names] if all(
             n in joint_names for n in names) else [0, 1]
-        self.time = np.array([_stamp_ns(p.time_from_start) / NS for p in message.points])
+        self.time = np.array(message.time, dtype=float)
         fields = {}
         for name in ('positions', 'velocities', 'accelerations', 'effort'):
-            rows = [_ordered(getattr(p, name), order) for p in message.points]
+            rows = [_ordered(row, order) for row in getattr(message, name)]
             fields[name] = np.array(rows, dtype=float) if rows and all(
                 r is not None for r in rows) else None
         if fields['positions'] is None:
@@ -101,7 +86,6 @@ class _Trajectory:
         self.accelerations = (array_to_paper(fields['accelerations'], convention)
                               if fields['accelerations'] is not None else None)
         self.effort = fields['effort']
-        self.start_ns = None
 
     def sample(self, t):
         """Positions, velocities, accelerations at ``t`` (s from this trajectory's start)."""
@@ -125,99 +109,55 @@ class _Trajectory:
         return p + v * dt + 0.5 * a * dt * dt, v + a * dt, a, index
 
 
-def _arm_clock_at(log_time, states):
-    """Return the arm's clock (ns) at ``log_time``, from the joint states' stamps."""
-    before = [(t, s) for t, s in states if t <= log_time]
-    if before:
-        t, stamp = before[-1]
-        return stamp + (log_time - t)
-    if states:
-        t, stamp = states[0]
-        return stamp - (t - log_time)
-    return None
-
-
-def read_run(path):
+def run_data(path):
     """
     Return the data of a run file, as :func:`plot_run` draws it (see the module docstring).
 
-    Raises McapFileError for an unreadable file and RunPlotError for one with
-    nothing to plot.
+    The file is read by the one reader, :func:`run_file.read_run` (routed as
+    the recorder routed it: the joint states of the motion window, each
+    trajectory with its start in the arm's clock). Raises McapFileError for
+    an unreadable file and RunPlotError for one with nothing to plot.
     """
-    messages = mcap_io.read_messages(path)
-    recorded = mcap_io.read_parameters(path)
-    run = mcap_io.read_metadata(path).get(mcap_io.RUN_RECORD, {})
+    run = read_run(path)
+    recorded = run.parameters
     parameters = None
     if all(name in recorded for name in PARAMETERS):
         try:
             parameters = ArmParameters.from_mapping(recorded)
         except ParameterError:
             parameters = None
-    by_role = {}
-    for message in messages:
-        by_role.setdefault(role_of(message.topic), []).append(message)
-    verdicts = [v for v in (_json(m.message) for m in by_role.get(VERDICT_TOPIC, [])) if v]
-    statuses = [(m.log_time, s) for m, s in ((m, _json(m.message))
-                                             for m in by_role.get(STATUS_TOPIC, [])) if s]
-    results = [r for r in (_json(m.message) for m in by_role.get(RESULT_TOPIC, [])) if r]
-    goal_id = run.get('goal_id') or (verdicts[0].get('goal_id') if verdicts else None)
-    verdict = next((v for v in verdicts if v.get('goal_id') == goal_id),
-                   verdicts[0] if verdicts else None)
-    convention = 'absolute'
-    for record in [verdict] + [s for _, s in statuses] + results:
-        if record and record.get('joint2_angle') in CONVENTIONS:
-            convention = record['joint2_angle']
-            break
-    names = recorded.get('joint_names')
-    trajectory_messages = by_role.get(TRAJECTORY_TOPIC, [])
-    if not names and trajectory_messages:
-        names = list(trajectory_messages[0].message.joint_names)
-    names = list(names or ['joint1', 'joint2'])
+    goal_id = run.goal_id
+    verdict = run.verdict.to_dict() if run.verdict is not None else None
+    convention = run.joint2_angle if run.joint2_angle in CONVENTIONS else 'absolute'
+    names = list(recorded.get('joint_names') or (
+        run.trajectories[0].joint_names if run.trajectories else ('joint1', 'joint2')))
 
     # -- the measured motion
-    times, positions, velocities, efforts, clock = [], [], [], [], []
-    for message in by_role.get(JOINT_STATES_TOPIC, []):
-        state = message.message
-        present = list(state.name)
-        order = [present.index(n) for n in names] if all(n in present for n in names) \
-            else [0, 1]
-        position = _ordered(state.position, order)
+    times, positions, velocities, efforts = [], [], [], []
+    for state in run.joint_states:
+        position = state.ordered('position', names)
         if position is None:
             continue
-        stamp = _stamp_ns(state.header.stamp)
-        times.append(stamp)
-        clock.append((message.log_time, stamp))
+        times.append(state.stamp_ns)
         positions.append(to_paper(position, convention))
-        velocity = _ordered(state.velocity, order)
+        velocity = state.ordered('velocity', names)
         velocities.append(to_paper(velocity, convention) if velocity else (math.nan,) * 2)
-        effort = _ordered(state.effort, order)
+        effort = state.ordered('effort', names)
         efforts.append(effort if effort else (math.nan,) * 2)
 
     # -- the planned motion
-    trajectories = [_Trajectory(m.message, m.log_time, names, convention)
-                    for m in trajectory_messages if len(m.message.points)]
+    trajectories = [_Trajectory(m, names, convention) for m in run.trajectories
+                    if len(m.time) and m.start_ns is not None]
     if not times and not trajectories:
         raise RunPlotError(f'{path}: no joint states and no trajectory to plot')
-    moving = [(t, s) for t, s in statuses if s.get('state') == 'moving'
-              and isinstance(s.get('stamp_ns'), int)]
-    used = set()
-    for trajectory in trajectories:
-        if trajectory.stamp_ns:
-            trajectory.start_ns = trajectory.stamp_ns
-            continue
-        for k, (log_time, status) in enumerate(moving):
-            if k not in used and log_time >= trajectory.log_time and \
-                    status.get('goal_id') == trajectory.goal_id:
-                used.add(k)
-                trajectory.start_ns = status['stamp_ns']
-                break
-        else:
-            trajectory.start_ns = _arm_clock_at(trajectory.log_time, clock) or 0
     trajectories.sort(key=lambda tr: tr.start_ns)
-    cuts = sorted({s['stamp_ns'] for _, s in statuses if s.get('state') == 'preempted'
-                   and isinstance(s.get('stamp_ns'), int)} |
-                  {r['end_stamp_ns'] for r in results if r.get('outcome') == 'preempted'
-                   and r.get('goal_id') == goal_id and isinstance(r.get('end_stamp_ns'), int)})
+    cuts = {s.stamp_ns for s in run.statuses if s.state == 'preempted'
+            and isinstance(s.stamp_ns, int)}
+    result = run.result
+    if result is not None and result.outcome == 'preempted' and isinstance(
+            result.end_stamp_ns, int):
+        cuts.add(result.end_stamp_ns)
+    cuts = sorted(cuts)
     t0 = trajectories[0].start_ns if trajectories else times[0]
 
     planned = {k: [] for k in ('t', 'position', 'velocity', 'acceleration', 'effort',
@@ -424,12 +364,12 @@ def plot_run(path, out, dpi=110):
     """
     Draw the run file ``path`` into the PNG ``out``; return the data behind it.
 
-    The data is :func:`read_run`'s dict: ``measured_*`` (the joint states),
+    The data is :func:`run_data`'s dict: ``measured_*`` (the joint states),
     ``planned_*`` (the quadratic motion between the trajectory points),
     ``point_*`` (the points themselves), ``segment_lines``, the limits, the
     target's displacement and more. Raises McapFileError (RunPlotError, a
     subclass, for a file with nothing to plot).
     """
-    data = read_run(path)
+    data = run_data(path)
     _draw(data, out, dpi)
     return data

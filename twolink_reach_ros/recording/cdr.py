@@ -1,0 +1,175 @@
+"""
+The few fields that routing needs, read from a message's CDR bytes (pure: no rclpy).
+
+The recorder writes the serialized bytes it received, as rosbag2 does, and
+routes each message by a handful of fields: the stamp of a stream message,
+the header (stamp, frame_id) of a goal or a trajectory, a goal's positions,
+the JSON text of a verdict, status or result. Decoding a whole message into
+Python objects to read them (and encoding it again to write it) cost more
+than everything else the recorder does per message, so these are read
+straight from the bytes: XCDR1 as rmw_fastrtps writes it, a 4-byte
+encapsulation header (0x0001 little-endian, 0x0000 big-endian) and then
+every primitive aligned to its size, counted from the end of that header.
+
+:func:`event_of` turns a message of a topic role into the router's event;
+the recorder and the run-file reader (:mod:`run_file`) both use it, so a
+file is cut and read by the same rules.
+"""
+
+import json
+import struct
+
+from twolink_reach_ros.control import router
+from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
+                                              STREAM_TOPICS, TOPIC_TYPES, TRAJECTORY_TOPIC,
+                                              VERDICT_TOPIC)
+
+#: The encapsulation header before the payload.
+ENCAPSULATION = 4
+
+#: Where the stamp (builtin_interfaces/Time: int32 sec, uint32 nanosec) of each stream
+#: message type is: its offset in the payload, and the offset of a sequence length that
+#: must not be 0 (the stamp is in the first element: a MarkerArray's first marker).
+STREAM_STAMPS = {
+    'sensor_msgs/msg/JointState': (0, None),
+    'rosgraph_msgs/msg/Clock': (0, None),
+    'visualization_msgs/msg/MarkerArray': (4, 0),
+}
+
+
+class CdrError(ValueError):
+    """Bytes that are not the CDR of the expected message."""
+
+
+class _Reader:
+    """A cursor over a CDR payload: aligned primitives, strings and sequences."""
+
+    def __init__(self, data):
+        if len(data) < ENCAPSULATION or data[0] != 0 or data[1] not in (0, 1):
+            raise CdrError('no CDR encapsulation header')
+        self.data = data
+        self.order = '<' if data[1] == 1 else '>'
+        self.offset = 0             # in the payload
+
+    def _take(self, size, count=1, code=None):
+        self.offset += -self.offset % size
+        start = ENCAPSULATION + self.offset
+        end = start + size * count
+        if end > len(self.data):
+            raise CdrError('message shorter than its fields')
+        self.offset += size * count
+        return struct.unpack_from(f'{self.order}{count}{code}', self.data, start)
+
+    def uint32(self):
+        return self._take(4, code='I')[0]
+
+    def int32(self):
+        return self._take(4, code='i')[0]
+
+    def string(self):
+        length = self.uint32()                  # with the terminating NUL
+        start = ENCAPSULATION + self.offset
+        if length == 0 or start + length > len(self.data):
+            raise CdrError('string beyond the message')
+        self.offset += length
+        return bytes(self.data[start:start + length - 1]).decode('utf-8', 'replace')
+
+    def strings(self):
+        return [self.string() for _ in range(self.uint32())]
+
+    def doubles(self):
+        count = self.uint32()
+        return list(self._take(8, count, 'd')) if count else []
+
+
+def header(data):
+    """Return (stamp in ns, frame_id) of a message that starts with a std_msgs/Header."""
+    reader = _Reader(data)
+    sec, nanosec = reader.int32(), reader.uint32()
+    return sec * 1_000_000_000 + nanosec, reader.string()
+
+
+def joint_state(data, everything=False):
+    """
+    Return (stamp ns, frame_id, names, positions) of a sensor_msgs/JointState.
+
+    With ``everything``, also its velocities and efforts: (stamp, frame_id,
+    names, positions, velocities, efforts).
+    """
+    reader = _Reader(data)
+    sec, nanosec = reader.int32(), reader.uint32()
+    frame_id = reader.string()
+    fields = (sec * 1_000_000_000 + nanosec, frame_id, reader.strings(), reader.doubles())
+    if everything:
+        fields += (reader.doubles(), reader.doubles())
+    return fields
+
+
+def string(data):
+    """Return the text of a std_msgs/String."""
+    return _Reader(data).string()
+
+
+def stream_stamp(type_name, data):
+    """Return the stamp (ns) of a stream message from its CDR bytes, or None."""
+    offset, length_at = STREAM_STAMPS.get(type_name, (None, None))
+    if offset is None or len(data) < ENCAPSULATION + offset + 8:
+        return None
+    order = '<' if data[1] & 1 else '>'
+    if length_at is not None and not struct.unpack_from(
+            order + 'I', data, ENCAPSULATION + length_at)[0]:
+        return None
+    sec, nanosec = struct.unpack_from(order + 'iI', data, ENCAPSULATION + offset)
+    return sec * 1_000_000_000 + nanosec
+
+
+def _record(data):
+    """Return the JSON object of a verdict, status or result message, or {} when unreadable."""
+    try:
+        values = json.loads(string(data))
+    except (CdrError, ValueError):
+        return {}
+    return values if isinstance(values, dict) else {}
+
+
+def _id(values):
+    goal_id = values.get('goal_id')
+    return None if goal_id is None else str(goal_id)
+
+
+def event_of(role, data, now_ns, item=None):
+    """
+    Return the router event of the CDR bytes ``data`` of a topic role, or None.
+
+    A verdict, status or result whose JSON cannot be read becomes an event
+    without goal id, a stream message without a readable stamp one without
+    stamp: the router puts them outside every run. None for a goal or a
+    trajectory whose bytes cannot be read (the recorder keeps it outside too).
+    """
+    if role in STREAM_TOPICS:
+        return router.Stream(now_ns, role, stream_stamp(TOPIC_TYPES[role], data), item)
+    if role == GOAL_TOPIC:
+        try:
+            _, frame_id, names, positions = joint_state(data)
+        except CdrError:
+            return None
+        return router.Goal(now_ns, frame_id, item, tuple(positions) or None)
+    if role == TRAJECTORY_TOPIC:
+        try:
+            stamp, frame_id = header(data)
+        except CdrError:
+            return None
+        return router.Trajectory(now_ns, frame_id, stamp, item)
+    if role not in (VERDICT_TOPIC, STATUS_TOPIC, RESULT_TOPIC):
+        return None
+    values = _record(data)
+    goal_id = _id(values)
+    if role == VERDICT_TOPIC:
+        target = values.get('target')
+        return router.Verdict(now_ns, goal_id, bool(values.get('trajectory')), item,
+                              target if isinstance(target, list) else None)
+    if role == STATUS_TOPIC:
+        return router.Status(now_ns, goal_id, str(values.get('state', '')),
+                             values.get('stamp_ns'), item)
+    return router.Result(now_ns, goal_id, str(values.get('outcome', '')),
+                         values.get('start_stamp_ns'), values.get('end_stamp_ns'), item)

@@ -1,0 +1,361 @@
+"""
+What the recorder decides and writes, without ROS: run files, the outside file, chunks.
+
+:class:`RecorderCore` takes every received message as its raw CDR bytes
+(``on_message(role, data, now_ns)``) and the passing of time (``tick``),
+routes them with the pure :mod:`router` (the fields it needs are read from
+the bytes, :mod:`cdr`) and writes the bytes as they came, as rosbag2 does:
+
+- one run file per run, ``<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap`` (the
+  local time of the run's first message), opened by whichever message of a
+  goal comes first (:mod:`router`, rule 1), closed with the ``twolink_run``
+  metadata (``goal_received`` says whether its goal message came);
+- everything that belongs to no run (joint states at rest between motions,
+  unreadable messages) in the session's outside file,
+  ``<YYYYmmdd-HHMMSS.mmm>_outside.mcap``, rolled over at ``outside_file_size``
+  bytes or ``outside_file_duration`` seconds, closed with the
+  ``twolink_outside`` metadata (what it holds, counted by kind and reason):
+  nothing received is dropped.
+
+Chunks: a file's open MCAP chunk is written out when its oldest message was
+received ``flush_period - hold - tick`` ago (:func:`timing`), and at each
+goal, verdict, status and result of a run. A stream message waits ``hold``
+to be routed, and the node looks at the chunks every ``tick``, so a
+recorder killed with SIGKILL loses at most the messages received in the
+last ``flush_period``; a continuous stream gets one chunk per
+``flush_period - hold - tick`` (0.85 s with the defaults), at any
+real_time_factor.
+
+An unwritable output directory or a full disk is logged, the file is
+dropped (a run) or given up until the next rollover (the outside file), and
+the recorder goes on.
+"""
+
+from collections import Counter, namedtuple
+import json
+import os
+from pathlib import Path
+
+from twolink_reach_ros.control import router
+from twolink_reach_ros.control.goals import short_id
+from twolink_reach_ros.control.topics import TOPIC_TYPES
+from twolink_reach_ros.recording import cdr, mcap_io
+
+NS = 1_000_000_000
+#: The longest wall time between two looks at the chunks and timeouts [s].
+TICK_PERIOD = 0.05
+
+#: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
+Received = namedtuple('Received', 'role data now_ns')
+#: The recorder's timing [ns]: how long a stream message may wait to be routed, how
+#: often the node ticks, and the age at which a file's open chunk is written out.
+Timing = namedtuple('Timing', 'hold tick flush_age')
+
+
+def timing(settings):
+    """Return the :data:`Timing` of the recorder's settings (see the module docstring)."""
+    flush = settings.flush_period
+    hold = min(settings.close_delay, flush / 10)
+    tick = min(TICK_PERIOD, flush / 20)
+    return Timing(int(hold * NS), tick, int((flush - hold - tick) * NS))
+
+
+class RecorderCore:
+    """
+    The recorder without ROS (see the module docstring).
+
+    ``names``: topic role -> the resolved topic name, the channel of the
+    files; ``offered_qos(role)``: the QoS profiles (dicts) the publishers of
+    a role offer, for the channel metadata; ``log(level, text)``: the node's
+    logger ('info', 'warning' or 'error').
+    """
+
+    def __init__(self, settings, names, offered_qos, log):
+        self.names = dict(names)
+        self.offered_qos = offered_qos
+        self.log = log
+        self.router = router.Router()
+        self.files = {}             # run number -> BagWriter, or None when not written
+        self.outside_file = None
+        self.outside_opened_ns = None
+        self.outside_given_up = False
+        self.outside_counts = Counter()     # (kind, reason) -> written to outside files
+        self.outside_lost = Counter()       # (kind, reason) -> not written (disk errors)
+        self.outside_paths = []
+        self._outside_here = Counter()      # what the open outside file holds
+        self._qos = {}
+        self.now_ns = 0
+        self.configure(settings)
+
+    # -- settings ----------------------------------------------------------------
+
+    def configure(self, settings):
+        """Take validated settings (at start-up and after an accepted change)."""
+        self.settings = settings
+        self.timing = timing(settings)
+        self.router.configure(router.Settings(
+            verdict_timeout_ns=int(settings.verdict_timeout * NS),
+            close_delay_ns=int(settings.close_delay * NS),
+            max_run_ns=int(settings.max_run_duration * NS),
+            hold_ns=self.timing.hold))
+
+    def output_dir(self):
+        """Return the output directory (read at each new file: a change applies next)."""
+        return Path(os.path.expanduser(str(self.settings.output_dir or '.')))
+
+    def check_output_dir(self, directory=None):
+        """Create the output directory if need be; log and return False when it is unusable."""
+        directory = self.output_dir() if directory is None else directory
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            self.log('error', f'output_dir {directory} is not usable: '
+                              f'{error.strerror or error}; runs are not recorded until it is')
+            return False
+        if not os.access(directory, os.W_OK | os.X_OK):
+            self.log('error', f'output_dir {directory} is not writable; runs are not recorded '
+                              'until it is')
+            return False
+        return True
+
+    # -- time and messages -------------------------------------------------------
+
+    def on_message(self, role, data, now_ns):
+        """Route and write one received message (raw CDR bytes)."""
+        self.now_ns = now_ns
+        item = Received(role, data, now_ns)
+        event = cdr.event_of(role, data, now_ns, item)
+        if event is None:           # a goal or trajectory whose bytes cannot be read
+            self._write_outside(item, role, 'unreadable')
+            return
+        self._perform(self.router.handle(event))
+
+    def tick(self, now_ns):
+        """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""
+        self.now_ns = now_ns
+        self._perform(self.router.tick(now_ns))
+        for number, writer in list(self.files.items()):
+            if writer is not None and self._due(writer, now_ns):
+                self._flush_run(number, writer)
+        writer = self.outside_file
+        if writer is not None:
+            if now_ns - self.outside_opened_ns >= self.settings.outside_file_duration * NS:
+                self._close_outside('rolled over: outside_file_duration')
+            elif self._due(writer, now_ns):
+                self._flush_outside()
+
+    def finish(self, now_ns):
+        """Write every run and close every file (on shutdown); log what was outside."""
+        self.now_ns = now_ns
+        self._perform(self.router.finish(now_ns))
+        self._close_outside('shutdown')
+        if self.outside_counts or self.outside_lost:
+            written = ', '.join(f'{kind} {count}' for kind, count in sorted(
+                _by_kind(self.outside_counts).items()))
+            text = f'messages outside any run: {written or "none"}'
+            if self.outside_paths:
+                text += ' written to ' + ', '.join(str(p) for p in self.outside_paths)
+            if self.outside_lost:
+                text += '; not written (disk errors): ' + ', '.join(
+                    f'{kind} {count}' for kind, count in sorted(
+                        _by_kind(self.outside_lost).items()))
+            self.log('info', text)
+
+    def in_motion(self, run, now_ns):
+        """Tell whether a run has a motion whose messages may still be on their way."""
+        if run.motion is False or not (run.verdict or run.trajectories or run.moving):
+            return False
+        return run.ended_ns is None or not self.router.stream_passed(run.end_ns, now_ns)
+
+    def _due(self, writer, now_ns):
+        pending = writer.pending_since_ns
+        return pending is not None and now_ns - pending >= self.timing.flush_age
+
+    # -- acting ------------------------------------------------------------------
+
+    def _perform(self, actions):
+        for action in actions:
+            if isinstance(action, router.Write):
+                self._write(action)
+            elif isinstance(action, router.Open):
+                self._open(action.run)
+            elif isinstance(action, router.Close):
+                self._close(action.run, action.reason)
+            else:
+                self._write_outside(action.item, action.kind, action.reason)
+
+    def _channel(self, writer, item):
+        role, data, now_ns = item
+        if role not in self._qos:
+            self._qos[role] = self.offered_qos(role)
+        writer.write(self.names[role], TOPIC_TYPES[role], now_ns, data, self._qos[role])
+
+    def _new_writer(self, name, what):
+        """Create a file in the output directory (never overwriting); None when it cannot."""
+        directory = self.output_dir()
+        if not self.check_output_dir(directory):
+            self.log('error', f'{what} not recorded')
+            return None
+        for attempt in range(1, 100):
+            path = directory / (name if attempt == 1 else
+                                name.replace('.mcap', f'~{attempt}.mcap'))
+            try:
+                writer = mcap_io.BagWriter(path, chunk_size=self.settings.chunk_size)
+            except FileExistsError:
+                continue
+            except OSError as error:
+                self.log('error', f'cannot create {path}: {error.strerror or error}; {what} '
+                                  'not recorded')
+                return None
+            try:
+                writer.add_metadata(mcap_io.PARAMETERS_RECORD, mcap_io.parameters_record(
+                    self.settings.arm, self.settings.joint_names, self.settings.joint2_angle))
+            except Exception as error:  # noqa: B902 - disk errors and the like
+                self.log('error', f'writing {path} failed: {error}; {what} not recorded')
+                _close_quietly(writer)
+                return None
+            return writer
+        self.log('error', f'too many files named like {name}: {what} not recorded')
+        return None
+
+    # runs
+
+    def _open(self, run):
+        self._qos = {}          # the publishers may have changed: ask again for each file
+        label = short_id(run.label)
+        writer = self._new_writer(mcap_io.run_file_name(run.label, run.opened_ns),
+                                  f'run of goal {label}')
+        self.files[run.number] = writer
+        if writer is not None:
+            self.log('info', f'recording goal {label} to {writer.path}')
+
+    def _write(self, action):
+        writer = self.files.get(action.run.number)
+        if writer is None:
+            return
+        try:
+            self._channel(writer, action.item)
+        except Exception as error:  # noqa: B902 - disk full and the like
+            self._fail(action.run.number, writer, error)
+            return
+        if action.flush or self._due(writer, self.now_ns):
+            self._flush_run(action.run.number, writer)
+
+    def _flush_run(self, number, writer):
+        try:
+            writer.flush()
+        except Exception as error:  # noqa: B902 - disk full and the like
+            self._fail(number, writer, error)
+
+    def _fail(self, number, writer, error):
+        self.log('error', f'writing {writer.path} failed: {error}; run dropped')
+        self.files[number] = None
+        _close_quietly(writer)
+
+    def _close(self, run, reason):
+        writer = self.files.pop(run.number, None)
+        if writer is None:
+            return
+        try:
+            writer.add_metadata(mcap_io.RUN_RECORD, {
+                'goal_id': run.label, 'frame_id': run.frame_id,
+                'goal_time_ns': run.opened_ns, 'end': reason,
+                'goal_received': 'true' if run.goal_received else 'false',
+                'verdict': 'true' if run.verdict else 'false',
+                'outcome': run.outcome or '',
+                'start_stamp_ns': '' if run.start_ns is None else run.start_ns,
+                'end_stamp_ns': '' if run.end_ns is None else run.end_ns,
+            })
+            writer.close()
+        except Exception as error:  # noqa: B902 - disk errors and the like
+            self.log('error', f'closing {writer.path} failed: {error}')
+            return
+        self.log('info', f'closed {writer.path} ({writer.message_count} messages, end: '
+                         f'{reason}' + ('' if run.goal_received else '; its goal message '
+                                        'never came') + ')')
+
+    # the outside file
+
+    def _write_outside(self, item, kind, reason):
+        key = (kind, reason)
+        if kind != 'stream':
+            goal = getattr(item, 'role', kind)
+            self.log('warning', f'{goal} outside any run ({reason}): written to the outside '
+                                'file')
+        writer = self.outside_file
+        if writer is None and not self.outside_given_up:
+            writer = self._new_writer(
+                mcap_io.outside_file_name(item.now_ns if item is not None else self.now_ns),
+                'messages outside any run')
+            if writer is None:
+                self.outside_given_up = True    # until the next rollover instant
+                self.outside_opened_ns = self.now_ns
+            else:
+                self.outside_file = writer
+                self.outside_opened_ns = self.now_ns
+                self.outside_paths.append(writer.path)
+                self._outside_here = Counter()
+        if writer is None:
+            self.outside_lost[key] += 1
+            if self.outside_given_up and (self.now_ns - self.outside_opened_ns
+                                          >= self.settings.outside_file_duration * NS):
+                self.outside_given_up = False
+            return
+        try:
+            self._channel(writer, item)
+        except Exception as error:  # noqa: B902 - disk full and the like
+            self.log('error', f'writing {writer.path} failed: {error}; messages outside any '
+                              'run are not recorded until the next outside file')
+            self.outside_lost[key] += 1
+            _close_quietly(writer)
+            self.outside_file = None
+            self.outside_given_up = True
+            return
+        self.outside_counts[key] += 1
+        self._outside_here[key] += 1
+        if writer.size >= self.settings.outside_file_size:
+            self._close_outside('rolled over: outside_file_size')
+        elif self._due(writer, self.now_ns):
+            self._flush_outside()
+
+    def _flush_outside(self):
+        try:
+            self.outside_file.flush()
+        except Exception as error:  # noqa: B902 - disk full and the like
+            self.log('error', f'writing {self.outside_file.path} failed: {error}')
+            _close_quietly(self.outside_file)
+            self.outside_file = None
+            self.outside_given_up = True
+
+    def _close_outside(self, reason):
+        writer, self.outside_file = self.outside_file, None
+        self.outside_given_up = False
+        if writer is None:
+            return
+        counts = self._outside_here
+        try:
+            writer.add_metadata(mcap_io.OUTSIDE_RECORD, {
+                'end': reason, 'messages': writer.message_count,
+                'kinds': json.dumps(dict(sorted(_by_kind(counts).items()))),
+                'reasons': json.dumps({f'{kind}: {why}': n
+                                       for (kind, why), n in sorted(counts.items())})})
+            writer.close()
+        except Exception as error:  # noqa: B902 - disk errors and the like
+            self.log('error', f'closing {writer.path} failed: {error}')
+            return
+        self.log('info', f'closed {writer.path} ({writer.message_count} messages outside any '
+                         f'run, {reason})')
+
+
+def _by_kind(counts):
+    total = Counter()
+    for (kind, _), count in counts.items():
+        total[kind] += count
+    return total
+
+
+def _close_quietly(writer):
+    try:
+        writer.close()
+    except Exception:  # noqa: B902 - the file is broken anyway
+        pass
