@@ -116,10 +116,16 @@ def intrude(operator, plan, report, report_path):
     """
     deadline = time.monotonic() + plan.get('duration', 8.0)
     rounds = 0
+    # a plain writer, not the package's client: an intruder sends whether or not a
+    # server can hear it, the same goals again and again
+    writer = operator.create_publisher(JointState, ros_common.GOAL_TOPIC, ros_common.EVENT_QOS)
     while time.monotonic() < deadline:
         for goal_id, target in plan['goals']:
-            operator.sent_ids.discard(goal_id)
-            operator.send_goal(target, goal_id=goal_id)
+            msg = JointState()
+            msg.header.frame_id = goal_id
+            msg.name = ['joint1', 'joint2']
+            msg.position = [float(x) for x in target]
+            ros_common.publish_held(writer, msg, limit=0.5)
         rounds += 1
         time.sleep(0.2)
     time.sleep(plan.get('linger', 1.0))

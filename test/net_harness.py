@@ -25,7 +25,7 @@ import time
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from parameter_sets import HEAVY  # noqa: E402
-from ros_harness import node_command, NodeProcess, read_run, ROOT  # noqa: E402
+from ros_harness import node_command, NodeProcess, ROOT, run_problems  # noqa: E402
 import yaml  # noqa: E402
 
 TOOL = ROOT / 'tools' / 'netns-hosts'
@@ -315,24 +315,14 @@ def _recorded(ids, moving, done, output_dir, broken):
             broken.append(f'{i}: {len(paths)} recorded files')
             continue
         try:
-            run = read_run(paths[0])
+            expected = (done.get(i) or [{}])[0].get('joint_states_published')
+            missing, count, expected = run_problems(paths[0], motion=i in moving,
+                                                    published=expected)
         except Exception as error:  # noqa: B902 - an unreadable file is a broken promise
             broken.append(f'{i}: {paths[0].name} unreadable: {error}')
             continue
-        missing = [role for role in ('twolink/goal', 'twolink/verdict') if not run.get(role)]
-        if i in moving:
-            missing += [role for role in ('twolink/trajectory',) if not run.get(role)]
-            states = {s.get('state'): s for s in run.get('twolink/status', [])}
-            if 'moving' not in states or 'done' not in states:
-                missing.append('twolink/status moving and done')
-            else:
-                start, end = states['moving']['stamp_ns'], states['done']['stamp_ns']
-                count = sum(1 for t in run.get('joint_states', []) if start <= t <= end)
-                expected = (done.get(i) or [states['done']])[0]['joint_states_published']
-                recorded += count
-                published += expected
-                if count != expected:
-                    missing.append(f'joint states: {count} recorded of {expected} published')
+        recorded += count
+        published += expected
         if missing:
             broken.append(f'{i}: {paths[0].name} lacks ' + ', '.join(missing))
         else:

@@ -12,7 +12,6 @@ import json
 import os
 from pathlib import Path
 import signal
-import struct
 import subprocess
 import sys
 import threading
@@ -28,6 +27,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.ros import ros_common
+from twolink_reach_ros.ros.client import ReachClient
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The paper's arm in the paper's angles (joint2_angle absolute): the system tests reason
@@ -88,33 +88,65 @@ class NodeProcess:
         return Path(self.log.name).read_text()
 
 
-def _stamp_ns(data):
-    """Return the leading builtin_interfaces/Time of a CDR message, in ns."""
-    order = '<' if data[1] & 1 else '>'
-    sec, nanosec = struct.unpack_from(order + 'iI', data, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
 def read_run(path):
-    """Return {role: [messages]} of a run file: JSON dicts, stamps (ns) of joint states."""
-    from rosbags.highlevel import AnyReader
+    """
+    Return {role: [...]} of a run file, read by the package's one reader (run_file).
 
-    from twolink_reach_ros.control.topics import role_of
+    The verdict, statuses and result as JSON dicts, the joint states as their
+    stamps (ns), the goal and trajectories as {goal_id, points}.
+    """
+    from twolink_reach_ros.recording.run_file import read_run as read_file
+    run = read_file(path)
     found = {}
-    with AnyReader([Path(path)]) as reader:
-        for connection, _, raw in reader.messages():
-            role = role_of(connection.topic)
-            if role == 'joint_states':
-                found.setdefault(role, []).append(_stamp_ns(raw))
-            elif connection.msgtype == 'std_msgs/msg/String':
-                found.setdefault(role, []).append(
-                    json.loads(reader.deserialize(raw, connection.msgtype).data))
-            elif role in ('twolink/goal', 'twolink/trajectory'):
-                message = reader.deserialize(raw, connection.msgtype)
-                found.setdefault(role, []).append(
-                    {'goal_id': message.header.frame_id,
-                     'points': len(getattr(message, 'points', ()))})
+    if run.goal is not None:
+        found['twolink/goal'] = [{'goal_id': run.goal.frame_id, 'points': 0}]
+    if run.verdict is not None:
+        found['twolink/verdict'] = [run.verdict.to_dict()]
+    if run.trajectories:
+        found['twolink/trajectory'] = [{'goal_id': t.goal_id, 'points': len(t.time)}
+                                       for t in run.trajectories]
+    if run.statuses:
+        found['twolink/status'] = [s.to_dict() for s in run.statuses]
+    if run.result is not None:
+        found['twolink/result'] = [run.result.to_dict()]
+    if run.joint_states:
+        found['joint_states'] = [s.stamp_ns for s in run.joint_states]
     return found
+
+
+def run_problems(path, motion=True, published=None, goal=True):
+    """
+    Return (what a run file lacks, joint states recorded, joint states published).
+
+    Complete (an empty list): the goal message (unless ``goal`` is False), the
+    verdict, the result, and for a ``motion`` a trajectory, "moving" and
+    "done", and every joint state the simulator published during the motion
+    (``published``, else its "done" status's joint_states_published), counted
+    between the "moving" and the "done" stamps. The counts are 0 without a
+    motion or without both statuses.
+    """
+    from twolink_reach_ros.recording.run_file import read_run as read_file
+    run = read_file(path)
+    missing = []
+    if goal and run.goal is None:
+        missing.append('the goal message')
+    if run.verdict is None:
+        missing.append('the verdict')
+    if run.result is None:
+        missing.append('the result')
+    if not motion:
+        return missing, 0, 0
+    if not run.trajectories:
+        missing.append('the trajectory')
+    states = {s.state: s for s in run.statuses}
+    if 'moving' not in states or 'done' not in states:
+        return missing + ['the "moving" and "done" statuses'], 0, 0
+    start, end = states['moving'].stamp_ns, states['done'].stamp_ns
+    count = sum(1 for s in run.joint_states if start <= s.stamp_ns <= end)
+    expected = states['done'].joint_states_published if published is None else published
+    if count != expected:
+        missing.append(f'joint states: {count} recorded of {expected} published')
+    return missing, count, expected
 
 
 def recorded(directory, goal_id, timeout=4.0):
@@ -148,17 +180,17 @@ class Listener(Node):
         self.trajectories = []
         self.statuses = []
         self.joint_states = []
-        self.sent_ids = set()
-        self.goal_pub = self.create_publisher(JointState, ros_common.GOAL_TOPIC,
-                                              ros_common.EVENT_QOS)
-        self.create_subscription(String, ros_common.VERDICT_TOPIC,
-                                 self._on(self.verdicts, json_payload=True),
-                                 ros_common.EVENT_QOS)
+        # goals go out through the package's own client (heard by the server and every
+        # recorder, once each); its verdicts and results come back into the lists here
+        self.client = ReachClient(self)
+        self.sent_ids = self.client.sent
+        self.goal_pub = self.client.goal_pub
+        on_verdict = self._on(self.verdicts, json_payload=True)
+        on_result = self._on(self.results, json_payload=True)
+        self.client.hooks.append(lambda kind, record: (
+            on_verdict if kind == 'verdict' else on_result)(String(data=record.to_json())))
         self.create_subscription(String, ros_common.STATUS_TOPIC,
                                  self._on(self.statuses, json_payload=True),
-                                 ros_common.EVENT_QOS)
-        self.create_subscription(String, ros_common.RESULT_TOPIC,
-                                 self._on(self.results, json_payload=True),
                                  ros_common.EVENT_QOS)
         self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
                                  self._on(self.trajectories), ros_common.EVENT_QOS)
@@ -181,16 +213,24 @@ class Listener(Node):
                 store.append(json.loads(msg.data) if json_payload else msg)
         return callback
 
-    def send_goal(self, positions, names=('joint1', 'joint2'), goal_id=''):
-        """Publish a goal JointState (a given id only once: verdicts are found by id)."""
-        if goal_id:
-            assert goal_id not in self.sent_ids, f'goal id {goal_id!r} sent twice'
-            self.sent_ids.add(goal_id)
+    def send_goal(self, positions, names=('joint1', 'joint2'), goal_id='', timeout=20.0):
+        """
+        Publish a goal JointState, malformed ones too, through the package's client.
+
+        A given id only once (verdicts are found by id); without an id the
+        message goes out on the client's writer as it is (the server names it).
+        """
         msg = JointState()
         msg.header.frame_id = goal_id
         msg.name = list(names)
         msg.position = [float(p) for p in positions]
-        self.goal_pub.publish(msg)
+        if goal_id:
+            assert goal_id not in self.sent_ids, f'goal id {goal_id!r} sent twice'
+            self.client.publish_message(msg, timeout)
+        else:
+            if not self.client._ready:
+                self.client.wait_for_server(timeout)
+            ros_common.publish_held(self.goal_pub, msg)
 
     def wait_for(self, predicate, timeout=20.0, what='condition'):
         """Wait until ``predicate()`` is true (checked under the lock)."""

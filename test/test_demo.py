@@ -31,9 +31,13 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
     document = yaml.safe_load((ROOT / 'config' / 'demo_goals.yaml').read_text())
     goals = document['goals']
     parameters = load_parameters(ROOT / 'config' / 'params.yaml')
-    files = sorted(tmp_path.glob('*.mcap'))
-    # one file per goal (the stop is not a goal), one picture beside each
-    assert len(files) == len(goals) + 3
+    files = sorted(tmp_path.glob('*_goal-*.mcap'))
+    # one file per goal and one for the stop (a run of its own), one picture beside each
+    assert len(files) == len(goals) + 4
+    assert any(f.name.endswith('_goal-stop-1.mcap') for f in files)
+    # what belonged to no run (the arm at rest between the goals) is in the outside file
+    outside, = tmp_path.glob('*_outside.mcap')
+    assert replay.summarize(outside)['topics'].get('/joint_states', 0) > 0
     for path in files:
         assert path.with_suffix('.png').read_bytes()[:4] == b'\x89PNG'
         assert str(path.with_suffix('.png')) in done.stdout
@@ -69,4 +73,4 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
     for goal_id, outcome in LIVE.items():
         line = next(row for row in lines if row.startswith(goal_id + ' '))
         assert outcome in line, done.stdout        # the reasons follow the table
-    assert 'stop service: stopping at [' in done.stdout
+    assert 'stop service: stop-1: stopping at [' in done.stdout

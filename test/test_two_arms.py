@@ -55,9 +55,10 @@ def test_two_arms_in_namespaces_do_not_talk_to_each_other(tmp_path):
         codes = [node.stop() for node in nodes]
     assert codes == [0] * len(nodes), '\n'.join(node.output() for node in nodes)
     for namespace in ARMS:
-        files = [f for f in (tmp_path / namespace.strip('/')).glob('*.mcap')
+        files = [f for f in (tmp_path / namespace.strip('/')).glob('*_goal-*.mcap')
                  if 'probe' not in f.name]
         assert len(files) == 1, files
+        files += list((tmp_path / namespace.strip('/')).glob('*_outside.mcap'))
         with AnyReader(files) as reader:
             topics = {c.topic for c in reader.connections}
         assert topics and all(t.startswith(namespace + '/') for t in topics), topics

@@ -20,7 +20,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper
@@ -82,49 +81,27 @@ def build_parser():
 
 
 class DemoClient:
-    """The demo's own node: sends goals, waits for verdicts and results, calls services."""
+    """
+    The demo's side of the graph: the package's goal client, plus what the demo watches.
+
+    Goals go through :class:`ReachClient` (heard by the server and the
+    recorder, once each); the verdicts and results come back as dicts of
+    their records, for the table.
+    """
 
     def __init__(self, convention):
-        import json
-
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import JointState
-        from std_msgs.msg import String
 
         from twolink_reach_ros.ros import ros_common
+        from twolink_reach_ros.ros.client import ReachClient
 
-        self.json = json
-        self.rclpy = rclpy
-        self.JointState = JointState
-        self.ros_common = ros_common
         self.convention = convention
-        rclpy.init()
-        self.node = rclpy.create_node('twolink_demo')
-        self.lock = threading.Condition()
-        self.verdicts = {}
-        self.results = {}
+        self.client = ReachClient.create(name='twolink_demo')
+        self.node = self.client.node
+        self.lock = self.client.lock
         self.joint_states = 0
-        self.goal_pub = self.node.create_publisher(JointState, ros_common.GOAL_TOPIC,
-                                                   ros_common.EVENT_QOS)
-        self.report_subs = [
-            self.node.create_subscription(String, topic, self._add(store), ros_common.EVENT_QOS)
-            for topic, store in ((ros_common.VERDICT_TOPIC, self.verdicts),
-                                 (ros_common.RESULT_TOPIC, self.results))]
         self.node.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
                                       self._on_state, ros_common.STREAM_QOS)
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-
-    def _add(self, store):
-        def callback(msg):
-            record = self.json.loads(msg.data)
-            with self.lock:
-                store.setdefault(record.get('goal_id'), record)
-                self.lock.notify_all()
-        return callback
 
     def _on_state(self, msg):
         with self.lock:
@@ -137,29 +114,13 @@ class DemoClient:
                 raise TimeoutError(f'no {what} within {timeout:g} s')
 
     def wait_for_nodes(self, timeout):
-        """
-        Wait until the four nodes are up and the server is serving.
-
-        The graph shows the nodes' endpoints before DDS has matched them, and
-        a message sent in between is lost to a reader that has not matched its
-        writer yet. So also wait until this node's own readers and writer are
-        matched with the server's, then a second for the writers' side of the
-        other nodes' matches, which no node reports (the recorder reports its
-        readers' side: :meth:`wait_for_recorder`).
-        """
-        topics = self.ros_common
-        deadline = time.monotonic() + timeout
-        while (self.node.count_subscribers(topics.GOAL_TOPIC) < 2
-               or self.node.count_publishers(topics.VERDICT_TOPIC) < 1
-               or self.node.count_publishers(topics.RESULT_TOPIC) < 1
-               or self.node.count_subscribers(topics.JOINT_STATES_TOPIC) < 4
-               or self.goal_pub.get_subscription_count() < 2
-               or any(sub.get_publisher_count() < 1 for sub in self.report_subs)):
-            if time.monotonic() > deadline:
-                raise TimeoutError('the nodes did not come up')
-            time.sleep(0.05)
+        """Wait until the server can hear this client and the simulator publishes."""
+        from twolink_reach_ros.ros.client import NoServer
+        try:
+            self.client.wait_for_server(timeout)
+        except NoServer as error:
+            raise TimeoutError(str(error)) from None
         self.wait(lambda: self.joint_states > 5, timeout, 'joint states')
-        time.sleep(1.0)
 
     @staticmethod
     def wait_for_recorder(log_path, timeout):
@@ -171,15 +132,20 @@ class DemoClient:
                 raise TimeoutError(f'the recorder did not match every publisher ({log_path})')
             time.sleep(0.05)
 
+    def verdict(self, goal_id):
+        """Return the verdict of ``goal_id`` as a dict, or None."""
+        with self.lock:
+            record = self.client.verdicts.get(goal_id)
+        return None if record is None else record.to_dict()
+
     def send(self, goal_id, position, timeout):
-        """Send one goal (paper's angles) and return its verdict."""
-        msg = self.JointState()
-        msg.header.frame_id = goal_id
-        msg.name = ['joint1', 'joint2']
-        msg.position = list(from_paper(position, self.convention))
-        self.goal_pub.publish(msg)
-        self.wait(lambda: goal_id in self.verdicts, timeout, f'verdict for {goal_id}')
-        return self.verdicts[goal_id]
+        """Send one goal (paper's angles) and return its verdict as a dict."""
+        from twolink_reach_ros.ros.client import ClientError
+        try:
+            record = self.client.send(from_paper(position, self.convention), goal_id, timeout)
+        except ClientError as error:
+            raise TimeoutError(str(error)) from None
+        return record.to_dict()
 
     def send_moving(self, goal_id, position, timeout):
         """Send a goal that must move the arm; return its verdict (RuntimeError if refused)."""
@@ -189,9 +155,12 @@ class DemoClient:
         return verdict
 
     def result(self, goal_id, timeout):
-        """Wait for the result of ``goal_id`` and return it."""
-        self.wait(lambda: goal_id in self.results, timeout, f'result of {goal_id}')
-        return self.results[goal_id]
+        """Wait for the result of ``goal_id`` and return it as a dict."""
+        from twolink_reach_ros.ros.client import ClientError
+        try:
+            return self.client.result(goal_id, timeout).to_dict()
+        except ClientError as error:
+            raise TimeoutError(str(error)) from None
 
     def call(self, service_type, name, request, timeout=10.0):
         """Call a service of another node and return its response."""
@@ -221,14 +190,11 @@ class DemoClient:
 
     def stop(self):
         """Call the server's stop service; return its response message."""
-        from std_srvs.srv import Trigger
-        response = self.call(Trigger, self.ros_common.STOP_SERVICE, Trigger.Request())
-        return response.message
+        return self.client.stop()[1]
 
     def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
+        """Leave the graph; False when that hung (the process then ends with os._exit)."""
+        return self.client.close()
 
 
 def start_nodes(params, output_dir):
@@ -314,16 +280,17 @@ def run_goals(client, goals, timeout):
     return done
 
 
-def preempt_and_stop(client, timeout):
+def preempt_and_stop(client, timeout, last_target):
     """
     In real time: a goal preempted at 30 % of its motion, a goal stopped at 40 %.
 
-    Returns the (goal id, verdict, result) rows and the stop service's message.
+    ``last_target`` is where the goals before left the arm (the message
+    convention). Returns the (goal id, verdict, result) rows and the stop
+    service's message.
     """
     client.set_parameter('simulator', 'real_time_factor', 1.0)
     time.sleep(0.5)             # joint states at the new pace before the first goal
-    here = client.verdicts[next(reversed(client.verdicts))]['target']
-    here = to_paper(here, client.convention)
+    here = to_paper(last_target, client.convention)
     rows = []
     first = client.send_moving('to-be-preempted', (here[0] - 1.2, here[1] - 2.0), timeout)
     time.sleep(0.3 * first['planned_T'])
@@ -335,8 +302,9 @@ def preempt_and_stop(client, timeout):
     time.sleep(0.4 * third['planned_T'])
     message = client.stop()
     rows.append(('to-be-stopped', third, client.result('to-be-stopped', timeout)))
-    stop = client.result('stop-1', timeout)
-    rows.append(('stop-1', client.verdicts.get('stop-1', {'plan': 'stop'}), stop))
+    stop_id = message.split(':', 1)[0]          # "stop-N: stopping at ..."
+    stop = client.result(stop_id, timeout)
+    rows.append((stop_id, client.verdict(stop_id) or {'plan': 'stop'}, stop))
     return rows, message
 
 
@@ -364,7 +332,7 @@ def main(argv=None):
         client.wait_for_nodes(args.timeout)
         client.wait_for_recorder(output_dir / 'logs' / 'recorder.log', args.timeout)
         results = run_goals(client, goals, args.timeout)
-        more, stop_message = preempt_and_stop(client, args.timeout)
+        more, stop_message = preempt_and_stop(client, args.timeout, results[-1][1]['target'])
         results += more
         time.sleep(1.0)     # let the recorder close the last run
     except (TimeoutError, FileNotFoundError, RuntimeError) as error:
@@ -373,8 +341,7 @@ def main(argv=None):
     except KeyboardInterrupt:
         return 130
     finally:
-        if client is not None:
-            client.close()
+        left = client.close() if client is not None else True
         codes = stop_nodes(processes)
     files = sorted(set(output_dir.glob('*.mcap')) - before)
     rows, marks, pictures, reasons = [], [], [], []
@@ -422,7 +389,11 @@ def main(argv=None):
     for path in pictures:
         print(f'  run picture {path}')
     print(f'node exit codes: {codes}; {time.monotonic() - started:.1f} s')
-    return 0 if all(code == 0 for code in codes.values()) else 1
+    code = 0 if all(code == 0 for code in codes.values()) else 1
+    if not left:                    # Fast DDS hung leaving the graph: the work is done
+        sys.stdout.flush()
+        os._exit(code)
+    return code
 
 
 if __name__ == '__main__':

@@ -267,22 +267,33 @@ class ReachClient:
         does not wait for acknowledgements or the verdict (:meth:`send` does).
         """
         goal_id = self.new_goal_id() if goal_id is None else str(goal_id)
-        if not goal_id:
-            raise ValueError('a goal id must not be empty: the verdict is found by it')
-        if goal_id in self.sent:
-            raise ValueError(f'goal id {goal_id!r} was sent before: a goal is sent once')
         position = [float(value) for value in target]
         if len(position) != len(self.joint_names):
             raise ValueError(f'a target has {len(self.joint_names)} positions '
                              f'({", ".join(self.joint_names)}), not {len(position)}')
-        if not self._ready:
-            self.wait_for_server(timeout)
-        else:
-            self._still_heard(timeout)
         msg = JointState()
         msg.header.frame_id = goal_id
         msg.name = list(self.joint_names)
         msg.position = position
+        return self.publish_message(msg, timeout)
+
+    def publish_message(self, msg, timeout=10.0):
+        """
+        Publish a goal JointState as it is (any names and positions); return its id.
+
+        For tools and tests that send goals of their own making, malformed ones
+        included: the same waits as :meth:`publish`, and its id (the
+        header.frame_id, which must be set) is never sent twice.
+        """
+        goal_id = str(msg.header.frame_id)
+        if not goal_id:
+            raise ValueError('a goal id must not be empty: the verdict is found by it')
+        if goal_id in self.sent:
+            raise ValueError(f'goal id {goal_id!r} was sent before: a goal is sent once')
+        if not self._ready:
+            self.wait_for_server(timeout)
+        else:
+            self._still_heard(timeout)
         self.sent.add(goal_id)
         if not ros_common.publish_held(self.goal_pub, msg, self.node.get_logger(),
                                        limit=timeout):
