@@ -21,7 +21,6 @@ setup(
     maintainer_email='maintainers@twolink-reach.invalid',
     description='Time-optimal relay control and reachable domains of a two-link arm.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'twolink_reach = twolink_reach_ros.apps.cli:main',
