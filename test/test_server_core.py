@@ -419,3 +419,22 @@ def test_a_torque_margin_plans_with_less_torque_and_the_verdict_says_so():
     assert reduced.planned_T == pytest.approx(full.planned_T / 0.9 ** 0.5, rel=1e-12)
     assert max(abs(m1) for _, m1, _ in reduced.segments) == pytest.approx(
         0.9 * CASE_A.max_torque1)
+
+
+def test_every_refused_goal_is_logged_once_with_its_reason():
+    # the node logs only the core's Log actions: one warning per refused goal, none else
+    arm = Arm(ServerCore(make_settings(max_trajectory_points=2000, on_busy='reject')))
+    refused = {'early': arm.goal((0.1, 0.1), 'early')}          # no joint state yet
+    arm.advance(0.05)
+    refused['one-joint'] = arm.goal((0.1,), 'one-joint', names=('joint1',))
+    refused['too-far'] = arm.goal((40.0, -30.0), 'too-far')      # too many points
+    refused['not-finite'] = arm.goal((math.nan, 0.1), 'not-finite')
+    accepted = arm.goal((0.5, 0.3), 'fine')
+    refused['while-moving'] = arm.goal((0.2, 0.1), 'while-moving')
+    for goal_id, actions in refused.items():
+        verdict = next(a.record for a in actions if isinstance(a, PublishVerdict))
+        assert not verdict.accepted and verdict.error
+        logs = [a for a in actions if isinstance(a, Log)]
+        assert [(log.level, log.text) for log in logs] == [
+            ('warning', f'goal {goal_id}: {verdict.error}')], goal_id
+    assert not any(isinstance(a, Log) for a in accepted)

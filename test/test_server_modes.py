@@ -27,6 +27,9 @@ def test_goal_before_any_joint_state_gets_an_error_verdict():
         record = listener.verdicts[0]
         assert record['accepted'] is False and 'no joint state' in record['error']
         assert record['goal_id'] == 'early' and record['trajectory'] is False
+        # the refused goal is logged once (the core's Log; the node adds none)
+        lines = [line for line in server.output().splitlines() if 'goal early:' in line]
+        assert len(lines) == 1 and 'no joint state' in lines[0], server.output()
         # invalid changes at run time are refused with a reason, the old value kept
         result = set_parameter(listener, 'reach_server', 'max_velocity1', -2.0)
         assert not result.successful and 'max_velocity1' in result.reason

@@ -103,6 +103,14 @@ def _why_not(record):
     return record.error or 'outside R(M*) and outside_domain is reject: verdict only'
 
 
+def _verdict(record):
+    """Return the actions that publish a verdict: a refused goal is logged once, here."""
+    if record.error:
+        return [Log('warning', f'goal {short_id(record.goal_id)}: {record.error}'),
+                PublishVerdict(record)]
+    return [PublishVerdict(record)]
+
+
 class ServerCore:
     """The state and the decisions of one reach_server (see the module docstring)."""
 
@@ -237,7 +245,7 @@ class ServerCore:
         if not busy:
             record, motion, stamp = self._plan_from_measured(goal_id, target, wall,
                                                              **joint_target)
-            actions = [PublishVerdict(record)]
+            actions = _verdict(record)
             if motion is None:
                 return actions + [self._result(goal_id, 'rejected', _why_not(record))]
             start = stamp or self.arm_now(wall)
@@ -254,7 +262,7 @@ class ServerCore:
                                         **joint_target)
             if record.accepted and previous[2] is not None:
                 record = record.replace(start=list(previous[2]))
-            actions = [PublishVerdict(record)]
+            actions = _verdict(record)
             if motion is None:
                 return actions + [self._result(goal_id, 'rejected', _why_not(record))]
             self.queue.append((goal_id, target, list(target_q)))
@@ -369,7 +377,7 @@ class ServerCore:
         record, motion = self._plan(goal_id, position, velocity, target,
                                     preempts=self.active.goal_id, start_stamp_ns=switch,
                                     **fields)
-        actions.append(PublishVerdict(record))
+        actions += _verdict(record)
         if motion is None:
             return actions + [self._result(goal_id, 'rejected', _why_not(record))]
         actions += self._end_preempted(switch, position, velocity, goal_id)
@@ -546,9 +554,8 @@ class ServerCore:
                             convention=self.convention)
 
     def _reject(self, goal_id, error, target=None):
-        return [Log('warning', f'goal {short_id(goal_id)}: {error}'),
-                PublishVerdict(self._error(goal_id, error, target=target)),
-                self._result(goal_id, 'rejected', error)]
+        return _verdict(self._error(goal_id, error, target=target)) + [
+            self._result(goal_id, 'rejected', error)]
 
     def _result(self, goal_id, outcome, reason):
         return PublishResult(ResultRecord(goal_id=goal_id, outcome=outcome, reason=reason,

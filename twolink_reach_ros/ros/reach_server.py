@@ -75,9 +75,7 @@ class ReachServer(Node):
                                         time.monotonic())
         except Exception as error:  # noqa: B902 - one verdict per goal, whatever happens
             goal_id = msg.header.frame_id or f'goal-{self.core.goal_count}'
-            self.get_logger().error(
-                f'goal {ros_common.short_id(goal_id)}: internal error: {error!r}')
-            actions = self.core._reject(goal_id, f'internal error: {error!r}')
+            actions = self.core._reject(goal_id, f'internal error: {error!r}')   # logs it
         self._carry_out(actions)
         self.core.busy_until(time.monotonic())
 
@@ -102,9 +100,7 @@ class ReachServer(Node):
         logger = self.get_logger()
         for action in actions:
             if isinstance(action, PublishVerdict):
-                if action.record.error:
-                    logger.warning(f'goal {ros_common.short_id(action.record.goal_id)}: '
-                                   f'{action.record.error}')
+                # a refused goal's log line comes with it, as a Log of the core
                 self.verdict_pub.publish(String(data=action.record.to_json()))
             elif isinstance(action, PublishTrajectory):
                 self.trajectory_pub.publish(self._trajectory_message(action))
