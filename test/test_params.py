@@ -1,10 +1,12 @@
 """Parameters, the scaling (2.6) and ROS 2 parameter files."""
 
+import json
 import math
 
 from parameter_sets import CASE_A, CASE_B, SQRT_01
 import pytest
 
+from twolink_reach_ros.core.conventions import from_paper
 from twolink_reach_ros.core.params import (ArmParameters, load_parameters, ParameterError,
                                            PARAMETERS, read_parameter_file)
 
@@ -101,3 +103,40 @@ def test_shipped_presets_are_the_paper_cases():
     assert (a.I1, a.I2, a.M, a.a1, a.a2) == pytest.approx((1 / 3, 1 / 3, 2.0, 1.0, 5.4))
     assert (b.I1, b.I2, b.M, b.a1, b.a2) == pytest.approx((1 / 3, 1 / 3, 2.0, 1.0, 0.75))
     assert load_parameters(config / 'params.yaml') == a
+
+
+def test_a_parameter_file_s_joint_convention_is_honoured(tmp_path, capsys):
+    """The same file and the same numbers are the same target in Python and on the CLI."""
+    from pathlib import Path
+    from twolink_reach_ros.apps.cli import main
+    from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer
+    config = Path(__file__).resolve().parents[1] / 'config'
+    relative = load_parameters(config / 'params.yaml')           # joint2_angle: relative
+    absolute = load_parameters(config / 'paper_case_a.yaml')      # the paper's phi2
+    assert (relative.joint2_angle, absolute.joint2_angle) == ('relative', 'absolute')
+    # q = (0.8, 0.2) relative is phi = (0.8, 1.0): in R(M*), the relay (not the absolute
+    # (0.8, 0.2) outside it, velocity-limited, as load_parameters once made it)
+    joint = plan_goal(relative, (0.0, 0.0), (0.8, 0.2)).record()
+    paper = plan_goal(absolute, (0.0, 0.0), (0.8, 1.0)).record()
+    assert joint.plan == paper.plan == 'relay' and joint.T == paper.T
+    assert joint.segments == paper.segments and joint.region == paper.region
+    assert (joint.joint2_angle, joint.target) == ('relative', [0.8, 0.2])
+    assert main(['plan', '--params', str(config / 'params.yaml'), '0.8', '0.2']) == 0
+    assert json.loads(capsys.readouterr().out) == joint.to_dict()
+    # from a moving start and the stop: velocities convert too
+    moving = plan_goal(relative, (0.1, 0.2), (0.8, 0.2), start_velocity=(0.1, -0.05))
+    same = plan_goal(absolute, (0.1, 0.3), (0.8, 1.0), start_velocity=(0.1, 0.05))
+    assert moving.record().time_optimal_T == same.record().time_optimal_T
+    stop = plan_stop_answer(relative, (0.1, 0.2), (0.1, -0.05)).record()
+    assert stop.target == pytest.approx(list(from_paper(
+        plan_stop_answer(absolute, (0.1, 0.3), (0.1, 0.05)).record().target, 'relative')))
+    # a file without joint2_angle is relative, as the nodes read it; a bad one is named
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n' +
+                    ''.join(f'    {k}: {v!r}\n' for k, v in GOOD.items()))
+    assert load_parameters(path).joint2_angle == 'relative'
+    path.write_text(path.read_text() + '    joint2_angle: sideways\n')
+    with pytest.raises(ParameterError, match='joint2_angle must be one of'):
+        load_parameters(path)
+    # the keyword form is the paper's, and equality is the arm's, however it is written
+    assert ArmParameters(**GOOD).joint2_angle == 'absolute' and relative == absolute

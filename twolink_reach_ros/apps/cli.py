@@ -27,10 +27,9 @@ import time
 import numpy as np
 
 from twolink_reach_ros.core.batch import relay_batch, velocity_limited_times
-from twolink_reach_ros.core.conventions import check_convention, CONVENTIONS, to_paper
 from twolink_reach_ros.core.domain import LIMIT_NAMES
 from twolink_reach_ros.core.moving_start import check_start_velocity
-from twolink_reach_ros.core.params import load_parameters, read_parameter_file
+from twolink_reach_ros.core.params import load_parameters
 from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import check_configuration, MAX_ANGLE, REGION_NAMES, TargetError
@@ -301,11 +300,10 @@ def _dumps(values):
 
 def _moving_record(parameters, row, convention, gamma):
     """Return the record (a dict) of one batch row from a moving start."""
-    paper = to_paper_columns(row[None, :], convention)[0].tolist()
-    answer = plan_goal(parameters, paper[:2], paper[2:4], gamma, start_velocity=paper[4:])
     given = row.tolist()
-    return answer.record(convention, start=given[:2], target=given[2:4],
-                         start_velocity=given[4:]).to_dict()
+    arm = parameters.replace(joint2_angle=convention)      # the row's numbers, as given
+    answer = plan_goal(arm, given[:2], given[2:4], gamma, start_velocity=given[4:])
+    return answer.record().to_dict()
 
 
 def json_records(parameters, rows, gamma=0, convention='absolute'):
@@ -662,22 +660,12 @@ def build_parser():
 
 
 def _load(path):
-    """Return (ArmParameters, joint2_angle) of a parameter file."""
+    """Return (ArmParameters, joint2_angle) of a parameter file, its convention honoured."""
     try:
         parameters = load_parameters(path)
-        convention = read_parameter_file(path).get('joint2_angle', CONVENTIONS[0])
-        return parameters, check_convention(convention)
     except ValueError as error:                    # ParameterError, and YAML's own
-        raise CommandError(f'{path}: {error}' if 'joint2_angle' in str(error)
-                           else str(error)) from None
-
-
-def _given(record, start, velocity, target):
-    """Return the record with start, velocity and target as given (not converted twice)."""
-    fields = {'start': list(start), 'start_velocity': list(velocity)}
-    if target is not None:
-        fields['target'] = list(target)
-    return record.replace(**fields)
+        raise CommandError(str(error)) from None
+    return parameters, parameters.joint2_angle
 
 
 def _plan(parser, args):
@@ -700,13 +688,11 @@ def _plan(parser, args):
     if args.plot:
         check_picture_path(args.plot)
     try:
-        answer = plan_goal(parameters, to_paper(args.start, convention),
-                           to_paper(args.target, convention), args.gamma,
-                           start_velocity=to_paper(args.start_velocity, convention))
+        answer = plan_goal(parameters, args.start, args.target, args.gamma,
+                           start_velocity=args.start_velocity)
     except TargetError as error:
         raise CommandError(str(error)) from None
-    print(_given(answer.record(convention), args.start, args.start_velocity,
-                 args.target).to_json())
+    print(answer.record().to_json())          # in the file's joint2_angle, as given
     sys.stdout.flush()
     if args.plot:
         from twolink_reach_ros.viz.pictures import draw_motion, draw_plans
@@ -722,12 +708,10 @@ def _plan(parser, args):
 def _stop(parser, args):
     parameters, convention = _load(args.params)
     try:
-        answer = plan_stop_answer(parameters, to_paper(args.start, convention),
-                                  to_paper(args.start_velocity, convention))
+        answer = plan_stop_answer(parameters, args.start, args.start_velocity)
     except TargetError as error:
         raise CommandError(str(error)) from None
-    print(_given(answer.record(convention), args.start, args.start_velocity,
-                 None).to_json())
+    print(answer.record().to_json())
     return 0
 
 

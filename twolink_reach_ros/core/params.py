@@ -13,6 +13,8 @@ import sys
 
 import yaml
 
+from twolink_reach_ros.core.conventions import CONVENTIONS
+
 #: Parameter name -> (unit, description); the order is the paper's.
 PARAMETERS = {
     'link_length': ('m', 'Length L of each link (|O1O2| = |O2O3|).'),
@@ -64,8 +66,16 @@ class ArmParameters:
     ``I1 = I1 / (m2 L^2)``, ``I2 = I2 / (m2 L^2)``, ``M = M1^0 / M2^0``,
     ``a_i = a_i * time_scale`` and times divided by ``time_scale``
     ``= sqrt(m2 L^2 / M2^0)`` seconds. ``J = I1 + 1`` is the dimensionless
-    inertia of link 1 with the mass of link 2 at its tip. Equality and
-    hashing use the eight physical values only.
+    inertia of link 1 with the mass of link 2 at its tip.
+
+    ``joint2_angle`` says how joint 2 is measured in the numbers given to and
+    returned by :func:`planner.plan_goal` and :func:`planner.plan_stop_answer`
+    (and the public API, ``twolink_reach_ros.plan``): 'absolute', the paper's
+    phi2 (the default of this constructor), or 'relative', q2 = phi2 - phi1 as
+    a URDF joint measures it (conventions.py). :func:`load_parameters` takes
+    it from the file, as the nodes do. The other modules of the core take the
+    paper's phi whatever it says. Equality and hashing use the eight physical
+    values only: the same arm, however its angles are written.
     """
 
     link_length: float
@@ -76,6 +86,7 @@ class ArmParameters:
     max_torque2: float
     max_velocity1: float
     max_velocity2: float
+    joint2_angle: str = field(default='absolute', compare=False)
     time_scale: float = field(init=False, repr=False, compare=False)
     I1: float = field(init=False, repr=False, compare=False)
     I2: float = field(init=False, repr=False, compare=False)
@@ -89,6 +100,9 @@ class ArmParameters:
     def __post_init__(self):
         for name in PARAMETERS:
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
+        if self.joint2_angle not in CONVENTIONS:
+            raise ParameterError(f'joint2_angle must be one of {list(CONVENTIONS)}, '
+                                 f'got {self.joint2_angle!r}')
         m2l2 = self.link2_mass * self.link_length ** 2
         time_scale = math.sqrt(m2l2 / self.max_torque2)          # (2.6)
         derived = {
@@ -114,14 +128,20 @@ class ArmParameters:
 
     def replace(self, **changes):
         """Return a copy with some parameters changed (validated again)."""
-        unknown = set(changes) - set(PARAMETERS)
+        unknown = set(changes) - set(PARAMETERS) - {'joint2_angle'}
         if unknown:
             raise ParameterError(f'unknown parameter(s): {sorted(unknown)}')
         return replace(self, **changes)
 
     @classmethod
     def from_mapping(cls, mapping):
-        """Build from a mapping holding every parameter name (extra keys are ignored)."""
+        """
+        Build from a mapping holding every parameter name (extra keys are ignored).
+
+        ``joint2_angle`` is one of the keys ignored: the result takes the
+        paper's angles, as the nodes' cores do (they convert at the ROS
+        boundary); :func:`load_parameters` reads a file's convention.
+        """
         missing = [name for name in PARAMETERS if name not in mapping]
         if missing:
             raise ParameterError(f'missing parameter(s): {", ".join(missing)}')
@@ -211,9 +231,17 @@ def write_output(text, path=None):
 
 
 def load_parameters(path, node_name=None):
-    """Read and validate the arm parameters of a ROS 2 parameter file."""
+    """
+    Read and validate the arm of a ROS 2 parameter file, with its joint convention.
+
+    ``joint2_angle`` is the file's, 'relative' when the file has none, as
+    the nodes read the same file: the same file and the same numbers mean
+    the same target in the nodes, on the command line and in
+    :func:`planner.plan_goal`.
+    """
     values = read_parameter_file(path, node_name)
     try:
-        return ArmParameters.from_mapping(values)
+        arm = ArmParameters.from_mapping(values)
+        return replace(arm, joint2_angle=values.get('joint2_angle', CONVENTIONS[0]))
     except ParameterError as error:
         raise ParameterError(f'{path}: {error}') from None

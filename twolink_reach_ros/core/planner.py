@@ -16,12 +16,12 @@ import math
 
 import numpy as np
 
-from twolink_reach_ros.core.conventions import from_paper
+from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.domain import boundary, Verdict, verdict
 from twolink_reach_ros.core.moving_start import (check_start_velocity, MovingStartPlan,
                                                  plan_from_state, plan_stop, StopPlan)
 from twolink_reach_ros.core.records import VerdictRecord
-from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.core.relay import check_configuration, TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: What the server does with a target outside R(M*).
@@ -44,13 +44,16 @@ class GoalPlan:
     limit), 'moving_start' from a moving start; ``execute``: whether the plan
     is to be executed (false outside R(M*) with ``outside_domain='reject'``,
     and so from every moving start: 'reject' executes the paper's relay
-    only).
+    only); ``given``: (start, target, start_velocity) as the caller gave
+    them, in the arm's ``joint2_angle`` (the record repeats them exactly).
+    Everything else is in the paper's phi.
     """
 
     verdict: Verdict
     plan: str
     execute: bool
     moving_start: MovingStartPlan = None
+    given: tuple = None
 
     @cached_property
     def velocity_limited(self):
@@ -76,17 +79,24 @@ class GoalPlan:
         """Return the Motion to execute, or None."""
         return self.motion if self.execute else None
 
-    def record(self, convention='absolute', **fields):
+    @property
+    def parameters(self):
+        """Return the arm this goal was planned for (params.ArmParameters)."""
+        return (self.verdict.plan if self.verdict is not None else self.moving_start).parameters
+
+    def record(self, convention=None, **fields):
         """
         Return the :class:`records.VerdictRecord` of this answer.
 
         Start, its velocity and target are given in ``convention``
-        (conventions.py); the paper's fields stay in its phi. ``fields`` are
+        (conventions.py; by default the arm's ``joint2_angle``, and then as
+        they were given); the paper's fields stay in its phi. ``fields`` are
         the server's own (goal_id, trajectory, ...). From a moving start the
         fields of the paper's relay (reachable, region, alpha, k,
         switching_times, torques, peak_velocity, violated) are null and ``T``
         is the minimum time under the torque limits alone from that state.
         """
+        convention, fields = _given_fields(self, convention, fields)
         if self.plan == 'moving_start':
             return self._moving_record(convention, fields)
         result = self.verdict
@@ -144,6 +154,11 @@ class StopAnswer:
     """
 
     stop: StopPlan
+    given: tuple = None
+
+    @property
+    def parameters(self):
+        return self.stop.parameters
 
     @property
     def motion(self):
@@ -157,14 +172,18 @@ class StopAnswer:
     def final_position(self):
         return self.stop.final_position
 
-    def record(self, convention='absolute', **fields):
+    def record(self, convention=None, **fields):
         """
         Return the :class:`records.VerdictRecord` of the stop (plan 'stop').
+
+        In ``convention``, by default the arm's ``joint2_angle`` (as GoalPlan's).
 
         ``target`` is the final position; ``T``, ``T_unconstrained``,
         ``time_optimal_T`` and ``planned_T`` are the stop time (the velocity
         limits do not lengthen a stop); the paper's relay fields are null.
         """
+        convention, fields = _given_fields(self, convention, fields)
+        fields.pop('target', None)                  # where it stops is computed
         stop = self.stop
         motion = stop.motion
         switching, _ = motion.switching((stop.parameters.max_torque1,
@@ -182,17 +201,48 @@ class StopAnswer:
         return VerdictRecord(**values)
 
 
+def _given_fields(answer, convention, fields):
+    """Return the record's convention and fields: the given values in the arm's own."""
+    own = answer.parameters.joint2_angle
+    if convention is None:
+        convention = own
+    if convention == own and answer.given is not None:
+        start, target, velocity = answer.given
+        fields = dict({'start': list(start), 'target': list(target),
+                       'start_velocity': list(velocity)}, **fields)
+    return convention, fields
+
+
+def _to_paper(parameters, start, target, start_velocity):
+    """Return the given values (the arm's joint2_angle) and the paper's phi of them."""
+    convention = parameters.joint2_angle
+    given = (check_configuration('start', start), check_configuration('target', target),
+             check_configuration('start_velocity', start_velocity, 'rad/s', math.inf))
+    return given, tuple(to_paper(values, convention) for values in given)
+
+
 def plan_stop_answer(parameters, start, start_velocity):
-    """Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s)."""
-    return StopAnswer(plan_stop(parameters, start, start_velocity))
+    """
+    Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s).
+
+    Both in the arm's ``joint2_angle`` (params.ArmParameters).
+    """
+    given = None
+    if parameters.joint2_angle != 'absolute':       # joint angles -> the paper's phi
+        given, (start, _, start_velocity) = _to_paper(parameters, start, (0.0, 0.0),
+                                                      start_velocity)
+    return StopAnswer(plan_stop(parameters, start, start_velocity), given)
 
 
 def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited',
               start_velocity=(0.0, 0.0)):
     """
-    Plan one goal (rad, paper's phi) to the target at rest; return a GoalPlan.
+    Plan one goal (rad) to the target at rest; return a GoalPlan.
 
-    ``start_velocity`` (rad/s, paper's phi) is checked against the limits
+    ``start``, ``target`` and ``start_velocity`` (rad/s) are in the arm's
+    ``joint2_angle`` (params.ArmParameters: the paper's absolute phi unless
+    it says 'relative', as a file read by params.load_parameters may).
+    ``start_velocity`` is checked against the limits
     (2.5) (:func:`moving_start.check_start_velocity`). At rest (exactly zero)
     the answer is the paper's verdict with its relay or the velocity-limited
     plan, as always; from a moving start it is :mod:`moving_start`'s plan.
@@ -200,16 +250,22 @@ def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limit
     if outside_domain not in OUTSIDE_DOMAIN_MODES:
         raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
                          f'got {outside_domain!r}')
+    given = None
+    if parameters.joint2_angle != 'absolute':       # joint angles -> the paper's phi
+        given, (start, target, start_velocity) = _to_paper(parameters, start, target,
+                                                           start_velocity)
     velocity = check_start_velocity(parameters, start_velocity)
     if velocity[0] != 0.0 or velocity[1] != 0.0:
         if gamma not in (0, 1):
             raise TargetError(f'gamma must be 0 or 1, got {gamma!r}')
         moving = plan_from_state(parameters, start, velocity, target)
-        return GoalPlan(None, 'moving_start', outside_domain == 'velocity_limited', moving)
+        return GoalPlan(None, 'moving_start', outside_domain == 'velocity_limited', moving,
+                        given)
     answer = verdict(parameters, start, target, gamma)
     if answer.reachable:
-        return GoalPlan(answer, 'relay', True)
-    return GoalPlan(answer, 'velocity_limited', outside_domain == 'velocity_limited')
+        return GoalPlan(answer, 'relay', True, given=given)
+    return GoalPlan(answer, 'velocity_limited', outside_domain == 'velocity_limited',
+                    given=given)
 
 
 def attainable_boundary(parameters, count=144, iterations=40):
