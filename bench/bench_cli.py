@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from twolink_reach_ros.apps.cli import usable_cpus  # noqa: E402
+from twolink_reach_ros.apps.batch_run import usable_cpus  # noqa: E402
 from twolink_reach_ros.core.batch import ARC, relay_batch, velocity_limited_times  # noqa: E402
 from twolink_reach_ros.core.domain import boundary  # noqa: E402
 from twolink_reach_ros.core.params import load_parameters  # noqa: E402

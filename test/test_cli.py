@@ -18,8 +18,10 @@ import numpy as np
 from parameter_sets import CASE_A, domain_box
 import pytest
 
-from twolink_reach_ros.apps.cli import (batch_records, BatchTable, CSV_COLUMNS, main, Progress,
-                                        run_batch)
+from twolink_reach_ros.apps.batch_records import batch_records, CSV_COLUMNS
+from twolink_reach_ros.apps.batch_run import progress_line, run_batch
+from twolink_reach_ros.apps.batch_table import BatchTable
+from twolink_reach_ros.apps.cli import main
 from twolink_reach_ros.core.domain import verdict
 from twolink_reach_ros.core.planner import plan_goal
 
@@ -368,12 +370,13 @@ def test_progress_only_on_a_terminal_and_after_a_delay(tmp_path):
     path = write_rows(tmp_path / 'rows.csv', start, target)
     shown = Terminal()
     run_batch(CASE_A, str(path), 'csv', out=io.StringIO(), chunk_rows=50,
-              progress=Progress(0, shown, delay=0.0))
-    assert shown.getvalue().startswith('\rtwolink_reach: 50 of 300 rows (17%)')
-    assert shown.getvalue().endswith('\r\x1b[K')
+              progress=progress_line(300, shown, delay=0.0, interval=0.0))
+    lines = shown.getvalue().split('\r')
+    assert any(line.startswith('twolink_reach:') and '300/300' in line for line in lines)
+    assert lines[-1].strip() == ''                      # erased at the end
     for stream, delay in ((Terminal(), 60.0), (io.StringIO(), 0.0)):
         run_batch(CASE_A, str(path), 'csv', out=io.StringIO(), chunk_rows=50,
-                  progress=Progress(0, stream, delay=delay))
+                  progress=progress_line(300, stream, delay=delay, interval=0.0))
         assert stream.getvalue() == ''
 
 

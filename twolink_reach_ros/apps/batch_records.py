@@ -1,0 +1,266 @@
+"""
+The answers of a batch: one verdict record per row, as JSON lines or CSV (no ROS).
+
+:func:`json_lines` writes, per row, the record of the single-target path,
+``plan_goal(...).record()``, plus ``row``: the relay's fields from
+:func:`batch.relay_batch` (vectorised), outside R(M*) the velocity-limited
+plan of the per-target planner. :func:`csv_lines` writes the scalar fields
+(``CSV_COLUMNS``) of the same rows, vectorised throughout, for sweeps of
+millions of rows. A row that cannot be planned is an error record.
+"""
+
+from dataclasses import fields
+import json
+import math
+
+import numpy as np
+
+from twolink_reach_ros.apps.batch_table import BatchTable
+from twolink_reach_ros.core.batch import relay_batch, velocity_limited_times
+from twolink_reach_ros.core.domain import LIMIT_NAMES
+from twolink_reach_ros.core.moving_start import check_start_velocity
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.records import VerdictRecord
+from twolink_reach_ros.core.relay import check_configuration, MAX_ANGLE, REGION_NAMES, TargetError
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
+
+#: The columns of ``--format csv``: the scalar fields of VerdictRecord, pairs
+#: flattened, ``violated`` as names joined by ';'.
+CSV_COLUMNS = ('row', 'error', 'reachable', 'region', 'alpha', 'k', 'T', 'peak_velocity1',
+               'peak_velocity2', 'violated', 'time_optimal_T', 'min_time_attainable', 'plan')
+FORMATS = ('json', 'csv')
+#: The record of one row as ``VerdictRecord(...).to_dict()`` orders it.
+_RECORD_DEFAULTS = {item.name: item.default for item in fields(VerdictRecord)}
+
+
+def to_paper_columns(values, convention):
+    """Return the batch columns (n x 6) in the paper's angles (a new array)."""
+    paper = np.array(values, dtype=float)
+    if convention == 'relative':
+        paper[:, 1] += paper[:, 0]
+        paper[:, 3] += paper[:, 2]
+        paper[:, 5] += paper[:, 4]
+    return paper
+
+
+def _row_errors(parameters, rows, convention='absolute'):
+    """
+    Add the messages of rows that cannot be planned; return the plannable indices.
+
+    Returns (at rest, moving): the rows planned together and those planned
+    one by one from their moving start.
+    """
+    values = rows.values
+    paper = to_paper_columns(values, convention)
+    positions = values[:, :4]
+    bad = np.flatnonzero(~(np.abs(positions) <= MAX_ANGLE).all(axis=1))
+    for i in bad.tolist():
+        if i in rows.errors:
+            continue
+        try:
+            # the single-target path's own checks, for its messages
+            check_configuration('start', values[i, :2].tolist())
+            check_configuration('target', values[i, 2:4].tolist())
+        except TargetError as error:
+            rows.errors[i] = str(error)
+    velocities = values[:, 4:]
+    moving = np.flatnonzero(~(velocities == 0.0).all(axis=1))
+    for i in moving.tolist():
+        if i in rows.errors:
+            continue
+        v = velocities[i].tolist()
+        try:
+            check_configuration('start_velocity', v, 'rad/s', math.inf)
+        except TargetError as error:
+            rows.errors[i] = str(error)
+            continue
+        try:
+            check_start_velocity(parameters, paper[i, 4:].tolist())
+        except TargetError as error:
+            rows.errors[i] = str(error)
+    good = np.ones(len(values), dtype=bool)
+    good[list(rows.errors)] = False
+    at_rest = good & (velocities == 0.0).all(axis=1)
+    return np.flatnonzero(at_rest), np.flatnonzero(good & ~at_rest)
+
+
+def _violated_names(relay):
+    return np.array(['', LIMIT_NAMES[0], LIMIT_NAMES[1], ';'.join(LIMIT_NAMES)],
+                    dtype=object)[relay.violated1.astype(int) + 2 * relay.violated2.astype(int)]
+
+
+def _error_record(message, row, convention='absolute'):
+    record = VerdictRecord(error=message, joint2_angle=convention).to_dict()
+    record['row'] = row
+    return record
+
+
+def _dumps(values):
+    """JSON of one record, as json.dumps(VerdictRecord(**values).to_dict()) writes it."""
+    record = dict(_RECORD_DEFAULTS)
+    record.update(values)
+    try:
+        return json.dumps(record, allow_nan=False)
+    except ValueError:                             # JSON has no NaN: the record's nulls
+        row = values.pop('row')
+        record = VerdictRecord(**values).to_dict()
+        record['row'] = row
+        return json.dumps(record)
+
+
+def _moving_record(parameters, row, convention, gamma):
+    """Return the record (a dict) of one batch row from a moving start."""
+    given = row.tolist()
+    arm = parameters.replace(joint2_angle=convention)      # the row's numbers, as given
+    answer = plan_goal(arm, given[:2], given[2:4], gamma, start_velocity=given[4:])
+    return answer.record().to_dict()
+
+
+def json_records(parameters, rows, gamma=0, convention='absolute'):
+    """
+    Yield (row, values) for every row of a chunk, in order.
+
+    ``values`` are the fields of the row's VerdictRecord plus ``row``, equal to
+    ``plan_goal(...).record()``'s: the relay's fields from :func:`batch.relay_batch`,
+    and outside R(M*) the velocity-limited plan of the per-target planner
+    (the record carries its segments).
+    """
+    good, moving = _row_errors(parameters, rows, convention)
+    given = rows.values[good]
+    v = to_paper_columns(given, convention)
+    relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
+    planned = {}
+    for i in moving.tolist():
+        try:
+            planned[i] = _moving_record(parameters, rows.values[i], convention, gamma)
+        except TargetError as error:
+            rows.errors[i] = str(error)
+    columns = zip(good.tolist(), given[:, :4].tolist(), v[:, :4].tolist(),
+                  relay.reachable.tolist(),
+                  relay.region.tolist(), relay.alpha.tolist(), relay.k.tolist(),
+                  relay.T.tolist(), relay.peak_velocity1.tolist(),
+                  relay.peak_velocity2.tolist(), relay.violated1.tolist(),
+                  relay.violated2.tolist())
+    for j, (i, (s1, s2, g1, g2), (p1, p2, t1, t2), reachable, region, alpha, k, T, w1, w2,
+            bad1, bad2) in enumerate(columns):
+        switching, torques, segments = relay.plan_fields(j)
+        values = {
+            'accepted': True, 'joint2_angle': convention, 'start': [s1, s2],
+            'start_velocity': [0.0, 0.0], 'target': [g1, g2], 'reachable': reachable,
+            'region': REGION_NAMES[region], 'alpha': alpha, 'k': None if k < 0 else k,
+            'T': T, 'switching_times': switching, 'torques': torques,
+            'peak_velocity': [w1, w2],
+            'violated': [name for name, bad in zip(LIMIT_NAMES, (bad1, bad2)) if bad],
+            'T_unconstrained': T}
+        if reachable:
+            values.update(time_optimal_T=T, min_time_attainable=True, plan='relay', planned_T=T,
+                          switching_count=len(switching['M1']) + len(switching['M2']),
+                          segments=segments)
+        else:
+            chosen = plan_velocity_limited(parameters, (p1, p2), (t1, t2))
+            motion = chosen.motion
+            values.update(time_optimal_T=chosen.T,
+                          min_time_attainable=chosen.min_time_attainable,
+                          plan='velocity_limited', planned_T=motion.T,
+                          switching_count=len(chosen.switching_times['M1'])
+                          + len(chosen.switching_times['M2']),
+                          segments=motion.segments())
+        planned[i] = values
+    for i, row in enumerate(rows.number.tolist()):
+        if i in planned:
+            values = planned[i]
+            values['row'] = row
+            yield row, values
+        else:
+            yield row, None
+
+
+def json_lines(parameters, rows, gamma=0, convention='absolute'):
+    """Return the JSON lines of a chunk (one record per row, with ``row``)."""
+    lines = []
+    for i, (row, values) in enumerate(json_records(parameters, rows, gamma, convention)):
+        if values is None:
+            lines.append(json.dumps(_error_record(rows.errors[i], row, convention)))
+        else:
+            lines.append(_dumps(values))
+    return lines
+
+
+def _float_texts(values):
+    """Return repr() of every float of an array (as one repr of a list: faster)."""
+    if not len(values):
+        return []
+    return repr(values.tolist())[1:-1].split(', ')
+
+
+def _csv_moving(parameters, rows, moving, convention, gamma):
+    """Return {index: CSV line} of the rows from a moving start (planned one by one)."""
+    lines = {}
+    for i in moving.tolist():
+        try:
+            r = _moving_record(parameters, rows.values[i], convention, gamma)
+        except TargetError as error:
+            rows.errors[i] = str(error)
+            continue
+        flag = 'true' if r['min_time_attainable'] else 'false'
+        lines[i] = (f'{rows.number[i]},,,,,,{r["T"]!r},,,,{r["time_optimal_T"]!r},{flag},'
+                    'moving_start')
+    return lines
+
+
+def csv_lines(parameters, rows, gamma=0, convention='absolute'):
+    """Return the CSV lines of a chunk (CSV_COLUMNS, no header)."""
+    good, moving = _row_errors(parameters, rows, convention)
+    v = to_paper_columns(rows.values[good], convention)
+    by_row = _csv_moving(parameters, rows, moving, convention, gamma)
+    relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
+    T_text = _float_texts(relay.T)
+    optimal_text = list(T_text)
+    attainable = relay.reachable.copy()
+    outside = np.flatnonzero(~relay.reachable)
+    if outside.size:
+        times = velocity_limited_times(parameters, v[outside, 0], v[outside, 1],
+                                       v[outside, 2], v[outside, 3])
+        attainable[outside] = times.min_time_attainable
+        slower = ~times.min_time_attainable
+        # where T* is attainable T_v = T*: the text of T, exactly
+        for i, value in zip(outside[slower].tolist(), times.T[slower].tolist()):
+            optimal_text[i] = repr(value)
+    flags = np.array(['false', 'true'], dtype=object)
+    columns = zip(rows.number[good].tolist(), flags[relay.reachable.astype(int)].tolist(),
+                  np.array(REGION_NAMES, dtype=object)[relay.region].tolist(),
+                  relay.alpha.tolist(),
+                  np.array(['', '0', '1'], dtype=object)[relay.k + 1].tolist(), T_text,
+                  _float_texts(relay.peak_velocity1), _float_texts(relay.peak_velocity2),
+                  _violated_names(relay).tolist(), optimal_text,
+                  flags[attainable.astype(int)].tolist(),
+                  np.array(['velocity_limited', 'relay'],
+                           dtype=object)[relay.reachable.astype(int)].tolist())
+    lines = [f'{r},,{a},{b},{c},{d},{e},{f},{g},{h},{i},{j},{k}'
+             for r, a, b, c, d, e, f, g, h, i, j, k in columns]
+    if rows.errors or by_row:
+        out = [None] * len(rows.number)
+        for i, line in zip(good.tolist(), lines):
+            out[i] = line
+        for i, line in by_row.items():
+            out[i] = line
+        blank = ',' * (len(CSV_COLUMNS) - 2)
+        for i, message in rows.errors.items():
+            quoted = '"' + message.replace('"', '""') + '"'
+            out[i] = f'{rows.number[i]},{quoted}{blank}'
+        lines = out
+    return lines
+
+
+def batch_records(parameters, stream, gamma=0, convention='absolute'):
+    """Yield one record (a dict with ``row``) per CSV row of a text stream, in order."""
+    table = BatchTable(stream.read(), '<stream>')
+    for task in table.tasks(2048):
+        rows = table.rows(task)
+        for i, (row, values) in enumerate(json_records(parameters, rows, gamma, convention)):
+            if values is None:
+                yield _error_record(rows.errors[i], row, convention)
+            else:
+                record = dict(_RECORD_DEFAULTS)
+                record.update(values)
+                yield record
