@@ -219,19 +219,20 @@ def test_batch_keeps_order_and_reports_bad_rows(tmp_path, capsys):
     code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path)
     assert code == 0 and err == ''
     records = [json.loads(line) for line in out.splitlines()]
-    # the blank line is no row, as Python's csv module reads it
-    assert [r['row'] for r in records] == [1, 2, 3, 4, 5, 6, 7, 8]
-    assert records[0] == expected_record((0, 0), (0.5, 0.3), 1)
+    # each row is numbered by its line, as a user counts them: the header is line 1, and
+    # the blank line 6 is no row but still a line (once rows after it were renumbered)
+    assert [r['row'] for r in records] == [2, 3, 4, 6, 7, 8, 9, 10]
+    assert [rows[r['row'] - 1] for r in records] == [row for row in rows[1:] if row]
+    assert records[0] == expected_record((0, 0), (0.5, 0.3), 2)
     assert records[1]['error'] == "target1 is not a number: 'abc'"
-    assert records[2] == expected_record((1, 1), (1.2, 0.9), 3)
-    assert records[5] == expected_record((0, 0), (5, 5), 6)
-    # the single-target path's own messages for what it refuses
-    for record, start, target in ((records[3], (0, 0), ('nan', 0)),
-                                  (records[6], (0, 0), (1e16, 0)),
-                                  (records[7], (0, 'inf'), (1, 1))):
-        with pytest.raises(ValueError) as refused:
-            plan_goal(CASE_A, [float(x) for x in start], [float(x) for x in target])
-        assert record['error'] == str(refused.value)
+    assert records[2] == expected_record((1, 1), (1.2, 0.9), 4)
+    assert records[5] == expected_record((0, 0), (5, 5), 8)
+    # what cannot be planned is named by its column, as in the file
+    assert records[3]['error'] == 'target1 must be finite, got nan'
+    assert records[6]['error'] == \
+        'target1 = 1e+16 rad is beyond the 1e+15 rad this planner accepts'
+    assert records[7]['error'] == 'start2 must be finite, got inf'
+    for record in (records[3], records[6], records[7]):
         assert record['accepted'] is False and record['reachable'] is None
     assert 'columns' in records[4]['error']
 
@@ -252,8 +253,8 @@ def test_batch_json_lines_are_the_single_target_records(tmp_path, capsys, gamma)
     plans = set()
     for i, line in enumerate(lines):
         record = json.loads(line)
-        assert record == expected_record(start[i], target[i], i + 1, gamma)
-        assert list(record) == list(expected_record(start[i], target[i], i + 1, gamma))
+        assert record == expected_record(start[i], target[i], i + 2, gamma)
+        assert list(record) == list(expected_record(start[i], target[i], i + 2, gamma))
         plans.add((record['plan'], record['min_time_attainable'], record['region']))
     # rows in R(M*), outside it with T* attainable and not, on every region
     assert {p[:2] for p in plans} == {('relay', True), ('velocity_limited', True),
@@ -273,8 +274,8 @@ def test_batch_csv_has_the_single_target_values(tmp_path, capsys):
     assert list(table[0]) == list(CSV_COLUMNS)
     assert len(table) == len(target) + 1
     for i, row in enumerate(table[:-1]):
-        record = expected_record(start[i], target[i], i + 1)
-        assert row['row'] == str(i + 1) and row['error'] == ''
+        record = expected_record(start[i], target[i], i + 2)
+        assert row['row'] == str(i + 2) and row['error'] == ''
         for name in ('reachable', 'min_time_attainable'):
             assert row[name] == json.dumps(record[name])
         for name in ('region', 'plan'):
@@ -289,7 +290,7 @@ def test_batch_csv_has_the_single_target_values(tmp_path, capsys):
                                                              rel=1e-9)
         if record['min_time_attainable']:
             assert row['time_optimal_T'] == row['T']
-    assert table[-1]['row'] == str(len(target) + 1)
+    assert table[-1]['row'] == str(len(target) + 2)
     assert table[-1]['error'] == "target1 is not a number: 'x'"
     assert all(table[-1][name] == '' for name in CSV_COLUMNS[2:])
 
@@ -329,16 +330,16 @@ def test_start_velocity_columns(tmp_path, capsys):
     code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path)
     assert code == 0 and err == ''
     records = [json.loads(line) for line in out.splitlines()]
-    assert records[0] == expected_record((0, 0), (0.5, 0.3), 1)
-    assert records[1] == expected_record((0, 0), (3, 3), 2)
+    assert records[0] == expected_record((0, 0), (0.5, 0.3), 2)
+    assert records[1] == expected_record((0, 0), (3, 3), 3)
     moving = plan_goal(CASE_A, (0, 0), (0.5, 0.3), start_velocity=(0.1, 0.0))
-    assert records[2] == dict(moving.record('absolute').to_dict(), row=3)
+    assert records[2] == dict(moving.record('absolute').to_dict(), row=4)
     assert records[2]['plan'] == 'moving_start' and records[2]['reachable'] is None
     assert 'beyond the limit a2' in records[3]['error']
-    assert records[4]['error'] == 'start_velocity[0] must be finite, got nan'
+    assert records[4]['error'] == 'start_velocity1 must be finite, got nan'
     assert records[5]['error'] == 'row has fewer columns than the header'
     assert records[6]['error'] == "start_velocity1 is not a number: 'fast'"
-    assert [r['row'] for r in records] == list(range(1, 8))
+    assert [r['row'] for r in records] == list(range(2, 9))
 
 
 def test_worker_processes_write_what_one_process_writes(tmp_path, capsys):
@@ -392,8 +393,11 @@ def test_batch_rows_never_crash_the_batch(rows):
     records = list(batch_records(CASE_A, io.StringIO(text)))
     # one record per data row the CSV reader sees, each a verdict or an error
     assert len(records) == sum(1 for r in csv.reader(io.StringIO(text, newline='')) if r) - 1
-    for number, record in enumerate(records, start=1):
-        assert record['row'] == number
+    numbers = [record['row'] for record in records]
+    assert numbers == sorted(set(numbers)) and all(2 <= n <= len(rows) + 1 for n in numbers)
+    if '"' not in text:                 # one line per row: the row is its line
+        assert numbers == [n for n, line in enumerate(text.split('\n'), 1) if line][1:]
+    for record in records:
         assert (record['error'] is None) == (record['reachable'] is not None)
 
 
@@ -404,12 +408,13 @@ def test_batch_rows_never_crash_the_batch(rows):
 def test_numpy_reads_a_chunk_as_python_reads_it(rows):
     # loadtxt either refuses the chunk or reads exactly what float() reads
     table = BatchTable(HEADER + ',x\n' + '\n'.join(rows), 'rows')
-    fast = table._loadtxt(1, rows)
-    slow = table._rows(1, [row.split(',') for row in rows])
+    numbers = list(range(2, len(rows) + 2))
+    fast = table._loadtxt(numbers, rows)
+    slow = table._rows(numbers, [row.split(',') for row in rows])
     if fast is not None:
         assert slow.errors == {}
         np.testing.assert_array_equal(fast.values, slow.values)
-    assert list(table.tasks(100)) == [(0, len(rows), 1)]
+    assert list(table.tasks(100)) == [(0, len(rows))]
 
 
 def test_no_traceback_for_a_row_of_every_kind():
@@ -417,8 +422,8 @@ def test_no_traceback_for_a_row_of_every_kind():
     text = '\n'.join([HEADER, '0,0,1e15,-1e15', '0,0,5e-324,0', '-1e15,1e15,1e15,-1e15',
                       '0,0,1e-300,1e-300', '"0","0","1","1"', '0,0,"1,5",1']) + '\n'
     records = list(batch_records(CASE_A, io.StringIO(text)))
-    assert [r['row'] for r in records] == [1, 2, 3, 4, 5, 6]
-    assert records[4] == expected_record((0, 0), (1, 1), 5)
+    assert [r['row'] for r in records] == [2, 3, 4, 5, 6, 7]
+    assert records[4] == expected_record((0, 0), (1, 1), 6)
     assert records[5]['error'] == "target1 is not a number: '1,5'"
     for record, (s, t) in zip(records[:4], [((0, 0), (1e15, -1e15)), ((0, 0), (5e-324, 0)),
                                             ((-1e15, 1e15), (1e15, -1e15)),
@@ -465,4 +470,47 @@ def test_the_joint2_angle_of_the_parameter_file_is_the_convention_of_the_numbers
     path = tmp_path / 'rows.csv'
     path.write_text(HEADER + '\n0,0,0.5,0.3\n')
     _, out_batch, _ = call(capsys, 'plan', '--params', relative, '--batch', path)
-    assert json.loads(out_batch) == dict(r, row=1)
+    assert json.loads(out_batch) == dict(r, row=2)
+
+
+def _both_formats(capsys, path):
+    """Return the JSON records and the CSV rows of one batch file, by row."""
+    outputs = []
+    for output_format in ('json', 'csv'):
+        code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, '--batch', path,
+                              '--format', output_format, '--jobs', '1')
+        assert code == 0 and err == ''
+        outputs.append(out)
+    records = [json.loads(line) for line in outputs[0].splitlines()]
+    return records, list(csv.DictReader(io.StringIO(outputs[1])))
+
+
+def _numbers_differ(records, table):
+    differ = []
+    for record, row in zip(records, table):
+        for name in ('T', 'time_optimal_T'):
+            if repr(record[name]) != row[name]:
+                differ.append((record['row'], name, record[name], row[name]))
+    return differ
+
+
+def test_json_and_csv_print_the_same_time_on_a_face(tmp_path, capsys):
+    # far targets, where one velocity limit binds all along (a face of the reachable
+    # set): (0, 0) -> (1e6, 1e6) printed time_optimal_T 3162279.065625117 in JSON and
+    # 3162279.0656251176 in CSV
+    far = [(1e6, 1e6), (1e6, 0.0), (0.0, 1e6), (-3e5, 1e6), (2e4, -7e4), (-55.5, -1.0)]
+    path = tmp_path / 'far.csv'
+    path.write_text(HEADER + '\n' + ''.join(f'0,0,{a!r},{b!r}\n' for a, b in far))
+    records, table = _both_formats(capsys, path)
+    assert len(records) == len(table) == len(far)
+    assert _numbers_differ(records, table) == []
+
+
+@pytest.mark.xfail(strict=True, reason='on an arc of the reachable set the vectorised '
+                   'batch (core/batch.py) and the per-target planner (core/velocity_limited.py) '
+                   'solve their Newton steps differently and agree to 1e-9, not to the last '
+                   'bit: one implementation of T_v is issue 21')
+def test_json_and_csv_print_the_same_time_everywhere(tmp_path, capsys):
+    start, target = random_rows(400, 11)
+    records, table = _both_formats(capsys, write_rows(tmp_path / 'rows.csv', start, target))
+    assert _numbers_differ(records, table) == []

@@ -125,8 +125,9 @@ class Run:
 
 
 def plan_from(start, displacement):
-    return plan_goal(PARAMETERS, start, (start[0] + displacement[0],
-                                         start[1] + displacement[1]))
+    """Plan in the paper's phi (params.yaml's arm, whose own convention is relative)."""
+    return plan_goal(PARAMETERS.replace(joint2_angle='absolute'), start,
+                     (start[0] + displacement[0], start[1] + displacement[1]))
 
 
 def quadratic(data, t):

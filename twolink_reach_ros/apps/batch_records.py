@@ -15,13 +15,13 @@ import math
 
 import numpy as np
 
-from twolink_reach_ros.apps.batch_table import BatchTable
+from twolink_reach_ros.apps.batch_table import BATCH_COLUMNS, BatchTable, VELOCITY_COLUMNS
 from twolink_reach_ros.core.batch import relay_batch, velocity_limited_times
 from twolink_reach_ros.core.domain import LIMIT_NAMES
 from twolink_reach_ros.core.moving_start import check_start_velocity
 from twolink_reach_ros.core.planner import plan_goal
 from twolink_reach_ros.core.records import VerdictRecord
-from twolink_reach_ros.core.relay import check_configuration, MAX_ANGLE, REGION_NAMES, TargetError
+from twolink_reach_ros.core.relay import MAX_ANGLE, REGION_NAMES, TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: The columns of ``--format csv``: the scalar fields of VerdictRecord, pairs
@@ -55,24 +55,17 @@ def _row_errors(parameters, rows, convention='absolute'):
     positions = values[:, :4]
     bad = np.flatnonzero(~(np.abs(positions) <= MAX_ANGLE).all(axis=1))
     for i in bad.tolist():
-        if i in rows.errors:
-            continue
-        try:
-            # the single-target path's own checks, for its messages
-            check_configuration('start', values[i, :2].tolist())
-            check_configuration('target', values[i, 2:4].tolist())
-        except TargetError as error:
-            rows.errors[i] = str(error)
+        if i not in rows.errors:
+            rows.errors[i] = _column_problem(BATCH_COLUMNS, values[i, :4].tolist(), 'rad',
+                                             MAX_ANGLE)
     velocities = values[:, 4:]
     moving = np.flatnonzero(~(velocities == 0.0).all(axis=1))
     for i in moving.tolist():
         if i in rows.errors:
             continue
-        v = velocities[i].tolist()
-        try:
-            check_configuration('start_velocity', v, 'rad/s', math.inf)
-        except TargetError as error:
-            rows.errors[i] = str(error)
+        problem = _column_problem(VELOCITY_COLUMNS, velocities[i].tolist(), 'rad/s', math.inf)
+        if problem:
+            rows.errors[i] = problem
             continue
         try:
             check_start_velocity(parameters, paper[i, 4:].tolist())
@@ -82,6 +75,17 @@ def _row_errors(parameters, rows, convention='absolute'):
     good[list(rows.errors)] = False
     at_rest = good & (velocities == 0.0).all(axis=1)
     return np.flatnonzero(at_rest), np.flatnonzero(good & ~at_rest)
+
+
+def _column_problem(columns, values, unit, limit):
+    """Return why the values of these columns cannot be planned, naming the column, or None."""
+    for column, value in zip(columns, values):
+        if not math.isfinite(value):
+            return f'{column} must be finite, got {value!r}'
+        if abs(value) > limit:
+            return (f'{column} = {value!r} {unit} is beyond the {limit:g} {unit} this planner '
+                    'accepts')
+    return None
 
 
 def _violated_names(relay):

@@ -24,7 +24,8 @@ class Rows:
     """
     One chunk of batch rows.
 
-    ``number`` (1-based data row numbers), ``values`` (n x 6: start1,
+    ``number`` (each row's line in the file, as an editor or a spreadsheet
+    numbers it: the header is line 1, blank lines count), ``values`` (n x 6: start1,
     start2, target1, target2, start_velocity1, start_velocity2, NaN where
     unreadable) and ``errors`` ({index: message}).
     """
@@ -41,8 +42,9 @@ class BatchTable:
     """
     A CSV batch, decoded: its header, the columns read and ignored, and its rows.
 
-    ``chunks(size)`` yields :class:`Rows`. Without quotes and lone carriage
-    returns (every numeric CSV) the rows are the non-empty lines, read with
+    :meth:`tasks` and :meth:`rows` give its :class:`Rows`, each numbered by
+    its line in the file. Without quotes and lone carriage returns (every
+    numeric CSV) the rows are the non-empty lines, read with
     numpy's loadtxt a chunk at a time; a chunk that loadtxt refuses, and a
     file with quotes, is read field by field with Python's csv rules (the
     same values and messages, only slower).
@@ -98,63 +100,65 @@ class BatchTable:
                 return None, f'{column} is not a number: {value!r}'
         return values, None
 
-    def _rows(self, first, records):
-        """Rows numbered from ``first`` from records (lists of fields), by Python's rules."""
+    def _rows(self, numbers, records):
+        """Rows (their lines ``numbers``) from records (lists of fields), by Python's rules."""
         values = np.full((len(records), 6), np.nan)
         errors = {}
         width = len(self.columns)
         for i, record in enumerate(records):
-            numbers, message = self._parse_fields(record)
+            fields, message = self._parse_fields(record)
             if message is None:
-                values[i, :width] = numbers
+                values[i, :width] = fields
             else:
                 errors[i] = message
         if width == 4:
             values[:, 4:] = 0.0
-        return Rows(np.arange(first, first + len(records)), values, errors)
+        return Rows(np.array(numbers, dtype=np.int64), values, errors)
 
     def tasks(self, size):
         """
         Yield the rows in pieces of at most ``size``, to be read by :meth:`rows`.
 
-        A plain file gives (lo, hi, first): its lines lo:hi, the first of
-        their rows numbered ``first`` (a worker process reads them from its
-        copy of the table); a file with quotes gives Rows read here.
+        A plain file gives (lo, hi): the lines lo:hi after the header (a
+        worker process reads them from its copy of the table); a file with
+        quotes gives Rows read here. Blank lines are no rows, but they are
+        lines: the rows after them keep the numbers of their own lines.
         """
-        first = 1
         if not self.simple:
-            batch = []
+            batch, numbers = [], []
+            line = self.reader.line_num                # the header's last line
             while True:
                 record = self._next_record(self.reader)
                 if record is not None and not record:
+                    line = self.reader.line_num
                     continue                           # the csv module skips empty rows
                 if record is not None:
                     batch.append(record)
+                    numbers.append(line + 1)           # a record starts on the next line
+                    line = self.reader.line_num
                 if batch and (record is None or len(batch) == size):
-                    yield self._rows(first, batch)
-                    first += len(batch)
-                    batch = []
+                    yield self._rows(numbers, batch)
+                    batch, numbers = [], []
                 if record is None:
                     return
         for lo in range(0, len(self.lines), size):
             hi = min(lo + size, len(self.lines))
-            count = hi - lo - self.lines[lo:hi].count('')
-            if count:
-                yield lo, hi, first
-                first += count
+            if hi - lo > self.lines[lo:hi].count(''):
+                yield lo, hi
 
     def rows(self, task):
         """Return the Rows of a piece of :meth:`tasks`."""
         if isinstance(task, Rows):
             return task
-        lo, hi, first = task
+        lo, hi = task
+        numbers = [lo + 2 + i for i, line in enumerate(self.lines[lo:hi]) if line]
         lines = [line for line in self.lines[lo:hi] if line]
-        rows = self._loadtxt(first, lines)
+        rows = self._loadtxt(numbers, lines)
         if rows is None:
-            rows = self._rows(first, [line.split(',') for line in lines])
+            rows = self._rows(numbers, [line.split(',') for line in lines])
         return rows
 
-    def _loadtxt(self, first, lines):
+    def _loadtxt(self, numbers, lines):
         """Read plain lines with numpy; None when it refuses some (then Python reads them)."""
         try:
             values = np.loadtxt(lines, delimiter=',', usecols=self.indices, comments=None,
@@ -165,7 +169,7 @@ class BatchTable:
             return None
         if len(self.columns) == 4:
             values = np.hstack([values, np.zeros((len(lines), 2))])
-        return Rows(np.arange(first, first + len(lines)), values, {})
+        return Rows(np.array(numbers, dtype=np.int64), values, {})
 
 
 def read_batch_text(source):

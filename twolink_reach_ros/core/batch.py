@@ -36,7 +36,7 @@ import numpy as np
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.relay import region_codes
-from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
+from twolink_reach_ros.core.velocity_limited import _top_profiles, plan_velocity_limited
 
 #: Codes of ``BatchPlan.critical``: what limits the time of each row.
 CRITICAL_NAMES = ('relay', 'psi', 'phi2', 'phi1', 'arc', 'planner')
@@ -297,13 +297,10 @@ class _Geometry:
             s_c = (c - b) / m
         self.s_c = s_c
         z_top_bp = [b, (b - c) / m] + ([c / (1.0 - m)] if m < 1.0 else [])
-        self.z_top = _Profile.of(lambda s: np.minimum(np.minimum(s, b), m * s + c), z_top_bp)
-        self.u_top = _Profile.of(
-            lambda s: np.minimum(np.minimum(m * s, s + c), b + c),
-            [(b + c) / m, b] + ([c / (m - 1.0)] if m > 1.0 else []) + z_top_bp)
-        self.w_top = _Profile.of(
-            lambda s: np.minimum(np.minimum((m + 1.0) * s, m * s + b), c),
-            [b, c / (m + 1.0), (c - b) / m])
+        # the face bounds on the scalar planner's own knots, so that both invert the same
+        # sums and give the same T_v to the last bit (plan --batch: JSON as CSV)
+        self.u_top, self.z_top, self.w_top = (_Profile(f.xs, f.ys)
+                                              for f in _top_profiles(m, b, c))
         rate = min(m, 1.0)
         z_c = -min(s_c, b)
         s_end = s_c + (b - z_c) / rate

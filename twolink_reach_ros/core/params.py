@@ -11,9 +11,8 @@ from dataclasses import dataclass, field, replace
 import math
 import sys
 
-import yaml
-
 from twolink_reach_ros.core.conventions import CONVENTIONS
+import yaml
 
 #: Parameter name -> (unit, description); the order is the paper's.
 PARAMETERS = {
