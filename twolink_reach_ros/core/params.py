@@ -9,6 +9,7 @@ of (2.6); this module is the only place that converts.
 
 from dataclasses import dataclass, field, replace
 import math
+import os
 import sys
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
@@ -131,6 +132,12 @@ class ArmParameters:
         if unknown:
             raise ParameterError(f'unknown parameter(s): {sorted(unknown)}')
         return replace(self, **changes)
+
+    @classmethod
+    def from_file(cls, path: 'str | os.PathLike', node_name: 'str | None' = None
+                  ) -> 'ArmParameters':
+        """Read the arm of a ROS 2 parameter file, its joint2_angle included (load_parameters)."""
+        return load_parameters(path, node_name)
 
     @classmethod
     def from_mapping(cls, mapping):

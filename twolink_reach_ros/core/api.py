@@ -1,0 +1,152 @@
+"""
+The package's Python API: an arm, a plan to a target, a stop, the exact motion (no ROS).
+
+Exported by ``import twolink_reach_ros`` (docs/python-api.md)::
+
+    import twolink_reach_ros as tr
+
+    arm = tr.Arm.from_file('config/params.yaml')   # the file the nodes read
+    plan = tr.plan(arm, (0.8, 0.2))                # from rest at (0, 0)
+    plan.kind, plan.reachable, plan.time_optimal_T  # 'relay', True, 5.29 s
+    position, velocity, acceleration = plan.motion.state(2.0)
+
+Numbers are SI (rad, rad/s, rad/s^2, N m, s), and angles are in the arm's
+``joint2_angle``: 'relative' (q2 = phi2 - phi1, as a URDF joint, an encoder
+and ros2_control measure joint 2; the default of a parameter file) or
+'absolute' (the paper's phi2; the default of ``Arm(...)`` by keywords). The
+torques are the joint torques in both, and the velocity limits always bound
+the links' absolute velocities, as in the paper.
+
+This is a thin layer over :func:`planner.plan_goal` and
+:func:`planner.plan_stop_answer`, the one answer that the command line
+prints and the reach_server publishes: ``plan.record`` is that verdict
+record, field for field.
+"""
+
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple, Union
+
+from twolink_reach_ros.core.conventions import from_paper
+from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.planner import GoalPlan, plan_goal, plan_stop_answer, StopAnswer
+from twolink_reach_ros.core.records import VerdictRecord
+
+#: An arm: its eight physical parameters and how joint 2 is measured
+#: (:class:`params.ArmParameters`; ``Arm.from_file(path)`` or ``Arm(**keywords)``).
+Arm = ArmParameters
+
+Pair = Tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """
+    One answer: the verdict record and the exact motion, in the arm's joint angles.
+
+    ``record``: the :class:`records.VerdictRecord` (every field, null where it
+    does not apply; docs/nodes-and-messages.md), the same the command line
+    prints; ``motion``: the :class:`Motion` to execute, from t = 0 at the
+    start to ``planned_T`` at rest, exact at any instant; ``joint2_angle``:
+    how joint 2 is measured in both; ``answer``: the core's own answer
+    (planner.GoalPlan or planner.StopAnswer, in the paper's phi).
+    """
+
+    record: VerdictRecord
+    motion: Motion
+    joint2_angle: str
+    answer: Union[GoalPlan, StopAnswer]
+
+    @property
+    def kind(self) -> str:
+        """What the motion is: 'relay', 'velocity_limited', 'moving_start' or 'stop'."""
+        return self.record.plan
+
+    @property
+    def reachable(self) -> Optional[bool]:
+        """Whether the target is in R(M*) (the paper's relay keeps both limits); None if moving."""
+        return self.record.reachable
+
+    @property
+    def T(self) -> float:
+        """T: the minimum time under the torque limits alone (s), T* from rest (3.3), (3.6)."""
+        return self.record.T
+
+    @property
+    def time_optimal_T(self) -> float:
+        """T_v: the minimum time under the torque and the velocity limits (s), >= T."""
+        return self.record.time_optimal_T
+
+    @property
+    def planned_T(self) -> float:
+        """The duration of ``motion`` (s): T_v (a torque_margin of the nodes makes it longer)."""
+        return self.record.planned_T
+
+    @property
+    def start(self) -> Pair:
+        """The start configuration (rad)."""
+        return tuple(self.record.start)
+
+    @property
+    def target(self) -> Pair:
+        """The target at rest (rad); of a stop, where the arm comes to rest."""
+        return tuple(self.record.target)
+
+    def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
+        """Return (positions, velocities, accelerations) at ``t`` s after the start, exactly."""
+        return self.motion.state(t)
+
+    def to_json(self) -> str:
+        """Return the verdict record as one line of JSON (as ``twolink_reach plan`` prints it)."""
+        return self.record.to_json()
+
+
+def in_joint_angles(motion: Motion, convention: str) -> Motion:
+    """
+    Return a planner's Motion (the paper's phi) with joint 2 measured in ``convention``.
+
+    The map q2 = phi2 - phi1 is linear, so positions, velocities and
+    accelerations convert alike and the motion stays exact; torques and times
+    are the same.
+    """
+    if convention == 'absolute':
+        return motion
+
+    def convert(values):
+        return tuple(from_paper(v, convention) for v in values)
+    return Motion(times=motion.times, torques=motion.torques,
+                  accelerations=convert(motion.accelerations),
+                  positions=convert(motion.positions), velocities=convert(motion.velocities))
+
+
+def _answer(answer: Union[GoalPlan, StopAnswer], arm: ArmParameters) -> Plan:
+    convention = arm.joint2_angle
+    return Plan(record=answer.record(), motion=in_joint_angles(answer.motion, convention),
+                joint2_angle=convention, answer=answer)
+
+
+def plan(arm: ArmParameters, target: Sequence[float], *, start: Sequence[float] = (0.0, 0.0),
+         start_velocity: Sequence[float] = (0.0, 0.0), gamma: int = 0) -> Plan:
+    """
+    Plan the minimum-time motion of ``arm`` to ``target`` (rad), to arrive at rest.
+
+    From ``start`` (rad) at rest the answer is the paper's verdict: inside
+    R(M*) its relay ('relay', T_v = T*), outside it the motion that keeps
+    both velocity limits ('velocity_limited', T_v > T* or = T*); from a moving
+    start (``start_velocity`` in rad/s, within the limits) 'moving_start'.
+    ``gamma`` (0 or 1) picks the regime of the two-switching relay (3.4),
+    (3.7). Raises ValueError (relay.TargetError) for a target or start that
+    cannot be planned, with the reason.
+    """
+    answer = plan_goal(arm, start, target, gamma, start_velocity=start_velocity)
+    return _answer(answer, arm)
+
+
+def stop(arm: ArmParameters, start: Sequence[float], start_velocity: Sequence[float]) -> Plan:
+    """
+    Plan the minimum-time stop of ``arm`` moving at ``start_velocity`` (rad/s) from ``start``.
+
+    The arm comes to rest anywhere ('stop'): ``target`` is where. Raises
+    ValueError for a velocity beyond a limit.
+    """
+    return _answer(plan_stop_answer(arm, start, start_velocity), arm)
