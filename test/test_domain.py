@@ -51,7 +51,7 @@ def test_batch_verdict_equals_single_verdict_and_integration(name):
 
 @pytest.mark.parametrize('name', sorted(ALL))
 def test_velocity_maxima_are_at_switching_instants(name):
-    # ERRATA note 9: a dense sampling never exceeds the switching-instant peaks
+    # paper-notes N5: a dense sampling never exceeds the switching-instant peaks
     p = ALL[name]
     x, y = random_targets(p, 40, seed=21)
     for target in zip(x, y):
@@ -62,7 +62,7 @@ def test_velocity_maxima_are_at_switching_instants(name):
 
 
 def test_paper_points_of_4_32_and_4_33():
-    # ERRATA.md: A = (4/3, 16/3), B = (4/9, -16/27); case (B): C, D
+    # docs/paper-notes.md: A = (4/3, 16/3), B = (4/9, -16/27); case (B): C, D
     a = paper_points(CASE_A)
     assert a['A'] == pytest.approx((4 / 3, 16 / 3)) and a['B'] == pytest.approx((4 / 9, -16 / 27))
     b = paper_points(CASE_B)
@@ -157,7 +157,7 @@ def test_boundary_points_are_on_the_edge_of_the_domain(name):
 
 
 def test_gamma_does_not_change_the_verdict():
-    # ERRATA note 8, also for M1^0 <= M2^0
+    # paper-notes N4, also for M1^0 <= M2^0
     for p in ALL.values():
         x, y = random_targets(p, 500, seed=9)
         for target in zip(x, y):

@@ -1,5 +1,5 @@
 """
-One test per erratum of ERRATA.md (and the further typos noted in the README).
+One test per correction and note of docs/paper-notes.md (C1-C7, N1-N5).
 
 Each test integrates the motion exactly and shows that the corrected formula
 holds and the printed one does not.
@@ -26,7 +26,7 @@ def velocities_at_switches(p, target, gamma=0):
     return plan, [(t / tau, (v[0] * tau, v[1] * tau)) for t, _, v in log]
 
 
-def test_erratum_1_sign_of_4_13():
+def test_c1_sign_of_4_13():
     p = CASE_A
     target = (1.0, -0.3)                               # Phi1^(0) with phi2^T < 0
     plan, log = velocities_at_switches(p, target)
@@ -43,7 +43,7 @@ def test_erratum_1_sign_of_4_13():
     assert peak == pytest.approx((abs(target[1]) / t0 + t0 / p.I2) / 2, rel=1e-12)
 
 
-def test_erratum_2_bound_of_4_29():
+def test_c2_bound_of_4_29():
     p = CASE_B                                         # I2 = 1/3: I2 a2^2 != a2^2 / I2
     corrected = p.I2 * p.a2 ** 2
     printed = p.a2 ** 2 / p.I2
@@ -57,7 +57,7 @@ def test_erratum_2_bound_of_4_29():
     assert 'max_velocity2' in between.violated       # the printed bound would admit it
 
 
-def test_erratum_3_point_d_of_4_8():
+def test_c3_point_d_of_4_8():
     p = CASE_B
     a2, I2, M, J = p.a2, p.I2, p.M, p.J
     corrected = paper_points(p)['D']
@@ -69,7 +69,7 @@ def test_erratum_3_point_d_of_4_8():
     assert max(abs(w[1]) for _, w in log) == pytest.approx(a2, rel=1e-12)
 
 
-def test_erratum_4_case_b_satisfies_4_7():
+def test_c4_case_b_satisfies_4_7():
     for p, first_link_first in ((CASE_A, True), (CASE_B, False)):
         condition_4_5 = p.a1 * p.J / (p.M - 1) < p.a2 * p.I2
         assert condition_4_5 == first_link_first
@@ -78,7 +78,7 @@ def test_erratum_4_case_b_satisfies_4_7():
     assert [name for name, _ in phi0_endpoints(CASE_B).values()] == ['C', 'D']
 
 
-def test_erratum_5_each_half_line_has_its_own_first_limit():
+def test_n1_each_half_line_has_its_own_first_limit():
     # a1 J / (M + 1) < a2 I2 < a1 J / (M - 1): (4.7) holds, yet on Phi0^(0,1)
     # link 1 reaches a1 first, so the segments end at C and B.
     p = ArmParameters.from_dimensionless(1 / 3, 1 / 3, 2.0, 1.0, 2.0)
@@ -95,7 +95,7 @@ def test_erratum_5_each_half_line_has_its_own_first_limit():
     assert not verdict(p, (0, 0), points['D']).reachable
 
 
-def test_erratum_6_weak_drive1_peaks_are_not_at_t0():
+def test_n2_weak_drive1_peaks_are_not_at_t0():
     # For M <= 1 the peak of |phi1'| in Phi1 need not be at t0 (4.9 fails);
     # regions still follow from comparing the two minimum times.
     p = WEAK_DRIVE1
@@ -113,7 +113,7 @@ def test_erratum_6_weak_drive1_peaks_are_not_at_t0():
     assert found > 10
 
 
-def test_erratum_7_identity_in_phi1():
+def test_n3_identity_in_phi1():
     p = CASE_A
     x, y = random_targets(p, 2000, seed=12)
     checked = 0
@@ -130,7 +130,7 @@ def test_erratum_7_identity_in_phi1():
     assert checked > 100
 
 
-def test_erratum_8_gamma_gives_the_same_peaks():
+def test_n4_gamma_gives_the_same_peaks():
     for p in (CASE_A, CASE_B, WEAK_DRIVE1):
         x, y = random_targets(p, 300, seed=13)
         for target in zip(x, y):
@@ -140,7 +140,7 @@ def test_erratum_8_gamma_gives_the_same_peaks():
             assert a.peak_velocity == pytest.approx(b.peak_velocity, rel=1e-9, abs=1e-12)
 
 
-def test_erratum_9_exact_verdict_by_integration():
+def test_n5_exact_verdict_by_integration():
     # the verdict is "integrate exactly to each switching instant and compare"
     p = CASE_A
     x, y = random_targets(p, 500, seed=14)
@@ -153,7 +153,7 @@ def test_erratum_9_exact_verdict_by_integration():
                                       and w2 <= p.max_velocity2 * (1 + 1e-12))
 
 
-def test_typo_region_bounds_3_2_and_3_5():
+def test_c5_c6_region_bounds_3_2_and_3_5():
     # (3.2) prints the lower bound of Phi1^(0) without its minus sign and (3.5)
     # the upper bound of Phi2^(0) with the slope inverted; (4.15) and the
     # comparison of the two minimum times give the corrected bounds.
@@ -173,7 +173,7 @@ def test_typo_region_bounds_3_2_and_3_5():
     assert plan_relay(p, (0, 0), (0.9 * corrected_upper, y)).region == 'Phi2'
 
 
-def test_typo_sign_of_m2_in_3_9():
+def test_c7_sign_of_m2_in_3_9():
     # (3.9) prints M2* = (-1)^k sign(t0 - t); on Phi0^(1,0) (phi1, phi2 < 0) the
     # second drive must push negative first: M2* = (-1)^(alpha + k) sign(t0 - t).
     p = CASE_A

@@ -6,12 +6,13 @@ velocities within their limits (2.5). Three ways to decide it live here:
 
 - :func:`verdict`, one target: the exact plan of :mod:`relay`, its
   piecewise-linear velocities evaluated at every switching instant
-  (ERRATA.md note 9). Valid for any positive parameters.
+  (docs/paper-notes.md, N5). Valid for any positive parameters.
 - :func:`batch_verdict`, numpy arrays of targets: the same evaluation in
   vectorised closed form (velocities at t1, t0, t2), for maps and sweeps.
 - :func:`closed_form_verdict`: the paper's closed forms (4.6), (4.8),
-  (4.11)-(4.19), (4.22)-(4.30) with the errata, for M1^0 > M2^0 only. An
-  independent route that the tests compare with the other two.
+  (4.11)-(4.19), (4.22)-(4.30) with the corrections of docs/paper-notes.md,
+  for M1^0 > M2^0 only. An independent route that the tests compare with
+  the other two.
 
 Angles are in rad and velocities in rad/s at this module's boundary.
 """
@@ -175,7 +176,7 @@ def phi0_endpoints(parameters):
 
     Returns ``{(0, 0): (name, (phi1, phi2)), (0, 1): (name, (phi1, phi2))}``
     with name 'A' or 'C' on Phi0^(0,0), (4.5)-(4.8), and 'B' or 'D' on
-    Phi0^(0,1), chosen by a1 J / (M + 1) versus a2 I2 (ERRATA.md note 5).
+    Phi0^(0,1), chosen by a1 J / (M + 1) versus a2 I2 (docs/paper-notes.md, N1).
     The half-lines Phi0^(1,k) carry the centrally symmetric points.
     """
     J, I2, M, a1, a2 = (parameters.J, parameters.I2, parameters.M,
@@ -184,12 +185,12 @@ def phi0_endpoints(parameters):
         raise ValueError('the closed forms of section 4 need max_torque1 > max_torque2')
     points = paper_points(parameters)
     first = 'A' if a1 * J / (M - 1.0) < a2 * I2 else 'C'        # (4.5) / (4.7)
-    second = 'B' if a1 * J / (M + 1.0) < a2 * I2 else 'D'       # ERRATA.md note 5
+    second = 'B' if a1 * J / (M + 1.0) < a2 * I2 else 'D'       # paper-notes N1
     return {(0, 0): (first, points[first]), (0, 1): (second, points[second])}
 
 
 def paper_points(parameters):
-    """Return the points A, B (4.6) and C, D (4.8, ERRATA.md note 3), in rad."""
+    """Return the points A, B (4.6) and C, D (4.8 as corrected: paper-notes C3), in rad."""
     J, I2, M, a1, a2 = (parameters.J, parameters.I2, parameters.M,
                         parameters.a1, parameters.a2)
     return {
@@ -204,7 +205,7 @@ def closed_form_verdict(parameters, target1, target2, start1=0.0, start2=0.0):
     """
     Route (b): the verdict from the paper's closed forms, vectorised.
 
-    Only for max_torque1 > max_torque2 (ERRATA.md note 6). Returns
+    Only for max_torque1 > max_torque2 (docs/paper-notes.md, N2). Returns
     (reachable, region, peak_velocity1, peak_velocity2) as arrays, the
     velocities in rad/s. Regions by the inequalities (3.2), (3.5), (3.8).
     """
@@ -236,7 +237,7 @@ def closed_form_verdict(parameters, target1, target2, start1=0.0, start2=0.0):
         # Phi1^(0) after the reflection: (3.3), (4.11), (4.12)/(4.13) corrected.
         t0 = np.sqrt((J * x + I2 * y) / M)                            # (3.3)
         w1_phi1 = -I2 * y / (J * t0) + M * t0 / J                     # (4.11)
-        w2_phi1 = 0.5 * (np.abs(y) / t0 + t0 / I2)                    # ERRATA 1
+        w2_phi1 = 0.5 * (np.abs(y) / t0 + t0 / I2)                    # paper-notes C1
         ok_a1 = y >= M * x ** 2 / (I2 * a1 ** 2) - J * x / I2 - \
             VELOCITY_TOLERANCE * (np.abs(y) + J * x / I2)             # (4.14), (4.15)
         root = np.sqrt(np.maximum(a2 ** 2 * I2 ** 2 - I2 * np.abs(y), 0.0))
@@ -261,7 +262,7 @@ def closed_form_verdict(parameters, target1, target2, start1=0.0, start2=0.0):
         ok_pos = _leq(u, -I2 * (M + 1.0) * v / J + 2.0 * a1 * M / (M - 1.0) * root_v)  # (4.25)
         ok_neg = _leq(I2 * (M - 1.0) * v / J - 2.0 * a1 * M / (M + 1.0) * root_v, u)   # (4.26)
         ok_a1 = np.where(u >= 0.0, ok_pos, ok_neg)                    # (4.28)
-        ok_a2 = _leq(v, I2 * a2 ** 2)                                 # (4.27), ERRATA 2
+        ok_a2 = _leq(v, I2 * a2 ** 2)                                 # (4.27), paper-notes C2
         sel = region == 2
         reachable[sel] = (ok_a1 & ok_a2)[sel]                         # (4.30)
         w1[sel] = w1_phi2[sel]

@@ -130,7 +130,7 @@ class Motion:
         Max |velocity| of each joint over the motion (rad/s).
 
         Velocities are piecewise linear, so the maxima are at segment
-        boundaries: this evaluates them all (ERRATA.md note 9).
+        boundaries: this evaluates them all (docs/paper-notes.md, N5).
         """
         w1 = max(abs(v[0]) for v in self.velocities)
         w2 = max(abs(v[1]) for v in self.velocities)

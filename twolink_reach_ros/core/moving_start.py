@@ -2,7 +2,7 @@
 Time-optimal motions from a moving start, and the minimum-time stop (no ROS).
 
 In the dimensionless variables (2.6) write, as in :mod:`velocity_limited`
-(ERRATA.md, notation), ``u = psi' = J phi1' + I2 phi2'`` and
+(docs/paper-notes.md, notation), ``u = psi' = J phi1' + I2 phi2'`` and
 ``z = I2 phi2'``: ``u' = M1``, ``z' = M2`` (2.7), the torque limits (2.10)
 are the box B = [-M, M] x [-1, 1] of rates and the velocity limits (2.11)
 the parallelogram P = {|z| <= b = I2 a2, |u - z| <= c = J a1}. The start
@@ -121,7 +121,7 @@ def check_start_velocity(parameters, velocity):
 
 
 def _dimensionless(parameters, start, start_velocity, target):
-    """Return (u0, z0, Du, Dz) of (2.6) and the decoupled coordinates (ERRATA.md)."""
+    """Return (u0, z0, Du, Dz) of (2.6): the decoupled coordinates (paper-notes, notation)."""
     p = parameters
     tau = p.time_scale
     w1, w2 = start_velocity[0] * tau, start_velocity[1] * tau      # (2.6)
@@ -151,7 +151,7 @@ def minimum_time_unconstrained(parameters, start, start_velocity, target):
     Return the minimum time (s) under the torque limits (2.4) alone.
 
     Without the velocity limits psi and phi2 are independent double
-    integrators (ERRATA.md), so this is the larger of their two minimum
+    integrators (paper-notes, notation), so this is the larger of their two minimum
     times from the moving start (:func:`_double_integrator_time`). Only
     the time is returned: the faster coordinate may arrive first and rest
     or be slowed to arrive together, both take this long.

@@ -2,7 +2,7 @@
 Time-optimal relay controls without velocity limits (section 3 of the paper).
 
 In the dimensionless variables (2.6) the equations (2.7) decouple into two
-double integrators (ERRATA.md, notation):
+double integrators (docs/paper-notes.md, notation):
 
     psi = J phi1 + I2 phi2,   psi'' = M1,   |M1| <= M,
     phi2'' = M2 / I2,         |M2| <= 1,
@@ -12,7 +12,7 @@ The coordinate with the larger time is *critical*: it moves with one
 switching at t0 = T / 2 and the other moves with the two-switching relay of
 (3.4) or (3.7). Comparing the two times gives the regions Phi1 (psi
 critical), Phi2 (phi2 critical) and Phi0 (both), for any positive
-parameters, M <= 1 included (ERRATA.md note 6).
+parameters, M <= 1 included (docs/paper-notes.md, N2).
 
 A plan is exact: torques are piecewise constant, so positions are piecewise
 quadratic and are integrated in closed form over each segment.
@@ -64,7 +64,7 @@ def decoupled_squares(parameters, d1, d2):
     """
     Return (psi, s_psi, s_2) of a displacement (rad), scalars or arrays.
 
-    psi = J phi1^T + I2 phi2^T (ERRATA.md, notation); s_psi = |psi| / M and
+    psi = J phi1^T + I2 phi2^T (paper-notes, notation); s_psi = |psi| / M and
     s_2 = I2 |phi2^T| are t0^2 when psi (3.3) or phi2 (3.6) is critical.
     """
     psi = parameters.J * d1 + parameters.I2 * d2
@@ -78,7 +78,7 @@ def region_codes(s_psi, s_2, tolerance=tolerances.PHI0):
     0 (Phi0, (3.8)) where the two agree within ``tolerance`` (relative) or
     both are zero, 1 (Phi1, (3.2)) where psi is critical, 2 (Phi2, (3.5))
     where phi2 is. Comparing the two times is valid for any positive
-    parameters, M <= 1 included (ERRATA.md note 6).
+    parameters, M <= 1 included (docs/paper-notes.md, N2).
     """
     s_psi = np.asarray(s_psi, dtype=float)
     s_2 = np.asarray(s_2, dtype=float)

@@ -2,7 +2,7 @@
 Time-optimal rest-to-rest motions under the velocity limits (2.11).
 
 In the dimensionless variables (2.6) write ``u = psi' = J phi1' + I2 phi2'``
-and ``z = I2 phi2'`` (ERRATA.md, notation). Then ``u' = M1``, ``z' = M2``
+and ``z = I2 phi2'`` (paper-notes, notation). Then ``u' = M1``, ``z' = M2``
 (2.7), the torque limits (2.10) are the box ``|u'| <= M``, ``|z'| <= 1``,
 and the velocity limits (2.11) are the parallelogram
 
