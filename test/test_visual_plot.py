@@ -285,3 +285,37 @@ def test_a_run_with_nothing_to_plot_is_a_run_plot_error(tmp_path):
     with pytest.raises(RunPlotError, match='no joint states and no trajectory'):
         plot_run(run.close(), tmp_path / 'out.png')
     assert issubclass(RunPlotError, mcap_io.McapFileError)
+
+
+@pytest.mark.parametrize('velocity, names', [((0.0, 0.0), ('T = T*', 'T_v', 'planned_T')),
+                                             ((0.1, -0.2), ('T_unconstrained', 'T_v',
+                                                            'planned_T'))])
+def test_the_summary_names_the_times_in_full_inside_the_picture(tmp_path, monkeypatch,
+                                                                velocity, names):
+    # a moving start's summary said "T_unconstr 5.714 s", cut off by the picture's edge
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    figures = []
+    save = Figure.savefig
+    monkeypatch.setattr(Figure, 'savefig',
+                        lambda figure, *a, **k: figures.append(figure) or save(figure, *a, **k))
+    arm = PARAMETERS.replace(joint2_angle='absolute')
+    plan = plan_goal(arm, (0.0, 0.0), (0.5, 0.3), start_velocity=velocity)
+    run = Run(tmp_path / 'run.mcap')
+    run.verdict(plan)
+    run.trajectory(plan.motion)
+    run.status('moving', 0)
+    run.motion(plan.motion, 0)
+    plot_run(run.close(), tmp_path / 'run.png')
+    figure = figures[0]
+    FigureCanvasAgg(figure)
+    renderer = figure.canvas.get_renderer()
+    summary = next(text for ax in figure.axes for text in ax.texts
+                   if text.get_text().startswith('goal'))
+    lines = dict(line.split(None, 1) if ' ' in line.strip() else (line, '')
+                 for line in summary.get_text().replace('T = T*', 'T=T*').splitlines())
+    record = plan.record()
+    for name, field in zip(names, ('T', 'time_optimal_T', 'planned_T')):
+        assert lines[name.replace(' = ', '=')] == f'{getattr(record, field):.4g} s'
+    box = summary.get_window_extent(renderer)
+    assert box.x1 <= figure.bbox.x1 and box.y0 >= figure.bbox.y0

@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 import numpy as np
 
 from twolink_reach_ros.core.batch import attainable_boundary, time_ratio_grid
-from twolink_reach_ros.core.domain import boundary, paper_points, phi0_endpoints, REGION_NAMES
+from twolink_reach_ros.core.domain import boundary, phi0_endpoints, REGION_NAMES
 
 #: Which equations of the paper bound R(M*) where a given limit is active.
 BOUNDARY_EQUATIONS = {
@@ -85,19 +85,113 @@ def configuration_axes(ax, extent, title, fontsize=None):
     ax.set_title(title, fontsize=fontsize)
 
 
-def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited=True,
-                grid=90):
+class _Labels:
     """
-    Draw R(M*) on the (phi1^T, phi2^T) plane and save it to ``out`` (PNG).
+    Places text labels where they hide nothing: no marker, no other label, not off the axes.
 
-    ``goals`` is a list of (label, (phi1, phi2), reachable) to mark. With
-    ``velocity_limited`` the picture also shows the set where the
-    unconstrained minimum time T* is attainable within the velocity limits
-    and, outside it, a colour map of T_v / T* on a ``grid`` x ``grid`` mesh.
+    Each label has candidate places (an anchor in data coordinates and an
+    offset in points); the first that overlaps no obstacle and lies inside
+    the axes is taken, else the one that overlaps least. Obstacles are the
+    markers (with a margin, so that a label stays clear of the markers it
+    does not name), the legend and every label placed before.
     """
+
+    def __init__(self, ax, renderer):
+        self.ax = ax
+        self.renderer = renderer
+        self.obstacles = []
+        self.frame = ax.get_window_extent(renderer)
+
+    def marker(self, xy, size_points, owner=None, margin=6.0):
+        """Add a marker of ``size_points`` at ``xy`` (data), named ``owner``, as an obstacle."""
+        x, y = self.ax.transData.transform(xy)
+        half = 0.5 * size_points * self.ax.figure.dpi / 72.0
+        self.obstacles.append(((x - half, y - half, x + half, y + half), owner, margin))
+
+    def box(self, bbox):
+        self.obstacles.append(((bbox.x0, bbox.y0, bbox.x1, bbox.y1), None, 0.0))
+
+    def _cost(self, box, owner):
+        x0, y0, x1, y1 = box
+        cost = 0.0
+        for (b0, c0, b1, c1), other, margin in self.obstacles:
+            if owner is not None and other == owner:
+                continue
+            cost += (max(0.0, min(x1, b1 + margin) - max(x0, b0 - margin))
+                     * max(0.0, min(y1, c1 + margin) - max(y0, c0 - margin)))
+        f = self.frame
+        outside = (max(0.0, f.x0 - x0) + max(0.0, x1 - f.x1) + max(0.0, f.y0 - y0)
+                   + max(0.0, y1 - f.y1))
+        return cost + 1e4 * outside
+
+    def place(self, text, candidates, owner=None, **style):
+        """
+        Add ``text`` at the best of ``candidates`` [(anchor, (dx, dy) points, ha, va)].
+
+        The marker of ``owner`` (the one the label names) is no obstacle to it.
+        """
+        best = None
+        for anchor, offset, ha, va in candidates:
+            label = self.ax.annotate(text, anchor, xytext=offset, textcoords='offset points',
+                                     ha=ha, va=va, **style)
+            extent = label.get_window_extent(self.renderer)
+            patch = label.get_bbox_patch()
+            if patch is not None:
+                label.update_bbox_position_size(self.renderer)
+                extent = patch.get_window_extent(self.renderer)
+            box = (extent.x0 - 1.0, extent.y0 - 1.0, extent.x1 + 1.0, extent.y1 + 1.0)
+            cost = self._cost(box, owner)
+            if best is None or cost < best[0]:
+                if best is not None:
+                    best[1].remove()
+                best = (cost, label, box)
+            else:
+                label.remove()
+            if cost == 0.0:
+                break
+        self.obstacles.append((best[2], None, 0.0))
+        return best[1]
+
+
+def _around(anchor, distance=7):
+    """Candidate places beside a point: right below first, then the other corners."""
+    return [(anchor, (distance, -distance), 'left', 'top'),
+            (anchor, (distance, distance), 'left', 'bottom'),
+            (anchor, (-distance, distance), 'right', 'bottom'),
+            (anchor, (-distance, -distance), 'right', 'top'),
+            (anchor, (0, 2 * distance), 'center', 'bottom'),
+            (anchor, (0, -2 * distance), 'center', 'top')]
+
+
+def _along(ax, points, fractions=(0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9),
+           distances=(9, 18)):
+    """Candidate places beside a curve (n x 2, data), outward from the origin first."""
+    display = ax.transData.transform(points)
+    centre = ax.transData.transform((0.0, 0.0))
+    candidates = []
+    for distance in distances:
+        for side in (1.0, -1.0):
+            for fraction in fractions:
+                i = min(int(fraction * (len(points) - 1)), len(points) - 1)
+                out = display[i] - centre
+                norm = float(np.hypot(*out)) or 1.0
+                dx, dy = side * distance * out / norm
+                candidates.append((tuple(points[i]), (dx, dy), 'center', 'center'))
+    return candidates
+
+
+def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=True, grid=90):
+    """
+    Return the Figure of R(M*) on the (phi1^T, phi2^T) plane (see :func:`draw_domain`).
+
+    Its labels are placed where they hide no marker, no other label and do
+    not leave the axes (:class:`_Labels`).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     p = parameters
     _, points, _, _ = boundary(p, 4096)
-    fig = Figure(figsize=(8.8, 6.4) if velocity_limited else (8.0, 6.4))
+    fig = Figure(figsize=(8.8, 6.4) if velocity_limited else (8.0, 6.4), dpi=dpi)
+    canvas = FigureCanvasAgg(fig)
     ax = fig.subplots()
     extent = 1.25 * np.abs(points).max(axis=0)
     if velocity_limited:
@@ -108,53 +202,52 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited
     if velocity_limited:
         xs = np.linspace(-extent[0], extent[0], grid)
         ys = np.linspace(-extent[1], extent[1], grid)
-        ratio = time_ratio_grid(p, xs, ys)
-        shown = np.ma.masked_where(ratio <= 1.0 + 1e-9, ratio)
-        mesh = ax.pcolormesh(xs, ys, shown, cmap='magma_r', shading='nearest',
-                             vmin=1.0, alpha=0.85)
+        # every cell coloured, 1 where T* is attainable: the green set lies on top, so no
+        # cell is left blank (white) between it and the map
+        ratio = np.maximum(time_ratio_grid(p, xs, ys), 1.0)
+        mesh = ax.pcolormesh(xs, ys, ratio, cmap='magma_r', shading='nearest', vmin=1.0,
+                             alpha=0.85)
         fig.colorbar(mesh, ax=ax, label='$T_v / T^*$ (velocity-limited / unconstrained)')
         fill_region(ax, attainable, facecolor='#c7e9c0', lw=1.0, edgecolor='#41ab5d',
                     label='$T^*$ attainable within the limits')
     fill_region(ax, points, facecolor='#9ecae1', alpha=0.9 if velocity_limited else 0.6,
                 lw=0, label='$R(M^*)$')
     colours = colormaps['tab10'].colors
-    for n, piece in enumerate(boundary_pieces(p)):
+    pieces = boundary_pieces(p)
+    for n, piece in enumerate(pieces):
         key = (piece['region'], piece['limit'], piece['side'])
         equation = BOUNDARY_EQUATIONS.get(key, '') if p.M > 1.0 else ''
         limit = '$|\\dot\\varphi_1| = a_1$' if piece['limit'] == 0 else \
             '$|\\dot\\varphi_2| = a_2$'
-        colour = colours[n % len(colours)]
-        for sign, prime in ((1.0, ''), (-1.0, "'")):
+        piece['colour'] = colours[n % len(colours)]
+        for sign in (1.0, -1.0):
             xy = sign * piece['points']
-            ax.plot(xy[:, 0], xy[:, 1], color=colour, lw=2.0,
+            ax.plot(xy[:, 0], xy[:, 1], color=piece['colour'], lw=2.0,
                     label=(f'{piece["label"]} {REGION_NAMES[piece["region"]]}: '
                            f'{limit} {equation}') if sign > 0 else None)
-            mid = xy[len(xy) // 2]
-            ax.annotate(piece['label'] + prime, mid, textcoords='offset points',
-                        xytext=(6, 6), color=colour, fontsize=11, weight='bold')
     # The half-lines Phi0 (3.8), dashed across the picture.
     slopes = [('$\\Phi_0^{(\\alpha,1)}$', -p.J / (p.I2 * (p.M + 1.0)))]
     if p.M > 1.0:
         slopes.insert(0, ('$\\Phi_0^{(\\alpha,0)}$', p.J / (p.I2 * (p.M - 1.0))))
-    for name, slope in slopes:
+    for _, slope in slopes:
         x = min(extent[0], extent[1] / abs(slope))
         ax.plot([-x, x], [-slope * x, slope * x], ls='--', color='0.35', lw=1.0)
-        ax.annotate(name, (0.9 * x, 0.9 * slope * x), color='0.25', fontsize=10)
+    marked = []
     if p.M > 1.0:
         ends = phi0_endpoints(p)
         for name, point in ends.values():
             for sign, prime in ((1.0, ''), (-1.0, "'")):
                 xy = (sign * point[0], sign * point[1])
                 ax.plot(*xy, 'o', color='k', ms=5)
-                ax.annotate(name + prime, xy, textcoords='offset points', xytext=(-14, 6),
-                            fontsize=11)
-        unused = sorted(set(paper_points(p)) - {name for name, _ in ends.values()})
-        if unused:
-            ax.plot([], [], ' ', label=f'({", ".join(unused)} not on R: other limit first)')
+                marked.append((name + prime, xy))
+        equations = ', '.join(sorted({'(4.6)' if name[0] in 'AB' else '(4.8)'
+                                      for name, _ in marked}))
+        ax.plot([], [], 'o', color='k', ms=5,
+                label=f'{", ".join(name for name, _ in marked)}: where $R(M^*)$ ends on '
+                      f'$\\Phi_0$ {equations}')
     for label, (x, y), reachable in goals:
         ax.plot(x, y, marker='*', ms=13, ls='none',
                 color='#2ca02c' if reachable else '#d62728', mec='k')
-        ax.annotate(label, (x, y), textcoords='offset points', xytext=(7, -12), fontsize=9)
     configuration_axes(ax, extent, title or 'Reachable domain $R(M^*)$ of the relay controls')
     text = '\n'.join([
         f'L = {p.link_length:g} m, m2 = {p.link2_mass:g} kg',
@@ -164,10 +257,48 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited
         f'dimensionless a1 = {p.a1:.4g}, a2 = {p.a2:.4g}',
     ])
     ax.plot([], [], ' ', label=text)
-    ax.legend(loc='upper left', fontsize=7.5, framealpha=0.9)
+    legend = ax.legend(loc='upper left', fontsize=7.5, framealpha=0.9)
     ax.grid(True, alpha=0.25)
     fig.tight_layout()
-    fig.savefig(out, dpi=dpi)
+    # labels last, where the layout has put everything else
+    renderer = canvas.get_renderer()
+    labels = _Labels(ax, renderer)
+    labels.box(legend.get_window_extent(renderer))
+    for label, (x, y), _ in goals:
+        labels.marker((x, y), 13, owner=('goal', label), margin=20.0)
+    for name, xy in marked:
+        labels.marker(xy, 5, owner=('point', name))
+    for label, (x, y), _ in goals:
+        labels.place(label, _around((x, y)) + _around((x, y), 16), owner=('goal', label),
+                     fontsize=9)
+    for name, xy in marked:
+        labels.place(name, _around(xy, 5), owner=('point', name), fontsize=11)
+    for piece in pieces:
+        for sign, prime in ((1.0, ''), (-1.0, "'")):
+            labels.place(piece['label'] + prime, _along(ax, sign * piece['points']),
+                         color=piece['colour'], fontsize=11, weight='bold')
+    for name, slope in slopes:
+        x = min(extent[0], extent[1] / abs(slope))
+        anchors = [(f * x, f * slope * x) for f in (0.85, 0.7, 0.55, -0.85, -0.7, -0.55)]
+        labels.place(name, [(a, (0, 0), 'center', 'center') for a in anchors],
+                     color='0.1', fontsize=10,
+                     bbox={'boxstyle': 'round,pad=0.2', 'fc': 'white', 'ec': '0.5',
+                           'alpha': 0.9})
+    return fig
+
+
+def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited=True,
+                grid=90):
+    """
+    Draw R(M*) on the (phi1^T, phi2^T) plane and save it to ``out`` (PNG).
+
+    ``goals`` is a list of (label, (phi1, phi2), reachable) to mark. With
+    ``velocity_limited`` the picture also shows the set where the
+    unconstrained minimum time T* is attainable within the velocity limits
+    and, outside it, a colour map of T_v / T* on a ``grid`` x ``grid`` mesh.
+    Returns ``out``.
+    """
+    domain_figure(parameters, goals, title, dpi, velocity_limited, grid).savefig(out, dpi=dpi)
     return out
 
 

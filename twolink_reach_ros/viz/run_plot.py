@@ -369,7 +369,7 @@ def _draw(data, out, dpi):
     _draw_map(map_ax, data)
     text_ax = fig.add_subplot(grid[2, 1])
     text_ax.axis('off')
-    text_ax.text(0.0, 0.85, _summary(data), va='top', family='monospace', fontsize=8)
+    text_ax.text(0.0, 0.95, _summary(data), va='top', family='monospace', fontsize=8)
     fig.savefig(out, dpi=dpi)
 
 
@@ -400,24 +400,26 @@ def _draw_map(ax, data):
 
 
 def _summary(data):
+    """Return the text beside the map: the verdict's times by their names (docs/glossary.md)."""
     verdict = data['verdict'] or {}
 
     def number(value, unit):
         return f'{value:.4g} {unit}' if isinstance(value, (int, float)) else 'n/a'
-    lines = [f'goal       {data["goal_id"]}',
-             f'plan       {verdict.get("plan")}',
-             f'reachable  {verdict.get("reachable")}',
-             # T* is the paper's rest-to-rest time; a moving start has T_unconstrained
-             (f'T*         {number(verdict.get("T"), "s")}'
-              if verdict.get('reachable') is not None else
-              f'T_unconstr {number(verdict.get("T_unconstrained"), "s")}'),
-             f'planned T  {number(verdict.get("planned_T"), "s")}',
-             f'joint 2    {data["convention"]} in the messages,',
-             '           absolute phi2 here',
-             f'trajectories {data["trajectory_starts"].size}']
+    rest = verdict.get('reachable') is not None
+    lines = [('goal', data['goal_id']),
+             ('plan', verdict.get('plan')),
+             ('in R(M*)', verdict.get('reachable') if rest else 'n/a (moving start)'),
+             # T is the paper's T* from rest; from a moving start it is T_unconstrained
+             ('T = T*' if rest else 'T_unconstrained', number(verdict.get('T'), 's')),
+             ('T_v', number(verdict.get('time_optimal_T'), 's')),
+             ('planned_T', number(verdict.get('planned_T'), 's')),
+             ('joint 2', f'{data["convention"]} in the messages,'),
+             ('', 'absolute phi2 here'),
+             ('trajectories', data['trajectory_starts'].size)]
     if data['preempted_at'].size:
-        lines.append(f'preempted at {", ".join(f"{t:.3f}" for t in data["preempted_at"])} s')
-    return '\n'.join(lines)
+        lines.append(('preempted at',
+                      ', '.join(f'{t:.3f}' for t in data['preempted_at']) + ' s'))
+    return '\n'.join(f'{name:<17}{value}' for name, value in lines)
 
 
 def plot_run(path, out, dpi=110):
