@@ -335,7 +335,8 @@ def test_start_velocity_columns(tmp_path, capsys):
     moving = plan_goal(CASE_A, (0, 0), (0.5, 0.3), start_velocity=(0.1, 0.0))
     assert records[2] == dict(moving.record('absolute').to_dict(), row=4)
     assert records[2]['plan'] == 'moving_start' and records[2]['reachable'] is None
-    assert 'beyond the limit a2' in records[3]['error']
+    assert records[3]['error'].startswith('start_velocity2: ') and \
+        'beyond the limit a2' in records[3]['error']
     assert records[4]['error'] == 'start_velocity1 must be finite, got nan'
     assert records[5]['error'] == 'row has fewer columns than the header'
     assert records[6]['error'] == "start_velocity1 is not a number: 'fast'"

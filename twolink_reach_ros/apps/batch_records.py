@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from twolink_reach_ros.apps.batch_table import BATCH_COLUMNS, BatchTable, VELOCITY_COLUMNS
+from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.batch import relay_batch, velocity_limited_times
 from twolink_reach_ros.core.domain import LIMIT_NAMES
 from twolink_reach_ros.core.moving_start import check_start_velocity
@@ -70,7 +71,7 @@ def _row_errors(parameters, rows, convention='absolute'):
         try:
             check_start_velocity(parameters, paper[i, 4:].tolist())
         except TargetError as error:
-            rows.errors[i] = str(error)
+            rows.errors[i] = f'{_beyond_columns(parameters, paper[i, 4:], convention)}: {error}'
     good = np.ones(len(values), dtype=bool)
     good[list(rows.errors)] = False
     at_rest = good & (velocities == 0.0).all(axis=1)
@@ -86,6 +87,16 @@ def _column_problem(columns, values, unit, limit):
             return (f'{column} = {value!r} {unit} is beyond the {limit:g} {unit} this planner '
                     'accepts')
     return None
+
+
+def _beyond_columns(parameters, velocity, convention):
+    """Name the columns of the first link velocity (paper's phi') beyond its limit."""
+    limits = (parameters.max_velocity1, parameters.max_velocity2)
+    link = next((j for j in (0, 1)
+                 if abs(velocity[j]) > limits[j] * (1.0 + tolerances.START_VELOCITY)), 0)
+    if link == 0 or convention == 'absolute':
+        return VELOCITY_COLUMNS[link]
+    return ','.join(VELOCITY_COLUMNS)         # phi2' = q1' + q2': both columns
 
 
 def _violated_names(relay):

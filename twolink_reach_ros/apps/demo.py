@@ -284,13 +284,15 @@ def _seconds(value):
 
 
 def table(rows):
-    """Format the result rows as a text table."""
-    header = ('goal', 'region', 'verdict', 'executed', 'T* [s]', 'T_v [s]', 'outcome',
+    """Format the result rows as a text table, its times named as docs/glossary.md does."""
+    header = ('goal', 'region', 'verdict', 'executed', 'T [s]', 'T_v [s]', 'outcome',
               'final error [rad]', 'file')
     lines = [header] + rows
     widths = [max(len(str(row[i])) for row in lines) for i in range(len(header))]
     text = ['  '.join(str(cell).ljust(w) for cell, w in zip(row, widths)) for row in lines]
     text.insert(1, '  '.join('-' * w for w in widths))
+    text.append("T: under the torque limits alone (the paper's T* from rest, T_unconstrained "
+                'from a moving state); T_v: under the velocity limits too (time_optimal_T)')
     return '\n'.join(text)
 
 
