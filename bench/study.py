@@ -21,6 +21,10 @@ and the total time (from the start of the first motion to that end). Writes
 runs/study.csv and runs/study.png and prints a Markdown table.
 
     .venv/bin/python bench/study.py [--output-dir runs] [--jobs 2]
+    .venv/bin/python bench/study.py --plot STUDY.csv OUT.png    # the picture of a study's CSV
+
+(docs/study.csv is the study of the docs; tools/update-pictures draws docs/study.png
+from it.)
 """
 
 import argparse
@@ -124,6 +128,17 @@ def plot(rows, path):
     fig.savefig(path, dpi=110)
 
 
+def read_rows(path):
+    """Return the rows of a study's CSV (as run_all returns them, time_ratio included)."""
+    numbers = {'com_offset': float, 'mass_scale': float, 'final_error': float,
+               'total_time': float, 'planned_T': float, 'corrections': int,
+               'time_ratio': float}
+    with open(path, newline='') as stream:
+        return [{name: (numbers[name](value) if value != '' else None)
+                 if name in numbers else value for name, value in row.items()}
+                for row in csv.DictReader(stream)]
+
+
 def run_all(jobs, parallel):
     """
     Run every case in a process of its own, ``parallel`` at a time; return the rows.
@@ -191,7 +206,12 @@ def main(argv=None):
     parser.add_argument('--output-dir', default=str(ROOT / 'runs'))
     parser.add_argument('--jobs', type=int, default=2)
     parser.add_argument('--case', help=argparse.SUPPRESS)
+    parser.add_argument('--plot', nargs=2, metavar=('STUDY.csv', 'OUT.png'),
+                        help="draw the picture of a study's CSV, run nothing")
     args = parser.parse_args(argv)
+    if args.plot:
+        plot(read_rows(args.plot[0]), args.plot[1])
+        return 0
     if args.case:
         print(json.dumps(run_case(tuple(json.loads(args.case)))))
         return 0

@@ -102,14 +102,15 @@ def test_command_line_values_are_checked_before_rcl_merges_them(tmp_path):
         table.check_arguments(['x', '--ros-args', '--params-file', str(wrong)])
 
 
-def test_the_readme_shows_the_tables_and_schemas():
+def test_the_docs_show_the_tables_and_schemas_of_the_code():
     loader = SourceFileLoader('update_readme', str(ROOT / 'tools' / 'update-readme'))
     tool = types.ModuleType(loader.name)
     tool.__file__ = loader.path
     loader.exec_module(tool)
-    readme = (ROOT / 'README.md').read_text()
-    assert tool.render(readme) == readme, 'regenerate the README: tools/update-readme'
-    assert node_parameters.readme_tables() in readme
+    for page in tool.sections():
+        text = (ROOT / page).read_text()
+        assert tool.render(page, text) == text, f'regenerate {page}: tools/update-readme'
+    assert node_parameters.readme_tables() in (ROOT / 'docs' / 'parameters.md').read_text()
 
 
 def test_arm_entries_are_in_every_table_and_read_only_ones_are_marked():

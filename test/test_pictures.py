@@ -163,3 +163,23 @@ def test_no_blank_cells_between_the_green_set_and_the_colour_map(monkeypatch, tm
         keep[int(height - box.y1) - 1:int(height - box.y0) + 2,
              int(box.x0) - 1:int(box.x1) + 2] = False
     assert np.count_nonzero(blank & keep) == 0
+
+
+def test_the_pictures_of_the_docs_are_current():
+    # docs/run-preempting.png once showed a red star and 'T* 5.756 s' where the demo drew
+    # an orange one and 'T_unconstr 5.714 s': every picture of the pages is drawn again by
+    # its command and must have the same pixels as its file
+    from importlib.machinery import SourceFileLoader
+    from pathlib import Path
+    import types
+    root = Path(__file__).resolve().parents[1]
+    loader = SourceFileLoader('update_pictures', str(root / 'tools' / 'update-pictures'))
+    tool = types.ModuleType(loader.name)
+    tool.__file__ = loader.path
+    loader.exec_module(tool)
+    shown = set()
+    for page in [root / 'README.md', *root.glob('docs/*.md')]:
+        for target in re.findall(r'!\[[^\]]*\]\(([^)]+\.png)\)', page.read_text()):
+            shown.add((page.parent / target).resolve().relative_to(root).as_posix())
+    assert shown and shown <= set(tool.PICTURES), 'a picture that no command draws'
+    assert tool.check() == [], 'run tools/update-pictures'

@@ -60,7 +60,7 @@ SERVER = Table('reach_server', ARM_ENTRIES + (
           'with an effort command interface; JTC refuses effort otherwise).'),
     Entry('torque_margin', 'double', 0.0,
           'Plan with (1 - torque_margin) times the torque limits, so that feedback keeps '
-          'some authority; the verdict reports the planned T.', '', fraction),
+          'some authority; the verdict gives the longer duration as planned_T.', '', fraction),
     Entry('max_corrections', 'integer', 2,
           'When a plan is over with the arm outside goal_tolerance or not at rest, the goal '
           'is planned again from the measured state (a stop still moving brakes again), at '
@@ -205,12 +205,12 @@ TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER, VISUALIZE
 
 
 def readme_tables():
-    """Return the Markdown of every node's parameter table, as the README shows it."""
+    """Return the Markdown of every node's parameter table, as docs/parameters.md shows it."""
     arm = {e.name for e in ARM_ENTRIES}
-    parts = [f'#### every node\n\n{SERVER.markdown(arm)}']
+    parts = [f'## Every node\n\n{SERVER.markdown(arm)}']
     for table in TABLES.values():
         own = [e.name for e in table.entries if e.name not in arm]
-        parts.append(f'#### `{table.node}`\n\n{table.markdown(own)}')
+        parts.append(f'## `{table.node}`\n\n{table.markdown(own)}')
     return '\n\n'.join(parts)
 
 

@@ -108,6 +108,12 @@ class _Labels:
         half = 0.5 * size_points * self.ax.figure.dpi / 72.0
         self.obstacles.append(((x - half, y - half, x + half, y + half), owner, margin))
 
+    def curve(self, points, count=60):
+        """Add ``count`` points along a line (n x 2, data) as small obstacles: no label on it."""
+        for x, y in self.ax.transData.transform(points[np.linspace(0, len(points) - 1, count)
+                                                       .astype(int)]):
+            self.obstacles.append(((x - 1.0, y - 1.0, x + 1.0, y + 1.0), 'curve', 0.0))
+
     def box(self, bbox):
         self.obstacles.append(((bbox.x0, bbox.y0, bbox.x1, bbox.y1), None, 0.0))
 
@@ -268,6 +274,9 @@ def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=Tr
         labels.marker((x, y), 13, owner=('goal', label), margin=20.0)
     for name, xy in marked:
         labels.marker(xy, 5, owner=('point', name))
+    for piece in pieces:
+        for sign in (1.0, -1.0):
+            labels.curve(sign * piece['points'])
     for label, (x, y), _ in goals:
         labels.place(label, _around((x, y)) + _around((x, y), 16), owner=('goal', label),
                      fontsize=9)
