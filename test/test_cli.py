@@ -132,12 +132,7 @@ def test_plot_of_one_motion(tmp_path, capsys):
     assert out.read_bytes()[:4] == b'\x89PNG'
 
 
-def test_domain_picture(tmp_path, capsys):
-    out = tmp_path / 'domain.png'
-    code, _, stderr = call(capsys, 'domain', '--params', CASE_A_FILE, '--out', out)
-    assert code == 0, stderr
-    data = out.read_bytes()
-    assert data[:8] == b'\x89PNG\r\n\x1a\n' and len(data) > 20_000    # as test_pictures
+# `twolink_reach domain` draws docs/domain.png in test_pictures' currency check
 
 
 # -- errors: one line on stderr, exit code 2, nothing on stdout ----------------

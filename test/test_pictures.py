@@ -46,7 +46,7 @@ def test_boundary_curves_are_the_papers(p, expected):
         assert np.abs(residual(p, inner)).max() < 1e-9 * scale
 
 
-# case (A) is drawn through the command line (test_cli's test_domain_picture)
+# case (A) is drawn through the command line (test_the_pictures_of_the_docs_are_current)
 @pytest.mark.parametrize('p', [CASE_B, WEAK_DRIVE1])
 def test_picture_is_written(tmp_path, p):
     out = tmp_path / 'd.png'
@@ -62,23 +62,35 @@ DEMO_MARKS = [('phi1-reachable', (0.8, 1.0), True), ('phi2-reachable', (0.2, 4.0
               ('to-be-preempted', (-1.2, -2.0), False), ('to-be-stopped', (1.0, -1.4), False)]
 
 
-def drawn(monkeypatch, tmp_path, p, goals=()):
+def drawn(p, goals=()):
     """Draw the domain picture as the CLI and the demo do; return its Figure, rendered."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    import tempfile
     figures = []
     save = Figure.savefig
 
     def keep(figure, *args, **kwargs):
         figures.append(figure)
         return save(figure, *args, **kwargs)
-    monkeypatch.setattr(Figure, 'savefig', keep)
-    draw_domain(p, tmp_path / 'd.png', goals=goals)
+    with pytest.MonkeyPatch.context() as patch, tempfile.TemporaryDirectory() as folder:
+        patch.setattr(Figure, 'savefig', keep)
+        draw_domain(p, f'{folder}/d.png', goals=goals)
     figure = figures[0]
     if not isinstance(figure.canvas, FigureCanvasAgg):
         FigureCanvasAgg(figure)
     figure.canvas.draw()
     return figure
+
+
+_DRAWN = {}
+
+
+def drawn_once(name):
+    """Return the Figure of case (A) with the demo goals or of case (B), drawn once a run."""
+    if name not in _DRAWN:
+        _DRAWN[name] = drawn(*{'A': (CASE_A, DEMO_MARKS), 'B': (CASE_B, [])}[name])
+    return _DRAWN[name]
 
 
 def _extent(text, renderer):
@@ -90,12 +102,12 @@ def _overlap(a, b):
     return min(a.x1, b.x1) - max(a.x0, b.x0) > 0.5 and min(a.y1, b.y1) - max(a.y0, b.y0) > 0.5
 
 
-@pytest.mark.parametrize('p, goals', [(CASE_A, DEMO_MARKS), (CASE_B, [])])
-def test_labels_hide_no_marker_and_no_label_and_stay_in_the_picture(monkeypatch, tmp_path, p,
-                                                                    goals):
+@pytest.mark.parametrize('case', ['A', 'B'])
+def test_labels_hide_no_marker_and_no_label_and_stay_in_the_picture(case):
     from matplotlib.transforms import Bbox
     from twolink_reach_ros.core.domain import phi0_endpoints
-    figure = drawn(monkeypatch, tmp_path, p, goals)
+    p, goals = {'A': (CASE_A, DEMO_MARKS), 'B': (CASE_B, [])}[case]
+    figure = drawn_once(case)
     renderer = figure.canvas.get_renderer()
     ax = figure.axes[0]
     frame = ax.get_window_extent(renderer)
@@ -145,8 +157,8 @@ def test_labels_hide_no_marker_and_no_label_and_stay_in_the_picture(monkeypatch,
             assert letter in names, text.get_text()
 
 
-def test_no_blank_cells_between_the_green_set_and_the_colour_map(monkeypatch, tmp_path):
-    figure = drawn(monkeypatch, tmp_path, CASE_A)
+def test_no_blank_cells_between_the_green_set_and_the_colour_map():
+    figure = drawn_once('A')
     renderer = figure.canvas.get_renderer()
     ax = figure.axes[0]
     pixels = np.asarray(figure.canvas.buffer_rgba())[:, :, :3]

@@ -144,7 +144,7 @@ def test_ghost_life_cycle_queue_result_and_remaining_time():
                              plan='velocity_limited'), 120 * ms)
     scene.on_status(StatusRecord(goal_id='first', state='moving', stamp_ns=150 * ms))
     shapes, _ = scene.draw((0, 0), 650 * ms)
-    assert shapes[0].text.startswith('goal first') and 'T 2.000 s' in shapes[0].text
+    assert shapes[0].text.startswith('goal first') and 'planned_T 2.000 s' in shapes[0].text
     assert 'remaining 1.50 s' in shapes[0].text             # 2 - (0.65 - 0.15)
     # the first ends at 2.2 s: its result can be taken while joint states
     # stamped before that are still to be drawn; the ghost stays until then
@@ -189,7 +189,7 @@ def test_a_verdict_after_its_result_draws_no_ghost_and_bad_targets_none():
 
 def test_long_goal_ids_are_shortened_in_the_text():
     text = markers.goal_text('x' * 300, 1.25, 0.5, 'reachable')
-    assert len(text.splitlines()[0]) < 60 and 'T 1.250 s' in text
+    assert len(text.splitlines()[0]) < 60 and 'planned_T 1.250 s' in text
 
 
 def test_a_lost_result_is_ended_by_a_later_one_or_by_the_timeout():

@@ -244,7 +244,7 @@ def test_the_ghost_has_the_verdicts_colour_and_goes_with_the_result(system):
             assert REFUSED_HOLD - 0.1 <= (held[-1] - held[0]) * 1e-9 <= REFUSED_HOLD
             continue
         assert verdict['reachable'] is (goal['kind'] == 'reachable')
-        assert f'T {verdict["planned_T"]:.3f} s' in texts[0]
+        assert f'planned_T {verdict["planned_T"]:.3f} s' in texts[0]
         remaining = np.array([float(t.split('remaining ')[1].split(' s')[0]) for t in texts])
         # it counts down from the planned T to zero; the exact start (the
         # simulator's 'moving' status, a hint) can come after the first arrays,

@@ -18,7 +18,7 @@ not say (only m2 and I2 enter (2.1)); its drawing offset is
 
 A goal adds a translucent ghost arm at its target (:func:`ghost_shapes`),
 coloured by its verdict (:func:`verdict_class`), and one text
-(:func:`text_shape`) with the goal id, the planned T and the remaining
+(:func:`text_shape`) with the goal id, its planned_T and the remaining
 time. Namespaces and ids are fixed, so that each marker replaces its
 previous version: ``TEXT_NS`` id 0 comes first in every array, then
 ``ARM_NS`` ids 0-6, then ``GHOST_NS`` ids 0-4.
@@ -195,7 +195,7 @@ def ghost_ids():
 
 def goal_text(goal_id, planned_T, remaining, verdict_kind, error=None):
     """
-    Return the text of a goal: its id (shortened), T (planned) and the time left.
+    Return the text of a goal: its id (shortened), its planned_T and the time left.
 
     ``planned_T`` and ``remaining`` in s (None when unknown); a refused goal
     shows why (shortened).
@@ -205,7 +205,7 @@ def goal_text(goal_id, planned_T, remaining, verdict_kind, error=None):
         reason = str(error) if error else 'no trajectory'
         reason = reason if len(reason) <= 48 else reason[:45] + '...'
         return f'{words}\nrefused: {reason}'
-    planned = 'T n/a' if planned_T is None else f'T {planned_T:.3f} s'
+    planned = 'planned_T n/a' if planned_T is None else f'planned_T {planned_T:.3f} s'
     left = '' if remaining is None else f'\nremaining {max(remaining, 0.0):.2f} s'
     kind = 'in R(M*)' if verdict_kind == 'reachable' else 'velocity-limited'
     return f'{words} ({kind})\n{planned}{left}'
