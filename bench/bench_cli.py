@@ -10,7 +10,7 @@ rows outside R(M*) and those that need T_v (T* not attainable within the
 velocity limits), and the share of those on an arc of the reachable set
 (the vectorised Newton's method).
 
-Prints a table in Markdown, to paste into the README.
+Prints a table in Markdown, to paste into docs/benchmarks.md.
 """
 
 import argparse

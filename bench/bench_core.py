@@ -9,7 +9,7 @@ Benchmark of the planner core, side by side with Ruckig (``make bench``).
   the torque limits), for the same targets: median time, throughput, the ratio
   and both minimum times.
 
-Prints a table in Markdown, to paste into the README.
+Prints a table in Markdown, to paste into docs/benchmarks.md.
 """
 
 import argparse

@@ -15,7 +15,7 @@ Benchmark of planning from a moving start, side by side with Ruckig (``make benc
   restriction of the torque limits, so the ratio is at least 1 when both
   are time-optimal: a check of ours as well.
 
-Prints a table in Markdown, to paste into the README.
+Prints a table in Markdown, to paste into docs/benchmarks.md.
 
     .venv/bin/python bench/bench_moving_start.py [--states 10000] [--repeat 3]
 """

@@ -13,7 +13,7 @@ rest. Without DDS: a pure sweep of the model, in about 3 minutes on 2 cores.
 
 Prints, per pair of gains, the total time / exact-model T on each plant, the
 worst and the mean, best first. The defaults, kp [10, 100] and kd [90, 40],
-are among the best (the README's study says why and what they cost).
+are among the best (docs/real-arm.md's study says why and what they cost).
 
     .venv/bin/python bench/tune_gains.py [--latency 0.08] [--jobs 2]
                                          [--joint2-angle absolute|relative]

@@ -12,7 +12,7 @@ those namespaces: they have no route to anything but each other.
 
 Layout: reach_server on host ``a``; simulator, recorder and the operator on
 host ``b`` (on one host all of them on ``h``). :func:`evaluate` turns the
-operator's report and the recorder's files into the figures of the README.
+operator's report and the recorder's files into the figures of docs/network.md.
 """
 
 import json

@@ -1,5 +1,5 @@
 """
-The parameter tables: pure validation, the README, and every node's start-up and changes.
+The parameter tables: pure validation, docs/parameters.md, and every node's start-up and changes.
 
 The pure part runs in milliseconds; the process part starts real nodes and
 talks to their parameter services over DDS, as ``ros2 param set`` does.

@@ -2,9 +2,9 @@
 The parameter table of every node, in one place (pure: no ROS).
 
 Each node declares, validates and applies exactly these entries through
-``ros_common.bind_parameters``; the README's parameter tables are generated
-from them (``python -m twolink_reach_ros.control.node_parameters``) and a test keeps
-the README equal to that output.
+``ros_common.bind_parameters``; the tables of docs/parameters.md are generated
+from them (``tools/update-readme``; ``python -m twolink_reach_ros.control.node_parameters``
+prints them) and a test keeps the page equal to that output.
 """
 
 import sys
