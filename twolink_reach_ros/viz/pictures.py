@@ -135,28 +135,43 @@ class _Labels:
         Add ``text`` at the best of ``candidates`` [(anchor, (dx, dy) points, ha, va)].
 
         The marker of ``owner`` (the one the label names) is no obstacle to it.
+        The label is laid out once: its box at each candidate follows from its
+        size, the anchor, the offset and the alignment.
         """
+        anchor, offset, ha, va = candidates[0]
+        label = self.ax.annotate(text, anchor, xytext=offset, textcoords='offset points',
+                                 ha=ha, va=va, **style)
+        text_box = label.get_window_extent(self.renderer)
+        patch = label.get_bbox_patch()
+        outer = text_box
+        if patch is not None:
+            label.update_bbox_position_size(self.renderer)
+            outer = patch.get_window_extent(self.renderer)
+        # the box around the text's own extent: the margins of a bbox patch, if any
+        left, right = text_box.x0 - outer.x0 + 1.0, outer.x1 - text_box.x1 + 1.0
+        below, above = text_box.y0 - outer.y0 + 1.0, outer.y1 - text_box.y1 + 1.0
+        width, height = text_box.width, text_box.height
+        scale = self.ax.figure.dpi / 72.0
         best = None
         for anchor, offset, ha, va in candidates:
-            label = self.ax.annotate(text, anchor, xytext=offset, textcoords='offset points',
-                                     ha=ha, va=va, **style)
-            extent = label.get_window_extent(self.renderer)
-            patch = label.get_bbox_patch()
-            if patch is not None:
-                label.update_bbox_position_size(self.renderer)
-                extent = patch.get_window_extent(self.renderer)
-            box = (extent.x0 - 1.0, extent.y0 - 1.0, extent.x1 + 1.0, extent.y1 + 1.0)
+            x, y = self.ax.transData.transform(anchor)
+            x += offset[0] * scale
+            y += offset[1] * scale
+            x0 = x - {'left': 0.0, 'center': 0.5, 'right': 1.0}[ha] * width
+            y0 = y - {'bottom': 0.0, 'center': 0.5, 'top': 1.0}[va] * height
+            box = (x0 - left, y0 - below, x0 + width + right, y0 + height + above)
             cost = self._cost(box, owner)
             if best is None or cost < best[0]:
-                if best is not None:
-                    best[1].remove()
-                best = (cost, label, box)
-            else:
-                label.remove()
+                best = (cost, (anchor, offset, ha, va), box)
             if cost == 0.0:
                 break
+        anchor, offset, ha, va = best[1]
+        label.xy = anchor
+        label.set_position(offset)
+        label.set_horizontalalignment(ha)
+        label.set_verticalalignment(va)
         self.obstacles.append((best[2], None, 0.0))
-        return best[1]
+        return label
 
 
 def _around(anchor, distance=7):
