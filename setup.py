@@ -8,6 +8,7 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    package_data={package_name: ['py.typed']},      # the API's type hints (PEP 561)
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -21,7 +22,6 @@ setup(
     maintainer_email='maintainers@twolink-reach.invalid',
     description='Time-optimal relay control and reachable domains of a two-link arm.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'twolink_reach = twolink_reach_ros.apps.cli:main',

@@ -24,12 +24,12 @@ from twolink_reach_ros.core.params import ParameterError, read_parameter_file
 WAITS = ('verdict', 'result')
 
 
-def add_parser(subparsers):
-    """Add the ``send`` subcommand to the ``twolink_reach`` parser."""
-    send = subparsers.add_parser(
-        'send', help='send one goal to a running reach_server; print its verdict (and result)',
-        description='Send one goal to a running reach_server and print its verdict '
-                    '(and result) as JSON lines.')
+#: What ``twolink_reach --help`` says of it.
+HELP = 'send one goal to a running reach_server; print its verdict (and result) as JSON'
+
+
+def add_arguments(send):
+    """Add the arguments of ``send`` to its parser."""
     send.add_argument('target', nargs=2, type=float, metavar='PHI',
                       help="target configuration PHI1 PHI2 (rad, in the server's "
                            'joint2_angle convention)')
@@ -44,7 +44,7 @@ def add_parser(subparsers):
     send.add_argument('--timeout', type=float, default=10.0, metavar='S',
                       help='seconds to wait for the server, for the verdict and (from the '
                            "motion's planned end) for the result (default 10)")
-    return send
+    send.set_defaults(ros_args=())
 
 
 def _joint_names(path):
@@ -58,8 +58,9 @@ def _joint_names(path):
     return tuple(names)
 
 
-def run(parser, args, ros_args=()):
+def run(parser, args):
     """Send the goal of ``args``; return the exit code (see the module docstring)."""
+    ros_args = list(args.ros_args)
     if not args.timeout > 0:
         parser.error('--timeout must be positive')
     try:
