@@ -205,6 +205,26 @@ def test_a_goal_the_server_never_answered_and_its_resend():
     assert sorted(h.items(run)) == sorted(resent) and h.close_reason(run) == 'done'
 
 
+def test_a_burst_answered_over_longer_than_the_verdict_timeout_loses_no_run():
+    # 40 goals at once; the server answers one every 0.1 s, 4 s in all (verdict_timeout 1 s):
+    # a goal whose older ones are still being answered is not given up, one skipped is
+    h = Harness(verdict_timeout=1.0)
+    for i in range(40):
+        h.send(rt.Goal(i * 1000, f'b{i}', f'goal:{i}'))
+    for i in range(40):
+        if i != 20:                         # the server never got b20
+            h.send(rt.Verdict(100 * MS * (i + 1), f'b{i}', False, f'verdict:{i}'))
+        h.tick_until(100 * MS * (i + 1) + 50 * MS)
+    h.tick_until(6 * S)
+    runs = {run.label: run for run in h.runs()}
+    assert len(runs) == 40
+    assert all(h.items(runs[f'b{i}']) == [f'goal:{i}', f'verdict:{i}'] for i in range(40)
+               if i != 20)
+    assert h.close_reason(runs['b20']) == 'no-verdict'
+    # given up a verdict_timeout after the server answered the goal after it
+    assert 2.2 * S <= h.closed_at(runs['b20']) <= 2.2 * S + 60 * MS
+
+
 def test_a_resend_before_the_verdict_timeout_is_answered_in_goal_order():
     # two goals 'x', one verdict: it belongs to the oldest run of 'x' that lacks one
     h = Harness(verdict_timeout=1.0)

@@ -41,7 +41,8 @@ The rules:
    without a trajectory, a "moving" to one without "moving" and without an
    end status, a "done", "preempted" or "aborted" to one without such a
    status, a result to one without a result (never to a run whose verdict
-   said that no trajectory follows, see below). A verdict that no run lacks
+   said that no trajectory follows, see below, unless the result is
+   ``rejected``, which only such a run gets). A verdict that no run lacks
    opens a run at once (a verdict is never a correction: its goal joins the
    run). Another event message of an id that open runs have, none of which
    lacks it, waits ``hold_ns`` for its run to appear (a younger goal of that
@@ -79,7 +80,10 @@ The rules:
    real_time_factor 0) is waited for, so a run never waits past its
    motion's end, as the stream shows it, plus ``close_delay_ns``. A run with no
    verdict and nothing else after ``verdict_timeout_ns`` is closed
-   ("no-verdict"), a run open for ``max_run_ns`` too ("max-duration").
+   ("no-verdict"), counted from its goal, or from the latest verdict of an
+   older run while the server is still answering older goals (it answers in
+   order: a burst is answered over seconds); a run open for ``max_run_ns``
+   is closed too ("max-duration").
 """
 
 from collections import Counter, deque
@@ -331,6 +335,7 @@ class Router:
         self._waiting = deque()             # event messages waiting for their run
         self._windows = []                  # [(run, start, end or None)], oldest run first
         self._dirty = True                  # runs changed: refresh the windows and decide
+        self._answered = (0, 0)             # (number, receive time) of the latest run answered
 
     # -- the interface ----------------------------------------------------------
 
@@ -458,6 +463,8 @@ class Router:
                 self._merge(match, run, out)    # its goal came after its motion's statuses
             if run is not None:
                 run.verdict = True
+                if run.number > self._answered[0]:
+                    self._answered = (run.number, event.now_ns)
                 run.motion = bool(event.trajectory)
                 run.target = event.target
         elif kind == 'trajectory':
@@ -473,8 +480,14 @@ class Router:
         elif kind == 'status':
             run = self._status_run(event, runs, correction)
         elif kind == 'result':
-            # the server's result of an accepted goal: a run without motion only at last
-            run = next((r for r in runs if r.result is None and r.motion is not False), None)
+            # the server's result of an accepted goal: a run without motion only at last,
+            # but a 'rejected' one (a refused goal's, at once) first to such a run
+            run = None
+            if event.outcome == 'rejected':
+                run = next((r for r in runs if r.result is None and r.motion is False), None)
+            if run is None:
+                run = next((r for r in runs if r.result is None and r.motion is not False),
+                           None)
             if run is None and correction:
                 run = next((r for r in runs if r.result is None), None)
             if run is not None:
@@ -634,34 +647,40 @@ class Router:
         """Bring the windows up to date and mark the runs that ended (rules 3 and 5)."""
         runs = self.runs
         latest = self.latest_stamp_ns
+        starts = [run.start_ns for run in runs]
+        # the younger runs that can end an older one's window, nearest last: a run that
+        # neither started nor may move (a refused goal) is passed over, so a burst of
+        # refusals costs no scan at all
+        younger = []
         for i in range(len(runs) - 1, -1, -1):         # youngest first
             run = runs[i]
-            start = run.start_ns
+            start = starts[i]
             # the next younger motion ends this one, unless a run between may still move
-            for younger in runs[i + 1:]:
-                other = younger.start_ns
-                if other is not None and (start is None or other > start):
+            for j in reversed(younger):
+                other = starts[j]
+                if other is None:                   # it may still move: nothing known yet
+                    break
+                if start is None or other > start:
                     if run.superseded_ns is None or other < run.superseded_ns:
                         run.superseded_ns = other   # kept: the younger run may close first
                     break
-                if other is None and _may_move(younger):
-                    break
-            if run.ended_ns is not None:
-                continue
-            reason = None
-            if run.terminal is not None:
-                reason = run.terminal
-            elif run.result is not None:
-                reason = run.result
-            elif run.motion is False:
-                reason = 'verdict'
-            elif run.superseded_ns is not None and (
-                    (start is None and not run.trajectories)
-                    or (latest is not None and latest >= run.superseded_ns)):
-                reason = 'superseded'
-            if reason is not None:
-                run.ended_ns, run.end = now_ns, reason
-        self._windows = [(r, r.start_ns, r.end_ns) for r in runs if r.start_ns is not None]
+            if run.ended_ns is None:
+                reason = None
+                if run.terminal is not None:
+                    reason = run.terminal
+                elif run.result is not None:
+                    reason = run.result
+                elif run.motion is False:
+                    reason = 'verdict'
+                elif run.superseded_ns is not None and (
+                        (start is None and not run.trajectories)
+                        or (latest is not None and latest >= run.superseded_ns)):
+                    reason = 'superseded'
+                if reason is not None:
+                    run.ended_ns, run.end = now_ns, reason
+            if start is not None or _may_move(run):
+                younger.append(i)
+        self._windows = [(r, s, r.end_ns) for r, s in zip(runs, starts) if s is not None]
         self._dirty = False
 
     def _advance(self, now_ns, out):
@@ -675,9 +694,14 @@ class Router:
         if changed:
             self._refresh(now_ns)
         self._drain(now_ns, out, changed=changed)
+        answered_number, answered_ns = self._answered
         for run in list(self.runs):
             age = now_ns - run.opened_ns
-            if run.ended_ns is None and run.untouched and age >= settings.verdict_timeout_ns:
+            # the server answers its goals in order: while it still answers older ones
+            # (a burst), this one's verdict is not overdue
+            waited = age if answered_number >= run.number else min(
+                age, now_ns - answered_ns)
+            if run.ended_ns is None and run.untouched and waited >= settings.verdict_timeout_ns:
                 run.ended_ns, run.end = now_ns, 'no-verdict'
                 self._close(run, 'no-verdict', out)
             elif age >= settings.max_run_ns:

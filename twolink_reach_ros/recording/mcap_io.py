@@ -17,6 +17,7 @@ recorder knows of the run (written when the run is closed).
 
 from collections import namedtuple
 import datetime
+from functools import lru_cache
 import json
 from pathlib import Path
 import re
@@ -136,7 +137,7 @@ class BagWriter:
     def add_topic(self, topic, type_name, qos_profiles=()):
         """Register ``topic`` (once) and return its channel id."""
         if topic not in self._channels:
-            metadata = {'offered_qos_profiles': qos_yaml(list(qos_profiles)),
+            metadata = {'offered_qos_profiles': _qos_yaml(json.dumps(list(qos_profiles))),
                         'topic_type_hash': type_hash(type_name)}
             self._channels[topic] = self._writer.register_channel(
                 topic=topic, message_encoding='cdr',
@@ -192,6 +193,12 @@ class BagWriter:
 
     def __exit__(self, *exc_info):
         self.close()
+
+
+@lru_cache(maxsize=256)
+def _qos_yaml(profiles_json):
+    """Return rosbag2's QoS YAML of profiles given as JSON (one YAML dump per set)."""
+    return qos_yaml(json.loads(profiles_json))
 
 
 def parameters_record(parameters, joint_names=None, joint2_angle=None):

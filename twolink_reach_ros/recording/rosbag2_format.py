@@ -20,6 +20,7 @@ text. The tests check that rosbags parses our text to the installed hash.
 :mod:`cdr`'s job.)
 """
 
+from functools import lru_cache
 import importlib
 import json
 import os
@@ -85,6 +86,7 @@ def _dependencies(text, package):
     return sorted(found)
 
 
+@lru_cache(maxsize=None)
 def message_definition(type_name):
     """
     Return the complete ``ros2msg`` definition of ``type_name`` as rosbag2 writes it.
@@ -110,6 +112,7 @@ def message_definition(type_name):
     return text_of(type_name, 50)
 
 
+@lru_cache(maxsize=None)
 def type_hash(type_name):
     """Return the RIHS01 type hash of ``type_name`` from its installed ``.json``."""
     path = interface_file(type_name, '.json')

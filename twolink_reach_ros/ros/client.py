@@ -45,8 +45,12 @@ from twolink_reach_ros.ros import ros_common
 #: How often the client looks at the graph while it waits for the server [s].
 POLL_PERIOD = 0.02
 #: The graph must not have changed for this long before the first goal goes out [s]:
-#: longer than the nodes' participant announcement period (0.25 s, config/fastdds.xml).
-GRAPH_QUIET = 0.35
+#: twice the nodes' participant announcement period (0.25 s, config/fastdds.xml), so
+#: that a node that announces late (a busy machine) is still found.
+GRAPH_QUIET = 0.5
+#: ... and the client must have been in the graph this long [s]: a new participant is
+#: found by every running node within an announcement period or two of its own start.
+DISCOVERY_TIME = 1.0
 
 
 class ClientError(RuntimeError):
@@ -80,6 +84,7 @@ class ReachClient:
         self._prefix = f'goal-{uuid.uuid4().hex[:6]}'
         self._ready = False
         self._gap = 0
+        self._created = time.monotonic()
         self.goal_pub = node.create_publisher(JointState, ros_common.GOAL_TOPIC,
                                               ros_common.EVENT_QOS)
         self.readers = [
@@ -205,11 +210,13 @@ class ReachClient:
         Ready when a node that subscribes to the goals and publishes verdicts
         (the server) is in the graph, every goal subscription the graph shows
         has matched our writer, our verdict and result readers have matched a
-        writer each, and the graph has not changed for :data:`GRAPH_QUIET`
-        seconds: a process just started discovers the others one by one
-        (each announces itself periodically, every 0.25 s with the package's
-        Fast DDS profile), and a recorder found after the goal was sent would
-        miss it. Raises :class:`NoServer` when no server matched in time. A
+        writer each, the graph has not changed for :data:`GRAPH_QUIET`
+        seconds and the client is :data:`DISCOVERY_TIME` old: a process just
+        started discovers the others one by one (each announces itself
+        periodically, every 0.25 s with the package's Fast DDS profile), and a
+        recorder found after the goal was sent would miss it (a volatile
+        writer does not send a reader what it published before it matched).
+        Raises :class:`NoServer` when no server matched in time. A
         subscription that the graph shows but that never matches (an
         incompatible QoS) does not stop the client: after ``timeout`` it goes
         on with the ones that did, with a warning.
@@ -222,7 +229,8 @@ class ReachClient:
             if current != state:
                 state, since = current, now
             shown, matched, readers, _, server = state
-            if server and readers and matched >= shown and now - since >= GRAPH_QUIET:
+            if (server and readers and matched >= shown and now - since >= GRAPH_QUIET
+                    and now - self._created >= DISCOVERY_TIME):
                 break
             if now >= deadline:
                 if server and readers and matched >= 1:

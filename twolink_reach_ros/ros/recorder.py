@@ -80,6 +80,8 @@ class Recorder(Node):
         settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
         self.names = {role: ros_common.resolved(self, role) for role in SUBSCRIPTIONS}
         self.core = RecorderCore(settings, self.names, self._offered_qos, self._log)
+        self.pending = []           # (received_ns, role, data) taken, not yet routed
+        self.clock = (0, 0)         # (latest receive time routed, wall time it was routed)
         self._apply(settings, ())
         self.core.check_output_dir()
         self.subscriptions_of = {
@@ -131,11 +133,49 @@ class Recorder(Node):
         return profiles or [qos_to_dict(SUBSCRIPTIONS[role][1])]
 
     def _callback(self, role):
-        on_message = self.core.on_message
+        """
+        Return the callback of a role's subscription: it takes every message waiting.
 
-        def callback(data):
-            on_message(role, data, time.time_ns())
+        rclpy's executor hands each ready subscription one message per turn, so
+        under a backlog the topics drift apart by hundreds of messages (a run's
+        trajectory was routed seconds before its goal and verdict). So each
+        callback empties its subscription's queue into :attr:`pending`, with
+        the time DDS received each message, and :meth:`_tick` routes them in
+        that order: across topics the order of arrival, whatever the backlog.
+        """
+        pending = self.pending
+
+        def callback(data, info):
+            pending.append((info['received_timestamp'], role, data))
+            self._take(role)
         return callback
+
+    def _take(self, role):
+        """Take every message waiting in the subscription of ``role`` into :attr:`pending`."""
+        subscription = self.subscriptions_of[role]
+        pending = self.pending
+        with subscription.handle:
+            while True:
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    return
+                pending.append((taken[1]['received_timestamp'], role, taken[0]))
+
+    def _route_pending(self):
+        """
+        Route what the callbacks took, in the order DDS received it.
+
+        Returns the latest receive time routed, None when nothing was waiting.
+        """
+        for role in self.subscriptions_of:  # what DDS holds now, of every topic
+            self._take(role)
+        if not self.pending:
+            return None
+        batch, self.pending[:] = sorted(self.pending, key=lambda m: m[0]), []
+        on_message = self.core.on_message
+        for received_ns, role, data in batch:
+            on_message(role, data, received_ns)
+        return batch[-1][0]
 
     def _on_sigint(self, signum, frame):
         """
@@ -155,7 +195,15 @@ class Recorder(Node):
             'Ctrl-C again to stop at once)')
 
     def _tick(self):
-        now_ns = time.time_ns()
+        # the recorder's clock is the time its latest message was received, plus the
+        # wall time since it was routed: a backlog does not make a run look older than
+        # it is (its last messages are still queued), and time goes on when none come
+        latest = self._route_pending()
+        wall_ns = time.time_ns()
+        if latest is not None:
+            self.clock = (latest, wall_ns)
+        received, routed = self.clock
+        now_ns = received + (wall_ns - routed) if received else wall_ns
         if not self.all_matched and all(
                 sub.get_publisher_count() for sub in self.subscriptions_of.values()):
             # DDS has matched a publisher to every subscription (the graph shows them
@@ -175,6 +223,7 @@ class Recorder(Node):
 
     def close(self):
         """Write every run and close every file (called on shutdown)."""
+        self._route_pending()
         self.core.finish(time.time_ns())
 
 

@@ -1,0 +1,151 @@
+"""
+Every goal heard, every run recorded: goals sent once, each from a fresh process.
+
+Real nodes as processes over DDS (reach_server, simulator, recorder), and
+goals sent the ways a user sends them from the command line:
+
+- ``twolink_reach send`` from a new process each time (the package's
+  client: it waits for the server and every recorder, publishes once, keeps
+  the goal until every reader has it);
+- a stand-in for ``ros2 topic pub --once`` (test/ros2_topic_pub.py) with
+  the options the docs give.
+
+The harder ways (a plain client, a burst, 1 kHz) are in test_delivery_load.py,
+which shares the helpers here. A run file is complete when it holds the
+goal, the verdict, the trajectory, "moving" and "done", the result and every
+joint state the simulator published during the motion
+(ros_harness.run_problems).
+"""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import pytest
+from ros_harness import (BIN, ensure_rclpy, Listener, node_command, NodeProcess, ROOT,
+                         run_problems)
+from twolink_reach_ros.recording import mcap_io
+
+pytestmark = pytest.mark.ros
+
+PARAMS = ROOT / 'config' / 'params.yaml'        # joint 2 relative, as a user's arm
+TARGETS = [(0.3, 0.1), (0.0, 0.0)]              # there and back: every goal moves
+
+
+def goal_files(directory):
+    """Return {goal id: [paths]} of the run files in ``directory`` (probes left out)."""
+    found = {}
+    for path in sorted(Path(directory).glob('*_goal-*.mcap')):
+        goal_id = mcap_io.RUN_FILE_PATTERN.match(path.name).group('goal')
+        if not goal_id.startswith('probe'):
+            found.setdefault(goal_id, []).append(path)
+    return found
+
+
+class Nodes:
+    """reach_server, simulator and recorder (and more) as processes, stopped like Ctrl-C."""
+
+    def __init__(self, output_dir, server=(), simulator=('real_time_factor:=0.0',),
+                 recorder=(), visualizer=False):
+        self.output_dir = Path(output_dir)
+        self.processes = [
+            NodeProcess(node_command('reach_server', *server, params_file=PARAMS)),
+            NodeProcess(node_command('simulator', *simulator, params_file=PARAMS)),
+            NodeProcess(node_command('recorder', f'output_dir:={self.output_dir}', *recorder,
+                                     params_file=PARAMS))]
+        if visualizer:
+            self.processes.append(NodeProcess(node_command('visualizer', params_file=PARAMS)))
+
+    def wait_until_recording(self, listener):
+        """Wait until the nodes serve and the recorder records (a probe, recorded whole)."""
+        listener.wait_for_system(recorder_dir=self.output_dir)
+
+    def stop(self):
+        codes = [process.stop() for process in self.processes]
+        assert codes == [0] * len(codes), '\n'.join(p.output() for p in self.processes)
+
+    def output(self):
+        return '\n'.join(p.output() for p in self.processes)
+
+
+def wait_for_files(directory, ids, timeout=20.0):
+    """Wait until every goal of ``ids`` has a closed run file; return {id: path}."""
+    deadline = time.monotonic() + timeout
+    while True:
+        files = goal_files(directory)
+        closed = {}
+        for goal_id in ids:
+            for path in files.get(goal_id, []):
+                try:
+                    mcap_io.check_file(path)
+                    closed[goal_id] = path
+                except mcap_io.McapFileError:
+                    pass
+        if len(closed) == len(ids) or time.monotonic() > deadline:
+            return closed
+        time.sleep(0.2)
+
+
+@pytest.fixture(scope='module')
+def system(tmp_path_factory):
+    """Run the nodes of the one-shot tests, recording into a directory of the module."""
+    ensure_rclpy()
+    output = tmp_path_factory.mktemp('runs')
+    nodes = Nodes(output)
+    listener = Listener('twolink_delivery_probe')
+    try:
+        nodes.wait_until_recording(listener)
+        yield nodes, output
+    finally:
+        listener.close()
+        nodes.stop()
+
+
+def test_twenty_one_shot_sends_from_fresh_processes(system):
+    nodes, output = system
+    ids = [f'once-{i}' for i in range(20)]
+    for i, goal_id in enumerate(ids):
+        target = TARGETS[i % 2]
+        done = subprocess.run(
+            [str(BIN / 'twolink_reach'), 'send', *map(str, target), '--id', goal_id,
+             '--params', str(PARAMS), '--wait', 'result', '--timeout', '20'],
+            capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, (goal_id, done.stdout, done.stderr)
+        verdict, result = (json.loads(line) for line in done.stdout.splitlines())
+        assert verdict['goal_id'] == goal_id and verdict['accepted'] and verdict['trajectory']
+        assert verdict['target'] == list(target)
+        assert result['goal_id'] == goal_id and result['outcome'] == 'succeeded'
+    files = wait_for_files(output, ids)
+    assert sorted(files) == sorted(ids), nodes.output()[-4000:]
+    for goal_id, path in files.items():
+        assert run_problems(path)[0] == [], (goal_id, path)
+    assert all(len(paths) == 1 for goal_id, paths in goal_files(output).items()
+               if goal_id in ids)
+
+
+def test_ros2_topic_pub_once_with_the_documented_options(system):
+    """``ros2 topic pub --once -w 2 --keep-alive 2``: the server and the recorder hear it."""
+    _, output = system
+    listener = Listener('twolink_delivery_listener')
+    ids = [f'pub-{i}' for i in range(4)]
+    try:
+        for i, goal_id in enumerate(ids):
+            q = TARGETS[i % 2]
+            values = (f'{{header: {{frame_id: {goal_id}}}, name: [joint1, joint2], '
+                      f'position: [{q[0]}, {q[1]}]}}')
+            done = subprocess.run(
+                [sys.executable, str(Path(__file__).with_name('ros2_topic_pub.py')), '--once',
+                 '-w', '2', '--keep-alive', '2', '/twolink/goal', 'sensor_msgs/msg/JointState',
+                 values], capture_output=True, text=True, timeout=60)
+            assert done.returncode == 0, done.stderr
+            result = listener.result_of(goal_id, timeout=20.0)
+            assert result['outcome'] == 'succeeded'
+            assert listener.verdict_of(goal_id)['accepted']
+    finally:
+        listener.close()
+    files = wait_for_files(output, ids)
+    assert sorted(files) == sorted(ids)
+    for path in files.values():
+        assert run_problems(path)[0] == []
