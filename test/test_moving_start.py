@@ -34,15 +34,17 @@ T (1 - e) is shorter than the stopping time are infeasible on every grid
 import math
 
 from exact import near
+import halfpath_oracle
 from lp_transcription import reach_ratio, stop_feasible, support
 import numpy as np
 from parameter_sets import ALL
 import pytest
 from test_velocity_limited import CASES
 
-from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.moving_start import (check_start_velocity, minimum_time_unconstrained,
-                                                 plan_from_state, plan_stop, StartVelocityError)
+from twolink_reach_ros.core import minimum_time, tolerances
+from twolink_reach_ros.core.moving_start import (_dimensionless, check_start_velocity,
+                                                 minimum_time_unconstrained, plan_from_state,
+                                                 plan_stop, StartVelocityError)
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
@@ -138,7 +140,6 @@ def arc_states(p, count, seed):
     its minimum time exceeds that T and is found on the arc (this only picks
     cases; what is checked of them is independent).
     """
-    from twolink_reach_ros.core.moving_start import _profiles, _vertex
     rng = np.random.default_rng(seed)
     b, c, tau = p.I2 * p.a2, p.J * p.a1, p.time_scale
     found = []
@@ -148,8 +149,7 @@ def arc_states(p, count, seed):
         u0 = p.J * velocity[0] * tau + z0
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.05, 4.0)
         cone = ((5, 2) if p.M > 1.0 else (1, 4))[int(rng.integers(2))]
-        profile = _profiles(p.M, b, c, u0, z0, horizon, {})
-        d_psi, d_z = _vertex(cone, profile).displacement()
+        d_psi, d_z = minimum_time.vertex_displacement(p.M, b, c, u0, z0, cone, horizon)
         target = ((d_psi - d_z) / p.J, d_z / p.I2)
         if plan_from_state(p, (0.0, 0.0), velocity, target).critical == 'arc':
             found.append(((0.0, 0.0), velocity, target))
@@ -242,17 +242,28 @@ def test_arcs_agree_with_linear_program_many(name):
 
 
 @pytest.mark.parametrize('case', sorted(CASES) + sorted(ALL))
-def test_rest_start_agrees_with_velocity_limited(case):
-    """Check two routes to one answer: from rest both planners give one T."""
+def test_rest_start_agrees_with_the_half_path_oracle(case):
+    """
+    Check two routes to one answer: from rest the planner and the half-path oracle give one T.
+
+    The oracle (test/halfpath_oracle.py) builds the time from symmetric half
+    paths and its own piecewise-linear machinery; the planner from the
+    faces and arcs of the reachable set from any state. Both the rest-to-rest
+    plan and the plan from a zero start velocity are checked, and the face
+    (or the arc) that binds.
+    """
     p = CASES.get(case) or ALL[case]
     rng = np.random.default_rng(7)
     size = 10.0 ** rng.uniform(-2.5, 1.0, 150)
     angle = rng.uniform(0.0, 2.0 * math.pi, 150)
     for s, a in zip(size, angle):
         target = (0.3 + s * math.cos(a), -0.2 + s * math.sin(a))
+        oracle_T, oracle_critical = halfpath_oracle.minimum_time(p, (0.3, -0.2), target)
         rest = plan_velocity_limited(p, (0.3, -0.2), target)
         moving = plan_from_state(p, (0.3, -0.2), (0.0, 0.0), target)
-        assert near(moving.T, rest.T, rel=1e-9, atol=1e-12), (case, target, moving.T, rest.T)
+        assert near(rest.T, oracle_T, rel=1e-9, atol=1e-12), (case, target, rest.T, oracle_T)
+        assert near(moving.T, oracle_T, rel=1e-9, atol=1e-12), (case, target, moving.T)
+        assert rest.critical.split('/')[0] == oracle_critical, (case, target, rest.critical)
         assert near(moving.T_unconstrained, rest.T_star, rel=1e-12), (case, target)
 
 
@@ -325,7 +336,6 @@ def test_arc_family_support_against_linear_program(name):
     of lambda in the cut-off cone; the grid LP's maximum is at most it and
     within its discretisation error of it.
     """
-    from twolink_reach_ros.core.moving_start import _Arc
     p = ALL[name]
     b, c = p.I2 * p.a2, p.J * p.a1
     rng = np.random.default_rng(700)
@@ -334,7 +344,7 @@ def test_arc_family_support_against_linear_program(name):
         z0 = z_over_b * b
         u0 = z0 + u_over_c * c
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.2, 3.0)
-        arc = _Arc(p.M, b, c, u0, z0)
+        arc = minimum_time.Arc(p.M, b, c, u0, z0)
         for lam in (0.0, 0.4, 1.0):
             member = arc.member(lam, horizon)
             # (u, z) normal of lambda: (1, -lambda) for M > 1, (-lambda, 1) for M < 1
@@ -393,23 +403,21 @@ def test_other_parameters():
 
 
 @pytest.mark.parametrize('name', sorted(ALL))
-def test_arc_fallbacks_agree(name, monkeypatch):
+def test_arc_fallbacks_agree(name):
     """The fallbacks of the arc solve (Newton, nested roots) give the same plans."""
-    import twolink_reach_ros.core.moving_start as ms
     p = ALL[name]
-    cases = arc_states(p, 3, seed=900 + sorted(ALL).index(name))
-    fast = [plan_from_state(p, *case).T for case in cases]
-    newton = ms._arc_newton
-    # Broyden off: Newton from the inner root
-    monkeypatch.setattr(ms, '_arc_newton', lambda *a, broyden=False: None if broyden else
-                        newton(*a))
-    for case, T in zip(cases, fast):
-        plan = plan_from_state(p, *case)
-        assert plan.T == pytest.approx(T, rel=1e-9) and plan.critical == 'arc'
-        check_exact(p, case, plan)
-    # both off: nested monotone roots
-    monkeypatch.setattr(ms, '_arc_newton', lambda *a, **k: None)
-    for case, T in zip(cases, fast):
-        plan = plan_from_state(p, *case)
-        assert plan.T == pytest.approx(T, rel=1e-9) and plan.critical == 'arc'
-        check_exact(p, case, plan)
+    b, c = p.I2 * p.a2, p.J * p.a1
+    for case in arc_states(p, 3, seed=900 + sorted(ALL).index(name)):
+        start, velocity, target = case
+        state = _dimensionless(p, start, check_start_velocity(p, velocity), target)
+        fast = minimum_time.solve(p.M, b, c, *state)
+        assert fast[1] == 'arc'
+        # Broyden off: Newton from the inner root; both off: nested monotone roots
+        for methods in (minimum_time.NEWTON, 0):
+            T, critical, path = minimum_time.solve(p.M, b, c, *state, arc_methods=methods)
+            assert T == pytest.approx(fast[0], rel=1e-9) and critical == 'arc'
+            reach = 1.0 + abs(state[2]) + abs(state[3]) + (b + c) * T
+            bounds, rates = minimum_time.controls(path, p.M, reach)
+            x, y, u_end, z_end = minimum_time.end_state(state[0], state[1], bounds, rates)
+            assert max(abs(x - state[2]), abs(y - state[3]), abs(u_end), abs(z_end)) <= (
+                1e-12 * reach)

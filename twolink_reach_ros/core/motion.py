@@ -181,7 +181,6 @@ class Motion:
                 {k: tuple(v) for k, v in values.items()})
 
 
-@dataclass(frozen=True)
 class TimeOptimalPlan:
     """
     The result of a minimum-time planner under torque and velocity limits (SI units).
@@ -206,30 +205,88 @@ class TimeOptimalPlan:
     - ``end_error``: the largest deviation (rad, rad/s) of the integrated end
       state from the target at rest, before it is set exactly;
     - ``region``: 'Phi0', 'Phi1' or 'Phi2' of section 3 (rest starts; else None).
+
+    The planner hands over its dimensionless controls (segment bounds and
+    (M1, M2) on each, 2.6); the Motion, the switchings and the end error
+    are derived from them when first asked for (by :func:`integrate`, so
+    they are the same numbers as if built at once). The fields are read-only.
     """
 
-    parameters: object
-    start: tuple
-    start_velocity: tuple
-    target: tuple
-    T_unconstrained: float
-    min_time_attainable: bool
-    critical: str
-    switching_times: dict
-    torque_values: dict
-    switching_count: int
-    end_error: float
-    motion: Motion
-    region: object = None
+    __slots__ = ('parameters', 'start', 'start_velocity', 'target', 'T_unconstrained',
+                 'min_time_attainable', 'critical', 'region', 'T', '_bounds', '_controls',
+                 '_motion', '_end_error', '_switching')
+
+    def __init__(self, parameters, start, start_velocity, target, T_unconstrained,
+                 min_time_attainable, critical, bounds=(0.0,), controls=(), region=None,
+                 motion=None, switching=None):
+        self.parameters = parameters
+        self.start = start
+        self.start_velocity = start_velocity
+        self.target = target
+        self.T_unconstrained = T_unconstrained
+        self.min_time_attainable = min_time_attainable
+        self.critical = critical
+        self.region = region
+        self._bounds = bounds
+        self._controls = controls
+        self._motion = motion
+        self._end_error = None if motion is None else 0.0
+        self._switching = switching
+        if motion is not None:
+            self.T = motion.T
+        elif controls:
+            self.T = bounds[-1] * parameters.time_scale          # integrate's last time
+        else:
+            self.T = 0.0
 
     @property
-    def T(self):
-        return self.motion.T
+    def motion(self):
+        """Return the exact :class:`Motion` (integrated from the controls when first asked)."""
+        if self._motion is None:
+            self._build()
+        return self._motion
+
+    @property
+    def end_error(self):
+        if self._end_error is None:
+            self._build()
+        return self._end_error
+
+    def _build(self):
+        if self._controls:
+            self._motion, self._end_error = integrate(
+                self.parameters, self.start, self._bounds, self._controls,
+                start_velocity=self.start_velocity, target=self.target)
+        else:
+            self._motion, self._end_error = at_rest(self.start), 0.0
+
+    @property
+    def switching_times(self):
+        return self._switchings()[0]
+
+    @property
+    def torque_values(self):
+        return self._switchings()[1]
+
+    @property
+    def switching_count(self):
+        times = self._switchings()[0]
+        return len(times['M1']) + len(times['M2'])
 
     @property
     def T_star(self):
         """Return the paper's name of T_unconstrained for a rest start."""
         return self.T_unconstrained
+
+    def _switchings(self):
+        if self._switching is None:
+            p = self.parameters
+            self._switching = self.motion.switching((p.max_torque1, p.max_torque2))
+        return self._switching
+
+    def __repr__(self):
+        return (f'TimeOptimalPlan(start={self.start}, start_velocity={self.start_velocity}, '
+                f'target={self.target}, T={self.T!r}, critical={self.critical!r})')
 
 
 def at_rest(position):
