@@ -16,22 +16,23 @@ velocities within their limits (2.5). Three ways to decide it live here:
 Angles are in rad and velocities in rad/s at this module's boundary.
 """
 
-from dataclasses import dataclass
 import math
 
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.relay import decoupled_squares, plan_relay, region_codes, RelayPlan
+from twolink_reach_ros.core.relay import decoupled_squares, plan_relay, region_codes
 from twolink_reach_ros.core.relay import REGION_NAMES  # noqa: F401 - re-exported
 
 #: Relative slack on the velocity limits, see tolerances.VELOCITY.
 VELOCITY_TOLERANCE = tolerances.VELOCITY
+_SLACK = 1.0 + tolerances.VELOCITY
 
 LIMIT_NAMES = ('max_velocity1', 'max_velocity2')
+_FIRST = LIMIT_NAMES[:1]
+_SECOND = LIMIT_NAMES[1:]
 
 
-@dataclass(frozen=True)
 class Verdict:
     """
     Is the target in R(M*)? With the peak velocities and the plan.
@@ -39,13 +40,18 @@ class Verdict:
     ``reachable``: bool; ``peak_velocity``: (w1, w2) in rad/s, absolute
     values; ``violated``: the parameter names of the violated limits;
     ``plan``: the :class:`relay.RelayPlan` (region, alpha, k, T,
-    switching times and torques as there).
+    switching times and torques as there). The fields are read-only.
     """
 
-    reachable: bool
-    peak_velocity: tuple
-    violated: tuple
-    plan: RelayPlan
+    def __init__(self, reachable, peak_velocity, violated, plan):
+        self.reachable = reachable
+        self.peak_velocity = peak_velocity
+        self.violated = violated
+        self.plan = plan
+
+    def __repr__(self):
+        return (f'Verdict(reachable={self.reachable!r}, peak_velocity={self.peak_velocity!r}, '
+                f'violated={self.violated!r}, plan={self.plan!r})')
 
 
 def violated_limits(parameters, w1, w2):
@@ -60,11 +66,29 @@ def violated_limits(parameters, w1, w2):
 
 
 def verdict(parameters, start, target, gamma=0):
-    """Decide whether ``target`` is in R(M*) from ``start`` (route a, exact)."""
+    """
+    Decide whether ``target`` is in R(M*) from ``start`` (route a, exact).
+
+    The peaks are the relay's velocities at its switching instants, as its
+    Motion has them (RelayPlan.peak_velocity).
+    """
     plan = plan_relay(parameters, start, target, gamma)
-    w = plan.motion.peak_velocity()
-    violated = violated_limits(parameters, w[0], w[1])
-    return Verdict(not violated, w, violated, plan)
+    w1, w2 = plan.peak_velocity()
+    answer = Verdict.__new__(Verdict)
+    answer.peak_velocity = (w1, w2)
+    answer.plan = plan
+    within1 = w1 <= parameters.max_velocity1 * _SLACK       # violated_limits
+    within2 = w2 <= parameters.max_velocity2 * _SLACK
+    answer.reachable = within1 and within2
+    if answer.reachable:
+        answer.violated = ()
+    elif within2:
+        answer.violated = _FIRST
+    elif within1:
+        answer.violated = _SECOND
+    else:
+        answer.violated = LIMIT_NAMES
+    return answer
 
 
 class BatchVerdict:

@@ -11,15 +11,14 @@ does not apply (it starts at rest): the plan is :mod:`moving_start`'s.
 """
 
 from dataclasses import dataclass
-from functools import cached_property
 import math
 
 import numpy as np
 
 from twolink_reach_ros.core.conventions import from_paper
-from twolink_reach_ros.core.domain import boundary, Verdict, verdict
-from twolink_reach_ros.core.moving_start import (check_start_velocity, MovingStartPlan,
-                                                 plan_from_state, plan_stop, StopPlan)
+from twolink_reach_ros.core.domain import boundary, verdict
+from twolink_reach_ros.core.moving_start import (check_start_velocity, plan_from_state, plan_stop,
+                                                 StopPlan)
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
@@ -27,8 +26,13 @@ from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 #: What the server does with a target outside R(M*).
 OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
 
+#: GoalPlan.velocity_limited before it is planned.
+_NOT_PLANNED = object()
 
-@dataclass(frozen=True)
+#: A start at rest, which needs no check (check_start_velocity).
+_AT_REST = (0.0, 0.0)
+
+
 class GoalPlan:
     """
     The answer for one target (the result of planning, in Ruckig's terms).
@@ -44,20 +48,32 @@ class GoalPlan:
     limit), 'moving_start' from a moving start; ``execute``: whether the plan
     is to be executed (false outside R(M*) with ``outside_domain='reject'``,
     and so from every moving start: 'reject' executes the paper's relay
-    only).
+    only). The fields are read-only.
     """
 
-    verdict: Verdict
-    plan: str
-    execute: bool
-    moving_start: MovingStartPlan = None
+    __slots__ = ('verdict', 'plan', 'execute', 'moving_start', '_velocity_limited')
 
-    @cached_property
+    def __init__(self, verdict, plan, execute, moving_start=None):
+        self.verdict = verdict
+        self.plan = plan
+        self.execute = execute
+        self.moving_start = moving_start
+        self._velocity_limited = _NOT_PLANNED
+
+    def __repr__(self):
+        return (f'GoalPlan(verdict={self.verdict!r}, plan={self.plan!r}, '
+                f'execute={self.execute!r}, moving_start={self.moving_start!r})')
+
+    @property
     def velocity_limited(self):
-        if self.verdict is None:
-            return None
-        relay = self.verdict.plan
-        return plan_velocity_limited(relay.parameters, relay.start, relay.target)
+        if self._velocity_limited is _NOT_PLANNED:
+            if self.verdict is None:
+                self._velocity_limited = None
+            else:
+                relay = self.verdict.plan
+                self._velocity_limited = plan_velocity_limited(relay.parameters, relay.start,
+                                                               relay.target)
+        return self._velocity_limited
 
     @property
     def chosen(self):
@@ -200,12 +216,13 @@ def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limit
     if outside_domain not in OUTSIDE_DOMAIN_MODES:
         raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
                          f'got {outside_domain!r}')
-    velocity = check_start_velocity(parameters, start_velocity)
-    if velocity[0] != 0.0 or velocity[1] != 0.0:
-        if gamma not in (0, 1):
-            raise TargetError(f'gamma must be 0 or 1, got {gamma!r}')
-        moving = plan_from_state(parameters, start, velocity, target)
-        return GoalPlan(None, 'moving_start', outside_domain == 'velocity_limited', moving)
+    if type(start_velocity) is not tuple or start_velocity != _AT_REST:
+        velocity = check_start_velocity(parameters, start_velocity)
+        if velocity[0] != 0.0 or velocity[1] != 0.0:
+            if gamma not in (0, 1):
+                raise TargetError(f'gamma must be 0 or 1, got {gamma!r}')
+            moving = plan_from_state(parameters, start, velocity, target)
+            return GoalPlan(None, 'moving_start', outside_domain == 'velocity_limited', moving)
     answer = verdict(parameters, start, target, gamma)
     if answer.reachable:
         return GoalPlan(answer, 'relay', True)

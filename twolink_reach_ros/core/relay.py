@@ -18,19 +18,19 @@ A plan is exact: torques are piecewise constant, so positions are piecewise
 quadratic and are integrated in closed form over each segment.
 """
 
-from dataclasses import dataclass
 import math
 
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.motion import at_rest, integrate, Motion
+from twolink_reach_ros.core.motion import at_rest, integrate
 
 #: Region codes of the vectorised classifier, index into REGION_NAMES.
 REGION_NAMES = ('Phi0', 'Phi1', 'Phi2')
 
 #: Largest |angle| accepted (rad), see tolerances.MAX_ANGLE.
 MAX_ANGLE = tolerances.MAX_ANGLE
+_PHI0 = tolerances.PHI0
 
 
 class TargetError(ValueError):
@@ -39,6 +39,17 @@ class TargetError(ValueError):
 
 def check_configuration(name, values, unit='rad', limit=MAX_ANGLE):
     """Return ``values`` as a tuple of two finite floats, or raise TargetError."""
+    if type(values) is tuple or type(values) is list:
+        if len(values) == 2:
+            first, second = values
+            if type(first) is float and type(second) is float and (
+                    -limit <= first <= limit and -limit <= second <= limit):
+                return first, second            # the common case, checked at once
+    return _checked_configuration(name, values, unit, limit)
+
+
+def _checked_configuration(name, values, unit, limit):
+    """Check ``values`` one by one (check_configuration), with the reason of a refusal."""
     try:
         count = len(values)
     except TypeError:
@@ -93,7 +104,6 @@ def region_of(s_psi, s_2, tolerance=tolerances.PHI0):
     return 'Phi1' if s_psi > s_2 else 'Phi2'
 
 
-@dataclass(frozen=True)
 class RelayPlan:
     """
     The time-optimal relay motion from ``start`` to ``target`` (both at rest).
@@ -108,81 +118,202 @@ class RelayPlan:
       ``{'M1': (...), 'M2': (...)}``, the torque on each interval between
       switchings (one more than times).
     - ``motion``: the exact :class:`motion.Motion`; ``T`` its duration.
+
+    The plan is its dimensionless switching instants t0, t1, t2, its
+    duration and its two torque levels; the Motion and the dictionaries are
+    built from them when first asked for (the same numbers as if built at
+    once). :func:`plan_relay` makes them; the fields are read-only.
     """
 
-    parameters: object
-    start: tuple
-    target: tuple
-    region: str
-    alpha: int
-    k: object
-    gamma: int
-    switching_times: dict
-    torque_values: dict
-    motion: Motion
+    @property
+    def motion(self):
+        if self._motion is None:
+            if self._code >= 0:
+                bounds, controls = self._segments()
+                # the end state is the target at rest; the integration reaches
+                # it up to rounding (the tests check that independently)
+                self._motion = integrate(self.parameters, self.start, bounds, controls,
+                                         target=self.target)[0]
+            else:
+                self._motion = at_rest(self.start)
+        return self._motion
+
+    def _segments(self):
+        """Return the dimensionless segment bounds and controls (M1, M2) of (3.1)-(3.9)."""
+        a, e = self._a, self._e
+        if self._code == 0:
+            return (0.0, self._t0, self._T), ((a, e), (-a, -e))
+        bounds = (0.0, self._t1, self._t0, self._t2, self._T)
+        if self._code == 1:
+            return bounds, ((a, e), (a, -e), (-a, -e), (-a, e))
+        return bounds, ((a, e), (-a, e), (-a, -e), (a, -e))
 
     @property
-    def T(self):
-        return self.motion.T
+    def switching_times(self):
+        return self._switchings()[0]
+
+    @property
+    def torque_values(self):
+        return self._switchings()[1]
+
+    def _switchings(self):
+        """Return the switching instants and torque values of the paper's formulas (SI)."""
+        if self._switching is None:
+            p = self.parameters
+            tau, unit = p.time_scale, p.max_torque2
+            t0, t1, t2, a, e = self._t0, self._t1, self._t2, self._a, self._e
+            if self._code < 0:
+                self._switching = ({'M1': (), 'M2': ()}, {'M1': (0.0,), 'M2': (0.0,)})
+            elif self._code == 0:
+                self._switching = ({'M1': (t0 * tau,), 'M2': (t0 * tau,)},
+                                   {'M1': (a * unit, -a * unit), 'M2': (e * unit, -e * unit)})
+            elif self._code == 1:
+                self._switching = ({'M1': (t0 * tau,), 'M2': (t1 * tau, t2 * tau)},
+                                   {'M1': (a * unit, -a * unit),
+                                    'M2': (e * unit, -e * unit, e * unit)})
+            else:
+                self._switching = ({'M1': (t1 * tau, t2 * tau), 'M2': (t0 * tau,)},
+                                   {'M1': (a * unit, -a * unit, a * unit),
+                                    'M2': (e * unit, -e * unit)})
+        return self._switching
+
+    def peak_velocity(self):
+        """
+        Return the largest |phi1'|, |phi2'| of the motion (rad/s), as Motion.peak_velocity.
+
+        Velocities are piecewise linear: the peaks are at the segment
+        boundaries, accumulated by plan_relay in the arithmetic of
+        motion.integrate (so they equal the Motion's to the last bit), the
+        last boundary at rest.
+        """
+        return self._w1, self._w2
+
+    def __repr__(self):
+        return (f'RelayPlan(start={self.start}, target={self.target}, region={self.region!r}, '
+                f'T={self.T!r})')
 
 
 def plan_relay(parameters, start, target, gamma=0):
     """Plan the time-optimal relay motion of section 3 (see RelayPlan)."""
-    start = check_configuration('start', start)
-    target = check_configuration('target', target)
-    if gamma not in (0, 1):
+    if type(start) is not tuple or type(target) is not tuple or len(start) != 2 or len(
+            target) != 2 or type(start[0]) is not float or type(start[1]) is not float or type(
+            target[0]) is not float or type(target[1]) is not float:
+        start = check_configuration('start', start)
+        target = check_configuration('target', target)
+    elif not (-MAX_ANGLE <= start[0] <= MAX_ANGLE and -MAX_ANGLE <= start[1] <= MAX_ANGLE
+              and -MAX_ANGLE <= target[0] <= MAX_ANGLE and -MAX_ANGLE <= target[1] <= MAX_ANGLE):
+        start = check_configuration('start', start)             # raises with the reason
+        target = check_configuration('target', target)
+    if gamma != 0 and gamma != 1:
         raise TargetError(f'gamma must be 0 or 1, got {gamma!r}')
     p = parameters
-    I2, M = p.I2, p.M
+    I2 = p.I2
+    M = p.M
     d1 = target[0] - start[0]                      # phi_i^T of (2.6)
     d2 = target[1] - start[1]
-    psi, s_psi, s_2 = decoupled_squares(p, d1, d2)
+    psi = p.J * d1 + I2 * d2                       # decoupled_squares
+    s_psi = abs(psi) / M
+    s_2 = I2 * abs(d2)
+    scale = s_psi if s_psi > s_2 else s_2
+    plan = RelayPlan.__new__(RelayPlan)
+    plan.parameters = p
+    plan.start = start
+    plan.target = target
+    plan.gamma = gamma
+    plan._motion = None
+    plan._switching = None
+    plan._t1 = plan._t2 = 0.0
+    if scale == 0.0:
+        # Already at the target: no motion.
+        plan.region = 'Phi0'
+        plan.alpha = 0
+        plan.k = 0
+        plan._code = -1
+        plan._t0 = plan._T = plan._a = plan._e = plan._w1 = plan._w2 = plan.T = 0.0
+        return plan
     sign_psi = 1.0 if psi >= 0.0 else -1.0
     sign_2 = 1.0 if d2 >= 0.0 else -1.0
     g = 1.0 if gamma == 0 else -1.0                # (-1)^gamma
-    scale = max(s_psi, s_2)
-    if scale == 0.0:
-        # Already at the target: no motion.
-        return RelayPlan(p, start, target, 'Phi0', 0, 0, gamma, {'M1': (), 'M2': ()},
-                         {'M1': (0.0,), 'M2': (0.0,)}, at_rest(start))
     t0 = math.sqrt(scale)
     T = 2.0 * t0
+    inv_J = 1.0 / p.J
+    inv_I2 = 1.0 / I2
     tau = p.time_scale
-    unit = p.max_torque2
-    region = region_of(s_psi, s_2)
-    k = None
-    if region == 'Phi0':
+    plan._t0 = t0
+    plan._T = T
+    plan.T = T * tau                               # integrate's last time
+    if abs(s_psi - s_2) <= _PHI0 * scale:          # region_of
         # Phi0 (3.8): both move with one switching at t0 (3.9). k = 0 on the
         # half-line where phi2 and psi have the same sign.
-        alpha = 0 if psi > 0.0 else 1
-        k = 0 if sign_psi == sign_2 else 1
-        m1, m2 = sign_psi * M, sign_2
-        switching = {'M1': (t0 * tau,), 'M2': (t0 * tau,)}
-        values = {'M1': (m1 * unit, -m1 * unit), 'M2': (m2 * unit, -m2 * unit)}
-        bounds = (0.0, t0, T)
-        controls = ((m1, m2), (-m1, -m2))
-    elif region == 'Phi1':
-        # Phi1 (3.2): psi critical (3.3), phi2 by the relay (3.4).
-        alpha = 0 if psi > 0.0 else 1
-        t1 = g * I2 * d2 / T + 0.5 * t0            # (3.4)
-        t2 = t1 + t0
         m1 = sign_psi * M
-        switching = {'M1': (t0 * tau,), 'M2': (t1 * tau, t2 * tau)}
-        values = {'M1': (m1 * unit, -m1 * unit), 'M2': (g * unit, -g * unit, g * unit)}
-        bounds = (0.0, t1, t0, t2, T)
-        controls = ((m1, g), (m1, -g), (-m1, -g), (-m1, g))
-    else:
-        # Phi2 (3.5): phi2 critical (3.6), psi by the relay (3.7).
-        alpha = 0 if d2 > 0.0 else 1
-        t1 = g * psi / (M * T) + 0.5 * t0          # (3.7)
-        t2 = t1 + t0
-        gm = g * M
-        switching = {'M1': (t1 * tau, t2 * tau), 'M2': (t0 * tau,)}
-        values = {'M1': (gm * unit, -gm * unit, gm * unit),
-                  'M2': (sign_2 * unit, -sign_2 * unit)}
-        bounds = (0.0, t1, t0, t2, T)
-        controls = ((gm, sign_2), (-gm, sign_2), (-gm, -sign_2), (gm, -sign_2))
-    # The end state is the target at rest; the integration reaches it up to
-    # rounding (the tests check that independently).
-    motion, _ = integrate(p, start, bounds, controls, target=target)
-    return RelayPlan(p, start, target, region, alpha, k, gamma, switching, values, motion)
+        plan.region = 'Phi0'
+        plan.alpha = 0 if psi > 0.0 else 1
+        plan.k = 0 if sign_psi == sign_2 else 1
+        plan._code = 0
+        plan._a = m1
+        plan._e = sign_2
+        # the velocity at t0, as motion.integrate accumulates it (2.7)
+        plan._w1 = abs((m1 - sign_2) * inv_J * t0 / tau)
+        plan._w2 = abs(sign_2 * inv_I2 * t0 / tau)
+        return plan
+    plan.k = None
+    if s_psi > s_2:
+        # Phi1 (3.2): psi critical (3.3), phi2 by the relay (3.4).
+        t1 = g * I2 * d2 / T + 0.5 * t0            # (3.4)
+        m1 = sign_psi * M
+        plan.region = 'Phi1'
+        plan.alpha = 0 if psi > 0.0 else 1
+        plan._code = 1
+        plan._a = m1
+        plan._e = g
+        _peaks(plan, t1, t1 + t0, m1, g, m1, -g, -m1, -g, inv_J, inv_I2, tau)
+        return plan
+    # Phi2 (3.5): phi2 critical (3.6), psi by the relay (3.7).
+    t1 = g * psi / (M * T) + 0.5 * t0              # (3.7)
+    gm = g * M
+    plan.region = 'Phi2'
+    plan.alpha = 0 if d2 > 0.0 else 1
+    plan._code = 2
+    plan._a = gm
+    plan._e = sign_2
+    _peaks(plan, t1, t1 + t0, gm, sign_2, -gm, sign_2, -gm, -sign_2, inv_J, inv_I2, tau)
+    return plan
+
+
+def _peaks(plan, t1, t2, a1, b1, a2, b2, a3, b3, inv_J, inv_I2, tau):
+    """
+    Set t1, t2 and the peak |phi1'|, |phi2'| (rad/s) of a relay of four segments.
+
+    The segments 0 - t1 - t0 - t2 - T have the controls (a, b) 1 to 4; the
+    peak is over the velocity after each segment that motion.integrate
+    keeps (length > 0) and that is not the last one kept (the end is set to
+    rest), accumulated in integrate's arithmetic: v1 += ((M1 - M2) / J) h,
+    v2 += (M2 / I2) h (2.7). So the peaks are the Motion's to the last bit.
+    """
+    plan._t1 = t1
+    plan._t2 = t2
+    h1 = t1 - 0.0
+    h2 = plan._t0 - t1
+    h3 = t2 - plan._t0
+    h4 = plan._T - t2
+    v1 = v2 = w1 = w2 = 0.0
+    if h1 > 0.0:
+        v1 += (a1 - b1) * inv_J * h1
+        v2 += b1 * inv_I2 * h1
+        if h2 > 0.0 or h3 > 0.0 or h4 > 0.0:
+            w1 = abs(v1 / tau)
+            w2 = abs(v2 / tau)
+    if h2 > 0.0:
+        v1 += (a2 - b2) * inv_J * h2
+        v2 += b2 * inv_I2 * h2
+        if h3 > 0.0 or h4 > 0.0:
+            w1 = max(w1, abs(v1 / tau))
+            w2 = max(w2, abs(v2 / tau))
+    if h3 > 0.0:
+        v1 += (a3 - b3) * inv_J * h3
+        v2 += b3 * inv_I2 * h3
+        if h4 > 0.0:
+            w1 = max(w1, abs(v1 / tau))
+            w2 = max(w2, abs(v2 / tau))
+    plan._w1 = w1
+    plan._w2 = w2
