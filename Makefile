@@ -13,9 +13,16 @@ export ROS_DOMAIN_ID ?= 57
 # of make test-core. The __pycache__/ directories are ignored by git.
 unexport PYTHONDONTWRITEBYTECODE
 
+# The planner's compiled kernels (twolink_reach_ros/core/kernel.py): Cython compiles
+# these modules with the C types of their .pxd files; each is built again when its
+# source changes (an outdated kernel is not used: the module then runs as Python).
+KERNEL_SOURCES := $(wildcard twolink_reach_ros/core/*.pxd) \
+	$(patsubst %.pxd,%.py,$(wildcard twolink_reach_ros/core/*.pxd)) twolink_reach_ros/core/kernel.py
+KERNEL := $(VENV)/.kernel
+
 .PHONY: venv demo test test-core lint bench bench-network study figures clean
 
-venv: $(STAMP)
+venv: $(KERNEL)
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,22 +31,26 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-demo: $(STAMP)
+$(KERNEL): $(STAMP) $(KERNEL_SOURCES)
+	$(PY) setup.py --quiet build_ext --inplace
+	touch $(KERNEL)
+
+demo: $(KERNEL)
 	$(RUN) $(VENV)/bin/demo
 
 # two workers, a test file each at a time (each in a DDS domain of its own), the
 # files that start processes first (conftest.py)
-test: $(STAMP)
+test: $(KERNEL)
 	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder test
 
 # everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
-test-core: $(STAMP)
+test-core: $(KERNEL)
 	$(PY) -m pytest -q -n 2 -m "not ros and not slow and not network" test
 
-lint: $(STAMP)
+lint: $(KERNEL)
 	$(PY) -m pytest -q test/test_flake8.py
 
-bench: $(STAMP)
+bench: $(KERNEL)
 	$(PY) bench/bench_core.py
 	$(PY) bench/bench_velocity_limited.py
 	$(PY) bench/bench_moving_start.py
@@ -47,7 +58,7 @@ bench: $(STAMP)
 	$(RUN) $(PY) bench/bench_system.py
 
 # Across hosts and through loss: network namespaces, veth, nftables (root only).
-bench-network: $(STAMP)
+bench-network: $(KERNEL)
 	@if [ "$$(id -u)" != 0 ]; then \
 		echo "bench-network: skipped: needs root (network namespaces, veth pairs, nftables)"; \
 		exit 0; fi; \
@@ -55,11 +66,11 @@ bench-network: $(STAMP)
 	$(RUN) $(PY) -m pytest -q -m network test/test_network.py && \
 	$(RUN) $(PY) bench/bench_network.py --json runs/bench-network.json
 
-study: $(STAMP)
+study: $(KERNEL)
 	mkdir -p runs
 	$(RUN) $(PY) bench/study.py --output-dir runs
 
-figures: $(STAMP)
+figures: $(KERNEL)
 	mkdir -p runs
 	$(VENV)/bin/twolink_reach domain --params config/paper_case_a.yaml --out runs/paper_case_a.png
 	$(VENV)/bin/twolink_reach domain --params config/paper_case_b.yaml --out runs/paper_case_b.png

@@ -1,13 +1,47 @@
 from glob import glob
+import importlib.util
+import os
+import sys
 
 from setuptools import find_packages, setup
 
 package_name = 'twolink_reach_ros'
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def kernel_modules():
+    """
+    Return the compiled kernels of the planner (twolink_reach_ros/core/kernel.py), or [].
+
+    Cython compiles minimum_time.py and relay.py with the C types of their
+    .pxd files; without Cython, or with TWOLINK_PURE_PYTHON=1, the package
+    runs them as Python (the same code, slower).
+    """
+    if os.environ.get('TWOLINK_PURE_PYTHON'):
+        return []
+    try:
+        from Cython.Build import cythonize
+    except ImportError:
+        return []
+    from setuptools import Extension
+    spec = importlib.util.spec_from_file_location(
+        'kernel', os.path.join(HERE, package_name, 'core', 'kernel.py'))
+    kernel = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kernel)
+    build = os.path.join(HERE, 'build', 'kernel')
+    sources = kernel.prepare(os.path.join(HERE, package_name, 'core'), build)
+    # -O2 without debugging symbols: a fifth of the compile time, the same code
+    extensions = [Extension(name, [path], extra_compile_args=['-O2', '-g0'])
+                  for name, path in sources]
+    return cythonize(extensions, build_dir=build, quiet=True,
+                     compiler_directives={'language_level': 3, 'emit_code_comments': False})
+
 
 setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    ext_modules=kernel_modules() if 'clean' not in sys.argv else [],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
@@ -16,7 +50,7 @@ setup(
         ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='twolink_reach_ros maintainers',
     maintainer_email='maintainers@twolink-reach.invalid',
     description='Time-optimal relay control and reachable domains of a two-link arm.',

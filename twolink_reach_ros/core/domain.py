@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core import kernel, tolerances
 from twolink_reach_ros.core.relay import decoupled_squares, plan_relay, region_codes
 from twolink_reach_ros.core.relay import REGION_NAMES  # noqa: F401 - re-exported
 
@@ -342,3 +342,7 @@ def boundary(parameters, count=2048):
     region = region_codes(s_psi, s_2, tolerances.PICTURE_PHI0)
     points = np.column_stack([radius * u1, radius * u2])
     return angles, points, active, region
+
+
+#: The compiled kernel of this module, when it was built from this source (kernel.py).
+KERNEL = kernel.load(globals(), ('Verdict', 'verdict'))

@@ -87,12 +87,15 @@ from v0 to 0 in max(|u0| / M, |z0|): each coordinate alone needs that long,
 and the line stays in P by convexity (proved).
 
 Every function here is dimensionless; :mod:`moving_start` and
-:mod:`velocity_limited` convert at the package's boundary.
+:mod:`velocity_limited` convert at the package's boundary. The module is
+plain Python; make venv also compiles it with the C types of
+minimum_time.pxd (Cython, :mod:`kernel`), and the compiled functions
+replace these when they were built from this very source.
 """
 
 import math
 
-from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core import kernel, tolerances
 
 #: The six face normals in the (u, z) plane, in the order of their angles,
 #: with the name of the coordinate that is critical on each.
@@ -1446,3 +1449,10 @@ def _face_path(horizon, binding, faces, arcs, alpha):
                 breaks, slopes = faces[f].profile(horizon)
                 parts.append((breaks, slopes, weight * wu, weight * wz))
     return _combine(parts, horizon)
+
+
+#: The compiled kernel of this module, when it was built from this source (kernel.py).
+KERNEL = kernel.load(globals(), (
+    'double_integrator_time', 'face_lines', 'rest_profile', 'Face', 'face_value',
+    'vertex_displacement', 'cone_is_arc', 'controls', 'end_state', 'Member', 'Arc', 'arc_for',
+    'solve'))

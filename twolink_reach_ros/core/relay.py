@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core import kernel, tolerances
 from twolink_reach_ros.core.motion import at_rest, integrate
 
 #: Region codes of the vectorised classifier, index into REGION_NAMES.
@@ -317,3 +317,8 @@ def _peaks(plan, t1, t2, a1, b1, a2, b2, a3, b3, inv_J, inv_I2, tau):
             w2 = max(w2, abs(v2 / tau))
     plan._w1 = w1
     plan._w2 = w2
+
+
+#: The compiled kernel of this module, when it was built from this source (kernel.py).
+KERNEL = kernel.load(globals(), ('TargetError', 'check_configuration', '_checked_configuration',
+                                 'RelayPlan', 'plan_relay'))

@@ -1,0 +1,115 @@
+"""
+The compiled kernels are the modules' own source, and compute what the Python does, bit for bit.
+
+twolink_reach_ros/core/kernel.py compiles minimum_time.py, relay.py and
+domain.py with Cython (make venv). Here: each kernel in use was built from
+the source as it is now; an outdated one is refused; and the planner, the
+relay and the verdict give the same numbers, to the last bit, compiled and
+as Python (the Python in a process of its own, TWOLINK_PURE_PYTHON=1).
+"""
+
+import importlib.util
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+
+from parameter_sets import ALL
+import pytest
+from test_moving_start import states
+
+from twolink_reach_ros.core import domain, kernel, minimum_time, relay
+from twolink_reach_ros.core.moving_start import _dimensionless, check_start_velocity
+
+MODULES = {'minimum_time': minimum_time, 'relay': relay, 'domain': domain}
+COMPILED = importlib.util.find_spec('Cython') is not None
+
+
+@pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
+def test_each_kernel_is_built_from_its_source():
+    assert sorted(MODULES) == sorted(kernel.KERNELS)
+    if os.environ.get('TWOLINK_PURE_PYTHON'):
+        pytest.skip('TWOLINK_PURE_PYTHON is set')
+    for name, module in MODULES.items():
+        assert module.KERNEL is not None, f'{name}: no compiled kernel (make venv builds it)'
+        assert module.KERNEL.SOURCE_DIGEST == kernel.digest(module.__file__)
+
+
+@pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
+def test_an_outdated_kernel_is_refused(tmp_path):
+    # a copy of the source, edited: the kernel built from the original is not used
+    source = tmp_path / 'minimum_time.py'
+    shutil.copy(minimum_time.__file__, source)
+    shutil.copy(os.path.splitext(minimum_time.__file__)[0] + '.pxd', tmp_path)
+    source.write_text(source.read_text() + '\n# edited\n')
+    namespace = {'__name__': 'twolink_reach_ros.core.minimum_time', '__file__': str(source)}
+    if os.environ.get('TWOLINK_PURE_PYTHON'):
+        assert kernel.load(namespace, ('solve',)) is None
+        return
+    with pytest.warns(RuntimeWarning, match='make venv'):
+        assert kernel.load(namespace, ('solve',)) is None
+    assert 'solve' not in namespace
+
+
+def _cases():
+    """Return (parameter set name, start, start velocity, target) of every kind (states)."""
+    found = []
+    for name in sorted(ALL):
+        for k, (start, velocity, target) in enumerate(states(ALL[name], 90, seed=1000)):
+            found.append((name, start, velocity, target))
+            found.append((name, start, (0.0, 0.0), target))         # the same from rest
+    return found
+
+
+def _results(cases):
+    """Return the planner's, the relay's and the verdict's numbers of each case, as hex."""
+    from twolink_reach_ros.core import domain, minimum_time, relay
+
+    def exact(values):
+        return [float(v).hex() for v in values]
+    out = []
+    for name, start, velocity, target in cases:
+        p = ALL[name]
+        b, c = p.I2 * p.a2, p.J * p.a1
+        u0, z0, du, dz = _dimensionless(p, start, check_start_velocity(p, velocity), target)
+        T, critical, path = minimum_time.solve(p.M, b, c, u0, z0, du, dz)
+        row = [critical, exact([T])]
+        if path is not None:
+            bounds, rates = minimum_time.controls(path, p.M, 1.0 + abs(du) + abs(dz) + b + c)
+            row += [exact(bounds), exact(v for pair in rates for v in pair)]
+        plan = relay.plan_relay(p, start, target, len(out) % 2)
+        answer = domain.verdict(p, start, target)
+        row += [plan.region, exact([plan.T, *plan.peak_velocity()]),
+                {k: exact(v) for k, v in plan.switching_times.items()},
+                answer.reachable, list(answer.violated), exact(answer.peak_velocity)]
+        out.append(row)
+    return out
+
+
+@pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
+def test_compiled_and_python_agree_to_the_bit():
+    if minimum_time.KERNEL is None:
+        pytest.skip('the kernels are not in use')
+    cases = _cases()
+    here = os.path.dirname(os.path.abspath(__file__))
+    script = ('import json, sys\n'
+              f'sys.path.insert(0, {here!r})\n'
+              'from test_kernel import _cases, _results\n'
+              'from twolink_reach_ros.core import minimum_time\n'
+              'assert minimum_time.KERNEL is None\n'
+              'print(json.dumps(_results(_cases())))\n')
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          env={**os.environ, 'TWOLINK_PURE_PYTHON': '1'}, timeout=600)
+    assert done.returncode == 0, done.stderr
+    python = json.loads(done.stdout)
+    compiled = json.loads(json.dumps(_results(cases)))
+    assert len(compiled) == len(python) == len(cases)
+    kinds = set()
+    for case, ours, theirs in zip(cases, compiled, python):
+        assert ours == theirs, case
+        kinds.add(ours[0])
+    # every kind of answer was compared
+    assert {'psi', 'phi2', 'phi1', 'arc', 'rest'} <= kinds
+    assert all(math.isfinite(float.fromhex(row[1][0])) for row in compiled)

@@ -1,0 +1,35 @@
+# C types for Cython's compilation of relay.py (pure Python mode), see kernel.py.
+#
+# relay.py is the one source: it runs as Python, and setup.py compiles it
+# with these declarations into the kernel module _relay. Every declaration
+# is a C double or int where the Python code holds a float or an int, and
+# C division checks remain on (cdivision off): the same arithmetic.
+
+import cython
+
+cdef double MAX_ANGLE, _PHI0
+
+@cython.locals(first=object, second=object)
+cpdef tuple check_configuration(name, values, unit=*, limit=*)
+
+
+cdef class RelayPlan:
+    cdef public object parameters, start, target, region, alpha, k, gamma
+    cdef public double T
+    cdef int _code
+    cdef double _t0, _t1, _t2, _T, _a, _e, _w1, _w2
+    cdef object _motion, _switching
+
+
+@cython.locals(I2=cython.double, M=cython.double, d1=cython.double, d2=cython.double,
+               psi=cython.double, s_psi=cython.double, s_2=cython.double,
+               scale=cython.double, sign_psi=cython.double, sign_2=cython.double,
+               g=cython.double, t0=cython.double, T=cython.double, inv_J=cython.double,
+               inv_I2=cython.double, tau=cython.double, m1=cython.double, t1=cython.double,
+               gm=cython.double, plan=RelayPlan)
+cpdef RelayPlan plan_relay(parameters, start, target, gamma=*)
+
+@cython.locals(h1=cython.double, h2=cython.double, h3=cython.double, h4=cython.double,
+               v1=cython.double, v2=cython.double, w1=cython.double, w2=cython.double)
+cdef void _peaks(RelayPlan plan, double t1, double t2, double a1, double b1, double a2,
+                 double b2, double a3, double b3, double inv_J, double inv_I2, double tau)
