@@ -20,10 +20,11 @@ from parameter_sets import ALL
 import pytest
 from test_moving_start import states
 
-from twolink_reach_ros.core import domain, kernel, minimum_time, relay
+from twolink_reach_ros.core import domain, kernel, minimum_time, moving_start, relay
 from twolink_reach_ros.core.moving_start import _dimensionless, check_start_velocity
 
-MODULES = {'minimum_time': minimum_time, 'relay': relay, 'domain': domain}
+MODULES = {'minimum_time': minimum_time, 'moving_start': moving_start, 'relay': relay,
+           'domain': domain}
 COMPILED = importlib.util.find_spec('Cython') is not None
 
 

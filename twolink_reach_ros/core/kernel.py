@@ -1,19 +1,19 @@
 """
 The compiled kernels: the planner's hot modules, compiled from their own source (no ROS).
 
-:mod:`minimum_time`, :mod:`relay` and :mod:`domain` are plain Python, and each has a
-``.pxd`` file beside it that declares C types for its numbers (Cython's
-"pure Python mode"). At install (``make venv``: ``pip install -e .``, and
-colcon's build) setup.py compiles a copy of each, with those types, into
-the extension module ``_<name>`` next to it, and stamps the copy with the
-SHA-256 digest of the two source files (:func:`prepare`). When the module
-imports, :func:`load` replaces its functions and classes with the
-compiled ones if the extension is there and was built from this very
-source; otherwise the module runs as Python (no C compiler at install,
-``TWOLINK_PURE_PYTHON=1`` at install or at run time, or the source edited
-since: then with a warning to run ``make venv``). The compiled code is the same
-code: C doubles are IEEE doubles, and the tests compare the two to the
-last bit.
+:mod:`minimum_time`, :mod:`moving_start`, :mod:`relay` and :mod:`domain`
+are plain Python, and each has a ``.pxd`` file beside it that declares C
+types for its numbers (Cython's "pure Python mode"). At install (``make
+venv``: ``pip install -e .``, and colcon's build) setup.py compiles a copy
+of each, with those types, into the extension module ``_<name>`` next to
+it, and stamps the copy with the SHA-256 digest of the two source files
+(:func:`prepare`). When the module imports, :func:`load` replaces its
+functions and classes with the compiled ones if the extension is there and
+was built from this very source; otherwise the module runs as Python (no
+C compiler at install, ``TWOLINK_PURE_PYTHON=1`` at install or at run
+time, or the source edited since: then with a warning to run ``make
+venv``). The compiled code is the same code: C doubles are IEEE doubles,
+and the tests compare the two to the last bit.
 
 Imports nothing of the package: setup.py loads this file by its path.
 """
@@ -25,7 +25,7 @@ import shutil
 import warnings
 
 #: The modules of twolink_reach_ros/core that have a compiled kernel.
-KERNELS = ('minimum_time', 'relay', 'domain')
+KERNELS = ('minimum_time', 'relay', 'domain', 'moving_start')
 
 
 def digest(source):
@@ -79,8 +79,8 @@ def load(module, names):
     module's source as it is now, and not with TWOLINK_PURE_PYTHON set.
     """
     package, _, base = module['__name__'].rpartition('.')
-    if os.environ.get('TWOLINK_PURE_PYTHON'):
-        return None
+    if os.environ.get('TWOLINK_PURE_PYTHON') or not package:
+        return None                             # (a module loaded by its path alone)
     try:
         kernel = importlib.import_module(f'{package}._{base}')
     except ImportError:

@@ -9,6 +9,7 @@
 
 import cython
 
+cdef bint _COMPILED
 cdef double _INF, _NEWTON, _TIME, _FACE, _SEGMENT, _SWITCH, _ARC_CASE, _FINITE_DIFFERENCE
 cdef int _V, _H, _S, _D, _F, _E, _U, _R, _P, _C, _N, _CASE_COUNT
 cdef tuple _CASE_LEFT, _CASE_RIGHT, _CASE_TOP
@@ -20,9 +21,13 @@ cpdef double double_integrator_time(double v0, double a, double d)
 
 cdef class Face:
     cdef public int n
+    cdef public double first, second
     cdef double ss[7]
     cdef double aa[7]
     cdef double tt[7]
+
+    @cython.locals(i=cython.int)
+    cdef void _put(self, double a, double s, double tau)
 
     @cython.locals(k=cython.int, i=cython.int, s=cython.double, tau=cython.double,
                    value=cython.double, start=cython.double, rate=cython.double,
@@ -30,17 +35,20 @@ cdef class Face:
     cdef int _hull(self, double horizon, double* hs, double* ha, double* ht, double* hx,
                    double* hd)
 
+    @cython.locals(total=cython.double)
+    cpdef tuple value(self, double horizon)
+
     @cython.locals(hs=cython.double[7], ha=cython.double[7], ht=cython.double[7],
                    hx=cython.double[7], hd=cython.double[7], count=cython.int, i=cython.int,
                    total=cython.double, first=cython.double, second=cython.double,
                    low=cython.double, d_low=cython.double, high=cython.double,
                    d_high=cython.double, tau=cython.double)
-    cpdef tuple value(self, double horizon)
+    cpdef double area(self, double horizon)
 
     @cython.locals(hs=cython.double[7], ha=cython.double[7], ht=cython.double[7],
                    hx=cython.double[7], hd=cython.double[7], count=cython.int, i=cython.int,
                    high=cython.double, last=cython.double)
-    cpdef tuple profile(self, double horizon)
+    cpdef void profile(self, double horizon, Path path)
 
     @cython.locals(value=cython.double, first=cython.double, second=cython.double,
                    tol=cython.double, low=cython.double, t=cython.double, high=cython.double,
@@ -55,23 +63,47 @@ cdef double _integral(double* ts, double* vs, int n)
                a=cython.double, e=cython.double)
 cdef double _partial_integral(double* ts, double* vs, int n, double low, double high)
 
-@cython.locals(i=cython.int, h=cython.double)
-cpdef tuple _rates(list ts, list us, list zs)
+cdef class Path:
+    cdef public int n
+    cdef double breaks[65]
+    cdef double ru[64]
+    cdef double rz[64]
 
-@cython.locals(count=cython.int, j=cython.int, k=cython.int, i=cython.int, last=cython.int,
-               middle=cython.double, ru=cython.double, rz=cython.double, wu=cython.double,
-               wz=cython.double, rate=cython.double, breaks=list, rates=list)
-cpdef tuple _combine(parts, double horizon)
+    cpdef void append(self, double end, double rate_u, double rate_z)
 
-@cython.locals(count=cython.int, i=cython.int, j=cython.int, k=cython.int, low=cython.int,
-               best=cython.int, horizon=cython.double, eps=cython.double, tol=cython.double,
-               shortest=cython.double, h=cython.double, previous=cython.double,
-               least=cython.double, error=cython.double, start=cython.double,
-               end=cython.double, m1=cython.double, m2=cython.double,
-               switch_u=cython.double, switch_z=cython.double, short=cython.bint,
-               breaks=list, rates_u=list, rates_z=list, ends=list, changes_u=list,
-               changes_z=list, kept=list, bounds=list, out=list)
+    @cython.locals(n=cython.int, i=cython.int)
+    cpdef tuple lists(self)
+
+    @cython.locals(i=cython.int)
+    cpdef void negate(self)
+
+
+cdef int CAPACITY
+
+@cython.locals(path=Path, i=cython.int)
+cdef Path _path_of(list breaks, list rates_u, list rates_z)
+
+@cython.locals(count=cython.int, at=cython.int[4], weights=cython.double[16], k=cython.int,
+               i=cython.int, p0=Path, p1=Path, p2=Path, p3=Path, path=Path,
+               end=cython.double, ru=cython.double, rz=cython.double, a=cython.double,
+               e=cython.double)
+cdef void _combine(list parts, double horizon, Path out)
+
+@cython.locals(out=Path, beta=cython.double)
+cdef Path _blend(Path first, Path second, double alpha)
+
 cpdef tuple controls(path, double m, double scale)
+
+@cython.locals(count=cython.int, horizon=cython.double, eps=cython.double, tol=cython.double,
+               ends=cython.double[64], changes_u=cython.double[64],
+               changes_z=cython.double[64], kept=cython.bint[64], n=cython.int,
+               short=cython.bint, i=cython.int, j=cython.int, k=cython.int, best=cython.int,
+               low=cython.int, h=cython.double, shortest=cython.double,
+               previous=cython.double, least=cython.double, error=cython.double,
+               switch_u=cython.double, start=cython.double, end=cython.double,
+               m1=cython.double, m2=cython.double, last1=cython.double,
+               last2=cython.double, bounds=list, out=list)
+cdef tuple _controls(Path path, double m, double scale)
 
 @cython.locals(u=cython.double, z=cython.double, x=cython.double, y=cython.double,
                a=cython.double, e=cython.double, h=cython.double, i=cython.int)
@@ -135,6 +167,17 @@ cdef class Arc:
     @cython.locals(ts=cython.double[8], xs=cython.double[8], n=cython.int)
     cpdef tuple tracker(self, Member member)
 
+    @cython.locals(ts=cython.double[16], xs=cython.double[16], horizon=cython.double,
+                   n=cython.int, i=cython.int, j=cython.int, k=cython.int,
+                   knots=cython.double[24], count=cython.int, extra=cython.int,
+                   t=cython.double, out=Path, c=cython.double, x_prev=cython.double,
+                   y_prev=cython.double, x=cython.double, g=cython.double, y=cython.double,
+                   h=cython.double)
+    cpdef Path path(self, Member member)
+
+
+cdef double _between(double t0, double v0, double t1, double v1, double t)
+
 
 @cython.locals(tol=cython.double, h_lam=cython.double, lam=cython.double,
                horizon=cython.double, a11=cython.double, a12=cython.double,
@@ -148,6 +191,11 @@ cdef class Arc:
 cdef Member _arc_newton(Arc arc, double t_face, Member member, double dx, double dy,
                         double scale, bint broyden)
 
+cpdef tuple solve(double m, double b, double c, double u0, double z0, double du, double dz,
+                  int arc_methods=*)
+
+cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, double dz)
+
 @cython.locals(t_stop=cython.double, t_face=cython.double, t_z=cython.double,
                size=cython.double, stop_u=cython.double, stop_z=cython.double,
                binding=cython.int, least=cython.double, face_tol=cython.double,
@@ -159,6 +207,11 @@ cdef Member _arc_newton(Arc arc, double t_face, Member member, double dx, double
                za=cython.double, zb=cython.double, target_t=cython.double,
                width=cython.double, alpha=cython.double, sign=cython.double,
                dx=cython.double, dy=cython.double, horizon=cython.double, face=Face,
-               arc=Arc, member=Member)
-cpdef tuple solve(double m, double b, double c, double u0, double z0, double du, double dz,
-                  int arc_methods=*)
+               arc=Arc, member=Member, path=Path)
+cdef tuple _solve(double m, double b, double c, double u0, double z0, double du, double dz,
+                  int arc_methods)
+
+@cython.locals(end=cython.int, weight=cython.double, w=cython.double, cone=cython.int,
+               ua=cython.double, ub=cython.double, za=cython.double, zb=cython.double,
+               wu=cython.double, wz=cython.double, profile=Path, out=Path)
+cdef Path _face_path(double horizon, int binding, list faces, list arcs, double alpha)

@@ -115,6 +115,9 @@ VERTICES = (((1.0, 0.0), (0.0, 1.0)),       # psi and phi2: (U, Z)
             ((0.0, 1.0), (-1.0, 1.0)))      # phi1 and psi
 
 _INF = math.inf
+#: Whether this module runs compiled (kernel.py): its fixed arrays are then C
+#: arrays, which need no list to start from.
+_COMPILED = not __file__.endswith('.py')
 # the tolerances the loops use, bound once (C doubles in the compiled kernel)
 _NEWTON = tolerances.NEWTON
 _TIME = tolerances.TIME
@@ -179,10 +182,6 @@ def rest_profile(face, m, b, c):
     return tuple((a, s) for a, s, tau in face_lines(face, m, b, c, 0.0, 0.0) if tau == 0.0)
 
 
-def _slope_key(line):
-    return -line[1]
-
-
 class Face:
     """
     One face of FACES for one start: the lines of its support profile at any T.
@@ -192,20 +191,52 @@ class Face:
     """
 
     def __init__(self, f, m, b, c, u0, z0):
-        if f < 3:
-            lines = face_lines(f, m, b, c, u0, z0)
+        self.n = 0
+        self.first = self.second = 0.0
+        if not _COMPILED:                       # (C arrays need no lists)
+            self.ss = [0.0] * 7
+            self.aa = [0.0] * 7
+            self.tt = [0.0] * 7
+        sign = 1.0
+        if f >= 3:
+            f -= 3
+            sign = -1.0
+        u0 *= sign
+        z0 *= sign
+        # the lines of face_lines(f, ...), each put in the order of decreasing slope
+        if f == 0:
+            self._put(u0, m, 0.0)
+            self._put(0.0, -m, m)
+            self._put(b + c, 0.0, 0.0)
+            self._put(z0 + c, 1.0, 0.0)
+            self._put(c, -1.0, 1.0)
+        elif f == 1:
+            self._put(z0, 1.0, 0.0)
+            self._put(0.0, -1.0, 1.0)
+            self._put(b, 0.0, 0.0)
+            self._put(u0 + c, m, 0.0)
+            self._put(c, -m, m)
         else:
-            lines = face_lines(f - 3, m, b, c, -u0, -z0)
-        lines = sorted(lines, key=_slope_key)
-        self.n = len(lines)
-        self.ss = [0.0] * 7
-        self.aa = [0.0] * 7
-        self.tt = [0.0] * 7
-        for i in range(self.n):
-            a, s, tau = lines[i]
-            self.ss[i] = s
-            self.aa[i] = a
-            self.tt[i] = tau
+            self._put(c, 0.0, 0.0)
+            self._put(b - u0, m, 0.0)
+            self._put(z0 - u0, m + 1.0, 0.0)
+            self._put(-u0, m - 1.0, 1.0)
+            self._put(b, -m, m)
+            self._put(z0, 1.0 - m, m)
+            self._put(0.0, -1.0 - m, 1.0 + m)
+
+    def _put(self, a, s, tau):
+        """Insert the line a + tau T + s t after the lines of larger or equal slope."""
+        i = self.n
+        while i > 0 and self.ss[i - 1] < s:
+            self.ss[i] = self.ss[i - 1]
+            self.aa[i] = self.aa[i - 1]
+            self.tt[i] = self.tt[i - 1]
+            i -= 1
+        self.ss[i] = s
+        self.aa[i] = a
+        self.tt[i] = tau
+        self.n += 1
 
     def _hull(self, horizon, hs, ha, ht, hx, hd):
         """
@@ -253,11 +284,17 @@ class Face:
         is the sum of tau over the time each line binds; within one
         structure of the envelope F is quadratic in T.
         """
-        hs = [0.0] * 7
-        ha = [0.0] * 7
-        ht = [0.0] * 7
-        hx = [0.0] * 7
-        hd = [0.0] * 7
+        total = self.area(horizon)
+        return total, self.first, self.second
+
+    def area(self, horizon):
+        """Return F(T) (value's first number; the derivatives are kept in first, second)."""
+        if not _COMPILED:                       # (C arrays need no lists)
+            hs = [0.0] * 7
+            ha = [0.0] * 7
+            ht = [0.0] * 7
+            hx = [0.0] * 7
+            hd = [0.0] * 7
         count = self._hull(horizon, hs, ha, ht, hx, hd)
         total = first = second = 0.0
         for i in range(count):
@@ -279,32 +316,31 @@ class Face:
                 tau = ht[i]
                 first += tau * (high - low)
                 second += tau * (d_high - d_low)
-        return total, first, second
+        self.first = first
+        self.second = second
+        return total
 
-    def profile(self, horizon):
-        """Return the breaks (0 .. T) and the slopes of the support profile at T."""
-        hs = [0.0] * 7
-        ha = [0.0] * 7
-        ht = [0.0] * 7
-        hx = [0.0] * 7
-        hd = [0.0] * 7
+    def profile(self, horizon, path):
+        """Fill ``path`` with the support profile at T as a scalar rate function (u' only)."""
+        if not _COMPILED:                       # (C arrays need no lists)
+            hs = [0.0] * 7
+            ha = [0.0] * 7
+            ht = [0.0] * 7
+            hx = [0.0] * 7
+            hd = [0.0] * 7
         count = self._hull(horizon, hs, ha, ht, hx, hd)
-        breaks = [0.0]
-        slopes = []
+        path.n = 0
         last = 0.0
         for i in range(count):
             high = hx[i + 1] if i + 1 < count else horizon
             if high > horizon:
                 high = horizon
             if high > last:
-                breaks.append(high)
-                slopes.append(hs[i])
+                path.append(high, hs[i], 0.0)
                 last = high
-        if not slopes:
-            breaks.append(horizon)
-            slopes.append(0.0)
-        breaks[len(breaks) - 1] = horizon
-        return breaks, slopes
+        if path.n == 0:
+            path.append(horizon, 0.0, 0.0)
+        path.breaks[path.n] = horizon
 
     def bound(self, target, t_low, scale):
         """
@@ -313,7 +349,9 @@ class Face:
         Steps solve the quadratic of the current piece of F (exact while the
         envelope keeps its structure), kept in a bracket.
         """
-        value, first, second = self.value(t_low)
+        value = self.area(t_low)
+        first = self.first
+        second = self.second
         tol = _NEWTON * scale
         if value >= target - tol:
             return t_low
@@ -331,7 +369,9 @@ class Face:
             if not low < guess < high:
                 guess = 0.5 * (low + high) if high < _INF else 2.0 * t + 1.0
             t = guess
-            value, first, second = self.value(t)
+            value = self.area(t)
+            first = self.first
+            second = self.second
             if abs(value - target) <= tol:
                 return t
             if value < target:
@@ -345,7 +385,7 @@ class Face:
 
 def face_value(f, m, b, c, u0, z0, horizon):
     """Return F_f(T) = int_0^T max over Q_T(t) of n.v for face f of FACES."""
-    return Face(f, m, b, c, u0, z0).value(horizon)[0]
+    return Face(f, m, b, c, u0, z0).area(horizon)
 
 
 def vertex_displacement(m, b, c, u0, z0, cone, horizon):
@@ -420,102 +460,157 @@ def _partial_integral(ts, vs, n, low, high):
     return total
 
 
-def _rates(ts, us, zs):
-    """Return the rate form (breaks, u', z') of a path given by its knots."""
-    rates_u, rates_z = [], []
-    breaks = [ts[0]]
-    for i in range(len(ts) - 1):
-        h = ts[i + 1] - ts[i]
-        if h > 0.0:
-            rates_u.append((us[i + 1] - us[i]) / h)
-            rates_z.append((zs[i + 1] - zs[i]) / h)
-            breaks.append(ts[i + 1])
-    breaks[len(breaks) - 1] = ts[len(ts) - 1]
-    return breaks, rates_u, rates_z
-
-
-def _combine(parts, horizon):
+class Path:
     """
-    Return a weighted sum of rate functions, in rate form (breaks, u', z').
+    A velocity path in rate form: breaks 0 = t_0 < ... < t_n = T, (u', z') on each interval.
 
-    ``parts``: (breaks, rates, weight_u, weight_z) of scalar PL functions of
-    the same horizon, in rate form: the u rate on each interval of the
-    merged breaks is the sum of weight_u times their rates there.
+    Fixed arrays of CAPACITY intervals (a face's profile has at most 7, an
+    arc member's 13, a combination the sum of its parts'); the velocities
+    themselves follow from the start's.
     """
-    grid = set()
-    for part in parts:
-        grid.update(part[0])
-    grid = sorted(grid)
-    out_u, out_z = [], []
+
+    def __init__(self):
+        self.n = 0
+        if not _COMPILED:                       # (C arrays need no lists)
+            self.breaks = [0.0] * 65
+            self.ru = [0.0] * 64
+            self.rz = [0.0] * 64
+
+    def append(self, end, rate_u, rate_z):
+        """Append the interval from the last break to ``end`` with these rates."""
+        if self.n >= CAPACITY:
+            raise RuntimeError('minimum_time: a path of more than 64 intervals')
+        self.ru[self.n] = rate_u
+        self.rz[self.n] = rate_z
+        self.n += 1
+        self.breaks[self.n] = end
+
+    def lists(self):
+        """Return (breaks, u' rates, z' rates) as lists."""
+        n = self.n
+        return ([self.breaks[i] for i in range(n + 1)], [self.ru[i] for i in range(n)],
+                [self.rz[i] for i in range(n)])
+
+    def negate(self):
+        for i in range(self.n):
+            self.ru[i] = -self.ru[i]
+            self.rz[i] = -self.rz[i]
+
+
+#: The most intervals of a Path.
+CAPACITY = 64
+
+
+def _path_of(breaks, rates_u, rates_z):
+    """Return the Path of the lists (breaks, u' rates, z' rates)."""
+    path = Path()
+    for i in range(len(rates_u)):
+        path.append(breaks[i + 1], rates_u[i], rates_z[i])
+    return path
+
+
+def _combine(parts, horizon, out):
+    """
+    Fill ``out`` with a weighted sum of paths, on the union of their breaks.
+
+    ``parts``: at most four (path, w_uu, w_uz, w_zu, w_zz) of the same
+    horizon: on each interval u' = sum of w_uu u'_k + w_uz z'_k and z' = sum
+    of w_zu u'_k + w_zz z'_k over the parts (a scalar profile has its rate
+    in u').
+    """
     count = len(parts)
-    index = [0] * count
-    for j in range(len(grid) - 1):
-        middle = 0.5 * (grid[j] + grid[j + 1])
+    at = [0, 0, 0, 0]
+    if not _COMPILED:                       # (C arrays need no lists)
+        weights = [0.0] * 16
+    for k in range(count):
+        path, weights[4 * k], weights[4 * k + 1], weights[4 * k + 2], weights[4 * k + 3] = (
+            parts[k])
+    p0 = parts[0][0]
+    p1 = parts[1][0] if count > 1 else p0
+    p2 = parts[2][0] if count > 2 else p0
+    p3 = parts[3][0] if count > 3 else p0
+    out.n = 0
+    while True:
+        # the next break of any part, and the rates of each part up to it
+        end = _INF
         ru = rz = 0.0
         for k in range(count):
-            breaks, rates, wu, wz = parts[k]
-            i = index[k]
-            last = len(breaks) - 2
-            while i < last and breaks[i + 1] < middle:
-                i += 1
-            index[k] = i
-            rate = rates[i]
-            ru += wu * rate
-            rz += wz * rate
-        out_u.append(ru)
-        out_z.append(rz)
-    grid[len(grid) - 1] = horizon
-    return grid, out_u, out_z
+            path = p0 if k == 0 else (p1 if k == 1 else (p2 if k == 2 else p3))
+            i = at[k]
+            if i < path.n:
+                if path.breaks[i + 1] < end:
+                    end = path.breaks[i + 1]
+                a = path.ru[i]
+                e = path.rz[i]
+                ru += weights[4 * k] * a + weights[4 * k + 1] * e
+                rz += weights[4 * k + 2] * a + weights[4 * k + 3] * e
+        if end == _INF:
+            break
+        out.append(end, ru, rz)
+        for k in range(count):
+            path = p0 if k == 0 else (p1 if k == 1 else (p2 if k == 2 else p3))
+            if at[k] < path.n and path.breaks[at[k] + 1] <= end:
+                at[k] += 1
+    out.breaks[out.n] = horizon
 
 
 def _blend(first, second, alpha):
-    """Return (1 - alpha) first + alpha second of two rate-form paths: admissible by convexity."""
+    """Return (1 - alpha) first + alpha second of two paths: admissible by convexity."""
+    out = Path()
     beta = 1.0 - alpha
-    return _combine(((first[0], first[1], beta, 0.0), (first[0], first[2], 0.0, beta),
-                     (second[0], second[1], alpha, 0.0), (second[0], second[2], 0.0, alpha)),
-                    first[0][-1])
-
-
-def _negated(path):
-    return path[0], [-v for v in path[1]], [-v for v in path[2]]
+    _combine([(first, beta, 0.0, 0.0, beta), (second, alpha, 0.0, 0.0, alpha)],
+             first.breaks[first.n], out)
+    return out
 
 
 def controls(path, m, scale):
     """
-    Return the segment bounds and (M1, M2) = (u', z') of a rate-form path, merged, clipped.
+    Return the segment bounds and (M1, M2) = (u', z') of a path (lists or a Path), merged.
 
-    An interval shorter than rounding (tolerances.SEGMENT of T) joins a
-    neighbour with their average rate: the velocity change is kept, and the
-    displacement changes by |dv_a h_b - dv_b h_a| / 2, which must stay within
+    ``path``: (breaks, u' rates, z' rates) or a Path. An interval shorter
+    than rounding (tolerances.SEGMENT of T) joins a neighbour with their
+    average rate: the velocity change is kept, and the displacement
+    changes by |dv_a h_b - dv_b h_a| / 2, which must stay within
     tolerances.SEGMENT of ``scale`` (the motion's reach: |D| + v T); else it
     stays a segment of its own (a very long motion keeps the short segments
     of its start and end). Equal neighbours (within tolerances.SWITCH) are
-    one segment. The bounds are the path's own breaks.
+    one segment; rates are clipped to the box. The bounds are the path's
+    own breaks.
     """
-    breaks, rates_u, rates_z = path
-    count = len(rates_u)
-    horizon = breaks[count]
+    if not isinstance(path, Path):
+        path = _path_of(path[0], path[1], path[2])
+    return _controls(path, m, scale)
+
+
+def _controls(path, m, scale):
+    """Return controls(path, m, scale) of a Path."""
+    count = path.n
+    horizon = path.breaks[count]
     eps = _SEGMENT * horizon
     tol = _SEGMENT * scale
-    ends = []                                  # each interval's end, velocity changes
-    changes_u = []
-    changes_z = []
+    if not _COMPILED:                       # (C arrays need no lists)
+        ends = [0.0] * 64                   # each interval's end, velocity changes
+        changes_u = [0.0] * 64
+        changes_z = [0.0] * 64
+        kept = [False] * 64
+    n = 0
     short = False
     for i in range(count):
-        h = breaks[i + 1] - breaks[i]
+        h = path.breaks[i + 1] - path.breaks[i]
         if h > 0.0:
-            ends.append(breaks[i + 1])
-            changes_u.append(rates_u[i] * h)
-            changes_z.append(rates_z[i] * h)
+            ends[n] = path.breaks[i + 1]
+            changes_u[n] = path.ru[i] * h
+            changes_z[n] = path.rz[i] * h
+            kept[n] = False
+            n += 1
             if h < eps:
                 short = True
-    kept = [False] * len(ends)
-    while short and len(ends) > 1:
+    while short and n > 1:
         # the shortest interval not kept joins the neighbour it disturbs least
         j = -1
         shortest = eps
         previous = 0.0
-        for i in range(len(ends)):
+        for i in range(n):
             h = ends[i] - previous
             previous = ends[i]
             if h < shortest and not kept[i]:
@@ -525,8 +620,8 @@ def controls(path, m, scale):
             break
         best = -1
         least = tol
-        for k in (j - 1, j + 1):
-            if 0 <= k < len(ends):
+        for k in range(j - 1, j + 2, 2):
+            if 0 <= k < n:
                 h = ends[k] - (ends[k - 1] if k > 0 else 0.0)
                 error = 0.5 * max(abs(changes_u[j] * h - changes_u[k] * shortest),
                                   abs(changes_z[j] * h - changes_z[k] * shortest))
@@ -541,13 +636,18 @@ def controls(path, m, scale):
         changes_z[low] += changes_z[low + 1]
         ends[low] = ends[low + 1]
         kept[low] = False
-        del ends[low + 1], changes_u[low + 1], changes_z[low + 1], kept[low + 1]
+        for i in range(low + 1, n - 1):
+            ends[i] = ends[i + 1]
+            changes_u[i] = changes_u[i + 1]
+            changes_z[i] = changes_z[i + 1]
+            kept[i] = kept[i + 1]
+        n -= 1
     switch_u = _SWITCH * m
-    switch_z = _SWITCH
     bounds = [0.0]
     out = []
     start = 0.0
-    for i in range(len(ends)):
+    m1 = m2 = last1 = last2 = 0.0
+    for i in range(n):
         end = ends[i]
         h = end - start
         start = end
@@ -555,12 +655,14 @@ def controls(path, m, scale):
         m2 = changes_z[i] / h
         m1 = m if m1 > m else (-m if m1 < -m else m1)
         m2 = 1.0 if m2 > 1.0 else (-1.0 if m2 < -1.0 else m2)
-        if out and abs(m1 - out[-1][0]) <= switch_u and abs(m2 - out[-1][1]) <= switch_z:
-            bounds[-1] = end
+        if out and abs(m1 - last1) <= switch_u and abs(m2 - last2) <= _SWITCH:
+            bounds[len(bounds) - 1] = end
             continue
         out.append((m1, m2))
         bounds.append(end)
-    bounds[-1] = horizon
+        last1 = m1
+        last2 = m2
+    bounds[len(bounds) - 1] = horizon
     return bounds, out
 
 
@@ -656,8 +758,9 @@ class Arc:
         self.plateau = m < 1.0                 # g = min(z0 + t, T - t, b) - c
         self.hint = -1
         # the leader's knots at the last T, and the solved case (scratch)
-        self.gt = [0.0] * 4
-        self.gv = [0.0] * 4
+        if not _COMPILED:                       # (C arrays need no lists)
+            self.gt = [0.0] * 4
+            self.gv = [0.0] * 4
         self.gn = 0
         self.rise_end = self.fall_start = 0.0
         self.s_ra = self.s_fb = self.s_pa = self.s_pb = self.s_t1 = self.s_t2 = 0.0
@@ -1004,8 +1107,9 @@ class Arc:
 
     def _finish(self, member):
         """Set the displacements X = int x and Y = int min(G, x + c)."""
-        ts = [0.0] * 8
-        xs = [0.0] * 8
+        if not _COMPILED:                       # (C arrays need no lists)
+            ts = [0.0] * 8
+            xs = [0.0] * 8
         n = self._tracker(member, ts, xs)
         member.X = _integral(ts, xs, n)
         t1 = member.t1
@@ -1078,28 +1182,86 @@ class Arc:
         """Return the knots (ts, xs) of the tracker path of a member."""
         if member.case < 0:
             return self.lowest(member.T)
-        ts = [0.0] * 8
-        xs = [0.0] * 8
+        if not _COMPILED:                       # (C arrays need no lists)
+            ts = [0.0] * 8
+            xs = [0.0] * 8
         n = self._tracker(member, ts, xs)
         return [ts[i] for i in range(n)], [xs[i] for i in range(n)]
 
     def path(self, member):
-        """Return the (u, z) knots (ts, us, zs) of a member: x as built, y = min(G, x + c)."""
-        ts_g, vs_g, _, _ = self.leader(member.T)
-        ts_x, xs = self.tracker(member)
-        # every knot, however close (controls() joins the intervals that are
-        # shorter than rounding, keeping their velocity change)
+        """Return the Path (rate form) of a member: x as built, y = min(G, x + c)."""
+        if not _COMPILED:                       # (C arrays need no lists)
+            ts = [0.0] * 16
+            xs = [0.0] * 16
+        horizon = member.T
         if member.case < 0:
-            ts = sorted(set(ts_x).union(ts_g))
+            low_t, low_x = self.lowest(horizon)
+            n = len(low_t)
+            for i in range(n):
+                ts[i] = low_t[i]
+                xs[i] = low_x[i]
         else:
-            ts = sorted(set(ts_x).union(ts_g, (member.t1, member.t2)))
-        x = _resample(ts_x, xs, ts)
-        g = _resample(ts_g, vs_g, ts)
+            n = self._tracker(member, ts, xs)
+        self._leader(horizon)
+        # every knot of x and of G, and the crossings, in order (controls()
+        # joins the intervals that are shorter than rounding)
+        if not _COMPILED:                       # (C arrays need no lists)
+            knots = [0.0] * 24
+        count = 0
+        i = j = 0
+        extra = 0 if member.case < 0 else 2
+        while i < n or j < self.gn or extra > 0:
+            t = _INF
+            if i < n:
+                t = ts[i]
+            if j < self.gn and self.gt[j] < t:
+                t = self.gt[j]
+            if extra == 2 and member.t1 < t:
+                t = member.t1
+            elif extra == 1 and member.t2 < t:
+                t = member.t2
+            if i < n and ts[i] == t:
+                i += 1
+            elif j < self.gn and self.gt[j] == t:
+                j += 1
+            elif extra > 0:
+                extra -= 1
+            if count == 0 or t > knots[count - 1]:
+                knots[count] = t
+                count += 1
+        out = Path()
         c = self.c
-        y = [a if a < e + c else e + c for a, e in zip(g, x)]
-        if self.tracker_is_z:
-            return ts, y, x
-        return ts, x, y
+        x_prev = y_prev = 0.0
+        i = j = 0
+        for k in range(count):
+            t = knots[k]
+            # x and G at t, by their knots (both piecewise linear)
+            while i + 2 < n and ts[i + 1] <= t:
+                i += 1
+            x = _between(ts[i], xs[i], ts[i + 1], xs[i + 1], t)
+            while j + 2 < self.gn and self.gt[j + 1] <= t:
+                j += 1
+            g = _between(self.gt[j], self.gv[j], self.gt[j + 1], self.gv[j + 1], t)
+            y = g if g < x + c else x + c
+            if k > 0:
+                h = t - knots[k - 1]
+                if self.tracker_is_z:
+                    out.append(t, (y - y_prev) / h, (x - x_prev) / h)
+                else:
+                    out.append(t, (x - x_prev) / h, (y - y_prev) / h)
+            x_prev = x
+            y_prev = y
+        out.breaks[out.n] = horizon
+        return out
+
+
+def _between(t0, v0, t1, v1, t):
+    """Return the value at t of the line through (t0, v0) and (t1, v1), clamped to them."""
+    if t <= t0:
+        return v0
+    if t >= t1:
+        return v1
+    return v0 + (v1 - v0) * (t - t0) / (t1 - t0)
 
 
 def arc_for(m, b, c, u0, z0, cone):
@@ -1284,7 +1446,7 @@ def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
     inner root at t_face, and should that fail, nested monotone roots (the
     dual condition of the module docstring, 3) find T, and the inner root
     the member. ``methods`` (bits of ARC_METHODS) leaves out the first two
-    (the tests check the fallbacks alone). The path is in rate form.
+    (the tests check the fallbacks alone). The path is a Path.
     """
     if methods & BROYDEN:
         # the other end of the arc at t_face and a secant guess of lambda between
@@ -1303,20 +1465,20 @@ def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
                 start = arc.member(guess, t_face)
             found = _arc_newton(arc, t_face, start, dx, dy, scale, True)
             if found is not None:
-                return found.T, _rates(*arc.path(found))
+                return found.T, arc.path(found)
     value, member, other = _arc_dual(arc, t_face, dx, dy, scale)
     if value < -_NEWTON * scale:
         found = None
         if methods & NEWTON:
             found = _arc_newton(arc, t_face, member, dx, dy, scale, False)
         if found is not None:
-            return found.T, _rates(*arc.path(found))
+            return found.T, arc.path(found)
         horizon = _arc_nested(arc, t_face, dx, dy, scale)
         _, member, other = _arc_dual(arc, horizon, dx, dy, scale)
-    path = _rates(*arc.path(member))
+    path = arc.path(member)
     if other is not member and member.X != other.X:
         alpha = (dx - member.X) / (other.X - member.X)
-        path = _blend(path, _rates(*arc.path(other)), min(max(alpha, 0.0), 1.0))
+        path = _blend(path, arc.path(other), min(max(alpha, 0.0), 1.0))
     return member.T, path
 
 
@@ -1330,9 +1492,30 @@ def solve(m, b, c, u0, z0, du, dz, arc_methods=ARC_METHODS):
 
     Returns (T, critical, path): critical is the name of the binding face
     ('psi', 'phi2', 'phi1'), 'arc' or 'rest' (no motion, path None); the
-    path is in rate form (breaks 0 .. T, u' and z' on each interval), all
+    path is in rate form (breaks 0 .. T, u' rates, z' rates: lists), all
     dimensionless (module docstring). ``arc_methods``: see _arc_solution.
     """
+    T, critical, path = _solve(m, b, c, u0, z0, du, dz, arc_methods)
+    return T, critical, None if path is None else path.lists()
+
+
+def plan(m, b, c, u0, z0, du, dz):
+    """
+    Return (T, critical, bounds, controls) of the minimum-time motion: solve, then controls.
+
+    ``bounds`` are the segment boundaries (0 .. T) and ``controls`` the
+    (M1, M2) = (u', z') of each segment (dimensionless, :func:`controls`
+    with the motion's reach 1 + |D| + (b + c) T); no segments for no motion.
+    """
+    T, critical, path = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS)
+    if path is None:
+        return 0.0, critical, [0.0], []
+    bounds, rates = _controls(path, m, 1.0 + abs(du) + abs(dz) + (b + c) * T)
+    return T, critical, bounds, rates
+
+
+def _solve(m, b, c, u0, z0, du, dz, arc_methods):
+    """Return solve(...) with its path as a Path."""
     if u0 == 0.0 and z0 == 0.0 and du == 0.0 and dz == 0.0:
         return 0.0, 'rest', None
     t_stop = abs(u0) / m
@@ -1361,7 +1544,7 @@ def solve(m, b, c, u0, z0, du, dz, arc_methods=ARC_METHODS):
             continue
         face = Face(f, m, b, c, u0, z0)
         faces[f] = face
-        slack = (face.value(t_face)[0] - target) / size
+        slack = (face.area(t_face) - target) / size
         if slack < -newton:
             # F_f is non-decreasing in T: a larger T only adds slack to the
             # faces already seen, so one pass gives the largest face bound
@@ -1402,7 +1585,7 @@ def solve(m, b, c, u0, z0, du, dz, arc_methods=ARC_METHODS):
             fa, fb = cone, (cone + 1) % 6
             for f in (fa, fb):
                 if not known[f]:
-                    values[f] = faces[f].value(t_face)[0]
+                    values[f] = faces[f].area(t_face)
                     known[f] = True
             (ua, ub), (za, zb) = VERTICES[cone]
             shift_u = ua * values[fa] + ub * values[fb]
@@ -1426,11 +1609,13 @@ def solve(m, b, c, u0, z0, du, dz, arc_methods=ARC_METHODS):
     else:
         dx, dy = sign * du, sign * dz
     horizon, path = _arc_solution(arc, t_face, end_member, dx, dy, scale, arc_methods)
-    return horizon, 'arc', _negated(path) if sign < 0.0 else path
+    if sign < 0.0:
+        path.negate()
+    return horizon, 'arc', path
 
 
 def _face_path(horizon, binding, faces, arcs, alpha):
-    """Return (1 - alpha) first end + alpha second end of the binding face, in rate form."""
+    """Return (1 - alpha) first end + alpha second end of the binding face, as a Path."""
     parts = []
     for end in range(2):
         weight = alpha if end else 1.0 - alpha
@@ -1438,21 +1623,23 @@ def _face_path(horizon, binding, faces, arcs, alpha):
             continue
         if arcs[end] is not None:
             arc, sign, member = arcs[end]
-            breaks, rates_u, rates_z = _rates(*arc.path(member))
-            parts.append((breaks, rates_u, sign * weight, 0.0))
-            parts.append((breaks, rates_z, 0.0, sign * weight))
+            w = sign * weight
+            parts.append((arc.path(member), w, 0.0, 0.0, w))
             continue
         cone = (binding - 1 + end) % 6
         (ua, ub), (za, zb) = VERTICES[cone]
         for f, wu, wz in ((cone, ua, za), ((cone + 1) % 6, ub, zb)):
             if wu != 0.0 or wz != 0.0:
-                breaks, slopes = faces[f].profile(horizon)
-                parts.append((breaks, slopes, weight * wu, weight * wz))
-    return _combine(parts, horizon)
+                profile = Path()
+                faces[f].profile(horizon, profile)
+                parts.append((profile, weight * wu, 0.0, weight * wz, 0.0))
+    out = Path()
+    _combine(parts, horizon, out)
+    return out
 
 
 #: The compiled kernel of this module, when it was built from this source (kernel.py).
 KERNEL = kernel.load(globals(), (
     'double_integrator_time', 'face_lines', 'rest_profile', 'Face', 'face_value',
-    'vertex_displacement', 'cone_is_arc', 'controls', 'end_state', 'Member', 'Arc', 'arc_for',
-    'solve'))
+    'vertex_displacement', 'cone_is_arc', 'Path', 'controls', 'end_state', 'Member', 'Arc',
+    'arc_for', 'solve', 'plan'))

@@ -17,9 +17,8 @@ Public functions take and return SI units and the paper's absolute angles.
 
 from dataclasses import dataclass
 
-from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.minimum_time import (controls, double_integrator_time, end_state,
-                                                 solve)
+from twolink_reach_ros.core import kernel, tolerances
+from twolink_reach_ros.core.minimum_time import double_integrator_time, end_state, plan
 from twolink_reach_ros.core.motion import at_rest, integrate, Motion, TimeOptimalPlan
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
@@ -37,7 +36,11 @@ def check_start_velocity(parameters, velocity):
     one-line reason names the link and both numbers.
     """
     values = check_configuration('start_velocity', velocity, unit='rad/s')
-    limits = (parameters.max_velocity1, parameters.max_velocity2)
+    first, second = values
+    limit1, limit2 = parameters.max_velocity1, parameters.max_velocity2
+    if -limit1 <= first <= limit1 and -limit2 <= second <= limit2:
+        return values                           # within the limits: nothing to clip
+    limits = (limit1, limit2)
     result = []
     for index, (value, limit) in enumerate(zip(values, limits)):
         if abs(value) > limit * (1.0 + tolerances.START_VELOCITY):
@@ -110,12 +113,11 @@ def plan_from_state(parameters, start, start_velocity, target):
     t_unc = max(double_integrator_time(u0, m, du),
                 double_integrator_time(z0, 1.0, dz)) * p.time_scale
     b, c = p.I2 * p.a2, p.J * p.a1
-    T, critical, path = solve(m, b, c, u0, z0, du, dz)
-    if path is None:
+    T, critical, bounds, rates = plan(m, b, c, u0, z0, du, dz)
+    if not rates:
         return TimeOptimalPlan(p, start, velocity, target, 0.0, True, 'rest')
-    reach = 1.0 + abs(du) + abs(dz) + (b + c) * T
-    bounds, rates = controls(path, m, reach)
-    check_end(bounds, rates, (u0, z0, du, dz), reach, (start, velocity, target))
+    check_end(bounds, rates, (u0, z0, du, dz), 1.0 + abs(du) + abs(dz) + (b + c) * T,
+              (start, velocity, target))
     T_planned = bounds[-1] * p.time_scale
     attainable = abs(T_planned - t_unc) <= tolerances.ATTAINABLE * max(t_unc, T_planned)
     return TimeOptimalPlan(p, start, velocity, target, t_unc, attainable, critical, bounds,
@@ -183,3 +185,8 @@ def plan_stop(parameters, start, start_velocity):
     motion, _ = integrate(p, start, (0.0, T), ((-u0 / T, -z0 / T),),
                           start_velocity=velocity)
     return StopPlan(p, start, velocity, motion.end, motion)
+
+
+#: The compiled kernel of this module, when it was built from this source (kernel.py).
+KERNEL = kernel.load(globals(), ('StartVelocityError', 'check_start_velocity', '_dimensionless',
+                                 'plan_from_state', 'check_end'))

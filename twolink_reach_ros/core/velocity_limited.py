@@ -18,7 +18,7 @@ candidates tried, not a proven minimum.
 import math
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.minimum_time import controls, solve
+from twolink_reach_ros.core.minimum_time import plan
 from twolink_reach_ros.core.motion import TimeOptimalPlan
 from twolink_reach_ros.core.moving_start import check_end
 from twolink_reach_ros.core.relay import (check_configuration, decoupled_squares, plan_relay,
@@ -48,10 +48,9 @@ def plan_velocity_limited(parameters, start, target):
         return TimeOptimalPlan(p, start, (0.0, 0.0), target, 0.0, True, 'rest', region=region)
     dz = p.I2 * d2                                 # int u = psi, int z = I2 phi2
     b, c = p.I2 * p.a2, p.J * p.a1
-    T, critical, path = solve(m, b, c, 0.0, 0.0, psi, dz)
-    reach = 1.0 + abs(psi) + abs(dz) + (b + c) * T
-    bounds, rates = controls(path, m, reach)
-    check_end(bounds, rates, (0.0, 0.0, psi, dz), reach, (start, (0.0, 0.0), target))
+    T, critical, bounds, rates = plan(m, b, c, 0.0, 0.0, psi, dz)
+    check_end(bounds, rates, (0.0, 0.0, psi, dz), 1.0 + abs(psi) + abs(dz) + (b + c) * T,
+              (start, (0.0, 0.0), target))
     T_star = t_star * p.time_scale
     count = _switching_count(rates, m)
     if abs(T - t_star) <= tolerances.SEGMENT * t_star and count > 2:
