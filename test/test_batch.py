@@ -3,9 +3,12 @@ The vectorised batch planner against the single-target planners (two routes, one
 
 relay_batch repeats plan_relay's arithmetic, so its numbers must equal the
 single-target verdict's exactly; domain.batch_verdict (the closed-form peaks)
-is a third route. velocity_limited_times computes T_v in closed form and by a
-vectorised Newton's method; plan_velocity_limited builds the motions one by
-one with its own piecewise-linear machinery: they must agree within 1e-9.
+is a third route. velocity_limited_times shares minimum_time's geometry from
+rest (face lines, vertices, arc family) but computes T_v its own way, from
+half motions in closed form and by a vectorised Newton's method on the
+family's turn; plan_velocity_limited is minimum_time's planner (faces and
+arcs over the whole motion, the arc by the costate's lambda): the two must
+agree within 1e-9, and so must their geometry.
 """
 
 from exact import near
@@ -13,9 +16,10 @@ import numpy as np
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros.core import planner
-from twolink_reach_ros.core.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PLANNER,
-                                          relay_batch, time_ratio_grid, velocity_limited_times)
+from twolink_reach_ros.core import minimum_time, planner
+from twolink_reach_ros.core.batch import (_geometry, ARC, attainable_boundary, CRITICAL_NAMES,
+                                          PLANNER, relay_batch, time_ratio_grid,
+                                          velocity_limited_times)
 from twolink_reach_ros.core.domain import batch_verdict, verdict
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import REGION_NAMES
@@ -119,6 +123,35 @@ def test_velocity_limited_times_equal_the_planner(name):
     if name in ('case_a', 'heavy', 'weak_drive1_arcs'):
         assert ARC in times.critical and 'phi1' in critical
     assert times.min_time_attainable.any() and not times.min_time_attainable.all()
+
+
+@pytest.mark.parametrize('name', sorted(SETS))
+def test_the_batch_profiles_are_the_planners_faces_from_rest(name):
+    """
+    Check the shared geometry: from rest a face value is twice its first half's.
+
+    The batch integrates fixed profiles over the first half of a motion;
+    the planner integrates the envelope of its face lines over the whole of
+    it. The same for the vertex paths of the cones without an arc.
+    """
+    p = SETS[name]
+    b, c = p.I2 * p.a2, p.J * p.a1
+    g = _geometry(p)
+    top = (g.u_top, g.z_top, g.w_top)
+    rng = np.random.default_rng(6)
+    for horizon in 10.0 ** rng.uniform(-2.0, 2.0, 30):
+        half = np.array([0.5 * horizon])
+        for face in range(6):
+            value = minimum_time.face_value(face, p.M, b, c, 0.0, 0.0, horizon)
+            assert near(value, 2.0 * top[face % 3].integral(half)[0], rel=1e-12, atol=1e-300)
+        corners = iter(g.corners)
+        for cone in range(6):
+            if minimum_time.cone_is_arc(p.M, cone):
+                continue
+            u, z = next(corners)
+            shift = minimum_time.vertex_displacement(p.M, b, c, 0.0, 0.0, cone, horizon)
+            assert near(shift[0], 2.0 * u.integral(half)[0], rel=1e-12, atol=1e-12 * horizon)
+            assert near(shift[1], 2.0 * z.integral(half)[0], rel=1e-12, atol=1e-12 * horizon)
 
 
 def test_velocity_limited_times_at_rest_far_and_tiny():

@@ -11,16 +11,19 @@ instead of one Python call per target:
   segment boundaries, peak velocities, hence the verdict itself) is the
   single-target path's to the last bit; the tests compare them.
 - :func:`velocity_limited_times`: T_v, the minimum time under the torque and
-  the velocity limits (:mod:`velocity_limited`), for arrays of targets. The
+  the velocity limits (:mod:`velocity_limited`), for arrays of targets at
+  rest. It shares the geometry of :mod:`minimum_time` (its face lines from
+  rest, its vertices, its arc family from rest), taken the way a rest start
+  allows: a minimum-time motion from rest can be symmetric in time, so the
   face bounds of the reachable set of half displacements are integrals of
-  fixed piecewise-linear velocity profiles, inverted in closed form; a
-  target on a face (the bound is attained by a known admissible motion or a
-  convex combination of two) has T_v = twice the bound. A target in the arc
-  sector is solved by a vectorised Newton's method on the closed-form
-  integrals of the one-parameter family of paths. The few rows where that
+  the fixed profiles of the first half, inverted in closed form; a target on
+  a face (the bound is attained by a known admissible motion or a convex
+  combination of two) has T_v = twice the bound. A target in the arc sector
+  is solved by a vectorised Newton's method on the exact integrals of the
+  family's members, parametrised by their turn. The few rows where that
   does not converge are handed to :func:`velocity_limited.plan_velocity_limited`.
-  The tests compare T_v with that per-target planner (another
-  implementation of the construction) within 1e-9 relative.
+  The tests compare T_v with that per-target planner (minimum_time's faces
+  and arcs over the whole motion) within 1e-9 relative.
 
 Inside R(M*) the relay keeps the velocity limits and nothing is faster than
 T*, so T_v = T exactly there and nothing else is computed.
@@ -35,6 +38,7 @@ import math
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core.minimum_time import Arc, cone_is_arc, rest_profile, VERTICES
 from twolink_reach_ros.core.relay import region_codes
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
@@ -187,7 +191,7 @@ def relay_batch(parameters, start1, start2, target1, target2, gamma=0):
 
 
 # ---------------------------------------------------------------------------
-# T_v: fixed velocity profiles of the (u, z) plane (velocity_limited.py's
+# T_v: fixed velocity profiles of the (u, z) plane (minimum_time.py's
 # notation: u = psi', z = I2 phi2', |u'| <= M, |z'| <= 1, |u - z| <= c,
 # |z| <= b), piecewise linear, constant after their last knot.
 
@@ -214,21 +218,32 @@ class _Profile:
         return cls(xs, ys)
 
     @classmethod
-    def through(cls, points):
-        """Through ``points`` (x, y), constant after the last (velocity_limited._knots)."""
-        xs, ys = [], []
-        for x, y in points:
-            if xs and x <= xs[-1]:
-                ys[-1] = y
-                continue
-            xs.append(x)
-            ys.append(y)
-        xs.append(2.0 * xs[-1] + 1.0)
-        ys.append(ys[-1])
-        return cls(xs, ys)
+    def envelope(cls, lines):
+        """Return the lower envelope of the lines (a, s) = a + s x on x >= 0 (constant at last)."""
+        ordered = sorted(lines, key=lambda line: -line[1])
+        hull = []                                   # (a, s, where it takes over)
+        for a, s in ordered:
+            start = 0.0
+            while hull:
+                a0, s0, x0 = hull[-1]
+                start = (a - a0) / (s0 - s) if s0 != s else (math.inf if a >= a0 else 0.0)
+                if start <= x0:
+                    hull.pop()
+                    start = 0.0
+                else:
+                    break
+            if math.isfinite(start):
+                hull.append((a, s, start))
+        if hull[-1][1] != 0.0:
+            raise AssertionError('a velocity profile must be constant after its knots')
+        xs = [x for _, _, x in hull]
+        return cls.of(lambda x: np.min([a + s * x for a, s, _ in hull], axis=0), xs)
 
-    def negated(self):
-        return _Profile(self.xs, -self.ys)
+    @classmethod
+    def combination(cls, a, first, e, second):
+        """Return a first + e second, on the union of their knots."""
+        xs = np.union1d(first.xs, second.xs)
+        return cls(xs, a * first.value(xs) + e * second.value(xs))
 
     def value(self, s):
         return np.interp(s, self.xs, self.ys)
@@ -243,7 +258,7 @@ class _Profile:
         """
         Return the least S >= 0 with integral S = ``area`` (an array >= 0).
 
-        As velocity_limited._invert_integral.
+        On the piece of the profile that holds it, the integral is quadratic.
         """
         i = np.clip(np.searchsorted(self.areas, area, side='left') - 1, 0, len(self.xs) - 1)
         rest = area - self.areas[i]
@@ -257,132 +272,105 @@ class _Profile:
         return np.where(area > 0.0, self.xs[i] + h, 0.0)
 
 
-def _family_m_above_1(m, b, c, rho, s):
-    """Return (u, z) at s of the arc family member rho, M > 1 (velocity_limited family)."""
-    depth = np.minimum(rho, b)
-    z = np.minimum(b, np.maximum(-np.minimum(s, depth), s - rho - depth))
-    return np.minimum(m * s, z + c), z
-
-
-def _family_m_below_1(m, b, c, rho, s):
-    """Return (u, z) at s of the arc family member rho, M <= 1."""
-    u = np.minimum(m * s, np.maximum(2.0 * m * rho - m * s, c - b))
-    return u, np.maximum(-np.minimum(s, b), u - c)
-
-
-def _family_breakpoints(m, b, c, rho):
-    """Return a superset of the kinks of family(rho) (an extra point is harmless)."""
-    if m > 1.0:
-        depth = np.minimum(rho, b)
-        return [depth, rho, rho + depth + b, np.full_like(rho, c / (m + 1.0)),
-                (c - depth) / m, (c - depth - rho) / (m - 1.0),
-                np.full_like(rho, (b + c) / m)]
-    points = [rho, (2.0 * m * rho - c + b) / m, np.full_like(rho, (c - b) / m),
-              np.full_like(rho, b), np.full_like(rho, c / (m + 1.0))]
-    if m < 1.0:
-        points.append((c - 2.0 * m * rho) / (1.0 - m))
-    return points
-
-
 class _Geometry:
-    """The fixed profiles of one parameter set: face bounds, corners, family members."""
+    """
+    The fixed profiles of one parameter set from rest: face bounds, corners, family members.
+
+    All of it is minimum_time's geometry at a start at rest, on the first
+    half [0, S] of a motion (S = T / 2, the second half mirrors it): the
+    face profiles are the envelopes of minimum_time.rest_profile's lines,
+    the corners the vertex paths of its non-arc cones (VERTICES), and the
+    family the members of its Arc from rest, parametrised by their turn
+    rho: the tracker falls at its rate r (to its floor) until rho, then
+    rises at r (to its cap), and the leader is min(G, x + c) with G its box
+    profile (sg s, and at most b for M < 1). The family is the one of the
+    cone A+ (next to +psi for M > 1, to +phi2 for M < 1); rho runs from 0
+    (the leader's face) to s_c, where max (u - z) reaches c (the phi1 face).
+    """
 
     def __init__(self, parameters):
         p = parameters
         m, b, c = p.M, p.I2 * p.a2, p.J * p.a1
         self.m, self.b, self.c = m, b, c
-        self.family = _family_m_above_1 if m > 1.0 else _family_m_below_1
-        s_c = c / (m + 1.0)                        # where max(u - z) reaches c
-        if s_c > b:
-            s_c = (c - b) / m
-        self.s_c = s_c
-        z_top_bp = [b, (b - c) / m] + ([c / (1.0 - m)] if m < 1.0 else [])
-        self.z_top = _Profile.of(lambda s: np.minimum(np.minimum(s, b), m * s + c), z_top_bp)
-        self.u_top = _Profile.of(
-            lambda s: np.minimum(np.minimum(m * s, s + c), b + c),
-            [(b + c) / m, b] + ([c / (m - 1.0)] if m > 1.0 else []) + z_top_bp)
-        self.w_top = _Profile.of(
-            lambda s: np.minimum(np.minimum((m + 1.0) * s, m * s + b), c),
-            [b, c / (m + 1.0), (c - b) / m])
-        rate = min(m, 1.0)
-        z_c = -min(s_c, b)
-        s_end = s_c + (b - z_c) / rate
-        corners = [(self.u_top, self.z_top),
-                   (_Profile.through([(0.0, 0.0), (s_c, m * s_c), (s_end, b + c)]),
-                    _Profile.through([(0.0, 0.0), (min(b, s_c), -min(b, s_c)), (s_c, z_c),
-                                      (s_end, b)]))]
-        if m >= 1.0:
-            corners.append((_Profile.of(
-                lambda s: np.maximum(-m * s, np.minimum(np.minimum(s, b), m * s + c) - c),
-                z_top_bp + [c / (m + 1.0), (c - b) / m]), self.z_top))
-        for i in range(5):
-            rho = np.array([s_c * i / 4.0])
-            points = [float(x[0]) for x in _family_breakpoints(m, b, c, rho)]
+        self.u_top, self.z_top, self.w_top = (_Profile.envelope(rest_profile(face, m, b, c))
+                                              for face in (0, 1, 2))
+        self.s_c = float(self.w_top.xs[-2])          # the last knot: w_top reaches c
+        arc = Arc(m, b, c, 0.0, 0.0)
+        self.rate, self.depth, self.cap, self.lead = arc.r, arc.depth, arc.cap, arc.sg
+        self.tracker_is_z = arc.tracker_is_z
+        self.lead_cap = math.inf if arc.tracker_is_z else b    # G = min(t, b) leads z
+        # the vertex paths of the cones that are not cut off (from rest the
+        # profile of face k + 3 is face k's), and family members
+        top = (self.u_top, self.z_top, self.w_top)
+        corners = []
+        for cone in range(6):
+            if not cone_is_arc(m, cone):
+                (ua, ub), (za, zb) = VERTICES[cone]
+                first, second = top[cone % 3], top[(cone + 1) % 3]
+                corners.append((_Profile.combination(ua, first, ub, second),
+                                _Profile.combination(za, first, zb, second)))
+        for i in range(5 if m != 1.0 else 0):            # (M = 1: no arc)
+            rho = np.array([self.s_c * i / 4.0])
+            points = [float(x[0]) for x in self._family_knots(rho)]
             corners.append(tuple(
-                _Profile.of(lambda s, j=j, rho=rho[0]: self.family(m, b, c, rho, s)[j], points)
+                _Profile.of(lambda s, j=j, rho=rho[0]: self.family(rho, s)[j], points)
                 for j in (0, 1)))
         #: the planner's candidates on the faces (each is tried with its mirror too)
         self.corners = corners
 
+    def family(self, rho, s):
+        """Return (u, z) at s of the family member that turns at rho (arrays)."""
+        r, c = self.rate, self.c
+        turn = np.maximum(-r * rho, -self.depth)
+        x = np.where(s <= rho, np.maximum(-r * s, -self.depth),
+                     np.minimum(self.cap, turn + r * (s - rho)))
+        y = np.minimum(np.minimum(self.lead * s, self.lead_cap), x + c)
+        return (y, x) if self.tracker_is_z else (x, y)
+
+    def _family_knots(self, rho):
+        """Return the kinks of the tracker and of G of family(rho), as arrays."""
+        r = self.rate
+        turn = np.maximum(-r * rho, -self.depth)
+        knots = [rho, np.full_like(rho, self.depth / r), rho + (self.cap - turn) / r]
+        if math.isfinite(self.lead_cap):
+            knots.append(np.full_like(rho, self.lead_cap / self.lead))
+        return knots
+
     def family_integrals(self, rho, s):
-        """(int_0^s u, int_0^s z, u(s), z(s)) of family(rho), all arrays."""
-        if self.m > 1.0:
-            return self._family_integrals_m_above_1(rho, s)
-        m, b, c = self.m, self.b, self.c
+        """
+        Return (int_0^s u, int_0^s z, u(s), z(s)) of family(rho), all arrays, exactly.
+
+        Between the kinks of the tracker and of G both are linear, so y =
+        min(G, x + c) has at most one more kink in each interval, where they
+        cross: with those, the trapezoids are exact.
+        """
         points = np.stack([np.zeros_like(s)] + [np.clip(x, 0.0, s) for x in
-                                                _family_breakpoints(m, b, c, rho)] + [s],
-                          axis=1)
+                                                self._family_knots(rho)] + [s], axis=1)
         points.sort(axis=1)
-        u, z = self.family(m, b, c, rho[:, None], points)
+        rho = rho[:, None]
+        u, z = self.family(rho, points)
+        x = z if self.tracker_is_z else u
+        gap = np.minimum(self.lead * points, self.lead_cap) - x - self.c   # G - (x + c)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            where = points[:, :-1] + (points[:, 1:] - points[:, :-1]) * gap[:, :-1] / (
+                gap[:, :-1] - gap[:, 1:])
+        crossing = np.where(gap[:, :-1] * gap[:, 1:] < 0.0, where, points[:, :-1])
+        points = np.sort(np.concatenate([points, crossing], axis=1), axis=1)
+        u, z = self.family(rho, points)
         widths = np.diff(points, axis=1)
         int_u = (0.5 * (u[:, 1:] + u[:, :-1]) * widths).sum(axis=1)
         int_z = (0.5 * (z[:, 1:] + z[:, :-1]) * widths).sum(axis=1)
         return int_u, int_z, u[:, -1], z[:, -1]
 
-    def _family_integrals_m_above_1(self, rho, s):
-        """
-        family_integrals for M > 1 in closed form, without sorting knots.
-
-        z has the ordered knots 0, depth, rho, rho + depth + b; u = M s up to
-        the one crossing s_x of M s with z + c (M s - z - c increases, as
-        |z'| <= 1 < M), z + c after it.
-        """
-        m, b, c = self.m, self.b, self.c
-        depth = np.minimum(rho, b)
-        end = rho + depth + b
-
-        def z_at(x):
-            return np.minimum(b, np.maximum(-np.minimum(x, depth), x - rho - depth))
-
-        def z_integral(t):
-            total = np.zeros_like(t)
-            x0, y0 = np.zeros_like(t), np.zeros_like(t)
-            for knot in (depth, rho, end):
-                x1 = np.minimum(knot, t)
-                y1 = z_at(x1)
-                total += 0.5 * (y0 + y1) * (x1 - x0)
-                x0, y0 = x1, y1
-            return total + b * np.maximum(t - end, 0.0)
-
-        crossing = np.where(
-            (m + 1.0) * depth >= c, c / (m + 1.0),
-            np.where(m * rho + depth >= c, (c - depth) / m,
-                     np.where(m * end - b >= c, (c - depth - rho) / (m - 1.0), (b + c) / m)))
-        ramp = np.minimum(s, crossing)
-        int_z = z_integral(s)
-        int_u = 0.5 * m * ramp * ramp + (int_z - z_integral(ramp)) + c * (s - ramp)
-        z_s = z_at(s)
-        return int_u, int_z, np.minimum(m * s, z_s + c), z_s
-
 
 def _bang_coast(g, s0, du, dz, psi_critical):
     """
-    Tell where the free coordinate's bang-coast attains D at S0 (velocity_limited._face).
+    Tell where the free coordinate's bang-coast attains D at S0 (a motion on the face).
 
     On the psi face u is at its top profile and z rises at rate 1 to a level
     and stays; on the phi2 face z is at its top and u rises at rate M. The
     motion is admissible when |u - z| <= c at every knot below S0 and at S0
-    (both are PL, so that is exact, as velocity_limited._admissible checks).
+    (both are PL, so that is exact).
     """
     if psi_critical:
         fixed, fixed_sign, area, rate, bound = g.u_top, np.copysign(1.0, du), np.abs(dz), 1.0, g.b
@@ -391,7 +379,7 @@ def _bang_coast(g, s0, du, dz, psi_critical):
         fixed, fixed_sign, area, rate, bound = g.z_top, np.copysign(1.0, dz), np.abs(du), g.m, \
             g.b + g.c
         free_sign = np.where(du < 0.0, -1.0, 1.0)
-    disc = s0 * s0 - 2.0 * area / rate                     # velocity_limited._bang_coast
+    disc = s0 * s0 - 2.0 * area / rate                     # the level of the bang-coast
     with np.errstate(invalid='ignore', divide='ignore'):
         level = 2.0 * area / (s0 + np.sqrt(disc))
     ok = (disc >= 0.0) & (level <= bound)
@@ -408,7 +396,7 @@ def _bang_coast(g, s0, du, dz, psi_critical):
 
 
 def _on_face(g, du, dz, s0, face):
-    """Tell where the target is attained at S0 on its binding face (velocity_limited._face)."""
+    """Tell where the target is attained at S0 on its binding face (minimum_time.solve's ends)."""
     ok = np.zeros(du.shape, dtype=bool)
     for code in (PSI, PHI2):
         rows = np.flatnonzero(face == code)
@@ -446,7 +434,7 @@ def _on_face(g, du, dz, s0, face):
 
 def _arc(g, du, dz, s0):
     """
-    Newton's method on (rho, S) for family(rho) reaching D at S (velocity_limited._arc).
+    Newton's method on (rho, S) for family(rho) reaching D at S.
 
     Vectorised over rows; returns S (NaN where it did not converge).
     """
@@ -545,7 +533,8 @@ def velocity_limited_times(parameters, start1, start2, target1, target2):
         best = np.full(arc.size, np.inf)
         for sign in (1.0, -1.0):
             a_du, a_dz = sign * du[arc], sign * dz[arc]
-            allowed = a_du >= 0.0 if g.m > 1.0 else a_du - a_dz >= 0.0
+            # the family is A+'s: next to +psi for M > 1, to +phi2 (and -phi1) for M <= 1
+            allowed = a_du >= 0.0 if g.m > 1.0 else a_dz - a_du >= 0.0
             rows = np.flatnonzero(allowed)
             if rows.size == 0:
                 continue
