@@ -1,13 +1,21 @@
 """
 Benchmark of the planner core, side by side with Ruckig (``make bench``).
 
-- one verdict with its plan (route a, pure Python): median time per call;
+- one verdict with its plan from rest (route a, domain.verdict: the relay
+  and its peak velocities, as the record has them) and the server's whole
+  answer (planner.plan_goal): median time per call;
 - batch verdicts (numpy, one core): targets per second;
 - Ruckig computing a time-optimal rest-to-rest trajectory for the same two
   joints with the velocity limits a1, a2 and the acceleration box
   |phi1''| <= (M1^0 - M2^0) / (I1 + m2 L^2), |phi2''| <= M2^0 / I2 (inside
-  the torque limits), for the same targets: median time, throughput, the ratio
-  and both minimum times.
+  the torque limits), for the same targets: median time, throughput, and
+  both minimum times.
+
+The calls are timed in turns (ours, Ruckig's, ours, ...) in one process on
+one core, so that both see the same machine; the ratio to Ruckig is the
+goal's measure (issue 21: one verdict with its plan within 2x Ruckig's time
+per call). The targets are Python floats, as a ROS message or a JSON line
+gives them (Ruckig's binding converts them to C doubles).
 
 Prints a table in Markdown, to paste into the README.
 """
@@ -26,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 from twolink_reach_ros.core.domain import batch_verdict, verdict  # noqa: E402
 from twolink_reach_ros.core.params import load_parameters  # noqa: E402
+from twolink_reach_ros.core.planner import plan_goal  # noqa: E402
 
 
 def one_core():
@@ -36,13 +45,34 @@ def one_core():
 
 def median_call_us(function, items, repeat=5):
     """Median over ``repeat`` rounds of the mean time per call of ``function``."""
-    rounds = []
+    return median_calls_us({'f': function}, items, repeat)['f']
+
+
+def median_calls_us(functions, items, repeat=7):
+    """
+    Return {name: median over ``repeat`` rounds of the mean time per call (us)}.
+
+    Each round times every function over all items in turn, so that a slower
+    or busier moment of the machine falls on all of them alike.
+    """
+    rounds = {name: [] for name in functions}
     for _ in range(repeat):
-        start = time.perf_counter()
-        for item in items:
-            function(item)
-        rounds.append((time.perf_counter() - start) / len(items) * 1e6)
-    return statistics.median(rounds)
+        for name, function in functions.items():
+            start = time.perf_counter()
+            for item in items:
+                function(item)
+            rounds[name].append((time.perf_counter() - start) / len(items) * 1e6)
+    return {name: statistics.median(values) for name, values in rounds.items()}
+
+
+def kernel_state():
+    """Return which planner runs: the compiled kernels (core/kernel.py) or Python."""
+    from twolink_reach_ros.core import domain, minimum_time, moving_start, relay
+    modules = (minimum_time, moving_start, relay, domain)
+    if all(module.KERNEL is not None for module in modules):
+        return 'compiled kernels (Cython)'
+    missing = [module.__name__.rsplit('.', 1)[1] for module in modules if module.KERNEL is None]
+    return f'Python ({", ".join(missing)} not compiled: make venv builds them)'
 
 
 def ruckig_planner(p):
@@ -75,9 +105,21 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     box = 2.0
     targets = rng.uniform(-box, box, size=(args.targets, 2))
-    items = [tuple(t) for t in targets]
+    items = [tuple(t) for t in targets.tolist()]            # Python floats
 
-    single_us = median_call_us(lambda t: verdict(p, (0.0, 0.0), t), items)
+    try:
+        ruckig_plan = ruckig_planner(p)
+    except ImportError:
+        ruckig_plan = None
+    functions = {'verdict': lambda t: verdict(p, (0.0, 0.0), t),
+                 'plan_goal': lambda t: plan_goal(p, (0.0, 0.0), t)}
+    if ruckig_plan is not None:
+        functions['ruckig'] = ruckig_plan
+    for function in functions.values():          # warm up
+        for item in items[:1000]:
+            function(item)
+    times = median_calls_us(functions, items)
+    single_us = times['verdict']
     batch_x = rng.uniform(-box, box, args.batch)
     batch_y = rng.uniform(-box, box, args.batch)
     batch_verdict(p, batch_x[:1000], batch_y[:1000])           # warm up
@@ -88,17 +130,19 @@ def main(argv=None):
         rounds.append(time.perf_counter() - start)
     batch_rate = args.batch / statistics.median(rounds)
 
-    rows = [('one verdict with its plan (median)', f'{single_us:.2f} us'),
+    rows = [('planner', kernel_state()),
+            ('one verdict with its plan, from rest (median)', f'{single_us:.2f} us'),
+            ('plan_goal from rest: verdict, plan, answer (median)',
+             f'{times["plan_goal"]:.2f} us'),
             ('batch verdicts, one core', f'{batch_rate / 1e6:.1f} M targets/s')]
-    try:
-        ruckig_plan = ruckig_planner(p)
-    except ImportError:
-        ruckig_plan = None
     if ruckig_plan is not None:
-        ruckig_us = median_call_us(ruckig_plan, items)
-        rows += [('Ruckig, one trajectory (median)', f'{ruckig_us:.2f} us'),
+        ruckig_us = times['ruckig']
+        ratio = single_us / ruckig_us
+        rows += [('Ruckig, one trajectory (median, same run)', f'{ruckig_us:.2f} us'),
+                 ('our verdict / Ruckig (goal: at most 2x)',
+                  f'{ratio:.2f}x: {"met" if ratio <= 2.0 else "NOT met"}'),
+                 ('our plan_goal / Ruckig', f'{times["plan_goal"] / ruckig_us:.2f}x'),
                  ('Ruckig, loop throughput', f'{1e6 / ruckig_us / 1e6:.2f} M targets/s'),
-                 ('Ruckig / our single verdict', f'{ruckig_us / single_us:.2f}x'),
                  ('Ruckig loop / our batch', f'{(1e6 / ruckig_us) / batch_rate:.4f}x')]
         t_relay = np.array([verdict(p, (0.0, 0.0), t).plan.T for t in items[:2000]])
         t_ruckig = np.array([ruckig_plan(t) for t in items[:2000]])

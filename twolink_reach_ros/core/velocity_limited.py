@@ -79,7 +79,7 @@ def _relay_if_admissible(p, start, target, count):
     """Return the relay (3.1)-(3.9) if it keeps (2.11) with fewer than ``count`` switchings."""
     for gamma in (0, 1):
         relay = plan_relay(p, start, target, gamma)
-        w1, w2 = relay.motion.peak_velocity()
+        w1, w2 = relay.peak_velocity()
         switchings = len(relay.switching_times['M1']) + len(relay.switching_times['M2'])
         slack = 1.0 + tolerances.VELOCITY
         if (w1 <= p.max_velocity1 * slack and w2 <= p.max_velocity2 * slack
