@@ -28,9 +28,10 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade 'pip>=23'
 	$(PY) -m pip install --quiet -r requirements.txt
-	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	TWOLINK_PURE_PYTHON=1 $(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# (the editable install above leaves the kernels to this rule: they are compiled once)
 $(KERNEL): $(STAMP) $(KERNEL_SOURCES)
 	$(PY) setup.py --quiet build_ext --inplace
 	touch $(KERNEL)

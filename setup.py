@@ -18,7 +18,7 @@ def kernel_modules():
     runs them as Python (the same code, slower).
     """
     if os.environ.get('TWOLINK_PURE_PYTHON'):
-        return []
+        return []                               # (make venv compiles them afterwards)
     try:
         from Cython.Build import cythonize
     except ImportError:
@@ -30,10 +30,11 @@ def kernel_modules():
     spec.loader.exec_module(kernel)
     build = os.path.join(HERE, 'build', 'kernel')
     sources = kernel.prepare(os.path.join(HERE, package_name, 'core'), build)
-    # -O2 without debugging symbols: a fifth of the compile time, the same code
-    extensions = [Extension(name, [path], extra_compile_args=['-O2', '-g0'])
-                  for name, path in sources]
-    return cythonize(extensions, build_dir=build, quiet=True,
+    # without debugging symbols (a fifth of the compile time); minimum_time, the
+    # largest, at -O1: half the compile time of -O2 and no slower in make bench
+    extensions = [Extension(name, [path], extra_compile_args=[
+        '-O1' if name.endswith('_minimum_time') else '-O2', '-g0']) for name, path in sources]
+    return cythonize(extensions, quiet=True,
                      compiler_directives={'language_level': 3, 'emit_code_comments': False})
 
 

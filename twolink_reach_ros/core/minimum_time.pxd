@@ -164,9 +164,6 @@ cdef class Arc:
                    n=cython.int, i=cython.int)
     cdef int _tracker(self, Member member, double* ts, double* xs)
 
-    @cython.locals(ts=cython.double[8], xs=cython.double[8], n=cython.int)
-    cpdef tuple tracker(self, Member member)
-
     @cython.locals(ts=cython.double[16], xs=cython.double[16], horizon=cython.double,
                    n=cython.int, i=cython.int, j=cython.int, k=cython.int,
                    knots=cython.double[24], count=cython.int, extra=cython.int,

@@ -1178,16 +1178,6 @@ class Arc:
                 ts[i] = ts[i - 1]
         return n
 
-    def tracker(self, member):
-        """Return the knots (ts, xs) of the tracker path of a member."""
-        if member.case < 0:
-            return self.lowest(member.T)
-        if not _COMPILED:                       # (C arrays need no lists)
-            ts = [0.0] * 8
-            xs = [0.0] * 8
-        n = self._tracker(member, ts, xs)
-        return [ts[i] for i in range(n)], [xs[i] for i in range(n)]
-
     def path(self, member):
         """Return the Path (rate form) of a member: x as built, y = min(G, x + c)."""
         if not _COMPILED:                       # (C arrays need no lists)
