@@ -42,6 +42,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
+    # the kernels' C types: an installed kernel is checked against its .py and .pxd
+    package_data={package_name + '.core': ['*.pxd']},
     ext_modules=kernel_modules() if 'clean' not in sys.argv else [],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

@@ -85,7 +85,13 @@ def load(module, names):
         kernel = importlib.import_module(f'{package}._{base}')
     except ImportError:
         return None
-    if getattr(kernel, 'SOURCE_DIGEST', None) != digest(module['__file__']):
+    try:
+        current = digest(module['__file__'])
+    except OSError:                             # an install without the .pxd: unverifiable
+        warnings.warn(f'{base}.pxd is missing beside {base}.py: running {base} as Python',
+                      RuntimeWarning, stacklevel=2)
+        return None
+    if getattr(kernel, 'SOURCE_DIGEST', None) != current:
         warnings.warn(f'{kernel.__file__} was built from another version of {base}.py: '
                       f'running {base} as Python; make venv builds it again',
                       RuntimeWarning, stacklevel=2)
