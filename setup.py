@@ -4,9 +4,33 @@ import os
 import sys
 
 from setuptools import find_packages, setup
+from setuptools.command.build_ext import build_ext
+from setuptools.errors import CCompilerError, ExecError, PlatformError
 
 package_name = 'twolink_reach_ros'
 HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+class OptionalBuildExt(build_ext):
+    """Compile the kernels where a C compiler is at hand; else leave the modules as Python."""
+
+    failed = ()
+
+    def build_extension(self, ext):
+        try:
+            super().build_extension(ext)
+        except (CCompilerError, ExecError, PlatformError, OSError) as error:
+            print(f'warning: {ext.name} not compiled ({error}): it runs as Python, slower',
+                  file=sys.stderr)
+            self.failed += (ext.name,)
+
+    def copy_extensions_to_source(self):
+        built = self.extensions
+        self.extensions = [ext for ext in built if ext.name not in self.failed]
+        try:
+            super().copy_extensions_to_source()
+        finally:
+            self.extensions = built
 
 
 def kernel_modules():
@@ -45,6 +69,7 @@ setup(
     # the kernels' C types: an installed kernel is checked against its .py and .pxd
     package_data={package_name + '.core': ['*.pxd']},
     ext_modules=kernel_modules() if 'clean' not in sys.argv else [],
+    cmdclass={'build_ext': OptionalBuildExt},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
