@@ -28,13 +28,18 @@ MODULES = {'minimum_time': minimum_time, 'moving_start': moving_start, 'relay': 
 COMPILED = importlib.util.find_spec('Cython') is not None
 
 
-@pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
 def test_each_kernel_is_built_from_its_source():
+    """Check that every kernel built here is in use, and is this source's (else make venv)."""
     assert sorted(MODULES) == sorted(kernel.KERNELS)
     if os.environ.get('TWOLINK_PURE_PYTHON'):
         pytest.skip('TWOLINK_PURE_PYTHON is set')
+    built = [name for name in MODULES
+             if importlib.util.find_spec(f'twolink_reach_ros.core._{name}') is not None]
+    if not built:
+        pytest.skip('no kernel compiled here (Cython or a C compiler missing at install)')
+    assert built == list(MODULES), 'some kernels did not compile: see make venv'
     for name, module in MODULES.items():
-        assert module.KERNEL is not None, f'{name}: no compiled kernel (make venv builds it)'
+        assert module.KERNEL is not None, f'{name}: its kernel is outdated (make venv)'
         assert module.KERNEL.SOURCE_DIGEST == kernel.digest(module.__file__)
 
 
