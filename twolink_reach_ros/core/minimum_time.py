@@ -519,6 +519,8 @@ def _combine(parts, horizon, out):
     in u').
     """
     count = len(parts)
+    if not 0 < count <= 4:
+        raise RuntimeError(f'minimum_time: {count} parts to combine (1 to 4)')
     at = [0, 0, 0, 0]
     if not _COMPILED:                       # (C arrays need no lists)
         weights = [0.0] * 16
