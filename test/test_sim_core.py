@@ -297,3 +297,92 @@ def test_the_relative_convention_is_the_same_motion():
         assert statuses[-1].joint2_angle == convention
         ends.append(tuple(core.state.position))
     assert np.allclose(ends[0], ends[1], atol=1e-12) and np.allclose(ends[0], motion.end)
+
+
+def test_a_trajectory_after_its_stamp_is_counted_late_one_before_is_not():
+    p = ALL['case_a']
+    core = new_core(p)
+    first = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
+    core.receive(received(first, 'a'))
+    start = core.time_ns
+    core.advance(start + NS)
+    switch = core.time_ns + NS // 20                        # 50 ms ahead
+    early = received(first.after((switch - start) / NS), 'early', stamp_ns=switch)
+    assert core.receive(early, arrival_ns=core.time_ns + 3_000_000) == []
+    statuses = core.advance(switch + 1)
+    moving = [s for s in statuses if s.state == 'moving'][0]
+    assert moving.lateness == pytest.approx(-0.047, abs=1e-9)
+    assert moving.late_trajectories == 0 and core.late_count == 0
+    # arriving 20 ms after its stamp: still taken (from the point matching now), counted
+    switch = core.time_ns + NS // 10
+    late = received(first.after((switch - start) / NS), 'late', stamp_ns=switch)
+    core.advance(switch + 20_000_000)
+    statuses = core.receive(late)
+    assert [s.state for s in statuses] == ['preempted', 'moving']
+    assert statuses[1].lateness == pytest.approx(0.02, abs=1e-9)
+    assert core.late_count == 1 and statuses[0].late_trajectories == 1
+    # the integration before the stamp, the arrival after it (the node's clock between
+    # steps): late, yet it starts exactly at its stamp
+    switch = core.time_ns + NS // 10
+    late_again = received(first.after((switch - start) / NS), 'late-again', stamp_ns=switch)
+    assert core.receive(late_again, arrival_ns=switch + 1_000_000) == []
+    statuses = core.advance(switch + 1)
+    assert [(s.state, s.stamp_ns) for s in statuses] == [('preempted', switch),
+                                                         ('moving', switch)]
+    assert core.late_count == 2 and statuses[1].lateness == pytest.approx(1e-3)
+    run_to_end(core, received(first.after(1e9), 'rest', stamp_ns=0))
+    assert np.allclose(core.state.position, first.end, rtol=0, atol=EXACT)
+
+
+def chain(p, start, targets, start_ns, step_ns, lead_ns):
+    """
+    Return trajectories as the server plans a stream: each from the previous at its switch.
+
+    Target k is planned at start_ns + k step_ns and switches lead_ns later.
+    """
+    motion = plan_goal(p, start, targets[0]).motion
+    switches = [start_ns + lead_ns]
+    plans = [motion]
+    for k, target in enumerate(targets[1:], start=1):
+        switch = start_ns + k * step_ns + lead_ns
+        position, velocity, _ = plans[-1].state((switch - switches[-1]) / NS)
+        plans.append(plan_goal(p, position, target, start_velocity=velocity).motion)
+        switches.append(switch)
+    return plans, switches
+
+
+def test_waiting_trajectories_start_in_turn_and_one_of_the_same_goal_continues_it():
+    """A stream: five trajectories in flight, each replacing the one before at its stamp."""
+    p = ALL['heavy']
+    core = new_core(p)
+    targets = [(0.3 * np.cos(k / 10), 0.3 * np.sin(k / 10)) for k in range(12)]
+    plans, switches = chain(p, (0.0, 0.0), targets, core.time_ns, 10_000_000, 50_000_000)
+    statuses = []
+    for k, (plan, switch) in enumerate(zip(plans, switches)):
+        # each is received 10 ms after the one before, 50 ms before its stamp
+        statuses += core.advance(switch - 50_000_000)
+        statuses += core.receive(received(plan, 'stream', stamp_ns=switch, sample_period=0.0))
+    # those stamped now or later wait: none is dropped, none came late
+    assert len(core.pending) == 6 and core.late_count == 0
+    while core.moving:
+        statuses += core.advance(core.time_ns + 3_000_000)
+        for plan, switch in zip(plans, switches):
+            t = (core.time_ns - switch) / NS
+            if switch <= core.time_ns and (plan is plans[-1] or t < 0.01):
+                # the executed state is the one of the plan that runs now, exactly
+                position = plan.state(t)[0]
+                assert np.allclose(core.state.position, position, rtol=0, atol=1e-7)
+    assert [(s.goal_id, s.state) for s in statuses] == [('stream', 'moving'), ('stream', 'done')]
+    assert np.allclose(core.state.position, targets[-1], rtol=0, atol=1e-7)
+
+
+def test_a_newer_trajectory_drops_the_waiting_ones_that_start_after_it():
+    p = ALL['heavy']
+    core = new_core(p)
+    motion = plan_goal(p, (0.0, 0.0), (0.4, -0.2)).motion
+    core.receive(received(motion, 'far', stamp_ns=core.time_ns + 200_000_000))
+    core.receive(received(motion, 'near', stamp_ns=core.time_ns + 100_000_000))
+    assert [t.goal_id for t, _, _ in core.pending] == ['near']
+    statuses = run_to_end(core, received(motion, 'now'))   # stamp zero: starts now
+    assert not core.pending and [(s.goal_id, s.state) for s in statuses] == [
+        ('now', 'moving'), ('now', 'done')]

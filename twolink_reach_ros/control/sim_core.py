@@ -10,12 +10,24 @@ cubic with positions and velocities, linear with positions only).
 
 :class:`SimulatorCore` executes them on a :class:`plant.Plant` the way JTC
 replaces trajectories: a trajectory whose ``header.stamp`` is zero starts
-now; one stamped in the future replaces the running one from that instant
-(the old goal ends ``preempted`` there); one stamped in the past starts at
-the point matching now. At its start instant the trajectory's desired
+now; one stamped in the future replaces, from that instant, whatever would
+run then: the running one (the old goal ends ``preempted`` there) and those
+waiting for a start at or after it (those waiting for an earlier start still
+start then, each replacing the one before); one stamped in the past starts at
+the point matching now. A trajectory that replaces one of the same goal id
+continues its motion (a streamed target): no ``preempted`` and no second
+``moving``, and no ``done`` for one that ends while the next of its goal
+waits for its start. At its start instant the trajectory's desired
 position must match the simulated state within ``trajectory_start_tolerance``
 (any joint), else it is refused with an ``aborted`` status and the running
-motion goes on. The torques are the trajectory's efforts (held from each
+motion goes on.
+
+A stamped trajectory should arrive before its stamp: JTC samples one that
+comes late inside the segment that holds "now", without blending from the
+current state. Every status counts the late ones so far
+(``late_trajectories``), the ``moving`` status says how late its own
+trajectory came (``lateness``, negative when early), and the node logs each
+late one. The torques are the trajectory's efforts (held from each
 point to the next) or, without efforts, the feed-forward torques of the
 model's inverse dynamics from the accelerations (exact for the
 piecewise-constant relay); with ``controller: pd`` a PD term on the joint
@@ -225,7 +237,9 @@ class SimulatorCore:
         initial = to_paper(settings.initial_positions, settings.joint2_angle)
         self.state = ArmState(initial)
         self.running = None
-        self.pending = None
+        self.pending = []           # (trajectory, start, lateness), by start
+        self.late_count = 0         # stamped trajectories received after their stamp
+        self.paused = None          # the goal whose trajectory ended with another waiting
         self.hold = None            # the last point held by the pd controller after the end
         self.plant = self._make_plant(settings)
 
@@ -250,7 +264,7 @@ class SimulatorCore:
     @property
     def moving(self):
         """Tell whether a trajectory runs or waits for its start."""
-        return self.running is not None or self.pending is not None
+        return self.running is not None or bool(self.pending)
 
     @property
     def end_ns(self):
@@ -264,21 +278,37 @@ class SimulatorCore:
                             joint2_angle=convention,
                             position=list(from_paper(self.state.position, convention)),
                             velocity=list(from_paper(self.state.velocity, convention)),
-                            **fields)
+                            late_trajectories=self.late_count, **fields)
 
-    def receive(self, trajectory):
-        """Take a validated trajectory now; return the statuses it causes."""
-        end = trajectory.stamp_ns + trajectory.duration_ns
-        if trajectory.stamp_ns and end < self.time_ns:
-            return [self._status(trajectory.goal_id, 'aborted',
+    def receive(self, trajectory, arrival_ns=None):
+        """
+        Take a validated trajectory now; return the statuses it causes.
+
+        ``arrival_ns`` is when it arrived in simulated time, if the node
+        knows it better than the integration's clock (which advances in
+        steps): a stamped trajectory that arrived after its stamp counts as
+        late even when the integration has not reached the stamp yet.
+        """
+        stamp = trajectory.stamp_ns
+        arrival = self.time_ns if arrival_ns is None else max(int(arrival_ns), self.time_ns)
+        lateness = None
+        if stamp:
+            lateness = (arrival - stamp) / NS
+            if lateness > 0.0:
+                self.late_count += 1
+        end = stamp + trajectory.duration_ns
+        if stamp and end < self.time_ns:
+            return [self._status(trajectory.goal_id, 'aborted', lateness=lateness,
                                  reason='its stamp is non-zero and it ends in the past')]
-        start = trajectory.stamp_ns or self.time_ns
+        start = stamp or self.time_ns
+        # it replaces whatever would run from its start on, waiting ones included
+        self.pending = [p for p in self.pending if p[1] < start]
         if start > self.time_ns:
-            self.pending = (trajectory, start)          # a newer message replaces it
+            self.pending.append((trajectory, start, lateness))
             return []
-        return self._activate(trajectory, start)
+        return self._activate(trajectory, start, lateness)
 
-    def _activate(self, trajectory, start):
+    def _activate(self, trajectory, start, lateness=None):
         before = (tuple(self.state.position), tuple(self.state.velocity))
         first = trajectory.desired(0, before)[0]
         # where the arm was at the trajectory's start: a preempting trajectory that
@@ -294,16 +324,24 @@ class SimulatorCore:
         if distance > tolerance:
             # a trajectory planned for another state (a replayed recording, say)
             # would be executed open loop from here and end elsewhere
-            return [self._status(trajectory.goal_id, 'aborted', reason=(
+            if self.paused == trajectory.goal_id:
+                self.paused = None      # its goal ends here: aborted
+            return [self._status(trajectory.goal_id, 'aborted', lateness=lateness, reason=(
                 f'its start is {distance:.3g} rad from the simulated state '
                 f'(trajectory_start_tolerance {tolerance:g} rad)'))]
         statuses = []
-        if self.running is not None:
-            statuses.append(self._status(self.running.trajectory.goal_id, 'preempted',
+        # the goal that moves now: the running one's, or the one paused between two of its
+        # trajectories
+        current = run.trajectory.goal_id if run is not None else self.paused
+        continued = current == trajectory.goal_id
+        self.paused = None
+        if current is not None and not continued:
+            statuses.append(self._status(current, 'preempted',
                                          reason=f'replaced by {trajectory.goal_id}'))
         self.running = _Running(trajectory, start, before)
         self.hold = None
-        statuses.append(self._status(trajectory.goal_id, 'moving'))
+        if not continued:
+            statuses.append(self._status(trajectory.goal_id, 'moving', lateness=lateness))
         return statuses
 
     def _torques(self):
@@ -333,8 +371,8 @@ class SimulatorCore:
     def _next_event(self, to_ns):
         """Return the next instant where the torques or the trajectory change (<= ``to_ns``)."""
         events = [to_ns]
-        if self.pending is not None:
-            events.append(self.pending[1])
+        if self.pending:
+            events.append(self.pending[0][1])
         if self.running is not None:
             run = self.running
             times = run.trajectory.times_ns
@@ -348,13 +386,12 @@ class SimulatorCore:
         statuses = []
         step_ns = max(1, int(round(self.settings.integration_step * NS)))
         while self.time_ns < to_ns:
-            if self.pending is not None and self.pending[1] <= self.time_ns:
-                trajectory, start = self.pending
-                self.pending = None
-                statuses += self._activate(trajectory, start)
+            while self.pending and self.pending[0][1] <= self.time_ns:
+                trajectory, start, lateness = self.pending.pop(0)
+                statuses += self._activate(trajectory, start, lateness)
             run = self.running
             if run is not None and self.time_ns - run.start_ns >= run.trajectory.duration_ns:
-                statuses.append(self._finish())
+                statuses += self._finish()
                 continue
             torques, continuous = self._torques()
             end = self._next_event(to_ns)
@@ -366,10 +403,11 @@ class SimulatorCore:
             self.time_ns = end
         run = self.running
         if run is not None and self.time_ns - run.start_ns >= run.trajectory.duration_ns:
-            statuses.append(self._finish())
+            statuses += self._finish()
         return statuses
 
     def _finish(self):
+        """End the running trajectory; return its 'done' status (none when its goal goes on)."""
         run = self.running
         self.running = None
         trajectory = run.trajectory
@@ -378,11 +416,15 @@ class SimulatorCore:
         convention = self.settings.joint2_angle
         if self.settings.controller != 'pd':
             self.state.effort = [0.0, 0.0]
+        if self.pending and self.pending[0][0].goal_id == trajectory.goal_id:
+            # a trajectory of the same goal waits for its start: the motion goes on then
+            self.paused = trajectory.goal_id
+            return []
         position_error = [abs(a - b) for a, b in zip(from_paper(self.state.position, convention),
                                                      from_paper(last, convention))]
         velocity_error = [abs(v) for v in from_paper(self.state.velocity, convention)]
-        return self._status(trajectory.goal_id, 'done', final_position_error=position_error,
-                            final_velocity_error=velocity_error)
+        return [self._status(trajectory.goal_id, 'done', final_position_error=position_error,
+                             final_velocity_error=velocity_error)]
 
     def measured_position(self):
         """Return the positions a sensor reports (with the position noise), paper's angles."""

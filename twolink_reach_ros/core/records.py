@@ -129,6 +129,11 @@ class StatusRecord(Record):
     final_velocity_error: object = _doc('done: |velocity| per joint [rad/s]')
     joint_states_published: object = _doc('joint states published during the motion')
     wall_duration: object = _doc('wall time the motion took [s]')
+    lateness: object = _doc('moving (and aborted): how long after its non-zero header.stamp '
+                            'the trajectory arrived [s], negative when before it; null for a '
+                            'stamp of zero')
+    late_trajectories: object = _doc('stamped trajectories that arrived after their stamp, '
+                                     'since the simulator started')
 
 
 @dataclass(frozen=True)

@@ -115,11 +115,36 @@ class Simulator(Node):
                 f'trajectory {ros_common.short_id(goal_id)!r} refused: {error}')
             self._publish_statuses([self.core._status(goal_id, 'aborted', reason=str(error))])
             return
-        statuses = self.core.receive(trajectory)
+        late = self.core.late_count
+        statuses = self.core.receive(trajectory, self._arrival_ns())
+        if self.core.late_count > late:
+            self.get_logger().warning(
+                f'trajectory {ros_common.short_id(goal_id)!r} arrived after its stamp '
+                f'({self.core.late_count} late so far): JTC would sample it inside the '
+                'segment that holds now')
         self._count(statuses)
         self._publish_statuses(statuses)
-        self.last_wall = time.monotonic()
         self._arm_timer()
+
+    def _arrival_ns(self):
+        """
+        Return the simulated time now, between two steps of the integration (ns).
+
+        In real time the integration advances in steps of 1 / publish_rate:
+        now is its clock plus the simulated time owed since, so that a
+        trajectory arriving after its stamp is seen late even before the
+        integration gets there. Fast (real_time_factor 0): the integration's clock.
+        """
+        self._accrue(time.monotonic())
+        return self.core.time_ns + int(self.owed)
+
+    def _accrue(self, now):
+        """Add the simulated time owed for the wall time since the last call."""
+        wall = now - self.last_wall
+        self.last_wall = now
+        rtf = self.settings.real_time_factor
+        if not (self.core.moving and rtf == 0.0):
+            self.owed += wall * (rtf if self.core.moving else 1.0) * 1e9
 
     def _count(self, statuses):
         """Open and close the window of joint states that belong to the motion."""
@@ -168,8 +193,7 @@ class Simulator(Node):
 
     def _tick(self):
         now = time.monotonic()
-        wall = now - self.last_wall
-        self.last_wall = now
+        self._accrue(now)
         rtf = self.settings.real_time_factor
         if self.core.moving and rtf == 0.0:
             deadline = now + FAST_TICK_BUDGET
@@ -179,7 +203,6 @@ class Simulator(Node):
         else:
             # catch up with wall time in steps of 1 / publish_rate simulated
             # seconds, so that states come at publish_rate even if ticks are late
-            self.owed += wall * (rtf if self.core.moving else 1.0) * 1e9
             for _ in range(MAX_CATCH_UP_STEPS):
                 if self.owed < self.period_ns:
                     break
