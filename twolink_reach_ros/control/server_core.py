@@ -369,13 +369,15 @@ class ServerCore:
         record, motion = self._plan(goal_id, position, velocity, target,
                                     preempts=self.active.goal_id, start_stamp_ns=switch,
                                     **fields)
-        actions.append(PublishVerdict(record))
         if motion is None:
-            return actions + [self._result(goal_id, 'rejected', _why_not(record))]
+            return actions + [PublishVerdict(record),
+                              self._result(goal_id, 'rejected', _why_not(record))]
+        # the trajectory first: it has to arrive before t_s, the verdict does not
+        actions = [PublishTrajectory(goal_id, motion, switch), PublishVerdict(record)] + actions
         actions += self._end_preempted(switch, position, velocity, goal_id)
         self.active = _Active(goal_id, target, motion, switch, True, switch, motion.T,
                               joint_target=fields.get('target'))
-        return actions + [PublishTrajectory(goal_id, motion, switch)]
+        return actions
 
     def _end_preempted(self, switch, position, velocity, by):
         active = self.active
