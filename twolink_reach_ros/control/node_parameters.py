@@ -34,6 +34,9 @@ SERVER = Table('reach_server', ARM_ENTRIES + (
     Entry('preempt_lead', 'double', 0.05,
           "A preempting goal or a stop switches this long after now (in the arm's clock), "
           'so that its trajectory arrives before it starts.', 's', positive),
+    Entry('target_period', 'double', 0.01,
+          'A streamed target (twolink/target) is planned at most this often; targets that '
+          'come faster wait, and only the latest of them is planned.', 's', positive),
     Entry('outside_domain', 'string', 'velocity_limited',
           'A target outside R(M*): velocity_limited (publish the time-optimal trajectory '
           'within the velocity limits) or reject (the paper: verdict only).', '', None,

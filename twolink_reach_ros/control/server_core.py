@@ -31,10 +31,31 @@ Rules (the README says the same):
   only a hint (its "moving" stamp is the exact start, its "done" state a
   fresh measurement); a foreign arm needs none of it.
 - Stale or restarted joint states abandon the motion and the queue.
+- A streamed target (``twolink/target``; the frame id names the stream,
+  ``target-N`` when empty) replaces the stream's last one: it is planned
+  from the exact state of the running plan at t_s = now + ``preempt_lead``
+  (from the measured state when the arm is idle) to the target at rest, and
+  sent stamped t_s, at most once per ``target_period`` (targets that come
+  faster wait, and only the latest is planned; one equal to the last planned
+  is ignored). Its first target starts the stream: one verdict, and the
+  running motion is preempted (on_busy ``reject`` refuses a stream while the
+  arm moves). A refused target gets a verdict with the reason (not again for
+  the same reason in a row) and the stream goes on; a stream whose first
+  target is refused does not start (verdict and ``rejected`` result). The
+  stream gets one result: ``succeeded`` when the arm rests within
+  ``goal_tolerance`` of its last target after the last plan's end, as a goal
+  does, ``preempted`` when a goal, a stop or another stream replaces it,
+  ``aborted`` as a goal would be. A stream replaced by a goal or a stop
+  stays closed while that motion runs, an aborted one until the arm is at
+  rest: its targets are ignored (one verdict says so). After its result, a
+  target of the same stream within
+  ``goal_tolerance`` of the last one (a held target) is ignored; another one
+  starts the stream again, with a new verdict and result.
 """
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+import time
 
 from twolink_reach_ros.control.goals import error_record, goal_target, GoalError, short_id
 from twolink_reach_ros.core.conventions import from_paper, to_paper
@@ -94,8 +115,32 @@ class _Active:
     first_start_ns: int
     planned_T: float
     corrections: int = 0
-    kind: str = 'goal'      # or 'stop'
+    kind: str = 'goal'      # or 'stop' or 'stream'
     joint_target: object = None     # the target as given, in the message convention
+    stream: object = None           # a _Stream when kind is 'stream'
+
+
+@dataclass
+class _Stream:
+    """What the server knows of a live stream of targets, besides its motion."""
+
+    anonymous: bool                 # its id was made up (target-N)
+    sent_wall: float                # when its latest trajectory was planned (s, monotonic)
+    pending: object = None          # (target phi, joint target) waiting for target_period
+    refusal: object = None          # the reason of the latest refused target, in a row
+    plan_seconds: list = field(default_factory=list)   # wall time of each plan (s)
+
+
+@dataclass
+class _Ended:
+    """The last stream that got its result: what its later targets are compared with."""
+
+    stream_id: str
+    anonymous: bool
+    joint_target: list              # its last planned target, message convention
+    replaced_by: object = None      # the goal or stop that replaced it, or None
+    aborted: bool = False           # it ended aborted (the arm may still move)
+    told: bool = False              # a verdict said that its targets are ignored
 
 
 def _why_not(record):
@@ -115,6 +160,9 @@ class ServerCore:
         self.goal_count = 0
         self.stop_count = 0
         self.deaf_until = None      # wall end of our last long callback (a plan)
+        self.stream_count = 0       # anonymous streams started (target-N)
+        self.ended = None           # the last stream that got its result (_Ended)
+        self.refused_start = None   # (stream id, reason) of the last refused first target
 
     # -- settings -----------------------------------------------------------
 
@@ -218,7 +266,7 @@ class ServerCore:
         problem = self.state_problem(wall) if listening else ''
         if problem:
             return self._abandon(problem)
-        return self._check_active(wall)
+        return self._flush_stream(wall) + self._check_active(wall)
 
     def on_goal(self, frame_id, names, positions, wall):
         """Take a goal message; return the actions (one verdict among them, always)."""
@@ -297,31 +345,225 @@ class ServerCore:
         actions.append(Log('info', f'stop: {message}'))
         return True, message, actions
 
+    # -- streamed targets ------------------------------------------------------
+
+    @property
+    def live_stream(self):
+        """Return the active motion when it is a stream's, else None."""
+        active = self.active
+        return active if active is not None and active.kind == 'stream' else None
+
+    @property
+    def stream_pending(self):
+        """Tell whether a target of the live stream waits for target_period."""
+        live = self.live_stream
+        return live is not None and live.stream.pending is not None
+
+    def on_target(self, frame_id, names, positions, wall):
+        """Take a streamed target (twolink/target); return the actions (see the docstring)."""
+        live = self.live_stream
+        anonymous = not frame_id
+        if anonymous:
+            if live is not None and live.stream.anonymous:
+                stream_id = live.goal_id
+            elif self.ended is not None and self.ended.anonymous:
+                stream_id = self.ended.stream_id
+            else:
+                stream_id = f'target-{self.stream_count + 1}'
+        else:
+            stream_id = frame_id
+        ongoing = live is not None and live.goal_id == stream_id
+        try:
+            target_q = goal_target(names, positions, self.settings.joint_names)
+        except GoalError as error:
+            return self._refuse_target(stream_id, str(error), ongoing)
+        target = to_paper(target_q, self.convention)
+        if ongoing:
+            stream = live.stream
+            latest = stream.pending[0] if stream.pending is not None else live.target
+            if target == latest:
+                return []
+            stream.pending = (target, list(target_q))
+            return self._flush_stream(wall)
+        ended = self.ended
+        if ended is not None and ended.stream_id == stream_id:
+            why = None
+            if ended.replaced_by is not None and (
+                    (self.active is not None and self.active.kind != 'stream') or self.queue):
+                why = (f'stream {stream_id} was replaced by {ended.replaced_by}: its targets '
+                       'are ignored while goals or stops run')
+            elif ended.aborted and self.active is None and self.measured is not None and max(
+                    abs(v) for v in self.measured.velocity) > self.settings.rest_velocity:
+                why = (f'stream {stream_id} was aborted: its targets are ignored until the '
+                       'arm is at rest')
+            if why is not None:
+                if ended.told:
+                    return []
+                ended.told = True
+                return self._refuse_target(stream_id, why, None, target)
+            tolerance = self.settings.goal_tolerance
+            if all(abs(a - b) <= t for a, b, t in zip(target_q, ended.joint_target, tolerance)):
+                return []           # held where it ended: nothing to do
+            if anonymous:
+                stream_id = f'target-{self.stream_count + 1}'
+        return self._start_stream(stream_id, anonymous, target, list(target_q), wall)
+
+    def refuse_target(self, frame_id, reason):
+        """Refuse a target that could not be taken (an internal error); return the actions."""
+        live = self.live_stream
+        stream_id = frame_id or (live.goal_id if live is not None and live.stream.anonymous
+                                 else f'target-{self.stream_count + 1}')
+        ongoing = live is not None and live.goal_id == stream_id
+        return self._refuse_target(stream_id, reason, ongoing)
+
+    def on_stream_timer(self, wall):
+        """Plan the live stream's waiting target once target_period has passed."""
+        return self._flush_stream(wall)
+
+    def _start_stream(self, stream_id, anonymous, target, target_q, wall):
+        problem = self.state_problem(wall)
+        if problem:
+            return self._refuse_target(stream_id, problem, False, target)
+        active = self.active
+        if active is not None and self.settings.on_busy == 'reject':
+            return self._refuse_target(stream_id, 'the arm is moving (on_busy: reject)', False,
+                                       target)
+        switch, position, velocity = self._switch_state(wall)
+        fields = {'stream': True, 'target': target_q, 'start_stamp_ns': switch,
+                  'preempts': active.goal_id if active is not None else None}
+        m = self.measured
+        at_rest = active is None and max(abs(v) for v in m.velocity) <= \
+            self.settings.rest_velocity
+        if at_rest:             # from rest, where it is, stamped t_s like every target
+            position, velocity = m.position, (0.0, 0.0)
+        started = time.perf_counter()
+        record, motion = self._plan(stream_id, position, velocity, target, **fields)
+        seconds = time.perf_counter() - started
+        if at_rest and record.accepted:
+            record = record.replace(start=list(m.joint_position), start_velocity=[0.0, 0.0])
+        if motion is None:
+            reason = _why_not(record)
+            if self.refused_start == (stream_id, reason):
+                return []
+            self.refused_start = (stream_id, reason)
+            return [PublishVerdict(record), self._result(stream_id, 'rejected', reason)]
+        actions = [PublishTrajectory(stream_id, motion, switch), PublishVerdict(record)]
+        actions += self._drop_queue(f'stream {short_id(stream_id)} preempts it')
+        if active is not None:
+            actions += self._end_preempted(switch, position, velocity, stream_id,
+                                           by_stream=True)
+        if anonymous:
+            self.stream_count += 1
+        self.refused_start = None
+        self.active = _Active(stream_id, target, motion, switch, True, switch, motion.T,
+                              kind='stream', joint_target=target_q,
+                              stream=_Stream(anonymous, wall, plan_seconds=[seconds]))
+        actions.append(Log('info', f'stream {short_id(stream_id)} started at '
+                                   f'{switch / NS:.6f} s'))
+        return actions
+
+    def _flush_stream(self, wall):
+        """Plan the live stream's waiting target if target_period has passed since the last."""
+        live = self.live_stream
+        if live is None:
+            return []
+        stream = live.stream
+        if stream.pending is None or wall < stream.sent_wall + self.settings.target_period:
+            return []
+        target, target_q = stream.pending
+        stream.pending = None
+        problem = self.state_problem(wall)
+        if problem:
+            return self._refuse_target(live.goal_id, problem, True, target)
+        switch, position, velocity = self._switch_state(wall)
+        started = time.perf_counter()
+        answer, motion, error = self._plan_answer(position, velocity, target)
+        seconds = time.perf_counter() - started
+        if motion is None:
+            if error is None:
+                error = _why_not(answer.record(self.convention))
+            return self._refuse_target(live.goal_id, error, True, target, start=position)
+        stream.plan_seconds.append(seconds)
+        stream.sent_wall = wall
+        live.motion, live.start_ns, live.start_known = motion, switch, True
+        live.target, live.joint_target = target, target_q
+        live.planned_T = (switch - live.first_start_ns) / NS + motion.T
+        actions = [PublishTrajectory(live.goal_id, motion, switch)]
+        if stream.refusal is not None:      # accepted again after refusals: say so
+            stream.refusal = None
+            actions.append(PublishVerdict(answer.record(
+                self.convention, goal_id=live.goal_id, trajectory=True, stream=True,
+                target=target_q, start_stamp_ns=switch)))
+        return actions
+
+    def _refuse_target(self, stream_id, reason, ongoing, target=None, start=None):
+        """
+        Refuse one target: a verdict with the reason (not twice in a row).
+
+        A target of the live stream (``ongoing`` true) leaves the stream
+        going on; a first target (``ongoing`` false) gets a ``rejected``
+        result too (the stream does not start); ``ongoing`` None: a verdict
+        only, the caller decides when.
+        """
+        actions = []
+        if ongoing:
+            live = self.live_stream
+            if live.stream.refusal == reason:
+                return []
+            live.stream.refusal = reason
+        elif ongoing is not None:
+            if self.refused_start == (stream_id, reason):
+                return []
+            self.refused_start = (stream_id, reason)
+            actions = [self._result(stream_id, 'rejected', reason)]
+        record = self._error(stream_id, reason, start=start, target=target).replace(stream=True)
+        return [Log('warning', f'target of stream {short_id(stream_id)}: {reason}'),
+                PublishVerdict(record)] + actions
+
+    def _stream_ended(self, active, replaced_by=None, aborted=False):
+        """Note the end (the result) of a stream: its later targets are compared with it."""
+        if active.kind == 'stream':
+            self.ended = _Ended(active.goal_id, active.stream.anonymous,
+                                list(active.joint_target), replaced_by, aborted)
+
     # -- planning -------------------------------------------------------------
 
     def _plan(self, goal_id, start, velocity, goal, **fields):
         """Plan one goal to ``goal`` (phi); return (verdict record, Motion or None)."""
+        answer, motion, error = self._plan_answer(start, velocity, goal)
+        if answer is None:
+            return self._error(goal_id, error, start, goal), None
+        record = answer.record(self.convention, goal_id=goal_id,
+                               trajectory=answer.executed is not None, **fields)
+        if error is not None:
+            record = record.replace(accepted=False, trajectory=False, error=error)
+        return record, motion
+
+    def _plan_answer(self, start, velocity, goal):
+        """
+        Plan to ``goal`` (phi) from a state; return (GoalPlan, Motion, error).
+
+        The Motion is the one to execute, or None: then ``error`` says why
+        (a planning error, when the GoalPlan is None too, or too many
+        points), or is None when the plan is a verdict only (outside_domain).
+        """
         s = self.settings
         try:
             answer = plan_goal(self.planning_arm, start, goal,
                                outside_domain=s.outside_domain, start_velocity=velocity)
         except TargetError as error:
-            return self._error(goal_id, str(error), start, goal), None
+            return None, None, str(error)
         motion = answer.executed
-        points = 0
-        if motion is not None:
-            points = (motion.T / s.sample_period if s.sample_period > 0.0 else 0.0) + \
-                len(motion.times)
-        record = answer.record(self.convention, goal_id=goal_id,
-                               trajectory=motion is not None, **fields)
+        if motion is None:
+            return answer, None, None
+        points = (motion.T / s.sample_period if s.sample_period > 0.0 else 0.0) + \
+            len(motion.times)
         if points > s.max_trajectory_points:
-            record = record.replace(
-                accepted=False, trajectory=False,
-                error=f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
-                      f'sample_period {s.sample_period:g} s exceed max_trajectory_points '
-                      f'{s.max_trajectory_points}')
-            motion = None
-        return record, motion
+            return answer, None, (
+                f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
+                f'sample_period {s.sample_period:g} s exceed max_trajectory_points '
+                f'{s.max_trajectory_points}')
+        return answer, motion, None
 
     def _plan_from_measured(self, goal_id, goal, wall, **fields):
         """
@@ -379,9 +621,10 @@ class ServerCore:
                               joint_target=fields.get('target'))
         return actions
 
-    def _end_preempted(self, switch, position, velocity, by):
+    def _end_preempted(self, switch, position, velocity, by, by_stream=False):
         active = self.active
         self.active = None
+        self._stream_ended(active, None if by_stream else by)
         error = self._errors(position, velocity, active.target)
         return [Log('info', f'goal {short_id(active.goal_id)} preempted by {short_id(by)} at '
                             f'{switch / NS:.6f} s'),
@@ -408,6 +651,8 @@ class ServerCore:
         active, m, s = self.active, self.measured, self.settings
         if active is None or m is None:
             return []
+        if active.stream is not None and active.stream.pending is not None:
+            return []               # a newer target is about to be planned
         end = active.start_ns + int(round(active.motion.T * NS))
         deadline = end + int(round(s.goal_time_tolerance * NS))
         if m.stamp_ns < end:
@@ -426,7 +671,7 @@ class ServerCore:
             # the plan is over and the arm is not there (at rest or still moving: an
             # imperfect arm keeps some velocity): plan again from the measured state;
             # a stop that is still moving (it started late, say) brakes again
-            return self._correct(wall) if active.kind == 'goal' else self._stop_again(wall)
+            return self._stop_again(wall) if active.kind == 'stop' else self._correct(wall)
         if m.stamp_ns > deadline:
             if at_rest:
                 reason = (f'at rest {max(position_error):.3g} rad from the target, beyond '
@@ -475,6 +720,7 @@ class ServerCore:
         """End the active motion with ``outcome``; start the next queued goal."""
         active, m = self.active, self.measured
         self.active = None
+        self._stream_ended(active, aborted=outcome == 'aborted')
         end = m.stamp_ns if m is not None else None
         position_error = velocity_error = position = velocity = None
         if m is not None:
@@ -531,6 +777,7 @@ class ServerCore:
         if self.active is not None:
             active = self.active
             self.active = None
+            self._stream_ended(active, aborted=True)
             actions += [Log('error', f'goal {short_id(active.goal_id)} abandoned: {reason}'),
                         PublishResult(ResultRecord(
                             goal_id=active.goal_id, outcome='aborted', reason=reason,

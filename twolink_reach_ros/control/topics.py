@@ -17,6 +17,9 @@ STATUS_TOPIC = 'twolink/status'
 CLOCK_TOPIC = 'clock'
 MARKERS_TOPIC = 'twolink/markers'
 STOP_SERVICE = 'twolink/stop'
+#: Streamed targets (sensor_msgs/JointState, positions by name; the frame id names the
+#: stream), up to 100 Hz: each replaces the last (control/server_core.py).
+TARGET_TOPIC = 'twolink/target'
 
 #: Every topic of a run and its message type (what the recorder records).
 TOPIC_TYPES = {

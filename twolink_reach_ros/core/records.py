@@ -112,6 +112,9 @@ class VerdictRecord(Record):
     preempts: object = _doc('the goal id whose motion this goal preempts, or null')
     start_stamp_ns: object = _doc("when the motion starts, in the arm's clock [ns]; null "
                                   'when it starts on receipt')
+    stream: bool = _doc('true for a streamed target (twolink/target; goal_id names the '
+                        'stream): its first target, a refused one (the stream goes on), the '
+                        'first accepted after refusals', False)
 
 
 @dataclass(frozen=True)

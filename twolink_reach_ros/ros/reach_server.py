@@ -1,7 +1,8 @@
 """
 reach_server: answers goal configurations with a verdict, a trajectory and a result.
 
-Subscribes ``twolink/goal`` (sensor_msgs/JointState), ``joint_states`` and,
+Subscribes ``twolink/goal`` (sensor_msgs/JointState), ``twolink/target``
+(sensor_msgs/JointState, a streamed target), ``joint_states`` and,
 as an optional hint, ``twolink/status``; publishes ``twolink/verdict`` and
 ``twolink/result`` (std_msgs/String, JSON of records.py) and
 ``twolink/trajectory`` (trajectory_msgs/JointTrajectory, as
@@ -23,6 +24,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTrajectory,
                                                    PublishVerdict, ServerCore)
+from twolink_reach_ros.control.topics import TARGET_TOPIC
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.sampling import trajectory_points
 from twolink_reach_ros.ros import ros_common
@@ -35,6 +37,7 @@ class ReachServer(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.core = None
+        self.stream_timer = None
         self.core = ServerCore(ros_common.bind_parameters(self, self.TABLE, self._apply))
         qos = ros_common.EVENT_QOS
         self.verdict_pub = self.create_publisher(String, ros_common.VERDICT_TOPIC, qos)
@@ -49,8 +52,14 @@ class ReachServer(Node):
         self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
                                  self._on_joint_state, ros_common.LATEST_QOS)
         self.create_subscription(String, ros_common.STATUS_TOPIC, self._on_status, qos)
+        # QoS: a target replaces the last, so only the latest counts (best effort, keep
+        # last 1, as the joint states): it matches reliable and best-effort publishers,
+        # and a target lost on the network is replaced by the next one of the stream
+        self.create_subscription(JointState, TARGET_TOPIC, self._on_target,
+                                 ros_common.LATEST_QOS)
         self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
         self.create_timer(0.1, lambda: self._carry_out(self.core.on_timer(time.monotonic())))
+        self._arm_stream_timer()
         names = {name: ros_common.resolved(self, name) for name in (
             ros_common.GOAL_TOPIC, ros_common.VERDICT_TOPIC, ros_common.RESULT_TOPIC,
             ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC)}
@@ -67,6 +76,29 @@ class ReachServer(Node):
     def _apply(self, settings, names):
         if self.core is not None:
             self.core.configure(settings)
+            if 'target_period' in names:
+                self._arm_stream_timer()
+
+    def _arm_stream_timer(self):
+        """
+        (Re)create the timer of the streamed targets, period target_period.
+
+        It is reset whenever a stream's trajectory is sent, so it fires
+        exactly when the next target may be planned, and cancelled while no
+        stream is live.
+        """
+        if self.stream_timer is not None:
+            self.destroy_timer(self.stream_timer)
+        self.stream_timer = self.create_timer(self.core.settings.target_period,
+                                              self._on_stream_timer)
+        if self.core.live_stream is None:
+            self.stream_timer.cancel()
+
+    def _on_stream_timer(self):
+        if self.core.stream_pending:
+            self._carry_out(self.core.on_stream_timer(time.monotonic()))
+        elif self.core.live_stream is None:
+            self.stream_timer.cancel()
 
     # -- inputs ---------------------------------------------------------------
     def _on_goal(self, msg):
@@ -80,6 +112,17 @@ class ReachServer(Node):
             actions = self.core._reject(goal_id, f'internal error: {error!r}')
         self._carry_out(actions)
         self.core.busy_until(time.monotonic())
+
+    def _on_target(self, msg):
+        try:
+            actions = self.core.on_target(msg.header.frame_id, msg.name, msg.position,
+                                          time.monotonic())
+        except Exception as error:  # noqa: B902 - a refused target says why, whatever happens
+            self.get_logger().error(f'target {ros_common.short_id(msg.header.frame_id)!r}: '
+                                    f'internal error: {error!r}')
+            actions = self.core.refuse_target(msg.header.frame_id,
+                                              f'internal error: {error!r}')
+        self._carry_out(actions)
 
     def _on_joint_state(self, msg):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -100,6 +143,7 @@ class ReachServer(Node):
     # -- outputs ----------------------------------------------------------------
     def _carry_out(self, actions):
         logger = self.get_logger()
+        live = self.core.live_stream
         for action in actions:
             if isinstance(action, PublishVerdict):
                 if action.record.error:
@@ -108,6 +152,8 @@ class ReachServer(Node):
                 self.verdict_pub.publish(String(data=action.record.to_json()))
             elif isinstance(action, PublishTrajectory):
                 self.trajectory_pub.publish(self._trajectory_message(action))
+                if live is not None and action.goal_id == live.goal_id:
+                    self.stream_timer.reset()   # the next target may come target_period on
             elif isinstance(action, PublishResult):
                 self.result_pub.publish(String(data=action.record.to_json()))
             elif isinstance(action, Log):
@@ -118,6 +164,8 @@ class ReachServer(Node):
                     logger.warning(action.text)
                 else:
                     logger.error(action.text)
+        if live is None and not self.stream_timer.is_canceled():
+            self.stream_timer.cancel()
 
     def _trajectory_message(self, action):
         """
