@@ -45,6 +45,7 @@ bench: $(STAMP)
 	$(PY) bench/bench_moving_start.py
 	$(PY) bench/bench_cli.py
 	$(RUN) $(PY) bench/bench_system.py
+	$(RUN) $(PY) bench/bench_preemption.py
 
 # Across hosts and through loss: network namespaces, veth, nftables (root only).
 bench-network: $(STAMP)

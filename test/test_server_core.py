@@ -269,7 +269,8 @@ def test_status_hints_refine_the_start_and_report_refusals(arm):
 
 
 def test_outside_domain_reject_and_too_long_trajectories_are_rejected():
-    arm = Arm(ServerCore(make_settings(outside_domain='reject', max_trajectory_points=50)))
+    arm = Arm(ServerCore(make_settings(outside_domain='reject', max_trajectory_points=50,
+                                       sample_period=0.01)))
     arm.advance(0.05)
     arm.goal((2.0, -2.0), 'outside')
     assert arm.verdict_of('outside').accepted and not arm.verdict_of('outside').trajectory

@@ -23,9 +23,13 @@ from twolink_reach_ros.core.planner import OUTSIDE_DOMAIN_MODES
 ON_BUSY_MODES = ('preempt', 'queue', 'reject')
 
 SERVER = Table('reach_server', ARM_ENTRIES + (
-    Entry('sample_period', 'double', 0.01,
+    Entry('sample_period', 'double', 0.0,
           'Spacing of the trajectory samples between the switching instants; 0 sends only '
-          'the switching instants, t = 0 and T.', 's', non_negative),
+          'the switching instants, t = 0 and T (with positions, velocities and accelerations '
+          "JTC's quintic spline follows the plan exactly). A controller that interpolates "
+          'positions linearly needs samples: at most sqrt(8 e / a) apart for a position error '
+          'e under the largest joint acceleration a, and a longer preempt_lead for the '
+          'longer message.', 's', non_negative),
     Entry('on_busy', 'string', 'preempt',
           'A goal while the arm moves: preempt (planned from the exact state of the running '
           'plan at now + preempt_lead, which ends there), queue (planned from the previous '
