@@ -46,6 +46,7 @@ bench: $(STAMP)
 	$(PY) bench/bench_cli.py
 	$(RUN) $(PY) bench/bench_system.py
 	$(RUN) $(PY) bench/bench_preemption.py
+	$(RUN) $(PY) bench/bench_tracking.py
 
 # Across hosts and through loss: network namespaces, veth, nftables (root only).
 bench-network: $(STAMP)

@@ -1,0 +1,71 @@
+"""
+A target that moves, over DDS: a circle streamed at 100 Hz for 10 s of real time, then held.
+
+The server and the simulator run as processes in real time (a streamed
+target is planned from the running plan at now + preempt_lead, in the
+arm's clock); the test publishes the targets on ``twolink/target`` and
+listens to everything. A fast arm (test/parameter_sets.HEAVY) can follow
+the circle (0.3 rad, 0.2 Hz: 0.38 rad/s); the paper's arm could not (a1 =
+0.32 rad/s), see bench/bench_tracking.py.
+"""
+
+from parameter_sets import HEAVY
+import pytest
+from ros_harness import running_system
+from stream_harness import lag, stream_circle, TargetListener, torque_ratio, velocity_ratio
+import yaml
+
+pytestmark = pytest.mark.ros
+
+NS = 1_000_000_000
+STREAM = 'circle'
+
+
+@pytest.fixture(scope='module')
+def system(tmp_path_factory):
+    params = tmp_path_factory.mktemp('stream') / 'heavy.yaml'
+    values = dict(HEAVY.as_dict(), joint2_angle='absolute')
+    params.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    with running_system('stream_test', simulator_args=('real_time_factor:=1.0',),
+                        params_file=params, listener_class=TargetListener) as listener:
+        yield listener
+
+
+def of(items, goal_id):
+    return [item for item in list(items) if item['goal_id'] == goal_id]
+
+
+def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_rest(system):
+    def result_came():
+        return bool(of(system.results, STREAM))
+    sent, _, _, _ = stream_circle(system, STREAM, seconds=10.0, rate=100.0, hold=result_came)
+    result = system.result_of(STREAM, timeout=10.0)
+    system.wait_for(lambda: any(s['state'] == 'done' for s in of(system.statuses, STREAM)),
+                    what='the done status of the stream')
+    verdicts = of(system.verdicts, STREAM)
+    statuses = of(system.statuses, STREAM)
+    with system.lock:
+        trajectories = [t for t in system.trajectories if t.header.frame_id == STREAM]
+        states = [s for s in system.joint_states
+                  if s.header.stamp.sec * NS + s.header.stamp.nanosec >= statuses[0]['stamp_ns']]
+        tracking = list(system.tracking)
+    late = statuses[-1].get('late_trajectories')
+    # one verdict, every trajectory accepted: one motion from "moving" to "done"
+    assert len(verdicts) == 1 and verdicts[0]['accepted'] and verdicts[0]['stream'], verdicts
+    assert not [s for s in statuses if s['state'] in ('aborted', 'preempted')], (statuses, late)
+    assert statuses[0]['state'] == 'moving' and statuses[-1]['state'] == 'done'
+    assert result['outcome'] == 'succeeded', result
+    # most targets differ from the one before: nearly one trajectory per target
+    assert 0.8 * len(set(sent)) <= len(trajectories) <= len(set(sent)), len(trajectories)
+    assert all(t.header.stamp.sec > 0 for t in trajectories)
+    # no velocity limit broken in any joint state, no torque limit in any plan
+    assert velocity_ratio(HEAVY, [s.velocity for s in states]) <= 1.0 + 1e-6
+    assert max(torque_ratio(HEAVY, t) for t in trajectories) <= 1.0 + 1e-9
+    # at rest within goal_tolerance (1e-3 rad per joint) of the last target
+    rest = system.rest_position()
+    assert max(abs(a - b) for a, b in zip(rest, sent[-1])) <= 1e-3
+    assert max(result['final_position_error']) <= 1e-3
+    # the arm followed: within a few centimetres of the target all the way (the lead of
+    # 50 ms at 0.38 rad/s is 0.02 rad, the braking to each target at rest adds to it)
+    distances = lag(tracking, since_ns=statuses[0]['stamp_ns'])
+    assert max(distances) < 0.15, max(distances)
