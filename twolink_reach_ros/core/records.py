@@ -113,8 +113,9 @@ class VerdictRecord(Record):
     start_stamp_ns: object = _doc("when the motion starts, in the arm's clock [ns]; null "
                                   'when it starts on receipt')
     stream: bool = _doc('true for a streamed target (twolink/target; goal_id names the '
-                        'stream): its first target, a refused one (the stream goes on), the '
-                        'first accepted after refusals', False)
+                        'stream): when the stream starts (or its first target is refused), '
+                        'when a target is refused (the stream goes on), when one is accepted '
+                        'again after refusals', False)
 
 
 @dataclass(frozen=True)
