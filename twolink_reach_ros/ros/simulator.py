@@ -63,8 +63,9 @@ class Simulator(Node):
         self.create_publisher(String, 'robot_description', DESCRIPTION_QOS).publish(
             String(data=urdf_text(settings.arm, self.core.plant.model,
                                   tuple(settings.joint_names))))
-        self.create_subscription(JointTrajectory, ros_common.TRAJECTORY_TOPIC,
-                                 self._on_trajectory, ros_common.EVENT_QOS)
+        self.trajectory_sub = self.create_subscription(
+            JointTrajectory, ros_common.TRAJECTORY_TOPIC, self._on_trajectory,
+            ros_common.EVENT_QOS)
         self._arm_timer()
         plant = 'exact model (2.1)' if self.core.plant.exact else 'imperfect plant'
         self.get_logger().info(
@@ -191,7 +192,25 @@ class Simulator(Node):
         self._publish_state()
         self._publish_statuses(statuses)
 
+    def _take_trajectories(self):
+        """
+        Take the trajectories DDS has delivered before the integration moves on.
+
+        The executor runs a ready timer before a ready subscription: after the
+        process was starved for a while (a busy machine), the tick would step
+        past the stamp of a trajectory that had arrived in time. JTC's
+        subscriber hands a trajectory to its control loop as it arrives.
+        """
+        sub = self.trajectory_sub
+        while True:
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._on_trajectory(taken[0])
+
     def _tick(self):
+        self._take_trajectories()
         now = time.monotonic()
         self._accrue(now)
         rtf = self.settings.real_time_factor
