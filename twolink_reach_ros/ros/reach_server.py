@@ -124,10 +124,10 @@ class ReachServer(Node):
                                               f'internal error: {error!r}')
         self._carry_out(actions)
 
-    def _on_joint_state(self, msg):
+    def _on_joint_state(self, msg, info):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._carry_out(self.core.on_joint_state(msg.name, msg.position, msg.velocity,
-                                                 stamp, time.monotonic()))
+                                                 stamp, received_wall(info)))
 
     def _on_status(self, msg):
         status = StatusRecord.from_json(msg.data)
@@ -181,6 +181,25 @@ class ReachServer(Node):
                                    settings.joint2_angle)
         return trajectory_message(points, action.goal_id, action.stamp_ns,
                                   settings.joint_names, settings.trajectory_effort)
+
+
+#: The longest wait of a message in our queue that received_wall believes (s).
+MAX_QUEUE_WAIT = 0.5
+
+
+def received_wall(info):
+    """
+    Return when a message was received by DDS, on our monotonic clock (s).
+
+    The arm's clock is extrapolated from the latest joint state by the time
+    since it arrived: since DDS received it (``info['received_timestamp']``,
+    the system clock), not since our callback ran, which on a busy machine
+    can be tens of milliseconds later and would put every switch instant
+    t_s = now + preempt_lead that much too early.
+    """
+    now = time.monotonic()
+    waited = (time.time_ns() - info.get('received_timestamp', 0)) / 1e9
+    return now - waited if 0.0 <= waited <= MAX_QUEUE_WAIT else now
 
 
 def trajectory_message(points, goal_id, stamp_ns, joint_names, effort=False):
