@@ -12,7 +12,8 @@ pytestmark = pytest.mark.ros
 
 @pytest.fixture(scope='module')
 def system():
-    with running_system('hardening_test') as listener:
+    # samples every 0.01 s: max_trajectory_points then bounds a motion's duration
+    with running_system('hardening_test', 'sample_period:=0.01') as listener:
         yield listener
 
 

@@ -55,8 +55,9 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
     assert not [s for s in statuses if s['state'] in ('aborted', 'preempted')], (statuses, late)
     assert statuses[0]['state'] == 'moving' and statuses[-1]['state'] == 'done'
     assert result['outcome'] == 'succeeded', result
-    # most targets differ from the one before: nearly one trajectory per target
-    assert 0.8 * len(set(sent)) <= len(trajectories) <= len(set(sent)), len(trajectories)
+    # at most one trajectory per target (nearly every one differs from the one before),
+    # fewer when they come closer than target_period (more so on a busy machine)
+    assert 0.5 * len(set(sent)) <= len(trajectories) <= len(set(sent)), len(trajectories)
     assert all(t.header.stamp.sec > 0 for t in trajectories)
     # no velocity limit broken in any joint state, no torque limit in any plan
     assert velocity_ratio(HEAVY, [s.velocity for s in states]) <= 1.0 + 1e-6

@@ -24,7 +24,8 @@ SAMPLE_PERIOD = 0.01
 
 @pytest.fixture(scope='module')
 def system():
-    with running_system('system_test', 'trajectory_effort:=true', 'on_busy:=queue') as listener:
+    with running_system('system_test', 'trajectory_effort:=true', 'on_busy:=queue',
+                        f'sample_period:={SAMPLE_PERIOD}') as listener:
         yield listener
 
 

@@ -119,7 +119,8 @@ def system(request, tmp_path_factory):
     angle = f'joint2_angle:={convention}'
     started = time.monotonic()
     processes = [
-        NodeProcess(node_command('reach_server', angle, f'max_trajectory_points:={MAX_POINTS}')),
+        NodeProcess(node_command('reach_server', angle, f'max_trajectory_points:={MAX_POINTS}',
+                                 'sample_period:=0.01')),
         NodeProcess(node_command('simulator', angle, 'real_time_factor:=0.0')),
         NodeProcess(node_command('visualizer', angle, f'max_rate:={MAX_RATE}',
                                  f'refused_ghost_time:={REFUSED_HOLD}')),
