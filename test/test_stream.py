@@ -7,6 +7,14 @@ arm's clock); the test publishes the targets on ``twolink/target`` and
 listens to everything. A fast arm (test/parameter_sets.HEAVY) can follow
 the circle (0.3 rad, 0.2 Hz: 0.38 rad/s); the paper's arm could not (a1 =
 0.32 rad/s), see bench/bench_tracking.py.
+
+The lead is 0.15 s here, not the default 50 ms: the test runs beside the
+rest of the suite on 2 cores, and a trajectory of the stream that came late
+(a process starved for longer than the lead, a sample resent after the
+writer's heartbeat) would be executed from the wrong state and the next one
+refused, which is the bench's to measure (bench_tracking, bench_preemption),
+not this test's: here every trajectory must come in time (the simulator's
+counter) and be accepted.
 """
 
 from parameter_sets import HEAVY
@@ -19,12 +27,13 @@ pytestmark = pytest.mark.ros
 
 NS = 1_000_000_000
 STREAM = 'circle'
+LEAD = 0.15
 
 
 @pytest.fixture(scope='module')
 def system(tmp_path_factory):
     params = tmp_path_factory.mktemp('stream') / 'heavy.yaml'
-    values = dict(HEAVY.as_dict(), joint2_angle='absolute')
+    values = dict(HEAVY.as_dict(), joint2_angle='absolute', preempt_lead=LEAD)
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
     with running_system('stream_test', simulator_args=('real_time_factor:=1.0',),
                         params_file=params, listener_class=TargetListener) as listener:
@@ -40,24 +49,28 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
         return bool(of(system.results, STREAM))
     sent, _, _, _ = stream_circle(system, STREAM, seconds=10.0, rate=100.0, hold=result_came)
     result = system.result_of(STREAM, timeout=10.0)
-    system.wait_for(lambda: any(s['state'] == 'done' for s in of(system.statuses, STREAM)),
-                    what='the done status of the stream')
+    ends = ('done', 'aborted', 'preempted')
+    system.wait_for(lambda: any(s['state'] in ends for s in of(system.statuses, STREAM)),
+                    what='the end status of the stream')
     verdicts = of(system.verdicts, STREAM)
     statuses = of(system.statuses, STREAM)
+    assert result['outcome'] == 'succeeded', (result, [
+        (s['state'], s['reason'], s['late_trajectories']) for s in statuses])
     with system.lock:
         trajectories = [t for t in system.trajectories if t.header.frame_id == STREAM]
         states = [s for s in system.joint_states
                   if s.header.stamp.sec * NS + s.header.stamp.nanosec >= statuses[0]['stamp_ns']]
         tracking = list(system.tracking)
-    late = statuses[-1].get('late_trajectories')
+    late = statuses[-1]['late_trajectories']
     # one verdict, every trajectory accepted: one motion from "moving" to "done"
     assert len(verdicts) == 1 and verdicts[0]['accepted'] and verdicts[0]['stream'], verdicts
     assert not [s for s in statuses if s['state'] in ('aborted', 'preempted')], (statuses, late)
+    assert late == 0
     assert statuses[0]['state'] == 'moving' and statuses[-1]['state'] == 'done'
-    assert result['outcome'] == 'succeeded', result
     # at most one trajectory per target (nearly every one differs from the one before),
-    # fewer when they come closer than target_period (more so on a busy machine)
-    assert 0.5 * len(set(sent)) <= len(trajectories) <= len(set(sent)), len(trajectories)
+    # fewer when they come closer than target_period: on a busy machine a starved server
+    # plans only the latest of those that waited (449 of 983 at a load of 10 on 2 cores)
+    assert 0.1 * len(set(sent)) <= len(trajectories) <= len(set(sent)), len(trajectories)
     assert all(t.header.stamp.sec > 0 for t in trajectories)
     # no velocity limit broken in any joint state, no torque limit in any plan
     assert velocity_ratio(HEAVY, [s.velocity for s in states]) <= 1.0 + 1e-6
@@ -66,7 +79,7 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
     rest = system.rest_position()
     assert max(abs(a - b) for a, b in zip(rest, sent[-1])) <= 1e-3
     assert max(result['final_position_error']) <= 1e-3
-    # the arm followed: within a few centimetres of the target all the way (the lead of
-    # 50 ms at 0.38 rad/s is 0.02 rad, the braking to each target at rest adds to it)
+    # the arm followed: the lead at 0.38 rad/s is 0.06 rad, the braking to each target
+    # at rest adds to it
     distances = lag(tracking, since_ns=statuses[0]['stamp_ns'])
-    assert max(distances) < 0.15, max(distances)
+    assert max(distances) < 0.38 * LEAD + 0.1, max(distances)

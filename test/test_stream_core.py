@@ -347,7 +347,7 @@ def test_an_aborted_stream_waits_for_the_arm_at_rest_before_it_starts_again():
         loop.target((start[0] + 0.01 * k, start[1]))
         loop.step(10)
     verdicts = loop.of('joystick')[0]
-    assert len(verdicts) == 2 and 'until the arm is at rest' in verdicts[1].error
+    assert len(verdicts) == 2 and 'the arm is at rest' in verdicts[1].error
     assert len(loop.of('joystick')[2]) == 30
     loop.settle()
     loop.step(20)                               # the server measures the arm at rest

@@ -46,8 +46,9 @@ Rules (the README says the same):
   ``goal_tolerance`` of its last target after the last plan's end, as a goal
   does, ``preempted`` when a goal, a stop or another stream replaces it,
   ``aborted`` as a goal would be. A stream replaced by a goal or a stop
-  stays closed while that motion runs, an aborted one until the arm is at
-  rest: its targets are ignored (one verdict says so). After its result, a
+  stays closed while that motion runs, an aborted one until its last
+  trajectory has ended and the arm is at rest: its targets are ignored (one
+  verdict says so). After its result, a
   target of the same stream within
   ``goal_tolerance`` of the last one (a held target) is ignored; another one
   starts the stream again, with a new verdict and result.
@@ -140,6 +141,7 @@ class _Ended:
     joint_target: list              # its last planned target, message convention
     replaced_by: object = None      # the goal or stop that replaced it, or None
     aborted: bool = False           # it ended aborted (the arm may still move)
+    end_ns: int = 0                 # when its last trajectory ends (arm's clock)
     told: bool = False              # a verdict said that its targets are ignored
 
 
@@ -392,10 +394,12 @@ class ServerCore:
                     (self.active is not None and self.active.kind != 'stream') or self.queue):
                 why = (f'stream {stream_id} was replaced by {ended.replaced_by}: its targets '
                        'are ignored while goals or stops run')
-            elif ended.aborted and self.active is None and self.measured is not None and max(
-                    abs(v) for v in self.measured.velocity) > self.settings.rest_velocity:
-                why = (f'stream {stream_id} was aborted: its targets are ignored until the '
-                       'arm is at rest')
+            elif ended.aborted and self.active is None and self.measured is not None and (
+                    max(abs(v) for v in self.measured.velocity) > self.settings.rest_velocity
+                    or self.arm_now(wall) < ended.end_ns):
+                # the arm may still run trajectories of the stream sent before the abort
+                why = (f'stream {stream_id} was aborted: its targets are ignored until its '
+                       'last trajectory has ended and the arm is at rest')
             if why is not None:
                 if ended.told:
                     return []
@@ -523,8 +527,9 @@ class ServerCore:
     def _stream_ended(self, active, replaced_by=None, aborted=False):
         """Note the end (the result) of a stream: its later targets are compared with it."""
         if active.kind == 'stream':
+            end = active.start_ns + int(round(active.motion.T * NS))
             self.ended = _Ended(active.goal_id, active.stream.anonymous,
-                                list(active.joint_target), replaced_by, aborted)
+                                list(active.joint_target), replaced_by, aborted, end)
 
     # -- planning -------------------------------------------------------------
 
