@@ -62,12 +62,13 @@ class ReachServer(Node):
         self._arm_stream_timer()
         names = {name: ros_common.resolved(self, name) for name in (
             ros_common.GOAL_TOPIC, ros_common.VERDICT_TOPIC, ros_common.RESULT_TOPIC,
-            ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC)}
+            ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC, TARGET_TOPIC)}
         settings = self.core.settings
         self.get_logger().info(
             f'serving goals on {names[ros_common.GOAL_TOPIC]} for joints '
             f'{list(settings.joint_names)} (joint2_angle {settings.joint2_angle}, on_busy '
-            f'{settings.on_busy}); verdicts on {names[ros_common.VERDICT_TOPIC]}, results on '
+            f'{settings.on_busy}), streamed targets on {names[TARGET_TOPIC]}; verdicts on '
+            f'{names[ros_common.VERDICT_TOPIC]}, results on '
             f'{names[ros_common.RESULT_TOPIC]}, trajectories on '
             f'{names[ros_common.TRAJECTORY_TOPIC]}, joint states from '
             f'{names[ros_common.JOINT_STATES_TOPIC]}, stop service '
