@@ -88,6 +88,9 @@ def over_dds(arm, seconds, directory):
         'verdicts': len(verdicts), 'result': result[0] if result else None,
         'late': max((s.get('late_trajectories') or 0 for s in statuses), default=None),
         'aborted': sum(s['state'] == 'aborted' for s in statuses),
+        'reasons': [f'status aborted: {s["reason"]}' for s in statuses
+                    if s['state'] == 'aborted'] + [
+            f'result {r["outcome"]}: {r["reason"]}' for r in result if r['reason']],
         'statuses': [s['state'] for s in statuses],
         'lag': moving_lag, 'settle': held - streamed,
         'velocity': velocity_ratio(arm, [t[2] for t in tracking]) if tracking else None,
@@ -172,6 +175,9 @@ def main(argv=None):
         print(f'| {name} | {lag_cell} | {m["settle"]:.2f} s | {m["trajectories"]} / '
               f'{m["targets"]} ({m["distinct"]}) | {m["late"]}, {m["aborted"]} | '
               f'{m["velocity"]:.9f} | {m["torque"]:.12f} | {outcome} |')
+    for name, m, _, _ in rows:
+        for reason in m['reasons'][:5]:
+            print(f'- {name}: {reason}')
     print('\n| arm | plan per target (plan_goal from the running plan): median / p99 '
           '| all the server does per target (core, points, message, serialised): '
           'median / p99 |')
