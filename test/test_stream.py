@@ -71,7 +71,8 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
     # fewer when they come closer than target_period: on a busy machine a starved server
     # plans only the latest of those that waited (449 of 983 at a load of 10 on 2 cores)
     assert 0.1 * len(set(sent)) <= len(trajectories) <= len(set(sent)), len(trajectories)
-    assert all(t.header.stamp.sec > 0 for t in trajectories)
+    # every one stamped (t_s, in the arm's clock, which starts at 0 with the simulator)
+    assert all(t.header.stamp.sec * NS + t.header.stamp.nanosec > 0 for t in trajectories)
     # no velocity limit broken in any joint state, no torque limit in any plan
     assert velocity_ratio(HEAVY, [s.velocity for s in states]) <= 1.0 + 1e-6
     assert max(torque_ratio(HEAVY, t) for t in trajectories) <= 1.0 + 1e-9
