@@ -269,7 +269,8 @@ def test_status_hints_refine_the_start_and_report_refusals(arm):
 
 
 def test_outside_domain_reject_and_too_long_trajectories_are_rejected():
-    arm = Arm(ServerCore(make_settings(outside_domain='reject', max_trajectory_points=50)))
+    arm = Arm(ServerCore(make_settings(outside_domain='reject', max_trajectory_points=50,
+                                       sample_period=0.01)))
     arm.advance(0.05)
     arm.goal((2.0, -2.0), 'outside')
     assert arm.verdict_of('outside').accepted and not arm.verdict_of('outside').trajectory
@@ -429,7 +430,8 @@ def test_a_torque_margin_plans_with_less_torque_and_the_verdict_says_so():
 
 def test_every_refused_goal_is_logged_once_with_its_reason():
     # the node logs only the core's Log actions: one warning per refused goal, none else
-    arm = Arm(ServerCore(make_settings(max_trajectory_points=2000, on_busy='reject')))
+    arm = Arm(ServerCore(make_settings(max_trajectory_points=2000, sample_period=0.01,
+                                       on_busy='reject')))
     refused = {'early': arm.goal((0.1, 0.1), 'early')}          # no joint state yet
     arm.advance(0.05)
     refused['one-joint'] = arm.goal((0.1,), 'one-joint', names=('joint1',))

@@ -23,9 +23,13 @@ from twolink_reach_ros.core.planner import OUTSIDE_DOMAIN_MODES
 ON_BUSY_MODES = ('preempt', 'queue', 'reject')
 
 SERVER = Table('reach_server', ARM_ENTRIES + (
-    Entry('sample_period', 'double', 0.01,
+    Entry('sample_period', 'double', 0.0,
           'Spacing of the trajectory samples between the switching instants; 0 sends only '
-          'the switching instants, t = 0 and T.', 's', non_negative),
+          'the switching instants, t = 0 and T (with positions, velocities and accelerations '
+          "JTC's quintic spline follows the plan exactly). A controller that interpolates "
+          'positions linearly needs samples: at most sqrt(8 e / a) apart for a position error '
+          'e under the largest joint acceleration a, and a longer preempt_lead for the '
+          'longer message.', 's', non_negative),
     Entry('on_busy', 'string', 'preempt',
           'A goal while the arm moves: preempt (planned from the exact state of the running '
           'plan at now + preempt_lead, which ends there), queue (planned from the previous '
@@ -34,6 +38,9 @@ SERVER = Table('reach_server', ARM_ENTRIES + (
     Entry('preempt_lead', 'double', 0.05,
           "A preempting goal or a stop switches this long after now (in the arm's clock), "
           'so that its trajectory arrives before it starts.', 's', positive),
+    Entry('target_period', 'double', 0.01,
+          'A streamed target (twolink/target) is planned at most this often; targets that '
+          'come faster wait, and only the latest of them is planned.', 's', positive),
     Entry('outside_domain', 'string', 'velocity_limited',
           'A target outside R(M*): velocity_limited (publish the time-optimal trajectory '
           'within the velocity limits) or reject (the paper: verdict only).', '', None,

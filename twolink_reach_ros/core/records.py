@@ -112,6 +112,10 @@ class VerdictRecord(Record):
     preempts: object = _doc('the goal id whose motion this goal preempts, or null')
     start_stamp_ns: object = _doc("when the motion starts, in the arm's clock [ns]; null "
                                   'when it starts on receipt')
+    stream: bool = _doc('true for a streamed target (twolink/target; goal_id names the '
+                        'stream): when the stream starts (or its first target is refused), '
+                        'when a target is refused (the stream goes on), when one is accepted '
+                        'again after refusals', False)
 
 
 @dataclass(frozen=True)
@@ -129,6 +133,11 @@ class StatusRecord(Record):
     final_velocity_error: object = _doc('done: |velocity| per joint [rad/s]')
     joint_states_published: object = _doc('joint states published during the motion')
     wall_duration: object = _doc('wall time the motion took [s]')
+    lateness: object = _doc('moving (and aborted): how long after its non-zero header.stamp '
+                            'the trajectory arrived [s], negative when before it; null for a '
+                            'stamp of zero')
+    late_trajectories: object = _doc('stamped trajectories that arrived after their stamp, '
+                                     'since the simulator started')
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,8 @@
 """
 reach_server: answers goal configurations with a verdict, a trajectory and a result.
 
-Subscribes ``twolink/goal`` (sensor_msgs/JointState), ``joint_states`` and,
+Subscribes ``twolink/goal`` (sensor_msgs/JointState), ``twolink/target``
+(sensor_msgs/JointState, a streamed target), ``joint_states`` and,
 as an optional hint, ``twolink/status``; publishes ``twolink/verdict`` and
 ``twolink/result`` (std_msgs/String, JSON of records.py) and
 ``twolink/trajectory`` (trajectory_msgs/JointTrajectory, as
@@ -23,6 +24,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTrajectory,
                                                    PublishVerdict, ServerCore)
+from twolink_reach_ros.control.topics import TARGET_TOPIC
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.sampling import trajectory_points
 from twolink_reach_ros.ros import ros_common
@@ -35,6 +37,7 @@ class ReachServer(Node):
     def __init__(self):
         super().__init__(self.NODE_NAME)
         self.core = None
+        self.stream_timer = None
         self.core = ServerCore(ros_common.bind_parameters(self, self.TABLE, self._apply))
         qos = ros_common.EVENT_QOS
         self.verdict_pub = self.create_publisher(String, ros_common.VERDICT_TOPIC, qos)
@@ -49,16 +52,23 @@ class ReachServer(Node):
         self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
                                  self._on_joint_state, ros_common.LATEST_QOS)
         self.create_subscription(String, ros_common.STATUS_TOPIC, self._on_status, qos)
+        # QoS: a target replaces the last, so only the latest counts (best effort, keep
+        # last 1, as the joint states): it matches reliable and best-effort publishers,
+        # and a target lost on the network is replaced by the next one of the stream
+        self.create_subscription(JointState, TARGET_TOPIC, self._on_target,
+                                 ros_common.LATEST_QOS)
         self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
         self.create_timer(0.1, lambda: self._carry_out(self.core.on_timer(time.monotonic())))
+        self._arm_stream_timer()
         names = {name: ros_common.resolved(self, name) for name in (
             ros_common.GOAL_TOPIC, ros_common.VERDICT_TOPIC, ros_common.RESULT_TOPIC,
-            ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC)}
+            ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC, TARGET_TOPIC)}
         settings = self.core.settings
         self.get_logger().info(
             f'serving goals on {names[ros_common.GOAL_TOPIC]} for joints '
             f'{list(settings.joint_names)} (joint2_angle {settings.joint2_angle}, on_busy '
-            f'{settings.on_busy}); verdicts on {names[ros_common.VERDICT_TOPIC]}, results on '
+            f'{settings.on_busy}), streamed targets on {names[TARGET_TOPIC]}; verdicts on '
+            f'{names[ros_common.VERDICT_TOPIC]}, results on '
             f'{names[ros_common.RESULT_TOPIC]}, trajectories on '
             f'{names[ros_common.TRAJECTORY_TOPIC]}, joint states from '
             f'{names[ros_common.JOINT_STATES_TOPIC]}, stop service '
@@ -67,6 +77,29 @@ class ReachServer(Node):
     def _apply(self, settings, names):
         if self.core is not None:
             self.core.configure(settings)
+            if 'target_period' in names:
+                self._arm_stream_timer()
+
+    def _arm_stream_timer(self):
+        """
+        (Re)create the timer of the streamed targets, period target_period.
+
+        It is reset whenever a stream's trajectory is sent, so it fires
+        exactly when the next target may be planned, and cancelled while no
+        stream is live.
+        """
+        if self.stream_timer is not None:
+            self.destroy_timer(self.stream_timer)
+        self.stream_timer = self.create_timer(self.core.settings.target_period,
+                                              self._on_stream_timer)
+        if self.core.live_stream is None:
+            self.stream_timer.cancel()
+
+    def _on_stream_timer(self):
+        if self.core.stream_pending:
+            self._carry_out(self.core.on_stream_timer(time.monotonic()))
+        elif self.core.live_stream is None:
+            self.stream_timer.cancel()
 
     # -- inputs ---------------------------------------------------------------
     def _on_goal(self, msg):
@@ -79,10 +112,21 @@ class ReachServer(Node):
         self._carry_out(actions)
         self.core.busy_until(time.monotonic())
 
-    def _on_joint_state(self, msg):
+    def _on_target(self, msg):
+        try:
+            actions = self.core.on_target(msg.header.frame_id, msg.name, msg.position,
+                                          time.monotonic())
+        except Exception as error:  # noqa: B902 - a refused target says why, whatever happens
+            self.get_logger().error(f'target {ros_common.short_id(msg.header.frame_id)!r}: '
+                                    f'internal error: {error!r}')
+            actions = self.core.refuse_target(msg.header.frame_id,
+                                              f'internal error: {error!r}')
+        self._carry_out(actions)
+
+    def _on_joint_state(self, msg, info):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self._carry_out(self.core.on_joint_state(msg.name, msg.position, msg.velocity,
-                                                 stamp, time.monotonic()))
+                                                 stamp, received_wall(info)))
 
     def _on_status(self, msg):
         status = StatusRecord.from_json(msg.data)
@@ -98,6 +142,7 @@ class ReachServer(Node):
     # -- outputs ----------------------------------------------------------------
     def _carry_out(self, actions):
         logger = self.get_logger()
+        live = self.core.live_stream
         for action in actions:
             if isinstance(action, PublishVerdict):
                 # a refused goal's log line comes with it, as a Log of the core
@@ -106,6 +151,8 @@ class ReachServer(Node):
             elif isinstance(action, PublishTrajectory):
                 ros_common.publish_held(self.trajectory_pub, self._trajectory_message(action),
                                         logger)
+                if live is not None and action.goal_id == live.goal_id:
+                    self.stream_timer.reset()   # the next target may come target_period on
             elif isinstance(action, PublishResult):
                 ros_common.publish_held(self.result_pub, String(data=action.record.to_json()),
                                         logger)
@@ -117,6 +164,8 @@ class ReachServer(Node):
                     logger.warning(action.text)
                 else:
                     logger.error(action.text)
+        if live is None and not self.stream_timer.is_canceled():
+            self.stream_timer.cancel()
 
     def _trajectory_message(self, action):
         """
@@ -132,6 +181,25 @@ class ReachServer(Node):
                                    settings.joint2_angle)
         return trajectory_message(points, action.goal_id, action.stamp_ns,
                                   settings.joint_names, settings.trajectory_effort)
+
+
+#: The longest wait of a message in our queue that received_wall believes (s).
+MAX_QUEUE_WAIT = 0.5
+
+
+def received_wall(info):
+    """
+    Return when a message was received by DDS, on our monotonic clock (s).
+
+    The arm's clock is extrapolated from the latest joint state by the time
+    since it arrived: since DDS received it (``info['received_timestamp']``,
+    the system clock), not since our callback ran, which on a busy machine
+    can be tens of milliseconds later and would put every switch instant
+    t_s = now + preempt_lead that much too early.
+    """
+    now = time.monotonic()
+    waited = (time.time_ns() - info.get('received_timestamp', 0)) / 1e9
+    return now - waited if 0.0 <= waited <= MAX_QUEUE_WAIT else now
 
 
 def trajectory_message(points, goal_id, stamp_ns, joint_names, effort=False):
