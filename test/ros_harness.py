@@ -370,20 +370,27 @@ class Listener(Node):
 
 @contextmanager
 def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',),
-                   listener_class=None, params_file=PARAMS):
-    """Run reach_server and simulator as processes; yield a connected Listener."""
+                   listener_class=None, params_file=PARAMS, recorder_dir=None):
+    """
+    Run reach_server and simulator as processes; yield a connected Listener.
+
+    With ``recorder_dir`` a recorder runs too, writing there (the listener
+    waits until it has recorded a probe).
+    """
     ensure_rclpy()
-    server = NodeProcess(node_command('reach_server', *server_args, params_file=params_file))
-    simulator = NodeProcess(node_command('simulator', *simulator_args,
-                                         params_file=params_file))
+    nodes = [NodeProcess(node_command('reach_server', *server_args, params_file=params_file)),
+             NodeProcess(node_command('simulator', *simulator_args, params_file=params_file))]
+    if recorder_dir is not None:
+        nodes.append(NodeProcess(node_command('recorder', f'output_dir:={recorder_dir}',
+                                              params_file=params_file)))
     listener = (listener_class or Listener)(name)
     try:
-        listener.wait_for_system()
+        listener.wait_for_system(recorder_dir=recorder_dir)
         yield listener
     finally:
         listener.close()
-        codes = (server.stop(), simulator.stop())
-        assert codes == (0, 0), server.output() + simulator.output()
+        codes = tuple(node.stop() for node in nodes)
+        assert codes == (0,) * len(nodes), ''.join(node.output() for node in nodes)
 
 
 def ensure_rclpy():

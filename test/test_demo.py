@@ -8,7 +8,7 @@ import pytest
 from ros_harness import ROOT
 from test_mcap_io import doctor_problems
 from twolink_reach_ros.apps import replay
-from twolink_reach_ros.control.topics import role_of
+from twolink_reach_ros.control.topics import role_of, TARGET_TOPIC
 from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.domain import verdict
 from twolink_reach_ros.core.params import load_parameters
@@ -57,7 +57,7 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
         counts = summary['topics']
-        assert set(mcap_io.RECORDED_TOPICS) == {role_of(t) for t in counts}
+        assert set(mcap_io.RECORDED_TOPICS) - {TARGET_TOPIC} == {role_of(t) for t in counts}
         assert counts['/twolink/trajectory'] >= 1 and counts['/twolink/status'] >= 2
         assert counts['/joint_states'] > 100 and counts['/clock'] > 100
         assert doctor_problems(path) == []

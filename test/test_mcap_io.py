@@ -19,7 +19,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 from twolink_reach_ros.apps import replay
-from twolink_reach_ros.control.topics import MARKERS_TOPIC, role_of
+from twolink_reach_ros.control.topics import MARKERS_TOPIC, role_of, TARGET_TOPIC
 from twolink_reach_ros.core.params import load_parameters
 from twolink_reach_ros.core.records import StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import cdr as cdr_fields, mcap_io
@@ -340,7 +340,9 @@ def test_written_file_is_read_back_by_rosbags_and_passes_doctor(tmp_path):
     with AnyReader([path]) as reader:
         topics = {c.topic: c for c in reader.connections}
         # every topic but the markers (a synthetic run has no visualizer)
-        assert {role_of(t) for t in topics} == set(mcap_io.RECORDED_TOPICS) - {MARKERS_TOPIC}
+        # (a synthetic run has no visualizer and no streamed target)
+        assert {role_of(t) for t in topics} == (set(mcap_io.RECORDED_TOPICS)
+                                                - {MARKERS_TOPIC, TARGET_TOPIC})
         for topic, connection in topics.items():
             assert connection.msgtype == mcap_io.RECORDED_TOPICS[role_of(topic)]
         assert topics['/joint_states'].msgcount == 50

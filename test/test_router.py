@@ -452,6 +452,44 @@ def test_a_stop_is_a_run_of_its_own_with_its_braking_motion():
     assert h.outside() == []
 
 
+def test_a_streamed_target_is_one_run_with_its_targets_and_every_trajectory():
+    h = Harness()
+    h.send(rt.Target(0, 'circle', 'target:0'))               # before the verdict: it waits
+    h.send(rt.Trajectory(2 * MS, 'circle', 100 * MS, 'trajectory:0'))
+    h.send(rt.Verdict(3 * MS, 'circle', True, 'verdict', [0.1, 0.2], stream=True))
+    h.send(rt.Status(4 * MS, 'circle', 'moving', 100 * MS, 'moving'))
+    items = ['target:0', 'trajectory:0', 'verdict', 'moving']
+    for k in range(1, 30):                                   # 100 Hz: no hold for any
+        h.send(rt.Target(k * 10 * MS, 'circle', f'target:{k}'))
+        h.send(rt.Trajectory(k * 10 * MS + 1, 'circle', (100 + 10 * k) * MS, f'trajectory:{k}'))
+        items += [f'target:{k}', f'trajectory:{k}']
+    items += states(h, 100 * MS, 600 * MS, 20 * MS)
+    h.send(rt.Verdict(301 * MS, 'circle', False, 'refused', None, stream=True))
+    h.send(rt.Status(700 * MS, 'circle', 'done', 600 * MS, 'done'))
+    h.send(rt.Result(701 * MS, 'circle', 'succeeded', 100 * MS, 600 * MS, 'result'))
+    items += ['refused', 'done', 'result']
+    h.send(rt.Target(750 * MS, 'circle', 'held'))            # after the result: outside
+    h.tick_until(2 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(items) and run.goal_received and run.stream
+    assert h.outside() == ['held'] and h.close_reason(run) == 'done'
+
+
+def test_more_end_statuses_of_a_stream_stay_in_its_run():
+    # three trajectories in flight when the arm refuses the first: three 'aborted'
+    h = Harness()
+    h.send(rt.Verdict(0, 's', True, 'verdict', stream=True))
+    for k in range(3):
+        h.send(rt.Trajectory(k * MS, 's', (100 + k) * MS, f'trajectory:{k}'))
+    for k in range(3):
+        h.send(rt.Status(10 * MS + k, 's', 'aborted', (100 + k) * MS, f'aborted:{k}'))
+    h.send(rt.Result(20 * MS, 's', 'aborted', None, None, 'result'))
+    h.tick_until(2 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(['verdict', 'result'] + [
+        f'{kind}:{k}' for kind in ('trajectory', 'aborted') for k in range(3)])
+
+
 def test_a_correction_after_done_goes_on_in_the_same_run():
     h = Harness(close_delay=0.5)
     first = motion(h, 'c', 0, 100 * MS, 300 * MS)

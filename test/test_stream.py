@@ -17,10 +17,15 @@ not this test's: here every trajectory must come in time (the simulator's
 counter) and be accepted.
 """
 
+from pathlib import Path
+import time
+
 from parameter_sets import HEAVY
 import pytest
-from ros_harness import running_system
+from ros_harness import run_problems, running_system
 from stream_harness import lag, stream_circle, TargetListener, torque_ratio, velocity_ratio
+from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording.run_file import _messages, read_run
 import yaml
 
 pytestmark = pytest.mark.ros
@@ -35,8 +40,11 @@ def system(tmp_path_factory):
     params = tmp_path_factory.mktemp('stream') / 'heavy.yaml'
     values = dict(HEAVY.as_dict(), joint2_angle='absolute', preempt_lead=LEAD)
     params.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    runs = tmp_path_factory.mktemp('stream_runs')
     with running_system('stream_test', simulator_args=('real_time_factor:=1.0',),
-                        params_file=params, listener_class=TargetListener) as listener:
+                        params_file=params, listener_class=TargetListener,
+                        recorder_dir=runs) as listener:
+        listener.recorder_dir = runs
         yield listener
 
 
@@ -84,3 +92,31 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
     # at rest adds to it
     distances = lag(tracking, since_ns=statuses[0]['stamp_ns'])
     assert max(distances) < 0.38 * LEAD + 0.1, max(distances)
+    # the recorder wrote the stream as one run: its targets, its verdict, every trajectory,
+    # the statuses, the result and every joint state of the motion
+    files = wait_for_file(system.recorder_dir, STREAM)
+    assert len(files) == 1, files
+    run = read_run(files[0])
+    assert run_problems(files[0], goal=False)[0] == []
+    assert len(run.trajectories) == len(trajectories) and run.verdict.stream
+    assert run.result.outcome == 'succeeded' and run.goal_received
+    # every streamed target (best effort: a few may be lost on a busy machine), and the
+    # held one until the result came (those after it are in the outside file)
+    targets = [m for m in _messages(files[0]) if m.role == 'twolink/target']
+    assert len(targets) >= 0.9 * len(sent), (len(targets), len(sent))
+
+
+def wait_for_file(directory, goal_id, timeout=20.0):
+    """Return the closed run files of ``goal_id`` once there is one."""
+    deadline = time.monotonic() + timeout
+    while True:
+        files = []
+        for path in Path(directory).glob(f'*_goal-{goal_id}.mcap'):
+            try:
+                mcap_io.check_file(path)
+                files.append(path)
+            except mcap_io.McapFileError:
+                pass
+        if files or time.monotonic() > deadline:
+            return files
+        time.sleep(0.2)

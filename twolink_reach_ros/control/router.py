@@ -27,10 +27,11 @@ The rules:
    recorder keeps a run whose goal message it missed (DDS discovery is not
    symmetric: a goal sent before the recorder knew its sender is lost to the
    recorder alone), and a stop (``stop-N``, no goal message) is a run of its
-   own. A goal message joins the oldest open run of its id that lacks one,
-   was opened at most ``hold_ns`` before it (the topics are not ordered
-   against each other) and whose verdict, if any came, gives the goal's
-   positions as its target; otherwise it starts a run of its own. A run whose
+   own. A goal message joins the oldest open run of its id that lacks one
+   and whose verdict, if any came, gives the goal's positions as its target
+   (the topics are not ordered against each other, and a goal resent by DDS
+   can come after its verdict and result); otherwise it starts a run of its
+   own. A run whose
    goal never came says so (``goal_received`` false). A goal without id
    (header.frame_id empty) waits for the id its verdict gives (the server
    makes ``goal-N``), or joins a run of such an id that lacks its goal and
@@ -84,6 +85,14 @@ The rules:
    older run while the server is still answering older goals (it answers in
    order: a burst is answered over seconds); a run open for ``max_run_ns``
    is closed too ("max-duration").
+6. A streamed target (twolink/target) is one run: the verdict that starts
+   it (``stream`` true) opens it; its targets, every trajectory (each new
+   target's, no hold), its later
+   verdicts (a refused target, accepted again) and its statuses go to the
+   youngest run of its id that has no result yet; the first targets wait
+   ``hold_ns`` for that verdict, and a target no such run takes (held after
+   the stream's result) is outside. More end statuses of a run that has
+   one (the trajectories in flight, each refused) stay in it.
 """
 
 from collections import Counter, deque
@@ -139,7 +148,8 @@ class Verdict:
     """
     A verdict: its goal id (None when unreadable); ``trajectory``: one follows.
 
-    ``target``: the goal's target as the verdict gives it (joint order), or None.
+    ``target``: the goal's target as the verdict gives it (joint order), or
+    None; ``stream``: a verdict of a streamed target (rule 6).
     """
 
     now_ns: int
@@ -147,7 +157,18 @@ class Verdict:
     trajectory: bool = True
     item: object = None
     target: object = None
+    stream: bool = False
     kind = 'verdict'
+
+
+@dataclass(frozen=True)
+class Target:
+    """A streamed target (twolink/target): its stream id (header.frame_id), rule 6."""
+
+    now_ns: int
+    goal_id: object
+    item: object = None
+    kind = 'target'
 
 
 @dataclass(frozen=True)
@@ -251,6 +272,7 @@ class Run:
         self.frame_id = frame_id
         self.goal_id = frame_id or None
         self.goal_received = goal_received  # its goal message came (rule 1)
+        self.stream = False                 # a streamed target's run (rule 6)
         self.target = None                  # the target its verdict gives
         self.goal_target = None             # the positions of its goal message
         self.opened_ns = opened_ns          # receive time of its first message
@@ -354,7 +376,7 @@ class Router:
                                       for w in self._waiting):
                 self._waiting.append(event)         # after the correction that waits
             elif not self._place(event, out):
-                if kind != 'verdict' and self._named(str(event.goal_id)):
+                if kind == 'target' or (kind != 'verdict' and self._named(str(event.goal_id))):
                     self._waiting.append(event)     # a younger goal of its id may come
                 else:
                     self._open_for(event, out)
@@ -390,7 +412,6 @@ class Router:
     def _on_goal(self, event, out):
         frame_id = str(event.frame_id or '')
         run = next((r for r in self.runs if not r.goal_received
-                    and event.now_ns - r.opened_ns <= self.settings.hold_ns
                     and (r.goal_id == frame_id if frame_id
                          else (SERVER_NAMED.fullmatch(r.goal_id or '')
                                and _same_target(r.target, event.target)))
@@ -447,7 +468,19 @@ class Router:
         kind = event.kind
         runs = [r for r in self.runs if r.goal_id == goal_id]
         run = None
-        if kind == 'verdict':
+        if kind == 'target':
+            # the youngest run of its stream that has not ended (rule 6); the first
+            # targets of a stream wait for the verdict that opens its run
+            run = next((r for r in reversed(runs) if r.result is None and not r.closed), None)
+            if run is not None:
+                run.goal_received = True
+        elif kind == 'verdict':
+            run = None
+            if event.stream:                # a refusal, or accepted again: the live run's
+                run = next((r for r in reversed(runs) if r.stream and r.result is None), None)
+                if run is not None:
+                    self._write(run, event, out, flush=True)
+                    return True
             run = next((r for r in runs if not r.verdict), None)
             # goals without id, the one whose positions the verdict gives first
             anonymous = [r for r in self.runs if r.goal_id is None and not r.verdict]
@@ -467,8 +500,12 @@ class Router:
                     self._answered = (run.number, event.now_ns)
                 run.motion = bool(event.trajectory)
                 run.target = event.target
+                run.stream = bool(event.stream)
         elif kind == 'trajectory':
             run = next((r for r in runs if r.motion is not False and not r.trajectories), None)
+            if run is None:                 # a stream's next trajectory: no hold needed
+                run = _resumed(next((r for r in reversed(runs) if r.stream
+                                     and _may_go_on(r)), None))
             if run is None and correction:
                 run = _resumed(next((r for r in reversed(runs)
                                      if r.trajectories and _may_go_on(r)), None))
@@ -527,12 +564,20 @@ class Router:
                 run.terminal_ns = stamp
                 if run.end == 'superseded':     # its own word on how it ended
                     run.end = state
+            elif correction:
+                # one more end of a run that has one (a stream's trajectories in flight,
+                # each refused): the youngest open run of its id keeps it
+                run = next((r for r in reversed(runs) if r.terminal is not None), None)
             return run
         return next((r for r in runs if r.ended_ns is None), None)
 
     def _give_up(self, event, out):
         """Place an event message that waited in vain: a correction, or a run of its own."""
-        if not self._place(event, out, correction=True):
+        if self._place(event, out, correction=True):
+            return
+        if event.kind == 'target':          # a held target after its stream ended
+            self._outside(event, 'no run of its stream', out)
+        else:
             self._open_for(event, out)
 
     def _retry_waiting(self, out):

@@ -31,6 +31,7 @@ TOPIC_TYPES = {
     STATUS_TOPIC: 'std_msgs/msg/String',
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
     MARKERS_TOPIC: 'visualization_msgs/msg/MarkerArray',
+    TARGET_TOPIC: 'sensor_msgs/msg/JointState',
 }
 
 

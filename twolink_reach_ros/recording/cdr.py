@@ -21,8 +21,8 @@ import struct
 
 from twolink_reach_ros.control import router
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
-                                              STREAM_TOPICS, TOPIC_TYPES, TRAJECTORY_TOPIC,
-                                              VERDICT_TOPIC)
+                                              STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES,
+                                              TRAJECTORY_TOPIC, VERDICT_TOPIC)
 
 #: The encapsulation header before the payload.
 ENCAPSULATION = 4
@@ -154,6 +154,12 @@ def event_of(role, data, now_ns, item=None):
         except CdrError:
             return None
         return router.Goal(now_ns, frame_id, item, tuple(positions) or None)
+    if role == TARGET_TOPIC:
+        try:
+            _, frame_id = header(data)
+        except CdrError:
+            return None
+        return router.Target(now_ns, frame_id or None, item)
     if role == TRAJECTORY_TOPIC:
         try:
             stamp, frame_id = header(data)
@@ -167,7 +173,8 @@ def event_of(role, data, now_ns, item=None):
     if role == VERDICT_TOPIC:
         target = values.get('target')
         return router.Verdict(now_ns, goal_id, bool(values.get('trajectory')), item,
-                              target if isinstance(target, list) else None)
+                              target if isinstance(target, list) else None,
+                              bool(values.get('stream')))
     if role == STATUS_TOPIC:
         return router.Status(now_ns, goal_id, str(values.get('state', '')),
                              values.get('stamp_ns'), item)

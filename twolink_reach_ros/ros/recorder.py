@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from twolink_reach_ros.control import node_parameters
-from twolink_reach_ros.control.topics import STREAM_TOPICS, TOPIC_TYPES
+from twolink_reach_ros.control.topics import STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import message_class, qos_to_dict
 from twolink_reach_ros.ros import ros_common
@@ -41,6 +41,10 @@ from twolink_reach_ros.ros import ros_common
 #: (ros_common.EVENT_QOS): their writers are held back, nothing is lost.
 RECORDER_STREAM_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                                  history=HistoryPolicy.KEEP_LAST)
+#: Streamed targets: best effort (the server reads them so), so that a best-effort
+#: publisher (a joystick node's sensor-data QoS) matches too; deep for 100 Hz.
+RECORDER_TARGET_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                                 history=HistoryPolicy.KEEP_LAST)
 
 
 def _subscriptions():
@@ -52,6 +56,7 @@ def _subscriptions():
         except ImportError:
             continue            # logged at start-up
         found[role] = (message_type, RECORDER_STREAM_QOS if role in STREAM_TOPICS
+                       else RECORDER_TARGET_QOS if role == TARGET_TOPIC
                        else ros_common.EVENT_QOS)
     return found
 
