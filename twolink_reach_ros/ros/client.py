@@ -107,7 +107,7 @@ class ReachClient:
         the node and, if it was initialised here, rclpy.
         """
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
         initialised = not rclpy.ok()
         if initialised:
             ros_common.use_fastdds_profile()
@@ -117,10 +117,21 @@ class ReachClient:
         client = cls(node, joint_names)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        thread = threading.Thread(target=executor.spin, daemon=True,
-                                  name='reach-client-spin')
+        stop = threading.Event()
+
+        def spin():
+            # spin_once until close() asks, so that the executor is shut down only
+            # once this thread has left it (Executor.shutdown from another thread
+            # destroys its guard condition under a spin in progress)
+            try:
+                while not stop.is_set() and rclpy.ok():
+                    executor.spin_once(timeout_sec=0.05)
+            except ExternalShutdownException:       # Ctrl-C: rclpy shut down under us
+                pass
+
+        thread = threading.Thread(target=spin, daemon=True, name='reach-client-spin')
         thread.start()
-        client._owned = (executor, thread, initialised)
+        client._owned = (executor, thread, initialised, stop)
         return client
 
     def __enter__(self):
@@ -142,10 +153,11 @@ class ReachClient:
                 entity.destroy()
             return True
         import rclpy
-        executor, thread, initialised = self._owned
+        executor, thread, initialised, stop = self._owned
         self._owned = None
-        executor.shutdown()
+        stop.set()
         thread.join(timeout=5.0)
+        executor.shutdown()
         if not ros_common.destroy_within(self.node):
             return False
         if initialised:

@@ -64,7 +64,8 @@ def _subscriptions():
 #: topic role -> (message class, QoS profile of the subscription)
 SUBSCRIPTIONS = _subscriptions()
 
-#: Logged once, when every recorded topic has a publisher matched (the demo waits for it).
+#: Logged once, when every recorded topic has a publisher matched (the demo waits for it);
+#: the streamed target is left out: it has a publisher only while someone streams one.
 ALL_MATCHED = 'every recorded topic has a matched publisher'
 #: After Ctrl-C, wall seconds at most to take the stream messages of runs that ended.
 STOP_LIMIT = 3.0
@@ -210,7 +211,8 @@ class Recorder(Node):
         received, routed = self.clock
         now_ns = received + (wall_ns - routed) if received else wall_ns
         if not self.all_matched and all(
-                sub.get_publisher_count() for sub in self.subscriptions_of.values()):
+                sub.get_publisher_count() for role, sub in self.subscriptions_of.items()
+                if role != TARGET_TOPIC):
             # DDS has matched a publisher to every subscription (the graph shows them
             # earlier): from now on no first message of a publisher is lost to us
             self.all_matched = True
