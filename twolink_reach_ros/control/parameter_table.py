@@ -9,7 +9,7 @@ validation of a start-up or of a change as a whole (validate in the on-set
 callback, apply in the post-set callback, as demo_nodes_py's
 ``set_parameters_callback.py``), the check of the command line's ``-p`` and
 ``--params-file`` values before rcl merges them (rcl silently drops an
-override whose type differs from the file's), and the README's tables.
+override whose type differs from the file's), and the tables of docs/parameters.md.
 """
 
 from dataclasses import dataclass, field, make_dataclass
@@ -259,7 +259,7 @@ class Table:
         return settings
 
     def markdown(self, names=None):
-        """Return the README table of this node (or of ``names``): type, default, meaning."""
+        """Return the docs table of this node (or of ``names``): type, default, meaning."""
         lines = ['| parameter | type | default | meaning |', '| --- | --- | --- | --- |']
         for item in self.entries:
             if names is not None and item.name not in names:

@@ -7,7 +7,7 @@ executed, the queue), and turns every event into a list of actions that the
 node carries out: publish a verdict, publish a trajectory, publish a result,
 log a line. The node only translates messages and parameters.
 
-Rules (the README says the same):
+Rules (docs/nodes-and-messages.md says the same):
 
 - Every goal gets exactly one verdict and exactly one result: ``succeeded``,
   ``aborted`` or ``preempted`` when a trajectory was sent for it,

@@ -8,7 +8,7 @@ a frozen dataclass listing every field with its default, written with
 where it does not apply) and no code merges dicts by hand. Reading is
 tolerant (:meth:`Record.from_json`): unknown keys are ignored and missing
 ones take their defaults, so a reader never breaks on an older or newer
-writer. The README's schema tables are generated from the field metadata
+writer. The schema tables of docs/nodes-and-messages.md are generated from the field metadata
 (:func:`schema_markdown`) and a test keeps them equal.
 
 Units are SI at this boundary: rad, rad/s, s, N m; stamps are integer

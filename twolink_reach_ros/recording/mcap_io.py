@@ -66,7 +66,7 @@ def sanitize_goal_id(goal_id):
 
 def run_file_name(goal_id, stamp_ns):
     """
-    File name of a run: local date and time of its goal, then the sanitised goal id.
+    File name of a run: local date and time of its first message, then the sanitised goal id.
 
     For example ``20261213-101502.123_goal-3.mcap``.
     """
