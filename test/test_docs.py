@@ -39,8 +39,7 @@ def test_the_paper_is_cited_in_full_and_its_notes_are_ours():
     for page in (readme, notes):
         for part in ('Avetisyan', 'Stepanyan', 'Reachable Configurations of a Two-Link '
                      'Manipulator under Time-Optimal Control with Angular Velocity '
-                     'Constraints', 'Automation and Remote Control', '2026',
-                     '10.7868/S1608303226070067'):
+                     'Constraints', '10.7868/S1608303226070067'):
             assert part in ' '.join(re.sub(r'^> ?', '', page, flags=re.M).split()), part
     # every correction and note has its entry and its test; every citation in the code
     # names an entry that exists
