@@ -61,18 +61,20 @@ class NodeProcess:
         self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
                                         env=env, cwd=cwd)
 
-    def stop(self, timeout=10.0):
+    def stop(self, timeout=10.0, signalled=False):
         """
         Send SIGINT (again after 2 s), wait, kill if needed; return the exit code.
 
         A SIGINT that arrives while Python and rclpy are still starting can be
         lost (the process then spins on), so a second one follows, as a user
-        presses Ctrl-C twice.
+        presses Ctrl-C twice. ``signalled``: the first one was sent already.
         """
         for wait in (2.0, timeout):
             if self.process.poll() is not None:
                 break
-            self.process.send_signal(signal.SIGINT)
+            if not signalled:
+                self.process.send_signal(signal.SIGINT)
+            signalled = False
             try:
                 self.process.wait(wait)
             except subprocess.TimeoutExpired:
@@ -80,6 +82,19 @@ class NodeProcess:
         ros_common.kill_hung(self.process)      # its log then says where it hung
         self.log.close()
         return self.process.returncode
+
+    @staticmethod
+    def stop_all(processes, timeout=10.0):
+        """
+        Stop processes together (SIGINT to each at once, as a terminal's Ctrl-C).
+
+        Return their exit codes in order. One after another, each node's
+        shutdown (1-2 s: closing files, leaving the graph) would add up.
+        """
+        for process in processes:
+            if process.process.poll() is None:
+                process.process.send_signal(signal.SIGINT)
+        return [process.stop(timeout, signalled=True) for process in processes]
 
     def output(self):
         """Return what the process printed so far."""
@@ -389,7 +404,7 @@ def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',)
         yield listener
     finally:
         listener.close()
-        codes = tuple(node.stop() for node in nodes)
+        codes = tuple(NodeProcess.stop_all(nodes))
         assert codes == (0,) * len(nodes), ''.join(node.output() for node in nodes)
 
 

@@ -63,7 +63,7 @@ class Nodes:
         listener.wait_for_system(recorder_dir=self.output_dir)
 
     def stop(self):
-        codes = [process.stop() for process in self.processes]
+        codes = NodeProcess.stop_all(self.processes)
         assert codes == [0] * len(codes), '\n'.join(p.output() for p in self.processes)
 
     def output(self):

@@ -52,7 +52,7 @@ def test_two_arms_in_namespaces_do_not_talk_to_each_other(tmp_path):
     finally:
         for listener in listeners.values():
             listener.close()
-        codes = [node.stop() for node in nodes]
+        codes = NodeProcess.stop_all(nodes)
     assert codes == [0] * len(nodes), '\n'.join(node.output() for node in nodes)
     for namespace in ARMS:
         files = [f for f in (tmp_path / namespace.strip('/')).glob('*_goal-*.mcap')

@@ -170,7 +170,7 @@ def system(request, tmp_path_factory):
         yield data
     finally:
         listener.close()
-        codes = [p.stop() for p in processes]
+        codes = NodeProcess.stop_all(processes)
         assert codes == [0] * len(processes), ''.join(p.output() for p in processes)
 
 

@@ -273,10 +273,14 @@ def run(node_class, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
+        # Ctrl-C shuts the context down under the executor, and rclpy can then
+        # fail to take a message that was ready: that is a clean shutdown too (the
+        # signal handler may not have marked the context shut down yet: a moment)
+        deadline = time.monotonic() + 0.2
+        while rclpy.ok() and time.monotonic() < deadline:
+            time.sleep(0.01)
         if rclpy.ok():
             raise
-        # Ctrl-C shuts the context down under the executor, and rclpy can then
-        # fail to take a message that was ready: that is a clean shutdown too
     finally:
         # The first Ctrl-C is being honoured; a second one while the node closes its
         # files and leaves the graph would cut that short (a recording without its
