@@ -86,8 +86,9 @@ def states(h, first_ns, last_ns, receive_ns, step_ns=10 * MS, topic=JS, tag=''):
     return sent
 
 
-def motion(h, goal_id, t_ns, start_ns, end_ns, frame_id=None, tag=''):
-    """One whole run received from ``t_ns`` on: goal, verdict, trajectory, moving, states, done."""
+def motion(h, goal_id, t_ns, start_ns, end_ns, frame_id=None, tag='', result=True):
+    """One whole run received from ``t_ns`` on: goal, verdict, trajectory, moving, states, done
+    (and its result)."""
     label = f'{goal_id}{tag}'
     h.send(rt.Goal(t_ns, goal_id if frame_id is None else frame_id, f'goal:{label}'))
     h.send(rt.Verdict(t_ns + 1 * MS, goal_id, True, f'verdict:{label}'))
@@ -95,8 +96,12 @@ def motion(h, goal_id, t_ns, start_ns, end_ns, frame_id=None, tag=''):
     h.send(rt.Status(t_ns + 2 * MS, goal_id, 'moving', start_ns, f'moving:{label}'))
     sent = states(h, start_ns, end_ns, t_ns + 3 * MS, tag=tag)
     h.send(rt.Status(t_ns + 4 * MS, goal_id, 'done', end_ns, f'done:{label}'))
+    if not result:
+        return [f'goal:{label}', f'verdict:{label}', f'trajectory:{label}',
+                f'moving:{label}', *sent, f'done:{label}']
+    h.send(rt.Result(t_ns + 4 * MS, goal_id, 'succeeded', start_ns, end_ns, f'result:{label}'))
     return [f'goal:{label}', f'verdict:{label}', f'trajectory:{label}',
-            f'moving:{label}', *sent, f'done:{label}']
+            f'moving:{label}', *sent, f'done:{label}', f'result:{label}']
 
 
 def test_one_run_takes_the_states_of_its_motion_by_stamp():
@@ -138,6 +143,7 @@ def test_a_run_waits_for_a_lagging_stream_but_not_for_a_silent_one():
     states(h, 0, 90 * MS, 2 * MS, tag='before')             # the previous motion, late
     h.send(rt.Status(3 * MS, 'fast', 'moving', 1000 * MS, 'moving'))
     h.send(rt.Status(4 * MS, 'fast', 'done', 2000 * MS, 'done'))
+    h.send(rt.Result(4 * MS, 'fast', 'succeeded', 1000 * MS, 2000 * MS, 'result'))
     lagging = []
     for i in range(20):                                     # 2 s late, 0.1 s apart
         lagging += states(h, 1000 * MS + i * 50 * MS, 1040 * MS + i * 50 * MS,
@@ -154,6 +160,7 @@ def test_a_run_waits_for_a_lagging_stream_but_not_for_a_silent_one():
     h.send(rt.Verdict(3 * S, 'quiet', True, 'verdict:quiet'))
     h.send(rt.Status(3 * S, 'quiet', 'moving', 2020 * MS, 'moving:quiet'))
     h.send(rt.Status(3 * S + 1 * MS, 'quiet', 'done', 5000 * MS, 'done:quiet'))
+    h.send(rt.Result(3 * S + 1 * MS, 'quiet', 'succeeded', 2020 * MS, 5000 * MS, 'result:q'))
     h.tick_until(4 * S)
     quiet = h.runs()[1]
     assert 3 * S + 501 * MS <= h.closed_at(quiet) <= 3 * S + 511 * MS
@@ -265,15 +272,18 @@ def test_preemption_splits_the_stream_at_the_switch_instant():
     h.send(rt.Trajectory(11 * MS, 'B', 1300 * MS, 'trajectory:B'))   # switch at t_s = 1.3 s
     mixed = states(h, 1210 * MS, 1500 * MS, 12 * MS)                 # before A's "preempted"
     h.send(rt.Status(20 * MS, 'A', 'preempted', 1300 * MS, 'preempted:A'))
+    h.send(rt.Result(20 * MS, 'A', 'preempted', 1000 * MS, 1300 * MS, 'result:A'))
     h.send(rt.Status(20 * MS, 'B', 'moving', 1300 * MS, 'moving:B'))
     h.send(rt.Status(30 * MS, 'B', 'done', 1500 * MS, 'done:B'))
+    h.send(rt.Result(30 * MS, 'B', 'succeeded', 1300 * MS, 1500 * MS, 'result:B'))
     h.tick_until(700 * MS)
     a, b = h.runs()
     to_a = [m for m in mixed if int(m.split('@')[1]) <= 1300]
-    assert sorted(h.items(a)) == sorted(['goal:A', 'verdict:A', 'moving:A', 'preempted:A']
-                                        + a_states + to_a)
+    assert sorted(h.items(a)) == sorted(['goal:A', 'verdict:A', 'moving:A', 'preempted:A',
+                                         'result:A'] + a_states + to_a)
     assert sorted(h.items(b)) == sorted(['goal:B', 'verdict:B', 'trajectory:B', 'moving:B',
-                                         'done:B'] + [m for m in mixed if m not in to_a])
+                                         'done:B', 'result:B']
+                                        + [m for m in mixed if m not in to_a])
     assert a.outcome == 'preempted' and (a.start_ns, a.end_ns) == (1000 * MS, 1300 * MS)
     assert h.close_reason(a) == 'preempted'
 
@@ -287,10 +297,12 @@ def test_a_lost_preempted_status_still_ends_the_run_at_the_next_motion():
     h.send(rt.Verdict(11 * MS, 'B', True, 'verdict:B'))
     h.send(rt.Status(12 * MS, 'B', 'moving', 1100 * MS, 'moving:B'))
     mixed = states(h, 1000 * MS, 1200 * MS, 13 * MS)
+    # A's "preempted" is lost, its result is not (it names no end stamp the stream knows)
+    h.send(rt.Result(13 * MS, 'A', 'preempted', 1000 * MS, None, 'result:A'))
     h.tick_until(13 * MS + 200 * MS + 510 * MS)
     a, b = h.runs()
-    # A never got its end status: it ends where B's motion starts, then closes
-    assert h.close_reason(a) == 'superseded' and a.end_ns == 1100 * MS
+    # A never got its end status: its window ends where B's motion starts, then it closes
+    assert h.close_reason(a) == 'preempted' and a.end_ns == 1100 * MS
     assert [m for m in h.items(a) if m.startswith(JS)] == [
         m for m in mixed if int(m.split('@')[1]) <= 1100]
     assert h.closed_at(a) <= 13 * MS + 510 * MS + 20 * MS
@@ -492,7 +504,7 @@ def test_more_end_statuses_of_a_stream_stay_in_its_run():
 
 def test_a_correction_after_done_goes_on_in_the_same_run():
     h = Harness(close_delay=0.5)
-    first = motion(h, 'c', 0, 100 * MS, 300 * MS)
+    first = motion(h, 'c', 0, 100 * MS, 300 * MS, result=False)
     # at rest outside the tolerance: the server corrects from the measured state
     h.send(rt.Trajectory(100 * MS, 'c', 0, 'trajectory:2'))
     h.send(rt.Status(101 * MS, 'c', 'moving', 350 * MS, 'moving:2'))
@@ -815,3 +827,33 @@ def test_short_random_event_lists(events):
         actions += router.handle(event)
     actions += router.finish(now)
     check_invariants(actions, items, router.count)
+
+
+def test_a_verdict_after_the_statuses_and_result_of_its_motion_joins_the_run():
+    # a backlogged server: its trajectory (sent before the verdict), the arm's statuses
+    # and the result reach the recorder before the verdict
+    h = Harness()
+    h.send(rt.Goal(0, 'late', 'goal'))
+    h.send(rt.Trajectory(10 * MS, 'late', 100 * MS, 'trajectory'))
+    h.send(rt.Status(11 * MS, 'late', 'moving', 100 * MS, 'moving'))
+    sent = states(h, 100 * MS, 200 * MS, 12 * MS)
+    h.send(rt.Status(13 * MS, 'late', 'done', 200 * MS, 'done'))
+    h.send(rt.Result(14 * MS, 'late', 'succeeded', 100 * MS, 200 * MS, 'result'))
+    later = states(h, 210 * MS, 300 * MS, 15 * MS, tag='after')
+    h.tick_until(1500 * MS)                         # close_delay has long passed
+    h.send(rt.Verdict(1500 * MS, 'late', True, 'verdict'))
+    h.tick_until(2500 * MS)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(['goal', 'trajectory', 'moving', 'done', 'result',
+                                           'verdict'] + sent)
+    assert h.close_reason(run) == 'done' and h.closed_at(run) <= 1510 * MS
+    assert sorted(h.outside()) == sorted(later)
+
+
+def test_a_run_whose_result_never_comes_closes_after_the_verdict_timeout():
+    h = Harness()
+    expected = motion(h, 'lost', 0, 100 * MS, 200 * MS, result=False)
+    h.tick_until(5 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(expected)
+    assert 3004 * MS <= h.closed_at(run) <= 3014 * MS    # verdict_timeout after "done"

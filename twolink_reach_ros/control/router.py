@@ -75,7 +75,11 @@ The rules:
    trajectory follows, when a younger run's motion starts before it has
    started one ("superseded"), or when the arm's clock reaches the start of
    a younger run's motion. It is closed ``close_delay_ns`` after it ended,
-   and not before every stream topic has delivered a stamp past its end
+   not before it has its verdict and its result (the server answers every
+   goal with both, a refused one too; a backlogged server's verdict can come
+   after the statuses of the motion it started), unless
+   ``verdict_timeout_ns`` has passed since it ended, and not before every
+   stream topic has delivered a stamp past its end
    (a topic silent for ``close_delay_ns`` is not waited for): a stream that
    lags behind the statuses (a fast simulator: seconds at
    real_time_factor 0) is waited for, so a run never waits past its
@@ -755,7 +759,9 @@ class Router:
                 self._close(run, 'max-duration', out)
             elif (run.ended_ns is not None
                   and now_ns - run.ended_ns >= settings.close_delay_ns
-                  and self.stream_passed(run.end_ns, now_ns)):
+                  and self.stream_passed(run.end_ns, now_ns)
+                  and ((run.verdict and run.result is not None)
+                       or now_ns - run.ended_ns >= settings.verdict_timeout_ns)):
                 self._close(run, run.end, out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)
