@@ -6,8 +6,6 @@ Benchmark of the running system over DDS on loopback (``make bench``).
 - a burst of goals back to back (on_busy: queue): verdicts counted, the
   motions executed in order, one recorder file per run, the server's memory;
 - the simulator with real_time_factor 0: simulated seconds per wall second;
-- the recorder: /joint_states at 1 kHz, the count in the file against the
-  count the simulator published;
 - where goal-to-trajectory time goes (sample_period 0.01 and 0): the steps
   timed in this process, against the latency over DDS.
 
@@ -15,7 +13,8 @@ Every wait is for the very message then read, with a timeout naming it; a
 message that never comes is counted as lost in the table (and named under
 it), never a traceback. The defaults keep ``make bench`` within a few
 minutes on 2 cores; the options give the longer runs (e.g. --goals 1000
---burst-goals 1000 --record-seconds 60).
+--burst-goals 1000). The recorder's own claims (bursts, CPU per message,
+chunks, the rates of real arms) are measured by bench_recording.py.
 
 Every node is a real process; this process is only a client. Prints Markdown.
 """
@@ -45,7 +44,6 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 from twolink_reach_ros.control.node_parameters import SERVER  # noqa: E402
 from twolink_reach_ros.control.server_core import PublishTrajectory, ServerCore  # noqa: E402
 from twolink_reach_ros.core.sampling import trajectory_points  # noqa: E402
-from twolink_reach_ros.recording import mcap_io  # noqa: E402
 from twolink_reach_ros.ros.reach_server import trajectory_message  # noqa: E402
 import yaml  # noqa: E402
 
@@ -424,64 +422,6 @@ def simulator_speed(displacement, missing):
     return name, f'{simulated:.2f} simulated s in {wall:.3f} wall s: {simulated / wall:.0f}x'
 
 
-def complete_file(output_dir, goal_id, timeout, missing):
-    """Wait until the recorder's file of ``goal_id`` is closed; return its path or None."""
-    deadline = time.monotonic() + timeout
-    problem = f'no recorder file of {goal_id} in {output_dir}'
-    while time.monotonic() < deadline:
-        for path in Path(output_dir).glob(f'*_goal-{goal_id}.mcap'):
-            try:
-                mcap_io.check_file(path)
-                return path
-            except mcap_io.McapFileError as error:
-                problem = str(error)
-        time.sleep(0.1)
-    missing.append(f'timed out after {timeout} s waiting for the recorder file of {goal_id}: '
-                   f'{problem}')
-    return None
-
-
-def recorder_at_1khz(seconds, output_dir, missing):
-    """Record one motion of about ``seconds`` s with /joint_states at 1 kHz; return a row."""
-    ensure_rclpy()
-    server = NodeProcess(node_command('reach_server', 'max_trajectory_points:=10000000'))
-    simulator = NodeProcess(node_command('simulator', 'publish_rate:=1000.0',
-                                         'real_time_factor:=1.0'))
-    recorder = NodeProcess(node_command('recorder', f'output_dir:={output_dir}'))
-    listener = TimedListener('bench_recorder')
-    goal_id = 'kHz'
-    try:
-        listener.wait_for_graph('/twolink/goal', subscribers=2)     # server and recorder
-        listener.wait_for_system()
-        # link 1 cruises at max_velocity1 = 0.316 rad/s: 0.316 * seconds rad
-        listener.send_goal((0.3162 * seconds, 0.0), goal_id=goal_id)
-        statuses = statuses_of(listener, goal_id, seconds * 3 + 30, missing)
-        # the very file then read, closed: stopped before, the recorder is given 2 s
-        # and then a second Ctrl-C (NodeProcess.stop) and leaves it without its footer
-        path = complete_file(output_dir, goal_id, 30.0, missing)
-    finally:
-        listener.close()
-        for process in (server, simulator, recorder):
-            process.stop()
-    name = f'recorder, /joint_states at 1 kHz for about {seconds:.1f} s'
-    if statuses is None:
-        return name, 'lost: a status of the run never came'
-    moving, status = statuses
-    if path is None:
-        return name, 'lost: no complete recorder file'
-    recorded = 0
-    for message in mcap_io.read_messages(path, topics=['/joint_states']):
-        stamp = message.message.header.stamp
-        t = stamp.sec + 1e-9 * stamp.nanosec
-        # stamps are whole nanoseconds; states come 1 ms apart
-        if moving['stamp_ns'] * 1e-9 + 1e-6 < t <= status['stamp_ns'] * 1e-9 + 1e-6:
-            recorded += 1
-    duration = (status['stamp_ns'] - moving['stamp_ns']) * 1e-9
-    published = status['joint_states_published']
-    return (f'recorder, /joint_states at 1 kHz for {duration:.1f} s',
-            f'{recorded} recorded of {published} published ({published - recorded} lost)')
-
-
 def median_us(call, repetitions):
     """Median time of ``call()`` in microseconds over ``repetitions`` calls."""
     times = []
@@ -620,7 +560,6 @@ def main(argv=None):
     parser.add_argument('--preempt-goals', type=int, default=50)
     parser.add_argument('--breakdown-goals', type=int, default=30,
                         help='goals over DDS per sample_period in the breakdown; 0: none')
-    parser.add_argument('--record-seconds', type=float, default=10.0)
     args = parser.parse_args(argv)
     ensure_rclpy()
     output_dir = tempfile.mkdtemp(prefix='twolink-bench-')
@@ -692,9 +631,6 @@ def main(argv=None):
     progress('the system with the recorder, the burst')
     rows.append(simulator_speed((8.0, -8.0), missing))
     progress('the simulator alone')
-    if args.record_seconds > 0:
-        rows.append(recorder_at_1khz(args.record_seconds, output_dir, missing))
-        progress('the recorder at 1 kHz')
     print('| measure | value |')
     print('| --- | --- |')
     for name, value in rows:
