@@ -3,6 +3,8 @@ A trivial rclpy node for the latency floor of ``bench_system.py``.
 
 It answers every goal on /twolink/goal with a String on /twolink/verdict that
 holds only the goal id: the same two DDS hops as the reach_server, no work.
+It offers /twolink/result too (never published): the package's client waits
+for a writer of both before it sends.
 """
 
 import json
@@ -20,6 +22,7 @@ def main():
     rclpy.init(args=sys.argv)
     node = rclpy.create_node('echo_floor')
     publisher = node.create_publisher(String, ros_common.VERDICT_TOPIC, ros_common.EVENT_QOS)
+    node.create_publisher(String, ros_common.RESULT_TOPIC, ros_common.EVENT_QOS)
 
     def echo(msg):
         publisher.publish(String(data=json.dumps({'goal_id': msg.header.frame_id})))
