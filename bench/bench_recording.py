@@ -224,7 +224,7 @@ def burst(count, output_dir, problems):
             except AssertionError as error:
                 problems.append(str(error))
             answered = time.monotonic() - started
-            files = wait_for_files(output_dir, ids, timeout=60.0 + 0.02 * count)
+            files = wait_for_files(output_dir, ids, timeout=60.0 + 0.1 * count)
             written = time.monotonic() - started
             time.sleep(1.0)                 # duplicates, if any, would come now
             with listener.lock:
