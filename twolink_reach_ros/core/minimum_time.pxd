@@ -191,6 +191,9 @@ cdef Member _arc_newton(Arc arc, double t_face, Member member, double dx, double
 cpdef tuple solve(double m, double b, double c, double u0, double z0, double du, double dz,
                   int arc_methods=*)
 
+cpdef tuple minimum_time(double m, double b, double c, double u0, double z0, double du,
+                         double dz)
+
 cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, double dz)
 
 @cython.locals(t_stop=cython.double, t_face=cython.double, t_z=cython.double,
@@ -206,7 +209,7 @@ cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, 
                dx=cython.double, dy=cython.double, horizon=cython.double, face=Face,
                arc=Arc, member=Member, path=Path)
 cdef tuple _solve(double m, double b, double c, double u0, double z0, double du, double dz,
-                  int arc_methods)
+                  int arc_methods, bint with_path)
 
 @cython.locals(end=cython.int, weight=cython.double, w=cython.double, cone=cython.int,
                ua=cython.double, ub=cython.double, za=cython.double, zb=cython.double,

@@ -1428,7 +1428,7 @@ BROYDEN, NEWTON = 1, 2
 ARC_METHODS = BROYDEN | NEWTON
 
 
-def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
+def _arc_solution(arc, t_face, end, dx, dy, scale, methods, with_path=True):
     """
     Return the least T >= t_face where the arc family reaches (D_x, D_y), and the path.
 
@@ -1438,7 +1438,8 @@ def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
     inner root at t_face, and should that fail, nested monotone roots (the
     dual condition of the module docstring, 3) find T, and the inner root
     the member. ``methods`` (bits of ARC_METHODS) leaves out the first two
-    (the tests check the fallbacks alone). The path is a Path.
+    (the tests check the fallbacks alone). The path is a Path, or None
+    without ``with_path`` (the same T).
     """
     if methods & BROYDEN:
         # the other end of the arc at t_face and a secant guess of lambda between
@@ -1457,16 +1458,18 @@ def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
                 start = arc.member(guess, t_face)
             found = _arc_newton(arc, t_face, start, dx, dy, scale, True)
             if found is not None:
-                return found.T, arc.path(found)
+                return found.T, arc.path(found) if with_path else None
     value, member, other = _arc_dual(arc, t_face, dx, dy, scale)
     if value < -_NEWTON * scale:
         found = None
         if methods & NEWTON:
             found = _arc_newton(arc, t_face, member, dx, dy, scale, False)
         if found is not None:
-            return found.T, arc.path(found)
+            return found.T, arc.path(found) if with_path else None
         horizon = _arc_nested(arc, t_face, dx, dy, scale)
         _, member, other = _arc_dual(arc, horizon, dx, dy, scale)
+    if not with_path:
+        return member.T, None
     path = arc.path(member)
     if other is not member and member.X != other.X:
         alpha = (dx - member.X) / (other.X - member.X)
@@ -1487,8 +1490,20 @@ def solve(m, b, c, u0, z0, du, dz, arc_methods=ARC_METHODS):
     path is in rate form (breaks 0 .. T, u' rates, z' rates: lists), all
     dimensionless (module docstring). ``arc_methods``: see _arc_solution.
     """
-    T, critical, path = _solve(m, b, c, u0, z0, du, dz, arc_methods)
+    T, critical, path = _solve(m, b, c, u0, z0, du, dz, arc_methods, True)
     return T, critical, None if path is None else path.lists()
+
+
+def minimum_time(m, b, c, u0, z0, du, dz):
+    """
+    Return (T, critical) of :func:`solve` without building its path.
+
+    The same computation to the last bit (the path is built after T is
+    known), so T is also the last of :func:`plan`'s bounds; the batch's CSV
+    takes T_v from here.
+    """
+    T, critical, _ = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS, False)
+    return T, critical
 
 
 def plan(m, b, c, u0, z0, du, dz):
@@ -1499,15 +1514,15 @@ def plan(m, b, c, u0, z0, du, dz):
     (M1, M2) = (u', z') of each segment (dimensionless, :func:`controls`
     with the motion's reach 1 + |D| + (b + c) T); no segments for no motion.
     """
-    T, critical, path = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS)
+    T, critical, path = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS, True)
     if path is None:
         return 0.0, critical, [0.0], []
     bounds, rates = _controls(path, m, 1.0 + abs(du) + abs(dz) + (b + c) * T)
     return T, critical, bounds, rates
 
 
-def _solve(m, b, c, u0, z0, du, dz, arc_methods):
-    """Return solve(...) with its path as a Path."""
+def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
+    """Return solve(...) with its path as a Path (None without ``with_path``)."""
     if u0 == 0.0 and z0 == 0.0 and du == 0.0 and dz == 0.0:
         return 0.0, 'rest', None
     t_stop = abs(u0) / m
@@ -1594,14 +1609,17 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods):
         width = along[1] - along[0]
         alpha = (target_t - along[0]) / width if width > 0.0 else 0.0
         alpha = 0.0 if alpha < 0.0 else (1.0 if alpha > 1.0 else alpha)
+        if not with_path:
+            return t_face, FACES[binding][0], None
         return t_face, FACES[binding][0], _face_path(t_face, binding, faces, arcs, alpha)
     arc, sign, end_member = arc_info
     if arc.tracker_is_z:
         dx, dy = sign * dz, sign * du
     else:
         dx, dy = sign * du, sign * dz
-    horizon, path = _arc_solution(arc, t_face, end_member, dx, dy, scale, arc_methods)
-    if sign < 0.0:
+    horizon, path = _arc_solution(arc, t_face, end_member, dx, dy, scale, arc_methods,
+                                  with_path)
+    if sign < 0.0 and path is not None:
         path.negate()
     return horizon, 'arc', path
 
@@ -1634,4 +1652,4 @@ def _face_path(horizon, binding, faces, arcs, alpha):
 KERNEL = kernel.load(globals(), (
     'double_integrator_time', 'face_lines', 'rest_profile', 'Face', 'face_value',
     'vertex_displacement', 'cone_is_arc', 'Path', 'controls', 'end_state', 'Member', 'Arc',
-    'arc_for', 'solve', 'plan'))
+    'arc_for', 'solve', 'minimum_time', 'plan'))
