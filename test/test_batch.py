@@ -8,7 +8,8 @@ rest (face lines, vertices, arc family) but computes T_v its own way, from
 half motions in closed form and by a vectorised Newton's method on the
 family's turn; plan_velocity_limited is minimum_time's planner (faces and
 arcs over the whole motion, the arc by the costate's lambda): the two must
-agree within 1e-9, and so must their geometry.
+agree within 1e-9, and so must their geometry. planner_times (the CSV's
+T_v) is the planner row by row: it must equal plan_velocity_limited to the bit.
 """
 
 from exact import near
@@ -18,8 +19,8 @@ import pytest
 
 from twolink_reach_ros.core import minimum_time, planner
 from twolink_reach_ros.core.batch import (_geometry, ARC, attainable_boundary, CRITICAL_NAMES,
-                                          PLANNER, relay_batch, time_ratio_grid,
-                                          velocity_limited_times)
+                                          PLANNER, planner_times, relay_batch,
+                                          time_ratio_grid, velocity_limited_times)
 from twolink_reach_ros.core.domain import batch_verdict, verdict
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import REGION_NAMES
@@ -123,6 +124,57 @@ def test_velocity_limited_times_equal_the_planner(name):
     if name in ('case_a', 'heavy', 'weak_drive1_arcs'):
         assert ARC in times.critical and 'phi1' in critical
     assert times.min_time_attainable.any() and not times.min_time_attainable.all()
+
+
+@pytest.mark.parametrize('name', sorted(SETS))
+def test_planner_times_are_the_planners_to_the_bit(name):
+    p = SETS[name]
+    start, target = random_goals(p, 300, 7, spread=(-2.0, 1.0))
+    far = np.array([[1e6, 1e6], [-3e5, 1e6], [2e4, -7e4], [1e-9, 3e-10]])
+    start = np.vstack([start, np.zeros_like(far), [[0.4, -0.2]]])
+    target = np.vstack([target, far, [[0.4, -0.2]]])         # the last: no motion
+    times = planner_times(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
+    b, c = p.I2 * p.a2, p.J * p.a1
+    kinds = set()
+    relay_taken = 0
+    for i in range(len(target)):
+        plan = plan_velocity_limited(p, start[i], target[i])
+        assert times.T[i] == plan.T, (start[i], target[i])
+        assert times.T_star[i] == plan.T_star, (start[i], target[i])
+        assert times.min_time_attainable[i] == plan.min_time_attainable, (start[i], target[i])
+        if plan.T > 0.0:
+            assert CRITICAL_NAMES[times.critical[i]] == plan.critical.split('/')[0]
+        kinds.add(plan.critical)
+        if plan.critical.endswith('/relay'):
+            d1, d2 = target[i] - start[i]
+            T, _ = minimum_time.minimum_time(p.M, b, c, 0.0, 0.0, p.J * d1 + p.I2 * d2,
+                                             p.I2 * d2)
+            relay_taken += T * p.time_scale != plan.T
+    assert {'psi', 'phi2', 'rest'} <= kinds and times.min_time_attainable.any()
+    assert not times.min_time_attainable.all()
+    if name in ('heavy', 'weak_drive1_arcs'):
+        # the planner's T is T* to rounding, not T*: the plan took the relay (T*)
+        assert relay_taken > 0
+    if name in ('case_a', 'heavy', 'weak_drive1_arcs'):
+        assert 'arc' in kinds
+
+
+@pytest.mark.parametrize('name', sorted(SETS))
+def test_the_minimum_time_is_the_plans_duration(name):
+    # minimum_time.minimum_time is solve without its path: the same T, from any start in P
+    p = SETS[name]
+    b, c = p.I2 * p.a2, p.J * p.a1
+    rng = np.random.default_rng(8)
+    kinds = set()
+    for k in range(200):
+        z0 = 0.0 if k % 2 else b * rng.uniform(-0.95, 0.95)
+        u0 = 0.0 if k % 2 else z0 + c * rng.uniform(-0.95, 0.95)
+        du, dz = rng.uniform(-1.0, 1.0, 2) * 10.0 ** rng.uniform(-3.0, 3.0)
+        T, critical = minimum_time.minimum_time(p.M, b, c, u0, z0, du, dz)
+        planned, named, bounds, _ = minimum_time.plan(p.M, b, c, u0, z0, du, dz)
+        assert (T, critical) == (planned, named) and bounds[-1] == T, (u0, z0, du, dz)
+        kinds.add(critical)
+    assert {'psi', 'phi2', 'phi1'} <= kinds
 
 
 @pytest.mark.parametrize('name', sorted(SETS))

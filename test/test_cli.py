@@ -15,10 +15,11 @@ import sys
 
 from hypothesis import given, settings, strategies as st
 import numpy as np
-from parameter_sets import CASE_A, domain_box
+from parameter_sets import ALL, CASE_A, domain_box
 import pytest
 
-from twolink_reach_ros.apps.batch_records import batch_records, CSV_COLUMNS
+from twolink_reach_ros.apps.batch_records import (batch_records, CSV_COLUMNS, csv_lines,
+                                                  json_lines)
 from twolink_reach_ros.apps.batch_run import progress_line, run_batch
 from twolink_reach_ros.apps.batch_table import BatchTable
 from twolink_reach_ros.apps.cli import main
@@ -482,11 +483,14 @@ def _both_formats(capsys, path):
 
 
 def _numbers_differ(records, table):
+    """Return (row, field, JSON, CSV) where the two formats print a row's times differently."""
     differ = []
     for record, row in zip(records, table):
-        for name in ('T', 'time_optimal_T'):
-            if repr(record[name]) != row[name]:
-                differ.append((record['row'], name, record[name], row[name]))
+        for name in ('T', 'time_optimal_T', 'min_time_attainable'):
+            value = record[name]
+            text = ('true' if value else 'false') if isinstance(value, bool) else repr(value)
+            if text != row[name]:
+                differ.append((record['row'], name, value, row[name]))
     return differ
 
 
@@ -502,11 +506,31 @@ def test_json_and_csv_print_the_same_time_on_a_face(tmp_path, capsys):
     assert _numbers_differ(records, table) == []
 
 
-@pytest.mark.xfail(strict=True, reason='on an arc of the reachable set the vectorised '
-                   'batch (core/batch.py) and the per-target planner (core/velocity_limited.py) '
-                   'solve their Newton steps differently and agree to 1e-9, not to the last '
-                   'bit: one implementation of T_v is issue 21')
 def test_json_and_csv_print_the_same_time_everywhere(tmp_path, capsys):
+    # on faces, on arcs and where T* is attainable (issue 20 point 7): both formats take
+    # T_v from the one planner, core/minimum_time.py
     start, target = random_rows(400, 11)
     records, table = _both_formats(capsys, write_rows(tmp_path / 'rows.csv', start, target))
+    assert len(records) == len(table) == 400
+    kinds = {(r['plan'], r['min_time_attainable']) for r in records}
+    assert kinds == {('relay', True), ('velocity_limited', True), ('velocity_limited', False)}
     assert _numbers_differ(records, table) == []
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+def test_csv_lines_print_the_json_lines_times_for_every_arm(name):
+    # M = 2 (the paper's), 0.67 and 3.9: where M is not a power of two the planner's T
+    # can be T* to rounding but not T* itself, and it may then take the relay (T*)
+    p = ALL[name]
+    start, target = random_rows(300, 12)
+    box = domain_box(p) / domain_box(CASE_A)
+    text = '\n'.join([HEADER] + [f'{a!r},{b!r},{c!r},{d!r}' for (a, b), (c, d) in
+                                 zip(start.tolist(), (start + (target - start) * box).tolist())])
+    table = BatchTable(text + '\n', 'rows')
+    task = next(iter(table.tasks(1000)))
+    records = [json.loads(line) for line in json_lines(p, table.rows(task))]
+    rows = list(csv.DictReader(io.StringIO('\n'.join([','.join(CSV_COLUMNS)]
+                                                     + csv_lines(p, table.rows(task))))))
+    assert len(records) == len(rows) == 300
+    assert not all(r['min_time_attainable'] for r in records)
+    assert _numbers_differ(records, rows) == []

@@ -17,7 +17,7 @@ import numpy as np
 
 from twolink_reach_ros.apps.batch_table import BATCH_COLUMNS, BatchTable, VELOCITY_COLUMNS
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.batch import relay_batch, velocity_limited_times
+from twolink_reach_ros.core.batch import planner_times, relay_batch
 from twolink_reach_ros.core.domain import LIMIT_NAMES
 from twolink_reach_ros.core.moving_start import check_start_velocity
 from twolink_reach_ros.core.planner import plan_goal
@@ -234,13 +234,12 @@ def csv_lines(parameters, rows, gamma=0, convention='absolute'):
     attainable = relay.reachable.copy()
     outside = np.flatnonzero(~relay.reachable)
     if outside.size:
-        times = velocity_limited_times(parameters, v[outside, 0], v[outside, 1],
-                                       v[outside, 2], v[outside, 3])
+        # the planner's T_v, as json_records (plan_velocity_limited) has it
+        times = planner_times(parameters, v[outside, 0], v[outside, 1], v[outside, 2],
+                              v[outside, 3])
         attainable[outside] = times.min_time_attainable
-        slower = ~times.min_time_attainable
-        # where T* is attainable T_v = T*: the text of T, exactly
-        for i, value in zip(outside[slower].tolist(), times.T[slower].tolist()):
-            optimal_text[i] = repr(value)
+        for i, text in zip(outside.tolist(), _float_texts(times.T)):
+            optimal_text[i] = text
     flags = np.array(['false', 'true'], dtype=object)
     columns = zip(rows.number[good].tolist(), flags[relay.reachable.astype(int)].tolist(),
                   np.array(REGION_NAMES, dtype=object)[relay.region].tolist(),

@@ -23,7 +23,12 @@ instead of one Python call per target:
   family's members, parametrised by their turn. The few rows where that
   does not converge are handed to :func:`velocity_limited.plan_velocity_limited`.
   The tests compare T_v with that per-target planner (minimum_time's faces
-  and arcs over the whole motion) within 1e-9 relative.
+  and arcs over the whole motion) within 1e-9 relative. The maps of the
+  domain pictures use it.
+- :func:`planner_times`: the same T_v row by row from the one scalar planner
+  (minimum_time's compiled solve, without building the path), hence
+  plan_velocity_limited's to the last bit: what ``plan --batch --format
+  csv`` prints, so that its numbers are those of the JSON lines.
 
 Inside R(M*) the relay keeps the velocity limits and nothing is faster than
 T*, so T_v = T exactly there and nothing else is computed.
@@ -38,8 +43,9 @@ import math
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.minimum_time import Arc, cone_is_arc, rest_profile, VERTICES
-from twolink_reach_ros.core.relay import region_codes
+from twolink_reach_ros.core.minimum_time import (Arc, cone_is_arc, minimum_time, rest_profile,
+                                                 VERTICES)
+from twolink_reach_ros.core.relay import decoupled_squares, region_codes
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: Codes of ``BatchPlan.critical``: what limits the time of each row.
@@ -554,6 +560,54 @@ def velocity_limited_times(parameters, start1, start2, target1, target2):
         plan = plan_velocity_limited(p, (s1.flat[i], s2.flat[i]), (g1.flat[i], g2.flat[i]))
         T[i] = plan.T
         critical[i] = PLANNER
+    attainable = np.abs(T - T_star) <= tolerances.ATTAINABLE * T_star
+    return VelocityLimitedTimes(T=T, T_star=T_star, min_time_attainable=attainable,
+                                critical=critical)
+
+
+#: minimum_time's names of what binds as codes (no motion: psi, as velocity_limited_times)
+_CRITICAL_CODES = {'psi': PSI, 'phi2': PHI2, 'phi1': PHI1, 'arc': ARC, 'rest': PSI}
+
+
+def planner_times(parameters, start1, start2, target1, target2):
+    """
+    T_v for arrays of starts and targets at rest (rad, finite), as the planner gives it.
+
+    Returns VelocityLimitedTimes whose ``T`` and ``min_time_attainable`` are
+    ``plan_velocity_limited(...).T`` and ``.min_time_attainable`` of every
+    row to the last bit: row by row, minimum_time's compiled solve without
+    its path (the minimum time is the same number as the plan's duration).
+    Where that time is T* to rounding (tolerances.SEGMENT) but not T*
+    itself and one of the two relays keeps the velocity limits, the planner
+    may take the relay instead (T* is its duration), a choice that needs
+    the whole plan: those rows are planned.
+    """
+    p = parameters
+    s1, s2, g1, g2 = (np.asarray(a, dtype=float).ravel()
+                      for a in (start1, start2, target1, target2))
+    d1 = g1 - s1                                   # as plan_velocity_limited, row by row
+    d2 = g2 - s2
+    psi, s_psi, s_2 = decoupled_squares(p, d1, d2)
+    t_star = 2.0 * np.sqrt(np.maximum(s_psi, s_2))     # (3.3), (3.6)
+    dz = p.I2 * d2
+    m, b, c = p.M, p.I2 * p.a2, p.J * p.a1
+    solved = [minimum_time(m, b, c, 0.0, 0.0, du, dz_i)
+              for du, dz_i in zip(psi.tolist(), dz.tolist())]
+    times = np.array([time for time, _ in solved], dtype=float)
+    critical = np.array([_CRITICAL_CODES[name] for _, name in solved], dtype=np.int8)
+    tau = p.time_scale
+    T = times * tau
+    T_star = t_star * tau
+    near = np.flatnonzero((np.abs(times - t_star) <= tolerances.SEGMENT * t_star)
+                          & (T != T_star))
+    if near.size:
+        # the planner takes the relay only where one of its two keeps the velocity limits
+        # (relay_batch's verdicts are plan_relay's to the bit): those rows are planned
+        keeps = np.zeros(near.size, dtype=bool)
+        for gamma in (0, 1):
+            keeps |= relay_batch(p, s1[near], s2[near], g1[near], g2[near], gamma).reachable
+        for i in near[keeps].tolist():
+            T[i] = plan_velocity_limited(p, (s1[i], s2[i]), (g1[i], g2[i])).T
     attainable = np.abs(T - T_star) <= tolerances.ATTAINABLE * T_star
     return VelocityLimitedTimes(T=T, T_star=T_star, min_time_attainable=attainable,
                                 critical=critical)
