@@ -166,6 +166,7 @@ def test_the_minimum_time_is_the_plans_duration(name):
     b, c = p.I2 * p.a2, p.J * p.a1
     rng = np.random.default_rng(8)
     kinds = set()
+    rest = []
     for k in range(200):
         z0 = 0.0 if k % 2 else b * rng.uniform(-0.95, 0.95)
         u0 = 0.0 if k % 2 else z0 + c * rng.uniform(-0.95, 0.95)
@@ -174,7 +175,12 @@ def test_the_minimum_time_is_the_plans_duration(name):
         planned, named, bounds, _ = minimum_time.plan(p.M, b, c, u0, z0, du, dz)
         assert (T, critical) == (planned, named) and bounds[-1] == T, (u0, z0, du, dz)
         kinds.add(critical)
+        if k % 2:
+            rest.append((du, dz, T, critical))
     assert {'psi', 'phi2', 'phi1'} <= kinds
+    # the batch's loop over rows from rest (in the kernel) gives the same
+    du, dz, times, names = (list(column) for column in zip(*rest))
+    assert minimum_time.rest_minimum_times(p.M, b, c, du, dz) == (times, names)
 
 
 @pytest.mark.parametrize('name', sorted(SETS))

@@ -43,8 +43,8 @@ import math
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.minimum_time import (Arc, cone_is_arc, minimum_time, rest_profile,
-                                                 VERTICES)
+from twolink_reach_ros.core.minimum_time import (Arc, cone_is_arc, rest_minimum_times,
+                                                 rest_profile, VERTICES)
 from twolink_reach_ros.core.relay import decoupled_squares, region_codes
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
@@ -591,10 +591,9 @@ def planner_times(parameters, start1, start2, target1, target2):
     t_star = 2.0 * np.sqrt(np.maximum(s_psi, s_2))     # (3.3), (3.6)
     dz = p.I2 * d2
     m, b, c = p.M, p.I2 * p.a2, p.J * p.a1
-    solved = [minimum_time(m, b, c, 0.0, 0.0, du, dz_i)
-              for du, dz_i in zip(psi.tolist(), dz.tolist())]
-    times = np.array([time for time, _ in solved], dtype=float)
-    critical = np.array([_CRITICAL_CODES[name] for _, name in solved], dtype=np.int8)
+    solved, names = rest_minimum_times(m, b, c, psi.tolist(), dz.tolist())
+    times = np.array(solved, dtype=float)
+    critical = np.array([_CRITICAL_CODES[name] for name in names], dtype=np.int8)
     tau = p.time_scale
     T = times * tau
     T_star = t_star * tau

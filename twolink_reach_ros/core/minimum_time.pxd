@@ -12,7 +12,7 @@ import cython
 cdef bint _COMPILED
 cdef double _INF, _NEWTON, _TIME, _FACE, _SEGMENT, _SWITCH, _ARC_CASE, _FINITE_DIFFERENCE
 cdef int _V, _H, _S, _D, _F, _E, _U, _R, _P, _C, _N, _CASE_COUNT
-cdef tuple _CASE_LEFT, _CASE_RIGHT, _CASE_TOP
+cdef tuple _CASE_LEFT, _CASE_RIGHT, _CASE_TOP, _NORMAL_U, _NORMAL_Z, _VERTEX
 
 @cython.locals(braking=cython.double, sign=cython.double, square=cython.double,
                peak=cython.double, time=cython.double)
@@ -194,6 +194,9 @@ cpdef tuple solve(double m, double b, double c, double u0, double z0, double du,
 cpdef tuple minimum_time(double m, double b, double c, double u0, double z0, double du,
                          double dz)
 
+@cython.locals(times=list, names=list, i=cython.Py_ssize_t, T=cython.double)
+cpdef tuple rest_minimum_times(double m, double b, double c, list du, list dz)
+
 cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, double dz)
 
 @cython.locals(t_stop=cython.double, t_face=cython.double, t_z=cython.double,
@@ -207,7 +210,8 @@ cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, 
                za=cython.double, zb=cython.double, target_t=cython.double,
                width=cython.double, alpha=cython.double, sign=cython.double,
                dx=cython.double, dy=cython.double, horizon=cython.double, face=Face,
-               arc=Arc, member=Member, path=Path)
+               arc=Arc, member=Member, path=Path, values=cython.double[6],
+               known=cython.bint[6], along=cython.double[2])
 cdef tuple _solve(double m, double b, double c, double u0, double z0, double du, double dz,
                   int arc_methods, bint with_path)
 

@@ -113,6 +113,10 @@ VERTICES = (((1.0, 0.0), (0.0, 1.0)),       # psi and phi2: (U, Z)
             ((-1.0, 0.0), (0.0, -1.0)),     # -psi and -phi2
             ((-1.0, 1.0), (-1.0, 0.0)),     # -phi2 and phi1
             ((0.0, 1.0), (-1.0, 1.0)))      # phi1 and psi
+# the same numbers flat, for the solver's loops (C-typed tuples in the kernel)
+_NORMAL_U = tuple(n[0] for _, n in FACES)
+_NORMAL_Z = tuple(n[1] for _, n in FACES)
+_VERTEX = tuple(w for (ua, ub), (za, zb) in VERTICES for w in (ua, ub, za, zb))
 
 _INF = math.inf
 #: Whether this module runs compiled (kernel.py): its fixed arrays are then C
@@ -1506,6 +1510,22 @@ def minimum_time(m, b, c, u0, z0, du, dz):
     return T, critical
 
 
+def rest_minimum_times(m, b, c, du, dz):
+    """
+    Return the lists of T and of critical of :func:`minimum_time` from rest, row by row.
+
+    ``du``, ``dz``: lists of the displacements (the batch's rows); one call
+    for all of them, as the batch's loop runs faster in the kernel.
+    """
+    times = []
+    names = []
+    for i in range(len(du)):
+        T, critical, _ = _solve(m, b, c, 0.0, 0.0, du[i], dz[i], ARC_METHODS, False)
+        times.append(T)
+        names.append(critical)
+    return times, names
+
+
 def plan(m, b, c, u0, z0, du, dz):
     """
     Return (T, critical, bounds, controls) of the minimum-time motion: solve, then controls.
@@ -1545,7 +1565,8 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
     face_tol = _FACE * size
     newton = _NEWTON
     for f in range(6):
-        nu, nz = FACES[f][1]
+        nu = _NORMAL_U[f]
+        nz = _NORMAL_Z[f]
         target = nu * du + nz * dz
         if target - (nu * stop_u + nz * stop_z) < -face_tol:
             continue
@@ -1569,13 +1590,15 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
     # the binding face runs from the vertex of cone (binding - 1) to that of
     # cone binding; along it the tangent (-n2, n1) grows (even when the two
     # ends coincide)
-    normal = FACES[binding][1]
-    tangent_u = -normal[1]
-    tangent_z = normal[0]
-    values = [0.0] * 6
-    known = [False] * 6
+    tangent_u = -_NORMAL_Z[binding]
+    tangent_z = _NORMAL_U[binding]
+    if not _COMPILED:                       # (C arrays need no lists)
+        values = [0.0] * 6
+        known = [False] * 6
+        along = [0.0, 0.0]
+    for f in range(6):
+        known[f] = False
     arcs = [None, None]
-    along = [0.0, 0.0]
     for end in range(2):
         cone = (binding - 1 + end) % 6
         if cone_is_arc(m, cone):
@@ -1592,9 +1615,13 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
             fa, fb = cone, (cone + 1) % 6
             for f in (fa, fb):
                 if not known[f]:
-                    values[f] = faces[f].area(t_face)
+                    face = faces[f]
+                    values[f] = face.area(t_face)
                     known[f] = True
-            (ua, ub), (za, zb) = VERTICES[cone]
+            ua = _VERTEX[4 * cone]
+            ub = _VERTEX[4 * cone + 1]
+            za = _VERTEX[4 * cone + 2]
+            zb = _VERTEX[4 * cone + 3]
             shift_u = ua * values[fa] + ub * values[fb]
             shift_z = za * values[fa] + zb * values[fb]
         along[end] = tangent_u * shift_u + tangent_z * shift_z
@@ -1652,4 +1679,4 @@ def _face_path(horizon, binding, faces, arcs, alpha):
 KERNEL = kernel.load(globals(), (
     'double_integrator_time', 'face_lines', 'rest_profile', 'Face', 'face_value',
     'vertex_displacement', 'cone_is_arc', 'Path', 'controls', 'end_state', 'Member', 'Arc',
-    'arc_for', 'solve', 'minimum_time', 'plan'))
+    'arc_for', 'solve', 'minimum_time', 'rest_minimum_times', 'plan'))
