@@ -26,6 +26,8 @@ cdef class Face:
     cdef double aa[7]
     cdef double tt[7]
 
+    cdef void _set(self, int f, double m, double b, double c, double u0, double z0)
+
     @cython.locals(i=cython.int)
     cdef void _put(self, double a, double s, double tau)
 
@@ -55,6 +57,9 @@ cdef class Face:
                    rest=cython.double, disc=cython.double, guess=cython.double)
     cpdef double bound(self, double target, double t_low, double scale)
 
+
+@cython.locals(face=Face)
+cdef Face _face(int f, double m, double b, double c, double u0, double z0)
 
 @cython.locals(total=cython.double, i=cython.int)
 cdef double _integral(double* ts, double* vs, int n)

@@ -195,6 +195,10 @@ class Face:
     """
 
     def __init__(self, f, m, b, c, u0, z0):
+        self._set(f, m, b, c, u0, z0)
+
+    def _set(self, f, m, b, c, u0, z0):
+        """Set the lines of face ``f`` for the start (u0, z0) (the constructor's work)."""
         self.n = 0
         self.first = self.second = 0.0
         if not _COMPILED:                       # (C arrays need no lists)
@@ -385,6 +389,13 @@ class Face:
             if high < _INF and high - low <= _TIME * high:
                 return high
         raise RuntimeError(f'minimum_time: no face bound (target={target}, T={t})')
+
+
+def _face(f, m, b, c, u0, z0):
+    """Return Face(f, m, b, c, u0, z0); in the kernel without a Python call (no boxing)."""
+    face = Face.__new__(Face)
+    face._set(f, m, b, c, u0, z0)
+    return face
 
 
 def face_value(f, m, b, c, u0, z0, horizon):
@@ -1570,7 +1581,7 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
         target = nu * du + nz * dz
         if target - (nu * stop_u + nz * stop_z) < -face_tol:
             continue
-        face = Face(f, m, b, c, u0, z0)
+        face = _face(f, m, b, c, u0, z0)
         faces[f] = face
         slack = (face.area(t_face) - target) / size
         if slack < -newton:
@@ -1586,7 +1597,7 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
     scale = abs(du) + abs(dz) + (b + c) * t_face + 1e-300
     for f in ((binding - 1) % 6, binding, (binding + 1) % 6):
         if faces[f] is None:
-            faces[f] = Face(f, m, b, c, u0, z0)
+            faces[f] = _face(f, m, b, c, u0, z0)
     # the binding face runs from the vertex of cone (binding - 1) to that of
     # cone binding; along it the tangent (-n2, n1) grows (even when the two
     # ends coincide)
