@@ -12,7 +12,7 @@ import cython
 cdef bint _COMPILED
 cdef double _INF, _NEWTON, _TIME, _FACE, _SEGMENT, _SWITCH, _ARC_CASE, _FINITE_DIFFERENCE
 cdef int _V, _H, _S, _D, _F, _E, _U, _R, _P, _C, _N, _CASE_COUNT
-cdef tuple _CASE_LEFT, _CASE_RIGHT, _CASE_TOP
+cdef tuple _CASE_LEFT, _CASE_RIGHT, _CASE_TOP, _NORMAL_U, _NORMAL_Z, _VERTEX
 
 @cython.locals(braking=cython.double, sign=cython.double, square=cython.double,
                peak=cython.double, time=cython.double)
@@ -25,6 +25,8 @@ cdef class Face:
     cdef double ss[7]
     cdef double aa[7]
     cdef double tt[7]
+
+    cdef void _set(self, int f, double m, double b, double c, double u0, double z0)
 
     @cython.locals(i=cython.int)
     cdef void _put(self, double a, double s, double tau)
@@ -55,6 +57,9 @@ cdef class Face:
                    rest=cython.double, disc=cython.double, guess=cython.double)
     cpdef double bound(self, double target, double t_low, double scale)
 
+
+@cython.locals(face=Face)
+cdef Face _face(int f, double m, double b, double c, double u0, double z0)
 
 @cython.locals(total=cython.double, i=cython.int)
 cdef double _integral(double* ts, double* vs, int n)
@@ -191,6 +196,12 @@ cdef Member _arc_newton(Arc arc, double t_face, Member member, double dx, double
 cpdef tuple solve(double m, double b, double c, double u0, double z0, double du, double dz,
                   int arc_methods=*)
 
+cpdef tuple minimum_time(double m, double b, double c, double u0, double z0, double du,
+                         double dz)
+
+@cython.locals(times=list, names=list, i=cython.Py_ssize_t, T=cython.double)
+cpdef tuple rest_minimum_times(double m, double b, double c, list du, list dz)
+
 cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, double dz)
 
 @cython.locals(t_stop=cython.double, t_face=cython.double, t_z=cython.double,
@@ -204,9 +215,10 @@ cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, 
                za=cython.double, zb=cython.double, target_t=cython.double,
                width=cython.double, alpha=cython.double, sign=cython.double,
                dx=cython.double, dy=cython.double, horizon=cython.double, face=Face,
-               arc=Arc, member=Member, path=Path)
+               arc=Arc, member=Member, path=Path, values=cython.double[6],
+               known=cython.bint[6], along=cython.double[2])
 cdef tuple _solve(double m, double b, double c, double u0, double z0, double du, double dz,
-                  int arc_methods)
+                  int arc_methods, bint with_path)
 
 @cython.locals(end=cython.int, weight=cython.double, w=cython.double, cone=cython.int,
                ua=cython.double, ub=cython.double, za=cython.double, zb=cython.double,

@@ -113,6 +113,10 @@ VERTICES = (((1.0, 0.0), (0.0, 1.0)),       # psi and phi2: (U, Z)
             ((-1.0, 0.0), (0.0, -1.0)),     # -psi and -phi2
             ((-1.0, 1.0), (-1.0, 0.0)),     # -phi2 and phi1
             ((0.0, 1.0), (-1.0, 1.0)))      # phi1 and psi
+# the same numbers flat, for the solver's loops (C-typed tuples in the kernel)
+_NORMAL_U = tuple(n[0] for _, n in FACES)
+_NORMAL_Z = tuple(n[1] for _, n in FACES)
+_VERTEX = tuple(w for (ua, ub), (za, zb) in VERTICES for w in (ua, ub, za, zb))
 
 _INF = math.inf
 #: Whether this module runs compiled (kernel.py): its fixed arrays are then C
@@ -191,6 +195,10 @@ class Face:
     """
 
     def __init__(self, f, m, b, c, u0, z0):
+        self._set(f, m, b, c, u0, z0)
+
+    def _set(self, f, m, b, c, u0, z0):
+        """Set the lines of face ``f`` for the start (u0, z0) (the constructor's work)."""
         self.n = 0
         self.first = self.second = 0.0
         if not _COMPILED:                       # (C arrays need no lists)
@@ -381,6 +389,13 @@ class Face:
             if high < _INF and high - low <= _TIME * high:
                 return high
         raise RuntimeError(f'minimum_time: no face bound (target={target}, T={t})')
+
+
+def _face(f, m, b, c, u0, z0):
+    """Return Face(f, m, b, c, u0, z0); in the kernel without a Python call (no boxing)."""
+    face = Face.__new__(Face)
+    face._set(f, m, b, c, u0, z0)
+    return face
 
 
 def face_value(f, m, b, c, u0, z0, horizon):
@@ -1428,7 +1443,7 @@ BROYDEN, NEWTON = 1, 2
 ARC_METHODS = BROYDEN | NEWTON
 
 
-def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
+def _arc_solution(arc, t_face, end, dx, dy, scale, methods, with_path=True):
     """
     Return the least T >= t_face where the arc family reaches (D_x, D_y), and the path.
 
@@ -1438,7 +1453,8 @@ def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
     inner root at t_face, and should that fail, nested monotone roots (the
     dual condition of the module docstring, 3) find T, and the inner root
     the member. ``methods`` (bits of ARC_METHODS) leaves out the first two
-    (the tests check the fallbacks alone). The path is a Path.
+    (the tests check the fallbacks alone). The path is a Path, or None
+    without ``with_path`` (the same T).
     """
     if methods & BROYDEN:
         # the other end of the arc at t_face and a secant guess of lambda between
@@ -1457,16 +1473,18 @@ def _arc_solution(arc, t_face, end, dx, dy, scale, methods):
                 start = arc.member(guess, t_face)
             found = _arc_newton(arc, t_face, start, dx, dy, scale, True)
             if found is not None:
-                return found.T, arc.path(found)
+                return found.T, arc.path(found) if with_path else None
     value, member, other = _arc_dual(arc, t_face, dx, dy, scale)
     if value < -_NEWTON * scale:
         found = None
         if methods & NEWTON:
             found = _arc_newton(arc, t_face, member, dx, dy, scale, False)
         if found is not None:
-            return found.T, arc.path(found)
+            return found.T, arc.path(found) if with_path else None
         horizon = _arc_nested(arc, t_face, dx, dy, scale)
         _, member, other = _arc_dual(arc, horizon, dx, dy, scale)
+    if not with_path:
+        return member.T, None
     path = arc.path(member)
     if other is not member and member.X != other.X:
         alpha = (dx - member.X) / (other.X - member.X)
@@ -1487,8 +1505,36 @@ def solve(m, b, c, u0, z0, du, dz, arc_methods=ARC_METHODS):
     path is in rate form (breaks 0 .. T, u' rates, z' rates: lists), all
     dimensionless (module docstring). ``arc_methods``: see _arc_solution.
     """
-    T, critical, path = _solve(m, b, c, u0, z0, du, dz, arc_methods)
+    T, critical, path = _solve(m, b, c, u0, z0, du, dz, arc_methods, True)
     return T, critical, None if path is None else path.lists()
+
+
+def minimum_time(m, b, c, u0, z0, du, dz):
+    """
+    Return (T, critical) of :func:`solve` without building its path.
+
+    The same computation to the last bit (the path is built after T is
+    known), so T is also the last of :func:`plan`'s bounds; the batch's CSV
+    takes T_v from here.
+    """
+    T, critical, _ = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS, False)
+    return T, critical
+
+
+def rest_minimum_times(m, b, c, du, dz):
+    """
+    Return the lists of T and of critical of :func:`minimum_time` from rest, row by row.
+
+    ``du``, ``dz``: lists of the displacements (the batch's rows); one call
+    for all of them, as the batch's loop runs faster in the kernel.
+    """
+    times = []
+    names = []
+    for i in range(len(du)):
+        T, critical, _ = _solve(m, b, c, 0.0, 0.0, du[i], dz[i], ARC_METHODS, False)
+        times.append(T)
+        names.append(critical)
+    return times, names
 
 
 def plan(m, b, c, u0, z0, du, dz):
@@ -1499,15 +1545,15 @@ def plan(m, b, c, u0, z0, du, dz):
     (M1, M2) = (u', z') of each segment (dimensionless, :func:`controls`
     with the motion's reach 1 + |D| + (b + c) T); no segments for no motion.
     """
-    T, critical, path = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS)
+    T, critical, path = _solve(m, b, c, u0, z0, du, dz, ARC_METHODS, True)
     if path is None:
         return 0.0, critical, [0.0], []
     bounds, rates = _controls(path, m, 1.0 + abs(du) + abs(dz) + (b + c) * T)
     return T, critical, bounds, rates
 
 
-def _solve(m, b, c, u0, z0, du, dz, arc_methods):
-    """Return solve(...) with its path as a Path."""
+def _solve(m, b, c, u0, z0, du, dz, arc_methods, with_path):
+    """Return solve(...) with its path as a Path (None without ``with_path``)."""
     if u0 == 0.0 and z0 == 0.0 and du == 0.0 and dz == 0.0:
         return 0.0, 'rest', None
     t_stop = abs(u0) / m
@@ -1530,11 +1576,12 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods):
     face_tol = _FACE * size
     newton = _NEWTON
     for f in range(6):
-        nu, nz = FACES[f][1]
+        nu = _NORMAL_U[f]
+        nz = _NORMAL_Z[f]
         target = nu * du + nz * dz
         if target - (nu * stop_u + nz * stop_z) < -face_tol:
             continue
-        face = Face(f, m, b, c, u0, z0)
+        face = _face(f, m, b, c, u0, z0)
         faces[f] = face
         slack = (face.area(t_face) - target) / size
         if slack < -newton:
@@ -1550,17 +1597,19 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods):
     scale = abs(du) + abs(dz) + (b + c) * t_face + 1e-300
     for f in ((binding - 1) % 6, binding, (binding + 1) % 6):
         if faces[f] is None:
-            faces[f] = Face(f, m, b, c, u0, z0)
+            faces[f] = _face(f, m, b, c, u0, z0)
     # the binding face runs from the vertex of cone (binding - 1) to that of
     # cone binding; along it the tangent (-n2, n1) grows (even when the two
     # ends coincide)
-    normal = FACES[binding][1]
-    tangent_u = -normal[1]
-    tangent_z = normal[0]
-    values = [0.0] * 6
-    known = [False] * 6
+    tangent_u = -_NORMAL_Z[binding]
+    tangent_z = _NORMAL_U[binding]
+    if not _COMPILED:                       # (C arrays need no lists)
+        values = [0.0] * 6
+        known = [False] * 6
+        along = [0.0, 0.0]
+    for f in range(6):
+        known[f] = False
     arcs = [None, None]
-    along = [0.0, 0.0]
     for end in range(2):
         cone = (binding - 1 + end) % 6
         if cone_is_arc(m, cone):
@@ -1577,9 +1626,13 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods):
             fa, fb = cone, (cone + 1) % 6
             for f in (fa, fb):
                 if not known[f]:
-                    values[f] = faces[f].area(t_face)
+                    face = faces[f]
+                    values[f] = face.area(t_face)
                     known[f] = True
-            (ua, ub), (za, zb) = VERTICES[cone]
+            ua = _VERTEX[4 * cone]
+            ub = _VERTEX[4 * cone + 1]
+            za = _VERTEX[4 * cone + 2]
+            zb = _VERTEX[4 * cone + 3]
             shift_u = ua * values[fa] + ub * values[fb]
             shift_z = za * values[fa] + zb * values[fb]
         along[end] = tangent_u * shift_u + tangent_z * shift_z
@@ -1594,14 +1647,17 @@ def _solve(m, b, c, u0, z0, du, dz, arc_methods):
         width = along[1] - along[0]
         alpha = (target_t - along[0]) / width if width > 0.0 else 0.0
         alpha = 0.0 if alpha < 0.0 else (1.0 if alpha > 1.0 else alpha)
+        if not with_path:
+            return t_face, FACES[binding][0], None
         return t_face, FACES[binding][0], _face_path(t_face, binding, faces, arcs, alpha)
     arc, sign, end_member = arc_info
     if arc.tracker_is_z:
         dx, dy = sign * dz, sign * du
     else:
         dx, dy = sign * du, sign * dz
-    horizon, path = _arc_solution(arc, t_face, end_member, dx, dy, scale, arc_methods)
-    if sign < 0.0:
+    horizon, path = _arc_solution(arc, t_face, end_member, dx, dy, scale, arc_methods,
+                                  with_path)
+    if sign < 0.0 and path is not None:
         path.negate()
     return horizon, 'arc', path
 
@@ -1634,4 +1690,4 @@ def _face_path(horizon, binding, faces, arcs, alpha):
 KERNEL = kernel.load(globals(), (
     'double_integrator_time', 'face_lines', 'rest_profile', 'Face', 'face_value',
     'vertex_displacement', 'cone_is_arc', 'Path', 'controls', 'end_state', 'Member', 'Arc',
-    'arc_for', 'solve', 'plan'))
+    'arc_for', 'solve', 'minimum_time', 'rest_minimum_times', 'plan'))
