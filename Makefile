@@ -20,7 +20,7 @@ KERNEL_SOURCES := $(wildcard twolink_reach_ros/core/*.pxd) \
 	$(patsubst %.pxd,%.py,$(wildcard twolink_reach_ros/core/*.pxd)) twolink_reach_ros/core/kernel.py
 KERNEL := $(VENV)/.kernel
 
-.PHONY: venv demo test test-core lint bench bench-network study figures clean
+.PHONY: venv demo test test-load test-core lint bench bench-network study figures clean
 
 venv: $(KERNEL)
 
@@ -43,6 +43,12 @@ demo: $(KERNEL)
 # files that start processes first (conftest.py)
 test: $(KERNEL)
 	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder test
+
+# the delivery checks at full length (issue 19: 20 one-shot sends from fresh processes,
+# a plain client 10 goals x 5 with fresh nodes): minutes, so not in make test; .ci/run
+# runs them after it
+test-load: $(KERNEL)
+	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile -m load test
 
 # everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
 test-core: $(KERNEL)

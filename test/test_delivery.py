@@ -103,9 +103,11 @@ def system(tmp_path_factory):
         nodes.stop()
 
 
-def test_twenty_one_shot_sends_from_fresh_processes(system):
+@pytest.mark.parametrize('count', [4, pytest.param(20, marks=pytest.mark.load)])
+def test_one_shot_sends_from_fresh_processes(system, count):
+    """``count`` one-shot sends: 4 in make test, 20 in make test-load (issue 19's test)."""
     nodes, output = system
-    ids = [f'once-{i}' for i in range(20)]
+    ids = [f'once{count}-{i}' for i in range(count)]
     for i, goal_id in enumerate(ids):
         target = TARGETS[i % 2]
         done = subprocess.run(

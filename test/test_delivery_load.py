@@ -68,11 +68,17 @@ print(json.dumps([[t, g, r] for (t, g), r in seen.items()]))
     return verdicts, results
 
 
-def test_a_plain_client_ten_goals_five_times_every_answered_goal_recorded(tmp_path):
-    """Fresh nodes each time; the recorder may miss a goal message, never its run."""
+@pytest.mark.parametrize('repeats', [1, pytest.param(5, marks=pytest.mark.load)])
+def test_a_plain_client_ten_goals_with_fresh_nodes_every_answered_goal_recorded(
+        tmp_path, repeats):
+    """
+    Fresh nodes each time; the recorder may miss a goal message, never its run.
+
+    Once in make test, five times in make test-load (issue 19's test).
+    """
     ensure_rclpy()
     answered = 0
-    for repeat in range(5):
+    for repeat in range(repeats):
         output = tmp_path / f'runs{repeat}'
         nodes = Nodes(output)
         listener = Listener(f'twolink_delivery_plain_{repeat}')
@@ -93,7 +99,7 @@ def test_a_plain_client_ten_goals_five_times_every_answered_goal_recorded(tmp_pa
             problems, _, _ = run_problems(path, goal=False)
             assert problems == [], (goal_id, problems)
         answered += len(heard)
-    assert answered >= 25, answered      # most goals reach the server at all
+    assert answered >= 5 * repeats, answered      # most goals reach the server at all
 
 
 def test_a_burst_of_2000_goals_gets_2000_verdicts_and_2000_files(tmp_path):

@@ -31,9 +31,10 @@ from std_msgs.msg import String
 from test_mcap_io import doctor_problems, PARAMETERS, write_run
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from twolink_reach_ros.apps import replay
-from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC, role_of,
-                                              STATUS_TOPIC, TRAJECTORY_TOPIC, VERDICT_TOPIC)
-from twolink_reach_ros.core.records import StatusRecord, VerdictRecord
+from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STATES_TOPIC,
+                                              RESULT_TOPIC, role_of, STATUS_TOPIC,
+                                              TRAJECTORY_TOPIC, VERDICT_TOPIC)
+from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.ros import ros_common
 from twolink_reach_ros.ros.recorder import SUBSCRIPTIONS
@@ -106,6 +107,11 @@ class FakeArm(Node):
                               stamp_ns=self.sim_ns if stamp_ns is None else stamp_ns)
         self.publish(STATUS_TOPIC, String(data=record.to_json()), goal_id, state)
 
+    def result(self, goal_id, outcome='succeeded'):
+        """Publish what the server answers every goal with at its end (the recorder waits)."""
+        record = ResultRecord(goal_id=goal_id, outcome=outcome)
+        self.publish(RESULT_TOPIC, String(data=record.to_json()), goal_id, 'result')
+
     def state(self, velocity, goal_id=None, stamp_ns=None):
         """One joint state and clock message stamped ``stamp_ns`` (default: the clock now)."""
         stamp_ns = self.sim_ns if stamp_ns is None else stamp_ns
@@ -139,6 +145,7 @@ class FakeArm(Node):
         self.state(velocity, goal_id)
         stamps += self.states(states, velocity, goal_id, period)
         self.status(goal_id, 'done')
+        self.result(goal_id)
         return stamps
 
 
@@ -246,6 +253,7 @@ def test_duplicate_ids_and_joint_states_by_stamp(arm, recorder, output):
     arm.status('dup', 'moving', stamp_ns=start)
     end = arm.sim_ns + 15 * STEP_NS
     arm.status('dup', 'done', stamp_ns=end)
+    arm.result('dup')
     done_sent = time.monotonic()
     first += arm.states(15)
     arm.states(10, velocity=(0.0, 0.0))                 # at rest after it: no run's
@@ -282,8 +290,8 @@ def test_duplicate_ids_and_joint_states_by_stamp(arm, recorder, output):
     assert replay.summarize(lost_path)['run']['end'] == 'no-verdict'
     # the resolved names are the channels; the first run was closed soon after its end
     assert set(mcap_io.read_topics(one_path)) == {f'{NAMESPACE}/{role}' for role in (
-        GOAL_TOPIC, VERDICT_TOPIC, TRAJECTORY_TOPIC, STATUS_TOPIC, JOINT_STATES_TOPIC,
-        CLOCK_TOPIC)}
+        GOAL_TOPIC, VERDICT_TOPIC, TRAJECTORY_TOPIC, STATUS_TOPIC, RESULT_TOPIC,
+        JOINT_STATES_TOPIC, CLOCK_TOPIC)}
     closed = mcap_io.read_metadata(one_path)[mcap_io.RUN_RECORD]
     assert int(closed['end_stamp_ns']) == end
     assert one_path.stat().st_mtime - (time.time() - (time.monotonic() - done_sent)) < \
@@ -507,6 +515,7 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
                         copied.append((time.time(), run, path.read_bytes()))
                 arm.states(1, goal_id=goal_id)
             arm.status(goal_id, 'done')
+            arm.result(goal_id)
             time.sleep(0.02)
         assert recorders[KILLED][0].process.wait(10) == 0    # Ctrl-C: a clean exit
     finally:
@@ -563,7 +572,7 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
                 continue
             counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
             assert counts == {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, TRAJECTORY_TOPIC: 1,
-                              STATUS_TOPIC: 2, JOINT_STATES_TOPIC: RUN_STATES + 1,
+                              STATUS_TOPIC: 2, RESULT_TOPIC: 1, JOINT_STATES_TOPIC: RUN_STATES + 1,
                               CLOCK_TOPIC: RUN_STATES + 1}, (index, run, counts)
 
 

@@ -87,8 +87,7 @@ def states(h, first_ns, last_ns, receive_ns, step_ns=10 * MS, topic=JS, tag=''):
 
 
 def motion(h, goal_id, t_ns, start_ns, end_ns, frame_id=None, tag='', result=True):
-    """One whole run received from ``t_ns`` on: goal, verdict, trajectory, moving, states, done
-    (and its result)."""
+    """Send one whole run from ``t_ns`` on: goal, verdict, trajectory, moving, states, done..."""
     label = f'{goal_id}{tag}'
     h.send(rt.Goal(t_ns, goal_id if frame_id is None else frame_id, f'goal:{label}'))
     h.send(rt.Verdict(t_ns + 1 * MS, goal_id, True, f'verdict:{label}'))
