@@ -73,10 +73,12 @@ class Nodes:
 def wait_for_files(directory, ids, timeout=20.0):
     """Wait until every goal of ``ids`` has a closed run file; return {id: path}."""
     deadline = time.monotonic() + timeout
+    closed = {}
     while True:
         files = goal_files(directory)
-        closed = {}
         for goal_id in ids:
+            if goal_id in closed:               # checked once: a closed file stays closed
+                continue
             for path in files.get(goal_id, []):
                 try:
                     mcap_io.check_file(path)

@@ -27,16 +27,18 @@ CLOCK = 'clock'
 class Harness:
     """A router and every action it gave, with the receive time of the event behind it."""
 
-    def __init__(self, **seconds):
+    def __init__(self, batched=False, **seconds):
         base = {'close_delay': 0.5, 'hold': 0.2, 'verdict_timeout': 3.0, 'max_run': 600.0}
         base.update(seconds)
         self.router = rt.Router(rt.with_times(rt.Settings(), **base))
         self.actions = []               # (now_ns, action)
         self.now = 0
+        self.batched = batched          # time passes only at ticks (a recorder behind)
 
     def send(self, event):
         self.now = max(self.now, event.now_ns)
-        for action in self.router.handle(event):
+        advance = not self.batched or event.kind == 'tick'
+        for action in self.router.handle(event, advance):
             self.actions.append((event.now_ns, action))
 
     def tick_until(self, end_ns, step_ns=10 * MS):
@@ -856,3 +858,27 @@ def test_a_run_whose_result_never_comes_closes_after_the_verdict_timeout():
     run, = h.runs()
     assert sorted(h.items(run)) == sorted(expected)
     assert 3004 * MS <= h.closed_at(run) <= 3014 * MS    # verdict_timeout after "done"
+
+
+def _placed(h):
+    return [(run.goal_id, sorted(h.items(run)), h.close_reason(run)) for run in h.runs()]
+
+
+def test_messages_placed_in_batches_go_where_they_go_one_by_one():
+    # the recorder behind a burst lets time pass once per batch (Router.handle advance)
+    def scenario(h):
+        for i in range(5):
+            motion(h, f'g{i}', i * 10 * MS, 1000 * MS + i * 200 * MS, 1150 * MS + i * 200 * MS)
+        h.send(rt.Goal(60 * MS, 'late', 'goal:late'))
+        h.send(rt.Trajectory(61 * MS, 'late', 3000 * MS, 'trajectory:late'))
+        h.send(rt.Status(62 * MS, 'late', 'moving', 3000 * MS, 'moving:late'))
+        states(h, 3000 * MS, 3100 * MS, 63 * MS, tag='late')
+        h.send(rt.Status(64 * MS, 'late', 'done', 3100 * MS, 'done:late'))
+        h.send(rt.Result(65 * MS, 'late', 'succeeded', 3000 * MS, 3100 * MS, 'result:late'))
+        h.send(rt.Verdict(70 * MS, 'late', True, 'verdict:late'))
+        states(h, 3110 * MS, 3200 * MS, 80 * MS, tag='rest')
+        h.tick_until(5 * S, step_ns=50 * MS)
+        return _placed(h)
+    one_by_one = scenario(Harness())
+    assert len(one_by_one) == 6
+    assert scenario(Harness(batched=True)) == one_by_one

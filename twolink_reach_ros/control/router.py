@@ -365,8 +365,16 @@ class Router:
 
     # -- the interface ----------------------------------------------------------
 
-    def handle(self, event):
-        """Take one event; return the actions it causes, in order."""
+    def handle(self, event, advance=True):
+        """
+        Take one event; return the actions it causes, in order.
+
+        ``advance=False`` places the event but lets time pass (timeouts,
+        held messages, closing) only at the next event or tick that
+        advances: a caller with a batch of messages received together (the
+        recorder, behind a burst) advances once per batch, not once per
+        message over every open run.
+        """
         out = []
         kind = event.kind
         if kind == 'stream':
@@ -384,7 +392,8 @@ class Router:
                     self._waiting.append(event)     # a younger goal of its id may come
                 else:
                     self._open_for(event, out)
-        self._advance(event.now_ns, out)
+        if advance:
+            self._advance(event.now_ns, out)
         return out
 
     def tick(self, now_ns):

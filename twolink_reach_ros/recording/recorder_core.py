@@ -120,15 +120,20 @@ class RecorderCore:
 
     # -- time and messages -------------------------------------------------------
 
-    def on_message(self, role, data, now_ns):
-        """Route and write one received message (raw CDR bytes)."""
+    def on_message(self, role, data, now_ns, advance=True):
+        """
+        Route and write one received message (raw CDR bytes).
+
+        ``advance=False``: one of a batch received together, with a later
+        message or a :meth:`tick` to let time pass (Router.handle).
+        """
         self.now_ns = now_ns
         item = Received(role, data, now_ns)
         event = cdr.event_of(role, data, now_ns, item)
         if event is None:           # a goal or trajectory whose bytes cannot be read
             self._write_outside(item, role, 'unreadable')
             return
-        self._perform(self.router.handle(event))
+        self._perform(self.router.handle(event, advance))
 
     def tick(self, now_ns):
         """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""

@@ -179,8 +179,11 @@ class Recorder(Node):
             return None
         batch, self.pending[:] = sorted(self.pending, key=lambda m: m[0]), []
         on_message = self.core.on_message
-        for received_ns, role, data in batch:
-            on_message(role, data, received_ns)
+        last = len(batch) - 1
+        for i, (received_ns, role, data) in enumerate(batch):
+            # time passes once per batch (behind a burst the router would otherwise
+            # look at every open run after every message: quadratic)
+            on_message(role, data, received_ns, advance=i == last)
         return batch[-1][0]
 
     def _on_sigint(self, signum, frame):
