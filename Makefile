@@ -33,7 +33,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 
 # (the editable install above leaves the kernels to this rule: they are compiled once)
 $(KERNEL): $(STAMP) $(KERNEL_SOURCES)
-	$(PY) setup.py --quiet build_ext --inplace
+	$(PY) setup.py --quiet build_ext --inplace --parallel 2
 	touch $(KERNEL)
 
 demo: $(KERNEL)

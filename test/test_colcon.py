@@ -56,6 +56,10 @@ def sourced_ros(home):
     env['PATH'] = os.pathsep.join([str(bin_dir), str(Path(sys.executable).parent),
                                    env.get('PATH', '')])
     env.pop('PYTHONPATH', None)
+    # the planner's kernels: make venv compiles them with the same setup.py (and
+    # test_kernel checks them); compiled again here they would cost half a minute of
+    # CPU, so this build takes the pure-Python fallback the package ships with
+    env['TWOLINK_PURE_PYTHON'] = '1'
     return env
 
 
