@@ -44,6 +44,9 @@ from twolink_reach_ros.recording import cdr, mcap_io
 NS = 1_000_000_000
 #: The longest wall time between two looks at the chunks and timeouts [s].
 TICK_PERIOD = 0.05
+#: Within a batch of messages received together, time passes for the router at least
+#: this often in receive time [ns] (on_batch): 10 ms, a fiftieth of close_delay.
+ADVANCE_NS = 10_000_000
 
 #: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
 Received = namedtuple('Received', 'role data now_ns')
@@ -85,6 +88,7 @@ class RecorderCore:
         self._outside_here = Counter()      # what the open outside file holds
         self._qos = {}
         self.now_ns = 0
+        self.advanced_ns = 0            # the receive time at which time last passed
         self.configure(settings)
 
     # -- settings ----------------------------------------------------------------
@@ -134,6 +138,22 @@ class RecorderCore:
             self._write_outside(item, role, 'unreadable')
             return
         self._perform(self.router.handle(event, advance))
+
+    def on_batch(self, batch):
+        """
+        Route and write messages received together: (receive time, role, data), in order.
+
+        Time passes (Router.handle's advance) after the last one and after any
+        received :data:`ADVANCE_NS` or more after the last that let it pass:
+        behind a burst the router does not look at every open run after every
+        message, and no timeout fires more than ADVANCE_NS late.
+        """
+        last = len(batch) - 1
+        for i, (received_ns, role, data) in enumerate(batch):
+            advance = i == last or received_ns - self.advanced_ns >= ADVANCE_NS
+            if advance:
+                self.advanced_ns = received_ns
+            self.on_message(role, data, received_ns, advance)
 
     def tick(self, now_ns):
         """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""

@@ -178,12 +178,7 @@ class Recorder(Node):
         if not self.pending:
             return None
         batch, self.pending[:] = sorted(self.pending, key=lambda m: m[0]), []
-        on_message = self.core.on_message
-        last = len(batch) - 1
-        for i, (received_ns, role, data) in enumerate(batch):
-            # time passes once per batch (behind a burst the router would otherwise
-            # look at every open run after every message: quadratic)
-            on_message(role, data, received_ns, advance=i == last)
+        self.core.on_batch(batch)
         return batch[-1][0]
 
     def _on_sigint(self, signum, frame):
