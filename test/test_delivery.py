@@ -105,9 +105,9 @@ def system(tmp_path_factory):
         nodes.stop()
 
 
-@pytest.mark.parametrize('count', [4, pytest.param(20, marks=pytest.mark.load)])
+@pytest.mark.parametrize('count', [3, pytest.param(20, marks=pytest.mark.load)])
 def test_one_shot_sends_from_fresh_processes(system, count):
-    """``count`` one-shot sends: 4 in make test, 20 in make test-load (issue 19's test)."""
+    """``count`` one-shot sends: 3 in make test, 20 in make test-load (issue 19's test)."""
     nodes, output = system
     ids = [f'once{count}-{i}' for i in range(count)]
     for i, goal_id in enumerate(ids):
@@ -129,11 +129,12 @@ def test_one_shot_sends_from_fresh_processes(system, count):
                if goal_id in ids)
 
 
-def test_ros2_topic_pub_once_with_the_documented_options(system):
+@pytest.mark.parametrize('count', [2, pytest.param(6, marks=pytest.mark.load)])
+def test_ros2_topic_pub_once_with_the_documented_options(system, count):
     """``ros2 topic pub --once -w 2 --keep-alive 2``: the server and the recorder hear it."""
     _, output = system
     listener = Listener('twolink_delivery_listener')
-    ids = [f'pub-{i}' for i in range(4)]
+    ids = [f'pub{count}-{i}' for i in range(count)]
     try:
         for i, goal_id in enumerate(ids):
             q = TARGETS[i % 2]

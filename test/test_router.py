@@ -882,3 +882,27 @@ def test_messages_placed_in_batches_go_where_they_go_one_by_one():
     one_by_one = scenario(Harness())
     assert len(one_by_one) == 6
     assert scenario(Harness(batched=True)) == one_by_one
+
+
+def test_a_verdict_held_back_for_seconds_joins_while_the_server_goes_on():
+    # a burst: the server's verdict writer is held back by readers behind, its
+    # trajectories and results (and the arm's statuses) go on; the verdicts come in order
+    h = Harness()
+    h.send(rt.Goal(0, 'first', 'goal:first'))
+    for i in range(100):
+        h.send(rt.Goal(1 * MS, f'o{i}', f'goal:o{i}'))
+    h.send(rt.Trajectory(10 * MS, 'first', 0, 'trajectory:first'))
+    h.send(rt.Status(11 * MS, 'first', 'moving', 100 * MS, 'moving:first'))
+    h.send(rt.Status(12 * MS, 'first', 'done', 100 * MS, 'done:first'))
+    for i in range(100):                # the others' trajectories, 0.1 s apart, for 10 s
+        t = 100 * MS * (i + 1)
+        h.send(rt.Trajectory(t, f'o{i}', 0, f'trajectory:o{i}'))
+        h.tick_until(t + 90 * MS)
+    h.send(rt.Verdict(10_100 * MS, 'first', True, 'verdict:first'))
+    h.send(rt.Result(10_101 * MS, 'first', 'succeeded', 100 * MS, 100 * MS, 'result:first'))
+    h.tick_until(11 * S)
+    first = [run for run in h.runs() if run.goal_id == 'first']
+    assert len(first) == 1
+    assert sorted(h.items(first[0])) == sorted(
+        ['goal:first', 'trajectory:first', 'moving:first', 'done:first', 'verdict:first',
+         'result:first'])

@@ -78,16 +78,18 @@ The rules:
    not before it has its verdict and its result (the server answers every
    goal with both, a refused one too; a backlogged server's verdict can come
    after the statuses of the motion it started), unless
-   ``verdict_timeout_ns`` has passed since it ended, and not before every
+   ``verdict_timeout_ns`` has passed since it ended and since its verdict
+   came (and, for a verdict, since the server's latest message while it
+   still answers older goals: a burst), and not before every
    stream topic has delivered a stamp past its end
    (a topic silent for ``close_delay_ns`` is not waited for): a stream that
    lags behind the statuses (a fast simulator: seconds at
    real_time_factor 0) is waited for, so a run never waits past its
    motion's end, as the stream shows it, plus ``close_delay_ns``. A run with no
    verdict and nothing else after ``verdict_timeout_ns`` is closed
-   ("no-verdict"), counted from its goal, or from the latest verdict of an
-   older run while the server is still answering older goals (it answers in
-   order: a burst is answered over seconds); a run open for ``max_run_ns``
+   ("no-verdict"), counted from its goal, or from the server's latest
+   message (verdict, trajectory or result) while it is still answering older
+   goals (it answers in order: a burst is answered over seconds); a run open for ``max_run_ns``
    is closed too ("max-duration").
 6. A streamed target (twolink/target) is one run: the verdict that starts
    it (``stream`` true) opens it; its targets, every trajectory (each new
@@ -284,6 +286,7 @@ class Run:
         self.is_open = False                # Open emitted
         self.closed = False
         self.verdict = False
+        self.verdict_ns = 0                 # when its verdict came
         self.motion = None                  # from the verdict: a trajectory follows (or not)
         self.trajectories = 0
         self.moving = False
@@ -362,6 +365,7 @@ class Router:
         self._windows = []                  # [(run, start, end or None)], oldest run first
         self._dirty = True                  # runs changed: refresh the windows and decide
         self._answered = (0, 0)             # (number, receive time) of the latest run answered
+        self._server_ns = 0                 # when the server's latest message came
 
     # -- the interface ----------------------------------------------------------
 
@@ -377,6 +381,8 @@ class Router:
         """
         out = []
         kind = event.kind
+        if kind in ('verdict', 'trajectory', 'result'):
+            self._server_ns = max(self._server_ns, event.now_ns)
         if kind == 'stream':
             self._on_stream(event, out)
         elif kind == 'goal':
@@ -509,6 +515,7 @@ class Router:
                 self._merge(match, run, out)    # its goal came after its motion's statuses
             if run is not None:
                 run.verdict = True
+                run.verdict_ns = event.now_ns
                 if run.number > self._answered[0]:
                     self._answered = (run.number, event.now_ns)
                 run.motion = bool(event.trajectory)
@@ -756,9 +763,10 @@ class Router:
         for run in list(self.runs):
             age = now_ns - run.opened_ns
             # the server answers its goals in order: while it still answers older ones
-            # (a burst), this one's verdict is not overdue
+            # (a burst: its verdicts can be held back by readers behind while its
+            # trajectories and results go on), this one's verdict is not overdue
             waited = age if answered_number >= run.number else min(
-                age, now_ns - answered_ns)
+                age, now_ns - max(answered_ns, self._server_ns))
             if run.ended_ns is None and run.untouched and waited >= settings.verdict_timeout_ns:
                 run.ended_ns, run.end = now_ns, 'no-verdict'
                 self._close(run, 'no-verdict', out)
@@ -770,7 +778,9 @@ class Router:
                   and now_ns - run.ended_ns >= settings.close_delay_ns
                   and self.stream_passed(run.end_ns, now_ns)
                   and ((run.verdict and run.result is not None)
-                       or now_ns - run.ended_ns >= settings.verdict_timeout_ns)):
+                       or min(now_ns - max(run.ended_ns, run.verdict_ns),
+                              waited if not run.verdict else NEVER)
+                       >= settings.verdict_timeout_ns)):
                 self._close(run, run.end, out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)

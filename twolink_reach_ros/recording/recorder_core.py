@@ -47,6 +47,9 @@ TICK_PERIOD = 0.05
 #: Within a batch of messages received together, time passes for the router at least
 #: this often in receive time [ns] (on_batch): 10 ms, a fiftieth of close_delay.
 ADVANCE_NS = 10_000_000
+#: ... and no more often than this per open run [ns]: a pass of the router costs about
+#: 3 us per open run, so behind a burst of 10 000 goals time passes every 0.1 s.
+ADVANCE_PER_RUN_NS = 10_000
 
 #: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
 Received = namedtuple('Received', 'role data now_ns')
@@ -150,15 +153,31 @@ class RecorderCore:
         """
         last = len(batch) - 1
         for i, (received_ns, role, data) in enumerate(batch):
-            advance = i == last or received_ns - self.advanced_ns >= ADVANCE_NS
+            advance = (i == last and self._advance_due(received_ns)) or (
+                received_ns - self.advanced_ns >= self._granularity_ns())
             if advance:
                 self.advanced_ns = received_ns
             self.on_message(role, data, received_ns, advance)
 
+    def _granularity_ns(self):
+        """
+        Return how often time passes for the router [ns of receive time].
+
+        ADVANCE_NS, longer with thousands of runs open (a burst of goals): each
+        pass looks at every open run, so it may cost a third of the time at most.
+        """
+        return max(ADVANCE_NS, ADVANCE_PER_RUN_NS * len(self.router.runs))
+
+    def _advance_due(self, now_ns):
+        return now_ns - self.advanced_ns >= self._granularity_ns() or len(
+            self.router.runs) * ADVANCE_PER_RUN_NS <= ADVANCE_NS
+
     def tick(self, now_ns):
         """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""
         self.now_ns = now_ns
-        self._perform(self.router.tick(now_ns))
+        if self._advance_due(now_ns):
+            self.advanced_ns = now_ns
+            self._perform(self.router.tick(now_ns))
         for number, writer in list(self.files.items()):
             if writer is not None and self._due(writer, now_ns):
                 self._flush_run(number, writer)
