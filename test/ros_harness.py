@@ -166,7 +166,7 @@ def run_problems(path, motion=True, published=None, goal=True):
 
 def recorded(directory, goal_id, timeout=4.0):
     """
-    Wait until the recorder has closed the run file of ``goal_id`` with its verdict and status.
+    Wait until the recorder has closed the run file of ``goal_id``: goal, verdict and status.
 
     The probe's statuses show that the recorder has discovered the simulator
     too (at 20 % loss its discovery can end after the server's).
@@ -176,7 +176,8 @@ def recorded(directory, goal_id, timeout=4.0):
         for path in Path(directory).glob(f'*_goal-{goal_id}.mcap'):
             try:
                 run = read_run(path)
-                if run.get('twolink/verdict') and run.get('twolink/status'):
+                if (run.get('twolink/goal') and run.get('twolink/verdict')
+                        and run.get('twolink/status')):
                     return True
             except Exception:  # noqa: B902 - still being written, or without a verdict
                 pass
@@ -279,11 +280,13 @@ class Listener(Node):
         Wait until a reach_server and a simulator are up and connected.
 
         With ``recorder_dir``, also until the recorder writing there has
-        recorded a probe goal with its verdict and status: it has discovered
-        this listener's goal publisher, the server and the simulator.
+        recorded a probe goal with its goal message, verdict and status: it has
+        discovered this listener's goal publisher, the server and the simulator.
         """
-        self.wait_for_graph(ros_common.GOAL_TOPIC, subscribers=1, publishers=1,
-                            timeout=timeout)
+        # the server's goal subscription, and the recorder's (a recorder that starts
+        # late, on a busy machine, would miss the probe's goal and the next one)
+        self.wait_for_graph(ros_common.GOAL_TOPIC, subscribers=1 + (recorder_dir is not None),
+                            publishers=1, timeout=timeout)
         self.wait_for_graph(ros_common.JOINT_STATES_TOPIC, subscribers=2, publishers=1,
                             timeout=timeout)
         self.wait_for_graph(ros_common.TRAJECTORY_TOPIC, subscribers=2, publishers=1,
