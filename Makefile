@@ -24,10 +24,12 @@ KERNEL := $(VENV)/.kernel
 
 venv: $(KERNEL)
 
+# (--no-compile: Python compiles the modules it imports on first use, and keeps them;
+# byte-compiling every installed module up front took a quarter of the set-up)
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade 'pip>=23'
-	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-compile -r requirements.txt
 	TWOLINK_PURE_PYTHON=1 $(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
