@@ -21,6 +21,7 @@ Markdown tables; --quick gives a short run of each part for iterating.
 """
 
 import argparse
+from collections import Counter
 from contextlib import contextmanager
 import datetime
 import os
@@ -233,7 +234,8 @@ def burst(count, output_dir, problems):
         finally:
             listener.close()
     twice = sum(1 for g, paths in goal_files(output_dir).items() if len(paths) > 1)
-    once = len(set(verdicts)) - sum(1 for g in set(verdicts) if verdicts.count(g) != 1)
+    counts = Counter(verdicts)
+    once = sum(1 for n in counts.values() if n == 1)
     return [
         (f'burst of {count} goals back to back (on_busy: reject): published',
          f'in {sent:.1f} s, every reader acknowledged: {acked}'),

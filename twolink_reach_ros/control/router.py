@@ -777,14 +777,25 @@ class Router:
             elif (run.ended_ns is not None
                   and now_ns - run.ended_ns >= settings.close_delay_ns
                   and self.stream_passed(run.end_ns, now_ns)
-                  and ((run.verdict and run.result is not None)
-                       or min(now_ns - max(run.ended_ns, run.verdict_ns),
-                              waited if not run.verdict else NEVER)
-                       >= settings.verdict_timeout_ns)):
+                  and self._answered_or_overdue(run, now_ns, waited)):
                 self._close(run, run.end, out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)
             self._drain(now_ns, out)
+
+    def _answered_or_overdue(self, run, now_ns, waited):
+        """
+        Tell whether an ended run has its verdict and result, or waited long enough (rule 5).
+
+        ``verdict_timeout_ns`` from its end and from its verdict; without a
+        verdict, also ``waited`` (the server may still be answering older goals).
+        """
+        if run.verdict and run.result is not None:
+            return True
+        since = now_ns - max(run.ended_ns, run.verdict_ns)
+        if not run.verdict:
+            since = min(since, waited)
+        return since >= self.settings.verdict_timeout_ns
 
     def stream_passed(self, end_ns, now_ns):
         """

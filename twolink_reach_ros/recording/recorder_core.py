@@ -146,36 +146,35 @@ class RecorderCore:
         """
         Route and write messages received together: (receive time, role, data), in order.
 
-        Time passes (Router.handle's advance) after the last one and after any
-        received :data:`ADVANCE_NS` or more after the last that let it pass:
-        behind a burst the router does not look at every open run after every
-        message, and no timeout fires more than ADVANCE_NS late.
+        Time passes (Router.handle's advance) when :meth:`_advance_due` says
+        so: behind a burst the router does not look at every open run after
+        every message.
         """
         last = len(batch) - 1
         for i, (received_ns, role, data) in enumerate(batch):
-            advance = (i == last and self._advance_due(received_ns)) or (
-                received_ns - self.advanced_ns >= self._granularity_ns())
+            advance = self._advance_due(received_ns, i == last)
             if advance:
                 self.advanced_ns = received_ns
             self.on_message(role, data, received_ns, advance)
 
-    def _granularity_ns(self):
+    def _advance_due(self, now_ns, last):
         """
-        Return how often time passes for the router [ns of receive time].
+        Tell whether time passes for the router now (``last``: of a batch, or a tick).
 
-        ADVANCE_NS, longer with thousands of runs open (a burst of goals): each
-        pass looks at every open run, so it may cost a third of the time at most.
+        With up to a thousand runs open: at the last message of each batch,
+        at each tick, and ADVANCE_NS of receive time apart within a batch.
+        With more (a burst of goals) only ADVANCE_PER_RUN_NS per open run
+        apart: each pass looks at every open run, and may cost a third of
+        the time at most.
         """
-        return max(ADVANCE_NS, ADVANCE_PER_RUN_NS * len(self.router.runs))
-
-    def _advance_due(self, now_ns):
-        return now_ns - self.advanced_ns >= self._granularity_ns() or len(
-            self.router.runs) * ADVANCE_PER_RUN_NS <= ADVANCE_NS
+        spacing = ADVANCE_PER_RUN_NS * len(self.router.runs)
+        return ((last and spacing <= ADVANCE_NS)
+                or now_ns - self.advanced_ns >= max(ADVANCE_NS, spacing))
 
     def tick(self, now_ns):
         """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""
         self.now_ns = now_ns
-        if self._advance_due(now_ns):
+        if self._advance_due(now_ns, last=True):
             self.advanced_ns = now_ns
             self._perform(self.router.tick(now_ns))
         for number, writer in list(self.files.items()):
