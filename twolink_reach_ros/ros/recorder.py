@@ -99,6 +99,7 @@ class Recorder(Node):
             self.get_logger().warning(f'{ros_common.resolved(self, role)} not recorded: its '
                                       f'type {TOPIC_TYPES[role]} is not installed')
         self.stopping_since = None
+        self.stop_now = False       # a second Ctrl-C: stop at the next tick
         self.last_run_to_finish = 0
         if threading.current_thread() is threading.main_thread():
             # rclpy would shut down at once and drop what DDS still holds for us
@@ -185,13 +186,18 @@ class Recorder(Node):
         """
         Stop once the motions under way are recorded, STOP_LIMIT s at most (twice: at once).
 
-        Only the runs whose goal came before Ctrl-C are waited for.
+        Only the runs whose goal came before Ctrl-C are waited for. The second
+        Ctrl-C only marks the stop: :meth:`_tick` raises at its start, where no
+        action of the router is half performed (raised here, in the middle of
+        a tick, it lost the Close of runs the router had just ended: files
+        without their summary).
 
         At real_time_factor 0 the joint states of a motion come seconds after
         its "done": they are still in DDS when the user presses Ctrl-C.
         """
         if self.stopping_since is not None:
-            raise KeyboardInterrupt
+            self.stop_now = True
+            return
         self.stopping_since = time.monotonic()
         self.last_run_to_finish = self.core.router.count    # later goals: not waited for
         self.get_logger().info(
@@ -199,6 +205,8 @@ class Recorder(Node):
             'Ctrl-C again to stop at once)')
 
     def _tick(self):
+        if self.stop_now:
+            raise KeyboardInterrupt         # ros_common.run closes every file
         # the recorder's clock is the time its latest message was received, plus the
         # wall time since it was routed: a backlog does not make a run look older than
         # it is (its last messages are still queued), and time goes on when none come
