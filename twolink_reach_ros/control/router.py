@@ -101,8 +101,10 @@ The rules:
    one (the trajectories in flight, each refused) stay in it.
 """
 
+from bisect import bisect_right
 from collections import Counter, deque
 from dataclasses import dataclass, replace
+from itertools import accumulate
 import re
 
 #: The id the server gives a goal without one (``goal-N``): a goal without id joins a
@@ -353,7 +355,10 @@ class Router:
 
     def __init__(self, settings=Settings()):
         self.settings = settings
-        self.runs = []                      # not yet closed, in goal order
+        self._runs = []                     # in goal order; the closed ones leave at next look
+        self._closed_since = 0              # runs closed since self._runs was last compacted
+        self._by_id = {}                    # goal id (None: not known yet) -> its open runs
+        self._goalless = []                 # runs opened without their goal (some got it since)
         self.count = 0
         self.latest_stamp_ns = None         # the arm's clock as far as received
         self._clock = deque()               # (receive time, latest stamp) of the last hold_ns
@@ -362,10 +367,21 @@ class Router:
         self._stream = deque()              # stream events not yet decided, younger than hold
         self._parked = deque()              # older ones that only a change can decide
         self._waiting = deque()             # event messages waiting for their run
-        self._windows = []                  # [(run, start, end or None)], oldest run first
+        self._waiting_ids = Counter()       # goal id -> its event messages waiting
+        self._lookup = _Windows([])         # the motion windows, to find a stamp's run
+        self._claims = _Claims([])          # where runs whose start is unknown may move
+        self._next_superseded = None        # the earliest end of a window by a younger start
         self._dirty = True                  # runs changed: refresh the windows and decide
         self._answered = (0, 0)             # (number, receive time) of the latest run answered
         self._server_ns = 0                 # when the server's latest message came
+
+    @property
+    def runs(self):
+        """The runs not yet closed, in goal order."""
+        if self._closed_since:
+            self._runs = [r for r in self._runs if not r.closed]
+            self._closed_since = 0
+        return self._runs
 
     # -- the interface ----------------------------------------------------------
 
@@ -390,12 +406,11 @@ class Router:
         elif kind != 'tick':
             if event.goal_id is None or event.goal_id == '':
                 self._outside(event, 'no goal id', out)
-            elif _ends(event) and any(str(w.goal_id) == str(event.goal_id)
-                                      for w in self._waiting):
-                self._waiting.append(event)         # after the correction that waits
+            elif _ends(event) and self._waiting_ids[str(event.goal_id)]:
+                self._wait(event)                   # after the correction that waits
             elif not self._place(event, out):
                 if kind == 'target' or (kind != 'verdict' and self._named(str(event.goal_id))):
-                    self._waiting.append(event)     # a younger goal of its id may come
+                    self._wait(event)               # a younger goal of its id may come
                 else:
                     self._open_for(event, out)
         if advance:
@@ -410,7 +425,7 @@ class Router:
         """End and close every run, writing what their windows hold; return the actions."""
         out = []
         while self._waiting:                # corrections first: they reopen their runs
-            self._give_up(self._waiting.popleft(), out)
+            self._give_up(self._unwait(), out)
             self._retry_waiting(out)
         self._refresh(now_ns)
         for run in self.runs:
@@ -430,19 +445,21 @@ class Router:
 
     def _on_goal(self, event, out):
         frame_id = str(event.frame_id or '')
-        run = next((r for r in self.runs if not r.goal_received
-                    and (r.goal_id == frame_id if frame_id
-                         else (SERVER_NAMED.fullmatch(r.goal_id or '')
-                               and _same_target(r.target, event.target)))
-                    and (r.target is None or event.target is None
-                         or _same_target(r.target, event.target))), None)
+        if frame_id:
+            lacking = (r for r in self._by_id.get(frame_id, ()) if not r.goal_received)
+        else:
+            self._goalless = [r for r in self._goalless if not (r.goal_received or r.closed)]
+            lacking = (r for r in self._goalless if SERVER_NAMED.fullmatch(r.goal_id or '')
+                       and _same_target(r.target, event.target))
+        run = next((r for r in lacking if r.target is None or event.target is None
+                    or _same_target(r.target, event.target)), None)
         if run is not None:                 # its verdict (or another message) came first
             run.goal_received = True
         else:
             self.count += 1
             run = Run(self.count, frame_id, event.now_ns, self._floor(event.now_ns))
             run.goal_target = event.target
-            self.runs.append(run)
+            self._add(run)
             if run.goal_id is not None:
                 self._open(run, out)
         self._write(run, event, out, flush=True)
@@ -455,13 +472,45 @@ class Router:
         for write in anonymous.early:
             self._write(run, _Item(write.item, write.now_ns, write.kind), out, write.flush)
         anonymous.early = []
-        anonymous.closed = True
-        self.runs.remove(anonymous)
+        self._remove(anonymous)
         self._dirty = True
 
     def _named(self, goal_id):
         """Whether an open run has this goal id, or awaits one (a goal without id)."""
-        return any(r.goal_id == goal_id or r.goal_id is None for r in self.runs)
+        return bool(self._by_id.get(goal_id) or self._by_id.get(None))
+
+    def _add(self, run):
+        """A new run, the youngest."""
+        self._runs.append(run)
+        self._by_id.setdefault(run.goal_id, []).append(run)
+        if not run.goal_received:
+            self._goalless.append(run)
+
+    def _name(self, run, goal_id):
+        """A run without id gets one (its verdict's); it keeps its place in goal order."""
+        self._by_id[None].remove(run)
+        run.goal_id = goal_id
+        same = self._by_id.setdefault(goal_id, [])
+        numbers = [r.number for r in same]
+        same.insert(bisect_right(numbers, run.number), run)
+
+    def _remove(self, run):
+        """A run leaves (closed, or merged into another)."""
+        run.closed = True
+        self._closed_since += 1
+        same = self._by_id[run.goal_id]
+        same.remove(run)
+        if not same:
+            del self._by_id[run.goal_id]
+
+    def _wait(self, event):
+        self._waiting.append(event)
+        self._waiting_ids[str(event.goal_id)] += 1
+
+    def _unwait(self):
+        event = self._waiting.popleft()
+        self._waiting_ids[str(event.goal_id)] -= 1
+        return event
 
     def _open_for(self, event, out):
         """Open a run for an event message of an id that no run takes (rule 1)."""
@@ -469,7 +518,7 @@ class Router:
         goal_id = str(event.goal_id)
         run = Run(self.count, goal_id, event.now_ns, self._floor(event.now_ns),
                   goal_received=False)
-        self.runs.append(run)
+        self._add(run)
         self._open(run, out)
         if not self._place(event, out, correction=True):     # cannot fail on a new run
             self._outside(event, 'unplaceable', out)
@@ -485,7 +534,7 @@ class Router:
         """
         goal_id = str(event.goal_id)
         kind = event.kind
-        runs = [r for r in self.runs if r.goal_id == goal_id]
+        runs = self._by_id.get(goal_id, ())
         run = None
         if kind == 'target':
             # the youngest run of its stream that has not ended (rule 6); the first
@@ -502,13 +551,13 @@ class Router:
                     return True
             run = next((r for r in runs if not r.verdict), None)
             # goals without id, the one whose positions the verdict gives first
-            anonymous = [r for r in self.runs if r.goal_id is None and not r.verdict]
+            anonymous = [r for r in self._by_id.get(None, ()) if not r.verdict]
             match = next((r for r in anonymous if _same_target(event.target, r.goal_target)),
                          None)
             if run is None:
                 run = match or (anonymous[0] if anonymous else None)
                 if run is not None:
-                    run.goal_id = goal_id
+                    self._name(run, goal_id)
                     self._open(run, out)
             elif (match is not None and not run.goal_received and SERVER_NAMED.fullmatch(goal_id)
                   and abs(match.opened_ns - run.opened_ns) <= self.settings.hold_ns):
@@ -605,12 +654,13 @@ class Router:
         if not self._waiting:
             return
         waiting, self._waiting = self._waiting, deque()
+        self._waiting_ids = Counter()
         blocked = set()
         for event in waiting:
             goal_id = str(event.goal_id)
             if (_ends(event) and goal_id in blocked) or not self._place(event, out):
                 blocked.add(goal_id)
-                self._waiting.append(event)
+                self._wait(event)
 
     # -- stream messages ---------------------------------------------------------
 
@@ -625,8 +675,7 @@ class Router:
         if latest != self.latest_stamp_ns:
             self.latest_stamp_ns = latest
             self._clock.append((event.now_ns, latest))
-            if any(r.superseded_ns is not None and r.ended_ns is None
-                   and r.superseded_ns <= latest for r in self.runs):
+            if self._next_superseded is not None and self._next_superseded <= latest:
                 self._dirty = True          # the arm's clock reached a younger motion
         if not self._dirty:
             # written at once when a window with a known end holds it
@@ -650,20 +699,11 @@ class Router:
 
     def _window_of(self, stamp):
         """Return the run whose window holds ``stamp`` (oldest first) and if it is open-ended."""
-        for run, start, end in self._windows:
-            if start <= stamp and (end is None or stamp <= end):
-                return run, end is None
-        return None, False
+        return self._lookup.find(stamp)
 
     def _claimable(self, stamp):
         """Whether a run whose motion window is not known yet could still take ``stamp``."""
-        for run in self.runs:
-            # a start from the trajectory's stamp alone is provisional: "moving" may move it
-            if (run.moving_ns is None and run.result_start_ns is None and _may_move(run)
-                    and (run.floor_ns is None or stamp >= run.floor_ns)
-                    and (run.superseded_ns is None or stamp <= run.superseded_ns)):
-                return True
-        return False
+        return self._claims.holds(stamp)
 
     def _decide(self, event, now_ns, out, final):
         """Write an aged stream message or put it outside; False when it must wait."""
@@ -745,7 +785,14 @@ class Router:
                     run.ended_ns, run.end = now_ns, reason
             if start is not None or _may_move(run):
                 younger.append(i)
-        self._windows = [(r, s, r.end_ns) for r, s in zip(runs, starts) if s is not None]
+        self._lookup = _Windows([(r, s, r.end_ns) for r, s in zip(runs, starts)
+                                 if s is not None])
+        # a start from the trajectory's stamp alone is provisional: "moving" may move it
+        self._claims = _Claims([(r.floor_ns, r.superseded_ns) for r in runs
+                                if r.moving_ns is None and r.result_start_ns is None
+                                and _may_move(r)])
+        self._next_superseded = min((r.superseded_ns for r in runs if r.ended_ns is None
+                                     and r.superseded_ns is not None), default=None)
         self._dirty = False
 
     def _advance(self, now_ns, out):
@@ -753,7 +800,7 @@ class Router:
         # event messages first: a correction given up now reopens the window that the
         # stream messages of the same age are decided by
         while self._waiting and now_ns - self._waiting[0].now_ns >= settings.hold_ns:
-            self._give_up(self._waiting.popleft(), out)
+            self._give_up(self._unwait(), out)
             self._retry_waiting(out)        # the ones of its id that waited behind it
         changed = self._dirty
         if changed:
@@ -832,7 +879,7 @@ class Router:
         """Write what the run's window holds, then close it."""
         if run.closed:
             return
-        if any(w[0] is run for w in self._windows):
+        if run in self._lookup:
             for name in ('_parked', '_stream'):
                 keep = deque()
                 for event in getattr(self, name):
@@ -842,15 +889,75 @@ class Router:
                         keep.append(event)
                 setattr(self, name, keep)
         self._open(run, out)
-        run.closed = True
-        self.runs.remove(run)
-        self._windows = [w for w in self._windows if w[0] is not run]
+        self._remove(run)               # its window is passed over from now on
         self._dirty = True
         out.append(Close(run, reason))
 
     def _outside(self, event, reason, out):
         self.outside[(event.kind, reason)] += 1
         out.append(Outside(event.item, event.kind, reason, getattr(event, 'goal_id', None)))
+
+
+class _Windows:
+    """
+    The motion windows of the open runs, to find the one that holds a stamp.
+
+    ``windows``: (run, start, end or None), oldest run first. Sorted by
+    start, with the latest end so far: a lookup looks only at the windows
+    that start before the stamp and may still reach it, a few of them when
+    the motions come one after another. A closed run's window is passed over.
+    """
+
+    def __init__(self, windows):
+        order = sorted(range(len(windows)), key=lambda i: windows[i][1])
+        self.starts = [windows[i][1] for i in order]
+        self.ends = [NEVER if windows[i][2] is None else windows[i][2] for i in order]
+        self.reach = list(accumulate(self.ends, max))
+        self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
+        self.runs = {id(w[0]) for w in windows}
+
+    def __contains__(self, run):
+        return id(run) in self.runs
+
+    def find(self, stamp):
+        """Return (the oldest open run whose window holds ``stamp``, open-ended) or (None, False)."""
+        best = None
+        ends, reach, entries = self.ends, self.reach, self.entries
+        for k in range(bisect_right(self.starts, stamp) - 1, -1, -1):
+            if reach[k] < stamp:
+                break
+            if ends[k] >= stamp and not entries[k][1].closed and (
+                    best is None or entries[k][0] < best[0]):
+                best = entries[k]
+        return (None, False) if best is None else (best[1], best[2])
+
+
+class _Claims:
+    """
+    Where the runs whose motion start is not known yet may still move.
+
+    ``spans``: (floor or None, superseded or None) of each such run: it may
+    take a stamp from its floor to the younger start that ends it, both
+    included. Kept as the union of the spans, for a lookup by bisection.
+    """
+
+    def __init__(self, spans):
+        merged = []
+        for low, high in sorted((-NEVER if f is None else f, NEVER if s is None else s)
+                                for f, s in spans):
+            if low > high:
+                continue
+            if merged and low <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], high)
+            else:
+                merged.append([low, high])
+        self.lows = [low for low, _ in merged]
+        self.highs = [high for _, high in merged]
+
+    def holds(self, stamp):
+        """Whether some span holds ``stamp``."""
+        k = bisect_right(self.lows, stamp) - 1
+        return k >= 0 and stamp <= self.highs[k]
 
 
 @dataclass(frozen=True)

@@ -82,6 +82,7 @@ class RecorderCore:
         self.log = log
         self.router = router.Router()
         self.files = {}             # run number -> BagWriter, or None when not written
+        self.unflushed = {}         # run number -> BagWriter with an open chunk
         self.outside_file = None
         self.outside_opened_ns = None
         self.outside_given_up = False
@@ -177,8 +178,8 @@ class RecorderCore:
         if self._advance_due(now_ns, last=True):
             self.advanced_ns = now_ns
             self._perform(self.router.tick(now_ns))
-        for number, writer in list(self.files.items()):
-            if writer is not None and self._due(writer, now_ns):
+        for number, writer in list(self.unflushed.items()):
+            if self._due(writer, now_ns):
                 self._flush_run(number, writer)
         writer = self.outside_file
         if writer is not None:
@@ -283,8 +284,11 @@ class RecorderCore:
             return
         if action.flush or self._due(writer, self.now_ns):
             self._flush_run(action.run.number, writer)
+        elif writer.pending_since_ns is not None:
+            self.unflushed[action.run.number] = writer
 
     def _flush_run(self, number, writer):
+        self.unflushed.pop(number, None)
         try:
             writer.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
@@ -293,9 +297,11 @@ class RecorderCore:
     def _fail(self, number, writer, error):
         self.log('error', f'writing {writer.path} failed: {error}; run dropped')
         self.files[number] = None
+        self.unflushed.pop(number, None)
         _close_quietly(writer)
 
     def _close(self, run, reason):
+        self.unflushed.pop(run.number, None)
         writer = self.files.pop(run.number, None)
         if writer is None:
             return
