@@ -906,3 +906,46 @@ def test_a_verdict_held_back_for_seconds_joins_while_the_server_goes_on():
     assert sorted(h.items(first[0])) == sorted(
         ['goal:first', 'trajectory:first', 'moving:first', 'done:first', 'verdict:first',
          'result:first'])
+
+
+def test_a_result_held_back_for_seconds_joins_while_the_server_goes_on():
+    # a burst: the server's result writer is held back by readers behind while its
+    # trajectories (and the arm's statuses) go on; the results come 10 s late
+    h = Harness()
+    expected = motion(h, 'first', 0, 100 * MS, 100 * MS, result=False)
+    for i in range(100):                # others' trajectories, 0.1 s apart, for 10 s
+        t = 100 * MS * (i + 1)
+        h.send(rt.Goal(t - 1 * MS, f'o{i}', f'goal:o{i}'))
+        h.send(rt.Trajectory(t, f'o{i}', 0, f'trajectory:o{i}'))
+        h.tick_until(t + 90 * MS)
+    h.send(rt.Result(10_100 * MS, 'first', 'succeeded', 100 * MS, 100 * MS, 'result:first'))
+    h.tick_until(11 * S)
+    first = [run for run in h.runs() if run.goal_id == 'first']
+    assert len(first) == 1
+    assert sorted(h.items(first[0])) == sorted(expected + ['result:first'])
+
+
+def test_an_end_status_after_the_result_joins_the_run():
+    # the arm's status writer is behind the server's result writer: "done" comes
+    # seconds after the result, and after close_delay
+    h = Harness()
+    h.send(rt.Goal(0, 'a', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'a', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 'a', 0, 'trajectory'))
+    h.send(rt.Status(2 * MS, 'a', 'moving', 100 * MS, 'moving'))
+    h.send(rt.Result(3 * MS, 'a', 'succeeded', 100 * MS, 100 * MS, 'result'))
+    h.tick_until(2500 * MS)
+    h.send(rt.Status(2500 * MS, 'a', 'done', 100 * MS, 'done'))
+    h.tick_until(4 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == ['done', 'goal', 'moving', 'result', 'trajectory', 'verdict']
+    assert h.close_reason(run) == 'succeeded' and h.closed_at(run) <= 2500 * MS + 20 * MS
+    # with no end status ever, the run closes verdict_timeout after the arm's last status
+    h = Harness()
+    h.send(rt.Goal(0, 'b', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'b', True, 'verdict'))
+    h.send(rt.Status(2 * MS, 'b', 'moving', 100 * MS, 'moving'))
+    h.send(rt.Result(3 * MS, 'b', 'succeeded', 100 * MS, 100 * MS, 'result'))
+    h.tick_until(4 * S)
+    run, = h.runs()
+    assert 3002 * MS <= h.closed_at(run) <= 3012 * MS

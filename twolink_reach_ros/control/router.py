@@ -77,10 +77,14 @@ The rules:
    a younger run's motion. It is closed ``close_delay_ns`` after it ended,
    not before it has its verdict and its result (the server answers every
    goal with both, a refused one too; a backlogged server's verdict can come
-   after the statuses of the motion it started), unless
-   ``verdict_timeout_ns`` has passed since it ended and since its verdict
-   came (and, for a verdict, since the server's latest message while it
-   still answers older goals: a burst), and not before every
+   after the statuses of the motion it started) and, once "moving" came,
+   its end status (unless a younger run got a status: the arm sends them in
+   order), unless ``verdict_timeout_ns`` has passed since it ended,
+   since its verdict came and since the latest message of the node that
+   owes the rest: for a verdict the server's while it still answers older
+   goals (a burst), for a result the server's, for an end status the arm's
+   latest status (behind a burst a writer whose slowest reader is behind is
+   held back for seconds while the others go on), and not before every
    stream topic has delivered a stamp past its end
    (a topic silent for ``close_delay_ns`` is not waited for): a stream that
    lags behind the statuses (a fast simulator: seconds at
@@ -374,6 +378,8 @@ class Router:
         self._dirty = True                  # runs changed: refresh the windows and decide
         self._answered = (0, 0)             # (number, receive time) of the latest run answered
         self._server_ns = 0                 # when the server's latest message came
+        self._status_ns = 0                 # when the arm's latest status came
+        self._status_number = 0             # the youngest run that got a status
 
     @property
     def runs(self):
@@ -399,6 +405,8 @@ class Router:
         kind = event.kind
         if kind in ('verdict', 'trajectory', 'result'):
             self._server_ns = max(self._server_ns, event.now_ns)
+        elif kind == 'status':
+            self._status_ns = max(self._status_ns, event.now_ns)
         if kind == 'stream':
             self._on_stream(event, out)
         elif kind == 'goal':
@@ -605,6 +613,8 @@ class Router:
                     run.end = run.result
         if run is None:
             return False
+        if kind == 'status':
+            self._status_number = max(self._status_number, run.number)
         self._write(run, event, out, flush=kind != 'trajectory')
         self._dirty = True
         if kind == 'verdict':
@@ -832,16 +842,28 @@ class Router:
 
     def _answered_or_overdue(self, run, now_ns, waited):
         """
-        Tell whether an ended run has its verdict and result, or waited long enough (rule 5).
+        Tell whether an ended run is complete, or waited long enough for the rest (rule 5).
 
-        ``verdict_timeout_ns`` from its end and from its verdict; without a
-        verdict, also ``waited`` (the server may still be answering older goals).
+        Complete: its verdict, its result and, once it was "moving", its end
+        status unless a younger run got a status (the arm sends its statuses
+        in order: this one's end is lost). Long enough: ``verdict_timeout_ns`` from its end and from its
+        verdict, and from the latest message of whoever still owes one:
+        ``waited`` for a verdict (the server may still be answering older
+        goals), the server's latest message for a result, the arm's latest
+        status for an end status (behind a burst the writers of the slowest
+        readers' topics are held back for seconds while the others go on).
         """
-        if run.verdict and run.result is not None:
+        status_due = (run.moving and run.terminal is None
+                      and self._status_number <= run.number)
+        if run.verdict and run.result is not None and not status_due:
             return True
         since = now_ns - max(run.ended_ns, run.verdict_ns)
         if not run.verdict:
             since = min(since, waited)
+        if run.result is None:
+            since = min(since, now_ns - self._server_ns)
+        if status_due:
+            since = min(since, now_ns - self._status_ns)
         return since >= self.settings.verdict_timeout_ns
 
     def stream_passed(self, end_ns, now_ns):
