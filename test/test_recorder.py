@@ -13,6 +13,7 @@ import json
 import os
 from pathlib import Path
 import random
+import signal
 import subprocess
 import threading
 import time
@@ -23,6 +24,7 @@ from rcl_interfaces.srv import GetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from ros_harness import BIN, ensure_rclpy, get_parameter, Listener, node_command, NodeProcess
+from ros_harness import PARAMS
 from ros_harness import set_parameter
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
@@ -703,3 +705,33 @@ def test_replayed_run_is_recorded_byte_for_byte(arm, recorder, output, tmp_path)
     assert replay.summarize(files[0])['peak_velocity'] == pytest.approx([0.3, 0.2])
     assert replay.summarize(files[0])['limits'] == [PARAMETERS.max_velocity1,
                                                     PARAMETERS.max_velocity2]
+
+
+def test_a_second_ctrl_c_stops_the_recorder_at_its_next_tick(tmp_path, monkeypatch):
+    # raised from the signal handler, the KeyboardInterrupt could cut a tick between the
+    # router ending runs and the core closing their files (a 10 000-goal burst's
+    # shutdown left 1665 files without summary): the handler only marks the stop, and
+    # the node's next tick raises it
+    from twolink_reach_ros.ros.recorder import Recorder
+    ensure_rclpy()
+    monkeypatch.chdir(tmp_path)
+    previous = signal.getsignal(signal.SIGINT)
+    node = Recorder(cli_args=['--ros-args', '--params-file', str(PARAMS)])
+    try:
+        os.kill(os.getpid(), signal.SIGINT)         # stop once the motions are recorded
+        try:
+            os.kill(os.getpid(), signal.SIGINT)     # at once: handled here, raises nothing
+        except KeyboardInterrupt:
+            pytest.fail('the second Ctrl-C raised where it came, not at a tick')
+        assert node.stopping_since is not None and node.stop_now
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        with pytest.raises(KeyboardInterrupt):
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.1)
+        executor.remove_node(node)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        node.close()
+        node.destroy_node()

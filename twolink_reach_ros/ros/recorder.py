@@ -79,8 +79,9 @@ class Recorder(Node):
     NODE_NAME = 'recorder'
     TABLE = node_parameters.RECORDER
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
+    def __init__(self, **options):
+        """``options``: rclpy Node's keywords (``cli_args``, ``parameter_overrides``)."""
+        super().__init__(self.NODE_NAME, **options)
         self.core = None
         self.timer = None
         settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
