@@ -42,7 +42,7 @@ os.environ.setdefault('ROS_DOMAIN_ID', str(120 + os.getpid() % 50))
 from mcap.reader import make_reader  # noqa: E402
 from ros_harness import (ensure_rclpy, Listener, node_command, NodeProcess,  # noqa: E402
                          run_problems)
-from test_delivery import goal_files, wait_for_files  # noqa: E402
+from test_delivery import complete_files, goal_files, wait_for_files  # noqa: E402
 
 #: The recorder before the byte-level rewrite (issue 19): raw subscriptions, stamps of the
 #: stream topics read from the bytes, every event message deserialized into Python.
@@ -234,6 +234,7 @@ def burst(count, output_dir, problems):
         finally:
             listener.close()
     twice = sum(1 for g, paths in goal_files(output_dir).items() if len(paths) > 1)
+    whole, unreadable = complete_files(output_dir, files)
     counts = Counter(verdicts)
     once = sum(1 for n in counts.values() if n == 1)
     return [
@@ -246,7 +247,9 @@ def burst(count, output_dir, problems):
         ('burst: goals with exactly one result',
          f'{len(set(results))} of {count} ({len(results) - len(set(results))} duplicates)'),
         ('burst: run files',
-         f'{len(files)} of {count} closed after {written:.1f} s, {twice} goals with two files')]
+         f'{len(files)} of {count} closed after {written:.1f} s, {twice} goals with two files'),
+        ('burst: complete run files (goal, verdict, result; a motion\'s trajectory, "moving" '
+         'and its end)', f'{whole} of {count}; {unreadable} files of the directory unreadable')]
 
 
 # -- CPU per message: before and after ------------------------------------------------

@@ -26,6 +26,8 @@ import time
 import pytest
 from ros_harness import (BIN, ensure_rclpy, Listener, node_command, NodeProcess, ROOT,
                          run_problems)
+from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, role_of, STATUS_TOPIC,
+                                              TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.recording import mcap_io
 
 pytestmark = pytest.mark.ros
@@ -88,6 +90,29 @@ def wait_for_files(directory, ids, timeout=20.0):
         if len(closed) == len(ids) or time.monotonic() > deadline:
             return closed
         time.sleep(0.2)
+
+
+def complete_files(output_dir, files):
+    """
+    Return (how many of ``files`` are complete, how many files of the directory are not readable).
+
+    Complete: the goal, its verdict and result and, with a trajectory, two
+    statuses ("moving" and its end), each exactly once.
+    """
+    whole = 0
+    for path in files.values():
+        counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
+        need = {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, RESULT_TOPIC: 1}
+        if counts.get(TRAJECTORY_TOPIC):
+            need.update({TRAJECTORY_TOPIC: 1, STATUS_TOPIC: 2})
+        whole += all(counts.get(role) == n for role, n in need.items())
+    unreadable = 0
+    for path in Path(output_dir).glob('*.mcap'):
+        try:
+            mcap_io.check_file(path)
+        except mcap_io.McapFileError:
+            unreadable += 1
+    return whole, unreadable
 
 
 @pytest.fixture(scope='module')

@@ -15,7 +15,7 @@ import time
 
 import pytest
 from ros_harness import ensure_rclpy, Listener, run_problems
-from test_delivery import goal_files, Nodes, TARGETS, wait_for_files
+from test_delivery import complete_files, goal_files, Nodes, TARGETS, wait_for_files
 
 pytestmark = pytest.mark.ros
 
@@ -134,6 +134,7 @@ def test_a_burst_of_2000_goals_gets_2000_verdicts_and_2000_files(tmp_path):
     assert len(files) == count
     twice = {g: paths for g, paths in goal_files(output).items() if len(paths) > 1}
     assert twice == {}, [(p.name, run_problems(p)[0]) for ps in twice.values() for p in ps]
+    assert complete_files(output, files) == (count, 0)
 
 
 def test_joint_states_at_1_khz_are_all_recorded(tmp_path):

@@ -488,14 +488,14 @@ class Router:
         return bool(self._by_id.get(goal_id) or self._by_id.get(None))
 
     def _add(self, run):
-        """A new run, the youngest."""
+        """Take a new run, the youngest."""
         self._runs.append(run)
         self._by_id.setdefault(run.goal_id, []).append(run)
         if not run.goal_received:
             self._goalless.append(run)
 
     def _name(self, run, goal_id):
-        """A run without id gets one (its verdict's); it keeps its place in goal order."""
+        """Give a run without id its verdict's id; it keeps its place in goal order."""
         self._by_id[None].remove(run)
         run.goal_id = goal_id
         same = self._by_id.setdefault(goal_id, [])
@@ -503,7 +503,7 @@ class Router:
         same.insert(bisect_right(numbers, run.number), run)
 
     def _remove(self, run):
-        """A run leaves (closed, or merged into another)."""
+        """Let a run leave (closed, or merged into another)."""
         run.closed = True
         self._closed_since += 1
         same = self._by_id[run.goal_id]
@@ -846,12 +846,13 @@ class Router:
 
         Complete: its verdict, its result and, once it was "moving", its end
         status unless a younger run got a status (the arm sends its statuses
-        in order: this one's end is lost). Long enough: ``verdict_timeout_ns`` from its end and from its
-        verdict, and from the latest message of whoever still owes one:
-        ``waited`` for a verdict (the server may still be answering older
-        goals), the server's latest message for a result, the arm's latest
-        status for an end status (behind a burst the writers of the slowest
-        readers' topics are held back for seconds while the others go on).
+        in order: this one's end is lost). Long enough: ``verdict_timeout_ns``
+        from its end and from its verdict, and from the latest message of
+        whoever still owes one: ``waited`` for a verdict (the server may still
+        be answering older goals), the server's latest message for a result,
+        the arm's latest status for an end status (behind a burst the writers
+        of the slowest readers' topics are held back for seconds while the
+        others go on).
         """
         status_due = (run.moving and run.terminal is None
                       and self._status_number <= run.number)
@@ -942,7 +943,7 @@ class _Windows:
         return id(run) in self.runs
 
     def find(self, stamp):
-        """Return (the oldest open run whose window holds ``stamp``, open-ended) or (None, False)."""
+        """Return the oldest open run whose window holds ``stamp`` and if it is open-ended."""
         best = None
         ends, reach, entries = self.ends, self.reach, self.entries
         for k in range(bisect_right(self.starts, stamp) - 1, -1, -1):
