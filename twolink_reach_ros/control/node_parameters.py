@@ -145,8 +145,8 @@ RECORDER = Table('recorder', ARM_ENTRIES + (
           'bytes', positive_integer),
     Entry('flush_period', 'double', 1.0,
           'A killed recorder loses at most the messages received in the last flush_period: '
-          "a file's open MCAP chunk is written out before its oldest message is that old "
-          '(one chunk per 0.85 flush_period of a continuous stream), and at each goal, '
+          "a run file's open MCAP chunk is written out 10 ms before its oldest message is "
+          'that old (one chunk per flush_period of a continuous stream), and at each goal, '
           'verdict, status and result of a run.', 's', positive),
     Entry('outside_file_size', 'integer', 64 * 1024 * 1024,
           'What belongs to no run (joint states at rest between motions, unreadable '

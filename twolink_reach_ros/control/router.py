@@ -15,7 +15,9 @@ come out::
 Events: :class:`Goal`, :class:`Verdict`, :class:`Trajectory`,
 :class:`Status`, :class:`Result` (the event messages, found by goal id),
 :class:`Stream` (joint states, clock, markers: found by their stamp) and
-:class:`Tick` (time passes); :meth:`Router.finish` ends everything. Every
+:class:`Tick` (time passes); :meth:`Router.finish` ends everything, and
+:meth:`Router.release` writes the stream messages held for a run at once
+(its file is closing a chunk). Every
 item handed in comes out exactly once, in a Write or an Outside; every run
 opened is closed. Stamps are integer nanoseconds of the arm's clock.
 
@@ -442,6 +444,32 @@ class Router:
         self._drain(now_ns, out, final=True)
         for run in list(self.runs):
             self._close(run, run.end, out)
+        return out
+
+    def release(self, run, now_ns):
+        """
+        Write now the stream messages held for ``run``'s window; return the actions.
+
+        For the recorder, as the run's file closes a chunk at its period: a
+        message held ``hold_ns`` would otherwise wait for the next chunk, a
+        whole period more. The windows are brought up to date first (an end
+        status placed since); only the run's own messages are written.
+        """
+        out = []
+        if run.closed or not self._stream:
+            return out
+        if self._dirty:
+            self._refresh(now_ns)
+            self._dirty = True              # the next advance decides the rest again
+        if run not in self._lookup:
+            return out
+        keep = deque()
+        for event in self._stream:
+            if self._window_of(event.stamp_ns)[0] is run:
+                self._write(run, event, out, flush=False)
+            else:
+                keep.append(event)
+        self._stream = keep
         return out
 
     def configure(self, settings):

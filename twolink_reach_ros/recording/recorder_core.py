@@ -17,14 +17,16 @@ the bytes, :mod:`cdr`) and writes the bytes as they came, as rosbag2 does:
   ``twolink_outside`` metadata (what it holds, counted by kind and reason):
   nothing received is dropped.
 
-Chunks: a file's open MCAP chunk is written out when its oldest message was
-received ``flush_period - hold - tick`` ago (:func:`timing`), and at each
-goal, verdict, status and result of a run. A stream message waits ``hold``
-to be routed, and the node looks at the chunks every ``tick``, so a
-recorder killed with SIGKILL loses at most the messages received in the
-last ``flush_period``; a continuous stream gets one chunk per
-``flush_period - hold - tick`` (0.85 s with the defaults), at any
-real_time_factor.
+Chunks: a run file's open MCAP chunk is written out when its oldest message
+was received ``flush_period - tick`` ago (:func:`timing`; the node looks
+every ``tick``, 10 ms), with the stream messages the router still holds for
+the run (:meth:`router.Router.release`), and at each goal, verdict, status
+and result of a run. So a recorder killed with SIGKILL loses at most the
+messages received in the last ``flush_period``, and a continuous stream gets
+one chunk per ``flush_period`` (less one tick) at any real_time_factor. The
+outside file's messages are decided only after ``hold`` (a run that could
+take them may still open): its chunks come every ``flush_period - hold -
+tick`` (0.89 s with the defaults).
 
 An unwritable output directory or a full disk is logged, the file is
 dropped (a run) or given up until the next rollover (the outside file), and
@@ -42,8 +44,9 @@ from twolink_reach_ros.control.topics import TOPIC_TYPES
 from twolink_reach_ros.recording import cdr, mcap_io
 
 NS = 1_000_000_000
-#: The longest wall time between two looks at the chunks and timeouts [s].
-TICK_PERIOD = 0.05
+#: The longest wall time between two looks at the chunks and timeouts [s]: a chunk is
+#: closed this much before its oldest message is flush_period old.
+TICK_PERIOD = 0.01
 #: Within a batch of messages received together, time passes for the router at least
 #: this often in receive time [ns] (on_batch): 10 ms, a fiftieth of close_delay.
 ADVANCE_NS = 10_000_000
@@ -54,8 +57,9 @@ ADVANCE_PER_RUN_NS = 10_000
 #: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
 Received = namedtuple('Received', 'role data now_ns')
 #: The recorder's timing [ns]: how long a stream message may wait to be routed, how
-#: often the node ticks, and the age at which a file's open chunk is written out.
-Timing = namedtuple('Timing', 'hold tick flush_age')
+#: often the node ticks [s], and the age at which a run file's (the outside file's)
+#: open chunk is written out.
+Timing = namedtuple('Timing', 'hold tick flush_age outside_flush_age')
 
 
 def timing(settings):
@@ -63,7 +67,8 @@ def timing(settings):
     flush = settings.flush_period
     hold = min(settings.close_delay, flush / 10)
     tick = min(TICK_PERIOD, flush / 20)
-    return Timing(int(hold * NS), tick, int((flush - hold - tick) * NS))
+    return Timing(int(hold * NS), tick, int((flush - tick) * NS),
+                  int((flush - hold - tick) * NS))
 
 
 class RecorderCore:
@@ -82,7 +87,9 @@ class RecorderCore:
         self.log = log
         self.router = router.Router()
         self.files = {}             # run number -> BagWriter, or None when not written
+        self.runs = {}              # run number -> the router's Run of each file
         self.unflushed = {}         # run number -> BagWriter with an open chunk
+        self.closing = {}           # run numbers whose chunk closes after these actions
         self.outside_file = None
         self.outside_opened_ns = None
         self.outside_given_up = False
@@ -185,7 +192,7 @@ class RecorderCore:
         if writer is not None:
             if now_ns - self.outside_opened_ns >= self.settings.outside_file_duration * NS:
                 self._close_outside('rolled over: outside_file_duration')
-            elif self._due(writer, now_ns):
+            elif self._due(writer, now_ns, self.timing.outside_flush_age):
                 self._flush_outside()
 
     def finish(self, now_ns):
@@ -211,9 +218,10 @@ class RecorderCore:
             return False
         return run.ended_ns is None or not self.router.stream_passed(run.end_ns, now_ns)
 
-    def _due(self, writer, now_ns):
+    def _due(self, writer, now_ns, age=None):
         pending = writer.pending_since_ns
-        return pending is not None and now_ns - pending >= self.timing.flush_age
+        return pending is not None and now_ns - pending >= (
+            self.timing.flush_age if age is None else age)
 
     # -- acting ------------------------------------------------------------------
 
@@ -227,6 +235,14 @@ class RecorderCore:
                 self._close(action.run, action.reason)
             else:
                 self._write_outside(action.item, action.kind, action.reason)
+        # the chunks to close: after every write of these actions, so that a chunk holds
+        # all that came before (and what the router holds for the run), nothing later
+        while self.closing:
+            number = next(iter(self.closing))
+            del self.closing[number]
+            writer = self.files.get(number)
+            if writer is not None:
+                self._flush_run(number, writer)
 
     def _channel(self, writer, item):
         role, data, now_ns = item
@@ -270,6 +286,7 @@ class RecorderCore:
         writer = self._new_writer(mcap_io.run_file_name(run.label, run.opened_ns),
                                   f'run of goal {label}')
         self.files[run.number] = writer
+        self.runs[run.number] = run
         if writer is not None:
             self.log('info', f'recording goal {label} to {writer.path}')
 
@@ -283,13 +300,16 @@ class RecorderCore:
             self._fail(action.run.number, writer, error)
             return
         if action.flush or self._due(writer, self.now_ns):
-            self._flush_run(action.run.number, writer)
+            self.closing[action.run.number] = True
         elif writer.pending_since_ns is not None:
             self.unflushed[action.run.number] = writer
 
     def _flush_run(self, number, writer):
+        """Close the file's chunk, with the stream messages the router holds for its run."""
         self.unflushed.pop(number, None)
         try:
+            for action in self.router.release(self.runs[number], self.now_ns):
+                self._channel(writer, action.item)      # the run's own stream messages
             writer.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
             self._fail(number, writer, error)
@@ -298,10 +318,13 @@ class RecorderCore:
         self.log('error', f'writing {writer.path} failed: {error}; run dropped')
         self.files[number] = None
         self.unflushed.pop(number, None)
+        self.closing.pop(number, None)
         _close_quietly(writer)
 
     def _close(self, run, reason):
         self.unflushed.pop(run.number, None)
+        self.closing.pop(run.number, None)
+        self.runs.pop(run.number, None)
         writer = self.files.pop(run.number, None)
         if writer is None:
             return
@@ -364,7 +387,7 @@ class RecorderCore:
         self._outside_here[key] += 1
         if writer.size >= self.settings.outside_file_size:
             self._close_outside('rolled over: outside_file_size')
-        elif self._due(writer, self.now_ns):
+        elif self._due(writer, self.now_ns, self.timing.outside_flush_age):
             self._flush_outside()
 
     def _flush_outside(self):
