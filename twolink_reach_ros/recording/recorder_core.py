@@ -18,15 +18,16 @@ the bytes, :mod:`cdr`) and writes the bytes as they came, as rosbag2 does:
   nothing received is dropped.
 
 Chunks: a run file's open MCAP chunk is written out when its oldest message
-was received ``flush_period - tick`` ago (:func:`timing`; the node looks
-every ``tick``, 10 ms), with the stream messages the router still holds for
-the run (:meth:`router.Router.release`), and at each goal, verdict, status
-and result of a run. So a recorder killed with SIGKILL loses at most the
-messages received in the last ``flush_period``, and a continuous stream gets
-one chunk per ``flush_period`` (less one tick) at any real_time_factor. The
-outside file's messages are decided only after ``hold`` (a run that could
-take them may still open): its chunks come every ``flush_period - hold -
-tick`` (0.89 s with the defaults).
+was received ``flush_period - FLUSH_MARGIN`` ago (:func:`timing`; the node
+wakes up then, :meth:`RecorderCore.next_due_ns`), with the stream messages
+the router still holds for the run (:meth:`router.Router.release`), and at
+each goal, verdict, status and result of a run. So a recorder killed with
+SIGKILL loses at most the messages received in the last ``flush_period``,
+and a continuous stream gets one chunk per ``flush_period`` (less 10 ms) at
+any real_time_factor. The outside file's messages are decided only after
+``hold`` (a run that could take them may still open), and the node looks
+every ``tick`` (50 ms): its chunks come every ``flush_period - hold -
+tick`` (0.85 s with the defaults).
 
 An unwritable output directory or a full disk is logged, the file is
 dropped (a run) or given up until the next rollover (the outside file), and
@@ -44,9 +45,11 @@ from twolink_reach_ros.control.topics import TOPIC_TYPES
 from twolink_reach_ros.recording import cdr, mcap_io
 
 NS = 1_000_000_000
-#: The longest wall time between two looks at the chunks and timeouts [s]: a chunk is
-#: closed this much before its oldest message is flush_period old.
-TICK_PERIOD = 0.01
+#: The longest wall time between two looks at the chunks and timeouts [s].
+TICK_PERIOD = 0.05
+#: A run file's chunk is closed this much before its oldest message is flush_period
+#: old [s]: the node wakes up for it (next_due_ns), and its timer can be late.
+FLUSH_MARGIN = 0.01
 #: Within a batch of messages received together, time passes for the router at least
 #: this often in receive time [ns] (on_batch): 10 ms, a fiftieth of close_delay.
 ADVANCE_NS = 10_000_000
@@ -67,7 +70,7 @@ def timing(settings):
     flush = settings.flush_period
     hold = min(settings.close_delay, flush / 10)
     tick = min(TICK_PERIOD, flush / 20)
-    return Timing(int(hold * NS), tick, int((flush - tick) * NS),
+    return Timing(int(hold * NS), tick, int((flush - min(FLUSH_MARGIN, tick)) * NS),
                   int((flush - hold - tick) * NS))
 
 
@@ -211,6 +214,12 @@ class RecorderCore:
                     f'{kind} {count}' for kind, count in sorted(
                         _by_kind(self.outside_lost).items()))
             self.log('info', text)
+
+    def next_due_ns(self):
+        """Return when the next run file's chunk is due (receive time, ns), or None."""
+        pending = [w.pending_since_ns for w in self.unflushed.values()
+                   if w.pending_since_ns is not None]
+        return min(pending) + self.timing.flush_age if pending else None
 
     def in_motion(self, run, now_ns):
         """Tell whether a run has a motion whose messages may still be on their way."""

@@ -84,6 +84,7 @@ class Recorder(Node):
         super().__init__(self.NODE_NAME, **options)
         self.core = None
         self.timer = None
+        self.due_timer = None       # a one-shot wake-up for a run file's chunk
         settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
         self.names = {role: ros_common.resolved(self, role) for role in SUBSCRIPTIONS}
         self.core = RecorderCore(settings, self.names, self._offered_qos, self._log)
@@ -225,6 +226,7 @@ class Recorder(Node):
             self.all_matched = True
             self.get_logger().info(ALL_MATCHED)
         self.core.tick(now_ns)
+        self._wake_for_chunks(now_ns)
         if self.stopping_since is None:
             return
         if time.monotonic() - self.stopping_since < STOP_GRACE:
@@ -234,6 +236,20 @@ class Recorder(Node):
               or not any(self.core.in_motion(run, now_ns) for run in self.core.router.runs
                          if run.number <= self.last_run_to_finish)):
             raise KeyboardInterrupt         # ros_common.run closes every file
+
+    def _wake_for_chunks(self, now_ns):
+        """Tick again when a run file's chunk is due, if that comes before the next tick."""
+        due = self.core.next_due_ns()
+        if due is None or self.due_timer is not None:
+            return
+        delay = (due - now_ns) * 1e-9
+        if delay < self.core.timing.tick:
+            self.due_timer = self.create_timer(max(delay, 0.0), self._due_tick)
+
+    def _due_tick(self):
+        self.destroy_timer(self.due_timer)
+        self.due_timer = None
+        self._tick()
 
     def close(self):
         """Write every run and close every file (called on shutdown)."""
