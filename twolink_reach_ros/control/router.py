@@ -452,16 +452,13 @@ class Router:
 
         For the recorder, as the run's file closes a chunk at its period: a
         message held ``hold_ns`` would otherwise wait for the next chunk, a
-        whole period more. The windows are brought up to date first (an end
-        status placed since); only the run's own messages are written.
+        whole period more. Only a window still open at its end holds
+        messages back, and only while the windows are up to date (nothing
+        placed since time last passed: an end status may have come) are they
+        written; only the run's own messages are.
         """
         out = []
-        if run.closed or not self._stream:
-            return out
-        if self._dirty:
-            self._refresh(now_ns)
-            self._dirty = True              # the next advance decides the rest again
-        if run not in self._lookup:
+        if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
             return out
         keep = deque()
         for event in self._stream:
@@ -965,10 +962,14 @@ class _Windows:
         self.ends = [NEVER if windows[i][2] is None else windows[i][2] for i in order]
         self.reach = list(accumulate(self.ends, max))
         self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
-        self.runs = {id(w[0]) for w in windows}
+        self.runs = {id(w[0]): w[2] is None for w in windows}
 
     def __contains__(self, run):
         return id(run) in self.runs
+
+    def open_ended(self, run):
+        """Whether the run has a window whose end is not known yet."""
+        return self.runs.get(id(run), False)
 
     def find(self, stamp):
         """Return the oldest open run whose window holds ``stamp`` and if it is open-ended."""

@@ -247,6 +247,7 @@ class Recorder(Node):
             self.due_timer = self.create_timer(max(delay, 0.0), self._due_tick)
 
     def _due_tick(self):
+        self.due_timer.cancel()             # one shot
         self.destroy_timer(self.due_timer)
         self.due_timer = None
         self._tick()
