@@ -16,8 +16,8 @@ topics; it logs them at start-up. On Ctrl-C it goes on for ``STOP_GRACE``
 seconds (messages sent before it may still be in DDS) and until the
 motions under way are recorded (their joint states can be seconds behind
 their "done" at real_time_factor 0), ``STOP_LIMIT`` seconds at most (a
-second Ctrl-C stops at once); then every file is closed with its summary
-and footer.
+second Ctrl-C stops at the next tick); then every file is closed with its
+summary and footer.
 """
 
 import signal
