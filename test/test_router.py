@@ -130,7 +130,7 @@ def test_states_received_before_moving_or_after_done_belong_by_stamp():
     h.send(rt.Status(60 * MS, 'g', 'done', 1400 * MS, 'done'))
     late = states(h, 1210 * MS, 1400 * MS, 300 * MS)         # after "done", within close_delay
     beyond = states(h, 1410 * MS, 1450 * MS, 310 * MS)
-    h.tick_until(700 * MS)
+    h.tick_until(900 * MS)                  # outside after outside_hold (0.5 s)
     run, = h.runs()
     assert sorted(h.items(run)) == sorted(['goal', 'verdict', 'moving', 'done'] + early + late)
     assert sorted(h.outside()) == sorted(beyond)
@@ -949,3 +949,25 @@ def test_an_end_status_after_the_result_joins_the_run():
     h.tick_until(4 * S)
     run, = h.runs()
     assert 3002 * MS <= h.closed_at(run) <= 3012 * MS
+
+
+def test_the_state_at_moving_joins_a_run_whose_verdict_came_after_it():
+    # the recorder missed the goal: the verdict opens the run; the arm started the
+    # motion at its latest state's instant, and that state reached the recorder
+    # longer than hold (0.2 s here) before the verdict and "moving"
+    h = Harness()
+    rest = states(h, 900 * MS, 990 * MS, 0)
+    at_start = states(h, 1000 * MS, 1000 * MS, 5 * MS)
+    h.tick_until(300 * MS)
+    h.send(rt.Verdict(300 * MS, 'm', True, 'verdict'))
+    h.send(rt.Trajectory(300 * MS, 'm', 0, 'trajectory'))
+    h.send(rt.Status(301 * MS, 'm', 'moving', 1000 * MS, 'moving'))
+    moving = states(h, 1010 * MS, 1100 * MS, 302 * MS)
+    h.send(rt.Status(303 * MS, 'm', 'done', 1100 * MS, 'done'))
+    h.send(rt.Result(303 * MS, 'm', 'succeeded', 1000 * MS, 1100 * MS, 'result'))
+    h.tick_until(2 * S)
+    run, = h.runs()
+    assert not run.goal_received
+    assert sorted(h.items(run)) == sorted(['verdict', 'trajectory', 'moving', 'done', 'result']
+                                          + at_start + moving)
+    assert sorted(h.outside()) == sorted(rest)

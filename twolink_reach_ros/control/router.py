@@ -71,8 +71,11 @@ The rules:
    buffered (at most ``max_buffered``) while a run whose start is not known
    yet (or known only from its trajectory's stamp, which "moving" overrules)
    could take it: one whose goal came before the stamp's time (``hold_ns``
-   of lateness allowed); otherwise, after ``hold_ns``, it is outside any
-   run. Arrival order and log time never decide where a stream message goes.
+   of lateness allowed); otherwise, after ``outside_hold_ns`` (at least
+   ``hold_ns``: a run whose goal the recorder missed opens with its
+   verdict, which can come after the arm's state at its "moving" stamp),
+   it is outside any run. Arrival order and log time never decide where a
+   stream message goes.
 5. A run ends at its terminal status or result, at its verdict when no
    trajectory follows, when a younger run's motion starts before it has
    started one ("superseded"), or when the arm's clock reaches the start of
@@ -132,12 +135,13 @@ class Settings:
     close_delay_ns: float = 500_000_000
     max_run_ns: float = 600_000_000_000
     hold_ns: float = 500_000_000
+    outside_hold_ns: float = 500_000_000
     max_buffered: int = 50_000
 
 
 #: For reading a whole file: nothing times out, the buffer is unbounded.
 PATIENT = Settings(verdict_timeout_ns=NEVER, close_delay_ns=NEVER, max_run_ns=NEVER,
-                   hold_ns=NEVER, max_buffered=10**12)
+                   hold_ns=NEVER, outside_hold_ns=NEVER, max_buffered=10**12)
 
 
 # -- events ---------------------------------------------------------------------
@@ -372,6 +376,7 @@ class Router:
         self.outside = Counter()            # (kind, reason) -> messages outside any run
         self._stream = deque()              # stream events not yet decided, younger than hold
         self._parked = deque()              # older ones that only a change can decide
+        self._resting = deque()             # older ones no run takes, for outside_hold
         self._waiting = deque()             # event messages waiting for their run
         self._waiting_ids = Counter()       # goal id -> its event messages waiting
         self._lookup = _Windows([])         # the motion windows, to find a stamp's run
@@ -741,44 +746,63 @@ class Router:
         return self._claims.holds(stamp)
 
     def _decide(self, event, now_ns, out, final):
-        """Write an aged stream message or put it outside; False when it must wait."""
+        """
+        Write a stream message or put it outside; else return where it waits.
+
+        'young' (not ``hold_ns`` old), 'parked' (a run whose start is not
+        known may take it: it waits for a change) or 'resting' (no run takes
+        it, but one may still open: ``outside_hold_ns``).
+        """
         run, open_ended = self._window_of(event.stamp_ns)
-        aged = final or now_ns - event.now_ns >= self.settings.hold_ns
+        age = now_ns - event.now_ns
+        aged = final or age >= self.settings.hold_ns
         if run is not None and (not open_ended or aged):
             self._write(run, event, out, flush=False)
-        elif run is None and aged and (final or not self._claimable(event.stamp_ns)):
+        elif not aged:
+            return 'young'
+        elif run is None and (final or not self._claimable(event.stamp_ns)):
+            if not final and age < self.settings.outside_hold_ns:
+                return 'resting'
             self._outside(event, 'no run', out)
         else:
-            return False
-        return True
+            return 'parked'
+        return None
 
     def _drain(self, now_ns, out, changed=True, final=False):
         """
         Decide the buffered stream messages that can be decided now.
 
         After a change every one is looked at again; otherwise only those that
-        have just waited ``hold_ns`` (the others wait for a change).
+        have just waited ``hold_ns``, or ``outside_hold_ns`` when no run takes
+        them (the parked ones wait for a change).
         """
-        hold = self.settings.hold_ns
+        queues = {'young': self._stream, 'parked': self._parked, 'resting': self._resting}
         if changed or final:
-            parked, self._parked = self._parked, deque()
-            for event in parked:
-                if not self._decide(event, now_ns, out, final):
-                    self._parked.append(event)
-            young, self._stream = self._stream, deque()
-            for event in young:
-                if not self._decide(event, now_ns, out, final):
-                    aged = now_ns - event.now_ns >= hold
-                    (self._parked if aged else self._stream).append(event)
+            waiting = [self._parked, self._resting, self._stream]
+            self._parked, self._resting, self._stream = deque(), deque(), deque()
+            queues = {'young': self._stream, 'parked': self._parked, 'resting': self._resting}
+            for events in waiting:
+                for event in events:
+                    where = self._decide(event, now_ns, out, final)
+                    if where is not None:
+                        queues[where].append(event)
+            if len(self._resting) > 1:      # in receive order again: they leave by age
+                self._resting = deque(sorted(self._resting, key=lambda e: e.now_ns))
+                queues['resting'] = self._resting
         else:
-            stream = self._stream
-            while stream and now_ns - stream[0].now_ns >= hold:
-                event = stream.popleft()
-                if not self._decide(event, now_ns, out, final):
-                    self._parked.append(event)
-        excess = len(self._parked) + len(self._stream) - self.settings.max_buffered
+            for name, wait in (('young', self.settings.hold_ns),
+                               ('resting', self.settings.outside_hold_ns)):
+                queue = queues[name]
+                while queue and now_ns - queue[0].now_ns >= wait:
+                    event = queue.popleft()
+                    where = self._decide(event, now_ns, out, final)
+                    if where is not None:
+                        queues[where].append(event)
+        excess = (len(self._parked) + len(self._resting) + len(self._stream)
+                  - self.settings.max_buffered)
         while excess > 0:
-            self._outside((self._parked or self._stream).popleft(), 'buffer full', out)
+            oldest = self._parked or self._resting or self._stream
+            self._outside(oldest.popleft(), 'buffer full', out)
             excess -= 1
 
     # -- time ------------------------------------------------------------------
@@ -928,7 +952,7 @@ class Router:
         if run.closed:
             return
         if run in self._lookup:
-            for name in ('_parked', '_stream'):
+            for name in ('_parked', '_resting', '_stream'):
                 keep = deque()
                 for event in getattr(self, name):
                     if self._window_of(event.stamp_ns)[0] is run:

@@ -25,9 +25,11 @@ each goal, verdict, status and result of a run. So a recorder killed with
 SIGKILL loses at most the messages received in the last ``flush_period``,
 and a continuous stream gets one chunk per ``flush_period`` (less 10 ms) at
 any real_time_factor. The outside file's messages are decided only after
-``hold`` (a run that could take them may still open), and the node looks
-every ``tick`` (50 ms): its chunks come every ``flush_period - hold -
-tick`` (0.85 s with the defaults).
+``outside_hold`` (a quarter of flush_period, at most close_delay: a run
+whose goal the recorder missed opens with its verdict, which can come after
+the state at its "moving" stamp), and the node looks every ``tick`` (50 ms):
+its chunks come every ``flush_period - outside_hold - tick`` (0.7 s with
+the defaults).
 
 An unwritable output directory or a full disk is logged, the file is
 dropped (a run) or given up until the next rollover (the outside file), and
@@ -59,19 +61,21 @@ ADVANCE_PER_RUN_NS = 10_000
 
 #: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
 Received = namedtuple('Received', 'role data now_ns')
-#: The recorder's timing [ns]: how long a stream message may wait to be routed, how
-#: often the node ticks [s], and the age at which a run file's (the outside file's)
-#: open chunk is written out.
-Timing = namedtuple('Timing', 'hold tick flush_age outside_flush_age')
+#: The recorder's timing [ns]: how long a stream message may wait to be routed (to a
+#: run, to the outside file), how often the node ticks [s], and the age at which a
+#: run file's (the outside file's) open chunk is written out.
+Timing = namedtuple('Timing', 'hold outside_hold tick flush_age outside_flush_age')
 
 
 def timing(settings):
     """Return the :data:`Timing` of the recorder's settings (see the module docstring)."""
     flush = settings.flush_period
     hold = min(settings.close_delay, flush / 10)
+    outside_hold = min(settings.close_delay, flush / 4)
     tick = min(TICK_PERIOD, flush / 20)
-    return Timing(int(hold * NS), tick, int((flush - min(FLUSH_MARGIN, tick)) * NS),
-                  int((flush - hold - tick) * NS))
+    return Timing(int(hold * NS), int(outside_hold * NS), tick,
+                  int((flush - min(FLUSH_MARGIN, tick)) * NS),
+                  int((flush - outside_hold - tick) * NS))
 
 
 class RecorderCore:
@@ -115,7 +119,7 @@ class RecorderCore:
             verdict_timeout_ns=int(settings.verdict_timeout * NS),
             close_delay_ns=int(settings.close_delay * NS),
             max_run_ns=int(settings.max_run_duration * NS),
-            hold_ns=self.timing.hold))
+            hold_ns=self.timing.hold, outside_hold_ns=self.timing.outside_hold))
 
     def output_dir(self):
         """Return the output directory (read at each new file: a change applies next)."""
