@@ -18,13 +18,14 @@ the bytes, :mod:`cdr`) and writes the bytes as they came, as rosbag2 does:
   nothing received is dropped.
 
 Chunks: a run file's open MCAP chunk is written out when its oldest message
-was received ``flush_period - FLUSH_MARGIN`` ago (:func:`timing`; the node
-wakes up then, :meth:`RecorderCore.next_due_ns`), with the stream messages
+was received ``flush_period - FLUSH_MARGIN`` ago (:func:`timing`) and
+``flush_period`` after it was last written out so (the node wakes up then,
+:meth:`RecorderCore.next_due_ns`), with the stream messages
 the router still holds for the run (:meth:`router.Router.release`), and at
 each goal, verdict, status and result of a run. So a recorder killed with
 SIGKILL loses at most the messages received in the last ``flush_period``,
-and a continuous stream gets one chunk per ``flush_period`` (less 10 ms) at
-any real_time_factor. The outside file's messages are decided only after
+and a continuous stream gets one chunk per ``flush_period`` at any
+real_time_factor. The outside file's messages are decided only after
 ``outside_hold`` (a quarter of flush_period, at most close_delay: a run
 whose goal the recorder missed opens with its verdict, which can come after
 the state at its "moving" stamp), and the node looks every ``tick`` (50 ms):
@@ -97,6 +98,7 @@ class RecorderCore:
         self.runs = {}              # run number -> the router's Run of each file
         self.unflushed = {}         # run number -> BagWriter with an open chunk
         self.closing = {}           # run numbers whose chunk closes after these actions
+        self.period_closed = {}     # run number -> when its chunk last closed for its age
         self.outside_file = None
         self.outside_opened_ns = None
         self.outside_given_up = False
@@ -193,8 +195,8 @@ class RecorderCore:
             self.advanced_ns = now_ns
             self._perform(self.router.tick(now_ns))
         for number, writer in list(self.unflushed.items()):
-            if self._due(writer, now_ns):
-                self._flush_run(number, writer)
+            if self._run_due(number, writer, now_ns):
+                self._flush_run(number, writer, periodic=True)
         writer = self.outside_file
         if writer is not None:
             if now_ns - self.outside_opened_ns >= self.settings.outside_file_duration * NS:
@@ -221,9 +223,24 @@ class RecorderCore:
 
     def next_due_ns(self):
         """Return when the next run file's chunk is due (receive time, ns), or None."""
-        pending = [w.pending_since_ns for w in self.unflushed.values()
-                   if w.pending_since_ns is not None]
-        return min(pending) + self.timing.flush_age if pending else None
+        due = [self._run_due_ns(number, w) for number, w in self.unflushed.items()
+               if w.pending_since_ns is not None]
+        return min(due) if due else None
+
+    def _run_due_ns(self, number, writer):
+        """
+        Return when a run file's chunk closes for its age (receive time, ns).
+
+        Its oldest message is almost flush_period old, and flush_period has
+        passed since the last such close: one per flush_period, whatever the
+        goal, verdict, status and result close.
+        """
+        due = writer.pending_since_ns + self.timing.flush_age
+        last = self.period_closed.get(number)
+        return due if last is None else max(due, last + int(self.settings.flush_period * NS))
+
+    def _run_due(self, number, writer, now_ns):
+        return writer.pending_since_ns is not None and now_ns >= self._run_due_ns(number, writer)
 
     def in_motion(self, run, now_ns):
         """Tell whether a run has a motion whose messages may still be on their way."""
@@ -252,10 +269,10 @@ class RecorderCore:
         # all that came before (and what the router holds for the run), nothing later
         while self.closing:
             number = next(iter(self.closing))
-            del self.closing[number]
+            periodic = self.closing.pop(number)
             writer = self.files.get(number)
             if writer is not None:
-                self._flush_run(number, writer)
+                self._flush_run(number, writer, periodic)
 
     def _channel(self, writer, item):
         role, data, now_ns = item
@@ -312,14 +329,18 @@ class RecorderCore:
         except Exception as error:  # noqa: B902 - disk full and the like
             self._fail(action.run.number, writer, error)
             return
-        if action.flush or self._due(writer, self.now_ns):
+        if action.flush:
+            self.closing.setdefault(action.run.number, False)
+        elif self._run_due(action.run.number, writer, self.now_ns):
             self.closing[action.run.number] = True
         elif writer.pending_since_ns is not None:
             self.unflushed[action.run.number] = writer
 
-    def _flush_run(self, number, writer):
+    def _flush_run(self, number, writer, periodic=False):
         """Close the file's chunk, with the stream messages the router holds for its run."""
         self.unflushed.pop(number, None)
+        if periodic:
+            self.period_closed[number] = self.now_ns
         try:
             for action in self.router.release(self.runs[number], self.now_ns):
                 self._channel(writer, action.item)      # the run's own stream messages
@@ -337,6 +358,7 @@ class RecorderCore:
     def _close(self, run, reason):
         self.unflushed.pop(run.number, None)
         self.closing.pop(run.number, None)
+        self.period_closed.pop(run.number, None)
         self.runs.pop(run.number, None)
         writer = self.files.pop(run.number, None)
         if writer is None:
