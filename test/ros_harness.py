@@ -81,7 +81,7 @@ class NodeProcess:
                 pass
         ros_common.kill_hung(self.process)      # its log then says where it hung
         self.log.close()
-        if self.process.returncode == -signal.SIGKILL and self.left_hung():
+        if self.process.returncode in (1, -signal.SIGKILL) and self.left_hung():
             print(f'{Path(self.command[0]).name}: killed while Fast DDS destroyed its '
                   'participant (its work done; docs/design.md, known limits)', file=sys.stderr)
             return 0
@@ -92,13 +92,13 @@ class NodeProcess:
         Tell whether the node was killed in Fast DDS 2.14's participant destruction.
 
         That deadlock can hold the GIL, so ros_common.destroy_within cannot end
-        the process after LEAVE_LIMIT: the stacks it printed when asked
-        (ros_common.kill_hung) show the node destroyed in its thread while the
-        main thread waits for it, every file closed and its work done.
+        the process after LEAVE_LIMIT: faulthandler does (exit code 1), or
+        kill_hung. The stacks printed then show the node destroyed in its
+        thread while the main thread waits for it, every file closed and its
+        work done.
         """
         text = Path(self.log.name).read_text(errors='replace')
-        stacks = text[text.rfind('Current thread'):] if 'Current thread' in text else ''
-        return 'in destroy_node' in text and 'in destroy_within' in stacks
+        return 'in destroy_node' in text and 'in destroy_within' in text
 
     @staticmethod
     def stop_all(processes, timeout=10.0):

@@ -290,7 +290,7 @@ def run(node_class, args=None):
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
-            if not destroy_within(node):
+            if not destroy_within(node, end_if_stuck=True):
                 print(f'[WARN] [{name}]: leaving the DDS graph hung for {LEAVE_LIMIT:g} s '
                       "(Fast DDS's participant destruction): exiting without it",
                       file=sys.stderr, flush=True)
@@ -306,7 +306,7 @@ def run(node_class, args=None):
 LEAVE_LIMIT = 3.0
 
 
-def destroy_within(node, limit=LEAVE_LIMIT):
+def destroy_within(node, limit=LEAVE_LIMIT, end_if_stuck=False):
     """
     Destroy ``node`` in a thread; return False when that is not done within ``limit`` s.
 
@@ -321,7 +321,10 @@ def destroy_within(node, limit=LEAVE_LIMIT):
     ``DomainParticipant::set_listener``, against
     ``PDP::removeReaderProxyData`` -> ``onReaderDiscovery``. A caller whose
     node did not go ends the process (``os._exit``) once its own work is
-    done: the others see the participant go when its lease ends.
+    done: the others see the participant go when its lease ends. When the
+    deadlock holds the GIL the wait never ends; with ``end_if_stuck`` (a
+    node's own process) faulthandler then ends the process 1 s later (exit
+    code 1, the threads' stacks on stderr).
     """
     done = threading.Event()
 
@@ -330,8 +333,16 @@ def destroy_within(node, limit=LEAVE_LIMIT):
             node.destroy_node()
         finally:
             done.set()
-    threading.Thread(target=destroy, daemon=True, name='destroy-node').start()
-    return done.wait(limit)
+    # the deadlock can hold the GIL: then the wait below never ends, and only
+    # faulthandler's own thread (C, no GIL) can end the process, with its stacks
+    if end_if_stuck:
+        faulthandler.dump_traceback_later(limit + 1.0, exit=True)
+    try:
+        threading.Thread(target=destroy, daemon=True, name='destroy-node').start()
+        return done.wait(limit)
+    finally:
+        if end_if_stuck:
+            faulthandler.cancel_dump_traceback_later()
 
 
 def _ignore_interrupts():
