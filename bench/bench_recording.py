@@ -228,9 +228,7 @@ def burst(count, output_dir, problems):
             files = wait_for_files(output_dir, ids, timeout=60.0 + 0.1 * count)
             written = time.monotonic() - started
             time.sleep(1.0)                 # duplicates, if any, would come now
-            with listener.lock:
-                verdicts = [v['goal_id'] for v in listener.verdicts if v['goal_id'] in wanted]
-                results = [r['goal_id'] for r in listener.results if r['goal_id'] in wanted]
+            verdicts, results = listener.answers(ids)
         finally:
             listener.close()
     twice = sum(1 for g, paths in goal_files(output_dir).items() if len(paths) > 1)

@@ -275,6 +275,13 @@ class Listener(Node):
             time.sleep(0.01)
         raise AssertionError(f'timed out after {timeout} s waiting for {what}')
 
+    def answers(self, goal_ids):
+        """Return the goal ids of the verdicts and of the results of ``goal_ids`` heard."""
+        wanted = set(goal_ids)
+        with self.lock:
+            return ([v['goal_id'] for v in self.verdicts if v['goal_id'] in wanted],
+                    [r['goal_id'] for r in self.results if r['goal_id'] in wanted])
+
     def wait_for_subscribers(self, publisher, count=1, timeout=20.0):
         """Wait until ``publisher`` is matched by ``count`` subscriptions."""
         deadline = time.monotonic() + timeout

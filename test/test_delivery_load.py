@@ -123,9 +123,7 @@ def test_a_burst_of_2000_goals_gets_2000_verdicts_and_2000_files(tmp_path):
         answered = time.monotonic() - started
         files = wait_for_files(output, ids, timeout=120.0)      # before the recorder stops
         time.sleep(1.0)                             # duplicates, if any, would come now
-        with listener.lock:
-            verdicts = [v['goal_id'] for v in listener.verdicts if v['goal_id'] in wanted]
-            results = [r['goal_id'] for r in listener.results if r['goal_id'] in wanted]
+        verdicts, results = listener.answers(ids)
     finally:
         listener.close()
         nodes.stop()

@@ -3,7 +3,8 @@ The recorder's chunks without ROS: one per flush_period, and a SIGKILL loses at 
 
 The pure :class:`RecorderCore` gets the CDR bytes of an arm's messages (goal,
 verdict, trajectory, "moving", joint states at 100 Hz for seconds, "done",
-result) with receive times and ticks as the node gives them (every 10 ms).
+result) with receive times, and a tick every 10 ms (the node ticks every 50 ms
+and wakes up when a run file's chunk is due, RecorderCore.next_due_ns).
 The file's bytes copied at every tick are what a SIGKILL then would leave.
 """
 
@@ -29,7 +30,7 @@ from twolink_reach_ros.recording.recorder_core import RecorderCore
 MS = 1_000_000
 S = 1_000_000_000
 T0 = 1_800_000_000 * S              # receive times: the wall clock
-STEP = 10 * MS                      # joint states at 100 Hz, the node's tick of 10 ms
+STEP = 10 * MS                      # joint states at 100 Hz, a tick after each
 
 
 def joint_state(stamp_ns, frame_id=''):

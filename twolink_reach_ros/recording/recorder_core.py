@@ -63,9 +63,9 @@ ADVANCE_PER_RUN_NS = 10_000
 #: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
 Received = namedtuple('Received', 'role data now_ns')
 #: The recorder's timing [ns]: how long a stream message may wait to be routed (to a
-#: run, to the outside file), how often the node ticks [s], and the age at which a
-#: run file's (the outside file's) open chunk is written out.
-Timing = namedtuple('Timing', 'hold outside_hold tick flush_age outside_flush_age')
+#: run, to the outside file), how often the node ticks [s], the age at which a run
+#: file's (the outside file's) open chunk is written out, and flush_period.
+Timing = namedtuple('Timing', 'hold outside_hold tick flush_age outside_flush_age period')
 
 
 def timing(settings):
@@ -76,7 +76,7 @@ def timing(settings):
     tick = min(TICK_PERIOD, flush / 20)
     return Timing(int(hold * NS), int(outside_hold * NS), tick,
                   int((flush - min(FLUSH_MARGIN, tick)) * NS),
-                  int((flush - outside_hold - tick) * NS))
+                  int((flush - outside_hold - tick) * NS), int(flush * NS))
 
 
 class RecorderCore:
@@ -95,7 +95,7 @@ class RecorderCore:
         self.log = log
         self.router = router.Router()
         self.files = {}             # run number -> BagWriter, or None when not written
-        self.runs = {}              # run number -> the router's Run of each file
+        self.run_of = {}            # run number -> the router's Run of each file
         self.unflushed = {}         # run number -> BagWriter with an open chunk
         self.closing = {}           # run numbers whose chunk closes after these actions
         self.period_closed = {}     # run number -> when its chunk last closed for its age
@@ -201,7 +201,7 @@ class RecorderCore:
         if writer is not None:
             if now_ns - self.outside_opened_ns >= self.settings.outside_file_duration * NS:
                 self._close_outside('rolled over: outside_file_duration')
-            elif self._due(writer, now_ns, self.timing.outside_flush_age):
+            elif self._outside_due(writer, now_ns):
                 self._flush_outside()
 
     def finish(self, now_ns):
@@ -237,7 +237,7 @@ class RecorderCore:
         """
         due = writer.pending_since_ns + self.timing.flush_age
         last = self.period_closed.get(number)
-        return due if last is None else max(due, last + int(self.settings.flush_period * NS))
+        return due if last is None else max(due, last + self.timing.period)
 
     def _run_due(self, number, writer, now_ns):
         return writer.pending_since_ns is not None and now_ns >= self._run_due_ns(number, writer)
@@ -248,10 +248,9 @@ class RecorderCore:
             return False
         return run.ended_ns is None or not self.router.stream_passed(run.end_ns, now_ns)
 
-    def _due(self, writer, now_ns, age=None):
+    def _outside_due(self, writer, now_ns):
         pending = writer.pending_since_ns
-        return pending is not None and now_ns - pending >= (
-            self.timing.flush_age if age is None else age)
+        return pending is not None and now_ns - pending >= self.timing.outside_flush_age
 
     # -- acting ------------------------------------------------------------------
 
@@ -316,7 +315,7 @@ class RecorderCore:
         writer = self._new_writer(mcap_io.run_file_name(run.label, run.opened_ns),
                                   f'run of goal {label}')
         self.files[run.number] = writer
-        self.runs[run.number] = run
+        self.run_of[run.number] = run
         if writer is not None:
             self.log('info', f'recording goal {label} to {writer.path}')
 
@@ -342,7 +341,7 @@ class RecorderCore:
         if periodic:
             self.period_closed[number] = self.now_ns
         try:
-            for action in self.router.release(self.runs[number], self.now_ns):
+            for action in self.router.release(self.run_of[number], self.now_ns):
                 self._channel(writer, action.item)      # the run's own stream messages
             writer.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
@@ -359,7 +358,7 @@ class RecorderCore:
         self.unflushed.pop(run.number, None)
         self.closing.pop(run.number, None)
         self.period_closed.pop(run.number, None)
-        self.runs.pop(run.number, None)
+        self.run_of.pop(run.number, None)
         writer = self.files.pop(run.number, None)
         if writer is None:
             return
@@ -422,7 +421,7 @@ class RecorderCore:
         self._outside_here[key] += 1
         if writer.size >= self.settings.outside_file_size:
             self._close_outside('rolled over: outside_file_size')
-        elif self._due(writer, self.now_ns, self.timing.outside_flush_age):
+        elif self._outside_due(writer, self.now_ns):
             self._flush_outside()
 
     def _flush_outside(self):
