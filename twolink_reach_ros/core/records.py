@@ -131,7 +131,9 @@ class StatusRecord(Record):
     velocity: object = _doc('the state at the event [rad/s]')
     final_position_error: object = _doc('done: |position - last point| per joint [rad]')
     final_velocity_error: object = _doc('done: |velocity| per joint [rad/s]')
-    joint_states_published: object = _doc('joint states published during the motion')
+    joint_states_published: object = _doc(
+        'joint states published during the motion (not the one at its start when that one '
+        'ended the motion before: it belongs to that one)')
     wall_duration: object = _doc('wall time the motion took [s]')
     lateness: object = _doc('moving (and aborted): how long after its non-zero header.stamp '
                             'the trajectory arrived [s], negative when before it; null for a '

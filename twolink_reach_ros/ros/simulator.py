@@ -151,8 +151,13 @@ class Simulator(Node):
         """Open and close the window of joint states that belong to the motion."""
         for status in statuses:
             if status.state == 'moving':
+                # the state of its start instant, published already, is the motion's
+                # first unless it ended the motion before (back to back): a recording
+                # gives a shared boundary state to the run that ends there
+                previous_end = self.window[1] if self.window is not None else None
                 self.window = [status.stamp_ns, None]
-                self.published_in_motion = int(self.last_published_ns == status.stamp_ns)
+                self.published_in_motion = int(self.last_published_ns == status.stamp_ns
+                                               and previous_end != status.stamp_ns)
                 self.motion_wall_start = time.monotonic()
             elif status.state in ('done', 'preempted') and self.window is not None:
                 self.window[1] = status.stamp_ns
