@@ -386,3 +386,19 @@ def test_a_newer_trajectory_drops_the_waiting_ones_that_start_after_it():
     statuses = run_to_end(core, received(motion, 'now'))   # stamp zero: starts now
     assert not core.pending and [(s.goal_id, s.state) for s in statuses] == [
         ('now', 'moving'), ('now', 'done')]
+
+
+def test_a_zero_length_motion_is_done_when_the_next_trajectory_comes_at_its_instant():
+    # the arm at its target already: a goal there is a motion of duration 0; the next
+    # goal's trajectory can arrive before the integration steps again
+    p = ALL['case_a']
+    core = new_core(p)
+    here = plan_goal(p, (0.0, 0.0), (0.0, 0.0)).motion
+    assert here.T == 0.0
+    now = core.time_ns
+    assert [s.state for s in core.receive(received(here, 'still'))] == ['moving']
+    away = plan_goal(p, (0.0, 0.0), (0.3, 0.1)).motion
+    statuses = core.receive(received(away, 'away'))
+    assert [(s.goal_id, s.state, s.stamp_ns) for s in statuses] == [
+        ('still', 'done', now), ('away', 'moving', now)]
+    assert statuses[0].final_position_error == [0.0, 0.0]

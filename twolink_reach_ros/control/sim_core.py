@@ -309,6 +309,12 @@ class SimulatorCore:
         return self._activate(trajectory, start, lateness)
 
     def _activate(self, trajectory, start, lateness=None):
+        statuses = []
+        ended = self.running
+        if ended is not None and ended.start_ns + ended.trajectory.duration_ns <= self.time_ns:
+            # it ends now (a zero-length motion, the arm at its target already) and the
+            # integration has not stepped since: it is done, not preempted
+            statuses += self._finish()
         before = (tuple(self.state.position), tuple(self.state.velocity))
         first = trajectory.desired(0, before)[0]
         # where the arm was at the trajectory's start: a preempting trajectory that
@@ -326,10 +332,10 @@ class SimulatorCore:
             # would be executed open loop from here and end elsewhere
             if self.paused == trajectory.goal_id:
                 self.paused = None      # its goal ends here: aborted
-            return [self._status(trajectory.goal_id, 'aborted', lateness=lateness, reason=(
-                f'its start is {distance:.3g} rad from the simulated state '
-                f'(trajectory_start_tolerance {tolerance:g} rad)'))]
-        statuses = []
+            why = (f'its start is {distance:.3g} rad from the simulated state '
+                   f'(trajectory_start_tolerance {tolerance:g} rad)')
+            return statuses + [self._status(trajectory.goal_id, 'aborted', lateness=lateness,
+                                            reason=why)]
         # the goal that moves now: the running one's, or the one paused between two of its
         # trajectories
         current = run.trajectory.goal_id if run is not None else self.paused
