@@ -26,7 +26,7 @@ import shutil
 import warnings
 
 #: The modules of twolink_reach_ros/core that have a compiled kernel.
-KERNELS = ('minimum_time', 'relay', 'domain', 'moving_start')
+KERNELS = ('minimum_time', 'relay', 'domain', 'moving_start', 'full_model')
 
 
 def digest(source):
