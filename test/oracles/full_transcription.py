@@ -1,0 +1,416 @@
+"""
+A direct transcription of the full model's minimum-time problem (CasADi + IPOPT).
+
+A test reference, independent of the package's planner and of its plant
+(twolink_reach_ros.core.plant): only the arm's parameters are read from
+:class:`ArmParameters`. The dynamics are derived here from the Lagrangian by
+CasADi's own differentiation:
+
+- kinematics (the paper's absolute angles phi1, phi2 from the x axis):
+  O2 = L (cos phi1, sin phi1), link 2's centre of mass
+  C = O2 + d (cos phi2, sin phi2), with d = ``com_offset`` along link 2;
+- kinetic energy T = 1/2 I1 phi1'^2 + 1/2 m2 |C'|^2 + 1/2 (I2 - m2 d^2) phi2'^2
+  (I1 about O1, I2 about O2, so I2 - m2 d^2 about C), C' by CasADi's
+  Jacobian of C; this is 1/2 (I1 + m2 L^2) phi1'^2 + k cos(phi2 - phi1)
+  phi1' phi2' + 1/2 I2 phi2'^2 with k = m2 d L; no potential energy (the
+  plane is horizontal);
+- generalized forces: the gradient in the velocities of the drives' power
+  M1 phi1' + M2 (phi2' - phi1'), less that of the Rayleigh function
+  1/2 b1 q1'^2 + 1/2 b2 q2'^2 of optional viscous friction at the joints
+  (q1' = phi1', q2' = phi2' - phi1');
+- Lagrange's equations H(phi) phi'' + h(phi, phi') = Q with the mass matrix
+  H the Hessian of T in the velocities and
+  h = d/dphi (dT/dphi') phi' - dT/dphi.
+
+The problem: minimise the final time T over joint torques |Mi| <= Mi^0
+(2.4), with |phi_i'| <= a_i (2.5) (or without, ``velocity_limits=False``),
+from a given position and velocity to a target at rest, or, without a
+target (a stop), to rest anywhere.
+
+The discretisation: N intervals of the horizon (uniform by default, or at
+given fractions of T), the torques constant on each, the state on each by
+Hermite-Simpson collocation (separated form: the states at the nodes and
+at the intervals' middles are unknowns). The velocity limits hold at the
+nodes and the middles (between them a torque that holds a limit, constant
+here, lets the velocity bulge by a few 1e-6 relative). Hermite-Simpson is
+fourth order on each interval, where the motion is smooth: the state
+error is about (T / N)^4 times the motion's fifth derivative. The grid's
+own error is that of the switching instants that fall inside an interval,
+where the grid takes an intermediate torque: about (T / N)^2 per
+switching, second order but not smooth in N (Richardson extrapolation
+does not apply). A coarse grid's solution starts the fine one when no
+guess is given.
+
+All numbers are SI and in the paper's absolute angles; inside, the problem
+is solved in the dimensionless variables of (2.6) (time in units of
+sqrt(m2 L^2 / M2^0), torques in units of their limits), which IPOPT
+prefers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import functools
+import math
+import time
+from typing import Any, Callable, Optional, Sequence
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from twolink_reach_ros.core.params import ArmParameters
+
+#: The default number of intervals of the grid.
+DEFAULT_INTERVALS = 400
+
+#: The intervals of the first, coarse solve that a fine one starts from
+#: when no guess is given (the fine solve then needs few iterations).
+COARSE_INTERVALS = 50
+
+#: IPOPT's tolerances of the constraints and of complementarity
+#: (``constr_viol_tol``, ``compl_inf_tol``): the barrier's slack on the many
+#: active torque bounds lengthens T by about 30 times this, relative, far
+#: below the grid's error.
+IPOPT_TOLERANCE = 1e-12
+
+#: IPOPT's overall tolerance ``tol`` (in effect that of the dual
+#: infeasibility): the optimal controls are not unique where a torque does
+#: not bind, and a tighter one costs hundreds of iterations along those
+#: directions without changing T.
+DUAL_TOLERANCE = 1e-10
+
+#: The statuses of IPOPT that mean a solution.
+SOLVED = ('Solve_Succeeded', 'Solved_To_Acceptable_Level')
+
+Array = NDArray[np.float64]
+
+
+class TranscriptionError(RuntimeError):
+    """IPOPT found no solution (infeasible, diverged or out of iterations)."""
+
+    def __init__(self, message: str, result: 'Transcription') -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Guess:
+    """
+    An initial guess: the horizon T [s] and the motion on it.
+
+    ``state(t)`` returns (phi1, phi2, phi1', phi2') [rad, rad/s] at t in
+    [0, T]; ``torques(t)`` returns (M1, M2) [N m] (None: zero torques).
+    """
+
+    T: float
+    state: Callable[[float], Sequence[float]]
+    torques: Optional[Callable[[float], Sequence[float]]] = None
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """
+    The grid optimum, SI units and the paper's absolute angles.
+
+    ``T`` [s]: the minimum time on the grid; ``times`` (N + 1,) [s]: the
+    nodes; ``controls`` (N, 2) [N m]: the joint torques (M1, M2), constant
+    on each interval [times[i], times[i + 1]); ``states`` (N + 1, 4): (phi1,
+    phi2, phi1', phi2') at the nodes, ``midpoints`` (N, 4) at the intervals'
+    middles; ``status``: IPOPT's return status, ``success`` whether it is a
+    solution; ``iterations``: IPOPT's (of this grid's solve);
+    ``solve_time``, ``cpu_time`` [s]: wall and process time of the whole
+    call (the coarse solve and the build included).
+    """
+
+    T: float
+    times: Array
+    controls: Array
+    states: Array
+    midpoints: Array
+    status: str
+    success: bool
+    iterations: int
+    solve_time: float
+    cpu_time: float
+
+    @property
+    def intervals(self) -> int:
+        """Return the number N of intervals."""
+        return int(self.controls.shape[0])
+
+    def torques(self, t: float) -> tuple[float, float]:
+        """Return (M1, M2) [N m] at ``t`` [s]: the interval's (the last one's from T on)."""
+        i = int(np.searchsorted(self.times, t, side='right')) - 1
+        i = min(max(i, 0), self.intervals - 1)
+        return float(self.controls[i, 0]), float(self.controls[i, 1])
+
+    def state(self, t: float) -> Sequence[float]:
+        """Return (phi1, phi2, phi1', phi2') at ``t`` [s], interpolated linearly (for guesses)."""
+        middles = 0.5 * (self.times[1:] + self.times[:-1])
+        grid = np.empty(2 * self.intervals + 1)
+        grid[0::2], grid[1::2] = self.times, middles
+        values = np.empty((2 * self.intervals + 1, 4))
+        values[0::2], values[1::2] = self.states, self.midpoints
+        return [float(np.interp(t, grid, values[:, j])) for j in range(4)]
+
+    def as_guess(self) -> Guess:
+        """Return this solution as the initial guess of another grid."""
+        return Guess(self.T, self.state, self.torques)
+
+
+def lagrangian_dynamics(arm: ArmParameters, com_offset: float,
+                        viscous_friction: tuple[float, float] = (0.0, 0.0)) -> ca.Function:
+    """
+    Return the CasADi function f(x, M) -> x' of the full model, SI units.
+
+    x = (phi1, phi2, phi1', phi2') [rad, rad/s], M = (M1, M2) [N m]; the
+    equations are derived from the Lagrangian (module docstring).
+    """
+    phi = ca.SX.sym('phi', 2)
+    w = ca.SX.sym('w', 2)
+    torque = ca.SX.sym('M', 2)
+    length, m2, d = arm.link_length, arm.link2_mass, com_offset
+    o2 = length * ca.vertcat(ca.cos(phi[0]), ca.sin(phi[0]))
+    centre = o2 + d * ca.vertcat(ca.cos(phi[1]), ca.sin(phi[1]))
+    centre_velocity = ca.jtimes(centre, phi, w)
+    kinetic = (0.5 * arm.inertia1 * w[0] ** 2
+               + 0.5 * m2 * ca.dot(centre_velocity, centre_velocity)
+               + 0.5 * (arm.inertia2 - m2 * d * d) * w[1] ** 2)
+    joint_velocity = ca.vertcat(w[0], w[1] - w[0])                 # q' = (phi1', phi2' - phi1')
+    power = torque[0] * joint_velocity[0] + torque[1] * joint_velocity[1]
+    b1, b2 = viscous_friction
+    rayleigh = 0.5 * b1 * joint_velocity[0] ** 2 + 0.5 * b2 * joint_velocity[1] ** 2
+    generalized = ca.gradient(power, w) - ca.gradient(rayleigh, w)
+    momentum = ca.gradient(kinetic, w)
+    mass = ca.jacobian(momentum, w)
+    velocity_products = ca.jtimes(momentum, phi, w) - ca.gradient(kinetic, phi)
+    rhs = generalized - velocity_products
+    det = mass[0, 0] * mass[1, 1] - mass[0, 1] * mass[1, 0]       # > 0: I2 - m2 d^2 > 0
+    acceleration = ca.vertcat(mass[1, 1] * rhs[0] - mass[0, 1] * rhs[1],
+                              mass[0, 0] * rhs[1] - mass[1, 0] * rhs[0]) / det
+    x = ca.vertcat(phi, w)
+    return ca.Function('full_model', [x, torque], [ca.vertcat(w, acceleration)],
+                       ['x', 'M'], ['xdot'])
+
+
+def _defects(arm: ArmParameters, com_offset: float,
+             viscous_friction: tuple[float, float]) -> ca.Function:
+    """
+    Return the Hermite-Simpson defects of one interval, dimensionless (2.6).
+
+    D(y, y_mid, y_next, u, h) -> 8 residuals, zero when the quadratic
+    through the three states' slopes interpolates (separated form); y =
+    (phi1, phi2, tau phi1', tau phi2'), u = (M1 / M1^0, M2 / M2^0), constant
+    over the interval, h its dimensionless length.
+    """
+    f = lagrangian_dynamics(arm, com_offset, viscous_friction)
+    tau = arm.time_scale
+    unit = ca.DM([arm.max_torque1, arm.max_torque2])
+    y, middle, following = ca.SX.sym('y', 4), ca.SX.sym('y_mid', 4), ca.SX.sym('y_next', 4)
+    u = ca.SX.sym('u', 2)
+    h = ca.SX.sym('h')
+
+    def rate(state: ca.SX) -> ca.SX:
+        physical = ca.vertcat(state[0:2], state[2:4] / tau)
+        xdot = f(physical, unit * u)
+        return ca.vertcat(state[2:4], tau * tau * xdot[2:4])
+
+    g0, g_mid, g1 = rate(y), rate(middle), rate(following)
+    interpolation = middle - 0.5 * (y + following) - h / 8.0 * (g0 - g1)
+    quadrature = following - y - h / 6.0 * (g0 + 4.0 * g_mid + g1)
+    return ca.Function('hermite_simpson', [y, middle, following, u, h],
+                       [ca.vertcat(interpolation, quadrature)])
+
+
+def _pair(name: str, value: Sequence[float]) -> tuple[float, float]:
+    pair = tuple(float(v) for v in value)
+    if len(pair) != 2 or not all(math.isfinite(v) for v in pair):
+        raise ValueError(f'{name} must be two finite numbers, got {value!r}')
+    return pair[0], pair[1]
+
+
+def _grid(grid: Optional[Sequence[float]], intervals: int) -> Array:
+    if grid is None:
+        if intervals < 1:
+            raise ValueError(f'intervals must be positive, got {intervals!r}')
+        return np.linspace(0.0, 1.0, intervals + 1)
+    fractions = np.asarray(grid, dtype=float)
+    if (fractions.ndim != 1 or fractions.size < 2 or fractions[0] != 0.0
+            or fractions[-1] != 1.0 or not np.all(np.diff(fractions) > 0.0)):
+        raise ValueError('grid must be increasing fractions of T from 0.0 to 1.0')
+    return fractions
+
+
+def crude_guess(arm: ArmParameters, start: tuple[float, float],
+                start_velocity: tuple[float, float],
+                target: Optional[tuple[float, float]]) -> Guess:
+    """
+    Return a guess that knows nothing of the solution.
+
+    T: the larger of the links' bang-bang times alone (each link as a
+    double integrator under its own torque limit, inertia I1 + m2 L^2 and
+    I2) and their cruise times at the velocity limits, doubled; the
+    positions straight from the start to the end, the velocities their
+    constant rate, zero torques.
+    """
+    end = start if target is None else target
+    inertia = (arm.inertia_psi, arm.inertia2)
+    limit = (arm.max_torque1, arm.max_torque2)
+    speed = (arm.max_velocity1, arm.max_velocity2)
+    times = [1e-3 * arm.time_scale]
+    for i in range(2):
+        distance = abs(end[i] - start[i])
+        times.append(2.0 * math.sqrt(inertia[i] * distance / limit[i]))
+        times.append(distance / speed[i])
+        times.append(inertia[i] * abs(start_velocity[i]) / limit[i])     # braking alone
+    horizon = 2.0 * max(times)
+    rate = ((end[0] - start[0]) / horizon, (end[1] - start[1]) / horizon)
+
+    def state(t: float) -> tuple[float, float, float, float]:
+        return (start[0] + rate[0] * t, start[1] + rate[1] * t, rate[0], rate[1])
+    return Guess(horizon, state)
+
+
+@functools.lru_cache(maxsize=16)
+def _solver(arm: ArmParameters, com_offset: float, friction: tuple[float, float],
+            fractions: tuple[float, ...], max_iterations: int) -> ca.Function:
+    """
+    Return IPOPT on the grid's program (built once per arm, d and grid).
+
+    Unknowns: the dimensionless T, the states at the nodes and the middles,
+    the controls and the interval lengths h_i (= T (f_{i+1} - f_i), linear
+    constraints: each interval's defects then depend on its own unknowns
+    alone, which keeps the Hessian block-banded). Start, target and limits
+    are bounds, set per solve.
+    """
+    intervals = len(fractions) - 1
+    defects = _defects(arm, com_offset, friction)
+    horizon = ca.MX.sym('T')             # dimensionless T
+    y = ca.MX.sym('y', 4, intervals + 1)
+    middle = ca.MX.sym('y_mid', 4, intervals)
+    u = ca.MX.sym('u', 2, intervals)
+    steps = ca.MX.sym('h', 1, intervals)
+    widths = ca.DM(np.diff(np.asarray(fractions))).T
+    residuals = defects.map(intervals)(y[:, :-1], middle, y[:, 1:], u, steps)
+    unknowns = ca.vertcat(horizon, ca.vec(y), ca.vec(middle), ca.vec(u), steps.T)
+    problem = {'x': unknowns, 'f': horizon,
+               'g': ca.vertcat(ca.vec(residuals), (steps - horizon * widths).T)}
+    ipopt: dict[str, Any] = {
+        'print_level': 0, 'sb': 'yes', 'tol': DUAL_TOLERANCE,
+        'constr_viol_tol': IPOPT_TOLERANCE, 'compl_inf_tol': IPOPT_TOLERANCE,
+        'acceptable_iter': 0,
+        'max_iter': max_iterations, 'mu_strategy': 'adaptive',
+        # the bounds are the problem's (the start, the end, the limits): not relaxed
+        'bound_relax_factor': 0.0}
+    return ca.nlpsol('full_transcription', 'ipopt', problem,
+                     {'print_time': False, 'ipopt': ipopt})
+
+
+def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
+               start_velocity: Sequence[float] = (0.0, 0.0),
+               target: Optional[Sequence[float]] = None,
+               intervals: int = DEFAULT_INTERVALS, *,
+               velocity_limits: bool = True, guess: Optional[Guess] = None,
+               grid: Optional[Sequence[float]] = None,
+               viscous_friction: Sequence[float] = (0.0, 0.0),
+               max_iterations: int = 3000, check: bool = True) -> Transcription:
+    """
+    Solve the full model's minimum-time problem on an N-interval grid.
+
+    ``arm``: masses, inertias, limits (its ``joint2_angle`` is ignored: all
+    angles are the paper's absolute ones); ``com_offset`` d [m];
+    ``start`` [rad], ``start_velocity`` [rad/s]; ``target`` [rad] to arrive at
+    rest, or None for a stop (rest anywhere). ``velocity_limits`` False drops
+    (2.5). ``guess``: an initial guess; without one a COARSE_INTERVALS grid
+    is solved first from :func:`crude_guess` and its solution starts this
+    one. ``grid``: the node fractions of T (default N + 1 uniform ones;
+    given, it sets N); ``viscous_friction`` (b1, b2) [N m s/rad] at the
+    joints. Raises :class:`TranscriptionError` (with the result) when IPOPT
+    finds no solution, unless ``check`` is False; ValueError for bad
+    arguments.
+    """
+    wall, cpu = time.perf_counter(), time.process_time()
+    start_pair = _pair('start', start)
+    velocity = _pair('start_velocity', start_velocity)
+    goal = None if target is None else _pair('target', target)
+    d = float(com_offset)
+    if not (math.isfinite(d) and arm.inertia2 - arm.link2_mass * d * d > 0.0):
+        raise ValueError(f'com_offset = {com_offset!r} m needs I2 - m2 d^2 > 0')
+    friction = _pair('viscous_friction', viscous_friction)
+    fractions = _grid(grid, intervals)
+    intervals = fractions.size - 1
+    tau = arm.time_scale
+    limits = np.array([arm.max_velocity1, arm.max_velocity2]) * tau
+    y0 = np.array([*start_pair, velocity[0] * tau, velocity[1] * tau])
+    if velocity_limits and np.any(np.abs(y0[2:]) > limits * (1.0 + 1e-12)):
+        raise ValueError(f'start_velocity {velocity} is beyond the velocity limits '
+                         f'({arm.max_velocity1}, {arm.max_velocity2}) rad/s')
+    if guess is None:
+        guess = crude_guess(arm, start_pair, velocity, goal)
+        if intervals > COARSE_INTERVALS:
+            guess = transcribe(arm, d, start_pair, velocity, goal, COARSE_INTERVALS,
+                               velocity_limits=velocity_limits, guess=guess,
+                               viscous_friction=friction,
+                               max_iterations=max_iterations).as_guess()
+
+    # bounds: the start fixed, the end at rest (at the target), torques, velocities
+    inf = np.inf
+    y_low = np.full((4, intervals + 1), -inf)
+    y_high = np.full((4, intervals + 1), inf)
+    m_low = np.full((4, intervals), -inf)
+    m_high = np.full((4, intervals), inf)
+    if velocity_limits:
+        y_low[2:, :] = m_low[2:, :] = -limits[:, None]
+        y_high[2:, :] = m_high[2:, :] = limits[:, None]
+    y_low[:, 0] = y_high[:, 0] = y0
+    y_low[2:, -1] = y_high[2:, -1] = 0.0
+    if goal is not None:
+        y_low[0:2, -1] = y_high[0:2, -1] = goal
+    lower = np.concatenate(([1e-9], y_low.ravel(order='F'), m_low.ravel(order='F'),
+                            -np.ones(2 * intervals), np.zeros(intervals)))
+    upper = np.concatenate(([inf], y_high.ravel(order='F'), m_high.ravel(order='F'),
+                            np.ones(2 * intervals), np.full(intervals, inf)))
+
+    # the initial guess, sampled at the nodes and middles (torques at the middles)
+    t_guess = max(float(guess.T), 1e-6 * tau)
+    nodes = fractions * t_guess
+    middles = 0.5 * (nodes[1:] + nodes[:-1])
+    y_guess = np.array([guess.state(t) for t in nodes], dtype=float).T
+    m_guess = np.array([guess.state(t) for t in middles], dtype=float).T
+    y_guess[2:, :] *= tau
+    m_guess[2:, :] *= tau
+    if guess.torques is None:
+        u_guess = np.zeros((2, intervals))
+    else:
+        u_guess = np.array([guess.torques(t) for t in middles], dtype=float).T
+        u_guess /= np.array([[arm.max_torque1], [arm.max_torque2]])
+    initial = np.concatenate(([t_guess / tau], y_guess.ravel(order='F'),
+                              m_guess.ravel(order='F'), u_guess.ravel(order='F'),
+                              np.diff(fractions) * t_guess / tau))
+    initial = np.clip(initial, lower, upper)
+
+    solver = _solver(arm, d, friction, tuple(float(f) for f in fractions), max_iterations)
+    solution = solver(x0=initial, lbx=lower, ubx=upper, lbg=0.0, ubg=0.0)
+    stats = solver.stats()
+    status = str(stats['return_status'])
+    x = np.asarray(solution['x'], dtype=float).ravel()
+    T = float(x[0]) * tau
+    nodes_end = 1 + 4 * (intervals + 1)
+    middles_end = nodes_end + 4 * intervals
+    states = x[1:nodes_end].reshape((intervals + 1, 4))
+    midpoints = x[nodes_end:middles_end].reshape((intervals, 4))
+    states[:, 2:] /= tau
+    midpoints[:, 2:] /= tau
+    controls = x[middles_end:middles_end + 2 * intervals].reshape((intervals, 2))
+    controls *= np.array([arm.max_torque1, arm.max_torque2])
+    result = Transcription(T=T, times=fractions * T, controls=controls, states=states,
+                           midpoints=midpoints, status=status, success=status in SOLVED,
+                           iterations=int(stats['iter_count']),
+                           solve_time=time.perf_counter() - wall,
+                           cpu_time=time.process_time() - cpu)
+    if check and not result.success:
+        raise TranscriptionError(f'IPOPT: {status} after {result.iterations} iterations '
+                                 f'(start {start_pair}, velocity {velocity}, target {goal}, '
+                                 f'com_offset {d} m, N = {intervals})', result)
+    return result
