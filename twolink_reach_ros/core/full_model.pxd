@@ -20,10 +20,20 @@ cdef double _E3[12]
 cdef double _E5[12]
 cdef double _D[64]
 
-@cython.locals(s=cython.double, kc=cython.double, r1=cython.double, r2=cython.double,
-               a1=cython.double)
+@cython.locals(out=cython.double[2])
 cpdef tuple accelerations(double inertia_psi, double inertia2, double k, double phi1,
                           double phi2, double w1, double w2, double q1, double q2)
+
+@cython.locals(r1=cython.double, r2=cython.double, a1=cython.double)
+cdef void _solve(double inertia_psi, double inertia2, double ks, double kc, double w1,
+                 double w2, double q1, double q2, double* out, int at)
+
+@cython.locals(s=cython.double, c=cython.double, ks=cython.double, kc=cython.double,
+               held1=cython.bint, held2=cython.bint, j=cython.int, acc1=cython.double,
+               acc2=cython.double, g=cython.double, den=cython.double, det=cython.double,
+               e1=cython.double, e2=cython.double, g1=cython.double, g2=cython.double)
+cdef void _arc_law(double J, double I2, double k, int c1, int c2, double m1, double m2,
+                   double p1, double p2, double w1, double w2, bint jac, double* law)
 
 @cython.locals(rate=cython.double)
 cdef double _initial_step(double w1, double w2, double acc1, double acc2, double tol)
@@ -33,7 +43,7 @@ cdef class Flow:
     cdef public double J, I2, M, a1, a2, k, tol
     cdef public int n, ntheta, nsteps, failed, cached
     cdef public bint frozen
-    cdef public double frozen_err
+    cdef public double frozen_err, wild1, wild2
     cdef double sched[8192]
     cdef int sched_first[65]
     cdef public int code1[64]
@@ -65,13 +75,7 @@ cdef class Flow:
     @cython.locals(i=cython.int)
     cpdef void set_arcs(self, int n, codes1, codes2, free1, free2, int ntheta)
 
-    @cython.locals(J=cython.double, I2=cython.double, k=cython.double, c1=cython.int,
-                   c2=cython.int, law=cython.p_double, s=cython.double, c=cython.double,
-                   ks=cython.double, kc=cython.double, held1=cython.bint, held2=cython.bint,
-                   m1=cython.double, m2=cython.double, j=cython.int, acc1=cython.double,
-                   acc2=cython.double, g=cython.double, den=cython.double, r1=cython.double,
-                   r2=cython.double, det=cython.double, e1=cython.double, e2=cython.double,
-                   g1=cython.double, g2=cython.double)
+    @cython.locals(c1=cython.int, c2=cython.int, m1=cython.double, m2=cython.double)
     cpdef void evaluate(self, int i, double p1, double p2, double w1, double w2, bint jac)
 
     @cython.locals(J=cython.double, I2=cython.double, k=cython.double, c1=cython.int,
@@ -147,26 +151,48 @@ cdef bint _cholesky(double* a, int n, int lda)
 cdef void _cholesky_solve(double* a, int n, int lda, double* b, int off)
 
 
+cdef class Trajectory:
+    cdef public double J, I2, M, k, T
+    cdef public int n, count
+    cdef public list codes1, codes2, starts, m1, m2, step_arc, step_t, step_h, coefficients
+    cdef double law[16]
+    cdef double out[8]
+
+    @cython.locals(lo=cython.int, hi=cython.int, mid=cython.int)
+    cpdef int locate(self, double t)
+
+    @cython.locals(h=cython.double, x=cython.double, base=cython.int, c=list,
+                   out=cython.p_double, j=cython.int, acc=cython.double, i=cython.int)
+    cpdef void evaluate(self, double t, int k)
+
+    @cython.locals(k=cython.int, j=cython.int)
+    cpdef tuple at(self, double t)
+
+    @cython.locals(result=list, k=cython.int, j=cython.int, t=cython.double)
+    cpdef list sample(self, times)
+
+
 cdef class QP:
-    cdef public int n, m, meq, nact
+    cdef public int n, m, meq, nact, its
     cdef double hnp
-    cdef public double G[9216]
-    cdef double L[9216]
-    cdef public double g[96]
-    cdef public double rows[24576]
-    cdef public double rhs[256]
-    cdef public double d[96]
-    cdef public double u[256]
-    cdef public int active[96]
-    cdef int is_active[256]
-    cdef double hn[9216]
-    cdef double nhn[9216]
-    cdef double z[96]
-    cdef double r[96]
-    cdef double w[96]
-    cdef double v[96]
-    cdef double kkt[36864]
-    cdef double kkt_rhs[192]
+    cdef public double G[25600]
+    cdef double L[25600]
+    cdef public double g[160]
+    cdef public double rows[81920]
+    cdef public double rhs[512]
+    cdef public double d[160]
+    cdef public double u[512]
+    cdef public int active[160]
+    cdef int is_active[512]
+    cdef double hn[25600]
+    cdef double nhn[25600]
+    cdef double z[160]
+    cdef double r[160]
+    cdef double w[160]
+    cdef double v[160]
+    cdef double kkt[102400]
+    cdef double kkt_rhs[320]
+    cdef double hn2[25600]
 
     @cython.locals(n=cython.int, q=cython.int, size=cython.int, K=cython.p_double,
                    rhs=cython.p_double, r=cython.int, c=cython.int, a=cython.int, j=cython.int)
@@ -201,7 +227,8 @@ cdef class Planner:
     cdef public QP qp
     cdef public double J, I2, M, a1, a2, k
     cdef public int n, nt, neq, npc, nentry, iterations, passes, status
-    cdef public bint stop, objective, trace
+    cdef public bint stop, objective, trace, elastic, tied, newton
+    cdef public double rho_e
     cdef public double tol, rho, end_error, violation, T
     cdef public double worst, worst_s
     cdef public int worst_arc, worst_c1, worst_c2
@@ -264,6 +291,21 @@ cdef class Planner:
                    viol=cython.double, npc=cython.int, q=cython.int, v=cython.double)
     cdef bint _assemble(self, double* theta, bint refine)
 
+    @cython.locals(nt=cython.int, j=cython.int, ok=cython.bint, E=list, A=list, G=list,
+                   GA=list, c=cython.int, slot=cython.int, col=cython.int)
+    cpdef tuple constraint_arrays(self, theta)
+
+    @cython.locals(j=cython.int, c=cython.int)
+    cpdef void set_multipliers(self, u_eq, u_slot)
+
+    @cython.locals(j=cython.int)
+    cpdef void set_theta(self, theta)
+
+    @cython.locals(out=list, i=cython.int)
+    cpdef list bounds(self)
+
+    cpdef void refreeze(self)
+
     @cython.locals(flow=Flow, lo=cython.int, hi=cython.int, mid=cython.int)
     cdef int _step_at(self, int i, double s)
 
@@ -293,11 +335,15 @@ cdef class Planner:
 
     @cython.locals(qp=QP, nt=cython.int, j=cython.int, col=cython.int, m=cython.int,
                    c=cython.int, i=cython.int, joint=cython.int, bound=cython.double,
-                   sign=cython.int, cc=cython.int)
-    cdef void _build_qp(self)
+                   sign=cython.int, cc=cython.int, ne=cython.int, npc=cython.int,
+                   nx=cython.int, r=cython.int)
+    cdef void _build_qp(self, bint elastic)
 
     @cython.locals(nt=cython.int, j=cython.int, col=cython.int)
     cdef void _reset_hessian(self)
+
+    @cython.locals(flow=Flow, i=cython.int, j=cython.int)
+    cdef void _clamp(self)
 
     @cython.locals(nt=cython.int, ne=cython.int, r=cython.int, c=cython.int, acc=cython.double,
                    col=cython.int, i=cython.int)
@@ -320,8 +366,9 @@ cdef class Planner:
                    i=cython.int, pen=cython.double, alpha=cython.double,
                    accepted=cython.bint, ls=cython.int, phi=cython.double, sb=cython.double,
                    sy=cython.double, r=cython.int, acc=cython.double, damp=cython.double,
-                   sr=cython.double, exact=cython.bint, poor=cython.int,
-                   restorations=cython.int)
+                   sr=cython.double, exact=cython.bint, poor=cython.int, ok_trace=cython.bint,
+                   t_trace=cython.double, reach=cython.double, gain=cython.double,
+                   slow=cython.int, last_step=cython.double)
     cpdef int sqp(self, int max_iter, double tol_end)
 
     @cython.locals(flow=Flow, n=cython.int, lam=cython.p_double, m_end=cython.int,
@@ -348,6 +395,26 @@ cdef class Planner:
     @cython.locals(banned=list, pending=tuple, last=cython.int, rnd=cython.int,
                    status=cython.int, worst=cython.double, touched=cython.int, c=cython.int)
     cpdef int solve(self, int rounds, double tol_end, double needle)
+
+    @cython.locals(flow=Flow, j=cython.int, n=cython.int, err=cython.double, e=cython.double,
+                   viol=cython.double, c=cython.int, arcs=list, start=cython.double,
+                   i=cython.int, m1=cython.double, m2=cython.double, steps=list,
+                   idx=cython.int, row=list, r=cython.int, T=cython.double)
+    cpdef Trajectory trajectory(self, double tol)
+
+    cpdef bint pick(self, list banned)
+
+    cpdef void insert(self, int i, double s, int c1, int c2)
+
+    cpdef bint violated(self)
+
+    cpdef void touch_at(self, int c)
+
+    cpdef tuple signature(self)
+
+    cpdef bint cleanup_public(self)
+
+    cpdef bint touch_public(self)
 
     @cython.locals(i=cython.int)
     cdef tuple _signature(self)

@@ -34,6 +34,7 @@ it computes the same numbers.
 """
 
 import math
+import time
 
 from twolink_reach_ros.core import kernel
 
@@ -115,15 +116,113 @@ def accelerations(inertia_psi, inertia2, k, phi1, phi2, w1, w2, q1, q2):
     ``inertia_psi`` = I1 + m2 L^2, ``inertia2`` = I2 (about O2), ``k`` =
     m2 d L, in any consistent units (SI, or the dimensionless (2.6): J, I2,
     d / L); absolute angles and velocities; (q1, q2) = (M1 - M2, M2) plus any
-    other joint forces mapped likewise (friction, in :mod:`plant`). H a = q - h
-    solved by the Schur complement of I2.
+    other joint forces mapped likewise (friction, in :mod:`plant`).
     """
-    s = math.sin(phi2 - phi1)
-    kc = k * math.cos(phi2 - phi1)
-    r1 = q1 + k * s * w2 * w2                            # Q1 - h1, h1 = -k s phi2'^2
-    r2 = q2 - k * s * w1 * w1                            # Q2 - h2, h2 = k s phi1'^2
+    out = [0.0, 0.0]
+    _solve(inertia_psi, inertia2, k * math.sin(phi2 - phi1), k * math.cos(phi2 - phi1),
+           w1, w2, q1, q2, out, 0)
+    return out[0], out[1]
+
+
+def _solve(inertia_psi, inertia2, ks, kc, w1, w2, q1, q2, out, at):
+    """
+    The equations' one home: H a = q - h, solved by the Schur complement of I2.
+
+    ks = k s, kc = k c (s, c of phi2 - phi1); the accelerations into
+    out[at], out[at + 1].
+    """
+    r1 = q1 + ks * w2 * w2                               # Q1 - h1, h1 = -k s phi2'^2
+    r2 = q2 - ks * w1 * w1                               # Q2 - h2, h2 = k s phi1'^2
     a1 = (r1 - kc * r2 / inertia2) / (inertia_psi - kc * kc / inertia2)
-    return a1, (r2 - kc * a1) / inertia2
+    out[at] = a1
+    out[at + 1] = (r2 - kc * a1) / inertia2
+
+
+def _arc_law(J, I2, k, c1, c2, m1, m2, p1, p2, w1, w2, jac, law):
+    """
+    Evaluate an arc's control law at a state into ``law`` (16 numbers, dimensionless).
+
+    Codes c1, c2 (see the module docstring); m1, m2 the torques of joints
+    not held (their bounds or free values). law[0:2] the torques (M1, M2),
+    law[2:4] the accelerations; with ``jac``: law[4:8] and law[8:12] the
+    gradients of phi1'' and phi2'' with respect to (phi1, phi2, phi1',
+    phi2'), law[12:14] and law[14:16] their derivatives with respect to M1
+    and M2 where those are free (code 0). A joint held at its velocity limit
+    has acceleration 0 and the torque the equations give for it.
+    """
+    s = math.sin(p2 - p1)
+    c = math.cos(p2 - p1)
+    ks = k * s
+    kc = k * c
+    held1 = c1 == 2 or c1 == -2
+    held2 = c2 == 2 or c2 == -2
+    for j in range(4, 16):
+        law[j] = 0.0
+    if held1 and held2:                         # both velocities held: the torques that hold them
+        m2 = ks * w1 * w1
+        law[0] = m2 - ks * w2 * w2
+        law[1] = m2
+        law[2] = 0.0
+        law[3] = 0.0
+        return
+    if held1:                                   # phi1'' = 0: eq. 2 gives phi2'', eq. 1 M1
+        acc2 = (m2 - ks * w1 * w1) / I2
+        law[0] = m2 - ks * w2 * w2 + kc * acc2
+        law[1] = m2
+        law[2] = 0.0
+        law[3] = acc2
+        if jac:
+            g = -kc * w1 * w1 / I2              # d phi2'' / dq, q = phi2 - phi1
+            law[8] = -g
+            law[9] = g
+            law[10] = -2.0 * ks * w1 / I2
+            if c2 == 0:
+                law[15] = 1.0 / I2
+        return
+    if held2:                                   # phi2'' = 0: eq. 2 gives M2, the sum phi1''
+        den = J + kc
+        acc1 = (m1 - ks * (w1 * w1 - w2 * w2)) / den
+        law[0] = m1
+        law[1] = kc * acc1 + ks * w1 * w1
+        law[2] = acc1
+        law[3] = 0.0
+        if jac:
+            g = (-kc * (w1 * w1 - w2 * w2) + ks * acc1) / den
+            law[4] = -g
+            law[5] = g
+            law[6] = -2.0 * ks * w1 / den
+            law[7] = 2.0 * ks * w2 / den
+            if c1 == 0:
+                law[12] = 1.0 / den
+        return
+    _solve(J, I2, ks, kc, w1, w2, m1 - m2, m2, law, 2)
+    law[0] = m1
+    law[1] = m2
+    if jac:
+        acc1 = law[2]
+        acc2 = law[3]
+        det = J * I2 - kc * kc
+        # H^-1 = [[I2, -kc], [-kc, J]] / det applied to d(Q - h - H a) / dx
+        e1 = kc * w2 * w2 + ks * acc2           # d / dq
+        e2 = -kc * w1 * w1 + ks * acc1
+        g1 = (I2 * e1 - kc * e2) / det
+        g2 = (J * e2 - kc * e1) / det
+        law[4] = -g1
+        law[5] = g1
+        law[8] = -g2
+        law[9] = g2
+        e2 = -2.0 * ks * w1                     # d / dw1: (0, e2)
+        law[6] = -kc * e2 / det
+        law[10] = J * e2 / det
+        e1 = 2.0 * ks * w2                      # d / dw2: (e1, 0)
+        law[7] = I2 * e1 / det
+        law[11] = -kc * e1 / det
+        if c1 == 0:                             # dQ / dM1 = (1, 0)
+            law[12] = I2 / det
+            law[14] = -kc / det
+        if c2 == 0:                             # dQ / dM2 = (-1, 1)
+            law[13] = (-I2 - kc) / det
+            law[15] = (kc + J) / det
 
 
 class Flow:
@@ -157,6 +256,8 @@ class Flow:
         self.cached = -1
         self.frozen = False
         self.frozen_err = 0.0
+        self.wild1 = 10.0 * a1 + 1.0            # velocities beyond which a trial is abandoned
+        self.wild2 = 10.0 * a2 + 1.0
         if not _COMPILED:                       # (C arrays need no lists)
             self.sched = [0.0] * 8192
             self.sched_first = [0] * 65
@@ -201,27 +302,9 @@ class Flow:
             self.free2[i] = free2[i]
 
     def evaluate(self, i, p1, p2, w1, w2, jac):
-        """
-        Evaluate arc ``i``'s law at a state into ``self.law``.
-
-        law[0:2] the torques (M1, M2), law[2:4] the accelerations; with
-        ``jac``: law[4:8] and law[8:12] the gradients of phi1'' and phi2''
-        with respect to (phi1, phi2, phi1', phi2'), law[12:14] and law[14:16]
-        their derivatives with respect to the arc's free torques M1 and M2
-        (zero where the torque is not free).
-        """
-        J = self.J
-        I2 = self.I2
-        k = self.k
+        """Evaluate arc ``i``'s law at a state into ``self.law`` (:func:`_arc_law`)."""
         c1 = self.code1[i]
         c2 = self.code2[i]
-        law = self.law
-        s = math.sin(p2 - p1)
-        c = math.cos(p2 - p1)
-        ks = k * s
-        kc = k * c
-        held1 = c1 == 2 or c1 == -2
-        held2 = c2 == 2 or c2 == -2
         if c1 == 0:
             m1 = self.theta[self.free1[i]]
         else:
@@ -230,76 +313,7 @@ class Flow:
             m2 = self.theta[self.free2[i]]
         else:
             m2 = float(c2)
-        for j in range(4, 16):
-            law[j] = 0.0
-        if held1 and held2:                     # both velocities held: the torques that hold them
-            m2 = ks * w1 * w1
-            law[0] = m2 - ks * w2 * w2
-            law[1] = m2
-            law[2] = 0.0
-            law[3] = 0.0
-            return
-        if held1:                               # phi1'' = 0: eq. 2 gives phi2'', eq. 1 M1
-            acc2 = (m2 - ks * w1 * w1) / I2
-            law[0] = m2 - ks * w2 * w2 + kc * acc2
-            law[1] = m2
-            law[2] = 0.0
-            law[3] = acc2
-            if jac:
-                g = -kc * w1 * w1 / I2          # d phi2'' / dq, q = phi2 - phi1
-                law[8] = -g
-                law[9] = g
-                law[10] = -2.0 * ks * w1 / I2
-                if c2 == 0:
-                    law[15] = 1.0 / I2
-            return
-        if held2:                               # phi2'' = 0: eq. 2 gives M2, the sum phi1''
-            den = J + kc
-            acc1 = (m1 - ks * (w1 * w1 - w2 * w2)) / den
-            law[0] = m1
-            law[1] = kc * acc1 + ks * w1 * w1
-            law[2] = acc1
-            law[3] = 0.0
-            if jac:
-                g = (-kc * (w1 * w1 - w2 * w2) + ks * acc1) / den
-                law[4] = -g
-                law[5] = g
-                law[6] = -2.0 * ks * w1 / den
-                law[7] = 2.0 * ks * w2 / den
-                if c1 == 0:
-                    law[12] = 1.0 / den
-            return
-        r1 = m1 - m2 + ks * w2 * w2
-        r2 = m2 - ks * w1 * w1
-        acc1 = (r1 - kc * r2 / I2) / (J - kc * kc / I2)
-        acc2 = (r2 - kc * acc1) / I2
-        law[0] = m1
-        law[1] = m2
-        law[2] = acc1
-        law[3] = acc2
-        if jac:
-            det = J * I2 - kc * kc
-            # H^-1 = [[I2, -kc], [-kc, J]] / det applied to d(Q - h - H a) / dx
-            e1 = kc * w2 * w2 + ks * acc2       # d / dq
-            e2 = -kc * w1 * w1 + ks * acc1
-            g1 = (I2 * e1 - kc * e2) / det
-            g2 = (J * e2 - kc * e1) / det
-            law[4] = -g1
-            law[5] = g1
-            law[8] = -g2
-            law[9] = g2
-            e2 = -2.0 * ks * w1                 # d / dw1: (0, e2)
-            law[6] = -kc * e2 / det
-            law[10] = J * e2 / det
-            e1 = 2.0 * ks * w2                  # d / dw2: (e1, 0)
-            law[7] = I2 * e1 / det
-            law[11] = -kc * e1 / det
-            if c1 == 0:                         # dQ / dM1 = (1, 0)
-                law[12] = I2 / det
-                law[14] = -kc / det
-            if c2 == 0:                         # dQ / dM2 = (-1, 1)
-                law[13] = (-I2 - kc) / det
-                law[15] = (kc + J) / det
+        _arc_law(self.J, self.I2, self.k, c1, c2, m1, m2, p1, p2, w1, w2, jac, self.law)
 
     def hold_gradient(self, i, p1, p2, w1, w2, joint):
         """
@@ -559,9 +573,9 @@ class Flow:
                 h *= max(0.2, 0.9 * math.pow(err, -0.125))
                 if h < 1e-14 * (1.0 + tau):
                     return -1.0
-            if not (abs(y[0]) < 1e15 and abs(y[1]) < 1e15 and abs(y[2]) < 1e15
-                    and abs(y[3]) < 1e15):
-                return -1.0
+            if not (abs(y[0]) < 1e15 and abs(y[1]) < 1e15 and abs(y[2]) < self.wild1
+                    and abs(y[3]) < self.wild2):
+                return -1.0                     # (far beyond the limits: not a motion to plan)
         return h
 
     def _integrate_frozen(self, i, tau, ny, h, record):
@@ -607,9 +621,9 @@ class Flow:
                 y[j] = self.stage[j]
                 K[j] = K[12 * _NY + j]
             self._sample(i, t, y, self.nsteps - 1)
-            if not (abs(y[0]) < 1e15 and abs(y[1]) < 1e15 and abs(y[2]) < 1e15
-                    and abs(y[3]) < 1e15):
-                return -1.0
+            if not (abs(y[0]) < 1e15 and abs(y[1]) < 1e15 and abs(y[2]) < self.wild1
+                    and abs(y[3]) < self.wild2):
+                return -1.0                     # (far beyond the limits: not a motion to plan)
         return h if h > 0.0 else 1e-3
 
     def freeze(self):
@@ -765,13 +779,103 @@ def _cholesky_solve(a, n, lda, b, off):
         b[off + i] = e / a[i * lda + i]
 
 
+class Trajectory:
+    """
+    A planned motion of the full model, evaluated at any instant (dimensionless, 2.6).
+
+    Built by :meth:`Planner.trajectory` from the final integration: per arc
+    its codes and torques (of the joints not held) and its start; per step of
+    the integration its start (from the motion's start), length, state and
+    the seven coefficient vectors of DOP853's dense output (order 7). The
+    state between steps is the dense output, its accelerations and torques
+    the arc's law at that state.
+    """
+
+    def __init__(self, J, I2, M, k, arcs, T, steps):
+        self.J = J
+        self.I2 = I2
+        self.M = M
+        self.k = k
+        self.codes1 = [int(a[0]) for a in arcs]
+        self.codes2 = [int(a[1]) for a in arcs]
+        self.starts = [float(a[2]) for a in arcs]   # (the arcs' start times)
+        self.m1 = [float(a[3]) for a in arcs]
+        self.m2 = [float(a[4]) for a in arcs]
+        self.n = len(arcs)
+        self.T = T
+        self.step_arc = [int(r[0]) for r in steps]
+        self.step_t = [float(r[1]) for r in steps]
+        self.step_h = [float(r[2]) for r in steps]
+        self.coefficients = [float(v) for r in steps for v in r[3]]   # y0 (4), F (28)
+        self.count = len(steps)
+        if not _COMPILED:                       # (C arrays need no lists)
+            self.law = [0.0] * 16
+            self.out = [0.0] * 8
+
+    def locate(self, t):
+        """The step that holds time t (clamped to the first and the last)."""
+        lo = 0
+        hi = self.count - 1
+        if hi < 0:
+            return -1
+        while hi > lo:
+            mid = (lo + hi + 1) // 2
+            if self.step_t[mid] <= t:
+                lo = mid
+            else:
+                hi = mid - 1
+        return lo
+
+    def evaluate(self, t, k):
+        """The state, accelerations and torques at t (in step k) into ``out`` (8 numbers)."""
+        h = self.step_h[k]
+        x = (t - self.step_t[k]) / h
+        base = 32 * k
+        c = self.coefficients
+        out = self.out
+        for j in range(4):
+            acc = c[base + 4 + 24 + j]
+            acc = c[base + 4 + 20 + j] + x * acc
+            acc = c[base + 4 + 16 + j] + (1.0 - x) * acc
+            acc = c[base + 4 + 12 + j] + x * acc
+            acc = c[base + 4 + 8 + j] + (1.0 - x) * acc
+            acc = c[base + 4 + 4 + j] + x * acc
+            acc = c[base + 4 + j] + (1.0 - x) * acc
+            out[j] = c[base + j] + x * acc
+        i = self.step_arc[k]
+        _arc_law(self.J, self.I2, self.k, self.codes1[i], self.codes2[i], self.m1[i],
+                 self.m2[i], out[0], out[1], out[2], out[3], False, self.law)
+        out[4] = self.law[2]
+        out[5] = self.law[3]
+        out[6] = self.law[0]
+        out[7] = self.law[1]
+
+    def at(self, t):
+        """Return (phi1, phi2, phi1', phi2', phi1'', phi2'', M1, M2) at t."""
+        k = self.locate(t)
+        if k < 0:
+            return (0.0,) * 8
+        self.evaluate(t, k)
+        return tuple([self.out[j] for j in range(8)])
+
+    def sample(self, times):
+        """Return the 8 numbers of :meth:`at` at each of ``times`` (sorted or not), flat."""
+        result = []
+        for t in times:
+            k = self.locate(t)
+            self.evaluate(t, k)
+            for j in range(8):
+                result.append(self.out[j])
+        return result
+
+
 class QP:
     """
     A small dense convex QP, solved by Goldfarb and Idnani's dual active-set method.
 
     minimise 1/2 d^T G d + g^T d subject to N_i^T d = b_i (the first ``meq``
     rows) and N_i^T d >= b_i (the others), G positive definite. Rows of N in
-    ``rows`` (row stride MAX_THETA), right sides in ``rhs``; the solution in
+    ``rows`` (row stride 160), right sides in ``rhs``; the solution in
     ``d``, the multipliers (>= 0 for inequalities) in ``u``, ``active`` the
     rows in the active set. :meth:`solve` returns 0 (solved), 1 (infeasible)
     or 2 (degenerate: a constraint dependent on the active ones).
@@ -783,43 +887,46 @@ class QP:
         self.meq = 0
         self.nact = 0
         self.hnp = 0.0
+        self.its = 0
         if not _COMPILED:                       # (C arrays need no lists)
-            self.G = [0.0] * 9216
-            self.L = [0.0] * 9216
-            self.g = [0.0] * 96
-            self.rows = [0.0] * 24576
-            self.rhs = [0.0] * 256
-            self.d = [0.0] * 96
-            self.u = [0.0] * 256
-            self.active = [0] * 96
-            self.is_active = [0] * 256
-            self.hn = [0.0] * 9216              # H N_j of the active rows (H = G^-1)
-            self.nhn = [0.0] * 9216             # N^T H N, factored
-            self.z = [0.0] * 96
-            self.r = [0.0] * 96
-            self.w = [0.0] * 96
-            self.v = [0.0] * 96
-            self.kkt = [0.0] * 36864
-            self.kkt_rhs = [0.0] * 192
+            self.G = [0.0] * 25600
+            self.L = [0.0] * 25600
+            self.g = [0.0] * 160
+            self.rows = [0.0] * 81920
+            self.rhs = [0.0] * 512
+            self.d = [0.0] * 160
+            self.u = [0.0] * 512
+            self.active = [0] * 160
+            self.is_active = [0] * 512
+            self.hn = [0.0] * 25600              # H N_j of the active rows (H = G^-1)
+            self.nhn = [0.0] * 25600             # N^T H N, factored
+            self.z = [0.0] * 160
+            self.r = [0.0] * 160
+            self.w = [0.0] * 160
+            self.v = [0.0] * 160
+            self.kkt = [0.0] * 102400
+            self.kkt_rhs = [0.0] * 320
+            self.hn2 = [0.0] * 25600
 
     def solve(self):
         n = self.n
         L = self.L
         G = self.G
-        for j in range(n * 96):
+        for j in range(n * 160):
             L[j] = G[j]
-        if not _cholesky(L, n, 96):
+        if not _cholesky(L, n, 160):
             return 2
         d = self.d
         for j in range(n):
             d[j] = -self.g[j]
-        _cholesky_solve(L, n, 96, d, 0)              # the unconstrained minimum
+        _cholesky_solve(L, n, 160, d, 0)              # the unconstrained minimum
         self.nact = 0
         for j in range(self.m):
             self.is_active[j] = 0
             self.u[j] = 0.0
         added = 0
         for it in range(4 * (self.m + n) + 10):
+            self.its += 1
             # the next constraint: an equality not yet active, else the most violated
             p = -1
             worst = 0.0
@@ -857,8 +964,8 @@ class QP:
                             k = a
                 zn = 0.0
                 for j in range(n):
-                    zn += z[j] * self.rows[96 * p + j] * sign
-                if zn > 1e-13 * self.hnp:             # (else n_p depends on the active rows)
+                    zn += z[j] * self.rows[160 * p + j] * sign
+                if zn > 1e-10 * self.hnp:             # (else n_p depends on the active rows)
                     t2 = -sign * self._slack(p) / zn
                 else:
                     t2 = _INF
@@ -898,40 +1005,47 @@ class QP:
         n = self.n
         q = self.nact
         size = n + q
-        if size > 192:
+        if size > 320:
             return
         K = self.kkt
         rhs = self.kkt_rhs
         for r in range(size):
             for c in range(size):
-                K[192 * r + c] = 0.0
+                K[320 * r + c] = 0.0
         for r in range(n):
             for c in range(n):
-                K[192 * r + c] = self.G[96 * r + c]
+                K[320 * r + c] = self.G[160 * r + c]
             rhs[r] = -self.g[r]
         for a in range(q):
             j = self.active[a]
             for c in range(n):
-                K[192 * c + n + a] = -self.rows[96 * j + c]
-                K[192 * (n + a) + c] = self.rows[96 * j + c]
+                K[320 * c + n + a] = -self.rows[160 * j + c]
+                K[320 * (n + a) + c] = self.rows[160 * j + c]
             rhs[n + a] = self.rhs[j]
-        if not _gauss(K, rhs, size, 192):
+        if not _gauss(K, rhs, size, 320):
             return
-        for r in range(n):
+        for r in range(n):                      # (keep the dual method's d if it breaks a row)
+            self.v[r] = self.d[r]
             self.d[r] = rhs[r]
+        for j in range(self.m):
+            if self.is_active[j] != 1 and j >= self.meq:
+                if self._slack(j) < -1e-10 * (1.0 + abs(self.rhs[j]) + self._row_norm(j)):
+                    for r in range(n):
+                        self.d[r] = self.v[r]
+                    return
         for a in range(q):
             self.u[self.active[a]] = rhs[n + a]
 
     def _slack(self, j):
         s = -self.rhs[j]
         for i in range(self.n):
-            s += self.rows[96 * j + i] * self.d[i]
+            s += self.rows[160 * j + i] * self.d[i]
         return s
 
     def _row_norm(self, j):
         s = 0.0
         for i in range(self.n):
-            s += abs(self.rows[96 * j + i])
+            s += abs(self.rows[160 * j + i])
         return s
 
     def _drop(self, k):
@@ -952,14 +1066,14 @@ class QP:
         for a in range(q):                      # H N_j of each active row
             j = self.active[a]
             for i in range(n):
-                hn[96 * a + i] = self.rows[96 * j + i]
-            _cholesky_solve(L, n, 96, hn, 96 * a)
+                hn[160 * a + i] = self.rows[160 * j + i]
+            _cholesky_solve(L, n, 160, hn, 160 * a)
         for i in range(n):
-            w[i] = sign * self.rows[96 * p + i]
+            w[i] = sign * self.rows[160 * p + i]
         z = self.z
         for i in range(n):
             z[i] = w[i]
-        _cholesky_solve(L, n, 96, z, 0)             # H n_p
+        _cholesky_solve(L, n, 160, z, 0)             # H n_p
         acc = 0.0
         for i in range(n):
             acc += w[i] * z[i]
@@ -971,21 +1085,31 @@ class QP:
                 acc = 0.0
                 jb = self.active[b]
                 for i in range(n):
-                    acc += hn[96 * a + i] * self.rows[96 * jb + i]
-                nhn[96 * a + b] = acc
+                    acc += hn[160 * a + i] * self.rows[160 * jb + i]
+                nhn[160 * a + b] = acc
             acc = 0.0
             for i in range(n):
-                acc += hn[96 * a + i] * w[i]
+                acc += hn[160 * a + i] * w[i]
             r[a] = acc                              # N^T H n_p
         if q > 0:
-            if not _cholesky(nhn, q, 96):
-                for a in range(q):                  # (dependent rows: least change)
-                    nhn[96 * a + a] += 1e-12
-                _cholesky(nhn, q, 96)
-            _cholesky_solve(nhn, q, 96, r, 0)       # r = (N^T H N)^-1 N^T H n_p
+            for a in range(q * 160):
+                self.hn2[a] = nhn[a]
+            if not _cholesky(nhn, q, 160):
+                acc = 0.0                           # (dependent rows: the least change)
+                for a in range(q):
+                    acc += abs(self.hn2[161 * a])
+                for a in range(q * 160):
+                    nhn[a] = self.hn2[a]
+                for a in range(q):
+                    nhn[161 * a] += 1e-12 * (acc / q) + 1e-300
+                if not _cholesky(nhn, q, 160):
+                    for a in range(q):
+                        r[a] = 0.0
+                    q = 0
+            _cholesky_solve(nhn, q, 160, r, 0)       # r = (N^T H N)^-1 N^T H n_p
         for a in range(q):
             for i in range(n):
-                z[i] -= hn[96 * a + i] * r[a]
+                z[i] -= hn[160 * a + i] * r[a]
 
 
 class Planner:
@@ -1046,6 +1170,10 @@ class Planner:
         self.worst_c2 = 0
         self.status = 0
         self.trace = False
+        self.elastic = False
+        self.rho_e = 100.0
+        self.tied = False
+        self.newton = False
         if not _COMPILED:                       # (C arrays need no lists)
             self.x0 = [0.0] * 4
             self.target = [0.0] * 4
@@ -1217,6 +1345,14 @@ class Planner:
             if abs(e) > err:
                 err = abs(e)
             ne += 1
+        if self.tied:                           # a uniform grid: every duration the first's
+            for i in range(1, n):
+                self.E[ne] = theta[i] - theta[0]
+                for c in range(nt):
+                    self.eq_row[96 * ne + c] = 0.0
+                self.eq_row[96 * ne + i] = 1.0
+                self.eq_row[96 * ne] = -1.0
+                ne += 1
         self.neq = ne
         self.end_error = err
         viol = 0.0
@@ -1235,10 +1371,67 @@ class Planner:
                         self._refine(npc)
                         if self.pc_value[npc] > viol:
                             viol = self.pc_value[npc]
+                        if i > 0 and self.pc_s[npc] <= 1e-9 * (1.0 + self.theta[i]):
+                            continue            # (the previous arc's end: constrained there)
                     npc += 1
         self.npc = npc
         self.violation = viol
         return True
+
+    def constraint_arrays(self, theta):
+        """
+        Integrate at ``theta`` and return the problem's constraints as lists (for SLSQP).
+
+        (ok, E, A, G, GA): the equalities E (end conditions, entries, ties) and
+        their Jacobian rows A (each nt long, flat); G per arc and slot (4 n:
+        phi1', phi2' of joints not held, then the holding torques of joints
+        held) the margin -value (>= 0 within the limits), GA its gradient rows.
+        A slot that does not apply, or whose value is below -PEAK_MARGIN, is
+        1.0 with a zero gradient.
+        """
+        nt = self.nt
+        for j in range(nt):
+            self.trial[j] = theta[j]
+        ok = self._assemble(self.trial, True)
+        E = [self.E[j] for j in range(self.neq)]
+        A = [self.eq_row[96 * j + c] for j in range(self.neq) for c in range(nt)]
+        G = [1.0] * (4 * self.n)
+        GA = [0.0] * (4 * self.n * nt)
+        for c in range(self.npc):
+            slot = 4 * self.pc_arc[c] + self.pc_slot[c]
+            G[slot] = -self.pc_value[c]
+            for col in range(nt):
+                GA[nt * slot + col] = -self.pc_row[96 * c + col]
+        return ok, E, A, G, GA
+
+    def set_multipliers(self, u_eq, u_slot):
+        """The multipliers of the last constraint_arrays: equalities, and per slot (>= 0)."""
+        for j in range(self.neq):
+            self.u_eq[j] = u_eq[j]
+        for c in range(self.npc):
+            self.u_pc[c] = u_slot[4 * self.pc_arc[c] + self.pc_slot[c]]
+
+    def set_theta(self, theta):
+        """Set the durations and free torques (and store them in the sequence)."""
+        for j in range(self.nt):
+            self.theta[j] = theta[j]
+        self._store()
+
+    def bounds(self):
+        """The (low, high) of each variable: durations >= 0, free torques within their bounds."""
+        out = [(0.0, None)] * self.n
+        for i in range(self.n):
+            if self.c1[i] == 0:
+                out.append((-self.M, self.M))
+            if self.c2[i] == 0:
+                out.append((-1.0, 1.0))
+        return out
+
+    def refreeze(self):
+        """Integrate at theta adaptively (tol) and freeze that step schedule."""
+        self.flow.frozen = False
+        self._assemble(self.theta, False)
+        self.flow.freeze()
 
     def _step_at(self, i, s):
         """The recorded step of arc i that holds local time s (the last one at its end)."""
@@ -1407,31 +1600,50 @@ class Planner:
                 for col in range(nt):
                     out[col] += u * self.pc_row[96 * c + col]     # c_j = -g
 
-    def _build_qp(self):
-        """The QP at the assembled point: G = B, the objective's gradient, the constraints."""
+    def _build_qp(self, elastic):
+        """
+        The QP at the assembled point: G = B, the objective's gradient, the constraints.
+
+        With ``elastic`` each equality and path constraint gets slack variables
+        (after theta: s+ and s- per equality, t per path constraint, all >= 0)
+        priced rho_e each in the objective (and 1e-8 / 2 squared, for the dual
+        method's positive definiteness): the l1 penalty's QP, always feasible.
+        """
         qp = self.qp
         nt = self.nt
-        qp.n = nt
-        for j in range(nt * 96):
-            qp.G[j] = self.B[j]
-        for col in range(nt):
-            qp.g[col] = 1.0 if (self.objective and col < self.n) else 0.0
+        ne = self.neq
+        npc = self.npc
+        nx = nt + (2 * ne + npc if elastic else 0)
+        qp.n = nx
+        for r in range(nx):
+            for c in range(nx):
+                qp.G[160 * r + c] = self.B[96 * r + c] if (r < nt and c < nt) else 0.0
+            qp.g[r] = 1.0 if (self.objective and r < self.n) else 0.0
+        if elastic:
+            for r in range(nt, nx):
+                qp.G[161 * r] = 1e-8
+                qp.g[r] = self.rho_e
         m = 0
-        for j in range(self.neq):
-            for col in range(nt):
-                qp.rows[96 * m + col] = self.eq_row[96 * j + col]
+        for j in range(ne):
+            for col in range(nx):
+                qp.rows[160 * m + col] = self.eq_row[96 * j + col] if col < nt else 0.0
+            if elastic:
+                qp.rows[160 * m + nt + j] = 1.0
+                qp.rows[160 * m + nt + ne + j] = -1.0
             qp.rhs[m] = -self.E[j]
             m += 1
         qp.meq = m
-        for c in range(self.npc):
-            for col in range(nt):
-                qp.rows[96 * m + col] = -self.pc_row[96 * c + col]
+        for c in range(npc):
+            for col in range(nx):
+                qp.rows[160 * m + col] = -self.pc_row[96 * c + col] if col < nt else 0.0
+            if elastic:
+                qp.rows[160 * m + nt + 2 * ne + c] = 1.0
             qp.rhs[m] = self.pc_value[c]
             m += 1
         for i in range(self.n):                 # durations >= 0
-            for col in range(nt):
-                qp.rows[96 * m + col] = 0.0
-            qp.rows[96 * m + i] = 1.0
+            for col in range(nx):
+                qp.rows[160 * m + col] = 0.0
+            qp.rows[160 * m + i] = 1.0
             qp.rhs[m] = -self.theta[i]
             m += 1
         for i in range(self.n):                 # free torques within their bounds
@@ -1441,12 +1653,19 @@ class Planner:
                     continue
                 bound = self.M if joint == 0 else 1.0
                 for sign in range(2):
-                    for cc in range(nt):
-                        qp.rows[96 * m + cc] = 0.0
-                    qp.rows[96 * m + col] = 1.0 if sign == 0 else -1.0
+                    for cc in range(nx):
+                        qp.rows[160 * m + cc] = 0.0
+                    qp.rows[160 * m + col] = 1.0 if sign == 0 else -1.0
                     qp.rhs[m] = (-bound - self.theta[col]) if sign == 0 else (
                         self.theta[col] - bound)
                     m += 1
+        if elastic:
+            for col in range(nt, nx):           # the slacks >= 0
+                for cc in range(nx):
+                    qp.rows[160 * m + cc] = 0.0
+                qp.rows[160 * m + col] = 1.0
+                qp.rhs[m] = 0.0
+                m += 1
         qp.m = m
 
     def _fd_hessian(self):
@@ -1491,7 +1710,7 @@ class Planner:
                 self.qp.L[j] = self.H[j]
             for r in range(nt):
                 self.qp.L[97 * r] += shift
-            if _cholesky(self.qp.L, nt, 96):
+            if _cholesky(self.qp.L, nt, 96):    # (L as scratch, in B's stride)
                 break
             shift = big * (1e-10 if shift == 0.0 else 100.0 * shift / big)
         for j in range(nt * 96):
@@ -1512,44 +1731,31 @@ class Planner:
         qp = self.qp
         nt = self.nt
         ne = self.neq
-        qp.n = nt
+        self._build_qp(False)
+        m = 0                                   # keep only the bound rows
+        skip = self.neq + self.npc
+        for j in range(skip, qp.m):
+            for col in range(nt):
+                qp.rows[160 * m + col] = qp.rows[160 * j + col]
+            qp.rhs[m] = qp.rhs[j]
+            m += 1
+        qp.m = m
+        qp.meq = 0
         big = 0.0
         for r in range(nt):
             for c in range(nt):
                 acc = 0.0
                 for j in range(ne):
                     acc += self.eq_row[96 * j + r] * self.eq_row[96 * j + c]
-                qp.G[96 * r + c] = acc
-            if qp.G[97 * r] > big:
-                big = qp.G[97 * r]
+                qp.G[160 * r + c] = acc
+            if qp.G[161 * r] > big:
+                big = qp.G[161 * r]
             acc = 0.0
             for j in range(ne):
                 acc += self.eq_row[96 * j + r] * self.E[j]
             qp.g[r] = acc
         for r in range(nt):
-            qp.G[97 * r] += 1e-8 * big + 1e-14
-        # keep only the bound rows of the QP (after the equalities and path rows)
-        m = 0
-        skip = self.neq + self.npc
-        self._build_qp()
-        for j in range(skip, qp.m):
-            for col in range(nt):
-                qp.rows[96 * m + col] = qp.rows[96 * j + col]
-            qp.rhs[m] = qp.rhs[j]
-            m += 1
-        qp.m = m
-        qp.meq = 0
-        for r in range(nt):                     # (build_qp overwrote G and g)
-            for c in range(nt):
-                acc = 0.0
-                for j in range(ne):
-                    acc += self.eq_row[96 * j + r] * self.eq_row[96 * j + c]
-                qp.G[96 * r + c] = acc
-            qp.G[97 * r] += 1e-8 * big + 1e-14
-            acc = 0.0
-            for j in range(ne):
-                acc += self.eq_row[96 * j + r] * self.E[j]
-            qp.g[r] = acc
+            qp.G[161 * r] += 1e-8 * big + 1e-14
         if qp.solve() != 0:
             return -1
         before = 0.0
@@ -1562,9 +1768,7 @@ class Planner:
         for ls in range(20):
             for col in range(nt):
                 self.trial[col] = self.theta[col] + alpha * qp.d[col]
-            for i in range(self.n):
-                if self.trial[i] < 0.0:
-                    self.trial[i] = 0.0
+            self._clamp()
             if self._assemble(self.trial, True):
                 after = 0.0
                 for j in range(self.neq):
@@ -1607,10 +1811,21 @@ class Planner:
             for r in range(ne):
                 acc += self.eq_row[96 * r + col] * self.y_vec[r]
             self.trial[col] += acc
+        self._clamp()
+        return True
+
+    def _clamp(self):
+        """Keep the trial point's durations >= 0 and its free torques within their bounds."""
+        flow = self.flow
         for i in range(self.n):
             if self.trial[i] < 0.0:
                 self.trial[i] = 0.0
-        return True
+            if self.c1[i] == 0:
+                j = flow.free1[i]
+                self.trial[j] = min(max(self.trial[j], -self.M), self.M)
+            if self.c2[i] == 0:
+                j = flow.free2[i]
+                self.trial[j] = min(max(self.trial[j], -1.0), 1.0)
 
     def _reset_hessian(self):
         nt = self.nt
@@ -1635,7 +1850,9 @@ class Planner:
         self.flow.frozen = False
         exact = self.nt <= self.neq             # (a square system needs no curvature)
         poor = 0
-        restorations = 0
+        slow = 0
+        last_step = _INF
+        self.elastic = False
         final = 1e-12
         if not self._assemble(self.theta, True):
             return 2
@@ -1651,21 +1868,20 @@ class Planner:
                 if not self._assemble(self.theta, True):
                     return 2
                 self.flow.freeze()
-            self._build_qp()
+            self._build_qp(self.elastic)
             status = self.qp.solve()
-            if status != 0:
+            if status != 0 and not self.elastic:
                 self._reset_hessian()
-                self._build_qp()
+                self._build_qp(False)
                 status = self.qp.solve()
                 if status != 0:
-                    # no step meets the linearised constraints: a step towards them instead
-                    restored = self._restore()
-                    if restored < 0:
-                        return 3
-                    restorations += 1
-                    if restorations > 30:
-                        return 3
-                    continue
+                    # no step meets the linearised constraints: the l1 penalty's QP from now
+                    # on (elastic mode), whose solution is the least violation
+                    self.elastic = True
+                    self._build_qp(True)
+                    status = self.qp.solve()
+            if status != 0:
+                return 3
             qp = self.qp
             step = 0.0
             for col in range(nt):
@@ -1682,12 +1898,25 @@ class Planner:
             for c in range(self.npc):
                 self.u_pc[c] = qp.u[self.neq + c]
                 self.u_slot[4 * self.pc_arc[c] + self.pc_slot[c]] = qp.u[self.neq + c]
-            if self.rho < 1.5 * umax + 1e-3:
-                self.rho = 1.5 * umax + 1e-3
-            if (self.tol <= final and self.end_error <= tol_end
-                    and self.violation <= 1e-12 and step <= 1e-11 * (1.0 + self.T)):
+            if self.elastic:
+                self.rho = self.rho_e           # (the merit is the penalty the QP models)
+            else:
+                if self.rho < 1.5 * umax + 1e-3:
+                    self.rho = 1.5 * umax + 1e-3
+                if self.rho > 1e6:
+                    self.rho = 1e6              # (degenerate multipliers must not blind it)
+            gain = 0.0                          # the decrease of T the step promises
+            if self.objective:
+                for i in range(self.n):
+                    gain -= qp.d[i]
+            if (self.tol <= final and self.end_error <= tol_end and self.violation <= 1e-12
+                    and (step <= 1e-11 * (1.0 + self.T)
+                         or abs(gain) <= 1e-10 * (1.0 + self.T))):
                 self._store()
                 return 0
+            if self.elastic and self.tol <= final and step <= 1e-10 * (1.0 + self.T):
+                self._store()                   # the least violation: this sequence cannot
+                return 4                        # reach the target (certify says where it could)
             self._lagrangian_gradient(self.gl)
             phi0 = self._merit()
             slope = 0.0
@@ -1702,15 +1931,21 @@ class Planner:
                     pen += self.pc_value[c]
             slope -= self.rho * pen
             alpha = 1.0
+            reach = 0.25 * self.T + 0.05        # (a trust radius on the durations' changes)
+            if step > reach:
+                alpha = reach / step
             accepted = False
-            if poor >= 2:
+            if poor >= 2 or slow >= 3:
                 exact = False                   # (the model fails: its curvature again)
                 poor = 0
+                slow = 0
+            if self.newton and self.nt <= 16 and self.nt > self.neq:
+                exact = False                   # (Newton's method: the curvature every time)
             if not exact and self.nt <= 40:
                 # the first step of this sequence: the Hessian by differences, then the QP again
                 exact = True
                 if self._fd_hessian():
-                    self._build_qp()
+                    self._build_qp(self.elastic)
                     if self.qp.solve() == 0:
                         qp = self.qp
                         for j in range(self.neq):
@@ -1728,10 +1963,14 @@ class Planner:
             for ls in range(14):
                 for col in range(nt):
                     self.trial[col] = self.theta[col] + alpha * qp.d[col]
-                for i in range(self.n):
-                    if self.trial[i] < 0.0:
-                        self.trial[i] = 0.0
-                if self._assemble(self.trial, True):
+                self._clamp()
+                if self.trace:
+                    t_trace = time.perf_counter()
+                ok_trace = self._assemble(self.trial, True)
+                if self.trace:
+                    print(f'    trial alpha {alpha:.3g}: ok {ok_trace} steps {self.flow.nsteps} '
+                          f'{(time.perf_counter() - t_trace) * 1e3:.2f} ms |E| {self.end_error:.2e}')
+                if ok_trace:
                     phi = self._merit()
                     if phi <= phi0 + 1e-4 * alpha * slope or (
                             pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
@@ -1749,17 +1988,23 @@ class Planner:
             if self.trace:
                 print(f'  sqp it {it} tol {self.tol:.0e} |E| {self.end_error:.2e} viol '
                       f'{self.violation:.2e} step {step:.2e} alpha {alpha:.3g} ok {accepted} '
-                      f'rho {self.rho:.3g} npc {self.npc} T {self.T:.10f}')
+                      f'rho {self.rho:.3g} npc {self.npc} T {self.T:.10f} gain {gain:.2e}')
             if accepted and alpha < 0.1:
                 poor += 1
             elif accepted:
                 poor = 0
+            if accepted and alpha == 1.0 and step > 0.3 * last_step and self.end_error < 1e-8:
+                slow += 1                       # (linear convergence: a poor curvature)
+            else:
+                slow = 0
+            last_step = step
             if not accepted:
-                # take the last trial's point anyway if it is at least feasible; else stop
+                # no progress: at the last point (in elastic mode the least violation this
+                # sequence found: a change of the sequence is due)
                 if not self._assemble(self.theta, True):
                     return 2
                 self._store()
-                return 1
+                return 4 if self.elastic else 1
             # BFGS (Powell's damping) with the new point's constraints and the same multipliers
             self._lagrangian_gradient(self.gl_new)
             sb = 0.0
@@ -1986,9 +2231,9 @@ class Planner:
             status = self.sqp(80, tol_end)
             if status == 1:
                 status = self.sqp(80, tol_end)
-            if status == 3 and self._violated():
-                continue                        # (a hold where the velocity overshoots)
-            if status >= 2:
+            if status >= 2 and status != 4:
+                if status == 3 and self._violated():
+                    continue                    # (a hold where the velocity overshoots)
                 self.status = status
                 return status
             last = status
@@ -2004,12 +2249,14 @@ class Planner:
                 if pending[0] == self._signature():
                     banned.append(pending)      # (the needle came to nothing: not again)
                 pending = None
-            if status == 0 and self._touch():
+            if (status == 0 or status == 4) and self._touch():
                 continue
-            if status != 0:
+            if status == 4 and self._violated():
+                continue                        # (a hold where the velocity overshoots)
+            if status == 1:
                 break
             worst = self.certify()
-            if worst >= -needle:
+            if worst >= -needle and status == 0:
                 self.status = 0
                 return 0
             # a velocity exactly at its limit (active, if only weakly): first try holding it
@@ -2037,6 +2284,86 @@ class Planner:
             self._insert(self.worst_arc, self.worst_s, self.worst_c1, self.worst_c2)
         self.status = 1 if last <= 1 else last
         return self.status
+
+    def cleanup_public(self):
+        """:meth:`_cleanup`, for a driver (the continuation)."""
+        return self._cleanup()
+
+    def touch_public(self):
+        """:meth:`_touch`, for a driver (the continuation)."""
+        return self._touch()
+
+    def trajectory(self, tol):
+        """
+        Integrate the sequence once more, adaptively at ``tol``, and return its Trajectory.
+
+        Also leaves end_error (the largest deviation of the end state from the
+        target at rest, or of the end velocities from rest for a stop) and
+        violation (the largest path constraint value, relative) of that
+        integration. None if the integration failed.
+        """
+        flow = self.flow
+        self._layout()
+        for j in range(self.nt):
+            flow.theta[j] = self.theta[j]
+        flow.frozen = False
+        if not flow.integrate(tol, False, True):
+            return None
+        n = self.n
+        err = 0.0
+        for j in range(4):
+            if self.stop and j < 2:
+                continue
+            e = abs(flow.xs[4 * n + j] - self.target[j])
+            if e > err:
+                err = e
+        self.end_error = err
+        viol = -_INF
+        for c in range(4 * n):
+            if flow.peak[c] > viol:
+                viol = flow.peak[c]
+        self.violation = viol
+        arcs = []
+        start = 0.0
+        for i in range(n):
+            m1 = self.v1[i] if self.c1[i] == 0 else self.c1[i] * self.M
+            m2 = self.v2[i] if self.c2[i] == 0 else float(self.c2[i])
+            arcs.append((self.c1[i], self.c2[i], start, m1, m2))
+            start += self.theta[i]
+        steps = []
+        for i in range(n):
+            start = arcs[i][2]
+            for idx in range(flow.first_step[i], flow.first_step[i + 1]):
+                flow.dense_step(idx, 4)
+                row = [flow.step_y[28 * idx + j] for j in range(4)]
+                for r in range(7):
+                    for j in range(4):
+                        row.append(flow.dense[28 * r + j])
+                steps.append((i, start + flow.step_t[idx], flow.step_h[idx], row))
+        T = 0.0
+        for i in range(n):
+            T += self.theta[i]
+        return Trajectory(self.J, self.I2, self.M, self.k, arcs, T, steps)
+
+    def pick(self, banned):
+        """:meth:`_pick`: the worst needle not in ``banned``, into worst_*; False if none."""
+        return self._pick(banned)
+
+    def insert(self, i, s, c1, c2):
+        """:meth:`_insert`: an arc (c1, c2) of zero length into arc i at local time s."""
+        self._insert(i, s, c1, c2)
+
+    def violated(self):
+        """:meth:`_violated`: a hold at the worst path violation; True if there was one."""
+        return self._violated()
+
+    def touch_at(self, c):
+        """:meth:`_touch_at`: the change of the sequence at path constraint c."""
+        self._touch_at(c)
+
+    def signature(self):
+        """The sequence's codes, as a tuple (equal sequences of codes, equal tuples)."""
+        return self._signature()
 
     def _signature(self):
         return tuple([self.c1[i] * 8 + self.c2[i] for i in range(self.n)])
@@ -2248,4 +2575,4 @@ def _initial_step(w1, w2, acc1, acc2, tol):
 
 
 #: The compiled kernel of this module, when it was built from this source (kernel.py).
-KERNEL = kernel.load(globals(), ('accelerations', 'Flow', 'QP', 'Planner'))
+KERNEL = kernel.load(globals(), ('accelerations', 'Flow', 'QP', 'Planner', 'Trajectory'))

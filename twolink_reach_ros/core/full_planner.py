@@ -1,23 +1,296 @@
 """
-Minimum-time plans of the full model (link 2 not balanced), from rest or a moving start (no ROS).
+Minimum-time plans of the full model (link 2's centre of mass off joint 2), from any state (no ROS).
 
-Work in progress: the candidate sequences from the balanced plan and the driver.
+The equations and the solver are :mod:`full_model`'s. This module is the
+public side: it checks the problem (com_offset d with I2 - m2 d^2 > 0,
+finite angles, a start velocity within the limits), converts it to the
+dimensionless variables (2.6) (the coupling k = d / L), builds the candidate
+arc sequences from the balanced planner's exact plan of the same problem
+(its segments coded: a torque at its bound, a velocity held at its limit,
+else a free torque), solves each (:meth:`full_model.Planner.solve`: SQP on
+the arc durations, the maximum principle's check, changes of the sequence),
+keeps the fastest feasible one and integrates it once more with error
+control for the motion. A problem with no feasible motion found is refused
+with the reason (:class:`FullModelError`); a refusal never yields a motion.
+
+Public functions take and return SI units and the paper's absolute angles
+(phi2, not q2), as the other core planners.
 """
 
+from bisect import bisect_right
 import math
-from typing import List, Sequence, Tuple
+import time
+from typing import Any, List, Optional, Sequence, Tuple
 
-from twolink_reach_ros.core.full_model import Planner
-from twolink_reach_ros.core.motion import Motion
+import numpy as np
+
+from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core.full_model import Planner, Trajectory
+from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.planner import plan_goal
-from twolink_reach_ros.core.moving_start import plan_stop
+from twolink_reach_ros.core.relay import check_configuration, TargetError
+
+Pair = Tuple[float, float]
 
 #: One arc: (code of M1, code of M2, duration, M1 if free, M2 if free), dimensionless (2.6).
 Arc = List[float]
 
 
-def segments_of(arm: ArmParameters, motion: Motion) -> List[Arc]:
+class FullModelError(TargetError):
+    """A problem the full-model planner refuses (a bad com_offset, no motion found), with why."""
+
+
+def check_com_offset(arm: ArmParameters, com_offset: float) -> float:
+    """Return com_offset d [m] as a float, or raise FullModelError: finite, I2 - m2 d^2 > 0."""
+    if isinstance(com_offset, bool):
+        raise FullModelError(f'com_offset must be a number [m], got {com_offset!r}')
+    try:
+        d = float(com_offset)
+    except (TypeError, ValueError):
+        raise FullModelError(f'com_offset must be a number [m], got {com_offset!r}') from None
+    if not math.isfinite(d):
+        raise FullModelError(f'com_offset must be finite [m], got {com_offset!r}')
+    if not arm.inertia2 - arm.link2_mass * d * d > 0.0:
+        raise FullModelError(
+            f'com_offset = {d!r} m puts the centre of mass of link 2 too far from joint O2: '
+            f'I2 - m2 d^2 must be positive, so |com_offset| < sqrt(I2 / m2) = '
+            f'{math.sqrt(arm.inertia2 / arm.link2_mass):.9g} m')
+    return d
+
+
+# ---------------------------------------------------------------------------------------
+# The motion
+
+
+class FullMotion:
+    """
+    A motion of the full model, from its start (t = 0) to T, at rest at T (SI units).
+
+    The interface of :class:`motion.Motion` where it applies: ``times`` the
+    arc boundaries 0 = t_0 < ... < t_n = T (s); ``torques`` per arc (M1, M2)
+    [N m], None for a torque that holds a velocity at its limit (it varies
+    with the state); ``positions``, ``velocities`` at each boundary; ``T``,
+    ``start``, ``start_velocity``, ``end``; :meth:`state` and :meth:`sample`
+    (positions, velocities and accelerations, from the dense output of the
+    integration with error control: accurate to about 1e-10 rad),
+    :meth:`efforts`, :meth:`peak_velocity`, :meth:`after`, :meth:`segments`,
+    :meth:`switching`; and :meth:`torques_at`, the joint torques at t.
+    ``codes`` per arc: each joint's law (+-1 its bound, 0 a constant torque,
+    +-2 its velocity held at +-its limit).
+    """
+
+    def __init__(self, arm: ArmParameters, trajectory: Trajectory, offset: float = 0.0) -> None:
+        self._arm = arm
+        self._trajectory = trajectory
+        self._offset = offset                   # (dimensionless; after(t) shifts it)
+        tau = arm.time_scale
+        unit = arm.max_torque2
+        starts = list(trajectory.starts) + [trajectory.T]
+        first = bisect_right(starts, offset) - 1 if offset > 0.0 else 0
+        first = min(max(first, 0), max(trajectory.n - 1, 0))
+        bounds = [offset] + [t for t in starts[first + 1:] if t > offset]
+        if len(bounds) == 1:
+            bounds.append(max(offset, trajectory.T))
+        self.times = tuple((t - offset) * tau for t in bounds)
+        codes = []
+        torques = []
+        for i in range(first, first + len(bounds) - 1):
+            c1, c2 = trajectory.codes1[i], trajectory.codes2[i]
+            codes.append((c1, c2))
+            torques.append((None if c1 in (2, -2) else trajectory.m1[i] * unit,
+                            None if c2 in (2, -2) else trajectory.m2[i] * unit))
+        self.codes = tuple(codes)
+        self.torques = tuple(torques)
+        ends = [self._raw(t) for t in bounds]
+        self.positions = tuple((e[0], e[1]) for e in ends)
+        self.velocities = tuple((e[2] / tau, e[3] / tau) for e in ends)
+
+    def _raw(self, t: float) -> Tuple[float, ...]:
+        """The eight dimensionless numbers of Trajectory.at at dimensionless t (clamped)."""
+        trajectory = self._trajectory
+        return trajectory.at(min(max(t, 0.0), trajectory.T))
+
+    @property
+    def T(self) -> float:
+        """Duration of the motion (s)."""
+        return self.times[-1]
+
+    @property
+    def start(self) -> Pair:
+        return self.positions[0]
+
+    @property
+    def start_velocity(self) -> Pair:
+        return self.velocities[0]
+
+    @property
+    def end(self) -> Pair:
+        return self.positions[-1]
+
+    def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
+        """
+        Return (positions, velocities, accelerations) at ``t`` seconds.
+
+        Before 0: the start with its velocity and no acceleration; at or after
+        T: the end at rest.
+        """
+        if t < 0.0:
+            return self.positions[0], self.velocities[0], (0.0, 0.0)
+        if t >= self.T:
+            return self.positions[-1], (0.0, 0.0), (0.0, 0.0)
+        tau = self._arm.time_scale
+        r = self._raw(self._offset + t / tau)
+        return ((r[0], r[1]), (r[2] / tau, r[3] / tau),
+                (r[4] / (tau * tau), r[5] / (tau * tau)))
+
+    def sample(self, times: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities and accelerations at ``times`` (s), as three (n x 2) arrays."""
+        times = np.asarray(times, dtype=float).ravel()
+        tau = self._arm.time_scale
+        inside = (times >= 0.0) & (times < self.T)
+        raw = np.array(self._trajectory.sample(
+            list(self._offset + times[inside] / tau))).reshape(-1, 8)
+        positions = np.empty((times.size, 2))
+        velocities = np.zeros((times.size, 2))
+        accelerations = np.zeros((times.size, 2))
+        positions[times < 0.0] = self.positions[0]
+        velocities[times < 0.0] = self.velocities[0]
+        positions[times >= self.T] = self.positions[-1]
+        positions[inside] = raw[:, 0:2]
+        velocities[inside] = raw[:, 2:4] / tau
+        accelerations[inside] = raw[:, 4:6] / (tau * tau)
+        return positions, velocities, accelerations
+
+    def torques_at(self, t: float) -> Pair:
+        """The joint torques (M1, M2) [N m] at ``t`` s (zero before 0 and at or after T)."""
+        if t < 0.0 or t >= self.T:
+            return 0.0, 0.0
+        unit = self._arm.max_torque2
+        r = self._raw(self._offset + t / self._arm.time_scale)
+        return r[6] * unit, r[7] * unit
+
+    def efforts(self, times: Any) -> np.ndarray:
+        """The torques (N m) at ``times`` (zero outside [0, T)), as an (n x 2) array."""
+        times = np.asarray(times, dtype=float).ravel()
+        out = np.zeros((times.size, 2))
+        inside = (times >= 0.0) & (times < self.T)
+        if np.any(inside):
+            raw = np.array(self._trajectory.sample(
+                list(self._offset + times[inside] / self._arm.time_scale))).reshape(-1, 8)
+            out[inside] = raw[:, 6:8] * self._arm.max_torque2
+        return out
+
+    def peak_velocity(self) -> Pair:
+        """Max |velocity| of each joint over the motion (rad/s), on the integration's steps."""
+        trajectory = self._trajectory
+        lo = self._offset
+        points = [lo] + [t for t in trajectory.step_t if t > lo]
+        points += [0.5 * (a + b) for a, b in zip(points, points[1:] + [trajectory.T])]
+        points.append(trajectory.T)
+        raw = np.array(trajectory.sample([min(t, trajectory.T) for t in points])).reshape(-1, 8)
+        tau = self._arm.time_scale
+        return (float(np.max(np.abs(raw[:, 2]))) / tau, float(np.max(np.abs(raw[:, 3]))) / tau)
+
+    def after(self, t: float) -> 'FullMotion':
+        """Return the rest of the motion from ``t`` s on, as a motion starting at 0."""
+        if t <= 0.0:
+            return self
+        tau = self._arm.time_scale
+        return FullMotion(self._arm, self._trajectory,
+                          min(self._offset + t / tau, self._trajectory.T))
+
+    def segments(self) -> List[List[Optional[float]]]:
+        """The arcs as ``[[t_start, M1, M2], ...]`` (s, N m; None where a torque holds a limit)."""
+        return [[t, m1, m2] for t, (m1, m2) in zip(self.times, self.torques)]
+
+    def switching(self, scale: Pair = (1.0, 1.0)) -> Tuple[dict, dict]:
+        """
+        Return (switching_times, torque_values) per drive, as :meth:`motion.Motion.switching`.
+
+        A drive switches where its law changes (another bound, or holding a
+        velocity); its value on a piece that holds a velocity is None.
+        """
+        times: dict = {'M1': [], 'M2': []}
+        values: dict = {'M1': [], 'M2': []}
+        for key, j in (('M1', 0), ('M2', 1)):
+            last = None
+            for i, (codes, torque) in enumerate(zip(self.codes, self.torques)):
+                law = (codes[j], torque[j])
+                if last is not None and law[0] == last[0] and (
+                        law[1] is None or last[1] is None
+                        or abs(law[1] - last[1]) <= tolerances.SWITCH * scale[j]):
+                    continue
+                if last is not None:
+                    times[key].append(self.times[i])
+                values[key].append(torque[j])
+                last = law
+        return ({k: tuple(v) for k, v in times.items()},
+                {k: tuple(v) for k, v in values.items()})
+
+
+# ---------------------------------------------------------------------------------------
+# The plan
+
+
+class FullPlan:
+    """
+    A minimum-time plan of the full model (SI units, the paper's phi).
+
+    ``motion`` (:class:`FullMotion`); ``T`` its duration (s); ``start``,
+    ``start_velocity``, ``target`` (for a stop: where the arm comes to rest)
+    and ``com_offset`` the problem; ``kind`` 'full_model' or 'full_stop';
+    ``certified``: the maximum principle holds at the solution (no needle
+    variation lowers T by more than tolerances.FULL_NEEDLE per unit of its
+    length), i.e. the motion is an extremal of the minimum-time problem (a
+    local optimum; a global one is not proved); ``balanced_T`` the balanced
+    plan's minimum time of the same problem (s); ``end_error`` the largest
+    deviation of the integrated end state from the target at rest (rad,
+    rad/s); ``switching_times`` and ``torque_values`` per drive;
+    ``stats``: how the plan was found (candidates, SQP iterations,
+    integrations, the time it took).
+    """
+
+    def __init__(self, arm: ArmParameters, com_offset: float, start: Pair, start_velocity: Pair,
+                 target: Pair, motion: FullMotion, certified: bool, balanced_T: float,
+                 end_error: float, kind: str, stats: dict) -> None:
+        self.parameters = arm
+        self.com_offset = com_offset
+        self.start = start
+        self.start_velocity = start_velocity
+        self.target = target
+        self.motion = motion
+        self.T = motion.T
+        self.certified = certified
+        self.balanced_T = balanced_T
+        self.end_error = end_error
+        self.kind = kind
+        self.stats = stats
+        switching = motion.switching((arm.max_torque1, arm.max_torque2))
+        self.switching_times, self.torque_values = switching
+
+    @property
+    def switching_count(self) -> int:
+        return len(self.switching_times['M1']) + len(self.switching_times['M2'])
+
+    def torques(self, t: float) -> Pair:
+        """The joint torques (M1, M2) [N m] at ``t`` s."""
+        return self.motion.torques_at(t)
+
+    def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
+        """Return (positions, velocities, accelerations) at ``t`` s."""
+        return self.motion.state(t)
+
+    def __repr__(self) -> str:
+        return (f'FullPlan(kind={self.kind!r}, start={self.start}, target={self.target}, '
+                f'T={self.T!r}, certified={self.certified!r})')
+
+
+# ---------------------------------------------------------------------------------------
+# Candidate sequences from the balanced plan
+
+
+def segments_of(arm: ArmParameters, motion: Any) -> List[Arc]:
     """
     Return the arcs of a balanced plan's motion, each joint coded (full_model's codes).
 
@@ -72,7 +345,7 @@ def _cut(arcs: List[Arc], t: float) -> List[Arc]:
     return out
 
 
-def bang_bang(arcs: List[Arc], joint: int, bound: float, sign: float,
+def _bang_bang(arcs: List[Arc], joint: int, bound: float, sign: float,
               moment: bool) -> List[Arc]:
     """
     Replace each run of free torques of ``joint`` by bangs with its impulse (and moment).
@@ -162,53 +435,205 @@ def _switches(h: float, impulse: float, moment: float, bound: float, sign: float
     return (sign, -sign, sign), [ta, tb]
 
 
-def candidates(arm: ArmParameters, start: Sequence[float], velocity: Sequence[float],
-               target: Sequence[float], stop: bool) -> List[List[Arc]]:
-    """The candidate sequences: the balanced plan's, its free torques as bangs of either sign."""
-    found: List[List[Arc]] = []
+def _candidates(arm: ArmParameters, start: Pair, velocity: Pair, target: Pair,
+                stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], float]:
+    """
+    The candidate sequences from the balanced plans, and the balanced minimum time (s).
+
+    First the balanced plans' arcs as they are (from rest both regimes gamma of
+    the two-switching relay), their free torques free; then the same with each
+    run of free torques replaced by bangs of either sign with its impulse and
+    moment (:func:`_bang_bang`).
+    """
     if stop:
         motions = [plan_stop(arm, start, velocity).motion]
     elif velocity[0] == 0.0 and velocity[1] == 0.0:
         motions = [plan_goal(arm, start, target, gamma).motion for gamma in (0, 1)]
     else:
         motions = [plan_goal(arm, start, target, 0, start_velocity=velocity).motion]
+    free: List[List[Arc]] = []
+    bangs: List[List[Arc]] = []
     for motion in motions:
         arcs = segments_of(arm, motion)
-        free = any(a[0] == 0 or a[1] == 0 for a in arcs)
-        if not free:
-            found.append(arcs)
+        if not arcs:
             continue
-        for sign in (1.0, -1.0):
-            cand = arcs
-            for joint, bound in ((0, arm.M), (1, 1.0)):
-                cand = bang_bang(cand, joint, bound, sign, not stop)
-            found.append(cand)
-    unique: List[List[Arc]] = []
-    for c in found:
-        if c not in unique:
-            unique.append(c)
-    return unique
+        if arcs not in free:
+            free.append(arcs)
+        if any(a[0] == 0 or a[1] == 0 for a in arcs):
+            for sign in (1.0, -1.0):
+                bang = _bang_bang(_bang_bang(arcs, 0, arm.M, sign, not stop), 1, 1.0, sign,
+                                  not stop)
+                if bang not in bangs and bang not in free:
+                    bangs.append(bang)
+    return free, bangs, motions[0].T
 
 
-def solve(arm: ArmParameters, k: float, start: Sequence[float], velocity: Sequence[float],
-          target: Sequence[float], stop: bool = False, rounds: int = 40,
-          trace: bool = False) -> Tuple[int, float, list, list]:
-    """Solve from each candidate; return (status, T, arcs, per-candidate results)."""
+#: The planners kept per arm and coupling (their workspaces are large, their set-up is not free).
+_PLANNERS: dict = {}
+
+
+def _planner(arm: ArmParameters, k: float) -> Planner:
+    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    planner = _PLANNERS.get(key)
+    if planner is None:
+        if len(_PLANNERS) > 8:
+            _PLANNERS.clear()
+        planner = _PLANNERS[key] = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    return planner
+
+
+class _Search:
+    """The solves of one problem: the best feasible motion found, and what was tried."""
+
+    def __init__(self, planner: Planner, x0: List[float], target: Pair, stop: bool) -> None:
+        self.planner = planner
+        self.x0 = x0
+        self.target = target
+        self.stop = stop
+        self.best: Optional[tuple] = None
+        self.tried: List[Tuple[str, int, float]] = []
+
+    def load(self, arcs: Sequence[Sequence[float]]) -> None:
+        planner = self.planner
+        planner.set_problem(self.x0, self.target, self.stop)
+        planner.set_arcs([int(a[0]) for a in arcs], [int(a[1]) for a in arcs],
+                         [float(a[2]) for a in arcs], [float(a[3]) for a in arcs],
+                         [float(a[4]) for a in arcs])
+
+    def solve(self, rounds: int) -> int:
+        """Solve from the loaded sequence; 0 certified, 1 feasible, 3 nothing feasible."""
+        planner = self.planner
+        status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
+        if status > 1:
+            return 3
+        trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
+        if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
+                or planner.violation > tolerances.VELOCITY_FULL):
+            return 3
+        key = (status, planner.T)
+        if self.best is None or key < (self.best[0], self.best[1]):
+            self.best = (status, planner.T, planner.arcs(), trajectory, planner.end_error)
+        return status
+
+    def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int) -> int:
+        self.load(arcs)
+        status = self.solve(rounds)
+        self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))
+        return status
+
+    def continuation(self, arcs: Sequence[Sequence[float]], k: float, steps: int) -> int:
+        """
+        Follow the solution from the balanced plan's arcs as the coupling grows to k.
+
+        At each step the sequence solved at the last coupling starts the next
+        (its changes, needles and holds, on the way); a step that fails is
+        halved. Returns the status at k.
+        """
+        planner = self.planner
+        current = [list(a) for a in arcs]
+        done = 0.0
+        step = k / steps
+        failures = 0
+        status = 3
+        while abs(done) < abs(k):
+            nxt = done + step if abs(done + step) < abs(k) else k
+            planner.set_coupling(nxt)
+            self.load(current)
+            status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
+                                   tolerances.FULL_NEEDLE)
+            if status <= 1:
+                planner.trajectory(tolerances.FULL_INTEGRATION)
+                if (planner.end_error > tolerances.FULL_END_ACCEPT
+                        or planner.violation > tolerances.VELOCITY_FULL):
+                    status = 3
+            if status > 1:
+                failures += 1
+                if failures > tolerances.FULL_STEP_FAILURES:
+                    break
+                step *= 0.5
+                continue
+            current = [list(a) for a in planner.arcs()]
+            done = nxt
+        planner.set_coupling(k)
+        if abs(done) < abs(k):
+            self.tried.append(('continuation', 3, math.nan))
+            return 3
+        self.load(current)
+        status = self.solve(tolerances.FULL_ROUNDS)
+        self.tried.append(('continuation', status, planner.T if status <= 1 else math.nan))
+        return status
+
+
+def _solve(arm: ArmParameters, d: float, start: Pair, velocity: Pair, target: Pair,
+           stop: bool, kind: str) -> FullPlan:
+    """
+    Plan the full model's minimum-time motion; refuse if no feasible one is found.
+
+    The search, in turn until a motion certified by the maximum principle is
+    found: each candidate from the balanced plans with its free torques
+    free, then with them as bangs, then the continuation in the coupling
+    from the balanced plan (k from 0 up to d / L). The fastest feasible
+    motion is kept (certified ones first).
+    """
+    clock = time.perf_counter()
     tau = arm.time_scale
-    x0 = [float(start[0]), float(start[1]), velocity[0] * tau, velocity[1] * tau]
-    planner = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
-    planner.trace = trace
-    results = []
-    best = None
-    for cand in candidates(arm, start, velocity, target, stop):
-        planner.set_problem(x0, (float(target[0]), float(target[1])), stop)
-        planner.set_arcs([int(a[0]) for a in cand], [int(a[1]) for a in cand],
-                         [a[2] for a in cand], [a[3] for a in cand], [a[4] for a in cand])
-        status = planner.solve(rounds, 1e-11, 1e-7)
-        results.append((status, planner.T, planner.arcs(), planner.iterations,
-                        planner.passes))
-        if status <= 1 and (best is None or (status, planner.T) < (best[0], best[1])):
-            best = (status, planner.T, planner.arcs())
-    if best is None:
-        return 3, math.nan, [], results
-    return best[0], best[1], best[2], results
+    k = d / arm.link_length
+    x0 = [start[0], start[1], velocity[0] * tau, velocity[1] * tau]
+    planner = _planner(arm, k)
+    planner.set_coupling(k)
+    planner.iterations = 0
+    planner.passes = 0
+    free, bangs, balanced_T = _candidates(arm, start, velocity, target, stop)
+    search = _Search(planner, x0, target, stop)
+    certified = False
+    for index, arcs in enumerate(free):
+        certified = search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS) == 0
+        if certified:
+            break
+    if not certified:
+        for index, arcs in enumerate(bangs):
+            certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS) == 0
+            if certified:
+                break
+    if not certified and free and k != 0.0:
+        search.continuation(free[0], k, tolerances.FULL_STEPS)
+    stats = {'tried': search.tried, 'iterations': planner.iterations,
+             'integrations': planner.passes, 'seconds': time.perf_counter() - clock}
+    if search.best is None:
+        raise FullModelError(
+            f'the full-model planner found no motion within the limits from {tuple(start)} '
+            f'(velocity {tuple(velocity)} rad/s) to '
+            f'{"rest" if stop else tuple(target)} with com_offset {d!r} m '
+            f'(tried: {", ".join(name for name, _, _ in search.tried)})')
+    status, _, arcs, trajectory, end_error = search.best
+    motion = FullMotion(arm, trajectory)
+    if stop:
+        target = motion.end
+    return FullPlan(arm, d, start, velocity, target, motion, status == 0, balanced_T,
+                    end_error, kind, stats)
+
+
+def plan_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
+              start: Sequence[float] = (0.0, 0.0),
+              start_velocity: Sequence[float] = (0.0, 0.0)) -> FullPlan:
+    """
+    Plan the minimum-time motion of the full model to ``target`` (rad) at rest.
+
+    From ``start`` (rad) moving at ``start_velocity`` (rad/s, within the
+    limits (2.5)); the paper's absolute angles, SI units. Raises
+    :class:`FullModelError` (a TargetError) with the reason when it refuses.
+    """
+    d = check_com_offset(arm, com_offset)
+    start_ = check_configuration('start', start)
+    target_ = check_configuration('target', target)
+    velocity = check_start_velocity(arm, start_velocity)
+    return _solve(arm, d, start_, velocity, target_, False, 'full_model')
+
+
+def stop_full(arm: ArmParameters, com_offset: float, start: Sequence[float],
+              start_velocity: Sequence[float]) -> FullPlan:
+    """Plan the minimum-time stop of the full model, to rest anywhere (SI, the paper's phi)."""
+    d = check_com_offset(arm, com_offset)
+    start_ = check_configuration('start', start)
+    velocity = check_start_velocity(arm, start_velocity)
+    return _solve(arm, d, start_, velocity, start_, True, 'full_stop')

@@ -77,3 +77,26 @@ GOAL_TOLERANCE = 1e-3               # rad, per joint (JTC constraints.<joint>.go
 STOPPED_VELOCITY_TOLERANCE = 0.01   # rad/s (JTC constraints.stopped_velocity_tolerance)
 GOAL_TIME_TOLERANCE = 1.0           # s (JTC constraints.goal_time)
 TRAJECTORY_START_TOLERANCE = 1e-3   # rad: a trajectory's first point vs. the simulated state
+
+#: The full model (full_model.py, full_planner.py), dimensionless (2.6):
+#: the end conditions' residual at which the SQP has converged (rad and the
+#: dimensionless velocities), and the largest end error and velocity excess
+#: (relative) of the final integration a plan may have (else it is refused).
+FULL_END = 1e-11
+FULL_END_ACCEPT = 1e-9
+VELOCITY_FULL = 1e-9
+#: The relative tolerance of the final integration (DOP853), which the
+#: motion's dense output carries.
+FULL_INTEGRATION = 1e-12
+#: The maximum principle holds when no needle variation lowers the
+#: Lagrangian by more than this per unit of its length (Hamiltonian
+#: normalised to -1: a relative rate of T).
+FULL_NEEDLE = 1e-4
+#: The rounds of sequence changes (full_model.Planner.solve) per candidate.
+FULL_ROUNDS = 30
+#: The continuation in the coupling (full_planner.py): its first steps (of
+#: k / FULL_STEPS), the rounds of sequence changes at each, and the halved
+#: steps it may take before it gives up.
+FULL_STEPS = 8
+FULL_STEP_ROUNDS = 12
+FULL_STEP_FAILURES = 6
