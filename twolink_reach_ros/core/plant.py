@@ -49,6 +49,7 @@ import math
 import numpy as np
 
 from twolink_reach_ros.core import dynamics
+from twolink_reach_ros.core.full_model import accelerations
 from twolink_reach_ros.core.params import ArmParameters
 
 #: The two coordinate conventions of the public functions (module docstring).
@@ -209,13 +210,8 @@ class PlantModel:
         k = self.coupling
         if not k:
             return r1 / self.inertia_psi, r2 / self.inertia2     # (2.1)
-        s = math.sin(phi2 - phi1)
-        kc = k * math.cos(phi2 - phi1)
-        r1 += k * s * w2 * w2                                # Q1 - h1, h1 = -k s phi2'^2
-        r2 -= k * s * w1 * w1                                # Q2 - h2, h2 = k s phi1'^2
-        i2 = self.inertia2
-        a1 = (r1 - kc * r2 / i2) / (self.inertia_psi - kc * kc / i2)   # Schur complement
-        return a1, (r2 - kc * a1) / i2
+        # the equations' one home (full_model.py): H phi'' = Q - h, Schur complement of I2
+        return accelerations(self.inertia_psi, self.inertia2, k, phi1, phi2, w1, w2, r1, r2)
 
     # The public functions, in either convention, on arrays.
     def mass_matrix(self, q, convention='absolute'):

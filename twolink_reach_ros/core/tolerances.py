@@ -100,3 +100,6 @@ FULL_ROUNDS = 30
 FULL_STEPS = 8
 FULL_STEP_ROUNDS = 12
 FULL_STEP_FAILURES = 6
+#: The continuation in the coupling of the full model's relay (full_domain.py):
+#: its steps from the balanced relay (k = 0) to k = d / L.
+FULL_RELAY_STEPS = 4
