@@ -1,0 +1,285 @@
+"""
+The full model's flow and planner (full_model.py, full_planner.py, full_domain.py), no ROS.
+
+Checked against references that share nothing with the kernel: the arcs'
+laws against Pinocchio (mass matrix and nonlinear effects from the URDF,
+the holding torques solved from them), the integration against SciPy's
+DOP853, the sensitivities against finite differences, and, with the centre
+of mass on joint 2 (com_offset 0), the planner and the relay against the
+exact balanced planner and the paper's relay: two routes to one answer.
+"""
+
+import math
+
+import numpy as np
+from parameter_sets import ALL, CASE_A, HEAVY, WEAK_DRIVE1
+import pinocchio
+import pytest
+from scipy.integrate import solve_ivp
+
+from twolink_reach_ros.core.domain import verdict
+from twolink_reach_ros.core.full_domain import relay_full
+from twolink_reach_ros.core.full_model import accelerations, Flow
+from twolink_reach_ros.core.full_planner import (check_com_offset, FullModelError, plan_full,
+                                                 stop_full)
+from twolink_reach_ros.core.moving_start import StartVelocityError
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.plant import PlantModel
+from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.viz.urdf import urdf_text
+
+#: phi = A q: absolute angles from the URDF's joint angles.
+A = np.array([[1.0, 0.0], [1.0, 1.0]])
+
+
+def offset(p, fraction):
+    """com_offset [m] as a fraction of its bound sqrt(I2 / m2)."""
+    return fraction * math.sqrt(p.inertia2 / p.link2_mass)
+
+
+class Reference:
+    """The arm's dynamics by Pinocchio, in the paper's absolute angles and SI units."""
+
+    def __init__(self, p, d):
+        model = pinocchio.buildModelFromXML(urdf_text(p, plant=PlantModel(p, com_offset=d)))
+        self.model, self.data = model, model.createData()
+
+    def matrices(self, phi, w):
+        """(H, h): the mass matrix and the velocity products in absolute angles."""
+        q = np.array([phi[0], phi[1] - phi[0]])
+        qd = np.array([w[0], w[1] - w[0]])
+        Hq = pinocchio.crba(self.model, self.data, q)
+        Hq = np.triu(Hq) + np.triu(Hq, 1).T
+        hq = pinocchio.nonLinearEffects(self.model, self.data, q, qd)
+        Ainv = np.linalg.inv(A)
+        # joint torques tau = Hq qdd + hq, qdd = A^-1 phi''; in phi: A^-T tau = H phi'' + h
+        return Ainv.T @ Hq @ Ainv, Ainv.T @ hq
+
+    def law(self, codes, torques, limits, phi, w):
+        """phi'' and the torques (M1, M2) of an arc's law at (phi, w), SI."""
+        H, h = self.matrices(phi, w)
+        B = np.array([[1.0, -1.0], [0.0, 1.0]])         # Q = B M
+        held = [c in (2, -2) for c in codes]
+        # unknowns: for each joint either its acceleration (torque given) or its torque
+        # (acceleration 0): H a + h = B M, linear in the unknowns
+        K = np.zeros((2, 2))
+        rhs = -h.copy()
+        for j in range(2):
+            if held[j]:
+                K[:, j] = -B[:, j]                     # M_j unknown, a_j = 0
+            else:
+                K[:, j] = H[:, j]                      # a_j unknown
+                rhs += B[:, j] * torques[j]
+        x = np.linalg.solve(K, rhs)
+        acc = np.array([0.0 if held[j] else x[j] for j in range(2)])
+        M = np.array([x[j] if held[j] else torques[j] for j in range(2)])
+        return acc, M
+
+
+def _random_arcs(p, rng, count):
+    """Random arcs: bangs, free torques, holds (each joint), dimensionless codes and torques."""
+    codes1, codes2, values = [], [], []
+    for _ in range(count):
+        kind = rng.integers(0, 5)
+        if kind == 0:
+            c1, c2 = rng.choice([-1, 1]), rng.choice([-1, 1])
+        elif kind == 1:
+            c1, c2 = 0, 0
+        elif kind == 2:
+            c1, c2 = rng.choice([-2, 2]), rng.choice([-1, 0, 1])
+        elif kind == 3:
+            c1, c2 = rng.choice([-1, 0, 1]), rng.choice([-2, 2])
+        else:
+            c1, c2 = rng.choice([-2, 2]), rng.choice([-2, 2])
+        codes1.append(int(c1))
+        codes2.append(int(c2))
+        values.append((rng.uniform(-p.M, p.M), rng.uniform(-1.0, 1.0)))
+    return codes1, codes2, values
+
+
+@pytest.mark.parametrize('name', sorted(ALL))
+@pytest.mark.parametrize('fraction', [0.6, -0.4])
+def test_the_flow_is_the_model_integrated(name, fraction):
+    """Each arc's law is Pinocchio's dynamics, and the flow is DOP853's integration of it."""
+    p = ALL[name]
+    d = offset(p, fraction)
+    k = d / p.link_length
+    reference = Reference(p, d)
+    tau, unit = p.time_scale, p.max_torque2
+    rng = np.random.default_rng(11)
+    flow = Flow(p.J, p.I2, p.M, p.a1, p.a2, k)
+    for trial in range(3):
+        codes1, codes2, values = _random_arcs(p, rng, 4)
+        n = len(codes1)
+        free1, free2, theta = [], [], list(rng.uniform(0.05, 0.4, n))
+        for i in range(n):
+            free1.append(len(theta) if codes1[i] == 0 else -1)
+            if codes1[i] == 0:
+                theta.append(values[i][0])
+            free2.append(len(theta) if codes2[i] == 0 else -1)
+            if codes2[i] == 0:
+                theta.append(values[i][1])
+        flow.set_arcs(n, codes1, codes2, free1, free2, len(theta))
+        x0 = [*rng.uniform(-3, 3, 2), *(rng.uniform(-0.5, 0.5, 2) * [p.a1, p.a2])]
+        assert flow.run(x0, theta, 1e-12, False, False)
+        # the reference: SI, Pinocchio's dynamics, the holds solved for their torques
+        y = np.array([x0[0], x0[1], x0[2] / tau, x0[3] / tau])
+        for i in range(n):
+            given = [(codes1[i] * p.M if codes1[i] else theta[free1[i]]) * unit,
+                     (float(codes2[i]) if codes2[i] else theta[free2[i]]) * unit]
+
+            def rhs(t, s, i=i, given=given):
+                acc, _ = reference.law((codes1[i], codes2[i]), given, None, s[:2], s[2:])
+                return [s[2], s[3], acc[0], acc[1]]
+            y = solve_ivp(rhs, (0.0, theta[i] * tau), y, method='DOP853', rtol=1e-13,
+                          atol=1e-13).y[:, -1]
+            ours = np.array(flow.xs[4 * (i + 1):4 * (i + 2)])
+            ours[2:] /= tau
+            assert np.allclose(ours, y, rtol=0, atol=1e-9), (trial, i)
+            # the law's torques and accelerations at that state
+            flow.evaluate(i, ours[0], ours[1], ours[2] * tau, ours[3] * tau, False)
+            acc, M = reference.law((codes1[i], codes2[i]), given, None, ours[:2], ours[2:])
+            assert np.allclose([flow.law[2], flow.law[3]], acc * tau * tau, atol=1e-10)
+            assert np.allclose([flow.law[0], flow.law[1]], M / unit, atol=1e-10)
+
+
+def test_the_sensitivities_are_the_flow_differentiated():
+    """The Jacobians of the boundary states (variational equations) against differences."""
+    p = HEAVY
+    k = offset(p, 0.6) / p.link_length
+    rng = np.random.default_rng(5)
+    flow = Flow(p.J, p.I2, p.M, p.a1, p.a2, k)
+    codes1, codes2 = [1, 0, 2, -1, 2, -2], [1, -1, 1, 0, 2, 0]
+    n = len(codes1)
+    theta = list(rng.uniform(0.05, 0.3, n)) + [0.7, -0.3, 0.2]
+    free1 = [-1, n, -1, -1, -1, -1]
+    free2 = [-1, -1, -1, n + 1, -1, n + 2]
+    flow.set_arcs(n, codes1, codes2, free1, free2, len(theta))
+    x0 = [0.3, -0.2, 0.4 * p.a1, -0.1 * p.a2]
+    assert flow.run(x0, theta, 1e-12, True, False)
+    jac = np.array(flow.jac[4 * len(theta) * n:4 * len(theta) * (n + 1)]).reshape(-1, 4).T
+    for col in range(len(theta)):
+        h = 1e-6
+        up, down = list(theta), list(theta)
+        up[col] += h
+        down[col] -= h
+        flow.run(x0, up, 1e-13, False, False)
+        high = np.array(flow.xs[4 * n:4 * n + 4])
+        flow.run(x0, down, 1e-13, False, False)
+        low = np.array(flow.xs[4 * n:4 * n + 4])
+        assert np.allclose(jac[:, col], (high - low) / (2 * h), atol=1e-7), col
+
+
+def test_accelerations_are_pinocchios():
+    """The equations' one home against Pinocchio, at random states and torques."""
+    rng = np.random.default_rng(2)
+    for p in (CASE_A, HEAVY, WEAK_DRIVE1):
+        for fraction in (0.5, -0.7):
+            d = offset(p, fraction)
+            reference = Reference(p, d)
+            for _ in range(20):
+                phi, w, M = rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2), rng.uniform(-5, 5, 2)
+                H, h = reference.matrices(phi, w)
+                expected = np.linalg.solve(H, np.array([M[0] - M[1], M[1]]) - h)
+                ours = accelerations(p.inertia_psi, p.inertia2, p.link2_mass * d * p.link_length,
+                                     phi[0], phi[1], w[0], w[1], M[0] - M[1], M[1])
+                assert np.allclose(ours, expected, rtol=1e-12, atol=1e-12)
+
+
+def _balanced_T(p, start, velocity, target):
+    return plan_goal(p, start, target, 0, start_velocity=velocity).motion.T
+
+
+@pytest.mark.parametrize('name', ['case_a', 'heavy', 'weak_drive1'])
+def test_without_an_offset_the_balanced_minimum_time(name):
+    """com_offset 0: the full model is (2.1), and its plan takes the exact planner's time."""
+    p = ALL[name]
+    rng = np.random.default_rng(21)
+    for j in range(4):
+        start = tuple(rng.uniform(-1, 1, 2))
+        target = tuple(np.array(start) + rng.uniform(-0.8, 0.8, 2))
+        velocity = (0.0, 0.0) if j % 2 == 0 else tuple(
+            rng.uniform(-0.5, 0.5, 2) * [p.max_velocity1, p.max_velocity2])
+        plan = plan_full(p, 0.0, target, start=start, start_velocity=velocity)
+        expected = _balanced_T(p, start, velocity, target)
+        assert abs(plan.T - expected) <= 1e-8 * expected, (start, velocity, target)
+        assert plan.certified
+
+
+@pytest.mark.parametrize('name', ['case_a', 'case_b', 'heavy', 'weak_drive1'])
+def test_without_an_offset_the_relay_is_the_papers(name):
+    """com_offset 0: the full model's minimum-switching relay is the paper's, and its verdict."""
+    p = ALL[name]
+    rng = np.random.default_rng(8)
+    for _ in range(4):
+        target = tuple(rng.uniform(-1.5, 1.5, 2))
+        ours = relay_full(p, 0.0, target)
+        paper = verdict(p, (0.0, 0.0), target)
+        assert ours.exists
+        assert abs(ours.T - paper.plan.T) <= 1e-9 * paper.plan.T
+        for key in ('M1', 'M2'):
+            assert np.allclose(ours.switching_times[key], paper.plan.switching_times[key],
+                               rtol=1e-9, atol=1e-12)
+        assert np.allclose(ours.peak_velocity, paper.peak_velocity, rtol=1e-9)
+        assert ours.in_domain == paper.reachable
+
+
+def test_bad_input_is_refused_with_the_reason():
+    p = CASE_A
+    bound = math.sqrt(p.inertia2 / p.link2_mass)
+    for bad in (bound, -1.01 * bound, math.nan, math.inf, True, 'x'):
+        with pytest.raises(FullModelError, match='com_offset'):
+            check_com_offset(p, bad)
+        with pytest.raises(FullModelError, match='com_offset'):
+            plan_full(p, bad, (0.1, 0.1))
+    with pytest.raises(StartVelocityError, match='beyond the limit'):
+        plan_full(p, 0.1, (0.2, 0.3), start_velocity=(2.0 * p.max_velocity1, 0.0))
+    with pytest.raises(TargetError, match='finite'):
+        plan_full(p, 0.1, (math.nan, 0.3))
+    with pytest.raises(StartVelocityError):
+        stop_full(p, 0.1, (0.0, 0.0), (0.0, 3.0 * p.max_velocity2))
+
+
+def test_the_motion_answers_as_a_motion():
+    """A plan's motion: its state, samples, torques, rest after T, its remainder."""
+    p = HEAVY
+    plan = plan_full(p, offset(p, 0.4), (0.6, -0.4), start=(0.1, 0.2))
+    motion = plan.motion
+    T = motion.T
+    assert motion.times[0] == 0.0 and motion.times[-1] == T
+    assert len(motion.torques) == len(motion.times) - 1 == len(motion.codes)
+    assert motion.start == (0.1, 0.2)
+    assert np.allclose(motion.end, (0.6, -0.4), atol=1e-9)
+    assert motion.state(-1.0) == (motion.start, (0.0, 0.0), (0.0, 0.0))
+    assert motion.state(T + 1.0)[1] == (0.0, 0.0)
+    times = np.linspace(-0.1, T + 0.1, 57)
+    positions, velocities, accelerations_ = motion.sample(times)
+    for t, pos, vel, acc in zip(times, positions, velocities, accelerations_):
+        state = motion.state(t)
+        assert np.allclose(pos, state[0], atol=1e-14)
+        assert np.allclose(vel, state[1], atol=1e-14)
+        assert np.allclose(acc, state[2], atol=1e-12)
+    efforts = motion.efforts(times)
+    for t, effort in zip(times, efforts):
+        assert np.allclose(effort, motion.torques_at(t), atol=1e-12)
+        assert abs(effort[0]) <= p.max_torque1 * (1 + 1e-9)
+        assert abs(effort[1]) <= p.max_torque2 * (1 + 1e-9)
+    rest = motion.after(0.3 * T)
+    assert abs(rest.T - 0.7 * T) <= 1e-12 * T
+    assert np.allclose(rest.state(0.1 * T)[0], motion.state(0.4 * T)[0], atol=1e-12)
+    times_, values = motion.switching()
+    assert plan.switching_times == times_
+    assert len(values['M1']) == len(times_['M1']) + 1
+    peak = motion.peak_velocity()
+    assert peak[0] <= p.max_velocity1 * (1 + 1e-9) and peak[1] <= p.max_velocity2 * (1 + 1e-9)
+
+
+def test_the_stop_comes_to_rest():
+    p = WEAK_DRIVE1
+    velocity = (0.7 * p.max_velocity1, -0.5 * p.max_velocity2)
+    plan = stop_full(p, offset(p, -0.5), (0.3, 1.0), velocity)
+    assert plan.kind == 'full_stop'
+    assert plan.motion.start_velocity == pytest.approx(velocity, abs=1e-12)
+    _, end_velocity, _ = plan.motion.state(plan.T * (1 - 1e-12))
+    assert np.allclose(end_velocity, (0.0, 0.0), atol=1e-8)
+    assert plan.target == plan.motion.end
