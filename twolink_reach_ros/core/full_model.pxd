@@ -399,7 +399,8 @@ cdef class Planner:
     @cython.locals(flow=Flow, j=cython.int, n=cython.int, err=cython.double, e=cython.double,
                    viol=cython.double, c=cython.int, arcs=list, start=cython.double,
                    i=cython.int, m1=cython.double, m2=cython.double, steps=list,
-                   idx=cython.int, row=list, r=cython.int, T=cython.double)
+                   idx=cython.int, row=list, r=cython.int, T=cython.double, m=cython.int,
+                   t=cython.double, q=cython.int, v=cython.double, held=cython.bint)
     cpdef Trajectory trajectory(self, double tol)
 
     cpdef bint pick(self, list banned)

@@ -2340,6 +2340,19 @@ class Planner:
                     for j in range(4):
                         row.append(flow.dense[28 * r + j])
                 steps.append((i, start + flow.step_t[idx], flow.step_h[idx], row))
+                # the constraints inside the step, on its dense output (a velocity may
+                # peak between the steps' ends, where the integration samples them)
+                for m in range(1, 16):
+                    t = flow.step_t[idx] + flow.step_h[idx] * m / 16.0
+                    for q in range(4):
+                        v = self._slot_value(i, q, t)
+                        held = (self.c1[i] == 2 or self.c1[i] == -2) if q == 0 else (
+                            (self.c2[i] == 2 or self.c2[i] == -2) if q == 1 else (
+                                not (self.c1[i] == 2 or self.c1[i] == -2) if q == 2 else
+                                not (self.c2[i] == 2 or self.c2[i] == -2)))
+                        if not held and v > viol:
+                            viol = v
+        self.violation = viol
         T = 0.0
         for i in range(n):
             T += self.theta[i]

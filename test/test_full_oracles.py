@@ -1,0 +1,109 @@
+"""
+The full-model planner against the independent oracles (test/oracles/): issue 27's bars.
+
+The minimum time T of a plan against a direct transcription (CasADi and
+IPOPT, N = 400, the dynamics from the Lagrangian by CasADi's own
+differentiation): within 1e-4 relative. Every plan integrated forward
+under its own torques(t) by Pinocchio's articulated-body algorithm and
+SciPy's DOP853: at the target at rest within 1e-6, the torques and
+velocities within their limits.
+
+make test runs a few fixed problems (three arms, the offset of both signs up
+to 0.6 sqrt(I2 / m2), from rest and moving; each transcription takes a few
+seconds); the slow suite (pytest -m slow) draws the random problems of the
+bar, on four arms, and also holds the rate of problems planned (every plan
+found, or refused with its reason in at most 0.1 % of them).
+"""
+
+import math
+
+import numpy as np
+from oracles.full_integration import end_error, integrate
+from oracles.full_transcription import transcribe
+from parameter_sets import ALL, domain_box
+import pytest
+
+from twolink_reach_ros.core.full_planner import FullModelError, plan_full
+
+#: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s], target [rad]).
+FIXED = [
+    ('heavy', 0.3, (-0.34299485997811274, 1.8632400853264333),
+     (0.25220679099639154, -2.3330122947738374), (-0.2964979006639905, 1.9520889858100765)),
+    ('heavy', -0.6, (-1.2768454418418462, -2.875282200900007), (0.0, 0.0),
+     (-1.685619429431806, -3.0560000072912614)),
+    ('case_b', 0.6, (-2.9627820071529753, 0.9111446053262764), (0.0, 0.0),
+     (-3.1272607562866517, 0.8206073318168472)),
+    ('case_b', -0.6, (-0.8745142371671948, -0.4972160134015553),
+     (-0.06472461622283185, -0.21901778368538363), (-1.2135460461159444, -0.7427900634034983)),
+    ('weak_drive1', 0.6, (-1.3455273341394969, 1.8810002329031494),
+     (-1.3538798542258372, -2.608415802106492), (-1.6902129130543668, 1.0143278702890275)),
+    ('weak_drive1', -0.6, (1.693060782109888, 2.1784477905539816), (0.0, 0.0),
+     (1.6328181925198924, 2.8753495361494443)),
+]
+
+
+def com_offset(p, fraction):
+    return fraction * math.sqrt(p.inertia2 / p.link2_mass)
+
+
+def check_by_integration(p, d, plan, start, velocity, target):
+    """Integrate the plan's torques(t) independently; return the end error."""
+    motion = plan.motion
+    result = integrate(p, d, start, velocity, motion.torques_at, list(motion.times))
+    error = end_error(result, target)
+    assert error <= 1e-6, error
+    assert result.max_velocity[0] <= p.max_velocity1 * (1.0 + 1e-6)
+    assert result.max_velocity[1] <= p.max_velocity2 * (1.0 + 1e-6)
+    assert result.max_torque[0] <= p.max_torque1 * (1.0 + 1e-9)
+    assert result.max_torque[1] <= p.max_torque2 * (1.0 + 1e-9)
+    return error
+
+
+@pytest.mark.parametrize('case', FIXED, ids=[f'{c[0]}-{c[1]}-{"rest" if c[3] == (0.0, 0.0) else "moving"}'
+                                             for c in FIXED])
+def test_minimum_time_is_the_transcriptions(case):
+    name, fraction, start, velocity, target = case
+    p = ALL[name]
+    d = com_offset(p, fraction)
+    plan = plan_full(p, d, target, start=start, start_velocity=velocity)
+    oracle = transcribe(p, d, start, velocity, target)
+    assert oracle.success, oracle.status
+    assert abs(plan.T - oracle.T) <= 1e-4 * oracle.T, (plan.T, oracle.T)
+    check_by_integration(p, d, plan, start, velocity, target)
+
+
+def random_problems(count, seed):
+    """The bar's random problems: four arms, offsets of both signs, from rest and moving."""
+    rng = np.random.default_rng(seed)
+    names = ('case_a', 'case_b', 'heavy', 'weak_drive1')
+    fractions = (0.3, -0.3, 0.6, -0.6)
+    for j in range(count):
+        p = ALL[names[j % len(names)]]
+        fraction = fractions[(j // len(names)) % len(fractions)]
+        box = domain_box(p)
+        start = tuple(rng.uniform(-math.pi, math.pi, 2))
+        target = tuple(np.array(start) + rng.uniform(-box, box))
+        moving = (j // 16) % 2 == 1
+        velocity = tuple(rng.uniform(-1.0, 1.0, 2) * [p.max_velocity1, p.max_velocity2]) \
+            if moving else (0.0, 0.0)
+        yield names[j % len(names)], fraction, start, velocity, target
+
+
+@pytest.mark.slow
+def test_random_problems_against_the_transcription():
+    """T within 1e-4 of the transcription on random problems, and each plan integrates."""
+    worse = []
+    for case in random_problems(64, 2027):
+        name, fraction, start, velocity, target = case
+        p = ALL[name]
+        d = com_offset(p, fraction)
+        oracle = transcribe(p, d, start, velocity, target, check=False)
+        try:
+            plan = plan_full(p, d, target, start=start, start_velocity=velocity)
+        except FullModelError as error:
+            worse.append((case, 'refused', str(error)))
+            continue
+        check_by_integration(p, d, plan, start, velocity, target)
+        if oracle.success and plan.T > oracle.T * (1.0 + 1e-4):
+            worse.append((case, plan.T, oracle.T))
+    assert not worse, worse
