@@ -63,6 +63,7 @@ bench: $(KERNEL)
 	$(PY) bench/bench_core.py
 	$(PY) bench/bench_velocity_limited.py
 	$(PY) bench/bench_moving_start.py
+	$(PY) bench/bench_full_model.py
 	$(PY) bench/bench_cli.py
 	$(RUN) $(PY) bench/bench_system.py
 	$(RUN) $(PY) bench/bench_recording.py

@@ -1,11 +1,12 @@
 """
 The compiled kernels are the modules' own source, and compute what the Python does, bit for bit.
 
-twolink_reach_ros/core/kernel.py compiles minimum_time.py, relay.py and
-domain.py with Cython (make venv). Here: each kernel in use was built from
-the source as it is now; an outdated one is refused; and the planner, the
-relay and the verdict give the same numbers, to the last bit, compiled and
-as Python (the Python in a process of its own, TWOLINK_PURE_PYTHON=1).
+twolink_reach_ros/core/kernel.py compiles minimum_time.py, relay.py,
+domain.py, moving_start.py and full_model.py with Cython (make venv). Here:
+each kernel in use was built from the source as it is now; an outdated one
+is refused; and the planner, the relay, the verdict and the full model's
+flow, planner and relay give the same numbers, to the last bit, compiled
+and as Python (the Python in a process of its own, TWOLINK_PURE_PYTHON=1).
 """
 
 import importlib.util
@@ -20,11 +21,11 @@ from parameter_sets import ALL
 import pytest
 from test_moving_start import states
 
-from twolink_reach_ros.core import domain, kernel, minimum_time, moving_start, relay
+from twolink_reach_ros.core import domain, full_model, kernel, minimum_time, moving_start, relay
 from twolink_reach_ros.core.moving_start import _dimensionless, check_start_velocity
 
 MODULES = {'minimum_time': minimum_time, 'moving_start': moving_start, 'relay': relay,
-           'domain': domain}
+           'domain': domain, 'full_model': full_model}
 COMPILED = importlib.util.find_spec('Cython') is not None
 
 
@@ -119,3 +120,54 @@ def test_compiled_and_python_agree_to_the_bit():
     # every kind of answer was compared
     assert {'psi', 'phi2', 'phi1', 'arc', 'rest'} <= kinds
     assert all(math.isfinite(float.fromhex(row[1][0])) for row in compiled)
+
+
+def _full_results():
+    """The full model's numbers, as hex: a flow with sensitivities, plans, stops and relays."""
+    from twolink_reach_ros.core.full_domain import relay_full
+    from twolink_reach_ros.core.full_model import Flow
+    from twolink_reach_ros.core.full_planner import plan_full, stop_full
+
+    def exact(values):
+        return [float(v).hex() for v in values]
+    p = ALL['heavy']
+    d = 0.4 * math.sqrt(p.inertia2 / p.link2_mass)
+    flow = Flow(p.J, p.I2, p.M, p.a1, p.a2, d / p.link_length)
+    flow.set_arcs(4, [1, 0, 2, -1], [1, -1, 0, 2], [-1, 4, -1, -1], [-1, -1, 5, -1], 6)
+    flow.run([0.3, -0.2, 0.1 * p.a1, 0.2 * p.a2], [0.2, 0.1, 0.15, 0.05, 0.7, -0.4], 1e-12,
+             True, True)
+    out = [exact(flow.xs[:20]), exact(flow.jac[:24 * 5])]
+    for name, start, velocity, target in (
+            ('heavy', (0.1, 0.2), (0.0, 0.0), (0.5, 0.4)),
+            ('case_b', (0.0, 0.0), (0.05, -0.1), (0.2, -0.1)),
+            ('weak_drive1', (1.0, -0.5), (0.0, 0.0), (1.3, -0.2))):
+        q = ALL[name]
+        plan = plan_full(q, -0.3 * math.sqrt(q.inertia2 / q.link2_mass), target, start=start,
+                         start_velocity=velocity)
+        out.append([exact([plan.T]), exact(plan.motion.times),
+                    exact(v for pair in plan.motion.positions for v in pair)])
+    stop = stop_full(p, d, (0.2, 0.3), (0.5 * p.max_velocity1, -0.3 * p.max_velocity2))
+    out.append(exact([stop.T, *stop.target]))
+    for target in ((0.3, 0.5), (-0.4, 0.2)):
+        relay = relay_full(ALL['case_a'], 0.1, target)
+        out.append([relay.exists, exact([relay.T, *relay.peak_velocity])])
+    return out
+
+
+@pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
+def test_the_full_model_compiled_and_python_agree_to_the_bit():
+    if full_model.KERNEL is None:
+        pytest.skip('the kernels are not in use')
+    here = os.path.dirname(os.path.abspath(__file__))
+    script = ('import json, sys\n'
+              f'sys.path.insert(0, {here!r})\n'
+              'from test_kernel import _full_results\n'
+              'from twolink_reach_ros.core import full_model\n'
+              'assert full_model.KERNEL is None\n'
+              'print(json.dumps(_full_results()))\n')
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          env={**os.environ, 'TWOLINK_PURE_PYTHON': '1'}, timeout=1200)
+    assert done.returncode == 0, done.stderr
+    python = json.loads(done.stdout)
+    compiled = json.loads(json.dumps(_full_results()))
+    assert compiled == python
