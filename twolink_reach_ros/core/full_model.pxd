@@ -227,7 +227,7 @@ cdef class Planner:
     cdef public QP qp
     cdef public double J, I2, M, a1, a2, k
     cdef public int n, nt, neq, npc, nentry, iterations, passes, status
-    cdef public bint stop, objective, trace, elastic, tied, newton
+    cdef public bint stop, objective, trace, elastic
     cdef public double rho_e
     cdef public double tol, rho, end_error, violation, T
     cdef public double worst, worst_s
@@ -291,21 +291,6 @@ cdef class Planner:
                    viol=cython.double, npc=cython.int, q=cython.int, v=cython.double)
     cdef bint _assemble(self, double* theta, bint refine)
 
-    @cython.locals(nt=cython.int, j=cython.int, ok=cython.bint, E=list, A=list, G=list,
-                   GA=list, c=cython.int, slot=cython.int, col=cython.int)
-    cpdef tuple constraint_arrays(self, theta)
-
-    @cython.locals(j=cython.int, c=cython.int)
-    cpdef void set_multipliers(self, u_eq, u_slot)
-
-    @cython.locals(j=cython.int)
-    cpdef void set_theta(self, theta)
-
-    @cython.locals(out=list, i=cython.int)
-    cpdef list bounds(self)
-
-    cpdef void refreeze(self)
-
     @cython.locals(flow=Flow, lo=cython.int, hi=cython.int, mid=cython.int)
     cdef int _step_at(self, int i, double s)
 
@@ -349,11 +334,6 @@ cdef class Planner:
                    col=cython.int, i=cython.int)
     cdef bint _correct(self)
 
-    @cython.locals(qp=QP, nt=cython.int, ne=cython.int, big=cython.double, r=cython.int,
-                   c=cython.int, acc=cython.double, j=cython.int, m=cython.int,
-                   skip=cython.int, col=cython.int, before=cython.double, alpha=cython.double,
-                   ls=cython.int, i=cython.int, after=cython.double)
-    cdef int _restore(self)
 
     @cython.locals(nt=cython.int, col=cython.int, j=cython.int, h=cython.double, r=cython.int,
                    big=cython.double, c=cython.int, v=cython.double, shift=cython.double,
@@ -366,8 +346,7 @@ cdef class Planner:
                    i=cython.int, pen=cython.double, alpha=cython.double,
                    accepted=cython.bint, ls=cython.int, phi=cython.double, sb=cython.double,
                    sy=cython.double, r=cython.int, acc=cython.double, damp=cython.double,
-                   sr=cython.double, exact=cython.bint, poor=cython.int, ok_trace=cython.bint,
-                   t_trace=cython.double, reach=cython.double, gain=cython.double,
+                   sr=cython.double, exact=cython.bint, poor=cython.int, reach=cython.double, gain=cython.double,
                    slow=cython.int, last_step=cython.double)
     cpdef int sqp(self, int max_iter, double tol_end)
 

@@ -34,7 +34,6 @@ it computes the same numbers.
 """
 
 import math
-import time
 
 from twolink_reach_ros.core import kernel
 
@@ -1172,8 +1171,6 @@ class Planner:
         self.trace = False
         self.elastic = False
         self.rho_e = 100.0
-        self.tied = False
-        self.newton = False
         if not _COMPILED:                       # (C arrays need no lists)
             self.x0 = [0.0] * 4
             self.target = [0.0] * 4
@@ -1345,14 +1342,6 @@ class Planner:
             if abs(e) > err:
                 err = abs(e)
             ne += 1
-        if self.tied:                           # a uniform grid: every duration the first's
-            for i in range(1, n):
-                self.E[ne] = theta[i] - theta[0]
-                for c in range(nt):
-                    self.eq_row[96 * ne + c] = 0.0
-                self.eq_row[96 * ne + i] = 1.0
-                self.eq_row[96 * ne] = -1.0
-                ne += 1
         self.neq = ne
         self.end_error = err
         viol = 0.0
@@ -1377,61 +1366,6 @@ class Planner:
         self.npc = npc
         self.violation = viol
         return True
-
-    def constraint_arrays(self, theta):
-        """
-        Integrate at ``theta`` and return the problem's constraints as lists (for SLSQP).
-
-        (ok, E, A, G, GA): the equalities E (end conditions, entries, ties) and
-        their Jacobian rows A (each nt long, flat); G per arc and slot (4 n:
-        phi1', phi2' of joints not held, then the holding torques of joints
-        held) the margin -value (>= 0 within the limits), GA its gradient rows.
-        A slot that does not apply, or whose value is below -PEAK_MARGIN, is
-        1.0 with a zero gradient.
-        """
-        nt = self.nt
-        for j in range(nt):
-            self.trial[j] = theta[j]
-        ok = self._assemble(self.trial, True)
-        E = [self.E[j] for j in range(self.neq)]
-        A = [self.eq_row[96 * j + c] for j in range(self.neq) for c in range(nt)]
-        G = [1.0] * (4 * self.n)
-        GA = [0.0] * (4 * self.n * nt)
-        for c in range(self.npc):
-            slot = 4 * self.pc_arc[c] + self.pc_slot[c]
-            G[slot] = -self.pc_value[c]
-            for col in range(nt):
-                GA[nt * slot + col] = -self.pc_row[96 * c + col]
-        return ok, E, A, G, GA
-
-    def set_multipliers(self, u_eq, u_slot):
-        """The multipliers of the last constraint_arrays: equalities, and per slot (>= 0)."""
-        for j in range(self.neq):
-            self.u_eq[j] = u_eq[j]
-        for c in range(self.npc):
-            self.u_pc[c] = u_slot[4 * self.pc_arc[c] + self.pc_slot[c]]
-
-    def set_theta(self, theta):
-        """Set the durations and free torques (and store them in the sequence)."""
-        for j in range(self.nt):
-            self.theta[j] = theta[j]
-        self._store()
-
-    def bounds(self):
-        """The (low, high) of each variable: durations >= 0, free torques within their bounds."""
-        out = [(0.0, None)] * self.n
-        for i in range(self.n):
-            if self.c1[i] == 0:
-                out.append((-self.M, self.M))
-            if self.c2[i] == 0:
-                out.append((-1.0, 1.0))
-        return out
-
-    def refreeze(self):
-        """Integrate at theta adaptively (tol) and freeze that step schedule."""
-        self.flow.frozen = False
-        self._assemble(self.theta, False)
-        self.flow.freeze()
 
     def _step_at(self, i, s):
         """The recorded step of arc i that holds local time s (the last one at its end)."""
@@ -1719,73 +1653,6 @@ class Planner:
             self.B[97 * r] += shift + 1e-12 * big
         return True
 
-    def _restore(self):
-        """
-        Step towards the constraints: min |E + A d|^2 + mu |d|^2 with the bounds kept.
-
-        Gauss and Newton's step of the equalities (Levenberg's damping mu), the
-        durations >= 0 and the free torques within their bounds, then a
-        backtracking search on |E|_1 + path excess. Returns 0 if it reduced
-        them, -1 if not (the sequence cannot reach the target here).
-        """
-        qp = self.qp
-        nt = self.nt
-        ne = self.neq
-        self._build_qp(False)
-        m = 0                                   # keep only the bound rows
-        skip = self.neq + self.npc
-        for j in range(skip, qp.m):
-            for col in range(nt):
-                qp.rows[160 * m + col] = qp.rows[160 * j + col]
-            qp.rhs[m] = qp.rhs[j]
-            m += 1
-        qp.m = m
-        qp.meq = 0
-        big = 0.0
-        for r in range(nt):
-            for c in range(nt):
-                acc = 0.0
-                for j in range(ne):
-                    acc += self.eq_row[96 * j + r] * self.eq_row[96 * j + c]
-                qp.G[160 * r + c] = acc
-            if qp.G[161 * r] > big:
-                big = qp.G[161 * r]
-            acc = 0.0
-            for j in range(ne):
-                acc += self.eq_row[96 * j + r] * self.E[j]
-            qp.g[r] = acc
-        for r in range(nt):
-            qp.G[161 * r] += 1e-8 * big + 1e-14
-        if qp.solve() != 0:
-            return -1
-        before = 0.0
-        for j in range(ne):
-            before += abs(self.E[j])
-        for c in range(self.npc):
-            if self.pc_value[c] > 0.0:
-                before += self.pc_value[c]
-        alpha = 1.0
-        for ls in range(20):
-            for col in range(nt):
-                self.trial[col] = self.theta[col] + alpha * qp.d[col]
-            self._clamp()
-            if self._assemble(self.trial, True):
-                after = 0.0
-                for j in range(self.neq):
-                    after += abs(self.E[j])
-                for c in range(self.npc):
-                    if self.pc_value[c] > 0.0:
-                        after += self.pc_value[c]
-                if after < (1.0 - 1e-4 * alpha) * before:
-                    for col in range(nt):
-                        self.theta[col] = self.trial[col]
-                    self._store()
-                    self._reset_hessian()
-                    return 0
-            alpha *= 0.5
-        self._assemble(self.theta, True)
-        return -1
-
     def _correct(self):
         """
         trial += the least-norm step that zeroes the equalities linearised at the trial.
@@ -1939,8 +1806,6 @@ class Planner:
                 exact = False                   # (the model fails: its curvature again)
                 poor = 0
                 slow = 0
-            if self.newton and self.nt <= 16 and self.nt > self.neq:
-                exact = False                   # (Newton's method: the curvature every time)
             if not exact and self.nt <= 40:
                 # the first step of this sequence: the Hessian by differences, then the QP again
                 exact = True
@@ -1964,13 +1829,7 @@ class Planner:
                 for col in range(nt):
                     self.trial[col] = self.theta[col] + alpha * qp.d[col]
                 self._clamp()
-                if self.trace:
-                    t_trace = time.perf_counter()
-                ok_trace = self._assemble(self.trial, True)
-                if self.trace:
-                    print(f'    trial alpha {alpha:.3g}: ok {ok_trace} steps {self.flow.nsteps} '
-                          f'{(time.perf_counter() - t_trace) * 1e3:.2f} ms |E| {self.end_error:.2e}')
-                if ok_trace:
+                if self._assemble(self.trial, True):
                     phi = self._merit()
                     if phi <= phi0 + 1e-4 * alpha * slope or (
                             pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
