@@ -26,8 +26,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.full_model import Flow, Planner
-from twolink_reach_ros.core.full_planner import check_com_offset, FullMotion
+from twolink_reach_ros.core.full_model import Flow, Planner, relay_newton
+from twolink_reach_ros.core.full_planner import _planner, check_com_offset, FullMotion
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import check_configuration, plan_relay
 
@@ -99,63 +99,6 @@ class _Structure:
         return codes1, codes2, taus, events
 
 
-def _end_and_jacobian(flow: Flow, structure: _Structure, z: List[float], x0: List[float],
-                      target: Pair, tol: float) -> Optional[Tuple[np.ndarray, np.ndarray]]:
-    """The end conditions E(z) (4) and their Jacobian dE/dz (4 x 4), or None."""
-    codes1, codes2, taus, events = structure.arcs(z)
-    n = len(taus)
-    flow.set_arcs(n, codes1, codes2, [-1] * n, [-1] * n, n)
-    if not flow.run(x0, taus, tol, True, False):
-        return None
-    xs = flow.xs
-    E = np.array([xs[4 * n] - target[0], xs[4 * n + 1] - target[1], xs[4 * n + 2],
-                  xs[4 * n + 3]])
-    jac = flow.jac
-    base = 4 * n * n
-    D = np.array([[jac[base + 4 * c + r] for c in range(n)] for r in range(4)])   # dx/dtau
-    J = np.zeros((4, len(z)))
-    for position, (_, joint, index) in enumerate(events):
-        column = index if joint == 0 else structure.count1 + index
-        J[:, column] = D[:, position] - D[:, position + 1]
-    J[:, -1] = D[:, n - 1]
-    return E, J
-
-
-def _newton(flow: Flow, structure: _Structure, z: List[float], x0: List[float],
-            target: Pair, iterations: int = 30) -> Tuple[bool, List[float], float]:
-    """Newton's method with backtracking on |E|; returns (converged, z, |E|)."""
-    scale = 1.0 + abs(target[0] - x0[0]) + abs(target[1] - x0[1])
-    result = _end_and_jacobian(flow, structure, z, x0, target, 1e-12)
-    if result is None:
-        return False, z, math.inf
-    E, J = result
-    norm = float(np.max(np.abs(E)))
-    for _ in range(iterations):
-        if norm <= tolerances.FULL_END * scale:
-            return True, z, norm
-        try:
-            step = np.linalg.solve(J, -E)
-        except np.linalg.LinAlgError:
-            return False, z, norm
-        alpha = 1.0
-        reach = 0.25 * z[-1] + 0.05
-        biggest = float(np.max(np.abs(step)))
-        if biggest > reach:
-            alpha = reach / biggest
-        for _ in range(20):
-            trial = [v + alpha * s for v, s in zip(z, step)]
-            trial_result = _end_and_jacobian(flow, structure, trial, x0, target, 1e-12)
-            if trial_result is not None:
-                trial_norm = float(np.max(np.abs(trial_result[0])))
-                if trial_norm < norm or trial_norm <= tolerances.FULL_END * scale:
-                    z, (E, J), norm = trial, trial_result, trial_norm
-                    break
-            alpha *= 0.5
-        else:
-            return False, z, norm
-    return norm <= tolerances.FULL_END_ACCEPT * scale, z, norm
-
-
 def _balanced(arm: ArmParameters, start: Pair, target: Pair, gamma: int):
     """The balanced relay, its structure and its dimensionless unknowns."""
     relay = plan_relay(arm, start, target, gamma)
@@ -199,14 +142,7 @@ def relay_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
         flow.k = k
         converged, z, _ = _newton(flow, structure, list(guess), x0, target_)
     if not converged:
-        z = list(z0)
-        steps = 1 if k == 0.0 else tolerances.FULL_RELAY_STEPS
-        for j in range(1, steps + 1):
-            flow.k = k * j / steps
-            converged, z, _ = _newton(flow, structure, z, x0, target_)
-            if not converged:
-                break
-        flow.k = k
+        converged, z = _continuation(flow, structure, z0, x0, target_, k)
     if not converged:
         return _missing(arm, region, 'Newton found no relay with these switchings', z)
     T = z[-1]
@@ -220,6 +156,40 @@ def relay_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
     return _verdict(arm, k, structure, z, x0, target_, region)
 
 
+def _newton(flow: Flow, structure: _Structure, z: List[float], x0: List[float],
+            target: Pair) -> Tuple[bool, List[float], float]:
+    """The kernel's Newton method on the relay's instants and T (full_model.relay_newton)."""
+    converged, z, norm = relay_newton(flow, structure.signs1, structure.signs2, z, x0, target,
+                                      30, tolerances.FULL_END, tolerances.FULL_END_ACCEPT)
+    return bool(converged), list(z), float(norm)
+
+
+def _continuation(flow: Flow, structure: _Structure, z0: List[float], x0: List[float],
+                  target: Pair, k: float) -> Tuple[bool, List[float]]:
+    """Newton's method continued in the coupling from 0 to k, halving a step that fails."""
+    z = list(z0)
+    done = 0.0
+    step = k / tolerances.FULL_RELAY_STEPS if k != 0.0 else 0.0
+    failures = 0
+    while True:
+        nxt = k if (step == 0.0 or abs(done + step) >= abs(k)) else done + step
+        flow.k = nxt
+        converged, trial, _ = _newton(flow, structure, z, x0, target)
+        if converged:
+            z = trial
+            done = nxt
+            if done == k:
+                return True, z
+            step *= 1.5
+        else:
+            failures += 1
+            if failures > tolerances.FULL_STEP_FAILURES or step == 0.0:
+                flow.k = k
+                return False, z
+            step *= 0.5
+    return False, z
+
+
 def _missing(arm: ArmParameters, region: str, reason: str, z: List[float]) -> FullRelay:
     return FullRelay(False, reason, math.nan, {'M1': (), 'M2': ()}, {'M1': (), 'M2': ()},
                      (math.nan, math.nan), (True, True), region, None, z)
@@ -228,7 +198,7 @@ def _missing(arm: ArmParameters, region: str, reason: str, z: List[float]) -> Fu
 def _verdict(arm: ArmParameters, k: float, structure: _Structure, z: List[float],
              x0: List[float], target: Pair, region: str) -> FullRelay:
     """The relay's motion, its peak velocities and the limits it breaks."""
-    planner = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    planner = _planner(arm, k)
     codes1, codes2, taus, _ = structure.arcs(z)
     planner.set_problem(x0, target, False)
     planner.set_arcs(codes1, codes2, taus, [0.0] * len(taus), [0.0] * len(taus))
@@ -236,7 +206,8 @@ def _verdict(arm: ArmParameters, k: float, structure: _Structure, z: List[float]
     if trajectory is None:
         return _missing(arm, region, 'the relay\'s integration failed', z)
     motion = FullMotion(arm, trajectory)
-    peak = _peaks(motion)
+    raw = trajectory.peaks()
+    peak = (raw[0] / arm.time_scale, raw[1] / arm.time_scale)
     limits = (arm.max_velocity1, arm.max_velocity2)
     slack = 1.0 + tolerances.VELOCITY_FULL
     violated = (peak[0] > limits[0] * slack, peak[1] > limits[1] * slack)
@@ -247,35 +218,6 @@ def _verdict(arm: ArmParameters, k: float, structure: _Structure, z: List[float]
     values = {'M1': tuple(s * arm.M * unit for s in structure.signs1),
               'M2': tuple(s * unit for s in structure.signs2)}
     return FullRelay(True, '', z[-1] * tau, times, values, peak, violated, region, motion, z)
-
-
-def _peaks(motion: FullMotion) -> Pair:
-    """The largest |phi1'|, |phi2'| (rad/s): on the integration's steps, then refined."""
-    times = np.linspace(0.0, motion.T, 400)
-    _, velocity, _ = motion.sample(times)
-    out = []
-    for j in range(2):
-        i = int(np.argmax(np.abs(velocity[:, j])))
-        lo = times[max(i - 1, 0)]
-        hi = times[min(i + 1, len(times) - 1)]
-        a, b = lo, hi
-        golden = 0.6180339887498949
-        x1, x2 = b - golden * (b - a), a + golden * (b - a)
-        f1 = abs(motion.state(x1)[1][j])
-        f2 = abs(motion.state(x2)[1][j])
-        for _ in range(60):
-            if b - a <= 1e-13 * (1.0 + motion.T):
-                break
-            if f1 < f2:
-                a, x1, f1 = x1, x2, f2
-                x2 = a + golden * (b - a)
-                f2 = abs(motion.state(x2)[1][j])
-            else:
-                b, x2, f2 = x2, x1, f1
-                x1 = b - golden * (b - a)
-                f1 = abs(motion.state(x1)[1][j])
-        out.append(max(f1, f2, float(np.max(np.abs(velocity[:, j])))))
-    return out[0], out[1]
 
 
 def domain_grid(arm: ArmParameters, com_offset: float, xs: Sequence[float],

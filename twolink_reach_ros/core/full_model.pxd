@@ -35,6 +35,22 @@ cdef void _solve(double inertia_psi, double inertia2, double ks, double kc, doub
 cdef void _arc_law(double J, double I2, double k, int c1, int c2, double m1, double m2,
                    double p1, double p2, double w1, double w2, bint jac, double* law)
 
+@cython.locals(count1=cython.int, count2=cython.int, nz=cython.int, scale=cython.double,
+               result=object, E=list, J=list, norm=cython.double, m4=cython.double[16],
+               b4=cython.double[4], it=cython.int, r=cython.int, c=cython.int,
+               biggest=cython.double, alpha=cython.double, reach=cython.double,
+               moved=cython.bint, ls=cython.int, trial=list, got=object, e=list,
+               trial_norm=cython.double)
+cpdef tuple relay_newton(Flow flow, list signs1, list signs2, z, x0, target, int iterations,
+                         double tol_end, double tol_accept)
+
+@cython.locals(events=list, nz=cython.int, T=cython.double, codes1=list, codes2=list,
+               taus=list, piece1=cython.int, piece2=cython.int, last=cython.double,
+               event=tuple, n=cython.int, E=list, J=list, base=cython.int,
+               position=cython.int, joint=cython.int, column=cython.int, r=cython.int)
+cdef object _relay_end(Flow flow, list signs1, list signs2, int count1, int count2, list z,
+                       x0, target)
+
 @cython.locals(rate=cython.double)
 cdef double _initial_step(double w1, double w2, double acc1, double acc2, double tol)
 
@@ -170,6 +186,15 @@ cdef class Trajectory:
 
     @cython.locals(result=list, k=cython.int, j=cython.int, t=cython.double)
     cpdef list sample(self, times)
+
+    @cython.locals(out=list, j=cython.int, best=cython.double, best_t=cython.double,
+                   k=cython.int, m=cython.int, t=cython.double, v=cython.double,
+                   span=cython.double, a=cython.double, b=cython.double, g=cython.double,
+                   x1=cython.double, x2=cython.double, f1=cython.double, f2=cython.double,
+                   it=cython.int)
+    cpdef tuple peaks(self)
+
+    cdef double _speed(self, double t, int j)
 
 
 cdef class QP:

@@ -857,6 +857,58 @@ class Trajectory:
         self.evaluate(t, k)
         return tuple([self.out[j] for j in range(8)])
 
+    def peaks(self):
+        """
+        Return the largest |phi1'|, |phi2'| of the motion, on each step's dense output.
+
+        Each step at 16 points, then the largest of each joint by golden
+        section between the neighbours of its best point.
+        """
+        out = [0.0, 0.0]
+        for j in range(2):
+            best = -1.0
+            best_t = 0.0
+            for k in range(self.count):
+                for m in range(17):
+                    t = self.step_t[k] + self.step_h[k] * m / 16.0
+                    self.evaluate(t, k)
+                    v = abs(self.out[2 + j])
+                    if v > best:
+                        best = v
+                        best_t = t
+            span = 0.0
+            for k in range(self.count):
+                if self.step_h[k] > span:
+                    span = self.step_h[k]
+            a = max(best_t - span / 16.0, 0.0)
+            b = min(best_t + span / 16.0, self.T)
+            g = 0.6180339887498949
+            x1 = b - g * (b - a)
+            x2 = a + g * (b - a)
+            f1 = self._speed(x1, j)
+            f2 = self._speed(x2, j)
+            for it in range(60):
+                if b - a <= 1e-13 * (1.0 + self.T):
+                    break
+                if f1 < f2:
+                    a = x1
+                    x1 = x2
+                    f1 = f2
+                    x2 = a + g * (b - a)
+                    f2 = self._speed(x2, j)
+                else:
+                    b = x2
+                    x2 = x1
+                    f2 = f1
+                    x1 = b - g * (b - a)
+                    f1 = self._speed(x1, j)
+            out[j] = max(best, f1, f2)
+        return out[0], out[1]
+
+    def _speed(self, t, j):
+        self.evaluate(t, self.locate(t))
+        return abs(self.out[2 + j])
+
     def sample(self, times):
         """Return the 8 numbers of :meth:`at` at each of ``times`` (sorted or not), flat."""
         result = []
@@ -2440,6 +2492,114 @@ def _solve4(m, b):
     return True
 
 
+def relay_newton(flow, signs1, signs2, z, x0, target, iterations, tol_end, tol_accept):
+    """
+    Newton's method for the minimum-switching relay: the switching instants and T.
+
+    z = (drive 1's instants, drive 2's instants, T), dimensionless; the signs
+    of each drive's torque on its pieces (one more than its instants). The
+    arcs are the intervals between the sorted instants (of zero length where
+    two coincide); the end conditions are the target at rest; each
+    instant's column of the Jacobian is the difference of the durations'
+    on its two sides (the flow's sensitivities). Backtracking on |E|, the
+    steps bounded by 0.25 T + 0.05. Returns (converged, z, |E|).
+    """
+    count1 = len(signs1) - 1
+    count2 = len(signs2) - 1
+    nz = count1 + count2 + 1
+    scale = 1.0 + abs(target[0] - x0[0]) + abs(target[1] - x0[1])
+    z = list(z)
+    result = _relay_end(flow, signs1, signs2, count1, count2, z, x0, target)
+    if result is None:
+        return False, z, _INF
+    E, J = result
+    norm = max(abs(E[0]), abs(E[1]), abs(E[2]), abs(E[3]))
+    m4 = [0.0] * 16
+    b4 = [0.0] * 4
+    for it in range(iterations):
+        if norm <= tol_end * scale:
+            return True, z, norm
+        if nz != 4:
+            return False, z, norm
+        for r in range(4):
+            for c in range(4):
+                m4[4 * r + c] = J[4 * r + c]
+            b4[r] = -E[r]
+        if not _solve4(m4, b4):
+            return False, z, norm
+        biggest = 0.0
+        for r in range(4):
+            if abs(b4[r]) > biggest:
+                biggest = abs(b4[r])
+        alpha = 1.0
+        reach = 0.25 * z[nz - 1] + 0.05
+        if biggest > reach:
+            alpha = reach / biggest
+        moved = False
+        for ls in range(20):
+            trial = [z[r] + alpha * b4[r] for r in range(4)]
+            got = _relay_end(flow, signs1, signs2, count1, count2, trial, x0, target)
+            if got is not None:
+                e = got[0]
+                trial_norm = max(abs(e[0]), abs(e[1]), abs(e[2]), abs(e[3]))
+                if trial_norm < norm or trial_norm <= tol_end * scale:
+                    z = trial
+                    E = got[0]
+                    J = got[1]
+                    norm = trial_norm
+                    moved = True
+                    break
+            alpha *= 0.5
+        if not moved:
+            return False, z, norm
+    return norm <= tol_accept * scale, z, norm
+
+
+def _relay_end(flow, signs1, signs2, count1, count2, z, x0, target):
+    """The relay's end conditions (4) and their Jacobian (4 x nz, row-major), or None."""
+    events = [(z[i], 0, i) for i in range(count1)] + [
+        (z[count1 + i], 1, i) for i in range(count2)]
+    events.sort()
+    nz = count1 + count2 + 1
+    T = z[nz - 1]
+    codes1 = []
+    codes2 = []
+    taus = []
+    piece1 = 0
+    piece2 = 0
+    last = 0.0
+    for event in events:
+        codes1.append(signs1[piece1])
+        codes2.append(signs2[piece2])
+        taus.append(max(event[0] - last, 0.0))
+        if event[0] > last:
+            last = event[0]
+        if event[1] == 0:
+            piece1 += 1
+        else:
+            piece2 += 1
+    codes1.append(signs1[piece1])
+    codes2.append(signs2[piece2])
+    taus.append(max(T - last, 0.0))
+    n = len(taus)
+    flow.set_arcs(n, codes1, codes2, [-1] * n, [-1] * n, n)
+    if not flow.run(x0, taus, 1e-12, True, False):
+        return None
+    E = [flow.xs[4 * n] - target[0], flow.xs[4 * n + 1] - target[1], flow.xs[4 * n + 2],
+         flow.xs[4 * n + 3]]
+    J = [0.0] * (4 * nz)
+    base = 4 * n * n
+    for position in range(len(events)):
+        joint = events[position][1]
+        column = events[position][2] if joint == 0 else count1 + events[position][2]
+        for r in range(4):
+            J[nz * r + column] = (flow.jac[base + 4 * position + r]
+                                  - flow.jac[base + 4 * (position + 1) + r])
+    for r in range(4):
+        J[nz * r + nz - 1] = flow.jac[base + 4 * (n - 1) + r]
+    return E, J
+
+
 def _initial_step(w1, w2, acc1, acc2, tol):
     """A first step of the order of tol^(1/8) over the state's rate of change."""
     rate = max(abs(w1), abs(w2), math.sqrt(abs(acc1) + abs(acc2)), 1e-3)
@@ -2447,4 +2607,5 @@ def _initial_step(w1, w2, acc1, acc2, tol):
 
 
 #: The compiled kernel of this module, when it was built from this source (kernel.py).
-KERNEL = kernel.load(globals(), ('accelerations', 'Flow', 'QP', 'Planner', 'Trajectory'))
+KERNEL = kernel.load(globals(), ('accelerations', 'Flow', 'QP', 'Planner', 'Trajectory',
+                                 'relay_newton'))
