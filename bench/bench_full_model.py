@@ -1,5 +1,5 @@
 """
-Benchmark of the full model's planner (link 2 not balanced), beside the transcription (``make bench``).
+Benchmark of the full model's planner (link 2 unbalanced), beside a transcription (make bench).
 
 - plan_full over random problems on four arms (the paper's cases (A) and
   (B), and the tests' heavy and weak_drive1 arms), com_offset of both signs
@@ -59,9 +59,10 @@ def problems(count, seed):
         start = tuple(rng.uniform(-math.pi, math.pi, 2).tolist())
         target = tuple((np.array(start) + rng.uniform(-box, box)).tolist())
         moving = (j // 16) % 2 == 1
-        velocity = tuple((rng.uniform(-1.0, 1.0, 2)
-                          * [p.max_velocity1, p.max_velocity2]).tolist()) if moving else (0.0,
-                                                                                         0.0)
+        velocity = (0.0, 0.0)
+        if moving:
+            velocity = tuple((rng.uniform(-1.0, 1.0, 2)
+                              * [p.max_velocity1, p.max_velocity2]).tolist())
         out.append((name, fraction * math.sqrt(p.inertia2 / p.link2_mass), start, velocity,
                     target))
     return out

@@ -45,35 +45,35 @@ class Reference:
         self.model, self.data = model, model.createData()
 
     def matrices(self, phi, w):
-        """(H, h): the mass matrix and the velocity products in absolute angles."""
+        """Return (H, h): the mass matrix and the velocity products, in absolute angles."""
         q = np.array([phi[0], phi[1] - phi[0]])
         qd = np.array([w[0], w[1] - w[0]])
-        Hq = pinocchio.crba(self.model, self.data, q)
-        Hq = np.triu(Hq) + np.triu(Hq, 1).T
-        hq = pinocchio.nonLinearEffects(self.model, self.data, q, qd)
-        Ainv = np.linalg.inv(A)
+        mass_q = pinocchio.crba(self.model, self.data, q)
+        mass_q = np.triu(mass_q) + np.triu(mass_q, 1).T
+        effects_q = pinocchio.nonLinearEffects(self.model, self.data, q, qd)
+        a_inv = np.linalg.inv(A)
         # joint torques tau = Hq qdd + hq, qdd = A^-1 phi''; in phi: A^-T tau = H phi'' + h
-        return Ainv.T @ Hq @ Ainv, Ainv.T @ hq
+        return a_inv.T @ mass_q @ a_inv, a_inv.T @ effects_q
 
     def law(self, codes, torques, limits, phi, w):
-        """phi'' and the torques (M1, M2) of an arc's law at (phi, w), SI."""
-        H, h = self.matrices(phi, w)
-        B = np.array([[1.0, -1.0], [0.0, 1.0]])         # Q = B M
+        """Return phi'' and the torques (M1, M2) of an arc's law at (phi, w), SI."""
+        mass, effects = self.matrices(phi, w)
+        drive = np.array([[1.0, -1.0], [0.0, 1.0]])     # Q = B M
         held = [c in (2, -2) for c in codes]
         # unknowns: for each joint either its acceleration (torque given) or its torque
         # (acceleration 0): H a + h = B M, linear in the unknowns
-        K = np.zeros((2, 2))
-        rhs = -h.copy()
+        system = np.zeros((2, 2))
+        rhs = -effects.copy()
         for j in range(2):
             if held[j]:
-                K[:, j] = -B[:, j]                     # M_j unknown, a_j = 0
+                system[:, j] = -drive[:, j]            # M_j unknown, a_j = 0
             else:
-                K[:, j] = H[:, j]                      # a_j unknown
-                rhs += B[:, j] * torques[j]
-        x = np.linalg.solve(K, rhs)
+                system[:, j] = mass[:, j]              # a_j unknown
+                rhs += drive[:, j] * torques[j]
+        x = np.linalg.solve(system, rhs)
         acc = np.array([0.0 if held[j] else x[j] for j in range(2)])
-        M = np.array([x[j] if held[j] else torques[j] for j in range(2)])
-        return acc, M
+        torque = np.array([x[j] if held[j] else torques[j] for j in range(2)])
+        return acc, torque
 
 
 def _random_arcs(p, rng, count):
@@ -138,9 +138,10 @@ def test_the_flow_is_the_model_integrated(name, fraction):
             assert np.allclose(ours, y, rtol=0, atol=1e-9), (trial, i)
             # the law's torques and accelerations at that state
             flow.evaluate(i, ours[0], ours[1], ours[2] * tau, ours[3] * tau, False)
-            acc, M = reference.law((codes1[i], codes2[i]), given, None, ours[:2], ours[2:])
+            acc, torque = reference.law((codes1[i], codes2[i]), given, None, ours[:2],
+                                        ours[2:])
             assert np.allclose([flow.law[2], flow.law[3]], acc * tau * tau, atol=1e-10)
-            assert np.allclose([flow.law[0], flow.law[1]], M / unit, atol=1e-10)
+            assert np.allclose([flow.law[0], flow.law[1]], torque / unit, atol=1e-10)
 
 
 def test_the_sensitivities_are_the_flow_differentiated():
@@ -179,8 +180,8 @@ def test_accelerations_are_pinocchios():
             reference = Reference(p, d)
             for _ in range(20):
                 phi, w, M = rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2), rng.uniform(-5, 5, 2)
-                H, h = reference.matrices(phi, w)
-                expected = np.linalg.solve(H, np.array([M[0] - M[1], M[1]]) - h)
+                mass, effects = reference.matrices(phi, w)
+                expected = np.linalg.solve(mass, np.array([M[0] - M[1], M[1]]) - effects)
                 ours = accelerations(p.inertia_psi, p.inertia2, p.link2_mass * d * p.link_length,
                                      phi[0], phi[1], w[0], w[1], M[0] - M[1], M[1])
                 assert np.allclose(ours, expected, rtol=1e-12, atol=1e-12)
@@ -283,3 +284,26 @@ def test_the_stop_comes_to_rest():
     _, end_velocity, _ = plan.motion.state(plan.T * (1 - 1e-12))
     assert np.allclose(end_velocity, (0.0, 0.0), atol=1e-8)
     assert plan.target == plan.motion.end
+
+
+def test_the_domain_grid_is_each_targets_relay():
+    """R_d(M*) on a grid, warm-started from neighbours, is the verdict of each target alone."""
+    from twolink_reach_ros.core.full_domain import domain_grid
+    p = CASE_A
+    d = offset(p, 0.3)
+    xs = np.linspace(-1.2, 1.2, 7)
+    ys = np.linspace(-2.0, 2.0, 5)
+    grid = domain_grid(p, d, xs, ys)
+    for row, y in enumerate(ys):
+        for column, x in enumerate(xs):
+            alone = relay_full(p, d, (float(x), float(y)))
+            assert grid['exists'][row, column] == alone.exists, (x, y)
+            assert grid['in_domain'][row, column] == alone.in_domain, (x, y)
+            if alone.exists:
+                assert abs(grid['T'][row, column] - alone.T) <= 1e-9 * alone.T
+    # without the offset: the paper's R(M*)
+    zero = domain_grid(p, 0.0, xs, ys)
+    for row, y in enumerate(ys):
+        for column, x in enumerate(xs):
+            assert zero['in_domain'][row, column] == verdict(p, (0.0, 0.0),
+                                                             (float(x), float(y))).reachable

@@ -59,8 +59,8 @@ def check_by_integration(p, d, plan, start, velocity, target):
     return error
 
 
-@pytest.mark.parametrize('case', FIXED, ids=[f'{c[0]}-{c[1]}-{"rest" if c[3] == (0.0, 0.0) else "moving"}'
-                                             for c in FIXED])
+@pytest.mark.parametrize('case', FIXED, ids=[
+    f'{c[0]}-{c[1]}-{"rest" if c[3] == (0.0, 0.0) else "moving"}' for c in FIXED])
 def test_minimum_time_is_the_transcriptions(case):
     name, fraction, start, velocity, target = case
     p = ALL[name]
@@ -73,7 +73,7 @@ def test_minimum_time_is_the_transcriptions(case):
 
 
 def random_problems(count, seed):
-    """The bar's random problems: four arms, offsets of both signs, from rest and moving."""
+    """Yield the bar's random problems: four arms, offsets of both signs, rest and moving."""
     rng = np.random.default_rng(seed)
     names = ('case_a', 'case_b', 'heavy', 'weak_drive1')
     fractions = (0.3, -0.3, 0.6, -0.6)

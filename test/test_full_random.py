@@ -9,8 +9,6 @@ motion. make test draws a few dozen problems; the slow suite the thousand
 of issue 27's bar, and holds the share of refusals to at most 0.1 %.
 """
 
-import math
-
 from oracles.full_integration import end_error, integrate
 from parameter_sets import ALL
 import pytest

@@ -123,7 +123,7 @@ def test_compiled_and_python_agree_to_the_bit():
 
 
 def _full_results():
-    """The full model's numbers, as hex: a flow with sensitivities, plans, stops and relays."""
+    """Return the full model's numbers, as hex: a flow, plans, a stop, relays."""
     from twolink_reach_ros.core.full_domain import relay_full
     from twolink_reach_ros.core.full_model import Flow
     from twolink_reach_ros.core.full_planner import plan_full, stop_full

@@ -1,5 +1,5 @@
 """
-The paper's question for the full model: R_d(M*), where its minimum-switching relay keeps the limits.
+R_d(M*): where the full model's minimum-switching relay keeps the velocity limits.
 
 For the balanced arm the paper's relay (3.1)-(3.9) moves the critical
 coordinate with one switching and the other with two; R(M*) is where it
@@ -21,12 +21,12 @@ Newton solve started from its neighbour's solution.
 """
 
 import math
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.full_model import Flow, Planner, relay_newton
+from twolink_reach_ros.core.full_model import Flow, relay_newton
 from twolink_reach_ros.core.full_planner import _planner, check_com_offset, FullMotion
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import check_configuration, plan_relay
@@ -48,8 +48,9 @@ class FullRelay:
     exist).
     """
 
-    def __init__(self, exists: bool, reason: str, T: float, switching_times: Dict[str, tuple],
-                 torque_values: Dict[str, tuple], peak_velocity: Pair,
+    def __init__(self, exists: bool, reason: str, T: float,
+                 switching_times: Dict[str, Tuple[float, ...]],
+                 torque_values: Dict[str, Tuple[float, ...]], peak_velocity: Pair,
                  violated: Tuple[bool, bool], region: str, motion: Optional[FullMotion],
                  unknowns: Optional[List[float]] = None) -> None:
         self.exists = exists
@@ -78,13 +79,16 @@ class _Structure:
         self.count1 = len(values1) - 1          # switchings of each drive
         self.count2 = len(values2) - 1
 
-    def arcs(self, z: Sequence[float]) -> Tuple[List[int], List[int], List[float], List[tuple]]:
-        """The arcs of the unknowns z = (M1's instants, M2's instants, T), sorted."""
+    def arcs(self, z: Sequence[float]) -> Tuple[
+            List[int], List[int], List[float], List[Tuple[float, int, int]]]:
+        """Return the arcs of the unknowns z = (M1's instants, M2's instants, T), sorted."""
         T = z[-1]
         events = [(z[i], 0, i) for i in range(self.count1)]
         events += [(z[self.count1 + i], 1, i) for i in range(self.count2)]
         events.sort()
-        codes1, codes2, taus, where = [], [], [], []
+        codes1: List[int] = []
+        codes2: List[int] = []
+        taus: List[float] = []
         piece = [0, 0]
         last = 0.0
         for t, joint, _ in events:
@@ -99,8 +103,9 @@ class _Structure:
         return codes1, codes2, taus, events
 
 
-def _balanced(arm: ArmParameters, start: Pair, target: Pair, gamma: int):
-    """The balanced relay, its structure and its dimensionless unknowns."""
+def _balanced(arm: ArmParameters, start: Pair, target: Pair,
+              gamma: int) -> Tuple[Any, _Structure, List[float]]:
+    """Return the balanced relay, its structure and its dimensionless unknowns."""
     relay = plan_relay(arm, start, target, gamma)
     tau = arm.time_scale
     times, values = relay.switching_times, relay.torque_values
@@ -148,17 +153,17 @@ def relay_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
     T = z[-1]
     instants = z[:-1]
     if T <= 0.0 or any(t < -1e-12 * T or t > T * (1.0 + 1e-12) for t in instants):
-        return _missing(arm, region, 'the relay\'s switching instants leave [0, T]', z)
+        return _missing(arm, region, "the relay's switching instants leave [0, T]", z)
     first = instants[:structure.count1]
     second = instants[structure.count1:]
     if first != sorted(first) or second != sorted(second):
-        return _missing(arm, region, 'a drive\'s switching instants change their order', z)
+        return _missing(arm, region, "a drive's switching instants change their order", z)
     return _verdict(arm, k, structure, z, x0, target_, region)
 
 
 def _newton(flow: Flow, structure: _Structure, z: List[float], x0: List[float],
             target: Pair) -> Tuple[bool, List[float], float]:
-    """The kernel's Newton method on the relay's instants and T (full_model.relay_newton)."""
+    """Run the kernel's Newton method on the relay's instants and T (relay_newton)."""
     converged, z, norm = relay_newton(flow, structure.signs1, structure.signs2, z, x0, target,
                                       30, tolerances.FULL_END, tolerances.FULL_END_ACCEPT)
     return bool(converged), list(z), float(norm)
@@ -197,14 +202,14 @@ def _missing(arm: ArmParameters, region: str, reason: str, z: List[float]) -> Fu
 
 def _verdict(arm: ArmParameters, k: float, structure: _Structure, z: List[float],
              x0: List[float], target: Pair, region: str) -> FullRelay:
-    """The relay's motion, its peak velocities and the limits it breaks."""
+    """Return the relay's verdict: its motion, peak velocities and the limits it breaks."""
     planner = _planner(arm, k)
     codes1, codes2, taus, _ = structure.arcs(z)
     planner.set_problem(x0, target, False)
     planner.set_arcs(codes1, codes2, taus, [0.0] * len(taus), [0.0] * len(taus))
     trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
     if trajectory is None:
-        return _missing(arm, region, 'the relay\'s integration failed', z)
+        return _missing(arm, region, "the relay's integration failed", z)
     motion = FullMotion(arm, trajectory)
     raw = trajectory.peaks()
     peak = (raw[0] / arm.time_scale, raw[1] / arm.time_scale)

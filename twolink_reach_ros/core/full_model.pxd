@@ -36,7 +36,8 @@ cdef void _arc_law(double J, double I2, double k, int c1, int c2, double m1, dou
                    double p1, double p2, double w1, double w2, bint jac, double* law)
 
 @cython.locals(count1=cython.int, count2=cython.int, nz=cython.int, scale=cython.double,
-               result=object, E=list, J=list, norm=cython.double, m4=cython.double[16],
+               result=object, end=list, jacobian=list, norm=cython.double,
+               m4=cython.double[16],
                b4=cython.double[4], it=cython.int, r=cython.int, c=cython.int,
                biggest=cython.double, alpha=cython.double, reach=cython.double,
                moved=cython.bint, ls=cython.int, trial=list, got=object, e=list,
@@ -46,7 +47,7 @@ cpdef tuple relay_newton(Flow flow, list signs1, list signs2, z, x0, target, int
 
 @cython.locals(events=list, nz=cython.int, T=cython.double, codes1=list, codes2=list,
                taus=list, piece1=cython.int, piece2=cython.int, last=cython.double,
-               event=tuple, n=cython.int, E=list, J=list, base=cython.int,
+               event=tuple, n=cython.int, end=list, jacobian=list, base=cython.int,
                position=cython.int, joint=cython.int, column=cython.int, r=cython.int)
 cdef object _relay_end(Flow flow, list signs1, list signs2, int count1, int count2, list z,
                        x0, target)
@@ -106,7 +107,7 @@ cdef class Flow:
                    col=cython.int, b=cython.int)
     cdef void _rhs(self, int i, double* y, int row, int ny)
 
-    @cython.locals(K=cython.p_double, stage=cython.p_double, s=cython.int, lo=cython.int,
+    @cython.locals(stages=cython.p_double, stage=cython.p_double, s=cython.int, lo=cython.int,
                    hi=cython.int, j=cython.int, acc=cython.double, a=cython.int)
     cdef void _stages(self, int i, double* y, double h, int ny, int last)
 
@@ -122,7 +123,7 @@ cdef class Flow:
                    acc=cython.double, f=cython.int)
     cdef void _propagate(self, int i)
 
-    @cython.locals(y=cython.p_double, ynew=cython.p_double, K=cython.p_double,
+    @cython.locals(y=cython.p_double, ynew=cython.p_double, stages=cython.p_double,
                    tol=cython.double, t=cython.double, steps=cython.int, last=cython.bint,
                    err5=cython.double, err3=cython.double, j=cython.int, e5=cython.double,
                    e3=cython.double, s=cython.int, new=cython.double, scale=cython.double,
@@ -130,7 +131,7 @@ cdef class Flow:
                    h_new=cython.double)
     cdef double _integrate_arc(self, int i, double tau, int ny, double h, bint record)
 
-    @cython.locals(y=cython.p_double, K=cython.p_double, tol=cython.double, t=cython.double,
+    @cython.locals(y=cython.p_double, stages=cython.p_double, tol=cython.double, t=cython.double,
                    lo=cython.int, hi=cython.int, k=cython.int, last=cython.bint,
                    err5=cython.double, err3=cython.double, j=cython.int, e5=cython.double,
                    e3=cython.double, s=cython.int, scale=cython.double, err=cython.double,
@@ -147,7 +148,7 @@ cdef class Flow:
                    v=cython.double, slot=cython.int, at_end=cython.bint)
     cdef void _sample(self, int i, double t, double* y, int step)
 
-    @cython.locals(i=cython.int, y=cython.p_double, h=cython.double, K=cython.p_double,
+    @cython.locals(i=cython.int, y=cython.p_double, h=cython.double, stages=cython.p_double,
                    dense=cython.p_double, j=cython.int, acc=cython.double, a=cython.int,
                    delta=cython.double, r=cython.int, s=cython.int)
     cpdef void dense_step(self, int idx, int ny)
@@ -219,11 +220,11 @@ cdef class QP:
     cdef double kkt_rhs[320]
     cdef double hn2[25600]
 
-    @cython.locals(n=cython.int, q=cython.int, size=cython.int, K=cython.p_double,
+    @cython.locals(n=cython.int, q=cython.int, size=cython.int, kkt=cython.p_double,
                    rhs=cython.p_double, r=cython.int, c=cython.int, a=cython.int, j=cython.int)
     cdef void _polish(self)
 
-    @cython.locals(n=cython.int, L=cython.p_double, G=cython.p_double, j=cython.int,
+    @cython.locals(n=cython.int, chol=cython.p_double, hess=cython.p_double, j=cython.int,
                    d=cython.p_double, added=cython.int, it=cython.int, p=cython.int,
                    worst=cython.double, s=cython.double, scale=cython.double,
                    sign=cython.double, up=cython.double, z=cython.p_double, r=cython.p_double,
@@ -240,7 +241,7 @@ cdef class QP:
     @cython.locals(j=cython.int, a=cython.int)
     cdef void _drop(self, int k)
 
-    @cython.locals(n=cython.int, q=cython.int, L=cython.p_double, hn=cython.p_double,
+    @cython.locals(n=cython.int, q=cython.int, chol=cython.p_double, hn=cython.p_double,
                    w=cython.p_double, a=cython.int, j=cython.int, i=cython.int,
                    z=cython.p_double, r=cython.p_double, nhn=cython.p_double, b=cython.int,
                    acc=cython.double, jb=cython.int)

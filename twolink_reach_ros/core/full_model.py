@@ -125,7 +125,7 @@ def accelerations(inertia_psi, inertia2, k, phi1, phi2, w1, w2, q1, q2):
 
 def _solve(inertia_psi, inertia2, ks, kc, w1, w2, q1, q2, out, at):
     """
-    The equations' one home: H a = q - h, solved by the Schur complement of I2.
+    Solve the equations (their one home): H a = q - h, by the Schur complement of I2.
 
     ks = k s, kc = k c (s, c of phi2 - phi1); the accelerations into
     out[at], out[at + 1].
@@ -373,7 +373,7 @@ class Flow:
     # -- integration ---------------------------------------------------------------------
 
     def _rhs(self, i, y, row, ny):
-        """The augmented vector field of arc ``i`` at ``y`` (ny components) into K's ``row``."""
+        """Write the augmented vector field of arc ``i`` at ``y`` (ny numbers) to K's ``row``."""
         aug = ny > 4
         self.evaluate(i, y[0], y[1], y[2], y[3], aug)
         law = self.law
@@ -400,7 +400,7 @@ class Flow:
 
     def _stages(self, i, y, h, ny, last):
         """Fill self.K with DOP853's stages 1 to ``last`` from y (stage 0 given), step h."""
-        K = self.K
+        stages = self.K
         stage = self.stage
         for s in range(1, last + 1):
             lo = _A_START[s - 1]
@@ -408,7 +408,7 @@ class Flow:
             for j in range(ny):
                 acc = 0.0
                 for a in range(lo, hi):
-                    acc += _A_VALUE[a] * K[_A_INDEX[a] * _NY + j]
+                    acc += _A_VALUE[a] * stages[_A_INDEX[a] * _NY + j]
                 stage[j] = y[j] + h * acc
             self._rhs(i, stage, s, ny)
 
@@ -502,7 +502,7 @@ class Flow:
         """Integrate arc i over tau from self.y (in place); return the next step, or -1."""
         y = self.y
         ynew = self.ynew
-        K = self.K
+        stages = self.K
         tol = self.tol
         t = 0.0
         self._peaks_start(i)
@@ -514,7 +514,7 @@ class Flow:
         if self.frozen and self.sched_first[i + 1] > self.sched_first[i]:
             return self._integrate_frozen(i, tau, ny, h, record)
         if h <= 0.0:
-            h = _initial_step(y[2], y[3], K[2], K[3], tol)
+            h = _initial_step(y[2], y[3], stages[2], stages[3], tol)
         steps = 0
         while t < tau:
             last = False
@@ -531,8 +531,8 @@ class Flow:
                 e5 = 0.0
                 e3 = 0.0
                 for s in range(12):
-                    e5 += _E5[s] * K[s * _NY + j]
-                    e3 += _E3[s] * K[s * _NY + j]
+                    e5 += _E5[s] * stages[s * _NY + j]
+                    e3 += _E3[s] * stages[s * _NY + j]
                 new = self.stage[j]             # stage 12's argument: the 8th-order solution
                 scale = tol + tol * max(abs(y[j]), abs(new))
                 e5 /= scale
@@ -561,7 +561,7 @@ class Flow:
                 t = tau if last else t + h
                 for j in range(ny):
                     y[j] = ynew[j]
-                    K[j] = K[12 * _NY + j]       # FSAL: f at the new point is stage 12's
+                    stages[j] = stages[12 * _NY + j]       # FSAL: f at the new point is stage 12's
                 self._sample(i, t, y, self.nsteps - 1)
                 factor = 10.0 if err == 0.0 else min(10.0, 0.9 * math.pow(err, -0.125))
                 h_new = h * factor
@@ -580,7 +580,7 @@ class Flow:
     def _integrate_frozen(self, i, tau, ny, h, record):
         """Integrate arc i with the frozen step schedule (fractions of tau): a smooth map."""
         y = self.y
-        K = self.K
+        stages = self.K
         tol = self.tol
         t = 0.0
         lo = self.sched_first[i]
@@ -595,8 +595,8 @@ class Flow:
                 e5 = 0.0
                 e3 = 0.0
                 for s in range(12):
-                    e5 += _E5[s] * K[s * _NY + j]
-                    e3 += _E3[s] * K[s * _NY + j]
+                    e5 += _E5[s] * stages[s * _NY + j]
+                    e3 += _E3[s] * stages[s * _NY + j]
                 scale = tol + tol * max(abs(y[j]), abs(self.stage[j]))
                 e5 /= scale
                 e3 /= scale
@@ -618,7 +618,7 @@ class Flow:
             t = tau if last else t + h
             for j in range(ny):
                 y[j] = self.stage[j]
-                K[j] = K[12 * _NY + j]
+                stages[j] = stages[12 * _NY + j]
             self._sample(i, t, y, self.nsteps - 1)
             if not (abs(y[0]) < 1e15 and abs(y[1]) < 1e15 and abs(y[2]) < self.wild1
                     and abs(y[3]) < self.wild2):
@@ -626,7 +626,7 @@ class Flow:
         return h if h > 0.0 else 1e-3
 
     def freeze(self):
-        """Freeze the step schedule of the last recorded run: each step as a fraction of its arc."""
+        """Freeze the last recorded run's step schedule: each step as a fraction of its arc."""
         count = 0
         for i in range(self.n):
             self.sched_first[i] = count
@@ -699,22 +699,22 @@ class Flow:
         for j in range(ny):
             y[j] = self.step_y[_NY * idx + j]
         h = self.step_h[idx]
-        K = self.K
+        stages = self.K
         self._rhs(i, y, 0, ny)
         self._stages(i, y, h, ny, 15)
         dense = self.dense
         for j in range(ny):
             acc = 0.0                           # the 8th-order solution: stage 12's argument
             for a in range(_A_START[11], _A_START[12]):
-                acc += _A_VALUE[a] * K[_A_INDEX[a] * _NY + j]
+                acc += _A_VALUE[a] * stages[_A_INDEX[a] * _NY + j]
             delta = h * acc
             dense[j] = delta
-            dense[_NY + j] = h * K[j] - delta
-            dense[2 * _NY + j] = 2.0 * delta - h * (K[12 * _NY + j] + K[j])
+            dense[_NY + j] = h * stages[j] - delta
+            dense[2 * _NY + j] = 2.0 * delta - h * (stages[12 * _NY + j] + stages[j])
             for r in range(4):
                 acc = 0.0
                 for s in range(16):
-                    acc += _D[16 * r + s] * K[s * _NY + j]
+                    acc += _D[16 * r + s] * stages[s * _NY + j]
                 dense[(3 + r) * _NY + j] = h * acc
         self.cached = idx * 64 + ny
 
@@ -747,7 +747,7 @@ class Flow:
 
 
 def _cholesky(a, n, lda):
-    """Factor the SPD matrix a (n x n, row stride lda) in place: its lower triangle L, a = L L^T."""
+    """Factor the SPD matrix a (n x n, row stride lda) in place: lower triangle L, a = L L^T."""
     for j in range(n):
         d = a[j * lda + j]
         for k in range(j):
@@ -812,7 +812,7 @@ class Trajectory:
             self.out = [0.0] * 8
 
     def locate(self, t):
-        """The step that holds time t (clamped to the first and the last)."""
+        """Return the step that holds time t (clamped to the first and the last)."""
         lo = 0
         hi = self.count - 1
         if hi < 0:
@@ -826,7 +826,7 @@ class Trajectory:
         return lo
 
     def evaluate(self, t, k):
-        """The state, accelerations and torques at t (in step k) into ``out`` (8 numbers)."""
+        """Write the state, accelerations and torques at t (in step k) to ``out`` (8 numbers)."""
         h = self.step_h[k]
         x = (t - self.step_t[k]) / h
         base = 32 * k
@@ -961,16 +961,16 @@ class QP:
 
     def solve(self):
         n = self.n
-        L = self.L
-        G = self.G
+        chol = self.L
+        hess = self.G
         for j in range(n * 160):
-            L[j] = G[j]
-        if not _cholesky(L, n, 160):
+            chol[j] = hess[j]
+        if not _cholesky(chol, n, 160):
             return 2
         d = self.d
         for j in range(n):
             d[j] = -self.g[j]
-        _cholesky_solve(L, n, 160, d, 0)              # the unconstrained minimum
+        _cholesky_solve(chol, n, 160, d, 0)              # the unconstrained minimum
         self.nact = 0
         for j in range(self.m):
             self.is_active[j] = 0
@@ -1058,22 +1058,22 @@ class QP:
         size = n + q
         if size > 320:
             return
-        K = self.kkt
+        kkt = self.kkt
         rhs = self.kkt_rhs
         for r in range(size):
             for c in range(size):
-                K[320 * r + c] = 0.0
+                kkt[320 * r + c] = 0.0
         for r in range(n):
             for c in range(n):
-                K[320 * r + c] = self.G[160 * r + c]
+                kkt[320 * r + c] = self.G[160 * r + c]
             rhs[r] = -self.g[r]
         for a in range(q):
             j = self.active[a]
             for c in range(n):
-                K[320 * c + n + a] = -self.rows[160 * j + c]
-                K[320 * (n + a) + c] = self.rows[160 * j + c]
+                kkt[320 * c + n + a] = -self.rows[160 * j + c]
+                kkt[320 * (n + a) + c] = self.rows[160 * j + c]
             rhs[n + a] = self.rhs[j]
-        if not _gauss(K, rhs, size, 320):
+        if not _gauss(kkt, rhs, size, 320):
             return
         for r in range(n):                      # (keep the dual method's d if it breaks a row)
             self.v[r] = self.d[r]
@@ -1108,23 +1108,23 @@ class QP:
         self.nact -= 1
 
     def _directions(self, p, sign):
-        """z = H+ n_p (primal), r = N* n_p (dual) for the active set, n_p = sign N_p."""
+        """Set z = H+ n_p (primal) and r = N* n_p (dual) for the active set, n_p = sign N_p."""
         n = self.n
         q = self.nact
-        L = self.L
+        chol = self.L
         hn = self.hn
         w = self.w
         for a in range(q):                      # H N_j of each active row
             j = self.active[a]
             for i in range(n):
                 hn[160 * a + i] = self.rows[160 * j + i]
-            _cholesky_solve(L, n, 160, hn, 160 * a)
+            _cholesky_solve(chol, n, 160, hn, 160 * a)
         for i in range(n):
             w[i] = sign * self.rows[160 * p + i]
         z = self.z
         for i in range(n):
             z[i] = w[i]
-        _cholesky_solve(L, n, 160, z, 0)             # H n_p
+        _cholesky_solve(chol, n, 160, z, 0)             # H n_p
         acc = 0.0
         for i in range(n):
             acc += w[i] * z[i]
@@ -1268,7 +1268,7 @@ class Planner:
         self.flow.k = k
 
     def set_problem(self, x0, target, stop):
-        """The start state (4), the target (phi1, phi2) at rest or, with ``stop``, rest anywhere."""
+        """Set the start state (4) and the target (phi1, phi2) at rest, or a stop (``stop``)."""
         for j in range(4):
             self.x0[j] = x0[j]
         self.target[0] = target[0]
@@ -1297,7 +1297,7 @@ class Planner:
                 for i in range(self.n)]
 
     def _layout(self):
-        """Number the variables: the durations, then the free torques; fill theta."""
+        """Lay the variables out (the durations, then the free torques) and fill theta."""
         n = self.n
         flow = self.flow
         nt = n
@@ -1420,7 +1420,7 @@ class Planner:
         return True
 
     def _step_at(self, i, s):
-        """The recorded step of arc i that holds local time s (the last one at its end)."""
+        """Return the recorded step of arc i that holds local time s (the last at its end)."""
         flow = self.flow
         lo = flow.first_step[i]
         hi = flow.first_step[i + 1] - 1
@@ -1435,7 +1435,7 @@ class Planner:
         return lo
 
     def _slot_value(self, i, q, s):
-        """The constraint value of slot q of arc i at local time s (dense output)."""
+        """Return the constraint value of slot q of arc i at local time s (dense output)."""
         flow = self.flow
         k = self._step_at(i, s)
         if k < 0:
@@ -1498,7 +1498,7 @@ class Planner:
         self._gradient(c, s)
 
     def _gradient(self, c, s):
-        """The gradient (theta) of path constraint c at local time s, and its state gradient."""
+        """Set the gradient (theta) of path constraint c at local time s, and its state one."""
         flow = self.flow
         nt = self.nt
         i = self.pc_arc[c]
@@ -1558,7 +1558,7 @@ class Planner:
     # -- sequential quadratic programming ------------------------------------------------
 
     def _merit(self):
-        """The l1 merit of the last assembled point: T + rho (|E|_1 + path excess)."""
+        """Return the l1 merit of the last assembled point: T + rho (|E|_1 + path excess)."""
         total = 0.0
         if self.objective:
             for i in range(self.n):
@@ -1572,7 +1572,7 @@ class Planner:
         return total + self.rho * pen
 
     def _lagrangian_gradient(self, out):
-        """grad T - sum of u_j grad c_j over the nonlinear constraints (the QP's multipliers)."""
+        """Write grad T - sum of u_j grad c_j (the nonlinear constraints, the QP's u) to out."""
         nt = self.nt
         for col in range(nt):
             out[col] = 1.0 if (self.objective and col < self.n) else 0.0
@@ -1588,7 +1588,7 @@ class Planner:
 
     def _build_qp(self, elastic):
         """
-        The QP at the assembled point: G = B, the objective's gradient, the constraints.
+        Build the QP at the assembled point: G = B, the objective's gradient, the constraints.
 
         With ``elastic`` each equality and path constraint gets slack variables
         (after theta: s+ and s- per equality, t per path constraint, all >= 0)
@@ -1707,7 +1707,7 @@ class Planner:
 
     def _correct(self):
         """
-        trial += the least-norm step that zeroes the equalities linearised at the trial.
+        Add to trial the least-norm step that zeroes the equalities linearised there.
 
         d_c = -A^T (A A^T)^-1 E at the assembled trial point; durations kept >= 0.
         Returns False if A A^T is singular.
@@ -2102,7 +2102,7 @@ class Planner:
             self.worst_c2 = s2
 
     def _pick(self, banned):
-        """The worst needle of the last certify not in ``banned`` (its worst_*); False if none."""
+        """Pick the worst needle of the last certify not in ``banned`` (worst_*); False: none."""
         signature = self._signature()
         best = -1
         value = 0.0
@@ -2149,8 +2149,8 @@ class Planner:
                 return status
             last = status
             if self.trace:
-                print(f'round {rnd}: sqp {status} T {self.T!r} arcs '
-                      f'{[(self.c1[i], self.c2[i], round(self.tau[i], 5)) for i in range(self.n)]}')
+                codes = [(self.c1[i], self.c2[i], round(self.tau[i], 5)) for i in range(self.n)]
+                print(f'round {rnd}: sqp {status} T {self.T!r} arcs {codes}')
                 print('   path', [(self.pc_arc[c], self.pc_slot[c], round(self.pc_s[c], 5),
                                    f'{self.pc_value[c]:.2e}', f'{self.u_pc[c]:.2e}')
                                   for c in range(self.npc)])
@@ -2286,7 +2286,7 @@ class Planner:
         self._touch_at(c)
 
     def signature(self):
-        """The sequence's codes, as a tuple (equal sequences of codes, equal tuples)."""
+        """Return the sequence's codes, as a tuple (equal sequences of codes, equal tuples)."""
         return self._signature()
 
     def _signature(self):
@@ -2356,7 +2356,7 @@ class Planner:
         return True
 
     def _touch_at(self, best):
-        """The change of the sequence at path constraint ``best`` (see :meth:`_touch`)."""
+        """Change the sequence at path constraint ``best`` (see :meth:`_touch`)."""
         i = self.pc_arc[best]
         q = self.pc_slot[best]
         s = self.pc_s[best]
@@ -2501,8 +2501,8 @@ def relay_newton(flow, signs1, signs2, z, x0, target, iterations, tol_end, tol_a
     arcs are the intervals between the sorted instants (of zero length where
     two coincide); the end conditions are the target at rest; each
     instant's column of the Jacobian is the difference of the durations'
-    on its two sides (the flow's sensitivities). Backtracking on |E|, the
-    steps bounded by 0.25 T + 0.05. Returns (converged, z, |E|).
+    on its two sides (the flow's sensitivities). Backtracking on |end|, the
+    steps bounded by 0.25 T + 0.05. Returns (converged, z, |end|).
     """
     count1 = len(signs1) - 1
     count2 = len(signs2) - 1
@@ -2512,8 +2512,8 @@ def relay_newton(flow, signs1, signs2, z, x0, target, iterations, tol_end, tol_a
     result = _relay_end(flow, signs1, signs2, count1, count2, z, x0, target)
     if result is None:
         return False, z, _INF
-    E, J = result
-    norm = max(abs(E[0]), abs(E[1]), abs(E[2]), abs(E[3]))
+    end, jacobian = result
+    norm = max(abs(end[0]), abs(end[1]), abs(end[2]), abs(end[3]))
     m4 = [0.0] * 16
     b4 = [0.0] * 4
     for it in range(iterations):
@@ -2523,8 +2523,8 @@ def relay_newton(flow, signs1, signs2, z, x0, target, iterations, tol_end, tol_a
             return False, z, norm
         for r in range(4):
             for c in range(4):
-                m4[4 * r + c] = J[4 * r + c]
-            b4[r] = -E[r]
+                m4[4 * r + c] = jacobian[4 * r + c]
+            b4[r] = -end[r]
         if not _solve4(m4, b4):
             return False, z, norm
         biggest = 0.0
@@ -2544,8 +2544,8 @@ def relay_newton(flow, signs1, signs2, z, x0, target, iterations, tol_end, tol_a
                 trial_norm = max(abs(e[0]), abs(e[1]), abs(e[2]), abs(e[3]))
                 if trial_norm < norm or trial_norm <= tol_end * scale:
                     z = trial
-                    E = got[0]
-                    J = got[1]
+                    end = got[0]
+                    jacobian = got[1]
                     norm = trial_norm
                     moved = True
                     break
@@ -2556,7 +2556,7 @@ def relay_newton(flow, signs1, signs2, z, x0, target, iterations, tol_end, tol_a
 
 
 def _relay_end(flow, signs1, signs2, count1, count2, z, x0, target):
-    """The relay's end conditions (4) and their Jacobian (4 x nz, row-major), or None."""
+    """Return the relay's end conditions (4) and their Jacobian (4 x nz, row-major), or None."""
     events = [(z[i], 0, i) for i in range(count1)] + [
         (z[count1 + i], 1, i) for i in range(count2)]
     events.sort()
@@ -2585,23 +2585,23 @@ def _relay_end(flow, signs1, signs2, count1, count2, z, x0, target):
     flow.set_arcs(n, codes1, codes2, [-1] * n, [-1] * n, n)
     if not flow.run(x0, taus, 1e-12, True, False):
         return None
-    E = [flow.xs[4 * n] - target[0], flow.xs[4 * n + 1] - target[1], flow.xs[4 * n + 2],
-         flow.xs[4 * n + 3]]
-    J = [0.0] * (4 * nz)
+    end = [flow.xs[4 * n] - target[0], flow.xs[4 * n + 1] - target[1],
+           flow.xs[4 * n + 2], flow.xs[4 * n + 3]]
+    jacobian = [0.0] * (4 * nz)
     base = 4 * n * n
     for position in range(len(events)):
         joint = events[position][1]
         column = events[position][2] if joint == 0 else count1 + events[position][2]
         for r in range(4):
-            J[nz * r + column] = (flow.jac[base + 4 * position + r]
-                                  - flow.jac[base + 4 * (position + 1) + r])
+            jacobian[nz * r + column] = (flow.jac[base + 4 * position + r]
+                                         - flow.jac[base + 4 * (position + 1) + r])
     for r in range(4):
-        J[nz * r + nz - 1] = flow.jac[base + 4 * (n - 1) + r]
-    return E, J
+        jacobian[nz * r + nz - 1] = flow.jac[base + 4 * (n - 1) + r]
+    return end, jacobian
 
 
 def _initial_step(w1, w2, acc1, acc2, tol):
-    """A first step of the order of tol^(1/8) over the state's rate of change."""
+    """Return a first step of the order of tol^(1/8) over the state's rate of change."""
     rate = max(abs(w1), abs(w2), math.sqrt(abs(acc1) + abs(acc2)), 1e-3)
     return 0.2 * math.pow(tol, 0.125) / rate * 10.0
 

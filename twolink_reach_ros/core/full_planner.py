@@ -1,5 +1,5 @@
 """
-Minimum-time plans of the full model (link 2's centre of mass off joint 2), from any state (no ROS).
+Minimum-time plans of the full model (link 2's centre of mass off joint 2), from any state.
 
 The equations and the solver are :mod:`full_model`'s. This module is the
 public side: it checks the problem (com_offset d with I2 - m2 d^2 > 0,
@@ -20,7 +20,7 @@ Public functions take and return SI units and the paper's absolute angles
 from bisect import bisect_right
 import math
 import time
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -35,6 +35,9 @@ Pair = Tuple[float, float]
 
 #: One arc: (code of M1, code of M2, duration, M1 if free, M2 if free), dimensionless (2.6).
 Arc = List[float]
+
+#: Per drive ('M1', 'M2'): switching instants (s), or the torques between them (N m).
+Switchings = Dict[str, Tuple[Any, ...]]
 
 
 class FullModelError(TargetError):
@@ -107,7 +110,7 @@ class FullMotion:
         self.velocities = tuple((e[2] / tau, e[3] / tau) for e in ends)
 
     def _raw(self, t: float) -> Tuple[float, ...]:
-        """The eight dimensionless numbers of Trajectory.at at dimensionless t (clamped)."""
+        """Return the eight numbers of Trajectory.at at dimensionless t (clamped)."""
         trajectory = self._trajectory
         return trajectory.at(min(max(t, 0.0), trajectory.T))
 
@@ -163,7 +166,7 @@ class FullMotion:
         return positions, velocities, accelerations
 
     def torques_at(self, t: float) -> Pair:
-        """The joint torques (M1, M2) [N m] at ``t`` s (zero before 0 and at or after T)."""
+        """Return the joint torques (M1, M2) [N m] at ``t`` s (zero outside [0, T))."""
         if t < 0.0 or t >= self.T:
             return 0.0, 0.0
         unit = self._arm.max_torque2
@@ -171,7 +174,7 @@ class FullMotion:
         return r[6] * unit, r[7] * unit
 
     def efforts(self, times: Any) -> np.ndarray:
-        """The torques (N m) at ``times`` (zero outside [0, T)), as an (n x 2) array."""
+        """Return the torques (N m) at ``times`` (zero outside [0, T)), an (n x 2) array."""
         times = np.asarray(times, dtype=float).ravel()
         out = np.zeros((times.size, 2))
         inside = (times >= 0.0) & (times < self.T)
@@ -201,18 +204,18 @@ class FullMotion:
                           min(self._offset + t / tau, self._trajectory.T))
 
     def segments(self) -> List[List[Optional[float]]]:
-        """The arcs as ``[[t_start, M1, M2], ...]`` (s, N m; None where a torque holds a limit)."""
+        """Return the arcs as ``[[t_start, M1, M2], ...]`` (s, N m; None: a torque that holds)."""
         return [[t, m1, m2] for t, (m1, m2) in zip(self.times, self.torques)]
 
-    def switching(self, scale: Pair = (1.0, 1.0)) -> Tuple[dict, dict]:
+    def switching(self, scale: Pair = (1.0, 1.0)) -> Tuple[Switchings, Switchings]:
         """
         Return (switching_times, torque_values) per drive, as :meth:`motion.Motion.switching`.
 
         A drive switches where its law changes (another bound, or holding a
         velocity); its value on a piece that holds a velocity is None.
         """
-        times: dict = {'M1': [], 'M2': []}
-        values: dict = {'M1': [], 'M2': []}
+        times: Dict[str, List[float]] = {'M1': [], 'M2': []}
+        values: Dict[str, List[Optional[float]]] = {'M1': [], 'M2': []}
         for key, j in (('M1', 0), ('M2', 1)):
             last = None
             for i, (codes, torque) in enumerate(zip(self.codes, self.torques)):
@@ -253,7 +256,7 @@ class FullPlan:
 
     def __init__(self, arm: ArmParameters, com_offset: float, start: Pair, start_velocity: Pair,
                  target: Pair, motion: FullMotion, certified: bool, balanced_T: float,
-                 end_error: float, kind: str, stats: dict) -> None:
+                 end_error: float, kind: str, stats: Dict[str, Any]) -> None:
         self.parameters = arm
         self.com_offset = com_offset
         self.start = start
@@ -274,7 +277,7 @@ class FullPlan:
         return len(self.switching_times['M1']) + len(self.switching_times['M2'])
 
     def torques(self, t: float) -> Pair:
-        """The joint torques (M1, M2) [N m] at ``t`` s."""
+        """Return (M1, M2) [N m], the joint torques at an instant (s from the start)."""
         return self.motion.torques_at(t)
 
     def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
@@ -346,7 +349,7 @@ def _cut(arcs: List[Arc], t: float) -> List[Arc]:
 
 
 def _bang_bang(arcs: List[Arc], joint: int, bound: float, sign: float,
-              moment: bool) -> List[Arc]:
+               moment: bool) -> List[Arc]:
     """
     Replace each run of free torques of ``joint`` by bangs with its impulse (and moment).
 
@@ -410,8 +413,8 @@ def _bang_bang(arcs: List[Arc], joint: int, bound: float, sign: float,
 
 
 def _switches(h: float, impulse: float, moment: float, bound: float, sign: float,
-              with_moment: bool):
-    """The switching times (from the run's start) of a bang-bang run, or None."""
+              with_moment: bool) -> Optional[Tuple[Tuple[float, ...], List[float]]]:
+    """Return the switching times (from the run's start) of a bang-bang run, or None."""
     if h <= 0.0:
         return None
     s = sign * bound
@@ -438,7 +441,7 @@ def _switches(h: float, impulse: float, moment: float, bound: float, sign: float
 def _candidates(arm: ArmParameters, start: Pair, velocity: Pair, target: Pair,
                 stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], float]:
     """
-    The candidate sequences from the balanced plans, and the balanced minimum time (s).
+    Return the candidate sequences from the balanced plans, and their minimum time (s).
 
     First the balanced plans' arcs as they are (from rest both regimes gamma of
     the two-switching relay), their free torques free; then the same with each
@@ -469,7 +472,7 @@ def _candidates(arm: ArmParameters, start: Pair, velocity: Pair, target: Pair,
 
 
 #: The planners kept per arm and coupling (their workspaces are large, their set-up is not free).
-_PLANNERS: dict = {}
+_PLANNERS: Dict[Tuple[float, ...], Planner] = {}
 
 
 def _planner(arm: ArmParameters, k: float) -> Planner:
@@ -490,7 +493,7 @@ class _Search:
         self.x0 = x0
         self.target = target
         self.stop = stop
-        self.best: Optional[tuple] = None
+        self.best: Optional[Tuple[int, float, Any, Trajectory, float]] = None
         self.tried: List[Tuple[str, int, float]] = []
 
     def load(self, arcs: Sequence[Sequence[float]]) -> None:
