@@ -254,7 +254,7 @@ cdef class Planner:
     cdef public double J, I2, M, a1, a2, k
     cdef public int n, nt, neq, npc, nentry, iterations, passes, status
     cdef public bint stop, objective, trace, elastic
-    cdef public double rho_e
+    cdef public double rho_e, final_tol
     cdef public double tol, rho, end_error, violation, T
     cdef public double worst, worst_s
     cdef public int worst_arc, worst_c1, worst_c2

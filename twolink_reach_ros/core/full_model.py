@@ -1223,6 +1223,7 @@ class Planner:
         self.trace = False
         self.elastic = False
         self.rho_e = 100.0
+        self.final_tol = 1e-12
         if not _COMPILED:                       # (C arrays need no lists)
             self.x0 = [0.0] * 4
             self.target = [0.0] * 4
@@ -1772,7 +1773,7 @@ class Planner:
         slow = 0
         last_step = _INF
         self.elastic = False
-        final = 1e-12
+        final = self.final_tol
         if not self._assemble(self.theta, True):
             return 2
         for it in range(max_iter):

@@ -504,10 +504,20 @@ class _Search:
                          [float(a[4]) for a in arcs])
 
     def solve(self, rounds: int) -> int:
-        """Solve from the loaded sequence; 0 certified, 1 feasible, 3 nothing feasible."""
+        """
+        Solve from the loaded sequence; 0 certified, 1 feasible, 3 nothing feasible.
+
+        The search integrates at tolerances.FULL_SEARCH_INTEGRATION; its
+        solution is polished at FULL_INTEGRATION (a few SQP iterations on the
+        same sequence) before its final integration.
+        """
         planner = self.planner
+        planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
         status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
+        planner.final_tol = tolerances.FULL_INTEGRATION
         if status > 1:
+            return 3
+        if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
             return 3
         trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
         if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
@@ -542,8 +552,10 @@ class _Search:
             nxt = done + step if abs(done + step) < abs(k) else k
             planner.set_coupling(nxt)
             self.load(current)
+            planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
             status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
                                    tolerances.FULL_NEEDLE)
+            planner.final_tol = tolerances.FULL_INTEGRATION
             if status <= 1:
                 planner.trajectory(tolerances.FULL_INTEGRATION)
                 if (planner.end_error > tolerances.FULL_END_ACCEPT

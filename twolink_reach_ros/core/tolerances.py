@@ -103,3 +103,8 @@ FULL_STEP_FAILURES = 6
 #: The continuation in the coupling of the full model's relay (full_domain.py):
 #: its steps from the balanced relay (k = 0) to k = d / L.
 FULL_RELAY_STEPS = 4
+#: The relative tolerance of the integrations while the full model's
+#: planner searches (the sequence and its SQP), and the SQP iterations that
+#: polish its solution at FULL_INTEGRATION afterwards.
+FULL_SEARCH_INTEGRATION = 1e-10
+FULL_POLISH = 40
