@@ -37,8 +37,7 @@ Array = NDArray[np.float64]
 
 #: A plan's torques: (M1, M2) [N m] of t [s], or of t and the state
 #: (phi1, phi2, phi1', phi2') [rad, rad/s].
-Torques = Union[Callable[[float], Sequence[float]],
-                Callable[[float, Array], Sequence[float]]]
+Torques = Union[Callable[[float], ArrayLike], Callable[[float, Array], ArrayLike]]
 
 #: The default relative and absolute tolerances of DOP853.
 TOLERANCE = 1e-12
@@ -117,7 +116,7 @@ def _takes_state(torques: Torques) -> bool:
     return len(positional) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in parameters)
 
 
-def piecewise_constant(times: Sequence[float], controls: Sequence[Sequence[float]]
+def piecewise_constant(times: ArrayLike, controls: ArrayLike
                        ) -> Callable[[float], tuple[float, float]]:
     """Return torques(t): ``controls[i]`` on [times[i], times[i + 1]) (the last one after)."""
     bounds = np.asarray(times, dtype=float)
@@ -132,9 +131,9 @@ def piecewise_constant(times: Sequence[float], controls: Sequence[Sequence[float
     return torques
 
 
-def integrate(arm: ArmParameters, com_offset: float, start: Sequence[float],
-              start_velocity: Sequence[float], torques: Torques,
-              breakpoints: Sequence[float], *, tolerance: float = TOLERANCE,
+def integrate(arm: ArmParameters, com_offset: float, start: ArrayLike,
+              start_velocity: ArrayLike, torques: Torques,
+              breakpoints: ArrayLike, *, tolerance: float = TOLERANCE,
               samples: int = SAMPLES_PER_PIECE,
               viscous_friction: Sequence[float] = (0.0, 0.0)) -> Integration:
     """
@@ -159,7 +158,10 @@ def integrate(arm: ArmParameters, com_offset: float, start: Sequence[float],
         value = torques(t, state) if with_state else torques(t)    # type: ignore[call-arg]
         return np.asarray(value, dtype=float)
 
-    state = np.array([*start, *start_velocity], dtype=float)
+    state = np.concatenate((np.asarray(start, dtype=float).ravel(),
+                            np.asarray(start_velocity, dtype=float).ravel()))
+    if state.shape != (4,):
+        raise ValueError('start and start_velocity must be two numbers each')
     times: list[float] = []
     states: list[Array] = []
     applied: list[Array] = []
@@ -191,7 +193,7 @@ def integrate(arm: ArmParameters, com_offset: float, start: Sequence[float],
                        states=state_array, torques=torque_array, evaluations=evaluations)
 
 
-def end_error(result: Integration, target: Sequence[float]) -> float:
+def end_error(result: Integration, target: ArrayLike) -> float:
     """Return the largest of |phi_i(T) - target_i| [rad] and |phi_i'(T)| [rad/s]."""
-    return float(max(abs(result.end[0] - target[0]), abs(result.end[1] - target[1]),
-                     abs(result.end[2]), abs(result.end[3])))
+    goal = np.asarray(target, dtype=float)
+    return float(max(np.abs(result.end[:2] - goal).max(), np.abs(result.end[2:]).max()))

@@ -30,16 +30,24 @@ target (a stop), to rest anywhere.
 The discretisation: N intervals of the horizon (uniform by default, or at
 given fractions of T), the torques constant on each, the state on each by
 Hermite-Simpson collocation (separated form: the states at the nodes and
-at the intervals' middles are unknowns). The velocity limits hold at the
-nodes and the middles (between them a torque that holds a limit, constant
-here, lets the velocity bulge by a few 1e-6 relative). Hermite-Simpson is
-fourth order on each interval, where the motion is smooth: the state
-error is about (T / N)^4 times the motion's fifth derivative. The grid's
-own error is that of the switching instants that fall inside an interval,
-where the grid takes an intermediate torque: about (T / N)^2 per
-switching, second order but not smooth in N (Richardson extrapolation
-does not apply). A coarse grid's solution starts the fine one when no
-guess is given.
+at the intervals' middles are unknowns; the interval lengths too, tied to
+T by linear constraints, which keeps the Hessian block-banded). The
+velocity limits hold at the nodes and the middles (between them a
+constant torque that holds a limit lets the velocity bulge, by a few 1e-6
+relative). Hermite-Simpson is fourth order on each interval, where the
+motion is smooth: the state error is about (T / N)^4 times the motion's
+fifth derivative. The grid's own error is that of the instants that
+decide T and fall inside an interval (a torque switching between its
+limits, a velocity limit beginning or ending to bind), where the grid
+takes an intermediate torque: about (T / N)^2 each, second order but not
+smooth in N (so no Richardson extrapolation). :func:`transcribe` then
+moves the nearest nodes onto those instants, estimated from the solution
+(:func:`junctions`), and solves again, twice by default: measured at
+com_offset 0 against the exact planner, the relative T error falls from
+at most 9.2e-6 (uniform, N = 400; 2.1e-6 at N = 800) to at most 3.5e-8
+(test/test_oracles_full.py). Without a guess a coarse grid
+(COARSE_INTERVALS) is solved first from :func:`crude_guess` and its
+solution starts the fine one.
 
 All numbers are SI and in the paper's absolute angles; inside, the problem
 is solved in the dimensionless variables of (2.6) (time in units of
@@ -49,6 +57,7 @@ prefers.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import functools
 import math
@@ -67,6 +76,26 @@ DEFAULT_INTERVALS = 400
 #: The intervals of the first, coarse solve that a fine one starts from
 #: when no guess is given (the fine solve then needs few iterations).
 COARSE_INTERVALS = 50
+
+#: How often :func:`transcribe` moves the nodes onto the switchings and solves again.
+DEFAULT_REFINE = 2
+
+#: A change of a torque between neighbouring intervals, in units of its
+#: limit, beyond which it is a switching (:func:`switchings`); where the
+#: optimal torque varies smoothly it changes by far less per interval.
+SWITCH_JUMP = 0.1
+
+#: IPOPT's acceptable level (``acceptable_*``): on fine grids the dual
+#: infeasibility can stall at a rounding floor above DUAL_TOLERANCE with T
+#: converged and the constraints met; after ACCEPTABLE_ITERATIONS
+#: iterations at this dual infeasibility (and 10 IPOPT_TOLERANCE on the
+#: constraints and complementarity) IPOPT stops there.
+ACCEPTABLE_DUAL = 1e-8
+ACCEPTABLE_ITERATIONS = 10
+
+#: How near (relative) a torque is to its limit, a velocity to its limit
+#: and an acceleration to zero where they count as there (:func:`junctions`).
+ON_BOUND = 1e-6
 
 #: IPOPT's tolerances of the constraints and of complementarity
 #: (``constr_viol_tol``, ``compl_inf_tol``): the barrier's slack on the many
@@ -118,9 +147,11 @@ class Transcription:
     on each interval [times[i], times[i + 1]); ``states`` (N + 1, 4): (phi1,
     phi2, phi1', phi2') at the nodes, ``midpoints`` (N, 4) at the intervals'
     middles; ``status``: IPOPT's return status, ``success`` whether it is a
-    solution; ``iterations``: IPOPT's (of this grid's solve);
+    solution; ``iterations``: IPOPT's, over the fine grid's solves;
     ``solve_time``, ``cpu_time`` [s]: wall and process time of the whole
-    call (the coarse solve and the build included).
+    call (the coarse solve and the build included); ``switchings``: each
+    torque's switching instants [s] estimated from the grid
+    (:func:`switchings`).
     """
 
     T: float
@@ -133,6 +164,7 @@ class Transcription:
     iterations: int
     solve_time: float
     cpu_time: float
+    switchings: tuple[tuple[float, ...], tuple[float, ...]]
 
     @property
     def intervals(self) -> int:
@@ -299,7 +331,10 @@ def _solver(arm: ArmParameters, com_offset: float, friction: tuple[float, float]
     ipopt: dict[str, Any] = {
         'print_level': 0, 'sb': 'yes', 'tol': DUAL_TOLERANCE,
         'constr_viol_tol': IPOPT_TOLERANCE, 'compl_inf_tol': IPOPT_TOLERANCE,
-        'acceptable_iter': 0,
+        'acceptable_iter': ACCEPTABLE_ITERATIONS, 'acceptable_tol': ACCEPTABLE_DUAL,
+        'acceptable_dual_inf_tol': ACCEPTABLE_DUAL,
+        'acceptable_constr_viol_tol': 10.0 * IPOPT_TOLERANCE,
+        'acceptable_compl_inf_tol': 10.0 * IPOPT_TOLERANCE,
         'max_iter': max_iterations, 'mu_strategy': 'adaptive',
         # the bounds are the problem's (the start, the end, the limits): not relaxed
         'bound_relax_factor': 0.0}
@@ -307,66 +342,36 @@ def _solver(arm: ArmParameters, com_offset: float, friction: tuple[float, float]
                      {'print_time': False, 'ipopt': ipopt})
 
 
-def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
-               start_velocity: Sequence[float] = (0.0, 0.0),
-               target: Optional[Sequence[float]] = None,
-               intervals: int = DEFAULT_INTERVALS, *,
-               velocity_limits: bool = True, guess: Optional[Guess] = None,
-               grid: Optional[Sequence[float]] = None,
-               viscous_friction: Sequence[float] = (0.0, 0.0),
-               max_iterations: int = 3000, check: bool = True) -> Transcription:
-    """
-    Solve the full model's minimum-time problem on an N-interval grid.
+@dataclass(frozen=True)
+class _Problem:
+    """The validated problem, the grid apart: dimensionless start, limits and end."""
 
-    ``arm``: masses, inertias, limits (its ``joint2_angle`` is ignored: all
-    angles are the paper's absolute ones); ``com_offset`` d [m];
-    ``start`` [rad], ``start_velocity`` [rad/s]; ``target`` [rad] to arrive at
-    rest, or None for a stop (rest anywhere). ``velocity_limits`` False drops
-    (2.5). ``guess``: an initial guess; without one a COARSE_INTERVALS grid
-    is solved first from :func:`crude_guess` and its solution starts this
-    one. ``grid``: the node fractions of T (default N + 1 uniform ones;
-    given, it sets N); ``viscous_friction`` (b1, b2) [N m s/rad] at the
-    joints. Raises :class:`TranscriptionError` (with the result) when IPOPT
-    finds no solution, unless ``check`` is False; ValueError for bad
-    arguments.
-    """
-    wall, cpu = time.perf_counter(), time.process_time()
-    start_pair = _pair('start', start)
-    velocity = _pair('start_velocity', start_velocity)
-    goal = None if target is None else _pair('target', target)
-    d = float(com_offset)
-    if not (math.isfinite(d) and arm.inertia2 - arm.link2_mass * d * d > 0.0):
-        raise ValueError(f'com_offset = {com_offset!r} m needs I2 - m2 d^2 > 0')
-    friction = _pair('viscous_friction', viscous_friction)
-    fractions = _grid(grid, intervals)
+    arm: ArmParameters
+    com_offset: float
+    friction: tuple[float, float]
+    start: Array                     # (phi1, phi2, tau phi1', tau phi2')
+    goal: Optional[tuple[float, float]]
+    limits: Optional[Array]          # (tau a1, tau a2), or None without (2.5)
+    max_iterations: int
+
+
+def _solve(problem: _Problem, fractions: Array, guess: Guess) -> tuple[Transcription, int]:
+    """Solve on one grid from ``guess``; return the result (times unset) and IPOPT's iterations."""
+    arm, tau = problem.arm, problem.arm.time_scale
     intervals = fractions.size - 1
-    tau = arm.time_scale
-    limits = np.array([arm.max_velocity1, arm.max_velocity2]) * tau
-    y0 = np.array([*start_pair, velocity[0] * tau, velocity[1] * tau])
-    if velocity_limits and np.any(np.abs(y0[2:]) > limits * (1.0 + 1e-12)):
-        raise ValueError(f'start_velocity {velocity} is beyond the velocity limits '
-                         f'({arm.max_velocity1}, {arm.max_velocity2}) rad/s')
-    if guess is None:
-        guess = crude_guess(arm, start_pair, velocity, goal)
-        if intervals > COARSE_INTERVALS:
-            guess = transcribe(arm, d, start_pair, velocity, goal, COARSE_INTERVALS,
-                               velocity_limits=velocity_limits, guess=guess,
-                               viscous_friction=friction,
-                               max_iterations=max_iterations).as_guess()
-
     # bounds: the start fixed, the end at rest (at the target), torques, velocities
     inf = np.inf
     y_low = np.full((4, intervals + 1), -inf)
     y_high = np.full((4, intervals + 1), inf)
     m_low = np.full((4, intervals), -inf)
     m_high = np.full((4, intervals), inf)
-    if velocity_limits:
-        y_low[2:, :] = m_low[2:, :] = -limits[:, None]
-        y_high[2:, :] = m_high[2:, :] = limits[:, None]
-    y_low[:, 0] = y_high[:, 0] = y0
+    if problem.limits is not None:
+        y_low[2:, :] = m_low[2:, :] = -problem.limits[:, None]
+        y_high[2:, :] = m_high[2:, :] = problem.limits[:, None]
+    y_low[:, 0] = y_high[:, 0] = problem.start
     y_low[2:, -1] = y_high[2:, -1] = 0.0
-    if goal is not None:
-        y_low[0:2, -1] = y_high[0:2, -1] = goal
+    if problem.goal is not None:
+        y_low[0:2, -1] = y_high[0:2, -1] = problem.goal
     lower = np.concatenate(([1e-9], y_low.ravel(order='F'), m_low.ravel(order='F'),
                             -np.ones(2 * intervals), np.zeros(intervals)))
     upper = np.concatenate(([inf], y_high.ravel(order='F'), m_high.ravel(order='F'),
@@ -390,7 +395,8 @@ def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
                               np.diff(fractions) * t_guess / tau))
     initial = np.clip(initial, lower, upper)
 
-    solver = _solver(arm, d, friction, tuple(float(f) for f in fractions), max_iterations)
+    solver = _solver(arm, problem.com_offset, problem.friction,
+                     tuple(float(f) for f in fractions), problem.max_iterations)
     solution = solver(x0=initial, lbx=lower, ubx=upper, lbg=0.0, ubg=0.0)
     stats = solver.stats()
     status = str(stats['return_status'])
@@ -404,13 +410,215 @@ def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
     midpoints[:, 2:] /= tau
     controls = x[middles_end:middles_end + 2 * intervals].reshape((intervals, 2))
     controls *= np.array([arm.max_torque1, arm.max_torque2])
+    iterations = int(stats['iter_count'])
     result = Transcription(T=T, times=fractions * T, controls=controls, states=states,
                            midpoints=midpoints, status=status, success=status in SOLVED,
-                           iterations=int(stats['iter_count']),
-                           solve_time=time.perf_counter() - wall,
-                           cpu_time=time.process_time() - cpu)
+                           iterations=iterations, solve_time=0.0, cpu_time=0.0,
+                           switchings=((), ()))
+    return result, iterations
+
+
+@dataclass(frozen=True)
+class _Step:
+    """A step of interval values: its instant [s], the values either side, their intervals."""
+
+    instant: float
+    left: float
+    right: float
+    before: int
+    after: int
+
+
+def _steps(values: Array, times: Array, jump: float) -> list[_Step]:
+    """
+    Return the steps of the interval values ``values`` (by more than ``jump``).
+
+    A step is a run of changes larger than ``jump`` from one interval to the
+    next, all of one sign. The grid holds an intermediate value in the
+    interval where the step falls, which may differ from its neighbour by
+    less than ``jump``: so the intervals of the run and one more on each
+    side are the transition, between the values L of the interval before it
+    and R of the one after it, and the instant is where their integral puts
+    a step from L to R: t = t_first + sum h_k (u_k - R) / (L - R) over it.
+    """
+    widths = np.diff(times)
+    change = np.diff(values)
+    big = np.abs(change) > jump
+    last = values.size - 1
+    steps = []
+    k = 0
+    while k < change.size:
+        if not big[k]:
+            k += 1
+            continue
+        first = k
+        while (k + 1 < change.size and big[k + 1]
+               and np.sign(change[k + 1]) == np.sign(change[first])):
+            k += 1
+        before, after = max(first - 1, 0), min(k + 2, last)      # the plateaus' intervals
+        left, right = float(values[before]), float(values[after])
+        inside = slice(before + 1, after)
+        share = np.clip((values[inside] - right) / (left - right), 0.0, 1.0)
+        instant = float(times[before + 1]) + float(np.dot(widths[inside], share))
+        instant = min(max(instant, float(times[before + 1])), float(times[after]))
+        steps.append(_Step(instant, left, right, before, after))
+        k += 1
+    return steps
+
+
+def switchings(result: Transcription, arm: ArmParameters,
+               jump: float = SWITCH_JUMP) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """
+    Estimate each torque's switching instants [s] from a grid solution.
+
+    Where a torque, in units of its limit, steps by more than ``jump`` (see
+    :func:`_steps`). Where the optimal torques are not unique (a torque
+    that does not bind) these are the grid's choice, not the problem's.
+    """
+    limits = (arm.max_torque1, arm.max_torque2)
+    first, second = (tuple(step.instant for step in _steps(result.controls[:, j] / limits[j],
+                                                           result.times, jump))
+                     for j in range(2))
+    return first, second
+
+
+def junctions(result: Transcription, arm: ArmParameters, velocity_limits: bool = True,
+              jump: float = SWITCH_JUMP) -> list[float]:
+    """
+    Estimate the instants [s] that decide T and that the grid must resolve.
+
+    Two kinds, both steps (:func:`_steps`): a torque switching from one of
+    its limits to the other (estimated from the torque, which is constant
+    either side), and a link's velocity limit beginning or ending to bind
+    (estimated from the intervals' mean accelerations, zero on the arc).
+    A torque that does not bind may step anywhere, mostly between inner
+    values, without changing T: such steps are left alone.
+    """
+    bound = 1.0 - ON_BOUND
+    instants = []
+    limits = (arm.max_torque1, arm.max_torque2)
+    for j in range(2):
+        for step in _steps(result.controls[:, j] / limits[j], result.times, jump):
+            if abs(step.left) >= bound and abs(step.right) >= bound:
+                instants.append(step.instant)
+    if not velocity_limits:
+        return sorted(instants)
+    widths = np.diff(result.times)
+    accelerations = np.diff(result.states[:, 2:], axis=0) / widths[:, None]
+    speed = (arm.max_velocity1, arm.max_velocity2)
+    for j in range(2):
+        scale = float(np.abs(accelerations[:, j]).max())
+        if scale == 0.0:
+            continue
+        at_limit = np.abs(result.states[:, 2 + j]) >= speed[j] * bound
+        for step in _steps(accelerations[:, j] / scale, result.times, jump):
+            # the arc's interval: zero acceleration, its nodes at the limit
+            for value, k in ((step.left, step.before), (step.right, step.after)):
+                if abs(value) <= ON_BOUND and at_limit[k] and at_limit[k + 1]:
+                    instants.append(step.instant)
+                    break
+    return sorted(instants)
+
+
+def switching_grid(fractions: Array, instants: Sequence[float], horizon: float) -> Array:
+    """
+    Return the grid with a node at each instant (fractions of T).
+
+    Instants within a tenth of an interval of each other are merged into
+    their mean. The inner node nearest to each instant moves onto it when
+    not moved already; else a node is added. Neighbouring intervals then
+    are between half and one and a half of their length before.
+    """
+    nodes = fractions.copy()
+    width = 1.0 / (fractions.size - 1)
+    merged: list[list[float]] = []
+    for f in sorted(t / horizon for t in instants):
+        if merged and f - merged[-1][-1] < 0.1 * width:
+            merged[-1].append(f)
+        else:
+            merged.append([f])
+    moved = np.zeros(nodes.size, dtype=bool)
+    added = []
+    for group in merged:
+        f = float(np.mean(group))
+        if not 0.0 < f < 1.0:
+            continue
+        i = int(np.argmin(np.abs(nodes - f)))
+        if 0 < i < nodes.size - 1 and not moved[i]:
+            nodes[i], moved[i] = f, True
+        elif np.min(np.abs(nodes - f)) > 0.1 * width:
+            added.append(f)
+    return np.unique(np.concatenate((nodes, added)))
+
+
+def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
+               start_velocity: Sequence[float] = (0.0, 0.0),
+               target: Optional[Sequence[float]] = None,
+               intervals: int = DEFAULT_INTERVALS, *,
+               velocity_limits: bool = True, guess: Optional[Guess] = None,
+               grid: Optional[Sequence[float]] = None, refine: int = DEFAULT_REFINE,
+               viscous_friction: Sequence[float] = (0.0, 0.0),
+               max_iterations: int = 3000, check: bool = True) -> Transcription:
+    """
+    Solve the full model's minimum-time problem on an N-interval grid.
+
+    ``arm``: masses, inertias, limits (its ``joint2_angle`` is ignored: all
+    angles are the paper's absolute ones); ``com_offset`` d [m];
+    ``start`` [rad], ``start_velocity`` [rad/s]; ``target`` [rad] to arrive at
+    rest, or None for a stop (rest anywhere). ``velocity_limits`` False drops
+    (2.5). ``guess``: an initial guess; without one a COARSE_INTERVALS grid
+    is solved first from :func:`crude_guess` and its solution starts this
+    one. ``grid``: the node fractions of T (default ``intervals`` + 1
+    uniform ones; given, it sets N). ``refine``: how many times the grid's
+    nodes are then moved onto the estimated switchings and junctions
+    (:func:`junctions`, :func:`switching_grid`) and the problem solved
+    again from the last solution: each time removes most of the grid's
+    error (module docstring). ``viscous_friction`` (b1, b2) [N m s/rad] at
+    the joints. Raises :class:`TranscriptionError` (with the result) when
+    IPOPT finds no solution, unless ``check`` is False; ValueError for bad
+    arguments.
+    """
+    wall, cpu = time.perf_counter(), time.process_time()
+    start_pair = _pair('start', start)
+    velocity = _pair('start_velocity', start_velocity)
+    goal = None if target is None else _pair('target', target)
+    d = float(com_offset)
+    if not (math.isfinite(d) and arm.inertia2 - arm.link2_mass * d * d > 0.0):
+        raise ValueError(f'com_offset = {com_offset!r} m needs I2 - m2 d^2 > 0')
+    friction = _pair('viscous_friction', viscous_friction)
+    if refine < 0:
+        raise ValueError(f'refine must be >= 0, got {refine!r}')
+    fractions = _grid(grid, intervals)
+    tau = arm.time_scale
+    limits = np.array([arm.max_velocity1, arm.max_velocity2]) * tau
+    y0 = np.array([*start_pair, velocity[0] * tau, velocity[1] * tau])
+    if velocity_limits and np.any(np.abs(y0[2:]) > limits * (1.0 + 1e-12)):
+        raise ValueError(f'start_velocity {velocity} is beyond the velocity limits '
+                         f'({arm.max_velocity1}, {arm.max_velocity2}) rad/s')
+    problem = _Problem(arm, d, friction, y0, goal, limits if velocity_limits else None,
+                       max_iterations)
+    if guess is None:
+        guess = crude_guess(arm, start_pair, velocity, goal)
+        if fractions.size - 1 > COARSE_INTERVALS:
+            coarse, _ = _solve(problem, np.linspace(0.0, 1.0, COARSE_INTERVALS + 1), guess)
+            if coarse.success:
+                guess = coarse.as_guess()
+    result, iterations = _solve(problem, fractions, guess)
+    for _ in range(refine):
+        if not result.success:
+            break
+        moved = switching_grid(fractions, junctions(result, arm, velocity_limits), result.T)
+        if moved.size == fractions.size and np.allclose(moved, fractions, rtol=0.0,
+                                                        atol=1e-6 / moved.size):
+            break                            # the nodes are on the junctions already
+        fractions = moved
+        result, more = _solve(problem, fractions, result.as_guess())
+        iterations += more
+    result = dataclasses.replace(
+        result, iterations=iterations, switchings=switchings(result, arm),
+        solve_time=time.perf_counter() - wall, cpu_time=time.process_time() - cpu)
     if check and not result.success:
-        raise TranscriptionError(f'IPOPT: {status} after {result.iterations} iterations '
+        raise TranscriptionError(f'IPOPT: {result.status} after {iterations} iterations '
                                  f'(start {start_pair}, velocity {velocity}, target {goal}, '
-                                 f'com_offset {d} m, N = {intervals})', result)
+                                 f'com_offset {d} m, N = {result.intervals})', result)
     return result
