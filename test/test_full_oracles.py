@@ -23,7 +23,7 @@ from oracles.full_transcription import transcribe
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros.core.full_planner import FullModelError, plan_full
+from twolink_reach_ros.core.full_planner import FullModelError, plan_full, stop_full
 
 #: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s], target [rad]).
 FIXED = [
@@ -70,6 +70,31 @@ def test_minimum_time_is_the_transcriptions(case):
     assert oracle.success, oracle.status
     assert abs(plan.T - oracle.T) <= 1e-4 * oracle.T, (plan.T, oracle.T)
     check_by_integration(p, d, plan, start, velocity, target)
+
+
+#: Stops: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s]).
+STOPS = [
+    ('heavy', 0.6, (2.658336633434206, 0.0679653168861698),
+     (2.3812185285385206, -3.3533118088351825)),
+    ('weak_drive1', -0.6, (1.2291884733884553, 2.656822074775003),
+     (0.9939445017945205, -3.6660424454830687)),
+]
+
+
+@pytest.mark.parametrize('case', STOPS, ids=[f'{c[0]}-{c[1]}' for c in STOPS])
+def test_the_stop_is_the_transcriptions(case):
+    """The minimum-time stop (rest anywhere) against the transcription of the stop."""
+    name, fraction, start, velocity = case
+    p = ALL[name]
+    d = com_offset(p, fraction)
+    plan = stop_full(p, d, start, velocity)
+    oracle = transcribe(p, d, start, velocity, None)
+    assert oracle.success, oracle.status
+    assert abs(plan.T - oracle.T) <= 1e-4 * oracle.T, (plan.T, oracle.T)
+    motion = plan.motion
+    result = integrate(p, d, start, velocity, motion.torques_at, list(motion.times))
+    assert np.allclose(result.end[2:], 0.0, atol=1e-6)
+    assert np.allclose(result.end[:2], plan.target, atol=1e-6)
 
 
 def random_problems(count, seed):
