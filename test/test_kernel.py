@@ -95,22 +95,27 @@ def _results(cases):
     return out
 
 
+def _as_python(module, expression):
+    """Return ``expression`` (this file's functions) computed as Python, in its own process."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    script = ('import json, sys\n'
+              f'sys.path.insert(0, {here!r})\n'
+              'from test_kernel import _cases, _results, _full_results\n'
+              f'from twolink_reach_ros.core import {module}\n'
+              f'assert {module}.KERNEL is None\n'
+              f'print(json.dumps({expression}))\n')
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          env={**os.environ, 'TWOLINK_PURE_PYTHON': '1'}, timeout=1200)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
+
+
 @pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
 def test_compiled_and_python_agree_to_the_bit():
     if minimum_time.KERNEL is None:
         pytest.skip('the kernels are not in use')
     cases = _cases()
-    here = os.path.dirname(os.path.abspath(__file__))
-    script = ('import json, sys\n'
-              f'sys.path.insert(0, {here!r})\n'
-              'from test_kernel import _cases, _results\n'
-              'from twolink_reach_ros.core import minimum_time\n'
-              'assert minimum_time.KERNEL is None\n'
-              'print(json.dumps(_results(_cases())))\n')
-    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
-                          env={**os.environ, 'TWOLINK_PURE_PYTHON': '1'}, timeout=600)
-    assert done.returncode == 0, done.stderr
-    python = json.loads(done.stdout)
+    python = _as_python('minimum_time', '_results(_cases())')
     compiled = json.loads(json.dumps(_results(cases)))
     assert len(compiled) == len(python) == len(cases)
     kinds = set()
@@ -158,16 +163,6 @@ def _full_results():
 def test_the_full_model_compiled_and_python_agree_to_the_bit():
     if full_model.KERNEL is None:
         pytest.skip('the kernels are not in use')
-    here = os.path.dirname(os.path.abspath(__file__))
-    script = ('import json, sys\n'
-              f'sys.path.insert(0, {here!r})\n'
-              'from test_kernel import _full_results\n'
-              'from twolink_reach_ros.core import full_model\n'
-              'assert full_model.KERNEL is None\n'
-              'print(json.dumps(_full_results()))\n')
-    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
-                          env={**os.environ, 'TWOLINK_PURE_PYTHON': '1'}, timeout=1200)
-    assert done.returncode == 0, done.stderr
-    python = json.loads(done.stdout)
+    python = _as_python('full_model', '_full_results()')
     compiled = json.loads(json.dumps(_full_results()))
     assert compiled == python

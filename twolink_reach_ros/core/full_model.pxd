@@ -52,6 +52,9 @@ cpdef tuple relay_newton(Flow flow, list signs1, list signs2, z, x0, target, int
 cdef object _relay_end(Flow flow, list signs1, list signs2, int count1, int count2, list z,
                        x0, target)
 
+@cython.locals(acc=cython.double)
+cdef double _dense_value(double* f, int j, int stride, double x)
+
 @cython.locals(rate=cython.double)
 cdef double _initial_step(double w1, double w2, double acc1, double acc2, double tol)
 
@@ -138,6 +141,11 @@ cdef class Flow:
                    idx=cython.int)
     cdef double _integrate_frozen(self, int i, double tau, int ny, double h, bint record)
 
+    @cython.locals(stages=cython.p_double, tol=cython.double, err5=cython.double,
+                   err3=cython.double, j=cython.int, e5=cython.double, e3=cython.double,
+                   s=cython.int, new=cython.double, scale=cython.double)
+    cdef double _error(self, double* y, double h)
+
     @cython.locals(count=cython.int, i=cython.int, tau=cython.double, k=cython.int)
     cpdef void freeze(self)
 
@@ -174,12 +182,13 @@ cdef class Trajectory:
     cdef public list codes1, codes2, starts, m1, m2, step_arc, step_t, step_h, coefficients
     cdef double law[16]
     cdef double out[8]
+    cdef double f[28]
 
     @cython.locals(lo=cython.int, hi=cython.int, mid=cython.int)
     cpdef int locate(self, double t)
 
     @cython.locals(h=cython.double, x=cython.double, base=cython.int, c=list,
-                   out=cython.p_double, j=cython.int, acc=cython.double, i=cython.int)
+                   out=cython.p_double, j=cython.int, r=cython.int, i=cython.int)
     cpdef void evaluate(self, double t, int k)
 
     @cython.locals(k=cython.int, j=cython.int)

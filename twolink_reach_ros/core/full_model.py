@@ -524,25 +524,7 @@ class Flow:
             elif h > 0.5 * (tau - t) and h < tau - t:
                 h = 0.5 * (tau - t)                 # two even steps rather than a sliver
             self._stages(i, y, h, ny, 12)
-            # the error estimate (Hairer's DOP853) on the state only
-            err5 = 0.0
-            err3 = 0.0
-            for j in range(4):
-                e5 = 0.0
-                e3 = 0.0
-                for s in range(12):
-                    e5 += _E5[s] * stages[s * _NY + j]
-                    e3 += _E3[s] * stages[s * _NY + j]
-                new = self.stage[j]             # stage 12's argument: the 8th-order solution
-                scale = tol + tol * max(abs(y[j]), abs(new))
-                e5 /= scale
-                e3 /= scale
-                err5 += e5 * e5
-                err3 += e3 * e3
-            if err5 == 0.0 and err3 == 0.0:
-                err = 0.0
-            else:
-                err = h * err5 / math.sqrt((err5 + 0.01 * err3) * 4.0)
+            err = self._error(y, h)
             steps += 1
             if steps > 4 * MAX_STEPS or not (err == err):
                 return -1.0
@@ -581,7 +563,6 @@ class Flow:
         """Integrate arc i with the frozen step schedule (fractions of tau): a smooth map."""
         y = self.y
         stages = self.K
-        tol = self.tol
         t = 0.0
         lo = self.sched_first[i]
         hi = self.sched_first[i + 1]
@@ -589,21 +570,8 @@ class Flow:
             last = k == hi - 1
             h = tau - t if last else self.sched[k] * tau
             self._stages(i, y, h, ny, 12)
-            err5 = 0.0
-            err3 = 0.0
-            for j in range(4):
-                e5 = 0.0
-                e3 = 0.0
-                for s in range(12):
-                    e5 += _E5[s] * stages[s * _NY + j]
-                    e3 += _E3[s] * stages[s * _NY + j]
-                scale = tol + tol * max(abs(y[j]), abs(self.stage[j]))
-                e5 /= scale
-                e3 /= scale
-                err5 += e5 * e5
-                err3 += e3 * e3
-            if err5 > 0.0 or err3 > 0.0:
-                err = h * err5 / math.sqrt((err5 + 0.01 * err3) * 4.0)
+            err = self._error(y, h)
+            if err > 0.0:
                 if err > self.frozen_err:
                     self.frozen_err = err
             if record:
@@ -624,6 +592,28 @@ class Flow:
                     and abs(y[3]) < self.wild2):
                 return -1.0                     # (far beyond the limits: not a motion to plan)
         return h if h > 0.0 else 1e-3
+
+    def _error(self, y, h):
+        """Return DOP853's error estimate of the step from y (Hairer's norm), on the state."""
+        stages = self.K
+        tol = self.tol
+        err5 = 0.0
+        err3 = 0.0
+        for j in range(4):
+            e5 = 0.0
+            e3 = 0.0
+            for s in range(12):
+                e5 += _E5[s] * stages[s * _NY + j]
+                e3 += _E3[s] * stages[s * _NY + j]
+            new = self.stage[j]                 # stage 12's argument: the 8th-order solution
+            scale = tol + tol * max(abs(y[j]), abs(new))
+            e5 /= scale
+            e3 /= scale
+            err5 += e5 * e5
+            err3 += e3 * e3
+        if err5 == 0.0 and err3 == 0.0:
+            return 0.0
+        return h * err5 / math.sqrt((err5 + 0.01 * err3) * 4.0)
 
     def freeze(self):
         """Freeze the last recorded run's step schedule: each step as a fraction of its arc."""
@@ -736,14 +726,7 @@ class Flow:
         x = (t - self.step_t[idx]) / self.step_h[idx]
         dense = self.dense
         for j in range(ny):
-            acc = dense[6 * _NY + j]
-            acc = dense[5 * _NY + j] + x * acc
-            acc = dense[4 * _NY + j] + (1.0 - x) * acc
-            acc = dense[3 * _NY + j] + x * acc
-            acc = dense[2 * _NY + j] + (1.0 - x) * acc
-            acc = dense[_NY + j] + x * acc
-            acc = dense[j] + (1.0 - x) * acc
-            out[j] = self.step_y[_NY * idx + j] + x * acc
+            out[j] = self.step_y[_NY * idx + j] + _dense_value(dense, j, _NY, x)
 
 
 def _cholesky(a, n, lda):
@@ -810,6 +793,7 @@ class Trajectory:
         if not _COMPILED:                       # (C arrays need no lists)
             self.law = [0.0] * 16
             self.out = [0.0] * 8
+            self.f = [0.0] * 28
 
     def locate(self, t):
         """Return the step that holds time t (clamped to the first and the last)."""
@@ -833,14 +817,12 @@ class Trajectory:
         c = self.coefficients
         out = self.out
         for j in range(4):
-            acc = c[base + 4 + 24 + j]
-            acc = c[base + 4 + 20 + j] + x * acc
-            acc = c[base + 4 + 16 + j] + (1.0 - x) * acc
-            acc = c[base + 4 + 12 + j] + x * acc
-            acc = c[base + 4 + 8 + j] + (1.0 - x) * acc
-            acc = c[base + 4 + 4 + j] + x * acc
-            acc = c[base + 4 + j] + (1.0 - x) * acc
-            out[j] = c[base + j] + x * acc
+            self.f[j] = 0.0
+        for r in range(7):
+            for j in range(4):
+                self.f[4 * r + j] = c[base + 4 + 4 * r + j]
+        for j in range(4):
+            out[j] = c[base + j] + _dense_value(self.f, j, 4, x)
         i = self.step_arc[k]
         _arc_law(self.J, self.I2, self.k, self.codes1[i], self.codes2[i], self.m1[i],
                  self.m2[i], out[0], out[1], out[2], out[3], False, self.law)
@@ -2599,6 +2581,23 @@ def _relay_end(flow, signs1, signs2, count1, count2, z, x0, target):
     for r in range(4):
         jacobian[nz * r + nz - 1] = flow.jac[base + 4 * (n - 1) + r]
     return end, jacobian
+
+
+def _dense_value(f, j, stride, x):
+    """
+    Return DOP853's dense output increment of component j at x in [0, 1] of the step.
+
+    f holds the seven coefficient vectors F0 ... F6 (``stride`` apart):
+    x (F0 + (1 - x) (F1 + x (F2 + (1 - x) (F3 + x (F4 + (1 - x) (F5 + x F6)))))).
+    """
+    acc = f[6 * stride + j]
+    acc = f[5 * stride + j] + x * acc
+    acc = f[4 * stride + j] + (1.0 - x) * acc
+    acc = f[3 * stride + j] + x * acc
+    acc = f[2 * stride + j] + (1.0 - x) * acc
+    acc = f[stride + j] + x * acc
+    acc = f[j] + (1.0 - x) * acc
+    return x * acc
 
 
 def _initial_step(w1, w2, acc1, acc2, tol):
