@@ -1746,11 +1746,11 @@ class Planner:
         """
         nt = self.nt
         self._layout()
+        self._store()                           # (T of these durations, not a last solve's)
         self._reset_hessian()
         self.rho = 1.0
         self.tol = 1e-9
         self.flow.frozen = False
-        exact = self.nt <= self.neq             # (a square system needs no curvature)
         poor = 0
         slow = 0
         last_step = _INF
@@ -1758,6 +1758,7 @@ class Planner:
         final = self.final_tol
         if not self._assemble(self.theta, True):
             return 2
+        exact = self.nt <= self.neq             # (a square system needs no curvature)
         for it in range(max_iter):
             self.iterations += 1
             if self.tol > final and self.end_error < 1e-5:
