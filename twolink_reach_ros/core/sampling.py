@@ -15,15 +15,42 @@ segment ending there. Then the quintic reproduces the motion exactly too
 (within the 1 ns segments it deviates by about |jump| * 1e-20 rad), and a
 zero-order hold of the points' accelerations or efforts (the simulator)
 applies every segment's torques over exactly that segment.
+
+``time_from_start`` counts whole nanoseconds (builtin_interfaces/Duration,
+:data:`tolerances.TRAJECTORY_RESOLUTION`): each point is stamped with its
+instant rounded to the nanosecond. Switching instants that round to the same
+nanosecond (segments shorter than the resolution, which the planners make
+where two switchings nearly coincide, or a start a hair from one) give one
+point, the state where the last of them starts the next segment, with that
+segment's acceleration: the short segments merge into the next one (the
+last into the one before, the first into the start). So every point is the
+motion's exact state at an instant within half a nanosecond of its stamp,
+the first point is the start at 0 and the last the end at rest; the times
+strictly increase, and a point 1 ns before a switching is left out where the
+point before is already there (switchings 1 ns apart). A motion shorter than
+half a nanosecond ends at 1 ns. Every switching instant of the points is
+thus less than 1 ns from the motion's, and a controller that follows the
+points (the spline, or the held efforts) deviates from the exact motion by
+at most J * 1 ns in velocity and J * 1 ns * T in position, J the sum of the
+jumps of the acceleration (rad/s^2, from and to rest included).
 """
+
 
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_from_paper
+from twolink_reach_ros.core.motion import Motion
 
 #: Samples closer than this to a switching instant are dropped (s).
 MIN_POINT_SPACING = tolerances.MIN_POINT_SPACING
+
+#: Nanoseconds per second, and the message's resolution in them.
+NS = 1_000_000_000
+RESOLUTION_NS = round(tolerances.TRAJECTORY_RESOLUTION * NS)
+
+#: The longest time_from_start a builtin_interfaces/Duration holds (int32 seconds): ns.
+MAX_TIME_FROM_START_NS = (2 ** 31 - 1) * NS + NS - 1
 
 
 class TrajectoryPoints:
@@ -37,60 +64,105 @@ class TrajectoryPoints:
     """
 
     __slots__ = ('times', 'time_ns', 'positions', 'velocities', 'accelerations', 'efforts')
+    times: np.ndarray
+    time_ns: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    efforts: np.ndarray
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.times)
 
 
-def trajectory_points(motion, sample_period=0.01, convention='absolute'):
+def duration_problem(T: float) -> str:
+    """Return why a motion of ``T`` s cannot be sent as a JointTrajectory, or ''."""
+    if T * NS <= MAX_TIME_FROM_START_NS:
+        return ''
+    return (f'the motion takes {T:.6g} s, longer than a trajectory can say: time_from_start '
+            f'(builtin_interfaces/Duration) holds at most 2^31 s, {2 ** 31 / 3.15576e7:.0f} '
+            'years')
+
+
+def trajectory_points(motion: Motion, sample_period: float = 0.01,
+                      convention: str = 'absolute') -> TrajectoryPoints:
     """
     Return the points of ``motion`` (see the module docstring) as TrajectoryPoints.
 
     ``sample_period`` 0 gives only the segment boundaries (the switching
-    instants, t = 0 and T) and the points 1 ns before them. Positions,
-    velocities and accelerations are in ``convention`` (conventions.py; the
-    map is linear, so the motion between two points stays one quadratic);
-    efforts are the joint torques M1, M2.
+    instants, t = 0 and T) and the points 1 ns before them; a period below
+    the resolution samples every nanosecond. Positions, velocities and
+    accelerations are in ``convention`` (conventions.py; the map is linear,
+    so the motion between two points stays one quadratic); efforts are the
+    joint torques M1, M2. Raises ValueError for a negative or NaN
+    ``sample_period`` and for a motion longer than time_from_start holds
+    (:func:`duration_problem`).
     """
     if not sample_period >= 0.0:
         raise ValueError(f'sample_period must be >= 0, got {sample_period!r}')
     bounds = np.asarray(motion.times, dtype=float)
-    T = motion.T
+    n = len(bounds) - 1                                 # segments
+    T = float(bounds[-1])
+    problem = duration_problem(T)
+    if problem:
+        raise ValueError(problem)
+    stamps = np.rint(bounds * NS).astype(np.int64)
+    if n:
+        stamps[-1] = max(int(stamps[-1]), RESOLUTION_NS)    # a motion takes >= 1 ns
+    # boundaries that share a stamp are one point: a group's first and last index
+    rising = np.flatnonzero(stamps[1:] > stamps[:-1])
+    first = np.concatenate(([0], rising + 1))
+    last = np.append(rising, n)
+    # its state: the start, the end, else where its last boundary starts the next
+    # segment; its acceleration and effort that segment's (none after the end)
+    state = last.copy()
+    state[0] = 0
+    # the points of each kind: (kind, stamps, where the state is taken: the boundary
+    # or segment index, whose acceleration and effort, the time into that segment)
+    parts = [(0, stamps[first], state, last, np.zeros(first.size))]
+    # the point 1 ns before each later group, in the segment that ends there, unless
+    # the point before is there already
+    before = first[1:][stamps[first[1:]] - RESOLUTION_NS > stamps[first[1:] - 1]]
+    parts.append((1, stamps[before] - RESOLUTION_NS, before - 1, before - 1, np.maximum(
+        bounds[before] - bounds[before - 1] - tolerances.TRAJECTORY_RESOLUTION, 0.0)))
     if T > 0.0 and sample_period > 0.0:
-        samples = np.arange(0.0, T, sample_period)
-    else:
-        samples = np.zeros(0)
-    # keep the samples that are not too close to a boundary (0, switchings, T)
-    near = np.searchsorted(bounds, samples)
-    left = np.abs(samples - bounds[np.clip(near - 1, 0, len(bounds) - 1)])
-    right = np.abs(bounds[np.clip(near, 0, len(bounds) - 1)] - samples)
-    samples = samples[np.minimum(left, right) > MIN_POINT_SPACING]
-    # builtin_interfaces/Duration counts nanoseconds: (sample time, stamp) pairs
-    bound_ns = np.round(bounds * 1e9).astype(np.int64)
-    times = [bounds, samples, bounds[1:] - 1e-9]
-    stamps = [bound_ns, np.round(samples * 1e9).astype(np.int64), bound_ns[1:] - 1]
-    times = np.concatenate(times)
-    ns = np.concatenate(stamps)
-    order = np.lexsort((-np.concatenate([np.ones(len(bounds)), np.zeros(len(ns) - len(bounds))]),
-                        ns))
-    times, ns = times[order], ns[order]
-    # strictly increasing stamps: a boundary wins over a sample or a point before it
-    keep = np.ones(times.size, dtype=bool)
-    keep[1:] = ns[1:] > ns[:-1]
-    times, ns = times[keep], ns[keep]
-    keep = (ns <= bound_ns[-1])
-    times, ns = times[keep], ns[keep]
-    points = TrajectoryPoints()
-    points.times = ns / 1e9
-    points.time_ns = ns
-    positions, velocities, accelerations = motion.sample(times)
+        samples = np.arange(0.0, T, max(sample_period, tolerances.TRAJECTORY_RESOLUTION))
+        # keep the samples that are not too close to a boundary (0, switchings, T)
+        near = np.searchsorted(bounds, samples)
+        left = np.abs(samples - bounds[np.clip(near - 1, 0, n)])
+        right = np.abs(bounds[np.clip(near, 0, n)] - samples)
+        far = np.minimum(left, right) > MIN_POINT_SPACING
+        samples = samples[far]
+        segment = near[far] - 1                 # strictly inside it
+        parts.append((2, np.rint(samples * NS).astype(np.int64), segment, segment,
+                      samples - bounds[segment]))
+    kind = np.concatenate([np.full(part[1].size, part[0]) for part in parts])
+    stamp, index, rate, dt = (np.concatenate([part[i] for part in parts]) for i in (1, 2, 3, 4))
+    # in time order; on one stamp (samples below 1 ns apart) the first wins
+    order = np.lexsort((kind, stamp))
+    stamp, index, rate, dt = stamp[order], index[order], rate[order], dt[order]
+    keep = np.ones(stamp.size, dtype=bool)
+    keep[1:] = stamp[1:] > stamp[:-1]
+    stamp, index, rate, dt = stamp[keep], index[keep], rate[keep], dt[keep][:, None]
+    positions = np.asarray(motion.positions, dtype=float)[index]
+    velocities = np.asarray(motion.velocities, dtype=float)[index]
+    accelerations = np.zeros((n + 1, 2))
+    efforts = np.zeros((n + 1, 2))
+    if n:
+        accelerations[:n] = motion.accelerations
+        efforts[:n] = motion.torques
+    own = accelerations[index]                  # of the segment the state is taken in
+    positions += velocities * dt + 0.5 * own * dt * dt
+    velocities += own * dt
     # the last point is the end at rest: every plan ends at rest, and JTC wants its
     # velocities exactly zero (a stop's integrated end holds rounding)
-    positions[-1] = motion.end
     velocities[-1] = 0.0
-    accelerations[-1] = 0.0
+    points = TrajectoryPoints()
+    points.time_ns = stamp
+    points.times = stamp / NS
     points.positions = array_from_paper(positions, convention)
     points.velocities = array_from_paper(velocities, convention)
-    points.accelerations = array_from_paper(accelerations, convention)
-    points.efforts = motion.efforts(times)
+    points.accelerations = array_from_paper(accelerations[rate], convention)
+    points.efforts = efforts[rate]
     return points
+

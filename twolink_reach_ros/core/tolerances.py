@@ -65,8 +65,15 @@ START_VELOCITY = 1e-9
 #: Largest |angle| accepted (rad): far beyond any arm, far below float overflow.
 MAX_ANGLE = 1e15
 
+#: The resolution of a trajectory's time_from_start (s): builtin_interfaces/Duration
+#: counts whole nanoseconds. Each point is stamped with its instant rounded to it;
+#: switching instants that round to the same nanosecond are one point (the segments
+#: between them merge into the next), so every point is the motion's exact state
+#: within half of it of its stamp (core/sampling.py, docs/real-arm.md).
+TRAJECTORY_RESOLUTION = 1e-9
+
 #: Trajectory samples closer than this to a switching instant are dropped
-#: (s): 1 us, far above the 1 ns resolution of builtin_interfaces/Duration.
+#: (s): 1 us, far above the resolution of time_from_start.
 MIN_POINT_SPACING = 1e-6
 
 #: Relative slack of Phi0 in the boundary picture (rays near a half-line).
