@@ -63,6 +63,7 @@ from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.core.sampling import duration_problem
 
 NS = 1_000_000_000
 #: Wall seconds after our own long callback in which the timer lets the joint states
@@ -338,6 +339,9 @@ class ServerCore:
             stop = plan_stop_answer(self.planning_arm, position, velocity)
         except TargetError as error:
             return False, f'cannot stop: {error}', actions
+        problem = self._unsendable(stop.motion)
+        if problem:
+            return False, f'cannot stop: {problem}', actions
         self.stop_count += 1
         stop_id = f'stop-{self.stop_count}'
         preempted = self.active.goal_id if self.active is not None else None
@@ -574,14 +578,24 @@ class ServerCore:
         motion = answer.executed
         if motion is None:
             return answer, None, None
+        problem = self._unsendable(motion)
+        if problem:
+            return answer, None, problem
+        return answer, motion, None
+
+    def _unsendable(self, motion):
+        """Return why ``motion`` cannot be sent as a trajectory, or ''."""
+        s = self.settings
+        problem = duration_problem(motion.T)
+        if problem:
+            return problem
         points = (motion.T / s.sample_period if s.sample_period > 0.0 else 0.0) + \
             len(motion.times)
         if points > s.max_trajectory_points:
-            return answer, None, (
-                f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
-                f'sample_period {s.sample_period:g} s exceed max_trajectory_points '
-                f'{s.max_trajectory_points}')
-        return answer, motion, None
+            return (f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
+                    f'sample_period {s.sample_period:g} s exceed max_trajectory_points '
+                    f'{s.max_trajectory_points}')
+        return ''
 
     def _plan_from_measured(self, goal_id, goal, wall, **fields):
         """
@@ -727,6 +741,9 @@ class ServerCore:
             motion = plan_stop_answer(self.planning_arm, position, velocity).motion
         except TargetError as error:
             return self._finish('aborted', f'the stop cannot be planned again: {error}', wall)
+        problem = self._unsendable(motion)
+        if problem:
+            return self._finish('aborted', f'the stop cannot be sent again: {problem}', wall)
         active.corrections += 1
         active.motion, active.target = motion, motion.end
         active.start_ns, active.start_known = switch, True
