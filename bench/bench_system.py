@@ -43,8 +43,8 @@ from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from twolink_reach_ros.control.node_parameters import SERVER  # noqa: E402
 from twolink_reach_ros.control.server_core import PublishTrajectory, ServerCore  # noqa: E402
-from twolink_reach_ros.core.sampling import trajectory_points  # noqa: E402
-from twolink_reach_ros.ros.reach_server import trajectory_message  # noqa: E402
+from twolink_reach_ros.core.sampling import (  # noqa: E402
+    trajectory_message, trajectory_points)
 import yaml  # noqa: E402
 
 
@@ -442,7 +442,7 @@ def in_process_steps(sample_period, repetitions):
 
     The server's core plans TYPICAL_GOAL from rest (ServerCore.on_goal, the
     verdict record included); sampling.trajectory_points takes the points;
-    reach_server.trajectory_message builds the JointTrajectory;
+    sampling.trajectory_message builds the JointTrajectory;
     serialize_message serialises it (the publisher's side) and
     deserialize_message turns it back into a Python message (the
     subscriber's side, rclpy's same conversion). Returns (steps as [(name,
@@ -480,7 +480,7 @@ def in_process_steps(sample_period, repetitions):
                                repetitions)
     steps = [('plan (ServerCore.on_goal, from rest)', plan_us),
              ('points (sampling.trajectory_points)', points_us),
-             ('build the JointTrajectory (reach_server.trajectory_message)', build_us),
+             ('build the JointTrajectory (sampling.trajectory_message)', build_us),
              ('serialise (serialize_message, the publisher)', serialise_us),
              ('deserialise (deserialize_message, the subscriber)', deserialise_us)]
     return steps, len(sample[0]), len(wire[0])

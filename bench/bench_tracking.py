@@ -50,8 +50,8 @@ from stream_harness import (circle, lag, stream_circle, TargetListener,  # noqa:
 from test_stream_core import Loop  # noqa: E402
 
 from twolink_reach_ros.control.server_core import PublishTrajectory  # noqa: E402
-from twolink_reach_ros.core.sampling import trajectory_points  # noqa: E402
-from twolink_reach_ros.ros.reach_server import trajectory_message  # noqa: E402
+from twolink_reach_ros.core.sampling import (  # noqa: E402
+    trajectory_message, trajectory_points)
 import yaml  # noqa: E402
 
 NS = 1_000_000_000

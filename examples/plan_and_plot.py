@@ -6,7 +6,8 @@ Plan targets with the Python API, print their verdicts and plot one motion.
 The arm is config/params.yaml, the file the nodes read: joint 2 is measured
 relative to link 1 (joint2_angle: relative), so (0.8, 0.2) is the paper's
 phi = (0.8, 1.0). The velocity limits bound the links' absolute velocities,
-phi1' = q1' and phi2' = q1' + q2', which is what the picture compares.
+phi1' = q1' and phi2' = q1' + q2', which is what the picture compares. The
+JointTrajectory of the last plan is the message a controller would get.
 """
 
 from pathlib import Path
@@ -28,6 +29,12 @@ def main(argv):
         plan = tr.plan(arm, target)
         print(f'{str(target):12}  {plan.kind:16}  {str(plan.reachable):8}  '
               f'{plan.T:7.3f}  {plan.time_optimal_T:7.3f}')
+    # what a joint_trajectory_controller gets for it (the reach_server's message)
+    trajectory = plan.joint_trajectory(('joint1', 'joint2'), sample_period=0.01)
+    last = trajectory.points[-1]
+    end = last.time_from_start.sec + 1e-9 * last.time_from_start.nanosec
+    print(f'JointTrajectory: {len(trajectory.points)} points, the last at {end:.9f} s, '
+          f'velocities {list(last.velocities)}')
     # the last one is outside R(M*): the relay would break a1, this motion rides it
     t = np.linspace(0.0, plan.planned_T, 800)
     q, dq, _ = plan.motion.sample(t)

@@ -8,6 +8,7 @@ from parameter_sets import CASE_A
 import pytest
 
 from twolink_reach_ros.core.domain import verdict
+from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / 'examples'
@@ -31,6 +32,12 @@ def test_plan_and_plot(tmp_path):
         fields = rows[str(q)]
         assert fields[-3] == str(expected.reachable)
         assert float(fields[-2]) == pytest.approx(expected.plan.T, abs=5e-4)
+    # the message of the last plan (velocity-limited) ends at T_v, at rest
+    T_v = plan_velocity_limited(CASE_A, (0.0, 0.0), (3.0, 3.0)).T
+    message = lines[4].split()
+    assert message[0] == 'JointTrajectory:' and int(message[1]) >= T_v / 0.01
+    assert float(message[6]) == pytest.approx(T_v, abs=1e-9)
+    assert lines[4].endswith('velocities [0.0, 0.0]')
     assert lines[-1] == f'motion to (3.0, 0.0) drawn in {out}'
 
 

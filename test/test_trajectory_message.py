@@ -1,5 +1,5 @@
 """
-reach_server.trajectory_message: the message its constructors would build.
+sampling.trajectory_message: the message its constructors would build.
 
 Compared as messages and through the wire (serialised, then deserialised:
 CDR's padding bytes are not defined, so the bytes themselves can differ).
@@ -13,8 +13,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from twolink_reach_ros.core.planner import plan_goal
-from twolink_reach_ros.core.sampling import trajectory_points
-from twolink_reach_ros.ros.reach_server import trajectory_message
+from twolink_reach_ros.core.sampling import trajectory_message, trajectory_points
 
 NAMES = ('joint1', 'joint2')
 

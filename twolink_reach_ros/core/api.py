@@ -9,6 +9,7 @@ Exported by ``import twolink_reach_ros`` (docs/python-api.md)::
     plan = tr.plan(arm, (0.8, 0.2))                # from rest at (0, 0)
     plan.kind, plan.reachable, plan.time_optimal_T  # 'relay', True, 5.29 s
     position, velocity, acceleration = plan.motion.state(2.0)
+    trajectory = plan.joint_trajectory()            # trajectory_msgs/JointTrajectory
 
 Numbers are SI (rad, rad/s, rad/s^2, N m, s), and angles are in the arm's
 ``joint2_angle``: 'relative' (q2 = phi2 - phi1, as a URDF joint, an encoder
@@ -24,13 +25,17 @@ record, field for field.
 """
 
 from dataclasses import dataclass
-from typing import Optional, Sequence, Tuple, Union
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING, Union
 
 from twolink_reach_ros.core.conventions import from_paper
 from twolink_reach_ros.core.motion import Motion
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.planner import GoalPlan, plan_goal, plan_stop_answer, StopAnswer
 from twolink_reach_ros.core.records import VerdictRecord
+from twolink_reach_ros.core.sampling import joint_trajectory
+
+if TYPE_CHECKING:                       # the message type, for the annotation only
+    from trajectory_msgs.msg import JointTrajectory
 
 #: An arm: its eight physical parameters and how joint 2 is measured
 #: (:class:`params.ArmParameters`; ``Arm.from_file(path)`` or ``Arm(**keywords)``).
@@ -95,6 +100,25 @@ class Plan:
     def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
         """Return (positions, velocities, accelerations) at ``t`` s after the start, exactly."""
         return self.motion.state(t)
+
+    def joint_trajectory(self, joint_names: Sequence[str] = ('joint1', 'joint2'),
+                         sample_period: float = 0.0, *, effort: bool = False,
+                         goal_id: str = '', stamp_ns: int = 0) -> 'JointTrajectory':
+        """
+        Return the trajectory_msgs/msg/JointTrajectory of the motion, as the reach_server sends it.
+
+        The same message, point for point and bit for bit, that a reach_server
+        with these ``joint_names`` (link 1 first), ``sample_period`` (s) and
+        ``trajectory_effort`` (``effort``) publishes for this plan, in the
+        arm's joint2_angle: publish it to a joint_trajectory_controller's
+        ``joint_trajectory`` topic. ``goal_id`` is its header.frame_id,
+        ``stamp_ns`` its header.stamp (0: the controller starts it on
+        receipt). Needs the message packages (trajectory_msgs), not rclpy.
+        Raises ValueError for a negative ``sample_period`` and for a motion
+        longer than time_from_start holds (2^31 s).
+        """
+        return joint_trajectory(self.answer.motion, tuple(joint_names), sample_period,
+                                self.joint2_angle, goal_id, stamp_ns, effort)
 
     def to_json(self) -> str:
         """Return the verdict record as one line of JSON (as ``twolink_reach plan`` prints it)."""

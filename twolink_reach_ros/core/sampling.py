@@ -1,5 +1,8 @@
 """
-Trajectory points of a motion, for trajectory_msgs/JointTrajectory (no ROS).
+Trajectory points of a motion, and the trajectory_msgs/JointTrajectory of them.
+
+No ROS client library: the builder of the message imports the message
+packages (trajectory_msgs, builtin_interfaces) when first called.
 
 A :class:`motion.Motion` is piecewise quadratic. The points are taken at
 t = 0, at every segment boundary (the switching instants), every
@@ -35,12 +38,17 @@ at most J * 1 ns in velocity and J * 1 ns * T in position, J the sum of the
 jumps of the acceleration (rad/s^2, from and to rest included).
 """
 
+import functools
+from typing import Any, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_from_paper
 from twolink_reach_ros.core.motion import Motion
+
+if TYPE_CHECKING:                       # the message type, for the annotations only
+    from trajectory_msgs.msg import JointTrajectory
 
 #: Samples closer than this to a switching instant are dropped (s).
 MIN_POINT_SPACING = tolerances.MIN_POINT_SPACING
@@ -166,3 +174,79 @@ def trajectory_points(motion: Motion, sample_period: float = 0.01,
     points.efforts = efforts[rate]
     return points
 
+
+def joint_trajectory(motion: Motion, joint_names: Sequence[str], sample_period: float = 0.0,
+                     convention: str = 'absolute', goal_id: str = '', stamp_ns: int = 0,
+                     effort: bool = False) -> 'JointTrajectory':
+    """
+    Return the trajectory_msgs/msg/JointTrajectory of ``motion`` (the paper's phi).
+
+    The one builder of the message, the reach_server's and
+    ``Plan.joint_trajectory``'s: the points of :func:`trajectory_points`
+    (``sample_period`` s, in ``convention``) under ``joint_names`` (link 1
+    first), ``header.frame_id`` ``goal_id``, ``header.stamp`` ``stamp_ns``
+    (0: start on receipt), ``effort`` set only when asked for. Raises
+    ValueError as trajectory_points does.
+    """
+    points = trajectory_points(motion, sample_period, convention)
+    return trajectory_message(points, goal_id, stamp_ns, joint_names, effort)
+
+
+def trajectory_message(points: TrajectoryPoints, goal_id: str, stamp_ns: int,
+                       joint_names: Sequence[str], effort: bool = False) -> 'JointTrajectory':
+    """
+    Return the JointTrajectory of ``points`` (TrajectoryPoints).
+
+    ``header.frame_id`` is ``goal_id``, ``header.stamp`` is ``stamp_ns``
+    (0: start on receipt); ``effort`` is set only when asked for. The message
+    packages are imported on first use: the rest of the core needs none.
+
+    JointTrajectoryPoint() costs about 25 us (its constructor imports and
+    builds a Duration it then replaces, wraps four arrays and checks its
+    arguments): 500 points took longer than planning, sampling and
+    serialising together. So each point is made without its constructor, its
+    fields set through the generated setters with their checks off (the
+    values are numpy's floats and ints), and then it checks later changes as
+    a constructed one would (ROS_PYTHON_CHECK_FIELDS): the same message
+    (test_trajectory_message.py) in 40 % of the time.
+    """
+    duration_type, trajectory_type, point_type, check = _message_types()
+    msg = trajectory_type()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS)
+    msg.header.frame_id = goal_id
+    msg.joint_names = list(joint_names)
+    positions = points.positions.tolist()
+    velocities = points.velocities.tolist()
+    accelerations = points.accelerations.tolist()
+    efforts = points.efforts.tolist() if effort else None
+    new_point, new_duration = point_type.__new__, duration_type.__new__
+    result = []
+    for i, ns in enumerate(points.time_ns.tolist()):
+        point = new_point(point_type)
+        point._check_fields = False
+        point.positions = positions[i]
+        point.velocities = velocities[i]
+        point.accelerations = accelerations[i]
+        point.effort = efforts[i] if efforts is not None else ()
+        duration = new_duration(duration_type)
+        duration._check_fields = False
+        duration.sec, duration.nanosec = divmod(ns, NS)
+        duration._check_fields = check
+        point.time_from_start = duration
+        point._check_fields = check
+        result.append(point)
+    msg.points = result
+    return msg
+
+
+@functools.cache
+def _message_types() -> Tuple[Any, Any, Any, bool]:
+    """
+    Return the message types and what their constructors set as ``_check_fields``.
+
+    Imported on first use (ROS_PYTHON_CHECK_FIELDS=1: a constructed message
+    checks every field it is given later).
+    """
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    return Duration, JointTrajectory, JointTrajectoryPoint, JointTrajectoryPoint()._check_fields

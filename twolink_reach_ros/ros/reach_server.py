@@ -14,19 +14,18 @@ and the clock, and carries out the core's actions.
 
 import time
 
-from builtin_interfaces.msg import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTrajectory,
                                                    PublishVerdict, ServerCore)
 from twolink_reach_ros.control.topics import TARGET_TOPIC
 from twolink_reach_ros.core.records import StatusRecord
-from twolink_reach_ros.core.sampling import trajectory_points
+from twolink_reach_ros.core.sampling import joint_trajectory
 from twolink_reach_ros.ros import ros_common
 
 
@@ -177,10 +176,9 @@ class ReachServer(Node):
         switch instant, and ``effort`` is set only with trajectory_effort.
         """
         settings = self.core.settings
-        points = trajectory_points(action.motion, settings.sample_period,
-                                   settings.joint2_angle)
-        return trajectory_message(points, action.goal_id, action.stamp_ns,
-                                  settings.joint_names, settings.trajectory_effort)
+        return joint_trajectory(action.motion, settings.joint_names, settings.sample_period,
+                                settings.joint2_angle, action.goal_id, action.stamp_ns,
+                                settings.trajectory_effort)
 
 
 #: The longest wait of a message in our queue that received_wall believes (s).
@@ -200,55 +198,6 @@ def received_wall(info):
     now = time.monotonic()
     waited = (time.time_ns() - info.get('received_timestamp', 0)) / 1e9
     return now - waited if 0.0 <= waited <= MAX_QUEUE_WAIT else now
-
-
-def trajectory_message(points, goal_id, stamp_ns, joint_names, effort=False):
-    """
-    Return the JointTrajectory of ``points`` (sampling.TrajectoryPoints).
-
-    ``header.frame_id`` is ``goal_id``, ``header.stamp`` is ``stamp_ns``
-    (0: start on receipt); ``effort`` is set only when asked for.
-
-    JointTrajectoryPoint() costs about 25 us (its constructor imports and
-    builds a Duration it then replaces, wraps four arrays and checks its
-    arguments): 500 points took longer than planning, sampling and
-    serialising together. So each point is made without its constructor, its
-    fields set through the generated setters with their checks off (the
-    values are numpy's floats and ints), and then it checks later changes as
-    a constructed one would (ROS_PYTHON_CHECK_FIELDS): the same message
-    (test_trajectory_message.py) in 40 % of the time.
-    """
-    msg = JointTrajectory()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    msg.header.frame_id = goal_id
-    msg.joint_names = list(joint_names)
-    positions = points.positions.tolist()
-    velocities = points.velocities.tolist()
-    accelerations = points.accelerations.tolist()
-    efforts = points.efforts.tolist() if effort else None
-    check = _CHECK_FIELDS
-    new_point, new_duration = JointTrajectoryPoint.__new__, Duration.__new__
-    result = []
-    for i, ns in enumerate(points.time_ns.tolist()):
-        point = new_point(JointTrajectoryPoint)
-        point._check_fields = False
-        point.positions = positions[i]
-        point.velocities = velocities[i]
-        point.accelerations = accelerations[i]
-        point.effort = efforts[i] if efforts is not None else ()
-        duration = new_duration(Duration)
-        duration._check_fields = False
-        duration.sec, duration.nanosec = divmod(ns, 1_000_000_000)
-        duration._check_fields = check
-        point.time_from_start = duration
-        point._check_fields = check
-        result.append(point)
-    msg.points = result
-    return msg
-
-
-#: What a message's constructor sets (ROS_PYTHON_CHECK_FIELDS=1: check every field).
-_CHECK_FIELDS = JointTrajectoryPoint()._check_fields
 
 
 main = ros_common.main_for(ReachServer)
