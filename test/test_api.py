@@ -8,6 +8,7 @@ the API cannot hide behind its own numbers.
 
 import inspect
 import json
+import math
 from pathlib import Path
 import subprocess
 import sys
@@ -105,3 +106,16 @@ def test_outside_the_domain_from_a_moving_start_and_the_stop():
         tr.stop(arm, (0.0, 0.0), (5.0, 0.0))
     with pytest.raises(ValueError, match='finite'):
         tr.plan(arm, (float('nan'), 0.0))
+
+
+def test_state_names_t_when_it_is_not_a_time():
+    arm = tr.Arm.from_file(ABSOLUTE)
+    for plan in (tr.plan(arm, (0.8, 1.0)), tr.plan(arm, (0.0, 0.0))):     # and T = 0
+        for bad, error in ((math.nan, ValueError), ('1.0', TypeError), (None, TypeError),
+                           (1j, TypeError)):
+            for state in (plan.state, plan.motion.state):
+                with pytest.raises(error, match=r'^t must be .*' + repr(bad)[:3]):
+                    state(bad)
+        # the infinities are before the start and after the end, as documented
+        assert plan.state(-math.inf) == (plan.start, (0.0, 0.0), (0.0, 0.0))
+        assert plan.state(math.inf) == (plan.target, (0.0, 0.0), (0.0, 0.0))

@@ -98,7 +98,11 @@ class Plan:
         return tuple(self.record.target)
 
     def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
-        """Return (positions, velocities, accelerations) at ``t`` s after the start, exactly."""
+        """
+        Return (positions, velocities, accelerations) at ``t`` s after the start, exactly.
+
+        Raises TypeError for a ``t`` that is not a real number, ValueError for NaN.
+        """
         return self.motion.state(t)
 
     def joint_trajectory(self, joint_names: Sequence[str] = ('joint1', 'joint2'),

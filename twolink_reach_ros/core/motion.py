@@ -65,11 +65,19 @@ class Motion:
 
         Before 0: the start position with the start velocity and no
         acceleration (the plan has not begun); at or after T: the end at rest.
+        Raises TypeError for a ``t`` that is not a real number and ValueError
+        for NaN.
         """
-        if t < 0.0 or not self.torques:
-            return self.positions[0], self.velocities[0], (0.0, 0.0)
-        if t >= self.T:
-            return self.positions[-1], self.velocities[-1], (0.0, 0.0)
+        try:
+            if t < 0.0:
+                return self.positions[0], self.velocities[0], (0.0, 0.0)
+            if t >= self.T:
+                return self.positions[-1], self.velocities[-1], (0.0, 0.0)
+        except TypeError:
+            raise TypeError(f't must be a real number of seconds, got {type(t).__name__} '
+                            f'{t!r}') from None
+        if t != t:
+            raise ValueError(f't must be a number of seconds, got {t!r}')
         i = bisect_right(self.times, t) - 1
         dt = t - self.times[i]
         (p1, p2), (v1, v2), (a1, a2) = (self.positions[i], self.velocities[i],
