@@ -586,16 +586,13 @@ class ServerCore:
     def _unsendable(self, motion):
         """Return why ``motion`` cannot be sent as a trajectory, or ''."""
         s = self.settings
-        problem = duration_problem(motion.T)
-        if problem:
-            return problem
         points = (motion.T / s.sample_period if s.sample_period > 0.0 else 0.0) + \
             len(motion.times)
         if points > s.max_trajectory_points:
             return (f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
                     f'sample_period {s.sample_period:g} s exceed max_trajectory_points '
                     f'{s.max_trajectory_points}')
-        return ''
+        return duration_problem(motion.T)
 
     def _plan_from_measured(self, goal_id, goal, wall, **fields):
         """
