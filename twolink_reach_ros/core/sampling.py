@@ -132,7 +132,7 @@ def trajectory_points(motion: Motion, sample_period: float = 0.01,
     # the point before is there already
     before = first[1:][stamps[first[1:]] - RESOLUTION_NS > stamps[first[1:] - 1]]
     parts.append((1, stamps[before] - RESOLUTION_NS, before - 1, before - 1, np.maximum(
-        bounds[before] - bounds[before - 1] - tolerances.TRAJECTORY_RESOLUTION, 0.0)))
+        (bounds[before] - tolerances.TRAJECTORY_RESOLUTION) - bounds[before - 1], 0.0)))
     if T > 0.0 and sample_period > 0.0:
         samples = np.arange(0.0, T, max(sample_period, tolerances.TRAJECTORY_RESOLUTION))
         # keep the samples that are not too close to a boundary (0, switchings, T)
@@ -152,16 +152,16 @@ def trajectory_points(motion: Motion, sample_period: float = 0.01,
     keep = np.ones(stamp.size, dtype=bool)
     keep[1:] = stamp[1:] > stamp[:-1]
     stamp, index, rate, dt = stamp[keep], index[keep], rate[keep], dt[keep][:, None]
-    positions = np.asarray(motion.positions, dtype=float)[index]
-    velocities = np.asarray(motion.velocities, dtype=float)[index]
     accelerations = np.zeros((n + 1, 2))
     efforts = np.zeros((n + 1, 2))
     if n:
         accelerations[:n] = motion.accelerations
         efforts[:n] = motion.torques
-    own = accelerations[index]                  # of the segment the state is taken in
-    positions += velocities * dt + 0.5 * own * dt * dt
-    velocities += own * dt
+    p0 = np.asarray(motion.positions, dtype=float)[index]
+    v0 = np.asarray(motion.velocities, dtype=float)[index]
+    a0 = accelerations[index]                   # of the segment the state is taken in
+    positions = p0 + v0 * dt + 0.5 * a0 * dt * dt
+    velocities = v0 + a0 * dt
     # the last point is the end at rest: every plan ends at rest, and JTC wants its
     # velocities exactly zero (a stop's integrated end holds rounding)
     velocities[-1] = 0.0
