@@ -18,7 +18,8 @@ import threading
 import time
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from rcl_interfaces.srv import (GetParameters, ListParameters, SetParameters,
+                                SetParametersAtomically)
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -490,3 +491,10 @@ def get_parameter(node, target_node, name):
     result = _call(node, GetParameters, f'/{target_node}/get_parameters',
                    GetParameters.Request(names=[name]))
     return rclpy.parameter.parameter_value_to_python(result.values[0])
+
+
+def list_parameters(node, target_node):
+    """Call ``/<target_node>/list_parameters`` like ``ros2 param list``; return the names."""
+    result = _call(node, ListParameters, f'/{target_node}/list_parameters',
+                   ListParameters.Request())
+    return sorted(result.result.names)

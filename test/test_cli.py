@@ -152,6 +152,12 @@ def garbage_file(tmp_path):
     ('params_bad_date', 'month must be in 1..12'),
     ('params_invalid', 'max_torque2 must be finite and positive'),
     ('params_bad_yaml', 'not valid YAML'),
+    ('params_misspelt', 'unknown parameter joint2_angel (did you mean joint2_angle?) in '
+                        'section /** of'),
+    ('params_wrong_node', 'unknown parameter publish_rate (a parameter of simulator, not of '
+                          'reach_server) in section reach_server of'),
+    ('stop_misspelt', 'unknown parameter joint2_angel'),
+    ('domain_misspelt', 'unknown parameter joint2_angel'),
     ('plot_no_directory', 'cannot write /nonexistent/x.png'),
     ('plot_unknown_format', "unknown picture format 'xyz'"),
     ('domain_no_directory', 'cannot write /nonexistent/x.png'),
@@ -176,7 +182,9 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
         'params_bad_date': good.replace('link_length: 1.0', 'link_length: 2001-13-45'),
         'params_invalid': good.replace('max_torque2: 1.0', 'max_torque2: 0.0'),
         'params_bad_yaml': good + '\n  - [unclosed\n',
-    }.get(case, good))
+        'params_wrong_node': good + 'reach_server:\n  ros__parameters:\n    publish_rate: 5\n',
+    }.get(case, good.replace('joint2_angle:', 'joint2_angel:') if 'misspelt' in case
+          else good))
     if case == 'params_garbage':
         params = garbage_file(tmp_path)
     args = {
@@ -196,6 +204,9 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
         'batch_twice': ('plan', '--params', params, '--batch',
                         csv_file(HEADER + ',target1\n0,0,1,1,1\n')),
         'target_not_finite': ('plan', '--params', params, 'nan', '1'),
+        'stop_misspelt': ('stop', '--params', params, '--start', '0', '0', '--start-velocity',
+                          '0.1', '0'),
+        'domain_misspelt': ('domain', '--params', params, '--out', tmp_path / 'x.png'),
     }.get(case, ('plan', '--params', params, '0.5', '0.5'))
     code, out, err = call(capsys, *args)
     assert code == 2

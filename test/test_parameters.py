@@ -12,13 +12,14 @@ import time
 import types
 
 import pytest
-from ros_harness import (BIN, ensure_rclpy, get_parameter, Listener, node_command, NodeProcess,
-                         PARAMS, ROOT, set_parameter, set_parameters_atomically)
+from ros_harness import (BIN, ensure_rclpy, get_parameter, list_parameters, Listener,
+                         node_command, NodeProcess, PARAMS, ROOT, set_parameter,
+                         set_parameters_atomically)
 
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.parameter_table import (ARM_ENTRIES, coerce, Entry, positive,
                                                        REQUIRED, Table)
-from twolink_reach_ros.core.params import ParameterError
+from twolink_reach_ros.core.params import ParameterError, RCL_PARAMETERS
 
 TABLES = node_parameters.TABLES
 
@@ -102,6 +103,40 @@ def test_command_line_values_are_checked_before_rcl_merges_them(tmp_path):
         table.check_arguments(['x', '--ros-args', '--params-file', str(wrong)])
 
 
+def test_unknown_names_on_the_command_line_are_named_before_rcl_ignores_them(tmp_path):
+    table = node_parameters.RECORDER
+    args = ['recorder', '--ros-args', '--params-file', str(PARAMS)]
+    with pytest.raises(ParameterError, match=r'^unknown parameter joint2_angel \(did you mean '
+                                             r'joint2_angle\?\) \(from -p joint2_angel:=x\)$'):
+        table.check_arguments(args + ['-p', 'joint2_angel:=x'])
+    with pytest.raises(ParameterError, match=r'sample_period \(a parameter of reach_server, '
+                                             r'not of recorder\)'):
+        table.check_arguments(args + ['-p', 'sample_period:=0.1'])
+    # the same name for another node, or rcl's own, is not this node's mistake
+    table.check_arguments(args + ['-p', 'reach_server:joint2_angel:=x',
+                                  '-p', 'use_sim_time:=true'])
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text(PARAMS.read_text() + '    sample_period: 0.1\n'
+                      'recorder:\n  ros__parameters:\n    output_dir: runs/\n'
+                      'simulator:\n  ros__parameters:\n    publish_rat: 10.0\n')
+    table.check_arguments(['recorder', '--ros-args', '--params-file', str(shared)])
+    # a renamed node reads the sections of its new name, under its own table's names
+    renamed = ['recorder', '--ros-args', '--params-file', str(shared), '-r', '__node:=left']
+    shared.write_text(shared.read_text() + 'left:\n  ros__parameters:\n    out_dir: runs/\n')
+    with pytest.raises(ParameterError, match=r'out_dir \(did you mean output_dir\?\) in '
+                                             r'section left of .*shared.yaml'):
+        table.check_arguments(renamed, 'left')
+    table.check_arguments(renamed)          # as recorder, section left is another node's
+
+
+def test_missing_parameters_are_asked_for_where_they_were_not_given(tmp_path):
+    from twolink_reach_ros.control.parameter_table import missing_advice
+    assert '--params-file' in missing_advice(['reach_server', '--ros-args', '-p', 'a:=1'])
+    partial = tmp_path / 'partial.yaml'
+    advice = missing_advice(['reach_server', '--ros-args', '--params-file', str(partial)])
+    assert advice == f'not in {partial} (nor given with -p)'
+
+
 def test_the_docs_show_the_tables_and_schemas_of_the_code():
     loader = SourceFileLoader('update_readme', str(ROOT / 'tools' / 'update-readme'))
     tool = types.ModuleType(loader.name)
@@ -111,6 +146,8 @@ def test_the_docs_show_the_tables_and_schemas_of_the_code():
         text = (ROOT / page).read_text()
         assert tool.render(page, text) == text, f'regenerate {page}: tools/update-readme'
     assert node_parameters.readme_tables() in (ROOT / 'docs' / 'parameters.md').read_text()
+    for name, text in tool.files().items():
+        assert (ROOT / name).read_text() == text, f'regenerate {name}: tools/update-readme'
 
 
 def test_arm_entries_are_in_every_table_and_read_only_ones_are_marked():
@@ -147,6 +184,70 @@ def test_bad_start_up_is_one_line_and_exit_code_2(executable, tmp_path):
         assert code == 2, output
         assert len(lines) == 1 and message in lines[0], output
         assert 'Traceback' not in output
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('executable', sorted(TABLES))
+def test_a_misspelt_name_stops_every_node_naming_the_nearest(executable, tmp_path):
+    """
+    A misspelt key, in a file or a -p, is one line and exit code 2, not a default.
+
+    Every node runs the same check (ros_common.run, before rcl); the file's
+    typo is tried on each, the -p and the file without the arm on the server.
+    """
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text(PARAMS.read_text().replace('joint2_angle:', 'joint2_angel:'))
+    near = '(did you mean joint2_angle?)'
+    cases = [(node_command(executable, params_file=typo), f'joint2_angel {near} in section /**')]
+    if executable == 'reach_server':
+        partial = tmp_path / 'partial.yaml'
+        partial.write_text('/**:\n  ros__parameters:\n    link_length: 1.0\n')
+        cases += [
+            (node_command(executable, 'joint2_angel:=relative'), f'joint2_angel {near} (from -p'),
+            # a file was passed: the line says what it lacks, and does not ask for one
+            (node_command(executable, params_file=partial), 'link2_mass, inertia1, inertia2, '
+             f'max_torque1, max_torque2, max_velocity1, max_velocity2: not in {partial}'),
+        ]
+    for command, message in cases:
+        code, output = start_and_wait(command)
+        lines = [line for line in output.splitlines() if line.strip()]
+        assert code == 2, output
+        assert len(lines) == 1 and message in lines[0], output
+        assert '--params-file' not in output
+
+
+@pytest.mark.ros
+def test_every_node_starts_from_one_file_with_every_node_s_parameters(tmp_path):
+    """A key of another node of the package, or rcl's use_sim_time, is no misspelling."""
+    import yaml
+    values = yaml.safe_load(PARAMS.read_text())['/**']['ros__parameters']
+    for table in TABLES.values():
+        values.update({e.name: e.default for e in table.entries
+                       if e.name not in values and e.default is not REQUIRED})
+    values.update(use_sim_time=False, port=0, output_dir=str(tmp_path / 'runs'))
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text(yaml.safe_dump({'/**': {'ros__parameters': values},
+                                      'robot_state_publisher': {'ros__parameters': {
+                                          'robot_description': '<robot/>'}}}))
+    ensure_rclpy()
+    nodes = [NodeProcess(node_command(name, params_file=shared)) for name in sorted(TABLES)]
+    listener = Listener('parameter_names_test', joint_states=False)
+    try:
+        deadline = time.monotonic() + 30
+        for node in nodes:      # each logs an INFO line once its parameters are taken
+            while ('[INFO]' not in node.output() and node.process.poll() is None
+                   and time.monotonic() < deadline):
+                time.sleep(0.1)
+            assert node.process.poll() is None and '[INFO]' in node.output(), node.output()
+        # what the check knows of a node is what it declares, its table's and rcl's
+        for name, table in sorted(TABLES.items()):
+            assert list_parameters(listener, name) == sorted(
+                set(table.names) | set(RCL_PARAMETERS))
+    finally:
+        listener.close()
+        codes = NodeProcess.stop_all(nodes)
+    assert codes == [0] * len(nodes), [node.output() for node in nodes]
+    assert not any('unknown' in node.output() for node in nodes)
 
 
 @pytest.mark.ros

@@ -140,3 +140,84 @@ def test_a_parameter_file_s_joint_convention_is_honoured(tmp_path, capsys):
         load_parameters(path)
     # the keyword form is the paper's, and equality is the arm's, however it is written
     assert ArmParameters(**GOOD).joint2_angle == 'absolute' and relative == absolute
+
+
+# -- keys that no node reads --------------------------------------------------
+
+def parameter_file(tmp_path, sections):
+    """Write {section: {name: value}} as a ROS 2 parameter file; return its path."""
+    import yaml
+    path = tmp_path / 'arm.yaml'
+    path.write_text(yaml.safe_dump({key: {'ros__parameters': values}
+                                    for key, values in sections.items()}, sort_keys=False))
+    return path
+
+
+@pytest.mark.parametrize('typo, meant', [
+    ('joint2_angel', 'joint2_angle'), ('max_velocity_1', 'max_velocity1'),
+    ('Inertia2', 'inertia2'), ('sample_perod', 'sample_period'),
+    ('use_sim_tme', 'use_sim_time')])
+def test_a_misspelt_key_is_an_error_naming_the_nearest_known_one(tmp_path, typo, meant):
+    """The API refuses the file (ValueError) instead of planning in the other convention."""
+    import twolink_reach_ros as tr
+    values = dict(GOOD, joint2_angle='absolute')
+    values[typo] = values.pop(meant, 1.0)
+    path = parameter_file(tmp_path, {'/**': values})
+    for read in (tr.Arm.from_file, load_parameters, read_parameter_file):
+        with pytest.raises(ValueError, match=rf'unknown parameter {typo} \(did you mean '
+                                             rf'{meant}\?\) in section /\*\* of '):
+            read(path)
+
+
+def test_every_node_s_parameters_and_rcl_s_are_known_in_a_shared_section(tmp_path):
+    """One file serves every node: a key another node of the package declares is no typo."""
+    from twolink_reach_ros.control.node_parameters import TABLES
+    shared = dict(GOOD)
+    for table in TABLES.values():
+        shared.update({e.name: e.default for e in table.entries if e.name not in GOOD})
+    shared.update(use_sim_time=False, start_type_description_service=True)
+    path = parameter_file(tmp_path, {'/**': shared})
+    assert tr_arm(path) == CASE_A and tr_arm(path).joint2_angle == shared['joint2_angle']
+    assert read_parameter_file(path)['publish_rate'] == shared['publish_rate']
+
+
+def tr_arm(path, node_name=None):
+    import twolink_reach_ros as tr
+    return tr.Arm.from_file(path, node_name)
+
+
+def test_a_node_s_own_section_holds_only_its_own_parameters(tmp_path):
+    good = {'/**': GOOD, 'simulator': {'publish_rate': 50.0},
+            '/left/reach_server': {'sample_period': 0.01},
+            'robot_state_publisher': {'robot_description': '<robot/>'}}   # not ours: its own
+    assert tr_arm(parameter_file(tmp_path, good)) == CASE_A
+    assert tr_arm(parameter_file(tmp_path, good), 'simulator') == CASE_A
+    wrong = dict(good, reach_server={'publish_rate': 50.0, 'colour': 'red'})
+    with pytest.raises(ValueError, match=r'unknown parameters publish_rate \(a parameter of '
+                                         r'simulator, not of reach_server\), colour '
+                                         r'\(reach_server has no such parameter\) in section '
+                                         r'reach_server of '):
+        tr_arm(parameter_file(tmp_path, wrong))
+    # a node reading the file checks the sections that reach it, under its own names
+    assert read_parameter_file(parameter_file(tmp_path, wrong), 'simulator')
+    with pytest.raises(ParameterError, match='colour'):
+        read_parameter_file(parameter_file(tmp_path, wrong), 'reach_server')
+    renamed = {'/**': GOOD, 'left_server': {'publish_rate': 50.0}}
+    with pytest.raises(ParameterError, match=r'publish_rate \(a parameter of simulator, not '
+                                             r'of left_server\)'):
+        read_parameter_file(parameter_file(tmp_path, renamed), 'left_server',
+                            own=list(GOOD) + ['sample_period'])
+
+
+def test_nested_keys_are_the_dotted_names_rcl_makes_of_them(tmp_path):
+    nested = dict(GOOD, qos_overrides={'/twolink/verdict': {'publisher': {'depth': 5}}})
+    with pytest.raises(ParameterError, match=r'qos_overrides\./twolink/verdict\.publisher'
+                                             r'\.depth \(no node of twolink_reach_ros'):
+        load_parameters(parameter_file(tmp_path, {'/**': nested}))
+
+
+def test_the_names_of_the_core_are_those_of_the_nodes_tables():
+    """core/parameter_names.py is generated from the tables (tools/update-readme)."""
+    from twolink_reach_ros.control.node_parameters import TABLES
+    from twolink_reach_ros.core.parameter_names import NODE_PARAMETERS
+    assert NODE_PARAMETERS == {table.node: tuple(table.names) for table in TABLES.values()}

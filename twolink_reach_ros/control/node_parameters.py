@@ -228,5 +228,45 @@ def readme_tables():
     return '\n\n'.join(parts)
 
 
+#: The module core/parameter_names.py, as :func:`names_module` writes it.
+NAMES_MODULE = 'twolink_reach_ros/core/parameter_names.py'
+
+
+def names_module() -> str:
+    """
+    Return the text of core/parameter_names.py: every node's parameter names, from TABLES.
+
+    The core reads parameter files below the tables' layer (params.py); this
+    generated copy of the names lets it tell a misspelt key from another
+    node's parameter. tools/update-readme writes it, and a test keeps it
+    equal to this output.
+    """
+    lines = [
+        '"""',
+        "The names of every node's parameters (generated from control/node_parameters.py).",
+        '',
+        "The nodes' tables are the home of every parameter; this copy of their names",
+        "lets the core's parameter-file reader (params.py), a layer below the tables,",
+        "tell a misspelt key from another node's parameter. Do not edit: run",
+        'tools/update-readme (a test fails when this file is not what it writes).',
+        '"""',
+        '',
+        "#: node name -> the names of its parameters, in its table's order",
+        'NODE_PARAMETERS = {',
+    ]
+    for table in TABLES.values():
+        lines.append(f"    '{table.node}': (")
+        line = '       '
+        for name in table.names:
+            item = f" '{name}',"
+            if len(line) + len(item) > 99:
+                lines.append(line)
+                line = '       '
+            line += item
+        lines += [line, '    ),']
+    lines.append('}')
+    return '\n'.join(lines) + '\n'
+
+
 if __name__ == '__main__':
     sys.stdout.write(readme_tables() + '\n')

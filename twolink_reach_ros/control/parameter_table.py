@@ -9,18 +9,29 @@ validation of a start-up or of a change as a whole (validate in the on-set
 callback, apply in the post-set callback, as demo_nodes_py's
 ``set_parameters_callback.py``), the check of the command line's ``-p`` and
 ``--params-file`` values before rcl merges them (rcl silently drops an
-override whose type differs from the file's), and the tables of docs/parameters.md.
+override whose type differs from the file's, and ignores a name that the node
+does not declare: a misspelling), and the tables of docs/parameters.md.
 """
 
 from dataclasses import dataclass, field, make_dataclass
 import math
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
-from twolink_reach_ros.core.params import ArmParameters, ParameterError, PARAMETERS
+from twolink_reach_ros.core.params import (ArmParameters, check_known, ParameterError,
+                                           PARAMETERS, read_parameter_file)
 import yaml
 
 #: The value of ``Entry.default`` of a parameter that has none (it must be given).
 REQUIRED = object()
+
+
+class MissingParameters(ParameterError):
+    """Parameters without a default that were not given: ``names``."""
+
+    def __init__(self, names):
+        super().__init__(f'missing parameter(s) {", ".join(names)}')
+        self.names = list(names)
+
 
 #: The parameter types, as ROS 2 names them.
 TYPES = ('double', 'integer', 'bool', 'string', 'double_array', 'string_array')
@@ -245,9 +256,7 @@ class Table:
                    if values.get(e.name, e.default) is REQUIRED or
                    (e.default is REQUIRED and values.get(e.name) is None)]
         if missing:
-            raise ParameterError(
-                f'missing parameter(s) {", ".join(missing)}: pass them with '
-                '--ros-args --params-file config/params.yaml')
+            raise MissingParameters(missing)
         checked = {}
         for item in self.entries:
             checked[item.name] = item.check(values.get(item.name, item.default))
@@ -278,11 +287,16 @@ class Table:
         Every value given for one of this table's parameters must have its
         type: rcl merges a file and ``-p`` and silently keeps the first of
         two values of different types, so a wrong ``-p`` would be lost.
-        Unreadable or malformed parameter files are errors too. Raises
-        ParameterError with one line naming the parameter or the file.
+        Every name must be known (params.check_known): rcl ignores a value
+        that no node declares, so a misspelt name would leave the default.
+        In a section read by every node (``/**``) a name is known when a node
+        of the package declares it; in this node's own section and in a
+        ``-p`` it must be one of this table's. Unreadable or malformed
+        parameter files are errors too. Raises ParameterError with one line
+        naming the parameter or the file.
         """
         node_name = node_name or self.node
-        for source, values in ros_argument_values(args, node_name):
+        for source, values in ros_argument_values(args, node_name, self.names):
             for name, value in values.items():
                 if name in self.names:
                     try:
@@ -299,66 +313,60 @@ def _format(value):
     return str(value)
 
 
-def _section_matches(key, node_name):
-    """Tell whether a parameter file section (``/**``, ``node``, ``/ns/node``) is for us."""
-    key = str(key).strip('/')
-    if key in ('**', '*'):
-        return True
-    parts = key.split('/')
-    return parts[-1] in (node_name, '*') or parts[-1] == '**'
+def _ros_arguments(args):
+    """Yield (index, argument) of the arguments inside ``--ros-args`` (up to ``--``)."""
+    inside = False
+    for i, arg in enumerate(args or []):
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--':
+            inside = False
+        elif inside:
+            yield i, arg
 
 
-def read_parameter_file(path, node_name):
-    """Return the values a ROS 2 parameter file gives ``node_name``; ParameterError if unusable."""
-    try:
-        with open(path, 'rb') as stream:
-            raw = stream.read()
-    except OSError as error:
-        raise ParameterError(f'cannot read parameter file {path}: '
-                             f'{error.strerror or error}') from None
-    try:
-        document = yaml.safe_load(raw.decode('utf-8'))
-    except UnicodeDecodeError:
-        raise ParameterError(f'parameter file {path} is not UTF-8 text') from None
-    except yaml.YAMLError as error:
-        first = str(error).splitlines()[0] if str(error) else 'syntax error'
-        raise ParameterError(f'parameter file {path} is not valid YAML: {first}') from None
-    if not isinstance(document, dict):
-        raise ParameterError(f'parameter file {path} must map node names to ros__parameters')
-    values = {}
-    for key, body in document.items():
-        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
-            raise ParameterError(
-                f'parameter file {path}: section {key!r} has no ros__parameters mapping')
-        if _section_matches(key, node_name):
-            values.update(body['ros__parameters'])
-    return values
+def parameter_files(args):
+    """Return the paths of the ``--params-file`` arguments of a command line."""
+    items = list(args or [])
+    return [items[i + 1] for i, arg in _ros_arguments(items)
+            if arg == '--params-file' and i + 1 < len(items)]
 
 
-def ros_argument_values(args, node_name):
+def missing_advice(args):
+    """
+    Return how to give the missing parameters of a node started with ``args``.
+
+    Without a parameter file: pass one. With one: say that it lacks them
+    (telling to pass the file the user did pass would be wrong).
+    """
+    files = parameter_files(args)
+    if files:
+        return f'not in {", ".join(files)} (nor given with -p)'
+    return 'pass them with --ros-args --params-file config/params.yaml'
+
+
+def ros_argument_values(args, node_name, own=None):
     """
     Yield (source, {name: value}) for each ``--params-file`` and ``-p`` of ``args``.
 
     Only the arguments inside ``--ros-args`` (up to ``--``) count; ``-p``
     values are parsed as YAML, as rcl does; ``-p node:name:=value`` applies
-    to that node only.
+    to that node only. The names are checked (params.check_known; ``own``:
+    the node's names): a file's by params.read_parameter_file, a ``-p``'s
+    against ``own``.
     """
-    inside = False
     items = list(args or [])
-    i = 0
-    while i < len(items):
-        arg = items[i]
-        if arg == '--ros-args':
-            inside = True
-        elif arg == '--':
-            inside = False
-        elif inside and arg == '--params-file' and i + 1 < len(items):
+    skip = set()
+    for i, arg in _ros_arguments(items):
+        if i in skip or i + 1 >= len(items):
+            continue
+        if arg == '--params-file':
+            skip.add(i + 1)
             path = items[i + 1]
-            yield f'parameter file {path}', read_parameter_file(path, node_name)
-            i += 1
-        elif inside and arg in ('-p', '--param') and i + 1 < len(items):
+            yield f'parameter file {path}', read_parameter_file(path, node_name, own)
+        elif arg in ('-p', '--param'):
+            skip.add(i + 1)
             text = items[i + 1]
-            i += 1
             if ':=' not in text:
                 raise ParameterError(f'-p {text}: expected name:=value')
             name, value_text = text.split(':=', 1)
@@ -366,12 +374,13 @@ def ros_argument_values(args, node_name):
             if ':' in name:
                 node, name = name.rsplit(':', 1)
             if node.strip('/').split('/')[-1] == node_name:
+                if own is not None:
+                    check_known([name], f'(from -p {text})', node_name, own)
                 try:
                     value = yaml.safe_load(value_text) if value_text else ''
                 except yaml.YAMLError:
                     value = value_text
                 yield f'-p {text}', {name: value}
-        i += 1
 
 
 def node_name_of(args, default):

@@ -8,11 +8,14 @@ of (2.6); this module is the only place that converts.
 """
 
 from dataclasses import dataclass, field, replace
+import difflib
 import math
 import os
 import sys
+from typing import Collection, Iterable
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
+from twolink_reach_ros.core.parameter_names import NODE_PARAMETERS
 import yaml
 
 #: Parameter name -> (unit, description); the order is the paper's.
@@ -187,24 +190,31 @@ class ArmParameters:
         return m2 * self.max_torque2
 
 
-def read_parameter_file(path, node_name=None):
-    """
-    Read the ``ros__parameters`` of a ROS 2 parameter file as a plain dict.
+#: The parameters that rclpy declares on every node besides the nodes' own (rcl's).
+RCL_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
-    The file is the one the nodes take with ``--ros-args --params-file``.
-    Parameters under ``/**`` apply to every node; those under ``node_name``
-    (when given and present) override them. Without ``node_name`` a file with
-    a single node section is accepted too.
+
+def read_sections(path: 'str | os.PathLike') -> 'dict[str, dict[str, object]]':
+    """
+    Return the sections of a ROS 2 parameter file: {section key: its ros__parameters}.
+
+    Raises ParameterError, one line naming the file, for a file that cannot
+    be read, is not UTF-8 or not YAML, or has a section without a
+    ``ros__parameters`` mapping.
     """
     try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
+        with open(path, 'rb') as stream:
+            raw = stream.read()
     except OSError as error:
-        raise ParameterError(f'cannot read parameter file {path}: {error.strerror}') from None
+        raise ParameterError(f'cannot read parameter file {path}: '
+                             f'{error.strerror or error}') from None
+    try:
+        document = yaml.safe_load(raw.decode('utf-8'))
     except UnicodeDecodeError:
         raise ParameterError(f'parameter file {path} is not UTF-8 text') from None
     except yaml.YAMLError as error:
-        raise ParameterError(f'parameter file {path} is not valid YAML: {error}') from None
+        raise ParameterError(f'parameter file {path} is not valid YAML: '
+                             f'{_yaml_problem(error)}') from None
     if not isinstance(document, dict):
         raise ParameterError(f'parameter file {path} must map node names to ros__parameters')
     sections = {}
@@ -212,16 +222,126 @@ def read_parameter_file(path, node_name=None):
         if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
             raise ParameterError(
                 f'parameter file {path}: section {key!r} has no ros__parameters mapping')
-        sections[str(key).lstrip('/')] = body['ros__parameters']
-    merged = dict(sections.get('**', {}))
-    named = [k for k in sections if k != '**']
+        sections[str(key)] = body['ros__parameters']
+    return sections
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """Return a YAML error in one line: what, and where."""
+    problem = getattr(error, 'problem', None)
+    mark = getattr(error, 'problem_mark', None)
+    if problem and mark is not None:
+        return f'{problem} (line {mark.line + 1}, column {mark.column + 1})'
+    lines = str(error).splitlines()
+    return lines[0] if lines else 'syntax error'
+
+
+def section_node(key: str) -> 'str | None':
+    """
+    Return the node a parameter file's section is for, or None for a section of every node.
+
+    ``/**``, ``/*`` and ``/ns/**`` are read by every node (of that
+    namespace); ``reach_server``, ``/ns/reach_server`` and ``/**/reach_server``
+    by the node of that name. Namespaces are not told apart here: rcl
+    applies the values, and these checks only need to know whose names a
+    section holds.
+    """
+    last = str(key).strip('/').split('/')[-1]
+    return None if last in ('*', '**') else last
+
+
+def parameter_names(values: 'dict[str, object]', prefix: str = '') -> 'list[str]':
+    """Return the names a ros__parameters mapping sets: nested mappings joined by dots, as rcl."""
+    names = []
+    for key, value in values.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict) and value:
+            names += parameter_names(value, name + '.')
+        else:
+            names.append(name)
+    return names
+
+
+def _unknown(name: str, node: 'str | None', own: 'Collection[str]') -> str:
+    """Describe a name that ``node`` (None: every node) does not declare, with the nearest."""
+    owners = [other for other, names in NODE_PARAMETERS.items() if name in names]
+    if node is not None and owners:
+        return f'{name} (a parameter of {", ".join(owners)}, not of {node})'
+    near = difflib.get_close_matches(name, sorted(set(own) | set(RCL_PARAMETERS)), n=1)
+    if near:
+        return f'{name} (did you mean {near[0]}?)'
+    if node is None:
+        return f'{name} (no node of twolink_reach_ros has such a parameter)'
+    return f'{name} ({node} has no such parameter)'
+
+
+def check_known(names: 'Iterable[str]', where: str, node: 'str | None' = None,
+                own: 'Collection[str] | None' = None) -> None:
+    """
+    Raise ParameterError naming every name of ``names`` that the nodes would ignore.
+
+    ``node`` None: the names of a section that every node reads (``/**``);
+    a name is unknown when no node of the package declares it (a parameter
+    of another node of the package is not a misspelling: one file serves
+    them all). With ``node``: names given to that node alone (its own
+    section, its ``-p``), unknown when that node does not declare them;
+    ``own`` its names (default: :data:`NODE_PARAMETERS` of ``node``). rcl's
+    own parameters (:data:`RCL_PARAMETERS`) are known to every node. Each
+    unknown name comes with the nearest known one (difflib) or, in a
+    node's own section, the node it belongs to. ``where`` ends the message
+    (the section and the file, or the ``-p`` argument).
+    """
+    if own is None:
+        own = (NODE_PARAMETERS.get(node, ()) if node is not None else
+               {name for names in NODE_PARAMETERS.values() for name in names})
+    known = set(own) | set(RCL_PARAMETERS)
+    unknown = [_unknown(name, node, own) for name in names if name not in known]
+    if unknown:
+        plural = 's' if len(unknown) > 1 else ''
+        raise ParameterError(f'unknown parameter{plural} {", ".join(unknown)} {where}')
+
+
+def read_parameter_file(path: 'str | os.PathLike', node_name: 'str | None' = None,
+                        own: 'Collection[str] | None' = None) -> 'dict[str, object]':
+    """
+    Read the ``ros__parameters`` of a ROS 2 parameter file as a plain dict.
+
+    The file is the one the nodes take with ``--ros-args --params-file``.
+    Parameters of the sections for every node (``/**``, see
+    :func:`section_node`) apply first; those of a section for ``node_name``
+    (when given and present) override them. Without ``node_name`` a file
+    with a single node section is accepted too.
+
+    A key the nodes would ignore is an error (:func:`check_known`), so that
+    a misspelt ``joint2_angel`` does not leave joint 2 in the default
+    convention. Checked: the sections that apply to ``node_name`` (``own``:
+    its names, when its node is renamed), or without ``node_name`` every
+    section for every node and for a node of the package (the file as
+    the package's nodes will read it); sections for other nodes are theirs.
+    """
+    sections = read_sections(path)
+    shared = [key for key in sections if section_node(key) is None]
+    named = [key for key in sections if section_node(key) is not None]
+    for key in shared + named:
+        node = section_node(key)
+        where = f'in section {key} of {path}'
+        if node is None:
+            check_known(parameter_names(sections[key]), where)
+        elif node_name is not None and node == node_name:
+            if own is not None or node in NODE_PARAMETERS:
+                check_known(parameter_names(sections[key]), where, node, own)
+        elif node_name is None and node in NODE_PARAMETERS:
+            check_known(parameter_names(sections[key]), where, node)
+    merged = {}
+    for key in shared:
+        merged.update(sections[key])
     if node_name is not None:
         for key in named:
-            if key == node_name or key.endswith('/' + node_name):
+            if section_node(key) == node_name:
                 merged.update(sections[key])
-    elif '**' not in sections and len(named) == 1:
+    elif not shared and len(named) == 1:
         merged.update(sections[named[0]])
-    elif '**' not in sections:
+    elif not shared:
         raise ParameterError(
             f'parameter file {path} has sections {named} but no /** section')
     return merged

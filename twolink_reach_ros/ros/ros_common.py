@@ -22,7 +22,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
-from twolink_reach_ros.control.parameter_table import node_name_of, REQUIRED
+from twolink_reach_ros.control.parameter_table import (missing_advice, MissingParameters,
+                                                       node_name_of, REQUIRED)
 from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: F401
                                               JOINT_STATES_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
                                               STOP_SERVICE, TRAJECTORY_TOPIC, VERDICT_TOPIC)
@@ -237,8 +238,9 @@ def run(node_class, args=None):
 
     Before rclpy starts, the command line's parameter values are checked
     against the node's table (``node_class.TABLE``): a value of the wrong
-    type, a missing or malformed parameter file is one line and exit code 2,
-    as is an invalid value at start-up. From the shutdown on, SIGINT is
+    type, a name that no node declares (a misspelling), a missing or
+    malformed parameter file is one line and exit code 2, as is an invalid
+    or missing value at start-up. From the shutdown on, SIGINT is
     ignored (also after the return: the process is about to exit). SIGUSR1
     prints the stacks of all threads to stderr.
     """
@@ -268,7 +270,8 @@ def run(node_class, args=None):
             node.get_logger().debug(f'Fast DDS profile {profile} (writer heartbeat 0.05 s)')
         rclpy.spin(node)
     except ParameterError as error:
-        rclpy.logging.get_logger(name).fatal(f'invalid parameters: {error}')
+        advice = f': {missing_advice(argv)}' if isinstance(error, MissingParameters) else ''
+        rclpy.logging.get_logger(name).fatal(f'invalid parameters: {error}{advice}')
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
