@@ -216,6 +216,27 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
     assert not list(tmp_path.glob('x.*'))
 
 
+@pytest.mark.parametrize('args, message', [
+    (('plan', '--params', CASE_A_FILE, '1', '1', '--batch', 'x.csv'),
+     'give either a target or --batch'),
+    (('plan', '--params', CASE_A_FILE, '--batch', 'x.csv', '--plot', 'x.png'), '--plot draws'),
+    (('plan', '--params', CASE_A_FILE, '--batch', 'x.csv', '--jobs', '0'), '--jobs must be'),
+    (('plan', '--params', CASE_A_FILE, '1'), 'plan needs a target'),
+    (('plan', '--params', CASE_A_FILE, '1', '1', '--format', 'csv'), '--format csv is for'),
+    (('stop', '--params', CASE_A_FILE, '--start', '0', '0', '--start-velocity', '0', '0',
+      '--ros-args', '-r', '__ns:=/x'), '--ros-args goes with send only'),
+    (('send', '1', '1', '--timeout', '0'), '--timeout must be positive'),
+])
+def test_errors_found_after_parsing_print_the_subcommand_s_usage(capsys, args, message):
+    """Not the top-level usage (twolink_reach [-h] {plan,...}), which does not show the option."""
+    with pytest.raises(SystemExit) as stop:
+        main([str(a) for a in args])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2
+    assert err.startswith(f'usage: twolink_reach {args[0]} '), err
+    assert f'\ntwolink_reach {args[0]}: error: {message}' in err, err
+
+
 # -- batches -----------------------------------------------------------------
 
 def test_batch_keeps_order_and_reports_bad_rows(tmp_path, capsys):

@@ -10,7 +10,8 @@ stop; ``domain`` draws R(M*). Numbers are in the parameter file's
 code 2.
 
 Each subcommand is one entry of :data:`SUBCOMMANDS`: its name, its help, a
-function that adds its arguments and one that runs it. ``send`` (:mod:`send`)
+function that adds its arguments and one that runs it (given the
+subcommand's own parser, whose ``error`` prints the subcommand's usage). ``send`` (:mod:`send`)
 is the one that needs ROS: it sends a goal to a running server, and takes
 ``--ros-args`` after its own arguments.
 """
@@ -196,7 +197,8 @@ def build_parser():
         command = sub.add_parser(name, help=help_text, description=help_text + '. ' +
                                  TIMES_HELP if name in ('plan', 'stop') else help_text)
         add_arguments(command)
-        command.set_defaults(run=run)
+        # the subcommand's own parser: errors found after parsing print its usage
+        command.set_defaults(run=run, parser=command)
     return parser
 
 
@@ -211,10 +213,10 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if ros_args:
         if args.command != 'send':
-            parser.error('--ros-args goes with send only')
+            args.parser.error('--ros-args goes with send only')
         args.ros_args = ros_args
     try:
-        return args.run(parser, args)
+        return args.run(args.parser, args)
     except CommandError as error:
         message = ' '.join(str(error).split())            # always one line
         print(f'twolink_reach: {message}', file=sys.stderr)
