@@ -362,6 +362,68 @@ def test_unwritable_output_dir_is_logged_and_the_recorder_goes_on(arm, recorder,
     assert process.process.poll() is None
 
 
+def test_a_changed_output_dir_is_judged_at_once(arm, recorder, tmp_path):
+    """The log says at the change whether runs will be recorded, not only at the next run."""
+    process, name = recorder
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where a directory should be\n')
+    log_start = len(process.output())
+    assert set_parameter(arm, name, 'output_dir', str(blocker)).successful
+    assert set_parameter(arm, name, 'output_dir', str(tmp_path / 'fine')).successful
+    deadline = time.monotonic() + 5
+    while 'from now on' not in process.output()[log_start:]:
+        assert time.monotonic() < deadline, process.output()[log_start:]
+        time.sleep(0.02)
+    log = process.output()[log_start:]
+    assert (f'output_dir {blocker} is not usable: it is a file, not a directory; runs are '
+            'not recorded until it is') in log
+    assert f'recording runs to {tmp_path / "fine"} from now on' in log
+    assert f'recording runs to {blocker}' not in log
+
+
+def read_only_directory_command(directory, command):
+    """Return ``command`` run with ``directory`` a read-only tmpfs (a mount namespace)."""
+    if os.geteuid() != 0:
+        pytest.skip('a read-only mount in a mount namespace needs root')
+    probe = subprocess.run(['unshare', '-m', 'true'], capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f'no mount namespace here: {probe.stderr.strip()}')
+    directory.mkdir()
+    return ['unshare', '-m', 'sh', '-c', 'mount -t tmpfs -o ro tmpfs "$0" && exec "$@"',
+            str(directory), *command]
+
+
+@pytest.mark.parametrize('case', ['a file', 'under a file', 'read-only', 'read-only, new'])
+def test_an_unusable_output_dir_stops_the_recorder_at_start(tmp_path, case):
+    """
+    Nothing could be recorded: the recorder does not start (one line, exit code 2).
+
+    Tests run as root, for whom every directory is writable: the read-only
+    cases mount a read-only file system in a mount namespace of the recorder.
+    """
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where a directory should be\n')
+    read_only = tmp_path / 'read-only'
+    directory, reason = {
+        'a file': (blocker, 'it is a file, not a directory'),
+        'under a file': (blocker / 'runs', 'Not a directory'),
+        'read-only': (read_only, 'Read-only file system'),
+        'read-only, new': (read_only / 'runs', 'Read-only file system'),
+    }[case]
+    command = node_command('recorder', f'output_dir:={directory}')
+    if case.startswith('read-only'):
+        command = read_only_directory_command(read_only, command)
+    node = NodeProcess(command, env=ENV)
+    code = node.process.wait(30)
+    node.stop()
+    output = node.output()
+    lines = [line for line in output.splitlines() if line.strip()]
+    assert code == 2, output
+    assert len(lines) == 1 and lines[0].endswith(
+        f'[recorder]: invalid parameters: output_dir {directory} is not usable: {reason}'), output
+    assert 'recording runs to' not in output and not list(read_only.glob('**/*.mcap'))
+
+
 @pytest.fixture
 def small_filesystem(tmp_path):
     """Mount a 256 KiB tmpfs (root only): writing more fails with ENOSPC, a full disk."""

@@ -24,6 +24,7 @@ import time
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.params import load_parameters, ParameterError, read_parameter_file
+from twolink_reach_ros.recording.recorder_core import output_dir_problem
 import yaml
 
 EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
@@ -324,7 +325,10 @@ def main(argv=None):
         print(f'demo: {error}', file=sys.stderr)
         return 2
     output_dir = Path(args.output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
+    problem = output_dir_problem(output_dir)        # creates it when missing
+    if problem is not None:
+        print(f'demo: --output-dir {output_dir} is not usable: {problem}', file=sys.stderr)
+        return 2
     before = set(output_dir.glob('*.mcap'))
     started = time.monotonic()
     processes = start_nodes(args.params, output_dir)

@@ -130,7 +130,9 @@ SIMULATOR = Table('simulator', ARM_ENTRIES + (
 RECORDER = Table('recorder', ARM_ENTRIES + (
     Entry('output_dir', 'string', 'runs/',
           'Directory of the run files (created when missing); a run file is named '
-          '<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap.'),
+          '<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap. One that cannot be used stops the '
+          'recorder at start-up; later, runs are not recorded (each one logged) until it '
+          'works again.'),
     Entry('verdict_timeout', 'double', 3.0,
           'A run whose goal got nothing else (no verdict, trajectory, status or result) '
           'after this is closed, under its frame_id or unnamed-N.', 's', positive),

@@ -127,18 +127,17 @@ class RecorderCore:
         """Return the output directory (read at each new file: a change applies next)."""
         return Path(os.path.expanduser(str(self.settings.output_dir or '.')))
 
+    def output_dir_problem(self, directory=None):
+        """Create the output directory if need be; return why it is unusable, or None."""
+        return output_dir_problem(self.output_dir() if directory is None else directory)
+
     def check_output_dir(self, directory=None):
         """Create the output directory if need be; log and return False when it is unusable."""
         directory = self.output_dir() if directory is None else directory
-        try:
-            directory.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            self.log('error', f'output_dir {directory} is not usable: '
-                              f'{error.strerror or error}; runs are not recorded until it is')
-            return False
-        if not os.access(directory, os.W_OK | os.X_OK):
-            self.log('error', f'output_dir {directory} is not writable; runs are not recorded '
-                              'until it is')
+        problem = self.output_dir_problem(directory)
+        if problem is not None:
+            self.log('error', f'output_dir {directory} is not usable: {problem}; runs are not '
+                              'recorded until it is')
             return False
         return True
 
@@ -451,6 +450,30 @@ class RecorderCore:
             return
         self.log('info', f'closed {writer.path} ({writer.message_count} messages outside any '
                          f'run, {reason})')
+
+
+def output_dir_problem(directory):
+    """
+    Create ``directory`` if need be; return why files cannot be written there, or None.
+
+    Unusable: it cannot be created (a path under a regular file, a
+    read-only file system, no permission), or it is not a directory in
+    which this process can create files.
+    """
+    directory = Path(directory)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        return 'it is a file, not a directory'
+    except OSError as error:
+        return error.strerror or str(error)
+    if not os.access(directory, os.W_OK | os.X_OK):
+        try:
+            read_only = bool(os.statvfs(directory).f_flag & os.ST_RDONLY)
+        except OSError:
+            read_only = False
+        return 'Read-only file system' if read_only else 'Permission denied'
+    return None
 
 
 def _by_kind(counts):

@@ -10,6 +10,14 @@ go by their stamp), the files, the chunks, the outside file for what
 belongs to no run. Its docstring has the file names, what a killed
 recorder loses and what a full disk does.
 
+An ``output_dir`` that cannot be used at start-up (a file, a path under a
+file, a read-only file system, no permission) stops the node before it
+subscribes: one line and exit code 2, as for an invalid parameter, since it
+would record nothing. Once running, the recorder never stops for its disk:
+a directory that stops working (or a change of ``output_dir`` to one that
+does not work, logged at once) loses the runs that come until it works again,
+each one logged, and a full disk loses only the file being written.
+
 The node subscribes to the relative topic names (``-r __ns:=/left`` moves
 it with its arm) and records the resolved names as the MCAP channel
 topics; it logs them at start-up. On Ctrl-C it goes on for ``STOP_GRACE``
@@ -29,6 +37,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.topics import STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES
+from twolink_reach_ros.core.params import ParameterError
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import message_class, qos_to_dict
 from twolink_reach_ros.ros import ros_common
@@ -91,7 +100,9 @@ class Recorder(Node):
         self.pending = []           # (received_ns, role, data) taken, not yet routed
         self.clock = (0, 0)         # (latest receive time routed, wall time it was routed)
         self._apply(settings, ())
-        self.core.check_output_dir()
+        problem = self.core.output_dir_problem()
+        if problem is not None:         # nothing could be recorded: do not start
+            raise ParameterError(f'output_dir {self.core.output_dir()} is not usable: {problem}')
         self.subscriptions_of = {
             role: self.create_subscription(message_type, role, self._callback(role), qos,
                                            raw=True)
@@ -117,6 +128,8 @@ class Recorder(Node):
         if self.core is None:
             return
         self.core.configure(settings)
+        if 'output_dir' in names and self.core.check_output_dir():   # else logged: not usable
+            self.get_logger().info(f'recording runs to {self.core.output_dir()} from now on')
         if self.timer is None or 'flush_period' in names:
             if self.timer is not None:
                 self.destroy_timer(self.timer)
