@@ -74,3 +74,25 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         line = next(row for row in lines if row.startswith(goal_id + ' '))
         assert outcome in line, done.stdout        # the reasons follow the table
     assert 'stop service: stop-1: stopping at [' in done.stdout
+
+
+@pytest.mark.parametrize('case', ['output_dir a file', 'misspelt parameter'])
+def test_demo_refuses_its_mistakes_before_starting_nodes(tmp_path, case):
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where a directory should be\n')
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text((ROOT / 'config' / 'params.yaml').read_text().replace(
+        'joint2_angle:', 'joint2_angel:'))
+    args, message = {
+        'output_dir a file': (['--output-dir', str(blocker)],
+                              f'demo: --output-dir {blocker} is not usable: it is a file, '
+                              'not a directory'),
+        'misspelt parameter': (['--params', str(typo), '--output-dir', str(tmp_path / 'runs')],
+                               'demo: unknown parameter joint2_angel (did you mean '
+                               'joint2_angle?)'),
+    }[case]
+    done = subprocess.run([str(Path(sys.executable).with_name('demo')), *args],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and done.stdout == '', done.stdout + done.stderr
+    assert done.stderr.count('\n') == 1 and done.stderr.startswith(message), done.stderr
+    assert not (tmp_path / 'runs' / 'logs').exists()        # no node was started
