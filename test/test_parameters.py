@@ -178,12 +178,17 @@ def test_bad_start_up_is_one_line_and_exit_code_2(executable, tmp_path):
         (node_command(executable, params_file=garbage), 'parameter file'),
         (node_command(executable, 'inertia2:=0.0'), 'inertia2 must be finite and positive'),
     ]
+    assert_refused(cases, absent='Traceback')
+
+
+def assert_refused(cases, absent):
+    """Start each (command, message): exit code 2, one line holding the message, no ``absent``."""
     for command, message in cases:
         code, output = start_and_wait(command)
         lines = [line for line in output.splitlines() if line.strip()]
         assert code == 2, output
         assert len(lines) == 1 and message in lines[0], output
-        assert 'Traceback' not in output
+        assert absent not in output
 
 
 @pytest.mark.ros
@@ -208,12 +213,7 @@ def test_a_misspelt_name_stops_every_node_naming_the_nearest(executable, tmp_pat
             (node_command(executable, params_file=partial), 'link2_mass, inertia1, inertia2, '
              f'max_torque1, max_torque2, max_velocity1, max_velocity2: not in {partial}'),
         ]
-    for command, message in cases:
-        code, output = start_and_wait(command)
-        lines = [line for line in output.splitlines() if line.strip()]
-        assert code == 2, output
-        assert len(lines) == 1 and message in lines[0], output
-        assert '--params-file' not in output
+    assert_refused(cases, absent='--params-file')
 
 
 @pytest.mark.ros

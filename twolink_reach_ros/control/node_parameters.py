@@ -253,19 +253,27 @@ def names_module() -> str:
         'tools/update-readme (a test fails when this file is not what it writes).',
         '"""',
         '',
-        "#: node name -> the names of its parameters, in its table's order",
-        'NODE_PARAMETERS = {',
+        "#: the names of the arm's parameters, which every node has",
     ]
-    for table in TABLES.values():
-        lines.append(f"    '{table.node}': (")
-        line = '       '
-        for name in table.names:
+
+    def names(start, items):
+        """Return lines of a tuple's quoted names, 99 characters at most."""
+        result, line = [], start
+        for name in items:
             item = f" '{name}',"
             if len(line) + len(item) > 99:
-                lines.append(line)
-                line = '       '
+                result.append(line)
+                line = start
             line += item
-        lines += [line, '    ),']
+        return result + [line]
+    arm = [e.name for e in ARM_ENTRIES]
+    lines += ['ARM = ('] + names('   ', arm) + [')', '']
+    lines += ["#: node name -> the names of its parameters, in its table's order",
+              'NODE_PARAMETERS = {']
+    for table in TABLES.values():
+        assert table.names[:len(arm)] == arm, table.node
+        lines += [f"    '{table.node}': ARM + ("] + names('       ', table.names[len(arm):])
+        lines.append('    ),')
     lines.append('}')
     return '\n'.join(lines) + '\n'
 
