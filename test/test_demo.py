@@ -22,9 +22,17 @@ LIVE = {'to-be-preempted': 'preempted', 'preempting': 'succeeded',
         'to-be-stopped': 'preempted', 'stop-1': 'succeeded'}
 
 
-def test_demo_runs_every_goal_and_records_them(tmp_path):
+@pytest.fixture(scope='module')
+def demo(tmp_path_factory):
+    """Run the demo once for the module; return (its output directory, the finished process)."""
+    tmp_path = tmp_path_factory.mktemp('demo')
     done = subprocess.run([str(Path(sys.executable).with_name('demo')), '--output-dir',
                            str(tmp_path)], capture_output=True, text=True, timeout=180)
+    return tmp_path, done
+
+
+def test_demo_runs_every_goal_and_records_them(demo):
+    tmp_path, done = demo
     assert done.returncode == 0, done.stdout + done.stderr + ''.join(
         f'\n--- {log.name}:\n{log.read_text()[-6000:]}'       # a killed node's stacks
         for log in sorted((tmp_path / 'logs').glob('*.log')))
@@ -74,6 +82,38 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         line = next(row for row in lines if row.startswith(goal_id + ' '))
         assert outcome in line, done.stdout        # the reasons follow the table
     assert 'stop service: stop-1: stopping at [' in done.stdout
+
+
+def shipped_runs():
+    """Return {shipped run file: the demo goal it is} (tools/update-pictures records them)."""
+    from importlib.machinery import SourceFileLoader
+    import types
+    loader = SourceFileLoader('update_pictures', str(ROOT / 'tools' / 'update-pictures'))
+    tool = types.ModuleType(loader.name)
+    tool.__file__ = loader.path
+    loader.exec_module(tool)
+    return tool.RUNS
+
+
+@pytest.mark.parametrize('sample, goal_id', sorted(shipped_runs().items()))
+def test_the_shipped_runs_are_what_the_demo_records_today(demo, sample, goal_id):
+    """The same file structure (test_samples.py) and the same story, timings aside."""
+    from test_samples import structure
+    from twolink_reach_ros.recording.run_file import read_run
+    tmp_path, done = demo
+    assert done.returncode == 0, done.stderr
+    fresh, = tmp_path.glob(f'*_goal-{goal_id}.mcap')
+    shipped = ROOT / sample
+    assert structure(shipped) == structure(fresh)
+
+    def story(path):
+        run = read_run(path)
+        ended = {k: v for k, v in mcap_io.read_metadata(path)[mcap_io.RUN_RECORD].items()
+                 if k in ('goal_id', 'frame_id', 'goal_received', 'verdict', 'outcome')}
+        return (run.goal is not None, run.verdict.accepted, run.verdict.plan,
+                run.verdict.reachable, run.verdict.violated, len(run.trajectories),
+                [s.state for s in run.statuses], run.result.outcome, ended)
+    assert story(shipped) == story(fresh)
 
 
 @pytest.mark.parametrize('case', ['output_dir a file', 'misspelt parameter'])
