@@ -15,6 +15,7 @@ does not declare: a misspelling), and the tables of docs/parameters.md.
 
 from dataclasses import dataclass, field, make_dataclass
 import math
+from typing import Iterator, Sequence
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
 from twolink_reach_ros.core.params import (ArmParameters, check_known, ParameterError,
@@ -28,7 +29,7 @@ REQUIRED = object()
 class MissingParameters(ParameterError):
     """Parameters without a default that were not given: ``names``."""
 
-    def __init__(self, names):
+    def __init__(self, names: 'Sequence[str]') -> None:
         super().__init__(f'missing parameter(s) {", ".join(names)}')
         self.names = list(names)
 
@@ -313,7 +314,7 @@ def _format(value):
     return str(value)
 
 
-def _ros_arguments(args):
+def _ros_arguments(args: 'Sequence[str] | None') -> 'Iterator[tuple[int, str]]':
     """Yield (index, argument) of the arguments inside ``--ros-args`` (up to ``--``)."""
     inside = False
     for i, arg in enumerate(args or []):
@@ -325,14 +326,14 @@ def _ros_arguments(args):
             yield i, arg
 
 
-def parameter_files(args):
+def parameter_files(args: 'Sequence[str] | None') -> 'list[str]':
     """Return the paths of the ``--params-file`` arguments of a command line."""
     items = list(args or [])
     return [items[i + 1] for i, arg in _ros_arguments(items)
             if arg == '--params-file' and i + 1 < len(items)]
 
 
-def missing_advice(args):
+def missing_advice(args: 'Sequence[str] | None') -> str:
     """
     Return how to give the missing parameters of a node started with ``args``.
 

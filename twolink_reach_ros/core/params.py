@@ -194,7 +194,7 @@ class ArmParameters:
 RCL_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 
 
-def read_sections(path: 'str | os.PathLike') -> 'dict[str, dict[str, object]]':
+def read_sections(path: 'str | os.PathLike[str]') -> 'dict[str, dict[str, object]]':
     """
     Return the sections of a ROS 2 parameter file: {section key: its ros__parameters}.
 
@@ -301,7 +301,7 @@ def check_known(names: 'Iterable[str]', where: str, node: 'str | None' = None,
         raise ParameterError(f'unknown parameter{plural} {", ".join(unknown)} {where}')
 
 
-def read_parameter_file(path: 'str | os.PathLike', node_name: 'str | None' = None,
+def read_parameter_file(path: 'str | os.PathLike[str]', node_name: 'str | None' = None,
                         own: 'Collection[str] | None' = None) -> 'dict[str, object]':
     """
     Read the ``ros__parameters`` of a ROS 2 parameter file as a plain dict.

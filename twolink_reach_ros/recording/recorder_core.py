@@ -452,7 +452,7 @@ class RecorderCore:
                          f'run, {reason})')
 
 
-def output_dir_problem(directory):
+def output_dir_problem(directory: 'str | os.PathLike[str]') -> 'str | None':
     """
     Create ``directory`` if need be; return why files cannot be written there, or None.
 
