@@ -97,7 +97,12 @@ def shipped_runs():
 
 @pytest.mark.parametrize('sample, goal_id', sorted(shipped_runs().items()))
 def test_the_shipped_runs_are_what_the_demo_records_today(demo, sample, goal_id):
-    """The same file structure (test_samples.py) and the same story, timings aside."""
+    """
+    The same file structure (test_samples.py) and the same story, timings aside.
+
+    Not compared: counts, which depend on timing (a preempting trajectory that
+    arrives late under load is corrected: a second trajectory and "moving").
+    """
     from test_samples import structure
     from twolink_reach_ros.recording.run_file import read_run
     tmp_path, done = demo
@@ -111,8 +116,8 @@ def test_the_shipped_runs_are_what_the_demo_records_today(demo, sample, goal_id)
         ended = {k: v for k, v in mcap_io.read_metadata(path)[mcap_io.RUN_RECORD].items()
                  if k in ('goal_id', 'frame_id', 'goal_received', 'verdict', 'outcome')}
         return (run.goal is not None, run.verdict.accepted, run.verdict.plan,
-                run.verdict.reachable, run.verdict.violated, len(run.trajectories),
-                [s.state for s in run.statuses], run.result.outcome, ended)
+                run.verdict.reachable, run.verdict.violated, bool(run.trajectories),
+                {s.state for s in run.statuses}, run.result.outcome, ended)
     assert story(shipped) == story(fresh)
 
 
@@ -136,3 +141,18 @@ def test_demo_refuses_its_mistakes_before_starting_nodes(tmp_path, case):
     assert done.returncode == 2 and done.stdout == '', done.stdout + done.stderr
     assert done.stderr.count('\n') == 1 and done.stderr.startswith(message), done.stderr
     assert not (tmp_path / 'runs' / 'logs').exists()        # no node was started
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--timeout', '0'], '--timeout must be finite and positive, got 0.0'),
+    (['--timeout', 'nan'], '--timeout must be finite and positive, got nan'),
+    (['--ros-args', '-p'], 'invalid ROS arguments: '),
+])
+def test_demo_names_wrong_usage_with_its_usage(tmp_path, args, message):
+    done = subprocess.run([str(Path(sys.executable).with_name('demo')), '--output-dir',
+                           str(tmp_path / 'runs'), *args], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2 and done.stdout == '', done.stdout + done.stderr
+    assert done.stderr.startswith('usage: demo ') and 'Traceback' not in done.stderr
+    assert f'\ndemo: error: {message}' in done.stderr, done.stderr
+    assert not (tmp_path / 'runs').exists()

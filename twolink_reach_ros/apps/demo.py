@@ -14,6 +14,7 @@ this process and the nodes it starts.
 """
 
 import argparse
+import math
 import os
 from pathlib import Path
 import shutil
@@ -314,7 +315,14 @@ def preempt_and_stop(client, timeout, last_target):
 def main(argv=None):
     from rclpy.utilities import remove_ros_args
     argv = list(sys.argv if argv is None else ['demo', *argv])
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    parser = build_parser()
+    try:
+        own = remove_ros_args(argv)[1:]
+    except Exception as error:  # noqa: B902 - rcl's RCLError on malformed ROS arguments
+        parser.error(f'invalid ROS arguments: {str(error).splitlines()[0]}')
+    args = parser.parse_args(own)
+    if not math.isfinite(args.timeout) or args.timeout <= 0:
+        parser.error(f'--timeout must be finite and positive, got {args.timeout!r}')
     args.params = params_file_of(argv) or args.params
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     try:
