@@ -152,6 +152,12 @@ def garbage_file(tmp_path):
     ('params_bad_date', 'month must be in 1..12'),
     ('params_invalid', 'max_torque2 must be finite and positive'),
     ('params_bad_yaml', 'not valid YAML'),
+    ('params_misspelt', 'unknown parameter joint2_angel (did you mean joint2_angle?) in '
+                        'section /** of'),
+    ('params_wrong_node', 'unknown parameter publish_rate (a parameter of simulator, not of '
+                          'reach_server) in section reach_server of'),
+    ('stop_misspelt', 'unknown parameter joint2_angel'),
+    ('domain_misspelt', 'unknown parameter joint2_angel'),
     ('plot_no_directory', 'cannot write /nonexistent/x.png'),
     ('plot_unknown_format', "unknown picture format 'xyz'"),
     ('domain_no_directory', 'cannot write /nonexistent/x.png'),
@@ -176,7 +182,9 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
         'params_bad_date': good.replace('link_length: 1.0', 'link_length: 2001-13-45'),
         'params_invalid': good.replace('max_torque2: 1.0', 'max_torque2: 0.0'),
         'params_bad_yaml': good + '\n  - [unclosed\n',
-    }.get(case, good))
+        'params_wrong_node': good + 'reach_server:\n  ros__parameters:\n    publish_rate: 5\n',
+    }.get(case, good.replace('joint2_angle:', 'joint2_angel:') if 'misspelt' in case
+          else good))
     if case == 'params_garbage':
         params = garbage_file(tmp_path)
     args = {
@@ -196,6 +204,9 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
         'batch_twice': ('plan', '--params', params, '--batch',
                         csv_file(HEADER + ',target1\n0,0,1,1,1\n')),
         'target_not_finite': ('plan', '--params', params, 'nan', '1'),
+        'stop_misspelt': ('stop', '--params', params, '--start', '0', '0', '--start-velocity',
+                          '0.1', '0'),
+        'domain_misspelt': ('domain', '--params', params, '--out', tmp_path / 'x.png'),
     }.get(case, ('plan', '--params', params, '0.5', '0.5'))
     code, out, err = call(capsys, *args)
     assert code == 2
@@ -203,6 +214,27 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
     assert err.count('\n') == 1 and err.startswith('twolink_reach: '), err
     assert message in err
     assert not list(tmp_path.glob('x.*'))
+
+
+@pytest.mark.parametrize('args, message', [
+    (('plan', '--params', CASE_A_FILE, '1', '1', '--batch', 'x.csv'),
+     'give either a target or --batch'),
+    (('plan', '--params', CASE_A_FILE, '--batch', 'x.csv', '--plot', 'x.png'), '--plot draws'),
+    (('plan', '--params', CASE_A_FILE, '--batch', 'x.csv', '--jobs', '0'), '--jobs must be'),
+    (('plan', '--params', CASE_A_FILE, '1'), 'plan needs a target'),
+    (('plan', '--params', CASE_A_FILE, '1', '1', '--format', 'csv'), '--format csv is for'),
+    (('stop', '--params', CASE_A_FILE, '--start', '0', '0', '--start-velocity', '0', '0',
+      '--ros-args', '-r', '__ns:=/x'), '--ros-args goes with send only'),
+    (('send', '1', '1', '--timeout', '0'), '--timeout must be positive'),
+])
+def test_errors_found_after_parsing_print_the_subcommand_s_usage(capsys, args, message):
+    """Not the top-level usage (twolink_reach [-h] {plan,...}), which does not show the option."""
+    with pytest.raises(SystemExit) as stop:
+        main([str(a) for a in args])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2
+    assert err.startswith(f'usage: twolink_reach {args[0]} '), err
+    assert f'\ntwolink_reach {args[0]}: error: {message}' in err, err
 
 
 # -- batches -----------------------------------------------------------------

@@ -22,9 +22,17 @@ LIVE = {'to-be-preempted': 'preempted', 'preempting': 'succeeded',
         'to-be-stopped': 'preempted', 'stop-1': 'succeeded'}
 
 
-def test_demo_runs_every_goal_and_records_them(tmp_path):
+@pytest.fixture(scope='module')
+def demo(tmp_path_factory):
+    """Run the demo once for the module; return (its output directory, the finished process)."""
+    tmp_path = tmp_path_factory.mktemp('demo')
     done = subprocess.run([str(Path(sys.executable).with_name('demo')), '--output-dir',
                            str(tmp_path)], capture_output=True, text=True, timeout=180)
+    return tmp_path, done
+
+
+def test_demo_runs_every_goal_and_records_them(demo):
+    tmp_path, done = demo
     assert done.returncode == 0, done.stdout + done.stderr + ''.join(
         f'\n--- {log.name}:\n{log.read_text()[-6000:]}'       # a killed node's stacks
         for log in sorted((tmp_path / 'logs').glob('*.log')))
@@ -74,3 +82,77 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         line = next(row for row in lines if row.startswith(goal_id + ' '))
         assert outcome in line, done.stdout        # the reasons follow the table
     assert 'stop service: stop-1: stopping at [' in done.stdout
+
+
+def shipped_runs():
+    """Return {shipped run file: the demo goal it is} (tools/update-pictures records them)."""
+    from importlib.machinery import SourceFileLoader
+    import types
+    loader = SourceFileLoader('update_pictures', str(ROOT / 'tools' / 'update-pictures'))
+    tool = types.ModuleType(loader.name)
+    tool.__file__ = loader.path
+    loader.exec_module(tool)
+    return tool.RUNS
+
+
+@pytest.mark.parametrize('sample, goal_id', sorted(shipped_runs().items()))
+def test_the_shipped_runs_are_what_the_demo_records_today(demo, sample, goal_id):
+    """
+    The same file structure (test_samples.py) and the same story, timings aside.
+
+    Not compared: counts, which depend on timing (a preempting trajectory that
+    arrives late under load is corrected: a second trajectory and "moving").
+    """
+    from test_samples import structure
+    from twolink_reach_ros.recording.run_file import read_run
+    tmp_path, done = demo
+    assert done.returncode == 0, done.stderr
+    fresh, = tmp_path.glob(f'*_goal-{goal_id}.mcap')
+    shipped = ROOT / sample
+    assert structure(shipped) == structure(fresh)
+
+    def story(path):
+        run = read_run(path)
+        ended = {k: v for k, v in mcap_io.read_metadata(path)[mcap_io.RUN_RECORD].items()
+                 if k in ('goal_id', 'frame_id', 'goal_received', 'verdict', 'outcome')}
+        return (run.goal is not None, run.verdict.accepted, run.verdict.plan,
+                run.verdict.reachable, run.verdict.violated, bool(run.trajectories),
+                {s.state for s in run.statuses}, run.result.outcome, ended)
+    assert story(shipped) == story(fresh)
+
+
+@pytest.mark.parametrize('case', ['output_dir a file', 'misspelt parameter'])
+def test_demo_refuses_its_mistakes_before_starting_nodes(tmp_path, case):
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where a directory should be\n')
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text((ROOT / 'config' / 'params.yaml').read_text().replace(
+        'joint2_angle:', 'joint2_angel:'))
+    args, message = {
+        'output_dir a file': (['--output-dir', str(blocker)],
+                              f'demo: --output-dir {blocker} is not usable: it is a file, '
+                              'not a directory'),
+        'misspelt parameter': (['--params', str(typo), '--output-dir', str(tmp_path / 'runs')],
+                               'demo: unknown parameter joint2_angel (did you mean '
+                               'joint2_angle?)'),
+    }[case]
+    done = subprocess.run([str(Path(sys.executable).with_name('demo')), *args],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and done.stdout == '', done.stdout + done.stderr
+    assert done.stderr.count('\n') == 1 and done.stderr.startswith(message), done.stderr
+    assert not (tmp_path / 'runs' / 'logs').exists()        # no node was started
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--timeout', '0'], '--timeout must be finite and positive, got 0.0'),
+    (['--timeout', 'nan'], '--timeout must be finite and positive, got nan'),
+    (['--ros-args', '-p'], 'invalid ROS arguments: '),
+])
+def test_demo_names_wrong_usage_with_its_usage(tmp_path, args, message):
+    done = subprocess.run([str(Path(sys.executable).with_name('demo')), '--output-dir',
+                           str(tmp_path / 'runs'), *args], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2 and done.stdout == '', done.stdout + done.stderr
+    assert done.stderr.startswith('usage: demo ') and 'Traceback' not in done.stderr
+    assert f'\ndemo: error: {message}' in done.stderr, done.stderr
+    assert not (tmp_path / 'runs').exists()

@@ -14,6 +14,7 @@ this process and the nodes it starts.
 """
 
 import argparse
+import math
 import os
 from pathlib import Path
 import shutil
@@ -24,6 +25,7 @@ import time
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.params import load_parameters, ParameterError, read_parameter_file
+from twolink_reach_ros.recording.recorder_core import output_dir_problem
 import yaml
 
 EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
@@ -313,7 +315,14 @@ def preempt_and_stop(client, timeout, last_target):
 def main(argv=None):
     from rclpy.utilities import remove_ros_args
     argv = list(sys.argv if argv is None else ['demo', *argv])
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    parser = build_parser()
+    try:
+        own = remove_ros_args(argv)[1:]
+    except Exception as error:  # noqa: B902 - rcl's RCLError on malformed ROS arguments
+        parser.error(f'invalid ROS arguments: {str(error).splitlines()[0]}')
+    args = parser.parse_args(own)
+    if not math.isfinite(args.timeout) or args.timeout <= 0:
+        parser.error(f'--timeout must be finite and positive, got {args.timeout!r}')
     args.params = params_file_of(argv) or args.params
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     try:
@@ -324,7 +333,10 @@ def main(argv=None):
         print(f'demo: {error}', file=sys.stderr)
         return 2
     output_dir = Path(args.output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
+    problem = output_dir_problem(output_dir)        # creates it when missing
+    if problem is not None:
+        print(f'demo: --output-dir {output_dir} is not usable: {problem}', file=sys.stderr)
+        return 2
     before = set(output_dir.glob('*.mcap'))
     started = time.monotonic()
     processes = start_nodes(args.params, output_dir)
