@@ -12,9 +12,10 @@ file was made, never from a summary.
 import json
 import struct
 import subprocess
+import sys
 
 import pytest
-from test_mcap_io import BIN, PARAMETERS, START, STEP, write_run
+from test_mcap_io import BIN, joint_state, PARAMETERS, START, STEP, write_run
 from twolink_reach_ros.apps import replay
 from twolink_reach_ros.recording import mcap_io
 
@@ -212,3 +213,50 @@ def test_a_closed_pipe_ends_the_summary_quietly_with_the_sigpipe_status(tmp_path
         process.stdout.close()                  # the reader has gone before any output
         error = process.stderr.read()
         assert process.wait(timeout=60) == 141 and error == b'', error
+
+
+WRITER = """
+import sys, time
+from twolink_reach_ros.recording import mcap_io
+writer = mcap_io.BagWriter(sys.argv[1])
+for k in range(3):
+    writer.write('/twolink/goal', 'sensor_msgs/msg/JointState', 10**9 + k,
+                 bytes.fromhex(sys.argv[2]))
+writer.flush()                  # one complete chunk on disk, no summary, no footer
+print('written', flush=True)
+time.sleep(120)
+"""
+
+
+def test_a_file_still_being_written_is_told_from_one_whose_writer_was_killed(tmp_path, capsys):
+    path = tmp_path / 'open.mcap'
+    writer = subprocess.Popen([sys.executable, '-c', WRITER, str(path),
+                               joint_state((0.1, 0.2), frame_id='g').hex()],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert writer.stdout.readline() == 'written\n'
+        assert mcap_io.being_written(path) is True
+        code, out, err = call(capsys, '--summary', path)
+        assert (code, out) == (1, '')
+        assert err == (f'replay: error: {path}: still being written (the recorder has not '
+                       'closed it; try again or use --recover)\n')
+    finally:
+        writer.kill()                       # as SIGKILL leaves it: no summary, no footer
+        writer.wait(timeout=60)
+    assert mcap_io.being_written(path) is False
+    code, out, err = call(capsys, '--summary', path)
+    assert code == 1 and err == (f'replay: error: {path}: truncated MCAP file (no footer): '
+                                 'the writer was stopped before closing it\n')
+    code, out, err = call(capsys, path, '--recover', tmp_path / 'back.mcap')
+    assert (code, out.strip()) == (0, f'recovered 3 messages into {tmp_path / "back.mcap"}')
+
+
+def test_a_writer_in_this_process_holds_its_file_until_it_closes_it(tmp_path):
+    path = tmp_path / 'run.mcap'
+    with mcap_io.BagWriter(path) as writer:
+        writer.write('/twolink/goal', 'sensor_msgs/msg/JointState', 1, joint_state((0.0, 0.0)))
+        writer.flush()
+        with pytest.raises(mcap_io.McapFileError, match='still being written'):
+            mcap_io.check_file(path)
+    assert mcap_io.being_written(path) is False
+    mcap_io.check_file(path)                # closed: complete

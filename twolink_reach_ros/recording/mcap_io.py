@@ -17,10 +17,12 @@ recorder knows of the run (written when the run is closed).
 
 from collections import namedtuple
 import datetime
+import fcntl
 from functools import lru_cache
 import json
 from pathlib import Path
 import re
+import time
 
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
@@ -107,11 +109,16 @@ class BagWriter:
     the log time of the oldest message not yet in the file (None when none).
     ``close()`` writes the summary and footer; it is safe to call twice.
     The file is created exclusively: an existing file is never overwritten.
+    From its creation to its close the writer holds an exclusive advisory
+    lock on it (:func:`fcntl.flock`), which tells a reader a file still
+    being written from one whose writer was killed (the kernel drops the
+    lock with the process): :func:`check_file`.
     """
 
     def __init__(self, path, chunk_size=256 * 1024):
         self.path = Path(path)
         self._stream = open(self.path, 'xb')
+        _lock(self._stream)
         try:
             self._writer = Writer(self._stream, chunk_size=chunk_size,
                                   compression=CompressionType.ZSTD)
@@ -195,6 +202,55 @@ class BagWriter:
         self.close()
 
 
+#: How often a new file's writer tries to take its lock while a reader holds it for a moment.
+LOCK_ATTEMPTS = 20
+#: What replay says of a file without footer whose writer still holds it (BagWriter).
+STILL_BEING_WRITTEN = ('still being written (the recorder has not closed it; try again or '
+                       'use --recover)')
+#: ... and of one whose writer is gone (killed, or it gave the file up).
+WRITER_STOPPED = 'truncated MCAP file (no footer): the writer was stopped before closing it'
+
+
+def _lock(stream):
+    """
+    Take the writer's exclusive lock on a file it has just created (see BagWriter).
+
+    A reader that looks at the file at that instant holds a shared lock for a
+    moment: try again, briefly. A file system without flock (some network
+    ones) leaves the file unlocked: it then reads as stopped while written.
+    """
+    for _ in range(LOCK_ATTEMPTS):
+        try:
+            fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return True
+        except BlockingIOError:
+            time.sleep(0.001)
+        except OSError:
+            return False
+    return False
+
+
+def being_written(path):
+    """
+    Tell whether a writer holds ``path`` open (its BagWriter's lock), or None when unknown.
+
+    The lock is advisory and the kernel's: it is dropped when the writer
+    closes the file or its process ends, however it ends (SIGKILL too).
+    """
+    try:
+        with open(path, 'rb') as stream:
+            try:
+                fcntl.flock(stream.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return True
+            except OSError:
+                return None
+            fcntl.flock(stream.fileno(), fcntl.LOCK_UN)
+            return False
+    except OSError:
+        return None
+
+
 @lru_cache(maxsize=256)
 def _qos_yaml(profiles_json):
     """Return rosbag2's QoS YAML of profiles given as JSON (one YAML dump per set)."""
@@ -236,13 +292,15 @@ def check_file(path):
     except OSError as error:
         raise McapFileError(f'{path}: cannot read: {error.strerror}') from None
     if size == 0:
+        if being_written(path):         # the instant between its creation and its header
+            raise McapFileError(f'{path}: {STILL_BEING_WRITTEN}')
         raise McapFileError(f'{path}: empty file, not an MCAP recording')
     if head != MCAP_MAGIC[:len(head)] or len(head) < len(MCAP_MAGIC):
         raise McapFileError(f'{path}: not an MCAP file (bad magic bytes)')
     if tail != MCAP_MAGIC or size < 2 * len(MCAP_MAGIC):
-        raise McapFileError(
-            f'{path}: truncated MCAP file (no footer): the writer was stopped before '
-            'closing it')
+        if being_written(path):
+            raise McapFileError(f'{path}: {STILL_BEING_WRITTEN}')
+        raise McapFileError(f'{path}: {WRITER_STOPPED}')
 
 
 def wrap_errors(path, action):
