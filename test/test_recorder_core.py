@@ -25,6 +25,7 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
                                               RESULT_TOPIC, STATUS_TOPIC, TOPIC_TYPES,
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 
 MS = 1_000_000
@@ -123,3 +124,71 @@ def test_a_motion_gets_one_chunk_per_flush_period_and_a_sigkill_loses_at_most_th
         summary.statistics.chunk_count, span / S)
     # and not fewer than the SIGKILL bound needs
     assert summary.statistics.chunk_count >= span // period
+
+
+def test_every_file_closed_is_announced_once_it_is_complete(tmp_path):
+    # a goal's run, a stop's (no goal message, plan "stop"), a refused goal's, and the
+    # outside file at the end: one announcement each, when the file has its footer
+    announced = []
+
+    def announce(record):
+        if record.path is not None:
+            mcap_io.check_file(record.path)         # complete: summary and footer
+            assert mcap_io.being_written(record.path) is False
+            counts = {t: info.count for t, info in mcap_io.read_topics(record.path).items()}
+            assert sum(counts.values()) == record.messages
+        announced.append(record)
+    core = core_in(tmp_path / 'runs', close_delay=0.1)
+    core.announce = announce
+    now = T0
+    core.on_message(GOAL_TOPIC, joint_state(0, 'g'), now)
+    core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id='g', accepted=True,
+                                                      trajectory=True, target=[0.0, 0.0])), now)
+    core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id='g', state='moving', stamp_ns=STEP)),
+                    now)
+    core.on_message(JOINT_STATES_TOPIC, joint_state(2 * STEP), now + STEP)
+    core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id='g', state='done',
+                                                    stamp_ns=3 * STEP)), now + 2 * STEP)
+    core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id='g', outcome='succeeded')),
+                    now + 2 * STEP)
+    core.on_message(JOINT_STATES_TOPIC, joint_state(4 * STEP), now + 3 * STEP)
+    core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id='stop-1', accepted=True,
+                                                      trajectory=False, plan='stop')),
+                    now + 4 * STEP)
+    core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id='stop-1', outcome='succeeded')),
+                    now + 4 * STEP)
+    core.on_message(GOAL_TOPIC, joint_state(0, 'far'), now + 5 * STEP)
+    core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id='far', accepted=False,
+                                                      target=[0.0, 0.0])), now + 5 * STEP)
+    core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id='far', outcome='rejected')),
+                    now + 5 * STEP)
+    for k in range(1, 200):
+        core.tick(now + 5 * STEP + k * STEP)
+    assert [(r.kind, r.goal_id) for r in announced] == [
+        ('goal', 'g'), ('stop', 'stop-1'), ('goal', 'far')]
+    goal, stop, far = announced
+    assert (goal.end, goal.outcome, goal.goal_received, goal.error) == (
+        'done', 'succeeded', True, None)      # the end status came first
+    assert goal.path == str(next((tmp_path / 'runs').glob('*_goal-g.mcap')).absolute())
+    assert goal.messages == 6                       # goal, verdict, 2 statuses, state, result
+    assert (stop.goal_received, stop.outcome) == (False, 'succeeded')
+    assert (far.end, far.outcome) == ('verdict', 'rejected')
+    core.finish(now + 5 * S)
+    outside = announced[3:]
+    assert [(r.kind, r.goal_id, r.end, r.messages) for r in outside] == [
+        ('outside', None, 'shutdown', 1)]           # the state at rest after the motion
+    assert all(record.recorder is None for record in announced)    # the node names itself
+
+
+def test_a_run_that_cannot_be_written_is_announced_with_its_error(tmp_path):
+    announced = []
+    (tmp_path / 'file').write_text('not a directory')
+    core = core_in(tmp_path / 'file' / 'runs', close_delay=0.1)
+    core.announce = announced.append
+    core.on_message(GOAL_TOPIC, joint_state(0, 'lost'), T0)
+    core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id='lost', target=[0.0, 0.0])), T0)
+    core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id='lost', outcome='rejected')), T0)
+    for k in range(1, 100):
+        core.tick(T0 + k * STEP)
+    assert [(r.goal_id, r.path, r.messages) for r in announced] == [('lost', None, 0)]
+    assert announced[0].error.startswith(f'output_dir {tmp_path / "file" / "runs"} is not usable')

@@ -167,7 +167,8 @@ class Verdict:
     A verdict: its goal id (None when unreadable); ``trajectory``: one follows.
 
     ``target``: the goal's target as the verdict gives it (joint order), or
-    None; ``stream``: a verdict of a streamed target (rule 6).
+    None; ``stream``: a verdict of a streamed target (rule 6); ``stop``: the
+    verdict of a stop of the stop service (its plan is "stop").
     """
 
     now_ns: int
@@ -176,6 +177,7 @@ class Verdict:
     item: object = None
     target: object = None
     stream: bool = False
+    stop: bool = False
     kind = 'verdict'
 
 
@@ -291,6 +293,7 @@ class Run:
         self.goal_id = frame_id or None
         self.goal_received = goal_received  # its goal message came (rule 1)
         self.stream = False                 # a streamed target's run (rule 6)
+        self.stop = False                   # a stop's run (its verdict's plan is "stop")
         self.target = None                  # the target its verdict gives
         self.goal_target = None             # the positions of its goal message
         self.opened_ns = opened_ns          # receive time of its first message
@@ -608,6 +611,7 @@ class Router:
                 run.motion = bool(event.trajectory)
                 run.target = event.target
                 run.stream = bool(event.stream)
+                run.stop = bool(event.stop)
         elif kind == 'trajectory':
             run = next((r for r in runs if r.motion is not False and not r.trajectories), None)
             if run is None:                 # a stream's next trajectory: no hold needed

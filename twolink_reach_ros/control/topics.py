@@ -20,6 +20,9 @@ STOP_SERVICE = 'twolink/stop'
 #: Streamed targets (sensor_msgs/JointState, positions by name; the frame id names the
 #: stream), up to 100 Hz: each replaces the last (control/server_core.py).
 TARGET_TOPIC = 'twolink/target'
+#: The recorder's word that a file is closed (std_msgs/String, records.RecordedRecord): not
+#: a topic of a run, so not recorded.
+RECORDED_TOPIC = 'twolink/recorded'
 
 #: Every topic of a run and its message type (what the recorder records).
 TOPIC_TYPES = {

@@ -1,8 +1,9 @@
 """
 One typed, frozen record per message schema of the system (pure: no ROS).
 
-The verdict (server), the status (simulator) and the result (server) are
-JSON objects in std_msgs/String messages. Each has exactly one home here:
+The verdict (server), the status (simulator), the result (server) and the
+recorder's announcement of a closed file are JSON objects in std_msgs/String
+messages. Each has exactly one home here:
 a frozen dataclass listing every field with its default, written with
 :func:`dataclasses.asdict`, so every message carries every field (null
 where it does not apply) and no code merges dicts by hand. Reading is
@@ -159,6 +160,35 @@ class ResultRecord(Record):
     end_stamp_ns: object = _doc("end of the motion in the arm's clock [ns]")
     position: object = _doc('the measured state at the end [rad]')
     velocity: object = _doc('the measured state at the end [rad/s]')
+
+
+#: What a RecordedRecord's ``kind`` says: a goal's run, a stop's, a stream's, the outside file.
+RECORDED_KINDS = ('goal', 'stop', 'stream', 'outside')
+
+
+@dataclass(frozen=True)
+class RecordedRecord(Record):
+    """The recorder's word that a file is closed (``twolink/recorded``): one per file."""
+
+    kind: str = _doc('"goal", "stop" (a stop of the stop service), "stream" (a streamed '
+                     "target's run) or \"outside\" (the outside file: what belonged to no run)",
+                     'goal')
+    goal_id: object = _doc("the run's goal id (a stop's stop-N, a stream's id; the goal's "
+                           'header.frame_id, or the id the server gave it); null for the '
+                           'outside file')
+    path: object = _doc('the absolute path of the closed file, complete with its summary and '
+                        'footer; null when the run was not written (see error)')
+    messages: int = _doc('messages written to the file', 0)
+    end: object = _doc('what ended the run ("result", "done", "verdict", "no-verdict", '
+                       '"superseded", "max-duration", "shutdown", ...) or the outside '
+                       "file's rollover")
+    outcome: object = _doc("the run's outcome (the result's, else the end status's), or null")
+    goal_received: object = _doc('false when the goal message never reached the recorder (a '
+                                 'stop has none); null for the outside file')
+    recorder: object = _doc("the recorder node's fully qualified name: one record per "
+                            'recorder that recorded the run')
+    error: object = _doc('why the file is not complete (an unusable output_dir, a full disk), '
+                         'one line; null when it is')
 
 
 def schema_markdown(record_class):

@@ -174,7 +174,7 @@ def event_of(role, data, now_ns, item=None):
         target = values.get('target')
         return router.Verdict(now_ns, goal_id, bool(values.get('trajectory')), item,
                               target if isinstance(target, list) else None,
-                              bool(values.get('stream')))
+                              bool(values.get('stream')), values.get('plan') == 'stop')
     if role == STATUS_TOPIC:
         return router.Status(now_ns, goal_id, str(values.get('state', '')),
                              values.get('stamp_ns'), item)

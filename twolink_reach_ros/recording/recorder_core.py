@@ -35,6 +35,13 @@ the defaults).
 An unwritable output directory or a full disk is logged, the file is
 dropped (a run) or given up until the next rollover (the outside file), and
 the recorder goes on.
+
+Every file closed (a run's, a stop's, a stream's, an outside file) is
+announced: ``announce(record)`` gets its :class:`RecordedRecord` (kind, goal
+id, absolute path, message count, what ended it, outcome) once the file has
+its summary and footer, so that a reader may open it; a run that could not
+be written is announced too, with its ``error`` (and no path when nothing
+was written).
 """
 
 from collections import Counter, namedtuple
@@ -45,6 +52,7 @@ from pathlib import Path
 from twolink_reach_ros.control import router
 from twolink_reach_ros.control.goals import short_id
 from twolink_reach_ros.control.topics import TOPIC_TYPES
+from twolink_reach_ros.core.records import RecordedRecord
 from twolink_reach_ros.recording import cdr, mcap_io
 
 NS = 1_000_000_000
@@ -86,15 +94,18 @@ class RecorderCore:
     ``names``: topic role -> the resolved topic name, the channel of the
     files; ``offered_qos(role)``: the QoS profiles (dicts) the publishers of
     a role offer, for the channel metadata; ``log(level, text)``: the node's
-    logger ('info', 'warning' or 'error').
+    logger ('info', 'warning' or 'error'); ``announce(record)``: takes the
+    RecordedRecord of each file closed (see the module docstring).
     """
 
-    def __init__(self, settings, names, offered_qos, log):
+    def __init__(self, settings, names, offered_qos, log, announce=None):
         self.names = dict(names)
         self.offered_qos = offered_qos
         self.log = log
+        self.announce = announce or (lambda record: None)
         self.router = router.Router()
         self.files = {}             # run number -> BagWriter, or None when not written
+        self.lost = {}              # run number -> (path or None, why it is not written)
         self.run_of = {}            # run number -> the router's Run of each file
         self.unflushed = {}         # run number -> BagWriter with an open chunk
         self.closing = {}           # run numbers whose chunk closes after these actions
@@ -280,11 +291,15 @@ class RecorderCore:
         writer.write(self.names[role], TOPIC_TYPES[role], now_ns, data, self._qos[role])
 
     def _new_writer(self, name, what):
-        """Create a file in the output directory (never overwriting); None when it cannot."""
+        """
+        Create a file in the output directory (never overwriting).
+
+        Returns (the BagWriter, None), or (None, why not: logged) when it cannot.
+        """
         directory = self.output_dir()
         if not self.check_output_dir(directory):
             self.log('error', f'{what} not recorded')
-            return None
+            return None, f'output_dir {directory} is not usable'
         for attempt in range(1, 100):
             path = directory / (name if attempt == 1 else
                                 name.replace('.mcap', f'~{attempt}.mcap'))
@@ -293,31 +308,35 @@ class RecorderCore:
             except FileExistsError:
                 continue
             except OSError as error:
-                self.log('error', f'cannot create {path}: {error.strerror or error}; {what} '
-                                  'not recorded')
-                return None
+                why = f'cannot create {path}: {error.strerror or error}'
+                self.log('error', f'{why}; {what} not recorded')
+                return None, why
             try:
                 writer.add_metadata(mcap_io.PARAMETERS_RECORD, mcap_io.parameters_record(
                     self.settings.arm, self.settings.joint_names, self.settings.joint2_angle))
             except Exception as error:  # noqa: B902 - disk errors and the like
-                self.log('error', f'writing {path} failed: {error}; {what} not recorded')
+                why = f'writing {path} failed: {error}'
+                self.log('error', f'{why}; {what} not recorded')
                 _close_quietly(writer)
-                return None
-            return writer
-        self.log('error', f'too many files named like {name}: {what} not recorded')
-        return None
+                return None, why
+            return writer, None
+        why = f'too many files named like {name}'
+        self.log('error', f'{why}: {what} not recorded')
+        return None, why
 
     # runs
 
     def _open(self, run):
         self._qos = {}          # the publishers may have changed: ask again for each file
         label = short_id(run.label)
-        writer = self._new_writer(mcap_io.run_file_name(run.label, run.opened_ns),
-                                  f'run of goal {label}')
+        writer, why = self._new_writer(mcap_io.run_file_name(run.label, run.opened_ns),
+                                       f'run of goal {label}')
         self.files[run.number] = writer
         self.run_of[run.number] = run
         if writer is not None:
             self.log('info', f'recording goal {label} to {writer.path}')
+        else:
+            self.lost[run.number] = (None, why)
 
     def _write(self, action):
         writer = self.files.get(action.run.number)
@@ -349,6 +368,7 @@ class RecorderCore:
 
     def _fail(self, number, writer, error):
         self.log('error', f'writing {writer.path} failed: {error}; run dropped')
+        self.lost[number] = (writer.path, f'writing {writer.path} failed: {error}')
         self.files[number] = None
         self.unflushed.pop(number, None)
         self.closing.pop(number, None)
@@ -359,8 +379,12 @@ class RecorderCore:
         self.closing.pop(run.number, None)
         self.period_closed.pop(run.number, None)
         self.run_of.pop(run.number, None)
-        writer = self.files.pop(run.number, None)
+        if run.number not in self.files:
+            return                          # never opened
+        writer = self.files.pop(run.number)
         if writer is None:
+            path, why = self.lost.pop(run.number, (None, 'not recorded'))
+            self._announce_run(run, reason, path, 0, why)
             return
         try:
             writer.add_metadata(mcap_io.RUN_RECORD, {
@@ -375,10 +399,19 @@ class RecorderCore:
             writer.close()
         except Exception as error:  # noqa: B902 - disk errors and the like
             self.log('error', f'closing {writer.path} failed: {error}')
+            self._announce_run(run, reason, writer.path, writer.message_count,
+                               f'closing {writer.path} failed: {error}')
             return
         self.log('info', f'closed {writer.path} ({writer.message_count} messages, end: '
                          f'{reason}' + ('' if run.goal_received else '; its goal message '
                                         'never came') + ')')
+        self._announce_run(run, reason, writer.path, writer.message_count, None)
+
+    def _announce_run(self, run, reason, path, messages, error):
+        self.announce(RecordedRecord(
+            kind='stream' if run.stream else 'stop' if run.stop else 'goal',
+            goal_id=run.label, path=_absolute(path), messages=messages, end=reason,
+            outcome=run.outcome, goal_received=bool(run.goal_received), error=error))
 
     # the outside file
 
@@ -390,7 +423,7 @@ class RecorderCore:
                                 'file')
         writer = self.outside_file
         if writer is None and not self.outside_given_up:
-            writer = self._new_writer(
+            writer, _ = self._new_writer(
                 mcap_io.outside_file_name(item.now_ns if item is not None else self.now_ns),
                 'messages outside any run')
             if writer is None:
@@ -413,9 +446,7 @@ class RecorderCore:
             self.log('error', f'writing {writer.path} failed: {error}; messages outside any '
                               'run are not recorded until the next outside file')
             self.outside_lost[key] += 1
-            _close_quietly(writer)
-            self.outside_file = None
-            self.outside_given_up = True
+            self._give_up_outside(writer, f'writing {writer.path} failed: {error}')
             return
         self.outside_counts[key] += 1
         self._outside_here[key] += 1
@@ -429,9 +460,20 @@ class RecorderCore:
             self.outside_file.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
             self.log('error', f'writing {self.outside_file.path} failed: {error}')
-            _close_quietly(self.outside_file)
-            self.outside_file = None
-            self.outside_given_up = True
+            self._give_up_outside(self.outside_file,
+                                  f'writing {self.outside_file.path} failed: {error}')
+
+    def _give_up_outside(self, writer, why):
+        """Close a broken outside file as it is (no summary) and say so."""
+        _close_quietly(writer)
+        self.outside_file = None
+        self.outside_given_up = True
+        self._announce_outside(writer, 'given up', why)
+
+    def _announce_outside(self, writer, reason, error):
+        self.announce(RecordedRecord(kind='outside', path=_absolute(writer.path),
+                                     messages=writer.message_count, end=reason,
+                                     error=error))
 
     def _close_outside(self, reason):
         writer, self.outside_file = self.outside_file, None
@@ -448,9 +490,11 @@ class RecorderCore:
             writer.close()
         except Exception as error:  # noqa: B902 - disk errors and the like
             self.log('error', f'closing {writer.path} failed: {error}')
+            self._announce_outside(writer, reason, f'closing {writer.path} failed: {error}')
             return
         self.log('info', f'closed {writer.path} ({writer.message_count} messages outside any '
                          f'run, {reason})')
+        self._announce_outside(writer, reason, None)
 
 
 def _by_kind(counts):
@@ -458,6 +502,11 @@ def _by_kind(counts):
     for (kind, _), count in counts.items():
         total[kind] += count
     return total
+
+
+def _absolute(path):
+    """Return a file's absolute path as text (the output_dir may be relative), or None."""
+    return None if path is None else os.path.abspath(path)
 
 
 def _close_quietly(writer):

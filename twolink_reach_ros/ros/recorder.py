@@ -12,23 +12,32 @@ recorder loses and what a full disk does.
 
 The node subscribes to the relative topic names (``-r __ns:=/left`` moves
 it with its arm) and records the resolved names as the MCAP channel
-topics; it logs them at start-up. On Ctrl-C it goes on for ``STOP_GRACE``
+topics; it logs them at start-up. Each file it closes (a run's, a stop's,
+a stream's, an outside file) it announces on ``twolink/recorded``
+(std_msgs/String, the JSON of records.RecordedRecord, QoS
+ros_common.RECORDED_QOS: a reader that comes late still gets the last
+ones), once the file is complete: ``twolink_reach send --wait recorded``
+waits for it. On Ctrl-C it goes on for ``STOP_GRACE``
 seconds (messages sent before it may still be in DDS) and until the
 motions under way are recorded (their joint states can be seconds behind
 their "done" at real_time_factor 0), ``STOP_LIMIT`` seconds at most (a
 second Ctrl-C stops at the next tick); then every file is closed with its
-summary and footer.
+summary and footer, announced, and the announcements are kept until every
+reader has them (``ANNOUNCE_LIMIT`` seconds at most) before the node leaves.
 """
 
 import signal
 import threading
 import time
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from twolink_reach_ros.control import node_parameters
-from twolink_reach_ros.control.topics import STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES
+from twolink_reach_ros.control.topics import (RECORDED_TOPIC, STREAM_TOPICS, TARGET_TOPIC,
+                                              TOPIC_TYPES)
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import message_class, qos_to_dict
 from twolink_reach_ros.ros import ros_common
@@ -71,6 +80,8 @@ ALL_MATCHED = 'every recorded topic has a matched publisher'
 STOP_LIMIT = 3.0
 #: After Ctrl-C, wall seconds in which goals still count as sent before it (in DDS).
 STOP_GRACE = 0.5
+#: At the end, wall seconds at most to wait until every reader has the last announcements.
+ANNOUNCE_LIMIT = 1.0
 
 
 class Recorder(Node):
@@ -87,7 +98,10 @@ class Recorder(Node):
         self.due_timer = None       # a one-shot wake-up for a run file's chunk
         settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
         self.names = {role: ros_common.resolved(self, role) for role in SUBSCRIPTIONS}
-        self.core = RecorderCore(settings, self.names, self._offered_qos, self._log)
+        self.recorded_pub = self.create_publisher(String, RECORDED_TOPIC,
+                                                  ros_common.RECORDED_QOS)
+        self.core = RecorderCore(settings, self.names, self._offered_qos, self._log,
+                                 self._announce)
         self.pending = []           # (received_ns, role, data) taken, not yet routed
         self.clock = (0, 0)         # (latest receive time routed, wall time it was routed)
         self._apply(settings, ())
@@ -131,6 +145,15 @@ class Recorder(Node):
             logger.warning(text)
         else:
             logger.error(text)
+
+    def _announce(self, record):
+        """Publish the RecordedRecord of a file closed (the core's ``announce``)."""
+        record = record.replace(recorder=self.get_fully_qualified_name())
+        try:
+            self.recorded_pub.publish(String(data=record.to_json()))
+        except Exception as error:  # noqa: B902 - rclpy shut down (SIGTERM): the file is whole
+            self.get_logger().warning(f'{record.path} not announced: '
+                                      f'{str(error).splitlines()[0] if str(error) else error}')
 
     def _offered_qos(self, role):
         """Return the QoS profiles the publishers of ``role`` offer (for the file)."""
@@ -253,9 +276,15 @@ class Recorder(Node):
         self._tick()
 
     def close(self):
-        """Write every run and close every file (called on shutdown)."""
+        """Write every run, close and announce every file (called on shutdown)."""
         self._route_pending()
         self.core.finish(time.time_ns())
+        # the last announcements (runs closed by the shutdown, the outside file): to the
+        # readers matched now, before the writer goes with the node
+        try:
+            self.recorded_pub.wait_for_all_acked(Duration(seconds=ANNOUNCE_LIMIT))
+        except Exception:  # noqa: B902 - rclpy shut down already (SIGTERM): nobody to wait for
+            pass
 
 
 main = ros_common.main_for(Recorder)

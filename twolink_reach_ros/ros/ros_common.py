@@ -19,13 +19,14 @@ import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
 from twolink_reach_ros.control.parameter_table import node_name_of, REQUIRED
 from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: F401
-                                              JOINT_STATES_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
-                                              STOP_SERVICE, TRAJECTORY_TOPIC, VERDICT_TOPIC)
+                                              JOINT_STATES_TOPIC, RECORDED_TOPIC,
+                                              RESULT_TOPIC, STATUS_TOPIC, STOP_SERVICE,
+                                              TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.params import ParameterError
 
 #: Goals, verdicts, trajectories, results and status: events, each of which counts once
@@ -54,6 +55,19 @@ STREAM_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 #: a retransmission, and a reader busy planning takes only the latest state.
 LATEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
                         history=HistoryPolicy.KEEP_LAST)
+#: The recorder's announcements of closed files (twolink/recorded), on the writer and the
+#: reader: reliable and transient local, so that a reader that matches the recorder late
+#: (a client whose discovery finished after the run closed, or one started afterwards to
+#: ask) still gets them: the writer keeps the last RECORDED_DEPTH for every reader that
+#: comes. Keep-last, not keep-all: a transient-local keep-all writer keeps every sample for
+#: later readers, and once Fast DDS's resource limits are full its publish() blocks, which
+#: would stop the recorder after some thousands of runs. A reader that falls
+#: RECORDED_DEPTH announcements behind loses the oldest (a burst of that many runs closing
+#: at once, about 250 bytes each).
+RECORDED_DEPTH = 1000
+RECORDED_QOS = QoSProfile(depth=RECORDED_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                          history=HistoryPolicy.KEEP_LAST)
 
 
 #: The Fast DDS profile of the package (config/fastdds.xml): a reliable writer's periodic
