@@ -17,6 +17,7 @@ import sys
 import pytest
 from test_mcap_io import BIN, joint_state, PARAMETERS, START, STEP, write_run
 from twolink_reach_ros.apps import replay
+from twolink_reach_ros.apps.errors import CommandError
 from twolink_reach_ros.recording import mcap_io
 
 
@@ -260,3 +261,21 @@ def test_a_writer_in_this_process_holds_its_file_until_it_closes_it(tmp_path):
             mcap_io.check_file(path)
     assert mcap_io.being_written(path) is False
     mcap_io.check_file(path)                # closed: complete
+
+
+def test_an_unknown_topic_is_an_error_that_names_the_file_s_topics(tmp_path, capsys):
+    path = write_run(tmp_path / 'run.mcap', goal_id='t')
+    topics = ', '.join(sorted(mcap_io.read_topics(path)))
+    for topic in ('/nope', 'nope', '/twolink/goals'):
+        code, out, err = call(capsys, path, '--topic', '/twolink/goal', '--topic', topic)
+        assert (code, out) == (2, '')
+        assert err.startswith(f"replay: error: {path} has no topic '{topic}'")
+        assert err.endswith(f'; its topics: {topics}\n') and len(err.splitlines()) == 1
+    # without its slash a name is resolved as ROS resolves it: in the root namespace, or in
+    # the one --ros-args gives
+    assert replay.resolve_topics(path, ['twolink/goal', '/clock']) == ['/twolink/goal', '/clock']
+    left = write_run(tmp_path / 'left.mcap', namespace='/left')
+    assert replay.resolve_topics(left, ['twolink/goal'], ['-r', '__ns:=/left']) == [
+        '/left/twolink/goal']
+    with pytest.raises(CommandError, match=r"no topic 'twolink/goal' \(/twolink/goal\)"):
+        replay.resolve_topics(left, ['twolink/goal'])

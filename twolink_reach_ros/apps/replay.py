@@ -10,7 +10,11 @@ recorded publishers offered. Before the first message it waits up to
 ``--wait`` s for a subscriber on every topic, then ``--delay`` s more (DDS
 discovery is not symmetric: a publisher sees a subscription before the
 subscription knows the publisher). At the end it waits (5 s at most) until
-the subscribers acknowledged every message.
+the subscribers acknowledged every message. ``--topic`` names a topic of the
+file; a name without its leading slash is resolved as ROS resolves it, in
+the namespace of ``--ros-args -r __ns:=...`` (the root by default); a topic
+the file does not hold is an error that names the file's topics (exit code
+2), before ROS starts.
 
 ``replay --summary FILE.mcap [--json]`` prints the goal id (and whether
 its goal message reached the recorder), target, verdict, the times of the
@@ -35,7 +39,9 @@ is intact) into the valid file OUT.mcap, with ``pymcap-cli recover``; it
 needs no ROS either.
 
 A missing, empty, truncated or non-MCAP file is reported on one line and
-the exit code is 1.
+the exit code is 1: a file without its footer is "still being written"
+while its recorder holds it open (:func:`mcap_io.being_written`), else
+truncated, its writer stopped before closing it.
 """
 
 import argparse
@@ -51,6 +57,7 @@ import time
 from mcap.records import Header, Message
 from mcap.stream_reader import StreamReader
 
+from twolink_reach_ros.apps.errors import CommandError
 from twolink_reach_ros.control import router
 from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.recording import mcap_io
@@ -107,7 +114,8 @@ def build_parser():
                         help='seconds to wait then, for the subscribers to discover the '
                         'publishers too (default 1)')
     parser.add_argument('--topic', action='append', dest='topics', metavar='TOPIC',
-                        help='replay only this topic (repeatable; default: all)')
+                        help='replay only this topic of the file (repeatable; default: all; '
+                        'without its leading slash it is resolved as ROS does)')
     return parser
 
 
@@ -126,13 +134,52 @@ def _qos_for(offered_yaml):
                       reliability=reliability, durability=durability)
 
 
+def _namespace(ros_args):
+    """Return the namespace that ``-r __ns:=NS`` (or ``replay:__ns:=NS``) gives, else '/'."""
+    namespace = '/'
+    for previous, arg in zip(['', *ros_args], ros_args or []):
+        if previous in ('-r', '--remap'):
+            key, _, value = arg.partition(':=')
+            if key in ('__ns', 'replay:__ns') and value:
+                namespace = value
+    return namespace
+
+
+def resolve_topics(path, topics, ros_args=(), known=None):
+    """
+    Return the file's topics that ``topics`` name (all of them for None).
+
+    A name without its leading slash is expanded as ROS expands it, in the
+    namespace of ``ros_args``. Raises CommandError naming the file's topics
+    for a topic the file does not hold.
+    """
+    known = mcap_io.read_topics(path) if known is None else known
+    if topics is None:
+        return None
+    from rclpy.expand_topic_name import expand_topic_name
+    resolved = []
+    for topic in topics:
+        try:
+            name = expand_topic_name(topic, 'replay', _namespace(list(ros_args or ())))
+        except Exception:  # noqa: B902 - rclpy's errors of an invalid name
+            name = topic
+        if name not in known:
+            raise CommandError(f'{path} has no topic {topic!r}' + (
+                f' ({name})' if name != topic else '') + '; its topics: ' + ', '.join(
+                    sorted(known)))
+        resolved.append(name)
+    return resolved
+
+
 def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wait=5.0):
     """
     Republish the messages of ``path`` with their original timing; return the count.
 
-    Raises McapFileError for an unusable file (before ROS is started).
+    Raises McapFileError for an unusable file, CommandError for a topic it
+    does not hold (:func:`resolve_topics`), both before ROS is started.
     """
     topic_info = mcap_io.read_topics(path)
+    topics = resolve_topics(path, topics, ros_args, topic_info)
     messages = mcap_io.read_messages(path, topics=topics, decode=False)
     classes = {}
     for topic in {m.topic for m in messages}:
@@ -516,12 +563,8 @@ def main(argv=None):
             count = recover(options.file, options.recover)
             print(f'recovered {count} messages into {options.recover}')
         elif options.plot:
-            from twolink_reach_ros.apps.cli import check_picture_path, CommandError
-            try:
-                check_picture_path(options.out)      # before reading and drawing
-            except CommandError as error:
-                print(f'replay: error: {error}', file=sys.stderr)
-                return 2
+            from twolink_reach_ros.apps.cli import check_picture_path
+            check_picture_path(options.out)      # before reading and drawing: CommandError
             from twolink_reach_ros.viz.run_plot import plot_run
             plot_run(options.file, options.out)
             print(f'drew {options.file} into {options.out}')
@@ -535,6 +578,9 @@ def main(argv=None):
     except mcap_io.McapFileError as error:
         print(f'replay: error: {error}', file=sys.stderr)
         return 1
+    except CommandError as error:
+        print(f'replay: error: {error}', file=sys.stderr)
+        return 2
     except FileExistsError as error:
         print(f'replay: error: {error.filename} exists; not overwritten', file=sys.stderr)
         return 1
