@@ -86,7 +86,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'twolink_reach = twolink_reach_ros.apps.cli:main',
+            'twolink_reach = twolink_reach_ros.apps.entry:main',
             'reach_server = twolink_reach_ros.ros.reach_server:main',
             'simulator = twolink_reach_ros.ros.simulator:main',
             'recorder = twolink_reach_ros.ros.recorder:main',

@@ -179,3 +179,38 @@ def test_ros2_topic_pub_once_with_the_documented_options(system, count):
     assert sorted(files) == sorted(ids)
     for path in files.values():
         assert run_problems(path)[0] == []
+
+
+def test_send_wait_recorded_prints_its_own_run_file_each_time_an_id_is_sent(system):
+    """
+    The same ``--id`` twice to one recorder: each send prints its own run's file.
+
+    The recorder's announcements are transient local: the second send's
+    client gets the first run's announcement too, and must not take it for
+    its own. A client that comes after both runs still gets the last one.
+    """
+    nodes, output = system
+    paths = []
+    for target in TARGETS:
+        done = subprocess.run(
+            [str(BIN / 'twolink_reach'), 'send', *map(str, target), '--id', 'twice',
+             '--params', str(PARAMS), '--wait', 'recorded', '--timeout', '20'],
+            capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, (done.stdout, done.stderr)
+        verdict, result, recorded = (json.loads(line) for line in done.stdout.splitlines())
+        assert verdict['goal_id'] == result['goal_id'] == recorded['goal_id'] == 'twice'
+        assert (recorded['kind'], recorded['outcome'], recorded['error'],
+                recorded['recorder']) == ('goal', 'succeeded', None, '/recorder')
+        path = Path(recorded['path'])
+        mcap_io.check_file(path)                # closed when announced
+        assert run_problems(path)[0] == [], path
+        assert mcap_io.read_metadata(path)[mcap_io.RUN_RECORD]['goal_id'] == 'twice'
+        paths.append(path)
+    assert paths[0] != paths[1]
+    assert sorted(goal_files(output)['twice']) == sorted(paths)
+    listener = Listener('twolink_late_reader')
+    try:
+        record, = listener.client.recorded('twice', timeout=20)
+        assert record.path == str(paths[1])
+    finally:
+        listener.close()

@@ -39,6 +39,7 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.ros import ros_common
+from twolink_reach_ros.ros.client import ReachClient
 from twolink_reach_ros.ros.recorder import SUBSCRIPTIONS
 
 pytestmark = pytest.mark.ros
@@ -681,6 +682,27 @@ def test_replay_republishes_with_timing(tmp_path):
         listener.close()
 
 
+def test_replay_of_one_topic_named_without_its_leading_slash(tmp_path):
+    ensure_rclpy()
+    path = write_run(tmp_path / 'run.mcap', goal_id='only')
+    listener = Listener('twolink_replay_topic_listener')
+    goals = []
+    listener.create_subscription(JointState, ros_common.GOAL_TOPIC, goals.append,
+                                 ros_common.EVENT_QOS)
+    try:
+        result = subprocess.run([str(BIN / 'replay'), str(path), '--topic', 'twolink/goal',
+                                 '--delay', '0.5'],
+                                capture_output=True, text=True, timeout=30, env=ENV)
+        assert result.returncode == 0, result.stderr
+        assert 'replayed 1 messages' in result.stdout
+        listener.wait_for(lambda: goals, timeout=5, what='the goal')
+        time.sleep(0.5)
+        assert [g.header.frame_id for g in goals] == ['only']
+        assert listener.verdicts == [] and listener.joint_states == []
+    finally:
+        listener.close()
+
+
 def test_replay_of_a_bad_file_needs_no_ros(tmp_path):
     path = tmp_path / 'bad.mcap'
     path.write_bytes(b'')
@@ -735,3 +757,59 @@ def test_a_second_ctrl_c_stops_the_recorder_at_its_next_tick(tmp_path, monkeypat
         signal.signal(signal.SIGINT, previous)
         node.close()
         node.destroy_node()
+
+
+def test_an_open_file_is_still_being_written_a_stopped_one_announced_a_killed_one_recovered(
+        arm, tmp_path, capsys):
+    """
+    Two recorders of their own hold a run open (a goal, no verdict yet).
+
+    While they run, replay says each file is still being written. One gets
+    Ctrl-C: the run is closed ("shutdown") and announced on twolink/recorded
+    to a client that waits for it, the file complete. The other is SIGKILLed:
+    replay says its writer stopped before closing it, and --recover reads the
+    goal back.
+    """
+    processes = {how: NodeProcess(node_command(
+        'recorder', f'output_dir:={tmp_path / how}', 'verdict_timeout:=60.0') + [
+        '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=open_{how}'], env=ENV)
+        for how in ('stopped', 'killed')}
+    client = ReachClient(arm)
+    try:
+        for how in processes:
+            answered(arm, f'{NAMESPACE}/open_{how}')
+        arm.goal('open')
+        deadline = time.monotonic() + 20
+        paths = {}
+        while len(paths) < 2 and time.monotonic() < deadline:
+            paths = {how: path for how in processes
+                     for path in (tmp_path / how).glob('*_goal-open.mcap')}
+            time.sleep(0.05)
+        assert len(paths) == 2
+        while any(replay._unrecoverable(path) for path in paths.values()):
+            assert time.monotonic() < deadline, 'the goal never reached the disk'
+            time.sleep(0.05)                # (its chunk is written right after the header)
+        for path in paths.values():
+            assert replay.main(['--summary', str(path)]) == 1
+            assert capsys.readouterr().err == (
+                f'replay: error: {path}: still being written (the recorder has not closed '
+                'it; try again or use --recover)\n')
+        processes['stopped'].process.send_signal(signal.SIGINT)
+        record, = client.recorded('open', timeout=20, recorders=[f'{NAMESPACE}/open_stopped'])
+        assert (record.kind, record.end, record.messages, record.goal_received, record.error) \
+            == ('goal', 'shutdown', 1, True, None)
+        assert record.path == str(paths['stopped'].absolute())
+        mcap_io.check_file(record.path)
+        processes['killed'].process.kill()
+        processes['killed'].process.wait(10)
+        assert replay.main(['--summary', str(paths['killed'])]) == 1
+        assert capsys.readouterr().err == (
+            f'replay: error: {paths["killed"]}: truncated MCAP file (no footer): the writer '
+            'was stopped before closing it\n')
+        out = tmp_path / 'recovered.mcap'
+        assert replay.main([str(paths['killed']), '--recover', str(out)]) == 0
+        assert [m.topic for m in mcap_io.read_messages(out)] == [f'{NAMESPACE}/twolink/goal']
+    finally:
+        client.close()
+        assert processes['stopped'].stop() == 0
+        processes['killed'].stop()

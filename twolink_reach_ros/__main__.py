@@ -2,6 +2,6 @@
 
 import sys
 
-from twolink_reach_ros.apps.cli import main
+from twolink_reach_ros.apps.entry import main
 
 sys.exit(main())

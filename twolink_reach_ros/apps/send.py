@@ -1,31 +1,49 @@
 """
-``twolink_reach send``: one goal to a running reach_server, its verdict (and result) as JSON.
+``twolink_reach send``: one goal to a running reach_server, its answers as JSON lines.
 
-    twolink_reach send PHI1 PHI2 [--id ID] [--params FILE] [--wait verdict|result]
-                       [--timeout S] [--ros-args ...]
+    twolink_reach send PHI1 PHI2 [--id ID] [--params FILE]
+                       [--wait verdict|result|recorded] [--timeout S] [--ros-args ...]
 
 The target is in the server's joint2_angle convention (``relative`` for
-config/params.yaml). It waits until the server (and every recorder) can hear
-it, publishes the goal once, keeps it until every reader acknowledged it
+config/params.yaml), and is checked at once as ``twolink_reach plan``
+checks it. It waits until the server (and every recorder; with ``--wait
+recorded`` at least one) can hear it and the arm publishes its joint states,
+publishes the goal once, keeps it
+until every reader acknowledged it
 (:class:`twolink_reach_ros.ros.client.ReachClient`), prints the verdict as
-one JSON line and, with ``--wait result``, the result as a second one.
+one JSON line, with ``--wait result`` the result as a second one, and with
+``--wait recorded`` the result and then each recorder's announcement of the
+closed run file (its ``path``).
+
+``--timeout S``: the server (the arm, a recorder) and the verdict must come within
+S seconds of the client joining the graph, the result within S seconds of
+the plan's end (planned_T after the verdict), each recording within S
+seconds of the result.
 
 Exit code: 0 when the goal was accepted (with ``--wait result``: and
-succeeded), 1 when it was refused (or did not succeed), 2 on wrong usage, an
-unreadable parameter file, no server, or no verdict (or result) in time.
+succeeded; with ``--wait recorded``: and its run is on disk), 1 when it was
+refused (or did not succeed), 2 on wrong usage, a bad target, an unreadable
+parameter file, no server (arm, recorder), no answer in time or a run the
+recorder could not write, 130 on Ctrl-C (SIGINT), whenever it comes: also
+when SIGINT was inherited as ignored, as in rclpy's nodes
+(docs/command-line.md says why).
 """
 
+import math
 import os
+import signal
 import sys
 
 from twolink_reach_ros.core.params import ParameterError, read_parameter_file
 
 #: What ``--wait`` takes.
-WAITS = ('verdict', 'result')
-
+WAITS = ('verdict', 'result', 'recorded')
+#: The exit code of a Ctrl-C (SIGINT), as a shell reports a process it ended.
+INTERRUPTED = 128 + signal.SIGINT
 
 #: What ``twolink_reach --help`` says of it.
-HELP = 'send one goal to a running reach_server; print its verdict (and result) as JSON'
+HELP = ('send one goal to a running reach_server; print its verdict (and result, and run '
+        'file) as JSON')
 
 
 def add_arguments(send):
@@ -40,10 +58,12 @@ def add_arguments(send):
                       help='ROS 2 parameter file of the arm: its joint_names (default '
                            'joint1, joint2)')
     send.add_argument('--wait', choices=WAITS, default='verdict',
-                      help='wait for the verdict only (default) or also for the result')
+                      help='wait for the verdict only (default), also for the result, or also '
+                           "for the recorder's word that the run file is closed (its path)")
     send.add_argument('--timeout', type=float, default=10.0, metavar='S',
-                      help='seconds to wait for the server, for the verdict and (from the '
-                           "motion's planned end) for the result (default 10)")
+                      help='seconds for the server (and recorder) and the verdict, from the '
+                           "client's start; for the result, from the motion's planned end; for "
+                           'the run file, from the result (default 10)')
     send.set_defaults(ros_args=())
 
 
@@ -58,38 +78,103 @@ def _joint_names(path):
     return tuple(names)
 
 
+class Interrupts:
+    """
+    SIGINT while ``send`` runs: the first one raises KeyboardInterrupt, later ones are noted.
+
+    Installed whatever the inherited disposition was (SIG_IGN included). Once
+    :meth:`disarm` is called (the work is done, the client is leaving the
+    graph) no SIGINT raises any more: it is only noted in
+    :attr:`interrupted`, so that the node is always destroyed whole and the
+    exit code is still 130.
+    """
+
+    def __init__(self):
+        self.armed = True
+        self.interrupted = False
+        signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame):
+        self.interrupted = True
+        if self.armed:
+            self.armed = False          # once: the clean-up must not be interrupted
+            raise KeyboardInterrupt
+
+    def disarm(self):
+        """From now on a SIGINT is noted, not raised."""
+        self.armed = False
+
+
 def run(parser, args):
     """Send the goal of ``args``; return the exit code (see the module docstring)."""
     ros_args = list(args.ros_args)
-    if not args.timeout > 0:
-        parser.error('--timeout must be positive')
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
+        parser.error('--timeout must be positive and finite')
+    from twolink_reach_ros.core.relay import check_configuration, TargetError
     try:
+        check_configuration('target', args.target)      # the one check of plan, at once
         joint_names = _joint_names(args.params)
-    except (ParameterError, OSError, ValueError) as error:
+    except (TargetError, ParameterError, OSError, ValueError) as error:
         print(f'twolink_reach: {error}', file=sys.stderr)
         return 2
+    interrupts = Interrupts()
     from twolink_reach_ros.ros.client import ClientError, ReachClient
+    from rclpy.signals import SignalHandlerOptions
     client = None
     try:
-        client = ReachClient.create(args=['twolink_reach', *ros_args], joint_names=joint_names)
+        # rclpy's own handlers would shut the context down under the client (and,
+        # for SIGTERM, leave it hanging): SIGINT is ours, SIGTERM ends the process
+        client = ReachClient.create(args=['twolink_reach', *ros_args], joint_names=joint_names,
+                                    signal_handlers=SignalHandlerOptions.NO)
         code = _send(client, args)
-    except (ClientError, ValueError) as error:   # ValueError: an id twice, a bad target
+        interrupts.disarm()
+    except KeyboardInterrupt:
+        code = INTERRUPTED
+    except (ClientError, ValueError) as error:   # ValueError: an id twice
+        interrupts.disarm()
         print(f'twolink_reach: {error}', file=sys.stderr)
         code = 2
-    if client is not None and not client.close():
-        sys.stdout.flush()
-        os._exit(code)          # Fast DDS hung leaving the graph: the answer is out
-    return code
+    if client is not None:
+        client.close()          # (False: Fast DDS hung leaving the graph; the answer is out)
+    _exit(INTERRUPTED if interrupts.interrupted else code)
+
+
+def _exit(code):
+    """
+    End the process now, with ``code``.
+
+    Python's own exit would restore SIGINT's default action and then tear
+    down the interpreter and Fast DDS's static objects for a while: a Ctrl-C
+    then would kill the process (status -2, not 130), and a hung teardown
+    would hold it. Everything of the command is done and closed here.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass                # a closed pipe: nothing more to say
+    os._exit(code)
 
 
 def _send(client, args):
-    verdict = client.send(args.target, args.goal_id, timeout=args.timeout)
+    verdict = client.send(args.target, args.goal_id, timeout=args.timeout,
+                          recorder=args.wait == 'recorded', arm=True)
     print(verdict.to_json(), flush=True)
-    if not verdict.accepted:
-        return 1
-    if args.wait == 'verdict':
-        return 0
+    if args.wait == 'verdict' or (not verdict.accepted and args.wait == 'result'):
+        return 0 if verdict.accepted else 1
     planned = float(verdict.planned_T or 0.0)
     result = client.result(verdict.goal_id, timeout=planned + args.timeout)
     print(result.to_json(), flush=True)
-    return 0 if result.outcome == 'succeeded' else 1
+    code = 0 if verdict.accepted and result.outcome == 'succeeded' else 1
+    if args.wait == 'result':
+        return code
+    failed = []
+    for record in client.recorded(verdict.goal_id, timeout=args.timeout):
+        print(record.to_json(), flush=True)
+        if record.error is not None:
+            failed.append(f'{record.recorder} did not record goal {record.goal_id} whole: '
+                          f'{record.error}')
+    if failed:
+        print('twolink_reach: ' + '; '.join(failed), file=sys.stderr)
+        return 2
+    return code

@@ -1,0 +1,126 @@
+"""
+``twolink_reach send`` from fresh processes: no recorder, a timeout too short, Ctrl-C.
+
+A reach_server and a simulator at real time (a motion of 5.3 s, so that a
+send waits for its result long enough to be interrupted there), no
+recorder. Every send is a new process, as a user starts it; Ctrl-C is
+SIGINT, sent at moments spread over its life (loading, rclpy's start,
+discovery, the wait for the result), also to a process that inherited
+SIGINT as ignored (``trap '' INT`` in the shell that starts it).
+"""
+
+import json
+from pathlib import Path
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+from ros_harness import BIN, ROOT, running_system
+
+pytestmark = pytest.mark.ros
+
+PARAMS = ROOT / 'config' / 'params.yaml'
+#: When SIGINT comes, in seconds after the tool's code started to run (Python's own start
+#: comes before, a fifth of a second: a SIGINT then is Python's, outside the tool): the
+#: tool's loading, rclpy's start, discovery (a new client needs 1.5 s at least), later.
+MOMENTS = (0.0, 0.2, 0.5, 1.0, 1.5, 2.5)
+
+
+@pytest.fixture(scope='module')
+def system():
+    with running_system('send_test', simulator_args=('real_time_factor:=1.0',),
+                        params_file=PARAMS) as listener:
+        yield listener
+
+
+def send(*args, timeout=60):
+    """Run ``twolink_reach send ARGS`` to the end; return (exit code, stdout, stderr, s)."""
+    start = time.monotonic()
+    done = subprocess.run([str(BIN / 'twolink_reach'), 'send', *map(str, args),
+                           '--params', str(PARAMS)],
+                          capture_output=True, text=True, timeout=timeout)
+    return done.returncode, done.stdout, done.stderr, time.monotonic() - start
+
+
+def test_no_recorder_is_said_before_the_goal_is_sent(system):
+    code, out, err, took = send(0.1, 0.1, '--id', 'unrecorded', '--wait', 'recorded',
+                                '--timeout', '3')
+    assert (code, out) == (2, ''), err
+    assert err.endswith('no recorder (no node subscribes to /twolink/goal and announces on '
+                        '/twolink/recorded) within 3 s; the goal was not sent\n'), err
+    assert took < 3 + 10                        # the timeout, and the tool's start
+    time.sleep(1.0)
+    with system.lock:
+        assert [v for v in system.verdicts if v['goal_id'] == 'unrecorded'] == []
+
+
+def test_a_timeout_too_short_for_discovery_says_so(system):
+    code, out, err, _ = send(0.1, 0.1, '--timeout', '0.5')
+    assert (code, out) == (2, ''), err
+    assert 'is too short for discovery: a new client needs 1.5 s or more' in err, err
+    assert len(err.strip().splitlines()) == 1
+
+
+def started(process, timeout=30.0):
+    """
+    Wait until the tool's own code runs in ``process`` (then it loads numpy, for the CLI).
+
+    Before that, Python starts (its site module, the virtual environment's
+    .pth files): a SIGINT there ends Python as Python does ("Fatal Python
+    error: init_import_site"), before any line of the tool.
+    """
+    deadline = time.monotonic() + timeout
+    maps = Path(f'/proc/{process.pid}/maps')
+    while time.monotonic() < deadline:
+        try:
+            if 'numpy' in maps.read_text():
+                return
+        except OSError:
+            pass
+        time.sleep(0.005)
+    raise AssertionError('the tool did not start')
+
+
+def interrupted(number, delay=None, after_verdict=False, ignored=False, goal_id=''):
+    """Start a send, SIGINT it after ``delay`` s (or once its verdict is out); return all."""
+    # a target of its own, far from every other: the arm is never there already (its
+    # result would come at once), and the motion takes seconds
+    target = ((-1) ** number * (0.3 + 0.05 * number), 0.1)
+    command = [str(BIN / 'twolink_reach'), 'send', *map(str, target), '--id', goal_id,
+               '--params', str(PARAMS), '--wait', 'result', '--timeout', '20']
+    if ignored:                         # as a shell's `trap '' INT` leaves it to a child
+        command = ['bash', '-c', "trap '' INT; exec \"$@\"", 'bash', *command]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        if after_verdict:
+            verdict = json.loads(process.stdout.readline())     # now it waits for the result
+            assert verdict['goal_id'] == goal_id and verdict['accepted'], verdict
+            time.sleep(random.uniform(0.0, 0.5))
+        else:
+            started(process)
+            time.sleep(delay)
+        process.send_signal(signal.SIGINT)
+        sent = time.monotonic()
+        out, err = process.communicate(timeout=30)
+        return process.returncode, err, time.monotonic() - sent
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+
+
+@pytest.mark.parametrize('ignored', [False, True], ids=['sigint', 'sigint-inherited-ignored'])
+def test_ctrl_c_exits_130_at_every_moment(system, ignored):
+    cases = [(delay, False) for delay in (MOMENTS[1::2] if ignored else MOMENTS)]
+    cases += [(None, True)] * (1 if ignored else 2)
+    for number, (delay, after_verdict) in enumerate(cases):
+        goal_id = f'ctrl-c-{int(ignored)}-{number}'
+        code, err, took = interrupted(number + 10 * ignored, delay, after_verdict, ignored,
+                                      goal_id)
+        moment = 'after the verdict' if after_verdict else f'{delay} s after the start'
+        assert code == 130, (moment, code, err)
+        assert 'Traceback' not in err and 'terminate called' not in err, (moment, err)
+        assert took < 10, (moment, took)
