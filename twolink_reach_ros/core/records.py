@@ -176,12 +176,14 @@ class RecordedRecord(Record):
     goal_id: object = _doc("the run's goal id (a stop's stop-N, a stream's id; the goal's "
                            'header.frame_id, or the id the server gave it); null for the '
                            'outside file')
-    path: object = _doc('the absolute path of the closed file, complete with its summary and '
-                        'footer; null when the run was not written (see error)')
+    path: object = _doc('the absolute path of the closed file: complete, with its summary and '
+                        'footer, unless error says why not; null when nothing was written')
     messages: int = _doc('messages written to the file', 0)
-    end: object = _doc('what ended the run ("result", "done", "verdict", "no-verdict", '
-                       '"superseded", "max-duration", "shutdown", ...) or the outside '
-                       "file's rollover")
+    end: object = _doc('what ended the run: its end status ("done", "preempted", "aborted") '
+                       "or its result's outcome, whichever came first, \"verdict\" (no "
+                       'trajectory followed), "superseded", "no-verdict", "max-duration" or '
+                       '"shutdown" (the recorder stopped); for the outside file "shutdown", '
+                       '"rolled over: ..." or "given up" (a disk error)')
     outcome: object = _doc("the run's outcome (the result's, else the end status's), or null")
     goal_received: object = _doc('false when the goal message never reached the recorder (a '
                                  'stop has none); null for the outside file')
