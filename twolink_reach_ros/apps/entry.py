@@ -13,14 +13,14 @@ import signal
 import sys
 
 
-def main(argv=None):
+def main(argv: 'list[str] | None' = None) -> int:
     """Run ``twolink_reach`` (:func:`cli.main`); return its exit code, 130 on Ctrl-C."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ['send']:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         from twolink_reach_ros.apps.cli import main as command_line
-        return command_line(argv)
+        return int(command_line(argv))
     except KeyboardInterrupt:
         return 128 + signal.SIGINT
 

@@ -53,6 +53,7 @@ import math
 from pathlib import Path
 import sys
 import time
+from typing import Any, Sequence
 
 from mcap.records import Header, Message
 from mcap.stream_reader import StreamReader
@@ -134,7 +135,7 @@ def _qos_for(offered_yaml):
                       reliability=reliability, durability=durability)
 
 
-def _namespace(ros_args):
+def _namespace(ros_args: Sequence[str]) -> str:
     """Return the namespace that ``-r __ns:=NS`` (or ``replay:__ns:=NS``) gives, else '/'."""
     namespace = '/'
     for previous, arg in zip(['', *ros_args], ros_args or []):
@@ -145,7 +146,9 @@ def _namespace(ros_args):
     return namespace
 
 
-def resolve_topics(path, topics, ros_args=(), known=None):
+def resolve_topics(path: 'str | Path', topics: 'Sequence[str] | None',
+                   ros_args: Sequence[str] = (),
+                   known: 'dict[str, Any] | None' = None) -> 'list[str] | None':
     """
     Return the file's topics that ``topics`` name (all of them for None).
 

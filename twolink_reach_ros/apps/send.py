@@ -29,12 +29,18 @@ when SIGINT was inherited as ignored, as in rclpy's nodes
 (docs/command-line.md says why).
 """
 
+import argparse
 import math
 import os
 import signal
 import sys
+from types import FrameType
+from typing import NoReturn, Optional, TYPE_CHECKING
 
 from twolink_reach_ros.core.params import ParameterError, read_parameter_file
+
+if TYPE_CHECKING:
+    from twolink_reach_ros.ros.client import ReachClient
 
 #: What ``--wait`` takes.
 WAITS = ('verdict', 'result', 'recorded')
@@ -46,7 +52,7 @@ HELP = ('send one goal to a running reach_server; print its verdict (and result,
         'file) as JSON')
 
 
-def add_arguments(send):
+def add_arguments(send: argparse.ArgumentParser) -> None:
     """Add the arguments of ``send`` to its parser."""
     send.add_argument('target', nargs=2, type=float, metavar='PHI',
                       help="target configuration PHI1 PHI2 (rad, in the server's "
@@ -67,7 +73,7 @@ def add_arguments(send):
     send.set_defaults(ros_args=())
 
 
-def _joint_names(path):
+def _joint_names(path: Optional[str]) -> tuple[str, str]:
     if path is None:
         return ('joint1', 'joint2')
     values = read_parameter_file(path)
@@ -75,7 +81,7 @@ def _joint_names(path):
     if (not isinstance(names, (list, tuple)) or len(names) != 2
             or not all(isinstance(n, str) and n for n in names)):
         raise ParameterError(f'{path}: joint_names must be two names, not {names!r}')
-    return tuple(names)
+    return names[0], names[1]
 
 
 class Interrupts:
@@ -89,23 +95,23 @@ class Interrupts:
     exit code is still 130.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.armed = True
         self.interrupted = False
         signal.signal(signal.SIGINT, self._handle)
 
-    def _handle(self, signum, frame):
+    def _handle(self, signum: int, frame: Optional[FrameType]) -> None:
         self.interrupted = True
         if self.armed:
             self.armed = False          # once: the clean-up must not be interrupted
             raise KeyboardInterrupt
 
-    def disarm(self):
+    def disarm(self) -> None:
         """From now on a SIGINT is noted, not raised."""
         self.armed = False
 
 
-def run(parser, args):
+def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Send the goal of ``args``; return the exit code (see the module docstring)."""
     ros_args = list(args.ros_args)
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
@@ -139,7 +145,7 @@ def run(parser, args):
     _exit(INTERRUPTED if interrupts.interrupted else code)
 
 
-def _exit(code):
+def _exit(code: int) -> NoReturn:
     """
     End the process now, with ``code``.
 
@@ -156,7 +162,7 @@ def _exit(code):
     os._exit(code)
 
 
-def _send(client, args):
+def _send(client: 'ReachClient', args: argparse.Namespace) -> int:
     verdict = client.send(args.target, args.goal_id, timeout=args.timeout,
                           recorder=args.wait == 'recorded', arm=True)
     print(verdict.to_json(), flush=True)

@@ -20,9 +20,11 @@ import datetime
 import fcntl
 from functools import lru_cache
 import json
+import os
 from pathlib import Path
 import re
 import time
+from typing import BinaryIO
 
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
@@ -211,7 +213,7 @@ STILL_BEING_WRITTEN = ('still being written (the recorder has not closed it; try
 WRITER_STOPPED = 'truncated MCAP file (no footer): the writer was stopped before closing it'
 
 
-def _lock(stream):
+def _lock(stream: BinaryIO) -> bool:
     """
     Take the writer's exclusive lock on a file it has just created (see BagWriter).
 
@@ -230,7 +232,7 @@ def _lock(stream):
     return False
 
 
-def being_written(path):
+def being_written(path: 'str | os.PathLike[str]') -> 'bool | None':
     """
     Tell whether a writer holds ``path`` open (its BagWriter's lock), or None when unknown.
 

@@ -407,7 +407,8 @@ class RecorderCore:
                                         'never came') + ')')
         self._announce_run(run, reason, writer.path, writer.message_count, None)
 
-    def _announce_run(self, run, reason, path, messages, error):
+    def _announce_run(self, run: router.Run, reason: str, path: 'Path | None', messages: int,
+                      error: 'str | None') -> None:
         self.announce(RecordedRecord(
             kind='stream' if run.stream else 'stop' if run.stop else 'goal',
             goal_id=run.label, path=_absolute(path), messages=messages, end=reason,
@@ -456,21 +457,22 @@ class RecorderCore:
             self._flush_outside()
 
     def _flush_outside(self):
+        writer = self.outside_file
         try:
-            self.outside_file.flush()
+            writer.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
-            self.log('error', f'writing {self.outside_file.path} failed: {error}')
-            self._give_up_outside(self.outside_file,
-                                  f'writing {self.outside_file.path} failed: {error}')
+            self.log('error', f'writing {writer.path} failed: {error}')
+            self._give_up_outside(writer, f'writing {writer.path} failed: {error}')
 
-    def _give_up_outside(self, writer, why):
+    def _give_up_outside(self, writer: mcap_io.BagWriter, why: str) -> None:
         """Close a broken outside file as it is (no summary) and say so."""
         _close_quietly(writer)
         self.outside_file = None
         self.outside_given_up = True
         self._announce_outside(writer, 'given up', why)
 
-    def _announce_outside(self, writer, reason, error):
+    def _announce_outside(self, writer: mcap_io.BagWriter, reason: str,
+                          error: 'str | None') -> None:
         self.announce(RecordedRecord(kind='outside', path=_absolute(writer.path),
                                      messages=writer.message_count, end=reason,
                                      error=error))
@@ -504,7 +506,7 @@ def _by_kind(counts):
     return total
 
 
-def _absolute(path):
+def _absolute(path: 'Path | None') -> 'str | None':
     """Return a file's absolute path as text (the output_dir may be relative), or None."""
     return None if path is None else os.path.abspath(path)
 

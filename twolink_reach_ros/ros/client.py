@@ -46,6 +46,7 @@ import itertools
 import os
 import threading
 import time
+from typing import Any, Iterable
 import uuid
 
 from rclpy.duration import Duration
@@ -99,7 +100,7 @@ class NoRecording(ClientError):
     """A recorder did not announce a goal's run within the timeout."""
 
 
-def _qualified(namespace, name):
+def _qualified(namespace: str, name: str) -> str:
     """Return a node's fully qualified name (``/ns/name``) from the graph's two parts."""
     return (namespace if namespace.endswith('/') else namespace + '/') + name
 
@@ -120,7 +121,7 @@ class ReachClient:
         self._ids = itertools.count(1)
         self._prefix = f'goal-{uuid.uuid4().hex[:6]}'
         self._ready = False
-        self._recorders = ()        # the recorders in the graph at the last look
+        self._recorders: tuple[str, ...] = ()     # the recorders in the graph at the last look
         self._gap = 0
         self._created = time.monotonic()
         self._created_ns = time.time_ns()       # the recorders' clock, near enough
@@ -247,7 +248,7 @@ class ReachClient:
                 self.lock.notify_all()
         return callback
 
-    def _on_recorded(self, msg, info):
+    def _on_recorded(self, msg: String, info: dict[str, Any]) -> None:
         record = RecordedRecord.from_json(msg.data)
         if record is None:
             return
@@ -288,7 +289,7 @@ class ReachClient:
         verdicts = nodes(self.node.get_publishers_info_by_topic(self.readers[0].topic_name))
         return goals & verdicts
 
-    def recorders(self):
+    def recorders(self) -> list[str]:
         """
         Return the fully qualified names of the recorders in the graph, sorted.
 
@@ -341,7 +342,8 @@ class ReachClient:
         state the server refuses every goal): :class:`NoArm`.
         """
         deadline = time.monotonic() + timeout
-        state, since = None, time.monotonic()
+        state: tuple[Any, ...] = ()
+        since = time.monotonic()
         while True:
             now = time.monotonic()
             current = self._graph()
@@ -366,7 +368,7 @@ class ReachClient:
         self._recorders = tuple(self.recorders())
         self._ready = True
 
-    def _missing(self, state, recorder, arm):
+    def _missing(self, state: tuple[Any, ...], recorder: bool, arm: bool) -> str:
         """Say what ``recorder`` and ``arm`` ask for that the graph lacks ('' when none)."""
         *_, recorders, announcing, arms = state
         if arm and not arms:
@@ -377,7 +379,8 @@ class ReachClient:
                     f'announces on {self.recorded_reader.topic_name})')
         return ''
 
-    def _give_up(self, timeout, state, missing, now):
+    def _give_up(self, timeout: float, state: tuple[Any, ...], missing: str,
+                 now: float) -> None:
         """At the deadline of wait_for_server: raise why, or warn and go on (see there)."""
         shown, matched, readers, _, server, *_ = state
         too_short = ''
@@ -499,7 +502,8 @@ class ReachClient:
             raise NoResult(f'no result for goal {goal_id} within {timeout:g} s')
         return record
 
-    def recorded(self, goal_id, timeout=10.0, recorders=None):
+    def recorded(self, goal_id: object, timeout: float = 10.0,
+                 recorders: 'Iterable[str] | None' = None) -> tuple[RecordedRecord, ...]:
         """
         Wait until every recorder has announced the run of ``goal_id``; return their records.
 
@@ -527,7 +531,7 @@ class ReachClient:
         deadline = time.monotonic() + timeout
         with self.lock:
             while True:
-                found = {}
+                found: dict[str, RecordedRecord] = {}
                 for stamp_ns, record in reversed(self.recordings):      # the latest first
                     if (record.goal_id == goal_id and record.kind != 'outside'
                             and record.recorder in names

@@ -38,6 +38,7 @@ from std_msgs.msg import String
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.topics import (RECORDED_TOPIC, STREAM_TOPICS, TARGET_TOPIC,
                                               TOPIC_TYPES)
+from twolink_reach_ros.core.records import RecordedRecord
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import message_class, qos_to_dict
 from twolink_reach_ros.ros import ros_common
@@ -146,7 +147,7 @@ class Recorder(Node):
         else:
             logger.error(text)
 
-    def _announce(self, record):
+    def _announce(self, record: RecordedRecord) -> None:
         """Publish the RecordedRecord of a file closed (the core's ``announce``)."""
         record = record.replace(recorder=self.get_fully_qualified_name())
         try:
