@@ -19,6 +19,8 @@ import time
 import pytest
 from ros_harness import BIN, ROOT, running_system
 
+from twolink_reach_ros.ros import ros_common
+
 pytestmark = pytest.mark.ros
 
 PARAMS = ROOT / 'config' / 'params.yaml'
@@ -45,12 +47,18 @@ def send(*args, timeout=60):
 
 
 def test_no_recorder_is_said_before_the_goal_is_sent(system):
-    code, out, err, took = send(0.1, 0.1, '--id', 'unrecorded', '--wait', 'recorded',
-                                '--timeout', '3')
+    code, out, err, _ = send(0.1, 0.1, '--id', 'unrecorded', '--wait', 'recorded',
+                             '--timeout', '3')
+    ended = time.time()
     assert (code, out) == (2, ''), err
     assert err.endswith('no recorder (no node subscribes to /twolink/goal and announces on '
                         '/twolink/recorded) within 3 s; the goal was not sent\n'), err
-    assert took < 3 + 10                        # the timeout, and the tool's start
+    # it says what it waits for once the server is ready (the log line's wall time), and
+    # gives up at the deadline, 3 s from its discovery's start: not after a motion
+    ready = [float(line.split('] [')[1]) for line in err.splitlines()
+             if 'the server is ready; waiting for a recorder' in line]
+    assert len(ready) == 1, err
+    assert ended - ready[0] < 3 + ros_common.LEAVE_LIMIT
     time.sleep(1.0)
     with system.lock:
         assert [v for v in system.verdicts if v['goal_id'] == 'unrecorded'] == []

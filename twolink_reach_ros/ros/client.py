@@ -254,8 +254,6 @@ class ReachClient:
             return
         with self.lock:
             self.recordings.append((int(info['source_timestamp']), record))
-            for hook in self.hooks:
-                hook('recorded', record)
             self.lock.notify_all()
 
     def _wait(self, store, goal_id, timeout):
