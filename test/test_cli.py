@@ -8,6 +8,7 @@ an independent route (no expected value comes from the batch code itself).
 import csv
 import io
 import json
+import os
 from pathlib import Path
 import random
 import subprocess
@@ -534,3 +535,20 @@ def test_csv_lines_print_the_json_lines_times_for_every_arm(name):
     assert len(records) == len(rows) == 300
     assert not all(r['min_time_attainable'] for r in records)
     assert _numbers_differ(records, rows) == []
+
+
+@pytest.mark.parametrize('target, message', [
+    (('nan', '0.2'), 'target[0] must be finite, got nan'),
+    (('0.8', 'inf'), 'target[1] must be finite, got inf'),
+    (('1e300', '0.2'), 'target[0] = 1e+300 rad is beyond the 1e+15 rad this planner accepts')])
+def test_send_checks_its_target_at_once_as_plan_does(capsys, target, message):
+    # the same check and words as plan's, before any ROS: an invalid ROS_DOMAIN_ID would
+    # stop rclpy at once, and the process never gets there
+    code, out, err = call(capsys, 'plan', '--params', CASE_A_FILE, *target)
+    assert (code, out, err) == (2, '', f'twolink_reach: {message}\n')
+    code, out, err = call(capsys, 'send', *target)
+    assert (code, out, err) == (2, '', f'twolink_reach: {message}\n')
+    done = subprocess.run([str(EXE), 'send', *target, '--wait', 'recorded'],
+                          capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, ROS_DOMAIN_ID='not a number'))
+    assert (done.returncode, done.stdout, done.stderr) == (2, '', f'twolink_reach: {message}\n')

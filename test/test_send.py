@@ -93,9 +93,9 @@ def started(process, timeout=30.0):
 
 def interrupted(number, delay=None, after_verdict=False, ignored=False, goal_id=''):
     """Start a send, SIGINT it after ``delay`` s (or once its verdict is out); return all."""
-    # a target of its own, far from every other: the arm is never there already (its
-    # result would come at once), and the motion takes seconds
-    target = ((-1) ** number * (0.3 + 0.05 * number), 0.1)
+    # the other side of the last one's: the arm is never there already (its result would
+    # come at once), and the motion takes seconds
+    target = ((-1) ** number * (0.3 + 0.05 * (number % 20)), 0.1)
     command = [str(BIN / 'twolink_reach'), 'send', *map(str, target), '--id', goal_id,
                '--params', str(PARAMS), '--wait', 'result', '--timeout', '20']
     if ignored:                         # as a shell's `trap '' INT` leaves it to a child
@@ -120,14 +120,18 @@ def interrupted(number, delay=None, after_verdict=False, ignored=False, goal_id=
             process.wait()
 
 
+@pytest.mark.parametrize('rounds', [1, pytest.param(5, marks=pytest.mark.load)])
 @pytest.mark.parametrize('ignored', [False, True], ids=['sigint', 'sigint-inherited-ignored'])
-def test_ctrl_c_exits_130_at_every_moment(system, ignored):
-    cases = [(delay, False) for delay in (MOMENTS[1::2] if ignored else MOMENTS)]
-    cases += [(None, True)] * (1 if ignored else 2)
+def test_ctrl_c_exits_130_at_every_moment(system, ignored, rounds):
+    """In make test every other moment (both modes: all); in make test-load 5 rounds of all."""
+    moments = MOMENTS if rounds > 1 else MOMENTS[int(ignored)::2]
+    cases = [(delay, False) for delay in moments] + [(None, True)] * (1 + (rounds > 1))
+    cases *= rounds
+    random.shuffle(cases)
     for number, (delay, after_verdict) in enumerate(cases):
-        goal_id = f'ctrl-c-{int(ignored)}-{number}'
-        code, err, took = interrupted(number + 10 * ignored, delay, after_verdict, ignored,
-                                      goal_id)
+        goal_id = f'ctrl-c-{int(ignored)}-{rounds}-{number}'
+        code, err, took = interrupted(number + 100 * ignored + 1000 * rounds, delay,
+                                      after_verdict, ignored, goal_id)
         moment = 'after the verdict' if after_verdict else f'{delay} s after the start'
         assert code == 130, (moment, code, err)
         assert 'Traceback' not in err and 'terminate called' not in err, (moment, err)
