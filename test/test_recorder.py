@@ -39,7 +39,6 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.ros import ros_common
-from twolink_reach_ros.ros.client import ReachClient
 from twolink_reach_ros.ros.recorder import SUBSCRIPTIONS
 
 pytestmark = pytest.mark.ros
@@ -774,7 +773,8 @@ def test_an_open_file_is_still_being_written_a_stopped_one_announced_a_killed_on
         'recorder', f'output_dir:={tmp_path / how}', 'verdict_timeout:=60.0') + [
         '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=open_{how}'], env=ENV)
         for how in ('stopped', 'killed')}
-    client = ReachClient(arm)
+    listener = Listener('twolink_open_file_listener', joint_states=False, namespace=NAMESPACE)
+    client = listener.client
     try:
         for how in processes:
             answered(arm, f'{NAMESPACE}/open_{how}')
@@ -810,6 +810,6 @@ def test_an_open_file_is_still_being_written_a_stopped_one_announced_a_killed_on
         assert replay.main([str(paths['killed']), '--recover', str(out)]) == 0
         assert [m.topic for m in mcap_io.read_messages(out)] == [f'{NAMESPACE}/twolink/goal']
     finally:
-        client.close()
+        listener.close()
         assert processes['stopped'].stop() == 0
         processes['killed'].stop()
