@@ -12,10 +12,12 @@ file was made, never from a summary.
 import json
 import struct
 import subprocess
+import sys
 
 import pytest
-from test_mcap_io import BIN, PARAMETERS, START, STEP, write_run
+from test_mcap_io import BIN, joint_state, PARAMETERS, START, STEP, write_run
 from twolink_reach_ros.apps import replay
+from twolink_reach_ros.apps.errors import CommandError
 from twolink_reach_ros.recording import mcap_io
 
 
@@ -212,3 +214,68 @@ def test_a_closed_pipe_ends_the_summary_quietly_with_the_sigpipe_status(tmp_path
         process.stdout.close()                  # the reader has gone before any output
         error = process.stderr.read()
         assert process.wait(timeout=60) == 141 and error == b'', error
+
+
+WRITER = """
+import sys, time
+from twolink_reach_ros.recording import mcap_io
+writer = mcap_io.BagWriter(sys.argv[1])
+for k in range(3):
+    writer.write('/twolink/goal', 'sensor_msgs/msg/JointState', 10**9 + k,
+                 bytes.fromhex(sys.argv[2]))
+writer.flush()                  # one complete chunk on disk, no summary, no footer
+print('written', flush=True)
+time.sleep(120)
+"""
+
+
+def test_a_file_still_being_written_is_told_from_one_whose_writer_was_killed(tmp_path, capsys):
+    path = tmp_path / 'open.mcap'
+    writer = subprocess.Popen([sys.executable, '-c', WRITER, str(path),
+                               joint_state((0.1, 0.2), frame_id='g').hex()],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert writer.stdout.readline() == 'written\n'
+        assert mcap_io.being_written(path) is True
+        code, out, err = call(capsys, '--summary', path)
+        assert (code, out) == (1, '')
+        assert err == (f'replay: error: {path}: still being written (the recorder has not '
+                       'closed it; try again or use --recover)\n')
+    finally:
+        writer.kill()                       # as SIGKILL leaves it: no summary, no footer
+        writer.wait(timeout=60)
+    assert mcap_io.being_written(path) is False
+    code, out, err = call(capsys, '--summary', path)
+    assert code == 1 and err == (f'replay: error: {path}: truncated MCAP file (no footer): '
+                                 'the writer was stopped before closing it\n')
+    code, out, err = call(capsys, path, '--recover', tmp_path / 'back.mcap')
+    assert (code, out.strip()) == (0, f'recovered 3 messages into {tmp_path / "back.mcap"}')
+
+
+def test_a_writer_in_this_process_holds_its_file_until_it_closes_it(tmp_path):
+    path = tmp_path / 'run.mcap'
+    with mcap_io.BagWriter(path) as writer:
+        writer.write('/twolink/goal', 'sensor_msgs/msg/JointState', 1, joint_state((0.0, 0.0)))
+        writer.flush()
+        with pytest.raises(mcap_io.McapFileError, match='still being written'):
+            mcap_io.check_file(path)
+    assert mcap_io.being_written(path) is False
+    mcap_io.check_file(path)                # closed: complete
+
+
+def test_an_unknown_topic_is_an_error_that_names_the_file_s_topics(tmp_path, capsys):
+    path = write_run(tmp_path / 'run.mcap', goal_id='t')
+    topics = ', '.join(sorted(mcap_io.read_topics(path)))
+    for topic in ('/nope', 'nope', '/twolink/goals'):
+        code, out, err = call(capsys, path, '--topic', '/twolink/goal', '--topic', topic)
+        assert (code, out) == (2, '')
+        assert err.startswith(f"replay: error: {path} has no topic '{topic}'")
+        assert err.endswith(f'; its topics: {topics}\n') and len(err.splitlines()) == 1
+    # without its slash a name is resolved as ROS resolves it: in the root namespace, or in
+    # the one --ros-args gives
+    assert replay.resolve_topics(path, ['twolink/goal', '/clock']) == ['/twolink/goal', '/clock']
+    left = write_run(tmp_path / 'left.mcap', namespace='/left')
+    assert replay.resolve_topics(left, ['twolink/goal'], ['-r', '__ns:=/left']) == [
+        '/left/twolink/goal']
+    with pytest.raises(CommandError, match=r"no topic 'twolink/goal' \(/twolink/goal\)"):
+        replay.resolve_topics(left, ['twolink/goal'])
