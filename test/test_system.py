@@ -87,8 +87,10 @@ def test_reachable_goal_is_planned_executed_and_reached(system, displacement, re
     assert list(trajectory.joint_names) == ['joint1', 'joint2']
     times = point_times(trajectory)
     assert times[0] == 0.0 and np.all(np.diff(times) > 0)
-    assert times[-1] == pytest.approx(expected.plan.T, abs=1e-9)
-    switches = [*expected.plan.switching_times['M1'], *expected.plan.switching_times['M2']]
+    # the points of the plan the server made, from the start it measured (the test's
+    # own reading of the arm at rest may differ from it by the arm's drift, 1e-6 rad)
+    assert times[-1] == pytest.approx(record['planned_T'], abs=1e-9)
+    switches = [*record['switching_times']['M1'], *record['switching_times']['M2']]
     for s in switches:
         assert np.abs(times - s).min() < 1e-9           # a point at every switching
     assert np.diff(times).max() <= SAMPLE_PERIOD + 1e-9   # and every sample period
