@@ -16,8 +16,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-from twolink_reach_ros.control import router
-from twolink_reach_ros.recording import cdr
+from twolink_reach_ros.recording import cdr, router
 from visualization_msgs.msg import Marker, MarkerArray
 
 

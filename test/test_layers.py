@@ -5,11 +5,13 @@ core -> control -> recording -> viz -> ros -> apps: a module imports only
 modules of its own layer or of the layers before it, no import runs in a
 cycle, and nothing before ``ros/`` imports rclpy (or any other ROS client
 library), so that the mathematics and the nodes' decisions run and are
-tested without ROS.
+tested without ROS. docs/design.md's table of modules names each one in its
+folder.
 """
 
 import ast
 from pathlib import Path
+import re
 
 PACKAGE = Path(__file__).resolve().parents[1] / 'twolink_reach_ros'
 LAYERS = ('core', 'control', 'recording', 'viz', 'ros', 'apps')
@@ -104,3 +106,21 @@ def test_the_checks_see_a_wrong_import(tmp_path):
     path = tmp_path / 'late.py'
     path.write_text('def f():\n    from twolink_reach_ros.apps import cli\n    import rclpy\n')
     assert _imports(path) == ['twolink_reach_ros.apps', 'twolink_reach_ros.apps.cli', 'rclpy']
+
+
+def test_the_design_notes_name_every_module_in_its_folder():
+    """docs/design.md's table of modules says where each one lives (a moved module, too)."""
+    table = {}
+    folder = None
+    text = (PACKAGE.parent / 'docs' / 'design.md').read_text(encoding='utf-8')
+    for line in text.split('## Layers as folders', 1)[1].splitlines():
+        cells = [cell.strip() for cell in line.split('|')[1:-1]]
+        if len(cells) != 3 or cells[1] in ('module', '---'):
+            continue
+        named = re.match(r'`(\w+)/`', cells[0])
+        folder = named.group(1) if named else folder
+        for module in re.findall(r'`(\w+)\.py`', cells[1]):
+            table.setdefault(module, []).append(folder)
+    modules = {path.stem: [layer] for layer in LAYERS
+               for path in sorted((PACKAGE / layer).glob('*.py')) if path.stem != '__init__'}
+    assert table == modules

@@ -16,7 +16,7 @@ import random
 
 from hypothesis import given, settings, strategies as st
 import pytest
-from twolink_reach_ros.control import router as rt
+from twolink_reach_ros.recording import router as rt
 
 MS = 1_000_000
 S = 1_000_000_000

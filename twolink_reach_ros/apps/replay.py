@@ -51,9 +51,8 @@ import time
 from mcap.records import Header, Message
 from mcap.stream_reader import StreamReader
 
-from twolink_reach_ros.control import router
 from twolink_reach_ros.core.conventions import to_paper
-from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording import mcap_io, router
 from twolink_reach_ros.recording.rosbag2_format import message_class, parse_qos_yaml
 from twolink_reach_ros.recording.run_file import read_run
 

@@ -1,5 +1,5 @@
 """
-The nodes' decisions, without ROS: server, simulator, recording router, names and parameters.
+The nodes' decisions, without ROS: server, simulator, names and parameters.
 
 Imports only :mod:`twolink_reach_ros.core`.
 """

@@ -19,10 +19,10 @@ file is cut and read by the same rules.
 import json
 import struct
 
-from twolink_reach_ros.control import router
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
                                               STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES,
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
+from twolink_reach_ros.recording import router
 
 #: The encapsulation header before the payload.
 ENCAPSULATION = 4

@@ -42,10 +42,9 @@ import json
 import os
 from pathlib import Path
 
-from twolink_reach_ros.control import router
 from twolink_reach_ros.control.goals import short_id
 from twolink_reach_ros.control.topics import TOPIC_TYPES
-from twolink_reach_ros.recording import cdr, mcap_io
+from twolink_reach_ros.recording import cdr, mcap_io, router
 
 NS = 1_000_000_000
 #: The longest wall time between two looks at the chunks and timeouts [s].

@@ -27,12 +27,11 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from twolink_reach_ros.control import router
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, JOINT_STATES_TOPIC, RESULT_TOPIC,
                                               role_of, STATUS_TOPIC, TRAJECTORY_TOPIC,
                                               VERDICT_TOPIC)
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
-from twolink_reach_ros.recording import cdr, mcap_io
+from twolink_reach_ros.recording import cdr, mcap_io, router
 
 NS = 1_000_000_000
 
