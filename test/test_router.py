@@ -971,3 +971,110 @@ def test_the_state_at_moving_joins_a_run_whose_verdict_came_after_it():
     assert sorted(h.items(run)) == sorted(['verdict', 'trajectory', 'moving', 'done', 'result']
                                           + at_start + moving)
     assert sorted(h.outside()) == sorted(rest)
+
+
+# -- a burst of goals, time passing as the recorder lets it ---------------------------
+
+#: The recorder's timing with its default parameters (recorder_core.timing).
+RECORDER_SECONDS = {'close_delay': 0.5, 'hold': 0.1, 'outside_hold': 0.25,
+                    'verdict_timeout': 3.0, 'max_run': 600.0}
+
+
+def burst(goals, accepted=0.1, seed=0):
+    """
+    Return the events of a burst of goals, each with whether it ends its batch, and the truth.
+
+    As the recorder's burst in bench/bench_recording.py (the server refuses
+    to queue, the goals are at the arm's rest position): ``goals`` goals
+    with ids of their own, 0.1 ms apart, received in batches of 100; the
+    server answers them in order 1 ms apart, most refused (a verdict
+    without trajectory, a 'rejected' result), a share ``accepted`` with a
+    zero-length motion (trajectory, "moving" and "done" at one stamp, on the
+    10 ms grid, and the result), the answers of 10 ms in a batch. The arm
+    publishes a joint state every 10 ms of its clock (the receive time), each
+    in a batch of its own, and time passes every 50 ms. The truth: {goal id:
+    its items}, a joint state to the oldest run whose motion has its stamp;
+    the rest are outside.
+    """
+    rng = random.Random(seed)
+    timed = []                          # (receive time, order, event, batch key)
+    truth = {}
+    windows = {}                        # stamp -> the goal ids moving at it, oldest first
+    for i in range(goals):
+        goal_id = f'b{i}'
+        now = i * 100_000
+        timed.append((now, len(timed), rt.Goal(now, goal_id, f'goal:{i}'), ('goal', i // 100)))
+        truth[goal_id] = [f'goal:{i}']
+    answered_ns = 1 * S
+    for i in range(goals):
+        goal_id = f'b{i}'
+        now = answered_ns + i * MS
+        key = ('answer', now // (10 * MS))
+        moves = rng.random() < accepted
+        answer = [rt.Verdict(now, goal_id, moves, f'verdict:{i}')]
+        if moves:
+            stamp = (now // (10 * MS) + 2) * 10 * MS
+            answer += [rt.Trajectory(now + 1, goal_id, 0, f'trajectory:{i}'),
+                       rt.Status(now + 2, goal_id, 'moving', stamp, f'moving:{i}'),
+                       rt.Status(now + 3, goal_id, 'done', stamp, f'done:{i}'),
+                       rt.Result(now + 4, goal_id, 'succeeded', stamp, stamp, f'result:{i}')]
+            windows.setdefault(stamp, []).append(goal_id)
+        else:
+            answer.append(rt.Result(now + 1, goal_id, 'rejected', None, None, f'result:{i}'))
+        for event in answer:
+            timed.append((event.now_ns, len(timed), event, key))
+            truth[goal_id].append(event.item)
+    end = answered_ns + goals * MS + 1 * S
+    for stamp in range(0, end, 10 * MS):
+        item = f'{JS}@{stamp}'
+        timed.append((stamp + 1 * MS, len(timed), rt.Stream(stamp + 1 * MS, JS, stamp, item),
+                      ('stream', stamp)))
+        if stamp in windows:
+            truth[windows[stamp][0]].append(item)
+    for tick in range(0, end + 5 * S, 50 * MS):
+        timed.append((tick, len(timed), rt.Tick(tick), ('tick', tick)))
+    timed.sort(key=lambda t: (t[0], t[1]))
+    events = [(event, i + 1 == len(timed) or timed[i + 1][3] != key)
+              for i, (_, _, event, key) in enumerate(timed)]
+    return events, truth
+
+
+#: As recorder_core: within a batch time passes every 10 ms of receive time at least,
+#: and no more often than 10 us per open run.
+ADVANCE_NS = 10 * MS
+ADVANCE_PER_RUN_NS = 10_000
+
+
+def route_as_recorder(router, events):
+    """Route (event, ends its batch) as the recorder does; return the actions and the end."""
+    actions = []
+    advanced = 0
+    for event, last in events:
+        spacing = ADVANCE_PER_RUN_NS * len(router.runs)
+        advance = ((last and spacing <= ADVANCE_NS)
+                   or event.now_ns - advanced >= max(ADVANCE_NS, spacing))
+        if advance:
+            advanced = event.now_ns
+        if event.kind != 'tick' or advance:
+            actions += router.handle(event, advance)
+    return actions + router.finish(events[-1][0].now_ns)
+
+
+def test_a_burst_of_goals_answered_in_order_gives_each_goal_its_run():
+    events, truth = burst(600, accepted=0.2)
+    router = rt.Router(rt.with_times(rt.Settings(), **RECORDER_SECONDS))
+    actions = route_as_recorder(router, events)
+    items = [event.item for event, _ in events if event.kind != 'tick']
+    check_invariants(actions, items, router.count)
+    written = defaultdict(list)
+    for action in actions:
+        if isinstance(action, rt.Write):
+            written[action.run.label].append(action.item)
+    assert {goal_id: sorted(items) for goal_id, items in written.items()} == {
+        goal_id: sorted(items) for goal_id, items in truth.items()}
+    # a refused goal's run ends at its verdict, or at its result when both came before
+    # time passed (in one batch)
+    ends = {a.run.label: a.reason for a in actions if isinstance(a, rt.Close)}
+    assert len(ends) == 600
+    assert all(ends[goal_id] == 'done' if any(i.startswith('done') for i in items)
+               else ends[goal_id] in ('verdict', 'rejected') for goal_id, items in truth.items())
