@@ -97,7 +97,7 @@ def test_the_events_of_the_topics_carry_what_routing_needs():
     assert goal == router.Goal(5, 'g7', 'item', (0.8, 0.2))
     verdict = cdr.event_of('twolink/verdict', serialize_message(String(data=json.dumps(
         {'goal_id': 'g7', 'trajectory': True, 'target': [0.8, 0.2]}))), 6)
-    assert verdict == router.Verdict(6, 'g7', True, None, [0.8, 0.2])
+    assert verdict == router.Verdict(6, 'g7', True, None, (0.8, 0.2))
     status = cdr.event_of('twolink/status', serialize_message(String(data=json.dumps(
         {'goal_id': 'g7', 'state': 'moving', 'stamp_ns': 99}))), 7)
     assert status == router.Status(7, 'g7', 'moving', 99)
@@ -105,6 +105,19 @@ def test_the_events_of_the_topics_carry_what_routing_needs():
         {'goal_id': 'g7', 'outcome': 'succeeded', 'start_stamp_ns': 1,
          'end_stamp_ns': 2}))), 8)
     assert result == router.Result(8, 'g7', 'succeeded', 1, 2)
+    # JSON numbers that are no stamps, a target that is no list of numbers
+    odd = cdr.event_of('twolink/status', serialize_message(String(data=json.dumps(
+        {'goal_id': 'g7', 'state': 'done', 'stamp_ns': 1.5e9}))), 7)
+    assert odd.stamp_ns == 1_500_000_000
+    for stamp in (True, 'x', None, [1]):
+        odd = cdr.event_of('twolink/result', serialize_message(String(data=json.dumps(
+            {'goal_id': 'g7', 'outcome': 'succeeded', 'start_stamp_ns': stamp,
+             'end_stamp_ns': 3}))), 8)
+        assert (odd.start_stamp_ns, odd.end_stamp_ns) == (None, 3)
+    for target, read in ((['0.5', 1], (0.5, 1.0)), (['x', 1], ()), ([[1]], ()), ('x', None)):
+        odd = cdr.event_of('twolink/verdict', serialize_message(String(data=json.dumps(
+            {'goal_id': 'g7', 'target': target}))), 6)
+        assert odd.target == read
     # a verdict that is not JSON: no goal id, so the router keeps it outside every run
     broken = cdr.event_of('twolink/verdict', serialize_message(String(data='{nope')), 9)
     assert broken.goal_id is None

@@ -18,6 +18,7 @@ file is cut and read by the same rules.
 
 import json
 import struct
+from typing import Optional
 
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
                                               STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES,
@@ -137,14 +138,36 @@ def _id(values):
     return None if goal_id is None else str(goal_id)
 
 
-def event_of(role, data, now_ns, item=None):
+def json_stamp(value: object) -> Optional[int]:
+    """Return a JSON field as a stamp (integer ns), or None when it is no finite number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    if value != value or value in (float('inf'), float('-inf')):
+        return None
+    return int(value)
+
+
+def json_target(value: object) -> Optional[tuple[float, ...]]:
+    """Return a verdict's target as numbers: None when it is no list, () when not numbers."""
+    if not isinstance(value, list):
+        return None
+    try:
+        return tuple(float(x) for x in value)
+    except (TypeError, ValueError, OverflowError):
+        return ()
+
+
+def event_of(role: str, data: bytes, now_ns: int,
+             item: object = None) -> Optional[router.Event]:
     """
     Return the router event of the CDR bytes ``data`` of a topic role, or None.
 
     A verdict, status or result whose JSON cannot be read becomes an event
     without goal id, a stream message without a readable stamp one without
-    stamp: the router puts them outside every run. None for a goal or a
-    trajectory whose bytes cannot be read (the recorder keeps it outside too).
+    stamp: the router puts them outside every run. A JSON stamp that is no
+    finite number is None, a verdict's target that is no list of numbers ().
+    None for a goal or a trajectory whose bytes cannot be read (the recorder
+    keeps it outside too).
     """
     if role in STREAM_TOPICS:
         return router.Stream(now_ns, role, stream_stamp(TOPIC_TYPES[role], data), item)
@@ -171,12 +194,11 @@ def event_of(role, data, now_ns, item=None):
     values = _record(data)
     goal_id = _id(values)
     if role == VERDICT_TOPIC:
-        target = values.get('target')
         return router.Verdict(now_ns, goal_id, bool(values.get('trajectory')), item,
-                              target if isinstance(target, list) else None,
-                              bool(values.get('stream')))
+                              json_target(values.get('target')), bool(values.get('stream')))
     if role == STATUS_TOPIC:
         return router.Status(now_ns, goal_id, str(values.get('state', '')),
-                             values.get('stamp_ns'), item)
+                             json_stamp(values.get('stamp_ns')), item)
     return router.Result(now_ns, goal_id, str(values.get('outcome', '')),
-                         values.get('start_stamp_ns'), values.get('end_stamp_ns'), item)
+                         json_stamp(values.get('start_stamp_ns')),
+                         json_stamp(values.get('end_stamp_ns')), item)

@@ -1,113 +1,38 @@
 """
-The runs of a recording: which message belongs to which goal's run (pure: no ROS, no files).
+Which recorded message belongs to which goal's run (pure: no ROS, no files).
 
-The recorder and ``replay --summary`` both feed messages through a
-:class:`Router`, so a file is cut and read by the same rules. Events go in,
-each with ``now_ns`` (when it was received, integer ns: the recorder's wall
-clock, or a file's log time) and an opaque ``item`` (what to write); actions
-come out::
+The recorder and every reader of its files (:mod:`run_file`, so ``replay``
+and the run pictures) feed messages through a :class:`Router`, so a file is
+cut and read by the same rules. Events go in, each with ``now_ns`` (when it
+was received: the recorder's wall clock, or a file's log time) and an
+opaque ``item`` (what to write); actions come out::
 
     router = Router(Settings(close_delay_ns=500_000_000))
     for action in router.handle(Goal(now_ns, 'g1', item)):
-        ...     # Open(run), Write(run, item, now_ns, flush), Close(run, reason),
-                # Outside(item, kind, reason)
+        ...     # Open(run), Write(run, item, now_ns, flush, kind), Close(run, reason),
+                # Outside(item, kind, reason, goal_id)
 
-Events: :class:`Goal`, :class:`Verdict`, :class:`Trajectory`,
-:class:`Status`, :class:`Result` (the event messages, found by goal id),
-:class:`Stream` (joint states, clock, markers: found by their stamp) and
-:class:`Tick` (time passes); :meth:`Router.finish` ends everything, and
-:meth:`Router.release` writes the stream messages held for a run at once
-(its file is closing a chunk). Every
-item handed in comes out exactly once, in a Write or an Outside; every run
-opened is closed. Stamps are integer nanoseconds of the arm's clock.
+:meth:`Router.finish` ends everything, :meth:`Router.release` writes at once
+the stream messages held for a run (its file closes a chunk). Every item
+handed in comes out once, in a Write or an Outside; every run opened is
+closed. Stamps are integer nanoseconds of the arm's clock.
 
-The rules:
+Nothing on the wire ties one goal's messages together, so the router infers
+the runs (docs/design.md says why and what the wire gives it). Each rule is
+a function of this module with a test of the same name in
+test/test_router.py, and docs/recordings.md says them in words:
 
-1. Whichever message first names a goal id that no open run has opens a
-   run of that id (numbered in opening order): a goal, a verdict (it carries
-   the target and the start), a trajectory, a status or a result. So the
-   recorder keeps a run whose goal message it missed (DDS discovery is not
-   symmetric: a goal sent before the recorder knew its sender is lost to the
-   recorder alone), and a stop (``stop-N``, no goal message) is a run of its
-   own. A goal message joins the oldest open run of its id that lacks one
-   and whose verdict, if any came, gives the goal's positions as its target
-   (the topics are not ordered against each other, and a goal resent by DDS
-   can come after its verdict and result); otherwise it starts a run of its
-   own. A run whose
-   goal never came says so (``goal_received`` false). A goal without id
-   (header.frame_id empty) waits for the id its verdict gives (the server
-   makes ``goal-N``), or joins a run of such an id that lacks its goal and
-   whose verdict gives the goal's positions as its target.
-2. A verdict, trajectory, status or result belongs to the OLDEST open run of
-   its goal id that lacks it: a verdict to one without a verdict (else to
-   the oldest run without an id and without a verdict), a trajectory to one
-   without a trajectory, a "moving" to one without "moving" and without an
-   end status, a "done", "preempted" or "aborted" to one without such a
-   status, a result to one without a result (never to a run whose verdict
-   said that no trajectory follows, see below, unless the result is
-   ``rejected``, which only such a run gets). A verdict that no run lacks
-   opens a run at once (a verdict is never a correction: its goal joins the
-   run). Another event message of an id that open runs have, none of which
-   lacks it, waits ``hold_ns`` for its run to appear (a younger goal of that
-   id may be on its way), and a later result or end status of that id waits
-   behind it (the end of a corrected motion comes after its correction);
-   then a trajectory or "moving" is a correction of the youngest run of its
-   id still without a result (a run that ended at "done" is open again: its
-   window goes on to the next end status), a result goes to a run without
-   motion, and anything else opens a run of its own (rule 1). Only a
-   message without a readable goal id is outside any run.
-3. A run's motion window in the arm's clock: it starts at the "moving"
-   status stamp, else at the trajectory's non-zero header.stamp, else at the
-   result's start_stamp_ns; it ends at the "done"/"preempted"/"aborted"
-   status stamp, else at the result's end_stamp_ns, and never later than the
-   start of the next younger motion when no run between them may still move
-   (the arm moves one motion at a time: a preempting trajectory stamped t_s
-   ends the preempted window at t_s).
-4. A stream message belongs to the oldest run whose window holds its stamp
-   (ends included, so a boundary state goes to the run that ends there). It
-   is written at once when that window's end is known; into a window still
-   open at its end it is written after ``hold_ns`` (the status that would
-   end the window earlier can be on its way). A message no window holds is
-   buffered (at most ``max_buffered``) while a run whose start is not known
-   yet (or known only from its trajectory's stamp, which "moving" overrules)
-   could take it: one whose goal came before the stamp's time (``hold_ns``
-   of lateness allowed); otherwise, after ``outside_hold_ns`` (at least
-   ``hold_ns``: a run whose goal the recorder missed opens with its
-   verdict, which can come after the arm's state at its "moving" stamp),
-   it is outside any run. Arrival order and log time never decide where a
-   stream message goes.
-5. A run ends at its terminal status or result, at its verdict when no
-   trajectory follows, when a younger run's motion starts before it has
-   started one ("superseded"), or when the arm's clock reaches the start of
-   a younger run's motion. It is closed ``close_delay_ns`` after it ended,
-   not before it has its verdict and its result (the server answers every
-   goal with both, a refused one too; a backlogged server's verdict can come
-   after the statuses of the motion it started) and, once "moving" came,
-   its end status (unless a younger run got a status: the arm sends them in
-   order), unless ``verdict_timeout_ns`` has passed since it ended,
-   since its verdict came and since the latest message of the node that
-   owes the rest: for a verdict the server's while it still answers older
-   goals (a burst), for a result the server's, for an end status the arm's
-   latest status (behind a burst a writer whose slowest reader is behind is
-   held back for seconds while the others go on), and not before every
-   stream topic has delivered a stamp past its end
-   (a topic silent for ``close_delay_ns`` is not waited for): a stream that
-   lags behind the statuses (a fast simulator: seconds at
-   real_time_factor 0) is waited for, so a run never waits past its
-   motion's end, as the stream shows it, plus ``close_delay_ns``. A run with no
-   verdict and nothing else after ``verdict_timeout_ns`` is closed
-   ("no-verdict"), counted from its goal, or from the server's latest
-   message (verdict, trajectory or result) while it is still answering older
-   goals (it answers in order: a burst is answered over seconds); a run open for ``max_run_ns``
-   is closed too ("max-duration").
-6. A streamed target (twolink/target) is one run: the verdict that starts
-   it (``stream`` true) opens it; its targets, every trajectory (each new
-   target's, no hold), its later
-   verdicts (a refused target, accepted again) and its statuses go to the
-   youngest run of its id that has no result yet; the first targets wait
-   ``hold_ns`` for that verdict, and a target no such run takes (held after
-   the stream's result) is outside. More end statuses of a run that has
-   one (the trajectories in flight, each refused) stay in it.
+- a message joins a run: :func:`join_oldest_lacking`,
+  :func:`join_run_lacking_its_goal`, :func:`match_goal_without_id`,
+  :func:`merge_late_goal`, :func:`join_live_stream`;
+- or it waits, then corrects a run or opens one: :func:`wait_for_younger_run`,
+  :func:`wait_behind_correction`, :func:`correct_youngest`;
+- a stream message goes by its stamp: :func:`decide_stream`;
+- a run ends and closes: :func:`end_windows`, :func:`complete_or_overdue`,
+  :func:`streams_passed`, or is given up: :func:`waited_for_verdict`,
+  :func:`give_up`.
+
+A :class:`Run` is the state of one run; only its own methods change it.
 """
 
 from bisect import bisect_right
@@ -115,9 +40,9 @@ from collections import Counter, deque
 from dataclasses import dataclass, replace
 from itertools import accumulate
 import re
+from typing import Any, ClassVar, Final, Iterable, Literal, Optional, Sequence, Union
 
-#: The id the server gives a goal without one (``goal-N``): a goal without id joins a
-#: run of such an id that its verdict opened (rule 1).
+#: The id the server gives a goal without one (``goal-N``).
 SERVER_NAMED = re.compile(r'goal-[0-9]+')
 #: A timeout that never expires (``replay --summary`` reads a whole file so).
 NEVER = float('inf')
@@ -148,17 +73,13 @@ PATIENT = Settings(verdict_timeout_ns=NEVER, close_delay_ns=NEVER, max_run_ns=NE
 
 @dataclass(frozen=True)
 class Goal:
-    """
-    A goal message; ``frame_id`` is its id, or '' when the server names it.
-
-    ``target``: its positions (message order), or None when unread.
-    """
+    """A goal message: ``frame_id`` its id ('' when the server names it), its positions."""
 
     now_ns: int
     frame_id: str
     item: object = None
-    target: object = None
-    kind = 'goal'
+    target: Optional[tuple[float, ...]] = None      # message order; None when unread
+    kind: ClassVar[str] = 'goal'
 
 
 @dataclass(frozen=True)
@@ -166,27 +87,28 @@ class Verdict:
     """
     A verdict: its goal id (None when unreadable); ``trajectory``: one follows.
 
-    ``target``: the goal's target as the verdict gives it (joint order), or
-    None; ``stream``: a verdict of a streamed target (rule 6).
+    ``target``: the goal's target as the verdict gives it (joint order), ()
+    when it gives one that is no list of numbers, None when it gives none;
+    ``stream``: a verdict of a streamed target.
     """
 
     now_ns: int
-    goal_id: object
+    goal_id: Optional[str]
     trajectory: bool = True
     item: object = None
-    target: object = None
+    target: Optional[tuple[float, ...]] = None
     stream: bool = False
-    kind = 'verdict'
+    kind: ClassVar[str] = 'verdict'
 
 
 @dataclass(frozen=True)
 class Target:
-    """A streamed target (twolink/target): its stream id (header.frame_id), rule 6."""
+    """A streamed target (twolink/target): its stream id (header.frame_id)."""
 
     now_ns: int
-    goal_id: object
+    goal_id: Optional[str]
     item: object = None
-    kind = 'target'
+    kind: ClassVar[str] = 'target'
 
 
 @dataclass(frozen=True)
@@ -194,10 +116,10 @@ class Trajectory:
     """A trajectory: its goal id (header.frame_id) and header.stamp (0: starts on receipt)."""
 
     now_ns: int
-    goal_id: object
+    goal_id: Optional[str]
     stamp_ns: int = 0
     item: object = None
-    kind = 'trajectory'
+    kind: ClassVar[str] = 'trajectory'
 
 
 @dataclass(frozen=True)
@@ -205,11 +127,11 @@ class Status:
     """A simulator status: goal id, state, stamp_ns (None when missing)."""
 
     now_ns: int
-    goal_id: object
+    goal_id: Optional[str]
     state: str
-    stamp_ns: object = None
+    stamp_ns: Optional[int] = None
     item: object = None
-    kind = 'status'
+    kind: ClassVar[str] = 'status'
 
 
 @dataclass(frozen=True)
@@ -217,12 +139,12 @@ class Result:
     """A server result: goal id, outcome, start_stamp_ns and end_stamp_ns (None when unknown)."""
 
     now_ns: int
-    goal_id: object
+    goal_id: Optional[str]
     outcome: str
-    start_stamp_ns: object = None
-    end_stamp_ns: object = None
+    start_stamp_ns: Optional[int] = None
+    end_stamp_ns: Optional[int] = None
     item: object = None
-    kind = 'result'
+    kind: ClassVar[str] = 'result'
 
 
 @dataclass(frozen=True)
@@ -231,9 +153,9 @@ class Stream:
 
     now_ns: int
     topic: str
-    stamp_ns: object
+    stamp_ns: Optional[int]
     item: object = None
-    kind = 'stream'
+    kind: ClassVar[str] = 'stream'
 
 
 @dataclass(frozen=True)
@@ -241,7 +163,12 @@ class Tick:
     """Time passes (timeouts, held messages)."""
 
     now_ns: int
-    kind = 'tick'
+    kind: ClassVar[str] = 'tick'
+
+
+#: The messages that name their goal id (found by it).
+EventMessage = Union[Verdict, Target, Trajectory, Status, Result]
+Event = Union[Goal, EventMessage, Stream, Tick]
 
 
 # -- actions --------------------------------------------------------------------
@@ -250,14 +177,14 @@ class Tick:
 class Open:
     """Create the run's file (``run.label`` names it)."""
 
-    run: object
+    run: 'Run'
 
 
 @dataclass(frozen=True)
 class Write:
     """Write ``item`` (received at ``now_ns``) into the run's file; ``flush``: close the chunk."""
 
-    run: object
+    run: 'Run'
     item: object
     now_ns: int
     flush: bool
@@ -268,7 +195,7 @@ class Write:
 class Close:
     """Close the run's file; ``reason`` is what ended the run."""
 
-    run: object
+    run: 'Run'
     reason: str
 
 
@@ -279,109 +206,542 @@ class Outside:
     item: object
     kind: str
     reason: str
-    goal_id: object = None
+    goal_id: Optional[str] = None
 
+
+Action = Union[Open, Write, Close, Outside]
+
+
+# -- a run ------------------------------------------------------------------------
 
 class Run:
-    """What the router knows of one goal's run (read its attributes, never set them)."""
+    """
+    What the router knows of one goal's run: read its attributes, only its methods change them.
 
-    def __init__(self, number, frame_id, opened_ns, floor_ns, goal_received=True):
-        self.number = number
+    The motion window, in the arm's clock, is [``start_ns``, ``end_ns``].
+    """
+
+    __slots__ = ('number', 'frame_id', 'goal_id', 'opened_ns', 'floor_ns', 'goal_target',
+                 'goal_received', 'stream', 'target', 'verdict', 'verdict_ns', 'motion',
+                 'trajectories', 'trajectory_ns', 'moving', 'moving_ns', 'terminal',
+                 'terminal_ns', 'result', 'result_start_ns', 'result_end_ns', 'superseded_ns',
+                 'ended_ns', 'end', 'is_open', 'closed', 'early')
+
+    def __init__(self, number: int, frame_id: str, opened_ns: int, floor_ns: Optional[int],
+                 goal_received: bool = True,
+                 goal_target: Optional[tuple[float, ...]] = None) -> None:
+        # who it is
+        self.number = number                # in opening order
         self.frame_id = frame_id
-        self.goal_id = frame_id or None
-        self.goal_received = goal_received  # its goal message came (rule 1)
-        self.stream = False                 # a streamed target's run (rule 6)
-        self.target = None                  # the target its verdict gives
-        self.goal_target = None             # the positions of its goal message
+        self.goal_id: Optional[str] = frame_id or None      # None: its verdict names it
         self.opened_ns = opened_ns          # receive time of its first message
         self.floor_ns = floor_ns            # its motion starts later (Router._floor)
-        self.is_open = False                # Open emitted
-        self.closed = False
+        self.goal_target = goal_target      # the positions of its goal message
+        # what it got
+        self.goal_received = goal_received
+        self.stream = False                 # a streamed target's run
+        self.target: Optional[tuple[float, ...]] = None     # the target its verdict gives
         self.verdict = False
         self.verdict_ns = 0                 # when its verdict came
-        self.motion = None                  # from the verdict: a trajectory follows (or not)
+        self.motion: Optional[bool] = None  # from the verdict: a trajectory follows (or not)
         self.trajectories = 0
+        self.trajectory_ns: Optional[int] = None
         self.moving = False
-        self.moving_ns = None
-        self.trajectory_ns = None
-        self.result = None                  # the result's outcome
-        self.result_start_ns = None
-        self.result_end_ns = None
-        self.terminal = None                # 'done', 'preempted' or 'aborted'
-        self.terminal_ns = None
-        self.superseded_ns = None           # start of a younger run's motion
-        self.ended_ns = None                # receive time when the run ended
-        self.end = None                     # what ended it
-        self.written = Counter()            # kind -> messages written
-        self.early = []                     # writes before Open
+        self.moving_ns: Optional[int] = None
+        self.terminal: Optional[str] = None         # 'done', 'preempted' or 'aborted'
+        self.terminal_ns: Optional[int] = None
+        self.result: Optional[str] = None           # the result's outcome
+        self.result_start_ns: Optional[int] = None
+        self.result_end_ns: Optional[int] = None
+        # how it ends
+        self.superseded_ns: Optional[int] = None    # start of a younger run's motion
+        self.ended_ns: Optional[int] = None         # receive time when the run ended
+        self.end: Optional[str] = None              # what ended it
+        # its file
+        self.is_open = False                # Open emitted
+        self.closed = False
+        self.early: list[Write] = []        # writes before Open
 
     @property
-    def label(self):
+    def label(self) -> str:
         """Return the run's goal id, or its frame_id, or ``unnamed-N``."""
         return self.goal_id or self.frame_id or f'unnamed-{self.number}'
 
     @property
-    def start_ns(self):
-        """Start of the motion window (arm's clock, ns), or None while unknown."""
+    def start_ns(self) -> Optional[int]:
+        """Start of the motion window: "moving", else the trajectory's stamp, else the result's."""
         for value in (self.moving_ns, self.trajectory_ns, self.result_start_ns):
             if value is not None:
                 return value
         return None
 
     @property
-    def end_ns(self):
-        """End of the motion window (arm's clock, ns), or None while unknown."""
+    def end_ns(self) -> Optional[int]:
+        """End of the motion window: its end status, else its result, or a younger start."""
         own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
         ends = [v for v in (own, self.superseded_ns) if v is not None]
         return min(ends) if ends else None
 
     @property
-    def outcome(self):
+    def outcome(self) -> Optional[str]:
         """Return the result's outcome, else the one of the terminal status, else None."""
-        return self.result or OUTCOME_OF_STATE.get(self.terminal)
+        return self.result or OUTCOME_OF_STATE.get(self.terminal or '')
 
     @property
-    def untouched(self):
+    def untouched(self) -> bool:
         """Tell whether nothing but the goal arrived yet (the verdict timeout applies)."""
         return not (self.verdict or self.trajectories or self.moving or self.terminal
                     or self.result is not None)
 
-    def __repr__(self):
+    def may_move(self) -> bool:
+        """Tell whether a run without a known start may still have a motion."""
+        return (self.motion is not False and self.terminal != 'aborted'
+                and (self.ended_ns is None or self.trajectories > 0))
+
+    def may_go_on(self) -> bool:
+        """Tell whether a run that has moved can take a correction: no result, no other end."""
+        return (self.result is None and not self.closed
+                and (self.ended_ns is None or self.end == 'done'))
+
+    # what it gets
+
+    def take(self, event: EventMessage) -> None:
+        """Take the message it lacked (:func:`join_oldest_lacking` found it)."""
+        if isinstance(event, Verdict):
+            self.verdict = True
+            self.verdict_ns = event.now_ns
+            self.motion = event.trajectory
+            self.target = event.target
+            self.stream = event.stream
+        elif isinstance(event, Trajectory):
+            self._take_trajectory(event.stamp_ns)
+        elif isinstance(event, Status):
+            if event.state == 'moving':
+                self.moving_ns = event.stamp_ns
+                self.moving = True
+            elif event.state in TERMINAL_STATES:
+                self.terminal = event.state
+                self.terminal_ns = event.stamp_ns
+                if self.end == 'superseded':        # its own word on how it ended
+                    self.end = event.state
+        elif isinstance(event, Result):
+            self.take_result(event)
+
+    def take_another(self, event: EventMessage) -> None:
+        """Take one more of a kind it has: a stream's, or a correction (its window goes on)."""
+        if isinstance(event, Target):
+            self.goal_received = True       # a stream's targets stand for its goal
+        elif isinstance(event, Trajectory):
+            self.resume()
+            self._take_trajectory(event.stamp_ns)
+        elif isinstance(event, Status):
+            if event.state == 'moving':
+                self.resume()
+                self.moving = True
+        elif isinstance(event, Result):
+            self.take_result(event)
+
+    def _take_trajectory(self, stamp_ns: int) -> None:
+        if not self.trajectories and stamp_ns:
+            self.trajectory_ns = stamp_ns
+        self.trajectories += 1
+
+    def take_result(self, event: Result) -> None:
+        """Take its result: the outcome and, for a motion, the window it gives."""
+        self.result = event.outcome
+        if self.motion is not False:
+            self.result_start_ns = event.start_stamp_ns
+            self.result_end_ns = event.end_stamp_ns
+        if self.end == 'superseded':
+            self.end = self.result
+
+    def take_goal(self) -> None:
+        """Take its goal message (another message opened the run)."""
+        self.goal_received = True
+
+    def resume(self) -> None:
+        """Go on after "done": a correction comes (its window goes on to the next end)."""
+        if self.ended_ns is not None:
+            self.terminal = self.terminal_ns = self.ended_ns = self.end = None
+
+    def name(self, goal_id: str) -> None:
+        """Take the id its verdict gives (a goal without id)."""
+        self.goal_id = goal_id
+
+    # how it ends
+
+    def supersede(self, start_ns: int) -> None:
+        """End this window at ``start_ns`` at the latest: a younger motion starts there."""
+        if self.superseded_ns is None or start_ns < self.superseded_ns:
+            self.superseded_ns = start_ns
+
+    def end_at(self, now_ns: int, reason: str) -> None:
+        """Mark the run ended at receive time ``now_ns``, for ``reason``."""
+        self.ended_ns, self.end = now_ns, reason
+
+    # its file
+
+    def hold(self, write: Write) -> None:
+        """Keep a write for when its file opens."""
+        self.early.append(write)
+
+    def open_file(self) -> list[Write]:
+        """Open its file: return the writes held for it."""
+        self.is_open = True
+        early, self.early = self.early, []
+        return early
+
+    def give_up_early(self) -> list[Write]:
+        """Return the writes held for its file, which never opens (merged into another run)."""
+        early, self.early = self.early, []
+        return early
+
+    def leave(self) -> None:
+        """Leave: closed, or merged into another run, it is passed over from now on."""
+        self.closed = True
+
+    def __repr__(self) -> str:
         return (f'Run(#{self.number} {self.label!r} window=[{self.start_ns}, {self.end_ns}] '
                 f'end={self.end!r})')
 
 
-def _stamp(value):
-    """Return an integer stamp, or None for anything else (JSON can carry any type)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return None
-    if value != value or value in (float('inf'), float('-inf')):
-        return None
-    return int(value)
+# -- the rules: which run a message joins ---------------------------------------------
 
+def join_oldest_lacking(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+    """
+    Return the oldest of the open runs of the event's id that lacks what it brings.
+
+    A verdict goes to a run without one; a trajectory, "moving" or end
+    status to a run whose verdict does not say that no trajectory follows,
+    and that has no trajectory, no "moving" and no end status, no end
+    status; another status to a run not ended; a result to a run without
+    one that may move, but a ``rejected`` one (a refused goal's) first to a
+    run that may not. A target lacks nowhere (:func:`join_live_stream`).
+    """
+    if isinstance(event, Verdict):
+        return next((r for r in runs if not r.verdict), None)
+    if isinstance(event, Trajectory):
+        return next((r for r in runs if r.motion is not False and not r.trajectories), None)
+    if isinstance(event, Status):
+        if event.state == 'moving':
+            return next((r for r in runs if r.motion is not False and not r.moving
+                         and r.terminal is None), None)
+        if event.state in TERMINAL_STATES:
+            return next((r for r in runs if r.terminal is None and r.motion is not False),
+                        None)
+        return next((r for r in runs if r.ended_ns is None), None)
+    if isinstance(event, Result):
+        run = None
+        if event.outcome == 'rejected':
+            run = next((r for r in runs if r.result is None and r.motion is False), None)
+        return run or next((r for r in runs if r.result is None and r.motion is not False),
+                           None)
+    return None
+
+
+def join_live_stream(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+    """
+    Return the youngest run of a streamed target that takes the event, or None.
+
+    A target goes to the youngest run of its id without a result, a stream's
+    later verdict (a refused target, accepted again) to the youngest stream
+    run without a result, a trajectory (each new target's, without hold) to
+    the youngest stream run that may go on.
+    """
+    if isinstance(event, Target):
+        return next((r for r in reversed(runs) if r.result is None and not r.closed), None)
+    if isinstance(event, Verdict):
+        return next((r for r in reversed(runs) if r.stream and r.result is None), None)
+    if isinstance(event, Trajectory):
+        return next((r for r in reversed(runs) if r.stream and r.may_go_on()), None)
+    return None
+
+
+def correct_youngest(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+    """
+    Return the run an event message takes once it waited in vain for a younger run.
+
+    A trajectory or "moving" corrects the youngest run that has one and may
+    go on (a run that ended at "done" goes on too); a result goes to the
+    oldest run without one, a run without motion included; one more end
+    status (a stream's trajectories in flight, each refused) stays in the
+    youngest run that has one. Nothing else is a correction.
+    """
+    if isinstance(event, Trajectory):
+        return next((r for r in reversed(runs) if r.trajectories and r.may_go_on()), None)
+    if isinstance(event, Status):
+        if event.state == 'moving':
+            return next((r for r in reversed(runs) if r.moving and r.may_go_on()), None)
+        if event.state in TERMINAL_STATES:
+            return next((r for r in reversed(runs) if r.terminal is not None), None)
+    elif isinstance(event, Result):
+        return next((r for r in runs if r.result is None), None)
+    return None
+
+
+def wait_for_younger_run(event: EventMessage, named: bool) -> bool:
+    """
+    Tell whether an event message no run takes waits ``hold_ns`` (else it opens a run).
+
+    A target waits for the verdict that opens its stream's run; another
+    message (not a verdict, which is never a correction) waits when an open
+    run has its id (``named``): a younger goal of that id may be on its way.
+    """
+    return isinstance(event, Target) or (not isinstance(event, Verdict) and named)
+
+
+def wait_behind_correction(event: EventMessage, waiting: Counter[str]) -> bool:
+    """
+    Tell whether a result or end status waits behind a message of its id that waits.
+
+    ``waiting``: goal id -> messages waiting. The end of a corrected motion
+    comes after its correction.
+    """
+    return ends_a_run(event) and bool(waiting[event.goal_id or ''])
+
+
+def join_run_lacking_its_goal(runs: Iterable[Run], goal: Goal) -> Optional[Run]:
+    """
+    Return the run a goal message joins, or None (it opens a run of its own).
+
+    ``runs``: the open runs of its id, or for a goal without id the runs
+    still without their goal. A goal joins the oldest that lacks it and
+    whose verdict, if any came, gives its positions as the target (the
+    topics are not ordered against each other, and DDS may deliver a goal
+    again after its verdict and result); a goal without id only a run of a
+    server-named id (``goal-N``) whose verdict gives its positions.
+    """
+    if goal.frame_id:
+        lacking: Iterable[Run] = (r for r in runs if not r.goal_received)
+    else:
+        lacking = (r for r in runs if SERVER_NAMED.fullmatch(r.goal_id or '')
+                   and same_target(r.target, goal.target))
+    return next((r for r in lacking if r.target is None or goal.target is None
+                 or same_target(r.target, goal.target)), None)
+
+
+def match_goal_without_id(runs: Iterable[Run], verdict: Verdict) -> Optional[Run]:
+    """
+    Return the run of a goal without id whose positions the verdict gives, or None.
+
+    ``runs``: the runs without id and without a verdict, oldest first. A
+    verdict that no run of its id lacks names that run, else the oldest.
+    """
+    return next((r for r in runs if same_target(verdict.target, r.goal_target)), None)
+
+
+def merge_late_goal(run: Run, match: Run, goal_id: str, hold_ns: float) -> bool:
+    """
+    Tell whether the goal without id of ``match`` is the late goal of ``run``.
+
+    ``run`` (of the server-named id ``goal_id``) opened without its goal,
+    ``hold_ns`` around ``match``'s goal: its goal came after its motion's
+    statuses, and ``match`` merges into it.
+    """
+    return (not run.goal_received and bool(SERVER_NAMED.fullmatch(goal_id))
+            and abs(match.opened_ns - run.opened_ns) <= hold_ns)
+
+
+def same_target(verdict_target: Optional[Sequence[float]],
+                goal_target: Optional[Sequence[float]]) -> bool:
+    """Tell whether a verdict's target (joint order) is a goal's positions (message order)."""
+    return (verdict_target is not None and goal_target is not None
+            and sorted(verdict_target) == sorted(goal_target))
+
+
+def ends_a_run(event: EventMessage) -> bool:
+    """Tell whether an event message can end a run (a result, an end status)."""
+    return isinstance(event, Result) or (isinstance(event, Status)
+                                         and event.state in TERMINAL_STATES)
+
+
+# -- the rules: stream messages, ends and closes ----------------------------------------
+
+#: Where a stream message goes: written now, or outside, or waiting (young: not
+#: ``hold_ns`` old; parked: a run whose start is not known may take it, it waits for a
+#: change; resting: no run takes it but one may still open, ``outside_hold_ns``).
+WRITE: Final = 'write'
+OUTSIDE: Final = 'outside'
+YOUNG: Final = 'young'
+PARKED: Final = 'parked'
+RESTING: Final = 'resting'
+Decision = Literal['write', 'outside', 'young', 'parked', 'resting']
+
+
+def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float,
+                  final: bool, claims: '_Claims', settings: Settings) -> Decision:
+    """
+    Say where a stream message goes (see WRITE and the others).
+
+    ``found``: the oldest run whose window holds its ``stamp`` (ends
+    included), ``open_ended`` when that window's end is not known yet;
+    ``age``: how long ago it was received; ``final``: nothing more comes.
+    It is written at once into a window with a known end, after ``hold_ns``
+    into an open-ended one (the status that ends the window earlier can be
+    on its way). A message no window holds waits while a run whose start is
+    not known may take it (``claims``), else ``outside_hold_ns``, then it is
+    outside. Arrival order and log time never decide where it goes.
+    """
+    aged = final or age >= settings.hold_ns
+    if found is not None and (not open_ended or aged):
+        return WRITE
+    if not aged:
+        return YOUNG
+    if found is None and (final or not claims.holds(stamp)):
+        if not final and age < settings.outside_hold_ns:
+            return RESTING
+        return OUTSIDE
+    return PARKED
+
+
+def end_windows(runs: Sequence[Run], starts: Sequence[Optional[int]],
+                latest_ns: Optional[int], now_ns: int) -> None:
+    """
+    End the windows that a younger motion ends, and end the runs that ended (at ``now_ns``).
+
+    ``starts``: each run's window start. The arm moves one motion at a
+    time: the next younger start ends a window, unless a run between them
+    may still move (a preempting trajectory stamped t_s ends the preempted
+    window at t_s). A run ends at its end status or result, at its verdict
+    when no trajectory follows, when a younger run's motion starts before it
+    started one ("superseded"), or when the arm's clock (``latest_ns``)
+    reaches that younger start.
+    """
+    # the younger runs that can end an older one's window, nearest last: a run that
+    # neither started nor may move (a refused goal) is passed over, so a burst of
+    # refusals costs no scan at all
+    younger: list[int] = []
+    for i in range(len(runs) - 1, -1, -1):         # youngest first
+        run = runs[i]
+        start = starts[i]
+        for j in reversed(younger):
+            other = starts[j]
+            if other is None:                   # it may still move: nothing known yet
+                break
+            if start is None or other > start:
+                if run.superseded_ns is None or other < run.superseded_ns:
+                    run.supersede(other)        # kept: the younger run may close first
+                break
+        if run.ended_ns is None:
+            reason = None
+            if run.terminal is not None:
+                reason = run.terminal
+            elif run.result is not None:
+                reason = run.result
+            elif run.motion is False:
+                reason = 'verdict'
+            elif run.superseded_ns is not None and (
+                    (start is None and not run.trajectories)
+                    or (latest_ns is not None and latest_ns >= run.superseded_ns)):
+                reason = 'superseded'
+            if reason is not None:
+                run.end_at(now_ns, reason)
+        if start is not None or run.may_move():
+            younger.append(i)
+
+
+def waited_for_verdict(run: Run, now_ns: int, answered: tuple[int, int],
+                       server_ns: int) -> float:
+    """
+    Return how long a run has waited for its verdict, as the verdict timeout counts it.
+
+    From its first message; but while the server still answers older goals
+    (``answered``: the number of the youngest run answered and when; the
+    server answers in order, and a burst is answered over seconds) only
+    since the server's latest answer or message (``server_ns``).
+    """
+    age = now_ns - run.opened_ns
+    if answered[0] >= run.number:
+        return age
+    return min(age, now_ns - max(answered[1], server_ns))
+
+
+def give_up(run: Run, now_ns: int, waited: float, settings: Settings) -> Optional[str]:
+    """
+    Return why a run closes now whatever it lacks, or None.
+
+    'no-verdict': nothing but its goal came in ``verdict_timeout_ns``
+    (``waited``, :func:`waited_for_verdict`); 'max-duration': it has been
+    open for ``max_run_ns``.
+    """
+    if run.ended_ns is None and run.untouched and waited >= settings.verdict_timeout_ns:
+        return 'no-verdict'
+    if now_ns - run.opened_ns >= settings.max_run_ns:
+        return 'max-duration'
+    return None
+
+
+def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int,
+                        server_ns: int, status_ns: int, settings: Settings) -> bool:
+    """
+    Tell whether an ended run has all it gets, or waited long enough for the rest.
+
+    All: its verdict, its result and, once it was "moving", its end status
+    unless a younger run got a status (``status_number``: the arm sends its
+    statuses in order, so this one's end is lost). The server answers every
+    goal with both, a refused one too, and behind a burst each writer is
+    held back by its slowest reader: a verdict can come after the statuses
+    of its motion, a "done" after its result. Long enough:
+    ``verdict_timeout_ns`` since it ended, since its verdict and since the
+    latest message of whoever still owes one: ``waited`` for a verdict (the
+    server may still be answering older goals), the server's latest message
+    (``server_ns``) for a result, the arm's latest status (``status_ns``)
+    for an end status.
+    """
+    status_due = run.moving and run.terminal is None and status_number <= run.number
+    if run.verdict and run.result is not None and not status_due:
+        return True
+    ended_ns = run.ended_ns if run.ended_ns is not None else now_ns
+    since: float = now_ns - max(ended_ns, run.verdict_ns)
+    if not run.verdict:
+        since = min(since, waited)
+    if run.result is None:
+        since = min(since, now_ns - server_ns)
+    if status_due:
+        since = min(since, now_ns - status_ns)
+    return since >= settings.verdict_timeout_ns
+
+
+def streams_passed(topics: dict[str, tuple[int, int]], end_ns: Optional[int], now_ns: int,
+                   close_delay_ns: float) -> bool:
+    """
+    Tell whether every stream topic has delivered a stamp past ``end_ns``.
+
+    ``topics``: topic -> (its latest stamp, when it came). Each topic comes
+    in order, so then nothing stamped up to the end is still on its way. A
+    topic silent for ``close_delay_ns`` is not waited for (a foreign arm may
+    stop publishing at rest, a simulator may die).
+    """
+    if end_ns is None:
+        return True
+    silent = now_ns - close_delay_ns
+    return all(latest > end_ns or received <= silent for latest, received in topics.values())
+
+
+# -- the router -------------------------------------------------------------------------
 
 class Router:
-    """Route events to runs by the rules of the module; see its docstring."""
+    """Route events to runs by the rules of this module (see its docstring)."""
 
-    def __init__(self, settings=Settings()):
+    def __init__(self, settings: Settings = Settings()) -> None:
         self.settings = settings
-        self._runs = []                     # in goal order; the closed ones leave at next look
+        self._runs: list[Run] = []          # in goal order; the closed ones leave at next look
         self._closed_since = 0              # runs closed since self._runs was last compacted
-        self._by_id = {}                    # goal id (None: not known yet) -> its open runs
-        self._goalless = []                 # runs opened without their goal (some got it since)
+        self._by_id: dict[Optional[str], list[Run]] = {}    # goal id (None: not yet) -> runs
+        self._goalless: list[Run] = []      # runs opened without their goal (some got it since)
         self.count = 0
-        self.latest_stamp_ns = None         # the arm's clock as far as received
-        self._clock = deque()               # (receive time, latest stamp) of the last hold_ns
-        self._topics = {}                   # stream topic -> (last stamp, its receive time)
-        self.outside = Counter()            # (kind, reason) -> messages outside any run
-        self._stream = deque()              # stream events not yet decided, younger than hold
-        self._parked = deque()              # older ones that only a change can decide
-        self._resting = deque()             # older ones no run takes, for outside_hold
-        self._waiting = deque()             # event messages waiting for their run
-        self._waiting_ids = Counter()       # goal id -> its event messages waiting
+        self.latest_stamp_ns: Optional[int] = None      # the arm's clock as far as received
+        self._clock: deque[tuple[int, int]] = deque()   # (receive time, latest stamp), hold_ns
+        self._topics: dict[str, tuple[int, int]] = {}   # topic -> (last stamp, its receive time)
+        self.outside: Counter[tuple[str, str]] = Counter()  # (kind, reason) -> outside any run
+        self._stream: deque[Stream] = deque()   # stream events not yet decided, younger than hold
+        self._parked: deque[Stream] = deque()   # older ones that only a change can decide
+        self._resting: deque[Stream] = deque()  # older ones no run takes, for outside_hold
+        self._waiting: deque[EventMessage] = deque()    # event messages waiting for their run
+        self._waiting_ids: Counter[str] = Counter()     # goal id -> its event messages waiting
         self._lookup = _Windows([])         # the motion windows, to find a stamp's run
         self._claims = _Claims([])          # where runs whose start is unknown may move
-        self._next_superseded = None        # the earliest end of a window by a younger start
+        self._next_superseded: Optional[int] = None     # earliest window end by a younger start
         self._dirty = True                  # runs changed: refresh the windows and decide
         self._answered = (0, 0)             # (number, receive time) of the latest run answered
         self._server_ns = 0                 # when the server's latest message came
@@ -389,7 +749,7 @@ class Router:
         self._status_number = 0             # the youngest run that got a status
 
     @property
-    def runs(self):
+    def runs(self) -> list[Run]:
         """The runs not yet closed, in goal order."""
         if self._closed_since:
             self._runs = [r for r in self._runs if not r.closed]
@@ -398,7 +758,7 @@ class Router:
 
     # -- the interface ----------------------------------------------------------
 
-    def handle(self, event, advance=True):
+    def handle(self, event: Event, advance: bool = True) -> list[Action]:
         """
         Take one event; return the actions it causes, in order.
 
@@ -408,50 +768,37 @@ class Router:
         recorder, behind a burst) advances once per batch, not once per
         message over every open run.
         """
-        out = []
-        kind = event.kind
-        if kind in ('verdict', 'trajectory', 'result'):
-            self._server_ns = max(self._server_ns, event.now_ns)
-        elif kind == 'status':
-            self._status_ns = max(self._status_ns, event.now_ns)
-        if kind == 'stream':
+        out: list[Action] = []
+        if isinstance(event, Stream):
             self._on_stream(event, out)
-        elif kind == 'goal':
+        elif isinstance(event, Goal):
             self._on_goal(event, out)
-        elif kind != 'tick':
-            if event.goal_id is None or event.goal_id == '':
-                self._outside(event, 'no goal id', out)
-            elif _ends(event) and self._waiting_ids[str(event.goal_id)]:
-                self._wait(event)                   # after the correction that waits
-            elif not self._place(event, out):
-                if kind == 'target' or (kind != 'verdict' and self._named(str(event.goal_id))):
-                    self._wait(event)               # a younger goal of its id may come
-                else:
-                    self._open_for(event, out)
+        elif not isinstance(event, Tick):
+            self._on_message(event, out)
         if advance:
             self._advance(event.now_ns, out)
         return out
 
-    def tick(self, now_ns):
+    def tick(self, now_ns: int) -> list[Action]:
         """Let time pass: the same as ``handle(Tick(now_ns))``."""
         return self.handle(Tick(now_ns))
 
-    def finish(self, now_ns):
+    def finish(self, now_ns: int) -> list[Action]:
         """End and close every run, writing what their windows hold; return the actions."""
-        out = []
+        out: list[Action] = []
         while self._waiting:                # corrections first: they reopen their runs
             self._give_up(self._unwait(), out)
             self._retry_waiting(out)
         self._refresh(now_ns)
         for run in self.runs:
             if run.ended_ns is None:
-                run.ended_ns, run.end = now_ns, 'shutdown'
+                run.end_at(now_ns, 'shutdown')
         self._drain(now_ns, out, final=True)
         for run in list(self.runs):
-            self._close(run, run.end, out)
+            self._close(run, run.end or 'shutdown', out)
         return out
 
-    def release(self, run, now_ns):
+    def release(self, run: Run, now_ns: int) -> list[Action]:
         """
         Write now the stream messages held for ``run``'s window; return the actions.
 
@@ -462,41 +809,43 @@ class Router:
         placed since time last passed: an end status may have come) are they
         written; only the run's own messages are.
         """
-        out = []
+        out: list[Action] = []
         if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
             return out
-        keep = deque()
+        keep: deque[Stream] = deque()
         for event in self._stream:
-            if self._window_of(event.stamp_ns)[0] is run:
+            if self._window_of(event)[0] is run:
                 self._write(run, event, out, flush=False)
             else:
                 keep.append(event)
         self._stream = keep
         return out
 
-    def configure(self, settings):
+    def configure(self, settings: Settings) -> None:
         """Take new settings (they apply at once, also to runs already ended)."""
         self.settings = settings
         self._dirty = True
 
+    def stream_passed(self, end_ns: Optional[int], now_ns: int) -> bool:
+        """Tell whether every stream topic has delivered a stamp past ``end_ns``."""
+        return streams_passed(self._topics, end_ns, now_ns, self.settings.close_delay_ns)
+
     # -- goals and event messages -------------------------------------------------
 
-    def _on_goal(self, event, out):
-        frame_id = str(event.frame_id or '')
+    def _on_goal(self, event: Goal, out: list[Action]) -> None:
+        frame_id = event.frame_id
         if frame_id:
-            lacking = (r for r in self._by_id.get(frame_id, ()) if not r.goal_received)
+            candidates = self._by_id.get(frame_id, [])
         else:
             self._goalless = [r for r in self._goalless if not (r.goal_received or r.closed)]
-            lacking = (r for r in self._goalless if SERVER_NAMED.fullmatch(r.goal_id or '')
-                       and _same_target(r.target, event.target))
-        run = next((r for r in lacking if r.target is None or event.target is None
-                    or _same_target(r.target, event.target)), None)
+            candidates = self._goalless
+        run = join_run_lacking_its_goal(candidates, event)
         if run is not None:                 # its verdict (or another message) came first
-            run.goal_received = True
+            run.take_goal()
         else:
             self.count += 1
-            run = Run(self.count, frame_id, event.now_ns, self._floor(event.now_ns))
-            run.goal_target = event.target
+            run = Run(self.count, frame_id, event.now_ns, self._floor(event.now_ns),
+                      goal_target=event.target)
             self._add(run)
             if run.goal_id is not None:
                 self._open(run, out)
@@ -504,56 +853,121 @@ class Router:
         self._dirty = True
         self._retry_waiting(out)
 
-    def _merge(self, anonymous, run, out):
+    def _on_message(self, event: EventMessage, out: list[Action]) -> None:
+        if isinstance(event, (Verdict, Trajectory, Result)):
+            self._server_ns = max(self._server_ns, event.now_ns)
+        elif isinstance(event, Status):
+            self._status_ns = max(self._status_ns, event.now_ns)
+        goal_id = event.goal_id
+        if not goal_id:
+            self._outside(event, 'no goal id', out)
+        elif wait_behind_correction(event, self._waiting_ids):
+            self._wait(event)
+        elif not self._place(event, out):
+            if wait_for_younger_run(event, self._named(goal_id)):
+                self._wait(event)
+            else:
+                self._open_for(event, goal_id, out)
+
+    def _place(self, event: EventMessage, out: list[Action], correction: bool = False) -> bool:
+        """
+        Give an event message to its run; False when it has none yet.
+
+        ``correction``: it waited for a younger run of its id, which did not come.
+        """
+        runs = self._by_id.get(event.goal_id, [])
+        if isinstance(event, Verdict):
+            return self._place_verdict(event, runs, out)
+        run = join_oldest_lacking(runs, event)
+        if run is not None:
+            run.take(event)
+        else:
+            run = join_live_stream(runs, event)
+            if run is None and correction:
+                run = correct_youngest(runs, event)
+            if run is None:
+                return False
+            run.take_another(event)
+        if isinstance(event, Status):
+            self._status_number = max(self._status_number, run.number)
+        self._write(run, event, out, flush=not isinstance(event, Trajectory))
+        self._dirty = True
+        return True
+
+    def _place_verdict(self, event: Verdict, runs: list[Run], out: list[Action]) -> bool:
+        goal_id = event.goal_id or ''
+        if event.stream:                # a refusal, or accepted again: the live run's
+            live = join_live_stream(runs, event)
+            if live is not None:
+                self._write(live, event, out, flush=True)
+                return True
+        run = join_oldest_lacking(runs, event)
+        anonymous = [r for r in self._by_id.get(None, ()) if not r.verdict]
+        match = match_goal_without_id(anonymous, event)
+        if run is None:
+            run = match or (anonymous[0] if anonymous else None)
+            if run is None:
+                return False
+            self._name(run, goal_id)
+            self._open(run, out)
+        elif match is not None and merge_late_goal(run, match, goal_id, self.settings.hold_ns):
+            self._merge(match, run, out)
+        run.take(event)
+        if run.number > self._answered[0]:
+            self._answered = (run.number, event.now_ns)
+        self._write(run, event, out, flush=True)
+        self._dirty = True
+        self._retry_waiting(out)
+        return True
+
+    def _merge(self, anonymous: Run, run: Run, out: list[Action]) -> None:
         """Move the goal of a run without id (never opened) into ``run``, which lacked it."""
-        run.goal_received = True
-        for write in anonymous.early:
-            self._write(run, _Item(write.item, write.now_ns, write.kind), out, write.flush)
-        anonymous.early = []
+        run.take_goal()
+        for write in anonymous.give_up_early():
+            self._emit(run, replace(write, run=run), out)
         self._remove(anonymous)
         self._dirty = True
 
-    def _named(self, goal_id):
-        """Whether an open run has this goal id, or awaits one (a goal without id)."""
+    def _named(self, goal_id: str) -> bool:
+        """Tell whether an open run has this goal id, or awaits one (a goal without id)."""
         return bool(self._by_id.get(goal_id) or self._by_id.get(None))
 
-    def _add(self, run):
+    def _add(self, run: Run) -> None:
         """Take a new run, the youngest."""
         self._runs.append(run)
         self._by_id.setdefault(run.goal_id, []).append(run)
         if not run.goal_received:
             self._goalless.append(run)
 
-    def _name(self, run, goal_id):
+    def _name(self, run: Run, goal_id: str) -> None:
         """Give a run without id its verdict's id; it keeps its place in goal order."""
         self._by_id[None].remove(run)
-        run.goal_id = goal_id
+        run.name(goal_id)
         same = self._by_id.setdefault(goal_id, [])
         numbers = [r.number for r in same]
         same.insert(bisect_right(numbers, run.number), run)
 
-    def _remove(self, run):
+    def _remove(self, run: Run) -> None:
         """Let a run leave (closed, or merged into another)."""
-        run.closed = True
+        run.leave()
         self._closed_since += 1
         same = self._by_id[run.goal_id]
         same.remove(run)
         if not same:
             del self._by_id[run.goal_id]
 
-    def _wait(self, event):
+    def _wait(self, event: EventMessage) -> None:
         self._waiting.append(event)
-        self._waiting_ids[str(event.goal_id)] += 1
+        self._waiting_ids[event.goal_id or ''] += 1
 
-    def _unwait(self):
+    def _unwait(self) -> EventMessage:
         event = self._waiting.popleft()
-        self._waiting_ids[str(event.goal_id)] -= 1
+        self._waiting_ids[event.goal_id or ''] -= 1
         return event
 
-    def _open_for(self, event, out):
-        """Open a run for an event message of an id that no run takes (rule 1)."""
+    def _open_for(self, event: EventMessage, goal_id: str, out: list[Action]) -> None:
+        """Open a run for an event message of an id that no run takes."""
         self.count += 1
-        goal_id = str(event.goal_id)
         run = Run(self.count, goal_id, event.now_ns, self._floor(event.now_ns),
                   goal_received=False)
         self._add(run)
@@ -562,134 +976,16 @@ class Router:
             self._outside(event, 'unplaceable', out)
         self._dirty = True
 
-    def _place(self, event, out, correction=False):
-        """
-        Give an event message to its run (rule 2); False when it has none yet.
-
-        A trajectory or "moving" that no run lacks is a correction, and a result
-        goes to a run whose verdict said no trajectory follows, only when
-        ``correction`` (it waited for a younger goal of its id, which did not come).
-        """
-        goal_id = str(event.goal_id)
-        kind = event.kind
-        runs = self._by_id.get(goal_id, ())
-        run = None
-        if kind == 'target':
-            # the youngest run of its stream that has not ended (rule 6); the first
-            # targets of a stream wait for the verdict that opens its run
-            run = next((r for r in reversed(runs) if r.result is None and not r.closed), None)
-            if run is not None:
-                run.goal_received = True
-        elif kind == 'verdict':
-            run = None
-            if event.stream:                # a refusal, or accepted again: the live run's
-                run = next((r for r in reversed(runs) if r.stream and r.result is None), None)
-                if run is not None:
-                    self._write(run, event, out, flush=True)
-                    return True
-            run = next((r for r in runs if not r.verdict), None)
-            # goals without id, the one whose positions the verdict gives first
-            anonymous = [r for r in self._by_id.get(None, ()) if not r.verdict]
-            match = next((r for r in anonymous if _same_target(event.target, r.goal_target)),
-                         None)
-            if run is None:
-                run = match or (anonymous[0] if anonymous else None)
-                if run is not None:
-                    self._name(run, goal_id)
-                    self._open(run, out)
-            elif (match is not None and not run.goal_received and SERVER_NAMED.fullmatch(goal_id)
-                  and abs(match.opened_ns - run.opened_ns) <= self.settings.hold_ns):
-                self._merge(match, run, out)    # its goal came after its motion's statuses
-            if run is not None:
-                run.verdict = True
-                run.verdict_ns = event.now_ns
-                if run.number > self._answered[0]:
-                    self._answered = (run.number, event.now_ns)
-                run.motion = bool(event.trajectory)
-                run.target = event.target
-                run.stream = bool(event.stream)
-        elif kind == 'trajectory':
-            run = next((r for r in runs if r.motion is not False and not r.trajectories), None)
-            if run is None:                 # a stream's next trajectory: no hold needed
-                run = _resumed(next((r for r in reversed(runs) if r.stream
-                                     and _may_go_on(r)), None))
-            if run is None and correction:
-                run = _resumed(next((r for r in reversed(runs)
-                                     if r.trajectories and _may_go_on(r)), None))
-            if run is not None:
-                stamp = _stamp(event.stamp_ns)
-                if not run.trajectories and stamp:
-                    run.trajectory_ns = stamp
-                run.trajectories += 1
-        elif kind == 'status':
-            run = self._status_run(event, runs, correction)
-        elif kind == 'result':
-            # the server's result of an accepted goal: a run without motion only at last,
-            # but a 'rejected' one (a refused goal's, at once) first to such a run
-            run = None
-            if event.outcome == 'rejected':
-                run = next((r for r in runs if r.result is None and r.motion is False), None)
-            if run is None:
-                run = next((r for r in runs if r.result is None and r.motion is not False),
-                           None)
-            if run is None and correction:
-                run = next((r for r in runs if r.result is None), None)
-            if run is not None:
-                run.result = str(event.outcome)
-                if run.motion is not False:
-                    run.result_start_ns = _stamp(event.start_stamp_ns)
-                    run.result_end_ns = _stamp(event.end_stamp_ns)
-                if run.end == 'superseded':
-                    run.end = run.result
-        if run is None:
-            return False
-        if kind == 'status':
-            self._status_number = max(self._status_number, run.number)
-        self._write(run, event, out, flush=kind != 'trajectory')
-        self._dirty = True
-        if kind == 'verdict':
-            self._retry_waiting(out)
-        return True
-
-    @staticmethod
-    def _status_run(event, runs, correction):
-        state = event.state
-        stamp = _stamp(event.stamp_ns)
-        if state == 'moving':
-            run = next((r for r in runs if r.motion is not False and not r.moving
-                        and r.terminal is None), None)
-            if run is not None:
-                run.moving_ns = stamp
-            elif correction:                    # moving again
-                run = _resumed(next((r for r in reversed(runs) if r.moving and _may_go_on(r)),
-                                    None))
-            if run is not None:
-                run.moving = True
-            return run
-        if state in TERMINAL_STATES:
-            run = next((r for r in runs if r.terminal is None and r.motion is not False), None)
-            if run is not None:
-                run.terminal = state
-                run.terminal_ns = stamp
-                if run.end == 'superseded':     # its own word on how it ended
-                    run.end = state
-            elif correction:
-                # one more end of a run that has one (a stream's trajectories in flight,
-                # each refused): the youngest open run of its id keeps it
-                run = next((r for r in reversed(runs) if r.terminal is not None), None)
-            return run
-        return next((r for r in runs if r.ended_ns is None), None)
-
-    def _give_up(self, event, out):
+    def _give_up(self, event: EventMessage, out: list[Action]) -> None:
         """Place an event message that waited in vain: a correction, or a run of its own."""
         if self._place(event, out, correction=True):
             return
-        if event.kind == 'target':          # a held target after its stream ended
+        if isinstance(event, Target):       # a held target after its stream ended
             self._outside(event, 'no run of its stream', out)
         else:
-            self._open_for(event, out)
+            self._open_for(event, event.goal_id or '', out)
 
-    def _retry_waiting(self, out):
+    def _retry_waiting(self, out: list[Action]) -> None:
         """Place what waits and now can, in the order received for each goal id."""
         if not self._waiting:
             return
@@ -697,15 +993,15 @@ class Router:
         self._waiting_ids = Counter()
         blocked = set()
         for event in waiting:
-            goal_id = str(event.goal_id)
-            if (_ends(event) and goal_id in blocked) or not self._place(event, out):
+            goal_id = event.goal_id
+            if (ends_a_run(event) and goal_id in blocked) or not self._place(event, out):
                 blocked.add(goal_id)
                 self._wait(event)
 
     # -- stream messages ---------------------------------------------------------
 
-    def _on_stream(self, event, out):
-        stamp = _stamp(event.stamp_ns)
+    def _on_stream(self, event: Stream, out: list[Action]) -> None:
+        stamp = event.stamp_ns
         if stamp is None:
             self._outside(event, 'no stamp', out)
             return
@@ -719,13 +1015,13 @@ class Router:
                 self._dirty = True          # the arm's clock reached a younger motion
         if not self._dirty:
             # written at once when a window with a known end holds it
-            run, open_ended = self._window_of(stamp)
+            run, open_ended = self._lookup.find(stamp)
             if run is not None and not open_ended:
                 self._write(run, event, out, flush=False)
                 return
         self._stream.append(event)
 
-    def _floor(self, now_ns):
+    def _floor(self, now_ns: int) -> Optional[int]:
         """
         Return the arm's clock as received ``hold_ns`` before ``now_ns``.
 
@@ -737,38 +1033,27 @@ class Router:
             clock.popleft()
         return clock[0][1] if clock and clock[0][0] <= before else None
 
-    def _window_of(self, stamp):
-        """Return the run whose window holds ``stamp`` (oldest first) and if it is open-ended."""
-        return self._lookup.find(stamp)
+    def _window_of(self, event: Stream) -> tuple[Optional[Run], bool]:
+        """Return the run whose window holds a stream message's stamp and if it is open-ended."""
+        return self._lookup.find(event.stamp_ns or 0)
 
-    def _claimable(self, stamp):
-        """Whether a run whose motion window is not known yet could still take ``stamp``."""
-        return self._claims.holds(stamp)
-
-    def _decide(self, event, now_ns, out, final):
-        """
-        Write a stream message or put it outside; else return where it waits.
-
-        'young' (not ``hold_ns`` old), 'parked' (a run whose start is not
-        known may take it: it waits for a change) or 'resting' (no run takes
-        it, but one may still open: ``outside_hold_ns``).
-        """
-        run, open_ended = self._window_of(event.stamp_ns)
-        age = now_ns - event.now_ns
-        aged = final or age >= self.settings.hold_ns
-        if run is not None and (not open_ended or aged):
+    def _decide(self, event: Stream, now_ns: int, out: list[Action],
+                final: bool) -> Optional[Decision]:
+        """Write a stream message or put it outside; else return where it waits."""
+        stamp = event.stamp_ns or 0
+        run, open_ended = self._lookup.find(stamp)
+        where = decide_stream(run, open_ended, stamp, now_ns - event.now_ns, final,
+                              self._claims, self.settings)
+        if where == WRITE and run is not None:
             self._write(run, event, out, flush=False)
-        elif not aged:
-            return 'young'
-        elif run is None and (final or not self._claimable(event.stamp_ns)):
-            if not final and age < self.settings.outside_hold_ns:
-                return 'resting'
+        elif where == OUTSIDE:
             self._outside(event, 'no run', out)
         else:
-            return 'parked'
+            return where
         return None
 
-    def _drain(self, now_ns, out, changed=True, final=False):
+    def _drain(self, now_ns: int, out: list[Action], changed: bool = True,
+               final: bool = False) -> None:
         """
         Decide the buffered stream messages that can be decided now.
 
@@ -776,11 +1061,11 @@ class Router:
         have just waited ``hold_ns``, or ``outside_hold_ns`` when no run takes
         them (the parked ones wait for a change).
         """
-        queues = {'young': self._stream, 'parked': self._parked, 'resting': self._resting}
+        queues = {YOUNG: self._stream, PARKED: self._parked, RESTING: self._resting}
         if changed or final:
             waiting = [self._parked, self._resting, self._stream]
             self._parked, self._resting, self._stream = deque(), deque(), deque()
-            queues = {'young': self._stream, 'parked': self._parked, 'resting': self._resting}
+            queues = {YOUNG: self._stream, PARKED: self._parked, RESTING: self._resting}
             for events in waiting:
                 for event in events:
                     where = self._decide(event, now_ns, out, final)
@@ -788,10 +1073,10 @@ class Router:
                         queues[where].append(event)
             if len(self._resting) > 1:      # in receive order again: they leave by age
                 self._resting = deque(sorted(self._resting, key=lambda e: e.now_ns))
-                queues['resting'] = self._resting
+                queues[RESTING] = self._resting
         else:
-            for name, wait in (('young', self.settings.hold_ns),
-                               ('resting', self.settings.outside_hold_ns)):
+            for name, wait in ((YOUNG, self.settings.hold_ns),
+                               (RESTING, self.settings.outside_hold_ns)):
                 queue = queues[name]
                 while queue and now_ns - queue[0].now_ns >= wait:
                     event = queue.popleft()
@@ -807,54 +1092,22 @@ class Router:
 
     # -- time ------------------------------------------------------------------
 
-    def _refresh(self, now_ns):
-        """Bring the windows up to date and mark the runs that ended (rules 3 and 5)."""
+    def _refresh(self, now_ns: int) -> None:
+        """Bring the windows up to date and end the runs that ended."""
         runs = self.runs
-        latest = self.latest_stamp_ns
         starts = [run.start_ns for run in runs]
-        # the younger runs that can end an older one's window, nearest last: a run that
-        # neither started nor may move (a refused goal) is passed over, so a burst of
-        # refusals costs no scan at all
-        younger = []
-        for i in range(len(runs) - 1, -1, -1):         # youngest first
-            run = runs[i]
-            start = starts[i]
-            # the next younger motion ends this one, unless a run between may still move
-            for j in reversed(younger):
-                other = starts[j]
-                if other is None:                   # it may still move: nothing known yet
-                    break
-                if start is None or other > start:
-                    if run.superseded_ns is None or other < run.superseded_ns:
-                        run.superseded_ns = other   # kept: the younger run may close first
-                    break
-            if run.ended_ns is None:
-                reason = None
-                if run.terminal is not None:
-                    reason = run.terminal
-                elif run.result is not None:
-                    reason = run.result
-                elif run.motion is False:
-                    reason = 'verdict'
-                elif run.superseded_ns is not None and (
-                        (start is None and not run.trajectories)
-                        or (latest is not None and latest >= run.superseded_ns)):
-                    reason = 'superseded'
-                if reason is not None:
-                    run.ended_ns, run.end = now_ns, reason
-            if start is not None or _may_move(run):
-                younger.append(i)
+        end_windows(runs, starts, self.latest_stamp_ns, now_ns)
         self._lookup = _Windows([(r, s, r.end_ns) for r, s in zip(runs, starts)
                                  if s is not None])
         # a start from the trajectory's stamp alone is provisional: "moving" may move it
         self._claims = _Claims([(r.floor_ns, r.superseded_ns) for r in runs
                                 if r.moving_ns is None and r.result_start_ns is None
-                                and _may_move(r)])
+                                and r.may_move()])
         self._next_superseded = min((r.superseded_ns for r in runs if r.ended_ns is None
                                      and r.superseded_ns is not None), default=None)
         self._dirty = False
 
-    def _advance(self, now_ns, out):
+    def _advance(self, now_ns: int, out: list[Action]) -> None:
         settings = self.settings
         # event messages first: a correction given up now reopens the window that the
         # stream messages of the same age are decided by
@@ -865,97 +1118,52 @@ class Router:
         if changed:
             self._refresh(now_ns)
         self._drain(now_ns, out, changed=changed)
-        answered_number, answered_ns = self._answered
+        answered, server_ns = self._answered, self._server_ns
         for run in list(self.runs):
-            age = now_ns - run.opened_ns
-            # the server answers its goals in order: while it still answers older ones
-            # (a burst: its verdicts can be held back by readers behind while its
-            # trajectories and results go on), this one's verdict is not overdue
-            waited = age if answered_number >= run.number else min(
-                age, now_ns - max(answered_ns, self._server_ns))
-            if run.ended_ns is None and run.untouched and waited >= settings.verdict_timeout_ns:
-                run.ended_ns, run.end = now_ns, 'no-verdict'
-                self._close(run, 'no-verdict', out)
-            elif age >= settings.max_run_ns:
+            waited = waited_for_verdict(run, now_ns, answered, server_ns)
+            reason = give_up(run, now_ns, waited, settings)
+            if reason is not None:
                 if run.ended_ns is None:
-                    run.ended_ns, run.end = now_ns, 'max-duration'
-                self._close(run, 'max-duration', out)
+                    run.end_at(now_ns, reason)
+                self._close(run, reason, out)
             elif (run.ended_ns is not None
                   and now_ns - run.ended_ns >= settings.close_delay_ns
                   and self.stream_passed(run.end_ns, now_ns)
-                  and self._answered_or_overdue(run, now_ns, waited)):
-                self._close(run, run.end, out)
+                  and complete_or_overdue(run, now_ns, waited, self._status_number,
+                                          self._server_ns, self._status_ns, settings)):
+                self._close(run, run.end or '', out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)
             self._drain(now_ns, out)
 
-    def _answered_or_overdue(self, run, now_ns, waited):
-        """
-        Tell whether an ended run is complete, or waited long enough for the rest (rule 5).
-
-        Complete: its verdict, its result and, once it was "moving", its end
-        status unless a younger run got a status (the arm sends its statuses
-        in order: this one's end is lost). Long enough: ``verdict_timeout_ns``
-        from its end and from its verdict, and from the latest message of
-        whoever still owes one: ``waited`` for a verdict (the server may still
-        be answering older goals), the server's latest message for a result,
-        the arm's latest status for an end status (behind a burst the writers
-        of the slowest readers' topics are held back for seconds while the
-        others go on).
-        """
-        status_due = (run.moving and run.terminal is None
-                      and self._status_number <= run.number)
-        if run.verdict and run.result is not None and not status_due:
-            return True
-        since = now_ns - max(run.ended_ns, run.verdict_ns)
-        if not run.verdict:
-            since = min(since, waited)
-        if run.result is None:
-            since = min(since, now_ns - self._server_ns)
-        if status_due:
-            since = min(since, now_ns - self._status_ns)
-        return since >= self.settings.verdict_timeout_ns
-
-    def stream_passed(self, end_ns, now_ns):
-        """
-        Tell whether every stream topic has delivered a stamp past ``end_ns``.
-
-        Each topic comes in order, so then nothing stamped up to the end is
-        still on its way. A topic silent for ``close_delay_ns`` is not waited
-        for (a foreign arm may stop publishing at rest, a simulator may die).
-        """
-        if end_ns is None:
-            return True
-        silent = now_ns - self.settings.close_delay_ns
-        return all(latest > end_ns or received <= silent
-                   for latest, received in self._topics.values())
-
     # -- output ------------------------------------------------------------------
 
-    def _open(self, run, out):
+    def _open(self, run: Run, out: list[Action]) -> None:
         if not run.is_open:
-            run.is_open = True
+            early = run.open_file()
             out.append(Open(run))
-            out.extend(run.early)
-            run.early = []
+            out.extend(early)
 
-    def _write(self, run, event, out, flush):
-        run.written[event.kind] += 1
-        write = Write(run, event.item, event.now_ns, flush, event.kind)
+    def _write(self, run: Run, event: Union[Goal, EventMessage, Stream], out: list[Action],
+               flush: bool) -> None:
+        self._emit(run, Write(run, event.item, event.now_ns, flush, event.kind), out)
+
+    @staticmethod
+    def _emit(run: Run, write: Write, out: list[Action]) -> None:
         if run.is_open:
             out.append(write)
         else:
-            run.early.append(write)
+            run.hold(write)
 
-    def _close(self, run, reason, out):
+    def _close(self, run: Run, reason: str, out: list[Action]) -> None:
         """Write what the run's window holds, then close it."""
         if run.closed:
             return
         if run in self._lookup:
             for name in ('_parked', '_resting', '_stream'):
-                keep = deque()
+                keep: deque[Stream] = deque()
                 for event in getattr(self, name):
-                    if self._window_of(event.stamp_ns)[0] is run:
+                    if self._window_of(event)[0] is run:
                         self._write(run, event, out, flush=False)
                     else:
                         keep.append(event)
@@ -965,9 +1173,11 @@ class Router:
         self._dirty = True
         out.append(Close(run, reason))
 
-    def _outside(self, event, reason, out):
+    def _outside(self, event: Union[EventMessage, Stream], reason: str,
+                 out: list[Action]) -> None:
         self.outside[(event.kind, reason)] += 1
-        out.append(Outside(event.item, event.kind, reason, getattr(event, 'goal_id', None)))
+        out.append(Outside(event.item, event.kind, reason,
+                           None if isinstance(event, Stream) else event.goal_id))
 
 
 class _Windows:
@@ -980,22 +1190,22 @@ class _Windows:
     the motions come one after another. A closed run's window is passed over.
     """
 
-    def __init__(self, windows):
+    def __init__(self, windows: Sequence[tuple[Run, int, Optional[int]]]) -> None:
         order = sorted(range(len(windows)), key=lambda i: windows[i][1])
         self.starts = [windows[i][1] for i in order]
-        self.ends = [NEVER if windows[i][2] is None else windows[i][2] for i in order]
+        self.ends = [NEVER if end is None else end for end in (windows[i][2] for i in order)]
         self.reach = list(accumulate(self.ends, max))
         self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
         self.runs = {id(w[0]): w[2] is None for w in windows}
 
-    def __contains__(self, run):
+    def __contains__(self, run: Run) -> bool:
         return id(run) in self.runs
 
-    def open_ended(self, run):
-        """Whether the run has a window whose end is not known yet."""
+    def open_ended(self, run: Run) -> bool:
+        """Tell whether the run has a window whose end is not known yet."""
         return self.runs.get(id(run), False)
 
-    def find(self, stamp):
+    def find(self, stamp: int) -> tuple[Optional[Run], bool]:
         """Return the oldest open run whose window holds ``stamp`` and if it is open-ended."""
         best = None
         ends, reach, entries = self.ends, self.reach, self.entries
@@ -1017,8 +1227,8 @@ class _Claims:
     included. Kept as the union of the spans, for a lookup by bisection.
     """
 
-    def __init__(self, spans):
-        merged = []
+    def __init__(self, spans: Iterable[tuple[Optional[int], Optional[int]]]) -> None:
+        merged: list[list[float]] = []
         for low, high in sorted((-NEVER if f is None else f, NEVER if s is None else s)
                                 for f, s in spans):
             if low > high:
@@ -1030,56 +1240,13 @@ class _Claims:
         self.lows = [low for low, _ in merged]
         self.highs = [high for _, high in merged]
 
-    def holds(self, stamp):
-        """Whether some span holds ``stamp``."""
+    def holds(self, stamp: int) -> bool:
+        """Tell whether some span holds ``stamp``."""
         k = bisect_right(self.lows, stamp) - 1
         return k >= 0 and stamp <= self.highs[k]
 
 
-@dataclass(frozen=True)
-class _Item:
-    """What :meth:`Router._write` needs of an event (to write an item again elsewhere)."""
-
-    item: object
-    now_ns: int
-    kind: str
-
-
-def _same_target(verdict_target, goal_target):
-    """Whether a verdict's target (joint order) is a goal's positions (message order)."""
-    try:
-        return (verdict_target is not None and goal_target is not None
-                and sorted(float(x) for x in verdict_target)
-                == sorted(float(x) for x in goal_target))
-    except (TypeError, ValueError):
-        return False
-
-
-def _ends(event):
-    """Whether an event message can end a run (a result, an end status)."""
-    return event.kind == 'result' or (event.kind == 'status'
-                                      and event.state in TERMINAL_STATES)
-
-
-def _may_go_on(run):
-    """Whether a run that has moved can take a correction: no result, no other end yet."""
-    return (run.result is None and not run.closed
-            and (run.ended_ns is None or run.end == 'done'))
-
-
-def _resumed(run):
-    """Open a run that ended at "done" again for its correction (its window goes on)."""
-    if run is not None and run.ended_ns is not None:
-        run.terminal = run.terminal_ns = run.ended_ns = run.end = None
-    return run
-
-
-def _may_move(run):
-    """Whether a run without a known start may still have a motion."""
-    return (run.motion is not False and run.terminal != 'aborted'
-            and (run.ended_ns is None or run.trajectories > 0))
-
-
-def with_times(settings, **seconds):
+def with_times(settings: Settings, **seconds: float) -> Settings:
     """Return ``settings`` with some durations given in seconds (``close_delay=0.5``)."""
-    return replace(settings, **{f'{name}_ns': value * 1e9 for name, value in seconds.items()})
+    changes: dict[str, Any] = {f'{name}_ns': value * 1e9 for name, value in seconds.items()}
+    return replace(settings, **changes)
