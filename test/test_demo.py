@@ -37,7 +37,7 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
     assert any(f.name.endswith('_goal-stop-1.mcap') for f in files)
     # what belonged to no run (the arm at rest between the goals) is in the outside file
     outside, = tmp_path.glob('*_outside.mcap')
-    assert replay.summarize(outside)['topics'].get('/joint_states', 0) > 0
+    assert replay.summarize(outside).topics.get('/joint_states', 0) > 0
     for path in files:
         assert path.with_suffix('.png').read_bytes()[:4] == b'\x89PNG'
         assert str(path.with_suffix('.png')) in done.stdout
@@ -54,17 +54,17 @@ def test_demo_runs_every_goal_and_records_them(tmp_path):
         assert ('in R(M*)' in line) == expected.reachable
         path = next(f for f in files if f.name.endswith(f'_goal-{goal["id"]}.mcap'))
         summary = replay.summarize(path)           # read by the independent rosbags
-        assert summary['goal_id'] == goal['id'] and summary['region'] == expected.plan.region
+        assert summary.goal_id == goal['id'] and summary.region == expected.plan.region
         # every topic, one goal, one verdict, one trajectory, moving and done
-        counts = summary['topics']
+        counts = summary.topics
         assert set(mcap_io.RECORDED_TOPICS) - {TARGET_TOPIC} == {role_of(t) for t in counts}
         assert counts['/twolink/trajectory'] >= 1 and counts['/twolink/status'] >= 2
         assert counts['/joint_states'] > 100 and counts['/clock'] > 100
         assert doctor_problems(path) == []
         # in R(M*) the relay, outside it the velocity-limited plan is executed
         assert ('relay' in line) == expected.reachable
-        assert summary['done'] and max(summary['final_position_error']) < 1e-6
-        assert summary['within_limits']
+        assert summary.done and max(summary.final_position_error) < 1e-6
+        assert summary.within_limits
         start = target
     # the demo covers Phi1 and Phi2 in R(M*) and a target outside it
     assert {('Phi1', True), ('Phi2', True)} <= regions

@@ -286,10 +286,10 @@ def test_duplicate_ids_and_joint_states_by_stamp(arm, recorder, output):
     assert len(one[CLOCK_TOPIC]) == 31
     assert set(lost) == {GOAL_TOPIC} and stamps_of(resent) == third
     summary = replay.summarize(one_path)
-    assert summary['peak_velocity'] == pytest.approx([0.3, 0.2]) and summary['joint_states'] == 31
-    assert replay.summarize(two_path)['peak_velocity'] == pytest.approx([0.1, 0.05])
-    assert summary['run']['end'] == 'done'
-    assert replay.summarize(lost_path)['run']['end'] == 'no-verdict'
+    assert summary.peak_velocity == pytest.approx([0.3, 0.2]) and summary.joint_states == 31
+    assert replay.summarize(two_path).peak_velocity == pytest.approx([0.1, 0.05])
+    assert summary.run['end'] == 'done'
+    assert replay.summarize(lost_path).run['end'] == 'no-verdict'
     # the resolved names are the channels; the first run was closed soon after its end
     assert set(mcap_io.read_topics(one_path)) == {f'{NAMESPACE}/{role}' for role in (
         GOAL_TOPIC, VERDICT_TOPIC, TRAJECTORY_TOPIC, STATUS_TOPIC, RESULT_TOPIC,
@@ -570,7 +570,7 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
             # goes on until their motions are recorded): counted in the statistics
             assert run < stop_run or index == KILLED, (index, run)
             if index == KILLED and run not in known:
-                assert replay.summarize(path)['run']['end'] in ('shutdown', 'done')
+                assert replay.summarize(path).run['end'] in ('shutdown', 'done')
                 continue
             counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
             assert counts == {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, TRAJECTORY_TOPIC: 1,
@@ -596,7 +596,7 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
                 for directory in directories:
                     for path in wait_for_files(directory, 1, timeout=0.1):
                         if goal_of(path) == goal_id and (
-                                replay.summarize(path)['outcome'] == 'succeeded'):
+                                replay.summarize(path).outcome == 'succeeded'):
                             found.add(directory)
             return len(found) == len(directories)
         answered(arm, f'{NAMESPACE}/recorder_ctrl_c')
@@ -636,8 +636,8 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
         assert len(stamps) == len(set(stamps)) == statuses[1]['joint_states_published']
         assert all(0 < b - a <= STEP_NS + 1 for a, b in zip(stamps, stamps[1:]))
         summary = replay.summarize(path)
-        assert summary['outcome'] == 'succeeded' and summary['joint_states'] == len(stamps)
-        assert summary['within_limits'] is True
+        assert summary.outcome == 'succeeded' and summary.joint_states == len(stamps)
+        assert summary.within_limits is True
     assert 'stopping once the motions under way are recorded' in second.output()
 
 
@@ -702,9 +702,9 @@ def test_replayed_run_is_recorded_byte_for_byte(arm, recorder, output, tmp_path)
               for m in mcap_io.read_messages(original, decode=False)]
     after = [(m.topic, m.data) for m in mcap_io.read_messages(files[0], decode=False)]
     assert sorted(after) == sorted(before)
-    assert replay.summarize(files[0])['peak_velocity'] == pytest.approx([0.3, 0.2])
-    assert replay.summarize(files[0])['limits'] == [PARAMETERS.max_velocity1,
-                                                    PARAMETERS.max_velocity2]
+    assert replay.summarize(files[0]).peak_velocity == pytest.approx([0.3, 0.2])
+    assert replay.summarize(files[0]).limits == (PARAMETERS.max_velocity1,
+                                                 PARAMETERS.max_velocity2)
 
 
 def test_a_second_ctrl_c_stops_the_recorder_at_its_next_tick(tmp_path, monkeypatch):

@@ -9,6 +9,7 @@ independent ``rosbags`` serialiser); the expected numbers come from how the
 file was made, never from a summary.
 """
 
+from dataclasses import fields
 import json
 import struct
 import subprocess
@@ -17,6 +18,7 @@ import pytest
 from test_mcap_io import BIN, PARAMETERS, START, STEP, write_run
 from twolink_reach_ros.apps import replay
 from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording.run_summary import MotionWindow
 
 
 def run_replay(*args):
@@ -37,20 +39,25 @@ def call(capsys, *args):
 
 def test_summary_of_a_run(tmp_path):
     result = replay.summarize(write_run(tmp_path / 'run.mcap', goal_id='g7'))
-    assert result['goal_id'] == 'g7'
-    assert result['target'] == [0.5, 0.2]
-    assert (result['reachable'], result['region'], result['T']) == (True, 'A', 0.5)
-    assert result['done'] is True and result['outcome'] == 'succeeded'
-    assert result['preempted'] is False
-    assert result['final_position_error'] == [1e-4, 2e-4]
-    assert result['peak_velocity'] == pytest.approx([0.3, 0.2])
-    assert result['limits'] == [PARAMETERS.max_velocity1, PARAMETERS.max_velocity2]
-    assert result['within_limits'] is True
-    assert result['motion'] == {'start_stamp_ns': START, 'end_stamp_ns': START + 49 * STEP}
-    assert result['joint_states'] == 50
-    assert result['topics'] == {'/twolink/goal': 1, '/twolink/verdict': 1,
-                                '/twolink/trajectory': 1, '/twolink/status': 2,
-                                '/joint_states': 50, '/clock': 50}
+    assert result.goal_id == 'g7'
+    assert result.target == (0.5, 0.2)
+    assert (result.reachable, result.region, result.T) == (True, 'A', 0.5)
+    assert result.done is True and result.outcome == 'succeeded'
+    assert result.preempted is False
+    assert result.final_position_error == (1e-4, 2e-4)
+    assert result.peak_velocity == pytest.approx([0.3, 0.2])
+    assert result.limits == (PARAMETERS.max_velocity1, PARAMETERS.max_velocity2)
+    assert result.within_limits is True
+    assert result.motion == MotionWindow(START, START + 49 * STEP)
+    assert result.joint_states == 50
+    assert result.topics == {'/twolink/goal': 1, '/twolink/verdict': 1,
+                             '/twolink/trajectory': 1, '/twolink/status': 2,
+                             '/joint_states': 50, '/clock': 50}
+    # --json: every field, the records as their JSON objects
+    as_json = json.loads(json.dumps(result.to_dict()))
+    assert list(as_json) == [f.name for f in fields(result)]
+    assert as_json['motion'] == {'start_stamp_ns': START, 'end_stamp_ns': START + 49 * STEP}
+    assert as_json['target'] == [0.5, 0.2] and as_json['verdict']['region'] == 'A'
     text = replay.format_summary(result)
     assert 'g7' in text and 'region=A' in text and 'within limits:   yes' in text
     assert 'outcome:         succeeded' in text
@@ -61,8 +68,8 @@ def test_joint_states_logged_after_done_still_count(tmp_path):
     # the fastest part is at the end here, so leaving them out under-reports the peak
     path = write_run(tmp_path / 'late.mcap', velocity=(0.2, 0.1), logged_late=40, ramp=True)
     result = replay.summarize(path)
-    assert result['joint_states'] == 50
-    assert result['peak_velocity'] == pytest.approx([0.2, 0.1])
+    assert result.joint_states == 50
+    assert result.peak_velocity == pytest.approx([0.2, 0.1])
     assert mcap_io.read_topics(path)['/joint_states'].count == 50
 
 
@@ -71,7 +78,7 @@ def test_joint_states_logged_after_done_still_count(tmp_path):
 def test_peaks_are_the_links_absolute_velocities(tmp_path, convention, peak):
     # q2' = -0.2 with q1' = 0.3: link 2 turns at phi2' = 0.1 rad/s when joint 2 is relative
     path = write_run(tmp_path / 'run.mcap', velocity=(0.3, -0.2), joint2_angle=convention)
-    assert replay.summarize(path)['peak_velocity'] == pytest.approx(peak)
+    assert replay.summarize(path).peak_velocity == pytest.approx(peak)
 
 
 def test_only_the_states_of_its_own_motion_count(tmp_path):
@@ -80,11 +87,11 @@ def test_only_the_states_of_its_own_motion_count(tmp_path):
     fast = write_run(tmp_path / 'fast.mcap', velocity=(0.5, 0.2), finite_differences=True,
                      earlier_motion=True, after=10, logged_late=5)
     result = replay.summarize(fast)
-    assert result['joint_states'] == 50
-    assert result['peak_velocity'] == pytest.approx([0.5, 0.2])
-    assert result['within_limits'] is False     # 0.5 > max_velocity1 = 0.316
-    assert result['velocity_ratio'][0] == pytest.approx(0.5 / PARAMETERS.max_velocity1)
-    assert result['topics']['/joint_states'] == 65
+    assert result.joint_states == 50
+    assert result.peak_velocity == pytest.approx([0.5, 0.2])
+    assert result.within_limits is False     # 0.5 > max_velocity1 = 0.316
+    assert result.velocity_ratio[0] == pytest.approx(0.5 / PARAMETERS.max_velocity1)
+    assert result.topics['/joint_states'] == 65
 
 
 def test_a_preempted_run(tmp_path, capsys):
@@ -92,11 +99,11 @@ def test_a_preempted_run(tmp_path, capsys):
     path = write_run(tmp_path / 'preempted.mcap', end_state='preempted', end_index=30,
                      after=5)
     result = replay.summarize(path)
-    assert result['outcome'] == 'preempted' and result['preempted'] is True
-    assert result['done'] is False
-    assert result['motion']['end_stamp_ns'] == START + 30 * STEP
-    assert result['joint_states'] == 31
-    assert result['peak_velocity'] == pytest.approx([0.3, 0.2])
+    assert result.outcome == 'preempted' and result.preempted is True
+    assert result.done is False
+    assert result.motion.end_stamp_ns == START + 30 * STEP
+    assert result.joint_states == 31
+    assert result.peak_velocity == pytest.approx([0.3, 0.2])
     code, out, err = call(capsys, '--summary', path)
     assert code == 0, err
     assert 'outcome:         preempted (preempted by g2)' in out
@@ -106,18 +113,18 @@ def test_a_run_framed_by_its_result_only(tmp_path):
     # a foreign arm publishes no status: the server's result gives the window
     path = write_run(tmp_path / 'foreign.mcap', statuses=False, result=True, end_index=20)
     result = replay.summarize(path)
-    assert result['outcome'] == 'succeeded' and result['status'] is None
-    assert result['motion'] == {'start_stamp_ns': START, 'end_stamp_ns': START + 20 * STEP}
-    assert result['joint_states'] == 21
+    assert result.outcome == 'succeeded' and result.status is None
+    assert result.motion == MotionWindow(START, START + 20 * STEP)
+    assert result.joint_states == 21
 
 
 def test_a_namespaced_recording(tmp_path):
     path = write_run(tmp_path / 'left.mcap', goal_id='l1', namespace='/left')
     result = replay.summarize(path)
-    assert result['goal_id'] == 'l1' and result['joint_states'] == 50
-    assert set(result['topics']) == {'/left/twolink/goal', '/left/twolink/verdict',
-                                     '/left/twolink/trajectory', '/left/twolink/status',
-                                     '/left/joint_states', '/left/clock'}
+    assert result.goal_id == 'l1' and result.joint_states == 50
+    assert set(result.topics) == {'/left/twolink/goal', '/left/twolink/verdict',
+                                  '/left/twolink/trajectory', '/left/twolink/status',
+                                  '/left/joint_states', '/left/clock'}
 
 
 def test_replay_summary_command(tmp_path, capsys):

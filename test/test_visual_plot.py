@@ -132,11 +132,11 @@ def plan_from(start, displacement):
 
 def quadratic(data, t):
     """Return the motion at ``t`` from the recorded point before it: p + v dt + a dt^2 / 2."""
-    i = np.searchsorted(data['point_t'], t, side='right') - 1
-    i = np.clip(i, 0, data['point_t'].size - 1)
-    dt = (t - data['point_t'][i])[:, None]
-    return (data['point_position'][i] + data['point_velocity'][i] * dt
-            + 0.5 * data['point_acceleration'][i] * dt ** 2)
+    i = np.searchsorted(data.point_t, t, side='right') - 1
+    i = np.clip(i, 0, data.point_t.size - 1)
+    dt = (t - data.point_t[i])[:, None]
+    return (data.point_position[i] + data.point_velocity[i] * dt
+            + 0.5 * data.point_acceleration[i] * dt ** 2)
 
 
 @pytest.mark.parametrize('convention', ['absolute', 'relative'])
@@ -155,51 +155,51 @@ def test_the_curves_are_the_recorded_states_and_points(tmp_path, convention):
         assert (tmp_path / 'run.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     else:
         data = run_data(run.close())
-    assert data['convention'] == convention and data['goal_id'] == 'g1'
+    assert data.convention == convention and data.summary.goal_id == 'g1'
     # measured: the joint states written in the motion window (the router's, from "moving"
     # to "done"), in the paper's angles, by name
     end = start + int(motion.T * 1e9)
     window = [s for s in run.states if start <= s[0] <= end]
     assert 0 < len(window) < len(run.states)
     stamps = np.array([s[0] for s in window])
-    assert np.allclose(data['measured_t'], (stamps - start) / 1e9, rtol=0, atol=1e-12)
+    assert np.allclose(data.measured_t, (stamps - start) / 1e9, rtol=0, atol=1e-12)
     for k, name in ((1, 'position'), (2, 'velocity'), (3, 'effort')):
         written = np.array([s[k] for s in window])
         if name != 'effort':      # written in the convention, read back converted
             written = to_phi(to_joint(written, convention), convention)
-        assert np.allclose(data[f'measured_{name}'], written, rtol=0, atol=1e-15)
+        assert np.allclose(getattr(data, f'measured_{name}'), written, rtol=0, atol=1e-15)
     # points: the trajectory as written, converted to the paper's angles here
-    assert np.allclose(data['point_t'], points.time_ns / 1e9, rtol=0, atol=1e-15)
+    assert np.allclose(data.point_t, points.time_ns / 1e9, rtol=0, atol=1e-15)
     for name, values in (('position', points.positions), ('velocity', points.velocities),
                          ('acceleration', points.accelerations)):
-        assert np.allclose(data[f'point_{name}'], to_phi(values, convention), rtol=0,
+        assert np.allclose(getattr(data, f'point_{name}'), to_phi(values, convention), rtol=0,
                            atol=1e-15)
     # planned: at the points the points, between them the quadratic of the point before
-    at_points = np.isin(data['planned_t'], data['point_t'])
-    assert at_points.sum() == data['point_t'].size
-    assert np.allclose(data['planned_position'][at_points], data['point_position'],
+    at_points = np.isin(data.planned_t, data.point_t)
+    assert at_points.sum() == data.point_t.size
+    assert np.allclose(data.planned_position[at_points], data.point_position,
                        rtol=0, atol=1e-15)
-    assert np.allclose(data['planned_position'], quadratic(data, data['planned_t']),
+    assert np.allclose(data.planned_position, quadratic(data, data.planned_t),
                        rtol=0, atol=1e-12)
-    assert data['planned_t'].size > 1000
+    assert data.planned_t.size > 1000
     # and that is the planner's exact motion (the points are exact)
-    exact, rate, _ = motion.sample(data['planned_t'])
-    assert np.max(np.abs(data['planned_position'] - exact)) < 1e-9
-    assert np.max(np.abs(data['planned_velocity'] - rate)) < 1e-8
+    exact, rate, _ = motion.sample(data.planned_t)
+    assert np.max(np.abs(data.planned_position - exact)) < 1e-9
+    assert np.max(np.abs(data.planned_velocity - rate)) < 1e-8
     # no efforts in the points: inverse dynamics of the accelerations = the plan's torques
-    assert data['effort_source'] == 'inverse_dynamics'
+    assert data.effort_source == 'inverse_dynamics'
     segments = np.asarray(plan.record().segments)
-    index = np.searchsorted(segments[:, 0], data['planned_t'], side='right') - 1
-    near = np.min(np.abs(data['planned_t'][:, None] - segments[None, :, 0]), axis=1) < 1e-6
-    inside = (data['planned_t'] < motion.T - 1e-6) & ~near
-    assert np.allclose(data['planned_effort'][inside], segments[index[inside], 1:],
+    index = np.searchsorted(segments[:, 0], data.planned_t, side='right') - 1
+    near = np.min(np.abs(data.planned_t[:, None] - segments[None, :, 0]), axis=1) < 1e-6
+    inside = (data.planned_t < motion.T - 1e-6) & ~near
+    assert np.allclose(data.planned_effort[inside], segments[index[inside], 1:],
                        rtol=0, atol=1e-12)
     # limits, target, map
-    assert data['velocity_limits'].tolist() == [PARAMETERS.max_velocity1,
-                                                PARAMETERS.max_velocity2]
-    assert data['torque_limits'].tolist() == [PARAMETERS.max_torque1, PARAMETERS.max_torque2]
-    assert np.allclose(data['displacement'], (1.3, 0.4), atol=1e-12)
-    assert data['reachable'] is False and data['segment_lines'].size == 0
+    assert data.velocity_limits.tolist() == [PARAMETERS.max_velocity1,
+                                             PARAMETERS.max_velocity2]
+    assert data.torque_limits.tolist() == [PARAMETERS.max_torque1, PARAMETERS.max_torque2]
+    assert np.allclose(data.displacement, (1.3, 0.4), atol=1e-12)
+    assert data.summary.reachable is False and data.segment_lines.size == 0
 
 
 def test_recorded_efforts_are_drawn_as_recorded(tmp_path):
@@ -210,11 +210,11 @@ def test_recorded_efforts_are_drawn_as_recorded(tmp_path):
     run.status('moving', 0)
     run.motion(plan.motion, 0)
     data = run_data(run.close())
-    assert data['effort_source'] == 'recorded' and data['reachable'] is True
-    assert np.array_equal(data['point_effort'], points.efforts)
+    assert data.effort_source == 'recorded' and data.summary.reachable is True
+    assert np.array_equal(data.point_effort, points.efforts)
     # only the switching instants: the fine grid carries the quadratics between them
-    assert data['point_t'].size == len(points) < 10 and data['planned_t'].size > 500
-    assert np.allclose(data['planned_position'], quadratic(data, data['planned_t']),
+    assert data.point_t.size == len(points) < 10 and data.planned_t.size > 500
+    assert np.allclose(data.planned_position, quadratic(data, data.planned_t),
                        rtol=0, atol=1e-12)
 
 
@@ -232,11 +232,11 @@ def test_a_corrected_run_is_marked_at_each_trajectory_start(tmp_path):
     run.motion(correction.motion, second_start)
     data = run_data(run.close())
     expected = [0.0, (second_start - 10 * NS) / 1e9]
-    assert np.allclose(data['trajectory_starts'], expected, rtol=0, atol=1e-12)
-    assert np.allclose(data['segment_lines'], expected, rtol=0, atol=1e-12)
-    assert sorted(set(data['planned_segment'].tolist())) == [0, 1]
-    second = data['planned_segment'] == 1
-    assert data['planned_t'][second].min() == pytest.approx(expected[1], abs=1e-12)
+    assert np.allclose(data.trajectory_starts, expected, rtol=0, atol=1e-12)
+    assert np.allclose(data.segment_lines, expected, rtol=0, atol=1e-12)
+    assert sorted(set(data.planned_segment.tolist())) == [0, 1]
+    second = data.planned_segment == 1
+    assert data.planned_t[second].min() == pytest.approx(expected[1], abs=1e-12)
 
 
 def test_a_preempted_run_is_cut_where_it_was_preempted(tmp_path):
@@ -248,10 +248,10 @@ def test_a_preempted_run_is_cut_where_it_was_preempted(tmp_path):
     run.motion(plan.motion, 5 * NS, until=0.5 * plan.motion.T)
     run.status('preempted', cut)
     data = run_data(run.close())
-    assert data['trajectory_starts'].tolist() == [0.0]      # its header stamp, no status
-    assert np.allclose(data['segment_lines'], [0.0, (cut - 5 * NS) / 1e9], atol=1e-12)
-    assert data['planned_t'].max() <= (cut - 5 * NS) / 1e9 + 1e-12
-    assert data['preempted_at'].tolist() == [(cut - 5 * NS) / 1e9]
+    assert data.trajectory_starts.tolist() == [0.0]      # its header stamp, no status
+    assert np.allclose(data.segment_lines, [0.0, (cut - 5 * NS) / 1e9], atol=1e-12)
+    assert data.planned_t.max() <= (cut - 5 * NS) / 1e9 + 1e-12
+    assert data.preempted_at.tolist() == [(cut - 5 * NS) / 1e9]
 
 
 def test_without_parameters_there_are_no_limits_and_no_map(tmp_path):
@@ -260,11 +260,11 @@ def test_without_parameters_there_are_no_limits_and_no_map(tmp_path):
     run.trajectory(plan.motion)
     run.motion(plan.motion, 0)
     data = plot_run(run.close(), tmp_path / 'run.png')
-    assert data['velocity_limits'] is None and data['parameters'] is None
-    assert np.isnan(data['planned_effort']).all()
+    assert data.velocity_limits is None and data.parameters is None
+    assert np.isnan(data.planned_effort).all()
     # no status and no stamp: the trajectory starts at the arm's clock when it arrived
     # (received 1 ms of log time before the first joint state, stamped 0)
-    assert data['t0_ns'] == run.states[0][0] - 1_000_000
+    assert data.t0_ns == run.states[0][0] - 1_000_000
     assert (tmp_path / 'run.png').stat().st_size > 10_000
 
 

@@ -369,37 +369,37 @@ def test_the_run_plot_shows_the_recorded_run(system, tmp_path):
     states = recording[ros_common.JOINT_STATES_TOPIC]
     phi = np.array([to_phi(s.position, convention) for s in states])
     rate = np.array([to_phi(s.velocity, convention) for s in states])
-    assert np.array_equal(data['measured_position'], phi)
-    assert np.array_equal(data['measured_velocity'], rate)
-    assert np.array_equal(data['measured_effort'], np.array([s.effort for s in states]))
+    assert np.array_equal(data.measured_position, phi)
+    assert np.array_equal(data.measured_velocity, rate)
+    assert np.array_equal(data.measured_effort, np.array([s.effort for s in states]))
     stamps = np.array([stamp_ns(s.header.stamp) for s in states])
-    assert np.allclose(data['measured_t'], (stamps - data['t0_ns']) * 1e-9, atol=1e-12)
+    assert np.allclose(data.measured_t, (stamps - data.t0_ns) * 1e-9, atol=1e-12)
     (trajectory,) = recording[ros_common.TRAJECTORY_TOPIC]
     points = trajectory.points
-    assert data['point_t'].size == len(points)
-    assert np.array_equal(data['point_position'],
+    assert data.point_t.size == len(points)
+    assert np.array_equal(data.point_position,
                           np.array([to_phi(p.positions, convention) for p in points]))
-    assert np.array_equal(data['point_velocity'],
+    assert np.array_equal(data.point_velocity,
                           np.array([to_phi(p.velocities, convention) for p in points]))
     # the motion starts at the simulator's 'moving' status: the first point is
     # the first joint state's position, the plot's time 0
-    assert data['trajectory_starts'].tolist() == [0.0] and data['segment_lines'].size == 0
+    assert data.trajectory_starts.tolist() == [0.0] and data.segment_lines.size == 0
     # efforts (none recorded in the points) by inverse dynamics equal the plan's torques
     verdict = system['goals'][name]['verdict']
-    assert data['effort_source'] == 'inverse_dynamics'
+    assert data.effort_source == 'inverse_dynamics'
     segments = np.array(verdict['segments'])
-    index = np.searchsorted(segments[:, 0], data['planned_t'], side='right') - 1
+    index = np.searchsorted(segments[:, 0], data.planned_t, side='right') - 1
     # away from the switching instants (the points' times are whole nanoseconds)
-    near = np.min(np.abs(data['planned_t'][:, None] - segments[None, :, 0]), axis=1) < 1e-6
-    inside = (data['planned_t'] < verdict['planned_T'] - 1e-6) & ~near
+    near = np.min(np.abs(data.planned_t[:, None] - segments[None, :, 0]), axis=1) < 1e-6
+    inside = (data.planned_t < verdict['planned_T'] - 1e-6) & ~near
     assert inside.sum() > 100
-    assert np.allclose(data['planned_effort'][inside], segments[index[inside], 1:],
+    assert np.allclose(data.planned_effort[inside], segments[index[inside], 1:],
                        atol=1e-9)
     # the measured motion follows the plan (the simulator integrates it exactly)
-    planned = np.array([np.interp(data['measured_t'], data['planned_t'],
-                                  data['planned_position'][:, j]) for j in (0, 1)]).T
+    planned = np.array([np.interp(data.measured_t, data.planned_t,
+                                  data.planned_position[:, j]) for j in (0, 1)]).T
     assert np.max(np.abs(planned - phi)) < 1e-4
-    assert data['velocity_limits'].tolist() == [ARM.max_velocity1, ARM.max_velocity2]
+    assert data.velocity_limits.tolist() == [ARM.max_velocity1, ARM.max_velocity2]
     displacement = {g[0]: g[1] for g in GOALS}[name]
-    assert np.allclose(data['displacement'], displacement, atol=1e-6)
-    assert data['reachable'] is (name == 'reach')
+    assert np.allclose(data.displacement, displacement, atol=1e-6)
+    assert data.summary.reachable is (name == 'reach')

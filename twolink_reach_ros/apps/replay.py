@@ -23,7 +23,7 @@ recorder did: a joint state counts when its stamp lies in the motion window
 (the "moving" stamp, else the trajectory's, else the result's start, to the
 end status or the result's end), whenever it was logged. An outside file
 (what belonged to no run) is summarised by what it holds. :func:`summarize`
-returns the same as a dict.
+returns the same as a typed record (:class:`RunSummary`).
 
 ``replay --plot FILE.mcap OUT.png`` draws the run (:mod:`run_plot`: the
 measured joint states against the plan, the torques, the limits); it needs
@@ -47,14 +47,15 @@ import math
 from pathlib import Path
 import sys
 import time
+from typing import Union
 
 from mcap.records import Header, Message
 from mcap.stream_reader import StreamReader
 
-from twolink_reach_ros.core.conventions import to_paper
-from twolink_reach_ros.recording import mcap_io, router
+from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.rosbag2_format import message_class, parse_qos_yaml
 from twolink_reach_ros.recording.run_file import read_run
+from twolink_reach_ros.recording.run_summary import RunSummary, VELOCITY_TOLERANCE
 
 __all__ = ['main', 'message_class', 'recover', 'replay', 'summarize', 'format_summary']
 
@@ -186,138 +187,20 @@ def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wai
 # The summary of a run
 
 
-def _peak_velocities(states, names, convention):
+def summarize(path: Union[str, Path], tolerance: float = VELOCITY_TOLERANCE) -> RunSummary:
     """
-    Peak |absolute angular velocity| per link of joint states (finite differences if none).
+    Summarise one run file (or outside file); no ROS needed.
 
-    The velocity limits bound the links' absolute velocities (the paper's
-    phi1', phi2'), so a relative joint 2 is turned into phi2' first.
+    Returns the :class:`RunSummary` (its docstring says every field; its
+    ``to_dict()`` is what ``--json`` prints): a peak velocity within
+    limit * (1 + ``tolerance``) is within the limit. Raises McapFileError
+    for an unusable file.
     """
-    peaks = [0.0, 0.0]
-    previous = None
-    measured = False
-    for state in states:
-        velocity = state.ordered('velocity', names)
-        if velocity is not None:
-            values = [abs(v) for v in to_paper(velocity, convention)]
-        else:
-            position = state.ordered('position', names)
-            if position is None:
-                continue
-            position = to_paper(position, convention)
-            stamp = state.stamp_ns * 1e-9
-            values = None
-            if previous is not None and stamp > previous[0]:
-                values = [abs(p - q) / (stamp - previous[0])
-                          for p, q in zip(position, previous[1])]
-            previous = (stamp, position)
-            if values is None:
-                continue
-        measured = True
-        peaks = [max(p, v) for p, v in zip(peaks, values)]
-    return peaks if measured else None
+    return RunSummary.of(read_run(path), str(path), tolerance)
 
 
-def summarize(path, tolerance=1e-3):
-    """
-    Summarise one run file (or outside file); return a dict (no ROS needed).
-
-    Keys: ``file``, ``kind`` ('run' or 'outside'), ``goal_id``,
-    ``goal_received`` (False: the goal message never reached the recorder,
-    the run was opened by its verdict or another message; None for older
-    files), ``target`` (rad, joint order), ``verdict`` (the verdict JSON of
-    the goal, or None), ``accepted``, ``reachable``, ``region``, and the
-    times of the glossary (docs/glossary.md): ``T`` (the minimum time under
-    the torque limits alone: the paper's T* from rest, T_unconstrained from a
-    moving start), ``T_v`` (under the torque and velocity limits), ``planned_T``
-    (the executed plan's duration), ``measured_duration`` (the result's, from
-    the motion's start to its end); ``status`` (the last status of the goal,
-    or None), ``done``, ``outcome`` (the result's, else succeeded /
-    preempted / aborted from the status, else None), ``ended_by`` (what
-    ended the run: 'result' (the server's word), 'status' (the simulator's
-    end status, when no result came), 'verdict', or the reason the recorder
-    gave up), ``preempted``, ``result`` (the result JSON, or None),
-    ``motion`` ({start_stamp_ns, end_stamp_ns}: the window in the arm's
-    clock, either None when unknown), ``joint_states`` (how many lie in the
-    window), ``final_position_error``, ``final_velocity_error``,
-    ``peak_velocity`` (the links' absolute velocities measured from those
-    joint states, rad/s), ``limits`` (max_velocity1/2 from the metadata, or
-    None), ``velocity_ratio``, ``within_limits`` (peak <= limit * (1 +
-    tolerance); None when unknown), ``topics`` (topic -> count, from the
-    file's statistics), ``duration`` (s of log time in the file),
-    ``parameters``, ``run`` (the ``twolink_run`` or ``twolink_outside``
-    record) and, for an outside file, ``outside_reasons``. Raises
-    McapFileError for an unusable file.
-    """
-    run = read_run(path)
-    names = list(run.joint_names)
-    verdict = run.verdict.to_dict() if run.verdict is not None else None
-    done = next((s for s in run.statuses if s.state == 'done'), None)
-    final = next((s for s in run.statuses if s.state in router.TERMINAL_STATES), None)
-    status = final or (run.statuses[-1] if run.statuses else None)
-    target = None
-    if verdict and isinstance(verdict.get('target'), list):
-        target = [float(x) for x in verdict['target']]
-    elif run.goal is not None:
-        by_name = dict(zip(run.goal.names, run.goal.positions))
-        target = ([by_name[n] for n in names] if all(n in by_name for n in names)
-                  else list(run.goal.positions))
-    peaks = _peak_velocities(run.joint_states, names, run.joint2_angle)
-    limits = None
-    if 'max_velocity1' in run.parameters and 'max_velocity2' in run.parameters:
-        limits = [run.parameters['max_velocity1'], run.parameters['max_velocity2']]
-    ratio = within = None
-    if peaks is not None and limits is not None:
-        ratio = [p / a for p, a in zip(peaks, limits)]
-        within = all(p <= a * (1.0 + tolerance) for p, a in zip(peaks, limits))
-    result = run.result
-    return {
-        'file': str(path),
-        'kind': run.kind,
-        'goal_id': run.goal_id,
-        'goal_received': run.goal_received,
-        'target': target,
-        'verdict': verdict,
-        'accepted': verdict.get('accepted') if verdict else None,
-        'reachable': verdict.get('reachable') if verdict else None,
-        'region': verdict.get('region') if verdict else None,
-        'T': verdict.get('T') if verdict else None,
-        'T_v': verdict.get('time_optimal_T') if verdict else None,
-        'planned_T': verdict.get('planned_T') if verdict else None,
-        'measured_duration': result.duration if result is not None else None,
-        'status': status.to_dict() if status else None,
-        'done': done is not None,
-        'outcome': run.outcome,
-        'ended_by': _ended_by(run),
-        'preempted': run.outcome == 'preempted',
-        'result': result.to_dict() if result is not None else None,
-        'motion': {'start_stamp_ns': run.start_ns, 'end_stamp_ns': run.end_ns},
-        'joint_states': len(run.joint_states),
-        'final_position_error': done.final_position_error if done else None,
-        'final_velocity_error': done.final_velocity_error if done else None,
-        'peak_velocity': peaks,
-        'limits': limits,
-        'velocity_ratio': ratio,
-        'within_limits': within,
-        'topics': {topic: info.count for topic, info in run.topics.items()},
-        'duration': run.log_span,
-        'parameters': run.parameters,
-        'run': run.record,
-        'outside_reasons': run.outside_reasons,
-    }
-
-
-#: The summary as a dict (the name the README used).
+#: The summary (the name the README used).
 summary = summarize
-
-
-def _ended_by(run):
-    """Say what ended a run: the server's result, else the simulator's status, the verdict..."""
-    if run.result is not None:
-        return 'result'
-    if run.end in router.TERMINAL_STATES:
-        return 'status'
-    return run.end
 
 
 def _fmt(values, unit=''):
@@ -346,74 +229,69 @@ ENDED_BY = {
 }
 
 
-def _times(summary):
+def _times(summary: RunSummary) -> str:
     """Return the times of the glossary that the verdict and the result give."""
-    verdict = summary['verdict'] or {}
-    rest = verdict.get('reachable') is not None
-    parts = [f'{"T*" if rest else "T_unconstrained"} {_fmt(summary["T"], "s")} (torque limits '
+    rest = summary.verdict is not None and summary.verdict.reachable is not None
+    parts = [f'{"T*" if rest else "T_unconstrained"} {_fmt(summary.T, "s")} (torque limits '
              'alone' + ('' if rest else ', from the moving start') + ')',
-             f'T_v {_fmt(summary["T_v"], "s")} (with the velocity limits)',
-             f'planned {_fmt(summary["planned_T"], "s")}',
-             f'measured {_fmt(summary["measured_duration"], "s")}']
+             f'T_v {_fmt(summary.T_v, "s")} (with the velocity limits)',
+             f'planned {_fmt(summary.planned_T, "s")}',
+             f'measured {_fmt(summary.measured_duration, "s")}']
     return ', '.join(parts)
 
 
-def format_summary(summary):
-    """Return the text ``replay --summary`` prints for a summary dict."""
-    if summary['kind'] == 'outside':
-        lines = [f'file:            {summary["file"]}',
+def format_summary(summary: RunSummary) -> str:
+    """Return the text ``replay --summary`` prints for a summary."""
+    if summary.kind == 'outside':
+        lines = [f'file:            {summary.file}',
                  'kind:            messages that belonged to no run (the outside file)']
-        for reason, count in sorted(summary['outside_reasons'].items()):
+        for reason, count in sorted(summary.outside_reasons.items()):
             lines.append(f'  {reason}: {count}')
         lines.append('topics:          ' + ', '.join(
-            f'{t} {n}' for t, n in sorted(summary['topics'].items())))
-        lines.append(f'duration:        {summary["duration"]:.3f} s of log time'
-                     + (f', ended by {summary["run"]["end"]}' if summary['run'].get('end')
-                        else ''))
+            f'{t} {n}' for t, n in sorted(summary.topics.items())))
+        lines.append(f'duration:        {summary.duration:.3f} s of log time'
+                     + (f', ended by {summary.run["end"]}' if summary.run.get('end') else ''))
         return '\n'.join(lines)
-    received = summary['goal_received']
+    verdict = summary.verdict
     note = ''
-    if (summary['verdict'] or {}).get('plan') == 'stop':
+    if verdict is not None and verdict.plan == 'stop':
         note = ' (a stop of the stop service: no goal message)'
-    elif received is False:
+    elif summary.goal_received is False:
         note = (' (its goal message never reached the recorder: the run was opened by its '
                 'verdict or another message)')
-    lines = [f'file:            {summary["file"]}',
-             f'goal id:         {summary["goal_id"]}{note}',
-             f'target:          {_fmt(summary["target"], "rad")}']
-    verdict = summary['verdict']
+    lines = [f'file:            {summary.file}',
+             f'goal id:         {summary.goal_id}{note}',
+             f'target:          {_fmt(summary.target, "rad")}']
     if verdict is None:
         lines.append('verdict:         none recorded')
     else:
-        lines.append(f'verdict:         accepted={verdict.get("accepted")} '
-                     f'reachable={verdict.get("reachable")} region={verdict.get("region")} '
-                     f'plan={verdict.get("plan")}'
-                     + (f' error={verdict.get("error")}' if verdict.get('error') else ''))
+        lines.append(f'verdict:         accepted={verdict.accepted} '
+                     f'reachable={verdict.reachable} region={verdict.region} '
+                     f'plan={verdict.plan}' + (f' error={verdict.error}' if verdict.error else ''))
         lines.append(f'times:           {_times(summary)}')
-    status = summary['status'] or {}
-    reason = (summary['result'] or {}).get('reason') or status.get('reason')
-    lines.append(f'outcome:         {summary["outcome"] or "n/a (no end recorded)"}'
-                 + (f' ({reason})' if reason and summary['outcome'] != 'succeeded' else ''))
-    ended = summary['ended_by']
+    reason = ((summary.result.reason if summary.result is not None else None)
+              or (summary.status.reason if summary.status is not None else None))
+    lines.append(f'outcome:         {summary.outcome or "n/a (no end recorded)"}'
+                 + (f' ({reason})' if reason and summary.outcome != 'succeeded' else ''))
+    ended = summary.ended_by
     if ended:
         lines.append(f'ended by:        {ENDED_BY.get(ended, ended)}')
-    motion = summary['motion']
-    lines.append(f'motion:          {_seconds(motion["start_stamp_ns"])} to '
-                 f'{_seconds(motion["end_stamp_ns"])} of the arm\'s clock, '
-                 f'{summary["joint_states"]} joint states')
-    if summary['done']:
-        lines.append(f'final error:     position {_fmt(summary["final_position_error"], "rad")},'
-                     f' velocity {_fmt(summary["final_velocity_error"], "rad/s")}')
+    lines.append(f'motion:          {_seconds(summary.motion.start_stamp_ns)} to '
+                 f"{_seconds(summary.motion.end_stamp_ns)} of the arm's clock, "
+                 f'{summary.joint_states} joint states')
+    if summary.done:
+        lines.append(f'final error:     position {_fmt(summary.final_position_error, "rad")},'
+                     f' velocity {_fmt(summary.final_velocity_error, "rad/s")}')
     else:
         lines.append('final error:     n/a (no "done" status recorded)')
-    lines.append(f'peak velocity:   {_fmt(summary["peak_velocity"], "rad/s")} (measured)')
-    lines.append(f'limits:          {_fmt(summary["limits"], "rad/s")}')
-    if summary['within_limits'] is not None:
-        lines.append(f'within limits:   {"yes" if summary["within_limits"] else "NO"} '
-                     f'(ratio {_fmt(summary["velocity_ratio"])})')
+    lines.append(f'peak velocity:   {_fmt(summary.peak_velocity, "rad/s")} (measured)')
+    lines.append(f'limits:          {_fmt(summary.limits, "rad/s")}')
+    if summary.within_limits is not None:
+        lines.append(f'within limits:   {"yes" if summary.within_limits else "NO"} '
+                     f'(ratio {_fmt(summary.velocity_ratio)})')
     lines.append('topics:          ' + ', '.join(
-        f'{t} {n}' for t, n in sorted(summary['topics'].items())))
-    lines.append(f'duration:        {summary["duration"]:.3f} s of log time in the file')
+        f'{t} {n}' for t, n in sorted(summary.topics.items())))
+    lines.append(f'duration:        {summary.duration:.3f} s of log time in the file')
     return '\n'.join(lines)
 
 
@@ -526,7 +404,7 @@ def main(argv=None):
             print(f'drew {options.file} into {options.out}')
         elif options.summary:
             result = summarize(options.file)
-            print(json.dumps(result, indent=2, default=str) if options.json
+            print(json.dumps(result.to_dict(), indent=2, default=str) if options.json
                   else format_summary(result))
         else:
             replay(options.file, rate=options.rate, delay=options.delay,

@@ -5,7 +5,7 @@ Plots of a recorded run: the planned motion against the measured one (no ROS).
 (:func:`twolink_reach_ros.recording.run_file.read_run`) and draws one PNG: positions, velocities
 with their limits and efforts with their limits against time, and beside
 them the target on the map of R(M*) (drawn with pictures.boundary_pieces and
-domain.boundary). It returns the data behind the picture, arrays by name.
+domain.boundary). It returns the data behind the picture (:class:`RunPlotData`).
 
 - Time is the arm's clock (the joint states' stamps), in s from the start of
   the first trajectory; each trajectory starts where the reader says (its
@@ -28,10 +28,14 @@ domain.boundary). It returns the data behind the picture, arrays by name.
   trajectory is drawn up to the start of the next one or its preemption.
 """
 
+from dataclasses import dataclass
 import math
+from pathlib import Path
+from typing import Optional, Union
 
 from matplotlib.figure import Figure
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.core.conventions import array_to_paper, CONVENTIONS, to_paper
 from twolink_reach_ros.core.domain import boundary
@@ -39,6 +43,7 @@ from twolink_reach_ros.core.params import ArmParameters, ParameterError, PARAMET
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics
 from twolink_reach_ros.recording.mcap_io import McapFileError
 from twolink_reach_ros.recording.run_file import read_run
+from twolink_reach_ros.recording.run_summary import RunSummary
 from twolink_reach_ros.viz.pictures import boundary_pieces, configuration_axes, fill_region
 
 NS = 1_000_000_000
@@ -109,7 +114,57 @@ class _Trajectory:
         return p + v * dt + 0.5 * a * dt * dt, v + a * dt, a, index
 
 
-def run_data(path):
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RunPlotData:
+    """
+    What :func:`plot_run` draws of a run file; times in s from ``t0_ns`` (the arm's clock).
+
+    ``summary``: the file's :class:`RunSummary` (the goal, the verdict and
+    its times, as ``replay --summary`` says them); ``measured_*``: the joint
+    states of the window (NaN where a field is absent); ``planned_*``: the
+    quadratic motion between the trajectory points, on a fine grid;
+    ``point_*``: the points themselves; ``*_segment``: the index of the
+    trajectory each belongs to; ``segment_lines``: the trajectory starts and
+    preemptions drawn when there is more than one segment; ``start``,
+    ``target`` and their ``displacement`` in the paper's angles.
+    """
+
+    summary: RunSummary
+    convention: str
+    joint_names: list[str]
+    t0_ns: int
+    measured_t: Array
+    measured_position: Array
+    measured_velocity: Array
+    measured_effort: Array
+    planned_t: Array
+    planned_position: Array
+    planned_velocity: Array
+    planned_acceleration: Array
+    planned_effort: Array
+    planned_segment: npt.NDArray[np.int_]
+    point_t: Array
+    point_position: Array
+    point_velocity: Array
+    point_acceleration: Array
+    point_effort: Array
+    point_segment: npt.NDArray[np.int_]
+    effort_source: Optional[str]
+    trajectory_starts: Array
+    preempted_at: Array
+    segment_lines: Array
+    velocity_limits: Optional[Array]
+    torque_limits: Optional[Array]
+    start: Optional[Array]
+    target: Optional[Array]
+    displacement: Optional[Array]
+    parameters: Optional[ArmParameters]
+
+
+def run_data(path: Union[str, Path]) -> RunPlotData:
     """
     Return the data of a run file, as :func:`plot_run` draws it (see the module docstring).
 
@@ -119,6 +174,7 @@ def run_data(path):
     an unreadable file and RunPlotError for one with nothing to plot.
     """
     run = read_run(path)
+    summary = RunSummary.of(run, str(path))
     recorded = run.parameters
     parameters = None
     if all(name in recorded for name in PARAMETERS):
@@ -126,8 +182,7 @@ def run_data(path):
             parameters = ArmParameters.from_mapping(recorded)
         except ParameterError:
             parameters = None
-    goal_id = run.goal_id
-    verdict = run.verdict.to_dict() if run.verdict is not None else None
+    verdict = summary.verdict.to_dict() if summary.verdict is not None else None
     convention = run.joint2_angle if run.joint2_angle in CONVENTIONS else 'absolute'
     names = list(recorded.get('joint_names') or (
         run.trajectories[0].joint_names if run.trajectories else ('joint1', 'joint2')))
@@ -224,42 +279,40 @@ def run_data(path):
             start = target = None
     if target is None and trajectories:
         start, target = trajectories[0].positions[0], trajectories[0].positions[-1]
-    return {
-        'goal_id': goal_id,
-        'convention': convention,
-        'joint_names': names,
-        't0_ns': t0,
-        'measured_t': (np.array(times, dtype=np.int64) - t0) / NS,
-        'measured_position': np.array(positions, dtype=float).reshape(-1, 2),
-        'measured_velocity': np.array(velocities, dtype=float).reshape(-1, 2),
-        'measured_effort': np.array(efforts, dtype=float).reshape(-1, 2),
-        'planned_t': joined(planned['t'], 0),
-        'planned_position': joined(planned['position']),
-        'planned_velocity': joined(planned['velocity']),
-        'planned_acceleration': joined(planned['acceleration']),
-        'planned_effort': joined(planned['effort']),
-        'planned_segment': joined(planned['segment'], 0).astype(int),
-        'point_t': joined(points['t'], 0),
-        'point_position': joined(points['position']),
-        'point_velocity': joined(points['velocity']),
-        'point_acceleration': joined(points['acceleration']),
-        'point_effort': joined(points['effort']),
-        'point_segment': joined(points['segment'], 0).astype(int),
-        'effort_source': effort_source,
-        'trajectory_starts': starts,
-        'preempted_at': cut_times,
-        'segment_lines': (np.union1d(starts, cut_times) if segmented else np.zeros(0)),
-        'velocity_limits': (np.array([parameters.max_velocity1, parameters.max_velocity2])
-                            if parameters else None),
-        'torque_limits': (np.array([parameters.max_torque1, parameters.max_torque2])
-                          if parameters else None),
-        'start': start,
-        'target': target,
-        'displacement': None if target is None else np.asarray(target) - np.asarray(start),
-        'reachable': verdict.get('reachable') if verdict else None,
-        'verdict': verdict,
-        'parameters': parameters,
-    }
+    return RunPlotData(
+        summary=summary,
+        convention=convention,
+        joint_names=names,
+        t0_ns=t0,
+        measured_t=(np.array(times, dtype=np.int64) - t0) / NS,
+        measured_position=np.array(positions, dtype=float).reshape(-1, 2),
+        measured_velocity=np.array(velocities, dtype=float).reshape(-1, 2),
+        measured_effort=np.array(efforts, dtype=float).reshape(-1, 2),
+        planned_t=joined(planned['t'], 0),
+        planned_position=joined(planned['position']),
+        planned_velocity=joined(planned['velocity']),
+        planned_acceleration=joined(planned['acceleration']),
+        planned_effort=joined(planned['effort']),
+        planned_segment=joined(planned['segment'], 0).astype(int),
+        point_t=joined(points['t'], 0),
+        point_position=joined(points['position']),
+        point_velocity=joined(points['velocity']),
+        point_acceleration=joined(points['acceleration']),
+        point_effort=joined(points['effort']),
+        point_segment=joined(points['segment'], 0).astype(int),
+        effort_source=effort_source,
+        trajectory_starts=starts,
+        preempted_at=cut_times,
+        segment_lines=(np.union1d(starts, cut_times) if segmented else np.zeros(0)),
+        velocity_limits=(np.array([parameters.max_velocity1, parameters.max_velocity2])
+                         if parameters else None),
+        torque_limits=(np.array([parameters.max_torque1, parameters.max_torque2])
+                       if parameters else None),
+        start=start,
+        target=target,
+        displacement=None if target is None else np.asarray(target) - np.asarray(start),
+        parameters=parameters,
+    )
 
 
 def _draw(data, out, dpi):
@@ -270,39 +323,39 @@ def _draw(data, out, dpi):
     velocity_ax = fig.add_subplot(grid[1, 0], sharex=position_ax)
     effort_ax = fig.add_subplot(grid[2, 0], sharex=position_ax)
     rows = ((position_ax, 'position', 'angle [rad]', None),
-            (velocity_ax, 'velocity', 'velocity [rad/s]', data['velocity_limits']),
-            (effort_ax, 'effort', 'effort [N m]', data['torque_limits']))
+            (velocity_ax, 'velocity', 'velocity [rad/s]', data.velocity_limits),
+            (effort_ax, 'effort', 'effort [N m]', data.torque_limits))
     symbols = {'position': '\\varphi', 'velocity': '\\dot\\varphi', 'effort': 'M'}
     for ax, name, label, limits in rows:
         for joint, colour in enumerate(JOINT_COLOURS):
             symbol = f'${symbols[name]}_{joint + 1}$'
-            if data['planned_t'].size:
-                planned = data[f'planned_{name}'][:, joint]
+            if data.planned_t.size:
+                planned = getattr(data, f'planned_{name}')[:, joint]
                 if name == 'effort':
-                    ax.step(data['planned_t'], planned, where='post', color=colour, ls='--',
+                    ax.step(data.planned_t, planned, where='post', color=colour, ls='--',
                             lw=1.2, label=f'{symbol} planned')
                 else:
-                    ax.plot(data['planned_t'], planned, color=colour, ls='--', lw=1.2,
+                    ax.plot(data.planned_t, planned, color=colour, ls='--', lw=1.2,
                             label=f'{symbol} planned')
-            measured = data[f'measured_{name}'][:, joint]
-            if data['measured_t'].size and np.isfinite(measured).any():
-                ax.plot(data['measured_t'], measured, color=colour, lw=3.0, alpha=0.3,
+            measured = getattr(data, f'measured_{name}')[:, joint]
+            if data.measured_t.size and np.isfinite(measured).any():
+                ax.plot(data.measured_t, measured, color=colour, lw=3.0, alpha=0.3,
                         label=f'{symbol} measured', zorder=1)
             if limits is not None:
                 for sign in (1.0, -1.0):
                     ax.axhline(sign * limits[joint], color=colour, ls=':', lw=1.0,
                                label=(f'limit of {symbol}' if sign > 0 else None))
-        for x in data['segment_lines']:
+        for x in data.segment_lines:
             ax.axvline(x, color='0.3', lw=0.9, ls='-.')
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
         ax.legend(loc='best', fontsize=7, ncol=3)
     effort_ax.set_xlabel("time [s] (the arm's clock, from the first trajectory's start)")
-    title = f'run of goal {data["goal_id"]}'
-    if data['effort_source'] == 'inverse_dynamics':
+    title = f'run of goal {data.summary.goal_id}'
+    if data.effort_source == 'inverse_dynamics':
         effort_ax.set_title('planned efforts from the accelerations (inverse dynamics)',
                             fontsize=8)
-    if data['segment_lines'].size:
+    if data.segment_lines.size:
         title += ' (segments: trajectory starts and preemptions)'
     position_ax.set_title(title)
     map_ax = fig.add_subplot(grid[0:2, 1])
@@ -314,8 +367,8 @@ def _draw(data, out, dpi):
 
 
 def _draw_map(ax, data):
-    parameters = data['parameters']
-    displacement = data['displacement']
+    parameters = data.parameters
+    displacement = data.displacement
     if parameters is None:
         ax.axis('off')
         ax.text(0.5, 0.5, 'no arm parameters recorded:\nno R(M*) map', ha='center')
@@ -329,7 +382,7 @@ def _draw_map(ax, data):
     extent = 1.2 * np.abs(outline).max(axis=0)
     if displacement is not None:
         extent = np.maximum(extent, 1.2 * np.abs(displacement))
-        reachable = data['reachable']
+        reachable = data.summary.reachable
         ax.plot(displacement[0], displacement[1], marker='*', ms=14, ls='none', mec='k',
                 color={True: '#2ca02c', False: '#d62728'}.get(reachable, '#ff7f0e'),
                 label='target' + ({True: ' (in R(M*))', False: ' (outside R(M*))'}.get(
@@ -341,24 +394,25 @@ def _draw_map(ax, data):
 
 def _summary(data):
     """Return the text beside the map: the verdict's times by their names (docs/glossary.md)."""
-    verdict = data['verdict'] or {}
+    summary = data.summary
 
-    def number(value, unit):
+    def number(value: Optional[float], unit: str) -> str:
         return f'{value:.4g} {unit}' if isinstance(value, (int, float)) else 'n/a'
-    rest = verdict.get('reachable') is not None
-    lines = [('goal', data['goal_id']),
-             ('plan', verdict.get('plan')),
-             ('in R(M*)', verdict.get('reachable') if rest else 'n/a (moving start)'),
-             # T is the paper's T* from rest; from a moving start it is T_unconstrained
-             ('T = T*' if rest else 'T_unconstrained', number(verdict.get('T'), 's')),
-             ('T_v', number(verdict.get('time_optimal_T'), 's')),
-             ('planned_T', number(verdict.get('planned_T'), 's')),
-             ('joint 2', f'{data["convention"]} in the messages,'),
-             ('', 'absolute phi2 here'),
-             ('trajectories', data['trajectory_starts'].size)]
-    if data['preempted_at'].size:
+    rest = summary.reachable is not None
+    lines: list[tuple[str, object]] = [
+        ('goal', summary.goal_id),
+        ('plan', summary.verdict.plan if summary.verdict is not None else None),
+        ('in R(M*)', summary.reachable if rest else 'n/a (moving start)'),
+        # T is the paper's T* from rest; from a moving start it is T_unconstrained
+        ('T = T*' if rest else 'T_unconstrained', number(summary.T, 's')),
+        ('T_v', number(summary.T_v, 's')),
+        ('planned_T', number(summary.planned_T, 's')),
+        ('joint 2', f'{data.convention} in the messages,'),
+        ('', 'absolute phi2 here'),
+        ('trajectories', data.trajectory_starts.size)]
+    if data.preempted_at.size:
         lines.append(('preempted at',
-                      ', '.join(f'{t:.3f}' for t in data['preempted_at']) + ' s'))
+                      ', '.join(f'{t:.3f}' for t in data.preempted_at) + ' s'))
     return '\n'.join(f'{name:<17}{value}' for name, value in lines)
 
 
@@ -366,11 +420,11 @@ def plot_run(path, out, dpi=110):
     """
     Draw the run file ``path`` into the PNG ``out``; return the data behind it.
 
-    The data is :func:`run_data`'s dict: ``measured_*`` (the joint states),
-    ``planned_*`` (the quadratic motion between the trajectory points),
-    ``point_*`` (the points themselves), ``segment_lines``, the limits, the
-    target's displacement and more. Raises McapFileError (RunPlotError, a
-    subclass, for a file with nothing to plot).
+    The data is :func:`run_data`'s :class:`RunPlotData`: ``measured_*`` (the
+    joint states), ``planned_*`` (the quadratic motion between the trajectory
+    points), ``point_*`` (the points themselves), ``segment_lines``, the
+    limits, the target's displacement, the file's summary and more. Raises
+    McapFileError (RunPlotError, a subclass, for a file with nothing to plot).
     """
     data = run_data(path)
     _draw(data, out, dpi)
