@@ -10,8 +10,10 @@ motion), and random event streams (every message written once or counted
 outside, every run closed).
 """
 
+import ast
 from collections import Counter, defaultdict
 from dataclasses import replace
+from pathlib import Path
 import random
 
 from hypothesis import given, settings, strategies as st
@@ -271,6 +273,34 @@ def test_streams_passed():
     assert not rt.streams_passed(topics, 400, 100, close_delay_ns=50)    # the clock is behind
     assert rt.streams_passed(topics, 400, 110, close_delay_ns=50)        # silent for 50
     assert not rt.streams_passed(topics, 500, 110, close_delay_ns=50)
+
+
+def _own(target):
+    """Tell whether an assignment target is a name, an item, or an attribute of ``self``."""
+    if isinstance(target, (ast.Tuple, ast.List)):
+        return all(_own(element) for element in target.elts)
+    if isinstance(target, ast.Starred):
+        return _own(target.value)
+    if isinstance(target, ast.Attribute):
+        return isinstance(target.value, ast.Name) and target.value.id == 'self'
+    return isinstance(target, (ast.Name, ast.Subscript))     # a local, an item of a container
+
+
+def test_only_a_runs_own_methods_change_it():
+    """No code of the router sets an attribute of anything but ``self`` (a run, its own)."""
+    tree = ast.parse(Path(rt.__file__).read_text(encoding='utf-8'))
+    wrong = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign):
+            targets = node.targets
+        elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
+            targets = [node.target]
+        elif isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'setattr':
+            targets = [ast.Attribute(value=node.args[0], attr='?')]
+        else:
+            continue
+        wrong += [f'line {node.lineno}: {ast.unparse(t)}' for t in targets if not _own(t)]
+    assert wrong == []
 
 
 # -- scenarios ------------------------------------------------------------------------

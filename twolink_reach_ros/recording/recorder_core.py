@@ -8,7 +8,7 @@ the bytes, :mod:`cdr`) and writes the bytes as they came, as rosbag2 does:
 
 - one run file per run, ``<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap`` (the
   local time of the run's first message), opened by whichever message of a
-  goal comes first (:mod:`router`, rule 1), closed with the ``twolink_run``
+  goal comes first (:mod:`router`), closed with the ``twolink_run``
   metadata (``goal_received`` says whether its goal message came);
 - everything that belongs to no run (joint states at rest between motions,
   unreadable messages) in the session's outside file,
