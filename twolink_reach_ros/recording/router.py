@@ -279,8 +279,10 @@ class Run:
     def end_ns(self) -> Optional[int]:
         """End of the motion window: its end status, else its result, or a younger start."""
         own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
-        ends = [v for v in (own, self.superseded_ns) if v is not None]
-        return min(ends) if ends else None
+        superseded = self.superseded_ns
+        if own is None or superseded is None:
+            return superseded if own is None else own
+        return min(own, superseded)
 
     @property
     def outcome(self) -> Optional[str]:
@@ -1128,7 +1130,7 @@ class Router:
                 self._close(run, reason, out)
             elif (run.ended_ns is not None
                   and now_ns - run.ended_ns >= settings.close_delay_ns
-                  and self.stream_passed(run.end_ns, now_ns)
+                  and streams_passed(self._topics, run.end_ns, now_ns, settings.close_delay_ns)
                   and complete_or_overdue(run, now_ns, waited, self._status_number,
                                           self._server_ns, self._status_ns, settings)):
                 self._close(run, run.end or '', out)
