@@ -1,0 +1,1258 @@
+"""
+Which recorded message belongs to which goal's run (pure: no ROS, no files).
+
+The recorder and every reader of its files (:mod:`run_file`, so ``replay``
+and the run pictures) feed messages through a :class:`Router`, so a file is
+cut and read by the same rules. Events go in, each with ``now_ns`` (when it
+was received: the recorder's wall clock, or a file's log time) and an
+opaque ``item`` (what to write); actions come out::
+
+    router = Router(Settings(close_delay_ns=500_000_000))
+    for action in router.handle(Goal(now_ns, 'g1', item)):
+        ...     # Open(run), Write(run, item, now_ns, flush, kind), Close(run, reason),
+                # Outside(item, kind, reason, goal_id)
+
+:meth:`Router.finish` ends everything, :meth:`Router.release` writes at once
+the stream messages held for a run (its file closes a chunk). Every item
+handed in comes out once, in a Write or an Outside; every run opened is
+closed. Stamps are integer nanoseconds of the arm's clock.
+
+Nothing on the wire ties one goal's messages together, so the router infers
+the runs (docs/design.md says why and what the wire gives it). Each rule is
+a function of this module with a test of the same name in
+test/test_router.py, and docs/recordings.md says them in words:
+
+- a message joins a run: :func:`join_oldest_lacking`,
+  :func:`join_run_lacking_its_goal`, :func:`match_goal_without_id`,
+  :func:`merge_late_goal`, :func:`join_live_stream`;
+- or it waits, then corrects a run or opens one: :func:`wait_for_younger_run`,
+  :func:`wait_behind_correction`, :func:`correct_youngest`;
+- a stream message goes by its stamp: :func:`decide_stream`;
+- a run ends and closes: :func:`end_windows`, :func:`complete_or_overdue`,
+  :func:`streams_passed`, or is given up: :func:`waited_for_verdict`,
+  :func:`give_up`.
+
+A :class:`Run` is the state of one run; only its own methods change it.
+"""
+
+from bisect import bisect_right
+from collections import Counter, deque
+from dataclasses import dataclass, replace
+from itertools import accumulate
+import re
+from typing import Any, ClassVar, Final, Iterable, Literal, Optional, Sequence, Union
+
+#: The id the server gives a goal without one (``goal-N``).
+SERVER_NAMED = re.compile(r'goal-[0-9]+')
+#: A timeout that never expires (``replay --summary`` reads a whole file so).
+NEVER = float('inf')
+#: The statuses that end a motion.
+TERMINAL_STATES = ('done', 'preempted', 'aborted')
+#: The result outcomes of the server, and the status that matches each.
+OUTCOME_OF_STATE = {'done': 'succeeded', 'preempted': 'preempted', 'aborted': 'aborted'}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The router's timing, in nanoseconds of receive time, and its buffer bound."""
+
+    verdict_timeout_ns: float = 3_000_000_000
+    close_delay_ns: float = 500_000_000
+    max_run_ns: float = 600_000_000_000
+    hold_ns: float = 500_000_000
+    outside_hold_ns: float = 500_000_000
+    max_buffered: int = 50_000
+
+
+#: For reading a whole file: nothing times out, the buffer is unbounded.
+PATIENT = Settings(verdict_timeout_ns=NEVER, close_delay_ns=NEVER, max_run_ns=NEVER,
+                   hold_ns=NEVER, outside_hold_ns=NEVER, max_buffered=10**12)
+
+
+# -- events ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Goal:
+    """A goal message: ``frame_id`` its id ('' when the server names it), its positions."""
+
+    now_ns: int
+    frame_id: str
+    item: object = None
+    target: Optional[tuple[float, ...]] = None      # message order; None when unread
+    kind: ClassVar[str] = 'goal'
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """
+    A verdict: its goal id (None when unreadable); ``trajectory``: one follows.
+
+    ``target``: the goal's target as the verdict gives it (joint order), ()
+    when it gives one that is no list of numbers, None when it gives none;
+    ``stream``: a verdict of a streamed target; ``stop``: the verdict of a
+    stop of the stop service (its plan is "stop").
+    """
+
+    now_ns: int
+    goal_id: Optional[str]
+    trajectory: bool = True
+    item: object = None
+    target: Optional[tuple[float, ...]] = None
+    stream: bool = False
+    stop: bool = False
+    kind: ClassVar[str] = 'verdict'
+
+
+@dataclass(frozen=True)
+class Target:
+    """A streamed target (twolink/target): its stream id (header.frame_id)."""
+
+    now_ns: int
+    goal_id: Optional[str]
+    item: object = None
+    kind: ClassVar[str] = 'target'
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A trajectory: its goal id (header.frame_id) and header.stamp (0: starts on receipt)."""
+
+    now_ns: int
+    goal_id: Optional[str]
+    stamp_ns: int = 0
+    item: object = None
+    kind: ClassVar[str] = 'trajectory'
+
+
+@dataclass(frozen=True)
+class Status:
+    """A simulator status: goal id, state, stamp_ns (None when missing)."""
+
+    now_ns: int
+    goal_id: Optional[str]
+    state: str
+    stamp_ns: Optional[int] = None
+    item: object = None
+    kind: ClassVar[str] = 'status'
+
+
+@dataclass(frozen=True)
+class Result:
+    """A server result: goal id, outcome, start_stamp_ns and end_stamp_ns (None when unknown)."""
+
+    now_ns: int
+    goal_id: Optional[str]
+    outcome: str
+    start_stamp_ns: Optional[int] = None
+    end_stamp_ns: Optional[int] = None
+    item: object = None
+    kind: ClassVar[str] = 'result'
+
+
+@dataclass(frozen=True)
+class Stream:
+    """A stamped stream message (joint state, clock, markers); stamp None when unreadable."""
+
+    now_ns: int
+    topic: str
+    stamp_ns: Optional[int]
+    item: object = None
+    kind: ClassVar[str] = 'stream'
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Time passes (timeouts, held messages)."""
+
+    now_ns: int
+    kind: ClassVar[str] = 'tick'
+
+
+#: The messages that name their goal id (found by it).
+EventMessage = Union[Verdict, Target, Trajectory, Status, Result]
+Event = Union[Goal, EventMessage, Stream, Tick]
+
+
+# -- actions --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Open:
+    """Create the run's file (``run.label`` names it)."""
+
+    run: 'Run'
+
+
+@dataclass(frozen=True)
+class Write:
+    """Write ``item`` (received at ``now_ns``) into the run's file; ``flush``: close the chunk."""
+
+    run: 'Run'
+    item: object
+    now_ns: int
+    flush: bool
+    kind: str
+
+
+@dataclass(frozen=True)
+class Close:
+    """Close the run's file; ``reason`` is what ended the run."""
+
+    run: 'Run'
+    reason: str
+
+
+@dataclass(frozen=True)
+class Outside:
+    """``item`` belongs to no run (``reason`` says why; ``goal_id`` of an event message)."""
+
+    item: object
+    kind: str
+    reason: str
+    goal_id: Optional[str] = None
+
+
+Action = Union[Open, Write, Close, Outside]
+
+
+# -- a run ------------------------------------------------------------------------
+
+class Run:
+    """
+    What the router knows of one goal's run: read its attributes, only its methods change them.
+
+    The motion window, in the arm's clock, is [``start_ns``, ``end_ns``].
+    """
+
+    __slots__ = ('number', 'frame_id', 'goal_id', 'opened_ns', 'floor_ns', 'goal_target',
+                 'goal_received', 'stream', 'stop', 'target', 'verdict', 'verdict_ns', 'motion',
+                 'trajectories', 'trajectory_ns', 'moving', 'moving_ns', 'terminal',
+                 'terminal_ns', 'result', 'result_start_ns', 'result_end_ns', 'superseded_ns',
+                 'ended_ns', 'end', 'is_open', 'closed', 'early')
+
+    def __init__(self, number: int, frame_id: str, opened_ns: int, floor_ns: Optional[int],
+                 goal_received: bool = True,
+                 goal_target: Optional[tuple[float, ...]] = None) -> None:
+        # who it is
+        self.number = number                # in opening order
+        self.frame_id = frame_id
+        self.goal_id: Optional[str] = frame_id or None      # None: its verdict names it
+        self.opened_ns = opened_ns          # receive time of its first message
+        self.floor_ns = floor_ns            # its motion starts later (Router._floor)
+        self.goal_target = goal_target      # the positions of its goal message
+        # what it got
+        self.goal_received = goal_received
+        self.stream = False                 # a streamed target's run
+        self.stop = False                   # a stop's run (its verdict's plan is "stop")
+        self.target: Optional[tuple[float, ...]] = None     # the target its verdict gives
+        self.verdict = False
+        self.verdict_ns = 0                 # when its verdict came
+        self.motion: Optional[bool] = None  # from the verdict: a trajectory follows (or not)
+        self.trajectories = 0
+        self.trajectory_ns: Optional[int] = None
+        self.moving = False
+        self.moving_ns: Optional[int] = None
+        self.terminal: Optional[str] = None         # 'done', 'preempted' or 'aborted'
+        self.terminal_ns: Optional[int] = None
+        self.result: Optional[str] = None           # the result's outcome
+        self.result_start_ns: Optional[int] = None
+        self.result_end_ns: Optional[int] = None
+        # how it ends
+        self.superseded_ns: Optional[int] = None    # start of a younger run's motion
+        self.ended_ns: Optional[int] = None         # receive time when the run ended
+        self.end: Optional[str] = None              # what ended it
+        # its file
+        self.is_open = False                # Open emitted
+        self.closed = False
+        self.early: list[Write] = []        # writes before Open
+
+    @property
+    def label(self) -> str:
+        """Return the run's goal id, or its frame_id, or ``unnamed-N``."""
+        return self.goal_id or self.frame_id or f'unnamed-{self.number}'
+
+    @property
+    def start_ns(self) -> Optional[int]:
+        """Start of the motion window: "moving", else the trajectory's stamp, else the result's."""
+        for value in (self.moving_ns, self.trajectory_ns, self.result_start_ns):
+            if value is not None:
+                return value
+        return None
+
+    @property
+    def end_ns(self) -> Optional[int]:
+        """End of the motion window: its end status, else its result, or a younger start."""
+        own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
+        superseded = self.superseded_ns
+        if own is None or superseded is None:
+            return superseded if own is None else own
+        return min(own, superseded)
+
+    @property
+    def outcome(self) -> Optional[str]:
+        """Return the result's outcome, else the one of the terminal status, else None."""
+        return self.result or OUTCOME_OF_STATE.get(self.terminal or '')
+
+    @property
+    def untouched(self) -> bool:
+        """Tell whether nothing but the goal arrived yet (the verdict timeout applies)."""
+        return not (self.verdict or self.trajectories or self.moving or self.terminal
+                    or self.result is not None)
+
+    def may_move(self) -> bool:
+        """Tell whether a run without a known start may still have a motion."""
+        return (self.motion is not False and self.terminal != 'aborted'
+                and (self.ended_ns is None or self.trajectories > 0))
+
+    def may_go_on(self) -> bool:
+        """Tell whether a run that has moved can take a correction: no result, no other end."""
+        return (self.result is None and not self.closed
+                and (self.ended_ns is None or self.end == 'done'))
+
+    # what it gets
+
+    def take(self, event: EventMessage) -> None:
+        """Take the message it lacked (:func:`join_oldest_lacking` found it)."""
+        if isinstance(event, Verdict):
+            self.verdict = True
+            self.verdict_ns = event.now_ns
+            self.motion = event.trajectory
+            self.target = event.target
+            self.stream = event.stream
+            self.stop = event.stop
+        elif isinstance(event, Trajectory):
+            self._take_trajectory(event.stamp_ns)
+        elif isinstance(event, Status):
+            if event.state == 'moving':
+                self.moving_ns = event.stamp_ns
+                self.moving = True
+            elif event.state in TERMINAL_STATES:
+                self.terminal = event.state
+                self.terminal_ns = event.stamp_ns
+                if self.end == 'superseded':        # its own word on how it ended
+                    self.end = event.state
+        elif isinstance(event, Result):
+            self.take_result(event)
+
+    def take_another(self, event: EventMessage) -> None:
+        """Take one more of a kind it has: a stream's, or a correction (its window goes on)."""
+        if isinstance(event, Target):
+            self.goal_received = True       # a stream's targets stand for its goal
+        elif isinstance(event, Trajectory):
+            self.resume()
+            self._take_trajectory(event.stamp_ns)
+        elif isinstance(event, Status):
+            if event.state == 'moving':
+                self.resume()
+                self.moving = True
+        elif isinstance(event, Result):
+            self.take_result(event)
+
+    def _take_trajectory(self, stamp_ns: int) -> None:
+        if not self.trajectories and stamp_ns:
+            self.trajectory_ns = stamp_ns
+        self.trajectories += 1
+
+    def take_result(self, event: Result) -> None:
+        """Take its result: the outcome and, for a motion, the window it gives."""
+        self.result = event.outcome
+        if self.motion is not False:
+            self.result_start_ns = event.start_stamp_ns
+            self.result_end_ns = event.end_stamp_ns
+        if self.end == 'superseded':
+            self.end = self.result
+
+    def take_goal(self) -> None:
+        """Take its goal message (another message opened the run)."""
+        self.goal_received = True
+
+    def resume(self) -> None:
+        """Go on after "done": a correction comes (its window goes on to the next end)."""
+        if self.ended_ns is not None:
+            self.terminal = self.terminal_ns = self.ended_ns = self.end = None
+
+    def name(self, goal_id: str) -> None:
+        """Take the id its verdict gives (a goal without id)."""
+        self.goal_id = goal_id
+
+    # how it ends
+
+    def supersede(self, start_ns: int) -> None:
+        """End this window at ``start_ns`` at the latest: a younger motion starts there."""
+        if self.superseded_ns is None or start_ns < self.superseded_ns:
+            self.superseded_ns = start_ns
+
+    def end_at(self, now_ns: int, reason: str) -> None:
+        """Mark the run ended at receive time ``now_ns``, for ``reason``."""
+        self.ended_ns, self.end = now_ns, reason
+
+    # its file
+
+    def hold(self, write: Write) -> None:
+        """Keep a write for when its file opens."""
+        self.early.append(write)
+
+    def open_file(self) -> list[Write]:
+        """Open its file: return the writes held for it."""
+        self.is_open = True
+        early, self.early = self.early, []
+        return early
+
+    def give_up_early(self) -> list[Write]:
+        """Return the writes held for its file, which never opens (merged into another run)."""
+        early, self.early = self.early, []
+        return early
+
+    def leave(self) -> None:
+        """Leave: closed, or merged into another run, it is passed over from now on."""
+        self.closed = True
+
+    def __repr__(self) -> str:
+        return (f'Run(#{self.number} {self.label!r} window=[{self.start_ns}, {self.end_ns}] '
+                f'end={self.end!r})')
+
+
+# -- the rules: which run a message joins ---------------------------------------------
+
+def join_oldest_lacking(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+    """
+    Return the oldest of the open runs of the event's id that lacks what it brings.
+
+    A verdict goes to a run without one; a trajectory, "moving" or end
+    status to a run whose verdict does not say that no trajectory follows,
+    and that has no trajectory, no "moving" and no end status, no end
+    status; another status to a run not ended; a result to a run without
+    one that may move, but a ``rejected`` one (a refused goal's) first to a
+    run that may not. A target lacks nowhere (:func:`join_live_stream`).
+    """
+    if isinstance(event, Verdict):
+        return next((r for r in runs if not r.verdict), None)
+    if isinstance(event, Trajectory):
+        return next((r for r in runs if r.motion is not False and not r.trajectories), None)
+    if isinstance(event, Status):
+        if event.state == 'moving':
+            return next((r for r in runs if r.motion is not False and not r.moving
+                         and r.terminal is None), None)
+        if event.state in TERMINAL_STATES:
+            return next((r for r in runs if r.terminal is None and r.motion is not False),
+                        None)
+        return next((r for r in runs if r.ended_ns is None), None)
+    if isinstance(event, Result):
+        run = None
+        if event.outcome == 'rejected':
+            run = next((r for r in runs if r.result is None and r.motion is False), None)
+        return run or next((r for r in runs if r.result is None and r.motion is not False),
+                           None)
+    return None
+
+
+def join_live_stream(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+    """
+    Return the youngest run of a streamed target that takes the event, or None.
+
+    A target goes to the youngest run of its id without a result, a stream's
+    later verdict (a refused target, accepted again) to the youngest stream
+    run without a result, a trajectory (each new target's, without hold) to
+    the youngest stream run that may go on.
+    """
+    if isinstance(event, Target):
+        return next((r for r in reversed(runs) if r.result is None and not r.closed), None)
+    if isinstance(event, Verdict):
+        return next((r for r in reversed(runs) if r.stream and r.result is None), None)
+    if isinstance(event, Trajectory):
+        return next((r for r in reversed(runs) if r.stream and r.may_go_on()), None)
+    return None
+
+
+def correct_youngest(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+    """
+    Return the run an event message takes once it waited in vain for a younger run.
+
+    A trajectory or "moving" corrects the youngest run that has one and may
+    go on (a run that ended at "done" goes on too); a result goes to the
+    oldest run without one, a run without motion included; one more end
+    status (a stream's trajectories in flight, each refused) stays in the
+    youngest run that has one. Nothing else is a correction.
+    """
+    if isinstance(event, Trajectory):
+        return next((r for r in reversed(runs) if r.trajectories and r.may_go_on()), None)
+    if isinstance(event, Status):
+        if event.state == 'moving':
+            return next((r for r in reversed(runs) if r.moving and r.may_go_on()), None)
+        if event.state in TERMINAL_STATES:
+            return next((r for r in reversed(runs) if r.terminal is not None), None)
+    elif isinstance(event, Result):
+        return next((r for r in runs if r.result is None), None)
+    return None
+
+
+def wait_for_younger_run(event: EventMessage, named: bool) -> bool:
+    """
+    Tell whether an event message no run takes waits ``hold_ns`` (else it opens a run).
+
+    A target waits for the verdict that opens its stream's run; another
+    message (not a verdict, which is never a correction) waits when an open
+    run has its id (``named``): a younger goal of that id may be on its way.
+    """
+    return isinstance(event, Target) or (not isinstance(event, Verdict) and named)
+
+
+def wait_behind_correction(event: EventMessage, waiting: Counter[str]) -> bool:
+    """
+    Tell whether a result or end status waits behind a message of its id that waits.
+
+    ``waiting``: goal id -> messages waiting. The end of a corrected motion
+    comes after its correction.
+    """
+    return ends_a_run(event) and bool(waiting[event.goal_id or ''])
+
+
+def join_run_lacking_its_goal(runs: Iterable[Run], goal: Goal) -> Optional[Run]:
+    """
+    Return the run a goal message joins, or None (it opens a run of its own).
+
+    ``runs``: the open runs of its id, or for a goal without id the runs
+    still without their goal. A goal joins the oldest that lacks it and
+    whose verdict, if any came, gives its positions as the target (the
+    topics are not ordered against each other, and DDS may deliver a goal
+    again after its verdict and result); a goal without id only a run of a
+    server-named id (``goal-N``) whose verdict gives its positions.
+    """
+    if goal.frame_id:
+        lacking: Iterable[Run] = (r for r in runs if not r.goal_received)
+    else:
+        lacking = (r for r in runs if SERVER_NAMED.fullmatch(r.goal_id or '')
+                   and same_target(r.target, goal.target))
+    return next((r for r in lacking if r.target is None or goal.target is None
+                 or same_target(r.target, goal.target)), None)
+
+
+def match_goal_without_id(runs: Iterable[Run], verdict: Verdict) -> Optional[Run]:
+    """
+    Return the run of a goal without id whose positions the verdict gives, or None.
+
+    ``runs``: the runs without id and without a verdict, oldest first. A
+    verdict that no run of its id lacks names that run, else the oldest.
+    """
+    return next((r for r in runs if same_target(verdict.target, r.goal_target)), None)
+
+
+def merge_late_goal(run: Run, match: Run, goal_id: str, hold_ns: float) -> bool:
+    """
+    Tell whether the goal without id of ``match`` is the late goal of ``run``.
+
+    ``run`` (of the server-named id ``goal_id``) opened without its goal,
+    ``hold_ns`` around ``match``'s goal: its goal came after its motion's
+    statuses, and ``match`` merges into it.
+    """
+    return (not run.goal_received and bool(SERVER_NAMED.fullmatch(goal_id))
+            and abs(match.opened_ns - run.opened_ns) <= hold_ns)
+
+
+def same_target(verdict_target: Optional[Sequence[float]],
+                goal_target: Optional[Sequence[float]]) -> bool:
+    """Tell whether a verdict's target (joint order) is a goal's positions (message order)."""
+    return (verdict_target is not None and goal_target is not None
+            and sorted(verdict_target) == sorted(goal_target))
+
+
+def ends_a_run(event: EventMessage) -> bool:
+    """Tell whether an event message can end a run (a result, an end status)."""
+    return isinstance(event, Result) or (isinstance(event, Status)
+                                         and event.state in TERMINAL_STATES)
+
+
+# -- the rules: stream messages, ends and closes ----------------------------------------
+
+#: Where a stream message goes: written now, or outside, or waiting (young: not
+#: ``hold_ns`` old; parked: a run whose start is not known may take it, it waits for a
+#: change; resting: no run takes it but one may still open, ``outside_hold_ns``).
+WRITE: Final = 'write'
+OUTSIDE: Final = 'outside'
+YOUNG: Final = 'young'
+PARKED: Final = 'parked'
+RESTING: Final = 'resting'
+Decision = Literal['write', 'outside', 'young', 'parked', 'resting']
+
+
+def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float,
+                  final: bool, claims: '_Claims', settings: Settings) -> Decision:
+    """
+    Say where a stream message goes (see WRITE and the others).
+
+    ``found``: the oldest run whose window holds its ``stamp`` (ends
+    included), ``open_ended`` when that window's end is not known yet;
+    ``age``: how long ago it was received; ``final``: nothing more comes.
+    It is written at once into a window with a known end, after ``hold_ns``
+    into an open-ended one (the status that ends the window earlier can be
+    on its way). A message no window holds waits while a run whose start is
+    not known may take it (``claims``), else ``outside_hold_ns``, then it is
+    outside. Arrival order and log time never decide where it goes.
+    """
+    aged = final or age >= settings.hold_ns
+    if found is not None and (not open_ended or aged):
+        return WRITE
+    if not aged:
+        return YOUNG
+    if found is None and (final or not claims.holds(stamp)):
+        if not final and age < settings.outside_hold_ns:
+            return RESTING
+        return OUTSIDE
+    return PARKED
+
+
+def end_windows(runs: Sequence[Run], starts: Sequence[Optional[int]],
+                latest_ns: Optional[int], now_ns: int) -> None:
+    """
+    End the windows that a younger motion ends, and end the runs that ended (at ``now_ns``).
+
+    ``starts``: each run's window start. The arm moves one motion at a
+    time: the next younger start ends a window, unless a run between them
+    may still move (a preempting trajectory stamped t_s ends the preempted
+    window at t_s). A run ends at its end status or result, at its verdict
+    when no trajectory follows, when a younger run's motion starts before it
+    started one ("superseded"), or when the arm's clock (``latest_ns``)
+    reaches that younger start.
+    """
+    # the younger runs that can end an older one's window, nearest last: a run that
+    # neither started nor may move (a refused goal) is passed over, so a burst of
+    # refusals costs no scan at all
+    younger: list[int] = []
+    for i in range(len(runs) - 1, -1, -1):         # youngest first
+        run = runs[i]
+        start = starts[i]
+        for j in reversed(younger):
+            other = starts[j]
+            if other is None:                   # it may still move: nothing known yet
+                break
+            if start is None or other > start:
+                if run.superseded_ns is None or other < run.superseded_ns:
+                    run.supersede(other)        # kept: the younger run may close first
+                break
+        if run.ended_ns is None:
+            reason = None
+            if run.terminal is not None:
+                reason = run.terminal
+            elif run.result is not None:
+                reason = run.result
+            elif run.motion is False:
+                reason = 'verdict'
+            elif run.superseded_ns is not None and (
+                    (start is None and not run.trajectories)
+                    or (latest_ns is not None and latest_ns >= run.superseded_ns)):
+                reason = 'superseded'
+            if reason is not None:
+                run.end_at(now_ns, reason)
+        if start is not None or run.may_move():
+            younger.append(i)
+
+
+def waited_for_verdict(run: Run, now_ns: int, answered: tuple[int, int],
+                       server_ns: int) -> float:
+    """
+    Return how long a run has waited for its verdict, as the verdict timeout counts it.
+
+    From its first message; but while the server still answers older goals
+    (``answered``: the number of the youngest run answered and when; the
+    server answers in order, and a burst is answered over seconds) only
+    since the server's latest answer or message (``server_ns``).
+    """
+    age = now_ns - run.opened_ns
+    if answered[0] >= run.number:
+        return age
+    return min(age, now_ns - max(answered[1], server_ns))
+
+
+def give_up(run: Run, now_ns: int, waited: float, settings: Settings) -> Optional[str]:
+    """
+    Return why a run closes now whatever it lacks, or None.
+
+    'no-verdict': nothing but its goal came in ``verdict_timeout_ns``
+    (``waited``, :func:`waited_for_verdict`); 'max-duration': it has been
+    open for ``max_run_ns``.
+    """
+    if run.ended_ns is None and run.untouched and waited >= settings.verdict_timeout_ns:
+        return 'no-verdict'
+    if now_ns - run.opened_ns >= settings.max_run_ns:
+        return 'max-duration'
+    return None
+
+
+def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int,
+                        server_ns: int, status_ns: int, settings: Settings) -> bool:
+    """
+    Tell whether an ended run has all it gets, or waited long enough for the rest.
+
+    All: its verdict, its result and, once it was "moving", its end status
+    unless a younger run got a status (``status_number``: the arm sends its
+    statuses in order, so this one's end is lost). The server answers every
+    goal with both, a refused one too, and behind a burst each writer is
+    held back by its slowest reader: a verdict can come after the statuses
+    of its motion, a "done" after its result. Long enough:
+    ``verdict_timeout_ns`` since it ended, since its verdict and since the
+    latest message of whoever still owes one: ``waited`` for a verdict (the
+    server may still be answering older goals), the server's latest message
+    (``server_ns``) for a result, the arm's latest status (``status_ns``)
+    for an end status.
+    """
+    status_due = run.moving and run.terminal is None and status_number <= run.number
+    if run.verdict and run.result is not None and not status_due:
+        return True
+    ended_ns = run.ended_ns if run.ended_ns is not None else now_ns
+    since: float = now_ns - max(ended_ns, run.verdict_ns)
+    if not run.verdict:
+        since = min(since, waited)
+    if run.result is None:
+        since = min(since, now_ns - server_ns)
+    if status_due:
+        since = min(since, now_ns - status_ns)
+    return since >= settings.verdict_timeout_ns
+
+
+def streams_passed(topics: dict[str, tuple[int, int]], end_ns: Optional[int], now_ns: int,
+                   close_delay_ns: float) -> bool:
+    """
+    Tell whether every stream topic has delivered a stamp past ``end_ns``.
+
+    ``topics``: topic -> (its latest stamp, when it came). Each topic comes
+    in order, so then nothing stamped up to the end is still on its way. A
+    topic silent for ``close_delay_ns`` is not waited for (a foreign arm may
+    stop publishing at rest, a simulator may die).
+    """
+    if end_ns is None:
+        return True
+    silent = now_ns - close_delay_ns
+    return all(latest > end_ns or received <= silent for latest, received in topics.values())
+
+
+# -- the router -------------------------------------------------------------------------
+
+class Router:
+    """Route events to runs by the rules of this module (see its docstring)."""
+
+    def __init__(self, settings: Settings = Settings()) -> None:
+        self.settings = settings
+        self._runs: list[Run] = []          # in goal order; the closed ones leave at next look
+        self._closed_since = 0              # runs closed since self._runs was last compacted
+        self._by_id: dict[Optional[str], list[Run]] = {}    # goal id (None: not yet) -> runs
+        self._goalless: list[Run] = []      # runs opened without their goal (some got it since)
+        self.count = 0
+        self.latest_stamp_ns: Optional[int] = None      # the arm's clock as far as received
+        self._clock: deque[tuple[int, int]] = deque()   # (receive time, latest stamp), hold_ns
+        self._topics: dict[str, tuple[int, int]] = {}   # topic -> (last stamp, its receive time)
+        self.outside: Counter[tuple[str, str]] = Counter()  # (kind, reason) -> outside any run
+        self._stream: deque[Stream] = deque()   # stream events not yet decided, younger than hold
+        self._parked: deque[Stream] = deque()   # older ones that only a change can decide
+        self._resting: deque[Stream] = deque()  # older ones no run takes, for outside_hold
+        self._waiting: deque[EventMessage] = deque()    # event messages waiting for their run
+        self._waiting_ids: Counter[str] = Counter()     # goal id -> its event messages waiting
+        self._lookup = _Windows([])         # the motion windows, to find a stamp's run
+        self._claims = _Claims([])          # where runs whose start is unknown may move
+        self._next_superseded: Optional[int] = None     # earliest window end by a younger start
+        self._dirty = True                  # runs changed: refresh the windows and decide
+        self._answered = (0, 0)             # (number, receive time) of the latest run answered
+        self._server_ns = 0                 # when the server's latest message came
+        self._status_ns = 0                 # when the arm's latest status came
+        self._status_number = 0             # the youngest run that got a status
+
+    @property
+    def runs(self) -> list[Run]:
+        """The runs not yet closed, in goal order."""
+        if self._closed_since:
+            self._runs = [r for r in self._runs if not r.closed]
+            self._closed_since = 0
+        return self._runs
+
+    # -- the interface ----------------------------------------------------------
+
+    def handle(self, event: Event, advance: bool = True) -> list[Action]:
+        """
+        Take one event; return the actions it causes, in order.
+
+        ``advance=False`` places the event but lets time pass (timeouts,
+        held messages, closing) only at the next event or tick that
+        advances: a caller with a batch of messages received together (the
+        recorder, behind a burst) advances once per batch, not once per
+        message over every open run.
+        """
+        out: list[Action] = []
+        if isinstance(event, Stream):
+            self._on_stream(event, out)
+        elif isinstance(event, Goal):
+            self._on_goal(event, out)
+        elif not isinstance(event, Tick):
+            self._on_message(event, out)
+        if advance:
+            self._advance(event.now_ns, out)
+        return out
+
+    def tick(self, now_ns: int) -> list[Action]:
+        """Let time pass: the same as ``handle(Tick(now_ns))``."""
+        return self.handle(Tick(now_ns))
+
+    def finish(self, now_ns: int) -> list[Action]:
+        """End and close every run, writing what their windows hold; return the actions."""
+        out: list[Action] = []
+        while self._waiting:                # corrections first: they reopen their runs
+            self._give_up(self._unwait(), out)
+            self._retry_waiting(out)
+        self._refresh(now_ns)
+        for run in self.runs:
+            if run.ended_ns is None:
+                run.end_at(now_ns, 'shutdown')
+        self._drain(now_ns, out, final=True)
+        for run in list(self.runs):
+            self._close(run, run.end or 'shutdown', out)
+        return out
+
+    def release(self, run: Run, now_ns: int) -> list[Action]:
+        """
+        Write now the stream messages held for ``run``'s window; return the actions.
+
+        For the recorder, as the run's file closes a chunk at its period: a
+        message held ``hold_ns`` would otherwise wait for the next chunk, a
+        whole period more. Only a window still open at its end holds
+        messages back, and only while the windows are up to date (nothing
+        placed since time last passed: an end status may have come) are they
+        written; only the run's own messages are.
+        """
+        out: list[Action] = []
+        if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
+            return out
+        keep: deque[Stream] = deque()
+        for event in self._stream:
+            if self._window_of(event)[0] is run:
+                self._write(run, event, out, flush=False)
+            else:
+                keep.append(event)
+        self._stream = keep
+        return out
+
+    def configure(self, settings: Settings) -> None:
+        """Take new settings (they apply at once, also to runs already ended)."""
+        self.settings = settings
+        self._dirty = True
+
+    def stream_passed(self, end_ns: Optional[int], now_ns: int) -> bool:
+        """Tell whether every stream topic has delivered a stamp past ``end_ns``."""
+        return streams_passed(self._topics, end_ns, now_ns, self.settings.close_delay_ns)
+
+    # -- goals and event messages -------------------------------------------------
+
+    def _on_goal(self, event: Goal, out: list[Action]) -> None:
+        frame_id = event.frame_id
+        if frame_id:
+            candidates = self._by_id.get(frame_id, [])
+        else:
+            self._goalless = [r for r in self._goalless if not (r.goal_received or r.closed)]
+            candidates = self._goalless
+        run = join_run_lacking_its_goal(candidates, event)
+        if run is not None:                 # its verdict (or another message) came first
+            run.take_goal()
+        else:
+            self.count += 1
+            run = Run(self.count, frame_id, event.now_ns, self._floor(event.now_ns),
+                      goal_target=event.target)
+            self._add(run)
+            if run.goal_id is not None:
+                self._open(run, out)
+        self._write(run, event, out, flush=True)
+        self._dirty = True
+        self._retry_waiting(out)
+
+    def _on_message(self, event: EventMessage, out: list[Action]) -> None:
+        if isinstance(event, (Verdict, Trajectory, Result)):
+            self._server_ns = max(self._server_ns, event.now_ns)
+        elif isinstance(event, Status):
+            self._status_ns = max(self._status_ns, event.now_ns)
+        goal_id = event.goal_id
+        if not goal_id:
+            self._outside(event, 'no goal id', out)
+        elif wait_behind_correction(event, self._waiting_ids):
+            self._wait(event)
+        elif not self._place(event, out):
+            if wait_for_younger_run(event, self._named(goal_id)):
+                self._wait(event)
+            else:
+                self._open_for(event, goal_id, out)
+
+    def _place(self, event: EventMessage, out: list[Action], correction: bool = False) -> bool:
+        """
+        Give an event message to its run; False when it has none yet.
+
+        ``correction``: it waited for a younger run of its id, which did not come.
+        """
+        runs = self._by_id.get(event.goal_id, [])
+        if isinstance(event, Verdict):
+            return self._place_verdict(event, runs, out)
+        run = join_oldest_lacking(runs, event)
+        if run is not None:
+            run.take(event)
+        else:
+            run = join_live_stream(runs, event)
+            if run is None and correction:
+                run = correct_youngest(runs, event)
+            if run is None:
+                return False
+            run.take_another(event)
+        if isinstance(event, Status):
+            self._status_number = max(self._status_number, run.number)
+        self._write(run, event, out, flush=not isinstance(event, Trajectory))
+        self._dirty = True
+        return True
+
+    def _place_verdict(self, event: Verdict, runs: list[Run], out: list[Action]) -> bool:
+        goal_id = event.goal_id or ''
+        if event.stream:                # a refusal, or accepted again: the live run's
+            live = join_live_stream(runs, event)
+            if live is not None:
+                self._write(live, event, out, flush=True)
+                return True
+        run = join_oldest_lacking(runs, event)
+        anonymous = [r for r in self._by_id.get(None, ()) if not r.verdict]
+        match = match_goal_without_id(anonymous, event)
+        if run is None:
+            run = match or (anonymous[0] if anonymous else None)
+            if run is None:
+                return False
+            self._name(run, goal_id)
+            self._open(run, out)
+        elif match is not None and merge_late_goal(run, match, goal_id, self.settings.hold_ns):
+            self._merge(match, run, out)
+        run.take(event)
+        if run.number > self._answered[0]:
+            self._answered = (run.number, event.now_ns)
+        self._write(run, event, out, flush=True)
+        self._dirty = True
+        self._retry_waiting(out)
+        return True
+
+    def _merge(self, anonymous: Run, run: Run, out: list[Action]) -> None:
+        """Move the goal of a run without id (never opened) into ``run``, which lacked it."""
+        run.take_goal()
+        for write in anonymous.give_up_early():
+            self._emit(run, replace(write, run=run), out)
+        self._remove(anonymous)
+        self._dirty = True
+
+    def _named(self, goal_id: str) -> bool:
+        """Tell whether an open run has this goal id, or awaits one (a goal without id)."""
+        return bool(self._by_id.get(goal_id) or self._by_id.get(None))
+
+    def _add(self, run: Run) -> None:
+        """Take a new run, the youngest."""
+        self._runs.append(run)
+        self._by_id.setdefault(run.goal_id, []).append(run)
+        if not run.goal_received:
+            self._goalless.append(run)
+
+    def _name(self, run: Run, goal_id: str) -> None:
+        """Give a run without id its verdict's id; it keeps its place in goal order."""
+        self._by_id[None].remove(run)
+        run.name(goal_id)
+        same = self._by_id.setdefault(goal_id, [])
+        numbers = [r.number for r in same]
+        same.insert(bisect_right(numbers, run.number), run)
+
+    def _remove(self, run: Run) -> None:
+        """Let a run leave (closed, or merged into another)."""
+        run.leave()
+        self._closed_since += 1
+        same = self._by_id[run.goal_id]
+        same.remove(run)
+        if not same:
+            del self._by_id[run.goal_id]
+
+    def _wait(self, event: EventMessage) -> None:
+        self._waiting.append(event)
+        self._waiting_ids[event.goal_id or ''] += 1
+
+    def _unwait(self) -> EventMessage:
+        event = self._waiting.popleft()
+        self._waiting_ids[event.goal_id or ''] -= 1
+        return event
+
+    def _open_for(self, event: EventMessage, goal_id: str, out: list[Action]) -> None:
+        """Open a run for an event message of an id that no run takes."""
+        self.count += 1
+        run = Run(self.count, goal_id, event.now_ns, self._floor(event.now_ns),
+                  goal_received=False)
+        self._add(run)
+        self._open(run, out)
+        if not self._place(event, out, correction=True):     # cannot fail on a new run
+            self._outside(event, 'unplaceable', out)
+        self._dirty = True
+
+    def _give_up(self, event: EventMessage, out: list[Action]) -> None:
+        """Place an event message that waited in vain: a correction, or a run of its own."""
+        if self._place(event, out, correction=True):
+            return
+        if isinstance(event, Target):       # a held target after its stream ended
+            self._outside(event, 'no run of its stream', out)
+        else:
+            self._open_for(event, event.goal_id or '', out)
+
+    def _retry_waiting(self, out: list[Action]) -> None:
+        """Place what waits and now can, in the order received for each goal id."""
+        if not self._waiting:
+            return
+        waiting, self._waiting = self._waiting, deque()
+        self._waiting_ids = Counter()
+        blocked = set()
+        for event in waiting:
+            goal_id = event.goal_id
+            if (ends_a_run(event) and goal_id in blocked) or not self._place(event, out):
+                blocked.add(goal_id)
+                self._wait(event)
+
+    # -- stream messages ---------------------------------------------------------
+
+    def _on_stream(self, event: Stream, out: list[Action]) -> None:
+        stamp = event.stamp_ns
+        if stamp is None:
+            self._outside(event, 'no stamp', out)
+            return
+        # the arm's clock: the last stamp of each topic (a restarted simulator starts again)
+        self._topics[event.topic] = (stamp, event.now_ns)
+        latest = max(last for last, _ in self._topics.values())
+        if latest != self.latest_stamp_ns:
+            self.latest_stamp_ns = latest
+            self._clock.append((event.now_ns, latest))
+            if self._next_superseded is not None and self._next_superseded <= latest:
+                self._dirty = True          # the arm's clock reached a younger motion
+        if not self._dirty:
+            # written at once when a window with a known end holds it
+            run, open_ended = self._lookup.find(stamp)
+            if run is not None and not open_ended:
+                self._write(run, event, out, flush=False)
+                return
+        self._stream.append(event)
+
+    def _floor(self, now_ns: int) -> Optional[int]:
+        """
+        Return the arm's clock as received ``hold_ns`` before ``now_ns``.
+
+        A goal received now (``hold_ns`` late at most) starts its motion later.
+        """
+        before = now_ns - self.settings.hold_ns
+        clock = self._clock
+        while len(clock) > 1 and clock[1][0] <= before:
+            clock.popleft()
+        return clock[0][1] if clock and clock[0][0] <= before else None
+
+    def _window_of(self, event: Stream) -> tuple[Optional[Run], bool]:
+        """Return the run whose window holds a stream message's stamp and if it is open-ended."""
+        return self._lookup.find(event.stamp_ns or 0)
+
+    def _decide(self, event: Stream, now_ns: int, out: list[Action],
+                final: bool) -> Optional[Decision]:
+        """Write a stream message or put it outside; else return where it waits."""
+        stamp = event.stamp_ns or 0
+        run, open_ended = self._lookup.find(stamp)
+        where = decide_stream(run, open_ended, stamp, now_ns - event.now_ns, final,
+                              self._claims, self.settings)
+        if where == WRITE and run is not None:
+            self._write(run, event, out, flush=False)
+        elif where == OUTSIDE:
+            self._outside(event, 'no run', out)
+        else:
+            return where
+        return None
+
+    def _drain(self, now_ns: int, out: list[Action], changed: bool = True,
+               final: bool = False) -> None:
+        """
+        Decide the buffered stream messages that can be decided now.
+
+        After a change every one is looked at again; otherwise only those that
+        have just waited ``hold_ns``, or ``outside_hold_ns`` when no run takes
+        them (the parked ones wait for a change).
+        """
+        queues = {YOUNG: self._stream, PARKED: self._parked, RESTING: self._resting}
+        if changed or final:
+            waiting = [self._parked, self._resting, self._stream]
+            self._parked, self._resting, self._stream = deque(), deque(), deque()
+            queues = {YOUNG: self._stream, PARKED: self._parked, RESTING: self._resting}
+            for events in waiting:
+                for event in events:
+                    where = self._decide(event, now_ns, out, final)
+                    if where is not None:
+                        queues[where].append(event)
+            if len(self._resting) > 1:      # in receive order again: they leave by age
+                self._resting = deque(sorted(self._resting, key=lambda e: e.now_ns))
+                queues[RESTING] = self._resting
+        else:
+            for name, wait in ((YOUNG, self.settings.hold_ns),
+                               (RESTING, self.settings.outside_hold_ns)):
+                queue = queues[name]
+                while queue and now_ns - queue[0].now_ns >= wait:
+                    event = queue.popleft()
+                    where = self._decide(event, now_ns, out, final)
+                    if where is not None:
+                        queues[where].append(event)
+        excess = (len(self._parked) + len(self._resting) + len(self._stream)
+                  - self.settings.max_buffered)
+        while excess > 0:
+            oldest = self._parked or self._resting or self._stream
+            self._outside(oldest.popleft(), 'buffer full', out)
+            excess -= 1
+
+    # -- time ------------------------------------------------------------------
+
+    def _refresh(self, now_ns: int) -> None:
+        """Bring the windows up to date and end the runs that ended."""
+        runs = self.runs
+        starts = [run.start_ns for run in runs]
+        end_windows(runs, starts, self.latest_stamp_ns, now_ns)
+        self._lookup = _Windows([(r, s, r.end_ns) for r, s in zip(runs, starts)
+                                 if s is not None])
+        # a start from the trajectory's stamp alone is provisional: "moving" may move it
+        self._claims = _Claims([(r.floor_ns, r.superseded_ns) for r in runs
+                                if r.moving_ns is None and r.result_start_ns is None
+                                and r.may_move()])
+        self._next_superseded = min((r.superseded_ns for r in runs if r.ended_ns is None
+                                     and r.superseded_ns is not None), default=None)
+        self._dirty = False
+
+    def _advance(self, now_ns: int, out: list[Action]) -> None:
+        settings = self.settings
+        # event messages first: a correction given up now reopens the window that the
+        # stream messages of the same age are decided by
+        while self._waiting and now_ns - self._waiting[0].now_ns >= settings.hold_ns:
+            self._give_up(self._unwait(), out)
+            self._retry_waiting(out)        # the ones of its id that waited behind it
+        changed = self._dirty
+        if changed:
+            self._refresh(now_ns)
+        self._drain(now_ns, out, changed=changed)
+        answered, server_ns = self._answered, self._server_ns
+        for run in list(self.runs):
+            waited = waited_for_verdict(run, now_ns, answered, server_ns)
+            reason = give_up(run, now_ns, waited, settings)
+            if reason is not None:
+                if run.ended_ns is None:
+                    run.end_at(now_ns, reason)
+                self._close(run, reason, out)
+            elif (run.ended_ns is not None
+                  and now_ns - run.ended_ns >= settings.close_delay_ns
+                  and streams_passed(self._topics, run.end_ns, now_ns, settings.close_delay_ns)
+                  and complete_or_overdue(run, now_ns, waited, self._status_number,
+                                          self._server_ns, self._status_ns, settings)):
+                self._close(run, run.end or '', out)
+        if self._dirty:                     # runs were closed
+            self._refresh(now_ns)
+            self._drain(now_ns, out)
+
+    # -- output ------------------------------------------------------------------
+
+    def _open(self, run: Run, out: list[Action]) -> None:
+        if not run.is_open:
+            early = run.open_file()
+            out.append(Open(run))
+            out.extend(early)
+
+    def _write(self, run: Run, event: Union[Goal, EventMessage, Stream], out: list[Action],
+               flush: bool) -> None:
+        self._emit(run, Write(run, event.item, event.now_ns, flush, event.kind), out)
+
+    @staticmethod
+    def _emit(run: Run, write: Write, out: list[Action]) -> None:
+        if run.is_open:
+            out.append(write)
+        else:
+            run.hold(write)
+
+    def _close(self, run: Run, reason: str, out: list[Action]) -> None:
+        """Write what the run's window holds, then close it."""
+        if run.closed:
+            return
+        if run in self._lookup:
+            for name in ('_parked', '_resting', '_stream'):
+                keep: deque[Stream] = deque()
+                for event in getattr(self, name):
+                    if self._window_of(event)[0] is run:
+                        self._write(run, event, out, flush=False)
+                    else:
+                        keep.append(event)
+                setattr(self, name, keep)
+        self._open(run, out)
+        self._remove(run)               # its window is passed over from now on
+        self._dirty = True
+        out.append(Close(run, reason))
+
+    def _outside(self, event: Union[EventMessage, Stream], reason: str,
+                 out: list[Action]) -> None:
+        self.outside[(event.kind, reason)] += 1
+        out.append(Outside(event.item, event.kind, reason,
+                           None if isinstance(event, Stream) else event.goal_id))
+
+
+class _Windows:
+    """
+    The motion windows of the open runs, to find the one that holds a stamp.
+
+    ``windows``: (run, start, end or None), oldest run first. Sorted by
+    start, with the latest end so far: a lookup looks only at the windows
+    that start before the stamp and may still reach it, a few of them when
+    the motions come one after another. A closed run's window is passed over.
+    """
+
+    def __init__(self, windows: Sequence[tuple[Run, int, Optional[int]]]) -> None:
+        order = sorted(range(len(windows)), key=lambda i: windows[i][1])
+        self.starts = [windows[i][1] for i in order]
+        self.ends = [NEVER if end is None else end for end in (windows[i][2] for i in order)]
+        self.reach = list(accumulate(self.ends, max))
+        self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
+        self.runs = {id(w[0]): w[2] is None for w in windows}
+
+    def __contains__(self, run: Run) -> bool:
+        return id(run) in self.runs
+
+    def open_ended(self, run: Run) -> bool:
+        """Tell whether the run has a window whose end is not known yet."""
+        return self.runs.get(id(run), False)
+
+    def find(self, stamp: int) -> tuple[Optional[Run], bool]:
+        """Return the oldest open run whose window holds ``stamp`` and if it is open-ended."""
+        best = None
+        ends, reach, entries = self.ends, self.reach, self.entries
+        for k in range(bisect_right(self.starts, stamp) - 1, -1, -1):
+            if reach[k] < stamp:
+                break
+            if ends[k] >= stamp and not entries[k][1].closed and (
+                    best is None or entries[k][0] < best[0]):
+                best = entries[k]
+        return (None, False) if best is None else (best[1], best[2])
+
+
+class _Claims:
+    """
+    Where the runs whose motion start is not known yet may still move.
+
+    ``spans``: (floor or None, superseded or None) of each such run: it may
+    take a stamp from its floor to the younger start that ends it, both
+    included. Kept as the union of the spans, for a lookup by bisection.
+    """
+
+    def __init__(self, spans: Iterable[tuple[Optional[int], Optional[int]]]) -> None:
+        merged: list[list[float]] = []
+        for low, high in sorted((-NEVER if f is None else f, NEVER if s is None else s)
+                                for f, s in spans):
+            if low > high:
+                continue
+            if merged and low <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], high)
+            else:
+                merged.append([low, high])
+        self.lows = [low for low, _ in merged]
+        self.highs = [high for _, high in merged]
+
+    def holds(self, stamp: int) -> bool:
+        """Tell whether some span holds ``stamp``."""
+        k = bisect_right(self.lows, stamp) - 1
+        return k >= 0 and stamp <= self.highs[k]
+
+
+def with_times(settings: Settings, **seconds: float) -> Settings:
+    """Return ``settings`` with some durations given in seconds (``close_delay=0.5``)."""
+    changes: dict[str, Any] = {f'{name}_ns': value * 1e9 for name, value in seconds.items()}
+    return replace(settings, **changes)
