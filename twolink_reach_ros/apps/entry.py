@@ -9,17 +9,28 @@ back when it was inherited as ignored (as rclpy does for its nodes:
 docs/command-line.md, Ctrl-C), before the rest is loaded.
 """
 
+import os
 import signal
 import sys
+
+
+def _exit_interrupted(signum: int, frame: object) -> None:
+    """End the process at once with 130: nothing is done yet that needs an ending."""
+    os._exit(128 + signal.SIGINT)
 
 
 def main(argv: 'list[str] | None' = None) -> int:
     """Run ``twolink_reach`` (:func:`cli.main`); return its exit code, 130 on Ctrl-C."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ['send']:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN and argv[:1] != ['send']
+    if not ignored:
+        # while the modules load, a KeyboardInterrupt raised inside an extension's own
+        # import (numpy's) comes out as an ImportError: end at once instead
+        signal.signal(signal.SIGINT, _exit_interrupted)
     try:
         from twolink_reach_ros.apps.cli import main as command_line
+        if not ignored:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
         return int(command_line(argv))
     except KeyboardInterrupt:
         return 128 + signal.SIGINT
