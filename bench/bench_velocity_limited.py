@@ -3,7 +3,7 @@ Benchmark: plan_velocity_limited against the linear-program transcription.
 
 For the paper's cases (A) and (B) (4.32), (4.33) this draws random targets,
 times the planner (median over repeated calls, one core) and the LP
-transcription of test/lp_transcription.py (grid of --n intervals,
+transcription of test/oracles/lp_transcription.py (grid of --n intervals,
 bisection on T), and reports the relative gap (T_lp - T_v) / T_v. The grid
 program is a restriction of the problem, so the gap is >= 0 up to the
 bisection tolerance and shrinks like 1/n.
@@ -24,7 +24,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, '..'))
 sys.path.insert(0, os.path.join(HERE, '..', 'test'))
 
-from lp_transcription import lp_minimum_time  # noqa: E402, I100
+from oracles.lp_transcription import lp_minimum_time  # noqa: E402, I100
 from parameter_sets import CASE_A, CASE_B  # noqa: E402, I100
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited  # noqa: E402
 

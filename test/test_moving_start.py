@@ -5,7 +5,7 @@ Nothing here trusts the planner's own bookkeeping. Every motion is
 integrated again, segment by segment in closed form, in the physical
 equations (2.1) from the start state, using only its torques
 (``Motion.segments()``) and duration; the minimum times are compared with
-the linear-program transcription of test/lp_transcription.py (link
+the linear-program transcription of test/oracles/lp_transcription.py (link
 coordinates, torques as unknowns, no psi, no arcs).
 
 How the LP comparison is made affordable. The grid program (n equal
@@ -34,9 +34,9 @@ T (1 - e) is shorter than the stopping time are infeasible on every grid
 import math
 
 from exact import near
-import halfpath_oracle
-from lp_transcription import reach_ratio, stop_feasible, support
 import numpy as np
+from oracles import halfpath
+from oracles.lp_transcription import reach_ratio, stop_feasible, support
 from parameter_sets import ALL
 import pytest
 from test_velocity_limited import CASES
@@ -246,7 +246,7 @@ def test_rest_start_agrees_with_the_half_path_oracle(case):
     """
     Check two routes to one answer: from rest the planner and the half-path oracle give one T.
 
-    The oracle (test/halfpath_oracle.py) builds the time from symmetric half
+    The oracle (test/oracles/halfpath.py) builds the time from symmetric half
     paths and its own piecewise-linear machinery; the planner from the
     faces and arcs of the reachable set from any state. Both the rest-to-rest
     plan and the plan from a zero start velocity are checked, and the face
@@ -258,7 +258,7 @@ def test_rest_start_agrees_with_the_half_path_oracle(case):
     angle = rng.uniform(0.0, 2.0 * math.pi, 150)
     for s, a in zip(size, angle):
         target = (0.3 + s * math.cos(a), -0.2 + s * math.sin(a))
-        oracle_T, oracle_critical = halfpath_oracle.minimum_time(p, (0.3, -0.2), target)
+        oracle_T, oracle_critical = halfpath.minimum_time(p, (0.3, -0.2), target)
         rest = plan_velocity_limited(p, (0.3, -0.2), target)
         moving = plan_from_state(p, (0.3, -0.2), (0.0, 0.0), target)
         assert near(rest.T, oracle_T, rel=1e-9, atol=1e-12), (case, target, rest.T, oracle_T)

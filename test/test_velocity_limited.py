@@ -5,13 +5,13 @@ The checks do not trust the planner's own bookkeeping: every plan is
 integrated again here, segment by segment in closed form, in the physical
 equations (2.1), and compared with the limits (2.4), (2.5) and the target.
 The minimum time is compared with lower bounds derived independently and
-with a linear-program transcription of the same problem (lp_transcription).
+with a linear-program transcription of the same problem (oracles/lp_transcription.py).
 """
 
 import math
 
-from lp_transcription import reach_ratio
 import numpy as np
+from oracles.lp_transcription import reach_ratio
 from parameter_sets import CASE_A, CASE_B
 import pytest
 from scipy.optimize import brentq

@@ -4,7 +4,7 @@ An oracle for the tests: the minimum time from rest by symmetric half paths.
 This was the package's rest-to-rest planner before the one planner from any
 state (twolink_reach_ros/core/minimum_time.py) replaced it: a second,
 independent construction of T_v that the tests compare with the package's
-(test_velocity_limited, test_moving_start). It returns the time and what
+(test_moving_start, test_batch). It returns the time and what
 binds, not a motion. Its construction, as it was documented:
 
 In the dimensionless variables (2.6) write ``u = psi' = J phi1' + I2 phi2'``
@@ -333,7 +333,7 @@ def _solve(m, b, c, half):
                 best is None or found[0] < best[0]):
             best = found + (sign,)
     if best is None:
-        raise RuntimeError('halfpath_oracle: no motion found '
+        raise RuntimeError('oracles.halfpath: no motion found '
                            f'(M={m}, b={b}, c={c}, D={half}, S0={s0})')
     s_half, rho, sign = best
     u, z = g.family(rho)
