@@ -37,14 +37,14 @@ from exact import near
 import numpy as np
 from oracles import halfpath
 from oracles.lp_transcription import reach_ratio, stop_feasible, support
+from oracles.unconstrained import minimum_time_unconstrained
 from parameter_sets import ALL
 import pytest
 from test_velocity_limited import CASES
 
 from twolink_reach_ros.core import minimum_time, tolerances
 from twolink_reach_ros.core.moving_start import (_dimensionless, check_start_velocity,
-                                                 minimum_time_unconstrained, plan_from_state,
-                                                 plan_stop, StartVelocityError)
+                                                 plan_from_state, plan_stop, StartVelocityError)
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited

@@ -2,12 +2,13 @@
 
 from exact import integrate
 import numpy as np
+from oracles.unconstrained import minimum_time_unconstrained
 from parameter_sets import ALL, CASE_A, CASE_B, random_targets
 import pytest
 
 from twolink_reach_ros.core.batch import attainable_boundary
 from twolink_reach_ros.core.domain import batch_verdict
-from twolink_reach_ros.core.moving_start import minimum_time_unconstrained, StartVelocityError
+from twolink_reach_ros.core.moving_start import StartVelocityError
 from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer, time_ratio_grid
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import TargetError

@@ -52,7 +52,7 @@ def check_start_velocity(parameters, velocity):
 
 
 # ---------------------------------------------------------------------------
-# Dimensionless state and the unconstrained problem (section 3, moving start)
+# Dimensionless state (section 3, moving start)
 
 
 def _dimensionless(parameters, start, start_velocity, target):
@@ -66,25 +66,6 @@ def _dimensionless(parameters, start, start_velocity, target):
     d1 = target[0] - start[0]                                      # phi_i^T of (2.6)
     d2 = target[1] - start[1]
     return u0, z0, p.J * d1 + p.I2 * d2, p.I2 * d2
-
-
-def minimum_time_unconstrained(parameters, start, start_velocity, target):
-    """
-    Return the minimum time (s) under the torque limits (2.4) alone.
-
-    Without the velocity limits psi and phi2 are independent double
-    integrators (relay.py), so this is the larger of their two minimum
-    times from the moving start (minimum_time.double_integrator_time). Only
-    the time is returned: the faster coordinate may arrive first and rest
-    or be slowed to arrive together, both take this long.
-    """
-    start = check_configuration('start', start)
-    target = check_configuration('target', target)
-    velocity = check_start_velocity(parameters, start_velocity)
-    u0, z0, du, dz = _dimensionless(parameters, start, velocity, target)
-    t_psi = double_integrator_time(u0, parameters.M, du)          # psi'' = M1
-    t_z = double_integrator_time(z0, 1.0, dz)                     # I2 phi2'' = M2
-    return max(t_psi, t_z) * parameters.time_scale
 
 
 # ---------------------------------------------------------------------------
