@@ -1,14 +1,21 @@
-"""Section 4: the reachable domain R(M*), by two independent routes and integration."""
+"""
+Section 4: the reachable domain R(M*), by two independent routes and integration.
+
+The package's verdict (domain.verdict, domain.batch_verdict: the relay's
+exact velocities) against the paper's closed forms
+(test/oracles/closed_forms.py) and an independent integrator (exact.py).
+"""
 
 import math
 
 from exact import integrate, near, peak_velocities
 import numpy as np
+from oracles.closed_forms import closed_form_verdict
 from parameter_sets import ALL, CASE_A, CASE_B, CLOSED_FORM, random_targets, WEAK_DRIVE1
 import pytest
 
-from twolink_reach_ros.core.domain import (batch_verdict, boundary, closed_form_verdict,
-                                           paper_points, phi0_endpoints, REGION_NAMES, verdict)
+from twolink_reach_ros.core.domain import (batch_verdict, boundary, paper_points, phi0_endpoints,
+                                           REGION_NAMES, verdict)
 from twolink_reach_ros.core.params import ArmParameters
 
 
