@@ -8,7 +8,7 @@ around R(M*) (1.5 times its extent, as the tests' ``domain_box``) and one
 four times as large, mostly outside R(M*). Also counts, for each box, the
 rows outside R(M*) and those that need T_v (T* not attainable within the
 velocity limits), and the share of those on an arc of the reachable set
-(the vectorised Newton's method).
+(the planner's arc solve, costlier than a face).
 
 Prints a table in Markdown, to paste into docs/benchmarks.md.
 """
@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from twolink_reach_ros.apps.batch_run import usable_cpus  # noqa: E402
-from twolink_reach_ros.core.batch import ARC, relay_batch, velocity_limited_times  # noqa: E402
+from twolink_reach_ros.core.batch import ARC, planner_times, relay_batch  # noqa: E402
 from twolink_reach_ros.core.domain import boundary  # noqa: E402
 from twolink_reach_ros.core.params import load_parameters  # noqa: E402
 
@@ -52,8 +52,7 @@ def shares(parameters, targets):
     zeros = np.zeros_like(x)
     relay = relay_batch(parameters, zeros, zeros, x, y)
     outside = np.flatnonzero(~relay.reachable)
-    times = velocity_limited_times(parameters, zeros[outside], zeros[outside], x[outside],
-                                   y[outside])
+    times = planner_times(parameters, zeros[outside], zeros[outside], x[outside], y[outside])
     count = len(x)
     return (outside.size / count, (~times.min_time_attainable).sum() / count,
             (times.critical == ARC).sum() / count)

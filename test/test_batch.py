@@ -1,27 +1,24 @@
 """
-The vectorised batch planner against the single-target planners (two routes, one answer).
+The vectorised batch against the single-target planners (two routes, one answer).
 
 relay_batch repeats plan_relay's arithmetic, so its numbers must equal the
 single-target verdict's exactly; domain.batch_verdict (the closed-form peaks)
-is a third route. velocity_limited_times shares minimum_time's geometry from
-rest (face lines, vertices, arc family) but computes T_v its own way, from
-half motions in closed form and by a vectorised Newton's method on the
-family's turn; plan_velocity_limited is minimum_time's planner (faces and
-arcs over the whole motion, the arc by the costate's lambda): the two must
-agree within 1e-9, and so must their geometry. planner_times (the CSV's
-T_v) is the planner row by row: it must equal plan_velocity_limited to the bit.
+is a third route. planner_times (the CSV's T_v, and the maps of the domain
+pictures) is the planner row by row: it must equal plan_velocity_limited to
+the bit, and the half-path construction (test/oracles/halfpath.py:
+symmetric half motions, its own piecewise-linear machinery) within 1e-9.
 """
 
 from exact import near
 import numpy as np
+from oracles import halfpath
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros.core import minimum_time, planner
-from twolink_reach_ros.core.batch import (_geometry, ARC, attainable_boundary, CRITICAL_NAMES,
-                                          PLANNER, planner_times, relay_batch,
-                                          time_ratio_grid, velocity_limited_times)
-from twolink_reach_ros.core.domain import batch_verdict, verdict
+from twolink_reach_ros.core import minimum_time
+from twolink_reach_ros.core.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PHI1,
+                                          planner_times, relay_batch, time_ratio_grid)
+from twolink_reach_ros.core.domain import batch_verdict, boundary, verdict
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import REGION_NAMES
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
@@ -104,25 +101,22 @@ def test_relay_batch_agrees_with_the_closed_form_batch_verdict(name):
 
 
 @pytest.mark.parametrize('name', sorted(SETS))
-def test_velocity_limited_times_equal_the_planner(name):
+def test_planner_times_agree_with_the_half_path_oracle(name):
     p = SETS[name]
     start, target = random_goals(p, 400, 4)
-    times = velocity_limited_times(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
+    times = planner_times(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
     critical = set()
     for i in range(len(target)):
-        plan = plan_velocity_limited(p, start[i], target[i])
-        assert near(times.T[i], plan.T, rel=1e-9, atol=1e-300), (start[i], target[i], plan.T)
-        assert near(times.T_star[i], plan.T_star, rel=1e-14), (start[i], target[i])
-        assert times.min_time_attainable[i] == plan.min_time_attainable, (start[i], target[i])
+        oracle_T, oracle_critical = halfpath.minimum_time(p, tuple(start[i]), tuple(target[i]))
+        assert near(times.T[i], oracle_T, rel=1e-9, atol=1e-300), (start[i], target[i], oracle_T)
         # the same face (or the arc) limits the time in both constructions
         name_here = CRITICAL_NAMES[times.critical[i]]
-        assert name_here == plan.critical.split('/')[0], (start[i], target[i])
+        assert name_here == oracle_critical, (start[i], target[i])
         critical.add(name_here)
-    # the cross-check reaches every kind of target, and Newton settles every arc
+    # the cross-check reaches every kind of target
     assert {'psi', 'phi2'} <= critical
-    assert PLANNER not in times.critical
     if name in ('case_a', 'heavy', 'weak_drive1_arcs'):
-        assert ARC in times.critical and 'phi1' in critical
+        assert ARC in times.critical and PHI1 in times.critical
     assert times.min_time_attainable.any() and not times.min_time_attainable.all()
 
 
@@ -183,46 +177,19 @@ def test_the_minimum_time_is_the_plans_duration(name):
     assert minimum_time.rest_minimum_times(p.M, b, c, du, dz) == (times, names)
 
 
-@pytest.mark.parametrize('name', sorted(SETS))
-def test_the_batch_profiles_are_the_planners_faces_from_rest(name):
-    """
-    Check the shared geometry: from rest a face value is twice its first half's.
-
-    The batch integrates fixed profiles over the first half of a motion;
-    the planner integrates the envelope of its face lines over the whole of
-    it. The same for the vertex paths of the cones without an arc.
-    """
-    p = SETS[name]
-    b, c = p.I2 * p.a2, p.J * p.a1
-    g = _geometry(p)
-    top = (g.u_top, g.z_top, g.w_top)
-    rng = np.random.default_rng(6)
-    for horizon in 10.0 ** rng.uniform(-2.0, 2.0, 30):
-        half = np.array([0.5 * horizon])
-        for face in range(6):
-            value = minimum_time.face_value(face, p.M, b, c, 0.0, 0.0, horizon)
-            assert near(value, 2.0 * top[face % 3].integral(half)[0], rel=1e-12, atol=1e-300)
-        corners = iter(g.corners)
-        for cone in range(6):
-            if minimum_time.cone_is_arc(p.M, cone):
-                continue
-            u, z = next(corners)
-            shift = minimum_time.vertex_displacement(p.M, b, c, 0.0, 0.0, cone, horizon)
-            assert near(shift[0], 2.0 * u.integral(half)[0], rel=1e-12, atol=1e-12 * horizon)
-            assert near(shift[1], 2.0 * z.integral(half)[0], rel=1e-12, atol=1e-12 * horizon)
-
-
-def test_velocity_limited_times_at_rest_far_and_tiny():
+def test_planner_times_at_rest_far_and_tiny():
     p = ALL['case_a']
     target = np.array([[0.0, 0.0], [1e9, -3e8], [-2e12, 7e11], [1e-12, 3e-13],
                        [3.0, 3.0], [1e15, 1e15]])
-    times = velocity_limited_times(p, np.zeros(len(target)), np.zeros(len(target)),
-                                   target[:, 0], target[:, 1])
+    times = planner_times(p, np.zeros(len(target)), np.zeros(len(target)),
+                          target[:, 0], target[:, 1])
     assert times.T[0] == 0.0 and times.min_time_attainable[0]
     for i in range(1, len(target)):
         plan = plan_velocity_limited(p, (0.0, 0.0), target[i])
-        assert times.T[i] == pytest.approx(plan.T, rel=1e-9)
+        assert times.T[i] == plan.T
         assert times.min_time_attainable[i] == plan.min_time_attainable
+        oracle_T, _ = halfpath.minimum_time(p, (0.0, 0.0), tuple(target[i]))
+        assert times.T[i] == pytest.approx(oracle_T, rel=1e-9)
 
 
 @pytest.mark.parametrize('name', sorted(SETS))
@@ -233,20 +200,26 @@ def test_inside_the_domain_the_minimum_time_is_the_relays(name):
     relay = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
     inside = np.flatnonzero(relay.reachable)
     assert inside.size > 100
-    times = velocity_limited_times(p, start[inside, 0], start[inside, 1], target[inside, 0],
-                                   target[inside, 1])
+    times = planner_times(p, start[inside, 0], start[inside, 1], target[inside, 0],
+                          target[inside, 1])
     assert times.min_time_attainable.all()
     np.testing.assert_allclose(times.T, relay.T[inside], rtol=1e-12)
 
 
 @pytest.mark.parametrize('name', ['case_a', 'weak_drive1_arcs'])
-def test_the_maps_of_the_pictures_equal_the_planners(name):
+def test_the_maps_of_the_pictures_are_the_planners(name):
     p = SETS[name]
     angles, points = attainable_boundary(p, count=8)
-    their_angles, theirs = planner.attainable_boundary(p, count=8)
-    np.testing.assert_array_equal(angles, their_angles)
-    np.testing.assert_allclose(np.hypot(*points.T), np.hypot(*theirs.T), rtol=1e-9)
+    np.testing.assert_array_equal(angles, boundary(p, 8)[0])
+    for point in points:
+        # the edge of the set where T* is attainable, to the bisection's 2^-40
+        assert plan_velocity_limited(p, (0.0, 0.0), point).min_time_attainable
+        assert not plan_velocity_limited(p, (0.0, 0.0), point * (1 + 1e-9)).min_time_attainable
     xs, ys = np.linspace(-3.0, 3.0, 9), np.linspace(-8.0, 8.0, 7)
     ratio = time_ratio_grid(p, xs, ys)
-    np.testing.assert_allclose(ratio, planner.time_ratio_grid(p, xs, ys), rtol=1e-9)
+    for row, y in enumerate(ys):
+        for column, x in enumerate(xs):
+            if x or y:
+                plan = plan_velocity_limited(p, (0.0, 0.0), (x, y))
+                assert ratio[row, column] == plan.T / plan.T_star
     assert ratio[3, 4] == 1.0 and ratio.max() > 1.01

@@ -6,10 +6,10 @@ from oracles.unconstrained import minimum_time_unconstrained
 from parameter_sets import ALL, CASE_A, CASE_B, random_targets
 import pytest
 
-from twolink_reach_ros.core.batch import attainable_boundary
+from twolink_reach_ros.core.batch import attainable_boundary, time_ratio_grid
 from twolink_reach_ros.core.domain import batch_verdict
 from twolink_reach_ros.core.moving_start import StartVelocityError
-from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer, time_ratio_grid
+from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.viz.pictures import draw_motion
@@ -55,8 +55,8 @@ def test_reject_mode_executes_nothing_outside():
 
 @pytest.mark.parametrize('p', [CASE_A, CASE_B])
 def test_attainable_set_contains_the_domain_and_is_exact_at_its_edge(p):
-    # the pictures' vectorised boundary (test_batch: it is planner.attainable_boundary's),
-    # against the single-target planner on both sides of it
+    # the pictures' boundary (test_batch: bisected on the planner's own answers),
+    # against the whole answer for one goal on both sides of it
     _, points = attainable_boundary(p, count=24)
     inside = points * (1 - 1e-6)
     outside = points * (1 + 1e-4)

@@ -13,10 +13,8 @@ does not apply (it starts at rest): the plan is :mod:`moving_start`'s.
 from dataclasses import dataclass
 import math
 
-import numpy as np
-
 from twolink_reach_ros.core.conventions import from_paper, to_paper
-from twolink_reach_ros.core.domain import boundary, verdict
+from twolink_reach_ros.core.domain import verdict
 from twolink_reach_ros.core.moving_start import (check_start_velocity, plan_from_state, plan_stop,
                                                  StopPlan)
 from twolink_reach_ros.core.records import VerdictRecord
@@ -283,46 +281,3 @@ def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limit
         return GoalPlan(answer, 'relay', True, given=given)
     return GoalPlan(answer, 'velocity_limited', outside_domain == 'velocity_limited',
                     given=given)
-
-
-def attainable_boundary(parameters, count=144, iterations=40):
-    """
-    Boundary of the set where T* is attainable within the velocity limits (rad).
-
-    The problem is homogeneous: scaling a motion's time by sqrt(s) moves it
-    to s times the target with velocities times sqrt(s), torques unchanged.
-    So the set is star-shaped around the start and contains R(M*); its radius
-    in each of ``count`` directions is found by bisection on
-    ``min_time_attainable``. Returns the angles and the points (count x 2).
-    """
-    angles, inner, _, _ = boundary(parameters, count)
-    points = np.empty((len(angles), 2))
-    for i, angle in enumerate(angles):
-        direction = np.array([math.cos(angle), math.sin(angle)])
-        low = float(np.hypot(*inner[i]))        # R(M*) lies inside
-        high = 2.0 * low
-
-        def attainable(radius):
-            target = radius * direction
-            return plan_velocity_limited(parameters, (0.0, 0.0), target).min_time_attainable
-        while attainable(high):
-            low, high = high, 2.0 * high
-        for _ in range(iterations):
-            middle = 0.5 * (low + high)
-            if attainable(middle):
-                low = middle
-            else:
-                high = middle
-        points[i] = low * direction
-    return angles, points
-
-
-def time_ratio_grid(parameters, xs, ys):
-    """T_v / T* on the grid ``xs`` x ``ys`` of displacements (rad); 1 at the origin."""
-    ratio = np.ones((len(ys), len(xs)))
-    for row, y in enumerate(ys):
-        for column, x in enumerate(xs):
-            if x or y:
-                plan = plan_velocity_limited(parameters, (0.0, 0.0), (x, y))
-                ratio[row, column] = plan.T / plan.T_star
-    return ratio
