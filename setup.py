@@ -38,8 +38,9 @@ def kernel_modules():
     Return the compiled kernels of the planner (twolink_reach_ros/core/kernel.py), or [].
 
     Cython compiles minimum_time.py and relay.py with the C types of their
-    .pxd files; without Cython, or with TWOLINK_PURE_PYTHON=1, the package
-    runs them as Python (the same code, slower).
+    .pxd files alone (annotation_typing off: the annotations are for mypy);
+    without Cython, or with TWOLINK_PURE_PYTHON=1, the package runs them as
+    Python (the same code, slower).
     """
     if os.environ.get('TWOLINK_PURE_PYTHON'):
         return []                               # (make venv compiles them afterwards)
@@ -59,7 +60,8 @@ def kernel_modules():
     extensions = [Extension(name, [path], extra_compile_args=[
         '-O1' if name.endswith('_minimum_time') else '-O2', '-g0']) for name, path in sources]
     return cythonize(extensions, quiet=True,
-                     compiler_directives={'language_level': 3, 'emit_code_comments': False})
+                     compiler_directives={'language_level': 3, 'emit_code_comments': False,
+                                          'annotation_typing': False})
 
 
 setup(

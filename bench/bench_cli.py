@@ -21,14 +21,15 @@ import tempfile
 import time
 
 import numpy as np
+import numpy.typing as npt
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from twolink_reach_ros.apps.batch_run import usable_cpus  # noqa: E402
-from twolink_reach_ros.core.batch import ARC, planner_times, relay_batch  # noqa: E402
-from twolink_reach_ros.core.domain import boundary  # noqa: E402
-from twolink_reach_ros.core.params import load_parameters  # noqa: E402
+from twolink_reach_ros.core.batch import ARC, planner_times  # noqa: E402
+from twolink_reach_ros.core.domain import batch_verdict, boundary  # noqa: E402
+from twolink_reach_ros.core.params import ArmParameters, load_parameters  # noqa: E402
 
 EXE = Path(sys.executable).with_name('twolink_reach')
 
@@ -46,16 +47,17 @@ def write_rows(path, targets):
                    delimiter=',', fmt='%.17g')
 
 
-def shares(parameters, targets):
+def shares(parameters: ArmParameters, targets: npt.NDArray[np.float64]
+           ) -> tuple[float, float, float]:
     """Return the shares of rows outside R(M*), needing T_v, and on an arc."""
     x, y = targets[:, 0], targets[:, 1]
     zeros = np.zeros_like(x)
-    relay = relay_batch(parameters, zeros, zeros, x, y)
+    relay = batch_verdict(parameters, x, y)
     outside = np.flatnonzero(~relay.reachable)
     times = planner_times(parameters, zeros[outside], zeros[outside], x[outside], y[outside])
     count = len(x)
-    return (outside.size / count, (~times.min_time_attainable).sum() / count,
-            (times.critical == ARC).sum() / count)
+    return (outside.size / count, float((~times.min_time_attainable).sum()) / count,
+            float((times.critical == ARC).sum()) / count)
 
 
 def time_cli(params, path, output_format, jobs):

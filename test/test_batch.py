@@ -1,23 +1,26 @@
 """
-The vectorised batch against the single-target planners (two routes, one answer).
+The batch paths against the single-target ones (two routes, one answer).
 
-relay_batch repeats plan_relay's arithmetic, so its numbers must equal the
-single-target verdict's exactly; domain.batch_verdict (the closed-form peaks)
-is a third route. planner_times (the CSV's T_v, and the maps of the domain
-pictures) is the planner row by row: it must equal plan_velocity_limited to
-the bit, and the half-path construction (test/oracles/halfpath.py:
-symmetric half motions, its own piecewise-linear machinery) within 1e-9.
+domain.batch_verdict runs the relay's own arithmetic row by row
+(relay.relay_table), so its numbers must equal the single-target verdict's
+exactly; the relay's peaks in closed form (test/oracles/switching_peaks.py)
+are a second route. batch.planner_times (the CSV's T_v, and the maps of the
+domain pictures) is the planner row by row: it must equal
+plan_velocity_limited to the bit, and the half-path construction
+(test/oracles/halfpath.py: symmetric half motions, its own piecewise-linear
+machinery) within 1e-9.
 """
 
 from exact import near
 import numpy as np
 from oracles import halfpath
+from oracles.switching_peaks import peak_verdict
 from parameter_sets import ALL, domain_box
 import pytest
 
 from twolink_reach_ros.core import minimum_time
 from twolink_reach_ros.core.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PHI1,
-                                          planner_times, relay_batch, time_ratio_grid)
+                                          planner_times, time_ratio_grid)
 from twolink_reach_ros.core.domain import batch_verdict, boundary, verdict
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import REGION_NAMES
@@ -55,13 +58,13 @@ def phi0_targets(parameters, count, seed):
 
 @pytest.mark.parametrize('name', sorted(ALL))
 @pytest.mark.parametrize('gamma', (0, 1))
-def test_relay_batch_is_the_single_target_relay_to_the_bit(name, gamma):
+def test_batch_verdict_is_the_single_target_verdict_to_the_bit(name, gamma):
     p = ALL[name]
     start, target = random_goals(p, 300, 1, spread=(-2.0, 1.0))
     on_lines = phi0_targets(p, 10, 2)
     start = np.vstack([start, np.zeros_like(on_lines)])
     target = np.vstack([target, on_lines])
-    batch = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1], gamma)
+    batch = batch_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1], gamma)
     assert batch.reachable.any() and not batch.reachable.all()
     assert (batch.region == 0).sum() >= len(on_lines)
     for i in range(len(target)):
@@ -75,18 +78,14 @@ def test_relay_batch_is_the_single_target_relay_to_the_bit(name, gamma):
         assert (batch.peak_velocity1[i], batch.peak_velocity2[i]) == single.peak_velocity
         assert (batch.violated1[i], batch.violated2[i]) == (
             'max_velocity1' in single.violated, 'max_velocity2' in single.violated)
-        switching, torques, segments = batch.plan_fields(i)
-        assert switching == {k: list(v) for k, v in plan.switching_times.items()}
-        assert torques == {k: list(v) for k, v in plan.torque_values.items()}
-        assert segments == plan.motion.segments()
 
 
 @pytest.mark.parametrize('name', sorted(ALL))
-def test_relay_batch_agrees_with_the_closed_form_batch_verdict(name):
+def test_batch_verdict_agrees_with_the_closed_form_peaks(name):
     p = ALL[name]
     start, target = random_goals(p, 20000, 3, spread=(-2.0, 1.0))
-    ours = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
-    theirs = batch_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
+    ours = batch_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
+    theirs = peak_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
     np.testing.assert_array_equal(ours.region, theirs.region)
     np.testing.assert_allclose(ours.T, theirs.T, rtol=1e-14)
     np.testing.assert_allclose(ours.peak_velocity1, theirs.peak_velocity1, rtol=1e-12,
@@ -197,7 +196,7 @@ def test_inside_the_domain_the_minimum_time_is_the_relays(name):
     # R(M*) lies inside the set where T* is attainable: there T_v = T
     p = SETS[name]
     start, target = random_goals(p, 20000, 5, spread=(-2.0, 0.5))
-    relay = relay_batch(p, start[:, 0], start[:, 1], target[:, 0], target[:, 1])
+    relay = batch_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
     inside = np.flatnonzero(relay.reachable)
     assert inside.size > 100
     times = planner_times(p, start[inside, 0], start[inside, 1], target[inside, 0],

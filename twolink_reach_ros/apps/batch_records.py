@@ -2,24 +2,28 @@
 The answers of a batch: one verdict record per row, as JSON lines or CSV (no ROS).
 
 :func:`json_lines` writes, per row, the record of the single-target path,
-``plan_goal(...).record()``, plus ``row``: the relay's fields from
-:func:`batch.relay_batch` (vectorised), outside R(M*) the velocity-limited
+``plan_goal(...).record()``, plus ``row``: the relay's fields from the
+verdict of the row (domain.verdict), outside R(M*) the velocity-limited
 plan of the per-target planner. :func:`csv_lines` writes the scalar fields
-(``CSV_COLUMNS``) of the same rows, vectorised throughout, for sweeps of
-millions of rows. A row that cannot be planned is an error record.
+(``CSV_COLUMNS``) of the same rows, vectorised throughout
+(domain.batch_verdict, batch.planner_times), for sweeps of millions of
+rows. A row that cannot be planned is an error record.
 """
 
 from dataclasses import fields
 import json
 import math
+from typing import Any, Iterator
 
 import numpy as np
+import numpy.typing as npt
 
-from twolink_reach_ros.apps.batch_table import BATCH_COLUMNS, BatchTable, VELOCITY_COLUMNS
+from twolink_reach_ros.apps.batch_table import BATCH_COLUMNS, BatchTable, Rows, VELOCITY_COLUMNS
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.batch import planner_times, relay_batch
-from twolink_reach_ros.core.domain import LIMIT_NAMES
+from twolink_reach_ros.core.batch import planner_times
+from twolink_reach_ros.core.domain import batch_verdict, BatchVerdict, LIMIT_NAMES, verdict
 from twolink_reach_ros.core.moving_start import check_start_velocity
+from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.planner import plan_goal
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import MAX_ANGLE, REGION_NAMES, TargetError
@@ -99,9 +103,11 @@ def _beyond_columns(parameters, velocity, convention):
     return ','.join(VELOCITY_COLUMNS)         # phi2' = q1' + q2': both columns
 
 
-def _violated_names(relay):
-    return np.array(['', LIMIT_NAMES[0], LIMIT_NAMES[1], ';'.join(LIMIT_NAMES)],
-                    dtype=object)[relay.violated1.astype(int) + 2 * relay.violated2.astype(int)]
+def _violated_names(relay: BatchVerdict) -> npt.NDArray[np.object_]:
+    """Return the ``violated`` column of each row: the names of its limits joined by ';'."""
+    names = np.array(['', LIMIT_NAMES[0], LIMIT_NAMES[1], ';'.join(LIMIT_NAMES)], dtype=object)
+    return np.asarray(names[relay.violated1.astype(int) + 2 * relay.violated2.astype(int)],
+                      dtype=object)
 
 
 def _error_record(message, row, convention='absolute'):
@@ -131,46 +137,43 @@ def _moving_record(parameters, row, convention, gamma):
     return answer.record().to_dict()
 
 
-def json_records(parameters, rows, gamma=0, convention='absolute'):
+def json_records(parameters: ArmParameters, rows: Rows, gamma: int = 0,
+                 convention: str = 'absolute') -> Iterator[tuple[int, dict[str, Any] | None]]:
     """
-    Yield (row, values) for every row of a chunk, in order.
+    Yield (row, values) for every row of a chunk, in order (values None: an error).
 
     ``values`` are the fields of the row's VerdictRecord plus ``row``, equal to
-    ``plan_goal(...).record()``'s: the relay's fields from :func:`batch.relay_batch`,
-    and outside R(M*) the velocity-limited plan of the per-target planner
-    (the record carries its segments).
+    ``plan_goal(...).record()``'s: the relay's fields from the row's
+    verdict (domain.verdict), and outside R(M*) the velocity-limited plan of
+    the per-target planner (the record carries its segments).
     """
     good, moving = _row_errors(parameters, rows, convention)
     given = rows.values[good]
     v = to_paper_columns(given, convention)
-    relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
-    planned = {}
+    planned: dict[int, dict[str, Any]] = {}
     for i in moving.tolist():
         try:
             planned[i] = _moving_record(parameters, rows.values[i], convention, gamma)
         except TargetError as error:
             rows.errors[i] = str(error)
-    columns = zip(good.tolist(), given[:, :4].tolist(), v[:, :4].tolist(),
-                  relay.reachable.tolist(),
-                  relay.region.tolist(), relay.alpha.tolist(), relay.k.tolist(),
-                  relay.T.tolist(), relay.peak_velocity1.tolist(),
-                  relay.peak_velocity2.tolist(), relay.violated1.tolist(),
-                  relay.violated2.tolist())
-    for j, (i, (s1, s2, g1, g2), (p1, p2, t1, t2), reachable, region, alpha, k, T, w1, w2,
-            bad1, bad2) in enumerate(columns):
-        switching, torques, segments = relay.plan_fields(j)
+    columns = zip(good.tolist(), given[:, :4].tolist(), v[:, :4].tolist())
+    for i, (s1, s2, g1, g2), (p1, p2, t1, t2) in columns:
+        answer = verdict(parameters, (p1, p2), (t1, t2), gamma)
+        relay = answer.plan
+        switching = {key: list(times) for key, times in relay.switching_times.items()}
         values = {
             'accepted': True, 'joint2_angle': convention, 'start': [s1, s2],
-            'start_velocity': [0.0, 0.0], 'target': [g1, g2], 'reachable': reachable,
-            'region': REGION_NAMES[region], 'alpha': alpha, 'k': None if k < 0 else k,
-            'T': T, 'switching_times': switching, 'torques': torques,
-            'peak_velocity': [w1, w2],
-            'violated': [name for name, bad in zip(LIMIT_NAMES, (bad1, bad2)) if bad],
-            'T_unconstrained': T}
-        if reachable:
-            values.update(time_optimal_T=T, min_time_attainable=True, plan='relay', planned_T=T,
+            'start_velocity': [0.0, 0.0], 'target': [g1, g2], 'reachable': answer.reachable,
+            'region': relay.region, 'alpha': relay.alpha, 'k': relay.k, 'T': relay.T,
+            'switching_times': switching,
+            'torques': {key: list(torques) for key, torques in relay.torque_values.items()},
+            'peak_velocity': list(answer.peak_velocity), 'violated': list(answer.violated),
+            'T_unconstrained': relay.T}
+        if answer.reachable:
+            values.update(time_optimal_T=relay.T, min_time_attainable=True, plan='relay',
+                          planned_T=relay.motion.T,
                           switching_count=len(switching['M1']) + len(switching['M2']),
-                          segments=segments)
+                          segments=relay.motion.segments())
         else:
             chosen = plan_velocity_limited(parameters, (p1, p2), (t1, t2))
             motion = chosen.motion
@@ -223,12 +226,13 @@ def _csv_moving(parameters, rows, moving, convention, gamma):
     return lines
 
 
-def csv_lines(parameters, rows, gamma=0, convention='absolute'):
+def csv_lines(parameters: ArmParameters, rows: Rows, gamma: int = 0,
+              convention: str = 'absolute') -> list[str]:
     """Return the CSV lines of a chunk (CSV_COLUMNS, no header)."""
     good, moving = _row_errors(parameters, rows, convention)
     v = to_paper_columns(rows.values[good], convention)
     by_row = _csv_moving(parameters, rows, moving, convention, gamma)
-    relay = relay_batch(parameters, v[:, 0], v[:, 1], v[:, 2], v[:, 3], gamma)
+    relay = batch_verdict(parameters, v[:, 2], v[:, 3], v[:, 0], v[:, 1], gamma)
     T_text = _float_texts(relay.T)
     optimal_text = list(T_text)
     attainable = relay.reachable.copy()
@@ -253,16 +257,14 @@ def csv_lines(parameters, rows, gamma=0, convention='absolute'):
     lines = [f'{r},,{a},{b},{c},{d},{e},{f},{g},{h},{i},{j},{k}'
              for r, a, b, c, d, e, f, g, h, i, j, k in columns]
     if rows.errors or by_row:
-        out = [None] * len(rows.number)
-        for i, line in zip(good.tolist(), lines):
-            out[i] = line
-        for i, line in by_row.items():
-            out[i] = line
+        # every row in its place: planned together, from a moving start, or an error
+        placed = dict(zip(good.tolist(), lines))
+        placed.update(by_row)
         blank = ',' * (len(CSV_COLUMNS) - 2)
         for i, message in rows.errors.items():
             quoted = '"' + message.replace('"', '""') + '"'
-            out[i] = f'{rows.number[i]},{quoted}{blank}'
-        lines = out
+            placed[i] = f'{rows.number[i]},{quoted}{blank}'
+        lines = [placed[i] for i in range(len(rows.number))]
     return lines
 
 

@@ -2,32 +2,36 @@
 The reachable domain R(M*) under the velocity limits (section 4 of the paper).
 
 A target is in R(M*) when the relay controls of section 3 keep both angular
-velocities within their limits (2.5). Two ways to decide it live here:
-
-- :func:`verdict`, one target: the exact plan of :mod:`relay`, its
-  piecewise-linear velocities evaluated at every switching instant
-  (docs/paper-notes.md, N5). Valid for any positive parameters.
-- :func:`batch_verdict`, numpy arrays of targets: the same evaluation in
-  vectorised closed form (velocities at t1, t0, t2), for maps and sweeps.
-
-The paper's closed forms give the points A-D where R(M*) ends on the
-half-lines Phi0 (:func:`paper_points`, which the pictures mark); its
-closed-form verdict is an independent route that only the tests need
-(test/oracles/closed_forms.py).
+velocities within their limits (2.5): the exact plan of :mod:`relay`, its
+piecewise-linear velocities evaluated at every switching instant
+(docs/paper-notes.md, N5), valid for any positive parameters.
+:func:`verdict` decides it for one target, :func:`batch_verdict` for arrays
+of targets (the relay's own arithmetic row by row, relay.relay_table: the
+same numbers). The paper's closed forms give the points A-D where R(M*)
+ends on the half-lines Phi0 (:func:`paper_points`, the pictures mark them)
+and, in the tests, an independent route to the verdict
+(test/oracles/closed_forms.py). :func:`boundary` traces R(M*) exactly.
 
 Angles are in rad and velocities in rad/s at this module's boundary.
 """
 
+from __future__ import annotations
+
+from dataclasses import dataclass
 import math
+from typing import Any, TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.core import kernel, tolerances
-from twolink_reach_ros.core.relay import decoupled_squares, plan_relay, region_codes
+from twolink_reach_ros.core.relay import plan_relay, relay_table, RelayPlan
 from twolink_reach_ros.core.relay import REGION_NAMES  # noqa: F401 - re-exported
 
-#: Relative slack on the velocity limits, see tolerances.VELOCITY.
-VELOCITY_TOLERANCE = tolerances.VELOCITY
+if TYPE_CHECKING:
+    from twolink_reach_ros.core.params import ArmParameters
+
+#: A peak within this relative slack of its limit counts as within it (tolerances.VELOCITY).
 _SLACK = 1.0 + tolerances.VELOCITY
 
 LIMIT_NAMES = ('max_velocity1', 'max_velocity2')
@@ -45,41 +49,37 @@ class Verdict:
     switching times and torques as there). The fields are read-only.
     """
 
-    def __init__(self, reachable, peak_velocity, violated, plan):
+    reachable: bool
+    peak_velocity: tuple[float, float]
+    violated: tuple[str, ...]
+    plan: RelayPlan
+
+    def __init__(self, reachable: bool, peak_velocity: tuple[float, float],
+                 violated: tuple[str, ...], plan: RelayPlan) -> None:
         self.reachable = reachable
         self.peak_velocity = peak_velocity
         self.violated = violated
         self.plan = plan
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f'Verdict(reachable={self.reachable!r}, peak_velocity={self.peak_velocity!r}, '
                 f'violated={self.violated!r}, plan={self.plan!r})')
 
 
-def violated_limits(parameters, w1, w2):
-    """Names of the velocity limits that peaks w1, w2 (rad/s) break."""
-    slack = 1.0 + tolerances.VELOCITY
-    violated = []
-    if w1 > parameters.max_velocity1 * slack:
-        violated.append(LIMIT_NAMES[0])
-    if w2 > parameters.max_velocity2 * slack:
-        violated.append(LIMIT_NAMES[1])
-    return tuple(violated)
-
-
-def verdict(parameters, start, target, gamma=0):
+def verdict(parameters: ArmParameters, start: Any, target: Any, gamma: int = 0) -> Verdict:
     """
-    Decide whether ``target`` is in R(M*) from ``start`` (route a, exact).
+    Decide whether ``target`` is in R(M*) from ``start`` (rad, at rest), exactly.
 
     The peaks are the relay's velocities at its switching instants, as its
-    Motion has them (RelayPlan.peak_velocity).
+    Motion has them (RelayPlan.peak_velocity); a peak within the relative
+    slack tolerances.VELOCITY of its limit keeps it.
     """
     plan = plan_relay(parameters, start, target, gamma)
     w1, w2 = plan.peak_velocity()
     answer = Verdict.__new__(Verdict)
     answer.peak_velocity = (w1, w2)
     answer.plan = plan
-    within1 = w1 <= parameters.max_velocity1 * _SLACK       # violated_limits
+    within1 = w1 <= parameters.max_velocity1 * _SLACK
     within2 = w2 <= parameters.max_velocity2 * _SLACK
     answer.reachable = within1 and within2
     if answer.reachable:
@@ -93,104 +93,54 @@ def verdict(parameters, start, target, gamma=0):
     return answer
 
 
+@dataclass
 class BatchVerdict:
     """
-    Verdicts for arrays of targets: every field is a numpy array.
+    Verdicts for arrays of targets (:func:`batch_verdict`): every field is a numpy array.
 
-    ``reachable`` (bool), ``region`` (int: index into REGION_NAMES), ``T``
-    (s), ``peak_velocity1``, ``peak_velocity2`` (rad/s), ``violated1``,
-    ``violated2`` (bool).
+    ``reachable``, ``violated1``, ``violated2`` (bool); ``region`` (codes of
+    REGION_NAMES), ``alpha``, ``k`` (-1 outside Phi0) as int8; ``T`` (s),
+    ``peak_velocity1``, ``peak_velocity2`` (rad/s). Row i holds the fields of
+    ``verdict(...)`` of target i, to the last bit.
     """
 
-    __slots__ = ('reachable', 'region', 'T', 'peak_velocity1', 'peak_velocity2',
-                 'violated1', 'violated2')
+    reachable: npt.NDArray[np.bool_]
+    violated1: npt.NDArray[np.bool_]
+    violated2: npt.NDArray[np.bool_]
+    region: npt.NDArray[np.int8]
+    alpha: npt.NDArray[np.int8]
+    k: npt.NDArray[np.int8]
+    T: npt.NDArray[np.float64]
+    peak_velocity1: npt.NDArray[np.float64]
+    peak_velocity2: npt.NDArray[np.float64]
 
 
-def relay_peaks(J, I2, M, d1, d2):
+def batch_verdict(parameters: ArmParameters, target1: npt.ArrayLike, target2: npt.ArrayLike,
+                  start1: npt.ArrayLike = 0.0, start2: npt.ArrayLike = 0.0,
+                  gamma: int = 0) -> BatchVerdict:
     """
-    Dimensionless peak velocities and t0 of the relay plan, vectorised.
+    Decide for arrays of targets (rad) whether each is in R(M*) from its start, at rest.
 
-    The velocities are piecewise linear with breaks at t1 <= t0 <= t2 (and
-    zero at 0 and T), so the peaks are the largest of the three. With the
-    critical coordinate c (psi in Phi1, phi2 in Phi2), its acceleration
-    bound A_c and sign s_c, and the non-critical n with bound A_n (gamma=0):
-    c'(t1, t0, t2) = s_c A_c (t1, t0, t0 - t1) and
-    n'(t1, t0, t2) = A_n (t1, 2 t1 - t0, t1 - t0).
-    Returns (peak1, peak2, t0, psi_critical) as arrays.
+    The arrays broadcast against each other; the result holds flat arrays,
+    row by row :func:`verdict`'s answer (its relay by relay.relay_table, its
+    limits by the same comparison). A target that is not finite is not
+    reachable (its times and peaks are NaN, its region -1).
     """
-    psi = J * d1 + I2 * d2
-    abs_psi = np.abs(psi)
-    s_psi = abs_psi / M
-    s_2 = I2 * np.abs(d2)
-    psi_critical = s_psi >= s_2
-    t0sq = np.maximum(s_psi, s_2)
-    t0 = np.sqrt(t0sq)
-    safe_t0 = np.where(t0sq > 0.0, t0, 1.0)
-    inv_I2 = 1.0 / I2
-    # t1 = n / (2 A_n t0) + t0 / 2, (3.4) and (3.7) with gamma = 0
-    n_over_a = np.where(psi_critical, I2 * d2, psi / M)
-    t1 = 0.5 * (n_over_a / safe_t0 + t0)
-    # accelerations: critical c, non-critical n, as the psi / phi2 pair
-    sign_c = np.where(psi_critical, np.sign(psi), np.sign(d2))
-    a_psi = np.where(psi_critical, sign_c * M, M)
-    a_2 = np.where(psi_critical, inv_I2, sign_c * inv_I2)
-    shape_c = (t1, t0, t0 - t1)                    # critical: rises to t0
-    shape_n = (t1, 2.0 * t1 - t0, t1 - t0)         # non-critical relay
-    peak1 = np.zeros_like(t0)
-    peak2 = np.zeros_like(t0)
-    inv_J = 1.0 / J
-    for c, n in zip(shape_c, shape_n):
-        w_psi = a_psi * np.where(psi_critical, c, n)
-        w_2 = a_2 * np.where(psi_critical, n, c)
-        np.maximum(peak1, np.abs((w_psi - I2 * w_2) * inv_J), out=peak1)
-        np.maximum(peak2, np.abs(w_2), out=peak2)
-    return peak1, peak2, t0, psi_critical
-
-
-def batch_verdict(parameters, target1, target2, start1=0.0, start2=0.0, chunk=1 << 15):
-    """
-    Vectorised verdicts (route a) for arrays of targets (rad), any parameters.
-
-    The arrays broadcast against each other; the result holds flat arrays.
-    Non-finite inputs give False in ``reachable`` and NaN elsewhere.
-    """
-    d1, d2 = np.broadcast_arrays(np.asarray(target1, dtype=float) - start1,
-                                 np.asarray(target2, dtype=float) - start2)
-    d1 = d1.ravel()
-    d2 = d2.ravel()
-    n = d1.size
-    p = parameters
-    out = BatchVerdict()
-    out.peak_velocity1 = np.empty(n)
-    out.peak_velocity2 = np.empty(n)
-    out.T = np.empty(n)
-    out.region = np.empty(n, dtype=np.int8)
-    slack = 1.0 + VELOCITY_TOLERANCE
-    a1 = p.a1 * slack
-    a2 = p.a2 * slack
-    for lo in range(0, n, chunk):
-        hi = min(lo + chunk, n)
-        with np.errstate(invalid='ignore'):        # non-finite targets give NaN
-            w1, w2, t0, psi_critical = relay_peaks(p.J, p.I2, p.M, d1[lo:hi], d2[lo:hi])
-        out.peak_velocity1[lo:hi] = w1
-        out.peak_velocity2[lo:hi] = w2
-        out.T[lo:hi] = t0
-    out.violated1 = ~(out.peak_velocity1 <= a1)
-    out.violated2 = ~(out.peak_velocity2 <= a2)
-    out.reachable = ~(out.violated1 | out.violated2)
-    with np.errstate(invalid='ignore'):
-        _, s_psi, s_2 = decoupled_squares(p, d1, d2)
-        out.region[:] = region_codes(s_psi, s_2)
-    out.T *= 2.0 * p.time_scale
-    out.peak_velocity1 /= p.time_scale
-    out.peak_velocity2 /= p.time_scale
-    return out
+    relay = relay_table(parameters, np.subtract(target1, start1, dtype=np.float64),
+                        np.subtract(target2, start2, dtype=np.float64), gamma)
+    within1 = relay.peak_velocity1 <= parameters.max_velocity1 * _SLACK
+    within2 = relay.peak_velocity2 <= parameters.max_velocity2 * _SLACK
+    return BatchVerdict(reachable=within1 & within2, violated1=~within1, violated2=~within2,
+                        region=relay.region, alpha=relay.alpha, k=relay.k, T=relay.T,
+                        peak_velocity1=relay.peak_velocity1,
+                        peak_velocity2=relay.peak_velocity2)
 
 
 # ---------------------------------------------------------------------------
 # The paper's closed forms: where R(M*) ends on the half-lines Phi0.
 
-def phi0_endpoints(parameters):
+def phi0_endpoints(parameters: ArmParameters
+                   ) -> dict[tuple[int, int], tuple[str, tuple[float, float]]]:
     """
     Endpoints of R0 on the half-lines Phi0^(0,0) and Phi0^(0,1) (rad).
 
@@ -209,7 +159,7 @@ def phi0_endpoints(parameters):
     return {(0, 0): (first, points[first]), (0, 1): (second, points[second])}
 
 
-def paper_points(parameters):
+def paper_points(parameters: ArmParameters) -> dict[str, tuple[float, float]]:
     """Return the points A, B (4.6) and C, D (4.8 as corrected: paper-notes C3), in rad."""
     J, I2, M, a1, a2 = (parameters.J, parameters.I2, parameters.M,
                         parameters.a1, parameters.a2)
@@ -224,21 +174,24 @@ def paper_points(parameters):
 # ---------------------------------------------------------------------------
 # The boundary of R(M*) in polar form.
 
-def boundary(parameters, count=2048):
+def boundary(parameters: ArmParameters, count: int = 2048
+             ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                        npt.NDArray[np.int64], npt.NDArray[np.int8]]:
     """
     Compute the boundary of R(M*) around the origin, exactly, for any parameters.
 
     Along a ray phi^T = r u every switching time scales with sqrt(r), so the
     peak velocities do too: peak(r u) = sqrt(r) peak(u). R(M*) is therefore
     star-shaped and its radius in direction u is
-    min((a1 / peak1(u))^2, (a2 / peak2(u))^2). Returns the angles, the
+    min((a1 / peak1(u))^2, (a2 / peak2(u))^2), with the relay's peaks of the
+    unit displacement u (relay.relay_table). Returns the angles, the
     boundary points (count x 2, rad), the index (0 or 1) of the active limit
-    and the region code of each ray.
+    and the region code of each ray; the rays along the half-lines Phi0,
+    where the boundary has corners, are among them.
     """
     angles = np.linspace(-math.pi, math.pi, count, endpoint=False)
-    # include the Phi0 half-lines exactly, where the boundary has corners
     p = parameters
-    extra = []
+    extra: list[float] = []
     for slope in (p.J / (p.I2 * (p.M - 1.0)) if p.M > 1.0 else None,
                   -p.J / (p.I2 * (p.M + 1.0))):
         if slope is not None:
@@ -246,16 +199,14 @@ def boundary(parameters, count=2048):
             extra += [base, base - math.copysign(math.pi, base)]
     angles = np.sort(np.concatenate([angles, np.array(extra)]))
     u1, u2 = np.cos(angles), np.sin(angles)
-    w1, w2, _, psi_critical = relay_peaks(p.J, p.I2, p.M, u1, u2)
+    relay = relay_table(p, u1, u2)
     with np.errstate(divide='ignore'):
-        r1 = (p.a1 / w1) ** 2
-        r2 = (p.a2 / w2) ** 2
+        r1 = (p.max_velocity1 / relay.peak_velocity1) ** 2
+        r2 = (p.max_velocity2 / relay.peak_velocity2) ** 2
     radius = np.minimum(r1, r2)
     active = np.where(r1 <= r2, 0, 1)
-    _, s_psi, s_2 = decoupled_squares(p, u1, u2)
-    region = region_codes(s_psi, s_2, tolerances.PICTURE_PHI0)
     points = np.column_stack([radius * u1, radius * u2])
-    return angles, points, active, region
+    return angles, points, active, relay.region
 
 
 #: The compiled kernel of this module, when it was built from this source (kernel.py).

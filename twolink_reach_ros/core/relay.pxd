@@ -6,30 +6,45 @@
 # C division checks remain on (cdivision off): the same arithmetic.
 
 import cython
+# math.sqrt and math.isfinite: C's (the same IEEE functions Python calls)
+from libc cimport math
 
-cdef double MAX_ANGLE, _PHI0
+cdef double MAX_ANGLE, _PHI0, _NAN
+cdef tuple REGION_NAMES
 
 @cython.locals(first=object, second=object)
 cpdef tuple check_configuration(name, values, unit=*, limit=*)
 
+cdef int _region_code(double s_psi, double s_2, double tolerance)
+
+cpdef str region_of(double s_psi, double s_2, double tolerance=*)
+
 
 cdef class RelayPlan:
-    cdef public object parameters, start, target, region, alpha, k, gamma
+    cdef public object parameters, start, target, gamma
     cdef public double T
-    cdef int _code
+    cdef int _code, _region, _alpha, _k
     cdef double _t0, _t1, _t2, _T, _a, _e, _w1, _w2
     cdef object _motion, _switching
 
 
-@cython.locals(I2=cython.double, M=cython.double, d1=cython.double, d2=cython.double,
-               psi=cython.double, s_psi=cython.double, s_2=cython.double,
-               scale=cython.double, sign_psi=cython.double, sign_2=cython.double,
-               g=cython.double, t0=cython.double, T=cython.double, inv_J=cython.double,
-               inv_I2=cython.double, tau=cython.double, m1=cython.double, t1=cython.double,
-               gm=cython.double, plan=RelayPlan)
+@cython.locals(p=object, plan=RelayPlan)
 cpdef RelayPlan plan_relay(parameters, start, target, gamma=*)
+
+@cython.locals(psi=cython.double, s_psi=cython.double, s_2=cython.double,
+               scale=cython.double, sign_psi=cython.double, sign_2=cython.double,
+               t0=cython.double, T=cython.double, inv_J=cython.double, inv_I2=cython.double,
+               region=cython.int, m1=cython.double, t1=cython.double, gm=cython.double)
+cdef void _relay(RelayPlan plan, double J, double I2, double M, double tau, double d1,
+                 double d2, double g)
 
 @cython.locals(h1=cython.double, h2=cython.double, h3=cython.double, h4=cython.double,
                v1=cython.double, v2=cython.double, w1=cython.double, w2=cython.double)
 cdef void _peaks(RelayPlan plan, double t1, double t2, double a1, double b1, double a2,
                  double b2, double a3, double b3, double inv_J, double inv_I2, double tau)
+
+@cython.locals(i=cython.Py_ssize_t, x=cython.double, y=cython.double)
+cdef void _relay_rows(RelayPlan plan, double J, double I2, double M, double tau, double g,
+                      double[::1] d1, double[::1] d2, signed char[::1] region,
+                      signed char[::1] alpha, signed char[::1] k, double[::1] T,
+                      double[::1] w1, double[::1] w2)

@@ -76,9 +76,6 @@ TRAJECTORY_RESOLUTION = 1e-9
 #: (s): 1 us, far above the resolution of time_from_start.
 MIN_POINT_SPACING = 1e-6
 
-#: Relative slack of Phi0 in the boundary picture (rays near a half-line).
-PICTURE_PHI0 = 1e-9
-
 #: Defaults of the nodes' physical tolerances (parameters of the same name).
 GOAL_TOLERANCE = 1e-3               # rad, per joint (JTC constraints.<joint>.goal)
 STOPPED_VELOCITY_TOLERANCE = 0.01   # rad/s (JTC constraints.stopped_velocity_tolerance)
