@@ -84,9 +84,15 @@ def test_batch_verdict_is_the_single_target_verdict_to_the_bit(name, gamma):
 def test_batch_verdict_agrees_with_the_closed_form_peaks(name):
     p = ALL[name]
     start, target = random_goals(p, 20000, 3, spread=(-2.0, 1.0))
+    on_lines = phi0_targets(p, 10, 2)               # k on Phi0, and the origin
+    start = np.vstack([start, np.zeros_like(on_lines)])
+    target = np.vstack([target, on_lines])
     ours = batch_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
+    assert (ours.k >= 0).sum() >= len(on_lines)
     theirs = peak_verdict(p, target[:, 0], target[:, 1], start[:, 0], start[:, 1])
     np.testing.assert_array_equal(ours.region, theirs.region)
+    np.testing.assert_array_equal(ours.alpha, theirs.alpha)
+    np.testing.assert_array_equal(ours.k, theirs.k)
     np.testing.assert_allclose(ours.T, theirs.T, rtol=1e-14)
     np.testing.assert_allclose(ours.peak_velocity1, theirs.peak_velocity1, rtol=1e-12,
                                atol=1e-15 * p.max_velocity1)

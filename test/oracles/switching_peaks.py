@@ -4,37 +4,19 @@ The relay's peak velocities in closed form at its switching instants, vectorised
 A second route to domain.batch_verdict, which runs the relay's own
 arithmetic row by row (relay.relay_table: the velocities accumulated
 segment by segment, as motion.integrate does): here the velocities at t1,
-t0 and t2 are written out in closed form for whole arrays at once. The two
-agree to rounding (test_batch.py, test_domain.py).
+t0 and t2 are written out in closed form for whole arrays at once, and
+the regions and their indices alpha, k from their definitions (3.2),
+(3.5), (3.8). The two agree to rounding (test_batch.py).
 """
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core.domain import BatchVerdict
 from twolink_reach_ros.core.params import ArmParameters
-
-
-@dataclass
-class PeakVerdict:
-    """
-    Verdicts for arrays of targets: every field is a numpy array.
-
-    ``reachable`` (bool), ``region`` (0 Phi0, 1 Phi1, 2 Phi2), ``T`` (s),
-    ``peak_velocity1``, ``peak_velocity2`` (rad/s), ``violated1``,
-    ``violated2`` (bool).
-    """
-
-    reachable: npt.NDArray[np.bool_]
-    region: npt.NDArray[np.int8]
-    T: npt.NDArray[np.float64]
-    peak_velocity1: npt.NDArray[np.float64]
-    peak_velocity2: npt.NDArray[np.float64]
-    violated1: npt.NDArray[np.bool_]
-    violated2: npt.NDArray[np.bool_]
 
 
 def relay_peaks(J: float, I2: float, M: float, d1: Any, d2: Any) -> tuple[Any, Any, Any, Any]:
@@ -79,27 +61,32 @@ def relay_peaks(J: float, I2: float, M: float, d1: Any, d2: Any) -> tuple[Any, A
 
 
 def peak_verdict(parameters: ArmParameters, target1: npt.ArrayLike, target2: npt.ArrayLike,
-                 start1: npt.ArrayLike = 0.0, start2: npt.ArrayLike = 0.0) -> PeakVerdict:
+                 start1: npt.ArrayLike = 0.0, start2: npt.ArrayLike = 0.0) -> BatchVerdict:
     """
     Return the verdicts of arrays of targets (rad) from the closed-form peaks (relay_peaks).
 
-    The arrays broadcast against each other; the result holds flat arrays.
-    Non-finite inputs give False in ``reachable`` and NaN elsewhere.
+    The arrays broadcast against each other; the result holds flat arrays,
+    in the package's record of them. Finite targets only.
     """
     d1, d2 = (d.ravel() for d in np.broadcast_arrays(np.subtract(target1, start1, dtype=float),
                                                      np.subtract(target2, start2, dtype=float)))
     p = parameters
     slack = 1.0 + tolerances.VELOCITY
-    with np.errstate(invalid='ignore'):        # non-finite targets give NaN
-        w1, w2, t0, _ = relay_peaks(p.J, p.I2, p.M, d1, d2)
-        violated1 = ~(w1 <= p.a1 * slack)
-        violated2 = ~(w2 <= p.a2 * slack)
-        # the regions (3.2), (3.5), (3.8) by the two squared times (3.3), (3.6)
-        s_psi = np.abs(p.J * d1 + p.I2 * d2) / p.M
-        s_2 = p.I2 * np.abs(d2)
-        on_phi0 = np.abs(s_psi - s_2) <= tolerances.PHI0 * np.maximum(s_psi, s_2)
+    w1, w2, t0, _ = relay_peaks(p.J, p.I2, p.M, d1, d2)
+    violated1 = ~(w1 <= p.a1 * slack)
+    violated2 = ~(w2 <= p.a2 * slack)
+    # the regions (3.2), (3.5), (3.8) by the two squared times (3.3), (3.6)
+    psi = p.J * d1 + p.I2 * d2
+    s_psi = np.abs(psi) / p.M
+    s_2 = p.I2 * np.abs(d2)
+    on_phi0 = np.abs(s_psi - s_2) <= tolerances.PHI0 * np.maximum(s_psi, s_2)
     region = np.where(on_phi0, 0, np.where(s_psi > s_2, 1, 2)).astype(np.int8)
-    return PeakVerdict(reachable=~(violated1 | violated2), region=region,
-                       T=2.0 * t0 * p.time_scale, peak_velocity1=w1 / p.time_scale,
-                       peak_velocity2=w2 / p.time_scale, violated1=violated1,
-                       violated2=violated2)
+    # alpha: the sign of the critical coordinate (psi in Phi0 and Phi1, phi2 in Phi2);
+    # k on Phi0: 0 where psi and phi2 have the same sign; at rest both 0
+    rest = (psi == 0.0) & (d2 == 0.0)
+    alpha = np.where(region == 2, d2 <= 0.0, psi <= 0.0) & ~rest
+    k = np.where(region == 0, (psi >= 0.0) != (d2 >= 0.0), -1) * ~rest
+    return BatchVerdict(reachable=~(violated1 | violated2), violated1=violated1,
+                        violated2=violated2, region=region, alpha=alpha.astype(np.int8),
+                        k=k.astype(np.int8), T=2.0 * t0 * p.time_scale,
+                        peak_velocity1=w1 / p.time_scale, peak_velocity2=w2 / p.time_scale)
