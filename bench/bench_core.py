@@ -4,7 +4,8 @@ Benchmark of the planner core, side by side with Ruckig (``make bench``).
 - one verdict with its plan from rest (route a, domain.verdict: the relay
   and its peak velocities, as the record has them) and the server's whole
   answer (planner.plan_goal): median time per call;
-- batch verdicts (numpy, one core): targets per second;
+- batch verdicts (domain.batch_verdict: the relay's kernel row by row, one
+  core): targets per second;
 - Ruckig computing a time-optimal rest-to-rest trajectory for the same two
   joints with the velocity limits a1, a2 and the acceleration box
   |phi1''| <= (M1^0 - M2^0) / (I1 + m2 L^2), |phi2''| <= M2^0 / I2 (inside
