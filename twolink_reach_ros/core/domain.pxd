@@ -3,6 +3,9 @@
 # domain.py is the one source: it runs as Python, and setup.py compiles it
 # with these declarations into the kernel module _domain (the vectorised
 # functions stay numpy's, compiled as they are).
+#
+# python: BatchVerdict, batch_verdict, phi0_endpoints, paper_points, boundary (numpy's
+# over relay.relay_table, and the pictures' geometry)
 
 import cython
 

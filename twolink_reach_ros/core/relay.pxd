@@ -4,6 +4,12 @@
 # with these declarations into the kernel module _relay. Every declaration
 # is a C double or int where the Python code holds a float or an int, and
 # C division checks remain on (cdivision off): the same arithmetic.
+#
+# python: TargetError, _checked_configuration, decoupled_squares, RelayPlan.region,
+# RelayPlan.alpha, RelayPlan.k, RelayPlan.motion, RelayPlan._segments,
+# RelayPlan.switching_times, RelayPlan.torque_values, RelayPlan._switchings,
+# RelayPlan.peak_velocity, RelayTable, relay_table (numpy's side of the table, a refusal's
+# reasons, and what a plan builds when first asked for)
 
 import cython
 # math.sqrt and math.isfinite: C's (the same IEEE functions Python calls)
