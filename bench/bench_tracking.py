@@ -54,7 +54,6 @@ from twolink_reach_ros.core.sampling import (  # noqa: E402
     trajectory_message, trajectory_points)
 import yaml  # noqa: E402
 
-NS = 1_000_000_000
 ARMS = (('HEAVY (test/parameter_sets.py)', HEAVY), ("the paper's arm (case A)", CASE_A))
 
 

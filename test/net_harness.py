@@ -30,7 +30,6 @@ import yaml  # noqa: E402
 
 TOOL = ROOT / 'tools' / 'netns-hosts'
 CLIENT = Path(__file__).resolve().with_name('net_client.py')
-NS = 1_000_000_000
 
 
 #: FASTDDS_BUILTIN_TRANSPORTS of each topology: UDPv4 only (no shared memory: the loss

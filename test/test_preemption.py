@@ -15,11 +15,10 @@ import pytest
 from ros_harness import running_system
 from std_srvs.srv import Trigger
 from twolink_reach_ros.core.moving_start import plan_from_state
+from twolink_reach_ros.core.units import NS
 import yaml
 
 pytestmark = pytest.mark.ros
-
-NS = 1_000_000_000
 
 
 @pytest.fixture(scope='module')

@@ -25,18 +25,18 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
                                               RESULT_TOPIC, STATUS_TOPIC, TOPIC_TYPES,
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 
 MS = 1_000_000
-S = 1_000_000_000
-T0 = 1_800_000_000 * S              # receive times: the wall clock
+T0 = 1_800_000_000 * NS              # receive times: the wall clock
 STEP = 10 * MS                      # joint states at 100 Hz, a tick after each
 
 
 def joint_state(stamp_ns, frame_id=''):
     message = JointState()
-    message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, S)
+    message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, NS)
     message.header.frame_id = frame_id
     message.name = ['joint1', 'joint2']
     message.position = [0.0, 0.0]
@@ -46,7 +46,7 @@ def joint_state(stamp_ns, frame_id=''):
 
 def clock(stamp_ns):
     message = Clock()
-    message.clock.sec, message.clock.nanosec = divmod(stamp_ns, S)
+    message.clock.sec, message.clock.nanosec = divmod(stamp_ns, NS)
     return serialize_message(message)
 
 
@@ -81,7 +81,7 @@ def test_a_motion_gets_one_chunk_per_flush_period_and_a_sigkill_loses_at_most_th
         tmp_path, flush_period):
     core = core_in(tmp_path, flush_period=flush_period)
     seconds = 6.3                                   # of motion
-    period = int(flush_period * S)
+    period = int(flush_period * NS)
     now = T0
     core.on_message(GOAL_TOPIC, joint_state(0, 'm'), now)
     now += MS
@@ -94,7 +94,7 @@ def test_a_motion_gets_one_chunk_per_flush_period_and_a_sigkill_loses_at_most_th
                                                     stamp_ns=STEP)), now)
     path = next(tmp_path.glob('*_goal-m.mcap'))
     copies = []                                     # (instant, bytes on disk then)
-    steps = int(seconds * S / STEP)
+    steps = int(seconds * NS / STEP)
     for step in range(1, steps + 1):
         now += STEP
         core.on_message(JOINT_STATES_TOPIC, joint_state(step * STEP), now)
@@ -105,7 +105,7 @@ def test_a_motion_gets_one_chunk_per_flush_period_and_a_sigkill_loses_at_most_th
     core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id='m', state='done',
                                                     stamp_ns=steps * STEP)), now)
     core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id='m', outcome='succeeded')), now)
-    core.finish(now + 2 * S)
+    core.finish(now + 2 * NS)
     with open(path, 'rb') as stream:
         reader = make_reader(stream)
         summary = reader.get_summary()
@@ -121,7 +121,7 @@ def test_a_motion_gets_one_chunk_per_flush_period_and_a_sigkill_loses_at_most_th
     span = summary.statistics.message_end_time - summary.statistics.message_start_time
     assert summary.statistics.message_count == 5 + 1 + 2 * steps
     assert summary.statistics.chunk_count <= span // period + 1 + events, (
-        summary.statistics.chunk_count, span / S)
+        summary.statistics.chunk_count, span / NS)
     # and not fewer than the SIGKILL bound needs
     assert summary.statistics.chunk_count >= span // period
 
@@ -173,7 +173,7 @@ def test_every_file_closed_is_announced_once_it_is_complete(tmp_path):
     assert goal.messages == 6                       # goal, verdict, 2 statuses, state, result
     assert (stop.goal_received, stop.outcome) == (False, 'succeeded')
     assert (far.end, far.outcome) == ('verdict', 'rejected')
-    core.finish(now + 5 * S)
+    core.finish(now + 5 * NS)
     outside = announced[3:]
     assert [(r.kind, r.goal_id, r.end, r.messages) for r in outside] == [
         ('outside', None, 'shutdown', 1)]           # the state at rest after the motion

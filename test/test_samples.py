@@ -33,6 +33,7 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.params import load_parameters
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import (message_class, parse_qos_yaml,
@@ -45,7 +46,6 @@ RUNS = sorted((ROOT / 'docs' / 'runs').glob('*.mcap'))
 #: The JSON records of the String topics.
 RECORDS = {VERDICT_TOPIC: VerdictRecord, STATUS_TOPIC: StatusRecord,
            RESULT_TOPIC: ResultRecord}
-S = 1_000_000_000
 
 
 def test_every_sample_under_docs_is_checked_here():
@@ -60,7 +60,7 @@ def test_every_sample_under_docs_is_checked_here():
 # -- run files ------------------------------------------------------------------
 
 def _stamped(message, stamp_ns):
-    message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, S)
+    message.header.stamp.sec, message.header.stamp.nanosec = divmod(stamp_ns, NS)
     return message
 
 
@@ -71,13 +71,13 @@ def record_fresh_run(directory, arm, joint2_angle):
     names = {role: '/' + role for role in TOPIC_TYPES}
     offered = {role: [qos_to_dict(qos)] for role, (_, qos) in SUBSCRIPTIONS.items()}
     core = RecorderCore(settings, names, offered.__getitem__, lambda level, text: None)
-    now = 1_800_000_000 * S
+    now = 1_800_000_000 * NS
     goal = _stamped(JointState(name=['joint1', 'joint2'], position=[0.1, 0.2]), 0)
     goal.header.frame_id = 'fresh'
     trajectory = JointTrajectory(joint_names=['joint1', 'joint2'], points=[
         JointTrajectoryPoint(positions=[0.0, 0.0]), JointTrajectoryPoint(positions=[0.1, 0.2])])
     trajectory.header.frame_id = 'fresh'
-    start, end = 2 * S, 3 * S
+    start, end = 2 * NS, 3 * NS
     messages = [
         (GOAL_TOPIC, goal),
         (VERDICT_TOPIC, String(data=VerdictRecord(goal_id='fresh', accepted=True,
@@ -85,7 +85,7 @@ def record_fresh_run(directory, arm, joint2_angle):
         (TRAJECTORY_TOPIC, trajectory),
         (STATUS_TOPIC, String(data=StatusRecord(goal_id='fresh', state='moving',
                                                 stamp_ns=start).to_json()))]
-    for stamp in range(start, end + 1, S // 10):
+    for stamp in range(start, end + 1, NS // 10):
         marker = _stamped(Marker(), stamp)
         messages += [(JOINT_STATES_TOPIC, _stamped(JointState(name=['joint1', 'joint2'],
                                                               position=[0.0, 0.0]), stamp)),
@@ -101,7 +101,7 @@ def record_fresh_run(directory, arm, joint2_angle):
         now += 10_000_000
         core.on_message(role, serialize_message(message), now)
         core.tick(now)
-    core.finish(now + 5 * S)
+    core.finish(now + 5 * NS)
     path, = directory.glob('*_goal-fresh.mcap')
     return path
 

@@ -24,13 +24,13 @@ from parameter_sets import HEAVY
 import pytest
 from ros_harness import run_problems, running_system
 from stream_harness import lag, stream_circle, TargetListener, torque_ratio, velocity_ratio
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.run_file import _messages, read_run
 import yaml
 
 pytestmark = pytest.mark.ros
 
-NS = 1_000_000_000
 STREAM = 'circle'
 LEAD = 0.15
 

@@ -18,12 +18,13 @@ from parameter_sets import CASE_A, HEAVY
 import pytest
 
 from twolink_reach_ros.control.node_parameters import SERVER, SIMULATOR
-from twolink_reach_ros.control.server_core import (NS, PublishResult, PublishTrajectory,
+from twolink_reach_ros.control.server_core import (PublishResult, PublishTrajectory,
                                                    PublishVerdict, ServerCore)
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.sampling import trajectory_points
+from twolink_reach_ros.core.units import NS
 
 NAMES = ('joint1', 'joint2')
 MS = 1_000_000

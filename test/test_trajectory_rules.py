@@ -33,7 +33,7 @@ import pytest
 
 import twolink_reach_ros as tr
 from twolink_reach_ros.control.node_parameters import SERVER, SIMULATOR
-from twolink_reach_ros.control.server_core import (NS, PublishResult, PublishTrajectory,
+from twolink_reach_ros.control.server_core import (PublishResult, PublishTrajectory,
                                                    PublishVerdict, ServerCore)
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore
 from twolink_reach_ros.core import tolerances
@@ -42,6 +42,7 @@ from twolink_reach_ros.core.domain import boundary
 from twolink_reach_ros.core.dynamics import ArmState
 from twolink_reach_ros.core.motion import integrate
 from twolink_reach_ros.core.sampling import MAX_TIME_FROM_START_NS, trajectory_points
+from twolink_reach_ros.core.units import NS
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ('joint1', 'joint2')

@@ -17,10 +17,10 @@ from test_mcap_io import cdr, header, PARAMETERS, STORE
 
 from twolink_reach_ros.core.planner import plan_goal
 from twolink_reach_ros.core.sampling import trajectory_points
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import mcap_io, rosbag2_format
 from twolink_reach_ros.viz.run_plot import plot_run, run_data, RunPlotError
 
-NS = 1_000_000_000
 WALL = 1_700_000_000 * NS
 QOS = [rosbag2_format.qos_profile(depth=1000)]
 TYPES = {'js': 'sensor_msgs/msg/JointState', 'str': 'std_msgs/msg/String',

@@ -64,8 +64,8 @@ from twolink_reach_ros.core.planner import plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.sampling import duration_problem
+from twolink_reach_ros.core.units import NS
 
-NS = 1_000_000_000
 #: Wall seconds after our own long callback in which the timer lets the joint states
 #: queued meanwhile be taken before it calls the arm silent.
 LISTEN_GRACE = 0.25

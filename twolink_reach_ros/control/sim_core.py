@@ -45,8 +45,7 @@ from twolink_reach_ros.core.conventions import array_to_paper, from_paper, to_pa
 from twolink_reach_ros.core.dynamics import ArmState, clip_torques
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics, Plant, PlantModel
 from twolink_reach_ros.core.records import StatusRecord
-
-NS = 1_000_000_000
+from twolink_reach_ros.core.units import NS
 
 
 class TrajectoryError(ValueError):

@@ -46,6 +46,7 @@ import numpy as np
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_from_paper
 from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.units import NS
 
 if TYPE_CHECKING:                       # the message type, for the annotations only
     from trajectory_msgs.msg import JointTrajectory
@@ -53,8 +54,7 @@ if TYPE_CHECKING:                       # the message type, for the annotations 
 #: Samples closer than this to a switching instant are dropped (s).
 MIN_POINT_SPACING = tolerances.MIN_POINT_SPACING
 
-#: Nanoseconds per second, and the message's resolution in them.
-NS = 1_000_000_000
+#: The message's resolution (ns).
 RESOLUTION_NS = round(tolerances.TRAJECTORY_RESOLUTION * NS)
 
 #: The longest time_from_start a builtin_interfaces/Duration holds (int32 seconds): ns.

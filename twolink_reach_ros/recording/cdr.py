@@ -23,6 +23,7 @@ from twolink_reach_ros.control import router
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
                                               STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES,
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
+from twolink_reach_ros.core.units import NS
 
 #: The encapsulation header before the payload.
 ENCAPSULATION = 4
@@ -86,7 +87,7 @@ def header(data):
     """Return (stamp in ns, frame_id) of a message that starts with a std_msgs/Header."""
     reader = _Reader(data)
     sec, nanosec = reader.int32(), reader.uint32()
-    return sec * 1_000_000_000 + nanosec, reader.string()
+    return sec * NS + nanosec, reader.string()
 
 
 def joint_state(data, everything=False):
@@ -99,7 +100,7 @@ def joint_state(data, everything=False):
     reader = _Reader(data)
     sec, nanosec = reader.int32(), reader.uint32()
     frame_id = reader.string()
-    fields = (sec * 1_000_000_000 + nanosec, frame_id, reader.strings(), reader.doubles())
+    fields = (sec * NS + nanosec, frame_id, reader.strings(), reader.doubles())
     if everything:
         fields += (reader.doubles(), reader.doubles())
     return fields
@@ -120,7 +121,7 @@ def stream_stamp(type_name, data):
             order + 'I', data, ENCAPSULATION + length_at)[0]:
         return None
     sec, nanosec = struct.unpack_from(order + 'iI', data, ENCAPSULATION + offset)
-    return sec * 1_000_000_000 + nanosec
+    return sec * NS + nanosec
 
 
 def _record(data):

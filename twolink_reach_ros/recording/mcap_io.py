@@ -30,6 +30,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from twolink_reach_ros.control.topics import TOPIC_TYPES
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording.rosbag2_format import message_definition, qos_yaml, type_hash
 
 #: Names of the MCAP metadata records written by the recorder.
@@ -74,7 +75,7 @@ def run_file_name(goal_id, stamp_ns):
 
     For example ``20261213-101502.123_goal-3.mcap``.
     """
-    moment = datetime.datetime.fromtimestamp(stamp_ns / 1e9)
+    moment = datetime.datetime.fromtimestamp(stamp_ns / NS)
     return (f'{moment:%Y%m%d-%H%M%S}.{moment.microsecond // 1000:03d}'
             f'_goal-{sanitize_goal_id(goal_id)}.mcap')
 
@@ -85,7 +86,7 @@ def outside_file_name(stamp_ns):
 
     For example ``20261213-101502.123_outside.mcap``.
     """
-    moment = datetime.datetime.fromtimestamp(stamp_ns / 1e9)
+    moment = datetime.datetime.fromtimestamp(stamp_ns / NS)
     return f'{moment:%Y%m%d-%H%M%S}.{moment.microsecond // 1000:03d}_outside.mcap'
 
 

@@ -53,9 +53,9 @@ from twolink_reach_ros.control import router
 from twolink_reach_ros.control.goals import short_id
 from twolink_reach_ros.control.topics import TOPIC_TYPES
 from twolink_reach_ros.core.records import RecordedRecord
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import cdr, mcap_io
 
-NS = 1_000_000_000
 #: The longest wall time between two looks at the chunks and timeouts [s].
 TICK_PERIOD = 0.05
 #: A run file's chunk is closed this much before its oldest message is flush_period

@@ -28,6 +28,7 @@ from pathlib import Path
 import re
 import sys
 
+from twolink_reach_ros.core.units import NS
 import yaml
 
 #: rmw's RMW_DURATION_INFINITE as rosbag2 writes it.
@@ -165,8 +166,8 @@ def qos_profile(reliability='reliable', durability='volatile', history='keep_las
 def qos_to_dict(profile):
     """Convert an rclpy QoSProfile (any object with its attributes) to a qos_profile dict."""
     def duration(value):
-        nanoseconds = int(value.nanoseconds)
-        return {'sec': nanoseconds // 1_000_000_000, 'nsec': nanoseconds % 1_000_000_000}
+        sec, nsec = divmod(int(value.nanoseconds), NS)
+        return {'sec': sec, 'nsec': nsec}
     return qos_profile(
         history=profile.history.name.lower(), depth=profile.depth,
         reliability=profile.reliability.name.lower(),

@@ -32,9 +32,8 @@ from twolink_reach_ros.control.topics import (GOAL_TOPIC, JOINT_STATES_TOPIC, RE
                                               role_of, STATUS_TOPIC, TRAJECTORY_TOPIC,
                                               VERDICT_TOPIC)
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import cdr, mcap_io
-
-NS = 1_000_000_000
 
 
 @dataclass(frozen=True)

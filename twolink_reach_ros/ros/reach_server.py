@@ -26,6 +26,7 @@ from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTr
 from twolink_reach_ros.control.topics import TARGET_TOPIC
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.sampling import joint_trajectory
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.ros import ros_common
 
 
@@ -123,7 +124,7 @@ class ReachServer(Node):
         self._carry_out(actions)
 
     def _on_joint_state(self, msg, info):
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
         self._carry_out(self.core.on_joint_state(msg.name, msg.position, msg.velocity,
                                                  stamp, received_wall(info)))
 
@@ -196,7 +197,7 @@ def received_wall(info):
     t_s = now + preempt_lead that much too early.
     """
     now = time.monotonic()
-    waited = (time.time_ns() - info.get('received_timestamp', 0)) / 1e9
+    waited = (time.time_ns() - info.get('received_timestamp', 0)) / NS
     return now - waited if 0.0 <= waited <= MAX_QUEUE_WAIT else now
 
 

@@ -48,6 +48,7 @@ from twolink_reach_ros.control.topics import (RECORDED_TOPIC, STREAM_TOPICS, TAR
                                               TOPIC_TYPES)
 from twolink_reach_ros.core.params import ParameterError
 from twolink_reach_ros.core.records import RecordedRecord
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import message_class, qos_to_dict
 from twolink_reach_ros.ros import ros_common
@@ -279,7 +280,7 @@ class Recorder(Node):
         due = self.core.next_due_ns()
         if due is None or self.due_timer is not None:
             return
-        delay = (due - now_ns) * 1e-9
+        delay = (due - now_ns) / NS
         if delay < self.core.timing.tick:
             self.due_timer = self.create_timer(max(delay, 0.0), self._due_tick)
 

@@ -25,6 +25,7 @@ from trajectory_msgs.msg import JointTrajectory
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore, TrajectoryError
 from twolink_reach_ros.core.conventions import from_paper
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.ros import ros_common
 from twolink_reach_ros.viz.urdf import urdf_text
 
@@ -89,13 +90,13 @@ class Simulator(Node):
 
     @property
     def period_ns(self):
-        return max(1, int(round(1e9 / self.settings.publish_rate)))
+        return max(1, int(round(NS / self.settings.publish_rate)))
 
     def _arm_timer(self):
         moving_fast = self.core.moving and self.settings.real_time_factor == 0.0
         period = 0.001 if moving_fast else 1.0 / self.settings.publish_rate
         if self.timer is not None:
-            if abs(self.timer.timer_period_ns - period * 1e9) < 1.0:
+            if abs(self.timer.timer_period_ns - period * NS) < 1.0:
                 return
             self.destroy_timer(self.timer)
         self.timer = self.create_timer(period, self._tick)
@@ -103,9 +104,9 @@ class Simulator(Node):
     # -- trajectories -----------------------------------------------------------
     def _on_trajectory(self, msg):
         points = [(p.positions, p.velocities, p.accelerations, p.effort,
-                   p.time_from_start.sec * 1_000_000_000 + p.time_from_start.nanosec)
+                   p.time_from_start.sec * NS + p.time_from_start.nanosec)
                   for p in msg.points]
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
         goal_id = msg.header.frame_id
         try:
             trajectory = ReceivedTrajectory.from_message(
@@ -145,7 +146,7 @@ class Simulator(Node):
         self.last_wall = now
         rtf = self.settings.real_time_factor
         if not (self.core.moving and rtf == 0.0):
-            self.owed += wall * (rtf if self.core.moving else 1.0) * 1e9
+            self.owed += wall * (rtf if self.core.moving else 1.0) * NS
 
     def _count(self, statuses):
         """Open and close the window of joint states that belong to the motion."""
@@ -237,7 +238,7 @@ class Simulator(Node):
         self._arm_timer()
 
     def _publish_state(self):
-        seconds, nanoseconds = divmod(self.core.time_ns, 1_000_000_000)
+        seconds, nanoseconds = divmod(self.core.time_ns, NS)
         msg = JointState()
         msg.header.stamp.sec = seconds
         msg.header.stamp.nanosec = nanoseconds

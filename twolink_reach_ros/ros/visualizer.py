@@ -33,6 +33,7 @@ from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.topics import MARKERS_TOPIC
 from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.ros import ros_common
 from twolink_reach_ros.viz.markers import Scene
 from visualization_msgs.msg import Marker, MarkerArray
@@ -106,7 +107,7 @@ class Visualizer(Node):
     def _apply(self, settings, names):
         self.settings = settings
         self.joint_names = list(settings.joint_names)
-        self.period_ns = int(round(1e9 / settings.max_rate))
+        self.period_ns = int(round(NS / settings.max_rate))
         if self.scene is None:
             self.scene = Scene(settings.arm.link_length, settings.link2_length,
                                settings.refused_ghost_time, settings.ghost_timeout)
@@ -142,7 +143,7 @@ class Visualizer(Node):
             return
         if not all(math.isfinite(v) for v in values):
             return
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp_ns = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
         self.clock_ns = stamp_ns
         last = self.last_drawn_ns
         if last is not None and 0 <= stamp_ns - last < self.period_ns:

@@ -30,6 +30,7 @@ import math
 
 from twolink_reach_ros.control.goals import short_id
 from twolink_reach_ros.core.conventions import to_paper
+from twolink_reach_ros.core.units import NS
 
 #: Marker namespaces (fixed, with fixed ids: markers replace each other).
 ARM_NS = 'arm'
@@ -326,7 +327,7 @@ class Scene:
         while self.pending:
             goal = next(iter(self.pending.values()))
             start = goal.start_ns if goal.start_ns is not None else goal.received_ns
-            stale = stamp_ns - start > ((goal.planned_T or 0.0) + self.stale_after) * 1e9
+            stale = stamp_ns - start > ((goal.planned_T or 0.0) + self.stale_after) * NS
             if not stale and (goal.end_ns is None or 0 <= stamp_ns < goal.end_ns):
                 return
             self.pending.popitem(last=False)
@@ -341,7 +342,7 @@ class Scene:
         if self.pending:
             return next(iter(self.pending.values()))
         refused = self.refused
-        if refused is not None and stamp_ns - refused.received_ns < self.refused_hold * 1e9:
+        if refused is not None and stamp_ns - refused.received_ns < self.refused_hold * NS:
             return refused
         return None
 
@@ -350,7 +351,7 @@ class Scene:
         if goal.planned_T is None:
             return None
         start = goal.start_ns if goal.start_ns is not None else goal.received_ns
-        return max(goal.planned_T - max(stamp_ns - start, 0) * 1e-9, 0.0)
+        return max(goal.planned_T - max(stamp_ns - start, 0) / NS, 0.0)
 
     def draw(self, phi, stamp_ns):
         """
