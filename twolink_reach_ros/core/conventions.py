@@ -16,10 +16,10 @@ import numpy as np
 CONVENTIONS = ('relative', 'absolute')
 
 
-def check_convention(name):
-    """Return ``name`` if it is a known convention, else raise ValueError."""
+def check_convention(name, argument='joint2_angle'):
+    """Return ``name`` if it is a known convention, else raise ValueError naming ``argument``."""
     if name not in CONVENTIONS:
-        raise ValueError(f'joint2_angle must be one of {list(CONVENTIONS)}, got {name!r}')
+        raise ValueError(f'{argument} must be one of {list(CONVENTIONS)}, got {name!r}')
     return name
 
 

@@ -49,18 +49,11 @@ import math
 import numpy as np
 
 from twolink_reach_ros.core import dynamics
+from twolink_reach_ros.core.conventions import check_convention
 from twolink_reach_ros.core.params import ArmParameters
-
-#: The two coordinate conventions of the public functions (module docstring).
-CONVENTIONS = ('absolute', 'relative')
 
 #: The default integration step of :class:`Plant` [s] (1 kHz).
 DEFAULT_STEP = 1e-3
-
-
-def _check_convention(convention):
-    if convention not in CONVENTIONS:
-        raise ValueError(f"convention must be 'absolute' or 'relative', got {convention!r}")
 
 
 def _pair(name, value):
@@ -225,7 +218,7 @@ class PlantModel:
         ``'absolute'``: H = [[I1 + m2 L^2, k c], [k c, I2]] with
         c = cos(phi2 - phi1); ``'relative'``: A^T H A, the joint-space matrix.
         """
-        _check_convention(convention)
+        check_convention(convention, 'convention')
         q = _pair('q', q)
         rel = q[1] if convention == 'relative' else q[1] - q[0]
         kc = self.coupling * math.cos(rel)
@@ -242,7 +235,7 @@ class PlantModel:
         ``'absolute'``: h = (-k s phi2'^2, k s phi1'^2), s = sin(phi2 - phi1);
         ``'relative'``: A^T h = (h1 + h2, h2), at joint angles and velocities.
         """
-        _check_convention(convention)
+        check_convention(convention, 'convention')
         q, qd = _pair('q', q), _pair('qd', qd)
         if convention == 'relative':
             q, qd = _to_absolute(q, qd)
@@ -254,7 +247,7 @@ class PlantModel:
 
     def friction_torques(self, qd, convention='absolute'):
         """Return the joint friction torques (-b1 q1', -b2 q2') [N m] at velocities ``qd``."""
-        _check_convention(convention)
+        check_convention(convention, 'convention')
         qd = _pair('qd', qd)
         if convention == 'absolute':
             qd = (qd[0], qd[1] - qd[0])
@@ -268,7 +261,7 @@ class PlantModel:
         Positions ``q`` [rad], velocities ``qd`` [rad/s] and the result are in
         ``convention``; friction is included.
         """
-        _check_convention(convention)
+        check_convention(convention, 'convention')
         q, qd, (m1, m2) = _pair('q', q), _pair('qd', qd), _pair('torques', torques)
         if convention == 'relative':
             q, qd = _to_absolute(q, qd)
@@ -284,7 +277,7 @@ class PlantModel:
         All of ``q``, ``qd``, ``qdd`` in ``convention``; friction is included
         (the drives overcome it).
         """
-        _check_convention(convention)
+        check_convention(convention, 'convention')
         q, qd, qdd = _pair('q', q), _pair('qd', qd), _pair('qdd', qdd)
         generalized = (self.mass_matrix(q, convention) @ np.array(qdd)
                        + self.coriolis(q, qd, convention))
