@@ -42,7 +42,8 @@ from ros_harness import (ensure_rclpy, Listener, node_command, NodeProcess,  # n
 from trajectory_msgs.msg import JointTrajectory  # noqa: E402
 
 from twolink_reach_ros.control.node_parameters import SERVER  # noqa: E402
-from twolink_reach_ros.control.server_core import PublishTrajectory, ServerCore  # noqa: E402
+from twolink_reach_ros.control.server_core import ServerCore  # noqa: E402
+from twolink_reach_ros.control.server_state import PublishTrajectory  # noqa: E402
 from twolink_reach_ros.core.sampling import (  # noqa: E402
     trajectory_message, trajectory_points)
 import yaml  # noqa: E402

@@ -49,7 +49,7 @@ from stream_harness import (circle, lag, stream_circle, TargetListener,  # noqa:
                             torque_ratio, velocity_ratio)
 from test_stream_core import Loop  # noqa: E402
 
-from twolink_reach_ros.control.server_core import PublishTrajectory  # noqa: E402
+from twolink_reach_ros.control.server_state import PublishTrajectory  # noqa: E402
 from twolink_reach_ros.core.sampling import (  # noqa: E402
     trajectory_message, trajectory_points)
 import yaml  # noqa: E402

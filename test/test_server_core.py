@@ -14,8 +14,9 @@ from parameter_sets import CASE_A
 import pytest
 
 from twolink_reach_ros.control.node_parameters import SERVER
-from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTrajectory,
-                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.control.server_core import ServerCore
+from twolink_reach_ros.control.server_state import (Log, PublishResult, PublishTrajectory,
+                                                    PublishVerdict)
 from twolink_reach_ros.core.conventions import from_paper
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.units import NS

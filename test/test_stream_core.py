@@ -18,8 +18,9 @@ from parameter_sets import CASE_A, HEAVY
 import pytest
 
 from twolink_reach_ros.control.node_parameters import SERVER, SIMULATOR
-from twolink_reach_ros.control.server_core import (PublishResult, PublishTrajectory,
-                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.control.server_core import ServerCore
+from twolink_reach_ros.control.server_state import (PublishResult, PublishTrajectory,
+                                                    PublishVerdict)
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.records import StatusRecord

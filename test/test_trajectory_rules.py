@@ -33,8 +33,9 @@ import pytest
 
 import twolink_reach_ros as tr
 from twolink_reach_ros.control.node_parameters import SERVER, SIMULATOR
-from twolink_reach_ros.control.server_core import (PublishResult, PublishTrajectory,
-                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.control.server_core import ServerCore
+from twolink_reach_ros.control.server_state import (PublishResult, PublishTrajectory,
+                                                    PublishVerdict)
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_to_paper, from_paper, to_paper

@@ -1,11 +1,12 @@
 """Pure helpers of the nodes: joint names of JointState messages, error verdicts (no ROS)."""
 
 import math
+from typing import Iterable, Sequence
 
 from twolink_reach_ros.core.records import VerdictRecord
 
 
-def short_id(goal_id, length=40):
+def short_id(goal_id: object, length: int = 40) -> str:
     """Return a goal id shortened for a log line (ids can be any length)."""
     text = str(goal_id)
     return text if len(text) <= length else f'{text[:length - 12]}...({len(text)} chars)'
@@ -15,7 +16,8 @@ class GoalError(ValueError):
     """A goal message that cannot be planned; the text goes into the verdict."""
 
 
-def goal_target(names, positions, joint_names):
+def goal_target(names: Iterable[str], positions: Iterable[float],
+                joint_names: Sequence[str]) -> tuple[float, ...]:
     """
     Return the target (rad, in ``joint_names`` order) of a goal JointState.
 
@@ -40,7 +42,9 @@ def goal_target(names, positions, joint_names):
     return target
 
 
-def error_record(goal_id, error, start=None, target=None, convention='absolute'):
+def error_record(goal_id: object, error: str, start: Sequence[float] | None = None,
+                 target: Sequence[float] | None = None,
+                 convention: str = 'absolute') -> VerdictRecord:
     """Return the verdict record of a goal that could not be planned."""
     return VerdictRecord(goal_id=goal_id, accepted=False, error=error,
                          joint2_angle=convention,

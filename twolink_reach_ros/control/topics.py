@@ -18,7 +18,7 @@ CLOCK_TOPIC = 'clock'
 MARKERS_TOPIC = 'twolink/markers'
 STOP_SERVICE = 'twolink/stop'
 #: Streamed targets (sensor_msgs/JointState, positions by name; the frame id names the
-#: stream), up to 100 Hz: each replaces the last (control/server_core.py).
+#: stream), up to 100 Hz: each replaces the last (control/stream.py).
 TARGET_TOPIC = 'twolink/target'
 #: The recorder's word that a file is closed (std_msgs/String, records.RecordedRecord): not
 #: a topic of a run, so not recorded.

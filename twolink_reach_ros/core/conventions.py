@@ -10,20 +10,26 @@ with the parameter ``joint2_angle``. The map is linear, so velocities and
 accelerations convert the same way as positions.
 """
 
+from typing import Any, Sequence, TypeAlias, Union
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 #: The values of the parameter ``joint2_angle``; the first is the default.
 CONVENTIONS = ('relative', 'absolute')
 
+#: Two joint values (q1, q2) or (phi1, phi2): a pair, a list, an array.
+Values: TypeAlias = Union[Sequence[float], NDArray[Any]]
 
-def check_convention(name, argument='joint2_angle'):
+
+def check_convention(name: str, argument: str = 'joint2_angle') -> str:
     """Return ``name`` if it is a known convention, else raise ValueError naming ``argument``."""
     if name not in CONVENTIONS:
         raise ValueError(f'{argument} must be one of {list(CONVENTIONS)}, got {name!r}')
     return name
 
 
-def to_paper(values, convention):
+def to_paper(values: Values, convention: str) -> tuple[float, float]:
     """Return the paper's (phi1, phi2) of joint values (q1, q2) in ``convention``."""
     if convention == 'absolute':
         return (float(values[0]), float(values[1]))
@@ -31,7 +37,7 @@ def to_paper(values, convention):
     return (float(values[0]), float(values[0]) + float(values[1]))
 
 
-def from_paper(values, convention):
+def from_paper(values: Values, convention: str) -> tuple[float, float]:
     """Return the joint values (q1, q2) in ``convention`` of the paper's (phi1, phi2)."""
     if convention == 'absolute':
         return (float(values[0]), float(values[1]))
@@ -39,7 +45,7 @@ def from_paper(values, convention):
     return (float(values[0]), float(values[1]) - float(values[0]))
 
 
-def array_from_paper(values, convention):
+def array_from_paper(values: ArrayLike, convention: str) -> NDArray[np.float64]:
     """Return :func:`from_paper` of an (n x 2) array, vectorised (a new array)."""
     values = np.array(values, dtype=float)
     if convention == 'relative':
@@ -49,7 +55,7 @@ def array_from_paper(values, convention):
     return values
 
 
-def array_to_paper(values, convention):
+def array_to_paper(values: ArrayLike, convention: str) -> NDArray[np.float64]:
     """Return :func:`to_paper` of an (n x 2) array, vectorised (a new array)."""
     values = np.array(values, dtype=float)
     if convention == 'relative':

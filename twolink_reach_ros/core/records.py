@@ -19,6 +19,7 @@ nanoseconds of the arm's clock (builtin_interfaces/Time as one integer).
 from dataclasses import asdict, dataclass, field, fields
 import json
 import math
+from typing import Any, Self
 
 
 def _doc(text, default=None):
@@ -62,7 +63,7 @@ class Record:
             return None
         return cls.from_dict(values) if isinstance(values, dict) else None
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> Self:
         """Return a copy with some fields changed."""
         values = asdict(self)
         values.update(changes)

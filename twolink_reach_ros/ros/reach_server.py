@@ -21,8 +21,9 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.control import node_parameters
-from twolink_reach_ros.control.server_core import (Log, PublishResult, PublishTrajectory,
-                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.control.server_core import ServerCore
+from twolink_reach_ros.control.server_state import (Log, PublishResult, PublishTrajectory,
+                                                    PublishVerdict)
 from twolink_reach_ros.control.topics import TARGET_TOPIC
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.sampling import joint_trajectory
