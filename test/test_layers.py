@@ -1,18 +1,38 @@
 """
-The package's layers are its folders, and every import runs downward.
+The package's layers are its folders, and the imports between them are the graph LAYERS.
 
 core -> control -> recording -> viz -> ros -> apps: a module imports only
-modules of its own layer or of the layers before it, no import runs in a
-cycle, and nothing before ``ros/`` imports rclpy (or any other ROS client
-library), so that the mathematics and the nodes' decisions run and are
-tested without ROS.
+modules of its own layer or of the layers LAYERS names for its own, every
+layer named there is imported (the graph is the package's as it is, not a
+bound it could drift under), no import runs in a cycle, and nothing before
+``ros/`` imports rclpy (or any other ROS client library), so that the
+mathematics and the nodes' decisions run and are tested without ROS.
+Relative imports (``from . import x``, ``from ..core import y``) are
+resolved and checked like absolute ones.
+
+viz imports recording: ``viz/run_plot.py`` draws a recorded run and reads
+it with the one reader of run files (``recording/run_file.read_run``). That
+is where it belongs: drawing is viz's job, and the picture is of the
+reader's records (a run, its trajectories and joint states), so viz
+depends on recording whoever makes the call. Handing it the read run from
+apps/ would only hide the dependency, and moving run_plot into recording/
+would bring matplotlib into the layer that the recorder node imports.
 """
 
 import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / 'twolink_reach_ros'
-LAYERS = ('core', 'control', 'recording', 'viz', 'ros', 'apps')
+#: The layers in their order, each with the layers it imports (docs/design.md).
+LAYERS = {
+    'core': (),
+    'control': ('core',),
+    'recording': ('core', 'control'),
+    'viz': ('core', 'control', 'recording'),      # run_plot.py reads run files
+    'ros': ('core', 'control', 'recording', 'viz'),
+    'apps': ('core', 'control', 'recording', 'viz', 'ros'),
+}
+ORDER = tuple(LAYERS)
 ROS_CLIENTS = ('rclpy', 'rcl_interfaces', 'launch', 'launch_ros')
 
 
@@ -28,21 +48,62 @@ def _modules():
     return found
 
 
-def _imports(path):
-    """Return the absolute module names ``path`` imports, at any depth of its code."""
+def _imports(path, name):
+    """
+    Return the absolute module names that ``path``, the module ``name``, imports.
+
+    At any depth of its code (the package imports lazily). A relative
+    import is resolved from ``name`` as Python resolves it; one that climbs
+    above the top of the package keeps its dots (a wrong import).
+    """
+    package = name.split('.') if path.name == '__init__.py' else name.split('.')[:-1]
     names = []
     for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
         if isinstance(node, ast.Import):
             names += [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.append(node.module)
-            names += [f'{node.module}.{alias.name}' for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level > len(package):
+                names.append('.' * node.level + (node.module or ''))
+                continue
+            source = node.module
+            if node.level:
+                source = '.'.join(package[:len(package) - node.level + 1] +
+                                  ([node.module] if node.module else []))
+            names.append(source)
+            names += [f'{source}.{alias.name}' for alias in node.names]
     return names
 
 
 def _layer(name):
     parts = name.split('.')
     return parts[1] if len(parts) > 1 and parts[0] == 'twolink_reach_ros' else None
+
+
+def _wrong_imports(modules):
+    """Return a line for each import of ``modules`` that the graph LAYERS does not allow."""
+    wrong = []
+    for name, path in modules.items():
+        own = _layer(name)
+        for imported in _imports(path, name):
+            layer = _layer(imported)
+            if imported.startswith('.'):
+                wrong.append(f'{name} imports {imported}: above the top of the package')
+            elif imported == 'twolink_reach_ros' or (layer is not None and layer not in LAYERS):
+                wrong.append(f'{name} imports {imported}: the top of the package')
+            elif layer is not None and layer != own and layer not in LAYERS[own]:
+                wrong.append(f'{name} imports {imported}: {own} does not import {layer}')
+    return wrong
+
+
+def _layer_graph(modules):
+    """Return {layer: the other layers its modules import}."""
+    graph = {layer: set() for layer in LAYERS}
+    for name, path in modules.items():
+        for imported in _imports(path, name):
+            layer = _layer(imported)
+            if layer in LAYERS and layer != _layer(name):
+                graph[_layer(name)].add(layer)
+    return graph
 
 
 def test_every_module_of_the_package_lives_in_a_layer():
@@ -54,32 +115,37 @@ def test_every_module_of_the_package_lives_in_a_layer():
     assert folders == sorted(LAYERS)
 
 
-def test_every_import_runs_downward():
-    modules = _modules()
-    wrong = []
-    for name, path in modules.items():
-        own = LAYERS.index(_layer(name))
-        for imported in _imports(path):
-            layer = _layer(imported)
-            if imported == 'twolink_reach_ros' or (layer is not None and layer not in LAYERS):
-                wrong.append(f'{name} imports {imported}: the top of the package')
-            elif layer is not None and LAYERS.index(layer) > own:
-                wrong.append(f'{name} imports {imported}, a later layer')
-    assert wrong == []
+def test_the_declared_graph_runs_downward():
+    upward = [(layer, other) for layer, others in LAYERS.items() for other in others
+              if ORDER.index(other) >= ORDER.index(layer)]
+    assert upward == []
+
+
+def test_every_import_follows_the_graph():
+    assert _wrong_imports(_modules()) == []
+
+
+def test_the_graph_is_the_package_as_it_is():
+    """Every import the graph allows between two layers is made: it says no more than that."""
+    graph = _layer_graph(_modules())
+    unused = [f'{layer} imports nothing of {other}'
+              for layer, others in LAYERS.items() for other in others
+              if other not in graph[layer]]
+    assert unused == []
 
 
 def test_no_layer_before_ros_imports_a_ros_client_library():
     wrong = [f'{name} imports {imported}'
              for name, path in _modules().items()
-             if LAYERS.index(_layer(name)) < LAYERS.index('ros')
-             for imported in _imports(path)
+             if ORDER.index(_layer(name)) < ORDER.index('ros')
+             for imported in _imports(path, name)
              if imported.split('.')[0] in ROS_CLIENTS]
     assert wrong == []
 
 
 def test_the_modules_import_each_other_without_a_cycle():
     modules = _modules()
-    edges = {name: {m for m in _imports(path) if m in modules and m != name}
+    edges = {name: {m for m in _imports(path, name) if m in modules and m != name}
              for name, path in modules.items()}
     state = {}
 
@@ -100,7 +166,36 @@ def test_the_modules_import_each_other_without_a_cycle():
 
 
 def test_the_checks_see_a_wrong_import(tmp_path):
-    """The walk finds imports inside functions too (the package imports lazily)."""
+    """Imports inside functions and relative imports, upward or above the package, are seen."""
     path = tmp_path / 'late.py'
-    path.write_text('def f():\n    from twolink_reach_ros.apps import cli\n    import rclpy\n')
-    assert _imports(path) == ['twolink_reach_ros.apps', 'twolink_reach_ros.apps.cli', 'rclpy']
+    path.write_text('def f():\n'
+                    '    from twolink_reach_ros.apps import cli\n'
+                    '    import rclpy\n'
+                    '    from . import motion\n'
+                    '    from ..viz.markers import Scene\n'
+                    '    from .. import ros\n'
+                    '    from .... import far\n')
+    assert _imports(path, 'twolink_reach_ros.core.late') == [
+        'twolink_reach_ros.apps', 'twolink_reach_ros.apps.cli', 'rclpy',
+        'twolink_reach_ros.core', 'twolink_reach_ros.core.motion',
+        'twolink_reach_ros.viz.markers', 'twolink_reach_ros.viz.markers.Scene',
+        'twolink_reach_ros', 'twolink_reach_ros.ros', '....']
+    init = tmp_path / '__init__.py'
+    init.write_text('from . import stream\nfrom .. import core\n')
+    assert _imports(init, 'twolink_reach_ros.control') == [
+        'twolink_reach_ros.control', 'twolink_reach_ros.control.stream',
+        'twolink_reach_ros', 'twolink_reach_ros.core']
+    wrong = _wrong_imports({'twolink_reach_ros.core.late': path,
+                            'twolink_reach_ros.control': init})
+    assert wrong == [
+        'twolink_reach_ros.core.late imports twolink_reach_ros.apps: core does not import apps',
+        'twolink_reach_ros.core.late imports twolink_reach_ros.apps.cli: core does not import '
+        'apps',
+        'twolink_reach_ros.core.late imports twolink_reach_ros.viz.markers: core does not '
+        'import viz',
+        'twolink_reach_ros.core.late imports twolink_reach_ros.viz.markers.Scene: core does '
+        'not import viz',
+        'twolink_reach_ros.core.late imports twolink_reach_ros: the top of the package',
+        'twolink_reach_ros.core.late imports twolink_reach_ros.ros: core does not import ros',
+        'twolink_reach_ros.core.late imports ....: above the top of the package',
+        'twolink_reach_ros.control imports twolink_reach_ros: the top of the package']
