@@ -17,9 +17,8 @@ import sys
 import threading
 import time
 
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import (GetParameters, ListParameters, SetParameters,
-                                SetParametersAtomically)
+from rcl_interfaces.msg import Parameter
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParametersAtomically
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -28,7 +27,8 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.ros import ros_common
-from twolink_reach_ros.ros.client import ReachClient
+from twolink_reach_ros.ros.client import (call_service, parameter_value, ReachClient,
+                                          set_parameters)
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The paper's arm in the paper's angles (joint2_angle absolute): the system tests reason
@@ -442,59 +442,28 @@ def ensure_rclpy():
         rclpy.init()
 
 
-def parameter_value(value):
-    """Return the ParameterValue message of a Python value (str, bool, int, float, lists)."""
-    if isinstance(value, bool):
-        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-    if isinstance(value, str):
-        return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    if isinstance(value, int):
-        return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-    if isinstance(value, (list, tuple)):
-        if all(isinstance(v, str) for v in value):
-            return ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
-                                  string_array_value=list(value))
-        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
-                              double_array_value=[float(v) for v in value])
-    return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
-
-
-def _call(node, service_type, name, request):
-    client = node.create_client(service_type, name)
-    assert client.wait_for_service(timeout_sec=10.0), name
-    future = client.call_async(request)
-    deadline = time.monotonic() + 10.0
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    node.destroy_client(client)
-    assert future.done(), f'{name} did not answer'
-    return future.result()
-
-
 def set_parameter(node, target_node, name, value):
     """Call ``/<target_node>/set_parameters`` like ``ros2 param set``; return the result."""
-    request = SetParameters.Request(
-        parameters=[Parameter(name=name, value=parameter_value(value))])
-    return _call(node, SetParameters, f'/{target_node}/set_parameters', request).results[0]
+    return set_parameters(node, target_node, {name: value})[0]
 
 
 def set_parameters_atomically(node, target_node, values):
     """Set several parameters in one atomic call; return the SetParametersResult."""
     request = SetParametersAtomically.Request(parameters=[
         Parameter(name=name, value=parameter_value(value)) for name, value in values.items()])
-    return _call(node, SetParametersAtomically,
-                 f'/{target_node}/set_parameters_atomically', request).result
+    return call_service(node, SetParametersAtomically,
+                        f'/{target_node}/set_parameters_atomically', request).result
 
 
 def get_parameter(node, target_node, name):
     """Call ``/<target_node>/get_parameters``; return the value as Python."""
-    result = _call(node, GetParameters, f'/{target_node}/get_parameters',
-                   GetParameters.Request(names=[name]))
+    result = call_service(node, GetParameters, f'/{target_node}/get_parameters',
+                          GetParameters.Request(names=[name]))
     return rclpy.parameter.parameter_value_to_python(result.values[0])
 
 
 def list_parameters(node, target_node):
     """Call ``/<target_node>/list_parameters`` like ``ros2 param list``; return the names."""
-    result = _call(node, ListParameters, f'/{target_node}/list_parameters',
-                   ListParameters.Request())
+    result = call_service(node, ListParameters, f'/{target_node}/list_parameters',
+                          ListParameters.Request())
     return sorted(result.result.names)

@@ -16,6 +16,7 @@ from ros_harness import running_system
 from std_srvs.srv import Trigger
 from twolink_reach_ros.core.moving_start import plan_from_state
 from twolink_reach_ros.core.units import NS
+from twolink_reach_ros.ros.client import call_service
 import yaml
 
 pytestmark = pytest.mark.ros
@@ -93,11 +94,7 @@ def test_a_stop_ends_at_rest_where_the_response_said(system):
     record = system.verdict_of('to-stop')
     system.wait_for(lambda: statuses_of(system, 'to-stop'), what='moving')
     time.sleep(0.4 * record['planned_T'])
-    client = system.create_client(Trigger, 'twolink/stop')
-    assert client.wait_for_service(timeout_sec=10.0)
-    future = client.call_async(Trigger.Request())
-    system.wait_for(future.done, what='the stop response')
-    response = future.result()
+    response = call_service(system, Trigger, 'twolink/stop', Trigger.Request())
     assert response.success, response.message
     said = [float(x) for x in response.message.split('[')[1].split(']')[0].split(',')]
     assert system.result_of('to-stop')['outcome'] == 'preempted'

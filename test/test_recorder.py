@@ -39,6 +39,7 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.ros import ros_common
+from twolink_reach_ros.ros.client import call, NoAnswer, NoService
 from twolink_reach_ros.ros.recorder import SUBSCRIPTIONS
 
 pytestmark = pytest.mark.ros
@@ -165,14 +166,11 @@ def answered(node, target, timeout=20.0):
     client = node.create_client(GetParameters, f'{target}/get_parameters')
     try:
         while time.monotonic() < deadline:
-            if not client.wait_for_service(timeout_sec=0.2):
-                continue
-            future = client.call_async(GetParameters.Request(names=['close_delay']))
-            end = time.monotonic() + 0.5
-            while not future.done() and time.monotonic() < end:
-                time.sleep(0.01)
-            if future.done():
+            try:
+                call(client, GetParameters.Request(names=['close_delay']), timeout=0.5)
                 return
+            except (NoService, NoAnswer):
+                continue
         raise AssertionError(f'{target} never answered')
     finally:
         node.destroy_client(client)

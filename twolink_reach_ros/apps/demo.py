@@ -164,29 +164,10 @@ class DemoClient:
         except ClientError as error:
             raise TimeoutError(str(error)) from None
 
-    def call(self, service_type, name, request, timeout=10.0):
-        """Call a service of another node and return its response."""
-        client = self.node.create_client(service_type, name)
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise TimeoutError(f'no service {name}')
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f'no answer from {name}')
-                time.sleep(0.005)
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
-
     def set_parameter(self, node, name, value):
-        """Set a double parameter of another node (as ``ros2 param set``)."""
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-        from rcl_interfaces.srv import SetParameters
-        request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
-            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
-        result = self.call(SetParameters, f'/{node}/set_parameters', request).results[0]
+        """Set a parameter of another node (as ``ros2 param set``); RuntimeError if refused."""
+        from twolink_reach_ros.ros.client import set_parameters
+        result = set_parameters(self.node, node, {name: value})[0]
         if not result.successful:
             raise RuntimeError(f'{node} refused {name}: {result.reason}')
 

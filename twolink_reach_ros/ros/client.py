@@ -46,9 +46,11 @@ import itertools
 import os
 import threading
 import time
-from typing import Any, Iterable
+from typing import Any, Iterable, Mapping, TYPE_CHECKING
 import uuid
 
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
+from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -57,6 +59,10 @@ from std_srvs.srv import Trigger
 from twolink_reach_ros.core.records import RecordedRecord, ResultRecord, VerdictRecord
 from twolink_reach_ros.core.relay import check_configuration
 from twolink_reach_ros.ros import ros_common
+
+if TYPE_CHECKING:                       # for the annotations only
+    from rclpy.client import Client
+    from rclpy.node import Node
 
 #: How often the client looks at the graph while it waits for the server [s].
 POLL_PERIOD = 0.02
@@ -98,6 +104,14 @@ class NoRecorder(ClientError):
 
 class NoRecording(ClientError):
     """A recorder did not announce a goal's run within the timeout."""
+
+
+class NoService(ClientError):
+    """A service was not offered within the timeout."""
+
+
+class NoAnswer(ClientError):
+    """A service did not answer a call within the timeout."""
 
 
 def _qualified(namespace: str, name: str) -> str:
@@ -572,14 +586,72 @@ class ReachClient:
         The message names the stop's id (``stop-N``: its result comes on
         ``twolink/result`` like any goal's) when the arm is braking.
         """
-        if not self.stop_client.wait_for_service(timeout_sec=timeout):
-            raise NoServer(f'no stop service {self.stop_client.srv_name} within {timeout:g} s')
-        future = self.stop_client.call_async(Trigger.Request())
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() >= deadline:
-                raise ClientError(f'no answer from {self.stop_client.srv_name} within '
-                                  f'{timeout:g} s')
-            time.sleep(0.005)
-        response = future.result()
+        try:
+            response = call(self.stop_client, Trigger.Request(), timeout)
+        except NoService as error:
+            raise NoServer(str(error)) from None
         return bool(response.success), str(response.message)
+
+
+# -- the services of other nodes, from a node spun in another thread ------------------
+
+def call(client: 'Client', request: Any, timeout: float) -> Any:
+    """
+    Call a service through ``client`` and return its response.
+
+    The client's node must be spun by another thread (as
+    :meth:`ReachClient.create`'s is): this only waits. Raises
+    :class:`NoService` when the service is not offered within ``timeout``
+    seconds, :class:`NoAnswer` when the call is not answered within
+    ``timeout`` more.
+    """
+    if not client.wait_for_service(timeout_sec=timeout):
+        raise NoService(f'no service {client.srv_name} within {timeout:g} s')
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        if time.monotonic() >= deadline:
+            raise NoAnswer(f'no answer from {client.srv_name} within {timeout:g} s')
+        time.sleep(0.005)
+    return future.result()
+
+
+def call_service(node: 'Node', service_type: Any, name: str, request: Any,
+                 timeout: float = 10.0) -> Any:
+    """Call the service ``name`` once, through a client of its own on ``node`` (:func:`call`)."""
+    client = node.create_client(service_type, name)
+    try:
+        return call(client, request, timeout)
+    finally:
+        node.destroy_client(client)
+
+
+def parameter_value(value: Any) -> ParameterValue:
+    """Return the ParameterValue message of a Python value (str, bool, int, float, lists)."""
+    if isinstance(value, bool):
+        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    if isinstance(value, str):
+        return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    if isinstance(value, int):
+        return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    if isinstance(value, (list, tuple)):
+        if all(isinstance(v, str) for v in value):
+            return ParameterValue(type=ParameterType.PARAMETER_STRING_ARRAY,
+                                  string_array_value=list(value))
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                              double_array_value=[float(v) for v in value])
+    return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value))
+
+
+def set_parameters(node: 'Node', target_node: str, values: Mapping[str, Any],
+                   timeout: float = 10.0) -> list[SetParametersResult]:
+    """
+    Set parameters of the node ``target_node`` (its full name) as ``ros2 param set`` does.
+
+    Returns one SetParametersResult per value, in order: whether the node
+    took it, and why not.
+    """
+    request = SetParameters.Request(parameters=[
+        Parameter(name=name, value=parameter_value(value)) for name, value in values.items()])
+    return list(call_service(node, SetParameters, f'/{target_node}/set_parameters', request,
+                             timeout).results)
