@@ -33,8 +33,9 @@ import pytest
 
 import twolink_reach_ros as tr
 from twolink_reach_ros.control.node_parameters import SERVER, SIMULATOR
-from twolink_reach_ros.control.server_core import (NS, PublishResult, PublishTrajectory,
-                                                   PublishVerdict, ServerCore)
+from twolink_reach_ros.control.server_core import ServerCore
+from twolink_reach_ros.control.server_state import (PublishResult, PublishTrajectory,
+                                                    PublishVerdict)
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_to_paper, from_paper, to_paper
@@ -42,6 +43,7 @@ from twolink_reach_ros.core.domain import boundary
 from twolink_reach_ros.core.dynamics import ArmState
 from twolink_reach_ros.core.motion import integrate
 from twolink_reach_ros.core.sampling import MAX_TIME_FROM_START_NS, trajectory_points
+from twolink_reach_ros.core.units import NS
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ('joint1', 'joint2')

@@ -42,6 +42,8 @@ from itertools import accumulate
 import re
 from typing import Any, ClassVar, Final, Iterable, Literal, Optional, Sequence, Union
 
+from twolink_reach_ros.core.units import NS
+
 #: The id the server gives a goal without one (``goal-N``).
 SERVER_NAMED = re.compile(r'goal-[0-9]+')
 #: A timeout that never expires (``replay --summary`` reads a whole file so).
@@ -1254,5 +1256,5 @@ class _Claims:
 
 def with_times(settings: Settings, **seconds: float) -> Settings:
     """Return ``settings`` with some durations given in seconds (``close_delay=0.5``)."""
-    changes: dict[str, Any] = {f'{name}_ns': value * 1e9 for name, value in seconds.items()}
+    changes: dict[str, Any] = {f'{name}_ns': value * NS for name, value in seconds.items()}
     return replace(settings, **changes)

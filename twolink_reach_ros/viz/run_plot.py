@@ -41,12 +41,12 @@ from twolink_reach_ros.core.conventions import array_to_paper, CONVENTIONS, to_p
 from twolink_reach_ros.core.domain import boundary
 from twolink_reach_ros.core.params import ArmParameters, ParameterError, PARAMETERS
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics
+from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording.mcap_io import McapFileError
 from twolink_reach_ros.recording.run_file import read_run
 from twolink_reach_ros.recording.run_summary import RunSummary
 from twolink_reach_ros.viz.pictures import boundary_pieces, configuration_axes, fill_region
 
-NS = 1_000_000_000
 #: Samples of the fine grid over the planned motion (besides the points).
 GRID = 1200
 JOINT_COLOURS = ('#1f77b4', '#d62728')
