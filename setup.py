@@ -37,9 +37,10 @@ def kernel_modules():
     """
     Return the compiled kernels of the planner (twolink_reach_ros/core/kernel.py), or [].
 
-    Cython compiles minimum_time.py and relay.py with the C types of their
-    .pxd files; without Cython, or with TWOLINK_PURE_PYTHON=1, the package
-    runs them as Python (the same code, slower).
+    Cython compiles the modules of kernel.KERNELS with the C types of their
+    .pxd files alone (annotation_typing off: the annotations are for mypy);
+    without Cython, or with TWOLINK_PURE_PYTHON=1, the package runs them as
+    Python (the same code, slower).
     """
     if os.environ.get('TWOLINK_PURE_PYTHON'):
         return []                               # (make venv compiles them afterwards)
@@ -53,13 +54,17 @@ def kernel_modules():
     kernel = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(kernel)
     build = os.path.join(HERE, 'build', 'kernel')
-    sources = kernel.prepare(os.path.join(HERE, package_name, 'core'), build)
-    # without debugging symbols (a fifth of the compile time); minimum_time, the
-    # largest, at -O1: half the compile time of -O2 and no slower in make bench
+    core = os.path.join(HERE, package_name, 'core')
+    sources = kernel.prepare(core, build)
+    # without debugging symbols (a fifth of the compile time); the minimum-time
+    # planner's kernels, the largest, at -O1: half the compile time of -O2 and
+    # no slower in make bench
+    planner = {f'{package_name}.core._{name}' for name in kernel.group(core, 'minimum_time')}
     extensions = [Extension(name, [path], extra_compile_args=[
-        '-O1' if name.endswith('_minimum_time') else '-O2', '-g0']) for name, path in sources]
+        '-O1' if name in planner else '-O2', '-g0']) for name, path in sources]
     return cythonize(extensions, quiet=True,
-                     compiler_directives={'language_level': 3, 'emit_code_comments': False})
+                     compiler_directives={'language_level': 3, 'emit_code_comments': False,
+                                          'annotation_typing': False})
 
 
 setup(

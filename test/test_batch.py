@@ -17,7 +17,7 @@ import numpy as np
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros.core import minimum_time, planner
+from twolink_reach_ros.core import arcs, faces, minimum_time, planner
 from twolink_reach_ros.core.batch import (_geometry, ARC, attainable_boundary, CRITICAL_NAMES,
                                           PLANNER, planner_times, relay_batch,
                                           time_ratio_grid, velocity_limited_times)
@@ -200,14 +200,14 @@ def test_the_batch_profiles_are_the_planners_faces_from_rest(name):
     for horizon in 10.0 ** rng.uniform(-2.0, 2.0, 30):
         half = np.array([0.5 * horizon])
         for face in range(6):
-            value = minimum_time.face_value(face, p.M, b, c, 0.0, 0.0, horizon)
+            value = faces.face_value(face, p.M, b, c, 0.0, 0.0, horizon)
             assert near(value, 2.0 * top[face % 3].integral(half)[0], rel=1e-12, atol=1e-300)
         corners = iter(g.corners)
         for cone in range(6):
-            if minimum_time.cone_is_arc(p.M, cone):
+            if arcs.cone_is_arc(p.M, cone):
                 continue
             u, z = next(corners)
-            shift = minimum_time.vertex_displacement(p.M, b, c, 0.0, 0.0, cone, horizon)
+            shift = faces.vertex_displacement(p.M, b, c, 0.0, 0.0, cone, horizon)
             assert near(shift[0], 2.0 * u.integral(half)[0], rel=1e-12, atol=1e-12 * horizon)
             assert near(shift[1], 2.0 * z.integral(half)[0], rel=1e-12, atol=1e-12 * horizon)
 

@@ -41,7 +41,7 @@ from parameter_sets import ALL
 import pytest
 from test_velocity_limited import CASES
 
-from twolink_reach_ros.core import minimum_time, tolerances
+from twolink_reach_ros.core import arcs, faces, minimum_time, paths, tolerances
 from twolink_reach_ros.core.moving_start import (_dimensionless, check_start_velocity,
                                                  minimum_time_unconstrained, plan_from_state,
                                                  plan_stop, StartVelocityError)
@@ -149,7 +149,7 @@ def arc_states(p, count, seed):
         u0 = p.J * velocity[0] * tau + z0
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.05, 4.0)
         cone = ((5, 2) if p.M > 1.0 else (1, 4))[int(rng.integers(2))]
-        d_psi, d_z = minimum_time.vertex_displacement(p.M, b, c, u0, z0, cone, horizon)
+        d_psi, d_z = faces.vertex_displacement(p.M, b, c, u0, z0, cone, horizon)
         target = ((d_psi - d_z) / p.J, d_z / p.I2)
         if plan_from_state(p, (0.0, 0.0), velocity, target).critical == 'arc':
             found.append(((0.0, 0.0), velocity, target))
@@ -344,7 +344,7 @@ def test_arc_family_support_against_linear_program(name):
         z0 = z_over_b * b
         u0 = z0 + u_over_c * c
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.2, 3.0)
-        arc = minimum_time.Arc(p.M, b, c, u0, z0)
+        arc = arcs.Arc(p.M, b, c, u0, z0)
         for lam in (0.0, 0.4, 1.0):
             member = arc.member(lam, horizon)
             # (u, z) normal of lambda: (1, -lambda) for M > 1, (-lambda, 1) for M < 1
@@ -417,7 +417,7 @@ def test_arc_fallbacks_agree(name):
             T, critical, path = minimum_time.solve(p.M, b, c, *state, arc_methods=methods)
             assert T == pytest.approx(fast[0], rel=1e-9) and critical == 'arc'
             reach = 1.0 + abs(state[2]) + abs(state[3]) + (b + c) * T
-            bounds, rates = minimum_time.controls(path, p.M, reach)
-            x, y, u_end, z_end = minimum_time.end_state(state[0], state[1], bounds, rates)
+            bounds, rates = paths.controls(path, p.M, reach)
+            x, y, u_end, z_end = paths.end_state(state[0], state[1], bounds, rates)
             assert max(abs(x - state[2]), abs(y - state[3]), abs(u_end), abs(z_end)) <= (
                 1e-12 * reach)

@@ -43,8 +43,9 @@ import math
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.minimum_time import (Arc, cone_is_arc, rest_minimum_times,
-                                                 rest_profile, VERTICES)
+from twolink_reach_ros.core.arcs import Arc, cone_is_arc
+from twolink_reach_ros.core.faces import rest_profile, VERTICES
+from twolink_reach_ros.core.minimum_time import rest_minimum_times
 from twolink_reach_ros.core.relay import decoupled_squares, region_codes
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
@@ -284,7 +285,7 @@ class _Geometry:
 
     All of it is minimum_time's geometry at a start at rest, on the first
     half [0, S] of a motion (S = T / 2, the second half mirrors it): the
-    face profiles are the envelopes of minimum_time.rest_profile's lines,
+    face profiles are the envelopes of faces.rest_profile's lines,
     the corners the vertex paths of its non-arc cones (VERTICES), and the
     family the members of its Arc from rest, parametrised by their turn
     rho: the tracker falls at its rate r (to its floor) until rho, then

@@ -18,8 +18,9 @@ Public functions take and return SI units and the paper's absolute angles.
 from dataclasses import dataclass
 
 from twolink_reach_ros.core import kernel, tolerances
-from twolink_reach_ros.core.minimum_time import double_integrator_time, end_state, plan
+from twolink_reach_ros.core.minimum_time import double_integrator_time, plan
 from twolink_reach_ros.core.motion import at_rest, integrate, Motion, TimeOptimalPlan
+from twolink_reach_ros.core.paths import end_state
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
 
@@ -129,7 +130,7 @@ def check_end(bounds, rates, problem, reach, state):
     Raise RuntimeError unless the dimensionless controls reach the target at rest.
 
     ``problem`` is (u0, z0, D_u, D_z); the controls are integrated exactly
-    (minimum_time.end_state) and compared with the target, relative to the
+    (paths.end_state) and compared with the target, relative to the
     motion's ``reach`` (1 + |D| + (b + c) T): the mathematics reaches it up
     to rounding (1e-14 of the reach measured), so this only catches a
     failure (tolerances.END_STATE). ``state`` (start, velocity, target) is
