@@ -1,36 +1,45 @@
 """
 The compiled kernels are the modules' own source, and compute what the Python does, bit for bit.
 
-twolink_reach_ros/core/kernel.py compiles minimum_time.py, relay.py and
-domain.py with Cython (make venv). Here: each kernel in use was built from
-the source as it is now; an outdated one is refused; and the planner, the
-relay and the verdict give the same numbers, to the last bit, compiled and
-as Python (the Python in a process of its own, TWOLINK_PURE_PYTHON=1).
+twolink_reach_ros/core/kernel.py compiles the modules of kernel.KERNELS with
+Cython (make venv). Here: each kernel in use was built from the source as
+it is now, and a group of kernels that share C types runs compiled or as
+Python as a whole; an outdated one is refused; each .pxd agrees with its
+.py (kernel_declarations.py); and the planner's pieces (faces, arcs, paths,
+the solve), the relay and the verdict give the same numbers, to the last
+bit, compiled and as Python (the Python in a process of its own,
+TWOLINK_PURE_PYTHON=1).
 """
 
 import importlib.util
 import json
 import math
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 
+from kernel_declarations import check_kernel, disagreements, read_pxd
 from parameter_sets import ALL
 import pytest
-from test_moving_start import states
+from test_moving_start import arc_states, states
 
-from twolink_reach_ros.core import domain, kernel, minimum_time, moving_start, relay
+from twolink_reach_ros.core import (arcs, domain, faces, kernel, minimum_time, moving_start,
+                                    paths, relay)
 from twolink_reach_ros.core.moving_start import _dimensionless, check_start_velocity
 
-MODULES = {'minimum_time': minimum_time, 'moving_start': moving_start, 'relay': relay,
-           'domain': domain}
+MODULES = {'paths': paths, 'faces': faces, 'arcs': arcs, 'minimum_time': minimum_time,
+           'relay': relay, 'domain': domain, 'moving_start': moving_start}
+CORE = os.path.dirname(os.path.abspath(kernel.__file__))
 COMPILED = importlib.util.find_spec('Cython') is not None
+#: The kernels of the minimum-time planner: they share C types (their .pxd cimports).
+PLANNER = ('paths', 'faces', 'arcs', 'minimum_time')
 
 
 def test_each_kernel_is_built_from_its_source():
     """Check that every kernel built here is in use, and is this source's (else make venv)."""
-    assert sorted(MODULES) == sorted(kernel.KERNELS)
+    assert list(MODULES) == list(kernel.KERNELS)
     if os.environ.get('TWOLINK_PURE_PYTHON'):
         pytest.skip('TWOLINK_PURE_PYTHON is set')
     built = [name for name in MODULES
@@ -43,54 +52,164 @@ def test_each_kernel_is_built_from_its_source():
         assert module.KERNEL.SOURCE_DIGEST == kernel.digest(module.__file__)
 
 
+def test_the_planners_kernels_are_one_group():
+    """The planner's kernels link by their cimports; the others stand alone."""
+    for name in kernel.KERNELS:
+        # Cython's parser reads the cimports that kernel.py finds by its pattern
+        pxd = read_pxd(Path(CORE, name + '.pxd').read_text(encoding='utf-8'))
+        assert kernel.cimported(CORE, name) == tuple(
+            other for other in kernel.KERNELS
+            if any(imported == f'_{other}' for _, _, imported, _ in pxd.cimports))
+        assert kernel.group(CORE, name) == (PLANNER if name in PLANNER else (name,))
+    # each kernel of the group runs with the group's kernels, never the Python modules
+    if minimum_time.KERNEL is None:
+        pytest.skip('the kernels are not in use')
+    assert minimum_time.KERNEL.faces is faces.KERNEL
+    assert minimum_time.KERNEL.arcs is arcs.KERNEL and arcs.KERNEL.paths is paths.KERNEL
+    assert faces.Face is faces.KERNEL.Face and paths.Path is minimum_time.KERNEL.paths.Path
+
+
 @pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
-def test_an_outdated_kernel_is_refused(tmp_path):
-    # a copy of the source, edited: the kernel built from the original is not used
-    source = tmp_path / 'minimum_time.py'
-    shutil.copy(minimum_time.__file__, source)
-    shutil.copy(os.path.splitext(minimum_time.__file__)[0] + '.pxd', tmp_path)
-    source.write_text(source.read_text() + '\n# edited\n')
-    namespace = {'__name__': 'twolink_reach_ros.core.minimum_time', '__file__': str(source)}
-    if os.environ.get('TWOLINK_PURE_PYTHON'):
-        assert kernel.load(namespace, ('solve',)) is None
+def test_an_outdated_kernel_is_refused_with_its_group(tmp_path):
+    # a copy of the sources: as they are, the kernels built from them are used
+    for name in kernel.KERNELS:
+        for suffix in ('.py', '.pxd'):
+            shutil.copy(Path(CORE, name + suffix), tmp_path)
+
+    def loaded(name):
+        namespace = {'__name__': f'twolink_reach_ros.core.{name}',
+                     '__file__': str(tmp_path / f'{name}.py')}
+        return kernel.load(namespace, ('KERNEL',)), namespace
+    if os.environ.get('TWOLINK_PURE_PYTHON') or minimum_time.KERNEL is None:
+        assert loaded('minimum_time')[0] is None
         return
-    with pytest.warns(RuntimeWarning, match='make venv'):
-        assert kernel.load(namespace, ('solve',)) is None
-    assert 'solve' not in namespace
+    assert loaded('minimum_time')[0] is minimum_time.KERNEL
+    # an edit of one of the group refuses every kernel of it, and only those
+    edited = tmp_path / 'faces.py'
+    edited.write_text(edited.read_text() + '\n# edited\n')
+    for name in PLANNER:
+        with pytest.warns(RuntimeWarning, match='make venv'):
+            found, namespace = loaded(name)
+        assert found is None and 'KERNEL' not in namespace
+    assert loaded('relay')[0] is relay.KERNEL
+
+
+def test_each_pxd_agrees_with_its_py():
+    for name in kernel.KERNELS:
+        assert check_kernel(CORE, name) == [], name
+
+
+#: Edits of a .pxd or a .py (file, text, replacement) and what the check says of each.
+DRIFTS = [
+    ('faces.py', 'def _put(self, a: float, s: float,', 'def _put(self, a: float, slope: float,',
+     "arguments ['self', 'a', 's', 'tau'] in the .pxd"),
+    ('arcs.pxd', 'xs=cython.double[8], n=cython.int,', 'xs=cython.double[8], old=cython.int,',
+     'local old is declared'),
+    ('arcs.pxd', '    cdef public double rise_end, fall_start\n', '',
+     'self.rise_end is not a field'),
+    ('faces.py', '        path.n = 0\n', '        path.size = 0\n',
+     'path.size is not a field of the cdef class Path'),
+    ('faces.py', 'def bound(self, target: float, t_low: float,',
+     'def bound(self, target: float, t_low: int,', 'argument t_low is double'),
+    ('arcs.py', '\n\ndef arc_for(', '\n\ndef spare() -> None:\n    pass\n\n\ndef arc_for(',
+     'spare: in the .py, neither declared'),
+    ('minimum_time.py', '    t_stop = abs(u0) / m\n', '    t_stop = abs(u0) / m + faces._TIME\n',
+     'faces._TIME is not visible'),
+    ('minimum_time.py', 'import arcs, faces, kernel, paths, tolerances\n',
+     'import arcs, faces, kernel, tolerances\nfrom twolink_reach_ros.core import paths as rates\n',
+     'paths is cimported but the .py does not import it'),
+    ('minimum_time.pxd', 'int arc_methods=*)', 'int arc_methods)', 'arc_methods has a default'),
+    ('paths.py', '-> tuple[float, float, float, float]:', '-> list[float]:',
+     'returns tuple in the .pxd'),
+    ('faces.pxd', 'rest_profile, face_value', 'rest_profile, nothing, face_value',
+     'nothing: listed in "# python:", not in the .py'),
+]
+
+
+@pytest.mark.parametrize('drift', DRIFTS, ids=[d[3] for d in DRIFTS])
+def test_a_pxd_that_disagrees_with_its_py_fails(drift):
+    """Each edit makes one disagreement that the check names; the sources as they are, none."""
+    edited, text, replacement, message = drift
+    name = edited.rsplit('.', 1)[0]
+
+    def texts(module):
+        pair = []
+        for suffix in ('.pxd', '.py'):
+            source = Path(CORE, module + suffix).read_text(encoding='utf-8')
+            if module + suffix == edited:
+                assert source.count(text) == 1, 'the edit no longer applies: update DRIFTS'
+                source = source.replace(text, replacement)
+            pair.append(source)
+        return tuple(pair)
+    others = {other: texts(other) for other in kernel.cimported(CORE, name)}
+    found = disagreements(name, *texts(name), others)
+    assert any(message in line for line in found), found
 
 
 def _cases():
     """Return (parameter set name, start, start velocity, target) of every kind (states)."""
     found = []
     for name in sorted(ALL):
-        for k, (start, velocity, target) in enumerate(states(ALL[name], 90, seed=1000)):
+        for start, velocity, target in states(ALL[name], 90, seed=1000):
             found.append((name, start, velocity, target))
             found.append((name, start, (0.0, 0.0), target))         # the same from rest
     return found
 
 
+def _exact(values):
+    return [float(v).hex() for v in values]
+
+
 def _results(cases):
     """Return the planner's, the relay's and the verdict's numbers of each case, as hex."""
-    from twolink_reach_ros.core import domain, minimum_time, relay
-
-    def exact(values):
-        return [float(v).hex() for v in values]
     out = []
     for name, start, velocity, target in cases:
         p = ALL[name]
         b, c = p.I2 * p.a2, p.J * p.a1
         u0, z0, du, dz = _dimensionless(p, start, check_start_velocity(p, velocity), target)
         T, critical, path = minimum_time.solve(p.M, b, c, u0, z0, du, dz)
-        row = [critical, exact([T])]
+        row = [critical, _exact([T])]
         if path is not None:
-            bounds, rates = minimum_time.controls(path, p.M, 1.0 + abs(du) + abs(dz) + b + c)
-            row += [exact(bounds), exact(v for pair in rates for v in pair)]
+            bounds, rates = paths.controls(path, p.M, 1.0 + abs(du) + abs(dz) + b + c)
+            row += [_exact(bounds), _exact(v for pair in rates for v in pair),
+                    _exact(paths.end_state(u0, z0, bounds, rates))]
+        row += [list(minimum_time.minimum_time(p.M, b, c, u0, z0, du, dz))]
         plan = relay.plan_relay(p, start, target, len(out) % 2)
         answer = domain.verdict(p, start, target)
-        row += [plan.region, exact([plan.T, *plan.peak_velocity()]),
-                {k: exact(v) for k, v in plan.switching_times.items()},
-                answer.reachable, list(answer.violated), exact(answer.peak_velocity)]
+        row += [plan.region, _exact([plan.T, *plan.peak_velocity()]),
+                {k: _exact(v) for k, v in plan.switching_times.items()},
+                answer.reachable, list(answer.violated), _exact(answer.peak_velocity)]
         out.append(row)
+    return out
+
+
+def _pieces():
+    """Return the faces', the arcs' and the arc solve's numbers of some states, as hex."""
+    out = []
+    for name in sorted(ALL):
+        p = ALL[name]
+        b, c = p.I2 * p.a2, p.J * p.a1
+        for start, velocity, target in states(p, 6, seed=1100) + arc_states(p, 2, seed=1200):
+            u0, z0, du, dz = _dimensionless(p, start, check_start_velocity(p, velocity), target)
+            horizon = max(abs(u0) / p.M, abs(z0)) + 1.5
+            for f in range(6):
+                face = faces.Face(f, p.M, b, c, u0, z0)
+                target = 1.5 * abs(face.area(horizon)) + 1.0
+                out.append(_exact([*face.value(horizon), face.bound(target, horizon, 1.0)]))
+                out.append(_exact(faces.vertex_displacement(p.M, b, c, u0, z0, f, horizon)))
+            for cone in (1, 2, 4, 5):
+                arc, sign = arcs.arc_for(p.M, b, c, u0, z0, cone)
+                for lam in (0.0, 0.3, 0.7, 1.0):
+                    member = arc.member(lam, horizon)
+                    out.append([member.case, _exact([sign, member.X, member.Y, member.t1,
+                                                     member.t2, member.m1, member.m2])])
+                    out.append([_exact(part) for part in arc.path(member).lists()])
+            for methods in (minimum_time.ARC_METHODS, minimum_time.NEWTON, 0):
+                T, critical, path = minimum_time.solve(p.M, b, c, u0, z0, du, dz, methods)
+                out.append([critical, _exact([T]), path and [_exact(part) for part in path]])
+        du = [0.1 * k - 1.2 for k in range(25)]
+        times, names = minimum_time.rest_minimum_times(p.M, b, c, du, du[::-1])
+        out.append([_exact(times), names])
     return out
 
 
@@ -102,14 +221,13 @@ def test_compiled_and_python_agree_to_the_bit():
     here = os.path.dirname(os.path.abspath(__file__))
     script = ('import json, sys\n'
               f'sys.path.insert(0, {here!r})\n'
-              'from test_kernel import _cases, _results\n'
-              'from twolink_reach_ros.core import minimum_time\n'
-              'assert minimum_time.KERNEL is None\n'
-              'print(json.dumps(_results(_cases())))\n')
+              'from test_kernel import _cases, _pieces, _results, MODULES\n'
+              'assert all(module.KERNEL is None for module in MODULES.values())\n'
+              'print(json.dumps([_results(_cases()), _pieces()]))\n')
     done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                           env={**os.environ, 'TWOLINK_PURE_PYTHON': '1'}, timeout=600)
     assert done.returncode == 0, done.stderr
-    python = json.loads(done.stdout)
+    python, python_pieces = json.loads(done.stdout)
     compiled = json.loads(json.dumps(_results(cases)))
     assert len(compiled) == len(python) == len(cases)
     kinds = set()
@@ -119,3 +237,7 @@ def test_compiled_and_python_agree_to_the_bit():
     # every kind of answer was compared
     assert {'psi', 'phi2', 'phi1', 'arc', 'rest'} <= kinds
     assert all(math.isfinite(float.fromhex(row[1][0])) for row in compiled)
+    pieces = json.loads(json.dumps(_pieces()))
+    assert len(pieces) == len(python_pieces)
+    for ours, theirs in zip(pieces, python_pieces):
+        assert ours == theirs

@@ -2,7 +2,11 @@
 #
 # domain.py is the one source: it runs as Python, and setup.py compiles it
 # with these declarations into the kernel module _domain (the vectorised
-# functions stay numpy's, compiled as they are).
+# functions stay numpy's, compiled as they are). test_kernel.py checks these
+# declarations against domain.py.
+#
+# python: violated_limits, BatchVerdict, relay_peaks, batch_verdict, _leq, phi0_endpoints,
+# paper_points, closed_form_verdict, boundary (numpy's, and the pictures' geometry)
 
 import cython
 

@@ -4,6 +4,10 @@
 # it with these declarations into the kernel module _moving_start. Every
 # declaration is a C double where the Python code holds a float, and C
 # division checks remain on (cdivision off): the same arithmetic.
+# test_kernel.py checks these declarations against moving_start.py.
+#
+# python: StartVelocityError, minimum_time_unconstrained, StopPlan, plan_stop (a refusal,
+# and the plans that are not the planner's loop)
 
 import cython
 
@@ -13,7 +17,7 @@ cpdef tuple check_start_velocity(parameters, velocity)
 
 @cython.locals(tau=cython.double, w1=cython.double, w2=cython.double, b=cython.double,
                c=cython.double, z0=cython.double, u0=cython.double, d1=cython.double,
-               d2=cython.double, I2=cython.double, J=cython.double)
+               d2=cython.double)
 cpdef tuple _dimensionless(parameters, start, start_velocity, target)
 
 @cython.locals(u0=cython.double, z0=cython.double, du=cython.double, dz=cython.double,

@@ -4,6 +4,12 @@
 # with these declarations into the kernel module _relay. Every declaration
 # is a C double or int where the Python code holds a float or an int, and
 # C division checks remain on (cdivision off): the same arithmetic.
+# test_kernel.py checks these declarations against relay.py.
+#
+# python: TargetError, _checked_configuration, decoupled_squares, region_codes, region_of,
+# RelayPlan.motion, RelayPlan._segments, RelayPlan.switching_times,
+# RelayPlan.torque_values, RelayPlan._switchings, RelayPlan.peak_velocity (the numpy
+# functions, a refusal's reasons, and what a plan builds when first asked for)
 
 import cython
 
