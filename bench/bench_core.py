@@ -21,6 +21,7 @@ Prints a table in Markdown, to paste into docs/benchmarks.md.
 """
 
 import argparse
+import importlib
 import os
 from pathlib import Path
 import statistics
@@ -67,8 +68,9 @@ def median_calls_us(functions, items, repeat=7):
 
 def kernel_state():
     """Return which planner runs: the compiled kernels (core/kernel.py) or Python."""
-    from twolink_reach_ros.core import domain, minimum_time, moving_start, relay
-    modules = (minimum_time, moving_start, relay, domain)
+    from twolink_reach_ros.core import kernel
+    modules = [importlib.import_module(f'twolink_reach_ros.core.{name}')
+               for name in kernel.KERNELS]
     if all(module.KERNEL is not None for module in modules):
         return 'compiled kernels (Cython)'
     missing = [module.__name__.rsplit('.', 1)[1] for module in modules if module.KERNEL is None]
