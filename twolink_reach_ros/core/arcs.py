@@ -311,8 +311,8 @@ class Arc:
 
         The rising line x = P_a + r t leaves the left turn ra and meets g's
         rising side at t1; the falling line x = P_b - r t meets g's falling
-        side at t2 and enters the right turn fb (the turns as above
-        ARC_CASES). The unknowns are the crossings: P_a = g0 + k t1 and
+        side at t2 and enters the right turn fb (the LEFT_ and RIGHT_ codes of
+        the module). The unknowns are the crossings: P_a = g0 + k t1 and
         P_b = q - k t2 (q = sg T - c). So every turn is affine in (t1, t2),
         with coefficients of order one however close M is to 1.
         """
