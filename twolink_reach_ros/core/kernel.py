@@ -47,11 +47,11 @@ PACKAGE = 'twolink_reach_ros.core'
 
 def cimported(core: str, name: str) -> tuple[str, ...]:
     """Return the kernels whose C types the .pxd of ``name`` in ``core`` cimports."""
-    text = Path(core, name + '.pxd').read_text(encoding='utf-8')
-    found: set[str] = set()
-    for line in text.splitlines():
-        if re.match(r'\s*(from\s+\S+\s+)?cimport\b', line):
-            found.update(other for other in KERNELS if re.search(rf'\b_{other}\b', line))
+    with open(os.path.join(core, name + '.pxd'), encoding='utf-8') as stream:
+        text = stream.read()
+    found = set()
+    for line in re.findall(r'^[ \t]*(?:from[ \t]+\S+[ \t]+)?cimport\b.*$', text, re.MULTILINE):
+        found.update(re.findall(r'\b_(\w+)', line))
     return tuple(other for other in KERNELS if other in found)
 
 
@@ -73,11 +73,17 @@ def group(core: str, name: str) -> tuple[str, ...]:
 def digest(source: str) -> str:
     """Return the hex SHA-256 of the .py and .pxd of the module ``source`` and of its group."""
     core, base = os.path.split(os.path.splitext(source)[0])
+    return _digest(core, group(core, base))
+
+
+def _digest(core: str, members: tuple[str, ...]) -> str:
+    """Return the hex SHA-256 of the .py and .pxd files of ``members`` in ``core``."""
     h = hashlib.sha256()
-    for name in group(core, base):
+    for name in members:
         for suffix in ('.py', '.pxd'):
             h.update(f'{name}{suffix}\0'.encode())
-            h.update(Path(core, name + suffix).read_bytes())
+            with open(os.path.join(core, name + suffix), 'rb') as stream:
+                h.update(stream.read())
     return h.hexdigest()
 
 
@@ -158,7 +164,7 @@ def load(module: dict[str, Any], names: tuple[str, ...]) -> ModuleType | None:
     core = os.path.dirname(module['__file__'])
     try:
         members = group(core, base)
-        current = digest(module['__file__'])
+        current = _digest(core, members)
     except OSError:                             # an install without the .pxd: unverifiable
         warnings.warn(f'a .pxd file is missing beside {base}.py: running {base} as Python',
                       RuntimeWarning, stacklevel=2)
