@@ -60,8 +60,9 @@ cpdef tuple plan(double m, double b, double c, double u0, double z0, double du, 
 cdef tuple _solve(double m, double b, double c, double u0, double z0, double du, double dz,
                   int arc_methods, bint with_path)
 
-@cython.locals(end=cython.int, weight=cython.double, w=cython.double, cone=cython.int,
-               ua=cython.double, ub=cython.double, za=cython.double, zb=cython.double,
-               wu=cython.double, wz=cython.double, profile=paths.Path, out=paths.Path)
+@cython.locals(end=cython.int, weight=cython.double, arc=arcs.Arc, sign=cython.double,
+               member=arcs.Member, w=cython.double, cone=cython.int, ua=cython.double,
+               ub=cython.double, za=cython.double, zb=cython.double, wu=cython.double,
+               wz=cython.double, face=faces.Face, profile=paths.Path, out=paths.Path)
 cdef paths.Path _face_path(double horizon, int binding, list face_of, list arc_at,
                            double alpha)
