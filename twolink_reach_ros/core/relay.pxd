@@ -4,6 +4,7 @@
 # with these declarations into the kernel module _relay. Every declaration
 # is a C double or int where the Python code holds a float or an int, and
 # C division checks remain on (cdivision off): the same arithmetic.
+# test_kernel.py checks these declarations against relay.py.
 #
 # python: TargetError, _checked_configuration, decoupled_squares, RelayPlan.region,
 # RelayPlan.alpha, RelayPlan.k, RelayPlan.motion, RelayPlan._segments,
