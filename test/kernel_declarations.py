@@ -197,6 +197,8 @@ def compatible(ctype, annotation):
     array = re.fullmatch(r'(\w+)(\*|\[\d+\])', ctype)
     if array:
         return options == [f'list[{PYTHON_TYPES.get(array.group(1), array.group(1))}]']
+    if ctype == 'memoryview':                      # a typed memoryview: a numpy array
+        return all(o.startswith('npt.NDArray[') for o in options)
     if ctype in ('tuple', 'list', 'dict'):
         return all(o == 'None' or o == ctype or o.startswith(ctype + '[') for o in options)
     # an extension type (the function may give None for it)
@@ -305,6 +307,13 @@ def disagreements(name, pxd_text, py_text, others=None):
     linked = {}
     for line, module, cimported, as_name in declared.cimports:
         if module == 'cython' and cimported is None:
+            continue
+        if module == 'libc' and cimported == 'math' and as_name is None:
+            # C's math functions: the same IEEE functions the .py calls through math
+            if 'math' not in {a.name for node in tree.body if isinstance(node, ast.Import)
+                              for a in node.names}:
+                out.append(f'line {line}: libc.math is cimported but the .py does not '
+                           'import math')
             continue
         other = (cimported or '')[1:]
         if (module != kernel.PACKAGE or not (cimported or '').startswith('_')

@@ -6,7 +6,7 @@
 # division checks remain on (cdivision off): the same arithmetic.
 # test_kernel.py checks these declarations against moving_start.py.
 #
-# python: StartVelocityError, minimum_time_unconstrained, StopPlan, plan_stop (a refusal,
+# python: StartVelocityError, StopPlan, plan_stop (a refusal,
 # and the plans that are not the planner's loop)
 
 import cython

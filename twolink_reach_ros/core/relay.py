@@ -414,8 +414,10 @@ def relay_table(parameters: ArmParameters, d1: npt.ArrayLike, d2: npt.ArrayLike,
 
 
 def _relay_rows(plan: RelayPlan, J: float, I2: float, M: float, tau: float, g: float,
-                d1: Any, d2: Any, region: Any, alpha: Any, k: Any, T: Any, w1: Any,
-                w2: Any) -> None:
+                d1: npt.NDArray[np.float64], d2: npt.NDArray[np.float64],
+                region: npt.NDArray[np.int8], alpha: npt.NDArray[np.int8],
+                k: npt.NDArray[np.int8], T: npt.NDArray[np.float64],
+                w1: npt.NDArray[np.float64], w2: npt.NDArray[np.float64]) -> None:
     """Fill the arrays of a RelayTable row by row, with ``plan`` as the scratch of _relay."""
     for i in range(d1.shape[0]):
         x = d1[i]
