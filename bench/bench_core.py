@@ -4,7 +4,8 @@ Benchmark of the planner core, side by side with Ruckig (``make bench``).
 - one verdict with its plan from rest (route a, domain.verdict: the relay
   and its peak velocities, as the record has them) and the server's whole
   answer (planner.plan_goal): median time per call;
-- batch verdicts (numpy, one core): targets per second;
+- batch verdicts (domain.batch_verdict: the relay's kernel row by row, one
+  core): targets per second;
 - Ruckig computing a time-optimal rest-to-rest trajectory for the same two
   joints with the velocity limits a1, a2 and the acceleration box
   |phi1''| <= (M1^0 - M2^0) / (I1 + m2 L^2), |phi2''| <= M2^0 / I2 (inside
@@ -21,6 +22,7 @@ Prints a table in Markdown, to paste into docs/benchmarks.md.
 """
 
 import argparse
+import importlib
 import os
 from pathlib import Path
 import statistics
@@ -67,8 +69,9 @@ def median_calls_us(functions, items, repeat=7):
 
 def kernel_state():
     """Return which planner runs: the compiled kernels (core/kernel.py) or Python."""
-    from twolink_reach_ros.core import domain, minimum_time, moving_start, relay
-    modules = (minimum_time, moving_start, relay, domain)
+    from twolink_reach_ros.core import kernel
+    modules = [importlib.import_module(f'twolink_reach_ros.core.{name}')
+               for name in kernel.KERNELS]
     if all(module.KERNEL is not None for module in modules):
         return 'compiled kernels (Cython)'
     missing = [module.__name__.rsplit('.', 1)[1] for module in modules if module.KERNEL is None]

@@ -8,6 +8,7 @@ the API cannot hide behind its own numbers.
 
 import inspect
 import json
+import math
 from pathlib import Path
 import subprocess
 import sys
@@ -54,7 +55,7 @@ def test_every_public_function_says_its_types():
                      *(getattr(tr.Plan, name).fget for name in (
                          'kind', 'reachable', 'T', 'time_optimal_T', 'planned_T', 'start',
                          'target')),
-                     tr.Plan.state, tr.Plan.to_json):
+                     tr.Plan.state, tr.Plan.joint_trajectory, tr.Plan.to_json):
         signature = inspect.signature(function)
         assert signature.return_annotation is not inspect.Signature.empty, function
         assert function.__doc__, function
@@ -105,3 +106,16 @@ def test_outside_the_domain_from_a_moving_start_and_the_stop():
         tr.stop(arm, (0.0, 0.0), (5.0, 0.0))
     with pytest.raises(ValueError, match='finite'):
         tr.plan(arm, (float('nan'), 0.0))
+
+
+def test_state_names_t_when_it_is_not_a_time():
+    arm = tr.Arm.from_file(ABSOLUTE)
+    for plan in (tr.plan(arm, (0.8, 1.0)), tr.plan(arm, (0.0, 0.0))):     # and T = 0
+        for bad, error in ((math.nan, ValueError), ('1.0', TypeError), (None, TypeError),
+                           (1j, TypeError)):
+            for state in (plan.state, plan.motion.state):
+                with pytest.raises(error, match=r'^t must be .*' + repr(bad)[:3]):
+                    state(bad)
+        # the infinities are before the start and after the end, as documented
+        assert plan.state(-math.inf) == (plan.start, (0.0, 0.0), (0.0, 0.0))
+        assert plan.state(math.inf) == (plan.target, (0.0, 0.0), (0.0, 0.0))

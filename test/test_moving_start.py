@@ -5,7 +5,7 @@ Nothing here trusts the planner's own bookkeeping. Every motion is
 integrated again, segment by segment in closed form, in the physical
 equations (2.1) from the start state, using only its torques
 (``Motion.segments()``) and duration; the minimum times are compared with
-the linear-program transcription of test/lp_transcription.py (link
+the linear-program transcription of test/oracles/lp_transcription.py (link
 coordinates, torques as unknowns, no psi, no arcs).
 
 How the LP comparison is made affordable. The grid program (n equal
@@ -34,17 +34,17 @@ T (1 - e) is shorter than the stopping time are infeasible on every grid
 import math
 
 from exact import near
-import halfpath_oracle
-from lp_transcription import reach_ratio, stop_feasible, support
 import numpy as np
+from oracles import halfpath
+from oracles.lp_transcription import reach_ratio, stop_feasible, support
+from oracles.unconstrained import minimum_time_unconstrained
 from parameter_sets import ALL
 import pytest
 from test_velocity_limited import CASES
 
-from twolink_reach_ros.core import minimum_time, tolerances
+from twolink_reach_ros.core import arcs, faces, minimum_time, paths, tolerances
 from twolink_reach_ros.core.moving_start import (_dimensionless, check_start_velocity,
-                                                 minimum_time_unconstrained, plan_from_state,
-                                                 plan_stop, StartVelocityError)
+                                                 plan_from_state, plan_stop, StartVelocityError)
 from twolink_reach_ros.core.params import ArmParameters
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
@@ -149,7 +149,7 @@ def arc_states(p, count, seed):
         u0 = p.J * velocity[0] * tau + z0
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.05, 4.0)
         cone = ((5, 2) if p.M > 1.0 else (1, 4))[int(rng.integers(2))]
-        d_psi, d_z = minimum_time.vertex_displacement(p.M, b, c, u0, z0, cone, horizon)
+        d_psi, d_z = faces.vertex_displacement(p.M, b, c, u0, z0, cone, horizon)
         target = ((d_psi - d_z) / p.J, d_z / p.I2)
         if plan_from_state(p, (0.0, 0.0), velocity, target).critical == 'arc':
             found.append(((0.0, 0.0), velocity, target))
@@ -246,7 +246,7 @@ def test_rest_start_agrees_with_the_half_path_oracle(case):
     """
     Check two routes to one answer: from rest the planner and the half-path oracle give one T.
 
-    The oracle (test/halfpath_oracle.py) builds the time from symmetric half
+    The oracle (test/oracles/halfpath.py) builds the time from symmetric half
     paths and its own piecewise-linear machinery; the planner from the
     faces and arcs of the reachable set from any state. Both the rest-to-rest
     plan and the plan from a zero start velocity are checked, and the face
@@ -258,7 +258,7 @@ def test_rest_start_agrees_with_the_half_path_oracle(case):
     angle = rng.uniform(0.0, 2.0 * math.pi, 150)
     for s, a in zip(size, angle):
         target = (0.3 + s * math.cos(a), -0.2 + s * math.sin(a))
-        oracle_T, oracle_critical = halfpath_oracle.minimum_time(p, (0.3, -0.2), target)
+        oracle_T, oracle_critical = halfpath.minimum_time(p, (0.3, -0.2), target)
         rest = plan_velocity_limited(p, (0.3, -0.2), target)
         moving = plan_from_state(p, (0.3, -0.2), (0.0, 0.0), target)
         assert near(rest.T, oracle_T, rel=1e-9, atol=1e-12), (case, target, rest.T, oracle_T)
@@ -344,7 +344,7 @@ def test_arc_family_support_against_linear_program(name):
         z0 = z_over_b * b
         u0 = z0 + u_over_c * c
         horizon = max(abs(u0) / p.M, abs(z0)) + rng.uniform(0.2, 3.0)
-        arc = minimum_time.Arc(p.M, b, c, u0, z0)
+        arc = arcs.Arc(p.M, b, c, u0, z0)
         for lam in (0.0, 0.4, 1.0):
             member = arc.member(lam, horizon)
             # (u, z) normal of lambda: (1, -lambda) for M > 1, (-lambda, 1) for M < 1
@@ -417,7 +417,7 @@ def test_arc_fallbacks_agree(name):
             T, critical, path = minimum_time.solve(p.M, b, c, *state, arc_methods=methods)
             assert T == pytest.approx(fast[0], rel=1e-9) and critical == 'arc'
             reach = 1.0 + abs(state[2]) + abs(state[3]) + (b + c) * T
-            bounds, rates = minimum_time.controls(path, p.M, reach)
-            x, y, u_end, z_end = minimum_time.end_state(state[0], state[1], bounds, rates)
+            bounds, rates = paths.controls(path, p.M, reach)
+            x, y, u_end, z_end = paths.end_state(state[0], state[1], bounds, rates)
             assert max(abs(x - state[2]), abs(y - state[3]), abs(u_end), abs(z_end)) <= (
                 1e-12 * reach)

@@ -39,6 +39,7 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.ros import ros_common
+from twolink_reach_ros.ros.client import call, NoAnswer, NoService
 from twolink_reach_ros.ros.recorder import SUBSCRIPTIONS
 
 pytestmark = pytest.mark.ros
@@ -165,14 +166,11 @@ def answered(node, target, timeout=20.0):
     client = node.create_client(GetParameters, f'{target}/get_parameters')
     try:
         while time.monotonic() < deadline:
-            if not client.wait_for_service(timeout_sec=0.2):
-                continue
-            future = client.call_async(GetParameters.Request(names=['close_delay']))
-            end = time.monotonic() + 0.5
-            while not future.done() and time.monotonic() < end:
-                time.sleep(0.01)
-            if future.done():
+            try:
+                call(client, GetParameters.Request(names=['close_delay']), timeout=0.5)
                 return
+            except (NoService, NoAnswer):
+                continue
         raise AssertionError(f'{target} never answered')
     finally:
         node.destroy_client(client)
@@ -286,10 +284,10 @@ def test_duplicate_ids_and_joint_states_by_stamp(arm, recorder, output):
     assert len(one[CLOCK_TOPIC]) == 31
     assert set(lost) == {GOAL_TOPIC} and stamps_of(resent) == third
     summary = replay.summarize(one_path)
-    assert summary['peak_velocity'] == pytest.approx([0.3, 0.2]) and summary['joint_states'] == 31
-    assert replay.summarize(two_path)['peak_velocity'] == pytest.approx([0.1, 0.05])
-    assert summary['run']['end'] == 'done'
-    assert replay.summarize(lost_path)['run']['end'] == 'no-verdict'
+    assert summary.peak_velocity == pytest.approx([0.3, 0.2]) and summary.joint_states == 31
+    assert replay.summarize(two_path).peak_velocity == pytest.approx([0.1, 0.05])
+    assert summary.run['end'] == 'done'
+    assert replay.summarize(lost_path).run['end'] == 'no-verdict'
     # the resolved names are the channels; the first run was closed soon after its end
     assert set(mcap_io.read_topics(one_path)) == {f'{NAMESPACE}/{role}' for role in (
         GOAL_TOPIC, VERDICT_TOPIC, TRAJECTORY_TOPIC, STATUS_TOPIC, RESULT_TOPIC,
@@ -360,6 +358,68 @@ def test_unwritable_output_dir_is_logged_and_the_recorder_goes_on(arm, recorder,
     arm.run('kept', states=3)
     assert [goal_of(f) for f in wait_for_files(output, 1)] == ['kept']
     assert process.process.poll() is None
+
+
+def test_a_changed_output_dir_is_judged_at_once(arm, recorder, tmp_path):
+    """The log says at the change whether runs will be recorded, not only at the next run."""
+    process, name = recorder
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where a directory should be\n')
+    log_start = len(process.output())
+    assert set_parameter(arm, name, 'output_dir', str(blocker)).successful
+    assert set_parameter(arm, name, 'output_dir', str(tmp_path / 'fine')).successful
+    deadline = time.monotonic() + 5
+    while 'from now on' not in process.output()[log_start:]:
+        assert time.monotonic() < deadline, process.output()[log_start:]
+        time.sleep(0.02)
+    log = process.output()[log_start:]
+    assert (f'output_dir {blocker} is not usable: it is a file, not a directory; runs are '
+            'not recorded until it is') in log
+    assert f'recording runs to {tmp_path / "fine"} from now on' in log
+    assert f'recording runs to {blocker}' not in log
+
+
+def read_only_directory_command(directory, command):
+    """Return ``command`` run with ``directory`` a read-only tmpfs (a mount namespace)."""
+    if os.geteuid() != 0:
+        pytest.skip('a read-only mount in a mount namespace needs root')
+    probe = subprocess.run(['unshare', '-m', 'true'], capture_output=True, text=True)
+    if probe.returncode != 0:
+        pytest.skip(f'no mount namespace here: {probe.stderr.strip()}')
+    directory.mkdir()
+    return ['unshare', '-m', 'sh', '-c', 'mount -t tmpfs -o ro tmpfs "$0" && exec "$@"',
+            str(directory), *command]
+
+
+@pytest.mark.parametrize('case', ['a file', 'under a file', 'read-only', 'read-only, new'])
+def test_an_unusable_output_dir_stops_the_recorder_at_start(tmp_path, case):
+    """
+    Nothing could be recorded: the recorder does not start (one line, exit code 2).
+
+    Tests run as root, for whom every directory is writable: the read-only
+    cases mount a read-only file system in a mount namespace of the recorder.
+    """
+    blocker = tmp_path / 'blocker'
+    blocker.write_text('a file where a directory should be\n')
+    read_only = tmp_path / 'read-only'
+    directory, reason = {
+        'a file': (blocker, 'it is a file, not a directory'),
+        'under a file': (blocker / 'runs', 'Not a directory'),
+        'read-only': (read_only, 'Read-only file system'),
+        'read-only, new': (read_only / 'runs', 'Read-only file system'),
+    }[case]
+    command = node_command('recorder', f'output_dir:={directory}')
+    if case.startswith('read-only'):
+        command = read_only_directory_command(read_only, command)
+    node = NodeProcess(command, env=ENV)
+    code = node.process.wait(30)
+    node.stop()
+    output = node.output()
+    lines = [line for line in output.splitlines() if line.strip()]
+    assert code == 2, output
+    assert len(lines) == 1 and lines[0].endswith(
+        f'[recorder]: invalid parameters: output_dir {directory} is not usable: {reason}'), output
+    assert 'recording runs to' not in output and not list(read_only.glob('**/*.mcap'))
 
 
 @pytest.fixture
@@ -570,7 +630,7 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
             # goes on until their motions are recorded): counted in the statistics
             assert run < stop_run or index == KILLED, (index, run)
             if index == KILLED and run not in known:
-                assert replay.summarize(path)['run']['end'] in ('shutdown', 'done')
+                assert replay.summarize(path).run['end'] in ('shutdown', 'done')
                 continue
             counts = {role_of(t): info.count for t, info in mcap_io.read_topics(path).items()}
             assert counts == {GOAL_TOPIC: 1, VERDICT_TOPIC: 1, TRAJECTORY_TOPIC: 1,
@@ -596,7 +656,7 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
                 for directory in directories:
                     for path in wait_for_files(directory, 1, timeout=0.1):
                         if goal_of(path) == goal_id and (
-                                replay.summarize(path)['outcome'] == 'succeeded'):
+                                replay.summarize(path).outcome == 'succeeded'):
                             found.add(directory)
             return len(found) == len(directories)
         answered(arm, f'{NAMESPACE}/recorder_ctrl_c')
@@ -636,8 +696,8 @@ def test_a_real_arm_at_real_time_factor_0(arm, recorder, output, tmp_path):
         assert len(stamps) == len(set(stamps)) == statuses[1]['joint_states_published']
         assert all(0 < b - a <= STEP_NS + 1 for a, b in zip(stamps, stamps[1:]))
         summary = replay.summarize(path)
-        assert summary['outcome'] == 'succeeded' and summary['joint_states'] == len(stamps)
-        assert summary['within_limits'] is True
+        assert summary.outcome == 'succeeded' and summary.joint_states == len(stamps)
+        assert summary.within_limits is True
     assert 'stopping once the motions under way are recorded' in second.output()
 
 
@@ -681,6 +741,27 @@ def test_replay_republishes_with_timing(tmp_path):
         listener.close()
 
 
+def test_replay_of_one_topic_named_without_its_leading_slash(tmp_path):
+    ensure_rclpy()
+    path = write_run(tmp_path / 'run.mcap', goal_id='only')
+    listener = Listener('twolink_replay_topic_listener')
+    goals = []
+    listener.create_subscription(JointState, ros_common.GOAL_TOPIC, goals.append,
+                                 ros_common.EVENT_QOS)
+    try:
+        result = subprocess.run([str(BIN / 'replay'), str(path), '--topic', 'twolink/goal',
+                                 '--delay', '0.5'],
+                                capture_output=True, text=True, timeout=30, env=ENV)
+        assert result.returncode == 0, result.stderr
+        assert 'replayed 1 messages' in result.stdout
+        listener.wait_for(lambda: goals, timeout=5, what='the goal')
+        time.sleep(0.5)
+        assert [g.header.frame_id for g in goals] == ['only']
+        assert listener.verdicts == [] and listener.joint_states == []
+    finally:
+        listener.close()
+
+
 def test_replay_of_a_bad_file_needs_no_ros(tmp_path):
     path = tmp_path / 'bad.mcap'
     path.write_bytes(b'')
@@ -702,9 +783,9 @@ def test_replayed_run_is_recorded_byte_for_byte(arm, recorder, output, tmp_path)
               for m in mcap_io.read_messages(original, decode=False)]
     after = [(m.topic, m.data) for m in mcap_io.read_messages(files[0], decode=False)]
     assert sorted(after) == sorted(before)
-    assert replay.summarize(files[0])['peak_velocity'] == pytest.approx([0.3, 0.2])
-    assert replay.summarize(files[0])['limits'] == [PARAMETERS.max_velocity1,
-                                                    PARAMETERS.max_velocity2]
+    assert replay.summarize(files[0]).peak_velocity == pytest.approx([0.3, 0.2])
+    assert replay.summarize(files[0]).limits == (PARAMETERS.max_velocity1,
+                                                 PARAMETERS.max_velocity2)
 
 
 def test_a_second_ctrl_c_stops_the_recorder_at_its_next_tick(tmp_path, monkeypatch):
@@ -735,3 +816,60 @@ def test_a_second_ctrl_c_stops_the_recorder_at_its_next_tick(tmp_path, monkeypat
         signal.signal(signal.SIGINT, previous)
         node.close()
         node.destroy_node()
+
+
+def test_an_open_file_is_still_being_written_a_stopped_one_announced_a_killed_one_recovered(
+        arm, tmp_path, capsys):
+    """
+    Two recorders of their own hold a run open (a goal, no verdict yet).
+
+    While they run, replay says each file is still being written. One gets
+    Ctrl-C: the run is closed ("shutdown") and announced on twolink/recorded
+    to a client that waits for it, the file complete. The other is SIGKILLed:
+    replay says its writer stopped before closing it, and --recover reads the
+    goal back.
+    """
+    processes = {how: NodeProcess(node_command(
+        'recorder', f'output_dir:={tmp_path / how}', 'verdict_timeout:=60.0') + [
+        '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=open_{how}'], env=ENV)
+        for how in ('stopped', 'killed')}
+    listener = Listener('twolink_open_file_listener', joint_states=False, namespace=NAMESPACE)
+    client = listener.client
+    try:
+        for how in processes:
+            answered(arm, f'{NAMESPACE}/open_{how}')
+        arm.goal('open')
+        deadline = time.monotonic() + 20
+        paths = {}
+        while len(paths) < 2 and time.monotonic() < deadline:
+            paths = {how: path for how in processes
+                     for path in (tmp_path / how).glob('*_goal-open.mcap')}
+            time.sleep(0.05)
+        assert len(paths) == 2
+        while any(replay._unrecoverable(path) for path in paths.values()):
+            assert time.monotonic() < deadline, 'the goal never reached the disk'
+            time.sleep(0.05)                # (its chunk is written right after the header)
+        for path in paths.values():
+            assert replay.main(['--summary', str(path)]) == 1
+            assert capsys.readouterr().err == (
+                f'replay: error: {path}: still being written (the recorder has not closed '
+                'it; try again or use --recover)\n')
+        processes['stopped'].process.send_signal(signal.SIGINT)
+        record, = client.recorded('open', timeout=20, recorders=[f'{NAMESPACE}/open_stopped'])
+        assert (record.kind, record.end, record.messages, record.goal_received, record.error) \
+            == ('goal', 'shutdown', 1, True, None)
+        assert record.path == str(paths['stopped'].absolute())
+        mcap_io.check_file(record.path)
+        processes['killed'].process.kill()
+        processes['killed'].process.wait(10)
+        assert replay.main(['--summary', str(paths['killed'])]) == 1
+        assert capsys.readouterr().err == (
+            f'replay: error: {paths["killed"]}: truncated MCAP file (no footer): the writer '
+            'was stopped before closing it\n')
+        out = tmp_path / 'recovered.mcap'
+        assert replay.main([str(paths['killed']), '--recover', str(out)]) == 0
+        assert [m.topic for m in mcap_io.read_messages(out)] == [f'{NAMESPACE}/twolink/goal']
+    finally:
+        listener.close()
+        assert processes['stopped'].stop() == 0
+        processes['killed'].stop()

@@ -14,6 +14,7 @@ this process and the nodes it starts.
 """
 
 import argparse
+import math
 import os
 from pathlib import Path
 import shutil
@@ -24,6 +25,7 @@ import time
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.params import load_parameters, ParameterError, read_parameter_file
+from twolink_reach_ros.recording.recorder_core import output_dir_problem
 import yaml
 
 EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
@@ -162,29 +164,10 @@ class DemoClient:
         except ClientError as error:
             raise TimeoutError(str(error)) from None
 
-    def call(self, service_type, name, request, timeout=10.0):
-        """Call a service of another node and return its response."""
-        client = self.node.create_client(service_type, name)
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise TimeoutError(f'no service {name}')
-            future = client.call_async(request)
-            deadline = time.monotonic() + timeout
-            while not future.done():
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f'no answer from {name}')
-                time.sleep(0.005)
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
-
     def set_parameter(self, node, name, value):
-        """Set a double parameter of another node (as ``ros2 param set``)."""
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-        from rcl_interfaces.srv import SetParameters
-        request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
-            type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)))])
-        result = self.call(SetParameters, f'/{node}/set_parameters', request).results[0]
+        """Set a parameter of another node (as ``ros2 param set``); RuntimeError if refused."""
+        from twolink_reach_ros.ros.client import set_parameters
+        result = set_parameters(self.node, node, {name: value})[0]
         if not result.successful:
             raise RuntimeError(f'{node} refused {name}: {result.reason}')
 
@@ -313,7 +296,14 @@ def preempt_and_stop(client, timeout, last_target):
 def main(argv=None):
     from rclpy.utilities import remove_ros_args
     argv = list(sys.argv if argv is None else ['demo', *argv])
-    args = build_parser().parse_args(remove_ros_args(argv)[1:])
+    parser = build_parser()
+    try:
+        own = remove_ros_args(argv)[1:]
+    except Exception as error:  # noqa: B902 - rcl's RCLError on malformed ROS arguments
+        parser.error(f'invalid ROS arguments: {str(error).splitlines()[0]}')
+    args = parser.parse_args(own)
+    if not math.isfinite(args.timeout) or args.timeout <= 0:
+        parser.error(f'--timeout must be finite and positive, got {args.timeout!r}')
     args.params = params_file_of(argv) or args.params
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     try:
@@ -324,7 +314,10 @@ def main(argv=None):
         print(f'demo: {error}', file=sys.stderr)
         return 2
     output_dir = Path(args.output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
+    problem = output_dir_problem(output_dir)        # creates it when missing
+    if problem is not None:
+        print(f'demo: --output-dir {output_dir} is not usable: {problem}', file=sys.stderr)
+        return 2
     before = set(output_dir.glob('*.mcap'))
     started = time.monotonic()
     processes = start_nodes(args.params, output_dir)

@@ -130,7 +130,9 @@ SIMULATOR = Table('simulator', ARM_ENTRIES + (
 RECORDER = Table('recorder', ARM_ENTRIES + (
     Entry('output_dir', 'string', 'runs/',
           'Directory of the run files (created when missing); a run file is named '
-          '<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap.'),
+          '<YYYYmmdd-HHMMSS.mmm>_goal-<goal id>.mcap. One that cannot be used stops the '
+          'recorder at start-up; later, runs are not recorded (each one logged) until it '
+          'works again.'),
     Entry('verdict_timeout', 'double', 3.0,
           'A run whose goal got nothing else (no verdict, trajectory, status or result) '
           'after this is closed, under its frame_id or unnamed-N.', 's', positive),
@@ -226,6 +228,54 @@ def readme_tables():
         own = [e.name for e in table.entries if e.name not in arm]
         parts.append(f'## `{table.node}`\n\n{table.markdown(own)}')
     return '\n\n'.join(parts)
+
+
+#: The module core/parameter_names.py, as :func:`names_module` writes it.
+NAMES_MODULE = 'twolink_reach_ros/core/parameter_names.py'
+
+
+def names_module() -> str:
+    """
+    Return the text of core/parameter_names.py: every node's parameter names, from TABLES.
+
+    The core reads parameter files below the tables' layer (params.py); this
+    generated copy of the names lets it tell a misspelt key from another
+    node's parameter. tools/update-readme writes it, and a test keeps it
+    equal to this output.
+    """
+    lines = [
+        '"""',
+        "The names of every node's parameters (generated from control/node_parameters.py).",
+        '',
+        "The nodes' tables are the home of every parameter; this copy of their names",
+        "lets the core's parameter-file reader (params.py), a layer below the tables,",
+        "tell a misspelt key from another node's parameter. Do not edit: run",
+        'tools/update-readme (a test fails when this file is not what it writes).',
+        '"""',
+        '',
+        "#: the names of the arm's parameters, which every node has",
+    ]
+
+    def names(start, items):
+        """Return lines of a tuple's quoted names, 99 characters at most."""
+        result, line = [], start
+        for name in items:
+            item = f" '{name}',"
+            if len(line) + len(item) > 99:
+                result.append(line)
+                line = start
+            line += item
+        return result + [line]
+    arm = [e.name for e in ARM_ENTRIES]
+    lines += ['ARM = ('] + names('   ', arm) + [')', '']
+    lines += ["#: node name -> the names of its parameters, in its table's order",
+              'NODE_PARAMETERS = {']
+    for table in TABLES.values():
+        assert table.names[:len(arm)] == arm, table.node
+        lines += [f"    '{table.node}': ARM + ("] + names('       ', table.names[len(arm):])
+        lines.append('    ),')
+    lines.append('}')
+    return '\n'.join(lines) + '\n'
 
 
 if __name__ == '__main__':
