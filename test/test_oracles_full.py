@@ -20,7 +20,10 @@ Measured (the slow tests print their tables): at com_offset 0, over 18
 cases on three arms (rest and moving starts), the relative T error of the
 uniform grid is at most 9.2e-6 at N = 400 and 2.1e-6 at N = 800; with the
 nodes moved onto the switchings and junctions twice (the default) at most
-3.5e-8 at N = 400, most cases 1e-10.
+3.5e-8 at N = 400, most cases 1e-10. Off balance (com_offset = +-0.6
+sqrt(I2 / m2), 24 cases on four arms) the crude guess and the balanced plan
+as guess give one T (to 1e-11), N = 800 is up to 1.1e-5 below N = 400, and
+the grid's torques integrated end within 5e-9 of the target at rest.
 """
 
 import math
@@ -315,7 +318,8 @@ def plan_guess(arm: ArmParameters, w: tuple[float, float],
 @pytest.mark.slow
 @pytest.mark.parametrize('name', sorted(ARMS) + ['heavy'])
 def test_transcription_off_balance_from_any_guess_and_on_finer_grids(name: str) -> None:
-    # crude guess and the balanced plan as guess find one optimum; N = 800 agrees with 400
+    # crude guess and the balanced plan as guess find one optimum; N = 800 is at most the
+    # grid's error below N = 400 (measured 1.1e-5)
     arm = HEAVY if name == 'heavy' else ARMS[name]
     for target, velocity in SLOW_TARGETS[::2] + SLOW_TARGETS[3:4]:
         w = scaled(arm, velocity)
@@ -328,5 +332,5 @@ def test_transcription_off_balance_from_any_guess_and_on_finer_grids(name: str) 
                   f'plan guess {warm.T / crude.T - 1:+.1e}, N=800 {fine.T / crude.T - 1:+.1e},',
                   f'end {end_error(motion, target):.1e}, solve {crude.cpu_time:.2f} s CPU')
             assert abs(warm.T / crude.T - 1.0) < 1e-7
-            assert abs(fine.T / crude.T - 1.0) < 1e-5
+            assert -UNIFORM_ACCURACY < fine.T / crude.T - 1.0 < IPOPT_SLACK
             assert end_error(motion, target) < SELF_CONSISTENCY

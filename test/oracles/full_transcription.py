@@ -45,9 +45,11 @@ moves the nearest nodes onto those instants, estimated from the solution
 (:func:`junctions`), and solves again, twice by default: measured at
 com_offset 0 against the exact planner, the relative T error falls from
 at most 9.2e-6 (uniform, N = 400; 2.1e-6 at N = 800) to at most 3.5e-8
-(test/test_oracles_full.py). Without a guess a coarse grid
-(COARSE_INTERVALS) is solved first from :func:`crude_guess` and its
-solution starts the fine one.
+(test/test_oracles_full.py). Off balance fewer junctions are found (the
+optimal torques are less often at their limits on both sides of a step):
+there N = 400 and N = 800 differ by up to 1.1e-5, the finer always lower.
+Without a guess coarser grids (COARSE_INTERVALS) are solved first, from
+:func:`crude_guess`, and the last solution starts the fine one.
 
 All numbers are SI and in the paper's absolute angles; inside, the problem
 is solved in the dimensionless variables of (2.6) (time in units of
@@ -73,12 +75,18 @@ from twolink_reach_ros.core.params import ArmParameters
 #: The default number of intervals of the grid.
 DEFAULT_INTERVALS = 400
 
-#: The intervals of the first, coarse solve that a fine one starts from
-#: when no guess is given (the fine solve then needs few iterations).
-COARSE_INTERVALS = 50
+#: The grids solved first, each from the one before, when no guess is
+#: given and the grid is finer: a fine grid started from a much coarser
+#: one's solution (800 from 50) can take IPOPT thousands of iterations.
+COARSE_INTERVALS = (50, 400)
 
 #: How often :func:`transcribe` moves the nodes onto the switchings and solves again.
 DEFAULT_REFINE = 2
+
+#: IPOPT's iterations for each solve on a moved grid: that solve only improves
+#: on the last one (off balance some take IPOPT a thousand iterations, for a
+#: few 1e-7 in T); one that does not converge in these is dropped.
+REFINE_ITERATIONS = 200
 
 #: A change of a torque between neighbouring intervals, in units of its
 #: limit, beyond which it is a switching (:func:`switchings`); where the
@@ -93,9 +101,16 @@ SWITCH_JUMP = 0.1
 ACCEPTABLE_DUAL = 1e-8
 ACCEPTABLE_ITERATIONS = 10
 
-#: How near (relative) a torque is to its limit, a velocity to its limit
-#: and an acceleration to zero where they count as there (:func:`junctions`).
-ON_BOUND = 1e-6
+#: How near a torque is to its limit, and an interval's acceleration to
+#: zero, relative to the limit and to the largest acceleration, where
+#: :func:`junctions` takes them as there: IPOPT keeps a torque that binds
+#: weakly a few 1e-4 inside its limit, and a velocity on its limit's arc
+#: about 1e-7 (relative) below it, which leaves accelerations of 1e-5.
+ON_BOUND = 1e-3
+
+#: How near a velocity is to its limit, relative, where :func:`junctions`
+#: takes it as on the limit.
+ON_LIMIT = 1e-6
 
 #: IPOPT's tolerances of the constraints and of complementarity
 #: (``constr_viol_tol``, ``compl_inf_tol``): the barrier's slack on the many
@@ -151,7 +166,8 @@ class Transcription:
     ``solve_time``, ``cpu_time`` [s]: wall and process time of the whole
     call (the coarse solve and the build included); ``switchings``: each
     torque's switching instants [s] estimated from the grid
-    (:func:`switchings`).
+    (:func:`switchings`); ``refinements``: how often the nodes were moved
+    onto the junctions (the grid of ``times``).
     """
 
     T: float
@@ -165,6 +181,7 @@ class Transcription:
     solve_time: float
     cpu_time: float
     switchings: tuple[tuple[float, ...], tuple[float, ...]]
+    refinements: int
 
     @property
     def intervals(self) -> int:
@@ -414,7 +431,7 @@ def _solve(problem: _Problem, fractions: Array, guess: Guess) -> tuple[Transcrip
     result = Transcription(T=T, times=fractions * T, controls=controls, states=states,
                            midpoints=midpoints, status=status, success=status in SOLVED,
                            iterations=iterations, solve_time=0.0, cpu_time=0.0,
-                           switchings=((), ()))
+                           switchings=((), ()), refinements=0)
     return result, iterations
 
 
@@ -510,7 +527,7 @@ def junctions(result: Transcription, arm: ArmParameters, velocity_limits: bool =
         scale = float(np.abs(accelerations[:, j]).max())
         if scale == 0.0:
             continue
-        at_limit = np.abs(result.states[:, 2 + j]) >= speed[j] * bound
+        at_limit = np.abs(result.states[:, 2 + j]) >= speed[j] * (1.0 - ON_LIMIT)
         for step in _steps(accelerations[:, j] / scale, result.times, jump):
             # the arc's interval: zero acceleration, its nodes at the limit
             for value, k in ((step.left, step.before), (step.right, step.after)):
@@ -566,17 +583,18 @@ def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
     angles are the paper's absolute ones); ``com_offset`` d [m];
     ``start`` [rad], ``start_velocity`` [rad/s]; ``target`` [rad] to arrive at
     rest, or None for a stop (rest anywhere). ``velocity_limits`` False drops
-    (2.5). ``guess``: an initial guess; without one a COARSE_INTERVALS grid
-    is solved first from :func:`crude_guess` and its solution starts this
-    one. ``grid``: the node fractions of T (default ``intervals`` + 1
-    uniform ones; given, it sets N). ``refine``: how many times the grid's
+    (2.5). ``guess``: an initial guess; without one the coarser grids of
+    COARSE_INTERVALS are solved first, the first from :func:`crude_guess`,
+    and the last solution starts this one. ``grid``: the node fractions of
+    T (default ``intervals`` + 1 uniform ones; given, it sets N). ``refine``: how many times the grid's
     nodes are then moved onto the estimated switchings and junctions
     (:func:`junctions`, :func:`switching_grid`) and the problem solved
     again from the last solution: each time removes most of the grid's
-    error (module docstring). ``viscous_friction`` (b1, b2) [N m s/rad] at
-    the joints. Raises :class:`TranscriptionError` (with the result) when
-    IPOPT finds no solution, unless ``check`` is False; ValueError for bad
-    arguments.
+    error (module docstring); a pass that IPOPT does not finish in
+    REFINE_ITERATIONS iterations, or that does not lower T, is dropped.
+    ``viscous_friction`` (b1, b2) [N m s/rad] at the joints. Raises
+    :class:`TranscriptionError` (with the result) when IPOPT finds no
+    solution, unless ``check`` is False; ValueError for bad arguments.
     """
     wall, cpu = time.perf_counter(), time.process_time()
     start_pair = _pair('start', start)
@@ -599,11 +617,14 @@ def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
                        max_iterations)
     if guess is None:
         guess = crude_guess(arm, start_pair, velocity, goal)
-        if fractions.size - 1 > COARSE_INTERVALS:
-            coarse, _ = _solve(problem, np.linspace(0.0, 1.0, COARSE_INTERVALS + 1), guess)
+        for coarse_intervals in COARSE_INTERVALS:
+            if coarse_intervals >= fractions.size - 1:
+                break
+            coarse, _ = _solve(problem, np.linspace(0.0, 1.0, coarse_intervals + 1), guess)
             if coarse.success:
                 guess = coarse.as_guess()
     result, iterations = _solve(problem, fractions, guess)
+    refinements = 0
     for _ in range(refine):
         if not result.success:
             break
@@ -611,11 +632,15 @@ def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
         if moved.size == fractions.size and np.allclose(moved, fractions, rtol=0.0,
                                                         atol=1e-6 / moved.size):
             break                            # the nodes are on the junctions already
-        fractions = moved
-        result, more = _solve(problem, fractions, result.as_guess())
+        refined, more = _solve(dataclasses.replace(problem, max_iterations=REFINE_ITERATIONS),
+                               moved, result.as_guess())
         iterations += more
+        if not refined.success or refined.T > result.T:
+            break                            # an improvement step only: keep the last grid
+        fractions, result, refinements = moved, refined, refinements + 1
     result = dataclasses.replace(
         result, iterations=iterations, switchings=switchings(result, arm),
+        refinements=refinements,
         solve_time=time.perf_counter() - wall, cpu_time=time.process_time() - cpu)
     if check and not result.success:
         raise TranscriptionError(f'IPOPT: {result.status} after {iterations} iterations '
