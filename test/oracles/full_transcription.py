@@ -586,8 +586,9 @@ def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
     (2.5). ``guess``: an initial guess; without one the coarser grids of
     COARSE_INTERVALS are solved first, the first from :func:`crude_guess`,
     and the last solution starts this one. ``grid``: the node fractions of
-    T (default ``intervals`` + 1 uniform ones; given, it sets N). ``refine``: how many times the grid's
-    nodes are then moved onto the estimated switchings and junctions
+    T (default ``intervals`` + 1 uniform ones; given, it sets N).
+    ``refine``: how many times the grid's nodes are then moved onto the
+    estimated switchings and junctions
     (:func:`junctions`, :func:`switching_grid`) and the problem solved
     again from the last solution: each time removes most of the grid's
     error (module docstring); a pass that IPOPT does not finish in
