@@ -22,7 +22,7 @@ uniform grid is at most 9.2e-6 at N = 400 and 2.1e-6 at N = 800; with the
 nodes moved onto the switchings and junctions twice (the default) at most
 3.5e-8 at N = 400, most cases 1e-10. Off balance (com_offset = +-0.6
 sqrt(I2 / m2), 24 cases on four arms) the crude guess and the balanced plan
-as guess give one T (to 1e-11), N = 800 is up to 1.1e-5 below N = 400, and
+as guess give one T (to 1e-11), N = 800 differs from N = 400 by up to 1.1e-5, and
 the grid's torques integrated end within 5e-9 of the target at rest.
 """
 
@@ -318,8 +318,8 @@ def plan_guess(arm: ArmParameters, w: tuple[float, float],
 @pytest.mark.slow
 @pytest.mark.parametrize('name', sorted(ARMS) + ['heavy'])
 def test_transcription_off_balance_from_any_guess_and_on_finer_grids(name: str) -> None:
-    # crude guess and the balanced plan as guess find one optimum; N = 800 is at most the
-    # grid's error below N = 400 (measured 1.1e-5)
+    # crude guess and the balanced plan as guess find one optimum; N = 800 differs from N = 400
+    # by the grid's error (measured 1.1e-5, mostly lower; above where N = 400 was refined)
     arm = HEAVY if name == 'heavy' else ARMS[name]
     for target, velocity in SLOW_TARGETS[::2] + SLOW_TARGETS[3:4]:
         w = scaled(arm, velocity)
@@ -332,5 +332,5 @@ def test_transcription_off_balance_from_any_guess_and_on_finer_grids(name: str) 
                   f'plan guess {warm.T / crude.T - 1:+.1e}, N=800 {fine.T / crude.T - 1:+.1e},',
                   f'end {end_error(motion, target):.1e}, solve {crude.cpu_time:.2f} s CPU')
             assert abs(warm.T / crude.T - 1.0) < 1e-7
-            assert -UNIFORM_ACCURACY < fine.T / crude.T - 1.0 < IPOPT_SLACK
+            assert abs(fine.T / crude.T - 1.0) < UNIFORM_ACCURACY
             assert end_error(motion, target) < SELF_CONSISTENCY

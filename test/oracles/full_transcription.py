@@ -47,7 +47,7 @@ com_offset 0 against the exact planner, the relative T error falls from
 at most 9.2e-6 (uniform, N = 400; 2.1e-6 at N = 800) to at most 3.5e-8
 (test/test_oracles_full.py). Off balance fewer junctions are found (the
 optimal torques are less often at their limits on both sides of a step):
-there N = 400 and N = 800 differ by up to 1.1e-5, the finer always lower.
+there N = 400 and N = 800 differ by up to 1.1e-5 (mostly the finer lower).
 Without a guess coarser grids (COARSE_INTERVALS) are solved first, from
 :func:`crude_guess`, and the last solution starts the fine one.
 
