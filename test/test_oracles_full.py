@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from oracles.full_integration import end_error, integrate, piecewise_constant, PinocchioArm
 from oracles.full_transcription import (Guess, lagrangian_dynamics, transcribe,
                                         TranscriptionError)
+from oracles.unconstrained import minimum_time_unconstrained
 from parameter_sets import HEAVY, WEAK_DRIVE1
 import pytest
 
@@ -42,7 +43,6 @@ import twolink_reach_ros as tr
 from twolink_reach_ros.core import dynamics
 from twolink_reach_ros.core.dynamics import ArmState
 from twolink_reach_ros.core.motion import Motion
-from twolink_reach_ros.core.moving_start import minimum_time_unconstrained
 from twolink_reach_ros.core.params import ArmParameters, load_parameters
 from twolink_reach_ros.core.plant import integrate as rk4_integrate, PlantModel
 

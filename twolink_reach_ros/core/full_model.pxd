@@ -128,16 +128,12 @@ cdef class Flow:
 
     @cython.locals(y=cython.p_double, ynew=cython.p_double, stages=cython.p_double,
                    tol=cython.double, t=cython.double, steps=cython.int, last=cython.bint,
-                   err5=cython.double, err3=cython.double, j=cython.int, e5=cython.double,
-                   e3=cython.double, s=cython.int, new=cython.double, scale=cython.double,
-                   err=cython.double, idx=cython.int, factor=cython.double,
+                   j=cython.int, err=cython.double, idx=cython.int, factor=cython.double,
                    h_new=cython.double)
     cdef double _integrate_arc(self, int i, double tau, int ny, double h, bint record)
 
-    @cython.locals(y=cython.p_double, stages=cython.p_double, tol=cython.double, t=cython.double,
-                   lo=cython.int, hi=cython.int, k=cython.int, last=cython.bint,
-                   err5=cython.double, err3=cython.double, j=cython.int, e5=cython.double,
-                   e3=cython.double, s=cython.int, scale=cython.double, err=cython.double,
+    @cython.locals(y=cython.p_double, stages=cython.p_double, t=cython.double, lo=cython.int,
+                   hi=cython.int, k=cython.int, last=cython.bint, j=cython.int, err=cython.double,
                    idx=cython.int)
     cdef double _integrate_frozen(self, int i, double tau, int ny, double h, bint record)
 
@@ -164,8 +160,7 @@ cdef class Flow:
     @cython.locals(lo=cython.int, hi=cython.int, mid=cython.int)
     cdef int _arc_of(self, int idx)
 
-    @cython.locals(out=cython.p_double, x=cython.double, dense=cython.p_double, j=cython.int,
-                   acc=cython.double)
+    @cython.locals(out=cython.p_double, x=cython.double, dense=cython.p_double, j=cython.int)
     cpdef void dense_at(self, int idx, double t, int ny)
 
 
@@ -366,7 +361,7 @@ cdef class Planner:
     cdef void _clamp(self)
 
     @cython.locals(nt=cython.int, ne=cython.int, r=cython.int, c=cython.int, acc=cython.double,
-                   col=cython.int, i=cython.int)
+                   col=cython.int)
     cdef bint _correct(self)
 
 
