@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>twolink_reach_ros</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Time-optimal relay (bang-bang) control of a planar two-link arm with a statically
     balanced second link: reachable-domain verdicts under angular-velocity limits,

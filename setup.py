@@ -69,7 +69,7 @@ def kernel_modules():
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(exclude=['test']),
     # the API's type hints (PEP 561); the kernels' C types: an installed kernel is checked
     # against its .py and .pxd

@@ -20,3 +20,8 @@ def test_setup_py_reads_without_a_warning():
     name, version = done.stdout.split()
     package = ElementTree.parse(ROOT / 'package.xml').getroot()
     assert (name, version) == (package.findtext('name'), package.findtext('version'))
+    # the version the package itself reports, and the newest of the CHANGELOG
+    init = (ROOT / 'twolink_reach_ros' / '__init__.py').read_text(encoding='utf-8')
+    assert f"__version__ = '{version}'" in init
+    changelog = (ROOT / 'CHANGELOG.md').read_text(encoding='utf-8')
+    assert changelog.split('\n## [', 1)[1].startswith(f'{version}]')

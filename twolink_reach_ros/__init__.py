@@ -27,7 +27,7 @@ if TYPE_CHECKING:                                  # what type checkers see
     from twolink_reach_ros.core.api import Arm, Motion, Plan, plan, stop  # noqa: F401
 
 __all__ = ['Arm', 'Motion', 'Plan', 'plan', 'stop']
-__version__ = '0.1.0'
+__version__ = '0.2.0'
 
 
 def __getattr__(name):
