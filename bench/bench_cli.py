@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 from twolink_reach_ros.apps.batch_run import usable_cpus  # noqa: E402
 from twolink_reach_ros.core.batch import ARC, planner_times  # noqa: E402
 from twolink_reach_ros.core.domain import batch_verdict, boundary  # noqa: E402
-from twolink_reach_ros.core.params import ArmParameters, load_parameters  # noqa: E402
+from twolink_reach_ros.core.params import Arm, load_parameters  # noqa: E402
 
 EXE = Path(sys.executable).with_name('twolink_reach')
 
@@ -47,7 +47,7 @@ def write_rows(path, targets):
                    delimiter=',', fmt='%.17g')
 
 
-def shares(parameters: ArmParameters, targets: npt.NDArray[np.float64]
+def shares(parameters: Arm, targets: npt.NDArray[np.float64]
            ) -> tuple[float, float, float]:
     """Return the shares of rows outside R(M*), needing T_v, and on an arc."""
     x, y = targets[:, 0], targets[:, 1]

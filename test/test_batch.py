@@ -22,16 +22,16 @@ from twolink_reach_ros.core import minimum_time
 from twolink_reach_ros.core.batch import (ARC, attainable_boundary, CRITICAL_NAMES, PHI1,
                                           planner_times, time_ratio_grid)
 from twolink_reach_ros.core.domain import batch_verdict, boundary, verdict
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import REGION_NAMES
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: Beyond test/parameter_sets.py: M < 1 with arcs in the reachable set (between the
 #: phi2 and phi1 faces), and M = 1 exactly, where the family switches form.
-EXTRA = {'weak_drive1_arcs': ArmParameters.from_dimensionless(I1=1.0, I2=1.0, M=0.4, a1=0.3,
-                                                              a2=3.0),
-         'equal_drives': ArmParameters.from_dimensionless(I1=0.7, I2=1.3, M=1.0, a1=0.8,
-                                                          a2=1.1)}
+EXTRA = {'weak_drive1_arcs': Arm.from_dimensionless(I1=1.0, I2=1.0, M=0.4, a1=0.3,
+                                                    a2=3.0),
+         'equal_drives': Arm.from_dimensionless(I1=0.7, I2=1.3, M=1.0, a1=0.8,
+                                                a2=1.1)}
 SETS = {**ALL, **EXTRA}
 
 

@@ -16,7 +16,7 @@ import pytest
 
 from twolink_reach_ros.core.domain import (batch_verdict, boundary, paper_points, phi0_endpoints,
                                            REGION_NAMES, verdict)
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 
 
 @pytest.mark.parametrize('name', sorted(CLOSED_FORM))
@@ -187,9 +187,9 @@ def test_closed_forms_refuse_weak_drive1():
 
 def test_velocity_scaling_is_consistent():
     # same dimensionless arm, different physical units: the same verdicts
-    other = ArmParameters.from_dimensionless(CASE_B.I1, CASE_B.I2, CASE_B.M, CASE_B.a1,
-                                             CASE_B.a2, link_length=2.0, link2_mass=0.3,
-                                             max_torque2=40.0)
+    other = Arm.from_dimensionless(CASE_B.I1, CASE_B.I2, CASE_B.M, CASE_B.a1,
+                                   CASE_B.a2, link_length=2.0, link2_mass=0.3,
+                                   max_torque2=40.0)
     x, y = random_targets(CASE_B, 10_000, seed=2)
     np.testing.assert_array_equal(batch_verdict(CASE_B, x, y).reachable,
                                   batch_verdict(other, x, y).reachable)

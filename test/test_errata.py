@@ -13,7 +13,7 @@ from parameter_sets import CASE_A, CASE_B, random_targets, WEAK_DRIVE1
 import pytest
 
 from twolink_reach_ros.core.domain import batch_verdict, paper_points, phi0_endpoints, verdict
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import plan_relay
 
 
@@ -81,7 +81,7 @@ def test_c4_case_b_satisfies_4_7():
 def test_n1_each_half_line_has_its_own_first_limit():
     # a1 J / (M + 1) < a2 I2 < a1 J / (M - 1): (4.7) holds, yet on Phi0^(0,1)
     # link 1 reaches a1 first, so the segments end at C and B.
-    p = ArmParameters.from_dimensionless(1 / 3, 1 / 3, 2.0, 1.0, 2.0)
+    p = Arm.from_dimensionless(1 / 3, 1 / 3, 2.0, 1.0, 2.0)
     assert p.a1 * p.J / (p.M + 1) < p.a2 * p.I2 < p.a1 * p.J / (p.M - 1)
     ends = phi0_endpoints(p)
     assert ends[(0, 0)][0] == 'C' and ends[(0, 1)][0] == 'B'

@@ -45,7 +45,7 @@ from test_velocity_limited import CASES
 from twolink_reach_ros.core import arcs, faces, minimum_time, paths, tolerances
 from twolink_reach_ros.core.moving_start import (_dimensionless, check_start_velocity,
                                                  plan_from_state, plan_stop, StartVelocityError)
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
@@ -395,7 +395,7 @@ def test_other_parameters():
     rng = np.random.default_rng(800)
     for dims in ((1.0, 1.0, 1.0 + 1e-6, 0.5, 0.5), (1.0, 1.0, 1.0 - 1e-6, 0.5, 0.5),
                  (0.05, 5.0, 20.0, 2.0, 0.05), (5.0, 0.05, 0.05, 0.05, 3.0)):
-        p = ArmParameters.from_dimensionless(*dims)
+        p = Arm.from_dimensionless(*dims)
         for case in states(p, 60, seed=int(rng.integers(1000))):
             plan = plan_from_state(p, *case)
             check_exact(p, case, plan)

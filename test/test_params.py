@@ -7,7 +7,7 @@ from parameter_sets import CASE_A, CASE_B, SQRT_01
 import pytest
 
 from twolink_reach_ros.core.conventions import from_paper
-from twolink_reach_ros.core.params import (ArmParameters, load_parameters, ParameterError,
+from twolink_reach_ros.core.params import (Arm, load_parameters, ParameterError,
                                            PARAMETERS, read_parameter_file)
 
 GOOD = CASE_A.as_dict()
@@ -23,8 +23,8 @@ def test_paper_parameters_give_the_dimensionless_values_4_32():
 
 
 def test_scaling_round_trip():
-    p = ArmParameters.from_dimensionless(0.25, 0.6, 1.7, 2.0, 3.0, link_length=0.8,
-                                         link2_mass=4.0, max_torque2=7.0)
+    p = Arm.from_dimensionless(0.25, 0.6, 1.7, 2.0, 3.0, link_length=0.8,
+                               link2_mass=4.0, max_torque2=7.0)
     assert (p.I1, p.I2, p.M, p.a1, p.a2) == pytest.approx((0.25, 0.6, 1.7, 2.0, 3.0))
     for value in (0.0, 1.5, -2.0):
         assert p.time_to_seconds(p.time_to_dimensionless(value)) == pytest.approx(value)
@@ -40,14 +40,14 @@ def test_scaling_round_trip():
 def test_every_parameter_must_be_finite_and_positive(name, value):
     values = dict(GOOD, **{name: value})
     with pytest.raises(ParameterError, match=name):
-        ArmParameters(**values)
+        Arm(**values)
 
 
 def test_missing_and_unknown_parameters_are_named():
     values = dict(GOOD)
     del values['inertia2']
     with pytest.raises(ParameterError, match='inertia2'):
-        ArmParameters.from_mapping(values)
+        Arm.from_mapping(values)
     with pytest.raises(ParameterError, match='colour'):
         CASE_A.replace(colour=1.0)
 
@@ -55,7 +55,7 @@ def test_missing_and_unknown_parameters_are_named():
 def test_parameters_are_immutable_values():
     with pytest.raises(AttributeError):
         CASE_A.link_length = 2.0
-    assert CASE_A == ArmParameters(**GOOD) and hash(CASE_A) == hash(ArmParameters(**GOOD))
+    assert CASE_A == Arm(**GOOD) and hash(CASE_A) == hash(Arm(**GOOD))
 
 
 def test_ros_parameter_files(tmp_path):
@@ -139,7 +139,7 @@ def test_a_parameter_file_s_joint_convention_is_honoured(tmp_path, capsys):
     with pytest.raises(ParameterError, match='joint2_angle must be one of'):
         load_parameters(path)
     # the keyword form is the paper's, and equality is the arm's, however it is written
-    assert ArmParameters(**GOOD).joint2_angle == 'absolute' and relative == absolute
+    assert Arm(**GOOD).joint2_angle == 'absolute' and relative == absolute
 
 
 # -- keys that no node reads --------------------------------------------------

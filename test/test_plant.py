@@ -438,7 +438,7 @@ def test_urdf_joint_names_and_plant_parameters():
         urdf_text(HEAVY, joint_names=('a', 'b"c'))
     with pytest.raises(ValueError, match='plant.parameters'):
         urdf_text(CASE_A, model)
-    with pytest.raises(TypeError, match='ArmParameters'):
+    with pytest.raises(TypeError, match='Arm'):
         urdf_text(model)
 
 
@@ -481,7 +481,7 @@ def test_a_centre_of_mass_too_far_from_joint2_is_refused():
 
 def test_other_invalid_arguments_are_refused_clearly():
     model = PlantModel(CASE_A)
-    with pytest.raises(TypeError, match='ArmParameters'):
+    with pytest.raises(TypeError, match='Arm'):
         PlantModel(CASE_A.as_dict())
     with pytest.raises(dataclasses.FrozenInstanceError):
         model.com_offset = 0.1

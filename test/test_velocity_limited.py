@@ -17,7 +17,7 @@ import pytest
 from scipy.optimize import brentq
 
 from twolink_reach_ros.core.domain import batch_verdict
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 CASES = {
@@ -26,7 +26,7 @@ CASES = {
     'M<1': CASE_A.replace(max_torque1=0.8),
     'M<1,B': CASE_B.replace(max_torque1=0.5),
     'M=1': CASE_B.replace(max_torque1=1.0),
-    'odd': ArmParameters.from_dimensionless(0.1, 2.0, 5.0, 0.3, 0.2),
+    'odd': Arm.from_dimensionless(0.1, 2.0, 5.0, 0.3, 0.2),
 }
 REL = 1e-9
 

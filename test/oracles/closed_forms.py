@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.domain import phi0_endpoints
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 
 #: Relative slack on the velocity limits (boundary points count in), as the package's.
 VELOCITY_TOLERANCE = tolerances.VELOCITY
@@ -27,7 +27,7 @@ def _leq(a: Any, b: Any) -> Any:
     return a <= b + VELOCITY_TOLERANCE * (np.abs(a) + np.abs(b))
 
 
-def closed_form_verdict(parameters: ArmParameters, target1: npt.ArrayLike,
+def closed_form_verdict(parameters: Arm, target1: npt.ArrayLike,
                         target2: npt.ArrayLike, start1: npt.ArrayLike = 0.0,
                         start2: npt.ArrayLike = 0.0) -> tuple[Any, Any, Any, Any]:
     """

@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.domain import BatchVerdict
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 
 
 def relay_peaks(J: float, I2: float, M: float, d1: Any, d2: Any) -> tuple[Any, Any, Any, Any]:
@@ -60,7 +60,7 @@ def relay_peaks(J: float, I2: float, M: float, d1: Any, d2: Any) -> tuple[Any, A
     return peak1, peak2, t0, psi_critical
 
 
-def peak_verdict(parameters: ArmParameters, target1: npt.ArrayLike, target2: npt.ArrayLike,
+def peak_verdict(parameters: Arm, target1: npt.ArrayLike, target2: npt.ArrayLike,
                  start1: npt.ArrayLike = 0.0, start2: npt.ArrayLike = 0.0) -> BatchVerdict:
     """
     Return the verdicts of arrays of targets (rad) from the closed-form peaks (relay_peaks).

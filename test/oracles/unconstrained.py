@@ -11,11 +11,11 @@ number with this function and both against the linear program
 
 from twolink_reach_ros.core.minimum_time import double_integrator_time
 from twolink_reach_ros.core.moving_start import _dimensionless, check_start_velocity
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import check_configuration
 
 
-def minimum_time_unconstrained(parameters: ArmParameters, start: tuple[float, float],
+def minimum_time_unconstrained(parameters: Arm, start: tuple[float, float],
                                start_velocity: tuple[float, float],
                                target: tuple[float, float]) -> float:
     """

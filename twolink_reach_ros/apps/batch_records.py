@@ -23,7 +23,7 @@ from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.batch import planner_times
 from twolink_reach_ros.core.domain import batch_verdict, BatchVerdict, LIMIT_NAMES, verdict
 from twolink_reach_ros.core.moving_start import check_start_velocity
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.planner import plan_goal
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import MAX_ANGLE, REGION_NAMES, TargetError
@@ -137,7 +137,7 @@ def _moving_record(parameters, row, convention, gamma):
     return answer.record().to_dict()
 
 
-def json_records(parameters: ArmParameters, rows: Rows, gamma: int = 0,
+def json_records(parameters: Arm, rows: Rows, gamma: int = 0,
                  convention: str = 'absolute') -> Iterator[tuple[int, dict[str, Any] | None]]:
     """
     Yield (row, values) for every row of a chunk, in order (values None: an error).
@@ -226,7 +226,7 @@ def _csv_moving(parameters, rows, moving, convention, gamma):
     return lines
 
 
-def csv_lines(parameters: ArmParameters, rows: Rows, gamma: int = 0,
+def csv_lines(parameters: Arm, rows: Rows, gamma: int = 0,
               convention: str = 'absolute') -> list[str]:
     """Return the CSV lines of a chunk (CSV_COLUMNS, no header)."""
     good, moving = _row_errors(parameters, rows, convention)

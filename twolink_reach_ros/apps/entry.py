@@ -9,14 +9,10 @@ back when it was inherited as ignored (as rclpy does for its nodes:
 docs/command-line.md, Ctrl-C), before the rest is loaded.
 """
 
-import os
 import signal
 import sys
 
-
-def _exit_interrupted(signum: int, frame: object) -> None:
-    """End the process at once with 130: nothing is done yet that needs an ending."""
-    os._exit(128 + signal.SIGINT)
+from twolink_reach_ros.apps.ctrl_c import exit_interrupted
 
 
 def main(argv: 'list[str] | None' = None) -> int:
@@ -26,7 +22,7 @@ def main(argv: 'list[str] | None' = None) -> int:
     if not ignored:
         # while the modules load, a KeyboardInterrupt raised inside an extension's own
         # import (numpy's) comes out as an ImportError: end at once instead
-        signal.signal(signal.SIGINT, _exit_interrupted)
+        signal.signal(signal.SIGINT, exit_interrupted)
     try:
         from twolink_reach_ros.apps.cli import main as command_line
         if not ignored:

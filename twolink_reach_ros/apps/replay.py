@@ -248,10 +248,6 @@ def summarize(path: Union[str, Path], tolerance: float = VELOCITY_TOLERANCE) -> 
     return RunSummary.of(read_run(path), str(path), tolerance)
 
 
-#: The summary (the name the README used).
-summary = summarize
-
-
 def _fmt(values, unit=''):
     if values is None:
         return 'n/a'

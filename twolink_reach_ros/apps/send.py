@@ -37,6 +37,7 @@ import sys
 from types import FrameType
 from typing import NoReturn, Optional, TYPE_CHECKING
 
+from twolink_reach_ros.apps.ctrl_c import exit_interrupted
 from twolink_reach_ros.core.params import ParameterError, read_parameter_file
 
 if TYPE_CHECKING:
@@ -116,6 +117,9 @@ def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     ros_args = list(args.ros_args)
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         parser.error('--timeout must be positive and finite')
+    # while numpy and rclpy load, a KeyboardInterrupt raised inside an extension's import
+    # comes out as an ImportError: nothing is started yet, so a SIGINT ends the process now
+    signal.signal(signal.SIGINT, exit_interrupted)
     from twolink_reach_ros.core.relay import check_configuration, TargetError
     try:
         check_configuration('target', args.target)      # the one check of plan, at once
@@ -123,9 +127,9 @@ def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except (TargetError, ParameterError, OSError, ValueError) as error:
         print(f'twolink_reach: {error}', file=sys.stderr)
         return 2
-    interrupts = Interrupts()
     from twolink_reach_ros.ros.client import ClientError, ReachClient
     from rclpy.signals import SignalHandlerOptions
+    interrupts = Interrupts()
     client = None
     try:
         # rclpy's own handlers would shut the context down under the client (and,

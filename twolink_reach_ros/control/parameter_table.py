@@ -18,7 +18,7 @@ import math
 from typing import Iterator, Sequence
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
-from twolink_reach_ros.core.params import (ArmParameters, check_known, ParameterError,
+from twolink_reach_ros.core.params import (Arm, check_known, ParameterError,
                                            PARAMETERS, read_parameter_file)
 import yaml
 
@@ -212,7 +212,7 @@ class Table:
 
     :meth:`validate` turns a complete mapping of values into the node's
     settings: a frozen dataclass with one attribute per entry, plus ``arm``
-    (the validated :class:`params.ArmParameters`) when the table holds the
+    (the validated :class:`params.Arm`) when the table holds the
     arm's entries. ``combine``, when given, checks the settings as a whole
     (a relation between parameters) and raises ParameterError.
     """
@@ -262,7 +262,7 @@ class Table:
         for item in self.entries:
             checked[item.name] = item.check(values.get(item.name, item.default))
         if self.has_arm:
-            checked['arm'] = ArmParameters.from_mapping(checked)
+            checked['arm'] = Arm.from_mapping(checked)
         settings = self.settings_class(**checked)
         if self.combine is not None:
             self.combine(settings)

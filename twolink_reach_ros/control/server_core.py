@@ -47,7 +47,7 @@ from twolink_reach_ros.control.server_state import (Action, Active, error_verdic
 from twolink_reach_ros.control.stream import Streams
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.motion import Motion
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.planner import GoalPlan, plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
@@ -87,9 +87,9 @@ class ServerCore:
         return str(self.settings.joint2_angle)
 
     @property
-    def planning_arm(self) -> ArmParameters:
+    def planning_arm(self) -> Arm:
         """Return the arm the planner uses: the torque limits reduced by ``torque_margin``."""
-        arm: ArmParameters = self.settings.arm
+        arm: Arm = self.settings.arm
         margin = getattr(self.settings, 'torque_margin', 0.0)
         if not margin:
             return arm

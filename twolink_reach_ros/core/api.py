@@ -29,17 +29,13 @@ from typing import Optional, Sequence, Tuple, TYPE_CHECKING, Union
 
 from twolink_reach_ros.core.conventions import from_paper
 from twolink_reach_ros.core.motion import Motion
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.planner import GoalPlan, plan_goal, plan_stop_answer, StopAnswer
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.sampling import joint_trajectory
 
 if TYPE_CHECKING:                       # the message type, for the annotation only
     from trajectory_msgs.msg import JointTrajectory
-
-#: An arm: its eight physical parameters and how joint 2 is measured
-#: (:class:`params.ArmParameters`; ``Arm.from_file(path)`` or ``Arm(**keywords)``).
-Arm = ArmParameters
 
 Pair = Tuple[float, float]
 
@@ -147,13 +143,13 @@ def in_joint_angles(motion: Motion, convention: str) -> Motion:
                   positions=convert(motion.positions), velocities=convert(motion.velocities))
 
 
-def _answer(answer: Union[GoalPlan, StopAnswer], arm: ArmParameters) -> Plan:
+def _answer(answer: Union[GoalPlan, StopAnswer], arm: Arm) -> Plan:
     convention = arm.joint2_angle
     return Plan(record=answer.record(), motion=in_joint_angles(answer.motion, convention),
                 joint2_angle=convention, answer=answer)
 
 
-def plan(arm: ArmParameters, target: Sequence[float], *, start: Sequence[float] = (0.0, 0.0),
+def plan(arm: Arm, target: Sequence[float], *, start: Sequence[float] = (0.0, 0.0),
          start_velocity: Sequence[float] = (0.0, 0.0), gamma: int = 0) -> Plan:
     """
     Plan the minimum-time motion of ``arm`` to ``target`` (rad), to arrive at rest.
@@ -170,7 +166,7 @@ def plan(arm: ArmParameters, target: Sequence[float], *, start: Sequence[float] 
     return _answer(answer, arm)
 
 
-def stop(arm: ArmParameters, start: Sequence[float], start_velocity: Sequence[float]) -> Plan:
+def stop(arm: Arm, start: Sequence[float], start_velocity: Sequence[float]) -> Plan:
     """
     Plan the minimum-time stop of ``arm`` moving at ``start_velocity`` (rad/s) from ``start``.
 

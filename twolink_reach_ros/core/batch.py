@@ -29,7 +29,7 @@ from twolink_reach_ros.core.relay import decoupled_squares
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 if TYPE_CHECKING:
-    from twolink_reach_ros.core.params import ArmParameters
+    from twolink_reach_ros.core.params import Arm
 
 #: Codes of ``VelocityLimitedTimes.critical``: what limits the time of each row.
 CRITICAL_NAMES = ('psi', 'phi2', 'phi1', 'arc')
@@ -55,7 +55,7 @@ class VelocityLimitedTimes:
     critical: npt.NDArray[np.int8]
 
 
-def planner_times(parameters: ArmParameters, start1: npt.ArrayLike, start2: npt.ArrayLike,
+def planner_times(parameters: Arm, start1: npt.ArrayLike, start2: npt.ArrayLike,
                   target1: npt.ArrayLike, target2: npt.ArrayLike) -> VelocityLimitedTimes:
     """
     T_v for arrays of starts and targets at rest (rad, finite), as the planner gives it.
@@ -102,7 +102,7 @@ def planner_times(parameters: ArmParameters, start1: npt.ArrayLike, start2: npt.
 # ---------------------------------------------------------------------------
 # The maps of the domain pictures.
 
-def attainable_boundary(parameters: ArmParameters, count: int = 144, iterations: int = 40
+def attainable_boundary(parameters: Arm, count: int = 144, iterations: int = 40
                         ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """
     Boundary of the set where T* is attainable within the velocity limits (rad).
@@ -137,7 +137,7 @@ def attainable_boundary(parameters: ArmParameters, count: int = 144, iterations:
     return angles, low[:, None] * direction
 
 
-def time_ratio_grid(parameters: ArmParameters, xs: npt.ArrayLike, ys: npt.ArrayLike
+def time_ratio_grid(parameters: Arm, xs: npt.ArrayLike, ys: npt.ArrayLike
                     ) -> npt.NDArray[np.float64]:
     """T_v / T* on the grid ``xs`` x ``ys`` of displacements (rad); 1 at the origin."""
     x, y = np.meshgrid(np.asarray(xs, dtype=float), np.asarray(ys, dtype=float))

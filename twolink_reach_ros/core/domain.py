@@ -29,7 +29,7 @@ from twolink_reach_ros.core.relay import plan_relay, relay_table, RelayPlan
 from twolink_reach_ros.core.relay import REGION_NAMES  # noqa: F401 - re-exported
 
 if TYPE_CHECKING:
-    from twolink_reach_ros.core.params import ArmParameters
+    from twolink_reach_ros.core.params import Arm
 
 #: A peak within this relative slack of its limit counts as within it (tolerances.VELOCITY).
 _SLACK = 1.0 + tolerances.VELOCITY
@@ -66,7 +66,7 @@ class Verdict:
                 f'violated={self.violated!r}, plan={self.plan!r})')
 
 
-def verdict(parameters: ArmParameters, start: Any, target: Any, gamma: int = 0) -> Verdict:
+def verdict(parameters: Arm, start: Any, target: Any, gamma: int = 0) -> Verdict:
     """
     Decide whether ``target`` is in R(M*) from ``start`` (rad, at rest), exactly.
 
@@ -115,7 +115,7 @@ class BatchVerdict:
     peak_velocity2: npt.NDArray[np.float64]
 
 
-def batch_verdict(parameters: ArmParameters, target1: npt.ArrayLike, target2: npt.ArrayLike,
+def batch_verdict(parameters: Arm, target1: npt.ArrayLike, target2: npt.ArrayLike,
                   start1: npt.ArrayLike = 0.0, start2: npt.ArrayLike = 0.0,
                   gamma: int = 0) -> BatchVerdict:
     """
@@ -139,7 +139,7 @@ def batch_verdict(parameters: ArmParameters, target1: npt.ArrayLike, target2: np
 # ---------------------------------------------------------------------------
 # The paper's closed forms: where R(M*) ends on the half-lines Phi0.
 
-def phi0_endpoints(parameters: ArmParameters
+def phi0_endpoints(parameters: Arm
                    ) -> dict[tuple[int, int], tuple[str, tuple[float, float]]]:
     """
     Endpoints of R0 on the half-lines Phi0^(0,0) and Phi0^(0,1) (rad).
@@ -159,7 +159,7 @@ def phi0_endpoints(parameters: ArmParameters
     return {(0, 0): (first, points[first]), (0, 1): (second, points[second])}
 
 
-def paper_points(parameters: ArmParameters) -> dict[str, tuple[float, float]]:
+def paper_points(parameters: Arm) -> dict[str, tuple[float, float]]:
     """Return the points A, B (4.6) and C, D (4.8 as corrected: paper-notes C3), in rad."""
     J, I2, M, a1, a2 = (parameters.J, parameters.I2, parameters.M,
                         parameters.a1, parameters.a2)
@@ -174,7 +174,7 @@ def paper_points(parameters: ArmParameters) -> dict[str, tuple[float, float]]:
 # ---------------------------------------------------------------------------
 # The boundary of R(M*) in polar form.
 
-def boundary(parameters: ArmParameters, count: int = 2048
+def boundary(parameters: Arm, count: int = 2048
              ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
                         npt.NDArray[np.int64], npt.NDArray[np.int8]]:
     """

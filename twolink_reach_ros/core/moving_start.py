@@ -73,16 +73,12 @@ def _dimensionless(parameters, start, start_velocity, target):
 # Public plans
 
 
-#: The plans of this module (one class for every minimum-time plan, motion.py).
-MovingStartPlan = TimeOptimalPlan
-
-
 def plan_from_state(parameters, start, start_velocity, target):
     """
     Plan the minimum-time motion from ``start`` moving at ``start_velocity`` to ``target``.
 
     Angles in rad, velocities in rad/s (paper's phi); the target is reached
-    at rest. Returns a :class:`MovingStartPlan`; both torque limits (2.4)
+    at rest. Returns a :class:`TimeOptimalPlan`; both torque limits (2.4)
     and both velocity limits (2.5) hold at every instant. The start velocity
     is checked by :func:`check_start_velocity`.
     """

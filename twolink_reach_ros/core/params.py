@@ -61,7 +61,7 @@ def check_positive(name, value):
 
 
 @dataclass(frozen=True)
-class ArmParameters:
+class Arm:
     """
     The eight physical parameters, validated, with their dimensionless form.
 
@@ -138,7 +138,7 @@ class ArmParameters:
 
     @classmethod
     def from_file(cls, path: 'str | os.PathLike', node_name: 'str | None' = None
-                  ) -> 'ArmParameters':
+                  ) -> 'Arm':
         """Read the arm of a ROS 2 parameter file, its joint2_angle included (load_parameters)."""
         return load_parameters(path, node_name)
 
@@ -367,7 +367,7 @@ def load_parameters(path, node_name=None):
     """
     values = read_parameter_file(path, node_name)
     try:
-        arm = ArmParameters.from_mapping(values)
+        arm = Arm.from_mapping(values)
         return replace(arm, joint2_angle=values.get('joint2_angle', CONVENTIONS[0]))
     except ParameterError as error:
         raise ParameterError(f'{path}: {error}') from None

@@ -37,10 +37,10 @@ class GoalPlan:
 
     ``verdict``: the :class:`domain.Verdict` of the paper's relay (None from
     a moving start); ``velocity_limited``: the
-    :class:`velocity_limited.VelocityLimitedPlan` (planned when first asked
+    :class:`motion.TimeOptimalPlan` (planned when first asked
     for: inside R(M*) the relay is already time-optimal within the limits,
     T_v = T*, and the record needs no more; None from a moving start);
-    ``moving_start``: the :class:`moving_start.MovingStartPlan` from a moving
+    ``moving_start``: the :class:`motion.TimeOptimalPlan` from a moving
     start (else None); ``plan``: 'relay' in R(M*), else 'velocity_limited'
     (the controls that reach the target in ``time_optimal_T`` within every
     limit), 'moving_start' from a moving start; ``execute``: whether the plan
@@ -78,7 +78,7 @@ class GoalPlan:
 
     @property
     def chosen(self):
-        """Return the plan of ``plan``: RelayPlan, VelocityLimitedPlan or MovingStartPlan."""
+        """Return the plan of ``plan``: RelayPlan or TimeOptimalPlan."""
         if self.plan == 'moving_start':
             return self.moving_start
         return self.verdict.plan if self.plan == 'relay' else self.velocity_limited
@@ -95,7 +95,7 @@ class GoalPlan:
 
     @property
     def parameters(self):
-        """Return the arm this goal was planned for (params.ArmParameters)."""
+        """Return the arm this goal was planned for (params.Arm)."""
         return (self.verdict.plan if self.verdict is not None else self.moving_start).parameters
 
     def record(self, convention=None, **fields):
@@ -239,7 +239,7 @@ def plan_stop_answer(parameters, start, start_velocity):
     """
     Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s).
 
-    Both in the arm's ``joint2_angle`` (params.ArmParameters).
+    Both in the arm's ``joint2_angle`` (params.Arm).
     """
     given = None
     if parameters.joint2_angle != 'absolute':       # joint angles -> the paper's phi
@@ -254,7 +254,7 @@ def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limit
     Plan one goal (rad) to the target at rest; return a GoalPlan.
 
     ``start``, ``target`` and ``start_velocity`` (rad/s) are in the arm's
-    ``joint2_angle`` (params.ArmParameters: the paper's absolute phi unless
+    ``joint2_angle`` (params.Arm: the paper's absolute phi unless
     it says 'relative', as a file read by params.load_parameters may).
     ``start_velocity`` is checked against the limits
     (2.5) (:func:`moving_start.check_start_velocity`). At rest (exactly zero)

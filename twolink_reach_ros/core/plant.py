@@ -50,7 +50,7 @@ import numpy as np
 
 from twolink_reach_ros.core import dynamics
 from twolink_reach_ros.core.conventions import check_convention
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 
 #: The default integration step of :class:`Plant` [s] (1 kHz).
 DEFAULT_STEP = 1e-3
@@ -108,7 +108,7 @@ class PlantModel:
     """
     The arm as it really is: the nominal model plus its errors.
 
-    ``parameters`` is the planner's model (:class:`ArmParameters`, SI);
+    ``parameters`` is the planner's model (:class:`Arm`, SI);
     ``com_offset`` d [m] puts link 2's centre of mass on link 2 at d from
     joint O2 (negative: behind the joint); ``mass_scale`` multiplies m2,
     ``inertia_scale`` multiplies I1 (about O1) and I2 (about O2), each
@@ -120,7 +120,7 @@ class PlantModel:
     The torque limits and velocity limits stay those of ``parameters``.
     """
 
-    parameters: ArmParameters
+    parameters: Arm
     com_offset: float = 0.0
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
@@ -134,8 +134,8 @@ class PlantModel:
 
     def __post_init__(self):
         p = self.parameters
-        if not isinstance(p, ArmParameters):
-            raise TypeError(f'parameters must be ArmParameters, got {type(p).__name__}')
+        if not isinstance(p, Arm):
+            raise TypeError(f'parameters must be Arm, got {type(p).__name__}')
         d = _real('com_offset', self.com_offset, 'm')
         values = {'com_offset': d}
         for name in ('mass_scale', 'inertia_scale'):

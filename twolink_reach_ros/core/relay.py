@@ -34,7 +34,7 @@ from twolink_reach_ros.core import kernel, tolerances
 from twolink_reach_ros.core.motion import at_rest, integrate, Motion
 
 if TYPE_CHECKING:
-    from twolink_reach_ros.core.params import ArmParameters
+    from twolink_reach_ros.core.params import Arm
 
 #: The regions by their codes (RelayTable.region and the plan's own).
 REGION_NAMES = ('Phi0', 'Phi1', 'Phi2')
@@ -85,7 +85,7 @@ def _checked_configuration(name: str, values: Any, unit: str, limit: float
     return result[0], result[1]
 
 
-def decoupled_squares(parameters: ArmParameters, d1: Any, d2: Any) -> tuple[Any, Any, Any]:
+def decoupled_squares(parameters: Arm, d1: Any, d2: Any) -> tuple[Any, Any, Any]:
     """
     Return (psi, s_psi, s_2) of a displacement (rad), scalars or arrays.
 
@@ -137,7 +137,7 @@ class RelayPlan:
     the fields are read-only.
     """
 
-    parameters: ArmParameters
+    parameters: Arm
     start: tuple[float, float]
     target: tuple[float, float]
     gamma: int
@@ -237,7 +237,7 @@ class RelayPlan:
                 f'T={self.T!r})')
 
 
-def plan_relay(parameters: ArmParameters, start: Any, target: Any, gamma: int = 0
+def plan_relay(parameters: Arm, start: Any, target: Any, gamma: int = 0
                ) -> RelayPlan:
     """Plan the time-optimal relay motion of section 3 (see RelayPlan)."""
     if type(start) is not tuple or type(target) is not tuple or len(start) != 2 or len(
@@ -390,7 +390,7 @@ class RelayTable:
         self.peak_velocity2: npt.NDArray[np.float64] = np.empty(count)
 
 
-def relay_table(parameters: ArmParameters, d1: npt.ArrayLike, d2: npt.ArrayLike,
+def relay_table(parameters: Arm, d1: npt.ArrayLike, d2: npt.ArrayLike,
                 gamma: int = 0) -> RelayTable:
     """
     Plan the relay of section 3 for arrays of displacements (rad); see RelayTable.

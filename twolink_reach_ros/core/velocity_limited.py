@@ -24,15 +24,12 @@ from twolink_reach_ros.core.moving_start import check_end
 from twolink_reach_ros.core.relay import (check_configuration, decoupled_squares, plan_relay,
                                           region_of)
 
-#: The plans of this module (one class for every minimum-time plan, motion.py).
-VelocityLimitedPlan = TimeOptimalPlan
-
 
 def plan_velocity_limited(parameters, start, target):
     """
     Plan the minimum-time motion from ``start`` to ``target`` (rad, at rest).
 
-    Returns a :class:`VelocityLimitedPlan`. Both torque limits (2.4) and both
+    Returns a :class:`TimeOptimalPlan`. Both torque limits (2.4) and both
     velocity limits (2.5) hold at every instant; see the module docstring.
     """
     start = check_configuration('start', start)

@@ -92,7 +92,7 @@ def layout(parameters, convention='absolute', namespace='/'):
     """
     Return the Foxglove layout of an arm, as a JSON-ready dict.
 
-    ``parameters`` is a params.ArmParameters (the limits of the plots,
+    ``parameters`` is a params.Arm (the limits of the plots,
     the scale of the 3D view); ``convention`` the joint2_angle of the joint
     states; ``namespace`` the namespace the nodes run in.
     """

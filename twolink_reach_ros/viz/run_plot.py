@@ -39,7 +39,7 @@ import numpy.typing as npt
 
 from twolink_reach_ros.core.conventions import array_to_paper, CONVENTIONS, to_paper
 from twolink_reach_ros.core.domain import boundary
-from twolink_reach_ros.core.params import ArmParameters, ParameterError, PARAMETERS
+from twolink_reach_ros.core.params import Arm, ParameterError, PARAMETERS
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording.mcap_io import McapFileError
@@ -161,7 +161,7 @@ class RunPlotData:
     start: Optional[Array]
     target: Optional[Array]
     displacement: Optional[Array]
-    parameters: Optional[ArmParameters]
+    parameters: Optional[Arm]
 
 
 def run_data(path: Union[str, Path]) -> RunPlotData:
@@ -179,7 +179,7 @@ def run_data(path: Union[str, Path]) -> RunPlotData:
     parameters = None
     if all(name in recorded for name in PARAMETERS):
         try:
-            parameters = ArmParameters.from_mapping(recorded)
+            parameters = Arm.from_mapping(recorded)
         except ParameterError:
             parameters = None
     verdict = summary.verdict.to_dict() if summary.verdict is not None else None

@@ -16,7 +16,7 @@ import argparse
 import math
 import sys
 
-from twolink_reach_ros.core.params import ArmParameters, load_parameters, write_output
+from twolink_reach_ros.core.params import Arm, load_parameters, write_output
 from twolink_reach_ros.core.plant import PlantModel
 
 #: Position limits of both joints [rad]: about 1600 turns, i.e. none in practice.
@@ -102,7 +102,7 @@ def urdf_text(parameters, plant=None, joint_names=('joint1', 'joint2')):
     """
     Return the URDF (XML text) of the arm.
 
-    ``parameters`` (:class:`ArmParameters`) gives the lengths and the limits:
+    ``parameters`` (:class:`Arm`) gives the lengths and the limits:
     effort = the torque limits (2.4), velocity = the velocity limits (2.5).
     ``plant`` (a :class:`PlantModel` of the same ``parameters``; default the
     exact one) gives the masses, inertias, the centre of mass of link 2 and
@@ -124,8 +124,8 @@ def urdf_text(parameters, plant=None, joint_names=('joint1', 'joint2')):
       the inertia tensors physical (triangle inequality) for simulators that
       check it; ixx and iyy do not enter the planar dynamics.
     """
-    if not isinstance(parameters, ArmParameters):
-        raise TypeError(f'parameters must be ArmParameters, got {type(parameters).__name__}')
+    if not isinstance(parameters, Arm):
+        raise TypeError(f'parameters must be Arm, got {type(parameters).__name__}')
     if plant is None:
         plant = PlantModel(parameters)
     elif not isinstance(plant, PlantModel):
