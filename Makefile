@@ -57,7 +57,7 @@ test-core: $(KERNEL)
 	$(PY) -m pytest -q -n 2 -m "not ros and not slow and not network" test
 
 lint: $(KERNEL)
-	$(PY) -m pytest -q test/test_flake8.py
+	$(PY) -m pytest -q test/test_flake8.py test/test_mypy.py test/test_annotations.py
 
 bench: $(KERNEL)
 	$(PY) bench/bench_core.py
