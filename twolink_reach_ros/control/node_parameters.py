@@ -7,6 +7,7 @@ from them (``tools/update-readme``; ``python -m twolink_reach_ros.control.node_p
 prints them) and a test keeps the page equal to that output.
 """
 
+from collections.abc import Iterable
 import sys
 
 from twolink_reach_ros.control.parameter_table import (ARM_ENTRIES, Entry, finite, fraction,
@@ -179,13 +180,13 @@ BRIDGE_TOPICS = [JOINT_STATES_TOPIC, MARKERS_TOPIC, VERDICT_TOPIC, STATUS_TOPIC,
                  RESULT_TOPIC, TRAJECTORY_TOPIC]
 
 
-def port_number(name, value):
+def port_number(name: str, value: int) -> int:
     if not 0 <= value <= 65535:
         raise ParameterError(f'{name} must be a TCP port in 0..65535, got {value!r}')
     return value
 
 
-def known_topics(name, value):
+def known_topics(name: str, value: list[str]) -> list[str]:
     if not value:
         raise ParameterError(f'{name} must list at least one topic')
     unknown = [topic for topic in value if role_of(topic) is None]
@@ -197,7 +198,7 @@ def known_topics(name, value):
     return list(value)
 
 
-def host_address(name, value):
+def host_address(name: str, value: str) -> str:
     if not value or any(c.isspace() for c in value):
         raise ParameterError(f'{name} must be a host address, got {value!r}')
     return value
@@ -220,7 +221,7 @@ BRIDGE = Table('bridge', ARM_ENTRIES + (
 TABLES = {table.node: table for table in (SERVER, SIMULATOR, RECORDER, VISUALIZER, BRIDGE)}
 
 
-def readme_tables():
+def readme_tables() -> str:
     """Return the Markdown of every node's parameter table, as docs/parameters.md shows it."""
     arm = {e.name for e in ARM_ENTRIES}
     parts = [f'## Every node\n\n{SERVER.markdown(arm)}']
@@ -256,9 +257,10 @@ def names_module() -> str:
         "#: the names of the arm's parameters, which every node has",
     ]
 
-    def names(start, items):
+    def names(start: str, items: Iterable[str]) -> list[str]:
         """Return lines of a tuple's quoted names, 99 characters at most."""
-        result, line = [], start
+        result: list[str] = []
+        line = start
         for name in items:
             item = f" '{name}',"
             if len(line) + len(item) > 99:

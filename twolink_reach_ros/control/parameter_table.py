@@ -13,23 +13,39 @@ override whose type differs from the file's, and ignores a name that the node
 does not declare: a misspelling), and the tables of docs/parameters.md.
 """
 
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, make_dataclass
+import enum
 import math
-from typing import Iterator, Sequence
+from typing import Any, cast, Final, Generic, TypeAlias, TypeVar
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
 from twolink_reach_ros.core.params import (Arm, check_known, ParameterError,
                                            PARAMETERS, read_parameter_file)
 import yaml
 
+#: The type of an entry's values: float for a double, list[str] for a string_array...
+T = TypeVar('T')
+
+
+class Required(enum.Enum):
+    """The type of :data:`REQUIRED`: a default that says the value must be given."""
+
+    REQUIRED = 'required'
+
+
 #: The value of ``Entry.default`` of a parameter that has none (it must be given).
-REQUIRED = object()
+REQUIRED: Final = Required.REQUIRED
+
+#: A validator: (parameter name, value of the entry's type) -> the value; it raises
+#: ParameterError naming the parameter.
+Validator: TypeAlias = Callable[[str, T], T]
 
 
 class MissingParameters(ParameterError):
     """Parameters without a default that were not given: ``names``."""
 
-    def __init__(self, names: 'Sequence[str]') -> None:
+    def __init__(self, names: Sequence[str]) -> None:
         super().__init__(f'missing parameter(s) {", ".join(names)}')
         self.names = list(names)
 
@@ -38,7 +54,7 @@ class MissingParameters(ParameterError):
 TYPES = ('double', 'integer', 'bool', 'string', 'double_array', 'string_array')
 
 
-def _type_name(value):
+def _type_name(value: object) -> str:
     if isinstance(value, bool):
         return 'bool'
     if isinstance(value, int):
@@ -52,14 +68,14 @@ def _type_name(value):
     return type(value).__name__
 
 
-def coerce(kind, name, value):
+def coerce(kind: str, name: str, value: object) -> object:
     """
     Return ``value`` as a value of ROS type ``kind``, or raise ParameterError.
 
     An integer is accepted for a double (YAML ``1`` means 1.0); a bool is
     never a number; arrays are lists of their element type.
     """
-    def number(item):
+    def number(item: object) -> float:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise ParameterError(f'{name} must be a double, got {item!r} ({_type_name(item)})')
         return float(item)
@@ -82,7 +98,7 @@ def coerce(kind, name, value):
                                  f'({_type_name(value)})')
         return value
     if kind in ('double_array', 'string_array'):
-        if isinstance(value, (str, bytes)) or not hasattr(value, '__iter__'):
+        if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
             raise ParameterError(f'{name} must be a list, got {value!r} ({_type_name(value)})')
         items = list(value)
         if kind == 'double_array':
@@ -95,52 +111,52 @@ def coerce(kind, name, value):
 
 # -- validators: value (already of the entry's type) -> value, or ParameterError
 
-def positive(name, value):
+def positive(name: str, value: float) -> float:
     if not math.isfinite(value) or value <= 0.0:
         raise ParameterError(f'{name} must be finite and positive, got {value!r}')
     return value
 
 
-def non_negative(name, value):
+def non_negative(name: str, value: float) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise ParameterError(f'{name} must be finite and >= 0, got {value!r}')
     return value
 
 
-def fraction(name, value):
+def fraction(name: str, value: float) -> float:
     if not math.isfinite(value) or not 0.0 <= value < 1.0:
         raise ParameterError(f'{name} must be in [0, 1), got {value!r}')
     return value
 
 
-def positive_integer(name, value):
+def positive_integer(name: str, value: int) -> int:
     if value <= 0:
         raise ParameterError(f'{name} must be a positive integer, got {value!r}')
     return value
 
 
-def non_negative_integer(name, value):
+def non_negative_integer(name: str, value: int) -> int:
     if value < 0:
         raise ParameterError(f'{name} must be an integer >= 0, got {value!r}')
     return value
 
 
-def pair(check):
+def pair(check: Validator[T]) -> Validator[list[T]]:
     """Return a validator of a list of two values, each checked by ``check``."""
-    def validate(name, value):
+    def validate(name: str, value: list[T]) -> list[T]:
         if len(value) != 2:
             raise ParameterError(f'{name} must list 2 values (one per joint), got {value!r}')
         return [check(f'{name}[{i}]', v) for i, v in enumerate(value)]
     return validate
 
 
-def finite(name, value):
+def finite(name: str, value: float) -> float:
     if not math.isfinite(value):
         raise ParameterError(f'{name} must be finite, got {value!r}')
     return value
 
 
-def joint_names(name, value):
+def joint_names(name: str, value: list[str]) -> list[str]:
     if len(value) != 2:
         raise ParameterError(f'{name} must list 2 names, got {value!r}')
     if not all(value) or value[0] == value[1]:
@@ -149,9 +165,9 @@ def joint_names(name, value):
 
 
 @dataclass(frozen=True)
-class Entry:
+class Entry(Generic[T]):
     """
-    One parameter of a node's table.
+    One parameter of a node's table, whose values are of type ``T``.
 
     ``name``, ROS ``type`` (see TYPES), ``default`` (REQUIRED when it must
     be given), ``description``, ``unit``, ``validator`` (name, value ->
@@ -161,24 +177,25 @@ class Entry:
 
     name: str
     type: str  # noqa: A003 - the name of the YAML key in ros2_controllers' tables
-    default: object
+    default: T | Required
     description: str
     unit: str = ''
-    validator: object = None
+    validator: Validator[T] | None = None
     read_only: bool = False
-    choices: tuple = ()
+    choices: tuple[str, ...] = ()
 
-    def check(self, value):
+    def check(self, value: object) -> T:
         """Return ``value`` coerced to the entry's type and validated."""
-        value = coerce(self.type, self.name, value)
-        if self.choices and value not in self.choices:
+        # coerce returns a value of the ROS type ``type``, whose Python type is T
+        checked = cast(T, coerce(self.type, self.name, value))
+        if self.choices and checked not in self.choices:
             raise ParameterError(f'{self.name} must be one of {list(self.choices)}, '
-                                 f'got {value!r}')
+                                 f'got {checked!r}')
         if self.validator is not None:
-            value = self.validator(self.name, value)
-        return value
+            checked = self.validator(self.name, checked)
+        return checked
 
-    def text(self):
+    def text(self) -> str:
         """Return the description with unit and choices, as ``ros2 param describe`` shows it."""
         text = self.description
         if self.choices:
@@ -192,7 +209,7 @@ class Entry:
 
 #: The arm's parameters, shared by every node: the eight of (2.1), (2.4), (2.5),
 #: the joint names and the angle convention of joint 2.
-ARM_ENTRIES = tuple(
+ARM_ENTRIES: tuple[Entry[Any], ...] = tuple(
     Entry(name, 'double', REQUIRED, text, unit, positive)
     for name, (unit, text) in PARAMETERS.items()) + (
     Entry('joint_names', 'string_array', ['joint1', 'joint2'],
@@ -214,19 +231,21 @@ class Table:
     settings: a frozen dataclass with one attribute per entry, plus ``arm``
     (the validated :class:`params.Arm`) when the table holds the
     arm's entries. ``combine``, when given, checks the settings as a whole
-    (a relation between parameters) and raises ParameterError.
+    (a relation between parameters) and raises ParameterError. The settings
+    class is made from the entries at run time, so mypy does not know its
+    attributes: settings are typed ``Any``.
     """
 
     node: str
-    entries: tuple
-    combine: object = None
+    entries: tuple[Entry[Any], ...]
+    combine: Callable[[Any], None] | None = None
     settings_class: type = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         names = [e.name for e in self.entries]
         if len(set(names)) != len(names):
             raise ValueError(f'{self.node}: duplicated parameter names in {names}')
-        fields = [(name, object) for name in names]
+        fields: list[tuple[str, type]] = [(name, object) for name in names]
         if self.has_arm:
             fields.append(('arm', object))
         cls = make_dataclass(f'{self.node.title().replace("_", "")}Settings', fields,
@@ -234,31 +253,31 @@ class Table:
         object.__setattr__(self, 'settings_class', cls)
 
     @property
-    def has_arm(self):
+    def has_arm(self) -> bool:
         return all(name in self.names for name in PARAMETERS)
 
     @property
-    def names(self):
+    def names(self) -> list[str]:
         return [e.name for e in self.entries]
 
-    def entry(self, name):
+    def entry(self, name: str) -> Entry[Any]:
         for item in self.entries:
             if item.name == name:
                 return item
         raise KeyError(name)
 
-    def defaults(self):
+    def defaults(self) -> dict[str, object]:
         """Return the default of every entry that has one."""
         return {e.name: e.default for e in self.entries if e.default is not REQUIRED}
 
-    def validate(self, values):
+    def validate(self, values: Mapping[str, object]) -> Any:
         """Return the settings of a complete mapping of values; ParameterError if invalid."""
         missing = [e.name for e in self.entries
                    if values.get(e.name, e.default) is REQUIRED or
                    (e.default is REQUIRED and values.get(e.name) is None)]
         if missing:
             raise MissingParameters(missing)
-        checked = {}
+        checked: dict[str, object] = {}
         for item in self.entries:
             checked[item.name] = item.check(values.get(item.name, item.default))
         if self.has_arm:
@@ -268,7 +287,7 @@ class Table:
             self.combine(settings)
         return settings
 
-    def markdown(self, names=None):
+    def markdown(self, names: Collection[str] | None = None) -> str:
         """Return the docs table of this node (or of ``names``): type, default, meaning."""
         lines = ['| parameter | type | default | meaning |', '| --- | --- | --- | --- |']
         for item in self.entries:
@@ -281,7 +300,7 @@ class Table:
 
     # -- the command line, before rcl merges it
 
-    def check_arguments(self, args, node_name=None):
+    def check_arguments(self, args: Sequence[str] | None, node_name: str | None = None) -> None:
         """
         Check the ``-p`` and ``--params-file`` values of a command line.
 
@@ -306,7 +325,7 @@ class Table:
                         raise ParameterError(f'{error} (from {source})') from None
 
 
-def _format(value):
+def _format(value: object) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, list):
@@ -314,7 +333,7 @@ def _format(value):
     return str(value)
 
 
-def _ros_arguments(args: 'Sequence[str] | None') -> 'Iterator[tuple[int, str]]':
+def _ros_arguments(args: Sequence[str] | None) -> Iterator[tuple[int, str]]:
     """Yield (index, argument) of the arguments inside ``--ros-args`` (up to ``--``)."""
     inside = False
     for i, arg in enumerate(args or []):
@@ -326,14 +345,14 @@ def _ros_arguments(args: 'Sequence[str] | None') -> 'Iterator[tuple[int, str]]':
             yield i, arg
 
 
-def parameter_files(args: 'Sequence[str] | None') -> 'list[str]':
+def parameter_files(args: Sequence[str] | None) -> list[str]:
     """Return the paths of the ``--params-file`` arguments of a command line."""
     items = list(args or [])
     return [items[i + 1] for i, arg in _ros_arguments(items)
             if arg == '--params-file' and i + 1 < len(items)]
 
 
-def missing_advice(args: 'Sequence[str] | None') -> str:
+def missing_advice(args: Sequence[str] | None) -> str:
     """
     Return how to give the missing parameters of a node started with ``args``.
 
@@ -346,7 +365,9 @@ def missing_advice(args: 'Sequence[str] | None') -> str:
     return 'pass them with --ros-args --params-file config/params.yaml'
 
 
-def ros_argument_values(args, node_name, own=None):
+def ros_argument_values(args: Sequence[str] | None, node_name: str,
+                        own: Collection[str] | None = None
+                        ) -> Iterator[tuple[str, dict[str, object]]]:
     """
     Yield (source, {name: value}) for each ``--params-file`` and ``-p`` of ``args``.
 
@@ -357,7 +378,7 @@ def ros_argument_values(args, node_name, own=None):
     against ``own``.
     """
     items = list(args or [])
-    skip = set()
+    skip: set[int] = set()
     for i, arg in _ros_arguments(items):
         if i in skip or i + 1 >= len(items):
             continue
@@ -384,7 +405,7 @@ def ros_argument_values(args, node_name, own=None):
                 yield f'-p {text}', {name: value}
 
 
-def node_name_of(args, default):
+def node_name_of(args: Sequence[str] | None, default: str) -> str:
     """Return the node name after ``-r __node:=name`` (or ``__name``), else ``default``."""
     items = list(args or [])
     name = default

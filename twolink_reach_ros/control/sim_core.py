@@ -37,22 +37,48 @@ integer nanoseconds of the simulated clock.
 """
 
 from bisect import bisect_right
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any, Literal, overload, TypeAlias
 
 import numpy as np
+import numpy.typing as npt
 
-from twolink_reach_ros.core.conventions import array_to_paper, from_paper, to_paper
+from twolink_reach_ros.core.conventions import (array_to_paper, from_paper, to_paper,
+                                                Values)
 from twolink_reach_ros.core.dynamics import ArmState, clip_torques
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics, Plant, PlantModel
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.units import NS
+
+FloatArray: TypeAlias = npt.NDArray[np.float64]
+#: One point of a JointTrajectory: (positions, velocities, accelerations, effort,
+#: time_from_start in ns), each list in the message's joint order (empty when not given).
+Point: TypeAlias = tuple[Sequence[float], Sequence[float], Sequence[float], Sequence[float],
+                         int]
+#: A state of a spline: positions, velocities, accelerations (2 each).
+SplineState: TypeAlias = tuple[FloatArray, FloatArray, FloatArray]
+#: The state at the switch to a trajectory: positions, velocities (paper's phi).
+Before: TypeAlias = tuple[Sequence[float], Sequence[float]]
 
 
 class TrajectoryError(ValueError):
     """A trajectory that JTC's rules refuse; the text says why, on one line."""
 
 
-def _pairs(rows, name, index, required=False):
+@overload
+def _pairs(rows: Sequence[Sequence[float]], name: str, index: Sequence[int],
+           required: Literal[True]) -> FloatArray: ...
+
+
+@overload
+def _pairs(rows: Sequence[Sequence[float]], name: str, index: Sequence[int],
+           required: bool = False) -> FloatArray | None: ...
+
+
+def _pairs(rows: Sequence[Sequence[float]], name: str, index: Sequence[int],
+           required: bool = False) -> FloatArray | None:
     """Return the (n x 2) array of one field of the points, or None when all are empty."""
     sizes = {len(row) for row in rows}
     if sizes == {0} and not required:
@@ -75,15 +101,16 @@ class ReceivedTrajectory:
 
     goal_id: str
     stamp_ns: int
-    times_ns: tuple
-    positions: np.ndarray
-    velocities: object
-    accelerations: object
-    efforts: object
+    times_ns: tuple[int, ...]
+    positions: FloatArray
+    velocities: FloatArray | None
+    accelerations: FloatArray | None
+    efforts: FloatArray | None
 
     @classmethod
-    def from_message(cls, goal_id, stamp_ns, msg_joint_names, points, joint_names,
-                     convention):
+    def from_message(cls, goal_id: str, stamp_ns: int, msg_joint_names: Iterable[str],
+                     points: Sequence[Point], joint_names: Sequence[str],
+                     convention: str) -> 'ReceivedTrajectory':
         """
         Return the trajectory of a JointTrajectory's fields, validated by JTC's rules.
 
@@ -119,14 +146,14 @@ class ReceivedTrajectory:
                    efforts)
 
     @property
-    def duration_ns(self):
+    def duration_ns(self) -> int:
         return self.times_ns[-1]
 
-    def segment(self, t_ns):
+    def segment(self, t_ns: int) -> int:
         """Return the index of the point that starts the segment holding ``t_ns``."""
         return max(0, bisect_right(self.times_ns, t_ns) - 1)
 
-    def desired(self, t_ns, before=None):
+    def desired(self, t_ns: int, before: Before | None = None) -> SplineState:
         """
         Return the desired positions, velocities and accelerations at ``t_ns``, as JTC.
 
@@ -149,13 +176,13 @@ class ReceivedTrajectory:
         return _spline(self._point(i), self._point(i + 1), h, (t_ns - times[i]) / NS,
                        self.velocities is not None, self.accelerations is not None)
 
-    def _point(self, i):
+    def _point(self, i: int) -> SplineState:
         zero = np.zeros(2)
         return (self.positions[i],
                 self.velocities[i] if self.velocities is not None else zero,
                 self.accelerations[i] if self.accelerations is not None else zero)
 
-    def feedforward(self, arm, t_ns):
+    def feedforward(self, arm: Arm, t_ns: int) -> tuple[float, float]:
         """
         Return the feed-forward torques (M1, M2) held at ``t_ns`` (zero after the end).
 
@@ -176,7 +203,8 @@ class ReceivedTrajectory:
         return float(m1), float(m2)
 
 
-def _spline(a, b, h, t, has_velocity, has_acceleration):
+def _spline(a: SplineState, b: SplineState, h: float, t: float, has_velocity: bool,
+            has_acceleration: bool) -> SplineState:
     """Return JTC's segment between states a and b (positions, velocities, accelerations)."""
     (p0, v0, a0), (p1, v1, a1) = a, b
     if h <= 0.0:
@@ -203,10 +231,11 @@ def _spline(a, b, h, t, has_velocity, has_acceleration):
     return position, velocity, acceleration
 
 
-def quintic_positions(times, positions, velocities, accelerations, at):
+def quintic_positions(times: npt.ArrayLike, positions: FloatArray, velocities: FloatArray,
+                      accelerations: FloatArray, at: npt.ArrayLike) -> FloatArray:
     """Positions of JTC's quintic spline through points (times s, n x 2 arrays) at ``at`` (s)."""
     times = np.asarray(times, dtype=float)
-    result = []
+    result: list[FloatArray] = []
     for t in np.atleast_1d(at):
         i = min(max(int(np.searchsorted(times, t, side='right')) - 1, 0), len(times) - 2)
         h = times[i + 1] - times[i]
@@ -220,7 +249,7 @@ def quintic_positions(times, positions, velocities, accelerations, at):
 class _Running:
     trajectory: ReceivedTrajectory
     start_ns: int
-    before: tuple           # the state at the switch (JTC's point before the trajectory)
+    before: Before          # the state at the switch (JTC's point before the trajectory)
 
 
 class SimulatorCore:
@@ -230,20 +259,23 @@ class SimulatorCore:
     All states are in the paper's angles; ``convention`` converts statuses.
     """
 
-    def __init__(self, settings):
+    def __init__(self, settings: Any) -> None:
+        """Start at rest at ``initial_positions``, with the validated simulator settings."""
         self.settings = settings
         self.time_ns = 0
         initial = to_paper(settings.initial_positions, settings.joint2_angle)
         self.state = ArmState(initial)
-        self.running = None
-        self.pending = []           # (trajectory, start, lateness), by start
+        self.running: _Running | None = None
+        # (trajectory, start, lateness), by start
+        self.pending: list[tuple[ReceivedTrajectory, int, float | None]] = []
         self.late_count = 0         # stamped trajectories received after their stamp
-        self.paused = None          # the goal whose trajectory ended with another waiting
-        self.hold = None            # the last point held by the pd controller after the end
+        self.paused: str | None = None  # the goal whose trajectory ended with another waiting
+        # the last point held by the pd controller after the end
+        self.hold: tuple[float, ...] | None = None
         self.plant = self._make_plant(settings)
 
     @staticmethod
-    def _make_plant(settings):
+    def _make_plant(settings: Any) -> Plant:
         model = PlantModel(settings.arm, com_offset=settings.plant_com_offset,
                            mass_scale=settings.plant_mass_scale,
                            inertia_scale=settings.plant_inertia_scale,
@@ -252,26 +284,28 @@ class SimulatorCore:
                      torque_noise=settings.torque_noise,
                      position_noise=settings.position_noise, noise_seed=settings.noise_seed)
 
-    def configure(self, settings):
+    def configure(self, settings: Any) -> None:
         """Take new validated settings (the plant's parameters are read-only)."""
         self.settings = settings
 
     @property
-    def arm(self):
-        return self.settings.arm
+    def arm(self) -> Arm:
+        """Return the arm's parameters (the model the trajectories were planned with)."""
+        arm: Arm = self.settings.arm
+        return arm
 
     @property
-    def moving(self):
+    def moving(self) -> bool:
         """Tell whether a trajectory runs or waits for its start."""
         return self.running is not None or bool(self.pending)
 
     @property
-    def end_ns(self):
+    def end_ns(self) -> int | None:
         """Return the instant (ns) the running trajectory ends, or None."""
         run = self.running
         return None if run is None else run.start_ns + run.trajectory.duration_ns
 
-    def _status(self, goal_id, state, **fields):
+    def _status(self, goal_id: str, state: str, **fields: Any) -> StatusRecord:
         convention = self.settings.joint2_angle
         return StatusRecord(goal_id=goal_id, state=state, stamp_ns=self.time_ns,
                             joint2_angle=convention,
@@ -279,7 +313,8 @@ class SimulatorCore:
                             velocity=list(from_paper(self.state.velocity, convention)),
                             late_trajectories=self.late_count, **fields)
 
-    def receive(self, trajectory, arrival_ns=None):
+    def receive(self, trajectory: ReceivedTrajectory,
+                arrival_ns: int | None = None) -> list[StatusRecord]:
         """
         Take a validated trajectory now; return the statuses it causes.
 
@@ -290,7 +325,7 @@ class SimulatorCore:
         """
         stamp = trajectory.stamp_ns
         arrival = self.time_ns if arrival_ns is None else max(int(arrival_ns), self.time_ns)
-        lateness = None
+        lateness: float | None = None
         if stamp:
             lateness = (arrival - stamp) / NS
             if lateness > 0.0:
@@ -307,8 +342,9 @@ class SimulatorCore:
             return []
         return self._activate(trajectory, start, lateness)
 
-    def _activate(self, trajectory, start, lateness=None):
-        statuses = []
+    def _activate(self, trajectory: ReceivedTrajectory, start: int,
+                  lateness: float | None = None) -> list[StatusRecord]:
+        statuses: list[StatusRecord] = []
         ended = self.running
         if ended is not None and ended.start_ns + ended.trajectory.duration_ns <= self.time_ns:
             # it ends now (a zero-length motion, the arm at its target already) and the
@@ -318,7 +354,7 @@ class SimulatorCore:
         first = trajectory.desired(0, before)[0]
         # where the arm was at the trajectory's start: a preempting trajectory that
         # arrives late starts where the running one was then, not where the arm is now
-        was = self.state.position
+        was: Values = self.state.position
         run = self.running
         if run is not None and run.start_ns <= start < self.time_ns:
             was = run.trajectory.desired(start - run.start_ns, run.before)[0]
@@ -349,9 +385,11 @@ class SimulatorCore:
             statuses.append(self._status(trajectory.goal_id, 'moving', lateness=lateness))
         return statuses
 
-    def _torques(self):
+    def _torques(self) -> tuple[tuple[float, float], bool]:
         """Return the torques to apply now, and whether they change continuously."""
         s = self.settings
+        position: Values            # the desired state: the trajectory's, or the held point
+        velocity: Values
         if self.running is not None:
             run = self.running
             t = self.time_ns - run.start_ns
@@ -373,7 +411,7 @@ class SimulatorCore:
         m2 += s.kp[1] * (q_d[1] - q[1]) + s.kd[1] * (qd_d[1] - qd[1])
         return clip_torques(self.arm, m1, m2), True
 
-    def _next_event(self, to_ns):
+    def _next_event(self, to_ns: int) -> int:
         """Return the next instant where the torques or the trajectory change (<= ``to_ns``)."""
         events = [to_ns]
         if self.pending:
@@ -386,9 +424,9 @@ class SimulatorCore:
                 events.append(run.start_ns + times[later])
         return max(self.time_ns, min(events))
 
-    def advance(self, to_ns):
+    def advance(self, to_ns: int) -> list[StatusRecord]:
         """Integrate up to ``to_ns``; return the statuses of what happened on the way."""
-        statuses = []
+        statuses: list[StatusRecord] = []
         step_ns = max(1, int(round(self.settings.integration_step * NS)))
         while self.time_ns < to_ns:
             while self.pending and self.pending[0][1] <= self.time_ns:
@@ -411,9 +449,11 @@ class SimulatorCore:
             statuses += self._finish()
         return statuses
 
-    def _finish(self):
+    def _finish(self) -> list[StatusRecord]:
         """End the running trajectory; return its 'done' status (none when its goal goes on)."""
         run = self.running
+        if run is None:
+            return []               # nothing runs: nothing ends
         self.running = None
         trajectory = run.trajectory
         last = trajectory.positions[-1]
@@ -431,6 +471,6 @@ class SimulatorCore:
         return [self._status(trajectory.goal_id, 'done', final_position_error=position_error,
                              final_velocity_error=velocity_error)]
 
-    def measured_position(self):
+    def measured_position(self) -> FloatArray:
         """Return the positions a sensor reports (with the position noise), paper's angles."""
         return self.plant.measure(self.state)

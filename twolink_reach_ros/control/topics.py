@@ -48,14 +48,14 @@ STREAM_TOPICS = (
 )
 
 
-def role_of(name):
+def role_of(name: str) -> str | None:
     """
     Return the relative topic name (the role) that a resolved name ends with.
 
     ``/left/twolink/goal`` -> ``twolink/goal``; None for a topic of no role.
     The longest match wins, so ``/a/twolink/status`` is never ``clock``.
     """
-    best = None
+    best: str | None = None
     for role in TOPIC_TYPES:
         if name == role or name.endswith('/' + role):
             if best is None or len(role) > len(best):
