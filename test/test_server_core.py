@@ -181,6 +181,25 @@ def test_queue_mode_executes_in_order_and_reject_mode_refuses():
     assert arm.result_of('r2').outcome == 'rejected' and 'moving' in arm.verdict_of('r2').error
 
 
+def test_a_queued_goal_that_the_measured_start_puts_outside_the_domain_says_so():
+    # From rest at phi = (0.5, 0.3) the domain of this arm ends at 0.5 (1, -1) (found by
+    # bisection of plan_goal); q2 is just inside from q1's target, just outside from
+    # where the arm ends, within goal_tolerance of it
+    arm = Arm(ServerCore(make_settings(on_busy='queue', outside_domain='reject',
+                                       joint2_angle='absolute')))
+    arm.advance(0.05)
+    arm.goal((0.5, 0.3), 'q1')
+    arm.goal((0.5 + 0.4995, 0.3 - 0.4995), 'q2')
+    assert arm.verdict_of('q2').accepted and arm.verdict_of('q2').trajectory
+    arm.offset = (-0.0009, 0.0009)
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('q1').outcome == 'succeeded'
+    result = arm.result_of('q2')
+    assert result.outcome == 'aborted' and 'outside R(M*)' in result.reason
+    assert any('queued goal q2 cannot be executed: outside R(M*)' in log.text
+               for log in arm.logs)
+
+
 def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue():
     arm = Arm(ServerCore(make_settings(on_busy='queue')))
     arm.advance(0.05)

@@ -490,8 +490,8 @@ class ServerCore:
         record, motion, stamp = self._plan_from_measured(active.goal_id, active.target, wall)
         self.active = active
         if motion is None:
-            return self._finish('aborted', f'the correction cannot be planned: {record.error}',
-                                wall)
+            return self._finish('aborted', 'the correction cannot be planned: '
+                                f'{why_not(record)}', wall)
         active.corrections += 1
         active.motion = motion
         active.start_ns = stamp or self.arm_now(wall)
@@ -559,9 +559,10 @@ class ServerCore:
             # the previous target that the verdict was computed from
             record, motion, stamp = self._plan_from_measured(goal_id, target, wall)
             if motion is None:
+                reason = why_not(record)
                 actions += [Log('error', f'queued goal {short_id(goal_id)} cannot be executed: '
-                                         f'{record.error}'),
-                            self._result(goal_id, 'aborted', record.error)]
+                                         f'{reason}'),
+                            self._result(goal_id, 'aborted', reason)]
                 continue
             start = stamp or self.arm_now(wall)
             self.active = Active(goal_id, target, motion, start, bool(stamp), start, motion.T,
