@@ -42,7 +42,7 @@ def goal_target(names: Iterable[str], positions: Iterable[float],
     return target
 
 
-def error_record(goal_id: object, error: str, start: Sequence[float] | None = None,
+def error_record(goal_id: str | None, error: str, start: Sequence[float] | None = None,
                  target: Sequence[float] | None = None,
                  convention: str = 'absolute') -> VerdictRecord:
     """Return the verdict record of a goal that could not be planned."""
