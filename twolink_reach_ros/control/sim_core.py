@@ -39,7 +39,7 @@ integer nanoseconds of the simulated clock.
 from bisect import bisect_right
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, overload, TypeAlias
+from typing import Any, Literal, overload, Self, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -110,7 +110,7 @@ class ReceivedTrajectory:
     @classmethod
     def from_message(cls, goal_id: str, stamp_ns: int, msg_joint_names: Iterable[str],
                      points: Sequence[Point], joint_names: Sequence[str],
-                     convention: str) -> 'ReceivedTrajectory':
+                     convention: str) -> Self:
         """
         Return the trajectory of a JointTrajectory's fields, validated by JTC's rules.
 
