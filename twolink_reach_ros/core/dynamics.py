@@ -7,30 +7,39 @@ limits. Under a constant torque (2.1) gives constant accelerations, so each
 interval is integrated exactly. plant.py builds the imperfect arm on it.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from twolink_reach_ros.core.params import Arm
+
 
 class ArmState:
     """Positions (rad) and velocities (rad/s) of both joints, and the torques (N m)."""
 
     __slots__ = ('position', 'velocity', 'effort')
 
-    def __init__(self, position=(0.0, 0.0), velocity=(0.0, 0.0)):
+    def __init__(self, position: Sequence[float] = (0.0, 0.0),
+                 velocity: Sequence[float] = (0.0, 0.0)) -> None:
         self.position = [float(position[0]), float(position[1])]
         self.velocity = [float(velocity[0]), float(velocity[1])]
         self.effort = [0.0, 0.0]
 
 
-def accelerations(parameters, m1, m2):
+def accelerations(parameters: Arm, m1: float, m2: float) -> tuple[float, float]:
     """(phi1'', phi2'') of (2.1) for torques m1, m2 (N m)."""
     return (m1 - m2) / parameters.inertia_psi, m2 / parameters.inertia2
 
 
-def clip_torques(parameters, m1, m2):
+def clip_torques(parameters: Arm, m1: float, m2: float) -> tuple[float, float]:
     """Clip the torques to the limits (2.4)."""
     return (min(max(m1, -parameters.max_torque1), parameters.max_torque1),
             min(max(m2, -parameters.max_torque2), parameters.max_torque2))
 
 
-def advance(parameters, state, m1, m2, h):
+def advance(parameters: Arm, state: ArmState, m1: float, m2: float, h: float) -> None:
     """Integrate (2.1) over ``h`` seconds under constant torques, in place."""
     m1, m2 = clip_torques(parameters, m1, m2)
     c1, c2 = accelerations(parameters, m1, m2)

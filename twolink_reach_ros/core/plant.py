@@ -43,20 +43,27 @@ torques (M1, M2) in both conventions; accelerations and velocities are those
 of the chosen convention.
 """
 
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.core import dynamics
-from twolink_reach_ros.core.conventions import check_convention
+from twolink_reach_ros.core.conventions import check_convention, Values
 from twolink_reach_ros.core.params import Arm
+
+FloatArray = npt.NDArray[np.float64]
 
 #: The default integration step of :class:`Plant` [s] (1 kHz).
 DEFAULT_STEP = 1e-3
 
 
-def _pair(name, value):
+def _pair(name: str, value: Any) -> tuple[float, float]:
     """Return ``value`` as two floats, or raise ValueError naming ``name``."""
     try:
         pair = np.asarray(value, dtype=float)
@@ -67,7 +74,8 @@ def _pair(name, value):
     return float(pair[0]), float(pair[1])
 
 
-def _real(name, value, unit):
+def _real(name: str, value: Any, unit: str) -> float:
+    """Return ``value`` as a finite float (not a bool), or raise ValueError naming ``name``."""
     if isinstance(value, bool):
         raise ValueError(f'{name} must be a number [{unit}], got {value!r}')
     try:
@@ -79,12 +87,14 @@ def _real(name, value, unit):
     return number
 
 
-def _to_absolute(q, qd):
+def _to_absolute(q: tuple[float, float], qd: tuple[float, float]
+                 ) -> tuple[tuple[float, float], tuple[float, float]]:
     """(phi, phi') from joint angles and velocities: phi = A q."""
     return (q[0], q[0] + q[1]), (qd[0], qd[0] + qd[1])
 
 
-def nominal_inverse_dynamics(parameters, accelerations):
+def nominal_inverse_dynamics(parameters: Arm, accelerations: npt.ArrayLike
+                             ) -> tuple[float, float] | FloatArray:
     """
     Return the torques (M1, M2) [N m] that the planner's model (2.1) needs.
 
@@ -124,7 +134,7 @@ class PlantModel:
     com_offset: float = 0.0
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
-    viscous_friction: tuple = (0.0, 0.0)
+    viscous_friction: tuple[float, float] = (0.0, 0.0)
     link2_mass: float = dataclasses.field(init=False, repr=False, compare=False)
     inertia1: float = dataclasses.field(init=False, repr=False, compare=False)
     inertia2: float = dataclasses.field(init=False, repr=False, compare=False)
@@ -132,17 +142,17 @@ class PlantModel:
     coupling: float = dataclasses.field(init=False, repr=False, compare=False)
     inertia2_com: float = dataclasses.field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         p = self.parameters
         if not isinstance(p, Arm):
             raise TypeError(f'parameters must be Arm, got {type(p).__name__}')
         d = _real('com_offset', self.com_offset, 'm')
-        values = {'com_offset': d}
+        scales = {}
         for name in ('mass_scale', 'inertia_scale'):
             scale = _real(name, getattr(self, name), 'factor')
             if scale <= 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)!r}')
-            values[name] = scale
+            scales[name] = scale
         try:
             friction = _pair('viscous_friction', self.viscous_friction)
         except ValueError:
@@ -151,11 +161,10 @@ class PlantModel:
         if not all(math.isfinite(b) and b >= 0.0 for b in friction):
             raise ValueError('viscous_friction (b1, b2) must be finite and >= 0 '
                              f'[N m s/rad], got {self.viscous_friction!r}')
-        values['viscous_friction'] = friction
-        m2 = values['mass_scale'] * p.link2_mass
-        inertia1 = values['inertia_scale'] * p.inertia1
-        inertia2 = values['inertia_scale'] * p.inertia2
-        if values['mass_scale'] == 1.0 and values['inertia_scale'] == 1.0:
+        m2 = scales['mass_scale'] * p.link2_mass
+        inertia1 = scales['inertia_scale'] * p.inertia1
+        inertia2 = scales['inertia_scale'] * p.inertia2
+        if scales['mass_scale'] == 1.0 and scales['inertia_scale'] == 1.0:
             inertia_psi = p.inertia_psi                      # bit for bit the planner's
         else:
             inertia_psi = inertia1 + m2 * p.link_length ** 2
@@ -173,18 +182,20 @@ class PlantModel:
                 f'its inertia about the centre of mass I2 - m2 d^2 = {derived["inertia2_com"]!r} '
                 f'kg m^2 (I2 = {inertia2!r} kg m^2, m2 = {m2!r} kg) must be positive, so '
                 f'|com_offset| < sqrt(I2 / m2) = {math.sqrt(inertia2 / m2)!r} m')
-        values.update(derived)
+        values: dict[str, float | tuple[float, float]] = {
+            'com_offset': d, **scales, 'viscous_friction': friction, **derived}
         for name, value in values.items():
             object.__setattr__(self, name, value)
 
     @property
-    def is_exact(self):
+    def is_exact(self) -> bool:
         """Tell whether every model error is at its default, i.e. the plant is (2.1)."""
         return (self.com_offset == 0.0 and self.mass_scale == 1.0
                 and self.inertia_scale == 1.0 and self.viscous_friction == (0.0, 0.0))
 
     # The scalar core: absolute angles, floats, no numpy (it runs 4000 times per s).
-    def link_accelerations(self, phi1, phi2, w1, w2, m1, m2):
+    def link_accelerations(self, phi1: float, phi2: float, w1: float, w2: float, m1: float,
+                           m2: float) -> tuple[float, float]:
         """
         Return (phi1'', phi2'') [rad/s^2] of the full model under joint torques m1, m2.
 
@@ -211,7 +222,7 @@ class PlantModel:
         return a1, (r2 - kc * a1) / i2
 
     # The public functions, in either convention, on arrays.
-    def mass_matrix(self, q, convention='absolute'):
+    def mass_matrix(self, q: Values, convention: str = 'absolute') -> FloatArray:
         """
         Return the 2x2 mass matrix at the angles ``q`` [rad].
 
@@ -228,7 +239,7 @@ class PlantModel:
         i2 = self.inertia2
         return np.array([[self.inertia_psi + 2.0 * kc + i2, kc + i2], [kc + i2, i2]])
 
-    def coriolis(self, q, qd, convention='absolute'):
+    def coriolis(self, q: Values, qd: Values, convention: str = 'absolute') -> FloatArray:
         """
         Return the velocity-product (Coriolis and centrifugal) vector [N m].
 
@@ -245,7 +256,7 @@ class PlantModel:
             return np.array([h1, h2])
         return np.array([h1 + h2, h2])
 
-    def friction_torques(self, qd, convention='absolute'):
+    def friction_torques(self, qd: Values, convention: str = 'absolute') -> FloatArray:
         """Return the joint friction torques (-b1 q1', -b2 q2') [N m] at velocities ``qd``."""
         check_convention(convention, 'convention')
         qd = _pair('qd', qd)
@@ -254,7 +265,8 @@ class PlantModel:
         b1, b2 = self.viscous_friction
         return np.array([-b1 * qd[0], -b2 * qd[1]])
 
-    def forward_dynamics(self, q, qd, torques, convention='absolute'):
+    def forward_dynamics(self, q: Values, qd: Values, torques: Values,
+                         convention: str = 'absolute') -> FloatArray:
         """
         Return the accelerations [rad/s^2] under the joint torques (M1, M2) [N m].
 
@@ -270,7 +282,8 @@ class PlantModel:
             return np.array([a1, a2])
         return np.array([a1, a2 - a1])
 
-    def inverse_dynamics(self, q, qd, qdd, convention='absolute'):
+    def inverse_dynamics(self, q: Values, qd: Values, qdd: Values,
+                         convention: str = 'absolute') -> FloatArray:
         """
         Return the joint torques (M1, M2) [N m] that give the accelerations ``qdd``.
 
@@ -279,19 +292,20 @@ class PlantModel:
         """
         check_convention(convention, 'convention')
         q, qd, qdd = _pair('q', q), _pair('qd', qd), _pair('qdd', qdd)
-        generalized = (self.mass_matrix(q, convention) @ np.array(qdd)
-                       + self.coriolis(q, qd, convention))
+        generalized: FloatArray = (self.mass_matrix(q, convention) @ np.array(qdd)
+                                   + self.coriolis(q, qd, convention))
         if convention == 'absolute':
             generalized = np.array([generalized[0] + generalized[1], generalized[1]])  # A^T Q
         return generalized - self.friction_torques(qd, convention)
 
-    def kinetic_energy(self, q, qd, convention='absolute'):
+    def kinetic_energy(self, q: Values, qd: Values, convention: str = 'absolute') -> float:
         """Return the kinetic energy 1/2 qd^T H qd [J], the whole energy of the horizontal arm."""
         qd = np.array(_pair('qd', qd))
         return 0.5 * float(qd @ self.mass_matrix(q, convention) @ qd)
 
 
-def rk4_step(model, state, torques, h):
+def rk4_step(model: PlantModel, state: Sequence[float],
+             torques: tuple[float, float], h: float) -> tuple[float, float, float, float]:
     """
     Advance ``state`` (phi1, phi2, phi1', phi2') by one classic RK4 step of ``h`` s.
 
@@ -314,7 +328,7 @@ def rk4_step(model, state, torques, h):
             w1 + s * (a1 + 2.0 * (b1 + c1) + d1), w2 + s * (a2 + 2.0 * (b2 + c2) + d2))
 
 
-def step_lengths(duration, step):
+def step_lengths(duration: float, step: float) -> tuple[int, float]:
     """
     Return (n, last): ``duration`` is n - 1 steps of ``step`` s and one of ``last`` s.
 
@@ -329,7 +343,8 @@ def step_lengths(duration, step):
     return n, duration - (n - 1) * step
 
 
-def integrate(model, state, torques, duration, step=DEFAULT_STEP):
+def integrate(model: PlantModel, state: Iterable[float], torques: tuple[float, float],
+              duration: float, step: float = DEFAULT_STEP) -> tuple[float, ...]:
     """
     Integrate the full model over ``duration`` s under constant torques, by RK4.
 
@@ -359,8 +374,9 @@ class Plant:
     (``exact`` is then true), as :func:`dynamics.advance` does.
     """
 
-    def __init__(self, model, step=DEFAULT_STEP, torque_noise=0.0, position_noise=0.0,
-                 noise_seed=0):
+    def __init__(self, model: PlantModel, step: float = DEFAULT_STEP, torque_noise: float = 0.0,
+                 position_noise: float = 0.0,
+                 noise_seed: int | np.integer[Any] | None = 0) -> None:
         if not isinstance(model, PlantModel):
             raise TypeError(f'model must be a PlantModel, got {type(model).__name__}')
         self.model = model
@@ -382,11 +398,11 @@ class Plant:
         self.position_rng = np.random.default_rng(position_seed)
 
     @property
-    def exact(self):
+    def exact(self) -> bool:
         """Tell whether :meth:`advance` uses the exact piecewise-quadratic integration."""
         return self.model.is_exact and self.torque_noise == 0.0
 
-    def advance(self, state, m1, m2, duration):
+    def advance(self, state: dynamics.ArmState, m1: float, m2: float, duration: float) -> None:
         """
         Advance ``state`` (:class:`dynamics.ArmState`, absolute) by ``duration`` s, in place.
 
@@ -415,7 +431,7 @@ class Plant:
         state.velocity = [x[2], x[3]]
         state.effort = [m1, m2]
 
-    def measure(self, state):
+    def measure(self, state: dynamics.ArmState) -> FloatArray:
         """Return the positions a sensor publishes [rad]: ``state``'s plus the position noise."""
         position = np.array(state.position, dtype=float)
         if self.position_noise:
