@@ -16,6 +16,8 @@ Public functions take and return SI units and the paper's absolute angles.
 """
 
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, TYPE_CHECKING
 
 from twolink_reach_ros.core import kernel, tolerances
 from twolink_reach_ros.core.minimum_time import double_integrator_time, plan
@@ -23,12 +25,15 @@ from twolink_reach_ros.core.motion import at_rest, integrate, Motion, TimeOptima
 from twolink_reach_ros.core.paths import end_state
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
+if TYPE_CHECKING:
+    from twolink_reach_ros.core.params import Arm
+
 
 class StartVelocityError(TargetError):
     """A start velocity beyond a velocity limit (2.5)."""
 
 
-def check_start_velocity(parameters, velocity):
+def check_start_velocity(parameters: 'Arm', velocity: Any) -> tuple[float, float]:
     """
     Return the start velocity (rad/s, paper's phi) within the limits (2.5).
 
@@ -56,7 +61,9 @@ def check_start_velocity(parameters, velocity):
 # Dimensionless state (section 3, moving start)
 
 
-def _dimensionless(parameters, start, start_velocity, target):
+def _dimensionless(parameters: 'Arm', start: tuple[float, float],
+                   start_velocity: tuple[float, float], target: tuple[float, float]
+                   ) -> tuple[float, float, float, float]:
     """Return (u0, z0, D_u, D_z): the state and target in the velocities of minimum_time (2.6)."""
     p = parameters
     tau = p.time_scale
@@ -73,7 +80,8 @@ def _dimensionless(parameters, start, start_velocity, target):
 # Public plans
 
 
-def plan_from_state(parameters, start, start_velocity, target):
+def plan_from_state(parameters: 'Arm', start: Any, start_velocity: Any, target: Any
+                    ) -> TimeOptimalPlan:
     """
     Plan the minimum-time motion from ``start`` moving at ``start_velocity`` to ``target``.
 
@@ -102,7 +110,10 @@ def plan_from_state(parameters, start, start_velocity, target):
                            rates)
 
 
-def check_end(bounds, rates, problem, reach, state):
+def check_end(bounds: list[float], rates: list[tuple[float, float]],
+              problem: tuple[float, float, float, float], reach: float,
+              state: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
+              ) -> None:
     """
     Raise RuntimeError unless the dimensionless controls reach the target at rest.
 
@@ -132,18 +143,18 @@ class StopPlan:
     where the arm comes to rest (rad, paper's phi).
     """
 
-    parameters: object
-    start: tuple
-    start_velocity: tuple
-    final_position: tuple
+    parameters: 'Arm'
+    start: tuple[float, float]
+    start_velocity: tuple[float, float]
+    final_position: tuple[float, float]
     motion: Motion
 
     @property
-    def T(self):
+    def T(self) -> float:
         return self.motion.T
 
 
-def plan_stop(parameters, start, start_velocity):
+def plan_stop(parameters: 'Arm', start: Any, start_velocity: Any) -> StopPlan:
     """
     Plan the minimum-time stop from ``start`` moving at ``start_velocity``.
 
@@ -166,5 +177,6 @@ def plan_stop(parameters, start, start_velocity):
 
 
 #: The compiled kernel of this module, when it was built from this source (kernel.py).
-KERNEL = kernel.load(globals(), ('StartVelocityError', 'check_start_velocity', '_dimensionless',
-                                 'plan_from_state', 'check_end'))
+KERNEL: ModuleType | None = kernel.load(globals(), (
+    'StartVelocityError', 'check_start_velocity', '_dimensionless', 'plan_from_state',
+    'check_end'))

@@ -15,17 +15,23 @@ derived extremal family, checked against a linear program in the tests
 candidates tried, not a proven minimum.
 """
 
+from __future__ import annotations
+
 import math
+from typing import Any, TYPE_CHECKING
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.minimum_time import plan
 from twolink_reach_ros.core.motion import TimeOptimalPlan
 from twolink_reach_ros.core.moving_start import check_end
 from twolink_reach_ros.core.relay import (check_configuration, decoupled_squares, plan_relay,
-                                          region_of)
+                                          region_of, RelayPlan)
+
+if TYPE_CHECKING:
+    from twolink_reach_ros.core.params import Arm
 
 
-def plan_velocity_limited(parameters, start, target):
+def plan_velocity_limited(parameters: Arm, start: Any, target: Any) -> TimeOptimalPlan:
     """
     Plan the minimum-time motion from ``start`` to ``target`` (rad, at rest).
 
@@ -63,7 +69,7 @@ def plan_velocity_limited(parameters, start, target):
                            rates, region)
 
 
-def _switching_count(rates, m):
+def _switching_count(rates: list[tuple[float, float]], m: float) -> int:
     """Return the number of torque changes of the dimensionless controls (Motion.switching)."""
     count = 0
     for i in range(1, len(rates)):
@@ -72,7 +78,8 @@ def _switching_count(rates, m):
     return count
 
 
-def _relay_if_admissible(p, start, target, count):
+def _relay_if_admissible(p: Arm, start: tuple[float, float], target: tuple[float, float],
+                         count: int) -> RelayPlan | None:
     """Return the relay (3.1)-(3.9) if it keeps (2.11) with fewer than ``count`` switchings."""
     for gamma in (0, 1):
         relay = plan_relay(p, start, target, gamma)
