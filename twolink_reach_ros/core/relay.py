@@ -25,7 +25,7 @@ row in the compiled kernel, so the two agree to the last bit.
 from __future__ import annotations
 
 import math
-from typing import Any, TYPE_CHECKING
+from typing import Any, TYPE_CHECKING, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -43,6 +43,9 @@ REGION_NAMES = ('Phi0', 'Phi1', 'Phi2')
 MAX_ANGLE = tolerances.MAX_ANGLE
 _PHI0 = tolerances.PHI0
 _NAN = float('nan')
+
+#: A displacement of decoupled_squares: one float, or an array of them.
+_Displacement = TypeVar('_Displacement', float, npt.NDArray[np.float64])
 
 
 class TargetError(ValueError):
@@ -85,7 +88,8 @@ def _checked_configuration(name: str, values: Any, unit: str, limit: float
     return result[0], result[1]
 
 
-def decoupled_squares(parameters: Arm, d1: Any, d2: Any) -> tuple[Any, Any, Any]:
+def decoupled_squares(parameters: Arm, d1: _Displacement, d2: _Displacement
+                      ) -> tuple[_Displacement, _Displacement, _Displacement]:
     """
     Return (psi, s_psi, s_2) of a displacement (rad), scalars or arrays.
 
