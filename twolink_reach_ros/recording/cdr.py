@@ -18,7 +18,7 @@ file is cut and read by the same rules.
 
 import json
 import struct
-from typing import Optional
+from typing import Any, Literal, Optional, overload
 
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, RESULT_TOPIC, STATUS_TOPIC,
                                               STREAM_TOPICS, TARGET_TOPIC, TOPIC_TYPES,
@@ -29,10 +29,17 @@ from twolink_reach_ros.recording import router
 #: The encapsulation header before the payload.
 ENCAPSULATION = 4
 
+#: A std_msgs/Header: its stamp [ns] and frame_id.
+Header = tuple[int, str]
+#: A sensor_msgs/JointState: stamp [ns], frame_id, names and positions ...
+JointState = tuple[int, str, list[str], list[float]]
+#: ... and with its velocities and efforts too.
+FullJointState = tuple[int, str, list[str], list[float], list[float], list[float]]
+
 #: Where the stamp (builtin_interfaces/Time: int32 sec, uint32 nanosec) of each stream
 #: message type is: its offset in the payload, and the offset of a sequence length that
 #: must not be 0 (the stamp is in the first element: a MarkerArray's first marker).
-STREAM_STAMPS = {
+STREAM_STAMPS: dict[str, tuple[int, Optional[int]]] = {
     'sensor_msgs/msg/JointState': (0, None),
     'rosgraph_msgs/msg/Clock': (0, None),
     'visualization_msgs/msg/MarkerArray': (4, 0),
@@ -46,14 +53,14 @@ class CdrError(ValueError):
 class _Reader:
     """A cursor over a CDR payload: aligned primitives, strings and sequences."""
 
-    def __init__(self, data):
+    def __init__(self, data: bytes) -> None:
         if len(data) < ENCAPSULATION or data[0] != 0 or data[1] not in (0, 1):
             raise CdrError('no CDR encapsulation header')
         self.data = data
         self.order = '<' if data[1] == 1 else '>'
         self.offset = 0             # in the payload
 
-    def _take(self, size, count=1, code=None):
+    def _take(self, size: int, count: int = 1, code: Optional[str] = None) -> tuple[Any, ...]:
         self.offset += -self.offset % size
         start = ENCAPSULATION + self.offset
         end = start + size * count
@@ -62,13 +69,15 @@ class _Reader:
         self.offset += size * count
         return struct.unpack_from(f'{self.order}{count}{code}', self.data, start)
 
-    def uint32(self):
-        return self._take(4, code='I')[0]
+    def uint32(self) -> int:
+        value: int = self._take(4, code='I')[0]
+        return value
 
-    def int32(self):
-        return self._take(4, code='i')[0]
+    def int32(self) -> int:
+        value: int = self._take(4, code='i')[0]
+        return value
 
-    def string(self):
+    def string(self) -> str:
         length = self.uint32()                  # with the terminating NUL
         start = ENCAPSULATION + self.offset
         if length == 0 or start + length > len(self.data):
@@ -76,22 +85,30 @@ class _Reader:
         self.offset += length
         return bytes(self.data[start:start + length - 1]).decode('utf-8', 'replace')
 
-    def strings(self):
+    def strings(self) -> list[str]:
         return [self.string() for _ in range(self.uint32())]
 
-    def doubles(self):
+    def doubles(self) -> list[float]:
         count = self.uint32()
         return list(self._take(8, count, 'd')) if count else []
 
 
-def header(data):
+def header(data: bytes) -> Header:
     """Return (stamp in ns, frame_id) of a message that starts with a std_msgs/Header."""
     reader = _Reader(data)
     sec, nanosec = reader.int32(), reader.uint32()
     return sec * NS + nanosec, reader.string()
 
 
-def joint_state(data, everything=False):
+@overload
+def joint_state(data: bytes, everything: Literal[False] = False) -> JointState: ...
+
+
+@overload
+def joint_state(data: bytes, everything: Literal[True]) -> FullJointState: ...
+
+
+def joint_state(data: bytes, everything: bool = False) -> JointState | FullJointState:
     """
     Return (stamp ns, frame_id, names, positions) of a sensor_msgs/JointState.
 
@@ -101,18 +118,18 @@ def joint_state(data, everything=False):
     reader = _Reader(data)
     sec, nanosec = reader.int32(), reader.uint32()
     frame_id = reader.string()
-    fields = (sec * NS + nanosec, frame_id, reader.strings(), reader.doubles())
+    fields: JointState = (sec * NS + nanosec, frame_id, reader.strings(), reader.doubles())
     if everything:
-        fields += (reader.doubles(), reader.doubles())
+        return fields + (reader.doubles(), reader.doubles())
     return fields
 
 
-def string(data):
+def string(data: bytes) -> str:
     """Return the text of a std_msgs/String."""
     return _Reader(data).string()
 
 
-def stream_stamp(type_name, data):
+def stream_stamp(type_name: str, data: bytes) -> Optional[int]:
     """Return the stamp (ns) of a stream message from its CDR bytes, or None."""
     offset, length_at = STREAM_STAMPS.get(type_name, (None, None))
     if offset is None or len(data) < ENCAPSULATION + offset + 8:
@@ -122,10 +139,11 @@ def stream_stamp(type_name, data):
             order + 'I', data, ENCAPSULATION + length_at)[0]:
         return None
     sec, nanosec = struct.unpack_from(order + 'iI', data, ENCAPSULATION + offset)
-    return sec * NS + nanosec
+    stamp: int = sec * NS + nanosec
+    return stamp
 
 
-def _record(data):
+def _record(data: bytes) -> dict[str, object]:
     """Return the JSON object of a verdict, status or result message, or {} when unreadable."""
     try:
         values = json.loads(string(data))
@@ -134,7 +152,7 @@ def _record(data):
     return values if isinstance(values, dict) else {}
 
 
-def _id(values):
+def _id(values: dict[str, object]) -> Optional[str]:
     goal_id = values.get('goal_id')
     return None if goal_id is None else str(goal_id)
 
@@ -159,7 +177,8 @@ def json_target(value: object) -> Optional[tuple[float, ...]]:
 
 
 def event_of(role: str, data: bytes, now_ns: int,
-             item: object = None) -> Optional[router.Event]:
+             item: router.Item = None,   # type: ignore[assignment]  # see router.Item_co
+             ) -> Optional[router.Event[router.Item]]:
     """
     Return the router event of the CDR bytes ``data`` of a topic role, or None.
 

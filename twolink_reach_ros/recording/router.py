@@ -40,7 +40,8 @@ from collections import Counter, deque
 from dataclasses import dataclass, replace
 from itertools import accumulate
 import re
-from typing import Any, ClassVar, Final, Iterable, Literal, Optional, Sequence, Union
+from typing import (Any, ClassVar, Final, Generic, Iterable, Literal, Optional, Sequence,
+                    TypeVar, Union)
 
 from twolink_reach_ros.core.units import NS
 
@@ -73,19 +74,30 @@ PATIENT = Settings(verdict_timeout_ns=NEVER, close_delay_ns=NEVER, max_run_ns=NE
 
 # -- events ---------------------------------------------------------------------
 
+#: What a caller hands in with each message and gets back in its Write or Outside,
+#: never looked into (the recorder's Received, the file reader's Recorded): a
+#: Router[Item] is fed events of Item and acts with them.
+Item = TypeVar('Item')
+#: The same in the frozen events and actions (read-only: an event of any item is
+#: an event of object, which is what the rules take). An event made without item
+#: carries None (the router's tests do so), whatever Item is: hence the
+#: ``type: ignore[assignment]`` of each default.
+Item_co = TypeVar('Item_co', covariant=True)
+
+
 @dataclass(frozen=True)
-class Goal:
+class Goal(Generic[Item_co]):
     """A goal message: ``frame_id`` its id ('' when the server names it), its positions."""
 
     now_ns: int
     frame_id: str
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     target: Optional[tuple[float, ...]] = None      # message order; None when unread
     kind: ClassVar[str] = 'goal'
 
 
 @dataclass(frozen=True)
-class Verdict:
+class Verdict(Generic[Item_co]):
     """
     A verdict: its goal id (None when unreadable); ``trajectory``: one follows.
 
@@ -98,7 +110,7 @@ class Verdict:
     now_ns: int
     goal_id: Optional[str]
     trajectory: bool = True
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     target: Optional[tuple[float, ...]] = None
     stream: bool = False
     stop: bool = False
@@ -106,40 +118,40 @@ class Verdict:
 
 
 @dataclass(frozen=True)
-class Target:
+class Target(Generic[Item_co]):
     """A streamed target (twolink/target): its stream id (header.frame_id)."""
 
     now_ns: int
     goal_id: Optional[str]
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     kind: ClassVar[str] = 'target'
 
 
 @dataclass(frozen=True)
-class Trajectory:
+class Trajectory(Generic[Item_co]):
     """A trajectory: its goal id (header.frame_id) and header.stamp (0: starts on receipt)."""
 
     now_ns: int
     goal_id: Optional[str]
     stamp_ns: int = 0
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     kind: ClassVar[str] = 'trajectory'
 
 
 @dataclass(frozen=True)
-class Status:
+class Status(Generic[Item_co]):
     """A simulator status: goal id, state, stamp_ns (None when missing)."""
 
     now_ns: int
     goal_id: Optional[str]
     state: str
     stamp_ns: Optional[int] = None
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     kind: ClassVar[str] = 'status'
 
 
 @dataclass(frozen=True)
-class Result:
+class Result(Generic[Item_co]):
     """A server result: goal id, outcome, start_stamp_ns and end_stamp_ns (None when unknown)."""
 
     now_ns: int
@@ -147,18 +159,18 @@ class Result:
     outcome: str
     start_stamp_ns: Optional[int] = None
     end_stamp_ns: Optional[int] = None
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     kind: ClassVar[str] = 'result'
 
 
 @dataclass(frozen=True)
-class Stream:
+class Stream(Generic[Item_co]):
     """A stamped stream message (joint state, clock, markers); stamp None when unreadable."""
 
     now_ns: int
     topic: str
     stamp_ns: Optional[int]
-    item: object = None
+    item: Item_co = None    # type: ignore[assignment]  # see Item_co
     kind: ClassVar[str] = 'stream'
 
 
@@ -171,8 +183,9 @@ class Tick:
 
 
 #: The messages that name their goal id (found by it).
-EventMessage = Union[Verdict, Target, Trajectory, Status, Result]
-Event = Union[Goal, EventMessage, Stream, Tick]
+EventMessage = Union[Verdict[Item_co], Target[Item_co], Trajectory[Item_co], Status[Item_co],
+                     Result[Item_co]]
+Event = Union[Goal[Item_co], EventMessage[Item_co], Stream[Item_co], Tick]
 
 
 # -- actions --------------------------------------------------------------------
@@ -185,11 +198,11 @@ class Open:
 
 
 @dataclass(frozen=True)
-class Write:
+class Write(Generic[Item_co]):
     """Write ``item`` (received at ``now_ns``) into the run's file; ``flush``: close the chunk."""
 
     run: 'Run'
-    item: object
+    item: Item_co
     now_ns: int
     flush: bool
     kind: str
@@ -204,16 +217,16 @@ class Close:
 
 
 @dataclass(frozen=True)
-class Outside:
+class Outside(Generic[Item_co]):
     """``item`` belongs to no run (``reason`` says why; ``goal_id`` of an event message)."""
 
-    item: object
+    item: Item_co
     kind: str
     reason: str
     goal_id: Optional[str] = None
 
 
-Action = Union[Open, Write, Close, Outside]
+Action = Union[Open, Write[Item_co], Close, Outside[Item_co]]
 
 
 # -- a run ------------------------------------------------------------------------
@@ -265,7 +278,9 @@ class Run:
         # its file
         self.is_open = False                # Open emitted
         self.closed = False
-        self.early: list[Write] = []        # writes before Open
+        # writes before Open, of the items of its Router (a Router[Item] hands them out
+        # as Write[Item]; a Run holds writes of any item type)
+        self.early: list[Write[Any]] = []
 
     @property
     def label(self) -> str:
@@ -312,7 +327,7 @@ class Run:
 
     # what it gets
 
-    def take(self, event: EventMessage) -> None:
+    def take(self, event: EventMessage[object]) -> None:
         """Take the message it lacked (:func:`join_oldest_lacking` found it)."""
         if isinstance(event, Verdict):
             self.verdict = True
@@ -335,7 +350,7 @@ class Run:
         elif isinstance(event, Result):
             self.take_result(event)
 
-    def take_another(self, event: EventMessage) -> None:
+    def take_another(self, event: EventMessage[object]) -> None:
         """Take one more of a kind it has: a stream's, or a correction (its window goes on)."""
         if isinstance(event, Target):
             self.goal_received = True       # a stream's targets stand for its goal
@@ -354,7 +369,7 @@ class Run:
             self.trajectory_ns = stamp_ns
         self.trajectories += 1
 
-    def take_result(self, event: Result) -> None:
+    def take_result(self, event: Result[object]) -> None:
         """Take its result: the outcome and, for a motion, the window it gives."""
         self.result = event.outcome
         if self.motion is not False:
@@ -389,17 +404,17 @@ class Run:
 
     # its file
 
-    def hold(self, write: Write) -> None:
+    def hold(self, write: Write[Any]) -> None:
         """Keep a write for when its file opens."""
         self.early.append(write)
 
-    def open_file(self) -> list[Write]:
+    def open_file(self) -> list[Write[Any]]:
         """Open its file: return the writes held for it."""
         self.is_open = True
         early, self.early = self.early, []
         return early
 
-    def give_up_early(self) -> list[Write]:
+    def give_up_early(self) -> list[Write[Any]]:
         """Return the writes held for its file, which never opens (merged into another run)."""
         early, self.early = self.early, []
         return early
@@ -415,7 +430,7 @@ class Run:
 
 # -- the rules: which run a message joins ---------------------------------------------
 
-def join_oldest_lacking(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+def join_oldest_lacking(runs: Sequence[Run], event: EventMessage[object]) -> Optional[Run]:
     """
     Return the oldest of the open runs of the event's id that lacks what it brings.
 
@@ -447,7 +462,7 @@ def join_oldest_lacking(runs: Sequence[Run], event: EventMessage) -> Optional[Ru
     return None
 
 
-def join_live_stream(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+def join_live_stream(runs: Sequence[Run], event: EventMessage[object]) -> Optional[Run]:
     """
     Return the youngest run of a streamed target that takes the event, or None.
 
@@ -465,7 +480,7 @@ def join_live_stream(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
     return None
 
 
-def correct_youngest(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
+def correct_youngest(runs: Sequence[Run], event: EventMessage[object]) -> Optional[Run]:
     """
     Return the run an event message takes once it waited in vain for a younger run.
 
@@ -487,7 +502,7 @@ def correct_youngest(runs: Sequence[Run], event: EventMessage) -> Optional[Run]:
     return None
 
 
-def wait_for_younger_run(event: EventMessage, named: bool) -> bool:
+def wait_for_younger_run(event: EventMessage[object], named: bool) -> bool:
     """
     Tell whether an event message no run takes waits ``hold_ns`` (else it opens a run).
 
@@ -498,7 +513,7 @@ def wait_for_younger_run(event: EventMessage, named: bool) -> bool:
     return isinstance(event, Target) or (not isinstance(event, Verdict) and named)
 
 
-def wait_behind_correction(event: EventMessage, waiting: Counter[str]) -> bool:
+def wait_behind_correction(event: EventMessage[object], waiting: Counter[str]) -> bool:
     """
     Tell whether a result or end status waits behind a message of its id that waits.
 
@@ -508,7 +523,7 @@ def wait_behind_correction(event: EventMessage, waiting: Counter[str]) -> bool:
     return ends_a_run(event) and bool(waiting[event.goal_id or ''])
 
 
-def join_run_lacking_its_goal(runs: Iterable[Run], goal: Goal) -> Optional[Run]:
+def join_run_lacking_its_goal(runs: Iterable[Run], goal: Goal[object]) -> Optional[Run]:
     """
     Return the run a goal message joins, or None (it opens a run of its own).
 
@@ -528,7 +543,7 @@ def join_run_lacking_its_goal(runs: Iterable[Run], goal: Goal) -> Optional[Run]:
                  or same_target(r.target, goal.target)), None)
 
 
-def match_goal_without_id(runs: Iterable[Run], verdict: Verdict) -> Optional[Run]:
+def match_goal_without_id(runs: Iterable[Run], verdict: Verdict[object]) -> Optional[Run]:
     """
     Return the run of a goal without id whose positions the verdict gives, or None.
 
@@ -557,7 +572,7 @@ def same_target(verdict_target: Optional[Sequence[float]],
             and sorted(verdict_target) == sorted(goal_target))
 
 
-def ends_a_run(event: EventMessage) -> bool:
+def ends_a_run(event: EventMessage[object]) -> bool:
     """Tell whether an event message can end a run (a result, an end status)."""
     return isinstance(event, Result) or (isinstance(event, Status)
                                          and event.state in TERMINAL_STATES)
@@ -728,7 +743,7 @@ def streams_passed(topics: dict[str, tuple[int, int]], end_ns: Optional[int], no
 
 # -- the router -------------------------------------------------------------------------
 
-class Router:
+class Router(Generic[Item]):
     """Route events to runs by the rules of this module (see its docstring)."""
 
     def __init__(self, settings: Settings = Settings()) -> None:
@@ -742,10 +757,11 @@ class Router:
         self._clock: deque[tuple[int, int]] = deque()   # (receive time, latest stamp), hold_ns
         self._topics: dict[str, tuple[int, int]] = {}   # topic -> (last stamp, its receive time)
         self.outside: Counter[tuple[str, str]] = Counter()  # (kind, reason) -> outside any run
-        self._stream: deque[Stream] = deque()   # stream events not yet decided, younger than hold
-        self._parked: deque[Stream] = deque()   # older ones that only a change can decide
-        self._resting: deque[Stream] = deque()  # older ones no run takes, for outside_hold
-        self._waiting: deque[EventMessage] = deque()    # event messages waiting for their run
+        # stream events not yet decided, younger than hold
+        self._stream: deque[Stream[Item]] = deque()
+        self._parked: deque[Stream[Item]] = deque()   # older ones that only a change can decide
+        self._resting: deque[Stream[Item]] = deque()  # older ones no run takes, for outside_hold
+        self._waiting: deque[EventMessage[Item]] = deque()  # event messages waiting for their run
         self._waiting_ids: Counter[str] = Counter()     # goal id -> its event messages waiting
         self._lookup = _Windows([])         # the motion windows, to find a stamp's run
         self._claims = _Claims([])          # where runs whose start is unknown may move
@@ -766,7 +782,7 @@ class Router:
 
     # -- the interface ----------------------------------------------------------
 
-    def handle(self, event: Event, advance: bool = True) -> list[Action]:
+    def handle(self, event: Event[Item], advance: bool = True) -> list[Action[Item]]:
         """
         Take one event; return the actions it causes, in order.
 
@@ -776,7 +792,7 @@ class Router:
         recorder, behind a burst) advances once per batch, not once per
         message over every open run.
         """
-        out: list[Action] = []
+        out: list[Action[Item]] = []
         if isinstance(event, Stream):
             self._on_stream(event, out)
         elif isinstance(event, Goal):
@@ -787,13 +803,13 @@ class Router:
             self._advance(event.now_ns, out)
         return out
 
-    def tick(self, now_ns: int) -> list[Action]:
+    def tick(self, now_ns: int) -> list[Action[Item]]:
         """Let time pass: the same as ``handle(Tick(now_ns))``."""
         return self.handle(Tick(now_ns))
 
-    def finish(self, now_ns: int) -> list[Action]:
+    def finish(self, now_ns: int) -> list[Action[Item]]:
         """End and close every run, writing what their windows hold; return the actions."""
-        out: list[Action] = []
+        out: list[Action[Item]] = []
         while self._waiting:                # corrections first: they reopen their runs
             self._give_up(self._unwait(), out)
             self._retry_waiting(out)
@@ -806,7 +822,7 @@ class Router:
             self._close(run, run.end or 'shutdown', out)
         return out
 
-    def release(self, run: Run, now_ns: int) -> list[Action]:
+    def release(self, run: Run, now_ns: int) -> list[Action[Item]]:
         """
         Write now the stream messages held for ``run``'s window; return the actions.
 
@@ -817,10 +833,10 @@ class Router:
         placed since time last passed: an end status may have come) are they
         written; only the run's own messages are.
         """
-        out: list[Action] = []
+        out: list[Action[Item]] = []
         if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
             return out
-        keep: deque[Stream] = deque()
+        keep: deque[Stream[Item]] = deque()
         for event in self._stream:
             if self._window_of(event)[0] is run:
                 self._write(run, event, out, flush=False)
@@ -840,7 +856,7 @@ class Router:
 
     # -- goals and event messages -------------------------------------------------
 
-    def _on_goal(self, event: Goal, out: list[Action]) -> None:
+    def _on_goal(self, event: Goal[Item], out: list[Action[Item]]) -> None:
         frame_id = event.frame_id
         if frame_id:
             candidates = self._by_id.get(frame_id, [])
@@ -861,7 +877,7 @@ class Router:
         self._dirty = True
         self._retry_waiting(out)
 
-    def _on_message(self, event: EventMessage, out: list[Action]) -> None:
+    def _on_message(self, event: EventMessage[Item], out: list[Action[Item]]) -> None:
         if isinstance(event, (Verdict, Trajectory, Result)):
             self._server_ns = max(self._server_ns, event.now_ns)
         elif isinstance(event, Status):
@@ -877,7 +893,8 @@ class Router:
             else:
                 self._open_for(event, goal_id, out)
 
-    def _place(self, event: EventMessage, out: list[Action], correction: bool = False) -> bool:
+    def _place(self, event: EventMessage[Item], out: list[Action[Item]],
+               correction: bool = False) -> bool:
         """
         Give an event message to its run; False when it has none yet.
 
@@ -902,7 +919,8 @@ class Router:
         self._dirty = True
         return True
 
-    def _place_verdict(self, event: Verdict, runs: list[Run], out: list[Action]) -> bool:
+    def _place_verdict(self, event: Verdict[Item], runs: list[Run],
+                       out: list[Action[Item]]) -> bool:
         goal_id = event.goal_id or ''
         if event.stream:                # a refusal, or accepted again: the live run's
             live = join_live_stream(runs, event)
@@ -928,7 +946,7 @@ class Router:
         self._retry_waiting(out)
         return True
 
-    def _merge(self, anonymous: Run, run: Run, out: list[Action]) -> None:
+    def _merge(self, anonymous: Run, run: Run, out: list[Action[Item]]) -> None:
         """Move the goal of a run without id (never opened) into ``run``, which lacked it."""
         run.take_goal()
         for write in anonymous.give_up_early():
@@ -964,16 +982,16 @@ class Router:
         if not same:
             del self._by_id[run.goal_id]
 
-    def _wait(self, event: EventMessage) -> None:
+    def _wait(self, event: EventMessage[Item]) -> None:
         self._waiting.append(event)
         self._waiting_ids[event.goal_id or ''] += 1
 
-    def _unwait(self) -> EventMessage:
+    def _unwait(self) -> EventMessage[Item]:
         event = self._waiting.popleft()
         self._waiting_ids[event.goal_id or ''] -= 1
         return event
 
-    def _open_for(self, event: EventMessage, goal_id: str, out: list[Action]) -> None:
+    def _open_for(self, event: EventMessage[Item], goal_id: str, out: list[Action[Item]]) -> None:
         """Open a run for an event message of an id that no run takes."""
         self.count += 1
         run = Run(self.count, goal_id, event.now_ns, self._floor(event.now_ns),
@@ -984,7 +1002,7 @@ class Router:
             self._outside(event, 'unplaceable', out)
         self._dirty = True
 
-    def _give_up(self, event: EventMessage, out: list[Action]) -> None:
+    def _give_up(self, event: EventMessage[Item], out: list[Action[Item]]) -> None:
         """Place an event message that waited in vain: a correction, or a run of its own."""
         if self._place(event, out, correction=True):
             return
@@ -993,7 +1011,7 @@ class Router:
         else:
             self._open_for(event, event.goal_id or '', out)
 
-    def _retry_waiting(self, out: list[Action]) -> None:
+    def _retry_waiting(self, out: list[Action[Item]]) -> None:
         """Place what waits and now can, in the order received for each goal id."""
         if not self._waiting:
             return
@@ -1008,7 +1026,7 @@ class Router:
 
     # -- stream messages ---------------------------------------------------------
 
-    def _on_stream(self, event: Stream, out: list[Action]) -> None:
+    def _on_stream(self, event: Stream[Item], out: list[Action[Item]]) -> None:
         stamp = event.stamp_ns
         if stamp is None:
             self._outside(event, 'no stamp', out)
@@ -1041,11 +1059,11 @@ class Router:
             clock.popleft()
         return clock[0][1] if clock and clock[0][0] <= before else None
 
-    def _window_of(self, event: Stream) -> tuple[Optional[Run], bool]:
+    def _window_of(self, event: Stream[Item]) -> tuple[Optional[Run], bool]:
         """Return the run whose window holds a stream message's stamp and if it is open-ended."""
         return self._lookup.find(event.stamp_ns or 0)
 
-    def _decide(self, event: Stream, now_ns: int, out: list[Action],
+    def _decide(self, event: Stream[Item], now_ns: int, out: list[Action[Item]],
                 final: bool) -> Optional[Decision]:
         """Write a stream message or put it outside; else return where it waits."""
         stamp = event.stamp_ns or 0
@@ -1060,7 +1078,7 @@ class Router:
             return where
         return None
 
-    def _drain(self, now_ns: int, out: list[Action], changed: bool = True,
+    def _drain(self, now_ns: int, out: list[Action[Item]], changed: bool = True,
                final: bool = False) -> None:
         """
         Decide the buffered stream messages that can be decided now.
@@ -1115,7 +1133,7 @@ class Router:
                                      and r.superseded_ns is not None), default=None)
         self._dirty = False
 
-    def _advance(self, now_ns: int, out: list[Action]) -> None:
+    def _advance(self, now_ns: int, out: list[Action[Item]]) -> None:
         settings = self.settings
         # event messages first: a correction given up now reopens the window that the
         # stream messages of the same age are decided by
@@ -1146,30 +1164,30 @@ class Router:
 
     # -- output ------------------------------------------------------------------
 
-    def _open(self, run: Run, out: list[Action]) -> None:
+    def _open(self, run: Run, out: list[Action[Item]]) -> None:
         if not run.is_open:
             early = run.open_file()
             out.append(Open(run))
             out.extend(early)
 
-    def _write(self, run: Run, event: Union[Goal, EventMessage, Stream], out: list[Action],
-               flush: bool) -> None:
+    def _write(self, run: Run, event: Union[Goal[Item], EventMessage[Item], Stream[Item]],
+               out: list[Action[Item]], flush: bool) -> None:
         self._emit(run, Write(run, event.item, event.now_ns, flush, event.kind), out)
 
     @staticmethod
-    def _emit(run: Run, write: Write, out: list[Action]) -> None:
+    def _emit(run: Run, write: Write[Item], out: list[Action[Item]]) -> None:
         if run.is_open:
             out.append(write)
         else:
             run.hold(write)
 
-    def _close(self, run: Run, reason: str, out: list[Action]) -> None:
+    def _close(self, run: Run, reason: str, out: list[Action[Item]]) -> None:
         """Write what the run's window holds, then close it."""
         if run.closed:
             return
         if run in self._lookup:
             for name in ('_parked', '_resting', '_stream'):
-                keep: deque[Stream] = deque()
+                keep: deque[Stream[Item]] = deque()
                 for event in getattr(self, name):
                     if self._window_of(event)[0] is run:
                         self._write(run, event, out, flush=False)
@@ -1181,8 +1199,8 @@ class Router:
         self._dirty = True
         out.append(Close(run, reason))
 
-    def _outside(self, event: Union[EventMessage, Stream], reason: str,
-                 out: list[Action]) -> None:
+    def _outside(self, event: Union[EventMessage[Item], Stream[Item]], reason: str,
+                 out: list[Action[Item]]) -> None:
         self.outside[(event.kind, reason)] += 1
         out.append(Outside(event.item, event.kind, reason,
                            None if isinstance(event, Stream) else event.goal_id))
