@@ -15,7 +15,6 @@ message encoding ``cdr`` and the metadata ``offered_qos_profiles`` and
 recorder knows of the run (written when the run is closed).
 """
 
-from collections import namedtuple
 import datetime
 import fcntl
 from functools import lru_cache
@@ -24,14 +23,21 @@ import os
 from pathlib import Path
 import re
 import time
-from typing import BinaryIO
+from typing import (Any, BinaryIO, Callable, Iterable, Mapping, NamedTuple, Optional,
+                    Protocol, TypeVar, Union)
 
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from twolink_reach_ros.control.topics import TOPIC_TYPES
 from twolink_reach_ros.core.units import NS
-from twolink_reach_ros.recording.rosbag2_format import message_definition, qos_yaml, type_hash
+from twolink_reach_ros.recording.rosbag2_format import (message_definition, qos_yaml,
+                                                        QosProfile, type_hash)
+
+#: A file's path, as text or as a Path.
+PathLike = Union[str, 'os.PathLike[str]']
+#: What an action returns (wrap_errors).
+Result = TypeVar('Result')
 
 #: Names of the MCAP metadata records written by the recorder.
 PARAMETERS_RECORD = 'twolink_parameters'
@@ -56,7 +62,7 @@ class McapFileError(Exception):
 # File names
 
 
-def sanitize_goal_id(goal_id):
+def sanitize_goal_id(goal_id: object) -> str:
     """
     Make a goal id safe as part of a file name: only [A-Za-z0-9._-], bounded, no dots first.
 
@@ -69,7 +75,7 @@ def sanitize_goal_id(goal_id):
     return text or 'unnamed'
 
 
-def run_file_name(goal_id, stamp_ns):
+def run_file_name(goal_id: object, stamp_ns: int) -> str:
     """
     File name of a run: local date and time of its first message, then the sanitised goal id.
 
@@ -80,7 +86,7 @@ def run_file_name(goal_id, stamp_ns):
             f'_goal-{sanitize_goal_id(goal_id)}.mcap')
 
 
-def outside_file_name(stamp_ns):
+def outside_file_name(stamp_ns: int) -> str:
     """
     File name of an outside file: the local date and time of its first message.
 
@@ -118,7 +124,7 @@ class BagWriter:
     lock with the process): :func:`check_file`.
     """
 
-    def __init__(self, path, chunk_size=256 * 1024):
+    def __init__(self, path: PathLike, chunk_size: int = 256 * 1024) -> None:
         self.path = Path(path)
         self._stream = open(self.path, 'xb')
         _lock(self._stream)
@@ -130,21 +136,22 @@ class BagWriter:
         except Exception:
             self._stream.close()
             raise
-        self._schemas = {}
-        self._channels = {}
-        self._sequences = {}
+        self._schemas: dict[str, int] = {}        # type name -> schema id
+        self._channels: dict[str, int] = {}       # topic -> channel id
+        self._sequences: dict[str, int] = {}      # topic -> its next sequence number
         self.message_count = 0
-        self.pending_since_ns = None
+        self.pending_since_ns: Optional[int] = None
         self.closed = False
 
-    def _schema_id(self, type_name):
+    def _schema_id(self, type_name: str) -> int:
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding='ros2msg',
                 data=message_definition(type_name).encode('utf-8'))
         return self._schemas[type_name]
 
-    def add_topic(self, topic, type_name, qos_profiles=()):
+    def add_topic(self, topic: str, type_name: str,
+                  qos_profiles: Iterable[QosProfile] = ()) -> int:
         """Register ``topic`` (once) and return its channel id."""
         if topic not in self._channels:
             metadata = {'offered_qos_profiles': _qos_yaml(json.dumps(list(qos_profiles))),
@@ -155,7 +162,8 @@ class BagWriter:
             self._sequences[topic] = 0
         return self._channels[topic]
 
-    def write(self, topic, type_name, log_time_ns, data, qos_profiles=()):
+    def write(self, topic: str, type_name: str, log_time_ns: int, data: bytes,
+              qos_profiles: Iterable[QosProfile] = ()) -> None:
         """Write the raw CDR bytes of one message received at ``log_time_ns``."""
         channel = self.add_topic(topic, type_name, qos_profiles)
         log_time_ns = int(log_time_ns)
@@ -173,22 +181,22 @@ class BagWriter:
             self.pending_since_ns = log_time_ns
 
     @property
-    def size(self):
+    def size(self) -> int:
         """Return the bytes written so far (the open chunk not counted)."""
         return self._stream.tell()
 
-    def flush(self):
+    def flush(self) -> None:
         """Close the open chunk and hand the file to the OS (a killed writer keeps it)."""
         if self.pending_since_ns is not None:
             self._writer.flush()
             self.pending_since_ns = None
 
-    def add_metadata(self, name, values):
+    def add_metadata(self, name: str, values: Mapping[str, object]) -> None:
         """Write an MCAP metadata record; keys and values become strings."""
         self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
         self._stream.flush()
 
-    def close(self):
+    def close(self) -> None:
         """Write the summary and footer and close the file."""
         if self.closed:
             return
@@ -198,10 +206,10 @@ class BagWriter:
         finally:
             self._stream.close()
 
-    def __enter__(self):
+    def __enter__(self) -> 'BagWriter':
         return self
 
-    def __exit__(self, *exc_info):
+    def __exit__(self, *exc_info: object) -> None:
         self.close()
 
 
@@ -233,7 +241,7 @@ def _lock(stream: BinaryIO) -> bool:
     return False
 
 
-def being_written(path: 'str | os.PathLike[str]') -> 'bool | None':
+def being_written(path: PathLike) -> 'bool | None':
     """
     Tell whether a writer holds ``path`` open (its BagWriter's lock), or None when unknown.
 
@@ -255,12 +263,20 @@ def being_written(path: 'str | os.PathLike[str]') -> 'bool | None':
 
 
 @lru_cache(maxsize=256)
-def _qos_yaml(profiles_json):
+def _qos_yaml(profiles_json: str) -> str:
     """Return rosbag2's QoS YAML of profiles given as JSON (one YAML dump per set)."""
     return qos_yaml(json.loads(profiles_json))
 
 
-def parameters_record(parameters, joint_names=None, joint2_angle=None):
+class _Parameters(Protocol):
+    """The arm's parameters (params.Arm): the physical ones by name."""
+
+    def as_dict(self) -> Mapping[str, float]: ...
+
+
+def parameters_record(parameters: Union[_Parameters, Mapping[str, float]],
+                      joint_names: Optional[Iterable[str]] = None,
+                      joint2_angle: Optional[str] = None) -> dict[str, str]:
     """Return the ``twolink_parameters`` record: parameter name -> repr of the value."""
     values = parameters.as_dict() if hasattr(parameters, 'as_dict') else dict(parameters)
     record = {name: repr(float(value)) for name, value in values.items()}
@@ -274,11 +290,27 @@ def parameters_record(parameters, joint_names=None, joint2_angle=None):
 # ---------------------------------------------------------------------------
 # Reading
 
-RecordedMessage = namedtuple('RecordedMessage', 'topic type_name log_time data message')
-TopicSummary = namedtuple('TopicSummary', 'topic type_name count offered_qos_profiles type_hash')
+class RecordedMessage(NamedTuple):
+    """One message of a file (read_messages): log_time [ns], data its raw CDR bytes."""
+
+    topic: str
+    type_name: str
+    log_time: int
+    data: bytes
+    message: Any            # the rosbags object of any message type, None when not decoded
 
 
-def check_file(path):
+class TopicSummary(NamedTuple):
+    """One topic of a file (read_topics): its channel's schema, count and metadata."""
+
+    topic: str
+    type_name: str
+    count: int      # type: ignore[assignment]  # the field, as ever, hides tuple.count
+    offered_qos_profiles: str       # rosbag2's YAML
+    type_hash: str
+
+
+def check_file(path: PathLike) -> None:
     """Raise McapFileError (one clear line) unless ``path`` looks like a complete MCAP file."""
     path = Path(path)
     if not path.exists():
@@ -306,7 +338,7 @@ def check_file(path):
         raise McapFileError(f'{path}: {WRITER_STOPPED}')
 
 
-def wrap_errors(path, action):
+def wrap_errors(path: PathLike, action: Callable[[], Result]) -> Result:
     """Run ``action()``; turn any reader failure into a one-line McapFileError."""
     check_file(path)
     try:
@@ -318,9 +350,9 @@ def wrap_errors(path, action):
         raise McapFileError(f'{path}: unreadable MCAP file: {text[0]}') from None
 
 
-def read_metadata(path):
+def read_metadata(path: PathLike) -> dict[str, dict[str, str]]:
     """Return the MCAP metadata records of a file: name -> {key: value} (strings)."""
-    def action():
+    def action() -> dict[str, dict[str, str]]:
         records = {}
         with open(path, 'rb') as stream:
             for record in make_reader(stream).iter_metadata():
@@ -329,7 +361,7 @@ def read_metadata(path):
     return wrap_errors(path, action)
 
 
-def json_field(record, key):
+def json_field(record: Mapping[str, str], key: str) -> dict[str, Any]:
     """Return the JSON object stored as text under ``key`` of a metadata record, or {}."""
     try:
         value = json.loads(record.get(key, '{}'))
@@ -338,10 +370,15 @@ def json_field(record, key):
     return value if isinstance(value, dict) else {}
 
 
-def read_parameters(path):
-    """Return the recorded arm parameters as floats (joint_names, joint2_angle), or {}."""
+def read_parameters(path: PathLike) -> dict[str, Any]:
+    """
+    Return the recorded arm parameters as floats (joint_names, joint2_angle), or {}.
+
+    Any: joint_names is what its JSON holds (a list of names as written),
+    joint2_angle its text.
+    """
     record = read_metadata(path).get(PARAMETERS_RECORD, {})
-    values = {}
+    values: dict[str, Any] = {}
     for key, text in record.items():
         if key == 'joint2_angle':
             values[key] = text
@@ -353,15 +390,15 @@ def read_parameters(path):
     return values
 
 
-def read_topics(path):
+def read_topics(path: PathLike) -> dict[str, TopicSummary]:
     """Return topic -> TopicSummary(type_name, count, offered_qos_profiles, type_hash)."""
-    def action():
+    def action() -> dict[str, TopicSummary]:
         with open(path, 'rb') as stream:
             summary = make_reader(stream).get_summary()
         if summary is None:
             raise McapFileError(f'{path}: MCAP file without a summary section')
         counts = summary.statistics.channel_message_counts if summary.statistics else {}
-        topics = {}
+        topics: dict[str, TopicSummary] = {}
         for channel_id, channel in summary.channels.items():
             schema = summary.schemas.get(channel.schema_id)
             topics[channel.topic] = TopicSummary(
@@ -373,7 +410,8 @@ def read_topics(path):
     return wrap_errors(path, action)
 
 
-def read_messages(path, topics=None, decode=True):
+def read_messages(path: PathLike, topics: Optional[Iterable[str]] = None,
+                  decode: bool = True) -> list[RecordedMessage]:
     """
     Return the messages of a file in log-time order, read with ``rosbags``.
 
@@ -383,7 +421,7 @@ def read_messages(path, topics=None, decode=True):
     """
     from rosbags.highlevel import AnyReader
 
-    def action():
+    def action() -> list[RecordedMessage]:
         result = []
         with AnyReader([Path(path)]) as reader:
             connections = [c for c in reader.connections

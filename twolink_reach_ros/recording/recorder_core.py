@@ -44,16 +44,18 @@ be written is announced too, with its ``error`` (and no path when nothing
 was written).
 """
 
-from collections import Counter, namedtuple
+from collections import Counter
 import json
 import os
 from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, NamedTuple, Optional, Sequence
 
 from twolink_reach_ros.control.goals import short_id
 from twolink_reach_ros.control.topics import TOPIC_TYPES
 from twolink_reach_ros.core.records import RecordedRecord
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import cdr, mcap_io, router
+from twolink_reach_ros.recording.rosbag2_format import QosProfile
 
 #: The longest wall time between two looks at the chunks and timeouts [s].
 TICK_PERIOD = 0.05
@@ -67,16 +69,41 @@ ADVANCE_NS = 10_000_000
 #: 3 us per open run, so behind a burst of 10 000 goals time passes every 0.1 s.
 ADVANCE_PER_RUN_NS = 10_000
 
-#: One received message: its topic role, raw CDR bytes and receive time [ns, wall clock].
-Received = namedtuple('Received', 'role data now_ns')
-#: The recorder's timing [ns]: how long a stream message may wait to be routed (to a
-#: run, to the outside file), how often the node ticks [s], the age at which a run
-#: file's (the outside file's) open chunk is written out, and flush_period.
-Timing = namedtuple('Timing', 'hold outside_hold tick flush_age outside_flush_age period')
+
+class Received(NamedTuple):
+    """One received message: its topic role, raw CDR bytes and receive time [ns, wall clock]."""
+
+    role: str
+    data: bytes
+    now_ns: int
 
 
-def timing(settings):
-    """Return the :data:`Timing` of the recorder's settings (see the module docstring)."""
+class Timing(NamedTuple):
+    """
+    The recorder's timing [ns]: how long messages wait, and when chunks close.
+
+    ``hold`` and ``outside_hold``: how long a stream message may wait to be
+    routed (to a run, to the outside file); ``tick``: how often the node
+    ticks [s]; ``flush_age`` and ``outside_flush_age``: the age at which a
+    run file's (the outside file's) open chunk is written out; ``period``:
+    flush_period.
+    """
+
+    hold: int
+    outside_hold: int
+    tick: float
+    flush_age: int
+    outside_flush_age: int
+    period: int
+
+
+def timing(settings: Any) -> Timing:
+    """
+    Return the :class:`Timing` of the recorder's settings (see the module docstring).
+
+    ``settings``: the recorder's (node_parameters.RECORDER's settings, a class
+    made from the table at run time: Any).
+    """
     flush = settings.flush_period
     hold = min(settings.close_delay, flush / 10)
     outside_hold = min(settings.close_delay, flush / 4)
@@ -97,33 +124,44 @@ class RecorderCore:
     RecordedRecord of each file closed (see the module docstring).
     """
 
-    def __init__(self, settings, names, offered_qos, log, announce=None):
+    def __init__(self, settings: Any, names: Mapping[str, str],
+                 offered_qos: Callable[[str], list[QosProfile]],
+                 log: Callable[[str, str], None],
+                 announce: Optional[Callable[[RecordedRecord], None]] = None) -> None:
         self.names = dict(names)
         self.offered_qos = offered_qos
         self.log = log
         self.announce = announce or (lambda record: None)
-        self.router = router.Router()
-        self.files = {}             # run number -> BagWriter, or None when not written
-        self.lost = {}              # run number -> (path or None, why it is not written)
-        self.run_of = {}            # run number -> the router's Run of each file
-        self.unflushed = {}         # run number -> BagWriter with an open chunk
-        self.closing = {}           # run numbers whose chunk closes after these actions
-        self.period_closed = {}     # run number -> when its chunk last closed for its age
-        self.outside_file = None
-        self.outside_opened_ns = None
+        self.router: router.Router[Received] = router.Router()
+        # run number -> BagWriter, or None when not written
+        self.files: dict[int, Optional[mcap_io.BagWriter]] = {}
+        # run number -> (path or None, why it is not written)
+        self.lost: dict[int, tuple[Optional[Path], Optional[str]]] = {}
+        self.run_of: dict[int, router.Run] = {}     # run number -> the router's Run of each file
+        # run number -> BagWriter with an open chunk
+        self.unflushed: dict[int, mcap_io.BagWriter] = {}
+        # run numbers whose chunk closes after these actions (-> periodic)
+        self.closing: dict[int, bool] = {}
+        # run number -> when its chunk last closed for its age
+        self.period_closed: dict[int, int] = {}
+        self.outside_file: Optional[mcap_io.BagWriter] = None
+        self.outside_opened_ns = 0      # when it opened, or was given up (read only then)
         self.outside_given_up = False
-        self.outside_counts = Counter()     # (kind, reason) -> written to outside files
-        self.outside_lost = Counter()       # (kind, reason) -> not written (disk errors)
-        self.outside_paths = []
-        self._outside_here = Counter()      # what the open outside file holds
-        self._qos = {}
+        # (kind, reason) -> written to outside files
+        self.outside_counts: Counter[tuple[str, str]] = Counter()
+        # (kind, reason) -> not written (disk errors)
+        self.outside_lost: Counter[tuple[str, str]] = Counter()
+        self.outside_paths: list[Path] = []
+        # what the open outside file holds
+        self._outside_here: Counter[tuple[str, str]] = Counter()
+        self._qos: dict[str, list[QosProfile]] = {}
         self.now_ns = 0
         self.advanced_ns = 0            # the receive time at which time last passed
         self.configure(settings)
 
     # -- settings ----------------------------------------------------------------
 
-    def configure(self, settings):
+    def configure(self, settings: Any) -> None:
         """Take validated settings (at start-up and after an accepted change)."""
         self.settings = settings
         self.timing = timing(settings)
@@ -133,15 +171,15 @@ class RecorderCore:
             max_run_ns=int(settings.max_run_duration * NS),
             hold_ns=self.timing.hold, outside_hold_ns=self.timing.outside_hold))
 
-    def output_dir(self):
+    def output_dir(self) -> Path:
         """Return the output directory (read at each new file: a change applies next)."""
         return Path(os.path.expanduser(str(self.settings.output_dir or '.')))
 
-    def output_dir_problem(self, directory=None):
+    def output_dir_problem(self, directory: Optional[mcap_io.PathLike] = None) -> Optional[str]:
         """Create the output directory if need be; return why it is unusable, or None."""
         return output_dir_problem(self.output_dir() if directory is None else directory)
 
-    def check_output_dir(self, directory=None):
+    def check_output_dir(self, directory: Optional[mcap_io.PathLike] = None) -> bool:
         """Create the output directory if need be; log and return False when it is unusable."""
         directory = self.output_dir() if directory is None else directory
         problem = self.output_dir_problem(directory)
@@ -153,7 +191,7 @@ class RecorderCore:
 
     # -- time and messages -------------------------------------------------------
 
-    def on_message(self, role, data, now_ns, advance=True):
+    def on_message(self, role: str, data: bytes, now_ns: int, advance: bool = True) -> None:
         """
         Route and write one received message (raw CDR bytes).
 
@@ -168,7 +206,7 @@ class RecorderCore:
             return
         self._perform(self.router.handle(event, advance))
 
-    def on_batch(self, batch):
+    def on_batch(self, batch: Sequence[tuple[int, str, bytes]]) -> None:
         """
         Route and write messages received together: (receive time, role, data), in order.
 
@@ -183,7 +221,7 @@ class RecorderCore:
                 self.advanced_ns = received_ns
             self.on_message(role, data, received_ns, advance)
 
-    def _advance_due(self, now_ns, last):
+    def _advance_due(self, now_ns: int, last: bool) -> bool:
         """
         Tell whether time passes for the router now (``last``: of a batch, or a tick).
 
@@ -197,7 +235,7 @@ class RecorderCore:
         return ((last and spacing <= ADVANCE_NS)
                 or now_ns - self.advanced_ns >= max(ADVANCE_NS, spacing))
 
-    def tick(self, now_ns):
+    def tick(self, now_ns: int) -> None:
         """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""
         self.now_ns = now_ns
         if self._advance_due(now_ns, last=True):
@@ -206,14 +244,14 @@ class RecorderCore:
         for number, writer in list(self.unflushed.items()):
             if self._run_due(number, writer, now_ns):
                 self._flush_run(number, writer, periodic=True)
-        writer = self.outside_file
-        if writer is not None:
+        outside = self.outside_file
+        if outside is not None:
             if now_ns - self.outside_opened_ns >= self.settings.outside_file_duration * NS:
                 self._close_outside('rolled over: outside_file_duration')
-            elif self._outside_due(writer, now_ns):
-                self._flush_outside()
+            elif self._outside_due(outside, now_ns):
+                self._flush_outside(outside)
 
-    def finish(self, now_ns):
+    def finish(self, now_ns: int) -> None:
         """Write every run and close every file (on shutdown); log what was outside."""
         self.now_ns = now_ns
         self._perform(self.router.finish(now_ns))
@@ -230,40 +268,42 @@ class RecorderCore:
                         _by_kind(self.outside_lost).items()))
             self.log('info', text)
 
-    def next_due_ns(self):
+    def next_due_ns(self) -> Optional[int]:
         """Return when the next run file's chunk is due (receive time, ns), or None."""
-        due = [self._run_due_ns(number, w) for number, w in self.unflushed.items()
+        due = [self._run_due_ns(number, w.pending_since_ns) for number, w in self.unflushed.items()
                if w.pending_since_ns is not None]
         return min(due) if due else None
 
-    def _run_due_ns(self, number, writer):
+    def _run_due_ns(self, number: int, pending_since_ns: int) -> int:
         """
         Return when a run file's chunk closes for its age (receive time, ns).
 
         Its oldest message is almost flush_period old, and flush_period has
         passed since the last such close: one per flush_period, whatever the
-        goal, verdict, status and result close.
+        goal, verdict, status and result close. ``pending_since_ns``: its
+        writer's (the log time of its oldest message not yet in the file).
         """
-        due = writer.pending_since_ns + self.timing.flush_age
+        due = pending_since_ns + self.timing.flush_age
         last = self.period_closed.get(number)
         return due if last is None else max(due, last + self.timing.period)
 
-    def _run_due(self, number, writer, now_ns):
-        return writer.pending_since_ns is not None and now_ns >= self._run_due_ns(number, writer)
+    def _run_due(self, number: int, writer: mcap_io.BagWriter, now_ns: int) -> bool:
+        pending = writer.pending_since_ns
+        return pending is not None and now_ns >= self._run_due_ns(number, pending)
 
-    def in_motion(self, run, now_ns):
+    def in_motion(self, run: router.Run, now_ns: int) -> bool:
         """Tell whether a run has a motion whose messages may still be on their way."""
         if run.motion is False or not (run.verdict or run.trajectories or run.moving):
             return False
         return run.ended_ns is None or not self.router.stream_passed(run.end_ns, now_ns)
 
-    def _outside_due(self, writer, now_ns):
+    def _outside_due(self, writer: mcap_io.BagWriter, now_ns: int) -> bool:
         pending = writer.pending_since_ns
         return pending is not None and now_ns - pending >= self.timing.outside_flush_age
 
     # -- acting ------------------------------------------------------------------
 
-    def _perform(self, actions):
+    def _perform(self, actions: Iterable[router.Action[Received]]) -> None:
         for action in actions:
             if isinstance(action, router.Write):
                 self._write(action)
@@ -282,13 +322,14 @@ class RecorderCore:
             if writer is not None:
                 self._flush_run(number, writer, periodic)
 
-    def _channel(self, writer, item):
+    def _channel(self, writer: mcap_io.BagWriter, item: Received) -> None:
         role, data, now_ns = item
         if role not in self._qos:
             self._qos[role] = self.offered_qos(role)
         writer.write(self.names[role], TOPIC_TYPES[role], now_ns, data, self._qos[role])
 
-    def _new_writer(self, name, what):
+    def _new_writer(self, name: str,
+                    what: str) -> tuple[Optional[mcap_io.BagWriter], Optional[str]]:
         """
         Create a file in the output directory (never overwriting).
 
@@ -324,7 +365,7 @@ class RecorderCore:
 
     # runs
 
-    def _open(self, run):
+    def _open(self, run: router.Run) -> None:
         self._qos = {}          # the publishers may have changed: ask again for each file
         label = short_id(run.label)
         writer, why = self._new_writer(mcap_io.run_file_name(run.label, run.opened_ns),
@@ -336,7 +377,7 @@ class RecorderCore:
         else:
             self.lost[run.number] = (None, why)
 
-    def _write(self, action):
+    def _write(self, action: router.Write[Received]) -> None:
         writer = self.files.get(action.run.number)
         if writer is None:
             return
@@ -352,19 +393,20 @@ class RecorderCore:
         elif writer.pending_since_ns is not None:
             self.unflushed[action.run.number] = writer
 
-    def _flush_run(self, number, writer, periodic=False):
+    def _flush_run(self, number: int, writer: mcap_io.BagWriter, periodic: bool = False) -> None:
         """Close the file's chunk, with the stream messages the router holds for its run."""
         self.unflushed.pop(number, None)
         if periodic:
             self.period_closed[number] = self.now_ns
         try:
             for action in self.router.release(self.run_of[number], self.now_ns):
-                self._channel(writer, action.item)      # the run's own stream messages
+                if isinstance(action, router.Write):    # (it writes only)
+                    self._channel(writer, action.item)  # the run's own stream messages
             writer.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
             self._fail(number, writer, error)
 
-    def _fail(self, number, writer, error):
+    def _fail(self, number: int, writer: mcap_io.BagWriter, error: Exception) -> None:
         self.log('error', f'writing {writer.path} failed: {error}; run dropped')
         self.lost[number] = (writer.path, f'writing {writer.path} failed: {error}')
         self.files[number] = None
@@ -372,7 +414,7 @@ class RecorderCore:
         self.closing.pop(number, None)
         _close_quietly(writer)
 
-    def _close(self, run, reason):
+    def _close(self, run: router.Run, reason: str) -> None:
         self.unflushed.pop(run.number, None)
         self.closing.pop(run.number, None)
         self.period_closed.pop(run.number, None)
@@ -414,7 +456,7 @@ class RecorderCore:
 
     # the outside file
 
-    def _write_outside(self, item, kind, reason):
+    def _write_outside(self, item: Received, kind: str, reason: str) -> None:
         key = (kind, reason)
         if kind != 'stream':
             goal = getattr(item, 'role', kind)
@@ -452,10 +494,10 @@ class RecorderCore:
         if writer.size >= self.settings.outside_file_size:
             self._close_outside('rolled over: outside_file_size')
         elif self._outside_due(writer, self.now_ns):
-            self._flush_outside()
+            self._flush_outside(writer)
 
-    def _flush_outside(self):
-        writer = self.outside_file
+    def _flush_outside(self, writer: mcap_io.BagWriter) -> None:
+        """Close the chunk of the outside file ``writer`` (give the file up on an error)."""
         try:
             writer.flush()
         except Exception as error:  # noqa: B902 - disk full and the like
@@ -475,7 +517,7 @@ class RecorderCore:
                                      messages=writer.message_count, end=reason,
                                      error=error))
 
-    def _close_outside(self, reason):
+    def _close_outside(self, reason: str) -> None:
         writer, self.outside_file = self.outside_file, None
         self.outside_given_up = False
         if writer is None:
@@ -521,8 +563,8 @@ def output_dir_problem(directory: 'str | os.PathLike[str]') -> 'str | None':
     return None
 
 
-def _by_kind(counts):
-    total = Counter()
+def _by_kind(counts: Counter[tuple[str, str]]) -> Counter[str]:
+    total: Counter[str] = Counter()
     for (kind, _), count in counts.items():
         total[kind] += count
     return total
@@ -533,7 +575,7 @@ def _absolute(path: 'Path | None') -> 'str | None':
     return None if path is None else os.path.abspath(path)
 
 
-def _close_quietly(writer):
+def _close_quietly(writer: mcap_io.BagWriter) -> None:
     try:
         writer.close()
     except Exception:  # noqa: B902 - the file is broken anyway
