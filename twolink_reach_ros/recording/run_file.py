@@ -24,22 +24,33 @@ from that estimated start of its first trajectory.
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
+from typing import Any, Iterable, Optional, Sequence, TYPE_CHECKING, TypeVar
 
 from mcap.reader import make_reader
 
 from twolink_reach_ros.control.topics import (GOAL_TOPIC, JOINT_STATES_TOPIC, RESULT_TOPIC,
                                               role_of, STATUS_TOPIC, TRAJECTORY_TOPIC,
                                               VERDICT_TOPIC)
-from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
+from twolink_reach_ros.core.records import Record, ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import cdr, mcap_io, router
+
+if TYPE_CHECKING:                       # for the annotations only: rosbags loads when used
+    from rosbags.typesys.store import Typestore
+
+#: A record class (VerdictRecord, ...) read from a file's messages.
+AnyRecord = TypeVar('AnyRecord', bound=Record)
 
 
 @dataclass(frozen=True)
 class Recorded:
-    """One message of a file: its topic role, channel topic, log time [ns] and CDR bytes."""
+    """
+    One message of a file: its topic role, channel topic, log time [ns] and CDR bytes.
 
-    role: str
+    ``role`` is None for a topic that is no topic of a run (:func:`role_of`).
+    """
+
+    role: Optional[str]
     topic: str
     log_time_ns: int
     data: bytes
@@ -50,8 +61,8 @@ class GoalMessage:
     """The goal message of a run: its id (header.frame_id), joint names and positions [rad]."""
 
     frame_id: str
-    names: tuple
-    positions: tuple
+    names: tuple[str, ...]
+    positions: tuple[float, ...]
     log_time_ns: int
 
 
@@ -60,15 +71,15 @@ class JointStateSample:
     """A recorded joint state: stamp [ns, the arm's clock], names, and its arrays (SI)."""
 
     stamp_ns: int
-    names: tuple
-    position: tuple
-    velocity: tuple
-    effort: tuple
+    names: tuple[str, ...]
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
     log_time_ns: int
 
-    def ordered(self, field, names):
+    def ordered(self, field: str, names: Sequence[str]) -> Optional[tuple[float, ...]]:
         """Return ``field`` ('position', ...) in the order of ``names``; None when absent."""
-        values = getattr(self, field)
+        values: tuple[float, ...] = getattr(self, field)
         if len(values) < len(names):
             return None
         if all(name in self.names for name in names):
@@ -89,14 +100,14 @@ class TrajectoryMessage:
 
     goal_id: str
     stamp_ns: int
-    joint_names: tuple
-    time: tuple
-    positions: tuple
-    velocities: tuple
-    accelerations: tuple
-    effort: tuple
+    joint_names: tuple[str, ...]
+    time: tuple[float, ...]
+    positions: tuple[tuple[float, ...], ...]
+    velocities: tuple[tuple[float, ...], ...]
+    accelerations: tuple[tuple[float, ...], ...]
+    effort: tuple[tuple[float, ...], ...]
     log_time_ns: int
-    start_ns: object = None
+    start_ns: Optional[int] = None
 
 
 @dataclass(frozen=True)
@@ -111,34 +122,37 @@ class RunFile:
     file written before the recorder noted it. ``start_ns`` and ``end_ns``
     are the motion window in the arm's clock (None when unknown); ``end``
     what ended the run (the file's record, else the router's);
-    ``joint2_angle`` the convention of its joint states and records.
+    ``joint2_angle`` the convention of its joint states and records;
+    ``parameters`` as :func:`mcap_io.read_parameters` reads them, ``record``
+    the file's ``twolink_run`` (``twolink_outside``) record, and
+    ``outside_reasons`` the JSON of its reasons (an outside file's).
     """
 
     path: Path
     kind: str
-    goal_id: object
-    goal_received: object
-    goal: object
-    verdict: object
-    trajectories: tuple
-    statuses: tuple
-    result: object
-    joint_states: tuple
-    start_ns: object
-    end_ns: object
-    end: object
-    outcome: object
-    parameters: dict
-    joint_names: tuple
+    goal_id: Optional[str]
+    goal_received: Optional[bool]
+    goal: Optional[GoalMessage]
+    verdict: Optional[VerdictRecord]
+    trajectories: tuple[TrajectoryMessage, ...]
+    statuses: tuple[StatusRecord, ...]
+    result: Optional[ResultRecord]
+    joint_states: tuple[JointStateSample, ...]
+    start_ns: Optional[int]
+    end_ns: Optional[int]
+    end: Optional[str]
+    outcome: Optional[str]
+    parameters: dict[str, Any]
+    joint_names: tuple[str, ...]
     joint2_angle: str
-    record: dict
-    topics: dict
+    record: dict[str, str]
+    topics: dict[str, mcap_io.TopicSummary]
     log_span: float
     messages: int
-    outside_reasons: dict
+    outside_reasons: dict[str, Any]
 
 
-def _messages(path):
+def _messages(path: Path) -> list[Recorded]:
     """Return every message of a file in log-time order (Recorded), with the mcap reader."""
     found = []
     with open(path, 'rb') as stream:
@@ -148,12 +162,14 @@ def _messages(path):
     return found
 
 
-def _route(messages, goal_id):
+def _route(messages: Iterable[Recorded],
+           goal_id: Optional[str]) -> tuple[Optional[router.Run], list[Recorded]]:
     """Route a file's messages; return (the run of ``goal_id``, else the first, its items)."""
-    routing = router.Router(router.PATIENT)
-    runs, written = [], {}
+    routing: router.Router[Recorded] = router.Router(router.PATIENT)
+    runs: list[router.Run] = []
+    written: dict[int, list[Recorded]] = {}         # run number -> its messages
 
-    def take(actions):
+    def take(actions: Iterable[router.Action[Recorded]]) -> None:
         for action in actions:
             if isinstance(action, router.Open):
                 runs.append(action.run)
@@ -175,7 +191,7 @@ def _route(messages, goal_id):
     return run, sorted(written.get(run.number, []), key=lambda m: m.log_time_ns)
 
 
-def _records(record_class, messages):
+def _records(record_class: type[AnyRecord], messages: Iterable[Recorded]) -> list[AnyRecord]:
     records = []
     for message in messages:
         try:
@@ -187,7 +203,7 @@ def _records(record_class, messages):
     return records
 
 
-def _joint_states(messages):
+def _joint_states(messages: Iterable[Recorded]) -> tuple[JointStateSample, ...]:
     samples = []
     for message in messages:
         try:
@@ -200,17 +216,19 @@ def _joint_states(messages):
 
 
 @lru_cache(maxsize=1)
-def _typestore():
+def _typestore() -> 'Typestore':
     """Return rosbags' Jazzy types (a trajectory is decoded whole, with its points)."""
     from rosbags.typesys import get_typestore, Stores
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def _trajectory(message):
-    decoded = _typestore().deserialize_cdr(message.data, 'trajectory_msgs/msg/JointTrajectory')
+def _trajectory(message: Recorded) -> TrajectoryMessage:
+    # (Any: a message of rosbags' classes, made from the type definitions at run time)
+    decoded: Any = _typestore().deserialize_cdr(message.data,
+                                                'trajectory_msgs/msg/JointTrajectory')
     points = decoded.points
 
-    def rows(name):
+    def rows(name: str) -> tuple[tuple[float, ...], ...]:
         return tuple(tuple(float(x) for x in getattr(p, name)) for p in points)
     stamp = decoded.header.stamp
     return TrajectoryMessage(
@@ -223,7 +241,7 @@ def _trajectory(message):
         log_time_ns=message.log_time_ns)
 
 
-def _arm_clock_at(log_time_ns, states):
+def _arm_clock_at(log_time_ns: int, states: Sequence[JointStateSample]) -> Optional[int]:
     """Return the arm's clock (ns) at a log time, from the joint states' stamps, or None."""
     before = [s for s in states if s.log_time_ns <= log_time_ns]
     if before:
@@ -235,14 +253,21 @@ def _arm_clock_at(log_time_ns, states):
     return None
 
 
-def _starts(trajectories, statuses_with_times, window_start, states):
-    """Give each trajectory its start in the arm's clock (see the module docstring)."""
+def _starts(trajectories: Iterable[TrajectoryMessage],
+            statuses_with_times: Iterable[tuple[int, StatusRecord]],
+            window_start: Optional[int],
+            states: Sequence[JointStateSample]) -> tuple[TrajectoryMessage, ...]:
+    """
+    Give each trajectory its start in the arm's clock (see the module docstring).
+
+    ``statuses_with_times``: (log time, status) of the run's statuses.
+    """
     moving = [(log_time, s) for log_time, s in statuses_with_times
               if s.state == 'moving' and isinstance(s.stamp_ns, int)]
-    used = set()
+    used: set[int] = set()
     result = []
     for number, trajectory in enumerate(trajectories):
-        start = trajectory.stamp_ns or None
+        start: Optional[int] = trajectory.stamp_ns or None
         if start is None:
             for k, (log_time, status) in enumerate(moving):
                 if k not in used and log_time >= trajectory.log_time_ns and \
@@ -258,21 +283,21 @@ def _starts(trajectories, statuses_with_times, window_start, states):
     return tuple(result)
 
 
-def read_run(path):
+def read_run(path: mcap_io.PathLike) -> RunFile:
     """
     Return the :class:`RunFile` of a recorder's file.
 
     Raises :class:`mcap_io.McapFileError` (one line) for a file that is not a
     readable, complete MCAP file.
     """
-    path = Path(path)
+    run_path = Path(path)
 
-    def action():
-        return _read(path)
-    return mcap_io.wrap_errors(path, action)
+    def action() -> RunFile:
+        return _read(run_path)
+    return mcap_io.wrap_errors(run_path, action)
 
 
-def _read(path):
+def _read(path: Path) -> RunFile:
     metadata = mcap_io.read_metadata(path)
     parameters = mcap_io.read_parameters(path)
     topics = mcap_io.read_topics(path)
@@ -293,7 +318,7 @@ def _read(path):
             outside_reasons=mcap_io.json_field(record, 'reasons'))
     record = metadata.get(mcap_io.RUN_RECORD, {})
     run, mine = _route(messages, record.get('goal_id'))
-    by_role = {}
+    by_role: dict[Optional[str], list[Recorded]] = {}
     for message in mine:
         by_role.setdefault(message.role, []).append(message)
     verdicts = _records(VerdictRecord, by_role.get(VERDICT_TOPIC, []))
@@ -310,10 +335,10 @@ def _read(path):
         break
     states = _joint_states(by_role.get(JOINT_STATES_TOPIC, []))
     every_state = _joint_states([m for m in messages if m.role == JOINT_STATES_TOPIC])
-    trajectories = []
+    decoded = []
     for message in by_role.get(TRAJECTORY_TOPIC, []):
         try:
-            trajectories.append(_trajectory(message))
+            decoded.append(_trajectory(message))
         except Exception:  # noqa: B902 - rosbags' decoding errors: an unreadable trajectory
             continue
     timed = []
@@ -323,7 +348,7 @@ def _read(path):
             timed.append((message.log_time_ns, parsed[0]))
     start_ns = run.start_ns if run else None
     end_ns = run.end_ns if run else None
-    trajectories = _starts(trajectories, timed, start_ns, every_state)
+    trajectories = _starts(decoded, timed, start_ns, every_state)
     if start_ns is None and trajectories and trajectories[0].start_ns is not None:
         # no status, stamp or result says when the motion started (an arm without
         # them): from the first trajectory's receipt in the arm's clock, as it was
