@@ -19,7 +19,7 @@ from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording.cdr import json_target
 from twolink_reach_ros.recording.router import TERMINAL_STATES
-from twolink_reach_ros.recording.run_file import GoalMessage, JointStateSample, RunFile
+from twolink_reach_ros.recording.run_file import JointStateSample, RunFile
 
 #: A peak within limit * (1 + tolerance) is within the limit.
 VELOCITY_TOLERANCE = 1e-3
@@ -93,14 +93,14 @@ class RunSummary:
     def of(cls, run: RunFile, file: str, tolerance: float = VELOCITY_TOLERANCE) -> 'RunSummary':
         """Return the summary of a file as :func:`read_run` read it (``file``: its name)."""
         names = list(run.joint_names)
-        verdict = run.verdict if isinstance(run.verdict, VerdictRecord) else None
+        verdict = run.verdict
         said: dict[str, object] = verdict.to_dict() if verdict is not None else {}
-        statuses = [s for s in run.statuses if isinstance(s, StatusRecord)]
+        statuses = run.statuses
         done = next((s for s in statuses if s.state == 'done'), None)
         final = next((s for s in statuses if s.state in TERMINAL_STATES), None)
-        result = run.result if isinstance(run.result, ResultRecord) else None
+        result = run.result
         target = json_target(said.get('target'))
-        goal = run.goal if isinstance(run.goal, GoalMessage) else None
+        goal = run.goal
         if target is None and goal is not None:
             by_name = dict(zip(goal.names, goal.positions))
             target = (tuple(float(by_name[n]) for n in names)
@@ -112,12 +112,12 @@ class RunSummary:
         if peaks is not None and limits is not None:
             ratio = (peaks[0] / limits[0], peaks[1] / limits[1])
             within = all(p <= a * (1.0 + tolerance) for p, a in zip(peaks, limits))
-        outcome = run.outcome if isinstance(run.outcome, str) else None
+        outcome = run.outcome
         return cls(
             file=file,
             kind=run.kind,
-            goal_id=run.goal_id if isinstance(run.goal_id, str) else None,
-            goal_received=run.goal_received if isinstance(run.goal_received, bool) else None,
+            goal_id=run.goal_id,
+            goal_received=run.goal_received,
             target=target,
             verdict=verdict,
             accepted=_flag(said.get('accepted')),
@@ -203,7 +203,7 @@ def _ended_by(run: RunFile, result: Optional[ResultRecord]) -> Optional[str]:
         return 'result'
     if run.end in TERMINAL_STATES:
         return 'status'
-    return run.end if isinstance(run.end, str) else None
+    return run.end
 
 
 def _number(value: object) -> Optional[float]:
