@@ -836,13 +836,7 @@ class Router(Generic[Item]):
         out: list[Action[Item]] = []
         if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
             return out
-        keep: deque[Stream[Item]] = deque()
-        for event in self._stream:
-            if self._window_of(event)[0] is run:
-                self._write(run, event, out, flush=False)
-            else:
-                keep.append(event)
-        self._stream = keep
+        self._stream = self._write_held(run, self._stream, out)
         return out
 
     def configure(self, settings: Settings) -> None:
@@ -1186,18 +1180,24 @@ class Router(Generic[Item]):
         if run.closed:
             return
         if run in self._lookup:
-            for name in ('_parked', '_resting', '_stream'):
-                keep: deque[Stream[Item]] = deque()
-                for event in getattr(self, name):
-                    if self._window_of(event)[0] is run:
-                        self._write(run, event, out, flush=False)
-                    else:
-                        keep.append(event)
-                setattr(self, name, keep)
+            self._parked = self._write_held(run, self._parked, out)
+            self._resting = self._write_held(run, self._resting, out)
+            self._stream = self._write_held(run, self._stream, out)
         self._open(run, out)
         self._remove(run)               # its window is passed over from now on
         self._dirty = True
         out.append(Close(run, reason))
+
+    def _write_held(self, run: Run, held: deque[Stream[Item]],
+                    out: list[Action[Item]]) -> deque[Stream[Item]]:
+        """Write the stream messages of ``held`` that the run's window holds; return the rest."""
+        keep: deque[Stream[Item]] = deque()
+        for event in held:
+            if self._window_of(event)[0] is run:
+                self._write(run, event, out, flush=False)
+            else:
+                keep.append(event)
+        return keep
 
     def _outside(self, event: Union[EventMessage[Item], Stream[Item]], reason: str,
                  out: list[Action[Item]]) -> None:
