@@ -5,7 +5,8 @@ The recorder and every reader of its files (:mod:`run_file`, so ``replay``
 and the run pictures) feed messages through a :class:`Router`, so a file is
 cut and read by the same rules. Events go in, each with ``now_ns`` (when it
 was received: the recorder's wall clock, or a file's log time) and an
-opaque ``item`` (what to write); actions come out::
+opaque ``item`` (what to write: a ``Router[Item]`` is fed events of Item and
+hands each item back in a Write or an Outside); actions come out::
 
     router = Router(Settings(close_delay_ns=500_000_000))
     for action in router.handle(Goal(now_ns, 'g1', item)):
