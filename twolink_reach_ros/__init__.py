@@ -23,14 +23,16 @@ nodes' pure decisions), ``recording``, ``viz``, ``ros`` (the nodes) and
 
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:                                  # what type checkers see
-    from twolink_reach_ros.core.api import Arm, Motion, Plan, plan, stop  # noqa: F401
+if TYPE_CHECKING:                      # what type checkers see (Arm, Motion from their homes)
+    from twolink_reach_ros.core.api import Plan, plan, stop  # noqa: F401
+    from twolink_reach_ros.core.motion import Motion  # noqa: F401
+    from twolink_reach_ros.core.params import Arm  # noqa: F401
 
 __all__ = ['Arm', 'Motion', 'Plan', 'plan', 'stop']
 __version__ = '0.2.0'
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> object:
     """Import the API on first use (core/api.py), not with every node."""
     if name in __all__:
         from twolink_reach_ros.core import api
@@ -38,5 +40,6 @@ def __getattr__(name):
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
 
 
-def __dir__():
+def __dir__() -> list[str]:
+    """Name the module's attributes and the API that it imports on first use."""
     return sorted(set(globals()) | set(__all__))
