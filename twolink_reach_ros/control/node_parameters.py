@@ -267,9 +267,9 @@ def names_module() -> str:
             line += item
         return result + [line]
     arm = [e.name for e in ARM_ENTRIES]
-    lines += ['ARM = ('] + names('   ', arm) + [')', '']
+    lines += ['ARM: tuple[str, ...] = ('] + names('   ', arm) + [')', '']
     lines += ["#: node name -> the names of its parameters, in its table's order",
-              'NODE_PARAMETERS = {']
+              'NODE_PARAMETERS: dict[str, tuple[str, ...]] = {']
     for table in TABLES.values():
         assert table.names[:len(arm)] == arm, table.node
         lines += [f"    '{table.node}': ARM + ("] + names('       ', table.names[len(arm):])

@@ -8,13 +8,13 @@ tools/update-readme (a test fails when this file is not what it writes).
 """
 
 #: the names of the arm's parameters, which every node has
-ARM = (
+ARM: tuple[str, ...] = (
     'link_length', 'link2_mass', 'inertia1', 'inertia2', 'max_torque1', 'max_torque2',
     'max_velocity1', 'max_velocity2', 'joint_names', 'joint2_angle',
 )
 
 #: node name -> the names of its parameters, in its table's order
-NODE_PARAMETERS = {
+NODE_PARAMETERS: dict[str, tuple[str, ...]] = {
     'reach_server': ARM + (
         'sample_period', 'on_busy', 'preempt_lead', 'target_period', 'outside_domain',
         'max_trajectory_points', 'rest_velocity', 'joint_state_timeout', 'goal_tolerance',
