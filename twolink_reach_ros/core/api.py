@@ -25,7 +25,7 @@ record, field for field.
 """
 
 from dataclasses import dataclass
-from typing import Optional, Sequence, Tuple, TYPE_CHECKING, Union
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING, TypeVar, Union
 
 from twolink_reach_ros.core.conventions import from_paper
 from twolink_reach_ros.core.motion import Motion
@@ -38,6 +38,14 @@ if TYPE_CHECKING:                       # the message type, for the annotation o
     from trajectory_msgs.msg import JointTrajectory
 
 Pair = Tuple[float, float]
+
+_T = TypeVar('_T')
+
+
+def _set(value: Optional[_T]) -> _T:
+    """Return a field of a plan's record that every plan sets (never None there)."""
+    assert value is not None
+    return value
 
 
 @dataclass(frozen=True)
@@ -61,7 +69,7 @@ class Plan:
     @property
     def kind(self) -> str:
         """What the motion is: 'relay', 'velocity_limited', 'moving_start' or 'stop'."""
-        return self.record.plan
+        return _set(self.record.plan)
 
     @property
     def reachable(self) -> Optional[bool]:
@@ -71,27 +79,29 @@ class Plan:
     @property
     def T(self) -> float:
         """T: the minimum time under the torque limits alone (s), T* from rest (3.3), (3.6)."""
-        return self.record.T
+        return _set(self.record.T)
 
     @property
     def time_optimal_T(self) -> float:
         """T_v: the minimum time under the torque and the velocity limits (s), >= T."""
-        return self.record.time_optimal_T
+        return _set(self.record.time_optimal_T)
 
     @property
     def planned_T(self) -> float:
         """The duration of ``motion`` (s): T_v (a torque_margin of the nodes makes it longer)."""
-        return self.record.planned_T
+        return _set(self.record.planned_T)
 
     @property
     def start(self) -> Pair:
         """The start configuration (rad)."""
-        return tuple(self.record.start)
+        x, y = _set(self.record.start)
+        return x, y
 
     @property
     def target(self) -> Pair:
         """The target at rest (rad); of a stop, where the arm comes to rest."""
-        return tuple(self.record.target)
+        x, y = _set(self.record.target)
+        return x, y
 
     def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
         """
@@ -136,7 +146,7 @@ def in_joint_angles(motion: Motion, convention: str) -> Motion:
     if convention == 'absolute':
         return motion
 
-    def convert(values):
+    def convert(values: Tuple[Pair, ...]) -> Tuple[Pair, ...]:
         return tuple(from_paper(v, convention) for v in values)
     return Motion(times=motion.times, torques=motion.torques,
                   accelerations=convert(motion.accelerations),

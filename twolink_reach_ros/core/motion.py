@@ -14,12 +14,27 @@ segment: the state at any instant is exact. All fields are SI and in the
 paper's absolute angles phi1, phi2 (section 2).
 """
 
+from __future__ import annotations
+
 from bisect import bisect_right
 from dataclasses import dataclass
+from typing import Sequence, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from twolink_reach_ros.core import tolerances
+
+if TYPE_CHECKING:                       # (params imports yaml: the annotations only)
+    from twolink_reach_ros.core.params import Arm
+
+#: (phi1, phi2), (phi1', phi2'), (M1, M2), ...: one value per joint or drive.
+Pair = tuple[float, float]
+
+#: The switching instants and the torque values of each drive ('M1', 'M2').
+Switching = tuple[dict[str, tuple[float, ...]], dict[str, tuple[float, ...]]]
+
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -36,30 +51,33 @@ class Motion:
     planners make is zero).
     """
 
-    times: tuple
-    torques: tuple
-    accelerations: tuple
-    positions: tuple
-    velocities: tuple
+    times: tuple[float, ...]
+    torques: tuple[Pair, ...]
+    accelerations: tuple[Pair, ...]
+    positions: tuple[Pair, ...]
+    velocities: tuple[Pair, ...]
 
     @property
-    def T(self):
+    def T(self) -> float:
         """Duration of the motion (s)."""
         return self.times[-1]
 
     @property
-    def start(self):
+    def start(self) -> Pair:
+        """The position at 0 (rad)."""
         return self.positions[0]
 
     @property
-    def start_velocity(self):
+    def start_velocity(self) -> Pair:
+        """The velocity at 0 (rad/s)."""
         return self.velocities[0]
 
     @property
-    def end(self):
+    def end(self) -> Pair:
+        """The position at T (rad), where the arm rests."""
         return self.positions[-1]
 
-    def state(self, t):
+    def state(self, t: float) -> tuple[Pair, Pair, Pair]:
         """
         Return (positions, velocities, accelerations) at ``t`` seconds, exactly.
 
@@ -85,7 +103,7 @@ class Motion:
         return ((p1 + v1 * dt + 0.5 * a1 * dt * dt, p2 + v2 * dt + 0.5 * a2 * dt * dt),
                 (v1 + a1 * dt, v2 + a2 * dt), (a1, a2))
 
-    def sample(self, times):
+    def sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """
         Exact positions, velocities and accelerations at ``times`` (s), vectorised.
 
@@ -93,47 +111,47 @@ class Motion:
         0 the start position and velocity, at or after T the end at rest, the
         accelerations those of the segment that holds the instant (zero outside).
         """
-        times = np.asarray(times, dtype=float)
-        positions = np.empty((times.size, 2))
-        velocities = np.empty((times.size, 2))
-        accelerations = np.zeros((times.size, 2))
+        instants = np.asarray(times, dtype=float)
+        positions = np.empty((instants.size, 2))
+        velocities = np.empty((instants.size, 2))
+        accelerations = np.zeros((instants.size, 2))
         if not self.torques:
             positions[:] = self.positions[0]
             velocities[:] = self.velocities[0]
             return positions, velocities, accelerations
-        index = self.segment_indices(times)
-        dt = (times - np.asarray(self.times)[index])[:, None]
+        index = self.segment_indices(instants)
+        dt = (instants - np.asarray(self.times)[index])[:, None]
         p0 = np.asarray(self.positions)[index]
         v0 = np.asarray(self.velocities)[index]
         a0 = np.asarray(self.accelerations)[index]
         positions[:] = p0 + v0 * dt + 0.5 * a0 * dt * dt
         velocities[:] = v0 + a0 * dt
         accelerations[:] = a0
-        before = times < 0.0
+        before = instants < 0.0
         positions[before] = self.positions[0]
         velocities[before] = self.velocities[0]
         accelerations[before] = 0.0
-        after = times >= self.T
+        after = instants >= self.T
         positions[after] = self.positions[-1]
         velocities[after] = self.velocities[-1]
         accelerations[after] = 0.0
         return positions, velocities, accelerations
 
-    def segment_indices(self, times):
+    def segment_indices(self, times: ArrayLike) -> NDArray[np.intp]:
         """Return the index of the segment that holds each instant (clamped)."""
         return np.clip(np.searchsorted(np.asarray(self.times), times, side='right') - 1,
                        0, max(len(self.torques) - 1, 0))
 
-    def efforts(self, times):
+    def efforts(self, times: ArrayLike) -> FloatArray:
         """Return the torques (N m) applied at ``times`` (zero at and after T), vectorised."""
-        times = np.asarray(times, dtype=float)
-        result = np.zeros((times.size, 2))
+        instants = np.asarray(times, dtype=float)
+        result = np.zeros((instants.size, 2))
         if self.torques:
-            result[:] = np.asarray(self.torques)[self.segment_indices(times)]
-            result[times >= self.T] = 0.0
+            result[:] = np.asarray(self.torques)[self.segment_indices(instants)]
+            result[instants >= self.T] = 0.0
         return result
 
-    def peak_velocity(self):
+    def peak_velocity(self) -> Pair:
         """
         Max |velocity| of each joint over the motion (rad/s).
 
@@ -144,7 +162,7 @@ class Motion:
         w2 = max(abs(v[1]) for v in self.velocities)
         return w1, w2
 
-    def after(self, t):
+    def after(self, t: float) -> Motion:
         """
         Return the rest of the motion from ``t`` on, as a motion starting at 0 (exact).
 
@@ -159,14 +177,14 @@ class Motion:
         times = (0.0,) + tuple(x - t for x in self.times[i + 1:])
         return Motion(times=times, torques=self.torques[i:],
                       accelerations=self.accelerations[i:],
-                      positions=(tuple(position),) + self.positions[i + 1:],
-                      velocities=(tuple(velocity),) + self.velocities[i + 1:])
+                      positions=(position,) + self.positions[i + 1:],
+                      velocities=(velocity,) + self.velocities[i + 1:])
 
-    def segments(self):
+    def segments(self) -> list[list[float]]:
         """Return the controls as ``[[t_start, M1, M2], ...]`` (s from the start, N m)."""
         return [[t, m1, m2] for t, (m1, m2) in zip(self.times, self.torques)]
 
-    def switching(self, scale=(1.0, 1.0)):
+    def switching(self, scale: Sequence[float] = (1.0, 1.0)) -> Switching:
         """
         Return (switching_times, torque_values) per drive, derived from the segments.
 
@@ -175,8 +193,8 @@ class Motion:
         values in between (one more than instants). ``scale`` is the torque
         unit of each drive, for the relative SWITCH tolerance.
         """
-        times = {'M1': [], 'M2': []}
-        values = {'M1': [0.0], 'M2': [0.0]}
+        times: dict[str, list[float]] = {'M1': [], 'M2': []}
+        values: dict[str, list[float]] = {'M1': [0.0], 'M2': [0.0]}
         if self.torques:
             values = {'M1': [self.torques[0][0]], 'M2': [self.torques[0][1]]}
         for i in range(1, len(self.torques)):
@@ -224,9 +242,11 @@ class TimeOptimalPlan:
                  'min_time_attainable', 'critical', 'region', 'T', '_bounds', '_controls',
                  '_motion', '_end_error', '_switching')
 
-    def __init__(self, parameters, start, start_velocity, target, T_unconstrained,
-                 min_time_attainable, critical, bounds=(0.0,), controls=(), region=None,
-                 motion=None, switching=None):
+    def __init__(self, parameters: Arm, start: Pair, start_velocity: Pair, target: Pair,
+                 T_unconstrained: float, min_time_attainable: bool, critical: str,
+                 bounds: Sequence[float] = (0.0,), controls: Sequence[Pair] = (),
+                 region: str | None = None, motion: Motion | None = None,
+                 switching: Switching | None = None) -> None:
         self.parameters = parameters
         self.start = start
         self.start_velocity = start_velocity
@@ -238,7 +258,7 @@ class TimeOptimalPlan:
         self._bounds = bounds
         self._controls = controls
         self._motion = motion
-        self._end_error = None if motion is None else 0.0
+        self._end_error: float | None = None if motion is None else 0.0
         self._switching = switching
         if motion is not None:
             self.T = motion.T
@@ -248,63 +268,68 @@ class TimeOptimalPlan:
             self.T = 0.0
 
     @property
-    def motion(self):
+    def motion(self) -> Motion:
         """Return the exact :class:`Motion` (integrated from the controls when first asked)."""
         if self._motion is None:
-            self._build()
+            self._motion, self._end_error = self._build()
         return self._motion
 
     @property
-    def end_error(self):
+    def end_error(self) -> float:
+        """Return how far the integration ended from the target at rest (rad, rad/s)."""
         if self._end_error is None:
-            self._build()
+            self._motion, self._end_error = self._build()
         return self._end_error
 
-    def _build(self):
+    def _build(self) -> tuple[Motion, float]:
+        """Return the Motion of the controls and its end error (integrate's)."""
         if self._controls:
-            self._motion, self._end_error = integrate(
-                self.parameters, self.start, self._bounds, self._controls,
-                start_velocity=self.start_velocity, target=self.target)
-        else:
-            self._motion, self._end_error = at_rest(self.start), 0.0
+            return integrate(self.parameters, self.start, self._bounds, self._controls,
+                             start_velocity=self.start_velocity, target=self.target)
+        return at_rest(self.start), 0.0
 
     @property
-    def switching_times(self):
+    def switching_times(self) -> dict[str, tuple[float, ...]]:
+        """Return the instants (s) where each drive's torque changes value."""
         return self._switchings()[0]
 
     @property
-    def torque_values(self):
+    def torque_values(self) -> dict[str, tuple[float, ...]]:
+        """Return each drive's torque values between its switchings (N m)."""
         return self._switchings()[1]
 
     @property
-    def switching_count(self):
+    def switching_count(self) -> int:
+        """Return the switchings of both drives (an instant where both change counts twice)."""
         times = self._switchings()[0]
         return len(times['M1']) + len(times['M2'])
 
     @property
-    def T_star(self):
+    def T_star(self) -> float:
         """Return the paper's name of T_unconstrained for a rest start."""
         return self.T_unconstrained
 
-    def _switchings(self):
+    def _switchings(self) -> Switching:
         if self._switching is None:
             p = self.parameters
             self._switching = self.motion.switching((p.max_torque1, p.max_torque2))
         return self._switching
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f'TimeOptimalPlan(start={self.start}, start_velocity={self.start_velocity}, '
                 f'target={self.target}, T={self.T!r}, critical={self.critical!r})')
 
 
-def at_rest(position):
+def at_rest(position: Sequence[float]) -> Motion:
     """Return a motion of zero length: the arm stays at ``position``."""
-    position = (float(position[0]), float(position[1]))
-    return Motion(times=(0.0,), torques=(), accelerations=(), positions=(position,),
+    point = (float(position[0]), float(position[1]))
+    return Motion(times=(0.0,), torques=(), accelerations=(), positions=(point,),
                   velocities=((0.0, 0.0),))
 
 
-def integrate(parameters, start, bounds, controls, start_velocity=(0.0, 0.0), target=None):
+def integrate(parameters: Arm, start: Sequence[float], bounds: Sequence[float],
+              controls: Sequence[Pair], start_velocity: Sequence[float] = (0.0, 0.0),
+              target: Sequence[float] | None = None) -> tuple[Motion, float]:
     """
     Build the Motion of dimensionless controls by exact integration of (2.7).
 
@@ -326,8 +351,8 @@ def integrate(parameters, start, bounds, controls, start_velocity=(0.0, 0.0), ta
     times = [0.0]
     positions = [(x1, x2)]
     velocities = [(float(start_velocity[0]), float(start_velocity[1]))]
-    torques = []
-    accelerations = []
+    torques: list[Pair] = []
+    accelerations: list[Pair] = []
     for i, (m1, m2) in enumerate(controls):
         h = bounds[i + 1] - bounds[i]
         if h <= 0.0:
@@ -345,10 +370,9 @@ def integrate(parameters, start, bounds, controls, start_velocity=(0.0, 0.0), ta
         velocities.append((v1 / tau, v2 / tau))
     end_error = 0.0
     if target is not None:
-        target = (float(target[0]), float(target[1]))
-        end_error = max(abs(x1 - target[0]), abs(x2 - target[1]), abs(v1 / tau),
-                        abs(v2 / tau))
-        positions[-1] = target
+        end = (float(target[0]), float(target[1]))
+        end_error = max(abs(x1 - end[0]), abs(x2 - end[1]), abs(v1 / tau), abs(v2 / tau))
+        positions[-1] = end
         velocities[-1] = (0.0, 0.0)
         if torques:
             times[-1] = bounds[-1] * tau

@@ -12,7 +12,7 @@ import difflib
 import math
 import os
 import sys
-from typing import Collection, Iterable
+from typing import Any, Collection, Iterable, Mapping, Self
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
 from twolink_reach_ros.core.parameter_names import NODE_PARAMETERS
@@ -35,7 +35,8 @@ class ParameterError(ValueError):
     """A parameter value or a parameter file that cannot be used."""
 
 
-def _number(name, value):
+def _number(name: str, value: Any) -> float:
+    # (Any: a value of a file or a caller, of any type; float() decides)
     if isinstance(value, bool):
         raise ParameterError(f'{name} must be a number, got {value!r}')
     try:
@@ -44,7 +45,7 @@ def _number(name, value):
         raise ParameterError(f'{name} must be a number, got {value!r}') from None
 
 
-def check_non_negative(name, value):
+def check_non_negative(name: str, value: object) -> float:
     """Return ``value`` as a finite float >= 0, or raise ParameterError naming ``name``."""
     number = _number(name, value)
     if not math.isfinite(number) or number < 0.0:
@@ -52,7 +53,7 @@ def check_non_negative(name, value):
     return number
 
 
-def check_positive(name, value):
+def check_positive(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise ParameterError naming ``name``."""
     number = _number(name, value)
     if not math.isfinite(number) or number <= 0.0:
@@ -100,7 +101,7 @@ class Arm:
     #: (I1 + m2 L^2), the physical inertia of link 1 in (2.1)
     inertia_psi: float = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in PARAMETERS:
             object.__setattr__(self, name, check_positive(name, getattr(self, name)))
         if self.joint2_angle not in CONVENTIONS:
@@ -125,31 +126,33 @@ class Arm:
                 'the parameters overflow or underflow the dimensionless form (2.6): '
                 f'{self.as_dict()}')
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, float]:
         """Return the eight physical parameters by name (SI units)."""
         return {name: getattr(self, name) for name in PARAMETERS}
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> Self:
         """Return a copy with some parameters changed (validated again)."""
+        # (Any: values of any type, which __post_init__ checks)
         unknown = set(changes) - set(PARAMETERS) - {'joint2_angle'}
         if unknown:
             raise ParameterError(f'unknown parameter(s): {sorted(unknown)}')
         return replace(self, **changes)
 
     @classmethod
-    def from_file(cls, path: 'str | os.PathLike', node_name: 'str | None' = None
+    def from_file(cls, path: 'str | os.PathLike[str]', node_name: 'str | None' = None
                   ) -> 'Arm':
         """Read the arm of a ROS 2 parameter file, its joint2_angle included (load_parameters)."""
         return load_parameters(path, node_name)
 
     @classmethod
-    def from_mapping(cls, mapping):
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> Self:
         """
         Build from a mapping holding every parameter name (extra keys are ignored).
 
         ``joint2_angle`` is one of the keys ignored: the result takes the
         paper's angles, as the nodes' cores do (they convert at the ROS
-        boundary); :func:`load_parameters` reads a file's convention.
+        boundary); :func:`load_parameters` reads a file's convention. (Any:
+        the values of a file or of ROS parameters, checked here.)
         """
         missing = [name for name in PARAMETERS if name not in mapping]
         if missing:
@@ -157,8 +160,9 @@ class Arm:
         return cls(**{name: mapping[name] for name in PARAMETERS})
 
     @classmethod
-    def from_dimensionless(cls, I1, I2, M, a1, a2, link_length=1.0, link2_mass=1.0,
-                           max_torque2=1.0):
+    def from_dimensionless(cls, I1: float, I2: float, M: float, a1: float, a2: float,
+                           link_length: float = 1.0, link2_mass: float = 1.0,
+                           max_torque2: float = 1.0) -> Self:
         """Build physical parameters that have the given dimensionless form (2.6)."""
         m2l2 = link2_mass * link_length ** 2
         time_scale = math.sqrt(m2l2 / max_torque2)
@@ -168,25 +172,25 @@ class Arm:
                    max_velocity1=a1 / time_scale, max_velocity2=a2 / time_scale)
 
     # Conversions between physical and dimensionless quantities (2.6).
-    def time_to_dimensionless(self, seconds):
+    def time_to_dimensionless(self, seconds: float) -> float:
         return seconds / self.time_scale
 
-    def time_to_seconds(self, t):
+    def time_to_seconds(self, t: float) -> float:
         return t * self.time_scale
 
-    def velocity_to_dimensionless(self, rad_per_s):
+    def velocity_to_dimensionless(self, rad_per_s: float) -> float:
         return rad_per_s * self.time_scale
 
-    def velocity_to_physical(self, w):
+    def velocity_to_physical(self, w: float) -> float:
         return w / self.time_scale
 
-    def acceleration_to_physical(self, w_dot):
+    def acceleration_to_physical(self, w_dot: float) -> float:
         return w_dot / self.time_scale ** 2
 
-    def torque1_to_physical(self, m1):
+    def torque1_to_physical(self, m1: float) -> float:
         return m1 * self.max_torque2
 
-    def torque2_to_physical(self, m2):
+    def torque2_to_physical(self, m2: float) -> float:
         return m2 * self.max_torque2
 
 
@@ -217,7 +221,7 @@ def read_sections(path: 'str | os.PathLike[str]') -> 'dict[str, dict[str, object
                              f'{_yaml_problem(error)}') from None
     if not isinstance(document, dict):
         raise ParameterError(f'parameter file {path} must map node names to ros__parameters')
-    sections = {}
+    sections: dict[str, dict[str, object]] = {}
     for key, body in document.items():
         if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
             raise ParameterError(
@@ -252,7 +256,7 @@ def section_node(key: str) -> 'str | None':
 
 def parameter_names(values: 'dict[str, object]', prefix: str = '') -> 'list[str]':
     """Return the names a ros__parameters mapping sets: nested mappings joined by dots, as rcl."""
-    names = []
+    names: list[str] = []
     for key, value in values.items():
         name = f'{prefix}{key}'
         if isinstance(value, dict) and value:
@@ -332,7 +336,7 @@ def read_parameter_file(path: 'str | os.PathLike[str]', node_name: 'str | None' 
                 check_known(parameter_names(sections[key]), where, node, own)
         elif node_name is None and node in NODE_PARAMETERS:
             check_known(parameter_names(sections[key]), where, node)
-    merged = {}
+    merged: dict[str, object] = {}
     for key in shared:
         merged.update(sections[key])
     if node_name is not None:
@@ -347,7 +351,7 @@ def read_parameter_file(path: 'str | os.PathLike[str]', node_name: 'str | None' 
     return merged
 
 
-def write_output(text, path=None):
+def write_output(text: str, path: 'str | None' = None) -> None:
     """Write a generated file to ``path``, or to standard output without one."""
     if path:
         with open(path, 'w', encoding='utf-8') as stream:
@@ -356,7 +360,7 @@ def write_output(text, path=None):
         sys.stdout.write(text)
 
 
-def load_parameters(path, node_name=None):
+def load_parameters(path: 'str | os.PathLike[str]', node_name: 'str | None' = None) -> Arm:
     """
     Read and validate the arm of a ROS 2 parameter file, with its joint convention.
 
@@ -368,6 +372,7 @@ def load_parameters(path, node_name=None):
     values = read_parameter_file(path, node_name)
     try:
         arm = Arm.from_mapping(values)
-        return replace(arm, joint2_angle=values.get('joint2_angle', CONVENTIONS[0]))
+        convention: Any = values.get('joint2_angle', CONVENTIONS[0])    # Arm checks it
+        return replace(arm, joint2_angle=convention)
     except ParameterError as error:
         raise ParameterError(f'{path}: {error}') from None

@@ -10,22 +10,37 @@ does not apply (it starts at rest): the plan is :mod:`moving_start`'s.
 :func:`plan_stop_answer` is the minimum-time stop, to rest anywhere.
 """
 
+from __future__ import annotations
+
 from dataclasses import dataclass
+import enum
 import math
+from typing import Any, Sequence
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper
-from twolink_reach_ros.core.domain import verdict
+from twolink_reach_ros.core.domain import Verdict, verdict
+from twolink_reach_ros.core.motion import Motion, Pair, TimeOptimalPlan
 from twolink_reach_ros.core.moving_start import (check_start_velocity, plan_from_state, plan_stop,
                                                  StopPlan)
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.records import VerdictRecord
-from twolink_reach_ros.core.relay import check_configuration, TargetError
+from twolink_reach_ros.core.relay import check_configuration, RelayPlan, TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 
 #: What the server does with a target outside R(M*).
 OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
 
-#: GoalPlan.velocity_limited before it is planned.
-_NOT_PLANNED = object()
+#: (start, target, start_velocity) as a caller gave them, in the arm's joint2_angle.
+Given = tuple[Pair, Pair, Pair]
+
+
+class _Unplanned(enum.Enum):
+    """GoalPlan.velocity_limited before it is planned (a sentinel of its own type)."""
+
+    NOT_PLANNED = enum.auto()
+
+
+_NOT_PLANNED = _Unplanned.NOT_PLANNED
 
 #: A start at rest, which needs no check (check_start_velocity).
 _AT_REST = (0.0, 0.0)
@@ -53,52 +68,64 @@ class GoalPlan:
 
     __slots__ = ('verdict', 'plan', 'execute', 'moving_start', 'given', '_velocity_limited')
 
-    def __init__(self, verdict, plan, execute, moving_start=None, given=None):
+    def __init__(self, verdict: Verdict | None, plan: str, execute: bool,
+                 moving_start: TimeOptimalPlan | None = None, given: Given | None = None) -> None:
         self.verdict = verdict
         self.plan = plan
         self.execute = execute
         self.moving_start = moving_start
         self.given = given
-        self._velocity_limited = _NOT_PLANNED
+        self._velocity_limited: TimeOptimalPlan | None | _Unplanned = _NOT_PLANNED
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (f'GoalPlan(verdict={self.verdict!r}, plan={self.plan!r}, '
                 f'execute={self.execute!r}, moving_start={self.moving_start!r})')
 
     @property
-    def velocity_limited(self):
-        if self._velocity_limited is _NOT_PLANNED:
+    def velocity_limited(self) -> TimeOptimalPlan | None:
+        """Return the velocity-limited plan (planned when first asked for; None if moving)."""
+        planned = self._velocity_limited
+        if isinstance(planned, _Unplanned):
             if self.verdict is None:
-                self._velocity_limited = None
+                planned = None
             else:
                 relay = self.verdict.plan
-                self._velocity_limited = plan_velocity_limited(relay.parameters, relay.start,
-                                                               relay.target)
-        return self._velocity_limited
+                planned = plan_velocity_limited(relay.parameters, relay.start, relay.target)
+            self._velocity_limited = planned
+        return planned
 
     @property
-    def chosen(self):
+    def chosen(self) -> RelayPlan | TimeOptimalPlan:
         """Return the plan of ``plan``: RelayPlan or TimeOptimalPlan."""
+        chosen: RelayPlan | TimeOptimalPlan | None
         if self.plan == 'moving_start':
-            return self.moving_start
-        return self.verdict.plan if self.plan == 'relay' else self.velocity_limited
+            chosen = self.moving_start
+        else:
+            chosen = self._rest().plan if self.plan == 'relay' else self.velocity_limited
+        assert chosen is not None               # (every plan has its answer)
+        return chosen
 
     @property
-    def motion(self):
+    def motion(self) -> Motion:
         """Return the :class:`motion.Motion` of ``plan``."""
         return self.chosen.motion
 
     @property
-    def executed(self):
+    def executed(self) -> Motion | None:
         """Return the Motion to execute, or None."""
         return self.motion if self.execute else None
 
     @property
-    def parameters(self):
+    def parameters(self) -> Arm:
         """Return the arm this goal was planned for (params.Arm)."""
-        return (self.verdict.plan if self.verdict is not None else self.moving_start).parameters
+        return (self.verdict.plan if self.verdict is not None else self.chosen).parameters
 
-    def record(self, convention=None, **fields):
+    def _rest(self) -> Verdict:
+        """Return the verdict of a rest start (there is one unless the plan is moving_start)."""
+        assert self.verdict is not None
+        return self.verdict
+
+    def record(self, convention: str | None = None, **fields: Any) -> VerdictRecord:
         """
         Return the :class:`records.VerdictRecord` of this answer.
 
@@ -109,11 +136,12 @@ class GoalPlan:
         fields of the paper's relay (reachable, region, alpha, k,
         switching_times, torques, peak_velocity, violated) are null and ``T``
         is the minimum time under the torque limits alone from that state.
+        (Any: the fields of the record by name, each of its own type.)
         """
-        convention, fields = _given_fields(self, convention, fields)
+        own, fields = _given_fields(self, convention, fields)
         if self.plan == 'moving_start':
-            return self._moving_record(convention, fields)
-        result = self.verdict
+            return self._moving_record(own, fields)
+        result = self._rest()
         relay = result.plan
         if self.plan == 'relay':
             # the relay keeps the limits and nothing is faster than T*
@@ -121,12 +149,13 @@ class GoalPlan:
             switching = relay.switching_times
         else:
             chosen = self.velocity_limited
+            assert chosen is not None
             motion, time_optimal = chosen.motion, chosen.T
             attainable, switching = chosen.min_time_attainable, chosen.switching_times
-        values = {
-            'accepted': True, 'joint2_angle': convention,
-            'start': list(from_paper(relay.start, convention)), 'start_velocity': [0.0, 0.0],
-            'target': list(from_paper(relay.target, convention)),
+        values: dict[str, Any] = {
+            'accepted': True, 'joint2_angle': own,
+            'start': list(from_paper(relay.start, own)), 'start_velocity': [0.0, 0.0],
+            'target': list(from_paper(relay.target, own)),
             'reachable': result.reachable, 'region': relay.region, 'alpha': relay.alpha,
             'k': relay.k, 'T': relay.T,
             'switching_times': {k: list(v) for k, v in relay.switching_times.items()},
@@ -139,10 +168,12 @@ class GoalPlan:
         values.update(fields)
         return VerdictRecord(**values)
 
-    def _moving_record(self, convention, fields):
+    def _moving_record(self, convention: str, fields: dict[str, Any]) -> VerdictRecord:
+        """Return the record of a plan from a moving start (its relay fields null)."""
         plan = self.moving_start
+        assert plan is not None
         motion = plan.motion
-        values = {
+        values: dict[str, Any] = {
             'accepted': True, 'joint2_angle': convention,
             'start': list(from_paper(plan.start, convention)),
             'start_velocity': list(from_paper(plan.start_velocity, convention)),
@@ -168,25 +199,29 @@ class StopAnswer:
     """
 
     stop: StopPlan
-    given: tuple = None
+    given: Given | None = None
 
     @property
-    def parameters(self):
+    def parameters(self) -> Arm:
+        """Return the arm the stop was planned for (params.Arm)."""
         return self.stop.parameters
 
     @property
-    def motion(self):
+    def motion(self) -> Motion:
+        """Return the stop's :class:`motion.Motion`."""
         return self.stop.motion
 
     @property
-    def executed(self):
+    def executed(self) -> Motion:
+        """Return the Motion to execute: the stop's, always."""
         return self.stop.motion
 
     @property
-    def final_position(self):
+    def final_position(self) -> Pair:
+        """Return where the arm comes to rest (rad, phi)."""
         return self.stop.final_position
 
-    def record(self, convention=None, **fields):
+    def record(self, convention: str | None = None, **fields: Any) -> VerdictRecord:
         """
         Return the :class:`records.VerdictRecord` of the stop (plan 'stop').
 
@@ -196,17 +231,17 @@ class StopAnswer:
         ``time_optimal_T`` and ``planned_T`` are the stop time (the velocity
         limits do not lengthen a stop); the paper's relay fields are null.
         """
-        convention, fields = _given_fields(self, convention, fields)
+        own, fields = _given_fields(self, convention, fields)
         fields.pop('target', None)                  # where it stops is computed
         stop = self.stop
         motion = stop.motion
         switching, _ = motion.switching((stop.parameters.max_torque1,
                                          stop.parameters.max_torque2))
-        values = {
-            'accepted': True, 'joint2_angle': convention,
-            'start': list(from_paper(stop.start, convention)),
-            'start_velocity': list(from_paper(stop.start_velocity, convention)),
-            'target': list(from_paper(stop.final_position, convention)),
+        values: dict[str, Any] = {
+            'accepted': True, 'joint2_angle': own,
+            'start': list(from_paper(stop.start, own)),
+            'start_velocity': list(from_paper(stop.start_velocity, own)),
+            'target': list(from_paper(stop.final_position, own)),
             'T': stop.T, 'T_unconstrained': stop.T, 'time_optimal_T': stop.T,
             'min_time_attainable': True, 'plan': 'stop', 'planned_T': motion.T,
             'switching_count': len(switching['M1']) + len(switching['M2']),
@@ -215,7 +250,8 @@ class StopAnswer:
         return VerdictRecord(**values)
 
 
-def _given_fields(answer, convention, fields):
+def _given_fields(answer: GoalPlan | StopAnswer, convention: str | None,
+                  fields: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """Return the record's convention and fields: the given values in the arm's own."""
     own = answer.parameters.joint2_angle
     if convention is None:
@@ -227,7 +263,8 @@ def _given_fields(answer, convention, fields):
     return convention, fields
 
 
-def _to_paper(parameters, start, target, start_velocity):
+def _to_paper(parameters: Arm, start: Sequence[float], target: Sequence[float],
+              start_velocity: Sequence[float]) -> tuple[Given, tuple[Pair, ...]]:
     """Return the given values (the arm's joint2_angle) and the paper's phi of them."""
     convention = parameters.joint2_angle
     given = (check_configuration('start', start), check_configuration('target', target),
@@ -235,7 +272,8 @@ def _to_paper(parameters, start, target, start_velocity):
     return given, tuple(to_paper(values, convention) for values in given)
 
 
-def plan_stop_answer(parameters, start, start_velocity):
+def plan_stop_answer(parameters: Arm, start: Sequence[float],
+                     start_velocity: Sequence[float]) -> StopAnswer:
     """
     Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s).
 
@@ -248,8 +286,9 @@ def plan_stop_answer(parameters, start, start_velocity):
     return StopAnswer(plan_stop(parameters, start, start_velocity), given)
 
 
-def plan_goal(parameters, start, target, gamma=0, outside_domain='velocity_limited',
-              start_velocity=(0.0, 0.0)):
+def plan_goal(parameters: Arm, start: Sequence[float], target: Sequence[float], gamma: int = 0,
+              outside_domain: str = 'velocity_limited',
+              start_velocity: Sequence[float] = (0.0, 0.0)) -> GoalPlan:
     """
     Plan one goal (rad) to the target at rest; return a GoalPlan.
 

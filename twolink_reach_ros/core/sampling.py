@@ -42,10 +42,11 @@ import functools
 from typing import Any, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_from_paper
-from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.motion import FloatArray, Motion
 from twolink_reach_ros.core.units import NS
 
 if TYPE_CHECKING:                       # the message type, for the annotations only
@@ -72,12 +73,12 @@ class TrajectoryPoints:
     """
 
     __slots__ = ('times', 'time_ns', 'positions', 'velocities', 'accelerations', 'efforts')
-    times: np.ndarray
-    time_ns: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray
-    accelerations: np.ndarray
-    efforts: np.ndarray
+    times: FloatArray
+    time_ns: npt.NDArray[np.int64]
+    positions: FloatArray
+    velocities: FloatArray
+    accelerations: FloatArray
+    efforts: FloatArray
 
     def __len__(self) -> int:
         return len(self.times)
