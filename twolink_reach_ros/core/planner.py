@@ -208,13 +208,11 @@ class StopAnswer:
 
     @property
     def motion(self) -> Motion:
-        """Return the stop's :class:`motion.Motion`."""
+        """Return the stop's :class:`motion.Motion`, the Motion to execute (``executed``)."""
         return self.stop.motion
 
-    @property
-    def executed(self) -> Motion:
-        """Return the Motion to execute: the stop's, always."""
-        return self.stop.motion
+    #: The Motion to execute (GoalPlan's may be None): a stop's is always its motion.
+    executed = motion
 
     @property
     def final_position(self) -> Pair:
