@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 import enum
 import math
-from typing import Any, Sequence
+from typing import Any
 
-from twolink_reach_ros.core.conventions import from_paper, to_paper
+from twolink_reach_ros.core.conventions import from_paper, to_paper, Values
 from twolink_reach_ros.core.domain import Verdict, verdict
 from twolink_reach_ros.core.motion import Motion, Pair, TimeOptimalPlan
 from twolink_reach_ros.core.moving_start import (check_start_velocity, plan_from_state, plan_stop,
@@ -138,9 +138,9 @@ class GoalPlan:
         is the minimum time under the torque limits alone from that state.
         (Any: the fields of the record by name, each of its own type.)
         """
-        own, fields = _given_fields(self, convention, fields)
+        convention, fields = _given_fields(self, convention, fields)
         if self.plan == 'moving_start':
-            return self._moving_record(own, fields)
+            return self._moving_record(convention, fields)
         result = self._rest()
         relay = result.plan
         if self.plan == 'relay':
@@ -153,9 +153,9 @@ class GoalPlan:
             motion, time_optimal = chosen.motion, chosen.T
             attainable, switching = chosen.min_time_attainable, chosen.switching_times
         values: dict[str, Any] = {
-            'accepted': True, 'joint2_angle': own,
-            'start': list(from_paper(relay.start, own)), 'start_velocity': [0.0, 0.0],
-            'target': list(from_paper(relay.target, own)),
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(relay.start, convention)), 'start_velocity': [0.0, 0.0],
+            'target': list(from_paper(relay.target, convention)),
             'reachable': result.reachable, 'region': relay.region, 'alpha': relay.alpha,
             'k': relay.k, 'T': relay.T,
             'switching_times': {k: list(v) for k, v in relay.switching_times.items()},
@@ -229,17 +229,17 @@ class StopAnswer:
         ``time_optimal_T`` and ``planned_T`` are the stop time (the velocity
         limits do not lengthen a stop); the paper's relay fields are null.
         """
-        own, fields = _given_fields(self, convention, fields)
+        convention, fields = _given_fields(self, convention, fields)
         fields.pop('target', None)                  # where it stops is computed
         stop = self.stop
         motion = stop.motion
         switching, _ = motion.switching((stop.parameters.max_torque1,
                                          stop.parameters.max_torque2))
         values: dict[str, Any] = {
-            'accepted': True, 'joint2_angle': own,
-            'start': list(from_paper(stop.start, own)),
-            'start_velocity': list(from_paper(stop.start_velocity, own)),
-            'target': list(from_paper(stop.final_position, own)),
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(stop.start, convention)),
+            'start_velocity': list(from_paper(stop.start_velocity, convention)),
+            'target': list(from_paper(stop.final_position, convention)),
             'T': stop.T, 'T_unconstrained': stop.T, 'time_optimal_T': stop.T,
             'min_time_attainable': True, 'plan': 'stop', 'planned_T': motion.T,
             'switching_count': len(switching['M1']) + len(switching['M2']),
@@ -261,8 +261,8 @@ def _given_fields(answer: GoalPlan | StopAnswer, convention: str | None,
     return convention, fields
 
 
-def _to_paper(parameters: Arm, start: Sequence[float], target: Sequence[float],
-              start_velocity: Sequence[float]) -> tuple[Given, tuple[Pair, ...]]:
+def _to_paper(parameters: Arm, start: Values, target: Values,
+              start_velocity: Values) -> tuple[Given, tuple[Pair, ...]]:
     """Return the given values (the arm's joint2_angle) and the paper's phi of them."""
     convention = parameters.joint2_angle
     given = (check_configuration('start', start), check_configuration('target', target),
@@ -270,8 +270,7 @@ def _to_paper(parameters: Arm, start: Sequence[float], target: Sequence[float],
     return given, tuple(to_paper(values, convention) for values in given)
 
 
-def plan_stop_answer(parameters: Arm, start: Sequence[float],
-                     start_velocity: Sequence[float]) -> StopAnswer:
+def plan_stop_answer(parameters: Arm, start: Values, start_velocity: Values) -> StopAnswer:
     """
     Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s).
 
@@ -284,9 +283,9 @@ def plan_stop_answer(parameters: Arm, start: Sequence[float],
     return StopAnswer(plan_stop(parameters, start, start_velocity), given)
 
 
-def plan_goal(parameters: Arm, start: Sequence[float], target: Sequence[float], gamma: int = 0,
+def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
               outside_domain: str = 'velocity_limited',
-              start_velocity: Sequence[float] = (0.0, 0.0)) -> GoalPlan:
+              start_velocity: Values = (0.0, 0.0)) -> GoalPlan:
     """
     Plan one goal (rad) to the target at rest; return a GoalPlan.
 
