@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from twolink_reach_ros.core import tolerances
 
-if TYPE_CHECKING:                       # (params imports yaml: the annotations only)
+if TYPE_CHECKING:                       # for the annotations only: nothing of it runs here
     from twolink_reach_ros.core.params import Arm
 
 #: (phi1, phi2), (phi1', phi2'), (M1, M2), ...: one value per joint or drive.
@@ -34,6 +34,7 @@ Pair = tuple[float, float]
 #: The switching instants and the torque values of each drive ('M1', 'M2').
 Switching = tuple[dict[str, tuple[float, ...]], dict[str, tuple[float, ...]]]
 
+#: The arrays of :meth:`Motion.sample` and :meth:`Motion.efforts` (n x 2, SI).
 FloatArray = NDArray[np.float64]
 
 
