@@ -13,7 +13,7 @@ rows. A row that cannot be planned is an error record.
 from dataclasses import fields
 import json
 import math
-from typing import Any, Iterator
+from typing import Any, Iterator, Sequence, TextIO
 
 import numpy as np
 import numpy.typing as npt
@@ -34,11 +34,13 @@ from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
 CSV_COLUMNS = ('row', 'error', 'reachable', 'region', 'alpha', 'k', 'T', 'peak_velocity1',
                'peak_velocity2', 'violated', 'time_optimal_T', 'min_time_attainable', 'plan')
 FORMATS = ('json', 'csv')
+#: Row indices of a chunk (numpy's flatnonzero).
+Indices = npt.NDArray[np.intp]
 #: The record of one row as ``VerdictRecord(...).to_dict()`` orders it.
 _RECORD_DEFAULTS = {item.name: item.default for item in fields(VerdictRecord)}
 
 
-def to_paper_columns(values, convention):
+def to_paper_columns(values: npt.ArrayLike, convention: str) -> npt.NDArray[np.float64]:
     """Return the batch columns (n x 6) in the paper's angles (a new array)."""
     paper = np.array(values, dtype=float)
     if convention == 'relative':
@@ -48,7 +50,8 @@ def to_paper_columns(values, convention):
     return paper
 
 
-def _row_errors(parameters, rows, convention='absolute'):
+def _row_errors(parameters: Arm, rows: Rows, convention: str = 'absolute'
+                ) -> tuple[Indices, Indices]:
     """
     Add the messages of rows that cannot be planned; return the plannable indices.
 
@@ -61,8 +64,9 @@ def _row_errors(parameters, rows, convention='absolute'):
     bad = np.flatnonzero(~(np.abs(positions) <= MAX_ANGLE).all(axis=1))
     for i in bad.tolist():
         if i not in rows.errors:
-            rows.errors[i] = _column_problem(BATCH_COLUMNS, values[i, :4].tolist(), 'rad',
-                                             MAX_ANGLE)
+            problem = _column_problem(BATCH_COLUMNS, values[i, :4].tolist(), 'rad', MAX_ANGLE)
+            assert problem is not None, 'a position of the row is beyond MAX_ANGLE or NaN'
+            rows.errors[i] = problem
     velocities = values[:, 4:]
     moving = np.flatnonzero(~(velocities == 0.0).all(axis=1))
     for i in moving.tolist():
@@ -82,7 +86,8 @@ def _row_errors(parameters, rows, convention='absolute'):
     return np.flatnonzero(at_rest), np.flatnonzero(good & ~at_rest)
 
 
-def _column_problem(columns, values, unit, limit):
+def _column_problem(columns: Sequence[str], values: Sequence[float], unit: str,
+                    limit: float) -> str | None:
     """Return why the values of these columns cannot be planned, naming the column, or None."""
     for column, value in zip(columns, values):
         if not math.isfinite(value):
@@ -93,7 +98,8 @@ def _column_problem(columns, values, unit, limit):
     return None
 
 
-def _beyond_columns(parameters, velocity, convention):
+def _beyond_columns(parameters: Arm, velocity: npt.NDArray[np.float64], convention: str
+                    ) -> str:
     """Name the columns of the first link velocity (paper's phi') beyond its limit."""
     limits = (parameters.max_velocity1, parameters.max_velocity2)
     link = next((j for j in (0, 1)
@@ -110,13 +116,13 @@ def _violated_names(relay: BatchVerdict) -> npt.NDArray[np.object_]:
                       dtype=object)
 
 
-def _error_record(message, row, convention='absolute'):
+def _error_record(message: str, row: int, convention: str = 'absolute') -> dict[str, Any]:
     record = VerdictRecord(error=message, joint2_angle=convention).to_dict()
     record['row'] = row
     return record
 
 
-def _dumps(values):
+def _dumps(values: dict[str, Any]) -> str:
     """JSON of one record, as json.dumps(VerdictRecord(**values).to_dict()) writes it."""
     record = dict(_RECORD_DEFAULTS)
     record.update(values)
@@ -129,7 +135,8 @@ def _dumps(values):
         return json.dumps(record)
 
 
-def _moving_record(parameters, row, convention, gamma):
+def _moving_record(parameters: Arm, row: npt.NDArray[np.float64], convention: str,
+                   gamma: int) -> dict[str, Any]:
     """Return the record (a dict) of one batch row from a moving start."""
     given = row.tolist()
     arm = parameters.replace(joint2_angle=convention)      # the row's numbers, as given
@@ -193,7 +200,8 @@ def json_records(parameters: Arm, rows: Rows, gamma: int = 0,
             yield row, None
 
 
-def json_lines(parameters, rows, gamma=0, convention='absolute'):
+def json_lines(parameters: Arm, rows: Rows, gamma: int = 0,
+               convention: str = 'absolute') -> list[str]:
     """Return the JSON lines of a chunk (one record per row, with ``row``)."""
     lines = []
     for i, (row, values) in enumerate(json_records(parameters, rows, gamma, convention)):
@@ -204,14 +212,15 @@ def json_lines(parameters, rows, gamma=0, convention='absolute'):
     return lines
 
 
-def _float_texts(values):
+def _float_texts(values: npt.NDArray[np.float64]) -> list[str]:
     """Return repr() of every float of an array (as one repr of a list: faster)."""
     if not len(values):
         return []
     return repr(values.tolist())[1:-1].split(', ')
 
 
-def _csv_moving(parameters, rows, moving, convention, gamma):
+def _csv_moving(parameters: Arm, rows: Rows, moving: Indices, convention: str,
+                gamma: int) -> dict[int, str]:
     """Return {index: CSV line} of the rows from a moving start (planned one by one)."""
     lines = {}
     for i in moving.tolist():
@@ -268,7 +277,8 @@ def csv_lines(parameters: Arm, rows: Rows, gamma: int = 0,
     return lines
 
 
-def batch_records(parameters, stream, gamma=0, convention='absolute'):
+def batch_records(parameters: Arm, stream: TextIO, gamma: int = 0,
+                  convention: str = 'absolute') -> Iterator[dict[str, Any]]:
     """Yield one record (a dict with ``row``) per CSV row of a text stream, in order."""
     table = BatchTable(stream.read(), '<stream>')
     for task in table.tasks(2048):

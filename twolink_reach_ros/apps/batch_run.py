@@ -6,21 +6,37 @@ their answers (batch_records) in order. The progress line is tqdm's, on
 stderr when it is a terminal and the batch takes more than a second.
 """
 
+from __future__ import annotations
+
 from collections import deque
 import multiprocessing
+from multiprocessing.pool import AsyncResult
 import os
 from pathlib import Path
 import signal
 import sys
+from typing import Protocol, TextIO
 
 from twolink_reach_ros.apps.batch_records import CSV_COLUMNS, csv_lines, json_lines
-from twolink_reach_ros.apps.batch_table import BatchTable, read_batch_text
+from twolink_reach_ros.apps.batch_table import BatchTable, read_batch_text, Task
+from twolink_reach_ros.core.params import Arm
 
 #: Rows planned together; JSON rows are slower (each carries its full plan).
 CHUNK_ROWS = {'json': 2048, 'csv': 65536}
 
 
-def progress_line(total, stream=None, delay=1.0, interval=0.2):
+class Progress(Protocol):
+    """What :func:`run_batch` needs of a progress line: tqdm's ``update`` and ``close``."""
+
+    def update(self, n: float = 1) -> object:
+        """Count ``n`` more rows done."""
+
+    def close(self) -> None:
+        """Erase the line: the batch is done."""
+
+
+def progress_line(total: int, stream: TextIO | None = None, delay: float = 1.0,
+                  interval: float = 0.2) -> Progress:
     """
     Return tqdm's progress line of ``total`` rows on ``stream`` (stderr).
 
@@ -28,16 +44,20 @@ def progress_line(total, stream=None, delay=1.0, interval=0.2):
     (``disable=None``), only once the batch has run ``delay`` seconds, redrawn
     at most every ``interval`` seconds, and erased at the end (``leave=False``).
     """
-    from tqdm import tqdm
-    return tqdm(total=max(total, 1), file=stream or sys.stderr, desc='twolink_reach',
-                unit=' rows', delay=delay, mininterval=interval, leave=False, disable=None)
+    from tqdm import tqdm          # type: ignore[import-untyped]  # tqdm has no annotations
+    line: Progress = tqdm(total=max(total, 1), file=stream or sys.stderr, desc='twolink_reach',
+                          unit=' rows', delay=delay, mininterval=interval, leave=False,
+                          disable=None)
+    return line
 
 
-#: What a worker process plans: (table, parameters, format, gamma), set when it starts.
-_JOB = None
+#: What a worker process plans: (table, parameters, format, gamma, convention).
+Job = tuple[BatchTable, Arm, str, int, str]
+#: The job of this worker process, set when it starts.
+_JOB: Job | None = None
 
 
-def _start_method():
+def _start_method() -> str:
     """
     Return how to start the batch workers: fork, unless this process runs threads.
 
@@ -57,21 +77,23 @@ def _start_method():
     return 'forkserver' if 'forkserver' in methods else 'spawn'
 
 
-def _start_worker(job):
+def _start_worker(job: Job) -> None:
     global _JOB
     _JOB = job
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent stops the pool
 
 
-def _plan_task(task, job=None):
+def _plan_task(task: Task, job: Job | None = None) -> tuple[str, int]:
     """Plan one piece of the batch; return (its output text, its row count)."""
-    table, parameters, output_format, gamma, convention = job or _JOB
+    job = job or _JOB
+    assert job is not None, 'a worker plans the job it was started with'
+    table, parameters, output_format, gamma, convention = job
     rows = table.rows(task)
     write = csv_lines if output_format == 'csv' else json_lines
     return '\n'.join(write(parameters, rows, gamma, convention)) + '\n', len(rows.number)
 
 
-def usable_cpus():
+def usable_cpus() -> int:
     """Return how many CPUs this process may run on."""
     try:
         return len(os.sched_getaffinity(0))
@@ -79,8 +101,9 @@ def usable_cpus():
         return os.cpu_count() or 1
 
 
-def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=None,
-              chunk_rows=None, progress=None, convention='absolute'):
+def run_batch(parameters: Arm, source: str, output_format: str = 'json', gamma: int = 0,
+              jobs: int = 1, out: TextIO | None = None, chunk_rows: int | None = None,
+              progress: Progress | None = None, convention: str = 'absolute') -> None:
     """
     Plan every row of the batch file ``source``; write the answers to ``out``.
 
@@ -98,7 +121,7 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
     if output_format == 'csv':
         out.write(','.join(CSV_COLUMNS) + '\n')
     size = chunk_rows or CHUNK_ROWS[output_format]
-    job = (table, parameters, output_format, gamma, convention)
+    job: Job = (table, parameters, output_format, gamma, convention)
     if progress is None:
         progress = progress_line(table.line_count)
     try:
@@ -108,7 +131,7 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
                 # the server imports the planners once; each worker is a fork of it
                 context.set_forkserver_preload([__name__])
             with context.Pool(jobs, _start_worker, (job,)) as pool:
-                pending = deque()
+                pending: deque[AsyncResult[tuple[str, int]]] = deque()
                 for task in table.tasks(size):
                     pending.append(pool.apply_async(_plan_task, (task,)))
                     if len(pending) >= 2 * jobs:
@@ -122,7 +145,7 @@ def run_batch(parameters, source, output_format='json', gamma=0, jobs=1, out=Non
         progress.close()
 
 
-def _emit(out, progress, result):
+def _emit(out: TextIO, progress: Progress, result: tuple[str, int]) -> None:
     text, count = result
     out.write(text)
     progress.update(count)

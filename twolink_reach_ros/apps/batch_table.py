@@ -7,13 +7,20 @@ files are read with numpy a chunk at a time; files with quotes, and chunks
 numpy refuses, by Python's csv rules, with the same values and messages.
 """
 
+from __future__ import annotations
+
 import csv
 import io
 import sys
+from typing import Iterator, TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.apps.errors import CommandError
+
+if TYPE_CHECKING:
+    import _csv
 
 BATCH_COLUMNS = ('start1', 'start2', 'target1', 'target2')
 #: Optional batch columns, zero when absent.
@@ -32,10 +39,15 @@ class Rows:
 
     __slots__ = ('number', 'values', 'errors')
 
-    def __init__(self, number, values, errors):
+    def __init__(self, number: npt.NDArray[np.int64], values: npt.NDArray[np.float64],
+                 errors: dict[int, str]) -> None:
         self.number = number
         self.values = values
         self.errors = errors
+
+
+#: A piece of a batch (:meth:`BatchTable.tasks`): lines (lo, hi) of a plain file, else Rows.
+Task = tuple[int, int] | Rows
 
 
 class BatchTable:
@@ -50,7 +62,7 @@ class BatchTable:
     same values and messages, only slower).
     """
 
-    def __init__(self, text, name):
+    def __init__(self, text: str, name: str) -> None:
         if text.startswith('\ufeff'):
             text = text[1:]
         self.name = name
@@ -61,7 +73,7 @@ class BatchTable:
             header_line, _, body = text.partition('\n')
             header = header_line.split(',') if header_line else []
             self.lines = body.split('\n')
-            self.reader = None
+            self.reader: _csv.Reader | None = None
         else:
             self.reader = csv.reader(io.StringIO(text, newline=''))
             header = self._next_record(self.reader) or []
@@ -79,7 +91,7 @@ class BatchTable:
         self.ignored = [column for column in header if column not in wanted]
         self.line_count = len(self.lines) - self.lines.count('') if self.simple else 0
 
-    def _next_record(self, reader):
+    def _next_record(self, reader: _csv.Reader) -> list[str] | None:
         try:
             return next(reader)
         except StopIteration:
@@ -87,11 +99,12 @@ class BatchTable:
         except csv.Error as error:
             raise CommandError(f'{self.name}: line {reader.line_num}: {error}') from None
 
-    def _parse_fields(self, record):
+    def _parse_fields(self, record: list[str]
+                      ) -> tuple[list[float], None] | tuple[None, str]:
         """Return (values, None) or (None, message) for one record (a list of fields)."""
         if max(self.indices) >= len(record):
             return None, 'row has fewer columns than the header'
-        values = []
+        values: list[float] = []
         for column, index in zip(self.columns, self.indices):
             value = record[index]
             try:
@@ -100,10 +113,10 @@ class BatchTable:
                 return None, f'{column} is not a number: {value!r}'
         return values, None
 
-    def _rows(self, numbers, records):
+    def _rows(self, numbers: list[int], records: list[list[str]]) -> Rows:
         """Rows (their lines ``numbers``) from records (lists of fields), by Python's rules."""
         values = np.full((len(records), 6), np.nan)
-        errors = {}
+        errors: dict[int, str] = {}
         width = len(self.columns)
         for i, record in enumerate(records):
             fields, message = self._parse_fields(record)
@@ -115,7 +128,7 @@ class BatchTable:
             values[:, 4:] = 0.0
         return Rows(np.array(numbers, dtype=np.int64), values, errors)
 
-    def tasks(self, size):
+    def tasks(self, size: int) -> Iterator[Task]:
         """
         Yield the rows in pieces of at most ``size``, to be read by :meth:`rows`.
 
@@ -124,18 +137,19 @@ class BatchTable:
         quotes gives Rows read here. Blank lines are no rows, but they are
         lines: the rows after them keep the numbers of their own lines.
         """
-        if not self.simple:
+        reader = self.reader                           # None: a plain file
+        if reader is not None:
             batch, numbers = [], []
-            line = self.reader.line_num                # the header's last line
+            line = reader.line_num                     # the header's last line
             while True:
-                record = self._next_record(self.reader)
+                record = self._next_record(reader)
                 if record is not None and not record:
-                    line = self.reader.line_num
+                    line = reader.line_num
                     continue                           # the csv module skips empty rows
                 if record is not None:
                     batch.append(record)
                     numbers.append(line + 1)           # a record starts on the next line
-                    line = self.reader.line_num
+                    line = reader.line_num
                 if batch and (record is None or len(batch) == size):
                     yield self._rows(numbers, batch)
                     batch, numbers = [], []
@@ -146,7 +160,7 @@ class BatchTable:
             if hi - lo > self.lines[lo:hi].count(''):
                 yield lo, hi
 
-    def rows(self, task):
+    def rows(self, task: Task) -> Rows:
         """Return the Rows of a piece of :meth:`tasks`."""
         if isinstance(task, Rows):
             return task
@@ -158,7 +172,7 @@ class BatchTable:
             rows = self._rows(numbers, [line.split(',') for line in lines])
         return rows
 
-    def _loadtxt(self, numbers, lines):
+    def _loadtxt(self, numbers: list[int], lines: list[str]) -> Rows | None:
         """Read plain lines with numpy; None when it refuses some (then Python reads them)."""
         try:
             values = np.loadtxt(lines, delimiter=',', usecols=self.indices, comments=None,
@@ -172,7 +186,7 @@ class BatchTable:
         return Rows(np.array(numbers, dtype=np.int64), values, {})
 
 
-def read_batch_text(source):
+def read_batch_text(source: str) -> str:
     """Return the text of a batch file ('-' is standard input), UTF-8 with or without BOM."""
     try:
         if source == '-':

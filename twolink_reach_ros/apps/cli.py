@@ -21,11 +21,12 @@ import io
 import os
 import signal
 import sys
+from typing import Callable, Sequence
 
 from twolink_reach_ros.apps import send
 from twolink_reach_ros.apps.batch_records import CSV_COLUMNS, FORMATS
 from twolink_reach_ros.apps.errors import CommandError   # also replay's
-from twolink_reach_ros.core.params import load_parameters
+from twolink_reach_ros.core.params import Arm, load_parameters
 from twolink_reach_ros.core.relay import TargetError
 
 #: What --params says, in every subcommand.
@@ -42,7 +43,7 @@ TIMES_HELP = ("Times in the record: T = T* (the paper's minimum time under the t
 # ---------------------------------------------------------------------------
 # Pictures
 
-def check_picture_path(path):
+def check_picture_path(path: str) -> str:
     """Refuse, before any work, a picture that cannot be written; return the path."""
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
@@ -61,7 +62,7 @@ def check_picture_path(path):
     return path
 
 
-def save_picture(draw, path):
+def save_picture(draw: Callable[[], object], path: str) -> None:
     try:
         draw()
     except OSError as error:
@@ -71,7 +72,7 @@ def save_picture(draw, path):
 # ---------------------------------------------------------------------------
 # The subcommands
 
-def _load(path):
+def _load(path: str) -> Arm:
     """Return the arm of a parameter file, its joint2_angle honoured."""
     try:
         return load_parameters(path)
@@ -79,7 +80,7 @@ def _load(path):
         raise CommandError(str(error)) from None
 
 
-def _plan_arguments(plan):
+def _plan_arguments(plan: argparse.ArgumentParser) -> None:
     plan.add_argument('--params', required=True, help=PARAMS_HELP)
     plan.add_argument('target', nargs='*', type=float, metavar='PHI',
                       help='target configuration PHI1 PHI2 (rad)')
@@ -104,7 +105,7 @@ def _plan_arguments(plan):
                            'positions against time, relay and velocity-limited plans')
 
 
-def _plan(parser, args):
+def _plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     from twolink_reach_ros.core.planner import plan_goal
     if args.batch is not None:
         if args.target:
@@ -134,16 +135,16 @@ def _plan(parser, args):
     sys.stdout.flush()
     if args.plot:
         from twolink_reach_ros.viz.pictures import draw_motion, draw_plans
-        if answer.verdict is None:
+        verdict = answer.verdict
+        if verdict is None:
             draw = (lambda: draw_plans([(answer.chosen, 'from a moving start')], args.plot))
         else:
-            draw = (lambda: draw_motion(answer.verdict.plan, answer.velocity_limited,
-                                        args.plot))
+            draw = (lambda: draw_motion(verdict.plan, answer.velocity_limited, args.plot))
         save_picture(draw, args.plot)
     return 0
 
 
-def _stop_arguments(stop):
+def _stop_arguments(stop: argparse.ArgumentParser) -> None:
     stop.add_argument('--params', required=True, help=PARAMS_HELP)
     stop.add_argument('--start', nargs=2, type=float, required=True,
                       metavar=('PHI1_0', 'PHI2_0'), help='configuration (rad)')
@@ -151,7 +152,7 @@ def _stop_arguments(stop):
                       metavar=('W1', 'W2'), help='joint velocities (rad/s)')
 
 
-def _stop(parser, args):
+def _stop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     from twolink_reach_ros.core.planner import plan_stop_answer
     parameters = _load(args.params)
     try:
@@ -162,12 +163,12 @@ def _stop(parser, args):
     return 0
 
 
-def _domain_arguments(domain):
+def _domain_arguments(domain: argparse.ArgumentParser) -> None:
     domain.add_argument('--params', required=True, help=PARAMS_HELP)
     domain.add_argument('--out', required=True, metavar='FILE.png', help='output picture')
 
 
-def _domain(parser, args):
+def _domain(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     parameters = _load(args.params)
     check_picture_path(args.out)
     from twolink_reach_ros.viz.pictures import draw_domain
@@ -176,8 +177,10 @@ def _domain(parser, args):
     return 0
 
 
+#: Runs a subcommand, given its own parser and the arguments; returns the exit code.
+Run = Callable[[argparse.ArgumentParser, argparse.Namespace], int]
 #: The subcommands: (name, help, add its arguments, run it -> exit code).
-SUBCOMMANDS = [
+SUBCOMMANDS: list[tuple[str, str, Callable[[argparse.ArgumentParser], None], Run]] = [
     ('plan', 'verdict and plan for one target or a batch, as JSON (or CSV)', _plan_arguments,
      _plan),
     ('stop', 'the minimum-time stop from a moving state, as JSON', _stop_arguments, _stop),
@@ -186,7 +189,7 @@ SUBCOMMANDS = [
 ]
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """Return the parser of every subcommand of :data:`SUBCOMMANDS`."""
     parser = argparse.ArgumentParser(
         prog='twolink_reach',
@@ -202,7 +205,7 @@ def build_parser():
     return parser
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return its exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = []
@@ -215,8 +218,9 @@ def main(argv=None):
         if args.command != 'send':
             args.parser.error('--ros-args goes with send only')
         args.ros_args = ros_args
+    run: Run = args.run
     try:
-        return args.run(args.parser, args)
+        return run(args.parser, args)
     except CommandError as error:
         message = ' '.join(str(error).split())            # always one line
         print(f'twolink_reach: {message}', file=sys.stderr)
@@ -227,7 +231,7 @@ def main(argv=None):
         return 128 + signal.SIGINT
 
 
-def closed_pipe_status():
+def closed_pipe_status() -> int:
     """
     End quietly after the reader has gone (``| head``), as other Unix tools do.
 
