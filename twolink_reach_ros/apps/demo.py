@@ -22,16 +22,22 @@ import signal
 import subprocess
 import sys
 import time
+from typing import Any, Callable, IO, Iterable, Sequence
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper
-from twolink_reach_ros.core.params import load_parameters, ParameterError, read_parameter_file
+from twolink_reach_ros.core.params import load_parameters, ParameterError
 from twolink_reach_ros.recording.recorder_core import output_dir_problem
 import yaml
 
 EXECUTABLES = ('reach_server', 'simulator', 'recorder', 'visualizer')
 
+#: One goal of the demo: (goal id, its verdict, its result), the records as dicts.
+Done = tuple[str, dict[str, Any], dict[str, Any]]
+#: One node the demo started: (name, its process, its log file).
+Started = tuple[str, 'subprocess.Popen[bytes]', IO[str]]
 
-def config_dir():
+
+def config_dir() -> Path:
     """Return the config directory: the source tree's, else the installed share/."""
     source = Path(__file__).resolve().parents[2] / 'config'
     if (source / 'demo_goals.yaml').exists():
@@ -43,7 +49,7 @@ def config_dir():
         return source
 
 
-def executable(name):
+def executable(name: str) -> str:
     """Find a sibling program (in bin/ of a venv or lib/<pkg>/ of a workspace)."""
     here = Path(sys.argv[0]).resolve().parent / name
     if here.exists():
@@ -54,7 +60,7 @@ def executable(name):
     return found
 
 
-def read_goals(path):
+def read_goals(path: 'str | os.PathLike[str]') -> list[tuple[str, tuple[float, float]]]:
     """Return [(goal id, (phi1, phi2))], the paper's angles, from a demo goals file."""
     with open(path, encoding='utf-8') as stream:
         document = yaml.safe_load(stream)
@@ -68,7 +74,7 @@ def read_goals(path):
     return goals
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     config = config_dir()
     parser = argparse.ArgumentParser(prog='demo', description=__doc__.strip().splitlines()[0])
     parser.add_argument('--params', default=str(config / 'params.yaml'),
@@ -91,8 +97,9 @@ class DemoClient:
     their records, for the table.
     """
 
-    def __init__(self, convention):
-        from sensor_msgs.msg import JointState
+    def __init__(self, convention: str) -> None:
+        # ROS message packages ship no annotations (no py.typed)
+        from sensor_msgs.msg import JointState  # type: ignore[import-untyped, unused-ignore]
 
         from twolink_reach_ros.ros import ros_common
         from twolink_reach_ros.ros.client import ReachClient
@@ -105,17 +112,17 @@ class DemoClient:
         self.node.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
                                       self._on_state, ros_common.STREAM_QOS)
 
-    def _on_state(self, msg):
+    def _on_state(self, msg: object) -> None:
         with self.lock:
             self.joint_states += 1
             self.lock.notify_all()
 
-    def wait(self, predicate, timeout, what):
+    def wait(self, predicate: Callable[[], bool], timeout: float, what: str) -> None:
         with self.lock:
             if not self.lock.wait_for(predicate, timeout):
                 raise TimeoutError(f'no {what} within {timeout:g} s')
 
-    def wait_for_nodes(self, timeout):
+    def wait_for_nodes(self, timeout: float) -> None:
         """Wait until the server can hear this client and the simulator publishes."""
         from twolink_reach_ros.ros.client import NoServer
         try:
@@ -125,7 +132,7 @@ class DemoClient:
         self.wait(lambda: self.joint_states > 5, timeout, 'joint states')
 
     @staticmethod
-    def wait_for_recorder(log_path, timeout):
+    def wait_for_recorder(log_path: 'str | os.PathLike[str]', timeout: float) -> None:
         """Wait until the recorder says that DDS matched a publisher to each of its topics."""
         from twolink_reach_ros.ros.recorder import ALL_MATCHED
         deadline = time.monotonic() + timeout
@@ -134,13 +141,13 @@ class DemoClient:
                 raise TimeoutError(f'the recorder did not match every publisher ({log_path})')
             time.sleep(0.05)
 
-    def verdict(self, goal_id):
+    def verdict(self, goal_id: str) -> dict[str, Any] | None:
         """Return the verdict of ``goal_id`` as a dict, or None."""
         with self.lock:
             record = self.client.verdicts.get(goal_id)
         return None if record is None else record.to_dict()
 
-    def send(self, goal_id, position, timeout):
+    def send(self, goal_id: str, position: Sequence[float], timeout: float) -> dict[str, Any]:
         """Send one goal (paper's angles) and return its verdict as a dict."""
         from twolink_reach_ros.ros.client import ClientError
         try:
@@ -149,14 +156,15 @@ class DemoClient:
             raise TimeoutError(str(error)) from None
         return record.to_dict()
 
-    def send_moving(self, goal_id, position, timeout):
+    def send_moving(self, goal_id: str, position: Sequence[float], timeout: float
+                    ) -> dict[str, Any]:
         """Send a goal that must move the arm; return its verdict (RuntimeError if refused)."""
         verdict = self.send(goal_id, position, timeout)
         if not verdict.get('trajectory') or verdict.get('planned_T') is None:
             raise RuntimeError(f'goal {goal_id} was not planned: {verdict.get("error")}')
         return verdict
 
-    def result(self, goal_id, timeout):
+    def result(self, goal_id: str, timeout: float) -> dict[str, Any]:
         """Wait for the result of ``goal_id`` and return it as a dict."""
         from twolink_reach_ros.ros.client import ClientError
         try:
@@ -164,29 +172,29 @@ class DemoClient:
         except ClientError as error:
             raise TimeoutError(str(error)) from None
 
-    def set_parameter(self, node, name, value):
+    def set_parameter(self, node: str, name: str, value: object) -> None:
         """Set a parameter of another node (as ``ros2 param set``); RuntimeError if refused."""
         from twolink_reach_ros.ros.client import set_parameters
         result = set_parameters(self.node, node, {name: value})[0]
         if not result.successful:
             raise RuntimeError(f'{node} refused {name}: {result.reason}')
 
-    def stop(self):
+    def stop(self) -> str:
         """Call the server's stop service; return its response message."""
         return self.client.stop()[1]
 
-    def close(self):
+    def close(self) -> bool:
         """Leave the graph; False when that hung (the process then ends with os._exit)."""
         return self.client.close()
 
 
-def start_nodes(params, output_dir):
+def start_nodes(params: str, output_dir: 'str | os.PathLike[str]') -> list[Started]:
     """Start the four nodes as processes; return them with their log files."""
     logs = Path(output_dir) / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     overrides = {'simulator': ['-p', 'real_time_factor:=0.0'],
                  'recorder': ['-p', f'output_dir:={Path(output_dir).resolve()}']}
-    processes = []
+    processes: list[Started] = []
     for name in EXECUTABLES:
         log = open(logs / f'{name}.log', 'w')
         command = [executable(name), '--ros-args', '--params-file', params,
@@ -196,7 +204,7 @@ def start_nodes(params, output_dir):
     return processes
 
 
-def stop_nodes(processes):
+def stop_nodes(processes: Sequence[Started]) -> dict[str, int]:
     """
     Stop the nodes like Ctrl-C; return their exit codes by name.
 
@@ -228,15 +236,15 @@ def stop_nodes(processes):
     return codes
 
 
-def _seconds(value):
+def _seconds(value: float | None) -> str:
     return f'{value:.3f}' if value is not None else '-'
 
 
-def table(rows):
+def table(rows: Sequence[tuple[object, ...]]) -> str:
     """Format the result rows as a text table, its times named as docs/glossary.md does."""
     header = ('goal', 'region', 'verdict', 'executed', 'T [s]', 'T_v [s]', 'outcome',
               'final error [rad]', 'file')
-    lines = [header] + rows
+    lines = [header, *rows]
     widths = [max(len(str(row[i])) for row in lines) for i in range(len(header))]
     text = ['  '.join(str(cell).ljust(w) for cell, w in zip(row, widths)) for row in lines]
     text.insert(1, '  '.join('-' * w for w in widths))
@@ -245,7 +253,7 @@ def table(rows):
     return '\n'.join(text)
 
 
-def params_file_of(argv):
+def params_file_of(argv: Iterable[str]) -> str | None:
     """Return the ``--params-file`` given after ``--ros-args``, or None."""
     argv = list(argv)
     if '--ros-args' not in argv:
@@ -256,7 +264,8 @@ def params_file_of(argv):
     return None
 
 
-def run_goals(client, goals, timeout):
+def run_goals(client: DemoClient, goals: Iterable[tuple[str, Sequence[float]]],
+              timeout: float) -> list[Done]:
     """Run the goals one after the other; return (goal id, verdict, result) of each."""
     done = []
     for goal_id, position in goals:
@@ -265,7 +274,8 @@ def run_goals(client, goals, timeout):
     return done
 
 
-def preempt_and_stop(client, timeout, last_target):
+def preempt_and_stop(client: DemoClient, timeout: float, last_target: Sequence[float]
+                     ) -> tuple[list[Done], str]:
     """
     In real time: a goal preempted at 30 % of its motion, a goal stopped at 40 %.
 
@@ -293,7 +303,7 @@ def preempt_and_stop(client, timeout, last_target):
     return rows, message
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
     argv = list(sys.argv if argv is None else ['demo', *argv])
     parser = build_parser()
@@ -308,7 +318,7 @@ def main(argv=None):
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     try:
         parameters = load_parameters(args.params)
-        convention = read_parameter_file(args.params).get('joint2_angle', 'relative')
+        convention = parameters.joint2_angle        # the file's, 'relative' when absent
         goals = read_goals(args.goals)
     except (ParameterError, OSError, ValueError, KeyError, TypeError) as error:
         print(f'demo: {error}', file=sys.stderr)
@@ -354,7 +364,7 @@ def main(argv=None):
         else:
             answer = 'outside: ' + ', '.join(record.get('violated') or [])
         errors = result.get('final_position_error')
-        error = max(errors) if errors else None
+        worst = max(errors) if errors else None
         path = next((f for f in files if f.name.endswith(f'_goal-{goal_id}.mcap')), None)
         if path is not None:
             try:
@@ -364,7 +374,7 @@ def main(argv=None):
                 print(f'demo: no picture of {path.name}: {problem}', file=sys.stderr)
         rows.append((goal_id, region, answer, record.get('plan') or '-',
                      _seconds(record.get('T')), _seconds(record.get('time_optimal_T')),
-                     result.get('outcome', '-'), f'{error:.1e}' if error is not None else '-',
+                     result.get('outcome', '-'), f'{worst:.1e}' if worst is not None else '-',
                      path.name if path else '-'))
         if result.get('reason') and result.get('outcome') != 'preempted':
             reasons.append(f'{goal_id}: {result["outcome"]}: {result["reason"]}')
@@ -381,8 +391,8 @@ def main(argv=None):
     picture = draw_domain(parameters, output_dir / 'domain.png', goals=marks,
                           title='R(M*) with the demo goals (displacement from each start)')
     print(f'\n{len(files)} MCAP file(s) in {output_dir}/, picture {picture}')
-    for path in pictures:
-        print(f'  run picture {path}')
+    for run_picture in pictures:
+        print(f'  run picture {run_picture}')
     print(f'node exit codes: {codes}; {time.monotonic() - started:.1f} s')
     code = 0 if all(code == 0 for code in codes.values()) else 1
     if not left:                    # Fast DDS hung leaving the graph: the work is done

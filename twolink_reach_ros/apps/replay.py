@@ -53,7 +53,7 @@ import math
 from pathlib import Path
 import sys
 import time
-from typing import Any, Sequence, Union
+from typing import Any, Callable, Sequence, TYPE_CHECKING, Union
 
 from mcap.records import Header, Message
 from mcap.stream_reader import StreamReader
@@ -64,10 +64,13 @@ from twolink_reach_ros.recording.rosbag2_format import message_class, parse_qos_
 from twolink_reach_ros.recording.run_file import read_run
 from twolink_reach_ros.recording.run_summary import RunSummary, VELOCITY_TOLERANCE
 
+if TYPE_CHECKING:
+    from rclpy.qos import QoSProfile
+
 __all__ = ['main', 'message_class', 'recover', 'replay', 'summarize', 'format_summary']
 
 
-def _positive_rate(text):
+def _positive_rate(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
@@ -77,7 +80,7 @@ def _positive_rate(text):
     return value
 
 
-def _non_negative(text):
+def _non_negative(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
@@ -87,7 +90,7 @@ def _non_negative(text):
     return value
 
 
-def build_parser():
+def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser of ``replay`` (ROS arguments go after ``--ros-args``)."""
     parser = argparse.ArgumentParser(
         prog='replay', description='Republish a recorded twolink run (MCAP), or summarise it.')
@@ -119,7 +122,7 @@ def build_parser():
     return parser
 
 
-def _qos_for(offered_yaml):
+def _qos_for(offered_yaml: str) -> 'QoSProfile':
     """Return a publisher QoS like the recorded offers (reliability, durability)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     profiles = parse_qos_yaml(offered_yaml)
@@ -130,8 +133,10 @@ def _qos_for(offered_yaml):
             reliability = ReliabilityPolicy.BEST_EFFORT
         if all(p.get('durability') == 'transient_local' for p in profiles):
             durability = DurabilityPolicy.TRANSIENT_LOCAL
-    return QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                      reliability=reliability, durability=durability)
+    # rclpy's QoSProfile(**kwargs) is not annotated
+    return QoSProfile(  # type: ignore[no-untyped-call, unused-ignore]
+        depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=reliability,
+        durability=durability)
 
 
 def _namespace(ros_args: Sequence[str]) -> str:
@@ -146,7 +151,7 @@ def _namespace(ros_args: Sequence[str]) -> str:
 
 
 def resolve_topics(path: 'str | Path', topics: 'Sequence[str] | None',
-                   ros_args: Sequence[str] = (),
+                   ros_args: 'Sequence[str] | None' = (),
                    known: 'dict[str, Any] | None' = None) -> 'list[str] | None':
     """
     Return the file's topics that ``topics`` name (all of them for None).
@@ -173,7 +178,9 @@ def resolve_topics(path: 'str | Path', topics: 'Sequence[str] | None',
     return resolved
 
 
-def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wait=5.0):
+def replay(path: Union[str, Path], rate: float = 1.0, delay: float = 1.0,
+           topics: Sequence[str] | None = None, ros_args: Sequence[str] | None = None,
+           log: Callable[[str], object] = print, wait: float = 5.0) -> int:
     """
     Republish the messages of ``path`` with their original timing; return the count.
 
@@ -195,6 +202,7 @@ def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wai
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.utilities import ok, try_shutdown
     rclpy.init(args=['replay', *(ros_args or [])])   # rcl takes only the ROS arguments
     node = Node('replay')
     count = 0
@@ -214,7 +222,7 @@ def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wai
             wait = due - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
-            if not rclpy.ok():
+            if not ok():
                 break
             publishers[message.topic].publish(message.data)
             count += 1
@@ -227,8 +235,8 @@ def replay(path, rate=1.0, delay=1.0, topics=None, ros_args=None, log=print, wai
     except (KeyboardInterrupt, ExternalShutdownException):
         log(f'replay interrupted after {count} messages')
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        node.destroy_node()  # type: ignore[no-untyped-call, unused-ignore]  # rclpy's: untyped
+        try_shutdown()
     return count
 
 
@@ -248,7 +256,7 @@ def summarize(path: Union[str, Path], tolerance: float = VELOCITY_TOLERANCE) -> 
     return RunSummary.of(read_run(path), str(path), tolerance)
 
 
-def _fmt(values, unit=''):
+def _fmt(values: object, unit: str = '') -> str:
     if values is None:
         return 'n/a'
     if isinstance(values, (list, tuple)):
@@ -258,7 +266,7 @@ def _fmt(values, unit=''):
     return str(values) + (f' {unit}' if unit else '')
 
 
-def _seconds(stamp_ns):
+def _seconds(stamp_ns: int | None) -> str:
     return 'n/a' if stamp_ns is None else f'{stamp_ns * 1e-9:.3f} s'
 
 
@@ -290,8 +298,8 @@ def format_summary(summary: RunSummary) -> str:
     if summary.kind == 'outside':
         lines = [f'file:            {summary.file}',
                  'kind:            messages that belonged to no run (the outside file)']
-        for reason, count in sorted(summary.outside_reasons.items()):
-            lines.append(f'  {reason}: {count}')
+        for cause, count in sorted(summary.outside_reasons.items()):
+            lines.append(f'  {cause}: {count}')
         lines.append('topics:          ' + ', '.join(
             f'{t} {n}' for t, n in sorted(summary.topics.items())))
         lines.append(f'duration:        {summary.duration:.3f} s of log time'
@@ -344,7 +352,7 @@ def format_summary(summary: RunSummary) -> str:
 # Recovery
 
 
-def _unrecoverable(path):
+def _unrecoverable(path: Path) -> str | None:
     """Say in a few words why ``path`` holds no message to recover, or return None."""
     size = path.stat().st_size
     if size == 0:
@@ -369,7 +377,7 @@ def _unrecoverable(path):
     return 'no complete chunk of messages (schemas, channels or metadata only)'
 
 
-def _pymcap_recover(path, out_path):
+def _pymcap_recover(path: Path, out_path: Path) -> int:
     """
     Run ``pymcap-cli recover`` on ``path`` (in this process, quietly); return its exit code.
 
@@ -391,7 +399,7 @@ def _pymcap_recover(path, out_path):
         logger.setLevel(level)
 
 
-def recover(path, out_path):
+def recover(path: Union[str, Path], out_path: Union[str, Path]) -> int:
     """
     Rewrite what is readable of a damaged run file into a valid MCAP file.
 
@@ -419,7 +427,7 @@ def recover(path, out_path):
 # ---------------------------------------------------------------------------
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``replay`` console script."""
     from rclpy.utilities import remove_ros_args
     argv = list(sys.argv[1:] if argv is None else argv)
