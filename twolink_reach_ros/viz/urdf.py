@@ -15,6 +15,7 @@ regenerates the shipped file (a test checks that it equals this output).
 import argparse
 import math
 import sys
+from typing import Sequence
 
 from twolink_reach_ros.core.params import Arm, load_parameters, write_output
 from twolink_reach_ros.core.plant import PlantModel
@@ -34,12 +35,12 @@ _HEADER = """<?xml version="1.0"?>
 """
 
 
-def _n(value):
+def _n(value: float) -> str:
     """Format a float as the shortest text that reads back exactly."""
     return repr(float(value))
 
 
-def _inertial(xyz, mass, izz):
+def _inertial(xyz: float, mass: float, izz: float) -> str:
     ixx = ROD_IXX_FRACTION * izz
     return (f"""    <inertial>
       <origin xyz="{_n(xyz)} 0.0 0.0" rpy="0.0 0.0 0.0"/>
@@ -50,9 +51,10 @@ def _inertial(xyz, mass, izz):
 """)
 
 
-def _rod(length, radius, material):
+def _cylinder(x: float, pitch: float, radius: float, length: float, material: str) -> str:
+    """Return a visual cylinder centred at (x, 0, 0), its axis z turned by ``pitch`` about y."""
     return f"""    <visual>
-      <origin xyz="{_n(length / 2)} 0.0 0.0" rpy="0.0 {_n(math.pi / 2)} 0.0"/>
+      <origin xyz="{_n(x)} 0.0 0.0" rpy="0.0 {_n(pitch)} 0.0"/>
       <geometry>
         <cylinder radius="{_n(radius)}" length="{_n(length)}"/>
       </geometry>
@@ -61,18 +63,18 @@ def _rod(length, radius, material):
 """
 
 
-def _hub(radius, material):
-    return f"""    <visual>
-      <origin xyz="0.0 0.0 0.0" rpy="0.0 0.0 0.0"/>
-      <geometry>
-        <cylinder radius="{_n(1.5 * radius)}" length="{_n(3 * radius)}"/>
-      </geometry>
-      <material name="{material}"/>
-    </visual>
-"""
+def _rod(length: float, radius: float, material: str) -> str:
+    """Return a link's visual: a cylinder along x from its joint to the next."""
+    return _cylinder(length / 2, math.pi / 2, radius, length, material)
 
 
-def _joint(name, parent, child, x, effort, velocity, damping, comment):
+def _hub(radius: float, material: str) -> str:
+    """Return a joint's visual: a cylinder about z at its origin, 1.5 times as thick as a link."""
+    return _cylinder(0.0, 0.0, 1.5 * radius, 3 * radius, material)
+
+
+def _joint(name: str, parent: str, child: str, x: float, effort: float, velocity: float,
+           damping: float, comment: str) -> str:
     return f"""  <!-- {comment} -->
   <joint name="{name}" type="revolute">
     <parent link="{parent}"/>
@@ -86,7 +88,7 @@ velocity="{_n(velocity)}"/>
 """
 
 
-def _check_joint_names(joint_names):
+def _check_joint_names(joint_names: Sequence[str]) -> tuple[str, ...]:
     names = tuple(joint_names) if not isinstance(joint_names, str) else ()
     if len(names) != 2 or not all(isinstance(n, str) and n for n in names) \
             or names[0] == names[1]:
@@ -98,7 +100,8 @@ def _check_joint_names(joint_names):
     return names
 
 
-def urdf_text(parameters, plant=None, joint_names=('joint1', 'joint2')):
+def urdf_text(parameters: Arm, plant: PlantModel | None = None,
+              joint_names: Sequence[str] = ('joint1', 'joint2')) -> str:
     """
     Return the URDF (XML text) of the arm.
 
@@ -185,7 +188,7 @@ def urdf_text(parameters, plant=None, joint_names=('joint1', 'joint2')):
 """)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Write the URDF of the arm of a ROS 2 parameter file (stdout or ``-o FILE``)."""
     parser = argparse.ArgumentParser(
         prog='python -m twolink_reach_ros.viz.urdf',
