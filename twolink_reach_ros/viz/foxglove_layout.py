@@ -23,34 +23,38 @@ labelled so.
 
 import argparse
 import json
+import os
 import sys
+from typing import Any, Mapping, Sequence
 
-from twolink_reach_ros.control.parameter_table import ARM_ENTRIES
 from twolink_reach_ros.control.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC, RESULT_TOPIC,
                                               STATUS_TOPIC, VERDICT_TOPIC)
-from twolink_reach_ros.core.params import load_parameters, read_parameter_file, write_output
+from twolink_reach_ros.core.params import Arm, load_parameters, write_output
 
 #: Series colours of joint 1 and joint 2 (matplotlib's tab10, as the run plots).
 JOINT_COLOURS = ('#1f77b4', '#d62728')
 #: Panel types this layout uses (Foxglove's panel type names).
 PANEL_TYPES = ('3D', 'Plot', 'RawMessages')
+#: A JSON object of the layout (a panel's configuration, a plot's series, ...).
+Json = dict[str, Any]
 
 
-def topic_name(relative, namespace='/'):
+def topic_name(relative: str, namespace: str = '/') -> str:
     """Return the resolved name of a relative topic in ``namespace``."""
     namespace = '/' + namespace.strip('/') if namespace.strip('/') else ''
     return f'{namespace}/{relative}'
 
 
-def _series(value, label, colour=None):
-    series = {'value': value, 'enabled': True, 'timestampMethod': 'receiveTime',
-              'label': label}
+def _series(value: str, label: str, colour: str | None = None) -> Json:
+    series: Json = {'value': value, 'enabled': True, 'timestampMethod': 'receiveTime',
+                    'label': label}
     if colour is not None:
         series['color'] = colour
     return series
 
 
-def _limit_lines(limits, symbol, notes=('', '')):
+def _limit_lines(limits: Sequence[float], symbol: str, notes: tuple[str, str] = ('', '')
+                 ) -> list[Json]:
     lines = []
     for joint, (limit, colour) in enumerate(zip(limits, JOINT_COLOURS)):
         for sign in (1, -1):
@@ -60,7 +64,8 @@ def _limit_lines(limits, symbol, notes=('', '')):
     return lines
 
 
-def _plot(title, field, names, limits, symbol, unit, notes=('', '')):
+def _plot(title: str, field: str, names: Mapping[str, str], limits: Sequence[float],
+          symbol: str, unit: str, notes: tuple[str, str] = ('', '')) -> Json:
     topic = names[JOINT_STATES_TOPIC]
     bound = 1.15 * max(limits)
     return {
@@ -76,19 +81,19 @@ def _plot(title, field, names, limits, symbol, unit, notes=('', '')):
     }
 
 
-def _joint_labels(field, notes):
+def _joint_labels(field: str, notes: tuple[str, str]) -> list[str]:
     if field == 'velocity':
         return ['joint 1 velocity', 'joint 2 velocity' + (' (relative)' if notes[1] else '')]
     return ['joint 1 effort M1', 'joint 2 effort M2']
 
 
-def _raw(title, topic_path):
+def _raw(title: str, topic_path: str) -> Json:
     return {'foxglovePanelTitle': title, 'topicPath': topic_path, 'diffEnabled': False,
             'diffMethod': 'custom', 'diffTopicPath': '', 'showFullMessageForDiff': False,
             'expansion': 'all'}
 
 
-def layout(parameters, convention='absolute', namespace='/'):
+def layout(parameters: Arm, convention: str = 'absolute', namespace: str = '/') -> Json:
     """
     Return the Foxglove layout of an arm, as a JSON-ready dict.
 
@@ -148,20 +153,19 @@ def layout(parameters, convention='absolute', namespace='/'):
             'playbackConfig': {'speed': 1}, 'layout': tree}
 
 
-def layout_json(parameters, convention='absolute', namespace='/'):
+def layout_json(parameters: Arm, convention: str = 'absolute', namespace: str = '/') -> str:
     """Return the layout as the text of the shipped file (sorted keys, indented)."""
     return json.dumps(layout(parameters, convention, namespace), indent=2,
                       sort_keys=True) + '\n'
 
 
-def layout_of_file(path, namespace='/'):
+def layout_of_file(path: 'str | os.PathLike[str]', namespace: str = '/') -> str:
     """Return the layout text for a ROS 2 parameter file (its arm and joint2_angle)."""
-    default = next(e.default for e in ARM_ENTRIES if e.name == 'joint2_angle')
-    convention = read_parameter_file(path).get('joint2_angle', default)
-    return layout_json(load_parameters(path), convention, namespace)
+    parameters = load_parameters(path)          # joint2_angle: the file's, else relative
+    return layout_json(parameters, parameters.joint2_angle, namespace)
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('params', help='ROS 2 parameter file of the arm')
     parser.add_argument('-o', '--out', help='output file (default: standard output)')

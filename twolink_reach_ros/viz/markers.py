@@ -27,10 +27,17 @@ previous version: ``TEXT_NS`` id 0 comes first in every array, then
 from collections import deque, OrderedDict
 from dataclasses import dataclass
 import math
+from typing import Any, Mapping, Sequence
 
 from twolink_reach_ros.control.goals import short_id
 from twolink_reach_ros.core.conventions import to_paper
+from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.units import NS
+
+#: A point (x, y, z) in m, frame base.
+Point = tuple[float, float, float]
+#: An RGBA colour, each in 0..1.
+Colour = tuple[float, float, float, float]
 
 #: Marker namespaces (fixed, with fixed ids: markers replace each other).
 ARM_NS = 'arm'
@@ -83,15 +90,16 @@ class Shape:
     ns: str
     id: int  # noqa: A003 - the field of visualization_msgs/Marker
     kind: str
-    position: tuple
-    orientation: tuple
-    scale: tuple
-    colour: tuple
+    position: tuple[float, ...]
+    orientation: tuple[float, float, float, float]
+    scale: tuple[float, float, float]
+    colour: Colour
     text: str = ''
-    ends: tuple = None
+    ends: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
 
-def forward_kinematics(phi, link_length, link2_length=None):
+def forward_kinematics(phi: Sequence[float], link_length: float,
+                       link2_length: float | None = None) -> tuple[Point, Point, Point]:
     """
     Return the joint points O1, O2 and the tip O3 (x, y, 0) of the paper's angles.
 
@@ -106,7 +114,7 @@ def forward_kinematics(phi, link_length, link2_length=None):
     return (0.0, 0.0, 0.0), o2, o3
 
 
-def axis_quaternion(angle):
+def axis_quaternion(angle: float) -> tuple[float, float, float, float]:
     """
     Return the quaternion (x, y, z, w) that turns the z axis onto (cos a, sin a, 0).
 
@@ -117,7 +125,8 @@ def axis_quaternion(angle):
     return (-s * r, c * r, s * r, c * r)
 
 
-def cylinder(ns, id_, start, end, diameter, colour):
+def cylinder(ns: str, id_: int, start: Sequence[float], end: Sequence[float], diameter: float,
+             colour: Colour) -> Shape:
     """Return a cylinder Shape from ``start`` to ``end`` (points in the plane z = 0)."""
     dx, dy = end[0] - start[0], end[1] - start[1]
     length = math.hypot(dx, dy)
@@ -127,13 +136,16 @@ def cylinder(ns, id_, start, end, diameter, colour):
                  (diameter, diameter, length), colour, ends=(tuple(start), tuple(end)))
 
 
-def sphere(ns, id_, centre, diameter, colour):
+def sphere(ns: str, id_: int, centre: Sequence[float], diameter: float, colour: Colour
+           ) -> Shape:
     """Return a sphere Shape."""
     return Shape(ns, id_, 'sphere', tuple(centre), (0.0, 0.0, 0.0, 1.0),
                  (diameter, diameter, diameter), colour)
 
 
-def _arm(ns, ids, phi, link_length, link2_length, colours, ghost):
+def _arm(ns: str, ids: Mapping[str, int], phi: Sequence[float], link_length: float,
+         link2_length: float | None, colours: tuple[Colour, Colour, Colour, Colour],
+         ghost: bool) -> list[Shape]:
     length2 = link_length if not link2_length else link2_length
     o1, o2, o3 = forward_kinematics(phi, link_length, length2)
     length = link_length
@@ -154,7 +166,8 @@ def _arm(ns, ids, phi, link_length, link2_length, colours, ghost):
     return shapes
 
 
-def arm_shapes(phi, link_length, link2_length=None):
+def arm_shapes(phi: Sequence[float], link_length: float, link2_length: float | None = None
+               ) -> list[Shape]:
     """
     Return the Shapes of the arm at the paper's angles ``phi`` (namespace ARM_NS).
 
@@ -165,7 +178,7 @@ def arm_shapes(phi, link_length, link2_length=None):
                 (LINK1_COLOUR, LINK2_COLOUR, JOINT_COLOUR, COUNTERWEIGHT_COLOUR), False)
 
 
-def verdict_class(verdict):
+def verdict_class(verdict: VerdictRecord | dict[str, Any]) -> str:
     """
     Return how a verdict is drawn: 'reachable', 'velocity_limited' or 'refused'.
 
@@ -174,7 +187,8 @@ def verdict_class(verdict):
     (velocity_limited, moving_start, or a stop). ``verdict`` is a
     records.VerdictRecord or a dict of its fields.
     """
-    get = verdict.get if isinstance(verdict, dict) else (lambda k: getattr(verdict, k, None))
+    def get(key: str) -> Any:
+        return verdict.get(key) if isinstance(verdict, dict) else getattr(verdict, key, None)
     if not get('accepted') or not get('trajectory'):
         return 'refused'
     if get('reachable') is True:
@@ -182,19 +196,21 @@ def verdict_class(verdict):
     return 'velocity_limited'
 
 
-def ghost_shapes(phi, link_length, link2_length, verdict_kind):
+def ghost_shapes(phi: Sequence[float], link_length: float, link2_length: float | None,
+                 verdict_kind: str) -> list[Shape]:
     """Return the translucent ghost arm at the target ``phi`` (namespace GHOST_NS)."""
     colour = VERDICT_COLOURS[verdict_kind]
     return _arm(GHOST_NS, GHOST_IDS, phi, link_length, link2_length,
                 (colour, colour, colour, colour), True)
 
 
-def ghost_ids():
+def ghost_ids() -> list[tuple[str, int]]:
     """Return the (ns, id) of every ghost marker: what a DELETE must name."""
     return [(GHOST_NS, i) for i in sorted(GHOST_IDS.values())]
 
 
-def goal_text(goal_id, planned_T, remaining, verdict_kind, error=None):
+def goal_text(goal_id: object, planned_T: float | None, remaining: float | None,
+              verdict_kind: str, error: object = None) -> str:
     """
     Return the text of a goal: its id (shortened), its planned_T and the time left.
 
@@ -216,7 +232,7 @@ def goal_text(goal_id, planned_T, remaining, verdict_kind, error=None):
 IDLE_TEXT = 'no goal'
 
 
-def text_shape(text, link_length, anchor=None):
+def text_shape(text: str, link_length: float, anchor: Sequence[float] | None = None) -> Shape:
     """
     Return the text Shape (namespace TEXT_NS, id 0) above ``anchor`` (default the base).
 
@@ -233,13 +249,13 @@ def text_shape(text, link_length, anchor=None):
 @dataclass
 class _Goal:
     goal_id: str
-    kind: str                 # verdict_class()
-    target: tuple             # paper's phi, or None
-    planned_T: float
-    error: str
-    received_ns: int          # the arm's clock when the verdict arrived
-    start_ns: int = None      # start of the motion in the arm's clock, when known
-    end_ns: int = None        # end of the motion (from its result), when known
+    kind: str                             # verdict_class()
+    target: tuple[float, float] | None    # paper's phi, or None
+    planned_T: float | None
+    error: object
+    received_ns: int                      # the arm's clock when the verdict arrived
+    start_ns: int | None = None           # start of the motion in the arm's clock, when known
+    end_ns: int | None = None             # end of the motion (from its result), when known
 
 
 class Scene:
@@ -269,17 +285,18 @@ class Scene:
     #: Results remembered to recognise a verdict that arrives after its result.
     FINISHED_MEMORY = 1000
 
-    def __init__(self, link_length, link2_length=0.0, refused_hold=2.0, stale_after=10.0):
+    def __init__(self, link_length: float, link2_length: float = 0.0, refused_hold: float = 2.0,
+                 stale_after: float = 10.0) -> None:
         self.link_length = link_length
         self.link2_length = link2_length or link_length
         self.refused_hold = refused_hold
         self.stale_after = stale_after
-        self.pending = OrderedDict()
-        self.finished = deque(maxlen=self.FINISHED_MEMORY)
-        self.refused = None
+        self.pending: OrderedDict[str, _Goal] = OrderedDict()
+        self.finished: deque[str] = deque(maxlen=self.FINISHED_MEMORY)
+        self.refused: _Goal | None = None
         self.ghost_shown = False
 
-    def _goal(self, verdict, now_ns):
+    def _goal(self, verdict: VerdictRecord, now_ns: int) -> _Goal:
         kind = verdict_class(verdict)
         target = None
         if isinstance(verdict.target, (list, tuple)) and len(verdict.target) == 2:
@@ -294,7 +311,7 @@ class Scene:
         return _Goal(str(verdict.goal_id), kind, target, planned, verdict.error, now_ns,
                      start)
 
-    def on_verdict(self, verdict, now_ns):
+    def on_verdict(self, verdict: VerdictRecord, now_ns: int) -> None:
         """Take a records.VerdictRecord that arrived at ``now_ns`` (the arm's clock)."""
         goal = self._goal(verdict, now_ns)
         if goal.kind == 'refused':
@@ -302,13 +319,14 @@ class Scene:
         elif goal.goal_id not in self.finished:
             self.pending[goal.goal_id] = goal
 
-    def on_status(self, status):
+    def on_status(self, status: StatusRecord) -> None:
         """Take a records.StatusRecord: a "moving" one gives the exact start."""
-        goal = self.pending.get(status.goal_id)
+        goal_id = status.goal_id                      # the pending goals' ids are str
+        goal = self.pending.get(goal_id) if isinstance(goal_id, str) else None
         if goal is not None and status.state == 'moving' and isinstance(status.stamp_ns, int):
             goal.start_ns = status.stamp_ns
 
-    def on_result(self, result, now_ns):
+    def on_result(self, result: ResultRecord, now_ns: int) -> None:
         """Take a records.ResultRecord: its goal's ghost goes at the result's end."""
         goal_id = str(result.goal_id)
         self.finished.append(goal_id)
@@ -322,7 +340,7 @@ class Scene:
             if goal.end_ns is None:       # executed before: its result was lost
                 goal.end_ns = -1
 
-    def _expire(self, stamp_ns):
+    def _expire(self, stamp_ns: int) -> None:
         """Drop the goals whose result has come and whose end the arm has reached."""
         while self.pending:
             goal = next(iter(self.pending.values()))
@@ -336,7 +354,7 @@ class Scene:
                 following.received_ns = max(following.received_ns, end)
                 break
 
-    def current(self, stamp_ns):
+    def current(self, stamp_ns: int) -> _Goal | None:
         """Return the goal whose ghost is drawn at ``stamp_ns``, or None."""
         self._expire(stamp_ns)
         if self.pending:
@@ -346,14 +364,15 @@ class Scene:
             return refused
         return None
 
-    def remaining(self, goal, stamp_ns):
+    def remaining(self, goal: _Goal, stamp_ns: int) -> float | None:
         """Return the time left of ``goal``'s motion at ``stamp_ns`` (s), or None."""
         if goal.planned_T is None:
             return None
         start = goal.start_ns if goal.start_ns is not None else goal.received_ns
         return max(goal.planned_T - max(stamp_ns - start, 0) / NS, 0.0)
 
-    def draw(self, phi, stamp_ns):
+    def draw(self, phi: Sequence[float], stamp_ns: int
+             ) -> tuple[list[Shape], list[tuple[str, int]]]:
         """
         Return (shapes, deletes) of the arm at the paper's ``phi`` at ``stamp_ns``.
 
@@ -363,8 +382,9 @@ class Scene:
         """
         goal = self.current(stamp_ns)
         length = self.link_length
-        shapes, deletes = [], []
-        ghost = []
+        shapes: list[Shape] = []
+        deletes: list[tuple[str, int]] = []
+        ghost: list[Shape] = []
         anchor = None
         if goal is None:
             text = IDLE_TEXT
