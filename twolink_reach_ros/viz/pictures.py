@@ -5,13 +5,34 @@ Pure matplotlib (a Figure without pyplot, so no display is needed) on top of
 :mod:`domain`; no ROS.
 """
 
+from __future__ import annotations
+
+import os
+from typing import Any, Literal, NotRequired, Protocol, Sequence, TypedDict
+
 from matplotlib import colormaps
+from matplotlib.axes import Axes
+from matplotlib.backend_bases import RendererBase
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
+from matplotlib.text import Annotation
+from matplotlib.transforms import Bbox
+from matplotlib.typing import ColorType
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.core.batch import attainable_boundary, time_ratio_grid
-from twolink_reach_ros.core.domain import boundary, phi0_endpoints, REGION_NAMES
+from twolink_reach_ros.core.domain import boundary, phi0_endpoints
+from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.params import Arm
+from twolink_reach_ros.core.relay import REGION_NAMES
+
+FloatArray = npt.NDArray[np.float64]
+#: Where a label may go: (anchor in data coordinates, offset in points, ha, va).
+Candidate = tuple[tuple[float, float], tuple[float, float], Literal['left', 'center', 'right'],
+                  Literal['bottom', 'center', 'top']]
+#: A goal to mark on R(M*): (label, displacement (phi1, phi2), reachable).
+Goal = tuple[str, Sequence[float], bool]
 
 #: Which equations of the paper bound R(M*) where a given limit is active.
 BOUNDARY_EQUATIONS = {
@@ -20,7 +41,34 @@ BOUNDARY_EQUATIONS = {
 }
 
 
-def boundary_pieces(parameters, count=4096):
+class BoundaryPiece(TypedDict):
+    """One labelled curve of the boundary of R(M*) (see :func:`boundary_pieces`)."""
+
+    region: int
+    limit: int
+    side: int
+    points: FloatArray
+    label: NotRequired[str]         # set once the pieces are in order
+    colour: NotRequired[ColorType]  # the colour domain_figure draws it in
+
+
+class Plan(Protocol):
+    """What :func:`draw_plans` draws of a plan: its arm, its motion and its duration."""
+
+    @property
+    def parameters(self) -> Arm:
+        """The arm (its velocity limits are drawn)."""
+
+    @property
+    def motion(self) -> Motion:
+        """The motion against time."""
+
+    @property
+    def T(self) -> float:  # noqa: N802 - the paper's symbol
+        """The duration (s)."""
+
+
+def boundary_pieces(parameters: Arm, count: int = 4096) -> list[BoundaryPiece]:
     """
     Split the boundary of R(M*) into the labelled curves of Fig. 4 / Fig. 5.
 
@@ -50,7 +98,7 @@ def boundary_pieces(parameters, count=4096):
     if len(runs) > 1 and runs[0][0] == runs[-1][0]:
         key, s, _ = runs.pop()
         runs[0] = (key, s - len(keys), runs[0][2])
-    pieces = []
+    pieces: list[BoundaryPiece] = []
     for (reg, limit, sgn, first_half), lo, hi in runs:
         if reg == 0 or not first_half:
             continue
@@ -63,7 +111,7 @@ def boundary_pieces(parameters, count=4096):
     return pieces
 
 
-def fill_region(ax, points, **style):
+def fill_region(ax: Axes, points: FloatArray, **style: Any) -> None:
     """
     Fill the closed curve ``points`` (n x 2) on ``ax``; ``style`` as for ``ax.fill``.
 
@@ -74,7 +122,8 @@ def fill_region(ax, points, **style):
     ax.add_collection(PolyCollection([points], **style), autolim=False)
 
 
-def configuration_axes(ax, extent, title, fontsize=None):
+def configuration_axes(ax: Axes, extent: Sequence[float] | FloatArray, title: str,
+                       fontsize: float | None = None) -> None:
     """Frame a picture of the displacement plane: limits, axes, labels, title."""
     ax.set_xlim(-extent[0], extent[0])
     ax.set_ylim(-extent[1], extent[1])
@@ -96,28 +145,30 @@ class _Labels:
     does not name), the legend and every label placed before.
     """
 
-    def __init__(self, ax, renderer):
+    def __init__(self, ax: Axes, renderer: RendererBase) -> None:
         self.ax = ax
         self.renderer = renderer
-        self.obstacles = []
+        #: (box (x0, y0, x1, y1) in display coordinates, its owner, its margin)
+        self.obstacles: list[tuple[tuple[float, float, float, float], object, float]] = []
         self.frame = ax.get_window_extent(renderer)
 
-    def marker(self, xy, size_points, owner=None, margin=6.0):
+    def marker(self, xy: Sequence[float], size_points: float, owner: object = None,
+               margin: float = 6.0) -> None:
         """Add a marker of ``size_points`` at ``xy`` (data), named ``owner``, as an obstacle."""
         x, y = self.ax.transData.transform(xy)
         half = 0.5 * size_points * self.ax.figure.dpi / 72.0
         self.obstacles.append(((x - half, y - half, x + half, y + half), owner, margin))
 
-    def curve(self, points, count=60):
+    def curve(self, points: FloatArray, count: int = 60) -> None:
         """Add ``count`` points along a line (n x 2, data) as small obstacles: no label on it."""
         for x, y in self.ax.transData.transform(points[np.linspace(0, len(points) - 1, count)
                                                        .astype(int)]):
             self.obstacles.append(((x - 1.0, y - 1.0, x + 1.0, y + 1.0), 'curve', 0.0))
 
-    def box(self, bbox):
+    def box(self, bbox: Bbox) -> None:
         self.obstacles.append(((bbox.x0, bbox.y0, bbox.x1, bbox.y1), None, 0.0))
 
-    def _cost(self, box, owner):
+    def _cost(self, box: tuple[float, float, float, float], owner: object) -> float:
         x0, y0, x1, y1 = box
         cost = 0.0
         for (b0, c0, b1, c1), other, margin in self.obstacles:
@@ -130,7 +181,8 @@ class _Labels:
                    + max(0.0, y1 - f.y1))
         return cost + 1e4 * outside
 
-    def place(self, text, candidates, owner=None, **style):
+    def place(self, text: str, candidates: Sequence[Candidate], owner: object = None,
+              **style: Any) -> Annotation:
         """
         Add ``text`` at the best of ``candidates`` [(anchor, (dx, dy) points, ha, va)].
 
@@ -165,6 +217,7 @@ class _Labels:
                 best = (cost, (anchor, offset, ha, va), box)
             if cost == 0.0:
                 break
+        assert best is not None, 'a label has at least one candidate place'
         anchor, offset, ha, va = best[1]
         label.xy = anchor
         label.set_position(offset)
@@ -174,7 +227,7 @@ class _Labels:
         return label
 
 
-def _around(anchor, distance=7):
+def _around(anchor: tuple[float, float], distance: float = 7) -> list[Candidate]:
     """Candidate places beside a point: right below first, then the other corners."""
     return [(anchor, (distance, -distance), 'left', 'top'),
             (anchor, (distance, distance), 'left', 'bottom'),
@@ -184,12 +237,13 @@ def _around(anchor, distance=7):
             (anchor, (0, -2 * distance), 'center', 'top')]
 
 
-def _along(ax, points, fractions=(0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9),
-           distances=(9, 18)):
+def _along(ax: Axes, points: FloatArray,
+           fractions: Sequence[float] = (0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9),
+           distances: Sequence[float] = (9, 18)) -> list[Candidate]:
     """Candidate places beside a curve (n x 2, data), outward from the origin first."""
     display = ax.transData.transform(points)
     centre = ax.transData.transform((0.0, 0.0))
-    candidates = []
+    candidates: list[Candidate] = []
     for distance in distances:
         for side in (1.0, -1.0):
             for fraction in fractions:
@@ -197,11 +251,12 @@ def _along(ax, points, fractions=(0.5, 0.4, 0.6, 0.3, 0.7, 0.2, 0.8, 0.1, 0.9),
                 out = display[i] - centre
                 norm = float(np.hypot(*out)) or 1.0
                 dx, dy = side * distance * out / norm
-                candidates.append((tuple(points[i]), (dx, dy), 'center', 'center'))
+                candidates.append(((points[i, 0], points[i, 1]), (dx, dy), 'center', 'center'))
     return candidates
 
 
-def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=True, grid=90):
+def domain_figure(parameters: Arm, goals: Sequence[Goal] = (), title: str | None = None,
+                  dpi: float = 130, velocity_limited: bool = True, grid: int = 90) -> Figure:
     """
     Return the Figure of R(M*) on the (phi1^T, phi2^T) plane (see :func:`draw_domain`).
 
@@ -233,7 +288,8 @@ def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=Tr
                     label='$T^*$ attainable within the limits')
     fill_region(ax, points, facecolor='#9ecae1', alpha=0.9 if velocity_limited else 0.6,
                 lw=0, label='$R(M^*)$')
-    colours = colormaps['tab10'].colors
+    # tab10 is a ListedColormap (a tuple of colours), which Colormap's annotations do not say
+    colours: Sequence[ColorType] = colormaps['tab10'].colors  # type: ignore[attr-defined]
     pieces = boundary_pieces(p)
     for n, piece in enumerate(pieces):
         key = (piece['region'], piece['limit'], piece['side'])
@@ -242,8 +298,8 @@ def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=Tr
             '$|\\dot\\varphi_2| = a_2$'
         piece['colour'] = colours[n % len(colours)]
         for sign in (1.0, -1.0):
-            xy = sign * piece['points']
-            ax.plot(xy[:, 0], xy[:, 1], color=piece['colour'], lw=2.0,
+            curve = sign * piece['points']
+            ax.plot(curve[:, 0], curve[:, 1], color=piece['colour'], lw=2.0,
                     label=(f'{piece["label"]} {REGION_NAMES[piece["region"]]}: '
                            f'{limit} {equation}') if sign > 0 else None)
     # The half-lines Phi0 (3.8), dashed across the picture.
@@ -253,7 +309,7 @@ def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=Tr
     for _, slope in slopes:
         x = min(extent[0], extent[1] / abs(slope))
         ax.plot([-x, x], [-slope * x, slope * x], ls='--', color='0.35', lw=1.0)
-    marked = []
+    marked: list[tuple[str, tuple[float, float]]] = []
     if p.M > 1.0:
         ends = phi0_endpoints(p)
         for name, point in ends.values():
@@ -282,7 +338,7 @@ def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=Tr
     ax.grid(True, alpha=0.25)
     fig.tight_layout()
     # labels last, where the layout has put everything else
-    renderer = canvas.get_renderer()
+    renderer = canvas.get_renderer()  # type: ignore[no-untyped-call]  # Agg's: not annotated
     labels = _Labels(ax, renderer)
     labels.box(legend.get_window_extent(renderer))
     for label, (x, y), _ in goals:
@@ -311,8 +367,9 @@ def domain_figure(parameters, goals=(), title=None, dpi=130, velocity_limited=Tr
     return fig
 
 
-def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited=True,
-                grid=90):
+def draw_domain(parameters: Arm, out: str | os.PathLike[str], goals: Sequence[Goal] = (),
+                title: str | None = None, dpi: float = 130, velocity_limited: bool = True,
+                grid: int = 90) -> str | os.PathLike[str]:
     """
     Draw R(M*) on the (phi1^T, phi2^T) plane and save it to ``out`` (PNG).
 
@@ -326,7 +383,8 @@ def draw_domain(parameters, out, goals=(), title=None, dpi=130, velocity_limited
     return out
 
 
-def draw_motion(relay_plan, velocity_limited_plan, out, dpi=120):
+def draw_motion(relay_plan: Plan, velocity_limited_plan: Plan, out: str | os.PathLike[str],
+                dpi: float = 120) -> str | os.PathLike[str]:
     """
     Draw one motion against time and save it to ``out`` (PNG).
 
@@ -337,7 +395,8 @@ def draw_motion(relay_plan, velocity_limited_plan, out, dpi=120):
                        (velocity_limited_plan, 'velocity-limited')], out, dpi)
 
 
-def draw_plans(plans, out, dpi=120):
+def draw_plans(plans: Sequence[tuple[Plan, str]], out: str | os.PathLike[str],
+               dpi: float = 120) -> str | os.PathLike[str]:
     """
     Draw motions against time side by side and save them to ``out`` (PNG).
 

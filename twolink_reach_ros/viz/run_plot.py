@@ -31,8 +31,9 @@ domain.boundary). It returns the data behind the picture (:class:`RunPlotData`).
 from dataclasses import dataclass
 import math
 from pathlib import Path
-from typing import Optional, Union
+from typing import Any, Iterable, Optional, Sequence, Union
 
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +44,7 @@ from twolink_reach_ros.core.params import Arm, ParameterError, PARAMETERS
 from twolink_reach_ros.core.plant import nominal_inverse_dynamics
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording.mcap_io import McapFileError
-from twolink_reach_ros.recording.run_file import read_run
+from twolink_reach_ros.recording.run_file import read_run, TrajectoryMessage
 from twolink_reach_ros.recording.run_summary import RunSummary
 from twolink_reach_ros.viz.pictures import boundary_pieces, configuration_axes, fill_region
 
@@ -51,12 +52,14 @@ from twolink_reach_ros.viz.pictures import boundary_pieces, configuration_axes, 
 GRID = 1200
 JOINT_COLOURS = ('#1f77b4', '#d62728')
 
+Array = npt.NDArray[np.float64]
+
 
 class RunPlotError(McapFileError):
     """A run file with nothing to plot (no joint states and no trajectory)."""
 
 
-def _ordered(values, order):
+def _ordered(values: Iterable[float], order: Sequence[int] | None) -> list[float] | None:
     values = list(values)
     if order is None or len(values) < 2:
         return None
@@ -69,15 +72,17 @@ def _ordered(values, order):
 class _Trajectory:
     """One recorded trajectory, in the paper's angles, with its start in the arm's clock."""
 
-    def __init__(self, message, names, convention):
+    def __init__(self, message: TrajectoryMessage, names: Sequence[str], convention: str
+                 ) -> None:
         self.goal_id = message.goal_id
         self.stamp_ns = message.stamp_ns
+        assert isinstance(message.start_ns, int), 'run_data takes the trajectories that start'
         self.start_ns = message.start_ns
         joint_names = list(message.joint_names)
         order = [joint_names.index(n) for n in names] if all(
             n in joint_names for n in names) else [0, 1]
         self.time = np.array(message.time, dtype=float)
-        fields = {}
+        fields: dict[str, Array | None] = {}
         for name in ('positions', 'velocities', 'accelerations', 'effort'):
             rows = [_ordered(row, order) for row in getattr(message, name)]
             fields[name] = np.array(rows, dtype=float) if rows and all(
@@ -92,7 +97,8 @@ class _Trajectory:
                               if fields['accelerations'] is not None else None)
         self.effort = fields['effort']
 
-    def sample(self, t):
+    def sample(self, t: Array
+               ) -> tuple[Array, Array, Array, npt.NDArray[np.intp]]:
         """Positions, velocities, accelerations at ``t`` (s from this trajectory's start)."""
         tau = self.time
         index = np.clip(np.searchsorted(tau, t, side='right') - 1, 0, len(tau) - 1)
@@ -112,9 +118,6 @@ class _Trajectory:
              else np.zeros_like(p))
         a = np.where(last[:, None], 0.0, a)
         return p + v * dt + 0.5 * a * dt * dt, v + a * dt, a, index
-
-
-Array = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -206,31 +209,31 @@ def run_data(path: Union[str, Path]) -> RunPlotData:
     if not times and not trajectories:
         raise RunPlotError(f'{path}: no joint states and no trajectory to plot')
     trajectories.sort(key=lambda tr: tr.start_ns)
-    cuts = {s.stamp_ns for s in run.statuses if s.state == 'preempted'
-            and isinstance(s.stamp_ns, int)}
+    preempted = {s.stamp_ns for s in run.statuses if s.state == 'preempted'
+                 and isinstance(s.stamp_ns, int)}
     result = run.result
     if result is not None and result.outcome == 'preempted' and isinstance(
             result.end_stamp_ns, int):
-        cuts.add(result.end_stamp_ns)
-    cuts = sorted(cuts)
+        preempted.add(result.end_stamp_ns)
+    cuts = sorted(preempted)
     t0 = trajectories[0].start_ns if trajectories else times[0]
 
-    planned = {k: [] for k in ('t', 'position', 'velocity', 'acceleration', 'effort',
-                               'segment')}
-    points = {k: [] for k in ('t', 'position', 'velocity', 'acceleration', 'effort',
-                              'segment')}
+    planned: dict[str, list[npt.NDArray[Any]]] = {
+        k: [] for k in ('t', 'position', 'velocity', 'acceleration', 'effort', 'segment')}
+    points: dict[str, list[npt.NDArray[Any]]] = {
+        k: [] for k in ('t', 'position', 'velocity', 'acceleration', 'effort', 'segment')}
     effort_source = None
     span = max((tr.start_ns - t0) / NS + tr.time[-1] for tr in trajectories) \
         if trajectories else 0.0
     for k, trajectory in enumerate(trajectories):
-        start = (trajectory.start_ns - t0) / NS
-        end = start + trajectory.time[-1]
+        begin = (trajectory.start_ns - t0) / NS
+        end = begin + trajectory.time[-1]
         later = [(tr.start_ns - t0) / NS for tr in trajectories[k + 1:]]
-        later += [(c - t0) / NS for c in cuts if (c - t0) / NS > start]
+        later += [(c - t0) / NS for c in cuts if (c - t0) / NS > begin]
         if later:
             end = min(end, min(later))
-        local_points = trajectory.time[trajectory.time <= end - start + 1e-12]
-        grid = np.linspace(0.0, end - start, max(2, int(GRID * (end - start) / span)
+        local_points = trajectory.time[trajectory.time <= end - begin + 1e-12]
+        grid = np.linspace(0.0, end - begin, max(2, int(GRID * (end - begin) / span)
                                                  if span > 0 else 2))
         local = np.union1d(local_points, grid)
         p, v, a, index = trajectory.sample(local)
@@ -242,14 +245,14 @@ def run_data(path: Union[str, Path]) -> RunPlotData:
             effort_source = effort_source or 'inverse_dynamics'
         else:
             effort = np.full_like(p, math.nan)
-        planned['t'].append(start + local)
+        planned['t'].append(begin + local)
         planned['position'].append(p)
         planned['velocity'].append(v)
         planned['acceleration'].append(a)
         planned['effort'].append(effort)
         planned['segment'].append(np.full(local.size, k))
         count = local_points.size
-        points['t'].append(start + local_points)
+        points['t'].append(begin + local_points)
         points['position'].append(trajectory.positions[:count])
         points['velocity'].append(trajectory.velocities[:count]
                                   if trajectory.velocities is not None
@@ -261,7 +264,7 @@ def run_data(path: Union[str, Path]) -> RunPlotData:
                                 else np.full((count, 2), math.nan))
         points['segment'].append(np.full(count, k))
 
-    def joined(parts, width=2):
+    def joined(parts: Sequence[npt.NDArray[Any]], width: int = 2) -> npt.NDArray[Any]:
         if not parts:
             return np.zeros((0, width)) if width else np.zeros(0)
         return np.concatenate(parts)
@@ -315,7 +318,7 @@ def run_data(path: Union[str, Path]) -> RunPlotData:
     )
 
 
-def _draw(data, out, dpi):
+def _draw(data: RunPlotData, out: Union[str, Path], dpi: float) -> None:
     fig = Figure(figsize=(13.0, 8.5))
     grid = fig.add_gridspec(3, 2, width_ratios=(3.0, 1.35), left=0.06, right=0.98,
                             bottom=0.07, top=0.95, wspace=0.18, hspace=0.28)
@@ -366,7 +369,7 @@ def _draw(data, out, dpi):
     fig.savefig(out, dpi=dpi)
 
 
-def _draw_map(ax, data):
+def _draw_map(ax: Axes, data: RunPlotData) -> None:
     parameters = data.parameters
     displacement = data.displacement
     if parameters is None:
@@ -384,15 +387,16 @@ def _draw_map(ax, data):
         extent = np.maximum(extent, 1.2 * np.abs(displacement))
         reachable = data.summary.reachable
         ax.plot(displacement[0], displacement[1], marker='*', ms=14, ls='none', mec='k',
-                color={True: '#2ca02c', False: '#d62728'}.get(reachable, '#ff7f0e'),
-                label='target' + ({True: ' (in R(M*))', False: ' (outside R(M*))'}.get(
-                    reachable, ' (from a moving start: R(M*) is for rest starts)')))
+                color={True: '#2ca02c', False: '#d62728', None: '#ff7f0e'}[reachable],
+                label='target' + {True: ' (in R(M*))', False: ' (outside R(M*))',
+                                  None: ' (from a moving start: R(M*) is for rest starts)'
+                                  }[reachable])
     configuration_axes(ax, extent, 'the target on $R(M^*)$', fontsize=10)
     ax.legend(loc='upper left', fontsize=7)
     ax.grid(True, alpha=0.25)
 
 
-def _summary(data):
+def _summary(data: RunPlotData) -> str:
     """Return the text beside the map: the verdict's times by their names (docs/glossary.md)."""
     summary = data.summary
 
@@ -416,7 +420,7 @@ def _summary(data):
     return '\n'.join(f'{name:<17}{value}' for name, value in lines)
 
 
-def plot_run(path, out, dpi=110):
+def plot_run(path: Union[str, Path], out: Union[str, Path], dpi: float = 110) -> RunPlotData:
     """
     Draw the run file ``path`` into the PNG ``out``; return the data behind it.
 
