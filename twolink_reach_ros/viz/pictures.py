@@ -64,7 +64,7 @@ class Plan(Protocol):
         """The motion against time."""
 
     @property
-    def T(self) -> float:  # noqa: N802 - the paper's symbol
+    def T(self) -> float:
         """The duration (s)."""
 
 
