@@ -135,11 +135,11 @@ def _plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     sys.stdout.flush()
     if args.plot:
         from twolink_reach_ros.viz.pictures import draw_motion, draw_plans
-        verdict = answer.verdict
-        if verdict is None:
+        verdict, limited = answer.verdict, answer.velocity_limited
+        if verdict is None or limited is None:      # both None from a moving start
             draw = (lambda: draw_plans([(answer.chosen, 'from a moving start')], args.plot))
         else:
-            draw = (lambda: draw_motion(verdict.plan, answer.velocity_limited, args.plot))
+            draw = (lambda: draw_motion(verdict.plan, limited, args.plot))
         save_picture(draw, args.plot)
     return 0
 
