@@ -16,12 +16,12 @@ the namespace of ``--ros-args -r __ns:=...`` (the root by default); a topic
 the file does not hold is an error that names the file's topics (exit code
 2), before ROS starts.
 
-``replay --summary FILE.mcap [--json]`` prints the goal id (and whether
-its goal message reached the recorder), target, verdict, the times of the
-glossary (T* or T_unconstrained, T_v, planned, measured), the outcome and
-what ended the run, the final error from the status and the peak
-velocities measured from the joint states of the motion against the
-limits; it needs no ROS. The file is read by the one reader
+``replay --summary FILE.mcap [--json]`` needs no ROS. It prints the goal
+id (and whether its goal message reached the recorder), target and
+verdict; the times of the glossary (T* or T_unconstrained, T_v, planned,
+measured); the outcome and what ended the run; the final error from the
+status; and the peak velocities measured from the joint states of the
+motion, against the limits. The file is read by the one reader
 (:mod:`twolink_reach_ros.recording.run_file`), which routes it as the
 recorder did: a joint state counts when its stamp lies in the motion window
 (the "moving" stamp, else the trajectory's, else the result's start, to the

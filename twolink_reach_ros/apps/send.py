@@ -6,14 +6,13 @@
 
 The target is in the server's joint2_angle convention (``relative`` for
 config/params.yaml), and is checked at once as ``twolink_reach plan``
-checks it. It waits until the server (and every recorder; with ``--wait
-recorded`` at least one) can hear it and the arm publishes its joint states,
-publishes the goal once, keeps it
-until every reader acknowledged it
-(:class:`twolink_reach_ros.ros.client.ReachClient`), prints the verdict as
-one JSON line, with ``--wait result`` the result as a second one, and with
-``--wait recorded`` the result and then each recorder's announcement of the
-closed run file (its ``path``).
+checks it. It waits until the server and every recorder can hear it (with
+``--wait recorded``, at least one recorder) and the arm publishes its joint
+states. Then it publishes the goal once and keeps it until every reader
+acknowledged it (:class:`twolink_reach_ros.ros.client.ReachClient`). It
+prints the verdict as one JSON line; with ``--wait result`` the result as a
+second one; with ``--wait recorded`` the result and then each recorder's
+announcement of the closed run file (its ``path``).
 
 ``--timeout S``: the server (the arm, a recorder) and the verdict must come within
 S seconds of the client joining the graph, the result within S seconds of

@@ -4,13 +4,16 @@ Declarative parameter tables of the nodes, and their validation (pure: no ROS).
 One :class:`Table` per node lists every parameter once (name, type, default,
 description, unit, validator, read-only), in the manner of ros2_controllers'
 ``joint_trajectory_controller_parameters.yaml``. Everything else derives from
-it: the declarations with their descriptors (ros_common.bind_parameters), the
-validation of a start-up or of a change as a whole (validate in the on-set
-callback, apply in the post-set callback, as demo_nodes_py's
-``set_parameters_callback.py``), the check of the command line's ``-p`` and
-``--params-file`` values before rcl merges them (rcl silently drops an
-override whose type differs from the file's, and ignores a name that the node
-does not declare: a misspelling), and the tables of docs/parameters.md.
+it:
+
+- the declarations with their descriptors (ros_common.bind_parameters);
+- the validation of a start-up or of a change as a whole: validate in the
+  on-set callback, apply in the post-set callback, as demo_nodes_py's
+  ``set_parameters_callback.py``;
+- the check of the command line's ``-p`` and ``--params-file`` values before
+  rcl merges them. rcl silently drops an override whose type differs from the
+  file's, and ignores a name that the node does not declare (a misspelling);
+- the tables of docs/parameters.md.
 """
 
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence

@@ -443,9 +443,9 @@ class Arc:
         """
         Return the member of the solved case if it meets every condition of its case, or None.
 
-        The conditions: the turns in their ranges (a fall reaches -depth only
-        after th, a hold ends at th2 at the latest), the order
-        ra <= t1 <= m1 <= m2 <= t2 <= fb, and the crossings t1 on the rising
+        The conditions: the turns lie in their ranges (a fall reaches -depth
+        only after th, a hold ends at th2 at the latest); the order is
+        ra <= t1 <= m1 <= m2 <= t2 <= fb; the crossing t1 is on the rising
         and t2 on the falling side of g (or on its plateau for the deficit
         and cap cases). Where a turn is pinned (LEFT_RISE, RIGHT_REST and
         the deficits), also the costate's sign.

@@ -2,12 +2,12 @@
 Plans from a moving start, and the minimum-time stop (no ROS).
 
 The public side of :mod:`minimum_time`, the package's one planner of the
-minimum time under the torque and the velocity limits from any state: this
-module checks the start velocity against the limits (2.5), converts the
-state and the target to the dimensionless velocities u = psi', z = I2 phi2'
-of that module (2.6), and returns its plan as a :class:`TimeOptimalPlan`
-whose Motion is built (exactly, by integration of the controls) when it is
-first asked for. The minimum-time stop (free final position) brakes along
+minimum time under the torque and the velocity limits from any state. This
+module checks the start velocity against the limits (2.5) and converts the
+state and the target to that module's dimensionless velocities
+u = psi', z = I2 phi2' (2.6). It returns the plan as a
+:class:`TimeOptimalPlan`, whose Motion is built (exactly, by integration of
+the controls) when it is first asked for. The minimum-time stop (free final position) brakes along
 the straight line from v0 to 0 in max(|u0| / M, |z0|): each coordinate
 alone needs that long, and the line stays in the velocity limits by
 convexity (proved).

@@ -32,10 +32,10 @@ the first point is the start at 0 and the last the end at rest; the times
 strictly increase, and a point 1 ns before a switching is left out where the
 point before is already there (switchings 1 ns apart). A motion shorter than
 half a nanosecond ends at 1 ns. Every switching instant of the points is
-thus less than 1 ns from the motion's, and a controller that follows the
-points (the spline, or the held efforts) deviates from the exact motion by
-at most J * 1 ns in velocity and J * 1 ns * T in position, J the sum of the
-jumps of the acceleration (rad/s^2, from and to rest included).
+thus less than 1 ns from the motion's. A controller that follows the points
+(the spline, or the held efforts) deviates from the exact motion by at most
+J * 1 ns in velocity and J * 1 ns * T in position, where J is the sum of
+the jumps of the acceleration (rad/s^2, from and to rest included).
 """
 
 import functools

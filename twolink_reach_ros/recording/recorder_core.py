@@ -17,12 +17,12 @@ the bytes, :mod:`cdr`) and writes the bytes as they came, as rosbag2 does:
   ``twolink_outside`` metadata (what it holds, counted by kind and reason):
   nothing received is dropped.
 
-Chunks: a run file's open MCAP chunk is written out when its oldest message
-was received ``flush_period - FLUSH_MARGIN`` ago (:func:`timing`) and
-``flush_period`` after it was last written out so (the node wakes up then,
-:meth:`RecorderCore.next_due_ns`), with the stream messages
-the router still holds for the run (:meth:`router.Router.release`), and at
-each goal, verdict, status and result of a run. So a recorder killed with
+Chunks: a run file's open MCAP chunk is written out at each goal, verdict,
+status and result of a run, and when its oldest message was received
+``flush_period - FLUSH_MARGIN`` ago (:func:`timing`) and ``flush_period``
+after it was last written out so. The node wakes up then
+(:meth:`RecorderCore.next_due_ns`), and the chunk takes the stream messages
+the router still holds for the run (:meth:`router.Router.release`). So a recorder killed with
 SIGKILL loses at most the messages received in the last ``flush_period``,
 and a continuous stream gets one chunk per ``flush_period`` at any
 real_time_factor. The outside file's messages are decided only after

@@ -11,11 +11,11 @@ motion window, with the file's parameters and metadata. ``replay
 --summary``, the run pictures (:mod:`twolink_reach_ros.viz.run_plot`) and
 the tests read files through it.
 
-The start of each trajectory in the arm's clock, by the router's rule for
-the window: its header stamp when set (a preempting trajectory, a
-correction at a switch instant), else the next "moving" status of its goal
-that came after it, else the first "moving" or the window's start for the
-first trajectory, else the arm's clock when it was received (the joint
+The start of each trajectory in the arm's clock follows the router's rule
+for the window, first match wins: its header stamp when set (a preempting
+trajectory, a correction at a switch instant); the next "moving" status of
+its goal that came after it; for the first trajectory, the first "moving"
+or the window's start; the arm's clock when it was received (the joint
 states' stamps by log time). A run whose window start nothing gives (an arm
 without statuses and results, a trajectory not stamped) takes its motion
 from that estimated start of its first trajectory.
