@@ -22,9 +22,11 @@ starts them all) and only logged.
 
 import importlib
 import time
+from typing import Any, Callable
 
 import foxglove
-from rclpy.node import Node
+from foxglove.websocket import WebSocketServer
+from rclpy.qos import QoSProfile
 
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC, role_of,
@@ -37,31 +39,31 @@ from twolink_reach_ros.ros import ros_common
 SUBPROTOCOLS = ('foxglove.websocket.v1', 'foxglove.sdk.v1')
 
 
-def message_class(type_name):
-    """Return the generated Python class of ``pkg/msg/Type``."""
+def message_class(type_name: str) -> Any:
+    """Return the generated Python class of ``pkg/msg/Type`` (Any: of any message)."""
     package, namespace, name = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.{namespace}'), name)
 
 
-def qos_of(role):
+def qos_of(role: str) -> QoSProfile:
     """Return the QoS a bridge subscription of a topic role uses."""
     if role in (JOINT_STATES_TOPIC, MARKERS_TOPIC):
         return ros_common.STREAM_QOS
     return ros_common.EVENT_QOS
 
 
-class Bridge(Node):
-    NODE_NAME = 'bridge'
+class Bridge(ros_common.TableNode):
+    """Log the topics' CDR bytes on the channels of a Foxglove WebSocket server."""
+
     TABLE = node_parameters.BRIDGE
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.server = None
-        self.channels = []
-        settings = ros_common.bind_parameters(self, self.TABLE)
-        self.settings = settings
+    def __init__(self) -> None:
+        super().__init__()
+        self.server: WebSocketServer | None = None
+        self.channels: list[foxglove.Channel] = []
+        settings = self.settings
         self.foxglove_context = foxglove.Context()
-        definitions = {}
+        definitions: dict[str, bytes] = {}
         served = []
         for topic in settings.topics:
             type_name = TOPIC_TYPES[role_of(topic)]
@@ -83,7 +85,7 @@ class Bridge(Node):
         except RuntimeError as error:
             text = str(error).splitlines()[0] if str(error) else type(error).__name__
             self.close()
-            raise SystemExit(f'[FATAL] [{self.NODE_NAME}]: cannot serve on '
+            raise SystemExit(f'[FATAL] [{self.TABLE.node}]: cannot serve on '
                              f'{settings.address}:{settings.port}: {text}') from None
         arm = settings.arm
         self.get_logger().info(
@@ -93,18 +95,18 @@ class Bridge(Node):
             f'{arm.max_torque2:g} N m)')
 
     @property
-    def port(self):
+    def port(self) -> int:
         """Return the port the server listens on (0 when stopped)."""
         return self.server.port if self.server is not None else 0
 
     @staticmethod
-    def _forward(channel):
-        def callback(data):
+    def _forward(channel: foxglove.Channel) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
             if channel.has_sinks():
                 channel.log(bytes(data), log_time=time.time_ns())
         return callback
 
-    def close(self):
+    def close(self) -> None:
         """Stop the server (clients are disconnected) and close the channels."""
         if self.server is not None:
             self.server.stop()

@@ -46,7 +46,7 @@ import itertools
 import os
 import threading
 import time
-from typing import Any, Iterable, Mapping, TYPE_CHECKING
+from typing import Any, Callable, Iterable, Mapping, TYPE_CHECKING, TypeVar
 import uuid
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
@@ -62,7 +62,15 @@ from twolink_reach_ros.ros import ros_common
 
 if TYPE_CHECKING:                       # for the annotations only
     from rclpy.client import Client
+    from rclpy.executors import Executor
     from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.topic_endpoint_info import TopicEndpointInfo
+
+#: A record the client keeps by goal id: a verdict or a result.
+R = TypeVar('R', VerdictRecord, ResultRecord)
+#: A function called with each verdict and result received: (kind, record).
+Hook = Callable[[str, 'VerdictRecord | ResultRecord'], None]
 
 #: How often the client looks at the graph while it waits for the server [s].
 POLL_PERIOD = 0.02
@@ -122,16 +130,19 @@ def _qualified(namespace: str, name: str) -> str:
 class ReachClient:
     """Goals out, verdicts and results in, and the stop service (see the module docstring)."""
 
-    def __init__(self, node, joint_names=('joint1', 'joint2')):
+    def __init__(self, node: 'Node', joint_names: Iterable[str] = ('joint1', 'joint2')) -> None:
         self.node = node
         self.joint_names = [str(name) for name in joint_names]
         self.lock = threading.Condition()
-        self.verdicts = {}          # goal id -> the first VerdictRecord of that id
-        self.results = {}           # goal id -> the first ResultRecord of that id
-        self.recordings = []        # (source timestamp [ns], RecordedRecord), as they came
-        self.hooks = []             # f(kind, record) for every verdict and result received
-        self.sent = set()
-        self.recorders_of = {}      # goal id -> the recorders in the graph when it was sent
+        # goal id -> the first VerdictRecord (ResultRecord) of that id
+        self.verdicts: dict[str, VerdictRecord] = {}
+        self.results: dict[str, ResultRecord] = {}
+        # (source timestamp [ns], RecordedRecord), as they came
+        self.recordings: list[tuple[int, RecordedRecord]] = []
+        self.hooks: list[Hook] = []     # f(kind, record) for every verdict and result received
+        self.sent: set[str] = set()
+        # goal id -> the recorders in the graph when it was sent
+        self.recorders_of: dict[str, tuple[str, ...]] = {}
         self._ids = itertools.count(1)
         self._prefix = f'goal-{uuid.uuid4().hex[:6]}'
         self._ready = False
@@ -149,16 +160,22 @@ class ReachClient:
             node.create_subscription(String, ros_common.RESULT_TOPIC,
                                      self._on('result', ResultRecord, self.results),
                                      ros_common.EVENT_QOS)]
+        # (the callback takes the message info too, which rclpy supports and its
+        # annotation does not know)
         self.recorded_reader = node.create_subscription(
-            String, ros_common.RECORDED_TOPIC, self._on_recorded, ros_common.RECORDED_QOS)
+            String, ros_common.RECORDED_TOPIC, self._on_recorded,  # type: ignore[arg-type]
+            ros_common.RECORDED_QOS)
         self.stop_client = node.create_client(Trigger, ros_common.STOP_SERVICE)
         self._joint_states = ros_common.resolved(node, ros_common.JOINT_STATES_TOPIC)
-        self._owned = None          # (executor, thread) when the client spins its own node
+        # (executor, thread, rclpy initialised here, stop) when the client spins its own node
+        self._owned: 'tuple[Executor, threading.Thread, bool, threading.Event] | None' = None
         self._closed = False
 
     @classmethod
-    def create(cls, name=None, namespace=None, args=None, joint_names=('joint1', 'joint2'),
-               signal_handlers=None):
+    def create(cls, name: str | None = None, namespace: str | None = None,
+               args: list[str] | None = None,
+               joint_names: Iterable[str] = ('joint1', 'joint2'),
+               signal_handlers: 'SignalHandlerOptions | None' = None) -> 'ReachClient':
         """
         Return a client on a node of its own, spun in a background thread.
 
@@ -187,7 +204,7 @@ class ReachClient:
             executor.add_node(node)
             stop = threading.Event()
 
-            def spin():
+            def spin() -> None:
                 # spin_once until close() asks, so that the executor is shut down only
                 # once this thread has left it (Executor.shutdown from another thread
                 # destroys its guard condition under a spin in progress)
@@ -212,13 +229,13 @@ class ReachClient:
                     rclpy.try_shutdown()
             raise
 
-    def __enter__(self):
+    def __enter__(self) -> 'ReachClient':
         return self
 
-    def __exit__(self, *exc_info):
+    def __exit__(self, *exc_info: object) -> None:
         self.close()
 
-    def close(self):
+    def close(self) -> bool:
         """
         Destroy what the client made (its node too when it made it).
 
@@ -230,9 +247,10 @@ class ReachClient:
             return True
         self._closed = True
         if self._owned is None:
-            for entity in (self.goal_pub, *self.readers, self.recorded_reader,
-                           self.stop_client):
-                entity.destroy()
+            self.goal_pub.destroy()
+            for reader in (*self.readers, self.recorded_reader):
+                reader.destroy()
+            self.stop_client.destroy()
             return True
         import rclpy
         executor, thread, initialised, stop = self._owned
@@ -250,8 +268,9 @@ class ReachClient:
 
     # -- receiving ---------------------------------------------------------------
 
-    def _on(self, kind, record_class, store):
-        def callback(msg):
+    def _on(self, kind: str, record_class: type[R],
+            store: dict[str, R]) -> Callable[[String], None]:
+        def callback(msg: String) -> None:
             record = record_class.from_json(msg.data)
             if record is None:
                 return
@@ -262,7 +281,7 @@ class ReachClient:
                 self.lock.notify_all()
         return callback
 
-    def _on_recorded(self, msg: String, info: dict[str, Any]) -> None:
+    def _on_recorded(self, msg: String, info: Mapping[str, int]) -> None:
         record = RecordedRecord.from_json(msg.data)
         if record is None:
             return
@@ -270,7 +289,7 @@ class ReachClient:
             self.recordings.append((int(info['source_timestamp']), record))
             self.lock.notify_all()
 
-    def _wait(self, store, goal_id, timeout):
+    def _wait(self, store: Mapping[str, R], goal_id: str, timeout: float) -> R | None:
         deadline = time.monotonic() + timeout
         with self.lock:
             while goal_id not in store:
@@ -282,7 +301,7 @@ class ReachClient:
 
     # -- the graph ---------------------------------------------------------------
 
-    def matched(self):
+    def matched(self) -> tuple[int, int]:
         """
         Return (goal subscriptions in the graph, those matched with our writer).
 
@@ -293,9 +312,9 @@ class ReachClient:
         return (self.node.count_subscribers(self.goal_pub.topic_name),
                 self.goal_pub.get_subscription_count())
 
-    def servers(self):
+    def servers(self) -> set[tuple[str, str]]:
         """Return the nodes (namespace, name) that subscribe to our goals and publish verdicts."""
-        def nodes(infos):
+        def nodes(infos: 'list[TopicEndpointInfo]') -> set[tuple[str, str]]:
             return {(info.node_namespace, info.node_name) for info in infos}
         goals = nodes(self.node.get_subscriptions_info_by_topic(self.goal_pub.topic_name))
         verdicts = nodes(self.node.get_publishers_info_by_topic(self.readers[0].topic_name))
@@ -308,14 +327,14 @@ class ReachClient:
         A recorder is a node that subscribes to our goals and announces files
         on ``twolink/recorded``.
         """
-        def nodes(infos):
+        def nodes(infos: 'list[TopicEndpointInfo]') -> set[tuple[str, str]]:
             return {(info.node_namespace, info.node_name) for info in infos}
         goals = nodes(self.node.get_subscriptions_info_by_topic(self.goal_pub.topic_name))
         announcing = nodes(self.node.get_publishers_info_by_topic(
             self.recorded_reader.topic_name))
         return sorted(_qualified(*node) for node in goals & announcing)
 
-    def _graph(self):
+    def _graph(self) -> tuple[Any, ...]:
         """
         Return what readiness depends on.
 
@@ -328,7 +347,8 @@ class ReachClient:
                 len(self.recorders()), self.recorded_reader.get_publisher_count(),
                 self.node.count_publishers(self._joint_states))
 
-    def wait_for_server(self, timeout=10.0, recorder=False, arm=False):
+    def wait_for_server(self, timeout: float = 10.0, recorder: bool = False,
+                        arm: bool = False) -> None:
         """
         Wait until the server (and every other goal subscription) can hear us.
 
@@ -419,7 +439,7 @@ class ReachClient:
             f'({matched} of {shown} goal subscription(s) matched; verdicts and results '
             f'{"found" if readers else "not found"}){too_short}')
 
-    def _still_heard(self, timeout):
+    def _still_heard(self, timeout: float) -> None:
         """After the first wait: wait for goal subscriptions that came since (a new recorder)."""
         deadline = time.monotonic() + timeout
         changed = False
@@ -434,14 +454,15 @@ class ReachClient:
 
     # -- goals -------------------------------------------------------------------
 
-    def new_goal_id(self):
+    def new_goal_id(self) -> str:
         """Return a goal id that this client has not used (``goal-<hex>-<n>``)."""
         while True:
             goal_id = f'{self._prefix}-{next(self._ids)}'
             if goal_id not in self.sent:
                 return goal_id
 
-    def publish(self, target, goal_id=None, timeout=10.0, recorder=False, arm=False):
+    def publish(self, target: Iterable[float], goal_id: object = None, timeout: float = 10.0,
+                recorder: bool = False, arm: bool = False) -> str:
         """
         Publish one goal (``target`` in the server's joint2_angle convention); return its id.
 
@@ -465,7 +486,8 @@ class ReachClient:
         msg.position = position
         return self.publish_message(msg, timeout, recorder, arm)
 
-    def publish_message(self, msg, timeout=10.0, recorder=False, arm=False):
+    def publish_message(self, msg: JointState, timeout: float = 10.0, recorder: bool = False,
+                        arm: bool = False) -> str:
         """
         Publish a goal JointState as it is (any names and positions); return its id.
 
@@ -490,7 +512,7 @@ class ReachClient:
                               f'{self.goal_pub.topic_name} held it back for {timeout:g} s')
         return goal_id
 
-    def wait_acked(self, timeout=10.0):
+    def wait_acked(self, timeout: float = 10.0) -> bool:
         """Wait until every matched reader acknowledged every goal; False on timeout."""
         deadline = time.monotonic() + timeout
         while True:             # in slices: a Ctrl-C is not held up by a reader that is slow
@@ -500,14 +522,14 @@ class ReachClient:
             if left <= 0.1:
                 return False
 
-    def verdict(self, goal_id, timeout=10.0):
+    def verdict(self, goal_id: object, timeout: float = 10.0) -> VerdictRecord:
         """Return the verdict of ``goal_id`` (a VerdictRecord); NoVerdict after ``timeout``."""
         record = self._wait(self.verdicts, str(goal_id), timeout)
         if record is None:
             raise NoVerdict(f'no verdict for goal {goal_id} within {timeout:g} s')
         return record
 
-    def result(self, goal_id, timeout=60.0):
+    def result(self, goal_id: object, timeout: float = 60.0) -> ResultRecord:
         """Return the result of ``goal_id`` (a ResultRecord); NoResult after ``timeout``."""
         record = self._wait(self.results, str(goal_id), timeout)
         if record is None:
@@ -546,7 +568,7 @@ class ReachClient:
                 found: dict[str, RecordedRecord] = {}
                 for stamp_ns, record in reversed(self.recordings):      # the latest first
                     if (record.goal_id == goal_id and record.kind != 'outside'
-                            and record.recorder in names
+                            and isinstance(record.recorder, str) and record.recorder in names
                             and (since is None or stamp_ns >= since)):
                         found.setdefault(record.recorder, record)
                 if len(found) == len(names) and (since is not None or (
@@ -560,7 +582,8 @@ class ReachClient:
                                       f'within {timeout:g} s')
                 self.lock.wait(min(left, 0.1))
 
-    def send(self, target, goal_id=None, timeout=10.0, recorder=False, arm=False):
+    def send(self, target: Iterable[float], goal_id: object = None, timeout: float = 10.0,
+             recorder: bool = False, arm: bool = False) -> VerdictRecord:
         """
         Send one goal and return its verdict (a VerdictRecord).
 
@@ -579,7 +602,7 @@ class ReachClient:
             raise NoVerdict(f'no verdict for goal {goal_id} within {timeout:g} s')
         return record
 
-    def stop(self, timeout=10.0):
+    def stop(self, timeout: float = 10.0) -> tuple[bool, str]:
         """
         Call the server's stop service; return (success, message).
 

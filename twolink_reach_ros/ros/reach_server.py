@@ -13,8 +13,9 @@ and the clock, and carries out the core's actions.
 """
 
 import time
+from typing import Any, Mapping, Sequence
 
-from rclpy.node import Node
+from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -22,8 +23,8 @@ from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.server_core import ServerCore
-from twolink_reach_ros.control.server_state import (Log, PublishResult, PublishTrajectory,
-                                                    PublishVerdict)
+from twolink_reach_ros.control.server_state import (Action, Log, PublishResult,
+                                                    PublishTrajectory, PublishVerdict)
 from twolink_reach_ros.control.topics import TARGET_TOPIC
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.sampling import joint_trajectory
@@ -31,15 +32,14 @@ from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.ros import ros_common
 
 
-class ReachServer(Node):
-    NODE_NAME = 'reach_server'
+class ReachServer(ros_common.TableNode):
+    """Answer goals and streamed targets: the messages in and out of a ServerCore."""
+
     TABLE = node_parameters.SERVER
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.core = None
-        self.stream_timer = None
-        self.core = ServerCore(ros_common.bind_parameters(self, self.TABLE, self._apply))
+    def __init__(self) -> None:
+        super().__init__()
+        self.core = ServerCore(self.settings)
         qos = ros_common.EVENT_QOS
         self.verdict_pub = self.create_publisher(String, ros_common.VERDICT_TOPIC, qos)
         self.result_pub = self.create_publisher(String, ros_common.RESULT_TOPIC, qos)
@@ -50,8 +50,11 @@ class ReachServer(Node):
         # checks and joint_state_timeout look at the latest): best effort, keep last 1,
         # so that a sample lost on the network never holds the later ones back behind
         # a retransmission, as a reliable reader would (ros_common.LATEST_QOS)
+        # (the callback takes the message info too, which rclpy supports and its
+        # annotation does not know)
         self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
-                                 self._on_joint_state, ros_common.LATEST_QOS)
+                                 self._on_joint_state,  # type: ignore[arg-type]
+                                 ros_common.LATEST_QOS)
         self.create_subscription(String, ros_common.STATUS_TOPIC, self._on_status, qos)
         # QoS: a target replaces the last, so only the latest counts (best effort, keep
         # last 1, as the joint states): it matches reliable and best-effort publishers,
@@ -60,7 +63,7 @@ class ReachServer(Node):
                                  ros_common.LATEST_QOS)
         self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
         self.create_timer(0.1, lambda: self._carry_out(self.core.on_timer(time.monotonic())))
-        self._arm_stream_timer()
+        self.stream_timer = self._stream_timer()
         names = {name: ros_common.resolved(self, name) for name in (
             ros_common.GOAL_TOPIC, ros_common.VERDICT_TOPIC, ros_common.RESULT_TOPIC,
             ros_common.TRAJECTORY_TOPIC, ros_common.JOINT_STATES_TOPIC, TARGET_TOPIC)}
@@ -75,35 +78,34 @@ class ReachServer(Node):
             f'{names[ros_common.JOINT_STATES_TOPIC]}, stop service '
             f'{ros_common.resolved(self, ros_common.STOP_SERVICE, service=True)}')
 
-    def _apply(self, settings, names):
-        if self.core is not None:
-            self.core.configure(settings)
-            if 'target_period' in names:
-                self._arm_stream_timer()
-
-    def _arm_stream_timer(self):
+    def _stream_timer(self) -> Timer:
         """
-        (Re)create the timer of the streamed targets, period target_period.
+        Return a new timer of the streamed targets, period target_period.
 
         It is reset whenever a stream's trajectory is sent, so it fires
         exactly when the next target may be planned, and cancelled while no
         stream is live.
         """
-        if self.stream_timer is not None:
-            self.destroy_timer(self.stream_timer)
-        self.stream_timer = self.create_timer(self.core.settings.target_period,
-                                              self._on_stream_timer)
+        timer = self.create_timer(self.core.settings.target_period, self._on_stream_timer)
         if self.core.live_stream is None:
-            self.stream_timer.cancel()
+            timer.cancel()
+        return timer
 
-    def _on_stream_timer(self):
+    def apply(self, settings: Any, names: Sequence[str]) -> None:
+        """Take an accepted parameter change (a new target_period: a new stream timer)."""
+        self.core.configure(settings)
+        if 'target_period' in names:
+            self.destroy_timer(self.stream_timer)
+            self.stream_timer = self._stream_timer()
+
+    def _on_stream_timer(self) -> None:
         if self.core.stream_pending:
             self._carry_out(self.core.on_stream_timer(time.monotonic()))
         elif self.core.live_stream is None:
             self.stream_timer.cancel()
 
     # -- inputs ---------------------------------------------------------------
-    def _on_goal(self, msg):
+    def _on_goal(self, msg: JointState) -> None:
         try:
             actions = self.core.on_goal(msg.header.frame_id, msg.name, msg.position,
                                         time.monotonic())
@@ -113,7 +115,7 @@ class ReachServer(Node):
         self._carry_out(actions)
         self.core.busy_until(time.monotonic())
 
-    def _on_target(self, msg):
+    def _on_target(self, msg: JointState) -> None:
         try:
             actions = self.core.on_target(msg.header.frame_id, msg.name, msg.position,
                                           time.monotonic())
@@ -124,24 +126,25 @@ class ReachServer(Node):
                                               f'internal error: {error!r}')
         self._carry_out(actions)
 
-    def _on_joint_state(self, msg, info):
+    def _on_joint_state(self, msg: JointState, info: Mapping[str, int]) -> None:
         stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
         self._carry_out(self.core.on_joint_state(msg.name, msg.position, msg.velocity,
                                                  stamp, received_wall(info)))
 
-    def _on_status(self, msg):
+    def _on_status(self, msg: String) -> None:
         status = StatusRecord.from_json(msg.data)
         if status is not None:
             self._carry_out(self.core.on_status(status, time.monotonic()))
 
-    def _on_stop(self, request, response):
+    def _on_stop(self, request: Trigger.Request,
+                 response: Trigger.Response) -> Trigger.Response:
         response.success, response.message, actions = self.core.on_stop(time.monotonic())
         self._carry_out(actions)
         self.core.busy_until(time.monotonic())
         return response
 
     # -- outputs ----------------------------------------------------------------
-    def _carry_out(self, actions):
+    def _carry_out(self, actions: Sequence[Action]) -> None:
         logger = self.get_logger()
         live = self.core.live_stream
         for action in actions:
@@ -168,7 +171,7 @@ class ReachServer(Node):
         if live is None and not self.stream_timer.is_canceled():
             self.stream_timer.cancel()
 
-    def _trajectory_message(self, action):
+    def _trajectory_message(self, action: PublishTrajectory) -> JointTrajectory:
         """
         Return the JointTrajectory of a planned motion, by JTC's rules.
 
@@ -187,7 +190,7 @@ class ReachServer(Node):
 MAX_QUEUE_WAIT = 0.5
 
 
-def received_wall(info):
+def received_wall(info: Mapping[str, int]) -> float:
     """
     Return when a message was received by DDS, on our monotonic clock (s).
 

@@ -37,10 +37,13 @@ reader has them (``ANNOUNCE_LIMIT`` seconds at most) before the node leaves.
 import signal
 import threading
 import time
+from types import FrameType
+from typing import Any, Callable, Mapping, Sequence
 
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 from std_msgs.msg import String
 
 from twolink_reach_ros.control import node_parameters
@@ -67,9 +70,9 @@ RECORDER_TARGET_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_
                                  history=HistoryPolicy.KEEP_LAST)
 
 
-def _subscriptions():
+def _subscriptions() -> dict[str, tuple[Any, QoSProfile]]:
     """Return role -> (message class, QoS) of every topic whose type is installed."""
-    found = {}
+    found: dict[str, tuple[Any, QoSProfile]] = {}
     for role, type_name in TOPIC_TYPES.items():
         try:
             message_type = message_class(type_name)
@@ -95,39 +98,41 @@ STOP_GRACE = 0.5
 ANNOUNCE_LIMIT = 1.0
 
 
-class Recorder(Node):
+class Recorder(ros_common.TableNode):
     """Record every goal run to its own MCAP file, the rest to the outside file."""
 
-    NODE_NAME = 'recorder'
     TABLE = node_parameters.RECORDER
 
-    def __init__(self, **options):
+    def __init__(self, **options: Any) -> None:
         """``options``: rclpy Node's keywords (``cli_args``, ``parameter_overrides``)."""
-        super().__init__(self.NODE_NAME, **options)
-        self.core = None
-        self.timer = None
-        self.due_timer = None       # a one-shot wake-up for a run file's chunk
-        settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
+        super().__init__(**options)
+        self.timer: Timer | None = None
+        self.due_timer: Timer | None = None     # a one-shot wake-up for a run file's chunk
+        settings = self.settings
         self.names = {role: ros_common.resolved(self, role) for role in SUBSCRIPTIONS}
         self.recorded_pub = self.create_publisher(String, RECORDED_TOPIC,
                                                   ros_common.RECORDED_QOS)
         self.core = RecorderCore(settings, self.names, self._offered_qos, self._log,
                                  self._announce)
-        self.pending = []           # (received_ns, role, data) taken, not yet routed
+        # (received_ns, role, data) taken, not yet routed
+        self.pending: list[tuple[int, str, bytes]] = []
         self.clock = (0, 0)         # (latest receive time routed, wall time it was routed)
-        self._apply(settings, ())
+        self.apply(settings, ())
         problem = self.core.output_dir_problem()
         if problem is not None:         # nothing could be recorded: do not start
             raise ParameterError(f'output_dir {self.core.output_dir()} is not usable: {problem}')
-        self.subscriptions_of = {
-            role: self.create_subscription(message_type, role, self._callback(role), qos,
-                                           raw=True)
+        # (the callbacks take the message info too, which rclpy supports and its
+        # annotation does not know)
+        self.subscriptions_of: dict[str, Subscription] = {
+            role: self.create_subscription(message_type, role,
+                                           self._callback(role),  # type: ignore[arg-type]
+                                           qos, raw=True)
             for role, (message_type, qos) in SUBSCRIPTIONS.items()}
         self.all_matched = False
         for role in sorted(set(TOPIC_TYPES) - set(SUBSCRIPTIONS)):
             self.get_logger().warning(f'{ros_common.resolved(self, role)} not recorded: its '
                                       f'type {TOPIC_TYPES[role]} is not installed')
-        self.stopping_since = None
+        self.stopping_since: float | None = None
         self.stop_now = False       # a second Ctrl-C: stop at the next tick
         self.last_run_to_finish = 0
         if threading.current_thread() is threading.main_thread():
@@ -139,10 +144,8 @@ class Recorder(Node):
             + f' (verdict_timeout {settings.verdict_timeout:g} s, close_delay '
             f'{settings.close_delay:g} s, flush_period {settings.flush_period:g} s)')
 
-    def _apply(self, settings, names):
+    def apply(self, settings: Any, names: Sequence[str]) -> None:
         """Take validated settings (at start-up and after an accepted change)."""
-        if self.core is None:
-            return
         self.core.configure(settings)
         if 'output_dir' in names and self.core.check_output_dir():   # else logged: not usable
             self.get_logger().info(f'recording runs to {self.core.output_dir()} from now on')
@@ -151,7 +154,7 @@ class Recorder(Node):
                 self.destroy_timer(self.timer)
             self.timer = self.create_timer(self.core.timing.tick, self._tick)
 
-    def _log(self, level, text):
+    def _log(self, level: str, text: str) -> None:
         # one call site per severity: rclpy refuses to change it at a call site
         logger = self.get_logger()
         if level == 'info':
@@ -170,7 +173,7 @@ class Recorder(Node):
             self.get_logger().warning(f'{record.path} not announced: '
                                       f'{str(error).splitlines()[0] if str(error) else error}')
 
-    def _offered_qos(self, role):
+    def _offered_qos(self, role: str) -> list[dict[str, Any]]:
         """Return the QoS profiles the publishers of ``role`` offer (for the file)."""
         try:
             infos = self.get_publishers_info_by_topic(self.names[role])
@@ -179,7 +182,7 @@ class Recorder(Node):
         profiles = [qos_to_dict(info.qos_profile) for info in infos]
         return profiles or [qos_to_dict(SUBSCRIPTIONS[role][1])]
 
-    def _callback(self, role):
+    def _callback(self, role: str) -> Callable[[bytes, Mapping[str, int]], None]:
         """
         Return the callback of a role's subscription: it takes every message waiting.
 
@@ -192,12 +195,12 @@ class Recorder(Node):
         """
         pending = self.pending
 
-        def callback(data, info):
+        def callback(data: bytes, info: Mapping[str, int]) -> None:
             pending.append((info['received_timestamp'], role, data))
             self._take(role)
         return callback
 
-    def _take(self, role):
+    def _take(self, role: str) -> None:
         """Take every message waiting in the subscription of ``role`` into :attr:`pending`."""
         subscription = self.subscriptions_of[role]
         pending = self.pending
@@ -208,7 +211,7 @@ class Recorder(Node):
                     return
                 pending.append((taken[1]['received_timestamp'], role, taken[0]))
 
-    def _route_pending(self):
+    def _route_pending(self) -> int | None:
         """
         Route what the callbacks took, in the order DDS received it.
 
@@ -222,7 +225,7 @@ class Recorder(Node):
         self.core.on_batch(batch)
         return batch[-1][0]
 
-    def _on_sigint(self, signum, frame):
+    def _on_sigint(self, signum: int, frame: FrameType | None) -> None:
         """
         Stop once the motions under way are recorded, STOP_LIMIT s at most (twice: at once).
 
@@ -244,7 +247,7 @@ class Recorder(Node):
             f'stopping once the motions under way are recorded (at most {STOP_LIMIT:g} s; '
             'Ctrl-C again to stop at once)')
 
-    def _tick(self):
+    def _tick(self) -> None:
         if self.stop_now:
             raise KeyboardInterrupt         # ros_common.run closes every file
         # the recorder's clock is the time its latest message was received, plus the
@@ -275,7 +278,7 @@ class Recorder(Node):
                          if run.number <= self.last_run_to_finish)):
             raise KeyboardInterrupt         # ros_common.run closes every file
 
-    def _wake_for_chunks(self, now_ns):
+    def _wake_for_chunks(self, now_ns: int) -> None:
         """Tick again when a run file's chunk is due, if that comes before the next tick."""
         due = self.core.next_due_ns()
         if due is None or self.due_timer is not None:
@@ -284,13 +287,14 @@ class Recorder(Node):
         if delay < self.core.timing.tick:
             self.due_timer = self.create_timer(max(delay, 0.0), self._due_tick)
 
-    def _due_tick(self):
-        self.due_timer.cancel()             # one shot
-        self.destroy_timer(self.due_timer)
-        self.due_timer = None
+    def _due_tick(self) -> None:
+        timer, self.due_timer = self.due_timer, None
+        if timer is not None:
+            timer.cancel()                  # one shot
+            self.destroy_timer(timer)
         self._tick()
 
-    def close(self):
+    def close(self) -> None:
         """Write every run, close and announce every file (called on shutdown)."""
         self._route_pending()
         self.core.finish(time.time_ns())

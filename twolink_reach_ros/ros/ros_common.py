@@ -10,20 +10,25 @@ import faulthandler
 import os
 from pathlib import Path
 import signal
+from subprocess import Popen
 import sys
 import threading
 import time
+from typing import Any, Callable, ClassVar, MutableMapping, Protocol, Sequence
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
 from twolink_reach_ros.control.parameter_table import (missing_advice, MissingParameters,
-                                                       node_name_of, REQUIRED)
+                                                       node_name_of, REQUIRED, Table)
 from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: F401
                                               JOINT_STATES_TOPIC, RECORDED_TOPIC,
                                               RESULT_TOPIC, STATUS_TOPIC, STOP_SERVICE,
@@ -79,7 +84,7 @@ FASTDDS_PROFILE = 'fastdds.xml'
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 
-def fastdds_profile_path():
+def fastdds_profile_path() -> Path | None:
     """Return the package's Fast DDS profile: in the source tree, else the installed share."""
     source = Path(__file__).resolve().parents[2] / 'config' / FASTDDS_PROFILE
     if source.is_file():
@@ -93,7 +98,7 @@ def fastdds_profile_path():
     return installed if installed.is_file() else None
 
 
-def use_fastdds_profile(environ=None):
+def use_fastdds_profile(environ: MutableMapping[str, str] | None = None) -> Path | None:
     """
     Let Fast DDS load the package's profile; return its path, or None when it does not.
 
@@ -121,7 +126,8 @@ def use_fastdds_profile(environ=None):
 EVENT_PUBLISH_LIMIT = 5.0
 
 
-def publish_held(publisher, message, logger=None, limit=EVENT_PUBLISH_LIMIT):
+def publish_held(publisher: Publisher, message: Any, logger: RcutilsLogger | None = None,
+                 limit: float = EVENT_PUBLISH_LIMIT) -> bool:
     """
     Publish on a keep-all writer, waiting while a reader's full history holds it back.
 
@@ -146,11 +152,12 @@ def publish_held(publisher, message, logger=None, limit=EVENT_PUBLISH_LIMIT):
                 return False
 
 
-def _current_values(node, table):
+def _current_values(node: Node, table: Table) -> dict[str, Any]:
     return {e.name: node.get_parameter(e.name).value for e in table.entries}
 
 
-def bind_parameters(node, table, apply=None):
+def bind_parameters(node: Node, table: Table,
+                    apply: Callable[[Any, list[str]], None] | None = None) -> Any:
     """
     Declare the parameters of ``table`` on ``node``; return the validated settings.
 
@@ -175,7 +182,7 @@ def bind_parameters(node, table, apply=None):
     kinds = {e.name: e.type for e in table.entries}
     read_only = {e.name for e in table.entries if e.read_only}
 
-    def pre_set(parameters):
+    def pre_set(parameters: list[Parameter]) -> list[Parameter]:
         result = []
         for parameter in parameters:
             if parameter.name in read_only:
@@ -188,7 +195,7 @@ def bind_parameters(node, table, apply=None):
             result.append(parameter)
         return result
 
-    def on_set(parameters):
+    def on_set(parameters: list[Parameter]) -> SetParametersResult:
         candidate = _current_values(node, table)
         for parameter in parameters:
             if parameter.name in candidate:
@@ -201,7 +208,7 @@ def bind_parameters(node, table, apply=None):
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
-    def post_set(parameters):
+    def post_set(parameters: list[Parameter]) -> None:
         names = [p.name for p in parameters if p.name in kinds]
         if not names:
             return
@@ -217,12 +224,44 @@ def bind_parameters(node, table, apply=None):
     return settings
 
 
-def resolved(node, name, service=False):
+class TableNode(Node):
+    """
+    A node whose parameters are one declarative table, :attr:`TABLE` (its name: the node's).
+
+    Created, it declares the table's parameters (:func:`bind_parameters`:
+    validated at start-up, a change validated as a whole in the on-set
+    callback, applied in the post-set one, read-only entries refused) and
+    keeps the validated settings in :attr:`settings`. An accepted change
+    replaces them, then :meth:`apply` takes it. ``options``: rclpy Node's
+    keywords (``cli_args``, ``parameter_overrides``).
+    """
+
+    #: The node's parameter table (node_parameters): the node's name and its parameters.
+    TABLE: ClassVar[Table]
+
+    def __init__(self, **options: Any) -> None:
+        super().__init__(self.TABLE.node, **options)
+        #: The validated settings (a frozen record of the table's values: ``Any`` to
+        #: mypy, since the table makes its class at run time).
+        self.settings: Any = bind_parameters(self, self.TABLE, self._changed)
+
+    def _changed(self, settings: Any, names: list[str]) -> None:
+        self.settings = settings
+        self.apply(settings, names)
+
+    def apply(self, settings: Any, names: Sequence[str]) -> None:
+        """Take the settings of an accepted change of the parameters ``names`` (no-op)."""
+
+    def close(self) -> None:
+        """Release what the node holds, before it is destroyed at shutdown (no-op)."""
+
+
+def resolved(node: Node, name: str, service: bool = False) -> str:
     """Return the fully qualified name of a relative topic (or service) of ``node``."""
     return node.resolve_service_name(name) if service else node.resolve_topic_name(name)
 
 
-def _fail(name, message):
+def _fail(name: str, message: str) -> int:
     print(f'[FATAL] [{name}]: {message}', file=sys.stderr)
     return 2
 
@@ -231,7 +270,7 @@ def _fail(name, message):
 STACKS_SIGNAL = signal.SIGUSR1
 
 
-def kill_hung(process, grace=1.0):
+def kill_hung(process: Popen[Any], grace: float = 1.0) -> int:
     """
     Kill a node process that has not stopped; return its exit code.
 
@@ -246,7 +285,7 @@ def kill_hung(process, grace=1.0):
     return process.wait()
 
 
-def run(node_class, args=None):
+def run(node_class: type[TableNode], args: Sequence[str] | None = None) -> int:
     """
     Create ``node_class`` and spin it until Ctrl-C or shutdown; return the exit code.
 
@@ -262,21 +301,19 @@ def run(node_class, args=None):
     # SIGUSR1 prints every thread's stack to stderr (also with the GIL held in C):
     # what the demo and the tests ask for before they kill a node that hangs
     faulthandler.register(STACKS_SIGNAL, all_threads=True)
-    table = getattr(node_class, 'TABLE', None)
-    name = getattr(node_class, 'NODE_NAME', 'node')
-    if table is not None:
-        name = node_name_of(argv, table.node)
-        try:
-            table.check_arguments(argv, name)
-        except ParameterError as error:
-            return _fail(name, f'invalid parameters: {error}')
+    table = node_class.TABLE
+    name = node_name_of(argv, table.node)
+    try:
+        table.check_arguments(argv, name)
+    except ParameterError as error:
+        return _fail(name, f'invalid parameters: {error}')
     profile = use_fastdds_profile()
     try:
         rclpy.init(args=argv)
     except Exception as error:  # noqa: B902 - rcl's RCLError and the like: one line
         text = str(error).splitlines()[0] if str(error) else type(error).__name__
         return _fail(name, f'cannot start: {text}')
-    node = None
+    node: TableNode | None = None
     code = 0
     try:
         node = node_class()
@@ -304,9 +341,7 @@ def run(node_class, args=None):
         # summary, exit -2), so it is ignored from here on: SIGKILL ends a node that hangs.
         _ignore_interrupts()
         if node is not None:
-            close = getattr(node, 'close', None)
-            if close is not None:
-                close()
+            node.close()
             if not destroy_within(node, end_if_stuck=True):
                 print(f'[WARN] [{name}]: leaving the DDS graph hung for {LEAVE_LIMIT:g} s '
                       "(Fast DDS's participant destruction): exiting without it",
@@ -323,7 +358,7 @@ def run(node_class, args=None):
 LEAVE_LIMIT = 3.0
 
 
-def destroy_within(node, limit=LEAVE_LIMIT, end_if_stuck=False):
+def destroy_within(node: Node, limit: float = LEAVE_LIMIT, end_if_stuck: bool = False) -> bool:
     """
     Destroy ``node`` in a thread; return False when that is not done within ``limit`` s.
 
@@ -345,7 +380,7 @@ def destroy_within(node, limit=LEAVE_LIMIT, end_if_stuck=False):
     """
     done = threading.Event()
 
-    def destroy():
+    def destroy() -> None:
         try:
             node.destroy_node()
         finally:
@@ -362,12 +397,19 @@ def destroy_within(node, limit=LEAVE_LIMIT, end_if_stuck=False):
             faulthandler.cancel_dump_traceback_later()
 
 
-def _ignore_interrupts():
+def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def main_for(node_class):
+class Main(Protocol):
+    """A console script's ``main(args=None)``: runs a node, exits with its code."""
+
+    def __call__(self, args: Sequence[str] | None = None) -> None:
+        """Run the node on ``args`` (default: sys.argv) and exit."""
+
+
+def main_for(node_class: type[TableNode]) -> Main:
     """Return a console-script ``main()`` for ``node_class``."""
-    def main(args=None):
+    def main(args: Sequence[str] | None = None) -> None:
         sys.exit(run(node_class, args))
     return main

@@ -14,9 +14,10 @@ published from a timer (no busy loop).
 """
 
 import time
+from typing import Any, Sequence
 
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -25,6 +26,7 @@ from trajectory_msgs.msg import JointTrajectory
 from twolink_reach_ros.control import node_parameters
 from twolink_reach_ros.control.sim_core import ReceivedTrajectory, SimulatorCore, TrajectoryError
 from twolink_reach_ros.core.conventions import from_paper
+from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.ros import ros_common
 from twolink_reach_ros.viz.urdf import urdf_text
@@ -39,19 +41,20 @@ DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-class Simulator(Node):
-    NODE_NAME = 'simulator'
+class Simulator(ros_common.TableNode):
+    """Integrate the arm under the trajectories it receives; publish its state and clock."""
+
     TABLE = node_parameters.SIMULATOR
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.core = None
-        self.timer = None
-        settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
+    def __init__(self) -> None:
+        super().__init__()
+        self.timer: Timer | None = None
+        settings = self.settings
         self.core = SimulatorCore(settings)
         self.published_in_motion = 0    # joint states stamped within the motion
-        self.window = None              # [start, end or None] of the motion (ns)
-        self.last_published_ns = None
+        # [start, end or None] of the motion (ns)
+        self.window: list[int | None] | None = None
+        self.last_published_ns: int | None = None
         self.motion_wall_start = time.monotonic()
         self.owed = 0.0                 # simulated ns not yet stepped (real-time mode)
         self.last_wall = time.monotonic()
@@ -77,22 +80,18 @@ class Simulator(Node):
             f'{ros_common.resolved(self, ros_common.TRAJECTORY_TOPIC)}, joint states on '
             f'{ros_common.resolved(self, ros_common.JOINT_STATES_TOPIC)}')
 
-    def _apply(self, settings, names):
-        if self.core is None:
-            return
+    def apply(self, settings: Any, names: Sequence[str]) -> None:
+        """Take an accepted parameter change (a new rate: a new timer)."""
         self.core.configure(settings)
         if {'publish_rate', 'real_time_factor'} & set(names):
             self._arm_timer()
 
     @property
-    def settings(self):
-        return self.core.settings
-
-    @property
-    def period_ns(self):
+    def period_ns(self) -> int:
+        """Return the step of the integration, 1 / publish_rate (ns)."""
         return max(1, int(round(NS / self.settings.publish_rate)))
 
-    def _arm_timer(self):
+    def _arm_timer(self) -> None:
         moving_fast = self.core.moving and self.settings.real_time_factor == 0.0
         period = 0.001 if moving_fast else 1.0 / self.settings.publish_rate
         if self.timer is not None:
@@ -102,7 +101,7 @@ class Simulator(Node):
         self.timer = self.create_timer(period, self._tick)
 
     # -- trajectories -----------------------------------------------------------
-    def _on_trajectory(self, msg):
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
         points = [(p.positions, p.velocities, p.accelerations, p.effort,
                    p.time_from_start.sec * NS + p.time_from_start.nanosec)
                   for p in msg.points]
@@ -128,7 +127,7 @@ class Simulator(Node):
         self._publish_statuses(statuses)
         self._arm_timer()
 
-    def _arrival_ns(self):
+    def _arrival_ns(self) -> int:
         """
         Return the simulated time now, between two steps of the integration (ns).
 
@@ -140,7 +139,7 @@ class Simulator(Node):
         self._accrue(time.monotonic())
         return self.core.time_ns + int(self.owed)
 
-    def _accrue(self, now):
+    def _accrue(self, now: float) -> None:
         """Add the simulated time owed for the wall time since the last call."""
         wall = now - self.last_wall
         self.last_wall = now
@@ -148,7 +147,7 @@ class Simulator(Node):
         if not (self.core.moving and rtf == 0.0):
             self.owed += wall * (rtf if self.core.moving else 1.0) * NS
 
-    def _count(self, statuses):
+    def _count(self, statuses: Sequence[StatusRecord]) -> None:
         """Open and close the window of joint states that belong to the motion."""
         for status in statuses:
             if status.state == 'moving':
@@ -163,12 +162,15 @@ class Simulator(Node):
             elif status.state in ('done', 'preempted') and self.window is not None:
                 self.window[1] = status.stamp_ns
 
-    def _publish_statuses(self, statuses):
+    def _publish_statuses(self, statuses: Sequence[StatusRecord]) -> None:
         for status in statuses:
             if status.state == 'done':
                 status = status.replace(
                     joint_states_published=self.published_in_motion,
                     wall_duration=time.monotonic() - self.motion_wall_start)
+                # a "done" carries its errors (SimulatorCore)
+                assert status.final_position_error is not None
+                assert status.final_velocity_error is not None
                 self.get_logger().info(
                     f'goal {ros_common.short_id(status.goal_id)} done: position error '
                     f'{max(status.final_position_error):.2e} rad, velocity error '
@@ -185,7 +187,7 @@ class Simulator(Node):
                                     self.get_logger())
 
     # -- the clock ---------------------------------------------------------------
-    def _step(self):
+    def _step(self) -> None:
         target = self.core.time_ns + self.period_ns
         end = self.core.end_ns
         if end is not None and self.core.time_ns < end < target:
@@ -193,13 +195,13 @@ class Simulator(Node):
             self._advance(end)
         self._advance(target)
 
-    def _advance(self, to_ns):
+    def _advance(self, to_ns: int) -> None:
         statuses = self.core.advance(to_ns)
         self._count(statuses)
         self._publish_state()
         self._publish_statuses(statuses)
 
-    def _take_trajectories(self):
+    def _take_trajectories(self) -> None:
         """
         Take the trajectories DDS has delivered before the integration moves on.
 
@@ -216,7 +218,7 @@ class Simulator(Node):
                 return
             self._on_trajectory(taken[0])
 
-    def _tick(self):
+    def _tick(self) -> None:
         self._take_trajectories()
         now = time.monotonic()
         self._accrue(now)
@@ -237,7 +239,7 @@ class Simulator(Node):
             self.owed = min(self.owed, float(self.period_ns))
         self._arm_timer()
 
-    def _publish_state(self):
+    def _publish_state(self) -> None:
         seconds, nanoseconds = divmod(self.core.time_ns, NS)
         msg = JointState()
         msg.header.stamp.sec = seconds
@@ -249,8 +251,9 @@ class Simulator(Node):
         msg.effort = [float(m) for m in self.core.state.effort]
         self.joint_pub.publish(msg)
         self.last_published_ns = self.core.time_ns
-        if self.window is not None and self.window[0] <= self.core.time_ns and (
-                self.window[1] is None or self.core.time_ns <= self.window[1]):
+        start, end = self.window if self.window is not None else (None, None)
+        if start is not None and start <= self.core.time_ns and (
+                end is None or self.core.time_ns <= end):
             self.published_in_motion += 1
         clock = Clock()
         clock.clock = msg.header.stamp

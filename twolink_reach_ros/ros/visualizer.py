@@ -23,10 +23,10 @@ is lost ``ghost_timeout`` after its planned end).
 """
 
 import math
+from typing import Any, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, String
 from twolink_reach_ros.control import node_parameters
@@ -35,7 +35,7 @@ from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.ros import ros_common
-from twolink_reach_ros.viz.markers import Scene
+from twolink_reach_ros.viz.markers import Scene, Shape
 from visualization_msgs.msg import Marker, MarkerArray
 
 #: The frame of every marker.
@@ -44,7 +44,7 @@ _KINDS = {'cylinder': Marker.CYLINDER, 'sphere': Marker.SPHERE,
           'text': Marker.TEXT_VIEW_FACING}
 
 
-def marker_of(shape, stamp):
+def marker_of(shape: Shape, stamp: Time) -> Marker:
     """Return the visualization_msgs/Marker (ADD) of a markers.Shape."""
     marker = Marker()
     marker.header.frame_id = FRAME
@@ -66,7 +66,7 @@ def marker_of(shape, stamp):
     return marker
 
 
-def delete_marker(ns, id_, stamp):
+def delete_marker(ns: str, id_: int, stamp: Time) -> Marker:
     """Return the DELETE Marker of (ns, id)."""
     marker = Marker()
     marker.header.frame_id = FRAME
@@ -77,16 +77,18 @@ def delete_marker(ns, id_, stamp):
     return marker
 
 
-class Visualizer(Node):
-    NODE_NAME = 'visualizer'
+class Visualizer(ros_common.TableNode):
+    """Draw the arm of each joint state, and its goal, as a MarkerArray."""
+
     TABLE = node_parameters.VISUALIZER
 
-    def __init__(self):
-        super().__init__(self.NODE_NAME)
-        self.scene = None
-        settings = ros_common.bind_parameters(self, self.TABLE, self._apply)
-        self._apply(settings, ())
-        self.last_drawn_ns = None
+    def __init__(self) -> None:
+        super().__init__()
+        settings = self.settings
+        self.scene = Scene(settings.arm.link_length, settings.link2_length,
+                           settings.refused_ghost_time, settings.ghost_timeout)
+        self.apply(settings, ())
+        self.last_drawn_ns: int | None = None
         self.clock_ns = 0               # the stamp of the latest joint state
         self.publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC,
                                                ros_common.STREAM_QOS)
@@ -104,37 +106,33 @@ class Visualizer(Node):
             f'{ros_common.resolved(self, MARKERS_TOPIC)} in frame {FRAME}, at most '
             f"{self.settings.max_rate:g} Hz of the arm's clock")
 
-    def _apply(self, settings, names):
-        self.settings = settings
-        self.joint_names = list(settings.joint_names)
+    def apply(self, settings: Any, names: Sequence[str]) -> None:
+        """Take the settings (at start-up and after an accepted change)."""
+        self.joint_names: list[str] = list(settings.joint_names)
         self.period_ns = int(round(NS / settings.max_rate))
-        if self.scene is None:
-            self.scene = Scene(settings.arm.link_length, settings.link2_length,
-                               settings.refused_ghost_time, settings.ghost_timeout)
-        else:
-            self.scene.link_length = settings.arm.link_length
-            self.scene.link2_length = settings.link2_length or settings.arm.link_length
-            self.scene.refused_hold = settings.refused_ghost_time
-            self.scene.stale_after = settings.ghost_timeout
+        self.scene.link_length = settings.arm.link_length
+        self.scene.link2_length = settings.link2_length or settings.arm.link_length
+        self.scene.refused_hold = settings.refused_ghost_time
+        self.scene.stale_after = settings.ghost_timeout
 
     # -- the goal ---------------------------------------------------------------
-    def _on_verdict(self, msg):
+    def _on_verdict(self, msg: String) -> None:
         record = VerdictRecord.from_json(msg.data)
         if record is not None and record.goal_id is not None:
             self.scene.on_verdict(record, self.clock_ns)
 
-    def _on_result(self, msg):
+    def _on_result(self, msg: String) -> None:
         record = ResultRecord.from_json(msg.data)
         if record is not None and record.goal_id is not None:
             self.scene.on_result(record, self.clock_ns)
 
-    def _on_status(self, msg):
+    def _on_status(self, msg: String) -> None:
         record = StatusRecord.from_json(msg.data)
         if record is not None:
             self.scene.on_status(record)
 
     # -- the arm -----------------------------------------------------------------
-    def _on_joint_state(self, msg):
+    def _on_joint_state(self, msg: JointState) -> None:
         names = list(msg.name)
         try:
             index = [names.index(n) for n in self.joint_names]
