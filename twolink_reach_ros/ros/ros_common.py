@@ -1,6 +1,9 @@
 """
 What every node of the package shares: QoS, the parameter binding, the main loop.
 
+Each node is a :class:`TableNode`: its parameters are one declarative table,
+bound by :func:`bind_parameters`; :func:`run` starts it and spins it.
+
 This is the only module besides the nodes that imports rclpy. Topic names
 are in :mod:`topics` (pure, relative); the parameter tables in
 :mod:`node_parameters` (pure).
