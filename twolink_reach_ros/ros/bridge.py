@@ -66,7 +66,9 @@ class Bridge(ros_common.TableNode):
         definitions: dict[str, bytes] = {}
         served = []
         for topic in settings.topics:
-            type_name = TOPIC_TYPES[role_of(topic)]
+            role = role_of(topic)
+            assert role is not None     # the table's known_topics checked every name
+            type_name = TOPIC_TYPES[role]
             if type_name not in definitions:
                 definitions[type_name] = rosbag2_format.message_definition(type_name).encode()
             name = ros_common.resolved(self, topic)
@@ -76,7 +78,7 @@ class Bridge(ros_common.TableNode):
                                        data=definitions[type_name]))
             self.channels.append(channel)
             self.create_subscription(message_class(type_name), topic, self._forward(channel),
-                                     qos_of(role_of(topic)), raw=True)
+                                     qos_of(role), raw=True)
             served.append(name)
         try:
             self.server = foxglove.start_server(

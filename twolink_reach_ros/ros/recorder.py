@@ -38,7 +38,7 @@ import signal
 import threading
 import time
 from types import FrameType
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence, TYPE_CHECKING
 
 from rclpy.duration import Duration
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -55,6 +55,9 @@ from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 from twolink_reach_ros.recording.rosbag2_format import message_class, qos_to_dict
 from twolink_reach_ros.ros import ros_common
+
+if TYPE_CHECKING:                       # for the annotations only
+    from twolink_reach_ros.recording.rosbag2_format import QosProfile
 
 
 #: The recorder's own history of a stream topic: deep, so that a burst (a simulator at
@@ -173,7 +176,7 @@ class Recorder(ros_common.TableNode):
             self.get_logger().warning(f'{record.path} not announced: '
                                       f'{str(error).splitlines()[0] if str(error) else error}')
 
-    def _offered_qos(self, role: str) -> list[dict[str, Any]]:
+    def _offered_qos(self, role: str) -> 'list[QosProfile]':
         """Return the QoS profiles the publishers of ``role`` offer (for the file)."""
         try:
             infos = self.get_publishers_info_by_topic(self.names[role])
