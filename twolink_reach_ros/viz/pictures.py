@@ -338,7 +338,7 @@ def domain_figure(parameters: Arm, goals: Sequence[Goal] = (), title: str | None
     ax.grid(True, alpha=0.25)
     fig.tight_layout()
     # labels last, where the layout has put everything else
-    renderer = canvas.get_renderer()  # type: ignore[no-untyped-call]  # Agg's: not annotated
+    renderer = canvas.get_renderer()
     labels = _Labels(ax, renderer)
     labels.box(legend.get_window_extent(renderer))
     for label, (x, y), _ in goals:

@@ -200,8 +200,8 @@ def run_data(path: Union[str, Path]) -> RunPlotData:
         positions.append(to_paper(position, convention))
         velocity = state.ordered('velocity', names)
         velocities.append(to_paper(velocity, convention) if velocity else (math.nan,) * 2)
-        effort = state.ordered('effort', names)
-        efforts.append(effort if effort else (math.nan,) * 2)
+        measured = state.ordered('effort', names)
+        efforts.append(measured if measured else (math.nan,) * 2)
 
     # -- the planned motion
     trajectories = [_Trajectory(m, names, convention) for m in run.trajectories
