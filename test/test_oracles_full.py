@@ -43,7 +43,7 @@ import twolink_reach_ros as tr
 from twolink_reach_ros.core import dynamics
 from twolink_reach_ros.core.dynamics import ArmState
 from twolink_reach_ros.core.motion import Motion
-from twolink_reach_ros.core.params import ArmParameters, load_parameters
+from twolink_reach_ros.core.params import Arm, load_parameters
 from twolink_reach_ros.core.plant import integrate as rk4_integrate, PlantModel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -71,12 +71,12 @@ SELF_CONSISTENCY = 1e-7
 VELOCITY_BULGE = 1e-4
 
 
-def scaled(arm: ArmParameters, fractions: Sequence[float]) -> tuple[float, float]:
+def scaled(arm: Arm, fractions: Sequence[float]) -> tuple[float, float]:
     """Return the velocities (rad/s) that are ``fractions`` of the limits."""
     return (fractions[0] * arm.max_velocity1, fractions[1] * arm.max_velocity2)
 
 
-def max_offset(arm: ArmParameters) -> float:
+def max_offset(arm: Arm) -> float:
     """Return the largest com_offset of the issue's checks: 0.6 sqrt(I2 / m2)."""
     return 0.6 * math.sqrt(arm.inertia2 / arm.link2_mass)
 
@@ -304,7 +304,7 @@ def test_transcription_accuracy_table_of_the_balanced_arm() -> None:
     assert worst['N=400 refined'] < TRANSCRIPTION_ACCURACY
 
 
-def plan_guess(arm: ArmParameters, w: tuple[float, float],
+def plan_guess(arm: Arm, w: tuple[float, float],
                target: tuple[float, float]) -> Guess:
     """Return the exact balanced plan as an initial guess (states and torques)."""
     motion = tr.plan(arm, target, start_velocity=w).motion

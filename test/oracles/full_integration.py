@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 import pinocchio                                  # type: ignore[import-untyped]
 from scipy.integrate import solve_ivp             # type: ignore[import-untyped]
 
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.plant import PlantModel
 from twolink_reach_ros.viz.urdf import urdf_text
 
@@ -88,7 +88,7 @@ class PinocchioArm:
     is applied here as a joint torque).
     """
 
-    def __init__(self, arm: ArmParameters, com_offset: float = 0.0,
+    def __init__(self, arm: Arm, com_offset: float = 0.0,
                  viscous_friction: Sequence[float] = (0.0, 0.0)) -> None:
         plant = PlantModel(arm, com_offset=com_offset,
                            viscous_friction=tuple(viscous_friction))
@@ -131,7 +131,7 @@ def piecewise_constant(times: ArrayLike, controls: ArrayLike
     return torques
 
 
-def integrate(arm: ArmParameters, com_offset: float, start: ArrayLike,
+def integrate(arm: Arm, com_offset: float, start: ArrayLike,
               start_velocity: ArrayLike, torques: Torques,
               breakpoints: ArrayLike, *, tolerance: float = TOLERANCE,
               samples: int = SAMPLES_PER_PIECE,

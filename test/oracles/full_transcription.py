@@ -3,7 +3,7 @@ A direct transcription of the full model's minimum-time problem (CasADi + IPOPT)
 
 A test reference, independent of the package's planner and of its plant
 (twolink_reach_ros.core.plant): only the arm's parameters are read from
-:class:`ArmParameters`. The dynamics are derived here from the Lagrangian by
+:class:`Arm`. The dynamics are derived here from the Lagrangian by
 CasADi's own differentiation:
 
 - kinematics (the paper's absolute angles phi1, phi2 from the x axis):
@@ -70,7 +70,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 
 #: The default number of intervals of the grid.
 DEFAULT_INTERVALS = 400
@@ -208,7 +208,7 @@ class Transcription:
         return Guess(self.T, self.state, self.torques)
 
 
-def lagrangian_dynamics(arm: ArmParameters, com_offset: float,
+def lagrangian_dynamics(arm: Arm, com_offset: float,
                         viscous_friction: tuple[float, float] = (0.0, 0.0)) -> ca.Function:
     """
     Return the CasADi function f(x, M) -> x' of the full model, SI units.
@@ -243,7 +243,7 @@ def lagrangian_dynamics(arm: ArmParameters, com_offset: float,
                        ['x', 'M'], ['xdot'])
 
 
-def _defects(arm: ArmParameters, com_offset: float,
+def _defects(arm: Arm, com_offset: float,
              viscous_friction: tuple[float, float]) -> ca.Function:
     """
     Return the Hermite-Simpson defects of one interval, dimensionless (2.6).
@@ -291,7 +291,7 @@ def _grid(grid: Optional[Sequence[float]], intervals: int) -> Array:
     return fractions
 
 
-def crude_guess(arm: ArmParameters, start: tuple[float, float],
+def crude_guess(arm: Arm, start: tuple[float, float],
                 start_velocity: tuple[float, float],
                 target: Optional[tuple[float, float]]) -> Guess:
     """
@@ -322,7 +322,7 @@ def crude_guess(arm: ArmParameters, start: tuple[float, float],
 
 
 @functools.lru_cache(maxsize=16)
-def _solver(arm: ArmParameters, com_offset: float, friction: tuple[float, float],
+def _solver(arm: Arm, com_offset: float, friction: tuple[float, float],
             fractions: tuple[float, ...], max_iterations: int) -> ca.Function:
     """
     Return IPOPT on the grid's program (built once per arm, d and grid).
@@ -363,7 +363,7 @@ def _solver(arm: ArmParameters, com_offset: float, friction: tuple[float, float]
 class _Problem:
     """The validated problem, the grid apart: dimensionless start, limits and end."""
 
-    arm: ArmParameters
+    arm: Arm
     com_offset: float
     friction: tuple[float, float]
     start: Array                     # (phi1, phi2, tau phi1', tau phi2')
@@ -483,7 +483,7 @@ def _steps(values: Array, times: Array, jump: float) -> list[_Step]:
     return steps
 
 
-def switchings(result: Transcription, arm: ArmParameters,
+def switchings(result: Transcription, arm: Arm,
                jump: float = SWITCH_JUMP) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """
     Estimate each torque's switching instants [s] from a grid solution.
@@ -499,7 +499,7 @@ def switchings(result: Transcription, arm: ArmParameters,
     return first, second
 
 
-def junctions(result: Transcription, arm: ArmParameters, velocity_limits: bool = True,
+def junctions(result: Transcription, arm: Arm, velocity_limits: bool = True,
               jump: float = SWITCH_JUMP) -> list[float]:
     """
     Estimate the instants [s] that decide T and that the grid must resolve.
@@ -568,7 +568,7 @@ def switching_grid(fractions: Array, instants: Sequence[float], horizon: float) 
     return np.unique(np.concatenate((nodes, added)))
 
 
-def transcribe(arm: ArmParameters, com_offset: float, start: Sequence[float],
+def transcribe(arm: Arm, com_offset: float, start: Sequence[float],
                start_velocity: Sequence[float] = (0.0, 0.0),
                target: Optional[Sequence[float]] = None,
                intervals: int = DEFAULT_INTERVALS, *,

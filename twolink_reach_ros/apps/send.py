@@ -6,14 +6,13 @@
 
 The target is in the server's joint2_angle convention (``relative`` for
 config/params.yaml), and is checked at once as ``twolink_reach plan``
-checks it. It waits until the server (and every recorder; with ``--wait
-recorded`` at least one) can hear it and the arm publishes its joint states,
-publishes the goal once, keeps it
-until every reader acknowledged it
-(:class:`twolink_reach_ros.ros.client.ReachClient`), prints the verdict as
-one JSON line, with ``--wait result`` the result as a second one, and with
-``--wait recorded`` the result and then each recorder's announcement of the
-closed run file (its ``path``).
+checks it. It waits until the server and every recorder can hear it (with
+``--wait recorded``, at least one recorder) and the arm publishes its joint
+states. Then it publishes the goal once and keeps it until every reader
+acknowledged it (:class:`twolink_reach_ros.ros.client.ReachClient`). It
+prints the verdict as one JSON line; with ``--wait result`` the result as a
+second one; with ``--wait recorded`` the result and then each recorder's
+announcement of the closed run file (its ``path``).
 
 ``--timeout S``: the server (the arm, a recorder) and the verdict must come within
 S seconds of the client joining the graph, the result within S seconds of
@@ -37,6 +36,7 @@ import sys
 from types import FrameType
 from typing import NoReturn, Optional, TYPE_CHECKING
 
+from twolink_reach_ros.apps.ctrl_c import exit_interrupted
 from twolink_reach_ros.core.params import ParameterError, read_parameter_file
 
 if TYPE_CHECKING:
@@ -116,6 +116,9 @@ def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     ros_args = list(args.ros_args)
     if not (args.timeout > 0 and math.isfinite(args.timeout)):
         parser.error('--timeout must be positive and finite')
+    # while numpy and rclpy load, a KeyboardInterrupt raised inside an extension's import
+    # comes out as an ImportError: nothing is started yet, so a SIGINT ends the process now
+    signal.signal(signal.SIGINT, exit_interrupted)
     from twolink_reach_ros.core.relay import check_configuration, TargetError
     try:
         check_configuration('target', args.target)      # the one check of plan, at once
@@ -123,9 +126,9 @@ def run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except (TargetError, ParameterError, OSError, ValueError) as error:
         print(f'twolink_reach: {error}', file=sys.stderr)
         return 2
-    interrupts = Interrupts()
     from twolink_reach_ros.ros.client import ClientError, ReachClient
     from rclpy.signals import SignalHandlerOptions
+    interrupts = Interrupts()
     client = None
     try:
         # rclpy's own handlers would shut the context down under the client (and,

@@ -47,7 +47,7 @@ from twolink_reach_ros.control.server_state import (Action, Active, error_verdic
 from twolink_reach_ros.control.stream import Streams
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.motion import Motion
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.planner import GoalPlan, plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
@@ -87,9 +87,9 @@ class ServerCore:
         return str(self.settings.joint2_angle)
 
     @property
-    def planning_arm(self) -> ArmParameters:
+    def planning_arm(self) -> Arm:
         """Return the arm the planner uses: the torque limits reduced by ``torque_margin``."""
-        arm: ArmParameters = self.settings.arm
+        arm: Arm = self.settings.arm
         margin = getattr(self.settings, 'torque_margin', 0.0)
         if not margin:
             return arm
@@ -490,8 +490,8 @@ class ServerCore:
         record, motion, stamp = self._plan_from_measured(active.goal_id, active.target, wall)
         self.active = active
         if motion is None:
-            return self._finish('aborted', f'the correction cannot be planned: {record.error}',
-                                wall)
+            return self._finish('aborted', 'the correction cannot be planned: '
+                                f'{why_not(record)}', wall)
         active.corrections += 1
         active.motion = motion
         active.start_ns = stamp or self.arm_now(wall)
@@ -559,9 +559,10 @@ class ServerCore:
             # the previous target that the verdict was computed from
             record, motion, stamp = self._plan_from_measured(goal_id, target, wall)
             if motion is None:
+                reason = why_not(record)
                 actions += [Log('error', f'queued goal {short_id(goal_id)} cannot be executed: '
-                                         f'{record.error}'),
-                            self._result(goal_id, 'aborted', record.error)]
+                                         f'{reason}'),
+                            self._result(goal_id, 'aborted', reason)]
                 continue
             start = stamp or self.arm_now(wall)
             self.active = Active(goal_id, target, motion, start, bool(stamp), start, motion.T,

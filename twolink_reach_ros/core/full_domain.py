@@ -28,7 +28,7 @@ import numpy as np
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.full_model import Flow, relay_newton
 from twolink_reach_ros.core.full_planner import _planner, check_com_offset, FullMotion
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import check_configuration, plan_relay
 
 Pair = Tuple[float, float]
@@ -103,7 +103,7 @@ class _Structure:
         return codes1, codes2, taus, events
 
 
-def _balanced(arm: ArmParameters, start: Pair, target: Pair,
+def _balanced(arm: Arm, start: Pair, target: Pair,
               gamma: int) -> Tuple[Any, _Structure, List[float]]:
     """Return the balanced relay, its structure and its dimensionless unknowns."""
     relay = plan_relay(arm, start, target, gamma)
@@ -118,7 +118,7 @@ def _balanced(arm: ArmParameters, start: Pair, target: Pair,
     return relay, _Structure(v1, v2), t1 + t2 + [T]
 
 
-def relay_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
+def relay_full(arm: Arm, com_offset: float, target: Sequence[float],
                start: Sequence[float] = (0.0, 0.0), gamma: int = 0,
                guess: Optional[List[float]] = None, flow: Optional[Flow] = None) -> FullRelay:
     """
@@ -195,12 +195,12 @@ def _continuation(flow: Flow, structure: _Structure, z0: List[float], x0: List[f
     return False, z
 
 
-def _missing(arm: ArmParameters, region: str, reason: str, z: List[float]) -> FullRelay:
+def _missing(arm: Arm, region: str, reason: str, z: List[float]) -> FullRelay:
     return FullRelay(False, reason, math.nan, {'M1': (), 'M2': ()}, {'M1': (), 'M2': ()},
                      (math.nan, math.nan), (True, True), region, None, z)
 
 
-def _verdict(arm: ArmParameters, k: float, structure: _Structure, z: List[float],
+def _verdict(arm: Arm, k: float, structure: _Structure, z: List[float],
              x0: List[float], target: Pair, region: str) -> FullRelay:
     """Return the relay's verdict: its motion, peak velocities and the limits it breaks."""
     planner = _planner(arm, k)
@@ -225,7 +225,7 @@ def _verdict(arm: ArmParameters, k: float, structure: _Structure, z: List[float]
     return FullRelay(True, '', z[-1] * tau, times, values, peak, violated, region, motion, z)
 
 
-def domain_grid(arm: ArmParameters, com_offset: float, xs: Sequence[float],
+def domain_grid(arm: Arm, com_offset: float, xs: Sequence[float],
                 ys: Sequence[float], start: Sequence[float] = (0.0, 0.0),
                 gamma: int = 0) -> Dict[str, np.ndarray]:
     """

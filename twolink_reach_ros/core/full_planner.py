@@ -27,7 +27,7 @@ import numpy as np
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.full_model import Planner, Trajectory
 from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
-from twolink_reach_ros.core.params import ArmParameters
+from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.planner import plan_goal
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
@@ -44,7 +44,7 @@ class FullModelError(TargetError):
     """A problem the full-model planner refuses (a bad com_offset, no motion found), with why."""
 
 
-def check_com_offset(arm: ArmParameters, com_offset: float) -> float:
+def check_com_offset(arm: Arm, com_offset: float) -> float:
     """Return com_offset d [m] as a float, or raise FullModelError: finite, I2 - m2 d^2 > 0."""
     if isinstance(com_offset, bool):
         raise FullModelError(f'com_offset must be a number [m], got {com_offset!r}')
@@ -83,7 +83,7 @@ class FullMotion:
     +-2 its velocity held at +-its limit).
     """
 
-    def __init__(self, arm: ArmParameters, trajectory: Trajectory, offset: float = 0.0) -> None:
+    def __init__(self, arm: Arm, trajectory: Trajectory, offset: float = 0.0) -> None:
         self._arm = arm
         self._trajectory = trajectory
         self._offset = offset                   # (dimensionless; after(t) shifts it)
@@ -254,7 +254,7 @@ class FullPlan:
     integrations, the time it took).
     """
 
-    def __init__(self, arm: ArmParameters, com_offset: float, start: Pair, start_velocity: Pair,
+    def __init__(self, arm: Arm, com_offset: float, start: Pair, start_velocity: Pair,
                  target: Pair, motion: FullMotion, certified: bool, balanced_T: float,
                  end_error: float, kind: str, stats: Dict[str, Any]) -> None:
         self.parameters = arm
@@ -293,7 +293,7 @@ class FullPlan:
 # Candidate sequences from the balanced plan
 
 
-def segments_of(arm: ArmParameters, motion: Any) -> List[Arc]:
+def segments_of(arm: Arm, motion: Any) -> List[Arc]:
     """
     Return the arcs of a balanced plan's motion, each joint coded (full_model's codes).
 
@@ -438,7 +438,7 @@ def _switches(h: float, impulse: float, moment: float, bound: float, sign: float
     return (sign, -sign, sign), [ta, tb]
 
 
-def _candidates(arm: ArmParameters, start: Pair, velocity: Pair, target: Pair,
+def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
                 stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], float]:
     """
     Return the candidate sequences from the balanced plans, and their minimum time (s).
@@ -475,7 +475,7 @@ def _candidates(arm: ArmParameters, start: Pair, velocity: Pair, target: Pair,
 _PLANNERS: Dict[Tuple[float, ...], Planner] = {}
 
 
-def _planner(arm: ArmParameters, k: float) -> Planner:
+def _planner(arm: Arm, k: float) -> Planner:
     key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
     planner = _PLANNERS.get(key)
     if planner is None:
@@ -579,7 +579,7 @@ class _Search:
         return status
 
 
-def _solve(arm: ArmParameters, d: float, start: Pair, velocity: Pair, target: Pair,
+def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
            stop: bool, kind: str) -> FullPlan:
     """
     Plan the full model's minimum-time motion; refuse if no feasible one is found.
@@ -628,7 +628,7 @@ def _solve(arm: ArmParameters, d: float, start: Pair, velocity: Pair, target: Pa
                     end_error, kind, stats)
 
 
-def plan_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
+def plan_full(arm: Arm, com_offset: float, target: Sequence[float],
               start: Sequence[float] = (0.0, 0.0),
               start_velocity: Sequence[float] = (0.0, 0.0)) -> FullPlan:
     """
@@ -645,7 +645,7 @@ def plan_full(arm: ArmParameters, com_offset: float, target: Sequence[float],
     return _solve(arm, d, start_, velocity, target_, False, 'full_model')
 
 
-def stop_full(arm: ArmParameters, com_offset: float, start: Sequence[float],
+def stop_full(arm: Arm, com_offset: float, start: Sequence[float],
               start_velocity: Sequence[float]) -> FullPlan:
     """Plan the minimum-time stop of the full model, to rest anywhere (SI, the paper's phi)."""
     d = check_com_offset(arm, com_offset)

@@ -2,12 +2,12 @@
 Plans from a moving start, and the minimum-time stop (no ROS).
 
 The public side of :mod:`minimum_time`, the package's one planner of the
-minimum time under the torque and the velocity limits from any state: this
-module checks the start velocity against the limits (2.5), converts the
-state and the target to the dimensionless velocities u = psi', z = I2 phi2'
-of that module (2.6), and returns its plan as a :class:`TimeOptimalPlan`
-whose Motion is built (exactly, by integration of the controls) when it is
-first asked for. The minimum-time stop (free final position) brakes along
+minimum time under the torque and the velocity limits from any state. This
+module checks the start velocity against the limits (2.5) and converts the
+state and the target to that module's dimensionless velocities
+u = psi', z = I2 phi2' (2.6). It returns the plan as a
+:class:`TimeOptimalPlan`, whose Motion is built (exactly, by integration of
+the controls) when it is first asked for. The minimum-time stop (free final position) brakes along
 the straight line from v0 to 0 in max(|u0| / M, |z0|): each coordinate
 alone needs that long, and the line stays in the velocity limits by
 convexity (proved).
@@ -16,6 +16,8 @@ Public functions take and return SI units and the paper's absolute angles.
 """
 
 from dataclasses import dataclass
+from types import ModuleType
+from typing import Any, TYPE_CHECKING
 
 from twolink_reach_ros.core import kernel, tolerances
 from twolink_reach_ros.core.minimum_time import double_integrator_time, plan
@@ -23,12 +25,15 @@ from twolink_reach_ros.core.motion import at_rest, integrate, Motion, TimeOptima
 from twolink_reach_ros.core.paths import end_state
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
+if TYPE_CHECKING:
+    from twolink_reach_ros.core.params import Arm
+
 
 class StartVelocityError(TargetError):
     """A start velocity beyond a velocity limit (2.5)."""
 
 
-def check_start_velocity(parameters, velocity):
+def check_start_velocity(parameters: 'Arm', velocity: Any) -> tuple[float, float]:
     """
     Return the start velocity (rad/s, paper's phi) within the limits (2.5).
 
@@ -56,7 +61,9 @@ def check_start_velocity(parameters, velocity):
 # Dimensionless state (section 3, moving start)
 
 
-def _dimensionless(parameters, start, start_velocity, target):
+def _dimensionless(parameters: 'Arm', start: tuple[float, float],
+                   start_velocity: tuple[float, float], target: tuple[float, float]
+                   ) -> tuple[float, float, float, float]:
     """Return (u0, z0, D_u, D_z): the state and target in the velocities of minimum_time (2.6)."""
     p = parameters
     tau = p.time_scale
@@ -73,16 +80,13 @@ def _dimensionless(parameters, start, start_velocity, target):
 # Public plans
 
 
-#: The plans of this module (one class for every minimum-time plan, motion.py).
-MovingStartPlan = TimeOptimalPlan
-
-
-def plan_from_state(parameters, start, start_velocity, target):
+def plan_from_state(parameters: 'Arm', start: Any, start_velocity: Any, target: Any
+                    ) -> TimeOptimalPlan:
     """
     Plan the minimum-time motion from ``start`` moving at ``start_velocity`` to ``target``.
 
     Angles in rad, velocities in rad/s (paper's phi); the target is reached
-    at rest. Returns a :class:`MovingStartPlan`; both torque limits (2.4)
+    at rest. Returns a :class:`TimeOptimalPlan`; both torque limits (2.4)
     and both velocity limits (2.5) hold at every instant. The start velocity
     is checked by :func:`check_start_velocity`.
     """
@@ -106,7 +110,10 @@ def plan_from_state(parameters, start, start_velocity, target):
                            rates)
 
 
-def check_end(bounds, rates, problem, reach, state):
+def check_end(bounds: list[float], rates: list[tuple[float, float]],
+              problem: tuple[float, float, float, float], reach: float,
+              state: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
+              ) -> None:
     """
     Raise RuntimeError unless the dimensionless controls reach the target at rest.
 
@@ -136,18 +143,18 @@ class StopPlan:
     where the arm comes to rest (rad, paper's phi).
     """
 
-    parameters: object
-    start: tuple
-    start_velocity: tuple
-    final_position: tuple
+    parameters: 'Arm'
+    start: tuple[float, float]
+    start_velocity: tuple[float, float]
+    final_position: tuple[float, float]
     motion: Motion
 
     @property
-    def T(self):
+    def T(self) -> float:
         return self.motion.T
 
 
-def plan_stop(parameters, start, start_velocity):
+def plan_stop(parameters: 'Arm', start: Any, start_velocity: Any) -> StopPlan:
     """
     Plan the minimum-time stop from ``start`` moving at ``start_velocity``.
 
@@ -170,5 +177,6 @@ def plan_stop(parameters, start, start_velocity):
 
 
 #: The compiled kernel of this module, when it was built from this source (kernel.py).
-KERNEL = kernel.load(globals(), ('StartVelocityError', 'check_start_velocity', '_dimensionless',
-                                 'plan_from_state', 'check_end'))
+KERNEL: ModuleType | None = kernel.load(globals(), (
+    'StartVelocityError', 'check_start_velocity', '_dimensionless', 'plan_from_state',
+    'check_end'))

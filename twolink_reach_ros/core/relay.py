@@ -25,7 +25,7 @@ row in the compiled kernel, so the two agree to the last bit.
 from __future__ import annotations
 
 import math
-from typing import Any, TYPE_CHECKING
+from typing import Any, TYPE_CHECKING, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -34,7 +34,7 @@ from twolink_reach_ros.core import kernel, tolerances
 from twolink_reach_ros.core.motion import at_rest, integrate, Motion
 
 if TYPE_CHECKING:
-    from twolink_reach_ros.core.params import ArmParameters
+    from twolink_reach_ros.core.params import Arm
 
 #: The regions by their codes (RelayTable.region and the plan's own).
 REGION_NAMES = ('Phi0', 'Phi1', 'Phi2')
@@ -43,6 +43,9 @@ REGION_NAMES = ('Phi0', 'Phi1', 'Phi2')
 MAX_ANGLE = tolerances.MAX_ANGLE
 _PHI0 = tolerances.PHI0
 _NAN = float('nan')
+
+#: A displacement of decoupled_squares: one float, or an array of them.
+_Displacement = TypeVar('_Displacement', float, npt.NDArray[np.float64])
 
 
 class TargetError(ValueError):
@@ -85,7 +88,8 @@ def _checked_configuration(name: str, values: Any, unit: str, limit: float
     return result[0], result[1]
 
 
-def decoupled_squares(parameters: ArmParameters, d1: Any, d2: Any) -> tuple[Any, Any, Any]:
+def decoupled_squares(parameters: Arm, d1: _Displacement, d2: _Displacement
+                      ) -> tuple[_Displacement, _Displacement, _Displacement]:
     """
     Return (psi, s_psi, s_2) of a displacement (rad), scalars or arrays.
 
@@ -137,7 +141,7 @@ class RelayPlan:
     the fields are read-only.
     """
 
-    parameters: ArmParameters
+    parameters: Arm
     start: tuple[float, float]
     target: tuple[float, float]
     gamma: int
@@ -237,7 +241,7 @@ class RelayPlan:
                 f'T={self.T!r})')
 
 
-def plan_relay(parameters: ArmParameters, start: Any, target: Any, gamma: int = 0
+def plan_relay(parameters: Arm, start: Any, target: Any, gamma: int = 0
                ) -> RelayPlan:
     """Plan the time-optimal relay motion of section 3 (see RelayPlan)."""
     if type(start) is not tuple or type(target) is not tuple or len(start) != 2 or len(
@@ -390,7 +394,7 @@ class RelayTable:
         self.peak_velocity2: npt.NDArray[np.float64] = np.empty(count)
 
 
-def relay_table(parameters: ArmParameters, d1: npt.ArrayLike, d2: npt.ArrayLike,
+def relay_table(parameters: Arm, d1: npt.ArrayLike, d2: npt.ArrayLike,
                 gamma: int = 0) -> RelayTable:
     """
     Plan the relay of section 3 for arrays of displacements (rad); see RelayTable.

@@ -32,20 +32,21 @@ the first point is the start at 0 and the last the end at rest; the times
 strictly increase, and a point 1 ns before a switching is left out where the
 point before is already there (switchings 1 ns apart). A motion shorter than
 half a nanosecond ends at 1 ns. Every switching instant of the points is
-thus less than 1 ns from the motion's, and a controller that follows the
-points (the spline, or the held efforts) deviates from the exact motion by
-at most J * 1 ns in velocity and J * 1 ns * T in position, J the sum of the
-jumps of the acceleration (rad/s^2, from and to rest included).
+thus less than 1 ns from the motion's. A controller that follows the points
+(the spline, or the held efforts) deviates from the exact motion by at most
+J * 1 ns in velocity and J * 1 ns * T in position, where J is the sum of
+the jumps of the acceleration (rad/s^2, from and to rest included).
 """
 
 import functools
 from typing import Any, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_from_paper
-from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.motion import FloatArray, Motion
 from twolink_reach_ros.core.units import NS
 
 if TYPE_CHECKING:                       # the message type, for the annotations only
@@ -72,12 +73,12 @@ class TrajectoryPoints:
     """
 
     __slots__ = ('times', 'time_ns', 'positions', 'velocities', 'accelerations', 'efforts')
-    times: np.ndarray
-    time_ns: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray
-    accelerations: np.ndarray
-    efforts: np.ndarray
+    times: FloatArray
+    time_ns: npt.NDArray[np.int64]
+    positions: FloatArray
+    velocities: FloatArray
+    accelerations: FloatArray
+    efforts: FloatArray
 
     def __len__(self) -> int:
         return len(self.times)
