@@ -47,6 +47,7 @@ class Class:
     line: int
     attributes: dict = field(default_factory=dict)
     methods: dict = field(default_factory=dict)
+    base: str = ''                                  # its base class: 'Base', 'other.Base'
 
 
 @dataclass
@@ -157,7 +158,9 @@ def read_pxd(text, name='pxd'):
 
 def _class(stat):
     """Return the Class of a CClassDefNode."""
-    declared = Class(stat.class_name, stat.pos[1])
+    bases = stat.bases.args if stat.bases is not None else []
+    declared = Class(stat.class_name, stat.pos[1],
+                     base=', '.join(_local_type(base) for base in bases))
     body = stat.body.stats if isinstance(stat.body, Nodes.StatListNode) else [stat.body]
     for member in body:
         if isinstance(member, Nodes.PassStatNode):
@@ -288,11 +291,35 @@ def _attribute_uses(node, variables):
             yield child.value.id, child.attr, child.lineno
 
 
+def _inherited(declared_class, methods, others):
+    """
+    Return (Class, Python methods) of a cdef class with what it inherits from its bases.
+
+    A base ``other.Base`` is looked up in ``others`` (the kernels' texts by
+    name: a .pxd cimports ``_other as other``), and its own bases after it.
+    """
+    module, _, base = declared_class.base.rpartition('.')
+    if not base or module not in others:
+        return declared_class, methods
+    base_class = read_pxd(others[module][0], module).classes.get(base)
+    if base_class is None:
+        return declared_class, methods
+    base_nodes = {n.name: n for n in ast.parse(others[module][1]).body
+                  if isinstance(n, ast.ClassDef)}
+    base_methods = set(_defs(base_nodes[base].body)) if base in base_nodes else set()
+    base_class, base_methods = _inherited(base_class, base_methods, others)
+    merged = Class(declared_class.name, declared_class.line,
+                   {**base_class.attributes, **declared_class.attributes},
+                   {**base_class.methods, **declared_class.methods}, declared_class.base)
+    return merged, base_methods | methods
+
+
 def disagreements(name, pxd_text, py_text, others=None):
     """
     Return where the .pxd of kernel ``name`` and its .py disagree (messages; none: they agree).
 
-    ``others``: {kernel name: (pxd text, py text)} of the kernels it cimports.
+    ``others``: {kernel name: (pxd text, py text)} of the kernels it cimports,
+    and of those that they cimport (where a base class of its classes is).
     """
     others = others or {}
     declared = read_pxd(pxd_text, name)
@@ -344,7 +371,7 @@ def disagreements(name, pxd_text, py_text, others=None):
         for class_name, declared_class in other_declared.classes.items():
             methods = set(_defs(other_classes[class_name].body)) if (
                 class_name in other_classes) else set()
-            types[f'{other}.{class_name}'] = declared_class, methods
+            types[f'{other}.{class_name}'] = _inherited(declared_class, methods, others)
     for variable in declared.variables:
         if variable not in module_names:
             out.append(f'{variable}: a C variable of the .pxd that the .py does not assign')
@@ -362,6 +389,10 @@ def disagreements(name, pxd_text, py_text, others=None):
         if node is None:
             out.append(f'{declared_class.name}: a cdef class of the .pxd, not in the .py')
             continue
+        bases = ', '.join(ast.unparse(base) for base in node.bases)
+        if bases != declared_class.base:
+            out.append(f'{declared_class.name}: its base is {declared_class.base or "none"} in '
+                       f'the .pxd, {bases or "none"} in the .py')
         methods = _defs(node.body)
         for method in declared_class.methods.values():
             if method.name not in methods:
@@ -374,7 +405,7 @@ def disagreements(name, pxd_text, py_text, others=None):
                 out.append(f'{declared_class.name}.{attribute}: declared, never set in the .py')
     for class_name, declared_class in declared.classes.items():
         methods = set(_defs(classes[class_name].body)) if class_name in classes else set()
-        types[class_name] = declared_class, methods
+        types[class_name] = _inherited(declared_class, methods, others)
     # the attributes used on objects of a declared type: its fields, or its methods
     checked = [(None, node) for node in functions.values()] + [
         (class_node.name, method) for class_node in classes.values()
@@ -411,11 +442,22 @@ def disagreements(name, pxd_text, py_text, others=None):
     return out
 
 
+def linked(core, name):
+    """Return the kernels that ``name`` cimports, and those that they cimport, and so on."""
+    found = []
+    todo = list(kernel.cimported(core, name))
+    while todo:                                     # (where base classes may be)
+        other = todo.pop(0)
+        if other not in found:
+            found.append(other)
+            todo += kernel.cimported(core, other)
+    return found
+
+
 def check_kernel(core, name):
     """Return the disagreements of kernel ``name`` in the folder ``core`` (kernel.py's)."""
     def texts(module):
         return (Path(core, module + '.pxd').read_text(encoding='utf-8'),
                 Path(core, module + '.py').read_text(encoding='utf-8'))
-    pxd_text, py_text = texts(name)
-    others = {other: texts(other) for other in kernel.cimported(core, name)}
-    return disagreements(name, pxd_text, py_text, others)
+    others = {other: texts(other) for other in linked(core, name)}
+    return disagreements(name, *texts(name), others)

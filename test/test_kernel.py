@@ -20,22 +20,29 @@ import shutil
 import subprocess
 import sys
 
-from kernel_declarations import check_kernel, disagreements, read_pxd
+from kernel_declarations import check_kernel, disagreements, linked, read_pxd
 from parameter_sets import ALL
 import pytest
 from test_moving_start import arc_states, states
 
-from twolink_reach_ros.core import (arcs, domain, faces, full_model, kernel, minimum_time,
-                                    moving_start, paths, relay)
+from twolink_reach_ros.core import (arcs, domain, faces, full_constraints, full_linalg,
+                                    full_model, full_qp, full_relay, full_sqp, full_structure,
+                                    full_trajectory, kernel, minimum_time, moving_start, paths,
+                                    relay)
 from twolink_reach_ros.core.moving_start import _dimensionless, check_start_velocity
 
 MODULES = {'paths': paths, 'faces': faces, 'arcs': arcs, 'minimum_time': minimum_time,
            'relay': relay, 'domain': domain, 'moving_start': moving_start,
-           'full_model': full_model}
+           'full_model': full_model, 'full_trajectory': full_trajectory,
+           'full_linalg': full_linalg, 'full_qp': full_qp, 'full_constraints': full_constraints,
+           'full_sqp': full_sqp, 'full_structure': full_structure, 'full_relay': full_relay}
 CORE = os.path.dirname(os.path.abspath(kernel.__file__))
 COMPILED = importlib.util.find_spec('Cython') is not None
 #: The kernels of the minimum-time planner: they share C types (their .pxd cimports).
 PLANNER = ('paths', 'faces', 'arcs', 'minimum_time')
+#: The kernels of the full model's planner: one group as well.
+FULL = ('full_model', 'full_trajectory', 'full_linalg', 'full_qp',
+        'full_constraints', 'full_sqp', 'full_structure', 'full_relay')
 
 
 def test_each_kernel_is_built_from_its_source():
@@ -54,20 +61,25 @@ def test_each_kernel_is_built_from_its_source():
 
 
 def test_the_planners_kernels_are_one_group():
-    """The planner's kernels link by their cimports; the others stand alone."""
+    """Each planner's kernels (balanced, full) link by their cimports; the others stand alone."""
     for name in kernel.KERNELS:
         # Cython's parser reads the cimports that kernel.py finds by its pattern
         pxd = read_pxd(Path(CORE, name + '.pxd').read_text(encoding='utf-8'))
         assert kernel.cimported(CORE, name) == tuple(
             other for other in kernel.KERNELS
             if any(imported == f'_{other}' for _, _, imported, _ in pxd.cimports))
-        assert kernel.group(CORE, name) == (PLANNER if name in PLANNER else (name,))
+        assert kernel.group(CORE, name) == (
+            PLANNER if name in PLANNER else FULL if name in FULL else (name,))
     # each kernel of the group runs with the group's kernels, never the Python modules
     if minimum_time.KERNEL is None:
         pytest.skip('the kernels are not in use')
     assert minimum_time.KERNEL.faces is faces.KERNEL
     assert minimum_time.KERNEL.arcs is arcs.KERNEL and arcs.KERNEL.paths is paths.KERNEL
     assert faces.Face is faces.KERNEL.Face and paths.Path is minimum_time.KERNEL.paths.Path
+    assert full_structure.KERNEL.full_sqp is full_sqp.KERNEL
+    assert full_sqp.KERNEL.full_constraints is full_constraints.KERNEL
+    assert full_structure.Planner is full_structure.KERNEL.Planner
+    assert issubclass(full_structure.Planner, full_constraints.KERNEL.Constraints)
 
 
 @pytest.mark.skipif(not COMPILED, reason='no Cython: the package runs as Python')
@@ -124,6 +136,10 @@ DRIFTS = [
      'returns tuple in the .pxd'),
     ('faces.pxd', 'rest_profile, face_value', 'rest_profile, nothing, face_value',
      'nothing: listed in "# python:", not in the .py'),
+    ('full_sqp.pxd', 'cdef class SQP(full_constraints.Constraints):', 'cdef class SQP:',
+     'its base is none in the .pxd'),
+    ('full_structure.py', '        self.end_error = err\n', '        self.end_errors = err\n',
+     'self.end_errors is not a field of the cdef class Planner'),
 ]
 
 
@@ -142,7 +158,7 @@ def test_a_pxd_that_disagrees_with_its_py_fails(drift):
                 source = source.replace(text, replacement)
             pair.append(source)
         return tuple(pair)
-    others = {other: texts(other) for other in kernel.cimported(CORE, name)}
+    others = {other: texts(other) for other in linked(CORE, name)}
     found = disagreements(name, *texts(name), others)
     assert any(message in line for line in found), found
 

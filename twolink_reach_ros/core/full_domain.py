@@ -26,8 +26,9 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.full_model import Flow, relay_newton
+from twolink_reach_ros.core.full_model import Flow
 from twolink_reach_ros.core.full_planner import _planner, check_com_offset, FullMotion
+from twolink_reach_ros.core.full_relay import relay_newton
 from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import check_configuration, plan_relay
 

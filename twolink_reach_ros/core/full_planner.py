@@ -1,17 +1,18 @@
 """
 Minimum-time plans of the full model (link 2's centre of mass off joint 2), from any state.
 
-The equations and the solver are :mod:`full_model`'s. This module is the
-public side: it checks the problem (com_offset d with I2 - m2 d^2 > 0,
-finite angles, a start velocity within the limits), converts it to the
-dimensionless variables (2.6) (the coupling k = d / L), builds the candidate
-arc sequences from the balanced planner's exact plan of the same problem
-(its segments coded: a torque at its bound, a velocity held at its limit,
-else a free torque), solves each (:meth:`full_model.Planner.solve`: SQP on
-the arc durations, the maximum principle's check, changes of the sequence),
-keeps the fastest feasible one and integrates it once more with error
-control for the motion. A problem with no feasible motion found is refused
-with the reason (:class:`FullModelError`); a refusal never yields a motion.
+The equations and the solver are the compiled kernels' (:mod:`full_model`
+names the modules). This module is the public side: it checks the problem
+(com_offset d with I2 - m2 d^2 > 0, finite angles, a start velocity within
+the limits), converts it to the dimensionless variables (2.6) (the coupling
+k = d / L), builds the candidate arc sequences from the balanced planner's
+exact plan of the same problem (its segments coded: a torque at its bound,
+a velocity held at its limit, else a free torque), solves each
+(:meth:`full_structure.Planner.solve`: SQP on the arc durations, the
+maximum principle's check, changes of the sequence), keeps the fastest
+feasible one and integrates it once more with error control for the
+motion. A problem with no feasible motion found is refused with the reason
+(:class:`FullModelError`); a refusal never yields a motion.
 
 Public functions take and return SI units and the paper's absolute angles
 (phi2, not q2), as the other core planners.
@@ -25,7 +26,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.full_model import Planner, Trajectory
+from twolink_reach_ros.core.full_structure import Planner
+from twolink_reach_ros.core.full_trajectory import Trajectory
 from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
 from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.planner import plan_goal

@@ -40,7 +40,8 @@ import warnings
 #: The modules of twolink_reach_ros/core that have a compiled kernel, each
 #: after the kernels whose C types it uses.
 KERNELS = ('paths', 'faces', 'arcs', 'minimum_time', 'relay', 'domain', 'moving_start',
-           'full_model')
+           'full_model', 'full_trajectory', 'full_linalg', 'full_qp',
+           'full_constraints', 'full_sqp', 'full_structure', 'full_relay')
 
 #: The package of the kernels, as a .pxd cimports them and a .py imports them.
 PACKAGE = 'twolink_reach_ros.core'

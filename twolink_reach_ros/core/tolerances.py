@@ -82,7 +82,7 @@ STOPPED_VELOCITY_TOLERANCE = 0.01   # rad/s (JTC constraints.stopped_velocity_to
 GOAL_TIME_TOLERANCE = 1.0           # s (JTC constraints.goal_time)
 TRAJECTORY_START_TOLERANCE = 1e-3   # rad: a trajectory's first point vs. the simulated state
 
-#: The full model (full_model.py, full_planner.py), dimensionless (2.6):
+#: The full model (full_structure.py, full_planner.py), dimensionless (2.6):
 #: the end conditions' residual at which the SQP has converged (rad and the
 #: dimensionless velocities), and the largest end error and velocity excess
 #: (relative) of the final integration a plan may have (else it is refused).
@@ -96,7 +96,7 @@ FULL_INTEGRATION = 1e-12
 #: Lagrangian by more than this per unit of its length (Hamiltonian
 #: normalised to -1: a relative rate of T).
 FULL_NEEDLE = 1e-4
-#: The rounds of sequence changes (full_model.Planner.solve) per candidate.
+#: The rounds of sequence changes (full_structure.Planner.solve) per candidate.
 FULL_ROUNDS = 30
 #: The continuation in the coupling (full_planner.py): its first steps (of
 #: k / FULL_STEPS), the rounds of sequence changes at each, and the halved
