@@ -73,7 +73,7 @@ setup(
     packages=find_packages(exclude=['test']),
     # the API's type hints (PEP 561); the kernels' C types: an installed kernel is checked
     # against its .py and .pxd
-    package_data={package_name: ['py.typed'], package_name + '.core': ['*.pxd', '*.pyi']},
+    package_data={package_name: ['py.typed'], package_name + '.core': ['*.pxd']},
     ext_modules=kernel_modules() if 'clean' not in sys.argv else [],
     cmdclass={'build_ext': OptionalBuildExt},
     data_files=[

@@ -15,6 +15,9 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
 import math
 
 from twolink_reach_ros.core import full_model, full_qp, kernel
@@ -40,7 +43,7 @@ class Constraints:
     constraints ``pc_*``) with their gradients.
     """
 
-    def __init__(self, J, I2, M, a1, a2, k):
+    def __init__(self, J: float, I2: float, M: float, a1: float, a2: float, k: float) -> None:
         self.flow = full_model.Flow(J, I2, M, a1, a2, k)
         self.qp = full_qp.QP()
         self.J = J
@@ -113,12 +116,12 @@ class Constraints:
 
     # -- the problem and the sequence ----------------------------------------------------
 
-    def set_coupling(self, k):
+    def set_coupling(self, k: float) -> None:
         """Change the coupling k = d / L (the continuation in d)."""
         self.k = k
         self.flow.k = k
 
-    def set_problem(self, x0, target, stop):
+    def set_problem(self, x0: Sequence[float], target: Sequence[float], stop: bool) -> None:
         """Set the start state (4) and the target (phi1, phi2) at rest, or a stop (``stop``)."""
         for j in range(4):
             self.x0[j] = x0[j]
@@ -128,7 +131,8 @@ class Constraints:
         self.target[3] = 0.0
         self.stop = stop
 
-    def set_arcs(self, codes1, codes2, taus, values1, values2):
+    def set_arcs(self, codes1: Sequence[int], codes2: Sequence[int], taus: Sequence[float],
+                 values1: Sequence[float], values2: Sequence[float]) -> None:
         """Set the sequence: per arc both codes, the duration and the free torques' values."""
         n = len(codes1)
         if n > 60:
@@ -142,12 +146,12 @@ class Constraints:
             self.v2[i] = values2[i]
         self._layout()
 
-    def arcs(self):
+    def arcs(self) -> list[tuple[int, int, float, float, float]]:
         """Return the sequence as [(code1, code2, duration, M1, M2)] (the torques if free)."""
         return [(self.c1[i], self.c2[i], self.tau[i], self.v1[i], self.v2[i])
                 for i in range(self.n)]
 
-    def _layout(self):
+    def _layout(self) -> None:
         """Lay the variables out (the durations, then the free torques) and fill theta."""
         n = self.n
         flow = self.flow
@@ -188,7 +192,7 @@ class Constraints:
                 ne += 1
         self.nentry = ne
 
-    def _store(self):
+    def _store(self) -> None:
         """Copy theta back into the sequence."""
         flow = self.flow
         T = 0.0
@@ -203,7 +207,7 @@ class Constraints:
 
     # -- the constraints at theta --------------------------------------------------------
 
-    def _assemble(self, theta, refine):
+    def _assemble(self, theta: list[float], refine: bool) -> bool:
         """
         Integrate at ``theta`` and evaluate the constraints; False if the integration failed.
 
@@ -270,7 +274,7 @@ class Constraints:
         self.violation = viol
         return True
 
-    def _step_at(self, i, s):
+    def _step_at(self, i: int, s: float) -> int:
         """Return the recorded step of arc i that holds local time s (the last at its end)."""
         flow = self.flow
         lo = flow.first_step[i]
@@ -285,7 +289,7 @@ class Constraints:
                 hi = mid - 1
         return lo
 
-    def _slot_value(self, i, q, s):
+    def _slot_value(self, i: int, q: int, s: float) -> float:
         """Return the constraint value of slot q of arc i at local time s (dense output)."""
         flow = self.flow
         k = self._step_at(i, s)
@@ -300,7 +304,7 @@ class Constraints:
             return abs(flow.law[0]) / self.M - 1.0
         return abs(flow.law[1]) - 1.0
 
-    def _refine(self, c):
+    def _refine(self, c: int) -> None:
         """Locate path constraint c's largest value on the dense output; set its gradient."""
         flow = self.flow
         i = self.pc_arc[c]
@@ -348,7 +352,8 @@ class Constraints:
                 s = best
         self._gradient(c, s)
 
-    def _hold_gradient(self, i, p1, p2, w1, w2, joint):
+    def _hold_gradient(self, i: int, p1: float, p2: float, w1: float, w2: float,
+                       joint: int) -> None:
         """
         Write the gradient of arc ``i``'s holding torque of ``joint`` (0: M1, 1: M2) to ``grad``.
 
@@ -405,7 +410,7 @@ class Constraints:
         if c1 == 0:
             out[4] = kc / den
 
-    def _gradient(self, c, s):
+    def _gradient(self, c: int, s: float) -> None:
         """Set the gradient (theta) of path constraint c at local time s, and its state one."""
         flow = self.flow
         nt = self.nt

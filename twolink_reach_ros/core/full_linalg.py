@@ -10,12 +10,14 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
 import math
 
 from twolink_reach_ros.core import kernel
 
 
-def _cholesky(a, n, lda):
+def _cholesky(a: list[float], n: int, lda: int) -> bool:
     """Factor the SPD matrix a (n x n, row stride lda) in place: lower triangle L, a = L L^T."""
     for j in range(n):
         d = a[j * lda + j]
@@ -33,7 +35,7 @@ def _cholesky(a, n, lda):
     return True
 
 
-def _cholesky_solve(a, n, lda, b, off):
+def _cholesky_solve(a: list[float], n: int, lda: int, b: list[float], off: int) -> None:
     """Solve L L^T x = b[off:off + n] in place (a from :func:`_cholesky`)."""
     for i in range(n):
         e = b[off + i]
@@ -47,7 +49,7 @@ def _cholesky_solve(a, n, lda, b, off):
         b[off + i] = e / a[i * lda + i]
 
 
-def _gauss(m, b, n, lda):
+def _gauss(m: list[float], b: list[float], n: int, lda: int) -> bool:
     """Solve m x = b (n x n, row stride lda) in place by Gaussian elimination with pivoting."""
     for col in range(n):
         piv = col
@@ -80,7 +82,7 @@ def _gauss(m, b, n, lda):
     return True
 
 
-def _solve4(m, b):
+def _solve4(m: list[float], b: list[float]) -> bool:
     """Solve the 4 x 4 system m x = b (row-major m) in place by Gaussian elimination."""
     for col in range(4):
         piv = col

@@ -44,6 +44,9 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
 import math
 
 from twolink_reach_ros.core import kernel
@@ -117,7 +120,8 @@ _D = (-8.428938276109013, 0.0, 0.0, 0.0, 0.0, 0.5667149535193777, -3.06894994594
       -43.53345659001114, 96.32455395918828, -39.17726167561544, -149.72683625798564)
 
 
-def accelerations(inertia_psi, inertia2, k, phi1, phi2, w1, w2, q1, q2):
+def accelerations(inertia_psi: float, inertia2: float, k: float, phi1: float, phi2: float,
+                  w1: float, w2: float, q1: float, q2: float) -> tuple[float, float]:
     """
     Return (phi1'', phi2'') of the full model under the generalized forces (q1, q2).
 
@@ -132,7 +136,8 @@ def accelerations(inertia_psi, inertia2, k, phi1, phi2, w1, w2, q1, q2):
     return out[0], out[1]
 
 
-def _solve(inertia_psi, inertia2, ks, kc, w1, w2, q1, q2, out, at):
+def _solve(inertia_psi: float, inertia2: float, ks: float, kc: float, w1: float, w2: float,
+           q1: float, q2: float, out: list[float], at: int) -> None:
     """
     Solve the equations (their one home): H a = q - h, by the Schur complement of I2.
 
@@ -146,7 +151,8 @@ def _solve(inertia_psi, inertia2, ks, kc, w1, w2, q1, q2, out, at):
     out[at + 1] = (r2 - kc * a1) / inertia2
 
 
-def _arc_law(J, I2, k, c1, c2, m1, m2, p1, p2, w1, w2, jac, law):
+def _arc_law(J: float, I2: float, k: float, c1: int, c2: int, m1: float, m2: float, p1: float,
+             p2: float, w1: float, w2: float, jac: bool, law: list[float]) -> None:
     """
     Evaluate an arc's control law at a state into ``law`` (16 numbers, dimensionless).
 
@@ -249,7 +255,7 @@ class Flow:
     its bound), and every step (``steps``) for dense output and the costate.
     """
 
-    def __init__(self, J, I2, M, a1, a2, k):
+    def __init__(self, J: float, I2: float, M: float, a1: float, a2: float, k: float) -> None:
         self.J = J
         self.I2 = I2
         self.M = M
@@ -296,7 +302,8 @@ class Flow:
 
     # -- the arcs and their control laws -------------------------------------------------
 
-    def set_arcs(self, n, codes1, codes2, free1, free2, ntheta):
+    def set_arcs(self, n: int, codes1: Sequence[int], codes2: Sequence[int], free1: Sequence[int],
+                 free2: Sequence[int], ntheta: int) -> None:
         """Set the sequence: n arcs, each joint's code and free-torque index (-1: none)."""
         if n > MAX_ARCS or ntheta > MAX_THETA:
             raise ValueError(f'full_model: {n} arcs or {ntheta} variables, beyond the capacity')
@@ -308,7 +315,7 @@ class Flow:
             self.free1[i] = free1[i]
             self.free2[i] = free2[i]
 
-    def evaluate(self, i, p1, p2, w1, w2, jac):
+    def evaluate(self, i: int, p1: float, p2: float, w1: float, w2: float, jac: bool) -> None:
         """Evaluate arc ``i``'s law at a state into ``self.law`` (:func:`_arc_law`)."""
         c1 = self.code1[i]
         c2 = self.code2[i]
@@ -324,7 +331,7 @@ class Flow:
 
     # -- integration ---------------------------------------------------------------------
 
-    def _rhs(self, i, y, row, ny):
+    def _rhs(self, i: int, y: list[float], row: int, ny: int) -> None:
         """Write the augmented vector field of arc ``i`` at ``y`` (ny numbers) to K's ``row``."""
         aug = ny > 4
         self.evaluate(i, y[0], y[1], y[2], y[3], aug)
@@ -350,7 +357,7 @@ class Flow:
         out[o + 26] += law[13]
         out[o + 27] += law[15]
 
-    def _stages(self, i, y, h, ny, last):
+    def _stages(self, i: int, y: list[float], h: float, ny: int, last: int) -> None:
         """Fill self.K with DOP853's stages 1 to ``last`` from y (stage 0 given), step h."""
         stages = self.K
         stage = self.stage
@@ -364,7 +371,8 @@ class Flow:
                 stage[j] = y[j] + h * acc
             self._rhs(i, stage, s, ny)
 
-    def run(self, x0, theta, tol, with_jac, record):
+    def run(self, x0: Sequence[float], theta: Sequence[float], tol: float, with_jac: bool,
+            record: bool) -> bool:
         """
         Integrate the arcs from the state ``x0`` for the durations and free torques ``theta``.
 
@@ -380,7 +388,7 @@ class Flow:
             self.x0[j] = x0[j]
         return self.integrate(tol, with_jac, record)
 
-    def integrate(self, tol, with_jac, record):
+    def integrate(self, tol: float, with_jac: bool, record: bool) -> bool:
         """:meth:`run` from ``x0`` and ``theta`` as they are set."""
         n = self.n
         nt = self.ntheta
@@ -426,7 +434,7 @@ class Flow:
         self.first_step[n] = self.nsteps
         return True
 
-    def _propagate(self, i):
+    def _propagate(self, i: int) -> None:
         """jac[i + 1] = Phi_i jac[i] + the columns of arc i's duration and free torques."""
         nt = self.ntheta
         y = self.y
@@ -450,7 +458,7 @@ class Flow:
             for r in range(4):
                 jac[dst + 4 * f + r] += y[24 + r]
 
-    def _integrate_arc(self, i, tau, ny, h, record):
+    def _integrate_arc(self, i: int, tau: float, ny: int, h: float, record: bool) -> float:
         """Integrate arc i over tau from self.y (in place); return the next step, or -1."""
         y = self.y
         ynew = self.ynew
@@ -511,7 +519,7 @@ class Flow:
                 return -1.0                     # (far beyond the limits: not a motion to plan)
         return h
 
-    def _integrate_frozen(self, i, tau, ny, h, record):
+    def _integrate_frozen(self, i: int, tau: float, ny: int, h: float, record: bool) -> float:
         """Integrate arc i with the frozen step schedule (fractions of tau): a smooth map."""
         y = self.y
         stages = self.K
@@ -545,7 +553,7 @@ class Flow:
                 return -1.0                     # (far beyond the limits: not a motion to plan)
         return h if h > 0.0 else 1e-3
 
-    def _error(self, y, h):
+    def _error(self, y: list[float], h: float) -> float:
         """Return DOP853's error estimate of the step from y (Hairer's norm), on the state."""
         stages = self.K
         tol = self.tol
@@ -567,7 +575,7 @@ class Flow:
             return 0.0
         return h * err5 / math.sqrt((err5 + 0.01 * err3) * 4.0)
 
-    def freeze(self):
+    def freeze(self) -> None:
         """Freeze the last recorded run's step schedule: each step as a fraction of its arc."""
         count = 0
         for i in range(self.n):
@@ -581,13 +589,13 @@ class Flow:
         self.frozen = True
         self.frozen_err = 0.0
 
-    def _peaks_start(self, i):
+    def _peaks_start(self, i: int) -> None:
         for q in range(4):
             self.peak[4 * i + q] = -_INF
             self.peak_step[4 * i + q] = -1
             self.peak_at[4 * i + q] = 0.0
 
-    def _sample(self, i, t, y, step):
+    def _sample(self, i: int, t: float, y: list[float], step: int) -> None:
         """
         Record arc i's constraint values at local time t (a step's end) if they are larger.
 
@@ -632,7 +640,7 @@ class Flow:
 
     # -- dense output --------------------------------------------------------------------
 
-    def dense_step(self, idx, ny):
+    def dense_step(self, idx: int, ny: int) -> None:
         """Compute the dense output of recorded step ``idx`` into self.dense (7 x ny)."""
         if self.cached == idx * 64 + ny:
             return
@@ -660,7 +668,7 @@ class Flow:
                 dense[(3 + r) * _NY + j] = h * acc
         self.cached = idx * 64 + ny
 
-    def _arc_of(self, idx):
+    def _arc_of(self, idx: int) -> int:
         lo = 0
         hi = self.n
         while hi - lo > 1:                      # the last arc whose first step is <= idx
@@ -671,7 +679,7 @@ class Flow:
                 hi = mid
         return lo
 
-    def dense_at(self, idx, t, ny):
+    def dense_at(self, idx: int, t: float, ny: int) -> None:
         """Write the dense solution of step ``idx`` at local arc time ``t`` into ``point``."""
         out = self.point
         self.dense_step(idx, ny)
@@ -681,7 +689,7 @@ class Flow:
             out[j] = self.step_y[_NY * idx + j] + _dense_value(dense, j, _NY, x)
 
 
-def _dense_value(f, j, stride, x):
+def _dense_value(f: list[float], j: int, stride: int, x: float) -> float:
     """
     Return DOP853's dense output increment of component j at x in [0, 1] of the step.
 
@@ -698,7 +706,7 @@ def _dense_value(f, j, stride, x):
     return x * acc
 
 
-def _initial_step(w1, w2, acc1, acc2, tol):
+def _initial_step(w1: float, w2: float, acc1: float, acc2: float, tol: float) -> float:
     """Return a first step of the order of tol^(1/8) over the state's rate of change."""
     rate = max(abs(w1), abs(w2), math.sqrt(abs(acc1) + abs(acc2)), 1e-3)
     return 0.2 * math.pow(tol, 0.125) / rate * 10.0

@@ -6,6 +6,9 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
+
 from twolink_reach_ros.core import full_linalg, kernel
 
 #: Whether this module runs compiled (kernel.py): its fixed arrays are then C
@@ -26,7 +29,7 @@ class QP:
     or 2 (degenerate: a constraint dependent on the active ones).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.n = 0
         self.m = 0
         self.meq = 0
@@ -53,7 +56,7 @@ class QP:
             self.kkt_rhs = [0.0] * 320
             self.hn2 = [0.0] * 25600
 
-    def solve(self):
+    def solve(self) -> int:
         n = self.n
         chol = self.L
         hess = self.G
@@ -136,7 +139,7 @@ class QP:
                 self._drop(k)
         return 2
 
-    def _polish(self):
+    def _polish(self) -> None:
         """
         Solve the KKT system of the final active set again, directly (pivoted elimination).
 
@@ -181,19 +184,19 @@ class QP:
         for a in range(q):
             self.u[self.active[a]] = rhs[n + a]
 
-    def _slack(self, j):
+    def _slack(self, j: int) -> float:
         s = -self.rhs[j]
         for i in range(self.n):
             s += self.rows[160 * j + i] * self.d[i]
         return s
 
-    def _row_norm(self, j):
+    def _row_norm(self, j: int) -> float:
         s = 0.0
         for i in range(self.n):
             s += abs(self.rows[160 * j + i])
         return s
 
-    def _drop(self, k):
+    def _drop(self, k: int) -> None:
         j = self.active[k]
         self.is_active[j] = 0
         self.u[j] = 0.0
@@ -201,7 +204,7 @@ class QP:
             self.active[a] = self.active[a + 1]
         self.nact -= 1
 
-    def _directions(self, p, sign):
+    def _directions(self, p: int, sign: float) -> None:
         """Set z = H+ n_p (primal) and r = N* n_p (dual) for the active set, n_p = sign N_p."""
         n = self.n
         q = self.nact

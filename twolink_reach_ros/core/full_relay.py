@@ -10,13 +10,18 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 from twolink_reach_ros.core import full_linalg, full_model, kernel
 
 _INF = float('inf')
 
 
-def relay_newton(flow: full_model.Flow, signs1, signs2, z, x0, target, iterations, tol_end,
-                 tol_accept):
+def relay_newton(flow: full_model.Flow, signs1: list[int], signs2: list[int], z: list[float],
+                 x0: Sequence[float], target: Sequence[float], iterations: int, tol_end: float,
+                 tol_accept: float) -> tuple[bool, list[float], float]:
     """
     Newton's method for the minimum-switching relay: the switching instants and T.
 
@@ -79,7 +84,9 @@ def relay_newton(flow: full_model.Flow, signs1, signs2, z, x0, target, iteration
     return norm <= tol_accept * scale, z, norm
 
 
-def _relay_end(flow: full_model.Flow, signs1, signs2, count1, count2, z, x0, target):
+def _relay_end(flow: full_model.Flow, signs1: list[int], signs2: list[int], count1: int,
+               count2: int, z: list[float], x0: Sequence[float],
+               target: Sequence[float]) -> tuple[list[float], list[float]] | None:
     """Return the relay's end conditions (4) and their Jacobian (4 x nz, row-major), or None."""
     events = [(z[i], 0, i) for i in range(count1)] + [
         (z[count1 + i], 1, i) for i in range(count2)]

@@ -6,6 +6,9 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
+
 from twolink_reach_ros.core import full_constraints, full_linalg, full_model, full_qp, kernel
 
 _INF = float('inf')
@@ -31,7 +34,7 @@ class SQP(full_constraints.Constraints):
 
     # -- sequential quadratic programming ------------------------------------------------
 
-    def _merit(self):
+    def _merit(self) -> float:
         """Return the l1 merit of the last assembled point: T + rho (|E|_1 + path excess)."""
         total = 0.0
         if self.objective:
@@ -45,7 +48,7 @@ class SQP(full_constraints.Constraints):
                 pen += self.pc_value[c]
         return total + self.rho * pen
 
-    def _lagrangian_gradient(self, out):
+    def _lagrangian_gradient(self, out: list[float]) -> None:
         """Write grad T - sum of u_j grad c_j (the nonlinear constraints, the QP's u) to out."""
         nt = self.nt
         for col in range(nt):
@@ -60,7 +63,7 @@ class SQP(full_constraints.Constraints):
                 for col in range(nt):
                     out[col] += u * self.pc_row[96 * c + col]     # c_j = -g
 
-    def _build_qp(self, elastic):
+    def _build_qp(self, elastic: bool) -> None:
         """
         Build the QP at the assembled point: G = B, the objective's gradient, the constraints.
 
@@ -128,7 +131,7 @@ class SQP(full_constraints.Constraints):
                 m += 1
         qp.m = m
 
-    def _fd_hessian(self):
+    def _fd_hessian(self) -> bool:
         """
         Set B to the Lagrangian's Hessian by forward differences of its gradient (made positive).
 
@@ -179,7 +182,7 @@ class SQP(full_constraints.Constraints):
             self.B[97 * r] += shift + 1e-12 * big
         return True
 
-    def _correct(self):
+    def _correct(self) -> bool:
         """
         Add to trial the least-norm step that zeroes the equalities linearised there.
 
@@ -207,7 +210,7 @@ class SQP(full_constraints.Constraints):
         self._clamp()
         return True
 
-    def _clamp(self):
+    def _clamp(self) -> None:
         """Keep the trial point's durations >= 0 and its free torques within their bounds."""
         flow: full_model.Flow = self.flow
         for i in range(self.n):
@@ -220,14 +223,14 @@ class SQP(full_constraints.Constraints):
                 j = flow.free2[i]
                 self.trial[j] = min(max(self.trial[j], -1.0), 1.0)
 
-    def _reset_hessian(self):
+    def _reset_hessian(self) -> None:
         nt = self.nt
         for j in range(nt * 96):
             self.B[j] = 0.0
         for col in range(nt):
             self.B[97 * col] = 1.0
 
-    def sqp(self, max_iter, tol_end):
+    def sqp(self, max_iter: int, tol_end: float) -> int:
         """
         Solve the sequence's problem from its durations and free torques (see the class).
 

@@ -6,6 +6,8 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
 import math
 
 from twolink_reach_ros.core import full_linalg, full_model, full_sqp, full_trajectory, kernel
@@ -13,6 +15,9 @@ from twolink_reach_ros.core import full_linalg, full_model, full_sqp, full_traje
 _INF = float('inf')
 #: The augmented state of the flow (full_model.NY).
 _NY = full_model.NY
+#: A needle :meth:`Planner.solve` tried (the sequence's signature, the arc, the needle's
+#: codes, or 9 and the slot of a hold): not tried again on that sequence.
+Needle = tuple[tuple[int, ...], int, int, int]
 
 
 class Planner(full_sqp.SQP):
@@ -32,7 +37,7 @@ class Planner(full_sqp.SQP):
 
     # -- the maximum principle -----------------------------------------------------------
 
-    def certify(self):
+    def certify(self) -> float:
         """
         Check the maximum principle at the solution of :meth:`sqp`; return the worst needle.
 
@@ -129,7 +134,8 @@ class Planner(full_sqp.SQP):
                     lam[2 + self.entry_joint[a]] -= self.u_eq[m_end + a]
         return self.worst
 
-    def _needles(self, i, s, p1, p2, w1, w2, lam):
+    def _needles(self, i: int, s: float, p1: float, p2: float, w1: float, w2: float,
+                 lam: list[float]) -> None:
         """Evaluate the needle values of arc i at local time s, state x, costate lam."""
         flow = self.flow
         c1 = self.c1[i]
@@ -172,7 +178,7 @@ class Planner(full_sqp.SQP):
                 e1 = (s1 * self.M - ks * (w1 * w1 - w2 * w2)) / (self.J + kc)
                 self._record(lam[2] * (e1 - b1), i, s, s1, c2)
 
-    def _record(self, value, i, s, s1, s2):
+    def _record(self, value: float, i: int, s: float, s1: int, s2: int) -> None:
         slot = 25 * i + 5 * (s1 + 2) + s2 + 2
         if value < self.nd_value[slot]:
             self.nd_value[slot] = value
@@ -184,7 +190,7 @@ class Planner(full_sqp.SQP):
             self.worst_c1 = s1
             self.worst_c2 = s2
 
-    def _pick(self, banned):
+    def _pick(self, banned: list[Needle]) -> bool:
         """Pick the worst needle of the last certify not in ``banned`` (worst_*); False: none."""
         signature = self._signature()
         best = -1
@@ -209,7 +215,7 @@ class Planner(full_sqp.SQP):
 
     # -- changes of the sequence ---------------------------------------------------------
 
-    def solve(self, rounds, tol_end, needle):
+    def solve(self, rounds: int, tol_end: float, needle: float) -> int:
         """
         Alternate :meth:`sqp` and :meth:`certify`, changing the sequence, for ``rounds`` rounds.
 
@@ -218,7 +224,7 @@ class Planner(full_sqp.SQP):
         solution stands), 2, 3: :meth:`sqp` failed (no motion found).
         ``status`` says the same; the sequence and T are the solution's.
         """
-        banned = []
+        banned: list[Needle] = []
         pending = None
         last = 0
         for rnd in range(rounds):
@@ -279,15 +285,15 @@ class Planner(full_sqp.SQP):
         self.status = 1 if last <= 1 else last
         return self.status
 
-    def cleanup_public(self):
+    def cleanup_public(self) -> bool:
         """:meth:`_cleanup`, for a driver (the continuation)."""
         return self._cleanup()
 
-    def touch_public(self):
+    def touch_public(self) -> bool:
         """:meth:`_touch`, for a driver (the continuation)."""
         return self._touch()
 
-    def trajectory(self, tol):
+    def trajectory(self, tol: float) -> full_trajectory.Trajectory | None:
         """
         Integrate the sequence once more, adaptively at ``tol``, and return its Trajectory.
 
@@ -352,30 +358,30 @@ class Planner(full_sqp.SQP):
             T += self.theta[i]
         return full_trajectory.Trajectory(self.J, self.I2, self.M, self.k, arcs, T, steps)
 
-    def pick(self, banned):
+    def pick(self, banned: list[Needle]) -> bool:
         """:meth:`_pick`: the worst needle not in ``banned``, into worst_*; False if none."""
         return self._pick(banned)
 
-    def insert(self, i, s, c1, c2):
+    def insert(self, i: int, s: float, c1: int, c2: int) -> None:
         """:meth:`_insert`: an arc (c1, c2) of zero length into arc i at local time s."""
         self._insert(i, s, c1, c2)
 
-    def violated(self):
+    def violated(self) -> bool:
         """:meth:`_violated`: a hold at the worst path violation; True if there was one."""
         return self._violated()
 
-    def touch_at(self, c):
+    def touch_at(self, c: int) -> None:
         """:meth:`_touch_at`: the change of the sequence at path constraint c."""
         self._touch_at(c)
 
-    def signature(self):
+    def signature(self) -> tuple[int, ...]:
         """Return the sequence's codes, as a tuple (equal sequences of codes, equal tuples)."""
         return self._signature()
 
-    def _signature(self):
+    def _signature(self) -> tuple[int, ...]:
         return tuple([self.c1[i] * 8 + self.c2[i] for i in range(self.n)])
 
-    def _cleanup(self):
+    def _cleanup(self) -> bool:
         """Drop arcs of zero length, merge equal neighbours, free torques at a bound to bangs."""
         changed = False
         m = 0
@@ -405,7 +411,7 @@ class Planner(full_sqp.SQP):
             self._layout()
         return changed
 
-    def _touch(self):
+    def _touch(self) -> bool:
         """
         Change the sequence where a path constraint is active; True if it did.
 
@@ -425,7 +431,7 @@ class Planner(full_sqp.SQP):
         self._touch_at(best)
         return True
 
-    def _violated(self):
+    def _violated(self) -> bool:
         """Where the QP failed: a hold (or release) at the worst path violation; True if any."""
         best = -1
         big = 1e-9
@@ -438,7 +444,7 @@ class Planner(full_sqp.SQP):
         self._touch_at(best)
         return True
 
-    def _touch_at(self, best):
+    def _touch_at(self, best: int) -> None:
         """Change the sequence at path constraint ``best`` (see :meth:`_touch`)."""
         i = self.pc_arc[best]
         q = self.pc_slot[best]
@@ -471,7 +477,7 @@ class Planner(full_sqp.SQP):
             else:
                 self._insert(i, s, self.c1[i], code)
 
-    def _insert(self, i, s, c1, c2):
+    def _insert(self, i: int, s: float, c1: int, c2: int) -> None:
         """Insert an arc (c1, c2) of zero length into arc i at local time s (splitting it)."""
         n = self.n
         if n + 2 > 60:

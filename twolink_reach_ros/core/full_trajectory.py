@@ -10,6 +10,10 @@ other modules of the full model (kernel.py); as Python it computes the same
 numbers.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+
 from twolink_reach_ros.core import full_model, kernel
 
 #: Whether this module runs compiled (kernel.py): its fixed arrays are then C
@@ -29,7 +33,9 @@ class Trajectory:
     the arc's law at that state.
     """
 
-    def __init__(self, J, I2, M, k, arcs, T, steps):
+    def __init__(self, J: float, I2: float, M: float, k: float,
+                 arcs: Sequence[tuple[int, int, float, float, float]], T: float,
+                 steps: Sequence[tuple[int, float, float, list[float]]]) -> None:
         self.J = J
         self.I2 = I2
         self.M = M
@@ -51,7 +57,7 @@ class Trajectory:
             self.out = [0.0] * 8
             self.f = [0.0] * 28
 
-    def locate(self, t):
+    def locate(self, t: float) -> int:
         """Return the step that holds time t (clamped to the first and the last)."""
         lo = 0
         hi = self.count - 1
@@ -65,7 +71,7 @@ class Trajectory:
                 hi = mid - 1
         return lo
 
-    def evaluate(self, t, k):
+    def evaluate(self, t: float, k: int) -> None:
         """Write the state, accelerations and torques at t (in step k) to ``out`` (8 numbers)."""
         h = self.step_h[k]
         x = (t - self.step_t[k]) / h
@@ -88,7 +94,7 @@ class Trajectory:
         out[6] = self.law[0]
         out[7] = self.law[1]
 
-    def at(self, t):
+    def at(self, t: float) -> tuple[float, ...]:
         """Return (phi1, phi2, phi1', phi2', phi1'', phi2'', M1, M2) at t."""
         k = self.locate(t)
         if k < 0:
@@ -96,7 +102,7 @@ class Trajectory:
         self.evaluate(t, k)
         return tuple([self.out[j] for j in range(8)])
 
-    def peaks(self):
+    def peaks(self) -> tuple[float, float]:
         """
         Return the largest |phi1'|, |phi2'| of the motion, on each step's dense output.
 
@@ -144,11 +150,11 @@ class Trajectory:
             out[j] = max(best, f1, f2)
         return out[0], out[1]
 
-    def _speed(self, t, j):
+    def _speed(self, t: float, j: int) -> float:
         self.evaluate(t, self.locate(t))
         return abs(self.out[2 + j])
 
-    def sample(self, times):
+    def sample(self, times: Sequence[float]) -> list[float]:
         """Return the 8 numbers of :meth:`at` at each of ``times`` (sorted or not), flat."""
         result = []
         for t in times:
