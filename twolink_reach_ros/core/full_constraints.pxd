@@ -58,8 +58,8 @@ cdef class Constraints:
     cdef double v4[4]
     cdef double lam[4]
     cdef double ell[4]
-    cdef double nd_value[1600]
-    cdef double nd_s[1600]
+    cdef double nd_value[2240]
+    cdef double nd_s[2240]
     cdef double grad[5]
 
     cpdef void set_coupling(self, double k)
@@ -73,8 +73,10 @@ cdef class Constraints:
     cpdef list arcs(self)
 
     @cython.locals(n=cython.int, flow=full_model.Flow, nt=cython.int, i=cython.int, j=cython.int,
-                   ne=cython.int)
+                   ne=cython.int, hold=cython.int)
     cdef void _layout(self)
+
+    cdef int _hold1(self, int i)
 
     @cython.locals(flow=full_model.Flow, T=cython.double, i=cython.int)
     cdef void _store(self)

@@ -110,8 +110,8 @@ class Constraints:
             self.v4 = [0.0] * 4
             self.lam = [0.0] * 4
             self.ell = [0.0] * 4
-            self.nd_value = [0.0] * 1600
-            self.nd_s = [0.0] * 1600
+            self.nd_value = [0.0] * 2240
+            self.nd_s = [0.0] * 2240
             self.grad = [0.0] * 5
 
     # -- the problem and the sequence ----------------------------------------------------
@@ -180,9 +180,11 @@ class Constraints:
         for j in range(4):
             flow.x0[j] = self.x0[j]
         # the entry conditions: an arc holding a velocity that the arc before does not
+        # (link 1's held by M1, code c1 = +-2, or by M2, c2 = +-3: the same hold)
         ne = 0
         for i in range(n):
-            if (self.c1[i] == 2 or self.c1[i] == -2) and (i == 0 or self.c1[i - 1] != self.c1[i]):
+            hold = self._hold1(i)
+            if hold != 0 and (i == 0 or self._hold1(i - 1) != hold):
                 self.entry_arc[ne] = i
                 self.entry_joint[ne] = 0
                 ne += 1
@@ -191,6 +193,14 @@ class Constraints:
                 self.entry_joint[ne] = 1
                 ne += 1
         self.nentry = ne
+
+    def _hold1(self, i: int) -> int:
+        """Return the sign of the limit at which arc i holds link 1's velocity (0: none)."""
+        if self.c1[i] == 2 or self.c2[i] == 3:
+            return 1
+        if self.c1[i] == -2 or self.c2[i] == -3:
+            return -1
+        return 0
 
     def _store(self) -> None:
         """Copy theta back into the sequence."""
@@ -240,7 +250,7 @@ class Constraints:
         for a in range(self.nentry):
             i = self.entry_arc[a]
             j = self.entry_joint[a]
-            code = self.c1[i] if j == 0 else self.c2[i]
+            code = self._hold1(i) if j == 0 else self.c2[i]
             limit = self.a1 if j == 0 else self.a2
             e = flow.xs[4 * i + 2 + j] - (limit if code > 0 else -limit)
             self.E[ne] = e
@@ -375,6 +385,17 @@ class Constraints:
         held2 = c2 == 2 or c2 == -2
         for j in range(5):
             out[j] = 0.0
+        if c2 == 3 or c2 == -3:                 # M2 = I2 phi2'' + k s w1^2 holds link 1
+            den = I2 + kc
+            if -1e-12 < den < 1e-12:
+                den = 1e-12
+            acc2 = (c1 * flow.M + ks * (w2 * w2 - w1 * w1)) / den
+            g = I2 * (kc * (w2 * w2 - w1 * w1) + ks * acc2) / den + kc * w1 * w1
+            out[0] = -g
+            out[1] = g
+            out[2] = -2.0 * ks * w1 * I2 / den + 2.0 * ks * w1
+            out[3] = 2.0 * ks * w2 * I2 / den
+            return
         if held1 and held2:
             if joint == 1:                      # M2 = k s w1^2
                 g = kc * w1 * w1

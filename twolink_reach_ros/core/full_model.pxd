@@ -125,7 +125,7 @@ cdef class Flow:
     cdef void _peaks_start(self, int i)
 
     @cython.locals(c1=cython.int, c2=cython.int, values=cython.p_double, q=cython.int,
-                   v=cython.double, slot=cython.int, at_end=cython.bint)
+                   v=cython.double, slot=cython.int, at_end=cython.bint, cross=cython.bint)
     cdef void _sample(self, int i, double t, double* y, int step)
 
     @cython.locals(i=cython.int, y=cython.p_double, h=cython.double, stages=cython.p_double,

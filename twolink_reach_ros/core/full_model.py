@@ -21,7 +21,10 @@ per joint, its code: +-1 the torque at its bound (+-M for M1, +-1 for M2),
 0 a constant torque that is a variable of the optimisation, +-2 the joint's
 velocity held at its limit (+-a1 or +-a2) by the torque that keeps it there,
 a function of the state (the equations solved for it; both joints held: both
-torques). :class:`Flow` integrates the model along such a sequence (DOP853,
+torques). M2's code +-3 (M1's +-1) holds link 1's velocity at +-a1 with M2
+while M1 is at its bound: through the coupling link 2's torque moves link 1
+too, so where M1 saturates, M2 may keep link 1 on its limit (the optimum
+does so on arms whose link 2 is light against k; see docs/theory.md). :class:`Flow` integrates the model along such a sequence (DOP853,
 the 8(5,3) Runge-Kutta pair of Dormand and Prince with its dense output of
 order 7, error control on the state) together with the variational
 equations: the state transition matrix of each arc and the sensitivities of
@@ -53,6 +56,8 @@ from twolink_reach_ros.core import kernel
 
 #: Arc codes of a joint: torque at +-bound, a free constant torque, velocity held.
 BANG_POSITIVE, BANG_NEGATIVE, FREE, HOLD_POSITIVE, HOLD_NEGATIVE = 1, -1, 0, 2, -2
+#: M2's codes where it holds link 1's velocity at +-a1 (M1 at its bound, code +-1).
+CROSS_POSITIVE, CROSS_NEGATIVE = 3, -3
 
 
 #: Whether this module runs compiled (kernel.py): its fixed arrays are then C
@@ -172,6 +177,22 @@ def _arc_law(J: float, I2: float, k: float, c1: int, c2: int, m1: float, m2: flo
     held2 = c2 == 2 or c2 == -2
     for j in range(4, 16):
         law[j] = 0.0
+    if c2 == 3 or c2 == -3:                     # phi1'' = 0 held by M2, M1 = m1 at its bound:
+        den = I2 + kc                           # the sum of both equations gives phi2''
+        if -1e-12 < den < 1e-12:                # (M2 has no hold on link 1 there)
+            den = 1e-12
+        acc2 = (m1 + ks * (w2 * w2 - w1 * w1)) / den
+        law[0] = m1
+        law[1] = I2 * acc2 + ks * w1 * w1
+        law[2] = 0.0
+        law[3] = acc2
+        if jac:
+            g = (kc * (w2 * w2 - w1 * w1) + ks * acc2) / den     # d phi2'' / dq
+            law[8] = -g
+            law[9] = g
+            law[10] = -2.0 * ks * w1 / den
+            law[11] = 2.0 * ks * w2 / den
+        return
     if held1 and held2:                         # both velocities held: the torques that hold them
         m2 = ks * w1 * w1
         law[0] = m2 - ks * w2 * w2
@@ -609,12 +630,14 @@ class Flow:
         values = self.law
         q = 4 * i
         at_end = i + 1 < self.n and t >= self.theta[i]
-        if c1 == 2 or c1 == -2 or c2 == 2 or c2 == -2:
+        cross = c2 == 3 or c2 == -3
+        if c1 == 2 or c1 == -2 or c2 == 2 or c2 == -2 or cross:
             self.evaluate(i, y[0], y[1], y[2], y[3], False)
         if c1 == 2 or c1 == -2:
             v = abs(values[0]) / self.M - 1.0           # the holding torque M1 over M
             slot = q + 2
-        elif at_end and (self.code1[i + 1] == 2 or self.code1[i + 1] == -2):
+        elif cross or (at_end and (self.code1[i + 1] == 2 or self.code1[i + 1] == -2
+                                   or self.code2[i + 1] == 3 or self.code2[i + 1] == -3)):
             v = -_INF
             slot = q
         else:
@@ -624,7 +647,7 @@ class Flow:
             self.peak[slot] = v
             self.peak_step[slot] = step
             self.peak_at[slot] = t
-        if c2 == 2 or c2 == -2:
+        if c2 == 2 or c2 == -2 or cross:
             v = abs(values[1]) - 1.0                    # the holding torque M2 over 1
             slot = q + 3
         elif at_end and (self.code2[i + 1] == 2 or self.code2[i + 1] == -2):

@@ -82,7 +82,8 @@ class FullMotion:
     :meth:`efforts`, :meth:`peak_velocity`, :meth:`after`, :meth:`segments`,
     :meth:`switching`; and :meth:`torques_at`, the joint torques at t.
     ``codes`` per arc: each joint's law (+-1 its bound, 0 a constant torque,
-    +-2 its velocity held at +-its limit).
+    +-2 its velocity held at +-its limit; M2's +-3: link 1's velocity held at
+    +-its limit by M2, M1 at its bound).
     """
 
     def __init__(self, arm: Arm, trajectory: Trajectory, offset: float = 0.0) -> None:
@@ -104,7 +105,7 @@ class FullMotion:
             c1, c2 = trajectory.codes1[i], trajectory.codes2[i]
             codes.append((c1, c2))
             torques.append((None if c1 in (2, -2) else trajectory.m1[i] * unit,
-                            None if c2 in (2, -2) else trajectory.m2[i] * unit))
+                            None if c2 in (2, -2, 3, -3) else trajectory.m2[i] * unit))
         self.codes = tuple(codes)
         self.torques = tuple(torques)
         ends = [self._raw(t) for t in bounds]

@@ -13,6 +13,7 @@ from twolink_reach_ros.core cimport _full_trajectory as full_trajectory
 
 cdef double _INF
 cdef int _NY
+cdef int _SLOTS
 
 
 cdef class Planner(full_sqp.SQP):
@@ -26,7 +27,7 @@ cdef class Planner(full_sqp.SQP):
                    b2=cython.double, held1=cython.bint, held2=cython.bint, at1=cython.bint,
                    at2=cython.bint, v=cython.int, s1=cython.int, s2=cython.int, acc=tuple,
                    e1=cython.double, e2=cython.double, ks=cython.double, kc=cython.double,
-                   sgn=cython.int)
+                   sgn=cython.int, cross=cython.bint, den=cython.double, hold=cython.int)
     cdef void _needles(self, int i, double s, double p1, double p2, double w1, double w2,
                        double* lam)
 
@@ -76,8 +77,16 @@ cdef class Planner(full_sqp.SQP):
     cdef bint _violated(self)
 
     @cython.locals(i=cython.int, q=cython.int, s=cython.double, flow=full_model.Flow, x=cython.int,
-                   j=cython.int, code=cython.int, joint=cython.int)
+                   j=cython.int, code=cython.int, joint=cython.int, c1=cython.int,
+                   c2=cython.int, p=cython.double, ks=cython.double, kc=cython.double,
+                   w1=cython.double, w2=cython.double, sign1=cython.int, m1=cython.double,
+                   m2=cython.double, den=cython.double)
     cdef void _touch_at(self, int best)
+
+    @cython.locals(tau=cython.double, lo=cython.double, hi=cython.double, out=cython.double,
+                   mid=cython.double, it=cython.int, n=cython.int, at=cython.int,
+                   length=cython.double)
+    cdef void _insert_over(self, int i, int q, double s, int c1, int c2)
 
     @cython.locals(n=cython.int, tau=cython.double, eps=cython.double, at=cython.int,
                    split=cython.bint, shift=cython.int, j=cython.int)

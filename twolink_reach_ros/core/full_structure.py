@@ -15,6 +15,8 @@ from twolink_reach_ros.core import full_linalg, full_model, full_sqp, full_traje
 _INF = float('inf')
 #: The augmented state of the flow (full_model.NY).
 _NY = full_model.NY
+#: The needles recorded per arc: M1's codes -2 to 2 times M2's -3 to 3.
+_SLOTS = 35
 #: A needle :meth:`Planner.solve` tried (the sequence's signature, the arc, the needle's
 #: codes, or 9 and the slot of a hold): not tried again on that sequence.
 Needle = tuple[tuple[int, ...], int, int, int]
@@ -59,7 +61,7 @@ class Planner(full_sqp.SQP):
         lam = self.lam
         self.worst = _INF
         self.worst_arc = -1
-        for slot in range(25 * n):
+        for slot in range(_SLOTS * n):
             self.nd_value[slot] = _INF
         if self.stop:
             lam[0] = 0.0
@@ -145,7 +147,8 @@ class Planner(full_sqp.SQP):
         b2 = flow.law[3]
         held1 = c1 == 2 or c1 == -2
         held2 = c2 == 2 or c2 == -2
-        at1 = held1 or abs(w1) >= self.a1 * (1.0 - 1e-9)
+        cross = c2 == 3 or c2 == -3
+        at1 = held1 or cross or abs(w1) >= self.a1 * (1.0 - 1e-9)
         at2 = held2 or abs(w2) >= self.a2 * (1.0 - 1e-9)
         for v in range(4):
             s1 = 1 if v < 2 else -1
@@ -177,9 +180,26 @@ class Planner(full_sqp.SQP):
                     continue
                 e1 = (s1 * self.M - ks * (w1 * w1 - w2 * w2)) / (self.J + kc)
                 self._record(lam[2] * (e1 - b1), i, s, s1, c2)
+        den = self.I2 + kc
+        if (held1 and not held2) or cross:
+            hold = 1 if (c1 == 2 or c2 == 3) else -1
+            for sgn in range(2):
+                s1 = 1 if sgn == 0 else -1
+                if cross and s1 == c1 or den <= 0.0:
+                    continue
+                # link 1's velocity held by M2, M1 at its bound s1 (M2 within its bound)
+                e2 = (s1 * self.M + ks * (w2 * w2 - w1 * w1)) / den
+                if abs(self.I2 * e2 + ks * w1 * w1) <= 1.0:
+                    self._record(lam[3] * (e2 - b2), i, s, s1, 3 * hold)
+            if cross:
+                for sgn in range(2):            # held by M1 again, M2 at its bound s2
+                    s2 = 1 if sgn == 0 else -1
+                    e2 = (s2 - ks * w1 * w1) / self.I2
+                    if abs(s2 - ks * w2 * w2 + kc * e2) <= self.M:
+                        self._record(lam[3] * (e2 - b2), i, s, 2 * hold, s2)
 
     def _record(self, value: float, i: int, s: float, s1: int, s2: int) -> None:
-        slot = 25 * i + 5 * (s1 + 2) + s2 + 2
+        slot = _SLOTS * i + 7 * (s1 + 2) + s2 + 3
         if value < self.nd_value[slot]:
             self.nd_value[slot] = value
             self.nd_s[slot] = s
@@ -195,11 +215,11 @@ class Planner(full_sqp.SQP):
         signature = self._signature()
         best = -1
         value = 0.0
-        for slot in range(25 * self.n):
+        for slot in range(_SLOTS * self.n):
             if self.nd_value[slot] < value:
-                i = slot // 25
-                s1 = (slot % 25) // 5 - 2
-                s2 = slot % 5 - 2
+                i = slot // _SLOTS
+                s1 = (slot % _SLOTS) // 7 - 2
+                s2 = slot % 7 - 3
                 if (signature, i, s1, s2) in banned:
                     continue
                 value = self.nd_value[slot]
@@ -207,10 +227,10 @@ class Planner(full_sqp.SQP):
         if best < 0:
             return False
         self.worst = value
-        self.worst_arc = best // 25
+        self.worst_arc = best // _SLOTS
         self.worst_s = self.nd_s[best]
-        self.worst_c1 = (best % 25) // 5 - 2
-        self.worst_c2 = best % 5 - 2
+        self.worst_c1 = (best % _SLOTS) // 7 - 2
+        self.worst_c2 = best % 7 - 3
         return True
 
     # -- changes of the sequence ---------------------------------------------------------
@@ -346,10 +366,11 @@ class Planner(full_sqp.SQP):
                     t = flow.step_t[idx] + flow.step_h[idx] * m / 16.0
                     for q in range(4):
                         v = self._slot_value(i, q, t)
-                        held = (self.c1[i] == 2 or self.c1[i] == -2) if q == 0 else (
+                        held = (self._hold1(i) != 0) if q == 0 else (
                             (self.c2[i] == 2 or self.c2[i] == -2) if q == 1 else (
                                 not (self.c1[i] == 2 or self.c1[i] == -2) if q == 2 else
-                                not (self.c2[i] == 2 or self.c2[i] == -2)))
+                                not (self.c2[i] == 2 or self.c2[i] == -2
+                                     or self.c2[i] == 3 or self.c2[i] == -3)))
                         if not held and v > viol:
                             viol = v
         self.violation = viol
@@ -445,7 +466,12 @@ class Planner(full_sqp.SQP):
         return True
 
     def _touch_at(self, best: int) -> None:
-        """Change the sequence at path constraint ``best`` (see :meth:`_touch`)."""
+        """
+        Change the sequence at path constraint ``best`` (see :meth:`_touch`).
+
+        Where the constraint is violated, the new arc spans the interval of
+        the violation (:meth:`_insert_over`), else it has zero length.
+        """
         i = self.pc_arc[best]
         q = self.pc_slot[best]
         s = self.pc_s[best]
@@ -462,20 +488,100 @@ class Planner(full_sqp.SQP):
             flow.dense_at(self._step_at(i, s), s, 4)
             for j in range(4):
                 self.v4[j] = flow.point[j]
+        c1 = self.c1[i]
+        c2 = self.c2[i]
+        p = self.v4[1] - self.v4[0]
+        ks = self.k * math.sin(p)
+        kc = self.k * math.cos(p)
+        w1 = self.v4[2]
+        w2 = self.v4[3]
+        sign1 = 1 if w1 > 0.0 else -1
         if q < 2:
             code = 2 if self.v4[2 + q] > 0.0 else -2
             if q == 0:
-                self._insert(i, s, code, self.c2[i])
+                if (c1 == 1 or c1 == -1) and (c2 == 1 or c2 == -1 or c2 == 0):
+                    # M1 at its bound: held by M1 only within M1's bound, else by M2
+                    m2 = self.v2[i] if c2 == 0 else float(c2)
+                    m1 = m2 - ks * w2 * w2 + kc * (m2 - ks * w1 * w1) / self.I2
+                    den = self.I2 + kc
+                    if abs(m1) > self.M and den > 0.0:
+                        m2 = (self.I2 * (c1 * self.M + ks * (w2 * w2 - w1 * w1)) / den
+                              + ks * w1 * w1)
+                        if abs(m2) <= 1.0:
+                            self._insert_over(i, q, s, c1, 3 * sign1)
+                            return
+                self._insert_over(i, q, s, code, c2)
             else:
-                self._insert(i, s, self.c1[i], code)
+                self._insert_over(i, q, s, c1, code)
         else:
             flow.evaluate(i, self.v4[0], self.v4[1], self.v4[2], self.v4[3], False)
             joint = q - 2
             code = 1 if flow.law[joint] > 0.0 else -1
             if joint == 0:
-                self._insert(i, s, code, self.c2[i])
+                # M1 at its bound: M2 takes the hold over where it can (within its
+                # bound, link 2 not held itself); else link 1 lets go of its limit
+                den = self.I2 + kc
+                m2 = 2.0
+                if den > 0.0 and c2 != 2 and c2 != -2:
+                    m2 = (self.I2 * (code * self.M + ks * (w2 * w2 - w1 * w1)) / den
+                          + ks * w1 * w1)
+                if abs(m2) <= 1.0 or (code != sign1 and abs(m2) < 2.0):
+                    self._insert_over(i, q, s, code, 3 * sign1)
+                else:
+                    self._insert_over(i, q, s, code, c2)
+            elif c2 == 3 or c2 == -3:
+                # M2 holding link 1 at its bound: let go where that slows link 1
+                # down, else M1 holds again (M2 at its bound)
+                if code != sign1:
+                    self._insert_over(i, q, s, c1, code)
+                else:
+                    self._insert_over(i, q, s, 2 * sign1, code)
             else:
-                self._insert(i, s, self.c1[i], code)
+                self._insert_over(i, q, s, c1, code)
+
+    def _insert_over(self, i: int, q: int, s: float, c1: int, c2: int) -> None:
+        """
+        Insert an arc (c1, c2) into arc i where its path constraint q is violated, about s.
+
+        The arc spans the interval around s where the constraint's value is
+        positive (its ends by bisection on the dense output), so that the
+        SQP starts from a sequence that no longer holds the violation; where
+        it is not violated (or only at an end of the arc) the arc has zero
+        length, at s.
+        """
+        tau = self.tau[i]
+        if s <= 0.0 or s >= tau or self._slot_value(i, q, s) <= 1e-6:
+            self._insert(i, s, c1, c2)
+            return
+        lo = s
+        out = 0.0
+        for it in range(50):                    # the violation's start: in (out, lo]
+            if lo - out <= 1e-12 * (1.0 + tau):
+                break
+            mid = 0.5 * (out + lo)
+            if self._slot_value(i, q, mid) > 0.0:
+                lo = mid
+            else:
+                out = mid
+        hi = s
+        out = tau
+        for it in range(50):                    # its end: in [hi, out)
+            if out - hi <= 1e-12 * (1.0 + tau):
+                break
+            mid = 0.5 * (hi + out)
+            if self._slot_value(i, q, mid) > 0.0:
+                hi = mid
+            else:
+                out = mid
+        n = self.n
+        self._insert(i, lo, c1, c2)
+        if self.n == n:
+            return
+        at = i + 1 if self.n == n + 2 else i
+        length = min(hi - lo, self.tau[at + 1])
+        self.tau[at] = length
+        self.tau[at + 1] -= length
+        self._layout()
 
     def _insert(self, i: int, s: float, c1: int, c2: int) -> None:
         """Insert an arc (c1, c2) of zero length into arc i at local time s (splitting it)."""
