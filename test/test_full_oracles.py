@@ -23,7 +23,9 @@ from oracles.full_transcription import transcribe
 from parameter_sets import ALL, domain_box
 import pytest
 
-from twolink_reach_ros.core.full_planner import FullModelError, plan_full, stop_full
+from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core.full_planner import FullModelError, FullMotion, plan_full, stop_full
+from twolink_reach_ros.core.full_structure import Planner
 
 #: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s], target [rad]).
 FIXED = [
@@ -70,6 +72,51 @@ def test_minimum_time_is_the_transcriptions(case):
     assert oracle.success, oracle.status
     assert abs(plan.T - oracle.T) <= 1e-4 * oracle.T, (plan.T, oracle.T)
     check_by_integration(p, d, plan, start, velocity, target)
+
+
+#: The paper's arm at com_offset 0.6 sqrt(I2 / m2) from rest: the transcription's optimum
+#: holds link 1 on its limit with M1 at its bound and M2 inside its bounds (code +-3).
+#: (start [rad], target [rad], the sequence read off the transcription: codes and
+#: rough durations [s], a start for the planner's solve).
+CROSS_HOLD = ((-1.3350939464801723, 2.9965699846390814),
+              (-3.267313790767977, -3.1648937627421683),
+              ((-1, -1, 2.0), (-2, -1, 1.63), (-2, 1, 0.54), (-1, 1, 0.53), (-1, -3, 0.56),
+               (-2, 1, 0.97), (1, 1, 1.07), (1, -1, 0.3), (1, 1, 2.28)))
+
+
+def test_link_1_held_by_m2_is_the_transcriptions():
+    """
+    The arc where M2 holds link 1 on its limit (M1 at its bound) reaches the optimum.
+
+    From the transcription's sequence the planner's solve meets the
+    transcription's T within 1e-4, keeps that arc, and its torques, integrated
+    independently, bring the arm to the target at rest within the limits.
+    """
+    p = ALL['case_a']
+    d = com_offset(p, 0.6)
+    start, target, sequence = CROSS_HOLD
+    tau = p.time_scale
+    planner = Planner(p.J, p.I2, p.M, p.a1, p.a2, d / p.link_length)
+    planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
+    planner.set_problem([start[0], start[1], 0.0, 0.0], target, False)
+    planner.set_arcs([c1 for c1, _, _ in sequence], [c2 for _, c2, _ in sequence],
+                     [h / tau for _, _, h in sequence], [0.0] * len(sequence),
+                     [0.0] * len(sequence))
+    assert planner.solve(tolerances.FULL_ROUNDS, tolerances.FULL_END,
+                         tolerances.FULL_NEEDLE) <= 1
+    trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
+    assert trajectory is not None and planner.end_error <= tolerances.FULL_END_ACCEPT
+    held = [h * tau for c1, c2, h, _, _ in planner.arcs() if abs(c2) == 3]
+    assert held and max(held) > 0.1, planner.arcs()
+    motion = FullMotion(p, trajectory)
+    oracle = transcribe(p, d, start, (0.0, 0.0), target)
+    assert abs(motion.T - oracle.T) <= 1e-4 * oracle.T, (motion.T, oracle.T)
+    result = integrate(p, d, start, (0.0, 0.0), motion.torques_at, list(motion.times))
+    assert end_error(result, target) <= 1e-6
+    assert result.max_velocity[0] <= p.max_velocity1 * (1.0 + 1e-6)
+    assert result.max_velocity[1] <= p.max_velocity2 * (1.0 + 1e-6)
+    assert result.max_torque[0] <= p.max_torque1 * (1.0 + 1e-9)
+    assert result.max_torque[1] <= p.max_torque2 * (1.0 + 1e-9)
 
 
 #: Stops: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s]).
