@@ -23,8 +23,9 @@ velocity held at its limit (+-a1 or +-a2) by the torque that keeps it there,
 a function of the state (the equations solved for it; both joints held: both
 torques). M2's code +-3 (M1's +-1) holds link 1's velocity at +-a1 with M2
 while M1 is at its bound: through the coupling link 2's torque moves link 1
-too, so where M1 saturates, M2 may keep link 1 on its limit (the optimum
-does so on arms whose link 2 is light against k; see docs/theory.md). :class:`Flow` integrates the model along such a sequence (DOP853,
+too, so where M1 saturates, M2 may keep link 1 on its limit (possible
+where M1^0 / (1 + k c / I2) is within M2^0; see docs/theory.md).
+:class:`Flow` integrates the model along such a sequence (DOP853,
 the 8(5,3) Runge-Kutta pair of Dormand and Prince with its dense output of
 order 7, error control on the state) together with the variational
 equations: the state transition matrix of each arc and the sensitivities of
