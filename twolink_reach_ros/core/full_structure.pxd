@@ -83,10 +83,12 @@ cdef class Planner(full_sqp.SQP):
                    m2=cython.double, den=cython.double)
     cdef void _touch_at(self, int best)
 
-    @cython.locals(tau=cython.double, lo=cython.double, hi=cython.double, out=cython.double,
-                   mid=cython.double, it=cython.int, n=cython.int, at=cython.int,
-                   length=cython.double)
+    @cython.locals(tau=cython.double, lo=cython.double, hi=cython.double, n=cython.int,
+                   at=cython.int, length=cython.double)
     cdef void _insert_over(self, int i, int q, double s, int c1, int c2)
+
+    @cython.locals(tol=cython.double, it=cython.int, mid=cython.double)
+    cdef double _edge(self, int i, int q, double inside, double outside)
 
     @cython.locals(n=cython.int, tau=cython.double, eps=cython.double, at=cython.int,
                    split=cython.bint, shift=cython.int, j=cython.int)

@@ -553,26 +553,8 @@ class Planner(full_sqp.SQP):
         if s <= 0.0 or s >= tau or self._slot_value(i, q, s) <= 1e-6:
             self._insert(i, s, c1, c2)
             return
-        lo = s
-        out = 0.0
-        for it in range(50):                    # the violation's start: in (out, lo]
-            if lo - out <= 1e-12 * (1.0 + tau):
-                break
-            mid = 0.5 * (out + lo)
-            if self._slot_value(i, q, mid) > 0.0:
-                lo = mid
-            else:
-                out = mid
-        hi = s
-        out = tau
-        for it in range(50):                    # its end: in [hi, out)
-            if out - hi <= 1e-12 * (1.0 + tau):
-                break
-            mid = 0.5 * (hi + out)
-            if self._slot_value(i, q, mid) > 0.0:
-                hi = mid
-            else:
-                out = mid
+        lo = self._edge(i, q, s, 0.0)
+        hi = self._edge(i, q, s, tau)
         n = self.n
         self._insert(i, lo, c1, c2)
         if self.n == n:
@@ -582,6 +564,19 @@ class Planner(full_sqp.SQP):
         self.tau[at] = length
         self.tau[at + 1] -= length
         self._layout()
+
+    def _edge(self, i: int, q: int, inside: float, outside: float) -> float:
+        """Return where arc i's constraint q stops being violated, from inside towards outside."""
+        tol = 1e-12 * (1.0 + self.tau[i])
+        for it in range(50):                    # (bisection: violated at inside, not outside)
+            if abs(outside - inside) <= tol:
+                break
+            mid = 0.5 * (inside + outside)
+            if self._slot_value(i, q, mid) > 0.0:
+                inside = mid
+            else:
+                outside = mid
+        return inside
 
     def _insert(self, i: int, s: float, c1: int, c2: int) -> None:
         """Insert an arc (c1, c2) of zero length into arc i at local time s (splitting it)."""
