@@ -277,8 +277,9 @@ class Constraints:
                         self._refine(npc)
                         if self.pc_value[npc] > viol:
                             viol = self.pc_value[npc]
-                        if i > 0 and self.pc_s[npc] <= 1e-9 * (1.0 + self.theta[i]):
-                            continue            # (the previous arc's end: constrained there)
+                        if q < 2 and i > 0 and self.pc_s[npc] <= 1e-9 * (1.0 + self.theta[i]):
+                            continue            # (the previous arc's end: constrained there;
+                            #                      a holding torque may jump at the junction)
                     npc += 1
         self.npc = npc
         self.violation = viol

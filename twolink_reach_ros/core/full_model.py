@@ -488,7 +488,10 @@ class Flow:
         tol = self.tol
         t = 0.0
         self._peaks_start(i)
-        if i == 0:                              # (each boundary is sampled once: an arc's end)
+        # each boundary is sampled once, as an arc's end; but a holding torque jumps where
+        # its arc begins, so the start of an arc that holds a velocity is sampled too
+        if i == 0 or self.code1[i] == 2 or self.code1[i] == -2 or self.code2[i] != 0 and (
+                self.code2[i] != 1 and self.code2[i] != -1):
             self._sample(i, 0.0, y, self.nsteps)
         if tau <= 0.0:
             return h
@@ -624,21 +627,24 @@ class Flow:
         Slots: 4 i + 0 and + 1 the velocities of joints not held (|phi_j'| / a_j - 1),
         + 2 and + 3 the holding torques (|M_j| / bound - 1). At the arc's end the
         velocity of a joint that the next arc holds is not a constraint: the next
-        arc's entry condition sets it.
+        arc's entry condition sets it. At the start of an arc after the first only
+        the holding torques are recorded (the velocities are the last arc's end's).
         """
         c1 = self.code1[i]
         c2 = self.code2[i]
         values = self.law
         q = 4 * i
         at_end = i + 1 < self.n and t >= self.theta[i]
+        at_end = at_end or (i > 0 and t <= 0.0)
         cross = c2 == 3 or c2 == -3
         if c1 == 2 or c1 == -2 or c2 == 2 or c2 == -2 or cross:
             self.evaluate(i, y[0], y[1], y[2], y[3], False)
         if c1 == 2 or c1 == -2:
             v = abs(values[0]) / self.M - 1.0           # the holding torque M1 over M
             slot = q + 2
-        elif cross or (at_end and (self.code1[i + 1] == 2 or self.code1[i + 1] == -2
-                                   or self.code2[i + 1] == 3 or self.code2[i + 1] == -3)):
+        elif cross or (at_end and (t <= 0.0 or self.code1[i + 1] == 2
+                                   or self.code1[i + 1] == -2 or self.code2[i + 1] == 3
+                                   or self.code2[i + 1] == -3)):
             v = -_INF
             slot = q
         else:
@@ -651,7 +657,7 @@ class Flow:
         if c2 == 2 or c2 == -2 or cross:
             v = abs(values[1]) - 1.0                    # the holding torque M2 over 1
             slot = q + 3
-        elif at_end and (self.code2[i + 1] == 2 or self.code2[i + 1] == -2):
+        elif at_end and (t <= 0.0 or self.code2[i + 1] == 2 or self.code2[i + 1] == -2):
             v = -_INF
             slot = q + 1
         else:
