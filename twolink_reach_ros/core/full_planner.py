@@ -559,9 +559,7 @@ class _Search:
             status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
                                    tolerances.FULL_NEEDLE)
             planner.final_tol = tolerances.FULL_INTEGRATION
-            if status <= 1 and planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
-                status = 3                      # (polished as solve's are: a step's SQP may
-            if status <= 1:                     # stop short of the end conditions' tolerance)
+            if status <= 1:
                 planner.trajectory(tolerances.FULL_INTEGRATION)
                 if (planner.end_error > tolerances.FULL_END_ACCEPT
                         or planner.violation > tolerances.VELOCITY_FULL):
