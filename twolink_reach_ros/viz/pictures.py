@@ -130,7 +130,7 @@ def configuration_axes(ax: Axes, extent: Sequence[float] | FloatArray, title: st
     ax.axhline(0, color='0.6', lw=0.6)
     ax.axvline(0, color='0.6', lw=0.6)
     ax.set_xlabel('$\\varphi_1^T - \\varphi_1^0$ [rad]')
-    ax.set_ylabel('$\\varphi_2^T - \\varphi_2^0$ [rad]')
+    ax.set_ylabel('$\\varphi_2^T - \\varphi_2^0$ [rad] (link 2, absolute)')
     ax.set_title(title, fontsize=fontsize)
 
 
