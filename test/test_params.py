@@ -58,12 +58,26 @@ def test_parameters_are_immutable_values():
     assert CASE_A == Arm(**GOOD) and hash(CASE_A) == hash(Arm(**GOOD))
 
 
+def test_arms_that_measure_joint_2_differently_are_not_equal(tmp_path):
+    """The keywords' default and a file's differ: equality sees it, so no mix-up passes."""
+    relative = Arm(**GOOD, joint2_angle='relative')
+    assert Arm(**GOOD) != relative and hash(Arm(**GOOD)) != hash(relative)
+    assert relative.as_dict() == Arm(**GOOD).as_dict()             # the same physical arm
+    path = tmp_path / 'p.yaml'
+    lines = ''.join(f'    {k}: {v!r}\n' for k, v in GOOD.items())
+    path.write_text('/**:\n  ros__parameters:\n' + lines)
+    assert Arm.from_file(path) == relative and Arm.from_file(path) != Arm(**GOOD)
+    path.write_text('/**:\n  ros__parameters:\n' + lines + '    joint2_angle: absolute\n')
+    assert Arm.from_file(path) == Arm(**GOOD)
+
+
 def test_ros_parameter_files(tmp_path):
     path = tmp_path / 'p.yaml'
     path.write_text('/**:\n  ros__parameters:\n' +
                     ''.join(f'    {k}: {v!r}\n' for k, v in GOOD.items()) +
                     'reach_server:\n  ros__parameters:\n    max_velocity1: 0.5\n')
-    assert load_parameters(path) == CASE_A
+    assert load_parameters(path).as_dict() == CASE_A.as_dict()
+    assert load_parameters(path) == CASE_A.replace(joint2_angle='relative')  # a file's default
     assert load_parameters(path, 'reach_server').max_velocity1 == 0.5
     assert read_parameter_file(path)['link_length'] == 1.0
 
@@ -102,7 +116,7 @@ def test_shipped_presets_are_the_paper_cases():
     b = load_parameters(config / 'paper_case_b.yaml')
     assert (a.I1, a.I2, a.M, a.a1, a.a2) == pytest.approx((1 / 3, 1 / 3, 2.0, 1.0, 5.4))
     assert (b.I1, b.I2, b.M, b.a1, b.a2) == pytest.approx((1 / 3, 1 / 3, 2.0, 1.0, 0.75))
-    assert load_parameters(config / 'params.yaml') == a
+    assert load_parameters(config / 'params.yaml').as_dict() == a.as_dict()
 
 
 def test_a_parameter_file_s_joint_convention_is_honoured(tmp_path, capsys):
@@ -138,8 +152,9 @@ def test_a_parameter_file_s_joint_convention_is_honoured(tmp_path, capsys):
     path.write_text(path.read_text() + '    joint2_angle: sideways\n')
     with pytest.raises(ParameterError, match='joint2_angle must be one of'):
         load_parameters(path)
-    # the keyword form is the paper's, and equality is the arm's, however it is written
-    assert Arm(**GOOD).joint2_angle == 'absolute' and relative == absolute
+    # the keyword form is the paper's; equality sees how joint 2 is measured
+    assert Arm(**GOOD).joint2_angle == 'absolute' and relative != absolute
+    assert relative.as_dict() == absolute.as_dict()
 
 
 # -- keys that no node reads --------------------------------------------------
@@ -177,7 +192,7 @@ def test_every_node_s_parameters_and_rcl_s_are_known_in_a_shared_section(tmp_pat
         shared.update({e.name: e.default for e in table.entries if e.name not in GOOD})
     shared.update(use_sim_time=False, start_type_description_service=True)
     path = parameter_file(tmp_path, {'/**': shared})
-    assert tr_arm(path) == CASE_A and tr_arm(path).joint2_angle == shared['joint2_angle']
+    assert tr_arm(path) == CASE_A.replace(joint2_angle=shared['joint2_angle'])
     assert read_parameter_file(path)['publish_rate'] == shared['publish_rate']
 
 
@@ -190,8 +205,9 @@ def test_a_node_s_own_section_holds_only_its_own_parameters(tmp_path):
     good = {'/**': GOOD, 'simulator': {'publish_rate': 50.0},
             '/left/reach_server': {'sample_period': 0.01},
             'robot_state_publisher': {'robot_description': '<robot/>'}}   # not ours: its own
-    assert tr_arm(parameter_file(tmp_path, good)) == CASE_A
-    assert tr_arm(parameter_file(tmp_path, good), 'simulator') == CASE_A
+    as_in_a_file = CASE_A.replace(joint2_angle='relative')          # a file's default
+    assert tr_arm(parameter_file(tmp_path, good)) == as_in_a_file
+    assert tr_arm(parameter_file(tmp_path, good), 'simulator') == as_in_a_file
     wrong = dict(good, reach_server={'publish_rate': 50.0, 'colour': 'red'})
     with pytest.raises(ValueError, match=r'unknown parameters publish_rate \(a parameter of '
                                          r'simulator, not of reach_server\), colour '

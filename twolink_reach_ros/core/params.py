@@ -78,8 +78,10 @@ class Arm:
     phi2 (the default of this constructor), or 'relative', q2 = phi2 - phi1 as
     a URDF joint measures it (conventions.py). :func:`load_parameters` takes
     it from the file, as the nodes do. The other modules of the core take the
-    paper's phi whatever it says. Equality and hashing use the eight physical
-    values only: the same arm, however its angles are written.
+    paper's phi whatever it says. Equality and hashing see all nine: the
+    default here ('absolute') differs from a parameter file's ('relative'),
+    and two arms that take the same numbers to different places are not the
+    same answer to ``plan``. :meth:`as_dict` holds the eight physical values.
     """
 
     link_length: float
@@ -90,7 +92,7 @@ class Arm:
     max_torque2: float
     max_velocity1: float
     max_velocity2: float
-    joint2_angle: str = field(default='absolute', compare=False)
+    joint2_angle: str = 'absolute'
     time_scale: float = field(init=False, repr=False, compare=False)
     I1: float = field(init=False, repr=False, compare=False)
     I2: float = field(init=False, repr=False, compare=False)

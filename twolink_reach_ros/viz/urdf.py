@@ -133,7 +133,7 @@ def urdf_text(parameters: Arm, plant: PlantModel | None = None,
         plant = PlantModel(parameters)
     elif not isinstance(plant, PlantModel):
         raise TypeError(f'plant must be a PlantModel or None, got {type(plant).__name__}')
-    elif plant.parameters != parameters:
+    elif plant.parameters.as_dict() != parameters.as_dict():      # the physical arm
         raise ValueError('plant.parameters must be the parameters the URDF is made of')
     name1, name2 = _check_joint_names(joint_names)
     length = parameters.link_length
