@@ -55,7 +55,8 @@ def test_every_public_function_says_its_types():
                      *(getattr(tr.Plan, name).fget for name in (
                          'kind', 'reachable', 'T', 'time_optimal_T', 'planned_T', 'start',
                          'target')),
-                     tr.Plan.state, tr.Plan.joint_trajectory, tr.Plan.to_json):
+                     tr.Plan.state, tr.Plan.torques, tr.Plan.joint_trajectory,
+                     tr.Plan.to_json):
         signature = inspect.signature(function)
         assert signature.return_annotation is not inspect.Signature.empty, function
         assert function.__doc__, function

@@ -9,14 +9,16 @@ Exported by ``import twolink_reach_ros`` (docs/python-api.md)::
     plan = tr.plan(arm, (0.8, 0.2))                # from rest at (0, 0)
     plan.kind, plan.reachable, plan.time_optimal_T  # 'relay', True, 5.29 s
     position, velocity, acceleration = plan.motion.state(2.0)
+    m1, m2 = plan.torques(2.0)                      # the joint torques (N m)
     trajectory = plan.joint_trajectory()            # trajectory_msgs/JointTrajectory
 
 Numbers are SI (rad, rad/s, rad/s^2, N m, s), and angles are in the arm's
 ``joint2_angle``: 'relative' (q2 = phi2 - phi1, as a URDF joint, an encoder
 and ros2_control measure joint 2; the default of a parameter file) or
 'absolute' (the paper's phi2; the default of ``Arm(...)`` by keywords). The
-torques are the joint torques in both, and the velocity limits always bound
-the links' absolute velocities, as in the paper.
+torques are the joint torques (M1 at joint 1, M2 at joint 2) in both, and
+the velocity limits always bound the links' absolute velocities, as in the
+paper.
 
 This is a thin layer over :func:`planner.plan_goal` and
 :func:`planner.plan_stop_answer`, the one answer that the command line
@@ -107,9 +109,27 @@ class Plan:
         """
         Return (positions, velocities, accelerations) at ``t`` s after the start, exactly.
 
-        Raises TypeError for a ``t`` that is not a real number, ValueError for NaN.
+        Before 0 the start (no acceleration), from ``planned_T`` on the end at
+        rest. Raises TypeError for a ``t`` that is not a real number (an
+        array too: ``motion.sample(times)`` takes many), ValueError for NaN.
         """
         return self.motion.state(t)
+
+    def torques(self, t: float) -> Pair:
+        """
+        Return (M1, M2) in N m: the joint torques the plan applies ``t`` s after the start.
+
+        M1 is drive 1's torque at joint 1 (base to link 1), M2 drive 2's at
+        joint 2 (link 1 to link 2): the motors' torques, the same numbers in
+        both joint2_angle conventions (with 'relative' they are also the
+        generalized forces of (q1, q2)). Piecewise constant: at a switching
+        instant the torque that starts there (right-continuous); before 0
+        and from ``planned_T`` on (0, 0), as the accelerations of
+        :meth:`state` there; on a velocity-limited arc the torque that holds
+        the limit. Checks ``t`` as :meth:`state` does (TypeError, ValueError
+        for NaN); ``motion.efforts(times)`` is the same for an array.
+        """
+        return self.motion.torques_at(t)
 
     def joint_trajectory(self, joint_names: Sequence[str] = ('joint1', 'joint2'),
                          sample_period: float = 0.0, *, effort: bool = False,

@@ -87,22 +87,52 @@ class Motion:
         Raises TypeError for a ``t`` that is not a real number and ValueError
         for NaN.
         """
-        try:
-            if t < 0.0:
-                return self.positions[0], self.velocities[0], (0.0, 0.0)
-            if t >= self.T:
-                return self.positions[-1], self.velocities[-1], (0.0, 0.0)
-        except TypeError:
-            raise TypeError(f't must be a real number of seconds, got {type(t).__name__} '
-                            f'{t!r}') from None
-        if t != t:
-            raise ValueError(f't must be a number of seconds, got {t!r}')
-        i = bisect_right(self.times, t) - 1
+        i = self._segment(t)
+        if i < 0:
+            return self.positions[0], self.velocities[0], (0.0, 0.0)
+        if i >= len(self.torques):
+            return self.positions[-1], self.velocities[-1], (0.0, 0.0)
         dt = t - self.times[i]
         (p1, p2), (v1, v2), (a1, a2) = (self.positions[i], self.velocities[i],
                                         self.accelerations[i])
         return ((p1 + v1 * dt + 0.5 * a1 * dt * dt, p2 + v2 * dt + 0.5 * a2 * dt * dt),
                 (v1 + a1 * dt, v2 + a2 * dt), (a1, a2))
+
+    def torques_at(self, t: float) -> Pair:
+        """
+        Return the torques (M1, M2) (N m) applied at ``t`` seconds.
+
+        Those of the segment that holds ``t``: at a boundary the segment that
+        starts there (right-continuous, as the accelerations of
+        :meth:`state`); before 0 and at or after T none, (0, 0), where
+        :meth:`state` has no acceleration. Checks ``t`` as :meth:`state`.
+        """
+        i = self._segment(t)
+        if 0 <= i < len(self.torques):
+            return self.torques[i]
+        return 0.0, 0.0
+
+    def _segment(self, t: float) -> int:
+        """
+        Return the index of the segment that holds ``t`` (s): [t_i, t_i+1).
+
+        -1 before 0 and n (the number of segments) at or after T. The one
+        check of an instant: TypeError for a ``t`` that is not a real number
+        (an array too: one instant at a time, :meth:`sample` takes many),
+        ValueError for NaN.
+        """
+        try:
+            if t < 0.0:
+                return -1
+            if t >= self.T:
+                return len(self.torques)
+        except (TypeError, ValueError):         # ValueError: an array's truth value
+            shown = ' '.join(repr(t).split())   # one line, an array's too
+            raise TypeError(f't must be a real number of seconds, got {type(t).__name__} '
+                            f'{shown}') from None
+        if t != t:
+            raise ValueError(f't must be a number of seconds, got {t!r}')
+        return bisect_right(self.times, t) - 1
 
     def sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """
@@ -144,12 +174,16 @@ class Motion:
                        0, max(len(self.torques) - 1, 0))
 
     def efforts(self, times: ArrayLike) -> FloatArray:
-        """Return the torques (N m) applied at ``times`` (zero at and after T), vectorised."""
+        """
+        Return the torques (N m) applied at ``times``, vectorised: :meth:`torques_at` of each.
+
+        An (n x 2) array; zero before 0 and at or after T.
+        """
         instants = np.asarray(times, dtype=float)
         result = np.zeros((instants.size, 2))
         if self.torques:
             result[:] = np.asarray(self.torques)[self.segment_indices(instants)]
-            result[instants >= self.T] = 0.0
+            result[(instants < 0.0) | (instants >= self.T)] = 0.0
         return result
 
     def peak_velocity(self) -> Pair:
