@@ -388,6 +388,34 @@ def test_a_newer_trajectory_drops_the_waiting_ones_that_start_after_it():
         ('now', 'moving'), ('now', 'done')]
 
 
+def test_a_trajectory_stamped_zero_starts_at_the_first_step_after_its_arrival():
+    """
+    JTC starts it at the first control update that samples it, never before it came.
+
+    A node that did not step for 0.3 s (a busy machine) published its last
+    state before the goal was even sent: a motion started there would begin
+    with a state that a recorder had no run for. At the integration's own
+    instant (nothing owed) it starts there.
+    """
+    p = ALL['case_a']
+    core = new_core(p, publish_rate=100.0)
+    period = 10_000_000
+    last_step = core.time_ns
+    motion = plan_goal(p, (0.0, 0.0), (0.3, 0.1)).motion
+    assert core.receive(received(motion, 'late-node'), arrival_ns=last_step + 303_000_000) == []
+    first = last_step + 31 * period
+    assert core.advance(first) == []            # the node's step there: the motion's first state
+    statuses = core.advance(first + period)
+    assert [(s.state, s.stamp_ns) for s in statuses] == [('moving', first)]
+    assert np.allclose(core.state.position, motion.state(period / NS)[0], rtol=0, atol=EXACT)
+    while core.moving:
+        core.advance(core.time_ns + period)
+    now = core.time_ns
+    statuses = core.receive(received(plan_goal(p, motion.end, (0.0, 0.0)).motion, 'back'),
+                            arrival_ns=now)
+    assert [(s.state, s.stamp_ns) for s in statuses] == [('moving', now)]
+
+
 def test_a_zero_length_motion_is_done_when_the_next_trajectory_comes_at_its_instant():
     # the arm at its target already: a goal there is a motion of duration 0; the next
     # goal's trajectory can arrive before the integration steps again

@@ -10,7 +10,11 @@ cubic with positions and velocities, linear with positions only).
 
 :class:`SimulatorCore` executes them on a :class:`plant.Plant` the way JTC
 replaces trajectories: a trajectory whose ``header.stamp`` is zero starts
-now; one stamped in the future replaces, from that instant, whatever would
+at the first integration step at or after its arrival, where JTC first
+samples it (its trajectory_start_time_ is that sample time): after a stall
+of the node, not at the last step before, whose state was published before
+the trajectory (or even its goal) was sent. One stamped in the future
+replaces, from that instant, whatever would
 run then: the running one (the old goal ends ``preempted`` there) and those
 waiting for a start at or after it (those waiting for an earlier start still
 start then, each replacing the one before); one stamped in the past starts at
@@ -300,6 +304,22 @@ class SimulatorCore:
         return self.running is not None or bool(self.pending)
 
     @property
+    def sample_period_ns(self) -> int:
+        """Return the period of the node's steps, 1 / publish_rate (ns): JTC's control loop."""
+        return max(1, int(round(NS / self.settings.publish_rate)))
+
+    def first_sample_ns(self, arrival_ns: int) -> int:
+        """
+        Return the first of the node's steps at or after ``arrival_ns``.
+
+        The node steps from the integration's clock in whole sample periods;
+        a trajectory stamped zero starts there, as JTC starts one at the
+        first control update that samples it.
+        """
+        period = self.sample_period_ns
+        return self.time_ns + -(-(arrival_ns - self.time_ns) // period) * period
+
+    @property
     def end_ns(self) -> int | None:
         """Return the instant (ns) the running trajectory ends, or None."""
         run = self.running
@@ -321,7 +341,8 @@ class SimulatorCore:
         ``arrival_ns`` is when it arrived in simulated time, if the node
         knows it better than the integration's clock (which advances in
         steps): a stamped trajectory that arrived after its stamp counts as
-        late even when the integration has not reached the stamp yet.
+        late even when the integration has not reached the stamp yet, and
+        one stamped zero starts at the first step at or after its arrival.
         """
         stamp = trajectory.stamp_ns
         arrival = self.time_ns if arrival_ns is None else max(int(arrival_ns), self.time_ns)
@@ -334,7 +355,7 @@ class SimulatorCore:
         if stamp and end < self.time_ns:
             return [self._status(trajectory.goal_id, 'aborted', lateness=lateness,
                                  reason='its stamp is non-zero and it ends in the past')]
-        start = stamp or self.time_ns
+        start = stamp or self.first_sample_ns(arrival)
         # it replaces whatever would run from its start on, waiting ones included
         self.pending = [p for p in self.pending if p[1] < start]
         if start > self.time_ns:

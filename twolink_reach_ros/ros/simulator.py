@@ -89,7 +89,7 @@ class Simulator(ros_common.TableNode):
     @property
     def period_ns(self) -> int:
         """Return the step of the integration, 1 / publish_rate (ns)."""
-        return max(1, int(round(NS / self.settings.publish_rate)))
+        return self.core.sample_period_ns
 
     def _arm_timer(self) -> None:
         moving_fast = self.core.moving and self.settings.real_time_factor == 0.0
@@ -131,10 +131,13 @@ class Simulator(ros_common.TableNode):
         """
         Return the simulated time now, between two steps of the integration (ns).
 
-        In real time the integration advances in steps of 1 / publish_rate:
-        now is its clock plus the simulated time owed since, so that a
-        trajectory arriving after its stamp is seen late even before the
-        integration gets there. Fast (real_time_factor 0): the integration's clock.
+        The integration advances in steps of 1 / publish_rate: now is its
+        clock plus the simulated time owed since (at rest it follows wall
+        time), so that a trajectory arriving after its stamp is seen late
+        even before the integration gets there, and one stamped zero starts
+        at the first step after it came, never at one whose state went out
+        before it (or its goal) was sent. While a motion runs fast
+        (real_time_factor 0): the integration's clock.
         """
         self._accrue(time.monotonic())
         return self.core.time_ns + int(self.owed)
