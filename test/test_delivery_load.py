@@ -1,14 +1,17 @@
 """
-Every goal heard, every run recorded, the hard ways: a plain client, a burst, 1 kHz.
+Every goal heard, every run recorded, the hard ways: a plain client, a stall, a burst, 1 kHz.
 
 Real nodes as processes over DDS, as in test_delivery.py (whose helpers
 these tests share): a plain rclpy publisher that publishes as soon as the
 server's subscription matched (the recorder may miss that goal message, and
-must record the run whole anyway), a burst of 2000 goals back to back, and
-joint states at 1 kHz while an arm moves for seconds.
+must record the run whole anyway), goals while the simulator is stopped, a
+burst of 2000 goals back to back, and joint states at 1 kHz while an arm
+moves for seconds.
 """
 
 import json
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -100,6 +103,42 @@ def test_a_plain_client_ten_goals_with_fresh_nodes_every_answered_goal_recorded(
             assert problems == [], (goal_id, problems)
         answered += len(heard)
     assert answered >= 5 * repeats, answered      # most goals reach the server at all
+
+
+@pytest.mark.load
+def test_goals_while_the_simulator_stalls_are_recorded_whole(tmp_path):
+    """
+    The simulator does not step for half a second (a busy machine) while a goal comes.
+
+    Its last joint state went out 0.3 s before the goal, so the recorder had
+    no run for it: a motion that started there lacked it in its file.
+    """
+    ensure_rclpy()
+    output = tmp_path / 'runs'
+    nodes = Nodes(output)
+    listener = Listener('twolink_delivery_stall')
+    ids = [f'stall-{i}' for i in range(4)]
+    try:
+        nodes.wait_until_recording(listener)
+        simulator = nodes.processes[1].process
+        for i, goal_id in enumerate(ids):
+            time.sleep(0.3)                         # at rest
+            os.kill(simulator.pid, signal.SIGSTOP)
+            try:
+                time.sleep(0.3)
+                listener.client.publish(TARGETS[i % 2], goal_id)
+                time.sleep(0.2)
+            finally:
+                os.kill(simulator.pid, signal.SIGCONT)
+            listener.result_of(goal_id, timeout=20.0)
+    finally:
+        listener.close()
+        nodes.stop()
+    files = wait_for_files(output, ids)
+    assert sorted(files) == sorted(ids)
+    for goal_id in ids:
+        problems, _, _ = run_problems(files[goal_id])
+        assert problems == [], (goal_id, problems)
 
 
 def test_a_burst_of_2000_goals_gets_2000_verdicts_and_2000_files(tmp_path):
