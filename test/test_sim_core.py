@@ -416,6 +416,39 @@ def test_a_trajectory_stamped_zero_starts_at_the_first_step_after_its_arrival():
     assert [(s.state, s.stamp_ns) for s in statuses] == [('moving', now)]
 
 
+def test_two_trajectories_stamped_zero_within_one_step_each_get_their_statuses():
+    """
+    Both wait for the same first step: the first runs there and the second replaces it.
+
+    A goal at the arm's position (a zero-length motion) and the next goal's
+    trajectory, both arriving between two steps: the first is done, not lost
+    without a status (a run file with its trajectory and no "moving").
+    """
+    p = ALL['case_a']
+    core = new_core(p, publish_rate=100.0)
+    period = 10_000_000
+    here = tuple(core.state.position)
+    still = plan_goal(p, here, here).motion
+    assert still.T == 0.0
+    away = plan_goal(p, here, (0.3, 0.1)).motion
+    step = core.time_ns
+    assert core.receive(received(still, 'still'), arrival_ns=step + 2_000_000) == []
+    assert core.receive(received(away, 'away'), arrival_ns=step + 4_000_000) == []
+    assert core.advance(step + period) == []       # the first step at or after both
+    statuses = core.advance(step + 2 * period)
+    assert [(s.goal_id, s.state) for s in statuses] == [
+        ('still', 'moving'), ('still', 'done'), ('away', 'moving')]
+    assert {s.stamp_ns for s in statuses} == {step + period}
+    # two motions within one step: the first is preempted at the instant both start
+    core = new_core(p, publish_rate=100.0)
+    step = core.time_ns
+    core.receive(received(away, 'first'), arrival_ns=step + 2_000_000)
+    core.receive(received(away, 'second'), arrival_ns=step + 4_000_000)
+    assert core.advance(step + period) == []
+    assert [(s.goal_id, s.state) for s in core.advance(step + 2 * period)] == [
+        ('first', 'moving'), ('first', 'preempted'), ('second', 'moving')]
+
+
 def test_a_zero_length_motion_is_done_when_the_next_trajectory_comes_at_its_instant():
     # the arm at its target already: a goal there is a motion of duration 0; the next
     # goal's trajectory can arrive before the integration steps again

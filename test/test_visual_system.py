@@ -21,6 +21,7 @@ from rclpy.serialization import serialize_message
 from ros_harness import ensure_rclpy, Listener, node_command, NodeProcess, PARAMS
 from rosbags.highlevel import AnyReader
 from twolink_reach_ros.control.topics import MARKERS_TOPIC, role_of, TOPIC_TYPES
+from twolink_reach_ros.core.conventions import CONVENTIONS
 from twolink_reach_ros.core.params import load_parameters
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.ros import ros_common
@@ -104,10 +105,9 @@ def wait_for_visualizer(listener, convention, attempts=10):
     raise AssertionError('the visualizer never showed a probe goal')
 
 
-#: The system of each convention: in relative (the URDF's, soon the default)
-#: the whole system with the recorder and every goal; in absolute the same
-#: nodes less the recorder, and the goal in R(M*) only.
-CONVENTIONS = ('relative', 'absolute')
+# The system of each convention (core.conventions.CONVENTIONS): in relative (the
+# URDF's, a parameter file's default) the whole system with the recorder and every
+# goal; in absolute the same nodes less the recorder, and the goal in R(M*) only.
 
 
 @pytest.fixture(scope='module', params=CONVENTIONS)

@@ -355,8 +355,11 @@ class SimulatorCore:
             return [self._status(trajectory.goal_id, 'aborted', lateness=lateness,
                                  reason='its stamp is non-zero and it ends in the past')]
         start = stamp or self.first_sample_ns(arrival)
-        # it replaces whatever would run from its start on, waiting ones included
-        self.pending = [p for p in self.pending if p[1] < start]
+        # it replaces whatever would run after its start, waiting ones included; one that
+        # waits for the same instant (two trajectories stamped zero within one step) runs
+        # first and is replaced there, so that its goal still gets its statuses (a
+        # zero-length one is done, anything else preempted)
+        self.pending = [p for p in self.pending if p[1] <= start]
         if start > self.time_ns:
             self.pending.append((trajectory, start, lateness))
             return []
