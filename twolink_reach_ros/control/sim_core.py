@@ -15,9 +15,10 @@ samples it (its trajectory_start_time_ is that sample time): after a stall
 of the node, not at the last step before, whose state was published before
 the trajectory (or even its goal) was sent. One stamped in the future
 replaces, from that instant, whatever would run then: the running one (the
-old goal ends ``preempted`` there) and those waiting for a start at or after
-it (those waiting for an earlier start still start then, each replacing the
-one before); one stamped in the past starts at the point matching now. A
+old goal ends ``preempted`` there) and those waiting for a later start
+(those waiting for an earlier start, or for the same instant, still start
+then, each replacing the one before: every goal gets its statuses); one
+stamped in the past starts at the point matching now. A
 trajectory that replaces one of the same goal id continues its motion (a
 streamed target): no ``preempted`` and no second ``moving``, and no
 ``done`` for one that ends while the next of its goal waits for its start.
