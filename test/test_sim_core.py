@@ -449,6 +449,27 @@ def test_two_trajectories_stamped_zero_within_one_step_each_get_their_statuses()
         ('first', 'moving'), ('first', 'preempted'), ('second', 'moving')]
 
 
+def test_a_trajectory_stamped_zero_never_starts_before_one_that_came_earlier():
+    """
+    The node's "now" can fall back (fast mode resets the time it owes): order holds.
+
+    The first, waiting for the next step, is not replaced unseen by the
+    second, whose arrival the node put earlier: both run, in turn.
+    """
+    p = ALL['case_a']
+    core = new_core(p, publish_rate=100.0)
+    period = 10_000_000
+    here = tuple(core.state.position)
+    step = core.time_ns
+    assert core.receive(received(plan_goal(p, here, here).motion, 'first'),
+                        arrival_ns=step + 7_000_000) == []
+    assert core.receive(received(plan_goal(p, here, (0.3, 0.1)).motion, 'second'),
+                        arrival_ns=step) == []
+    assert core.advance(step + period) == []
+    assert [(s.goal_id, s.state) for s in core.advance(step + 2 * period)] == [
+        ('first', 'moving'), ('first', 'done'), ('second', 'moving')]
+
+
 def test_a_zero_length_motion_is_done_when_the_next_trajectory_comes_at_its_instant():
     # the arm at its target already: a goal there is a motion of duration 0; the next
     # goal's trajectory can arrive before the integration steps again

@@ -355,7 +355,13 @@ class SimulatorCore:
         if stamp and end < self.time_ns:
             return [self._status(trajectory.goal_id, 'aborted', lateness=lateness,
                                  reason='its stamp is non-zero and it ends in the past')]
-        start = stamp or self.first_sample_ns(arrival)
+        if not stamp:
+            # "now": never before one stamped zero that came earlier and still waits (the
+            # node's estimate of now can fall back when a fast motion's owed time is reset)
+            stamp_zero = [p[1] for p in self.pending if not p[0].stamp_ns]
+            start = max([self.first_sample_ns(arrival), *stamp_zero])
+        else:
+            start = stamp
         # it replaces whatever would run after its start, waiting ones included; one that
         # waits for the same instant (two trajectories stamped zero within one step) runs
         # first and is replaced there, so that its goal still gets its statuses (a
