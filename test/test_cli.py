@@ -134,7 +134,45 @@ def test_plot_of_one_motion(tmp_path, capsys):
     assert out.read_bytes()[:4] == b'\x89PNG'
 
 
-# `twolink_reach domain` draws docs/domain.png in test_pictures' currency check
+# `twolink_reach domain` draws docs/domain.png in test_pictures' currency check, and with
+# --com-offset docs/domain-com-offset.png
+
+def test_domain_with_a_com_offset_draws_the_full_models_verdicts(tmp_path, capsys):
+    from matplotlib.collections import QuadMesh
+    from matplotlib.figure import Figure
+    from twolink_reach_ros.core.full_domain import relay_full
+    figures = []
+    save = Figure.savefig
+
+    def keep(figure, *args, **kwargs):
+        figures.append(figure)
+        return save(figure, *args, **kwargs)
+    out = tmp_path / 'full.png'
+    d = 0.3
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, 'savefig', keep)
+        code, stdout, stderr = call(capsys, 'domain', '--params', CASE_A_FILE, '--com-offset',
+                                    d, '--grid', 7, '--out', out)
+    assert code == 0, stderr
+    assert stdout.strip() == str(out) and out.read_bytes()[:4] == b'\x89PNG'
+    balanced, full = figures[0].axes[:2]
+    assert 'absolute' in balanced.get_ylabel() and 'R_d' in full.get_title()
+    assert full.get_xlabel() == balanced.get_xlabel()
+    mesh, = [c for c in full.collections if isinstance(c, QuadMesh)]
+    corners = mesh.get_coordinates()
+    centres = (corners[:-1, :-1] + corners[1:, 1:]) / 2
+    codes = np.asarray(mesh.get_array()).reshape(centres.shape[:2])
+    assert codes.shape == (7, 7)
+    differs = 0
+    for row in range(7):
+        for column in range(7):
+            target = tuple(float(v) for v in centres[row, column])
+            alone = relay_full(CASE_A, d, target)
+            assert codes[row, column] == (0 if alone.in_domain else 1 if alone.exists else 2), (
+                target, alone)
+            differs += alone.in_domain != verdict(CASE_A, (0.0, 0.0), target).reachable
+    # both verdicts occur, and the full model's differ from R(M*) somewhere
+    assert {0, 1} <= set(codes.ravel().tolist()) and differs > 0
 
 
 # -- errors: one line on stderr, exit code 2, nothing on stdout ----------------
@@ -164,6 +202,8 @@ def garbage_file(tmp_path):
     ('domain_no_directory', 'cannot write /nonexistent/x.png'),
     ('domain_unknown_format', "unknown picture format 'xyz'"),
     ('domain_no_extension', 'no file extension'),
+    ('domain_com_offset_nan', 'com_offset must be finite'),
+    ('domain_com_offset_too_far', 'I2 - m2 d^2 must be positive'),
     ('batch_garbage', 'is not UTF-8 text (byte'),
     ('batch_missing', 'cannot read'),
     ('batch_no_columns', 'missing start1'),
@@ -196,6 +236,10 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
         'domain_no_directory': ('domain', '--params', params, '--out', '/nonexistent/x.png'),
         'domain_unknown_format': ('domain', '--params', params, '--out', tmp_path / 'x.xyz'),
         'domain_no_extension': ('domain', '--params', params, '--out', tmp_path / 'x'),
+        'domain_com_offset_nan': ('domain', '--params', params, '--out', tmp_path / 'x.png',
+                                  '--com-offset', 'nan'),
+        'domain_com_offset_too_far': ('domain', '--params', params, '--out',
+                                      tmp_path / 'x.png', '--com-offset', '-0.6'),
         'batch_garbage': ('plan', '--params', params, '--batch', garbage_file(tmp_path)),
         'batch_missing': ('plan', '--params', params, '--batch', '/nonexistent/x.csv'),
         'batch_no_columns': ('plan', '--params', params, '--batch', csv_file('a,b\n1,2\n')),
@@ -227,6 +271,10 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
     (('stop', '--params', CASE_A_FILE, '--start', '0', '0', '--start-velocity', '0', '0',
       '--ros-args', '-r', '__ns:=/x'), '--ros-args goes with send only'),
     (('send', '1', '1', '--timeout', '0'), '--timeout must be positive'),
+    (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--grid', '9'),
+     '--grid goes with --com-offset'),
+    (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--com-offset', '0.1', '--grid',
+      '1'), '--grid must be at least 2'),
 ])
 def test_errors_found_after_parsing_print_the_subcommand_s_usage(capsys, args, message):
     """Not the top-level usage (twolink_reach [-h] {plan,...}), which does not show the option."""

@@ -307,3 +307,33 @@ def test_the_domain_grid_is_each_targets_relay():
         for column, x in enumerate(xs):
             assert zero['in_domain'][row, column] == verdict(p, (0.0, 0.0),
                                                              (float(x), float(y))).reachable
+
+
+def test_near_phi0_the_other_coordinate_may_be_critical():
+    """Where the balanced switchings give no relay, the other torque switching once does."""
+    p = CASE_A
+    d = 0.3
+    reference = Reference(p, d)
+    for target in ((0.25, 1.778), (-0.5, -2.37), (0.875, -1.185)):
+        relay = relay_full(p, d, target)
+        paper = verdict(p, (0.0, 0.0), target).plan
+        assert relay.exists, (target, relay.reason)
+        # the balanced relay switches M2 once (Phi2); this one M1 once, M2 twice
+        assert paper.region == 'Phi2' and len(paper.switching_times['M2']) == 1
+        assert len(relay.switching_times['M1']) == 1 and len(relay.switching_times['M2']) == 2
+        # its bang-bang torques, integrated by SciPy with Pinocchio's dynamics, end at the
+        # target at rest
+        bounds = sorted({0.0, relay.T, *relay.switching_times['M1'],
+                         *relay.switching_times['M2']})
+        state = np.zeros(4)
+        for a, b in zip(bounds, bounds[1:]):
+            torques = [relay.torque_values[key][sum(t <= a for t in relay.switching_times[key])]
+                       for key in ('M1', 'M2')]
+
+            def rhs(t, s, torques=torques):
+                mass, effects = reference.matrices(s[:2], s[2:])
+                q = np.array([torques[0] - torques[1], torques[1]])
+                return np.concatenate([s[2:], np.linalg.solve(mass, q - effects)])
+            state = solve_ivp(rhs, (a, b), state, method='DOP853', rtol=1e-12,
+                              atol=1e-13).y[:, -1]
+        assert np.abs(state - [*target, 0.0, 0.0]).max() < 1e-8, (target, state)

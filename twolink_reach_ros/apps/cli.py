@@ -5,7 +5,8 @@ The ``twolink_reach`` command line (also ``python -m twolink_reach_ros``): no RO
 answer ``plan_goal(...).record()``; ``plan --batch`` plans a CSV of targets
 (batch_table reads it, batch_records writes the answers, batch_run runs the
 chunks, in worker processes when it is long); ``stop`` the minimum-time
-stop; ``domain`` draws R(M*). Numbers are in the parameter file's
+stop; ``domain`` draws R(M*), and with ``--com-offset`` R_d(M*) of the
+full model beside it. Numbers are in the parameter file's
 ``joint2_angle``. Whatever stops a command is one line on stderr and exit
 code 2.
 
@@ -166,13 +167,36 @@ def _stop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 def _domain_arguments(domain: argparse.ArgumentParser) -> None:
     domain.add_argument('--params', required=True, help=PARAMS_HELP)
     domain.add_argument('--out', required=True, metavar='FILE.png', help='output picture')
+    domain.add_argument('--com-offset', type=float, metavar='D',
+                        help="link 2's centre of mass off joint 2's axis along the link (m, "
+                             'either sign, |D| < sqrt(inertia2 / link2_mass)): draw R_d(M*), '
+                             "the full model's counterpart of R(M*), beside R(M*)")
+    domain.add_argument('--grid', type=int, metavar='N',
+                        help='with --com-offset: targets per axis at which R_d(M*) is '
+                             'evaluated (default 41)')
 
 
 def _domain(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if args.grid is not None and args.com_offset is None:
+        parser.error('--grid goes with --com-offset')
+    if args.grid is not None and args.grid < 2:
+        parser.error('--grid must be at least 2')
     parameters = _load(args.params)
+    com_offset = args.com_offset
+    if com_offset is not None:
+        from twolink_reach_ros.core.full_planner import check_com_offset
+        try:
+            com_offset = check_com_offset(parameters, com_offset)
+        except TargetError as error:
+            raise CommandError(str(error)) from None
     check_picture_path(args.out)
-    from twolink_reach_ros.viz.pictures import draw_domain
-    save_picture(lambda: draw_domain(parameters, args.out), args.out)
+    from twolink_reach_ros.viz import pictures
+    if com_offset is None:
+        save_picture(lambda: pictures.draw_domain(parameters, args.out), args.out)
+    else:
+        grid = args.grid or pictures.FULL_DOMAIN_GRID
+        save_picture(lambda: pictures.draw_full_domain(parameters, com_offset, args.out, grid),
+                     args.out)
     print(args.out)
     return 0
 
@@ -184,7 +208,8 @@ SUBCOMMANDS: list[tuple[str, str, Callable[[argparse.ArgumentParser], None], Run
     ('plan', 'verdict and plan for one target or a batch, as JSON (or CSV)', _plan_arguments,
      _plan),
     ('stop', 'the minimum-time stop from a moving state, as JSON', _stop_arguments, _stop),
-    ('domain', 'draw R(M*) like Fig. 4 / Fig. 5 of the paper', _domain_arguments, _domain),
+    ('domain', 'draw R(M*) like Fig. 4 / Fig. 5 of the paper (with --com-offset, R_d(M*) of '
+     'the full model beside it)', _domain_arguments, _domain),
     ('send', send.HELP, send.add_arguments, send.run),
 ]
 

@@ -11,9 +11,11 @@ instants and duration T solve the four end conditions of the full model,
 from rest to the target at rest. :func:`relay_full` finds it by Newton's
 method on those four unknowns, continued in the coupling k = d / L from the
 balanced relay (the exact solution at k = 0), the sensitivities of
-:class:`full_model.Flow`. The target is in R_d(M*) when the relay exists
-(its switching instants in order within [0, T]) and its velocities stay
-within both limits; the relay is not in general the full model's minimum
+:class:`full_model.Flow`. Near the half-lines Phi0 the coupling can make
+the other coordinate critical: where the balanced switchings give no
+relay, the other torque switches once instead. The target is in R_d(M*)
+when the relay exists (its switching instants in order within [0, T]) and
+its velocities stay within both limits; the relay is not in general the full model's minimum
 time (:mod:`full_planner` gives that).
 
 :func:`domain_grid` evaluates the verdict on a grid of targets, each
@@ -33,6 +35,8 @@ from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import check_configuration, plan_relay
 
 Pair = Tuple[float, float]
+#: The signs of each drive's torque on its pieces: the relay's switchings.
+Signs = Tuple[Tuple[int, ...], Tuple[int, ...]]
 
 
 class FullRelay:
@@ -44,7 +48,9 @@ class FullRelay:
     R_d(M*)); ``T`` its duration (s); ``switching_times`` and
     ``torque_values`` per drive (as the paper's relay); ``peak_velocity``
     (rad/s) and ``violated`` (link 1, link 2) as :class:`domain.Verdict`;
-    ``region``, ``alpha``, ``k`` of the balanced relay it continues;
+    ``region`` of the balanced relay it continues; ``signs`` the torques'
+    signs on each drive's pieces (which torque switches once: on targets
+    near Phi0 it may be the other one than in the balanced relay);
     ``motion`` its :class:`full_planner.FullMotion` (None if it does not
     exist).
     """
@@ -53,7 +59,8 @@ class FullRelay:
                  switching_times: Dict[str, Tuple[float, ...]],
                  torque_values: Dict[str, Tuple[float, ...]], peak_velocity: Pair,
                  violated: Tuple[bool, bool], region: str, motion: Optional[FullMotion],
-                 unknowns: Optional[List[float]] = None) -> None:
+                 unknowns: Optional[List[float]] = None,
+                 signs: Optional[Signs] = None) -> None:
         self.exists = exists
         self.reason = reason
         self.T = T
@@ -65,6 +72,7 @@ class FullRelay:
         self.region = region
         self.motion = motion
         self.unknowns = unknowns
+        self.signs = signs
 
     def __repr__(self) -> str:
         return (f'FullRelay(exists={self.exists!r}, in_domain={self.in_domain!r}, T={self.T!r}, '
@@ -79,6 +87,7 @@ class _Structure:
         self.signs2 = [1 if v > 0 else -1 for v in values2]
         self.count1 = len(values1) - 1          # switchings of each drive
         self.count2 = len(values2) - 1
+        self.key: Signs = (tuple(self.signs1), tuple(self.signs2))
 
     def arcs(self, z: Sequence[float]) -> Tuple[
             List[int], List[int], List[float], List[Tuple[float, int, int]]]:
@@ -121,14 +130,19 @@ def _balanced(arm: Arm, start: Pair, target: Pair,
 
 def relay_full(arm: Arm, com_offset: float, target: Sequence[float],
                start: Sequence[float] = (0.0, 0.0), gamma: int = 0,
-               guess: Optional[List[float]] = None, flow: Optional[Flow] = None) -> FullRelay:
+               guess: Optional[List[float]] = None, flow: Optional[Flow] = None,
+               guess_signs: Optional[Signs] = None) -> FullRelay:
     """
     Return the full model's minimum-switching relay from ``start`` to ``target``, at rest.
 
     ``gamma`` (0 or 1): the regime of the two-switching torque, as the
     paper's (3.4), (3.7). ``guess``: dimensionless unknowns to start Newton
-    from (a neighbour's, :func:`domain_grid`), else the continuation in the
-    coupling from the balanced relay. SI units, the paper's absolute angles.
+    from (a neighbour's, :func:`domain_grid`; ``guess_signs`` its
+    :attr:`FullRelay.signs`), else the continuation in the coupling from the
+    balanced relay. Where that finds none and the balanced relay is not on
+    Phi0, the relay with the other torque switching once (the other
+    coordinate critical), from both switching at T/2. SI units, the paper's
+    absolute angles.
     """
     d = check_com_offset(arm, com_offset)
     start_ = check_configuration('start', start)
@@ -144,22 +158,60 @@ def relay_full(arm: Arm, com_offset: float, target: Sequence[float],
     x0 = [start_[0], start_[1], 0.0, 0.0]
     converged = False
     z = list(z0)
-    if guess is not None and len(guess) == len(z0):
+    if guess is not None and len(guess) == len(z0) and guess_signs in (None, structure.key):
         flow.k = k
         converged, z, _ = _newton(flow, structure, list(guess), x0, target_)
     if not converged:
         converged, z = _continuation(flow, structure, z0, x0, target_, k)
+    result = _checked(arm, k, structure, converged, z, x0, target_, region)
+    if result.exists or region == 'Phi0':
+        return result
+    # Near the half-lines Phi0 the coupling can make the other coordinate critical: the
+    # relay whose other torque switches once, from the two switching at T/2 (Phi0's form)
+    other = _other(arm, start_, target_, region)
+    T = z0[-1]
+    if guess is not None and len(guess) == 4 and guess_signs == other.key:
+        attempts = [list(guess)]
+    else:
+        attempts = []
+    attempts += [[f * T / 2.0, f * T / 2.0, f * T, f * T] for f in (1.0, 1.2, 0.8)]
+    flow.k = k
+    for start_z in attempts:
+        converged, z, _ = _newton(flow, other, start_z, x0, target_)
+        if converged:
+            second = _checked(arm, k, other, converged, z, x0, target_, region)
+            if second.exists:
+                return second
+    return result
+
+
+def _other(arm: Arm, start: Pair, target: Pair, region: str) -> _Structure:
+    """Return the switchings of the other critical coordinate than the balanced ``region``'s."""
+    psi = arm.J * (target[0] - start[0]) + arm.I2 * (target[1] - start[1])   # (2.6)
+    s1 = 1 if psi > 0.0 else -1
+    s2 = 1 if target[1] - start[1] > 0.0 else -1
+    if region == 'Phi2':          # phi2 critical there: here psi, M1 switching once
+        return _Structure([s1, -s1], [s2, -s2, s2])
+    return _Structure([s1, -s1, s1], [s2, -s2])
+
+
+def _checked(arm: Arm, k: float, structure: _Structure, converged: bool, z: List[float],
+             x0: List[float], target: Pair, region: str) -> FullRelay:
+    """Return the verdict of Newton's answer z on ``structure``, or why it is no relay."""
     if not converged:
-        return _missing(arm, region, 'Newton found no relay with these switchings', z)
+        return _missing(arm, region, 'Newton found no relay with these switchings', z,
+                        structure)
     T = z[-1]
     instants = z[:-1]
     if T <= 0.0 or any(t < -1e-12 * T or t > T * (1.0 + 1e-12) for t in instants):
-        return _missing(arm, region, "the relay's switching instants leave [0, T]", z)
+        return _missing(arm, region, "the relay's switching instants leave [0, T]", z,
+                        structure)
     first = instants[:structure.count1]
     second = instants[structure.count1:]
     if first != sorted(first) or second != sorted(second):
-        return _missing(arm, region, "a drive's switching instants change their order", z)
-    return _verdict(arm, k, structure, z, x0, target_, region)
+        return _missing(arm, region, "a drive's switching instants change their order", z,
+                        structure)
+    return _verdict(arm, k, structure, z, x0, target, region)
 
 
 def _newton(flow: Flow, structure: _Structure, z: List[float], x0: List[float],
@@ -196,9 +248,11 @@ def _continuation(flow: Flow, structure: _Structure, z0: List[float], x0: List[f
     return False, z
 
 
-def _missing(arm: Arm, region: str, reason: str, z: List[float]) -> FullRelay:
+def _missing(arm: Arm, region: str, reason: str, z: List[float],
+             structure: Optional[_Structure] = None) -> FullRelay:
     return FullRelay(False, reason, math.nan, {'M1': (), 'M2': ()}, {'M1': (), 'M2': ()},
-                     (math.nan, math.nan), (True, True), region, None, z)
+                     (math.nan, math.nan), (True, True), region, None, z,
+                     structure.key if structure is not None else None)
 
 
 def _verdict(arm: Arm, k: float, structure: _Structure, z: List[float],
@@ -223,7 +277,8 @@ def _verdict(arm: Arm, k: float, structure: _Structure, z: List[float],
              'M2': tuple(sorted(t * tau for t in z[count1:-1]))}
     values = {'M1': tuple(s * arm.M * unit for s in structure.signs1),
               'M2': tuple(s * unit for s in structure.signs2)}
-    return FullRelay(True, '', z[-1] * tau, times, values, peak, violated, region, motion, z)
+    return FullRelay(True, '', z[-1] * tau, times, values, peak, violated, region, motion, z,
+                     structure.key)
 
 
 def domain_grid(arm: Arm, com_offset: float, xs: Sequence[float],
@@ -234,8 +289,8 @@ def domain_grid(arm: Arm, com_offset: float, xs: Sequence[float],
 
     Returns arrays of shape (len(ys), len(xs)): 'in_domain', 'exists', 'T'
     (s), 'peak1', 'peak2' (rad/s). Rows are swept alternately left and right
-    and each Newton solve starts from the previous target's solution when
-    their balanced relays share a structure (else from the continuation).
+    and each Newton solve starts from the previous target's relay when it
+    has the same switchings (else from the continuation).
     """
     d = check_com_offset(arm, com_offset)
     start_ = check_configuration('start', start)
@@ -245,17 +300,14 @@ def domain_grid(arm: Arm, com_offset: float, xs: Sequence[float],
            'peak2': np.full(shape, math.nan)}
     flow = Flow(arm.J, arm.I2, arm.M, arm.a1, arm.a2, d / arm.link_length)
     guess: Optional[List[float]] = None
-    last_key = None
+    last_key: Optional[Signs] = None
     for row, y in enumerate(ys):
         columns = range(len(xs)) if row % 2 == 0 else range(len(xs) - 1, -1, -1)
         for column in columns:
             target = (start_[0] + float(xs[column]), start_[1] + float(y))
-            relay0, structure, _ = _balanced(arm, start_, target, gamma)
-            key = (tuple(structure.signs1), tuple(structure.signs2))
-            result = relay_full(arm, d, target, start_, gamma,
-                                guess if key == last_key else None, flow)
+            result = relay_full(arm, d, target, start_, gamma, guess, flow, last_key)
             if result.exists:
-                guess, last_key = result.unknowns, key
+                guess, last_key = result.unknowns, result.signs
             out['in_domain'][row, column] = result.in_domain
             out['exists'][row, column] = result.exists
             out['T'][row, column] = result.T

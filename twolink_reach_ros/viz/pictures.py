@@ -8,7 +8,7 @@ Pure matplotlib (a Figure without pyplot, so no display is needed) on top of
 from __future__ import annotations
 
 import os
-from typing import Any, Literal, NotRequired, Protocol, Sequence, TypedDict
+from typing import Any, Literal, Mapping, NotRequired, Protocol, Sequence, TypedDict
 
 from matplotlib import colormaps
 from matplotlib.axes import Axes
@@ -255,6 +255,18 @@ def _along(ax: Axes, points: FloatArray,
     return candidates
 
 
+def arm_text(parameters: Arm) -> str:
+    """Return the lines of a picture's legend that give the arm's parameters."""
+    p = parameters
+    return '\n'.join([
+        f'L = {p.link_length:g} m, m2 = {p.link2_mass:g} kg',
+        f'I1 = {p.inertia1:.4g}, I2 = {p.inertia2:.4g} kg m²',
+        f'M1⁰ = {p.max_torque1:g}, M2⁰ = {p.max_torque2:g} N m',
+        f'a1 = {p.max_velocity1:.4g}, a2 = {p.max_velocity2:.4g} rad/s',
+        f'dimensionless a1 = {p.a1:.4g}, a2 = {p.a2:.4g}',
+    ])
+
+
 def domain_figure(parameters: Arm, goals: Sequence[Goal] = (), title: str | None = None,
                   dpi: float = 130, velocity_limited: bool = True, grid: int = 90) -> Figure:
     """
@@ -326,14 +338,7 @@ def domain_figure(parameters: Arm, goals: Sequence[Goal] = (), title: str | None
         ax.plot(x, y, marker='*', ms=13, ls='none',
                 color='#2ca02c' if reachable else '#d62728', mec='k')
     configuration_axes(ax, extent, title or 'Reachable domain $R(M^*)$ of the relay controls')
-    text = '\n'.join([
-        f'L = {p.link_length:g} m, m2 = {p.link2_mass:g} kg',
-        f'I1 = {p.inertia1:.4g}, I2 = {p.inertia2:.4g} kg m²',
-        f'M1⁰ = {p.max_torque1:g}, M2⁰ = {p.max_torque2:g} N m',
-        f'a1 = {p.max_velocity1:.4g}, a2 = {p.max_velocity2:.4g} rad/s',
-        f'dimensionless a1 = {p.a1:.4g}, a2 = {p.a2:.4g}',
-    ])
-    ax.plot([], [], ' ', label=text)
+    ax.plot([], [], ' ', label=arm_text(p))
     legend = ax.legend(loc='upper left', fontsize=7.5, framealpha=0.9)
     ax.grid(True, alpha=0.25)
     fig.tight_layout()
@@ -380,6 +385,101 @@ def draw_domain(parameters: Arm, out: str | os.PathLike[str], goals: Sequence[Go
     Returns ``out``.
     """
     domain_figure(parameters, goals, title, dpi, velocity_limited, grid).savefig(out, dpi=dpi)
+    return out
+
+
+#: The cells of the R_d(M*) picture: (code, colour, legend) of each verdict of a target.
+FULL_DOMAIN_CELLS = (
+    (0, '#9ecae1', '$R_d(M^*)$: the relay keeps both velocity limits'),
+    (1, '#fdd0a2', 'the relay breaks a velocity limit'),
+    (2, '#969696', 'no relay with these switchings (Newton)'),
+)
+#: Targets per axis of the R_d(M*) picture's grid, unless told.
+FULL_DOMAIN_GRID = 41
+
+
+def full_domain_codes(grid: Mapping[str, npt.NDArray[Any]]) -> npt.NDArray[np.int64]:
+    """Return the cell codes of :data:`FULL_DOMAIN_CELLS` of a :func:`full_domain.domain_grid`."""
+    return np.where(grid['in_domain'], 0, np.where(grid['exists'], 1, 2)).astype(np.int64)
+
+
+def full_domain_extent(parameters: Arm, com_offset: float, extent: FloatArray,
+                       count: int = FULL_DOMAIN_GRID, growths: int = 6) -> FloatArray:
+    """
+    Return half-widths (phi1, phi2) of a box that holds R_d(M*) as far as its edges tell.
+
+    From ``extent``: while a target of ``count`` on an edge of the box is in
+    R_d(M*), the box grows by half along that edge's axis (at most
+    ``growths`` times).
+    """
+    from twolink_reach_ros.core.full_domain import domain_grid
+    box = np.array(extent, dtype=float)
+    line = np.linspace(-1.0, 1.0, count)
+    for _ in range(growths):
+        sides = domain_grid(parameters, com_offset, [-box[0], box[0]], line * box[1])
+        ends = domain_grid(parameters, com_offset, line * box[0], [-box[1], box[1]])
+        grow = np.array([sides['in_domain'].any(), ends['in_domain'].any()])
+        if not grow.any():
+            break
+        box = np.where(grow, 1.5 * box, box)
+    return box
+
+
+def full_domain_figure(parameters: Arm, com_offset: float, grid: int = FULL_DOMAIN_GRID,
+                       dpi: float = 110) -> Figure:
+    """
+    Return the Figure of R(M*) beside R_d(M*), with link 2's centre of mass at ``com_offset``.
+
+    Left, R(M*) of the paper's relay (link 2 balanced) with its exact
+    boundary; right, on the same axes, the verdict of the full model's
+    minimum-switching relay (:func:`full_domain.domain_grid`) at ``grid`` x
+    ``grid`` targets, one cell each (:data:`FULL_DOMAIN_CELLS`), and R(M*)'s
+    boundary for comparison. The box holds both domains
+    (:func:`full_domain_extent`).
+    """
+    from matplotlib.artist import Artist
+    from matplotlib.colors import ListedColormap
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    from twolink_reach_ros.core.full_domain import domain_grid
+    p = parameters
+    _, points, _, _ = boundary(p, 4096)
+    extent = full_domain_extent(p, com_offset, 1.25 * np.abs(points).max(axis=0), grid)
+    xs = np.linspace(-extent[0], extent[0], grid)
+    ys = np.linspace(-extent[1], extent[1], grid)
+    codes = full_domain_codes(domain_grid(p, com_offset, xs.tolist(), ys.tolist()))
+    fig = Figure(figsize=(12.0, 7.2), dpi=dpi)
+    balanced, full = fig.subplots(1, 2, sharex=True, sharey=True)
+    fill_region(balanced, points, facecolor='#9ecae1', lw=0)
+    cmap = ListedColormap([colour for _, colour, _ in FULL_DOMAIN_CELLS])
+    full.pcolormesh(xs, ys, codes, cmap=cmap, vmin=-0.5, vmax=len(FULL_DOMAIN_CELLS) - 0.5,
+                    shading='nearest')
+    closed = np.vstack([points, points[:1]])
+    for ax in (balanced, full):
+        ax.plot(closed[:, 0], closed[:, 1], color='k', lw=1.2,
+                ls='-' if ax is balanced else '--')
+    configuration_axes(balanced, extent, '$R(M^*)$: link 2 balanced (the paper)')
+    configuration_axes(full, extent, f'$R_d(M^*)$: centre of mass of link 2 at d = '
+                       f'{com_offset:g} m ({grid} x {grid} targets)')
+    full.set_ylabel('')
+    handles: list[Artist] = [
+        Patch(facecolor='#9ecae1', label="$R(M^*)$: the paper's relay keeps both velocity "
+              'limits'),
+        Line2D([], [], color='k', lw=1.2, label='boundary of $R(M^*)$ (dashed on the right)')]
+    handles += [Patch(facecolor=colour, label=label) for _, colour, label in FULL_DOMAIN_CELLS]
+    handles.append(Patch(facecolor='none', edgecolor='none', label=arm_text(p)))
+    fig.legend(handles=handles, loc='lower center', ncol=3, fontsize=8, framealpha=0.9)
+    fig.suptitle('The minimum-switching relay within the velocity limits, from rest to rest: '
+                 'the balanced and the full model')
+    fig.tight_layout(rect=(0.0, 0.17, 1.0, 1.0))
+    return fig
+
+
+def draw_full_domain(parameters: Arm, com_offset: float, out: str | os.PathLike[str],
+                     grid: int = FULL_DOMAIN_GRID,
+                     dpi: float = 110) -> str | os.PathLike[str]:
+    """Draw R(M*) beside R_d(M*) (:func:`full_domain_figure`), save it to ``out``; return it."""
+    full_domain_figure(parameters, com_offset, grid, dpi).savefig(out, dpi=dpi)
     return out
 
 
