@@ -392,7 +392,7 @@ def draw_domain(parameters: Arm, out: str | os.PathLike[str], goals: Sequence[Go
 FULL_DOMAIN_CELLS = (
     (0, '#9ecae1', '$R_d(M^*)$: the relay keeps both velocity limits'),
     (1, '#fdd0a2', 'the relay breaks a velocity limit'),
-    (2, '#969696', 'no relay with these switchings (Newton)'),
+    (2, '#969696', 'no relay found (Newton, with either coordinate critical)'),
 )
 #: Targets per axis of the R_d(M*) picture's grid, unless told.
 FULL_DOMAIN_GRID = 41
