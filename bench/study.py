@@ -1,11 +1,11 @@
 """
-Study: how the time-optimal relay holds up on an imperfect arm (``make study``).
+Study: how the time-optimal plans hold up on an imperfect arm (``make study``).
 
-The whole system runs for every case: reach_server and simulator as
+The whole system runs for every case of the relay: reach_server and simulator as
 processes over DDS, the simulator's plant off the planner's model by a
 centre-of-mass offset of link 2 (0 to 10 % of L, mass exact) or by a mass
 error of link 2 (0.8 to 1.2, centre of mass exact), and the combined case of
-the issue (5 % and 1.1). Four strategies:
+the issue (5 % and 1.1). Four strategies of the balanced planner:
 
 - open loop: feed-forward torques only, no correction;
 - correction only: feed-forward, and the server plans again from the measured
@@ -17,7 +17,21 @@ the issue (5 % and 1.1). Four strategies:
 For every case one goal from rest, (0, 0) -> (0.8, 1.0) rad, the paper's arm;
 its result gives the final position error (the largest joint error where the
 server ended the goal: at success, or at its abort after goal_time_tolerance)
-and the total time (from the start of the first motion to that end). Writes
+and the total time (from the start of the first motion to that end).
+
+Then the full model's planner (full_planner.plan_full, link 2's centre of
+mass off its joint in the model too), open loop without a torque margin, on
+the plants of the centre-of-mass sweep (and up to 30 % of L) and of the
+combined case: with the plant's offset d known, and with 0.8 d and 1.2 d.
+Its torques(t) drive the simulator's plant (core/plant.Plant: the same
+equations and RK4 steps as the simulator, torques held over each step and
+split at the plan's switching instants), in this process; the final error
+is the largest joint error at the plan's end T, and the goal succeeds when
+it is within goal_tolerance with both joints slower than
+stopped_velocity_tolerance there.
+
+Every row also gives minimum_T, the full model's minimum time at the
+plant's offset (nominal mass), and total_time / minimum_T. Writes
 runs/study.csv and runs/study.png and prints a Markdown table.
 
     .venv/bin/python bench/study.py [--output-dir runs] [--jobs 2]
@@ -55,8 +69,13 @@ L = 1.0                                   # the paper's arm (config/params.yaml)
 OFFSETS = [0.0, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1]
 MASSES = [0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2]
 TARGET = (0.8, 1.0)
+#: The full-model planner's strategies: the planner's com_offset over the plant's.
+FULL_STRATEGIES = {'full model, d known': 1.0, 'full model, 0.8 d': 0.8,
+                   'full model, 1.2 d': 1.2}
+FULL_OFFSETS = OFFSETS + [0.2, 0.3]
 FIELDS = ('sweep', 'strategy', 'com_offset', 'mass_scale', 'outcome', 'final_error',
-          'total_time', 'planned_T', 'corrections', 'time_ratio')
+          'total_time', 'planned_T', 'corrections', 'time_ratio', 'minimum_T',
+          'minimum_ratio')
 
 
 def cases():
@@ -97,6 +116,59 @@ def run_case(job):
             'corrections': result['corrections']}
 
 
+def full_cases():
+    """Return (sweep, com offset, mass scale) of every plant of the full-model planner."""
+    return [('com_offset', d * L, 1.0) for d in FULL_OFFSETS] + [('goal', 0.05 * L, 1.1)]
+
+
+def arm_of_the_study():
+    """Return the arm of the study's nodes (their parameter file)."""
+    from ros_harness import PARAMS
+    from twolink_reach_ros.core.params import load_parameters
+    return load_parameters(PARAMS)
+
+
+def minimum_time(arm, com_offset):
+    """Return the full model's minimum time to TARGET from rest at ``com_offset`` (s)."""
+    from twolink_reach_ros.core.full_planner import plan_full
+    return plan_full(arm, com_offset, TARGET).T
+
+
+def open_loop(arm, plan, com_offset, mass_scale):
+    """
+    Drive the simulator's plant with a plan's torques(t), open loop; return its end state.
+
+    core/plant.Plant at the simulator's default integration_step: the
+    torques at the middle of each step held over it, the steps split at the
+    plan's switching instants. Returns (positions, velocities) at the plan's end.
+    """
+    from twolink_reach_ros.core.dynamics import ArmState
+    from twolink_reach_ros.core.plant import DEFAULT_STEP, Plant, PlantModel
+    plant = Plant(PlantModel(arm, com_offset=com_offset, mass_scale=mass_scale))
+    motion = plan.motion
+    bounds = np.union1d(np.asarray(motion.times), np.arange(0.0, motion.T, DEFAULT_STEP))
+    bounds = np.append(bounds[bounds < motion.T], motion.T)
+    state = ArmState([0.0, 0.0])
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        m1, m2 = plan.torques(0.5 * (a + b))
+        plant.advance(state, m1, m2, b - a)
+    return state.position, state.velocity
+
+
+def run_full_case(arm, sweep, offset, mass, strategy):
+    """Plan with the full model at the strategy's offset, run it open loop; return a row."""
+    from twolink_reach_ros.core import tolerances
+    from twolink_reach_ros.core.full_planner import plan_full
+    plan = plan_full(arm, FULL_STRATEGIES[strategy] * offset, TARGET)
+    position, velocity = open_loop(arm, plan, offset, mass)
+    error = max(abs(a - b) for a, b in zip(position, TARGET))
+    still = max(abs(v) for v in velocity) <= tolerances.STOPPED_VELOCITY_TOLERANCE
+    outcome = 'succeeded' if error <= tolerances.GOAL_TOLERANCE and still else 'missed'
+    return {'sweep': sweep, 'strategy': strategy, 'com_offset': offset, 'mass_scale': mass,
+            'outcome': outcome, 'final_error': error, 'total_time': plan.T,
+            'planned_T': plan.T, 'corrections': 0}
+
+
 def plot(rows, path):
     """Draw the final error and total time against the model error, one curve per strategy."""
     from matplotlib.figure import Figure
@@ -105,12 +177,14 @@ def plot(rows, path):
     for column, (sweep, label) in enumerate((
             ('com_offset', 'centre-of-mass offset of link 2 [% of L]'),
             ('mass_scale', 'mass error of link 2 [%]'))):
-        for strategy in STRATEGIES:
+        for strategy in [*STRATEGIES, *FULL_STRATEGIES]:
             mine = [r for r in rows if r['sweep'] == sweep and r['strategy'] == strategy]
+            if not mine:
+                continue
             x = [100 * (r['com_offset'] / L if sweep == 'com_offset' else r['mass_scale'] - 1)
                  for r in mine]
             axes[0, column].semilogy(
-                x, [max(r['final_error'], 1e-12) if r['final_error'] is not None else np.nan
+                x, [max(r['final_error'], 1e-15) if r['final_error'] is not None else np.nan
                     for r in mine], 'o-', label=strategy)
             axes[1, column].plot(x, [r['time_ratio'] if r['time_ratio'] is not None
                                      else np.nan for r in mine], 'o-', label=strategy)
@@ -122,8 +196,8 @@ def plot(rows, path):
         for ax in axes[:, column]:
             ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle('The relay on an imperfect arm: goal (0, 0) -> (0.8, 1.0) rad, the paper arm; '
-                 'dotted: goal_tolerance 1e-3 rad and 1.15 T')
+    fig.suptitle('The relay and the full-model planner on an imperfect arm: goal (0, 0) -> '
+                 '(0.8, 1.0) rad, the paper arm;\ndotted: goal_tolerance 1e-3 rad and 1.15 T')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -132,7 +206,7 @@ def read_rows(path):
     """Return the rows of a study's CSV (as run_all returns them, time_ratio included)."""
     numbers = {'com_offset': float, 'mass_scale': float, 'final_error': float,
                'total_time': float, 'planned_T': float, 'corrections': int,
-               'time_ratio': float}
+               'time_ratio': float, 'minimum_T': float, 'minimum_ratio': float}
     with open(path, newline='') as stream:
         return [{name: (numbers[name](value) if value != '' else None)
                  if name in numbers else value for name, value in row.items()}
@@ -221,26 +295,38 @@ def main(argv=None):
         (case, strategy) for case in cases() for strategy in STRATEGIES)]
     started = time.monotonic()
     rows = run_all(jobs, args.jobs)
+    arm = arm_of_the_study()
+    rows += [run_full_case(arm, *case, strategy) for case in full_cases()
+             for strategy in FULL_STRATEGIES]
     exact = next(r for r in rows if r['sweep'] == 'com_offset' and r['com_offset'] == 0.0
                  and r['strategy'] == 'open loop')
+    minima = {}
     for row in rows:
         row['time_ratio'] = (row['total_time'] / exact['planned_T']
                              if row['total_time'] is not None else None)
+        offset = row['com_offset']
+        if offset not in minima:
+            minima[offset] = minimum_time(arm, offset)
+        row['minimum_T'] = minima[offset]
+        row['minimum_ratio'] = (row['total_time'] / minima[offset]
+                                if row['total_time'] is not None else None)
     with open(out / 'study.csv', 'w', newline='') as stream:
         writer = csv.DictWriter(stream, FIELDS)
         writer.writeheader()
         writer.writerows(rows)
     plot(rows, out / 'study.png')
-    print('| sweep | model error | strategy | outcome | final error [rad] | total time / T |')
-    print('| --- | --- | --- | --- | --- | --- |')
+    print('| sweep | model error | strategy | outcome | final error [rad] | total time / T '
+          '| total time / minimum T |')
+    print('| --- | --- | --- | --- | --- | --- | --- |')
     for r in rows:
         error = f'{100 * r["com_offset"] / L:g} % L' if r['sweep'] == 'com_offset' else (
             f'mass {r["mass_scale"]:g}' if r['sweep'] == 'mass_scale'
             else f'{100 * r["com_offset"] / L:g} % L, mass {r["mass_scale"]:g}')
         final = f'{r["final_error"]:.2e}' if r['final_error'] is not None else '-'
         ratio = f'{r["time_ratio"]:.3f}' if r['time_ratio'] is not None else '-'
+        minimum = f'{r["minimum_ratio"]:.3f}' if r['minimum_ratio'] is not None else '-'
         print(f'| {r["sweep"]} | {error} | {r["strategy"]} | {r["outcome"]} | {final} '
-              f'| {ratio} |')
+              f'| {ratio} | {minimum} |')
     need = torque_needed(0.05 * L, 1.1)
     print(f'\nthe plan with torque_margin 0.1 needs {need[0]:.3f} M1^0 and {need[1]:.3f} M2^0 '
           'on the arm with a 5 % offset and mass x 1.1 (inverse dynamics along the plan)')
