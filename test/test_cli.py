@@ -140,7 +140,7 @@ def test_plot_of_one_motion(tmp_path, capsys):
 def test_domain_with_a_com_offset_draws_the_full_models_verdicts(tmp_path, capsys):
     from matplotlib.collections import QuadMesh
     from matplotlib.figure import Figure
-    from twolink_reach_ros.core.full_domain import relay_full
+    from twolink_reach_ros.core.full_domain import domain_grid, relay_full
     figures = []
     save = Figure.savefig
 
@@ -149,28 +149,39 @@ def test_domain_with_a_com_offset_draws_the_full_models_verdicts(tmp_path, capsy
         return save(figure, *args, **kwargs)
     out = tmp_path / 'full.png'
     d = 0.3
+    # a file in the joint angles: the start's q2 is phi2 - phi1
+    params = tmp_path / 'relative.yaml'
+    params.write_text(CASE_A_FILE.read_text().replace('joint2_angle: absolute',
+                                                      'joint2_angle: relative'))
+    start = (0.4, 1.1)                        # phi of the joint angles (0.4, 0.7)
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(Figure, 'savefig', keep)
-        code, stdout, stderr = call(capsys, 'domain', '--params', CASE_A_FILE, '--com-offset',
-                                    d, '--grid', 7, '--out', out)
+        code, stdout, stderr = call(capsys, 'domain', '--params', params, '--com-offset',
+                                    d, '--grid', 7, '--start', 0.4, 0.7, '--out', out)
     assert code == 0, stderr
     assert stdout.strip() == str(out) and out.read_bytes()[:4] == b'\x89PNG'
     balanced, full = figures[0].axes[:2]
     assert 'absolute' in balanced.get_ylabel() and 'R_d' in full.get_title()
+    assert 'varphi_1^0$ = 0.7 rad' in full.get_title()      # phi2 - phi1 = q2 at the start
     assert full.get_xlabel() == balanced.get_xlabel()
     mesh, = [c for c in full.collections if isinstance(c, QuadMesh)]
     corners = mesh.get_coordinates()
     centres = (corners[:-1, :-1] + corners[1:, 1:]) / 2
     codes = np.asarray(mesh.get_array()).reshape(centres.shape[:2])
     assert codes.shape == (7, 7)
+    # the cells are the grid's verdicts (0 in R_d(M*), 1 a limit broken, 2 no relay found)
+    grid = domain_grid(CASE_A, d, centres[0, :, 0].tolist(), centres[:, 0, 1].tolist(), start)
+    np.testing.assert_array_equal(codes, np.where(grid['in_domain'], 0,
+                                                  np.where(grid['exists'], 1, 2)))
+    # and each target's alone, in R_d(M*) or not (Newton from a neighbour's relay may find
+    # one where the continuation alone does not: both are outside)
     differs = 0
     for row in range(7):
         for column in range(7):
-            target = tuple(float(v) for v in centres[row, column])
-            alone = relay_full(CASE_A, d, target)
-            assert codes[row, column] == (0 if alone.in_domain else 1 if alone.exists else 2), (
-                target, alone)
-            differs += alone.in_domain != verdict(CASE_A, (0.0, 0.0), target).reachable
+            target = tuple(float(v) + s for v, s in zip(centres[row, column], start))
+            alone = relay_full(CASE_A, d, target, start)
+            assert (codes[row, column] == 0) == alone.in_domain, (target, alone)
+            differs += alone.in_domain != verdict(CASE_A, start, target).reachable
     # both verdicts occur, and the full model's differ from R(M*) somewhere
     assert {0, 1} <= set(codes.ravel().tolist()) and differs > 0
 
@@ -204,6 +215,7 @@ def garbage_file(tmp_path):
     ('domain_no_extension', 'no file extension'),
     ('domain_com_offset_nan', 'com_offset must be finite'),
     ('domain_com_offset_too_far', 'I2 - m2 d^2 must be positive'),
+    ('domain_start_not_finite', 'start'),
     ('batch_garbage', 'is not UTF-8 text (byte'),
     ('batch_missing', 'cannot read'),
     ('batch_no_columns', 'missing start1'),
@@ -240,6 +252,8 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
                                   '--com-offset', 'nan'),
         'domain_com_offset_too_far': ('domain', '--params', params, '--out',
                                       tmp_path / 'x.png', '--com-offset', '-0.6'),
+        'domain_start_not_finite': ('domain', '--params', params, '--out', tmp_path / 'x.png',
+                                    '--com-offset', '0.1', '--start', 'inf', '0'),
         'batch_garbage': ('plan', '--params', params, '--batch', garbage_file(tmp_path)),
         'batch_missing': ('plan', '--params', params, '--batch', '/nonexistent/x.csv'),
         'batch_no_columns': ('plan', '--params', params, '--batch', csv_file('a,b\n1,2\n')),
@@ -273,6 +287,8 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
     (('send', '1', '1', '--timeout', '0'), '--timeout must be positive'),
     (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--grid', '9'),
      '--grid goes with --com-offset'),
+    (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--start', '0', '1'),
+     '--start goes with --com-offset'),
     (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--com-offset', '0.1', '--grid',
       '1'), '--grid must be at least 2'),
 ])

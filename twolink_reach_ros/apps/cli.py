@@ -174,19 +174,31 @@ def _domain_arguments(domain: argparse.ArgumentParser) -> None:
     domain.add_argument('--grid', type=int, metavar='N',
                         help='with --com-offset: targets per axis at which R_d(M*) is '
                              'evaluated (default 41)')
+    domain.add_argument('--start', nargs=2, type=float, metavar=('PHI1_0', 'PHI2_0'),
+                        help="with --com-offset: the start configuration (rad, in the file's "
+                             'joint2_angle; default 0 0): R_d(M*) depends on the angle '
+                             'between the links there')
 
 
 def _domain(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.grid is not None and args.com_offset is None:
         parser.error('--grid goes with --com-offset')
+    if args.start is not None and args.com_offset is None:
+        parser.error('--start goes with --com-offset: R(M*) is the same from every start')
     if args.grid is not None and args.grid < 2:
         parser.error('--grid must be at least 2')
     parameters = _load(args.params)
     com_offset = args.com_offset
+    start = (0.0, 0.0)
     if com_offset is not None:
+        from twolink_reach_ros.core.conventions import to_paper
         from twolink_reach_ros.core.full_planner import check_com_offset
+        from twolink_reach_ros.core.relay import check_configuration
         try:
             com_offset = check_com_offset(parameters, com_offset)
+            if args.start is not None:
+                start = to_paper(check_configuration('start', args.start),
+                                 parameters.joint2_angle)
         except TargetError as error:
             raise CommandError(str(error)) from None
     check_picture_path(args.out)
@@ -195,8 +207,8 @@ def _domain(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         save_picture(lambda: pictures.draw_domain(parameters, args.out), args.out)
     else:
         grid = args.grid or pictures.FULL_DOMAIN_GRID
-        save_picture(lambda: pictures.draw_full_domain(parameters, com_offset, args.out, grid),
-                     args.out)
+        save_picture(lambda: pictures.draw_full_domain(parameters, com_offset, args.out, grid,
+                                                       start=start), args.out)
     print(args.out)
     return 0
 

@@ -404,20 +404,21 @@ def full_domain_codes(grid: Mapping[str, npt.NDArray[Any]]) -> npt.NDArray[np.in
 
 
 def full_domain_extent(parameters: Arm, com_offset: float, extent: FloatArray,
-                       count: int = FULL_DOMAIN_GRID, growths: int = 6) -> FloatArray:
+                       count: int = FULL_DOMAIN_GRID, growths: int = 6,
+                       start: Sequence[float] = (0.0, 0.0)) -> FloatArray:
     """
     Return half-widths (phi1, phi2) of a box that holds R_d(M*) as far as its edges tell.
 
-    From ``extent``: while a target of ``count`` on an edge of the box is in
-    R_d(M*), the box grows by half along that edge's axis (at most
-    ``growths`` times).
+    Displacements from ``start`` (the paper's angles). From ``extent``: while
+    a target of ``count`` on an edge of the box is in R_d(M*), the box grows
+    by half along that edge's axis (at most ``growths`` times).
     """
     from twolink_reach_ros.core.full_domain import domain_grid
     box = np.array(extent, dtype=float)
     line = np.linspace(-1.0, 1.0, count)
     for _ in range(growths):
-        sides = domain_grid(parameters, com_offset, [-box[0], box[0]], line * box[1])
-        ends = domain_grid(parameters, com_offset, line * box[0], [-box[1], box[1]])
+        sides = domain_grid(parameters, com_offset, [-box[0], box[0]], line * box[1], start)
+        ends = domain_grid(parameters, com_offset, line * box[0], [-box[1], box[1]], start)
         grow = np.array([sides['in_domain'].any(), ends['in_domain'].any()])
         if not grow.any():
             break
@@ -426,16 +427,17 @@ def full_domain_extent(parameters: Arm, com_offset: float, extent: FloatArray,
 
 
 def full_domain_figure(parameters: Arm, com_offset: float, grid: int = FULL_DOMAIN_GRID,
-                       dpi: float = 110) -> Figure:
+                       dpi: float = 110, start: Sequence[float] = (0.0, 0.0)) -> Figure:
     """
     Return the Figure of R(M*) beside R_d(M*), with link 2's centre of mass at ``com_offset``.
 
     Left, R(M*) of the paper's relay (link 2 balanced) with its exact
     boundary; right, on the same axes, the verdict of the full model's
-    minimum-switching relay (:func:`full_domain.domain_grid`) at ``grid`` x
-    ``grid`` targets, one cell each (:data:`FULL_DOMAIN_CELLS`), and R(M*)'s
-    boundary for comparison. The box holds both domains
-    (:func:`full_domain_extent`).
+    minimum-switching relay (:func:`full_domain.domain_grid`) from ``start``
+    (the paper's angles: R_d(M*) depends on phi2 - phi1 there, R(M*) on
+    nothing) at ``grid`` x ``grid`` targets, one cell each
+    (:data:`FULL_DOMAIN_CELLS`), and R(M*)'s boundary for comparison. The
+    box holds both domains (:func:`full_domain_extent`).
     """
     from matplotlib.artist import Artist
     from matplotlib.colors import ListedColormap
@@ -444,10 +446,11 @@ def full_domain_figure(parameters: Arm, com_offset: float, grid: int = FULL_DOMA
     from twolink_reach_ros.core.full_domain import domain_grid
     p = parameters
     _, points, _, _ = boundary(p, 4096)
-    extent = full_domain_extent(p, com_offset, 1.25 * np.abs(points).max(axis=0), grid)
+    extent = full_domain_extent(p, com_offset, 1.25 * np.abs(points).max(axis=0), grid,
+                                start=start)
     xs = np.linspace(-extent[0], extent[0], grid)
     ys = np.linspace(-extent[1], extent[1], grid)
-    codes = full_domain_codes(domain_grid(p, com_offset, xs.tolist(), ys.tolist()))
+    codes = full_domain_codes(domain_grid(p, com_offset, xs.tolist(), ys.tolist(), start))
     fig = Figure(figsize=(12.0, 7.2), dpi=dpi)
     balanced, full = fig.subplots(1, 2, sharex=True, sharey=True)
     fill_region(balanced, points, facecolor='#9ecae1', lw=0)
@@ -458,9 +461,12 @@ def full_domain_figure(parameters: Arm, com_offset: float, grid: int = FULL_DOMA
     for ax in (balanced, full):
         ax.plot(closed[:, 0], closed[:, 1], color='k', lw=1.2,
                 ls='-' if ax is balanced else '--')
-    configuration_axes(balanced, extent, '$R(M^*)$: link 2 balanced (the paper)')
+    configuration_axes(balanced, extent, '$R(M^*)$: link 2 balanced (the paper),\n'
+                       'from any start')
+    angle = float(start[1]) - float(start[0])
     configuration_axes(full, extent, f'$R_d(M^*)$: centre of mass of link 2 at d = '
-                       f'{com_offset:g} m ({grid} x {grid} targets)')
+                       f'{com_offset:g} m,\nfrom $\\varphi_2^0 - \\varphi_1^0$ = {angle:g} rad '
+                       f'({grid} x {grid} targets)')
     full.set_ylabel('')
     handles: list[Artist] = [
         Patch(facecolor='#9ecae1', label="$R(M^*)$: the paper's relay keeps both velocity "
@@ -476,10 +482,10 @@ def full_domain_figure(parameters: Arm, com_offset: float, grid: int = FULL_DOMA
 
 
 def draw_full_domain(parameters: Arm, com_offset: float, out: str | os.PathLike[str],
-                     grid: int = FULL_DOMAIN_GRID,
-                     dpi: float = 110) -> str | os.PathLike[str]:
+                     grid: int = FULL_DOMAIN_GRID, dpi: float = 110,
+                     start: Sequence[float] = (0.0, 0.0)) -> str | os.PathLike[str]:
     """Draw R(M*) beside R_d(M*) (:func:`full_domain_figure`), save it to ``out``; return it."""
-    full_domain_figure(parameters, com_offset, grid, dpi).savefig(out, dpi=dpi)
+    full_domain_figure(parameters, com_offset, grid, dpi, start).savefig(out, dpi=dpi)
     return out
 
 
