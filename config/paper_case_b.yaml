@@ -10,4 +10,5 @@
     max_torque2: 1.0        # N m
     max_velocity1: 0.31622776601683794   # rad/s
     max_velocity2: 0.23717082451262844   # rad/s
+    com_offset: 0.0         # m: link 2's centre of mass off joint 2 (0: balanced, the paper)
     joint2_angle: absolute  # the paper's phi2 (section 2), not the joint angle

@@ -56,8 +56,17 @@ def _row_errors(parameters: Arm, rows: Rows, convention: str = 'absolute'
     Add the messages of rows that cannot be planned; return the plannable indices.
 
     Returns (at rest, moving): the rows planned together and those planned
-    one by one from their moving start.
+    one by one from their moving start. With the arm's com_offset not zero
+    every row is planned one by one (the full model: plan_goal's answer).
     """
+    together, single = _split_rows(parameters, rows, convention)
+    if parameters.com_offset != 0.0:
+        return together[:0], np.union1d(together, single)
+    return together, single
+
+
+def _split_rows(parameters: Arm, rows: Rows, convention: str) -> tuple[Indices, Indices]:
+    """Add the messages of rows that cannot be planned; return (at rest, moving)."""
     values = rows.values
     paper = to_paper_columns(values, convention)
     positions = values[:, :4]
@@ -137,7 +146,7 @@ def _dumps(values: dict[str, Any]) -> str:
 
 def _moving_record(parameters: Arm, row: npt.NDArray[np.float64], convention: str,
                    gamma: int) -> dict[str, Any]:
-    """Return the record (a dict) of one batch row from a moving start."""
+    """Return the record (a dict) of one batch row planned alone (a moving start, com_offset)."""
     given = row.tolist()
     arm = parameters.replace(joint2_angle=convention)      # the row's numbers, as given
     answer = plan_goal(arm, given[:2], given[2:4], gamma, start_velocity=given[4:])
@@ -229,9 +238,11 @@ def _csv_moving(parameters: Arm, rows: Rows, moving: Indices, convention: str,
         except TargetError as error:
             rows.errors[i] = str(error)
             continue
-        flag = 'true' if r['min_time_attainable'] else 'false'
-        lines[i] = (f'{rows.number[i]},,,,,,{r["T"]!r},,,,{r["time_optimal_T"]!r},{flag},'
-                    'moving_start')
+        attainable = r['min_time_attainable']
+        flag = '' if attainable is None else 'true' if attainable else 'false'
+        T = '' if r['T'] is None else repr(r['T'])         # (the full model's: null)
+        lines[i] = (f'{rows.number[i]},,,,,,{T},,,,{r["time_optimal_T"]!r},{flag},'
+                    f'{r["plan"]}')
     return lines
 
 

@@ -99,14 +99,15 @@ def _plan_arguments(plan: argparse.ArgumentParser) -> None:
     plan.add_argument('--jobs', type=int, default=None, metavar='N',
                       help='processes planning a long --batch (default: the usable CPUs)')
     plan.add_argument('--gamma', type=int, choices=(0, 1), default=0,
-                      help='regime of the two-switching relay (3.4)/(3.7)')
+                      help="regime of the two-switching relay (3.4)/(3.7) (the paper's model "
+                           'only: 0 with a com_offset)')
     plan.add_argument('--plot', metavar='FILE.png',
                       help='draw the motion: torques, velocities with their limits and '
                            'positions against time, relay and velocity-limited plans')
 
 
 def _plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    from twolink_reach_ros.core.planner import plan_goal
+    from twolink_reach_ros.core.planner import GoalPlan, plan_goal
     if args.batch is not None:
         if args.target:
             parser.error('give either a target or --batch, not both')
@@ -125,6 +126,9 @@ def _plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         parser.error('--format csv is for --batch')
     parameters = _load(args.params)
     if args.plot:
+        if parameters.com_offset != 0.0:
+            raise CommandError("--plot draws the paper's model's plans (com_offset 0); the file "
+                               f'says com_offset {parameters.com_offset!r} m')
         check_picture_path(args.plot)
     try:
         answer = plan_goal(parameters, args.start, args.target, args.gamma,
@@ -135,6 +139,7 @@ def _plan(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     sys.stdout.flush()
     if args.plot:
         from twolink_reach_ros.viz.pictures import draw_motion, draw_plans
+        assert isinstance(answer, GoalPlan)         # (com_offset 0: checked above)
         verdict, limited = answer.verdict, answer.velocity_limited
         if verdict is None or limited is None:      # both None from a moving start
             draw = (lambda: draw_plans([(answer.chosen, 'from a moving start')], args.plot))

@@ -23,7 +23,7 @@ import math
 from typing import Any, cast, Final, Generic, TypeAlias, TypeVar
 
 from twolink_reach_ros.core.conventions import CONVENTIONS
-from twolink_reach_ros.core.params import (Arm, check_known, ParameterError,
+from twolink_reach_ros.core.params import (Arm, check_known, COM_OFFSET, ParameterError,
                                            PARAMETERS, read_parameter_file)
 import yaml
 
@@ -211,10 +211,12 @@ class Entry(Generic[T]):
 
 
 #: The arm's parameters, shared by every node: the eight of (2.1), (2.4), (2.5),
-#: the joint names and the angle convention of joint 2.
+#: com_offset (the full model's; 0: the paper's), the joint names and the angle
+#: convention of joint 2.
 ARM_ENTRIES: tuple[Entry[Any], ...] = tuple(
     Entry(name, 'double', REQUIRED, text, unit, positive)
     for name, (unit, text) in PARAMETERS.items()) + (
+    Entry(COM_OFFSET[0], 'double', 0.0, COM_OFFSET[2], COM_OFFSET[1], finite),
     Entry('joint_names', 'string_array', ['joint1', 'joint2'],
           'Names of the two joints, link 1 first.', '', joint_names, read_only=True),
     Entry('joint2_angle', 'string', CONVENTIONS[0],

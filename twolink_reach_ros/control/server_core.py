@@ -46,12 +46,12 @@ from twolink_reach_ros.control.server_state import (Action, Active, error_verdic
                                                     result_action, verdict_actions, why_not)
 from twolink_reach_ros.control.stream import Streams
 from twolink_reach_ros.core.conventions import from_paper, to_paper
-from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.motion import PlannedMotion
 from twolink_reach_ros.core.params import Arm
-from twolink_reach_ros.core.planner import GoalPlan, plan_goal, plan_stop_answer
+from twolink_reach_ros.core.planner import Answer, plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
-from twolink_reach_ros.core.sampling import duration_problem
+from twolink_reach_ros.core.sampling import duration_problem, point_spacing
 from twolink_reach_ros.core.units import NS
 
 #: Wall seconds after our own long callback in which the timer lets the joint states
@@ -315,7 +315,7 @@ class ServerCore:
     # -- planning -------------------------------------------------------------
 
     def plan(self, goal_id: str, start: Pair, velocity: Pair, goal: Pair,
-             **fields: Any) -> tuple[VerdictRecord, Motion | None]:
+             **fields: Any) -> tuple[VerdictRecord, PlannedMotion | None]:
         """Plan one goal to ``goal`` (phi); return (verdict record, Motion or None)."""
         answer, motion, error = self.plan_answer(start, velocity, goal)
         if answer is None:
@@ -327,7 +327,7 @@ class ServerCore:
         return record, motion
 
     def plan_answer(self, start: Pair, velocity: Pair,
-                    goal: Pair) -> tuple[GoalPlan | None, Motion | None, str | None]:
+                    goal: Pair) -> tuple[Answer | None, PlannedMotion | None, str | None]:
         """
         Plan to ``goal`` (phi) from a state; return (GoalPlan, Motion, error).
 
@@ -349,19 +349,20 @@ class ServerCore:
             return answer, None, problem
         return answer, motion, None
 
-    def _unsendable(self, motion: Motion) -> str:
+    def _unsendable(self, motion: PlannedMotion) -> str:
         """Return why ``motion`` cannot be sent as a trajectory, or ''."""
         s = self.settings
-        points = (motion.T / s.sample_period if s.sample_period > 0.0 else 0.0) + \
-            len(motion.times)
+        period = point_spacing(motion, s.sample_period)
+        points = (motion.T / period if period > 0.0 else 0.0) + len(motion.times)
         if points > s.max_trajectory_points:
+            spacing = (f'sample_period {period:g} s' if period == s.sample_period else
+                       f"{period:g} s apart (the full model's spacing)")
             return (f'the motion takes {motion.T:.6g} s: {points:.3g} trajectory points at '
-                    f'sample_period {s.sample_period:g} s exceed max_trajectory_points '
-                    f'{s.max_trajectory_points}')
+                    f'{spacing} exceed max_trajectory_points {s.max_trajectory_points}')
         return duration_problem(motion.T)
 
     def _plan_from_measured(self, goal_id: str, goal: Pair, wall: float,
-                            **fields: Any) -> tuple[VerdictRecord, Motion | None, int]:
+                            **fields: Any) -> tuple[VerdictRecord, PlannedMotion | None, int]:
         """
         Plan from the measured state; return (record, Motion or None, start stamp).
 

@@ -13,7 +13,7 @@ from typing import TypeAlias, Union
 
 from twolink_reach_ros.control.goals import error_record, short_id
 from twolink_reach_ros.core.conventions import from_paper
-from twolink_reach_ros.core.motion import Motion
+from twolink_reach_ros.core.motion import PlannedMotion
 from twolink_reach_ros.core.records import ResultRecord, VerdictRecord
 
 #: Two joint values (rad, rad/s): the paper's phi, or the message convention's q.
@@ -32,7 +32,7 @@ class PublishTrajectory:
     """A trajectory to send: ``motion`` (paper's phi, from its start) stamped ``stamp_ns``."""
 
     goal_id: str
-    motion: Motion
+    motion: PlannedMotion
     stamp_ns: int           # 0: starts on receipt
 
 
@@ -85,7 +85,7 @@ class Active:
 
     goal_id: str
     target: Pair                    # paper's phi
-    motion: Motion
+    motion: PlannedMotion
     start_ns: int                   # the arm's clock; estimated until ``start_known``
     start_known: bool
     first_start_ns: int

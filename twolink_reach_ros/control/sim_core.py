@@ -34,7 +34,9 @@ trajectory came (``lateness``, negative when early), and the node logs each
 late one. The torques are the trajectory's efforts (held from each
 point to the next) or, without efforts, the feed-forward torques of the
 model's inverse dynamics from the accelerations (exact for the
-piecewise-constant relay); with ``controller: pd`` a PD term on the joint
+piecewise-constant relay; with the arm's com_offset not zero its full
+model's at each point's state, exact on the full model's arcs at a torque
+bound); with ``controller: pd`` a PD term on the joint
 angles is added every integration step, as a JTC with an effort interface
 and PID gains does, and after the end the last point is held. Times are
 integer nanoseconds of the simulated clock.
@@ -52,7 +54,8 @@ from twolink_reach_ros.core.conventions import (array_to_paper, from_paper, to_p
                                                 Values)
 from twolink_reach_ros.core.dynamics import ArmState, clip_torques
 from twolink_reach_ros.core.params import Arm
-from twolink_reach_ros.core.plant import nominal_inverse_dynamics, Plant, PlantModel
+from twolink_reach_ros.core.plant import (model_inverse_dynamics, nominal_inverse_dynamics,
+                                          Plant, PlantModel)
 from twolink_reach_ros.core.records import StatusRecord
 from twolink_reach_ros.core.units import NS
 
@@ -192,19 +195,29 @@ class ReceivedTrajectory:
 
         The efforts of the point that starts the segment; without efforts,
         the model's inverse dynamics (2.1) of its accelerations; with neither,
-        of the spline's acceleration at ``t_ns``.
+        of the spline's acceleration at ``t_ns``. With the arm's com_offset
+        not zero and no efforts, the full model's inverse dynamics of the
+        spline's state at ``t_ns`` (plant.model_inverse_dynamics): torques
+        that change with the state (:meth:`state_dependent`).
         """
         if t_ns >= self.times_ns[-1] or t_ns < self.times_ns[0]:
             return 0.0, 0.0
         i = self.segment(t_ns)
         if self.efforts is not None:
             return float(self.efforts[i][0]), float(self.efforts[i][1])
+        if arm.com_offset != 0.0:
+            position, velocity, acceleration = self.desired(t_ns)
+            return model_inverse_dynamics(arm, position, velocity, acceleration)
         if self.accelerations is not None:
             acceleration = self.accelerations[i]
         else:
             acceleration = self.desired(t_ns)[2]
         m1, m2 = nominal_inverse_dynamics(arm, acceleration)
         return float(m1), float(m2)
+
+    def state_dependent(self, arm: Arm) -> bool:
+        """Tell whether :meth:`feedforward`'s torques change between points (see there)."""
+        return self.efforts is None and arm.com_offset != 0.0
 
 
 def _spline(a: SplineState, b: SplineState, h: float, t: float, has_velocity: bool,
@@ -415,17 +428,26 @@ class SimulatorCore:
             statuses.append(self._status(trajectory.goal_id, 'moving', lateness=lateness))
         return statuses
 
-    def _torques(self) -> tuple[tuple[float, float], bool]:
-        """Return the torques to apply now, and whether they change continuously."""
+    def _torques(self, at_ns: int | None = None) -> tuple[tuple[float, float], bool]:
+        """
+        Return the torques to apply now, and whether they change continuously.
+
+        A feed-forward torque that changes with the state (the full model's
+        inverse dynamics) is taken at ``at_ns`` (the middle of the step, for
+        a second-order hold; default now).
+        """
         s = self.settings
         position: Values            # the desired state: the trajectory's, or the held point
         velocity: Values
         if self.running is not None:
             run = self.running
             t = self.time_ns - run.start_ns
-            m1, m2 = run.trajectory.feedforward(self.arm, t)
+            trajectory = run.trajectory
+            varying = trajectory.state_dependent(self.arm)
+            m1, m2 = trajectory.feedforward(
+                self.arm, t if at_ns is None or not varying else at_ns - run.start_ns)
             if s.controller != 'pd':
-                return (m1, m2), False
+                return (m1, m2), varying
             position, velocity, _ = run.trajectory.desired(t, run.before)
         elif self.hold is not None and s.controller == 'pd':
             m1 = m2 = 0.0
@@ -472,6 +494,9 @@ class SimulatorCore:
                 end = min(end, self.time_ns + step_ns)
             if end <= self.time_ns:
                 end = self.time_ns + 1
+            if continuous and self.running is not None and \
+                    self.running.trajectory.state_dependent(self.arm):
+                torques, _ = self._torques((self.time_ns + end) // 2)
             self.plant.advance(self.state, torques[0], torques[1], (end - self.time_ns) / NS)
             self.time_ns = end
         run = self.running

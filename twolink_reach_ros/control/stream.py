@@ -44,8 +44,8 @@ from twolink_reach_ros.control.server_state import (Action, Active, error_verdic
                                                     PublishVerdict, result_action,
                                                     Stream, verdict_actions, why_not)
 from twolink_reach_ros.core.conventions import to_paper
-from twolink_reach_ros.core.motion import Motion
-from twolink_reach_ros.core.planner import GoalPlan
+from twolink_reach_ros.core.motion import PlannedMotion
+from twolink_reach_ros.core.planner import Answer
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.units import NS
 
@@ -82,11 +82,11 @@ class StreamHost(Protocol):
         """Return t_s = now + preempt_lead (ns) and the arm's state then (phi)."""
 
     def plan(self, goal_id: str, start: Pair, velocity: Pair, goal: Pair,
-             **fields: Any) -> tuple[VerdictRecord, Motion | None]:
+             **fields: Any) -> tuple[VerdictRecord, PlannedMotion | None]:
         """Plan to ``goal`` from a state; return the verdict and the motion to send."""
 
     def plan_answer(self, start: Pair, velocity: Pair,
-                    goal: Pair) -> tuple[GoalPlan | None, Motion | None, str | None]:
+                    goal: Pair) -> tuple[Answer | None, PlannedMotion | None, str | None]:
         """Plan to ``goal`` from a state; return the answer, the motion and why not."""
 
     def give_way(self, stream_id: str, switch: int, position: Pair,

@@ -25,12 +25,13 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core import params, tolerances
 from twolink_reach_ros.core.full_structure import Planner
 from twolink_reach_ros.core.full_trajectory import Trajectory
 from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
 from twolink_reach_ros.core.params import Arm
-from twolink_reach_ros.core.planner import plan_goal
+# (the paper's model's plans, which the candidates start from, whatever the arm's com_offset)
+from twolink_reach_ros.core.planner import plan_balanced as plan_goal
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
 Pair = Tuple[float, float]
@@ -48,20 +49,10 @@ class FullModelError(TargetError):
 
 def check_com_offset(arm: Arm, com_offset: float) -> float:
     """Return com_offset d [m] as a float, or raise FullModelError: finite, I2 - m2 d^2 > 0."""
-    if isinstance(com_offset, bool):
-        raise FullModelError(f'com_offset must be a number [m], got {com_offset!r}')
     try:
-        d = float(com_offset)
-    except (TypeError, ValueError):
-        raise FullModelError(f'com_offset must be a number [m], got {com_offset!r}') from None
-    if not math.isfinite(d):
-        raise FullModelError(f'com_offset must be finite [m], got {com_offset!r}')
-    if not arm.inertia2 - arm.link2_mass * d * d > 0.0:
-        raise FullModelError(
-            f'com_offset = {d!r} m puts the centre of mass of link 2 too far from joint O2: '
-            f'I2 - m2 d^2 must be positive, so |com_offset| < sqrt(I2 / m2) = '
-            f'{math.sqrt(arm.inertia2 / arm.link2_mass):.9g} m')
-    return d
+        return params.check_com_offset(com_offset, arm.inertia2, arm.link2_mass)
+    except params.ParameterError as error:
+        raise FullModelError(str(error)) from None
 
 
 # ---------------------------------------------------------------------------------------
@@ -121,6 +112,11 @@ class FullMotion:
     def T(self) -> float:
         """Duration of the motion (s)."""
         return self.times[-1]
+
+    @property
+    def time_scale(self) -> float:
+        """The arm's time scale sqrt(m2 L^2 / M2^0) (s, (2.6)): the pace of its dynamics."""
+        return self._arm.time_scale
 
     @property
     def start(self) -> Pair:

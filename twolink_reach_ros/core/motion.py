@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from dataclasses import dataclass
-from typing import Sequence, TYPE_CHECKING
+from typing import Mapping, Protocol, Sequence, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,6 +36,47 @@ Switching = tuple[dict[str, tuple[float, ...]], dict[str, tuple[float, ...]]]
 
 #: The arrays of :meth:`Motion.sample` and :meth:`Motion.efforts` (n x 2, SI).
 FloatArray = NDArray[np.float64]
+
+
+class PlannedMotion(Protocol):
+    """
+    What every planned motion answers: a :class:`Motion`, or a full model's (full_planner).
+
+    The full model's (link 2 not balanced) is not piecewise quadratic: its
+    state comes from an integration with error control; the members below
+    mean the same in both (SI units, the paper's phi; ``times`` the segment
+    or arc boundaries, at rest after T).
+    """
+
+    @property
+    def times(self) -> tuple[float, ...]: ...
+
+    @property
+    def T(self) -> float: ...
+
+    @property
+    def start(self) -> Pair: ...
+
+    @property
+    def start_velocity(self) -> Pair: ...
+
+    @property
+    def end(self) -> Pair: ...
+
+    def state(self, t: float) -> tuple[Pair, Pair, Pair]: ...
+
+    def sample(self, times: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+
+    def efforts(self, times: ArrayLike) -> FloatArray: ...
+
+    def torques_at(self, t: float) -> Pair: ...
+
+    def peak_velocity(self) -> Pair: ...
+
+    def segments(self) -> Sequence[Sequence[float | None]]: ...
+
+    def switching(self, scale: Pair = (1.0, 1.0)) -> tuple[
+            Mapping[str, tuple[float, ...]], Mapping[str, tuple[float | None, ...]]]: ...
 
 
 @dataclass(frozen=True)

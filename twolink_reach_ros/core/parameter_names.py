@@ -10,7 +10,7 @@ tools/update-readme (a test fails when this file is not what it writes).
 #: the names of the arm's parameters, which every node has
 ARM: tuple[str, ...] = (
     'link_length', 'link2_mass', 'inertia1', 'inertia2', 'max_torque1', 'max_torque2',
-    'max_velocity1', 'max_velocity2', 'joint_names', 'joint2_angle',
+    'max_velocity1', 'max_velocity2', 'com_offset', 'joint_names', 'joint2_angle',
 )
 
 #: node name -> the names of its parameters, in its table's order

@@ -30,6 +30,13 @@ PARAMETERS = {
     'max_velocity2': ('rad/s', 'Angular-velocity limit a2 of link 2 (2.5).'),
 }
 
+#: The arm's parameter that the paper's model leaves out (its name, unit and description):
+#: optional, 0.0 (link 2 balanced, (2.1)) when not given.
+COM_OFFSET = ('com_offset', 'm',
+              'Centre of mass of link 2 along the link from joint O2 (either sign; |d| < '
+              "sqrt(I2 / m2)): 0 is the paper's balanced link 2, (2.1); otherwise every plan "
+              "is the full model's (Coriolis and centrifugal terms).")
+
 
 class ParameterError(ValueError):
     """A parameter value or a parameter file that cannot be used."""
@@ -51,6 +58,25 @@ def check_non_negative(name: str, value: object) -> float:
     if not math.isfinite(number) or number < 0.0:
         raise ParameterError(f'{name} must be finite and >= 0, got {value!r}')
     return number
+
+
+def check_com_offset(d: object, inertia2: float, link2_mass: float,
+                     name: str = COM_OFFSET[0]) -> float:
+    """
+    Return the centre-of-mass offset ``d`` [m] as a float, or raise ParameterError.
+
+    The one rule: finite, and I2 - m2 d^2 > 0 (the inertia of link 2 about its
+    centre of mass, with I2 about joint O2, must be positive).
+    """
+    value = _number(name, d)
+    if not math.isfinite(value):
+        raise ParameterError(f'{name} must be finite [m], got {d!r}')
+    if not inertia2 - link2_mass * value * value > 0.0:
+        raise ParameterError(
+            f'{name} = {value!r} m puts the centre of mass of link 2 too far from joint O2: '
+            f'I2 - m2 d^2 must be positive, so |{name}| < sqrt(I2 / m2) = '
+            f'{math.sqrt(inertia2 / link2_mass):.9g} m')
+    return value
 
 
 def check_positive(name: str, value: object) -> float:
@@ -78,10 +104,18 @@ class Arm:
     phi2 (the default of this constructor), or 'relative', q2 = phi2 - phi1 as
     a URDF joint measures it (conventions.py). :func:`load_parameters` takes
     it from the file, as the nodes do. The other modules of the core take the
-    paper's phi whatever it says. Equality and hashing see all nine: the
-    default here ('absolute') differs from a parameter file's ('relative'),
-    and two arms that take the same numbers to different places are not the
-    same answer to ``plan``. :meth:`as_dict` holds the eight physical values.
+    paper's phi whatever it says.
+
+    ``com_offset`` d [m] is where link 2's centre of mass lies along the link
+    from joint O2 (either sign, |d| < sqrt(I2 / m2): I2 - m2 d^2 > 0,
+    :func:`check_com_offset`). 0.0, the default, is the paper's balanced link
+    2, whose dynamics are (2.1); otherwise :func:`planner.plan_goal` and
+    :func:`planner.plan_stop_answer` plan the full model (:mod:`full_planner`).
+
+    Equality and hashing see all ten: the default here ('absolute') differs
+    from a parameter file's ('relative'), and two arms that take the same
+    numbers to different places are not the same answer to ``plan``.
+    :meth:`as_dict` holds the nine physical values.
     """
 
     link_length: float
@@ -93,6 +127,7 @@ class Arm:
     max_velocity1: float
     max_velocity2: float
     joint2_angle: str = 'absolute'
+    com_offset: float = 0.0
     time_scale: float = field(init=False, repr=False, compare=False)
     I1: float = field(init=False, repr=False, compare=False)
     I2: float = field(init=False, repr=False, compare=False)
@@ -109,6 +144,8 @@ class Arm:
         if self.joint2_angle not in CONVENTIONS:
             raise ParameterError(f'joint2_angle must be one of {list(CONVENTIONS)}, '
                                  f'got {self.joint2_angle!r}')
+        object.__setattr__(self, 'com_offset', check_com_offset(
+            self.com_offset, self.inertia2, self.link2_mass))
         m2l2 = self.link2_mass * self.link_length ** 2
         time_scale = math.sqrt(m2l2 / self.max_torque2)          # (2.6)
         derived = {
@@ -129,13 +166,15 @@ class Arm:
                 f'{self.as_dict()}')
 
     def as_dict(self) -> dict[str, float]:
-        """Return the eight physical parameters by name (SI units)."""
-        return {name: getattr(self, name) for name in PARAMETERS}
+        """Return the nine physical parameters by name (SI units): PARAMETERS', com_offset."""
+        values = {name: getattr(self, name) for name in PARAMETERS}
+        values[COM_OFFSET[0]] = self.com_offset
+        return values
 
     def replace(self, **changes: Any) -> Self:
         """Return a copy with some parameters changed (validated again)."""
         # (Any: values of any type, which __post_init__ checks)
-        unknown = set(changes) - set(PARAMETERS) - {'joint2_angle'}
+        unknown = set(changes) - set(PARAMETERS) - {'joint2_angle', COM_OFFSET[0]}
         if unknown:
             raise ParameterError(f'unknown parameter(s): {sorted(unknown)}')
         return replace(self, **changes)
@@ -149,8 +188,9 @@ class Arm:
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any]) -> Self:
         """
-        Build from a mapping holding every parameter name (extra keys are ignored).
+        Build from a mapping holding every name of PARAMETERS (extra keys are ignored).
 
+        ``com_offset`` is taken when the mapping has it (else 0.0).
         ``joint2_angle`` is one of the keys ignored: the result takes the
         paper's angles, as the nodes' cores do (they convert at the ROS
         boundary); :func:`load_parameters` reads a file's convention. (Any:
@@ -159,7 +199,10 @@ class Arm:
         missing = [name for name in PARAMETERS if name not in mapping]
         if missing:
             raise ParameterError(f'missing parameter(s): {", ".join(missing)}')
-        return cls(**{name: mapping[name] for name in PARAMETERS})
+        values = {name: mapping[name] for name in PARAMETERS}
+        if COM_OFFSET[0] in mapping:
+            values[COM_OFFSET[0]] = mapping[COM_OFFSET[0]]
+        return cls(**values)
 
     @classmethod
     def from_dimensionless(cls, I1: float, I2: float, M: float, a1: float, a2: float,

@@ -8,24 +8,33 @@ and the plan to execute: the paper's relay inside R(M*), the
 velocity-limited plan outside it. From a moving start the paper's relay
 does not apply (it starts at rest): the plan is :mod:`moving_start`'s.
 :func:`plan_stop_answer` is the minimum-time stop, to rest anywhere.
+
+An arm whose ``com_offset`` is not zero (link 2 not balanced) is not the
+paper's model: both plan its full model (:mod:`full_planner`), from rest and
+from a moving start alike, and answer a :class:`FullAnswer` (plan
+'full_model' or 'full_stop').
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import enum
+import functools
 import math
-from typing import Any
+from typing import Any, TYPE_CHECKING
 
 from twolink_reach_ros.core.conventions import from_paper, to_paper, Values
 from twolink_reach_ros.core.domain import Verdict, verdict
-from twolink_reach_ros.core.motion import Motion, Pair, TimeOptimalPlan
+from twolink_reach_ros.core.motion import Motion, Pair, PlannedMotion, TimeOptimalPlan
 from twolink_reach_ros.core.moving_start import (check_start_velocity, plan_from_state, plan_stop,
                                                  StopPlan)
 from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import check_configuration, RelayPlan, TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
+
+if TYPE_CHECKING:               # full_planner imports this module: imported where it plans
+    from twolink_reach_ros.core.full_planner import FullMotion, FullPlan
 
 #: What the server does with a target outside R(M*).
 OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
@@ -248,7 +257,100 @@ class StopAnswer:
         return VerdictRecord(**values)
 
 
-def _given_fields(answer: GoalPlan | StopAnswer, convention: str | None,
+@dataclass(frozen=True)
+class FullAnswer:
+    """
+    The answer of the full model (an arm with ``com_offset`` != 0): a goal's or a stop's.
+
+    ``full``: the :class:`full_planner.FullPlan` (the paper's phi, SI);
+    ``parameters``: the arm as given (its com_offset and joint2_angle);
+    ``execute``: whether the plan is to be executed (false with
+    ``outside_domain='reject'``, which executes the paper's relay only);
+    ``given``: as GoalPlan's. ``plan`` is the FullPlan's kind, 'full_model'
+    (to a target at rest) or 'full_stop' (to rest anywhere); the paper's
+    verdict does not apply (``verdict`` None), nor gamma.
+    """
+
+    full: FullPlan
+    parameters: Arm
+    execute: bool = True
+    given: Given | None = None
+
+    #: No verdict of the paper's relay (it is the balanced model's).
+    verdict = None
+    #: No plan of the balanced model.
+    velocity_limited = None
+    moving_start = None
+
+    @property
+    def plan(self) -> str:
+        """Return the kind of plan: 'full_model' or 'full_stop'."""
+        return self.full.kind
+
+    @property
+    def chosen(self) -> FullPlan:
+        """Return the plan (full_planner.FullPlan)."""
+        return self.full
+
+    @property
+    def motion(self) -> FullMotion:
+        """Return the :class:`full_planner.FullMotion` (the paper's phi)."""
+        return self.full.motion
+
+    @property
+    def executed(self) -> FullMotion | None:
+        """Return the motion to execute, or None."""
+        return self.motion if self.execute else None
+
+    @property
+    def final_position(self) -> Pair:
+        """Return where the arm comes to rest (rad, phi): the target, or where a stop ends."""
+        return self.full.target
+
+    def record(self, convention: str | None = None, **fields: Any) -> VerdictRecord:
+        """
+        Return the :class:`records.VerdictRecord` of the plan (plan 'full_model' or 'full_stop').
+
+        In ``convention``, by default the arm's ``joint2_angle`` (as
+        GoalPlan's). ``time_optimal_T`` and ``planned_T`` are the full model's
+        minimum time; ``switching_times`` and ``torques`` the plan's, per
+        drive (a torque that holds a velocity at its limit is null). The
+        fields of the paper's relay, and ``T``, ``T_unconstrained`` and
+        ``min_time_attainable`` (the full model's minimum time under the
+        torque limits alone is not computed), are null.
+        """
+        convention, fields = _given_fields(self, convention, fields)
+        full = self.full
+        if full.kind == 'full_stop':
+            fields.pop('target', None)              # where it stops is computed
+        motion = full.motion
+        values: dict[str, Any] = {
+            'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(full.start, convention)),
+            'start_velocity': list(from_paper(full.start_velocity, convention)),
+            'target': list(from_paper(full.target, convention)),
+            'switching_times': {k: list(v) for k, v in full.switching_times.items()},
+            'torques': {k: list(v) for k, v in full.torque_values.items()},
+            'time_optimal_T': full.T, 'plan': full.kind, 'planned_T': motion.T,
+            'switching_count': full.switching_count, 'segments': motion.segments()}
+        values.update(fields)
+        return VerdictRecord(**values)
+
+
+#: What plan_goal answers: the balanced model's GoalPlan, or the full model's.
+Answer = GoalPlan | FullAnswer
+
+#: What plan_stop_answer answers.
+Stop = StopAnswer | FullAnswer
+
+
+@functools.lru_cache(maxsize=16)
+def _balanced(parameters: Arm) -> Arm:
+    """Return the arm the full-model planner takes: the paper's angles, link 2 balanced."""
+    return replace(parameters, joint2_angle='absolute', com_offset=0.0)
+
+
+def _given_fields(answer: GoalPlan | StopAnswer | FullAnswer, convention: str | None,
                   fields: dict[str, Any]) -> tuple[str, dict[str, Any]]:
     """Return the record's convention and fields: the given values in the arm's own."""
     own = answer.parameters.joint2_angle
@@ -270,36 +372,82 @@ def _to_paper(parameters: Arm, start: Values, target: Values,
     return given, tuple(to_paper(values, convention) for values in given)
 
 
-def plan_stop_answer(parameters: Arm, start: Values, start_velocity: Values) -> StopAnswer:
+def plan_stop_answer(parameters: Arm, start: Values, start_velocity: Values) -> Stop:
     """
     Plan the minimum-time stop from ``start`` (rad) moving at ``start_velocity`` (rad/s).
 
-    Both in the arm's ``joint2_angle`` (params.Arm).
+    Both in the arm's ``joint2_angle`` (params.Arm). With the arm's
+    ``com_offset`` not zero the full model's stop (:func:`full_planner.stop_full`,
+    a :class:`FullAnswer`; full_planner.FullModelError, a TargetError, when
+    it finds none).
     """
     given = None
     if parameters.joint2_angle != 'absolute':       # joint angles -> the paper's phi
         given, (start, _, start_velocity) = _to_paper(parameters, start, (0.0, 0.0),
                                                       start_velocity)
+    if parameters.com_offset != 0.0:
+        from twolink_reach_ros.core.full_planner import stop_full
+        start_ = check_configuration('start', start)
+        velocity = check_configuration('start_velocity', start_velocity, 'rad/s', math.inf)
+        full = stop_full(_balanced(parameters), parameters.com_offset, start_, velocity)
+        return FullAnswer(full, parameters, True, given)
     return StopAnswer(plan_stop(parameters, start, start_velocity), given)
 
 
 def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
               outside_domain: str = 'velocity_limited',
-              start_velocity: Values = (0.0, 0.0)) -> GoalPlan:
+              start_velocity: Values = (0.0, 0.0)) -> Answer:
     """
-    Plan one goal (rad) to the target at rest; return a GoalPlan.
+    Plan one goal (rad) to the target at rest; return a GoalPlan (FullAnswer).
 
     ``start``, ``target`` and ``start_velocity`` (rad/s) are in the arm's
     ``joint2_angle`` (params.Arm: the paper's absolute phi unless
     it says 'relative', as a file read by params.load_parameters may).
-    ``start_velocity`` is checked against the limits
+    With the arm's ``com_offset`` zero (the paper's model) the answer is
+    :func:`plan_balanced`'s. Otherwise it is the full model's
+    (:func:`full_planner.plan_full`, a :class:`FullAnswer`, from rest and
+    from a moving start alike, executed unless ``outside_domain`` is
+    'reject', as from a moving start): gamma, a regime of the paper's relay,
+    has no meaning there and must be 0 (TargetError otherwise); a plan the
+    full-model planner does not find is refused with
+    full_planner.FullModelError, a TargetError.
+    """
+    if parameters.com_offset == 0.0:
+        return plan_balanced(parameters, start, target, gamma, outside_domain, start_velocity)
+    _check_mode(outside_domain)
+    given, (start_, target_, velocity) = _to_paper(parameters, start, target, start_velocity)
+    if gamma != 0:
+        raise TargetError(f'gamma must be 0 with com_offset {parameters.com_offset!r} m: it '
+                          "picks a regime of the paper's relay, and the full model's plan "
+                          f'is the fastest of all, got gamma {gamma!r}')
+    from twolink_reach_ros.core.full_planner import plan_full
+    full = plan_full(_balanced(parameters), parameters.com_offset, target_, start_, velocity)
+    return FullAnswer(full, parameters, outside_domain == 'velocity_limited',
+                      given if parameters.joint2_angle != 'absolute' else None)
+
+
+def _check_mode(outside_domain: str) -> None:
+    """Raise ValueError for an outside_domain that is not one of OUTSIDE_DOMAIN_MODES."""
+    if outside_domain not in OUTSIDE_DOMAIN_MODES:
+        raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
+                         f'got {outside_domain!r}')
+
+
+def plan_balanced(parameters: Arm, start: Values, target: Values, gamma: int = 0,
+                  outside_domain: str = 'velocity_limited',
+                  start_velocity: Values = (0.0, 0.0)) -> GoalPlan:
+    """
+    Plan one goal (rad) to the target at rest with the paper's model; return a GoalPlan.
+
+    Link 2 balanced, (2.1), whatever the arm's ``com_offset`` (the full-model
+    planner starts from these plans). ``start``, ``target`` and
+    ``start_velocity`` (rad/s) are in the arm's ``joint2_angle``, as
+    :func:`plan_goal`'s. ``start_velocity`` is checked against the limits
     (2.5) (:func:`moving_start.check_start_velocity`). At rest (exactly zero)
     the answer is the paper's verdict with its relay or the velocity-limited
     plan, as always; from a moving start it is :mod:`moving_start`'s plan.
     """
-    if outside_domain not in OUTSIDE_DOMAIN_MODES:
-        raise ValueError(f'outside_domain must be one of {OUTSIDE_DOMAIN_MODES}, '
-                         f'got {outside_domain!r}')
+    _check_mode(outside_domain)
     given = None
     if parameters.joint2_angle != 'absolute':       # joint angles -> the paper's phi
         given, (start, target, start_velocity) = _to_paper(parameters, start, target,

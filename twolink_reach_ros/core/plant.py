@@ -47,6 +47,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 import dataclasses
+import functools
 import math
 from typing import Any
 
@@ -112,6 +113,29 @@ def nominal_inverse_dynamics(parameters: Arm, accelerations: npt.ArrayLike
     if a.ndim == 1:
         return float(m1), float(m2)
     return np.stack([m1, m2], axis=-1)
+
+
+def model_inverse_dynamics(parameters: Arm, position: Values, velocity: Values,
+                           acceleration: Values) -> tuple[float, float]:
+    """
+    Return the torques (M1, M2) [N m] that the planner's model needs at a state.
+
+    The model of ``parameters``: (2.1) (:func:`nominal_inverse_dynamics`, which
+    needs the accelerations alone) when its com_offset is 0, else its full
+    model (:class:`PlantModel` with that com_offset). Absolute angles
+    phi [rad], phi' [rad/s], phi'' [rad/s^2].
+    """
+    if parameters.com_offset == 0.0:
+        m1, m2 = nominal_inverse_dynamics(parameters, acceleration)
+        return float(m1), float(m2)
+    torques = _full_model(parameters).inverse_dynamics(position, velocity, acceleration)
+    return float(torques[0]), float(torques[1])
+
+
+@functools.lru_cache(maxsize=8)
+def _full_model(parameters: Arm) -> PlantModel:
+    """Return the full model of an arm, link 2's centre of mass at its com_offset."""
+    return PlantModel(parameters, com_offset=parameters.com_offset)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -116,10 +116,12 @@ class VerdictRecord(Record):
                            '(3.3)/(3.6) for a rest start')
     switching_times: dict[str, list[float]] | None = _doc(
         '{"M1": [...], "M2": [...]}: switching instants of the '
-        "paper's relay [s from the start] (rest starts only)")
-    torques: dict[str, list[float]] | None = _doc(
+        "paper's relay [s from the start] (rest starts only); of plan full_model or "
+        "full_stop, that plan's")
+    torques: dict[str, list[float | None]] | None = _doc(
         '{"M1": [...], "M2": [...]}: the torques of the relay between its switchings [N m] '
-        '(rest starts only)')
+        "(rest starts only); of plan full_model or full_stop, that plan's, null where a "
+        'torque holds a velocity at its limit')
     peak_velocity: list[float] | None = _doc("[w1, w2]: peak |link velocity| of the paper's relay "
                                              '[rad/s] (rest starts only)')
     violated: list[str] | None = _doc('names of the velocity limits the relay breaks (rest '
@@ -130,12 +132,16 @@ class VerdictRecord(Record):
                                         'limits [s]')
     min_time_attainable: bool | None = _doc('true when T_v = T_unconstrained')
     plan: str | None = _doc('the plan of `segments`: "relay" (in R(M*)), "velocity_limited" '
-                            '(from rest, outside R(M*)), "moving_start" or "stop"')
+                            '(from rest, outside R(M*)), "moving_start" or "stop"; with a '
+                            'com_offset (link 2 not balanced) the full model\'s, "full_model" '
+                            '(the fields of the paper\'s relay, T, T_unconstrained and '
+                            'min_time_attainable null) or "full_stop"')
     planned_T: float | None = _doc('duration of that plan [s] (T_v, or more with a torque margin)')
     switching_count: int | None = _doc('torque changes of that plan, both drives counted')
-    segments: list[list[float]] | None = _doc("[[t_start, M1, M2], ...]: the plan's "
-                                              'piecewise-constant torques [s from the start of '
-                                              'the motion, N m]')
+    segments: list[list[float | None]] | None = _doc(
+        "[[t_start, M1, M2], ...]: the plan's piecewise-constant torques [s from the start of "
+        'the motion, N m]; of the full model its arcs, a torque that holds a velocity at its '
+        'limit null')
     trajectory: bool = _doc('true when a trajectory is published for this goal', False)
     preempts: str | None = _doc('the goal id whose motion this goal preempts, or null')
     start_stamp_ns: int | None = _doc("when the motion starts, in the arm's clock [ns]; null "

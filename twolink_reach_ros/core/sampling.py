@@ -39,6 +39,7 @@ the jumps of the acceleration (rad/s^2, from and to rest included).
 """
 
 import functools
+import math
 from typing import Any, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
@@ -46,7 +47,7 @@ import numpy.typing as npt
 
 from twolink_reach_ros.core import tolerances
 from twolink_reach_ros.core.conventions import array_from_paper
-from twolink_reach_ros.core.motion import FloatArray, Motion
+from twolink_reach_ros.core.motion import FloatArray, Motion, PlannedMotion
 from twolink_reach_ros.core.units import NS
 
 if TYPE_CHECKING:                       # the message type, for the annotations only
@@ -54,6 +55,9 @@ if TYPE_CHECKING:                       # the message type, for the annotations 
 
 #: Samples closer than this to a switching instant are dropped (s).
 MIN_POINT_SPACING = tolerances.MIN_POINT_SPACING
+
+#: How far into an arc of a full model's motion the acceleration at its start is taken (s).
+ARC_START_OFFSET = 1e-11
 
 #: The message's resolution (ns).
 RESOLUTION_NS = round(tolerances.TRAJECTORY_RESOLUTION * NS)
@@ -93,7 +97,7 @@ def duration_problem(T: float) -> str:
             'years')
 
 
-def trajectory_points(motion: Motion, sample_period: float = 0.01,
+def trajectory_points(motion: PlannedMotion, sample_period: float = 0.01,
                       convention: str = 'absolute') -> TrajectoryPoints:
     """
     Return the points of ``motion`` (see the module docstring) as TrajectoryPoints.
@@ -106,9 +110,16 @@ def trajectory_points(motion: Motion, sample_period: float = 0.01,
     joint torques M1, M2. Raises ValueError for a negative or NaN
     ``sample_period`` and for a motion longer than time_from_start holds
     (:func:`duration_problem`).
+
+    A full model's motion (not a :class:`motion.Motion`: link 2 not
+    balanced) is not one quadratic between two points: it is sampled at
+    least every :func:`full_sample_period` (``sample_period`` when shorter),
+    each point its state from the integration, the accelerations and efforts
+    those at the point (of the arc that starts there).
     """
     if not sample_period >= 0.0:
         raise ValueError(f'sample_period must be >= 0, got {sample_period!r}')
+    sample_period = point_spacing(motion, sample_period)
     bounds = np.asarray(motion.times, dtype=float)
     n = len(bounds) - 1                                 # segments
     T = float(bounds[-1])
@@ -153,16 +164,21 @@ def trajectory_points(motion: Motion, sample_period: float = 0.01,
     keep = np.ones(stamp.size, dtype=bool)
     keep[1:] = stamp[1:] > stamp[:-1]
     stamp, index, rate, dt = stamp[keep], index[keep], rate[keep], dt[keep][:, None]
-    accelerations = np.zeros((n + 1, 2))
-    efforts = np.zeros((n + 1, 2))
-    if n:
-        accelerations[:n] = motion.accelerations
-        efforts[:n] = motion.torques
-    p0 = np.asarray(motion.positions, dtype=float)[index]
-    v0 = np.asarray(motion.velocities, dtype=float)[index]
-    a0 = accelerations[index]                   # of the segment the state is taken in
-    positions = p0 + v0 * dt + 0.5 * a0 * dt * dt
-    velocities = v0 + a0 * dt
+    if isinstance(motion, Motion):
+        accelerations = np.zeros((n + 1, 2))
+        efforts = np.zeros((n + 1, 2))
+        if n:
+            accelerations[:n] = motion.accelerations
+            efforts[:n] = motion.torques
+        p0 = np.asarray(motion.positions, dtype=float)[index]
+        v0 = np.asarray(motion.velocities, dtype=float)[index]
+        a0 = accelerations[index]                   # of the segment the state is taken in
+        positions = p0 + v0 * dt + 0.5 * a0 * dt * dt
+        velocities = v0 + a0 * dt
+        point_accelerations, point_efforts = accelerations[rate], efforts[rate]
+    else:
+        positions, velocities, point_accelerations, point_efforts = _full_states(
+            motion, bounds, index, rate, dt[:, 0])
     # the last point is the end at rest: every plan ends at rest, and JTC wants its
     # velocities exactly zero (a stop's integrated end holds rounding)
     velocities[-1] = 0.0
@@ -171,12 +187,62 @@ def trajectory_points(motion: Motion, sample_period: float = 0.01,
     points.times = stamp / NS
     points.positions = array_from_paper(positions, convention)
     points.velocities = array_from_paper(velocities, convention)
-    points.accelerations = array_from_paper(accelerations[rate], convention)
-    points.efforts = efforts[rate]
+    points.accelerations = array_from_paper(point_accelerations, convention)
+    points.efforts = point_efforts
     return points
 
 
-def joint_trajectory(motion: Motion, joint_names: Sequence[str], sample_period: float = 0.0,
+def point_spacing(motion: PlannedMotion, sample_period: float) -> float:
+    """
+    Return the spacing (s) of the samples between the boundaries of ``motion``: 0 for none.
+
+    ``sample_period`` for a :class:`motion.Motion`; for a full model's motion
+    the shorter of it (when not 0) and :func:`full_sample_period`.
+    """
+    if isinstance(motion, Motion):
+        return sample_period
+    return min(sample_period or math.inf, full_sample_period(motion))
+
+
+def full_sample_period(motion: PlannedMotion) -> float:
+    """
+    Return the longest spacing (s) of the points of a full model's motion.
+
+    tolerances.FULL_SAMPLE_FRACTION of the arm's time scale sqrt(m2 L^2 / M2^0)
+    (2.6), the time in which its dynamics change: JTC's quintic spline through
+    points this far apart follows the motion within
+    tolerances.FULL_INTERPOLATION (docs/nodes-and-messages.md).
+    """
+    return tolerances.FULL_SAMPLE_FRACTION * getattr(motion, 'time_scale', 1.0)
+
+
+def _full_states(motion: PlannedMotion, bounds: FloatArray, index: npt.NDArray[np.intp],
+                 rate: npt.NDArray[np.intp], dt: FloatArray
+                 ) -> Tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """
+    Return the points' positions, velocities, accelerations and efforts of a full motion.
+
+    The state at the instant of each point (boundary ``index`` plus ``dt``), the
+    acceleration and effort of segment ``rate`` there (at its start for a
+    boundary's point; none after the end).
+    """
+    n = len(bounds) - 1
+    instants = bounds[index] + dt
+    positions, velocities, _ = motion.sample(instants)
+    # (a boundary converted to seconds and back may round into the arc before it: the
+    # acceleration of the arc that starts there is taken a hair after its start)
+    first = bounds[np.minimum(rate, n)]
+    inside = np.minimum(ARC_START_OFFSET, 0.5 * (bounds[np.minimum(rate + 1, n)] - first))
+    at = np.maximum(instants, first + inside)
+    _, _, accelerations = motion.sample(at)
+    efforts = motion.efforts(at)
+    ended = rate >= n
+    accelerations[ended] = 0.0
+    efforts[ended] = 0.0
+    return positions, velocities, accelerations, efforts
+
+
+def joint_trajectory(motion: PlannedMotion, joint_names: Sequence[str], sample_period: float = 0.0,
                      convention: str = 'absolute', goal_id: str = '', stamp_ns: int = 0,
                      effort: bool = False) -> 'JointTrajectory':
     """

@@ -112,3 +112,11 @@ FULL_RELAY_STEPS = 4
 #: polish its solution at FULL_INTEGRATION afterwards.
 FULL_SEARCH_INTEGRATION = 1e-10
 FULL_POLISH = 40
+
+#: The longest spacing of a full model's trajectory points, as a fraction of the arm's
+#: time scale sqrt(m2 L^2 / M2^0) (2.6) (sampling.full_sample_period): 32 ms on the
+#: paper's arm. JTC's quintic spline through them follows the motion within
+#: FULL_INTERPOLATION (rad; measured: 2e-9, the points' nanosecond stamps, up to twice
+#: this spacing; test_full_api.py).
+FULL_SAMPLE_FRACTION = 0.01
+FULL_INTERPOLATION = 1e-8
