@@ -31,7 +31,7 @@ from twolink_reach_ros.core.full_trajectory import Trajectory
 from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
 from twolink_reach_ros.core.params import Arm
 # (the paper's model's plans, which the candidates start from, whatever the arm's com_offset)
-from twolink_reach_ros.core.planner import plan_balanced as plan_goal
+from twolink_reach_ros.core.balanced_planner import plan_balanced as plan_goal
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
 Pair = Tuple[float, float]

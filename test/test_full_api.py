@@ -1,0 +1,153 @@
+"""
+com_offset, a parameter of the arm: every plan of such an arm is the full model's (no ROS).
+
+The public side (tr.plan, tr.stop, planner.plan_goal, the CLI, the trajectory
+message and the simulator's core) against the full-model planner itself
+(full_planner.plan_full, in the paper's angles) and the plant's equations.
+Full-model plans take tens of milliseconds each: a few of them here.
+"""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+from parameter_sets import CASE_A, HEAVY
+import pytest
+import twolink_reach_ros as tr
+from twolink_reach_ros.control.node_parameters import SERVER, SIMULATOR
+from twolink_reach_ros.control.sim_core import quintic_positions, ReceivedTrajectory, SimulatorCore
+from twolink_reach_ros.core import tolerances
+from twolink_reach_ros.core.conventions import from_paper, to_paper
+from twolink_reach_ros.core.dynamics import ArmState
+from twolink_reach_ros.core.full_planner import plan_full, stop_full
+from twolink_reach_ros.core.params import load_parameters, ParameterError
+from twolink_reach_ros.core.planner import plan_goal
+from twolink_reach_ros.core.relay import TargetError
+from twolink_reach_ros.core.sampling import full_sample_period, trajectory_points
+import yaml
+
+#: A fast arm (its motions take under a second), link 2's centre of mass 0.1 m out.
+D = 0.1
+ARM = HEAVY.replace(com_offset=D)
+BOUND = math.sqrt(HEAVY.inertia2 / HEAVY.link2_mass)
+NAMES = ('joint1', 'joint2')
+
+
+def write_params(path, arm, joint2_angle='relative'):
+    values = dict(arm.as_dict(), joint2_angle=joint2_angle)
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    return path
+
+
+def test_com_offset_is_a_parameter_of_the_arm(tmp_path):
+    assert HEAVY.com_offset == 0.0 and ARM.com_offset == D
+    assert ARM != HEAVY and ARM.as_dict() == dict(HEAVY.as_dict(), com_offset=D)
+    assert load_parameters(write_params(tmp_path / 'p.yaml', ARM)) == ARM.replace(
+        joint2_angle='relative')
+    assert tr.Arm.from_file(tmp_path / 'p.yaml').com_offset == D
+    # every shipped parameter file says it, balanced
+    assert load_parameters('config/params.yaml').com_offset == 0.0
+    for bad in (BOUND, -1.001 * BOUND, math.nan, math.inf, True, 'x'):
+        with pytest.raises(ParameterError, match='com_offset'):
+            HEAVY.replace(com_offset=bad)
+        with pytest.raises(ParameterError, match='com_offset'):
+            SERVER.validate(dict(HEAVY.as_dict(), com_offset=bad))
+    assert SERVER.validate(dict(HEAVY.as_dict(), com_offset=D)).arm.com_offset == D
+
+
+def test_a_plan_of_such_an_arm_is_the_full_models_in_the_arms_joint_angles():
+    arm = ARM.replace(joint2_angle='relative')
+    target_q = (0.6, -0.9)
+    plan = tr.plan(arm, target_q)
+    phi = to_paper(target_q, 'relative')
+    full = plan_full(HEAVY, D, phi)                   # the planner itself, the paper's phi
+    assert plan.kind == 'full_model' and plan.T is None and plan.reachable is None
+    assert plan.time_optimal_T == plan.planned_T == full.T
+    assert plan.target == target_q and json.loads(plan.to_json())['plan'] == 'full_model'
+    for t in np.linspace(-0.1, 1.1 * full.T, 23):
+        ours, theirs = plan.state(t), full.state(t)
+        for a, b in zip(ours, theirs):
+            assert a == from_paper(b, 'relative')
+        assert plan.torques(t) == full.torques(t)
+    assert plan.switching_times == full.switching_times
+    assert plan.record.switching_times == {k: list(v) for k, v in full.switching_times.items()}
+    assert max(abs(a - b) for a, b in zip(plan.motion.end, target_q)) <= 1e-9
+    # from a moving start, and the stop
+    moving = tr.plan(arm, target_q, start=(0.1, 0.2), start_velocity=(1.0, -1.5))
+    assert moving.kind == 'full_model' and moving.motion.start_velocity == pytest.approx(
+        (1.0, -1.5), abs=1e-12)
+    stop = tr.stop(arm, (0.1, 0.2), (1.0, -1.5))
+    ref = stop_full(HEAVY, D, to_paper((0.1, 0.2), 'relative'),
+                    to_paper((1.0, -1.5), 'relative'))
+    assert stop.kind == 'full_stop' and stop.planned_T == ref.T
+    assert stop.target == from_paper(ref.target, 'relative') == stop.motion.end
+    assert stop.state(stop.planned_T)[1] == (0.0, 0.0)
+
+
+def test_what_the_full_model_cannot_take_is_refused_with_the_reason():
+    with pytest.raises(TargetError, match='gamma must be 0'):
+        tr.plan(ARM, (0.5, 0.5), gamma=1)
+    with pytest.raises(TargetError, match='beyond the limit'):
+        tr.plan(ARM, (0.5, 0.5), start_velocity=(2.0 * ARM.max_velocity1, 0.0))
+    with pytest.raises(TargetError, match='finite'):
+        tr.stop(ARM, (math.nan, 0.0), (0.1, 0.1))
+    # outside_domain reject executes the paper's relay only: nothing of the full model
+    assert plan_goal(ARM, (0.0, 0.0), (0.5, 0.5), outside_domain='reject').executed is None
+
+
+def plans():
+    """Plans of both signs of d, from rest and moving, one with a velocity held (code 2)."""
+    case = CASE_A.replace(com_offset=0.3 * math.sqrt(CASE_A.inertia2 / CASE_A.link2_mass))
+    return [plan_goal(ARM, (0.0, 0.0), (0.6, -0.9)).motion,
+            plan_goal(ARM.replace(com_offset=-2 * D), (0.1, 0.2), (-0.7, 1.1),
+                      start_velocity=(1.0, -1.5)).motion,
+            plan_goal(case, (0.0, 0.0), (-1.2, 1.5)).motion]
+
+
+def test_jtc_follows_the_trajectory_of_a_full_model_plan_within_the_stated_bound():
+    motions = plans()
+    assert any(2 in codes or -2 in codes for codes in motions[2].codes)     # a held velocity
+    for motion in motions:
+        points = trajectory_points(motion, 0.0)
+        assert np.max(np.diff(points.times)) <= full_sample_period(motion) + 1e-9  # (ns stamps)
+        t = np.linspace(0.0, points.times[-1], 1601)
+        spline = quintic_positions(points.times, points.positions, points.velocities,
+                                   points.accelerations, t)
+        exact, _, _ = motion.sample(t)
+        assert np.max(np.abs(spline - exact)) <= tolerances.FULL_INTERPOLATION
+
+
+def test_the_simulator_with_the_plants_com_offset_ends_a_full_goal_at_its_target():
+    """Feed-forward (no efforts: the model's inverse dynamics), no feedback: within 1e-4 rad."""
+    for motion, d in zip(plans()[:2], (D, -2 * D)):
+        points = trajectory_points(motion, 0.0)
+        rows = [(points.positions[i].tolist(), points.velocities[i].tolist(),
+                 points.accelerations[i].tolist(), [], int(points.time_ns[i]))
+                for i in range(len(points))]
+        trajectory = ReceivedTrajectory.from_message('g', 0, NAMES, rows, NAMES, 'absolute')
+        arm = HEAVY.replace(com_offset=d)
+        core = SimulatorCore(SIMULATOR.validate(dict(arm.as_dict(), joint2_angle='absolute',
+                                                     plant_com_offset=d)))
+        core.state = ArmState(motion.start, motion.start_velocity)
+        statuses = core.receive(trajectory)
+        while core.moving:
+            statuses += core.advance(core.time_ns + 10_000_000)
+        assert statuses[-1].state == 'done'
+        assert max(abs(a - b) for a, b in zip(core.state.position, motion.end)) <= 1e-4
+        assert max(statuses[-1].final_velocity_error) <= 1e-4
+
+
+def test_plan_batch_plans_each_row_with_the_full_model(tmp_path):
+    params = write_params(tmp_path / 'p.yaml', ARM)
+    table = tmp_path / 'rows.csv'
+    table.write_text('start1,start2,target1,target2\n0,0,0.6,-0.9\n0,0,nan,1\n')
+    out = subprocess.run([sys.executable, '-m', 'twolink_reach_ros', 'plan', '--params',
+                          str(params), '--batch', str(table)], capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    first, bad = (json.loads(line) for line in out)
+    assert first['plan'] == 'full_model' and first['target'] == [0.6, -0.9]
+    assert first['time_optimal_T'] == tr.plan(ARM.replace(joint2_angle='relative'),
+                                              (0.6, -0.9)).time_optimal_T
+    assert not bad['accepted'] and 'target1' in bad['error']
