@@ -86,6 +86,12 @@ def test_a_plan_of_such_an_arm_is_the_full_models_in_the_arms_joint_angles():
     assert stop.state(stop.planned_T)[1] == (0.0, 0.0)
 
 
+def test_a_goal_where_the_arm_rests_and_a_stop_at_rest_need_no_motion():
+    for plan in (tr.plan(ARM, (0.2, 0.3), start=(0.2, 0.3)), tr.stop(ARM, (0.2, 0.3), (0, 0))):
+        assert plan.kind in ('full_model', 'full_stop') and plan.planned_T == 0.0
+        assert plan.target == (0.2, 0.3) and plan.state(0.0) == ((0.2, 0.3), (0, 0), (0, 0))
+
+
 def test_what_the_full_model_cannot_take_is_refused_with_the_reason():
     with pytest.raises(TargetError, match='gamma must be 0'):
         tr.plan(ARM, (0.5, 0.5), gamma=1)

@@ -27,13 +27,45 @@ from twolink_reach_ros.core.balanced_planner import (check_mode, Given, given_fi
                                                     plan_stop_balanced, StopAnswer)
 from twolink_reach_ros.core.conventions import from_paper, Values
 from twolink_reach_ros.core.full_planner import FullMotion, FullPlan, plan_full, stop_full
-from twolink_reach_ros.core.motion import Pair
+from twolink_reach_ros.core.motion import at_rest, Motion, Pair
 from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 
 __all__ = ['Answer', 'FullAnswer', 'GoalPlan', 'OUTSIDE_DOMAIN_MODES', 'plan_balanced',
            'plan_goal', 'plan_stop_answer', 'Stop', 'StopAnswer']
+
+
+@dataclass(frozen=True)
+class FullRest:
+    """
+    A problem of the full model that needs no motion: at rest at its target (T = 0).
+
+    The members of :class:`full_planner.FullPlan` that an answer reads; its
+    motion the arm at rest (:func:`motion.at_rest`).
+    """
+
+    kind: str
+    start: Pair
+    start_velocity: Pair = (0.0, 0.0)
+    T: float = 0.0
+    switching_count: int = 0
+
+    @property
+    def target(self) -> Pair:
+        return self.start
+
+    @property
+    def motion(self) -> Motion:
+        return at_rest(self.start)
+
+    @property
+    def switching_times(self) -> dict[str, tuple[float, ...]]:
+        return {'M1': (), 'M2': ()}
+
+    @property
+    def torque_values(self) -> dict[str, tuple[float, ...]]:
+        return {'M1': (0.0,), 'M2': (0.0,)}
 
 
 @dataclass(frozen=True)
@@ -50,7 +82,7 @@ class FullAnswer:
     verdict does not apply (``verdict`` None), nor gamma.
     """
 
-    full: FullPlan
+    full: FullPlan | FullRest
     parameters: Arm
     execute: bool = True
     given: Given | None = None
@@ -67,17 +99,17 @@ class FullAnswer:
         return self.full.kind
 
     @property
-    def chosen(self) -> FullPlan:
-        """Return the plan (full_planner.FullPlan)."""
+    def chosen(self) -> FullPlan | FullRest:
+        """Return the plan (full_planner.FullPlan; FullRest when no motion is needed)."""
         return self.full
 
     @property
-    def motion(self) -> FullMotion:
-        """Return the :class:`full_planner.FullMotion` (the paper's phi)."""
+    def motion(self) -> FullMotion | Motion:
+        """Return the :class:`full_planner.FullMotion` (the paper's phi; at rest a Motion)."""
         return self.full.motion
 
     @property
-    def executed(self) -> FullMotion | None:
+    def executed(self) -> FullMotion | Motion | None:
         """Return the motion to execute, or None."""
         return self.motion if self.execute else None
 
@@ -141,7 +173,11 @@ def plan_stop_answer(parameters: Arm, start: Values, start_velocity: Values) -> 
     if parameters.com_offset == 0.0:
         return plan_stop_balanced(parameters, start, start_velocity)
     given, (start_, _, velocity) = given_in_paper(parameters, start, (0.0, 0.0), start_velocity)
-    full = stop_full(_balanced(parameters), parameters.com_offset, start_, velocity)
+    full: FullPlan | FullRest
+    if velocity == (0.0, 0.0):
+        full = FullRest('full_stop', start_)
+    else:
+        full = stop_full(_balanced(parameters), parameters.com_offset, start_, velocity)
     return FullAnswer(full, parameters, True,
                       given if parameters.joint2_angle != 'absolute' else None)
 
@@ -173,6 +209,11 @@ def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
         raise TargetError(f'gamma must be 0 with com_offset {parameters.com_offset!r} m: it '
                           "picks a regime of the paper's relay, and the full model's plan "
                           f'is the fastest of all, got gamma {gamma!r}')
-    full = plan_full(_balanced(parameters), parameters.com_offset, target_, start_, velocity)
+    full: FullPlan | FullRest
+    if start_ == target_ and velocity == (0.0, 0.0):
+        full = FullRest('full_model', start_)
+    else:
+        full = plan_full(_balanced(parameters), parameters.com_offset, target_, start_,
+                         velocity)
     return FullAnswer(full, parameters, outside_domain == 'velocity_limited',
                       given if parameters.joint2_angle != 'absolute' else None)
