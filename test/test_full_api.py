@@ -55,6 +55,9 @@ def test_com_offset_is_a_parameter_of_the_arm(tmp_path):
         with pytest.raises(ParameterError, match='com_offset'):
             SERVER.validate(dict(HEAVY.as_dict(), com_offset=bad))
     assert SERVER.validate(dict(HEAVY.as_dict(), com_offset=D)).arm.com_offset == D
+    # the arm's URDF puts link 2's centre of mass there
+    from twolink_reach_ros.viz.urdf import urdf_text
+    assert f'com_offset d = {D!r} m' in urdf_text(ARM)
 
 
 def test_a_plan_of_such_an_arm_is_the_full_models_in_the_arms_joint_angles():

@@ -9,7 +9,7 @@ a node of the package costs nothing of it::
     plan = tr.plan(arm, (0.8, 0.2))
     print(plan.kind, plan.time_optimal_T, plan.motion.state(1.0))
 
-- :class:`Arm`: the eight parameters of the arm and how joint 2 is measured
+- :class:`Arm`: the eight parameters of the arm, its com_offset and how joint 2 is measured
   (``Arm.from_file(path)``, ``Arm(link_length=..., ...)``);
 - :func:`plan`: the minimum-time motion to a target, from rest or moving;
 - :func:`stop`: the minimum-time stop;

@@ -41,8 +41,7 @@ from twolink_reach_ros.core.conventions import array_from_paper, from_paper
 from twolink_reach_ros.core.full_planner import FullMotion
 from twolink_reach_ros.core.motion import FloatArray, Motion, PlannedMotion
 from twolink_reach_ros.core.params import Arm
-from twolink_reach_ros.core.planner import (Answer, GoalPlan, plan_goal, plan_stop_answer, Stop,
-                                            StopAnswer)
+from twolink_reach_ros.core.planner import Answer, plan_goal, plan_stop_answer, Stop
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.sampling import joint_trajectory
 
@@ -218,15 +217,18 @@ class FullMotionInJointAngles:
 
     @property
     def start(self) -> Pair:
-        return self.positions[0]
+        """The position at 0 (rad), in the convention."""
+        return from_paper(self.motion.start, self.convention)
 
     @property
     def start_velocity(self) -> Pair:
-        return self.velocities[0]
+        """The velocity at 0 (rad/s), in the convention."""
+        return from_paper(self.motion.start_velocity, self.convention)
 
     @property
     def end(self) -> Pair:
-        return self.positions[-1]
+        """The position at T (rad), where the arm rests, in the convention."""
+        return from_paper(self.motion.end, self.convention)
 
     def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
         """Return (positions, velocities, accelerations) at ``t`` s (FullMotion.state)."""

@@ -321,7 +321,7 @@ def plan_balanced(parameters: Arm, start: Values, target: Values, gamma: int = 0
     given = None
     if parameters.joint2_angle != 'absolute':       # joint angles -> the paper's phi
         given, (start, target, start_velocity) = given_in_paper(parameters, start, target,
-                                                           start_velocity)
+                                                                start_velocity)
     if type(start_velocity) is not tuple or start_velocity != _AT_REST:
         velocity = check_start_velocity(parameters, start_velocity)
         if velocity[0] != 0.0 or velocity[1] != 0.0:

@@ -26,12 +26,12 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from twolink_reach_ros.core import params, tolerances
+# (the paper's model's plans, which the candidates start from, whatever the arm's com_offset)
+from twolink_reach_ros.core.balanced_planner import plan_balanced as plan_goal
 from twolink_reach_ros.core.full_structure import Planner
 from twolink_reach_ros.core.full_trajectory import Trajectory
 from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
 from twolink_reach_ros.core.params import Arm
-# (the paper's model's plans, which the candidates start from, whatever the arm's com_offset)
-from twolink_reach_ros.core.balanced_planner import plan_balanced as plan_goal
 from twolink_reach_ros.core.relay import check_configuration, TargetError
 
 Pair = Tuple[float, float]

@@ -22,9 +22,9 @@ import functools
 from typing import Any
 
 from twolink_reach_ros.core.balanced_planner import (check_mode, Given, given_fields,
-                                                    given_in_paper, GoalPlan,
-                                                    OUTSIDE_DOMAIN_MODES, plan_balanced,
-                                                    plan_stop_balanced, StopAnswer)
+                                                     given_in_paper, GoalPlan,
+                                                     OUTSIDE_DOMAIN_MODES, plan_balanced,
+                                                     plan_stop_balanced, StopAnswer)
 from twolink_reach_ros.core.conventions import from_paper, Values
 from twolink_reach_ros.core.full_planner import FullMotion, FullPlan, plan_full, stop_full
 from twolink_reach_ros.core.motion import at_rest, Motion, Pair

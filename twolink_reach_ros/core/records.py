@@ -133,8 +133,9 @@ class VerdictRecord(Record):
     min_time_attainable: bool | None = _doc('true when T_v = T_unconstrained')
     plan: str | None = _doc('the plan of `segments`: "relay" (in R(M*)), "velocity_limited" '
                             '(from rest, outside R(M*)), "moving_start" or "stop"; with a '
-                            'com_offset (link 2 not balanced) the full model\'s, "full_model" '
-                            '(the fields of the paper\'s relay, T, T_unconstrained and '
+                            "com_offset (link 2 not balanced) the full model's, "
+                            '"full_model" '
+                            "(the fields of the paper's relay, T, T_unconstrained and "
                             'min_time_attainable null) or "full_stop"')
     planned_T: float | None = _doc('duration of that plan [s] (T_v, or more with a torque margin)')
     switching_count: int | None = _doc('torque changes of that plan, both drives counted')

@@ -108,8 +108,9 @@ def urdf_text(parameters: Arm, plant: PlantModel | None = None,
     ``parameters`` (:class:`Arm`) gives the lengths and the limits:
     effort = the torque limits (2.4), velocity = the velocity limits (2.5).
     ``plant`` (a :class:`PlantModel` of the same ``parameters``; default the
-    exact one) gives the masses, inertias, the centre of mass of link 2 and
-    the joint damping (its viscous friction).
+    arm's model, link 2's centre of mass at its com_offset) gives the masses,
+    inertias, the centre of mass of link 2 and the joint damping (its viscous
+    friction).
 
     Choices, each written into the file as a comment too:
 
@@ -130,7 +131,7 @@ def urdf_text(parameters: Arm, plant: PlantModel | None = None,
     if not isinstance(parameters, Arm):
         raise TypeError(f'parameters must be Arm, got {type(parameters).__name__}')
     if plant is None:
-        plant = PlantModel(parameters)
+        plant = PlantModel(parameters, com_offset=parameters.com_offset)
     elif not isinstance(plant, PlantModel):
         raise TypeError(f'plant must be a PlantModel or None, got {type(plant).__name__}')
     elif plant.parameters.as_dict() != parameters.as_dict():      # the physical arm
