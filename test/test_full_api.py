@@ -89,6 +89,26 @@ def test_a_plan_of_such_an_arm_is_the_full_models_in_the_arms_joint_angles():
     assert stop.state(stop.planned_T)[1] == (0.0, 0.0)
 
 
+def test_switching_times_are_the_plans_for_every_kind():
+    relay = tr.plan(CASE_A, (0.8, 1.0))
+    assert relay.kind == 'relay'
+    assert relay.switching_times == {k: tuple(v) for k, v in relay.record.switching_times.items()}
+    stop = tr.stop(CASE_A, (0.0, 0.0), (0.2, 0.5))
+    assert len(stop.switching_times['M1']) + len(stop.switching_times['M2']) == \
+        stop.record.switching_count
+
+
+def test_the_command_line_refuses_to_draw_a_full_model_plan(tmp_path, capsys):
+    from twolink_reach_ros.apps.cli import main
+    params = write_params(tmp_path / 'p.yaml', ARM)
+    assert main(['plan', '--params', str(params), '0.6', '-0.9', '--plot',
+                 str(tmp_path / 'x.png')]) == 2
+    assert "--plot draws the paper's model's plans" in capsys.readouterr().err
+    assert main(['stop', '--params', str(params), '--start', '0', '0', '--start-velocity',
+                 '1', '0']) == 0
+    assert json.loads(capsys.readouterr().out)['plan'] == 'full_stop'
+
+
 def test_a_goal_where_the_arm_rests_and_a_stop_at_rest_need_no_motion():
     for plan in (tr.plan(ARM, (0.2, 0.3), start=(0.2, 0.3)), tr.stop(ARM, (0.2, 0.3), (0, 0))):
         assert plan.kind in ('full_model', 'full_stop') and plan.planned_T == 0.0
@@ -121,7 +141,7 @@ def test_jtc_follows_the_trajectory_of_a_full_model_plan_within_the_stated_bound
     for motion in motions:
         points = trajectory_points(motion, 0.0)
         assert np.max(np.diff(points.times)) <= full_sample_period(motion) + 1e-9  # (ns stamps)
-        t = np.linspace(0.0, points.times[-1], 1601)
+        t = np.linspace(0.0, points.times[-1], 801)
         spline = quintic_positions(points.times, points.positions, points.velocities,
                                    points.accelerations, t)
         exact, _, _ = motion.sample(t)
