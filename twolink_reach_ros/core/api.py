@@ -174,7 +174,10 @@ class Plan:
         arm's joint2_angle: publish it to a joint_trajectory_controller's
         ``joint_trajectory`` topic. ``goal_id`` is its header.frame_id,
         ``stamp_ns`` its header.stamp (0: the controller starts it on
-        receipt). Needs the message packages (trajectory_msgs), not rclpy.
+        receipt). A full model's motion (a com_offset) also has a point at
+        least every sampling.full_sample_period (the spline follows it within
+        tolerances.FULL_INTERPOLATION). Needs the message packages
+        (trajectory_msgs), not rclpy.
         Raises ValueError for a negative ``sample_period`` and for a motion
         longer than time_from_start holds (2^31 s).
         """

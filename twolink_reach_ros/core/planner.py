@@ -73,7 +73,8 @@ class FullAnswer:
     """
     The answer of the full model (an arm with ``com_offset`` != 0): a goal's or a stop's.
 
-    ``full``: the :class:`full_planner.FullPlan` (the paper's phi, SI);
+    ``full``: the :class:`full_planner.FullPlan` (the paper's phi, SI; a
+    :class:`FullRest` for a goal where the arm rests and a stop at rest);
     ``parameters``: the arm as given (its com_offset and joint2_angle);
     ``execute``: whether the plan is to be executed (false with
     ``outside_domain='reject'``, which executes the paper's relay only);
