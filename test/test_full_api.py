@@ -180,3 +180,18 @@ def test_plan_batch_plans_each_row_with_the_full_model(tmp_path):
     assert first['time_optimal_T'] == tr.plan(ARM.replace(joint2_angle='relative'),
                                               (0.6, -0.9)).time_optimal_T
     assert not bad['accepted'] and 'target1' in bad['error']
+
+
+def test_the_server_core_plans_a_goal_with_the_arms_com_offset():
+    from twolink_reach_ros.control.server_core import ServerCore
+    from twolink_reach_ros.control.server_state import PublishResult, PublishTrajectory
+    actions = {}
+    for mode in ('velocity_limited', 'reject'):
+        core = ServerCore(SERVER.validate(dict(ARM.as_dict(), joint2_angle='absolute',
+                                               outside_domain=mode)))
+        core.on_joint_state(NAMES, [0.0, 0.0], [0.0, 0.0], 1, 100.0)
+        actions[mode] = core.on_goal('g', NAMES, [0.6, -0.9], 100.0)
+    sent = [a for a in actions['velocity_limited'] if isinstance(a, PublishTrajectory)]
+    assert len(sent) == 1 and sent[0].motion.T == plan_full(HEAVY, D, (0.6, -0.9)).T
+    refused = [a.record for a in actions['reject'] if isinstance(a, PublishResult)]
+    assert refused[0].outcome == 'rejected' and 'full model' in refused[0].reason

@@ -108,6 +108,9 @@ def why_not(record: VerdictRecord) -> str:
     """Return why a planned goal gets no trajectory."""
     if record.error:
         return str(record.error)
+    if record.plan == 'full_model':
+        return ("a plan of the full model (com_offset) and outside_domain is reject, which "
+                "executes the paper's relay only: verdict only")
     return 'outside R(M*) and outside_domain is reject: verdict only'
 
 
