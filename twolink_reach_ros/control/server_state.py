@@ -109,7 +109,7 @@ def why_not(record: VerdictRecord) -> str:
     if record.error:
         return str(record.error)
     if record.plan == 'full_model':
-        return ("a plan of the full model (com_offset) and outside_domain is reject, which "
+        return ('a plan of the full model (com_offset) and outside_domain is reject, which '
                 "executes the paper's relay only: verdict only")
     return 'outside R(M*) and outside_domain is reject: verdict only'
 
