@@ -186,6 +186,35 @@ def test_domain_with_a_com_offset_draws_the_full_models_verdicts(tmp_path, capsy
     assert {0, 1} <= set(codes.ravel().tolist()) and differs > 0
 
 
+
+def test_domain_draws_r_d_beside_r_when_the_file_has_a_com_offset(tmp_path, capsys):
+    from matplotlib.figure import Figure
+    figures = []
+    save = Figure.savefig
+
+    def keep(figure, *args, **kwargs):
+        figures.append(figure)
+        return save(figure, *args, **kwargs)
+    text = CASE_A_FILE.read_text()
+    assert 'com_offset: 0.0' in text
+    params = tmp_path / 'offset.yaml'
+    params.write_text(text.replace('com_offset: 0.0', 'com_offset: 0.3'))
+    out = tmp_path / 'full.png'
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, 'savefig', keep)
+        code, _, stderr = call(capsys, 'domain', '--params', params, '--grid', 2, '--out', out)
+    assert code == 0, stderr
+    titles = [axes.get_title() for axes in figures[0].axes]
+    assert any('R_d' in title for title in titles)
+    # and --com-offset 0 draws R(M*) alone, whatever the file says
+    figures.clear()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, 'savefig', keep)
+        code, _, stderr = call(capsys, 'domain', '--params', params, '--com-offset', 0,
+                               '--out', out)
+    assert code == 0, stderr
+    assert not any('R_d' in axes.get_title() for axes in figures[0].axes)
+
 # -- errors: one line on stderr, exit code 2, nothing on stdout ----------------
 
 def garbage_file(tmp_path):
@@ -286,9 +315,9 @@ def test_errors_are_one_line_with_exit_code_2(tmp_path, capsys, case, message):
       '--ros-args', '-r', '__ns:=/x'), '--ros-args goes with send only'),
     (('send', '1', '1', '--timeout', '0'), '--timeout must be positive'),
     (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--grid', '9'),
-     '--grid goes with --com-offset'),
+     '--grid goes with a com_offset'),
     (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--start', '0', '1'),
-     '--start goes with --com-offset'),
+     '--start goes with a com_offset'),
     (('domain', '--params', CASE_A_FILE, '--out', 'x.png', '--com-offset', '0.1', '--grid',
       '1'), '--grid must be at least 2'),
 ])

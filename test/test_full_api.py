@@ -195,3 +195,29 @@ def test_the_server_core_plans_a_goal_with_the_arms_com_offset():
     assert len(sent) == 1 and sent[0].motion.T == plan_full(HEAVY, D, (0.6, -0.9)).T
     refused = [a.record for a in actions['reject'] if isinstance(a, PublishResult)]
     assert refused[0].outcome == 'rejected' and 'full model' in refused[0].reason
+
+
+def test_the_verdict_from_rest_says_whether_the_target_is_in_r_d():
+    from twolink_reach_ros.core.full_domain import relay_full
+    arm = CASE_A.replace(com_offset=0.3 * math.sqrt(CASE_A.inertia2 / CASE_A.link2_mass))
+    seen = set()
+    # targets inside R(M*) and beyond it (case (A)'s link 1 limit binds early)
+    for target in ((0.2, 0.3), (0.6, -0.4), (1.5, 2.5)):
+        record = tr.plan(arm, target).record
+        relay = relay_full(arm.replace(com_offset=0.0), arm.com_offset, target)
+        assert relay.exists
+        assert record.reachable == relay.in_domain
+        assert record.violated == [n for n, v in zip(('max_velocity1', 'max_velocity2'),
+                                                     relay.violated) if v]
+        # the relay's peaks are its own: within both limits exactly when in R_d(M*)
+        within = (record.peak_velocity[0] <= arm.max_velocity1 * (1 + 1e-9)
+                  and record.peak_velocity[1] <= arm.max_velocity2 * (1 + 1e-9))
+        assert within == record.reachable
+        if record.reachable:
+            # a relay within the limits is a feasible motion: the minimum is no slower
+            assert record.time_optimal_T <= relay.T * (1 + 1e-9)
+        seen.add(record.reachable)
+    assert seen == {True, False}
+    # from a moving start the relay of section 3 does not apply
+    moving = tr.plan(arm, (0.2, 0.3), start_velocity=(0.01, 0.0)).record
+    assert moving.reachable is None and moving.peak_velocity is None

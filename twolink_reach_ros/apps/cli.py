@@ -174,8 +174,9 @@ def _domain_arguments(domain: argparse.ArgumentParser) -> None:
     domain.add_argument('--out', required=True, metavar='FILE.png', help='output picture')
     domain.add_argument('--com-offset', type=float, metavar='D',
                         help="link 2's centre of mass off joint 2's axis along the link (m, "
-                             'either sign, |D| < sqrt(inertia2 / link2_mass)): draw R_d(M*), '
-                             "the full model's counterpart of R(M*), beside R(M*)")
+                             'either sign, |D| < sqrt(inertia2 / link2_mass); default the '
+                             "file's com_offset): if not 0, draw R_d(M*), the full model's "
+                             'counterpart of R(M*), beside R(M*)')
     domain.add_argument('--grid', type=int, metavar='N',
                         help='with --com-offset: targets per axis at which R_d(M*) is '
                              'evaluated (default 41)')
@@ -186,14 +187,18 @@ def _domain_arguments(domain: argparse.ArgumentParser) -> None:
 
 
 def _domain(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    if args.grid is not None and args.com_offset is None:
-        parser.error('--grid goes with --com-offset')
-    if args.start is not None and args.com_offset is None:
-        parser.error('--start goes with --com-offset: R(M*) is the same from every start')
     if args.grid is not None and args.grid < 2:
         parser.error('--grid must be at least 2')
     parameters = _load(args.params)
+    # the file's com_offset unless --com-offset gives one: R_d(M*) beside R(M*) when not 0
     com_offset = args.com_offset
+    if com_offset is None and parameters.com_offset != 0.0:
+        com_offset = parameters.com_offset
+    if args.grid is not None and com_offset is None:
+        parser.error('--grid goes with a com_offset (--com-offset, or in the file)')
+    if args.start is not None and com_offset is None:
+        parser.error('--start goes with a com_offset (--com-offset, or in the file): '
+                     'R(M*) is the same from every start')
     start = (0.0, 0.0)
     if com_offset is not None:
         from twolink_reach_ros.core.conventions import to_paper
@@ -208,7 +213,7 @@ def _domain(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             raise CommandError(str(error)) from None
     check_picture_path(args.out)
     from twolink_reach_ros.viz import pictures
-    if com_offset is None:
+    if com_offset is None or com_offset == 0.0:          # the balanced arm: R(M*) alone
         save_picture(lambda: pictures.draw_domain(parameters, args.out), args.out)
     else:
         grid = args.grid or pictures.FULL_DOMAIN_GRID

@@ -26,6 +26,8 @@ from twolink_reach_ros.core.balanced_planner import (check_mode, Given, given_fi
                                                      OUTSIDE_DOMAIN_MODES, plan_balanced,
                                                      plan_stop_balanced, StopAnswer)
 from twolink_reach_ros.core.conventions import from_paper, Values
+from twolink_reach_ros.core.domain import LIMIT_NAMES
+from twolink_reach_ros.core.full_domain import FullRelay, relay_full
 from twolink_reach_ros.core.full_planner import FullMotion, FullPlan, plan_full, stop_full
 from twolink_reach_ros.core.motion import at_rest, Motion, Pair
 from twolink_reach_ros.core.params import Arm
@@ -87,6 +89,8 @@ class FullAnswer:
     parameters: Arm
     execute: bool = True
     given: Given | None = None
+    #: From rest: the full model's minimum-switching relay to the target (R_d(M*)'s verdict)
+    relay: FullRelay | None = None
 
     #: No verdict of the paper's relay (it is the balanced model's).
     verdict = None
@@ -126,10 +130,12 @@ class FullAnswer:
         In ``convention``, by default the arm's ``joint2_angle`` (as
         GoalPlan's). ``time_optimal_T`` and ``planned_T`` are the full model's
         minimum time; ``switching_times`` and ``torques`` the plan's, per
-        drive (a torque that holds a velocity at its limit is null). The
-        fields of the paper's relay, and ``T``, ``T_unconstrained`` and
-        ``min_time_attainable`` (the full model's minimum time under the
-        torque limits alone is not computed), are null.
+        drive (a torque that holds a velocity at its limit is null). From
+        rest, ``reachable``, ``peak_velocity`` and ``violated`` are those of
+        the full model's minimum-switching relay (:mod:`full_domain`: is the
+        target in R_d(M*)?). ``region``, ``alpha``, ``k``, ``T``,
+        ``T_unconstrained`` and ``min_time_attainable`` (the full model's
+        minimum time under the torque limits alone is not computed) are null.
         """
         convention, fields = given_fields(self, convention, fields)
         full = self.full
@@ -145,6 +151,12 @@ class FullAnswer:
             'torques': {k: list(v) for k, v in full.torque_values.items()},
             'time_optimal_T': full.T, 'plan': full.kind, 'planned_T': motion.T,
             'switching_count': full.switching_count, 'segments': motion.segments()}
+        relay = self.relay
+        if relay is not None and relay.exists:
+            # R_d(M*): the full model's minimum-switching relay keeps both velocity limits
+            values.update(reachable=relay.in_domain, peak_velocity=list(relay.peak_velocity),
+                          violated=[name for name, broken in zip(LIMIT_NAMES, relay.violated)
+                                    if broken])
         values.update(fields)
         return VerdictRecord(**values)
 
@@ -211,10 +223,12 @@ def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
                           "picks a regime of the paper's relay, and the full model's plan "
                           f'is the fastest of all, got gamma {gamma!r}')
     full: FullPlan | FullRest
+    arm = _balanced(parameters)
     if start_ == target_ and velocity == (0.0, 0.0):
         full = FullRest('full_model', start_)
     else:
-        full = plan_full(_balanced(parameters), parameters.com_offset, target_, start_,
-                         velocity)
+        full = plan_full(arm, parameters.com_offset, target_, start_, velocity)
+    relay = (relay_full(arm, parameters.com_offset, target_, start_)
+             if velocity == (0.0, 0.0) else None)
     return FullAnswer(full, parameters, outside_domain == 'velocity_limited',
-                      given if parameters.joint2_angle != 'absolute' else None)
+                      given if parameters.joint2_angle != 'absolute' else None, relay)

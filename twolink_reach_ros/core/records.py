@@ -108,7 +108,9 @@ class VerdictRecord(Record):
     start_velocity: list[float] | None = _doc('start joint velocities [rad/s]')
     target: list[float] | None = _doc('target configuration [rad]')
     reachable: bool | None = _doc("in R(M*): the paper's relay keeps both velocity limits "
-                                  '(rest starts only)')
+                                  '(rest starts only); with a com_offset, in R_d(M*): the '
+                                  "full model's minimum-switching relay keeps them (null when "
+                                  'that relay is not found)')
     region: str | None = _doc('Phi0, Phi1 or Phi2 of (3.2), (3.5), (3.8) (rest starts only)')
     alpha: int | None = _doc('alpha of (3.2), (3.5), (3.8) (rest starts only)')
     k: int | None = _doc('k of (3.8), on Phi0 only')
@@ -123,9 +125,10 @@ class VerdictRecord(Record):
         "(rest starts only); of plan full_model or full_stop, that plan's, null where a "
         'torque holds a velocity at its limit')
     peak_velocity: list[float] | None = _doc("[w1, w2]: peak |link velocity| of the paper's relay "
-                                             '[rad/s] (rest starts only)')
+                                             '[rad/s] (rest starts only; with a com_offset, of '
+                                             "the full model's minimum-switching relay)")
     violated: list[str] | None = _doc('names of the velocity limits the relay breaks (rest '
-                                      'starts only)')
+                                      'starts only; with a com_offset, that of reachable)')
     T_unconstrained: float | None = _doc('the minimum time under the torque limits alone [s] '
                                          '(equals T)')
     time_optimal_T: float | None = _doc('T_v: the minimum time under the torque and velocity '
@@ -135,8 +138,8 @@ class VerdictRecord(Record):
                             '(from rest, outside R(M*)), "moving_start" or "stop"; with a '
                             "com_offset (link 2 not balanced) the full model's, "
                             '"full_model" '
-                            "(the fields of the paper's relay, T, T_unconstrained and "
-                            'min_time_attainable null) or "full_stop"')
+                            "(region, alpha, k, T, T_unconstrained and min_time_attainable "
+                            'null) or "full_stop"')
     planned_T: float | None = _doc('duration of that plan [s] (T_v, or more with a torque margin)')
     switching_count: int | None = _doc('torque changes of that plan, both drives counted')
     segments: list[list[float | None]] | None = _doc(
