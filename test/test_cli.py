@@ -186,7 +186,6 @@ def test_domain_with_a_com_offset_draws_the_full_models_verdicts(tmp_path, capsy
     assert {0, 1} <= set(codes.ravel().tolist()) and differs > 0
 
 
-
 def test_domain_draws_r_d_beside_r_when_the_file_has_a_com_offset(tmp_path, capsys):
     from matplotlib.figure import Figure
     figures = []
@@ -214,6 +213,7 @@ def test_domain_draws_r_d_beside_r_when_the_file_has_a_com_offset(tmp_path, caps
                                '--out', out)
     assert code == 0, stderr
     assert not any('R_d' in axes.get_title() for axes in figures[0].axes)
+
 
 # -- errors: one line on stderr, exit code 2, nothing on stdout ----------------
 

@@ -138,7 +138,7 @@ class VerdictRecord(Record):
                             '(from rest, outside R(M*)), "moving_start" or "stop"; with a '
                             "com_offset (link 2 not balanced) the full model's, "
                             '"full_model" '
-                            "(region, alpha, k, T, T_unconstrained and min_time_attainable "
+                            '(region, alpha, k, T, T_unconstrained and min_time_attainable '
                             'null) or "full_stop"')
     planned_T: float | None = _doc('duration of that plan [s] (T_v, or more with a torque margin)')
     switching_count: int | None = _doc('torque changes of that plan, both drives counted')
