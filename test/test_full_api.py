@@ -66,7 +66,7 @@ def test_a_plan_of_such_an_arm_is_the_full_models_in_the_arms_joint_angles():
     plan = tr.plan(arm, target_q)
     phi = to_paper(target_q, 'relative')
     full = plan_full(HEAVY, D, phi)                   # the planner itself, the paper's phi
-    assert plan.kind == 'full_model' and plan.T is None and plan.reachable is None
+    assert plan.kind == 'full_model' and plan.T is None and plan.reachable in (True, False)
     assert plan.time_optimal_T == plan.planned_T == full.T
     assert plan.target == target_q and json.loads(plan.to_json())['plan'] == 'full_model'
     for t in np.linspace(-0.1, 1.1 * full.T, 23):

@@ -196,7 +196,8 @@ def test_the_shipped_study_has_the_columns_and_cases_the_study_writes():
     assert path.read_text().splitlines()[0] == ','.join(study.FIELDS)
     rows = study.read_rows(path)
     assert [(r['sweep'], r['com_offset'], r['mass_scale'], r['strategy']) for r in rows] == [
-        (*case, strategy) for case in study.cases() for strategy in study.STRATEGIES]
+        (*case, strategy) for case in study.cases() for strategy in study.STRATEGIES] + [
+        (*case, strategy) for case in study.full_cases() for strategy in study.FULL_STRATEGIES]
     exact = next(r for r in rows if r['sweep'] == 'com_offset' and r['com_offset'] == 0.0
                  and r['strategy'] == 'open loop')
     for row in rows:
