@@ -156,9 +156,7 @@ class GoalPlan:
             motion, time_optimal = chosen.motion, chosen.T
             attainable, switching = chosen.min_time_attainable, chosen.switching_times
         values: dict[str, Any] = {
-            'accepted': True, 'joint2_angle': convention,
-            'start': list(from_paper(relay.start, convention)), 'start_velocity': [0.0, 0.0],
-            'target': list(from_paper(relay.target, convention)),
+            **accepted_fields(convention, relay.start, (0.0, 0.0), relay.target),
             'reachable': result.reachable, 'region': relay.region, 'alpha': relay.alpha,
             'k': relay.k, 'T': relay.T,
             'switching_times': {k: list(v) for k, v in relay.switching_times.items()},
@@ -177,10 +175,7 @@ class GoalPlan:
         assert plan is not None
         motion = plan.motion
         values: dict[str, Any] = {
-            'accepted': True, 'joint2_angle': convention,
-            'start': list(from_paper(plan.start, convention)),
-            'start_velocity': list(from_paper(plan.start_velocity, convention)),
-            'target': list(from_paper(plan.target, convention)),
+            **accepted_fields(convention, plan.start, plan.start_velocity, plan.target),
             'reachable': None, 'region': None, 'alpha': None, 'k': None,
             'T': plan.T_unconstrained, 'switching_times': None, 'torques': None,
             'peak_velocity': None, 'violated': None,
@@ -239,10 +234,7 @@ class StopAnswer:
         switching, _ = motion.switching((stop.parameters.max_torque1,
                                          stop.parameters.max_torque2))
         values: dict[str, Any] = {
-            'accepted': True, 'joint2_angle': convention,
-            'start': list(from_paper(stop.start, convention)),
-            'start_velocity': list(from_paper(stop.start_velocity, convention)),
-            'target': list(from_paper(stop.final_position, convention)),
+            **accepted_fields(convention, stop.start, stop.start_velocity, stop.final_position),
             'T': stop.T, 'T_unconstrained': stop.T, 'time_optimal_T': stop.T,
             'min_time_attainable': True, 'plan': 'stop', 'planned_T': motion.T,
             'switching_count': len(switching['M1']) + len(switching['M2']),
@@ -259,6 +251,15 @@ class Answered(Protocol):
 
     @property
     def given(self) -> Given | None: ...
+
+
+def accepted_fields(convention: str, start: Pair, start_velocity: Pair,
+                    target: Pair) -> dict[str, Any]:
+    """Return the fields every accepted record opens with, the paper's phi in ``convention``."""
+    return {'accepted': True, 'joint2_angle': convention,
+            'start': list(from_paper(start, convention)),
+            'start_velocity': list(from_paper(start_velocity, convention)),
+            'target': list(from_paper(target, convention))}
 
 
 def given_fields(answer: Answered, convention: str | None,

@@ -30,6 +30,7 @@ from twolink_reach_ros.core import params, tolerances
 from twolink_reach_ros.core.balanced_planner import plan_balanced as plan_goal
 from twolink_reach_ros.core.full_structure import Planner
 from twolink_reach_ros.core.full_trajectory import Trajectory
+from twolink_reach_ros.core.motion import Ends
 from twolink_reach_ros.core.moving_start import check_start_velocity, plan_stop
 from twolink_reach_ros.core.params import Arm
 from twolink_reach_ros.core.relay import check_configuration, TargetError
@@ -59,7 +60,7 @@ def check_com_offset(arm: Arm, com_offset: float) -> float:
 # The motion
 
 
-class FullMotion:
+class FullMotion(Ends):
     """
     A motion of the full model, from its start (t = 0) to T, at rest at T (SI units).
 
@@ -109,26 +110,9 @@ class FullMotion:
         return trajectory.at(min(max(t, 0.0), trajectory.T))
 
     @property
-    def T(self) -> float:
-        """Duration of the motion (s)."""
-        return self.times[-1]
-
-    @property
     def time_scale(self) -> float:
         """The arm's time scale sqrt(m2 L^2 / M2^0) (s, (2.6)): the pace of its dynamics."""
         return self._arm.time_scale
-
-    @property
-    def start(self) -> Pair:
-        return self.positions[0]
-
-    @property
-    def start_velocity(self) -> Pair:
-        return self.velocities[0]
-
-    @property
-    def end(self) -> Pair:
-        return self.positions[-1]
 
     def state(self, t: float) -> Tuple[Pair, Pair, Pair]:
         """

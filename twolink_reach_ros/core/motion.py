@@ -79,23 +79,14 @@ class PlannedMotion(Protocol):
             Mapping[str, tuple[float, ...]], Mapping[str, tuple[float | None, ...]]]: ...
 
 
-@dataclass(frozen=True)
-class Motion:
+class Ends:
     """
-    A motion under piecewise-constant torques, from its start (t = 0) to T.
+    The ends of a motion, from its boundary tuples: ``T``, ``start``, ``start_velocity``, ``end``.
 
-    ``times``: the segment boundaries 0 = t_0 < ... < t_n = T (s);
-    ``torques``: (M1, M2) on each of the n segments (N m);
-    ``accelerations``: (phi1'', phi2'') on each segment (rad/s^2);
-    ``positions``, ``velocities``: at each of the n + 1 boundaries
-    (rad, rad/s). Before 0 the arm holds its start state's position, after
-    T it rests at the end position (the end velocity of every motion the
-    planners make is zero).
+    Shared by :class:`Motion` and the full model's motion (full_planner.FullMotion).
     """
 
     times: tuple[float, ...]
-    torques: tuple[Pair, ...]
-    accelerations: tuple[Pair, ...]
     positions: tuple[Pair, ...]
     velocities: tuple[Pair, ...]
 
@@ -118,6 +109,27 @@ class Motion:
     def end(self) -> Pair:
         """The position at T (rad), where the arm rests."""
         return self.positions[-1]
+
+
+@dataclass(frozen=True)
+class Motion(Ends):
+    """
+    A motion under piecewise-constant torques, from its start (t = 0) to T.
+
+    ``times``: the segment boundaries 0 = t_0 < ... < t_n = T (s);
+    ``torques``: (M1, M2) on each of the n segments (N m);
+    ``accelerations``: (phi1'', phi2'') on each segment (rad/s^2);
+    ``positions``, ``velocities``: at each of the n + 1 boundaries
+    (rad, rad/s). Before 0 the arm holds its start state's position, after
+    T it rests at the end position (the end velocity of every motion the
+    planners make is zero).
+    """
+
+    times: tuple[float, ...]
+    torques: tuple[Pair, ...]
+    accelerations: tuple[Pair, ...]
+    positions: tuple[Pair, ...]
+    velocities: tuple[Pair, ...]
 
     def state(self, t: float) -> tuple[Pair, Pair, Pair]:
         """

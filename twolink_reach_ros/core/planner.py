@@ -21,11 +21,11 @@ from dataclasses import dataclass, replace
 import functools
 from typing import Any
 
-from twolink_reach_ros.core.balanced_planner import (check_mode, Given, given_fields,
-                                                     given_in_paper, GoalPlan,
+from twolink_reach_ros.core.balanced_planner import (accepted_fields, check_mode, Given,
+                                                     given_fields, given_in_paper, GoalPlan,
                                                      OUTSIDE_DOMAIN_MODES, plan_balanced,
                                                      plan_stop_balanced, StopAnswer)
-from twolink_reach_ros.core.conventions import from_paper, Values
+from twolink_reach_ros.core.conventions import Values
 from twolink_reach_ros.core.domain import LIMIT_NAMES
 from twolink_reach_ros.core.full_domain import FullRelay, relay_full
 from twolink_reach_ros.core.full_planner import FullMotion, FullPlan, plan_full, stop_full
@@ -143,10 +143,7 @@ class FullAnswer:
             fields.pop('target', None)              # where it stops is computed
         motion = full.motion
         values: dict[str, Any] = {
-            'accepted': True, 'joint2_angle': convention,
-            'start': list(from_paper(full.start, convention)),
-            'start_velocity': list(from_paper(full.start_velocity, convention)),
-            'target': list(from_paper(full.target, convention)),
+            **accepted_fields(convention, full.start, full.start_velocity, full.target),
             'switching_times': {k: list(v) for k, v in full.switching_times.items()},
             'torques': {k: list(v) for k, v in full.torque_values.items()},
             'time_optimal_T': full.T, 'plan': full.kind, 'planned_T': motion.T,
