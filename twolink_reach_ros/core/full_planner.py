@@ -474,17 +474,20 @@ def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
     return free, bangs, motions[0].T
 
 
-#: The planners kept per arm and coupling (their workspaces are large, their set-up is not free).
+#: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
+#: many a plan). The coupling is not part of the key: each problem sets its own.
 _PLANNERS: Dict[Tuple[float, ...], Planner] = {}
 
 
 def _planner(arm: Arm, k: float) -> Planner:
-    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    """Return the arm's planner, at coupling ``k``."""
+    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2)
     planner = _PLANNERS.get(key)
     if planner is None:
         if len(_PLANNERS) > 8:
             _PLANNERS.clear()
         planner = _PLANNERS[key] = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    planner.set_coupling(k)
     return planner
 
 
