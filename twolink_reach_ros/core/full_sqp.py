@@ -382,8 +382,11 @@ class SQP(full_constraints.Constraints):
                 poor += 1
             elif accepted:
                 poor = 0
-            if accepted and alpha == 1.0 and step > 0.3 * last_step and self.end_error < 1e-8:
-                slow += 1                       # (linear convergence: a poor curvature)
+            if (accepted and alpha == 1.0 and 0.3 * last_step < step < last_step
+                    and self.end_error < 1e-8):
+                slow += 1                       # (linear convergence: a poor curvature;
+                #                                  steps that grow are BFGS learning a
+                #                                  small curvature, which differences undo)
             else:
                 slow = 0
             last_step = step
