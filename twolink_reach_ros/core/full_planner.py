@@ -525,6 +525,7 @@ class _Search:
             return 3
         if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
             return 3
+        planner.cleanup_public()                # (no arcs of zero length in the motion)
         trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
         if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
                 or planner.violation > tolerances.VELOCITY_FULL):
