@@ -442,9 +442,9 @@ def _switches(h: float, impulse: float, moment: float, bound: float, sign: float
 
 
 def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
-                stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], float]:
+                stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], Any]:
     """
-    Return the candidate sequences from the balanced plans, and their minimum time (s).
+    Return the candidate sequences from the balanced plans, and the first plan's motion.
 
     First the balanced plans' arcs as they are (from rest both regimes gamma of
     the two-switching relay), their free torques free; then the same with each
@@ -471,7 +471,130 @@ def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
                                   not stop)
                 if bang not in bangs and bang not in free:
                     bangs.append(bang)
-    return free, bangs, motions[0].T
+    return free, bangs, motions[0]
+
+
+# ---------------------------------------------------------------------------------------
+# The fallback: a coarse direct transcription, for its sequence of arcs
+
+#: The transcriptions built (a CasADi solver per arm, coupling and kind of problem).
+_TRANSCRIPTIONS: Dict[Tuple[float, ...], Any] = {}
+
+
+def _transcription(arm: Arm, k: float, stop: bool) -> Any:
+    """
+    Return IPOPT on a coarse direct transcription of the problem, built once per arm and k.
+
+    Dimensionless (2.6): the unknowns T, the states at the nodes and the
+    torques, constant on each of FULL_FALLBACK_INTERVALS intervals of equal
+    length T / N; one step of the classical Runge-Kutta method per interval
+    on the equations of :mod:`full_model` (written here in CasADi's
+    symbols); the velocity limits at the nodes. Its parameters: the start
+    (4) and the target (2). CasADi is imported here only: the planner needs
+    it for this fallback alone.
+    """
+    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k, float(stop))
+    solver = _TRANSCRIPTIONS.get(key)
+    if solver is not None:
+        return solver
+    import casadi as ca                         # (lazily: the fallback's only)
+    count = tolerances.FULL_FALLBACK_INTERVALS
+    J, I2 = arm.J, arm.I2
+    x = ca.SX.sym('x', 4)
+    u = ca.SX.sym('u', 2)
+    ks = k * ca.sin(x[1] - x[0])
+    kc = k * ca.cos(x[1] - x[0])
+    r1 = u[0] - u[1] + ks * x[3] * x[3]         # (2.1) with the coupling: H a = Q - h
+    r2 = u[1] - ks * x[2] * x[2]
+    acc1 = (r1 - kc * r2 / I2) / (J - kc * kc / I2)
+    rate = ca.Function('rate', [x, u], [ca.vertcat(x[2], x[3], acc1, (r2 - kc * acc1) / I2)])
+    horizon = ca.SX.sym('T')
+    states = ca.SX.sym('X', 4, count + 1)
+    torques = ca.SX.sym('U', 2, count)
+    given = ca.SX.sym('p', 6)
+    h = horizon / count
+    gaps = [states[:, 0] - given[0:4]]
+    for i in range(count):
+        y, v = states[:, i], torques[:, i]
+        k1 = rate(y, v)
+        k2 = rate(y + 0.5 * h * k1, v)
+        k3 = rate(y + 0.5 * h * k2, v)
+        k4 = rate(y + h * k3, v)
+        gaps.append(states[:, i + 1] - y - h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+    gaps.append(states[2:4, count])
+    if not stop:
+        gaps.append(states[0:2, count] - given[4:6])
+    problem = {'x': ca.vertcat(horizon, ca.vec(states), ca.vec(torques)), 'f': horizon,
+               'g': ca.vertcat(*gaps), 'p': given}
+    options: Dict[str, Any] = {'print_level': 0, 'sb': 'yes', 'tol': 1e-8,
+                               'max_iter': tolerances.FULL_FALLBACK_ITERATIONS}
+    solver = ca.nlpsol('full_fallback', 'ipopt', problem, {'print_time': False,
+                                                           'ipopt': options})
+    if len(_TRANSCRIPTIONS) > 8:
+        _TRANSCRIPTIONS.clear()
+    _TRANSCRIPTIONS[key] = solver
+    return solver
+
+
+def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: bool,
+                      guess: Any) -> Optional[List[Arc]]:
+    """
+    Return the arcs read off the coarse transcription's optimum, or None if it failed.
+
+    Started from ``guess`` (the balanced plan's motion). On each interval a
+    torque at its bound is a bang, else it is free at the interval's value;
+    neighbours of equal codes (and free torques within 0.1 of each other)
+    are one arc. Velocities on their limits are left to the search (an arc
+    that holds one where the solution touches it): read off the coarse grid
+    as holds, their entry conditions often contradict the rest.
+    """
+    count = tolerances.FULL_FALLBACK_INTERVALS
+    tau = arm.time_scale
+    M, a1, a2 = arm.M, arm.a1, arm.a2
+    horizon = max(guess.T / tau, 1e-3)
+    times = np.linspace(0.0, guess.T, count + 1)
+    positions, velocities, _ = guess.sample(times)
+    y = np.vstack([positions.T, velocities.T * tau])
+    y[2] = np.clip(y[2], -a1, a1)
+    y[3] = np.clip(y[3], -a2, a2)
+    middles = 0.5 * (times[1:] + times[:-1])
+    m = guess.efforts(middles).T / np.array([[arm.max_torque2], [arm.max_torque2]])
+    m[0] = np.clip(m[0], -M, M)
+    m[1] = np.clip(m[1], -1.0, 1.0)
+    inf = math.inf
+    lower = np.concatenate(([1e-6], np.tile([-inf, -inf, -a1, -a2], count + 1),
+                            np.tile([-M, -1.0], count)))
+    upper = np.concatenate(([inf], np.tile([inf, inf, a1, a2], count + 1),
+                            np.tile([M, 1.0], count)))
+    initial = np.clip(np.concatenate(([horizon], y.ravel(order='F'), m.ravel(order='F'))),
+                      lower, upper)
+    solver = _transcription(arm, k, stop)
+    solution = solver(x0=initial, lbx=lower, ubx=upper, lbg=0.0, ubg=0.0,
+                      p=list(x0) + [target[0], target[1]])
+    if not solver.stats()['success']:
+        return None
+    z = np.asarray(solution['x'], dtype=float).ravel()
+    h = z[0] / count
+    controls = z[1 + 4 * (count + 1):].reshape(count, 2)
+    on = tolerances.FULL_FALLBACK_ON_BOUND
+    arcs: List[Arc] = []
+    for i in range(count):
+        u1, u2 = controls[i]
+        c1 = int(np.sign(u1)) if abs(u1) >= M * (1.0 - on) else 0
+        c2 = int(np.sign(u2)) if abs(u2) >= 1.0 - on else 0
+        arc = [c1, c2, h, float(u1) if c1 == 0 else 0.0, float(u2) if c2 == 0 else 0.0]
+        last = arcs[-1] if arcs else None
+        if last is not None and last[:2] == arc[:2] and all(
+                abs(last[3 + j] - arc[3 + j]) <= 0.1 for j in range(2)):
+            width = last[2] + h
+            last[3] = (last[3] * last[2] + arc[3] * h) / width
+            last[4] = (last[4] * last[2] + arc[4] * h) / width
+            last[2] = width
+        else:
+            arcs.append(arc)
+    if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) > 90:
+        return None
+    return arcs
 
 
 #: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
@@ -605,7 +728,8 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     planner.set_coupling(k)
     planner.iterations = 0
     planner.passes = 0
-    free, bangs, balanced_T = _candidates(arm, start, velocity, target, stop)
+    free, bangs, balanced = _candidates(arm, start, velocity, target, stop)
+    balanced_T = balanced.T
     search = _Search(planner, x0, target, stop)
     certified = False
     for index, arcs in enumerate(free):
@@ -617,7 +741,16 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS) == 0
             if certified:
                 break
-    if not certified and free and k != 0.0:
+    transcribed = False
+    if search.best is None and k != 0.0:
+        # no candidate gives a motion: the sequence of a coarse transcription's optimum
+        # (the continuation from the balanced plan rarely finds one where they all fail)
+        read = _transcribed_arcs(arm, k, x0, target, stop, balanced)
+        if read is None:
+            search.tried.append(('transcription', 3, math.nan))
+        else:
+            transcribed = search.attempt('transcription', read, tolerances.FULL_ROUNDS) <= 1
+    if not certified and not transcribed and free and k != 0.0:
         search.continuation(free[0], k, tolerances.FULL_STEPS)
     stats = {'tried': search.tried, 'iterations': planner.iterations,
              'integrations': planner.passes, 'seconds': time.perf_counter() - clock}
