@@ -652,7 +652,20 @@ class _Search:
         trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
         if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
                 or planner.violation > tolerances.VELOCITY_FULL):
-            return 3
+            # near a motion but not on it (the SQP stopped short): the constraints alone,
+            # from there (Newton's steps of least norm; T is then not the least)
+            if status == 0:
+                return 3
+            planner.objective = False
+            restored = planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END)
+            planner.objective = True
+            if restored > 1:
+                return 3
+            planner.cleanup_public()
+            trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
+            if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
+                    or planner.violation > tolerances.VELOCITY_FULL):
+                return 3
         key = (status, planner.T)
         if self.best is None or key < (self.best[0], self.best[1]):
             self.best = (status, planner.T, planner.arcs(), trajectory, planner.end_error)
