@@ -758,9 +758,14 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     if search.best is None and k != 0.0:
         # no candidate gives a motion: the sequence of a coarse transcription's optimum
         # (the continuation from the balanced plan rarely finds one where they all fail)
-        read = _transcribed_arcs(arm, k, x0, target, stop, balanced)
+        name = 'transcription'
+        try:
+            read = _transcribed_arcs(arm, k, x0, target, stop, balanced)
+        except ImportError:                     # (casadi, of requirements.txt, not installed)
+            read = None
+            name = 'transcription: casadi is not installed'
         if read is None:
-            search.tried.append(('transcription', 3, math.nan))
+            search.tried.append((name, 3, math.nan))
         else:
             transcribed = search.attempt('transcription', read, tolerances.FULL_ROUNDS) <= 1
     if not certified and not transcribed and free and k != 0.0:
