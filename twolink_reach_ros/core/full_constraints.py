@@ -277,7 +277,7 @@ class Constraints:
                         self._refine(npc)
                         if self.pc_value[npc] > viol:
                             viol = self.pc_value[npc]
-                        if q < 2 and i > 0 and self.pc_s[npc] <= 1e-9 * (1.0 + self.theta[i]):
+                        if q < 2 and i > 0 and self.pc_s[npc] <= 1e-9 * (1.0 + flow.theta[i]):
                             continue            # (the previous arc's end: constrained there;
                             #                      a holding torque may jump at the junction)
                     npc += 1
@@ -321,7 +321,7 @@ class Constraints:
         i = self.pc_arc[c]
         q = self.pc_slot[c]
         s = self.pc_s[c]
-        tau = self.theta[i]
+        tau = flow.theta[i]               # (the point assembled: a trial may differ)
         k = self._step_at(i, s)
         if k >= 0 and tau > 0.0:
             lo = flow.step_t[k]
@@ -438,7 +438,7 @@ class Constraints:
         nt = self.nt
         i = self.pc_arc[c]
         q = self.pc_slot[c]
-        tau = self.theta[i]
+        tau = flow.theta[i]               # (the point assembled)
         row = self.pc_row
         o = 96 * c
         point = flow.point
