@@ -11,8 +11,10 @@ a velocity held at its limit, else a free torque), solves each
 (:meth:`full_structure.Planner.solve`: SQP on the arc durations, the
 maximum principle's check, changes of the sequence), keeps the fastest
 feasible one and integrates it once more with error control for the
-motion. A problem with no feasible motion found is refused with the reason
-(:class:`FullModelError`); a refusal never yields a motion.
+motion. Where no candidate is certified optimal, a coarse direct
+transcription (CasADi and IPOPT, imported for this fallback only) gives
+one more sequence. A problem with no feasible motion found is refused with
+the reason (:class:`FullModelError`); a refusal never yields a motion.
 
 Public functions take and return SI units and the paper's absolute angles
 (phi2, not q2), as the other core planners.
@@ -729,9 +731,11 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
 
     The search, in turn until a motion certified by the maximum principle is
     found: each candidate from the balanced plans with its free torques
-    free, then with them as bangs, then the continuation in the coupling
-    from the balanced plan (k from 0 up to d / L). The fastest feasible
-    motion is kept (certified ones first).
+    free, then with them as bangs, then the sequence read off a coarse
+    direct transcription (:func:`_transcribed_arcs`), and only if none of
+    them gives a motion the continuation in the coupling from the balanced
+    plan (k from 0 up to d / L). The fastest feasible motion is kept
+    (certified ones first).
     """
     clock = time.perf_counter()
     tau = arm.time_scale
@@ -754,10 +758,10 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS) == 0
             if certified:
                 break
-    transcribed = False
-    if search.best is None and k != 0.0:
-        # no candidate gives a motion: the sequence of a coarse transcription's optimum
-        # (the continuation from the balanced plan rarely finds one where they all fail)
+    if not certified and k != 0.0:
+        # no candidate certified: the sequence of a coarse transcription's optimum
+        # (nearer the optimum than the continuation from the balanced plan finds, at a
+        # fraction of its cost)
         name = 'transcription'
         try:
             read = _transcribed_arcs(arm, k, x0, target, stop, balanced)
@@ -767,8 +771,8 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
         if read is None:
             search.tried.append((name, 3, math.nan))
         else:
-            transcribed = search.attempt('transcription', read, tolerances.FULL_ROUNDS) <= 1
-    if not certified and not transcribed and free and k != 0.0:
+            search.attempt('transcription', read, tolerances.FULL_ROUNDS)
+    if search.best is None and free and k != 0.0:
         search.continuation(free[0], k, tolerances.FULL_STEPS)
     stats = {'tried': search.tried, 'iterations': planner.iterations,
              'integrations': planner.passes, 'seconds': time.perf_counter() - clock}
