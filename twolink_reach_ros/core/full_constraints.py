@@ -74,6 +74,7 @@ class Constraints:
         self.status = 0
         self.trace = False
         self.elastic = False
+        self.curvature = True
         self.rho_e = 100.0
         self.final_tol = 1e-12
         if not _COMPILED:                       # (C arrays need no lists)

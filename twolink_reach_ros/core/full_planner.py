@@ -646,6 +646,7 @@ class _Search:
         planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
         status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
         planner.final_tol = tolerances.FULL_INTEGRATION
+        planner.curvature = True
         if status > 1:
             return 3
         if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
@@ -673,9 +674,12 @@ class _Search:
             self.best = (status, planner.T, planner.arcs(), trajectory, planner.end_error)
         return status
 
-    def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int) -> int:
+    def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int,
+                curvature: bool = True) -> int:
         self.load(arcs)
+        self.planner.curvature = curvature
         status = self.solve(rounds)
+        self.planner.curvature = True
         self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))
         return status
 
@@ -750,12 +754,14 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     search = _Search(planner, x0, target, stop)
     certified = False
     for index, arcs in enumerate(free):
-        certified = search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS) == 0
+        certified = search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS,
+                                   False) == 0
         if certified:
             break
     if not certified:
         for index, arcs in enumerate(bangs):
-            certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS) == 0
+            certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS,
+                                       False) == 0
             if certified:
                 break
     if not certified and k != 0.0:

@@ -252,7 +252,9 @@ class SQP(full_constraints.Constraints):
         final = self.final_tol
         if not self._assemble(self.theta, True):
             return 2
-        exact = self.nt <= self.neq             # (a square system needs no curvature)
+        # (a square system needs no curvature; without ``curvature`` the first steps are
+        # BFGS's from the identity, not the differences' Hessian: see Planner.solve)
+        exact = self.nt <= self.neq or not self.curvature
         for it in range(max_iter):
             self.iterations += 1
             if self.tol > final and self.end_error < 1e-5:
