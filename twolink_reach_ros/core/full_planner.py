@@ -483,24 +483,23 @@ def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
 _TRANSCRIPTIONS: Dict[Tuple[float, ...], Any] = {}
 
 
-def _transcription(arm: Arm, k: float, stop: bool) -> Any:
+def _transcription(arm: Arm, k: float, stop: bool, count: int) -> Any:
     """
-    Return IPOPT on a coarse direct transcription of the problem, built once per arm and k.
+    Return IPOPT on a coarse direct transcription of the problem, built once per arm, k, grid.
 
     Dimensionless (2.6): the unknowns T, the states at the nodes and the
-    torques, constant on each of FULL_FALLBACK_INTERVALS intervals of equal
-    length T / N; one step of the classical Runge-Kutta method per interval
-    on the equations of :mod:`full_model` (written here in CasADi's
-    symbols); the velocity limits at the nodes. Its parameters: the start
-    (4) and the target (2). CasADi is imported here only: the planner needs
-    it for this fallback alone.
+    torques, constant on each of ``count`` intervals of length T / count;
+    one step of the classical Runge-Kutta method per interval on the
+    equations of :mod:`full_model` (written here in CasADi's symbols); the
+    velocity limits at the nodes. Its parameters: the start (4) and the
+    target (2). CasADi is imported here only: the planner needs it for this
+    fallback alone.
     """
-    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k, float(stop))
+    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k, float(stop), float(count))
     solver = _TRANSCRIPTIONS.get(key)
     if solver is not None:
         return solver
     import casadi as ca                         # (lazily: the fallback's only)
-    count = tolerances.FULL_FALLBACK_INTERVALS
     J, I2 = arm.J, arm.I2
     x = ca.SX.sym('x', 4)
     u = ca.SX.sym('u', 2)
@@ -539,18 +538,19 @@ def _transcription(arm: Arm, k: float, stop: bool) -> Any:
 
 
 def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: bool,
-                      guess: Any) -> Optional[List[Arc]]:
+                      guess: Any, count: int) -> Tuple[Optional[List[Arc]], str]:
     """
-    Return the arcs read off the coarse transcription's optimum, or None if it failed.
+    Return the arcs read off the coarse transcription's optimum (None if none), and IPOPT's status.
 
-    Started from ``guess`` (the balanced plan's motion). On each interval a
+    Started from ``guess`` (the balanced plan's motion), and where IPOPT
+    fails from there, from a straight line to the end over half as long
+    again, at rest throughout with no torques. On each interval a
     torque at its bound is a bang, else it is free at the interval's value;
     neighbours of equal codes (and free torques within 0.1 of each other)
     are one arc. Velocities on their limits are left to the search (an arc
     that holds one where the solution touches it): read off the coarse grid
     as holds, their entry conditions often contradict the rest.
     """
-    count = tolerances.FULL_FALLBACK_INTERVALS
     tau = arm.time_scale
     M, a1, a2 = arm.M, arm.a1, arm.a2
     horizon = max(guess.T / tau, 1e-3)
@@ -568,13 +568,20 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
                             np.tile([-M, -1.0], count)))
     upper = np.concatenate(([inf], np.tile([inf, inf, a1, a2], count + 1),
                             np.tile([M, 1.0], count)))
-    initial = np.clip(np.concatenate(([horizon], y.ravel(order='F'), m.ravel(order='F'))),
-                      lower, upper)
-    solver = _transcription(arm, k, stop)
-    solution = solver(x0=initial, lbx=lower, ubx=upper, lbg=0.0, ubg=0.0,
-                      p=list(x0) + [target[0], target[1]])
-    if not solver.stats()['success']:
-        return None
+    line = np.zeros((4, count + 1))
+    for j in range(2):
+        line[j] = np.linspace(x0[j], positions[-1, j], count + 1)
+    initials = [np.concatenate(([horizon], y.ravel(order='F'), m.ravel(order='F'))),
+                np.concatenate(([1.5 * horizon], line.ravel(order='F'), np.zeros(2 * count)))]
+    solver = _transcription(arm, k, stop, count)
+    for initial in initials:
+        solution = solver(x0=np.clip(initial, lower, upper), lbx=lower, ubx=upper, lbg=0.0,
+                          ubg=0.0, p=list(x0) + [target[0], target[1]])
+        status = str(solver.stats()['return_status'])
+        if solver.stats()['success']:
+            break
+    else:
+        return None, status
     z = np.asarray(solution['x'], dtype=float).ravel()
     h = z[0] / count
     controls = z[1 + 4 * (count + 1):].reshape(count, 2)
@@ -594,9 +601,9 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
             last[2] = width
         else:
             arcs.append(arc)
-    if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) > 90:
-        return None
-    return arcs
+    if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) > 80:
+        return None, 'too many arcs'            # (the planner's capacity, 90, and room)
+    return arcs, status
 
 
 #: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
@@ -768,16 +775,17 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
         # no candidate certified: the sequence of a coarse transcription's optimum
         # (nearer the optimum than the continuation from the balanced plan finds, at a
         # fraction of its cost)
-        name = 'transcription'
-        try:
-            read = _transcribed_arcs(arm, k, x0, target, stop, balanced)
-        except ImportError:                     # (casadi, of requirements.txt, not installed)
-            read = None
-            name = 'transcription: casadi is not installed'
-        if read is None:
-            search.tried.append((name, 3, math.nan))
-        else:
-            search.attempt('transcription', read, tolerances.FULL_ROUNDS)
+        for count in tolerances.FULL_FALLBACK_INTERVALS:    # (a finer grid if need be)
+            try:
+                read, why = _transcribed_arcs(arm, k, x0, target, stop, balanced, count)
+            except ImportError:                 # (casadi, of requirements.txt, not installed)
+                read, why = None, 'casadi is not installed'
+            if read is None:
+                search.tried.append((f'transcription {count} ({why})', 3, math.nan))
+            else:
+                search.attempt(f'transcription {count}', read, tolerances.FULL_ROUNDS)
+            if search.best is not None or 'Infeasible' in why or 'casadi' in why:
+                break
     if search.best is None and free and k != 0.0:
         search.continuation(free[0], k, tolerances.FULL_STEPS)
     stats = {'tried': search.tried, 'iterations': planner.iterations,
@@ -787,7 +795,10 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             f'the full-model planner found no motion within the limits from {tuple(start)} '
             f'(velocity {tuple(velocity)} rad/s) to '
             f'{"rest" if stop else tuple(target)} with com_offset {d!r} m '
-            f'(tried: {", ".join(name for name, _, _ in search.tried)})')
+            f'(tried: {", ".join(name for name, _, _ in search.tried)})'
+            + ('; a direct transcription finds the problem infeasible: from this state no '
+               'motion may stay within the velocity limits' if any(
+                   'Infeasible' in name for name, _, _ in search.tried) else ''))
     status, _, arcs, trajectory, end_error = search.best
     motion = FullMotion(arm, trajectory)
     if stop:

@@ -114,8 +114,9 @@ FULL_SEARCH_INTEGRATION = 1e-10
 FULL_POLISH = 40
 #: The full model's fallback (full_planner.py), where no candidate of the
 #: search gives a motion: a coarse direct transcription (CasADi and IPOPT)
-#: on this many intervals, IPOPT's iterations, and how near (relative) a
+#: on these many intervals (the finer where the coarser's sequence gives no
+#: motion), IPOPT's iterations, and how near (relative) a
 #: torque is to its bound where its sequence is read off as a bang.
-FULL_FALLBACK_INTERVALS = 48
+FULL_FALLBACK_INTERVALS = (48, 96)
 FULL_FALLBACK_ITERATIONS = 500
 FULL_FALLBACK_ON_BOUND = 1e-4
