@@ -654,7 +654,10 @@ class _Search:
         status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
         planner.final_tol = tolerances.FULL_INTEGRATION
         planner.curvature = True
-        if status > 1:
+        over = planner.over
+        planner.budget = 0
+        planner.over = False
+        if status > 1 or over:
             return 3
         if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
             return 3
@@ -676,15 +679,30 @@ class _Search:
             if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
                     or planner.violation > tolerances.VELOCITY_FULL):
                 return 3
-        key = (status, planner.T)
-        if self.best is None or key < (self.best[0], self.best[1]):
+        best = self.best
+        # the faster motion (certified or not: an extremal is not the global optimum), the
+        # certified one of two within FULL_SAME of each other
+        if (best is None or planner.T < best[1] * (1.0 - tolerances.FULL_SAME)
+                or (status < best[0] and planner.T <= best[1] * (1.0 + tolerances.FULL_SAME))):
             self.best = (status, planner.T, planner.arcs(), trajectory, planner.end_error)
         return status
 
+    def certified(self) -> bool:
+        """Return whether the best motion found is certified by the maximum principle."""
+        return self.best is not None and self.best[0] == 0
+
     def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int,
-                curvature: bool = True) -> int:
+                curvature: bool = True, budget: int = 0) -> int:
+        """
+        Solve from ``arcs``; ``curvature``: the SQP starts from the differences' Hessian.
+
+        With a ``budget`` of integrations the attempt is given up (3) where
+        its search needs more.
+        """
         self.load(arcs)
         self.planner.curvature = curvature
+        self.planner.budget = self.planner.passes + budget if budget > 0 else 0
+        self.planner.over = False
         status = self.solve(rounds)
         self.planner.curvature = True
         self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))
@@ -759,18 +777,21 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     free, bangs, balanced = _candidates(arm, start, velocity, target, stop)
     balanced_T = balanced.T
     search = _Search(planner, x0, target, stop)
-    certified = False
-    for index, arcs in enumerate(free):
-        certified = search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS,
-                                   False) == 0
-        if certified:
+    # the bang-bang candidates first (where the balanced plan has free torques): their
+    # search is mostly the shorter; then those free torques free, within a budget of
+    # integrations where a bang-bang one is certified (the free torques' search can creep
+    # for hundreds of iterations, but now and then it finds the better extremal)
+    for index, arcs in enumerate(bangs):
+        search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS, False)
+        if search.certified():
             break
-    if not certified:
-        for index, arcs in enumerate(bangs):
-            certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS,
-                                       False) == 0
-            if certified:
-                break
+    budget = tolerances.FULL_BUDGET * planner.passes if search.certified() else 0
+    for index, arcs in enumerate(free):
+        certified = search.certified()
+        search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS, False, budget)
+        if not certified and search.certified():
+            break
+    certified = search.certified()
     if not certified and k != 0.0:
         # no candidate certified: the sequence of a coarse transcription's optimum
         # (nearer the optimum than the continuation from the balanced plan finds, at a
