@@ -703,7 +703,13 @@ class _Search:
         self.planner.curvature = curvature
         self.planner.budget = self.planner.passes + budget if budget > 0 else 0
         self.planner.over = False
-        status = self.solve(rounds)
+        try:
+            status = self.solve(rounds)
+        except ValueError:                      # (beyond the planner's capacity: 60 arcs)
+            status = 3
+            self.planner.budget = 0
+            self.planner.over = False
+            self.planner.final_tol = tolerances.FULL_INTEGRATION
         self.planner.curvature = True
         self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))
         return status
@@ -727,8 +733,11 @@ class _Search:
             planner.set_coupling(nxt)
             self.load(current)
             planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
-            status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
-                                   tolerances.FULL_NEEDLE)
+            try:
+                status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
+                                       tolerances.FULL_NEEDLE)
+            except ValueError:                  # (beyond the planner's capacity)
+                status = 3
             planner.final_tol = tolerances.FULL_INTEGRATION
             if status <= 1:
                 planner.trajectory(tolerances.FULL_INTEGRATION)

@@ -581,7 +581,7 @@ class Planner(full_sqp.SQP):
     def _insert(self, i: int, s: float, c1: int, c2: int) -> None:
         """Insert an arc (c1, c2) of zero length into arc i at local time s (splitting it)."""
         n = self.n
-        if n + 2 > 60 or self.nt + 4 > 90:     # (the capacity: 60 arcs, 90 variables)
+        if n + 2 > 60 or self.nt + 6 > 90:     # (the capacity: 60 arcs, 90 variables)
             return
         tau = self.tau[i]
         eps = 1e-12 * (1.0 + tau)
