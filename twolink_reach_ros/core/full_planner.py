@@ -546,8 +546,9 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
     fails from there, from a straight line to the end over half as long
     again, at rest throughout with no torques. On each interval a
     torque at its bound is a bang, else it is free at the interval's value;
-    neighbours of equal codes (and free torques within 0.1 of each other)
-    are one arc. Velocities on their limits are left to the search (an arc
+    neighbours of equal codes (and free torques within 0.1 of each other;
+    0.3, then 1, where the arcs would exceed the planner's capacity) are one
+    arc. Velocities on their limits are left to the search (an arc
     that holds one where the solution touches it): read off the coarse grid
     as holds, their entry conditions often contradict the rest.
     """
@@ -586,24 +587,25 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
     h = z[0] / count
     controls = z[1 + 4 * (count + 1):].reshape(count, 2)
     on = tolerances.FULL_FALLBACK_ON_BOUND
-    arcs: List[Arc] = []
-    for i in range(count):
-        u1, u2 = controls[i]
-        c1 = int(np.sign(u1)) if abs(u1) >= M * (1.0 - on) else 0
-        c2 = int(np.sign(u2)) if abs(u2) >= 1.0 - on else 0
-        arc = [c1, c2, h, float(u1) if c1 == 0 else 0.0, float(u2) if c2 == 0 else 0.0]
-        last = arcs[-1] if arcs else None
-        if last is not None and last[:2] == arc[:2] and all(
-                abs(last[3 + j] - arc[3 + j]) <= 0.1 for j in range(2)):
-            width = last[2] + h
-            last[3] = (last[3] * last[2] + arc[3] * h) / width
-            last[4] = (last[4] * last[2] + arc[4] * h) / width
-            last[2] = width
-        else:
-            arcs.append(arc)
-    if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) > 80:
-        return None, 'too many arcs'            # (the planner's capacity, 90, and room)
-    return arcs, status
+    for near in (0.1, 0.3, 1.0):               # (coarser where the arcs exceed the capacity)
+        arcs: List[Arc] = []
+        for i in range(count):
+            u1, u2 = controls[i]
+            c1 = int(np.sign(u1)) if abs(u1) >= M * (1.0 - on) else 0
+            c2 = int(np.sign(u2)) if abs(u2) >= 1.0 - on else 0
+            arc = [c1, c2, h, float(u1) if c1 == 0 else 0.0, float(u2) if c2 == 0 else 0.0]
+            last = arcs[-1] if arcs else None
+            if last is not None and last[:2] == arc[:2] and all(
+                    abs(last[3 + j] - arc[3 + j]) <= near for j in range(2)):
+                width = last[2] + h
+                last[3] = (last[3] * last[2] + arc[3] * h) / width
+                last[4] = (last[4] * last[2] + arc[4] * h) / width
+                last[2] = width
+            else:
+                arcs.append(arc)
+        if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) <= 80:
+            return arcs, status                 # (the planner's capacity, 90, and room)
+    return None, 'too many arcs'
 
 
 #: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
