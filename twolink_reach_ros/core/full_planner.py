@@ -11,8 +11,10 @@ a velocity held at its limit, else a free torque), solves each
 (:meth:`full_structure.Planner.solve`: SQP on the arc durations, the
 maximum principle's check, changes of the sequence), keeps the fastest
 feasible one and integrates it once more with error control for the
-motion. A problem with no feasible motion found is refused with the reason
-(:class:`FullModelError`); a refusal never yields a motion.
+motion. Where no candidate is certified optimal, a coarse direct
+transcription (CasADi and IPOPT, imported for this fallback only) gives
+one more sequence. A problem with no feasible motion found is refused with
+the reason (:class:`FullModelError`); a refusal never yields a motion.
 
 Public functions take and return SI units and the paper's absolute angles
 (phi2, not q2), as the other core planners.
@@ -422,9 +424,9 @@ def _switches(h: float, impulse: float, moment: float, bound: float, sign: float
 
 
 def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
-                stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], float]:
+                stop: bool) -> Tuple[List[List[Arc]], List[List[Arc]], Any]:
     """
-    Return the candidate sequences from the balanced plans, and their minimum time (s).
+    Return the candidate sequences from the balanced plans, and the first plan's motion.
 
     First the balanced plans' arcs as they are (from rest both regimes gamma of
     the two-switching relay), their free torques free; then the same with each
@@ -451,20 +453,155 @@ def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
                                   not stop)
                 if bang not in bangs and bang not in free:
                     bangs.append(bang)
-    return free, bangs, motions[0].T
+    return free, bangs, motions[0]
 
 
-#: The planners kept per arm and coupling (their workspaces are large, their set-up is not free).
+# ---------------------------------------------------------------------------------------
+# The fallback: a coarse direct transcription, for its sequence of arcs
+
+#: The transcriptions built (a CasADi solver per arm, coupling and kind of problem).
+_TRANSCRIPTIONS: Dict[Tuple[float, ...], Any] = {}
+
+
+def _transcription(arm: Arm, k: float, stop: bool, count: int) -> Any:
+    """
+    Return IPOPT on a coarse direct transcription of the problem, built once per arm, k, grid.
+
+    Dimensionless (2.6): the unknowns T, the states at the nodes and the
+    torques, constant on each of ``count`` intervals of length T / count;
+    one step of the classical Runge-Kutta method per interval on the
+    equations of :mod:`full_model` (written here in CasADi's symbols); the
+    velocity limits at the nodes. Its parameters: the start (4) and the
+    target (2). CasADi is imported here only: the planner needs it for this
+    fallback alone.
+    """
+    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k, float(stop), float(count))
+    solver = _TRANSCRIPTIONS.get(key)
+    if solver is not None:
+        return solver
+    import casadi as ca                         # (lazily: the fallback's only)
+    J, I2 = arm.J, arm.I2
+    x = ca.SX.sym('x', 4)
+    u = ca.SX.sym('u', 2)
+    ks = k * ca.sin(x[1] - x[0])
+    kc = k * ca.cos(x[1] - x[0])
+    r1 = u[0] - u[1] + ks * x[3] * x[3]         # (2.1) with the coupling: H a = Q - h
+    r2 = u[1] - ks * x[2] * x[2]
+    acc1 = (r1 - kc * r2 / I2) / (J - kc * kc / I2)
+    rate = ca.Function('rate', [x, u], [ca.vertcat(x[2], x[3], acc1, (r2 - kc * acc1) / I2)])
+    horizon = ca.SX.sym('T')
+    states = ca.SX.sym('X', 4, count + 1)
+    torques = ca.SX.sym('U', 2, count)
+    given = ca.SX.sym('p', 6)
+    h = horizon / count
+    gaps = [states[:, 0] - given[0:4]]
+    for i in range(count):
+        y, v = states[:, i], torques[:, i]
+        k1 = rate(y, v)
+        k2 = rate(y + 0.5 * h * k1, v)
+        k3 = rate(y + 0.5 * h * k2, v)
+        k4 = rate(y + h * k3, v)
+        gaps.append(states[:, i + 1] - y - h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+    gaps.append(states[2:4, count])
+    if not stop:
+        gaps.append(states[0:2, count] - given[4:6])
+    problem = {'x': ca.vertcat(horizon, ca.vec(states), ca.vec(torques)), 'f': horizon,
+               'g': ca.vertcat(*gaps), 'p': given}
+    options: Dict[str, Any] = {'print_level': 0, 'sb': 'yes', 'tol': 1e-8,
+                               'max_iter': tolerances.FULL_FALLBACK_ITERATIONS}
+    solver = ca.nlpsol('full_fallback', 'ipopt', problem, {'print_time': False,
+                                                           'ipopt': options})
+    if len(_TRANSCRIPTIONS) > 8:
+        _TRANSCRIPTIONS.clear()
+    _TRANSCRIPTIONS[key] = solver
+    return solver
+
+
+def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: bool,
+                      guess: Any, count: int) -> Tuple[Optional[List[Arc]], str]:
+    """
+    Return the arcs read off the coarse transcription's optimum (None if none), and IPOPT's status.
+
+    Started from ``guess`` (the balanced plan's motion), and where IPOPT
+    fails from there, from a straight line to the end over half as long
+    again, at rest throughout with no torques. On each interval a
+    torque at its bound is a bang, else it is free at the interval's value;
+    neighbours of equal codes (and free torques within 0.1 of each other;
+    0.3, then 1, where the arcs would exceed the planner's capacity) are one
+    arc. Velocities on their limits are left to the search (an arc
+    that holds one where the solution touches it): read off the coarse grid
+    as holds, their entry conditions often contradict the rest.
+    """
+    tau = arm.time_scale
+    M, a1, a2 = arm.M, arm.a1, arm.a2
+    horizon = max(guess.T / tau, 1e-3)
+    times = np.linspace(0.0, guess.T, count + 1)
+    positions, velocities, _ = guess.sample(times)
+    y = np.vstack([positions.T, velocities.T * tau])
+    y[2] = np.clip(y[2], -a1, a1)
+    y[3] = np.clip(y[3], -a2, a2)
+    middles = 0.5 * (times[1:] + times[:-1])
+    m = guess.efforts(middles).T / np.array([[arm.max_torque2], [arm.max_torque2]])
+    m[0] = np.clip(m[0], -M, M)
+    m[1] = np.clip(m[1], -1.0, 1.0)
+    inf = math.inf
+    lower = np.concatenate(([1e-6], np.tile([-inf, -inf, -a1, -a2], count + 1),
+                            np.tile([-M, -1.0], count)))
+    upper = np.concatenate(([inf], np.tile([inf, inf, a1, a2], count + 1),
+                            np.tile([M, 1.0], count)))
+    line = np.zeros((4, count + 1))
+    for j in range(2):
+        line[j] = np.linspace(x0[j], positions[-1, j], count + 1)
+    initials = [np.concatenate(([horizon], y.ravel(order='F'), m.ravel(order='F'))),
+                np.concatenate(([1.5 * horizon], line.ravel(order='F'), np.zeros(2 * count)))]
+    solver = _transcription(arm, k, stop, count)
+    for initial in initials:
+        solution = solver(x0=np.clip(initial, lower, upper), lbx=lower, ubx=upper, lbg=0.0,
+                          ubg=0.0, p=list(x0) + [target[0], target[1]])
+        status = str(solver.stats()['return_status'])
+        if solver.stats()['success']:
+            break
+    else:
+        return None, status
+    z = np.asarray(solution['x'], dtype=float).ravel()
+    h = z[0] / count
+    controls = z[1 + 4 * (count + 1):].reshape(count, 2)
+    on = tolerances.FULL_FALLBACK_ON_BOUND
+    for near in (0.1, 0.3, 1.0):               # (coarser where the arcs exceed the capacity)
+        arcs: List[Arc] = []
+        for i in range(count):
+            u1, u2 = controls[i]
+            c1 = int(np.sign(u1)) if abs(u1) >= M * (1.0 - on) else 0
+            c2 = int(np.sign(u2)) if abs(u2) >= 1.0 - on else 0
+            arc = [c1, c2, h, float(u1) if c1 == 0 else 0.0, float(u2) if c2 == 0 else 0.0]
+            last = arcs[-1] if arcs else None
+            if last is not None and last[:2] == arc[:2] and all(
+                    abs(last[3 + j] - arc[3 + j]) <= near for j in range(2)):
+                width = last[2] + h
+                last[3] = (last[3] * last[2] + arc[3] * h) / width
+                last[4] = (last[4] * last[2] + arc[4] * h) / width
+                last[2] = width
+            else:
+                arcs.append(arc)
+        if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) <= 80:
+            return arcs, status                 # (the planner's capacity, 90, and room)
+    return None, 'too many arcs'
+
+
+#: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
+#: many a plan). The coupling is not part of the key: each problem sets its own.
 _PLANNERS: Dict[Tuple[float, ...], Planner] = {}
 
 
 def _planner(arm: Arm, k: float) -> Planner:
-    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    """Return the arm's planner, at coupling ``k``."""
+    key = (arm.J, arm.I2, arm.M, arm.a1, arm.a2)
     planner = _PLANNERS.get(key)
     if planner is None:
         if len(_PLANNERS) > 8:
             _PLANNERS.clear()
         planner = _PLANNERS[key] = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+    planner.set_coupling(k)
     return planner
 
 
@@ -498,22 +635,64 @@ class _Search:
         planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
         status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
         planner.final_tol = tolerances.FULL_INTEGRATION
-        if status > 1:
+        planner.curvature = True
+        over = planner.over
+        planner.budget = 0
+        planner.over = False
+        if status > 1 or over:
             return 3
         if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
             return 3
+        planner.cleanup_public()                # (no arcs of zero length in the motion)
         trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
         if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
                 or planner.violation > tolerances.VELOCITY_FULL):
-            return 3
-        key = (status, planner.T)
-        if self.best is None or key < (self.best[0], self.best[1]):
+            # near a motion but not on it (the SQP stopped short): the constraints alone,
+            # from there (Newton's steps of least norm; T is then not the least)
+            if status == 0:
+                return 3
+            planner.objective = False
+            restored = planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END)
+            planner.objective = True
+            if restored > 1:
+                return 3
+            planner.cleanup_public()
+            trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
+            if (trajectory is None or planner.end_error > tolerances.FULL_END_ACCEPT
+                    or planner.violation > tolerances.VELOCITY_FULL):
+                return 3
+        best = self.best
+        # the faster motion (certified or not: an extremal is not the global optimum), the
+        # certified one of two within FULL_SAME of each other
+        if (best is None or planner.T < best[1] * (1.0 - tolerances.FULL_SAME)
+                or (status < best[0] and planner.T <= best[1] * (1.0 + tolerances.FULL_SAME))):
             self.best = (status, planner.T, planner.arcs(), trajectory, planner.end_error)
         return status
 
-    def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int) -> int:
+    def certified(self) -> bool:
+        """Return whether the best motion found is certified by the maximum principle."""
+        return self.best is not None and self.best[0] == 0
+
+    def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int,
+                curvature: bool = True, budget: int = 0) -> int:
+        """
+        Solve from ``arcs``; ``curvature``: the SQP starts from the differences' Hessian.
+
+        With a ``budget`` of integrations the attempt is given up (3) where
+        its search needs more.
+        """
         self.load(arcs)
-        status = self.solve(rounds)
+        self.planner.curvature = curvature
+        self.planner.budget = self.planner.passes + budget if budget > 0 else 0
+        self.planner.over = False
+        try:
+            status = self.solve(rounds)
+        except ValueError:                      # (beyond the planner's capacity: 60 arcs)
+            status = 3
+            self.planner.budget = 0
+            self.planner.over = False
+            self.planner.final_tol = tolerances.FULL_INTEGRATION
+        self.planner.curvature = True
         self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))
         return status
 
@@ -536,8 +715,11 @@ class _Search:
             planner.set_coupling(nxt)
             self.load(current)
             planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
-            status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
-                                   tolerances.FULL_NEEDLE)
+            try:
+                status = planner.solve(tolerances.FULL_STEP_ROUNDS, tolerances.FULL_END,
+                                       tolerances.FULL_NEEDLE)
+            except ValueError:                  # (beyond the planner's capacity)
+                status = 3
             planner.final_tol = tolerances.FULL_INTEGRATION
             if status <= 1:
                 planner.trajectory(tolerances.FULL_INTEGRATION)
@@ -569,9 +751,11 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
 
     The search, in turn until a motion certified by the maximum principle is
     found: each candidate from the balanced plans with its free torques
-    free, then with them as bangs, then the continuation in the coupling
-    from the balanced plan (k from 0 up to d / L). The fastest feasible
-    motion is kept (certified ones first).
+    free, then with them as bangs, then the sequence read off a coarse
+    direct transcription (:func:`_transcribed_arcs`), and only if none of
+    them gives a motion the continuation in the coupling from the balanced
+    plan (k from 0 up to d / L). The fastest feasible motion is kept
+    (certified ones first).
     """
     clock = time.perf_counter()
     tau = arm.time_scale
@@ -581,19 +765,40 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     planner.set_coupling(k)
     planner.iterations = 0
     planner.passes = 0
-    free, bangs, balanced_T = _candidates(arm, start, velocity, target, stop)
+    free, bangs, balanced = _candidates(arm, start, velocity, target, stop)
+    balanced_T = balanced.T
     search = _Search(planner, x0, target, stop)
-    certified = False
-    for index, arcs in enumerate(free):
-        certified = search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS) == 0
-        if certified:
+    # the bang-bang candidates first (where the balanced plan has free torques): their
+    # search is mostly the shorter; then those free torques free, within a budget of
+    # integrations where a bang-bang one is certified (the free torques' search can creep
+    # for hundreds of iterations, but now and then it finds the better extremal)
+    for index, arcs in enumerate(bangs):
+        search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS, False)
+        if search.certified():
             break
-    if not certified:
-        for index, arcs in enumerate(bangs):
-            certified = search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS) == 0
-            if certified:
+    budget = tolerances.FULL_BUDGET * planner.passes if search.certified() else 0
+    for index, arcs in enumerate(free):
+        certified = search.certified()
+        search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS, False, budget)
+        if not certified and search.certified():
+            break
+    certified = search.certified()
+    if not certified and k != 0.0:
+        # no candidate certified: the sequence of a coarse transcription's optimum
+        # (nearer the optimum than the continuation from the balanced plan finds, at a
+        # fraction of its cost)
+        for count in tolerances.FULL_FALLBACK_INTERVALS:    # (a finer grid if need be)
+            try:
+                read, why = _transcribed_arcs(arm, k, x0, target, stop, balanced, count)
+            except ImportError:                 # (casadi, of requirements.txt, not installed)
+                read, why = None, 'casadi is not installed'
+            if read is None:
+                search.tried.append((f'transcription {count} ({why})', 3, math.nan))
+            else:
+                search.attempt(f'transcription {count}', read, tolerances.FULL_ROUNDS)
+            if search.best is not None or 'Infeasible' in why or 'casadi' in why:
                 break
-    if not certified and free and k != 0.0:
+    if search.best is None and free and k != 0.0:
         search.continuation(free[0], k, tolerances.FULL_STEPS)
     stats = {'tried': search.tried, 'iterations': planner.iterations,
              'integrations': planner.passes, 'seconds': time.perf_counter() - clock}
@@ -602,7 +807,10 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             f'the full-model planner found no motion within the limits from {tuple(start)} '
             f'(velocity {tuple(velocity)} rad/s) to '
             f'{"rest" if stop else tuple(target)} with com_offset {d!r} m '
-            f'(tried: {", ".join(name for name, _, _ in search.tried)})')
+            f'(tried: {", ".join(name for name, _, _ in search.tried)})'
+            + ('; a direct transcription finds the problem infeasible: from this state no '
+               'motion may stay within the velocity limits' if any(
+                   'Infeasible' in name for name, _, _ in search.tried) else ''))
     status, _, arcs, trajectory, end_error = search.best
     motion = FullMotion(arm, trajectory)
     if stop:

@@ -252,8 +252,14 @@ class SQP(full_constraints.Constraints):
         final = self.final_tol
         if not self._assemble(self.theta, True):
             return 2
-        exact = self.nt <= self.neq             # (a square system needs no curvature)
+        # (a square system needs no curvature; without ``curvature`` the first steps are
+        # BFGS's from the identity, not the differences' Hessian: see Planner.solve)
+        exact = self.nt <= self.neq or not self.curvature
         for it in range(max_iter):
+            if self.budget > 0 and self.passes >= self.budget:
+                self.over = True                # (out of its budget: not converged)
+                self._store()
+                return 1
             self.iterations += 1
             if self.tol > final and self.end_error < 1e-5:
                 self.tol = final
@@ -382,8 +388,11 @@ class SQP(full_constraints.Constraints):
                 poor += 1
             elif accepted:
                 poor = 0
-            if accepted and alpha == 1.0 and step > 0.3 * last_step and self.end_error < 1e-8:
-                slow += 1                       # (linear convergence: a poor curvature)
+            if (accepted and alpha == 1.0 and 0.3 * last_step < step < last_step
+                    and self.end_error < 1e-8):
+                slow += 1                       # (linear convergence: a poor curvature;
+                #                                  steps that grow are BFGS learning a
+                #                                  small curvature, which differences undo)
             else:
                 slow = 0
             last_step = step

@@ -112,6 +112,21 @@ FULL_RELAY_STEPS = 4
 #: polish its solution at FULL_INTEGRATION afterwards.
 FULL_SEARCH_INTEGRATION = 1e-10
 FULL_POLISH = 40
+#: Where a bang-bang candidate of the full model's search is certified, the
+#: integrations the candidate with the balanced plan's free torques may
+#: take, as a multiple of those spent so far (full_planner.py).
+FULL_BUDGET = 5
+#: Two motions of the full model's search whose T are this near (relative)
+#: are as fast: the certified one is kept (else the faster).
+FULL_SAME = 1e-6
+#: The full model's fallback (full_planner.py), where no candidate of the
+#: search gives a motion: a coarse direct transcription (CasADi and IPOPT)
+#: on these many intervals (the finer where the coarser's sequence gives no
+#: motion), IPOPT's iterations, and how near (relative) a
+#: torque is to its bound where its sequence is read off as a bang.
+FULL_FALLBACK_INTERVALS = (48, 96)
+FULL_FALLBACK_ITERATIONS = 500
+FULL_FALLBACK_ON_BOUND = 1e-4
 
 #: The longest spacing of a full model's trajectory points, as a fraction of the arm's
 #: time scale sqrt(m2 L^2 / M2^0) (2.6) (sampling.full_sample_period): 32 ms on the
