@@ -20,7 +20,7 @@ KERNEL_SOURCES := $(wildcard twolink_reach_ros/core/*.pxd) \
 	$(patsubst %.pxd,%.py,$(wildcard twolink_reach_ros/core/*.pxd)) twolink_reach_ros/core/kernel.py
 KERNEL := $(VENV)/.kernel
 
-.PHONY: venv demo test test-load test-core lint bench bench-network study figures clean
+.PHONY: venv demo test test-load test-slow test-full test-core lint bench bench-network study figures clean
 
 venv: $(KERNEL)
 
@@ -51,6 +51,16 @@ test: $(KERNEL)
 # runs them after it
 test-load: $(KERNEL)
 	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile -m load test
+
+# the long checks: hundreds of LP solves, the full model's thousand random problems and its
+# transcriptions (over 20 min)
+test-slow: $(KERNEL)
+	$(PY) -m pytest -q -n 2 -m slow test
+
+# the full model's thousand random problems, each checked by an independent integrator and
+# its refusals counted (issue 27): minutes, so not in make test; .ci/run runs it last
+test-full: $(KERNEL)
+	$(PY) -m pytest -q -m slow test/test_full_random.py -k thousand
 
 # everything that needs no DDS: the core, the pure decisions, files, the CLI, the linters
 test-core: $(KERNEL)
