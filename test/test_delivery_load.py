@@ -141,6 +141,7 @@ def test_goals_while_the_simulator_stalls_are_recorded_whole(tmp_path):
         assert problems == [], (goal_id, problems)
 
 
+@pytest.mark.load
 def test_a_burst_of_2000_goals_gets_2000_verdicts_and_2000_files(tmp_path):
     """Back to back: the keep-all goal writer is held back, never a goal dropped."""
     ensure_rclpy()
