@@ -430,8 +430,11 @@ def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
 
     First the balanced plans' arcs as they are (from rest both regimes gamma of
     the two-switching relay), their free torques free; then the same with each
-    run of free torques replaced by bangs of either sign with its impulse and
-    moment (:func:`_bang_bang`).
+    run of free torques replaced by bangs with its impulse and moment
+    (:func:`_bang_bang`), each drive's first bang of either sign: four
+    candidates per plan, fewer where they coincide. (The full model's
+    extremals from one start are often several, and which sign each drive
+    leads with decides among them: up to 8 % of T on the benchmark's arms.)
     """
     if stop:
         motions = [plan_stop(arm, start, velocity).motion]
@@ -448,8 +451,8 @@ def _candidates(arm: Arm, start: Pair, velocity: Pair, target: Pair,
         if arcs not in free:
             free.append(arcs)
         if any(a[0] == 0 or a[1] == 0 for a in arcs):
-            for sign in (1.0, -1.0):
-                bang = _bang_bang(_bang_bang(arcs, 0, arm.M, sign, not stop), 1, 1.0, sign,
+            for sign1, sign2 in ((1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)):
+                bang = _bang_bang(_bang_bang(arcs, 0, arm.M, sign1, not stop), 1, 1.0, sign2,
                                   not stop)
                 if bang not in bangs and bang not in free:
                     bangs.append(bang)
@@ -674,16 +677,11 @@ class _Search:
         return self.best is not None and self.best[0] == 0
 
     def attempt(self, name: str, arcs: Sequence[Sequence[float]], rounds: int,
-                curvature: bool = True, budget: int = 0) -> int:
-        """
-        Solve from ``arcs``; ``curvature``: the SQP starts from the differences' Hessian.
-
-        With a ``budget`` of integrations the attempt is given up (3) where
-        its search needs more.
-        """
+                curvature: bool = True) -> int:
+        """Solve from ``arcs``; ``curvature``: the SQP starts from the differences' Hessian."""
         self.load(arcs)
         self.planner.curvature = curvature
-        self.planner.budget = self.planner.passes + budget if budget > 0 else 0
+        self.planner.budget = 0
         self.planner.over = False
         try:
             status = self.solve(rounds)
@@ -768,20 +766,17 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     free, bangs, balanced = _candidates(arm, start, velocity, target, stop)
     balanced_T = balanced.T
     search = _Search(planner, x0, target, stop)
-    # the bang-bang candidates first (where the balanced plan has free torques): their
-    # search is mostly the shorter; then those free torques free, within a budget of
-    # integrations where a bang-bang one is certified (the free torques' search can creep
-    # for hundreds of iterations, but now and then it finds the better extremal)
+    # every bang-bang candidate (where the balanced plan has free torques): their searches
+    # are mostly short, and each may end on another extremal, the fastest kept; then, only
+    # where none is certified, those free torques free (their search can creep for
+    # hundreds of iterations)
     for index, arcs in enumerate(bangs):
         search.attempt(f'bang-bang {index}', arcs, tolerances.FULL_ROUNDS, False)
-        if search.certified():
-            break
-    budget = tolerances.FULL_BUDGET * planner.passes if search.certified() else 0
-    for index, arcs in enumerate(free):
-        certified = search.certified()
-        search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS, False, budget)
-        if not certified and search.certified():
-            break
+    if not search.certified():
+        for index, arcs in enumerate(free):
+            search.attempt(f'balanced {index}', arcs, tolerances.FULL_ROUNDS, False)
+            if search.certified():
+                break
     certified = search.certified()
     if not certified and k != 0.0:
         # no candidate certified: the sequence of a coarse transcription's optimum

@@ -112,10 +112,6 @@ FULL_RELAY_STEPS = 4
 #: polish its solution at FULL_INTEGRATION afterwards.
 FULL_SEARCH_INTEGRATION = 1e-10
 FULL_POLISH = 40
-#: Where a bang-bang candidate of the full model's search is certified, the
-#: integrations the candidate with the balanced plan's free torques may
-#: take, as a multiple of those spent so far (full_planner.py).
-FULL_BUDGET = 5
 #: Two motions of the full model's search whose T are this near (relative)
 #: are as fast: the certified one is kept (else the faster).
 FULL_SAME = 1e-6
