@@ -277,13 +277,50 @@ def test_torques_are_clipped_to_their_limits():
     p = ALL['case_a']
     assert clip_torques(p, 10.0, -10.0) == (p.max_torque1, -p.max_torque2)
     core = new_core(p)
-    rows = [([0.0, 0.0], [], [], [10.0, 10.0], 0), ([0.0, 0.0], [], [], [0.0, 0.0], NS)]
+    # (JTC interpolates the efforts of two points: both above the limits)
+    rows = [([0.0, 0.0], [], [], [10.0, 10.0], 0), ([0.0, 0.0], [], [], [10.0, 10.0], NS)]
     core.receive(ReceivedTrajectory.from_message('g', 0, NAMES, rows, NAMES, 'absolute'))
     core.advance(core.time_ns + NS)
     # (2.1) with M1 = M1^0, M2 = M2^0 for 1 s
     assert core.state.velocity[1] == pytest.approx(p.max_torque2 / p.inertia2)
     assert core.state.velocity[0] == pytest.approx((p.max_torque1 - p.max_torque2)
                                                    / p.inertia_psi)
+
+
+def test_efforts_are_interpolated_linearly_between_points_as_jtc_does():
+    """
+    Efforts of two points are interpolated linearly in time (JTC's trajectory.cpp).
+
+    Efforts rising from 0 to a over 1 s give the torque a t: (2.1) integrated
+    by hand, the velocity a / 2 and the position a / 6 over the inertia (a
+    hold of each point's effort to the next would not move the arm at all).
+    Before the first point JTC starts from its effort command, after the last
+    it keeps commanding the last point's effort.
+    """
+    p = ALL['case_a']
+    core = new_core(p)
+    a1, a2 = 0.5 * p.max_torque1, 0.25 * p.max_torque2
+    rows = [([0.0, 0.0], [0.0, 0.0], [], [0.0, 0.0], 0),
+            ([0.0, 0.0], [0.0, 0.0], [], [a1, a2], NS)]
+    trajectory = ReceivedTrajectory.from_message('g', 0, NAMES, rows, NAMES, 'absolute')
+    assert trajectory.feedforward(p, NS // 4) == pytest.approx((a1 / 4, a2 / 4), rel=1e-12)
+    statuses = core.receive(trajectory)
+    statuses += core.advance(core.time_ns + NS)
+    assert [s.state for s in statuses] == ['moving', 'done']
+    inertia = np.array([p.inertia_psi, p.inertia2])
+    impulse = np.array([a1 - a2, a2])                     # (2.1): (M1 - M2, M2) per second
+    assert np.allclose(core.state.velocity, impulse / 2 / inertia, rtol=1e-9, atol=0)
+    assert np.allclose(core.state.position, impulse / 6 / inertia, rtol=1e-5, atol=0)
+    assert core.state.effort == pytest.approx([a1, a2])
+    # after the end: the last point's effort, a for another second
+    core.advance(core.time_ns + NS)
+    assert np.allclose(core.state.velocity, 1.5 * impulse / inertia, rtol=1e-9, atol=0)
+    # before a first point at 0.5 s: from the torques at the switch
+    late = ReceivedTrajectory.from_message(
+        'h', 0, NAMES, [(row[0], row[1], row[2], row[3], row[4] + NS // 2) for row in rows],
+        NAMES, 'absolute')
+    assert late.feedforward(p, NS // 4, before=(2.0, 1.0)) == pytest.approx((1.0, 0.5))
+    assert late.feedforward(p, NS) == pytest.approx((a1 / 2, a2 / 2))
 
 
 def test_the_relative_convention_is_the_same_motion():

@@ -31,15 +31,17 @@ comes late inside the segment that holds "now", without blending from the
 current state. Every status counts the late ones so far
 (``late_trajectories``), the ``moving`` status says how late its own
 trajectory came (``lateness``, negative when early), and the node logs each
-late one. The torques are the trajectory's efforts (held from each
-point to the next) or, without efforts, the feed-forward torques of the
-model's inverse dynamics from the accelerations (exact for the
-piecewise-constant relay; with the arm's com_offset not zero its full
-model's at each point's state, exact on the full model's arcs at a torque
-bound); with ``controller: pd`` a PD term on the joint
+late one. The torques are the trajectory's efforts as JTC samples them
+(linear in time between two points, from the torques at the switch to the
+first point, the last point's after the end) or, without efforts, the
+feed-forward torques of the model's inverse dynamics from the accelerations
+(exact for the piecewise-constant relay; with the arm's com_offset not zero
+its full model's of the spline's state, exact on the full model's arcs at a
+torque bound); with ``controller: pd`` a PD term on the joint
 angles is added every integration step, as a JTC with an effort interface
-and PID gains does, and after the end the last point is held. Times are
-integer nanoseconds of the simulated clock.
+and PID gains does, and after the end the last point is held. Torques that
+change within a segment are taken at the middle of each integration step.
+Times are integer nanoseconds of the simulated clock.
 """
 
 from bisect import bisect_right
@@ -189,22 +191,29 @@ class ReceivedTrajectory:
                 self.velocities[i] if self.velocities is not None else zero,
                 self.accelerations[i] if self.accelerations is not None else zero)
 
-    def feedforward(self, arm: Arm, t_ns: int) -> tuple[float, float]:
+    def feedforward(self, arm: Arm, t_ns: int,
+                    before: Sequence[float] = (0.0, 0.0)) -> tuple[float, float]:
         """
-        Return the feed-forward torques (M1, M2) held at ``t_ns`` (zero after the end).
+        Return the feed-forward torques (M1, M2) at ``t_ns``.
 
-        The efforts of the point that starts the segment; without efforts,
-        the model's inverse dynamics (2.1) of its accelerations; with neither,
-        of the spline's acceleration at ``t_ns``. With the arm's com_offset
-        not zero and no efforts, the full model's inverse dynamics of the
-        spline's state at ``t_ns`` (plant.model_inverse_dynamics): torques
-        that change with the state (:meth:`state_dependent`).
+        With efforts, JTC's (trajectory.cpp, interpolate_between_points): the
+        efforts of the two points around ``t_ns`` interpolated linearly in
+        time, before the first point from the torques at the switch
+        (``before``: JTC reads its effort command), after the last the last
+        point's. Without efforts (zero before the first point and after the
+        last), the model's inverse dynamics (2.1) of the accelerations of the
+        point that starts the segment; with no accelerations, of the spline's
+        at ``t_ns``. With the arm's com_offset not zero and no efforts, the
+        full model's inverse dynamics of the spline's state at ``t_ns``
+        (plant.model_inverse_dynamics): torques that change with the state.
+        :meth:`varies` tells whether the torques change within a segment.
         """
-        if t_ns >= self.times_ns[-1] or t_ns < self.times_ns[0]:
+        times = self.times_ns
+        if self.efforts is not None:
+            return self._effort(t_ns, before)
+        if t_ns >= times[-1] or t_ns < times[0]:
             return 0.0, 0.0
         i = self.segment(t_ns)
-        if self.efforts is not None:
-            return float(self.efforts[i][0]), float(self.efforts[i][1])
         if arm.com_offset != 0.0:
             position, velocity, acceleration = self.desired(t_ns)
             return model_inverse_dynamics(arm, position, velocity, acceleration)
@@ -215,9 +224,39 @@ class ReceivedTrajectory:
         m1, m2 = nominal_inverse_dynamics(arm, acceleration)
         return float(m1), float(m2)
 
-    def state_dependent(self, arm: Arm) -> bool:
-        """Tell whether :meth:`feedforward`'s torques change between points (see there)."""
-        return self.efforts is None and arm.com_offset != 0.0
+    def _effort(self, t_ns: int, before: Sequence[float]) -> tuple[float, float]:
+        """Return the efforts at ``t_ns`` as JTC samples them (see :meth:`feedforward`)."""
+        assert self.efforts is not None
+        times = self.times_ns
+        if t_ns >= times[-1]:
+            e0 = e1 = self.efforts[-1]
+            fraction = 0.0
+        elif t_ns < times[0]:       # from the switch (at 0) to the first point
+            e0, e1 = np.asarray(before, dtype=float), self.efforts[0]
+            fraction = max(t_ns, 0) / times[0]
+        else:
+            i = self.segment(t_ns)
+            e0, e1 = self.efforts[i], self.efforts[i + 1]
+            fraction = (t_ns - times[i]) / (times[i + 1] - times[i])
+        return (float(e0[0] + (e1[0] - e0[0]) * fraction),
+                float(e0[1] + (e1[1] - e0[1]) * fraction))
+
+    def varies(self, arm: Arm, t_ns: int, before: Sequence[float] = (0.0, 0.0)) -> bool:
+        """
+        Tell whether :meth:`feedforward`'s torques change within the segment holding ``t_ns``.
+
+        With efforts: where the efforts of its two points differ (linear in
+        time); without: with the arm's com_offset not zero (the state's).
+        """
+        if self.efforts is None:
+            return arm.com_offset != 0.0
+        times = self.times_ns
+        if t_ns >= times[-1]:
+            return False
+        if t_ns < times[0]:
+            return bool(np.any(np.asarray(before, dtype=float) != self.efforts[0]))
+        i = self.segment(t_ns)
+        return bool(np.any(self.efforts[i] != self.efforts[i + 1]))
 
 
 def _spline(a: SplineState, b: SplineState, h: float, t: float, has_velocity: bool,
@@ -267,6 +306,7 @@ class _Running:
     trajectory: ReceivedTrajectory
     start_ns: int
     before: Before          # the state at the switch (JTC's point before the trajectory)
+    effort: tuple[float, ...] = (0.0, 0.0)  # the torques commanded then (JTC's effort there)
 
 
 class SimulatorCore:
@@ -289,6 +329,8 @@ class SimulatorCore:
         self.paused: str | None = None  # the goal whose trajectory ended with another waiting
         # the last point held by the pd controller after the end
         self.hold: tuple[float, ...] | None = None
+        # the last point's efforts, which JTC goes on commanding after the end
+        self.hold_effort: tuple[float, float] = (0.0, 0.0)
         self.plant = self._make_plant(settings)
 
     @staticmethod
@@ -422,8 +464,9 @@ class SimulatorCore:
         if current is not None and not continued:
             statuses.append(self._status(current, 'preempted',
                                          reason=f'replaced by {trajectory.goal_id}'))
-        self.running = _Running(trajectory, start, before)
+        self.running = _Running(trajectory, start, before, tuple(self.state.effort))
         self.hold = None
+        self.hold_effort = (0.0, 0.0)
         if not continued:
             statuses.append(self._status(trajectory.goal_id, 'moving', lateness=lateness))
         return statuses
@@ -432,9 +475,9 @@ class SimulatorCore:
         """
         Return the torques to apply now, and whether they change continuously.
 
-        A feed-forward torque that changes with the state (the full model's
-        inverse dynamics) is taken at ``at_ns`` (the middle of the step, for
-        a second-order hold; default now).
+        A feed-forward torque that changes within a segment (interpolated
+        efforts, the full model's inverse dynamics) is taken at ``at_ns``
+        (the middle of the step, for a second-order hold; default now).
         """
         s = self.settings
         position: Values            # the desired state: the trajectory's, or the held point
@@ -443,17 +486,18 @@ class SimulatorCore:
             run = self.running
             t = self.time_ns - run.start_ns
             trajectory = run.trajectory
-            varying = trajectory.state_dependent(self.arm)
+            varying = trajectory.varies(self.arm, t, run.effort)
             m1, m2 = trajectory.feedforward(
-                self.arm, t if at_ns is None or not varying else at_ns - run.start_ns)
+                self.arm, t if at_ns is None or not varying else at_ns - run.start_ns,
+                run.effort)
             if s.controller != 'pd':
                 return (m1, m2), varying
             position, velocity, _ = run.trajectory.desired(t, run.before)
         elif self.hold is not None and s.controller == 'pd':
-            m1 = m2 = 0.0
+            m1, m2 = self.hold_effort
             position, velocity = self.hold, np.zeros(2)
         else:
-            return (0.0, 0.0), False
+            return self.hold_effort, False
         # PD on the joint angles (relative, as encoders measure), as JTC's PID
         q = from_paper(self.state.position, 'relative')
         qd = from_paper(self.state.velocity, 'relative')
@@ -494,8 +538,9 @@ class SimulatorCore:
                 end = min(end, self.time_ns + step_ns)
             if end <= self.time_ns:
                 end = self.time_ns + 1
-            if continuous and self.running is not None and \
-                    self.running.trajectory.state_dependent(self.arm):
+            run = self.running
+            if continuous and run is not None and run.trajectory.varies(
+                    self.arm, self.time_ns - run.start_ns, run.effort):
                 torques, _ = self._torques((self.time_ns + end) // 2)
             self.plant.advance(self.state, torques[0], torques[1], (end - self.time_ns) / NS)
             self.time_ns = end
@@ -513,9 +558,12 @@ class SimulatorCore:
         trajectory = run.trajectory
         last = trajectory.positions[-1]
         self.hold = tuple(last)
+        if trajectory.efforts is not None:
+            self.hold_effort = (float(trajectory.efforts[-1][0]),
+                                float(trajectory.efforts[-1][1]))
         convention = self.settings.joint2_angle
         if self.settings.controller != 'pd':
-            self.state.effort = [0.0, 0.0]
+            self.state.effort = list(self.hold_effort)
         if self.pending and self.pending[0][0].goal_id == trajectory.goal_id:
             # a trajectory of the same goal waits for its start: the motion goes on then
             self.paused = trajectory.goal_id
