@@ -148,12 +148,54 @@ def test_jtc_follows_the_trajectory_of_a_full_model_plan_within_the_stated_bound
         assert np.max(np.abs(spline - exact)) <= tolerances.FULL_INTERPOLATION
 
 
-def test_the_simulator_with_the_plants_com_offset_ends_a_full_goal_at_its_target():
-    """Feed-forward (no efforts: the model's inverse dynamics), no feedback: within 1e-4 rad."""
+def jtc_efforts(times, efforts, at):
+    """Return JTC's efforts at ``at`` (s): linear between two points (trajectory.cpp)."""
+    i = np.clip(np.searchsorted(times, at, side='right') - 1, 0, len(times) - 2)
+    fraction = ((at - times[i]) / (times[i + 1] - times[i]))[:, None]
+    return efforts[i] + (efforts[i + 1] - efforts[i]) * fraction
+
+
+def test_jtc_interpolates_the_efforts_of_a_full_model_plan_within_the_stated_bound():
+    """
+    The points' efforts, linear in time, against the plan's torques away from its switchings.
+
+    On an arc that holds a velocity the torque changes with the state: the
+    points every full_sample_period follow it within tolerances.FULL_EFFORT
+    of each torque limit; at a switching the torque jumps within the 1 ns
+    before the point that starts the next arc. Also an arm with d at 0.6
+    sqrt(I2 / m2), where link 1's velocity is held by M2.
+    """
+    case = CASE_A.replace(com_offset=0.6 * math.sqrt(CASE_A.inertia2 / CASE_A.link2_mass))
+    motions = [*plans(), plan_goal(case, (0.0, 0.0), (-1.2, 1.5)).motion]
+    assert any(3 in codes or -3 in codes for codes in motions[-1].codes)
+    held = 0.0
+    for motion, arm in zip(motions, (ARM, ARM, CASE_A, CASE_A)):
+        points = trajectory_points(motion, 0.0)
+        t = np.linspace(0.0, points.times[-1], 4001)
+        bounds = np.asarray(motion.times)
+        t = t[np.min(np.abs(t[:, None] - bounds[None, :]), axis=1) > 2e-9]
+        limits = np.array([arm.max_torque1, arm.max_torque2])
+        exact = motion.efforts(t)
+        error = np.abs(jtc_efforts(points.times, points.efforts, t) - exact) / limits
+        assert np.max(error) <= tolerances.FULL_EFFORT, np.max(error)
+        i = np.clip(np.searchsorted(points.times, t, side='right') - 1, 0, len(points) - 2)
+        held = max(held, float(np.max(np.abs(points.efforts[i] - exact) / limits)))
+    assert held > 10 * tolerances.FULL_EFFORT      # a hold of each point's effort would not
+
+
+@pytest.mark.parametrize('effort', [False, True])
+def test_the_simulator_with_the_plants_com_offset_ends_a_full_goal_at_its_target(effort):
+    """
+    Feed-forward, no feedback: within 1e-4 rad.
+
+    The torques are the trajectory's efforts interpolated as JTC does, or
+    without efforts the model's inverse dynamics of the points.
+    """
     for motion, d in zip(plans()[:2], (D, -2 * D)):
         points = trajectory_points(motion, 0.0)
         rows = [(points.positions[i].tolist(), points.velocities[i].tolist(),
-                 points.accelerations[i].tolist(), [], int(points.time_ns[i]))
+                 points.accelerations[i].tolist(),
+                 points.efforts[i].tolist() if effort else [], int(points.time_ns[i]))
                 for i in range(len(points))]
         trajectory = ReceivedTrajectory.from_message('g', 0, NAMES, rows, NAMES, 'absolute')
         arm = HEAVY.replace(com_offset=d)

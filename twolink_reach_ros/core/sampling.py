@@ -15,9 +15,10 @@ with positions and velocities) reproduces it exactly. JTC's quintic spline
 the acceleration jumps at a switching: so every switching instant, and T,
 is preceded by a point 1 ns earlier that carries the acceleration of the
 segment ending there. Then the quintic reproduces the motion exactly too
-(within the 1 ns segments it deviates by about |jump| * 1e-20 rad), and a
-zero-order hold of the points' accelerations or efforts (the simulator)
-applies every segment's torques over exactly that segment.
+(within the 1 ns segments it deviates by about |jump| * 1e-20 rad), and
+JTC's linear interpolation of the efforts (trajectory.cpp) gives every
+segment's torques over that segment, ramping to the next segment's within
+the 1 ns before its point.
 
 ``time_from_start`` counts whole nanoseconds (builtin_interfaces/Duration,
 :data:`tolerances.TRAJECTORY_RESOLUTION`): each point is stamped with its
@@ -33,9 +34,11 @@ strictly increase, and a point 1 ns before a switching is left out where the
 point before is already there (switchings 1 ns apart). A motion shorter than
 half a nanosecond ends at 1 ns. Every switching instant of the points is
 thus less than 1 ns from the motion's. A controller that follows the points
-(the spline, or the held efforts) deviates from the exact motion by at most
-J * 1 ns in velocity and J * 1 ns * T in position, where J is the sum of
-the jumps of the acceleration (rad/s^2, from and to rest included).
+(the spline, or the efforts: their 1 ns ramp acts as a switching 0.5 ns
+before the point's stamp, itself within 0.5 ns of the instant) deviates from
+the exact motion by at most J * 1 ns in velocity and J * 1 ns * T in
+position, where J is the sum of the jumps of the acceleration (rad/s^2,
+from and to rest included).
 """
 
 import functools
@@ -115,7 +118,9 @@ def trajectory_points(motion: PlannedMotion, sample_period: float = 0.01,
     balanced) is not one quadratic between two points: it is sampled at
     least every :func:`full_sample_period` (``sample_period`` when shorter),
     each point its state from the integration, the accelerations and efforts
-    those at the point (of the arc that starts there).
+    those at the point (of the arc that starts there). The efforts,
+    interpolated linearly as JTC does, follow the torques of an arc that
+    holds a velocity within tolerances.FULL_EFFORT of the torque limits.
     """
     if not sample_period >= 0.0:
         raise ValueError(f'sample_period must be >= 0, got {sample_period!r}')

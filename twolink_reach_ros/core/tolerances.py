@@ -135,3 +135,8 @@ FULL_FALLBACK_ON_BOUND = 1e-4
 #: this spacing; test_full_api.py).
 FULL_SAMPLE_FRACTION = 0.01
 FULL_INTERPOLATION = 1e-8
+#: The efforts of those points, interpolated linearly as JTC does, follow the full
+#: model's torques within this fraction of each torque limit away from the switchings
+#: (measured: 5.6e-4 with d at 0.6 sqrt(I2 / m2), where M2 holds link 1's velocity, 9e-5
+#: at 0.3; the error falls with the square of the spacing; test_full_api.py).
+FULL_EFFORT = 1e-3
