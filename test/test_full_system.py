@@ -64,14 +64,35 @@ def test_a_streamed_target_with_the_full_model(system):
 
 
 def test_goals_of_the_full_model_end_within_1e_4_rad_open_loop(system):
-    for i, target in enumerate([(0.6, -0.3), (-0.4, 0.5)]):
+    """
+    The last goal holds a velocity at its limit, with trajectory_effort.
+
+    There the torques change with the state: the simulator's feed-forward is
+    the points' efforts interpolated linearly as JTC does (the model's inverse
+    dynamics of the points for the others). The balanced plans' efforts:
+    test_system.py.
+    """
+    for i, target in enumerate([(0.6, -0.3), (-0.4, 0.5), (0.6, -0.9)]):
         goal_id = f'full-{i}'
-        system.send_goal(target, goal_id=goal_id)
-        verdict = system.verdict_of(goal_id)
-        assert verdict['accepted'] and verdict['plan'] == 'full_model', verdict
-        result = system.result_of(goal_id)
+        effort = i == 2
+        if effort:
+            assert set_parameter(system, 'reach_server', 'trajectory_effort', True).successful
+        try:
+            system.send_goal(target, goal_id=goal_id)
+            verdict = system.verdict_of(goal_id)
+            assert verdict['accepted'] and verdict['plan'] == 'full_model', verdict
+            result = system.result_of(goal_id)
+        finally:
+            if effort:
+                assert set_parameter(system, 'reach_server', 'trajectory_effort',
+                                     False).successful
         assert result['outcome'] == 'succeeded' and result['corrections'] == 0, result
         assert max(result['final_position_error']) <= 1e-4, result
+        with system.lock:
+            points = [t.points for t in system.trajectories if t.header.frame_id == goal_id]
+        assert len(points) == 1 and all(len(p.effort) == 2 * effort for p in points[0])
+        if effort:      # a torque that holds a velocity changes from point to point
+            assert len({tuple(p.effort) for p in points[0]}) > 20
 
 
 def test_a_stop_of_the_full_model(system):
