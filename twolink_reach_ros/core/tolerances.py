@@ -113,8 +113,11 @@ FULL_RELAY_STEPS = 4
 FULL_SEARCH_INTEGRATION = 1e-10
 FULL_POLISH = 40
 #: Two motions of the full model's search whose T are this near (relative)
-#: are as fast: the certified one is kept (else the faster).
-FULL_SAME = 1e-6
+#: are as fast: the certified one is kept (else the faster), and the search
+#: ends there (a tenth of the accuracy the tests hold T to against a
+#: transcription; an uncertified motion a few 1e-6 faster would send it on
+#: to the fallback, hundreds of ms).
+FULL_SAME = 1e-5
 #: The full model's fallback (full_planner.py), where no candidate of the
 #: search gives a motion: a coarse direct transcription (CasADi and IPOPT)
 #: on these many intervals (the finer where the coarser's sequence gives no
