@@ -13,7 +13,12 @@ Benchmark of the full model's planner (link 2 unbalanced), beside a transcriptio
   time per problem and the ratio to ours; and the minimum times of both
   (T_ours / T_transcription, at most 1 + 1e-4 when both agree);
 - issue 27's goals: median at most 5 ms and 99th percentile at most 20 ms
-  per plan.
+  per plan;
+- a streamed target (the circle of test/test_full_system.py on the heavy
+  arm, d = 0.1 m, 6 s): each target planned from the running plan's state
+  a target_period after the last, from its arcs on (``warm``, as the
+  reach_server does) and by the full search alone, at target_period 0.05
+  and 0.01 s: the time per plan of both, in the same run.
 
 Prints a table in Markdown, to paste into docs/benchmarks.md.
 
@@ -78,6 +83,42 @@ def plan_once(problem):
     return time.perf_counter() - clock, plan
 
 
+def stream_times(period, warm, seconds=6.0):
+    """Return the times (ms) of the streamed circle's plans, every ``period`` s, in turn."""
+    from parameter_sets import HEAVY
+    d, radius, frequency = 0.1, 0.3, 0.2
+    center = (-radius, 0.0)
+
+    def circle(t):
+        angle = 2.0 * math.pi * frequency * t
+        return (center[0] + radius * math.cos(angle), center[1] + radius * math.sin(angle))
+    plan = plan_full(HEAVY, d, circle(0.0))
+    times = []
+    t = 0.0
+    while t < seconds:
+        position, velocity, _ = plan.state(period)
+        arcs = plan.motion.arcs_after(period) if warm else None
+        t += period
+        clock = time.perf_counter()
+        plan = plan_full(HEAVY, d, circle(t), start=position, start_velocity=velocity,
+                         warm=arcs)
+        times.append(time.perf_counter() - clock)
+    return np.array(times) * 1e3
+
+
+def print_stream():
+    print('\nA streamed target (the circle of test_full_system.py, heavy arm, d = 0.1 m), '
+          "each target planned from the running plan's state:\n")
+    print("| target_period | from the running plan's arcs: median / p99 / worst | "
+          'the full search alone | median ratio |')
+    print('|---|---|---|---|')
+    for period in (0.05, 0.01):
+        warm, cold = stream_times(period, True), stream_times(period, False)
+        print(f'| {period} s | {np.median(warm):.1f} / {np.percentile(warm, 99):.0f} / '
+              f'{warm.max():.0f} ms | {np.median(cold):.1f} / {np.percentile(cold, 99):.0f} / '
+              f'{cold.max():.0f} ms | {np.median(cold) / np.median(warm):.1f}x |')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--problems', type=int, default=200)
@@ -85,6 +126,7 @@ def main():
     parser.add_argument('--oracle', type=int, default=16,
                         help='problems also solved by the transcription (0: none)')
     parser.add_argument('--seed', type=int, default=2028)
+    parser.add_argument('--no-stream', action='store_true', help='skip the streamed target')
     args = parser.parse_args()
     one_core()
     cases = problems(args.problems, args.seed)
@@ -136,6 +178,8 @@ def main():
                   f'{relative:.7f} |')
         print(f'\nMedian ratio transcription / ours: {np.median(ratios):.0f}x; T within 1e-4 '
               f'in {agree} of {args.oracle}.')
+    if not args.no_stream:
+        print_stream()
 
 
 if __name__ == '__main__':

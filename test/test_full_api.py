@@ -263,3 +263,40 @@ def test_the_verdict_from_rest_says_whether_the_target_is_in_r_d():
     # from a moving start the relay of section 3 does not apply
     moving = tr.plan(arm, (0.2, 0.3), start_velocity=(0.01, 0.0)).record
     assert moving.reachable is None and moving.peak_velocity is None
+
+
+def test_a_moved_target_continues_the_running_plan():
+    """
+    A streamed target: the plan from a state on the running plan starts from its arcs.
+
+    Two routes to one answer: the continuation of the running plan's
+    sequence and the full search from the balanced plans give the same T;
+    the continued plan, integrated by the independent integrator under its
+    own torques, ends at the new target at rest within the limits.
+    """
+    from oracles.full_integration import end_error, integrate
+    d = 0.1
+    first = plan_full(HEAVY, d, (-0.3, 0.25))
+    t = 0.05
+    arcs = first.motion.arcs_after(t)
+    assert math.isclose(sum(a[2] for a in arcs) * HEAVY.time_scale, first.T - t, rel_tol=1e-12)
+    assert sum(a[2] for a in first.motion.arcs_after(0.0)) * HEAVY.time_scale == \
+        pytest.approx(first.T, rel=1e-12)
+    position, velocity, _ = first.state(t)
+    target = (-0.32, 0.22)
+    cold = plan_full(HEAVY, d, target, start=position, start_velocity=velocity)
+    warm = plan_full(HEAVY, d, target, start=position, start_velocity=velocity, warm=arcs)
+    assert [name for name, _, _ in warm.stats['tried']] == ['running plan']
+    assert cold.certified and warm.certified
+    assert warm.T == pytest.approx(cold.T, rel=1e-9)
+    result = integrate(HEAVY, d, position, velocity, warm.motion.torques_at,
+                       list(warm.motion.times))
+    assert end_error(result, target) <= 1e-6
+    assert result.max_velocity[0] <= HEAVY.max_velocity1 * (1.0 + 1e-6)
+    assert result.max_velocity[1] <= HEAVY.max_velocity2 * (1.0 + 1e-6)
+    # the same through the goal planner the server calls, given the running motion
+    arm = HEAVY.replace(com_offset=d)
+    answer = plan_goal(arm, position, target, start_velocity=velocity,
+                       running=(first.motion, t))
+    assert answer.full.stats['tried'][0][0] == 'running plan'
+    assert answer.full.T == pytest.approx(cold.T, rel=1e-9)

@@ -23,7 +23,7 @@ D = 0.1
 #: A planned goal or stop switches this long after now: a full-model plan may take
 #: tens of milliseconds, more on a busy machine, and its trajectory must arrive in time.
 LEAD = 0.3
-STREAM_LEAD = 1.0
+STREAM_LEAD = LEAD
 
 
 @pytest.fixture(scope='module')
@@ -41,13 +41,14 @@ def test_a_streamed_target_with_the_full_model(system):
     """
     First: the circle starts where the arm rests (open loop, a goal leaves it drifting).
 
-    A full-model plan from the running state takes 0.1 s (median; 0.3 s at most
-    on this circle, before the planner is made faster): the stream plans at most
-    every 0.2 s and switches STREAM_LEAD after now, so that each trajectory
-    arrives before its start.
+    Each target's plan starts from the running plan's arcs (a few ms; the full
+    search, up to a few tens of ms on this circle, where they no longer reach
+    it; more on a busy machine): the stream plans at most every 0.05 s and
+    switches STREAM_LEAD after now, so that each trajectory arrives before its
+    start.
     """
     stream = 'full-stream'
-    for name, value in (('preempt_lead', STREAM_LEAD), ('target_period', 0.2)):
+    for name, value in (('preempt_lead', STREAM_LEAD), ('target_period', 0.05)):
         assert set_parameter(system, 'reach_server', name, value).successful
     try:
         sent, _, _, _ = stream_circle(system, stream, seconds=1.5, rate=100.0,

@@ -326,10 +326,14 @@ class ServerCore:
             record = record.replace(accepted=False, trajectory=False, error=error)
         return record, motion
 
-    def plan_answer(self, start: Pair, velocity: Pair,
-                    goal: Pair) -> tuple[Answer | None, PlannedMotion | None, str | None]:
+    def plan_answer(self, start: Pair, velocity: Pair, goal: Pair,
+                    running: tuple[PlannedMotion, float] | None = None
+                    ) -> tuple[Answer | None, PlannedMotion | None, str | None]:
         """
         Plan to ``goal`` (phi) from a state; return (GoalPlan, Motion, error).
+
+        ``running``: the motion that runs and the start's instant on it (s),
+        where the state is its own (a streamed target: planner.plan_goal).
 
         The Motion is the one to execute, or None: then ``error`` says why
         (a planning error, when the GoalPlan is None too, or too many
@@ -338,7 +342,8 @@ class ServerCore:
         s = self.settings
         try:
             answer = plan_goal(self.planning_arm, start, goal,
-                               outside_domain=s.outside_domain, start_velocity=velocity)
+                               outside_domain=s.outside_domain, start_velocity=velocity,
+                               running=running)
         except TargetError as error:
             return None, None, str(error)
         motion = answer.executed

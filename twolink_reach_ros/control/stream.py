@@ -85,9 +85,10 @@ class StreamHost(Protocol):
              **fields: Any) -> tuple[VerdictRecord, PlannedMotion | None]:
         """Plan to ``goal`` from a state; return the verdict and the motion to send."""
 
-    def plan_answer(self, start: Pair, velocity: Pair,
-                    goal: Pair) -> tuple[Answer | None, PlannedMotion | None, str | None]:
-        """Plan to ``goal`` from a state; return the answer, the motion and why not."""
+    def plan_answer(self, start: Pair, velocity: Pair, goal: Pair,
+                    running: tuple[PlannedMotion, float] | None = None
+                    ) -> tuple[Answer | None, PlannedMotion | None, str | None]:
+        """Plan to ``goal`` from a state (on ``running``: motion, s); answer, motion, why not."""
 
     def give_way(self, stream_id: str, switch: int, position: Pair,
                  velocity: Pair) -> list[Action]:
@@ -208,7 +209,9 @@ class Streams:
             return self._refuse(live.goal_id, problem, True, target)
         switch, position, velocity = host.switch_state(wall)
         started = time.perf_counter()
-        answer, motion, error = host.plan_answer(position, velocity, target)
+        # (the state at the switch is the running motion's: its arcs start the search)
+        running = (live.motion, (switch - live.start_ns) / NS)
+        answer, motion, error = host.plan_answer(position, velocity, target, running)
         seconds = time.perf_counter() - started
         if motion is None:
             if error is None and answer is not None:

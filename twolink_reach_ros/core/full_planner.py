@@ -188,6 +188,27 @@ class FullMotion(Ends):
         return FullMotion(self._arm, self._trajectory,
                           min(self._offset + t / tau, self._trajectory.T))
 
+    def arcs_after(self, t: float) -> List[Arc]:
+        """
+        Return the arcs of the motion from ``t`` s on, as the search takes them (dimensionless).
+
+        The arc that holds t is cut there; the others are whole. A plan from
+        the state at t to a nearby target starts its search from them
+        (:func:`plan_full`'s ``warm``).
+        """
+        trajectory = self._trajectory
+        cut = self._offset + max(t, 0.0) / self._arm.time_scale
+        starts = list(trajectory.starts) + [trajectory.T]
+        arcs: List[Arc] = []
+        for i in range(trajectory.n):
+            begin, end = max(starts[i], cut), starts[i + 1]
+            if end - begin <= 1e-13 * (1.0 + end):
+                continue
+            c1, c2 = int(trajectory.codes1[i]), int(trajectory.codes2[i])
+            arcs.append([c1, c2, end - begin, trajectory.m1[i] if c1 == 0 else 0.0,
+                         trajectory.m2[i] if c2 == 0 else 0.0])
+        return arcs
+
     def segments(self) -> List[List[Optional[float]]]:
         """Return the arcs as ``[[t_start, M1, M2], ...]`` (s, N m; None: a torque that holds)."""
         return [[t, m1, m2] for t, (m1, m2) in zip(self.times, self.torques)]
@@ -743,13 +764,16 @@ class _Search:
 
 
 def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
-           stop: bool, kind: str) -> FullPlan:
+           stop: bool, kind: str, warm: Optional[Sequence[Sequence[float]]] = None) -> FullPlan:
     """
     Plan the full model's minimum-time motion; refuse if no feasible one is found.
 
-    The search, in turn until a motion certified by the maximum principle is
-    found: each candidate from the balanced plans with its free torques
-    free, then with them as bangs, then the sequence read off a coarse
+    With ``warm`` (the arcs of a running plan from the start on) its
+    sequence first: where that gives a motion it is the answer, certified
+    or not (the running motion continued: a streamed target's plan must be
+    on time). The search, in turn until a motion certified by the
+    maximum principle is found: each candidate from the balanced plans with
+    its free torques as bangs, then free, then the sequence read off a coarse
     direct transcription (:func:`_transcribed_arcs`), and only if none of
     them gives a motion the continuation in the coupling from the balanced
     plan (k from 0 up to d / L). The fastest feasible motion is kept
@@ -766,6 +790,10 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     free, bangs, balanced = _candidates(arm, start, velocity, target, stop)
     balanced_T = balanced.T
     search = _Search(planner, x0, target, stop)
+    continued = warm is not None and len(warm) > 0 and search.attempt(
+        'running plan', warm, tolerances.FULL_ROUNDS, False) <= 1
+    if continued:
+        bangs, free = [], []            # (the running plan continued: on time, if not certified)
     # every bang-bang candidate (where the balanced plan has free torques): their searches
     # are mostly short, and each may end on another extremal, the fastest kept; then, only
     # where none is certified, those free torques free (their search can creep for
@@ -778,7 +806,7 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             if search.certified():
                 break
     certified = search.certified()
-    if not certified and k != 0.0:
+    if not certified and not continued and k != 0.0:
         # no candidate certified: the sequence of a coarse transcription's optimum
         # (nearer the optimum than the continuation from the balanced plan finds, at a
         # fraction of its cost)
@@ -816,19 +844,24 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
 
 def plan_full(arm: Arm, com_offset: float, target: Sequence[float],
               start: Sequence[float] = (0.0, 0.0),
-              start_velocity: Sequence[float] = (0.0, 0.0)) -> FullPlan:
+              start_velocity: Sequence[float] = (0.0, 0.0),
+              warm: Optional[Sequence[Sequence[float]]] = None) -> FullPlan:
     """
     Plan the minimum-time motion of the full model to ``target`` (rad) at rest.
 
     From ``start`` (rad) moving at ``start_velocity`` (rad/s, within the
-    limits (2.5)); the paper's absolute angles, SI units. Raises
-    :class:`FullModelError` (a TargetError) with the reason when it refuses.
+    limits (2.5)); the paper's absolute angles, SI units. ``warm``: the arcs
+    of a running plan from its state at the start on
+    (:meth:`FullMotion.arcs_after`), for a target near that plan's (a
+    streamed target): its sequence is solved first, and where it is
+    certified the search ends there. Raises :class:`FullModelError` (a
+    TargetError) with the reason when it refuses.
     """
     d = check_com_offset(arm, com_offset)
     start_ = check_configuration('start', start)
     target_ = check_configuration('target', target)
     velocity = check_start_velocity(arm, start_velocity)
-    return _solve(arm, d, start_, velocity, target_, False, 'full_model')
+    return _solve(arm, d, start_, velocity, target_, False, 'full_model', warm)
 
 
 def stop_full(arm: Arm, com_offset: float, start: Sequence[float],

@@ -194,7 +194,8 @@ def plan_stop_answer(parameters: Arm, start: Values, start_velocity: Values) -> 
 
 def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
               outside_domain: str = 'velocity_limited',
-              start_velocity: Values = (0.0, 0.0)) -> Answer:
+              start_velocity: Values = (0.0, 0.0),
+              running: tuple[Any, float] | None = None) -> Answer:
     """
     Plan one goal (rad) to the target at rest; return a GoalPlan (FullAnswer).
 
@@ -208,7 +209,10 @@ def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
     'reject', as from a moving start): gamma, a regime of the paper's relay,
     has no meaning there and must be 0 (TargetError otherwise); a plan the
     full-model planner does not find is refused with
-    full_planner.FullModelError, a TargetError.
+    full_planner.FullModelError, a TargetError. ``running``: (the motion that
+    runs, the instant of the start on it, s); a full model's search starts
+    from its arcs from there on (a streamed target; the paper's model needs
+    no start).
     """
     if parameters.com_offset == 0.0:
         return plan_balanced(parameters, start, target, gamma, outside_domain, start_velocity)
@@ -224,7 +228,10 @@ def plan_goal(parameters: Arm, start: Values, target: Values, gamma: int = 0,
     if start_ == target_ and velocity == (0.0, 0.0):
         full = FullRest('full_model', start_)
     else:
-        full = plan_full(arm, parameters.com_offset, target_, start_, velocity)
+        warm = None
+        if running is not None and isinstance(running[0], FullMotion):
+            warm = running[0].arcs_after(running[1])
+        full = plan_full(arm, parameters.com_offset, target_, start_, velocity, warm)
     relay = (relay_full(arm, parameters.com_offset, target_, start_)
              if velocity == (0.0, 0.0) else None)
     return FullAnswer(full, parameters, outside_domain == 'velocity_limited',
