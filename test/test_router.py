@@ -700,25 +700,99 @@ def test_a_verdict_before_its_goal_opens_the_run_and_the_goal_joins_it():
     assert h.outside() == []
 
 
+def missed_goal_run(h, goal_id='g', t_ns=0):
+    """Send a whole run of ``goal_id`` but its goal (the recorder missed it); return the items."""
+    h.send(rt.Verdict(t_ns, goal_id, True, f'verdict:{goal_id}', (0.3, 0.1)))
+    h.send(rt.Trajectory(t_ns + 1 * MS, goal_id, 0, f'trajectory:{goal_id}'))
+    h.send(rt.Status(t_ns + 2 * MS, goal_id, 'moving', t_ns + 100 * MS, f'moving:{goal_id}'))
+    sent = states(h, t_ns + 100 * MS, t_ns + 300 * MS, t_ns + 3 * MS, tag=goal_id)
+    h.send(rt.Status(t_ns + 4 * MS, goal_id, 'done', t_ns + 300 * MS, f'done:{goal_id}'))
+    h.send(rt.Result(t_ns + 5 * MS, goal_id, 'succeeded', t_ns + 100 * MS, t_ns + 300 * MS,
+                     f'result:{goal_id}'))
+    return [f'verdict:{goal_id}', f'trajectory:{goal_id}', f'moving:{goal_id}',
+            f'done:{goal_id}', f'result:{goal_id}', *sent]
+
+
 def test_a_run_whose_goal_message_never_came_is_recorded_whole():
-    # the recorder missed the goal (it knew the sender too late): the verdict opens the run
+    # the recorder missed the goal (it knew the sender too late): the verdict opens the
+    # run, which waits verdict_timeout for its goal after it ended, then closes without
     h = Harness()
-    h.send(rt.Verdict(0, 'g', True, 'verdict'))
-    h.send(rt.Trajectory(1 * MS, 'g', 0, 'trajectory'))
-    h.send(rt.Status(2 * MS, 'g', 'moving', 100 * MS, 'moving'))
-    sent = states(h, 100 * MS, 300 * MS, 3 * MS)
-    h.send(rt.Status(4 * MS, 'g', 'done', 300 * MS, 'done'))
-    h.send(rt.Result(5 * MS, 'g', 'succeeded', 100 * MS, 300 * MS, 'result'))
-    h.tick_until(1 * S)
+    expected = missed_goal_run(h)
+    h.tick_until(3 * S)
     run, = h.runs()
-    assert sorted(h.items(run)) == sorted(['verdict', 'trajectory', 'moving', 'done', 'result',
-                                          *sent])
+    assert run not in [a.run for _, a in h.actions if isinstance(a, rt.Close)]
+    h.tick_until(3100 * MS)
+    assert sorted(h.items(run)) == sorted(expected)
     assert not run.goal_received and h.close_reason(run) == 'done'
-    # a goal of that id long after is a new goal, not the missing one
-    h.send(rt.Goal(2 * S, 'g', 'goal again'))
-    h.tick_until(6 * S)
-    _, again = h.runs()
-    assert h.items(again) == ['goal again'] and again.goal_received
+    assert 3005 * MS <= h.closed_at(run) <= 3020 * MS
+
+
+def test_a_late_goal_joins_its_run_while_the_run_waits_for_it():
+    # a stopped recorder (SIGSTOP) gets the goal seconds after the rest of its run: the
+    # goal's writer retransmits on its own heartbeat
+    h = Harness()
+    expected = missed_goal_run(h)
+    h.tick_until(2 * S)                 # closed after close_delay, before the fix
+    h.send(rt.Goal(2 * S, 'g', 'goal:g', (0.1, 0.3)))
+    h.tick_until(3 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(expected + ['goal:g']) and run.goal_received
+    assert h.close_reason(run) == 'done' and h.closed_at(run) <= 2600 * MS
+    assert h.outside() == []
+
+
+def test_late_for_closed_run():
+    closed = [(frozenset({'goal'}), (0.3, 0.1)), (frozenset({'result', 'goal'}), None)]
+    assert rt.late_for_closed_run(closed, rt.Goal(0, 'g', None, (0.1, 0.3))) == 0
+    assert rt.late_for_closed_run(closed, rt.Goal(0, 'g', None, None)) == 0
+    assert rt.late_for_closed_run(closed, rt.Goal(0, 'g', None, (0.5, 0.5))) == 1
+    assert rt.late_for_closed_run(closed, result()) == 1
+    assert rt.late_for_closed_run(closed, verdict()) is None     # no closed run lacks one
+    assert rt.late_for_closed_run(closed, status('done')) is None
+    assert rt.late_for_closed_run([(frozenset({'end'}), None)], status('done')) == 0
+    assert rt.late_for_closed_run([(frozenset({'end'}), None)], status('moving')) is None
+    assert rt.late_for_closed_run([], rt.Goal(0, 'g')) is None
+
+
+def test_a_goal_after_its_run_closed_is_outside_not_a_run_of_its_own():
+    # the goal comes after its run closed (a recorder stopped for longer than its writer
+    # retransmits): it opens no file of its own, it waits verdict_timeout for an answer
+    # (a goal id sent again gets one) and goes to the outside file, said to be late
+    h = Harness()
+    expected = missed_goal_run(h)
+    h.tick_until(3100 * MS)
+    h.send(rt.Goal(4 * S, 'g', 'goal:g', (0.1, 0.3)))
+    h.tick_until(8 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(expected) and not run.goal_received
+    assert h.outside() == ['goal:g']
+    assert h.router.outside == Counter({('goal', rt.LATE): 1})
+    assert [a.goal_id for _, a in h.actions if isinstance(a, rt.Outside)] == ['g']
+    # a goal of that id sent again and answered is a new run, with its goal
+    again = motion(h, 'g', 9 * S, 9100 * MS, 9300 * MS, tag='again')
+    h.tick_until(10 * S)
+    _, second = h.runs()
+    assert sorted(h.items(second)) == sorted(again) and second.goal_received
+    assert h.items(second)[0] == 'goal:gagain'          # its file opens with its goal
+    # and a goal without answer, of an id whose run lacked nothing, is a run as before
+    h.send(rt.Goal(11 * S, 'g', 'unanswered'))
+    h.tick_until(15 * S)
+    assert h.items(h.runs()[2]) == ['unanswered']
+
+
+def test_a_result_after_its_run_closed_is_outside():
+    # the server's result held back past the verdict timeout (a stalled recorder): the run
+    # closed without it; the result comes alone and opens no run
+    h = Harness()
+    h.send(rt.Goal(0, 'g', 'goal'))
+    h.send(rt.Verdict(1 * MS, 'g', False, 'verdict'))
+    h.tick_until(4 * S)
+    run, = h.runs()
+    assert h.close_reason(run) == 'verdict' and h.items(run) == ['goal', 'verdict']
+    h.send(rt.Result(5 * S, 'g', 'rejected', None, None, 'result'))
+    h.tick_until(9 * S)
+    assert h.runs() == [run] and h.outside() == ['result']
+    assert h.router.outside == Counter({('result', rt.LATE): 1})
 
 
 def test_a_stop_is_a_run_of_its_own_with_its_braking_motion():

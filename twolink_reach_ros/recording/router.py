@@ -54,6 +54,10 @@ NEVER = float('inf')
 TERMINAL_STATES = ('done', 'preempted', 'aborted')
 #: The result outcomes of the server, and the status that matches each.
 OUTCOME_OF_STATE = {'done': 'succeeded', 'preempted': 'preempted', 'aborted': 'aborted'}
+#: The reason of a late message outside (:func:`late_for_closed_run`).
+LATE = 'late: its run had closed'
+#: How many runs closed without some message the router remembers, for their late ones.
+LATE_MEMORY = 10_000
 
 
 @dataclass(frozen=True)
@@ -243,7 +247,7 @@ class Run:
                  'goal_received', 'stream', 'stop', 'target', 'verdict', 'verdict_ns', 'motion',
                  'trajectories', 'trajectory_ns', 'moving', 'moving_ns', 'terminal',
                  'terminal_ns', 'result', 'result_start_ns', 'result_end_ns', 'superseded_ns',
-                 'ended_ns', 'end', 'is_open', 'closed', 'early')
+                 'ended_ns', 'end', 'is_open', 'closed', 'early', 'late')
 
     def __init__(self, number: int, frame_id: str, opened_ns: int, floor_ns: Optional[int],
                  goal_received: bool = True,
@@ -282,6 +286,9 @@ class Run:
         # writes before Open, of the items of its Router (a Router[Item] hands them out
         # as Write[Item]; a Run holds writes of any item type)
         self.early: list[Write[Any]] = []
+        # what a closed run of its id lacked, when its first message may be that run's
+        # late one: its file opens only once it gets a message of another kind
+        self.late: Optional[frozenset[str]] = None
 
     @property
     def label(self) -> str:
@@ -391,6 +398,29 @@ class Run:
     def name(self, goal_id: str) -> None:
         """Take the id its verdict gives (a goal without id)."""
         self.goal_id = goal_id
+
+    def lacked(self) -> frozenset[str]:
+        """Return the kinds of message (:func:`kind_of`) it lacks: a late one may still come."""
+        lacks = set()
+        if not (self.goal_received or self.stop or self.stream):
+            lacks.add('goal')
+        if not self.verdict:
+            lacks.add('verdict')
+        if self.result is None:
+            lacks.add('result')
+        if self.motion is not False:
+            lacks.update(kind for kind, has in (
+                ('trajectory', self.trajectories), ('moving', self.moving),
+                ('end', self.terminal is not None)) if not has)
+        return frozenset(lacks)
+
+    def suspect_late(self, lacks: frozenset[str]) -> None:
+        """Hold its file: its messages may be the late ones (``lacks``) of a closed run."""
+        self.late = lacks
+
+    def confirm(self) -> None:
+        """Take it for a run of its own: a message came that no closed run lacked."""
+        self.late = None
 
     # how it ends
 
@@ -544,6 +574,35 @@ def join_run_lacking_its_goal(runs: Iterable[Run], goal: Goal[object]) -> Option
                  or same_target(r.target, goal.target)), None)
 
 
+def kind_of(event: Union[Goal[object], EventMessage[object], Stream[object]]) -> str:
+    """Return what a message is to a run: goal, verdict, trajectory, moving, end, result..."""
+    if isinstance(event, Status):
+        return ('moving' if event.state == 'moving'
+                else 'end' if event.state in TERMINAL_STATES else 'status')
+    return event.kind
+
+
+def late_for_closed_run(closed: Sequence[tuple[frozenset[str], Optional[tuple[float, ...]]]],
+                        event: Union[Goal[object], EventMessage[object]]) -> Optional[int]:
+    """
+    Return which closed run of its id a message that no open run takes may be late for.
+
+    ``closed``: (what it lacked, the target its verdict gave) of each run
+    of the id that closed without some message (:meth:`Run.lacked`), oldest
+    first. A message is late for the oldest that lacked its kind (a goal:
+    and whose verdict gives its positions, if both are known): a stopped or
+    starved recorder gets one topic seconds after the others, after the run
+    closed. Returns its index, or None: the message opens a run as usual.
+    """
+    kind = kind_of(event)
+    target = event.target if isinstance(event, Goal) else None
+    for index, (lacks, verdict_target) in enumerate(closed):
+        if kind in lacks and (verdict_target is None or target is None
+                              or same_target(verdict_target, target)):
+            return index
+    return None
+
+
 def match_goal_without_id(runs: Iterable[Run], verdict: Verdict[object]) -> Optional[Run]:
     """
     Return the run of a goal without id whose positions the verdict gives, or None.
@@ -685,9 +744,12 @@ def give_up(run: Run, now_ns: int, waited: float, settings: Settings) -> Optiona
     Return why a run closes now whatever it lacks, or None.
 
     'no-verdict': nothing but its goal came in ``verdict_timeout_ns``
-    (``waited``, :func:`waited_for_verdict`); 'max-duration': it has been
-    open for ``max_run_ns``.
+    (``waited``, :func:`waited_for_verdict`); 'late': nothing but what a
+    closed run of its id lacked came in that time (:func:`late_for_closed_run`);
+    'max-duration': it has been open for ``max_run_ns``.
     """
+    if run.late is not None and waited >= settings.verdict_timeout_ns:
+        return 'late'
     if run.ended_ns is None and run.untouched and waited >= settings.verdict_timeout_ns:
         return 'no-verdict'
     if now_ns - run.opened_ns >= settings.max_run_ns:
@@ -700,9 +762,12 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     """
     Tell whether an ended run has all it gets, or waited long enough for the rest.
 
-    All: its verdict, its result and, once it was "moving", its end status
-    unless a younger run got a status (``status_number``: the arm sends its
-    statuses in order, so this one's end is lost). The server answers every
+    All: its goal message (a stop and a stream have none), its verdict,
+    its result and, once it was "moving", its end status unless a younger
+    run got a status (``status_number``: the arm sends its statuses in
+    order, so this one's end is lost). A goal's writer (the user's client)
+    retransmits on its own heartbeat, seconds behind the server's messages
+    when the recorder was stalled. The server answers every
     goal with both, a refused one too, and behind a burst each writer is
     held back by its slowest reader: a verdict can come after the statuses
     of its motion, a "done" after its result. Long enough:
@@ -713,7 +778,8 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     for an end status.
     """
     status_due = run.moving and run.terminal is None and status_number <= run.number
-    if run.verdict and run.result is not None and not status_due:
+    goal_due = not (run.goal_received or run.stop or run.stream)
+    if run.verdict and run.result is not None and not status_due and not goal_due:
         return True
     ended_ns = run.ended_ns if run.ended_ns is not None else now_ns
     since: float = now_ns - max(ended_ns, run.verdict_ns)
@@ -772,6 +838,10 @@ class Router(Generic[Item]):
         self._server_ns = 0                 # when the server's latest message came
         self._status_ns = 0                 # when the arm's latest status came
         self._status_number = 0             # the youngest run that got a status
+        # goal id -> (what it lacked, its verdict's target) of runs closed lacking something
+        self._closed_lacking: dict[str, list[tuple[frozenset[str],
+                                                   Optional[tuple[float, ...]]]]] = {}
+        self._closed_order: deque[str] = deque()    # their ids, oldest first (LATE_MEMORY)
 
     @property
     def runs(self) -> list[Run]:
@@ -866,7 +936,9 @@ class Router(Generic[Item]):
             run = Run(self.count, frame_id, event.now_ns, self._floor(event.now_ns),
                       goal_target=event.target)
             self._add(run)
-            if run.goal_id is not None:
+            if frame_id:
+                self._suspect_late(run, event)
+            if run.goal_id is not None and run.late is None:
                 self._open(run, out)
         self._write(run, event, out, flush=True)
         self._dirty = True
@@ -992,10 +1064,38 @@ class Router(Generic[Item]):
         run = Run(self.count, goal_id, event.now_ns, self._floor(event.now_ns),
                   goal_received=False)
         self._add(run)
-        self._open(run, out)
+        self._suspect_late(run, event)
+        if run.late is None:
+            self._open(run, out)
         if not self._place(event, out, correction=True):     # cannot fail on a new run
             self._outside(event, 'unplaceable', out)
         self._dirty = True
+
+    def _suspect_late(self, run: Run, event: Union[Goal[Item], EventMessage[Item]]) -> None:
+        """Hold a new run's file when its first message may be a closed run's late one."""
+        closed = self._closed_lacking.get(run.goal_id or '')
+        if closed:
+            index = late_for_closed_run(closed, event)
+            if index is not None:
+                run.suspect_late(closed[index][0])
+
+    def _remember_lacking(self, run: Run) -> None:
+        """Remember a closed run that lacked some message, for its late ones."""
+        lacks = run.lacked()
+        if not lacks or not run.goal_id:
+            return
+        self._closed_lacking.setdefault(run.goal_id, []).append((lacks, run.target))
+        self._closed_order.append(run.goal_id)
+        if len(self._closed_order) > LATE_MEMORY:
+            oldest = self._closed_order.popleft()
+            if oldest in self._closed_lacking:      # (unless its late messages came)
+                self._forget(oldest, 0)
+
+    def _forget(self, goal_id: str, index: int) -> None:
+        closed = self._closed_lacking[goal_id]
+        del closed[index]
+        if not closed:
+            del self._closed_lacking[goal_id]
 
     def _give_up(self, event: EventMessage[Item], out: list[Action[Item]]) -> None:
         """Place an event message that waited in vain: a correction, or a run of its own."""
@@ -1167,6 +1267,11 @@ class Router(Generic[Item]):
 
     def _write(self, run: Run, event: Union[Goal[Item], EventMessage[Item], Stream[Item]],
                out: list[Action[Item]], flush: bool) -> None:
+        kind = kind_of(event)
+        if run.late is not None and kind not in run.late and kind != 'stream':
+            run.confirm()                   # a run of its own (a goal id sent again)
+            if run.goal_id is not None:
+                self._open(run, out)
         self._emit(run, Write(run, event.item, event.now_ns, flush, event.kind), out)
 
     @staticmethod
@@ -1180,6 +1285,9 @@ class Router(Generic[Item]):
         """Write what the run's window holds, then close it."""
         if run.closed:
             return
+        if run.late is not None:        # only late messages of a closed run: outside
+            self._drop_late(run, out)
+            return
         if run in self._lookup:
             self._parked = self._write_held(run, self._parked, out)
             self._resting = self._write_held(run, self._resting, out)
@@ -1188,6 +1296,26 @@ class Router(Generic[Item]):
         self._remove(run)               # its window is passed over from now on
         self._dirty = True
         out.append(Close(run, reason))
+        self._remember_lacking(run)
+
+    def _drop_late(self, run: Run, out: list[Action[Item]]) -> None:
+        """Put the messages of a run that only held a closed run's late ones outside."""
+        if run in self._lookup:
+            for held in (self._parked, self._resting, self._stream):
+                for event in list(held):
+                    if self._window_of(event)[0] is run:
+                        held.remove(event)
+                        self._put_outside(event.item, event.kind, LATE, None, out)
+        for write in run.give_up_early():
+            self._put_outside(write.item, write.kind, LATE,
+                              None if write.kind == 'stream' else run.goal_id, out)
+        closed = self._closed_lacking.get(run.goal_id or '')
+        if closed and run.late is not None:
+            index = next((i for i, (lacks, _) in enumerate(closed) if lacks == run.late), None)
+            if index is not None:
+                self._forget(run.goal_id or '', index)
+        self._remove(run)
+        self._dirty = True
 
     def _write_held(self, run: Run, held: deque[Stream[Item]],
                     out: list[Action[Item]]) -> deque[Stream[Item]]:
@@ -1202,9 +1330,13 @@ class Router(Generic[Item]):
 
     def _outside(self, event: Union[EventMessage[Item], Stream[Item]], reason: str,
                  out: list[Action[Item]]) -> None:
-        self.outside[(event.kind, reason)] += 1
-        out.append(Outside(event.item, event.kind, reason,
-                           None if isinstance(event, Stream) else event.goal_id))
+        self._put_outside(event.item, event.kind, reason,
+                          None if isinstance(event, Stream) else event.goal_id, out)
+
+    def _put_outside(self, item: Item, kind: str, reason: str, goal_id: Optional[str],
+                     out: list[Action[Item]]) -> None:
+        self.outside[(kind, reason)] += 1
+        out.append(Outside(item, kind, reason, goal_id))
 
 
 class _Windows:
