@@ -6,6 +6,7 @@ verdict, trajectory, "moving", joint states at 100 Hz for seconds, "done",
 result) with receive times, and a tick every 10 ms (the node ticks every 50 ms
 and wakes up when a run file's chunk is due, RecorderCore.next_due_ns).
 The file's bytes copied at every tick are what a SIGKILL then would leave.
+And the messages DDS reports lost: counted in the run they belong to.
 """
 
 import io
@@ -192,3 +193,71 @@ def test_a_run_that_cannot_be_written_is_announced_with_its_error(tmp_path):
         core.tick(T0 + k * STEP)
     assert [(r.goal_id, r.path, r.messages) for r in announced] == [('lost', None, 0)]
     assert announced[0].error.startswith(f'output_dir {tmp_path / "file" / "runs"} is not usable')
+
+
+@pytest.mark.parametrize('reported', ['before the gap is seen', 'after the gap is seen'])
+def test_joint_states_that_dds_lost_are_counted_in_the_run_whose_motion_they_fall_in(
+        tmp_path, reported):
+    # a keep-last publisher dropped 9 joint states (stamps 210..290 ms) while the recorder
+    # was stopped: DDS reports the loss (the message-lost event) before or after the
+    # recorder takes the state after the gap; only the run whose motion spans the gap
+    # counts it (not the queued goal's, whose file is open then too), in its metadata,
+    # its announcement and its log line, and the end totals
+    announced, logged = [], []
+    core = core_in(tmp_path)
+    core.announce = announced.append
+    core.log = lambda level, line: logged.append((level, line))
+    now = T0
+    sequence = 0
+    for goal_id in ('lossy', 'whole'):      # both files open when the loss is reported
+        core.on_message(GOAL_TOPIC, joint_state(0, goal_id), now)
+    for goal_id, start, end in (('lossy', STEP, 50 * STEP), ('whole', 60 * STEP, 90 * STEP)):
+        core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id=goal_id, accepted=True,
+                                                          trajectory=True)), now)
+        trajectory = JointTrajectory()
+        trajectory.header.frame_id = goal_id
+        core.on_message(TRAJECTORY_TOPIC, serialize_message(trajectory), now)
+        core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id=goal_id, state='moving',
+                                                        stamp_ns=start)), now)
+        for stamp in range(start, end + 1, STEP):
+            sequence += 1
+            if goal_id == 'lossy' and 21 * STEP <= stamp <= 29 * STEP:
+                continue                            # lost in the publisher's history
+            now += MS
+            if stamp == 30 * STEP and reported == 'before the gap is seen':
+                core.on_lost(JOINT_STATES_TOPIC, 9)
+            core.on_message(JOINT_STATES_TOPIC, joint_state(stamp), now, sequence=sequence)
+            if stamp == 30 * STEP and reported == 'after the gap is seen':
+                core.on_lost(JOINT_STATES_TOPIC, 9)
+            core.tick(now)
+        now += MS
+        core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id=goal_id, state='done',
+                                                        stamp_ns=end)), now)
+        core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id=goal_id, outcome='succeeded')),
+                        now)
+        for _ in range(100):
+            now += STEP
+            core.tick(now)
+    core.finish(now)
+    by_id = {record.goal_id: record for record in announced}
+    assert by_id['lossy'].messages_lost == 9 and by_id['whole'].messages_lost == 0
+    lossy = mcap_io.read_metadata(by_id['lossy'].path)[mcap_io.RUN_RECORD]
+    assert mcap_io.json_field(lossy, 'messages_lost') == {'/joint_states': 9}
+    assert 'messages_lost' not in mcap_io.read_metadata(by_id['whole'].path)[mcap_io.RUN_RECORD]
+    warnings = [line for level, line in logged if level == 'warning']
+    assert any('lossy' in line and '9 messages of /joint_states' in line for line in warnings)
+    assert any(line.startswith('DDS lost 9 messages of /joint_states') for line in warnings)
+    assert warnings[-1].endswith('in all: 9 messages of /joint_states')
+
+
+def test_a_lost_event_message_counts_in_every_file_open(tmp_path):
+    # a best-effort streamed target, or any topic without stamps: not located, so every
+    # file open when DDS reported it counts it
+    announced = []
+    core = core_in(tmp_path)
+    core.announce = announced.append
+    for goal_id in ('a', 'b'):
+        core.on_message(GOAL_TOPIC, joint_state(0, goal_id), T0)
+    core.on_lost(RESULT_TOPIC, 2)
+    core.finish(T0 + NS)
+    assert [(r.goal_id, r.messages_lost) for r in announced] == [('a', 2), ('b', 2)]

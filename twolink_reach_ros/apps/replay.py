@@ -293,6 +293,11 @@ def _times(summary: RunSummary) -> str:
     return ', '.join(parts)
 
 
+def _lost(summary: RunSummary) -> str:
+    return ', '.join(f'{count} messages of {topic}'
+                     for topic, count in sorted(summary.messages_lost.items()))
+
+
 def format_summary(summary: RunSummary) -> str:
     """Return the text ``replay --summary`` prints for a summary."""
     if summary.kind == 'outside':
@@ -304,14 +309,18 @@ def format_summary(summary: RunSummary) -> str:
             f'{t} {n}' for t, n in sorted(summary.topics.items())))
         lines.append(f'duration:        {summary.duration:.3f} s of log time'
                      + (f', ended by {summary.run["end"]}' if summary.run.get('end') else ''))
+        if summary.messages_lost:
+            lines.append(f'lost:            {_lost(summary)} lost by DDS while this file was '
+                         'open')
         return '\n'.join(lines)
     verdict = summary.verdict
     note = ''
     if verdict is not None and verdict.plan == 'stop':
         note = ' (a stop of the stop service: no goal message)'
     elif summary.goal_received is False:
-        note = (' (its goal message never reached the recorder: the run was opened by its '
-                'verdict or another message)')
+        note = (' (its goal message never reached the recorder while the run was open: the '
+                'run was opened by its verdict or another message; a late one is in the '
+                'outside file)')
     lines = [f'file:            {summary.file}',
              f'goal id:         {summary.goal_id}{note}',
              f'target:          {_fmt(summary.target, "rad")}']
@@ -332,6 +341,10 @@ def format_summary(summary: RunSummary) -> str:
     lines.append(f'motion:          {_seconds(summary.motion.start_stamp_ns)} to '
                  f"{_seconds(summary.motion.end_stamp_ns)} of the arm's clock, "
                  f'{summary.joint_states} joint states')
+    if summary.messages_lost:
+        lines.append(f'lost:            {_lost(summary)} lost by DDS before the recorder took '
+                     "them (their publisher's history overflowed while the recorder was "
+                     'behind), in or next to this motion')
     if summary.done:
         lines.append(f'final error:     position {_fmt(summary.final_position_error, "rad")},'
                      f' velocity {_fmt(summary.final_velocity_error, "rad/s")}')

@@ -218,6 +218,12 @@ class RecordedRecord(Record):
     path: str | None = _doc('the absolute path of the closed file: complete, with its summary and '
                             'footer, unless error says why not; null when nothing was written')
     messages: int = _doc('messages written to the file', 0)
+    messages_lost: int = _doc("messages that DDS reported lost (their publisher's history "
+                              'overflowed before the recorder took them) that may be the '
+                              "file's: joint states, clock and markers stamped in the gap "
+                              "that meets the run's motion, other topics' while the file was "
+                              'open (the outside file: every loss while it was open); the '
+                              "file's `messages_lost` metadata has them by topic", 0)
     end: str | None = _doc('what ended the run: its end status ("done", "preempted", "aborted") '
                            "or its result's outcome, whichever came first, \"verdict\" (no "
                            'trajectory followed), "superseded", "no-verdict", "max-duration" or '

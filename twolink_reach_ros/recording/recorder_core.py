@@ -36,6 +36,17 @@ An unwritable output directory or a full disk is logged, the file is
 dropped (a run) or given up until the next rollover (the outside file), and
 the recorder goes on.
 
+Messages lost before the recorder took them: DDS reports them
+(:meth:`RecorderCore.on_lost`, from the subscriptions' message-lost
+events: a keep-last publisher's history overflowed while the recorder was
+stopped or behind), logged at most once per ``LOST_LOG_PERIOD`` and
+totalled at the end. A stream message's loss is located by the gap in its
+publisher's sequence numbers: between the stamps of the messages before
+and after the gap, and a run whose motion window meets that span counts
+it; another topic's loss counts in every file open when it was reported
+(``messages_lost`` in the file's metadata and its announcement). So what
+is recorded is never silently less than what was published.
+
 Every file closed (a run's, a stop's, a stream's, an outside file) is
 announced: ``announce(record)`` gets its :class:`RecordedRecord` (kind, goal
 id, absolute path, message count, what ended it, outcome) once the file has
@@ -44,14 +55,14 @@ be written is announced too, with its ``error`` (and no path when nothing
 was written).
 """
 
-from collections import Counter
+from collections import Counter, deque
 import json
 import os
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, NamedTuple, Optional, Sequence
 
 from twolink_reach_ros.control.goals import short_id
-from twolink_reach_ros.control.topics import TOPIC_TYPES
+from twolink_reach_ros.control.topics import STREAM_TOPICS, TOPIC_TYPES
 from twolink_reach_ros.core.records import RecordedRecord
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import cdr, mcap_io, router
@@ -68,6 +79,21 @@ ADVANCE_NS = 10_000_000
 #: ... and no more often than this per open run [ns]: a pass of the router costs about
 #: 3 us per open run, so behind a burst of 10 000 goals time passes every 0.1 s.
 ADVANCE_PER_RUN_NS = 10_000
+#: The shortest receive time between two log lines on messages DDS lost [ns].
+LOST_LOG_PERIOD = 1_000_000_000
+#: How many located losses of stream messages are kept for the runs still open.
+LOSS_SPANS = 10_000
+#: How many gaps in a stream topic's sequence numbers wait for DDS's report of their loss.
+GAPS = 100
+
+
+class LossSpan(NamedTuple):
+    """``lost`` stream messages of ``role``, stamped between ``after`` and ``before``."""
+
+    role: str
+    lost: int
+    after: int
+    before: int
 
 
 class Received(NamedTuple):
@@ -155,6 +181,17 @@ class RecorderCore:
         # what the open outside file holds
         self._outside_here: Counter[tuple[str, str]] = Counter()
         self._qos: dict[str, list[QosProfile]] = {}
+        # role -> messages DDS reported lost: in all, not yet logged, while the outside
+        # file open now was open; run number -> the same while its file was open
+        self.dds_lost: Counter[str] = Counter()
+        self._lost_unlocated: Counter[str] = Counter()  # stream losses not yet located
+        self._last_sequence: dict[str, tuple[int, Optional[int]]] = {}  # (number, stamp)
+        self._gaps: dict[str, deque[LossSpan]] = {}     # gaps seen before their report
+        self.loss_spans: deque[LossSpan] = deque(maxlen=LOSS_SPANS)
+        self._lost_unlogged: Counter[str] = Counter()
+        self._lost_logged_ns: Optional[int] = None
+        self._outside_dds_lost: Counter[str] = Counter()
+        self.run_lost: dict[int, Counter[str]] = {}
         self.now_ns = 0
         self.advanced_ns = 0            # the receive time at which time last passed
         self.configure(settings)
@@ -191,12 +228,15 @@ class RecorderCore:
 
     # -- time and messages -------------------------------------------------------
 
-    def on_message(self, role: str, data: bytes, now_ns: int, advance: bool = True) -> None:
+    def on_message(self, role: str, data: bytes, now_ns: int, advance: bool = True,
+                   sequence: Optional[int] = None) -> None:
         """
         Route and write one received message (raw CDR bytes).
 
         ``advance=False``: one of a batch received together, with a later
         message or a :meth:`tick` to let time pass (Router.handle).
+        ``sequence``: its publication sequence number, when DDS gives it
+        (a gap in them locates the stream messages DDS reports lost).
         """
         self.now_ns = now_ns
         item = Received(role, data, now_ns)
@@ -204,22 +244,49 @@ class RecorderCore:
         if event is None:           # a goal or trajectory whose bytes cannot be read
             self._write_outside(item, role, 'unreadable')
             return
+        if isinstance(event, router.Stream) and sequence is not None:
+            self._locate_loss(role, sequence, event.stamp_ns)
         self._perform(self.router.handle(event, advance))
 
-    def on_batch(self, batch: Sequence[tuple[int, str, bytes]]) -> None:
+    def _locate_loss(self, role: str, sequence: int, stamp_ns: Optional[int]) -> None:
         """
-        Route and write messages received together: (receive time, role, data), in order.
+        Place the stream messages DDS reported lost in the gap of sequence numbers before this.
+
+        A reliable reader gets a publisher's messages in order, so a lost
+        message lies between the last one before the gap and this one. A gap
+        seen before DDS reports its loss waits for the report (GAPS of them:
+        with several publishers on a topic their numbers interleave, and
+        only a reported loss takes a jump for a gap).
+        """
+        last = self._last_sequence.get(role)
+        self._last_sequence[role] = (sequence, stamp_ns)
+        if last is None or sequence <= last[0] + 1 or last[1] is None or stamp_ns is None:
+            return
+        gap = LossSpan(role, sequence - last[0] - 1, last[1], stamp_ns)
+        count = min(self._lost_unlocated[role], gap.lost)
+        if count:
+            self._lost_unlocated[role] -= count
+            self.loss_spans.append(gap._replace(lost=count))
+        if gap.lost > count:
+            self._gaps.setdefault(role, deque(maxlen=GAPS)).append(
+                gap._replace(lost=gap.lost - count))
+
+    def on_batch(self, batch: Sequence[tuple[int, str, bytes, Optional[int]]]) -> None:
+        """
+        Route and write messages received together, in order.
+
+        ``batch``: (receive time, role, data, publication sequence number or None).
 
         Time passes (Router.handle's advance) when :meth:`_advance_due` says
         so: behind a burst the router does not look at every open run after
         every message.
         """
         last = len(batch) - 1
-        for i, (received_ns, role, data) in enumerate(batch):
+        for i, (received_ns, role, data, sequence) in enumerate(batch):
             advance = self._advance_due(received_ns, i == last)
             if advance:
                 self.advanced_ns = received_ns
-            self.on_message(role, data, received_ns, advance)
+            self.on_message(role, data, received_ns, advance, sequence)
 
     def _advance_due(self, now_ns: int, last: bool) -> bool:
         """
@@ -235,9 +302,81 @@ class RecorderCore:
         return ((last and spacing <= ADVANCE_NS)
                 or now_ns - self.advanced_ns >= max(ADVANCE_NS, spacing))
 
+    def on_lost(self, role: str, count: int) -> None:
+        """
+        Count ``count`` messages of ``role`` that DDS reports lost (a message-lost event).
+
+        They never reached the recorder (a keep-last publisher dropped them
+        from its history before the recorder acknowledged them). A stream
+        message's loss is located by the gap it leaves (:meth:`_locate_loss`)
+        and counted by the runs whose window meets it; another's counts in
+        each file open now. The open outside file counts every loss.
+        """
+        if count <= 0:
+            return
+        self.dds_lost[role] += count
+        self._lost_unlogged[role] += count
+        if role in STREAM_TOPICS:
+            gaps = self._gaps.get(role)
+            unlocated = count
+            while unlocated and gaps:      # the gaps already seen, the latest first
+                gap = gaps.pop()
+                taken = min(unlocated, gap.lost)
+                self.loss_spans.append(gap._replace(lost=taken))
+                unlocated -= taken
+            self._lost_unlocated[role] += unlocated
+        else:
+            for number, writer in self.files.items():
+                if writer is not None:
+                    self.run_lost.setdefault(number, Counter())[role] += count
+        if self.outside_file is not None:
+            self._outside_dds_lost[role] += count
+        self._log_lost(self.now_ns)
+
+    def _run_losses(self, run: router.Run) -> Counter[str]:
+        """
+        Return the losses a closing run counts, by role.
+
+        A stream's located losses whose span (the stamps before and after
+        the gap) meets its motion window, each whole (a gap across two
+        motions counts in both), and the other topics' reported while its
+        file was open.
+        """
+        lost = self.run_lost.pop(run.number, Counter())
+        start, end = run.start_ns, run.end_ns
+        if start is not None:
+            for span in self.loss_spans:
+                if span.before > start and (end is None or span.after < end):
+                    lost[span.role] += span.lost
+        return lost
+
+    def _log_lost(self, now_ns: int, final: bool = False) -> None:
+        """Log the messages DDS lost since the last such line, LOST_LOG_PERIOD apart."""
+        if not self._lost_unlogged or (not final and self._lost_logged_ns is not None
+                                       and now_ns - self._lost_logged_ns < LOST_LOG_PERIOD):
+            return
+        self._lost_logged_ns = now_ns
+        self.log('warning', f'DDS lost {self._lost_text(self._lost_unlogged)} before the '
+                            "recorder took them (their publisher's history overflowed while "
+                            f'the recorder was behind; {sum(self.dds_lost.values())} in all): '
+                            'the runs they belong to count them')
+        self._lost_unlogged = Counter()
+
+    def _lost_text(self, lost: Mapping[str, int]) -> str:
+        return ', '.join(f'{count} messages of {self.names.get(role, role)}'
+                         for role, count in sorted(lost.items()))
+
+    def _lost_metadata(self, lost: Mapping[str, int]) -> dict[str, str]:
+        """Return the ``messages_lost`` metadata field (topic -> count), or none."""
+        if not lost:
+            return {}
+        return {'messages_lost': json.dumps({self.names.get(role, role): count
+                                             for role, count in sorted(lost.items())})}
+
     def tick(self, now_ns: int) -> None:
         """Let time pass: timeouts, held messages, chunks old enough, the outside rollover."""
         self.now_ns = now_ns
+        self._log_lost(now_ns)
         if self._advance_due(now_ns, last=True):
             self.advanced_ns = now_ns
             self._perform(self.router.tick(now_ns))
@@ -256,6 +395,10 @@ class RecorderCore:
         self.now_ns = now_ns
         self._perform(self.router.finish(now_ns))
         self._close_outside('shutdown')
+        self._log_lost(now_ns, final=True)
+        if self.dds_lost:
+            self.log('warning', f'messages DDS lost before the recorder took them, in all: '
+                                f'{self._lost_text(self.dds_lost)}')
         if self.outside_counts or self.outside_lost:
             written = ', '.join(f'{kind} {count}' for kind, count in sorted(
                 _by_kind(self.outside_counts).items()))
@@ -422,9 +565,10 @@ class RecorderCore:
         if run.number not in self.files:
             return                          # never opened
         writer = self.files.pop(run.number)
+        dds_lost = self._run_losses(run)
         if writer is None:
             path, why = self.lost.pop(run.number, (None, 'not recorded'))
-            self._announce_run(run, reason, path, 0, why)
+            self._announce_run(run, reason, path, 0, why, dds_lost)
             return
         try:
             writer.add_metadata(mcap_io.RUN_RECORD, {
@@ -435,23 +579,26 @@ class RecorderCore:
                 'outcome': run.outcome or '',
                 'start_stamp_ns': '' if run.start_ns is None else run.start_ns,
                 'end_stamp_ns': '' if run.end_ns is None else run.end_ns,
-            })
+                **self._lost_metadata(dds_lost)})
             writer.close()
         except Exception as error:  # noqa: B902 - disk errors and the like
             self.log('error', f'closing {writer.path} failed: {error}')
             self._announce_run(run, reason, writer.path, writer.message_count,
-                               f'closing {writer.path} failed: {error}')
+                               f'closing {writer.path} failed: {error}', dds_lost)
             return
-        self.log('info', f'closed {writer.path} ({writer.message_count} messages, end: '
-                         f'{reason}' + ('' if run.goal_received else '; its goal message '
-                                        'never came') + ')')
-        self._announce_run(run, reason, writer.path, writer.message_count, None)
+        self.log('warning' if dds_lost else 'info',
+                 f'closed {writer.path} ({writer.message_count} messages, end: {reason}'
+                 + ('' if run.goal_received else '; its goal message never came')
+                 + (f'; DDS lost {self._lost_text(dds_lost)} of it or next to it'
+                    if dds_lost else '') + ')')
+        self._announce_run(run, reason, writer.path, writer.message_count, None, dds_lost)
 
     def _announce_run(self, run: router.Run, reason: str, path: 'Path | None', messages: int,
-                      error: 'str | None') -> None:
+                      error: 'str | None', dds_lost: Counter[str]) -> None:
         self.announce(RecordedRecord(
             kind='stream' if run.stream else 'stop' if run.stop else 'goal',
-            goal_id=run.label, path=_absolute(path), messages=messages, end=reason,
+            goal_id=run.label, path=_absolute(path), messages=messages,
+            messages_lost=sum(dds_lost.values()), end=reason,
             outcome=run.outcome, goal_received=bool(run.goal_received), error=error))
 
     # the outside file
@@ -475,6 +622,7 @@ class RecorderCore:
                 self.outside_opened_ns = self.now_ns
                 self.outside_paths.append(writer.path)
                 self._outside_here = Counter()
+                self._outside_dds_lost = Counter()
         if writer is None:
             self.outside_lost[key] += 1
             if self.outside_given_up and (self.now_ns - self.outside_opened_ns
@@ -514,8 +662,9 @@ class RecorderCore:
     def _announce_outside(self, writer: mcap_io.BagWriter, reason: str,
                           error: 'str | None') -> None:
         self.announce(RecordedRecord(kind='outside', path=_absolute(writer.path),
-                                     messages=writer.message_count, end=reason,
-                                     error=error))
+                                     messages=writer.message_count,
+                                     messages_lost=sum(self._outside_dds_lost.values()),
+                                     end=reason, error=error))
 
     def _close_outside(self, reason: str) -> None:
         writer, self.outside_file = self.outside_file, None
@@ -528,7 +677,8 @@ class RecorderCore:
                 'end': reason, 'messages': writer.message_count,
                 'kinds': json.dumps(dict(sorted(_by_kind(counts).items()))),
                 'reasons': json.dumps({f'{kind}: {why}': n
-                                       for (kind, why), n in sorted(counts.items())})})
+                                       for (kind, why), n in sorted(counts.items())}),
+                **self._lost_metadata(self._outside_dds_lost)})
             writer.close()
         except Exception as error:  # noqa: B902 - disk errors and the like
             self.log('error', f'closing {writer.path} failed: {error}')

@@ -18,6 +18,7 @@ from typing import Optional
 from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.recording.cdr import json_target
+from twolink_reach_ros.recording.mcap_io import json_field
 from twolink_reach_ros.recording.router import TERMINAL_STATES
 from twolink_reach_ros.recording.run_file import JointStateSample, RunFile
 
@@ -49,6 +50,8 @@ class RunSummary:
     the end status's; ``ended_by`` 'result' (the server's word), 'status'
     (the simulator's end status, when no result came), 'verdict', or the
     reason the recorder gave up; ``joint_states`` how many lie in the window;
+    ``messages_lost`` (topic -> count) those DDS reported lost that may be
+    the run's (the file's metadata: the recorder's count);
     the final errors from the "done" status; ``peak_velocity`` the links'
     absolute velocities [rad/s] measured from those joint states, against
     ``limits`` (max_velocity1/2 from the metadata); ``topics`` the count of
@@ -77,6 +80,7 @@ class RunSummary:
     result: Optional[ResultRecord]
     motion: MotionWindow
     joint_states: int
+    messages_lost: dict[str, int]
     final_position_error: Optional[tuple[float, ...]]
     final_velocity_error: Optional[tuple[float, ...]]
     peak_velocity: Optional[tuple[float, float]]
@@ -135,6 +139,8 @@ class RunSummary:
             result=result,
             motion=MotionWindow(_integer(run.start_ns), _integer(run.end_ns)),
             joint_states=len(run.joint_states),
+            messages_lost={str(topic): int(count) for topic, count in
+                           json_field(run.record, 'messages_lost').items()},
             final_position_error=_numbers(done.final_position_error) if done else None,
             final_velocity_error=_numbers(done.final_velocity_error) if done else None,
             peak_velocity=peaks,

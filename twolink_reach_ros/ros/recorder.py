@@ -41,6 +41,7 @@ from types import FrameType
 from typing import Any, Callable, Mapping, Sequence, TYPE_CHECKING
 
 from rclpy.duration import Duration
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
@@ -60,13 +61,18 @@ if TYPE_CHECKING:                       # for the annotations only
     from twolink_reach_ros.recording.rosbag2_format import QosProfile
 
 
-#: The recorder's own history of a stream topic: deep, so that a burst (a simulator at
-#: real_time_factor 0 sends about 10 000 messages a second) waits in DDS instead of
-#: being dropped beyond the publishers' depth of 1000. 5000 is what rmw_fastrtps keeps
-#: at most (its default resource limits). The event topics are keep-all
-#: (ros_common.EVENT_QOS): their writers are held back, nothing is lost.
-RECORDER_STREAM_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
-                                 history=HistoryPolicy.KEEP_LAST)
+#: The recorder's own history of a stream topic: keep-all, so that a burst (a simulator
+#: at real_time_factor 0 sends about 10 000 messages a second) or a stalled recorder
+#: (SIGSTOP, a slow disk) waits in DDS. A keep-last reader would drop its oldest
+#: samples unreported once its depth is full; a keep-all reader stops acknowledging
+#: instead (at Fast DDS's default resource limits, 5000 samples per topic: the memory
+#: bound), so a sample can be lost only in the publisher's keep-last history (depth
+#: 1000, ros_common.STREAM_QOS), never held back for us, and DDS reports each such loss
+#: (the message-lost event, counted in the files: RecorderCore.on_lost). The event
+#: topics are keep-all (ros_common.EVENT_QOS): their writers are held back, nothing
+#: is lost.
+RECORDER_STREAM_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 history=HistoryPolicy.KEEP_ALL)
 #: Streamed targets: best effort (the server reads them so), so that a best-effort
 #: publisher (a joystick node's sensor-data QoS) matches too; deep for 100 Hz.
 RECORDER_TARGET_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -117,8 +123,8 @@ class Recorder(ros_common.TableNode):
                                                   ros_common.RECORDED_QOS)
         self.core = RecorderCore(settings, self.names, self._offered_qos, self._log,
                                  self._announce)
-        # (received_ns, role, data) taken, not yet routed
-        self.pending: list[tuple[int, str, bytes]] = []
+        # (received_ns, role, data, publication sequence number) taken, not yet routed
+        self.pending: list[tuple[int, str, bytes, int | None]] = []
         self.clock = (0, 0)         # (latest receive time routed, wall time it was routed)
         self.apply(settings, ())
         problem = self.core.output_dir_problem()
@@ -126,10 +132,13 @@ class Recorder(ros_common.TableNode):
             raise ParameterError(f'output_dir {self.core.output_dir()} is not usable: {problem}')
         # (the callbacks take the message info too, which rclpy supports and its
         # annotation does not know)
+        # (and DDS's message-lost events: what a publisher dropped before we took it)
         self.subscriptions_of: dict[str, Subscription] = {
             role: self.create_subscription(message_type, role,
                                            self._callback(role),  # type: ignore[arg-type]
-                                           qos, raw=True)
+                                           qos, raw=True,
+                                           event_callbacks=SubscriptionEventCallbacks(
+                                               message_lost=self._on_lost(role)))
             for role, (message_type, qos) in SUBSCRIPTIONS.items()}
         self.all_matched = False
         for role in sorted(set(TOPIC_TYPES) - set(SUBSCRIPTIONS)):
@@ -199,9 +208,16 @@ class Recorder(ros_common.TableNode):
         pending = self.pending
 
         def callback(data: bytes, info: Mapping[str, int]) -> None:
-            pending.append((info['received_timestamp'], role, data))
+            pending.append((info['received_timestamp'], role, data,
+                            info.get('publication_sequence_number')))
             self._take(role)
         return callback
+
+    def _on_lost(self, role: str) -> Callable[[QoSMessageLostInfo], None]:
+        """Return the message-lost callback of a role's subscription (counted by the core)."""
+        def lost(info: QoSMessageLostInfo) -> None:
+            self.core.on_lost(role, int(info.total_count_change))
+        return lost
 
     def _take(self, role: str) -> None:
         """Take every message waiting in the subscription of ``role`` into :attr:`pending`."""
@@ -212,7 +228,9 @@ class Recorder(ros_common.TableNode):
                 taken = subscription.handle.take_message(subscription.msg_type, True)
                 if taken is None:
                     return
-                pending.append((taken[1]['received_timestamp'], role, taken[0]))
+                info = taken[1]
+                pending.append((info['received_timestamp'], role, taken[0],
+                                info.get('publication_sequence_number')))
 
     def _route_pending(self) -> int | None:
         """
