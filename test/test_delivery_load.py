@@ -5,8 +5,8 @@ Real nodes as processes over DDS, as in test_delivery.py (whose helpers
 these tests share): a plain rclpy publisher that publishes as soon as the
 server's subscription matched (the recorder may miss that goal message, and
 must record the run whole anyway), goals while the simulator is stopped, a
-burst of 2000 goals back to back, and joint states at 1 kHz while an arm
-moves for seconds.
+burst of 2000 goals back to back, joint states at 1 kHz while an arm
+moves for seconds, and goals while the recorder is stopped.
 """
 
 import json
@@ -19,6 +19,8 @@ import time
 import pytest
 from ros_harness import ensure_rclpy, Listener, run_problems
 from test_delivery import complete_files, goal_files, Nodes, TARGETS, wait_for_files
+from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording.router import LATE
 
 pytestmark = pytest.mark.ros
 
@@ -192,3 +194,55 @@ def test_joint_states_at_1_khz_are_all_recorded(tmp_path):
     path = wait_for_files(output, ['khz'])['khz']
     problems, recorded, published = run_problems(path)
     assert problems == [] and published > 5000, (problems, recorded, published)
+
+
+@pytest.mark.load
+def test_goals_while_the_recorder_is_stopped_are_recorded_one_file_each(tmp_path):
+    """
+    SIGSTOP the recorder while ten goals come and are answered one after another, then SIGCONT.
+
+    The event topics wait in DDS (keep-all writers) and come at once, each
+    at its own pace: the goals (the test's client retransmits on Fast DDS's
+    default heartbeat, 3 s) seconds after their verdicts and results. Each
+    goal is one run file, never a second file with only its late goal: the
+    goal joins its run, or, later than the run waits for it, goes to the
+    outside file as late. The simulator's keep-last joint states overflow
+    meanwhile: what is lost, DDS reports, and each run counts the loss in
+    its motion.
+    """
+    ensure_rclpy()
+    output = tmp_path / 'runs'
+    nodes = Nodes(output)
+    listener = Listener('twolink_delivery_recorder_stopped')
+    ids = [f'rs-{i}' for i in range(10)]
+    try:
+        nodes.wait_until_recording(listener)
+        recorder = nodes.processes[2].process
+        os.kill(recorder.pid, signal.SIGSTOP)
+        try:
+            for i, goal_id in enumerate(ids):
+                listener.client.publish(TARGETS[i % 2], goal_id)
+                listener.result_of(goal_id, timeout=20.0)
+        finally:
+            os.kill(recorder.pid, signal.SIGCONT)
+        files = wait_for_files(output, ids, timeout=60.0)
+        time.sleep(4.0)                 # a late goal's own file, if any, would open now
+    finally:
+        listener.close()
+        nodes.stop()
+    found = goal_files(output)
+    twice = {g: [p.name for p in paths] for g, paths in found.items() if len(paths) > 1}
+    assert twice == {}, [(p.name, run_problems(p)[0]) for g in twice for p in found[g]]
+    assert sorted(files) == sorted(ids)
+    without_goal = 0
+    for goal_id in ids:
+        problems, recorded, published = run_problems(files[goal_id], goal=False)
+        run = mcap_io.read_metadata(files[goal_id])[mcap_io.RUN_RECORD]
+        lost = mcap_io.json_field(run, 'messages_lost').get('/joint_states', 0)
+        assert [p for p in problems if not p.startswith('joint states:')] == [], goal_id
+        assert recorded + lost >= published > 0, (goal_id, recorded, lost, published)
+        without_goal += run['goal_received'] == 'false'
+    late = sum(mcap_io.json_field(mcap_io.read_metadata(path)[mcap_io.OUTSIDE_RECORD],
+                                  'reasons').get(f'goal: {LATE}', 0)
+               for path in output.glob('*_outside.mcap'))
+    assert late == without_goal, (late, without_goal)
