@@ -25,7 +25,8 @@ test/test_router.py, and docs/recordings.md says them in words:
 
 - a message joins a run: :func:`join_oldest_lacking`,
   :func:`join_run_lacking_its_goal`, :func:`match_goal_without_id`,
-  :func:`merge_late_goal`, :func:`join_live_stream`;
+  :func:`merge_late_goal`, :func:`join_live_stream`, or is a closed run's
+  late one: :func:`late_for_closed_run`;
 - or it waits, then corrects a run or opens one: :func:`wait_for_younger_run`,
   :func:`wait_behind_correction`, :func:`correct_youngest`;
 - a stream message goes by its stamp: :func:`decide_stream`;
