@@ -774,10 +774,19 @@ def test_a_goal_after_its_run_closed_is_outside_not_a_run_of_its_own():
     _, second = h.runs()
     assert sorted(h.items(second)) == sorted(again) and second.goal_received
     assert h.items(second)[0] == 'goal:gagain'          # its file opens with its goal
+    # the same while the closed run still waits for its late goal: the answer opens the
+    # held file, with the goal first
+    missed_goal_run(h, 'h', 16 * S)
+    h.tick_until(20 * S)
+    resent = motion(h, 'h', 21 * S, 21100 * MS, 21300 * MS, tag='again')
+    h.tick_until(22 * S)
+    assert [r.label for r in h.runs()] == ['g', 'g', 'h', 'h']
+    assert sorted(h.items(h.runs()[3])) == sorted(resent) and h.outside() == ['goal:g']
+    assert h.items(h.runs()[3])[0] == 'goal:hagain'
     # and a goal without answer, of an id whose run lacked nothing, is a run as before
-    h.send(rt.Goal(11 * S, 'g', 'unanswered'))
-    h.tick_until(15 * S)
-    assert h.items(h.runs()[2]) == ['unanswered']
+    h.send(rt.Goal(23 * S, 'g', 'unanswered'))
+    h.tick_until(27 * S)
+    assert h.items(h.runs()[4]) == ['unanswered']
 
 
 def test_a_result_after_its_run_closed_is_outside():

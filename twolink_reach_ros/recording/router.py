@@ -1268,8 +1268,7 @@ class Router(Generic[Item]):
 
     def _write(self, run: Run, event: Union[Goal[Item], EventMessage[Item], Stream[Item]],
                out: list[Action[Item]], flush: bool) -> None:
-        kind = kind_of(event)
-        if run.late is not None and kind not in run.late and kind != 'stream':
+        if run.late is not None and kind_of(event) not in run.late | {'stream'}:
             run.confirm()                   # a run of its own (a goal id sent again)
             if run.goal_id is not None:
                 self._open(run, out)
@@ -1300,13 +1299,12 @@ class Router(Generic[Item]):
         self._remember_lacking(run)
 
     def _drop_late(self, run: Run, out: list[Action[Item]]) -> None:
-        """Put the messages of a run that only held a closed run's late ones outside."""
-        if run in self._lookup:
-            for held in (self._parked, self._resting, self._stream):
-                for event in list(held):
-                    if self._window_of(event)[0] is run:
-                        held.remove(event)
-                        self._put_outside(event.item, event.kind, LATE, None, out)
+        """
+        Put the messages of a run that only held a closed run's late ones outside.
+
+        The stream messages its window still holds back are decided again
+        without it (the runs change).
+        """
         for write in run.give_up_early():
             self._put_outside(write.item, write.kind, LATE,
                               None if write.kind == 'stream' else run.goal_id, out)
