@@ -23,7 +23,10 @@ D = 0.1
 #: A planned goal or stop switches this long after now: a full-model plan may take
 #: tens of milliseconds, more on a busy machine, and its trajectory must arrive in time.
 LEAD = 0.3
+#: The stream's: at the defaults (0.05 s, 0.01 s) it passes on an idle machine, but a machine
+#: loaded beyond its cores starves the nodes until trajectories arrive late.
 STREAM_LEAD = LEAD
+STREAM_PERIOD = 0.05
 
 
 @pytest.fixture(scope='module')
@@ -42,13 +45,12 @@ def test_a_streamed_target_with_the_full_model(system):
     First: the circle starts where the arm rests (open loop, a goal leaves it drifting).
 
     Each target's plan starts from the running plan's arcs (a few ms; the full
-    search, up to a few tens of ms on this circle, where they no longer reach
-    it; more on a busy machine): the stream plans at most every 0.05 s and
-    switches STREAM_LEAD after now, so that each trajectory arrives before its
-    start.
+    search, tens of ms, where they no longer reach it), and a plan done after
+    its switch instant is not sent while the arm moves: its target is planned
+    again later.
     """
     stream = 'full-stream'
-    for name, value in (('preempt_lead', STREAM_LEAD), ('target_period', 0.05)):
+    for name, value in (('preempt_lead', STREAM_LEAD), ('target_period', STREAM_PERIOD)):
         assert set_parameter(system, 'reach_server', name, value).successful
     try:
         sent, _, _, _ = stream_circle(system, stream, seconds=1.5, rate=100.0,

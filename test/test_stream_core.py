@@ -34,10 +34,10 @@ MS = 1_000_000
 class Loop:
     """The server's core and the simulator's core, joined as the nodes are (see above)."""
 
-    def __init__(self, arm=HEAVY, delay_ms=5, convention='absolute', **server):
+    def __init__(self, arm=HEAVY, delay_ms=5, convention='absolute', simulator=(), **server):
         values = dict(arm.as_dict(), joint2_angle=convention)
         self.server = ServerCore(SERVER.validate(dict(values, **server)))
-        self.sim = SimulatorCore(SIMULATOR.validate(dict(values)))
+        self.sim = SimulatorCore(SIMULATOR.validate(dict(values, **dict(simulator))))
         self.sim.time_ns = 10 * NS
         self.arm = arm
         self.convention = convention
@@ -369,3 +369,35 @@ def test_the_arm_clock_counts_from_the_reception_by_dds_not_from_our_callback():
     for waited in (-1.0, MAX_QUEUE_WAIT + 1.0):
         info = {'received_timestamp': time.time_ns() - int(waited * 1e9)}
         assert time.monotonic() - received_wall(info) == pytest.approx(0.0, abs=0.005)
+
+
+def test_a_plan_done_after_its_switch_instant_is_not_sent_while_the_arm_moves():
+    """
+    A lead shorter than many a full-model plan: those are done past their switch instant.
+
+    Sent, such a plan would start from a state the arm has already left; so,
+    while the running motion goes on, it is dropped and its target planned
+    again later. Every plan sent from a moving state took less than the lead;
+    the others start where the running motion ends, at rest; and the stream
+    still ends at its last target.
+    """
+    lead = 0.002
+    loop = Loop(arm=HEAVY.replace(com_offset=0.1), preempt_lead=lead, delay_ms=0,
+                simulator={'plant_com_offset': 0.1})
+    start = loop.position()
+    target = (start[0] - 0.2, start[1] + 0.3)
+    loop.target(target)                         # the first, from rest
+    loop.step(50)
+    for k in range(1, 30):                      # moved a little every 10 ms, mid-motion
+        loop.target((target[0] + 0.002 * k, target[1]))
+        loop.step(10)
+    live = loop.server.active
+    assert live is not None and live.stream is not None and live.stream.late_plans > 0
+    seconds = list(live.stream.plan_seconds)
+    loop.settle()
+    verdicts, results, trajectories, _ = loop.of('joystick')
+    assert len(trajectories) >= len(seconds) >= 2
+    for trajectory, took in zip(trajectories[1:], seconds[1:]):
+        assert trajectory.motion.start_velocity == (0.0, 0.0) or took < lead
+    assert len(results) == 1 and results[0].outcome == 'succeeded'
+    assert loop.position() == pytest.approx((target[0] + 0.002 * 29, target[1]), abs=1e-4)

@@ -77,6 +77,7 @@ class Stream:
     pending: tuple[Pair, list[float]] | None = None
     refusal: str | None = None      # the reason of the latest refused target, in a row
     plan_seconds: list[float] = field(default_factory=list)   # wall time of each plan (s)
+    late_plans: int = 0             # plans done after their switch instant, dropped
 
 
 @dataclass

@@ -213,6 +213,20 @@ class Streams:
         running = (live.motion, (switch - live.start_ns) / NS)
         answer, motion, error = host.plan_answer(position, velocity, target, running)
         seconds = time.perf_counter() - started
+        if (motion is not None and host.arm_now(wall + seconds) >= switch
+                and max(map(abs, velocity)) > 0.0):
+            # done after its switch instant, while the running motion goes on: sent, it would
+            # start late from a state the arm has left; the target waits for the next plan,
+            # from a later instant, target_period on (a plan from rest, the running motion's
+            # end, is sent)
+            stream.pending = (target, target_q)
+            stream.sent_wall = wall
+            stream.late_plans += 1
+            return [Log('warning',
+                        f'stream {short_id(live.goal_id)}: a plan took {seconds * 1e3:.0f} ms, '
+                        f'past its switch instant (preempt_lead '
+                        f'{host.settings.preempt_lead:g} s): planned again '
+                        f'({stream.late_plans} so far)')]
         if motion is None:
             if error is None and answer is not None:
                 error = why_not(answer.record(host.convention))
