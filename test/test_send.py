@@ -128,10 +128,14 @@ def test_ctrl_c_exits_130_at_every_moment(system, ignored, rounds):
     cases = [(delay, False) for delay in moments] + [(None, True)] * (1 + (rounds > 1))
     cases *= rounds
     random.shuffle(cases)
+    # the first target on the other side of where the arm rests (an earlier test left it
+    # somewhere: near the first target, the motion would end before a late SIGINT)
+    base = 100 * ignored + 1000 * rounds
+    if system.rest_position()[0] * (-1) ** base > 0.0:
+        base += 1
     for number, (delay, after_verdict) in enumerate(cases):
         goal_id = f'ctrl-c-{int(ignored)}-{rounds}-{number}'
-        code, err, took = interrupted(number + 100 * ignored + 1000 * rounds, delay,
-                                      after_verdict, ignored, goal_id)
+        code, err, took = interrupted(number + base, delay, after_verdict, ignored, goal_id)
         moment = 'after the verdict' if after_verdict else f'{delay} s after the start'
         assert code == 130, (moment, code, err)
         assert 'Traceback' not in err and 'terminate called' not in err, (moment, err)
