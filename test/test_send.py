@@ -91,11 +91,14 @@ def started(process, timeout=30.0):
     raise AssertionError('the tool did not start')
 
 
-def interrupted(number, delay=None, after_verdict=False, ignored=False, goal_id=''):
+def interrupted(number, delay=None, after_verdict=False, ignored=False, goal_id='',
+                joint1=0.0):
     """Start a send, SIGINT it after ``delay`` s (or once its verdict is out); return all."""
-    # the other side of the last one's: the arm is never there already (its result would
-    # come at once), and the motion takes seconds
-    target = ((-1) ** number * (0.3 + 0.05 * (number % 20)), 0.1)
+    # the other side of where joint 1 is now (``joint1``, rad): the arm is never near there
+    # already (an interrupted send whose goal never went out left it where it was), and the
+    # motion takes seconds (at least 2.9 s on the paper's arm)
+    side = -1.0 if joint1 > 0.0 else 1.0
+    target = (side * (0.3 + 0.05 * (number % 20)), 0.1)
     command = [str(BIN / 'twolink_reach'), 'send', *map(str, target), '--id', goal_id,
                '--params', str(PARAMS), '--wait', 'result', '--timeout', '20']
     if ignored:                         # as a shell's `trap '' INT` leaves it to a child
@@ -128,14 +131,12 @@ def test_ctrl_c_exits_130_at_every_moment(system, ignored, rounds):
     cases = [(delay, False) for delay in moments] + [(None, True)] * (1 + (rounds > 1))
     cases *= rounds
     random.shuffle(cases)
-    # the first target on the other side of where the arm rests (an earlier test left it
-    # somewhere: near the first target, the motion would end before a late SIGINT)
-    base = 100 * ignored + 1000 * rounds
-    if system.rest_position()[0] * (-1) ** base > 0.0:
-        base += 1
     for number, (delay, after_verdict) in enumerate(cases):
         goal_id = f'ctrl-c-{int(ignored)}-{rounds}-{number}'
-        code, err, took = interrupted(number + base, delay, after_verdict, ignored, goal_id)
+        with system.lock:
+            joint1 = system.joint_states[-1].position[0] if system.joint_states else 0.0
+        code, err, took = interrupted(number + 100 * ignored + 1000 * rounds, delay,
+                                      after_verdict, ignored, goal_id, joint1)
         moment = 'after the verdict' if after_verdict else f'{delay} s after the start'
         assert code == 130, (moment, code, err)
         assert 'Traceback' not in err and 'terminate called' not in err, (moment, err)
