@@ -771,10 +771,11 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     With ``warm`` (the arcs of a running plan from the start on) its
     sequence first: where that gives a motion it is the answer, certified
     or not (the running motion continued: a streamed target's plan must be
-    on time). The search, in turn until a motion certified by the
-    maximum principle is found: each candidate from the balanced plans with
-    its free torques as bangs, then free, then the sequence read off a coarse
-    direct transcription (:func:`_transcribed_arcs`), and only if none of
+    on time). Else the search: every candidate from the balanced plans with
+    its free torques as bangs (the fastest kept); where none is certified by
+    the maximum principle, those with their free torques free, then the
+    sequence read off a coarse direct transcription
+    (:func:`_transcribed_arcs`), and only if none of
     them gives a motion the continuation in the coupling from the balanced
     plan (k from 0 up to d / L). The fastest feasible motion is kept
     (certified ones first).
