@@ -27,7 +27,7 @@ from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC, JOINT_STA
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.units import NS
-from twolink_reach_ros.recording import mcap_io
+from twolink_reach_ros.recording import mcap_io, recorder_core, router
 from twolink_reach_ros.recording.recorder_core import RecorderCore
 
 MS = 1_000_000
@@ -195,23 +195,34 @@ def test_a_run_that_cannot_be_written_is_announced_with_its_error(tmp_path):
     assert announced[0].error.startswith(f'output_dir {tmp_path / "file" / "runs"} is not usable')
 
 
-@pytest.mark.parametrize('reported', ['before the gap is seen', 'after the gap is seen'])
+@pytest.mark.parametrize('window', [(STEP, 50 * STEP), (25 * STEP, 50 * STEP),
+                                    (STEP, 25 * STEP), (25 * STEP, 26 * STEP)],
+                         ids=['gap inside', 'gap across its start', 'gap across its end',
+                              'gap around it'])
+@pytest.mark.parametrize('reported', ['before the gap is seen', 'after the gap is seen',
+                                      'never'])
 def test_joint_states_that_dds_lost_are_counted_in_the_run_whose_motion_they_fall_in(
-        tmp_path, reported):
+        tmp_path, reported, window):
     # a keep-last publisher dropped 9 joint states (stamps 210..290 ms) while the recorder
     # was stopped: DDS reports the loss (the message-lost event) before or after the
-    # recorder takes the state after the gap; only the run whose motion spans the gap
-    # counts it (not the queued goal's, whose file is open then too), in its metadata,
-    # its announcement and its log line, and the end totals
+    # recorder takes the state after the gap; only the run whose motion meets the gap
+    # (inside it, across either end, or within it) counts it (not the queued goal's, whose
+    # file is open then too), in its metadata, its announcement and its log line, and the
+    # end totals; with one publisher matched, also when DDS never reports it (Fast DDS
+    # answers a request for a message its history dropped with a GAP, "irrelevant"), and
+    # a report after the gap is not counted twice
     announced, logged = [], []
     core = core_in(tmp_path)
+    core.on_writers(JOINT_STATES_TOPIC, 1)
     core.announce = announced.append
     core.log = lambda level, line: logged.append((level, line))
     now = T0
     sequence = 0
     for goal_id in ('lossy', 'whole'):      # both files open when the loss is reported
         core.on_message(GOAL_TOPIC, joint_state(0, goal_id), now)
-    for goal_id, start, end in (('lossy', STEP, 50 * STEP), ('whole', 60 * STEP, 90 * STEP)):
+    for goal_id, (start, end), (first, last) in (('lossy', window, (STEP, 50 * STEP)),
+                                                 ('whole', (60 * STEP, 90 * STEP),
+                                                  (60 * STEP, 90 * STEP))):
         core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id=goal_id, accepted=True,
                                                           trajectory=True)), now)
         trajectory = JointTrajectory()
@@ -219,7 +230,7 @@ def test_joint_states_that_dds_lost_are_counted_in_the_run_whose_motion_they_fal
         core.on_message(TRAJECTORY_TOPIC, serialize_message(trajectory), now)
         core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id=goal_id, state='moving',
                                                         stamp_ns=start)), now)
-        for stamp in range(start, end + 1, STEP):
+        for stamp in range(first, last + 1, STEP):
             sequence += 1
             if goal_id == 'lossy' and 21 * STEP <= stamp <= 29 * STEP:
                 continue                            # lost in the publisher's history
@@ -261,3 +272,52 @@ def test_a_lost_event_message_counts_in_every_file_open(tmp_path):
     core.on_lost(RESULT_TOPIC, 2)
     core.finish(T0 + NS)
     assert [(r.goal_id, r.messages_lost) for r in announced] == [('a', 2), ('b', 2)]
+
+
+def test_two_publishers_interleaving_their_numbers_lose_nothing(tmp_path):
+    # two joint-state publishers: their sequence numbers jump back and forth, which is
+    # no loss unless DDS reports one
+    announced = []
+    core = core_in(tmp_path)
+    core.announce = announced.append
+    core.on_writers(JOINT_STATES_TOPIC, 2)
+    now = T0
+    core.on_message(GOAL_TOPIC, joint_state(0, 'a'), now)
+    core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id='a', accepted=True,
+                                                      trajectory=True)), now)
+    trajectory = JointTrajectory()
+    trajectory.header.frame_id = 'a'
+    core.on_message(TRAJECTORY_TOPIC, serialize_message(trajectory), now)
+    core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id='a', state='moving',
+                                                    stamp_ns=STEP)), now)
+    for i, stamp in enumerate(range(STEP, 40 * STEP, STEP)):
+        now += MS
+        sequence = 1000 + i // 2 if i % 2 else 1 + i // 2
+        core.on_message(JOINT_STATES_TOPIC, joint_state(stamp), now, sequence=sequence)
+        core.tick(now)
+    now += MS
+    core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id='a', state='done',
+                                                    stamp_ns=30 * STEP)), now)
+    core.on_message(RESULT_TOPIC, text(ResultRecord(goal_id='a', outcome='succeeded')), now)
+    for _ in range(100):
+        now += STEP
+        core.tick(now)
+    core.finish(now)
+    assert [r.messages_lost for r in announced if r.goal_id == 'a'] == [0]
+    assert sum(r.messages_lost for r in announced) == 0 and core.dds_lost == {}
+
+
+def test_a_tick_long_after_the_last_one_is_a_stall(tmp_path):
+    # the node ticks every 50 ms; a gap beyond STALL_NS (stopped, starved) is logged and
+    # makes the router wait for what DDS delivers again
+    logged = []
+    core = core_in(tmp_path)
+    core.log = lambda level, line: logged.append((level, line))
+    for k in range(5):
+        core.wake(T0 + k * 50 * MS, T0 + k * 50 * MS)
+    assert core.router._repaired_ns == 0 and not logged
+    late = T0 + 200 * MS + recorder_core.STALL_NS + MS
+    core.wake(late, late)
+    assert core.router._repaired_ns == late + router.REPAIR_NS
+    assert [level for level, _ in logged] == ['warning']
+    assert 'took nothing for 1.0 s' in logged[0][1]

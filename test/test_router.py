@@ -883,6 +883,122 @@ def test_a_correction_after_done_goes_on_in_the_same_run():
     assert (run.start_ns, run.end_ns) == (100 * MS, 450 * MS)
 
 
+@pytest.mark.parametrize('order', [('trajectory', 'moving', 'done'),
+                                   ('moving', 'trajectory', 'done'),
+                                   ('done', 'moving', 'trajectory')])
+def test_a_correction_delivered_after_its_result_joins_its_run(order):
+    # a stalled recorder gets each topic at its own pace: the result (which counts the
+    # correction) before the correction's trajectory and statuses, in any order; they,
+    # and the joint states of the corrected motion, go to the run (not a second file of
+    # its id), and its window ends at the result's end
+    h = Harness(close_delay=0.5)
+    first = motion(h, 'c', 0, 100 * MS, 300 * MS, result=False)
+    h.send(rt.Result(100 * MS, 'c', 'succeeded', 100 * MS, 450 * MS, 'result', corrections=1))
+    messages = {'trajectory': rt.Trajectory(0, 'c', 0, 'trajectory:2'),
+                'moving': rt.Status(0, 'c', 'moving', 350 * MS, 'moving:2'),
+                'done': rt.Status(0, 'c', 'done', 450 * MS, 'done:2')}
+    for k, kind in enumerate(order):
+        h.send(replace(messages[kind], now_ns=(150 + 100 * k) * MS))
+    second = states(h, 310 * MS, 450 * MS, 500 * MS, tag='b')
+    after = states(h, 460 * MS, 600 * MS, 510 * MS, tag='after')
+    h.tick_until(5 * S)
+    run, = h.runs()
+    expected = first + second + ['trajectory:2', 'moving:2', 'done:2', 'result']
+    assert sorted(h.items(run)) == sorted(expected)
+    assert (run.start_ns, run.end_ns) == (100 * MS, 450 * MS)
+    assert sorted(h.outside()) == sorted(after)
+
+
+def test_a_correction_delivered_after_a_younger_start_joins_its_run():
+    # a stalled recorder: the younger goal's motion (its statuses, the joint states past
+    # its start) comes before the older one's correction (trajectory, statuses, result):
+    # the older run, superseded meanwhile, takes its correction, not a second file
+    h = Harness(close_delay=0.5)
+    h.send(rt.Goal(0, 'a', 'goal:a'))
+    h.send(rt.Goal(0, 'b', 'goal:b'))
+    h.send(rt.Verdict(1 * MS, 'a', True, 'verdict:a'))
+    h.send(rt.Verdict(1 * MS, 'b', True, 'verdict:b'))
+    h.send(rt.Trajectory(2 * MS, 'a', 0, 'trajectory:a'))
+    h.send(rt.Trajectory(2 * MS, 'b', 0, 'trajectory:b'))
+    h.send(rt.Status(3 * MS, 'b', 'moving', 600 * MS, 'moving:b'))
+    first = states(h, 100 * MS, 350 * MS, 4 * MS, tag='a')
+    b_states = states(h, 600 * MS, 800 * MS, 5 * MS, tag='b')
+    h.tick_until(300 * MS)
+    h.send(rt.Trajectory(310 * MS, 'a', 350 * MS, 'trajectory:a2'))
+    h.send(rt.Status(320 * MS, 'a', 'moving', 100 * MS, 'moving:a'))
+    h.send(rt.Status(320 * MS, 'a', 'done', 300 * MS, 'done:a'))
+    h.send(rt.Status(330 * MS, 'a', 'moving', 350 * MS, 'moving:a2'))
+    h.send(rt.Status(330 * MS, 'a', 'done', 500 * MS, 'done:a2'))
+    h.send(rt.Result(340 * MS, 'a', 'succeeded', 100 * MS, 500 * MS, 'result:a', corrections=1))
+    h.send(rt.Status(340 * MS, 'b', 'done', 800 * MS, 'done:b'))
+    h.send(rt.Result(340 * MS, 'b', 'succeeded', 600 * MS, 800 * MS, 'result:b'))
+    h.tick_until(5 * S)
+    a, b = h.runs()
+    assert sorted(h.items(a)) == sorted(
+        ['goal:a', 'verdict:a', 'trajectory:a', 'trajectory:a2', 'moving:a', 'done:a',
+         'moving:a2', 'done:a2', 'result:a'] + first)
+    assert sorted(h.items(b)) == sorted(
+        ['goal:b', 'verdict:b', 'trajectory:b', 'moving:b', 'done:b', 'result:b'] + b_states)
+
+
+def test_a_result_that_counts_a_correction_waits_for_it_then_closes():
+    # the correction never comes (lost): the run closes verdict_timeout after its
+    # result; the correction coming later is late for it, outside
+    h = Harness(close_delay=0.5, verdict_timeout=3.0)
+    first = motion(h, 'c', 0, 100 * MS, 300 * MS, result=False)
+    h.send(rt.Result(100 * MS, 'c', 'succeeded', 100 * MS, 450 * MS, 'result', corrections=1))
+    states(h, 310 * MS, 600 * MS, 200 * MS, tag='b')
+    closed = lambda: [a.run for _, a in h.actions if isinstance(a, rt.Close)]  # noqa: E731
+    h.tick_until(int(2.5 * S))
+    assert len(h.runs()) == 1 and not closed()
+    h.tick_until(4 * S)
+    run, = closed()
+    assert set(first + ['result']) <= set(h.items(run))
+    h.send(rt.Trajectory(5 * S, 'c', 0, 'trajectory:2'))
+    h.tick_until(10 * S)
+    assert len(h.runs()) == 1 and 'trajectory:2' in h.outside()
+
+
+@pytest.mark.parametrize('stalled', [True, False])
+def test_after_a_stall_a_run_waits_for_what_dds_delivers_again(stalled):
+    # the recorder was stopped from 0.1 s to 3.5 s: the goal it got (stamped 0.1 s) has
+    # waited 3.4 s, more than verdict_timeout, but its verdict and the rest, lost to a
+    # full transport buffer, come at the server's next heartbeat (REPAIR_NS later); the
+    # run gets them; the verdict timeout counts again from then: without the stall
+    # noted, the run would close without its verdict
+    h = Harness(verdict_timeout=3.0)
+    h.send(rt.Goal(100 * MS, 'g', 'goal'))
+    if stalled:
+        h.router.stalled(3500 * MS)
+    h.tick_until(3500 * MS + rt.REPAIR_NS - 100 * MS)
+    t = 3400 * MS + rt.REPAIR_NS
+    h.send(rt.Verdict(t, 'g', True, 'verdict'))
+    h.send(rt.Trajectory(t, 'g', 0, 'trajectory'))
+    h.send(rt.Status(t, 'g', 'moving', 100 * MS, 'moving'))
+    sent = states(h, 100 * MS, 300 * MS, t)
+    h.send(rt.Status(t, 'g', 'done', 300 * MS, 'done'))
+    h.send(rt.Result(t, 'g', 'succeeded', 100 * MS, 300 * MS, 'result'))
+    h.tick_until(t + 5 * S)
+    whole = ['goal', 'verdict', 'trajectory', 'moving', 'done', 'result'] + sent
+    if stalled:
+        run, = h.runs()
+        assert sorted(h.items(run)) == sorted(whole)
+        assert h.close_reason(run) == 'done'
+    else:
+        assert h.close_reason(h.runs()[0]) == 'no-verdict'
+        assert h.items(h.runs()[0]) == ['goal']
+
+
+def test_a_stall_does_not_keep_a_complete_run_open():
+    h = Harness(verdict_timeout=3.0)
+    expected = motion(h, 'g', 0, 100 * MS, 300 * MS)
+    h.router.stalled(400 * MS)
+    h.tick_until(1500 * MS)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(expected)
+    assert h.closed_at(run) < 1500 * MS
+
+
 def test_unreadable_messages_are_outside_and_a_long_run_is_closed():
     h = Harness(max_run=2.0)
     h.send(rt.Verdict(0, None, True, 'no id'))

@@ -220,6 +220,8 @@ def event_of(role: str, data: bytes, now_ns: int,
     if role == STATUS_TOPIC:
         return router.Status(now_ns, goal_id, str(values.get('state', '')),
                              json_stamp(values.get('stamp_ns')), item)
+    corrections = values.get('corrections')
     return router.Result(now_ns, goal_id, str(values.get('outcome', '')),
                          json_stamp(values.get('start_stamp_ns')),
-                         json_stamp(values.get('end_stamp_ns')), item)
+                         json_stamp(values.get('end_stamp_ns')), item,
+                         corrections if type(corrections) is int and corrections > 0 else 0)

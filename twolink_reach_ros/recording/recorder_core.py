@@ -36,14 +36,16 @@ An unwritable output directory or a full disk is logged, the file is
 dropped (a run) or given up until the next rollover (the outside file), and
 the recorder goes on.
 
-Messages lost before the recorder took them: DDS reports them
-(:meth:`RecorderCore.on_lost`, from the subscriptions' message-lost
-events: a keep-last publisher's history overflowed while the recorder was
-stopped or behind), logged at most once per ``LOST_LOG_PERIOD`` and
-totalled at the end. A stream message's loss is located by the gap in its
-publisher's sequence numbers: between the stamps of the messages before
-and after the gap, and a run whose motion window meets that span counts
-it; another topic's loss counts in every file open when it was reported
+Messages lost before the recorder took them (a keep-last publisher's
+history overflowed while the recorder was stopped or behind): DDS reports
+some (:meth:`RecorderCore.on_lost`, from the subscriptions' message-lost
+events), and a stream topic's lone publisher's sequence numbers show every
+one (:meth:`RecorderCore.on_writers` says how many publishers are matched).
+They are logged at most once per ``LOST_LOG_PERIOD`` and totalled at the
+end. A stream message's loss is located by the gap in its publisher's
+sequence numbers: between the stamps of the messages before and after the
+gap, and a run whose motion window meets that span counts it; another
+topic's loss counts in every file open when it was reported
 (``messages_lost`` in the file's metadata and its announcement). So what
 is recorded is never silently less than what was published.
 
@@ -85,6 +87,9 @@ LOST_LOG_PERIOD = 1_000_000_000
 LOSS_SPANS = 10_000
 #: How many gaps in a stream topic's sequence numbers wait for DDS's report of their loss.
 GAPS = 100
+#: Wall time between two of the node's ticks (every ``tick``, 50 ms) beyond which the
+#: recorder stalled (it was stopped or starved): see Router.stalled [ns].
+STALL_NS = 1_000_000_000
 
 
 class LossSpan(NamedTuple):
@@ -187,6 +192,9 @@ class RecorderCore:
         self._lost_unlocated: Counter[str] = Counter()  # stream losses not yet located
         self._last_sequence: dict[str, tuple[int, Optional[int]]] = {}  # (number, stamp)
         self._gaps: dict[str, deque[LossSpan]] = {}     # gaps seen before their report
+        self.writers: dict[str, int] = {}       # role -> publishers matched (DDS's count)
+        # role -> lost messages counted from a lone publisher's gap, not (yet) reported
+        self._unreported: Counter[str] = Counter()
         self.loss_spans: deque[LossSpan] = deque(maxlen=LOSS_SPANS)
         self._lost_unlogged: Counter[str] = Counter()
         self._lost_logged_ns: Optional[int] = None
@@ -194,6 +202,7 @@ class RecorderCore:
         self.run_lost: dict[int, Counter[str]] = {}
         self.now_ns = 0
         self.advanced_ns = 0            # the receive time at which time last passed
+        self._woken_ns: Optional[int] = None    # wall time of the node's last tick
         self.configure(settings)
 
     # -- settings ----------------------------------------------------------------
@@ -250,13 +259,17 @@ class RecorderCore:
 
     def _locate_loss(self, role: str, sequence: int, stamp_ns: Optional[int]) -> None:
         """
-        Place the stream messages DDS reported lost in the gap of sequence numbers before this.
+        Place the stream messages DDS lost in the gap of sequence numbers before this.
 
         A reliable reader gets a publisher's messages in order, so a lost
-        message lies between the last one before the gap and this one. A gap
-        seen before DDS reports its loss waits for the report (GAPS of them:
-        with several publishers on a topic their numbers interleave, and
-        only a reported loss takes a jump for a gap).
+        message lies between the last one before the gap and this one. With
+        one publisher matched, every number it skipped is lost, whether DDS
+        reports it or not: Fast DDS reports a message the publisher dropped
+        before the reader asked for it again as irrelevant (a GAP), not as
+        lost; only one it drops before announcing its history (a heartbeat)
+        as lost. With several publishers their numbers interleave, so a jump
+        is a gap only where a reported loss takes it: a gap seen before its
+        report waits for it (GAPS of them).
         """
         last = self._last_sequence.get(role)
         self._last_sequence[role] = (sequence, stamp_ns)
@@ -267,9 +280,31 @@ class RecorderCore:
         if count:
             self._lost_unlocated[role] -= count
             self.loss_spans.append(gap._replace(lost=count))
-        if gap.lost > count:
-            self._gaps.setdefault(role, deque(maxlen=GAPS)).append(
-                gap._replace(lost=gap.lost - count))
+        rest = gap.lost - count
+        if rest and self.writers.get(role) == 1:
+            self.loss_spans.append(gap._replace(lost=rest))
+            self._unreported[role] += rest      # a later report of them is not new
+            self._count_lost(role, rest)
+        elif rest:
+            self._gaps.setdefault(role, deque(maxlen=GAPS)).append(gap._replace(lost=rest))
+
+    def wake(self, wall_ns: int, now_ns: int) -> None:
+        """
+        Note a tick of the node at ``wall_ns`` (recorder time ``now_ns``), before it routes.
+
+        More than STALL_NS after the last one, the recorder stalled: what DDS
+        lost for it meanwhile may still come (:meth:`Router.stalled`).
+        """
+        last, self._woken_ns = self._woken_ns, wall_ns
+        if last is not None and wall_ns - last > STALL_NS:
+            self.log('warning', f'the recorder took nothing for {(wall_ns - last) / NS:.1f} s '
+                                '(stopped or starved): its runs wait for what DDS delivers '
+                                'again')
+            self.router.stalled(now_ns)
+
+    def on_writers(self, role: str, count: int) -> None:
+        """Note how many publishers ``role``'s subscription matches now (DDS's matched event)."""
+        self.writers[role] = count
 
     def on_batch(self, batch: Sequence[tuple[int, str, bytes, Optional[int]]]) -> None:
         """
@@ -312,10 +347,11 @@ class RecorderCore:
         and counted by the runs whose window meets it; another's counts in
         each file open now. The open outside file counts every loss.
         """
+        known = min(count, self._unreported[role])   # a lone publisher's gap counted them
+        self._unreported[role] -= known
+        count -= known
         if count <= 0:
             return
-        self.dds_lost[role] += count
-        self._lost_unlogged[role] += count
         if role in STREAM_TOPICS:
             gaps = self._gaps.get(role)
             unlocated = count
@@ -329,6 +365,12 @@ class RecorderCore:
             for number, writer in self.files.items():
                 if writer is not None:
                     self.run_lost.setdefault(number, Counter())[role] += count
+        self._count_lost(role, count)
+
+    def _count_lost(self, role: str, count: int) -> None:
+        """Add ``count`` lost messages of ``role`` to the totals, the outside file's, the log."""
+        self.dds_lost[role] += count
+        self._lost_unlogged[role] += count
         if self.outside_file is not None:
             self._outside_dds_lost[role] += count
         self._log_lost(self.now_ns)

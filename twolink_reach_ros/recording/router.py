@@ -59,6 +59,10 @@ OUTCOME_OF_STATE = {'done': 'succeeded', 'preempted': 'preempted', 'aborted': 'a
 LATE = 'late: its run had closed'
 #: How many runs closed without some message the router remembers, for their late ones.
 LATE_MEMORY = 10_000
+#: After the recorder stalled (stopped, starved), how long DDS may take to deliver again
+#: what its reader missed meanwhile: a reliable writer offers it at its next heartbeat,
+#: Fast DDS's default period being 3 s. No wait (verdict_timeout) counts during it.
+REPAIR_NS = 3_000_000_000
 
 
 @dataclass(frozen=True)
@@ -158,7 +162,11 @@ class Status(Generic[Item_co]):
 
 @dataclass(frozen=True)
 class Result(Generic[Item_co]):
-    """A server result: goal id, outcome, start_stamp_ns and end_stamp_ns (None when unknown)."""
+    """
+    A server result: goal id, outcome, start_stamp_ns and end_stamp_ns (None when unknown).
+
+    ``corrections``: the correction trajectories the server sent after the first.
+    """
 
     now_ns: int
     goal_id: Optional[str]
@@ -166,6 +174,7 @@ class Result(Generic[Item_co]):
     start_stamp_ns: Optional[int] = None
     end_stamp_ns: Optional[int] = None
     item: Item_co = None    # type: ignore[assignment]  # see Item_co
+    corrections: int = 0
     kind: ClassVar[str] = 'result'
 
 
@@ -246,8 +255,9 @@ class Run:
 
     __slots__ = ('number', 'frame_id', 'goal_id', 'opened_ns', 'floor_ns', 'goal_target',
                  'goal_received', 'stream', 'stop', 'target', 'verdict', 'verdict_ns', 'motion',
-                 'trajectories', 'trajectory_ns', 'moving', 'moving_ns', 'terminal',
-                 'terminal_ns', 'result', 'result_start_ns', 'result_end_ns', 'superseded_ns',
+                 'trajectories', 'trajectory_ns', 'moving', 'moving_ns', 'movings', 'terminal',
+                 'terminal_ns', 'terminals', 'result', 'result_start_ns', 'result_end_ns',
+                 'corrections', 'superseded_ns',
                  'ended_ns', 'end', 'is_open', 'closed', 'early', 'late')
 
     def __init__(self, number: int, frame_id: str, opened_ns: int, floor_ns: Optional[int],
@@ -272,11 +282,14 @@ class Run:
         self.trajectory_ns: Optional[int] = None
         self.moving = False
         self.moving_ns: Optional[int] = None
+        self.movings = 0                    # "moving" statuses (a correction's too)
         self.terminal: Optional[str] = None         # 'done', 'preempted' or 'aborted'
         self.terminal_ns: Optional[int] = None
+        self.terminals = 0                  # end statuses
         self.result: Optional[str] = None           # the result's outcome
         self.result_start_ns: Optional[int] = None
         self.result_end_ns: Optional[int] = None
+        self.corrections = 0                # the result's count of correction trajectories
         # how it ends
         self.superseded_ns: Optional[int] = None    # start of a younger run's motion
         self.ended_ns: Optional[int] = None         # receive time when the run ended
@@ -306,8 +319,15 @@ class Run:
 
     @property
     def end_ns(self) -> Optional[int]:
-        """End of the motion window: its end status, else its result, or a younger start."""
+        """
+        End of the motion window: its end status, else its result, or a younger start.
+
+        A result that counts corrections ends it at the result's end at the
+        earliest: their end statuses may come after it.
+        """
         own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
+        if self.corrections and self.result_end_ns is not None and own is not None:
+            own = max(own, self.result_end_ns)
         superseded = self.superseded_ns
         if own is None or superseded is None:
             return superseded if own is None else own
@@ -329,10 +349,38 @@ class Run:
         return (self.motion is not False and self.terminal != 'aborted'
                 and (self.ended_ns is None or self.trajectories > 0))
 
+    def owes(self, kind: str) -> bool:
+        """
+        Tell whether its result counts more of ``kind`` than came ('trajectory', 'moving', 'end').
+
+        A correction's messages may come after the result that counts them
+        (a stalled recorder gets each topic at its own pace).
+        """
+        if not self.corrections or self.result is None or self.stream:
+            return False
+        came = {'trajectory': self.trajectories, 'moving': self.movings,
+                'end': self.terminals}[kind]
+        return came < 1 + self.corrections
+
+    def owes_any(self) -> bool:
+        """Tell whether a correction's trajectory or status its result counts has not come."""
+        return any(self.owes(kind) for kind in ('trajectory', 'moving', 'end'))
+
     def may_go_on(self) -> bool:
         """Tell whether a run that has moved can take a correction: no result, no other end."""
         return (self.result is None and not self.closed
                 and (self.ended_ns is None or self.end == 'done'))
+
+    def may_be_corrected(self) -> bool:
+        """
+        Tell whether a correction no younger run of its id took may join it.
+
+        One that may go on, or one superseded before its result came: the
+        arm's clock passed a younger run's start before the correction's
+        messages came (a stalled recorder gets each topic at its own pace).
+        """
+        return self.may_go_on() or (self.result is None and not self.closed
+                                    and self.end == 'superseded')
 
     # what it gets
 
@@ -349,11 +397,16 @@ class Run:
             self._take_trajectory(event.stamp_ns)
         elif isinstance(event, Status):
             if event.state == 'moving':
-                self.moving_ns = event.stamp_ns
+                if not self.moving:                 # (else a correction's, after the result)
+                    self.moving_ns = event.stamp_ns
                 self.moving = True
+                self.movings += 1
             elif event.state in TERMINAL_STATES:
-                self.terminal = event.state
-                self.terminal_ns = event.stamp_ns
+                if self.terminal_ns is None or event.stamp_ns is None or (
+                        event.stamp_ns > self.terminal_ns):
+                    self.terminal = event.state
+                    self.terminal_ns = event.stamp_ns
+                self.terminals += 1
                 if self.end == 'superseded':        # its own word on how it ended
                     self.end = event.state
         elif isinstance(event, Result):
@@ -370,6 +423,9 @@ class Run:
             if event.state == 'moving':
                 self.resume()
                 self.moving = True
+                self.movings += 1
+            elif event.state in TERMINAL_STATES:
+                self.terminals += 1
         elif isinstance(event, Result):
             self.take_result(event)
 
@@ -384,6 +440,7 @@ class Run:
         if self.motion is not False:
             self.result_start_ns = event.start_stamp_ns
             self.result_end_ns = event.end_stamp_ns
+            self.corrections = event.corrections
         if self.end == 'superseded':
             self.end = self.result
 
@@ -412,7 +469,7 @@ class Run:
         if self.motion is not False:
             lacks.update(kind for kind, has in (
                 ('trajectory', self.trajectories), ('moving', self.moving),
-                ('end', self.terminal is not None)) if not has)
+                ('end', self.terminal is not None)) if not has or self.owes(kind))
         return frozenset(lacks)
 
     def suspect_late(self, lacks: frozenset[str]) -> None:
@@ -469,21 +526,24 @@ def join_oldest_lacking(runs: Sequence[Run], event: EventMessage[object]) -> Opt
     A verdict goes to a run without one; a trajectory, "moving" or end
     status to a run whose verdict does not say that no trajectory follows,
     and that has no trajectory, no "moving" and no end status, no end
-    status; another status to a run not ended; a result to a run without
-    one that may move, but a ``rejected`` one (a refused goal's) first to a
-    run that may not. A target lacks nowhere (:func:`join_live_stream`).
+    status, or whose result counts a correction's that has not come
+    (:meth:`Run.owes`); another status to a run not ended; a result to a run
+    without one that may move, but a ``rejected`` one (a refused goal's)
+    first to a run that may not. A target lacks nowhere
+    (:func:`join_live_stream`).
     """
     if isinstance(event, Verdict):
         return next((r for r in runs if not r.verdict), None)
     if isinstance(event, Trajectory):
-        return next((r for r in runs if r.motion is not False and not r.trajectories), None)
+        return next((r for r in runs if r.motion is not False and not r.trajectories
+                     or r.owes('trajectory')), None)
     if isinstance(event, Status):
         if event.state == 'moving':
             return next((r for r in runs if r.motion is not False and not r.moving
-                         and r.terminal is None), None)
+                         and r.terminal is None or r.owes('moving')), None)
         if event.state in TERMINAL_STATES:
-            return next((r for r in runs if r.terminal is None and r.motion is not False),
-                        None)
+            return next((r for r in runs if r.terminal is None and r.motion is not False
+                         or r.owes('end')), None)
         return next((r for r in runs if r.ended_ns is None), None)
     if isinstance(event, Result):
         run = None
@@ -517,16 +577,19 @@ def correct_youngest(runs: Sequence[Run], event: EventMessage[object]) -> Option
     Return the run an event message takes once it waited in vain for a younger run.
 
     A trajectory or "moving" corrects the youngest run that has one and may
-    go on (a run that ended at "done" goes on too); a result goes to the
+    go on (a run that ended at "done" goes on too, and one superseded before
+    its result came: :meth:`Run.may_be_corrected`); a result goes to the
     oldest run without one, a run without motion included; one more end
     status (a stream's trajectories in flight, each refused) stays in the
     youngest run that has one. Nothing else is a correction.
     """
     if isinstance(event, Trajectory):
-        return next((r for r in reversed(runs) if r.trajectories and r.may_go_on()), None)
+        return next((r for r in reversed(runs) if r.trajectories and r.may_be_corrected()),
+                    None)
     if isinstance(event, Status):
         if event.state == 'moving':
-            return next((r for r in reversed(runs) if r.moving and r.may_go_on()), None)
+            return next((r for r in reversed(runs) if r.moving and r.may_be_corrected()),
+                        None)
         if event.state in TERMINAL_STATES:
             return next((r for r in reversed(runs) if r.terminal is not None), None)
     elif isinstance(event, Result):
@@ -759,7 +822,8 @@ def give_up(run: Run, now_ns: int, waited: float, settings: Settings) -> Optiona
 
 
 def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int,
-                        server_ns: int, status_ns: int, settings: Settings) -> bool:
+                        server_ns: int, status_ns: int, settings: Settings,
+                        repaired: float = NEVER) -> bool:
     """
     Tell whether an ended run has all it gets, or waited long enough for the rest.
 
@@ -776,11 +840,14 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     latest message of whoever still owes one: ``waited`` for a verdict (the
     server may still be answering older goals), the server's latest message
     (``server_ns``) for a result, the arm's latest status (``status_ns``)
-    for an end status.
+    for an end status; and ``repaired``, the time since what DDS lost
+    during a stall of the recorder came again (:meth:`Router.stalled`).
     """
     status_due = run.moving and run.terminal is None and status_number <= run.number
     goal_due = not (run.goal_received or run.stop or run.stream)
-    if run.verdict and run.result is not None and not status_due and not goal_due:
+    correction_due = run.owes_any()
+    if (run.verdict and run.result is not None and not status_due and not goal_due
+            and not correction_due):
         return True
     ended_ns = run.ended_ns if run.ended_ns is not None else now_ns
     since: float = now_ns - max(ended_ns, run.verdict_ns)
@@ -790,7 +857,9 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
         since = min(since, now_ns - server_ns)
     if status_due:
         since = min(since, now_ns - status_ns)
-    return since >= settings.verdict_timeout_ns
+    if correction_due:
+        since = min(since, now_ns - max(server_ns, status_ns))
+    return min(since, repaired) >= settings.verdict_timeout_ns
 
 
 def streams_passed(topics: dict[str, tuple[int, int]], end_ns: Optional[int], now_ns: int,
@@ -839,6 +908,7 @@ class Router(Generic[Item]):
         self._server_ns = 0                 # when the server's latest message came
         self._status_ns = 0                 # when the arm's latest status came
         self._status_number = 0             # the youngest run that got a status
+        self._repaired_ns = 0               # waits count from here (after a stall: stalled)
         # goal id -> (what it lacked, its verdict's target) of runs closed lacking something
         self._closed_lacking: dict[str, list[tuple[frozenset[str],
                                                    Optional[tuple[float, ...]]]]] = {}
@@ -915,6 +985,16 @@ class Router(Generic[Item]):
         """Take new settings (they apply at once, also to runs already ended)."""
         self.settings = settings
         self._dirty = True
+
+    def stalled(self, now_ns: int) -> None:
+        """
+        Note that the recorder took nothing until ``now_ns`` (it was stopped or starved).
+
+        What DDS lost for it meanwhile (a transport's buffer overflowed)
+        comes again within REPAIR_NS: the waits for a run's missing messages
+        count from then on, so that a run does not close without them.
+        """
+        self._repaired_ns = max(self._repaired_ns, now_ns + REPAIR_NS)
 
     def stream_passed(self, end_ns: Optional[int], now_ns: int) -> bool:
         """Tell whether every stream topic has delivered a stamp past ``end_ns``."""
@@ -1241,8 +1321,9 @@ class Router(Generic[Item]):
             self._refresh(now_ns)
         self._drain(now_ns, out, changed=changed)
         answered, server_ns = self._answered, self._server_ns
+        repaired = now_ns - self._repaired_ns           # negative: DDS may still repair
         for run in list(self.runs):
-            waited = waited_for_verdict(run, now_ns, answered, server_ns)
+            waited = min(waited_for_verdict(run, now_ns, answered, server_ns), repaired)
             reason = give_up(run, now_ns, waited, settings)
             if reason is not None:
                 if run.ended_ns is None:
@@ -1252,7 +1333,8 @@ class Router(Generic[Item]):
                   and now_ns - run.ended_ns >= settings.close_delay_ns
                   and streams_passed(self._topics, run.end_ns, now_ns, settings.close_delay_ns)
                   and complete_or_overdue(run, now_ns, waited, self._status_number,
-                                          self._server_ns, self._status_ns, settings)):
+                                          self._server_ns, self._status_ns, settings,
+                                          repaired)):
                 self._close(run, run.end or '', out)
         if self._dirty:                     # runs were closed
             self._refresh(now_ns)

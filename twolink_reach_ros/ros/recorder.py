@@ -41,7 +41,8 @@ from types import FrameType
 from typing import Any, Callable, Mapping, Sequence, TYPE_CHECKING
 
 from rclpy.duration import Duration
-from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import (QoSMessageLostInfo, QoSSubscriptionMatchedInfo,
+                                 SubscriptionEventCallbacks)
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
@@ -132,13 +133,15 @@ class Recorder(ros_common.TableNode):
             raise ParameterError(f'output_dir {self.core.output_dir()} is not usable: {problem}')
         # (the callbacks take the message info too, which rclpy supports and its
         # annotation does not know)
-        # (and DDS's message-lost events: what a publisher dropped before we took it)
+        # (and DDS's message-lost and matched events: what a publisher dropped before we
+        # took it, and how many publishers there are, which tells a gap from interleaving)
         self.subscriptions_of: dict[str, Subscription] = {
             role: self.create_subscription(message_type, role,
                                            self._callback(role),  # type: ignore[arg-type]
                                            qos, raw=True,
                                            event_callbacks=SubscriptionEventCallbacks(
-                                               message_lost=self._on_lost(role)))
+                                               message_lost=self._on_lost(role),
+                                               matched=self._on_matched(role)))
             for role, (message_type, qos) in SUBSCRIPTIONS.items()}
         self.all_matched = False
         for role in sorted(set(TOPIC_TYPES) - set(SUBSCRIPTIONS)):
@@ -219,6 +222,12 @@ class Recorder(ros_common.TableNode):
             self.core.on_lost(role, int(info.total_count_change))
         return lost
 
+    def _on_matched(self, role: str) -> Callable[[QoSSubscriptionMatchedInfo], None]:
+        """Return the matched callback of a role's subscription (publishers matched now)."""
+        def matched(info: QoSSubscriptionMatchedInfo) -> None:
+            self.core.on_writers(role, int(info.current_count))
+        return matched
+
     def _take(self, role: str) -> None:
         """Take every message waiting in the subscription of ``role`` into :attr:`pending`."""
         subscription = self.subscriptions_of[role]
@@ -274,6 +283,9 @@ class Recorder(ros_common.TableNode):
         # the recorder's clock is the time its latest message was received, plus the
         # wall time since it was routed: a backlog does not make a run look older than
         # it is (its last messages are still queued), and time goes on when none come
+        received, routed = self.clock
+        wall_ns = time.time_ns()
+        self.core.wake(wall_ns, received + (wall_ns - routed) if received else wall_ns)
         latest = self._route_pending()
         wall_ns = time.time_ns()
         if latest is not None:
