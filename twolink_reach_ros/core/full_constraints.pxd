@@ -19,8 +19,8 @@ cdef class Constraints:
     cdef public full_model.Flow flow
     cdef public full_qp.QP qp
     cdef public double J, I2, M, a1, a2, k
-    cdef public int n, nt, neq, npc, nentry, iterations, passes, status, budget
-    cdef public bint stop, objective, trace, elastic, curvature, over
+    cdef public int n, nt, neq, npc, nentry, iterations, passes, status
+    cdef public bint stop, objective, trace, elastic, curvature
     cdef public double rho_e, final_tol
     cdef public double tol, rho, end_error, violation, T
     cdef public double worst, worst_s

@@ -75,8 +75,6 @@ class Constraints:
         self.trace = False
         self.elastic = False
         self.curvature = True
-        self.budget = 0                         # (the passes after which sqp stops; 0: none)
-        self.over = False
         self.rho_e = 100.0
         self.final_tol = 1e-12
         if not _COMPILED:                       # (C arrays need no lists)

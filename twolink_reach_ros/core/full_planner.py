@@ -660,10 +660,7 @@ class _Search:
         status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
         planner.final_tol = tolerances.FULL_INTEGRATION
         planner.curvature = True
-        over = planner.over
-        planner.budget = 0
-        planner.over = False
-        if status > 1 or over:
+        if status > 1:
             return 3
         if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
             return 3
@@ -702,14 +699,10 @@ class _Search:
         """Solve from ``arcs``; ``curvature``: the SQP starts from the differences' Hessian."""
         self.load(arcs)
         self.planner.curvature = curvature
-        self.planner.budget = 0
-        self.planner.over = False
         try:
             status = self.solve(rounds)
         except ValueError:                      # (beyond the planner's capacity: 60 arcs)
             status = 3
-            self.planner.budget = 0
-            self.planner.over = False
             self.planner.final_tol = tolerances.FULL_INTEGRATION
         self.planner.curvature = True
         self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))

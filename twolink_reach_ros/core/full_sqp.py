@@ -256,10 +256,6 @@ class SQP(full_constraints.Constraints):
         # BFGS's from the identity, not the differences' Hessian: see Planner.solve)
         exact = self.nt <= self.neq or not self.curvature
         for it in range(max_iter):
-            if self.budget > 0 and self.passes >= self.budget:
-                self.over = True                # (out of its budget: not converged)
-                self._store()
-                return 1
             self.iterations += 1
             if self.tol > final and self.end_error < 1e-5:
                 self.tol = final
