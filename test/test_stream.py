@@ -17,6 +17,7 @@ not this test's: here every trajectory must come in time (the simulator's
 counter) and be accepted.
 """
 
+import bisect
 from pathlib import Path
 import time
 
@@ -88,10 +89,16 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
     rest = system.rest_position()
     assert max(abs(a - b) for a, b in zip(rest, sent[-1])) <= 1e-3
     assert max(result['final_position_error']) <= 1e-3
-    # the arm followed: the lead at 0.38 rad/s is 0.06 rad, the braking to each target
-    # at rest adds to it
-    distances = lag(tracking, since_ns=statuses[0]['stamp_ns'])
-    assert max(distances) < 0.38 * LEAD + 0.1, max(distances)
+    # the arm followed the plans it got: the target moves at 0.38 rad/s, so the arm lags
+    # by that over the lead and the time since the latest trajectory's start t_s (a
+    # starved server plans less often, above), and the braking to each target at rest
+    # adds 0.1 rad at most
+    starts = sorted(t.header.stamp.sec * NS + t.header.stamp.nanosec for t in trajectories)
+    moving = [entry for entry in tracking if entry[0] >= statuses[0]['stamp_ns']]
+    excess = [(distance - (0.38 * (LEAD + (entry[0] - starts[k - 1]) / NS) + 0.1), entry[0])
+              for entry, distance in zip(moving, lag(moving))
+              for k in [bisect.bisect_right(starts, entry[0])] if k > 0]
+    assert len(excess) >= 0.9 * len(moving) > 0 and max(excess)[0] < 0.0, max(excess)
     # the recorder wrote the stream as one run: its targets, its verdict, every trajectory,
     # the statuses, the result and every joint state of the motion
     files = wait_for_file(system.recorder_dir, STREAM)
