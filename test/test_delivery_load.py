@@ -197,10 +197,18 @@ def test_joint_states_at_1_khz_are_all_recorded(tmp_path):
     assert problems == [] and published > 5000, (problems, recorded, published)
 
 
+#: The longest SIGSTOP of the recorder in the test below [s], with the wait for the last
+#: result: well within the 20 s after which Fast DDS's participants drop a silent one
+#: (its default lease duration), and what it missed is lost (reported so).
+STOPPED_FOR = 8.0
+
+
 @pytest.mark.load
 def test_goals_while_the_recorder_is_stopped_are_recorded_one_file_each(tmp_path):
     """
     SIGSTOP the recorder while ten goals come and are answered one after another, then SIGCONT.
+
+    (Fewer goals on a slow machine: the stop stays within STOPPED_FOR.)
 
     The event topics wait in DDS (keep-all writers) and come at once, each
     at its own pace: the goals (the test's client retransmits on Fast DDS's
@@ -208,24 +216,29 @@ def test_goals_while_the_recorder_is_stopped_are_recorded_one_file_each(tmp_path
     goal is one run file, never a second file with only its late goal: the
     goal joins its run, or, later than the run waits for it, goes to the
     outside file as late. The simulator's keep-last joint states overflow
-    meanwhile: what is lost, DDS reports, and each run counts the loss in
-    its motion.
+    meanwhile: each run counts what is lost in its motion (DDS reports
+    some; the simulator's sequence numbers show all).
     """
     ensure_rclpy()
     output = tmp_path / 'runs'
     nodes = Nodes(output)
     listener = Listener('twolink_delivery_recorder_stopped')
-    ids = [f'rs-{i}' for i in range(10)]
+    ids = []
     try:
         nodes.wait_until_recording(listener)
         recorder = nodes.processes[2].process
         os.kill(recorder.pid, signal.SIGSTOP)
+        stopped = time.monotonic()
         try:
-            for i, goal_id in enumerate(ids):
-                listener.client.publish(TARGETS[i % 2], goal_id)
-                listener.result_of(goal_id, timeout=20.0)
+            for i in range(10):
+                if time.monotonic() - stopped > STOPPED_FOR:
+                    break
+                ids.append(f'rs-{i}')
+                listener.client.publish(TARGETS[i % 2], ids[-1])
+                listener.result_of(ids[-1], timeout=STOPPED_FOR)
         finally:
             os.kill(recorder.pid, signal.SIGCONT)
+        assert len(ids) >= 3, ids
         files = wait_for_files(output, ids, timeout=60.0)
         time.sleep(4.0)                 # a late goal's own file, if any, would open now
     finally:
