@@ -9,7 +9,6 @@ test_replay and test_recorder use too.
 
 import json
 from pathlib import Path
-import subprocess
 import sys
 
 from hypothesis import given, settings, strategies as st
@@ -39,16 +38,20 @@ DOCTOR_FALSE_POSITIVES = {'SUMMARY_OFFSET_WITHOUT_GROUP', 'CHUNK_COMPRESSION_INE
 
 
 def doctor_problems(path):
-    """Errors and warnings of ``pymcap-cli doctor`` less the known false positive."""
-    result = subprocess.run([str(BIN / 'pymcap-cli'), 'doctor', '--format', 'jsonl', str(path)],
-                            capture_output=True, text=True, timeout=60)
-    lines = [json.loads(line) for line in result.stdout.splitlines() if line.startswith('{')]
-    summaries = [x for x in lines if x.get('type') == 'summary']
-    assert summaries, f'no doctor summary: {result.stdout} {result.stderr}'
-    assert summaries[0]['complete'] is True
-    return [x for x in lines if x.get('type') == 'finding'
-            and x['severity'] in ('error', 'warning')
-            and x['code'] not in DOCTOR_FALSE_POSITIVES]
+    """
+    Errors and warnings of ``pymcap-cli doctor`` less the known false positives.
+
+    The doctor command's own calls (open_input, examine_mcap), in this process:
+    the command line would spend over a second loading the whole CLI per file.
+    """
+    from pymcap_cli.core.input_handler import open_input
+    from pymcap_cli.doctor import examine_mcap, Severity
+    with open_input(str(path), buffering=0) as (stream, size):
+        report = examine_mcap(stream, size, str(path))
+    assert report.record_count > 0, f'no doctor report: {path}'
+    return [f'{finding.code.value}: {finding.message}' for finding in report.findings
+            if finding.severity in (Severity.ERROR, Severity.WARNING)
+            and finding.code.value not in DOCTOR_FALSE_POSITIVES]
 
 
 def cdr(type_name, **fields):
