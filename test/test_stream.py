@@ -1,12 +1,14 @@
 """
-A target that moves, over DDS: a circle streamed at 100 Hz for 10 s of real time, then held.
+A target that moves, over DDS: a circle streamed at 100 Hz, then held.
 
 The server and the simulator run as processes in real time (a streamed
 target is planned from the running plan at now + preempt_lead, in the
 arm's clock); the test publishes the targets on ``twolink/target`` and
 listens to everything. A fast arm (test/parameter_sets.HEAVY) can follow
 the circle (0.3 rad, 0.2 Hz: 0.38 rad/s); the paper's arm could not (a1 =
-0.32 rad/s), see bench/bench_tracking.py.
+0.32 rad/s), see bench/bench_tracking.py. ``make test`` streams one turn (5 s
+of real time: the target moves in every direction once), ``make test-load``
+two (10 s).
 
 The lead is 0.15 s here, not the default 50 ms: the test runs beside the
 rest of the suite on 2 cores, and a trajectory of the stream that came late
@@ -52,20 +54,24 @@ def of(items, goal_id):
     return [item for item in list(items) if item['goal_id'] == goal_id]
 
 
-def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_rest(system):
+@pytest.mark.parametrize('seconds', [5.0, pytest.param(10.0, marks=pytest.mark.load)])
+def test_a_circle_streamed_is_followed_within_the_limits_and_ends_at_rest(system, seconds):
+    stream = f'{STREAM}-{seconds:g}s'           # a run of its own for each length
+
     def result_came():
-        return bool(of(system.results, STREAM))
-    sent, _, _, _ = stream_circle(system, STREAM, seconds=10.0, rate=100.0, hold=result_came)
-    result = system.result_of(STREAM, timeout=10.0)
+        return bool(of(system.results, stream))
+    sent, _, _, _ = stream_circle(system, stream, seconds=seconds, rate=100.0,
+                                  hold=result_came)
+    result = system.result_of(stream, timeout=10.0)
     ends = ('done', 'aborted', 'preempted')
-    system.wait_for(lambda: any(s['state'] in ends for s in of(system.statuses, STREAM)),
+    system.wait_for(lambda: any(s['state'] in ends for s in of(system.statuses, stream)),
                     what='the end status of the stream')
-    verdicts = of(system.verdicts, STREAM)
-    statuses = of(system.statuses, STREAM)
+    verdicts = of(system.verdicts, stream)
+    statuses = of(system.statuses, stream)
     assert result['outcome'] == 'succeeded', (result, [
         (s['state'], s['reason'], s['late_trajectories']) for s in statuses])
     with system.lock:
-        trajectories = [t for t in system.trajectories if t.header.frame_id == STREAM]
+        trajectories = [t for t in system.trajectories if t.header.frame_id == stream]
         states = [s for s in system.joint_states
                   if s.header.stamp.sec * NS + s.header.stamp.nanosec >= statuses[0]['stamp_ns']]
         tracking = list(system.tracking)
@@ -94,7 +100,7 @@ def test_a_circle_streamed_for_10_s_is_followed_within_the_limits_and_ends_at_re
     assert max(distances) < 0.38 * LEAD + 0.1, max(distances)
     # the recorder wrote the stream as one run: its targets, its verdict, every trajectory,
     # the statuses, the result and every joint state of the motion
-    files = wait_for_file(system.recorder_dir, STREAM)
+    files = wait_for_file(system.recorder_dir, stream)
     assert len(files) == 1, files
     run = read_run(files[0])
     assert run_problems(files[0], goal=False)[0] == []
