@@ -6,7 +6,8 @@ directory is switched per test through the parameter service); the test
 process publishes what reach_server and simulator would, in the same
 namespace, with the arm's clock in the stamps. The files are read with the
 independent ``rosbags`` reader and checked with ``pymcap-cli doctor``. The
-kill test starts recorders of its own and SIGKILLs them during 20 runs.
+kill test starts recorders of its own and SIGKILLs them during 8 runs (20 in
+``make test-load``).
 """
 
 import json
@@ -482,7 +483,6 @@ def test_full_disk_is_logged_and_the_recorder_keeps_running(arm, recorder, small
 
 # -- a killed recorder loses at most flush_period ------------------------------------
 
-KILL_RUNS = 20
 KILLED = 3                  # recorders SIGKILLed at random instants during the runs
 KILL_CLOSE = 1.0            # their close_delay [s]
 RUN_STATES = 30
@@ -522,9 +522,10 @@ def check_prefix(held, published, context):
         assert {(GOAL_TOPIC, 'goal'), (VERDICT_TOPIC, 'verdict')} <= held, context
 
 
-def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_path):
+@pytest.mark.parametrize('runs', [8, pytest.param(20, marks=pytest.mark.load)])
+def test_sigkill_at_random_instants_during_the_runs(arm, recorder, output, tmp_path, runs):
     """
-    What a SIGKILL at a random instant leaves, in two ways.
+    What a SIGKILL at a random instant leaves, in two ways (``runs`` runs: 8, 20 in test-load).
 
     The bytes on disk at an instant are what a SIGKILL then leaves (the OS
     keeps what was written, the process's buffers are lost): copies of the
@@ -547,16 +548,16 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
             '-r', f'__ns:={NAMESPACE}', '-r', f'__node:=recorder_{index}'], env=ENV),
             directory))
     # (run, after how many of its states) for each recorder, and for two copies a run
-    plan = [(rng.randrange(KILL_RUNS), rng.randrange(RUN_STATES)) for _ in recorders]
-    copies = {(run, step) for run in range(KILL_RUNS) for step in rng.sample(
+    plan = [(rng.randrange(runs), rng.randrange(RUN_STATES)) for _ in recorders]
+    copies = {(run, step) for run in range(runs) for step in rng.sample(
         range(RUN_STATES), 2)}
     copied = []                                 # (wall time, run, bytes)
     stopped = {}
     try:
         for index in range(len(recorders)):
             answered(arm, f'{NAMESPACE}/recorder_{index}')
-        for run in range(KILL_RUNS):
-            goal_id = f'kill-{run}'
+        for run in range(runs):
+            goal_id = f'kill{runs}-{run}'
             arm.goal(goal_id)
             time.sleep(0.005)
             arm.verdict(goal_id)
@@ -585,8 +586,8 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
             process.stop()
         assert set_parameter(arm, name, 'flush_period', 0.5).successful
     # the copies: all logged more than flush_period before is on disk
-    finals = {int(goal_of(f)[len('kill-'):]): f for f in wait_for_files(output, KILL_RUNS)}
-    assert len(copied) > KILL_RUNS
+    finals = {int(goal_of(f)[len(f'kill{runs}-'):]): f for f in wait_for_files(output, runs)}
+    assert len(copied) > runs
     wholes = {run: raw_messages(path) for run, path in finals.items()}
     for number, (wall, run, data) in enumerate(copied):
         whole = wholes[run]
@@ -604,14 +605,14 @@ def test_sigkill_at_random_instants_during_20_runs(arm, recorder, output, tmp_pa
     # the real SIGKILLs and the Ctrl-C
     log = recorders[KILLED][0].output()         # what it knew at Ctrl-C, from its log
     before = log[:log.index('stopping once the motions under way are recorded')]
-    known = {int(line.split('kill-')[1].split()[0]) for line in before.splitlines()
-             if 'recording goal kill-' in line}
+    known = {int(line.split(f'kill{runs}-')[1].split()[0]) for line in before.splitlines()
+             if f'recording goal kill{runs}-' in line}
     for index, (process, directory) in enumerate(recorders):
         stop_time, stop_run = stopped[index]
         for path in sorted(directory.glob('*.mcap')):
-            run = int(goal_of(path)[len('kill-'):])
+            run = int(goal_of(path)[len(f'kill{runs}-'):])
             mine = [(wall, role, key) for wall, goal_id, role, key in arm.log
-                    if goal_id == f'kill-{run}']
+                    if goal_id == f'kill{runs}-{run}']
             try:
                 mcap_io.check_file(path)
             except mcap_io.McapFileError:
