@@ -166,19 +166,34 @@ def start_and_wait(command, timeout=30):
     return code, node.output()
 
 
+#: The kinds of bad start-up every node refuses: (name, the node's arguments, the message).
+BAD_START_UPS = ('-p of the wrong type', 'no parameter file', 'garbage file',
+                 '-p out of range')
+#: make test: each node with one kind, every kind on at least one node (every node runs
+#: the same check, ros_common.run before rcl); make test-load: every node with every kind.
+BAD_START_UP_CASES = [
+    *[pytest.param(name, (kind,), id=f'{name}-{kind}') for name, kind in zip(
+        sorted(TABLES), BAD_START_UPS * len(TABLES))],
+    *[pytest.param(name, BAD_START_UPS, id=f'{name}-all', marks=pytest.mark.load)
+      for name in sorted(TABLES)]]
+
+
 @pytest.mark.ros
-@pytest.mark.parametrize('executable', sorted(TABLES))
-def test_bad_start_up_is_one_line_and_exit_code_2(executable, tmp_path):
+@pytest.mark.parametrize('executable, kinds', BAD_START_UP_CASES)
+def test_bad_start_up_is_one_line_and_exit_code_2(executable, kinds, tmp_path):
     garbage = tmp_path / 'garbage.yaml'
     garbage.write_bytes(os.urandom(300))
-    cases = [
-        (node_command(executable, 'inertia1:=abc'), 'inertia1 must be a double'),
-        (node_command(executable, params_file=tmp_path / 'nope.yaml'),
-         'cannot read parameter file'),
-        (node_command(executable, params_file=garbage), 'parameter file'),
-        (node_command(executable, 'inertia2:=0.0'), 'inertia2 must be finite and positive'),
-    ]
-    assert_refused(cases, absent='Traceback')
+    cases = {
+        '-p of the wrong type': (node_command(executable, 'inertia1:=abc'),
+                                 'inertia1 must be a double'),
+        'no parameter file': (node_command(executable, params_file=tmp_path / 'nope.yaml'),
+                              'cannot read parameter file'),
+        'garbage file': (node_command(executable, params_file=garbage), 'parameter file'),
+        '-p out of range': (node_command(executable, 'inertia2:=0.0'),
+                            'inertia2 must be finite and positive'),
+    }
+    assert set(cases) == set(BAD_START_UPS)
+    assert_refused([cases[kind] for kind in kinds], absent='Traceback')
 
 
 def assert_refused(cases, absent):
