@@ -46,9 +46,10 @@ demo: $(KERNEL)
 test: $(KERNEL)
 	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder test
 
-# the delivery checks at full length (issue 19: 20 one-shot sends from fresh processes,
-# a plain client 10 goals x 5 with fresh nodes, a burst of 2000 goals): minutes, so not in
-# make test; .ci/run runs them after it
+# the checks at full length (issue 19's delivery: 20 one-shot sends from fresh processes,
+# a plain client 10 goals x 5 with fresh nodes, a burst of 2000 goals; the stream's two
+# turns, 20 SIGKILLed runs, every node's every bad start-up): minutes, so make test runs
+# them short; .ci/run runs them after it
 test-load: $(KERNEL)
 	$(RUN) $(PY) -m pytest -q -n 2 --dist loadfile -m load test
 
