@@ -174,12 +174,17 @@ def test_decide_stream():
     run = run_of(1)
     claims = rt._Claims([(50, 80)])                 # a run that has not started may take these
 
-    def decide(found=None, open_ended=False, stamp=10, age=0, final=False):
-        return rt.decide_stream(found, open_ended, stamp, age, final, claims, settings)
+    def decide(found=None, open_ended=False, stamp=10, age=0, final=False, repairing=False):
+        return rt.decide_stream(found, open_ended, stamp, age, final, claims, settings,
+                                repairing)
     assert decide(run) == rt.WRITE                  # a window with a known end: at once
     assert decide(run, open_ended=True) == rt.YOUNG     # its end may be on its way
     assert decide(run, open_ended=True, age=100) == rt.WRITE
     assert decide(run, open_ended=True, final=True) == rt.WRITE
+    # after a stall its end status may come at the writer's next heartbeat
+    assert decide(run, open_ended=True, age=10**6, repairing=True) == rt.PARKED
+    assert decide(run, repairing=True) == rt.WRITE
+    assert decide(run, open_ended=True, final=True, repairing=True) == rt.WRITE
     assert decide(age=99) == rt.YOUNG
     assert decide(age=100) == rt.RESTING            # no run takes it, one may still open
     assert decide(age=300) == rt.OUTSIDE
@@ -987,6 +992,46 @@ def test_after_a_stall_a_run_waits_for_what_dds_delivers_again(stalled):
     else:
         assert h.close_reason(h.runs()[0]) == 'no-verdict'
         assert h.items(h.runs()[0]) == ['goal']
+
+
+@pytest.mark.parametrize('stalled', [True, False])
+def test_after_a_stall_an_open_window_takes_no_younger_motion_s_states(stalled):
+    # after a stall the youngest run's motion (statuses, joint states) comes first; the
+    # statuses of the two older runs, dropped by the transport, come at the server's next
+    # heartbeat: meanwhile the oldest window is open-ended (the middle run, started from
+    # rest, has no known start to end it), but it reaches no further than the youngest
+    # run's start, whose motion's states are the youngest run's (noted stall or not)
+    h = Harness(close_delay=0.5)
+    h.send(rt.Goal(0, 'a', 'goal:a'))
+    h.send(rt.Verdict(1 * MS, 'a', True, 'verdict:a'))
+    h.send(rt.Trajectory(1 * MS, 'a', 0, 'trajectory:a'))
+    h.send(rt.Status(2 * MS, 'a', 'moving', 100 * MS, 'moving:a'))
+    first = states(h, 100 * MS, 300 * MS, 3 * MS, tag='a')
+    if stalled:
+        h.router.stalled(10 * MS)
+    h.send(rt.Goal(20 * MS, 'm', 'goal:m'))
+    h.send(rt.Verdict(20 * MS, 'm', True, 'verdict:m'))
+    h.send(rt.Trajectory(20 * MS, 'm', 0, 'trajectory:m'))
+    h.send(rt.Goal(20 * MS, 'b', 'goal:b'))
+    h.send(rt.Verdict(20 * MS, 'b', True, 'verdict:b'))
+    h.send(rt.Trajectory(20 * MS, 'b', 0, 'trajectory:b'))
+    h.send(rt.Status(21 * MS, 'b', 'moving', 500 * MS, 'moving:b'))
+    second = states(h, 510 * MS, 700 * MS, 22 * MS, tag='b')
+    h.send(rt.Status(23 * MS, 'b', 'done', 700 * MS, 'done:b'))
+    h.send(rt.Result(23 * MS, 'b', 'succeeded', 500 * MS, 700 * MS, 'result:b'))
+    h.tick_until(2 * S)
+    t = 2 * S + 10 * MS
+    h.send(rt.Status(t, 'a', 'done', 300 * MS, 'done:a'))
+    h.send(rt.Result(t, 'a', 'succeeded', 100 * MS, 300 * MS, 'result:a'))
+    h.send(rt.Status(t, 'm', 'moving', 310 * MS, 'moving:m'))
+    h.send(rt.Status(t, 'm', 'done', 490 * MS, 'done:m'))
+    h.send(rt.Result(t, 'm', 'succeeded', 310 * MS, 490 * MS, 'result:m'))
+    h.tick_until(t + 5 * S)
+    a, m, b = h.runs()
+    assert sorted(h.items(a)) == sorted(
+        ['goal:a', 'verdict:a', 'trajectory:a', 'moving:a', 'done:a', 'result:a'] + first)
+    assert sorted(h.items(b)) == sorted(
+        ['goal:b', 'verdict:b', 'trajectory:b', 'moving:b', 'done:b', 'result:b'] + second)
 
 
 def test_a_stall_does_not_keep_a_complete_run_open():

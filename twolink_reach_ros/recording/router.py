@@ -371,16 +371,23 @@ class Run:
         return (self.result is None and not self.closed
                 and (self.ended_ns is None or self.end == 'done'))
 
-    def may_be_corrected(self) -> bool:
+    def may_be_corrected(self, stamp_ns: Optional[int]) -> bool:
         """
-        Tell whether a correction no younger run of its id took may join it.
+        Tell whether a correction stamped ``stamp_ns`` may join it (no younger run took it).
 
-        One that may go on, or one superseded before its result came: the
-        arm's clock passed a younger run's start before the correction's
-        messages came (a stalled recorder gets each topic at its own pace).
+        One that may go on, or one superseded before its result came, when
+        the correction is stamped within its window (before the younger
+        run's start): the arm's clock passed that start before the
+        correction's messages came (a stalled recorder gets each topic at its
+        own pace). A new goal of the same id starts at that start or later,
+        or at once (stamp 0), and opens a run of its own.
         """
-        return self.may_go_on() or (self.result is None and not self.closed
-                                    and self.end == 'superseded')
+        if self.may_go_on():
+            return True
+        start, superseded = self.start_ns, self.superseded_ns
+        return (self.result is None and not self.closed and self.end == 'superseded'
+                and bool(stamp_ns) and start is not None and superseded is not None
+                and start <= (stamp_ns or 0) < superseded)
 
     # what it gets
 
@@ -584,12 +591,12 @@ def correct_youngest(runs: Sequence[Run], event: EventMessage[object]) -> Option
     youngest run that has one. Nothing else is a correction.
     """
     if isinstance(event, Trajectory):
-        return next((r for r in reversed(runs) if r.trajectories and r.may_be_corrected()),
-                    None)
+        return next((r for r in reversed(runs)
+                     if r.trajectories and r.may_be_corrected(event.stamp_ns)), None)
     if isinstance(event, Status):
         if event.state == 'moving':
-            return next((r for r in reversed(runs) if r.moving and r.may_be_corrected()),
-                        None)
+            return next((r for r in reversed(runs)
+                         if r.moving and r.may_be_corrected(event.stamp_ns)), None)
         if event.state in TERMINAL_STATES:
             return next((r for r in reversed(runs) if r.terminal is not None), None)
     elif isinstance(event, Result):
@@ -716,7 +723,8 @@ Decision = Literal['write', 'outside', 'young', 'parked', 'resting']
 
 
 def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float,
-                  final: bool, claims: '_Claims', settings: Settings) -> Decision:
+                  final: bool, claims: '_Claims', settings: Settings,
+                  repairing: bool = False) -> Decision:
     """
     Say where a stream message goes (see WRITE and the others).
 
@@ -725,12 +733,15 @@ def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float
     ``age``: how long ago it was received; ``final``: nothing more comes.
     It is written at once into a window with a known end, after ``hold_ns``
     into an open-ended one (the status that ends the window earlier can be
-    on its way). A message no window holds waits while a run whose start is
-    not known may take it (``claims``), else ``outside_hold_ns``, then it is
-    outside. Arrival order and log time never decide where it goes.
+    on its way), but not while DDS may still deliver again what it lost in a
+    stall of the recorder (``repairing``, :meth:`Router.stalled`: that
+    status may be among it). A message no window holds waits while a run
+    whose start is not known may take it (``claims``), else
+    ``outside_hold_ns``, then it is outside. Arrival order and log time
+    never decide where it goes.
     """
     aged = final or age >= settings.hold_ns
-    if found is not None and (not open_ended or aged):
+    if found is not None and (not open_ended or (aged and (final or not repairing))):
         return WRITE
     if not aged:
         return YOUNG
@@ -909,6 +920,7 @@ class Router(Generic[Item]):
         self._status_ns = 0                 # when the arm's latest status came
         self._status_number = 0             # the youngest run that got a status
         self._repaired_ns = 0               # waits count from here (after a stall: stalled)
+        self._repairing = False             # until then: open-ended windows take nothing
         # goal id -> (what it lacked, its verdict's target) of runs closed lacking something
         self._closed_lacking: dict[str, list[tuple[frozenset[str],
                                                    Optional[tuple[float, ...]]]]] = {}
@@ -992,9 +1004,12 @@ class Router(Generic[Item]):
 
         What DDS lost for it meanwhile (a transport's buffer overflowed)
         comes again within REPAIR_NS: the waits for a run's missing messages
-        count from then on, so that a run does not close without them.
+        count from then on, so that a run does not close without them, and
+        until then no open-ended window takes a stream message (the status
+        that ends it may be among what comes again).
         """
         self._repaired_ns = max(self._repaired_ns, now_ns + REPAIR_NS)
+        self._repairing = True
 
     def stream_passed(self, end_ns: Optional[int], now_ns: int) -> bool:
         """Tell whether every stream topic has delivered a stamp past ``end_ns``."""
@@ -1245,7 +1260,7 @@ class Router(Generic[Item]):
         stamp = event.stamp_ns or 0
         run, open_ended = self._lookup.find(stamp)
         where = decide_stream(run, open_ended, stamp, now_ns - event.now_ns, final,
-                              self._claims, self.settings)
+                              self._claims, self.settings, now_ns < self._repaired_ns)
         if where == WRITE and run is not None:
             self._write(run, event, out, flush=False)
         elif where == OUTSIDE:
@@ -1299,7 +1314,17 @@ class Router(Generic[Item]):
         runs = self.runs
         starts = [run.start_ns for run in runs]
         end_windows(runs, starts, self.latest_stamp_ns, now_ns)
-        self._lookup = _Windows([(r, s, r.end_ns) for r, s in zip(runs, starts)
+        # an open-ended window reaches no further than the nearest younger start known,
+        # even past a run whose start is not (the arm moves one motion at a time): it
+        # stays open-ended, but a younger motion's stream messages are not its own
+        bounds: list[Optional[int]] = [None] * len(runs)
+        nearest: Optional[int] = None
+        for i in range(len(runs) - 1, -1, -1):
+            bounds[i] = nearest
+            start = starts[i]
+            if start is not None and (nearest is None or start < nearest):
+                nearest = start
+        self._lookup = _Windows([(r, s, r.end_ns, b) for r, s, b in zip(runs, starts, bounds)
                                  if s is not None])
         # a start from the trajectory's stamp alone is provisional: "moving" may move it
         self._claims = _Claims([(r.floor_ns, r.superseded_ns) for r in runs
@@ -1316,6 +1341,9 @@ class Router(Generic[Item]):
         while self._waiting and now_ns - self._waiting[0].now_ns >= settings.hold_ns:
             self._give_up(self._unwait(), out)
             self._retry_waiting(out)        # the ones of its id that waited behind it
+        if self._repairing and now_ns >= self._repaired_ns:
+            self._repairing = False         # the parked stream messages are decided again
+            self._dirty = True
         changed = self._dirty
         if changed:
             self._refresh(now_ns)
@@ -1424,16 +1452,19 @@ class _Windows:
     """
     The motion windows of the open runs, to find the one that holds a stamp.
 
-    ``windows``: (run, start, end or None), oldest run first. Sorted by
-    start, with the latest end so far: a lookup looks only at the windows
-    that start before the stamp and may still reach it, a few of them when
-    the motions come one after another. A closed run's window is passed over.
+    ``windows``: (run, start, end or None, bound of an open end or None),
+    oldest run first. Sorted by start, with the latest end so far: a lookup
+    looks only at the windows that start before the stamp and may still
+    reach it, a few of them when the motions come one after another. A
+    closed run's window is passed over.
     """
 
-    def __init__(self, windows: Sequence[tuple[Run, int, Optional[int]]]) -> None:
+    def __init__(self, windows: Sequence[tuple[Run, int, Optional[int], Optional[int]]]
+                 ) -> None:
         order = sorted(range(len(windows)), key=lambda i: windows[i][1])
         self.starts = [windows[i][1] for i in order]
-        self.ends = [NEVER if end is None else end for end in (windows[i][2] for i in order)]
+        self.ends = [(NEVER if bound is None else bound) if end is None else end
+                     for _, _, end, bound in (windows[i] for i in order)]
         self.reach = list(accumulate(self.ends, max))
         self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
         self.runs = {id(w[0]): w[2] is None for w in windows}
