@@ -20,7 +20,7 @@ so that both see the same machine, and checks that both gave the same actions.
 
 import argparse
 from dataclasses import asdict, fields
-import importlib.util
+import importlib
 from pathlib import Path
 import random
 import subprocess
@@ -37,24 +37,50 @@ from test_router import (burst, MS, random_event, RECORDER_SECONDS,  # noqa: E40
 from twolink_reach_ros.recording import router as today  # noqa: E402
 
 PATHS = ('twolink_reach_ros/recording/router.py', 'twolink_reach_ros/control/router.py')
+#: The modules a split router imports from its own folder (taken from the same revision).
+SIBLINGS = ('router_records', 'router_rules', 'run_record')
+
+
+def _show(revision, path):
+    shown = subprocess.run(['git', 'show', f'{revision}:{path}'], cwd=ROOT,
+                           capture_output=True, text=True)
+    return shown.stdout if shown.returncode == 0 else None
 
 
 def router_of(revision):
-    """Import the router module of a git revision (from a temporary file)."""
+    """
+    Import the router module of a git revision (from a temporary package).
+
+    Its sibling modules (SIBLINGS, where the revision has them) come from
+    the same revision, renamed into that package; the rest from today's.
+    """
     for path in PATHS:
-        shown = subprocess.run(['git', 'show', f'{revision}:{path}'], cwd=ROOT,
-                               capture_output=True, text=True)
-        if shown.returncode == 0:
+        text = _show(revision, path)
+        if text is not None:
             break
     else:
         sys.exit(f'bench_router: no router in {revision}')
+    folder = path.rsplit('/', 1)[0]
+    dotted = folder.replace('/', '.')
     directory = Path(tempfile.mkdtemp(prefix='bench_router_'))
-    source = directory / 'router_at_revision.py'
-    source.write_text(shown.stdout)
-    spec = importlib.util.spec_from_file_location('router_at_revision', source)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    package = directory / 'router_at_revision'
+    package.mkdir()
+    (package / '__init__.py').write_text('')
+    sources = {'router': text}
+    for name in SIBLINGS:
+        sibling = _show(revision, f'{folder}/{name}.py')
+        if sibling is not None:
+            sources[name] = sibling
+    for name, source in sources.items():
+        for other in sources:
+            source = source.replace(f'{dotted}.{other} import',
+                                    f'router_at_revision.{other} import')
+        (package / f'{name}.py').write_text(source)
+    sys.path.insert(0, str(directory))
+    try:
+        return importlib.import_module('router_at_revision.router')
+    finally:
+        sys.path.remove(str(directory))
 
 
 def converted(event, module):

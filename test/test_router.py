@@ -18,7 +18,7 @@ import random
 
 from hypothesis import given, settings, strategies as st
 import pytest
-from twolink_reach_ros.recording import router as rt
+from twolink_reach_ros.recording import router as rt, router_rules as rules
 
 MS = 1_000_000
 S = 1_000_000_000
@@ -58,19 +58,19 @@ def test_join_oldest_lacking():
     done = run_of(3, 'g', verdict(), TRAJECTORY, status('moving', 6), status('done', 7))
     fresh = run_of(4)
     runs = [refused, moving, done, fresh]
-    assert rt.join_oldest_lacking(runs, verdict()) is fresh
-    assert rt.join_oldest_lacking(runs, TRAJECTORY) is fresh       # the refused one gets none
-    assert rt.join_oldest_lacking(runs, status('moving')) is fresh
-    assert rt.join_oldest_lacking(runs, status('preempted')) is moving
-    assert rt.join_oldest_lacking(runs, status('odd')) is refused   # any run not ended
+    assert rules.join_oldest_lacking(runs, verdict()) is fresh
+    assert rules.join_oldest_lacking(runs, TRAJECTORY) is fresh       # the refused one gets none
+    assert rules.join_oldest_lacking(runs, status('moving')) is fresh
+    assert rules.join_oldest_lacking(runs, status('preempted')) is moving
+    assert rules.join_oldest_lacking(runs, status('odd')) is refused   # any run not ended
     refused.end_at(1, 'verdict')
-    assert rt.join_oldest_lacking(runs, status('odd')) is moving
-    assert rt.join_oldest_lacking(runs, result()) is moving
-    assert rt.join_oldest_lacking(runs, result('rejected')) is refused
+    assert rules.join_oldest_lacking(runs, status('odd')) is moving
+    assert rules.join_oldest_lacking(runs, result()) is moving
+    assert rules.join_oldest_lacking(runs, result('rejected')) is refused
     refused.take(result('rejected'))
-    assert rt.join_oldest_lacking(runs, result('rejected')) is moving
-    assert rt.join_oldest_lacking(runs, rt.Target(0, 'g')) is None
-    assert rt.join_oldest_lacking([refused, done], TRAJECTORY) is None
+    assert rules.join_oldest_lacking(runs, result('rejected')) is moving
+    assert rules.join_oldest_lacking(runs, rt.Target(0, 'g')) is None
+    assert rules.join_oldest_lacking([refused, done], TRAJECTORY) is None
 
 
 def test_join_live_stream():
@@ -78,14 +78,14 @@ def test_join_live_stream():
     stream = run_of(2, 's', verdict(stream=True), TRAJECTORY)
     answered = run_of(3, 's', verdict(stream=True), TRAJECTORY, result())
     runs = [plain, stream, answered]
-    assert rt.join_live_stream(runs, rt.Target(0, 's')) is stream     # the youngest unanswered
-    assert rt.join_live_stream(runs, verdict(stream=True)) is stream
-    assert rt.join_live_stream(runs, TRAJECTORY) is stream
-    assert rt.join_live_stream([plain, answered], rt.Target(0, 's')) is plain
-    assert rt.join_live_stream([plain, answered], TRAJECTORY) is None
-    assert rt.join_live_stream(runs, status('moving')) is None
+    assert rules.join_live_stream(runs, rt.Target(0, 's')) is stream     # the youngest unanswered
+    assert rules.join_live_stream(runs, verdict(stream=True)) is stream
+    assert rules.join_live_stream(runs, TRAJECTORY) is stream
+    assert rules.join_live_stream([plain, answered], rt.Target(0, 's')) is plain
+    assert rules.join_live_stream([plain, answered], TRAJECTORY) is None
+    assert rules.join_live_stream(runs, status('moving')) is None
     stream.end_at(1, 'preempted')                   # ended otherwise than at "done"
-    assert rt.join_live_stream(runs, TRAJECTORY) is None
+    assert rules.join_live_stream(runs, TRAJECTORY) is None
 
 
 def test_correct_youngest():
@@ -94,17 +94,17 @@ def test_correct_youngest():
     refused = run_of(3, 'c', verdict(trajectory=False))
     runs = [older, younger, refused]
     younger.end_at(10, 'done')
-    assert rt.correct_youngest(runs, TRAJECTORY) is younger        # "done" goes on
-    assert rt.correct_youngest(runs, status('moving')) is younger
-    assert rt.correct_youngest(runs, status('aborted')) is younger
-    assert rt.correct_youngest(runs, result()) is older           # the oldest unanswered
+    assert rules.correct_youngest(runs, TRAJECTORY) is younger        # "done" goes on
+    assert rules.correct_youngest(runs, status('moving')) is younger
+    assert rules.correct_youngest(runs, status('aborted')) is younger
+    assert rules.correct_youngest(runs, result()) is older           # the oldest unanswered
     younger.take(result())
-    assert rt.correct_youngest(runs, TRAJECTORY) is older
+    assert rules.correct_youngest(runs, TRAJECTORY) is older
     older.end_at(11, 'preempted')
-    assert rt.correct_youngest(runs, TRAJECTORY) is None
-    assert rt.correct_youngest(runs, result()) is older
-    assert rt.correct_youngest(runs, status('odd')) is None
-    assert rt.correct_youngest(runs, verdict()) is None
+    assert rules.correct_youngest(runs, TRAJECTORY) is None
+    assert rules.correct_youngest(runs, result()) is older
+    assert rules.correct_youngest(runs, status('odd')) is None
+    assert rules.correct_youngest(runs, verdict()) is None
     # a correction opens a run that ended at "done" again
     younger = run_of(2, 'c', verdict(), TRAJECTORY, status('moving', 3), status('done', 4))
     younger.end_at(10, 'done')
@@ -113,20 +113,20 @@ def test_correct_youngest():
 
 
 def test_wait_for_younger_run():
-    assert rt.wait_for_younger_run(rt.Target(0, 's'), named=False)
-    assert not rt.wait_for_younger_run(verdict(), named=True)      # never a correction
+    assert rules.wait_for_younger_run(rt.Target(0, 's'), named=False)
+    assert not rules.wait_for_younger_run(verdict(), named=True)      # never a correction
     for event in (TRAJECTORY, status('moving'), status('done'), result()):
-        assert rt.wait_for_younger_run(event, named=True)
-        assert not rt.wait_for_younger_run(event, named=False)
+        assert rules.wait_for_younger_run(event, named=True)
+        assert not rules.wait_for_younger_run(event, named=False)
 
 
 def test_wait_behind_correction():
     waiting = Counter({'g': 1})
-    assert rt.wait_behind_correction(result(), waiting)
-    assert rt.wait_behind_correction(status('done'), waiting)
-    assert not rt.wait_behind_correction(status('moving'), waiting)
-    assert not rt.wait_behind_correction(TRAJECTORY, waiting)
-    assert not rt.wait_behind_correction(result(), Counter({'other': 1, 'g': 0}))
+    assert rules.wait_behind_correction(result(), waiting)
+    assert rules.wait_behind_correction(status('done'), waiting)
+    assert not rules.wait_behind_correction(status('moving'), waiting)
+    assert not rules.wait_behind_correction(TRAJECTORY, waiting)
+    assert not rules.wait_behind_correction(result(), Counter({'other': 1, 'g': 0}))
 
 
 def test_join_run_lacking_its_goal():
@@ -135,61 +135,61 @@ def test_join_run_lacking_its_goal():
     lacking = run_of(3, 'g', verdict(target=(0.2, 0.1)), goal_received=False)
     unanswered = run_of(4, 'g', goal_received=False)
     runs = [has_it, other_target, lacking, unanswered]
-    assert rt.join_run_lacking_its_goal(runs, rt.Goal(0, 'g', None, (0.1, 0.2))) is lacking
-    assert rt.join_run_lacking_its_goal(runs, rt.Goal(0, 'g', None, (0.9, 0.9))) is unanswered
-    assert rt.join_run_lacking_its_goal(runs, rt.Goal(0, 'g')) is other_target   # positions?
+    assert rules.join_run_lacking_its_goal(runs, rt.Goal(0, 'g', None, (0.1, 0.2))) is lacking
+    assert rules.join_run_lacking_its_goal(runs, rt.Goal(0, 'g', None, (0.9, 0.9))) is unanswered
+    assert rules.join_run_lacking_its_goal(runs, rt.Goal(0, 'g')) is other_target   # positions?
     # without id: only a run of an id the server gave, whose verdict gives its positions
     named = run_of(5, 'goal-7', verdict(target=(0.1, 0.2), goal_id='goal-7'),
                    goal_received=False)
     chosen = run_of(6, 'mine', verdict(target=(0.1, 0.2)), goal_received=False)
-    assert rt.join_run_lacking_its_goal([chosen, named], rt.Goal(0, '', None, (0.2, 0.1))) \
+    assert rules.join_run_lacking_its_goal([chosen, named], rt.Goal(0, '', None, (0.2, 0.1))) \
         is named
-    assert rt.join_run_lacking_its_goal([chosen, named], rt.Goal(0, '', None, (0.3, 0.1))) \
+    assert rules.join_run_lacking_its_goal([chosen, named], rt.Goal(0, '', None, (0.3, 0.1))) \
         is None
-    assert rt.join_run_lacking_its_goal([chosen, named], rt.Goal(0, '')) is None
+    assert rules.join_run_lacking_its_goal([chosen, named], rt.Goal(0, '')) is None
 
 
 def test_match_goal_without_id():
     first = run_of(1, '', goal_target=(0.3, 0.4))
     second = run_of(2, '', goal_target=(0.1, 0.2))
     runs = [first, second]
-    assert rt.match_goal_without_id(runs, verdict(target=(0.2, 0.1))) is second
-    assert rt.match_goal_without_id(runs, verdict(target=(0.2, 0.2))) is None
-    assert rt.match_goal_without_id(runs, verdict(target=())) is None    # not numbers
-    assert rt.match_goal_without_id(runs, verdict()) is None
+    assert rules.match_goal_without_id(runs, verdict(target=(0.2, 0.1))) is second
+    assert rules.match_goal_without_id(runs, verdict(target=(0.2, 0.2))) is None
+    assert rules.match_goal_without_id(runs, verdict(target=())) is None    # not numbers
+    assert rules.match_goal_without_id(runs, verdict()) is None
 
 
 def test_merge_late_goal():
     run = run_of(3, 'goal-3', goal_received=False, opened_ns=1000)
     goal = run_of(4, '', opened_ns=1400)
-    assert rt.merge_late_goal(run, goal, 'goal-3', hold_ns=500)
-    assert not rt.merge_late_goal(run, goal, 'goal-3', hold_ns=300)       # too far apart
-    assert not rt.merge_late_goal(run, goal, 'g3', hold_ns=500)           # not the server's
+    assert rules.merge_late_goal(run, goal, 'goal-3', hold_ns=500)
+    assert not rules.merge_late_goal(run, goal, 'goal-3', hold_ns=300)       # too far apart
+    assert not rules.merge_late_goal(run, goal, 'g3', hold_ns=500)           # not the server's
     run.take_goal()
-    assert not rt.merge_late_goal(run, goal, 'goal-3', hold_ns=500)       # it has its goal
+    assert not rules.merge_late_goal(run, goal, 'goal-3', hold_ns=500)       # it has its goal
 
 
 def test_decide_stream():
     settings = rt.Settings(hold_ns=100, outside_hold_ns=300)
     run = run_of(1)
-    claims = rt._Claims([(50, 80)])                 # a run that has not started may take these
+    claims = rules.Claims([(50, 80)])                 # a run that has not started may take these
 
     def decide(found=None, open_ended=False, stamp=10, age=0, final=False, repairing=False):
-        return rt.decide_stream(found, open_ended, stamp, age, final, claims, settings,
-                                repairing)
-    assert decide(run) == rt.WRITE                  # a window with a known end: at once
-    assert decide(run, open_ended=True) == rt.YOUNG     # its end may be on its way
-    assert decide(run, open_ended=True, age=100) == rt.WRITE
-    assert decide(run, open_ended=True, final=True) == rt.WRITE
+        return rules.decide_stream(found, open_ended, stamp, age, final, claims, settings,
+                                   repairing)
+    assert decide(run) == rules.WRITE                  # a window with a known end: at once
+    assert decide(run, open_ended=True) == rules.YOUNG     # its end may be on its way
+    assert decide(run, open_ended=True, age=100) == rules.WRITE
+    assert decide(run, open_ended=True, final=True) == rules.WRITE
     # after a stall its end status may come at the writer's next heartbeat
-    assert decide(run, open_ended=True, age=10**6, repairing=True) == rt.PARKED
-    assert decide(run, repairing=True) == rt.WRITE
-    assert decide(run, open_ended=True, final=True, repairing=True) == rt.WRITE
-    assert decide(age=99) == rt.YOUNG
-    assert decide(age=100) == rt.RESTING            # no run takes it, one may still open
-    assert decide(age=300) == rt.OUTSIDE
-    assert decide(stamp=60, age=1000) == rt.PARKED  # for the run that may take it
-    assert decide(stamp=60, final=True) == rt.OUTSIDE
+    assert decide(run, open_ended=True, age=10**6, repairing=True) == rules.PARKED
+    assert decide(run, repairing=True) == rules.WRITE
+    assert decide(run, open_ended=True, final=True, repairing=True) == rules.WRITE
+    assert decide(age=99) == rules.YOUNG
+    assert decide(age=100) == rules.RESTING            # no run takes it, one may still open
+    assert decide(age=300) == rules.OUTSIDE
+    assert decide(stamp=60, age=1000) == rules.PARKED  # for the run that may take it
+    assert decide(stamp=60, final=True) == rules.OUTSIDE
 
 
 def test_end_windows():
@@ -199,7 +199,7 @@ def test_end_windows():
     runs = [first, between, last]
 
     def end(latest):
-        rt.end_windows(runs, [run.start_ns for run in runs], latest, now_ns=7)
+        rules.end_windows(runs, [run.start_ns for run in runs], latest, now_ns=7)
     end(150)
     assert between.superseded_ns == 200 and between.ended_ns is None
     assert first.superseded_ns is None              # the run between may still move first
@@ -214,34 +214,34 @@ def test_end_windows():
     assert (last.ended_ns, last.end) == (7, 'done')
     # a run that has not started one when a younger motion starts is superseded at once
     waiting = run_of(1, 'x', verdict())
-    rt.end_windows([waiting, last], [None, 200], None, now_ns=8)
+    rules.end_windows([waiting, last], [None, 200], None, now_ns=8)
     assert (waiting.ended_ns, waiting.end, waiting.end_ns) == (8, 'superseded', 200)
     # and one whose verdict says no trajectory follows ends at it
     refused = run_of(1, 'r', verdict(trajectory=False))
-    rt.end_windows([refused], [None], None, now_ns=9)
+    rules.end_windows([refused], [None], None, now_ns=9)
     assert (refused.ended_ns, refused.end) == (9, 'verdict')
 
 
 def test_waited_for_verdict():
     run = run_of(5, opened_ns=100)
     # the server has answered this goal or a younger one: from the goal's arrival
-    assert rt.waited_for_verdict(run, 1100, answered=(5, 900), server_ns=1000) == 1000
+    assert rules.waited_for_verdict(run, 1100, answered=(5, 900), server_ns=1000) == 1000
     # it still answers older goals: since its latest answer or message, at most since then
-    assert rt.waited_for_verdict(run, 1100, answered=(3, 900), server_ns=800) == 200
-    assert rt.waited_for_verdict(run, 1100, answered=(3, 900), server_ns=1050) == 50
-    assert rt.waited_for_verdict(run, 1100, answered=(3, 0), server_ns=0) == 1000
+    assert rules.waited_for_verdict(run, 1100, answered=(3, 900), server_ns=800) == 200
+    assert rules.waited_for_verdict(run, 1100, answered=(3, 900), server_ns=1050) == 50
+    assert rules.waited_for_verdict(run, 1100, answered=(3, 0), server_ns=0) == 1000
 
 
 def test_give_up():
     settings = rt.Settings(verdict_timeout_ns=1000, max_run_ns=5000)
     goal_only = run_of(1, opened_ns=0)
-    assert rt.give_up(goal_only, 999, 999, settings) is None
-    assert rt.give_up(goal_only, 1000, 1000, settings) == 'no-verdict'
+    assert rules.give_up(goal_only, 999, 999, settings) is None
+    assert rules.give_up(goal_only, 1000, 1000, settings) == 'no-verdict'
     answered = run_of(2, 'g', verdict(), opened_ns=0)
-    assert rt.give_up(answered, 4999, 4999, settings) is None
-    assert rt.give_up(answered, 5000, 5000, settings) == 'max-duration'
+    assert rules.give_up(answered, 4999, 4999, settings) is None
+    assert rules.give_up(answered, 5000, 5000, settings) == 'max-duration'
     goal_only.end_at(10, 'shutdown')                # an ended run waits for its close
-    assert rt.give_up(goal_only, 1000, 1000, settings) is None
+    assert rules.give_up(goal_only, 1000, 1000, settings) is None
 
 
 def test_complete_or_overdue():
@@ -250,8 +250,8 @@ def test_complete_or_overdue():
     run.end_at(100, 'succeeded')
 
     def check(now_ns, status_number=2, status_ns=0, waited=0, server_ns=0):
-        return rt.complete_or_overdue(run, now_ns, waited, status_number, server_ns,
-                                      status_ns, settings)
+        return rules.complete_or_overdue(run, now_ns, waited, status_number, server_ns,
+                                         status_ns, settings)
     # "moving" came: its end status is owed, a verdict_timeout after the arm's last status
     assert not check(1099) and check(1100)
     assert not check(1100, status_ns=500) and check(1500, status_ns=500)
@@ -273,11 +273,11 @@ def test_complete_or_overdue():
 
 def test_streams_passed():
     topics = {'joint_states': (500, 90), 'clock': (400, 60)}
-    assert rt.streams_passed(topics, None, 100, close_delay_ns=50)
-    assert rt.streams_passed(topics, 399, 100, close_delay_ns=50)
-    assert not rt.streams_passed(topics, 400, 100, close_delay_ns=50)    # the clock is behind
-    assert rt.streams_passed(topics, 400, 110, close_delay_ns=50)        # silent for 50
-    assert not rt.streams_passed(topics, 500, 110, close_delay_ns=50)
+    assert rules.streams_passed(topics, None, 100, close_delay_ns=50)
+    assert rules.streams_passed(topics, 399, 100, close_delay_ns=50)
+    assert not rules.streams_passed(topics, 400, 100, close_delay_ns=50)    # the clock is behind
+    assert rules.streams_passed(topics, 400, 110, close_delay_ns=50)        # silent for 50
+    assert not rules.streams_passed(topics, 500, 110, close_delay_ns=50)
 
 
 def _own(target):
@@ -293,9 +293,11 @@ def _own(target):
 
 def test_only_a_runs_own_methods_change_it():
     """No code of the router sets an attribute of anything but ``self`` (a run, its own)."""
-    tree = ast.parse(Path(rt.__file__).read_text(encoding='utf-8'))
+    folder = Path(rt.__file__).parent
+    trees = [ast.parse((folder / f'{name}.py').read_text(encoding='utf-8'))
+             for name in ('router', 'router_rules', 'router_records', 'run_record')]
     wrong = []
-    for node in ast.walk(tree):
+    for node in (node for tree in trees for node in ast.walk(tree)):
         if isinstance(node, ast.Assign):
             targets = node.targets
         elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
@@ -748,15 +750,15 @@ def test_a_late_goal_joins_its_run_while_the_run_waits_for_it():
 
 def test_late_for_closed_run():
     closed = [(frozenset({'goal'}), (0.3, 0.1)), (frozenset({'result', 'goal'}), None)]
-    assert rt.late_for_closed_run(closed, rt.Goal(0, 'g', None, (0.1, 0.3))) == 0
-    assert rt.late_for_closed_run(closed, rt.Goal(0, 'g', None, None)) == 0
-    assert rt.late_for_closed_run(closed, rt.Goal(0, 'g', None, (0.5, 0.5))) == 1
-    assert rt.late_for_closed_run(closed, result()) == 1
-    assert rt.late_for_closed_run(closed, verdict()) is None     # no closed run lacks one
-    assert rt.late_for_closed_run(closed, status('done')) is None
-    assert rt.late_for_closed_run([(frozenset({'end'}), None)], status('done')) == 0
-    assert rt.late_for_closed_run([(frozenset({'end'}), None)], status('moving')) is None
-    assert rt.late_for_closed_run([], rt.Goal(0, 'g')) is None
+    assert rules.late_for_closed_run(closed, rt.Goal(0, 'g', None, (0.1, 0.3))) == 0
+    assert rules.late_for_closed_run(closed, rt.Goal(0, 'g', None, None)) == 0
+    assert rules.late_for_closed_run(closed, rt.Goal(0, 'g', None, (0.5, 0.5))) == 1
+    assert rules.late_for_closed_run(closed, result()) == 1
+    assert rules.late_for_closed_run(closed, verdict()) is None     # no closed run lacks one
+    assert rules.late_for_closed_run(closed, status('done')) is None
+    assert rules.late_for_closed_run([(frozenset({'end'}), None)], status('done')) == 0
+    assert rules.late_for_closed_run([(frozenset({'end'}), None)], status('moving')) is None
+    assert rules.late_for_closed_run([], rt.Goal(0, 'g')) is None
 
 
 def test_a_goal_after_its_run_closed_is_outside_not_a_run_of_its_own():
