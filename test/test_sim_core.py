@@ -240,6 +240,38 @@ def test_a_preempting_trajectory_that_arrives_late_is_taken_a_replayed_one_is_no
     assert [(s.goal_id, s.state) for s in statuses] == [('b', 'aborted')]
 
 
+def test_a_late_trajectory_whose_predecessor_has_ended_since_is_taken_as_planned():
+    """
+    A stream's plan comes after its switch instant and after the plan it replaces has ended.
+
+    It was planned from that plan's state at its stamp, as JTC takes it (a
+    trajectory that does not end in the past is sampled at now): taken, not
+    compared with where the arm rests now, the end of the plan before.
+    One planned from elsewhere is still refused.
+    """
+    p = ALL['case_a']
+    core = new_core(p)
+    first = plan_goal(p, (0.0, 0.0), (0.05, 0.02)).motion
+    core.receive(received(first, 's'))
+    start = core.time_ns
+    switch = start + int(0.8 * first.T * NS)
+    position, velocity, _ = first.state((switch - start) / NS)
+    late = plan_goal(p, position, (0.3, 0.2), start_velocity=velocity).motion
+    statuses = core.advance(start + int(first.T * NS) + NS // 5)   # ended 0.2 s ago
+    assert [s.state for s in statuses] == ['done'] and not core.moving
+    assert max(abs(a - b) for a, b in zip(position, core.state.position)) > 1e-3
+    statuses = core.receive(received(late, 's', stamp_ns=switch))
+    assert [s.state for s in statuses] == ['moving'], statuses
+    assert core.running is not None and core.running.start_ns == switch
+    elsewhere = plan_goal(p, (position[0] + 0.01, position[1]), (0.3, 0.2),
+                          start_velocity=velocity).motion
+    core = new_core(p)
+    core.receive(received(first, 's'))
+    core.advance(start + int(first.T * NS) + NS // 5)
+    statuses = core.receive(received(elsewhere, 's', stamp_ns=switch))
+    assert [s.state for s in statuses] == ['aborted'] and 'its start' in statuses[0].reason
+
+
 def test_a_trajectory_stamped_in_the_past_starts_at_the_point_matching_now():
     p = ALL['case_a']
     core = new_core(p)

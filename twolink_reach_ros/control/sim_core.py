@@ -24,7 +24,10 @@ streamed target): no ``preempted`` and no second ``moving``, and no
 ``done`` for one that ends while the next of its goal waits for its start.
 At its start instant the trajectory's desired position must match the
 simulated state within ``trajectory_start_tolerance`` (any joint), else it
-is refused with an ``aborted`` status and the running motion goes on.
+is refused with an ``aborted`` status and the running motion goes on; one
+that arrives after its start is compared with the desired position then of
+the trajectory that ran then (still running, or ended since: its last point
+after its end), from which it was planned.
 
 A stamped trajectory should arrive before its stamp: JTC samples one that
 comes late inside the segment that holds "now", without blending from the
@@ -323,6 +326,8 @@ class SimulatorCore:
         initial = to_paper(settings.initial_positions, settings.joint2_angle)
         self.state = ArmState(initial)
         self.running: _Running | None = None
+        # the trajectory that ran last, once it has ended (what a late one is compared with)
+        self.ended: _Running | None = None
         # (trajectory, start, lateness), by start
         self.pending: list[tuple[ReceivedTrajectory, int, float | None]] = []
         self.late_count = 0         # stamped trajectories received after their stamp
@@ -438,11 +443,14 @@ class SimulatorCore:
         before = (tuple(self.state.position), tuple(self.state.velocity))
         first = trajectory.desired(0, before)[0]
         # where the arm was at the trajectory's start: a preempting trajectory that
-        # arrives late starts where the running one was then, not where the arm is now
+        # arrives late starts where the running one was then, not where the arm is now;
+        # also when that one has ended since (a short plan of a stream, overtaken by the
+        # late one's lateness), whose desired state then was its own, or its last point
         was: Values = self.state.position
         run = self.running
-        if run is not None and run.start_ns <= start < self.time_ns:
-            was = run.trajectory.desired(start - run.start_ns, run.before)[0]
+        then = run if run is not None else self.ended
+        if then is not None and then.start_ns <= start < self.time_ns:
+            was = then.trajectory.desired(start - then.start_ns, then.before)[0]
         convention = self.settings.joint2_angle
         distance = max(abs(a - b) for a, b in zip(from_paper(first, convention),
                                                   from_paper(was, convention)))
@@ -555,6 +563,7 @@ class SimulatorCore:
         if run is None:
             return []               # nothing runs: nothing ends
         self.running = None
+        self.ended = run
         trajectory = run.trajectory
         last = trajectory.positions[-1]
         self.hold = tuple(last)
