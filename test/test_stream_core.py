@@ -31,17 +31,33 @@ NAMES = ('joint1', 'joint2')
 MS = 1_000_000
 
 
+class SlowPlans(ServerCore):
+    """A server core whose every plan takes ``seconds`` of wall time (a starved process)."""
+
+    def __init__(self, settings, seconds):
+        super().__init__(settings)
+        self.seconds = seconds
+
+    def plan_answer(self, *args, **kwargs):
+        time.sleep(self.seconds)
+        return super().plan_answer(*args, **kwargs)
+
+
 class Loop:
     """The server's core and the simulator's core, joined as the nodes are (see above)."""
 
-    def __init__(self, arm=HEAVY, delay_ms=5, convention='absolute', simulator=(), **server):
+    def __init__(self, arm=HEAVY, delay_ms=5, convention='absolute', simulator=(),
+                 plan_ms=0, **server):
+        """``plan_ms``: every plan takes that long (SlowPlans), its trajectory comes later."""
         values = dict(arm.as_dict(), joint2_angle=convention)
-        self.server = ServerCore(SERVER.validate(dict(values, **server)))
+        settings = SERVER.validate(dict(values, **server))
+        self.server = SlowPlans(settings, plan_ms / 1e3) if plan_ms else ServerCore(settings)
         self.sim = SimulatorCore(SIMULATOR.validate(dict(values, **dict(simulator))))
         self.sim.time_ns = 10 * NS
         self.arm = arm
         self.convention = convention
-        self.delay_ns = delay_ms * MS
+        # a trajectory reaches the simulator after the plan and the transport
+        self.delay_ns = (delay_ms + plan_ms) * MS
         self.in_flight = []         # (arrival ns, ReceivedTrajectory)
         self.verdicts, self.results, self.trajectories, self.statuses = [], [], [], []
         self.peak_velocity_ratio = 0.0
@@ -401,3 +417,30 @@ def test_a_plan_done_after_its_switch_instant_is_not_sent_while_the_arm_moves():
         assert trajectory.motion.start_velocity == (0.0, 0.0) or took < lead
     assert len(results) == 1 and results[0].outcome == 'succeeded'
     assert loop.position() == pytest.approx((target[0] + 0.002 * 29, target[1]), abs=1e-4)
+
+
+def test_a_slow_plan_is_never_sent_too_close_to_its_switch_instant():
+    """
+    Every plan takes 30 ms (a starved server), the lead is 20 ms.
+
+    Stamped t_s, a plan from rest (the first target, or where the running
+    plan ends) would be in the past when done: it would reach the arm late,
+    executed from inside (the arm off the plan), or after its short motion's
+    end, dropped by the arm (as JTC does) while the server plans on from it,
+    and the next one refused. Every trajectory is stamped at least half the
+    lead after the instant it is sent, reaches the arm in time, and the
+    stream ends at its last target.
+    """
+    loop = Loop(plan_ms=30, delay_ms=2, preempt_lead=0.02, target_period=0.02)
+    start = loop.position()
+    for k in range(1, 16):                      # moved a little every 20 ms
+        target = (start[0] + 0.0005 * k, start[1] - 0.0003 * k)
+        loop.target(target)
+        loop.step(20)
+    loop.settle()
+    verdicts, results, trajectories, statuses = loop.of('joystick')
+    assert [s.state for s in statuses if s.state == 'aborted'] == [], statuses
+    assert loop.sim.late_count == 0
+    assert len(results) == 1 and results[0].outcome == 'succeeded', results
+    assert loop.position() == pytest.approx(target, abs=1e-6)
+    assert verdicts[0].start_stamp_ns == trajectories[0].stamp_ns

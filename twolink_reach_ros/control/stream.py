@@ -16,6 +16,14 @@ Rules (docs/nodes-and-messages.md says the same):
   the arm is idle) to the target at rest, and sent stamped t_s, at most once
   per ``target_period``: targets that come faster wait, only the latest is
   planned, and one equal to the last planned is ignored.
+- Every trajectory is sent with at least half the lead (``TRANSPORT_SHARE``)
+  left before its stamp, for its way to the arm: a plan done later, while
+  the running plan goes on at t_s, is not sent (its target waits
+  ``target_period`` and is planned from a later instant); one from rest
+  (the running plan has ended by t_s, or the arm is idle) is stamped a whole
+  lead after it was done. Sent closer, it could reach the arm after its
+  stamp, or after its end, when the arm drops it (as JTC does) while the
+  server plans on from it.
 - The first target starts the stream: one verdict, and the running motion
   is preempted (on_busy ``reject`` refuses a stream while the arm moves).
   A stream whose first target is refused does not start (a verdict and a
@@ -47,6 +55,7 @@ from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.motion import PlannedMotion
 from twolink_reach_ros.core.planner import Answer
 from twolink_reach_ros.core.records import VerdictRecord
+from twolink_reach_ros.core.tolerances import TRANSPORT_SHARE
 from twolink_reach_ros.core.units import NS
 
 
@@ -213,20 +222,29 @@ class Streams:
         running = (live.motion, (switch - live.start_ns) / NS)
         answer, motion, error = host.plan_answer(position, velocity, target, running)
         seconds = time.perf_counter() - started
-        if (motion is not None and host.arm_now(wall + seconds) >= switch
-                and max(map(abs, velocity)) > 0.0):
-            # done after its switch instant, while the running motion goes on: sent, it would
-            # start late from a state the arm has left; the target waits for the next plan,
-            # from a later instant, target_period on (a plan from rest, the running motion's
-            # end, is sent)
-            stream.pending = (target, target_q)
-            stream.sent_wall = wall
-            stream.late_plans += 1
-            return [Log('warning',
-                        f'stream {short_id(live.goal_id)}: a plan took {seconds * 1e3:.0f} ms, '
-                        f'past its switch instant (preempt_lead '
-                        f'{host.settings.preempt_lead:g} s): planned again '
-                        f'({stream.late_plans} so far)')]
+        lead = int(round(host.settings.preempt_lead * NS))
+        done = host.arm_now(wall + seconds)
+        if motion is not None and done + int(round(TRANSPORT_SHARE * lead)) > switch:
+            if switch >= live.start_ns + int(round(live.motion.T * NS)):
+                # from rest where the running motion has ended: the same motion starts at any
+                # later instant; stamped a whole lead after now, it reaches the arm in time
+                # (stamped t_s, past or close, it would come late, or after its own end:
+                # dropped by the arm while this server planned on from it)
+                switch = done + lead
+            else:
+                # done too close to (or after) its switch instant while the running motion
+                # goes on: sent, it could reach the arm late, and start from a state the arm
+                # has left; the target waits for the next plan, from a later instant,
+                # target_period on
+                stream.pending = (target, target_q)
+                stream.sent_wall = wall
+                stream.late_plans += 1
+                return [Log('warning',
+                            f'stream {short_id(live.goal_id)}: a plan took '
+                            f'{seconds * 1e3:.0f} ms, too close to its switch instant for its '
+                            f'trajectory to reach the arm in time (preempt_lead '
+                            f'{host.settings.preempt_lead:g} s): planned again '
+                            f'({stream.late_plans} so far)')]
         if motion is None:
             if error is None and answer is not None:
                 error = why_not(answer.record(host.convention))
@@ -274,6 +292,13 @@ class Streams:
         seconds = time.perf_counter() - started
         if m is not None and at_rest and record.accepted:
             record = record.replace(start=list(m.joint_position), start_velocity=[0.0, 0.0])
+            lead = int(round(host.settings.preempt_lead * NS))
+            done = host.arm_now(wall + seconds)
+            if done + int(round(TRANSPORT_SHARE * lead)) > switch:
+                # a long plan from rest (the full model's search): stamped a whole lead
+                # after it was done, so that its trajectory reaches the arm in time
+                switch = done + lead
+                record = record.replace(start_stamp_ns=switch)
         if motion is None:
             reason = why_not(record)
             if self.refused_start == (stream_id, reason):

@@ -76,6 +76,13 @@ TRAJECTORY_RESOLUTION = 1e-9
 #: (s): 1 us, far above the resolution of time_from_start.
 MIN_POINT_SPACING = 1e-6
 
+#: The share of ``preempt_lead`` that a streamed target's trajectory keeps for its way to
+#: the arm: a plan done later than the rest of the lead after now is not sent while the
+#: arm moves (it could reach the arm after its switch instant, where the plan it replaces
+#: may have ended, or after its own end, where JTC drops it), and a plan from rest is
+#: stamped a whole lead after the instant it was done.
+TRANSPORT_SHARE = 0.5
+
 #: Defaults of the nodes' physical tolerances (parameters of the same name).
 GOAL_TOLERANCE = 1e-3               # rad, per joint (JTC constraints.<joint>.goal)
 STOPPED_VELOCITY_TOLERANCE = 0.01   # rad/s (JTC constraints.stopped_velocity_tolerance)
