@@ -5,7 +5,8 @@ A :class:`Loop` joins the two pure cores as the nodes do over DDS: the
 server's trajectories reach the simulator ``delay`` later (as messages, its
 points sampled), the simulator's joint states reach the server at 100 Hz, its
 statuses at once. Time is the simulated clock in steps of 1 ms (the server's
-wall clock runs with it). The checks do not trust the planner: velocities
+wall clock runs with it, and its plans take none of it unless told:
+:class:`TimedPlans`). The checks do not trust the planner: velocities
 against the limits (2.5) in every step, each sent plan's torques against
 the limits, the end against the target.
 """
@@ -31,15 +32,22 @@ NAMES = ('joint1', 'joint2')
 MS = 1_000_000
 
 
-class SlowPlans(ServerCore):
-    """A server core whose every plan takes ``seconds`` of wall time (a starved process)."""
+class TimedPlans(ServerCore):
+    """
+    A server core whose every plan takes ``seconds`` of the loop's time (0: none).
+
+    Its plans are timed by a clock of their own (Streams.clock), which only
+    they advance: what a plan costs does not depend on the machine's load.
+    """
 
     def __init__(self, settings, seconds):
         super().__init__(settings)
         self.seconds = seconds
+        self.elapsed = 0.0
+        self.streams.clock = lambda: self.elapsed
 
     def plan_answer(self, *args, **kwargs):
-        time.sleep(self.seconds)
+        self.elapsed += self.seconds
         return super().plan_answer(*args, **kwargs)
 
 
@@ -47,11 +55,16 @@ class Loop:
     """The server's core and the simulator's core, joined as the nodes are (see above)."""
 
     def __init__(self, arm=HEAVY, delay_ms=5, convention='absolute', simulator=(),
-                 plan_ms=0, **server):
-        """``plan_ms``: every plan takes that long (SlowPlans), its trajectory comes later."""
+                 plan_ms=0, timed_plans=True, **server):
+        """
+        ``plan_ms``: every plan takes that long (TimedPlans), its trajectory comes later.
+
+        ``timed_plans`` false: the plans take the wall time they take.
+        """
         values = dict(arm.as_dict(), joint2_angle=convention)
         settings = SERVER.validate(dict(values, **server))
-        self.server = SlowPlans(settings, plan_ms / 1e3) if plan_ms else ServerCore(settings)
+        self.server = (TimedPlans(settings, plan_ms / 1e3) if timed_plans
+                       else ServerCore(settings))
         self.sim = SimulatorCore(SIMULATOR.validate(dict(values, **dict(simulator))))
         self.sim.time_ns = 10 * NS
         self.arm = arm
@@ -399,7 +412,7 @@ def test_a_plan_done_after_its_switch_instant_is_not_sent_while_the_arm_moves():
     """
     lead = 0.002
     loop = Loop(arm=HEAVY.replace(com_offset=0.1), preempt_lead=lead, delay_ms=0,
-                simulator={'plant_com_offset': 0.1})
+                simulator={'plant_com_offset': 0.1}, timed_plans=False)
     start = loop.position()
     target = (start[0] - 0.2, start[1] + 0.3)
     loop.target(target)                         # the first, from rest

@@ -44,7 +44,7 @@ Rules (docs/nodes-and-messages.md says the same):
 
 from dataclasses import dataclass
 import time
-from typing import Any, Protocol, Sequence, Sized
+from typing import Any, Callable, Protocol, Sequence, Sized
 
 from twolink_reach_ros.control.goals import goal_target, GoalError, short_id
 from twolink_reach_ros.control.server_state import (Action, Active, error_verdict, Log,
@@ -126,6 +126,8 @@ class Streams:
         self.ended: EndedStream | None = None     # the last stream that got its result
         # (stream id, reason) of the last refused first target
         self.refused_start: tuple[str, str] | None = None
+        # what times a plan (s): the wall time it takes counts against its lead
+        self.clock: Callable[[], float] = time.perf_counter
 
     @property
     def live(self) -> Active | None:
@@ -217,11 +219,11 @@ class Streams:
         if problem:
             return self._refuse(live.goal_id, problem, True, target)
         switch, position, velocity = host.switch_state(wall)
-        started = time.perf_counter()
+        started = self.clock()
         # (the state at the switch is the running motion's: its arcs start the search)
         running = (live.motion, (switch - live.start_ns) / NS)
         answer, motion, error = host.plan_answer(position, velocity, target, running)
-        seconds = time.perf_counter() - started
+        seconds = self.clock() - started
         lead = int(round(host.settings.preempt_lead * NS))
         done = host.arm_now(wall + seconds)
         if motion is not None and done + int(round(TRANSPORT_SHARE * lead)) > switch:
@@ -287,9 +289,9 @@ class Streams:
             host.settings.rest_velocity
         if m is not None and at_rest:   # from rest, where it is, stamped t_s like every target
             position, velocity = m.position, (0.0, 0.0)
-        started = time.perf_counter()
+        started = self.clock()
         record, motion = host.plan(stream_id, position, velocity, target, **fields)
-        seconds = time.perf_counter() - started
+        seconds = self.clock() - started
         if m is not None and at_rest and record.accepted:
             record = record.replace(start=list(m.joint_position), start_velocity=[0.0, 0.0])
             lead = int(round(host.settings.preempt_lead * NS))
