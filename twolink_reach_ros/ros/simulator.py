@@ -237,6 +237,9 @@ class Simulator(ros_common.TableNode):
             for _ in range(MAX_CATCH_UP_STEPS):
                 if self.owed < self.period_ns:
                     break
+                # (a step of a late tick is a control update of its own, as JTC's: it
+                # takes what came meanwhile, before the integration passes its stamp)
+                self._take_trajectories()
                 self._step()
                 self.owed -= self.period_ns
             self.owed = min(self.owed, float(self.period_ns))
