@@ -464,3 +464,37 @@ def test_what_is_refused_raises_value_error_with_the_reason():
     assert records[1].outcome == 'rejected'
     ideal.take(actions)
     assert not ideal.sent
+
+
+def _hermite(t0, p0, v0, t1, p1, v1, t):
+    """Return JTC's cubic between two points of positions and velocities at t."""
+    h = t1 - t0
+    s = (t - t0) / h
+    return ((2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * h * v0
+            + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * h * v1)
+
+
+def test_jtc_s_blend_to_a_preempting_first_point_stays_on_the_running_plan():
+    """
+    JTC blends from the arm's state on arrival to a preempting trajectory's first point at t_s.
+
+    docs/real-arm.md: on the paper's arm at the default preempt_lead that
+    cubic departs from the running plan by less than 1e-4 rad (the plan's
+    state at both ends, its own motion between them, exact).
+    """
+    arm = tr.Arm.from_file(Path(__file__).resolve().parents[1] / 'config' / 'params.yaml')
+    lead = SERVER.defaults()['preempt_lead']
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(100):
+        plan = tr.plan(arm, tuple(rng.uniform(-1.5, 1.5, 2)))
+        if plan.planned_T <= lead:
+            continue
+        t_s = rng.uniform(lead, plan.planned_T)
+        arrival = t_s - lead
+        (q0, dq0, _), (q1, dq1, _) = plan.state(arrival), plan.state(t_s)
+        for t in np.linspace(arrival, t_s, 41):
+            blend = _hermite(arrival, np.array(q0), np.array(dq0), t_s, np.array(q1),
+                             np.array(dq1), t)
+            worst = max(worst, float(np.max(np.abs(blend - np.array(plan.state(t)[0])))))
+    assert 0.0 < worst < 1e-4

@@ -17,8 +17,11 @@ the trajectory (or even its goal) was sent. One stamped in the future
 replaces, from that instant, whatever would run then: the running one (the
 old goal ends ``preempted`` there) and those waiting for a later start
 (those waiting for an earlier start, or for the same instant, still start
-then, each replacing the one before: every goal gets its statuses); one
-stamped in the past starts at the point matching now. A
+then, each replacing the one before: every goal gets its statuses). (JTC
+itself replaces the running one at its first update after the arrival and
+blends from the arm's state to the first point at the stamp; that blend
+stays within 1e-4 rad of the running plan at the default preempt_lead,
+docs/real-arm.md.) One stamped in the past starts at the point matching now. A
 trajectory that replaces one of the same goal id continues its motion (a
 streamed target): no ``preempted`` and no second ``moving``, and no
 ``done`` for one that ends while the next of its goal waits for its start.
