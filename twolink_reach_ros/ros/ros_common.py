@@ -9,6 +9,7 @@ are in :mod:`topics` (pure, relative); the parameter tables in
 :mod:`node_parameters` (pure).
 """
 
+from contextlib import ExitStack
 import faulthandler
 import os
 from pathlib import Path
@@ -17,17 +18,21 @@ from subprocess import Popen
 import sys
 import threading
 import time
-from typing import Any, Callable, ClassVar, MutableMapping, Protocol, Sequence
+from typing import (Any, Callable, ClassVar, Coroutine, MutableMapping, Protocol,
+                    Sequence)
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.waitable import NumberOfEntities
 
 from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
 from twolink_reach_ros.control.parameter_table import (missing_advice, MissingParameters,
@@ -153,6 +158,80 @@ def publish_held(publisher: Publisher, message: Any, logger: RcutilsLogger | Non
                     logger.error(f'{publisher.topic_name}: a message was not sent: a reader '
                                  f'is {limit:g} s behind ({str(error).splitlines()[0]})')
                 return False
+
+
+class PolledByTheNode(CallbackGroup):
+    """
+    A callback group the executor does not wait for: the node polls it when it chooses.
+
+    rclpy's executor builds its wait set again, in Python, each time anything
+    wakes it, at a cost that grows with every entity of the node (each
+    subscription and publisher brings two to four event handlers). With Fast
+    DDS a subscription wakes a wait set for each message it receives even
+    when only its event handlers are in it, so a subscription of a 100 Hz
+    stream that the node reads at its own pace (it takes every message
+    waiting from a timer) still costs a wake-up per message, more than the
+    message. Its subscription and event handlers (matched, message lost,
+    incompatible QoS) go in this group: the executor leaves them all out, the
+    node takes the messages itself and runs the handlers that are ready with
+    :meth:`run_ready_events`. Set :attr:`wakes` and the executor takes the
+    group back, as any other. For a single-threaded node: nothing here is
+    exclusive.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        #: While True the executor waits for the group and runs it as any other: a node
+        #: whose need changes (every message now, the latest later) switches it.
+        self.wakes = False
+
+    def can_execute(self, entity: Any) -> bool:
+        """Tell whether the executor may wait for and run ``entity``: while :attr:`wakes`."""
+        return self.wakes
+
+    def beginning_execution(self, entity: Any) -> bool:
+        """Let the executor run what it has taken (nothing here is exclusive)."""
+        return True
+
+    def ending_execution(self, entity: Any) -> None:
+        """Nothing to release."""
+
+    def run_ready_events(self, node: Node) -> None:
+        """
+        Run the callbacks of the group's event handlers that are ready now, without waiting.
+
+        As the executor does (rclpy's Waitable protocol: add to a wait set,
+        wait, is it ready, take its data, execute), on a wait set of their own
+        with a zero timeout; the callbacks run in this thread before it returns.
+        """
+        handlers = [w for w in node.waitables if w.callback_group is self]
+        context = node.context.handle
+        if not handlers or context is None:     # (no context: shut down)
+            return
+        count = sum((w.get_num_entities() for w in handlers), NumberOfEntities())
+        with ExitStack() as held:
+            for handler in handlers:
+                held.enter_context(handler)
+            held.enter_context(context)
+            wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions,
+                                      count.num_timers, count.num_clients, count.num_services,
+                                      count.num_events, context)
+            for handler in handlers:
+                handler.add_to_wait_set(wait_set)
+            wait_set.wait(0)
+            taken = [(w, w.take_data()) for w in handlers if w.is_ready(wait_set)]
+        for handler, data in taken:
+            _run_now(handler.execute(data))
+
+
+def _run_now(coroutine: Coroutine[Any, Any, Any]) -> None:
+    """Run a Waitable's ``execute`` to its end (its callback is a plain function)."""
+    try:
+        coroutine.send(None)
+    except StopIteration:
+        return
+    coroutine.close()
+    raise RuntimeError('an event callback waited for something: it must not')
 
 
 def _current_values(node: Node, table: Table) -> dict[str, Any]:
