@@ -178,6 +178,17 @@ class ServerCore:
             return self._check_active(wall)
         return []
 
+    @property
+    def follows_the_arm(self) -> bool:
+        """
+        Tell whether every joint state counts now: a motion is under way or waits.
+
+        Then each one can end the motion (it reached its target) or show it
+        went wrong, at once. Otherwise only the latest matters, when a goal,
+        a target, a stop or the timer comes: the node may read it then.
+        """
+        return self.active is not None or bool(self.queue)
+
     def on_timer(self, wall: float) -> list[Action]:
         """Check stale joint states and motions past their time; return the actions."""
         if self.active is None and not self.queue:

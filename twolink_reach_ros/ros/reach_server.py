@@ -52,9 +52,16 @@ class ReachServer(ros_common.TableNode):
         # a retransmission, as a reliable reader would (ros_common.LATEST_QOS)
         # (the callback takes the message info too, which rclpy supports and its
         # annotation does not know)
-        self.create_subscription(JointState, ros_common.JOINT_STATES_TOPIC,
-                                 self._on_joint_state,  # type: ignore[arg-type]
-                                 ros_common.LATEST_QOS)
+        # At rest the joint states do not wake the executor (ros_common.PolledByTheNode):
+        # at 100 Hz each wake-up, a wait set built again, was most of the server's CPU,
+        # and only the latest state counts then; the node reads it before it takes a
+        # goal, a target, a stop or a status, and at each timer tick. While the core
+        # follows the arm (a motion under way or queued) each one is handed over.
+        self.joint_states = ros_common.PolledByTheNode()
+        self.joint_state_sub = self.create_subscription(
+            JointState, ros_common.JOINT_STATES_TOPIC,
+            self._on_joint_state,  # type: ignore[arg-type]
+            ros_common.LATEST_QOS, callback_group=self.joint_states)
         self.create_subscription(String, ros_common.STATUS_TOPIC, self._on_status, qos)
         # QoS: a target replaces the last, so only the latest counts (best effort, keep
         # last 1, as the joint states): it matches reliable and best-effort publishers,
@@ -62,7 +69,7 @@ class ReachServer(ros_common.TableNode):
         self.create_subscription(JointState, TARGET_TOPIC, self._on_target,
                                  ros_common.LATEST_QOS)
         self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
-        self.create_timer(0.1, lambda: self._carry_out(self.core.on_timer(time.monotonic())))
+        self.create_timer(0.1, self._on_timer)
         self.stream_timer = self._stream_timer()
         names = {name: ros_common.resolved(self, name) for name in (
             ros_common.GOAL_TOPIC, ros_common.VERDICT_TOPIC, ros_common.RESULT_TOPIC,
@@ -98,7 +105,25 @@ class ReachServer(ros_common.TableNode):
             self.destroy_timer(self.stream_timer)
             self.stream_timer = self._stream_timer()
 
+    def _on_timer(self) -> None:
+        self._read_joint_states()
+        self.joint_states.run_ready_events(self)    # incompatible QoS: logged
+        self._carry_out(self.core.on_timer(time.monotonic()))
+
+    def _read_joint_states(self) -> None:
+        """Take the joint state DDS holds for us, unless the executor hands each one over."""
+        if self.joint_states.wakes:
+            return
+        sub = self.joint_state_sub
+        while True:     # (keep last 1: at most one)
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._on_joint_state(*taken)
+
     def _on_stream_timer(self) -> None:
+        self._read_joint_states()
         if self.core.stream_pending:
             self._carry_out(self.core.on_stream_timer(time.monotonic()))
         elif self.core.live_stream is None:
@@ -106,6 +131,7 @@ class ReachServer(ros_common.TableNode):
 
     # -- inputs ---------------------------------------------------------------
     def _on_goal(self, msg: JointState) -> None:
+        self._read_joint_states()
         try:
             actions = self.core.on_goal(msg.header.frame_id, msg.name, msg.position,
                                         time.monotonic())
@@ -116,6 +142,7 @@ class ReachServer(ros_common.TableNode):
         self.core.busy_until(time.monotonic())
 
     def _on_target(self, msg: JointState) -> None:
+        self._read_joint_states()
         try:
             actions = self.core.on_target(msg.header.frame_id, msg.name, msg.position,
                                           time.monotonic())
@@ -132,12 +159,14 @@ class ReachServer(ros_common.TableNode):
                                                  stamp, received_wall(info)))
 
     def _on_status(self, msg: String) -> None:
+        self._read_joint_states()
         status = StatusRecord.from_json(msg.data)
         if status is not None:
             self._carry_out(self.core.on_status(status, time.monotonic()))
 
     def _on_stop(self, request: Trigger.Request,
                  response: Trigger.Response) -> Trigger.Response:
+        self._read_joint_states()
         response.success, response.message, actions = self.core.on_stop(time.monotonic())
         self._carry_out(actions)
         self.core.busy_until(time.monotonic())
@@ -170,6 +199,7 @@ class ReachServer(ros_common.TableNode):
                     logger.error(action.text)
         if live is None and not self.stream_timer.is_canceled():
             self.stream_timer.cancel()
+        self.joint_states.wakes = self.core.follows_the_arm
 
     def _trajectory_message(self, action: PublishTrajectory) -> JointTrajectory:
         """
