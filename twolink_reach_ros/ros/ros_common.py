@@ -306,6 +306,10 @@ def bind_parameters(node: Node, table: Table,
     return settings
 
 
+#: How often a node runs its publishers' event handlers that are ready [s].
+PUBLISHER_EVENTS_PERIOD = 1.0
+
+
 class TableNode(Node):
     """
     A node whose parameters are one declarative table, :attr:`TABLE` (its name: the node's).
@@ -316,16 +320,31 @@ class TableNode(Node):
     keeps the validated settings in :attr:`settings`. An accepted change
     replaces them, then :meth:`apply` takes it. ``options``: rclpy Node's
     keywords (``cli_args``, ``parameter_overrides``).
+
+    The event handlers of its publishers (an incompatible QoS or type: a
+    warning in the log) do not wake the executor: each publisher has two,
+    and rclpy's executor builds its wait set again, twice for every callback
+    it runs, at a cost that grows with each; they run every
+    :data:`PUBLISHER_EVENTS_PERIOD` s instead (:class:`PolledByTheNode`).
     """
 
     #: The node's parameter table (node_parameters): the node's name and its parameters.
     TABLE: ClassVar[Table]
 
     def __init__(self, **options: Any) -> None:
+        # (before rclpy's Node, which creates its parameter_events publisher)
+        self.publisher_events = PolledByTheNode()
         super().__init__(self.TABLE.node, **options)
+        self.create_timer(PUBLISHER_EVENTS_PERIOD,
+                          lambda: self.publisher_events.run_ready_events(self))
         #: The validated settings (a frozen record of the table's values: ``Any`` to
         #: mypy, since the table makes its class at run time).
         self.settings: Any = bind_parameters(self, self.TABLE, self._changed)
+
+    def create_publisher(self, *args: Any, **options: Any) -> Publisher:
+        """Create a publisher as rclpy does; its event handlers are polled (see the class)."""
+        options.setdefault('callback_group', self.publisher_events)
+        return super().create_publisher(*args, **options)
 
     def _changed(self, settings: Any, names: list[str]) -> None:
         self.settings = settings
