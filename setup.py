@@ -92,13 +92,13 @@ setup(
     entry_points={
         'console_scripts': [
             'twolink_reach = twolink_reach_ros.apps.entry:main',
-            'reach_server = twolink_reach_ros.ros.reach_server:main',
-            'simulator = twolink_reach_ros.ros.simulator:main',
-            'recorder = twolink_reach_ros.ros.recorder:main',
+            'reach_server = twolink_reach_ros.ros.start:reach_server',
+            'simulator = twolink_reach_ros.ros.start:simulator',
+            'recorder = twolink_reach_ros.ros.start:recorder',
             'replay = twolink_reach_ros.apps.replay:main',
             'demo = twolink_reach_ros.apps.demo:main',
-            'visualizer = twolink_reach_ros.ros.visualizer:main',
-            'bridge = twolink_reach_ros.ros.bridge:main',
+            'visualizer = twolink_reach_ros.ros.start:visualizer',
+            'bridge = twolink_reach_ros.ros.start:bridge',
         ],
     },
 )

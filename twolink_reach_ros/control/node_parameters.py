@@ -17,8 +17,7 @@ from twolink_reach_ros.control.topics import (JOINT_STATES_TOPIC, MARKERS_TOPIC,
                                               role_of, STATUS_TOPIC, TRAJECTORY_TOPIC,
                                               VERDICT_TOPIC)
 from twolink_reach_ros.core import tolerances
-from twolink_reach_ros.core.params import ParameterError
-from twolink_reach_ros.core.planner import OUTSIDE_DOMAIN_MODES
+from twolink_reach_ros.core.params import OUTSIDE_DOMAIN_MODES, ParameterError
 
 #: What the server does with a goal that arrives while the arm moves.
 ON_BUSY_MODES = ('preempt', 'queue', 'reject')

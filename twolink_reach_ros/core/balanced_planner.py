@@ -25,13 +25,10 @@ from twolink_reach_ros.core.domain import Verdict, verdict
 from twolink_reach_ros.core.motion import Motion, Pair, TimeOptimalPlan
 from twolink_reach_ros.core.moving_start import (check_start_velocity, plan_from_state, plan_stop,
                                                  StopPlan)
-from twolink_reach_ros.core.params import Arm
+from twolink_reach_ros.core.params import Arm, OUTSIDE_DOMAIN_MODES
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import check_configuration, RelayPlan, TargetError
 from twolink_reach_ros.core.velocity_limited import plan_velocity_limited
-
-#: What the server does with a target outside R(M*).
-OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
 
 #: (start, target, start_velocity) as a caller gave them, in the arm's joint2_angle.
 Given = tuple[Pair, Pair, Pair]

@@ -10,16 +10,17 @@ with the parameter ``joint2_angle``. The map is linear, so velocities and
 accelerations convert the same way as positions.
 """
 
-from typing import Any, Sequence, TypeAlias, Union
+from typing import Any, Sequence, TYPE_CHECKING, TypeAlias, Union
 
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
+if TYPE_CHECKING:           # numpy only where arrays are converted: the parameter tables
+    import numpy as np      # (every node's start-up check) read CONVENTIONS without it
+    from numpy.typing import ArrayLike, NDArray
 
 #: The values of the parameter ``joint2_angle``; the first is the default.
 CONVENTIONS = ('relative', 'absolute')
 
 #: Two joint values (q1, q2) or (phi1, phi2): a pair, a list, an array.
-Values: TypeAlias = Union[Sequence[float], NDArray[Any]]
+Values: TypeAlias = Union[Sequence[float], 'NDArray[Any]']
 
 
 def check_convention(name: str, argument: str = 'joint2_angle') -> str:
@@ -45,8 +46,9 @@ def from_paper(values: Values, convention: str) -> tuple[float, float]:
     return (float(values[0]), float(values[1]) - float(values[0]))
 
 
-def array_from_paper(values: ArrayLike, convention: str) -> NDArray[np.float64]:
+def array_from_paper(values: 'ArrayLike', convention: str) -> 'NDArray[np.float64]':
     """Return :func:`from_paper` of an (n x 2) array, vectorised (a new array)."""
+    import numpy as np
     values = np.array(values, dtype=float)
     if convention == 'relative':
         values[..., 1] -= values[..., 0]
@@ -55,8 +57,9 @@ def array_from_paper(values: ArrayLike, convention: str) -> NDArray[np.float64]:
     return values
 
 
-def array_to_paper(values: ArrayLike, convention: str) -> NDArray[np.float64]:
+def array_to_paper(values: 'ArrayLike', convention: str) -> 'NDArray[np.float64]':
     """Return :func:`to_paper` of an (n x 2) array, vectorised (a new array)."""
+    import numpy as np
     values = np.array(values, dtype=float)
     if convention == 'relative':
         values[..., 1] += values[..., 0]

@@ -239,6 +239,10 @@ class Arm:
         return m2 * self.max_torque2
 
 
+#: What the server does with a target outside R(M*) (parameter outside_domain): here, a
+#: layer below the planners, so that the parameter tables need none of their imports.
+OUTSIDE_DOMAIN_MODES = ('velocity_limited', 'reject')
+
 #: The parameters that rclpy declares on every node besides the nodes' own (rcl's).
 RCL_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 

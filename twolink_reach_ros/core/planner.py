@@ -23,14 +23,14 @@ from typing import Any
 
 from twolink_reach_ros.core.balanced_planner import (accepted_fields, check_mode, Given,
                                                      given_fields, given_in_paper, GoalPlan,
-                                                     OUTSIDE_DOMAIN_MODES, plan_balanced,
-                                                     plan_stop_balanced, StopAnswer)
+                                                     plan_balanced, plan_stop_balanced,
+                                                     StopAnswer)
 from twolink_reach_ros.core.conventions import Values
 from twolink_reach_ros.core.domain import LIMIT_NAMES
 from twolink_reach_ros.core.full_domain import FullRelay, relay_full
 from twolink_reach_ros.core.full_planner import FullMotion, FullPlan, plan_full, stop_full
 from twolink_reach_ros.core.motion import at_rest, Motion, Pair
-from twolink_reach_ros.core.params import Arm
+from twolink_reach_ros.core.params import Arm, OUTSIDE_DOMAIN_MODES
 from twolink_reach_ros.core.records import VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 

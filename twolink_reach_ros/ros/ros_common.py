@@ -36,12 +36,13 @@ from rclpy.waitable import NumberOfEntities
 
 from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
 from twolink_reach_ros.control.parameter_table import (missing_advice, MissingParameters,
-                                                       node_name_of, REQUIRED, Table)
+                                                       REQUIRED, Table)
 from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: F401
                                               JOINT_STATES_TOPIC, RECORDED_TOPIC,
                                               RESULT_TOPIC, STATUS_TOPIC, STOP_SERVICE,
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.params import ParameterError
+from twolink_reach_ros.ros.start import check_command_line, fail
 
 #: Goals, verdicts, trajectories, results and status: events, each of which counts once
 #: (one verdict per goal, one trajectory per motion): reliable and keep-all, on the writer
@@ -362,11 +363,6 @@ def resolved(node: Node, name: str, service: bool = False) -> str:
     return node.resolve_service_name(name) if service else node.resolve_topic_name(name)
 
 
-def _fail(name: str, message: str) -> int:
-    print(f'[FATAL] [{name}]: {message}', file=sys.stderr)
-    return 2
-
-
 #: The signal on which a node prints the stacks of its threads (kill -USR1 PID).
 STACKS_SIGNAL = signal.SIGUSR1
 
@@ -402,18 +398,15 @@ def run(node_class: type[TableNode], args: Sequence[str] | None = None) -> int:
     # SIGUSR1 prints every thread's stack to stderr (also with the GIL held in C):
     # what the demo and the tests ask for before they kill a node that hangs
     faulthandler.register(STACKS_SIGNAL, all_threads=True)
-    table = node_class.TABLE
-    name = node_name_of(argv, table.node)
-    try:
-        table.check_arguments(argv, name)
-    except ParameterError as error:
-        return _fail(name, f'invalid parameters: {error}')
+    name, problem = check_command_line(node_class.TABLE, argv)
+    if problem is not None:
+        return fail(name, problem)
     profile = use_fastdds_profile()
     try:
         rclpy.init(args=argv)
     except Exception as error:  # noqa: B902 - rcl's RCLError and the like: one line
         text = str(error).splitlines()[0] if str(error) else type(error).__name__
-        return _fail(name, f'cannot start: {text}')
+        return fail(name, f'cannot start: {text}')
     node: TableNode | None = None
     code = 0
     try:
