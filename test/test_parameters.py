@@ -8,6 +8,8 @@ talks to their parameter services over DDS, as ``ros2 param set`` does.
 from importlib.machinery import SourceFileLoader
 import os
 import re
+import subprocess
+import sys
 import time
 import types
 
@@ -101,6 +103,26 @@ def test_command_line_values_are_checked_before_rcl_merges_them(tmp_path):
     wrong.write_text('reach_server:\n  ros__parameters:\n    sample_period: fast\n')
     with pytest.raises(ParameterError, match='sample_period must be a double'):
         table.check_arguments(['x', '--ros-args', '--params-file', str(wrong)])
+
+
+@pytest.mark.parametrize('executable', sorted(TABLES))
+def test_the_console_scripts_refuse_a_bad_command_line_before_loading_rclpy(executable):
+    """The check runs on the tables alone: neither rclpy nor numpy is imported to refuse."""
+    code = ('import sys\n'
+            'from twolink_reach_ros.ros import start\n'
+            'try:\n'
+            f'    start.{executable}([{executable!r}, "--ros-args", "-p", "max_torque1:=-1"])\n'
+            'except SystemExit as stop:\n'
+            '    print(stop.code, sorted({"rclpy", "numpy"} & set(sys.modules)))\n')
+    found = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                           timeout=60)
+    assert found.stdout.split('\n')[0] == '2 []', found.stdout + found.stderr
+    assert found.stderr.strip() == (f'[FATAL] [{executable}]: invalid parameters: max_torque1 '
+                                    'must be finite and positive, got -1.0 (from -p '
+                                    'max_torque1:=-1)'), found.stderr
+    # the same entry points are the installed console scripts
+    script = (BIN / executable).read_text()
+    assert f'from twolink_reach_ros.ros.start import {executable}' in script
 
 
 def test_unknown_names_on_the_command_line_are_named_before_rcl_ignores_them(tmp_path):
