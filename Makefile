@@ -77,6 +77,7 @@ bench: $(KERNEL)
 	$(PY) bench/bench_full_model.py
 	$(PY) bench/bench_cli.py
 	$(RUN) $(PY) bench/bench_system.py
+	$(RUN) $(PY) bench/bench_idle.py
 	$(RUN) $(PY) bench/bench_recording.py
 	$(RUN) $(PY) bench/bench_preemption.py
 	$(RUN) $(PY) bench/bench_tracking.py
