@@ -467,3 +467,34 @@ def test_every_refused_goal_is_logged_once_with_its_reason():
         assert [(log.level, log.text) for log in logs] == [
             ('warning', f'goal {goal_id}: {verdict.error}')], goal_id
     assert not any(isinstance(a, Log) for a in accepted)
+
+
+def test_the_core_follows_the_arm_only_while_a_motion_runs_or_waits():
+    """follows_the_arm: every joint state counts from a goal's trajectory to its result."""
+    arm = Arm(ServerCore(make_settings(on_busy='queue')))
+    arm.advance(0.05)
+    assert not arm.core.follows_the_arm
+    arm.goal((0.5, 0.3), 'q1')
+    arm.goal((0.2, 0.9), 'q2')
+    assert arm.core.follows_the_arm
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('q1').outcome == 'succeeded' and arm.core.follows_the_arm   # q2 runs
+    arm.advance(arm.trajectories[-1].motion.T + 0.05)
+    assert arm.result_of('q2').outcome == 'succeeded' and not arm.core.follows_the_arm
+    arm.goal((0.1, 0.1), 'bad', names=('a', 'b'))     # refused: nothing to follow
+    assert not arm.verdict_of('bad').accepted and not arm.core.follows_the_arm
+
+
+def test_at_rest_the_latest_joint_state_alone_gives_the_same_answer_as_all_of_them():
+    """What the node relies on when it reads joint states only when a goal comes, at rest."""
+    every, latest = Arm(ServerCore(make_settings())), Arm(ServerCore(make_settings()))
+    every.advance(1.0)                          # 100 joint states at rest, each taken
+    latest.now_ns, latest.wall = every.now_ns, every.wall
+    latest.take(latest.core.on_joint_state(list(NAMES), [0.0, 0.0], [0.0, 0.0],
+                                           latest.now_ns, latest.wall))     # the last alone
+    for arm in (every, latest):
+        arm.wall += 0.05
+        arm.goal((0.5, 0.3), 'g')
+    assert every.verdict_of('g') == latest.verdict_of('g')
+    assert every.trajectories[0].stamp_ns == latest.trajectories[0].stamp_ns
+    assert every.trajectories[0].motion.T == latest.trajectories[0].motion.T
