@@ -204,10 +204,11 @@ class PolledByTheNode(CallbackGroup):
         As the executor does (rclpy's Waitable protocol: add to a wait set,
         wait, is it ready, take its data, execute), on a wait set of their own
         with a zero timeout; the callbacks run in this thread before it returns.
+        While :attr:`wakes` the executor runs them: nothing to do.
         """
         handlers = [w for w in node.waitables if w.callback_group is self]
         context = node.context.handle
-        if not handlers or context is None:     # (no context: shut down)
+        if self.wakes or not handlers or context is None:   # (no context: shut down)
             return
         count = sum((w.get_num_entities() for w in handlers), NumberOfEntities())
         with ExitStack() as held:
