@@ -9,6 +9,7 @@ are in :mod:`topics` (pure, relative); the parameter tables in
 :mod:`node_parameters` (pure).
 """
 
+from contextlib import ExitStack
 import faulthandler
 import os
 from pathlib import Path
@@ -17,26 +18,31 @@ from subprocess import Popen
 import sys
 import threading
 import time
-from typing import Any, Callable, ClassVar, MutableMapping, Protocol, Sequence
+from typing import (Any, Callable, ClassVar, Coroutine, MutableMapping, Protocol,
+                    Sequence)
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.impl.rcutils_logger import RcutilsLogger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.waitable import NumberOfEntities
 
 from twolink_reach_ros.control.goals import short_id  # noqa: F401 - the nodes' log helper
 from twolink_reach_ros.control.parameter_table import (missing_advice, MissingParameters,
-                                                       node_name_of, REQUIRED, Table)
+                                                       REQUIRED, Table)
 from twolink_reach_ros.control.topics import (CLOCK_TOPIC, GOAL_TOPIC,  # noqa: F401
                                               JOINT_STATES_TOPIC, RECORDED_TOPIC,
                                               RESULT_TOPIC, STATUS_TOPIC, STOP_SERVICE,
                                               TRAJECTORY_TOPIC, VERDICT_TOPIC)
 from twolink_reach_ros.core.params import ParameterError
+from twolink_reach_ros.ros.start import check_command_line, fail
 
 #: Goals, verdicts, trajectories, results and status: events, each of which counts once
 #: (one verdict per goal, one trajectory per motion): reliable and keep-all, on the writer
@@ -155,6 +161,81 @@ def publish_held(publisher: Publisher, message: Any, logger: RcutilsLogger | Non
                 return False
 
 
+class PolledByTheNode(CallbackGroup):
+    """
+    A callback group the executor does not wait for: the node polls it when it chooses.
+
+    rclpy's executor builds its wait set again, in Python, each time anything
+    wakes it, at a cost that grows with every entity of the node (each
+    subscription and publisher brings two to four event handlers). With Fast
+    DDS a subscription wakes a wait set for each message it receives even
+    when only its event handlers are in it, so a subscription of a 100 Hz
+    stream that the node reads at its own pace (it takes every message
+    waiting from a timer) still costs a wake-up per message, more than the
+    message. Its subscription and event handlers (matched, message lost,
+    incompatible QoS) go in this group: the executor leaves them all out, the
+    node takes the messages itself and runs the handlers that are ready with
+    :meth:`run_ready_events`. Set :attr:`wakes` and the executor takes the
+    group back, as any other. For a single-threaded node: nothing here is
+    exclusive.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        #: While True the executor waits for the group and runs it as any other: a node
+        #: whose need changes (every message now, the latest later) switches it.
+        self.wakes = False
+
+    def can_execute(self, entity: Any) -> bool:
+        """Tell whether the executor may wait for and run ``entity``: while :attr:`wakes`."""
+        return self.wakes
+
+    def beginning_execution(self, entity: Any) -> bool:
+        """Let the executor run what it has taken (nothing here is exclusive)."""
+        return True
+
+    def ending_execution(self, entity: Any) -> None:
+        """Nothing to release."""
+
+    def run_ready_events(self, node: Node) -> None:
+        """
+        Run the callbacks of the group's event handlers that are ready now, without waiting.
+
+        As the executor does (rclpy's Waitable protocol: add to a wait set,
+        wait, is it ready, take its data, execute), on a wait set of their own
+        with a zero timeout; the callbacks run in this thread before it returns.
+        While :attr:`wakes` the executor runs them: nothing to do.
+        """
+        handlers = [w for w in node.waitables if w.callback_group is self]
+        context = node.context.handle
+        if self.wakes or not handlers or context is None:   # (no context: shut down)
+            return
+        count = sum((w.get_num_entities() for w in handlers), NumberOfEntities())
+        with ExitStack() as held:
+            for handler in handlers:
+                held.enter_context(handler)
+            held.enter_context(context)
+            wait_set = _rclpy.WaitSet(count.num_subscriptions, count.num_guard_conditions,
+                                      count.num_timers, count.num_clients, count.num_services,
+                                      count.num_events, context)
+            for handler in handlers:
+                handler.add_to_wait_set(wait_set)
+            wait_set.wait(0)
+            taken = [(w, w.take_data()) for w in handlers if w.is_ready(wait_set)]
+        for handler, data in taken:
+            _run_now(handler.execute(data))
+
+
+def _run_now(coroutine: Coroutine[Any, Any, Any]) -> None:
+    """Run a Waitable's ``execute`` to its end (its callback is a plain function)."""
+    try:
+        coroutine.send(None)
+    except StopIteration:
+        return
+    coroutine.close()
+    raise RuntimeError('an event callback waited for something: it must not')
+
+
 def _current_values(node: Node, table: Table) -> dict[str, Any]:
     return {e.name: node.get_parameter(e.name).value for e in table.entries}
 
@@ -227,6 +308,10 @@ def bind_parameters(node: Node, table: Table,
     return settings
 
 
+#: How often a node runs its publishers' event handlers that are ready [s].
+PUBLISHER_EVENTS_PERIOD = 1.0
+
+
 class TableNode(Node):
     """
     A node whose parameters are one declarative table, :attr:`TABLE` (its name: the node's).
@@ -237,16 +322,31 @@ class TableNode(Node):
     keeps the validated settings in :attr:`settings`. An accepted change
     replaces them, then :meth:`apply` takes it. ``options``: rclpy Node's
     keywords (``cli_args``, ``parameter_overrides``).
+
+    The event handlers of its publishers (an incompatible QoS or type: a
+    warning in the log) do not wake the executor: each publisher has two,
+    and rclpy's executor builds its wait set again, twice for every callback
+    it runs, at a cost that grows with each; they run every
+    :data:`PUBLISHER_EVENTS_PERIOD` s instead (:class:`PolledByTheNode`).
     """
 
     #: The node's parameter table (node_parameters): the node's name and its parameters.
     TABLE: ClassVar[Table]
 
     def __init__(self, **options: Any) -> None:
+        # (before rclpy's Node, which creates its parameter_events publisher)
+        self.publisher_events = PolledByTheNode()
         super().__init__(self.TABLE.node, **options)
+        self.create_timer(PUBLISHER_EVENTS_PERIOD,
+                          lambda: self.publisher_events.run_ready_events(self))
         #: The validated settings (a frozen record of the table's values: ``Any`` to
         #: mypy, since the table makes its class at run time).
         self.settings: Any = bind_parameters(self, self.TABLE, self._changed)
+
+    def create_publisher(self, *args: Any, **options: Any) -> Publisher:
+        """Create a publisher as rclpy does; its event handlers are polled (see the class)."""
+        options.setdefault('callback_group', self.publisher_events)
+        return super().create_publisher(*args, **options)
 
     def _changed(self, settings: Any, names: list[str]) -> None:
         self.settings = settings
@@ -262,11 +362,6 @@ class TableNode(Node):
 def resolved(node: Node, name: str, service: bool = False) -> str:
     """Return the fully qualified name of a relative topic (or service) of ``node``."""
     return node.resolve_service_name(name) if service else node.resolve_topic_name(name)
-
-
-def _fail(name: str, message: str) -> int:
-    print(f'[FATAL] [{name}]: {message}', file=sys.stderr)
-    return 2
 
 
 #: The signal on which a node prints the stacks of its threads (kill -USR1 PID).
@@ -304,18 +399,15 @@ def run(node_class: type[TableNode], args: Sequence[str] | None = None) -> int:
     # SIGUSR1 prints every thread's stack to stderr (also with the GIL held in C):
     # what the demo and the tests ask for before they kill a node that hangs
     faulthandler.register(STACKS_SIGNAL, all_threads=True)
-    table = node_class.TABLE
-    name = node_name_of(argv, table.node)
-    try:
-        table.check_arguments(argv, name)
-    except ParameterError as error:
-        return _fail(name, f'invalid parameters: {error}')
+    name, problem = check_command_line(node_class.TABLE, argv)
+    if problem is not None:
+        return fail(name, problem)
     profile = use_fastdds_profile()
     try:
         rclpy.init(args=argv)
     except Exception as error:  # noqa: B902 - rcl's RCLError and the like: one line
         text = str(error).splitlines()[0] if str(error) else type(error).__name__
-        return _fail(name, f'cannot start: {text}')
+        return fail(name, f'cannot start: {text}')
     node: TableNode | None = None
     code = 0
     try:
