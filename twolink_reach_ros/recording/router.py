@@ -29,7 +29,8 @@ test/test_router.py, and docs/recordings.md says them in words:
   late one: :func:`late_for_closed_run`;
 - or it waits, then corrects a run or opens one: :func:`wait_for_younger_run`,
   :func:`wait_behind_correction`, :func:`correct_youngest`;
-- a stream message goes by its stamp: :func:`decide_stream`;
+- a stream message goes by its stamp: :func:`decide_stream`, a boundary's
+  to the older motion: :func:`contested`;
 - a run ends and closes: :func:`end_windows`, :func:`complete_or_overdue`,
   :func:`streams_passed`, or is given up: :func:`waited_for_verdict`,
   :func:`give_up`.
@@ -318,9 +319,9 @@ class Run:
         return None
 
     @property
-    def end_ns(self) -> Optional[int]:
+    def own_end_ns(self) -> Optional[int]:
         """
-        End of the motion window: its end status, else its result, or a younger start.
+        End of the motion by its own word: its end status, else its result (None: not known).
 
         A result that counts corrections ends it at the result's end at the
         earliest: their end statuses may come after it.
@@ -328,6 +329,17 @@ class Run:
         own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
         if self.corrections and self.result_end_ns is not None and own is not None:
             own = max(own, self.result_end_ns)
+        return own
+
+    @property
+    def end_ns(self) -> Optional[int]:
+        """
+        End of the motion window: its own end (:attr:`own_end_ns`), or a younger start.
+
+        A younger start alone is an upper bound: the motion may have ended
+        before it (:func:`contested`).
+        """
+        own = self.own_end_ns
         superseded = self.superseded_ns
         if own is None or superseded is None:
             return superseded if own is None else own
@@ -722,9 +734,28 @@ RESTING: Final = 'resting'
 Decision = Literal['write', 'outside', 'young', 'parked', 'resting']
 
 
+def contested(found: Run, start: int, end: float, stamp: int, claims: '_Claims') -> bool:
+    """
+    Tell whether a stamp on an edge of ``found``'s window may still be an older run's.
+
+    ``start``, ``end``: the window as looked up (``end``: the bound of an
+    open end, NEVER when it has none). A stamp where one motion ends and the
+    next starts is the older's: the arm's state there is where the older
+    motion brought it (its end status reports that state), the younger has
+    not acted yet; so windows include both ends and the oldest that holds a
+    stamp takes it. The stamp is not ``found``'s yet at its start while an
+    older run whose start is not known may still move up to it
+    (``claims``), nor at its end when only a younger start gives that end
+    (superseded, or an open end bounded there): an upper bound, the motion
+    may have ended before, and the stamp is then the younger's.
+    """
+    return ((stamp == start and claims.holds(stamp, before=found.number))
+            or (stamp == end and found.own_end_ns is None))
+
+
 def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float,
                   final: bool, claims: '_Claims', settings: Settings,
-                  repairing: bool = False) -> Decision:
+                  repairing: bool = False, disputed: bool = False) -> Decision:
     """
     Say where a stream message goes (see WRITE and the others).
 
@@ -735,13 +766,15 @@ def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float
     into an open-ended one (the status that ends the window earlier can be
     on its way), but not while DDS may still deliver again what it lost in a
     stall of the recorder (``repairing``, :meth:`Router.stalled`: that
-    status may be among it). A message no window holds waits while a run
-    whose start is not known may take it (``claims``), else
+    status may be among it), nor while an older run may still own it
+    (``disputed``, :func:`contested`). A message no window holds waits while
+    a run whose start is not known may take it (``claims``), else
     ``outside_hold_ns``, then it is outside. Arrival order and log time
     never decide where it goes.
     """
     aged = final or age >= settings.hold_ns
-    if found is not None and (not open_ended or (aged and (final or not repairing))):
+    if found is not None and (final or not disputed) and (
+            not open_ended or (aged and (final or not repairing))):
         return WRITE
     if not aged:
         return YOUNG
@@ -990,7 +1023,7 @@ class Router(Generic[Item]):
         out: list[Action[Item]] = []
         if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
             return out
-        self._stream = self._write_held(run, self._stream, out)
+        self._stream = self._write_held(run, self._stream, out, settled=True)
         return out
 
     def configure(self, settings: Settings) -> None:
@@ -1233,7 +1266,7 @@ class Router(Generic[Item]):
         if not self._dirty:
             # written at once when a window with a known end holds it
             run, open_ended = self._lookup.find(stamp)
-            if run is not None and not open_ended:
+            if run is not None and not open_ended and not self._contested(run, stamp):
                 self._write(run, event, out, flush=False)
                 return
         self._stream.append(event)
@@ -1254,13 +1287,21 @@ class Router(Generic[Item]):
         """Return the run whose window holds a stream message's stamp and if it is open-ended."""
         return self._lookup.find(event.stamp_ns or 0)
 
+    def _contested(self, run: Run, stamp: int) -> bool:
+        """Tell whether an older run may still own a stamp that ``run``'s window holds."""
+        start, end = self._lookup.edges(run)
+        return (stamp == start or stamp == end) and contested(run, start, end, stamp,
+                                                              self._claims)
+
     def _decide(self, event: Stream[Item], now_ns: int, out: list[Action[Item]],
                 final: bool) -> Optional[Decision]:
         """Write a stream message or put it outside; else return where it waits."""
         stamp = event.stamp_ns or 0
         run, open_ended = self._lookup.find(stamp)
+        disputed = run is not None and self._contested(run, stamp)
         where = decide_stream(run, open_ended, stamp, now_ns - event.now_ns, final,
-                              self._claims, self.settings, now_ns < self._repaired_ns)
+                              self._claims, self.settings, now_ns < self._repaired_ns,
+                              disputed)
         if where == WRITE and run is not None:
             self._write(run, event, out, flush=False)
         elif where == OUTSIDE:
@@ -1327,7 +1368,7 @@ class Router(Generic[Item]):
         self._lookup = _Windows([(r, s, r.end_ns, b) for r, s, b in zip(runs, starts, bounds)
                                  if s is not None])
         # a start from the trajectory's stamp alone is provisional: "moving" may move it
-        self._claims = _Claims([(r.floor_ns, r.superseded_ns) for r in runs
+        self._claims = _Claims([(r.number, r.floor_ns, r.superseded_ns) for r in runs
                                 if r.moving_ns is None and r.result_start_ns is None
                                 and r.may_move()])
         self._next_superseded = min((r.superseded_ns for r in runs if r.ended_ns is None
@@ -1426,12 +1467,18 @@ class Router(Generic[Item]):
         self._remove(run)
         self._dirty = True
 
-    def _write_held(self, run: Run, held: deque[Stream[Item]],
-                    out: list[Action[Item]]) -> deque[Stream[Item]]:
-        """Write the stream messages of ``held`` that the run's window holds; return the rest."""
+    def _write_held(self, run: Run, held: deque[Stream[Item]], out: list[Action[Item]],
+                    settled: bool = False) -> deque[Stream[Item]]:
+        """
+        Write the stream messages of ``held`` that the run's window holds; return the rest.
+
+        ``settled``: only those no older run may still own (:func:`contested`);
+        a closing run takes them all, the older run having not shown it ended earlier.
+        """
         keep: deque[Stream[Item]] = deque()
         for event in held:
-            if self._window_of(event)[0] is run:
+            if self._window_of(event)[0] is run and not (
+                    settled and self._contested(run, event.stamp_ns or 0)):
                 self._write(run, event, out, flush=False)
             else:
                 keep.append(event)
@@ -1467,14 +1514,21 @@ class _Windows:
                      for _, _, end, bound in (windows[i] for i in order)]
         self.reach = list(accumulate(self.ends, max))
         self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
-        self.runs = {id(w[0]): w[2] is None for w in windows}
+        # run -> (start, end or bound or NEVER, open-ended)
+        self.runs = {id(windows[i][0]): (start, end, windows[i][2] is None)
+                     for i, start, end in zip(order, self.starts, self.ends)}
 
     def __contains__(self, run: Run) -> bool:
         return id(run) in self.runs
 
     def open_ended(self, run: Run) -> bool:
         """Tell whether the run has a window whose end is not known yet."""
-        return self.runs.get(id(run), False)
+        return id(run) in self.runs and self.runs[id(run)][2]
+
+    def edges(self, run: Run) -> tuple[int, float]:
+        """Return the start and end of the run's window (the bound of an open end, or NEVER)."""
+        start, end, _ = self.runs[id(run)]
+        return start, end
 
     def find(self, stamp: int) -> tuple[Optional[Run], bool]:
         """Return the oldest open run whose window holds ``stamp`` and if it is open-ended."""
@@ -1493,15 +1547,17 @@ class _Claims:
     """
     Where the runs whose motion start is not known yet may still move.
 
-    ``spans``: (floor or None, superseded or None) of each such run: it may
-    take a stamp from its floor to the younger start that ends it, both
-    included. Kept as the union of the spans, for a lookup by bisection.
+    ``spans``: (run number, floor or None, superseded or None) of each such
+    run: it may take a stamp from its floor to the younger start that ends
+    it, both included. Kept as the union of the spans, for a lookup by
+    bisection, and in run order, for the claims of the runs older than one.
     """
 
-    def __init__(self, spans: Iterable[tuple[Optional[int], Optional[int]]]) -> None:
+    def __init__(self, spans: Iterable[tuple[int, Optional[int], Optional[int]]]) -> None:
+        self.spans = sorted((number, -NEVER if f is None else f, NEVER if s is None else s)
+                            for number, f, s in spans)
         merged: list[list[float]] = []
-        for low, high in sorted((-NEVER if f is None else f, NEVER if s is None else s)
-                                for f, s in spans):
+        for low, high in sorted((low, high) for _, low, high in self.spans):
             if low > high:
                 continue
             if merged and low <= merged[-1][1]:
@@ -1511,8 +1567,15 @@ class _Claims:
         self.lows = [low for low, _ in merged]
         self.highs = [high for _, high in merged]
 
-    def holds(self, stamp: int) -> bool:
-        """Tell whether some span holds ``stamp``."""
+    def holds(self, stamp: int, before: Optional[int] = None) -> bool:
+        """Tell whether some span holds ``stamp`` (``before``: of a run older than that number)."""
+        if before is not None:
+            for number, low, high in self.spans:
+                if number >= before:
+                    break
+                if low <= stamp <= high:
+                    return True
+            return False
         k = bisect_right(self.lows, stamp) - 1
         return k >= 0 and stamp <= self.highs[k]
 
