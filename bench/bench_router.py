@@ -53,6 +53,7 @@ def router_of(revision):
     source.write_text(shown.stdout)
     spec = importlib.util.spec_from_file_location('router_at_revision', source)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module     # dataclasses look their module up while it runs
     spec.loader.exec_module(module)
     return module
 
