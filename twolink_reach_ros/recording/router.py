@@ -1548,16 +1548,17 @@ class _Claims:
     Where the runs whose motion start is not known yet may still move.
 
     ``spans``: (run number, floor or None, superseded or None) of each such
-    run: it may take a stamp from its floor to the younger start that ends
-    it, both included. Kept as the union of the spans, for a lookup by
-    bisection, and in run order, for the claims of the runs older than one.
+    run, in run order: it may take a stamp from its floor to the younger
+    start that ends it, both included. Kept as the union of the spans, for
+    a lookup by bisection, and as given, for the claims of the runs older
+    than one.
     """
 
-    def __init__(self, spans: Iterable[tuple[int, Optional[int], Optional[int]]]) -> None:
-        self.spans = sorted((number, -NEVER if f is None else f, NEVER if s is None else s)
-                            for number, f, s in spans)
+    def __init__(self, spans: Sequence[tuple[int, Optional[int], Optional[int]]]) -> None:
+        self.spans = spans
         merged: list[list[float]] = []
-        for low, high in sorted((low, high) for _, low, high in self.spans):
+        for low, high in sorted((-NEVER if f is None else f, NEVER if s is None else s)
+                                for _, f, s in spans):
             if low > high:
                 continue
             if merged and low <= merged[-1][1]:
@@ -1573,7 +1574,7 @@ class _Claims:
             for number, low, high in self.spans:
                 if number >= before:
                     break
-                if low <= stamp <= high:
+                if (low is None or low <= stamp) and (high is None or stamp <= high):
                     return True
             return False
         k = bisect_right(self.lows, stamp) - 1
