@@ -131,20 +131,14 @@ class Recorder(ros_common.TableNode):
         problem = self.core.output_dir_problem()
         if problem is not None:         # nothing could be recorded: do not start
             raise ParameterError(f'output_dir {self.core.output_dir()} is not usable: {problem}')
-        # The tick takes every message waiting (_route_pending) and runs the events that
-        # are ready (ros_common.PolledByTheNode): the subscriptions do not wake the
-        # executor for each message (joint states and clock at 100 Hz), each wake-up a
-        # wait set built again for the node's forty-odd entities, most of the
-        # recorder's CPU at rest.
         # (the callbacks take the message info too, which rclpy supports and its
         # annotation does not know)
         # (and DDS's message-lost and matched events: what a publisher dropped before we
         # took it, and how many publishers there are, which tells a gap from interleaving)
-        self.polled = ros_common.PolledByTheNode()
         self.subscriptions_of: dict[str, Subscription] = {
             role: self.create_subscription(message_type, role,
                                            self._callback(role),  # type: ignore[arg-type]
-                                           qos, raw=True, callback_group=self.polled,
+                                           qos, raw=True,
                                            event_callbacks=SubscriptionEventCallbacks(
                                                message_lost=self._on_lost(role),
                                                matched=self._on_matched(role)))
@@ -207,15 +201,12 @@ class Recorder(ros_common.TableNode):
         """
         Return the callback of a role's subscription: it takes every message waiting.
 
-        The executor does not run it (the subscriptions are
-        ros_common.PolledByTheNode's): :meth:`_tick` takes what every
-        subscription holds (:meth:`_take`) and routes it. Either way all of a
-        subscription's queue goes into :attr:`pending`, with the time DDS
-        received each message, and is routed in that order: across topics the
-        order of arrival, whatever the backlog (rclpy's executor hands each
-        ready subscription one message per turn, so the topics would drift
-        apart by hundreds of messages: a run's trajectory was routed seconds
-        before its goal and verdict).
+        rclpy's executor hands each ready subscription one message per turn, so
+        under a backlog the topics drift apart by hundreds of messages (a run's
+        trajectory was routed seconds before its goal and verdict). So each
+        callback empties its subscription's queue into :attr:`pending`, with
+        the time DDS received each message, and :meth:`_tick` routes them in
+        that order: across topics the order of arrival, whatever the backlog.
         """
         pending = self.pending
 
@@ -255,11 +246,7 @@ class Recorder(ros_common.TableNode):
         Route what the callbacks took, in the order DDS received it.
 
         Returns the latest receive time routed, None when nothing was waiting.
-        First the subscriptions' events that are ready (the matched and
-        message-lost counts), as the executor ran them before it took the
-        messages that followed them.
         """
-        self.polled.run_ready_events(self)
         for role in self.subscriptions_of:  # what DDS holds now, of every topic
             self._take(role)
         if not self.pending:
