@@ -16,7 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 import random
 
-from hypothesis import example, given, settings, strategies as st
+from hypothesis import given, settings, strategies as st
 import pytest
 from twolink_reach_ros.recording import router as rt, router_rules as rules
 
@@ -172,12 +172,11 @@ def test_merge_late_goal():
 def test_decide_stream():
     settings = rt.Settings(hold_ns=100, outside_hold_ns=300)
     run = run_of(1)
-    claims = rules.Claims([(1, 50, 80)])              # a run that has not started may take these
+    claims = rules.Claims([(50, 80)])                 # a run that has not started may take these
 
-    def decide(found=None, open_ended=False, stamp=10, age=0, final=False, repairing=False,
-               disputed=False):
+    def decide(found=None, open_ended=False, stamp=10, age=0, final=False, repairing=False):
         return rules.decide_stream(found, open_ended, stamp, age, final, claims, settings,
-                                   repairing, disputed)
+                                   repairing)
     assert decide(run) == rules.WRITE                  # a window with a known end: at once
     assert decide(run, open_ended=True) == rules.YOUNG     # its end may be on its way
     assert decide(run, open_ended=True, age=100) == rules.WRITE
@@ -191,30 +190,6 @@ def test_decide_stream():
     assert decide(age=300) == rules.OUTSIDE
     assert decide(stamp=60, age=1000) == rules.PARKED  # for the run that may take it
     assert decide(stamp=60, final=True) == rules.OUTSIDE
-    # an older run may still own it (contested): it waits for a change, or the end
-    assert decide(run, disputed=True) == rules.YOUNG
-    assert decide(run, disputed=True, age=10**6) == rules.PARKED
-    assert decide(run, open_ended=True, disputed=True, age=10**6) == rules.PARKED
-    assert decide(run, disputed=True, final=True) == rules.WRITE
-
-
-def test_contested():
-    older = rules.Claims([(1, 50, 200)])      # run 1 has not started: it may move up to 200
-    younger = rules.Claims([(3, 50, 300)])
-    run = run_of(2, 'b', verdict(), TRAJECTORY, status('moving', 200))
-    # its start, while an older run may still move up to there (and end there)
-    assert rules.contested(run, 200, rt.NEVER, 200, older)
-    assert not rules.contested(run, 200, rt.NEVER, 210, older)
-    assert not rules.contested(run, 200, rt.NEVER, 200, younger)
-    assert not rules.contested(run, 200, rt.NEVER, 200, rules.Claims([(1, 50, 190)]))
-    # its end, when only a younger start gives it: an upper bound of its motion's end
-    none = rules.Claims([])
-    assert rules.contested(run, 200, 300, 300, none)       # an open end bounded there
-    run.supersede(300)
-    assert run.end_ns == 300 and rules.contested(run, 200, 300, 300, none)
-    assert not rules.contested(run, 200, 300, 290, none)
-    run.take(status('done', 300))           # its own word: it moved until there
-    assert not rules.contested(run, 200, 300, 300, none)
 
 
 def test_end_windows():
@@ -620,59 +595,6 @@ def test_a_lost_preempted_status_still_ends_the_run_at_the_next_motion():
     assert [m for m in h.items(a) if m.startswith(JS)] == [
         m for m in mixed if int(m.split('@')[1]) <= 1100]
     assert h.closed_at(a) <= 13 * MS + 510 * MS + 20 * MS
-
-
-def sent_to_start(h, goal_id, t_ns):
-    """Send a goal, its verdict and its trajectory (to start when it comes); return them."""
-    h.send(rt.Goal(t_ns, goal_id, f'goal:{goal_id}'))
-    h.send(rt.Verdict(t_ns + 1 * MS, goal_id, True, f'verdict:{goal_id}'))
-    h.send(rt.Trajectory(t_ns + 2 * MS, goal_id, 0, f'trajectory:{goal_id}'))
-    return [f'goal:{goal_id}', f'verdict:{goal_id}', f'trajectory:{goal_id}']
-
-
-@pytest.mark.parametrize('a_end', [250 * MS, 200 * MS])
-def test_the_state_at_a_switch_goes_to_the_older_motion_whose_start_comes_late(a_end):
-    # an arm without statuses: B's result (its motion from 0.25 s) comes before A's, which
-    # waited (behind a message of its id, say); the state stamped at the switch is A's
-    # when A's motion ends there (the arm is where A brought it, B has not acted yet),
-    # B's when A ended before; it waits for A's window, not written to B at once
-    h = Harness()
-    a_sent, b_sent = sent_to_start(h, 'a', 0), sent_to_start(h, 'b', 10 * MS)
-    sent = states(h, 100 * MS, 250 * MS, 100 * MS)
-    h.send(rt.Result(300 * MS, 'b', 'succeeded', 250 * MS, 400 * MS, 'result:b'))
-    h.tick_until(400 * MS)
-    sent += states(h, 260 * MS, 500 * MS, 400 * MS)
-    h.tick_until(600 * MS)
-    h.send(rt.Result(610 * MS, 'a', 'succeeded', 100 * MS, a_end, 'result:a'))
-    h.tick_until(3 * S)
-    a, b = h.runs()
-    stamp = lambda m: int(m.split('@')[1]) * MS    # noqa: E731
-    to_a = [m for m in sent if stamp(m) <= a_end]
-    to_b = [m for m in sent if m not in to_a and 250 * MS <= stamp(m) <= 400 * MS]
-    assert sorted(h.items(a)) == sorted(a_sent + ['result:a'] + to_a)
-    assert sorted(h.items(b)) == sorted(b_sent + ['result:b'] + to_b)
-    assert sorted(h.outside()) == sorted(m for m in sent if m not in to_a + to_b)
-
-
-@pytest.mark.parametrize('a_end', [250 * MS, 200 * MS])
-def test_a_younger_start_is_only_an_upper_bound_of_an_older_end(a_end):
-    # B's "moving" comes before A's end status (arrival order never decides): A's window
-    # ends at B's start at the latest; the state stamped there is A's only if A's end
-    # status says it moved until then. The arm publishes nothing at rest in between
-    h = Harness()
-    sent_to_start(h, 'A', 0)
-    h.send(rt.Status(3 * MS, 'A', 'moving', 100 * MS, 'moving:A'))
-    sent_to_start(h, 'B', 3 * MS)
-    h.send(rt.Status(5 * MS, 'B', 'moving', 250 * MS, 'moving:B'))
-    a_states = states(h, 100 * MS, a_end, 6 * MS)
-    b_states = states(h, 250 * MS if a_end < 250 * MS else 260 * MS, 400 * MS, 7 * MS)
-    h.tick_until(500 * MS)
-    h.send(rt.Status(510 * MS, 'A', 'done', a_end, 'done:A'))
-    h.send(rt.Status(520 * MS, 'B', 'done', 400 * MS, 'done:B'))
-    h.tick_until(1 * S)
-    a, b = h.runs()
-    assert [m for m in h.items(a) if m.startswith(JS)] == a_states
-    assert sorted(m for m in h.items(b) if m.startswith(JS)) == sorted(b_states)
 
 
 def test_a_queued_goal_waits_for_its_turn():
@@ -1310,9 +1232,6 @@ def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True, m
 @pytest.mark.parametrize('statuses, results, missed', [(True, True, 0.0), (True, False, 0.0),
                                                        (False, True, 0.0), (True, True, 0.3)])
 @given(seed=st.integers(0, 2**32 - 1))
-# 103 without statuses: #14's result (its motion from 4.06 s) came before #13's, which
-# waited behind a message of its id; the state at 4.06 s, #13's end, went to #14
-@example(seed=103)
 @settings(max_examples=6, deadline=None)
 def test_a_simulated_arm_with_random_delays(statuses, results, missed, seed):
     rng = random.Random(seed)

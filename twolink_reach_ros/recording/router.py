@@ -29,8 +29,7 @@ test/test_router.py, and docs/recordings.md says them in words:
   late one: :func:`late_for_closed_run`;
 - or it waits, then corrects a run or opens one: :func:`wait_for_younger_run`,
   :func:`wait_behind_correction`, :func:`correct_youngest`;
-- a stream message goes by its stamp: :func:`decide_stream`, a boundary's
-  to the older motion: :func:`contested`;
+- a stream message goes by its stamp: :func:`decide_stream`;
 - a run ends and closes: :func:`end_windows`, :func:`complete_or_overdue`,
   :func:`streams_passed`, or is given up: :func:`waited_for_verdict`,
   :func:`give_up`.
@@ -50,7 +49,7 @@ from twolink_reach_ros.recording.router_records import (
     PATIENT, REPAIR_NS, Result, Settings, Status, Stream, Target, TERMINAL_STATES, Tick,
     Trajectory, Verdict, with_times)
 from twolink_reach_ros.recording.router_rules import (
-    Claims, complete_or_overdue, contested, correct_youngest, decide_stream, Decision,
+    Claims, complete_or_overdue, correct_youngest, decide_stream, Decision,
     end_windows, ends_a_run, give_up, join_live_stream, join_oldest_lacking,
     join_run_lacking_its_goal, kind_of, late_for_closed_run, match_goal_without_id,
     merge_late_goal, OUTSIDE, PARKED, RESTING, streams_passed, wait_behind_correction,
@@ -168,7 +167,7 @@ class Router(Generic[Item]):
         out: list[Action[Item]] = []
         if run.closed or not self._stream or self._dirty or not self._lookup.open_ended(run):
             return out
-        self._stream = self._write_held(run, self._stream, out, settled=True)
+        self._stream = self._write_held(run, self._stream, out)
         return out
 
     def configure(self, settings: Settings) -> None:
@@ -411,7 +410,7 @@ class Router(Generic[Item]):
         if not self._dirty:
             # written at once when a window with a known end holds it
             run, open_ended = self._lookup.find(stamp)
-            if run is not None and not open_ended and not self._contested(run, stamp):
+            if run is not None and not open_ended:
                 self._write(run, event, out, flush=False)
                 return
         self._stream.append(event)
@@ -432,21 +431,13 @@ class Router(Generic[Item]):
         """Return the run whose window holds a stream message's stamp and if it is open-ended."""
         return self._lookup.find(event.stamp_ns or 0)
 
-    def _contested(self, run: Run, stamp: int) -> bool:
-        """Tell whether an older run may still own a stamp that ``run``'s window holds."""
-        start, end = self._lookup.edges(run)
-        return (stamp == start or stamp == end) and contested(run, start, end, stamp,
-                                                              self._claims)
-
     def _decide(self, event: Stream[Item], now_ns: int, out: list[Action[Item]],
                 final: bool) -> Optional[Decision]:
         """Write a stream message or put it outside; else return where it waits."""
         stamp = event.stamp_ns or 0
         run, open_ended = self._lookup.find(stamp)
-        disputed = run is not None and self._contested(run, stamp)
         where = decide_stream(run, open_ended, stamp, now_ns - event.now_ns, final,
-                              self._claims, self.settings, now_ns < self._repaired_ns,
-                              disputed)
+                              self._claims, self.settings, now_ns < self._repaired_ns)
         if where == WRITE and run is not None:
             self._write(run, event, out, flush=False)
         elif where == OUTSIDE:
@@ -513,7 +504,7 @@ class Router(Generic[Item]):
         self._lookup = Windows([(r, s, r.end_ns, b) for r, s, b in zip(runs, starts, bounds)
                                 if s is not None])
         # a start from the trajectory's stamp alone is provisional: "moving" may move it
-        self._claims = Claims([(r.number, r.floor_ns, r.superseded_ns) for r in runs
+        self._claims = Claims([(r.floor_ns, r.superseded_ns) for r in runs
                                if r.moving_ns is None and r.result_start_ns is None
                                and r.may_move()])
         self._next_superseded = min((r.superseded_ns for r in runs if r.ended_ns is None
@@ -612,18 +603,12 @@ class Router(Generic[Item]):
         self._remove(run)
         self._dirty = True
 
-    def _write_held(self, run: Run, held: deque[Stream[Item]], out: list[Action[Item]],
-                    settled: bool = False) -> deque[Stream[Item]]:
-        """
-        Write the stream messages of ``held`` that the run's window holds; return the rest.
-
-        ``settled``: only those no older run may still own (:func:`contested`);
-        a closing run takes them all, the older run having not shown it ended earlier.
-        """
+    def _write_held(self, run: Run, held: deque[Stream[Item]],
+                    out: list[Action[Item]]) -> deque[Stream[Item]]:
+        """Write the stream messages of ``held`` that the run's window holds; return the rest."""
         keep: deque[Stream[Item]] = deque()
         for event in held:
-            if self._window_of(event)[0] is run and not (
-                    settled and self._contested(run, event.stamp_ns or 0)):
+            if self._window_of(event)[0] is run:
                 self._write(run, event, out, flush=False)
             else:
                 keep.append(event)

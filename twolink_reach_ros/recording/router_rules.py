@@ -220,28 +220,9 @@ RESTING: Final = 'resting'
 Decision = Literal['write', 'outside', 'young', 'parked', 'resting']
 
 
-def contested(found: Run, start: int, end: float, stamp: int, claims: 'Claims') -> bool:
-    """
-    Tell whether a stamp on an edge of ``found``'s window may still be an older run's.
-
-    ``start``, ``end``: the window as looked up (``end``: the bound of an
-    open end, NEVER when it has none). A stamp where one motion ends and the
-    next starts is the older's: the arm's state there is where the older
-    motion brought it (its end status reports that state), the younger has
-    not acted yet; so windows include both ends and the oldest that holds a
-    stamp takes it. The stamp is not ``found``'s yet at its start while an
-    older run whose start is not known may still move up to it
-    (``claims``), nor at its end when only a younger start gives that end
-    (superseded, or an open end bounded there): an upper bound, the motion
-    may have ended before, and the stamp is then the younger's.
-    """
-    return ((stamp == start and claims.holds(stamp, before=found.number))
-            or (stamp == end and found.own_end_ns is None))
-
-
 def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float,
                   final: bool, claims: 'Claims', settings: Settings,
-                  repairing: bool = False, disputed: bool = False) -> Decision:
+                  repairing: bool = False) -> Decision:
     """
     Say where a stream message goes (see WRITE and the others).
 
@@ -252,15 +233,13 @@ def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float
     into an open-ended one (the status that ends the window earlier can be
     on its way), but not while DDS may still deliver again what it lost in a
     stall of the recorder (``repairing``, :meth:`Router.stalled`: that
-    status may be among it), nor while an older run may still own it
-    (``disputed``, :func:`contested`). A message no window holds waits while
-    a run whose start is not known may take it (``claims``), else
+    status may be among it). A message no window holds waits while a run
+    whose start is not known may take it (``claims``), else
     ``outside_hold_ns``, then it is outside. Arrival order and log time
     never decide where it goes.
     """
     aged = final or age >= settings.hold_ns
-    if found is not None and (final or not disputed) and (
-            not open_ended or (aged and (final or not repairing))):
+    if found is not None and (not open_ended or (aged and (final or not repairing))):
         return WRITE
     if not aged:
         return YOUNG
@@ -429,21 +408,14 @@ class Windows:
                      for _, _, end, bound in (windows[i] for i in order)]
         self.reach = list(accumulate(self.ends, max))
         self.entries = [(i, windows[i][0], windows[i][2] is None) for i in order]
-        # run -> (start, end or bound or NEVER, open-ended)
-        self.runs = {id(windows[i][0]): (start, end, windows[i][2] is None)
-                     for i, start, end in zip(order, self.starts, self.ends)}
+        self.runs = {id(w[0]): w[2] is None for w in windows}
 
     def __contains__(self, run: Run) -> bool:
         return id(run) in self.runs
 
     def open_ended(self, run: Run) -> bool:
         """Tell whether the run has a window whose end is not known yet."""
-        return id(run) in self.runs and self.runs[id(run)][2]
-
-    def edges(self, run: Run) -> tuple[int, float]:
-        """Return the start and end of the run's window (the bound of an open end, or NEVER)."""
-        start, end, _ = self.runs[id(run)]
-        return start, end
+        return self.runs.get(id(run), False)
 
     def find(self, stamp: int) -> tuple[Optional[Run], bool]:
         """Return the oldest open run whose window holds ``stamp`` and if it is open-ended."""
@@ -462,18 +434,15 @@ class Claims:
     """
     Where the runs whose motion start is not known yet may still move.
 
-    ``spans``: (run number, floor or None, superseded or None) of each such
-    run, in run order: it may take a stamp from its floor to the younger
-    start that ends it, both included. Kept as the union of the spans, for
-    a lookup by bisection, and as given, for the claims of the runs older
-    than one.
+    ``spans``: (floor or None, superseded or None) of each such run: it may
+    take a stamp from its floor to the younger start that ends it, both
+    included. Kept as the union of the spans, for a lookup by bisection.
     """
 
-    def __init__(self, spans: Sequence[tuple[int, Optional[int], Optional[int]]]) -> None:
-        self.spans = spans
+    def __init__(self, spans: Iterable[tuple[Optional[int], Optional[int]]]) -> None:
         merged: list[list[float]] = []
         for low, high in sorted((-NEVER if f is None else f, NEVER if s is None else s)
-                                for _, f, s in spans):
+                                for f, s in spans):
             if low > high:
                 continue
             if merged and low <= merged[-1][1]:
@@ -483,14 +452,7 @@ class Claims:
         self.lows = [low for low, _ in merged]
         self.highs = [high for _, high in merged]
 
-    def holds(self, stamp: int, before: Optional[int] = None) -> bool:
-        """Tell whether some span holds ``stamp`` (``before``: of a run older than that number)."""
-        if before is not None:
-            for number, low, high in self.spans:
-                if number >= before:
-                    break
-                if (low is None or low <= stamp) and (high is None or stamp <= high):
-                    return True
-            return False
+    def holds(self, stamp: int) -> bool:
+        """Tell whether some span holds ``stamp``."""
         k = bisect_right(self.lows, stamp) - 1
         return k >= 0 and stamp <= self.highs[k]

@@ -130,9 +130,9 @@ class Run:
         return None
 
     @property
-    def own_end_ns(self) -> Optional[int]:
+    def end_ns(self) -> Optional[int]:
         """
-        End of the motion by its own word: its end status, else its result (None: not known).
+        End of the motion window: its end status, else its result, or a younger start.
 
         A result that counts corrections ends it at the result's end at the
         earliest: their end statuses may come after it.
@@ -140,17 +140,6 @@ class Run:
         own = self.terminal_ns if self.terminal_ns is not None else self.result_end_ns
         if self.corrections and self.result_end_ns is not None and own is not None:
             own = max(own, self.result_end_ns)
-        return own
-
-    @property
-    def end_ns(self) -> Optional[int]:
-        """
-        End of the motion window: its own end (:attr:`own_end_ns`), or a younger start.
-
-        A younger start alone is an upper bound: the motion may have ended
-        before it (:func:`contested`).
-        """
-        own = self.own_end_ns
         superseded = self.superseded_ns
         if own is None or superseded is None:
             return superseded if own is None else own
