@@ -220,15 +220,27 @@ def test_a_trajectory_far_from_the_state_is_refused_and_the_running_one_goes_on(
     assert statuses[-1].state == 'done' and max(statuses[-1].final_position_error) < EXACT
 
 
+def running_and_next(p, goal_id, target, fraction, next_target):
+    """
+    Start a goal to ``target`` on a new core and plan the next from its state at ``fraction``.
+
+    Returns (core, the running motion, its start, the switch instant (ns), the
+    next motion, the state at the switch: position, velocity).
+    """
+    core = new_core(p)
+    first = plan_goal(p, (0.0, 0.0), target).motion
+    core.receive(received(first, goal_id))
+    start = core.time_ns
+    switch = start + int(fraction * first.T * NS)
+    position, velocity, _ = first.state((switch - start) / NS)
+    following = plan_goal(p, position, next_target, start_velocity=velocity).motion
+    return core, first, start, switch, following, (position, velocity)
+
+
 def test_a_preempting_trajectory_that_arrives_late_is_taken_a_replayed_one_is_not():
     p = ALL['case_a']
-    core = new_core(p)
-    first = plan_goal(p, (0.0, 0.0), (0.5, 0.3)).motion
-    core.receive(received(first, 'a'))
-    start = core.time_ns
-    switch = start + int(0.4 * first.T * NS)
-    position, velocity, _ = first.state((switch - start) / NS)
-    preempting = plan_goal(p, position, (-0.2, 0.4), start_velocity=velocity).motion
+    core, first, start, switch, preempting, _ = running_and_next(p, 'a', (0.5, 0.3), 0.4,
+                                                                 (-0.2, 0.4))
     core.advance(switch + NS // 10)          # it arrives 0.1 s after its switch instant
     statuses = core.receive(received(preempting, 'b', stamp_ns=switch))
     assert [(s.goal_id, s.state) for s in statuses] == [('a', 'preempted'), ('b', 'moving')]
@@ -250,13 +262,8 @@ def test_a_late_trajectory_whose_predecessor_has_ended_since_is_taken_as_planned
     One planned from elsewhere is still refused.
     """
     p = ALL['case_a']
-    core = new_core(p)
-    first = plan_goal(p, (0.0, 0.0), (0.05, 0.02)).motion
-    core.receive(received(first, 's'))
-    start = core.time_ns
-    switch = start + int(0.8 * first.T * NS)
-    position, velocity, _ = first.state((switch - start) / NS)
-    late = plan_goal(p, position, (0.3, 0.2), start_velocity=velocity).motion
+    core, first, start, switch, late, (position, velocity) = running_and_next(
+        p, 's', (0.05, 0.02), 0.8, (0.3, 0.2))
     statuses = core.advance(start + int(first.T * NS) + NS // 5)   # ended 0.2 s ago
     assert [s.state for s in statuses] == ['done'] and not core.moving
     assert max(abs(a - b) for a, b in zip(position, core.state.position)) > 1e-3
