@@ -427,6 +427,8 @@ def running_system(name, *server_args, simulator_args=('real_time_factor:=0.0',)
         nodes.append(NodeProcess(node_command('recorder', f'output_dir:={recorder_dir}',
                                               params_file=params_file)))
     listener = (listener_class or Listener)(name)
+    # the nodes' process ids, by executable (a test may hold one up with SIGSTOP)
+    listener.pids = {Path(node.command[0]).name: node.process.pid for node in nodes}
     try:
         listener.wait_for_system(recorder_dir=recorder_dir)
         yield listener

@@ -28,6 +28,7 @@ class TargetListener(Listener):
     def __init__(self, name='twolink_stream_listener', **kwargs):
         self.latest_target = None
         self.tracking = []          # (joint state stamp ns, position, velocity, target)
+        self.sends = []             # (monotonic s, stream id) of each target published
         super().__init__(name, **kwargs)
         self.target_pub = self.create_publisher(JointState, TARGET_TOPIC,
                                                 ros_common.EVENT_QOS)
@@ -54,6 +55,12 @@ class TargetListener(Listener):
         msg.position = [float(p) for p in positions]
         self.latest_target = tuple(msg.position)
         self.target_pub.publish(msg)
+        self.sends.append((time.monotonic(), stream_id))
+
+    def longest_pause(self, stream_id):
+        """Return the longest time between two targets published of ``stream_id`` (s)."""
+        walls = [wall for wall, stream in self.sends if stream == stream_id]
+        return max((b - a for a, b in zip(walls, walls[1:])), default=0.0)
 
 
 def circle(t, center, radius=0.3, frequency=0.2):

@@ -20,7 +20,10 @@ counter) and be accepted.
 """
 
 import bisect
+import os
 from pathlib import Path
+import signal
+import threading
 import time
 
 from parameter_sets import HEAVY
@@ -77,8 +80,10 @@ def test_a_circle_streamed_is_followed_within_the_limits_and_ends_at_rest(system
                   if s.header.stamp.sec * NS + s.header.stamp.nanosec >= statuses[0]['stamp_ns']]
         tracking = list(system.tracking)
     late = statuses[-1]['late_trajectories']
-    # one verdict, every trajectory accepted: one motion from "moving" to "done"
-    assert len(verdicts) == 1 and verdicts[0]['accepted'] and verdicts[0]['stream'], verdicts
+    # one verdict, every trajectory accepted: one motion from "moving" to "done" (a pause
+    # of this publisher long enough for the arm to come to rest would end the stream)
+    assert len(verdicts) == 1 and verdicts[0]['accepted'] and verdicts[0]['stream'], (
+        verdicts, f'longest pause between targets {system.longest_pause(stream):.3f} s')
     assert not [s for s in statuses if s['state'] in ('aborted', 'preempted')], (statuses, late)
     assert late == 0
     assert statuses[0]['state'] == 'moving' and statuses[-1]['state'] == 'done'
@@ -117,6 +122,68 @@ def test_a_circle_streamed_is_followed_within_the_limits_and_ends_at_rest(system
     # held one until the result came (those after it are in the outside file)
     targets = [m for m in _messages(files[0]) if m.role == 'twolink/target']
     assert len(targets) >= 0.9 * len(sent), (len(targets), len(sent))
+
+
+def test_a_stream_outlives_a_server_held_up_while_the_arm_came_to_rest(system):
+    # the server stopped (SIGSTOP) for 0.4 s mid-stream: the arm rests at the last target
+    # planned while newer ones wait in the server's queue, behind a joint state and a
+    # status; it plans the latest when it runs again, and the stream goes on: one verdict
+    # and one result, not a result at the old target and a second stream
+    for attempt in range(3):
+        stream = f'held-up-{attempt}'
+        sent, statuses = held_up_stream(system, stream)
+        states = [s['state'] for s in statuses]
+        if 'aborted' not in states:
+            break
+        # the hold-up caught a trajectory between its plan and the arm, which refused it
+        # when it came, late: as it should, but not this test's case; once more
+        assert statuses[states.index('aborted')]['late_trajectories'] >= 1, statuses
+    else:
+        pytest.fail(f'every hold-up made the arm refuse a trajectory: {statuses}')
+    # the arm did rest meanwhile (its trajectory ended: 'done', then 'moving' again)
+    assert states[0] == 'moving' and 'done' in states[:-1] and states[-1] == 'done', states
+    verdicts = of(system.verdicts, stream)
+    assert len(verdicts) == 1 and verdicts[0]['accepted'], verdicts
+    assert [r['outcome'] for r in of(system.results, stream)] == ['succeeded']
+    assert max(abs(a - b) for a, b in zip(system.rest_position(), sent[-1])) <= 1e-3
+
+
+def held_up_stream(system, stream):
+    """Stream the circle for 3 s, the server stopped for 0.4 s; return the targets, statuses."""
+    server = system.pids['reach_server']
+
+    def stamps():
+        with system.lock:
+            return [t.header.stamp.sec * NS + t.header.stamp.nanosec
+                    for t in system.trajectories if t.header.frame_id == stream]
+
+    def hold_up():
+        # right after a trajectory came: the server is between two plans, most likely
+        time.sleep(1.5)
+        seen = len(stamps())
+        while len(stamps()) == seen:
+            time.sleep(2e-4)
+        os.kill(server, signal.SIGSTOP)
+        time.sleep(0.4)
+        os.kill(server, signal.SIGCONT)
+    thread = threading.Thread(target=hold_up)
+    thread.start()
+    try:
+        sent, _, _, _ = stream_circle(system, stream, seconds=3.0, rate=100.0,
+                                      hold=lambda: bool(of(system.results, stream)))
+    finally:
+        thread.join()
+        os.kill(server, signal.SIGCONT)
+    system.result_of(stream, timeout=10.0)
+
+    last = max(stamps())
+
+    def ended():        # (wait_for holds the lock)
+        statuses = of(system.statuses, stream)
+        return statuses and (statuses[-1]['state'] == 'aborted' or (
+            statuses[-1]['state'] == 'done' and statuses[-1]['stamp_ns'] > last))
+    system.wait_for(ended, what='the last status of the stream')
+    return sent, of(system.statuses, stream)
 
 
 def wait_for_file(directory, goal_id, timeout=20.0):

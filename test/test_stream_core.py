@@ -12,7 +12,6 @@ the limits, the end against the target.
 """
 
 import math
-import time
 
 import numpy as np
 from parameter_sets import CASE_A, HEAVY
@@ -386,18 +385,6 @@ def test_an_aborted_stream_waits_for_the_arm_at_rest_before_it_starts_again():
     loop.settle()
     assert [r.outcome for r in loop.of('joystick')[1]] == ['aborted', 'succeeded']
     assert loop.position() == pytest.approx((start[0] + 0.5, start[1]), abs=1e-6)
-
-
-def test_the_arm_clock_counts_from_the_reception_by_dds_not_from_our_callback():
-    # the node's helper (the only one of this module that imports rclpy)
-    from twolink_reach_ros.ros.reach_server import MAX_QUEUE_WAIT, received_wall
-    # received 30 ms ago by DDS: the wall time of the joint state is 30 ms ago
-    info = {'received_timestamp': time.time_ns() - 30_000_000}
-    assert time.monotonic() - received_wall(info) == pytest.approx(0.03, abs=0.005)
-    # a reception time that makes no sense (another clock, a future one): now
-    for waited in (-1.0, MAX_QUEUE_WAIT + 1.0):
-        info = {'received_timestamp': time.time_ns() - int(waited * 1e9)}
-        assert time.monotonic() - received_wall(info) == pytest.approx(0.0, abs=0.005)
 
 
 def test_a_plan_done_after_its_switch_instant_is_not_sent_while_the_arm_moves():

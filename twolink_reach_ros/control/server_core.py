@@ -134,6 +134,19 @@ class ServerCore:
                        velocities: Sequence[float], stamp_ns: int,
                        wall: float) -> list[Action]:
         """Take a joint state (message convention); return the actions."""
+        actions, latest = self.take_joint_state(names, positions, velocities, stamp_ns, wall)
+        return actions + (self.check_active(wall) if latest else [])
+
+    def take_joint_state(self, names: Sequence[str], positions: Sequence[float],
+                         velocities: Sequence[float], stamp_ns: int,
+                         wall: float) -> tuple[list[Action], bool]:
+        """
+        Take a joint state as :attr:`measured`, without checking the active motion.
+
+        Returns the actions and whether it is the latest state now; then
+        :meth:`check_active` decides whether the motion has ended (the node
+        hands over a waiting target in between, see reach_server).
+        """
         actions: list[Action] = []
         if self.last_joint_stamp is not None and stamp_ns < self.last_joint_stamp:
             actions += self._abandon('the joint states restarted (their stamps went back)')
@@ -145,13 +158,13 @@ class ServerCore:
             velocity = (goal_target(names, velocities, joint_names)
                         if len(velocities) else (0.0, 0.0))
         except GoalError as error:
-            return actions + [Log('warning', f'ignoring joint state: {error}')]
+            return actions + [Log('warning', f'ignoring joint state: {error}')], False
         if self.measured is not None and stamp_ns < self.measured.stamp_ns:
-            return actions      # older than the simulator's "done" state: already known
+            return actions, False   # older than the simulator's "done" state: already known
         self.measured = Measurement(to_paper(position, self.convention),
                                     to_paper(velocity, self.convention), stamp_ns, wall,
                                     position, velocity)
-        return actions + self._check_active(wall)
+        return actions, True
 
     def on_status(self, status: StatusRecord, wall: float) -> list[Action]:
         """Take a status hint of the simulator; return the actions."""
@@ -175,7 +188,7 @@ class ServerCore:
                 self.measured = Measurement(position, velocity, int(status.stamp_ns), wall,
                                             from_paper(position, self.convention),
                                             from_paper(velocity, self.convention))
-            return self._check_active(wall)
+            return self.check_active(wall)
         return []
 
     @property
@@ -197,7 +210,7 @@ class ServerCore:
         problem = self.state_problem(wall) if listening else ''
         if problem:
             return self._abandon(problem)
-        return self.streams.flush(wall) + self._check_active(wall)
+        return self.streams.flush(wall) + self.check_active(wall)
 
     def on_goal(self, frame_id: str, names: Sequence[str], positions: Sequence[float],
                 wall: float) -> list[Action]:
@@ -464,7 +477,8 @@ class ServerCore:
         w = from_paper(velocity, self.convention)
         return [abs(a - b) for a, b in zip(q, qt)], [abs(v) for v in w]
 
-    def _check_active(self, wall: float) -> list[Action]:
+    def check_active(self, wall: float) -> list[Action]:
+        """Decide by the latest state whether the active motion has ended; return the actions."""
         active, m, s = self.active, self.measured, self.settings
         if active is None or m is None:
             return []

@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.control import node_parameters
+from twolink_reach_ros.control.sent_clock import SentClock
 from twolink_reach_ros.control.server_core import ServerCore
 from twolink_reach_ros.control.server_state import (Action, Log, PublishResult,
                                                     PublishTrajectory, PublishVerdict)
@@ -58,6 +59,8 @@ class ReachServer(ros_common.TableNode):
         # goal, a target, a stop or a status, and at each timer tick. While the core
         # follows the arm (a motion under way or queued) each one is handed over.
         self.joint_states = ros_common.PolledByTheNode()
+        # the arm's clock runs from when each joint state was sent (sent_clock)
+        self.sent_clock = SentClock()
         self.joint_state_sub = self.create_subscription(
             JointState, ros_common.JOINT_STATES_TOPIC,
             self._on_joint_state,  # type: ignore[arg-type]
@@ -66,8 +69,8 @@ class ReachServer(ros_common.TableNode):
         # QoS: a target replaces the last, so only the latest counts (best effort, keep
         # last 1, as the joint states): it matches reliable and best-effort publishers,
         # and a target lost on the network is replaced by the next one of the stream
-        self.create_subscription(JointState, TARGET_TOPIC, self._on_target,
-                                 ros_common.LATEST_QOS)
+        self.target_sub = self.create_subscription(JointState, TARGET_TOPIC, self._on_target,
+                                                   ros_common.LATEST_QOS)
         self.create_service(Trigger, ros_common.STOP_SERVICE, self._on_stop)
         self.create_timer(0.1, self._on_timer)
         self.stream_timer = self._stream_timer()
@@ -106,21 +109,43 @@ class ReachServer(ros_common.TableNode):
             self.stream_timer = self._stream_timer()
 
     def _on_timer(self) -> None:
-        self._read_joint_states()
+        self._catch_up()
         self.joint_states.run_ready_events(self)    # incompatible QoS: logged
         self._carry_out(self.core.on_timer(time.monotonic()))
 
-    def _read_joint_states(self) -> None:
+    def _read_joint_states(self, always: bool = False) -> None:
         """Take the joint state DDS holds for us, unless the executor hands each one over."""
-        if self.joint_states.wakes:
+        if self.joint_states.wakes and not always:
             return
-        sub = self.joint_state_sub
-        while True:     # (keep last 1: at most one)
-            with sub.handle:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-            if taken is None:
-                return
+        taken = self._take(self.joint_state_sub)
+        if taken is not None:
             self._on_joint_state(*taken)
+
+    def _catch_up(self) -> None:
+        """
+        Take the latest joint state and the live stream's latest target now, if they wait.
+
+        Before the timer's checks and a status: the executor runs what is
+        ready in its own order (timers, then the subscriptions in the order
+        of their creation), so after this node was held up (a starved
+        process, a long plan) a stream could be found at rest at its last
+        planned target, and end, while newer targets wait behind.
+        """
+        self._read_joint_states(always=True)
+        self._carry_out(self._waiting_target())
+
+    def _waiting_target(self) -> list[Action]:
+        """Return the actions of the live stream's target that waits in DDS, if one does."""
+        if self.core.live_stream is None:
+            return []
+        taken = self._take(self.target_sub)
+        return [] if taken is None else self._target_actions(taken[0])
+
+    @staticmethod
+    def _take(sub: Any) -> Any:
+        """Take the message (with its info) a keep-last-1 subscription holds, or None."""
+        with sub.handle:
+            return sub.handle.take_message(sub.msg_type, sub.raw)
 
     def _on_stream_timer(self) -> None:
         self._read_joint_states()
@@ -143,6 +168,9 @@ class ReachServer(ros_common.TableNode):
 
     def _on_target(self, msg: JointState) -> None:
         self._read_joint_states()
+        self._carry_out(self._target_actions(msg))
+
+    def _target_actions(self, msg: JointState) -> list[Action]:
         try:
             actions = self.core.on_target(msg.header.frame_id, msg.name, msg.position,
                                           time.monotonic())
@@ -151,15 +179,24 @@ class ReachServer(ros_common.TableNode):
                                     f'internal error: {error!r}')
             actions = self.core.refuse_target(msg.header.frame_id,
                                               f'internal error: {error!r}')
-        self._carry_out(actions)
+        return actions
 
     def _on_joint_state(self, msg: JointState, info: Mapping[str, int]) -> None:
         stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
-        self._carry_out(self.core.on_joint_state(msg.name, msg.position, msg.velocity,
-                                                 stamp, received_wall(info)))
+        wall = self.sent_clock.wall(info.get('source_timestamp', 0),
+                                    info.get('received_timestamp', 0), time.time_ns(),
+                                    time.monotonic())
+        actions, latest = self.core.take_joint_state(msg.name, msg.position, msg.velocity,
+                                                     stamp, wall)
+        # a stream's newer target, if one waits, before the check that could end the stream
+        # at rest at its last planned one (see _catch_up)
+        actions += self._waiting_target()
+        if latest:
+            actions += self.core.check_active(wall)
+        self._carry_out(actions)
 
     def _on_status(self, msg: String) -> None:
-        self._read_joint_states()
+        self._catch_up()
         status = StatusRecord.from_json(msg.data)
         if status is not None:
             self._carry_out(self.core.on_status(status, time.monotonic()))
@@ -214,25 +251,6 @@ class ReachServer(ros_common.TableNode):
         return joint_trajectory(action.motion, settings.joint_names, settings.sample_period,
                                 settings.joint2_angle, action.goal_id, action.stamp_ns,
                                 settings.trajectory_effort)
-
-
-#: The longest wait of a message in our queue that received_wall believes (s).
-MAX_QUEUE_WAIT = 0.5
-
-
-def received_wall(info: Mapping[str, int]) -> float:
-    """
-    Return when a message was received by DDS, on our monotonic clock (s).
-
-    The arm's clock is extrapolated from the latest joint state by the time
-    since it arrived: since DDS received it (``info['received_timestamp']``,
-    the system clock), not since our callback ran, which on a busy machine
-    can be tens of milliseconds later and would put every switch instant
-    t_s = now + preempt_lead that much too early.
-    """
-    now = time.monotonic()
-    waited = (time.time_ns() - info.get('received_timestamp', 0)) / NS
-    return now - waited if 0.0 <= waited <= MAX_QUEUE_WAIT else now
 
 
 main = ros_common.main_for(ReachServer)
