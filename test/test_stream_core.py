@@ -35,15 +35,15 @@ class TimedPlans(ServerCore):
     """
     A server core whose every plan takes ``seconds`` of the loop's time (0: none).
 
-    Its plans are timed by a clock of their own (Streams.clock), which only
-    they advance: what a plan costs does not depend on the machine's load.
+    Its plans are timed by a clock of their own (ServerCore.clock), which
+    only they advance: what a plan costs does not depend on the machine's load.
     """
 
     def __init__(self, settings, seconds):
         super().__init__(settings)
         self.seconds = seconds
         self.elapsed = 0.0
-        self.streams.clock = lambda: self.elapsed
+        self.clock = lambda: self.elapsed
 
     def plan_answer(self, *args, **kwargs):
         self.elapsed += self.seconds
@@ -444,3 +444,38 @@ def test_a_slow_plan_is_never_sent_too_close_to_its_switch_instant():
     assert len(results) == 1 and results[0].outcome == 'succeeded', results
     assert loop.position() == pytest.approx(target, abs=1e-6)
     assert verdicts[0].start_stamp_ns == trajectories[0].stamp_ns
+
+
+@pytest.mark.parametrize('by', ['goal', 'stream'])
+def test_a_slow_preemption_is_planned_again_from_a_later_instant(by):
+    """
+    A goal moves; a goal or a stream's first target preempts it.
+
+    Every plan takes 30 ms (a long search of the full model, a starved
+    server), the lead is 20 ms: stamped t_s, the preempting trajectory would
+    reach the arm after it, executed from inside (the arm jumps on a JTC).
+    It is planned again from a later instant of the running plan, sent with
+    at least half the lead left, starts at that plan's exact state then, and
+    its goal is reached.
+    """
+    loop = Loop(plan_ms=30, delay_ms=2, preempt_lead=0.02)
+    start = loop.position()
+    loop.goal((start[0] + 0.6, start[1] - 0.4), 'first')
+    loop.step(150)                      # on its way
+    sent_ns = loop.now_ns + 30 * MS     # when the preempting trajectory is sent (plan_ms)
+    target = (start[0] - 0.3, start[1] + 0.2)
+    if by == 'goal':
+        loop.goal(target, 'second')
+    else:
+        loop.target(target, 'second')
+    loop.settle()
+    first, second = loop.of('first')[2][-1], loop.of('second')[2][0]
+    assert second.stamp_ns >= sent_ns + 10 * MS       # half the lead (TRANSPORT_SHARE)
+    began = loop.of('first')[1][0].start_stamp_ns     # (it started on receipt: stamp 0)
+    position, velocity, _ = first.motion.state((second.stamp_ns - began) / NS)
+    assert second.motion.start == pytest.approx(position, abs=1e-12)
+    assert second.motion.start_velocity == pytest.approx(velocity, abs=1e-12)
+    assert loop.sim.late_count == 0
+    assert [r.outcome for r in loop.of('first')[1]] == ['preempted']
+    assert [r.outcome for r in loop.of('second')[1]] == ['succeeded']
+    assert loop.position() == pytest.approx(target, abs=1e-6)

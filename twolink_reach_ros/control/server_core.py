@@ -37,7 +37,8 @@ Rules (docs/nodes-and-messages.md says the same):
 """
 
 from collections import deque
-from typing import Any, Sequence
+import time
+from typing import Any, Callable, Sequence
 
 from twolink_reach_ros.control.goals import goal_target, GoalError, short_id
 from twolink_reach_ros.control.server_state import (Action, Active, error_verdict, Log,
@@ -52,11 +53,16 @@ from twolink_reach_ros.core.planner import Answer, plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.sampling import duration_problem, point_spacing
+from twolink_reach_ros.core.tolerances import TRANSPORT_SHARE
 from twolink_reach_ros.core.units import NS
 
 #: Wall seconds after our own long callback in which the timer lets the joint states
 #: queued meanwhile be taken before it calls the arm silent.
 LISTEN_GRACE = 0.25
+
+#: How many times a preempting plan done too late for its switch instant is planned
+#: again from a later one before it is sent as it is (ServerCore.plan_switch).
+LATE_REPLANS = 3
 
 #: A goal waiting in queue mode: its id, its target (phi) and as given (message convention).
 Queued = tuple[str, Pair, list[float]]
@@ -74,6 +80,8 @@ class ServerCore:
         self.goal_count = 0
         self.stop_count = 0
         self.deaf_until: float | None = None      # wall end of our last long callback (a plan)
+        # what times a plan (s): the wall time it takes counts against its lead
+        self.clock: Callable[[], float] = time.perf_counter
         self.streams = Streams(self)
 
     # -- settings -----------------------------------------------------------
@@ -412,10 +420,14 @@ class ServerCore:
                                    **fields)
         return record, motion, switch
 
-    def switch_state(self, wall: float) -> tuple[int, Pair, Pair]:
-        """Return the switch instant t_s (ns) and the arm's state then (paper's phi)."""
+    def switch_state(self, wall: float, later_ns: int = 0) -> tuple[int, Pair, Pair]:
+        """
+        Return the switch instant t_s (ns) and the arm's state then (paper's phi).
+
+        t_s = now + preempt_lead (+ ``later_ns``), on the running plan.
+        """
         now = self.arm_now(wall)
-        lead = int(round(self.settings.preempt_lead * NS))
+        lead = int(round(self.settings.preempt_lead * NS)) + later_ns
         active = self.active
         if active is None:
             # no plan of ours: the measured state, at constant velocity to t_s
@@ -435,19 +447,70 @@ class ServerCore:
         if active is None:              # only a queue was left
             return actions + self.on_goal(goal_id, self.settings.joint_names,
                                           from_paper(target, self.convention), wall)
-        switch, position, velocity = self.switch_state(wall)
-        record, motion = self.plan(goal_id, position, velocity, target,
-                                   preempts=active.goal_id, start_stamp_ns=switch, **fields)
+        switch, position, velocity, record, motion, logs = self.plan_switch(
+            goal_id, target, wall, preempts=active.goal_id, **fields)
         if motion is None:
-            return actions + verdict_actions(record) + [
+            return actions + logs + verdict_actions(record) + [
                 self._result(goal_id, 'rejected', why_not(record))]
         # the trajectory first: it has to arrive before t_s, the verdict does not
-        actions = [PublishTrajectory(goal_id, motion, switch)] + verdict_actions(record) + \
-            actions
+        actions = [PublishTrajectory(goal_id, motion, switch)] + logs + \
+            verdict_actions(record) + actions
         actions += self._end_preempted(active, switch, position, velocity, goal_id)
         self.active = Active(goal_id, target, motion, switch, True, switch, motion.T,
                              joint_target=fields.get('target'))
         return actions
+
+    def plan_switch(self, goal_id: str, goal: Pair, wall: float, **fields: Any
+                    ) -> tuple[int, Pair, Pair, VerdictRecord, PlannedMotion | None, list[Action]]:
+        """
+        Plan to ``goal`` (phi) from the running plan at t_s, in time for the arm.
+
+        Returns t_s (ns), the state then, the verdict record, the motion (or
+        None) and the warnings. The plan starts from the running plan's state
+        at t_s = now + preempt_lead, and its trajectory must reach the arm
+        before t_s: one sent with less than ``TRANSPORT_SHARE`` of the lead
+        left (a long search of the full model, a starved server) would be
+        executed from inside by JTC (the arm jumps), refused by the simulator
+        or, after its own end, dropped. So a plan done that late is planned
+        again from a later instant of the running plan, as much later as it
+        took (at most ``LATE_REPLANS`` times, then sent as it is, with a
+        warning); one from rest, where the running plan has ended by t_s, is
+        valid at any later start, and is stamped a whole lead after it was done.
+        """
+        lead = int(round(self.settings.preempt_lead * NS))
+        share = int(round(TRANSPORT_SHARE * lead))
+        began = self.clock()
+        later, attempt, elapsed = 0, 0, 0.0     # (s since the callback's wall)
+        logs: list[Action] = []
+        while True:
+            switch, position, velocity = self.switch_state(wall + elapsed, later)
+            started = self.clock()
+            record, motion = self.plan(goal_id, position, velocity, goal,
+                                       start_stamp_ns=switch, **fields)
+            took = self.clock() - started
+            elapsed = self.clock() - began
+            done = self.arm_now(wall + elapsed)
+            if motion is None or done + share <= switch:
+                return switch, position, velocity, record, motion, logs
+            active = self.active
+            if active is not None and \
+                    switch >= active.start_ns + int(round(active.motion.T * NS)):
+                switch = done + lead        # from rest: the same motion starts at any instant
+                return (switch, position, velocity, record.replace(start_stamp_ns=switch),
+                        motion, logs)
+            if attempt == LATE_REPLANS:
+                logs.append(Log('warning', f'goal {short_id(goal_id)}: every plan took too '
+                                           'long for preempt_lead '
+                                           f'{self.settings.preempt_lead:g} s: its trajectory '
+                                           'may reach the arm after its switch instant'))
+                return switch, position, velocity, record, motion, logs
+            attempt += 1
+            later = int(round(took * NS))
+            logs.append(Log('warning', f'goal {short_id(goal_id)}: a plan took '
+                                       f'{took * 1e3:.0f} ms, too close to its switch instant '
+                                       'for its trajectory to reach the arm in time '
+                                       f'(preempt_lead {self.settings.preempt_lead:g} s): '
+                                       f'planned again from {took * 1e3:.0f} ms later'))
 
     def _end_preempted(self, active: Active, switch: int, position: Pair, velocity: Pair,
                        by: str, by_stream: bool = False) -> list[Action]:

@@ -43,7 +43,6 @@ Rules (docs/nodes-and-messages.md says the same):
 """
 
 from dataclasses import dataclass
-import time
 from typing import Any, Callable, Protocol, Sequence, Sized
 
 from twolink_reach_ros.control.goals import goal_target, GoalError, short_id
@@ -64,6 +63,8 @@ class StreamHost(Protocol):
 
     #: The motion being executed: the live stream's when its kind is 'stream'.
     active: Active | None
+    #: What times a plan (s): the wall time it takes counts against its lead.
+    clock: Callable[[], float]
 
     @property
     def settings(self) -> Any:
@@ -99,6 +100,10 @@ class StreamHost(Protocol):
                     ) -> tuple[Answer | None, PlannedMotion | None, str | None]:
         """Plan to ``goal`` from a state (on ``running``: motion, s); answer, motion, why not."""
 
+    def plan_switch(self, goal_id: str, goal: Pair, wall: float, **fields: Any
+                    ) -> tuple[int, Pair, Pair, VerdictRecord, PlannedMotion | None, list[Action]]:
+        """Plan to ``goal`` (phi) from the running plan at t_s, in time for the arm."""
+
     def give_way(self, stream_id: str, switch: int, position: Pair,
                  velocity: Pair) -> list[Action]:
         """End what runs and waits for a stream that starts at ``switch``."""
@@ -126,8 +131,6 @@ class Streams:
         self.ended: EndedStream | None = None     # the last stream that got its result
         # (stream id, reason) of the last refused first target
         self.refused_start: tuple[str, str] | None = None
-        # what times a plan (s): the wall time it takes counts against its lead
-        self.clock: Callable[[], float] = time.perf_counter
 
     @property
     def live(self) -> Active | None:
@@ -219,11 +222,11 @@ class Streams:
         if problem:
             return self._refuse(live.goal_id, problem, True, target)
         switch, position, velocity = host.switch_state(wall)
-        started = self.clock()
+        started = self.host.clock()
         # (the state at the switch is the running motion's: its arcs start the search)
         running = (live.motion, (switch - live.start_ns) / NS)
         answer, motion, error = host.plan_answer(position, velocity, target, running)
-        seconds = self.clock() - started
+        seconds = self.host.clock() - started
         lead = int(round(host.settings.preempt_lead * NS))
         done = host.arm_now(wall + seconds)
         if motion is not None and done + int(round(TRANSPORT_SHARE * lead)) > switch:
@@ -281,17 +284,22 @@ class Streams:
         active = host.active
         if active is not None and host.settings.on_busy == 'reject':
             return self._refuse(stream_id, 'the arm is moving (on_busy: reject)', False, target)
-        switch, position, velocity = host.switch_state(wall)
-        fields = {'stream': True, 'target': target_q, 'start_stamp_ns': switch,
+        fields = {'stream': True, 'target': target_q,
                   'preempts': active.goal_id if active is not None else None}
         m = host.measured
         at_rest = m is not None and active is None and max(abs(v) for v in m.velocity) <= \
             host.settings.rest_velocity
+        started = host.clock()
+        logs: list[Action] = []
         if m is not None and at_rest:   # from rest, where it is, stamped t_s like every target
+            switch, _, _ = host.switch_state(wall)
             position, velocity = m.position, (0.0, 0.0)
-        started = self.clock()
-        record, motion = host.plan(stream_id, position, velocity, target, **fields)
-        seconds = self.clock() - started
+            record, motion = host.plan(stream_id, position, velocity, target,
+                                       start_stamp_ns=switch, **fields)
+        else:                           # from the running plan (or the moving arm) at t_s
+            switch, position, velocity, record, motion, logs = host.plan_switch(
+                stream_id, target, wall, **fields)
+        seconds = host.clock() - started
         if m is not None and at_rest and record.accepted:
             record = record.replace(start=list(m.joint_position), start_velocity=[0.0, 0.0])
             lead = int(round(host.settings.preempt_lead * NS))
@@ -306,9 +314,9 @@ class Streams:
             if self.refused_start == (stream_id, reason):
                 return []
             self.refused_start = (stream_id, reason)
-            return verdict_actions(record) + [
+            return logs + verdict_actions(record) + [
                 result_action(stream_id, 'rejected', reason, host.convention)]
-        actions: list[Action] = [PublishTrajectory(stream_id, motion, switch),
+        actions: list[Action] = [PublishTrajectory(stream_id, motion, switch), *logs,
                                  PublishVerdict(record)]
         actions += host.give_way(stream_id, switch, position, velocity)
         if anonymous:
