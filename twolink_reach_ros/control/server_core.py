@@ -44,7 +44,8 @@ from twolink_reach_ros.control.goals import goal_target, GoalError, short_id
 from twolink_reach_ros.control.server_state import (Action, Active, error_verdict, Log,
                                                     Measurement, Pair, PublishResult,
                                                     PublishTrajectory, PublishVerdict,
-                                                    result_action, verdict_actions, why_not)
+                                                    result_action, sent_in_time,
+                                                    verdict_actions, why_not)
 from twolink_reach_ros.control.stream import Streams
 from twolink_reach_ros.core.conventions import from_paper, to_paper
 from twolink_reach_ros.core.motion import PlannedMotion
@@ -53,7 +54,6 @@ from twolink_reach_ros.core.planner import Answer, plan_goal, plan_stop_answer
 from twolink_reach_ros.core.records import ResultRecord, StatusRecord, VerdictRecord
 from twolink_reach_ros.core.relay import TargetError
 from twolink_reach_ros.core.sampling import duration_problem, point_spacing
-from twolink_reach_ros.core.tolerances import TRANSPORT_SHARE
 from twolink_reach_ros.core.units import NS
 
 #: Wall seconds after our own long callback in which the timer lets the joint states
@@ -478,7 +478,6 @@ class ServerCore:
         valid at any later start, and is stamped a whole lead after it was done.
         """
         lead = int(round(self.settings.preempt_lead * NS))
-        share = int(round(TRANSPORT_SHARE * lead))
         began = self.clock()
         later, attempt, elapsed = 0, 0, 0.0     # (s since the callback's wall)
         logs: list[Action] = []
@@ -490,7 +489,7 @@ class ServerCore:
             took = self.clock() - started
             elapsed = self.clock() - began
             done = self.arm_now(wall + elapsed)
-            if motion is None or done + share <= switch:
+            if motion is None or sent_in_time(done, switch, lead):
                 return switch, position, velocity, record, motion, logs
             active = self.active
             if active is not None and \

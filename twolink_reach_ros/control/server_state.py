@@ -5,7 +5,8 @@ The records that :mod:`server_core` (goals, stops, completion) and
 :mod:`stream` (streamed targets) share: the latest measured state of the
 arm, the motion being executed and the state of a live stream; and the
 actions the core returns for the node to carry out in order (publish a
-verdict, a trajectory or a result; log a line).
+verdict, a trajectory or a result; log a line); and the one rule of when a
+trajectory is sent in time for its stamp (:func:`sent_in_time`).
 """
 
 from dataclasses import dataclass, field
@@ -15,6 +16,7 @@ from twolink_reach_ros.control.goals import error_record, short_id
 from twolink_reach_ros.core.conventions import from_paper
 from twolink_reach_ros.core.motion import PlannedMotion
 from twolink_reach_ros.core.records import ResultRecord, VerdictRecord
+from twolink_reach_ros.core.tolerances import TRANSPORT_SHARE
 
 #: Two joint values (rad, rad/s): the paper's phi, or the message convention's q.
 Pair: TypeAlias = tuple[float, float]
@@ -129,3 +131,14 @@ def error_verdict(goal_id: str, error: str, convention: str, start: Pair | None 
         return None if values is None else list(from_paper(values, convention))
     return error_record(goal_id, error, start=convert(start), target=convert(target),
                         convention=convention)
+
+
+def sent_in_time(done_ns: int, switch_ns: int, lead_ns: int) -> bool:
+    """
+    Tell whether a trajectory sent at ``done_ns`` reaches the arm before its stamp ``switch_ns``.
+
+    It must leave ``TRANSPORT_SHARE`` of the lead (arm's clock, ns) for its
+    way: one that comes after its stamp is executed from inside (the arm
+    leaves the plan), one that comes after its end is dropped (as JTC does).
+    """
+    return done_ns + int(round(TRANSPORT_SHARE * lead_ns)) <= switch_ns

@@ -49,12 +49,12 @@ from twolink_reach_ros.control.goals import goal_target, GoalError, short_id
 from twolink_reach_ros.control.server_state import (Action, Active, error_verdict, Log,
                                                     Measurement, Pair, PublishTrajectory,
                                                     PublishVerdict, result_action,
-                                                    Stream, verdict_actions, why_not)
+                                                    sent_in_time, Stream, verdict_actions,
+                                                    why_not)
 from twolink_reach_ros.core.conventions import to_paper
 from twolink_reach_ros.core.motion import PlannedMotion
 from twolink_reach_ros.core.planner import Answer
 from twolink_reach_ros.core.records import VerdictRecord
-from twolink_reach_ros.core.tolerances import TRANSPORT_SHARE
 from twolink_reach_ros.core.units import NS
 
 
@@ -229,7 +229,7 @@ class Streams:
         seconds = self.host.clock() - started
         lead = int(round(host.settings.preempt_lead * NS))
         done = host.arm_now(wall + seconds)
-        if motion is not None and done + int(round(TRANSPORT_SHARE * lead)) > switch:
+        if motion is not None and not sent_in_time(done, switch, lead):
             if switch >= live.start_ns + int(round(live.motion.T * NS)):
                 # from rest where the running motion has ended: the same motion starts at any
                 # later instant; stamped a whole lead after now, it reaches the arm in time
@@ -304,7 +304,7 @@ class Streams:
             record = record.replace(start=list(m.joint_position), start_velocity=[0.0, 0.0])
             lead = int(round(host.settings.preempt_lead * NS))
             done = host.arm_now(wall + seconds)
-            if done + int(round(TRANSPORT_SHARE * lead)) > switch:
+            if not sent_in_time(done, switch, lead):
                 # a long plan from rest (the full model's search): stamped a whole lead
                 # after it was done, so that its trajectory reaches the arm in time
                 switch = done + lead
