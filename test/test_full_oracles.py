@@ -119,6 +119,49 @@ def test_link_1_held_by_m2_is_the_transcriptions():
     assert result.max_torque[1] <= p.max_torque2 * (1.0 + 1e-9)
 
 
+#: The paper's arm at com_offset 0.3 sqrt(I2 / m2) from rest: link 2 rides its limit for a
+#: third of the motion and link 1 touches its own inside a long bang. (start [rad], target
+#: [rad], a sequence with link 2's hold (codes and rough durations [s]) where the search
+#: must hold link 1 too, and let that hold go again.)
+TOUCH = ((-0.7115561890185531, 0.5815510479547386), (0.23776490330660227, 14.37500820725616),
+         ((-1, 1, 0.32), (0, 1, 0.22), (1, 1, 4.68), (1, 2, 0.62), (-1, 2, 2.47),
+          (-1, -1, 1.42), (1, -1, 1.19), (0, -1, 0.17), (-1, -1, 2.25)))
+
+
+def test_a_change_the_search_undoes_is_not_tried_again():
+    """
+    A hold that the sequence's clean-up merges away is banned there, and the search goes on.
+
+    From TOUCH's sequence the search once inserted a hold of link 2 next to
+    the arc that already held it, the clean-up merged the two, and the
+    search did the same again until its rounds ran out (no motion). Now it
+    holds link 1 where it touches its limit, is certified by the maximum
+    principle, and meets the transcription's T within 1e-4.
+    """
+    p = ALL['case_a']
+    d = com_offset(p, 0.3)
+    start, target, sequence = TOUCH
+    tau = p.time_scale
+    planner = Planner(p.J, p.I2, p.M, p.a1, p.a2, d / p.link_length)
+    planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
+    planner.set_problem([start[0], start[1], 0.0, 0.0], target, False)
+    planner.set_arcs([c1 for c1, _, _ in sequence], [c2 for _, c2, _ in sequence],
+                     [h / tau for _, _, h in sequence],
+                     [-0.93 / p.max_torque2 if c1 == 0 else 0.0 for c1, _, _ in sequence],
+                     [0.0] * len(sequence))
+    assert planner.solve(tolerances.FULL_ROUNDS, tolerances.FULL_END,
+                         tolerances.FULL_NEEDLE) == 0
+    trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
+    assert trajectory is not None and planner.end_error <= tolerances.FULL_END_ACCEPT
+    motion = FullMotion(p, trajectory)
+    oracle = transcribe(p, d, start, (0.0, 0.0), target)
+    assert abs(motion.T - oracle.T) <= 1e-4 * oracle.T, (motion.T, oracle.T)
+    result = integrate(p, d, start, (0.0, 0.0), motion.torques_at, list(motion.times))
+    assert end_error(result, target) <= 1e-6
+    assert result.max_velocity[0] <= p.max_velocity1 * (1.0 + 1e-6)
+    assert result.max_velocity[1] <= p.max_velocity2 * (1.0 + 1e-6)
+
+
 #: Stops: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s]).
 STOPS = [
     ('heavy', 0.6, (2.658336633434206, 0.0679653168861698),

@@ -542,19 +542,21 @@ def _transcription(arm: Arm, k: float, stop: bool, count: int) -> Any:
 
 
 def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: bool,
-                      guess: Any, count: int) -> Tuple[Optional[List[Arc]], str]:
+                      guess: Any, count: int) -> Tuple[List[List[Arc]], str]:
     """
-    Return the arcs read off the coarse transcription's optimum (None if none), and IPOPT's status.
+    Return the sequences read off the coarse transcription's optimum (if any), and IPOPT's status.
 
     Started from ``guess`` (the balanced plan's motion), and where IPOPT
     fails from there, from a straight line to the end over half as long
-    again, at rest throughout with no torques. On each interval a
-    torque at its bound is a bang, else it is free at the interval's value;
-    neighbours of equal codes (and free torques within 0.1 of each other;
-    0.3, then 1, where the arcs would exceed the planner's capacity) are one
-    arc. Velocities on their limits are left to the search (an arc
-    that holds one where the solution touches it): read off the coarse grid
-    as holds, their entry conditions often contradict the rest.
+    again, at rest throughout with no torques. Two readings, the search
+    tries both (each is the better one on some problems: T up to 3e-4
+    apart): in the first, on each interval a torque at its bound is a bang,
+    else it is free at the interval's value; neighbours of equal codes (and
+    free torques within 0.1 of each other; 0.3, then 1, where the arcs would
+    exceed the planner's capacity) are one arc, and velocities on their
+    limits are left to the search (an arc that holds one where the solution
+    touches it). The second (:func:`_read_holds`) also reads holds and
+    switchings off the grid.
     """
     tau = arm.time_scale
     M, a1, a2 = arm.M, arm.a1, arm.a2
@@ -586,10 +588,29 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
         if solver.stats()['success']:
             break
     else:
-        return None, status
+        return [], status
     z = np.asarray(solution['x'], dtype=float).ravel()
     h = z[0] / count
     controls = z[1 + 4 * (count + 1):].reshape(count, 2)
+    nodes = z[1:1 + 4 * (count + 1)].reshape(count + 1, 4)
+    readings = [arcs for arcs in (_read_free(arm, h, controls),
+                                  _read_holds(arm, h, nodes, controls)) if arcs is not None]
+    if not readings:
+        return [], 'too many arcs'
+    if len(readings) == 2 and readings[0] == readings[1]:
+        readings.pop()
+    return readings, status
+
+
+def _capacity(arcs: List[Arc]) -> bool:
+    """Whether a sequence fits the planner's capacity (90 variables), with room."""
+    return len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) <= 80
+
+
+def _read_free(arm: Arm, h: float, controls: np.ndarray) -> Optional[List[Arc]]:
+    """Return the first reading of :func:`_transcribed_arcs` (None: beyond the capacity)."""
+    M = arm.M
+    count = len(controls)
     on = tolerances.FULL_FALLBACK_ON_BOUND
     for near in (0.1, 0.3, 1.0):               # (coarser where the arcs exceed the capacity)
         arcs: List[Arc] = []
@@ -607,9 +628,71 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
                 last[2] = width
             else:
                 arcs.append(arc)
-        if len(arcs) + sum(1 for a in arcs for c in a[:2] if c == 0) <= 80:
-            return arcs, status                 # (the planner's capacity, 90, and room)
-    return None, 'too many arcs'
+        if _capacity(arcs):
+            return arcs
+    return None
+
+
+def _read_holds(arm: Arm, h: float, nodes: np.ndarray,
+                controls: np.ndarray) -> Optional[List[Arc]]:
+    """
+    Return the second reading of :func:`_transcribed_arcs`: holds and switchings read too.
+
+    An interval whose velocity of a joint is on its limit at both its nodes
+    (within FULL_FALLBACK_ON_BOUND) holds it (+-2); where that is link 1 with
+    M1 at its bound, M2 holds it (+-3) unless link 2 is held too. A free torque
+    between opposite bangs is a switching inside its interval, where the two
+    bangs give its mean. Neighbours of equal codes are one arc (free torques
+    within 0.1 of each other). None where the arcs exceed the capacity.
+    """
+    M, a1, a2 = arm.M, arm.a1, arm.a2
+    on = tolerances.FULL_FALLBACK_ON_BOUND
+    count = len(controls)
+    codes = []
+    for i in range(count):
+        c = [0, 0]
+        for j, limit, bound in ((0, a1, M), (1, a2, 1.0)):
+            va, vb = nodes[i, 2 + j], nodes[i + 1, 2 + j]
+            if min(abs(va), abs(vb)) >= limit * (1.0 - on) and va * vb > 0.0:
+                c[j] = 2 if va > 0.0 else -2
+            elif abs(controls[i, j]) >= bound * (1.0 - on):
+                c[j] = 1 if controls[i, j] > 0.0 else -1
+        if abs(c[0]) == 2 and abs(controls[i, 0]) >= M * (1.0 - on) and abs(c[1]) != 2:
+            c = [1 if controls[i, 0] > 0.0 else -1, 3 if nodes[i, 2] > 0.0 else -3]
+        codes.append(c)
+    pieces: List[Arc] = []
+    for i in range(count):
+        c = codes[i]
+        parts = [[c[0], c[1], h, float(controls[i, 0]) if c[0] == 0 else 0.0,
+                  float(controls[i, 1]) if c[1] == 0 else 0.0]]
+        for j, bound in ((0, M), (1, 1.0)):
+            if c[j] != 0 or i == 0 or i == count - 1:
+                continue
+            before, after = codes[i - 1][j], codes[i + 1][j]
+            if abs(before) != 1 or after != -before:
+                continue
+            share = min(max(0.5 * (1.0 + controls[i, j] / (before * bound)), 0.0), 1.0)
+            split: List[Arc] = []
+            for a in parts:
+                first, second = list(a), list(a)
+                first[2], second[2] = a[2] * share, a[2] * (1.0 - share)
+                first[j], second[j] = before, after
+                first[3 + j] = second[3 + j] = 0.0
+                split += [piece for piece in (first, second) if piece[2] > 0.0]
+            parts = split
+        pieces += parts
+    arcs: List[Arc] = []
+    for a in pieces:
+        last = arcs[-1] if arcs else None
+        if last is not None and last[:2] == a[:2] and (0 not in a[:2] or all(
+                abs(last[3 + j] - a[3 + j]) <= 0.1 for j in range(2))):
+            width = last[2] + a[2]
+            last[3] = (last[3] * last[2] + a[3] * a[2]) / width
+            last[4] = (last[4] * last[2] + a[4] * a[2]) / width
+            last[2] = width
+        else:
+            arcs.append(list(a))
+    return arcs if _capacity(arcs) else None
 
 
 #: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
@@ -767,11 +850,11 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
     on time). Else the search: every candidate from the balanced plans with
     its free torques as bangs (the fastest kept); where none is certified by
     the maximum principle, those with their free torques free, then the
-    sequence read off a coarse direct transcription
-    (:func:`_transcribed_arcs`), and only if none of
-    them gives a motion the continuation in the coupling from the balanced
-    plan (k from 0 up to d / L). The fastest feasible motion is kept
-    (certified ones first).
+    sequences read off a coarse direct transcription
+    (:func:`_transcribed_arcs`; on the finer grid too where none of them is
+    certified), and only if none of them gives a motion the continuation in
+    the coupling from the balanced plan (k from 0 up to d / L). The fastest
+    feasible motion is kept (certified ones first).
     """
     clock = time.perf_counter()
     tau = arm.time_scale
@@ -806,14 +889,19 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
         # fraction of its cost)
         for count in tolerances.FULL_FALLBACK_INTERVALS:    # (a finer grid if need be)
             try:
-                read, why = _transcribed_arcs(arm, k, x0, target, stop, balanced, count)
+                readings, why = _transcribed_arcs(arm, k, x0, target, stop, balanced, count)
             except ImportError:                 # (casadi, of requirements.txt, not installed)
-                read, why = None, 'casadi is not installed'
-            if read is None:
+                readings, why = [], 'casadi is not installed'
+            status = 3
+            if not readings:
                 search.tried.append((f'transcription {count} ({why})', 3, math.nan))
-            else:
-                search.attempt(f'transcription {count}', read, tolerances.FULL_ROUNDS)
-            if search.best is not None or 'Infeasible' in why or 'casadi' in why:
+            for index, read in enumerate(readings):
+                status = min(status, search.attempt(
+                    f'transcription {count}' + (' holds' if index else ''), read,
+                    tolerances.FULL_ROUNDS))
+            # (a certified motion, or no grid will give one: done; else the finer grid, whose
+            # sequences are nearer the optimum: up to 5e-3 of T on the paper's arm)
+            if status == 0 or 'Infeasible' in why or 'casadi' in why:
                 break
     if search.best is None and free and k != 0.0:
         search.continuation(free[0], k, tolerances.FULL_STEPS)

@@ -71,7 +71,7 @@ cdef class Planner(full_sqp.SQP):
     cdef bint _cleanup(self)
 
     @cython.locals(best=cython.int, big=cython.double, c=cython.int)
-    cdef bint _touch(self)
+    cdef int _touch(self, list banned)
 
     @cython.locals(best=cython.int, big=cython.double, c=cython.int)
     cdef bint _violated(self)

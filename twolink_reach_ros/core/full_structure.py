@@ -263,14 +263,19 @@ class Planner(full_sqp.SQP):
                 print('   path', [(self.pc_arc[c], self.pc_slot[c], round(self.pc_s[c], 5),
                                    f'{self.pc_value[c]:.2e}', f'{self.u_pc[c]:.2e}')
                                   for c in range(self.npc)])
-            if self._cleanup():
-                continue
-            if pending is not None:
+            cleaned = self._cleanup()
+            if pending is not None and (not cleaned or pending[0] == self._signature()):
                 if pending[0] == self._signature():
-                    banned.append(pending)      # (the needle came to nothing: not again)
+                    banned.append(pending)      # (the change came to nothing: not again)
                 pending = None
-            if (status == 0 or status == 4) and self._touch():
+            if cleaned:
                 continue
+            if status == 0 or status == 4:
+                touched = self._touch(banned)
+                if touched >= 0:
+                    pending = (self._signature(), self.pc_arc[touched], 9, self.pc_slot[touched])
+                    self._touch_at(touched)
+                    continue
             if status == 4 and self._violated():
                 continue                        # (a hold where the velocity overshoots)
             if status == 1:
@@ -310,8 +315,12 @@ class Planner(full_sqp.SQP):
         return self._cleanup()
 
     def touch_public(self) -> bool:
-        """:meth:`_touch`, for a driver (the continuation)."""
-        return self._touch()
+        """:meth:`_touch` and :meth:`_touch_at`, for a driver; True if the sequence changed."""
+        best = self._touch([])
+        if best < 0:
+            return False
+        self._touch_at(best)
+        return True
 
     def trajectory(self, tol: float) -> full_trajectory.Trajectory | None:
         """
@@ -432,25 +441,26 @@ class Planner(full_sqp.SQP):
             self._layout()
         return changed
 
-    def _touch(self) -> bool:
+    def _touch(self, banned: list[Needle]) -> int:
         """
-        Change the sequence where a path constraint is active; True if it did.
+        Return the path constraint where to change the sequence, -1 if none.
 
         A velocity at its limit on an arc that does not hold it: an arc that
         holds it, there. A holding torque at its bound: an arc with that torque
         at the bound (the velocity leaves its limit), there. The constraint with
-        the largest multiplier first.
+        the largest multiplier first; none whose change on this sequence came to
+        nothing (``banned``: the same change at the same place).
         """
         best = -1
         big = 1e-10
+        signature = self._signature()
         for c in range(self.npc):
             if self.u_pc[c] > big and self.pc_value[c] > -1e-9:
+                if (signature, self.pc_arc[c], 9, self.pc_slot[c]) in banned:
+                    continue
                 big = self.u_pc[c]
                 best = c
-        if best < 0:
-            return False
-        self._touch_at(best)
-        return True
+        return best
 
     def _violated(self) -> bool:
         """Where the QP failed: a hold (or release) at the worst path violation; True if any."""

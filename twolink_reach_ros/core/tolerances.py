@@ -129,7 +129,8 @@ FULL_SAME = 1e-5
 #: search gives a motion: a coarse direct transcription (CasADi and IPOPT)
 #: on these many intervals (the finer where the coarser's sequence gives no
 #: motion), IPOPT's iterations, and how near (relative) a
-#: torque is to its bound where its sequence is read off as a bang.
+#: torque is to its bound where its sequence is read off as a bang (and a
+#: velocity to its limit, at both ends of an interval, as a hold).
 FULL_FALLBACK_INTERVALS = (48, 96)
 FULL_FALLBACK_ITERATIONS = 500
 FULL_FALLBACK_ON_BOUND = 1e-4
