@@ -17,6 +17,7 @@ import pinocchio
 import pytest
 from scipy.integrate import solve_ivp
 
+from twolink_reach_ros.core import full_planner, tolerances
 from twolink_reach_ros.core.domain import verdict
 from twolink_reach_ros.core.full_domain import relay_full
 from twolink_reach_ros.core.full_model import accelerations, Flow
@@ -337,3 +338,48 @@ def test_near_phi0_the_other_coordinate_may_be_critical():
             state = solve_ivp(rhs, (a, b), state, method='DOP853', rtol=1e-12,
                               atol=1e-13).y[:, -1]
         assert np.abs(state - [*target, 0.0, 0.0]).max() < 1e-8, (target, state)
+
+
+#: Problems from rest where the balanced plan's bang-bang candidates meet: (arm,
+#: com_offset / sqrt(I2 / m2), start [rad], target [rad]).
+MEETING = [
+    ('case_b', 0.3, (2.1503925732960694, -0.6309543756832658),
+     (2.520853271932275, -0.6430827587237414)),
+    ('weak_drive1', 0.3, (2.5005779098977605, 0.5935391590343131),
+     (2.7359820600384794, -0.5396468491527682)),
+    ('heavy', -0.3, (-1.5145813415954255, -2.6961393463979593),
+     (-0.7921232807237257, -3.044548167371928)),
+]
+
+
+@pytest.mark.parametrize('name, fraction, start, target', MEETING, ids=[m[0] for m in MEETING])
+def test_a_search_that_meets_an_earlier_ones_way_ends_where_it_did(
+        name, fraction, start, target):
+    """
+    A candidate's search that reaches a solution an earlier certified search passed stops (5).
+
+    Its premise, checked: the same candidate searched without that knowledge
+    ends certified at the earlier search's T.
+    """
+    p = ALL[name]
+    d = fraction * math.sqrt(p.inertia2 / p.link2_mass)
+    k = d / p.link_length
+    _, bangs, _ = full_planner._candidates(p, start, (0.0, 0.0), target, False)
+    x0 = [start[0], start[1], 0.0, 0.0]
+    planner = full_planner._planner(p, k)
+    first = full_planner._Search(planner, x0, target, False)
+    assert first.attempt('first', bangs[0], tolerances.FULL_ROUNDS, False) == 0
+    assert first.best is not None
+    known = list(planner.visited)
+    met = 0
+    for arcs in bangs[1:]:
+        alone = full_planner._Search(planner, x0, target, False)
+        status = alone.attempt('alone', arcs, tolerances.FULL_ROUNDS, False)
+        T_alone = planner.T
+        again = full_planner._Search(planner, x0, target, False)
+        planner.visited = list(known)
+        if again.attempt('again', arcs, tolerances.FULL_ROUNDS, False) == 5:
+            met += 1
+            assert status == 0
+            assert abs(T_alone - first.best[1]) <= 1e-9 * first.best[1], (T_alone, first.best)
+    assert met >= 1

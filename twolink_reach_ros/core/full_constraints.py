@@ -73,6 +73,10 @@ class Constraints:
         self.worst_c2 = 0
         self.status = 0
         self.trace = False
+        # (the sequences and T of each round's solution: this solve's, and those of earlier
+        # solves of the problem whose rounds ended certified; Planner.solve)
+        self.trail: list[tuple[tuple[int, ...], float]] = []
+        self.visited: list[tuple[tuple[int, ...], float]] = []
         self.elastic = False
         self.curvature = True
         self.rho_e = 100.0

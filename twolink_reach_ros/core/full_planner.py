@@ -722,6 +722,7 @@ class _Search:
         self.stop = stop
         self.best: Optional[Tuple[int, float, Any, Trajectory, float]] = None
         self.tried: List[Tuple[str, int, float]] = []
+        planner.visited = []
 
     def load(self, arcs: Sequence[Sequence[float]]) -> None:
         planner = self.planner
@@ -736,13 +737,19 @@ class _Search:
 
         The search integrates at tolerances.FULL_SEARCH_INTEGRATION; its
         solution is polished at FULL_INTEGRATION (a few SQP iterations on the
-        same sequence) before its final integration.
+        same sequence) before its final integration. 5: the search came upon
+        a solution on the way of an earlier certified one (:meth:`Planner.solve`),
+        so it would end there too: not polished, nothing new.
         """
         planner = self.planner
         planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
+        planner.trail = []
         status = planner.solve(rounds, tolerances.FULL_END, tolerances.FULL_NEEDLE)
         planner.final_tol = tolerances.FULL_INTEGRATION
         planner.curvature = True
+        if status == 5:
+            return 5
+        trail = list(planner.trail)
         if status > 1:
             return 3
         if planner.sqp(tolerances.FULL_POLISH, tolerances.FULL_END) > 1:
@@ -771,6 +778,8 @@ class _Search:
         if (best is None or planner.T < best[1] * (1.0 - tolerances.FULL_SAME)
                 or (status < best[0] and planner.T <= best[1] * (1.0 + tolerances.FULL_SAME))):
             self.best = (status, planner.T, planner.arcs(), trajectory, planner.end_error)
+        if status == 0:
+            planner.visited.extend(trail)
         return status
 
     def certified(self) -> bool:
@@ -788,7 +797,8 @@ class _Search:
             status = 3
             self.planner.final_tol = tolerances.FULL_INTEGRATION
         self.planner.curvature = True
-        self.tried.append((name, status, self.planner.T if status <= 1 else math.nan))
+        self.tried.append((name, status, self.planner.T if status <= 1 or status == 5
+                           else math.nan))
         return status
 
     def continuation(self, arcs: Sequence[Sequence[float]], k: float, steps: int) -> int:

@@ -39,7 +39,8 @@ cdef class Planner(full_sqp.SQP):
     cdef bint _pick(self, list banned)
 
     @cython.locals(banned=list, pending=tuple, last=cython.int, rnd=cython.int,
-                   status=cython.int, worst=cython.double, touched=cython.int, c=cython.int)
+                   status=cython.int, worst=cython.double, touched=cython.int, c=cython.int,
+                   cleaned=cython.bint, signature=tuple, seen=tuple)
     cpdef int solve(self, int rounds, double tol_end, double needle)
 
     @cython.locals(flow=full_model.Flow, j=cython.int, n=cython.int, err=cython.double,
@@ -70,7 +71,7 @@ cdef class Planner(full_sqp.SQP):
     @cython.locals(changed=cython.bint, m=cython.int, i=cython.int)
     cdef bint _cleanup(self)
 
-    @cython.locals(best=cython.int, big=cython.double, c=cython.int)
+    @cython.locals(best=cython.int, big=cython.double, c=cython.int, signature=tuple)
     cdef int _touch(self, list banned)
 
     @cython.locals(best=cython.int, big=cython.double, c=cython.int)

@@ -241,8 +241,11 @@ class Planner(full_sqp.SQP):
 
         Returns 0: the maximum principle holds (no needle below -``needle``),
         1: not certified within the rounds (or the changes cycle; the last
-        solution stands), 2, 3: :meth:`sqp` failed (no motion found).
-        ``status`` says the same; the sequence and T are the solution's.
+        solution stands), 2, 3: :meth:`sqp` failed (no motion found), 5: a
+        round's solution is one in ``visited`` (the same sequence and T: an
+        earlier solve went on from there to its certified end, and this one
+        would repeat it). ``status`` says the same; the sequence and T are the
+        solution's. Each round's solution is appended to ``trail``.
         """
         banned: list[Needle] = []
         pending = None
@@ -270,6 +273,13 @@ class Planner(full_sqp.SQP):
                 pending = None
             if cleaned:
                 continue
+            if status == 0:
+                signature = self._signature()
+                for seen in self.visited:
+                    if seen[0] == signature and abs(seen[1] - self.T) <= 1e-9 * (1.0 + self.T):
+                        self.status = 5
+                        return 5
+                self.trail.append((signature, self.T))
             if status == 0 or status == 4:
                 touched = self._touch(banned)
                 if touched >= 0:
