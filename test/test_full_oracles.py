@@ -8,7 +8,7 @@ under its own torques(t) by Pinocchio's articulated-body algorithm and
 SciPy's DOP853: at the target at rest within 1e-6, the torques and
 velocities within their limits.
 
-make test runs a few fixed problems (three arms, the offset of both signs up
+make test runs a few fixed problems (four arms, the offset of both signs up
 to 0.6 sqrt(I2 / m2), from rest and moving; each transcription takes a few
 seconds); the slow suite (pytest -m slow) draws the random problems of the
 bar, on four arms, and also holds the rate of problems planned (every plan
@@ -41,6 +41,12 @@ FIXED = [
      (-1.3538798542258372, -2.608415802106492), (-1.6902129130543668, 1.0143278702890275)),
     ('weak_drive1', -0.6, (1.693060782109888, 2.1784477905539816), (0.0, 0.0),
      (1.6328181925198924, 2.8753495361494443)),
+    # the paper's arm, link 2 riding its velocity limit: the coarse transcription's
+    # sequence with its holds read (the first), its finer grid's (the second)
+    ('case_a', -0.3, (-2.344116976705524, 3.005760814260113), (0.0, 0.0),
+     (-1.4978418285399333, -10.306876789758437)),
+    ('case_a', 0.3, (0.8653379075031324, -2.3233990765224832), (0.0, 0.0),
+     (-0.19027170230467028, 3.22846241649554)),
 ]
 
 
