@@ -56,7 +56,11 @@ def com_offset(p, fraction):
 
 def check_by_integration(p, d, plan, start, velocity, target):
     """Integrate the plan's torques(t) independently; return the end error."""
-    motion = plan.motion
+    return check_motion(p, d, plan.motion, start, velocity, target)
+
+
+def check_motion(p, d, motion, start, velocity, target):
+    """Integrate a motion's torques(t) independently; return the end error."""
     result = integrate(p, d, start, velocity, motion.torques_at, list(motion.times))
     error = end_error(result, target)
     assert error <= 1e-6, error
@@ -90,6 +94,31 @@ CROSS_HOLD = ((-1.3350939464801723, 2.9965699846390814),
                (-2, 1, 0.97), (1, 1, 1.07), (1, -1, 0.3), (1, 1, 2.28)))
 
 
+def solve_sequence(p, d, start, target, sequence, m1=0.0):
+    """
+    Return the planner after its search from ``sequence`` (codes, durations [s]), and its status.
+
+    From rest; a free M1 starts at ``m1`` (N m).
+    """
+    tau = p.time_scale
+    planner = Planner(p.J, p.I2, p.M, p.a1, p.a2, d / p.link_length)
+    planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
+    planner.set_problem([start[0], start[1], 0.0, 0.0], target, False)
+    planner.set_arcs([c1 for c1, _, _ in sequence], [c2 for _, c2, _ in sequence],
+                     [h / tau for _, _, h in sequence],
+                     [m1 / p.max_torque2 if c1 == 0 else 0.0 for c1, _, _ in sequence],
+                     [0.0] * len(sequence))
+    return planner, planner.solve(tolerances.FULL_ROUNDS, tolerances.FULL_END,
+                                  tolerances.FULL_NEEDLE)
+
+
+def motion_of(p, planner):
+    """Return the planner's solution as a FullMotion, integrated with error control."""
+    trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
+    assert trajectory is not None and planner.end_error <= tolerances.FULL_END_ACCEPT
+    return FullMotion(p, trajectory)
+
+
 def test_link_1_held_by_m2_is_the_transcriptions():
     """
     The arc where M2 holds link 1 on its limit (M1 at its bound) reaches the optimum.
@@ -101,28 +130,14 @@ def test_link_1_held_by_m2_is_the_transcriptions():
     p = ALL['case_a']
     d = com_offset(p, 0.6)
     start, target, sequence = CROSS_HOLD
-    tau = p.time_scale
-    planner = Planner(p.J, p.I2, p.M, p.a1, p.a2, d / p.link_length)
-    planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
-    planner.set_problem([start[0], start[1], 0.0, 0.0], target, False)
-    planner.set_arcs([c1 for c1, _, _ in sequence], [c2 for _, c2, _ in sequence],
-                     [h / tau for _, _, h in sequence], [0.0] * len(sequence),
-                     [0.0] * len(sequence))
-    assert planner.solve(tolerances.FULL_ROUNDS, tolerances.FULL_END,
-                         tolerances.FULL_NEEDLE) <= 1
-    trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
-    assert trajectory is not None and planner.end_error <= tolerances.FULL_END_ACCEPT
-    held = [h * tau for c1, c2, h, _, _ in planner.arcs() if abs(c2) == 3]
+    planner, status = solve_sequence(p, d, start, target, sequence)
+    assert status <= 1
+    motion = motion_of(p, planner)
+    held = [h * p.time_scale for c1, c2, h, _, _ in planner.arcs() if abs(c2) == 3]
     assert held and max(held) > 0.1, planner.arcs()
-    motion = FullMotion(p, trajectory)
     oracle = transcribe(p, d, start, (0.0, 0.0), target)
     assert abs(motion.T - oracle.T) <= 1e-4 * oracle.T, (motion.T, oracle.T)
-    result = integrate(p, d, start, (0.0, 0.0), motion.torques_at, list(motion.times))
-    assert end_error(result, target) <= 1e-6
-    assert result.max_velocity[0] <= p.max_velocity1 * (1.0 + 1e-6)
-    assert result.max_velocity[1] <= p.max_velocity2 * (1.0 + 1e-6)
-    assert result.max_torque[0] <= p.max_torque1 * (1.0 + 1e-9)
-    assert result.max_torque[1] <= p.max_torque2 * (1.0 + 1e-9)
+    check_motion(p, d, motion, start, (0.0, 0.0), target)
 
 
 #: The paper's arm at com_offset 0.3 sqrt(I2 / m2) from rest: link 2 rides its limit for a
@@ -147,25 +162,12 @@ def test_a_change_the_search_undoes_is_not_tried_again():
     p = ALL['case_a']
     d = com_offset(p, 0.3)
     start, target, sequence = TOUCH
-    tau = p.time_scale
-    planner = Planner(p.J, p.I2, p.M, p.a1, p.a2, d / p.link_length)
-    planner.final_tol = tolerances.FULL_SEARCH_INTEGRATION
-    planner.set_problem([start[0], start[1], 0.0, 0.0], target, False)
-    planner.set_arcs([c1 for c1, _, _ in sequence], [c2 for _, c2, _ in sequence],
-                     [h / tau for _, _, h in sequence],
-                     [-0.93 / p.max_torque2 if c1 == 0 else 0.0 for c1, _, _ in sequence],
-                     [0.0] * len(sequence))
-    assert planner.solve(tolerances.FULL_ROUNDS, tolerances.FULL_END,
-                         tolerances.FULL_NEEDLE) == 0
-    trajectory = planner.trajectory(tolerances.FULL_INTEGRATION)
-    assert trajectory is not None and planner.end_error <= tolerances.FULL_END_ACCEPT
-    motion = FullMotion(p, trajectory)
+    planner, status = solve_sequence(p, d, start, target, sequence, m1=-0.93)
+    assert status == 0
+    motion = motion_of(p, planner)
     oracle = transcribe(p, d, start, (0.0, 0.0), target)
     assert abs(motion.T - oracle.T) <= 1e-4 * oracle.T, (motion.T, oracle.T)
-    result = integrate(p, d, start, (0.0, 0.0), motion.torques_at, list(motion.times))
-    assert end_error(result, target) <= 1e-6
-    assert result.max_velocity[0] <= p.max_velocity1 * (1.0 + 1e-6)
-    assert result.max_velocity[1] <= p.max_velocity2 * (1.0 + 1e-6)
+    check_motion(p, d, motion, start, (0.0, 0.0), target)
 
 
 #: Stops: (arm, com_offset / sqrt(I2 / m2), start [rad], start velocity [rad/s]).
