@@ -542,14 +542,14 @@ def _transcription(arm: Arm, k: float, stop: bool, count: int) -> Any:
 
 
 def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: bool,
-                      guess: Any, count: int) -> Tuple[List[List[Arc]], str]:
+                      guess: Any, count: int) -> Tuple[List[Tuple[str, List[Arc]]], str]:
     """
-    Return the sequences read off the coarse transcription's optimum (if any), and IPOPT's status.
+    Return the sequences read off the coarse transcription's optimum, named, and IPOPT's status.
 
     Started from ``guess`` (the balanced plan's motion), and where IPOPT
     fails from there, from a straight line to the end over half as long
     again, at rest throughout with no torques. Two readings, the search
-    tries both (each is the better one on some problems: T up to 3e-4
+    tries both (each is the better one on some problems: T up to 5e-4
     apart): in the first, on each interval a torque at its bound is a bang,
     else it is free at the interval's value; neighbours of equal codes (and
     free torques within 0.1 of each other; 0.3, then 1, where the arcs would
@@ -593,12 +593,13 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
     h = z[0] / count
     controls = z[1 + 4 * (count + 1):].reshape(count, 2)
     nodes = z[1:1 + 4 * (count + 1)].reshape(count + 1, 4)
-    readings = [arcs for arcs in (_read_free(arm, h, controls),
-                                  _read_holds(arm, h, nodes, controls)) if arcs is not None]
+    readings: List[Tuple[str, List[Arc]]] = []
+    for name, arcs in (('', _read_free(arm, h, controls)),
+                       (' holds', _read_holds(arm, h, nodes, controls))):
+        if arcs is not None and all(arcs != read for _, read in readings):
+            readings.append((name, arcs))
     if not readings:
         return [], 'too many arcs'
-    if len(readings) == 2 and readings[0] == readings[1]:
-        readings.pop()
     return readings, status
 
 
@@ -905,10 +906,9 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             status = 3
             if not readings:
                 search.tried.append((f'transcription {count} ({why})', 3, math.nan))
-            for index, read in enumerate(readings):
-                status = min(status, search.attempt(
-                    f'transcription {count}' + (' holds' if index else ''), read,
-                    tolerances.FULL_ROUNDS))
+            for name, read in readings:
+                status = min(status, search.attempt(f'transcription {count}{name}', read,
+                                                    tolerances.FULL_ROUNDS))
             # (a certified motion, or no grid will give one: done; else the finer grid, whose
             # sequences are nearer the optimum: up to 5e-3 of T on the paper's arm)
             if status == 0 or 'Infeasible' in why or 'casadi' in why:
