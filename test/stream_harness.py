@@ -3,13 +3,16 @@ A streamed target over DDS: a listener that publishes targets, the circle, and t
 
 Used by test/test_stream.py and bench/bench_tracking.py. The listener is
 ros_harness's, with a publisher on ``twolink/target``; every joint state it
-receives is noted with the latest target sent before it arrived, so the
-distance between the arm and the target it chases can be read afterwards.
+receives is noted with the time it arrived, and every target with the
+time it was sent, so that the distance between the arm and the target it
+chases can be read afterwards at the instant each joint state was
+published (:func:`published_lag`), not when this process got round to it.
 The checks do not trust the planner: velocities against the limits (2.5),
 the torques of the trajectories' accelerations by the model (2.1) against
 the torque limits.
 """
 
+import bisect
 import math
 import time
 
@@ -27,8 +30,9 @@ class TargetListener(Listener):
 
     def __init__(self, name='twolink_stream_listener', **kwargs):
         self.latest_target = None
-        self.tracking = []          # (joint state stamp ns, position, velocity, target)
-        self.sends = []             # (monotonic s, stream id) of each target published
+        # (joint state stamp ns, position, velocity, latest target, monotonic s it came)
+        self.tracking = []
+        self.sends = []             # (monotonic s, stream id, target) of each target published
         super().__init__(name, **kwargs)
         self.target_pub = self.create_publisher(JointState, TARGET_TOPIC,
                                                 ros_common.EVENT_QOS)
@@ -44,7 +48,7 @@ class TargetListener(Listener):
                 stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
                 with self.lock:
                     self.tracking.append((stamp, tuple(msg.position), tuple(msg.velocity),
-                                          self.latest_target))
+                                          self.latest_target, time.monotonic()))
         return on_joint_state
 
     def send_target(self, positions, stream_id, names=('joint1', 'joint2')):
@@ -55,11 +59,11 @@ class TargetListener(Listener):
         msg.position = [float(p) for p in positions]
         self.latest_target = tuple(msg.position)
         self.target_pub.publish(msg)
-        self.sends.append((time.monotonic(), stream_id))
+        self.sends.append((time.monotonic(), stream_id, self.latest_target))
 
     def longest_pause(self, stream_id):
         """Return the longest time between two targets published of ``stream_id`` (s)."""
-        walls = [wall for wall, stream in self.sends if stream == stream_id]
+        walls = [wall for wall, stream, _ in self.sends if stream == stream_id]
         return max((b - a for a, b in zip(walls, walls[1:])), default=0.0)
 
 
@@ -130,5 +134,73 @@ def torque_ratio(arm, trajectory, convention='absolute'):
 
 def lag(tracking, since_ns=None, until_ns=None):
     """Return the distances (rad) between the arm and the latest target, per joint state."""
-    return [math.dist(position, target) for stamp, position, _, target in tracking
+    return [math.dist(position, target) for stamp, position, _, target, _ in tracking
             if (since_ns is None or stamp >= since_ns) and (until_ns is None or stamp <= until_ns)]
+
+
+def clock_offsets(tracking, window_ns=500_000_000):
+    """
+    Return per joint state the monotonic time minus its stamp (s): when it was published.
+
+    The simulator's clock follows wall time (it catches up after a late
+    tick), so arrival - stamp is that offset plus the delivery's delay; the
+    least of it among the states within ``window_ns`` of each one's stamp
+    is its offset (the quickest delivery nearby; a starved simulator that
+    drops time moves the offset, hence the window).
+    """
+    stamps = [entry[0] for entry in tracking]
+    delays = [entry[4] - entry[0] * 1e-9 for entry in tracking]
+    offsets = []
+    for stamp in stamps:
+        lo = bisect.bisect_left(stamps, stamp - window_ns)
+        hi = bisect.bisect_right(stamps, stamp + window_ns)
+        offsets.append(min(delays[lo:hi]))
+    return offsets
+
+
+def published_lag(tracking, sends, trajectories, speed, lead_free=0.0, stream_id=None):
+    """
+    Return per joint state, at the instant it was published: (stamp ns, distance, allowed).
+
+    distance: between the arm and the latest target sent by then (rad);
+    allowed: ``speed`` (the target's, rad/s) times the time from the sending
+    of the target that the latest trajectory started by then aims at (its
+    last point) to that instant, plus ``lead_free`` (rad). The target moved
+    at most that far since the arm's plan was made for it, so a distance
+    beyond it is the arm's own lag behind that plan's target. Joint states
+    before the first trajectory's start are left out; ``stream_id``: only
+    that stream's targets.
+    """
+    sends = [send for send in sends if stream_id is None or send[1] == stream_id]
+    walls = [wall for wall, _, _ in sends]
+    targets = np.array([target for _, _, target in sends], dtype=float)
+    starts = []
+    for t in trajectories:
+        end = np.array(t.points[-1].positions, dtype=float)
+        gap = np.abs(targets - end).max(axis=1)
+        first = int(np.argmax(gap <= 1e-6)) if gap.min() <= 1e-6 else None
+        if first is not None:       # (its target's first sending)
+            starts.append((t.header.stamp.sec * 1_000_000_000 + t.header.stamp.nanosec,
+                           walls[first]))
+    starts.sort()
+    start_stamps = [stamp for stamp, _ in starts]
+    out = []
+    for entry, offset in zip(tracking, clock_offsets(tracking)):
+        stamp, position = entry[0], entry[1]
+        k = bisect.bisect_right(start_stamps, stamp)
+        j = bisect.bisect_right(walls, stamp * 1e-9 + offset)
+        if k == 0 or j == 0:
+            continue
+        published = stamp * 1e-9 + offset
+        allowed = speed * (published - starts[k - 1][1]) + lead_free
+        out.append((stamp, math.dist(position, sends[j - 1][2]), allowed))
+    return out
+
+
+def tracking_around(tracking, followed, stamp_ns, span_ns=150_000_000):
+    """Return lines on the joint states within ``span_ns`` of ``stamp_ns``, for a failure."""
+    offsets = dict(zip((entry[0] for entry in tracking), clock_offsets(tracking)))
+    came = {entry[0]: entry[4] for entry in tracking}
+    return [f'{stamp * 1e-9:.3f} s: {distance:.4f} rad, allowed {allowed:.4f}, '
+            f'delivered {1e3 * (came[stamp] - stamp * 1e-9 - offsets[stamp]):.1f} ms late'
+            for stamp, distance, allowed in followed if abs(stamp - stamp_ns) <= span_ns]

@@ -19,7 +19,6 @@ not this test's: here every trajectory must come in time (the simulator's
 counter) and be accepted.
 """
 
-import bisect
 import os
 from pathlib import Path
 import signal
@@ -29,7 +28,8 @@ import time
 from parameter_sets import HEAVY
 import pytest
 from ros_harness import run_problems, running_system
-from stream_harness import lag, stream_circle, TargetListener, torque_ratio, velocity_ratio
+from stream_harness import (published_lag, stream_circle, TargetListener, torque_ratio,
+                            tracking_around, velocity_ratio)
 from twolink_reach_ros.core.units import NS
 from twolink_reach_ros.recording import mcap_io
 from twolink_reach_ros.recording.run_file import _messages, read_run
@@ -100,16 +100,19 @@ def test_a_circle_streamed_is_followed_within_the_limits_and_ends_at_rest(system
     rest = system.rest_position()
     assert max(abs(a - b) for a, b in zip(rest, sent[-1])) <= 1e-3
     assert max(result['final_position_error']) <= 1e-3
-    # the arm followed the plans it got: the target moves at 0.38 rad/s, so the arm lags
-    # by that over the lead and the time since the latest trajectory's start t_s (a
-    # starved server plans less often, above), and the braking to each target at rest
-    # adds 0.1 rad at most
-    starts = sorted(t.header.stamp.sec * NS + t.header.stamp.nanosec for t in trajectories)
+    # the arm followed the plans it got: when a joint state was published, the arm was
+    # within 0.1 rad (its braking to each target at rest) of the target its latest
+    # trajectory aims at, and the latest target sent by then had moved at most 0.38 rad/s
+    # (the circle's speed) times the time since that one was sent. Read at publication
+    # (clock offsets from the quickest deliveries), not when this busy process got round to
+    # the joint state while its sender went on
     moving = [entry for entry in tracking if entry[0] >= statuses[0]['stamp_ns']]
-    excess = [(distance - (0.38 * (LEAD + (entry[0] - starts[k - 1]) / NS) + 0.1), entry[0])
-              for entry, distance in zip(moving, lag(moving))
-              for k in [bisect.bisect_right(starts, entry[0])] if k > 0]
-    assert len(excess) >= 0.9 * len(moving) > 0 and max(excess)[0] < 0.0, max(excess)
+    with system.lock:
+        sends = list(system.sends)
+    followed = published_lag(moving, sends, trajectories, 0.38, 0.1, stream)
+    excess = [(distance - allowed, stamp) for stamp, distance, allowed in followed]
+    assert len(excess) >= 0.9 * len(moving) > 0 and max(excess)[0] < 0.0, (
+        max(excess), tracking_around(moving, followed, max(excess)[1]))
     # the recorder wrote the stream as one run: its targets, its verdict, every trajectory,
     # the statuses, the result and every joint state of the motion
     files = wait_for_file(system.recorder_dir, stream)
