@@ -233,6 +233,7 @@ class Listener(Node):
                                      self._on(self.joint_states), ros_common.STREAM_QOS)
         self.executor_ = SingleThreadedExecutor()
         self.executor_.add_node(self)
+        self.to_destroy = []        # (subscription, event): destroyed by the spin thread
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.running = True
         self.thread.start()
@@ -240,6 +241,27 @@ class Listener(Node):
     def _spin(self):
         while self.running:
             self.executor_.spin_once(timeout_sec=0.05)
+            with self.lock:
+                pending, self.to_destroy = self.to_destroy, []
+            for subscription, destroyed in pending:
+                super().destroy_subscription(subscription)
+                destroyed.set()
+
+    def destroy_subscription(self, subscription):
+        """
+        Destroy ``subscription`` between two waits of the spin thread, and return then.
+
+        Destroyed from another thread while the executor waits, rclpy raises
+        InvalidHandle in the spin thread as it builds its next wait set, and
+        that thread, ending, would take every later message of the test with it.
+        """
+        if not self.running or threading.current_thread() is self.thread:
+            return super().destroy_subscription(subscription)
+        destroyed = threading.Event()
+        with self.lock:
+            self.to_destroy.append((subscription, destroyed))
+        assert destroyed.wait(10.0), 'the spin thread did not destroy the subscription'
+        return True
 
     def _on(self, store, json_payload=False):
         def callback(msg):
