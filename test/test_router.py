@@ -269,6 +269,21 @@ def test_complete_or_overdue():
     run = run_of(2, 'g', result())
     run.end_at(100, 'succeeded')
     assert not check(1100, waited=999) and check(1100, waited=1000)
+    # a motion's result, no status yet: an arm that sends statuses (an older run got one)
+    # owes its "moving" and end status, a verdict_timeout after the end and its last status
+    run = run_of(2, 'g', verdict(), TRAJECTORY, result())
+    run.end_at(100, 'succeeded')
+    assert not check(1099, status_number=1) and check(1100, status_number=1)
+    assert not check(1100, status_number=1, status_ns=500) and check(1500, status_number=1,
+                                                                     status_ns=500)
+    assert check(101, status_number=0)              # no status ever: a foreign arm
+    assert check(101, status_number=3)              # a younger run got a status: lost
+    run = run_of(2, 'g', verdict(), TRAJECTORY, status('aborted', 5), result('aborted'))
+    run.end_at(100, 'aborted')
+    assert check(101, status_number=2)              # refused by the arm: it never moves
+    run = run_of(2, 'g', verdict(trajectory=False), result('rejected'))
+    run.end_at(100, 'verdict')
+    assert check(101, status_number=1)              # no motion: no status
 
 
 def test_streams_passed():
@@ -1376,6 +1391,40 @@ def test_a_verdict_after_the_statuses_and_result_of_its_motion_joins_the_run():
                                            'verdict'] + sent)
     assert h.close_reason(run) == 'done' and h.closed_at(run) <= 1510 * MS
     assert sorted(h.outside()) == sorted(later)
+
+
+@pytest.mark.parametrize('statuses_after', [1.5, None])
+def test_statuses_after_the_result_and_close_delay_join_the_run(statuses_after):
+    # the stopped recorder took the first goal before it stopped; after SIGCONT the
+    # verdict, trajectory and result came at once and the arm's statuses, lost to the
+    # full transport buffer, seconds later (DDS's repair): the run, which has its goal,
+    # waits for them (the arm sends statuses: an older run got them), unless they never come
+    h = Harness(close_delay=0.5, verdict_timeout=3.0)
+    motion(h, 'probe', 0, 100 * MS, 200 * MS)
+    h.tick_until(1 * S)
+    t = 2 * S
+    h.send(rt.Goal(t, 'g', 'goal'))
+    h.send(rt.Verdict(t + 1 * MS, 'g', True, 'verdict'))
+    h.send(rt.Trajectory(t + 1 * MS, 'g', 0, 'trajectory'))
+    h.send(rt.Result(t + 2 * MS, 'g', 'succeeded', 1100 * MS, 1300 * MS, 'result'))
+    sent = states(h, 1100 * MS, 1300 * MS, t + 3 * MS)
+    after = states(h, 1310 * MS, 1400 * MS, t + 4 * MS, tag='after')
+    whole = ['goal', 'verdict', 'trajectory', 'result'] + sent
+    if statuses_after is None:
+        h.tick_until(t + 5 * S)
+        _, run = h.runs()
+        assert sorted(h.items(run)) == sorted(whole)
+        assert t + 3002 * MS <= h.closed_at(run) <= t + 3012 * MS   # verdict_timeout after
+        return
+    late = t + int(statuses_after * S)
+    h.tick_until(late - 10 * MS)
+    h.send(rt.Status(late, 'g', 'moving', 1100 * MS, 'moving'))
+    h.send(rt.Status(late, 'g', 'done', 1300 * MS, 'done'))
+    h.tick_until(late + 3 * S)
+    probe, run = h.runs()
+    assert sorted(h.items(run)) == sorted(whole + ['moving', 'done'])
+    assert h.close_reason(run) == 'succeeded' and h.closed_at(run) <= late + 10 * MS
+    assert sorted(h.outside()) == sorted(after)
 
 
 def test_a_run_whose_result_never_comes_closes_after_the_verdict_timeout():

@@ -337,9 +337,14 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     Tell whether an ended run has all it gets, or waited long enough for the rest.
 
     All: its goal message (a stop and a stream have none), its verdict,
-    its result and, once it was "moving", its end status unless a younger
-    run got a status (``status_number``: the arm sends its statuses in
-    order, so this one's end is lost). A goal's writer (the user's client)
+    its result and, for a motion (a trajectory follows its verdict) of an
+    arm that sends statuses (a run got one: ``status_number`` > 0), its
+    "moving" and end status unless a younger run got a status
+    (``status_number``: the arm sends its statuses in order, so this one's
+    are lost). The result can come before both (the server's writer is
+    not the arm's, and after a stall of the recorder each is repaired at
+    its own pace); a foreign arm that sends none is recorded from its
+    result alone. A goal's writer (the user's client)
     retransmits on its own heartbeat, seconds behind the server's messages
     when the recorder was stalled. The server answers every
     goal with both, a refused one too, and behind a burst each writer is
@@ -349,10 +354,11 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     latest message of whoever still owes one: ``waited`` for a verdict (the
     server may still be answering older goals), the server's latest message
     (``server_ns``) for a result, the arm's latest status (``status_ns``)
-    for an end status; and ``repaired``, the time since what DDS lost
+    for a status; and ``repaired``, the time since what DDS lost
     during a stall of the recorder came again (:meth:`Router.stalled`).
     """
-    status_due = run.moving and run.terminal is None and status_number <= run.number
+    status_due = (run.terminal is None and status_number <= run.number
+                  and (run.moving or (run.motion is not False and status_number > 0)))
     goal_due = not (run.goal_received or run.stop or run.stream)
     correction_due = run.owes_any()
     if (run.verdict and run.result is not None and not status_due and not goal_due
