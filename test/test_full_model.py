@@ -383,3 +383,45 @@ def test_a_search_that_meets_an_earlier_ones_way_ends_where_it_did(
             assert status == 0
             assert abs(T_alone - first.best[1]) <= 1e-9 * first.best[1], (T_alone, first.best)
     assert met >= 1
+
+
+@pytest.mark.parametrize('fraction', [0.6, -0.6])
+def test_the_torque_that_holds_link_1_holds_it(fraction):
+    """_holding_m2 against the model: with M1 at its bound it makes phi1'' zero (2.6)."""
+    p = CASE_A
+    k = fraction * math.sqrt(p.inertia2 / p.link2_mass) / p.link_length
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        node = np.concatenate((rng.uniform(-math.pi, math.pi, 2), rng.uniform(-0.3, 0.3, 2)))
+        m1 = p.M * rng.choice([-1.0, 1.0])
+        m2 = full_planner._holding_m2(p, k, node, m1)
+        acc1, acc2 = accelerations(p.J, p.I2, k, *node, m1 - m2, m2)
+        assert abs(acc1) <= 1e-12 * (1.0 + abs(acc2))
+        # the closed form of the sum of both equations (docs/theory.md)
+        s, c = math.sin(node[1] - node[0]), math.cos(node[1] - node[0])
+        closed = p.I2 * (m1 + k * s * (node[3] ** 2 - node[2] ** 2)) / (p.I2 + k * c) \
+            + k * s * node[2] ** 2
+        assert abs(m2 - closed) <= 1e-9 * (1.0 + abs(closed))
+
+
+def test_a_hold_of_link_1_by_m2_is_read_only_where_m2_can_hold_it():
+    """
+    The transcription's reading (_read_holds): link 1 on its limit with M1 at its bound.
+
+    Three intervals so, M2 inside its bounds: where the torque that holds
+    link 1 is within M2's bound (link 2 folded back, I2 + k c large), M2
+    holds it (+3); where I2 + k c nears 0 (link 2 almost aligned with link
+    1, k < 0), no torque within M2's bound holds it, and M2 is read as a
+    free torque.
+    """
+    p = CASE_A
+    k = -0.6 * math.sqrt(p.inertia2 / p.link2_mass) / p.link_length
+    controls = np.array([[p.M, 0.3]] * 3)
+    h = 0.05
+    for relative, hold in ((math.pi, True), (math.acos(-p.I2 / k) + 0.01, False)):
+        nodes = np.array([[0.0, relative, p.a1, 0.0]] * 4)
+        needed = [abs(full_planner._holding_m2(p, k, node, p.M)) for node in nodes]
+        assert (max(needed) <= 1.0) == hold and (min(needed) > 1.0) == (not hold), needed
+        arcs = full_planner._read_holds(p, k, h, nodes, controls)
+        assert [a[:2] for a in arcs] == ([[1, 3]] if hold else [[1, 0]]), arcs
+        assert abs(sum(a[2] for a in arcs) - 3 * h) <= 1e-15

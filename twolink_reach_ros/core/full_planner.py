@@ -30,6 +30,7 @@ import numpy as np
 from twolink_reach_ros.core import params, tolerances
 # (the paper's model's plans, which the candidates start from, whatever the arm's com_offset)
 from twolink_reach_ros.core.balanced_planner import plan_balanced as plan_goal
+from twolink_reach_ros.core.full_model import accelerations
 from twolink_reach_ros.core.full_structure import Planner
 from twolink_reach_ros.core.full_trajectory import Trajectory
 from twolink_reach_ros.core.motion import Ends
@@ -595,7 +596,7 @@ def _transcribed_arcs(arm: Arm, k: float, x0: List[float], target: Pair, stop: b
     nodes = z[1:1 + 4 * (count + 1)].reshape(count + 1, 4)
     readings: List[Tuple[str, List[Arc]]] = []
     for name, arcs in (('', _read_free(arm, h, controls)),
-                       (' holds', _read_holds(arm, h, nodes, controls))):
+                       (' holds', _read_holds(arm, k, h, nodes, controls))):
         if arcs is not None and all(arcs != read for _, read in readings):
             readings.append((name, arcs))
     if not readings:
@@ -634,14 +635,26 @@ def _read_free(arm: Arm, h: float, controls: np.ndarray) -> Optional[List[Arc]]:
     return None
 
 
-def _read_holds(arm: Arm, h: float, nodes: np.ndarray,
+def _holding_m2(arm: Arm, k: float, node: np.ndarray, m1: float) -> float:
+    """Return the M2 that holds link 1's velocity (phi1'' = 0) at ``node``, M1 = m1 (2.6)."""
+    # (phi1'' is affine in M2, Q = (M1 - M2, M2): its root from two of the model's solves)
+    at = [accelerations(arm.J, arm.I2, k, node[0], node[1], node[2], node[3], m1 - m2, m2)[0]
+          for m2 in (0.0, 1.0)]
+    slope = at[1] - at[0]
+    return -at[0] / slope if slope != 0.0 else math.inf
+
+
+def _read_holds(arm: Arm, k: float, h: float, nodes: np.ndarray,
                 controls: np.ndarray) -> Optional[List[Arc]]:
     """
     Return the second reading of :func:`_transcribed_arcs`: holds and switchings read too.
 
     An interval whose velocity of a joint is on its limit at both its nodes
     (within FULL_FALLBACK_ON_BOUND) holds it (+-2); where that is link 1 with
-    M1 at its bound, M2 holds it (+-3) unless link 2 is held too. A free torque
+    M1 at its bound, M2 holds it (+-3) unless link 2 is held too, if the
+    torque that holds it is within M2's bound at one node at least (else M2
+    is read as on the other intervals: where I2 + k c nears 0, M2 has no hold
+    on link 1). A free torque
     between opposite bangs is a switching inside its interval, where the two
     bangs give its mean. Neighbours of equal codes are one arc (free torques
     within 0.1 of each other). None where the arcs exceed the capacity.
@@ -659,7 +672,9 @@ def _read_holds(arm: Arm, h: float, nodes: np.ndarray,
             elif abs(controls[i, j]) >= bound * (1.0 - on):
                 c[j] = 1 if controls[i, j] > 0.0 else -1
         if abs(c[0]) == 2 and abs(controls[i, 0]) >= M * (1.0 - on) and abs(c[1]) != 2:
-            c = [1 if controls[i, 0] > 0.0 else -1, 3 if nodes[i, 2] > 0.0 else -3]
+            c[0] = 1 if controls[i, 0] > 0.0 else -1
+            if min(abs(_holding_m2(arm, k, nodes[e], c[0] * M)) for e in (i, i + 1)) <= 1.0:
+                c[1] = 3 if nodes[i, 2] > 0.0 else -3
         codes.append(c)
     pieces: List[Arc] = []
     for i in range(count):
