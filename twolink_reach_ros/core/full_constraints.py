@@ -72,6 +72,9 @@ class Constraints:
         self.worst_c1 = 0
         self.worst_c2 = 0
         self.status = 0
+        # (the rounds in a row without a motion after which Planner.solve gives up: set by
+        # its driver, tolerances.FULL_STALL_ROUNDS)
+        self.stall = 1 << 30
         self.trace = False
         # (the sequences and T of each round's solution: this solve's, and those of earlier
         # solves of the problem whose rounds ended certified; Planner.solve)

@@ -724,6 +724,7 @@ def _planner(arm: Arm, k: float) -> Planner:
         if len(_PLANNERS) > 8:
             _PLANNERS.clear()
         planner = _PLANNERS[key] = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
+        planner.stall = tolerances.FULL_STALL_ROUNDS
     planner.set_coupling(k)
     return planner
 

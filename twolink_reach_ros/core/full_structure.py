@@ -241,7 +241,8 @@ class Planner(full_sqp.SQP):
 
         Returns 0: the maximum principle holds (no needle below -``needle``),
         1: not certified within the rounds (or the changes cycle; the last
-        solution stands), 2, 3: :meth:`sqp` failed (no motion found), 5: a
+        solution stands), 2, 3: :meth:`sqp` failed (no motion found; 3 also
+        where more than ``stall`` rounds in a row found none), 5: a
         round's solution is one in ``visited`` (the same sequence and T: an
         earlier solve went on from there to its certified end, and this one
         would repeat it). ``status`` says the same; the sequence and T are the
@@ -250,10 +251,15 @@ class Planner(full_sqp.SQP):
         banned: list[Needle] = []
         pending = None
         last = 0
+        infeasible = 0
         for rnd in range(rounds):
             status = self.sqp(80, tol_end)
             if status == 1:
                 status = self.sqp(80, tol_end)
+            infeasible = infeasible + 1 if status == 4 else 0
+            if infeasible > self.stall:         # (no motion of these sequences: given up)
+                self.status = 3
+                return 3
             if status >= 2 and status != 4:
                 if status == 3 and self._violated():
                     continue                    # (a hold where the velocity overshoots)

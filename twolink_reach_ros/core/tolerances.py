@@ -105,6 +105,12 @@ FULL_INTEGRATION = 1e-12
 FULL_NEEDLE = 1e-4
 #: The rounds of sequence changes (full_structure.Planner.solve) per candidate.
 FULL_ROUNDS = 30
+#: A candidate whose SQP finds no motion of its sequence in more rounds than this
+#: in a row (each round's change of the sequence at the worst violation undoing none
+#: of it) is given up: on the benchmark's problems on the paper's arm, none of the
+#: candidates with more such rounds in a row ended with a motion (57 of 58) or with
+#: the plan (0 of 58), and they took a third of the time; one with 11 gave the plan.
+FULL_STALL_ROUNDS = 12
 #: The continuation in the coupling (full_planner.py): its first steps (of
 #: k / FULL_STEPS), the rounds of sequence changes at each, and the halved
 #: steps it may take before it gives up.
