@@ -128,7 +128,7 @@ def test_a_circle_streamed_is_followed_within_the_limits_and_ends_at_rest(system
 
 
 def test_a_stream_outlives_a_server_held_up_while_the_arm_came_to_rest(system):
-    # the server stopped (SIGSTOP) for 0.4 s mid-stream: the arm rests at the last target
+    # the server stopped (SIGSTOP) mid-stream until the arm rests at the last target
     # planned while newer ones wait in the server's queue, behind a joint state and a
     # status; it plans the latest when it runs again, and the stream goes on: one verdict
     # and one result, not a result at the old target and a second stream
@@ -136,13 +136,17 @@ def test_a_stream_outlives_a_server_held_up_while_the_arm_came_to_rest(system):
         stream = f'held-up-{attempt}'
         sent, statuses = held_up_stream(system, stream)
         states = [s['state'] for s in statuses]
-        if 'aborted' not in states:
+        if 'aborted' in states:
+            # the hold-up caught a trajectory between its plan and the arm, which refused it
+            # when it came, late: as it should, but not this test's case; once more
+            assert statuses[states.index('aborted')]['late_trajectories'] >= 1, statuses
+            continue
+        if 'done' in states[:-1]:
             break
-        # the hold-up caught a trajectory between its plan and the arm, which refused it
-        # when it came, late: as it should, but not this test's case; once more
-        assert statuses[states.index('aborted')]['late_trajectories'] >= 1, statuses
+        # the arm's last trajectory outlasted the hold-up (the longest the server's
+        # joint_state_timeout allows): not this test's case either; once more
     else:
-        pytest.fail(f'every hold-up made the arm refuse a trajectory: {statuses}')
+        pytest.fail(f"no hold-up was this test's case: {statuses}")
     # the arm did rest meanwhile (its trajectory ended: 'done', then 'moving' again)
     assert states[0] == 'moving' and 'done' in states[:-1] and states[-1] == 'done', states
     verdicts = of(system.verdicts, stream)
@@ -152,7 +156,7 @@ def test_a_stream_outlives_a_server_held_up_while_the_arm_came_to_rest(system):
 
 
 def held_up_stream(system, stream):
-    """Stream the circle for 3 s, the server stopped for 0.4 s; return the targets, statuses."""
+    """Stream the circle for 3 s, the server stopped for 0.4-0.8 s; return targets, statuses."""
     server = system.pids['reach_server']
 
     def stamps():
@@ -160,14 +164,25 @@ def held_up_stream(system, stream):
             return [t.header.stamp.sec * NS + t.header.stamp.nanosec
                     for t in system.trajectories if t.header.frame_id == stream]
 
+    def rested():
+        with system.lock:
+            return any(s['state'] == 'done' for s in system.statuses
+                       if s['goal_id'] == stream)
+
     def hold_up():
-        # right after a trajectory came: the server is between two plans, most likely
+        # right after a trajectory came: the server is between two plans, most likely;
+        # stopped for 0.4 s, longer until the arm (the simulator, not stopped) says it came
+        # to rest, up to 0.8 s (a longer silence would be beyond the server's
+        # joint_state_timeout, 1 s, when it looks at its latest joint state again)
         time.sleep(1.5)
         seen = len(stamps())
         while len(stamps()) == seen:
             time.sleep(2e-4)
         os.kill(server, signal.SIGSTOP)
-        time.sleep(0.4)
+        stopped = time.monotonic()
+        while time.monotonic() - stopped < 0.8 and (
+                time.monotonic() - stopped < 0.4 or not rested()):
+            time.sleep(1e-3)
         os.kill(server, signal.SIGCONT)
     thread = threading.Thread(target=hold_up)
     thread.start()
