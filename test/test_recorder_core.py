@@ -145,6 +145,9 @@ def test_every_file_closed_is_announced_once_it_is_complete(tmp_path):
     core.on_message(GOAL_TOPIC, joint_state(0, 'g'), now)
     core.on_message(VERDICT_TOPIC, text(VerdictRecord(goal_id='g', accepted=True,
                                                       trajectory=True, target=[0.0, 0.0])), now)
+    trajectory = JointTrajectory()
+    trajectory.header.frame_id = 'g'
+    core.on_message(TRAJECTORY_TOPIC, serialize_message(trajectory), now)
     core.on_message(STATUS_TOPIC, text(StatusRecord(goal_id='g', state='moving', stamp_ns=STEP)),
                     now)
     core.on_message(JOINT_STATES_TOPIC, joint_state(2 * STEP), now + STEP)
@@ -171,7 +174,7 @@ def test_every_file_closed_is_announced_once_it_is_complete(tmp_path):
     assert (goal.end, goal.outcome, goal.goal_received, goal.error) == (
         'done', 'succeeded', True, None)      # the end status came first
     assert goal.path == str(next((tmp_path / 'runs').glob('*_goal-g.mcap')).absolute())
-    assert goal.messages == 6                       # goal, verdict, 2 statuses, state, result
+    assert goal.messages == 7       # goal, verdict, trajectory, 2 statuses, state, result
     assert (stop.goal_received, stop.outcome) == (False, 'succeeded')
     assert (far.end, far.outcome) == ('verdict', 'rejected')
     core.finish(now + 5 * NS)

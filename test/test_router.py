@@ -284,6 +284,15 @@ def test_complete_or_overdue():
     run = run_of(2, 'g', verdict(trajectory=False), result('rejected'))
     run.end_at(100, 'verdict')
     assert check(101, status_number=1)              # no motion: no status
+    # a motion's result and statuses before its trajectory (after a stall each topic is
+    # repaired at its own pace): it is owed, a verdict_timeout after the end and the server's
+    # latest message
+    run = run_of(2, 'g', verdict(), status('moving', 5), status('done', 9), result())
+    run.end_at(100, 'succeeded')
+    assert not check(1099) and check(1100)
+    assert not check(1100, server_ns=400) and check(1400, server_ns=400)
+    run.take(TRAJECTORY)
+    assert check(101)
 
 
 def test_streams_passed():
@@ -444,6 +453,7 @@ def test_a_run_waits_for_a_lagging_stream_but_not_for_a_silent_one():
     h = Harness()
     h.send(rt.Goal(0, 'fast', 'goal'))
     h.send(rt.Verdict(1 * MS, 'fast', True, 'verdict'))
+    h.send(rt.Trajectory(1 * MS, 'fast', 0, 'trajectory'))
     states(h, 0, 90 * MS, 2 * MS, tag='before')             # the previous motion, late
     h.send(rt.Status(3 * MS, 'fast', 'moving', 1000 * MS, 'moving'))
     h.send(rt.Status(4 * MS, 'fast', 'done', 2000 * MS, 'done'))
@@ -462,6 +472,7 @@ def test_a_run_waits_for_a_lagging_stream_but_not_for_a_silent_one():
     # a stream that stops (a foreign arm at rest) does not keep the run open
     h.send(rt.Goal(3 * S, 'quiet', 'goal:quiet'))
     h.send(rt.Verdict(3 * S, 'quiet', True, 'verdict:quiet'))
+    h.send(rt.Trajectory(3 * S, 'quiet', 0, 'trajectory:quiet'))
     h.send(rt.Status(3 * S, 'quiet', 'moving', 2020 * MS, 'moving:quiet'))
     h.send(rt.Status(3 * S + 1 * MS, 'quiet', 'done', 5000 * MS, 'done:quiet'))
     h.send(rt.Result(3 * S + 1 * MS, 'quiet', 'succeeded', 2020 * MS, 5000 * MS, 'result:q'))
@@ -569,6 +580,7 @@ def test_preemption_splits_the_stream_at_the_switch_instant():
     h = Harness()
     h.send(rt.Goal(0, 'A', 'goal:A'))
     h.send(rt.Verdict(1 * MS, 'A', True, 'verdict:A'))
+    h.send(rt.Trajectory(1 * MS, 'A', 0, 'trajectory:A'))
     h.send(rt.Status(2 * MS, 'A', 'moving', 1000 * MS, 'moving:A'))
     a_states = states(h, 1000 * MS, 1200 * MS, 3 * MS)
     h.send(rt.Goal(10 * MS, 'B', 'goal:B'))
@@ -583,8 +595,8 @@ def test_preemption_splits_the_stream_at_the_switch_instant():
     h.tick_until(700 * MS)
     a, b = h.runs()
     to_a = [m for m in mixed if int(m.split('@')[1]) <= 1300]
-    assert sorted(h.items(a)) == sorted(['goal:A', 'verdict:A', 'moving:A', 'preempted:A',
-                                         'result:A'] + a_states + to_a)
+    assert sorted(h.items(a)) == sorted(['goal:A', 'verdict:A', 'trajectory:A', 'moving:A',
+                                         'preempted:A', 'result:A'] + a_states + to_a)
     assert sorted(h.items(b)) == sorted(['goal:B', 'verdict:B', 'trajectory:B', 'moving:B',
                                          'done:B', 'result:B']
                                         + [m for m in mixed if m not in to_a])
@@ -596,9 +608,11 @@ def test_a_lost_preempted_status_still_ends_the_run_at_the_next_motion():
     h = Harness()
     h.send(rt.Goal(0, 'A', 'goal:A'))
     h.send(rt.Verdict(1 * MS, 'A', True, 'verdict:A'))
+    h.send(rt.Trajectory(1 * MS, 'A', 0, 'trajectory:A'))
     h.send(rt.Status(2 * MS, 'A', 'moving', 1000 * MS, 'moving:A'))
     h.send(rt.Goal(10 * MS, 'B', 'goal:B'))
     h.send(rt.Verdict(11 * MS, 'B', True, 'verdict:B'))
+    h.send(rt.Trajectory(11 * MS, 'B', 0, 'trajectory:B'))
     h.send(rt.Status(12 * MS, 'B', 'moving', 1100 * MS, 'moving:B'))
     mixed = states(h, 1000 * MS, 1200 * MS, 13 * MS)
     # A's "preempted" is lost, its result is not (it names no end stamp the stream knows)
@@ -1425,6 +1439,29 @@ def test_statuses_after_the_result_and_close_delay_join_the_run(statuses_after):
     assert sorted(h.items(run)) == sorted(whole + ['moving', 'done'])
     assert h.close_reason(run) == 'succeeded' and h.closed_at(run) <= late + 10 * MS
     assert sorted(h.outside()) == sorted(after)
+
+
+def test_a_trajectory_after_the_result_and_close_delay_joins_the_run():
+    # after a stall the trajectory (sent in fragments, each repaired on its writer's
+    # heartbeat) can come after the verdict, the statuses and the result: the run its verdict
+    # announced it to waits for it, a verdict_timeout at most
+    h = Harness(close_delay=0.5, verdict_timeout=3.0)
+    t = 1 * S
+    h.send(rt.Goal(t, 'g', 'goal'))
+    h.send(rt.Verdict(t + 1 * MS, 'g', True, 'verdict'))
+    h.send(rt.Status(t + 2 * MS, 'g', 'moving', 1100 * MS, 'moving'))
+    sent = states(h, 1100 * MS, 1300 * MS, t + 3 * MS)
+    h.send(rt.Status(t + 4 * MS, 'g', 'done', 1300 * MS, 'done'))
+    h.send(rt.Result(t + 4 * MS, 'g', 'succeeded', 1100 * MS, 1300 * MS, 'result'))
+    late = t + 1500 * MS
+    h.tick_until(late - 10 * MS)
+    h.send(rt.Trajectory(late, 'g', 0, 'trajectory'))
+    h.tick_until(late + 3 * S)
+    run, = h.runs()
+    assert sorted(h.items(run)) == sorted(['goal', 'verdict', 'moving', 'done', 'result',
+                                           'trajectory'] + sent)
+    assert h.close_reason(run) == 'done' and h.closed_at(run) <= late + 10 * MS
+    assert h.outside() == []
 
 
 def test_a_run_whose_result_never_comes_closes_after_the_verdict_timeout():

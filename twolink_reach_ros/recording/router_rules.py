@@ -341,10 +341,11 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     arm that sends statuses (a run got one: ``status_number`` > 0), its
     "moving" and end status unless a younger run got a status
     (``status_number``: the arm sends its statuses in order, so this one's
-    are lost). The result can come before both (the server's writer is
-    not the arm's, and after a stall of the recorder each is repaired at
-    its own pace); a foreign arm that sends none is recorded from its
-    result alone. A goal's writer (the user's client)
+    are lost); and the trajectory its verdict announces. The result can
+    come before any of them (each topic has a writer of its own, and after
+    a stall of the recorder each is repaired at its own pace: a trajectory,
+    sent in fragments, last); a foreign arm that sends no statuses is
+    recorded from its result alone. A goal's writer (the user's client)
     retransmits on its own heartbeat, seconds behind the server's messages
     when the recorder was stalled. The server answers every
     goal with both, a refused one too, and behind a burst each writer is
@@ -353,22 +354,24 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     ``verdict_timeout_ns`` since it ended, since its verdict and since the
     latest message of whoever still owes one: ``waited`` for a verdict (the
     server may still be answering older goals), the server's latest message
-    (``server_ns``) for a result, the arm's latest status (``status_ns``)
+    (``server_ns``) for a result or a trajectory, the arm's latest status
+    (``status_ns``)
     for a status; and ``repaired``, the time since what DDS lost
     during a stall of the recorder came again (:meth:`Router.stalled`).
     """
     status_due = (run.terminal is None and status_number <= run.number
                   and (run.moving or (run.motion is not False and status_number > 0)))
     goal_due = not (run.goal_received or run.stop or run.stream)
+    trajectory_due = run.motion is True and not run.trajectories
     correction_due = run.owes_any()
     if (run.verdict and run.result is not None and not status_due and not goal_due
-            and not correction_due):
+            and not trajectory_due and not correction_due):
         return True
     ended_ns = run.ended_ns if run.ended_ns is not None else now_ns
     since: float = now_ns - max(ended_ns, run.verdict_ns)
     if not run.verdict:
         since = min(since, waited)
-    if run.result is None:
+    if run.result is None or trajectory_due:
         since = min(since, now_ns - server_ns)
     if status_due:
         since = min(since, now_ns - status_ns)
