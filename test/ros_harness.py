@@ -89,17 +89,8 @@ class NodeProcess:
         return self.process.returncode
 
     def left_hung(self):
-        """
-        Tell whether the node was killed in Fast DDS 2.14's participant destruction.
-
-        That deadlock can hold the GIL, so ros_common.destroy_within cannot end
-        the process after LEAVE_LIMIT: faulthandler does (exit code 1), or
-        kill_hung. The stacks printed then show the node destroyed in its
-        thread while the main thread waits for it, every file closed and its
-        work done.
-        """
-        text = Path(self.log.name).read_text(errors='replace')
-        return 'in destroy_node' in text and 'in destroy_within' in text
+        """Tell whether the node was ended in Fast DDS 2.14's participant destruction."""
+        return ros_common.left_the_graph_hung(Path(self.log.name).read_text(errors='replace'))
 
     @staticmethod
     def stop_all(processes, timeout=10.0):

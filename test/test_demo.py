@@ -3,6 +3,7 @@
 from pathlib import Path
 import subprocess
 import sys
+import time
 
 import pytest
 from ros_harness import ROOT
@@ -156,3 +157,41 @@ def test_demo_names_wrong_usage_with_its_usage(tmp_path, args, message):
     assert done.stderr.startswith('usage: demo ') and 'Traceback' not in done.stderr
     assert f'\ndemo: error: {message}' in done.stderr, done.stderr
     assert not (tmp_path / 'runs').exists()
+
+
+#: A node's end, as ros_common.run has it: Ctrl-C, then SIGINT ignored while it leaves the graph.
+NODE = """
+import faulthandler, signal, sys, threading, time
+stop = threading.Event()
+signal.signal(signal.SIGINT, lambda *_: stop.set())
+stop.wait(20)
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+print('work done', flush=True)
+"""
+HUNG_LEAVING = NODE + """
+def destroy_node():                     # (rclpy's, where Fast DDS 2.14 can deadlock)
+    time.sleep(60)
+
+def destroy_within():                   # (ros_common's: faulthandler ends the process)
+    faulthandler.dump_traceback_later(0.5, exit=True)
+    threading.Thread(target=destroy_node, daemon=True).start()
+    time.sleep(60)
+
+destroy_within()
+"""
+
+
+@pytest.mark.parametrize('script, code', [(HUNG_LEAVING, 0), (NODE + 'sys.exit(1)', 1),
+                                          (NODE, 0)])
+def test_a_node_that_hung_leaving_the_graph_stopped_cleanly(tmp_path, script, code):
+    """stop_nodes: an end in the participant's destruction, the work done, is a clean stop."""
+    from twolink_reach_ros.apps.demo import stop_nodes
+    log = open(tmp_path / 'node.log', 'w')
+    process = subprocess.Popen([sys.executable, '-c', script], stdout=log,
+                               stderr=subprocess.STDOUT)
+    time.sleep(0.3)                     # (started: the SIGINT is its own)
+    codes = stop_nodes([('node', process, log)])
+    assert codes == {'node': code}, (tmp_path / 'node.log').read_text()
+    # (the hung one did end in faulthandler's exit, stacks in its log)
+    assert script != HUNG_LEAVING or (
+        process.returncode == 1 and 'in destroy_node' in (tmp_path / 'node.log').read_text())

@@ -210,7 +210,9 @@ def stop_nodes(processes: Sequence[Started]) -> dict[str, int]:
 
     A SIGINT that reaches a node while it is still starting can be lost, so
     it is sent again every 2 s; after 15 s a node is killed, after printing
-    its threads' stacks to its log.
+    its threads' stacks to its log. A node ended in Fast DDS's participant
+    destruction, its work done (:func:`ros_common.left_the_graph_hung`), is
+    said so and counts as stopped cleanly (0), as in the tests' harness.
     """
     deadline = time.monotonic() + 15.0
     while time.monotonic() < deadline:
@@ -224,7 +226,7 @@ def stop_nodes(processes: Sequence[Started]) -> dict[str, int]:
                 process.wait(max(0.0, min(2.0, deadline - time.monotonic())))
             except subprocess.TimeoutExpired:
                 pass
-    from twolink_reach_ros.ros.ros_common import kill_hung
+    from twolink_reach_ros.ros.ros_common import kill_hung, left_the_graph_hung
     codes = {}
     for name, process, log in processes:
         if process.poll() is None:
@@ -233,6 +235,12 @@ def stop_nodes(processes: Sequence[Started]) -> dict[str, int]:
             kill_hung(process)
         codes[name] = process.wait()
         log.close()
+        if codes[name] in (1, -signal.SIGKILL) and left_the_graph_hung(
+                Path(log.name).read_text(errors='replace')):
+            print(f'demo: {name} hung leaving the DDS graph after its work was done '
+                  "(Fast DDS 2.14's participant destruction; docs/design.md, known limits): "
+                  'ended, a clean stop', file=sys.stderr)
+            codes[name] = 0
     return codes
 
 

@@ -368,6 +368,19 @@ def resolved(node: Node, name: str, service: bool = False) -> str:
 STACKS_SIGNAL = signal.SIGUSR1
 
 
+def left_the_graph_hung(log_text: str) -> bool:
+    """
+    Tell whether a node's log shows it ended in Fast DDS 2.14's participant destruction.
+
+    That deadlock can hold the GIL, so :func:`destroy_within` cannot end the
+    process after LEAVE_LIMIT: faulthandler does (exit code 1), or
+    :func:`kill_hung`. The stacks printed then show the node destroyed in its
+    thread while the main thread waits for it: every file closed, its work
+    done, a clean stop but for the graph it could not leave.
+    """
+    return 'in destroy_node' in log_text and 'in destroy_within' in log_text
+
+
 def kill_hung(process: Popen[Any], grace: float = 1.0) -> int:
     """
     Kill a node process that has not stopped; return its exit code.
