@@ -653,11 +653,11 @@ def _read_holds(arm: Arm, k: float, h: float, nodes: np.ndarray,
     (within FULL_FALLBACK_ON_BOUND) holds it (+-2); where that is link 1 with
     M1 at its bound, M2 holds it (+-3) unless link 2 is held too, if the
     torque that holds it is within M2's bound at one node at least (else M2
-    is read as on the other intervals: where I2 + k c nears 0, M2 has no hold
-    on link 1). A free torque
-    between opposite bangs is a switching inside its interval, where the two
-    bangs give its mean. Neighbours of equal codes are one arc (free torques
-    within 0.1 of each other). None where the arcs exceed the capacity.
+    is read as on the other intervals: where I2 + k c nears 0, M2 has no
+    hold on link 1). A free torque between opposite bangs is a switching
+    inside its interval, where the two bangs give its mean. Neighbours of
+    equal codes are one arc (free torques within 0.1 of each other). None
+    where the arcs exceed the capacity.
     """
     M, a1, a2 = arm.M, arm.a1, arm.a2
     on = tolerances.FULL_FALLBACK_ON_BOUND

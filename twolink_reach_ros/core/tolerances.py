@@ -107,9 +107,10 @@ FULL_NEEDLE = 1e-4
 FULL_ROUNDS = 30
 #: A candidate whose SQP finds no motion of its sequence in more rounds than this
 #: in a row (each round's change of the sequence at the worst violation undoing none
-#: of it) is given up: on the benchmark's problems on the paper's arm, none of the
-#: candidates with more such rounds in a row ended with a motion (57 of 58) or with
-#: the plan (0 of 58), and they took a third of the time; one with 11 gave the plan.
+#: of it) is given up: on the benchmark's 50 problems on the paper's arm, of the 58
+#: candidates with more such rounds in a row 57 ended with no motion and one with a
+#: motion slower than the plan, and they took a third of the time; one with 11 gave
+#: the plan.
 FULL_STALL_ROUNDS = 12
 #: The continuation in the coupling (full_planner.py): its first steps (of
 #: k / FULL_STEPS), the rounds of sequence changes at each, and the halved

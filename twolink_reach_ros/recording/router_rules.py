@@ -355,9 +355,8 @@ def complete_or_overdue(run: Run, now_ns: int, waited: float, status_number: int
     latest message of whoever still owes one: ``waited`` for a verdict (the
     server may still be answering older goals), the server's latest message
     (``server_ns``) for a result or a trajectory, the arm's latest status
-    (``status_ns``)
-    for a status; and ``repaired``, the time since what DDS lost
-    during a stall of the recorder came again (:meth:`Router.stalled`).
+    (``status_ns``) for a status; and ``repaired``, the time since what DDS
+    lost during a stall of the recorder came again (:meth:`Router.stalled`).
     """
     status_due = (run.terminal is None and status_number <= run.number
                   and (run.moving or (run.motion is not False and status_number > 0)))
