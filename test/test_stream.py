@@ -60,12 +60,17 @@ def of(items, goal_id):
 
 @pytest.mark.parametrize('seconds', [5.0, pytest.param(10.0, marks=pytest.mark.load)])
 def test_a_circle_streamed_is_followed_within_the_limits_and_ends_at_rest(system, seconds):
-    stream = f'{STREAM}-{seconds:g}s'           # a run of its own for each length
-
-    def result_came():
-        return bool(of(system.results, stream))
-    sent, _, _, _ = stream_circle(system, stream, seconds=seconds, rate=100.0,
-                                  hold=result_came)
+    for attempt in range(3):
+        stream = f'{STREAM}-{seconds:g}s-{attempt}'     # a run of its own for each
+        sent, _, _, _ = stream_circle(system, stream, seconds=seconds, rate=100.0,
+                                      hold=lambda s=stream: bool(of(system.results, s)))
+        system.wait_for(lambda s=stream: len(of(system.results, s))
+                        >= len(of(system.verdicts, s)) > 0, what='the results of the stream')
+        if len(of(system.verdicts, stream)) == 1 or system.longest_pause(stream) < 0.1:
+            break
+        # this process, starved, paused its targets for ten periods or more: long enough for
+        # the arm to come to rest at the last one, which ends a stream (as it should; its
+        # next target starts another): not this test's case; once more
     result = system.result_of(stream, timeout=10.0)
     ends = ('done', 'aborted', 'preempted')
     system.wait_for(lambda: any(s['state'] in ends for s in of(system.statuses, stream)),
