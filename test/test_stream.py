@@ -155,7 +155,8 @@ def test_a_stream_outlives_a_server_held_up_while_the_arm_came_to_rest(system):
     # the arm did rest meanwhile (its trajectory ended: 'done', then 'moving' again)
     assert states[0] == 'moving' and 'done' in states[:-1] and states[-1] == 'done', states
     verdicts = of(system.verdicts, stream)
-    assert len(verdicts) == 1 and verdicts[0]['accepted'], verdicts
+    assert len(verdicts) == 1 and verdicts[0]['accepted'], (
+        verdicts, states, f'longest pause between targets {system.longest_pause(stream):.3f} s')
     assert [r['outcome'] for r in of(system.results, stream)] == ['succeeded']
     assert max(abs(a - b) for a, b in zip(system.rest_position(), sent[-1])) <= 1e-3
 
