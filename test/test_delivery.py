@@ -135,6 +135,7 @@ def test_one_shot_sends_from_fresh_processes(system, count):
     """``count`` one-shot sends: 3 in make test, 20 in make test-load (issue 19's test)."""
     nodes, output = system
     ids = [f'once{count}-{i}' for i in range(count)]
+    said = {}                   # goal id -> the send's stderr (a recorder found late, say)
     for i, goal_id in enumerate(ids):
         target = TARGETS[i % 2]
         done = subprocess.run(
@@ -146,8 +147,12 @@ def test_one_shot_sends_from_fresh_processes(system, count):
         assert verdict['goal_id'] == goal_id and verdict['accepted'] and verdict['trajectory']
         assert verdict['target'] == list(target)
         assert result['goal_id'] == goal_id and result['outcome'] == 'succeeded'
+        said[goal_id] = done.stderr
     files = wait_for_files(output, ids)
-    assert sorted(files) == sorted(ids), nodes.output()[-4000:]
+    missing = sorted(set(ids) - set(files))
+    assert not missing, (missing, {i: said[i] for i in missing},
+                         [line for line in nodes.output().splitlines()
+                          if any(i in line for i in missing)][-40:])
     for goal_id, path in files.items():
         assert run_problems(path)[0] == [], (goal_id, path)
     assert all(len(paths) == 1 for goal_id, paths in goal_files(output).items()

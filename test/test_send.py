@@ -17,7 +17,7 @@ import subprocess
 import time
 
 import pytest
-from ros_harness import BIN, ROOT, running_system
+from ros_harness import BIN, node_command, NodeProcess, ROOT, running_system
 
 from twolink_reach_ros.ros import ros_common
 
@@ -69,6 +69,45 @@ def test_a_timeout_too_short_for_discovery_says_so(system):
     assert (code, out) == (2, ''), err
     assert 'is too short for discovery: a new client needs 1.5 s or more' in err, err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_recorder_found_after_the_goal_was_sent_is_named(system, tmp_path):
+    """
+    A recorder that comes into the graph during a motion did not hear its goal: send says so.
+
+    The send (``--wait result``) goes out with no recorder in the graph; a
+    recorder starts once the verdict is out, and the client finds it
+    during the motion (seconds at real time).
+    """
+    target = (-0.6 if system.rest_position()[0] > 0.0 else 0.6, 0.1)
+    process = subprocess.Popen(
+        [str(BIN / 'twolink_reach'), 'send', *map(str, target), '--id', 'heard-late',
+         '--params', str(PARAMS), '--wait', 'result', '--timeout', '20'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    recorder = None
+    try:
+        verdict = json.loads(process.stdout.readline())
+        assert verdict['goal_id'] == 'heard-late' and verdict['accepted'], verdict
+        assert verdict['planned_T'] > 2.0, verdict      # (time for the client to find it)
+        recorder = NodeProcess(node_command('recorder', f'output_dir:={tmp_path}',
+                                            params_file=PARAMS))
+        out, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        if recorder is not None:
+            assert recorder.stop() == 0, recorder.output()
+    assert process.returncode == 0, err
+    assert json.loads(out.splitlines()[-1])['outcome'] == 'succeeded'
+    assert err.strip().splitlines()[-1] == ('twolink_reach: /recorder found only after goal '
+                                            'heard-late was sent: not recorded there'), err
+
+
+def test_a_send_with_no_recorder_coming_says_nothing_of_recorders(system):
+    code, out, err, _ = send(0.1, -0.1, '--id', 'no-late', '--wait', 'result', '--timeout', '20')
+    assert code == 0, err
+    assert 'found only after' not in err, err
 
 
 def started(process, timeout=30.0):

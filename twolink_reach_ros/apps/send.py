@@ -165,16 +165,26 @@ def _exit(code: int) -> NoReturn:
     os._exit(code)
 
 
+def _say_unheard(client: 'ReachClient', goal_id: object) -> None:
+    """Say on stderr which recorders came into the graph only after the goal was sent."""
+    late = client.unheard_recorders(goal_id)
+    if late:
+        print(f'twolink_reach: {", ".join(late)} found only after goal {goal_id} was sent: '
+              'not recorded there', file=sys.stderr, flush=True)
+
+
 def _send(client: 'ReachClient', args: argparse.Namespace) -> int:
     verdict = client.send(args.target, args.goal_id, timeout=args.timeout,
                           recorder=args.wait == 'recorded', arm=True)
     print(verdict.to_json(), flush=True)
     if args.wait == 'verdict' or (not verdict.accepted and args.wait == 'result'):
+        _say_unheard(client, verdict.goal_id)
         return 0 if verdict.accepted else 1
     planned = float(verdict.planned_T or 0.0)
     result = client.result(verdict.goal_id, timeout=planned + args.timeout)
     print(result.to_json(), flush=True)
     code = 0 if verdict.accepted and result.outcome == 'succeeded' else 1
+    _say_unheard(client, verdict.goal_id)
     if args.wait == 'result':
         return code
     failed = []

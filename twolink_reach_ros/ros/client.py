@@ -512,6 +512,21 @@ class ReachClient:
                               f'{self.goal_pub.topic_name} held it back for {timeout:g} s')
         return goal_id
 
+    def unheard_recorders(self, goal_id: object) -> list[str]:
+        """
+        Return the recorders in the graph now that were not when ``goal_id`` was sent.
+
+        A recorder this client found only after it sent a goal did not hear
+        that goal (a volatile writer sends a reader nothing from before they
+        matched): a recorder started since, or one that a busy machine kept
+        from announcing itself within the discovery wait. [] for an id this
+        client did not send.
+        """
+        sent = self.recorders_of.get(str(goal_id))
+        if sent is None:
+            return []
+        return sorted(set(self.recorders()) - set(sent))
+
     def wait_acked(self, timeout: float = 10.0) -> bool:
         """Wait until every matched reader acknowledged every goal; False on timeout."""
         deadline = time.monotonic() + timeout
