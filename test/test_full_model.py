@@ -404,6 +404,76 @@ def test_the_torque_that_holds_link_1_holds_it(fraction):
         assert abs(m2 - closed) <= 1e-9 * (1.0 + abs(closed))
 
 
+class RidingTrajectory:
+    """A stand-in for full_trajectory.Trajectory: arcs, and link velocities as functions of t."""
+
+    def __init__(self, arcs, speeds, relative=math.pi):
+        self.codes1 = [a[0] for a in arcs]
+        self.codes2 = [a[1] for a in arcs]
+        self.m1 = [a[3] for a in arcs]
+        self.m2 = [a[4] for a in arcs]
+        self.starts = list(np.cumsum([0.0] + [a[2] for a in arcs[:-1]]))
+        self.T = float(sum(a[2] for a in arcs))
+        self.n = len(arcs)
+        self.speeds = speeds
+        self.relative = relative            # phi2 - phi1 (link 2 folded back: M2 holds link 1)
+
+    def at(self, t):
+        w1, w2 = self.speeds(t)
+        return (0.0, self.relative, w1, w2, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_a_chain_of_free_torques_along_a_velocity_limit_is_read_as_its_hold():
+    """
+    _held_chains: free-torque arcs whose link velocity stays near its limit hold it.
+
+    Link 1 rides -a1 on three free-M1 arcs (touching the limit inside each,
+    8e-3 below it at their ends): one arc holding it (-2); later link 1
+    rides +a1 with M1 at its bound and M2 free: M2 holds it (+3). An arc
+    that leaves the limit by more than FULL_CHAIN_BAND stays as it is. One
+    sequence per chain, then both.
+    """
+    p = CASE_A
+    k = -0.6 * math.sqrt(p.inertia2 / p.link2_mass) / p.link_length
+    a1, a2 = p.a1, p.a2
+    arcs = [(-1, 1, 0.5, 0.0, 0.0), (0, -1, 0.1, 0.3, 0.0), (0, -1, 0.1, -0.2, 0.0),
+            (0, -1, 0.1, 0.1, 0.0), (1, -1, 0.2, 0.0, 0.0), (1, 1, 0.3, 0.0, 0.0),
+            (1, 0, 0.1, 0.0, 0.4), (0, 0, 0.1, 0.1, 0.2), (-1, -1, 0.2, 0.0, 0.0)]
+
+    def speeds(t):
+        if t < 0.5:
+            return -a1 * t / 0.5, 0.5 * a2
+        if t <= 0.8:                        # touching -a1 at each arc's middle
+            return -a1 * (1.0 - 8e-3 * math.cos(math.pi * (t - 0.5) / 0.1) ** 2), 0.4 * a2
+        if t < 1.3:
+            return -a1 + 2.0 * a1 * (t - 0.8) / 0.5, 0.3 * a2
+        if t <= 1.45:                       # (beyond the arc's end: its neighbour not all on)
+            return a1 * (1.0 - 1e-3), 0.3 * a2
+        if t <= 1.5:
+            return 0.97 * a1, 0.3 * a2      # (3 % below: not on the limit)
+        return a1 * (1.0 - (t - 1.5) / 0.2), 0.3 * a2
+    for tau in np.linspace(0.0, 1.7, 35):   # (the stand-in is within the limits)
+        assert abs(speeds(tau)[0]) <= a1 and abs(speeds(tau)[1]) <= a2
+    first, second, both = full_planner._held_chains(p, k, RidingTrajectory(arcs, speeds))
+    codes = [tuple(a[:2]) for a in both]
+    assert codes == [(-1, 1), (-2, -1), (1, -1), (1, 1), (1, 3), (0, 0), (-1, -1)], codes
+    assert [tuple(a[:2]) for a in first] == [
+        (-1, 1), (-2, -1), (1, -1), (1, 1), (1, 0), (0, 0), (-1, -1)]
+    assert [tuple(a[:2]) for a in second] == [
+        (-1, 1), (0, -1), (0, -1), (0, -1), (1, -1), (1, 1), (1, 3), (0, 0), (-1, -1)]
+    for sequence in (first, second, both):
+        assert abs(sum(a[2] for a in sequence) - 1.7) <= 1e-12
+    assert both[1][2] == pytest.approx(0.3, abs=1e-12)
+    assert both[5][3:] == [0.1, 0.2]        # (the free torques of an arc left free)
+    # link 2 almost aligned with link 1 (I2 + k c near 0): M2 cannot hold link 1
+    aligned = RidingTrajectory(arcs, speeds, relative=math.acos(-p.I2 / k) + 0.01)
+    codes = [tuple(a[:2]) for a in full_planner._held_chains(p, k, aligned)[-1]]
+    assert (1, 3) not in codes and (1, 0) in codes, codes
+    # nothing on a limit: nothing to read
+    assert full_planner._held_chains(p, k, RidingTrajectory(
+        arcs, lambda t: (0.5 * a1, 0.5 * a2))) == []
+
+
 def test_a_hold_of_link_1_by_m2_is_read_only_where_m2_can_hold_it():
     """
     The transcription's reading (_read_holds): link 1 on its limit with M1 at its bound.

@@ -711,6 +711,70 @@ def _read_holds(arm: Arm, k: float, h: float, nodes: np.ndarray,
     return arcs if _capacity(arcs) else None
 
 
+def _held_chains(arm: Arm, k: float, trajectory: Trajectory) -> List[List[Arc]]:
+    """
+    Return sequences of a motion with its free torques that ride a velocity limit held.
+
+    A coarse grid's free torques, constant on each interval, follow a
+    velocity limit only in a chain of arcs, each touching the limit inside
+    and leaving it a little at its ends (the exact solution of that
+    sequence, slower than the hold it stands for). An arc with a free torque
+    whose link velocity stays within FULL_CHAIN_BAND of its limit at five
+    points holds it instead: the free torque's own link (+-2), or link 1 by
+    M2 with M1 at its bound (+-3, where a torque within M2's bound holds it
+    at one of those points, as :func:`_read_holds`). One sequence per chain (neighbours that
+    change), each with that chain held alone, then all of them held; arcs of
+    equal codes are one. [] where no arc changes.
+    """
+    limits = (arm.a1, arm.a2)
+    band = tolerances.FULL_CHAIN_BAND
+    bounds = list(trajectory.starts) + [trajectory.T]
+    read: List[Tuple[int, int]] = []
+    for i in range(trajectory.n):
+        c1, c2 = trajectory.codes1[i], trajectory.codes2[i]
+        t0, h = bounds[i], bounds[i + 1] - bounds[i]
+        points = [np.array(trajectory.at(t0 + f * h)[:4]) for f in (0.0, 0.25, 0.5, 0.75, 1.0)]
+        on = [0, 0]
+        for j in range(2):
+            speeds = [point[2 + j] for point in points]
+            if all(abs(v) >= limits[j] * (1.0 - band) for v in speeds) and (
+                    min(speeds) > 0.0 or max(speeds) < 0.0):
+                on[j] = 1 if speeds[0] > 0.0 else -1
+        n1, n2 = c1, c2
+        if c1 == 0 and on[0]:
+            n1 = 2 * on[0]
+        if c2 == 0 and on[1]:
+            n2 = 2 * on[1]
+        elif c2 == 0 and on[0] and abs(c1) == 1 and min(
+                abs(_holding_m2(arm, k, point, c1 * arm.M)) for point in points) <= 1.0:
+            n2 = 3 * on[0]
+        read.append((n1, n2))
+    changed = [i for i in range(trajectory.n)
+               if read[i] != (trajectory.codes1[i], trajectory.codes2[i])]
+    chains: List[List[int]] = []
+    for i in changed:
+        if chains and i <= chains[-1][-1] + 2:      # (one unchanged arc between: one chain)
+            chains[-1].append(i)
+        else:
+            chains.append([i])
+    out: List[List[Arc]] = []
+    for chosen in [set(c) for c in chains] + ([set(changed)] if len(chains) > 1 else []):
+        arcs: List[Arc] = []
+        for i in range(trajectory.n):
+            n1, n2 = read[i] if i in chosen else (trajectory.codes1[i], trajectory.codes2[i])
+            h = bounds[i + 1] - bounds[i]
+            arc = [n1, n2, h, trajectory.m1[i] if n1 == 0 else 0.0,
+                   trajectory.m2[i] if n2 == 0 else 0.0]
+            last = arcs[-1] if arcs else None
+            if last is not None and last[:2] == arc[:2] and 0 not in arc[:2]:
+                last[2] += h
+            elif h > 0.0:
+                arcs.append(arc)
+        if _capacity(arcs):
+            out.append(arcs)
+    return out
+
+
 #: The planners kept per arm (their workspaces are large: a new one costs a few ms, more than
 #: many a plan). The coupling is not part of the key: each problem sets its own.
 _PLANNERS: Dict[Tuple[float, ...], Planner] = {}
@@ -929,6 +993,16 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
             # sequences are nearer the optimum: up to 5e-3 of T on the paper's arm)
             if status == 0 or 'Infeasible' in why or 'casadi' in why:
                 break
+    for _ in range(tolerances.FULL_CHAIN_PASSES):
+        # (the best motion found rides a velocity limit with a chain of free torques: held;
+        # again from a faster one found so)
+        best = search.best
+        if best is None or best[0] == 0 or continued or k == 0.0:
+            break
+        for index, held in enumerate(_held_chains(arm, k, best[3])):
+            search.attempt(f'held chains {index}', held, tolerances.FULL_ROUNDS)
+        if search.best is best:
+            break
     if search.best is None and free and k != 0.0:
         search.continuation(free[0], k, tolerances.FULL_STEPS)
     stats = {'tried': search.tried, 'iterations': planner.iterations,

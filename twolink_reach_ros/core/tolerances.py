@@ -141,6 +141,12 @@ FULL_SAME = 1e-5
 FULL_FALLBACK_INTERVALS = (48, 96)
 FULL_FALLBACK_ITERATIONS = 500
 FULL_FALLBACK_ON_BOUND = 1e-4
+#: A free-torque arc of a solved motion whose link velocity stays this close to its limit
+#: (relative) is read as holding it (full_planner._held_chains): a chain of the coarse
+#: grid's free torques along a limit leaves it by up to about 8e-3 between its touches.
+FULL_CHAIN_BAND = 1e-2
+#: ... read again from the faster motion it gave, at most this many times in all.
+FULL_CHAIN_PASSES = 2
 
 #: The longest spacing of a full model's trajectory points, as a fraction of the arm's
 #: time scale sqrt(m2 L^2 / M2^0) (2.6) (sampling.full_sample_period): 32 ms on the
