@@ -16,7 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 import random
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 import pytest
 from twolink_reach_ros.recording import router as rt, router_rules as rules
 
@@ -1261,6 +1261,10 @@ def simulate(rng, goals=40, max_delay_ns=40 * MS, statuses=True, results=True, m
 @pytest.mark.parametrize('statuses, results, missed', [(True, True, 0.0), (True, False, 0.0),
                                                        (False, True, 0.0), (True, True, 0.3)])
 @given(seed=st.integers(0, 2**32 - 1))
+# (an arm without statuses whose next motion starts at the stamp the last one ended: that
+# stream message was the younger run's while the older run's result waited)
+@example(seed=103)
+@example(seed=2327017583)
 @settings(max_examples=6, deadline=None)
 def test_a_simulated_arm_with_random_delays(statuses, results, missed, seed):
     rng = random.Random(seed)

@@ -49,7 +49,7 @@ from twolink_reach_ros.recording.router_records import (
     PATIENT, REPAIR_NS, Result, Settings, Status, Stream, Target, TERMINAL_STATES, Tick,
     Trajectory, Verdict, with_times)
 from twolink_reach_ros.recording.router_rules import (
-    Claims, complete_or_overdue, correct_youngest, decide_stream, Decision,
+    Claims, complete_or_overdue, contested, correct_youngest, decide_stream, Decision,
     end_windows, ends_a_run, give_up, join_live_stream, join_oldest_lacking,
     join_run_lacking_its_goal, kind_of, late_for_closed_run, match_goal_without_id,
     merge_late_goal, OUTSIDE, PARKED, RESTING, streams_passed, wait_behind_correction,
@@ -436,8 +436,9 @@ class Router(Generic[Item]):
         """Write a stream message or put it outside; else return where it waits."""
         stamp = event.stamp_ns or 0
         run, open_ended = self._lookup.find(stamp)
+        edge = run is not None and not final and contested(self.runs, run, stamp)
         where = decide_stream(run, open_ended, stamp, now_ns - event.now_ns, final,
-                              self._claims, self.settings, now_ns < self._repaired_ns)
+                              self._claims, self.settings, now_ns < self._repaired_ns, edge)
         if where == WRITE and run is not None:
             self._write(run, event, out, flush=False)
         elif where == OUTSIDE:

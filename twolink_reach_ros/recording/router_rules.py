@@ -220,9 +220,38 @@ RESTING: Final = 'resting'
 Decision = Literal['write', 'outside', 'young', 'parked', 'resting']
 
 
+def contested(runs: Sequence[Run], found: Run, stamp: int) -> bool:
+    """
+    Tell whether a stream message's run may still change to an older one at a window's edge.
+
+    ``found`` is the oldest run whose window holds ``stamp``; a motion's last
+    stamp can be the next one's first, and then the older run takes it. Two
+    edges are not settled yet: ``stamp`` at the start of ``found``'s window
+    while a run older than it, whose start is not known, may take it too (its
+    span as in :class:`Claims`: floor to the younger start that ends it); and
+    ``stamp`` at the end of ``found``'s window where that end is only the
+    younger start (``superseded_ns``) while its own end (its end status or
+    result) may still come and end it before, until the run closes.
+    """
+    if (stamp == found.superseded_ns and not found.closed
+            and found.terminal_ns is None and found.result_end_ns is None):
+        return True
+    if stamp != found.start_ns:
+        return False
+    for run in runs:
+        if run is found:
+            return False
+        if (run.moving_ns is None and run.result_start_ns is None and run.may_move()
+                and not run.closed
+                and (run.floor_ns is None or run.floor_ns <= stamp)
+                and (run.superseded_ns is None or stamp <= run.superseded_ns)):
+            return True
+    return False
+
+
 def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float,
                   final: bool, claims: 'Claims', settings: Settings,
-                  repairing: bool = False) -> Decision:
+                  repairing: bool = False, contested: bool = False) -> Decision:
     """
     Say where a stream message goes (see WRITE and the others).
 
@@ -235,10 +264,14 @@ def decide_stream(found: Optional[Run], open_ended: bool, stamp: int, age: float
     stall of the recorder (``repairing``, :meth:`Router.stalled`: that
     status may be among it). A message no window holds waits while a run
     whose start is not known may take it (``claims``), else
-    ``outside_hold_ns``, then it is outside. Arrival order and log time
-    never decide where it goes.
+    ``outside_hold_ns``, then it is outside. A message at a window's edge
+    that may still go to an older run (``contested``, :func:`contested`)
+    waits for a change as well. Arrival order and log time never decide
+    where it goes.
     """
     aged = final or age >= settings.hold_ns
+    if found is not None and contested and not final:
+        return PARKED
     if found is not None and (not open_ended or (aged and (final or not repairing))):
         return WRITE
     if not aged:
