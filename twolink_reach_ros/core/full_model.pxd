@@ -86,8 +86,12 @@ cdef class Flow:
                    col=cython.int, b=cython.int)
     cdef void _rhs(self, int i, double* y, int row, int ny)
 
+    # (j and at as Py_ssize_t: at + 1 ... at + 3 are then the next addresses, not an int
+    # sum each that the compiler must wrap and widen)
     @cython.locals(stages=cython.p_double, stage=cython.p_double, s=cython.int, lo=cython.int,
-                   hi=cython.int, j=cython.int, acc=cython.double, a=cython.int)
+                   hi=cython.int, j=cython.Py_ssize_t, acc0=cython.double,
+                   acc1=cython.double, acc2=cython.double, acc3=cython.double, a=cython.int,
+                   coef=cython.double, at=cython.Py_ssize_t)
     cdef void _stages(self, int i, double* y, double h, int ny, int last)
 
     @cython.locals(j=cython.int)

@@ -386,11 +386,26 @@ class Flow:
         for s in range(1, last + 1):
             lo = _A_START[s - 1]
             hi = _A_START[s]
-            for j in range(ny):
-                acc = 0.0
+            # four components at a time (ny is 4 or 28: the state, then the columns of
+            # the variational equations), each sum in a register of its own: the same
+            # sums in the same order as one component at a time, with a quarter of the
+            # loads of the coefficients and their stages' offsets
+            for j in range(0, ny, 4):
+                acc0 = 0.0
+                acc1 = 0.0
+                acc2 = 0.0
+                acc3 = 0.0
                 for a in range(lo, hi):
-                    acc += _A_VALUE[a] * stages[_A_INDEX[a] * _NY + j]
-                stage[j] = y[j] + h * acc
+                    coef = _A_VALUE[a]
+                    at = _A_INDEX[a] * _NY + j
+                    acc0 += coef * stages[at]
+                    acc1 += coef * stages[at + 1]
+                    acc2 += coef * stages[at + 2]
+                    acc3 += coef * stages[at + 3]
+                stage[j] = y[j] + h * acc0
+                stage[j + 1] = y[j + 1] + h * acc1
+                stage[j + 2] = y[j + 2] + h * acc2
+                stage[j + 3] = y[j + 3] + h * acc3
             self._rhs(i, stage, s, ny)
 
     def run(self, x0: Sequence[float], theta: Sequence[float], tol: float, with_jac: bool,
