@@ -81,6 +81,8 @@ cdef class Flow:
     @cython.locals(c1=cython.int, c2=cython.int, m1=cython.double, m2=cython.double)
     cpdef void evaluate(self, int i, double p1, double p2, double w1, double w2, bint jac)
 
+    cdef int _width(self, int i, int ny)
+
 
     @cython.locals(aug=cython.bint, law=cython.p_double, out=cython.p_double, o=cython.int,
                    col=cython.int, b=cython.int)
@@ -109,12 +111,12 @@ cdef class Flow:
     @cython.locals(y=cython.p_double, ynew=cython.p_double, stages=cython.p_double,
                    tol=cython.double, t=cython.double, steps=cython.int, last=cython.bint,
                    j=cython.int, err=cython.double, idx=cython.int, factor=cython.double,
-                   h_new=cython.double)
+                   h_new=cython.double, width=cython.int)
     cdef double _integrate_arc(self, int i, double tau, int ny, double h, bint record)
 
     @cython.locals(y=cython.p_double, stages=cython.p_double, t=cython.double, lo=cython.int,
                    hi=cython.int, k=cython.int, last=cython.bint, j=cython.int, err=cython.double,
-                   idx=cython.int)
+                   idx=cython.int, width=cython.int)
     cdef double _integrate_frozen(self, int i, double tau, int ny, double h, bint record)
 
     @cython.locals(stages=cython.p_double, tol=cython.double, err5=cython.double,
@@ -134,7 +136,7 @@ cdef class Flow:
 
     @cython.locals(i=cython.int, y=cython.p_double, h=cython.double, stages=cython.p_double,
                    dense=cython.p_double, j=cython.int, acc=cython.double, a=cython.int,
-                   delta=cython.double, r=cython.int, s=cython.int)
+                   delta=cython.double, r=cython.int, s=cython.int, width=cython.int)
     cpdef void dense_step(self, int idx, int ny)
 
     @cython.locals(lo=cython.int, hi=cython.int, mid=cython.int)

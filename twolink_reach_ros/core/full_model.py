@@ -351,6 +351,22 @@ class Flow:
             m2 = float(c2)
         _arc_law(self.J, self.I2, self.k, c1, c2, m1, m2, p1, p2, w1, w2, jac, self.law)
 
+    def _width(self, i: int, ny: int) -> int:
+        """
+        Return how many of the first ny components of y arc ``i``'s flow changes.
+
+        The sensitivity columns to the free torques (y[20:24] to M1's, y[24:28]
+        to M2's) start each arc at zero, and an arc without that free torque
+        leaves them there: their stages and right-hand sides are zeros, and
+        are not computed (a third of the work of the variational equations
+        on a sequence of bangs and holds).
+        """
+        if ny <= 20 or self.code2[i] == 0:
+            return ny
+        if self.code1[i] == 0:
+            return 24
+        return 20
+
     # -- integration ---------------------------------------------------------------------
 
     def _rhs(self, i: int, y: list[float], row: int, ny: int) -> None:
@@ -366,7 +382,7 @@ class Flow:
         out[o + 3] = law[3]
         if not aug:
             return
-        for col in range(6):
+        for col in range((ny - 4) // 4):        # (ny: 20, 24 or 28, see _width)
             b = 4 + 4 * col
             out[o + b] = y[b + 2]
             out[o + b + 1] = y[b + 3]
@@ -374,10 +390,12 @@ class Flow:
                               + law[7] * y[b + 3])
             out[o + b + 3] = (law[8] * y[b] + law[9] * y[b + 1] + law[10] * y[b + 2]
                               + law[11] * y[b + 3])
-        out[o + 22] += law[12]                  # the free torques' columns: + df / dM
-        out[o + 23] += law[14]
-        out[o + 26] += law[13]
-        out[o + 27] += law[15]
+        if ny > 20:                             # the free torques' columns: + df / dM
+            out[o + 22] += law[12]
+            out[o + 23] += law[14]
+        if ny > 24:
+            out[o + 26] += law[13]
+            out[o + 27] += law[15]
 
     def _stages(self, i: int, y: list[float], h: float, ny: int, last: int) -> None:
         """Fill self.K with DOP853's stages 1 to ``last`` from y (stage 0 given), step h."""
@@ -386,8 +404,8 @@ class Flow:
         for s in range(1, last + 1):
             lo = _A_START[s - 1]
             hi = _A_START[s]
-            # four components at a time (ny is 4 or 28: the state, then the columns of
-            # the variational equations), each sum in a register of its own: the same
+            # four components at a time (ny is 4, 20, 24 or 28: the state, then the
+            # columns of the variational equations), each sum in a register of its own: the same
             # sums in the same order as one component at a time, with a quarter of the
             # loads of the coefficients and their stages' offsets
             for j in range(0, ny, 4):
@@ -502,6 +520,7 @@ class Flow:
         stages = self.K
         tol = self.tol
         t = 0.0
+        width = self._width(i, ny)              # (y[width:ny] stays as it is: zeros)
         self._peaks_start(i)
         # each boundary is sampled once, as an arc's end; but a holding torque jumps where
         # its arc begins, so the start of an arc that holds a velocity is sampled too
@@ -510,7 +529,7 @@ class Flow:
             self._sample(i, 0.0, y, self.nsteps)
         if tau <= 0.0:
             return h
-        self._rhs(i, y, 0, ny)
+        self._rhs(i, y, 0, width)
         if self.frozen and self.sched_first[i + 1] > self.sched_first[i]:
             return self._integrate_frozen(i, tau, ny, h, record)
         if h <= 0.0:
@@ -523,7 +542,7 @@ class Flow:
                 last = True
             elif h > 0.5 * (tau - t) and h < tau - t:
                 h = 0.5 * (tau - t)                 # two even steps rather than a sliver
-            self._stages(i, y, h, ny, 12)
+            self._stages(i, y, h, width, 12)
             err = self._error(y, h)
             steps += 1
             if steps > 4 * MAX_STEPS or not (err == err):
@@ -538,10 +557,10 @@ class Flow:
                     for j in range(ny):
                         self.step_y[_NY * idx + j] = y[j]
                 self.nsteps += 1
-                for j in range(ny):
+                for j in range(width):
                     ynew[j] = self.stage[j]
                 t = tau if last else t + h
-                for j in range(ny):
+                for j in range(width):
                     y[j] = ynew[j]
                     stages[j] = stages[12 * _NY + j]       # FSAL: f at the new point is stage 12's
                 self._sample(i, t, y, self.nsteps - 1)
@@ -566,10 +585,11 @@ class Flow:
         t = 0.0
         lo = self.sched_first[i]
         hi = self.sched_first[i + 1]
+        width = self._width(i, ny)              # (y[width:ny] stays as it is: zeros)
         for k in range(lo, hi):
             last = k == hi - 1
             h = tau - t if last else self.sched[k] * tau
-            self._stages(i, y, h, ny, 12)
+            self._stages(i, y, h, width, 12)
             err = self._error(y, h)
             if err > 0.0:
                 if err > self.frozen_err:
@@ -584,7 +604,7 @@ class Flow:
                     self.step_y[_NY * idx + j] = y[j]
             self.nsteps += 1
             t = tau if last else t + h
-            for j in range(ny):
+            for j in range(width):
                 y[j] = self.stage[j]
                 stages[j] = stages[12 * _NY + j]
             self._sample(i, t, y, self.nsteps - 1)
@@ -695,10 +715,14 @@ class Flow:
             y[j] = self.step_y[_NY * idx + j]
         h = self.step_h[idx]
         stages = self.K
-        self._rhs(i, y, 0, ny)
-        self._stages(i, y, h, ny, 15)
+        width = self._width(i, ny)
+        self._rhs(i, y, 0, width)
+        self._stages(i, y, h, width, 15)
         dense = self.dense
-        for j in range(ny):
+        for j in range(width, ny):              # components the arc leaves as they are
+            for r in range(7):
+                dense[r * _NY + j] = 0.0
+        for j in range(width):
             acc = 0.0                           # the 8th-order solution: stage 12's argument
             for a in range(_A_START[11], _A_START[12]):
                 acc += _A_VALUE[a] * stages[_A_INDEX[a] * _NY + j]
