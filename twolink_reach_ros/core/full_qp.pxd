@@ -15,6 +15,7 @@ cdef double _INF
 
 cdef class QP:
     cdef public int n, m, meq, nact, its
+    cdef int hn_rows
     cdef double hnp
     cdef public double G[25600]
     cdef double L[25600]
@@ -53,11 +54,12 @@ cdef class QP:
     @cython.locals(s=cython.double, i=cython.int)
     cdef double _row_norm(self, int j)
 
-    @cython.locals(j=cython.int, a=cython.int)
+    @cython.locals(j=cython.int, a=cython.int, known=cython.int, hn=cython.p_double,
+                   hn2=cython.p_double, i=cython.int, b=cython.int)
     cdef void _drop(self, int k)
 
     @cython.locals(n=cython.int, q=cython.int, chol=cython.p_double, hn=cython.p_double,
-                   w=cython.p_double, a=cython.int, j=cython.int, i=cython.int,
+                   hn2=cython.p_double, w=cython.p_double, a=cython.int, j=cython.int, i=cython.int,
                    z=cython.p_double, r=cython.p_double, nhn=cython.p_double, b=cython.int,
                    acc=cython.double, jb=cython.int)
     cdef void _directions(self, int p, double sign)

@@ -36,6 +36,7 @@ class QP:
         self.nact = 0
         self.hnp = 0.0
         self.its = 0
+        self.hn_rows = 0                        # the active rows whose hn and hn2 are current
         if not _COMPILED:                       # (C arrays need no lists)
             self.G = [0.0] * 25600
             self.L = [0.0] * 25600
@@ -54,7 +55,7 @@ class QP:
             self.v = [0.0] * 160
             self.kkt = [0.0] * 102400
             self.kkt_rhs = [0.0] * 320
-            self.hn2 = [0.0] * 25600
+            self.hn2 = [0.0] * 25600             # N^T H N (its lower triangle)
 
     def solve(self) -> int:
         n = self.n
@@ -69,6 +70,7 @@ class QP:
             d[j] = -self.g[j]
         full_linalg._cholesky_solve(chol, n, 160, d, 0)              # the unconstrained minimum
         self.nact = 0
+        self.hn_rows = 0
         for j in range(self.m):
             self.is_active[j] = 0
             self.u[j] = 0.0
@@ -200,8 +202,18 @@ class QP:
         j = self.active[k]
         self.is_active[j] = 0
         self.u[j] = 0.0
+        known = self.hn_rows
+        hn = self.hn
+        hn2 = self.hn2
         for a in range(k, self.nact - 1):
             self.active[a] = self.active[a + 1]
+            if a + 1 < known:                   # its H N_j and N^T H N row move up, without k
+                for i in range(self.n):
+                    hn[160 * a + i] = hn[160 * (a + 1) + i]
+                for b in range(a + 1):
+                    hn2[160 * a + b] = hn2[160 * (a + 1) + (b + 1 if b >= k else b)]
+        if k < known:
+            self.hn_rows = known - 1
         self.nact -= 1
 
     def _directions(self, p: int, sign: float) -> None:
@@ -210,12 +222,23 @@ class QP:
         q = self.nact
         chol = self.L
         hn = self.hn
+        hn2 = self.hn2
         w = self.w
-        for a in range(q):                      # H N_j of each active row
+        # H N_j of each active row and N^T H N (its lower triangle: what the Cholesky
+        # factorisation reads), kept from the last call: the active set changes by
+        # one row at a time (_drop moves the rest), so only the rows added since
+        for a in range(self.hn_rows, q):
             j = self.active[a]
             for i in range(n):
                 hn[160 * a + i] = self.rows[160 * j + i]
             full_linalg._cholesky_solve(chol, n, 160, hn, 160 * a)
+            for b in range(a + 1):
+                acc = 0.0
+                jb = self.active[b]
+                for i in range(n):
+                    acc += hn[160 * a + i] * self.rows[160 * jb + i]
+                hn2[160 * a + b] = acc
+        self.hn_rows = q
         for i in range(n):
             w[i] = sign * self.rows[160 * p + i]
         z = self.z
@@ -229,25 +252,20 @@ class QP:
         r = self.r
         nhn = self.nhn
         for a in range(q):
-            for b in range(q):
-                acc = 0.0
-                jb = self.active[b]
-                for i in range(n):
-                    acc += hn[160 * a + i] * self.rows[160 * jb + i]
-                nhn[160 * a + b] = acc
+            for b in range(a + 1):
+                nhn[160 * a + b] = hn2[160 * a + b]
             acc = 0.0
             for i in range(n):
                 acc += hn[160 * a + i] * w[i]
             r[a] = acc                              # N^T H n_p
         if q > 0:
-            for a in range(q * 160):
-                self.hn2[a] = nhn[a]
             if not full_linalg._cholesky(nhn, q, 160):
                 acc = 0.0                           # (dependent rows: the least change)
                 for a in range(q):
-                    acc += abs(self.hn2[161 * a])
-                for a in range(q * 160):
-                    nhn[a] = self.hn2[a]
+                    acc += abs(hn2[161 * a])
+                for a in range(q):
+                    for b in range(a + 1):
+                        nhn[160 * a + b] = hn2[160 * a + b]
                 for a in range(q):
                     nhn[161 * a] += 1e-12 * (acc / q) + 1e-300
                 if not full_linalg._cholesky(nhn, q, 160):
