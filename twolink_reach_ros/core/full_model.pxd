@@ -84,8 +84,11 @@ cdef class Flow:
     cdef int _width(self, int i, int ny)
 
 
-    @cython.locals(aug=cython.bint, law=cython.p_double, out=cython.p_double, o=cython.int,
-                   col=cython.int, b=cython.int)
+    @cython.locals(aug=cython.bint, law=cython.p_double, out=cython.p_double,
+                   o=cython.Py_ssize_t, col=cython.int, b=cython.Py_ssize_t, g10=cython.double,
+                   g11=cython.double, g12=cython.double, g13=cython.double, g20=cython.double,
+                   g21=cython.double, g22=cython.double, g23=cython.double, v0=cython.double,
+                   v1=cython.double, v2=cython.double, v3=cython.double)
     cdef void _rhs(self, int i, double* y, int row, int ny)
 
     # (j and at as Py_ssize_t: at + 1 ... at + 3 are then the next addresses, not an int

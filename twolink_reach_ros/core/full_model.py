@@ -358,8 +358,8 @@ class Flow:
         The sensitivity columns to the free torques (y[20:24] to M1's, y[24:28]
         to M2's) start each arc at zero, and an arc without that free torque
         leaves them there: their stages and right-hand sides are zeros, and
-        are not computed (a third of the work of the variational equations
-        on a sequence of bangs and holds).
+        are not computed (8 of the 28 components on a sequence of bangs and
+        holds).
         """
         if ny <= 20 or self.code2[i] == 0:
             return ny
@@ -382,14 +382,27 @@ class Flow:
         out[o + 3] = law[3]
         if not aug:
             return
+        # the gradients of phi1'' and phi2'' and each column's entries in locals: read
+        # once, where the compiler must read them again after each store to K (which
+        # might overlap them)
+        g10 = law[4]
+        g11 = law[5]
+        g12 = law[6]
+        g13 = law[7]
+        g20 = law[8]
+        g21 = law[9]
+        g22 = law[10]
+        g23 = law[11]
         for col in range((ny - 4) // 4):        # (ny: 20, 24 or 28, see _width)
             b = 4 + 4 * col
-            out[o + b] = y[b + 2]
-            out[o + b + 1] = y[b + 3]
-            out[o + b + 2] = (law[4] * y[b] + law[5] * y[b + 1] + law[6] * y[b + 2]
-                              + law[7] * y[b + 3])
-            out[o + b + 3] = (law[8] * y[b] + law[9] * y[b + 1] + law[10] * y[b + 2]
-                              + law[11] * y[b + 3])
+            v0 = y[b]
+            v1 = y[b + 1]
+            v2 = y[b + 2]
+            v3 = y[b + 3]
+            out[o + b] = v2
+            out[o + b + 1] = v3
+            out[o + b + 2] = g10 * v0 + g11 * v1 + g12 * v2 + g13 * v3
+            out[o + b + 3] = g20 * v0 + g21 * v1 + g22 * v2 + g23 * v3
         if ny > 20:                             # the free torques' columns: + df / dM
             out[o + 22] += law[12]
             out[o + 23] += law[14]
