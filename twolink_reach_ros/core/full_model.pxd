@@ -15,6 +15,7 @@ cdef int _NY
 cdef double _C[16]
 cdef int _A_START[16]
 cdef int _A_INDEX[82]
+cdef Py_ssize_t _A_ROW[82]
 cdef double _A_VALUE[82]
 cdef double _E3[12]
 cdef double _E5[12]

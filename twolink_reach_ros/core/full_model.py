@@ -83,6 +83,8 @@ _A_INDEX = (0, 0, 1, 0, 2, 0, 2, 3, 0, 3, 4, 0, 3, 4, 5, 0, 3, 4, 5, 6, 0, 3, 4,
             4, 5, 6, 7, 8, 0, 3, 4, 5, 6, 7, 8, 9, 0, 3, 4, 5, 6, 7, 8, 9, 10, 0, 5, 6, 7, 8,
             9, 10, 11, 0, 6, 7, 8, 9, 10, 11, 12, 0, 5, 6, 7, 10, 11, 12, 13, 0, 5, 6, 7, 8,
             12, 13, 14)
+#: The offsets in K of the stages of _A_INDEX (rows of NY), looked up rather than multiplied.
+_A_ROW = tuple(_NY * index for index in _A_INDEX)
 _A_VALUE = (
     0.05260015195876773, 0.0197250569845379, 0.0591751709536137, 0.02958758547680685,
     0.08876275643042054, 0.2413651341592667, -0.8845494793282861, 0.924834003261792,
@@ -428,7 +430,7 @@ class Flow:
                 acc3 = 0.0
                 for a in range(lo, hi):
                     coef = _A_VALUE[a]
-                    at = _A_INDEX[a] * _NY + j
+                    at = _A_ROW[a] + j
                     acc0 += coef * stages[at]
                     acc1 += coef * stages[at + 1]
                     acc2 += coef * stages[at + 2]
