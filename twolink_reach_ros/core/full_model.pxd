@@ -15,6 +15,7 @@ cdef int _NY
 cdef double _C[16]
 cdef int _A_START[16]
 cdef int _A_INDEX[82]
+cdef Py_ssize_t _A_ROW[82]
 cdef double _A_VALUE[82]
 cdef double _E3[12]
 cdef double _E5[12]
@@ -81,13 +82,22 @@ cdef class Flow:
     @cython.locals(c1=cython.int, c2=cython.int, m1=cython.double, m2=cython.double)
     cpdef void evaluate(self, int i, double p1, double p2, double w1, double w2, bint jac)
 
+    cdef int _width(self, int i, int ny)
 
-    @cython.locals(aug=cython.bint, law=cython.p_double, out=cython.p_double, o=cython.int,
-                   col=cython.int, b=cython.int)
+
+    @cython.locals(aug=cython.bint, law=cython.p_double, out=cython.p_double,
+                   o=cython.Py_ssize_t, col=cython.int, b=cython.Py_ssize_t, g10=cython.double,
+                   g11=cython.double, g12=cython.double, g13=cython.double, g20=cython.double,
+                   g21=cython.double, g22=cython.double, g23=cython.double, v0=cython.double,
+                   v1=cython.double, v2=cython.double, v3=cython.double)
     cdef void _rhs(self, int i, double* y, int row, int ny)
 
+    # (j and at as Py_ssize_t: at + 1 ... at + 3 are then the next addresses, not an int
+    # sum each that the compiler must wrap and widen)
     @cython.locals(stages=cython.p_double, stage=cython.p_double, s=cython.int, lo=cython.int,
-                   hi=cython.int, j=cython.int, acc=cython.double, a=cython.int)
+                   hi=cython.int, j=cython.Py_ssize_t, acc0=cython.double,
+                   acc1=cython.double, acc2=cython.double, acc3=cython.double, a=cython.int,
+                   coef=cython.double, at=cython.Py_ssize_t)
     cdef void _stages(self, int i, double* y, double h, int ny, int last)
 
     @cython.locals(j=cython.int)
@@ -105,12 +115,12 @@ cdef class Flow:
     @cython.locals(y=cython.p_double, ynew=cython.p_double, stages=cython.p_double,
                    tol=cython.double, t=cython.double, steps=cython.int, last=cython.bint,
                    j=cython.int, err=cython.double, idx=cython.int, factor=cython.double,
-                   h_new=cython.double)
+                   h_new=cython.double, width=cython.int)
     cdef double _integrate_arc(self, int i, double tau, int ny, double h, bint record)
 
     @cython.locals(y=cython.p_double, stages=cython.p_double, t=cython.double, lo=cython.int,
                    hi=cython.int, k=cython.int, last=cython.bint, j=cython.int, err=cython.double,
-                   idx=cython.int)
+                   idx=cython.int, width=cython.int)
     cdef double _integrate_frozen(self, int i, double tau, int ny, double h, bint record)
 
     @cython.locals(stages=cython.p_double, tol=cython.double, err5=cython.double,
@@ -130,7 +140,7 @@ cdef class Flow:
 
     @cython.locals(i=cython.int, y=cython.p_double, h=cython.double, stages=cython.p_double,
                    dense=cython.p_double, j=cython.int, acc=cython.double, a=cython.int,
-                   delta=cython.double, r=cython.int, s=cython.int)
+                   delta=cython.double, r=cython.int, s=cython.int, width=cython.int)
     cpdef void dense_step(self, int idx, int ny)
 
     @cython.locals(lo=cython.int, hi=cython.int, mid=cython.int)

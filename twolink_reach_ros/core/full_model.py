@@ -83,6 +83,8 @@ _A_INDEX = (0, 0, 1, 0, 2, 0, 2, 3, 0, 3, 4, 0, 3, 4, 5, 0, 3, 4, 5, 6, 0, 3, 4,
             4, 5, 6, 7, 8, 0, 3, 4, 5, 6, 7, 8, 9, 0, 3, 4, 5, 6, 7, 8, 9, 10, 0, 5, 6, 7, 8,
             9, 10, 11, 0, 6, 7, 8, 9, 10, 11, 12, 0, 5, 6, 7, 10, 11, 12, 13, 0, 5, 6, 7, 8,
             12, 13, 14)
+#: The offsets in K of the stages of _A_INDEX (rows of NY), looked up rather than multiplied.
+_A_ROW = tuple(_NY * index for index in _A_INDEX)
 _A_VALUE = (
     0.05260015195876773, 0.0197250569845379, 0.0591751709536137, 0.02958758547680685,
     0.08876275643042054, 0.2413651341592667, -0.8845494793282861, 0.924834003261792,
@@ -351,6 +353,22 @@ class Flow:
             m2 = float(c2)
         _arc_law(self.J, self.I2, self.k, c1, c2, m1, m2, p1, p2, w1, w2, jac, self.law)
 
+    def _width(self, i: int, ny: int) -> int:
+        """
+        Return how many of the first ny components of y arc ``i``'s flow changes.
+
+        The sensitivity columns to the free torques (y[20:24] to M1's, y[24:28]
+        to M2's) start each arc at zero, and an arc without that free torque
+        leaves them there: their stages and right-hand sides are zeros, and
+        are not computed (8 of the 28 components on a sequence of bangs and
+        holds).
+        """
+        if ny <= 20 or self.code2[i] == 0:
+            return ny
+        if self.code1[i] == 0:
+            return 24
+        return 20
+
     # -- integration ---------------------------------------------------------------------
 
     def _rhs(self, i: int, y: list[float], row: int, ny: int) -> None:
@@ -366,18 +384,33 @@ class Flow:
         out[o + 3] = law[3]
         if not aug:
             return
-        for col in range(6):
+        # the gradients of phi1'' and phi2'' and each column's entries in locals: read
+        # once, where the compiler must read them again after each store to K (which
+        # might overlap them)
+        g10 = law[4]
+        g11 = law[5]
+        g12 = law[6]
+        g13 = law[7]
+        g20 = law[8]
+        g21 = law[9]
+        g22 = law[10]
+        g23 = law[11]
+        for col in range((ny - 4) // 4):        # (ny: 20, 24 or 28, see _width)
             b = 4 + 4 * col
-            out[o + b] = y[b + 2]
-            out[o + b + 1] = y[b + 3]
-            out[o + b + 2] = (law[4] * y[b] + law[5] * y[b + 1] + law[6] * y[b + 2]
-                              + law[7] * y[b + 3])
-            out[o + b + 3] = (law[8] * y[b] + law[9] * y[b + 1] + law[10] * y[b + 2]
-                              + law[11] * y[b + 3])
-        out[o + 22] += law[12]                  # the free torques' columns: + df / dM
-        out[o + 23] += law[14]
-        out[o + 26] += law[13]
-        out[o + 27] += law[15]
+            v0 = y[b]
+            v1 = y[b + 1]
+            v2 = y[b + 2]
+            v3 = y[b + 3]
+            out[o + b] = v2
+            out[o + b + 1] = v3
+            out[o + b + 2] = g10 * v0 + g11 * v1 + g12 * v2 + g13 * v3
+            out[o + b + 3] = g20 * v0 + g21 * v1 + g22 * v2 + g23 * v3
+        if ny > 20:                             # the free torques' columns: + df / dM
+            out[o + 22] += law[12]
+            out[o + 23] += law[14]
+        if ny > 24:
+            out[o + 26] += law[13]
+            out[o + 27] += law[15]
 
     def _stages(self, i: int, y: list[float], h: float, ny: int, last: int) -> None:
         """Fill self.K with DOP853's stages 1 to ``last`` from y (stage 0 given), step h."""
@@ -386,11 +419,26 @@ class Flow:
         for s in range(1, last + 1):
             lo = _A_START[s - 1]
             hi = _A_START[s]
-            for j in range(ny):
-                acc = 0.0
+            # four components at a time (ny is 4, 20, 24 or 28: the state, then the
+            # columns of the variational equations), each sum in a register of its own: the same
+            # sums in the same order as one component at a time, with a quarter of the
+            # loads of the coefficients and their stages' offsets
+            for j in range(0, ny, 4):
+                acc0 = 0.0
+                acc1 = 0.0
+                acc2 = 0.0
+                acc3 = 0.0
                 for a in range(lo, hi):
-                    acc += _A_VALUE[a] * stages[_A_INDEX[a] * _NY + j]
-                stage[j] = y[j] + h * acc
+                    coef = _A_VALUE[a]
+                    at = _A_ROW[a] + j
+                    acc0 += coef * stages[at]
+                    acc1 += coef * stages[at + 1]
+                    acc2 += coef * stages[at + 2]
+                    acc3 += coef * stages[at + 3]
+                stage[j] = y[j] + h * acc0
+                stage[j + 1] = y[j + 1] + h * acc1
+                stage[j + 2] = y[j + 2] + h * acc2
+                stage[j + 3] = y[j + 3] + h * acc3
             self._rhs(i, stage, s, ny)
 
     def run(self, x0: Sequence[float], theta: Sequence[float], tol: float, with_jac: bool,
@@ -487,6 +535,7 @@ class Flow:
         stages = self.K
         tol = self.tol
         t = 0.0
+        width = self._width(i, ny)              # (y[width:ny] stays as it is: zeros)
         self._peaks_start(i)
         # each boundary is sampled once, as an arc's end; but a holding torque jumps where
         # its arc begins, so the start of an arc that holds a velocity is sampled too
@@ -495,7 +544,7 @@ class Flow:
             self._sample(i, 0.0, y, self.nsteps)
         if tau <= 0.0:
             return h
-        self._rhs(i, y, 0, ny)
+        self._rhs(i, y, 0, width)
         if self.frozen and self.sched_first[i + 1] > self.sched_first[i]:
             return self._integrate_frozen(i, tau, ny, h, record)
         if h <= 0.0:
@@ -508,7 +557,7 @@ class Flow:
                 last = True
             elif h > 0.5 * (tau - t) and h < tau - t:
                 h = 0.5 * (tau - t)                 # two even steps rather than a sliver
-            self._stages(i, y, h, ny, 12)
+            self._stages(i, y, h, width, 12)
             err = self._error(y, h)
             steps += 1
             if steps > 4 * MAX_STEPS or not (err == err):
@@ -523,10 +572,10 @@ class Flow:
                     for j in range(ny):
                         self.step_y[_NY * idx + j] = y[j]
                 self.nsteps += 1
-                for j in range(ny):
+                for j in range(width):
                     ynew[j] = self.stage[j]
                 t = tau if last else t + h
-                for j in range(ny):
+                for j in range(width):
                     y[j] = ynew[j]
                     stages[j] = stages[12 * _NY + j]       # FSAL: f at the new point is stage 12's
                 self._sample(i, t, y, self.nsteps - 1)
@@ -551,10 +600,11 @@ class Flow:
         t = 0.0
         lo = self.sched_first[i]
         hi = self.sched_first[i + 1]
+        width = self._width(i, ny)              # (y[width:ny] stays as it is: zeros)
         for k in range(lo, hi):
             last = k == hi - 1
             h = tau - t if last else self.sched[k] * tau
-            self._stages(i, y, h, ny, 12)
+            self._stages(i, y, h, width, 12)
             err = self._error(y, h)
             if err > 0.0:
                 if err > self.frozen_err:
@@ -569,7 +619,7 @@ class Flow:
                     self.step_y[_NY * idx + j] = y[j]
             self.nsteps += 1
             t = tau if last else t + h
-            for j in range(ny):
+            for j in range(width):
                 y[j] = self.stage[j]
                 stages[j] = stages[12 * _NY + j]
             self._sample(i, t, y, self.nsteps - 1)
@@ -680,10 +730,14 @@ class Flow:
             y[j] = self.step_y[_NY * idx + j]
         h = self.step_h[idx]
         stages = self.K
-        self._rhs(i, y, 0, ny)
-        self._stages(i, y, h, ny, 15)
+        width = self._width(i, ny)
+        self._rhs(i, y, 0, width)
+        self._stages(i, y, h, width, 15)
         dense = self.dense
-        for j in range(ny):
+        for j in range(width, ny):              # components the arc leaves as they are
+            for r in range(7):
+                dense[r * _NY + j] = 0.0
+        for j in range(width):
             acc = 0.0                           # the 8th-order solution: stage 12's argument
             for a in range(_A_START[11], _A_START[12]):
                 acc += _A_VALUE[a] * stages[_A_INDEX[a] * _NY + j]
