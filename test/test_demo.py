@@ -164,6 +164,7 @@ NODE = """
 import faulthandler, signal, sys, threading, time
 stop = threading.Event()
 signal.signal(signal.SIGINT, lambda *_: stop.set())
+print('started', flush=True)
 stop.wait(20)
 signal.signal(signal.SIGINT, signal.SIG_IGN)
 print('work done', flush=True)
@@ -189,7 +190,12 @@ def test_a_node_that_hung_leaving_the_graph_stopped_cleanly(tmp_path, script, co
     log = open(tmp_path / 'node.log', 'w')
     process = subprocess.Popen([sys.executable, '-c', script], stdout=log,
                                stderr=subprocess.STDOUT)
-    time.sleep(0.3)                     # (started: the SIGINT is its own)
+    # started: the SIGINT is its own (one sent while Python still imports, 0.3 s on a busy
+    # machine, would end it with a KeyboardInterrupt: not this test's case)
+    deadline = time.monotonic() + 20.0
+    while 'started' not in (tmp_path / 'node.log').read_text() and process.poll() is None:
+        assert time.monotonic() < deadline, 'the node did not start in 20 s'
+        time.sleep(0.01)
     codes = stop_nodes([('node', process, log)])
     assert codes == {'node': code}, (tmp_path / 'node.log').read_text()
     # (the hung one did end in faulthandler's exit, stacks in its log)
