@@ -492,6 +492,34 @@ def test_a_trajectory_stamped_zero_starts_at_the_first_step_after_its_arrival():
     assert [(s.state, s.stamp_ns) for s in statuses] == [('moving', now)]
 
 
+def test_a_node_behind_wall_time_takes_a_trajectory_at_its_next_step():
+    """
+    A starved node owes 0.6 s of steps: the others know its clock by its latest state.
+
+    Stamped zero, the motion starts at the next step (where the reach_server
+    counts its start from), not 0.6 s on; stamped 50 ms after the latest
+    state (the server's switch instant), it came in time. Owing less than a
+    step, the arrival is the instant between the two steps.
+    """
+    p = ALL['case_a']
+    core = new_core(p, publish_rate=100.0)
+    period = 10_000_000
+    behind = 600_000_000
+    assert core.arrival_ns(3_000_000) == core.time_ns + 3_000_000
+    latest = core.time_ns
+    motion = plan_goal(p, (0.0, 0.0), (0.3, 0.1)).motion
+    assert core.receive(received(motion, 'zero'), arrival_ns=core.arrival_ns(behind)) == []
+    assert core.advance(latest + period) == []      # the node's step there: the first state
+    statuses = core.advance(latest + 2 * period)
+    assert [(s.state, s.stamp_ns) for s in statuses] == [('moving', latest + period)]
+    switch = core.time_ns + 50_000_000
+    ahead = received(motion.after((switch - latest - period) / NS), 'ahead', stamp_ns=switch)
+    assert core.receive(ahead, arrival_ns=core.arrival_ns(behind)) == []
+    statuses = core.advance(switch + period)
+    assert [(s.state, s.stamp_ns) for s in statuses] == [('preempted', switch), ('moving', switch)]
+    assert statuses[1].lateness < 0.0 and core.late_count == 0
+
+
 def test_two_trajectories_stamped_zero_within_one_step_each_get_their_statuses():
     """
     Both wait for the same first step: the first runs there and the second replaces it.

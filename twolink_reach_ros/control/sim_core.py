@@ -382,6 +382,25 @@ class SimulatorCore:
         period = self.sample_period_ns
         return self.time_ns + -(-(arrival_ns - self.time_ns) // period) * period
 
+    def arrival_ns(self, owed_ns: float) -> int:
+        """
+        Return when a trajectory that comes now arrived, in simulated time (ns).
+
+        The node steps the integration in whole sample periods and owes it
+        the simulated time since its last step (``owed_ns``): a trajectory
+        comes between that step and the next, at most one period after the
+        integration's clock. A node that owes more is behind wall time (a
+        starved process: its late ticks catch up in bursts, each step
+        published as it is taken); the arm's clock that the others see is
+        its latest state's, so the trajectory came at its next step, not at
+        wall time's instant further on that no one else knows of: there one
+        stamped ahead of the published clock (the reach_server's switch
+        instant, planned from it) would be counted late and sampled inside a
+        segment, and one stamped zero would start later, by all that is
+        owed (up to a second), than the reach_server counts its start from.
+        """
+        return self.time_ns + int(min(owed_ns, float(self.sample_period_ns)))
+
     @property
     def end_ns(self) -> int | None:
         """Return the instant (ns) the running trajectory ends, or None."""

@@ -133,14 +133,16 @@ class Simulator(ros_common.TableNode):
 
         The integration advances in steps of 1 / publish_rate: now is its
         clock plus the simulated time owed since (at rest it follows wall
-        time), so that a trajectory arriving after its stamp is seen late
-        even before the integration gets there, and one stamped zero starts
-        at the first step after it came, never at one whose state went out
-        before it (or its goal) was sent. While a motion runs fast
-        (real_time_factor 0): the integration's clock.
+        time), at most one step on (SimulatorCore.arrival_ns: a node behind
+        wall time has not published those states yet), so that a trajectory
+        arriving after its stamp is seen late even before the integration
+        gets there, and one stamped zero starts at the first step after it
+        came, never at one whose state went out before it (or its goal) was
+        sent. While a motion runs fast (real_time_factor 0): the
+        integration's clock.
         """
         self._accrue(time.monotonic())
-        return self.core.time_ns + int(self.owed)
+        return self.core.arrival_ns(self.owed)
 
     def _accrue(self, now: float) -> None:
         """Add the simulated time owed for the wall time since the last call."""
