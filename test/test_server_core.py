@@ -205,8 +205,7 @@ def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue():
     arm.advance(0.05)
     arm.goal((0.5, 0.3), 'a')
     arm.goal((0.1, 0.1), 'b')
-    arm.wall += 1.5                     # no joint state for 1.5 s
-    arm.take(arm.core.on_timer(arm.wall))
+    silence(arm, 1.5)                   # no joint state for 1.5 s
     assert arm.result_of('a').outcome == 'aborted' and 'stale' in arm.result_of('a').reason
     assert arm.result_of('b').outcome == 'aborted'
     arm.motion, arm.velocity = None, (0.0, 0.0)
@@ -217,21 +216,51 @@ def test_stale_or_restarted_joint_states_abandon_the_motion_and_the_queue():
     assert 'restarted' in arm.result_of('c').reason
 
 
+def silence(arm, seconds):
+    """Let ``seconds`` pass without a joint state, the node's timer ticking every 0.1 s."""
+    for _ in range(int(round(seconds / 0.1))):
+        arm.wall += 0.1
+        arm.take(arm.core.on_timer(arm.wall))
+
+
 def test_our_own_long_plan_is_not_taken_for_a_silent_arm():
     arm = Arm(ServerCore(make_settings()))
     arm.advance(0.05)
     arm.goal((0.5, 0.3), 'a')
     arm.wall += 1.5                     # we planned for 1.5 s; states wait in our queue
     arm.core.busy_until(arm.wall)
-    arm.take(arm.core.on_timer(arm.wall + 0.1))
+    silence(arm, 0.1)
     assert arm.result_of('a') is None
-    arm.take(arm.core.on_timer(arm.wall + 1.2))   # still nothing: now the arm is silent
+    silence(arm, 1.1)                   # still nothing: now the arm is silent
     assert 'stale' in arm.result_of('a').reason
     # and a goal after our own work is not planned from that stale state
     arm.wall += 1.3
     arm.core.busy_until(arm.wall)
     arm.goal((0.1, 0.1), 'b')
     assert 'stale' in arm.verdict_of('b').error
+
+
+def test_a_server_held_up_is_not_taken_for_a_silent_arm():
+    """
+    Stopped for 0.9 s (SIGSTOP, a starved process): its latest state is that old.
+
+    Its timer's next tick comes 0.9 s after the one before; the states the
+    arm sent meanwhile wait in the queue, and the motion goes on. An arm
+    silent after it is still found stale.
+    """
+    arm = Arm(ServerCore(make_settings()))
+    arm.advance(0.05)
+    arm.goal((0.5, 0.3), 'a')
+    arm.advance(0.1)
+    arm.wall += 0.9
+    arm.take(arm.core.on_timer(arm.wall))
+    arm.wall += 0.15                    # (the joint state taken 1.05 s after its send)
+    arm.take(arm.core.on_timer(arm.wall))
+    assert arm.result_of('a') is None
+    arm.advance(0.1)                    # the states of the hold-up, taken
+    assert arm.result_of('a') is None and not [log for log in arm.logs if 'stale' in log.text]
+    silence(arm, 1.2)
+    assert 'stale' in arm.result_of('a').reason
 
 
 def near_the_end_of_a_stop():

@@ -60,6 +60,11 @@ from twolink_reach_ros.core.units import NS
 #: queued meanwhile be taken before it calls the arm silent.
 LISTEN_GRACE = 0.25
 
+#: A timer tick this long (s) after the one before: this node was held up (stopped or
+#: starved), and the joint states sent meanwhile wait in its queue, as after a long
+#: callback of its own (the node's timer ticks every 0.1 s).
+HELD_UP = LISTEN_GRACE
+
 #: How many times a preempting plan done too late for its switch instant is planned
 #: again from a later one before it is sent as it is (ServerCore.plan_switch).
 LATE_REPLANS = 3
@@ -80,6 +85,7 @@ class ServerCore:
         self.goal_count = 0
         self.stop_count = 0
         self.deaf_until: float | None = None      # wall end of our last long callback (a plan)
+        self.last_tick: float | None = None       # wall time of the timer's latest tick
         # what times a plan (s): the wall time it takes counts against its lead
         self.clock: Callable[[], float] = time.perf_counter
         self.streams = Streams(self)
@@ -211,7 +217,18 @@ class ServerCore:
         return self.active is not None or bool(self.queue)
 
     def on_timer(self, wall: float) -> list[Action]:
-        """Check stale joint states and motions past their time; return the actions."""
+        """
+        Check stale joint states and motions past their time; return the actions.
+
+        A tick more than ``HELD_UP`` after the one before finds this node
+        held up (a SIGSTOP, a starved process): the latest joint state it has
+        taken is as old as the hold-up, while newer ones wait in its queue,
+        so for ``LISTEN_GRACE`` it does not take that for a silent arm, as
+        after a long callback of its own (:meth:`busy_until`).
+        """
+        if self.last_tick is not None and wall - self.last_tick > HELD_UP:
+            self.busy_until(wall)
+        self.last_tick = wall
         if self.active is None and not self.queue:
             return []
         listening = self.deaf_until is None or wall - self.deaf_until >= LISTEN_GRACE
