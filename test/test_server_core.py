@@ -263,6 +263,36 @@ def test_a_server_held_up_is_not_taken_for_a_silent_arm():
     assert 'stale' in arm.result_of('a').reason
 
 
+def test_a_trajectory_stamped_zero_that_starts_late_is_not_corrected_before_it_ran():
+    """
+    The arm starts it later than the instant the server counts from, by more than T.
+
+    (A starved simulator that catches up runs its clock ahead of the
+    server's by up to a second; no "moving" status here, as from a foreign
+    arm.) At rest where the plan starts, the arm has not begun: no
+    correction before the deadline (the end plus goal_time_tolerance). A
+    trajectory lost on its way is sent again then.
+    """
+    arm = Arm(ServerCore(make_settings(goal_time_tolerance=2.0)))
+    arm.advance(0.05)
+    arm.goal((0.02, 0.01), 'late')
+    T = arm.trajectories[-1].motion.T
+    arm.start_ns += int((T + 0.5) * NS)
+    arm.advance(2 * T + 0.6)
+    result = arm.result_of('late')
+    assert result.outcome == 'succeeded' and result.corrections == 0, (result, arm.logs)
+    arm.goal((0.0, 0.0), 'lost')
+    T = arm.trajectories[-1].motion.T
+    arm.motion = None
+    arm.advance(T + 1.9)
+    assert len(arm.trajectories) == 2 and arm.result_of('lost') is None
+    arm.advance(0.2)
+    assert [t.goal_id for t in arm.trajectories] == ['late', 'lost', 'lost']
+    arm.advance(arm.trajectories[-1].motion.T + 0.1)
+    result = arm.result_of('lost')
+    assert result.outcome == 'succeeded' and result.corrections == 1, result
+
+
 def near_the_end_of_a_stop():
     """Return an arm stopped at 40 % of a motion, 20 ms before the stop's end, and the stop."""
     arm = Arm(ServerCore(make_settings()))

@@ -30,7 +30,10 @@ Rules (docs/nodes-and-messages.md says the same):
   of the target and within ``stopped_velocity_tolerance`` of rest; at rest
   outside the tolerance it is corrected (planned again from the measured
   state, at most ``max_corrections`` times) or aborted; not at rest by the
-  end plus ``goal_time_tolerance`` it is aborted. The simulator's status is
+  end plus ``goal_time_tolerance`` it is aborted. A trajectory stamped zero
+  that the arm, at rest at its start by then, has not started is waited for
+  (its start counted from the latest such state) until its end plus
+  ``goal_time_tolerance`` after it was sent. The simulator's status is
   only a hint (its "moving" stamp is the exact start, its "done" state a
   fresh measurement); a foreign arm needs none of it.
 - Stale or restarted joint states abandon the motion and the queue.
@@ -260,7 +263,7 @@ class ServerCore:
                 return actions + [self._result(goal_id, 'rejected', why_not(record))]
             start = stamp or self.arm_now(wall)
             self.active = Active(goal_id, target, motion, start, bool(stamp), start,
-                                 motion.T, joint_target=list(target_q))
+                                 motion.T, joint_target=list(target_q), sent_ns=start)
             return actions + [PublishTrajectory(goal_id, motion, stamp)]
         mode = self.settings.on_busy
         if mode == 'reject':
@@ -563,8 +566,22 @@ class ServerCore:
             return []
         if active.stream is not None and active.stream.pending is not None:
             return []               # a newer target is about to be planned
-        end = active.start_ns + int(round(active.motion.T * NS))
-        deadline = end + int(round(s.goal_time_tolerance * NS))
+        duration_ns = int(round(active.motion.T * NS))
+        tolerance_ns = int(round(s.goal_time_tolerance * NS))
+        end = active.start_ns + duration_ns
+        if not active.start_known and (active.not_started or m.stamp_ns >= end) and \
+                self._rests_at(m, active.motion.start) and not self._rests_at(m, active.target):
+            # at rest where its plan starts, by the end of its motion: the trajectory (stamped
+            # zero) had not started (still on its way, or the arm's clock ahead of the one its
+            # start was counted from: a starved simulator catching up), and it starts after
+            # this joint state; one not started by then plus goal_time_tolerance is taken
+            # for lost (corrected: sent again)
+            if m.stamp_ns <= active.sent_ns + duration_ns + tolerance_ns:
+                active.start_ns, active.not_started = m.stamp_ns, True
+            else:
+                active.start_ns, active.not_started = active.sent_ns, False
+            end = active.start_ns + duration_ns
+        deadline = end + tolerance_ns
         if m.stamp_ns < end:
             if self.arm_now(wall) > deadline:
                 return self._finish('aborted', 'no joint state after the end of the motion',
@@ -594,6 +611,13 @@ class ServerCore:
             return self._finish('aborted', reason, wall)
         return []
 
+    def _rests_at(self, m: Measurement, position: Pair) -> bool:
+        """Tell whether the arm measured ``m`` is at rest within goal_tolerance of ``position``."""
+        s = self.settings
+        position_error, velocity_error = self._errors(m.position, m.velocity, position)
+        return max(velocity_error) <= s.stopped_velocity_tolerance and all(
+            e <= t for e, t in zip(position_error, s.goal_tolerance))
+
     def _correct(self, active: Active, m: Measurement, wall: float) -> list[Action]:
         """Plan ``active`` (the active motion) again from the measured state ``m``."""
         self.active = None              # planned like an idle arm: from the measured state
@@ -604,8 +628,8 @@ class ServerCore:
                                 f'{why_not(record)}', wall)
         active.corrections += 1
         active.motion = motion
-        active.start_ns = stamp or self.arm_now(wall)
-        active.start_known = bool(stamp)
+        active.start_ns = active.sent_ns = stamp or self.arm_now(wall)
+        active.start_known, active.not_started = bool(stamp), False
         error = self._errors(m.position, m.velocity, active.target)[0]
         return [Log('info', f'goal {short_id(active.goal_id)}: correction {active.corrections} '
                             f'from {max(error):.3g} rad off the target'),
@@ -676,7 +700,7 @@ class ServerCore:
                 continue
             start = stamp or self.arm_now(wall)
             self.active = Active(goal_id, target, motion, start, bool(stamp), start, motion.T,
-                                 joint_target=joint_target)
+                                 joint_target=joint_target, sent_ns=start)
             actions.append(PublishTrajectory(goal_id, motion, stamp))
         return actions
 

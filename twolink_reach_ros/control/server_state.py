@@ -97,6 +97,10 @@ class Active:
     kind: str = 'goal'              # or 'stop' or 'stream'
     joint_target: list[float] | None = None     # the target as given, message convention
     stream: Stream | None = None    # set when kind is 'stream'
+    # the arm's clock when its trajectory was sent (the first estimate of its start), and
+    # whether the arm was found at rest at the plan's start by then plus T (ServerCore)
+    sent_ns: int = 0
+    not_started: bool = False
 
 
 def verdict_actions(record: VerdictRecord) -> list[Action]:
