@@ -207,6 +207,38 @@ def test_a_circle_streamed_at_100_hz_is_followed_within_the_limits_to_its_end(co
         + trajectories[-1].motion.T, abs=1e-9)
 
 
+def test_a_target_right_after_the_server_was_held_up_waits_for_the_queued_joint_states():
+    """
+    The server stopped 1.05 s (SIGSTOP) while the arm came to rest at its last target.
+
+    When it runs again, a newer target comes before the joint states sent
+    meanwhile (and before its timer): the latest state it has taken is older
+    than joint_state_timeout, yet the arm is not silent. The target waits for
+    them, and the stream goes on: one verdict, one result, at the new target.
+    """
+    loop = Loop()
+    start = loop.position()
+    target = (start[0] + 0.2, start[1])
+    for _ in range(30):
+        loop.target(target)
+        loop.step(10)
+    queued = []
+    for _ in range(1050):                       # the server held up, the arm goes on
+        queued += loop.sim.advance(loop.now_ns + MS)
+    assert [s.state for s in queued] == ['done']
+    moved = (target[0], target[1] + 0.2)
+    loop.target(moved)
+    loop.take(loop.server.on_stream_timer(loop.wall))
+    loop._statuses(queued)
+    for _ in range(300):
+        loop.target(moved)
+        loop.step(10)
+    verdicts, results, trajectories, statuses = loop.of('joystick')
+    assert len(verdicts) == 1 and [r.outcome for r in results] == ['succeeded'], (
+        verdicts, results)
+    assert max(abs(a - b) for a, b in zip(loop.position(), moved)) <= 1e-3
+
+
 def test_targets_faster_than_target_period_wait_and_only_the_latest_is_planned():
     loop = Loop(target_period=0.01)
     start = loop.position()

@@ -130,6 +130,19 @@ class ServerCore:
         """
         self.deaf_until = wall
 
+    def listening(self, wall: float) -> bool:
+        """
+        Tell whether a stale joint state now means a silent arm.
+
+        Not for ``LISTEN_GRACE`` after our own long callback or after the
+        timer found this node held up, nor while the timer is more than
+        ``HELD_UP`` late (held up now: a callback that runs before it after a
+        hold-up): the joint states sent meanwhile wait in our queue.
+        """
+        if self.last_tick is not None and wall - self.last_tick > HELD_UP:
+            return False
+        return self.deaf_until is None or wall - self.deaf_until >= LISTEN_GRACE
+
     def state_problem(self, wall: float) -> str:
         """Return why the arm's state is unknown now, or '' when it is fresh."""
         if self.measured is None:
@@ -198,11 +211,15 @@ class ServerCore:
             return self._finish('aborted', f'the arm refused the trajectory: {status.reason}',
                                 wall)
         if status.state == 'done' and status.position and status.velocity:
-            if self.measured is None or status.stamp_ns >= self.measured.stamp_ns:
+            m = self.measured
+            if m is None or status.stamp_ns >= m.stamp_ns:
                 convention = status.joint2_angle or self.convention
                 position = to_paper(status.position, convention)
                 velocity = to_paper(status.velocity, convention)
-                self.measured = Measurement(position, velocity, int(status.stamp_ns), wall,
+                # its instant on our clock as the latest joint state has the arm's clock (a
+                # status taken late, after this node was held up, is not the arm's now)
+                at = wall if m is None else min(wall, m.wall + (status.stamp_ns - m.stamp_ns) / NS)
+                self.measured = Measurement(position, velocity, int(status.stamp_ns), at,
                                             from_paper(position, self.convention),
                                             from_paper(velocity, self.convention))
             return self.check_active(wall)
@@ -234,8 +251,7 @@ class ServerCore:
         self.last_tick = wall
         if self.active is None and not self.queue:
             return []
-        listening = self.deaf_until is None or wall - self.deaf_until >= LISTEN_GRACE
-        problem = self.state_problem(wall) if listening else ''
+        problem = self.state_problem(wall) if self.listening(wall) else ''
         if problem:
             return self._abandon(problem)
         return self.streams.flush(wall) + self.check_active(wall)

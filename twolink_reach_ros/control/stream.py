@@ -85,6 +85,9 @@ class StreamHost(Protocol):
     def state_problem(self, wall: float) -> str:
         """Return why the arm's state is unknown now, or '' when it is fresh."""
 
+    def listening(self, wall: float) -> bool:
+        """Tell whether a stale joint state now means a silent arm (not just after a hold-up)."""
+
     def arm_now(self, wall: float) -> int:
         """Return the arm's clock now (ns)."""
 
@@ -217,8 +220,12 @@ class Streams:
         if stream.pending is None or wall < stream.sent_wall + host.settings.target_period:
             return []
         target, target_q = stream.pending
-        stream.pending = None
         problem = host.state_problem(wall)
+        if problem and not host.listening(wall):
+            # this server was held up, and the joint states sent meanwhile wait in its queue:
+            # the target waits for them (the stream goes on, not ended at rest meanwhile)
+            return []
+        stream.pending = None
         if problem:
             return self._refuse(live.goal_id, problem, True, target)
         switch, position, velocity = host.switch_state(wall)
