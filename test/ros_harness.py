@@ -27,8 +27,8 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from twolink_reach_ros.ros import ros_common
-from twolink_reach_ros.ros.client import (call_service, parameter_value, ReachClient,
-                                          set_parameters)
+from twolink_reach_ros.ros.client import (call_service, NoAnswer, parameter_value,
+                                          ReachClient, set_parameters)
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The paper's arm in the paper's angles (joint2_angle absolute): the system tests reason
@@ -470,15 +470,31 @@ def set_parameters_atomically(node, target_node, values):
                         f'/{target_node}/set_parameters_atomically', request).result
 
 
+def call_again_unanswered(node, service_type, name, request):
+    """
+    Call a service that only reads; once more if its answer did not come.
+
+    On a busy machine the node can answer before it has matched this
+    client's response reader: Fast DDS waits 100 ms for it, then drops the
+    response (the node logs "failed to send response (timeout): client will
+    not receive response", rmw_response.cpp; ros2/rmw_fastrtps#704). By the
+    second call the reader is matched.
+    """
+    try:
+        return call_service(node, service_type, name, request)
+    except NoAnswer:
+        return call_service(node, service_type, name, request)
+
+
 def get_parameter(node, target_node, name):
     """Call ``/<target_node>/get_parameters``; return the value as Python."""
-    result = call_service(node, GetParameters, f'/{target_node}/get_parameters',
-                          GetParameters.Request(names=[name]))
+    result = call_again_unanswered(node, GetParameters, f'/{target_node}/get_parameters',
+                                   GetParameters.Request(names=[name]))
     return rclpy.parameter.parameter_value_to_python(result.values[0])
 
 
 def list_parameters(node, target_node):
     """Call ``/<target_node>/list_parameters`` like ``ros2 param list``; return the names."""
-    result = call_service(node, ListParameters, f'/{target_node}/list_parameters',
-                          ListParameters.Request())
+    result = call_again_unanswered(node, ListParameters, f'/{target_node}/list_parameters',
+                                   ListParameters.Request())
     return sorted(result.result.names)
