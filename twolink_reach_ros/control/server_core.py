@@ -30,7 +30,10 @@ Rules (docs/nodes-and-messages.md says the same):
   of the target and within ``stopped_velocity_tolerance`` of rest; at rest
   outside the tolerance it is corrected (planned again from the measured
   state, at most ``max_corrections`` times) or aborted; not at rest by the
-  end plus ``goal_time_tolerance`` it is aborted. The simulator's status is
+  end plus ``goal_time_tolerance`` it is aborted. A trajectory stamped zero
+  that the arm, at rest at its start by then, has not started is waited for
+  (its start counted from the latest such state) until its end plus
+  ``goal_time_tolerance`` after it was sent. The simulator's status is
   only a hint (its "moving" stamp is the exact start, its "done" state a
   fresh measurement); a foreign arm needs none of it.
 - Stale or restarted joint states abandon the motion and the queue.
@@ -60,6 +63,11 @@ from twolink_reach_ros.core.units import NS
 #: queued meanwhile be taken before it calls the arm silent.
 LISTEN_GRACE = 0.25
 
+#: A timer tick this long (s) after the one before: this node was held up (stopped or
+#: starved), and the joint states sent meanwhile wait in its queue, as after a long
+#: callback of its own (the node's timer ticks every 0.1 s).
+HELD_UP = LISTEN_GRACE
+
 #: How many times a preempting plan done too late for its switch instant is planned
 #: again from a later one before it is sent as it is (ServerCore.plan_switch).
 LATE_REPLANS = 3
@@ -80,6 +88,7 @@ class ServerCore:
         self.goal_count = 0
         self.stop_count = 0
         self.deaf_until: float | None = None      # wall end of our last long callback (a plan)
+        self.last_tick: float | None = None       # wall time of the timer's latest tick
         # what times a plan (s): the wall time it takes counts against its lead
         self.clock: Callable[[], float] = time.perf_counter
         self.streams = Streams(self)
@@ -120,6 +129,19 @@ class ServerCore:
         silent arm (a new goal still needs a fresh state).
         """
         self.deaf_until = wall
+
+    def listening(self, wall: float) -> bool:
+        """
+        Tell whether a stale joint state now means a silent arm.
+
+        Not for ``LISTEN_GRACE`` after our own long callback or after the
+        timer found this node held up, nor while the timer is more than
+        ``HELD_UP`` late (held up now: a callback that runs before it after a
+        hold-up): the joint states sent meanwhile wait in our queue.
+        """
+        if self.last_tick is not None and wall - self.last_tick > HELD_UP:
+            return False
+        return self.deaf_until is None or wall - self.deaf_until >= LISTEN_GRACE
 
     def state_problem(self, wall: float) -> str:
         """Return why the arm's state is unknown now, or '' when it is fresh."""
@@ -189,11 +211,15 @@ class ServerCore:
             return self._finish('aborted', f'the arm refused the trajectory: {status.reason}',
                                 wall)
         if status.state == 'done' and status.position and status.velocity:
-            if self.measured is None or status.stamp_ns >= self.measured.stamp_ns:
+            m = self.measured
+            if m is None or status.stamp_ns >= m.stamp_ns:
                 convention = status.joint2_angle or self.convention
                 position = to_paper(status.position, convention)
                 velocity = to_paper(status.velocity, convention)
-                self.measured = Measurement(position, velocity, int(status.stamp_ns), wall,
+                # its instant on our clock as the latest joint state has the arm's clock (a
+                # status taken late, after this node was held up, is not the arm's now)
+                at = wall if m is None else min(wall, m.wall + (status.stamp_ns - m.stamp_ns) / NS)
+                self.measured = Measurement(position, velocity, int(status.stamp_ns), at,
                                             from_paper(position, self.convention),
                                             from_paper(velocity, self.convention))
             return self.check_active(wall)
@@ -211,11 +237,21 @@ class ServerCore:
         return self.active is not None or bool(self.queue)
 
     def on_timer(self, wall: float) -> list[Action]:
-        """Check stale joint states and motions past their time; return the actions."""
+        """
+        Check stale joint states and motions past their time; return the actions.
+
+        A tick more than ``HELD_UP`` after the one before finds this node
+        held up (a SIGSTOP, a starved process): the latest joint state it has
+        taken is as old as the hold-up, while newer ones wait in its queue,
+        so for ``LISTEN_GRACE`` it does not take that for a silent arm, as
+        after a long callback of its own (:meth:`busy_until`).
+        """
+        if self.last_tick is not None and wall - self.last_tick > HELD_UP:
+            self.busy_until(wall)
+        self.last_tick = wall
         if self.active is None and not self.queue:
             return []
-        listening = self.deaf_until is None or wall - self.deaf_until >= LISTEN_GRACE
-        problem = self.state_problem(wall) if listening else ''
+        problem = self.state_problem(wall) if self.listening(wall) else ''
         if problem:
             return self._abandon(problem)
         return self.streams.flush(wall) + self.check_active(wall)
@@ -243,7 +279,7 @@ class ServerCore:
                 return actions + [self._result(goal_id, 'rejected', why_not(record))]
             start = stamp or self.arm_now(wall)
             self.active = Active(goal_id, target, motion, start, bool(stamp), start,
-                                 motion.T, joint_target=list(target_q))
+                                 motion.T, joint_target=list(target_q), sent_ns=start)
             return actions + [PublishTrajectory(goal_id, motion, stamp)]
         mode = self.settings.on_busy
         if mode == 'reject':
@@ -546,8 +582,22 @@ class ServerCore:
             return []
         if active.stream is not None and active.stream.pending is not None:
             return []               # a newer target is about to be planned
-        end = active.start_ns + int(round(active.motion.T * NS))
-        deadline = end + int(round(s.goal_time_tolerance * NS))
+        duration_ns = int(round(active.motion.T * NS))
+        tolerance_ns = int(round(s.goal_time_tolerance * NS))
+        end = active.start_ns + duration_ns
+        if not active.start_known and (active.not_started or m.stamp_ns >= end) and \
+                self._rests_at(m, active.motion.start) and not self._rests_at(m, active.target):
+            # at rest where its plan starts, by the end of its motion: the trajectory (stamped
+            # zero) had not started (still on its way, or the arm's clock ahead of the one its
+            # start was counted from: a starved simulator catching up), and it starts after
+            # this joint state; one not started by then plus goal_time_tolerance is taken
+            # for lost (corrected: sent again)
+            if m.stamp_ns <= active.sent_ns + duration_ns + tolerance_ns:
+                active.start_ns, active.not_started = m.stamp_ns, True
+            else:
+                active.start_ns, active.not_started = active.sent_ns, False
+            end = active.start_ns + duration_ns
+        deadline = end + tolerance_ns
         if m.stamp_ns < end:
             if self.arm_now(wall) > deadline:
                 return self._finish('aborted', 'no joint state after the end of the motion',
@@ -577,6 +627,13 @@ class ServerCore:
             return self._finish('aborted', reason, wall)
         return []
 
+    def _rests_at(self, m: Measurement, position: Pair) -> bool:
+        """Tell whether the arm measured ``m`` is at rest within goal_tolerance of ``position``."""
+        s = self.settings
+        position_error, velocity_error = self._errors(m.position, m.velocity, position)
+        return max(velocity_error) <= s.stopped_velocity_tolerance and all(
+            e <= t for e, t in zip(position_error, s.goal_tolerance))
+
     def _correct(self, active: Active, m: Measurement, wall: float) -> list[Action]:
         """Plan ``active`` (the active motion) again from the measured state ``m``."""
         self.active = None              # planned like an idle arm: from the measured state
@@ -587,8 +644,8 @@ class ServerCore:
                                 f'{why_not(record)}', wall)
         active.corrections += 1
         active.motion = motion
-        active.start_ns = stamp or self.arm_now(wall)
-        active.start_known = bool(stamp)
+        active.start_ns = active.sent_ns = stamp or self.arm_now(wall)
+        active.start_known, active.not_started = bool(stamp), False
         error = self._errors(m.position, m.velocity, active.target)[0]
         return [Log('info', f'goal {short_id(active.goal_id)}: correction {active.corrections} '
                             f'from {max(error):.3g} rad off the target'),
@@ -659,7 +716,7 @@ class ServerCore:
                 continue
             start = stamp or self.arm_now(wall)
             self.active = Active(goal_id, target, motion, start, bool(stamp), start, motion.T,
-                                 joint_target=joint_target)
+                                 joint_target=joint_target, sent_ns=start)
             actions.append(PublishTrajectory(goal_id, motion, stamp))
         return actions
 
