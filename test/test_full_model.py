@@ -430,7 +430,7 @@ def test_a_chain_of_free_torques_along_a_velocity_limit_is_read_as_its_hold():
     Link 1 rides -a1 on three free-M1 arcs (touching the limit inside each,
     8e-3 below it at their ends): one arc holding it (-2); later link 1
     rides +a1 with M1 at its bound and M2 free: M2 holds it (+3). An arc
-    that leaves the limit by more than FULL_CHAIN_BAND stays as it is. One
+    that leaves the limit by more than the band (FULL_CHAIN_BANDS[0]) stays as it is. One
     sequence per chain, then both.
     """
     p = CASE_A
@@ -469,6 +469,10 @@ def test_a_chain_of_free_torques_along_a_velocity_limit_is_read_as_its_hold():
     aligned = RidingTrajectory(arcs, speeds, relative=math.acos(-p.I2 / k) + 0.01)
     codes = [tuple(a[:2]) for a in full_planner._held_chains(p, k, aligned)[-1]]
     assert (1, 3) not in codes and (1, 0) in codes, codes
+    # a wider band reads the arc 3 % off the limit as a hold too
+    codes = [tuple(a[:2]) for a in full_planner._held_chains(
+        p, k, RidingTrajectory(arcs, speeds), 0.031)[-1]]
+    assert (2, 0) in codes and (0, 0) not in codes, codes
     # nothing on a limit: nothing to read
     assert full_planner._held_chains(p, k, RidingTrajectory(
         arcs, lambda t: (0.5 * a1, 0.5 * a2))) == []

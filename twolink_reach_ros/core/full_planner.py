@@ -711,7 +711,8 @@ def _read_holds(arm: Arm, k: float, h: float, nodes: np.ndarray,
     return arcs if _capacity(arcs) else None
 
 
-def _held_chains(arm: Arm, k: float, trajectory: Trajectory) -> List[List[Arc]]:
+def _held_chains(arm: Arm, k: float, trajectory: Trajectory,
+                 band: float = tolerances.FULL_CHAIN_BANDS[0]) -> List[List[Arc]]:
     """
     Return sequences of a motion with its free torques that ride a velocity limit held.
 
@@ -719,15 +720,14 @@ def _held_chains(arm: Arm, k: float, trajectory: Trajectory) -> List[List[Arc]]:
     velocity limit only in a chain of arcs, each touching the limit inside
     and leaving it a little at its ends (the exact solution of that
     sequence, slower than the hold it stands for). An arc with a free torque
-    whose link velocity stays within FULL_CHAIN_BAND of its limit at five
-    points holds it instead: the free torque's own link (+-2), or link 1 by
+    whose link velocity stays within ``band`` (relative) of its limit at
+    five points holds it instead: the free torque's own link (+-2), or link 1 by
     M2 with M1 at its bound (+-3, where a torque within M2's bound holds it
     at one of those points, as :func:`_read_holds`). One sequence per chain (neighbours that
     change), each with that chain held alone, then all of them held; arcs of
     equal codes are one. [] where no arc changes.
     """
     limits = (arm.a1, arm.a2)
-    band = tolerances.FULL_CHAIN_BAND
     bounds = list(trajectory.starts) + [trajectory.T]
     read: List[Tuple[int, int]] = []
     for i in range(trajectory.n):
@@ -999,8 +999,15 @@ def _solve(arm: Arm, d: float, start: Pair, velocity: Pair, target: Pair,
         best = search.best
         if best is None or best[0] == 0 or continued or k == 0.0:
             break
-        for index, held in enumerate(_held_chains(arm, k, best[3])):
-            search.attempt(f'held chains {index}', held, tolerances.FULL_ROUNDS)
+        # (the narrower band first; the wider only where that gave no faster motion)
+        tried: List[List[Arc]] = []
+        for band in tolerances.FULL_CHAIN_BANDS:
+            for held in _held_chains(arm, k, best[3], band):
+                if held not in tried:
+                    search.attempt(f'held chains {len(tried)}', held, tolerances.FULL_ROUNDS)
+                    tried.append(held)
+            if search.best is not best:
+                break
         if search.best is best:
             break
     if search.best is None and free and k != 0.0:

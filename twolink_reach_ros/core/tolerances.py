@@ -143,8 +143,10 @@ FULL_FALLBACK_ITERATIONS = 500
 FULL_FALLBACK_ON_BOUND = 1e-4
 #: A free-torque arc of a solved motion whose link velocity stays this close to its limit
 #: (relative) is read as holding it (full_planner._held_chains): a chain of the coarse
-#: grid's free torques along a limit leaves it by up to about 8e-3 between its touches.
-FULL_CHAIN_BAND = 1e-2
+#: grid's free torques along a limit leaves it by up to about 8e-3 between its touches;
+#: the wider band only where the first gave no faster motion (a balanced candidate's
+#: constant free torque along a limit strays up to 3e-2 from it).
+FULL_CHAIN_BANDS = (1e-2, 3e-2)
 #: ... read again from the faster motion it gave, at most this many times in all.
 FULL_CHAIN_PASSES = 2
 
