@@ -65,6 +65,9 @@ class Constraints:
         self.passes = 0
         self.end_error = _INF
         self.violation = _INF
+        #: theta's motion was last integrated on the target (an SQP converged there; the
+        #: changes of the sequence since kept the motion: arcs of zero length, cleanups)
+        self.settled = False
         self.T = 0.0
         self.worst = 0.0
         self.worst_arc = -1
@@ -126,11 +129,13 @@ class Constraints:
 
     def set_coupling(self, k: float) -> None:
         """Change the coupling k = d / L (the continuation in d)."""
+        self.settled = False
         self.k = k
         self.flow.k = k
 
     def set_problem(self, x0: Sequence[float], target: Sequence[float], stop: bool) -> None:
         """Set the start state (4) and the target (phi1, phi2) at rest, or a stop (``stop``)."""
+        self.settled = False
         for j in range(4):
             self.x0[j] = x0[j]
         self.target[0] = target[0]
@@ -142,6 +147,7 @@ class Constraints:
     def set_arcs(self, codes1: Sequence[int], codes2: Sequence[int], taus: Sequence[float],
                  values1: Sequence[float], values2: Sequence[float]) -> None:
         """Set the sequence: per arc both codes, the duration and the free torques' values."""
+        self.settled = False
         n = len(codes1)
         if n > 60:
             raise ValueError(f'full_model: {n} arcs, beyond the capacity')

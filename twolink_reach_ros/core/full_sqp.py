@@ -250,8 +250,22 @@ class SQP(full_constraints.Constraints):
         last_step = _INF
         self.elastic = False
         final = self.final_tol
-        if not self._assemble(self.theta, True):
+        if self.settled and self.tol > final:
+            # (the motion ends on the target, as last integrated: at the final tolerance at
+            # once, which the first iteration would switch to, not first at the coarse one)
+            self.settled = False
+            self.tol = final
+            if not self._assemble(self.theta, True):
+                return 2
+            if self.end_error < 1e-5:
+                self.flow.freeze()
+            else:
+                self.tol = 1e-9
+                if not self._assemble(self.theta, True):
+                    return 2
+        elif not self._assemble(self.theta, True):
             return 2
+        self.settled = False
         # (a square system needs no curvature; without ``curvature`` the first steps are
         # BFGS's from the identity, not the differences' Hessian: see Planner.solve)
         exact = self.nt <= self.neq or not self.curvature
@@ -312,6 +326,7 @@ class SQP(full_constraints.Constraints):
                     and (step <= 1e-11 * (1.0 + self.T)
                          or abs(gain) <= 1e-10 * (1.0 + self.T))):
                 self._store()
+                self.settled = self.end_error < 1e-7
                 return 0
             if self.elastic and self.tol <= final and step <= 1e-10 * (1.0 + self.T):
                 self._store()                   # the least violation: this sequence cannot

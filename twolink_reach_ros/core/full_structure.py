@@ -589,6 +589,7 @@ class Planner(full_sqp.SQP):
         length = min(hi - lo, self.tau[at + 1])
         self.tau[at] = length
         self.tau[at + 1] -= length
+        self.settled = False                    # (a motion other than the one integrated)
         self._layout()
 
     def _edge(self, i: int, q: int, inside: float, outside: float) -> float:
