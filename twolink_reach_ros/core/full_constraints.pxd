@@ -22,7 +22,8 @@ cdef class Constraints:
     cdef public int n, nt, neq, npc, nentry, iterations, passes, status
     cdef public int stall
     cdef public bint stop, objective, trace, elastic, curvature, settled
-    cdef public list trail, visited
+    cdef public list trail, visited, near
+    cdef public double near_tol
     cdef public double rho_e, final_tol
     cdef public double tol, rho, end_error, violation, T
     cdef public double worst, worst_s

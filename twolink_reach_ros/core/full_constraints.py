@@ -81,8 +81,12 @@ class Constraints:
         self.trace = False
         # (the sequences and T of each round's solution: this solve's, and those of earlier
         # solves of the problem whose rounds ended certified; Planner.solve)
-        self.trail: list[tuple[tuple[int, ...], float]] = []
-        self.visited: list[tuple[tuple[int, ...], float]] = []
+        self.trail: list[tuple[tuple[int, ...], float, tuple[float, ...]]] = []
+        self.visited: list[tuple[tuple[int, ...], float, tuple[float, ...]]] = []
+        # (the variables of the visited solutions of the sequence that :meth:`sqp` solves,
+        # and how near (relative to 1 + T) an iterate ends it there: Planner.solve)
+        self.near: list[tuple[float, ...]] = []
+        self.near_tol = 0.0
         self.elastic = False
         self.curvature = True
         self.rho_e = 100.0

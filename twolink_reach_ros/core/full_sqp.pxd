@@ -28,6 +28,10 @@ cdef class SQP(full_constraints.Constraints):
                    nx=cython.int, r=cython.int)
     cdef void _build_qp(self, bint elastic)
 
+    @cython.locals(nt=cython.int, T=cython.double, i=cython.int, bound=cython.double,
+                   seen=tuple, far=cython.double, j=cython.int, e=cython.double)
+    cdef bint _near(self)
+
     @cython.locals(nt=cython.int, j=cython.int, col=cython.int)
     cdef void _reset_hessian(self)
 

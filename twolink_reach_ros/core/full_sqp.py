@@ -223,6 +223,25 @@ class SQP(full_constraints.Constraints):
                 j = flow.free2[i]
                 self.trial[j] = min(max(self.trial[j], -1.0), 1.0)
 
+    def _near(self) -> bool:
+        """Return whether theta is within near_tol (1 + T) of a solution in ``near``."""
+        nt = self.nt
+        T = 0.0
+        for i in range(self.n):
+            T += self.theta[i]
+        bound = self.near_tol * (1.0 + T)
+        for seen in self.near:
+            if len(seen) != nt:
+                continue
+            far = 0.0
+            for j in range(nt):
+                e = abs(self.theta[j] - seen[j])
+                if e > far:
+                    far = e
+            if far <= bound:
+                return True
+        return False
+
     def _reset_hessian(self) -> None:
         nt = self.nt
         for j in range(nt * 96):
@@ -236,7 +255,9 @@ class SQP(full_constraints.Constraints):
 
         Returns 0 converged, 1 not converged in ``max_iter`` iterations, 2 an
         integration failed, 3 the QP is infeasible (no motion of this sequence
-        reaches the target: the linearised constraints contradict).
+        reaches the target: the linearised constraints contradict), 6 an
+        iterate came within near_tol of a solution in ``near`` (the SQP would
+        converge there).
         """
         nt = self.nt
         self._layout()
@@ -271,6 +292,9 @@ class SQP(full_constraints.Constraints):
         exact = self.nt <= self.neq or not self.curvature
         for it in range(max_iter):
             self.iterations += 1
+            if len(self.near) > 0 and self._near():
+                self._store()                   # (at a visited solution: Planner.solve)
+                return 6
             if self.tol > final and self.end_error < 1e-5:
                 self.tol = final
                 if not self._assemble(self.theta, True):

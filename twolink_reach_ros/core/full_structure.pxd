@@ -40,7 +40,8 @@ cdef class Planner(full_sqp.SQP):
 
     @cython.locals(banned=list, pending=tuple, last=cython.int, rnd=cython.int,
                    status=cython.int, worst=cython.double, touched=cython.int, c=cython.int,
-                   cleaned=cython.bint, signature=tuple, seen=tuple, infeasible=cython.int)
+                   cleaned=cython.bint, signature=tuple, seen=tuple, infeasible=cython.int,
+                   j=cython.int)
     cpdef int solve(self, int rounds, double tol_end, double needle)
 
     @cython.locals(flow=full_model.Flow, j=cython.int, n=cython.int, err=cython.double,

@@ -253,9 +253,16 @@ class Planner(full_sqp.SQP):
         last = 0
         infeasible = 0
         for rnd in range(rounds):
+            # (the visited solutions of this sequence: an iterate near one ends the solve)
+            signature = self._signature()
+            self.near = [seen[2] for seen in self.visited if seen[0] == signature]
             status = self.sqp(80, tol_end)
             if status == 1:
                 status = self.sqp(80, tol_end)
+            self.near = []
+            if status == 6:
+                self.status = 5
+                return 5
             infeasible = infeasible + 1 if status == 4 else 0
             if infeasible > self.stall:         # (no motion of these sequences: given up)
                 self.status = 3
@@ -285,7 +292,8 @@ class Planner(full_sqp.SQP):
                     if seen[0] == signature and abs(seen[1] - self.T) <= 1e-9 * (1.0 + self.T):
                         self.status = 5
                         return 5
-                self.trail.append((signature, self.T))
+                self.trail.append((signature, self.T, tuple([self.theta[j]
+                                                             for j in range(self.nt)])))
             if status == 0 or status == 4:
                 touched = self._touch(banned)
                 if touched >= 0:

@@ -112,6 +112,10 @@ FULL_ROUNDS = 30
 #: motion slower than the plan, and they took a third of the time; one with 11 gave
 #: the plan.
 FULL_STALL_ROUNDS = 12
+#: A candidate's SQP whose iterate comes this near (relative to 1 + T, in every
+#: duration and free torque) to a solution on the way of an earlier certified search,
+#: of the same sequence, ends there (full_structure.Planner.solve: status 5).
+FULL_VISITED_NEAR = 1e-6
 #: The continuation in the coupling (full_planner.py): its first steps (of
 #: k / FULL_STEPS), the rounds of sequence changes at each, and the halved
 #: steps it may take before it gives up.
