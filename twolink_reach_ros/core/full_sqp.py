@@ -271,6 +271,8 @@ class SQP(full_constraints.Constraints):
         last_step = _INF
         self.elastic = False
         final = self.final_tol
+        if len(self.near) > 0 and self._near():
+            return 6                            # (at a visited solution: Planner.solve)
         if self.settled and self.tol > final:
             # (the motion ends on the target, as last integrated: at the final tolerance at
             # once, which the first iteration would switch to, not first at the coarse one)
@@ -292,7 +294,7 @@ class SQP(full_constraints.Constraints):
         exact = self.nt <= self.neq or not self.curvature
         for it in range(max_iter):
             self.iterations += 1
-            if len(self.near) > 0 and self._near():
+            if it > 0 and len(self.near) > 0 and self._near():
                 self._store()                   # (at a visited solution: Planner.solve)
                 return 6
             if self.tol > final and self.end_error < 1e-5:
