@@ -245,8 +245,10 @@ class Planner(full_sqp.SQP):
         where more than ``stall`` rounds in a row found none), 5: a
         round's solution is one in ``visited`` (the same sequence and T: an
         earlier solve went on from there to its certified end, and this one
-        would repeat it). ``status`` says the same; the sequence and T are the
-        solution's. Each round's solution is appended to ``trail``.
+        would repeat it), or an iterate of a round's :meth:`sqp` came within
+        near_tol (1 + T) of one (that SQP would converge there). ``status``
+        says the same; the sequence and T are the solution's. Each round's
+        solution is appended to ``trail``.
         """
         banned: list[Needle] = []
         pending = None
