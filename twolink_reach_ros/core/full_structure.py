@@ -245,17 +245,26 @@ class Planner(full_sqp.SQP):
         where more than ``stall`` rounds in a row found none), 5: a
         round's solution is one in ``visited`` (the same sequence and T: an
         earlier solve went on from there to its certified end, and this one
-        would repeat it). ``status`` says the same; the sequence and T are the
-        solution's. Each round's solution is appended to ``trail``.
+        would repeat it), or an iterate of a round's :meth:`sqp` came within
+        near_tol (1 + T) of one (that SQP would converge there). ``status``
+        says the same; the sequence and T are the solution's. Each round's
+        solution is appended to ``trail``.
         """
         banned: list[Needle] = []
         pending = None
         last = 0
         infeasible = 0
         for rnd in range(rounds):
+            # (the visited solutions of this sequence: an iterate near one ends the solve)
+            signature = self._signature()
+            self.near = [seen[2] for seen in self.visited if seen[0] == signature]
             status = self.sqp(80, tol_end)
             if status == 1:
                 status = self.sqp(80, tol_end)
+            self.near = []
+            if status == 6:
+                self.status = 5
+                return 5
             infeasible = infeasible + 1 if status == 4 else 0
             if infeasible > self.stall:         # (no motion of these sequences: given up)
                 self.status = 3
@@ -285,7 +294,8 @@ class Planner(full_sqp.SQP):
                     if seen[0] == signature and abs(seen[1] - self.T) <= 1e-9 * (1.0 + self.T):
                         self.status = 5
                         return 5
-                self.trail.append((signature, self.T))
+                self.trail.append((signature, self.T, tuple([self.theta[j]
+                                                             for j in range(self.nt)])))
             if status == 0 or status == 4:
                 touched = self._touch(banned)
                 if touched >= 0:
@@ -589,6 +599,7 @@ class Planner(full_sqp.SQP):
         length = min(hi - lo, self.tau[at + 1])
         self.tau[at] = length
         self.tau[at + 1] -= length
+        self.settled = False                    # (a motion other than the one integrated)
         self._layout()
 
     def _edge(self, i: int, q: int, inside: float, outside: float) -> float:
