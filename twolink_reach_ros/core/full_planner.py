@@ -716,15 +716,16 @@ def _held_chains(arm: Arm, k: float, trajectory: Trajectory,
     """
     Return sequences of a motion with its free torques that ride a velocity limit held.
 
-    A coarse grid's free torques, constant on each interval, follow a
-    velocity limit only in a chain of arcs, each touching the limit inside
-    and leaving it a little at its ends (the exact solution of that
-    sequence, slower than the hold it stands for). An arc with a free torque
-    whose link velocity stays within ``band`` (relative) of its limit at
-    five points holds it instead: the free torque's own link (+-2), or link 1 by
-    M2 with M1 at its bound (+-3, where a torque within M2's bound holds it
-    at one of those points, as :func:`_read_holds`). One sequence per chain (neighbours that
-    change), each with that chain held alone, then all of them held; arcs of
+    Free torques constant on each arc (a coarse grid's, a balanced
+    candidate's) follow a velocity limit only as a chain of arcs, each
+    touching the limit inside and leaving it a little at its ends: the
+    exact solution of that sequence is slower than the hold it stands for.
+    An arc with a free torque whose link velocity stays within ``band``
+    (relative) of its limit at five points holds it instead: the free
+    torque's own link (+-2), or link 1 by M2 with M1 at its bound (+-3,
+    where a torque within M2's bound holds it at one of those points, as in
+    :func:`_read_holds`). One sequence per chain (changed arcs at most one
+    apart), each with that chain held alone, then all of them held; arcs of
     equal codes are one. [] where no arc changes.
     """
     limits = (arm.a1, arm.a2)
