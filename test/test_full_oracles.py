@@ -216,17 +216,19 @@ def random_problems(count, seed):
 def test_random_problems_against_the_transcription():
     """T within 1e-4 of the transcription on random problems, and each plan integrates."""
     worse = []
-    for case in random_problems(64, 2027):
+    for index, case in enumerate(random_problems(64, 2027)):
         name, fraction, start, velocity, target = case
         p = ALL[name]
         d = com_offset(p, fraction)
         oracle = transcribe(p, d, start, velocity, target, check=False)
+        moving = 'moving' if velocity != (0.0, 0.0) else 'rest'
         try:
             plan = plan_full(p, d, target, start=start, start_velocity=velocity)
         except FullModelError as error:
-            worse.append((case, 'refused', str(error)))
+            worse.append(f'{index} ({name} {fraction:+} {moving}): refused: {error}')
             continue
         check_by_integration(p, d, plan, start, velocity, target)
         if oracle.success and plan.T > oracle.T * (1.0 + 1e-4):
-            worse.append((case, plan.T, oracle.T))
-    assert not worse, worse
+            worse.append(f'{index} ({name} {fraction:+} {moving}): T {plan.T!r} s, '
+                         f'{plan.T / oracle.T - 1.0:.2e} above the transcription')
+    assert not worse, f'{len(worse)} of 64: ' + '; '.join(worse)
