@@ -78,9 +78,6 @@ class Constraints:
         # (the rounds in a row without a motion after which Planner.solve gives up: set by
         # its driver, tolerances.FULL_STALL_ROUNDS)
         self.stall = 1 << 30
-        # (the accepted steps in a row shorter than 2**-9 of the QP's after which
-        # :meth:`sqp` stops as if none were: tolerances.FULL_CREEP_STEPS)
-        self.creep = 1 << 30
         self.trace = False
         # (the sequences and T of each round's solution: this solve's, and those of earlier
         # solves of the problem whose rounds ended certified; Planner.solve)

@@ -790,7 +790,6 @@ def _planner(arm: Arm, k: float) -> Planner:
             _PLANNERS.clear()
         planner = _PLANNERS[key] = Planner(arm.J, arm.I2, arm.M, arm.a1, arm.a2, k)
         planner.stall = tolerances.FULL_STALL_ROUNDS
-        planner.creep = tolerances.FULL_CREEP_STEPS
         planner.near_tol = tolerances.FULL_VISITED_NEAR
     planner.set_coupling(k)
     return planner

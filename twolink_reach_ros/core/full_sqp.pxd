@@ -56,5 +56,5 @@ cdef class SQP(full_constraints.Constraints):
                    sy=cython.double, r=cython.int, acc=cython.double, damp=cython.double,
                    sr=cython.double, exact=cython.bint, poor=cython.int, reach=cython.double,
                    gain=cython.double,
-                   slow=cython.int, last_step=cython.double, creeping=cython.int)
+                   slow=cython.int, last_step=cython.double)
     cpdef int sqp(self, int max_iter, double tol_end)

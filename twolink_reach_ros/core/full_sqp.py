@@ -268,7 +268,6 @@ class SQP(full_constraints.Constraints):
         self.flow.frozen = False
         poor = 0
         slow = 0
-        creeping = 0
         last_step = _INF
         self.elastic = False
         final = self.final_tol
@@ -426,12 +425,6 @@ class SQP(full_constraints.Constraints):
                 poor += 1
             elif accepted:
                 poor = 0
-            # (steps cut to 2**-9 and less, one after another: the line search creeps along
-            # the constraints' curvature, for hundreds of iterations where nothing moves;
-            # stopped as if no step were accepted)
-            creeping = creeping + 1 if accepted and alpha <= 1.0 / 512.0 else 0
-            if creeping > self.creep:
-                accepted = False
             if (accepted and alpha == 1.0 and 0.3 * last_step < step < last_step
                     and self.end_error < 1e-8):
                 slow += 1                       # (linear convergence: a poor curvature;

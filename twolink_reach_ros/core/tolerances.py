@@ -112,9 +112,6 @@ FULL_ROUNDS = 30
 #: motion slower than the plan, and they took a third of the time; one with 11 gave
 #: the plan.
 FULL_STALL_ROUNDS = 12
-#: An SQP whose line search accepts only steps of at most 2**-9 of the QP's for more
-#: iterations in a row than this stops there, as if it accepted none (full_sqp.SQP.sqp).
-FULL_CREEP_STEPS = 4
 #: A candidate's SQP whose iterate comes this near (relative to 1 + T, in every
 #: duration and free torque) to a solution on the way of an earlier certified search,
 #: of the same sequence, ends there (full_structure.Planner.solve: status 5).
