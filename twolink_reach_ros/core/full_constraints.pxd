@@ -88,7 +88,7 @@ cdef class Constraints:
                    err=cython.double, base=cython.int, e=cython.double, c=cython.int,
                    a=cython.int, i=cython.int, code=cython.int, limit=cython.double,
                    viol=cython.double, npc=cython.int, q=cython.int, v=cython.double)
-    cdef bint _assemble(self, double* theta, bint refine)
+    cdef bint _assemble(self, double* theta, bint refine, bint jac)
 
     @cython.locals(flow=full_model.Flow, lo=cython.int, hi=cython.int, mid=cython.int)
     cdef int _step_at(self, int i, double s)
@@ -102,7 +102,7 @@ cdef class Constraints:
                    a=cython.double, b=cython.double, x1=cython.double, x2=cython.double,
                    f1=cython.double, f2=cython.double, it=cython.int, best=cython.double,
                    value=cython.double)
-    cdef void _refine(self, int c)
+    cdef void _refine(self, int c, bint jac)
 
     @cython.locals(flow=full_model.Flow, J=cython.double, I2=cython.double, k=cython.double,
                    c1=cython.int, c2=cython.int, out=cython.p_double, s=cython.double,

@@ -235,7 +235,7 @@ class Constraints:
 
     # -- the constraints at theta --------------------------------------------------------
 
-    def _assemble(self, theta: list[float], refine: bool) -> bool:
+    def _assemble(self, theta: list[float], refine: bool, jac: bool) -> bool:
         """
         Integrate at ``theta`` and evaluate the constraints; False if the integration failed.
 
@@ -243,6 +243,10 @@ class Constraints:
         constraints near activity (value > -PEAK_MARGIN) into pc_*; with
         ``refine`` each located on the dense output, with its gradient.
         end_error and violation are the largest residual and path excess.
+        Without ``jac`` the state alone is integrated, with no derivatives
+        (eq_row and the gradients are left as they are): the same steps (their
+        error is the state's) and so the same values, the merit's, at a
+        fraction of the cost, for a trial point that may be rejected.
         """
         flow = self.flow
         n = self.n
@@ -250,7 +254,7 @@ class Constraints:
         for j in range(nt):
             flow.theta[j] = theta[j]
         self.passes += 1
-        if not flow.integrate(self.tol, True, True):
+        if not flow.integrate(self.tol, jac, True):
             return False
         ne = 0
         err = 0.0
@@ -260,8 +264,9 @@ class Constraints:
                 continue
             e = flow.xs[4 * n + j] - self.target[j]
             self.E[ne] = e
-            for c in range(nt):
-                self.eq_row[96 * ne + c] = flow.jac[base + 4 * c + j]
+            if jac:
+                for c in range(nt):
+                    self.eq_row[96 * ne + c] = flow.jac[base + 4 * c + j]
             if abs(e) > err:
                 err = abs(e)
             ne += 1
@@ -272,8 +277,9 @@ class Constraints:
             limit = self.a1 if j == 0 else self.a2
             e = flow.xs[4 * i + 2 + j] - (limit if code > 0 else -limit)
             self.E[ne] = e
-            for c in range(nt):
-                self.eq_row[96 * ne + c] = flow.jac[4 * nt * i + 4 * c + 2 + j]
+            if jac:
+                for c in range(nt):
+                    self.eq_row[96 * ne + c] = flow.jac[4 * nt * i + 4 * c + 2 + j]
             if abs(e) > err:
                 err = abs(e)
             ne += 1
@@ -292,7 +298,7 @@ class Constraints:
                     self.pc_s[npc] = flow.peak_at[4 * i + q]
                     self.pc_value[npc] = v
                     if refine:
-                        self._refine(npc)
+                        self._refine(npc, jac)
                         if self.pc_value[npc] > viol:
                             viol = self.pc_value[npc]
                         if q < 2 and i > 0 and self.pc_s[npc] <= 1e-9 * (1.0 + flow.theta[i]):
@@ -333,8 +339,8 @@ class Constraints:
             return abs(flow.law[0]) / self.M - 1.0
         return abs(flow.law[1]) - 1.0
 
-    def _refine(self, c: int) -> None:
-        """Locate path constraint c's largest value on the dense output; set its gradient."""
+    def _refine(self, c: int, jac: bool) -> None:
+        """Locate path constraint c's largest value on the dense output; with jac its gradient."""
         flow = self.flow
         i = self.pc_arc[c]
         q = self.pc_slot[c]
@@ -379,7 +385,8 @@ class Constraints:
                 self.pc_value[c] = value
                 self.pc_s[c] = best
                 s = best
-        self._gradient(c, s)
+        if jac:
+            self._gradient(c, s)
 
     def _hold_gradient(self, i: int, p1: float, p2: float, w1: float, w2: float,
                        joint: int) -> None:

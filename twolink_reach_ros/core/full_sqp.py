@@ -147,15 +147,15 @@ class SQP(full_constraints.Constraints):
         for j in range(nt):
             h = 1e-7 * (1.0 + abs(self.theta[j]))
             self.trial[j] = self.theta[j] + h
-            if not self._assemble(self.trial, True):
+            if not self._assemble(self.trial, True, True):
                 self.trial[j] = self.theta[j]
-                self._assemble(self.theta, True)
+                self._assemble(self.theta, True, True)
                 return False
             self._lagrangian_gradient(self.gl_new)
             for r in range(nt):
                 self.H[96 * r + j] = (self.gl_new[r] - self.gl[r]) / h
             self.trial[j] = self.theta[j]
-        if not self._assemble(self.theta, True):
+        if not self._assemble(self.theta, True, True):
             return False
         big = 0.0
         for r in range(nt):
@@ -278,15 +278,15 @@ class SQP(full_constraints.Constraints):
             # once, which the first iteration would switch to, not first at the coarse one)
             self.settled = False
             self.tol = final
-            if not self._assemble(self.theta, True):
+            if not self._assemble(self.theta, True, True):
                 return 2
             if self.end_error < 1e-5:
                 self.flow.freeze()
             else:
                 self.tol = 1e-9
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
-        elif not self._assemble(self.theta, True):
+        elif not self._assemble(self.theta, True, True):
             return 2
         self.settled = False
         # (a square system needs no curvature; without ``curvature`` the first steps are
@@ -299,12 +299,12 @@ class SQP(full_constraints.Constraints):
                 return 6
             if self.tol > final and self.end_error < 1e-5:
                 self.tol = final
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
                 self.flow.freeze()
             elif self.flow.frozen and self.flow.frozen_err > 10.0:
                 self.flow.frozen = False              # (the schedule no longer fits: again)
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
                 self.flow.freeze()
             self._build_qp(self.elastic)
@@ -398,23 +398,26 @@ class SQP(full_constraints.Constraints):
                         self._lagrangian_gradient(self.gl)
                     else:
                         self._reset_hessian()
+            # (the first trial with the derivatives, which the correction needs where it is
+            # rejected, and the accepted step; the others, mostly rejected, first without:
+            # their merit is the same, and the derivatives follow where one is accepted)
             for ls in range(14):
                 for col in range(nt):
                     self.trial[col] = self.theta[col] + alpha * qp.d[col]
                 self._clamp()
-                if self._assemble(self.trial, True):
+                if self._assemble(self.trial, True, ls == 0):
                     phi = self._merit()
                     if phi <= phi0 + 1e-4 * alpha * slope or (
                             pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
-                        accepted = True
+                        accepted = ls == 0 or self._assemble(self.trial, True, True)
                         break
                     if ls == 0 and self._correct():
                         # the second-order correction: back onto the constraints from the
                         # full step (the tangent step leaves them quadratically)
-                        if self._assemble(self.trial, True):
+                        if self._assemble(self.trial, True, False):
                             phi = self._merit()
                             if phi <= phi0 + 1e-4 * slope:
-                                accepted = True
+                                accepted = self._assemble(self.trial, True, True)
                                 break
                 alpha *= 0.5
             if self.trace:
@@ -436,7 +439,7 @@ class SQP(full_constraints.Constraints):
             if not accepted:
                 # no progress: at the last point (in elastic mode the least violation this
                 # sequence found: a change of the sequence is due)
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
                 self._store()
                 return 4 if self.elastic else 1
