@@ -21,7 +21,7 @@ cdef class Constraints:
     cdef public double J, I2, M, a1, a2, k
     cdef public int n, nt, neq, npc, nentry, iterations, passes, status
     cdef public int stall
-    cdef public bint stop, objective, trace, elastic, curvature, settled
+    cdef public bint stop, objective, trace, elastic, curvature, settled, stuck
     cdef public list trail, visited, near
     cdef public double near_tol
     cdef public double rho_e, final_tol

@@ -89,6 +89,9 @@ class Constraints:
         self.near_tol = 0.0
         self.elastic = False
         self.curvature = True
+        # (the last sqp returned 1 at its first iteration from a start not settled: the
+        # same sqp again would repeat it to the last bit, nothing changed: Planner.solve)
+        self.stuck = False
         self.rho_e = 100.0
         self.final_tol = 1e-12
         if not _COMPILED:                       # (C arrays need no lists)

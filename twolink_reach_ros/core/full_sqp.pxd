@@ -55,6 +55,6 @@ cdef class SQP(full_constraints.Constraints):
                    accepted=cython.bint, ls=cython.int, phi=cython.double, sb=cython.double,
                    sy=cython.double, r=cython.int, acc=cython.double, damp=cython.double,
                    sr=cython.double, exact=cython.bint, poor=cython.int, reach=cython.double,
-                   gain=cython.double,
+                   gain=cython.double, fresh=cython.bint,
                    slow=cython.int, last_step=cython.double)
     cpdef int sqp(self, int max_iter, double tol_end)

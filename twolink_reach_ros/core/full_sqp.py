@@ -270,6 +270,8 @@ class SQP(full_constraints.Constraints):
         slow = 0
         last_step = _INF
         self.elastic = False
+        self.stuck = False
+        fresh = not self.settled                # (a start that this sqp again would repeat)
         final = self.final_tol
         if len(self.near) > 0 and self._near():
             return 6                            # (at a visited solution: Planner.solve)
@@ -442,6 +444,7 @@ class SQP(full_constraints.Constraints):
                 if not self._assemble(self.theta, True, True):
                     return 2
                 self._store()
+                self.stuck = it == 0 and fresh and not self.elastic
                 return 4 if self.elastic else 1
             # BFGS (Powell's damping) with the new point's constraints and the same multipliers
             self._lagrangian_gradient(self.gl_new)

@@ -259,8 +259,9 @@ class Planner(full_sqp.SQP):
             signature = self._signature()
             self.near = [seen[2] for seen in self.visited if seen[0] == signature]
             status = self.sqp(80, tol_end)
-            if status == 1:
-                status = self.sqp(80, tol_end)
+            if status == 1 and not self.stuck:
+                status = self.sqp(80, tol_end)  # (again from the identity, unless it would
+                #                                   repeat itself exactly)
             self.near = []
             if status == 6:
                 self.status = 5
