@@ -12,6 +12,7 @@ from twolink_reach_ros.core cimport _full_model as full_model, _full_qp as full_
 
 cdef bint _COMPILED
 cdef double _INF
+cdef double PEAK_MARGIN
 cdef int _NY
 
 

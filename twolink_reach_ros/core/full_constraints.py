@@ -333,10 +333,11 @@ class Constraints:
         k = self._step_at(i, s)
         if k < 0:
             return -_INF
+        if q < 2:                               # (a velocity: its component alone)
+            return abs(flow.dense_component(k, s, 2 + q)) / (
+                self.a1 if q == 0 else self.a2) - 1.0
         flow.dense_at(k, s, 4)
         x = flow.point
-        if q < 2:
-            return abs(x[2 + q]) / (self.a1 if q == 0 else self.a2) - 1.0
         flow.evaluate(i, x[0], x[1], x[2], x[3], False)
         if q == 2:
             return abs(flow.law[0]) / self.M - 1.0

@@ -148,3 +148,6 @@ cdef class Flow:
 
     @cython.locals(out=cython.p_double, x=cython.double, dense=cython.p_double, j=cython.int)
     cpdef void dense_at(self, int idx, double t, int ny)
+
+    @cython.locals(x=cython.double)
+    cpdef double dense_component(self, int idx, double t, int j)

@@ -772,6 +772,12 @@ class Flow:
         for j in range(ny):
             out[j] = self.step_y[_NY * idx + j] + _dense_value(dense, j, _NY, x)
 
+    def dense_component(self, idx: int, t: float, j: int) -> float:
+        """Return component j (< 4) of :meth:`dense_at`'s point, alone (``point`` untouched)."""
+        self.dense_step(idx, 4)
+        x = (t - self.step_t[idx]) / self.step_h[idx]
+        return self.step_y[_NY * idx + j] + _dense_value(self.dense, j, _NY, x)
+
 
 def _dense_value(f: list[float], j: int, stride: int, x: float) -> float:
     """
