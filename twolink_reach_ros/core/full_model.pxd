@@ -92,11 +92,13 @@ cdef class Flow:
                    v1=cython.double, v2=cython.double, v3=cython.double)
     cdef void _rhs(self, int i, double* y, int row, int ny)
 
-    # (j and at as Py_ssize_t: at + 1 ... at + 3 are then the next addresses, not an int
+    # (j and at as Py_ssize_t: at + 1 ... at + 7 are then the next addresses, not an int
     # sum each that the compiler must wrap and widen)
     @cython.locals(stages=cython.p_double, stage=cython.p_double, s=cython.int, lo=cython.int,
                    hi=cython.int, j=cython.Py_ssize_t, acc0=cython.double,
-                   acc1=cython.double, acc2=cython.double, acc3=cython.double, a=cython.int,
+                   acc1=cython.double, acc2=cython.double, acc3=cython.double,
+                   acc4=cython.double, acc5=cython.double, acc6=cython.double,
+                   acc7=cython.double, a=cython.int,
                    coef=cython.double, at=cython.Py_ssize_t)
     cdef void _stages(self, int i, double* y, double h, int ny, int last)
 

@@ -419,11 +419,41 @@ class Flow:
         for s in range(1, last + 1):
             lo = _A_START[s - 1]
             hi = _A_START[s]
-            # four components at a time (ny is 4, 20, 24 or 28: the state, then the
-            # columns of the variational equations), each sum in a register of its own: the same
-            # sums in the same order as one component at a time, with a quarter of the
-            # loads of the coefficients and their stages' offsets
-            for j in range(0, ny, 4):
+            # eight components at a time, then four (ny is 4, 20, 24 or 28: the state, then
+            # the columns of the variational equations), each sum in a register of its own:
+            # the same sums in the same order as one component at a time, with an eighth
+            # of the loads of the coefficients and their stages' offsets
+            j = 0
+            while j + 8 <= ny:
+                acc0 = 0.0
+                acc1 = 0.0
+                acc2 = 0.0
+                acc3 = 0.0
+                acc4 = 0.0
+                acc5 = 0.0
+                acc6 = 0.0
+                acc7 = 0.0
+                for a in range(lo, hi):
+                    coef = _A_VALUE[a]
+                    at = _A_ROW[a] + j
+                    acc0 += coef * stages[at]
+                    acc1 += coef * stages[at + 1]
+                    acc2 += coef * stages[at + 2]
+                    acc3 += coef * stages[at + 3]
+                    acc4 += coef * stages[at + 4]
+                    acc5 += coef * stages[at + 5]
+                    acc6 += coef * stages[at + 6]
+                    acc7 += coef * stages[at + 7]
+                stage[j] = y[j] + h * acc0
+                stage[j + 1] = y[j + 1] + h * acc1
+                stage[j + 2] = y[j + 2] + h * acc2
+                stage[j + 3] = y[j + 3] + h * acc3
+                stage[j + 4] = y[j + 4] + h * acc4
+                stage[j + 5] = y[j + 5] + h * acc5
+                stage[j + 6] = y[j + 6] + h * acc6
+                stage[j + 7] = y[j + 7] + h * acc7
+                j += 8
+            if j < ny:
                 acc0 = 0.0
                 acc1 = 0.0
                 acc2 = 0.0
