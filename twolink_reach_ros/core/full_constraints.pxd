@@ -87,9 +87,12 @@ cdef class Constraints:
 
     @cython.locals(flow=full_model.Flow, n=cython.int, nt=cython.int, j=cython.int, ne=cython.int,
                    err=cython.double, base=cython.int, e=cython.double, c=cython.int,
-                   a=cython.int, i=cython.int, code=cython.int, limit=cython.double,
-                   viol=cython.double, npc=cython.int, q=cython.int, v=cython.double)
+                   a=cython.int, i=cython.int, code=cython.int, limit=cython.double)
     cdef bint _assemble(self, double* theta, bint refine, bint jac)
+
+    @cython.locals(flow=full_model.Flow, n=cython.int, viol=cython.double, npc=cython.int,
+                   i=cython.int, q=cython.int, v=cython.double)
+    cdef void _paths(self, bint refine, bint jac)
 
     @cython.locals(flow=full_model.Flow, lo=cython.int, hi=cython.int, mid=cython.int)
     cdef int _step_at(self, int i, double s)

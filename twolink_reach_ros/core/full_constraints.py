@@ -288,6 +288,17 @@ class Constraints:
             ne += 1
         self.neq = ne
         self.end_error = err
+        self._paths(refine, jac)
+        return True
+
+    def _paths(self, refine: bool, jac: bool) -> None:
+        """
+        Collect the path constraints of the last integration into pc_* (see :meth:`_assemble`).
+
+        Again with ``refine`` after a call without: the same as :meth:`_assemble` with it.
+        """
+        flow = self.flow
+        n = self.n
         viol = 0.0
         npc = 0
         for i in range(n):
@@ -310,7 +321,6 @@ class Constraints:
                     npc += 1
         self.npc = npc
         self.violation = viol
-        return True
 
     def _step_at(self, i: int, s: float) -> int:
         """Return the recorded step of arc i that holds local time s (the last at its end)."""

@@ -19,6 +19,9 @@ cdef class SQP(full_constraints.Constraints):
                    c=cython.int)
     cdef double _merit(self)
 
+    @cython.locals(total=cython.double, pen=cython.double, i=cython.int, j=cython.int)
+    cdef double _merit_floor(self)
+
     @cython.locals(nt=cython.int, col=cython.int, j=cython.int, u=cython.double, c=cython.int)
     cdef void _lagrangian_gradient(self, double* out)
 
@@ -55,6 +58,7 @@ cdef class SQP(full_constraints.Constraints):
                    accepted=cython.bint, ls=cython.int, phi=cython.double, sb=cython.double,
                    sy=cython.double, r=cython.int, acc=cython.double, damp=cython.double,
                    sr=cython.double, exact=cython.bint, poor=cython.int, reach=cython.double,
-                   gain=cython.double, fresh=cython.bint,
+                   gain=cython.double, fresh=cython.bint, bound=cython.double,
+                   floor=cython.double,
                    slow=cython.int, last_step=cython.double)
     cpdef int sqp(self, int max_iter, double tol_end)

@@ -48,6 +48,22 @@ class SQP(full_constraints.Constraints):
                 pen += self.pc_value[c]
         return total + self.rho * pen
 
+    def _merit_floor(self) -> float:
+        """
+        Return :meth:`_merit` without the path excess: a floor of it, to the last bit.
+
+        (Each term it leaves out is >= 0, and rounding is monotone.) Known before
+        the path constraints are located on the dense output (:meth:`_paths`).
+        """
+        total = 0.0
+        if self.objective:
+            for i in range(self.n):
+                total += self.flow.theta[i]
+        pen = 0.0
+        for j in range(self.neq):
+            pen += abs(self.E[j])
+        return total + self.rho * pen
+
     def _lagrangian_gradient(self, out: list[float]) -> None:
         """Write grad T - sum of u_j grad c_j (the nonlinear constraints, the QP's u) to out."""
         nt = self.nt
@@ -403,20 +419,29 @@ class SQP(full_constraints.Constraints):
             # (the first trial with the derivatives, which the correction needs where it is
             # rejected, and the accepted step; the others, mostly rejected, first without:
             # their merit is the same, and the derivatives follow where one is accepted)
+            # (and the path constraints are located only where the merit's floor does not
+            # reject the trial already)
             for ls in range(14):
                 for col in range(nt):
                     self.trial[col] = self.theta[col] + alpha * qp.d[col]
                 self._clamp()
-                if self._assemble(self.trial, True, ls == 0):
-                    phi = self._merit()
-                    if phi <= phi0 + 1e-4 * alpha * slope or (
-                            pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
-                        accepted = ls == 0 or self._assemble(self.trial, True, True)
-                        break
+                if self._assemble(self.trial, False, ls == 0):
+                    bound = phi0 + 1e-4 * alpha * slope
+                    floor = self._merit_floor()
+                    if floor <= bound or (pen <= 1e-10
+                                          and floor <= phi0 + 1e-12 * (1.0 + abs(phi0))):
+                        self._paths(True, ls == 0)
+                        phi = self._merit()
+                        if phi <= bound or (
+                                pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
+                            accepted = ls == 0 or self._assemble(self.trial, True, True)
+                            break
                     if ls == 0 and self._correct():
                         # the second-order correction: back onto the constraints from the
                         # full step (the tangent step leaves them quadratically)
-                        if self._assemble(self.trial, True, False):
+                        if (self._assemble(self.trial, False, False)
+                                and self._merit_floor() <= phi0 + 1e-4 * slope):
+                            self._paths(True, False)
                             phi = self._merit()
                             if phi <= phi0 + 1e-4 * slope:
                                 accepted = self._assemble(self.trial, True, True)
