@@ -12,6 +12,7 @@ from twolink_reach_ros.core cimport _full_model as full_model, _full_qp as full_
 
 cdef bint _COMPILED
 cdef double _INF
+cdef double PEAK_MARGIN
 cdef int _NY
 
 
@@ -21,7 +22,7 @@ cdef class Constraints:
     cdef public double J, I2, M, a1, a2, k
     cdef public int n, nt, neq, npc, nentry, iterations, passes, status
     cdef public int stall
-    cdef public bint stop, objective, trace, elastic, curvature, settled
+    cdef public bint stop, objective, trace, elastic, curvature, settled, stuck
     cdef public list trail, visited, near
     cdef public double near_tol
     cdef public double rho_e, final_tol
@@ -86,9 +87,12 @@ cdef class Constraints:
 
     @cython.locals(flow=full_model.Flow, n=cython.int, nt=cython.int, j=cython.int, ne=cython.int,
                    err=cython.double, base=cython.int, e=cython.double, c=cython.int,
-                   a=cython.int, i=cython.int, code=cython.int, limit=cython.double,
-                   viol=cython.double, npc=cython.int, q=cython.int, v=cython.double)
-    cdef bint _assemble(self, double* theta, bint refine)
+                   a=cython.int, i=cython.int, code=cython.int, limit=cython.double)
+    cdef bint _assemble(self, double* theta, bint refine, bint jac)
+
+    @cython.locals(flow=full_model.Flow, n=cython.int, viol=cython.double, npc=cython.int,
+                   i=cython.int, q=cython.int, v=cython.double)
+    cdef void _paths(self, bint refine, bint jac)
 
     @cython.locals(flow=full_model.Flow, lo=cython.int, hi=cython.int, mid=cython.int)
     cdef int _step_at(self, int i, double s)
@@ -102,7 +106,7 @@ cdef class Constraints:
                    a=cython.double, b=cython.double, x1=cython.double, x2=cython.double,
                    f1=cython.double, f2=cython.double, it=cython.int, best=cython.double,
                    value=cython.double)
-    cdef void _refine(self, int c)
+    cdef void _refine(self, int c, bint jac)
 
     @cython.locals(flow=full_model.Flow, J=cython.double, I2=cython.double, k=cython.double,
                    c1=cython.int, c2=cython.int, out=cython.p_double, s=cython.double,

@@ -48,6 +48,22 @@ class SQP(full_constraints.Constraints):
                 pen += self.pc_value[c]
         return total + self.rho * pen
 
+    def _merit_floor(self) -> float:
+        """
+        Return :meth:`_merit` without the path excess: a floor of it, to the last bit.
+
+        (Each term it leaves out is >= 0, and rounding is monotone.) Known before
+        the path constraints are located on the dense output (:meth:`_paths`).
+        """
+        total = 0.0
+        if self.objective:
+            for i in range(self.n):
+                total += self.flow.theta[i]
+        pen = 0.0
+        for j in range(self.neq):
+            pen += abs(self.E[j])
+        return total + self.rho * pen
+
     def _lagrangian_gradient(self, out: list[float]) -> None:
         """Write grad T - sum of u_j grad c_j (the nonlinear constraints, the QP's u) to out."""
         nt = self.nt
@@ -147,15 +163,15 @@ class SQP(full_constraints.Constraints):
         for j in range(nt):
             h = 1e-7 * (1.0 + abs(self.theta[j]))
             self.trial[j] = self.theta[j] + h
-            if not self._assemble(self.trial, True):
+            if not self._assemble(self.trial, True, True):
                 self.trial[j] = self.theta[j]
-                self._assemble(self.theta, True)
+                self._assemble(self.theta, True, True)
                 return False
             self._lagrangian_gradient(self.gl_new)
             for r in range(nt):
                 self.H[96 * r + j] = (self.gl_new[r] - self.gl[r]) / h
             self.trial[j] = self.theta[j]
-        if not self._assemble(self.theta, True):
+        if not self._assemble(self.theta, True, True):
             return False
         big = 0.0
         for r in range(nt):
@@ -270,6 +286,8 @@ class SQP(full_constraints.Constraints):
         slow = 0
         last_step = _INF
         self.elastic = False
+        self.stuck = False
+        fresh = not self.settled                # (a start that this sqp again would repeat)
         final = self.final_tol
         if len(self.near) > 0 and self._near():
             return 6                            # (at a visited solution: Planner.solve)
@@ -278,15 +296,15 @@ class SQP(full_constraints.Constraints):
             # once, which the first iteration would switch to, not first at the coarse one)
             self.settled = False
             self.tol = final
-            if not self._assemble(self.theta, True):
+            if not self._assemble(self.theta, True, True):
                 return 2
             if self.end_error < 1e-5:
                 self.flow.freeze()
             else:
                 self.tol = 1e-9
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
-        elif not self._assemble(self.theta, True):
+        elif not self._assemble(self.theta, True, True):
             return 2
         self.settled = False
         # (a square system needs no curvature; without ``curvature`` the first steps are
@@ -299,12 +317,12 @@ class SQP(full_constraints.Constraints):
                 return 6
             if self.tol > final and self.end_error < 1e-5:
                 self.tol = final
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
                 self.flow.freeze()
             elif self.flow.frozen and self.flow.frozen_err > 10.0:
                 self.flow.frozen = False              # (the schedule no longer fits: again)
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
                 self.flow.freeze()
             self._build_qp(self.elastic)
@@ -398,23 +416,35 @@ class SQP(full_constraints.Constraints):
                         self._lagrangian_gradient(self.gl)
                     else:
                         self._reset_hessian()
+            # (the first trial with the derivatives, which the correction needs where it is
+            # rejected, and the accepted step; the others, mostly rejected, first without:
+            # their merit is the same, and the derivatives follow where one is accepted)
+            # (and the path constraints are located only where the merit's floor does not
+            # reject the trial already)
             for ls in range(14):
                 for col in range(nt):
                     self.trial[col] = self.theta[col] + alpha * qp.d[col]
                 self._clamp()
-                if self._assemble(self.trial, True):
-                    phi = self._merit()
-                    if phi <= phi0 + 1e-4 * alpha * slope or (
-                            pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
-                        accepted = True
-                        break
+                if self._assemble(self.trial, False, ls == 0):
+                    bound = phi0 + 1e-4 * alpha * slope
+                    floor = self._merit_floor()
+                    if floor <= bound or (pen <= 1e-10
+                                          and floor <= phi0 + 1e-12 * (1.0 + abs(phi0))):
+                        self._paths(True, ls == 0)
+                        phi = self._merit()
+                        if phi <= bound or (
+                                pen <= 1e-10 and phi <= phi0 + 1e-12 * (1.0 + abs(phi0))):
+                            accepted = ls == 0 or self._assemble(self.trial, True, True)
+                            break
                     if ls == 0 and self._correct():
                         # the second-order correction: back onto the constraints from the
                         # full step (the tangent step leaves them quadratically)
-                        if self._assemble(self.trial, True):
+                        if (self._assemble(self.trial, False, False)
+                                and self._merit_floor() <= phi0 + 1e-4 * slope):
+                            self._paths(True, False)
                             phi = self._merit()
                             if phi <= phi0 + 1e-4 * slope:
-                                accepted = True
+                                accepted = self._assemble(self.trial, True, True)
                                 break
                 alpha *= 0.5
             if self.trace:
@@ -436,9 +466,10 @@ class SQP(full_constraints.Constraints):
             if not accepted:
                 # no progress: at the last point (in elastic mode the least violation this
                 # sequence found: a change of the sequence is due)
-                if not self._assemble(self.theta, True):
+                if not self._assemble(self.theta, True, True):
                     return 2
                 self._store()
+                self.stuck = it == 0 and fresh and not self.elastic
                 return 4 if self.elastic else 1
             # BFGS (Powell's damping) with the new point's constraints and the same multipliers
             self._lagrangian_gradient(self.gl_new)
