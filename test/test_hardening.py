@@ -47,13 +47,23 @@ def test_every_goal_gets_exactly_one_verdict(system, names, positions):
 
 
 def test_goal_at_the_current_configuration_is_a_zero_length_plan(system):
-    here = list(system.rest_position())
-    system.send_goal(here, goal_id='stay')
-    system.wait_for(lambda: any(s['goal_id'] == 'stay' and s['state'] == 'done'
-                                for s in system.statuses))
-    record = system.verdict_of('stay')
-    assert record['accepted'] and record['T'] == 0.0 and record['reachable']
-    trajectory = next(t for t in system.trajectories if t.header.frame_id == 'stay')
+    # (the simulated arm may still creep below the server's rest_velocity after the last
+    # test's motions: the server plans from where it is when the goal comes, which its
+    # verdict's start says; a goal that met the arm elsewhere is sent again from there)
+    for attempt in range(5):
+        goal_id = f'stay-{attempt}'
+        here = list(system.rest_position())
+        system.send_goal(here, goal_id=goal_id)
+        system.wait_for(lambda: any(s['goal_id'] == goal_id and s['state'] == 'done'
+                                    for s in system.statuses))
+        record = system.verdict_of(goal_id)
+        assert record['accepted'] and record['reachable']
+        if list(record['start']) == here:
+            break
+    else:
+        pytest.fail('each goal met the arm elsewhere than where it was read at rest')
+    assert record['T'] == 0.0
+    trajectory = next(t for t in system.trajectories if t.header.frame_id == goal_id)
     assert len(trajectory.points) == 1 and list(trajectory.points[0].velocities) == [0, 0]
 
 
