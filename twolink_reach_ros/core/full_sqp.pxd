@@ -17,10 +17,7 @@ cdef double _INF
 cdef class SQP(full_constraints.Constraints):
     @cython.locals(total=cython.double, pen=cython.double, i=cython.int, j=cython.int,
                    c=cython.int)
-    cdef double _merit(self)
-
-    @cython.locals(total=cython.double, pen=cython.double, i=cython.int, j=cython.int)
-    cdef double _merit_floor(self)
+    cdef double _merit(self, bint paths=*)
 
     @cython.locals(nt=cython.int, col=cython.int, j=cython.int, u=cython.double, c=cython.int)
     cdef void _lagrangian_gradient(self, double* out)

@@ -34,26 +34,14 @@ class SQP(full_constraints.Constraints):
 
     # -- sequential quadratic programming ------------------------------------------------
 
-    def _merit(self) -> float:
-        """Return the l1 merit of the last assembled point: T + rho (|E|_1 + path excess)."""
-        total = 0.0
-        if self.objective:
-            for i in range(self.n):
-                total += self.flow.theta[i]
-        pen = 0.0
-        for j in range(self.neq):
-            pen += abs(self.E[j])
-        for c in range(self.npc):
-            if self.pc_value[c] > 0.0:
-                pen += self.pc_value[c]
-        return total + self.rho * pen
-
-    def _merit_floor(self) -> float:
+    def _merit(self, paths: bool = True) -> float:
         """
-        Return :meth:`_merit` without the path excess: a floor of it, to the last bit.
+        Return the l1 merit of the last assembled point: T + rho (|E|_1 + path excess).
 
-        (Each term it leaves out is >= 0, and rounding is monotone.) Known before
-        the path constraints are located on the dense output (:meth:`_paths`).
+        Without ``paths`` the path excess is left out: a floor of the merit, to
+        the last bit (each term left out is >= 0, and rounding is monotone),
+        known before the path constraints are located on the dense output
+        (:meth:`_paths`).
         """
         total = 0.0
         if self.objective:
@@ -62,6 +50,10 @@ class SQP(full_constraints.Constraints):
         pen = 0.0
         for j in range(self.neq):
             pen += abs(self.E[j])
+        if paths:
+            for c in range(self.npc):
+                if self.pc_value[c] > 0.0:
+                    pen += self.pc_value[c]
         return total + self.rho * pen
 
     def _lagrangian_gradient(self, out: list[float]) -> None:
@@ -427,7 +419,7 @@ class SQP(full_constraints.Constraints):
                 self._clamp()
                 if self._assemble(self.trial, False, ls == 0):
                     bound = phi0 + 1e-4 * alpha * slope
-                    floor = self._merit_floor()
+                    floor = self._merit(False)
                     if floor <= bound or (pen <= 1e-10
                                           and floor <= phi0 + 1e-12 * (1.0 + abs(phi0))):
                         self._paths(True, ls == 0)
@@ -440,7 +432,7 @@ class SQP(full_constraints.Constraints):
                         # the second-order correction: back onto the constraints from the
                         # full step (the tangent step leaves them quadratically)
                         if (self._assemble(self.trial, False, False)
-                                and self._merit_floor() <= phi0 + 1e-4 * slope):
+                                and self._merit(False) <= phi0 + 1e-4 * slope):
                             self._paths(True, False)
                             phi = self._merit()
                             if phi <= phi0 + 1e-4 * slope:
